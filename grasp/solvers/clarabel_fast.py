@@ -312,6 +312,11 @@ class ClarabelProgram:
         self.updates += 1
         self.build_time += time.perf_counter() - t0
 
+    @property
+    def settings(self) -> dict[str, Any] | None:
+        """The Clarabel settings overrides this program was built or last set with."""
+        return self._settings
+
     def set_settings(self, settings: dict[str, Any] | None) -> None:
         """Replace the Clarabel settings (:data:`DEFAULT_SETTINGS` with ``settings``)."""
         self._settings = settings

@@ -63,7 +63,7 @@ from numpy.typing import NDArray
 
 from grasp.contact.models import HemicylinderPatch, PowerLawPatch
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers import conic
+from grasp.solvers import conic, polish
 from grasp.solvers.clarabel_fast import (
     INFEASIBLE_STATUSES,
     SOLVED_STATUSES,
@@ -317,6 +317,7 @@ def solve_sequential(
     check_tol: float = 1e-7,
     settings: dict[str, Any] | None = None,
     cache: ProgramCache | None = None,
+    newton: bool = True,
 ) -> Solution:
     """Solve a problem with variable patches (or any models) by sequential conic programs.
 
@@ -332,12 +333,19 @@ def solve_sequential(
         settings: Clarabel settings (see :data:`grasp.solvers.clarabel_fast.DEFAULT_SETTINGS`).
         cache: A :class:`ProgramCache` to reuse programs across solves (default: a program
             made for this solve).
+        newton: Try the Newton polish of the exact KKT system
+            (:mod:`grasp.solvers.polish`) from the frozen-patch start, and once more from
+            the first restricted step; a certified point ends the solve. Problems outside
+            the polish's scope, and guesses it cannot certify, go on with the sequential
+            steps.
 
     Returns:
         A :class:`Solution`; ``iterations`` counts every conic program solved,
         ``extras["objective_history"]`` the objective after each accepted step and
         ``extras["converged"]`` whether the stopping test was met (an "optimal" result that
-        was not converged says so in ``message``).
+        was not converged says so in ``message``); ``extras["newton"]`` describes the
+        polish when it ended the solve (iterations, active-set rounds, KKT residual,
+        released contacts), else None.
     """
     t_start = time.perf_counter()
     settings = {**SEQUENTIAL_SETTINGS, **(settings or {})}
@@ -352,8 +360,12 @@ def solve_sequential(
     held: list[ClarabelProgram] = []
     retries = 0  # non-improving steps retried without a point-contact switch
 
-    def program(p: GraspProblem, specs: list) -> ClarabelProgram:
-        """The program of ``specs`` (one per structure for this solve, maybe from the cache)."""
+    def program(p: GraspProblem, specs: list, settings_=None) -> ClarabelProgram:
+        """The program of ``specs`` (one per structure for this solve, maybe from the cache).
+
+        ``settings_``: its Clarabel settings (default: the solve's).
+        """
+        settings_ = settings if settings_ is None else settings_
         key = conic.structure_key(p, specs)
         for prog_ in held:
             if prog_.structure.key == key:
@@ -361,12 +373,14 @@ def solve_sequential(
                     prog_.update(specs=specs)
                 else:
                     prog_.update(p, specs, geometry=geometry if p is problem else None)
+                if prog_.settings != settings_:
+                    prog_.set_settings(settings_)
                 return prog_
         geo = geometry if p is problem else None
         prog_ = (
-            cache.take(p, specs, settings, geo)
+            cache.take(p, specs, settings_, geo)
             if cache is not None
-            else ClarabelProgram(p, specs, settings=settings, geometry=geo)
+            else ClarabelProgram(p, specs, settings=settings_, geometry=geo)
         )
         held.append(prog_)
         return prog_
@@ -392,16 +406,23 @@ def solve_sequential(
         n_solves += 1
         return raw_
 
-    def done(status: str, W=None, s: float = 1.0, message: str = "", converged=False):
-        if cache is not None:
-            for prog_ in held:
-                cache.give(prog_, settings)
+    def done(
+        status: str,
+        W=None,
+        s: float = 1.0,
+        message: str = "",
+        converged=False,
+        newton_=None,
+        only_if_found: bool = False,
+    ) -> Solution | None:
+        """The result; with ``only_if_found``, None (and the solve goes on) if not verified."""
         total = time.perf_counter() - t_start
         extras = {
             "objective_history": history,
             "conic_programs": n_solves,
             "converged": bool(converged),
             "point_switch_retries": retries,
+            "newton": newton_,
         }
         common = {
             "solver": "sequential",
@@ -411,14 +432,39 @@ def solve_sequential(
             "extras": extras,
         }
         if status != "optimal":
-            return Solution(problem, status, message, **common)
-        sol = finish(problem, "Solved", W, s, check_tol=check_tol, geometry=geometry, **common)
-        if sol.found and not converged:
-            sol = dataclasses.replace(
-                sol,
-                message=f"feasible but not converged after {n_solves} conic programs "
-                "(a verified exact-feasible point, maybe not stationary)",
-            )
+            sol = Solution(problem, status, message, **common)
+        else:
+            sol = finish(problem, "Solved", W, s, check_tol=check_tol, geometry=geometry, **common)
+            if only_if_found and not sol.found:
+                return None
+            if sol.found and not converged:
+                sol = dataclasses.replace(
+                    sol,
+                    message=f"feasible but not converged after {n_solves} conic programs "
+                    "(a verified exact-feasible point, maybe not stationary)",
+                )
+        if cache is not None:
+            for prog_ in held:
+                cache.give(prog_, prog_.settings)
+        return sol
+
+    use_newton = newton and polish.applicable(problem)
+
+    def polished(W_guess: NDArray[np.float64]) -> Solution | None:
+        """The solve's result if the Newton polish from ``W_guess`` is certified and exact."""
+        pol = polish.polish(problem, W_guess, geometry)
+        if pol is None:
+            return None
+        info = {
+            "iterations": pol.newton_iterations,
+            "rounds": pol.rounds,
+            "kkt_residual": pol.kkt_residual,
+            "released": [list(r) for r in pol.released],
+        }
+        history.append(objective_value(problem, pol.wrenches, 1.0))
+        sol = done("optimal", pol.wrenches, converged=True, newton_=info, only_if_found=True)
+        if sol is None:
+            history.pop()
         return sol
 
     def not_feasible(default: str) -> Solution:
@@ -432,17 +478,21 @@ def solve_sequential(
     mu_min = min(m.mu for m in models)
     f_ref = scale / (k * mu_min)
     start = None
+    start_settings = {**settings, **START_SETTINGS}
     for _ in range(4):
-        prog = program(problem, [frozen_guess_spec(m, f_ref) for m in models])
-        prog.set_settings({**settings, **START_SETTINGS})
+        prog = program(problem, [frozen_guess_spec(m, f_ref) for m in models], start_settings)
         raw = run(prog)
-        prog.set_settings(settings)
         if raw.status in SOLVED_STATUSES:
             start = prog.wrenches(raw.x)
             break
         f_ref *= 10.0  # infeasible or not solved: a larger frozen patch may do
     if start is None:
         return not_feasible("no starting point: the frozen-patch programs failed")
+    if use_newton:
+        sol = polished(start)
+        if sol is not None:
+            return sol
+    prog.set_settings(settings)
 
     point_relative = POINT_MODE_RELATIVE  # 0 once a switch to a point contact did not pay
     variable = np.array([not m.convex for m in models], dtype=bool)
@@ -521,6 +571,10 @@ def solve_sequential(
 
     W = prog.wrenches(raw.x)
     s = prog.margin(raw.x)
+    if use_newton:
+        sol = polished(W)  # the first exact-feasible iterate: closer than the start
+        if sol is not None:
+            return sol
     cost = cost_of(W, s)
     history.append(sign * cost)
     converged = False

@@ -94,18 +94,23 @@ def test_verify_catches_a_tampered_solution():
 
 def test_timings_and_iterations_are_reported():
     p = pinch(0.04, model="power_law", fingertip=TIP, wrench=[0, 0, 0, 0.02, 0, 0])
-    sol = solve(p)
+    sol = solve(p, newton=False)
     assert sol.solver == "sequential" and sol.iterations >= 2
     assert sol.build_time > 0 and sol.solve_time > 0
     assert len(sol.extras["objective_history"]) >= 1
+    assert sol.extras["newton"] is None
+    # with the Newton polish (default): one conic program, then Newton steps
+    fast = solve(p)
+    assert fast.iterations == 1 and fast.extras["newton"]["iterations"] >= 1
+    assert fast.build_time > 0 and fast.solve_time > 0
 
 
 def test_not_converged_is_optimal_but_says_so():
     # a hard power-law twist stopped after 3 programs: exact-feasible, not stationary
     p = pinch(0.04, model="power_law", fingertip=TIP, wrench=[0, 0, 0, 0.02, 0, 0.01])
-    full = solve(p)
+    full = solve(p, newton=False)
     assert full.converged and "not converged" not in full.message
-    short = solve(p, max_iter=3)
+    short = solve(p, max_iter=3, newton=False)
     assert short.status == "optimal" and short.is_optimal(1e-7)
     assert not short.converged and not short.extras["converged"]
     assert "not converged" in short.message

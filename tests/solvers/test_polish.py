@@ -1,0 +1,200 @@
+"""The Newton polish of the exact KKT system (grasp.solvers.polish) against independent methods.
+
+Every comparison is with a method that does not use the polish: the sequential conic method
+alone (``newton=False``), Clarabel on convex models, IPOPT, and the exact constraint values.
+"""
+
+import concurrent.futures
+
+import numpy as np
+import pytest
+from test_random_grasps import random_grasp
+
+from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.grasping.problem import Contact, GraspProblem, contact_frame, pinch
+from grasp.solvers import polish, solve
+from grasp.solvers.clarabel_fast import ClarabelProgram
+from grasp.solvers.conic import Geometry
+
+TIP = Hemisphere(0.0076, "RTV 1701")
+
+
+def _sphere_grasp(seed: int, models=("power_law",) * 4, cases: int = 1) -> GraspProblem:
+    """Thumb against three fingers on a 40 mm sphere (the benchmark's layout), K load cases."""
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(0, 2 * np.pi)
+    az = [phi, phi + np.pi - 0.7, phi + np.pi, phi + np.pi + 0.7]
+    el = [0.0, 0.35, 0.0, -0.35]
+    contacts = []
+    for i, (a, e) in enumerate(zip(az, el, strict=True)):
+        a += rng.uniform(-0.25, 0.25)
+        e += rng.uniform(-0.25, 0.25)
+        p = 0.02 * np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+        model = models[i]
+        contacts.append(
+            Contact(
+                f"c{i}",
+                p,
+                contact_frame(-p / 0.02, [0, 0, 1]),
+                friction=0.8,
+                model=model,
+                fingertip=TIP if model != "point" else None,
+                patch_force=2.0 if model == "fixed_patch" else None,
+            )
+        )
+    loads = []
+    for _ in range(cases):
+        f = rng.normal(size=3)
+        m = rng.normal(size=3)
+        loads.append(np.r_[4.9 * f / np.linalg.norm(f), 0.03 * m / np.linalg.norm(m)])
+    return GraspProblem(contacts, wrench=np.array(loads) if cases > 1 else loads[0])
+
+
+def _utilisation(sol):
+    p = sol.problem
+    return np.array(
+        [
+            [m.utilisation(sol.wrenches_local[kk, i]) for i, m in enumerate(p.models)]
+            for kk in range(p.n_cases)
+        ]
+    )
+
+
+def test_polish_agrees_with_the_sequential_method_alone():
+    polished, gaps = 0, []
+    for seed in range(40):
+        p = _sphere_grasp(seed)
+        fast = solve(p, method="sequential")
+        slow = solve(p, method="sequential", newton=False)
+        assert fast.converged and slow.converged, seed
+        assert fast.verify(1e-7).ok, seed
+        gaps.append(abs(fast.objective - slow.objective) / slow.objective)
+        if fast.extras["newton"] is not None:
+            polished += 1
+            assert fast.iterations == 1 or fast.iterations == 2, seed  # start (+ one step)
+    # both reach the same KKT points; the polish ends most solves
+    assert max(gaps) < 1e-7, max(gaps)
+    assert polished >= 32, polished
+
+
+def test_polished_point_is_on_the_exact_limit_or_released():
+    for seed in range(10):
+        p = _sphere_grasp(seed)
+        sol = solve(p)
+        if sol.extras["newton"] is None:
+            continue
+        util = _utilisation(sol)[0]
+        released = set(sol.extras["newton"]["released"][0])
+        on_limit = 0
+        for i, u in enumerate(util):
+            if i in released:
+                assert np.all(sol.wrenches_local[0, i] == 0.0)
+            else:
+                # within the exact (power-law) limit, most contacts exactly on it
+                assert u <= 1.0 + 1e-9, (seed, i, u)
+                on_limit += abs(u - 1.0) < 1e-8
+        assert on_limit >= 2, seed
+        assert sol.extras["newton"]["kkt_residual"] < 1e-8
+
+
+def test_polish_of_a_convex_problem_matches_clarabel():
+    # fixed patch and point contacts are convex: Clarabel's optimum is the reference
+    for seed in range(8):
+        p = _sphere_grasp(seed, models=("fixed_patch", "point", "fixed_patch", "point"))
+        ref = solve(p, method="clarabel")
+        geo = Geometry.of(p)
+        prog = ClarabelProgram(p, geometry=geo, settings={"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6})
+        start = prog.wrenches(prog.solve().x)
+        pol = polish.polish(p, start, geo)
+        if pol is None:
+            continue
+        obj = float(pol.wrenches[..., 2].sum())
+        assert abs(obj - ref.objective) <= 1e-7 * ref.objective, (seed, obj, ref.objective)
+        # point contacts carry no torsion
+        assert np.all(pol.wrenches[0, [1, 3], 5] == 0.0)
+
+
+def test_mixed_models_and_several_load_cases():
+    for seed in range(6):
+        p = _sphere_grasp(seed, models=("power_law", "point", "power_law", "fixed_patch"), cases=3)
+        fast = solve(p)
+        slow = solve(p, newton=False)
+        assert fast.verify(1e-7).ok and fast.converged
+        assert abs(fast.objective - slow.objective) <= 1e-7 * slow.objective, seed
+
+
+def test_agreement_with_ipopt_where_it_converges():
+    agree = tried = 0
+    for seed in range(15):
+        p = _sphere_grasp(seed)
+        fast = solve(p)
+        ip = solve(p, method="ipopt", warm_start=False)
+        if ip.status != "optimal":
+            continue
+        tried += 1
+        agree += abs(ip.objective - fast.objective) <= 1e-6 * fast.objective
+    assert tried >= 8 and agree == tried, (agree, tried)
+
+
+def test_out_of_scope_problems_use_the_sequential_steps():
+    tip = Hemicylinder(0.0076, 0.0152, "RTV 1701")
+    hemi = pinch(0.04, model="hemicylinder", fingertip=tip, wrench=[0, 0, 0, 0.02, 0, 0])
+    budget = pinch(
+        0.04,
+        model="power_law",
+        fingertip=TIP,
+        wrench=[0, 0, -1, 0, 0, 0],
+        objective="max_margin",
+        normal_force_budget=20.0,
+    )
+    for p in (hemi, budget):
+        assert not polish.applicable(p)
+        sol = solve(p)
+        assert sol.found and sol.extras["newton"] is None
+    assert polish.applicable(_sphere_grasp(0))
+
+
+def test_fallback_when_the_guess_cannot_be_certified():
+    # random 3-4 contact grasps include inactive and released contacts; whatever the polish
+    # does, the answer equals the sequential method's
+    fallbacks = 0
+    for seed in range(30):
+        p = random_grasp(seed)
+        fast = solve(p)
+        slow = solve(p, newton=False)
+        assert fast.converged and fast.verify(1e-7).ok, seed
+        assert abs(fast.objective - slow.objective) <= 1e-7 * slow.objective, seed
+        fallbacks += fast.extras["newton"] is None
+    assert fallbacks < 30
+
+
+def test_polish_rejects_a_bad_guess_instead_of_answering():
+    p = _sphere_grasp(3)
+    geo = Geometry.of(p)
+    # a guess that presses nothing cannot be polished
+    assert polish.polish(p, np.zeros((1, 4, 6)), geo) is None
+    # a guess far from any solution is either certified (then exact) or rejected
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        W = np.zeros((1, 4, 6))
+        W[0, :, 2] = rng.uniform(0.1, 5.0, 4)
+        pol = polish.polish(p, W, geo)
+        if pol is not None:
+            ref = solve(p, newton=False)
+            assert abs(pol.wrenches[..., 2].sum() - ref.objective) <= 1e-6 * ref.objective
+
+
+def test_threads_give_the_serial_answers():
+    probs = [_sphere_grasp(seed) for seed in range(12)]
+    serial = [solve(p).wrenches_local for p in probs]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=3) as pool:
+        threaded = list(pool.map(lambda p: solve(p).wrenches_local, probs))
+    for a, b in zip(serial, threaded, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("seed", [0, 5])
+def test_newton_option_off_reproduces_the_pure_sequential_path(seed):
+    p = _sphere_grasp(seed)
+    sol = solve(p, newton=False)
+    assert sol.extras["newton"] is None and sol.iterations >= 2
