@@ -172,6 +172,61 @@ def clarabel_cones(cones: list[tuple]) -> list[Any]:
     return out
 
 
+class _CscLists:
+    """A CSC matrix as plain lists, the attributes Clarabel's Python interface reads.
+
+    Clarabel copies ``data``, ``indices``, ``indptr``, ``nnz`` and ``shape`` into its own
+    matrix when a solver is made; from Python lists that copy is cheaper than from numpy
+    arrays, and it skips building a checked ``scipy.sparse.csc_matrix`` (about 40 % of
+    the cost of making a solver for a 4-contact program). The pattern comes from a
+    :class:`~grasp.solvers.conic.Structure`, which is canonical (sorted, no duplicates).
+    If a Clarabel version refuses it, :func:`_default_solver` falls back to scipy.
+    """
+
+    has_canonical_format = True
+    has_sorted_indices = True
+
+    def __init__(self, data: list, indices: list, indptr: list, shape: tuple) -> None:
+        self.data, self.indices, self.indptr, self.shape = data, indices, indptr, shape
+        self.nnz = len(data)
+
+
+#: Whether Clarabel took :class:`_CscLists` (None: not tried yet in this process).
+_LISTS_ACCEPTED: list[bool | None] = [None]
+
+
+@functools.lru_cache(maxsize=512)
+def _pattern_lists(pattern: tuple) -> tuple[list, list]:
+    """``(indptr, indices)`` of a CSC pattern as lists (memoised per structure pattern)."""
+    indptr, indices, _ = pattern
+    return list(map(int, indptr)), list(map(int, indices))
+
+
+def _default_solver(structure, values, q, cones, settings) -> Any:
+    """``clarabel.DefaultSolver`` for a structure's pattern and values (lists, or scipy)."""
+    (a_ptr, a_ind, a_shape), (p_ptr, p_ind, p_shape) = structure.A_pattern, structure.P_pattern
+    if _LISTS_ACCEPTED[0] is not False:
+        a_ptr_l, a_ind_l = _pattern_lists((tuple(a_ptr), tuple(a_ind), a_shape))
+        p_ptr_l, p_ind_l = _pattern_lists((tuple(p_ptr), tuple(p_ind), p_shape))
+        try:
+            solver = clarabel.DefaultSolver(
+                _CscLists(values.P.tolist(), p_ind_l, p_ptr_l, p_shape),
+                q.tolist(),
+                _CscLists(values.A.tolist(), a_ind_l, a_ptr_l, a_shape),
+                values.b.tolist(),
+                cones,
+                settings,
+            )
+        except (TypeError, AttributeError, ValueError):
+            _LISTS_ACCEPTED[0] = False
+        else:
+            _LISTS_ACCEPTED[0] = True
+            return solver
+    A = sparse.csc_matrix((values.A, a_ind, a_ptr), shape=a_shape)
+    P = sparse.csc_matrix((values.P, p_ind, p_ptr), shape=p_shape)
+    return clarabel.DefaultSolver(P, q, A, values.b, cones, settings)
+
+
 class ClarabelProgram:
     """A grip-force conic program held by a Clarabel solver, re-solvable with new data.
 
@@ -221,14 +276,10 @@ class ClarabelProgram:
         self.values = conic.values(
             self.structure, self.problem, self.specs, self.geometry, arrays=self._spec_arrays
         )
-        st, v = self.structure, self.values
-        indptr, indices, shape = st.A_pattern
-        A = sparse.csc_matrix((v.A, indices, indptr), shape=shape)
-        pptr, pind, pshape = st.P_pattern
-        P = sparse.csc_matrix((v.P, pind, pptr), shape=pshape)
+        st = self.structure
         self._q = st.q.copy()
-        self.solver = clarabel.DefaultSolver(
-            P, self._q, A, v.b, clarabel_cones(st.cones), clarabel_settings(self._settings)
+        self.solver = _default_solver(
+            st, self.values, self._q, clarabel_cones(st.cones), clarabel_settings(self._settings)
         )
 
     @property
