@@ -227,6 +227,20 @@ def _default_solver(structure, values, q, cones, settings) -> Any:
     return clarabel.DefaultSolver(P, q, A, values.b, cones, settings)
 
 
+def _update_values(solver: Any, new: conic.Values, old: conic.Values) -> None:
+    """``DefaultSolver.update`` with the new values of ``A``, ``b`` (and ``P`` if changed).
+
+    As lists when Clarabel takes them (half the cost of numpy arrays for a 4-contact program).
+    """
+    lists = _LISTS_ACCEPTED[0] is not False
+    kw: dict[str, Any] = (
+        {"A": new.A.tolist(), "b": new.b.tolist()} if lists else {"A": new.A, "b": new.b}
+    )
+    if new.P.size and not np.array_equal(new.P, old.P):
+        kw["P"] = new.P.tolist() if lists else new.P
+    solver.update(**kw)
+
+
 class ClarabelProgram:
     """A grip-force conic program held by a Clarabel solver, re-solvable with new data.
 
@@ -332,10 +346,7 @@ class ClarabelProgram:
                 self.structure, self.problem, self.specs, self.geometry, arrays=self._spec_arrays
             )
             self.values = new
-            kw: dict[str, Any] = {"A": new.A, "b": new.b}
-            if new.P.size and not np.array_equal(new.P, old.P):
-                kw["P"] = new.P
-            self.solver.update(**kw)
+            _update_values(self.solver, new, old)
             self.updates += 1
         else:
             self._build()
@@ -356,10 +367,7 @@ class ClarabelProgram:
         old = self.values
         new = conic.values(self.structure, self.problem, self.specs, self.geometry, arrays=arrays)
         self.values = new
-        if new.P.size and not np.array_equal(new.P, old.P):
-            self.solver.update(A=new.A, b=new.b, P=new.P)
-        else:
-            self.solver.update(A=new.A, b=new.b)
+        _update_values(self.solver, new, old)
         self.updates += 1
         self.build_time += time.perf_counter() - t0
 
