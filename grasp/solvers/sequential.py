@@ -72,6 +72,7 @@ from grasp.solvers.clarabel_fast import (
     certify_infeasible,
     convex_spec,
     finish,
+    frozen_spec,
 )
 from grasp.solvers.conic import ContactSpec, Geometry
 from grasp.solvers.solution import Solution, objective_value, residuals
@@ -479,8 +480,12 @@ def solve_sequential(
     f_ref = scale / (k * mu_min)
     start = None
     start_settings = {**settings, **START_SETTINGS}
+    # with the polish, the start is the plain fixed-patch program (one cone per contact,
+    # about a quarter faster than the restriction's structure); the restricted steps then
+    # get their own program if the polish cannot certify
+    guess = frozen_spec if use_newton else frozen_guess_spec
     for _ in range(4):
-        prog = program(problem, [frozen_guess_spec(m, f_ref) for m in models], start_settings)
+        prog = program(problem, [guess(m, f_ref) for m in models], start_settings)
         raw = run(prog)
         if raw.status in SOLVED_STATUSES:
             start = prog.wrenches(raw.x)
@@ -492,7 +497,6 @@ def solve_sequential(
         sol = polished(start)
         if sol is not None:
             return sol
-    prog.set_settings(settings)
 
     point_relative = POINT_MODE_RELATIVE  # 0 once a switch to a point contact did not pay
     variable = np.array([not m.convex for m in models], dtype=bool)
@@ -537,8 +541,12 @@ def solve_sequential(
 
     # --- the restricted steps --------------------------------------------------------
     y_first = start[:, :, 2].copy()  # linearisation point of the first restricted program
-    # the same structure as the frozen start (every variable patch is a "ccp" contact)
-    prog.update_arrays(restriction_at(start[:, :, 2])[0])
+    if use_newton:
+        prog = program(problem, ccp_specs(start))
+    else:
+        # the same structure as the frozen start (every variable patch is a "ccp" contact)
+        prog.set_settings(settings)
+        prog.update_arrays(restriction_at(start[:, :, 2])[0])
     raw = run(prog)
     if not usable(prog, raw):
         y_first = None

@@ -262,4 +262,7 @@ def test_program_cache_is_shared_safely_by_threads():
     for a, b in zip(out, ref, strict=True):
         same(a, b)
         assert a.converged
-    assert cache.hits > 0 and cache.hits + cache.misses == len(problems)
+    # one program per solve (the start), a second where the polish falls back to the
+    # restricted steps
+    takes = cache.hits + cache.misses
+    assert cache.hits > 0 and len(problems) <= takes <= 2 * len(problems)
