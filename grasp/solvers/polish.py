@@ -135,6 +135,8 @@ class _Contacts:
             m.coefficient if isinstance(m, PowerLawPatch) else getattr(m, "arm", 1.0)
             for m in models
         ]
+        # the compiled function's model inputs: 2γ, μ, coefficient, γ, torsion (0/1)
+        self.packed = self.g2 + self.mu + self.coef + self.gamma + [float(t) for t in self.torsion]
 
 
 def polish(
@@ -170,64 +172,51 @@ def polish(
 def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
     """One load case: (wrenches (k, 6), Newton steps, rounds, residual, released) or None."""
     k = data.k
-    n, m = 4 * k, 6 + k
-    rows = w0.tolist()
-    f0 = [r[2] for r in rows]
+    n = 4 * k
+    f0 = w0[:, 2].tolist()
     top = max(f0)
     if not top > 0.0:
         return None
-    scale = max(top, float(np.abs(load[:3]).max()))
-    # linearisation constants: ē at the starting force (floored), m_z = ē t
-    fbar = [max(f, 1e-3 * top) for f in f0]
-    ebar = [data.coef[i] * fbar[i] ** data.gamma[i] if data.torsion[i] else 0.0 for i in range(k)]
-    v = np.array(
-        [[r[0], r[1], r[2], r[5] / e if e > 0.0 else 0.0] for r, e in zip(rows, ebar, strict=True)]
-    )
-    L = geo.length_scale
-    # equilibrium rows, moments over L: E v = d (no torsion column for point contacts)
-    Ek = np.empty((6, k, 4))
-    Ek[:, :, :3] = geo.G[:, :, :3].transpose(1, 0, 2)
-    Ek[:, :, 3] = geo.G[:, :, 5].T * np.array(ebar)
-    Ek[3:] /= L
-    d = -np.asarray(load, dtype=float)
-    d[3:] /= L
+    scale = max(top, *map(abs, load[:3].tolist()))
     ev = _evaluator(k)
-    inp = ev.inp
-    inp[ev.at_E : ev.at_E + 6 * n] = Ek.reshape(6, n).ravel(order="F")
-    inp[ev.at_d : ev.at_d + 6] = d
-    inp[ev.at_p : ev.at_p + k] = fbar
-    inp[ev.at_p + k : ev.at_p + 2 * k] = data.g2
-    inp[ev.at_p + 2 * k : ev.at_p + 3 * k] = data.mu
+    inp, at = ev.inp, ev.at
+    # the torsion arm is linearised at the starting force (floored): m_z = ē t, ē = e(f̄)
+    inp[at["fbar"] : at["fbar"] + k] = [max(f, 1e-3 * top) for f in f0]
+    inp[at["G"] : at["G"] + 36 * k] = geo.G.ravel()
+    inp[at["load"] : at["load"] + 6] = load
+    inp[at["L"]] = geo.length_scale
+    inp[at["model"] : at["model"] + 5 * k] = data.packed
+    W = w0.ravel().tolist()
     point = [not t for t in data.torsion]
 
     # the pattern: 0 released, 1 active, 2 inactive
     state = [0 if f <= RELEASE_FRACTION * top else 1 for f in f0]
-    x = v.ravel().tolist()
     steps = 0
     for round_ in range(1, MAX_ROUNDS + 1):
         R: list[float] = []
         for i in range(k):
             held = state[i] == 0
             R += (held, held, held, held or point[i])
-        x = [0.0 if r else xi for xi, r in zip(x, R, strict=True)]
-        inp[ev.at_R : ev.at_R + n] = R
-        inp[ev.at_a : ev.at_a + k] = [s == 1 for s in state]
+            if held:
+                W[6 * i : 6 * i + 6] = (0.0,) * 6
+        inp[at["R"] : at["R"] + n] = R
+        inp[at["a"] : at["a"] + k] = [s == 1 for s in state]
         err = math.inf
         low: list[int] = []
         for _ in range(MAX_CALLS):
-            inp[:n] = x
+            inp[: 6 * k] = W
             out = ev.run()
             steps += STEPS_PER_CALL
-            head = out[: ev.at_checks_end].tolist()
-            x = head[:n]
+            head = out[: ev.n_head].tolist()
             if not all(map(math.isfinite, head)):
                 return None
-            fz = x[2::4]
+            W = head[: 6 * k]
+            fz = W[2::6]
             fmax = max(f for f, s in zip(fz, state, strict=True) if s != 0)
             low = [i for i in range(k) if state[i] != 0 and fz[i] <= RELEASE_FRACTION * fmax]
             if low:
                 break
-            e_stat, e_eq, e_q = head[n + m : n + m + 3]
+            e_stat, e_eq, e_q = head[ev.at_checks : ev.at_checks + 3]
             err = max(e_stat, e_eq / scale, e_q / scale)
             if err <= NEWTON_TOL:
                 break
@@ -238,8 +227,8 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
         if not err <= NEWTON_TOL:
             return None
         # --- certify, or correct the pattern --------------------------------------------
-        at = n + m + 3
-        sizes, over, gap = head[at : at + k], head[at + k : at + 2 * k], head[at + 2 * k :]
+        c0 = ev.at_checks + 3
+        sizes, over, gap = head[c0 : c0 + k], head[c0 + k : c0 + 2 * k], head[c0 + 2 * k :]
         worst = min(range(k), key=sizes.__getitem__)
         if sizes[worst] < -MULTIPLIER_TOL:  # a negative multiplier: that limit is not binding
             state[worst] = 2
@@ -251,21 +240,17 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
         worst = max(range(k), key=gap.__getitem__)
         if gap[worst] > MULTIPLIER_TOL:  # a released contact would rather press
             state[worst] = 1
-            x[4 * worst : 4 * worst + 4] = (0.0, 0.0, 0.1 * fmax, 0.0)
+            W[6 * worst : 6 * worst + 6] = (0.0, 0.0, 0.1 * fmax, 0.0, 0.0, 0.0)
             continue
         # second-order sufficiency: H + ρ AᵀA positive definite on the free components
         # (then the Hessian of the Lagrangian is positive definite on the tangent space)
-        _, info = lapack.dpotrf(out[ev.at_checks_end :].reshape(n, n), lower=1)
+        _, info = lapack.dpotrf(out[ev.n_head :].reshape(n, n), lower=1)
         if info != 0:
             return None
-        W = np.zeros((k, 6))
-        xa = np.array(x).reshape(k, 4)
-        W[:, :3] = xa[:, :3]
-        W[:, 5] = xa[:, 3] * np.array(ebar)
+        Wa = np.array(W).reshape(k, 6)
+        Wa[np.abs(Wa) < 1e-15 * scale] = 0.0  # Newton's round-off around exact zeros
         rel = tuple(i for i in range(k) if state[i] == 0)
-        W[list(rel)] = 0.0
-        W[np.abs(W) < 1e-15 * scale] = 0.0  # Newton's round-off around exact zeros
-        return W, steps, round_, err * scale, rel
+        return Wa, steps, round_, err * scale, rel
     return None
 
 
@@ -277,25 +262,57 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
 PENALTY = 1e4
 
 
+#: The compiled function's packed input, in order: name and width for k contacts.
+def _input_layout(k: int) -> list[tuple[str, int]]:
+    return [
+        ("W", 6 * k),  # local wrenches (k, 6), row-major
+        ("G", 36 * k),  # grasp maps (k, 6, 6), row-major
+        ("load", 6),
+        ("L", 1),
+        ("fbar", k),
+        ("model", 5 * k),  # 2γ | μ | coefficient | γ | torsion
+        ("R", 4 * k),  # 1: component (f_x, f_y, f_z, t) held at zero
+        ("a", k),  # 1: active friction limit
+    ]
+
+
 @functools.lru_cache(maxsize=16)
 def _newton_function(k: int, steps: int, linsol: str = "qr") -> ca.Function:
     """Least-squares multipliers, then ``steps`` damped Newton steps on the masked KKT system.
 
-    One packed input: ``v (4k) | E (6 × 4k, column-major) | d (6) | f̄ (k) | 2γ (k) | μ (k)
-    | R (4k) | a (k)``, with ``R`` = 1 for components held at zero and ``a`` = 1 for active
-    contacts. One packed output: ``v | y = (λ, ν) | max |stationarity|, max |E v − d|,
-    max |q_i|/(2 μ_i f_i) over active contacts | ν_i 2 μ_i f_i (active, else 0) |
-    q_i/(2 μ_i f_i) (inactive, else −1) | μ‖z_t‖ − z_z with z = e_z + E_iᵀλ (released,
-    else −1) | H + ρ AᵀA (4k × 4k, column-major; held components: identity)``.
+    One packed input (:func:`_input_layout`). One packed output: ``W`` (k, 6) at the end |
+    ``y = (λ, ν)`` | max |stationarity|, max |E v − d|, max |q_i|/(2 μ_i f_i) over active
+    contacts | ``ν_i 2 μ_i f_i`` (active, else 0) | ``q_i/(2 μ_i f_i)`` (inactive, else −1) |
+    ``μ‖z_t‖ − z_z`` with ``z = e_z + E_iᵀλ`` (released, else −1) | ``H + ρ AᵀA`` (4k × 4k,
+    column-major; held components: identity). The variables are ``v_i = (f_x, f_y, f_z, t)``
+    with ``m_z = ē_i t``, ``ē_i = e_i(f̄_i)``; equilibrium moment rows are divided by L.
     """
     n, m = 4 * k, 6 + k
-    v = ca.SX.sym("v", n)
-    y = ca.SX.sym("y", m)
+    P = ca.SX.sym("P", sum(w for _, w in _input_layout(k)))
+    part, at = {}, 0
+    for name, width in _input_layout(k):
+        part[name] = P[at : at + width]
+        at += width
+    W, G, load, L, fb = part["W"], part["G"], part["load"], part["L"], part["fbar"]
+    g2, mu, coef, gam, tors = (part["model"][j * k : (j + 1) * k] for j in range(5))
+    R, a = part["R"], part["a"]
+    ebar = tors * coef * fb**gam
+    inv_e = tors / (ebar + (1.0 - tors))  # 1/ē, 0 without torsion
+    rows = ca.vertcat(1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L)  # moment rows over L
+    cols = []
+    v0 = []
+    for i in range(k):
+        Gi = ca.reshape(G[36 * i : 36 * (i + 1)], 6, 6).T  # row-major input
+        cols += [Gi[:, 0] * rows, Gi[:, 1] * rows, Gi[:, 2] * rows, Gi[:, 5] * ebar[i] * rows]
+        v0 += [W[6 * i], W[6 * i + 1], W[6 * i + 2], W[6 * i + 5] * inv_e[i]]
+    setup = ca.Function("setup", [P], [ca.horzcat(*cols), -load * rows, ca.vertcat(*v0), ebar])
+    # the per-step functions take E, d and ē as inputs (computed once per call)
     E = ca.SX.sym("E", 6, n)
     d = ca.SX.sym("d", 6)
-    fb, g2, mu = ca.SX.sym("fb", k), ca.SX.sym("g2", k), ca.SX.sym("mu", k)
-    R = ca.SX.sym("R", n)
-    a = ca.SX.sym("a", k)
+    ebar = ca.SX.sym("ebar", k)
+
+    v = ca.SX.sym("v", n)
+    y = ca.SX.sym("y", m)
     c = ca.DM.zeros(n)
     c[2::4] = 1.0
     Rz = ca.vertcat(*[R[4 * i + 2] for i in range(k)])
@@ -307,87 +324,83 @@ def _newton_function(k: int, steps: int, linsol: str = "qr") -> ca.Function:
     q = ca.vertcat(*qs)
     lam, nu = y[:6], y[6:]
     Lag = ca.dot(c, v) + ca.dot(lam, E @ v - d) + ca.dot(nu, a * q)
-    grad = ca.gradient(Lag, v)
-    F = ca.vertcat((1.0 - R) * grad + R * v, E @ v - d, a * q + (1.0 - a) * nu)
+    F = ca.vertcat((1.0 - R) * ca.gradient(Lag, v) + R * v, E @ v - d, a * q + (1.0 - a) * nu)
     u = ca.vertcat(v, y)
-    J = ca.jacobian(F, u)
-    params = [E, d, fb, g2, mu, R, a]
-    kkt = ca.Function("kkt", [u, *params], [F, J])
+    kkt = ca.Function("kkt", [u, P, E, d], [F, ca.jacobian(F, u)])
     # least-squares multipliers at v: min ‖(1-R)(c + Eᵀλ + Σ a_i ν_i ∇q_i)‖, ν_inactive = 0
     B = (1.0 - R) * ca.horzcat(E.T, ca.jacobian(a * q, v).T)
     reg = ca.diag(ca.vertcat(ca.DM.zeros(6), 1.0 - a))
-    init = ca.Function("init", [v, *params], [ca.solve(B.T @ B + reg, -(B.T @ ((1.0 - R) * c)))])
-    # the checks at the end
-    two_mu_f = 2.0 * mu * fz
-    free = 1.0 - R
-    H = ca.hessian(Lag, v)[0]
-    A = ca.vertcat(E, ca.diag(a / two_mu_f) @ ca.jacobian(q, v)) @ ca.diag(free)
-    Hf = ca.diag(free) @ H @ ca.diag(free)
-    rho = PENALTY * ca.fmax(ca.mmax(ca.fabs(Hf)), 1e-300)
-    test = Hf + rho * (A.T @ A) + ca.diag(R)
-    z_t = []
-    for i in range(k):
-        zx = ca.dot(E[:, 4 * i], lam)
-        zy = ca.dot(E[:, 4 * i + 1], lam)
-        zz = 1.0 + ca.dot(E[:, 4 * i + 2], lam)
-        z_t.append(mu[i] * ca.sqrt(zx * zx + zy * zy) - zz)
-    released = Rz
-    inactive = (1.0 - a) * (1.0 - Rz)
-    checks = ca.vertcat(
-        ca.mmax(ca.fabs(F[:n])),
-        ca.mmax(ca.fabs(F[n : n + 6])),
-        ca.mmax(ca.fabs(a * q / two_mu_f)),
-        a * nu * two_mu_f,
-        inactive * q / two_mu_f - (1.0 - inactive),
-        released * ca.vertcat(*z_t) - (1.0 - released),
-        ca.vec(ca.densify(test)),
-    )
-    final = ca.Function("checks", [u, *params], [checks])
-
+    y_ls = ca.solve(B.T @ B + reg, -(B.T @ ((1.0 - R) * c)))
+    init = ca.Function("init", [v, P, E], [y_ls])
     # the damped step u + α du: pressed normal forces move at most BOUNDARY_FRACTION of the
     # way to zero
-    du_s = ca.SX.sym("du", n + m)
+    du = ca.SX.sym("du", n + m)
     alpha = ca.SX(1.0)
     for i in range(k):
-        f, df = u[4 * i + 2], du_s[4 * i + 2]
+        f, df = u[4 * i + 2], du[4 * i + 2]
         shrink = ca.logic_and(df < 0.0, R[4 * i + 2] < 0.5)
         alpha = ca.fmin(
             alpha, ca.if_else(shrink, BOUNDARY_FRACTION * f / ca.fmax(-df, 1e-300), 1.0)
         )
-    damp = ca.Function("damp", [u, du_s, R], [u + alpha * du_s])
+    damp = ca.Function("damp", [u, du, P], [u + alpha * du])
+    # the checks at the end
+    two_mu_f = 2.0 * mu * fz
+    free = 1.0 - R
+    Hf = ca.diag(free) @ ca.hessian(Lag, v)[0] @ ca.diag(free)
+    A = ca.vertcat(E, ca.diag(a / two_mu_f) @ ca.jacobian(q, v)) @ ca.diag(free)
+    test = Hf + PENALTY * ca.fmax(ca.mmax(ca.fabs(Hf)), 1e-300) * (A.T @ A) + ca.diag(R)
+    gaps = []
+    for i in range(k):
+        zx, zy = ca.dot(E[:, 4 * i], lam), ca.dot(E[:, 4 * i + 1], lam)
+        gaps.append(mu[i] * ca.sqrt(zx * zx + zy * zy) - (1.0 + ca.dot(E[:, 4 * i + 2], lam)))
+    inactive = (1.0 - a) * (1.0 - Rz)
+    W_end = []
+    for i in range(k):
+        W_end += [v[4 * i], v[4 * i + 1], v[4 * i + 2], 0.0, 0.0, v[4 * i + 3] * ebar[i]]
+    final = ca.Function(
+        "final",
+        [u, P, E, d, ebar],
+        [
+            ca.vertcat(
+                *W_end,
+                y,
+                ca.mmax(ca.fabs(F[:n])),
+                ca.mmax(ca.fabs(F[n : n + 6])),
+                ca.mmax(ca.fabs(a * q / two_mu_f)),
+                a * nu * two_mu_f,
+                inactive * q / two_mu_f - (1.0 - inactive),
+                Rz * ca.vertcat(*gaps) - (1.0 - Rz),
+                ca.vec(ca.densify(test)),
+            )
+        ],
+    )
 
-    size = n + 6 * n + 6 + 3 * k + n + k
-    P = ca.MX.sym("P", size)
-    parts, at = [], 0
-    for width in (n, 6 * n, 6, k, k, k, n, k):
-        parts.append(P[at : at + width])
-        at += width
-    vM, EM, dM, fbM, g2M, muM, RM, aM = parts
-    pM = [ca.reshape(EM, 6, n), dM, fbM, g2M, muM, RM, aM]
-    uu = ca.vertcat(vM, init(vM, *pM))
+    PM = ca.MX.sym("P", P.shape[0])
+    EM, dM, vM, eM = setup(PM)
+    uu = ca.vertcat(vM, init(vM, PM, EM))
     for _ in range(steps):
-        Fv, Jv = kkt(uu, *pM)
-        uu = damp(uu, -ca.solve(Jv, Fv, linsol), RM)
-    return ca.Function("polish_newton", [P], [ca.vertcat(uu, final(uu, *pM))])
+        Fv, Jv = kkt(uu, PM, EM, dM)
+        uu = damp(uu, -ca.solve(Jv, Fv, linsol), PM)
+    return ca.Function("polish_newton", [PM], [final(uu, PM, EM, dM, eM)])
 
 
 class _Evaluator:
     """A buffer-bound call of the compiled function (one per thread and contact count)."""
 
     def __init__(self, k: int) -> None:
-        n = 4 * k
         fn = _newton_function(k, STEPS_PER_CALL)
         self.inp = np.zeros(fn.size1_in(0))
         self._out = np.zeros(fn.size1_out(0))
         self._buf, self._trigger = fn.buffer()
         self._buf.set_arg(0, memoryview(self.inp))
         self._buf.set_res(0, memoryview(self._out))
-        self.at_E = n
-        self.at_d = n + 6 * n
-        self.at_p = self.at_d + 6
-        self.at_R = self.at_p + 3 * k
-        self.at_a = self.at_R + n
-        self.at_checks_end = n + (6 + k) + 3 + 3 * k  # then the n x n second-order test
+        self.at: dict[str, int] = {}
+        pos = 0
+        for name, width in _input_layout(k):
+            self.at[name] = pos
+            pos += width
+        self.at_checks = 6 * k + 6 + k  # after W and y
+        self.n_head = self.at_checks + 3 + 3 * k  # then the (4k)² second-order test
 
     def run(self) -> NDArray[np.float64]:
         """Evaluate at the current input; the packed output (owned by this evaluator)."""
