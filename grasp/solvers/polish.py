@@ -69,10 +69,16 @@ RELEASE_FRACTION = 1e-4
 #: force scale) at which a point is accepted.
 NEWTON_TOL = 1e-10
 
-#: Newton steps per call of the compiled function, calls per round, and rounds.
+#: Newton steps per call of the compiled function, calls per round, rounds, and calls in
+#: all per load case (a guess that needs more is left to the sequential steps).
 STEPS_PER_CALL = 4
 MAX_CALLS = 3
 MAX_ROUNDS = 5
+MAX_TOTAL_CALLS = 5
+
+#: A KKT residual above this after a call means Newton is diverging from this guess: give up
+#: (on the benchmark's grasps no certified solve had more than 3.4 before its last call).
+DIVERGED = 100.0
 
 #: Multipliers more negative than this (scaled to a dimensionless size) reject the point.
 MULTIPLIER_TOL = 1e-9
@@ -191,8 +197,13 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
 
     # the pattern: 0 released, 1 active, 2 inactive
     state = [0 if f <= RELEASE_FRACTION * top else 1 for f in f0]
-    steps = 0
+    seen = {tuple(state)}
+    steps = calls = 0
     for round_ in range(1, MAX_ROUNDS + 1):
+        if round_ > 1:
+            if tuple(state) in seen:
+                return None  # the corrections cycle
+            seen.add(tuple(state))
         R: list[float] = []
         for i in range(k):
             held = state[i] == 0
@@ -204,6 +215,9 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
         err = math.inf
         low: list[int] = []
         for _ in range(MAX_CALLS):
+            if calls == MAX_TOTAL_CALLS:
+                return None
+            calls += 1
             inp[: 6 * k] = W
             out = ev.run()
             steps += STEPS_PER_CALL
@@ -218,11 +232,10 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
                 break
             e_stat, e_eq, e_q = head[ev.at_checks : ev.at_checks + 3]
             err = max(e_stat, e_eq / scale, e_q / scale)
-            if err <= NEWTON_TOL:
+            if err <= NEWTON_TOL or err > DIVERGED:
                 break
-        if low:  # forces driven to zero: release them, new round
-            for i in low:
-                state[i] = 0
+        if low:  # a force driven to zero: release the lowest, new round
+            state[min(low, key=fz.__getitem__)] = 0
             continue
         if not err <= NEWTON_TOL:
             return None
