@@ -71,9 +71,18 @@ def _wrench(w: ArrayLike) -> NDArray[np.float64]:
     return arr
 
 
+def _floats(w: ArrayLike) -> list[float]:
+    """The six components as Python floats.
+
+    Scalar arithmetic on them is several times faster than on numpy scalars, and the exact
+    checks run on every solve.
+    """
+    return _wrench(w).tolist()
+
+
 def ellipsoid_norm(wrench_local: ArrayLike, arm: float) -> float:
     """``‖(f_x, f_y, m_z/e)‖`` [N], the left side of the soft-finger cone (THEORY §5)."""
-    w = _wrench(wrench_local)
+    w = wrench_local if type(wrench_local) is list else _floats(wrench_local)
     if arm > 0.0:
         return math.sqrt(w[0] ** 2 + w[1] ** 2 + (w[5] / arm) ** 2)
     if w[5] != 0.0:
@@ -195,7 +204,7 @@ class PointContact(ContactModel):
 
     def violation(self, wrench_local: ArrayLike) -> float:
         """``max(0, ‖f_t‖ - μ f_z, -f_z, stray)`` [N]."""
-        w = _wrench(wrench_local)
+        w = _floats(wrench_local)
         v = max(0.0, math.hypot(w[0], w[1]) - self.mu * w[2], -w[2])
         return max(v, self._stray(w, POINT_REFERENCE_LENGTH))
 
@@ -252,7 +261,7 @@ class FixedPatch(ContactModel):
 
     def violation(self, wrench_local: ArrayLike) -> float:
         """Exact violation [N]: torsion excess divided by ``e``."""
-        w = _wrench(wrench_local)
+        w = _floats(wrench_local)
         e = self.arm
         if self.coupling == "ellipsoid":
             v = ellipsoid_norm(w, e) - self.mu * w[2]
@@ -320,8 +329,8 @@ class PowerLawPatch(ContactModel):
 
     def violation(self, wrench_local: ArrayLike) -> float:
         """``max(0, ‖(f_t, m_z/e(f_z))‖ - μ f_z, -f_z)`` [N], torsion over ``e(f_z)``."""
-        w = _wrench(wrench_local)
-        e = self.torsion_arm(max(w[2], MIN_PATCH_FORCE))
+        w = _floats(wrench_local)
+        e = self.coefficient * max(w[2], MIN_PATCH_FORCE) ** self.gamma
         v = ellipsoid_norm(w, e) - self.mu * w[2]
         return max(0.0, v, -w[2], self._stray(w, e))
 

@@ -352,14 +352,14 @@ def residuals(
         geometry = Geometry.of(problem)
     W = np.asarray(W, dtype=float)
     L = geometry.length_scale
-    eq = scale * geometry.loads + np.einsum("irc,kic->kr", geometry.G, W)
+    K = W.shape[0]
+    # Σ_i G_i λ_i^k for every load case k, as one product: (K, 6k) @ (6k, 6)
+    Gt = geometry.G.transpose(0, 2, 1).reshape(-1, 6)
+    eq = scale * geometry.loads + W.reshape(K, -1) @ Gt
     if getattr(geometry, "fixed", None) is not None:
         eq = eq + geometry.fixed
-    eq2 = eq * eq
-    eqv = max(
-        float(np.sqrt(eq2[:, :3].sum(axis=1).max())),
-        float(np.sqrt(eq2[:, 3:].sum(axis=1).max())) / L,
-    )
+    force, moment = np.sqrt((eq.reshape(K, 2, 3) ** 2).sum(axis=2)).max(axis=0).tolist()
+    eqv = max(force, moment / L)
     con = 0.0
     for i, c in enumerate(problem.contacts):
         model = c.wrench_model
