@@ -428,6 +428,45 @@ class HemicylinderPatch(ContactModel):
         return out
 
 
+def violations(models, W: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Exact violations of many wrenches ``W`` (..., k, 6) under ``models`` (k): (..., k) [N].
+
+    Element ``[..., i]`` equals ``models[i].violation(W[..., i, :])``. Point contacts, fixed
+    ellipsoidal patches and power-law patches are evaluated in numpy over all leading axes
+    (the batch functions check thousands of grasps at once); other models one by one.
+    """
+    W = np.asarray(W, dtype=float)
+    lead = W.shape[:-2]
+    flat = W.reshape(-1, W.shape[-2], 6)
+    out = np.zeros(flat.shape[:2])
+    fast = []
+    for i, m in enumerate(models):
+        if type(m) in (PointContact, PowerLawPatch) or (
+            type(m) is FixedPatch and m.coupling == "ellipsoid"
+        ):
+            fast.append(i)
+        else:
+            out[:, i] = [m.violation(w) for w in flat[:, i]]
+    if fast:
+        ms = [models[i] for i in fast]
+        w = flat[:, fast, :]
+        fz = w[..., 2]
+        point = np.array([type(m) is PointContact for m in ms])
+        power = np.array([type(m) is PowerLawPatch for m in ms])
+        coef = np.array([m.coefficient if type(m) is PowerLawPatch else 0.0 for m in ms])
+        gam = np.array([m.gamma if type(m) is PowerLawPatch else 0.0 for m in ms])
+        arm = np.array([m.arm if type(m) is FixedPatch else POINT_REFERENCE_LENGTH for m in ms])
+        # the torsion arm: fixed, or c_k c max(f_z, MIN_PATCH_FORCE)^γ; 1 mm for a point's
+        # stray moments
+        e = np.where(power, coef * np.maximum(fz, MIN_PATCH_FORCE) ** gam, arm)
+        t2 = np.where(point, 0.0, (w[..., 5] / e) ** 2)
+        v = np.sqrt(w[..., 0] ** 2 + w[..., 1] ** 2 + t2) - np.array([m.mu for m in ms]) * fz
+        stray = np.maximum(np.abs(w[..., 3]), np.abs(w[..., 4]))
+        stray = np.where(point, np.maximum(stray, np.abs(w[..., 5])), stray) / e
+        out[:, fast] = np.maximum(np.maximum(v, 0.0), np.maximum(-fz, stray))
+    return out.reshape(*lead, W.shape[-2])
+
+
 def make_model(
     name: str,
     mu: float,

@@ -49,9 +49,8 @@ from grasp.solvers.clarabel_fast import (
     ClarabelProgram,
     convex_specs,
 )
-from grasp.solvers.conic import Geometry
 from grasp.solvers.sequential import ProgramCache
-from grasp.solvers.solution import Solution, objective_value, residuals
+from grasp.solvers.solution import Solution, residuals_many
 
 METHODS = ("auto", "clarabel", "cvxpy", "sequential", "ipopt")
 
@@ -225,44 +224,60 @@ def _solve_arrays(
     check_tol: float,
     settings: dict[str, Any] | None,
 ) -> dict[str, NDArray]:
+    """One chunk of grasps given as arrays.
+
+    The program's values for all grasps at once, one Clarabel solve each, then the
+    wrenches, exact checks and objectives of all grasps at once.
+    """
     points, frames, loads = piece
     n, k = points.shape[:2]
     K = template.n_cases
     prog = ClarabelProgram(template, settings=settings)
     o = template.origin_world
-    # all grasp maps at once, then one value-only update + solve per grasp
     G = conic.grasp_maps(points, frames, o)
     Ls = np.maximum(np.sqrt(np.max(np.sum((points - o[None, None, :]) ** 2, axis=2), axis=1)), 1e-3)
+    A_all, b_all = conic.values_many(prog.structure, template, prog.spec_arrays, G, Ls, loads)
     status = np.empty(n, dtype=object)
-    obj = np.full(n, np.nan)
-    Wall = np.zeros((n, K, k, 6))
-    svals = np.ones(n)
-    res = np.full(n, np.nan)
+    X = np.zeros((n, prog.structure.layout.n))
+    solved = np.zeros(n, dtype=bool)
     iters = np.zeros(n, dtype=np.int64)
     times = np.zeros(n)
     own = np.zeros(n)
     for g in range(n):
-        geo = Geometry(G[g], float(Ls[g]), loads[g])
-        prog.update(geometry=geo)
+        prog.update_values(A_all[g], b_all[g])
         raw = prog.solve()
         iters[g], times[g], own[g] = raw.iterations, raw.solve_time, raw.clarabel_time
         if raw.status in INFEASIBLE_STATUSES:
             status[g] = "infeasible"
-            continue
-        if raw.status not in SOLVED_STATUSES:
+        elif raw.status not in SOLVED_STATUSES:
             status[g] = "failed"
-            continue
-        W = prog.wrenches(raw.x)
-        s = prog.margin(raw.x)
-        r = residuals(template, W, s, check_tol, geo)
-        res[g] = max(r.equilibrium, r.contact, r.torque)
-        if not r.ok:
-            status[g] = "failed"
-            continue
-        status[g] = "optimal"
-        Wall[g] = W
-        svals[g] = s
-        obj[g] = objective_value(template, W, s)
+        else:
+            solved[g] = True
+            X[g] = raw.x
+    # wrenches, margins, exact checks and objectives of the whole chunk
+    st = prog.structure
+    Wall = np.zeros((n, K * k * 6))
+    Wall[:, st.w_flat] = prog.values.S.reshape(-1)[st.w_flat] * X[:, st.w_cols]
+    Wall = Wall.reshape(n, K, k, 6)
+    s_col = st.layout.s
+    svals = X[:, s_col].copy() if s_col is not None else np.ones(n)
+    svals[~solved] = 1.0
+    res = residuals_many(template, Wall, svals, G, Ls, loads)
+    ok = solved & (res <= check_tol)
+    status[solved & ~ok] = "failed"
+    status[ok] = "optimal"
+    res[~solved] = np.nan
+    Wall[~ok] = 0.0
+    fz = Wall[..., 2]
+    objective = template.objective
+    if objective == "min_normal_force":
+        obj = fz.sum(axis=(1, 2))
+    elif objective == "min_max_normal_force":
+        obj = fz.max(axis=(1, 2))
+    else:  # max_margin (min_joint_effort needs hand data, refused by the caller)
+        obj = svals.copy()
+    obj[~ok] = np.nan
+    svals[~ok] = 1.0
     return {
         "status": status.astype(str),
         "objective": obj,

@@ -372,6 +372,25 @@ class ClarabelProgram:
         self.build_time += time.perf_counter() - t0
 
     @property
+    def spec_arrays(self) -> dict[str, NDArray[np.float64]]:
+        """The current specs' arrays (:func:`grasp.solvers.conic.spec_arrays`; read-only)."""
+        return self._spec_arrays
+
+    def update_values(self, A: NDArray[np.float64], b: NDArray[np.float64]) -> None:
+        """Load new ``A.data`` and ``b`` of the same structure and specs (the batch path).
+
+        From :func:`grasp.solvers.conic.values_many`; ``P`` and the component scales are
+        kept, and :attr:`geometry` is not updated (the caller holds the grasps' geometry).
+        """
+        t0 = time.perf_counter()
+        old = self.values
+        new = conic.Values(A, b, old.P, old.S)
+        self.values = new
+        _update_values(self.solver, new, old)
+        self.updates += 1
+        self.build_time += time.perf_counter() - t0
+
+    @property
     def settings(self) -> dict[str, Any] | None:
         """The Clarabel settings overrides this program was built or last set with."""
         return self._settings

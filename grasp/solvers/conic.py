@@ -604,6 +604,37 @@ def theta(
     return th
 
 
+def values_many(
+    st: Structure,
+    problem: GraspProblem,
+    arrays: dict[str, NDArray[np.float64]],
+    G: NDArray[np.float64],
+    lengths: NDArray[np.float64],
+    loads: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``A.data`` and ``b`` (n, ·) of n grasps that differ only in geometry (vectorised).
+
+    Grasp ``g`` has the grasp maps ``G[g]`` (k, 6, 6), length scale ``lengths[g]`` and loads
+    ``loads[g]`` (K, 6); everything else (models, specs ``arrays``, bounds) is
+    ``problem``'s, which must have no hand data. Row g equals :func:`values` of that grasp.
+    """
+    if problem.has_hand:
+        raise ValueError("values_many is for problems without hand data")
+    o = st.offsets
+    K, k = o.K, o.k
+    n = G.shape[0]
+    base = theta(st, problem, arrays, Geometry(G[0], float(lengths[0]), loads[0]))
+    th = np.repeat(base[None, :], n, axis=0)
+    rs = np.ones((n, 6))
+    rs[:, 3:] = 1.0 / lengths[:, None]
+    S = arrays["S"]
+    th[:, o.eq : o.eq + K * k * 36] = (
+        rs[:, None, None, :, None] * G[:, None, :, :, :] * S[None, :, :, None, :]
+    ).reshape(n, -1)
+    th[:, o.load : o.load + 6 * K] = (rs[:, None, :] * loads).reshape(n, -1)
+    return st.a_coef * th[:, st.a_src], st.b_coef * th[:, st.b_src]
+
+
 def torque_matrices_of(
     st: Structure, problem: GraspProblem, S: NDArray[np.float64]
 ) -> NDArray[np.float64]:

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from grasp.contact.models import violations
 from grasp.grasping.problem import GraspProblem
 
 STATUSES = ("optimal", "infeasible", "failed")
@@ -330,6 +331,39 @@ def objective_value(problem: GraspProblem, W: NDArray[np.float64], scale: float 
     if obj == "max_margin":
         return float(scale)
     return float(sum(np.sum(problem.joint_torques(W[k]) ** 2) for k in range(problem.n_cases)))
+
+
+def residuals_many(
+    problem: GraspProblem,
+    W: NDArray[np.float64],
+    scales: NDArray[np.float64],
+    G: NDArray[np.float64],
+    lengths: NDArray[np.float64],
+    loads: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Worst residual of n solutions at once, for problems without hand data: (n,).
+
+    ``W`` (n, K, k, 6) local wrenches, ``scales`` (n,) margin scales, ``G`` (n, k, 6, 6)
+    grasp maps, ``lengths`` (n,) length scales [m], ``loads`` (n, K, 6). Element g is
+    ``max(equilibrium, contact)`` of :func:`residuals` for solution g (the batch path).
+    """
+    if problem.torque_limits is not None:
+        raise ValueError("residuals_many is for problems without torque limits")
+    eq = scales[:, None, None] * loads + np.einsum("nirc,nkic->nkr", G, W)
+    sq = eq * eq
+    force = np.sqrt(sq[..., :3].sum(axis=2)).max(axis=1)
+    moment = np.sqrt(sq[..., 3:].sum(axis=2)).max(axis=1) / lengths
+    con = np.maximum(violations(problem.models, W).max(axis=(1, 2)), 0.0)
+    fz = W[..., 2]
+    for i, c in enumerate(problem.contacts):
+        lo, hi = c.normal_force_bounds
+        if lo > 0.0:
+            con = np.maximum(con, lo - fz[:, :, i].min(axis=1))
+        if hi is not None:
+            con = np.maximum(con, fz[:, :, i].max(axis=1) - hi)
+    if problem.normal_force_budget is not None:
+        con = np.maximum(con, fz.sum(axis=2).max(axis=1) - problem.normal_force_budget)
+    return np.maximum(np.maximum(force, moment), con)
 
 
 def residuals(

@@ -266,3 +266,60 @@ def test_program_cache_is_shared_safely_by_threads():
     # restricted steps
     takes = cache.hits + cache.misses
     assert cache.hits > 0 and len(problems) <= takes <= 2 * len(problems)
+
+
+def test_vectorised_values_and_checks_equal_the_per_grasp_ones():
+    import dataclasses
+
+    from grasp.contact.models import violations
+    from grasp.solvers import conic
+    from grasp.solvers.solution import residuals_many
+
+    base = grasp(0, normal_force_budget=12.0)
+    template = dataclasses.replace(
+        base,
+        contacts=[
+            dataclasses.replace(c, model=c.wrench_model, normal_force_bounds=(0.05, 6.0))
+            for c in base.contacts
+        ],
+    )
+    geos = [geometry(s) for s in range(1, 9)]
+    P = np.array([g[0] for g in geos])
+    F = np.array([g[1] for g in geos])
+    loads = np.array([[g[2]] for g in geos])
+    o = template.origin_world
+    G = grasp_maps(P, F, o)
+    Ls = np.maximum(np.sqrt(((P - o) ** 2).sum(axis=2).max(axis=1)), 1e-3)
+    prog = ClarabelProgram(template)
+    A, b = conic.values_many(prog.structure, template, prog.spec_arrays, G, Ls, loads)
+    rng = np.random.default_rng(1)
+    W = rng.normal(size=(8, 1, 4, 6)) * [1, 1, 1, 1e-3, 1e-3, 1e-3]
+    W[..., 2] = np.abs(W[..., 2])
+    scales = rng.uniform(0.5, 2.0, 8)
+    many = residuals_many(template, W, scales, G, Ls, loads)
+    for g in range(8):
+        geo = Geometry(G[g], float(Ls[g]), loads[g])
+        one = conic.values(prog.structure, template, prog.specs, geo, arrays=prog.spec_arrays)
+        np.testing.assert_array_equal(A[g], one.A)
+        np.testing.assert_array_equal(b[g], one.b)
+        r = residuals(template, W[g], scales[g], 1e-7, geo)
+        assert many[g] == pytest.approx(max(r.equilibrium, r.contact), rel=1e-12)
+    # the vectorised exact violations equal each model's own, for every model kind
+    tip = Hemisphere(0.0076, "RTV 1701")
+    from grasp.contact.fingertips import Hemicylinder
+    from grasp.contact.models import FixedPatch, HemicylinderPatch, PointContact, PowerLawPatch
+
+    models = [
+        PointContact(0.8),
+        FixedPatch(0.7, 0.002),
+        FixedPatch(0.5, 0.003, coupling="linear"),
+        PowerLawPatch(0.9, tip),
+        HemicylinderPatch(0.6, Hemicylinder(0.0076, 0.0152, "RTV 1701")),
+    ]
+    Wm = rng.normal(size=(40, 2, 5, 6)) * [1, 1, 1, 1e-3, 1e-3, 3e-3]
+    Wm[..., 2] *= rng.choice([1.0, -1.0, 0.0], size=Wm.shape[:-1], p=[0.8, 0.1, 0.1])
+    V = violations(models, Wm)
+    for a in range(40):
+        for c in range(2):
+            for i, m in enumerate(models):
+                assert V[a, c, i] == pytest.approx(m.violation(Wm[a, c, i]), rel=1e-12, abs=1e-15)
