@@ -324,6 +324,7 @@ class ClarabelProgram:
         different structure, e.g. other contact kinds or bounds).
         """
         t0 = time.perf_counter()
+        old_specs = self.specs
         if problem is not None:
             self.problem = problem
             if specs is None and problem.convex:
@@ -338,7 +339,7 @@ class ClarabelProgram:
             same = True  # new geometry only: the structure and the specs' values stay
         else:
             same = conic.structure_key(self.problem, self.specs) == self.structure.key
-            if same:
+            if same and not self._same_convex_specs(old_specs):
                 self._spec_arrays = self._arrays()
         if same:
             old = self.values
@@ -353,6 +354,20 @@ class ClarabelProgram:
             self.rebuilds += 1
         self.build_time += time.perf_counter() - t0
         return same
+
+    def _same_convex_specs(self, old_specs: list) -> bool:
+        """Whether the specs are the same convex spec objects as before (arrays unchanged).
+
+        Convex specs are memoised (:func:`convex_spec`), and their arrays depend on the
+        specs alone (not on the force scale or the models), so equal objects give equal
+        arrays.
+        """
+        new = self.specs
+        return (
+            len(new) == len(old_specs)
+            and all(a is b for a, b in zip(new, old_specs, strict=True))
+            and all(isinstance(sp, ContactSpec) and sp.kind != "ccp" for sp in new)
+        )
 
     def update_arrays(self, arrays: dict[str, NDArray[np.float64]]) -> None:
         """Value-only update from new spec arrays of the same structure (a fast path).

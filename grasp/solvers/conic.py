@@ -492,16 +492,17 @@ def grasp_maps(
     The same blocks as :func:`grasp.grasping.grasp_map.contact_wrench_map`.
     """
     r = points - origin
-    rx, ry, rz = r[..., 0:1], r[..., 1:2], r[..., 2:3]
-    R0, R1, R2 = frames[..., 0, :], frames[..., 1, :], frames[..., 2, :]
     G = np.zeros((*r.shape[:-1], 6, 6))
     G[..., :3, :3] = frames
     G[..., 3:, 3:] = frames
-    # [r]_× R, row by row: (r × R e_j)
-    G[..., 3, :3] = ry * R2 - rz * R1
-    G[..., 4, :3] = rz * R0 - rx * R2
-    G[..., 5, :3] = rx * R1 - ry * R0
+    # [r]_× R: column j is r × R e_j, (r × v)_a = ε_abc r_b v_c
+    G[..., 3:, :3] = np.einsum("abc,...b,...cj->...aj", _LEVI_CIVITA, r, frames)
     return G
+
+
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+for _a, _b, _c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _LEVI_CIVITA[_a, _b, _c], _LEVI_CIVITA[_a, _c, _b] = 1.0, -1.0
 
 
 @dataclass
