@@ -148,13 +148,33 @@ class RawResult:
 
 
 def clarabel_settings(overrides: dict[str, Any] | None = None) -> clarabel.DefaultSettings:
-    """Clarabel settings: :data:`DEFAULT_SETTINGS` with ``overrides``."""
+    """Clarabel settings: :data:`DEFAULT_SETTINGS` with ``overrides``.
+
+    A new object each call (the caller may change it); the solvers of this module use
+    :func:`_shared_settings`, which makes each distinct set once.
+    """
     s = clarabel.DefaultSettings()
     for key, value in {**DEFAULT_SETTINGS, **(overrides or {})}.items():
         if not hasattr(s, key):
             raise SolverError(f"unknown Clarabel setting {key!r}")
         setattr(s, key, value)
     return s
+
+
+@functools.lru_cache(maxsize=64)
+def _settings_for(items: tuple) -> clarabel.DefaultSettings:
+    return clarabel_settings(dict(items))
+
+
+def _shared_settings(overrides: dict[str, Any] | None) -> clarabel.DefaultSettings:
+    """:func:`clarabel_settings`, made once per distinct set.
+
+    The shared objects are never modified; Clarabel copies the settings into each solver.
+    """
+    try:
+        return _settings_for(tuple(sorted((overrides or {}).items())))
+    except TypeError:  # an unhashable value
+        return clarabel_settings(overrides)
 
 
 def clarabel_cones(cones: list[tuple]) -> list[Any]:
@@ -293,7 +313,7 @@ class ClarabelProgram:
         st = self.structure
         self._q = st.q.copy()
         self.solver = _default_solver(
-            st, self.values, self._q, clarabel_cones(st.cones), clarabel_settings(self._settings)
+            st, self.values, self._q, clarabel_cones(st.cones), _shared_settings(self._settings)
         )
 
     @property
@@ -413,7 +433,7 @@ class ClarabelProgram:
     def set_settings(self, settings: dict[str, Any] | None) -> None:
         """Replace the Clarabel settings (:data:`DEFAULT_SETTINGS` with ``settings``)."""
         self._settings = settings
-        self.solver.update(settings=clarabel_settings(settings))
+        self.solver.update(settings=_shared_settings(settings))
 
     def set_objective(self, q: ArrayLike) -> None:
         """Replace the linear objective ``q`` (e.g. to maximise one normal force)."""

@@ -462,7 +462,7 @@ def solve_sequential(
             "kkt_residual": pol.kkt_residual,
             "released": [list(r) for r in pol.released],
         }
-        history.append(objective_value(problem, pol.wrenches, 1.0))
+        history.append(float(pol.wrenches[:, :, 2].sum()))  # min_normal_force (its scope)
         sol = done("optimal", pol.wrenches, converged=True, newton_=info, only_if_found=True)
         if sol is None:
             history.pop()
