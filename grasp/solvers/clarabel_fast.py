@@ -296,13 +296,22 @@ class ClarabelProgram:
         self.updates = 0
         self.rebuilds = 0
         self.geometry = geometry if geometry is not None else Geometry.of(problem)
-        self.force_scale = conic.force_scale_of(problem, self.geometry)
+        self._force_scale: float | None = None
         self._build()
         self.build_time = time.perf_counter() - t0
 
+    @property
+    def force_scale(self) -> float:
+        """The problem's force scale [N] (:func:`grasp.solvers.conic.force_scale_of`)."""
+        if self._force_scale is None:
+            self._force_scale = conic.force_scale_of(self.problem, self.geometry)
+        return self._force_scale
+
     def _arrays(self) -> dict[str, NDArray[np.float64]]:
         specs = conic.per_case(self.problem, self.specs)
-        return conic.spec_arrays(specs, self.problem.models, self.force_scale)
+        ccp = any(sp.kind == "ccp" for case in specs for sp in case)
+        # the force scale enters only the point-mode "ccp" cones
+        return conic.spec_arrays(specs, self.problem.models, self.force_scale if ccp else 1.0)
 
     def _build(self) -> None:
         self.structure = conic.structure(self.problem, self.specs)
@@ -350,9 +359,10 @@ class ClarabelProgram:
             if specs is None and problem.convex:
                 specs = convex_specs(problem)
             self.geometry = geometry or Geometry.of(problem)
-            self.force_scale = conic.force_scale_of(problem, self.geometry)
+            self._force_scale = None  # computed when a spec needs it
         elif geometry is not None:
             self.geometry = geometry
+            self._force_scale = None
         if specs is not None:
             self.specs = list(specs)
         if problem is None and specs is None:
