@@ -77,6 +77,8 @@ def _floats(w: ArrayLike) -> list[float]:
     Scalar arithmetic on them is several times faster than on numpy scalars, and the exact
     checks run on every solve.
     """
+    if type(w) is list and len(w) == 6 and all(type(x) is float for x in w):
+        return w  # already floats (the exact checks pass rows of ``W.tolist()``)
     return _wrench(w).tolist()
 
 

@@ -392,14 +392,18 @@ def residuals(
     eq = scale * geometry.loads + W.reshape(K, -1) @ Gt
     if getattr(geometry, "fixed", None) is not None:
         eq = eq + geometry.fixed
-    force, moment = np.sqrt((eq.reshape(K, 2, 3) ** 2).sum(axis=2)).max(axis=0).tolist()
-    eqv = max(force, moment / L)
+    eqv = 0.0
+    for fx, fy, fz, mx, my, mz in eq.tolist():  # plain floats: a handful of load cases
+        eqv = max(
+            eqv, math.sqrt(fx * fx + fy * fy + fz * fz), math.sqrt(mx * mx + my * my + mz * mz) / L
+        )
     con = 0.0
+    rows = W.tolist()
     for i, c in enumerate(problem.contacts):
         model = c.wrench_model
         lo, hi = c.normal_force_bounds
-        for k in range(W.shape[0]):
-            w = W[k, i]
+        for case in rows:
+            w = case[i]
             con = max(con, model.violation(w), lo - w[2])
             if hi is not None:
                 con = max(con, w[2] - hi)
