@@ -491,18 +491,26 @@ def grasp_maps(
 
     The same blocks as :func:`grasp.grasping.grasp_map.contact_wrench_map`.
     """
-    r = points - origin
-    G = np.zeros((*r.shape[:-1], 6, 6))
+    return _grasp_maps_of_arms(points - origin, frames)
+
+
+#: Entries of the cross-product matrix [r]_× (row-major 3 × 3): positions, components of r,
+#: signs: [[0, -r_z, r_y], [r_z, 0, -r_x], [-r_y, r_x, 0]].
+_SKEW_AT = [1, 2, 3, 5, 6, 7]
+_SKEW_OF = [2, 1, 2, 0, 1, 0]
+_SKEW_SIGN = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])
+
+
+def _grasp_maps_of_arms(r: NDArray[np.float64], frames: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``G_i`` from the arms ``r = p_i - o`` (..., k, 3) and frames (..., k, 3, 3)."""
+    lead = r.shape[:-1]
+    skew = np.zeros((*lead, 9))
+    skew[..., _SKEW_AT] = r[..., _SKEW_OF] * _SKEW_SIGN
+    G = np.zeros((*lead, 6, 6))
     G[..., :3, :3] = frames
     G[..., 3:, 3:] = frames
-    # [r]_× R: column j is r × R e_j, (r × v)_a = ε_abc r_b v_c
-    G[..., 3:, :3] = np.einsum("abc,...b,...cj->...aj", _LEVI_CIVITA, r, frames)
+    G[..., 3:, :3] = skew.reshape(*lead, 3, 3) @ frames  # column j: r × R e_j
     return G
-
-
-_LEVI_CIVITA = np.zeros((3, 3, 3))
-for _a, _b, _c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-    _LEVI_CIVITA[_a, _b, _c], _LEVI_CIVITA[_a, _c, _b] = 1.0, -1.0
 
 
 @dataclass
@@ -525,11 +533,11 @@ class Geometry:
     @classmethod
     def of(cls, problem: GraspProblem) -> Geometry:
         """The geometry of ``problem`` (vectorised grasp maps)."""
-        P = np.array([c.point_world for c in problem.contacts])
-        R = np.array([c.frame_world for c in problem.contacts])
-        o = problem.origin_world
-        L = max(float(np.sqrt(((P - o) ** 2).sum(axis=1).max())), 1e-3)
-        return cls(grasp_maps(P, R, o), L, problem.external_wrenches)
+        contacts = problem.contacts
+        r = np.array([c.point_world for c in contacts]) - problem.origin_world
+        R = np.array([c.frame_world for c in contacts])
+        L = max(math.sqrt(max((r * r).sum(axis=1).tolist())), 1e-3)
+        return cls(_grasp_maps_of_arms(r, R), L, problem.external_wrenches)
 
 
 def spec_arrays(
