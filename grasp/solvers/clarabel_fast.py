@@ -122,7 +122,7 @@ def frozen_spec(model: Any, f_top: float) -> ContactSpec:
         return ContactSpec(
             "ellipsoid", arm=e, tip_x=b, tip_y=b, tip_slope=model.half_width(f_top) / b
         )
-    return ContactSpec("ellipsoid", arm=e)
+    return _fixed_patch_spec("ellipsoid", e)
 
 
 @dataclass
@@ -288,6 +288,7 @@ class ClarabelProgram:
         *,
         settings: dict[str, Any] | None = None,
         geometry: Geometry | None = None,
+        key: tuple | None = None,
     ) -> None:
         t0 = time.perf_counter()
         self.problem = problem
@@ -297,7 +298,7 @@ class ClarabelProgram:
         self.rebuilds = 0
         self.geometry = geometry if geometry is not None else Geometry.of(problem)
         self._force_scale: float | None = None
-        self._build()
+        self._build(key)
         self.build_time = time.perf_counter() - t0
 
     @property
@@ -313,8 +314,8 @@ class ClarabelProgram:
         # the force scale enters only the point-mode "ccp" cones
         return conic.spec_arrays(specs, self.problem.models, self.force_scale if ccp else 1.0)
 
-    def _build(self) -> None:
-        self.structure = conic.structure(self.problem, self.specs)
+    def _build(self, key: tuple | None = None) -> None:
+        self.structure = conic.structure(self.problem, self.specs, key)
         self._spec_arrays = self._arrays()
         self.values = conic.values(
             self.structure, self.problem, self.specs, self.geometry, arrays=self._spec_arrays

@@ -352,14 +352,15 @@ _STRUCTURES: dict[tuple, Structure] = {}
 STRUCTURE_MEMO_SIZE = 256
 
 
-def structure(problem: GraspProblem, specs) -> Structure:
+def structure(problem: GraspProblem, specs, key: tuple | None = None) -> Structure:
     """The pattern, cones and value maps of the program for ``problem`` entered as ``specs``.
 
     Memoised by :func:`structure_key` (the structure depends on nothing else); the arrays of
-    the returned structure are read-only.
+    the returned structure are read-only. ``key``: the structure key, if already computed.
     """
     specs = per_case(problem, specs)
-    key = structure_key(problem, specs)
+    if key is None:
+        key = structure_key(problem, specs)
     st = _STRUCTURES.get(key)
     if st is None:
         st = _build_structure(problem, specs, key)
@@ -742,10 +743,10 @@ def torque_matrices(problem: GraspProblem, specs, lay: Layout | None = None) -> 
 def force_scale_of(problem: GraspProblem, geometry: Geometry | None = None) -> float:
     """A force scale [N] (≥ 1 N) from the loads: the largest force or moment/length."""
     geo = geometry or Geometry.of(problem)
-    W = geo.loads
-    W2 = W * W
-    s = max(
-        float(np.sqrt(W2[:, :3].sum(axis=1).max())),
-        float(np.sqrt(W2[:, 3:].sum(axis=1).max())) / geo.length_scale,
-    )
+    L = geo.length_scale
+    s = 0.0
+    for fx, fy, fz, mx, my, mz in geo.loads.tolist():  # plain floats: a few load cases
+        s = max(
+            s, math.sqrt(fx * fx + fy * fy + fz * fz), math.sqrt(mx * mx + my * my + mz * mz) / L
+        )
     return max(s, 1.0)

@@ -132,30 +132,35 @@ class _Contacts:
         models = problem.models
         self.k = len(models)
         self.mu = [m.mu for m in models]
-        self.mu2 = [m.mu * m.mu for m in models]
         self.torsion = [m.has_torsion for m in models]
-        self.g2 = [2.0 * m.gamma if isinstance(m, PowerLawPatch) else 0.0 for m in models]
-        self.gamma = [m.gamma if isinstance(m, PowerLawPatch) else 0.0 for m in models]
-        # torsion arm e(f) = coef f^γ (power law) or the fixed arm (γ = 0); 1 without torsion
-        self.coef = [
-            m.coefficient if isinstance(m, PowerLawPatch) else getattr(m, "arm", 1.0)
-            for m in models
-        ]
-        # the compiled function's model inputs: 2γ, μ, coefficient, γ, torsion (0/1)
-        self.packed = self.g2 + self.mu + self.coef + self.gamma + [float(t) for t in self.torsion]
+        g2, coef, gamma = [], [], []
+        for m in models:
+            power = type(m) is PowerLawPatch
+            gam = m.gamma if power else 0.0
+            g2.append(2.0 * gam)
+            gamma.append(gam)
+            # torsion arm e(f) = coef f^γ (power law) or the fixed arm (γ = 0); 1 otherwise
+            coef.append(m.coefficient if power else getattr(m, "arm", 1.0))
+        # the compiled function's model inputs: 2γ | μ | coefficient | γ | torsion (0/1)
+        self.packed = g2 + self.mu + coef + gamma + [float(t) for t in self.torsion]
 
 
 def polish(
-    problem: GraspProblem, W0: NDArray[np.float64], geometry: Geometry | None = None
+    problem: GraspProblem,
+    W0: NDArray[np.float64],
+    geometry: Geometry | None = None,
+    *,
+    checked: bool = False,
 ) -> Polished | None:
     """Solve the exact KKT system from the guess ``W0`` (K, k, 6) [N, N·m], or None.
 
     ``W0`` is any point whose released / active / inactive pattern is close to the
     solution's (e.g. the frozen-patch conic program's). None when the problem is outside
     the scope (:func:`applicable`) or no certified point was found; the caller then keeps
-    its own method. Pure: safe to call from several threads.
+    its own method. Pure: safe to call from several threads. ``checked``: the caller has
+    already found the problem :func:`applicable`.
     """
-    if not applicable(problem):
+    if not checked and not applicable(problem):
         return None
     geo = geometry if geometry is not None else Geometry.of(problem)
     data = _Contacts(problem)

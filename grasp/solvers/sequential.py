@@ -381,7 +381,7 @@ def solve_sequential(
         prog_ = (
             cache.take(p, specs, settings_, geo)
             if cache is not None
-            else ClarabelProgram(p, specs, settings=settings_, geometry=geo)
+            else ClarabelProgram(p, specs, settings=settings_, geometry=geo, key=key)
         )
         held.append(prog_)
         return prog_
@@ -453,7 +453,7 @@ def solve_sequential(
 
     def polished(W_guess: NDArray[np.float64]) -> Solution | None:
         """The solve's result if the Newton polish from ``W_guess`` is certified and exact."""
-        pol = polish.polish(problem, W_guess, geometry)
+        pol = polish.polish(problem, W_guess, geometry, checked=True)
         if pol is None:
             return None
         info = {
