@@ -141,6 +141,7 @@ class _Contacts:
             gamma.append(gam)
             # torsion arm e(f) = coef f^γ (power law) or the fixed arm (γ = 0); 1 otherwise
             coef.append(m.coefficient if power else getattr(m, "arm", 1.0))
+        self.coef, self.gamma = coef, gamma
         # the compiled function's model inputs: 2γ | μ | coefficient | γ | torsion (0/1)
         self.packed = g2 + self.mu + coef + gamma + [float(t) for t in self.torsion]
 
@@ -199,6 +200,17 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
     inp[at["model"] : at["model"] + 5 * k] = data.packed
     W = w0.ravel().tolist()
     point = [not t for t in data.torsion]
+    # the start's torsion was carried by the frozen patch: clip it to the exact limit at the
+    # start's own forces (fewer Newton steps: 155 instead of 146 of the benchmark's 200
+    # grasps converge in one call)
+    for i in range(k):
+        fx, fy, f, _, _, mz = W[6 * i : 6 * i + 6]
+        if data.torsion[i] and f > 0.0:
+            spare = (data.mu[i] * f) ** 2 - fx * fx - fy * fy
+            if spare > 0.0:
+                limit = math.sqrt(spare) * data.coef[i] * f ** data.gamma[i]
+                if abs(mz) > limit:
+                    W[6 * i + 5] = math.copysign(limit, mz)
 
     # the pattern: 0 released, 1 active, 2 inactive
     state = [0 if f <= RELEASE_FRACTION * top else 1 for f in f0]
