@@ -98,8 +98,9 @@ def format_table(solution: Any) -> str:
         f"problem   {p.name or '-'}  ({p.n_contacts} contacts, {p.n_cases} load case"
         f"{'s' if p.n_cases > 1 else ''}, objective {p.objective})",
         f"status    {d['status']}" + (f": {d['message']}" if d.get("message") else ""),
-        f"solver    {d['solver']}, {d['iterations']} iteration(s), "
-        f"{1e3 * (d['timings']['build'] + d['timings']['solve']):.1f} ms",
+        f"solver    {d['solver']}, {d['iterations']} iteration(s)"
+        + (f" + {d['newton']['iterations']} Newton steps" if d.get("newton") else "")
+        + f", {1e3 * (d['timings']['build'] + d['timings']['solve']):.1f} ms",
     ]
     if not solution.found:
         return "\n".join(lines)

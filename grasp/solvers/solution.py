@@ -267,6 +267,14 @@ class Solution:
             "iterations": int(self.iterations),
             "timings": {"build": float(self.build_time), "solve": float(self.solve_time)},
         }
+        newton = self.extras.get("newton")
+        if newton is not None:  # the sequential method's Newton polish ended the solve
+            out["newton"] = {
+                "iterations": int(newton["iterations"]),
+                "rounds": int(newton["rounds"]),
+                "kkt_residual": float(newton["kkt_residual"]),
+                "released": [[int(i) for i in r] for r in newton["released"]],
+            }
         if p.objective == "max_margin":
             out["margin"] = _f(self.scale if self.found else None)
         if p.hand is not None:

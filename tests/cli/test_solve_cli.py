@@ -91,3 +91,18 @@ def test_closed_pipe_is_not_an_error(monkeypatch, tmp_path):
 
     monkeypatch.setattr(sys, "stdout", ClosedPipe())
     assert main(["solve", str(PROBLEMS / "pinch-weight-point.toml"), "--json"]) == 0
+
+
+def test_newton_polish_is_reported(capsys):
+    root = Path(__file__).resolve().parents[2]
+    problem = str(root / "problems" / "pinch-torsion-power-law.toml")
+    assert main(["solve", problem, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["solver"] == "sequential" and d["iterations"] == 1
+    assert d["newton"]["iterations"] >= 1 and d["newton"]["kkt_residual"] < 1e-8
+    assert d["newton"]["released"] == [[]]
+    assert main(["solve", problem]) == 0
+    assert "Newton steps" in capsys.readouterr().out
+    # a hand problem with torque limits is outside the polish's scope: no "newton" key
+    assert main(["solve", "--json"]) == 0
+    assert "newton" not in json.loads(capsys.readouterr().out)
