@@ -41,8 +41,10 @@ are damped so that pressed normal forces stay positive (at most :data:`BOUNDARY_
 of the way to zero).
 
 Scope: objective ``"min_normal_force"``; contacts ``point``, ``fixed_patch`` (ellipsoid) and
-``power_law``; no torque limits, force bounds or normal-force budget (the caller uses the
-sequential method for everything else). Load cases are independent and polished one by one.
+``power_law``; joint torque limits, normal-force bounds and the normal-force budget enter as
+linear limits ``C w ≤ h`` with their own active set (a negative multiplier frees a limit, a
+violated one binds). Other objectives and models use the sequential method. Load cases are
+independent (every limit applies to each case's wrenches) and polished one by one.
 """
 
 from __future__ import annotations
@@ -111,11 +113,7 @@ def applicable(problem: GraspProblem) -> bool:
     """Whether :func:`polish` handles ``problem`` (see the module docstring's scope)."""
     if problem.objective != "min_normal_force":
         return False
-    if problem.torque_limits is not None or problem.normal_force_budget is not None:
-        return False
     for c in problem.contacts:
-        if tuple(c.normal_force_bounds) != (0.0, None):
-            return False
         m = c.wrench_model
         if isinstance(m, FixedPatch):
             if m.coupling != "ellipsoid":
@@ -144,6 +142,53 @@ class _Contacts:
         self.coef, self.gamma = coef, gamma
         # the compiled function's model inputs: 2γ | μ | coefficient | γ | torsion (0/1)
         self.packed = g2 + self.mu + coef + gamma + [float(t) for t in self.torsion]
+        self.rows, self.limits = _linear_rows(problem)
+        self.p = len(self.limits)
+
+
+def _linear_rows(problem: GraspProblem) -> tuple[list[float], list[float]]:
+    """The problem's linear limits ``C w ≤ h`` on each load case's wrenches, rows of unit size.
+
+    ``C`` (p, k, 4) acts on each contact's ``(f_x, f_y, f_z, m_z)`` (row-major, flattened);
+    the rows are the joint torques ``±τ_j ≤ τ_max,j`` (``τ = Σ_i J_iᵀ [R_i f_i; R_i m_i]``),
+    the normal-force bounds ``-f_z ≤ -f_min``, ``f_z ≤ f_max``, and the budget ``Σ f_z ≤ B``.
+    """
+    k = problem.n_contacts
+    rows: list[NDArray[np.float64]] = []
+    limits: list[float] = []
+    if problem.torque_limits is not None:
+        T = np.zeros((problem.n_joints, k, 4))
+        for i, c in enumerate(problem.contacts):
+            J, Rf = c.jacobian, c.frame_world
+            T[:, i, :3] = J[:3].T @ Rf
+            T[:, i, 3] = J[3:].T @ Rf[:, 2]
+        for j, tmax in enumerate(problem.torque_limits.tolist()):
+            rows += [T[j], -T[j]]
+            limits += [tmax, tmax]
+    for i, c in enumerate(problem.contacts):
+        lo, hi = c.normal_force_bounds
+        e = np.zeros((k, 4))
+        e[i, 2] = 1.0
+        if lo > 0.0:
+            rows.append(-e)
+            limits.append(-lo)
+        if hi is not None:
+            rows.append(e)
+            limits.append(hi)
+    if problem.normal_force_budget is not None:
+        e = np.zeros((k, 4))
+        e[:, 2] = 1.0
+        rows.append(e)
+        limits.append(problem.normal_force_budget)
+    flat: list[float] = []
+    scaled: list[float] = []
+    for r, h in zip(rows, limits, strict=True):
+        size = float(np.linalg.norm(r))
+        if size == 0.0:  # a joint no contact moves: its limit holds at any force
+            continue
+        flat += (r / size).ravel().tolist()
+        scaled.append(h / size)
+    return flat, scaled
 
 
 def polish(
@@ -190,7 +235,8 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
     if not top > 0.0:
         return None
     scale = max(top, *map(abs, load[:3].tolist()))
-    ev = _evaluator(k)
+    p = data.p
+    ev = _evaluator(k, p)
     inp, at = ev.inp, ev.at
     # the torsion arm is linearised at the starting force (floored): m_z = ē t, ē = e(f̄)
     inp[at["fbar"] : at["fbar"] + k] = [max(f, 1e-3 * top) for f in f0]
@@ -198,6 +244,9 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
     inp[at["load"] : at["load"] + 6] = load
     inp[at["L"]] = geo.length_scale
     inp[at["model"] : at["model"] + 5 * k] = data.packed
+    if p:
+        inp[at["C"] : at["C"] + 4 * k * p] = data.rows
+        inp[at["h"] : at["h"] + p] = data.limits
     W = w0.ravel().tolist()
     point = [not t for t in data.torsion]
     # the start's torsion was carried by the frozen patch: clip it to the exact limit at the
@@ -212,15 +261,21 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
                 if abs(mz) > limit:
                     W[6 * i + 5] = math.copysign(limit, mz)
 
-    # the pattern: 0 released, 1 active, 2 inactive
+    # the pattern: 0 released, 1 active, 2 inactive; and the linear limits binding at the
+    # start (slack below a millionth of the force scale)
     state = [0 if f <= RELEASE_FRACTION * top else 1 for f in f0]
-    seen = {tuple(state)}
+    binding = [False] * p
+    if p:
+        w4 = w0[:, [0, 1, 2, 5]].ravel()
+        slack = np.asarray(data.limits) - np.asarray(data.rows).reshape(p, -1) @ w4
+        binding = (slack <= 1e-6 * scale).tolist()
+    seen = {(tuple(state), tuple(binding))}
     steps = calls = 0
     for round_ in range(1, MAX_ROUNDS + 1):
         if round_ > 1:
-            if tuple(state) in seen:
+            if (tuple(state), tuple(binding)) in seen:
                 return None  # the corrections cycle
-            seen.add(tuple(state))
+            seen.add((tuple(state), tuple(binding)))
         R: list[float] = []
         for i in range(k):
             held = state[i] == 0
@@ -229,6 +284,8 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
                 W[6 * i : 6 * i + 6] = (0.0,) * 6
         inp[at["R"] : at["R"] + n] = R
         inp[at["a"] : at["a"] + k] = [s == 1 for s in state]
+        if p:
+            inp[at["ac"] : at["ac"] + p] = binding
         err = math.inf
         low: list[int] = []
         for _ in range(MAX_CALLS):
@@ -247,8 +304,8 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
             low = [i for i in range(k) if state[i] != 0 and fz[i] <= RELEASE_FRACTION * fmax]
             if low:
                 break
-            e_stat, e_eq, e_q = head[ev.at_checks : ev.at_checks + 3]
-            err = max(e_stat, e_eq / scale, e_q / scale)
+            e_stat, e_eq, e_q, e_rows = head[ev.at_checks : ev.at_checks + 4]
+            err = max(e_stat, e_eq / scale, e_q / scale, e_rows / scale)
             if err <= NEWTON_TOL or err > DIVERGED:
                 break
         if low:  # a force driven to zero: release the lowest, new round
@@ -257,16 +314,32 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
         if not err <= NEWTON_TOL:
             return None
         # --- certify, or correct the pattern --------------------------------------------
-        c0 = ev.at_checks + 3
-        sizes, over, gap = head[c0 : c0 + k], head[c0 + k : c0 + 2 * k], head[c0 + 2 * k :]
+        c0 = ev.at_checks + 4
+        sizes, over, gap = (
+            head[c0 : c0 + k],
+            head[c0 + k : c0 + 2 * k],
+            head[c0 + 2 * k : c0 + 3 * k],
+        )
+        r0 = c0 + 3 * k
+        row_sizes, row_over = head[r0 : r0 + p], head[r0 + p : r0 + 2 * p]
         worst = min(range(k), key=sizes.__getitem__)
         if sizes[worst] < -MULTIPLIER_TOL:  # a negative multiplier: that limit is not binding
             state[worst] = 2
             continue
+        if p:
+            r = min(range(p), key=row_sizes.__getitem__)
+            if row_sizes[r] < -MULTIPLIER_TOL:  # a linear limit that is not binding
+                binding[r] = False
+                continue
         worst = max(range(k), key=over.__getitem__)
         if over[worst] > NEWTON_TOL * scale:  # an inactive limit is violated
             state[worst] = 1
             continue
+        if p:
+            r = max(range(p), key=row_over.__getitem__)
+            if row_over[r] > NEWTON_TOL * scale:  # a linear limit is violated
+                binding[r] = True
+                continue
         worst = max(range(k), key=gap.__getitem__)
         if gap[worst] > MULTIPLIER_TOL:  # a released contact would rather press
             state[worst] = 1
@@ -292,8 +365,9 @@ def _polish_case(data: _Contacts, geo: Geometry, w0: NDArray[np.float64], load):
 PENALTY = 1e4
 
 
-#: The compiled function's packed input, in order: name and width for k contacts.
-def _input_layout(k: int) -> list[tuple[str, int]]:
+#: The compiled function's packed input, in order: name and width for k contacts and p
+#: linear limits.
+def _input_layout(k: int, p: int = 0) -> list[tuple[str, int]]:
     return [
         ("W", 6 * k),  # local wrenches (k, 6), row-major
         ("G", 36 * k),  # grasp maps (k, 6, 6), row-major
@@ -303,11 +377,14 @@ def _input_layout(k: int) -> list[tuple[str, int]]:
         ("model", 5 * k),  # 2γ | μ | coefficient | γ | torsion
         ("R", 4 * k),  # 1: component (f_x, f_y, f_z, t) held at zero
         ("a", k),  # 1: active friction limit
+        ("C", 4 * k * p),  # linear limits (p, k, 4) on (f_x, f_y, f_z, m_z), row-major
+        ("h", p),
+        ("ac", p),  # 1: binding linear limit
     ]
 
 
-@functools.lru_cache(maxsize=16)
-def _newton_function(k: int, steps: int, linsol: str = "qr") -> ca.Function:
+@functools.lru_cache(maxsize=32)
+def _newton_function(k: int, steps: int, p: int = 0, linsol: str = "qr") -> ca.Function:
     """Least-squares multipliers, then ``steps`` damped Newton steps on the masked KKT system.
 
     One packed input (:func:`_input_layout`). One packed output: ``W`` (k, 6) at the end |
@@ -317,15 +394,16 @@ def _newton_function(k: int, steps: int, linsol: str = "qr") -> ca.Function:
     column-major; held components: identity). The variables are ``v_i = (f_x, f_y, f_z, t)``
     with ``m_z = ē_i t``, ``ē_i = e_i(f̄_i)``; equilibrium moment rows are divided by L.
     """
-    n, m = 4 * k, 6 + k
-    P = ca.SX.sym("P", sum(w for _, w in _input_layout(k)))
+    n, m = 4 * k, 6 + k + p
+    P = ca.SX.sym("P", sum(w for _, w in _input_layout(k, p)))
     part, at = {}, 0
-    for name, width in _input_layout(k):
+    for name, width in _input_layout(k, p):
         part[name] = P[at : at + width]
         at += width
     W, G, load, L, fb = part["W"], part["G"], part["load"], part["L"], part["fbar"]
     g2, mu, coef, gam, tors = (part["model"][j * k : (j + 1) * k] for j in range(5))
     R, a = part["R"], part["a"]
+    h, ac = part["h"], part["ac"]
     ebar = tors * coef * fb**gam
     inv_e = tors / (ebar + (1.0 - tors))  # 1/ē, 0 without torsion
     rows = ca.vertcat(1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L)  # moment rows over L
@@ -335,11 +413,17 @@ def _newton_function(k: int, steps: int, linsol: str = "qr") -> ca.Function:
         Gi = ca.reshape(G[36 * i : 36 * (i + 1)], 6, 6).T  # row-major input
         cols += [Gi[:, 0] * rows, Gi[:, 1] * rows, Gi[:, 2] * rows, Gi[:, 5] * ebar[i] * rows]
         v0 += [W[6 * i], W[6 * i + 1], W[6 * i + 2], W[6 * i + 5] * inv_e[i]]
-    setup = ca.Function("setup", [P], [ca.horzcat(*cols), -load * rows, ca.vertcat(*v0), ebar])
-    # the per-step functions take E, d and ē as inputs (computed once per call)
+    # the linear limits in the scaled variables: the m_z column times ē
+    col_scale = ca.vertcat(*[ca.vertcat(1.0, 1.0, 1.0, ebar[i]) for i in range(k)])
+    Cs_value = ca.reshape(part["C"], n, p).T @ ca.diag(col_scale) if p else ca.SX(0, n)
+    setup = ca.Function(
+        "setup", [P], [ca.horzcat(*cols), -load * rows, ca.vertcat(*v0), ebar, Cs_value]
+    )
+    # the per-step functions take E, d, ē and the scaled limits as inputs (made once a call)
     E = ca.SX.sym("E", 6, n)
     d = ca.SX.sym("d", 6)
     ebar = ca.SX.sym("ebar", k)
+    Cs = ca.SX.sym("Cs", p, n)
 
     v = ca.SX.sym("v", n)
     y = ca.SX.sym("y", m)
@@ -352,16 +436,25 @@ def _newton_function(k: int, steps: int, linsol: str = "qr") -> ca.Function:
         fx, fy, t = v[4 * i], v[4 * i + 1], v[4 * i + 3]
         qs.append(fx * fx + fy * fy + t * t * (fb[i] / fz[i]) ** g2[i] - (mu[i] * fz[i]) ** 2)
     q = ca.vertcat(*qs)
-    lam, nu = y[:6], y[6:]
-    Lag = ca.dot(c, v) + ca.dot(lam, E @ v - d) + ca.dot(nu, a * q)
-    F = ca.vertcat((1.0 - R) * ca.gradient(Lag, v) + R * v, E @ v - d, a * q + (1.0 - a) * nu)
+    lam, nu, rho = y[:6], y[6 : 6 + k], y[6 + k :]
+    row_gap = Cs @ v - h  # ≤ 0 when the linear limits hold
+    Lag = ca.dot(c, v) + ca.dot(lam, E @ v - d) + ca.dot(nu, a * q) + ca.dot(rho, ac * row_gap)
+    grad = ca.gradient(Lag, v)
+    F = ca.vertcat(
+        (1.0 - R) * grad + R * v,
+        E @ v - d,
+        a * q + (1.0 - a) * nu,
+        ac * row_gap + (1.0 - ac) * rho,
+    )
     u = ca.vertcat(v, y)
-    kkt = ca.Function("kkt", [u, P, E, d], [F, ca.jacobian(F, u)])
-    # least-squares multipliers at v: min ‖(1-R)(c + Eᵀλ + Σ a_i ν_i ∇q_i)‖, ν_inactive = 0
-    B = (1.0 - R) * ca.horzcat(E.T, ca.jacobian(a * q, v).T)
-    reg = ca.diag(ca.vertcat(ca.DM.zeros(6), 1.0 - a))
+    params = [P, E, d, Cs]
+    kkt = ca.Function("kkt", [u, *params], [F, ca.jacobian(F, u)])
+    # least-squares multipliers at v: min ‖(1-R)(c + Eᵀλ + Σ a_i ν_i ∇q_i + Σ ac_r ρ_r C_r)‖,
+    # the multipliers of inactive limits zero
+    B = (1.0 - R) * ca.horzcat(E.T, ca.jacobian(a * q, v).T, (ca.diag(ac) @ Cs).T)
+    reg = ca.diag(ca.vertcat(ca.DM.zeros(6), 1.0 - a, 1.0 - ac))
     y_ls = ca.solve(B.T @ B + reg, -(B.T @ ((1.0 - R) * c)))
-    init = ca.Function("init", [v, P, E], [y_ls])
+    init = ca.Function("init", [v, *params], [y_ls])
     # the damped step u + α du: pressed normal forces move at most BOUNDARY_FRACTION of the
     # way to zero
     du = ca.SX.sym("du", n + m)
@@ -377,19 +470,24 @@ def _newton_function(k: int, steps: int, linsol: str = "qr") -> ca.Function:
     two_mu_f = 2.0 * mu * fz
     free = 1.0 - R
     Hf = ca.diag(free) @ ca.hessian(Lag, v)[0] @ ca.diag(free)
-    A = ca.vertcat(E, ca.diag(a / two_mu_f) @ ca.jacobian(q, v)) @ ca.diag(free)
+    A = ca.vertcat(E, ca.diag(a / two_mu_f) @ ca.jacobian(q, v), ca.diag(ac) @ Cs)
+    A = A @ ca.diag(free)
     test = Hf + PENALTY * ca.fmax(ca.mmax(ca.fabs(Hf)), 1e-300) * (A.T @ A) + ca.diag(R)
     gaps = []
     for i in range(k):
-        zx, zy = ca.dot(E[:, 4 * i], lam), ca.dot(E[:, 4 * i + 1], lam)
-        gaps.append(mu[i] * ca.sqrt(zx * zx + zy * zy) - (1.0 + ca.dot(E[:, 4 * i + 2], lam)))
+        # a released contact's reduced cost (no friction term: its limit is masked)
+        zx, zy, zz = grad[4 * i], grad[4 * i + 1], grad[4 * i + 2]
+        gaps.append(mu[i] * ca.sqrt(zx * zx + zy * zy) - zz)
     inactive = (1.0 - a) * (1.0 - Rz)
     W_end = []
     for i in range(k):
         W_end += [v[4 * i], v[4 * i + 1], v[4 * i + 2], 0.0, 0.0, v[4 * i + 3] * ebar[i]]
+    row_checks = (
+        [ca.mmax(ca.fabs(ac * row_gap)), ac * rho, (1.0 - ac) * row_gap - ac] if p else [ca.SX(0.0)]
+    )
     final = ca.Function(
         "final",
-        [u, P, E, d, ebar],
+        [u, *params, ebar],
         [
             ca.vertcat(
                 *W_end,
@@ -397,28 +495,31 @@ def _newton_function(k: int, steps: int, linsol: str = "qr") -> ca.Function:
                 ca.mmax(ca.fabs(F[:n])),
                 ca.mmax(ca.fabs(F[n : n + 6])),
                 ca.mmax(ca.fabs(a * q / two_mu_f)),
+                row_checks[0],
                 a * nu * two_mu_f,
                 inactive * q / two_mu_f - (1.0 - inactive),
                 Rz * ca.vertcat(*gaps) - (1.0 - Rz),
+                *row_checks[1:],
                 ca.vec(ca.densify(test)),
             )
         ],
     )
 
     PM = ca.MX.sym("P", P.shape[0])
-    EM, dM, vM, eM = setup(PM)
-    uu = ca.vertcat(vM, init(vM, PM, EM))
+    EM, dM, vM, eM, CM = setup(PM)
+    pM = [PM, EM, dM, CM]
+    uu = ca.vertcat(vM, init(vM, *pM))
     for _ in range(steps):
-        Fv, Jv = kkt(uu, PM, EM, dM)
+        Fv, Jv = kkt(uu, *pM)
         uu = damp(uu, -ca.solve(Jv, Fv, linsol), PM)
-    return ca.Function("polish_newton", [PM], [final(uu, PM, EM, dM, eM)])
+    return ca.Function("polish_newton", [PM], [final(uu, *pM, eM)])
 
 
 class _Evaluator:
-    """A buffer-bound call of the compiled function (one per thread and contact count)."""
+    """A buffer-bound call of the compiled function (one per thread, contact and limit count)."""
 
-    def __init__(self, k: int) -> None:
-        fn = _newton_function(k, STEPS_PER_CALL)
+    def __init__(self, k: int, p: int = 0) -> None:
+        fn = _newton_function(k, STEPS_PER_CALL, p)
         self.inp = np.zeros(fn.size1_in(0))
         self._out = np.zeros(fn.size1_out(0))
         self._buf, self._trigger = fn.buffer()
@@ -426,11 +527,11 @@ class _Evaluator:
         self._buf.set_res(0, memoryview(self._out))
         self.at: dict[str, int] = {}
         pos = 0
-        for name, width in _input_layout(k):
+        for name, width in _input_layout(k, p):
             self.at[name] = pos
             pos += width
-        self.at_checks = 6 * k + 6 + k  # after W and y
-        self.n_head = self.at_checks + 3 + 3 * k  # then the (4k)² second-order test
+        self.at_checks = 6 * k + 6 + k + p  # after W and y
+        self.n_head = self.at_checks + 4 + 3 * k + 2 * p  # then the (4k)² second-order test
 
     def run(self) -> NDArray[np.float64]:
         """Evaluate at the current input; the packed output (owned by this evaluator)."""
@@ -441,12 +542,12 @@ class _Evaluator:
 _local = threading.local()
 
 
-def _evaluator(k: int) -> _Evaluator:
-    """The calling thread's evaluator for ``k`` contacts."""
+def _evaluator(k: int, p: int = 0) -> _Evaluator:
+    """The calling thread's evaluator for ``k`` contacts and ``p`` linear limits."""
     table = getattr(_local, "table", None)
     if table is None:
         table = _local.table = {}
-    ev = table.get(k)
+    ev = table.get((k, p))
     if ev is None:
-        ev = table[k] = _Evaluator(k)
+        ev = table[(k, p)] = _Evaluator(k, p)
     return ev

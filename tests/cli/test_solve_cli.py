@@ -103,6 +103,7 @@ def test_newton_polish_is_reported(capsys):
     assert d["newton"]["released"] == [[]]
     assert main(["solve", problem]) == 0
     assert "Newton steps" in capsys.readouterr().out
-    # a hand problem with torque limits is outside the polish's scope: no "newton" key
-    assert main(["solve", "--json"]) == 0
+    # hemicylinders are outside the polish's scope: no "newton" key
+    tripod = str(root / "problems" / "tripod-hemicylinder.toml")
+    assert main(["solve", tripod, "--json"]) == 0
     assert "newton" not in json.loads(capsys.readouterr().out)

@@ -136,6 +136,52 @@ def test_agreement_with_ipopt_where_it_converges():
     assert tried >= 8 and agree == tried, (agree, tried)
 
 
+def test_active_torque_limits_of_a_hand():
+    import dataclasses
+    from pathlib import Path
+
+    from grasp.grasping.build import load_problem
+
+    root = Path(__file__).resolve().parents[2]
+    base = load_problem(root / "problems" / "allegro-sphere.toml")
+    tau = solve(base).joint_torques
+    polished = 0
+    for j in (0, 1, 2, 8):  # joints whose limit can bind without making the grasp infeasible
+        limits = np.full(base.n_joints, 0.7)
+        limits[j] = 0.7 * abs(tau[j])
+        p = dataclasses.replace(base, torque_limits=limits)
+        fast, slow = solve(p), solve(p, newton=False)
+        assert fast.status == slow.status == "optimal", j
+        assert fast.verify(1e-7).ok and fast.converged
+        # the limit binds, and both methods reach the same optimum
+        assert abs(fast.joint_torques[j]) == pytest.approx(limits[j], rel=1e-6)
+        assert fast.objective == pytest.approx(slow.objective, rel=1e-8)
+        polished += fast.extras["newton"] is not None
+    assert polished >= 3
+
+
+def test_normal_force_bounds_and_budget():
+    import dataclasses
+
+    polished = 0
+    for seed in range(12):
+        g = _sphere_grasp(seed)
+        contacts = [
+            dataclasses.replace(c, model=c.wrench_model, normal_force_bounds=(0.3, 3.0))
+            for c in g.contacts
+        ]
+        p = dataclasses.replace(g, contacts=contacts, normal_force_budget=20.0)
+        fast, slow = solve(p), solve(p, newton=False)
+        assert fast.status == slow.status, seed
+        if not slow.found:
+            continue
+        assert fast.verify(1e-7).ok and fast.converged, seed
+        assert fast.normal_forces.min() >= 0.3 - 1e-9 and fast.normal_forces.max() <= 3.0 + 1e-9
+        assert fast.objective == pytest.approx(slow.objective, rel=1e-7), seed
+        polished += fast.extras["newton"] is not None
+    assert polished >= 6
+
+
 def test_out_of_scope_problems_use_the_sequential_steps():
     tip = Hemicylinder(0.0076, 0.0152, "RTV 1701")
     hemi = pinch(0.04, model="hemicylinder", fingertip=tip, wrench=[0, 0, 0, 0.02, 0, 0])
