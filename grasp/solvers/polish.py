@@ -7,21 +7,25 @@ the exact problem is smooth once it is known which contacts press on their frict
 Given that guess from one conic program, this module solves the exact KKT conditions by
 Newton's method, which converges quadratically, and then certifies the point:
 
-- every friction limit holds (the exact model, checked again by the caller);
-- the multipliers have the right sign (``ν_i ≥ 0`` for active contacts);
+- the KKT residual is below :data:`NEWTON_TOL` (relative to the force scale), and every
+  friction and linear limit holds (the exact model is checked again by the caller);
+- the multipliers have the right sign (``ν_i ≥ 0`` for active contacts, ``ρ_r ≥ 0`` for
+  binding linear limits);
 - a released contact is at a local minimum of its own: with the patch gone, its first-order
   feasible directions are those of a point contact (torsion capacity ∝ f^(1+γ)), so the
-  reduced cost ``z = e_z + G_iᵀλ`` of its force must lie in the dual friction cone,
-  ``μ‖z_t‖ ≤ z_f``;
-- second-order sufficiency: the KKT matrix has inertia ``(n, m, 0)`` (the Hessian of the
-  Lagrangian is positive definite on the tangent space of the active constraints), so the
-  point is a strict local minimum.
+  reduced cost of its force ``z = ∇_f L`` (objective, equilibrium and binding linear limits)
+  must lie in the dual friction cone, ``μ‖z_t‖ ≤ z_z``;
+- second-order sufficiency: ``H + ρ AᵀA`` is positive definite (Cholesky) on the free
+  components, ``H`` the Hessian of the Lagrangian and ``A`` the active constraints' rows
+  scaled to unit size; then ``H`` is positive definite on the tangent space of the active
+  constraints and the point is a strict local minimum.
 
 If the guess is wrong, the set is corrected (a negative multiplier makes its contact
-inactive, a violated inactive limit makes it active, a force driven to zero releases its
-contact, a released contact whose reduced cost leaves the dual cone is pressed again) and
-Newton restarts; after a few rounds without a certificate the polish gives up and the
-caller goes on with the sequential method.
+inactive or frees its linear limit, a violated limit becomes active, a force driven to zero
+releases its contact, a released contact whose reduced cost leaves the dual cone is pressed
+again) and Newton restarts; when a pattern repeats, Newton diverges, or after a few rounds
+without a certificate the polish gives up and the caller goes on with the sequential
+method.
 
 Exact constraint of contact i, in the variables ``v_i = (f_x, f_y, f_z, t)`` with the torsion
 scaled as ``m_z = ē_i t`` (``ē_i`` the torsion arm at the starting force):
@@ -32,13 +36,14 @@ with ``e_i = c_k c f^γ`` (power law: ``ρ = (f̄/f)^(2γ)``), ``e_i = e`` (fixe
 or no torsion (point contact). ``q_i ≤ 0`` with ``f_z > 0`` is exactly
 ``‖(f_t, m_z/e(f_z))‖ ≤ μ f_z``.
 
-The Newton iterations run in one compiled CasADi function per number of contacts (built
-on first use, about 20 ms, then kept for the process): the unknowns are all components and
-multipliers, and the pattern enters as masks (a released contact's, or a point contact's
-torsion, stationarity row is replaced by "this component is zero"; an inactive contact's
-constraint row by "its multiplier is zero"), so one function serves every pattern. Steps
-are damped so that pressed normal forces stay positive (at most :data:`BOUNDARY_FRACTION`
-of the way to zero).
+The Newton iterations run in one compiled CasADi function per number of contacts and of
+linear limits (built on first use, 15–80 ms, then kept for the process; each thread
+evaluates it through its own buffer). The unknowns are all components and multipliers, and
+the pattern enters as masks: a released contact's stationarity rows (and a point contact's
+torsion row) are replaced by "this component is zero", an inactive contact's constraint
+row and a free linear limit's by "its multiplier is zero"; so one function serves every
+pattern. Steps are damped so that pressed normal forces stay positive (at most
+:data:`BOUNDARY_FRACTION` of the way to zero).
 
 Scope: objective ``"min_normal_force"``; contacts ``point``, ``fixed_patch`` (ellipsoid) and
 ``power_law``; joint torque limits, normal-force bounds and the normal-force budget enter as
