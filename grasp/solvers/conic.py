@@ -497,8 +497,8 @@ def grasp_maps(
 
 #: Entries of the cross-product matrix [r]_× (row-major 3 × 3): positions, components of r,
 #: signs: [[0, -r_z, r_y], [r_z, 0, -r_x], [-r_y, r_x, 0]].
-_SKEW_AT = [1, 2, 3, 5, 6, 7]
-_SKEW_OF = [2, 1, 2, 0, 1, 0]
+_SKEW_AT = np.array([1, 2, 3, 5, 6, 7])
+_SKEW_OF = np.array([2, 1, 2, 0, 1, 0])
 _SKEW_SIGN = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])
 
 
