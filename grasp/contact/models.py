@@ -149,9 +149,16 @@ class ContactModel(ABC):
             out = max(out, abs(float(w[j])) / (length if j >= 3 else 1.0))
         return out
 
-    @abstractmethod
     def violation(self, wrench_local: ArrayLike) -> float:
         """Exact constraint violation of a local wrench, ≥ 0 and 0 when admissible [N]."""
+        return self._violation(_floats(wrench_local))
+
+    @abstractmethod
+    def _violation(self, w: list[float]) -> float:
+        """:meth:`violation` of the six components given as Python floats.
+
+        No checks: the exact checks of every solve call it on rows of ``W.tolist()``.
+        """
 
     def friction_utilisation(self, wrench_local: ArrayLike) -> float:
         """``‖f_t‖/(μ f_z)``: 1 means sliding by force alone (inf when f_z ≤ 0, f_t ≠ 0)."""
@@ -204,11 +211,11 @@ class PointContact(ContactModel):
     def __post_init__(self) -> None:
         object.__setattr__(self, "mu", _mu(self.mu))
 
-    def violation(self, wrench_local: ArrayLike) -> float:
-        """``max(0, ‖f_t‖ - μ f_z, -f_z, stray)`` [N]."""
-        w = _floats(wrench_local)
-        v = max(0.0, math.hypot(w[0], w[1]) - self.mu * w[2], -w[2])
-        return max(v, self._stray(w, POINT_REFERENCE_LENGTH))
+    def _violation(self, w: list[float]) -> float:
+        """``max(0, ‖f_t‖ - μ f_z, -f_z, stray)`` [N], moments over 1 mm."""
+        fx, fy, fz, mx, my, mz = w
+        stray = max(abs(mx), abs(my), abs(mz)) / POINT_REFERENCE_LENGTH
+        return max(0.0, math.sqrt(fx * fx + fy * fy) - self.mu * fz, -fz, stray)
 
 
 @dataclass(frozen=True)
@@ -261,9 +268,8 @@ class FixedPatch(ContactModel):
         """Half-length of the frozen patch [m] (metadata), or None."""
         return self.length
 
-    def violation(self, wrench_local: ArrayLike) -> float:
+    def _violation(self, w: list[float]) -> float:
         """Exact violation [N]: torsion excess divided by ``e``."""
-        w = _floats(wrench_local)
         e = self.arm
         if self.coupling == "ellipsoid":
             v = ellipsoid_norm(w, e) - self.mu * w[2]
@@ -329,12 +335,13 @@ class PowerLawPatch(ContactModel):
         f = max(float(f_z), 0.0)
         return float(self.fingertip.half_width(f)) if f > 0.0 else 0.0
 
-    def violation(self, wrench_local: ArrayLike) -> float:
+    def _violation(self, w: list[float]) -> float:
         """``max(0, ‖(f_t, m_z/e(f_z))‖ - μ f_z, -f_z)`` [N], torsion over ``e(f_z)``."""
-        w = _floats(wrench_local)
-        e = self.coefficient * max(w[2], MIN_PATCH_FORCE) ** self.gamma
-        v = ellipsoid_norm(w, e) - self.mu * w[2]
-        return max(0.0, v, -w[2], self._stray(w, e))
+        fx, fy, fz, mx, my, mz = w
+        e = self.coefficient * max(fz, MIN_PATCH_FORCE) ** self.fingertip.gamma
+        t = mz / e
+        v = math.sqrt(fx * fx + fy * fy + t * t) - self.mu * fz
+        return max(0.0, v, -fz, max(abs(mx), abs(my)) / e)
 
     def describe(self) -> str:
         """One-line human description."""
@@ -403,9 +410,8 @@ class HemicylinderPatch(ContactModel):
         f = max(float(f_z), 0.0)
         return self.half_length * f, self.half_width(f) * f
 
-    def violation(self, wrench_local: ArrayLike) -> float:
+    def _violation(self, w: list[float]) -> float:
         """Largest of the limit-surface excess [N] and the tipping excesses over ``b`` [N]."""
-        w = _wrench(wrench_local)
         b = self.half_length
         e = self.torsion_arm(max(w[2], MIN_PATCH_FORCE))
         mx_lim, my_lim = self.tipping_limits(w[2])

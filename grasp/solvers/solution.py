@@ -412,7 +412,7 @@ def residuals(
         lo, hi = c.normal_force_bounds
         for case in rows:
             w = case[i]
-            con = max(con, model.violation(w), lo - w[2])
+            con = max(con, model._violation(w), lo - w[2])
             if hi is not None:
                 con = max(con, w[2] - hi)
     if problem.normal_force_budget is not None:
