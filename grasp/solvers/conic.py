@@ -596,12 +596,13 @@ def theta(
     th[o.load : o.load + 6 * K] = (rs[None, :] * geometry.loads).ravel()
     fixed = geometry.fixed
     th[o.fixed : o.fixed + 6 * K] = 0.0 if fixed is None else (rs[None, :] * fixed).ravel()
-    contacts = problem.contacts
-    th[o.mu : o.mu + k] = [c.wrench_model.mu for c in contacts]
-    th[o.lo : o.lo + k] = [c.normal_force_bounds[0] for c in contacts]
-    th[o.hi : o.hi + k] = [
-        np.nan if c.normal_force_bounds[1] is None else c.normal_force_bounds[1] for c in contacts
-    ]
+    mu, lo, hi = [], [], []
+    for c in problem.contacts:
+        mu.append(c.wrench_model.mu)
+        f_min, f_max = c.normal_force_bounds
+        lo.append(f_min)
+        hi.append(np.nan if f_max is None else f_max)
+    th[o.mu : o.mu + 3 * k] = mu + lo + hi  # mu, lo, hi are consecutive in θ
     th[o.ccp_a : o.ccp_a + 7 * K * k] = arrays["coef"].ravel()
     th[o.budget] = problem.normal_force_budget or 0.0
     if o.eff > o.tau or o.size > o.eff:
