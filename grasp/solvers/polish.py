@@ -11,10 +11,11 @@ Newton's method, which converges quadratically, and then certifies the point:
   friction and linear limit holds (the exact model is checked again by the caller);
 - the multipliers have the right sign (``ν_i ≥ 0`` for active contacts, ``ρ_r ≥ 0`` for
   binding linear limits);
-- a released contact is at a local minimum of its own: with the patch gone, its first-order
-  feasible directions are those of a point contact (torsion capacity ∝ f^(1+γ)), so the
-  reduced cost of its force ``z = ∇_f L`` (objective, equilibrium and binding linear limits)
-  must lie in the dual friction cone, ``μ‖z_t‖ ≤ z_z``;
+- a released contact is at a local minimum of its own: the reduced cost ``z = ∇L`` of its
+  wrench (objective, equilibrium and binding linear limits) must lie in the dual cone of
+  its feasible directions at zero force. For a power-law patch these are a point
+  contact's (torsion capacity ∝ f^(1+γ)), so ``μ‖z_t‖ ≤ z_z``; a fixed patch keeps its
+  torsion, so ``μ‖(z_t, z_t̃)‖ ≤ z_z`` with ``z_t̃`` the scaled torsion's component;
 - second-order sufficiency: ``H + ρ AᵀA`` is positive definite (Cholesky) on the free
   components, ``H`` the Hessian of the Lagrangian and ``A`` the active constraints' rows
   scaled to unit size; then ``H`` is positive definite on the tangent space of the active
@@ -480,9 +481,13 @@ def _newton_function(k: int, steps: int, p: int = 0, linsol: str = "qr") -> ca.F
     test = Hf + PENALTY * ca.fmax(ca.mmax(ca.fabs(Hf)), 1e-300) * (A.T @ A) + ca.diag(R)
     gaps = []
     for i in range(k):
-        # a released contact's reduced cost (no friction term: its limit is masked)
-        zx, zy, zz = grad[4 * i], grad[4 * i + 1], grad[4 * i + 2]
-        gaps.append(mu[i] * ca.sqrt(zx * zx + zy * zy) - zz)
+        # a released contact's reduced cost (no friction term: its limit is masked). At zero
+        # force a power-law patch has no torsion capacity to first order (∝ f^(1+γ)), so
+        # the feasible directions are a point contact's; a fixed patch keeps its torsion
+        # (the cone ‖(f_t, t)‖ ≤ μ f_z in the scaled variables), so its torsion enters
+        zx, zy, zz, zt = grad[4 * i], grad[4 * i + 1], grad[4 * i + 2], grad[4 * i + 3]
+        fixed_arm = ca.if_else(g2[i] > 0.0, 0.0, tors[i])
+        gaps.append(mu[i] * ca.sqrt(zx * zx + zy * zy + fixed_arm * zt * zt) - zz)
     inactive = (1.0 - a) * (1.0 - Rz)
     W_end = []
     for i in range(k):

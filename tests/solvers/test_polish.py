@@ -114,6 +114,31 @@ def test_polish_of_a_convex_problem_matches_clarabel():
         assert np.all(pol.wrenches[0, [1, 3], 5] == 0.0)
 
 
+def test_wrong_guesses_on_convex_problems_never_certify_a_worse_point():
+    # convex (fixed patch): every KKT point is the global optimum, so whatever the polish
+    # certifies from a wrong guess (one contact released) must be Clarabel's optimum
+    import dataclasses
+
+    rng = np.random.default_rng(0)
+    certified = 0
+    for seed in range(60):
+        p = _sphere_grasp(seed, models=("fixed_patch",) * 4)
+        w = p.external_wrenches[0].copy()
+        w[3:] *= 4.0  # a large twist makes the patches' torsion matter
+        p = dataclasses.replace(p, wrench=w)
+        ref = solve(p, method="clarabel")
+        if not ref.found:
+            continue
+        guess = ref.wrenches_local.copy()
+        guess[0, rng.integers(4)] = 0.0
+        pol = polish.polish(p, guess, Geometry.of(p))
+        if pol is None:
+            continue
+        certified += 1
+        assert pol.wrenches[..., 2].sum() <= ref.objective * (1 + 1e-7), seed
+    assert certified >= 5
+
+
 def test_mixed_models_and_several_load_cases():
     for seed in range(6):
         p = _sphere_grasp(seed, models=("power_law", "point", "power_law", "fixed_patch"), cases=3)
