@@ -215,19 +215,11 @@ class _CscLists:
 _LISTS_ACCEPTED: list[bool | None] = [None]
 
 
-@functools.lru_cache(maxsize=512)
-def _pattern_lists(pattern: tuple) -> tuple[list, list]:
-    """``(indptr, indices)`` of a CSC pattern as lists (memoised per structure pattern)."""
-    indptr, indices, _ = pattern
-    return list(map(int, indptr)), list(map(int, indices))
-
-
 def _default_solver(structure, values, q, cones, settings) -> Any:
     """``clarabel.DefaultSolver`` for a structure's pattern and values (lists, or scipy)."""
     (a_ptr, a_ind, a_shape), (p_ptr, p_ind, p_shape) = structure.A_pattern, structure.P_pattern
     if _LISTS_ACCEPTED[0] is not False:
-        a_ptr_l, a_ind_l = _pattern_lists((tuple(a_ptr), tuple(a_ind), a_shape))
-        p_ptr_l, p_ind_l = _pattern_lists((tuple(p_ptr), tuple(p_ind), p_shape))
+        (a_ptr_l, a_ind_l), (p_ptr_l, p_ind_l) = structure.pattern_lists
         try:
             solver = clarabel.DefaultSolver(
                 _CscLists(values.P.tolist(), p_ind_l, p_ptr_l, p_shape),

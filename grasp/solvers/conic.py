@@ -35,6 +35,7 @@ Contact kinds (how a contact enters the program):
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -44,6 +45,7 @@ from scipy import sparse
 
 from grasp.contact.models import HemicylinderPatch
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.solution import largest_wrench
 
 KINDS = ("point", "ellipsoid", "linear", "ccp", "relaxed")
 
@@ -331,6 +333,17 @@ class Structure:
     cones: list[tuple]
     w_flat: NDArray[np.int64]
     w_cols: NDArray[np.int64]
+
+    @functools.cached_property
+    def pattern_lists(self) -> tuple[tuple[list[int], list[int]], tuple[list[int], list[int]]]:
+        """``((indptr, indices) of A, (indptr, indices) of P)`` as Python lists (made once).
+
+        What :mod:`grasp.solvers.clarabel_fast` hands to Clarabel with each new solver.
+        """
+        return (
+            (self.A_pattern[0].tolist(), self.A_pattern[1].tolist()),
+            (self.P_pattern[0].tolist(), self.P_pattern[1].tolist()),
+        )
 
     @property
     def pattern(self) -> tuple:
@@ -744,10 +757,4 @@ def torque_matrices(problem: GraspProblem, specs, lay: Layout | None = None) -> 
 def force_scale_of(problem: GraspProblem, geometry: Geometry | None = None) -> float:
     """A force scale [N] (≥ 1 N) from the loads: the largest force or moment/length."""
     geo = geometry or Geometry.of(problem)
-    L = geo.length_scale
-    s = 0.0
-    for fx, fy, fz, mx, my, mz in geo.loads.tolist():  # plain floats: a few load cases
-        s = max(
-            s, math.sqrt(fx * fx + fy * fy + fz * fz), math.sqrt(mx * mx + my * my + mz * mz) / L
-        )
-    return max(s, 1.0)
+    return max(largest_wrench(geo.loads.tolist(), geo.length_scale), 1.0)

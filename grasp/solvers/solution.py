@@ -341,6 +341,22 @@ def objective_value(problem: GraspProblem, W: NDArray[np.float64], scale: float 
     return float(sum(np.sum(problem.joint_torques(W[k]) ** 2) for k in range(problem.n_cases)))
 
 
+def largest_wrench(rows: list[list[float]], length: float) -> float:
+    """``max_k max(‖f^k‖, ‖m^k‖/length)`` of wrenches ``(f, m)`` given as rows of 6 floats.
+
+    Force norms [N] and moment norms over a length [m]; plain floats, for a handful of load
+    cases (the exact check's equilibrium error, the force scale of the conic programs).
+    """
+    out = 0.0
+    for fx, fy, fz, mx, my, mz in rows:
+        out = max(
+            out,
+            math.sqrt(fx * fx + fy * fy + fz * fz),
+            math.sqrt(mx * mx + my * my + mz * mz) / length,
+        )
+    return out
+
+
 def residuals_many(
     problem: GraspProblem,
     W: NDArray[np.float64],
@@ -400,11 +416,7 @@ def residuals(
     eq = scale * geometry.loads + W.reshape(K, -1) @ Gt
     if getattr(geometry, "fixed", None) is not None:
         eq = eq + geometry.fixed
-    eqv = 0.0
-    for fx, fy, fz, mx, my, mz in eq.tolist():  # plain floats: a handful of load cases
-        eqv = max(
-            eqv, math.sqrt(fx * fx + fy * fy + fz * fz), math.sqrt(mx * mx + my * my + mz * mz) / L
-        )
+    eqv = largest_wrench(eq.tolist(), L)
     con = 0.0
     rows = W.tolist()
     for i, c in enumerate(problem.contacts):
