@@ -69,6 +69,7 @@ nav:
   - Fingertip design: design.md
   - Grasp quality: quality.md
   - Performance: performance.md
+  - Architecture: architecture.md
   - Commands:
       - grasp solve: cli-solve.md
       - grasp design: cli-design.md
@@ -77,6 +78,7 @@ nav:
       - grasp hands, grasp materials: cli-catalog.md
   - API reference:
       - grasp: reference/grasp.md
+      - grasp.geometry: reference/geometry.md
       - grasp.contact: reference/contact.md
       - grasp.grasping: reference/grasping.md
       - grasp.hands: reference/hands.md

@@ -47,7 +47,7 @@ from grasps import grasp_geometry, grasp_problem  # noqa: E402
 
 from grasp.solvers import solve  # noqa: E402
 from grasp.solvers.batch import solve_contact_sets  # noqa: E402
-from grasp.solvers.clarabel_fast import ClarabelProgram  # noqa: E402
+from grasp.solvers.clarabel import ClarabelProgram  # noqa: E402
 from grasp.solvers.cvxpy_model import CvxpyModel  # noqa: E402
 from grasp.solvers.sequential import ProgramCache  # noqa: E402
 

@@ -22,8 +22,8 @@ from grasp.errors import (
     UnknownNameError,
     ValidationError,
 )
+from grasp.geometry import Box, Cylinder, Sphere
 from grasp.grasping.build import build_problem, load_problem
-from grasp.grasping.objects import Box, Cylinder, Sphere
 from grasp.grasping.problem import Contact, GraspProblem
 from grasp.quality import force_closure, max_disturbance, slip_margins, wrench_space_quality
 from grasp.solvers import Solution, solve

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.fingertips import Hemicylinder
 from grasp.contact.materials import REFERENCE_HALF_LENGTH, REFERENCE_RADIUS
 from grasp.design.equivalent import equivalent_sphere_radius, slender_equivalent_radius
 from grasp.design.evaluate import DesignResult, Settings
@@ -286,26 +286,3 @@ def write_plots(
             raise ProblemFileError(f"cannot write the plot: {exn}", path=path) from exn
         paths.append(path)
     return paths
-
-
-def equivalent_radius_table(designs: Sequence[Design], settings: Settings) -> list[dict[str, Any]]:
-    """For each hemicylinder design: its torsion limit and R_eq at the reference force."""
-    N = settings.reference_force
-    out = []
-    for d in designs:
-        if d.shape != "hemicylinder":
-            continue
-        tip = d.fingertip()
-        R_eq = equivalent_sphere_radius(tip, N)
-        sphere = Hemisphere(R_eq, d.material)
-        out.append(
-            {
-                **d.to_dict(),
-                "reference_force": N,
-                "torsion_capacity": float(tip.torsion_limit(N, d.friction)),
-                "equivalent_radius": R_eq,
-                "ratio": R_eq / d.radius,
-                "extrapolated": sphere.extrapolation_warning is not None,
-            }
-        )
-    return out

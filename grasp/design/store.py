@@ -161,11 +161,6 @@ class ResultStore:
             self.conn.close()
             self.conn = None  # type: ignore[assignment]
 
-    def set_meta(self, key: str, value: str) -> None:
-        """Store a ``meta`` entry (study name, settings JSON...)."""
-        self.conn.execute("INSERT OR REPLACE INTO meta VALUES (?, ?)", (key, value))
-        self.conn.commit()
-
     def keys(self) -> set[tuple[str, str]]:
         """Every stored ``(design_key, task_key)``."""
         return {(r[0], r[1]) for r in self.conn.execute("SELECT design_key, task_key FROM results")}

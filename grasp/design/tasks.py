@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from grasp.errors import ValidationError
-from grasp.grasping.grasp_map import contact_frame
+from grasp.geometry import contact_frame
 from grasp.grasping.problem import GraspProblem
 from grasp.grasping.problem_file import ProblemSpec, parse_problem
 

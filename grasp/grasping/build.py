@@ -4,17 +4,23 @@
 into a :class:`~grasp.grasping.problem.GraspProblem`. For a hand it mounts the fingertips,
 places them on the object when the file gives no ``q`` (:func:`place_fingertips`), and
 takes each contact's point, frame and world-aligned Jacobian from the kinematics.
-:func:`load_problem` does both steps for a file.
+:func:`load_problem` does both steps for a file; :func:`problems_from_hand` makes one problem
+per hand configuration from a template (for :func:`grasp.solvers.batch.solve_batch`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
-from grasp.grasping.grasp_map import contact_frame
+from grasp.errors import ValidationError
+from grasp.geometry import contact_frame
 from grasp.grasping.problem import Contact, GraspProblem
 from grasp.grasping.problem_file import ContactSpec, FingertipSpec, ProblemSpec, read_problem_file
 
@@ -110,3 +116,52 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
 def load_problem(path: str | Path) -> GraspProblem:
     """Read, validate and build the problem in a TOML file (format in INTERFACES.md)."""
     return build_problem(read_problem_file(path))
+
+
+def problems_from_hand(
+    template: GraspProblem,
+    hand: Any,
+    qs: ArrayLike,
+    obj: Any,
+    fingers: Sequence[str],
+    *,
+    base_pose: Any = None,
+) -> list[GraspProblem]:
+    """One problem per hand configuration ``q`` (contact kinematics on ``obj``).
+
+    Each problem has the template's loads, objective, budget and torque limits, and per
+    finger the template's contact of the same index (its model, friction, bounds), with
+    the point, frame and Jacobian of :func:`grasp.hands.kinematics.contact_kinematics`.
+
+    Args:
+        template: A problem whose contacts are, in order, those of ``fingers``.
+        hand: A :class:`grasp.hands.hand.Hand` with the fingertips mounted.
+        qs: (n, nq) joint configurations.
+        obj: The :class:`grasp.geometry.objects.GraspObject`.
+        fingers: Finger names, one per template contact.
+        base_pose: Hand base pose (default: the hand's).
+    """
+    from grasp.hands.kinematics import contact_kinematics
+
+    fingers = tuple(fingers)
+    if len(fingers) != template.n_contacts:
+        raise ValidationError(
+            "fingers", fingers, f"{template.n_contacts} finger names, one per template contact"
+        )
+    Q = np.atleast_2d(np.asarray(qs, dtype=float))
+    out = []
+    for q in Q:
+        kin = contact_kinematics(hand, q, obj, fingers, base_pose=base_pose)
+        contacts = [
+            dataclasses.replace(
+                c,
+                name=kc.finger,
+                model=c.wrench_model,
+                point_world=kc.point_world,
+                frame_world=kc.frame_world,
+                jacobian=kc.jacobian,
+            )
+            for c, kc in zip(template.contacts, kin.contacts, strict=True)
+        ]
+        out.append(dataclasses.replace(template, contacts=contacts))
+    return out

@@ -7,7 +7,7 @@ limits, and what to optimise. Each load case gets its own contact wrenches; the 
 limits and normal-force bounds apply to every case.
 
 Equilibrium of load case k (THEORY §6): ``Σ_i G_i λ_i^k + w_k = 0``, with ``G_i`` from
-:func:`grasp.grasping.grasp_map.contact_wrench_map` and ``λ_i^k`` the local wrench of
+:func:`grasp.geometry.grasp_map.contact_wrench_map` and ``λ_i^k`` the local wrench of
 contact i, which the finger applies on the object.
 
 Objectives (all normal forces in N):
@@ -37,7 +37,7 @@ from grasp import _validation as check
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.models import ContactModel, make_model
 from grasp.errors import UnknownNameError, ValidationError
-from grasp.grasping.grasp_map import FRAME_TOLERANCE, contact_frame, contact_wrench_map
+from grasp.geometry import FRAME_TOLERANCE, contact_frame, contact_wrench_map
 
 OBJECTIVES: tuple[str, ...] = (
     "min_normal_force",

@@ -20,7 +20,7 @@ from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.patch import pressure_exponent
 from grasp.errors import GraspError, UnknownNameError
-from grasp.grasping.objects import GraspObject, object_from_dict
+from grasp.geometry import GraspObject, object_from_dict
 
 OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "max_margin")
 MODELS = ("point", "fixed_patch", "power_law")

@@ -51,15 +51,6 @@ PLANAR_LINK_RADIUS = 0.006
 _NOMINAL = "nominal design value of this model built in code (grasp.hands.builtin), not a product"
 
 
-def _rot(axis: str, angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    if axis == "x":
-        return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-    if axis == "y":
-        return np.array([[c, 0, s], [0, 1.0, 0], [-s, 0, c]])
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
 def _link_inertia(mass: float, length: float) -> pin.Inertia:
     # A slender rod along the joint frame's x, centred on its middle.
     com = np.array([0.5 * length, 0.0, 0.0])
@@ -107,7 +98,7 @@ def parallel_gripper() -> pin.Model:
             jid, pin.Inertia(0.02, np.array([0, 0, 0.04]), np.eye(3) * 1e-5), pin.SE3.Identity()
         )
         model.addJointFrame(jid, 0)
-        tip = pin.SE3(_rot("x", rx), np.array([0.0, 0.0, GRIPPER_FINGER_LENGTH]))
+        tip = pin.SE3(pin.utils.rotate("x", rx), np.array([0.0, 0.0, GRIPPER_FINGER_LENGTH]))
         _add_frame(model, f"{side}_tip", jid, tip)
     return model
 
@@ -125,7 +116,7 @@ def planar_three_finger() -> pin.Model:
             model,
             0,
             pin.JointModelRZ(),
-            pin.SE3(_rot("z", phi + math.pi), base),
+            pin.SE3(pin.utils.rotate("z", phi + math.pi), base),
             f"f{k}_joint_1",
             PLANAR_TORQUE_LIMIT_NM,
             lo,
@@ -146,7 +137,12 @@ def planar_three_finger() -> pin.Model:
         model.appendBodyToJoint(j2, _link_inertia(0.02, l2), pin.SE3.Identity())
         model.addJointFrame(j2, 0)
         # Tip frame: z along the distal link (Ry(90°) sends z to x).
-        _add_frame(model, f"f{k}_tip", j2, pin.SE3(_rot("y", math.pi / 2), np.array([l2, 0, 0])))
+        _add_frame(
+            model,
+            f"f{k}_tip",
+            j2,
+            pin.SE3(pin.utils.rotate("y", math.pi / 2), np.array([l2, 0, 0])),
+        )
     return model
 
 
@@ -173,7 +169,7 @@ def collision_model(name: str, model: pin.Model) -> pin.GeometryModel:
             )
         return geom
     if name == "planar_three_finger":
-        along_x = _rot("y", math.pi / 2)  # a capsule's axis is its z
+        along_x = pin.utils.rotate("y", math.pi / 2)  # a capsule's axis is its z
         for k in (1, 2, 3):
             for j, length in zip((1, 2), PLANAR_LINKS, strict=True):
                 joint = f"f{k}_joint_{j}"

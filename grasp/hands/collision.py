@@ -34,8 +34,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from grasp.errors import ValidationError
-from grasp.grasping.grasp_map import skew
-from grasp.grasping.objects import Box, Cylinder, GraspObject, Sphere
+from grasp.geometry import Box, Cylinder, GraspObject, Sphere, skew
 from grasp.hands.hand import Hand, MountedTip, as_pose, load_hand
 from grasp.hands.registry import load_models
 
@@ -99,14 +98,8 @@ def _links(hand_name: str) -> tuple[LinkShape, ...]:
     return tuple(out)
 
 
-def _rotation_z_to(axis: FloatArray) -> FloatArray:
-    """A rotation taking ``z`` to the unit vector ``axis``."""
-    z = np.array([0.0, 0.0, 1.0])
-    v, c = np.cross(z, axis), float(z @ axis)
-    if np.linalg.norm(v) < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    K = skew(v)
-    return np.eye(3) + K + K @ K * (1.0 / (1.0 + c))
+#: A capsule's axis in its own frame.
+_Z = np.array([0.0, 0.0, 1.0])
 
 
 def tip_shape(hand: Hand, tip: MountedTip) -> LinkShape:
@@ -114,7 +107,7 @@ def tip_shape(hand: Hand, tip: MountedTip) -> LinkShape:
     frame = hand.model.frames[tip.frame_id]
     if tip.shape == "hemicylinder":
         geometry = coal.Capsule(tip.radius, float(tip.length))
-        local = pin.SE3(_rotation_z_to(tip.axis), tip.offset)
+        local = pin.SE3(pin.Quaternion.FromTwoVectors(_Z, tip.axis).matrix(), tip.offset)
     else:
         geometry = coal.Sphere(tip.radius)
         local = pin.SE3(np.eye(3), tip.offset)

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from grasp import _validation as check
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.errors import ValidationError
-from grasp.grasping.objects import rpy_to_matrix
+from grasp.geometry import rpy_to_matrix
 from grasp.hands.registry import HandDescription, hand, load_model
 
 FloatArray = NDArray[np.float64]

@@ -32,7 +32,7 @@ solver that uses ``b = L/2`` is honest only when it equals L/2, i.e. ``s ≈ 0``
 
 **Sign convention.** ``λ_i = (f_i, m_i)`` is the wrench the finger applies **on the object**
 at the contact point. In the contact frame it enters the grasp map
-(:func:`grasp.grasping.grasp_map.grasp_map`); in world axes the joint torques that balance it
+(:func:`grasp.geometry.grasp_map.grasp_map`); in world axes the joint torques that balance it
 are ``τ = Σ_i J_iᵀ λ_i`` (:func:`joint_torques`): the torque the motors must produce for the
 fingers to push with ``λ_i``.
 """
@@ -48,8 +48,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from grasp.errors import ValidationError
-from grasp.grasping.grasp_map import contact_frame, grasp_map, skew
-from grasp.grasping.objects import GraspObject
+from grasp.geometry import GraspObject, contact_frame, grasp_map, skew
 from grasp.hands.hand import Hand, MountedTip, as_pose, load_hand
 
 FloatArray = NDArray[np.float64]
@@ -131,11 +130,6 @@ class ContactKinematics:
         return tuple(c.axial_offset for c in self.contacts)
 
     @property
-    def hand_jacobian(self) -> FloatArray:
-        """The 6k×nv stack of the contact Jacobians (world axes)."""
-        return np.vstack([c.jacobian for c in self.contacts])
-
-    @property
     def fingers(self) -> tuple[str, ...]:
         """Finger names, in contact order."""
         return tuple(c.finger for c in self.contacts)
@@ -145,7 +139,7 @@ def tangent_frame(normal_in: ArrayLike, axis: ArrayLike) -> FloatArray:
     """Contact frame with ``z = normal_in`` and ``y`` = ``axis`` projected on the tangent plane.
 
     If ``axis`` is (nearly) parallel to the normal, ``y`` comes from a world axis instead
-    (:func:`grasp.grasping.grasp_map.contact_frame` without an axis).
+    (:func:`grasp.geometry.rotations.contact_frame` without an axis).
     """
     z = np.asarray(normal_in, dtype=float).reshape(3)
     z = z / np.linalg.norm(z)
@@ -266,17 +260,6 @@ def tip_contact(tip: MountedTip, tip_pose_world: pin.SE3, obj: GraspObject) -> T
     return TipContact(
         point, frame, gap, centre, tip_point, on_pad, s, on_side, max(half - abs(s), 0.0)
     )
-
-
-def tip_contact_geometry(
-    tip: MountedTip, tip_pose_world: pin.SE3, obj: GraspObject
-) -> tuple[FloatArray, FloatArray, float, FloatArray, FloatArray, bool]:
-    """``(point_world, frame_world, gap, centre_world, tip_point_world, on_pad)`` of one tip.
-
-    The first fields of :func:`tip_contact`, which also gives a hemicylinder's axial offset.
-    """
-    tc = tip_contact(tip, tip_pose_world, obj)
-    return tc.point_world, tc.frame_world, tc.gap, tc.centre_world, tc.tip_point_world, tc.on_pad
 
 
 def frame_jacobian_at_point(

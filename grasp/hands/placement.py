@@ -35,8 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
 from grasp.errors import KinematicsError, ValidationError
-from grasp.grasping.grasp_map import skew
-from grasp.grasping.objects import GraspObject
+from grasp.geometry import GraspObject, skew
 from grasp.hands.collision import PENETRATION_TOLERANCE, CollisionChecker
 from grasp.hands.hand import Hand, as_pose, load_hand
 from grasp.hands.kinematics import _fingers, tip_contact

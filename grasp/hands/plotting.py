@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from grasp.grasping.objects import Box, Cylinder, GraspObject, Sphere
+from grasp.geometry import Box, Cylinder, GraspObject, Sphere
 from grasp.hands.hand import Hand, as_pose
 from grasp.hands.kinematics import contact_kinematics
 

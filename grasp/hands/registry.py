@@ -21,6 +21,7 @@ from functools import cache
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
@@ -265,10 +266,10 @@ def description_files(name: str | HandDescription) -> list[Path]:
     path = urdf_path(desc)
     if path is not None:
         files.append(path)
-        text = path.read_text() if path.is_file() else ""
         share = example_robot_data_share()
-        for piece in text.split('filename="')[1:]:
-            uri = piece.split('"', 1)[0]
+        meshes = ElementTree.parse(path).getroot().iter("mesh") if path.is_file() else ()
+        for mesh in meshes:
+            uri = mesh.get("filename", "")
             if uri.startswith("package://"):
                 files.append(share / uri[len("package://") :])
     if desc.readme:

@@ -24,7 +24,7 @@ multiples of ``d`` (for a unit force direction, newtons; for a unit moment, N·m
   points. ``s`` is therefore a **certified lower bound** (it is resisted, checked
   against the exact models), and ``upper_bound`` comes from the convex outer relaxation
   with each patch frozen at the largest normal force it can carry
-  (:func:`grasp.solvers.clarabel_fast.frozen_spec`): the true maximum lies in
+  (:func:`grasp.solvers.clarabel.frozen_spec`): the true maximum lies in
   ``[lower_bound, upper_bound]``.
 """
 
@@ -42,7 +42,7 @@ from grasp.errors import ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.quality.directions import scaled_norm
 from grasp.quality.program import DisturbanceProgram, RawSolve, base_problem
-from grasp.solvers.clarabel_fast import (
+from grasp.solvers.clarabel import (
     INFEASIBLE_STATUSES,
     SOLVED_STATUSES,
     convex_spec,

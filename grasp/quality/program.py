@@ -1,17 +1,17 @@
 """The disturbance program: largest ``s`` with ``Σ_i G_i λ_i + s d + w_ext = 0`` (THEORY §6).
 
-One conic program per grasp: a :class:`grasp.solvers.clarabel_fast.ClarabelProgram` of the
+One conic program per grasp: a :class:`grasp.solvers.clarabel.ClarabelProgram` of the
 grasp as a 1-case ``max_margin`` problem (:func:`base_problem`), whose margin column is
 ``s``. The direction ``d`` (the load scaled by ``s``) and the fixed load ``w_ext`` (a
 :class:`grasp.solvers.conic.Geometry` load not scaled by ``s``) are changed by value-only
 updates, and so are the contact specs while their kinds stay.
 
 Contacts enter as :class:`~grasp.solvers.conic.ContactSpec` s from :mod:`grasp.solvers`:
-exact for the convex models (:func:`~grasp.solvers.clarabel_fast.convex_spec`), the
+exact for the convex models (:func:`~grasp.solvers.clarabel.convex_spec`), the
 restriction of :mod:`grasp.solvers.sequential` for variable patches
 (:func:`~grasp.solvers.sequential.restriction_spec`,
 :func:`~grasp.solvers.sequential.point_spec`), or the outer relaxation of
-:func:`~grasp.solvers.clarabel_fast.frozen_spec`. The class is not shared between
+:func:`~grasp.solvers.clarabel.frozen_spec`. The class is not shared between
 threads: each call of the public functions makes its own.
 """
 
@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from grasp.errors import SolverError
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers.clarabel_fast import ClarabelProgram
+from grasp.solvers.clarabel import ClarabelProgram
 from grasp.solvers.conic import ContactSpec, Geometry
 from grasp.solvers.solution import residuals
 
@@ -53,7 +53,7 @@ class DisturbanceProgram:
         settings: Clarabel settings overriding the defaults.
 
     Attributes:
-        program: The underlying :class:`~grasp.solvers.clarabel_fast.ClarabelProgram`.
+        program: The underlying :class:`~grasp.solvers.clarabel.ClarabelProgram`.
     """
 
     def __init__(

@@ -8,7 +8,7 @@ reason, never an exception.
 
 | method | models | what |
 |---|---|---|
-| ``"clarabel"`` | convex | Clarabel called directly, prebuilt data (:mod:`.clarabel_fast`) |
+| ``"clarabel"`` | convex | Clarabel called directly, prebuilt data (:mod:`.clarabel`) |
 | ``"cvxpy"`` | convex | a DPP cvxpy model solved by Clarabel (:mod:`.cvxpy_model`) |
 | ``"sequential"`` | all | restricted conic programs, feasible iterates (:mod:`.sequential`) |
 | ``"ipopt"`` | all | CasADi + IPOPT on the exact constraints (:mod:`.ipopt`) |
@@ -18,14 +18,12 @@ from __future__ import annotations
 
 from typing import Any
 
-from grasp.errors import UnknownNameError
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers.clarabel_fast import ClarabelProgram, solve_clarabel
+from grasp.solvers.clarabel import ClarabelProgram, solve_clarabel
 from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
+from grasp.solvers.registry import METHODS, resolve, solver
 from grasp.solvers.sequential import solve_sequential
 from grasp.solvers.solution import ContactResult, LoadCaseResult, Residuals, Solution
-
-METHODS: tuple[str, ...] = ("auto", "clarabel", "cvxpy", "sequential", "ipopt")
 
 
 def solve(
@@ -45,19 +43,8 @@ def solve(
     Returns:
         A :class:`Solution` with status ``"optimal"``, ``"infeasible"`` or ``"failed"``.
     """
-    if method not in METHODS:
-        raise UnknownNameError("solver method", method, METHODS)
-    if method == "auto":
-        method = "clarabel" if problem.convex else "sequential"
-    if method == "clarabel":
-        return solve_clarabel(problem, check_tol=check_tol, **options)
-    if method == "cvxpy":
-        return solve_cvxpy(problem, check_tol=check_tol, **options)
-    if method == "sequential":
-        return solve_sequential(problem, check_tol=check_tol, **options)
-    from grasp.solvers.ipopt import solve_ipopt
-
-    return solve_ipopt(problem, check_tol=check_tol, **options)
+    name = resolve(method, problem)
+    return solver(name)(problem, check_tol=check_tol, **options)
 
 
 __all__ = [

@@ -4,7 +4,7 @@ A planner evaluates hundreds of candidate grasps that differ in where the contac
 what load they carry, not in what the contacts are. For those, the conic program of
 :mod:`grasp.solvers.conic` has the same sparsity pattern, and only a few of its numbers
 change: the grasp-map entries of the equilibrium rows (and their right-hand side, the load).
-This module keeps one :class:`~grasp.solvers.clarabel_fast.ClarabelProgram` per structure
+This module keeps one :class:`~grasp.solvers.clarabel.ClarabelProgram` per structure
 and loads each grasp with its value-only ``update`` (the same code as one-by-one solves).
 
 - :func:`solve_batch`: a list of :class:`GraspProblem` s → one :class:`Solution` each, the
@@ -16,8 +16,8 @@ and loads each grasp with its value-only ``update`` (the same code as one-by-one
   loads → a :class:`BatchResult` of arrays, without building a problem per grasp (the
   fastest path: no per-grasp validation or Solution objects; every result is still checked
   against the exact contact models).
-- :func:`problems_from_hand`: hand configurations → problems (contact kinematics), for
-  :func:`solve_batch`.
+- :func:`~grasp.grasping.build.problems_from_hand` (re-exported here): hand configurations
+  → problems (contact kinematics), for :func:`solve_batch`.
 
 Everything is a pure function of its arguments (no module state): programs are made per
 call and per chunk, so the functions are safe to call from several threads. With an
@@ -41,19 +41,18 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasp import _validation as check
 from grasp.errors import SolverError, UnknownNameError, ValidationError
+from grasp.grasping.build import problems_from_hand  # noqa: F401 (re-exported)
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
-from grasp.solvers.clarabel_fast import (
+from grasp.solvers.clarabel import (
     INFEASIBLE_STATUSES,
     SOLVED_STATUSES,
     ClarabelProgram,
     convex_specs,
 )
+from grasp.solvers.registry import METHODS, resolve, solver
 from grasp.solvers.sequential import ProgramCache
 from grasp.solvers.solution import Solution, residuals_many
-
-METHODS = ("auto", "clarabel", "cvxpy", "sequential", "ipopt")
-
 
 # --- list of problems -----------------------------------------------------------------------
 
@@ -95,14 +94,12 @@ def _solve_chunk(
     settings: dict[str, Any] | None,
 ) -> list[Solution]:
     """Solve a chunk in order, one program per structure (module-level: picklable)."""
-    from grasp.solvers import solve
-
     fast: list[ClarabelProgram] = []
     models: list[Any] = []
     cache = ProgramCache()
     out = []
     for p in problems:
-        m = method if method != "auto" else ("clarabel" if p.convex else "sequential")
+        m = resolve(method, p)
         if m == "clarabel" and p.convex:
             t0 = time.perf_counter()
             prog = _fast_program(fast, p, settings)
@@ -114,10 +111,10 @@ def _solve_chunk(
         elif m == "cvxpy" and p.convex:
             out.append(_cvxpy_reuse(models, p).solve(check_tol=check_tol))
         elif m == "sequential":
-            out.append(solve(p, m, check_tol=check_tol, settings=settings, cache=cache))
+            out.append(solver(m)(p, check_tol=check_tol, settings=settings, cache=cache))
         else:
             opts = {"settings": settings} if settings and m == "clarabel" else {}
-            out.append(solve(p, m, check_tol=check_tol, **opts))
+            out.append(solver(m)(p, check_tol=check_tol, **opts))
     return out
 
 
@@ -177,9 +174,6 @@ def solve_batch(
 
 
 # --- arrays of contact sets -----------------------------------------------------------------
-
-#: Status codes of :class:`BatchResult`.
-STATUS_CODES = ("optimal", "infeasible", "failed")
 
 
 @dataclass(frozen=True)
@@ -361,57 +355,3 @@ def solve_contact_sets(
     parts = _run(_solve_arrays, pieces, executor, template, check_tol, settings)
     cat = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
     return BatchResult(check_tol=check_tol, **cat)
-
-
-# --- hand configurations --------------------------------------------------------------------
-
-
-def problems_from_hand(
-    template: GraspProblem,
-    hand: Any,
-    qs: ArrayLike,
-    obj: Any,
-    fingers: Sequence[str],
-    *,
-    base_pose: Any = None,
-) -> list[GraspProblem]:
-    """One problem per hand configuration ``q`` (contact kinematics on ``obj``).
-
-    Each problem has the template's loads, objective, budget and torque limits, and per
-    finger the template's contact of the same index (its model, friction, bounds), with
-    the point, frame and Jacobian of :func:`grasp.hands.kinematics.contact_kinematics`.
-
-    Args:
-        template: A problem whose contacts are, in order, those of ``fingers``.
-        hand: A :class:`grasp.hands.hand.Hand` with the fingertips mounted.
-        qs: (n, nq) joint configurations.
-        obj: The :class:`grasp.grasping.objects.GraspObject`.
-        fingers: Finger names, one per template contact.
-        base_pose: Hand base pose (default: the hand's).
-    """
-    import dataclasses
-
-    from grasp.hands.kinematics import contact_kinematics
-
-    fingers = tuple(fingers)
-    if len(fingers) != template.n_contacts:
-        raise ValidationError(
-            "fingers", fingers, f"{template.n_contacts} finger names, one per template contact"
-        )
-    Q = np.atleast_2d(np.asarray(qs, dtype=float))
-    out = []
-    for q in Q:
-        kin = contact_kinematics(hand, q, obj, fingers, base_pose=base_pose)
-        contacts = [
-            dataclasses.replace(
-                c,
-                name=kc.finger,
-                model=c.wrench_model,
-                point_world=kc.point_world,
-                frame_world=kc.frame_world,
-                jacobian=kc.jacobian,
-            )
-            for c, kc in zip(template.contacts, kin.contacts, strict=True)
-        ]
-        out.append(dataclasses.replace(template, contacts=contacts))
-    return out

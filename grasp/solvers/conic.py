@@ -11,7 +11,7 @@ second-order cones). The program is built in two passes:
 - :func:`values` (per grasp or step, vectorised): θ from the problem and the specs, then
   ``A.data = coef_A · θ[src_A]``, likewise ``b`` and ``P.data``.
 
-:func:`assemble` is the two together. :class:`grasp.solvers.clarabel_fast.ClarabelProgram`
+:func:`assemble` is the two together. :class:`grasp.solvers.clarabel.ClarabelProgram`
 keeps the structure and re-solves new values with ``DefaultSolver.update``; every explicit
 zero is kept, so the pattern is fixed by the structure alone.
 
@@ -45,7 +45,7 @@ from scipy import sparse
 
 from grasp.contact.models import HemicylinderPatch
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers.solution import largest_wrench
+from grasp.solvers.equilibrium import Geometry, force_scale_of, grasp_maps  # noqa: F401
 
 KINDS = ("point", "ellipsoid", "linear", "ccp", "relaxed")
 
@@ -338,7 +338,7 @@ class Structure:
     def pattern_lists(self) -> tuple[tuple[list[int], list[int]], tuple[list[int], list[int]]]:
         """``((indptr, indices) of A, (indptr, indices) of P)`` as Python lists (made once).
 
-        What :mod:`grasp.solvers.clarabel_fast` hands to Clarabel with each new solver.
+        What :mod:`grasp.solvers.clarabel` hands to Clarabel with each new solver.
         """
         return (
             (self.A_pattern[0].tolist(), self.A_pattern[1].tolist()),
@@ -496,62 +496,6 @@ def _csc_pattern(r, c, m: int, n: int) -> tuple[tuple, NDArray[np.int64]]:
     counts = np.bincount(c, minlength=n)
     indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
     return (indptr, r[order], (m, n)), order
-
-
-def grasp_maps(
-    points: NDArray[np.float64], frames: NDArray[np.float64], origin: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """``G_i`` for (..., k) contacts: (..., k, 6, 6) (THEORY §6, vectorised).
-
-    The same blocks as :func:`grasp.grasping.grasp_map.contact_wrench_map`.
-    """
-    return _grasp_maps_of_arms(points - origin, frames)
-
-
-#: Entries of the cross-product matrix [r]_× (row-major 3 × 3): positions, components of r,
-#: signs: [[0, -r_z, r_y], [r_z, 0, -r_x], [-r_y, r_x, 0]].
-_SKEW_AT = np.array([1, 2, 3, 5, 6, 7])
-_SKEW_OF = np.array([2, 1, 2, 0, 1, 0])
-_SKEW_SIGN = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])
-
-
-def _grasp_maps_of_arms(r: NDArray[np.float64], frames: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``G_i`` from the arms ``r = p_i - o`` (..., k, 3) and frames (..., k, 3, 3)."""
-    lead = r.shape[:-1]
-    skew = np.zeros((*lead, 9))
-    skew[..., _SKEW_AT] = r[..., _SKEW_OF] * _SKEW_SIGN
-    G = np.zeros((*lead, 6, 6))
-    G[..., :3, :3] = frames
-    G[..., 3:, 3:] = frames
-    G[..., 3:, :3] = skew.reshape(*lead, 3, 3) @ frames  # column j: r × R e_j
-    return G
-
-
-@dataclass
-class Geometry:
-    """What the equilibrium rows need from a grasp.
-
-    Attributes:
-        G: (k, 6, 6) grasp-map blocks ``G_i``.
-        length_scale: ``L`` [m] dividing the moment rows and residuals.
-        loads: (K, 6) loads ``w_k`` [N, N·m] (for ``max_margin``: scaled by ``s``).
-        fixed: (K, 6) loads not scaled by the margin (``max_margin`` only), or None:
-            equilibrium ``Σ_i G_i λ_i + s w_k + w_fixed = 0``.
-    """
-
-    G: NDArray[np.float64]
-    length_scale: float
-    loads: NDArray[np.float64]
-    fixed: NDArray[np.float64] | None = None
-
-    @classmethod
-    def of(cls, problem: GraspProblem) -> Geometry:
-        """The geometry of ``problem`` (vectorised grasp maps)."""
-        contacts = problem.contacts
-        r = np.array([c.point_world for c in contacts]) - problem.origin_world
-        R = np.array([c.frame_world for c in contacts])
-        L = max(math.sqrt(max((r * r).sum(axis=1).tolist())), 1e-3)
-        return cls(_grasp_maps_of_arms(r, R), L, problem.external_wrenches)
 
 
 def spec_arrays(
@@ -716,18 +660,6 @@ def wrenches_of(st: Structure, S: NDArray[np.float64], x) -> NDArray[np.float64]
     return W.reshape(K, k, 6)
 
 
-def wrenches_from_x(problem: GraspProblem, specs, lay: Layout, x) -> NDArray[np.float64]:
-    """Local contact wrenches (K, k, 6) from a solution vector."""
-    x = np.asarray(x, dtype=float)
-    specs = per_case(problem, specs)
-    out = np.zeros((problem.n_cases, problem.n_contacts, 6))
-    for k in range(problem.n_cases):
-        for i, (c, spec) in enumerate(zip(problem.contacts, specs[k], strict=True)):
-            for j, col, scale in local_map(c.wrench_model, spec, lay.blocks[k][i]):
-                out[k, i, j] = scale * x[col]
-    return out
-
-
 def to_data(st: Structure, vals: Values) -> ConicData:
     """The :class:`ConicData` (scipy matrices) of a structure and its values."""
     indptr, indices, shape = st.A_pattern
@@ -745,16 +677,3 @@ def assemble(problem: GraspProblem, specs, force_scale: float | None = None) -> 
     """
     st = structure(problem, specs)
     return to_data(st, values(st, problem, specs, force_scale=force_scale))
-
-
-def torque_matrices(problem: GraspProblem, specs, lay: Layout | None = None) -> list:
-    """Per load case the nv × n matrix ``H_k`` with ``τ_k = H_k x``."""
-    st = structure(problem, specs)
-    S = spec_arrays(per_case(problem, specs), problem.models)["S"]
-    return list(torque_matrices_of(st, problem, S))
-
-
-def force_scale_of(problem: GraspProblem, geometry: Geometry | None = None) -> float:
-    """A force scale [N] (≥ 1 N) from the loads: the largest force or moment/length."""
-    geo = geometry or Geometry.of(problem)
-    return max(largest_wrench(geo.loads.tolist(), geo.length_scale), 1.0)

@@ -28,7 +28,7 @@ import numpy as np
 from grasp.contact.models import FixedPatch, PointContact
 from grasp.errors import SolverError
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers.clarabel_fast import finish
+from grasp.solvers.clarabel import finish
 from grasp.solvers.solution import Solution
 
 #: Clarabel settings passed through cvxpy.

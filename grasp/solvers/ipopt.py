@@ -32,7 +32,7 @@ from grasp.contact import patch
 from grasp.contact.models import FixedPatch, HemicylinderPatch, PointContact, PowerLawPatch
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
-from grasp.solvers.clarabel_fast import finish
+from grasp.solvers.clarabel import finish
 from grasp.solvers.solution import Solution
 
 #: Lower bound on every normal force, as a fraction of the problem's force scale.

@@ -41,7 +41,7 @@ each took about twice as long in Clarabel.)
 The first iterate comes from the fixed-patch program at a reference force (cheap, not
 exact); if the first restriction is infeasible, the conservative restriction "hold
 ``e = e(f_lo)`` with ``f ≥ f_lo``" supplies a feasible start. Infeasibility is certified
-by outer approximations (:func:`grasp.solvers.clarabel_fast.certify_infeasible`): torsion
+by outer approximations (:func:`grasp.solvers.clarabel.certify_infeasible`): torsion
 unlimited, then every patch frozen at its size at the largest force it can carry.
 
 Programs can be kept between solves in a :class:`ProgramCache` (one program per
@@ -64,7 +64,7 @@ from numpy.typing import NDArray
 from grasp.contact.models import HemicylinderPatch, PowerLawPatch
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic, polish
-from grasp.solvers.clarabel_fast import (
+from grasp.solvers.clarabel import (
     INFEASIBLE_STATUSES,
     SOLVED_STATUSES,
     ClarabelProgram,
@@ -90,9 +90,6 @@ TRIAL_POINT_RELATIVE = 0.05
 
 #: ... when its force fell below this factor of the previous iterate's in one step.
 SHRINK_FACTOR = 0.99
-
-#: Smallest linear rate assumed when estimating the distance to the limit (stopping test).
-MIN_RATE = 0.05
 
 #: A restricted program that stalls (Clarabel cannot solve it to tolerance) after a
 #: decrease below this fraction of the objective ends the method as converged: the
@@ -331,7 +328,7 @@ def solve_sequential(
         accelerate: Try an extrapolated linearisation point (Anderson, from the last
             evaluations of ``f̄ ↦ f*(f̄)``); kept only when it lowers the objective.
         check_tol: Tolerance [N] of the final exact check.
-        settings: Clarabel settings (see :data:`grasp.solvers.clarabel_fast.DEFAULT_SETTINGS`).
+        settings: Clarabel settings (see :data:`grasp.solvers.clarabel.DEFAULT_SETTINGS`).
         cache: A :class:`ProgramCache` to reuse programs across solves (default: a program
             made for this solve).
         newton: Try the Newton polish of the exact KKT system

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from grasp.contact.models import violations
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.equilibrium import Geometry, largest_wrench
 
 STATUSES = ("optimal", "infeasible", "failed")
 
@@ -341,22 +342,6 @@ def objective_value(problem: GraspProblem, W: NDArray[np.float64], scale: float 
     return float(sum(np.sum(problem.joint_torques(W[k]) ** 2) for k in range(problem.n_cases)))
 
 
-def largest_wrench(rows: list[list[float]], length: float) -> float:
-    """``max_k max(‖f^k‖, ‖m^k‖/length)`` of wrenches ``(f, m)`` given as rows of 6 floats.
-
-    Force norms [N] and moment norms over a length [m]; plain floats, for a handful of load
-    cases (the exact check's equilibrium error, the force scale of the conic programs).
-    """
-    out = 0.0
-    for fx, fy, fz, mx, my, mz in rows:
-        out = max(
-            out,
-            math.sqrt(fx * fx + fy * fy + fz * fz),
-            math.sqrt(mx * mx + my * my + mz * mz) / length,
-        )
-    return out
-
-
 def residuals_many(
     problem: GraspProblem,
     W: NDArray[np.float64],
@@ -401,12 +386,10 @@ def residuals(
 
     Vectorised over load cases and contacts (one ``einsum`` for equilibrium and one for
     the joint torques); the cones are each model's own exact ``violation``. ``geometry``
-    (a :class:`grasp.solvers.conic.Geometry`: grasp maps, length scale, loads) replaces the
+    (a :class:`grasp.solvers.equilibrium.Geometry`: grasp maps, length scale, loads) replaces the
     problem's own when given: the array path of :mod:`grasp.solvers.batch` uses it.
     """
     if geometry is None:
-        from grasp.solvers.conic import Geometry
-
         geometry = Geometry.of(problem)
     W = np.asarray(W, dtype=float)
     L = geometry.length_scale

@@ -21,8 +21,7 @@ from typing import Any
 import numpy as np
 
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
-from grasp.grasping.grasp_map import contact_frame, grasp_map
-from grasp.grasping.objects import Box, GraspObject, Sphere
+from grasp.geometry import Box, GraspObject, Sphere, contact_frame, grasp_map
 from grasp.hands.registry import example_robot_data_share, hand, urdf_path
 from grasp.viz.scene import MeshView, Scene, hand_meshes_from_urdf, scene_from_dict
 

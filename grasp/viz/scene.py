@@ -2,7 +2,7 @@
 
 A :class:`Scene` holds, in the **world** frame and SI units:
 
-- the object (a :class:`~grasp.grasping.objects.GraspObject`: shape, size, pose);
+- the object (a :class:`~grasp.geometry.objects.GraspObject`: shape, size, pose);
 - one :class:`ContactView` per contact: point, contact frame (columns x, y, z in world,
   z the inward normal, THEORY §1), the force the finger puts on the object [N], the
   friction utilisation in [0, 1] and the contact patch (disk of radius ``a``, or rectangle
@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasp import _validation as check
 from grasp.errors import ValidationError
-from grasp.grasping.objects import GraspObject, object_from_dict, rpy_to_matrix
+from grasp.geometry import GraspObject, object_from_dict, rpy_to_matrix
 
 FloatArray = NDArray[np.float64]
 
@@ -695,7 +695,7 @@ def pose_matrix(pose: Any) -> FloatArray:
 
     Accepts None (identity), a ``pinocchio.SE3``, a 4×4 matrix, a mapping with ``position``
     [m] and ``rpy`` [rad], or a ``(position, rpy)`` pair; rpy as in
-    :func:`grasp.grasping.objects.rpy_to_matrix`.
+    :func:`grasp.geometry.rotations.rpy_to_matrix`.
     """
     T = np.eye(4)
     if pose is None:
@@ -806,7 +806,7 @@ def tip_local_frame(shape: str, axis: ArrayLike, pole: ArrayLike) -> FloatArray:
 
     z is the pad direction: the ``pole`` itself for a hemisphere, the pole made
     perpendicular to the axis for a hemicylinder (the half that
-    :func:`grasp.hands.kinematics.tip_contact_geometry` counts as the pad). y is the
+    :func:`grasp.hands.kinematics.tip_contact` counts as the pad). y is the
     hemicylinder's ``axis`` (for a hemisphere: the axis made perpendicular to the pole, which
     only turns the drawn mesh about its symmetry axis); ``x = y × z``.
     """

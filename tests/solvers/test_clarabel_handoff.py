@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from test_polish import _sphere_grasp
 
-from grasp.solvers import clarabel_fast
-from grasp.solvers.clarabel_fast import ClarabelProgram
+from grasp.solvers import clarabel as clarabel_fast
+from grasp.solvers.clarabel import ClarabelProgram
 
 
 @pytest.fixture

@@ -13,7 +13,7 @@ from test_random_grasps import random_grasp
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.grasping.problem import Contact, GraspProblem, contact_frame, pinch
 from grasp.solvers import polish, solve
-from grasp.solvers.clarabel_fast import ClarabelProgram
+from grasp.solvers.clarabel import ClarabelProgram
 from grasp.solvers.conic import Geometry
 
 TIP = Hemisphere(0.0076, "RTV 1701")

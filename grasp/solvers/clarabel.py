@@ -1,0 +1,677 @@
+"""The fast path: Clarabel called directly with prebuilt sparse data (THEORY §7).
+
+:class:`ClarabelProgram` builds the program's structure once (:func:`conic.structure`:
+pattern, cones and the index maps of every value), makes a ``clarabel.DefaultSolver``, and
+loads new data of the same structure by computing only the values
+(:func:`conic.values`, vectorised) and passing them to ``DefaultSolver.update``. Presolve
+and the dropping of structural zeros are off so that updates are allowed. The torsion
+variable is ``m_z/e`` (THEORY §7). Convex models enter exactly (point, fixed patch); the
+variable patches enter through the restrictions of :mod:`grasp.solvers.sequential`, which
+uses this class for every step.
+
+Infeasibility is certified by outer approximations (:func:`certify_infeasible`): torsion
+unlimited, then every variable patch frozen at its size at the largest normal force it can
+carry.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import clarabel
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import sparse
+
+from grasp.contact.models import FixedPatch, HemicylinderPatch, PointContact
+from grasp.errors import SolverError
+from grasp.grasping.problem import GraspProblem
+from grasp.solvers import conic
+from grasp.solvers.conic import ContactSpec, Geometry
+from grasp.solvers.solution import Solution, residuals
+
+#: Clarabel settings used unless overridden (tight: results are verified to 1e-7 N).
+DEFAULT_SETTINGS: dict[str, Any] = {
+    "tol_gap_abs": 1e-10,
+    "tol_gap_rel": 1e-10,
+    "tol_feas": 1e-10,
+    "tol_infeas_abs": 1e-9,
+    "tol_infeas_rel": 1e-9,
+    "reduced_tol_gap_abs": 1e-7,
+    "reduced_tol_gap_rel": 1e-7,
+    "reduced_tol_feas": 1e-7,
+    "max_iter": 200,
+    "presolve_enable": False,
+    "input_sparse_dropzeros": False,
+    "verbose": False,
+}
+
+#: Clarabel statuses that certify (primal) infeasibility of the program solved.
+INFEASIBLE_STATUSES = frozenset({"PrimalInfeasible", "AlmostPrimalInfeasible"})
+
+#: Clarabel statuses of an unbounded program (dual infeasible).
+UNBOUNDED_STATUSES = frozenset({"DualInfeasible", "AlmostDualInfeasible"})
+
+#: Clarabel statuses of a solved program.
+SOLVED_STATUSES = frozenset({"Solved", "AlmostSolved"})
+
+
+_POINT = ContactSpec("point")
+
+
+def convex_spec(model: Any, name: str = "") -> ContactSpec:
+    """How a convex model enters the conic program (raises SolverError otherwise)."""
+    if isinstance(model, PointContact):
+        return _POINT
+    if isinstance(model, FixedPatch):
+        return _fixed_patch_spec(model.coupling, model.arm)
+    raise SolverError(
+        f"contact {name!r}: model {model.name!r} is not convex; use method='sequential'"
+    )
+
+
+@functools.lru_cache(maxsize=256)
+def _fixed_patch_spec(coupling: str, arm: float) -> ContactSpec:
+    return ContactSpec("ellipsoid" if coupling == "ellipsoid" else "linear", arm=arm)
+
+
+def convex_specs(problem: GraspProblem) -> list[ContactSpec]:
+    """Contact specs for the convex models (raises SolverError for variable patches)."""
+    return [convex_spec(c.wrench_model, c.name) for c in problem.contacts]
+
+
+def relaxed_spec(model: Any) -> ContactSpec:
+    """Outer approximation of one contact.
+
+    A convex model as it is, a variable patch with unlimited torsion (and free ``m_y`` for a
+    hemicylinder).
+    """
+    if model.convex:
+        return convex_spec(model)
+    b = model.half_length or 0.0
+    return ContactSpec("relaxed", arm=model.torsion_arm(1.0), tip_x=b, tip_y=b)
+
+
+def relaxed_specs(problem: GraspProblem) -> list[ContactSpec]:
+    """Outer approximation: convex models as they are, variable patches with free torsion."""
+    return [relaxed_spec(c.wrench_model) for c in problem.contacts]
+
+
+def frozen_spec(model: Any, f_top: float) -> ContactSpec:
+    """A variable patch frozen at its size at normal force ``f_top`` [N] (a fixed patch).
+
+    For normal forces ``f ≤ f_top`` this is an *outer* approximation of the exact patch:
+    the arm grows with ``f`` (``e(f) ≤ e(f_top)``), so ``‖(f_t, m_z/e(f))‖ ≤ μ f`` implies
+    ``‖(f_t, m_z/e(f_top))‖ ≤ μ f``, and likewise ``|m_y| ≤ a(f) f ≤ a(f_top) f``. At
+    ``f_top`` equal to the current force it is also the usual frozen-patch guess. An
+    infinite ``f_top`` gives :func:`relaxed_spec`.
+    """
+    if model.convex:
+        return convex_spec(model)
+    if not math.isfinite(f_top):
+        return relaxed_spec(model)
+    f_top = max(float(f_top), 0.0)
+    e = model.torsion_arm(f_top)
+    if isinstance(model, HemicylinderPatch):
+        b = model.half_length
+        return ContactSpec(
+            "ellipsoid", arm=e, tip_x=b, tip_y=b, tip_slope=model.half_width(f_top) / b
+        )
+    return _fixed_patch_spec("ellipsoid", e)
+
+
+@dataclass
+class RawResult:
+    """What one Clarabel solve returned.
+
+    Attributes:
+        status: Clarabel's status string.
+        x: Primal solution.
+        iterations: Interior-point iterations.
+        solve_time: Wall time of ``DefaultSolver.solve`` [s].
+        objective: Clarabel's objective value.
+        clarabel_time: Clarabel's own reported ``solve_time`` [s] (in clarabel 0.11 it
+            includes the setup timer of the solver's construction).
+    """
+
+    status: str
+    x: NDArray[np.float64]
+    iterations: int
+    solve_time: float
+    objective: float
+    clarabel_time: float = 0.0
+
+
+def clarabel_settings(overrides: dict[str, Any] | None = None) -> clarabel.DefaultSettings:
+    """Clarabel settings: :data:`DEFAULT_SETTINGS` with ``overrides``.
+
+    A new object each call (the caller may change it); the solvers of this module use
+    :func:`_shared_settings`, which makes each distinct set once.
+    """
+    s = clarabel.DefaultSettings()
+    for key, value in {**DEFAULT_SETTINGS, **(overrides or {})}.items():
+        if not hasattr(s, key):
+            raise SolverError(f"unknown Clarabel setting {key!r}")
+        setattr(s, key, value)
+    return s
+
+
+@functools.lru_cache(maxsize=64)
+def _settings_for(items: tuple) -> clarabel.DefaultSettings:
+    return clarabel_settings(dict(items))
+
+
+def _shared_settings(overrides: dict[str, Any] | None) -> clarabel.DefaultSettings:
+    """:func:`clarabel_settings`, made once per distinct set.
+
+    The shared objects are never modified; Clarabel copies the settings into each solver.
+    """
+    try:
+        return _settings_for(tuple(sorted((overrides or {}).items())))
+    except TypeError:  # an unhashable value
+        return clarabel_settings(overrides)
+
+
+def clarabel_cones(cones: list[tuple]) -> list[Any]:
+    """Clarabel cone objects from the ``(kind, size)`` list of a conic structure."""
+    make = {
+        "zero": clarabel.ZeroConeT,
+        "nonneg": clarabel.NonnegativeConeT,
+        "soc": clarabel.SecondOrderConeT,
+    }
+    out = []
+    for kind, arg in cones:
+        if kind not in make:
+            raise SolverError(f"internal: unknown cone kind {kind!r}")
+        out.append(make[kind](arg))
+    return out
+
+
+class _CscLists:
+    """A CSC matrix as plain lists, the attributes Clarabel's Python interface reads.
+
+    Clarabel copies ``data``, ``indices``, ``indptr``, ``nnz`` and ``shape`` into its own
+    matrix when a solver is made; from Python lists that copy is cheaper than from numpy
+    arrays, and it skips building a checked ``scipy.sparse.csc_matrix`` (about 40 % of
+    the cost of making a solver for a 4-contact program). The pattern comes from a
+    :class:`~grasp.solvers.conic.Structure`, which is canonical (sorted, no duplicates).
+    If a Clarabel version refuses it, :func:`_default_solver` falls back to scipy.
+    """
+
+    has_canonical_format = True
+    has_sorted_indices = True
+
+    def __init__(self, data: list, indices: list, indptr: list, shape: tuple) -> None:
+        self.data, self.indices, self.indptr, self.shape = data, indices, indptr, shape
+        self.nnz = len(data)
+
+
+#: Whether Clarabel took :class:`_CscLists` (None: not tried yet in this process).
+_LISTS_ACCEPTED: list[bool | None] = [None]
+
+
+def _default_solver(structure, values, q, cones, settings) -> Any:
+    """``clarabel.DefaultSolver`` for a structure's pattern and values (lists, or scipy)."""
+    (a_ptr, a_ind, a_shape), (p_ptr, p_ind, p_shape) = structure.A_pattern, structure.P_pattern
+    if _LISTS_ACCEPTED[0] is not False:
+        (a_ptr_l, a_ind_l), (p_ptr_l, p_ind_l) = structure.pattern_lists
+        try:
+            solver = clarabel.DefaultSolver(
+                _CscLists(values.P.tolist(), p_ind_l, p_ptr_l, p_shape),
+                q.tolist(),
+                _CscLists(values.A.tolist(), a_ind_l, a_ptr_l, a_shape),
+                values.b.tolist(),
+                cones,
+                settings,
+            )
+        except (TypeError, AttributeError, ValueError):
+            _LISTS_ACCEPTED[0] = False
+        else:
+            _LISTS_ACCEPTED[0] = True
+            return solver
+    A = sparse.csc_matrix((values.A, a_ind, a_ptr), shape=a_shape)
+    P = sparse.csc_matrix((values.P, p_ind, p_ptr), shape=p_shape)
+    return clarabel.DefaultSolver(P, q, A, values.b, cones, settings)
+
+
+def _update_values(solver: Any, new: conic.Values, old: conic.Values) -> None:
+    """``DefaultSolver.update`` with the new values of ``A``, ``b`` (and ``P`` if changed).
+
+    As lists when Clarabel takes them (half the cost of numpy arrays for a 4-contact program).
+    """
+    lists = _LISTS_ACCEPTED[0] is not False
+    kw: dict[str, Any] = (
+        {"A": new.A.tolist(), "b": new.b.tolist()} if lists else {"A": new.A, "b": new.b}
+    )
+    if new.P.size and not np.array_equal(new.P, old.P):
+        kw["P"] = new.P.tolist() if lists else new.P
+    solver.update(**kw)
+
+
+class ClarabelProgram:
+    """A grip-force conic program held by a Clarabel solver, re-solvable with new data.
+
+    Args:
+        problem: The problem (convex models unless ``specs`` is given).
+        specs: How each contact enters (default :func:`convex_specs`); one list per
+            contact, or one list per load case.
+        settings: Clarabel settings overriding :data:`DEFAULT_SETTINGS`.
+
+    Attributes:
+        structure: The :class:`~grasp.solvers.conic.Structure` (pattern, cones, value maps).
+        values: The current :class:`~grasp.solvers.conic.Values`.
+        geometry: The current grasp maps, length scale and loads.
+        build_time: Seconds spent building structures, values and solvers.
+        updates: How many times data was updated in place (without rebuilding).
+        rebuilds: How many times the solver was rebuilt for another structure.
+
+    Not thread-safe: use one program per thread.
+    """
+
+    def __init__(
+        self,
+        problem: GraspProblem,
+        specs: list | None = None,
+        *,
+        settings: dict[str, Any] | None = None,
+        geometry: Geometry | None = None,
+        key: tuple | None = None,
+    ) -> None:
+        t0 = time.perf_counter()
+        self.problem = problem
+        self.specs = list(specs) if specs is not None else convex_specs(problem)
+        self._settings = settings
+        self.updates = 0
+        self.rebuilds = 0
+        self.geometry = geometry if geometry is not None else Geometry.of(problem)
+        self._force_scale: float | None = None
+        self._build(key)
+        self.build_time = time.perf_counter() - t0
+
+    @property
+    def force_scale(self) -> float:
+        """The problem's force scale [N] (:func:`grasp.solvers.conic.force_scale_of`)."""
+        if self._force_scale is None:
+            self._force_scale = conic.force_scale_of(self.problem, self.geometry)
+        return self._force_scale
+
+    def _arrays(self) -> dict[str, NDArray[np.float64]]:
+        specs = conic.per_case(self.problem, self.specs)
+        ccp = any(sp.kind == "ccp" for case in specs for sp in case)
+        # the force scale enters only the point-mode "ccp" cones
+        return conic.spec_arrays(specs, self.problem.models, self.force_scale if ccp else 1.0)
+
+    def _build(self, key: tuple | None = None) -> None:
+        self.structure = conic.structure(self.problem, self.specs, key)
+        self._spec_arrays = self._arrays()
+        self.values = conic.values(
+            self.structure, self.problem, self.specs, self.geometry, arrays=self._spec_arrays
+        )
+        st = self.structure
+        self._q = st.q.copy()
+        self.solver = _default_solver(
+            st, self.values, self._q, clarabel_cones(st.cones), _shared_settings(self._settings)
+        )
+
+    @property
+    def data(self) -> conic.ConicData:
+        """The current program as :class:`~grasp.solvers.conic.ConicData` (inspectable)."""
+        d = conic.to_data(self.structure, self.values)
+        d.q = self._q.copy()
+        return d
+
+    def update(
+        self,
+        problem: GraspProblem | None = None,
+        specs: list | None = None,
+        *,
+        geometry: Geometry | None = None,
+    ) -> bool:
+        """Load new data; value-only with ``DefaultSolver.update`` when the structure is the same.
+
+        Args:
+            problem: A new problem (default: keep the current one). Its specs are
+                :func:`convex_specs` for a convex problem unless ``specs`` is given.
+            specs: New contact specs (default: keep, or the convex ones of ``problem``).
+            geometry: Grasp maps, length scale and loads to use instead of the problem's
+                (the array path of :mod:`grasp.solvers.batch`: contact points, frames and
+                loads change, the rest of the problem is kept).
+
+        Returns True when updated in place, False when the solver had to be rebuilt (a
+        different structure, e.g. other contact kinds or bounds).
+        """
+        t0 = time.perf_counter()
+        old_specs = self.specs
+        if problem is not None:
+            self.problem = problem
+            if specs is None and problem.convex:
+                specs = convex_specs(problem)
+            self.geometry = geometry or Geometry.of(problem)
+            self._force_scale = None  # computed when a spec needs it
+        elif geometry is not None:
+            self.geometry = geometry
+            self._force_scale = None
+        if specs is not None:
+            self.specs = list(specs)
+        if problem is None and specs is None:
+            same = True  # new geometry only: the structure and the specs' values stay
+        else:
+            same = conic.structure_key(self.problem, self.specs) == self.structure.key
+            if same and not self._same_convex_specs(old_specs):
+                self._spec_arrays = self._arrays()
+        if same:
+            old = self.values
+            new = conic.values(
+                self.structure, self.problem, self.specs, self.geometry, arrays=self._spec_arrays
+            )
+            self.values = new
+            _update_values(self.solver, new, old)
+            self.updates += 1
+        else:
+            self._build()
+            self.rebuilds += 1
+        self.build_time += time.perf_counter() - t0
+        return same
+
+    def _same_convex_specs(self, old_specs: list) -> bool:
+        """Whether the specs are the same convex spec objects as before (arrays unchanged).
+
+        Convex specs are memoised (:func:`convex_spec`), and their arrays depend on the
+        specs alone (not on the force scale or the models), so equal objects give equal
+        arrays.
+        """
+        new = self.specs
+        return (
+            len(new) == len(old_specs)
+            and all(a is b for a, b in zip(new, old_specs, strict=True))
+            and all(isinstance(sp, ContactSpec) and sp.kind != "ccp" for sp in new)
+        )
+
+    def update_arrays(self, arrays: dict[str, NDArray[np.float64]]) -> None:
+        """Value-only update from new spec arrays of the same structure (a fast path).
+
+        ``arrays`` is what :func:`grasp.solvers.conic.spec_arrays` gives for specs of the
+        same kinds as the current ones (:mod:`grasp.solvers.sequential` computes them
+        vectorised). ``specs`` keeps the last specs passed to the constructor or
+        :meth:`update`: the structure's kinds, not these values.
+        """
+        t0 = time.perf_counter()
+        self._spec_arrays = arrays
+        old = self.values
+        new = conic.values(self.structure, self.problem, self.specs, self.geometry, arrays=arrays)
+        self.values = new
+        _update_values(self.solver, new, old)
+        self.updates += 1
+        self.build_time += time.perf_counter() - t0
+
+    @property
+    def spec_arrays(self) -> dict[str, NDArray[np.float64]]:
+        """The current specs' arrays (:func:`grasp.solvers.conic.spec_arrays`; read-only)."""
+        return self._spec_arrays
+
+    def update_values(self, A: NDArray[np.float64], b: NDArray[np.float64]) -> None:
+        """Load new ``A.data`` and ``b`` of the same structure and specs (the batch path).
+
+        From :func:`grasp.solvers.conic.values_many`; ``P`` and the component scales are
+        kept, and :attr:`geometry` is not updated (the caller holds the grasps' geometry).
+        """
+        t0 = time.perf_counter()
+        old = self.values
+        new = conic.Values(A, b, old.P, old.S)
+        self.values = new
+        _update_values(self.solver, new, old)
+        self.updates += 1
+        self.build_time += time.perf_counter() - t0
+
+    @property
+    def settings(self) -> dict[str, Any] | None:
+        """The Clarabel settings overrides this program was built or last set with."""
+        return self._settings
+
+    def set_settings(self, settings: dict[str, Any] | None) -> None:
+        """Replace the Clarabel settings (:data:`DEFAULT_SETTINGS` with ``settings``)."""
+        self._settings = settings
+        self.solver.update(settings=_shared_settings(settings))
+
+    def set_objective(self, q: ArrayLike) -> None:
+        """Replace the linear objective ``q`` (e.g. to maximise one normal force)."""
+        self._q = np.asarray(q, dtype=float)
+        self.solver.update(q=self._q)
+
+    def solve(self) -> RawResult:
+        """Run Clarabel on the current data."""
+        t0 = time.perf_counter()
+        r = self.solver.solve()
+        elapsed = time.perf_counter() - t0
+        return RawResult(
+            str(r.status),
+            np.asarray(r.x, dtype=float),
+            int(r.iterations),
+            elapsed,
+            float(r.obj_val),
+            float(r.solve_time),
+        )
+
+    def wrenches(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Local wrenches (K, k, 6) [N, N·m] from a solution vector."""
+        return conic.wrenches_of(self.structure, self.values.S, x)
+
+    def margin(self, x: NDArray[np.float64]) -> float:
+        """The margin scale s (1 unless the objective is max_margin)."""
+        s = self.structure.layout.s
+        return float(x[s]) if s is not None else 1.0
+
+    def residual(self, x: NDArray[np.float64], tol: float = 1e-7):
+        """Exact residuals (:func:`grasp.solvers.solution.residuals`) of a solution vector."""
+        return residuals(self.problem, self.wrenches(x), self.margin(x), tol, self.geometry)
+
+    def to_solution(
+        self, raw: RawResult, *, solver: str = "clarabel", check_tol: float = 1e-7
+    ) -> Solution:
+        """Turn a raw result into a checked :class:`Solution`."""
+        return finish(
+            self.problem,
+            raw.status,
+            self.wrenches(raw.x),
+            self.margin(raw.x),
+            solver=solver,
+            iterations=raw.iterations,
+            build_time=self.build_time,
+            solve_time=raw.solve_time,
+            check_tol=check_tol,
+            extras={"clarabel_status": raw.status, "clarabel_solve_time": raw.clarabel_time},
+            geometry=self.geometry,
+        )
+
+
+def finish(
+    problem: GraspProblem,
+    raw_status: str,
+    W,
+    scale: float,
+    *,
+    solver: str,
+    iterations: int,
+    build_time: float,
+    solve_time: float,
+    check_tol: float,
+    extras: dict[str, Any] | None = None,
+    geometry: Geometry | None = None,
+) -> Solution:
+    """Map a conic solver's status to a Solution, checking "optimal" against the exact models.
+
+    ``geometry`` (the problem's grasp maps, if already computed) only saves time.
+    """
+    extras = dict(extras or {})
+    common = {
+        "solver": solver,
+        "iterations": iterations,
+        "build_time": build_time,
+        "solve_time": solve_time,
+        "extras": extras,
+    }
+    if raw_status in INFEASIBLE_STATUSES:
+        return Solution(problem, "infeasible", diagnose_infeasible(problem), **common)
+    if raw_status in UNBOUNDED_STATUSES:
+        return Solution(
+            problem, "failed", "unbounded: the objective has no finite optimum", **common
+        )
+    if raw_status not in SOLVED_STATUSES:
+        return Solution(problem, "failed", f"solver status {raw_status}", **common)
+    res = residuals(problem, W, scale, check_tol, geometry)
+    msg = "reduced accuracy (AlmostSolved), verified" if raw_status == "AlmostSolved" else ""
+    if not res.ok:
+        msg = (
+            f"solver returned a point that fails the exact check at {check_tol:g}: {res.to_dict()}"
+        )
+        return Solution(problem, "failed", msg, wrenches_local=W, scale=scale, **common)
+    return Solution(problem, "optimal", msg, wrenches_local=W, scale=scale, **common)
+
+
+# --- certified infeasibility -----------------------------------------------------------
+
+
+def force_tops(problem: GraspProblem, specs: list, settings: dict[str, Any] | None = None):
+    """Largest normal force (K, k) [N] of every contact over the program of ``specs``.
+
+    One small SOCP per (load case, contact): maximise ``f_z`` over the program (with
+    ``problem``'s bounds, budget and torque limits). ``inf`` where unbounded; None if the
+    program itself is infeasible. Variable patches' upper bounds and the budget give
+    ``min(f_max, budget)`` directly.
+    """
+    base = dataclasses.replace(problem, objective="min_normal_force")
+    prog = ClarabelProgram(base, specs, settings=settings)
+    lay = prog.structure.layout
+    K, k = base.n_cases, base.n_contacts
+    tops = np.full((K, k), np.inf)
+    for i, c in enumerate(base.contacts):
+        caps = [x for x in (c.normal_force_bounds[1], base.normal_force_budget) if x is not None]
+        if caps:
+            tops[:, i] = min(caps)
+    first = prog.solve()
+    if first.status in INFEASIBLE_STATUSES:
+        return None
+    for kk in range(K):
+        for i, m in enumerate(base.models):
+            if m.convex:
+                continue
+            q = np.zeros(lay.n)
+            q[lay.blocks[kk][i]["fz"]] = -1.0
+            prog.set_objective(q)
+            raw = prog.solve()
+            if raw.status in SOLVED_STATUSES:
+                # an interior-point optimum is within its tolerance of the true maximum
+                f = float(raw.x[lay.blocks[kk][i]["fz"]])
+                tops[kk, i] = min(tops[kk, i], f * (1.0 + 1e-7) + 1e-9)
+            elif raw.status in INFEASIBLE_STATUSES:
+                return None
+    return tops
+
+
+def outer_certificate(problem: GraspProblem, rounds: int = 3) -> str | None:
+    """Which outer approximation of the exact problem is infeasible, or None if none is.
+
+    First every variable patch with unlimited torsion (:func:`relaxed_specs`); then every
+    patch frozen at its size at the largest normal force it can carry
+    (:func:`frozen_spec` at :func:`force_tops`, per load case), which contains every
+    exact-feasible point because ``e(f)`` and ``a(f)`` increase with ``f``. Each round's
+    forces bound the next round's (a smaller frozen patch), and every round is an outer
+    approximation. Returns a short description of the certificate.
+    """
+    specs: list = relaxed_specs(problem)
+    what = "outer approximation with unlimited torsion infeasible"
+    for _ in range(rounds + 1):
+        tops = force_tops(problem, specs)
+        if tops is None:
+            return what
+        if problem.convex or np.all(np.isinf(tops)):
+            return None
+        specs = [
+            [frozen_spec(m, tops[kk, i]) for i, m in enumerate(problem.models)]
+            for kk in range(problem.n_cases)
+        ]
+        problem = _capped(problem, tops)
+        what = (
+            "frozen-patch outer approximation infeasible: every patch at its size at the "
+            "largest normal force it can carry"
+        )
+    base = dataclasses.replace(problem, objective="min_normal_force")
+    if ClarabelProgram(base, specs).solve().status in INFEASIBLE_STATUSES:
+        return what
+    return None
+
+
+def _capped(problem: GraspProblem, tops: NDArray[np.float64]) -> GraspProblem:
+    """``problem`` with ``f_z ≤ max_k tops[k, i]`` on each variable patch.
+
+    Valid for the outer approximation: no exact-feasible point has a larger force.
+    """
+    contacts = []
+    for i, c in enumerate(problem.contacts):
+        top = float(np.max(tops[:, i]))
+        lo, hi = c.normal_force_bounds
+        if c.wrench_model.convex or not math.isfinite(top):
+            contacts.append(c)
+            continue
+        hi = top if hi is None else min(hi, top)
+        contacts.append(
+            dataclasses.replace(c, model=c.wrench_model, normal_force_bounds=(min(lo, hi), hi))
+        )
+    return dataclasses.replace(problem, contacts=contacts)
+
+
+def certify_infeasible(problem: GraspProblem) -> str | None:
+    """Why ``problem`` is infeasible, proved by an outer approximation, or None.
+
+    Checks each load case alone, without and then with the torque limits
+    (:func:`outer_certificate`), so that the reason names the case and whether the torque
+    limits are the cause.
+    """
+    base = dataclasses.replace(problem, objective="min_normal_force")
+    bounds = any(c.normal_force_bounds != (0.0, None) for c in problem.contacts)
+    extra = " within the normal-force bounds" if bounds else ""
+    if problem.normal_force_budget is not None:
+        extra += f" and the budget {problem.normal_force_budget:g} N"
+    for k in range(problem.n_cases):
+        one = dataclasses.replace(base, wrench=problem.wrench[k : k + 1], torque_limits=None)
+        w = np.round(problem.external_wrenches[k], 6).tolist()
+        why = outer_certificate(one)
+        if why is not None:
+            return (
+                f"load case {k} (external wrench {w}) cannot be resisted by the "
+                f"contacts{extra} ({why})"
+            )
+        if problem.torque_limits is not None:
+            limited = dataclasses.replace(one, torque_limits=problem.torque_limits)
+            why = outer_certificate(limited)
+            if why is not None:
+                return (
+                    f"torque limits too low: load case {k} (external wrench {w}) can be "
+                    f"resisted by the contacts but not within the joint torque limits ({why})"
+                )
+    return None
+
+
+def diagnose_infeasible(problem: GraspProblem) -> str:
+    """Say which load case cannot be resisted, and whether torque limits are the reason.
+
+    Uses the outer approximations of :func:`certify_infeasible`, so "cannot be resisted" is a
+    certificate for the exact models too.
+    """
+    why = certify_infeasible(problem)
+    if why is not None:
+        return why
+    return "infeasible (solver certificate); no single load case was found infeasible alone"
+
+
+def solve_clarabel(
+    problem: GraspProblem, *, settings: dict[str, Any] | None = None, check_tol: float = 1e-7
+) -> Solution:
+    """Build and solve a convex problem with Clarabel directly."""
+    prog = ClarabelProgram(problem, settings=settings)
+    return prog.to_solution(prog.solve(), check_tol=check_tol)
