@@ -14,6 +14,9 @@ from grasp.errors import ProblemFileError
 #: The bundled default: an Allegro hand holding a ball.
 DEFAULT_PROBLEM = "allegro-sphere.toml"
 
+#: Exit code per status: a feasible but unconverged point is not a success (issue 16).
+EXIT_CODES = {"optimal": 0, "infeasible": 1, "failed": 1, "feasible": 3}
+
 
 def problems_dir() -> Path:
     """The bundled ``problems/`` folder (next to the package in a source checkout)."""
@@ -43,7 +46,8 @@ def register(sub: Any) -> None:
             "under its load with the least squeeze (or the objective the file names), with the "
             "soft-contact laws of the fingertips. Without FILE, solves the bundled default "
             f"problem ({DEFAULT_PROBLEM}: an Allegro hand holding a ball). "
-            "Exit code 0 when optimal, 1 when infeasible or failed, 2 on bad input."
+            "Exit code 0 when optimal, 1 when infeasible or failed, 2 on bad input, 3 when "
+            "feasible but not certified optimal."
         ),
         epilog="Units: forces in N, moments and torques in N·m, lengths in mm in the table "
         "(m in --json). Bundled problems: grasp solve --list.",
@@ -102,7 +106,7 @@ def format_table(solution: Any) -> str:
         + (f" + {d['newton']['iterations']} Newton steps" if d.get("newton") else "")
         + f", {1e3 * (d['timings']['build'] + d['timings']['solve']):.1f} ms",
     ]
-    if not solution.found:
+    if not solution.has_point:
         return "\n".join(lines)
     lines.append(f"objective {_num(d['objective'])}")
     if d.get("margin") is not None:
@@ -199,4 +203,4 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(solution))
         for note in notes:
             print(note)
-    return 0 if solution.status == "optimal" else 1
+    return EXIT_CODES.get(solution.status, 1)

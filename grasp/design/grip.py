@@ -130,7 +130,7 @@ def solve_problem(problem: GraspProblem, polish: bool = False) -> Solution:
     sol = solve(problem)
     if sol.status == "infeasible" or (sol.found and not polish):
         return sol
-    other = solve(problem, "ipopt", initial=sol if sol.found else None)
+    other = solve(problem, "ipopt", initial=sol if sol.has_point else None)
     if other.found and (not sol.found or other.objective < sol.objective):
         return other
     return sol

@@ -41,6 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasp import _validation as check
 from grasp.errors import SolverError, UnknownNameError, ValidationError
+from grasp.grasping.grasp_map import FRAME_TOLERANCE
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
 from grasp.solvers.clarabel_fast import (
@@ -50,7 +51,7 @@ from grasp.solvers.clarabel_fast import (
     convex_specs,
 )
 from grasp.solvers.sequential import ProgramCache
-from grasp.solvers.solution import Solution, residuals_many
+from grasp.solvers.solution import Solution, force_scales_many, residuals_many
 
 METHODS = ("auto", "clarabel", "cvxpy", "sequential", "ipopt")
 
@@ -263,7 +264,8 @@ def _solve_arrays(
     svals = X[:, s_col].copy() if s_col is not None else np.ones(n)
     svals[~solved] = 1.0
     res = residuals_many(template, Wall, svals, G, Ls, loads)
-    ok = solved & (res <= check_tol)
+    # relative to each grasp's force scale, as Solution.verify (issue 16)
+    ok = solved & (res <= check_tol * force_scales_many(Wall, svals, Ls, loads))
     status[solved & ~ok] = "failed"
     status[ok] = "optimal"
     res[~solved] = np.nan
@@ -290,6 +292,27 @@ def _solve_arrays(
     }
 
 
+def _check_frames(R: NDArray[np.float64]) -> None:
+    """Raise unless every frame of ``R`` (n, k, 3, 3) is a rotation (``RᵀR = I``, det +1).
+
+    A frame with tangent axes of length 2 would scale the friction cone (issue 16), so
+    frames are checked here as :class:`~grasp.grasping.problem.Contact` checks its own.
+    """
+    if R.size == 0:
+        return
+    err = np.abs(np.einsum("nkab,nkac->nkbc", R, R) - np.eye(3)).max(axis=(2, 3))
+    det = np.linalg.det(R)
+    bad = (err > FRAME_TOLERANCE) | (det < 0.0)
+    if np.any(bad):
+        g, i = (int(v) for v in np.argwhere(bad)[0])
+        raise ValidationError(
+            f"frames_world[{g}, {i}]",
+            R[g, i].tolist(),
+            "a right-handed rotation (orthonormal columns x, y, z, det = +1)",
+            detail=f"max |RᵀR - I| = {err[g, i]:.3g}, det = {det[g, i]:.6g}",
+        )
+
+
 def solve_contact_sets(
     template: GraspProblem,
     points_world: ArrayLike,
@@ -307,9 +330,10 @@ def solve_contact_sets(
         template: A convex problem without hand data: its contact models, friction,
             bounds, budget, objective and origin are used for every grasp.
         points_world: (n, k, 3) contact points [m], world.
-        frames_world: (n, k, 3, 3) contact frames (columns x, y, z; z the inward normal).
-            Not re-validated: pass orthonormal frames (e.g. from
-            :func:`grasp.grasping.problem.contact_frame`).
+        frames_world: (n, k, 3, 3) contact frames (columns x, y, z; z the inward normal),
+            right-handed and orthonormal within
+            :data:`grasp.grasping.grasp_map.FRAME_TOLERANCE` (as a :class:`Contact`'s);
+            others raise :class:`~grasp.errors.ValidationError` naming the first bad one.
         wrenches: (n, 6) or (n, K, 6) total external wrenches [N, N·m] (world, about the
             origin, gravity included); default: the template's, for every grasp.
         executor: Optional executor for parallel chunks.
@@ -333,6 +357,7 @@ def solve_contact_sets(
     R = np.asarray(frames_world, dtype=float)
     if R.shape != (n, k, 3, 3) or not np.all(np.isfinite(R)):
         raise ValidationError("frames_world", R.shape, f"finite ({n}, {k}, 3, 3) frames")
+    _check_frames(R)
     if wrenches is None:
         Wx = np.broadcast_to(template.external_wrenches, (n, K, 6)).copy()
     else:

@@ -573,6 +573,21 @@ def force_tops(problem: GraspProblem, specs: list, settings: dict[str, Any] | No
     return tops
 
 
+#: The largest normal force of a variable patch that a certificate considers, as a multiple
+#: of the problem's force scale (:func:`grasp.solvers.conic.force_scale_of`). Where the
+#: outer approximation with unlimited torsion lets the forces grow without bound, some
+#: grasps become feasible only at forces of this order, where the torsion capacity
+#: ``∝ f^(1+γ)`` finally outgrows the squeeze: "infeasible" then means "no exact-feasible
+#: point with every variable patch's normal force up to this cap" (and the message says
+#: so). 1e6 times the load is far beyond any useful grasp and the measured power laws.
+FORCE_CAP_RATIO = 1e6
+
+
+def force_cap(problem: GraspProblem) -> float:
+    """The cap [N] on variable patches' normal forces of the certificates (FORCE_CAP_RATIO)."""
+    return FORCE_CAP_RATIO * conic.force_scale_of(problem)
+
+
 def outer_certificate(problem: GraspProblem, rounds: int = 3) -> str | None:
     """Which outer approximation of the exact problem is infeasible, or None if none is.
 
@@ -582,15 +597,30 @@ def outer_certificate(problem: GraspProblem, rounds: int = 3) -> str | None:
     exact-feasible point because ``e(f)`` and ``a(f)`` increase with ``f``. Each round's
     forces bound the next round's (a smaller frozen patch), and every round is an outer
     approximation. Returns a short description of the certificate.
+
+    A variable patch whose force is unbounded over the first approximation is capped at
+    :func:`force_cap`: the certificate then holds for normal forces up to the cap, and its
+    description says so.
     """
     specs: list = relaxed_specs(problem)
     what = "outer approximation with unlimited torsion infeasible"
+    cap = force_cap(problem)
+    capped = ""
     for _ in range(rounds + 1):
         tops = force_tops(problem, specs)
         if tops is None:
-            return what
-        if problem.convex or np.all(np.isinf(tops)):
+            return what + capped
+        if problem.convex:
             return None
+        variable = np.array([not m.convex for m in problem.models])
+        unbounded = np.isinf(tops) & variable[None, :]
+        if np.any(unbounded):
+            tops = np.where(unbounded, cap, tops)
+            capped = (
+                f", for normal forces up to {cap:.3g} N ({FORCE_CAP_RATIO:g} times the "
+                "load's force scale) on the variable patches; larger squeezes are not "
+                "considered"
+            )
         specs = [
             [frozen_spec(m, tops[kk, i]) for i, m in enumerate(problem.models)]
             for kk in range(problem.n_cases)
@@ -602,7 +632,7 @@ def outer_certificate(problem: GraspProblem, rounds: int = 3) -> str | None:
         )
     base = dataclasses.replace(problem, objective="min_normal_force")
     if ClarabelProgram(base, specs).solve().status in INFEASIBLE_STATUSES:
-        return what
+        return what + capped
     return None
 
 

@@ -118,7 +118,7 @@ def solve_ipopt(
         from grasp.solvers.sequential import solve_sequential
 
         initial = solve_sequential(problem, check_tol=check_tol)
-    start = initial.wrenches_local if initial is not None and initial.found else None
+    start = initial.wrenches_local if initial is not None and initial.has_point else None
 
     xs, lbx, ubx, x0 = [], [], [], []
     g, lbg, ubg = [], [], []

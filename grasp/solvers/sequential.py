@@ -72,6 +72,7 @@ from grasp.solvers.clarabel_fast import (
     certify_infeasible,
     convex_spec,
     finish,
+    force_cap,
     frozen_spec,
 )
 from grasp.solvers.conic import ContactSpec, Geometry
@@ -439,10 +440,14 @@ def solve_sequential(
             if only_if_found and not sol.found:
                 return None
             if sol.found and not converged:
+                # a verified point, but not a certified optimum: its own status, so that
+                # a program reading only the status is not misled (issue 16)
                 sol = dataclasses.replace(
                     sol,
+                    status="feasible",
                     message=f"feasible but not converged after {n_solves} conic programs "
-                    "(a verified exact-feasible point, maybe not stationary)",
+                    "(a verified exact-feasible point, maybe not stationary; try a larger "
+                    "max_iter or method='ipopt')",
                 )
         if cache is not None:
             for prog_ in held:
@@ -484,15 +489,25 @@ def solve_sequential(
     # about a quarter faster than the restriction's structure); the restricted steps then
     # get their own program if the polish cannot certify
     guess = frozen_spec if use_newton else frozen_guess_spec
-    for _ in range(4):
+    cap = force_cap(problem)
+    while True:
         prog = program(problem, [guess(m, f_ref) for m in models], start_settings)
         raw = run(prog)
         if raw.status in SOLVED_STATUSES:
             start = prog.wrenches(raw.x)
             break
-        f_ref *= 10.0  # infeasible or not solved: a larger frozen patch may do
+        # infeasible or not solved: a larger frozen patch may do, up to the forces the
+        # infeasibility certificates consider (some grasps need a large squeeze before
+        # the torsion capacity ∝ f^(1+γ) carries the load)
+        if f_ref >= cap:
+            break
+        f_ref = min(f_ref * (10.0 if f_ref < 1e3 * scale else 100.0), cap)
     if start is None:
-        return not_feasible("no starting point: the frozen-patch programs failed")
+        return not_feasible(
+            "no starting point: the frozen-patch programs failed up to "
+            f"{f_ref:.3g} N, and no outer approximation proves the problem infeasible "
+            "(try method='ipopt')"
+        )
     if use_newton:
         sol = polished(start)
         if sol is not None:
@@ -552,8 +567,7 @@ def solve_sequential(
         y_first = None
         # conservative restriction: e held at e(f_lo) with f ≥ f_lo, f_lo from the start
         W = None
-        for factor in (1.0, 2.0, 0.5, 4.0, 0.25):
-            bounded = _with_lower_bounds(problem, start, factor, floor)
+        for bounded in _inner_problems(problem, start, floor, f_ref, cap):
             specs = [
                 frozen_guess_spec(m, c.normal_force_bounds[0])
                 for m, c in zip(models, bounded.contacts, strict=True)
@@ -764,6 +778,24 @@ def _anderson(evals, memory: int, noise: float) -> NDArray[np.float64] | None:
     y = X[-1] - gamma @ dX
     x = np.maximum(X[-1], 0.0)
     return np.clip(y, 0.5 * x, 2.0 * x)
+
+
+def _inner_problems(
+    problem: GraspProblem, start: NDArray[np.float64], floor: float, f_ref: float, cap: float
+):
+    """Problems whose conservative restriction ("e held at e(f_lo), f ≥ f_lo") is tried.
+
+    First ``f_lo`` near the start's forces (factors 1, 2, 1/2, 4, 1/4 of their minimum),
+    then every variable patch at a common ``f_lo`` growing geometrically from the frozen
+    start's reference force ``f_ref`` to ``cap`` [N]: a feasible grasp whose patches need
+    a larger squeeze is found there (every point of these programs is exact-feasible).
+    """
+    for factor in (1.0, 2.0, 0.5, 4.0, 0.25):
+        yield _with_lower_bounds(problem, start, factor, floor)
+    f_lo = f_ref
+    while f_lo <= cap:
+        yield _with_lower_bounds(problem, np.full_like(start, f_lo), 1.0, floor)
+        f_lo *= 10.0
 
 
 def _with_lower_bounds(

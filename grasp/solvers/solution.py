@@ -10,6 +10,13 @@ residuals from the problem and the wrenches alone, whatever solver produced them
 - ``contact`` [N]: the largest exact-model violation
   (:meth:`grasp.contact.models.ContactModel.violation`), normal-force bound or budget excess;
 - ``torque`` [N·m]: the largest ``|τ_j| - τ_max,j`` (0 without limits).
+
+The check is relative: a residual passes when it is at most ``tol`` times the problem's
+scale, :attr:`Residuals.force_scale` (the largest load force, load moment over r, or
+normal force; :data:`FORCE_FLOOR` for a zero load with smaller forces) for the first two and
+:attr:`Residuals.torque_scale` (the largest torque limit or joint torque) for the third,
+so that a 1 mN load and a 1000 N squeeze are judged alike. A non-finite wrench or residual
+never passes.
 """
 
 from __future__ import annotations
@@ -24,7 +31,12 @@ from numpy.typing import NDArray
 from grasp.contact.models import violations
 from grasp.grasping.problem import GraspProblem
 
-STATUSES = ("optimal", "infeasible", "failed")
+STATUSES = ("optimal", "feasible", "infeasible", "failed")
+
+#: Force scale [N] of the relative check when the load is zero (the absolute floor of its
+#: tolerance, ``tol · FORCE_FLOOR``: 1e-9 N at the default tol), unless the normal forces
+#: are larger. A non-zero load, however small, is its own scale.
+FORCE_FLOOR = 1e-2
 
 
 @dataclass(frozen=True)
@@ -35,18 +47,38 @@ class Residuals:
         equilibrium: Worst equilibrium error [N].
         contact: Worst exact contact-model violation [N].
         torque: Worst torque-limit excess [N·m].
-        tol: Tolerance used for :attr:`ok`.
+        tol: Relative tolerance used for :attr:`ok` (dimensionless).
+        force_scale: The problem's force scale [N] (module docstring); 1 if not given.
+        torque_scale: The problem's torque scale [N·m]; 1 if not given.
     """
 
     equilibrium: float
     contact: float
     torque: float
     tol: float = 1e-7
+    force_scale: float = 1.0
+    torque_scale: float = 1.0
 
     @property
     def ok(self) -> bool:
-        """All residuals ≤ tol."""
-        return max(self.equilibrium, self.contact, self.torque) <= self.tol
+        """Every residual finite and ≤ ``tol`` times its scale (NaN never passes)."""
+        limit = self.tol * self.force_scale
+        # each compared on its own: max() would skip a NaN (NaN <= x is False, as wanted)
+        return bool(
+            self.equilibrium <= limit
+            and self.contact <= limit
+            and self.torque <= self.tol * self.torque_scale
+        )
+
+    @property
+    def worst(self) -> float:
+        """The largest residual relative to its scale (inf if any is not finite)."""
+        vals = (
+            self.equilibrium / self.force_scale,
+            self.contact / self.force_scale,
+            self.torque / self.torque_scale,
+        )
+        return max(vals) if all(math.isfinite(v) for v in vals) else math.inf
 
     def to_dict(self) -> dict[str, float]:
         """``{"equilibrium", "contact", "torque"}`` as plain floats."""
@@ -131,7 +163,12 @@ class Solution:
 
     Attributes:
         problem: The problem solved.
-        status: ``"optimal"``, ``"infeasible"`` or ``"failed"``.
+        status: ``"optimal"`` (a verified exact-feasible point that met the method's
+            stopping test: a KKT point, a *local* certificate for the non-convex
+            variable-patch models), ``"feasible"`` (a verified exact-feasible point, but
+            the method stopped before its stopping test, e.g. at ``max_iter``),
+            ``"infeasible"`` (an outer approximation proves it) or ``"failed"``
+            (numerical breakdown; ``message`` says which and what to try).
         message: Why (for infeasible/failed) or a short note.
         solver: Which method produced it (``"clarabel"``, ``"cvxpy"``, ``"sequential"``,
             ``"ipopt"``).
@@ -169,23 +206,41 @@ class Solution:
         return self.status == "optimal"
 
     @property
+    def has_point(self) -> bool:
+        """Whether the wrenches are a verified exact-feasible point (optimal or feasible)."""
+        return self.status in ("optimal", "feasible")
+
+    @property
     def converged(self) -> bool:
         """Optimal, and the method met its stopping test.
 
         ``"optimal"`` means a point that passed the exact check at the end of the
-        method's optimisation. The sequential method can stop at ``max_iter`` (or at a
-        restricted program it cannot solve) before its stopping test: the point is then
-        exact-feasible and reported ``"optimal"``, but ``extras["converged"]`` is False and
-        ``message`` says "not converged". One-shot convex methods always converge.
+        method's optimisation and met its stopping test. The sequential method can stop
+        at ``max_iter`` (or at a restricted program it cannot solve) before its stopping
+        test: the point is then exact-feasible but reported ``"feasible"``, with
+        ``extras["converged"]`` False and a ``message`` saying "not converged". One-shot
+        convex methods always converge.
         """
         return self.found and bool(self.extras.get("converged", True))
+
+    @property
+    def certificate(self) -> str | None:
+        """What "optimal" certifies: ``"global"``, ``"local"`` or None (not optimal).
+
+        ``"global"``: every contact model is convex, so one conic program is exact.
+        ``"local"``: a variable patch makes the problem non-convex; the point is a KKT
+        point of the exact problem, and other local optima may be lower.
+        """
+        if not self.found:
+            return None
+        return "global" if self.problem.convex else "local"
 
     # --- derived results ------------------------------------------------------------------
 
     @property
     def objective(self) -> float | None:
-        """Objective value recomputed from the wrenches (None unless optimal)."""
-        if not self.found:
+        """Objective value recomputed from the wrenches (None unless optimal or feasible)."""
+        if not self.has_point:
             return None
         return objective_value(self.problem, self.wrenches_local, self.scale)
 
@@ -243,7 +298,11 @@ class Solution:
     # --- checks ---------------------------------------------------------------------------
 
     def verify(self, tol: float = 1e-7) -> Residuals:
-        """Residuals recomputed from the problem's exact models (module docstring)."""
+        """Residuals recomputed from the problem's exact models (module docstring).
+
+        ``tol`` is relative to the problem's force and torque scales; a NaN or infinite
+        wrench gives infinite residuals (never ``ok``).
+        """
         return residuals(self.problem, self.wrenches_local, self.scale, tol)
 
     def is_optimal(self, tol: float = 1e-7) -> bool:
@@ -260,6 +319,7 @@ class Solution:
             "message": self.message,
             "objective": _f(self.objective),
             "objective_name": p.objective,
+            "certificate": self.certificate,
             "solver": self.solver,
             "object": {"origin": _f(p.origin_world), "external_wrench": _f(case0.external_wrench)},
             "contacts": [self._contact_dict(i, cr) for i, cr in enumerate(case0.contacts)],
@@ -276,7 +336,7 @@ class Solution:
                 "released": [[int(i) for i in r] for r in newton["released"]],
             }
         if p.objective == "max_margin":
-            out["margin"] = _f(self.scale if self.found else None)
+            out["margin"] = _f(self.scale if self.has_point else None)
         if p.hand is not None:
             out["hand"] = {
                 str(k): _f(v) if not isinstance(v, str) else v for k, v in dict(p.hand).items()
@@ -318,7 +378,7 @@ class Solution:
         head = f"{self.solver}: {self.status}"
         if self.message:
             head += f" ({self.message})"
-        if not self.found:
+        if not self.has_point:
             return head
         lines = [head + f", objective {self.objective:.6g} ({self.problem.objective})"]
         for cr in self.contacts:
@@ -387,7 +447,29 @@ def residuals_many(
             con = np.maximum(con, fz[:, :, i].max(axis=1) - hi)
     if problem.normal_force_budget is not None:
         con = np.maximum(con, fz.sum(axis=2).max(axis=1) - problem.normal_force_budget)
-    return np.maximum(np.maximum(force, moment), con)
+    out = np.maximum(np.maximum(force, moment), con)
+    out[~np.isfinite(W).all(axis=(1, 2, 3)) | np.isnan(out)] = np.inf
+    return out
+
+
+def force_scales_many(
+    W: NDArray[np.float64],
+    scales: NDArray[np.float64],
+    lengths: NDArray[np.float64],
+    loads: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Force scale [N] of n solutions (:attr:`Residuals.force_scale`, the batch path): (n,).
+
+    The largest load force, load moment over the length scale, or normal force
+    (:data:`FORCE_FLOOR` for a zero load with smaller forces); arguments as
+    :func:`residuals_many`.
+    """
+    sw = scales[:, None, None] * loads
+    force = np.sqrt((sw[..., :3] ** 2).sum(axis=2)).max(axis=1)
+    moment = np.sqrt((sw[..., 3:] ** 2).sum(axis=2)).max(axis=1) / lengths
+    fz = np.abs(np.nan_to_num(W[..., 2], nan=0.0, posinf=0.0, neginf=0.0)).max(axis=(1, 2))
+    load = np.maximum(force, moment)
+    return np.maximum(np.maximum(load, fz), np.where(load == 0.0, FORCE_FLOOR, 0.0))
 
 
 def residuals(
@@ -411,6 +493,9 @@ def residuals(
     W = np.asarray(W, dtype=float)
     L = geometry.length_scale
     K = W.shape[0]
+    if not (np.all(np.isfinite(W)) and math.isfinite(scale)):
+        inf = math.inf
+        return Residuals(inf, inf, inf if problem.torque_limits is not None else 0.0, tol)
     # Σ_i G_i λ_i^k for every load case k, as one product: (K, 6k) @ (6k, 6)
     Gt = geometry.G.transpose(0, 2, 1).reshape(-1, 6)
     eq = scale * geometry.loads + W.reshape(K, -1) @ Gt
@@ -430,10 +515,16 @@ def residuals(
     if problem.normal_force_budget is not None:
         con = max(con, float(W[:, :, 2].sum(axis=1).max()) - problem.normal_force_budget)
     tq = 0.0
+    t_scale = 1.0
     if problem.torque_limits is not None:
         tau = joint_torques_all(problem, W)
         tq = float(np.max(np.abs(tau) - problem.torque_limits[None, :]))
-    return Residuals(float(eqv), float(max(con, 0.0)), float(max(tq, 0.0)), tol)
+        t_scale = max(float(np.max(problem.torque_limits)), float(np.max(np.abs(tau))))
+    load = largest_wrench((scale * geometry.loads).tolist(), L)
+    f_scale = max(
+        load, float(np.max(np.abs(W[:, :, 2]), initial=0.0)), FORCE_FLOOR if load == 0.0 else 0.0
+    )
+    return Residuals(float(eqv), float(max(con, 0.0)), float(max(tq, 0.0)), tol, f_scale, t_scale)
 
 
 def joint_torques_all(problem: GraspProblem, W: NDArray[np.float64]) -> NDArray[np.float64]:

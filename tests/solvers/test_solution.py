@@ -105,13 +105,17 @@ def test_timings_and_iterations_are_reported():
     assert fast.build_time > 0 and fast.solve_time > 0
 
 
-def test_not_converged_is_optimal_but_says_so():
-    # a hard power-law twist stopped after 3 programs: exact-feasible, not stationary
+def test_not_converged_is_feasible_not_optimal_and_says_so():
+    # a hard power-law twist stopped after 3 programs: exact-feasible, not stationary;
+    # issue 16: a program reading only the status must not take it for an optimum
     p = pinch(0.04, model="power_law", fingertip=TIP, wrench=[0, 0, 0, 0.02, 0, 0.01])
     full = solve(p, newton=False)
     assert full.converged and "not converged" not in full.message
+    assert full.status == "optimal" and full.certificate == "local"
     short = solve(p, max_iter=3, newton=False)
-    assert short.status == "optimal" and short.is_optimal(1e-7)
+    assert short.status == "feasible" and short.verify(1e-7).ok
+    assert short.has_point and not short.found and not short.is_optimal(1e-7)
+    assert short.certificate is None and short.to_dict()["status"] == "feasible"
     assert not short.converged and not short.extras["converged"]
     assert "not converged" in short.message
     assert short.objective >= full.objective - 1e-9
