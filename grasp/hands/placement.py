@@ -19,8 +19,10 @@ bounds):
 
 A solution is accepted when every gap is within ``tol``, no two tips overlap and no link
 enters the object by more than ``penetration_tol`` (default
-:data:`~grasp.hands.collision.PENETRATION_TOLERANCE`, 1 mm). Otherwise a few perturbed
-starts are tried; then :class:`grasp.errors.KinematicsError` says which fingers fail and by
+:data:`~grasp.hands.collision.PENETRATION_TOLERANCE`, 1 mm). Otherwise the solves start
+again from the tips' collision-free reach of their preferred places (solve 1 without the
+link terms: a link that meets an edge on the way can trap its finger), then from a few
+perturbed starts; then :class:`grasp.errors.KinematicsError` says which fingers fail and by
 how much, or which links collide with the object.
 """
 
@@ -258,9 +260,19 @@ class _Problem:
     #: Solve 1 keeps links farther out than solve 2 does, to start it in the clear.
     _MARGIN1 = 3.0 * COLLISION_MARGIN
 
+    #: Whether solve 1 keeps links out of the object; off for the free reach of the targets
+    #: (:func:`_free_reach`).
+    avoid_links = True
+
+    def _coll_1(self, p: dict[str, FloatArray]) -> tuple[FloatArray, FloatArray]:
+        coll, dcoll = self._collision(p, self._MARGIN1)
+        if not self.avoid_links:
+            return np.zeros_like(coll), np.zeros_like(dcoll)
+        return coll, dcoll
+
     def residual_1(self, q: FloatArray) -> FloatArray:
         p, w = self.parts(q), self._W1
-        coll, _ = self._collision(p, self._MARGIN1)
+        coll, _ = self._coll_1(p)
         return np.concatenate(
             [
                 w["gap"] * p["gap"],
@@ -276,7 +288,7 @@ class _Problem:
 
     def jacobian_1(self, q: FloatArray) -> FloatArray:
         p, w = self.parts(q), self._W1
-        _, dcoll = self._collision(p, self._MARGIN1)
+        _, dcoll = self._coll_1(p)
         return np.vstack(
             [
                 w["gap"] * p["dgap"],
@@ -365,6 +377,26 @@ def _solve(
     return q
 
 
+def _free_reach(problem: _Problem, q_start: FloatArray, lo: FloatArray, hi: FloatArray):
+    """Solve 1 without the link-collision hinge: the tips go to their preferred places.
+
+    Solve 1's hinge keeps a link 3 mm out of the object on the way to the targets too, and a
+    link that meets an edge on that way can trap its finger there (the Allegro index on a
+    55 mm cube ends on the side face, with its distal link in the edge, although its target
+    on the top face is 3.8 mm clear). Started from this answer, solve 1 with the hinge only
+    corrects links that are in the object at the targets.
+    """
+    problem.avoid_links = False
+    try:
+        r = least_squares(
+            problem.residual_1, q_start, jac=problem.jacobian_1, bounds=(lo, hi), max_nfev=300
+        )
+    finally:
+        problem.avoid_links = True
+        problem._key = None
+    return r.x
+
+
 def _errors(parts: dict[str, FloatArray]) -> tuple[float, float, float, float]:
     """Largest |gap|, tip-tip interpenetration, link penetration and hemicylinder |s| [m]."""
     gap_err = float(np.max(np.abs(parts["gap"])))
@@ -422,8 +454,10 @@ def place_fingertips(
             distance along the tip axis from the tip centre
             (:attr:`grasp.hands.kinematics.Contact.axial_offset`): the patch 2a × 2b,
             b = L/2, is centred on the contact, so it fits the fingertip only at s = 0.
-        restarts: Perturbed starts tried after the first fails (16 by default: a 50-70 mm
-            cube under thumb + 3 fingers can need a dozen before no link enters it).
+        restarts: Perturbed starts tried after the first two fail (the pre-shape, then the
+            tips' collision-free reach of their preferred places, :func:`_free_reach`); 16 by
+            default: a 50-70 mm cube under thumb + 3 fingers can need a dozen before no link
+            enters it.
         seed: Seed of the perturbations.
 
     Returns:
@@ -457,8 +491,13 @@ def place_fingertips(
 
     rng = np.random.default_rng(seed)
     best_q, best_score = start, np.inf
-    for attempt in range(restarts + 1):
-        q_try = start if attempt == 0 else start + rng.normal(scale=0.25, size=h.nq) * (hi - lo)
+    for attempt in range(restarts + 2):
+        if attempt == 0:
+            q_try = start
+        elif attempt == 1:
+            q_try = _free_reach(problem, start, lo, hi)
+        else:
+            q_try = start + rng.normal(scale=0.25, size=h.nq) * (hi - lo)
         q = _solve(problem, np.clip(q_try, lo, hi), lo, hi, verdict)
         if verdict(q)[0]:
             return q
