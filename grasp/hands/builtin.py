@@ -182,17 +182,17 @@ def collision_model(name: str, model: pin.Model) -> pin.GeometryModel:
                 shape = coal.Capsule(PLANAR_LINK_RADIUS, length)
                 geom.addGeometryObject(_geometry(f"f{k}_link_{j}_0", jid, fid, centre, shape))
         return geom
-    raise UnknownNameError("built-in hand model", name, _BUILDERS)
+    raise UnknownNameError("built-in hand model", name, BUILDERS)
 
 
-_BUILDERS = {"parallel_gripper": parallel_gripper, "planar_three_finger": planar_three_finger}
+BUILDERS = {"parallel_gripper": parallel_gripper, "planar_three_finger": planar_three_finger}
 
 
 def build(name: str) -> pin.Model:
     """Build the model of a hand defined in code."""
-    if name not in _BUILDERS:
-        raise UnknownNameError("built-in hand model", name, _BUILDERS)
-    return _BUILDERS[name]()
+    if name not in BUILDERS:
+        raise UnknownNameError("built-in hand model", name, BUILDERS)
+    return BUILDERS[name]()
 
 
 def descriptions():

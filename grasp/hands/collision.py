@@ -37,7 +37,6 @@ from grasp.errors import ValidationError
 from grasp.grasping.grasp_map import skew
 from grasp.grasping.objects import Box, Cylinder, GraspObject, Sphere
 from grasp.hands.hand import Hand, MountedTip, as_pose, load_hand
-from grasp.hands.registry import load_models
 
 FloatArray = NDArray[np.float64]
 
@@ -78,18 +77,28 @@ def _convex(geometry: Any) -> Any:
     return geometry
 
 
+def _links(hand_name: Any) -> tuple[LinkShape, ...]:
+    """The non-tip collision geometry of a hand (a name or record; computed once per model)."""
+    from grasp.hands.registry import hand as describe
+    from grasp.hands.registry import model_key
+
+    desc = describe(hand_name)
+    return _links_of(desc.name, model_key(desc), tuple(desc.fingers.values()), desc.replaces_tips)
+
+
 @cache
-def _links(hand_name: str) -> tuple[LinkShape, ...]:
-    """The non-tip collision geometry of a registered hand (computed once per hand)."""
-    model, collision, _ = load_models(hand_name)
+def _links_of(
+    hand_name: str, key: tuple, tip_frames: tuple[str, ...], replaced: tuple[str, ...]
+) -> tuple[LinkShape, ...]:
+    from grasp.hands.registry import _load_source
+
+    model, collision, _ = _load_source(*key, True)
     if collision is None:  # pragma: no cover - every registered hand has one
         return ()
-    from grasp.hands.registry import hand as describe
-
-    tip_frames = set(describe(hand_name).fingers.values())
+    dropped = set(tip_frames) | set(replaced)
     out = []
     for g in collision.geometryObjects:
-        if model.frames[g.parentFrame].name in tip_frames:
+        if model.frames[g.parentFrame].name in dropped:
             continue
         out.append(
             LinkShape(
@@ -155,7 +164,7 @@ class CollisionChecker:
         self.base_pose = base_pose
         contact = set(contact_fingers)
         tips = [tip_shape(hand, hand.tip(f)) for f in hand.fingers if f not in contact]
-        self.shapes: tuple[LinkShape, ...] = _links(hand.name) + tuple(tips)
+        self.shapes: tuple[LinkShape, ...] = _links(hand.description) + tuple(tips)
         self.links: tuple[str, ...] = tuple(s.link for s in self.shapes)
         self._object, self._object_tf = object_geometry(obj)
         self._request = coal.DistanceRequest()

@@ -6,7 +6,13 @@ Like robot_descriptions.py, a hand is a record naming where its model comes from
 - ``"example-robot-data:<path>"``: a URDF shipped by the ``example-robot-data`` distribution
   (found through its installed files, never a fixed machine path; meshes resolved through
   ``package_dirs``);
+- ``"urdf:<path>"``: any URDF file (a user's own hand, :func:`grasp.hands.custom.describe_urdf`),
+  meshes resolved through the record's ``package_dirs``;
 - ``"builtin:<name>"``: a model built in code by :mod:`grasp.hands.builtin`.
+
+A record with ``root`` set cuts the hand out of a larger model: the subtree below that
+frame (e.g. the Franka hand ``panda_hand`` at the end of the Panda arm) becomes a fixed-base
+model whose base frame is ``root`` (:func:`grasp.hands.custom.subtree`).
 
 Each hand also has a folder ``hands/<name>/`` at the repository root with a README giving the
 source, the licence and the citation of its torque limits (MuJoCo Menagerie's rule).
@@ -88,6 +94,12 @@ class HandDescription:
         opposing: Name of the finger that opposes the others (``"thumb"``), or None.
         licence: Licence of the model files.
         readme: README path relative to the repository root.
+        package_dirs: Folders ``package://`` mesh URIs are resolved in (URDF hands; the
+            example-robot-data share folder is always searched too).
+        root: Frame of the URDF that is the hand's base frame; the model is cut to the
+            subtree below it. None: the URDF's root link.
+        replaces_tips: Links whose collision geometry the mounted tips replace (besides the
+            tip frames' own geometry): a distal link whose mesh carries the fingertip.
     """
 
     name: str
@@ -105,9 +117,14 @@ class HandDescription:
     opposing: str | None = None
     licence: str = ""
     readme: str = ""
+    package_dirs: tuple[str, ...] = ()
+    root: str | None = None
+    replaces_tips: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "fingers", MappingProxyType(dict(self.fingers)))
+        object.__setattr__(self, "package_dirs", tuple(str(d) for d in self.package_dirs))
+        object.__setattr__(self, "replaces_tips", tuple(self.replaces_tips))
         object.__setattr__(
             self,
             "finger_joints",
@@ -205,9 +222,14 @@ def register_hand(description: HandDescription) -> HandDescription:
 
 
 def _register_builtin() -> None:
-    from grasp.hands import builtin
+    from grasp.hands import builtin, more
 
-    for desc in (_allegro("right"), _allegro("left"), *builtin.descriptions()):
+    for desc in (
+        _allegro("right"),
+        _allegro("left"),
+        *builtin.descriptions(),
+        *more.descriptions(),
+    ):
         register_hand(desc)
 
 
@@ -253,9 +275,33 @@ def urdf_path(name: str | HandDescription) -> Path | None:
     """The URDF file of a hand, or None for a hand built in code."""
     desc = hand(name)
     kind, rest = _split_source(desc)
+    if kind == "urdf":
+        return Path(rest)
     if kind != "example-robot-data":
         return None
     return example_robot_data_share() / "example-robot-data" / rest
+
+
+def package_dirs(name: str | HandDescription) -> list[str]:
+    """Where a hand's ``package://`` URIs are resolved: its own folders, then example-robot-data."""
+    desc = hand(name)
+    return [*desc.package_dirs, str(example_robot_data_share())]
+
+
+def _urdf_files(path: Path, dirs: list[str]) -> list[Path]:
+    """A URDF and the mesh files it names (``package://`` URIs resolved in ``dirs``)."""
+    files = [path]
+    text = path.read_text() if path.is_file() else ""
+    roots = [Path(d) for d in dirs]
+    for piece in text.split('filename="')[1:]:
+        uri = piece.split('"', 1)[0]
+        if uri.startswith("package://"):
+            rel = uri[len("package://") :]
+            found = [d / rel for d in roots if (d / rel).is_file()]
+            files.append(found[0] if found else roots[-1] / rel)
+        elif uri:
+            files.append(path.parent / uri)
+    return files
 
 
 def description_files(name: str | HandDescription) -> list[Path]:
@@ -264,13 +310,15 @@ def description_files(name: str | HandDescription) -> list[Path]:
     files: list[Path] = []
     path = urdf_path(desc)
     if path is not None:
-        files.append(path)
-        text = path.read_text() if path.is_file() else ""
-        share = example_robot_data_share()
-        for piece in text.split('filename="')[1:]:
-            uri = piece.split('"', 1)[0]
-            if uri.startswith("package://"):
-                files.append(share / uri[len("package://") :])
+        files += _urdf_files(path, package_dirs(desc))
+    kind, rest = _split_source(desc)
+    if kind == "builtin":
+        from grasp.hands import more
+
+        for rel in more.SOURCES.get(rest, ()):
+            files += _urdf_files(
+                example_robot_data_share() / "example-robot-data" / rel, package_dirs(desc)
+            )
     if desc.readme:
         files.append(repository_root() / desc.readme)
     return files
@@ -281,24 +329,50 @@ def repository_root() -> Path:
     return Path(__file__).resolve().parents[2]
 
 
-@cache
+def model_key(desc: HandDescription) -> tuple[Any, ...]:
+    """What a hand's loaded model depends on (the key of the model caches)."""
+    return (desc.source, desc.package_dirs, desc.root)
+
+
 def _load(name: str, with_geometry: bool) -> tuple[Any, Any, Any]:
     desc = hand(name)
-    kind, rest = _split_source(desc)
+    return _load_source(*model_key(desc), with_geometry)
+
+
+@cache
+def _load_source(
+    source: str, dirs: tuple[str, ...], root: str | None, with_geometry: bool
+) -> tuple[Any, Any, Any]:
+    kind, _, rest = source.partition(":")
     if kind == "builtin":
         from grasp.hands import builtin
 
-        model = builtin.build(rest)
-        return model, (builtin.collision_model(rest, model) if with_geometry else None), None
-    path = urdf_path(desc)
-    if path is None or not path.is_file():
-        raise UnknownNameError(f"model file of hand {desc.name!r}", str(path), ())
-    if with_geometry:
-        model, collision, visual = pin.buildModelsFromUrdf(
-            str(path), package_dirs=[str(example_robot_data_share())]
+        if rest in builtin.BUILDERS:
+            model = builtin.build(rest)
+            return model, (builtin.collision_model(rest, model) if with_geometry else None), None
+        from grasp.hands import more
+
+        return more.build(rest, with_geometry)
+    if kind == "urdf":
+        path = Path(rest)
+    elif kind == "example-robot-data":
+        path = example_robot_data_share() / "example-robot-data" / rest
+    else:
+        raise UnknownNameError(
+            "hand model source", source, ("example-robot-data:", "urdf:", "builtin:")
         )
-        return model, collision, visual
-    return pin.buildModelFromUrdf(str(path)), None, None
+    if not path.is_file():
+        raise UnknownNameError("model file of hand", str(path), ())
+    search = [*dirs, str(example_robot_data_share())]
+    if with_geometry or root is not None:
+        model, collision, visual = pin.buildModelsFromUrdf(str(path), package_dirs=search)
+    else:
+        model, collision, visual = pin.buildModelFromUrdf(str(path)), None, None
+    if root is not None:
+        from grasp.hands.custom import subtree
+
+        model, collision, visual = subtree(model, collision, visual, root, str(path))
+    return (model, collision, visual) if with_geometry else (model, None, None)
 
 
 def load_model(name: str | HandDescription) -> pin.Model:
@@ -308,7 +382,7 @@ def load_model(name: str | HandDescription) -> pin.Model:
     modifying it.
     """
     desc = hand(name)
-    model = _load(desc.name, False)[0]
+    model = _load_source(*model_key(desc), False)[0]
     _check_model(desc, model)
     return model
 
@@ -321,7 +395,7 @@ def load_models(name: str | HandDescription) -> tuple[pin.Model, Any, Any]:
     (:func:`grasp.hands.builtin.collision_model`) and no visual model (None).
     """
     desc = hand(name)
-    return _load(desc.name, True)
+    return _load_source(*model_key(desc), True)
 
 
 def _check_model(desc: HandDescription, model: pin.Model) -> None:

@@ -39,7 +39,15 @@ def test_unknown_finger_lists_known_fingers():
 
 
 @pytest.mark.parametrize(
-    "name", ["allegro_right", "allegro_left", "parallel_gripper", "planar_three_finger"]
+    "name",
+    [
+        "allegro_right",
+        "allegro_left",
+        "parallel_gripper",
+        "planar_three_finger",
+        "panda_hand",
+        "trifinger",
+    ],
 )
 def test_every_listed_file_exists_and_the_model_loads(name):
     files = description_files(name)
