@@ -40,11 +40,54 @@ def _explicit(spec: ProblemSpec) -> list[Contact]:
     return [one(c) for c in spec.contacts]
 
 
+def hand_description(spec: ProblemSpec):
+    """The registry record of the file's hand: a registered name, or the file's own URDF.
+
+    A ``[hand]`` with ``urdf`` is described by :func:`grasp.hands.custom.describe_urdf` and
+    registered under its name (which must not be a built-in hand's).
+    """
+    from grasp.hands import registry
+
+    hs = spec.hand
+    if hs.urdf is None:
+        return registry.hand(hs.name)
+    from dataclasses import replace as _replace
+
+    from grasp.errors import ValidationError
+    from grasp.hands.custom import describe_urdf
+
+    known = registry.hand(hs.name) if hs.name in registry.hands() else None
+    if known is not None and not known.source.startswith("urdf:"):
+        raise ValidationError(
+            "hand.name",
+            hs.name,
+            "a name that is not a built-in hand's (give the URDF hand its own)",
+        )
+    desc = describe_urdf(
+        hs.urdf,
+        hs.tips,
+        name=hs.name,
+        package_dirs=hs.package_dirs,
+        root=hs.root,
+        preshape=None if hs.preshape is None else hs.preshape.tolist(),
+        torque_limit=hs.torque_limit,
+    )
+    if hs.tip_offset is not None or hs.tip_pole is not None:
+        tip = desc.tip
+        tip = _replace(
+            tip,
+            offset=tuple(hs.tip_offset) if hs.tip_offset is not None else tip.offset,
+            pole=tuple(hs.tip_pole) if hs.tip_pole is not None else tip.pole,
+        )
+        desc = _replace(desc, tip=tip)
+    return registry.register_hand(desc)
+
+
 def mounted_hand(spec: ProblemSpec):
     """The file's hand with its ``[fingertip]`` mounted on every finger it uses."""
     from grasp.hands.hand import load_hand, mount
 
-    hand = load_hand(spec.hand.name)
+    hand = load_hand(hand_description(spec))
     for finger in spec.hand.fingers:
         hand = mount(hand, finger, spec.fingertip.fingertip())
     return hand
@@ -70,7 +113,15 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
     contacts = [
         _contact(c.finger, c.point_world, c.frame_world, tip_spec, c.jacobian) for c in kin.contacts
     ]
-    limits = hand.description.torque_limits(hs.torque_limit)
+    hardware = hand.description.torque_limits(hs.torque_limit)
+    from grasp.hands.gravity import contact_torque_limits, gravity_torques
+
+    tau_g = (
+        gravity_torques(hand, kin.q, base, spec.gravity)
+        if hs.gravity_torques
+        else np.zeros(hand.nq)
+    )
+    limits = contact_torque_limits(hand, hardware, tau_g)
     info = {
         "name": hand.name,
         "q": np.asarray(kin.q, dtype=float).tolist(),
@@ -78,6 +129,9 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         "base_rpy": np.asarray(pin.rpy.matrixToRpy(base.rotation), dtype=float).tolist(),
         "gaps": np.asarray(kin.gaps, dtype=float).tolist(),
         "joint_names": list(hand.description.joint_names),
+        "gravity_torques": bool(hs.gravity_torques),
+        "joint_torques_gravity": np.asarray(tau_g, dtype=float).tolist(),
+        "torque_limits_hardware": np.asarray(hardware, dtype=float).tolist(),
     }
     return contacts, limits, info
 

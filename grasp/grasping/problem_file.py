@@ -47,7 +47,22 @@ _TABLES = {
     "fingertip": _FINGERTIP_KEYS,
     "object": None,  # checked by object_from_dict
     "load": ("gravity", "wrench", "wrenches"),
-    "hand": ("name", "position", "rpy", "fingers", "q", "torque_limit"),
+    "hand": (
+        "name",
+        "position",
+        "rpy",
+        "fingers",
+        "q",
+        "torque_limit",
+        "urdf",
+        "tips",
+        "package_dirs",
+        "root",
+        "tip_offset",
+        "tip_pole",
+        "preshape",
+        "gravity_torques",
+    ),
     "contacts": None,
 }
 
@@ -103,7 +118,12 @@ class HandSpec:
     """A hand (``[hand]``): registry name, base pose, fingers, optional q and torque limit.
 
     ``position`` None means: place the base so the object sits in front of the palm
-    (:func:`grasp.hands.placement.default_base_pose`).
+    (:func:`grasp.hands.placement.default_base_pose`). ``torque_limit`` is one limit for
+    every joint or a table joint → limit. With ``urdf`` the hand is the user's own
+    (:func:`grasp.hands.custom.describe_urdf`): ``tips`` maps finger names to tip frames,
+    ``package_dirs`` resolve its meshes, ``root`` cuts it out of a larger model; paths are
+    relative to the problem file's folder. ``gravity_torques`` (default True) adds the
+    links' weight to the joint torques.
     """
 
     name: str
@@ -111,7 +131,15 @@ class HandSpec:
     rpy: np.ndarray
     fingers: tuple[str, ...]
     q: np.ndarray | None = None
-    torque_limit: float | None = None
+    torque_limit: float | dict[str, float] | None = None
+    urdf: Path | None = None
+    tips: dict[str, str] | None = None
+    package_dirs: tuple[Path, ...] = ()
+    root: str | None = None
+    tip_offset: np.ndarray | None = None
+    tip_pole: np.ndarray | None = None
+    preshape: np.ndarray | None = None
+    gravity_torques: bool = True
 
 
 @dataclass(frozen=True)
@@ -275,11 +303,48 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     return ContactSpec(name, point, normal, axis, tip)
 
 
-def _hand(table: Any) -> HandSpec:
+def _torque_limit(value: Any) -> float | dict[str, float]:
+    if isinstance(value, Mapping):
+        out = {}
+        for joint in value:
+            out[str(joint)] = _number(value, joint, "hand.torque_limit", positive=True)
+        if not out:
+            raise _fail("expected a number or a table joint = limit", "hand.torque_limit")
+        return out
+    return _number({"torque_limit": value}, "torque_limit", "hand", positive=True)
+
+
+def _hand(table: Any, path: Path | None = None) -> HandSpec:
     table = _check_keys(table, _TABLES["hand"], "hand")
-    if "name" not in table or not isinstance(table["name"], str):
+    here = path.parent if path is not None else Path.cwd()
+    urdf = None
+    tips = None
+    dirs: tuple[Path, ...] = ()
+    if "urdf" in table:
+        if not isinstance(table["urdf"], str) or not table["urdf"]:
+            raise _fail(f"expected a file path, got {table['urdf']!r}", "hand.urdf")
+        urdf = (here / Path(table["urdf"]).expanduser()).resolve()
+        if not urdf.is_file():
+            raise _fail(f"no such URDF file: {urdf}", "hand.urdf")
+        tips = table.get("tips")
+        if not isinstance(tips, Mapping) or not tips:
+            raise _fail('a [hand] with urdf needs tips = {finger = "tip frame", ...}', "hand.tips")
+        for finger, frame in tips.items():
+            if not isinstance(frame, str):
+                raise _fail(f"expected a frame name, got {frame!r}", f"hand.tips.{finger}")
+        tips = dict(tips)
+        raw = table.get("package_dirs", [])
+        if not isinstance(raw, list) or not all(isinstance(d, str) for d in raw):
+            raise _fail(f"expected a list of folders, got {raw!r}", "hand.package_dirs")
+        dirs = tuple((here / Path(d).expanduser()).resolve() for d in raw)
+    else:
+        for key in ("tips", "package_dirs", "root", "tip_offset", "tip_pole", "preshape"):
+            if key in table:
+                raise _fail(f"{key} describes a hand's URDF: give urdf too", f"hand.{key}")
+    name = table.get("name", urdf.stem if urdf is not None else None)
+    if not isinstance(name, str) or not name:
         raise _fail("missing or non-string 'name' (a hand of the registry)", "hand.name")
-    fingers = table.get("fingers")
+    fingers = table.get("fingers", list(tips) if tips else None)
     if not isinstance(fingers, list) or not fingers or not all(isinstance(f, str) for f in fingers):
         raise _fail(f"expected a non-empty list of finger names, got {fingers!r}", "hand.fingers")
     if len(set(fingers)) != len(fingers):
@@ -289,22 +354,43 @@ def _hand(table: Any) -> HandSpec:
         if not isinstance(table["q"], list):
             raise _fail(f"expected a list of joint values, got {table['q']!r}", "hand.q")
         q = _vector(table["q"], len(table["q"]), "hand.q")
-    limit = (
-        _number(table, "torque_limit", "hand", positive=True) if "torque_limit" in table else None
-    )
+    limit = _torque_limit(table["torque_limit"]) if "torque_limit" in table else None
     if "rpy" in table and "position" not in table:
         raise _fail(
             "rpy needs position too (without both, the hand is placed with the object "
             "in front of its palm)",
             "hand.position",
         )
+    root = table.get("root")
+    if root is not None and not isinstance(root, str):
+        raise _fail(f"expected a frame name, got {root!r}", "hand.root")
+    preshape = None
+    if "preshape" in table:
+        if not isinstance(table["preshape"], list):
+            raise _fail(
+                f"expected a list of joint values, got {table['preshape']!r}", "hand.preshape"
+            )
+        preshape = _vector(table["preshape"], len(table["preshape"]), "hand.preshape")
+    gravity = table.get("gravity_torques", True)
+    if not isinstance(gravity, bool):
+        raise _fail(f"expected true or false, got {gravity!r}", "hand.gravity_torques")
     return HandSpec(
-        name=table["name"],
+        name=name,
         position=_vector(table["position"], 3, "hand.position") if "position" in table else None,
         rpy=_vector(table.get("rpy", [0.0, 0.0, 0.0]), 3, "hand.rpy"),
         fingers=tuple(fingers),
         q=q,
         torque_limit=limit,
+        urdf=urdf,
+        tips=tips,
+        package_dirs=dirs,
+        root=root,
+        tip_offset=_vector(table["tip_offset"], 3, "hand.tip_offset")
+        if "tip_offset" in table
+        else None,
+        tip_pole=_vector(table["tip_pole"], 3, "hand.tip_pole") if "tip_pole" in table else None,
+        preshape=preshape,
+        gravity_torques=gravity,
     )
 
 
@@ -347,7 +433,7 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
         )
     hand, contacts = None, ()
     if has_hand:
-        hand = _hand(data["hand"])
+        hand = _hand(data["hand"], path)
     else:
         if not isinstance(data["contacts"], list) or not data["contacts"]:
             raise _fail("expected one or more [[contacts]] tables", "contacts")

@@ -157,10 +157,24 @@ class HandDescription:
             raise UnknownNameError(f"finger of hand {self.name!r}", finger, self.fingers)
         return self.fingers[finger]
 
-    def torque_limits(self, override: float | None = None) -> np.ndarray:
-        """Per-joint limits [N·m], or ``override`` for every joint when given (> 0)."""
+    def torque_limits(self, override: float | Mapping[str, float] | None = None) -> np.ndarray:
+        """Per-joint limits [N·m], or ``override``.
+
+        ``override`` is one limit for every joint (> 0), or a table joint name → limit
+        replacing those joints' limits (an unknown joint raises, listing the joints).
+        """
         if override is None:
             return np.array(self.torque_limit_nm, dtype=float)
+        if isinstance(override, Mapping):
+            out = np.array(self.torque_limit_nm, dtype=float)
+            for joint, v in override.items():
+                if joint not in self.joint_names:
+                    raise UnknownNameError(f"joint of hand {self.name!r}", joint, self.joint_names)
+                x = float(v)
+                if not np.isfinite(x) or x <= 0.0:
+                    raise ValidationError(f"torque_limit[{joint!r}]", v, "a number > 0 N*m")
+                out[self.joint_names.index(joint)] = x
+            return out
         value = float(override)
         if not np.isfinite(value) or value <= 0.0:
             raise ValidationError("torque_limit", override, "a number > 0 N*m")

@@ -284,6 +284,12 @@ class Solution:
         if p.has_hand:
             out["joint_torques"] = _f(case0.joint_torques)
             out["torque_limits"] = _f(p.torque_limits)
+            tau_g = (p.hand or {}).get("joint_torques_gravity")
+            if tau_g is not None and case0.joint_torques is not None:
+                # the links' weight (grasp.hands.gravity), reported beside the contact part
+                out["joint_torques_contact"] = _f(case0.joint_torques)
+                out["joint_torques_gravity"] = _f(np.asarray(tau_g, dtype=float))
+                out["joint_torques_total"] = _f(case0.joint_torques + np.asarray(tau_g))
         if p.n_cases > 1:
             out["load_cases"] = [
                 {
