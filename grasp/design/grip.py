@@ -122,10 +122,10 @@ def solve_problem(problem: GraspProblem, polish: bool = False) -> Solution:
     """``grasp.solvers.solve`` (sequential for the power law), IPOPT as a fallback or polish.
 
     ``solve`` certifies infeasibility itself (outer approximations with unlimited torsion
-    and with every patch frozen at its largest size, :func:`grasp.solvers.clarabel_fast.
-    certify_infeasible`). When the sequential method fails otherwise, IPOPT is tried. With
-    ``polish`` IPOPT also runs after a success (warm-started there). An IPOPT answer is kept
-    only if it is verified and better.
+    and with every patch frozen at its largest size,
+    :func:`grasp.solvers.clarabel_fast.certify_infeasible`). When the sequential method fails
+    otherwise, IPOPT is tried. With ``polish`` IPOPT also runs after a success (warm-started
+    there). An IPOPT answer is kept only if it is verified and better.
     """
     sol = solve(problem)
     if sol.status == "infeasible" or (sol.found and not polish):
