@@ -1,4 +1,8 @@
-"""``grasp solve [FILE]``: optimal grip forces for a problem file (format in INTERFACES.md)."""
+"""``grasp solve [PROBLEM]``: optimal grip forces for a problem file or a bundled problem.
+
+PROBLEM is a TOML problem file (format: docs/formats.md, ``grasp schema problem``) or the
+name of a bundled problem (``grasp solve --list``), found inside the installed package.
+"""
 
 from __future__ import annotations
 
@@ -9,26 +13,46 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from grasp.errors import ProblemFileError
+from grasp.errors import ProblemFileError, UnknownNameError
 
 #: The bundled default: an Allegro hand holding a ball.
 DEFAULT_PROBLEM = "allegro-sphere.toml"
 
 
 def problems_dir() -> Path:
-    """The bundled ``problems/`` folder (next to the package in a source checkout)."""
-    return Path(__file__).resolve().parents[2] / "problems"
+    """The bundled ``problems/`` folder, inside the installed package (any working folder)."""
+    from grasp.resources import problems_dir as bundled
+
+    return bundled()
 
 
-def _default_path() -> Path:
-    path = problems_dir() / DEFAULT_PROBLEM
-    if not path.is_file():
+def problem_path(problem: str | Path | None) -> Path:
+    """The file to solve: an existing file, else a bundled problem by name, else an error.
+
+    Args:
+        problem: A path to a problem file, the name of a bundled problem (``allegro-sphere``
+            or ``allegro-sphere.toml``), or None for the bundled default.
+
+    Raises:
+        ProblemFileError: Neither a file nor a bundled problem (the message lists the
+            bundled names).
+    """
+    from grasp.resources import problem_files
+    from grasp.resources import problem_path as bundled
+
+    if problem is None:
+        problem = DEFAULT_PROBLEM
+    elif Path(problem).is_file():
+        return Path(problem)
+    try:
+        return bundled(str(problem))
+    except UnknownNameError as exn:
+        listed = ", ".join(problem_files()) or "none found: the installation lacks its data"
+        where = "the bundled default problem" if problem == DEFAULT_PROBLEM else "no such file"
         raise ProblemFileError(
-            "the bundled default problem is missing: install from a source checkout "
-            "(pip install -e .) or give a problem file",
-            path=path,
-        )
-    return path
+            f"{where}, and not the name of a bundled problem (bundled: {listed})",
+            path=problem,
+        ) from exn
 
 
 def register(sub: Any) -> None:
@@ -41,14 +65,22 @@ def register(sub: Any) -> None:
         description=(
             "Find the contact wrenches (and joint torques, for a hand) that hold the object "
             "under its load with the least squeeze (or the objective the file names), with the "
-            "soft-contact laws of the fingertips. Without FILE, solves the bundled default "
+            "soft-contact laws of the fingertips. PROBLEM is a problem file or the name of a "
+            "bundled problem (grasp solve --list); without it, solves the bundled default "
             f"problem ({DEFAULT_PROBLEM}: an Allegro hand holding a ball). "
             "Exit code 0 when optimal, 1 when infeasible or failed, 2 on bad input."
         ),
         epilog="Units: forces in N, moments and torques in N·m, lengths in mm in the table "
-        "(m in --json). Bundled problems: grasp solve --list.",
+        "(m in --json). Bundled problems: grasp solve --list. File format and JSON output: "
+        "grasp schema problem|solution.",
     )
-    p.add_argument("file", nargs="?", type=Path, help="problem file (TOML); default: bundled")
+    p.add_argument(
+        "file",
+        nargs="?",
+        metavar="PROBLEM",
+        help="problem file (TOML) or name of a bundled problem; default: "
+        f"{DEFAULT_PROBLEM[: -len('.toml')]}",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
     p.add_argument(
         "--plot",
@@ -74,11 +106,22 @@ def register(sub: Any) -> None:
 
 
 def _list() -> int:
+    """Print each bundled problem's name and description; exit code 1 when none is found."""
     from grasp.grasping.problem_file import read_problem_file
+    from grasp.resources import problem_files
 
-    for path in sorted(problems_dir().glob("*.toml")):
+    found = problem_files()
+    if not found:
+        print(
+            f"grasp solve: no bundled problems found in {problems_dir()} "
+            "(the installation lacks its data: reinstall grasp)",
+            file=sys.stderr,
+        )
+        return 1
+    width = max(len(name) for name in found)
+    for name, path in found.items():
         spec = read_problem_file(path)
-        print(f"{path.name:40s} {spec.description}")
+        print(f"{name:{width}s}  {spec.description}")
     return 0
 
 
@@ -183,7 +226,7 @@ def run(args: argparse.Namespace) -> int:
     from grasp.grasping.problem_file import read_problem_file
     from grasp.solvers import solve
 
-    path = args.file if args.file is not None else _default_path()
+    path = problem_path(args.file)
     spec = read_problem_file(path)
     solution = solve(build_problem(spec), method=args.method)
     for out in (args.plot, args.view):

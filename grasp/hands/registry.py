@@ -9,7 +9,8 @@ Like robot_descriptions.py, a hand is a record naming where its model comes from
 - ``"builtin:<name>"``: a model built in code by :mod:`grasp.hands.builtin`.
 
 Each hand also has a folder ``hands/<name>/`` at the repository root with a README giving the
-source, the licence and the citation of its torque limits (MuJoCo Menagerie's rule).
+source, the licence and the citation of its torque limits (MuJoCo Menagerie's rule); the
+package ships those READMEs (:func:`repository_root`).
 """
 
 from __future__ import annotations
@@ -277,8 +278,15 @@ def description_files(name: str | HandDescription) -> list[Path]:
 
 
 def repository_root() -> Path:
-    """The checkout this package is imported from (where ``hands/`` lives)."""
-    return Path(__file__).resolve().parents[2]
+    """The folder that holds the bundled ``hands/`` folder (``desc.readme`` is relative to it).
+
+    A source checkout's root for an editable install, the package's ``grasp/resources/``
+    folder for an installed wheel: found with :mod:`importlib.resources`
+    (:func:`grasp.resources.hands_dir`), so it works from any folder.
+    """
+    from grasp.resources import hands_dir
+
+    return hands_dir().parent
 
 
 @cache
