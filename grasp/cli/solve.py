@@ -201,8 +201,12 @@ def _render(spec: Any, solution: Any, plot: Path | None, view: Path | None) -> l
         meshes = viz.hand_meshes(model, visual, info["q"], base)
         # the solver's hand (the model is cached), at the solution's q
         tips = viz.hand_tip_views(mounted_hand(spec), info["q"], base)
+    record = solution.to_dict()
+    for c in record["contacts"]:  # no result: draw the contacts without forces
+        if c["wrench_local"] is None:
+            c["wrench_local"] = [0.0] * 6
     scene = viz.scene_from_dict(
-        solution.to_dict(),
+        record,
         spec.object,
         meshes,
         title=f"{spec.name}: {solution.status}",

@@ -109,20 +109,40 @@ class LoadCaseResult:
     torque_margins: NDArray[np.float64] | None
 
 
-def _f(x: Any) -> Any:
-    """Plain JSON value: floats, lists, None (non-finite floats become None)."""
+#: Version of the ``grasp solve --json`` record (``grasp schema solution``); raised when a
+#: key is renamed or removed, not when one is added.
+SCHEMA_VERSION = 1
+
+
+def _f(x: Any, zero: float = 0.0) -> Any:
+    """Plain JSON value: floats, lists, None (non-finite floats become None).
+
+    Floats with ``|x| <= zero`` print as ``0.0`` (solver noise below the check tolerance);
+    ``-0.0`` always prints as ``0.0``.
+    """
     if x is None:
         return None
     if isinstance(x, np.ndarray):
-        return [_f(v) for v in x.tolist()]
+        return [_f(v, zero) for v in x.tolist()]
     if isinstance(x, list | tuple):
-        return [_f(v) for v in x]
+        return [_f(v, zero) for v in x]
     if isinstance(x, bool | str):
         return x
     if isinstance(x, int | np.integer):
         return int(x)
     v = float(x)
-    return v if math.isfinite(v) else None
+    if not math.isfinite(v):
+        return None
+    return 0.0 if abs(v) <= zero else v
+
+
+def _wrench(w: Any, tol: float, length: float) -> list[float]:
+    """A wrench ``(f, m)`` as JSON, noise printed as 0.
+
+    Forces below ``tol`` [N] and moments below ``tol·length`` [N·m] become 0 (the exact
+    check's equilibrium test, module docstring).
+    """
+    return _f(w[:3], tol) + _f(w[3:], tol * length)
 
 
 @dataclass(frozen=True)
@@ -250,20 +270,38 @@ class Solution:
         """Status optimal and every residual ≤ ``tol``."""
         return self.found and self.verify(tol).ok
 
-    def to_dict(self) -> dict[str, Any]:
-        """The ``grasp solve --json`` record of INTERFACES.md (plain lists and floats)."""
+    def to_dict(self, tol: float = 1e-7) -> dict[str, Any]:
+        """The ``grasp solve --json`` record (plain lists, floats and None).
+
+        Every key, type, unit and frame is in docs/formats.md and the JSON Schema
+        ``grasp schema solution``. Values a result does not define are None (JSON null):
+        the objective, the wrenches, patch sizes, utilisations, joint torques and residuals
+        of an infeasible or failed result. Solver noise below the exact check's tolerance
+        ``tol`` (forces [N]; moments over the problem's length scale) prints as 0, and no
+        value prints as ``-0.0``.
+        """
+        from grasp import __version__
+
         p = self.problem
-        res = self.verify()
+        found = self.found
+        res = self.verify(tol)
         case0 = self.cases[0]
         out: dict[str, Any] = {
+            "grasp_version": __version__,
+            "schema_version": SCHEMA_VERSION,
+            "problem": p.name or None,
             "status": self.status,
             "message": self.message,
             "objective": _f(self.objective),
             "objective_name": p.objective,
             "solver": self.solver,
             "object": {"origin": _f(p.origin_world), "external_wrench": _f(case0.external_wrench)},
-            "contacts": [self._contact_dict(i, cr) for i, cr in enumerate(case0.contacts)],
-            "residuals": res.to_dict(),
+            "contacts": [self._contact_dict(i, cr, tol) for i, cr in enumerate(case0.contacts)],
+            "residuals": (
+                {k: _f(v) for k, v in res.to_dict().items()}
+                if found
+                else dict.fromkeys(("equilibrium", "contact", "torque"))
+            ),
             "iterations": int(self.iterations),
             "timings": {"build": float(self.build_time), "solve": float(self.solve_time)},
         }
@@ -276,42 +314,53 @@ class Solution:
                 "released": [[int(i) for i in r] for r in newton["released"]],
             }
         if p.objective == "max_margin":
-            out["margin"] = _f(self.scale if self.found else None)
+            out["margin"] = _f(self.scale if found else None)
         if p.hand is not None:
             out["hand"] = {
                 str(k): _f(v) if not isinstance(v, str) else v for k, v in dict(p.hand).items()
             }
         if p.has_hand:
-            out["joint_torques"] = _f(case0.joint_torques)
+            out["joint_torques"] = _f(case0.joint_torques, tol) if found else None
             out["torque_limits"] = _f(p.torque_limits)
         if p.n_cases > 1:
             out["load_cases"] = [
                 {
                     "external_wrench": _f(c.external_wrench),
-                    "contacts": [self._contact_dict(i, cr) for i, cr in enumerate(c.contacts)],
-                    "joint_torques": _f(c.joint_torques),
+                    "contacts": [self._contact_dict(i, cr, tol) for i, cr in enumerate(c.contacts)],
+                    "joint_torques": _f(c.joint_torques, tol) if found else None,
                 }
                 for c in self.cases
             ]
         return out
 
-    def _contact_dict(self, i: int, cr: ContactResult) -> dict[str, Any]:
+    def _contact_dict(self, i: int, cr: ContactResult, tol: float = 1e-7) -> dict[str, Any]:
         c = self.problem.contacts[i]
-        return {
+        out = {
             "name": cr.name,
             "point": _f(c.point_world),
             "frame": _f(c.frame_world),
             "model": cr.model,
-            "friction": float(c.friction),
-            "wrench_local": _f(cr.wrench_local),
-            "normal_force": _f(cr.normal_force),
-            "half_width": _f(cr.half_width),
+            "friction": _f(c.friction),
+            "wrench_local": None,
+            "normal_force": None,
+            "half_width": None,
             "half_length": _f(cr.half_length),
-            "torsion_limit": _f(cr.torsion_limit),
-            "torsion_ratio": _f(cr.torsion_ratio),
-            "friction_utilisation": _f(cr.friction_utilisation),
-            "utilisation": _f(cr.utilisation),
+            "torsion_limit": None,
+            "torsion_ratio": None,
+            "friction_utilisation": None,
+            "utilisation": None,
         }
+        if self.found:  # otherwise the wrench, and all that follows from it, is undefined
+            out.update(
+                wrench_local=_wrench(cr.wrench_local, tol, self.problem.length_scale),
+                normal_force=_f(cr.normal_force, tol),
+                half_width=_f(cr.half_width),
+                torsion_limit=_f(cr.torsion_limit),
+                torsion_ratio=_f(cr.torsion_ratio, tol),
+                friction_utilisation=_f(cr.friction_utilisation, tol),
+                utilisation=_f(cr.utilisation, tol),
+            )
+        return out
 
     def summary(self) -> str:
         """A few human-readable lines."""
