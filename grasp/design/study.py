@@ -399,17 +399,39 @@ class StudyReport:
         return self.ranked[0] if self.ranked and self.ranked[0]["feasible"] else None
 
     def to_json(self) -> dict[str, Any]:
-        """The ``grasp design --json`` object (INTERFACES.md)."""
-        return {
-            "study": self.study.name,
-            "rank_by": self.study.rank_by,
-            "designs": self.ranked,
-            "best": self.best,
-            "database": str(self.database),
-            "plots": [str(p) for p in self.plots],
-            "optimum": self.optimum,
-            "rows": len(self.results),
-        }
+        """The ``grasp design --json`` object (docs/formats.md, ``grasp schema design``).
+
+        Undefined values (an infeasible design's grip force) are None; non-finite floats
+        become None and ``-0.0`` prints as ``0.0``.
+        """
+        from grasp import __version__
+
+        def plain(x: Any) -> Any:
+            if isinstance(x, Mapping):
+                return {str(k): plain(v) for k, v in x.items()}
+            if isinstance(x, list | tuple):
+                return [plain(v) for v in x]
+            if isinstance(x, float | np.floating):
+                v = float(x)
+                return (v if v != 0.0 else 0.0) if math.isfinite(v) else None
+            if isinstance(x, np.integer):
+                return int(x)
+            return x
+
+        return plain(
+            {
+                "grasp_version": __version__,
+                "schema_version": 1,
+                "study": self.study.name,
+                "rank_by": self.study.rank_by,
+                "designs": self.ranked,
+                "best": self.best,
+                "database": str(self.database),
+                "plots": [str(p) for p in self.plots],
+                "optimum": self.optimum,
+                "rows": len(self.results),
+            }
+        )
 
 
 def run_study(
