@@ -107,3 +107,53 @@ def test_newton_polish_is_reported(capsys):
     tripod = str(root / "problems" / "tripod-hemicylinder.toml")
     assert main(["solve", tripod, "--json"]) == 0
     assert "newton" not in json.loads(capsys.readouterr().out)
+
+
+def test_bundled_problem_by_name_from_any_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)  # nothing named like a problem here
+    assert main(["solve", "pinch-weight-point", "--json"]) == 0
+    by_name = json.loads(capsys.readouterr().out)
+    assert main(["solve", "pinch-weight-point.toml", "--json"]) == 0  # the file name works too
+    by_file_name = json.loads(capsys.readouterr().out)
+    assert main(["solve", str(PROBLEMS / "pinch-weight-point.toml"), "--json"]) == 0
+    by_path = json.loads(capsys.readouterr().out)
+    for d in (by_name, by_file_name):
+        assert d["problem"] == by_path["problem"] == "pinch-weight-point"
+        assert d["contacts"][0]["normal_force"] == pytest.approx(
+            by_path["contacts"][0]["normal_force"], rel=1e-9
+        )
+
+
+def test_an_existing_file_wins_over_a_bundled_name(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    text = (PROBLEMS / "pinch-weight-point.toml").read_text(encoding="utf-8")
+    (tmp_path / "pinch-weight-point").write_text(text.replace("mass = 0.1", "mass = 0.2"))
+    assert "mass = 0.2" in (tmp_path / "pinch-weight-point").read_text()
+    assert main(["solve", "pinch-weight-point", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["contacts"][0]["normal_force"] == pytest.approx(0.2 * 9.81 / (2 * 0.5), rel=1e-6)
+
+
+def test_unknown_name_lists_the_bundled_problems(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["solve", "allegro-spere"]) == 2
+    err = capsys.readouterr().err
+    assert "allegro-spere" in err and "not the name of a bundled problem" in err
+    for name in ("allegro-sphere", "pinch-weight-point", "tripod-hemicylinder"):
+        assert name in err
+
+
+def test_list_names_every_bundled_problem_from_any_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["solve", "--list"]) == 0
+    names = [line.split()[0] for line in capsys.readouterr().out.splitlines() if line.strip()]
+    assert names == sorted(p.stem for p in PROBLEMS.glob("*.toml"))
+
+
+def test_list_exits_non_zero_when_no_problem_is_found(monkeypatch, capsys):
+    import grasp.resources
+
+    monkeypatch.setattr(grasp.resources, "problem_files", dict)  # an install without its data
+    assert main(["solve", "--list"]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == "" and "no bundled problems found" in captured.err
