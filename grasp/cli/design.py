@@ -2,7 +2,8 @@
 
 Reads a study file (:mod:`grasp.design.study`), evaluates every design × task into a SQLite
 database (resuming what is stored), prints the ranking table (or, with ``--json``, one JSON
-object in the INTERFACES format) and writes the plots into ``--out``.
+object in the format of docs/formats.md, ``grasp schema design``) and writes the plots into
+``--out``.
 """
 
 from __future__ import annotations

@@ -30,7 +30,7 @@ _STYLES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1)))
 
 
 def summarize(results: Sequence[DesignResult]) -> list[dict[str, Any]]:
-    """One record per design (INTERFACES ``grasp design`` fields plus details), input order."""
+    """One record per design (``grasp design --json`` fields, docs/formats.md), input order."""
     by_design: dict[str, list[DesignResult]] = {}
     for r in results:
         by_design.setdefault(r.design_key, []).append(r)

@@ -83,7 +83,7 @@ class Design:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The INTERFACES record fields of the design (SI units)."""
+        """The design's fields of a ``grasp design --json`` record (SI units, docs/formats.md)."""
         return {
             "shape": self.shape,
             "radius": self.radius,

@@ -35,7 +35,7 @@ class HandTask:
 
     Attributes:
         tables: Canonical JSON of the ``object``, ``load``, ``hand`` (and ``problem``)
-            tables in the problem-file format (INTERFACES.md).
+            tables in the problem-file format (docs/formats.md).
         case: Load case of the problem this task is.
         fingers: The hand's fingers in contact, in contact order.
     """

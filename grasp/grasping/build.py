@@ -108,5 +108,5 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
 
 
 def load_problem(path: str | Path) -> GraspProblem:
-    """Read, validate and build the problem in a TOML file (format in INTERFACES.md)."""
+    """Read, validate and build the problem in a TOML file (format in docs/formats.md)."""
     return build_problem(read_problem_file(path))

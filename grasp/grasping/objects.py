@@ -422,7 +422,7 @@ _COMMON_KEYS = ("shape", "mass", "position", "rpy")
 
 
 def object_from_dict(d: Mapping[str, Any], key_prefix: str = "object") -> GraspObject:
-    """Build an object from an ``[object]`` table of a problem file (INTERFACES.md).
+    """Build an object from an ``[object]`` table of a problem file (docs/formats.md).
 
     Keys: ``shape`` (``"sphere"``, ``"cylinder"``, ``"box"``); ``radius`` [m] (sphere,
     cylinder); ``height`` [m] (cylinder); ``size = [lx, ly, lz]`` [m] (box); ``mass`` [kg,

@@ -1,4 +1,4 @@
-"""Reading grip-force problem files (TOML, format in INTERFACES.md).
+"""Reading grip-force problem files (TOML, format in docs/formats.md, ``grasp schema problem``).
 
 :func:`read_problem_file` validates every table and key and returns a :class:`ProblemSpec`, a
 plain description of the file; :func:`grasp.grasping.build.build_problem` turns a spec into
@@ -26,7 +26,7 @@ OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "m
 MODELS = ("point", "fixed_patch", "power_law")
 FINGERTIP_SHAPES = ("hemisphere", "hemicylinder")
 
-#: A contact point may sit this far from the object's surface [m] (INTERFACES: on the surface).
+#: A contact point may sit this far from the object's surface [m] (the format says: on the surface).
 SURFACE_TOLERANCE = 1e-4
 
 _FINGERTIP_KEYS = (

@@ -636,7 +636,7 @@ def scene_from_dict(
     force_scale: float | None = None,
     tips: Iterable[TipView] | None = None,
 ) -> Scene:
-    """The scene of a solution given as the ``grasp solve --json`` dictionary (INTERFACES.md).
+    """The scene of a solution given as the ``grasp solve --json`` dictionary (docs/formats.md).
 
     Reads each contact's ``point`` [m], ``frame`` (3×3, columns = contact axes in world),
     ``wrench_local`` ``(f, m)`` [N, N·m], ``friction`` μ, ``torsion_limit`` [N·m, may be

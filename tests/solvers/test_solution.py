@@ -1,4 +1,4 @@
-"""Solution records: self-verification and the INTERFACES JSON fields."""
+"""Solution records: self-verification and the grasp solve --json fields (docs/formats.md)."""
 
 import dataclasses
 import json
