@@ -79,3 +79,12 @@ class KinematicsError(GraspError):
 
 class SolverError(GraspError):
     """A numerical solver failed in a way that is not an answer (not infeasibility)."""
+
+
+class PlausibilityWarning(UserWarning):
+    """A value is legal but almost certainly a mistake (a unit slip, an absurd size or load).
+
+    The message gives the value, why it looks wrong and, where it fits, the likely fix
+    ("did you mean mm?"). Turn it into an error with
+    ``warnings.simplefilter("error", grasp.PlausibilityWarning)``.
+    """

@@ -2,14 +2,20 @@
 
 A subcommand module defines ``register(subparsers)`` that adds its parser and sets
 ``func`` (called with the parsed arguments, returning an exit code).
+
+Start-up stays fast: :func:`main` imports only the module of the subcommand that was asked
+for; the others appear in ``grasp --help`` through their one-line summaries in
+:data:`SUMMARIES` (a test checks these against the modules' own help strings).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
 from grasp.errors import GraspError
@@ -17,30 +23,109 @@ from grasp.errors import GraspError
 #: Subcommand modules under grasp.cli, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = ("solve", "design", "fit", "paper", "catalog")
 
+#: Subcommand -> (module under grasp.cli that registers it, the help line of ``--help``).
+SUMMARIES: dict[str, tuple[str, str]] = {
+    "solve": ("solve", "optimal grip forces and joint torques for a problem file"),
+    "design": (
+        "design",
+        "sweep a fingertip design study (shape, size, material, friction) over tasks",
+    ),
+    "fit": ("fit", "fit a = c N^γ to (force, half-width) data from a CSV file"),
+    "paper": ("paper", "redraw the seed paper's Figs 5-13 and print the Table II cross-check"),
+    "hands": (
+        "catalog",
+        "list the hands of the registry (fingers, joints, torque limits, sources)",
+    ),
+    "materials": (
+        "catalog",
+        "list the fingertip materials (power laws at the reference size, sources)",
+    ),
+}
 
-def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every subcommand registered."""
+_LOG_FORMAT = "grasp: %(name)s: %(message)s"
+VERBOSE_HELP = "log what the solver and the sweep decide on stderr (-vv: debug details)"
+
+
+def _requested(argv: Sequence[str]) -> str | None:
+    """The subcommand named on the command line (the first word not starting with '-')."""
+    for word in argv:
+        if not word.startswith("-"):
+            return word if word in SUMMARIES else None
+    return None
+
+
+def build_parser(command: str | None = "*") -> argparse.ArgumentParser:
+    """The top-level parser.
+
+    Args:
+        command: The subcommand to register in full (its module is imported); every other
+            subcommand gets a stub that only shows its summary in ``--help``. ``"*"``
+            (the default) registers every subcommand in full; ``None`` none of them.
+    """
     from grasp import __version__
 
     parser = argparse.ArgumentParser(
         prog="grasp",
         description="Grip forces and fingertip design for robot hands with soft fingertips "
         "(SI units throughout: m, N, N·m, kg).",
+        epilog="Run 'grasp COMMAND --help' for a command's options.",
     )
     parser.add_argument("--version", action="version", version=f"grasp {__version__}")
+    parser.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help=VERBOSE_HELP,
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(f"grasp.cli.{name}").register(sub)
+    full = {module for module, _ in SUMMARIES.values()} if command == "*" else set()
+    if command in SUMMARIES:
+        full.add(SUMMARIES[command][0])
+    done: set[str] = set()
+    for name, (module, summary) in SUMMARIES.items():
+        if module in full:
+            if module not in done:
+                importlib.import_module(f"grasp.cli.{module}").register(sub)
+                done.add(module)
+        else:
+            sub.add_parser(name, help=summary, add_help=False)
+    for name, subparser in sub.choices.items():  # `grasp solve -v` works as `grasp -v solve`
+        if SUMMARIES.get(name, ("",))[0] in full:
+            subparser.add_argument(
+                "-v", "--verbose", action="count", default=argparse.SUPPRESS, help=VERBOSE_HELP
+            )
     return parser
 
 
+def _configure_output(command: str, verbose: int) -> None:
+    """Log to stderr at the asked verbosity; print warnings as one line each."""
+    level = logging.WARNING if verbose <= 0 else logging.INFO if verbose == 1 else logging.DEBUG
+    logger = logging.getLogger("grasp")
+    if not logger.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter(_LOG_FORMAT))
+        logger.addHandler(handler)
+    logger.setLevel(level)
+
+    def show(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
+        print(f"grasp {command}: warning: {message}", file=sys.stderr)
+
+    warnings.showwarning = show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the process exit code (0 ok, 1 failed answer, 2 bad input)."""
-    parser = build_parser()
+    """Run the command line; returns the process exit code (0 ok, 1 failed answer, 2 bad input).
+
+    ``grasp`` without a command prints the help and exits 0.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(_requested(argv))
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
         parser.print_help()
-        return 2
+        return 0
+    _configure_output(args.command, args.verbose)
     try:
         return int(args.func(args) or 0)
     except GraspError as exn:
