@@ -55,7 +55,44 @@ _EXPORTS: dict[str, str] = {
     "wrench_space_quality": "grasp.quality",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "Box",
+    "Contact",
+    "Cylinder",
+    "GraspError",
+    "GraspProblem",
+    "Hemicylinder",
+    "Hemisphere",
+    "KinematicsError",
+    "Material",
+    "PlausibilityWarning",
+    "PowerLaw",
+    "PowerLawFit",
+    "ProblemFileError",
+    "Solution",
+    "SolverError",
+    "Sphere",
+    "UnknownNameError",
+    "ValidationError",
+    "build_problem",
+    "critical_force",
+    "fit_power_law",
+    "force_closure",
+    "gamma_from_n",
+    "load_materials",
+    "load_problem",
+    "material",
+    "materials",
+    "max_disturbance",
+    "n_from_gamma",
+    "predict_gamma",
+    "register_material",
+    "reproduce_paper",
+    "slip_margins",
+    "solve",
+    "solve_batch",
+    "wrench_space_quality",
+]
 
 
 def __getattr__(name: str) -> Any:

@@ -45,6 +45,7 @@ def test_unknown_attribute_is_an_attribute_error():
     with pytest.raises(AttributeError, match="no_such_name"):
         grasp.no_such_name  # noqa: B018
     assert "solve" in dir(grasp)
+    assert grasp.__all__ == sorted(grasp._EXPORTS)
 
 
 def test_summaries_match_the_subcommands_own_help():
