@@ -272,7 +272,9 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
                 raise _fail(f"expected a file path, got {ref!r}", f"{where}.problem")
             path = Path(ref) if base is None or Path(ref).is_absolute() else base / ref
             try:  # one read gives both the raw tables (for hand tasks) and the spec
-                data, spec = _tomlfile.read(path, lambda d, p: (d, parse_problem(d, p)))
+                data, spec = _tomlfile.read(
+                    path, lambda d, p: (d, parse_problem(d, p, fingertip_required=False))
+                )
             except ProblemFileError as exn:
                 raise _fail(str(exn), f"{where}.problem") from exn
         else:
@@ -281,7 +283,7 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
             data = {k: table[k] for k in ("object", "load", "contacts", "hand") if k in table}
             data["problem"] = {"name": name}
             try:
-                spec = parse_problem(data)
+                spec = parse_problem(data, fingertip_required=False)
             except ProblemFileError as exn:
                 raise _rekey(exn, where) from exn
             except ValidationError as exn:

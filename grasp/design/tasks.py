@@ -46,7 +46,7 @@ class HandTask:
 
     def spec(self) -> ProblemSpec:
         """The problem file these tables describe."""
-        return parse_problem(json.loads(self.tables))
+        return parse_problem(json.loads(self.tables), fingertip_required=False)
 
     def build(self, design: Design, normal_force_bounds: tuple[float, float]) -> GraspProblem:
         """The hand's grip problem with ``design``'s fingertip on every finger in contact.
@@ -176,7 +176,7 @@ def hand_tasks(tables: dict[str, Any], name: str | None = None) -> list[Task]:
     """
     keep = {k: tables[k] for k in ("problem", "object", "load", "hand") if k in tables}
     blob = json.dumps(keep, sort_keys=True, default=float)
-    spec = parse_problem(json.loads(blob))
+    spec = parse_problem(json.loads(blob), fingertip_required=False)
     if spec.hand is None:
         raise ValidationError("problem", spec.name, "a problem with a [hand]")
     base = name or spec.name

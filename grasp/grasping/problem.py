@@ -84,6 +84,9 @@ class Contact:
             normal. A hemicylinder's axis is y.
         friction: Friction coefficient μ > 0.
         model: A name from :data:`grasp.contact.models.MODEL_NAMES`, or a model instance.
+            Without it, a contact without a fingertip is a point contact; a contact with a
+            ``fingertip`` must name its model (no silent choice between a point, a fixed
+            patch and the power law).
         fingertip: A :class:`Hemisphere` or :class:`Hemicylinder` (all models but "point").
         patch_force: Normal force [N] at which ``"fixed_patch"`` freezes the patch.
         normal_force_bounds: ``(f_min, f_max)`` [N]; ``f_max`` may be None (unbounded).
@@ -95,7 +98,7 @@ class Contact:
     point_world: Any
     frame_world: Any
     friction: float = 1.0
-    model: Any = "point"
+    model: Any = None
     fingertip: Hemisphere | Hemicylinder | None = None
     patch_force: float | None = None
     normal_force_bounds: tuple[float, float | None] = (0.0, None)
@@ -111,6 +114,16 @@ class Contact:
         object.__setattr__(self, "frame_world", _frame(f"{where}.frame_world", self.frame_world))
         mu = check.positive(f"{where}.friction", self.friction)
         object.__setattr__(self, "friction", mu)
+        if self.model is None:
+            if self.fingertip is not None:
+                raise ValidationError(
+                    f"{where}.model",
+                    None,
+                    "a contact model for the fingertip: 'power_law' (the patch grows with "
+                    "the force), 'fixed_patch' (with patch_force) or 'point'",
+                    detail="a fingertip without model= would silently be a point contact",
+                )
+            object.__setattr__(self, "model", "point")
         if isinstance(self.model, ContactModel):
             wm = self.model
             if abs(wm.mu - mu) > 1e-12 * mu:

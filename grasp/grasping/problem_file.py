@@ -26,6 +26,15 @@ OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "m
 MODELS = ("point", "fixed_patch", "power_law")
 FINGERTIP_SHAPES = ("hemisphere", "hemicylinder")
 
+#: Fingertip keys a problem file must give (in ``[fingertip]`` or on every contact): no
+#: silent default decides the shape, size, material, friction or contact model.
+REQUIRED_FINGERTIP_KEYS = ("shape", "radius", "material", "friction", "model")
+
+_FINGERTIP_EXAMPLE = (
+    '[fingertip] shape = "hemisphere", radius = 0.0076 (m), material = "RTV 1701", '
+    'friction = 1.0, model = "power_law"'
+)
+
 #: A contact point may sit this far from the object's surface [m] (INTERFACES: on the surface).
 SURFACE_TOLERANCE = 1e-4
 
@@ -308,8 +317,35 @@ def _hand(table: Any) -> HandSpec:
     )
 
 
-def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemSpec:
-    """Validate the tables of a problem file already parsed from TOML."""
+def _require_fingertip(data: Mapping[str, Any]) -> None:
+    """Refuse a file that leaves a key of :data:`REQUIRED_FINGERTIP_KEYS` to a default."""
+    given = set(data.get("fingertip", {}))
+    contacts = data.get("contacts") if "hand" not in data else None
+    tables = contacts if isinstance(contacts, list) and contacts else [{}]
+    for i, table in enumerate(tables):
+        missing = [k for k in REQUIRED_FINGERTIP_KEYS if k not in given and k not in table]
+        if missing:
+            where = "" if len(tables) == 1 else f" (nor does contacts[{i}])"
+            raise _fail(
+                f"missing key {missing[0]!r}: the fingertip has no default, the file must say "
+                f"which one it uses{where}; missing: {', '.join(missing)}; for example "
+                f"{_FINGERTIP_EXAMPLE}",
+                f"fingertip.{missing[0]}",
+            )
+
+
+def parse_problem(
+    data: Mapping[str, Any], path: Path | None = None, *, fingertip_required: bool = True
+) -> ProblemSpec:
+    """Validate the tables of a problem file already parsed from TOML.
+
+    Args:
+        data: The parsed tables.
+        path: The file they came from (for messages and the default name).
+        fingertip_required: Refuse tables that leave a key of
+            :data:`REQUIRED_FINGERTIP_KEYS` to a default (False where the caller supplies
+            the fingertip itself, as a design study does for its tasks).
+    """
     for key in data:
         if key not in _TABLES:
             raise _fail(f"unknown table; allowed: {', '.join(_TABLES)}", key)
@@ -323,6 +359,8 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
     if "object" not in data:
         raise _fail("missing table [object]", "object")
     obj = object_from_dict(data["object"])
+    if fingertip_required:
+        _require_fingertip(data)
     base = _fingertip(
         _check_keys(data.get("fingertip", {}), _FINGERTIP_KEYS, "fingertip"),
         FingertipSpec(),
