@@ -1,15 +1,17 @@
 """``grasp fit DATA.csv``: fit ``a = c N^γ`` to measured (force, half-width) pairs.
 
-The CSV has two columns, normal force in N and half-width (hemicylinder) or patch radius
-(hemisphere) in the unit given by ``--units``; a header row is detected automatically,
-blank lines and lines starting with ``#`` are skipped, and the delimiter may be a comma,
-semicolon, tab or whitespace. The fit is :func:`grasp.contact.fitting.fit_power_law`
+The CSV has two columns (or more, with ``--columns`` picking two), normal force in N and
+half-width (hemicylinder) or patch radius (hemisphere) in the unit given by ``--units``; a
+header row is detected automatically, blank lines and lines starting with ``#`` are
+skipped, and the delimiter may be a comma, semicolon, tab or whitespace (with ';' or tab,
+decimal commas such as ``2,5`` are read too). The fit is :func:`grasp.contact.fitting.fit_power_law`
 (THEORY §3, Eq. 21-26 of the seed).
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import math
 import re
@@ -26,31 +28,98 @@ from grasp.errors import ProblemFileError, ValidationError
 UNITS: dict[str, float] = {"mm": 1e-3, "m": 1.0}
 
 _COLUMNS = ("force [N]", "half-width")
+_DECIMAL_COMMA = re.compile(r"[+-]?\d*,\d+([eE][+-]?\d+)?")
 
 
-def _split(line: str) -> list[str]:
-    for sep in (",", ";", "\t"):
-        if sep in line:
-            return [cell.strip() for cell in line.split(sep)]
-    return line.split()
+def _delimiter(lines: list[str]) -> str | None:
+    """The column delimiter: ';', tab or ',' if a data line has one (in that order).
+
+    None means whitespace. A ';' or tab file may then use decimal commas.
+    """
+    for sep in (";", "\t", ","):
+        if any(sep in line for line in lines):
+            return sep
+    return None
 
 
-def _number(cell: str) -> float | None:
+def _cells(line: str, sep: str | None) -> list[str]:
+    if sep is None:
+        return line.split()
+    return [cell.strip() for cell in next(csv.reader([line], delimiter=sep))]
+
+
+def _number(cell: str, decimal_comma: bool) -> float | None:
+    if decimal_comma and _DECIMAL_COMMA.fullmatch(cell):
+        cell = cell.replace(",", ".")
     try:
         return float(cell)
     except ValueError:
         return None
 
 
-def read_csv(path: str | Path, units: str) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """Read ``(N [N], a [m], row numbers)`` from a two-column CSV; ``units`` is column 2's.
+def _pick(spec: str | None, header: list[str] | None, width: int, path: Path) -> tuple[int, int]:
+    """0-based (force, half-width) columns from ``--columns`` (1-based numbers or names)."""
+    names = f" ({', '.join(repr(h) for h in header)})" if header else ""
+    if spec is None:
+        if width != 2:
+            raise ProblemFileError(
+                f"the file has {width} columns{names}; pick the force and half-width columns "
+                "with --columns FORCE,WIDTH (numbers from 1, or header names)",
+                path=path,
+            )
+        return 0, 1
+    parts = [p.strip() for p in spec.split(",")]
+    if len(parts) != 2:
+        raise ProblemFileError(
+            f"--columns {spec!r}: expected two columns, FORCE,WIDTH (numbers from 1 or header "
+            "names)",
+            path=path,
+        )
+    out = []
+    for part in parts:
+        if header is not None and part in header:
+            out.append(header.index(part))
+        elif part.isdigit() and 1 <= int(part) <= width:
+            out.append(int(part) - 1)
+        else:
+            raise ProblemFileError(
+                f"--columns {spec!r}: no column {part!r}; the file has {width} columns{names}",
+                path=path,
+            )
+    if out[0] == out[1]:
+        raise ProblemFileError(f"--columns {spec!r}: two different columns needed", path=path)
+    return out[0], out[1]
 
-    Rows are named by their line number in the file (1-based). A first non-blank,
-    non-comment line none of whose cells is a number is taken as a header.
+
+def read_csv(
+    path: str | Path, units: str, columns: str | None = None
+) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Read ``(N [N], a [m], row numbers)`` from a CSV (see :func:`read_columns`)."""
+    N, a, rows, _ = read_columns(path, units, columns)
+    return N, a, rows
+
+
+def read_columns(
+    path: str | Path, units: str, columns: str | None = None
+) -> tuple[np.ndarray, np.ndarray, list[int], tuple[int, int]]:
+    """Read ``(N [N], a [m], row numbers, (force column, half-width column))`` from a CSV.
+
+    ``units`` is the half-width column's; the columns are numbered from 1.
+
+    The delimiter is ';', tab, ',' or whitespace (see :func:`_delimiter`; cells are split by
+    :mod:`csv`, so quoted cells work); with ';' or tab, decimal commas (``2,5``) are read
+    as decimal points. Rows are named by their line number in the file (1-based). A first
+    non-blank, non-comment line none of whose cells is a number is taken as a header.
+
+    Args:
+        path: The CSV file.
+        units: ``"mm"`` or ``"m"``, the unit of the half-width column.
+        columns: ``"FORCE,WIDTH"``: the two columns to fit, numbers from 1 or header names;
+            needed when the file has more than two columns.
 
     Raises:
-        ProblemFileError: the file cannot be read, a row has other than 2 columns, a cell is
-            not a number, or there are no data rows.
+        ProblemFileError: the file cannot be read, a row has another number of columns
+            than the first, a used cell is not a number, no data rows, or bad ``columns``.
     """
     path = Path(path)
     if units not in UNITS:
@@ -61,39 +130,49 @@ def read_csv(path: str | Path, units: str) -> tuple[np.ndarray, np.ndarray, list
         raise ProblemFileError(f"cannot read: {exn.strerror or exn}", path=path) from exn
     except UnicodeDecodeError as exn:
         raise ProblemFileError(f"not a text file: {exn}", path=path) from exn
+    lines = [
+        (lineno, raw.strip())
+        for lineno, raw in enumerate(text.splitlines(), start=1)
+        if raw.strip() and not raw.strip().startswith("#")
+    ]
+    sep = _delimiter([line for _, line in lines])
+    decimal_comma = sep in (";", "\t")
+    header: list[str] | None = None
+    if lines:
+        first = _cells(lines[0][1], sep)
+        if all(_number(cell, decimal_comma) is None for cell in first):
+            header = first
+            lines = lines[1:]
+    if not lines:
+        raise ProblemFileError("no data rows (expected: force [N], half-width)", path=path)
+    width = len(header) if header is not None else len(_cells(lines[0][1], sep))
+    fcol, acol = _pick(columns, header, width, path)
+    labels = {fcol: "force", acol: "half-width"}
     forces: list[float] = []
     rows: list[int] = []
     widths: list[float] = []
-    first = True
-    for lineno, raw in enumerate(text.splitlines(), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        cells = _split(line)
-        values = [_number(cell) for cell in cells]
-        if first and all(v is None for v in values):
-            first = False  # a header row: names only, not checked further
-            continue
-        first = False
-        if len(cells) != 2:
+    for lineno, line in lines:
+        cells = _cells(line, sep)
+        if len(cells) != width:
             raise ProblemFileError(
-                f"row {lineno}: expected 2 columns ({', '.join(_COLUMNS)}), got {len(cells)}: "
-                f"{line!r}",
+                f"row {lineno}: expected {width} columns ({', '.join(_COLUMNS)}"
+                f"{' and others' if width > 2 else ''}), got {len(cells)}: {line!r}",
                 path=path,
             )
-        for col, (cell, value) in enumerate(zip(cells, values, strict=True), start=1):
+        values = {}
+        for col in (fcol, acol):
+            value = _number(cells[col], decimal_comma)
             if value is None or not math.isfinite(value):
                 raise ProblemFileError(
-                    f"row {lineno}, column {col} ({_COLUMNS[col - 1]}): {cell!r} is not a "
+                    f"row {lineno}, column {col + 1} ({labels[col]}): {cells[col]!r} is not a "
                     "finite number",
                     path=path,
                 )
+            values[col] = value
         rows.append(lineno)
-        forces.append(float(values[0]))  # type: ignore[arg-type]
-        widths.append(float(values[1]) * UNITS[units])  # type: ignore[operator]
-    if not forces:
-        raise ProblemFileError("no data rows (expected: force [N], half-width)", path=path)
-    return np.array(forces), np.array(widths), rows
+        forces.append(values[fcol])
+        widths.append(values[acol] * UNITS[units])
+    return np.array(forces), np.array(widths), rows, (fcol + 1, acol + 1)
 
 
 def format_table(fit: PowerLawFit) -> str:
@@ -165,9 +244,10 @@ def plot_fit(fit: PowerLawFit, path: str | Path, *, title: str = "") -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """Fit the file and print the table (or JSON); exit code 0."""
-    N, a, rows = read_csv(args.data, args.units)
+    N, a, rows, (fcol, acol) = read_columns(args.data, args.units, args.columns)
+    hint = "did you mean --units mm?" if args.units == "m" else ""
     try:
-        fit = fit_power_law(N, a, method=args.method, shape=args.shape)
+        fit = fit_power_law(N, a, method=args.method, shape=args.shape, unit_hint=hint)
     except ValidationError as exn:
         # The fitter names the point by index ("a[3]"); name the file's row instead.
         found = re.fullmatch(r"(N|a)\[(\d+)\]", exn.name)
@@ -175,10 +255,10 @@ def run(args: argparse.Namespace) -> int:
         if found:
             i = int(found.group(2))
             if found.group(1) == "N":
-                where = f"row {rows[i]}, column 1 (force) = {N[i]:g} N: "
+                where = f"row {rows[i]}, column {fcol} (force) = {N[i]:g} N: "
             else:
                 value = a[i] / UNITS[args.units]
-                where = f"row {rows[i]}, column 2 (half-width) = {value:g} {args.units}: "
+                where = f"row {rows[i]}, column {acol} (half-width) = {value:g} {args.units}: "
         raise ProblemFileError(f"{where}{exn}", path=args.data) from exn
     plot = None
     if args.plot:
@@ -206,7 +286,9 @@ def register(subparsers: Any) -> None:
         "(normal force [N], half-width or patch radius) read from a two-column CSV file. "
         "A header row is detected automatically; lines starting with '#' are skipped.",
     )
-    p.add_argument("data", help="CSV file: column 1 force in N, column 2 half-width")
+    p.add_argument(
+        "data", help="CSV file: column 1 force in N, column 2 half-width (or see --columns)"
+    )
     p.add_argument(
         "--units",
         required=True,
@@ -227,6 +309,12 @@ def register(subparsers: Any) -> None:
         default=None,
         help="fingertip shape; checks γ against the theory's range (hemisphere [0, 1/3], "
         "hemicylinder [0, 1/2]); default: none, range [0, 1/2]",
+    )
+    p.add_argument(
+        "--columns",
+        metavar="FORCE,WIDTH",
+        help="the two columns to fit, numbers from 1 or header names (needed when the file "
+        "has more than two columns)",
     )
     p.add_argument("--plot", metavar="OUT.png", help="save data and fitted curve to this image")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")

@@ -7,7 +7,10 @@ limits (THEORY §4). The material's law is measured at R = b = 7.6 mm; other siz
 - hemisphere: ``c_sph(R) = c_ref (R/R_ref)^(1-2γ)``;
 - hemicylinder: ``c_cy(R, b) = c_ref (R/R_ref)^(1-γ) (b/b_ref)^(-γ)``.
 
-Both are extrapolations away from the reference size; ``extrapolation_warning``
+A size above 1 m is refused and one above 0.1 m or below 0.1 mm draws a
+:class:`~grasp.errors.PlausibilityWarning` (:mod:`grasp.plausibility`: most often
+millimetres typed as metres). Both scalings are extrapolations away from the reference
+size; ``extrapolation_warning``
 (:attr:`Hemisphere.extrapolation_warning`, :attr:`Hemicylinder.extrapolation_warning`)
 says so when a size is more than a factor :data:`EXTRAPOLATION_FACTOR` from it.
 """
@@ -22,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from grasp import _validation as check
+from grasp import plausibility
 from grasp.contact import patch
 from grasp.contact.materials import Material, material
 from grasp.contact.power_law import PowerLaw
@@ -64,6 +68,7 @@ class Hemisphere:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", check.positive("radius", self.radius, "m"))
+        plausibility.tip_size("radius", self.radius)
         mat = material(self.material)
         object.__setattr__(self, "material", mat)
         patch.pressure_exponent(self.pressure)
@@ -133,6 +138,8 @@ class Hemicylinder:
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", check.positive("radius", self.radius, "m"))
         object.__setattr__(self, "length", check.positive("length", self.length, "m"))
+        plausibility.tip_size("radius", self.radius)
+        plausibility.tip_size("length", self.length)
         mat = material(self.material)
         object.__setattr__(self, "material", mat)
         patch.pressure_exponent(self.pressure)

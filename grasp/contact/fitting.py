@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import optimize, stats
 
+from grasp import plausibility
 from grasp.contact.power_law import GAMMA_MAX, PowerLaw, check_shape
 from grasp.errors import SolverError, UnknownNameError, ValidationError
 
@@ -57,7 +58,8 @@ class PowerLawFit:
         n_points: Number of (N, a) pairs.
         shape: Fingertip shape the data were measured on, or None.
         warning: A message if γ is outside the theory's range for ``shape`` (Eq. 1, Eq. 20;
-            [0, 1/2] when no shape is given), else None. The fit is kept either way.
+            [0, 1/2] when no shape is given) or the data look wrong (implausible sizes,
+            γ ≤ 0, residuals larger than the data), else None. The fit is kept either way.
         covariance: 2×2 covariance of ``(c, γ)`` [(m·N^-γ)², m·N^-γ, 1].
         forces: The fitted normal forces [N].
         half_widths: The fitted half-widths [m].
@@ -242,7 +244,12 @@ def _nonlinear_fit(
 
 
 def fit_power_law(
-    N: ArrayLike, a: ArrayLike, method: str = "weighted", shape: str | None = None
+    N: ArrayLike,
+    a: ArrayLike,
+    method: str = "weighted",
+    shape: str | None = None,
+    *,
+    unit_hint: str = "",
 ) -> PowerLawFit:
     """Fit ``a = c N^γ`` (Eq. 18) to measured pairs (THEORY §3, Eq. 21-26 of the seed).
 
@@ -255,6 +262,8 @@ def fit_power_law(
             from the weighted fit).
         shape: ``"hemisphere"`` or ``"hemicylinder"``, or None. It sets the theory's range
             of γ for :attr:`PowerLawFit.warning` and is passed to :attr:`PowerLawFit.law`.
+        unit_hint: What to suggest when the half-widths are implausibly large (the command
+            line says "did you mean --units mm?"); default: "did you mean mm?".
 
     Returns:
         A :class:`PowerLawFit` with c [m·N^-γ], γ, standard errors, 95 % intervals, R² and
@@ -265,6 +274,12 @@ def fit_power_law(
             points, or a single distinct N.
         UnknownNameError: an unknown ``method`` or ``shape``.
         SolverError: the nonlinear refinement failed to converge.
+        ValidationError: a half-width above 1 m (certainly not in metres).
+
+    Warns:
+        PlausibilityWarning: half-widths above 0.1 m or all below 0.1 mm, γ ≤ 0, or an rms
+            residual larger than the mean half-width (:mod:`grasp.plausibility`); the
+            messages are also in :attr:`PowerLawFit.warning`.
     """
     if method not in METHODS:
         raise UnknownNameError("fit method", method, METHODS)
@@ -297,6 +312,13 @@ def fit_power_law(
     ss_tot = float(dev @ dev)
     r_squared = 1.0 - ss_res / ss_tot if ss_tot > 0.0 else (1.0 if ss_res == 0.0 else 0.0)
 
+    notes = plausibility.patch_data(float(a_arr.max()), unit_hint)
+    notes += plausibility.fit_result(gamma, math.sqrt(ss_res / n), float(a_arr.mean()))
+    for note in notes:
+        plausibility.warn(note)
+    outside = _range_warning(gamma, shape)
+    if outside and gamma > 0.0:  # γ <= 0 is said by fit_result already
+        notes.insert(0, outside)
     return PowerLawFit(
         c=c,
         gamma=gamma,
@@ -309,7 +331,7 @@ def fit_power_law(
         method=method,
         n_points=n,
         shape=shape,
-        warning=_range_warning(gamma, shape),
+        warning="; ".join(notes) or None,
         covariance=cov,
         forces=N_arr,
         half_widths=a_arr,

@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasp import _validation as check
+from grasp import plausibility
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.models import ContactModel, make_model
 from grasp.errors import UnknownNameError, ValidationError
@@ -220,6 +221,7 @@ class GraspProblem:
         object.__setattr__(self, "wrench", W)
         gravity_wrench = np.concatenate([mass * g, np.zeros(3)])
         object.__setattr__(self, "external_wrenches", W + gravity_wrench)
+        plausibility.load(self.external_wrenches)  # loads beyond a hand's: a warning
         if self.objective not in OBJECTIVES:
             raise UnknownNameError("objective", self.objective, OBJECTIVES)
         self._check_hand()

@@ -19,7 +19,7 @@ import numpy as np
 from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.patch import pressure_exponent
-from grasp.errors import GraspError, UnknownNameError
+from grasp.errors import GraspError, UnknownNameError, ValidationError
 from grasp.grasping.objects import GraspObject, object_from_dict
 
 OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "max_margin")
@@ -236,6 +236,9 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
         spec.fingertip()  # the material exists and has a law for this shape
     except UnknownNameError:
         raise
+    except ValidationError as exn:
+        key = exn.name if exn.name in ("radius", "length") else "material"
+        raise _fail(str(exn), f"{where}.{key}") from exn
     except GraspError as exn:
         raise _fail(str(exn), f"{where}.material") from exn
     return spec

@@ -20,6 +20,7 @@ from typing import Any
 
 from grasp.errors import UnknownNameError
 from grasp.grasping.problem import GraspProblem
+from grasp.plausibility import checks_solution
 from grasp.solvers.clarabel_fast import ClarabelProgram, solve_clarabel
 from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
 from grasp.solvers.sequential import solve_sequential
@@ -28,6 +29,7 @@ from grasp.solvers.solution import ContactResult, LoadCaseResult, Residuals, Sol
 METHODS: tuple[str, ...] = ("auto", "clarabel", "cvxpy", "sequential", "ipopt")
 
 
+@checks_solution  # warns when a patch outgrows its fingertip (grasp.plausibility)
 def solve(
     problem: GraspProblem, method: str = "auto", *, check_tol: float = 1e-7, **options: Any
 ) -> Solution:

@@ -1,0 +1,179 @@
+"""Plausibility checks: legal values that are almost certainly mistakes.
+
+The library works in SI units, so the commonest slip is a size typed in millimetres where
+metres are meant (``Hemisphere(radius=10)`` for a 10 mm tip). The checks here turn such
+values into a :class:`grasp.errors.PlausibilityWarning` that gives the value, the reason
+and the likely fix, or into a :class:`grasp.errors.ValidationError` where the value is
+certainly wrong (a fingertip larger than 1 m).
+
+| what | warning | error |
+|---|---|---|
+| fingertip radius or length | above 0.1 m or below 0.1 mm | above 1 m |
+| measured patch half-widths (a fit) | above 0.1 m or all below 0.1 mm | above 1 m |
+| external force / moment of a load | above 1e4 N / 1e3 N·m | |
+| patch at a solution | half-width beyond the fingertip's radius | |
+| fitted power law | γ ≤ 0, rms residual above the mean half-width | |
+
+Only numpy-free Python runs here, so importing this module costs nothing.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import warnings
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from grasp.errors import PlausibilityWarning, ValidationError
+
+#: Above this a fingertip size [m] is certainly wrong (an error).
+TIP_SIZE_ERROR = 1.0
+#: Above this a fingertip size [m] is implausible (a warning): robot fingertips are mm-cm.
+TIP_SIZE_HIGH = 0.1
+#: Below this a size [m] is implausible: the power laws are measured on 7.6 mm fingertips.
+SIZE_LOW = 1e-4
+#: External force [N] above which a load is implausible for a hand.
+LOAD_FORCE_HIGH = 1e4
+#: External moment [N·m] above which a load is implausible for a hand.
+LOAD_MOMENT_HIGH = 1e3
+
+
+def warn(message: str, stacklevel: int = 3) -> None:
+    """Issue a :class:`PlausibilityWarning` (pointing at the caller's caller)."""
+    warnings.warn(message, PlausibilityWarning, stacklevel=stacklevel)
+
+
+def _mm_hint(value: float) -> str:
+    """``" (did you mean 10 mm = 0.01 m?)"`` when ``value`` read as mm is a plausible size."""
+    if SIZE_LOW <= value * 1e-3 <= TIP_SIZE_HIGH:
+        return f"; did you mean mm? {value:g} mm = {value * 1e-3:g} m"
+    return ""
+
+
+def tip_size(name: str, value: float) -> None:
+    """Check a fingertip size [m] (radius or length).
+
+    Raises:
+        ValidationError: ``value`` > 1 m (certainly not a fingertip; the message asks
+            "did you mean mm?" when it fits).
+
+    Warns:
+        PlausibilityWarning: ``value`` > 0.1 m or < 0.1 mm.
+    """
+    if value > TIP_SIZE_ERROR:
+        raise ValidationError(
+            name,
+            value,
+            f"a fingertip size in metres, at most {TIP_SIZE_ERROR:g} m",
+            detail=f"grasp works in SI units{_mm_hint(value)}",
+        )
+    if value > TIP_SIZE_HIGH:
+        warn(
+            f"{name} = {value:g} m is a very large fingertip (above {TIP_SIZE_HIGH:g} m); "
+            f"sizes are in metres{_mm_hint(value)}",
+            stacklevel=5,
+        )
+    elif value < SIZE_LOW:
+        warn(
+            f"{name} = {value:g} m is below {SIZE_LOW * 1e3:g} mm; the power laws are "
+            "measured on 7.6 mm fingertips and do not extend that far (sizes are in metres)",
+            stacklevel=5,
+        )
+
+
+def patch_data(max_half_width: float, unit_hint: str = "") -> list[str]:
+    """Check measured half-widths [m] of a fit; return the warnings' messages.
+
+    Raises:
+        ValidationError: a half-width > 1 m.
+    """
+    hint = unit_hint or f"sizes are in metres{_mm_hint(max_half_width)}"
+    if max_half_width > TIP_SIZE_ERROR:
+        raise ValidationError(
+            "a",
+            max_half_width,
+            f"patch half-widths in metres, at most {TIP_SIZE_ERROR:g} m",
+            detail=hint,
+        )
+    if max_half_width > TIP_SIZE_HIGH:
+        return [
+            f"the largest half-width is {max_half_width:g} m, above {TIP_SIZE_HIGH:g} m for "
+            f"a fingertip's contact patch; {hint}"
+        ]
+    if max_half_width < SIZE_LOW:
+        return [
+            f"every half-width is below {SIZE_LOW * 1e3:g} mm (largest {max_half_width:g} m); "
+            "sizes are in metres"
+        ]
+    return []
+
+
+def fit_result(gamma: float, rms: float, mean_half_width: float) -> list[str]:
+    """Messages for a fitted power law that cannot be a fingertip's: γ ≤ 0, a bad fit."""
+    out = []
+    if gamma <= 0.0:
+        out.append(
+            f"fitted gamma = {gamma:.4g} <= 0: the widths do not grow with the force, which "
+            "no soft fingertip does (Eq. 1, Eq. 18); check the columns' order and the data"
+        )
+    if rms > mean_half_width:
+        out.append(
+            f"the rms residual {rms:.3g} m is larger than the mean half-width "
+            f"{mean_half_width:.3g} m: the power law does not describe these data"
+        )
+    return out
+
+
+def load(external_wrenches: Iterable[Iterable[float]]) -> None:
+    """Warn on external wrenches [N, N·m] beyond what a hand can hold."""
+    for k, w in enumerate(external_wrenches):
+        w = [float(x) for x in w]
+        force = math.sqrt(sum(x * x for x in w[:3]))
+        moment = math.sqrt(sum(x * x for x in w[3:]))
+        if force > LOAD_FORCE_HIGH:
+            warn(
+                f"load case {k}: external force {force:.4g} N is above {LOAD_FORCE_HIGH:g} N, "
+                "implausible for a hand (forces are in N, masses in kg)",
+                stacklevel=5,
+            )
+        if moment > LOAD_MOMENT_HIGH:
+            warn(
+                f"load case {k}: external moment {moment:.4g} N·m is above "
+                f"{LOAD_MOMENT_HIGH:g} N·m, implausible for a hand (moments are in N·m)",
+                stacklevel=5,
+            )
+
+
+def solution(sol: Any) -> None:
+    """Warn where a solution's patch outgrows its fingertip (the law is extrapolated).
+
+    A hemisphere's disk radius or a hemicylinder's half-width above the fingertip's radius R
+    means the load (typically a torsion) needs a patch larger than the fingertip has.
+    """
+    if not getattr(sol, "found", False) or sol.wrenches_local is None:
+        return
+    tips = [c.fingertip for c in sol.problem.contacts]
+    for k, case in enumerate(sol.cases):
+        for tip, c in zip(tips, case.contacts, strict=False):
+            if tip is None or c.half_width is None or c.half_width <= tip.radius:
+                continue
+            warn(
+                f"contact {c.name!r} (load case {k}): the patch half-width "
+                f"{c.half_width * 1e3:.4g} mm at N = {c.normal_force:.4g} N exceeds the "
+                f"fingertip radius R = {tip.radius * 1e3:.4g} mm; the load needs a patch "
+                "larger than the fingertip, where the power law does not hold",
+                stacklevel=4,
+            )
+
+
+def checks_solution(solve: Callable[..., Any]) -> Callable[..., Any]:
+    """Decorate a solver entry point so that its result goes through :func:`solution`."""
+
+    @functools.wraps(solve)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        sol = solve(*args, **kwargs)
+        solution(sol)
+        return sol
+
+    return wrapper
