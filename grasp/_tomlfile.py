@@ -10,7 +10,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
-from grasp.errors import ProblemFileError, ValidationError
+from grasp.errors import ProblemFileError, UnknownNameError, ValidationError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -61,3 +61,7 @@ def read(path: str | Path, parse: Callable[[Mapping[str, Any], Path], T]) -> T:
         raise ProblemFileError(exn.reason, path=path, key=exn.key) from exn
     except ValidationError as exn:
         raise ProblemFileError(str(exn), path=path, key=exn.name) from exn
+    except UnknownNameError as exn:  # the same error, now naming the file
+        if exn.path is not None:
+            raise
+        raise UnknownNameError(exn.kind, exn.name, exn.known, path=path, key=exn.key) from exn

@@ -42,14 +42,28 @@ class UnknownNameError(GraspError, KeyError):
         kind: What kind of name was looked up, e.g. ``"material"``.
         name: The name that was asked for.
         known: The names that are known.
+        path: The file the name was read from, if any.
+        key: The dotted key path of the name in that file (``"study.rank_by"``), if any.
     """
 
-    def __init__(self, kind: str, name: Any, known: Iterable[str]) -> None:
+    def __init__(
+        self,
+        kind: str,
+        name: Any,
+        known: Iterable[str],
+        *,
+        path: Any = None,
+        key: str | None = None,
+    ) -> None:
         self.kind = kind
         self.name = name
         self.known = tuple(known)
+        self.path = path
+        self.key = key
         listed = ", ".join(repr(k) for k in self.known) or "none"
-        self.message = f"unknown {kind} {name!r}; known: {listed}"
+        where = f"{path}: " if path is not None else ""
+        at = f"[{key}] " if key else ""
+        self.message = f"{where}{at}unknown {kind} {name!r}; known: {listed}"
         super().__init__(self.message)
 
     def __str__(self) -> str:  # KeyError would wrap the message in quotes

@@ -46,7 +46,7 @@ def warn(message: str, stacklevel: int = 3) -> None:
 
 def _mm_hint(value: float) -> str:
     """``" (did you mean 10 mm = 0.01 m?)"`` when ``value`` read as mm is a plausible size."""
-    if SIZE_LOW <= value * 1e-3 <= TIP_SIZE_HIGH:
+    if 1e-3 <= value * 1e-3 <= TIP_SIZE_HIGH:  # read as mm, a fingertip of 1-100 mm
         return f"; did you mean mm? {value:g} mm = {value * 1e-3:g} m"
     return ""
 

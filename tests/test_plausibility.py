@@ -25,12 +25,20 @@ def test_fingertip_in_mm_as_metres_is_an_error_that_suggests_mm(shape):
     assert info.value.value == 10.0
 
 
-@pytest.mark.parametrize(("radius", "words"), [(0.5, "did you mean mm?"), (5e-5, "below 0.1 mm")])
+@pytest.mark.parametrize(
+    ("radius", "words"), [(0.5, "very large fingertip"), (5e-5, "below 0.1 mm")]
+)
 def test_implausible_fingertip_sizes_warn_with_value_and_reason(radius, words):
     with pytest.warns(PlausibilityWarning, match=words) as record:
         grasp.Hemisphere(radius=radius, material="RTV 23")
     assert f"{radius:g} m" in str(record[0].message)
     assert record[0].filename == __file__  # points at the caller's line
+
+
+def test_mm_hint_only_where_mm_make_a_fingertip():
+    assert "did you mean mm? 10 mm = 0.01 m" in plausibility._mm_hint(10.0)
+    assert plausibility._mm_hint(0.5) == ""  # 0.5 mm is no fingertip either
+    assert plausibility._mm_hint(500.0) == ""
 
 
 def test_hemicylinder_length_is_checked_too():

@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from grasp.design.report import table
-from grasp.design.study import read_study, run_study
-from grasp.design.sweep import EXECUTORS
+from grasp.design.study import DEFAULT_MAX_ROWS, read_study, run_study
+from grasp.design.sweep import DEFAULT_EXECUTOR, EXECUTORS
 
 
 def run(args: argparse.Namespace) -> int:
@@ -30,6 +30,7 @@ def run(args: argparse.Namespace) -> int:
         optimize=args.optimize,
         plots=not args.no_plots,
         progress=not args.quiet,
+        max_rows=args.max_rows,
     )
     if args.json:
         print(json.dumps(report.to_json(), indent=2, allow_nan=False))
@@ -87,8 +88,17 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--executor",
         choices=EXECUTORS,
-        default="process",
-        help="process pool (default), thread pool, serial, or dask (grasp[dask])",
+        default=DEFAULT_EXECUTOR,
+        help="serial (default: the fastest for short evaluations), process pool, thread pool, "
+        "or dask (grasp[dask])",
+    )
+    p.add_argument(
+        "--max-rows",
+        type=int,
+        default=DEFAULT_MAX_ROWS,
+        metavar="N",
+        help=f"refuse a study of more than N designs x tasks (default {DEFAULT_MAX_ROWS}; "
+        "0: no limit)",
     )
     p.add_argument(
         "--optimize",

@@ -181,6 +181,15 @@ class DesignSpace:
             if not getattr(self, name):
                 raise ValidationError(f"design.{name}", getattr(self, name), "a non-empty list")
 
+    def count(self) -> int:
+        """Number of designs :meth:`designs` gives, computed without building them."""
+        per = self.samples if self.sampling == "random" else len(self.radius)
+        sizes = sum(
+            per * (1 if shape == "hemisphere" or self.sampling == "random" else len(self.length))
+            for shape in self.shapes
+        )
+        return sizes * len(self.materials) * len(self.friction)
+
     def designs(self) -> list[Design]:
         """Every design of the space, in a deterministic order."""
         out: list[Design] = []

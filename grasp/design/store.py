@@ -131,6 +131,7 @@ class ResultStore:
         except (OSError, sqlite3.Error) as exn:
             raise ProblemFileError(f"cannot open the results database: {exn}", path=path) from exn
         self.conn.row_factory = sqlite3.Row
+        self._refuse_foreign(path)
         try:
             self.conn.execute("PRAGMA journal_mode=WAL")
             self.conn.executescript(SCHEMA)
@@ -147,6 +148,38 @@ class ResultStore:
             self.conn.close()
             raise ProblemFileError(f"not a results database: {exn}", path=path) from exn
         self._pending = 0
+
+    def _refuse_foreign(self, path: str | Path) -> None:
+        """Refuse, without writing a byte, a database that is not a design study's.
+
+        An existing ``results`` table must have this schema's columns (those of version 1
+        at least); a database with other tables but no ``results`` is someone else's.
+        """
+        try:
+            tables = {
+                r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")
+            }
+            have = [r[1] for r in self.conn.execute("PRAGMA table_info(results)")]
+        except sqlite3.DatabaseError as exn:
+            self.conn.close()
+            raise ProblemFileError(f"not a results database: {exn}", path=path) from exn
+        reason = None
+        if "results" in tables:
+            missing = [n for n in _NAMES if n not in have and n not in ADDED_COLUMNS]
+            if missing:
+                reason = (
+                    f"its 'results' table is not a design study's (columns {', '.join(have)}; "
+                    f"missing {', '.join(missing)})"
+                )
+        elif tables:
+            reason = f"it holds other tables ({', '.join(sorted(tables))}) and no 'results'"
+        if reason:
+            self.conn.close()
+            raise ProblemFileError(
+                f"refusing to write into this database: {reason}; the file is left untouched, "
+                "give another --database",
+                path=path,
+            )
 
     def __enter__(self) -> ResultStore:
         return self

@@ -54,11 +54,21 @@ from grasp import _tomlfile
 from grasp.contact.power_law import SHAPES
 from grasp.design.evaluate import Settings
 from grasp.design.space import DESIGN_PRESSURES, Design, DesignSpace, Envelope
+from grasp.design.sweep import DEFAULT_EXECUTOR
 from grasp.design.tasks import Task, hand_tasks, tasks_from_problem
 from grasp.errors import GraspError, ProblemFileError, UnknownNameError, ValidationError
 from grasp.grasping.problem_file import parse_problem
 
 RANKINGS = ("grip_force", "torsion_capacity", "disturbance")
+
+#: Largest study (designs × tasks) :func:`run_study` starts without being asked
+#: (``max_rows=`` / ``grasp design --max-rows``). The bundled study has 180 rows; a row
+#: takes 10-100 ms, so this is a few minutes to a few hours on one core.
+DEFAULT_MAX_ROWS = 20_000
+
+#: Largest number of values of one range ``{min, max, num}`` or of ``samples``: beyond it
+#: the grid alone would fill the memory before any guard could count the rows.
+MAX_VALUES = 100_000
 
 _TABLES = ("study", "design", "envelope", "tasks")
 _STUDY_KEYS = (
@@ -119,6 +129,29 @@ class Study:
         """Every design of the study's space."""
         return self.space.designs()
 
+    @property
+    def rows(self) -> int:
+        """Rows the study's sweep computes: designs × tasks (without building the designs)."""
+        return self.space.count() * len(self.tasks)
+
+    def check_size(self, max_rows: int | None = DEFAULT_MAX_ROWS) -> None:
+        """Refuse a study larger than ``max_rows`` rows (None or 0: no limit).
+
+        Raises:
+            ValidationError: ``designs × tasks > max_rows``; the message gives both
+                numbers, the file and how to run it anyway.
+        """
+        if not max_rows or self.rows <= max_rows:
+            return
+        where = f"{self.path}: " if self.path is not None else ""
+        raise ValidationError(
+            "study rows (designs x tasks)",
+            self.rows,
+            f"at most max_rows = {max_rows}",
+            detail=f"{where}{self.space.count()} designs x {len(self.tasks)} tasks; fewer "
+            "values in [design], or grasp design --max-rows N (0: no limit) to run it anyway",
+        )
+
 
 _fail = _tomlfile.fail
 _check_keys = _tomlfile.check_keys
@@ -158,6 +191,8 @@ def _values(value: Any, key: str) -> tuple[float, ...]:
             raise _fail(f"expected 0 < min <= max, got min={lo!r}, max={hi!r}", key)
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise _fail(f"expected an integer >= 1, got {num!r}", f"{key}.num")
+        if num > MAX_VALUES:
+            raise _fail(f"expected at most {MAX_VALUES} values, got num = {num}", f"{key}.num")
         spacing = value.get("spacing", "linear")
         if spacing == "linear":
             grid = np.linspace(lo, hi, num)
@@ -181,9 +216,9 @@ def _names(value: Any, key: str, known: Sequence[str] | None = None) -> tuple[st
         raise _fail(f"expected a non-empty list of names, got {value!r}", key)
     if len(set(value)) != len(value):
         raise _fail(f"a name is listed twice in {value!r}", key)
-    for v in value:
+    for i, v in enumerate(value):
         if known is not None and v not in known:
-            raise UnknownNameError(f"name ({key})", v, known)
+            raise UnknownNameError(key.rsplit(".", 1)[-1].rstrip("s"), v, known, key=f"{key}[{i}]")
     return tuple(value)
 
 
@@ -196,8 +231,9 @@ def _space(table: Mapping[str, Any]) -> DesignSpace:
         for shape in shapes:
             try:
                 Design(shape, 7.6e-3, 15.2e-3 if shape == "hemicylinder" else None, m, 1.0)
-            except UnknownNameError:
-                raise
+            except UnknownNameError as exn:
+                key = f"{where}.materials[{i}]"
+                raise UnknownNameError(exn.kind, exn.name, exn.known, key=key) from None
             except GraspError as exn:
                 raise _fail(str(exn), f"{where}.materials[{i}]") from exn
     friction = _values(table.get("friction", 1.0), f"{where}.friction")
@@ -205,13 +241,17 @@ def _space(table: Mapping[str, Any]) -> DesignSpace:
     length = _values(table.get("length", 15.2e-3), f"{where}.length")
     pressure = _str(table, "pressure", where, "hertz")
     if pressure not in DESIGN_PRESSURES:
-        raise UnknownNameError(f"pressure profile ({where}.pressure)", pressure, DESIGN_PRESSURES)
+        raise UnknownNameError(
+            "pressure profile", pressure, DESIGN_PRESSURES, key=f"{where}.pressure"
+        )
     sampling = _str(table, "sampling", where, "grid")
     if sampling not in ("grid", "random"):
-        raise UnknownNameError(f"sampling ({where}.sampling)", sampling, ("grid", "random"))
+        raise UnknownNameError("sampling", sampling, ("grid", "random"), key=f"{where}.sampling")
     samples = table.get("samples", 16)
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise _fail(f"expected an integer >= 1, got {samples!r}", f"{where}.samples")
+    if samples > MAX_VALUES:
+        raise _fail(f"expected at most {MAX_VALUES} samples, got {samples}", f"{where}.samples")
     seed = table.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise _fail(f"expected an integer >= 0, got {seed!r}", f"{where}.seed")
@@ -347,7 +387,7 @@ def parse_study(data: Mapping[str, Any], path: Path | None = None) -> Study:
     settings = Settings(disturbance=tuple(disturbance), polish=polish, **values)
     rank_by = _str(head, "rank_by", "study", "grip_force")
     if rank_by not in RANKINGS:
-        raise UnknownNameError("ranking (study.rank_by)", rank_by, RANKINGS)
+        raise UnknownNameError("ranking", rank_by, RANKINGS, key="study.rank_by")
     if "tasks" not in data:
         raise _fail("missing [[tasks]]", "tasks")
     tasks = _tasks(data["tasks"], path.parent if path else None, "hemicylinder" in space.shapes)
@@ -419,12 +459,13 @@ def run_study(
     out: str | Path | None = None,
     *,
     database: str | Path | None = None,
-    executor: str = "process",
+    executor: str = DEFAULT_EXECUTOR,
     workers: int | None = None,
     client: Any = None,
     optimize: bool = False,
     plots: bool = True,
     progress: bool = True,
+    max_rows: int | None = DEFAULT_MAX_ROWS,
 ) -> StudyReport:
     """Sweep the study (resuming from its database), rank, plot, optionally optimise.
 
@@ -432,14 +473,20 @@ def run_study(
         study: The study.
         out: Output folder for the database and plots (default: the current folder).
         database: Database path (default: ``study.database`` inside ``out``).
-        executor: ``"process"``, ``"thread"``, ``"serial"`` or ``"dask"``.
+        executor: ``"serial"`` (default), ``"process"``, ``"thread"`` or ``"dask"``.
         workers: Pool size.
         client: Dask client for ``executor="dask"``.
         optimize: Also run :func:`grasp.design.optimize.optimize_design` for the best
             design's shape, material and friction, started from it (grip-force ranking).
         plots: Write the PNG plots into ``out``.
         progress: tqdm bar on stderr.
+        max_rows: Refuse a study of more than this many designs × tasks (None or 0: no
+            limit), before building any design (:meth:`Study.check_size`).
+
+    Raises:
+        ValidationError: the study is larger than ``max_rows``.
     """
+    study.check_size(max_rows)
     from grasp.design.optimize import optimize_design
     from grasp.design.report import rank, summarize, write_plots
     from grasp.design.sweep import run_sweep

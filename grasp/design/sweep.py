@@ -2,8 +2,13 @@
 
 Evaluations are pure (:func:`grasp.design.evaluate.evaluate`), so they run anywhere:
 
-- ``"serial"``: in this process;
-- ``"process"`` (default) / ``"thread"``: a :mod:`concurrent.futures` pool of ``workers``;
+- ``"serial"`` (default): in this process. Measured on the bundled study on 2 cores
+  (docs/design.md), it is the fastest: one evaluation takes milliseconds, so a pool's
+  start-up (each spawned worker imports the solvers) and its pickling cost more than they
+  save, and threads share the interpreter lock. The first row is stored after about one
+  evaluation;
+- ``"process"`` / ``"thread"``: a :mod:`concurrent.futures` pool of ``workers``, for studies
+  whose evaluations are long (hand tasks); process workers end when this process dies;
 - ``"dask"``: a :class:`dask.distributed.Client` (the ``grasp[dask]`` extra), for studies
   that outgrow one machine; pass a client connected to any cluster, or let the sweep start a
   ``LocalCluster``.
@@ -14,8 +19,11 @@ every finished row and a rerun computes only the missing ones.
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
+import multiprocessing.connection
 import os
+import threading
 from collections.abc import Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
 from pathlib import Path
@@ -29,7 +37,12 @@ from grasp.design.store import ResultStore
 from grasp.design.tasks import Task
 from grasp.errors import UnknownNameError, ValidationError
 
-EXECUTORS = ("process", "thread", "serial", "dask")
+EXECUTORS = ("serial", "process", "thread", "dask")
+
+#: The default executor (the fastest on the bundled study, measured: see the module doc).
+DEFAULT_EXECUTOR = "serial"
+
+_log = logging.getLogger(__name__)
 
 Job = tuple[Design, Task, Settings, "Envelope | None"]
 
@@ -43,11 +56,33 @@ def default_workers() -> int:
     return max(1, min(8, os.cpu_count() or 1))
 
 
+def _exit_with_parent() -> None:
+    """Worker initializer: end this worker as soon as the sweeping process dies.
+
+    A pool's workers hold both ends of their job queue, so a parent killed by SIGKILL
+    leaves them waiting forever. A daemon thread waits on the parent's sentinel (readable
+    once the parent is gone) and ends the worker.
+    """
+    parent = multiprocessing.parent_process()
+    if parent is None:  # pragma: no cover - not started by multiprocessing
+        return
+
+    def watch() -> None:
+        multiprocessing.connection.wait([parent.sentinel])
+        os._exit(1)
+
+    threading.Thread(target=watch, name="grasp-parent-watch", daemon=True).start()
+
+
 def _pool(kind: str, workers: int) -> Executor:
     if kind == "thread":
         return ThreadPoolExecutor(max_workers=workers)
     # spawn: workers start clean (no inherited threads or solver state)
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    return ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_exit_with_parent,
+    )
 
 
 def _run_pool(jobs: Sequence[Job], kind: str, workers: int) -> Iterator[DesignResult]:
@@ -91,7 +126,7 @@ def run_sweep(
     database: str | Path,
     *,
     envelope: Envelope | None = None,
-    executor: str = "process",
+    executor: str = DEFAULT_EXECUTOR,
     workers: int | None = None,
     client: Any = None,
     batch: int = 1,
@@ -105,7 +140,7 @@ def run_sweep(
         settings: Study settings (part of every row's key).
         database: SQLite file (created if missing; rows already in it are reused).
         envelope: Size limits; designs outside come back infeasible.
-        executor: ``"process"`` (default), ``"thread"``, ``"serial"`` or ``"dask"``.
+        executor: ``"serial"`` (default), ``"process"``, ``"thread"`` or ``"dask"``.
         workers: Pool size (default :func:`default_workers`).
         client: A ``dask.distributed.Client`` for ``executor="dask"`` (else one is started
             on a ``LocalCluster``).
@@ -131,6 +166,17 @@ def run_sweep(
             for t in tasks
             if (d.key, task_key(t, settings)) not in done
         ]
+        _log.info(
+            "sweep: %d designs x %d tasks = %d rows, %d stored in %s, %d to compute (%s%s)",
+            len(designs),
+            len(tasks),
+            len(keys),
+            len(keys) - len(jobs),
+            database,
+            len(jobs),
+            executor,
+            "" if executor == "serial" else f", {workers} workers",
+        )
         with tqdm(
             total=len(keys),
             initial=len(keys) - len(jobs),
@@ -147,4 +193,12 @@ def run_sweep(
             for result in results:
                 store.put(result)
                 bar.update(1)
+                _log.debug(
+                    "row %s / %s: %s, grip %s N (%.3g s)",
+                    result.design_key,
+                    result.task,
+                    result.status,
+                    result.grip_force,
+                    result.seconds,
+                )
         return store.get(keys)

@@ -20,8 +20,8 @@ def test_closed_form_is_the_root_of_the_torsion_equation(material, N, R, L):
     target = cyl.torsion_limit(N, mu)
     root = brentq(
         lambda r: Hemisphere(r, material).torsion_limit(N, mu) - target,
-        1e-5,
-        10.0,
+        1e-4,  # the bracket stays within plausible fingertip sizes (0.1 mm to 1 m)
+        1.0,
         xtol=1e-15,
         rtol=1e-13,
     )
