@@ -87,6 +87,22 @@ class ProblemFileError(GraspError, ValueError):
         super().__init__(f"{where}{at}{message}")
 
 
+class MissingDependencyError(GraspError, ImportError):
+    """An optional dependency is not installed; the message says which extra to install.
+
+    Attributes:
+        extra: The ``grasp[...]`` extra that provides it (``"viz"``, ``"dask"``).
+    """
+
+    def __init__(self, what: str, package: str, extra: str) -> None:
+        self.extra = extra
+        super().__init__(
+            f"{what} needs the {package!r} package, which is not installed: "
+            f"pip install 'grasp[{extra}]'",
+            name=package,
+        )
+
+
 class KinematicsError(GraspError):
     """A kinematic request cannot be met, e.g. the fingers cannot reach the object."""
 

@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from grasp.errors import ValidationError
+from grasp.errors import MissingDependencyError, ValidationError
 from grasp.viz import colors, shapes
 from grasp.viz.scene import Scene
 
@@ -67,10 +67,8 @@ def _meshcat() -> tuple[Any, Any, Any]:
             import meshcat
             import meshcat.geometry as mg
             import umsgpack
-    except ImportError as exn:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "grasp.viz.write_html needs the 'meshcat' package: pip install 'meshcat>=0.3.2'"
-        ) from exn
+    except ImportError as exn:
+        raise MissingDependencyError("the 3D HTML view", "meshcat", "viz") from exn
     return meshcat, mg, umsgpack
 
 
@@ -400,7 +398,9 @@ def write_html(scene: Scene, path: str | Path, view: ArrayLike | None = None) ->
         The path written.
 
     Raises:
-        ValidationError: a bad scene, path or view; ImportError without ``meshcat``.
+        ValidationError: a bad scene, path or view.
+        MissingDependencyError: ``meshcat`` is not installed (the ``grasp[viz]`` extra);
+            nothing is written.
     """
     p = Path(path)
     if p.suffix.lower() not in (".html", ".htm"):
