@@ -19,6 +19,7 @@ from __future__ import annotations
 from typing import Any
 
 from grasp.grasping.problem import GraspProblem
+from grasp.plausibility import checks_solution
 from grasp.solvers.clarabel import ClarabelProgram, solve_clarabel
 from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
 from grasp.solvers.registry import METHODS, resolve, solver
@@ -26,6 +27,7 @@ from grasp.solvers.sequential import solve_sequential
 from grasp.solvers.solution import ContactResult, LoadCaseResult, Residuals, Solution
 
 
+@checks_solution  # warns when a patch outgrows its fingertip (grasp.plausibility)
 def solve(
     problem: GraspProblem, method: str = "auto", *, check_tol: float = 1e-7, **options: Any
 ) -> Solution:
