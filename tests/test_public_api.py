@@ -13,8 +13,13 @@ def test_every_public_name_imports_and_is_listed_once():
 def test_error_hierarchy():
     from grasp import errors
 
-    for cls in (errors.ValidationError, errors.UnknownNameError, errors.ProblemFileError,
-                errors.KinematicsError, errors.SolverError):
+    for cls in (
+        errors.ValidationError,
+        errors.UnknownNameError,
+        errors.ProblemFileError,
+        errors.KinematicsError,
+        errors.SolverError,
+    ):
         assert issubclass(cls, errors.GraspError)
     assert issubclass(errors.ValidationError, ValueError)
     assert issubclass(errors.UnknownNameError, KeyError)

@@ -120,6 +120,7 @@ def format_table(solution: Any) -> str:
             f"{_mm(c['half_length']):>7s} {cr.utilisation:5.2f}"
         )
     lines.append("use = ‖(f_t, m_z/e)‖/(μ f_z): 1 is on the friction limit")
+    lines += _margin_lines(d)
     if d.get("joint_torques") is not None:
         tau, lim = d["joint_torques"], d["torque_limits"]
         hand = d.get("hand") or {}
@@ -142,6 +143,20 @@ def format_table(solution: Any) -> str:
         f"torque {r['torque']:.1e} (exact model)",
     ]
     return "\n".join(lines)
+
+
+def _margin_lines(d: dict[str, Any]) -> list[str]:
+    """The holding margin (grasp.solvers.margin) and the warnings, for the table."""
+    m = d.get("holding_margin") or {}
+    k = m.get("friction_safety_factor")
+    out = [
+        "",
+        f"margin    friction x{_num(m.get('friction'))}, load x{_num(m.get('load'))} "
+        f"(safety factor {k if not isinstance(k, float) else format(k, 'g')}): how much "
+        "lower friction or larger load these forces hold",
+    ]
+    out += [f"warning   {w}" for w in d.get("warnings", [])]
+    return out
 
 
 def _render(spec: Any, solution: Any, plot: Path | None, view: Path | None) -> list[str]:

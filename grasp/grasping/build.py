@@ -33,6 +33,22 @@ def _contact(name: str, point, frame, tip: FingertipSpec, jacobian=None) -> Cont
     )
 
 
+def _uncertainty(spec: ProblemSpec) -> dict | None:
+    """What the file made the problem robust to (reported with the solution)."""
+    out: dict = {}
+    tips = [spec.fingertip] + [c.fingertip for c in spec.contacts]
+    ranges = {tuple(t.friction_range) for t in tips if t.friction_range is not None}
+    if ranges:
+        out["friction"] = [{"min": lo, "max": hi} for lo, hi in sorted(ranges)]
+    if spec.mass_range is not None:
+        out["mass"] = spec.mass_range.to_dict()
+    if spec.center_of_mass is not None:
+        out["center_of_mass"] = [r.to_dict() for r in spec.center_of_mass]
+    if spec.has_load_set:
+        out["load_vertices"] = int(spec.external_wrenches().shape[0])
+    return out or None
+
+
 def _explicit(spec: ProblemSpec) -> list[Contact]:
     def one(c: ContactSpec) -> Contact:
         return _contact(c.name, c.point, contact_frame(c.normal, c.axis), c.fingertip)
@@ -78,6 +94,10 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         "base_rpy": np.asarray(pin.rpy.matrixToRpy(base.rotation), dtype=float).tolist(),
         "gaps": np.asarray(kin.gaps, dtype=float).tolist(),
         "joint_names": list(hand.description.joint_names),
+        # per contact, in contact order: the distal link the wrench acts through and the
+        # fingertip centre [m, world]
+        "tip_links": [hand.description.tip_frame(c.finger) for c in kin.contacts],
+        "tip_centres": [np.asarray(c.tip_centre_world, dtype=float).tolist() for c in kin.contacts],
     }
     return contacts, limits, info
 
@@ -94,16 +114,20 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
         contacts = _explicit(spec)
     else:
         contacts, limits, info = _hand(spec)
+    # a load set: its vertices as load cases, gravity included in each (mass 0 here)
+    wrench = spec.external_wrenches() if spec.has_load_set else spec.wrenches
     return GraspProblem(
         contacts=contacts,
         origin_world=spec.object.origin_world,
-        wrench=spec.wrenches,
-        mass=spec.object.mass,
+        wrench=wrench,
+        mass=0.0 if spec.has_load_set else spec.object.mass,
         gravity=spec.gravity,
         objective=spec.objective,
         torque_limits=limits,
         name=spec.name,
         hand=info,
+        friction_safety_factor=spec.friction_safety_factor,
+        uncertainty=_uncertainty(spec),
     )
 
 

@@ -25,6 +25,7 @@ Objectives (all normal forces in N):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -49,6 +50,21 @@ OBJECTIVES: tuple[str, ...] = (
 #: Tolerance on ``RᵀR = I`` and on unit normals (dimensionless).
 
 STANDARD_GRAVITY = (0.0, 0.0, -9.81)
+
+
+def safety_factor(where: str, value: Any) -> float:
+    """A friction safety factor ``k`` as a float > 0, or a :class:`ValidationError`."""
+    try:
+        k = float(value)
+    except (TypeError, ValueError):
+        k = math.nan
+    if isinstance(value, bool) or not math.isfinite(k) or k <= 0.0:
+        raise ValidationError(
+            where,
+            value,
+            "a finite number > 0 (friction is divided by it; 1 = no margin, 1.2 = 20 % margin)",
+        )
+    return k
 
 
 def _frame(where: str, value: ArrayLike) -> NDArray[np.float64]:
@@ -89,6 +105,10 @@ class Contact:
         normal_force_bounds: ``(f_min, f_max)`` [N]; ``f_max`` may be None (unbounded).
         jacobian: Optional 6×nv world-aligned frame Jacobian of the finger at the contact
             point (rows: linear, angular), so that ``τ = Jᵀ λ^world``.
+        friction_safety_factor: ``k > 0``: the contact is solved with ``μ/k`` for sliding
+            and torsion alike (THEORY §9), so its forces still hold when the true friction
+            is only ``μ/k``. ``friction`` stays the nominal μ; :attr:`wrench_model` carries
+            ``μ/k``.
     """
 
     name: str
@@ -100,11 +120,14 @@ class Contact:
     patch_force: float | None = None
     normal_force_bounds: tuple[float, float | None] = (0.0, None)
     jacobian: Any = None
+    friction_safety_factor: float = 1.0
     wrench_model: ContactModel = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         where = f"contacts[{self.name!r}]"
         object.__setattr__(self, "name", str(self.name))
+        k = safety_factor(f"{where}.friction_safety_factor", self.friction_safety_factor)
+        object.__setattr__(self, "friction_safety_factor", k)
         object.__setattr__(
             self, "point_world", check.vector(f"{where}.point_world", self.point_world, 3)
         )
@@ -113,14 +136,18 @@ class Contact:
         object.__setattr__(self, "friction", mu)
         if isinstance(self.model, ContactModel):
             wm = self.model
-            if abs(wm.mu - mu) > 1e-12 * mu:
+            if abs(wm.mu - mu / k) <= 1e-12 * mu:
+                pass  # already the design friction (e.g. this contact's own wrench_model)
+            elif abs(wm.mu - mu) <= 1e-12 * mu:
+                wm = dataclasses.replace(wm, mu=mu / k)
+            else:
                 raise ValidationError(f"{where}.friction", mu, f"the model's friction {wm.mu:g}")
             object.__setattr__(self, "model", wm.name)
         else:
             try:
                 wm = make_model(
                     self.model,
-                    mu,
+                    mu / k,
                     self.fingertip,
                     patch_force=self.patch_force,
                     where=f"{where}.model",
@@ -166,6 +193,11 @@ class GraspProblem:
         name: Free text.
         hand: Optional hand metadata for reports (``name``, ``q``, ``base_position``,
             ``base_rpy``); not used by the solvers.
+        friction_safety_factor: If given (``k > 0``), every contact is solved with ``μ/k``
+            (:attr:`Contact.friction_safety_factor`); None keeps each contact's own factor.
+        uncertainty: What the problem was made robust to, for reports (friction ranges,
+            power-law regions, load vertices; see :mod:`grasp.grasping.uncertainty`); not
+            used by the solvers.
     """
 
     contacts: Sequence[Contact]
@@ -178,6 +210,8 @@ class GraspProblem:
     normal_force_budget: float | None = None
     name: str = ""
     hand: Mapping[str, Any] | None = None
+    friction_safety_factor: float | None = None
+    uncertainty: Mapping[str, Any] | None = None
     external_wrenches: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -187,6 +221,19 @@ class GraspProblem:
         for i, c in enumerate(contacts):
             if not isinstance(c, Contact):
                 raise ValidationError(f"contacts[{i}]", c, "a grasp.grasping.problem.Contact")
+        if self.friction_safety_factor is not None:
+            k = safety_factor("friction_safety_factor", self.friction_safety_factor)
+            object.__setattr__(self, "friction_safety_factor", k)
+            contacts = tuple(
+                c
+                if c.friction_safety_factor == k
+                else dataclasses.replace(
+                    c,
+                    friction_safety_factor=k,
+                    model=dataclasses.replace(c.wrench_model, mu=c.friction / k),
+                )
+                for c in contacts
+            )
         names = [c.name for c in contacts]
         dup = {n for n in names if names.count(n) > 1}
         if dup:

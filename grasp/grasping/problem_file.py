@@ -21,6 +21,8 @@ from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.patch import pressure_exponent
 from grasp.errors import GraspError, UnknownNameError
 from grasp.grasping.objects import GraspObject, object_from_dict
+from grasp.grasping.problem import safety_factor
+from grasp.grasping.uncertainty import Range, load_vertices
 
 OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "max_margin")
 MODELS = ("point", "fixed_patch", "power_law")
@@ -43,7 +45,7 @@ _FINGERTIP_KEYS = (
 )
 _CONTACT_KEYS = ("name", "point", "normal", "axis") + _FINGERTIP_KEYS
 _TABLES = {
-    "problem": ("name", "objective", "description"),
+    "problem": ("name", "objective", "description", "friction_safety_factor"),
     "fingertip": _FINGERTIP_KEYS,
     "object": None,  # checked by object_from_dict
     "load": ("gravity", "wrench", "wrenches"),
@@ -67,6 +69,8 @@ class FingertipSpec:
         patch_force: Normal force at which a fixed patch is frozen [N] (fixed_patch only).
         max_force: Optional upper bound on the normal force [N].
         min_force: Optional lower bound on the normal force [N].
+        friction_range: ``(μ_min, μ_max)`` when the file gives ``friction = {min, max}``;
+            then :attr:`friction` is ``μ_min``, the exact worst case.
     """
 
     shape: str = "hemisphere"
@@ -79,6 +83,7 @@ class FingertipSpec:
     patch_force: float | None = None
     max_force: float | None = None
     min_force: float = 0.0
+    friction_range: tuple[float, float] | None = None
 
     def fingertip(self) -> Hemisphere | Hemicylinder:
         """The fingertip this spec describes."""
@@ -130,6 +135,12 @@ class ProblemSpec:
         hand: The hand, or None for explicit contacts.
         contacts: Explicit contacts (empty with a hand).
         path: The file it was read from.
+        friction_safety_factor: ``[problem] friction_safety_factor`` k (1 = no margin):
+            every contact is solved with ``μ/k``.
+        mass_range: ``[object] mass = {min, max}`` [kg], or None (then ``object.mass`` is
+            the mass; with a range it is the range's maximum).
+        center_of_mass: ``[object] center_of_mass``: three ranges [m] in the object's
+            frame relative to its origin, or None (at the origin).
     """
 
     name: str
@@ -143,9 +154,26 @@ class ProblemSpec:
     description: str = ""
     path: Path | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    friction_safety_factor: float = 1.0
+    mass_range: Range | None = None
+    center_of_mass: tuple[Range, Range, Range] | None = None
+
+    @property
+    def has_load_set(self) -> bool:
+        """Whether the file gives a mass range or a centre of mass (load vertices)."""
+        return self.mass_range is not None or self.center_of_mass is not None
 
     def external_wrenches(self) -> np.ndarray:
-        """(k, 6) total external wrench of each load case: gravity on the mass plus the extra."""
+        """(k, 6) total external wrench of each load case: gravity on the mass plus the extra.
+
+        With a mass range or a centre of mass, the load cases are the vertices of the set
+        (:func:`grasp.grasping.uncertainty.load_vertices`).
+        """
+        if self.has_load_set:
+            mass = self.mass_range or Range(self.object.mass, self.object.mass, "object.mass")
+            return load_vertices(
+                self.wrenches, self.gravity, mass, self.center_of_mass, self.object.rotation
+            )
         g = np.concatenate([self.object.mass * self.gravity, np.zeros(3)])
         return self.wrenches + g
 
@@ -197,9 +225,18 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
         if table["model"] not in MODELS:
             raise UnknownNameError(f"contact model ({where}.model)", table["model"], MODELS)
         kw["model"] = table["model"]
-    for key in ("radius", "length", "friction", "patch_force", "max_force"):
+    for key in ("radius", "length", "patch_force", "max_force"):
         if key in table:
             kw[key] = _number(table, key, where, positive=True)
+    if isinstance(table.get("friction"), Mapping):
+        try:
+            mu = Range.parse(f"{where}.friction", dict(table["friction"]), positive=True)
+        except GraspError as exn:
+            raise _fail(str(exn), f"{where}.friction") from exn
+        kw["friction"], kw["friction_range"] = mu.low, (mu.low, mu.high)
+    elif "friction" in table:
+        kw["friction"] = _number(table, "friction", where, positive=True)
+        kw["friction_range"] = None
     if "min_force" in table:
         kw["min_force"] = _number(table, "min_force", where, nonnegative=True)
     if "material" in table:
@@ -275,6 +312,42 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     return ContactSpec(name, point, normal, axis, tip)
 
 
+def _object(table: Any) -> tuple[GraspObject, Range | None, tuple[Range, ...] | None]:
+    """``[object]``, with ``mass = {min, max}`` and ``center_of_mass`` taken out first."""
+    if not isinstance(table, Mapping):
+        return object_from_dict(table), None, None
+    table = dict(table)
+    mass_range, com = None, None
+    if isinstance(table.get("mass"), Mapping):
+        try:
+            mass_range = Range.parse("object.mass", dict(table["mass"]))
+        except GraspError as exn:
+            raise _fail(str(exn), "object.mass") from exn
+        if mass_range.low < 0.0:
+            raise _fail(f"expected masses >= 0 kg, got {mass_range.low!r}", "object.mass")
+        table["mass"] = mass_range.high
+    if "center_of_mass" in table:
+        value = table.pop("center_of_mass")
+        where = "object.center_of_mass"
+        if isinstance(value, Mapping):
+            if set(value) != {"min", "max"}:
+                raise _fail(
+                    f"expected [x, y, z] or {{min = [x, y, z], max = [x, y, z]}}, got {value!r}",
+                    where,
+                )
+            lo = _vector(value["min"], 3, f"{where}.min")
+            hi = _vector(value["max"], 3, f"{where}.max")
+        else:
+            lo = hi = _vector(value, 3, where)
+        try:
+            com = tuple(
+                Range(a, b, f"{where}[{i}]") for i, (a, b) in enumerate(zip(lo, hi, strict=True))
+            )
+        except GraspError as exn:
+            raise _fail(str(exn), where) from exn
+    return object_from_dict(table), mass_range, com
+
+
 def _hand(table: Any) -> HandSpec:
     table = _check_keys(table, _TABLES["hand"], "hand")
     if "name" not in table or not isinstance(table["name"], str):
@@ -320,9 +393,15 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
     for key in ("name", "description"):
         if key in prob and not isinstance(prob[key], str):
             raise _fail(f"expected a string, got {prob[key]!r}", f"problem.{key}")
+    k = 1.0
+    if "friction_safety_factor" in prob:
+        try:
+            k = safety_factor("problem.friction_safety_factor", prob["friction_safety_factor"])
+        except GraspError as exn:
+            raise _fail(str(exn), "problem.friction_safety_factor") from exn
     if "object" not in data:
         raise _fail("missing table [object]", "object")
-    obj = object_from_dict(data["object"])
+    obj, mass_range, com = _object(data["object"])
     base = _fingertip(
         _check_keys(data.get("fingertip", {}), _FINGERTIP_KEYS, "fingertip"),
         FingertipSpec(),
@@ -366,6 +445,9 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
         hand=hand,
         contacts=contacts,
         path=path,
+        friction_safety_factor=k,
+        mass_range=mass_range,
+        center_of_mass=com,
     )
 
 

@@ -172,7 +172,7 @@ class CvxpyModel:
         for i in range(problem.n_contacts):
             P["G"][i].value = rows[:, None] * problem.contact_map(i)
         P["w"].value = rows * problem.external_wrenches
-        P["mu"].value = np.array([c.friction for c in problem.contacts])
+        P["mu"].value = np.array([c.wrench_model.mu for c in problem.contacts])
         arms = np.array([c.wrench_model.torsion_arm(1.0) for c in problem.contacts])
         P["rho"].value = np.where(arms > 0, self.e0 / np.where(arms > 0, arms, 1.0), 0.0)
         P["f_min"].value = np.array([c.normal_force_bounds[0] for c in problem.contacts])

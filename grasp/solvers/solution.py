@@ -252,6 +252,8 @@ class Solution:
 
     def to_dict(self) -> dict[str, Any]:
         """The ``grasp solve --json`` record of INTERFACES.md (plain lists and floats)."""
+        from grasp.solvers.margin import margin_record
+
         p = self.problem
         res = self.verify()
         case0 = self.cases[0]
@@ -275,6 +277,7 @@ class Solution:
                 "kkt_residual": float(newton["kkt_residual"]),
                 "released": [[int(i) for i in r] for r in newton["released"]],
             }
+        out.update(margin_record(self))  # holding margin, warnings, fingertip parameters
         if p.objective == "max_margin":
             out["margin"] = _f(self.scale if self.found else None)
         if p.hand is not None:
