@@ -74,6 +74,7 @@ nav:
       - grasp design: cli-design.md
       - grasp fit: cli-fit.md
       - grasp paper: cli-paper.md
+      - grasp simulate: simulate.md
       - grasp hands, grasp materials: cli-catalog.md
   - API reference:
       - grasp: reference/grasp.md
@@ -81,6 +82,7 @@ nav:
       - grasp.grasping: reference/grasping.md
       - grasp.hands: reference/hands.md
       - grasp.solvers: reference/solvers.md
+      - grasp.sim: reference/sim.md
       - grasp.design: reference/design.md
       - grasp.viz: reference/viz.md
       - grasp.quality: reference/quality.md

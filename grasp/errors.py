@@ -79,3 +79,20 @@ class KinematicsError(GraspError):
 
 class SolverError(GraspError):
     """A numerical solver failed in a way that is not an answer (not infeasibility)."""
+
+
+class MissingExtraError(GraspError, ImportError):
+    """An optional dependency is not installed.
+
+    Attributes:
+        extra: The ``pip install 'grasp[extra]'`` extra that provides it.
+        package: The missing package.
+    """
+
+    def __init__(self, package: str, extra: str, what: str) -> None:
+        self.package = package
+        self.extra = extra
+        super().__init__(
+            f"{what} needs the {package!r} package, which is not installed; "
+            f"install it with: pip install 'grasp[{extra}]'"
+        )

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from grasp.errors import GraspError
 
 #: Subcommand modules under grasp.cli, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ("solve", "design", "fit", "paper", "catalog")
+COMMANDS: tuple[str, ...] = ("solve", "design", "fit", "paper", "catalog", "simulate")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,216 @@
+"""MJCF scenes of a solved grasp: the object, fingertips on slide joints, motors, contacts.
+
+Pinches and tripods (contacts without a hand): each fingertip is a sphere of the fingertip's
+radius on a body with one slide joint along the contact's inward normal, pushed by a motor
+with the solved normal force times a scale S. The object is a free body; MuJoCo's gravity is
+off and the problem's whole external wrench (gravity on the mass included) is applied at
+the object's origin, where its centre of mass is put.
+
+Each fingertip-object pair is an explicit ``<pair>`` with ``condim="4"`` and the nominal
+friction μ; the torsional coefficient is ``m_max/N`` of the solved patch,
+``μ e(f_z)`` [m] (THEORY §5: MuJoCo's elliptic cone with condim 4 is the fixed-patch
+ellipsoid ``‖(f_t, m_z/e)‖ ≤ μ f_z``). A point contact gets ``condim="3"``. A hemicylinder
+tip is simulated as a sphere with its torsion coefficient: its tipping limits are not
+modelled (the result says so).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from grasp import _validation as check
+from grasp.errors import ValidationError
+
+#: Fingertip radius [m] used for a point contact that has no fingertip.
+POINT_TIP_RADIUS = 5e-3
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """MuJoCo settings and the test schedule of :func:`grasp.sim.simulate`.
+
+    Attributes:
+        timestep: Integration step [s].
+        impratio: Ratio of frictional to normal constraint impedance (MuJoCo ``impratio``;
+            large values make friction hard).
+        noslip_iterations: MuJoCo's no-slip solver iterations (> 0 removes the creep of
+            soft friction).
+        solref: Contact time constant [s] and damping ratio.
+        duration: Simulated time [s].
+        settle: Time [s] during which the contacts form under the squeeze alone (the object
+            held still by the opposite of the normal forces' wrench).
+        ramp: Time [s] over which the applied wrench then moves to the problem's load.
+        held_translation_mm: Largest object translation [mm] that still counts as held.
+        held_rotation_deg: Largest object rotation [deg] that still counts as held.
+        object_mass: Mass [kg] given to a massless object (its weight is in the load anyway).
+        tip_mass: Mass of each fingertip body [kg].
+        tip_damping: Damping of each fingertip slide joint [N·s/m].
+    """
+
+    timestep: float = 1e-3
+    impratio: float = 20.0
+    noslip_iterations: int = 30
+    solref: tuple[float, float] = (0.004, 1.0)
+    duration: float = 2.0
+    settle: float = 0.3
+    ramp: float = 0.5
+    held_translation_mm: float = 1.0
+    held_rotation_deg: float = 1.0
+    object_mass: float = 0.1
+    tip_mass: float = 0.02
+    tip_damping: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("timestep", "impratio", "duration", "held_translation_mm"):
+            check.positive(f"SimOptions.{name}", getattr(self, name))
+        for name in ("held_rotation_deg", "object_mass", "tip_mass", "tip_damping"):
+            check.positive(f"SimOptions.{name}", getattr(self, name))
+        check.nonnegative("SimOptions.settle", self.settle, "s")
+        check.nonnegative("SimOptions.ramp", self.ramp, "s")
+        if self.settle + self.ramp >= self.duration:
+            raise ValidationError(
+                "SimOptions.duration",
+                self.duration,
+                f"> settle + ramp = {self.settle + self.ramp} s",
+            )
+        if int(self.noslip_iterations) < 0:
+            raise ValidationError("SimOptions.noslip_iterations", self.noslip_iterations, ">= 0")
+
+    def mujoco_options(self) -> dict[str, Any]:
+        """The MuJoCo options reported with a result."""
+        out = asdict(self)
+        out["cone"] = "elliptic"
+        out["integrator"] = "implicitfast"
+        out["solref"] = list(self.solref)
+        return out
+
+
+def _v(x: Any) -> str:
+    return " ".join(f"{float(v):.10g}" for v in np.ravel(x))
+
+
+def _quat(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix."""
+    import pinocchio as pin
+
+    q = pin.Quaternion(np.asarray(R, dtype=float))
+    q.normalize()
+    return np.array([q.w, q.x, q.y, q.z])
+
+
+def object_geom(obj: Any, name: str = "object") -> str:
+    """The ``<geom>`` of a grasp object in its own frame (box, sphere or cylinder along z)."""
+    if obj.shape == "box":
+        return f'<geom name="{name}" type="box" size="{_v(np.asarray(obj.size) / 2)}"/>'
+    if obj.shape == "sphere":
+        return f'<geom name="{name}" type="sphere" size="{obj.radius:.10g}"/>'
+    if obj.shape == "cylinder":
+        return (
+            f'<geom name="{name}" type="cylinder" size="{obj.radius:.10g} {obj.height / 2:.10g}"/>'
+        )
+    raise ValidationError("object.shape", obj.shape, "a box, sphere or cylinder")
+
+
+def torsion_coefficient(contact: Any, normal_force: float) -> float | None:
+    """MuJoCo's torsional friction ``m_max/N = μ e(N)`` [m] of a solved contact, or None."""
+    model = contact.wrench_model
+    if not model.has_torsion:
+        return None
+    return float(contact.friction * model.torsion_arm(max(normal_force, 1e-12)))
+
+
+def tip_radius(contact: Any) -> float:
+    """Radius [m] of the sphere that stands for the fingertip."""
+    tip = contact.fingertip
+    return float(tip.radius) if tip is not None else POINT_TIP_RADIUS
+
+
+def _object_body(obj: Any, problem: Any, options: SimOptions) -> str:
+    mass = obj.mass if obj.mass > 0.0 else options.object_mass
+    # the inertia of a solid of that mass, at the origin (the load acts there)
+    if obj.shape == "box":
+        lx, ly, lz = obj.size
+        inertia = mass / 12.0 * np.array([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2])
+    elif obj.shape == "sphere":
+        inertia = np.full(3, 0.4 * mass * obj.radius**2)
+    else:
+        r, h = obj.radius, obj.height
+        side = mass * (3 * r**2 + h**2) / 12.0
+        inertia = np.array([side, side, 0.5 * mass * r**2])
+    return (
+        f'<body name="object" pos="{_v(problem.origin_world)}" quat="{_v(_quat(obj.rotation))}">'
+        f'<freejoint name="object"/>'
+        f'<inertial pos="0 0 0" mass="{mass:.10g}" diaginertia="{_v(inertia)}"/>'
+        f"{object_geom(obj)}</body>"
+    )
+
+
+def build_scene(
+    obj: Any,
+    solution: Any,
+    *,
+    case: int = 0,
+    scale: float = 1.0,
+    options: SimOptions | None = None,
+) -> str:
+    """The MJCF of a solved pinch or tripod (module docstring) for one load case.
+
+    Args:
+        obj: The grasped :class:`~grasp.grasping.objects.GraspObject` (shape and pose).
+        solution: An optimal :class:`~grasp.solvers.Solution` of a problem without a hand.
+        case: Load case index.
+        scale: Factor S on the solved normal forces (the motors push ``S f_z``).
+        options: :class:`SimOptions`.
+
+    Returns:
+        The scene as an MJCF string; the motors' controls are set by :func:`simulate`.
+    """
+    options = options or SimOptions()
+    problem = solution.problem
+    if problem.has_hand:
+        from grasp.sim.hand import build_hand_scene
+
+        return build_hand_scene(obj, solution, case=case, scale=scale, options=options)
+    check.positive("scale", scale)
+    bodies, pairs, motors = [], [], []
+    W = solution.wrenches_local[case]
+    for i, c in enumerate(problem.contacts):
+        n = c.frame_world[:, 2]
+        R = tip_radius(c)
+        centre = c.point_world - R * n
+        fz = float(W[i, 2])
+        bodies.append(
+            f'<body name="tip{i}" pos="{_v(centre)}">'
+            f'<joint name="slide{i}" type="slide" axis="{_v(n)}" damping="{options.tip_damping}"/>'
+            f'<geom name="tip{i}" type="sphere" size="{R:.10g}" mass="{options.tip_mass}"/>'
+            "</body>"
+        )
+        mt = torsion_coefficient(c, fz)
+        mu = c.friction
+        if mt is None:
+            friction, condim = f"{mu:.10g} {mu:.10g} 0 0 0", 3
+        else:
+            friction, condim = f"{mu:.10g} {mu:.10g} {mt:.10g} 0 0", 4
+        pairs.append(
+            f'<pair geom1="object" geom2="tip{i}" condim="{condim}" friction="{friction}" '
+            f'solref="{_v(options.solref)}"/>'
+        )
+        motors.append(f'<motor name="push{i}" joint="slide{i}" gear="1"/>')
+    return (
+        f'<mujoco model="{_xml_name(problem.name)}">'
+        f'<option timestep="{options.timestep}" gravity="0 0 0" cone="elliptic" '
+        f'impratio="{options.impratio}" noslip_iterations="{int(options.noslip_iterations)}" '
+        f'integrator="implicitfast"/>'
+        '<default><geom contype="0" conaffinity="0"/></default>'
+        f"<worldbody>{_object_body(obj, problem, options)}{''.join(bodies)}</worldbody>"
+        f"<contact>{''.join(pairs)}</contact>"
+        f"<actuator>{''.join(motors)}</actuator>"
+        "</mujoco>"
+    )
+
+
+def _xml_name(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in (name or "grasp"))

@@ -1,0 +1,214 @@
+"""Running a solved grasp in MuJoCo: is the object held? (optional extra ``grasp[sim]``).
+
+Schedule (:class:`~grasp.sim.scene.SimOptions`): the motors push with S times the solved
+normal forces from the start; for ``settle`` seconds the object also gets the opposite of
+the wrench those normal forces exert on it (zero for a symmetric pinch), so that it sits
+still while the contacts form; the applied wrench then moves linearly over ``ramp`` seconds
+to the problem's external wrench and stays until ``duration``. The object's pose at the end
+of the settle phase is the reference: ``translation_mm`` and ``rotation_deg`` are its
+displacement at the end, and the grasp is ``held`` when both stay within the options'
+bounds. An object that slips keeps accelerating under the unbalanced load, so a slip shows
+as centimetres or tens of degrees.
+
+A scale S ≠ 1 changes the squeeze only. When the load has a component along the contact
+normals (a push into one finger), the scaled normal forces no longer balance it and the
+object drifts whatever the friction: force margin comes from a friction safety factor in the
+problem, not from squeezing harder (THEORY §9).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from grasp import _validation as check
+from grasp.errors import MissingExtraError, ValidationError
+from grasp.sim.scene import SimOptions, build_scene
+
+
+def require_mujoco() -> Any:
+    """Import and return ``mujoco``, or raise ``MissingExtraError`` naming the extra."""
+    try:
+        import mujoco
+    except ImportError as exn:
+        raise MissingExtraError("mujoco", "sim", "simulating a grasp") from exn
+    return mujoco
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Outcome of :func:`simulate`.
+
+    Attributes:
+        held: Every load case held (translation and rotation within the bounds).
+        translation_mm: Largest object translation over the load cases [mm].
+        rotation_deg: Largest object rotation over the load cases [deg].
+        scale: Factor S on the solved normal forces.
+        cases: Per load case ``{"held", "translation_mm", "rotation_deg"}``.
+        options: The MuJoCo options and schedule used.
+        notes: What the scene does not model (e.g. a hemicylinder's tipping limits).
+    """
+
+    held: bool
+    translation_mm: float
+    rotation_deg: float
+    scale: float
+    cases: tuple[dict[str, Any], ...]
+    options: dict[str, Any]
+    notes: tuple[str, ...] = field(default=())
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready record."""
+        return {
+            "held": self.held,
+            "translation_mm": self.translation_mm,
+            "rotation_deg": self.rotation_deg,
+            "scale": self.scale,
+            "cases": list(self.cases),
+            "mujoco": self.options,
+            "notes": list(self.notes),
+        }
+
+
+def _rotation_deg(q0: np.ndarray, q1: np.ndarray) -> float:
+    """Angle [deg] between two unit quaternions (w, x, y, z)."""
+    d = abs(float(np.dot(q0, q1)))
+    return math.degrees(2.0 * math.acos(min(1.0, d)))
+
+
+def run_case(
+    obj: Any, solution: Any, case: int, scale: float, options: SimOptions
+) -> dict[str, Any]:
+    """Simulate one load case; returns ``{"held", "translation_mm", "rotation_deg"}``."""
+    mujoco = require_mujoco()
+    xml = build_scene(obj, solution, case=case, scale=scale, options=options)
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    problem = solution.problem
+    controller = _controller(problem, solution, case, scale, model)
+    body = model.body("object").id
+    qadr = model.jnt_qposadr[model.joint("object").id]
+    load = solution.scale * problem.external_wrenches[case]
+    W = solution.wrenches_local[case]
+    squeeze = scale * sum(
+        problem.contact_map(i) @ np.array([0.0, 0.0, W[i, 2], 0.0, 0.0, 0.0])
+        for i in range(problem.n_contacts)
+    )
+    n_settle = int(round(options.settle / options.timestep))
+    n_ramp = max(int(round(options.ramp / options.timestep)), 1)
+    n_total = int(round(options.duration / options.timestep))
+    p0 = q0 = None
+    for step in range(n_total):
+        if step == n_settle:
+            p0 = data.qpos[qadr : qadr + 3].copy()
+            q0 = data.qpos[qadr + 3 : qadr + 7].copy()
+        r = min(max(step - n_settle, 0) / n_ramp, 1.0)
+        data.xfrc_applied[body] = (1.0 - r) * (-squeeze) + r * load
+        controller(data)
+        mujoco.mj_step(model, data)
+    if p0 is None:  # pragma: no cover - settle >= duration is rejected by SimOptions
+        p0, q0 = data.qpos[qadr : qadr + 3].copy(), data.qpos[qadr + 3 : qadr + 7].copy()
+    translation = 1e3 * float(np.linalg.norm(data.qpos[qadr : qadr + 3] - p0))
+    rotation = _rotation_deg(q0, data.qpos[qadr + 3 : qadr + 7])
+    finite = math.isfinite(translation) and math.isfinite(rotation)
+    held = (
+        finite
+        and translation <= options.held_translation_mm
+        and rotation <= options.held_rotation_deg
+    )
+    return {"held": bool(held), "translation_mm": translation, "rotation_deg": rotation}
+
+
+def _controller(problem: Any, solution: Any, case: int, scale: float, model: Any):
+    """A function setting the actuator controls before each step."""
+    if problem.has_hand:
+        from grasp.sim.hand import hand_controller
+
+        return hand_controller(problem, solution, case, scale, model)
+    ctrl = scale * np.asarray(solution.wrenches_local[case, :, 2], dtype=float)
+
+    def push(data: Any) -> None:
+        data.ctrl[:] = ctrl
+
+    return push
+
+
+def _notes(problem: Any) -> tuple[str, ...]:
+    notes = []
+    if any(c.wrench_model.name == "hemicylinder" for c in problem.contacts):
+        notes.append(
+            "hemicylinder tips are simulated as spheres with the patch's torsion coefficient; "
+            "their tipping limits are not modelled"
+        )
+    return tuple(notes)
+
+
+def simulate(
+    obj: Any,
+    solution: Any,
+    *,
+    scale: float = 1.0,
+    options: SimOptions | None = None,
+) -> SimResult:
+    """Run a solved grasp in MuJoCo under its load (module docstring).
+
+    Args:
+        obj: The grasped object (:class:`~grasp.grasping.objects.GraspObject`).
+        solution: An optimal :class:`~grasp.solvers.Solution`.
+        scale: Factor S > 0 on the solved normal forces (and, on a hand, joint torques).
+        options: :class:`~grasp.sim.scene.SimOptions`.
+
+    Raises:
+        MissingExtraError: MuJoCo is not installed (``pip install 'grasp[sim]'``).
+        ValidationError: the solution is not optimal, or S is not a number > 0.
+    """
+    require_mujoco()
+    scale = check.positive("scale", scale)
+    if not solution.found:
+        raise ValidationError("solution.status", solution.status, "an optimal solution to simulate")
+    options = options or SimOptions()
+    cases = tuple(
+        run_case(obj, solution, k, scale, options) for k in range(solution.problem.n_cases)
+    )
+    return SimResult(
+        held=all(c["held"] for c in cases),
+        translation_mm=max(c["translation_mm"] for c in cases),
+        rotation_deg=max(c["rotation_deg"] for c in cases),
+        scale=scale,
+        cases=cases,
+        options=options.mujoco_options(),
+        notes=_notes(solution.problem),
+    )
+
+
+def threshold(
+    obj: Any,
+    solution: Any,
+    *,
+    low: float = 0.8,
+    high: float = 1.25,
+    tol: float = 2e-3,
+    options: SimOptions | None = None,
+) -> float:
+    """Smallest force scale S that holds, by bisection on :func:`simulate` (dimensionless).
+
+    ``low`` must slip and ``high`` must hold (checked); the result is within ``tol``.
+
+    Raises:
+        ValidationError: the bracket does not bracket the threshold.
+    """
+    options = options or SimOptions()
+    if simulate(obj, solution, scale=low, options=options).held:
+        raise ValidationError("low", low, "a scale at which the grasp slips")
+    if not simulate(obj, solution, scale=high, options=options).held:
+        raise ValidationError("high", high, "a scale at which the grasp holds")
+    while high - low > tol:
+        mid = 0.5 * (low + high)
+        if simulate(obj, solution, scale=mid, options=options).held:
+            high = mid
+        else:
+            low = mid
+    return 0.5 * (low + high)
