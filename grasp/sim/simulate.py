@@ -1,14 +1,14 @@
 """Running a solved grasp in MuJoCo: is the object held? (optional extra ``grasp[sim]``).
 
-Schedule (:class:`~grasp.sim.scene.SimOptions`): the motors push with S times the solved
-normal forces from the start; for ``settle`` seconds the object also gets the opposite of
-the wrench those normal forces exert on it (zero for a symmetric pinch), so that it sits
-still while the contacts form; the applied wrench then moves linearly over ``ramp`` seconds
-to the problem's external wrench and stays until ``duration``. The object's pose at the end
-of the settle phase is the reference: ``translation_mm`` and ``rotation_deg`` are its
-displacement at the end, and the grasp is ``held`` when both stay within the options'
-bounds. An object that slips keeps accelerating under the unbalanced load, so a slip shows
-as centimetres or tens of degrees.
+Schedule (:class:`~grasp.sim.scene.SimOptions`): during the first ``settle`` seconds the
+actuators grow to S times their solved command within :data:`GROW_TIME` and the object gets
+the opposite of the wrench they push with (:func:`commanded_wrench`; zero for a symmetric
+pinch), so that it sits still while the contacts form; over the next ``ramp`` seconds the
+applied wrench moves linearly to the problem's external wrench, which then stays until
+``duration``. The object's pose at the end of the settle phase is the reference:
+``translation_mm`` and ``rotation_deg`` are its displacement at the end, and the grasp is
+``held`` when both stay within the options' bounds. An object that slips keeps accelerating
+under the unbalanced load, so a slip shows as centimetres or tens of degrees.
 
 A scale S ≠ 1 changes the squeeze only. When the load has a component along the contact
 normals (a push into one finger), the scaled normal forces no longer balance it and the
@@ -27,6 +27,10 @@ import numpy as np
 from grasp import _validation as check
 from grasp.errors import MissingExtraError, ValidationError
 from grasp.sim.scene import SimOptions, build_scene
+
+#: Time [s] over which the actuators (and the wrench that holds the object still meanwhile)
+#: grow from zero at the start of the settle phase, so the contacts form without a jolt.
+GROW_TIME = 0.1
 
 
 def require_mujoco() -> Any:
@@ -92,11 +96,8 @@ def run_case(
     body = model.body("object").id
     qadr = model.jnt_qposadr[model.joint("object").id]
     load = solution.scale * problem.external_wrenches[case]
-    W = solution.wrenches_local[case]
-    squeeze = scale * sum(
-        problem.contact_map(i) @ np.array([0.0, 0.0, W[i, 2], 0.0, 0.0, 0.0])
-        for i in range(problem.n_contacts)
-    )
+    squeeze = scale * commanded_wrench(problem, solution.wrenches_local[case])
+    n_grow = max(int(round(GROW_TIME / options.timestep)), 1)
     n_settle = int(round(options.settle / options.timestep))
     n_ramp = max(int(round(options.ramp / options.timestep)), 1)
     n_total = int(round(options.duration / options.timestep))
@@ -105,9 +106,10 @@ def run_case(
         if step == n_settle:
             p0 = data.qpos[qadr : qadr + 3].copy()
             q0 = data.qpos[qadr + 3 : qadr + 7].copy()
+        grow = min((step + 1) / n_grow, 1.0)
         r = min(max(step - n_settle, 0) / n_ramp, 1.0)
-        data.xfrc_applied[body] = (1.0 - r) * (-squeeze) + r * load
-        controller(data)
+        data.xfrc_applied[body] = (1.0 - r) * grow * (-squeeze) + r * load
+        controller(data, grow)
         mujoco.mj_step(model, data)
     if p0 is None:  # pragma: no cover - settle >= duration is rejected by SimOptions
         p0, q0 = data.qpos[qadr : qadr + 3].copy(), data.qpos[qadr + 3 : qadr + 7].copy()
@@ -122,6 +124,21 @@ def run_case(
     return {"held": bool(held), "translation_mm": translation, "rotation_deg": rotation}
 
 
+def commanded_wrench(problem: Any, W: Any) -> np.ndarray:
+    """Wrench [N, N·m] (about the object origin, world) that the actuators push with at S = 1.
+
+    Pinches: the normal forces only (the motors push along the normals; tangential forces
+    and torsion come from friction). Hands: the whole solved contact wrenches (the
+    feed-forward torques ``τ = Σ J_iᵀ λ_i`` push with all of them).
+    """
+    W = np.asarray(W, dtype=float)
+    out = np.zeros(6)
+    for i in range(problem.n_contacts):
+        lam = W[i] if problem.has_hand else np.array([0.0, 0.0, W[i, 2], 0.0, 0.0, 0.0])
+        out += problem.contact_map(i) @ lam
+    return out
+
+
 def _controller(problem: Any, solution: Any, case: int, scale: float, model: Any):
     """A function setting the actuator controls before each step."""
     if problem.has_hand:
@@ -130,8 +147,8 @@ def _controller(problem: Any, solution: Any, case: int, scale: float, model: Any
         return hand_controller(problem, solution, case, scale, model)
     ctrl = scale * np.asarray(solution.wrenches_local[case, :, 2], dtype=float)
 
-    def push(data: Any) -> None:
-        data.ctrl[:] = ctrl
+    def push(data: Any, grow: float) -> None:
+        data.ctrl[:] = grow * ctrl
 
     return push
 

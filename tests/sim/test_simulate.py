@@ -102,3 +102,28 @@ def test_simulate_without_mujoco_says_how_to_install(tmp_path, monkeypatch, caps
         simulate(spec.object, sol)
     assert main(["simulate", str(path)]) == 2
     assert "grasp[sim]" in capsys.readouterr().err
+
+
+def test_hand_problem_with_safety_factor_holds(tmp_path):
+    spec, sol, _ = _solved(tmp_path, "allegro-sphere", k=1.05)
+    assert sol.problem.has_hand and sol.is_optimal()
+    held = simulate(spec.object, sol)
+    assert held.held, held
+    assert held.translation_mm < 1.0 and held.rotation_deg < 1.0
+    slipped = simulate(spec.object, sol, scale=0.8)  # 20 % less torque: the ball falls
+    assert not slipped.held and slipped.translation_mm > 10.0
+
+
+def test_hand_scene_is_the_solvers_kinematics(tmp_path):
+    import mujoco
+    import numpy as np
+
+    from grasp.sim.simulate import _controller
+
+    spec, sol, _ = _solved(tmp_path, "allegro-sphere", k=1.05)
+    model = mujoco.MjModel.from_xml_string(build_scene(spec.object, sol))
+    data = mujoco.MjData(model)
+    _controller(sol.problem, sol, 0, 1.0, model)(data, 1.0)  # sets the solved q
+    for i, centre in enumerate(sol.problem.hand["tip_centres"]):
+        np.testing.assert_allclose(data.geom_xpos[model.geom(f"tip{i}").id], centre, atol=1e-9)
+    assert model.nu == len(sol.problem.hand["q"])
