@@ -6,9 +6,11 @@ the opposite of the wrench they push with (:func:`commanded_wrench`; zero for a 
 pinch), so that it sits still while the contacts form; over the next ``ramp`` seconds the
 applied wrench moves linearly to the problem's external wrench, which then stays until
 ``duration``. The object's pose at the end of the settle phase is the reference:
-``translation_mm`` and ``rotation_deg`` are its displacement at the end, and the grasp is
-``held`` when both stay within the options' bounds. An object that slips keeps accelerating
-under the unbalanced load, so a slip shows as centimetres or tens of degrees.
+``translation_mm`` and ``rotation_deg`` are its largest displacement from it afterwards
+(checked every 10 steps, so that a box slipping through a full turn is not taken for held),
+and the grasp is ``held`` when both stay within the options' bounds. An object that slips
+keeps accelerating under the unbalanced load, so a slip shows as centimetres or tens of
+degrees.
 
 A scale S ≠ 1 changes the squeeze only. When the load has a component along the contact
 normals (a push into one finger), the scaled normal forces no longer balance it and the
@@ -48,8 +50,8 @@ class SimResult:
 
     Attributes:
         held: Every load case held (translation and rotation within the bounds).
-        translation_mm: Largest object translation over the load cases [mm].
-        rotation_deg: Largest object rotation over the load cases [deg].
+        translation_mm: Largest object translation over the load cases and time [mm].
+        rotation_deg: Largest object rotation over the load cases and time [deg].
         scale: Factor S on the solved normal forces.
         cases: Per load case ``{"held", "translation_mm", "rotation_deg"}``.
         options: The MuJoCo options and schedule used.
@@ -102,6 +104,7 @@ def run_case(
     n_ramp = max(int(round(options.ramp / options.timestep)), 1)
     n_total = int(round(options.duration / options.timestep))
     p0 = q0 = None
+    translation = rotation = 0.0
     for step in range(n_total):
         if step == n_settle:
             p0 = data.qpos[qadr : qadr + 3].copy()
@@ -111,10 +114,12 @@ def run_case(
         data.xfrc_applied[body] = (1.0 - r) * grow * (-squeeze) + r * load
         controller(data, grow)
         mujoco.mj_step(model, data)
-    if p0 is None:  # pragma: no cover - settle >= duration is rejected by SimOptions
-        p0, q0 = data.qpos[qadr : qadr + 3].copy(), data.qpos[qadr + 3 : qadr + 7].copy()
-    translation = 1e3 * float(np.linalg.norm(data.qpos[qadr : qadr + 3] - p0))
-    rotation = _rotation_deg(q0, data.qpos[qadr + 3 : qadr + 7])
+        if p0 is not None and (step % 10 == 0 or step == n_total - 1):
+            # the largest displacement so far: a slip that turns a full circle back stays seen
+            translation = max(
+                translation, 1e3 * float(np.linalg.norm(data.qpos[qadr : qadr + 3] - p0))
+            )
+            rotation = max(rotation, _rotation_deg(q0, data.qpos[qadr + 3 : qadr + 7]))
     finite = math.isfinite(translation) and math.isfinite(rotation)
     held = (
         finite
