@@ -46,6 +46,8 @@ def _uncertainty(spec: ProblemSpec) -> dict | None:
         out["center_of_mass"] = [r.to_dict() for r in spec.center_of_mass]
     if spec.has_load_set:
         out["load_vertices"] = int(spec.external_wrenches().shape[0])
+    if spec.power_law_region is not None:
+        out["power_law"] = spec.power_law_region.to_dict()  # the solve is robust to it
     return out or None
 
 

@@ -8,6 +8,7 @@ error names the file and the dotted key path (``fingertip.radius``, ``contacts[2
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -22,7 +23,7 @@ from grasp.contact.patch import pressure_exponent
 from grasp.errors import GraspError, UnknownNameError
 from grasp.grasping.objects import GraspObject, object_from_dict
 from grasp.grasping.problem import safety_factor
-from grasp.grasping.uncertainty import Range, load_vertices
+from grasp.grasping.uncertainty import PowerLawRegion, Range, load_vertices
 
 OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "max_margin")
 MODELS = ("point", "fixed_patch", "power_law")
@@ -46,7 +47,7 @@ _FINGERTIP_KEYS = (
 _CONTACT_KEYS = ("name", "point", "normal", "axis") + _FINGERTIP_KEYS
 _TABLES = {
     "problem": ("name", "objective", "description", "friction_safety_factor"),
-    "fingertip": _FINGERTIP_KEYS,
+    "fingertip": _FINGERTIP_KEYS + ("power_law_range", "power_law_fit"),
     "object": None,  # checked by object_from_dict
     "load": ("gravity", "wrench", "wrenches"),
     "hand": ("name", "position", "rpy", "fingers", "q", "torque_limit"),
@@ -141,6 +142,10 @@ class ProblemSpec:
             the mass; with a range it is the range's maximum).
         center_of_mass: ``[object] center_of_mass``: three ranges [m] in the object's
             frame relative to its origin, or None (at the origin).
+        power_law_region: ``[fingertip] power_law_range = {c = {min, max}, gamma = {min,
+            max}}`` (c in m·N^-γ for the file's fingertip), or the 95 % intervals of a
+            ``grasp fit --json`` output named by ``power_law_fit``; the solve then holds for
+            every (c, γ) in the box (:mod:`grasp.solvers.robust`).
     """
 
     name: str
@@ -157,6 +162,8 @@ class ProblemSpec:
     friction_safety_factor: float = 1.0
     mass_range: Range | None = None
     center_of_mass: tuple[Range, Range, Range] | None = None
+
+    power_law_region: PowerLawRegion | None = None
 
     @property
     def has_load_set(self) -> bool:
@@ -312,6 +319,46 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     return ContactSpec(name, point, normal, axis, tip)
 
 
+def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | None:
+    """Take ``power_law_range`` or ``power_law_fit`` out of ``[fingertip]``."""
+    rng = table.pop("power_law_range", None)
+    fit = table.pop("power_law_fit", None)
+    if rng is not None and fit is not None:
+        raise _fail("give power_law_range or power_law_fit, not both", "fingertip.power_law_fit")
+    if rng is not None:
+        where = "fingertip.power_law_range"
+        if not isinstance(rng, Mapping) or set(rng) != {"c", "gamma"}:
+            raise _fail(f"expected {{c = {{min, max}}, gamma = {{min, max}}}}, got {rng!r}", where)
+        try:
+            return PowerLawRegion(
+                Range.parse(
+                    f"{where}.c", dict(rng["c"]) if isinstance(rng["c"], Mapping) else rng["c"]
+                ),
+                Range.parse(
+                    f"{where}.gamma",
+                    dict(rng["gamma"]) if isinstance(rng["gamma"], Mapping) else rng["gamma"],
+                ),
+            )
+        except GraspError as exn:
+            raise _fail(str(exn), where) from exn
+    if fit is not None:
+        where = "fingertip.power_law_fit"
+        if not isinstance(fit, str):
+            raise _fail(f"expected the path of a 'grasp fit --json' output, got {fit!r}", where)
+        fit_path = Path(fit) if path is None else (path.parent / fit)
+        try:
+            record = json.loads(fit_path.read_text(encoding="utf-8"))
+            return PowerLawRegion.from_fit(record)
+        except OSError as exn:
+            raise _fail(f"cannot read {fit_path}: {exn.strerror}", where) from exn
+        except (ValueError, KeyError, TypeError, IndexError) as exn:
+            raise _fail(
+                f"{fit_path} is not a 'grasp fit --json' output with c_ci and gamma_ci ({exn})",
+                where,
+            ) from exn
+    return None
+
+
 def _object(table: Any) -> tuple[GraspObject, Range | None, tuple[Range, ...] | None]:
     """``[object]``, with ``mass = {min, max}`` and ``center_of_mass`` taken out first."""
     if not isinstance(table, Mapping):
@@ -402,11 +449,9 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
     if "object" not in data:
         raise _fail("missing table [object]", "object")
     obj, mass_range, com = _object(data["object"])
-    base = _fingertip(
-        _check_keys(data.get("fingertip", {}), _FINGERTIP_KEYS, "fingertip"),
-        FingertipSpec(),
-        "fingertip",
-    )
+    tip_table = dict(_check_keys(data.get("fingertip", {}), _TABLES["fingertip"], "fingertip"))
+    region = _law_region(tip_table, path)
+    base = _fingertip(tip_table, FingertipSpec(), "fingertip")
     load = _check_keys(data.get("load", {}), _TABLES["load"], "load")
     gravity = _vector(load.get("gravity", [0.0, 0.0, -9.81]), 3, "load.gravity")
     if "wrench" in load and "wrenches" in load:
@@ -448,6 +493,7 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
         friction_safety_factor=k,
         mass_range=mass_range,
         center_of_mass=com,
+        power_law_region=region,
     )
 
 

@@ -44,9 +44,17 @@ def solve(
 
     Returns:
         A :class:`Solution` with status ``"optimal"``, ``"infeasible"`` or ``"failed"``.
+        A problem whose ``uncertainty`` has a ``"power_law"`` box is solved for every
+        (c, γ) in it (:func:`grasp.solvers.robust.solve_robust`).
     """
     if method not in METHODS:
         raise UnknownNameError("solver method", method, METHODS)
+    if "power_law" in (problem.uncertainty or {}):  # a (c, γ) box: the robust counterpart
+        from grasp.solvers.robust import solve_robust
+
+        return solve_robust(
+            problem, dict(problem.uncertainty), method=method, check_tol=check_tol, **options
+        )
     if method == "auto":
         method = "clarabel" if problem.convex else "sequential"
     if method == "clarabel":

@@ -192,3 +192,75 @@ def test_power_law_region_minimum_and_chord_are_safe():
     inside = N[(N >= 0.2) & (N <= 20.0)]
     assert np.all(c * inside**g <= region.min_half_width(inside) * (1 + 1e-12))
     np.testing.assert_allclose(c * np.array([0.2, 20.0]) ** g, region.min_half_width([0.2, 20.0]))
+
+
+def _with_region(text, c, g):
+    line = (
+        f"power_law_range = {{c = {{min = {c[0]!r}, max = {c[1]!r}}}, "
+        f"gamma = {{min = {g[0]!r}, max = {g[1]!r}}}}}"
+    )
+    return text.replace('model = "power_law"', f'model = "power_law"\n{line}', 1)
+
+
+@pytest.mark.parametrize("torque, worst_gamma", [(0.02, "min"), (0.001, "max")])
+def test_power_law_box_solves_at_the_smallest_patch(tmp_path, torque, worst_gamma):
+    tip = Hemisphere(0.0076, "RTV 23")
+    c, g = tip.law.c, tip.gamma
+    cr, gr = (0.9 * c, 1.1 * c), (g - 0.02, g + 0.02)
+    text = _with_region(TORSION, cr, gr).replace(
+        "wrench = [0.0, 0.0, 0.0, 0.02, 0.0, 0.0]", f"wrench = [0.0, 0.0, 0.0, {torque}, 0.0, 0.0]"
+    )
+    sol = solve(load_problem(_file(tmp_path, text)))
+    assert sol.is_optimal()
+    # one force range: N > 1 N takes gamma_min, N < 1 N gamma_max; c_min either way
+    gw = gr[0] if worst_gamma == "min" else gr[1]
+    N = (torque / (2 * tip.torsion_coefficient * cr[0])) ** (1 / (1 + gw))
+    assert (N > 1.0) == (worst_gamma == "min")
+    np.testing.assert_allclose(sol.normal_forces[0], [N, N], rtol=1e-5)
+    # the forces hold for every law of the box (a grid, exact model per law)
+    from grasp.contact.models import PowerLawPatch
+    from grasp.solvers.robust import with_law
+
+    worst = 0.0
+    for cc in np.linspace(*cr, 5):
+        for gg in np.linspace(*gr, 5):
+            model = PowerLawPatch(1.0, with_law(tip, cc, gg))
+            worst = max(worst, *(model.violation(w) for w in sol.wrenches_local[0]))
+    assert worst < 1e-7
+    record = sol.to_dict()["uncertainty"]["power_law_worst_case"]
+    assert record["violation"] < 1e-7 and record["c"]["min"] == pytest.approx(cr[0])
+
+
+def test_power_law_fit_file_gives_the_box(tmp_path):
+    import json
+
+    from grasp.contact.fitting import fit_power_law
+
+    rng = np.random.default_rng(1)
+    N = np.linspace(0.5, 20.0, 12)
+    a = 3.4e-3 * N**0.2 * (1 + 0.01 * rng.standard_normal(N.size))
+    fit = fit_power_law(N, a)
+    (tmp_path / "fit.json").write_text(json.dumps(fit.to_dict()))
+    text = TORSION.replace('model = "power_law"', 'model = "power_law"\npower_law_fit = "fit.json"')
+    spec = read_problem_file(_file(tmp_path, text))
+    assert spec.power_law_region.c.low == pytest.approx(fit.c_ci[0])
+    assert spec.power_law_region.gamma.high == pytest.approx(fit.gamma_ci[1])
+    assert solve(build_problem(spec)).is_optimal()
+
+
+@pytest.mark.parametrize(
+    "line, match",
+    [
+        (
+            "power_law_range = {c = {min = 0.004, max = 0.003}, gamma = {min = 0.2, max = 0.2}}",
+            "max >= min",
+        ),
+        ("power_law_range = {c = {min = 0.003, max = 0.004}}", "gamma"),
+        ('power_law_fit = "missing.json"', "cannot read"),
+    ],
+)
+def test_bad_power_law_box_is_a_named_error(tmp_path, line, match):
+    text = TORSION.replace('model = "power_law"', f'model = "power_law"\n{line}')
+    with pytest.raises(ProblemFileError, match=match) as info:
+        read_problem_file(_file(tmp_path, text))
+    assert "fingertip.power_law" in str(info.value)
