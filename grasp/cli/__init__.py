@@ -21,7 +21,15 @@ from collections.abc import Sequence
 from grasp.errors import GraspError
 
 #: Subcommand modules under grasp.cli, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ("solve", "design", "fit", "paper", "catalog", "schema")
+COMMANDS: tuple[str, ...] = (
+    "solve",
+    "design",
+    "fit",
+    "paper",
+    "catalog",
+    "schema",
+    "simulate",
+)
 
 #: Subcommand -> (module under grasp.cli that registers it, the help line of ``--help``).
 SUMMARIES: dict[str, tuple[str, str]] = {
@@ -39,6 +47,11 @@ SUMMARIES: dict[str, tuple[str, str]] = {
     "materials": (
         "catalog",
         "list the fingertip materials (power laws at the reference size, sources)",
+    ),
+    "schema": ("schema", "print the JSON Schema of a file format or JSON output"),
+    "simulate": (
+        "simulate",
+        "solve a problem file and check in MuJoCo that the forces hold the object",
     ),
 }
 

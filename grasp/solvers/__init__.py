@@ -44,8 +44,16 @@ def solve(
 
     Returns:
         A :class:`Solution` with status ``"optimal"``, ``"infeasible"`` or ``"failed"``.
+        A problem whose ``uncertainty`` has a ``"power_law"`` box is solved for every
+        (c, γ) in it (:func:`grasp.solvers.robust.solve_robust`).
     """
     name = resolve(method, problem)
+    if "power_law" in (problem.uncertainty or {}):  # a (c, γ) box: the robust counterpart
+        from grasp.solvers.robust import solve_robust
+
+        return solve_robust(
+            problem, dict(problem.uncertainty), method=method, check_tol=check_tol, **options
+        )
     return solver(name)(problem, check_tol=check_tol, **options)
 
 

@@ -341,6 +341,7 @@ class Solution:
         value prints as ``-0.0``.
         """
         from grasp import __version__
+        from grasp.solvers.margin import margin_record
 
         p = self.problem
         found = self.has_point  # optimal or feasible: the wrenches are a verified point
@@ -374,6 +375,7 @@ class Solution:
                 "kkt_residual": float(newton["kkt_residual"]),
                 "released": [[int(i) for i in r] for r in newton["released"]],
             }
+        out.update(margin_record(self))  # holding margin, warnings, fingertip parameters
         if p.objective == "max_margin":
             out["margin"] = _f(self.scale if self.has_point else None)
         if p.hand is not None:
