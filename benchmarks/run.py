@@ -194,18 +194,23 @@ def bench_e(exact, seq):
 def bench_f(template, P, R, W, workers: int, repeat: int):
     n = P.shape[0]
     Pr, Rr, Wr = (np.concatenate([a] * repeat) for a in (P, R, W))
-    solve_contact_sets(template, P[:5], R[:5], W[:5])
+    solve_contact_sets(template, P[:5], R[:5], W[:5], engine="clarabel")
     t0 = time.perf_counter()
-    serial = solve_contact_sets(template, Pr, Rr, Wr)
+    serial = solve_contact_sets(template, Pr, Rr, Wr, engine="clarabel")
     t_serial = time.perf_counter() - t0
     rounds = []
     with ProcessPoolExecutor(workers) as ex:
         solve_contact_sets(
-            template, Pr[: 4 * workers], Rr[: 4 * workers], Wr[: 4 * workers], executor=ex
+            template,
+            Pr[: 4 * workers],
+            Rr[: 4 * workers],
+            Wr[: 4 * workers],
+            executor=ex,
+            engine="clarabel",
         )  # start the workers
         for _ in range(3):
             t0 = time.perf_counter()
-            par = solve_contact_sets(template, Pr, Rr, Wr, executor=ex)
+            par = solve_contact_sets(template, Pr, Rr, Wr, executor=ex, engine="clarabel")
             rounds.append(time.perf_counter() - t0)
     per = np.array(rounds) / len(Pr)
     found = par.found

@@ -197,6 +197,16 @@ class BatchResult:
         solve_time: (n,) seconds in ``DefaultSolver.solve`` (wall clock).
         clarabel_solve_time: (n,) Clarabel's own reported ``solve_time`` [s].
         check_tol: Tolerance of the exact check [N].
+        engine: Which path solved the batch: ``"batched"`` (the compiled core of
+            :mod:`grasp.solvers.engine`), ``"clarabel"`` or ``"sequential"`` (reference).
+        fallback_rows: Indices of the rows the batched core handed to the reference path.
+        d_objective_d_points: (n, k, 3) ``∂J*/∂p_i`` [N/m] (``gradients=True``; NaN
+            unless optimal), THEORY §8.
+        d_objective_d_frames: (n, k, 3, 3) ``∂J*/∂R_i`` [N] as a free matrix.
+        d_objective_d_wrenches: (n, K, 6) ``∂J*/∂w_k`` (the equilibrium multipliers ν).
+        degenerate: (n,) the optimum is degenerate (a released contact, a limit active
+            with a zero multiplier, or a non-unique multiplier): the gradient is one-sided
+            there; True where not optimal.
     """
 
     status: NDArray[np.str_]
@@ -208,6 +218,12 @@ class BatchResult:
     solve_time: NDArray[np.float64]
     clarabel_solve_time: NDArray[np.float64]
     check_tol: float
+    engine: str = "clarabel"
+    fallback_rows: NDArray[np.int64] | None = None
+    d_objective_d_points: NDArray[np.float64] | None = None
+    d_objective_d_frames: NDArray[np.float64] | None = None
+    d_objective_d_wrenches: NDArray[np.float64] | None = None
+    degenerate: NDArray[np.bool_] | None = None
 
     @property
     def found(self) -> NDArray[np.bool_]:
@@ -300,12 +316,15 @@ def solve_contact_sets(
     chunk_size: int | None = None,
     check_tol: float = 1e-7,
     settings: dict[str, Any] | None = None,
+    gradients: bool = False,
+    engine: str = "auto",
 ) -> BatchResult:
     """Solve n grasps given as arrays, on the structure of ``template`` (module docstring).
 
     Args:
-        template: A convex problem without hand data: its contact models, friction,
-            bounds, budget, objective and origin are used for every grasp.
+        template: A problem without hand data: its contact models, friction, bounds,
+            budget, objective and origin are used for every grasp. Templates with
+            power-law or hemicylinder patches need ``min_normal_force``.
         points_world: (n, k, 3) contact points [m], world.
         frames_world: (n, k, 3, 3) contact frames (columns x, y, z; z the inward normal).
             Not re-validated: pass orthonormal frames (e.g. from
@@ -316,14 +335,21 @@ def solve_contact_sets(
         chunk_size: Grasps per chunk (default: two chunks per worker).
         check_tol: Tolerance [N] of the exact check.
         settings: Clarabel settings.
+        gradients: Also return ``∂J*/∂p``, ``∂J*/∂R``, ``∂J*/∂w`` and ``degenerate``
+            (:mod:`grasp.solvers.engine.gradients`; ``min_normal_force`` templates).
+        engine: ``"auto"`` (the compiled batched core where it applies, else the
+            reference path), ``"batched"`` (require it) or ``"clarabel"`` (reference:
+            one Clarabel program per grasp, or the sequential method for variable
+            patches). See :mod:`grasp.solvers.engine`.
     """
     if not isinstance(template, GraspProblem):
         raise ValidationError("template", type(template).__name__, "a GraspProblem")
-    if not template.convex or template.has_hand or template.objective == "min_joint_effort":
+    if template.has_hand or template.objective == "min_joint_effort":
         raise ValidationError(
             "template",
             template.name or template.describe(),
-            "a convex problem (point / fixed-patch contacts) without hand data",
+            "a problem without hand data (point, fixed-patch, power-law or hemicylinder "
+            "contacts)",
         )
     k, K = template.n_contacts, template.n_cases
     P = np.asarray(points_world, dtype=float)
@@ -356,10 +382,20 @@ def solve_contact_sets(
             empty,
             check_tol,
         )
-    slices = _chunks(n, executor, chunk_size)
-    pieces = [(P[s], R[s], Wx[s]) for s in slices]
-    parts = _run(_solve_arrays, pieces, executor, template, check_tol, settings)
-    cat = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+    from grasp.solvers.engine import solve_sets
+
+    cat = solve_sets(
+        template,
+        P,
+        R,
+        Wx,
+        executor=executor,
+        chunk_size=chunk_size,
+        check_tol=check_tol,
+        settings=settings,
+        gradients_=gradients,
+        engine=engine,
+    )
     return BatchResult(check_tol=check_tol, **cat)
 
 

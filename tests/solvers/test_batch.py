@@ -115,7 +115,7 @@ def test_contact_sets_arrays_match_problems():
     F = np.array([g[1] for g in geo])
     W = np.array([g[2] for g in geo])
     template = grasp(0)
-    res = solve_contact_sets(template, P, F, W)
+    res = solve_contact_sets(template, P, F, W, engine="clarabel")
     assert len(res) == n and np.all(res.found)
     assert np.nanmax(res.residual) <= 1e-7
     ref = [solve(grasp(s)) for s in range(n)]
@@ -204,8 +204,10 @@ def test_errors():
     assert solve_batch([]) == []
     with pytest.raises(ValidationError, match="points_world"):
         solve_contact_sets(grasp(0), np.zeros((2, 3, 3)), np.zeros((2, 3, 3, 3)))
+    # variable patches are solved in batch since issue 14, for min_normal_force
+    margin = grasp(0, model="power_law", objective="max_margin", normal_force_budget=20.0)
     with pytest.raises(ValidationError, match="convex"):
-        solve_contact_sets(grasp(0, model="power_law"), np.zeros((1, 4, 3)), np.zeros((1, 4, 3, 3)))
+        solve_contact_sets(margin, np.zeros((1, 4, 3)), np.zeros((1, 4, 3, 3)))
 
 
 def test_benchmark_smoke(tmp_path):

@@ -1,0 +1,251 @@
+"""The planner engine: many grasps per call for every contact model, with gradients.
+
+:func:`grasp.solvers.batch.solve_contact_sets` hands its validated arrays to
+:func:`solve_sets`, which picks the path:
+
+- **batched** (``engine="batched"``, or ``"auto"`` where it applies): convex templates
+  (point and fixed-patch contacts, ``min_normal_force``, no bounds or budget) go to a
+  compiled primal-dual interior-point method over the whole batch
+  (:mod:`grasp.solvers.engine.convex`, :mod:`grasp.solvers.engine._ipm`; needs the
+  ``grasp[engine]`` extra, numba). Rows it does not solve, or whose answer fails the exact
+  check, are solved again by the reference path below.
+- **reference** (``engine="clarabel"``, and every template the batched core does not take):
+  convex templates one Clarabel program per grasp with value-only updates; templates with
+  power-law or hemicylinder patches one :func:`grasp.solvers.solve` (the sequential method
+  with its Newton polish) per grasp, sharing a program cache.
+
+With ``gradients=True`` the result also carries ``∂J*/∂p``, ``∂J*/∂R`` and ``∂J*/∂w``
+(:mod:`grasp.solvers.engine.gradients`, THEORY §8) and a per-row ``degenerate`` flag.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from concurrent.futures import Executor
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grasp.errors import SolverError, UnknownNameError, ValidationError
+from grasp.grasping.problem import GraspProblem
+from grasp.solvers.engine import convex, gradients, kkt
+
+#: Values of ``solve_contact_sets(..., engine=...)``.
+ENGINES = ("auto", "batched", "clarabel")
+
+__all__ = ["ENGINES", "available", "solve_sets"]
+
+
+def available() -> bool:
+    """Whether the compiled core can be used (numba installed)."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _threads() -> int:
+    import numba
+
+    return int(numba.get_num_threads())
+
+
+def _use_batched(template: GraspProblem, engine: str) -> bool:
+    if engine not in ENGINES:
+        raise UnknownNameError("engine", engine, ENGINES)
+    if engine == "clarabel":
+        return False
+    why = convex.unsupported(template)
+    if engine == "batched":
+        if why:
+            raise ValidationError(
+                "template", why, "a template the batched core solves", detail=_SCOPE
+            )
+        if not available():
+            raise SolverError(
+                "engine='batched' needs numba: pip install 'grasp[engine]' "
+                "(or use engine='clarabel', the reference path)"
+            )
+        return True
+    return not why and available()
+
+
+_SCOPE = "point / fixed-patch contacts, min_normal_force, no bounds, budget or hand data"
+
+
+def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> dict[str, NDArray]:
+    """Reference path for variable patches: one checked :func:`solve` per grasp."""
+    from grasp.solvers import solve
+    from grasp.solvers.sequential import ProgramCache
+
+    points, frames, loads = piece
+    n, k = points.shape[:2]
+    K = template.n_cases
+    cache = ProgramCache()
+    status = np.empty(n, dtype=object)
+    W = np.zeros((n, K, k, 6))
+    obj = np.full(n, np.nan)
+    res = np.full(n, np.nan)
+    iters = np.zeros(n, dtype=np.int64)
+    times = np.zeros(n)
+    for g in range(n):
+        contacts = [
+            dataclasses.replace(c, model=c.wrench_model, point_world=p, frame_world=R)
+            for c, p, R in zip(template.contacts, points[g], frames[g], strict=True)
+        ]
+        p = dataclasses.replace(
+            template, contacts=contacts, wrench=loads[g], mass=0.0, name=template.name
+        )
+        sol = solve(p, "sequential", check_tol=check_tol, settings=settings, cache=cache)
+        status[g] = sol.status
+        iters[g] = sol.iterations
+        times[g] = sol.solve_time
+        if sol.found:
+            W[g] = sol.wrenches_local
+            obj[g] = sol.objective
+            r = sol.verify(check_tol)
+            res[g] = max(r.equilibrium, r.contact, r.torque)
+    return {
+        "status": status.astype(str),
+        "objective": obj,
+        "wrenches_local": W,
+        "scale": np.ones(n),
+        "residual": res,
+        "iterations": iters,
+        "solve_time": times,
+        "clarabel_solve_time": times.copy(),
+    }
+
+
+def _batched(
+    template: GraspProblem,
+    P: NDArray,
+    R: NDArray,
+    Wx: NDArray,
+    check_tol: float,
+    settings: dict[str, Any] | None,
+) -> tuple[dict[str, NDArray], NDArray, NDArray, NDArray]:
+    """The compiled core, then the reference path on the rows it left."""
+    import time
+
+    from grasp.solvers import batch, conic
+    from grasp.solvers.solution import residuals_many
+
+    n = P.shape[0]
+    o = template.origin_world
+    G = conic.grasp_maps(P, R, o)
+    Ls = np.maximum(np.sqrt(np.max(np.sum((P - o) ** 2, axis=2), axis=1)), 1e-3)
+    t0 = time.perf_counter()
+    rows = convex.solve_rows(template, G, Ls, Wx, threads=_threads())
+    elapsed = time.perf_counter() - t0
+    W = rows["wrenches"]
+    res = residuals_many(template, W, np.ones(n), G, Ls, Wx)
+    ok = rows["solved"] & (res <= check_tol)
+    W[~ok] = 0.0
+    obj = np.where(ok, W[..., 2].sum(axis=(1, 2)), np.nan)
+    out = {
+        "status": np.where(ok, "optimal", "failed").astype("<U10"),
+        "objective": obj,
+        "wrenches_local": W,
+        "scale": np.ones(n),
+        "residual": np.where(ok, res, np.nan),
+        "iterations": rows["iterations"],
+        "solve_time": np.full(n, elapsed / max(n, 1)),
+        "clarabel_solve_time": np.zeros(n),
+    }
+    nu = np.where(ok[:, None, None], rows["nu"], np.nan)
+    degenerate = rows["degenerate"] | ~ok
+    redo = np.flatnonzero(~ok)
+    if redo.size:  # the reference path decides these rows (infeasible stays infeasible)
+        ref = batch._solve_arrays((P[redo], R[redo], Wx[redo]), template, check_tol, settings)
+        for key, val in ref.items():
+            out[key][redo] = val
+        found = ref["status"] == "optimal"
+        if np.any(found):
+            idx = redo[found]
+            nu[idx], degenerate[idx] = gradients.recover_multipliers(
+                template, G[idx], ref["wrenches_local"][found]
+            )
+    return out, nu, degenerate, redo
+
+
+def solve_sets(
+    template: GraspProblem,
+    P: NDArray[np.float64],
+    R: NDArray[np.float64],
+    Wx: NDArray[np.float64],
+    *,
+    executor: Executor | None,
+    chunk_size: int | None,
+    check_tol: float,
+    settings: dict[str, Any] | None,
+    gradients_: bool,
+    engine: str,
+) -> dict[str, Any]:
+    """The fields of a :class:`~grasp.solvers.batch.BatchResult` (module docstring).
+
+    ``P`` (n, k, 3), ``R`` (n, k, 3, 3), ``Wx`` (n, K, 6), validated by the caller.
+    """
+    from grasp.solvers import batch, conic
+
+    n = P.shape[0]
+    nu = None
+    degenerate = None
+    fallback = np.zeros(0, dtype=np.int64)
+    if _use_batched(template, engine):
+        cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings)
+        used = "batched"
+    else:
+        if template.objective != "min_normal_force" and not template.convex:
+            raise ValidationError(
+                "template",
+                template.objective,
+                "min_normal_force for templates with power-law or hemicylinder patches "
+                "(only convex templates take the other objectives)",
+            )
+        func = batch._solve_arrays if template.convex else _exact_chunk
+        slices = batch._chunks(n, executor, chunk_size)
+        pieces = [(P[s], R[s], Wx[s]) for s in slices]
+        parts = batch._run(func, pieces, executor, template, check_tol, settings)
+        cat = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+        used = "clarabel" if template.convex else "sequential"
+    cat["engine"] = used
+    cat["fallback_rows"] = fallback
+    if gradients_:
+        if template.objective != "min_normal_force":
+            raise ValidationError(
+                "gradients", True, "a min_normal_force template (gradients of Σ f_z)"
+            )
+        found = cat["status"] == "optimal"
+        G = conic.grasp_maps(P, R, template.origin_world)
+        K = Wx.shape[1]
+        Wg = cat["wrenches_local"].copy()
+        if nu is None:
+            nu = np.full((n, K, 6), np.nan)
+            degenerate = np.ones(n, dtype=bool)
+            if np.any(found):
+                nu[found], degenerate[found] = gradients.recover_multipliers(
+                    template, G[found], Wg[found]
+                )
+        if np.any(found) and kkt.model_constants(template.models) is not None:
+            # Newton on the exact KKT system at the solution's active set: multipliers
+            # (and wrenches) to machine precision for the envelope formulas
+            idx = np.flatnonzero(found)
+            fz = Wg[idx][..., 2]
+            rel = fz <= gradients.RELEASED_FRACTION * np.maximum(
+                fz.max(axis=2, keepdims=True), 1e-300
+            )
+            Wp, nup, ok, zero = kkt.polish(template.models, G[idx], Wg[idx], Wx[idx], rel, nu[idx])
+            good = np.all(ok, axis=1)
+            Wg[idx[good]] = Wp[good]
+            nu[idx[good]] = nup[good]
+            degenerate[idx] = ~good | np.any(zero | np.any(rel, axis=2), axis=1)
+        nu = np.where(found[:, None, None], nu, np.nan)
+        dp, dR = gradients.envelope(P, R, template.origin_world, Wg, nu)
+        cat["d_objective_d_points"] = dp
+        cat["d_objective_d_frames"] = dR
+        cat["d_objective_d_wrenches"] = nu
+        cat["degenerate"] = np.asarray(degenerate, dtype=bool) | ~found
+    return cat

@@ -1,0 +1,177 @@
+"""Gradients of the optimal grip force with respect to the grasp (THEORY §8).
+
+With equilibrium ``Σ_i G_i(p_i, R_i) λ_i + w = 0`` and the Lagrangian
+``L = J + νᵀ(Σ_i G_i λ_i + w) + (contact terms on the local wrenches only)``, the envelope
+theorem at a KKT point gives, per load case (and summed over the cases),
+
+- ``∂J*/∂w = ν``,
+- ``∂J*/∂p_i = F_i × ν_m`` with ``F_i = R_i f_i`` the world force of contact i,
+- ``∂J*/∂R_i = (ν_f + ν_m × (p_i − o)) f_iᵀ + ν_m m_iᵀ`` (a free 3 × 3 matrix; project it
+  on the tangent space of the rotations for a frame that stays orthonormal).
+
+:func:`envelope` evaluates these. ``ν`` comes from the batched kernel's dual, or, for any
+other verified optimum (exact power-law and hemicylinder patches, rows solved by the
+reference path), from :func:`recover_multipliers`: the stationarity of the Lagrangian in
+each contact's transmitted wrench components,
+
+    ∂J/∂λ_i + G_iᵀ ν + Σ_c κ_ic ∇g_ic(λ_i) = 0,
+
+over the constraints ``g_ic ≤ 0`` that are active (friction/torsion limit surface, and a
+hemicylinder's tipping limits), solved in the least-squares sense. The gradient is
+two-sided only where that system has one solution with ``κ ≥ 0`` and no contact is
+released; elsewhere the row is flagged ``degenerate``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grasp.contact.models import (
+    MIN_PATCH_FORCE,
+    FixedPatch,
+    HemicylinderPatch,
+    PointContact,
+    PowerLawPatch,
+)
+from grasp.grasping.problem import GraspProblem
+
+#: A limit is active when the wrench uses at least 1 − this of it.
+ACTIVE_TOLERANCE = 1e-5
+
+#: Largest stationarity residual (relative to the objective's unit gradient) accepted.
+STATIONARITY_TOLERANCE = 1e-6
+
+#: Smallest singular value ratio of the stationarity system for a unique multiplier.
+RANK_TOLERANCE = 1e-9
+
+#: A contact below this fraction of the largest normal force of its case is released.
+RELEASED_FRACTION = 1e-6
+
+
+def _cross(a: NDArray, b: NDArray) -> NDArray:
+    return np.cross(a, b)
+
+
+def envelope(
+    points: NDArray[np.float64],
+    frames: NDArray[np.float64],
+    origin: NDArray[np.float64],
+    W: NDArray[np.float64],
+    nu: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(∂J*/∂p (n, k, 3), ∂J*/∂R (n, k, 3, 3))`` from wrenches and multipliers.
+
+    ``points`` (n, k, 3) [m], ``frames`` (n, k, 3, 3), ``W`` (n, K, k, 6) local wrenches
+    [N, N·m], ``nu`` (n, K, 6) equilibrium multipliers. Units: ∂J/∂p in objective units per
+    metre, ∂J/∂R in objective units.
+    """
+    f = W[..., :3]
+    m = W[..., 3:]
+    F = np.einsum("niab,nkib->nkia", frames, f)  # world forces (n, K, k, 3)
+    nf = nu[:, :, None, :3]
+    nm = np.broadcast_to(nu[:, :, None, 3:], F.shape)
+    dp = _cross(F, nm).sum(axis=1)
+    r = (points - origin)[:, None, :, :]
+    left = nf + _cross(nm, np.broadcast_to(r, F.shape))
+    dR = (left[..., :, None] * f[..., None, :] + nm[..., :, None] * m[..., None, :]).sum(axis=1)
+    return dp, dR
+
+
+def _limit_gradients(model, W: NDArray[np.float64]) -> tuple[list[NDArray], list[NDArray]]:
+    """Per constraint slot (3): gradient (…, 6) in the local wrench and activity (…,).
+
+    Slot 0: the limit surface (or the friction cone); slot 1: a linear torsion limit or the
+    tipping limit on m_x; slot 2: the tipping limit on m_y.
+    """
+    fx, fy, fz, mx, my, mz = (W[..., j] for j in range(6))
+    lead = W.shape[:-1]
+    grads = [np.zeros((*lead, 6)) for _ in range(3)]
+    active = [np.zeros(lead, dtype=bool) for _ in range(3)]
+    mu = model.mu
+    fpos = np.maximum(fz, MIN_PATCH_FORCE)
+    if type(model) is PointContact or (type(model) is FixedPatch and model.coupling == "linear"):
+        r = np.hypot(fx, fy)
+        rr = np.maximum(r, 1e-300)
+        grads[0][..., 0] = fx / rr
+        grads[0][..., 1] = fy / rr
+        grads[0][..., 2] = -mu
+        active[0] = r >= (1.0 - ACTIVE_TOLERANCE) * mu * fz
+        if type(model) is FixedPatch:
+            lim = mu * model.arm * fz
+            grads[1][..., 5] = np.sign(mz)
+            grads[1][..., 2] = -mu * model.arm
+            active[1] = np.abs(mz) >= (1.0 - ACTIVE_TOLERANCE) * lim
+        return grads, active
+    if type(model) is FixedPatch:
+        e = np.full(lead, model.arm)
+        dlog = np.zeros(lead)
+    elif type(model) is PowerLawPatch:
+        e = model.coefficient * fpos**model.gamma
+        dlog = model.gamma / fpos
+    elif type(model) is HemicylinderPatch:
+        e = np.vectorize(model.torsion_arm)(fpos)
+        dlog = np.vectorize(model.arm_log_slope)(fpos) / fpos
+    else:  # pragma: no cover - every model of grasp.contact.models is listed above
+        raise TypeError(type(model).__name__)
+    t = mz / e
+    r = np.sqrt(fx * fx + fy * fy + t * t)
+    rr = np.maximum(r, 1e-300)
+    grads[0][..., 0] = fx / rr
+    grads[0][..., 1] = fy / rr
+    grads[0][..., 5] = t / (rr * e)
+    grads[0][..., 2] = -mu - (t * t / rr) * dlog
+    active[0] = r >= (1.0 - ACTIVE_TOLERANCE) * mu * fz
+    if type(model) is HemicylinderPatch:
+        b = model.half_length
+        a = np.vectorize(model.half_width)(fpos)
+        grads[1][..., 3] = np.sign(mx)
+        grads[1][..., 2] = -b
+        active[1] = np.abs(mx) >= (1.0 - ACTIVE_TOLERANCE) * b * fz
+        grads[2][..., 4] = np.sign(my)
+        grads[2][..., 2] = -a * (1.0 + model.gamma)  # d(a(f) f)/df, a ∝ f^γ
+        active[2] = np.abs(my) >= (1.0 - ACTIVE_TOLERANCE) * a * fz
+    return grads, active
+
+
+def recover_multipliers(
+    template: GraspProblem, G: NDArray[np.float64], W: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Equilibrium multipliers ``ν`` (n, K, 6) of verified optima, and a degeneracy flag (n,).
+
+    ``G`` (n, k, 6, 6) grasp maps, ``W`` (n, K, k, 6) local wrenches of optimal rows of a
+    ``min_normal_force`` template (module docstring).
+    """
+    n, K, k = W.shape[:3]
+    ncol = 6 + 3 * k
+    A = np.zeros((n, K, 6 * k + 3 * k, ncol))
+    rhs = np.zeros((n, K, 6 * k + 3 * k))
+    fz = W[..., 2]
+    released = fz <= RELEASED_FRACTION * np.maximum(fz.max(axis=2, keepdims=True), 1e-300)
+    for i, model in enumerate(template.models):
+        grads, active = _limit_gradients(model, W[:, :, i, :])
+        keep = ~released[:, :, i]
+        rows = slice(6 * i, 6 * i + 6)
+        sel = np.zeros(6)
+        sel[list(model.selection)] = 1.0
+        # stationarity rows of the transmitted components: G_iᵀ ν + Σ κ ∇g = −e_z
+        A[:, :, rows, :6] = (G[:, None, i].transpose(0, 1, 3, 2) * sel[None, None, :, None]) * keep[
+            ..., None, None
+        ]
+        rhs[:, :, 6 * i + 2] = -1.0 * keep
+        for slot in range(3):
+            col = 6 + 3 * i + slot
+            on = active[slot] & keep
+            A[:, :, rows, col] = grads[slot] * sel * on[..., None]
+            A[:, :, 6 * k + 3 * i + slot, col] = ~on  # an inactive limit's κ is zero
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    inv = np.where(s > RANK_TOLERANCE * s[..., :1], 1.0 / np.maximum(s, 1e-300), 0.0)
+    theta = np.einsum("nkjc,nkj,nkmj,nkm->nkc", Vt, inv, U, rhs)
+    res = np.einsum("nkrc,nkc->nkr", A, theta) - rhs
+    bad = (
+        np.any(s[..., -1] <= RANK_TOLERANCE * s[..., 0], axis=1)
+        | np.any(np.abs(res).max(axis=2) > STATIONARITY_TOLERANCE, axis=1)
+        | np.any(theta[..., 6:] < -STATIONARITY_TOLERANCE, axis=(1, 2))
+        | np.any(released, axis=(1, 2))
+    )
+    return theta[..., :6], bad
