@@ -348,8 +348,7 @@ def solve_contact_sets(
         raise ValidationError(
             "template",
             template.name or template.describe(),
-            "a problem without hand data (point, fixed-patch, power-law or hemicylinder "
-            "contacts)",
+            "a problem without hand data (point, fixed-patch, power-law or hemicylinder contacts)",
         )
     k, K = template.n_contacts, template.n_cases
     P = np.asarray(points_world, dtype=float)
