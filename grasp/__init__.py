@@ -135,8 +135,8 @@ if TYPE_CHECKING:  # static tools see the names; the interpreter never runs thes
         UnknownNameError,
         ValidationError,
     )
-    from grasp.grasping.build import build_problem, load_problem
     from grasp.geometry import Box, Cylinder, Sphere
+    from grasp.grasping.build import build_problem, load_problem
     from grasp.grasping.problem import Contact, GraspProblem
     from grasp.paper import reproduce_paper
     from grasp.quality import force_closure, max_disturbance, slip_margins, wrench_space_quality
