@@ -18,7 +18,7 @@ ALLOWED = {
     "quality": {"contact", "geometry", "grasping", "solvers"},
 }
 #: Modules at the top of grasp/ that every layer may use.
-SHARED = {"errors", "_validation", "_tomlfile"}
+SHARED = {"errors", "_validation", "_tomlfile", "_version", "plausibility", "resources"}
 
 
 def _grasp_imports(path: Path) -> set[str]:

@@ -75,7 +75,7 @@ def build_parser(command: str | None = "*") -> argparse.ArgumentParser:
             subcommand gets a stub that only shows its summary in ``--help``. ``"*"``
             (the default) registers every subcommand in full; ``None`` none of them.
     """
-    from grasp import __version__
+    from grasp._version import __version__
 
     parser = argparse.ArgumentParser(
         prog="grasp",

@@ -174,7 +174,7 @@ def margin_record(solution: Any) -> dict[str, Any]:
     }
     if p.uncertainty:
         record["uncertainty"] = _f_tree(p.uncertainty)
-    if not solution.found:
+    if not solution.has_point:
         return record
     W = solution.wrenches_local
     s_mu = friction_margin(p, W)

@@ -340,7 +340,7 @@ class Solution:
         ``tol`` (forces [N]; moments over the problem's length scale) prints as 0, and no
         value prints as ``-0.0``.
         """
-        from grasp import __version__
+        from grasp._version import __version__
         from grasp.solvers.margin import margin_record
 
         p = self.problem
