@@ -69,6 +69,7 @@ nav:
   - Fingertip design: design.md
   - Grasp quality: quality.md
   - Performance: performance.md
+  - File formats: formats.md
   - Commands:
       - grasp solve: cli-solve.md
       - grasp design: cli-design.md
@@ -84,3 +85,4 @@ nav:
       - grasp.design: reference/design.md
       - grasp.viz: reference/viz.md
       - grasp.quality: reference/quality.md
+      - grasp.resources: reference/resources.md

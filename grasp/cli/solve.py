@@ -67,7 +67,7 @@ def register(sub: Any) -> None:
             "under its load with the least squeeze (or the objective the file names), with the "
             "soft-contact laws of the fingertips. PROBLEM is a problem file or the name of a "
             "bundled problem (grasp solve --list); without it, solves the bundled default "
-            f"problem ({DEFAULT_PROBLEM}: an Allegro hand holding a ball). "
+            f"problem ({DEFAULT_PROBLEM[: -len('.toml')]}: an Allegro hand holding a ball). "
             "Exit code 0 when optimal, 1 when infeasible or failed, 2 on bad input."
         ),
         epilog="Units: forces in N, moments and torques in N·m, lengths in mm in the table "
