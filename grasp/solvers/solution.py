@@ -10,6 +10,13 @@ residuals from the problem and the wrenches alone, whatever solver produced them
 - ``contact`` [N]: the largest exact-model violation
   (:meth:`grasp.contact.models.ContactModel.violation`), normal-force bound or budget excess;
 - ``torque`` [N·m]: the largest ``|τ_j| - τ_max,j`` (0 without limits).
+
+The check is relative: a residual passes when it is at most ``tol`` times the problem's
+scale, :attr:`Residuals.force_scale` (the largest load force, load moment over r, or
+normal force; :data:`FORCE_FLOOR` for a zero load with smaller forces) for the first two and
+:attr:`Residuals.torque_scale` (the largest torque limit or joint torque) for the third,
+so that a 1 mN load and a 1000 N squeeze are judged alike. A non-finite wrench or residual
+never passes.
 """
 
 from __future__ import annotations
@@ -23,8 +30,14 @@ from numpy.typing import NDArray
 
 from grasp.contact.models import violations
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.equilibrium import Geometry, largest_wrench
 
-STATUSES = ("optimal", "infeasible", "failed")
+STATUSES = ("optimal", "feasible", "infeasible", "failed")
+
+#: Force scale [N] of the relative check when the load is zero (the absolute floor of its
+#: tolerance, ``tol · FORCE_FLOOR``: 1e-9 N at the default tol), unless the normal forces
+#: are larger. A non-zero load, however small, is its own scale.
+FORCE_FLOOR = 1e-2
 
 
 @dataclass(frozen=True)
@@ -35,18 +48,38 @@ class Residuals:
         equilibrium: Worst equilibrium error [N].
         contact: Worst exact contact-model violation [N].
         torque: Worst torque-limit excess [N·m].
-        tol: Tolerance used for :attr:`ok`.
+        tol: Relative tolerance used for :attr:`ok` (dimensionless).
+        force_scale: The problem's force scale [N] (module docstring); 1 if not given.
+        torque_scale: The problem's torque scale [N·m]; 1 if not given.
     """
 
     equilibrium: float
     contact: float
     torque: float
     tol: float = 1e-7
+    force_scale: float = 1.0
+    torque_scale: float = 1.0
 
     @property
     def ok(self) -> bool:
-        """All residuals ≤ tol."""
-        return max(self.equilibrium, self.contact, self.torque) <= self.tol
+        """Every residual finite and ≤ ``tol`` times its scale (NaN never passes)."""
+        limit = self.tol * self.force_scale
+        # each compared on its own: max() would skip a NaN (NaN <= x is False, as wanted)
+        return bool(
+            self.equilibrium <= limit
+            and self.contact <= limit
+            and self.torque <= self.tol * self.torque_scale
+        )
+
+    @property
+    def worst(self) -> float:
+        """The largest residual relative to its scale (inf if any is not finite)."""
+        vals = (
+            self.equilibrium / self.force_scale,
+            self.contact / self.force_scale,
+            self.torque / self.torque_scale,
+        )
+        return max(vals) if all(math.isfinite(v) for v in vals) else math.inf
 
     def to_dict(self) -> dict[str, float]:
         """``{"equilibrium", "contact", "torque"}`` as plain floats."""
@@ -136,13 +169,13 @@ def _f(x: Any, zero: float = 0.0) -> Any:
     return 0.0 if abs(v) <= zero else v
 
 
-def _wrench(w: Any, tol: float, length: float) -> list[float]:
+def _wrench(w: Any, zero: float, length: float) -> list[float]:
     """A wrench ``(f, m)`` as JSON, noise printed as 0.
 
-    Forces below ``tol`` [N] and moments below ``tol·length`` [N·m] become 0 (the exact
+    Forces below ``zero`` [N] and moments below ``zero·length`` [N·m] become 0 (the exact
     check's equilibrium test, module docstring).
     """
-    return _f(w[:3], tol) + _f(w[3:], tol * length)
+    return _f(w[:3], zero) + _f(w[3:], zero * length)
 
 
 @dataclass(frozen=True)
@@ -151,7 +184,12 @@ class Solution:
 
     Attributes:
         problem: The problem solved.
-        status: ``"optimal"``, ``"infeasible"`` or ``"failed"``.
+        status: ``"optimal"`` (a verified exact-feasible point that met the method's
+            stopping test: a KKT point, a *local* certificate for the non-convex
+            variable-patch models), ``"feasible"`` (a verified exact-feasible point, but
+            the method stopped before its stopping test, e.g. at ``max_iter``),
+            ``"infeasible"`` (an outer approximation proves it) or ``"failed"``
+            (numerical breakdown; ``message`` says which and what to try).
         message: Why (for infeasible/failed) or a short note.
         solver: Which method produced it (``"clarabel"``, ``"cvxpy"``, ``"sequential"``,
             ``"ipopt"``).
@@ -189,23 +227,41 @@ class Solution:
         return self.status == "optimal"
 
     @property
+    def has_point(self) -> bool:
+        """Whether the wrenches are a verified exact-feasible point (optimal or feasible)."""
+        return self.status in ("optimal", "feasible")
+
+    @property
     def converged(self) -> bool:
         """Optimal, and the method met its stopping test.
 
         ``"optimal"`` means a point that passed the exact check at the end of the
-        method's optimisation. The sequential method can stop at ``max_iter`` (or at a
-        restricted program it cannot solve) before its stopping test: the point is then
-        exact-feasible and reported ``"optimal"``, but ``extras["converged"]`` is False and
-        ``message`` says "not converged". One-shot convex methods always converge.
+        method's optimisation and met its stopping test. The sequential method can stop
+        at ``max_iter`` (or at a restricted program it cannot solve) before its stopping
+        test: the point is then exact-feasible but reported ``"feasible"``, with
+        ``extras["converged"]`` False and a ``message`` saying "not converged". One-shot
+        convex methods always converge.
         """
         return self.found and bool(self.extras.get("converged", True))
+
+    @property
+    def certificate(self) -> str | None:
+        """What "optimal" certifies: ``"global"``, ``"local"`` or None (not optimal).
+
+        ``"global"``: every contact model is convex, so one conic program is exact.
+        ``"local"``: a variable patch makes the problem non-convex; the point is a KKT
+        point of the exact problem, and other local optima may be lower.
+        """
+        if not self.found:
+            return None
+        return "global" if self.problem.convex else "local"
 
     # --- derived results ------------------------------------------------------------------
 
     @property
     def objective(self) -> float | None:
-        """Objective value recomputed from the wrenches (None unless optimal)."""
-        if not self.found:
+        """Objective value recomputed from the wrenches (None unless optimal or feasible)."""
+        if not self.has_point:
             return None
         return objective_value(self.problem, self.wrenches_local, self.scale)
 
@@ -263,7 +319,11 @@ class Solution:
     # --- checks ---------------------------------------------------------------------------
 
     def verify(self, tol: float = 1e-7) -> Residuals:
-        """Residuals recomputed from the problem's exact models (module docstring)."""
+        """Residuals recomputed from the problem's exact models (module docstring).
+
+        ``tol`` is relative to the problem's force and torque scales; a NaN or infinite
+        wrench gives infinite residuals (never ``ok``).
+        """
         return residuals(self.problem, self.wrenches_local, self.scale, tol)
 
     def is_optimal(self, tol: float = 1e-7) -> bool:
@@ -276,16 +336,27 @@ class Solution:
         Every key, type, unit and frame is in docs/formats.md and the JSON Schema
         ``grasp schema solution``. Values a result does not define are None (JSON null):
         the objective, the wrenches, patch sizes, utilisations, joint torques and residuals
-        of an infeasible or failed result. Solver noise below the exact check's tolerance
-        ``tol`` (forces [N]; moments over the problem's length scale) prints as 0, and no
-        value prints as ``-0.0``.
+        of an infeasible or failed result (a ``"feasible"`` result has its verified point).
+        Solver noise below the exact check's tolerance prints as 0: forces below
+        ``tol·force_scale`` [N], moments below that times the length scale [N·m], joint
+        torques below ``tol·torque_scale`` [N·m], ratios below ``tol``. No value prints as
+        ``-0.0``.
         """
         from grasp import __version__
 
         p = self.problem
-        found = self.found
+        has = self.has_point
         res = self.verify(tol)
+        zero_f = tol * res.force_scale if has and math.isfinite(res.force_scale) else 0.0
+        zero_t = tol * res.torque_scale if has and math.isfinite(res.torque_scale) else 0.0
         case0 = self.cases[0]
+
+        def contacts(case: LoadCaseResult) -> list[dict[str, Any]]:
+            return [self._contact_dict(i, cr, tol, zero_f) for i, cr in enumerate(case.contacts)]
+
+        def torques(tau: Any) -> Any:
+            return _f(tau, zero_t) if has and tau is not None else None
+
         out: dict[str, Any] = {
             "grasp_version": __version__,
             "schema_version": SCHEMA_VERSION,
@@ -294,12 +365,13 @@ class Solution:
             "message": self.message,
             "objective": _f(self.objective),
             "objective_name": p.objective,
+            "certificate": self.certificate,
             "solver": self.solver,
             "object": {"origin": _f(p.origin_world), "external_wrench": _f(case0.external_wrench)},
-            "contacts": [self._contact_dict(i, cr, tol) for i, cr in enumerate(case0.contacts)],
+            "contacts": contacts(case0),
             "residuals": (
                 {k: _f(v) for k, v in res.to_dict().items()}
-                if found
+                if has
                 else dict.fromkeys(("equilibrium", "contact", "torque"))
             ),
             "iterations": int(self.iterations),
@@ -314,26 +386,36 @@ class Solution:
                 "released": [[int(i) for i in r] for r in newton["released"]],
             }
         if p.objective == "max_margin":
-            out["margin"] = _f(self.scale if found else None)
+            out["margin"] = _f(self.scale if has else None)
         if p.hand is not None:
             out["hand"] = {
                 str(k): _f(v) if not isinstance(v, str) else v for k, v in dict(p.hand).items()
             }
         if p.has_hand:
-            out["joint_torques"] = _f(case0.joint_torques, tol) if found else None
+            out["joint_torques"] = torques(case0.joint_torques)
             out["torque_limits"] = _f(p.torque_limits)
+            tau_g = (p.hand or {}).get("joint_torques_gravity")
+            if tau_g is not None and case0.joint_torques is not None:
+                # the links' weight (grasp.hands.gravity), reported beside the contact part
+                tau_g = np.asarray(tau_g, dtype=float)
+                out["joint_torques_contact"] = torques(case0.joint_torques)
+                out["joint_torques_gravity"] = _f(tau_g)
+                out["joint_torques_total"] = torques(case0.joint_torques + tau_g)
         if p.n_cases > 1:
             out["load_cases"] = [
                 {
                     "external_wrench": _f(c.external_wrench),
-                    "contacts": [self._contact_dict(i, cr, tol) for i, cr in enumerate(c.contacts)],
-                    "joint_torques": _f(c.joint_torques, tol) if found else None,
+                    "contacts": contacts(c),
+                    "joint_torques": torques(c.joint_torques),
                 }
                 for c in self.cases
             ]
         return out
 
-    def _contact_dict(self, i: int, cr: ContactResult, tol: float = 1e-7) -> dict[str, Any]:
+    def _contact_dict(
+        self, i: int, cr: ContactResult, tol: float = 1e-7, zero_force: float = 0.0
+    ) -> dict[str, Any]:
+        """One contact's JSON record; ``zero_force`` [N] is the noise level of its forces."""
         c = self.problem.contacts[i]
         out = {
             "name": cr.name,
@@ -350,10 +432,10 @@ class Solution:
             "friction_utilisation": None,
             "utilisation": None,
         }
-        if self.found:  # otherwise the wrench, and all that follows from it, is undefined
+        if self.has_point:  # otherwise the wrench, and all that follows from it, is undefined
             out.update(
-                wrench_local=_wrench(cr.wrench_local, tol, self.problem.length_scale),
-                normal_force=_f(cr.normal_force, tol),
+                wrench_local=_wrench(cr.wrench_local, zero_force, self.problem.length_scale),
+                normal_force=_f(cr.normal_force, zero_force),
                 half_width=_f(cr.half_width),
                 torsion_limit=_f(cr.torsion_limit),
                 torsion_ratio=_f(cr.torsion_ratio, tol),
@@ -367,7 +449,7 @@ class Solution:
         head = f"{self.solver}: {self.status}"
         if self.message:
             head += f" ({self.message})"
-        if not self.found:
+        if not self.has_point:
             return head
         lines = [head + f", objective {self.objective:.6g} ({self.problem.objective})"]
         for cr in self.contacts:
@@ -388,22 +470,6 @@ def objective_value(problem: GraspProblem, W: NDArray[np.float64], scale: float 
     if obj == "max_margin":
         return float(scale)
     return float(sum(np.sum(problem.joint_torques(W[k]) ** 2) for k in range(problem.n_cases)))
-
-
-def largest_wrench(rows: list[list[float]], length: float) -> float:
-    """``max_k max(‖f^k‖, ‖m^k‖/length)`` of wrenches ``(f, m)`` given as rows of 6 floats.
-
-    Force norms [N] and moment norms over a length [m]; plain floats, for a handful of load
-    cases (the exact check's equilibrium error, the force scale of the conic programs).
-    """
-    out = 0.0
-    for fx, fy, fz, mx, my, mz in rows:
-        out = max(
-            out,
-            math.sqrt(fx * fx + fy * fy + fz * fz),
-            math.sqrt(mx * mx + my * my + mz * mz) / length,
-        )
-    return out
 
 
 def residuals_many(
@@ -436,7 +502,29 @@ def residuals_many(
             con = np.maximum(con, fz[:, :, i].max(axis=1) - hi)
     if problem.normal_force_budget is not None:
         con = np.maximum(con, fz.sum(axis=2).max(axis=1) - problem.normal_force_budget)
-    return np.maximum(np.maximum(force, moment), con)
+    out = np.maximum(np.maximum(force, moment), con)
+    out[~np.isfinite(W).all(axis=(1, 2, 3)) | np.isnan(out)] = np.inf
+    return out
+
+
+def force_scales_many(
+    W: NDArray[np.float64],
+    scales: NDArray[np.float64],
+    lengths: NDArray[np.float64],
+    loads: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Force scale [N] of n solutions (:attr:`Residuals.force_scale`, the batch path): (n,).
+
+    The largest load force, load moment over the length scale, or normal force
+    (:data:`FORCE_FLOOR` for a zero load with smaller forces); arguments as
+    :func:`residuals_many`.
+    """
+    sw = scales[:, None, None] * loads
+    force = np.sqrt((sw[..., :3] ** 2).sum(axis=2)).max(axis=1)
+    moment = np.sqrt((sw[..., 3:] ** 2).sum(axis=2)).max(axis=1) / lengths
+    fz = np.abs(np.nan_to_num(W[..., 2], nan=0.0, posinf=0.0, neginf=0.0)).max(axis=(1, 2))
+    load = np.maximum(force, moment)
+    return np.maximum(np.maximum(load, fz), np.where(load == 0.0, FORCE_FLOOR, 0.0))
 
 
 def residuals(
@@ -450,16 +538,17 @@ def residuals(
 
     Vectorised over load cases and contacts (one ``einsum`` for equilibrium and one for
     the joint torques); the cones are each model's own exact ``violation``. ``geometry``
-    (a :class:`grasp.solvers.conic.Geometry`: grasp maps, length scale, loads) replaces the
+    (a :class:`grasp.solvers.equilibrium.Geometry`: grasp maps, length scale, loads) replaces the
     problem's own when given: the array path of :mod:`grasp.solvers.batch` uses it.
     """
     if geometry is None:
-        from grasp.solvers.conic import Geometry
-
         geometry = Geometry.of(problem)
     W = np.asarray(W, dtype=float)
     L = geometry.length_scale
     K = W.shape[0]
+    if not (np.all(np.isfinite(W)) and math.isfinite(scale)):
+        inf = math.inf
+        return Residuals(inf, inf, inf if problem.torque_limits is not None else 0.0, tol)
     # Σ_i G_i λ_i^k for every load case k, as one product: (K, 6k) @ (6k, 6)
     Gt = geometry.G.transpose(0, 2, 1).reshape(-1, 6)
     eq = scale * geometry.loads + W.reshape(K, -1) @ Gt
@@ -479,10 +568,16 @@ def residuals(
     if problem.normal_force_budget is not None:
         con = max(con, float(W[:, :, 2].sum(axis=1).max()) - problem.normal_force_budget)
     tq = 0.0
+    t_scale = 1.0
     if problem.torque_limits is not None:
         tau = joint_torques_all(problem, W)
         tq = float(np.max(np.abs(tau) - problem.torque_limits[None, :]))
-    return Residuals(float(eqv), float(max(con, 0.0)), float(max(tq, 0.0)), tol)
+        t_scale = max(float(np.max(problem.torque_limits)), float(np.max(np.abs(tau))))
+    load = largest_wrench((scale * geometry.loads).tolist(), L)
+    f_scale = max(
+        load, float(np.max(np.abs(W[:, :, 2]), initial=0.0)), FORCE_FLOOR if load == 0.0 else 0.0
+    )
+    return Residuals(float(eqv), float(max(con, 0.0)), float(max(tq, 0.0)), tol, f_scale, t_scale)
 
 
 def joint_torques_all(problem: GraspProblem, W: NDArray[np.float64]) -> NDArray[np.float64]:
