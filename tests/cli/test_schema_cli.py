@@ -221,3 +221,35 @@ def test_design_json_validates(tmp_path, capsys):
     assert by_radius[0.005]["feasible"] and by_radius[0.005]["grip_force"] > 0
     assert not by_radius[0.012]["feasible"] and by_radius[0.012]["grip_force"] is None
     assert d["best"]["radius"] == 0.005
+
+
+def _allegro():
+    return tomllib.loads(PROBLEMS["allegro-sphere"].read_text(encoding="utf-8"))
+
+
+BAD_HANDS = {
+    "tips without urdf": lambda h: h.update(tips={"thumb": "link_15.0_tip"}),
+    "rpy without position": lambda h: (h.pop("position", None), h.update(rpy=[0.0, 0.0, 0.1])),
+    "no fingers": lambda h: h.pop("fingers"),
+    "a finger twice": lambda h: h.update(fingers=["thumb", "thumb"]),
+    "zero torque limit": lambda h: h.update(torque_limit=0.0),
+    "unknown key": lambda h: h.update(wrist="left"),
+}
+
+
+@pytest.mark.parametrize("mistake", sorted(BAD_HANDS))
+def test_schema_and_reader_both_reject_a_bad_hand(mistake):
+    data = _allegro()
+    assert errors("problem", data) == [] and parse_problem(copy.deepcopy(data)) is not None
+    BAD_HANDS[mistake](data["hand"])
+    assert errors("problem", data), f"schema accepts: {mistake}"
+    with pytest.raises(GraspError):
+        parse_problem(data)
+
+
+def test_a_per_joint_torque_limit_table_is_valid_for_both():
+    data = _allegro()
+    data["hand"]["torque_limit"] = {"joint_0.0": 0.5, "joint_12.0": 0.9}
+    assert errors("problem", data) == []
+    spec = parse_problem(data)
+    assert spec.hand.torque_limit == {"joint_0.0": 0.5, "joint_12.0": 0.9}
