@@ -8,6 +8,7 @@ error names the file and the dotted key path (``fingertip.radius``, ``contacts[2
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -19,12 +20,23 @@ import numpy as np
 from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.patch import pressure_exponent
-from grasp.errors import GraspError, UnknownNameError
+from grasp.errors import GraspError, UnknownNameError, ValidationError
 from grasp.geometry import GraspObject, object_from_dict
+from grasp.grasping.problem import safety_factor
+from grasp.grasping.uncertainty import PowerLawRegion, Range, load_vertices
 
 OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "max_margin")
 MODELS = ("point", "fixed_patch", "power_law")
 FINGERTIP_SHAPES = ("hemisphere", "hemicylinder")
+
+#: Fingertip keys a problem file must give (in ``[fingertip]`` or on every contact): no
+#: silent default decides the shape, size, material, friction or contact model.
+REQUIRED_FINGERTIP_KEYS = ("shape", "radius", "material", "friction", "model")
+
+_FINGERTIP_EXAMPLE = (
+    '[fingertip] shape = "hemisphere", radius = 0.0076 (m), material = "RTV 1701", '
+    'friction = 1.0, model = "power_law"'
+)
 
 #: A contact point may sit this far from the object's surface [m] (the format says: on the surface).
 SURFACE_TOLERANCE = 1e-4
@@ -43,8 +55,8 @@ _FINGERTIP_KEYS = (
 )
 _CONTACT_KEYS = ("name", "point", "normal", "axis") + _FINGERTIP_KEYS
 _TABLES = {
-    "problem": ("name", "objective", "description"),
-    "fingertip": _FINGERTIP_KEYS,
+    "problem": ("name", "objective", "description", "friction_safety_factor"),
+    "fingertip": _FINGERTIP_KEYS + ("power_law_range", "power_law_fit"),
     "object": None,  # checked by object_from_dict
     "load": ("gravity", "wrench", "wrenches"),
     "hand": (
@@ -82,6 +94,8 @@ class FingertipSpec:
         patch_force: Normal force at which a fixed patch is frozen [N] (fixed_patch only).
         max_force: Optional upper bound on the normal force [N].
         min_force: Optional lower bound on the normal force [N].
+        friction_range: ``(μ_min, μ_max)`` when the file gives ``friction = {min, max}``;
+            then :attr:`friction` is ``μ_min``, the exact worst case.
     """
 
     shape: str = "hemisphere"
@@ -94,6 +108,7 @@ class FingertipSpec:
     patch_force: float | None = None
     max_force: float | None = None
     min_force: float = 0.0
+    friction_range: tuple[float, float] | None = None
 
     def fingertip(self) -> Hemisphere | Hemicylinder:
         """The fingertip this spec describes."""
@@ -158,6 +173,16 @@ class ProblemSpec:
         hand: The hand, or None for explicit contacts.
         contacts: Explicit contacts (empty with a hand).
         path: The file it was read from.
+        friction_safety_factor: ``[problem] friction_safety_factor`` k (1 = no margin):
+            every contact is solved with ``μ/k``.
+        mass_range: ``[object] mass = {min, max}`` [kg], or None (then ``object.mass`` is
+            the mass; with a range it is the range's maximum).
+        center_of_mass: ``[object] center_of_mass``: three ranges [m] in the object's
+            frame relative to its origin, or None (at the origin).
+        power_law_region: ``[fingertip] power_law_range = {c = {min, max}, gamma = {min,
+            max}}`` (c in m·N^-γ for the file's fingertip), or the 95 % intervals of a
+            ``grasp fit --json`` output named by ``power_law_fit``; the solve then holds for
+            every (c, γ) in the box (:mod:`grasp.solvers.robust`).
     """
 
     name: str
@@ -171,9 +196,28 @@ class ProblemSpec:
     description: str = ""
     path: Path | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    friction_safety_factor: float = 1.0
+    mass_range: Range | None = None
+    center_of_mass: tuple[Range, Range, Range] | None = None
+
+    power_law_region: PowerLawRegion | None = None
+
+    @property
+    def has_load_set(self) -> bool:
+        """Whether the file gives a mass range or a centre of mass (load vertices)."""
+        return self.mass_range is not None or self.center_of_mass is not None
 
     def external_wrenches(self) -> np.ndarray:
-        """(k, 6) total external wrench of each load case: gravity on the mass plus the extra."""
+        """(k, 6) total external wrench of each load case: gravity on the mass plus the extra.
+
+        With a mass range or a centre of mass, the load cases are the vertices of the set
+        (:func:`grasp.grasping.uncertainty.load_vertices`).
+        """
+        if self.has_load_set:
+            mass = self.mass_range or Range(self.object.mass, self.object.mass, "object.mass")
+            return load_vertices(
+                self.wrenches, self.gravity, mass, self.center_of_mass, self.object.rotation
+            )
         g = np.concatenate([self.object.mass * self.gravity, np.zeros(3)])
         return self.wrenches + g
 
@@ -225,9 +269,18 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
         if table["model"] not in MODELS:
             raise UnknownNameError(f"contact model ({where}.model)", table["model"], MODELS)
         kw["model"] = table["model"]
-    for key in ("radius", "length", "friction", "patch_force", "max_force"):
+    for key in ("radius", "length", "patch_force", "max_force"):
         if key in table:
             kw[key] = _number(table, key, where, positive=True)
+    if isinstance(table.get("friction"), Mapping):
+        try:
+            mu = Range.parse(f"{where}.friction", dict(table["friction"]), positive=True)
+        except GraspError as exn:
+            raise _fail(str(exn), f"{where}.friction") from exn
+        kw["friction"], kw["friction_range"] = mu.low, (mu.low, mu.high)
+    elif "friction" in table:
+        kw["friction"] = _number(table, "friction", where, positive=True)
+        kw["friction_range"] = None
     if "min_force" in table:
         kw["min_force"] = _number(table, "min_force", where, nonnegative=True)
     if "material" in table:
@@ -255,6 +308,9 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
         spec.fingertip()  # the material exists and has a law for this shape
     except UnknownNameError:
         raise
+    except ValidationError as exn:
+        key = exn.name if exn.name in ("radius", "length") else "material"
+        raise _fail(str(exn), f"{where}.{key}") from exn
     except GraspError as exn:
         raise _fail(str(exn), f"{where}.material") from exn
     return spec
@@ -301,6 +357,82 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     if tip.shape == "hemicylinder" and axis is None:
         raise _fail("a hemicylinder contact needs its axis (a tangent direction)", f"{where}.axis")
     return ContactSpec(name, point, normal, axis, tip)
+
+
+def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | None:
+    """Take ``power_law_range`` or ``power_law_fit`` out of ``[fingertip]``."""
+    rng = table.pop("power_law_range", None)
+    fit = table.pop("power_law_fit", None)
+    if rng is not None and fit is not None:
+        raise _fail("give power_law_range or power_law_fit, not both", "fingertip.power_law_fit")
+    if rng is not None:
+        where = "fingertip.power_law_range"
+        if not isinstance(rng, Mapping) or set(rng) != {"c", "gamma"}:
+            raise _fail(f"expected {{c = {{min, max}}, gamma = {{min, max}}}}, got {rng!r}", where)
+        try:
+            return PowerLawRegion(
+                Range.parse(
+                    f"{where}.c", dict(rng["c"]) if isinstance(rng["c"], Mapping) else rng["c"]
+                ),
+                Range.parse(
+                    f"{where}.gamma",
+                    dict(rng["gamma"]) if isinstance(rng["gamma"], Mapping) else rng["gamma"],
+                ),
+            )
+        except GraspError as exn:
+            raise _fail(str(exn), where) from exn
+    if fit is not None:
+        where = "fingertip.power_law_fit"
+        if not isinstance(fit, str):
+            raise _fail(f"expected the path of a 'grasp fit --json' output, got {fit!r}", where)
+        fit_path = Path(fit) if path is None else (path.parent / fit)
+        try:
+            record = json.loads(fit_path.read_text(encoding="utf-8"))
+            return PowerLawRegion.from_fit(record)
+        except OSError as exn:
+            raise _fail(f"cannot read {fit_path}: {exn.strerror}", where) from exn
+        except (ValueError, KeyError, TypeError, IndexError) as exn:
+            raise _fail(
+                f"{fit_path} is not a 'grasp fit --json' output with c_ci and gamma_ci ({exn})",
+                where,
+            ) from exn
+    return None
+
+
+def _object(table: Any) -> tuple[GraspObject, Range | None, tuple[Range, ...] | None]:
+    """``[object]``, with ``mass = {min, max}`` and ``center_of_mass`` taken out first."""
+    if not isinstance(table, Mapping):
+        return object_from_dict(table), None, None
+    table = dict(table)
+    mass_range, com = None, None
+    if isinstance(table.get("mass"), Mapping):
+        try:
+            mass_range = Range.parse("object.mass", dict(table["mass"]))
+        except GraspError as exn:
+            raise _fail(str(exn), "object.mass") from exn
+        if mass_range.low < 0.0:
+            raise _fail(f"expected masses >= 0 kg, got {mass_range.low!r}", "object.mass")
+        table["mass"] = mass_range.high
+    if "center_of_mass" in table:
+        value = table.pop("center_of_mass")
+        where = "object.center_of_mass"
+        if isinstance(value, Mapping):
+            if set(value) != {"min", "max"}:
+                raise _fail(
+                    f"expected [x, y, z] or {{min = [x, y, z], max = [x, y, z]}}, got {value!r}",
+                    where,
+                )
+            lo = _vector(value["min"], 3, f"{where}.min")
+            hi = _vector(value["max"], 3, f"{where}.max")
+        else:
+            lo = hi = _vector(value, 3, where)
+        try:
+            com = tuple(
+                Range(a, b, f"{where}[{i}]") for i, (a, b) in enumerate(zip(lo, hi, strict=True))
+            )
+        except GraspError as exn:
+            raise _fail(str(exn), where) from exn
+    return object_from_dict(table), mass_range, com
 
 
 def _torque_limit(value: Any) -> float | dict[str, float]:
@@ -394,8 +526,35 @@ def _hand(table: Any, path: Path | None = None) -> HandSpec:
     )
 
 
-def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemSpec:
-    """Validate the tables of a problem file already parsed from TOML."""
+def _require_fingertip(data: Mapping[str, Any]) -> None:
+    """Refuse a file that leaves a key of :data:`REQUIRED_FINGERTIP_KEYS` to a default."""
+    given = set(data.get("fingertip", {}))
+    contacts = data.get("contacts") if "hand" not in data else None
+    tables = contacts if isinstance(contacts, list) and contacts else [{}]
+    for i, table in enumerate(tables):
+        missing = [k for k in REQUIRED_FINGERTIP_KEYS if k not in given and k not in table]
+        if missing:
+            where = "" if len(tables) == 1 else f" (nor does contacts[{i}])"
+            raise _fail(
+                f"missing key {missing[0]!r}: the fingertip has no default, the file must say "
+                f"which one it uses{where}; missing: {', '.join(missing)}; for example "
+                f"{_FINGERTIP_EXAMPLE}",
+                f"fingertip.{missing[0]}",
+            )
+
+
+def parse_problem(
+    data: Mapping[str, Any], path: Path | None = None, *, fingertip_required: bool = True
+) -> ProblemSpec:
+    """Validate the tables of a problem file already parsed from TOML.
+
+    Args:
+        data: The parsed tables.
+        path: The file they came from (for messages and the default name).
+        fingertip_required: Refuse tables that leave a key of
+            :data:`REQUIRED_FINGERTIP_KEYS` to a default (False where the caller supplies
+            the fingertip itself, as a design study does for its tasks).
+    """
     for key in data:
         if key not in _TABLES:
             raise _fail(f"unknown table; allowed: {', '.join(_TABLES)}", key)
@@ -406,14 +565,20 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
     for key in ("name", "description"):
         if key in prob and not isinstance(prob[key], str):
             raise _fail(f"expected a string, got {prob[key]!r}", f"problem.{key}")
+    k = 1.0
+    if "friction_safety_factor" in prob:
+        try:
+            k = safety_factor("problem.friction_safety_factor", prob["friction_safety_factor"])
+        except GraspError as exn:
+            raise _fail(str(exn), "problem.friction_safety_factor") from exn
     if "object" not in data:
         raise _fail("missing table [object]", "object")
-    obj = object_from_dict(data["object"])
-    base = _fingertip(
-        _check_keys(data.get("fingertip", {}), _FINGERTIP_KEYS, "fingertip"),
-        FingertipSpec(),
-        "fingertip",
-    )
+    obj, mass_range, com = _object(data["object"])
+    if fingertip_required:
+        _require_fingertip(data)
+    tip_table = dict(_check_keys(data.get("fingertip", {}), _TABLES["fingertip"], "fingertip"))
+    region = _law_region(tip_table, path)
+    base = _fingertip(tip_table, FingertipSpec(), "fingertip")
     load = _check_keys(data.get("load", {}), _TABLES["load"], "load")
     gravity = _vector(load.get("gravity", [0.0, 0.0, -9.81]), 3, "load.gravity")
     if "wrench" in load and "wrenches" in load:
@@ -452,6 +617,10 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
         hand=hand,
         contacts=contacts,
         path=path,
+        friction_safety_factor=k,
+        mass_range=mass_range,
+        center_of_mass=com,
+        power_law_region=region,
     )
 
 

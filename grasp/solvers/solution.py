@@ -343,6 +343,7 @@ class Solution:
         ``-0.0``.
         """
         from grasp import __version__
+        from grasp.solvers.margin import margin_record
 
         p = self.problem
         has = self.has_point
@@ -385,6 +386,7 @@ class Solution:
                 "kkt_residual": float(newton["kkt_residual"]),
                 "released": [[int(i) for i in r] for r in newton["released"]],
             }
+        out.update(margin_record(self))  # holding margin, warnings, fingertip parameters
         if p.objective == "max_margin":
             out["margin"] = _f(self.scale if has else None)
         if p.hand is not None:
