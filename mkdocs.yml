@@ -70,6 +70,7 @@ nav:
   - Grasp quality: quality.md
   - Performance: performance.md
   - Architecture: architecture.md
+  - File formats: formats.md
   - Commands:
       - grasp solve: cli-solve.md
       - grasp design: cli-design.md
@@ -88,3 +89,4 @@ nav:
       - grasp.design: reference/design.md
       - grasp.viz: reference/viz.md
       - grasp.quality: reference/quality.md
+      - grasp.resources: reference/resources.md

@@ -234,8 +234,12 @@ def describe_urdf(
             faces the tip frame's +z unless given).
         preshape: Starting configuration for placement (default: the middle of each joint's
             range).
-        palm_point, palm_normal, hold_point, opposing, licence, readme: As in
-            :class:`~grasp.hands.registry.HandDescription`.
+        palm_point: As in :class:`~grasp.hands.registry.HandDescription`.
+        palm_normal: As in :class:`~grasp.hands.registry.HandDescription`.
+        hold_point: As in :class:`~grasp.hands.registry.HandDescription`.
+        opposing: As in :class:`~grasp.hands.registry.HandDescription`.
+        licence: As in :class:`~grasp.hands.registry.HandDescription`.
+        readme: As in :class:`~grasp.hands.registry.HandDescription`.
         replaces_tips: Links whose collision geometry the mounted tips replace.
 
     Raises:

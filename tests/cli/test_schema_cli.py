@@ -105,7 +105,40 @@ BAD_PROBLEMS = {
     "short point": lambda d: d["contacts"][0].update(point=[0.0, 0.0]),
     "wrench and wrenches": lambda d: d["load"].update(wrenches=[[0.0] * 6]),
     "unknown objective": lambda d: d.setdefault("problem", {}).update(objective="max_fun"),
+    "no material anywhere": lambda d: d["fingertip"].pop("material"),
+    "zero safety factor": lambda d: d.setdefault("problem", {}).update(friction_safety_factor=0),
+    "friction range without max": lambda d: d["fingertip"].update(friction={"min": 0.5}),
+    "negative mass range": lambda d: d["object"].update(mass={"min": -0.1, "max": 0.1}),
+    "short centre of mass": lambda d: d["object"].update(center_of_mass=[0.0, 0.01]),
+    "law range and fit": lambda d: d["fingertip"].update(
+        power_law_range={"c": 0.002, "gamma": {"min": 0.2, "max": 0.3}}, power_law_fit="f.json"
+    ),
 }
+
+
+def test_uncertainty_ranges_are_valid_for_both():
+    data = _pinch()
+    data["problem"]["friction_safety_factor"] = 1.2
+    data["fingertip"]["friction"] = {"min": 0.8, "max": 1.2}
+    data["object"]["mass"] = {"min": 0.05, "max": 0.1}
+    data["object"]["center_of_mass"] = {"min": [0.0, 0.0, -0.005], "max": [0.0, 0.0, 0.005]}
+    data["fingertip"]["power_law_range"] = {"c": {"min": 1.5e-3, "max": 2e-3}, "gamma": 0.25}
+    assert errors("problem", data) == []
+    spec = parse_problem(data)
+    assert spec.friction_safety_factor == 1.2 and spec.mass_range.high == 0.1
+
+
+def test_a_fingertip_key_given_on_every_contact_is_enough_for_both():
+    data = _pinch()
+    data["fingertip"].pop("material")
+    for c in data["contacts"]:
+        c["material"] = "RTV 23"
+    assert errors("problem", data) == []
+    assert parse_problem(copy.deepcopy(data)) is not None
+    data["contacts"][1].pop("material")  # one contact left to a default: both refuse
+    assert errors("problem", data)
+    with pytest.raises(GraspError):
+        parse_problem(data)
 
 
 @pytest.mark.parametrize("mistake", sorted(BAD_PROBLEMS))
@@ -221,3 +254,35 @@ def test_design_json_validates(tmp_path, capsys):
     assert by_radius[0.005]["feasible"] and by_radius[0.005]["grip_force"] > 0
     assert not by_radius[0.012]["feasible"] and by_radius[0.012]["grip_force"] is None
     assert d["best"]["radius"] == 0.005
+
+
+def _allegro():
+    return tomllib.loads(PROBLEMS["allegro-sphere"].read_text(encoding="utf-8"))
+
+
+BAD_HANDS = {
+    "tips without urdf": lambda h: h.update(tips={"thumb": "link_15.0_tip"}),
+    "rpy without position": lambda h: (h.pop("position", None), h.update(rpy=[0.0, 0.0, 0.1])),
+    "no fingers": lambda h: h.pop("fingers"),
+    "a finger twice": lambda h: h.update(fingers=["thumb", "thumb"]),
+    "zero torque limit": lambda h: h.update(torque_limit=0.0),
+    "unknown key": lambda h: h.update(wrist="left"),
+}
+
+
+@pytest.mark.parametrize("mistake", sorted(BAD_HANDS))
+def test_schema_and_reader_both_reject_a_bad_hand(mistake):
+    data = _allegro()
+    assert errors("problem", data) == [] and parse_problem(copy.deepcopy(data)) is not None
+    BAD_HANDS[mistake](data["hand"])
+    assert errors("problem", data), f"schema accepts: {mistake}"
+    with pytest.raises(GraspError):
+        parse_problem(data)
+
+
+def test_a_per_joint_torque_limit_table_is_valid_for_both():
+    data = _allegro()
+    data["hand"]["torque_limit"] = {"joint_0.0": 0.5, "joint_12.0": 0.9}
+    assert errors("problem", data) == []
+    spec = parse_problem(data)
+    assert spec.hand.torque_limit == {"joint_0.0": 0.5, "joint_12.0": 0.9}
