@@ -26,9 +26,11 @@ PROBLEM = """
 name = "byo"
 
 [fingertip]
+shape = "hemisphere"
 radius = 0.01
 material = "RTV 1701"
 friction = 0.8
+model = "power_law"
 
 [object]
 shape = "box"

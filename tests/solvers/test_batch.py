@@ -207,7 +207,7 @@ def test_errors():
     # variable patches are solved in batch since issue 14, for min_normal_force
     margin = grasp(0, model="power_law", objective="max_margin", normal_force_budget=20.0)
     with pytest.raises(ValidationError, match="convex"):
-        solve_contact_sets(margin, np.zeros((1, 4, 3)), np.zeros((1, 4, 3, 3)))
+        solve_contact_sets(margin, np.zeros((1, 4, 3)), np.broadcast_to(np.eye(3), (1, 4, 3, 3)))
 
 
 def test_benchmark_smoke(tmp_path):
