@@ -12,7 +12,7 @@ Run:  python examples/pinch_closed_form.py
 import numpy as np
 
 import grasp
-from grasp.grasping.grasp_map import contact_frame
+from grasp.geometry import contact_frame
 
 
 def pinch_contacts(width, **contact_options):

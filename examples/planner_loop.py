@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 import grasp
-from grasp.grasping.grasp_map import contact_frame
+from grasp.geometry import contact_frame
 from grasp.solvers.batch import solve_batch, solve_contact_sets
 
 TIP = grasp.Hemisphere(radius=0.01, material="RTV 1701")

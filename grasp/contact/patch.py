@@ -160,6 +160,43 @@ def rectangle_torsion_ratio(a: float, b: float, pressure: Any = "hertz") -> floa
     return top / (2.0 * b * b * bottom)
 
 
+def _is_symbolic(x: Any) -> bool:
+    return type(x).__module__.startswith("casadi")
+
+
+def rectangle_torsion_arm(a: Any, b: Any, pressure: Any = "hertz") -> Any:
+    """Torsion arm ``e = m_max/(μN) = b · ratio(a/b)`` [m] of the rectangle |x| ≤ a, |y| ≤ b.
+
+    One formula for floats and CasADi expressions (IPOPT, the design optimiser): uniform
+    pressure has the closed-form mean radius of :func:`rectangle_mean_radius_uniform`, Hertz
+    the 96-point Gauss rule in ``x = a sin θ`` of :func:`rectangle_torsion_ratio`, written
+    with the operations numpy and CasADi share (``sqrt``, ``log``, a weighted sum). Numbers
+    go to :func:`rectangle_torsion_ratio` (which also takes other pressures and ``a = 0``).
+
+    Raises:
+        NotImplementedError: a symbolic arm for a pressure other than Hertz or uniform.
+    """
+    if not (_is_symbolic(a) or _is_symbolic(b)):
+        return float(b) * rectangle_torsion_ratio(float(a), float(b), pressure)
+    import casadi as ca
+
+    k = pressure_exponent(pressure)
+    if math.isinf(k):
+        d = ca.sqrt(a * a + b * b)
+        return (
+            d + a * a / (2 * b) * ca.log((b + d) / a) + b * b / (2 * a) * ca.log((a + d) / b)
+        ) / 3.0
+    if k != 2.0:
+        raise NotImplementedError("symbolic hemicylinder arms need 'hertz' or 'uniform' pressure")
+    t, w = _gauss_sine_nodes(96)
+    total = 0
+    for tj, wj in zip(t.tolist(), w.tolist(), strict=True):
+        x = a * tj
+        d = ca.sqrt(x * x + b * b)
+        total = total + wj * (b * d + x * x * ca.log((b + d) / x))
+    return total / (b * math.pi / 2.0)
+
+
 def rectangle_torsion_limit(
     N: ArrayLike, a: float, b: float, mu: float, pressure: Any = "hertz"
 ) -> Any:

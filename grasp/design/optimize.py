@@ -18,9 +18,9 @@ is re-solved at the optimal size with :func:`grasp.design.evaluate.solve_grip`.
 
 Why the constraints are written here and not taken from :mod:`grasp.solvers.ipopt`: there
 the fingertip is a number (``c``, ``b`` fixed per contact), here ``c(R, b)`` and ``b`` are
-expressions of the design variables. The torsion arm uses the same 96-point Gauss rule
-(:func:`grasp.contact.patch._gauss_sine_nodes`) and closed forms as the library, so the
-two agree to rounding; the grasp maps and length scale come from the task's problem.
+expressions of the design variables. The torsion arm is the library's own
+(:func:`grasp.contact.patch.rectangle_torsion_arm`, which takes CasADi expressions); the
+grasp maps and length scale come from the task's problem.
 """
 
 from __future__ import annotations
@@ -32,9 +32,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from grasp.contact import patch
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.materials import material
-from grasp.contact.patch import _gauss_sine_nodes
 from grasp.design.evaluate import Settings, solve_grip
 from grasp.design.grip import task_problem
 from grasp.design.space import Design, Envelope
@@ -55,7 +55,6 @@ IPOPT_OPTIONS: dict[str, Any] = {
 }
 
 #: Gauss-Legendre nodes of the Hertz rectangle integral (as grasp.contact.patch).
-_HERTZ_NODES = 96
 
 #: Tolerance of the exact check of the optimum [N] (as :meth:`grasp.solvers.Solution.verify`).
 CHECK_TOL = 1e-7
@@ -131,18 +130,7 @@ def torsion_arm_expr(shape: str, a: Any, b: Any, ck: Any, pressure: str) -> Any:
     """
     if shape == "hemisphere":
         return ck * a
-    if pressure == "uniform":
-        d = ca.sqrt(a * a + b * b)
-        return (
-            d + a * a / (2 * b) * ca.log((b + d) / a) + b * b / (2 * a) * ca.log((a + d) / b)
-        ) / 3.0
-    t, w = _gauss_sine_nodes(_HERTZ_NODES)
-    total = 0
-    for tj, wj in zip(t, w, strict=True):
-        x = a * float(tj)
-        d = ca.sqrt(x * x + b * b)
-        total = total + float(wj) * (b * d + x * x * ca.log((b + d) / x))
-    return total / (b * math.pi / 2.0)
+    return patch.rectangle_torsion_arm(a, b, pressure)
 
 
 @dataclass

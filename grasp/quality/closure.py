@@ -28,9 +28,9 @@ import cvxpy as cp
 import numpy as np
 from numpy.typing import NDArray
 
-from grasp.contact.models import FixedPatch, HemicylinderPatch, PointContact
 from grasp.errors import SolverError, ValidationError
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.formulations import formulation_of
 
 #: ``t*`` [N per N of total normal force] above which the grasp counts as force closure.
 CLOSURE_TOL = 1e-7
@@ -95,25 +95,9 @@ def force_closure(problem: GraspProblem, *, tol: float = CLOSURE_TOL) -> ForceCl
         idx = {j: n for n, j in enumerate(sel)}
         f, ft = v[idx[2]], cp.hstack([v[idx[0]], v[idx[1]]])
         fz.append(f)
-        mu = m.mu
-        if isinstance(m, PointContact):
-            cons.append(cp.SOC(mu * f - t, ft))
-            cones.append("point: |f_t| <= mu f_z")
-        elif isinstance(m, FixedPatch):
-            mz = v[idx[5]] * L / m.arm  # m_z / e
-            if m.coupling == "ellipsoid":
-                cons.append(cp.SOC(mu * f - t, cp.hstack([ft, mz])))
-                cones.append("fixed patch: |(f_t, m_z/e)| <= mu f_z")
-            else:
-                cons += [cp.SOC(mu * f - t, ft), cp.abs(mz) <= mu * f - t]
-                cones.append("fixed patch (linear): |f_t| <= mu f_z, |m_z| <= mu e f_z")
-        elif isinstance(m, HemicylinderPatch):
-            b = m.half_length
-            cons += [cp.SOC(mu * f - t, ft), cp.abs(v[idx[3]] * L / b) <= f - t]
-            cones.append("hemicylinder: |f_t| <= mu f_z, |m_x| <= b f_z, m_y, m_z free")
-        else:
-            cons.append(cp.SOC(mu * f - t, ft))
-            cones.append("power-law disk: |f_t| <= mu f_z, m_z free (conic hull)")
+        more, text = formulation_of(m).closure_cones(m, v, idx, f, ft, t, L)
+        cons += more
+        cones.append(text)
     total = sum(G @ v for G, v in zip(blocks, lam, strict=True))
     cons += [total == 0, sum(fz) == 1.0, t <= 1.0]
     prob = cp.Problem(cp.Maximize(t), cons)

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from grasp.contact.models import FixedPatch, HemicylinderPatch, ellipsoid_norm
 from grasp.errors import ValidationError
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.formulations import formulation_of
 
 
 @dataclass(frozen=True)
@@ -66,14 +66,8 @@ def contact_slip_margins(
         m = c.wrench_model
         fz = float(w[2])
         e = float(m.torsion_arm(max(fz, 0.0))) if m.has_torsion else 0.0
-        if isinstance(m, FixedPatch) and m.coupling == "linear":
-            load = max(math.hypot(w[0], w[1]), abs(w[5]) / e)
-        elif m.has_torsion and e > 0.0:
-            load = ellipsoid_norm(w, e)
-        elif m.has_torsion and w[5] != 0.0:
-            load = math.inf
-        else:
-            load = math.hypot(w[0], w[1])
+        form = formulation_of(m)
+        load = form.slip_load(m, w, e)
         limit = m.mu * fz
         margin = limit - load
         if limit > 0.0:
@@ -91,7 +85,7 @@ def contact_slip_margins(
                 distance=margin / math.sqrt(1.0 + m.mu**2),
                 utilisation=util,
                 torsion_arm=e,
-                tipping_ratio=m.tipping_ratio(w) if isinstance(m, HemicylinderPatch) else None,
+                tipping_ratio=m.tipping_ratio(w) if form.tipping else None,
             )
         )
     return tuple(out)

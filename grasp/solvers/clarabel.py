@@ -28,11 +28,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 
-from grasp.contact.models import FixedPatch, HemicylinderPatch, PointContact
 from grasp.errors import SolverError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
 from grasp.solvers.conic import ContactSpec, Geometry
+from grasp.solvers.formulations import formulation_of
 from grasp.solvers.solution import Solution, residuals
 
 #: Clarabel settings used unless overridden (tight: results are verified to 1e-7 N).
@@ -61,23 +61,9 @@ UNBOUNDED_STATUSES = frozenset({"DualInfeasible", "AlmostDualInfeasible"})
 SOLVED_STATUSES = frozenset({"Solved", "AlmostSolved"})
 
 
-_POINT = ContactSpec("point")
-
-
 def convex_spec(model: Any, name: str = "") -> ContactSpec:
     """How a convex model enters the conic program (raises SolverError otherwise)."""
-    if isinstance(model, PointContact):
-        return _POINT
-    if isinstance(model, FixedPatch):
-        return _fixed_patch_spec(model.coupling, model.arm)
-    raise SolverError(
-        f"contact {name!r}: model {model.name!r} is not convex; use method='sequential'"
-    )
-
-
-@functools.lru_cache(maxsize=256)
-def _fixed_patch_spec(coupling: str, arm: float) -> ContactSpec:
-    return ContactSpec("ellipsoid" if coupling == "ellipsoid" else "linear", arm=arm)
+    return formulation_of(model).convex_spec(model, name)
 
 
 def convex_specs(problem: GraspProblem) -> list[ContactSpec]:
@@ -91,10 +77,7 @@ def relaxed_spec(model: Any) -> ContactSpec:
     A convex model as it is, a variable patch with unlimited torsion (and free ``m_y`` for a
     hemicylinder).
     """
-    if model.convex:
-        return convex_spec(model)
-    b = model.half_length or 0.0
-    return ContactSpec("relaxed", arm=model.torsion_arm(1.0), tip_x=b, tip_y=b)
+    return formulation_of(model).relaxed_spec(model)
 
 
 def relaxed_specs(problem: GraspProblem) -> list[ContactSpec]:
@@ -111,18 +94,7 @@ def frozen_spec(model: Any, f_top: float) -> ContactSpec:
     ``f_top`` equal to the current force it is also the usual frozen-patch guess. An
     infinite ``f_top`` gives :func:`relaxed_spec`.
     """
-    if model.convex:
-        return convex_spec(model)
-    if not math.isfinite(f_top):
-        return relaxed_spec(model)
-    f_top = max(float(f_top), 0.0)
-    e = model.torsion_arm(f_top)
-    if isinstance(model, HemicylinderPatch):
-        b = model.half_length
-        return ContactSpec(
-            "ellipsoid", arm=e, tip_x=b, tip_y=b, tip_slope=model.half_width(f_top) / b
-        )
-    return _fixed_patch_spec("ellipsoid", e)
+    return formulation_of(model).frozen_spec(model, f_top)
 
 
 @dataclass

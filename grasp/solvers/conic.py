@@ -43,40 +43,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
-from grasp.contact.models import HemicylinderPatch
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.equilibrium import Geometry, force_scale_of, grasp_maps  # noqa: F401
-
-KINDS = ("point", "ellipsoid", "linear", "ccp", "relaxed")
-
-
-@dataclass(frozen=True)
-class ContactSpec:
-    """How one contact appears in the conic program (values may change between solves).
-
-    Attributes:
-        kind: One of :data:`KINDS`.
-        arm: Scaling arm ``e_s`` [m] of the torsion variable, ``m_z = e_s t``; for
-            ``"ellipsoid"``/``"linear"`` it is the patch's torsion arm. 0 switches the
-            torsion off (``m_z = 0``).
-        tip_x: Hemicylinder: scale ``b`` [m] with ``m_x = b u_x`` and ``|u_x| ≤ f_z``.
-        tip_y: Hemicylinder: scale ``s_y`` [m] with ``m_y = s_y u_y``.
-        tip_slope: Hemicylinder: ``|u_y| ≤ tip_slope f_z + tip_offset`` (N).
-        tip_offset: See ``tip_slope`` [N].
-        fbar: ``"ccp"``: linearisation point ``f̄`` [N] (or a force scale in point mode).
-        slope: ``"ccp"``: exponent ``g`` of the arm's lower bound ``e(f) ≥ e_s (f/f̄)^g``.
-        point_mode: ``"ccp"``: the contact is restricted to a point contact (m_z = 0).
-    """
-
-    kind: str
-    arm: float = 0.0
-    tip_x: float = 0.0
-    tip_y: float = 0.0
-    tip_slope: float = 1.0
-    tip_offset: float = 0.0
-    fbar: float = 1.0
-    slope: float = 0.0
-    point_mode: bool = False
+from grasp.solvers.formulations import formulation_of
+from grasp.solvers.spec import KINDS, ContactSpec  # noqa: F401 (KINDS re-exported)
 
 
 @dataclass
@@ -104,7 +74,7 @@ class ConicData:
 
 def _names(model, spec: ContactSpec) -> list[str]:
     out = ["fx", "fy", "fz"]
-    if isinstance(model, HemicylinderPatch):
+    if formulation_of(model).tipping:
         out += ["ux", "uy"]
     if model.has_torsion:
         out.append("t")

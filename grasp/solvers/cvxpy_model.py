@@ -25,10 +25,10 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 
-from grasp.contact.models import FixedPatch, PointContact
 from grasp.errors import SolverError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.clarabel import finish
+from grasp.solvers.formulations import formulation_of
 from grasp.solvers.solution import Solution
 
 #: Clarabel settings passed through cvxpy.
@@ -53,10 +53,9 @@ def _structure(problem: GraspProblem) -> tuple:
     kinds = []
     for c in problem.contacts:
         m = c.wrench_model
-        if isinstance(m, PointContact):
-            kinds.append("point")
-        elif isinstance(m, FixedPatch):
-            kinds.append(m.name)
+        kind = formulation_of(m).cvxpy_kind(m)
+        if kind is not None:
+            kinds.append(kind)
         else:
             raise SolverError(
                 f"contact {c.name!r}: model {m.name!r} is not convex; cvxpy path is for "

@@ -14,25 +14,24 @@ method's optimum (tests: relative 1e-6 in the objective); it does not always con
 which is why the sequential method is the default for variable patches (docs/solvers.md
 gives the rates measured by the tests).
 
-Hemicylinder torsion arms are evaluated symbolically for Hertz (the same 96-point
-Gauss-Legendre rule as :func:`grasp.contact.patch.rectangle_torsion_ratio`) and uniform
-pressure (closed form); other profiles are not supported here.
+Each contact's rows come from its formulation (:mod:`grasp.solvers.formulations`).
+Hemicylinder torsion arms are :func:`grasp.contact.patch.rectangle_torsion_arm` on CasADi
+symbols: Hertz (the 96-point Gauss-Legendre rule) and uniform pressure (closed form); other
+profiles are not supported here.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from grasp.contact import patch
-from grasp.contact.models import FixedPatch, HemicylinderPatch, PointContact, PowerLawPatch
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
 from grasp.solvers.clarabel import finish
+from grasp.solvers.formulations import formulation_of
 from grasp.solvers.solution import Solution
 
 #: Lower bound on every normal force, as a fraction of the problem's force scale.
@@ -51,36 +50,6 @@ IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.max_iter": 500,
     "print_time": False,
 }
-
-
-def _rect_arm(model: HemicylinderPatch, f: Any) -> Any:
-    """Symbolic ``e(f) = b·ratio(a(f)/b)`` [m] for Hertz or uniform pressure."""
-    tip = model.fingertip
-    b = tip.half_length
-    a = tip.law.c * f**tip.gamma
-    k = patch.pressure_exponent(tip.pressure)
-    if math.isinf(k):
-        d = ca.sqrt(a * a + b * b)
-        return (
-            d + a * a / (2 * b) * ca.log((b + d) / a) + b * b / (2 * a) * ca.log((a + d) / b)
-        ) / 3.0
-    if k != 2.0:
-        raise NotImplementedError("IPOPT hemicylinder arms need 'hertz' or 'uniform' pressure")
-    t, w = patch._gauss_sine_nodes(96)
-    total = 0
-    for tj, wj in zip(t, w, strict=True):
-        x = a * tj
-        d = ca.sqrt(x * x + b * b)
-        total = total + wj * (b * d + x * x * ca.log((b + d) / x))
-    return total / (2.0 * b * b * math.pi / 4.0) * b
-
-
-def _arm(model: Any, f: Any) -> Any:
-    if isinstance(model, PowerLawPatch):
-        return model.coefficient * f**model.gamma
-    if isinstance(model, HemicylinderPatch):
-        return _rect_arm(model, f)
-    return model.torsion_arm(1.0)
 
 
 def solve_ipopt(
@@ -112,7 +81,8 @@ def solve_ipopt(
     mu_min = min(m.mu for m in models)
     f_cold = scale / (k * mu_min)
     e_ref = [m.torsion_arm(f_cold) if m.has_torsion else 0.0 for m in models]
-    b_ref = [m.half_length if isinstance(m, HemicylinderPatch) else 0.0 for m in models]
+    forms = [formulation_of(m) for m in models]
+    b_ref = [m.half_length if f.tipping else 0.0 for m, f in zip(models, forms, strict=True)]
 
     if warm_start and initial is None:
         from grasp.solvers.sequential import solve_sequential
@@ -156,30 +126,10 @@ def solve_ipopt(
             case.append(lam)
             fz_all.append(fz)
             tangential = fx * fx + fy * fy + delta * delta
-            if isinstance(m, PointContact):
-                g.append(m.mu * fz - ca.sqrt(tangential))
-                lbg.append(0.0)
-                ubg.append(ca.inf)
-                continue
-            ratio = e_ref[i] / _arm(m, fz)  # (m_z/e)² = (ratio · t)²
-            if isinstance(m, FixedPatch) and m.coupling == "linear":
-                g += [
-                    m.mu * fz - ca.sqrt(tangential),
-                    fz * m.mu - ratio * v[5],
-                    fz * m.mu + ratio * v[5],
-                ]
-                lbg += [0.0] * 3
-                ubg += [ca.inf] * 3
-                continue
-            g.append(m.mu * fz - ca.sqrt(tangential + (ratio * v[5]) ** 2))
-            lbg.append(0.0)
-            ubg.append(ca.inf)
-            if isinstance(m, HemicylinderPatch):
-                a_f = m.fingertip.law.c * fz**m.gamma
-                bb = m.half_length
-                g += [fz - v[3], fz + v[3], a_f * fz / bb - v[4], a_f * fz / bb + v[4]]
-                lbg += [0.0] * 4
-                ubg += [ca.inf] * 4
+            rows_i = forms[i].casadi_rows(m, v, fz, tangential, e_ref[i])
+            g += rows_i
+            lbg += [0.0] * len(rows_i)
+            ubg += [ca.inf] * len(rows_i)
         lam_sym.append(case)
 
     extra = []

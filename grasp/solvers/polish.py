@@ -65,9 +65,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import lapack
 
-from grasp.contact.models import FixedPatch, PointContact, PowerLawPatch
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.conic import Geometry
+from grasp.solvers.formulations import formulation_of
 
 #: A contact whose normal force is at most this fraction of the largest one of its load
 #: case is taken as released in the first guess (and when Newton drives it there).
@@ -119,14 +119,10 @@ def applicable(problem: GraspProblem) -> bool:
     """Whether :func:`polish` handles ``problem`` (see the module docstring's scope)."""
     if problem.objective != "min_normal_force":
         return False
-    for c in problem.contacts:
-        m = c.wrench_model
-        if isinstance(m, FixedPatch):
-            if m.coupling != "ellipsoid":
-                return False
-        elif not isinstance(m, (PointContact, PowerLawPatch)):
-            return False
-    return True
+    return all(
+        formulation_of(c.wrench_model).polish_constants(c.wrench_model) is not None
+        for c in problem.contacts
+    )
 
 
 class _Contacts:
@@ -139,12 +135,11 @@ class _Contacts:
         self.torsion = [m.has_torsion for m in models]
         g2, coef, gamma = [], [], []
         for m in models:
-            power = type(m) is PowerLawPatch
-            gam = m.gamma if power else 0.0
+            # torsion arm e(f) = coef f^γ (power law), the fixed arm (γ = 0), 1 without torsion
+            gam, arm = formulation_of(m).polish_constants(m)
             g2.append(2.0 * gam)
             gamma.append(gam)
-            # torsion arm e(f) = coef f^γ (power law) or the fixed arm (γ = 0); 1 otherwise
-            coef.append(m.coefficient if power else getattr(m, "arm", 1.0))
+            coef.append(arm)
         self.coef, self.gamma = coef, gamma
         # the compiled function's model inputs: 2γ | μ | coefficient | γ | torsion (0/1)
         self.packed = g2 + self.mu + coef + gamma + [float(t) for t in self.torsion]

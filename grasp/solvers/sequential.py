@@ -52,7 +52,6 @@ threads).
 from __future__ import annotations
 
 import dataclasses
-import math
 import threading
 import time
 from collections import OrderedDict
@@ -61,7 +60,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from grasp.contact.models import HemicylinderPatch, PowerLawPatch
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic, polish
 from grasp.solvers.clarabel import (
@@ -70,11 +68,11 @@ from grasp.solvers.clarabel import (
     ClarabelProgram,
     RawResult,
     certify_infeasible,
-    convex_spec,
     finish,
     frozen_spec,
 )
 from grasp.solvers.conic import ContactSpec, Geometry
+from grasp.solvers.formulations import MAX_SLOPE, formulation_of  # noqa: F401 (MAX_SLOPE)
 from grasp.solvers.solution import Solution, objective_value, residuals
 
 #: A contact whose normal force is below this fraction of the problem's force scale is held
@@ -99,8 +97,6 @@ SOLVER_FLOOR = 1e-8
 #: Evaluations of the linearisation point's map used by the extrapolation (Anderson).
 ANDERSON_MEMORY = 4
 
-#: Largest exponent g of the restriction (it needs g < 1/2).
-MAX_SLOPE = 0.5 - 1e-9
 
 #: Clarabel settings of the restricted programs (every accepted iterate is checked against
 #: the exact model anyway).
@@ -118,24 +114,12 @@ def frozen_guess_spec(model: Any, f_ref: float) -> ContactSpec:
     Not exact (a starting guess): the fixed patch ``‖(f_t, m_z/e(f_ref))‖ ≤ μ f``, with the
     hemicylinder's ``|m_y| ≤ a(f_ref) f``.
     """
-    if model.convex:
-        return convex_spec(model)
-    e = model.torsion_arm(f_ref)
-    if isinstance(model, HemicylinderPatch):
-        b = model.half_length
-        return ContactSpec(
-            "ccp", arm=e, tip_x=b, tip_y=b, tip_slope=model.half_width(f_ref) / b, fbar=f_ref
-        )
-    return ContactSpec("ccp", arm=e, fbar=f_ref)
+    return formulation_of(model).frozen_guess_spec(model, f_ref)
 
 
 def point_spec(model: Any, floor: float) -> ContactSpec:
     """A variable patch held as a point contact (m = 0), exact-feasible for every patch."""
-    if model.convex:
-        return convex_spec(model)
-    b = model.half_length or 0.0
-    slope = model.gamma if isinstance(model, PowerLawPatch) else 0.25
-    return ContactSpec("ccp", tip_x=b, fbar=floor, slope=min(slope, MAX_SLOPE), point_mode=True)
+    return formulation_of(model).point_spec(model, floor)
 
 
 def restriction_spec(model: Any, fbar: float, floor: float) -> ContactSpec:
@@ -144,26 +128,7 @@ def restriction_spec(model: Any, fbar: float, floor: float) -> ContactSpec:
     Every point of it is feasible for the exact model, and it is tight at ``f̄``; at or
     below ``floor`` [N] the contact is held as a point contact (:func:`point_spec`).
     """
-    if model.convex:
-        return convex_spec(model)
-    if fbar <= floor:
-        return point_spec(model, floor)
-    e = model.torsion_arm(fbar)
-    if isinstance(model, PowerLawPatch):
-        return ContactSpec("ccp", arm=e, fbar=fbar, slope=min(model.gamma, MAX_SLOPE))
-    g = model.gamma
-    b = model.half_length
-    kappa = model.fingertip.law.c * fbar**g / b
-    return ContactSpec(
-        "ccp",
-        arm=e,
-        tip_x=b,
-        tip_y=b,
-        tip_slope=kappa * (1.0 + g),
-        tip_offset=-kappa * g * fbar,
-        fbar=fbar,
-        slope=min(model.arm_log_slope(fbar), MAX_SLOPE),
-    )
+    return formulation_of(model).restriction_spec(model, fbar, floor)
 
 
 class Restrictions:
@@ -185,30 +150,13 @@ class Restrictions:
         self.K = n_cases
         self.force_scale = float(force_scale)
         self.variable_index = [i for i, m in enumerate(models) if not m.convex]
-        self.other = [
-            i for i, m in enumerate(models) if not m.convex and not isinstance(m, PowerLawPatch)
-        ]
+        power = [formulation_of(m).power_constants(m) for m in models]
+        self.other = [i for i in self.variable_index if power[i] is None]
         template = [restriction_spec(m, 1.0, 0.0) for m in models]
         base = conic.spec_arrays([template] * n_cases, self.models, self.force_scale)
         self._S0, self._C0 = base["S"], base["coef"]
         # per power-law contact: (index, c_k c, γ, μ², μ²(1+2g), √(2g), √(1−2g), 2g μ²)
-        self._power = []
-        for i, m in enumerate(models):
-            if isinstance(m, PowerLawPatch):
-                g2 = 2.0 * min(m.gamma, MAX_SLOPE)
-                mu2 = m.mu * m.mu
-                self._power.append(
-                    (
-                        i,
-                        m.coefficient,
-                        m.gamma,
-                        mu2,
-                        mu2 * (1.0 + g2),
-                        math.sqrt(g2),
-                        math.sqrt(max(1.0 - g2, 0.0)),
-                        mu2 * g2,
-                    )
-                )
+        self._power = [(i, *p) for i, p in enumerate(power) if p is not None]
 
     def arrays(
         self, F: NDArray[np.float64], small: list[float]

@@ -1,0 +1,121 @@
+"""What every contact kind provides to the solvers (the :class:`Formulation` protocol).
+
+A solver asks a contact's formulation (:func:`grasp.solvers.formulations.formulation_of`)
+how the contact enters a program; it never asks what the contact's model is. The roles:
+
+- conic specs (:class:`~grasp.solvers.spec.ContactSpec`): the exact convex form
+  (:meth:`convex_spec`, convex kinds only), the outer relaxation (:meth:`relaxed_spec`), the
+  patch frozen at a force (:meth:`frozen_spec`, an outer approximation below that force;
+  :meth:`frozen_guess_spec`, the sequential method's starting guess), and the sequential
+  method's inner restrictions (:meth:`restriction_spec`, :meth:`point_spec`);
+- CasADi rows of the exact constraints (:meth:`casadi_rows`, used by IPOPT) and the torsion
+  arm as an expression (:meth:`casadi_arm`);
+- the cvxpy model's cones (:meth:`cvxpy_kind`), the force-closure cones
+  (:meth:`closure_cones`), the friction load of a slip margin (:meth:`slip_load`) and the
+  constants of the Newton polish (:meth:`polish_constants`).
+
+A convex kind returns its :meth:`convex_spec` in every conic role (base-class default).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from grasp.errors import SolverError
+from grasp.solvers.spec import ContactSpec
+
+#: Largest exponent ``g`` of the restriction's arm bound (the cone needs ``2g < 1``).
+MAX_SLOPE = 0.5 - 1e-9
+
+
+class Formulation:
+    """How one contact kind enters the solvers. Subclasses: one per model type, one file each.
+
+    Attributes:
+        tipping: Whether the kind transmits tipping moments ``m_x, m_y`` (then the conic
+            program has the variables ``u_x = m_x/b``, ``u_y = m_y/s_y``).
+    """
+
+    tipping: ClassVar[bool] = False
+
+    # --- conic specs ------------------------------------------------------------------
+
+    def convex_spec(self, model: Any, name: str = "") -> ContactSpec:
+        """The exact conic form of a convex kind (raises :class:`SolverError` otherwise)."""
+        raise SolverError(
+            f"contact {name!r}: model {model.name!r} is not convex; use method='sequential'"
+        )
+
+    def relaxed_spec(self, model: Any) -> ContactSpec:
+        """Outer approximation: a convex kind as it is, a patch with unlimited torsion."""
+        return self.convex_spec(model)
+
+    def frozen_spec(self, model: Any, f_top: float) -> ContactSpec:
+        """The patch frozen at its size at ``f_top`` [N]: outer for forces ``≤ f_top``."""
+        return self.convex_spec(model)
+
+    def frozen_guess_spec(self, model: Any, f_ref: float) -> ContactSpec:
+        """The patch frozen at ``f_ref`` [N] in the restriction's form (a starting guess)."""
+        return self.convex_spec(model)
+
+    def point_spec(self, model: Any, floor: float) -> ContactSpec:
+        """The patch held as a point contact (``m = 0``), exact-feasible for every patch."""
+        return self.convex_spec(model)
+
+    def restriction_spec(self, model: Any, fbar: float, floor: float) -> ContactSpec:
+        """Inner restriction of the sequential method at ``f̄ = fbar`` [N] (tight at f̄)."""
+        return self.convex_spec(model)
+
+    # --- other backends ---------------------------------------------------------------
+
+    def casadi_arm(self, model: Any, f: Any) -> Any:
+        """Torsion arm ``e(f)`` [m] at a (symbolic) normal force ``f`` [N]."""
+        return model.torsion_arm(1.0)
+
+    def casadi_rows(self, model: Any, v: Any, fz: Any, tangential: Any, e_ref: float) -> list:
+        """Exact constraints ``g ≥ 0`` on the IPOPT variables ``v`` of one contact.
+
+        ``v = (f_x, f_y, f_z, m_x/b, m_y/b, m_z/e_ref)``; ``tangential`` is
+        ``f_x² + f_y² + δ²`` (the smoothed cone).
+        """
+        import casadi as ca
+
+        ratio = e_ref / self.casadi_arm(model, fz)  # (m_z/e)² = (ratio · v_5)²
+        return [model.mu * fz - ca.sqrt(tangential + (ratio * v[5]) ** 2)]
+
+    def cvxpy_kind(self, model: Any) -> str | None:
+        """The cone family of the cvxpy model (``None``: not for the cvxpy path)."""
+        return None
+
+    def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
+        """Force-closure cones of one contact ``(constraints, description)`` (cvxpy).
+
+        ``v`` holds the free components (``idx``: component -> position), moments over
+        ``L`` [m]; ``f``, ``ft`` the normal and tangential force, ``t`` the margin.
+        """
+        import cvxpy as cp
+
+        return [cp.SOC(model.mu * f - t, ft)], f"{model.name}: |f_t| <= mu f_z, m_z free"
+
+    def slip_load(self, model: Any, w: Any, e: float) -> float:
+        """Friction load [N] of a local wrench ``w`` compared with ``μ f_z``; ``e`` the arm."""
+        import math
+
+        from grasp.contact.models import ellipsoid_norm
+
+        if model.has_torsion and e > 0.0:
+            return ellipsoid_norm(w, e)
+        if model.has_torsion and w[5] != 0.0:
+            return math.inf
+        return math.hypot(w[0], w[1])
+
+    def polish_constants(self, model: Any) -> tuple[float, float] | None:
+        """``(γ, coefficient)`` of the arm ``e(f) = coefficient f^γ`` (Newton polish).
+
+        ``None`` if the polish does not handle the kind.
+        """
+        return None
+
+    def power_constants(self, model: Any) -> tuple[float, ...] | None:
+        """Constants of the vectorised restriction (power-law disks only), else ``None``."""
+        return None

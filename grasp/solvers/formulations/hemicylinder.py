@@ -1,0 +1,85 @@
+"""A hemicylinder's rectangle ``2a(f) × 2b``: torsion and tipping (THEORY §4-5); not convex."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from grasp.contact import patch
+from grasp.solvers.formulations.base import MAX_SLOPE, Formulation
+from grasp.solvers.spec import ContactSpec
+
+
+class HemicylinderFormulation(Formulation):
+    """Ellipsoid in ``(f_t, m_z/e(f))``, ``|m_x| ≤ b f``, ``|m_y| ≤ a(f) f``."""
+
+    tipping = True
+
+    def relaxed_spec(self, model: Any) -> ContactSpec:
+        """Unlimited torsion and free ``m_y``."""
+        b = model.half_length
+        return ContactSpec("relaxed", arm=model.torsion_arm(1.0), tip_x=b, tip_y=b)
+
+    def frozen_spec(self, model: Any, f_top: float) -> ContactSpec:
+        """The rectangle frozen at ``a(f_top)``: outer for ``f ≤ f_top``."""
+        if not math.isfinite(f_top):
+            return self.relaxed_spec(model)
+        f_top = max(float(f_top), 0.0)
+        b = model.half_length
+        e = model.torsion_arm(f_top)
+        return ContactSpec(
+            "ellipsoid", arm=e, tip_x=b, tip_y=b, tip_slope=model.half_width(f_top) / b
+        )
+
+    def frozen_guess_spec(self, model: Any, f_ref: float) -> ContactSpec:
+        """The rectangle at ``a(f_ref)`` in the restriction's form."""
+        e = model.torsion_arm(f_ref)
+        b = model.half_length
+        return ContactSpec(
+            "ccp", arm=e, tip_x=b, tip_y=b, tip_slope=model.half_width(f_ref) / b, fbar=f_ref
+        )
+
+    def point_spec(self, model: Any, floor: float) -> ContactSpec:
+        """Point mode (slope 1/4), ``|m_x| ≤ b f`` kept."""
+        b = model.half_length
+        return ContactSpec("ccp", tip_x=b, fbar=floor, slope=min(0.25, MAX_SLOPE), point_mode=True)
+
+    def restriction_spec(self, model: Any, fbar: float, floor: float) -> ContactSpec:
+        """Arm bound with the log-slope of ``e`` at ``f̄``, ``|m_y|`` under the tangent of a f."""
+        if fbar <= floor:
+            return self.point_spec(model, floor)
+        e = model.torsion_arm(fbar)
+        g = model.gamma
+        b = model.half_length
+        kappa = model.fingertip.law.c * fbar**g / b
+        return ContactSpec(
+            "ccp",
+            arm=e,
+            tip_x=b,
+            tip_y=b,
+            tip_slope=kappa * (1.0 + g),
+            tip_offset=-kappa * g * fbar,
+            fbar=fbar,
+            slope=min(model.arm_log_slope(fbar), MAX_SLOPE),
+        )
+
+    def casadi_arm(self, model: Any, f: Any) -> Any:
+        """``e(f) = b · ratio(a(f)/b)`` (:func:`grasp.contact.patch.rectangle_torsion_arm`)."""
+        tip = model.fingertip
+        a = tip.law.c * f**tip.gamma
+        return patch.rectangle_torsion_arm(a, tip.half_length, tip.pressure)
+
+    def casadi_rows(self, model: Any, v: Any, fz: Any, tangential: Any, e_ref: float) -> list:
+        """The ellipsoid and the tipping bounds ``|u_x| ≤ f``, ``|u_y| ≤ a(f) f / b``."""
+        rows = super().casadi_rows(model, v, fz, tangential, e_ref)
+        a_f = model.fingertip.law.c * fz**model.gamma
+        bb = model.half_length
+        return rows + [fz - v[3], fz + v[3], a_f * fz / bb - v[4], a_f * fz / bb + v[4]]
+
+    def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
+        """``‖f_t‖ ≤ μ f_z``, ``|m_x| ≤ b f_z`` (margin ``t``); ``m_y``, ``m_z`` free."""
+        import cvxpy as cp
+
+        b = model.half_length
+        cons = [cp.SOC(model.mu * f - t, ft), cp.abs(v[idx[3]] * L / b) <= f - t]
+        return cons, "hemicylinder: |f_t| <= mu f_z, |m_x| <= b f_z, m_y, m_z free"

@@ -1,0 +1,62 @@
+"""A hemisphere's disk ``a = c f^γ``: torsion arm ``e(f) = c_k c f^γ`` (THEORY §5); not convex."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from grasp.solvers.formulations.base import MAX_SLOPE, Formulation
+from grasp.solvers.formulations.fixed_patch import fixed_patch_spec
+from grasp.solvers.spec import ContactSpec
+
+
+class PowerLawFormulation(Formulation):
+    """The ellipsoidal limit surface with the arm ``e(f) = coefficient · f^γ``."""
+
+    def relaxed_spec(self, model: Any) -> ContactSpec:
+        """Unlimited torsion."""
+        return ContactSpec("relaxed", arm=model.torsion_arm(1.0), tip_x=0.0, tip_y=0.0)
+
+    def frozen_spec(self, model: Any, f_top: float) -> ContactSpec:
+        """The fixed patch at ``e(f_top)`` (the relaxation for an infinite ``f_top``)."""
+        if not math.isfinite(f_top):
+            return self.relaxed_spec(model)
+        return fixed_patch_spec("ellipsoid", model.torsion_arm(max(float(f_top), 0.0)))
+
+    def frozen_guess_spec(self, model: Any, f_ref: float) -> ContactSpec:
+        """``‖(f_t, m_z/e(f_ref))‖ ≤ μ f`` in the restriction's form."""
+        return ContactSpec("ccp", arm=model.torsion_arm(f_ref), fbar=f_ref)
+
+    def point_spec(self, model: Any, floor: float) -> ContactSpec:
+        """Point mode with the arm exponent γ."""
+        slope = min(model.gamma, MAX_SLOPE)
+        return ContactSpec("ccp", tip_x=0.0, fbar=floor, slope=slope, point_mode=True)
+
+    def restriction_spec(self, model: Any, fbar: float, floor: float) -> ContactSpec:
+        """``e(f) ≥ e(f̄)(f/f̄)^γ`` (sequential.py, Eq. 2); point mode at or below ``floor``."""
+        if fbar <= floor:
+            return self.point_spec(model, floor)
+        e = model.torsion_arm(fbar)
+        return ContactSpec("ccp", arm=e, fbar=fbar, slope=min(model.gamma, MAX_SLOPE))
+
+    def casadi_arm(self, model: Any, f: Any) -> Any:
+        """``coefficient · f^γ``."""
+        return model.coefficient * f**model.gamma
+
+    def polish_constants(self, model: Any) -> tuple[float, float]:
+        """``(γ, coefficient)``."""
+        return model.gamma, model.coefficient
+
+    def power_constants(self, model: Any) -> tuple[float, ...]:
+        """``(c_k c, γ, μ², μ²(1+2g), √(2g), √(1−2g), 2g μ²)`` with ``g = min(γ, MAX_SLOPE)``."""
+        g2 = 2.0 * min(model.gamma, MAX_SLOPE)
+        mu2 = model.mu * model.mu
+        return (
+            model.coefficient,
+            model.gamma,
+            mu2,
+            mu2 * (1.0 + g2),
+            math.sqrt(g2),
+            math.sqrt(max(1.0 - g2, 0.0)),
+            mu2 * g2,
+        )
