@@ -83,7 +83,7 @@ class Design:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The INTERFACES record fields of the design (SI units)."""
+        """The design's fields of a ``grasp design --json`` record (SI units, docs/formats.md)."""
         return {
             "shape": self.shape,
             "radius": self.radius,
@@ -180,6 +180,15 @@ class DesignSpace:
         for name in ("shapes", "materials", "friction", "radius", "length"):
             if not getattr(self, name):
                 raise ValidationError(f"design.{name}", getattr(self, name), "a non-empty list")
+
+    def count(self) -> int:
+        """Number of designs :meth:`designs` gives, computed without building them."""
+        per = self.samples if self.sampling == "random" else len(self.radius)
+        sizes = sum(
+            per * (1 if shape == "hemisphere" or self.sampling == "random" else len(self.length))
+            for shape in self.shapes
+        )
+        return sizes * len(self.materials) * len(self.friction)
 
     def designs(self) -> list[Design]:
         """Every design of the space, in a deterministic order."""

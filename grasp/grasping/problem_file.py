@@ -1,4 +1,4 @@
-"""Reading grip-force problem files (TOML, format in INTERFACES.md).
+"""Reading grip-force problem files (TOML, format in docs/formats.md, ``grasp schema problem``).
 
 :func:`read_problem_file` validates every table and key and returns a :class:`ProblemSpec`, a
 plain description of the file; :func:`grasp.grasping.build.build_problem` turns a spec into
@@ -8,6 +8,7 @@ error names the file and the dotted key path (``fingertip.radius``, ``contacts[2
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -19,14 +20,25 @@ import numpy as np
 from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.patch import pressure_exponent
-from grasp.errors import GraspError, UnknownNameError
+from grasp.errors import GraspError, UnknownNameError, ValidationError
 from grasp.geometry import GraspObject, object_from_dict
+from grasp.grasping.problem import safety_factor
+from grasp.grasping.uncertainty import PowerLawRegion, Range, load_vertices
 
 OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "max_margin")
 MODELS = ("point", "fixed_patch", "power_law")
 FINGERTIP_SHAPES = ("hemisphere", "hemicylinder")
 
-#: A contact point may sit this far from the object's surface [m] (INTERFACES: on the surface).
+#: Fingertip keys a problem file must give (in ``[fingertip]`` or on every contact): no
+#: silent default decides the shape, size, material, friction or contact model.
+REQUIRED_FINGERTIP_KEYS = ("shape", "radius", "material", "friction", "model")
+
+_FINGERTIP_EXAMPLE = (
+    '[fingertip] shape = "hemisphere", radius = 0.0076 (m), material = "RTV 1701", '
+    'friction = 1.0, model = "power_law"'
+)
+
+#: A contact point may sit this far from the object's surface [m] (the format says: on the surface).
 SURFACE_TOLERANCE = 1e-4
 
 _FINGERTIP_KEYS = (
@@ -43,11 +55,26 @@ _FINGERTIP_KEYS = (
 )
 _CONTACT_KEYS = ("name", "point", "normal", "axis") + _FINGERTIP_KEYS
 _TABLES = {
-    "problem": ("name", "objective", "description"),
-    "fingertip": _FINGERTIP_KEYS,
+    "problem": ("name", "objective", "description", "friction_safety_factor"),
+    "fingertip": _FINGERTIP_KEYS + ("power_law_range", "power_law_fit"),
     "object": None,  # checked by object_from_dict
     "load": ("gravity", "wrench", "wrenches"),
-    "hand": ("name", "position", "rpy", "fingers", "q", "torque_limit"),
+    "hand": (
+        "name",
+        "position",
+        "rpy",
+        "fingers",
+        "q",
+        "torque_limit",
+        "urdf",
+        "tips",
+        "package_dirs",
+        "root",
+        "tip_offset",
+        "tip_pole",
+        "preshape",
+        "gravity_torques",
+    ),
     "contacts": None,
 }
 
@@ -67,6 +94,8 @@ class FingertipSpec:
         patch_force: Normal force at which a fixed patch is frozen [N] (fixed_patch only).
         max_force: Optional upper bound on the normal force [N].
         min_force: Optional lower bound on the normal force [N].
+        friction_range: ``(μ_min, μ_max)`` when the file gives ``friction = {min, max}``;
+            then :attr:`friction` is ``μ_min``, the exact worst case.
     """
 
     shape: str = "hemisphere"
@@ -79,6 +108,7 @@ class FingertipSpec:
     patch_force: float | None = None
     max_force: float | None = None
     min_force: float = 0.0
+    friction_range: tuple[float, float] | None = None
 
     def fingertip(self) -> Hemisphere | Hemicylinder:
         """The fingertip this spec describes."""
@@ -103,7 +133,12 @@ class HandSpec:
     """A hand (``[hand]``): registry name, base pose, fingers, optional q and torque limit.
 
     ``position`` None means: place the base so the object sits in front of the palm
-    (:func:`grasp.hands.placement.default_base_pose`).
+    (:func:`grasp.hands.placement.default_base_pose`). ``torque_limit`` is one limit for
+    every joint or a table joint → limit. With ``urdf`` the hand is the user's own
+    (:func:`grasp.hands.custom.describe_urdf`): ``tips`` maps finger names to tip frames,
+    ``package_dirs`` resolve its meshes, ``root`` cuts it out of a larger model; paths are
+    relative to the problem file's folder. ``gravity_torques`` (default True) adds the
+    links' weight to the joint torques.
     """
 
     name: str
@@ -111,7 +146,15 @@ class HandSpec:
     rpy: np.ndarray
     fingers: tuple[str, ...]
     q: np.ndarray | None = None
-    torque_limit: float | None = None
+    torque_limit: float | dict[str, float] | None = None
+    urdf: Path | None = None
+    tips: dict[str, str] | None = None
+    package_dirs: tuple[Path, ...] = ()
+    root: str | None = None
+    tip_offset: np.ndarray | None = None
+    tip_pole: np.ndarray | None = None
+    preshape: np.ndarray | None = None
+    gravity_torques: bool = True
 
 
 @dataclass(frozen=True)
@@ -130,6 +173,16 @@ class ProblemSpec:
         hand: The hand, or None for explicit contacts.
         contacts: Explicit contacts (empty with a hand).
         path: The file it was read from.
+        friction_safety_factor: ``[problem] friction_safety_factor`` k (1 = no margin):
+            every contact is solved with ``μ/k``.
+        mass_range: ``[object] mass = {min, max}`` [kg], or None (then ``object.mass`` is
+            the mass; with a range it is the range's maximum).
+        center_of_mass: ``[object] center_of_mass``: three ranges [m] in the object's
+            frame relative to its origin, or None (at the origin).
+        power_law_region: ``[fingertip] power_law_range = {c = {min, max}, gamma = {min,
+            max}}`` (c in m·N^-γ for the file's fingertip), or the 95 % intervals of a
+            ``grasp fit --json`` output named by ``power_law_fit``; the solve then holds for
+            every (c, γ) in the box (:mod:`grasp.solvers.robust`).
     """
 
     name: str
@@ -143,9 +196,28 @@ class ProblemSpec:
     description: str = ""
     path: Path | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    friction_safety_factor: float = 1.0
+    mass_range: Range | None = None
+    center_of_mass: tuple[Range, Range, Range] | None = None
+
+    power_law_region: PowerLawRegion | None = None
+
+    @property
+    def has_load_set(self) -> bool:
+        """Whether the file gives a mass range or a centre of mass (load vertices)."""
+        return self.mass_range is not None or self.center_of_mass is not None
 
     def external_wrenches(self) -> np.ndarray:
-        """(k, 6) total external wrench of each load case: gravity on the mass plus the extra."""
+        """(k, 6) total external wrench of each load case: gravity on the mass plus the extra.
+
+        With a mass range or a centre of mass, the load cases are the vertices of the set
+        (:func:`grasp.grasping.uncertainty.load_vertices`).
+        """
+        if self.has_load_set:
+            mass = self.mass_range or Range(self.object.mass, self.object.mass, "object.mass")
+            return load_vertices(
+                self.wrenches, self.gravity, mass, self.center_of_mass, self.object.rotation
+            )
         g = np.concatenate([self.object.mass * self.gravity, np.zeros(3)])
         return self.wrenches + g
 
@@ -197,9 +269,18 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
         if table["model"] not in MODELS:
             raise UnknownNameError(f"contact model ({where}.model)", table["model"], MODELS)
         kw["model"] = table["model"]
-    for key in ("radius", "length", "friction", "patch_force", "max_force"):
+    for key in ("radius", "length", "patch_force", "max_force"):
         if key in table:
             kw[key] = _number(table, key, where, positive=True)
+    if isinstance(table.get("friction"), Mapping):
+        try:
+            mu = Range.parse(f"{where}.friction", dict(table["friction"]), positive=True)
+        except GraspError as exn:
+            raise _fail(str(exn), f"{where}.friction") from exn
+        kw["friction"], kw["friction_range"] = mu.low, (mu.low, mu.high)
+    elif "friction" in table:
+        kw["friction"] = _number(table, "friction", where, positive=True)
+        kw["friction_range"] = None
     if "min_force" in table:
         kw["min_force"] = _number(table, "min_force", where, nonnegative=True)
     if "material" in table:
@@ -227,6 +308,9 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
         spec.fingertip()  # the material exists and has a law for this shape
     except UnknownNameError:
         raise
+    except ValidationError as exn:
+        key = exn.name if exn.name in ("radius", "length") else "material"
+        raise _fail(str(exn), f"{where}.{key}") from exn
     except GraspError as exn:
         raise _fail(str(exn), f"{where}.material") from exn
     return spec
@@ -275,11 +359,124 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     return ContactSpec(name, point, normal, axis, tip)
 
 
-def _hand(table: Any) -> HandSpec:
+def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | None:
+    """Take ``power_law_range`` or ``power_law_fit`` out of ``[fingertip]``."""
+    rng = table.pop("power_law_range", None)
+    fit = table.pop("power_law_fit", None)
+    if rng is not None and fit is not None:
+        raise _fail("give power_law_range or power_law_fit, not both", "fingertip.power_law_fit")
+    if rng is not None:
+        where = "fingertip.power_law_range"
+        if not isinstance(rng, Mapping) or set(rng) != {"c", "gamma"}:
+            raise _fail(f"expected {{c = {{min, max}}, gamma = {{min, max}}}}, got {rng!r}", where)
+        try:
+            return PowerLawRegion(
+                Range.parse(
+                    f"{where}.c", dict(rng["c"]) if isinstance(rng["c"], Mapping) else rng["c"]
+                ),
+                Range.parse(
+                    f"{where}.gamma",
+                    dict(rng["gamma"]) if isinstance(rng["gamma"], Mapping) else rng["gamma"],
+                ),
+            )
+        except GraspError as exn:
+            raise _fail(str(exn), where) from exn
+    if fit is not None:
+        where = "fingertip.power_law_fit"
+        if not isinstance(fit, str):
+            raise _fail(f"expected the path of a 'grasp fit --json' output, got {fit!r}", where)
+        fit_path = Path(fit) if path is None else (path.parent / fit)
+        try:
+            record = json.loads(fit_path.read_text(encoding="utf-8"))
+            return PowerLawRegion.from_fit(record)
+        except OSError as exn:
+            raise _fail(f"cannot read {fit_path}: {exn.strerror}", where) from exn
+        except (ValueError, KeyError, TypeError, IndexError) as exn:
+            raise _fail(
+                f"{fit_path} is not a 'grasp fit --json' output with c_ci and gamma_ci ({exn})",
+                where,
+            ) from exn
+    return None
+
+
+def _object(table: Any) -> tuple[GraspObject, Range | None, tuple[Range, ...] | None]:
+    """``[object]``, with ``mass = {min, max}`` and ``center_of_mass`` taken out first."""
+    if not isinstance(table, Mapping):
+        return object_from_dict(table), None, None
+    table = dict(table)
+    mass_range, com = None, None
+    if isinstance(table.get("mass"), Mapping):
+        try:
+            mass_range = Range.parse("object.mass", dict(table["mass"]))
+        except GraspError as exn:
+            raise _fail(str(exn), "object.mass") from exn
+        if mass_range.low < 0.0:
+            raise _fail(f"expected masses >= 0 kg, got {mass_range.low!r}", "object.mass")
+        table["mass"] = mass_range.high
+    if "center_of_mass" in table:
+        value = table.pop("center_of_mass")
+        where = "object.center_of_mass"
+        if isinstance(value, Mapping):
+            if set(value) != {"min", "max"}:
+                raise _fail(
+                    f"expected [x, y, z] or {{min = [x, y, z], max = [x, y, z]}}, got {value!r}",
+                    where,
+                )
+            lo = _vector(value["min"], 3, f"{where}.min")
+            hi = _vector(value["max"], 3, f"{where}.max")
+        else:
+            lo = hi = _vector(value, 3, where)
+        try:
+            com = tuple(
+                Range(a, b, f"{where}[{i}]") for i, (a, b) in enumerate(zip(lo, hi, strict=True))
+            )
+        except GraspError as exn:
+            raise _fail(str(exn), where) from exn
+    return object_from_dict(table), mass_range, com
+
+
+def _torque_limit(value: Any) -> float | dict[str, float]:
+    if isinstance(value, Mapping):
+        out = {}
+        for joint in value:
+            out[str(joint)] = _number(value, joint, "hand.torque_limit", positive=True)
+        if not out:
+            raise _fail("expected a number or a table joint = limit", "hand.torque_limit")
+        return out
+    return _number({"torque_limit": value}, "torque_limit", "hand", positive=True)
+
+
+def _hand(table: Any, path: Path | None = None) -> HandSpec:
     table = _check_keys(table, _TABLES["hand"], "hand")
-    if "name" not in table or not isinstance(table["name"], str):
+    here = path.parent if path is not None else Path.cwd()
+    urdf = None
+    tips = None
+    dirs: tuple[Path, ...] = ()
+    if "urdf" in table:
+        if not isinstance(table["urdf"], str) or not table["urdf"]:
+            raise _fail(f"expected a file path, got {table['urdf']!r}", "hand.urdf")
+        urdf = (here / Path(table["urdf"]).expanduser()).resolve()
+        if not urdf.is_file():
+            raise _fail(f"no such URDF file: {urdf}", "hand.urdf")
+        tips = table.get("tips")
+        if not isinstance(tips, Mapping) or not tips:
+            raise _fail('a [hand] with urdf needs tips = {finger = "tip frame", ...}', "hand.tips")
+        for finger, frame in tips.items():
+            if not isinstance(frame, str):
+                raise _fail(f"expected a frame name, got {frame!r}", f"hand.tips.{finger}")
+        tips = dict(tips)
+        raw = table.get("package_dirs", [])
+        if not isinstance(raw, list) or not all(isinstance(d, str) for d in raw):
+            raise _fail(f"expected a list of folders, got {raw!r}", "hand.package_dirs")
+        dirs = tuple((here / Path(d).expanduser()).resolve() for d in raw)
+    else:
+        for key in ("tips", "package_dirs", "root", "tip_offset", "tip_pole", "preshape"):
+            if key in table:
+                raise _fail(f"{key} describes a hand's URDF: give urdf too", f"hand.{key}")
+    name = table.get("name", urdf.stem if urdf is not None else None)
+    if not isinstance(name, str) or not name:
         raise _fail("missing or non-string 'name' (a hand of the registry)", "hand.name")
-    fingers = table.get("fingers")
+    fingers = table.get("fingers", list(tips) if tips else None)
     if not isinstance(fingers, list) or not fingers or not all(isinstance(f, str) for f in fingers):
         raise _fail(f"expected a non-empty list of finger names, got {fingers!r}", "hand.fingers")
     if len(set(fingers)) != len(fingers):
@@ -289,27 +486,75 @@ def _hand(table: Any) -> HandSpec:
         if not isinstance(table["q"], list):
             raise _fail(f"expected a list of joint values, got {table['q']!r}", "hand.q")
         q = _vector(table["q"], len(table["q"]), "hand.q")
-    limit = (
-        _number(table, "torque_limit", "hand", positive=True) if "torque_limit" in table else None
-    )
+    limit = _torque_limit(table["torque_limit"]) if "torque_limit" in table else None
     if "rpy" in table and "position" not in table:
         raise _fail(
             "rpy needs position too (without both, the hand is placed with the object "
             "in front of its palm)",
             "hand.position",
         )
+    root = table.get("root")
+    if root is not None and not isinstance(root, str):
+        raise _fail(f"expected a frame name, got {root!r}", "hand.root")
+    preshape = None
+    if "preshape" in table:
+        if not isinstance(table["preshape"], list):
+            raise _fail(
+                f"expected a list of joint values, got {table['preshape']!r}", "hand.preshape"
+            )
+        preshape = _vector(table["preshape"], len(table["preshape"]), "hand.preshape")
+    gravity = table.get("gravity_torques", True)
+    if not isinstance(gravity, bool):
+        raise _fail(f"expected true or false, got {gravity!r}", "hand.gravity_torques")
     return HandSpec(
-        name=table["name"],
+        name=name,
         position=_vector(table["position"], 3, "hand.position") if "position" in table else None,
         rpy=_vector(table.get("rpy", [0.0, 0.0, 0.0]), 3, "hand.rpy"),
         fingers=tuple(fingers),
         q=q,
         torque_limit=limit,
+        urdf=urdf,
+        tips=tips,
+        package_dirs=dirs,
+        root=root,
+        tip_offset=_vector(table["tip_offset"], 3, "hand.tip_offset")
+        if "tip_offset" in table
+        else None,
+        tip_pole=_vector(table["tip_pole"], 3, "hand.tip_pole") if "tip_pole" in table else None,
+        preshape=preshape,
+        gravity_torques=gravity,
     )
 
 
-def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemSpec:
-    """Validate the tables of a problem file already parsed from TOML."""
+def _require_fingertip(data: Mapping[str, Any]) -> None:
+    """Refuse a file that leaves a key of :data:`REQUIRED_FINGERTIP_KEYS` to a default."""
+    given = set(data.get("fingertip", {}))
+    contacts = data.get("contacts") if "hand" not in data else None
+    tables = contacts if isinstance(contacts, list) and contacts else [{}]
+    for i, table in enumerate(tables):
+        missing = [k for k in REQUIRED_FINGERTIP_KEYS if k not in given and k not in table]
+        if missing:
+            where = "" if len(tables) == 1 else f" (nor does contacts[{i}])"
+            raise _fail(
+                f"missing key {missing[0]!r}: the fingertip has no default, the file must say "
+                f"which one it uses{where}; missing: {', '.join(missing)}; for example "
+                f"{_FINGERTIP_EXAMPLE}",
+                f"fingertip.{missing[0]}",
+            )
+
+
+def parse_problem(
+    data: Mapping[str, Any], path: Path | None = None, *, fingertip_required: bool = True
+) -> ProblemSpec:
+    """Validate the tables of a problem file already parsed from TOML.
+
+    Args:
+        data: The parsed tables.
+        path: The file they came from (for messages and the default name).
+        fingertip_required: Refuse tables that leave a key of
+            :data:`REQUIRED_FINGERTIP_KEYS` to a default (False where the caller supplies
+            the fingertip itself, as a design study does for its tasks).
+    """
     for key in data:
         if key not in _TABLES:
             raise _fail(f"unknown table; allowed: {', '.join(_TABLES)}", key)
@@ -320,14 +565,20 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
     for key in ("name", "description"):
         if key in prob and not isinstance(prob[key], str):
             raise _fail(f"expected a string, got {prob[key]!r}", f"problem.{key}")
+    k = 1.0
+    if "friction_safety_factor" in prob:
+        try:
+            k = safety_factor("problem.friction_safety_factor", prob["friction_safety_factor"])
+        except GraspError as exn:
+            raise _fail(str(exn), "problem.friction_safety_factor") from exn
     if "object" not in data:
         raise _fail("missing table [object]", "object")
-    obj = object_from_dict(data["object"])
-    base = _fingertip(
-        _check_keys(data.get("fingertip", {}), _FINGERTIP_KEYS, "fingertip"),
-        FingertipSpec(),
-        "fingertip",
-    )
+    obj, mass_range, com = _object(data["object"])
+    if fingertip_required:
+        _require_fingertip(data)
+    tip_table = dict(_check_keys(data.get("fingertip", {}), _TABLES["fingertip"], "fingertip"))
+    region = _law_region(tip_table, path)
+    base = _fingertip(tip_table, FingertipSpec(), "fingertip")
     load = _check_keys(data.get("load", {}), _TABLES["load"], "load")
     gravity = _vector(load.get("gravity", [0.0, 0.0, -9.81]), 3, "load.gravity")
     if "wrench" in load and "wrenches" in load:
@@ -347,7 +598,7 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
         )
     hand, contacts = None, ()
     if has_hand:
-        hand = _hand(data["hand"])
+        hand = _hand(data["hand"], path)
     else:
         if not isinstance(data["contacts"], list) or not data["contacts"]:
             raise _fail("expected one or more [[contacts]] tables", "contacts")
@@ -366,6 +617,10 @@ def parse_problem(data: Mapping[str, Any], path: Path | None = None) -> ProblemS
         hand=hand,
         contacts=contacts,
         path=path,
+        friction_safety_factor=k,
+        mass_range=mass_range,
+        center_of_mass=com,
+        power_law_region=region,
     )
 
 
