@@ -17,8 +17,9 @@ ALLOWED = {
     "solvers": {"contact", "geometry", "grasping", "hands"},
     "quality": {"contact", "geometry", "grasping", "solvers"},
 }
-#: Modules at the top of grasp/ that every layer may use.
-SHARED = {"errors", "_validation", "_tomlfile"}
+#: Modules at the top of grasp/ that every layer may use (they import only grasp.errors).
+#: ``__version__`` is ``from grasp import __version__``.
+SHARED = {"errors", "_validation", "_tomlfile", "plausibility", "resources", "__version__"}
 
 
 def _grasp_imports(path: Path) -> set[str]:

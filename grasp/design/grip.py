@@ -35,14 +35,12 @@ from grasp.design.tasks import Task
 from grasp.grasping.problem import Contact, GraspProblem
 from grasp.quality import DisturbanceResult, max_disturbance
 from grasp.solvers import Solution, solve
+from grasp.solvers.solution import CHECK_TOL
 
 #: Clarabel tolerances of :func:`grasp.quality.max_disturbance` here. Its defaults (1e-8)
 #: left up to 3.6e-7 (relative) of α unused on the bundled study, where α d is small
 #: against the load; at 1e-10 it agrees with a budget-crossing search to 5e-8 (docs/design.md).
 QUALITY_SETTINGS = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10}
-
-#: Tolerance [N, N·m] of the re-check of that answer on the design's grip problem.
-CHECK_TOL = 1e-7
 
 
 @dataclass(frozen=True)

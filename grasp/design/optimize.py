@@ -41,23 +41,21 @@ from grasp.design.space import Design, Envelope
 from grasp.design.tasks import Task
 from grasp.errors import ValidationError
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers.solution import residuals
+from grasp.solvers import ipopt
+from grasp.solvers.solution import CHECK_TOL, residuals
 
 #: IPOPT options of the design NLP (CasADi ``nlpsol``).
+#: The grip solver's options (:data:`grasp.solvers.ipopt.IPOPT_OPTIONS`) with looser
+#: tolerances (the design variables make the NLP harder) and a warm start.
 IPOPT_OPTIONS: dict[str, Any] = {
-    "ipopt.print_level": 0,
-    "ipopt.sb": "yes",
-    "print_time": False,
+    **ipopt.IPOPT_OPTIONS,
     "ipopt.tol": 1e-9,
     "ipopt.constr_viol_tol": 1e-10,
-    "ipopt.max_iter": 500,
     "ipopt.warm_start_init_point": "yes",
 }
 
 #: Gauss-Legendre nodes of the Hertz rectangle integral (as grasp.contact.patch).
 
-#: Tolerance of the exact check of the optimum [N] (as :meth:`grasp.solvers.Solution.verify`).
-CHECK_TOL = 1e-7
 
 #: Hessians tried in turn: the exact one of the 96-node rectangle rule can be badly scaled
 #: near the envelope's corners, where the quasi-Newton one converges.

@@ -22,10 +22,9 @@ from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.patch import pressure_exponent
 from grasp.errors import GraspError, UnknownNameError, ValidationError
 from grasp.geometry import GraspObject, object_from_dict
-from grasp.grasping.problem import safety_factor
+from grasp.grasping.problem import OBJECTIVES, safety_factor
 from grasp.grasping.uncertainty import PowerLawRegion, Range, load_vertices
 
-OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "max_margin")
 MODELS = ("point", "fixed_patch", "power_law")
 FINGERTIP_SHAPES = ("hemisphere", "hemicylinder")
 

@@ -49,6 +49,7 @@ from grasp.solvers.clarabel import (
     frozen_spec,
 )
 from grasp.solvers.sequential import SEQUENTIAL_SETTINGS, point_spec, restriction_spec
+from grasp.solvers.solution import CHECK_TOL
 
 _SOLVED = SOLVED_STATUSES
 _INFEASIBLE = INFEASIBLE_STATUSES
@@ -57,8 +58,6 @@ _INFEASIBLE_MESSAGE = (
     "direction (certified by the convex program or its outer relaxation)"
 )
 
-#: Tolerance [N] of the exact check every reported answer passes.
-CHECK_TOL = 1e-7
 
 #: A variable patch whose normal force is below this fraction of the force limit is held
 #: as a point contact in the next restriction.

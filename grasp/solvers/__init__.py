@@ -24,12 +24,12 @@ from grasp.solvers.clarabel import ClarabelProgram, solve_clarabel
 from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
 from grasp.solvers.registry import METHODS, resolve, solver
 from grasp.solvers.sequential import solve_sequential
-from grasp.solvers.solution import ContactResult, LoadCaseResult, Residuals, Solution
+from grasp.solvers.solution import CHECK_TOL, ContactResult, LoadCaseResult, Residuals, Solution
 
 
 @checks_solution  # warns when a patch outgrows its fingertip (grasp.plausibility)
 def solve(
-    problem: GraspProblem, method: str = "auto", *, check_tol: float = 1e-7, **options: Any
+    problem: GraspProblem, method: str = "auto", *, check_tol: float = CHECK_TOL, **options: Any
 ) -> Solution:
     """Solve a grip-force problem.
 

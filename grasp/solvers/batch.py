@@ -53,7 +53,7 @@ from grasp.solvers.clarabel import (
 )
 from grasp.solvers.registry import METHODS, resolve, solver
 from grasp.solvers.sequential import ProgramCache
-from grasp.solvers.solution import Solution, force_scales_many, residuals_many
+from grasp.solvers.solution import CHECK_TOL, Solution, force_scales_many, residuals_many
 
 # --- list of problems -----------------------------------------------------------------------
 
@@ -142,7 +142,7 @@ def solve_batch(
     *,
     executor: Executor | None = None,
     chunk_size: int | None = None,
-    check_tol: float = 1e-7,
+    check_tol: float = CHECK_TOL,
     settings: dict[str, Any] | None = None,
 ) -> list[Solution]:
     """Solve many problems; one :class:`Solution` each, in order (module docstring).
@@ -331,7 +331,7 @@ def solve_contact_sets(
     *,
     executor: Executor | None = None,
     chunk_size: int | None = None,
-    check_tol: float = 1e-7,
+    check_tol: float = CHECK_TOL,
     settings: dict[str, Any] | None = None,
     gradients: bool = False,
     engine: str = "auto",

@@ -33,7 +33,7 @@ from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
 from grasp.solvers.conic import ContactSpec, Geometry
 from grasp.solvers.formulations import formulation_of
-from grasp.solvers.solution import Solution, residuals
+from grasp.solvers.solution import CHECK_TOL, Solution, residuals
 
 #: Clarabel settings used unless overridden (tight: results are verified to 1e-7 N).
 DEFAULT_SETTINGS: dict[str, Any] = {
@@ -443,7 +443,7 @@ class ClarabelProgram:
         return residuals(self.problem, self.wrenches(x), self.margin(x), tol, self.geometry)
 
     def to_solution(
-        self, raw: RawResult, *, solver: str = "clarabel", check_tol: float = 1e-7
+        self, raw: RawResult, *, solver: str = "clarabel", check_tol: float = CHECK_TOL
     ) -> Solution:
         """Turn a raw result into a checked :class:`Solution`."""
         return finish(
@@ -672,7 +672,7 @@ def diagnose_infeasible(problem: GraspProblem) -> str:
 
 
 def solve_clarabel(
-    problem: GraspProblem, *, settings: dict[str, Any] | None = None, check_tol: float = 1e-7
+    problem: GraspProblem, *, settings: dict[str, Any] | None = None, check_tol: float = CHECK_TOL
 ) -> Solution:
     """Build and solve a convex problem with Clarabel directly."""
     prog = ClarabelProgram(problem, settings=settings)

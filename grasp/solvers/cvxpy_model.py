@@ -29,7 +29,7 @@ from grasp.errors import SolverError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.clarabel import finish
 from grasp.solvers.formulations import formulation_of
-from grasp.solvers.solution import Solution
+from grasp.solvers.solution import CHECK_TOL, Solution
 
 #: Clarabel settings passed through cvxpy.
 CVXPY_SETTINGS: dict[str, Any] = {
@@ -193,7 +193,7 @@ class CvxpyModel:
         if "budget" in P:
             P["budget"].value = problem.normal_force_budget
 
-    def solve(self, *, check_tol: float = 1e-7, **settings: Any) -> Solution:
+    def solve(self, *, check_tol: float = CHECK_TOL, **settings: Any) -> Solution:
         """Solve with Clarabel through cvxpy and return a checked :class:`Solution`."""
         t0 = time.perf_counter()
         try:
@@ -227,6 +227,8 @@ class CvxpyModel:
         )
 
 
-def solve_cvxpy(problem: GraspProblem, *, check_tol: float = 1e-7, **settings: Any) -> Solution:
+def solve_cvxpy(
+    problem: GraspProblem, *, check_tol: float = CHECK_TOL, **settings: Any
+) -> Solution:
     """Build the cvxpy model and solve it once."""
     return CvxpyModel(problem).solve(check_tol=check_tol, **settings)

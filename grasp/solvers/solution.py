@@ -32,6 +32,9 @@ from grasp.contact.models import violations
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.equilibrium import Geometry, largest_wrench
 
+#: Default tolerance [N, N·m] of the exact check of an "optimal" result (every method).
+CHECK_TOL = 1e-7
+
 STATUSES = ("optimal", "feasible", "infeasible", "failed")
 
 #: Force scale [N] of the relative check when the load is zero (the absolute floor of its

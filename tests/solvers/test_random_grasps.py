@@ -110,7 +110,7 @@ def test_max_margin_non_improving_step_is_not_convergence(monkeypatch):
     p = dataclasses.replace(grasp_problem(7), objective="max_margin", normal_force_budget=12.0)
     ref = solve(p)
     assert ref.converged and ref.is_optimal(1e-7)
-    monkeypatch.setattr(sequential, "POINT_MODE_RELATIVE", 0.1)
+    monkeypatch.setattr(sequential.specs, "POINT_MODE_RELATIVE", 0.1)  # its home
     sol = solve(p)
     assert sol.extras["point_switch_retries"] >= 1
     assert sol.is_optimal(1e-7)

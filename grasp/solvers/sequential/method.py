@@ -1,0 +1,694 @@
+"""The sequential method as one small class: a state dataclass and one method per phase.
+
+:func:`solve_sequential` makes a :class:`SequentialMethod` and runs its phases: the start
+(:meth:`~SequentialMethod.start`), the Newton polish (:meth:`~SequentialMethod.polished`),
+the first restricted step (:meth:`~SequentialMethod.first_step`), then restricted steps
+(:meth:`~SequentialMethod.step`) with the extrapolated trial
+(:meth:`~SequentialMethod.accelerated`), the point-contact trial and the stopping test
+(:meth:`~SequentialMethod.remaining_of`). The mathematics is in :mod:`grasp.solvers.sequential`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grasp.grasping.problem import GraspProblem
+from grasp.solvers import conic, polish
+from grasp.solvers.clarabel import (
+    INFEASIBLE_STATUSES,
+    SOLVED_STATUSES,
+    ClarabelProgram,
+    RawResult,
+    certify_infeasible,
+    finish,
+    force_cap,
+    frozen_spec,
+)
+from grasp.solvers.conic import Geometry
+from grasp.solvers.sequential import specs
+from grasp.solvers.sequential.cache import ProgramCache
+from grasp.solvers.sequential.specs import (
+    ANDERSON_MEMORY,
+    POINT_MODE_FRACTION,
+    SEQUENTIAL_SETTINGS,
+    SHRINK_FACTOR,
+    SOLVER_FLOOR,
+    START_SETTINGS,
+    TRIAL_POINT_RELATIVE,
+    Restrictions,
+    frozen_guess_spec,
+    restriction_spec,
+)
+from grasp.solvers.solution import CHECK_TOL, Solution, objective_value, residuals
+
+
+class _Done(Exception):  # noqa: N818 (control flow: a phase ended the solve)
+    """Raised by a phase that ended the solve with ``solution``."""
+
+    def __init__(self, solution: Solution) -> None:
+        super().__init__()
+        self.solution = solution
+
+
+@dataclass
+class State:
+    """What the phases share while a solve runs.
+
+    Attributes:
+        n_solves: Conic programs solved so far.
+        solve_time: Seconds inside Clarabel.
+        history: The objective after each accepted step.
+        held: Programs made or taken for this solve (one per structure).
+        retries: Non-improving steps retried without a point-contact switch.
+        point_relative: Relative threshold of the point-contact hold (0 once a switch did
+            not pay).
+        W, s, cost: The accepted iterate: (K, k, 6) wrenches, margin scale, signed cost.
+        g_cur: Residual ``Φ(y) - y`` at the accepted iterate's linearisation point.
+        last_dec: The last decrease of the cost, or None.
+        evals: ``(mode, y, Φ(y))`` evaluations of the restriction's map (extrapolation).
+        converged: Whether the stopping test was met.
+        n_steps: Restricted steps taken.
+        rescued: Whether the once-per-solve fresh-solver retry was used.
+    """
+
+    n_solves: int = 0
+    solve_time: float = 0.0
+    history: list[float] = field(default_factory=list)
+    held: list[ClarabelProgram] = field(default_factory=list)
+    retries: int = 0
+    point_relative: float = 0.0
+    W: Any = None
+    s: float = 1.0
+    cost: float = 0.0
+    g_cur: Any = None
+    last_dec: float | None = None
+    evals: list = field(default_factory=list)
+    converged: bool = False
+    n_steps: int = 0
+    rescued: bool = False
+
+
+class SequentialMethod:
+    """One sequential solve of ``problem`` (arguments as :func:`solve_sequential`)."""
+
+    def __init__(
+        self,
+        problem: GraspProblem,
+        *,
+        max_iter: int,
+        rtol: float,
+        accelerate: bool,
+        check_tol: float,
+        settings: dict[str, Any] | None,
+        cache: ProgramCache | None,
+        newton: bool,
+    ) -> None:
+        self.t_start = time.perf_counter()
+        self.problem = problem
+        self.max_iter, self.rtol, self.accelerate = max_iter, rtol, accelerate
+        self.check_tol, self.cache = check_tol, cache
+        self.settings = {**SEQUENTIAL_SETTINGS, **(settings or {})}
+        self.models = problem.models
+        self.K = problem.n_cases
+        self.geometry = Geometry.of(problem)
+        self.scale = conic.force_scale_of(problem, self.geometry)
+        self.floor = POINT_MODE_FRACTION * self.scale
+        self.use_newton = newton and polish.applicable(problem)
+        self.sign = -1.0 if problem.objective == "max_margin" else 1.0
+        self.variable = np.array([not m.convex for m in self.models], dtype=bool)
+        self.restrictions = Restrictions(self.models, self.K, self.scale)
+        # read at run time: the thresholds are module constants tests may patch
+        self.st = State(point_relative=specs.POINT_MODE_RELATIVE)
+
+    # --- programs -------------------------------------------------------------------
+
+    def program(self, p: GraspProblem, specs: list, settings_=None) -> ClarabelProgram:
+        """The program of ``specs`` (one per structure for this solve, maybe from the cache).
+
+        ``settings_``: its Clarabel settings (default: the solve's).
+        """
+        settings_ = self.settings if settings_ is None else settings_
+        geometry, problem = self.geometry, self.problem
+        key = conic.structure_key(p, specs)
+        for prog_ in self.st.held:
+            if prog_.structure.key == key:
+                if prog_.problem is p:
+                    prog_.update(specs=specs)
+                else:
+                    prog_.update(p, specs, geometry=geometry if p is problem else None)
+                if prog_.settings != settings_:
+                    prog_.set_settings(settings_)
+                return prog_
+        geo = geometry if p is problem else None
+        prog_ = (
+            self.cache.take(p, specs, settings_, geo)
+            if self.cache is not None
+            else ClarabelProgram(p, specs, settings=settings_, geometry=geo, key=key)
+        )
+        self.st.held.append(prog_)
+        return prog_
+
+    def usable(self, prog_: ClarabelProgram, raw_: RawResult) -> bool:
+        """Solved, or any status whose point passes the exact check.
+
+        Such a point is a valid exact-feasible iterate even if the restricted program was
+        not solved to tolerance.
+        """
+        if raw_.status in SOLVED_STATUSES:
+            return True
+        if raw_.status in INFEASIBLE_STATUSES or not np.all(np.isfinite(raw_.x)):
+            return False
+        W, s = prog_.wrenches(raw_.x), prog_.margin(raw_.x)
+        return residuals(self.problem, W, s, self.check_tol, self.geometry).ok
+
+    def run(self, prog_: ClarabelProgram) -> RawResult:
+        """Solve ``prog_`` once, counting it."""
+        raw_ = prog_.solve()
+        self.st.solve_time += raw_.solve_time
+        self.st.n_solves += 1
+        return raw_
+
+    def cost_of(self, W_: NDArray[np.float64], s_: float) -> float:
+        """The signed cost (minimised) of wrenches ``W_`` and margin ``s_``."""
+        return self.sign * objective_value(self.problem, W_, s_)
+
+    def fz(self, W_: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Normal forces of the variable patches, flat (the linearisation point's space)."""
+        return W_[:, self.variable, 2].ravel()
+
+    def at(self, W_: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``W_`` with the variable patches' normal forces set to ``y``."""
+        out = W_.copy()
+        out[:, self.variable, 2] = y.reshape(self.K, -1)
+        return out
+
+    def ccp_specs(self, W: NDArray[np.float64], relative: float | None = None):
+        """The restriction's specs at wrenches ``W`` (one list per load case)."""
+        relative = self.st.point_relative if relative is None else relative
+        out = []
+        for kk in range(self.K):
+            small = max(self.floor, relative * float(np.max(W[kk, :, 2])))
+            out.append(
+                [
+                    restriction_spec(m, max(float(W[kk, i, 2]), 0.0), small)
+                    for i, m in enumerate(self.models)
+                ]
+            )
+        return out
+
+    def restriction_at(self, F: NDArray[np.float64], relative: float | None = None):
+        """The restriction at normal forces ``F`` (K, k): spec arrays and point-mode pattern.
+
+        The same program as :meth:`ccp_specs`, vectorised.
+        """
+        relative = self.st.point_relative if relative is None else relative
+        small = [max(self.floor, relative * top) for top in np.max(F, axis=1).tolist()]
+        return self.restrictions.arrays(F, small)
+
+    # --- results --------------------------------------------------------------------
+
+    def done(
+        self,
+        status: str,
+        W=None,
+        s: float = 1.0,
+        message: str = "",
+        converged=False,
+        newton_=None,
+        only_if_found: bool = False,
+    ) -> Solution | None:
+        """The result; with ``only_if_found``, None (and the solve goes on) if not verified."""
+        st, problem = self.st, self.problem
+        total = time.perf_counter() - self.t_start
+        extras = {
+            "objective_history": st.history,
+            "conic_programs": st.n_solves,
+            "converged": bool(converged),
+            "point_switch_retries": st.retries,
+            "newton": newton_,
+        }
+        common = {
+            "solver": "sequential",
+            "iterations": st.n_solves,
+            "build_time": total - st.solve_time,
+            "solve_time": st.solve_time,
+            "extras": extras,
+        }
+        if status != "optimal":
+            sol = Solution(problem, status, message, **common)
+        else:
+            sol = finish(
+                problem, "Solved", W, s, check_tol=self.check_tol, geometry=self.geometry, **common
+            )
+            if only_if_found and not sol.found:
+                return None
+            if sol.found and not converged:
+                # a verified point, but not a certified optimum: its own status, so that
+                # a program reading only the status is not misled (issue 16)
+                sol = dataclasses.replace(
+                    sol,
+                    status="feasible",
+                    message=f"feasible but not converged after {st.n_solves} conic programs "
+                    "(a verified exact-feasible point, maybe not stationary; try a larger "
+                    "max_iter or method='ipopt')",
+                )
+        if self.cache is not None:
+            for prog_ in st.held:
+                self.cache.give(prog_, prog_.settings)
+        return sol
+
+    def not_feasible(self, default: str) -> Solution:
+        """Infeasible with a certificate, else failed with ``default`` as the reason."""
+        why = certify_infeasible(self.problem)
+        if why is not None:
+            return self.done("infeasible", message=why)
+        return self.done("failed", message=default)
+
+    def polished(self, W_guess: NDArray[np.float64]) -> Solution | None:
+        """The solve's result if the Newton polish from ``W_guess`` is certified and exact."""
+        pol = polish.polish(self.problem, W_guess, self.geometry, checked=True)
+        if pol is None:
+            return None
+        info = {
+            "iterations": pol.newton_iterations,
+            "rounds": pol.rounds,
+            "kkt_residual": pol.kkt_residual,
+            "released": [list(r) for r in pol.released],
+        }
+        self.st.history.append(float(pol.wrenches[:, :, 2].sum()))  # min_normal_force
+        sol = self.done("optimal", pol.wrenches, converged=True, newton_=info, only_if_found=True)
+        if sol is None:
+            self.st.history.pop()
+        return sol
+
+    # --- phases -----------------------------------------------------------------------
+
+    def start(self) -> tuple[NDArray[np.float64], float, float, ClarabelProgram]:
+        """The frozen-patch start at a reference force, grown until a program solves.
+
+        Returns ``(W_start, f_ref, cap, program)``; ends the solve (``_Done``) when no start
+        exists, or when the polish certifies the start's neighbourhood.
+        """
+        problem, models = self.problem, self.models
+        f_ref = self.scale / (problem.n_contacts * min(m.mu for m in models))
+        start = None
+        start_settings = {**self.settings, **START_SETTINGS}
+        # with the polish, the start is the plain fixed-patch program (one cone per contact,
+        # about a quarter faster than the restriction's structure); the restricted steps then
+        # get their own program if the polish cannot certify
+        guess = frozen_spec if self.use_newton else frozen_guess_spec
+        cap = force_cap(problem)
+        while True:
+            prog = self.program(problem, [guess(m, f_ref) for m in models], start_settings)
+            raw = self.run(prog)
+            if raw.status in SOLVED_STATUSES:
+                start = prog.wrenches(raw.x)
+                break
+            # infeasible or not solved: a larger frozen patch may do, up to the forces the
+            # infeasibility certificates consider (some grasps need a large squeeze before
+            # the torsion capacity ∝ f^(1+γ) carries the load)
+            if f_ref >= cap:
+                break
+            f_ref = min(f_ref * (10.0 if f_ref < 1e3 * self.scale else 100.0), cap)
+        if start is None:
+            raise _Done(
+                self.not_feasible(
+                    "no starting point: the frozen-patch programs failed up to "
+                    f"{f_ref:.3g} N, and no outer approximation proves the problem infeasible "
+                    "(try method='ipopt')"
+                )
+            )
+        if self.use_newton:
+            sol = self.polished(start)
+            if sol is not None:
+                raise _Done(sol)
+        return start, f_ref, cap, prog
+
+    def first_step(self, start, f_ref: float, cap: float, prog: ClarabelProgram):
+        """The first restricted program at the start (or at a conservative inner start).
+
+        Returns ``(program, raw, y_first)``, ``y_first`` the linearisation point (None when
+        the conservative start was needed).
+        """
+        problem, models = self.problem, self.models
+        y_first = start[:, :, 2].copy()
+        if self.use_newton:
+            prog = self.program(problem, self.ccp_specs(start))
+        else:
+            # the same structure as the frozen start (every variable patch is a "ccp" contact)
+            prog.set_settings(self.settings)
+            prog.update_arrays(self.restriction_at(start[:, :, 2])[0])
+        raw = self.run(prog)
+        if self.usable(prog, raw):
+            return prog, raw, y_first
+        # conservative restriction: e held at e(f_lo) with f ≥ f_lo, f_lo from the start
+        W = None
+        for bounded in _inner_problems(problem, start, self.floor, f_ref, cap):
+            specs = [
+                frozen_guess_spec(m, c.normal_force_bounds[0])
+                for m, c in zip(models, bounded.contacts, strict=True)
+            ]
+            p_cons = self.program(bounded, specs)
+            r_cons = self.run(p_cons)
+            if r_cons.status in SOLVED_STATUSES:
+                W = p_cons.wrenches(r_cons.x)
+                break
+        if W is None:
+            raise _Done(
+                self.not_feasible(
+                    "no exact-feasible starting point was found, and no outer approximation "
+                    "proves the problem infeasible"
+                )
+            )
+        prog = self.program(problem, self.ccp_specs(W))
+        raw = self.run(prog)
+        if not self.usable(prog, raw):
+            raise _Done(self.done("failed", message=f"restricted program failed: {raw.status}"))
+        return prog, raw, None
+
+    def remaining_of(self, dec: float, g_new: NDArray[np.float64]) -> float:
+        """Estimated distance of the new iterate's cost to the limit (the stopping test).
+
+        The cost at a linearisation point y exceeds the limit by a quadratic form in
+        y - f*, i.e. in the residual Φ(y) - y: it falls by r = ‖g_new‖²/‖g_cur‖² from the
+        last iterate to the new one, and dec = (1 - r) · gap(last), so the new gap is
+        dec · r / (1 - r). The quadratic model fails for a patch creeping towards zero
+        force (the curvature of f^(1+γ) grows without bound there), so r is at least the
+        ratio of the last two decreases when there is one. Without a previous residual:
+        the decrease itself.
+        """
+        g_cur, last_dec = self.st.g_cur, self.st.last_dec
+        if g_cur is None or g_cur.size == 0:
+            return dec
+        n_old = float(g_cur @ g_cur)
+        if n_old <= 0.0:
+            return dec
+        r = float(g_new @ g_new) / n_old
+        if last_dec is not None and last_dec > 0.0:
+            r = max(r, dec / last_dec)
+        r = min(r, 0.99)
+        return dec * r / (1.0 - r)
+
+    def shrinking(self, W_old, W_new) -> bool:
+        """Whether a variable patch is shrinking towards release.
+
+        Its force fell by SHRINK_FACTOR in one step, to below TRIAL_POINT_RELATIVE of the max.
+        """
+        for kk in range(self.K):
+            top = float(np.max(W_new[kk, :, 2]))
+            for i, m in enumerate(self.models):
+                f0, f1 = float(W_old[kk, i, 2]), float(W_new[kk, i, 2])
+                low = specs.POINT_MODE_RELATIVE * top < f1 < TRIAL_POINT_RELATIVE * top
+                if not m.convex and low and f1 < SHRINK_FACTOR * f0:
+                    return True
+        return False
+
+    def accelerated(self, mode: tuple, tol: float) -> str | None:
+        """Try an extrapolated linearisation point (Anderson type II on ``y ↦ Φ(y)``).
+
+        Any f̄ gives a valid restriction, so its result is exact-feasible; it is kept only
+        if it lowers the cost. Returns ``"accepted"`` (next step), ``"stop"`` (converged or
+        out of programs) or None (go on with the plain step).
+        """
+        st, prog = self.st, self.prog
+        run_ = []
+        for ev in reversed(st.evals):
+            if ev[0] != mode:
+                break
+            run_.append(ev)
+        run_.reverse()
+        y_e = _anderson(run_, ANDERSON_MEMORY, 1e-9 * self.scale) if len(run_) >= 2 else None
+        if y_e is None:
+            return None
+        arrays_e, mode_e = self.restriction_at(self.at(st.W, y_e)[:, :, 2])
+        if mode_e != mode:
+            return None
+        prog.update_arrays(arrays_e)
+        raw = self.run(prog)
+        if self.usable(prog, raw):
+            W_try, s_try = prog.wrenches(raw.x), prog.margin(raw.x)
+            st.evals.append((mode, y_e, self.fz(W_try)))
+            c_try = self.cost_of(W_try, s_try)
+            if c_try < st.cost:
+                g_new = self.fz(W_try) - y_e
+                dec = st.cost - c_try
+                remaining = self.remaining_of(dec, g_new)
+                st.W, st.s, st.cost, st.g_cur, st.last_dec = W_try, s_try, c_try, g_new, dec
+                st.history.append(self.sign * st.cost)
+                if remaining <= tol:
+                    st.converged = True
+                    return "stop"
+                return "accepted"
+        return "stop" if st.n_solves >= self.max_iter else None
+
+    def plain_step(self, arrays, mode: tuple, tol: float):
+        """The restriction at the accepted iterate; returns ``(W, s, cost, mode)`` or None.
+
+        A stalled program gets one fresh solver per solve; a non-improving step after a
+        point-contact switch is retried without it. None: no usable point (stop).
+        """
+        st, problem = self.st, self.problem
+        prog = self.prog
+        prog.update_arrays(arrays)
+        raw = self.run(prog)
+        stalled = not self.usable(prog, raw) or self.cost_of(
+            prog.wrenches(raw.x), prog.margin(raw.x)
+        ) > (st.cost + tol)
+        if stalled and not st.rescued and st.n_solves < self.max_iter:
+            # Clarabel stalled (e.g. InsufficientProgress) or lost accuracy: once per solve,
+            # the same restriction in a fresh solver (its own equilibration)
+            st.rescued = True
+            specs = self.ccp_specs(st.W)
+            fresh = ClarabelProgram(problem, specs, settings=self.settings, geometry=self.geometry)
+            raw_f = self.run(fresh)
+            if self.usable(fresh, raw_f):
+                prog, raw = fresh, raw_f
+                self.prog = prog
+        if not self.usable(prog, raw):
+            # keep the last iterate: it is exact-feasible; it counts as converged only if
+            # the last decrease was already at the restricted programs' accuracy
+            floor = SOLVER_FLOOR * max(1.0, abs(st.cost))
+            st.converged = st.last_dec is not None and st.last_dec <= floor
+            return None
+        W_new, s_new = prog.wrenches(raw.x), prog.margin(raw.x)
+        c_new = self.cost_of(W_new, s_new)
+        mode_new = mode
+        if c_new > st.cost + tol and st.n_solves < self.max_iter:
+            # not an improvement: the restriction at W contains W unless a contact was
+            # just switched to a point contact (dropping its torsion); retry without it
+            plain, mode_plain = self.restriction_at(st.W[:, :, 2], 0.0)
+            if mode_plain != mode:
+                st.retries += 1
+                st.point_relative = 0.0  # no more automatic switches (trials still run)
+                prog.update_arrays(plain)
+                raw = self.run(prog)
+                if self.usable(prog, raw):
+                    W_new, s_new = prog.wrenches(raw.x), prog.margin(raw.x)
+                    c_new = self.cost_of(W_new, s_new)
+                    mode_new = mode_plain
+        return W_new, s_new, c_new, mode_new
+
+    def point_trial(self, W_new, s_new, c_new, y_new):
+        """Hold a contact creeping towards zero force as a point contact, if that pays.
+
+        The restriction (2) only shrinks f geometrically; a point contact lets it drop at
+        once. Returns the better of the two ``(W, s, cost, y)``.
+        """
+        st, prog = self.st, self.prog
+        arrays_p, mode_p = self.restriction_at(W_new[:, :, 2], TRIAL_POINT_RELATIVE)
+        prog.update_arrays(arrays_p)
+        raw_p = self.run(prog)
+        if self.usable(prog, raw_p):
+            W_p, s_p = prog.wrenches(raw_p.x), prog.margin(raw_p.x)
+            c_p = self.cost_of(W_p, s_p)
+            y_p = self.fz(W_new)
+            st.evals.append((mode_p, y_p, self.fz(W_p)))
+            if c_p < c_new:
+                return W_p, s_p, c_p, y_p
+        return W_new, s_new, c_new, y_new
+
+    def step(self) -> bool:
+        """One restricted step (with its trials); True when the method stops."""
+        st = self.st
+        st.n_steps += 1
+        tol = self.rtol * max(1.0, abs(st.cost))
+        arrays, mode = self.restriction_at(st.W[:, :, 2])
+        y_plain = self.fz(st.W)
+        if self.accelerate:
+            outcome = self.accelerated(mode, tol)
+            if outcome is not None:
+                return outcome == "stop"
+        new = self.plain_step(arrays, mode, tol)
+        if new is None:
+            return True
+        W_new, s_new, c_new, mode_new = new
+        y_new = y_plain
+        st.evals.append((mode_new, y_new, self.fz(W_new)))
+        if st.n_steps > 1 and self.shrinking(st.W, W_new) and st.n_solves < self.max_iter:
+            W_new, s_new, c_new, y_new = self.point_trial(W_new, s_new, c_new, y_new)
+        dec = st.cost - c_new
+        if dec < -tol:
+            # still worse than the last iterate, after the retry without a point switch:
+            # no evidence of convergence unless the increase is at the restricted programs'
+            # accuracy (the linearisation point then reproduces itself: a fixed point to
+            # solver accuracy); stop with the last iterate
+            noise = SOLVER_FLOOR * max(1.0, abs(st.cost))
+            st.converged = -dec <= noise and (st.last_dec is None or st.last_dec <= noise)
+            return True
+        g_new = self.fz(W_new) - y_new
+        dec = max(dec, 0.0)
+        remaining = self.remaining_of(dec, g_new) if c_new <= st.cost else 0.0
+        if c_new <= st.cost:
+            st.W, st.s, st.cost, st.g_cur = W_new, s_new, c_new, g_new
+            st.history.append(self.sign * st.cost)
+        st.last_dec = dec
+        if remaining <= tol:
+            st.converged = True
+            return True
+        return False
+
+    def solve(self) -> Solution:
+        """Run the phases; the result as :func:`solve_sequential` describes."""
+        st = self.st
+        try:
+            start, f_ref, cap, prog = self.start()
+            prog, raw, y_first = self.first_step(start, f_ref, cap, prog)
+        except _Done as end:
+            return end.solution
+        st.W, st.s = prog.wrenches(raw.x), prog.margin(raw.x)
+        if self.use_newton:
+            sol = self.polished(st.W)  # the first exact-feasible iterate: closer than the start
+            if sol is not None:
+                return sol
+        st.cost = self.cost_of(st.W, st.s)
+        st.history.append(self.sign * st.cost)
+        if y_first is not None:
+            y0 = y_first[:, self.variable].ravel()
+            st.evals.append((self.restriction_at(start[:, :, 2])[1], y0, self.fz(st.W)))
+            st.g_cur = self.fz(st.W) - y0
+        self.prog = prog
+        while st.n_solves < self.max_iter:
+            if self.step():
+                break
+        return self.done("optimal", st.W, st.s, converged=st.converged)
+
+
+def solve_sequential(
+    problem: GraspProblem,
+    *,
+    max_iter: int = 100,
+    rtol: float = 1e-9,
+    accelerate: bool = True,
+    check_tol: float = CHECK_TOL,
+    settings: dict[str, Any] | None = None,
+    cache: ProgramCache | None = None,
+    newton: bool = True,
+) -> Solution:
+    """Solve a problem with variable patches (or any models) by sequential conic programs.
+
+    Args:
+        problem: The problem; convex contacts enter exactly, variable patches by (2).
+        max_iter: Largest number of conic programs.
+        rtol: Stop when the estimated distance of the objective to its limit (the last
+            decrease times ``rate/(1 - rate)``, the rate from the force residuals and the
+            last two decreases) is below ``rtol·max(1, |objective|)``.
+        accelerate: Try an extrapolated linearisation point (Anderson, from the last
+            evaluations of ``f̄ ↦ f*(f̄)``); kept only when it lowers the objective.
+        check_tol: Tolerance [N] of the final exact check.
+        settings: Clarabel settings (see :data:`grasp.solvers.clarabel.DEFAULT_SETTINGS`).
+        cache: A :class:`ProgramCache` to reuse programs across solves (default: a program
+            made for this solve).
+        newton: Try the Newton polish of the exact KKT system
+            (:mod:`grasp.solvers.polish`) from the frozen-patch start, and once more from
+            the first restricted step; a certified point ends the solve. Problems outside
+            the polish's scope, and guesses it cannot certify, go on with the sequential
+            steps.
+
+    Returns:
+        A :class:`Solution`; ``iterations`` counts every conic program solved,
+        ``extras["objective_history"]`` the objective after each accepted step and
+        ``extras["converged"]`` whether the stopping test was met (an "optimal" result that
+        was not converged says so in ``message``); ``extras["newton"]`` describes the
+        polish when it ended the solve (iterations, active-set rounds, KKT residual,
+        released contacts), else None.
+    """
+    return SequentialMethod(
+        problem,
+        max_iter=max_iter,
+        rtol=rtol,
+        accelerate=accelerate,
+        check_tol=check_tol,
+        settings=settings,
+        cache=cache,
+        newton=newton,
+    ).solve()
+
+
+def _anderson(evals, memory: int, noise: float) -> NDArray[np.float64] | None:
+    """Anderson (type II) estimate of the fixed point of ``y ↦ Φ(y)`` from evaluations.
+
+    ``evals`` holds ``(mode, y_j, Φ(y_j))``; the last ``memory + 1`` are used. The estimate
+    is kept within ``[x/2, 2x]`` of the last evaluation ``x``; None when the last residual
+    is at the programs' noise (``noise`` [N]).
+    """
+    ev = evals[-(memory + 1) :]
+    Y = np.array([e[1] for e in ev])
+    X = np.array([e[2] for e in ev])
+    G = X - Y
+    g = G[-1]
+    if float(np.max(np.abs(g), initial=0.0)) <= noise:
+        return None
+    dG = G[1:] - G[:-1]  # (m, n): rows are differences of residuals
+    dX = X[1:] - X[:-1]
+    # least squares min ‖g − dGᵀγ‖ by the normal equations (m ≤ ANDERSON_MEMORY, tiny),
+    # with a relative ridge for nearly parallel differences
+    M = dG @ dG.T
+    M[np.diag_indices_from(M)] += 1e-9 * float(np.trace(M)) + 1e-300
+    try:
+        gamma = np.linalg.solve(M, dG @ g)
+    except np.linalg.LinAlgError:
+        return None
+    y = X[-1] - gamma @ dX
+    x = np.maximum(X[-1], 0.0)
+    return np.clip(y, 0.5 * x, 2.0 * x)
+
+
+def _inner_problems(
+    problem: GraspProblem, start: NDArray[np.float64], floor: float, f_ref: float, cap: float
+):
+    """Problems whose conservative restriction ("e held at e(f_lo), f ≥ f_lo") is tried.
+
+    First ``f_lo`` near the start's forces (factors 1, 2, 1/2, 4, 1/4 of their minimum),
+    then every variable patch at a common ``f_lo`` growing geometrically from the frozen
+    start's reference force ``f_ref`` to ``cap`` [N]: a feasible grasp whose patches need
+    a larger squeeze is found there (every point of these programs is exact-feasible).
+    """
+    for factor in (1.0, 2.0, 0.5, 4.0, 0.25):
+        yield _with_lower_bounds(problem, start, factor, floor)
+    f_lo = f_ref
+    while f_lo <= cap:
+        yield _with_lower_bounds(problem, np.full_like(start, f_lo), 1.0, floor)
+        f_lo *= 10.0
+
+
+def _with_lower_bounds(
+    problem: GraspProblem, W: NDArray[np.float64], factor: float, floor: float
+) -> GraspProblem:
+    """The problem with ``f_z ≥ f_lo = factor · min_k f_z^k(start)`` on variable patches."""
+    contacts = []
+    for i, c in enumerate(problem.contacts):
+        if c.wrench_model.convex:
+            contacts.append(c)
+            continue
+        lo = max(c.normal_force_bounds[0], factor * float(np.min(W[:, i, 2])), floor)
+        hi = c.normal_force_bounds[1]
+        if hi is not None and lo > hi:
+            lo = hi
+        contacts.append(dataclasses.replace(c, model=c.wrench_model, normal_force_bounds=(lo, hi)))
+    return dataclasses.replace(problem, contacts=contacts)
