@@ -18,10 +18,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from grasp.errors import UnknownNameError
+from grasp.errors import UnknownNameError, ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.clarabel_fast import ClarabelProgram, solve_clarabel
 from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
+from grasp.solvers.scaling import needs_rescaling, solve_rescaled
 from grasp.solvers.sequential import solve_sequential
 from grasp.solvers.solution import ContactResult, LoadCaseResult, Residuals, Solution
 
@@ -42,11 +43,25 @@ def solve(
         options: Passed to the method (e.g. ``warm_start=False`` for IPOPT,
             ``max_iter`` for sequential, ``settings`` for Clarabel).
 
+    A load whose force scale is outside :data:`grasp.solvers.scaling.WELL_SCALED` is solved
+    in force units where it is 1 (every model is invariant under that change) and checked
+    against the original problem (:mod:`grasp.solvers.scaling`).
+
     Returns:
         A :class:`Solution` with status ``"optimal"``, ``"infeasible"`` or ``"failed"``.
     """
+    if not isinstance(problem, GraspProblem):
+        raise ValidationError(
+            "problem", type(problem).__name__, "a GraspProblem (e.g. from grasp.load_problem)"
+        )
     if method not in METHODS:
         raise UnknownNameError("solver method", method, METHODS)
+    if needs_rescaling(problem):  # loads far from 1 N: solve in other force units
+        return solve_rescaled(problem, lambda p: _solve(p, method, check_tol, options), check_tol)
+    return _solve(problem, method, check_tol, options)
+
+
+def _solve(problem: GraspProblem, method: str, check_tol: float, options: dict) -> Solution:
     if method == "auto":
         method = "clarabel" if problem.convex else "sequential"
     if method == "clarabel":

@@ -50,6 +50,7 @@ from grasp.solvers.clarabel_fast import (
     ClarabelProgram,
     convex_specs,
 )
+from grasp.solvers.scaling import WELL_SCALED, needs_rescaling
 from grasp.solvers.sequential import ProgramCache
 from grasp.solvers.solution import Solution, force_scales_many, residuals_many
 
@@ -104,7 +105,10 @@ def _solve_chunk(
     out = []
     for p in problems:
         m = method if method != "auto" else ("clarabel" if p.convex else "sequential")
-        if m == "clarabel" and p.convex:
+        if needs_rescaling(p):  # solved in other force units, as solve does
+            opts = {"settings": settings} if settings and m in ("clarabel", "sequential") else {}
+            out.append(solve(p, m, check_tol=check_tol, **opts))
+        elif m == "clarabel" and p.convex:
             t0 = time.perf_counter()
             prog = _fast_program(fast, p, settings)
             load = time.perf_counter() - t0
@@ -385,7 +389,42 @@ def solve_contact_sets(
     pieces = [(P[s], R[s], Wx[s]) for s in slices]
     parts = _run(_solve_arrays, pieces, executor, template, check_tol, settings)
     cat = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+    cat["status"] = cat["status"].astype("<U10")  # room for every status
+    _resolve_badly_scaled(cat, template, P, R, Wx, check_tol, settings)
     return BatchResult(check_tol=check_tol, **cat)
+
+
+def _resolve_badly_scaled(cat, template, P, R, Wx, check_tol, settings) -> None:
+    """Solve again, one by one, the grasps whose loads are far from 1 N.
+
+    :func:`grasp.solvers.solve` solves those in other force units
+    (:mod:`grasp.solvers.scaling`); so that both paths give the same status, such grasps
+    are replaced by its answers (rare in practice: loads below 0.1 N or above 1e4 N).
+    """
+    from grasp.solvers import solve
+
+    o = template.origin_world
+    Ls = np.maximum(np.sqrt(np.max(np.sum((P - o[None, None, :]) ** 2, axis=2), axis=1)), 1e-3)
+    f = np.sqrt((Wx[..., :3] ** 2).sum(axis=2)).max(axis=1)
+    m = np.sqrt((Wx[..., 3:] ** 2).sum(axis=2)).max(axis=1) / Ls
+    s = np.maximum(f, m)
+    lo, hi = WELL_SCALED
+    for g in np.flatnonzero((s > 0.0) & ((s < lo) | (s > hi))).tolist():
+        contacts = [
+            dataclasses.replace(c, model=c.wrench_model, point_world=P[g, i], frame_world=R[g, i])
+            for i, c in enumerate(template.contacts)
+        ]
+        p = dataclasses.replace(template, contacts=contacts, mass=0.0, wrench=Wx[g])
+        sol = solve(p, "clarabel", check_tol=check_tol, settings=settings)
+        cat["status"][g] = sol.status
+        cat["wrenches_local"][g] = sol.wrenches_local if sol.found else 0.0
+        cat["scale"][g] = sol.scale if sol.found else 1.0
+        cat["objective"][g] = sol.objective if sol.found else np.nan
+        res = sol.verify(check_tol)
+        cat["residual"][g] = max(res.equilibrium, res.contact) if sol.found else np.nan
+        cat["iterations"][g] = sol.iterations
+        cat["solve_time"][g] = sol.solve_time
+        cat["clarabel_solve_time"][g] = sol.extras.get("clarabel_solve_time", sol.solve_time)
 
 
 # --- hand configurations --------------------------------------------------------------------

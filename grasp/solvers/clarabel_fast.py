@@ -51,6 +51,10 @@ DEFAULT_SETTINGS: dict[str, Any] = {
     "verbose": False,
 }
 
+#: Below this force scale [N] a failed exact check is blamed on the programs' absolute
+#: accuracy in the message (the relative check cannot be met there).
+SMALL_FORCE_SCALE = 1e-4
+
 #: Clarabel statuses that certify (primal) infeasibility of the program solved.
 INFEASIBLE_STATUSES = frozenset({"PrimalInfeasible", "AlmostPrimalInfeasible"})
 
@@ -529,6 +533,12 @@ def finish(
         msg = (
             f"solver returned a point that fails the exact check at {check_tol:g}: {res.to_dict()}"
         )
+        if res.force_scale < SMALL_FORCE_SCALE:
+            msg += (
+                f"; the problem's force scale {res.force_scale:.3g} N is near the conic "
+                "programs' absolute accuracy (about 1e-10 N): scale the load up (e.g. work "
+                "in mN) and the forces back"
+            )
         return Solution(problem, "failed", msg, wrenches_local=W, scale=scale, **common)
     return Solution(problem, "optimal", msg, wrenches_local=W, scale=scale, **common)
 

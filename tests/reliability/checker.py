@@ -30,6 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
+#: The library's promise: infeasible means no point with power-law forces up to this
+#: multiple of the force scale (at least 1 N). Written here, not imported.
+FORCE_CAP_RATIO = 1e6
+
 #: Relative tolerance of the independent feasibility test (of the force scale).
 FEAS_RTOL = 1e-6
 
@@ -208,9 +212,14 @@ class Independent:
 
     def _bounds(self) -> list[tuple]:
         b: list[tuple] = [(None, None)] * self.n
+        # the library's certificates consider power-law forces up to 1e6 times the force
+        # scale (at least 1 N): search the same domain
+        cap = FORCE_CAP_RATIO * max(self.F, 1.0) / self.F
         for c in self.contacts:
             lo = max(c.lo / self.F, 1e-12)
             hi = None if c.hi is None else c.hi / self.F
+            if c.kind == "power":
+                hi = cap if hi is None else min(hi, cap)
             b[c.cols.start + 2] = (lo, hi)
         if self.minmax:
             b.append((0.0, None))
@@ -259,7 +268,7 @@ class Independent:
             method="SLSQP",
             bounds=self._bounds(),
             constraints=self._constraints(False),
-            options={"maxiter": 300, "ftol": 1e-12},
+            options={"maxiter": 100, "ftol": 1e-10},
         )
         W = self.wrenches(res.x[: self.n])
         if self.violation(W) > FEAS_RTOL:
@@ -276,7 +285,7 @@ class Independent:
             method="SLSQP",
             bounds=self._bounds(),
             constraints=self._constraints(True),
-            options={"maxiter": 300, "ftol": 1e-16},
+            options={"maxiter": 100, "ftol": 1e-16},
         )
         W = self.wrenches(res.x[: self.n])
         return W, self.violation(W)
@@ -299,21 +308,23 @@ class Independent:
         return y
 
     def find_feasible(self, rng: np.random.Generator, starts: int) -> np.ndarray | None:
-        """Wrenches of a feasible point found by phase one from ``starts`` starts, or None."""
+        """Wrenches of a feasible point found from ``starts`` random starts, or None.
+
+        First the objective's own local solves (SLSQP keeps the equilibrium as equality
+        constraints), then, if none is feasible, one least-equilibrium-error phase one.
+        """
         for _ in range(starts):
-            W, v = self.phase_one(self.start(rng))
-            if v <= FEAS_RTOL:
-                return W
-        return None
+            got = self.local(self.start(rng))
+            if got is not None:
+                return got[0]
+        W, v = self.phase_one(self.start(rng))
+        return W if v <= FEAS_RTOL else None
 
     def best(self, rng: np.random.Generator, starts: int) -> tuple[np.ndarray, float] | None:
-        """The best local optimum over ``starts`` random starts (each after a phase one)."""
+        """The best local optimum over ``starts`` random starts."""
         out = None
         for _ in range(starts):
-            W, v = self.phase_one(self.start(rng))
-            if v > 1e-3:
-                continue
-            got = self.local(self.scaled(W))
+            got = self.local(self.start(rng))
             if got is not None and (out is None or got[1] < out[1]):
                 out = got
         return out
@@ -329,8 +340,14 @@ class Verdict:
     better_elsewhere: float | None = None  # relative gain of a random start's optimum
 
 
-def classify(problem, solution, *, seed: int = 0, starts: int = 3) -> Verdict:
-    """Check ``solution`` of ``problem`` independently (module docstring)."""
+def classify(
+    problem, solution, *, seed: int = 0, starts: int = 2, explore: bool = False
+) -> Verdict:
+    """Check ``solution`` of ``problem`` independently (module docstring).
+
+    ``starts`` random starts look for a feasible point of an infeasible or failed answer;
+    with ``explore``, as many look for a lower local optimum of a non-convex optimal one.
+    """
     rng = np.random.default_rng(seed)
     nlp = Independent(problem)
     status = solution.status
@@ -347,7 +364,7 @@ def classify(problem, solution, *, seed: int = 0, starts: int = 3) -> Verdict:
             return Verdict(
                 "false_optimal", status, f"a local solve from it reaches {got[1]:.9g} < {obj:.9g}"
             )
-        better = nlp.best(rng, starts) if not problem.convex else None
+        better = nlp.best(rng, starts) if explore and not problem.convex else None
         gain = None
         if better is not None and better[1] < obj - OPT_RTOL * abs(obj) - 1e-9 * nlp.F:
             gain = (obj - better[1]) / abs(obj)

@@ -40,7 +40,7 @@ def test_verify_rejects_nan_and_inf_wrenches(bad):
     assert not Residuals(0.0, math.nan, 0.0).ok
 
 
-@pytest.mark.parametrize("weight", [1e-3, 1.0, 1e3, 1e5])
+@pytest.mark.parametrize("weight", [1e-12, 1e-6, 1e-3, 1.0, 1e3, 1e5, 1e8])
 def test_check_is_relative_to_the_load(weight):
     # the exact optimum of the closed form, and the same with a relative error of 1e-5
     # (fails at tol 1e-7) and 1e-9 (passes) in one normal force: judged alike at any scale
@@ -125,3 +125,36 @@ def test_feasible_status_has_its_own_exit_code():
     assert EXIT_CODES["optimal"] == 0
     assert EXIT_CODES["feasible"] not in (0, 1, 2)
     assert EXIT_CODES["infeasible"] == EXIT_CODES["failed"] == 1
+
+
+@pytest.mark.parametrize("twist", [1e-10, 1e-6, 0.02, 50.0])
+def test_power_law_twist_matches_closed_form_at_any_scale(twist):
+    # two opposing power-law patches carry a pure twist m: each N = (m/(2 c_k μ c))^(1/(1+γ))
+    # (THEORY §4); tiny and huge twists are solved in scaled force units and checked here
+    p = pinch(0.04, model="power_law", fingertip=TIP, wrench=[0, 0, 0, twist, 0, 0])
+    sol = solve(p)
+    c, g, ck = TIP.law.c, TIP.gamma, TIP.torsion_coefficient
+    N = (twist / (2.0 * ck * 1.0 * c)) ** (1.0 / (1.0 + g))
+    assert sol.status == "optimal", sol.message
+    assert sol.normal_forces[0] == pytest.approx([N, N], rel=1e-6)
+    assert sol.verify(1e-7).ok
+
+
+def test_fixed_patch_objective_is_homogeneous_in_the_load():
+    # point and fixed-patch models are invariant under a change of force unit: the
+    # optimum scales exactly with the load, from 1e-12 N to 1e6 N
+    base = [0.0, 0.0, -1.0, 0.002, 0.0, 0.003]
+    ref = None
+    for s in (1e-12, 1e-6, 1e-3, 1.0, 1e3, 1e6):
+        p = pinch(
+            0.04,
+            model="fixed_patch",
+            fingertip=TIP,
+            patch_force=1.0,
+            friction=0.5,
+            wrench=np.array(base) * s,
+        )
+        sol = solve(p)
+        assert sol.status == "optimal" and sol.verify().ok, (s, sol.message)
+        ref = sol.objective / s if ref is None else ref
+        assert sol.objective / s == pytest.approx(ref, rel=1e-7)
