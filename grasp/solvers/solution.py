@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from grasp.contact.models import violations
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.equilibrium import Geometry, largest_wrench
 
 STATUSES = ("optimal", "feasible", "infeasible", "failed")
 
@@ -344,6 +345,12 @@ class Solution:
         if p.has_hand:
             out["joint_torques"] = _f(case0.joint_torques)
             out["torque_limits"] = _f(p.torque_limits)
+            tau_g = (p.hand or {}).get("joint_torques_gravity")
+            if tau_g is not None and case0.joint_torques is not None:
+                # the links' weight (grasp.hands.gravity), reported beside the contact part
+                out["joint_torques_contact"] = _f(case0.joint_torques)
+                out["joint_torques_gravity"] = _f(np.asarray(tau_g, dtype=float))
+                out["joint_torques_total"] = _f(case0.joint_torques + np.asarray(tau_g))
         if p.n_cases > 1:
             out["load_cases"] = [
                 {
@@ -399,22 +406,6 @@ def objective_value(problem: GraspProblem, W: NDArray[np.float64], scale: float 
     if obj == "max_margin":
         return float(scale)
     return float(sum(np.sum(problem.joint_torques(W[k]) ** 2) for k in range(problem.n_cases)))
-
-
-def largest_wrench(rows: list[list[float]], length: float) -> float:
-    """``max_k max(‖f^k‖, ‖m^k‖/length)`` of wrenches ``(f, m)`` given as rows of 6 floats.
-
-    Force norms [N] and moment norms over a length [m]; plain floats, for a handful of load
-    cases (the exact check's equilibrium error, the force scale of the conic programs).
-    """
-    out = 0.0
-    for fx, fy, fz, mx, my, mz in rows:
-        out = max(
-            out,
-            math.sqrt(fx * fx + fy * fy + fz * fz),
-            math.sqrt(mx * mx + my * my + mz * mz) / length,
-        )
-    return out
 
 
 def residuals_many(
@@ -483,12 +474,10 @@ def residuals(
 
     Vectorised over load cases and contacts (one ``einsum`` for equilibrium and one for
     the joint torques); the cones are each model's own exact ``violation``. ``geometry``
-    (a :class:`grasp.solvers.conic.Geometry`: grasp maps, length scale, loads) replaces the
+    (a :class:`grasp.solvers.equilibrium.Geometry`: grasp maps, length scale, loads) replaces the
     problem's own when given: the array path of :mod:`grasp.solvers.batch` uses it.
     """
     if geometry is None:
-        from grasp.solvers.conic import Geometry
-
         geometry = Geometry.of(problem)
     W = np.asarray(W, dtype=float)
     L = geometry.length_scale
