@@ -1,11 +1,14 @@
-"""An independent check of grip-force answers (issue 16): scipy SLSQP from several starts.
+"""An independent check of grip-force answers (issue 16): an NLP from several starts.
 
 Nothing here uses the library's solvers or its residual code: the exact constraints are
 written again from THEORY §5-6 (point contact ``‖f_t‖ ≤ μ f_z``; fixed patch
 ``‖(f_t, m_z/e)‖ ≤ μ f_z``; power-law patch with ``e(f_z) = c_k c f_z^γ``), with the grasp
 map built from the contact points and frames, and solved as a smooth nonlinear program by
-SLSQP. Variables are scaled by the load's force scale F (torsion by F·e(F)) so that a load
-of 1e-3 N and one of 1e3 N are the same program numerically.
+IPOPT through CasADi with exact derivatives (or scipy's SLSQP, :data:`ENGINE`), from
+several starts. The library's default methods (Clarabel conic programs, Newton polish)
+are not used; its ``"ipopt"`` method is a different formulation and is not called.
+Variables are scaled by the load's force scale F (torsion by F·e(F)) so that a load of
+1e-3 N and one of 1e3 N are the same program numerically.
 
 :func:`classify` sorts one answer of the library into
 
@@ -33,6 +36,10 @@ from scipy.optimize import minimize
 #: The library's promise: infeasible means no point with power-law forces up to this
 #: multiple of the force scale (at least 1 N). Written here, not imported.
 FORCE_CAP_RATIO = 1e6
+
+#: The NLP solver of the checks: ``"ipopt"`` (CasADi, exact derivatives: fast) or
+#: ``"slsqp"`` (scipy); both on the constraints written here.
+ENGINE = "ipopt"
 
 #: Relative tolerance of the independent feasibility test (of the force scale).
 FEAS_RTOL = 1e-6
@@ -112,6 +119,7 @@ class Independent:
         self.ws = np.concatenate([w[:3], w[3:] / self.L])
         self.fz = np.array([c.cols.start + 2 for c in self.contacts])
         self.minmax = problem.objective == "min_max_normal_force"
+        self._solvers: dict = {}
         self.budget = problem.normal_force_budget
         if problem.objective not in ("min_normal_force", "min_max_normal_force"):
             raise ValueError(f"objective {problem.objective!r} is not covered by the checker")
@@ -253,7 +261,81 @@ class Independent:
             cons.append({"type": "ineq", "fun": lambda y: rows @ y, "jac": lambda y: rows})
         return cons
 
+    def _ipopt(self, phase_one: bool):
+        """IPOPT (CasADi) on the same constraints, built once per problem and kind.
+
+        Power-law cones in the product form ``((μ f_z)² − ‖f_t‖²) (f_z)^(2γ) ≥ t²``
+        (equivalent for ``f_z > 0``, bounded near zero force).
+        """
+        key = "p1" if phase_one else "nlp"
+        if key in self._solvers:
+            return self._solvers[key]
+        import casadi as ca
+
+        nz = self.n + (1 if self.minmax else 0)
+        y = ca.SX.sym("y", nz)
+        g, lbg, ubg = [], [], []
+        for c in self.contacts:
+            s = c.cols.start
+            fx, fy, fz = y[s], y[s + 1], y[s + 2]
+            room = (c.mu * fz) ** 2 - fx * fx - fy * fy
+            if c.kind == "point":
+                g.append(room)
+            elif c.kind == "fixed":
+                g.append(room - y[s + 3] ** 2)
+            else:
+                g.append(room * fz ** (2.0 * c.gamma) - y[s + 3] ** 2)
+            lbg.append(0.0)
+            ubg.append(ca.inf)
+        A = ca.DM(self.A)
+        eq = ca.mtimes(A, y[: self.n]) + ca.DM(self.ws)
+        if phase_one:
+            f = ca.sumsqr(eq)
+        else:
+            g += [eq[r] for r in range(6)]
+            lbg += [0.0] * 6
+            ubg += [0.0] * 6
+            f = y[-1] if self.minmax else ca.sum1(y[self.fz.tolist()])
+        if self.budget is not None:
+            g.append(ca.sum1(y[self.fz.tolist()]))
+            lbg.append(-ca.inf)
+            ubg.append(self.budget / self.F)
+        if self.minmax:
+            for j in self.fz.tolist():
+                g.append(y[-1] - y[j])
+                lbg.append(0.0)
+                ubg.append(ca.inf)
+        opts = {
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.tol": 1e-11,
+            "ipopt.max_iter": 300,
+            "ipopt.bound_relax_factor": 0.0,
+        }
+        nlp = ca.nlpsol(key, "ipopt", {"x": y, "f": f, "g": ca.vertcat(*g)}, opts)
+        b = self._bounds()
+        lbx = [-ca.inf if lo is None else lo for lo, _ in b]
+        ubx = [ca.inf if hi is None else hi for _, hi in b]
+        self._solvers[key] = (nlp, lbx, ubx, lbg, ubg)
+        return self._solvers[key]
+
+    def _run_ipopt(self, y0: np.ndarray, phase_one: bool) -> np.ndarray:
+        nlp, lbx, ubx, lbg, ubg = self._ipopt(phase_one)
+        y0 = np.clip(y0, [(-np.inf if v is None else v) for v in lbx], None)
+        out = nlp(x0=y0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        return np.asarray(out["x"]).ravel()
+
     def local(self, y0: np.ndarray) -> tuple[np.ndarray, float] | None:
+        """IPOPT on the exact problem from ``y0``: (wrenches, objective) if feasible."""
+        if ENGINE == "ipopt":
+            W = self.wrenches(self._run_ipopt(y0, False)[: self.n])
+            if self.violation(W) > FEAS_RTOL:
+                return None
+            return W, self.objective(W)
+        return self.local_slsqp(y0)
+
+    def local_slsqp(self, y0: np.ndarray) -> tuple[np.ndarray, float] | None:
         """SLSQP on the exact problem from ``y0``: (wrenches, objective) if feasible."""
         nz = self.n + (1 if self.minmax else 0)
         q = np.zeros(nz)
@@ -277,6 +359,13 @@ class Independent:
 
     def phase_one(self, y0: np.ndarray) -> tuple[np.ndarray, float]:
         """Least equilibrium error ‖A y + w‖² under the cones: (wrenches, violation)."""
+        if ENGINE == "ipopt":
+            W = self.wrenches(self._run_ipopt(y0, True)[: self.n])
+            return W, self.violation(W)
+        return self.phase_one_slsqp(y0)
+
+    def phase_one_slsqp(self, y0: np.ndarray) -> tuple[np.ndarray, float]:
+        """:meth:`phase_one` by SLSQP."""
         A = np.hstack([self.A, np.zeros((6, 1))]) if self.minmax else self.A
         res = minimize(
             lambda y: float(np.sum((A @ y + self.ws) ** 2)),
@@ -308,17 +397,12 @@ class Independent:
         return y
 
     def find_feasible(self, rng: np.random.Generator, starts: int) -> np.ndarray | None:
-        """Wrenches of a feasible point found from ``starts`` random starts, or None.
-
-        First the objective's own local solves (SLSQP keeps the equilibrium as equality
-        constraints), then, if none is feasible, one least-equilibrium-error phase one.
-        """
+        """Wrenches of a feasible point found by phase one from ``starts`` starts, or None."""
         for _ in range(starts):
-            got = self.local(self.start(rng))
-            if got is not None:
-                return got[0]
-        W, v = self.phase_one(self.start(rng))
-        return W if v <= FEAS_RTOL else None
+            W, v = self.phase_one(self.start(rng))
+            if v <= FEAS_RTOL:
+                return W
+        return None
 
     def best(self, rng: np.random.Generator, starts: int) -> tuple[np.ndarray, float] | None:
         """The best local optimum over ``starts`` random starts."""
