@@ -307,7 +307,29 @@ def _settings_key(settings: dict[str, Any] | None) -> tuple:
     return tuple(sorted((settings or {}).items()))
 
 
-def solve_sequential(
+def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
+    """Sequential conic programs, then the global check of co-located patches.
+
+    :func:`solve_sequential_local` gives a local answer; where variable patches are
+    co-located, :func:`grasp.solvers.global_check.concentrate_colocated` re-solves with
+    the force concentrated on each (same options) and keeps the best verified answer.
+
+    Args:
+        problem: The problem.
+        options: Those of :func:`solve_sequential_local`.
+    """
+    from grasp.solvers.global_check import concentrate_colocated
+
+    sol = solve_sequential_local(problem, **options)
+    return concentrate_colocated(
+        problem,
+        sol,
+        lambda p: solve_sequential_local(p, **options),
+        options.get("check_tol", 1e-7),
+    )
+
+
+def solve_sequential_local(
     problem: GraspProblem,
     *,
     max_iter: int = 100,

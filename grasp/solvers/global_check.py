@@ -1,0 +1,135 @@
+"""A cheap global check for co-located variable patches (issue 16, item 2).
+
+The exact power-law and hemicylinder models are not convex (THEORY §5): the torsion
+capacity ``m_max ∝ N^(1+γ)`` is convex in the normal force, so where two or more patches
+sit at the same point with the same normal (co-located "twins": two fingers pressing on
+one spot, or a contact listed twice), concentrating the force on one of them carries more
+torsion per newton than sharing it. The symmetric share is then a KKT point (what the
+sequential method and its Newton polish certify, a *local* certificate) but not the
+optimum: with two twins and one opposing contact under a twist, sharing needs 11.30 N and
+concentrating 10.69 N (5.4 % less).
+
+:func:`concentrate_colocated` re-solves the problem once per member of each co-located
+group with the other members released (their normal force bounded by 0), checks each
+answer against the original problem, and keeps the best. It costs one solve per member,
+and only grasps with co-located variable patches pay it. It is decisive for this
+configuration (the only way the force can be shared between identical contacts) but not a
+global certificate in general: the result's certificate stays ``"local"``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from grasp.grasping.problem import GraspProblem
+from grasp.solvers.solution import Solution, objective_value, residuals
+
+#: Two contacts are co-located when their points are closer than this fraction of the
+#: problem's length scale and their normals agree to this (1 - cos of the angle).
+COLOCATED_DISTANCE = 1e-6
+COLOCATED_NORMAL = 1e-9
+
+
+def colocated_groups(problem: GraspProblem) -> list[list[int]]:
+    """Groups (≥ 2) of variable-patch contacts at one point with one inward normal.
+
+    Only contacts that may be released (lower normal-force bound 0) and are not already
+    (upper bound 0) are grouped.
+    """
+    tol = COLOCATED_DISTANCE * problem.length_scale
+    free = [
+        i
+        for i, c in enumerate(problem.contacts)
+        if not c.wrench_model.convex
+        and c.normal_force_bounds[0] == 0.0
+        and c.normal_force_bounds[1] != 0.0
+    ]
+    groups: list[list[int]] = []
+    seen: set[int] = set()
+    for a in free:
+        if a in seen:
+            continue
+        ca = problem.contacts[a]
+        group = [a]
+        for b in free:
+            if b <= a or b in seen:
+                continue
+            cb = problem.contacts[b]
+            close = float(np.linalg.norm(ca.point_world - cb.point_world)) <= tol
+            same = float(ca.frame_world[:, 2] @ cb.frame_world[:, 2]) >= 1.0 - COLOCATED_NORMAL
+            if close and same:
+                group.append(b)
+        if len(group) > 1:
+            groups.append(group)
+            seen.update(group)
+    return groups
+
+
+def _released(problem: GraspProblem, released: list[int]) -> GraspProblem:
+    contacts = [
+        dataclasses.replace(c, model=c.wrench_model, normal_force_bounds=(0.0, 0.0))
+        if i in released
+        else c
+        for i, c in enumerate(problem.contacts)
+    ]
+    return dataclasses.replace(problem, contacts=contacts)
+
+
+def concentrate_colocated(
+    problem: GraspProblem,
+    solution: Solution,
+    solve: Callable[[GraspProblem], Solution],
+    check_tol: float,
+) -> Solution:
+    """The best of ``solution`` and the re-solves with co-located twins released.
+
+    Args:
+        problem: The problem ``solution`` answers.
+        solution: The local answer (returned unchanged unless it is optimal and the
+            problem has co-located variable patches).
+        solve: The method (a function of a problem) used for the re-solves.
+        check_tol: Tolerance of the exact check against ``problem``.
+
+    Returns:
+        ``solution``, or a better verified answer of ``problem``; ``extras["global_check"]``
+        says which groups were tried and whether it helped.
+    """
+    groups = colocated_groups(problem)
+    if not groups or not solution.found:
+        return solution
+    sign = -1.0 if problem.objective == "max_margin" else 1.0
+    best = solution
+    best_cost = sign * solution.objective
+    tried = 0
+    for group in groups:
+        for keep in group:
+            variant = _released(problem, [i for i in group if i != keep])
+            other = solve(variant)
+            tried += 1
+            if not other.found:
+                continue
+            W = other.wrenches_local.copy()
+            res = residuals(problem, W, other.scale, check_tol)
+            cost = sign * objective_value(problem, W, other.scale)
+            if res.ok and cost < best_cost - 1e-9 * max(1.0, abs(best_cost)):
+                best_cost = cost
+                best = dataclasses.replace(
+                    other,
+                    problem=problem,
+                    message=(
+                        f"force concentrated on contact {problem.contacts[keep].name!r} of "
+                        f"the co-located {[problem.contacts[i].name for i in group]}: "
+                        f"{sign * cost:.6g} instead of {solution.objective:.6g} "
+                        "(a local certificate)"
+                    ),
+                )
+    info = {
+        "groups": [[problem.contacts[i].name for i in g] for g in groups],
+        "solves": tried,
+        "improved": best is not solution,
+        "local_objective": solution.objective,
+    }
+    return dataclasses.replace(best, extras={**best.extras, "global_check": info})
