@@ -70,11 +70,13 @@ nav:
   - Grasp quality: quality.md
   - Performance: performance.md
   - Architecture: architecture.md
+  - File formats: formats.md
   - Commands:
       - grasp solve: cli-solve.md
       - grasp design: cli-design.md
       - grasp fit: cli-fit.md
       - grasp paper: cli-paper.md
+      - grasp simulate: simulate.md
       - grasp hands, grasp materials: cli-catalog.md
   - API reference:
       - grasp: reference/grasp.md
@@ -83,6 +85,8 @@ nav:
       - grasp.grasping: reference/grasping.md
       - grasp.hands: reference/hands.md
       - grasp.solvers: reference/solvers.md
+      - grasp.sim: reference/sim.md
       - grasp.design: reference/design.md
       - grasp.viz: reference/viz.md
       - grasp.quality: reference/quality.md
+      - grasp.resources: reference/resources.md

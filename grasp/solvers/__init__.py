@@ -20,6 +20,7 @@ from typing import Any
 
 from grasp.errors import ValidationError
 from grasp.grasping.problem import GraspProblem
+from grasp.plausibility import checks_solution
 from grasp.solvers.clarabel import ClarabelProgram, solve_clarabel
 from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
 from grasp.solvers.registry import METHODS, resolve, solver
@@ -28,6 +29,7 @@ from grasp.solvers.sequential import solve_sequential
 from grasp.solvers.solution import ContactResult, LoadCaseResult, Residuals, Solution
 
 
+@checks_solution  # warns when a patch outgrows its fingertip (grasp.plausibility)
 def solve(
     problem: GraspProblem, method: str = "auto", *, check_tol: float = 1e-7, **options: Any
 ) -> Solution:
@@ -48,7 +50,10 @@ def solve(
 
     Returns:
         A :class:`Solution` with status ``"optimal"``, ``"infeasible"`` or ``"failed"``.
+        A problem whose ``uncertainty`` has a ``"power_law"`` box is solved for every
+        (c, γ) in it (:func:`grasp.solvers.robust.solve_robust`).
     """
+<<<<<<< HEAD
     if not isinstance(problem, GraspProblem):
         raise ValidationError(
             "problem", type(problem).__name__, "a GraspProblem (e.g. from grasp.load_problem)"
@@ -57,6 +62,16 @@ def solve(
     if needs_rescaling(problem):  # loads far from 1 N: solve in other force units
         return solve_rescaled(problem, lambda p: run(p, check_tol=check_tol, **options), check_tol)
     return run(problem, check_tol=check_tol, **options)
+=======
+    name = resolve(method, problem)
+    if "power_law" in (problem.uncertainty or {}):  # a (c, γ) box: the robust counterpart
+        from grasp.solvers.robust import solve_robust
+
+        return solve_robust(
+            problem, dict(problem.uncertainty), method=method, check_tol=check_tol, **options
+        )
+    return solver(name)(problem, check_tol=check_tol, **options)
+>>>>>>> main
 
 
 __all__ = [

@@ -142,20 +142,40 @@ class LoadCaseResult:
     torque_margins: NDArray[np.float64] | None
 
 
-def _f(x: Any) -> Any:
-    """Plain JSON value: floats, lists, None (non-finite floats become None)."""
+#: Version of the ``grasp solve --json`` record (``grasp schema solution``); raised when a
+#: key is renamed or removed, not when one is added.
+SCHEMA_VERSION = 1
+
+
+def _f(x: Any, zero: float = 0.0) -> Any:
+    """Plain JSON value: floats, lists, None (non-finite floats become None).
+
+    Floats with ``|x| <= zero`` print as ``0.0`` (solver noise below the check tolerance);
+    ``-0.0`` always prints as ``0.0``.
+    """
     if x is None:
         return None
     if isinstance(x, np.ndarray):
-        return [_f(v) for v in x.tolist()]
+        return [_f(v, zero) for v in x.tolist()]
     if isinstance(x, list | tuple):
-        return [_f(v) for v in x]
+        return [_f(v, zero) for v in x]
     if isinstance(x, bool | str):
         return x
     if isinstance(x, int | np.integer):
         return int(x)
     v = float(x)
-    return v if math.isfinite(v) else None
+    if not math.isfinite(v):
+        return None
+    return 0.0 if abs(v) <= zero else v
+
+
+def _wrench(w: Any, zero: float, length: float) -> list[float]:
+    """A wrench ``(f, m)`` as JSON, noise printed as 0.
+
+    Forces below ``zero`` [N] and moments below ``zero·length`` [N·m] become 0 (the exact
+    check's equilibrium test, module docstring).
+    """
+    return _f(w[:3], zero) + _f(w[3:], zero * length)
 
 
 @dataclass(frozen=True)
@@ -310,12 +330,38 @@ class Solution:
         """Status optimal and every residual ≤ ``tol``."""
         return self.found and self.verify(tol).ok
 
-    def to_dict(self) -> dict[str, Any]:
-        """The ``grasp solve --json`` record of INTERFACES.md (plain lists and floats)."""
+    def to_dict(self, tol: float = 1e-7) -> dict[str, Any]:
+        """The ``grasp solve --json`` record (plain lists, floats and None).
+
+        Every key, type, unit and frame is in docs/formats.md and the JSON Schema
+        ``grasp schema solution``. Values a result does not define are None (JSON null):
+        the objective, the wrenches, patch sizes, utilisations, joint torques and residuals
+        of an infeasible or failed result (a ``"feasible"`` result has its verified point).
+        Solver noise below the exact check's tolerance prints as 0: forces below
+        ``tol·force_scale`` [N], moments below that times the length scale [N·m], joint
+        torques below ``tol·torque_scale`` [N·m], ratios below ``tol``. No value prints as
+        ``-0.0``.
+        """
+        from grasp._version import __version__
+        from grasp.solvers.margin import margin_record
+
         p = self.problem
-        res = self.verify()
+        has = self.has_point
+        res = self.verify(tol)
+        zero_f = tol * res.force_scale if has and math.isfinite(res.force_scale) else 0.0
+        zero_t = tol * res.torque_scale if has and math.isfinite(res.torque_scale) else 0.0
         case0 = self.cases[0]
+
+        def contacts(case: LoadCaseResult) -> list[dict[str, Any]]:
+            return [self._contact_dict(i, cr, tol, zero_f) for i, cr in enumerate(case.contacts)]
+
+        def torques(tau: Any) -> Any:
+            return _f(tau, zero_t) if has and tau is not None else None
+
         out: dict[str, Any] = {
+            "grasp_version": __version__,
+            "schema_version": SCHEMA_VERSION,
+            "problem": p.name or None,
             "status": self.status,
             "message": self.message,
             "objective": _f(self.objective),
@@ -323,8 +369,12 @@ class Solution:
             "certificate": self.certificate,
             "solver": self.solver,
             "object": {"origin": _f(p.origin_world), "external_wrench": _f(case0.external_wrench)},
-            "contacts": [self._contact_dict(i, cr) for i, cr in enumerate(case0.contacts)],
-            "residuals": res.to_dict(),
+            "contacts": contacts(case0),
+            "residuals": (
+                {k: _f(v) for k, v in res.to_dict().items()}
+                if has
+                else dict.fromkeys(("equilibrium", "contact", "torque"))
+            ),
             "iterations": int(self.iterations),
             "timings": {"build": float(self.build_time), "solve": float(self.solve_time)},
         }
@@ -336,49 +386,65 @@ class Solution:
                 "kkt_residual": float(newton["kkt_residual"]),
                 "released": [[int(i) for i in r] for r in newton["released"]],
             }
+        out.update(margin_record(self))  # holding margin, warnings, fingertip parameters
         if p.objective == "max_margin":
-            out["margin"] = _f(self.scale if self.has_point else None)
+            out["margin"] = _f(self.scale if has else None)
         if p.hand is not None:
             out["hand"] = {
                 str(k): _f(v) if not isinstance(v, str) else v for k, v in dict(p.hand).items()
             }
         if p.has_hand:
-            out["joint_torques"] = _f(case0.joint_torques)
+            out["joint_torques"] = torques(case0.joint_torques)
             out["torque_limits"] = _f(p.torque_limits)
             tau_g = (p.hand or {}).get("joint_torques_gravity")
             if tau_g is not None and case0.joint_torques is not None:
                 # the links' weight (grasp.hands.gravity), reported beside the contact part
-                out["joint_torques_contact"] = _f(case0.joint_torques)
-                out["joint_torques_gravity"] = _f(np.asarray(tau_g, dtype=float))
-                out["joint_torques_total"] = _f(case0.joint_torques + np.asarray(tau_g))
+                tau_g = np.asarray(tau_g, dtype=float)
+                out["joint_torques_contact"] = torques(case0.joint_torques)
+                out["joint_torques_gravity"] = _f(tau_g)
+                out["joint_torques_total"] = torques(case0.joint_torques + tau_g)
         if p.n_cases > 1:
             out["load_cases"] = [
                 {
                     "external_wrench": _f(c.external_wrench),
-                    "contacts": [self._contact_dict(i, cr) for i, cr in enumerate(c.contacts)],
-                    "joint_torques": _f(c.joint_torques),
+                    "contacts": contacts(c),
+                    "joint_torques": torques(c.joint_torques),
                 }
                 for c in self.cases
             ]
         return out
 
-    def _contact_dict(self, i: int, cr: ContactResult) -> dict[str, Any]:
+    def _contact_dict(
+        self, i: int, cr: ContactResult, tol: float = 1e-7, zero_force: float = 0.0
+    ) -> dict[str, Any]:
+        """One contact's JSON record; ``zero_force`` [N] is the noise level of its forces."""
         c = self.problem.contacts[i]
-        return {
+        out = {
             "name": cr.name,
             "point": _f(c.point_world),
             "frame": _f(c.frame_world),
             "model": cr.model,
-            "friction": float(c.friction),
-            "wrench_local": _f(cr.wrench_local),
-            "normal_force": _f(cr.normal_force),
-            "half_width": _f(cr.half_width),
+            "friction": _f(c.friction),
+            "wrench_local": None,
+            "normal_force": None,
+            "half_width": None,
             "half_length": _f(cr.half_length),
-            "torsion_limit": _f(cr.torsion_limit),
-            "torsion_ratio": _f(cr.torsion_ratio),
-            "friction_utilisation": _f(cr.friction_utilisation),
-            "utilisation": _f(cr.utilisation),
+            "torsion_limit": None,
+            "torsion_ratio": None,
+            "friction_utilisation": None,
+            "utilisation": None,
         }
+        if self.has_point:  # otherwise the wrench, and all that follows from it, is undefined
+            out.update(
+                wrench_local=_wrench(cr.wrench_local, zero_force, self.problem.length_scale),
+                normal_force=_f(cr.normal_force, zero_force),
+                half_width=_f(cr.half_width),
+                torsion_limit=_f(cr.torsion_limit),
+                torsion_ratio=_f(cr.torsion_ratio, tol),
+                friction_utilisation=_f(cr.friction_utilisation, tol),
+                utilisation=_f(cr.utilisation, tol),
+            )
+        return out
 
     def summary(self) -> str:
         """A few human-readable lines."""

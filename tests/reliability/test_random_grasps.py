@@ -1,6 +1,7 @@
 """Seeded random grasps, each answer checked by an independent NLP (issue 16).
 
-The default run solves 200 grasps, the ``slow`` run (``pytest -m slow``) 3000 more; both
+The default run solves 200 grasps, the slow run 3000 more (``GRASP_RELIABILITY_SLOW=1
+pytest -m slow tests/reliability``: it is too long for CI); both
 assert no false optimal, no false infeasible and no failed (checker.py says what each
 means). The grasps are those of generator.py, the checks scipy SLSQP from several starts
 on constraints written again in checker.py (IPOPT through CasADi from several starts).
@@ -8,6 +9,7 @@ The checker itself is tested first: it must catch planted wrong answers.
 """
 
 import collections
+import os
 
 import pytest
 from checker import classify
@@ -94,6 +96,10 @@ def test_random_grasps_default_run():
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(
+    not os.environ.get("GRASP_RELIABILITY_SLOW"),
+    reason="the 3000-grasp survey takes 10-30 min: set GRASP_RELIABILITY_SLOW=1 to run it",
+)
 def test_random_grasps_slow_run():
     counts, bad = _survey(SLOW, explore=True)
     assert not bad, bad[:5]
