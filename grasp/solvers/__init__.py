@@ -53,16 +53,10 @@ def solve(
         A problem whose ``uncertainty`` has a ``"power_law"`` box is solved for every
         (c, γ) in it (:func:`grasp.solvers.robust.solve_robust`).
     """
-<<<<<<< HEAD
     if not isinstance(problem, GraspProblem):
         raise ValidationError(
             "problem", type(problem).__name__, "a GraspProblem (e.g. from grasp.load_problem)"
         )
-    run = solver(resolve(method, problem))
-    if needs_rescaling(problem):  # loads far from 1 N: solve in other force units
-        return solve_rescaled(problem, lambda p: run(p, check_tol=check_tol, **options), check_tol)
-    return run(problem, check_tol=check_tol, **options)
-=======
     name = resolve(method, problem)
     if "power_law" in (problem.uncertainty or {}):  # a (c, γ) box: the robust counterpart
         from grasp.solvers.robust import solve_robust
@@ -70,8 +64,10 @@ def solve(
         return solve_robust(
             problem, dict(problem.uncertainty), method=method, check_tol=check_tol, **options
         )
-    return solver(name)(problem, check_tol=check_tol, **options)
->>>>>>> main
+    run = solver(name)
+    if needs_rescaling(problem):  # loads far from 1 N: solve in other force units
+        return solve_rescaled(problem, lambda p: run(p, check_tol=check_tol, **options), check_tol)
+    return run(problem, check_tol=check_tol, **options)
 
 
 __all__ = [

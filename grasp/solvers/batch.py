@@ -406,14 +406,6 @@ def solve_contact_sets(
             empty,
             check_tol,
         )
-<<<<<<< HEAD
-    slices = _chunks(n, executor, chunk_size)
-    pieces = [(P[s], R[s], Wx[s]) for s in slices]
-    parts = _run(_solve_arrays, pieces, executor, template, check_tol, settings)
-    cat = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
-    cat["status"] = cat["status"].astype("<U10")  # room for every status
-    _resolve_badly_scaled(cat, template, P, R, Wx, check_tol, settings)
-=======
     from grasp.solvers.engine import solve_sets
 
     cat = solve_sets(
@@ -428,7 +420,9 @@ def solve_contact_sets(
         gradients_=gradients,
         engine=engine,
     )
->>>>>>> main
+    cat["status"] = cat["status"].astype("<U10")  # room for every status
+    if template.convex:  # (variable patches: the sequential path is solve's own already)
+        _resolve_badly_scaled(cat, template, P, R, Wx, check_tol, settings)
     return BatchResult(check_tol=check_tol, **cat)
 
 
@@ -463,3 +457,8 @@ def _resolve_badly_scaled(cat, template, P, R, Wx, check_tol, settings) -> None:
         cat["iterations"][g] = sol.iterations
         cat["solve_time"][g] = sol.solve_time
         cat["clarabel_solve_time"][g] = sol.extras.get("clarabel_solve_time", sol.solve_time)
+        for key in ("d_objective_d_points", "d_objective_d_frames", "d_objective_d_wrenches"):
+            if key in cat:  # not recomputed for these rows
+                cat[key][g] = np.nan
+        if "degenerate" in cat:
+            cat["degenerate"][g] = True

@@ -131,7 +131,7 @@ def _batched(
     import time
 
     from grasp.solvers import batch, conic
-    from grasp.solvers.solution import residuals_many
+    from grasp.solvers.solution import force_scales_many, residuals_many
 
     n = P.shape[0]
     o = template.origin_world
@@ -142,7 +142,8 @@ def _batched(
     elapsed = time.perf_counter() - t0
     W = rows["wrenches"]
     res = residuals_many(template, W, np.ones(n), G, Ls, Wx)
-    ok = rows["solved"] & (res <= check_tol)
+    # relative to each grasp's force scale, as Solution.verify (issue 16)
+    ok = rows["solved"] & (res <= check_tol * force_scales_many(W, np.ones(n), Ls, Wx))
     W[~ok] = 0.0
     obj = np.where(ok, W[..., 2].sum(axis=(1, 2)), np.nan)
     out = {
