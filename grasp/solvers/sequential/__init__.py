@@ -54,7 +54,12 @@ per phase). Every name below is importable from ``grasp.solvers.sequential``.
 """
 
 from grasp.solvers.sequential.cache import ProgramCache
-from grasp.solvers.sequential.method import SequentialMethod, State, solve_sequential
+from grasp.solvers.sequential.method import (
+    SequentialMethod,
+    State,
+    solve_sequential,
+    solve_sequential_local,
+)
 from grasp.solvers.sequential.specs import (
     ANDERSON_MEMORY,
     MAX_SLOPE,
@@ -89,4 +94,5 @@ __all__ = [
     "point_spec",
     "restriction_spec",
     "solve_sequential",
+    "solve_sequential_local",
 ]
