@@ -5,9 +5,11 @@ orange, force arrows from the contact points coloured by friction utilisation (v
 with a colour bar), torsion arcs about the normals (sweep 270° · |m_z|/m_max, same colour),
 patches to scale in the tangent planes, the load in red, the hand's meshes in their model
 colours with the mounted fingertips (hemisphere or hemicylinder, shaded pale blue-grey) in
-place of the URDF's tips. The arrow scale is written in the title. Matplotlib has no depth
-buffer, so elements are layered: hand links, then fingertips, then the object, patches,
-arrows and arcs, which are never hidden.
+place of the URDF's tips; the external load in red, its moment as a red arc about the
+moment's axis at the object's origin. The title names the load case and the load; the
+arrow scale is written under the figure. Ticks are in millimetres (at most five per axis).
+Matplotlib has no depth buffer, so elements are layered: hand links, then fingertips, then
+the object, patches, arrows and arcs, which are never hidden.
 """
 
 from __future__ import annotations
@@ -107,10 +109,46 @@ def _is_3d_axes(ax: Any) -> bool:
     return hasattr(ax, "get_zlim") and hasattr(ax, "figure")
 
 
-def _draw_into(ax: Any, scene: Scene) -> None:
+def _arc_arrow(ax: Any, pts: FloatArray, radius: float, sweep: float, rgb: Any, outline) -> None:
+    """Draw an arc with an arrow head at its end (torsion and external moment glyphs)."""
+    ax.plot(
+        *pts.T, color=rgb, linewidth=2.0, zorder=4, solid_capstyle="round", path_effects=outline
+    )
+    head = min(0.25 * abs(sweep) * radius, 0.6 * radius)
+    t_end = pts[-1] - pts[-2]
+    t_end = t_end / np.linalg.norm(t_end)
+    ax.quiver(
+        *(pts[-1] - head * t_end),
+        *(head * t_end),
+        color=rgb,
+        linewidth=2.0,
+        arrow_length_ratio=1.0,
+        zorder=4,
+    ).set_path_effects(outline)
+
+
+def _mm_axes(ax: Any) -> None:
+    """Ticks in millimetres, at most 5 per axis, so that tick labels never run together."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator
+
+    mm = FuncFormatter(lambda v, _pos: f"{v * 1e3:.0f}")
+    for axis, name in ((ax.xaxis, "x"), (ax.yaxis, "y"), (ax.zaxis, "z")):
+        axis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
+        axis.set_major_formatter(mm)
+        axis.set_label_text(f"{name} [mm]")
+        axis.labelpad = 2
+    ax.tick_params(labelsize=7, pad=0)
+
+
+def _draw_into(ax: Any, scene: Scene, notes_in_title: bool = True) -> str:
+    """Draw the scene into 3D axes; return the notes (scales, legend) not put in the title."""
+    from matplotlib import patheffects
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    # A dark rim keeps pale (high-utilisation) arrows readable on the white and orange.
+    rim = [patheffects.withStroke(linewidth=4.0, foreground=(0.1, 0.1, 0.1, 0.8))]
 
     # Painter's order by layer: hand, tips, object, patches, arrows (arrows always visible).
     ax.computed_zorder = False
@@ -155,67 +193,63 @@ def _draw_into(ax: Any, scene: Scene) -> None:
             linewidth=2.5,
             arrow_length_ratio=0.25,
             zorder=4,
-        )
+        ).set_path_effects(rim)
+        # Names outside the object along the outward normal, on a white box.
         ax.text(
-            *(c.point_world - 0.25 * scene.obj.bounding_radius * c.normal_world),
+            *(c.point_world - 0.45 * scene.obj.bounding_radius * c.normal_world),
             c.name,
             fontsize=8,
             zorder=5,
+            ha="center",
+            va="center",
+            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
         )
     for g in scene.torsion_glyphs():
         if g is None:
             continue
         rgb = colors.utilisation_rgb(scene.contacts[g.contact].utilisation)
-        pts = g.points()
-        ax.plot(*pts.T, color=rgb, linewidth=2.0, zorder=4, solid_capstyle="round")
-        # The head: a short arrow along the arc's last tangent, ending at the arc's end.
-        head = min(0.25 * abs(g.sweep) * g.radius, 0.6 * g.radius)
-        t_end = pts[-1] - pts[-2]
-        t_end = t_end / np.linalg.norm(t_end)
-        ax.quiver(
-            *(pts[-1] - head * t_end),
-            *(head * t_end),
-            color=rgb,
-            linewidth=2.0,
-            arrow_length_ratio=1.0,
-            zorder=4,
-        )
+        _arc_arrow(ax, g.points(), g.radius, g.sweep, rgb, rim)
     if scene.load_force_world is not None:
         o = scene.obj.origin_world
         ax.quiver(
             *o,
             *(scene.arrow_scale * scene.load_force_world),
             color=colors.LOAD_RGB,
-            linewidth=2.0,
+            linewidth=2.5,
             arrow_length_ratio=0.25,
             zorder=4,
-        )
+        ).set_path_effects(rim)
+    moment = scene.moment_glyph()
+    if moment is not None:
+        _arc_arrow(ax, moment.points(), moment.radius, moment.sweep, colors.LOAD_RGB, rim)
     lo, hi = scene.bounds()
     centre = 0.5 * (lo + hi)
     half = 0.55 * float(np.max(hi - lo))
     ax.set_xlim(centre[0] - half, centre[0] + half)
     ax.set_ylim(centre[1] - half, centre[1] + half)
     ax.set_zlim(centre[2] - half, centre[2] + half)
-    ax.set_box_aspect((1.0, 1.0, 1.0))
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+    ax.set_box_aspect((1.0, 1.0, 1.0), zoom=1.15)
+    _mm_axes(ax)
     d = scene.view_direction()
     ax.view_init(
         elev=math.degrees(math.asin(np.clip(d[2], -1, 1))),
         azim=math.degrees(math.atan2(d[1], d[0])),
     )
-    ax.tick_params(labelsize=7)
     note = scene.scale_note + "; patches to scale"
     if any(g is not None for g in scene.torsion_glyphs()):
-        note += ";\narcs: torsion about the normal, 270° at |m_z| = m_max"
-    if scene.load_force_world is not None:
-        note += "; red: external load"
-    ax.set_title(f"{scene.title}\n{note}" if scene.title else note, fontsize=9)
+        note += ";\narcs at the contacts: torsion about the normal, 270° at |m_z| = m_max"
+    if scene.load_force_world is not None or moment is not None:
+        note += ";\nred: external load on the object (arc: its moment, not to scale)"
+    head = "\n".join(t for t in (scene.title, scene.load_note) if t)
+    if notes_in_title:
+        ax.set_title(f"{head}\n{note}" if head else note, fontsize=8)
+    elif head:  # above the axes' area, clear of an axis label drawn at the top
+        ax.figure.suptitle(head, fontsize=9, y=0.99)
     mappable = ScalarMappable(norm=Normalize(0.0, 1.0), cmap=colors.UTILISATION_CMAP)
     ax.figure.colorbar(
-        mappable, ax=ax, shrink=0.6, pad=0.1, label="friction utilisation (1 = at the limit)"
+        mappable, ax=ax, shrink=0.6, pad=0.08, label="friction utilisation (1 = at the limit)"
     )
+    return "" if notes_in_title else note
 
 
 def draw(scene: Scene, path_or_ax: Any, *, dpi: int = 150) -> Any:
@@ -245,10 +279,23 @@ def draw(scene: Scene, path_or_ax: Any, *, dpi: int = 150) -> Any:
         raise ValidationError("path", str(p), f"a file ending in {', '.join(FIGURE_SUFFIXES)}")
     if not p.parent.is_dir():
         raise ValidationError("path", str(p), "a file in an existing folder")
+    figure(scene).savefig(p, dpi=dpi, bbox_inches="tight")
+    return p
+
+
+def figure(scene: Scene) -> Any:
+    """The figure :func:`draw` saves: a matplotlib ``Figure`` (no pyplot) with one 3D axes.
+
+    The title (scene title, load case and load) sits above the axes and the notes (arrow
+    scale, what the arcs and red mean) below everything, so neither meets the axis labels.
+    Save it with ``bbox_inches="tight"``: the notes are below the figure's lower edge.
+    """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(7.0, 6.0))
+    fig = Figure(figsize=(7.0, 6.4))
+    fig.subplots_adjust(top=0.9, bottom=0.02)
     ax = fig.add_subplot(projection="3d")
-    _draw_into(ax, scene)
-    fig.savefig(p, dpi=dpi, bbox_inches="tight")
-    return p
+    note = _draw_into(ax, scene, notes_in_title=False)
+    # Below everything (the tight bounding box grows to take it), clear of the tick labels.
+    fig.text(0.06, 0.0, note, fontsize=7.5, va="top", ha="left", color="0.25")
+    return fig

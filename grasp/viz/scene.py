@@ -51,6 +51,13 @@ DEFAULT_VIEW = (1.0, 0.65, 0.45)
 #: The longest force arrow is about this fraction of the object's bounding radius.
 ARROW_FRACTION = 0.8
 
+#: With a hand, the longest arrow is up to this fraction of the hand's reach (the largest
+#: distance from the object's centre to a link frame), so arrows read at the hand's scale.
+HAND_ARROW_FRACTION = 0.5
+
+#: Radius of the external-moment glyph, as a fraction of the object's bounding radius.
+MOMENT_RADIUS_FRACTION = 0.55
+
 #: Sweep of a torsion glyph at ``|m_z| = m_max`` [rad]: three quarters of a turn (270°).
 TORSION_FULL_SWEEP = 1.5 * math.pi
 
@@ -420,6 +427,9 @@ class Scene:
         title: A caption (status, objective).
         force_scale: Arrow length per newton [m/N]; None picks :attr:`arrow_scale`
             automatically.
+        load_moment_world: External moment on the object about its origin [N·m], or None.
+        load_case: Which load case is shown, e.g. ``"load case 1 of 3"`` (empty: say
+            nothing).
     """
 
     obj: GraspObject
@@ -429,6 +439,8 @@ class Scene:
     title: str = ""
     force_scale: float | None = None
     tips: tuple[TipView, ...] = ()
+    load_moment_world: FloatArray | None = None
+    load_case: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.obj, GraspObject):
@@ -454,6 +466,12 @@ class Scene:
         if self.force_scale is not None:
             object.__setattr__(
                 self, "force_scale", check.positive("force_scale", self.force_scale, "m/N")
+            )
+        if self.load_moment_world is not None:
+            object.__setattr__(
+                self,
+                "load_moment_world",
+                _frozen(check.vector("load_moment_world", self.load_moment_world, 3)),
             )
 
     @property
@@ -505,7 +523,45 @@ class Scene:
             return self.force_scale
         f = self.max_force
         target = ARROW_FRACTION * self.obj.bounding_radius
+        if self.meshes:  # with a hand: readable at the hand's scale, not only the object's
+            target = max(target, HAND_ARROW_FRACTION * self.hand_reach)
         return _nice_floor(target / f) if f > 0.0 else _nice_floor(target)
+
+    @property
+    def hand_reach(self) -> float:
+        """Largest distance from the object's origin to a hand link frame [m] (0: no hand)."""
+        o = self.obj.origin_world
+        return max(
+            (float(np.linalg.norm(m.transform[:3, 3] - o)) for m in self.meshes), default=0.0
+        )
+
+    def moment_glyph(self) -> TorsionGlyph | None:
+        """The external moment as a curved arrow about its axis at the object's origin.
+
+        A 270° arc (the size is not to scale; :attr:`load_note` gives the value) of radius
+        :data:`MOMENT_RADIUS_FRACTION` × the object's bounding radius, counter-clockwise
+        about the moment vector (right-hand rule). None without a moment.
+        """
+        m = self.load_moment_world
+        if m is None or float(np.linalg.norm(m)) <= MOMENT_EPS_NM:
+            return None
+        z = m / np.linalg.norm(m)
+        x = _perpendicular(z)
+        frame = np.column_stack([x, np.cross(z, x), z])
+        r = MOMENT_RADIUS_FRACTION * self.obj.bounding_radius
+        return TorsionGlyph(-1, self.obj.origin_world, frame, r, 1.0, TORSION_FULL_SWEEP)
+
+    @property
+    def load_note(self) -> str:
+        """The load shown, in words: the load case, the external force and moment."""
+        parts = [self.load_case] if self.load_case else []
+        if self.load_force_world is not None:
+            f = self.load_force_world
+            parts.append(f"external force {np.linalg.norm(f):.3g} N {_components(f)}")
+        if self.load_moment_world is not None and np.linalg.norm(self.load_moment_world) > 0:
+            m = self.load_moment_world
+            parts.append(f"moment {np.linalg.norm(m):.3g} N·m {_components(m)}")
+        return ", ".join(parts)
 
     @property
     def scale_note(self) -> str:
@@ -574,6 +630,9 @@ class Scene:
             pts += [tail, tip]
         if self.load_force_world is not None:
             pts.append(o + self.arrow_scale * self.load_force_world)
+        glyph = self.moment_glyph()
+        if glyph is not None:
+            pts.extend(glyph.points(8))
         for c in self.contacts:
             pts.extend(c.patch_outline(8))
         for g in self.torsion_glyphs():
@@ -591,6 +650,11 @@ class Scene:
             pts += [w.min(axis=0), w.max(axis=0)]
         arr = np.vstack(pts)
         return arr.min(axis=0), arr.max(axis=0)
+
+
+def _components(v: FloatArray) -> str:
+    """``"(0, 0, -0.981)"``: a world vector's components, 3 significant digits."""
+    return "(" + ", ".join(f"{0.0 if abs(x) < 1e-12 else x:.3g}" for x in v) + ")"
 
 
 # --------------------------------------------------------------------- from the JSON dict
@@ -641,8 +705,9 @@ def scene_from_dict(
     Reads each contact's ``point`` [m], ``frame`` (3×3, columns = contact axes in world),
     ``wrench_local`` ``(f, m)`` [N, N·m], ``friction`` μ, ``torsion_limit`` [N·m, may be
     null], ``half_width`` and ``half_length`` [m, may be null]; the world force is
-    ``frame @ f`` and the utilisation :func:`utilisation`. The load is the force part of
-    ``object.external_wrench``, if given.
+    ``frame @ f`` and the utilisation :func:`utilisation`. The load is
+    ``object.external_wrench`` (force and moment), if given: load case 1 of the
+    ``load_cases`` (the JSON's first case).
 
     Args:
         solution: The dictionary (``Solution.to_dict()`` or parsed ``--json`` output).
@@ -665,11 +730,14 @@ def scene_from_dict(
     if not isinstance(raw, Sequence) or isinstance(raw, (str, bytes)):
         raise ValidationError("contacts", raw, "a list of contact records")
     contacts = tuple(_contact_from_dict(c, i) for i, c in enumerate(raw))
-    load = None
+    load = moment = None
     obj_table = solution.get("object") or {}
     ext = obj_table.get("external_wrench") if isinstance(obj_table, Mapping) else None
     if ext is not None:
-        load = check.vector("object.external_wrench", ext, 6)[:3]
+        wrench = check.vector("object.external_wrench", ext, 6)
+        load, moment = wrench[:3], wrench[3:]
+    cases = solution.get("load_cases")
+    n_cases = len(cases) if isinstance(cases, Sequence) and cases else 1
     if title is None:
         parts = [f"status: {solution.get('status', '?')}"]
         if isinstance(solution.get("objective"), (int, float)):
@@ -686,6 +754,8 @@ def scene_from_dict(
         title=title,
         force_scale=force_scale,
         tips=tuple(tips or ()),
+        load_moment_world=moment,
+        load_case=f"load case 1 of {n_cases}" if ext is not None else "",
     )
 
 

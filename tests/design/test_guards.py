@@ -159,6 +159,7 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_process_workers_end_when_the_parent_is_killed(tmp_path, small_study):
     script = textwrap.dedent(
