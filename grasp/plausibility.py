@@ -20,12 +20,15 @@ Only numpy-free Python runs here, so importing this module costs nothing.
 from __future__ import annotations
 
 import functools
+import logging
 import math
 import warnings
 from collections.abc import Callable, Iterable
 from typing import Any
 
 from grasp.errors import PlausibilityWarning, ValidationError
+
+_log = logging.getLogger("grasp.solvers")
 
 #: Above this a fingertip size [m] is certainly wrong (an error).
 TIP_SIZE_ERROR = 1.0
@@ -168,11 +171,32 @@ def solution(sol: Any) -> None:
 
 
 def checks_solution(solve: Callable[..., Any]) -> Callable[..., Any]:
-    """Decorate a solver entry point so that its result goes through :func:`solution`."""
+    """Decorate a solver entry point: check its result with :func:`solution` and log it.
+
+    What the solver decided (method, status, iterations, time, message) is logged on the
+    ``grasp.solvers`` logger at INFO level, which ``grasp -v`` shows.
+    """
 
     @functools.wraps(solve)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         sol = solve(*args, **kwargs)
+        if _log.isEnabledFor(logging.INFO):
+            p = sol.problem
+            method = kwargs.get("method", args[1] if len(args) > 1 else "auto")
+            _log.info(
+                "solve %r: %d contacts (%s), %d load case(s), method %s -> %s: %s after %d "
+                "iteration(s), %.3g ms%s",
+                getattr(p, "name", "") or "problem",
+                len(p.contacts),
+                "convex" if p.convex else "variable patches",
+                p.n_cases,
+                method,
+                sol.solver,
+                sol.status,
+                sol.iterations,
+                1e3 * (sol.build_time + sol.solve_time),
+                f"; {sol.message}" if sol.message else "",
+            )
         solution(sol)
         return sol
 

@@ -157,3 +157,16 @@ def test_thresholds_are_the_documented_ones():
     assert plausibility.SIZE_LOW == 1e-4
     assert plausibility.LOAD_FORCE_HIGH == 1e4
     _ = contact_frame  # imported for symmetry with the problem API
+
+
+def test_solve_logs_what_it_decided(caplog):
+    import logging
+
+    tip = grasp.Hemisphere(radius=7.6e-3, material="RTV 23")
+    problem = pinch(0.05, model="power_law", fingertip=tip, wrench=[0, 0, 0, 0.01, 0, 0])
+    with caplog.at_level(logging.INFO, logger="grasp.solvers"):
+        sol = solve(problem)
+    (record,) = [r for r in caplog.records if r.name == "grasp.solvers"]
+    text = record.getMessage()
+    assert "2 contacts (variable patches)" in text
+    assert f"method auto -> {sol.solver}: {sol.status}" in text
