@@ -69,18 +69,24 @@ nav:
   - Fingertip design: design.md
   - Grasp quality: quality.md
   - Performance: performance.md
+  - Architecture: architecture.md
+  - File formats: formats.md
   - Commands:
       - grasp solve: cli-solve.md
       - grasp design: cli-design.md
       - grasp fit: cli-fit.md
       - grasp paper: cli-paper.md
+      - grasp simulate: simulate.md
       - grasp hands, grasp materials: cli-catalog.md
   - API reference:
       - grasp: reference/grasp.md
+      - grasp.geometry: reference/geometry.md
       - grasp.contact: reference/contact.md
       - grasp.grasping: reference/grasping.md
       - grasp.hands: reference/hands.md
       - grasp.solvers: reference/solvers.md
+      - grasp.sim: reference/sim.md
       - grasp.design: reference/design.md
       - grasp.viz: reference/viz.md
       - grasp.quality: reference/quality.md
+      - grasp.resources: reference/resources.md

@@ -13,13 +13,13 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from grasp._version import __version__ as __version__
 
 #: Public name -> the module that defines it (loaded on first attribute access).
 _EXPORTS: dict[str, str] = {
-    "Box": "grasp.grasping.objects",
+    "Box": "grasp.geometry",
     "Contact": "grasp.grasping.problem",
-    "Cylinder": "grasp.grasping.objects",
+    "Cylinder": "grasp.geometry",
     "GraspError": "grasp.errors",
     "GraspProblem": "grasp.grasping.problem",
     "Hemicylinder": "grasp.contact.fingertips",
@@ -32,7 +32,7 @@ _EXPORTS: dict[str, str] = {
     "ProblemFileError": "grasp.errors",
     "Solution": "grasp.solvers",
     "SolverError": "grasp.errors",
-    "Sphere": "grasp.grasping.objects",
+    "Sphere": "grasp.geometry",
     "UnknownNameError": "grasp.errors",
     "ValidationError": "grasp.errors",
     "build_problem": "grasp.grasping.build",
@@ -135,8 +135,8 @@ if TYPE_CHECKING:  # static tools see the names; the interpreter never runs thes
         UnknownNameError,
         ValidationError,
     )
+    from grasp.geometry import Box, Cylinder, Sphere
     from grasp.grasping.build import build_problem, load_problem
-    from grasp.grasping.objects import Box, Cylinder, Sphere
     from grasp.grasping.problem import Contact, GraspProblem
     from grasp.paper import reproduce_paper
     from grasp.quality import force_closure, max_disturbance, slip_margins, wrench_space_quality

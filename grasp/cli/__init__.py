@@ -21,7 +21,15 @@ from collections.abc import Sequence
 from grasp.errors import GraspError
 
 #: Subcommand modules under grasp.cli, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ("solve", "design", "fit", "paper", "catalog")
+COMMANDS: tuple[str, ...] = (
+    "solve",
+    "design",
+    "fit",
+    "paper",
+    "catalog",
+    "schema",
+    "simulate",
+)
 
 #: Subcommand -> (module under grasp.cli that registers it, the help line of ``--help``).
 SUMMARIES: dict[str, tuple[str, str]] = {
@@ -39,6 +47,11 @@ SUMMARIES: dict[str, tuple[str, str]] = {
     "materials": (
         "catalog",
         "list the fingertip materials (power laws at the reference size, sources)",
+    ),
+    "schema": ("schema", "print the JSON Schema of a file format or JSON output"),
+    "simulate": (
+        "simulate",
+        "solve a problem file and check in MuJoCo that the forces hold the object",
     ),
 }
 
@@ -62,7 +75,7 @@ def build_parser(command: str | None = "*") -> argparse.ArgumentParser:
             subcommand gets a stub that only shows its summary in ``--help``. ``"*"``
             (the default) registers every subcommand in full; ``None`` none of them.
     """
-    from grasp import __version__
+    from grasp._version import __version__
 
     parser = argparse.ArgumentParser(
         prog="grasp",

@@ -1,4 +1,8 @@
-"""``grasp solve [FILE]``: optimal grip forces for a problem file (format in INTERFACES.md)."""
+"""``grasp solve [PROBLEM]``: optimal grip forces for a problem file or a bundled problem.
+
+PROBLEM is a TOML problem file (format: docs/formats.md, ``grasp schema problem``) or the
+name of a bundled problem (``grasp solve --list``), found inside the installed package.
+"""
 
 from __future__ import annotations
 
@@ -9,26 +13,49 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from grasp.errors import ProblemFileError
+from grasp.errors import ProblemFileError, UnknownNameError
 
 #: The bundled default: an Allegro hand holding a ball.
 DEFAULT_PROBLEM = "allegro-sphere.toml"
 
+#: Exit code per status: a feasible but unconverged point is not a success (issue 16).
+EXIT_CODES = {"optimal": 0, "infeasible": 1, "failed": 1, "feasible": 3}
+
 
 def problems_dir() -> Path:
-    """The bundled ``problems/`` folder (next to the package in a source checkout)."""
-    return Path(__file__).resolve().parents[2] / "problems"
+    """The bundled ``problems/`` folder, inside the installed package (any working folder)."""
+    from grasp.resources import problems_dir as bundled
+
+    return bundled()
 
 
-def _default_path() -> Path:
-    path = problems_dir() / DEFAULT_PROBLEM
-    if not path.is_file():
+def problem_path(problem: str | Path | None) -> Path:
+    """The file to solve: an existing file, else a bundled problem by name, else an error.
+
+    Args:
+        problem: A path to a problem file, the name of a bundled problem (``allegro-sphere``
+            or ``allegro-sphere.toml``), or None for the bundled default.
+
+    Raises:
+        ProblemFileError: Neither a file nor a bundled problem (the message lists the
+            bundled names).
+    """
+    from grasp.resources import problem_files
+    from grasp.resources import problem_path as bundled
+
+    if problem is None:
+        problem = DEFAULT_PROBLEM
+    elif Path(problem).is_file():
+        return Path(problem)
+    try:
+        return bundled(str(problem))
+    except UnknownNameError as exn:
+        listed = ", ".join(problem_files()) or "none found: the installation lacks its data"
+        where = "the bundled default problem" if problem == DEFAULT_PROBLEM else "no such file"
         raise ProblemFileError(
-            "the bundled default problem is missing: install from a source checkout "
-            "(pip install -e .) or give a problem file",
-            path=path,
-        )
-    return path
+            f"{where}, and not the name of a bundled problem (bundled: {listed})",
+            path=problem,
+        ) from exn
 
 
 def register(sub: Any) -> None:
@@ -41,14 +68,23 @@ def register(sub: Any) -> None:
         description=(
             "Find the contact wrenches (and joint torques, for a hand) that hold the object "
             "under its load with the least squeeze (or the objective the file names), with the "
-            "soft-contact laws of the fingertips. Without FILE, solves the bundled default "
-            f"problem ({DEFAULT_PROBLEM}: an Allegro hand holding a ball). "
-            "Exit code 0 when optimal, 1 when infeasible or failed, 2 on bad input."
+            "soft-contact laws of the fingertips. PROBLEM is a problem file or the name of a "
+            "bundled problem (grasp solve --list); without it, solves the bundled default "
+            f"problem ({DEFAULT_PROBLEM[: -len('.toml')]}: an Allegro hand holding a ball). "
+            "Exit code 0 when optimal, 1 when infeasible or failed, 2 on bad input, 3 when "
+            "feasible but not certified optimal."
         ),
         epilog="Units: forces in N, moments and torques in N·m, lengths in mm in the table "
-        "(m in --json). Bundled problems: grasp solve --list.",
+        "(m in --json). Bundled problems: grasp solve --list. File format and JSON output: "
+        "grasp schema problem|solution.",
     )
-    p.add_argument("file", nargs="?", type=Path, help="problem file (TOML); default: bundled")
+    p.add_argument(
+        "file",
+        nargs="?",
+        metavar="PROBLEM",
+        help="problem file (TOML) or name of a bundled problem; default: "
+        f"{DEFAULT_PROBLEM[: -len('.toml')]}",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
     p.add_argument(
         "--plot",
@@ -74,11 +110,22 @@ def register(sub: Any) -> None:
 
 
 def _list() -> int:
+    """Print each bundled problem's name and description; exit code 1 when none is found."""
     from grasp.grasping.problem_file import read_problem_file
+    from grasp.resources import problem_files
 
-    for path in sorted(problems_dir().glob("*.toml")):
+    found = problem_files()
+    if not found:
+        print(
+            f"grasp solve: no bundled problems found in {problems_dir()} "
+            "(the installation lacks its data: reinstall grasp)",
+            file=sys.stderr,
+        )
+        return 1
+    width = max(len(name) for name in found)
+    for name, path in found.items():
         spec = read_problem_file(path)
-        print(f"{path.name:40s} {spec.description}")
+        print(f"{name:{width}s}  {spec.description}")
     return 0
 
 
@@ -102,7 +149,7 @@ def format_table(solution: Any) -> str:
         + (f" + {d['newton']['iterations']} Newton steps" if d.get("newton") else "")
         + f", {1e3 * (d['timings']['build'] + d['timings']['solve']):.1f} ms",
     ]
-    if not solution.found:
+    if not solution.has_point:
         return "\n".join(lines)
     lines.append(f"objective {_num(d['objective'])}")
     if d.get("margin") is not None:
@@ -120,6 +167,7 @@ def format_table(solution: Any) -> str:
             f"{_mm(c['half_length']):>7s} {cr.utilisation:5.2f}"
         )
     lines.append("use = ‖(f_t, m_z/e)‖/(μ f_z): 1 is on the friction limit")
+    lines += _margin_lines(d)
     if d.get("joint_torques") is not None:
         tau, lim = d["joint_torques"], d["torque_limits"]
         hand = d.get("hand") or {}
@@ -144,6 +192,20 @@ def format_table(solution: Any) -> str:
     return "\n".join(lines)
 
 
+def _margin_lines(d: dict[str, Any]) -> list[str]:
+    """The holding margin (grasp.solvers.margin) and the warnings, for the table."""
+    m = d.get("holding_margin") or {}
+    k = m.get("friction_safety_factor")
+    out = [
+        "",
+        f"margin    friction x{_num(m.get('friction'))}, load x{_num(m.get('load'))} "
+        f"(safety factor {k if not isinstance(k, float) else format(k, 'g')}): how much "
+        "lower friction or larger load these forces hold",
+    ]
+    out += [f"warning   {w}" for w in d.get("warnings", [])]
+    return out
+
+
 def _render(spec: Any, solution: Any, plot: Path | None, view: Path | None) -> list[str]:
     from grasp import viz
 
@@ -158,8 +220,12 @@ def _render(spec: Any, solution: Any, plot: Path | None, view: Path | None) -> l
         meshes = viz.hand_meshes(model, visual, info["q"], base)
         # the solver's hand (the model is cached), at the solution's q
         tips = viz.hand_tip_views(mounted_hand(spec), info["q"], base)
+    record = solution.to_dict()
+    for c in record["contacts"]:  # no result: draw the contacts without forces
+        if c["wrench_local"] is None:
+            c["wrench_local"] = [0.0] * 6
     scene = viz.scene_from_dict(
-        solution.to_dict(),
+        record,
         spec.object,
         meshes,
         title=f"{spec.name}: {solution.status}",
@@ -183,7 +249,7 @@ def run(args: argparse.Namespace) -> int:
     from grasp.grasping.problem_file import read_problem_file
     from grasp.solvers import solve
 
-    path = args.file if args.file is not None else _default_path()
+    path = problem_path(args.file)
     spec = read_problem_file(path)
     solution = solve(build_problem(spec), method=args.method)
     for out in (args.plot, args.view):
@@ -199,4 +265,4 @@ def run(args: argparse.Namespace) -> int:
         print(format_table(solution))
         for note in notes:
             print(note)
-    return 0 if solution.status == "optimal" else 1
+    return EXIT_CODES.get(solution.status, 1)

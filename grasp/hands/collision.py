@@ -34,10 +34,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from grasp.errors import ValidationError
-from grasp.grasping.grasp_map import skew
-from grasp.grasping.objects import Box, Cylinder, GraspObject, Sphere
+from grasp.geometry import Box, Cylinder, GraspObject, Sphere, skew
 from grasp.hands.hand import Hand, MountedTip, as_pose, load_hand
-from grasp.hands.registry import load_models
 
 FloatArray = NDArray[np.float64]
 
@@ -78,18 +76,28 @@ def _convex(geometry: Any) -> Any:
     return geometry
 
 
+def _links(hand_name: Any) -> tuple[LinkShape, ...]:
+    """The non-tip collision geometry of a hand (a name or record; computed once per model)."""
+    from grasp.hands.registry import hand as describe
+    from grasp.hands.registry import model_key
+
+    desc = describe(hand_name)
+    return _links_of(desc.name, model_key(desc), tuple(desc.fingers.values()), desc.replaces_tips)
+
+
 @cache
-def _links(hand_name: str) -> tuple[LinkShape, ...]:
-    """The non-tip collision geometry of a registered hand (computed once per hand)."""
-    model, collision, _ = load_models(hand_name)
+def _links_of(
+    hand_name: str, key: tuple, tip_frames: tuple[str, ...], replaced: tuple[str, ...]
+) -> tuple[LinkShape, ...]:
+    from grasp.hands.registry import _load_source
+
+    model, collision, _ = _load_source(*key, True)
     if collision is None:  # pragma: no cover - every registered hand has one
         return ()
-    from grasp.hands.registry import hand as describe
-
-    tip_frames = set(describe(hand_name).fingers.values())
+    dropped = set(tip_frames) | set(replaced)
     out = []
     for g in collision.geometryObjects:
-        if model.frames[g.parentFrame].name in tip_frames:
+        if model.frames[g.parentFrame].name in dropped:
             continue
         out.append(
             LinkShape(
@@ -99,14 +107,8 @@ def _links(hand_name: str) -> tuple[LinkShape, ...]:
     return tuple(out)
 
 
-def _rotation_z_to(axis: FloatArray) -> FloatArray:
-    """A rotation taking ``z`` to the unit vector ``axis``."""
-    z = np.array([0.0, 0.0, 1.0])
-    v, c = np.cross(z, axis), float(z @ axis)
-    if np.linalg.norm(v) < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    K = skew(v)
-    return np.eye(3) + K + K @ K * (1.0 / (1.0 + c))
+#: A capsule's axis in its own frame.
+_Z = np.array([0.0, 0.0, 1.0])
 
 
 def tip_shape(hand: Hand, tip: MountedTip) -> LinkShape:
@@ -114,7 +116,7 @@ def tip_shape(hand: Hand, tip: MountedTip) -> LinkShape:
     frame = hand.model.frames[tip.frame_id]
     if tip.shape == "hemicylinder":
         geometry = coal.Capsule(tip.radius, float(tip.length))
-        local = pin.SE3(_rotation_z_to(tip.axis), tip.offset)
+        local = pin.SE3(pin.Quaternion.FromTwoVectors(_Z, tip.axis).matrix(), tip.offset)
     else:
         geometry = coal.Sphere(tip.radius)
         local = pin.SE3(np.eye(3), tip.offset)
@@ -155,7 +157,7 @@ class CollisionChecker:
         self.base_pose = base_pose
         contact = set(contact_fingers)
         tips = [tip_shape(hand, hand.tip(f)) for f in hand.fingers if f not in contact]
-        self.shapes: tuple[LinkShape, ...] = _links(hand.name) + tuple(tips)
+        self.shapes: tuple[LinkShape, ...] = _links(hand.description) + tuple(tips)
         self.links: tuple[str, ...] = tuple(s.link for s in self.shapes)
         self._object, self._object_tf = object_geometry(obj)
         self._request = coal.DistanceRequest()

@@ -8,7 +8,7 @@ reason, never an exception.
 
 | method | models | what |
 |---|---|---|
-| ``"clarabel"`` | convex | Clarabel called directly, prebuilt data (:mod:`.clarabel_fast`) |
+| ``"clarabel"`` | convex | Clarabel called directly, prebuilt data (:mod:`.clarabel`) |
 | ``"cvxpy"`` | convex | a DPP cvxpy model solved by Clarabel (:mod:`.cvxpy_model`) |
 | ``"sequential"`` | all | restricted conic programs, feasible iterates (:mod:`.sequential`) |
 | ``"ipopt"`` | all | CasADi + IPOPT on the exact constraints (:mod:`.ipopt`) |
@@ -18,15 +18,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from grasp.errors import UnknownNameError
 from grasp.grasping.problem import GraspProblem
 from grasp.plausibility import checks_solution
-from grasp.solvers.clarabel_fast import ClarabelProgram, solve_clarabel
+from grasp.solvers.clarabel import ClarabelProgram, solve_clarabel
 from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
+from grasp.solvers.registry import METHODS, resolve, solver
 from grasp.solvers.sequential import solve_sequential
 from grasp.solvers.solution import ContactResult, LoadCaseResult, Residuals, Solution
-
-METHODS: tuple[str, ...] = ("auto", "clarabel", "cvxpy", "sequential", "ipopt")
 
 
 @checks_solution  # warns when a patch outgrows its fingertip (grasp.plausibility)
@@ -46,20 +44,17 @@ def solve(
 
     Returns:
         A :class:`Solution` with status ``"optimal"``, ``"infeasible"`` or ``"failed"``.
+        A problem whose ``uncertainty`` has a ``"power_law"`` box is solved for every
+        (c, γ) in it (:func:`grasp.solvers.robust.solve_robust`).
     """
-    if method not in METHODS:
-        raise UnknownNameError("solver method", method, METHODS)
-    if method == "auto":
-        method = "clarabel" if problem.convex else "sequential"
-    if method == "clarabel":
-        return solve_clarabel(problem, check_tol=check_tol, **options)
-    if method == "cvxpy":
-        return solve_cvxpy(problem, check_tol=check_tol, **options)
-    if method == "sequential":
-        return solve_sequential(problem, check_tol=check_tol, **options)
-    from grasp.solvers.ipopt import solve_ipopt
+    name = resolve(method, problem)
+    if "power_law" in (problem.uncertainty or {}):  # a (c, γ) box: the robust counterpart
+        from grasp.solvers.robust import solve_robust
 
-    return solve_ipopt(problem, check_tol=check_tol, **options)
+        return solve_robust(
+            problem, dict(problem.uncertainty), method=method, check_tol=check_tol, **options
+        )
+    return solver(name)(problem, check_tol=check_tol, **options)
 
 
 __all__ = [

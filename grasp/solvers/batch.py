@@ -4,7 +4,7 @@ A planner evaluates hundreds of candidate grasps that differ in where the contac
 what load they carry, not in what the contacts are. For those, the conic program of
 :mod:`grasp.solvers.conic` has the same sparsity pattern, and only a few of its numbers
 change: the grasp-map entries of the equilibrium rows (and their right-hand side, the load).
-This module keeps one :class:`~grasp.solvers.clarabel_fast.ClarabelProgram` per structure
+This module keeps one :class:`~grasp.solvers.clarabel.ClarabelProgram` per structure
 and loads each grasp with its value-only ``update`` (the same code as one-by-one solves).
 
 - :func:`solve_batch`: a list of :class:`GraspProblem` s → one :class:`Solution` each, the
@@ -16,8 +16,8 @@ and loads each grasp with its value-only ``update`` (the same code as one-by-one
   loads → a :class:`BatchResult` of arrays, without building a problem per grasp (the
   fastest path: no per-grasp validation or Solution objects; every result is still checked
   against the exact contact models).
-- :func:`problems_from_hand`: hand configurations → problems (contact kinematics), for
-  :func:`solve_batch`.
+- :func:`~grasp.grasping.build.problems_from_hand` (re-exported here): hand configurations
+  → problems (contact kinematics), for :func:`solve_batch`.
 
 Everything is a pure function of its arguments (no module state): programs are made per
 call and per chunk, so the functions are safe to call from several threads. With an
@@ -41,19 +41,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasp import _validation as check
 from grasp.errors import SolverError, UnknownNameError, ValidationError
+from grasp.geometry import FRAME_TOLERANCE
+from grasp.grasping.build import problems_from_hand  # noqa: F401 (re-exported)
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
-from grasp.solvers.clarabel_fast import (
+from grasp.solvers.clarabel import (
     INFEASIBLE_STATUSES,
     SOLVED_STATUSES,
     ClarabelProgram,
     convex_specs,
 )
+from grasp.solvers.registry import METHODS, resolve, solver
 from grasp.solvers.sequential import ProgramCache
-from grasp.solvers.solution import Solution, residuals_many
-
-METHODS = ("auto", "clarabel", "cvxpy", "sequential", "ipopt")
-
+from grasp.solvers.solution import Solution, force_scales_many, residuals_many
 
 # --- list of problems -----------------------------------------------------------------------
 
@@ -95,14 +95,12 @@ def _solve_chunk(
     settings: dict[str, Any] | None,
 ) -> list[Solution]:
     """Solve a chunk in order, one program per structure (module-level: picklable)."""
-    from grasp.solvers import solve
-
     fast: list[ClarabelProgram] = []
     models: list[Any] = []
     cache = ProgramCache()
     out = []
     for p in problems:
-        m = method if method != "auto" else ("clarabel" if p.convex else "sequential")
+        m = resolve(method, p)
         if m == "clarabel" and p.convex:
             t0 = time.perf_counter()
             prog = _fast_program(fast, p, settings)
@@ -114,10 +112,10 @@ def _solve_chunk(
         elif m == "cvxpy" and p.convex:
             out.append(_cvxpy_reuse(models, p).solve(check_tol=check_tol))
         elif m == "sequential":
-            out.append(solve(p, m, check_tol=check_tol, settings=settings, cache=cache))
+            out.append(solver(m)(p, check_tol=check_tol, settings=settings, cache=cache))
         else:
             opts = {"settings": settings} if settings and m == "clarabel" else {}
-            out.append(solve(p, m, check_tol=check_tol, **opts))
+            out.append(solver(m)(p, check_tol=check_tol, **opts))
     return out
 
 
@@ -178,9 +176,6 @@ def solve_batch(
 
 # --- arrays of contact sets -----------------------------------------------------------------
 
-#: Status codes of :class:`BatchResult`.
-STATUS_CODES = ("optimal", "infeasible", "failed")
-
 
 @dataclass(frozen=True)
 class BatchResult:
@@ -197,6 +192,16 @@ class BatchResult:
         solve_time: (n,) seconds in ``DefaultSolver.solve`` (wall clock).
         clarabel_solve_time: (n,) Clarabel's own reported ``solve_time`` [s].
         check_tol: Tolerance of the exact check [N].
+        engine: Which path solved the batch: ``"batched"`` (the compiled core of
+            :mod:`grasp.solvers.engine`), ``"clarabel"`` or ``"sequential"`` (reference).
+        fallback_rows: Indices of the rows the batched core handed to the reference path.
+        d_objective_d_points: (n, k, 3) ``∂J*/∂p_i`` [N/m] (``gradients=True``; NaN
+            unless optimal), THEORY §8.
+        d_objective_d_frames: (n, k, 3, 3) ``∂J*/∂R_i`` [N] as a free matrix.
+        d_objective_d_wrenches: (n, K, 6) ``∂J*/∂w_k`` (the equilibrium multipliers ν).
+        degenerate: (n,) the optimum is degenerate (a released contact, a limit active
+            with a zero multiplier, or a non-unique multiplier): the gradient is one-sided
+            there; True where not optimal.
     """
 
     status: NDArray[np.str_]
@@ -208,6 +213,12 @@ class BatchResult:
     solve_time: NDArray[np.float64]
     clarabel_solve_time: NDArray[np.float64]
     check_tol: float
+    engine: str = "clarabel"
+    fallback_rows: NDArray[np.int64] | None = None
+    d_objective_d_points: NDArray[np.float64] | None = None
+    d_objective_d_frames: NDArray[np.float64] | None = None
+    d_objective_d_wrenches: NDArray[np.float64] | None = None
+    degenerate: NDArray[np.bool_] | None = None
 
     @property
     def found(self) -> NDArray[np.bool_]:
@@ -263,7 +274,8 @@ def _solve_arrays(
     svals = X[:, s_col].copy() if s_col is not None else np.ones(n)
     svals[~solved] = 1.0
     res = residuals_many(template, Wall, svals, G, Ls, loads)
-    ok = solved & (res <= check_tol)
+    # relative to each grasp's force scale, as Solution.verify (issue 16)
+    ok = solved & (res <= check_tol * force_scales_many(Wall, svals, Ls, loads))
     status[solved & ~ok] = "failed"
     status[ok] = "optimal"
     res[~solved] = np.nan
@@ -290,6 +302,27 @@ def _solve_arrays(
     }
 
 
+def _check_frames(R: NDArray[np.float64]) -> None:
+    """Raise unless every frame of ``R`` (n, k, 3, 3) is a rotation (``RᵀR = I``, det +1).
+
+    A frame with tangent axes of length 2 would scale the friction cone (issue 16), so
+    frames are checked here as :class:`~grasp.grasping.problem.Contact` checks its own.
+    """
+    if R.size == 0:
+        return
+    err = np.abs(np.einsum("nkab,nkac->nkbc", R, R) - np.eye(3)).max(axis=(2, 3))
+    det = np.linalg.det(R)
+    bad = (err > FRAME_TOLERANCE) | (det < 0.0)
+    if np.any(bad):
+        g, i = (int(v) for v in np.argwhere(bad)[0])
+        raise ValidationError(
+            f"frames_world[{g}, {i}]",
+            R[g, i].tolist(),
+            "a right-handed rotation (orthonormal columns x, y, z, det = +1)",
+            detail=f"max |RᵀR - I| = {err[g, i]:.3g}, det = {det[g, i]:.6g}",
+        )
+
+
 def solve_contact_sets(
     template: GraspProblem,
     points_world: ArrayLike,
@@ -300,30 +333,40 @@ def solve_contact_sets(
     chunk_size: int | None = None,
     check_tol: float = 1e-7,
     settings: dict[str, Any] | None = None,
+    gradients: bool = False,
+    engine: str = "auto",
 ) -> BatchResult:
     """Solve n grasps given as arrays, on the structure of ``template`` (module docstring).
 
     Args:
-        template: A convex problem without hand data: its contact models, friction,
-            bounds, budget, objective and origin are used for every grasp.
+        template: A problem without hand data: its contact models, friction, bounds,
+            budget, objective and origin are used for every grasp. Templates with
+            power-law or hemicylinder patches need ``min_normal_force``.
         points_world: (n, k, 3) contact points [m], world.
-        frames_world: (n, k, 3, 3) contact frames (columns x, y, z; z the inward normal).
-            Not re-validated: pass orthonormal frames (e.g. from
-            :func:`grasp.grasping.problem.contact_frame`).
+        frames_world: (n, k, 3, 3) contact frames (columns x, y, z; z the inward normal),
+            right-handed and orthonormal within
+            :data:`grasp.geometry.FRAME_TOLERANCE` (as a :class:`Contact`'s);
+            others raise :class:`~grasp.errors.ValidationError` naming the first bad one.
         wrenches: (n, 6) or (n, K, 6) total external wrenches [N, N·m] (world, about the
             origin, gravity included); default: the template's, for every grasp.
         executor: Optional executor for parallel chunks.
         chunk_size: Grasps per chunk (default: two chunks per worker).
         check_tol: Tolerance [N] of the exact check.
         settings: Clarabel settings.
+        gradients: Also return ``∂J*/∂p``, ``∂J*/∂R``, ``∂J*/∂w`` and ``degenerate``
+            (:mod:`grasp.solvers.engine.gradients`; ``min_normal_force`` templates).
+        engine: ``"auto"`` (the compiled batched core where it applies, else the
+            reference path), ``"batched"`` (require it) or ``"clarabel"`` (reference:
+            one Clarabel program per grasp, or the sequential method for variable
+            patches). See :mod:`grasp.solvers.engine`.
     """
     if not isinstance(template, GraspProblem):
         raise ValidationError("template", type(template).__name__, "a GraspProblem")
-    if not template.convex or template.has_hand or template.objective == "min_joint_effort":
+    if template.has_hand or template.objective == "min_joint_effort":
         raise ValidationError(
             "template",
             template.name or template.describe(),
-            "a convex problem (point / fixed-patch contacts) without hand data",
+            "a problem without hand data (point, fixed-patch, power-law or hemicylinder contacts)",
         )
     k, K = template.n_contacts, template.n_cases
     P = np.asarray(points_world, dtype=float)
@@ -333,6 +376,7 @@ def solve_contact_sets(
     R = np.asarray(frames_world, dtype=float)
     if R.shape != (n, k, 3, 3) or not np.all(np.isfinite(R)):
         raise ValidationError("frames_world", R.shape, f"finite ({n}, {k}, 3, 3) frames")
+    _check_frames(R)
     if wrenches is None:
         Wx = np.broadcast_to(template.external_wrenches, (n, K, 6)).copy()
     else:
@@ -356,62 +400,18 @@ def solve_contact_sets(
             empty,
             check_tol,
         )
-    slices = _chunks(n, executor, chunk_size)
-    pieces = [(P[s], R[s], Wx[s]) for s in slices]
-    parts = _run(_solve_arrays, pieces, executor, template, check_tol, settings)
-    cat = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+    from grasp.solvers.engine import solve_sets
+
+    cat = solve_sets(
+        template,
+        P,
+        R,
+        Wx,
+        executor=executor,
+        chunk_size=chunk_size,
+        check_tol=check_tol,
+        settings=settings,
+        gradients_=gradients,
+        engine=engine,
+    )
     return BatchResult(check_tol=check_tol, **cat)
-
-
-# --- hand configurations --------------------------------------------------------------------
-
-
-def problems_from_hand(
-    template: GraspProblem,
-    hand: Any,
-    qs: ArrayLike,
-    obj: Any,
-    fingers: Sequence[str],
-    *,
-    base_pose: Any = None,
-) -> list[GraspProblem]:
-    """One problem per hand configuration ``q`` (contact kinematics on ``obj``).
-
-    Each problem has the template's loads, objective, budget and torque limits, and per
-    finger the template's contact of the same index (its model, friction, bounds), with
-    the point, frame and Jacobian of :func:`grasp.hands.kinematics.contact_kinematics`.
-
-    Args:
-        template: A problem whose contacts are, in order, those of ``fingers``.
-        hand: A :class:`grasp.hands.hand.Hand` with the fingertips mounted.
-        qs: (n, nq) joint configurations.
-        obj: The :class:`grasp.grasping.objects.GraspObject`.
-        fingers: Finger names, one per template contact.
-        base_pose: Hand base pose (default: the hand's).
-    """
-    import dataclasses
-
-    from grasp.hands.kinematics import contact_kinematics
-
-    fingers = tuple(fingers)
-    if len(fingers) != template.n_contacts:
-        raise ValidationError(
-            "fingers", fingers, f"{template.n_contacts} finger names, one per template contact"
-        )
-    Q = np.atleast_2d(np.asarray(qs, dtype=float))
-    out = []
-    for q in Q:
-        kin = contact_kinematics(hand, q, obj, fingers, base_pose=base_pose)
-        contacts = [
-            dataclasses.replace(
-                c,
-                name=kc.finger,
-                model=c.wrench_model,
-                point_world=kc.point_world,
-                frame_world=kc.frame_world,
-                jacobian=kc.jacobian,
-            )
-            for c, kc in zip(template.contacts, kin.contacts, strict=True)
-        ]
-        out.append(dataclasses.replace(template, contacts=contacts))
-    return out

@@ -32,7 +32,7 @@ from grasp.contact import patch
 from grasp.contact.models import FixedPatch, HemicylinderPatch, PointContact, PowerLawPatch
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
-from grasp.solvers.clarabel_fast import finish
+from grasp.solvers.clarabel import finish
 from grasp.solvers.solution import Solution
 
 #: Lower bound on every normal force, as a fraction of the problem's force scale.
@@ -118,7 +118,7 @@ def solve_ipopt(
         from grasp.solvers.sequential import solve_sequential
 
         initial = solve_sequential(problem, check_tol=check_tol)
-    start = initial.wrenches_local if initial is not None and initial.found else None
+    start = initial.wrenches_local if initial is not None and initial.has_point else None
 
     xs, lbx, ubx, x0 = [], [], [], []
     g, lbg, ubg = [], [], []
