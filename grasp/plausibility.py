@@ -11,6 +11,7 @@ certainly wrong (a fingertip larger than 1 m).
 | fingertip radius or length | above 0.1 m or below 0.1 mm | above 1 m |
 | measured patch half-widths (a fit) | above 0.1 m or all below 0.1 mm | above 1 m |
 | external force / moment of a load | above 1e4 N / 1e3 N·m | |
+| contact point from the object's origin (object size) | above 1 m | |
 | patch at a solution | half-width beyond the fingertip's radius | |
 | fitted power law | γ ≤ 0, rms residual above the mean half-width | |
 
@@ -146,6 +147,28 @@ def load(external_wrenches: Iterable[Iterable[float]]) -> None:
                 f"{LOAD_MOMENT_HIGH:g} N·m, implausible for a hand (moments are in N·m)",
                 stacklevel=5,
             )
+
+
+#: Contact points farther than this from the object's origin [m] are implausible for a hand.
+REACH_HIGH = 1.0
+
+
+def reach(points: Iterable[Iterable[float]], origin: Iterable[float]) -> None:
+    """Warn when a contact point is more than 1 m from the object's origin [m].
+
+    Contacts lie on the object's surface, so this catches objects (and contact points)
+    whose sizes were typed in millimetres.
+    """
+    o = [float(x) for x in origin]
+    far = 0.0
+    for p in points:
+        far = max(far, math.dist([float(x) for x in p], o))
+    if far > REACH_HIGH:
+        warn(
+            f"a contact point is {far:g} m from the object's origin, more than {REACH_HIGH:g} m: "
+            f"too large for a hand's object; lengths are in metres{_mm_hint(far)}",
+            stacklevel=5,
+        )
 
 
 def solution(sol: Any) -> None:

@@ -170,3 +170,12 @@ def test_solve_logs_what_it_decided(caplog):
     text = record.getMessage()
     assert "2 contacts (variable patches)" in text
     assert f"method auto -> {sol.solver}: {sol.status}" in text
+
+
+def test_object_in_mm_as_metres_warns_through_its_contacts():
+    with pytest.warns(PlausibilityWarning, match="25 m from the object's origin") as rec:
+        pinch(50.0)  # a 50 mm pinch typed as 50 m
+    assert "did you mean mm? 25 mm = 0.025 m" in str(rec[0].message)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        pinch(0.05)

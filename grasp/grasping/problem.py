@@ -269,6 +269,7 @@ class GraspProblem:
         gravity_wrench = np.concatenate([mass * g, np.zeros(3)])
         object.__setattr__(self, "external_wrenches", W + gravity_wrench)
         plausibility.load(self.external_wrenches)  # loads beyond a hand's: a warning
+        plausibility.reach([c.point_world for c in contacts], self.origin_world)
         if self.objective not in OBJECTIVES:
             raise UnknownNameError("objective", self.objective, OBJECTIVES)
         self._check_hand()
