@@ -134,6 +134,9 @@ def _configure_output(command: str, verbose: int) -> None:
     if not any(isinstance(h, _StderrHandler) for h in logger.handlers):
         logger.addHandler(_StderrHandler())
     logger.setLevel(level)
+    # A sweep solves once per row: its solver lines only with -vv, the sweep's plan with -v.
+    per_row = command == "design" and verbose == 1
+    logging.getLogger("grasp.solvers").setLevel(logging.WARNING if per_row else logging.NOTSET)
 
     def show(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
         print(f"grasp {command}: warning: {message}", file=sys.stderr)

@@ -136,6 +136,7 @@ def test_verbose_logs_what_the_sweep_decides(tmp_path, small_study, capsys):
     err = capsys.readouterr().err
     assert "sweep: 18 designs x 1 tasks = 18 rows, 0 stored" in err
     assert "18 to compute (serial)" in err
+    assert "grasp.solvers" not in err  # one line per row only with -vv
 
 
 def _children(pid: int) -> set[int]:
