@@ -326,6 +326,9 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
                 spec = parse_problem(data, fingertip_required=False)
             except ProblemFileError as exn:
                 raise _rekey(exn, where) from exn
+            except UnknownNameError as exn:
+                key = f"{where}.{exn.key}" if exn.key else where
+                raise UnknownNameError(exn.kind, exn.name, exn.known, key=key) from None
             except ValidationError as exn:
                 raise _fail(str(exn), f"{where}.{exn.name}") from exn
         if need_axes and spec.hand is None:
@@ -340,6 +343,9 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
                 out.extend(hand_tasks(data, name or spec.name))
             else:
                 out.extend(tasks_from_problem(spec, name))
+        except UnknownNameError as exn:  # an unknown hand or finger
+            key = f"{where}.hand" if spec.hand is not None else where
+            raise UnknownNameError(exn.kind, exn.name, exn.known, key=key) from None
         except ValidationError as exn:
             raise _fail(str(exn), where) from exn
     names = [t.name for t in out]
