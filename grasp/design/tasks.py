@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from grasp.errors import ValidationError
-from grasp.grasping.grasp_map import contact_frame
+from grasp.geometry import contact_frame
 from grasp.grasping.problem import GraspProblem
 from grasp.grasping.problem_file import ProblemSpec, parse_problem
 
@@ -35,7 +35,7 @@ class HandTask:
 
     Attributes:
         tables: Canonical JSON of the ``object``, ``load``, ``hand`` (and ``problem``)
-            tables in the problem-file format (INTERFACES.md).
+            tables in the problem-file format (docs/formats.md).
         case: Load case of the problem this task is.
         fingers: The hand's fingers in contact, in contact order.
     """

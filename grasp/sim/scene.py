@@ -159,7 +159,7 @@ def build_scene(
     """The MJCF of a solved pinch or tripod (module docstring) for one load case.
 
     Args:
-        obj: The grasped :class:`~grasp.grasping.objects.GraspObject` (shape and pose).
+        obj: The grasped :class:`~grasp.geometry.objects.GraspObject` (shape and pose).
         solution: An optimal :class:`~grasp.solvers.Solution` of a problem without a hand.
         case: Load case index.
         scale: Factor S on the solved normal forces (the motors push ``S f_z``).
