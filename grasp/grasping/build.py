@@ -153,13 +153,13 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         "base_rpy": np.asarray(pin.rpy.matrixToRpy(base.rotation), dtype=float).tolist(),
         "gaps": np.asarray(kin.gaps, dtype=float).tolist(),
         "joint_names": list(hand.description.joint_names),
+        "gravity_torques": bool(hs.gravity_torques),
+        "joint_torques_gravity": np.asarray(tau_g, dtype=float).tolist(),
+        "torque_limits_hardware": np.asarray(hardware, dtype=float).tolist(),
         # per contact, in contact order: the distal link the wrench acts through and the
         # fingertip centre [m, world]
         "tip_links": [hand.description.tip_frame(c.finger) for c in kin.contacts],
         "tip_centres": [np.asarray(c.tip_centre_world, dtype=float).tolist() for c in kin.contacts],
-        "gravity_torques": bool(hs.gravity_torques),
-        "joint_torques_gravity": np.asarray(tau_g, dtype=float).tolist(),
-        "torque_limits_hardware": np.asarray(hardware, dtype=float).tolist(),
     }
     return contacts, limits, info
 

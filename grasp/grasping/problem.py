@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasp import _validation as check
+from grasp import plausibility
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.models import ContactModel, make_model
 from grasp.errors import UnknownNameError, ValidationError
@@ -100,6 +101,9 @@ class Contact:
             normal. A hemicylinder's axis is y.
         friction: Friction coefficient μ > 0.
         model: A name from :data:`grasp.contact.models.MODEL_NAMES`, or a model instance.
+            Without it, a contact without a fingertip is a point contact; a contact with a
+            ``fingertip`` must name its model (no silent choice between a point, a fixed
+            patch and the power law).
         fingertip: A :class:`Hemisphere` or :class:`Hemicylinder` (all models but "point").
         patch_force: Normal force [N] at which ``"fixed_patch"`` freezes the patch.
         normal_force_bounds: ``(f_min, f_max)`` [N]; ``f_max`` may be None (unbounded).
@@ -115,7 +119,7 @@ class Contact:
     point_world: Any
     frame_world: Any
     friction: float = 1.0
-    model: Any = "point"
+    model: Any = None
     fingertip: Hemisphere | Hemicylinder | None = None
     patch_force: float | None = None
     normal_force_bounds: tuple[float, float | None] = (0.0, None)
@@ -134,6 +138,16 @@ class Contact:
         object.__setattr__(self, "frame_world", _frame(f"{where}.frame_world", self.frame_world))
         mu = check.positive(f"{where}.friction", self.friction)
         object.__setattr__(self, "friction", mu)
+        if self.model is None:
+            if self.fingertip is not None:
+                raise ValidationError(
+                    f"{where}.model",
+                    None,
+                    "a contact model for the fingertip: 'power_law' (the patch grows with "
+                    "the force), 'fixed_patch' (with patch_force) or 'point'",
+                    detail="a fingertip without model= would silently be a point contact",
+                )
+            object.__setattr__(self, "model", "point")
         if isinstance(self.model, ContactModel):
             wm = self.model
             if abs(wm.mu - mu / k) <= 1e-12 * mu:
@@ -254,6 +268,7 @@ class GraspProblem:
         object.__setattr__(self, "wrench", W)
         gravity_wrench = np.concatenate([mass * g, np.zeros(3)])
         object.__setattr__(self, "external_wrenches", W + gravity_wrench)
+        plausibility.load(self.external_wrenches)  # loads beyond a hand's: a warning
         if self.objective not in OBJECTIVES:
             raise UnknownNameError("objective", self.objective, OBJECTIVES)
         self._check_hand()

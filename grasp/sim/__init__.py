@@ -4,7 +4,7 @@
 solved normal forces, :func:`simulate` runs it under the problem's load and says whether the
 object is held, :func:`threshold` bisects the smallest force scale that holds. MuJoCo is
 imported only when a scene is compiled; without it these raise
-``grasp.errors.MissingExtraError`` with the install command.
+``grasp.errors.MissingDependencyError`` with the install command.
 """
 
 from __future__ import annotations

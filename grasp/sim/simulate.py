@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from grasp import _validation as check
-from grasp.errors import MissingExtraError, ValidationError
+from grasp.errors import MissingDependencyError, ValidationError
 from grasp.sim.scene import SimOptions, build_scene
 
 #: Time [s] over which the actuators (and the wrench that holds the object still meanwhile)
@@ -36,11 +36,11 @@ GROW_TIME = 0.1
 
 
 def require_mujoco() -> Any:
-    """Import and return ``mujoco``, or raise ``MissingExtraError`` naming the extra."""
+    """Import and return ``mujoco``, or raise ``MissingDependencyError`` naming the extra."""
     try:
         import mujoco
     except ImportError as exn:
-        raise MissingExtraError("mujoco", "sim", "simulating a grasp") from exn
+        raise MissingDependencyError("simulating a grasp", "mujoco", "sim") from exn
     return mujoco
 
 
@@ -184,7 +184,7 @@ def simulate(
         options: :class:`~grasp.sim.scene.SimOptions`.
 
     Raises:
-        MissingExtraError: MuJoCo is not installed (``pip install 'grasp[sim]'``).
+        MissingDependencyError: MuJoCo is not installed (``pip install 'grasp[sim]'``).
         ValidationError: the solution is not optimal, or S is not a number > 0.
     """
     require_mujoco()

@@ -19,6 +19,7 @@ from __future__ import annotations
 from typing import Any
 
 from grasp.grasping.problem import GraspProblem
+from grasp.plausibility import checks_solution
 from grasp.solvers.clarabel import ClarabelProgram, solve_clarabel
 from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
 from grasp.solvers.registry import METHODS, resolve, solver
@@ -26,6 +27,7 @@ from grasp.solvers.sequential import solve_sequential
 from grasp.solvers.solution import ContactResult, LoadCaseResult, Residuals, Solution
 
 
+@checks_solution  # warns when a patch outgrows its fingertip (grasp.plausibility)
 def solve(
     problem: GraspProblem, method: str = "auto", *, check_tol: float = 1e-7, **options: Any
 ) -> Solution:
@@ -45,14 +47,13 @@ def solve(
         A problem whose ``uncertainty`` has a ``"power_law"`` box is solved for every
         (c, γ) in it (:func:`grasp.solvers.robust.solve_robust`).
     """
+    name = resolve(method, problem)
     if "power_law" in (problem.uncertainty or {}):  # a (c, γ) box: the robust counterpart
         from grasp.solvers.robust import solve_robust
 
-        resolve(method, problem)  # an unknown method is an error before any solving
         return solve_robust(
             problem, dict(problem.uncertainty), method=method, check_tol=check_tol, **options
         )
-    name = resolve(method, problem)
     return solver(name)(problem, check_tol=check_tol, **options)
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from grasp.cli import main
-from grasp.errors import MissingExtraError
+from grasp.errors import MissingDependencyError
 from grasp.grasping.build import build_problem
 from grasp.grasping.problem_file import read_problem_file
 from grasp.sim import build_scene, simulate, threshold
@@ -98,7 +98,7 @@ def test_simulate_without_mujoco_says_how_to_install(tmp_path, monkeypatch, caps
         return real(name, *args, **kwargs)
 
     monkeypatch.setattr(builtins, "__import__", no_mujoco)
-    with pytest.raises(MissingExtraError, match=r"pip install 'grasp\[sim\]'"):
+    with pytest.raises(MissingDependencyError, match=r"pip install 'grasp\[sim\]'"):
         simulate(spec.object, sol)
     assert main(["simulate", str(path)]) == 2
     assert "grasp[sim]" in capsys.readouterr().err
