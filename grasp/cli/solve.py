@@ -199,8 +199,8 @@ def _margin_lines(d: dict[str, Any]) -> list[str]:
     out = [
         "",
         f"margin    friction x{_num(m.get('friction'))}, load x{_num(m.get('load'))} "
-        f"(safety factor {k if not isinstance(k, float) else format(k, 'g')}): how much "
-        "lower friction or larger load these forces hold",
+        f"(safety factor {k if not isinstance(k, float) else format(k, 'g')}): friction may "
+        "be that much lower, or the load that much larger",
     ]
     out += [f"warning   {w}" for w in d.get("warnings", [])]
     return out

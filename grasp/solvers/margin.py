@@ -183,14 +183,11 @@ def margin_record(solution: Any) -> dict[str, Any]:
     record["holding_margin"]["load"] = _f(s_w)
     if s_mu <= NO_MARGIN:
         warnings.append(
-            f"no friction margin (factor {s_mu:.4g}): with friction any lower than the "
-            "nominal mu a contact slides at these forces; they are the least that hold, so "
-            "set [problem] friction_safety_factor (e.g. 1.2) before sending them to a robot"
+            f"no friction margin (x{s_mu:.4g}): the least forces that hold; set [problem] "
+            "friction_safety_factor (e.g. 1.2) before sending them to a robot"
         )
     if s_w <= NO_MARGIN:
-        warnings.append(
-            f"no load margin (factor {s_w:.4g}): any larger load slides at these normal forces"
-        )
+        warnings.append(f"no load margin (x{s_w:.4g}): a larger load slips at these normal forces")
     for i, c in enumerate(p.contacts):
         if c.fingertip is None or c.wrench_model.name == "point":
             continue
