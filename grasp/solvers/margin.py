@@ -59,64 +59,72 @@ def load_margin(problem: Any, W: NDArray[np.float64], scale: float = 1.0) -> flo
     """``s_w`` of local wrenches ``W`` (K, k, 6) at their normal forces (module docstring).
 
     The nominal friction μ of each contact is used (not ``μ/k``): the factor says how much
-    larger the load may be before the contacts slide, given these normal forces.
+    larger the load may be before the contacts slide, given these normal forces. The load
+    cases are independent, so one program maximises the sum of their factors.
 
     Returns:
         The smallest factor over the load cases, ``inf`` when every load is zero, ``nan``
-        when a program fails.
+        when the program fails.
     """
     import cvxpy as cp
 
     W = np.asarray(W, dtype=float)
     L = problem.length_scale
     rows = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
-    out = math.inf
-    for case in range(problem.n_cases):
-        w_ext = scale * problem.external_wrenches[case]
-        if not np.any(w_ext):
-            continue
-        s = cp.Variable()
-        total = s * (rows * w_ext)
-        cons = [s >= 0.0]
+    cases = [k for k in range(problem.n_cases) if np.any(problem.external_wrenches[k])]
+    if not cases:
+        return math.inf
+    s = cp.Variable(len(cases))
+    cons = [s >= 0.0]
+    for n, case in enumerate(cases):
+        total = s[n] * (rows * scale * problem.external_wrenches[case])
         tau = 0
         for i, c in enumerate(problem.contacts):
-            model = c.wrench_model
-            fz = float(max(W[case, i, 2], 0.0))
-            mu = c.friction
             lam = cp.Variable(6)
-            sel = set(model.selection)
-            cons.append(lam[2] == fz)
-            cons += [lam[j] == 0.0 for j in range(6) if j not in sel]
-            if model.has_torsion and fz > 0.0:
-                e = model.torsion_arm(fz)
-                cons.append(cp.norm(cp.hstack([lam[0], lam[1], lam[5] / e])) <= mu * fz)
-            else:
-                cons.append(cp.norm(lam[0:2]) <= mu * fz)
-                if model.has_torsion:
-                    cons.append(lam[5] == 0.0)
-            tipping = getattr(model, "tipping_limits", None)
-            if tipping is not None:
-                mx, my = tipping(fz)
-                cons += [cp.abs(lam[3]) <= mx, cp.abs(lam[4]) <= my]
+            cons += _fixed_normal_cone(c, lam, float(max(W[case, i, 2], 0.0)))
             total = total + (rows[:, None] * problem.contact_map(i)) @ lam
             if problem.torque_limits is not None:
                 R = c.frame_world
-                world = cp.hstack([R @ lam[:3], R @ lam[3:]])
-                tau = tau + c.jacobian.T @ world
+                tau = tau + c.jacobian.T @ cp.hstack([R @ lam[:3], R @ lam[3:]])
         cons.append(total == 0)
         if problem.torque_limits is not None:
             cons.append(cp.abs(tau) <= problem.torque_limits)
-        prog = cp.Problem(cp.Maximize(s), cons)
-        try:
-            prog.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError:
-            return math.nan
-        if prog.status == cp.UNBOUNDED:
-            continue
-        if prog.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or s.value is None:
-            return math.nan
-        out = min(out, float(s.value))
-    return out
+    prog = cp.Problem(cp.Maximize(cp.sum(s)), cons)
+    try:
+        prog.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError:
+        return math.nan
+    if prog.status == cp.UNBOUNDED:
+        return math.inf
+    if prog.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) or s.value is None:
+        return math.nan
+    return float(np.min(s.value))
+
+
+def _fixed_normal_cone(contact: Any, lam: Any, fz: float) -> list[Any]:
+    """The contact's admissible wrenches ``lam`` (a cvxpy 6-vector) at normal force ``fz``.
+
+    With ``f_z`` fixed the torsion arm ``e(f_z)`` and the tipping limits are constants, so
+    every model is a convex cone (THEORY §5), with the nominal friction μ.
+    """
+    import cvxpy as cp
+
+    model = contact.wrench_model
+    mu = contact.friction
+    sel = set(model.selection)
+    cons = [lam[2] == fz] + [lam[j] == 0.0 for j in range(6) if j not in sel]
+    if model.has_torsion and fz > 0.0:
+        e = model.torsion_arm(fz)
+        cons.append(cp.norm(cp.hstack([lam[0], lam[1], lam[5] / e])) <= mu * fz)
+    else:
+        cons.append(cp.norm(lam[0:2]) <= mu * fz)
+        if model.has_torsion:
+            cons.append(lam[5] == 0.0)
+    tipping = getattr(model, "tipping_limits", None)
+    if tipping is not None:
+        mx, my = tipping(fz)
+        cons += [cp.abs(lam[3]) <= mx, cp.abs(lam[4]) <= my]
+    return cons
 
 
 def fingertip_record(contact: Any) -> dict[str, Any] | None:
@@ -174,11 +182,14 @@ def margin_record(solution: Any) -> dict[str, Any]:
     }
     if p.uncertainty:
         record["uncertainty"] = _f_tree(p.uncertainty)
-    if not solution.found:
+    if not getattr(solution, "has_point", solution.found):  # optimal or feasible
         return record
     W = solution.wrenches_local
-    s_mu = friction_margin(p, W)
-    s_w = load_margin(p, W, solution.scale)
+    cached = solution.__dict__.get("_holding_margin")
+    if cached is None:  # to_dict is called several times per CLI answer; solve once
+        cached = (friction_margin(p, W), load_margin(p, W, solution.scale))
+        object.__setattr__(solution, "_holding_margin", cached)
+    s_mu, s_w = cached
     record["holding_margin"]["friction"] = _f(s_mu)
     record["holding_margin"]["load"] = _f(s_w)
     if s_mu <= NO_MARGIN:
