@@ -182,7 +182,7 @@ def margin_record(solution: Any) -> dict[str, Any]:
     }
     if p.uncertainty:
         record["uncertainty"] = _f_tree(p.uncertainty)
-    if not getattr(solution, "has_point", solution.found):  # optimal or feasible
+    if not solution.has_point:  # optimal or feasible: a verified point
         return record
     W = solution.wrenches_local
     cached = solution.__dict__.get("_holding_margin")
