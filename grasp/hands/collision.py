@@ -15,7 +15,11 @@ between each piece of a hand's collision geometry and the object, at a configura
   of :mod:`grasp.hands.kinematics`.
 
 The object is the exact coal primitive (``coal.Sphere``, ``coal.Cylinder``, ``coal.Box``).
-Link-link and link-palm (self) collisions are not checked here.
+
+**Self collisions** (:class:`SelfCollisionChecker`, :func:`self_clearances`): the same
+pieces, with every finger's mounted tip, against each other (link-link, finger-palm,
+tip-link, tip-tip), leaving out pairs on one joint or on a joint and its parent (they meet
+at the joint by construction).
 
 :func:`link_clearances` is the user-facing query; :class:`CollisionChecker` is what
 placement uses (distances and their Jacobians at the hand's current forward kinematics).
@@ -70,10 +74,19 @@ def _link_name(geometry_name: str) -> str:
 
 
 def _convex(geometry: Any) -> Any:
-    """A shape coal can compute a signed distance for: meshes become their convex hull."""
+    """A shape coal can compute a signed distance for: meshes become their convex hull.
+
+    The hull is built from the mesh's vertices (``coal.Convex.convexHull``, qhull), keeping
+    only the hull's own vertices. ``BVHModel.buildConvexRepresentation`` is not used: it keeps
+    every vertex of the mesh, interior ones included, and coal's hill-climbing support search
+    started on an interior vertex stops there, so its distances came out centimetres wrong
+    and depended on the order of the two shapes.
+    """
     if isinstance(geometry, coal.BVHModelBase):
-        geometry.buildConvexRepresentation(False)
-        return geometry.convex
+        points = coal.StdVec_Vec3s()
+        for v in np.asarray(geometry.vertices(), dtype=float):
+            points.append(v)
+        return coal.Convex.convexHull(points, False, "")
     return geometry
 
 
@@ -248,4 +261,127 @@ def link_clearances(
     out: dict[str, float] = {}
     for link, d in zip(checker.links, checker.distances(), strict=True):
         out[link] = min(out.get(link, np.inf), float(d))
+    return out
+
+
+#: Pairs whose bounding spheres are farther apart than this [m] are not measured (their
+#: distance is then at least this: no hinge of the placement acts on them).
+SELF_BROAD_PHASE = 0.01
+
+
+def _adjacent(model: pin.Model, a: int, b: int) -> bool:
+    """Same joint, or joint and its parent: their links meet at the joint (not a collision)."""
+    return a == b or int(model.parents[a]) == b or int(model.parents[b]) == a
+
+
+class SelfCollisionChecker:
+    """Signed distances between the hand's own pieces: link-link, finger-palm, tip-link.
+
+    The pieces are the hand's collision geometry (:func:`_links`) and every finger's
+    mounted tip (:func:`tip_shape`). Pairs on the same joint or on a joint and its parent
+    are left out (they meet at the joint by construction); so are pairs on the base alone.
+    Distances use the hand's current forward kinematics (call ``hand.forward(q)`` first).
+
+    Attributes:
+        shapes: The pieces.
+        pairs: Index pairs into ``shapes`` that are checked.
+        names: ``(link_a, link_b)`` of each pair.
+    """
+
+    def __init__(self, hand: Hand) -> None:
+        self.hand = hand
+        tips = [tip_shape(hand, hand.tip(f)) for f in hand.fingers]
+        self.shapes: tuple[LinkShape, ...] = _links(hand.description) + tuple(tips)
+        model = hand.model
+        self.pairs = tuple(
+            (i, j)
+            for i in range(len(self.shapes))
+            for j in range(i + 1, len(self.shapes))
+            if not _adjacent(model, self.shapes[i].joint_id, self.shapes[j].joint_id)
+        )
+        self.names = tuple((self.shapes[i].link, self.shapes[j].link) for i, j in self.pairs)
+        self._bounds = []
+        for s in self.shapes:
+            s.geometry.computeLocalAABB()
+            self._bounds.append((np.array(s.geometry.aabb_center), float(s.geometry.aabb_radius)))
+        self._request = coal.DistanceRequest()
+        self._request.enable_signed_distance = True
+
+    def _poses(self) -> list[pin.SE3]:
+        data = self.hand.data
+        return [data.oMi[s.joint_id] * s.placement for s in self.shapes]
+
+    def distances_and_jacobian(self, broad_phase: bool = True) -> tuple[FloatArray, FloatArray]:
+        """Each pair's signed distance [m] and its Jacobian ``∂d/∂q`` (n_pairs × nv).
+
+        Base frame quantities (the distances do not depend on the base pose). With the
+        witness points ``p_a``, ``p_b`` and coal's normal ``n`` (from a to b),
+        ``∂d = nᵀ (J_b(p_b) − J_a(p_a)) ∂q``. Pairs the broad phase skips get
+        their bounding spheres' gap (a lower bound, more than :data:`SELF_BROAD_PHASE`) and a
+        zero row; ``broad_phase=False`` measures every pair.
+        """
+        h = self.hand
+        model, data = h.model, h.data
+        poses = self._poses()
+        centres = [M.act(c) for M, (c, _) in zip(poses, self._bounds, strict=True)]
+        nq = h.nq
+        ds = np.empty(len(self.pairs))
+        rows = np.zeros((len(self.pairs), nq))
+        jac: dict[int, FloatArray] = {}
+
+        def point_jacobian(joint: int, p: FloatArray) -> FloatArray:
+            if joint == 0:
+                return np.zeros((3, nq))
+            if joint not in jac:
+                jac[joint] = np.array(
+                    pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
+                )
+            J = jac[joint]
+            return J[:3] - skew(p - data.oMi[joint].translation) @ J[3:]
+
+        for k, (i, j) in enumerate(self.pairs):
+            gap = (
+                float(np.linalg.norm(centres[i] - centres[j]))
+                - self._bounds[i][1]
+                - self._bounds[j][1]
+            )
+            if broad_phase and gap > SELF_BROAD_PHASE:
+                ds[k] = gap
+                continue
+            a, b = self.shapes[i], self.shapes[j]
+            Ma, Mb = poses[i], poses[j]
+            result = coal.DistanceResult()
+            d = coal.distance(
+                a.geometry,
+                coal.Transform3s(Ma.rotation, Ma.translation),
+                b.geometry,
+                coal.Transform3s(Mb.rotation, Mb.translation),
+                self._request,
+                result,
+            )
+            ds[k] = float(d)
+            n = np.array(result.normal)
+            pa, pb = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+            rows[k] = n @ (point_jacobian(b.joint_id, pb) - point_jacobian(a.joint_id, pa))
+        return ds, rows
+
+    def distances(self, broad_phase: bool = True) -> FloatArray:
+        """Each pair's signed distance [m] (see :meth:`distances_and_jacobian`)."""
+        return self.distances_and_jacobian(broad_phase)[0]
+
+
+def self_clearances(hand: Hand | str, q: ArrayLike) -> dict[tuple[str, str], float]:
+    """Signed distance [m] between the hand's own pieces at ``q`` (< 0: they overlap).
+
+    Returns:
+        ``(link_a, link_b)`` → least signed distance over their pieces, for every pair of
+        :class:`SelfCollisionChecker` (each measured). Mounted tips appear under their tip
+        frame's name.
+    """
+    h = load_hand(hand) if isinstance(hand, str) else hand
+    h.forward(q)
+    checker = SelfCollisionChecker(h)
+    out: dict[tuple[str, str], float] = {}
+    for key, d in zip(checker.names, checker.distances(broad_phase=False), strict=True):
+        out[key] = min(out.get(key, np.inf), float(d))
     return out

@@ -39,7 +39,7 @@ from scipy.optimize import least_squares
 from grasp.errors import KinematicsError, ValidationError
 from grasp.grasping.grasp_map import skew
 from grasp.grasping.objects import GraspObject
-from grasp.hands.collision import PENETRATION_TOLERANCE, CollisionChecker
+from grasp.hands.collision import PENETRATION_TOLERANCE, CollisionChecker, SelfCollisionChecker
 from grasp.hands.hand import Hand, as_pose, load_hand
 from grasp.hands.kinematics import _fingers, tip_contact
 
@@ -144,6 +144,7 @@ class _Problem:
         self.pad_targets = np.array([-obj.normal_at(t) for t in targets])
         self.pairs = _link_points(hand, hand.fingers)
         self.collision = CollisionChecker(hand, obj, T, fingers)
+        self.self_collision = SelfCollisionChecker(hand)
         self._key: bytes | None = None
         self._parts: dict[str, FloatArray] = {}
 
@@ -228,6 +229,10 @@ class _Problem:
                     dseps.append(np.zeros(h.nq))
         # Link collision geometry (and the other fingers' tips) out of the object.
         dist, ddist = self.collision.distances_and_jacobian()
+        # The hand's own pieces apart: link-link, finger-palm, tip-link (base frame).
+        sdist, dsdist = self.self_collision.distances_and_jacobian()
+        dist = np.concatenate([dist, sdist])
+        ddist = np.vstack([ddist.reshape(-1, h.nq), dsdist.reshape(-1, h.nq)])
         self._key = key
         self._parts = {
             "dist": dist,
@@ -409,7 +414,10 @@ def _errors(parts: dict[str, FloatArray]) -> tuple[float, float, float, float]:
 def _colliding(problem: _Problem, dist: FloatArray, tol: float) -> str:
     """The links deeper than ``tol`` in the object, deepest first, with depths."""
     worst: dict[str, float] = {}
-    for link, d in zip(problem.collision.links, dist, strict=True):
+    names = list(problem.collision.links) + [
+        f"{a} and {b} (with each other)" for a, b in problem.self_collision.names
+    ]
+    for link, d in zip(names, dist, strict=True):
         worst[link] = min(worst.get(link, np.inf), float(d))
     hits = sorted((d, link) for link, d in worst.items() if d < -tol)
     return ", ".join(f"{link} by {-d * 1e3:.2f} mm" for d, link in hits)
@@ -536,12 +544,13 @@ def place_fingertips(
     if reached:
         raise KinematicsError(
             f"the fingertips of {', '.join(names)} of hand {h.name!r} reach the {obj.shape}, "
-            f"but links enter it by more than {penetration_tol * 1e3:g} mm: "
+            f"but links enter it (or each other) by more than {penetration_tol * 1e3:g} mm: "
             f"{_colliding(problem, parts['dist'], penetration_tol)} (best gaps: {listed}); "
             f"try another base_pose or q0"
         )
     if depth > penetration_tol:
-        listed += f"; links in the object: {_colliding(problem, parts['dist'], penetration_tol)}"
+        hits = _colliding(problem, parts["dist"], penetration_tol)
+        listed += f"; links in the object or each other: {hits}"
     if axial > axial_tol:
         listed += f"; hemicylinder contacts along the axis: {_axial_listing(h, names, parts)}"
     raise KinematicsError(
