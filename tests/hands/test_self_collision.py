@@ -15,7 +15,7 @@ from grasp.hands.placement import (
     default_base_pose,
     place_fingertips,
 )
-from grasp.hands.registry import load_models
+from grasp.hands.registry import hands, load_models
 
 
 def test_gripper_blades_and_tips_meet_in_closed_form():
@@ -149,3 +149,10 @@ def test_a_mesh_with_interior_vertices_gets_its_true_hull():
         d1 = coal.distance(hull, tf, coal.Sphere(0.005), ts, req, coal.DistanceResult())
         d2 = coal.distance(coal.Sphere(0.005), ts, hull, tf, req, coal.DistanceResult())
         assert d1 == pytest.approx(expected, abs=1e-7) and d2 == pytest.approx(expected, abs=1e-7)
+
+
+@pytest.mark.parametrize("name", sorted(hands()))
+def test_no_registered_hand_collides_with_itself_at_its_preshape(name):
+    h = load_hand(name)
+    c = self_clearances(h, h.preshape)
+    assert min(c.values()) > 0.0, min(c, key=c.get)
