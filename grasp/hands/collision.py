@@ -304,6 +304,9 @@ class SelfCollisionChecker:
         for s in self.shapes:
             s.geometry.computeLocalAABB()
             self._bounds.append((np.array(s.geometry.aabb_center), float(s.geometry.aabb_radius)))
+        self._radii = np.array([r for _, r in self._bounds])
+        self._first = np.array([i for i, _ in self.pairs], dtype=int)
+        self._second = np.array([j for _, j in self.pairs], dtype=int)
         self._request = coal.DistanceRequest()
         self._request.enable_signed_distance = True
 
@@ -323,10 +326,18 @@ class SelfCollisionChecker:
         h = self.hand
         model, data = h.model, h.data
         poses = self._poses()
-        centres = [M.act(c) for M, (c, _) in zip(poses, self._bounds, strict=True)]
+        centres = np.array([M.act(c) for M, (c, _) in zip(poses, self._bounds, strict=True)])
         nq = h.nq
         ds = np.empty(len(self.pairs))
         rows = np.zeros((len(self.pairs), nq))
+        if not self.pairs:
+            return ds, rows
+        gaps = (
+            np.linalg.norm(centres[self._first] - centres[self._second], axis=1)
+            - self._radii[self._first]
+            - self._radii[self._second]
+        )
+        ds[:] = gaps
         jac: dict[int, FloatArray] = {}
 
         def point_jacobian(joint: int, p: FloatArray) -> FloatArray:
@@ -337,17 +348,12 @@ class SelfCollisionChecker:
                     pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
                 )
             J = jac[joint]
-            return J[:3] - skew(p - data.oMi[joint].translation) @ J[3:]
+            # v_p = v_o + ω × (p − o), column by column
+            return J[:3] - np.cross(p - data.oMi[joint].translation, J[3:].T).T
 
-        for k, (i, j) in enumerate(self.pairs):
-            gap = (
-                float(np.linalg.norm(centres[i] - centres[j]))
-                - self._bounds[i][1]
-                - self._bounds[j][1]
-            )
-            if broad_phase and gap > SELF_BROAD_PHASE:
-                ds[k] = gap
-                continue
+        todo = np.flatnonzero(gaps <= SELF_BROAD_PHASE) if broad_phase else range(len(gaps))
+        for k in todo:
+            i, j = self.pairs[k]
             a, b = self.shapes[i], self.shapes[j]
             Ma, Mb = poses[i], poses[j]
             result = coal.DistanceResult()
