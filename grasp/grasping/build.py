@@ -4,17 +4,23 @@
 into a :class:`~grasp.grasping.problem.GraspProblem`. For a hand it mounts the fingertips,
 places them on the object when the file gives no ``q`` (:func:`place_fingertips`), and
 takes each contact's point, frame and world-aligned Jacobian from the kinematics.
-:func:`load_problem` does both steps for a file.
+:func:`load_problem` does both steps for a file; :func:`problems_from_hand` makes one problem
+per hand configuration from a template (for :func:`grasp.solvers.batch.solve_batch`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
-from grasp.grasping.grasp_map import contact_frame
+from grasp.errors import ValidationError
+from grasp.geometry import contact_frame
 from grasp.grasping.problem import Contact, GraspProblem
 from grasp.grasping.problem_file import ContactSpec, FingertipSpec, ProblemSpec, read_problem_file
 
@@ -31,6 +37,24 @@ def _contact(name: str, point, frame, tip: FingertipSpec, jacobian=None) -> Cont
         normal_force_bounds=(tip.min_force, tip.max_force),
         jacobian=jacobian,
     )
+
+
+def _uncertainty(spec: ProblemSpec) -> dict | None:
+    """What the file made the problem robust to (reported with the solution)."""
+    out: dict = {}
+    tips = [spec.fingertip] + [c.fingertip for c in spec.contacts]
+    ranges = {tuple(t.friction_range) for t in tips if t.friction_range is not None}
+    if ranges:
+        out["friction"] = [{"min": lo, "max": hi} for lo, hi in sorted(ranges)]
+    if spec.mass_range is not None:
+        out["mass"] = spec.mass_range.to_dict()
+    if spec.center_of_mass is not None:
+        out["center_of_mass"] = [r.to_dict() for r in spec.center_of_mass]
+    if spec.has_load_set:
+        out["load_vertices"] = int(spec.external_wrenches().shape[0])
+    if spec.power_law_region is not None:
+        out["power_law"] = spec.power_law_region.to_dict()  # the solve is robust to it
+    return out or None
 
 
 def _explicit(spec: ProblemSpec) -> list[Contact]:
@@ -132,6 +156,10 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         "gravity_torques": bool(hs.gravity_torques),
         "joint_torques_gravity": np.asarray(tau_g, dtype=float).tolist(),
         "torque_limits_hardware": np.asarray(hardware, dtype=float).tolist(),
+        # per contact, in contact order: the distal link the wrench acts through and the
+        # fingertip centre [m, world]
+        "tip_links": [hand.description.tip_frame(c.finger) for c in kin.contacts],
+        "tip_centres": [np.asarray(c.tip_centre_world, dtype=float).tolist() for c in kin.contacts],
     }
     return contacts, limits, info
 
@@ -148,19 +176,72 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
         contacts = _explicit(spec)
     else:
         contacts, limits, info = _hand(spec)
+    # a load set: its vertices as load cases, gravity included in each (mass 0 here)
+    wrench = spec.external_wrenches() if spec.has_load_set else spec.wrenches
     return GraspProblem(
         contacts=contacts,
         origin_world=spec.object.origin_world,
-        wrench=spec.wrenches,
-        mass=spec.object.mass,
+        wrench=wrench,
+        mass=0.0 if spec.has_load_set else spec.object.mass,
         gravity=spec.gravity,
         objective=spec.objective,
         torque_limits=limits,
         name=spec.name,
         hand=info,
+        friction_safety_factor=spec.friction_safety_factor,
+        uncertainty=_uncertainty(spec),
     )
 
 
 def load_problem(path: str | Path) -> GraspProblem:
-    """Read, validate and build the problem in a TOML file (format in INTERFACES.md)."""
+    """Read, validate and build the problem in a TOML file (format in docs/formats.md)."""
     return build_problem(read_problem_file(path))
+
+
+def problems_from_hand(
+    template: GraspProblem,
+    hand: Any,
+    qs: ArrayLike,
+    obj: Any,
+    fingers: Sequence[str],
+    *,
+    base_pose: Any = None,
+) -> list[GraspProblem]:
+    """One problem per hand configuration ``q`` (contact kinematics on ``obj``).
+
+    Each problem has the template's loads, objective, budget and torque limits, and per
+    finger the template's contact of the same index (its model, friction, bounds), with
+    the point, frame and Jacobian of :func:`grasp.hands.kinematics.contact_kinematics`.
+
+    Args:
+        template: A problem whose contacts are, in order, those of ``fingers``.
+        hand: A :class:`grasp.hands.hand.Hand` with the fingertips mounted.
+        qs: (n, nq) joint configurations.
+        obj: The :class:`grasp.geometry.objects.GraspObject`.
+        fingers: Finger names, one per template contact.
+        base_pose: Hand base pose (default: the hand's).
+    """
+    from grasp.hands.kinematics import contact_kinematics
+
+    fingers = tuple(fingers)
+    if len(fingers) != template.n_contacts:
+        raise ValidationError(
+            "fingers", fingers, f"{template.n_contacts} finger names, one per template contact"
+        )
+    Q = np.atleast_2d(np.asarray(qs, dtype=float))
+    out = []
+    for q in Q:
+        kin = contact_kinematics(hand, q, obj, fingers, base_pose=base_pose)
+        contacts = [
+            dataclasses.replace(
+                c,
+                name=kc.finger,
+                model=c.wrench_model,
+                point_world=kc.point_world,
+                frame_world=kc.frame_world,
+                jacobian=kc.jacobian,
+            )
+            for c, kc in zip(template.contacts, kin.contacts, strict=True)
+        ]
+        out.append(dataclasses.replace(template, contacts=contacts))
+    return out

@@ -38,8 +38,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from grasp.errors import ValidationError
-from grasp.grasping.grasp_map import skew
-from grasp.grasping.objects import Box, Cylinder, GraspObject, Sphere
+from grasp.geometry import Box, Cylinder, GraspObject, Sphere, skew
 from grasp.hands.hand import Hand, MountedTip, as_pose, load_hand
 
 FloatArray = NDArray[np.float64]
@@ -121,14 +120,8 @@ def _links_of(
     return tuple(out)
 
 
-def _rotation_z_to(axis: FloatArray) -> FloatArray:
-    """A rotation taking ``z`` to the unit vector ``axis``."""
-    z = np.array([0.0, 0.0, 1.0])
-    v, c = np.cross(z, axis), float(z @ axis)
-    if np.linalg.norm(v) < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    K = skew(v)
-    return np.eye(3) + K + K @ K * (1.0 / (1.0 + c))
+#: A capsule's axis in its own frame.
+_Z = np.array([0.0, 0.0, 1.0])
 
 
 def tip_shape(hand: Hand, tip: MountedTip) -> LinkShape:
@@ -136,7 +129,7 @@ def tip_shape(hand: Hand, tip: MountedTip) -> LinkShape:
     frame = hand.model.frames[tip.frame_id]
     if tip.shape == "hemicylinder":
         geometry = coal.Capsule(tip.radius, float(tip.length))
-        local = pin.SE3(_rotation_z_to(tip.axis), tip.offset)
+        local = pin.SE3(pin.Quaternion.FromTwoVectors(_Z, tip.axis).matrix(), tip.offset)
     else:
         geometry = coal.Sphere(tip.radius)
         local = pin.SE3(np.eye(3), tip.offset)

@@ -15,7 +15,8 @@ frame (e.g. the Franka hand ``panda_hand`` at the end of the Panda arm) becomes 
 model whose base frame is ``root`` (:func:`grasp.hands.custom.subtree`).
 
 Each hand also has a folder ``hands/<name>/`` at the repository root with a README giving the
-source, the licence and the citation of its torque limits (MuJoCo Menagerie's rule).
+source, the licence and the citation of its torque limits (MuJoCo Menagerie's rule); the
+package ships those READMEs (:func:`repository_root`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from functools import cache
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
@@ -305,10 +307,10 @@ def package_dirs(name: str | HandDescription) -> list[str]:
 def _urdf_files(path: Path, dirs: list[str]) -> list[Path]:
     """A URDF and the mesh files it names (``package://`` URIs resolved in ``dirs``)."""
     files = [path]
-    text = path.read_text() if path.is_file() else ""
+    meshes = ElementTree.parse(path).getroot().iter("mesh") if path.is_file() else ()
     roots = [Path(d) for d in dirs]
-    for piece in text.split('filename="')[1:]:
-        uri = piece.split('"', 1)[0]
+    for mesh in meshes:
+        uri = mesh.get("filename", "")
         if uri.startswith("package://"):
             rel = uri[len("package://") :]
             found = [d / rel for d in roots if (d / rel).is_file()]
@@ -339,8 +341,15 @@ def description_files(name: str | HandDescription) -> list[Path]:
 
 
 def repository_root() -> Path:
-    """The checkout this package is imported from (where ``hands/`` lives)."""
-    return Path(__file__).resolve().parents[2]
+    """The folder that holds the bundled ``hands/`` folder (``desc.readme`` is relative to it).
+
+    A source checkout's root for an editable install, the package's ``grasp/resources/``
+    folder for an installed wheel: found with :mod:`importlib.resources`
+    (:func:`grasp.resources.hands_dir`), so it works from any folder.
+    """
+    from grasp.resources import hands_dir
+
+    return hands_dir().parent
 
 
 def model_key(desc: HandDescription) -> tuple[Any, ...]:
