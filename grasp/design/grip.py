@@ -13,9 +13,10 @@ with the design's fingertip, the hemicylinder model for a hemicylinder, and
   ``"max_margin"``, which scales the *whole* load, gravity included).
 
 :func:`largest_disturbance` is a thin adapter: it keeps the row's semantics (α ≥ 0, the
-load alone within the budget, else ``infeasible``) and re-checks the quality module's
-answer against the design's own grip problem, whose joint torque limits (hand tasks)
-:func:`grasp.quality.max_disturbance` does not see.
+load alone within the budget, else ``infeasible``), asks
+:func:`grasp.quality.max_disturbance` to honour the hand's joint torque limits (hand tasks:
+``joint_torque_limits=True``) and re-checks its answer against the design's own grip
+problem.
 
 A task either lists its contacts (points, frames) or names a hand: then the design's
 fingertip is mounted on the hand's fingers, placed on the object and the contacts,
@@ -161,7 +162,14 @@ def largest_disturbance(
         )
     w = np.asarray(problem.external_wrenches[0], dtype=float)
     d = np.asarray(direction, dtype=float)
-    q = max_disturbance(problem, d, budget=budget, external_wrench=w, settings=QUALITY_SETTINGS)
+    q = max_disturbance(
+        problem,
+        d,
+        budget=budget,
+        external_wrench=w,
+        settings=QUALITY_SETTINGS,
+        joint_torque_limits=True,
+    )
     if not q.found:
         return Disturbance(q.status, f"grasp.quality.max_disturbance: {q.message}", quality=q)
     if q.scale < 0.0:  # α = 0 is held (the grip), so the scheme stopped at a worse point
@@ -179,8 +187,8 @@ def largest_disturbance(
     if res.torque > CHECK_TOL:
         return Disturbance(
             "failed",
-            f"grasp.quality.max_disturbance ignores joint torque limits, and its forces at "
-            f"α = {q.scale:.6g} exceed the joint torque limits by {res.torque:.3g} N·m",
+            f"grasp.quality.max_disturbance's forces at α = {q.scale:.6g} exceed the joint "
+            f"torque limits by {res.torque:.3g} N·m",
             quality=q,
         )
     if not res.ok:

@@ -178,6 +178,8 @@ class GraspEvaluator:
         rtol: Stop the sequential scheme when the estimated remaining gain is below
             ``rtol · max(|s|, s_ref)``.
         settings: Clarabel settings.
+        joint_torque_limits: Keep the hand's joint torque limits ``|Σ J_iᵀ λ_i| ≤ τ_max``
+            as constraints (hand problems; default False: the contacts' limits only).
 
     Not thread-safe: make one per thread.
     """
@@ -192,6 +194,7 @@ class GraspEvaluator:
         max_iter: int = 100,
         rtol: float = 1e-9,
         settings: dict[str, Any] | None = None,
+        joint_torque_limits: bool = False,
     ) -> None:
         if not isinstance(problem, GraspProblem):
             raise ValidationError("problem", type(problem).__name__, "a GraspProblem")
@@ -201,7 +204,13 @@ class GraspEvaluator:
         )
         self.max_iter = int(max_iter)
         self.rtol = check.positive("rtol", rtol)
-        self.base = base_problem(problem, np.array([1.0, 0, 0, 0, 0, 0]), self.budget, self.f_max)
+        self.base = base_problem(
+            problem,
+            np.array([1.0, 0, 0, 0, 0, 0]),
+            self.budget,
+            self.f_max,
+            joint_torque_limits=joint_torque_limits,
+        )
         self.models = self.base.models
         self.convex = self.base.convex
         self.length_scale = self.base.length_scale
@@ -481,6 +490,7 @@ def max_disturbance(
     f_max: float | None = None,
     external_wrench: ArrayLike | None = None,
     settings: dict[str, Any] | None = None,
+    joint_torque_limits: bool = False,
 ) -> DisturbanceResult:
     """Largest disturbance ``s d`` the grasp resists along ``direction`` (module docstring).
 
@@ -491,11 +501,18 @@ def max_disturbance(
         f_max: ``f_max`` [N] on every contact's normal force.
         external_wrench: A fixed load [N, N·m] resisted with the disturbance, or None.
         settings: Clarabel settings.
+        joint_torque_limits: Also honour the hand's joint torque limits (a hand problem's
+            ``torque_limits`` with its contact Jacobians).
 
     Returns:
         A :class:`DisturbanceResult` with units, limits and the contact models.
     """
     ev = GraspEvaluator(
-        problem, budget=budget, f_max=f_max, external_wrench=external_wrench, settings=settings
+        problem,
+        budget=budget,
+        f_max=f_max,
+        external_wrench=external_wrench,
+        settings=settings,
+        joint_torque_limits=joint_torque_limits,
     )
     return ev.evaluate(direction)

@@ -125,13 +125,17 @@ def base_problem(
     direction: NDArray[np.float64],
     budget: float | None,
     f_max: float | None,
+    joint_torque_limits: bool = False,
 ) -> GraspProblem:
     """The grasp as a 1-case ``max_margin`` problem along ``direction`` within the limits.
 
     Contacts keep their models and lower bounds; ``f_max`` [N] caps every contact's upper
-    bound; ``budget`` [N] bounds ``Σ f_z``; Jacobians, torque limits, mass and loads are
-    dropped (the quality is a property of the contacts and the force limits).
+    bound; ``budget`` [N] bounds ``Σ f_z``; mass and loads are dropped. Jacobians and torque
+    limits are dropped too (the quality is a property of the contacts and the force limits)
+    unless ``joint_torque_limits``: then ``|Σ J_iᵀ λ_i| ≤ τ_max`` is a constraint of the
+    program, like in the grip problem (a hand that cannot push harder).
     """
+    keep = joint_torque_limits and problem.torque_limits is not None
     contacts = []
     for c in problem.contacts:
         lo, hi = c.normal_force_bounds
@@ -142,7 +146,7 @@ def base_problem(
                 c,
                 model=c.wrench_model,
                 normal_force_bounds=(min(lo, hi) if hi is not None else lo, hi),
-                jacobian=None,
+                jacobian=c.jacobian if keep else None,
             )
         )
     return GraspProblem(
@@ -152,5 +156,6 @@ def base_problem(
         mass=0.0,
         objective="max_margin",
         normal_force_budget=budget,
+        torque_limits=problem.torque_limits if keep else None,
         name=problem.name,
     )

@@ -169,9 +169,9 @@ def test_load_over_budget_is_infeasible_for_the_disturbance():
     assert row.reason.startswith("disturbance: the load alone needs a grip of")
 
 
-def test_disturbance_beyond_joint_torque_limits_is_failed_not_overstated():
-    # grasp.quality does not see joint torque limits: at B = 20 N each pad needs 10 N of
-    # joint force, the 5 N limit allows mu 10 - m g. The row must not report the larger α.
+def test_disturbance_honours_joint_torque_limits_in_closed_form():
+    # at B = 20 N each pad could push 10 N, but its joint's 5 N limit caps it: the largest
+    # disturbance is mu (5 + 5) - m g, not the budget's mu 20 - m g.
     mass, mu = 0.1, 0.8
     design = Design("hemisphere", 0.0076, None, "RTV 23", mu)
     problem = task_problem(design, pinch([0, 0, -mass * 9.81, 0, 0, 0]), 0.01, 60.0)
@@ -184,7 +184,8 @@ def test_disturbance_beyond_joint_torque_limits_is_failed_not_overstated():
     grip = solve(limited)
     assert grip.status == "optimal"
     dist = largest_disturbance(limited, (0, 0, -1.0, 0, 0, 0), 20.0, grip)
-    assert dist.status == "failed" and dist.scale is None
-    assert "joint torque limits" in dist.reason
+    assert dist.status == "optimal"
+    assert dist.scale == pytest.approx(mu * 10.0 - mass * 9.81, rel=1e-6)
+    assert np.all(np.abs(dist.solution.joint_torques) <= 5.0 + 1e-6)
     free = largest_disturbance(problem, (0, 0, -1.0, 0, 0, 0), 20.0, solve(problem))
     assert free.scale == pytest.approx(mu * 20.0 - mass * 9.81, rel=1e-6)
