@@ -16,6 +16,13 @@ library's exact contact models (:func:`grasp.solvers.solution.residuals` on the 
 :class:`~grasp.grasping.problem.GraspProblem`) before it is called optimal, and every task
 is re-solved at the optimal size with :func:`grasp.design.evaluate.solve_grip`.
 
+**Hand tasks.** A hand's contacts move with the tip size (the tips are placed on the object
+for each size). Each round places the tips for the current design, runs the NLP with that
+placement fixed (the joint torque limits ``|Σ J_iᵀ λ_i| ≤ τ_max`` are rows of it), then
+places the tips for the NLP's size and solves the grip there with the library. A round that
+does not lower that grip ends the search (at most ``rounds``); the answer is the best design
+evaluated, so it never needs more grip than the start (a sweep's best).
+
 Why the constraints are written here and not taken from :mod:`grasp.solvers.ipopt`: there
 the fingertip is a number (``c``, ``b`` fixed per contact), here ``c(R, b)`` and ``b`` are
 expressions of the design variables. The torsion arm uses the same 96-point Gauss rule
@@ -208,6 +215,17 @@ def _task_block(
         g.append(mu**2 * fz**2 - fx**2 - fy**2 - s**2)
         lbg.append(0.0)
         ubg.append(ca.inf)
+    if problem.has_hand and problem.torque_limits is not None:
+        # joint torques τ = Σ J_iᵀ λ_i^world within ±τ_max (hand tasks, THEORY §6)
+        tau = ca.SX.zeros(problem.n_joints)
+        for i, c in enumerate(problem.contacts):
+            R = ca.DM(np.asarray(c.frame_world, dtype=float))
+            lam = rows[i].T
+            world = ca.vertcat(ca.mtimes(R, lam[:3]), ca.mtimes(R, lam[3:]))
+            tau = tau + ca.mtimes(ca.DM(np.asarray(c.jacobian, dtype=float)).T, world)
+        g += [tau[j] for j in range(problem.n_joints)]
+        lbg += [-float(t) for t in problem.torque_limits]
+        ubg += [float(t) for t in problem.torque_limits]
     ell = problem.length_scale
     scale = ca.DM([1.0, 1.0, 1.0, 1.0 / ell, 1.0 / ell, 1.0 / ell])
     return _TaskBlock(
@@ -259,6 +277,7 @@ def optimize_design(
     pressure: str = "hertz",
     start: Design | None = None,
     grid: int = 4,
+    rounds: int = 3,
 ) -> OptimizationResult:
     """Radius (and length) minimising the worst task's total normal force (module docstring).
 
@@ -272,15 +291,14 @@ def optimize_design(
         pressure: ``"hertz"`` or ``"uniform"``.
         start: Start design (e.g. a sweep's best); default: best of a ``grid``-point sweep.
         grid: Points per size axis of the default start sweep.
+        rounds: Hand tasks: the most placements (module docstring, "Hand tasks").
     """
     tasks = tuple(tasks)
     if not tasks:
         raise ValidationError("tasks", tasks, "at least one task")
-    hands = [t.name for t in tasks if t.hand is not None]
-    if hands:
-        raise ValidationError(
-            "tasks", hands, "explicit-contact tasks (a hand's contacts move with the design)"
-        )
+    has_hands = any(t.hand is not None for t in tasks)
+    if not (isinstance(rounds, int) and rounds >= 1):
+        raise ValidationError("rounds", rounds, "an integer >= 1")
     mat = material(material_name)
     if start is None:
         scored = [
@@ -302,6 +320,69 @@ def optimize_design(
             return OptimizationResult(
                 "infeasible", "the start design does not hold every task", start=start
             )
+    if not has_hands:
+        return _nlp_round(
+            start, start_force, start_w, tasks, settings, envelope, shape, mat, friction, pressure
+        )
+    # Hand tasks: the contacts move with the tip size. Each round places the tips for the
+    # current design, optimises the size with that placement fixed, and re-places the tips
+    # at the new size (the library's grip decides); a round that does not lower the grip
+    # ends the search, and the best design evaluated so far is the answer.
+    best = OptimizationResult("optimal", design=start, grip_force=start_force, start=start)
+    best.start_grip_force = start_force
+    best.reason = ""
+    current, current_force, current_w = start, start_force, start_w
+    reasons = []
+    for _ in range(rounds):
+        r = _nlp_round(
+            current,
+            current_force,
+            current_w,
+            tasks,
+            settings,
+            envelope,
+            shape,
+            mat,
+            friction,
+            pressure,
+        )
+        best.iterations += r.iterations
+        if r.status != "optimal":
+            reasons.append(r.reason)
+            break
+        force, W = _grip(r.design, tasks, settings)
+        if not math.isfinite(force) or force >= best.grip_force * (1.0 - 1e-9):
+            break
+        r.grip_force, r.start, r.start_grip_force = force, start, start_force
+        r.iterations = best.iterations
+        best = r
+        current, current_force, current_w = r.design, force, W
+    if best.design is start:
+        sols = [solve_grip(start, t, settings) for t in tasks]
+        best.task_forces = {t.name: float(s.objective) for t, s in zip(tasks, sols, strict=True)}
+        best.wrenches = {
+            t.name: s.wrenches_local[0].tolist() for t, s in zip(tasks, sols, strict=True)
+        }
+        best.violation = {t.name: s.verify().to_dict() for t, s in zip(tasks, sols, strict=True)}
+        best.reason = "no round lowered the start design's grip" + (
+            f" ({'; '.join(reasons)})" if reasons else ""
+        )
+    return best
+
+
+def _nlp_round(
+    start: Design,
+    start_force: float,
+    start_w: list,
+    tasks: tuple[Task, ...],
+    settings: Settings,
+    envelope: Envelope,
+    shape: str,
+    mat: Any,
+    friction: float,
+    pressure: str,
+) -> OptimizationResult:
+    """One NLP from ``start`` (hand tasks: with the tips placed for ``start``)."""
     law = mat.law(shape)
     g = law.gamma
     R_ref, b_ref = mat.reference_radius, mat.reference_half_length
@@ -326,7 +407,8 @@ def optimize_design(
     gs, lbg, ubg = [], [], []
     blocks = []
     for j, task in enumerate(tasks):
-        # explicit contacts: the grasp maps do not depend on the design
+        # explicit contacts: the grasp maps do not depend on the design; hand tasks: the
+        # tips placed for the round's start design, kept while the size varies
         problem = task_problem(start, task, settings.min_force, settings.max_force)
         blk = _task_block(
             problem, shape, pressure, c=c, b=b, gamma=g, ck=ck, mu=friction, prefix=f"t{j}_"
@@ -426,6 +508,16 @@ def _check(
     for task, fn in zip(tasks, wrench_fns, strict=True):
         W = np.asarray(fn(xv))
         problem = task_problem(design, task, settings.min_force, settings.max_force)
+        if task.hand is not None:
+            # the NLP's wrenches belong to the placement of the round's start; at the new
+            # size the tips are placed again, and the library's grip is the answer
+            resolved = solve_grip(design, task, settings, problem)
+            if not resolved.found:
+                return None
+            out.wrenches[task.name] = resolved.wrenches_local[0].tolist()
+            out.violation[task.name] = resolved.verify().to_dict()
+            out.task_forces[task.name] = float(resolved.objective)
+            continue
         res = residuals(problem, W[None], 1.0, CHECK_TOL)
         if not res.ok:
             return None

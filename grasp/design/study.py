@@ -533,13 +533,7 @@ def run_study(
     report = StudyReport(study, results, rank(summaries, study.rank_by), db)
     if plots:
         report.plots = write_plots(summaries, designs, study.settings, folder)
-    hands = [t.name for t in study.tasks if t.hand is not None]
-    if optimize and report.best is not None and hands:
-        report.optimum = {
-            "status": "failed",
-            "reason": f"the continuous optimisation needs explicit contacts; hand tasks: {hands}",
-        }
-    elif optimize and report.best is not None:
+    if optimize and report.best is not None:
         b = report.best
         start = Design(
             b["shape"], b["radius"], b["length"], b["material"], b["friction"], b["pressure"]

@@ -93,13 +93,75 @@ def test_hand_rows_round_trip_and_old_databases_migrate(tmp_path, hand_study):
     assert version == "2"
 
 
-def test_optimisation_rejects_hand_tasks(hand_study):
-    with pytest.raises(ValidationError, match="explicit-contact tasks"):
+def test_optimisation_on_a_hand_task_needs_no_more_grip_than_the_sweeps_best(tmp_path):
+    # a twist about the grip axis: the pads' torsion limit grows with the tip size, the
+    # footprint 2 R L caps it, so the best hemicylinder trades R against L; the hand
+    # re-places its tips for every size
+    text = textwrap.dedent(
+        f"""
+        [study]
+        name = "gripper-twist"
+        force_budget = 20.0
+        max_force = 60.0
+
+        [design]
+        shapes = ["hemicylinder"]
+        materials = ["RTV 23"]
+        friction = {MU}
+        radius = [0.004, 0.008, 0.012]
+        length = [0.008, 0.016, 0.024]
+
+        [envelope]
+        radius = [0.004, 0.012]
+        length = [0.008, 0.024]
+        max_footprint = 2.0e-4
+
+        [[tasks]]
+        name = "twist"
+        object = {{shape = "box", size = [0.04, 0.04, 0.04], mass = {MASS}}}
+        load = {{gravity = [0.0, 0.0, -9.81], wrench = [0.0, 0.0, 0.0, 0.0, 0.004, 0.0]}}
+        hand = {{name = "parallel_gripper", fingers = ["left", "right"]}}
+        """
+    )
+    study = read_study(_write(tmp_path, text))
+    task = study.tasks[0]
+    assert task.external_wrench[4] == pytest.approx(0.004)
+    sweep = [
+        evaluate(d, task, study.settings)
+        for d in study.designs()
+        if study.envelope.violation(d) is None
+    ]
+    best = min(r.grip_force for r in sweep if r.status == "optimal")
+    result = optimize_design(
+        (task,),
+        study.settings,
+        study.envelope,
+        shape="hemicylinder",
+        material_name="RTV 23",
+        friction=MU,
+        grid=3,
+    )
+    assert result.status == "optimal", result.reason
+    assert result.grip_force <= best * (1 + 1e-9)
+    assert result.grip_force < best  # the continuous size beats the 3 x 3 grid here
+    assert study.envelope.violation(result.design) is None
+    # the reported grip is the library's, with the tips placed for the design's own size
+    again = evaluate(result.design, task, study.settings)
+    assert again.status == "optimal"
+    assert again.grip_force == pytest.approx(result.grip_force, rel=1e-6)
+    with pytest.raises(ValidationError, match="rounds"):
         optimize_design(
-            hand_study.tasks,
-            hand_study.settings,
-            hand_study.envelope,
-            shape="hemisphere",
+            (task,),
+            study.settings,
+            study.envelope,
+            shape="hemicylinder",
             material_name="RTV 23",
             friction=MU,
+            rounds=0,
         )
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "twist.toml"
+    path.write_text(text)
+    return path
