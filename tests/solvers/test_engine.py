@@ -103,7 +103,27 @@ def test_engine_choice_and_errors():
     with pytest.raises(ValidationError, match="budget"):
         solve_contact_sets(budget, P, F, W, engine="batched")
     assert solve_contact_sets(budget, P, F, W).engine == "clarabel"  # auto: reference
-    assert solve_contact_sets(template("power_law"), P, F, W).engine == "sequential"
+    assert solve_contact_sets(template("power_law"), P, F, W).engine == "batched"
+    assert solve_contact_sets(template("hemicylinder"), P, F, W).engine == "sequential"
+    with pytest.raises(ValidationError, match="exact"):
+        solve_contact_sets(template("hemicylinder"), P, F, W, engine="batched")
+
+
+@pytest.mark.parametrize("cases", [1, 2])
+def test_batched_exact_power_law_matches_one_by_one_solves(cases):
+    P, F, W = arrays(range(40))
+    if cases == 2:
+        _, _, W2 = arrays(range(300, 340))
+        W = np.stack([W, 0.7 * W2], axis=1)
+    t = template("power_law", wrench=W[0])
+    res = solve_contact_sets(t, P, F, W, engine="batched")
+    assert res.engine == "batched"
+    ref = one_by_one(t, P, F, W)
+    assert list(res.status) == [s.status for s in ref]
+    assert np.nanmax(res.residual) <= 1e-7
+    np.testing.assert_allclose(res.objective, [s.objective for s in ref], rtol=1e-6)
+    # most rows are certified by the batched polish, not handed to the reference path
+    assert len(res.fallback_rows) <= 0.25 * len(res)
 
 
 def _rotate(F, omega):

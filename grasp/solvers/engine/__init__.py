@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from grasp.errors import SolverError, UnknownNameError, ValidationError
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers.engine import convex, gradients, kkt
+from grasp.solvers.engine import convex, exact, gradients, kkt
 
 #: Values of ``solve_contact_sets(..., engine=...)``.
 ENGINES = ("auto", "batched", "clarabel")
@@ -55,7 +55,7 @@ def _threads() -> int:
 def _use_batched(template: GraspProblem, engine: str) -> bool:
     if engine not in ENGINES:
         raise UnknownNameError("engine", engine, ENGINES)
-    if engine == "clarabel":
+    if engine == "clarabel" or not template.convex:
         return False
     why = convex.unsupported(template)
     if engine == "batched":
@@ -70,6 +70,27 @@ def _use_batched(template: GraspProblem, engine: str) -> bool:
             )
         return True
     return not why and available()
+
+
+def _use_exact(template: GraspProblem, engine: str) -> bool:
+    """Whether the batched exact path (:mod:`grasp.solvers.engine.exact`) takes it."""
+    if template.convex or engine == "clarabel":
+        return False
+    why = exact.unsupported(template)
+    if engine == "batched":
+        if why:
+            raise ValidationError(
+                "template", why, "a template the batched exact path solves", detail=_SCOPE_EXACT
+            )
+        if not available():
+            raise SolverError("engine='batched' needs numba: pip install 'grasp[engine]'")
+        return True
+    return not why and available()
+
+
+_SCOPE_EXACT = (
+    "point / fixed-patch / power-law contacts, min_normal_force, no bounds, budget or hand"
+)
 
 
 _SCOPE = "point / fixed-patch contacts, min_normal_force, no bounds, budget or hand data"
@@ -127,7 +148,7 @@ def _batched(
     check_tol: float,
     settings: dict[str, Any] | None,
 ) -> tuple[dict[str, NDArray], NDArray, NDArray, NDArray]:
-    """The compiled core, then the reference path on the rows it left."""
+    """The compiled core (convex, or sweeps + polish), then the reference on the rest."""
     import time
 
     from grasp.solvers import batch, conic
@@ -138,7 +159,8 @@ def _batched(
     G = conic.grasp_maps(P, R, o)
     Ls = np.maximum(np.sqrt(np.max(np.sum((P - o) ** 2, axis=2), axis=1)), 1e-3)
     t0 = time.perf_counter()
-    rows = convex.solve_rows(template, G, Ls, Wx, threads=_threads())
+    solver = convex.solve_rows if template.convex else exact.solve_rows
+    rows = solver(template, G, Ls, Wx, threads=_threads())
     elapsed = time.perf_counter() - t0
     W = rows["wrenches"]
     res = residuals_many(template, W, np.ones(n), G, Ls, Wx)
@@ -159,7 +181,9 @@ def _batched(
     degenerate = rows["degenerate"] | ~ok
     redo = np.flatnonzero(~ok)
     if redo.size:  # the reference path decides these rows (infeasible stays infeasible)
-        ref = batch._solve_arrays((P[redo], R[redo], Wx[redo]), template, check_tol, settings)
+        piece = (P[redo], R[redo], Wx[redo])
+        reference = batch._solve_arrays if template.convex else _exact_chunk
+        ref = reference(piece, template, check_tol, settings)
         for key, val in ref.items():
             out[key][redo] = val
         found = ref["status"] == "optimal"
@@ -194,7 +218,7 @@ def solve_sets(
     nu = None
     degenerate = None
     fallback = np.zeros(0, dtype=np.int64)
-    if _use_batched(template, engine):
+    if _use_batched(template, engine) or _use_exact(template, engine):
         cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings)
         used = "batched"
     else:

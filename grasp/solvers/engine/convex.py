@@ -67,19 +67,26 @@ def program_matrices(
     ``G`` (n, k, 6, 6) grasp maps, ``lengths`` (n,) length scales [m]. Local wrench
     component ``(f_z, f_x, f_y, m_z)`` of contact i is ``S[i] · u_i``.
     """
-    n, k = G.shape[:2]
+    k = G.shape[1]
     S = np.zeros((k, 4))
     for i, m in enumerate(template.models):
         S[i] = (1.0 / m.mu, 1.0, 1.0, m.arm if type(m) is FixedPatch else 0.0)
+    A, c = _matrices(G, lengths, 1.0 / S[:, 0], S[:, 3])
+    return A, c, S
+
+
+def _matrices(G, lengths, mu, arms):
+    """``A`` (n, 6, 4k) and ``c`` for friction ``mu`` (k,) and torsion arms ``arms`` (k,)."""
+    n, k = G.shape[:2]
     A = np.empty((n, 6, k, 4))
-    A[..., 0] = G[:, :, :, 2].transpose(0, 2, 1) * S[None, None, :, 0]
+    A[..., 0] = G[:, :, :, 2].transpose(0, 2, 1) / mu[None, None, :]
     A[..., 1] = G[:, :, :, 0].transpose(0, 2, 1)
     A[..., 2] = G[:, :, :, 1].transpose(0, 2, 1)
-    A[..., 3] = G[:, :, :, 5].transpose(0, 2, 1) * S[None, None, :, 3]
+    A[..., 3] = G[:, :, :, 5].transpose(0, 2, 1) * arms[None, None, :]
     A[:, 3:] /= lengths[:, None, None, None]
     c = np.zeros((k, 4))
-    c[:, 0] = S[:, 0]
-    return A.reshape(n, 6, 4 * k), c.reshape(-1), S
+    c[:, 0] = 1.0 / mu
+    return A.reshape(n, 6, 4 * k), c.reshape(-1)
 
 
 def solve_rows(
@@ -88,8 +95,13 @@ def solve_rows(
     lengths: NDArray[np.float64],
     loads: NDArray[np.float64],
     threads: int = 1,
+    arms: NDArray[np.float64] | None = None,
 ) -> dict[str, NDArray]:
     """Run the kernel on every (grasp, case) pair.
+
+    ``arms`` (n, K, k) [m], if given, replaces the torsion arms of the contacts that have
+    torsion, per grasp and case (the frozen patches of :mod:`grasp.solvers.engine.exact`);
+    the template's models then give only μ and which contacts have torsion.
 
     Returns ``wrenches`` (n, K, k, 6), ``nu`` (n, K, 6) the equilibrium multipliers
     [dimensionless for forces, 1/m for moments], ``solved`` (n,) all cases solved,
@@ -99,21 +111,38 @@ def solve_rows(
 
     n, k = G.shape[:2]
     K = loads.shape[1]
-    A, c, S = program_matrices(template, G, lengths)
+    if arms is None:
+        A, c, S = program_matrices(template, G, lengths)
+        A_all = np.repeat(A, K, axis=0) if K > 1 else A
+        Sz = np.broadcast_to(S[:, 0], (n, K, k))
+        St = np.broadcast_to(S[:, 3], (n, K, k))
+    else:
+        mu = np.array([m.mu for m in template.models])
+        torsion = np.array([m.has_torsion for m in template.models])
+        A, c = _matrices(G, lengths, mu, np.ones(k))
+        A_all = np.repeat(A, K, axis=0).reshape(n, K, 6, k, 4)
+        St = np.where(torsion, arms, 0.0)
+        A_all[..., 3] *= St[:, :, None, :]
+        A_all = A_all.reshape(n * K, 6, 4 * k)
+        Sz = np.broadcast_to(1.0 / mu, (n, K, k))
     rs = np.ones((n, 6))
     rs[:, 3:] = 1.0 / lengths[:, None]
     b = -(rs[:, None, :] * loads)  # (n, K, 6)
-    A_all = np.ascontiguousarray(np.repeat(A, K, axis=0) if K > 1 else A)
     U, Y, Z, status, iters = solve_batch(
-        A_all, np.ascontiguousarray(b.reshape(n * K, 6)), c, TOLERANCE, MAX_ITER, threads
+        np.ascontiguousarray(A_all),
+        np.ascontiguousarray(b.reshape(n * K, 6)),
+        c,
+        TOLERANCE,
+        MAX_ITER,
+        threads,
     )
     U = U.reshape(n, K, k, 4)
     Z = Z.reshape(n, K, k, 4)
     W = np.zeros((n, K, k, 6))
-    W[..., 2] = U[..., 0] * S[:, 0]
+    W[..., 2] = U[..., 0] * Sz
     W[..., 0] = U[..., 1]
     W[..., 1] = U[..., 2]
-    W[..., 5] = U[..., 3] * S[:, 3]
+    W[..., 5] = U[..., 3] * St
     nu = -(rs[:, None, :] * Y.reshape(n, K, 6))
     solved = np.all(status.reshape(n, K) == 1, axis=1)
     # degeneracy: a released contact, or a cone where u and z are both near the boundary
@@ -129,4 +158,5 @@ def solve_rows(
         "solved": solved,
         "iterations": iters.reshape(n, K).max(axis=1),
         "degenerate": degenerate,
+        "released": released,
     }

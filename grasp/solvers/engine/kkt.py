@@ -120,6 +120,9 @@ def polish(
         & np.all(inside | rel, axis=1)
         & np.all(~active | (kappa >= 0.0), axis=1)
     )
+    ok &= _released_ok(v, x[:, 4 * k : 4 * k + 6], Gc, mu, C, gam, tor, rel)
+    if np.any(gam > 0.0):  # convex rows need no second-order test
+        ok &= _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k)
     # κ's scale: ∂J/∂f_z = 1 against ∇φ ~ 2 μ² f_z
     zero_kappa = np.any(active & (kappa * 2.0 * mu**2 * np.maximum(fz, 0) < 1e-7), axis=1)
     out = np.zeros((B, k, 6))
@@ -131,6 +134,55 @@ def polish(
         ok.reshape(n, K),
         zero_kappa.reshape(n, K),
     )
+
+
+def _released_ok(v, nu, Gc, mu, C, gam, tor, rel):
+    """A released contact is at a minimum of its own: its reduced cost in the dual cone.
+
+    The reduced cost ``z = ∂J/∂v_i + G_iᵀν``; the feasible directions at zero force are
+    a point contact's for a power-law patch (its torsion capacity grows as f^(1+γ)), and
+    ``‖(f_t, m_z/e)‖ ≤ μ f_z`` for a fixed patch, whose dual cones give the tests.
+    """
+    z = np.einsum("bkrc,br->bkc", Gc, nu)
+    z[..., 2] += 1.0
+    keep_t = tor & (gam == 0.0)
+    tors = np.where(keep_t, z[..., 3] * C, 0.0)
+    lhs = mu * np.sqrt(z[..., 0] ** 2 + z[..., 1] ** 2 + tors**2)
+    return np.all(~rel | (lhs <= z[..., 2] + 1e-9), axis=1)
+
+
+#: Penalty of the second-order test ``H + ρ AᵀA ≻ 0`` (constraint rows of unit size).
+PENALTY = 1e6
+
+
+def _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k):
+    """``H + ρ AᵀA`` positive definite on the wrench unknowns: a strict local minimum.
+
+    ``H`` is the Hessian of the Lagrangian (``κ_i ∇²φ_i`` per contact), ``A`` the rows of
+    the equilibrium, the active limit surfaces and the fixed components (released
+    contacts, a point contact's m_z), each scaled to unit size.
+    """
+    B = x.shape[0]
+    n4 = 4 * k
+    _, J = _system(x, Gc, np.zeros((B, 6)), mu, C, gam, tor, rel, active, k)
+    H = np.zeros((B, n4, n4))
+    rows = [J[:, 4 * k : 4 * k + 6, :n4]]
+    for i in range(k):
+        sl = slice(4 * i, 4 * i + 4)
+        fixed = rel[:, i, None] | np.broadcast_to(np.arange(4) == 3, (B, 4)) & (not tor[i])
+        H[:, sl, sl] = np.where(fixed[:, :, None], 0.0, J[:, sl, sl])
+        rows.append(np.where(fixed[:, :, None], J[:, sl, :n4], 0.0))
+        rows.append(np.where(active[:, i, None, None], J[:, None, 4 * k + 6 + i, :n4], 0.0))
+    A = np.concatenate(rows, axis=1)
+    norm = np.linalg.norm(A, axis=2, keepdims=True)
+    A = A / np.where(norm > 0.0, norm, 1.0)
+    scale = np.maximum(np.abs(H).max(axis=(1, 2)), 1e-12)
+    M = H / scale[:, None, None] + PENALTY * np.einsum("brc,brd->bcd", A, A)
+    finite = np.all(np.isfinite(M), axis=(1, 2))
+    out = np.zeros(B, dtype=bool)
+    if np.any(finite):
+        out[finite] = np.linalg.eigvalsh(M[finite])[:, 0] > 0.0
+    return out
 
 
 def _solve(J, rhs):

@@ -1,0 +1,106 @@
+"""Exact power-law patches in batch: frozen-patch sweeps, then the batched KKT polish.
+
+The exact problem with power-law patches (THEORY §5) is not convex, but near a solution it
+is smooth once the active set is known. Per grasp and load case:
+
+1. **Frozen-patch sweeps.** Each power-law contact is frozen at the torsion arm of its
+   current normal force, ``e_i = c_k c f̄_i^γ``, and the resulting convex program is solved
+   by the batched interior-point core; ``f̄`` starts at the load's force over the number of
+   contacts and is updated to the solution's normal forces (:data:`SWEEPS` times, more for
+   the rows the polish does not accept). This gives the active set and a point near the
+   exact optimum.
+2. **Newton polish** of the exact KKT system at that active set
+   (:func:`grasp.solvers.engine.kkt.polish`, all rows at once), accepted only with
+   non-negative multipliers, released contacts at a minimum of their own (reduced cost in
+   the dual cone), a positive definite reduced Hessian (a strict local minimum), and then
+   the exact check of every row.
+
+Rows that are not accepted go to the reference path (:func:`grasp.solvers.solve`, the
+sequential method), which also decides infeasibility.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grasp.contact.models import PowerLawPatch
+from grasp.grasping.problem import GraspProblem
+from grasp.solvers.engine import convex, kkt
+
+#: Frozen-patch solves before the first polish; rows the polish does not accept get
+#: another sweep and polish, up to :data:`MAX_SWEEPS` solves in all.
+SWEEPS = 2
+
+#: Largest number of frozen-patch solves per row.
+MAX_SWEEPS = 8
+
+#: Smallest force [N] at which a frozen arm is evaluated.
+MIN_FORCE = 1e-6
+
+
+def unsupported(template: GraspProblem) -> str:
+    """Why this path cannot take ``template`` ("" if it can)."""
+    if template.objective != "min_normal_force":
+        return f"objective {template.objective!r}"
+    if template.has_hand or template.normal_force_budget is not None:
+        return "hand data or a budget"
+    if kkt.model_constants(template.models) is None:
+        return "a contact model other than point, fixed patch (ellipsoid) or power law"
+    for c in template.contacts:
+        if c.normal_force_bounds != (0.0, None):
+            return f"normal-force bounds on contact {c.name!r}"
+    return ""
+
+
+def solve_rows(
+    template: GraspProblem,
+    G: NDArray[np.float64],
+    lengths: NDArray[np.float64],
+    loads: NDArray[np.float64],
+    threads: int = 1,
+) -> dict[str, NDArray]:
+    """Sweeps and polish of every row (module docstring).
+
+    Returns ``wrenches``, ``nu``, ``solved``, ``iterations`` and ``degenerate`` per grasp,
+    like :func:`grasp.solvers.engine.convex.solve_rows`.
+    """
+    models = template.models
+    n, k = G.shape[:2]
+    K = loads.shape[1]
+    power = np.array([type(m) is PowerLawPatch for m in models])
+    coef = np.array([m.coefficient if type(m) is PowerLawPatch else 0.0 for m in models])
+    gam = np.array([m.gamma if type(m) is PowerLawPatch else 0.0 for m in models])
+    fixed_arm = np.array([getattr(m, "arm", 0.0) for m in models])
+    fbar = np.maximum(np.linalg.norm(loads[..., :3], axis=2) / k, MIN_FORCE)  # (n, K)
+    fbar = np.broadcast_to(fbar[..., None], (n, K, k)).copy()
+    iters = np.zeros(n, dtype=np.int64)
+    W = np.zeros((n, K, k, 6))
+    nu = np.full((n, K, 6), np.nan)
+    good = np.zeros(n, dtype=bool)
+    degenerate = np.ones(n, dtype=bool)
+    todo = np.arange(n)
+    for sweep in range(MAX_SWEEPS):
+        arms = np.where(power, coef * np.maximum(fbar[todo], MIN_FORCE) ** gam, fixed_arm)
+        rows = convex.solve_rows(template, G[todo], lengths[todo], loads[todo], threads, arms=arms)
+        iters[todo] += rows["iterations"]
+        fbar[todo] = rows["wrenches"][..., 2]
+        if sweep + 1 < SWEEPS:
+            continue
+        Wp, nup, ok, zero = kkt.polish(
+            models, G[todo], rows["wrenches"], loads[todo], rows["released"], rows["nu"]
+        )
+        acc = rows["solved"] & np.all(ok, axis=1)
+        idx = todo[acc]
+        W[idx], nu[idx], good[idx] = Wp[acc], nup[acc], True
+        degenerate[idx] = np.any(zero[acc] | np.any(rows["released"][acc], axis=2), axis=1)
+        todo = todo[~acc & rows["solved"]]
+        if todo.size == 0:
+            break
+    return {
+        "wrenches": W,
+        "nu": nu,
+        "solved": good,
+        "iterations": iters,
+        "degenerate": degenerate,
+    }
