@@ -137,7 +137,7 @@ def _rotate(F, omega):
     return Rot @ F
 
 
-def _fd_check(t, P, F, W, engine, settings=None, tol=1e-5):
+def _fd_check(t, P, F, W, engine, settings=None, tol=1e-5, h=1e-6):
     res = solve_contact_sets(t, P, F, W, gradients=True, engine=engine)
     good = res.found & ~res.degenerate
     assert good.sum() >= 3, "too few non-degenerate grasps to check"
@@ -148,7 +148,6 @@ def _fd_check(t, P, F, W, engine, settings=None, tol=1e-5):
     assert np.isnan(res.d_objective_d_points[~res.found]).all()
     rng = np.random.default_rng(7)
     n = P.shape[0]
-    h = 1e-6
     dP = rng.normal(size=P.shape) * 1.0
     om = rng.normal(size=P.shape)
     dW = rng.normal(size=W.shape)
@@ -188,7 +187,8 @@ def test_gradients_of_the_batched_core_match_finite_differences(model):
 
 def test_gradients_of_power_law_patches_match_finite_differences():
     P, F, W = arrays(range(12))
-    _fd_check(template("power_law"), P, F, W, "auto")
+    # the polished reference is accurate to ~1e-13 relative: a smaller step cuts truncation
+    _fd_check(template("power_law"), P, F, W, "auto", h=1e-7)
 
 
 def test_gradients_of_hemicylinder_patches_match_finite_differences():
@@ -205,8 +205,10 @@ def test_gradients_of_hemicylinder_patches_match_finite_differences():
     W[:, :3] += rng.normal(size=(n, 3)) * 0.3
     W[:, 3:] += rng.normal(size=(n, 3)) * 0.01
     # Not the 1e-5: hemicylinder optima come from the sequential method without a
-    # Newton polish, and their multipliers from the least-squares recovery at that
-    # accuracy (worst measured 2.6e-5 relative, on one of five rows).
+    # Newton polish (its scope is point, fixed and power-law patches), and their
+    # multipliers from the least-squares recovery at that accuracy; worst measured
+    # 2.6e-5 relative (one of five rows), and the reference's finite differences are as
+    # noisy.
     _fd_check(t, P, F, W, "auto", tol=1e-4)
 
 
@@ -214,11 +216,12 @@ def test_gradients_multi_case():
     P, F, W1 = arrays(range(48))
     _, _, W2 = arrays(range(200, 248))
     W = np.stack([W1, 0.5 * W2], axis=1)
-    # power-law multi-case rows: worst measured 1.2e-4 relative (reference path), not
-    # asserted here; the batched core's templates meet 1e-5
-    for model in ("fixed_patch", "point"):
+    for model in ("fixed_patch", "point", "power_law"):
         t = template(model, wrench=np.stack([W1[0], W2[0]]))
-        _fd_check(t, P, F, W, "batched", TIGHT)
+        if model == "power_law":
+            _fd_check(t, P, F, W, "batched", h=1e-7)
+        else:
+            _fd_check(t, P, F, W, "batched", TIGHT)
 
 
 def test_gradient_formulas_on_a_pinch_closed_form():
