@@ -71,3 +71,16 @@ def grasp_problem(seed: int, model: str = "power_law") -> GraspProblem:
         for name, p, R in zip(NAMES, points, frames, strict=True)
     ]
     return GraspProblem(contacts, wrench=wrench, name=f"sphere40-{seed}")
+
+
+def grasp_problem_hemicylinder(seed: int) -> GraspProblem:
+    """Grasp ``seed`` with RTV 1701 hemicylinders (R = 7.6 mm, L = 15.2 mm), exact model."""
+    from grasp.contact.fingertips import Hemicylinder
+
+    points, frames, wrench = grasp_geometry(seed)
+    tip = Hemicylinder(TIP_RADIUS, 2.0 * TIP_RADIUS, MATERIAL)
+    contacts = [
+        Contact(name, p, R, friction=MU, model="power_law", fingertip=tip)
+        for name, p, R in zip(NAMES, points, frames, strict=True)
+    ]
+    return GraspProblem(contacts, wrench=wrench, name=f"sphere40-cyl-{seed}")

@@ -19,7 +19,15 @@ data, solving, building the checked Solution):
 - ``e_ipopt_exact``: ``solve(p, method="ipopt", warm_start=False)`` (CasADi + IPOPT, cold
   start) on the power-law model, with its agreement with (d);
 - ``f_batch_throughput``: :func:`grasp.solvers.batch.solve_contact_sets` on all grasps
-  (repeated), serial and on a ``ProcessPoolExecutor`` with ``--workers`` processes.
+  (repeated), serial and on a ``ProcessPoolExecutor`` with ``--workers`` processes;
+- ``g_batched_convex``: ``solve_contact_sets(..., engine="batched")`` on ``--batch-n``
+  distinct seeded fixed-patch grasps (the compiled interior-point core of
+  :mod:`grasp.solvers.engine`), with its agreement with (c)'s one-by-one solves;
+- ``h_batched_exact``: the same on the power-law model (frozen-patch sweeps and the batched
+  Newton polish), agreement with (d); the hemicylinder model beside it
+  (``hemicylinder_*`` fields, the reference path: one sequential solve per grasp);
+- ``i_batched_gradients``: (g) with ``gradients=True``; ``cost_vs_solve`` is its time over
+  (g)'s, and ``exact_cost_vs_solve`` the same for (h).
 
 Timings are wall-clock; nothing here is asserted. The machine is shared: (a)-(d) go over the
 grasps ``--rounds`` times and a grasp's time is its fastest round (``first_round_*`` give
@@ -241,6 +249,93 @@ def bench_f(template, P, R, W, workers: int, repeat: int):
     return out
 
 
+def _batch_rounds(fn, rounds: int = 3):
+    """The fastest of ``rounds`` timed calls of ``fn()`` and its result."""
+    times, out = [], None
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return float(np.min(times)), float(np.median(times)), out
+
+
+def _vs_single(res, singles) -> tuple[float | None, bool]:
+    """Largest relative objective gap to one-by-one solves, and whether statuses agree."""
+    m = len(singles)
+    same = [a == b.status for a, b in zip(res.status[:m], singles, strict=True)]
+    gaps = [
+        abs(res.objective[j] - s.objective) / abs(s.objective)
+        for j, s in enumerate(singles)
+        if s.found and res.status[j] == "optimal"
+    ]
+    return (float(max(gaps)) if gaps else None), bool(all(same))
+
+
+def _batch_entry(path, n, best, median, res, singles) -> dict:
+    gap, same = _vs_single(res, singles)
+    found = res.found
+    return {
+        "path": path,
+        "n": int(n),
+        "median_us": best / n * 1e6,
+        "p90_us": median / n * 1e6,
+        "median_round_us": median / n * 1e6,
+        "grasps_per_s": n / best,
+        "success_rate": float(np.mean(found)),
+        "max_residual": float(np.nanmax(res.residual[found])) if np.any(found) else None,
+        "max_rel_diff_vs_single": gap,
+        "compared_with_single": len(singles),
+        "statuses_identical": same,
+        "fallback_rows": int(len(res.fallback_rows)) if res.fallback_rows is not None else 0,
+        "engine": res.engine,
+        "iterations_median": float(np.median(res.iterations)),
+        "note": "us per grasp = fastest of 3 rounds / grasps (throughput); p90_us: median round",
+    }
+
+
+def bench_g_h_i(n_batch: int, singles_convex, singles_exact) -> list[dict]:
+    from grasps import TIP_RADIUS, grasp_problem_hemicylinder
+
+    geo = [grasp_geometry(s) for s in range(n_batch)]
+    P = np.array([g[0] for g in geo])
+    R = np.array([g[1] for g in geo])
+    W = np.array([g[2] for g in geo])
+    convex_t = grasp_problem(0, "fixed_patch")
+    exact_t = grasp_problem(0, "power_law")
+    for t in (convex_t, exact_t):  # load the compiled kernels (numba's cache)
+        solve_contact_sets(t, P[:8], R[:8], W[:8], engine="batched", gradients=True)
+    best, med, g_res = _batch_rounds(
+        lambda: solve_contact_sets(convex_t, P, R, W, engine="batched")
+    )
+    g = _batch_entry("g_batched_convex", n_batch, best, med, g_res, singles_convex)
+    best_h, med_h, h_res = _batch_rounds(
+        lambda: solve_contact_sets(exact_t, P, R, W, engine="batched")
+    )
+    h = _batch_entry("h_batched_exact", n_batch, best_h, med_h, h_res, singles_exact)
+    m = len(singles_exact)
+    cyl_t = grasp_problem_hemicylinder(0)
+    t0 = time.perf_counter()
+    cyl = solve_contact_sets(cyl_t, P[:m], R[:m], W[:m])
+    t_cyl = time.perf_counter() - t0
+    h["hemicylinder_n"] = int(m)
+    h["hemicylinder_engine"] = cyl.engine
+    h["hemicylinder_grasps_per_s"] = m / t_cyl
+    h["hemicylinder_success_rate"] = float(np.mean(cyl.found))
+    h["hemicylinder_tip_radius_m"] = TIP_RADIUS
+    best_i, med_i, i_res = _batch_rounds(
+        lambda: solve_contact_sets(convex_t, P, R, W, engine="batched", gradients=True)
+    )
+    i = _batch_entry("i_batched_gradients", n_batch, best_i, med_i, i_res, singles_convex)
+    i["cost_vs_solve"] = best_i / best
+    i["degenerate_rate"] = float(np.mean(i_res.degenerate))
+    best_ie, _, ie_res = _batch_rounds(
+        lambda: solve_contact_sets(exact_t, P, R, W, engine="batched", gradients=True), 1
+    )
+    i["exact_cost_vs_solve"] = best_ie / best_h
+    i["exact_degenerate_rate"] = float(np.mean(ie_res.degenerate))
+    return [g, h, i]
+
+
 def machine() -> dict:
     import casadi
     import clarabel
@@ -284,6 +379,12 @@ def main(argv=None) -> int:
         "the first round alone is reported too)",
     )
     ap.add_argument("--skip-ipopt", action="store_true", help="leave out (e)")
+    ap.add_argument(
+        "--batch-n",
+        type=int,
+        default=4000,
+        help="(g)-(i): distinct seeded grasps per batched path (default 4000)",
+    )
     args = ap.parse_args(argv)
     if args.n < 1:
         ap.error("--n must be >= 1")
@@ -299,13 +400,14 @@ def main(argv=None) -> int:
     W = np.array([g[2] for g in geo])[:, None, :]
     t_start = time.perf_counter()
     results = [bench_a(convex), bench_b(convex)]
-    c, _ = bench_c(convex)
+    c, c_sols = bench_c(convex)
     d, seq = bench_d(exact)
     results += [c, d]
     if not args.skip_ipopt:
         results.append(bench_e(exact, seq))
     repeat = args.repeat or max(1, round(4000 / args.n))
     results.append(bench_f(convex[0], P, R, W, args.workers, repeat))
+    results += bench_g_h_i(max(args.batch_n, args.n), c_sols, seq)
     naive = results[0]["median_us"]
     for r in results:
         r["ratio_vs_naive"] = r["median_us"] / naive
@@ -349,14 +451,30 @@ def main(argv=None) -> int:
         f"{d['not_converged']} verified but not converged; with a ProgramCache: median "
         f"{d['cached_median_us']:.0f} us"
     )
-    f = results[-1]
+    f = next(r for r in results if r["path"] == "f_batch_throughput")
+    for r in results:
+        if r["path"][0] in "ghi":
+            r["rate_vs_naive"] = r["speedup_vs_naive"]
+            print(
+                f"({r['path'][0]}) {r['grasps_per_s']:.0f} grasps/s = "
+                f"{r['rate_vs_naive']:.0f}x (a); "
+                f"{100 * r['success_rate']:.1f}% optimal, max rel diff vs single "
+                f"{r['max_rel_diff_vs_single']}, statuses identical {r['statuses_identical']}, "
+                f"{r['fallback_rows']} rows to the reference path"
+            )
+    i = results[-1]
+    print(
+        f"(i) gradients cost {i['cost_vs_solve']:.2f}x the solve (exact: "
+        f"{i['exact_cost_vs_solve']:.2f}x); (h) hemicylinder (reference path) "
+        f"{results[-2]['hemicylinder_grasps_per_s']:.0f} grasps/s"
+    )
     print(
         f"(f) {f['grasps_per_second']:.0f} grasps/s on {f['workers']} processes, fastest of 3 "
         f"rounds (median round {f['median_round_grasps_per_second']:.0f}; "
         f"{f['serial_grasps_per_second']:.0f} serial)"
     )
     if not args.skip_ipopt:
-        e = results[-2]
+        e = next(r for r in results if r["path"] == "e_ipopt_exact")
         print(
             f"(e) agreement with (d): max relative objective gap "
             f"{e['agreement_with_d_max_rel_gap']}"

@@ -102,10 +102,19 @@ def polish(
     gz = np.einsum("bkr,br->bk", Gc[..., 2], nu_start)
     f0 = np.maximum(Wf[..., 2], 1e-12)
     x[:, 4 * k + 6 :] = np.where(active, (1.0 + gz) / (2.0 * mu**2 * f0), 0.0)
-    for _ in range(STEPS):
-        F, Jm = _system(x, Gc, w, mu, C, gam, tor, rel, active, k)
-        x += _solve(Jm, -F)
-    F, _ = _system(x, Gc, w, mu, C, gam, tor, rel, active, k)
+    # Newton on the rows not yet converged (from an interior-point start, one or two
+    # steps reach the tolerance: the cost of the polish is mostly the first step)
+    F = np.zeros((B, N))
+    todo = np.arange(B)
+    for step in range(STEPS + 1):
+        sub = (x[todo], Gc[todo], w[todo], mu, C, gam, tor, rel[todo], active[todo], k)
+        Fs, Jm = _system(*sub)
+        F[todo] = Fs
+        conv = np.abs(Fs).max(axis=1) <= KKT_TOLERANCE * 1e-2
+        todo = todo[~conv]
+        if step == STEPS or todo.size == 0:
+            break
+        x[todo] += _solve(Jm[~conv], -Fs[~conv])
     v = x[:, : 4 * k].reshape(B, k, 4)
     kappa = x[:, 4 * k + 6 :]
     fz = v[..., 2]
