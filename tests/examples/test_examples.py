@@ -38,6 +38,18 @@ CASES = {
         ["40"],
         [r"40 candidate grasps: 40 optimal", r"solve_contact_sets: +\d", r"statuses match"],
     ),
+    "refine_grasp.py": (
+        ["{tmp}/refine.png", "12"],
+        [
+            r"sphere: step 12  J = ",
+            r"sphere: 12\.970199 N -> [0-9.]+ N in 12 steps; verified optimum optimal, "
+            r"grasp\.solve gives [0-9.]+ N \(residuals ok: True\)",
+            r"sphere: monotone decrease: True",
+            r"box: .*verified optimum optimal",
+            r"box: monotone decrease: True",
+            r"wrote .*refine\.png",
+        ],
+    ),
     "design_study.py": (
         ["{tmp}/design"],
         [r"continuous optimum \(optimal\): hemicylinder", r"R_eq =\s+\d+\.\d mm"],

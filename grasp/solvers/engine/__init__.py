@@ -195,6 +195,11 @@ def _batched(
     return out, nu, degenerate, redo
 
 
+def _batched_piece(piece, template, check_tol, settings):
+    """:func:`_batched` on one chunk ``(P, R, Wx)`` (module-level: picklable)."""
+    return _batched(template, *piece, check_tol, settings)
+
+
 def solve_sets(
     template: GraspProblem,
     P: NDArray[np.float64],
@@ -219,7 +224,18 @@ def solve_sets(
     degenerate = None
     fallback = np.zeros(0, dtype=np.int64)
     if _use_batched(template, engine) or _use_exact(template, engine):
-        cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings)
+        if executor is None:
+            cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings)
+        else:  # chunks on the executor's workers (processes, a Dask cluster, ...)
+            slices = batch._chunks(n, executor, chunk_size)
+            pieces = [(P[s], R[s], Wx[s]) for s in slices]
+            parts = batch._run(_batched_piece, pieces, executor, template, check_tol, settings)
+            cat = {key: np.concatenate([p[0][key] for p in parts]) for key in parts[0][0]}
+            nu = np.concatenate([p[1] for p in parts])
+            degenerate = np.concatenate([p[2] for p in parts])
+            fallback = np.concatenate(
+                [p[3] + s.start for p, s in zip(parts, slices, strict=True)]
+            ).astype(np.int64)
         used = "batched"
     else:
         if template.objective != "min_normal_force" and not template.convex:
