@@ -68,6 +68,7 @@ nav:
   - Viewer: viewer.md
   - Fingertip design: design.md
   - Grasp quality: quality.md
+  - Planner engine: planner.md
   - Performance: performance.md
   - Commands:
       - grasp solve: cli-solve.md
