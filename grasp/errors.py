@@ -42,14 +42,28 @@ class UnknownNameError(GraspError, KeyError):
         kind: What kind of name was looked up, e.g. ``"material"``.
         name: The name that was asked for.
         known: The names that are known.
+        path: The file the name was read from, if any.
+        key: The dotted key path of the name in that file (``"study.rank_by"``), if any.
     """
 
-    def __init__(self, kind: str, name: Any, known: Iterable[str]) -> None:
+    def __init__(
+        self,
+        kind: str,
+        name: Any,
+        known: Iterable[str],
+        *,
+        path: Any = None,
+        key: str | None = None,
+    ) -> None:
         self.kind = kind
         self.name = name
         self.known = tuple(known)
+        self.path = path
+        self.key = key
         listed = ", ".join(repr(k) for k in self.known) or "none"
-        self.message = f"unknown {kind} {name!r}; known: {listed}"
+        where = f"{path}: " if path is not None else ""
+        at = f"[{key}] " if key else ""
+        self.message = f"{where}{at}unknown {kind} {name!r}; known: {listed}"
         super().__init__(self.message)
 
     def __str__(self) -> str:  # KeyError would wrap the message in quotes
@@ -73,9 +87,34 @@ class ProblemFileError(GraspError, ValueError):
         super().__init__(f"{where}{at}{message}")
 
 
+class MissingDependencyError(GraspError, ImportError):
+    """An optional dependency is not installed; the message says which extra to install.
+
+    Attributes:
+        extra: The ``grasp[...]`` extra that provides it (``"viz"``, ``"dask"``).
+    """
+
+    def __init__(self, what: str, package: str, extra: str) -> None:
+        self.extra = extra
+        super().__init__(
+            f"{what} needs the {package!r} package, which is not installed: "
+            f"pip install 'grasp[{extra}]'",
+            name=package,
+        )
+
+
 class KinematicsError(GraspError):
     """A kinematic request cannot be met, e.g. the fingers cannot reach the object."""
 
 
 class SolverError(GraspError):
     """A numerical solver failed in a way that is not an answer (not infeasibility)."""
+
+
+class PlausibilityWarning(UserWarning):
+    """A value is legal but almost certainly a mistake (a unit slip, an absurd size or load).
+
+    The message gives the value, why it looks wrong and, where it fits, the likely fix
+    ("did you mean mm?"). Turn it into an error with
+    ``warnings.simplefilter("error", grasp.PlausibilityWarning)``.
+    """

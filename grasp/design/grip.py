@@ -122,15 +122,15 @@ def solve_problem(problem: GraspProblem, polish: bool = False) -> Solution:
     """``grasp.solvers.solve`` (sequential for the power law), IPOPT as a fallback or polish.
 
     ``solve`` certifies infeasibility itself (outer approximations with unlimited torsion
-    and with every patch frozen at its largest size, :func:`grasp.solvers.clarabel_fast.
-    certify_infeasible`). When the sequential method fails otherwise, IPOPT is tried. With
-    ``polish`` IPOPT also runs after a success (warm-started there). An IPOPT answer is kept
-    only if it is verified and better.
+    and with every patch frozen at its largest size,
+    :func:`grasp.solvers.clarabel.certify_infeasible`). When the sequential method fails
+    otherwise, IPOPT is tried. With ``polish`` IPOPT also runs after a success (warm-started
+    there). An IPOPT answer is kept only if it is verified and better.
     """
     sol = solve(problem)
     if sol.status == "infeasible" or (sol.found and not polish):
         return sol
-    other = solve(problem, "ipopt", initial=sol if sol.found else None)
+    other = solve(problem, "ipopt", initial=sol if sol.has_point else None)
     if other.found and (not sol.found or other.objective < sol.objective):
         return other
     return sol

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.fingertips import Hemicylinder
 from grasp.contact.materials import REFERENCE_HALF_LENGTH, REFERENCE_RADIUS
 from grasp.design.equivalent import equivalent_sphere_radius, slender_equivalent_radius
 from grasp.design.evaluate import DesignResult, Settings
@@ -30,7 +30,7 @@ _STYLES = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1)))
 
 
 def summarize(results: Sequence[DesignResult]) -> list[dict[str, Any]]:
-    """One record per design (INTERFACES ``grasp design`` fields plus details), input order."""
+    """One record per design (``grasp design --json`` fields, docs/formats.md), input order."""
     by_design: dict[str, list[DesignResult]] = {}
     for r in results:
         by_design.setdefault(r.design_key, []).append(r)
@@ -286,26 +286,3 @@ def write_plots(
             raise ProblemFileError(f"cannot write the plot: {exn}", path=path) from exn
         paths.append(path)
     return paths
-
-
-def equivalent_radius_table(designs: Sequence[Design], settings: Settings) -> list[dict[str, Any]]:
-    """For each hemicylinder design: its torsion limit and R_eq at the reference force."""
-    N = settings.reference_force
-    out = []
-    for d in designs:
-        if d.shape != "hemicylinder":
-            continue
-        tip = d.fingertip()
-        R_eq = equivalent_sphere_radius(tip, N)
-        sphere = Hemisphere(R_eq, d.material)
-        out.append(
-            {
-                **d.to_dict(),
-                "reference_force": N,
-                "torsion_capacity": float(tip.torsion_limit(N, d.friction)),
-                "equivalent_radius": R_eq,
-                "ratio": R_eq / d.radius,
-                "extrapolated": sphere.extrapolation_warning is not None,
-            }
-        )
-    return out

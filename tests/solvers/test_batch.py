@@ -206,8 +206,9 @@ def test_errors():
         solve_contact_sets(grasp(0), np.zeros((2, 3, 3)), np.zeros((2, 3, 3, 3)))
     # variable patches are solved in batch since issue 14, for min_normal_force
     margin = grasp(0, model="power_law", objective="max_margin", normal_force_budget=20.0)
+    P0, F0, _ = geometry(0)
     with pytest.raises(ValidationError, match="convex"):
-        solve_contact_sets(margin, np.zeros((1, 4, 3)), np.zeros((1, 4, 3, 3)))
+        solve_contact_sets(margin, P0[None], F0[None])
 
 
 def test_benchmark_smoke(tmp_path):
