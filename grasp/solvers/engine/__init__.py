@@ -99,12 +99,10 @@ _SCOPE = "point / fixed-patch contacts, min_normal_force, no bounds, budget or h
 def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> dict[str, NDArray]:
     """Reference path for variable patches: one checked :func:`solve` per grasp."""
     from grasp.solvers import solve
-    from grasp.solvers.sequential import ProgramCache
 
     points, frames, loads = piece
     n, k = points.shape[:2]
     K = template.n_cases
-    cache = ProgramCache()
     status = np.empty(n, dtype=object)
     W = np.zeros((n, K, k, 6))
     obj = np.full(n, np.nan)
@@ -119,7 +117,9 @@ def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> d
         p = dataclasses.replace(
             template, contacts=contacts, wrench=loads[g], mass=0.0, name=template.name
         )
-        sol = solve(p, "sequential", check_tol=check_tol, settings=settings, cache=cache)
+        # no shared ProgramCache: a cached program can end a hard grasp elsewhere than a
+        # fresh solve does, and the statuses must be those of one-by-one solve()
+        sol = solve(p, "sequential", check_tol=check_tol, settings=settings)
         status[g] = sol.status
         iters[g] = sol.iterations
         times[g] = sol.solve_time

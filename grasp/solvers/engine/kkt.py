@@ -102,19 +102,8 @@ def polish(
     gz = np.einsum("bkr,br->bk", Gc[..., 2], nu_start)
     f0 = np.maximum(Wf[..., 2], 1e-12)
     x[:, 4 * k + 6 :] = np.where(active, (1.0 + gz) / (2.0 * mu**2 * f0), 0.0)
-    # Newton on the rows not yet converged (from an interior-point start, one or two
-    # steps reach the tolerance: the cost of the polish is mostly the first step)
-    F = np.zeros((B, N))
-    todo = np.arange(B)
-    for step in range(STEPS + 1):
-        sub = (x[todo], Gc[todo], w[todo], mu, C, gam, tor, rel[todo], active[todo], k)
-        Fs, Jm = _system(*sub)
-        F[todo] = Fs
-        conv = np.abs(Fs).max(axis=1) <= KKT_TOLERANCE * 1e-2
-        todo = todo[~conv]
-        if step == STEPS or todo.size == 0:
-            break
-        x[todo] += _solve(Jm[~conv], -Fs[~conv])
+    # Newton, row by row in compiled code (the numpy reference is _newton_numpy)
+    F_max = _newton(x, Gc, w, mu, C, gam, tor, rel, active, k)
     v = x[:, : 4 * k].reshape(B, k, 4)
     kappa = x[:, 4 * k + 6 :]
     fz = v[..., 2]
@@ -124,7 +113,7 @@ def polish(
     inside = r <= mu * fz * (1.0 + 1e-12) + 1e-13
     ok = (
         np.all(np.isfinite(x), axis=1)
-        & (np.abs(F).max(axis=1) <= KKT_TOLERANCE)
+        & (F_max <= KKT_TOLERANCE)
         & np.all(rel | (fz > 0.0), axis=1)
         & np.all(inside | rel, axis=1)
         & np.all(~active | (kappa >= 0.0), axis=1)
@@ -192,6 +181,45 @@ def _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k):
     if np.any(finite):
         out[finite] = np.linalg.eigvalsh(M[finite])[:, 0] > 0.0
     return out
+
+
+def _newton(x, Gc, w, mu, C, gam, tor, rel, active, k, compiled=True):
+    """Newton steps on every row of ``x`` in place; the final ``max |F|`` per row."""
+    if compiled:
+        from grasp.solvers.engine._kkt_nb import newton_rows
+
+        return newton_rows(
+            x,
+            np.ascontiguousarray(Gc),
+            np.ascontiguousarray(w),
+            mu,
+            C,
+            gam,
+            tor,
+            np.ascontiguousarray(rel),
+            np.ascontiguousarray(active),
+            k,
+            STEPS,
+            KKT_TOLERANCE * 1e-2,
+        )
+    return _newton_numpy(x, Gc, w, mu, C, gam, tor, rel, active, k)
+
+
+def _newton_numpy(x, Gc, w, mu, C, gam, tor, rel, active, k):
+    """The numpy reference of the compiled Newton loop (all rows as one batch)."""
+    B, N = x.shape
+    F = np.zeros((B, N))
+    todo = np.arange(B)
+    for step in range(STEPS + 1):
+        sub = (x[todo], Gc[todo], w[todo], mu, C, gam, tor, rel[todo], active[todo], k)
+        Fs, Jm = _system(*sub)
+        F[todo] = Fs
+        conv = np.abs(Fs).max(axis=1) <= KKT_TOLERANCE * 1e-2
+        todo = todo[~conv]
+        if step == STEPS or todo.size == 0:
+            break
+        x[todo] += _solve(Jm[~conv], -Fs[~conv])
+    return np.where(np.all(np.isfinite(F), axis=1), np.abs(F).max(axis=1), np.inf)
 
 
 def _solve(J, rhs):

@@ -1,0 +1,150 @@
+"""Compiled Newton iterations of the KKT polish (numba), row by row.
+
+The same residual and Jacobian as :func:`grasp.solvers.engine.kkt._system` (the numpy
+reference, which the tests compare with this), assembled per row in scratch arrays and
+solved by Gaussian elimination with partial pivoting: measured on 4000 4-contact rows,
+the numpy version spent 0.2 ms per row in assembly and ``numpy.linalg.solve`` (the
+batched arrays are (B, 26, 26) and mostly zeros), this one a few µs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, error_model="numpy")
+def _assemble(x, Gc, w, mu, C, gam, tor, rel, active, k, F, J):
+    """Residual F and Jacobian J of one row (see kkt._system)."""
+    N = x.shape[0]
+    o_nu = 4 * k
+    o_k = 4 * k + 6
+    for a in range(N):
+        F[a] = 0.0
+        for b in range(N):
+            J[a, b] = 0.0
+    for r in range(6):
+        F[o_nu + r] = w[r]
+    for i in range(k):
+        base = 4 * i
+        fx, fy, fz, mz = x[base], x[base + 1], x[base + 2], x[base + 3]
+        for r in range(6):
+            for c in range(4):
+                F[o_nu + r] += Gc[i, r, c] * x[base + c]
+                J[o_nu + r, base + c] = Gc[i, r, c]
+        f = max(fz, 1e-12)
+        g = gam[i]
+        einv2 = 1.0 / (C[i] * C[i]) * f ** (-2.0 * g)
+        m2 = mu[i] * mu[i]
+        phi = fx * fx + fy * fy + mz * mz * einv2 - m2 * fz * fz
+        gr0 = 2.0 * fx
+        gr1 = 2.0 * fy
+        gr2 = -2.0 * g * mz * mz * einv2 / f - 2.0 * m2 * fz
+        gr3 = 2.0 * mz * einv2
+        h22 = 2.0 * g * (2.0 * g + 1.0) * mz * mz * einv2 / (f * f) - 2.0 * m2
+        h33 = 2.0 * einv2
+        h23 = -4.0 * g * mz * einv2 / f
+        if not tor[i]:
+            gr3 = 0.0
+            h33 = 0.0
+            h23 = 0.0
+        grad = (gr0, gr1, gr2, gr3)
+        kap = x[o_k + i]
+        for c in range(4):
+            row = base + c
+            fixed = rel[i] or (c == 3 and not tor[i])
+            if fixed:
+                F[row] = x[row]
+                J[row, row] = 1.0
+                continue
+            s = 1.0 if c == 2 else 0.0
+            for r in range(6):
+                s += Gc[i, r, c] * x[o_nu + r]
+                J[row, o_nu + r] = Gc[i, r, c]
+            s += kap * grad[c]
+            F[row] = s
+            J[row, o_k + i] = grad[c]
+        # κ Hessian block (free rows only)
+        if not rel[i]:
+            J[base, base] += 2.0 * kap
+            J[base + 1, base + 1] += 2.0 * kap
+            J[base + 2, base + 2] += kap * h22
+            if tor[i]:
+                J[base + 2, base + 3] += kap * h23
+                J[base + 3, base + 2] += kap * h23
+                J[base + 3, base + 3] += kap * h33
+        if active[i]:
+            F[o_k + i] = phi
+            for c in range(4):
+                J[o_k + i, base + c] = grad[c]
+        else:
+            F[o_k + i] = kap
+            J[o_k + i, o_k + i] = 1.0
+
+
+@njit(cache=True, error_model="numpy")
+def _gauss(J, rhs, out):
+    """Solve ``J out = rhs`` by elimination with partial pivoting (J, rhs overwritten)."""
+    N = J.shape[0]
+    for col in range(N):
+        p = col
+        best = abs(J[col, col])
+        for r in range(col + 1, N):
+            if abs(J[r, col]) > best:
+                best = abs(J[r, col])
+                p = r
+        if not best > 1e-300:
+            return False
+        if p != col:
+            for c in range(N):
+                J[col, c], J[p, c] = J[p, c], J[col, c]
+            rhs[col], rhs[p] = rhs[p], rhs[col]
+        piv = J[col, col]
+        for r in range(col + 1, N):
+            fac = J[r, col] / piv
+            if fac != 0.0:
+                for c in range(col, N):
+                    J[r, c] -= fac * J[col, c]
+                rhs[r] -= fac * rhs[col]
+    for r in range(N - 1, -1, -1):
+        s = rhs[r]
+        for c in range(r + 1, N):
+            s -= J[r, c] * out[c]
+        out[r] = s / J[r, r]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def newton_rows(X, Gc, W, mu, C, gam, tor, REL, ACT, k, steps, tol):
+    """Newton on every row of ``X`` (B, N) in place; returns the final max |F| per row.
+
+    Rows stop when ``max |F| ≤ tol``; a singular Jacobian leaves NaN in the row.
+    """
+    B, N = X.shape
+    res = np.empty(B)
+    F = np.empty(N)
+    J = np.empty((N, N))
+    dx = np.empty(N)
+    for b in range(B):
+        x = X[b]
+        for step in range(steps + 1):
+            _assemble(x, Gc[b], W[b], mu, C, gam, tor, REL[b], ACT[b], k, F, J)
+            fmax = 0.0
+            for a in range(N):
+                fmax = max(fmax, abs(F[a]))
+            if not fmax == fmax:  # NaN
+                fmax = np.inf
+                break
+            if fmax <= tol or step == steps:
+                break
+            for a in range(N):
+                F[a] = -F[a]
+            if not _gauss(J, F, dx):
+                for a in range(N):
+                    x[a] = np.nan
+                fmax = np.inf
+                break
+            for a in range(N):
+                x[a] += dx[a]
+        res[b] = fmax
+    return res
