@@ -11,6 +11,7 @@ the first restricted step (:meth:`~SequentialMethod.first_step`), then restricte
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -122,9 +123,13 @@ class SequentialMethod:
         self.use_newton = newton and polish.applicable(problem)
         self.sign = -1.0 if problem.objective == "max_margin" else 1.0
         self.variable = np.array([not m.convex for m in self.models], dtype=bool)
-        self.restrictions = Restrictions(self.models, self.K, self.scale)
         # read at run time: the thresholds are module constants tests may patch
         self.st = State(point_relative=specs.POINT_MODE_RELATIVE)
+
+    @functools.cached_property
+    def restrictions(self) -> Restrictions:
+        """The vectorised restriction (made on first use: a polished start never needs it)."""
+        return Restrictions(self.models, self.K, self.scale)
 
     # --- programs -------------------------------------------------------------------
 
