@@ -18,8 +18,7 @@ ALLOWED = {
     "quality": {"contact", "geometry", "grasping", "solvers"},
 }
 #: Modules at the top of grasp/ that every layer may use (they import only grasp.errors).
-#: ``__version__`` is ``from grasp import __version__``.
-SHARED = {"errors", "_validation", "_tomlfile", "plausibility", "resources", "__version__"}
+SHARED = {"errors", "_validation", "_tomlfile", "_version", "plausibility", "resources"}
 
 
 def _grasp_imports(path: Path) -> set[str]:

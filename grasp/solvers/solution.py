@@ -172,13 +172,13 @@ def _f(x: Any, zero: float = 0.0) -> Any:
     return 0.0 if abs(v) <= zero else v
 
 
-def _wrench(w: Any, tol: float, length: float) -> list[float]:
+def _wrench(w: Any, zero: float, length: float) -> list[float]:
     """A wrench ``(f, m)`` as JSON, noise printed as 0.
 
-    Forces below ``tol`` [N] and moments below ``tol·length`` [N·m] become 0 (the exact
+    Forces below ``zero`` [N] and moments below ``zero·length`` [N·m] become 0 (the exact
     check's equilibrium test, module docstring).
     """
-    return _f(w[:3], tol) + _f(w[3:], tol * length)
+    return _f(w[:3], zero) + _f(w[3:], zero * length)
 
 
 @dataclass(frozen=True)
@@ -339,17 +339,28 @@ class Solution:
         Every key, type, unit and frame is in docs/formats.md and the JSON Schema
         ``grasp schema solution``. Values a result does not define are None (JSON null):
         the objective, the wrenches, patch sizes, utilisations, joint torques and residuals
-        of an infeasible or failed result. Solver noise below the exact check's tolerance
-        ``tol`` (forces [N]; moments over the problem's length scale) prints as 0, and no
-        value prints as ``-0.0``.
+        of an infeasible or failed result (a ``"feasible"`` result has its verified point).
+        Solver noise below the exact check's tolerance prints as 0: forces below
+        ``tol·force_scale`` [N], moments below that times the length scale [N·m], joint
+        torques below ``tol·torque_scale`` [N·m], ratios below ``tol``. No value prints as
+        ``-0.0``.
         """
-        from grasp import __version__
+        from grasp._version import __version__
         from grasp.solvers.margin import margin_record
 
         p = self.problem
-        found = self.has_point  # optimal or feasible: the wrenches are a verified point
+        has = self.has_point
         res = self.verify(tol)
+        zero_f = tol * res.force_scale if has and math.isfinite(res.force_scale) else 0.0
+        zero_t = tol * res.torque_scale if has and math.isfinite(res.torque_scale) else 0.0
         case0 = self.cases[0]
+
+        def contacts(case: LoadCaseResult) -> list[dict[str, Any]]:
+            return [self._contact_dict(i, cr, tol, zero_f) for i, cr in enumerate(case.contacts)]
+
+        def torques(tau: Any) -> Any:
+            return _f(tau, zero_t) if has and tau is not None else None
+
         out: dict[str, Any] = {
             "grasp_version": __version__,
             "schema_version": SCHEMA_VERSION,
@@ -361,10 +372,10 @@ class Solution:
             "certificate": self.certificate,
             "solver": self.solver,
             "object": {"origin": _f(p.origin_world), "external_wrench": _f(case0.external_wrench)},
-            "contacts": [self._contact_dict(i, cr, tol) for i, cr in enumerate(case0.contacts)],
+            "contacts": contacts(case0),
             "residuals": (
                 {k: _f(v) for k, v in res.to_dict().items()}
-                if found
+                if has
                 else dict.fromkeys(("equilibrium", "contact", "torque"))
             ),
             "iterations": int(self.iterations),
@@ -380,32 +391,36 @@ class Solution:
             }
         out.update(margin_record(self))  # holding margin, warnings, fingertip parameters
         if p.objective == "max_margin":
-            out["margin"] = _f(self.scale if self.has_point else None)
+            out["margin"] = _f(self.scale if has else None)
         if p.hand is not None:
             out["hand"] = {
                 str(k): _f(v) if not isinstance(v, str) else v for k, v in dict(p.hand).items()
             }
         if p.has_hand:
-            out["joint_torques"] = _f(case0.joint_torques, tol) if found else None
+            out["joint_torques"] = torques(case0.joint_torques)
             out["torque_limits"] = _f(p.torque_limits)
             tau_g = (p.hand or {}).get("joint_torques_gravity")
             if tau_g is not None and case0.joint_torques is not None:
                 # the links' weight (grasp.hands.gravity), reported beside the contact part
-                out["joint_torques_contact"] = _f(case0.joint_torques)
-                out["joint_torques_gravity"] = _f(np.asarray(tau_g, dtype=float))
-                out["joint_torques_total"] = _f(case0.joint_torques + np.asarray(tau_g))
+                tau_g = np.asarray(tau_g, dtype=float)
+                out["joint_torques_contact"] = torques(case0.joint_torques)
+                out["joint_torques_gravity"] = _f(tau_g)
+                out["joint_torques_total"] = torques(case0.joint_torques + tau_g)
         if p.n_cases > 1:
             out["load_cases"] = [
                 {
                     "external_wrench": _f(c.external_wrench),
-                    "contacts": [self._contact_dict(i, cr, tol) for i, cr in enumerate(c.contacts)],
-                    "joint_torques": _f(c.joint_torques, tol) if found else None,
+                    "contacts": contacts(c),
+                    "joint_torques": torques(c.joint_torques),
                 }
                 for c in self.cases
             ]
         return out
 
-    def _contact_dict(self, i: int, cr: ContactResult, tol: float = 1e-7) -> dict[str, Any]:
+    def _contact_dict(
+        self, i: int, cr: ContactResult, tol: float = 1e-7, zero_force: float = 0.0
+    ) -> dict[str, Any]:
+        """One contact's JSON record; ``zero_force`` [N] is the noise level of its forces."""
         c = self.problem.contacts[i]
         out = {
             "name": cr.name,
@@ -424,8 +439,8 @@ class Solution:
         }
         if self.has_point:  # otherwise the wrench, and all that follows from it, is undefined
             out.update(
-                wrench_local=_wrench(cr.wrench_local, tol, self.problem.length_scale),
-                normal_force=_f(cr.normal_force, tol),
+                wrench_local=_wrench(cr.wrench_local, zero_force, self.problem.length_scale),
+                normal_force=_f(cr.normal_force, zero_force),
                 half_width=_f(cr.half_width),
                 torsion_limit=_f(cr.torsion_limit),
                 torsion_ratio=_f(cr.torsion_ratio, tol),
