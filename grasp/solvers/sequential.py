@@ -52,6 +52,7 @@ threads).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import threading
 import time
@@ -99,6 +100,10 @@ SOLVER_FLOOR = 1e-8
 
 #: Evaluations of the linearisation point's map used by the extrapolation (Anderson).
 ANDERSON_MEMORY = 4
+
+#: Most subsets of variable patches held as point contacts in the fallback inner
+#: approximations (:func:`_inner_problems`).
+MAX_POINT_SUBSETS = 16
 
 #: Largest exponent g of the restriction (it needs g < 1/2).
 MAX_SLOPE = 0.5 - 1e-9
@@ -586,10 +591,12 @@ def solve_sequential_local(
         y_first = None
         # conservative restriction: e held at e(f_lo) with f ≥ f_lo, f_lo from the start
         W = None
-        for bounded in _inner_problems(problem, start, floor, f_ref, cap):
+        for bounded, points in _inner_problems(problem, start, floor, f_ref, cap):
             specs = [
-                frozen_guess_spec(m, c.normal_force_bounds[0])
-                for m, c in zip(models, bounded.contacts, strict=True)
+                point_spec(m, floor)
+                if i in points
+                else frozen_guess_spec(m, c.normal_force_bounds[0])
+                for i, (m, c) in enumerate(zip(models, bounded.contacts, strict=True))
             ]
             p_cons = program(bounded, specs)
             r_cons = run(p_cons)
@@ -767,6 +774,13 @@ def solve_sequential_local(
         if remaining <= tol:
             converged = True
             break
+    if not converged and use_newton:
+        # the steps stalled before their stopping test (e.g. at the programs' accuracy for
+        # a grasp that needs a large squeeze): the polish from the last iterate may
+        # certify it
+        sol = polished(W)
+        if sol is not None:
+            return sol
     return done("optimal", W, s, converged=converged)
 
 
@@ -807,23 +821,40 @@ def _inner_problems(
     First ``f_lo`` near the start's forces (factors 1, 2, 1/2, 4, 1/4 of their minimum),
     then every variable patch at a common ``f_lo`` growing geometrically from the frozen
     start's reference force ``f_ref`` to ``cap`` [N]: a feasible grasp whose patches need
-    a larger squeeze is found there (every point of these programs is exact-feasible).
+    a larger squeeze is found there; then the same with some variable patches held as
+    point contacts (no torsion, any force down to zero), for grasps where one patch must
+    press hard and another lightly. Every point of these programs is exact-feasible.
+    Yields ``(problem, indices held as point contacts)``.
     """
+    none: frozenset[int] = frozenset()
     for factor in (1.0, 2.0, 0.5, 4.0, 0.25):
-        yield _with_lower_bounds(problem, start, factor, floor)
-    f_lo = f_ref
-    while f_lo <= cap:
-        yield _with_lower_bounds(problem, np.full_like(start, f_lo), 1.0, floor)
-        f_lo *= 10.0
+        yield _with_lower_bounds(problem, start, factor, floor), none
+    variable = [i for i, c in enumerate(problem.contacts) if not c.wrench_model.convex]
+    subsets = [none]
+    for r in range(1, len(variable)):
+        subsets += [frozenset(x) for x in itertools.combinations(variable, r)]
+    for points in subsets[:MAX_POINT_SUBSETS]:
+        f_lo = f_ref
+        while f_lo <= cap:
+            W = np.full_like(start, f_lo)
+            yield _with_lower_bounds(problem, W, 1.0, floor, points), points
+            f_lo *= 10.0
 
 
 def _with_lower_bounds(
-    problem: GraspProblem, W: NDArray[np.float64], factor: float, floor: float
+    problem: GraspProblem,
+    W: NDArray[np.float64],
+    factor: float,
+    floor: float,
+    skip: frozenset[int] = frozenset(),
 ) -> GraspProblem:
-    """The problem with ``f_z ≥ f_lo = factor · min_k f_z^k(start)`` on variable patches."""
+    """The problem with ``f_z ≥ f_lo = factor · min_k f_z^k(start)`` on variable patches.
+
+    Contacts in ``skip`` keep their bounds.
+    """
     contacts = []
     for i, c in enumerate(problem.contacts):
-        if c.wrench_model.convex:
+        if c.wrench_model.convex or i in skip:
             contacts.append(c)
             continue
         lo = max(c.normal_force_bounds[0], factor * float(np.min(W[:, i, 2])), floor)
