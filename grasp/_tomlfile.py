@@ -35,6 +35,29 @@ def check_keys(table: Any, allowed: Sequence[str], where: str) -> Mapping[str, A
     return table
 
 
+def _check_integers(value: Any, where: str) -> None:
+    """Raise at the first integer beyond the range of floats (TOML integers are unbounded).
+
+    Every number becomes a float somewhere; a 400-digit integer would raise OverflowError
+    deep inside a reader instead of naming its key.
+    """
+    if isinstance(value, Mapping):
+        for key, item in value.items():
+            _check_integers(item, f"{where}.{key}" if where else str(key))
+    elif isinstance(value, list):
+        for i, item in enumerate(value):
+            _check_integers(item, f"{where}[{i}]")
+    elif isinstance(value, int) and not isinstance(value, bool):
+        try:
+            float(value)
+        except OverflowError:
+            digits = len(str(abs(value)))
+            raise fail(
+                f"an integer of {digits} digits is beyond the range of numbers (about 1e308)",
+                where,
+            ) from None
+
+
 def read(path: str | Path, parse: Callable[[Mapping[str, Any], Path], T]) -> T:
     """Parse the TOML file at ``path`` with ``parse(data, path)``.
 
@@ -49,11 +72,18 @@ def read(path: str | Path, parse: Callable[[Mapping[str, Any], Path], T]) -> T:
         text = path.read_text(encoding="utf-8")
     except OSError as exn:
         raise ProblemFileError(f"cannot read the file: {exn.strerror}", path=path) from exn
+    except UnicodeDecodeError as exn:  # TOML is UTF-8 text
+        raise ProblemFileError(
+            f"not UTF-8 text: byte 0x{exn.object[exn.start]:02x} at offset {exn.start} "
+            "(TOML files are UTF-8; save the file as UTF-8)",
+            path=path,
+        ) from exn
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exn:
         raise ProblemFileError(f"malformed TOML: {exn}", path=path) from exn
     try:
+        _check_integers(data, "")
         return parse(data, path)
     except ProblemFileError as exn:
         if exn.path is not None:

@@ -21,9 +21,17 @@ def finite_float(name: str, value: Any) -> float:
         x = float(value)
     except (TypeError, ValueError):
         raise ValidationError(name, value, "a real number") from None
+    except OverflowError:  # an integer beyond the float range (e.g. 400 digits)
+        raise ValidationError(name, _short(value), "a finite number") from None
     if not math.isfinite(x):
         raise ValidationError(name, value, "a finite number")
     return x
+
+
+def _short(value: Any) -> str:
+    """A long number shortened for a message: its first digits and its length."""
+    text = str(value)
+    return text if len(text) <= 24 else f"{text[:12]}... ({len(text)} digits)"
 
 
 def positive(name: str, value: Any, unit: str = "") -> float:
@@ -53,7 +61,10 @@ def in_range(name: str, value: Any, low: float, high: float, what: str = "") -> 
 
 def forces(name: str, value: ArrayLike) -> NDArray[np.float64]:
     """Return normal forces as a float array (any shape), rejecting NaN and N < 0 [N]."""
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ValidationError(name, _short(value), "finite normal forces in N") from None
     if not np.all(np.isfinite(arr)):
         raise ValidationError(name, value, "finite normal forces in N")
     if np.any(arr < 0.0):
@@ -68,6 +79,8 @@ def vector(name: str, value: Any, size: int) -> NDArray[np.float64]:
         arr = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         raise ValidationError(name, value, f"a list of {size} numbers") from None
+    except OverflowError:
+        raise ValidationError(name, _short(value), f"{size} finite numbers") from None
     if arr.size != size:
         raise ValidationError(name, value, f"a list of {size} numbers, got {arr.size}")
     if not np.all(np.isfinite(arr)):

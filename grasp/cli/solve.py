@@ -251,7 +251,13 @@ def run(args: argparse.Namespace) -> int:
 
     path = problem_path(args.file)
     spec = read_problem_file(path)
-    solution = solve(build_problem(spec), method=args.method)
+    try:
+        problem = build_problem(spec)
+    except UnknownNameError as exn:  # e.g. a hand not in the registry: name the file
+        if exn.path is not None:
+            raise
+        raise UnknownNameError(exn.kind, exn.name, exn.known, path=path, key=exn.key) from exn
+    solution = solve(problem, method=args.method)
     for out in (args.plot, args.view):
         if out is not None and not out.parent.exists():
             raise ProblemFileError("the output folder does not exist", path=out)

@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from grasp.errors import ValidationError
+from grasp.errors import UnknownNameError, ValidationError
 from grasp.geometry import contact_frame
 from grasp.grasping.problem import Contact, GraspProblem
 from grasp.grasping.problem_file import ContactSpec, FingertipSpec, ProblemSpec, read_problem_file
@@ -195,7 +195,12 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
 
 def load_problem(path: str | Path) -> GraspProblem:
     """Read, validate and build the problem in a TOML file (format in docs/formats.md)."""
-    return build_problem(read_problem_file(path))
+    try:
+        return build_problem(read_problem_file(path))
+    except UnknownNameError as exn:  # e.g. a hand not in the registry: name the file
+        if exn.path is not None:
+            raise
+        raise UnknownNameError(exn.kind, exn.name, exn.known, path=path, key=exn.key) from exn
 
 
 def problems_from_hand(

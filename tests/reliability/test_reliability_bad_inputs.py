@@ -1,0 +1,393 @@
+"""The bad-input table of issue 16: every bad input is the library's own named error.
+
+Python calls must raise a :class:`grasp.errors.GraspError` subclass (the named one in the
+table); command lines must exit with code 2, print no result on stdout, name the problem
+on stderr, and write or change nothing (no output folder, no plot, a database left byte
+for byte as it was). Cases cover the API, the CLI's arguments, problem files, CSV data
+files, study files and databases.
+"""
+
+import hashlib
+import math
+import sqlite3
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import grasp
+from grasp.cli import main
+from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.errors import GraspError, ProblemFileError, UnknownNameError, ValidationError
+from grasp.grasping.problem import Contact, GraspProblem, contact_frame, pinch
+from grasp.solvers import solve
+from grasp.solvers.batch import solve_batch, solve_contact_sets
+
+TIP = Hemisphere(0.0076, "RTV 23")
+FRAME = contact_frame([1.0, 0.0, 0.0])
+HUGE = int("9" * 400)
+
+
+def _contact(**kw):
+    base = {"name": "c", "point_world": [0, 0, 0], "frame_world": FRAME}
+    return Contact(**{**base, **kw})
+
+
+def _left_handed():
+    R = FRAME.copy()
+    R[:, 0] *= -1.0
+    return R
+
+
+def _frames_twice_long():
+    p = pinch(0.04, wrench=[0, 0, -1, 0, 0, 0])
+    P = np.array([[c.point_world for c in p.contacts]])
+    R = np.array([[c.frame_world for c in p.contacts]])
+    R[0, 0, :, :2] *= 2.0
+    return solve_contact_sets(p, P, R)
+
+
+def _nan_points():
+    p = pinch(0.04, wrench=[0, 0, -1, 0, 0, 0])
+    P = np.full((1, 2, 3), np.nan)
+    R = np.array([[c.frame_world for c in p.contacts]])
+    return solve_contact_sets(p, P, R)
+
+
+API = [
+    ("solve(None)", lambda: solve(None), ValidationError),
+    ("solve(a path)", lambda: solve("problems/pinch-weight-point.toml"), ValidationError),
+    ("unknown method", lambda: solve(pinch(0.04), method="simplex"), UnknownNameError),
+    ("negative radius", lambda: Hemisphere(-0.01, "RTV 23"), ValidationError),
+    ("NaN radius", lambda: Hemisphere(math.nan, "RTV 23"), ValidationError),
+    ("400-digit radius", lambda: Hemisphere(HUGE, "RTV 23"), ValidationError),
+    ("unknown material", lambda: Hemisphere(0.0076, "RTV 9999"), UnknownNameError),
+    ("negative length", lambda: Hemicylinder(0.0076, -0.01, "RTV 23"), ValidationError),
+    ("material()", lambda: grasp.material("unobtainium"), UnknownNameError),
+    ("zero friction", lambda: _contact(friction=0.0), ValidationError),
+    ("NaN friction", lambda: _contact(friction=math.nan), ValidationError),
+    ("unknown model", lambda: _contact(model="magnetic"), UnknownNameError),
+    ("power law without tip", lambda: _contact(model="power_law"), ValidationError),
+    (
+        "fixed patch without force",
+        lambda: _contact(model="fixed_patch", fingertip=TIP),
+        ValidationError,
+    ),
+    ("f_max < f_min", lambda: _contact(normal_force_bounds=(2.0, 1.0)), ValidationError),
+    ("negative f_min", lambda: _contact(normal_force_bounds=(-1.0, None)), ValidationError),
+    ("non-unit normal", lambda: _contact(frame_world=2.0 * FRAME), ValidationError),
+    ("left-handed frame", lambda: _contact(frame_world=_left_handed()), ValidationError),
+    ("NaN point", lambda: _contact(point_world=[0, math.nan, 0]), ValidationError),
+    ("no contacts", lambda: GraspProblem([]), ValidationError),
+    ("duplicate names", lambda: GraspProblem([_contact(), _contact()]), ValidationError),
+    ("NaN wrench", lambda: pinch(0.04, wrench=[0, 0, math.nan, 0, 0, 0]), ValidationError),
+    ("5-number wrench", lambda: pinch(0.04, wrench=[0, 0, 1, 0, 0]), ValidationError),
+    ("unknown objective", lambda: pinch(0.04, objective="min_cost"), UnknownNameError),
+    (
+        "unbounded margin",
+        lambda: pinch(0.04, objective="max_margin", wrench=[0, 0, 1, 0, 0, 0]),
+        ValidationError,
+    ),
+    ("negative mass", lambda: pinch(0.04, mass=-1.0), ValidationError),
+    ("zero budget", lambda: pinch(0.04, normal_force_budget=0.0), ValidationError),
+    ("limits without hand", lambda: pinch(0.04, torque_limits=[1.0]), ValidationError),
+    ("fit: N <= 0", lambda: grasp.fit_power_law([0, 1, 2], [1e-3, 2e-3, 3e-3]), ValidationError),
+    ("fit: 2 points", lambda: grasp.fit_power_law([1, 2], [1e-3, 2e-3]), ValidationError),
+    (
+        "fit: NaN",
+        lambda: grasp.fit_power_law([1, 2, math.nan], [1e-3, 2e-3, 3e-3]),
+        ValidationError,
+    ),
+    ("fit: one force", lambda: grasp.fit_power_law([2, 2, 2], [1e-3, 2e-3, 3e-3]), ValidationError),
+    ("PowerLaw c < 0", lambda: grasp.PowerLaw(-1.0, 0.2), ValidationError),
+    ("batch of None", lambda: solve_batch([None]), ValidationError),
+    ("frames of length 2", _frames_twice_long, ValidationError),
+    ("NaN contact points", _nan_points, ValidationError),
+]
+
+
+@pytest.mark.parametrize("call, error", [c[1:] for c in API], ids=[c[0] for c in API])
+def test_api_bad_input_is_a_named_error(call, error):
+    with pytest.raises(error) as info:
+        call()
+    assert isinstance(info.value, GraspError)
+    assert str(info.value)  # a message
+
+
+# --- files and command lines ---------------------------------------------------------------
+
+GOOD = textwrap.dedent(
+    """
+    [problem]
+    name = "pinch"
+    objective = "min_normal_force"
+
+    [fingertip]
+    shape = "hemisphere"
+    radius = 0.0076
+    material = "RTV 1701"
+    friction = 0.5
+    model = "point"
+
+    [object]
+    shape = "sphere"
+    radius = 0.03
+    mass = 0.1
+
+    [[contacts]]
+    name = "left"
+    point = [-0.03, 0.0, 0.0]
+    normal = [1.0, 0.0, 0.0]
+
+    [[contacts]]
+    name = "right"
+    point = [0.03, 0.0, 0.0]
+    normal = [-1.0, 0.0, 0.0]
+    """
+)
+
+#: (id, how the good problem file is spoiled: (old, new) or raw bytes, words in the error)
+PROBLEM_FILES = [
+    ("not UTF-8", b'[problem]\nname = "\xff\xfe"\n', "UTF-8"),
+    ("malformed TOML", b"[problem\nname = 1\n", "malformed TOML"),
+    ("empty file", b"", ""),
+    ("400-digit radius", ("radius = 0.03", f"radius = {HUGE}"), "digits"),
+    ("radius 1e400", ("radius = 0.03", "radius = 1e400"), "finite"),
+    ("negative radius", ("radius = 0.0076", "radius = -0.0076"), "radius"),
+    ("radius as text", ("radius = 0.0076", 'radius = "big"'), "radius"),
+    ("unknown key", ("mass = 0.1", "mass = 0.1\nmas = 0.2"), "mas"),
+    ("unknown material", ('"RTV 1701"', '"RTV 9999"'), "RTV 9999"),
+    ("unknown shape", ('shape = "sphere"', 'shape = "torus"'), "torus"),
+    ("unknown model", ('model = "point"', 'model = "glue"'), "glue"),
+    ("unknown objective", ('"min_normal_force"', '"min_price"'), "min_price"),
+    ("zero friction", ("friction = 0.5", "friction = 0.0"), "friction"),
+    ("non-unit normal", ("normal = [1.0, 0.0, 0.0]", "normal = [2.0, 0.0, 0.0]"), "normal"),
+    ("normal with 2 numbers", ("normal = [1.0, 0.0, 0.0]", "normal = [1.0, 0.0]"), "normal"),
+    ("NaN mass", ("mass = 0.1", "mass = nan"), "mass"),
+    (
+        "hand and contacts",
+        ("[object]", '[hand]\nname = "allegro_right"\n\n[object]'),
+        "exactly one",
+    ),
+    ("unknown hand", "HAND", "octopus"),
+]
+
+
+def _problem_file(tmp_path: Path, spoil) -> Path:
+    path = tmp_path / "bad.toml"
+    if spoil == "HAND":  # a hand instead of the contacts, of a name not in the registry
+        hand = '[hand]\nname = "octopus"\nfingers = ["thumb", "index"]\n'
+        spoil = (GOOD.split("[[contacts]]")[0] + hand).encode()
+    if isinstance(spoil, bytes):
+        path.write_bytes(spoil)
+    else:
+        old, new = spoil
+        assert old in GOOD
+        path.write_text(GOOD.replace(old, new, 1), encoding="utf-8")
+    return path
+
+
+def _run(argv, capsys) -> tuple[int, str, str]:
+    try:
+        code = main([str(a) for a in argv])
+    except SystemExit as exn:  # argparse's own usage errors
+        code = exn.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _files(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+@pytest.mark.parametrize(
+    "spoil, words", [c[1:] for c in PROBLEM_FILES], ids=[c[0] for c in PROBLEM_FILES]
+)
+def test_bad_problem_file_exits_2_and_writes_nothing(tmp_path, capsys, spoil, words):
+    path = _problem_file(tmp_path, spoil)
+    before = _files(tmp_path)
+    code, out, err = _run(["solve", path, "--json", "--plot", tmp_path / "f.png"], capsys)
+    assert code == 2 and out == ""
+    assert "bad.toml" in err and words in err, err
+    assert "Traceback" not in err
+    assert _files(tmp_path) == before
+    # the Python reader gives the named error too
+    with pytest.raises((ProblemFileError, UnknownNameError)):
+        grasp.load_problem(path)
+
+
+def test_good_problem_file_is_the_control(tmp_path, capsys):
+    path = _problem_file(tmp_path, ('name = "pinch"', 'name = "pinch"'))
+    code, out, _ = _run(["solve", path, "--json"], capsys)
+    assert code == 0 and '"optimal"' in out
+
+
+CLI = [
+    ("missing file", ["solve", "{tmp}/nope.toml"], "nope.toml"),
+    ("a folder as the file", ["solve", "{tmp}"], "bundled"),
+    ("unknown method", ["solve", "{good}", "--method", "simplex"], "simplex"),
+    ("plot into a missing folder", ["solve", "{good}", "--plot", "{tmp}/no/f.png"], "no"),
+    ("view into a missing folder", ["solve", "{good}", "--view", "{tmp}/no/v.html"], "no"),
+    ("unknown command", ["squeeze"], "squeeze"),
+    ("fit: missing units", ["fit", "{csv}"], "units"),
+    ("fit: unknown method", ["fit", "{csv}", "--units", "mm", "--method", "magic"], "magic"),
+    ("design: negative max rows", ["design", "{study}", "--max-rows", "-3"], "max-rows"),
+]
+
+
+def _good_inputs(tmp_path: Path) -> dict[str, Path]:
+    good = tmp_path / "good.toml"
+    good.write_text(GOOD, encoding="utf-8")
+    csv = tmp_path / "data.csv"
+    csv.write_text("force,width\n1,2.0\n2,2.3\n4,2.7\n8,3.1\n", encoding="utf-8")
+    study = tmp_path / "study.toml"
+    study.write_text(SMALL_STUDY, encoding="utf-8")
+    return {"tmp": tmp_path, "good": good, "csv": csv, "study": study}
+
+
+@pytest.mark.parametrize("argv, words", [c[1:] for c in CLI], ids=[c[0] for c in CLI])
+def test_bad_command_line_exits_2_and_writes_nothing(tmp_path, capsys, argv, words):
+    names = _good_inputs(tmp_path)
+    argv = [a.format(**names) for a in argv]
+    before = _files(tmp_path)
+    code, out, err = _run(argv, capsys)
+    assert code == 2 and out == ""
+    assert words in err and "Traceback" not in err, err
+    assert _files(tmp_path) == before
+
+
+CSVS = [
+    ("not UTF-8", b"force,width\n1,\xff\n", "text"),
+    ("a word in a cell", b"force,width\n1,2.0\n2,wide\n4,2.7\n", "wide"),
+    ("zero force", b"force,width\n0,2.0\n2,2.3\n4,2.7\n", "0"),
+    ("negative width", b"force,width\n1,2.0\n2,-2.3\n4,2.7\n", "-2.3"),
+    ("two rows", b"force,width\n1,2.0\n2,2.3\n", "3"),
+    ("ragged rows", b"force,width\n1,2.0\n2,2.3,9\n4,2.7\n", "column"),
+    ("one distinct force", b"force,width\n2,2.0\n2,2.3\n2,2.7\n", "distinct"),
+    ("empty", b"", "no data rows"),
+    ("header only", b"force,width\n", "no data rows"),
+    ("NaN cell", b"force,width\n1,2.0\n2,nan\n4,2.7\n", "nan"),
+]
+
+
+@pytest.mark.parametrize("data, words", [c[1:] for c in CSVS], ids=[c[0] for c in CSVS])
+def test_bad_csv_exits_2_and_writes_nothing(tmp_path, capsys, data, words):
+    path = tmp_path / "data.csv"
+    path.write_bytes(data)
+    before = _files(tmp_path)
+    code, out, err = _run(
+        ["fit", path, "--units", "mm", "--json", "--plot", tmp_path / "p.png"], capsys
+    )
+    assert code == 2 and out == ""
+    assert words in err and "Traceback" not in err, err
+    assert _files(tmp_path) == before
+
+
+SMALL_STUDY = textwrap.dedent(
+    """
+    [study]
+    name = "tiny"
+    reference_force = 5.0
+    force_budget = 20.0
+    disturbance = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+    max_force = 60.0
+
+    [design]
+    shapes = ["hemisphere"]
+    materials = ["RTV 23"]
+    friction = 0.8
+    radius = [0.0076]
+
+    [[tasks]]
+    name = "pinch"
+    object = {shape = "box", size = [0.05, 0.04, 0.06], mass = 0.1}
+    load = {gravity = [0.0, 0.0, -9.81], wrench = [0.0, 0.0, 0.0, 0.01, 0.0, 0.0]}
+    contacts = [
+      {point = [-0.025, 0.0, 0.0], normal = [1.0, 0.0, 0.0]},
+      {point = [0.025, 0.0, 0.0], normal = [-1.0, 0.0, 0.0]},
+    ]
+    """
+)
+
+STUDIES = [
+    ("not UTF-8", b'[study]\nname = "\xff"\n', "UTF-8"),
+    ("malformed TOML", b"[study\n", "malformed TOML"),
+    (
+        "unknown key",
+        ("reference_force = 5.0", "reference_force = 5.0\nreference_farce = 1"),
+        "farce",
+    ),
+    ("unknown material", ('["RTV 23"]', '["RTV 9999"]'), "RTV 9999"),
+    ("unknown shape", ('["hemisphere"]', '["cube"]'), "cube"),
+    ("negative radius", ("radius = [0.0076]", "radius = [-0.0076]"), "radius"),
+    ("400-digit radius", ("radius = [0.0076]", f"radius = [{HUGE}]"), "digits"),
+    (
+        "a billion radii",
+        ("radius = [0.0076]", "radius = {min = 0.004, max = 0.016, num = 1e9}"),
+        "radius",
+    ),
+    ("no tasks", ("[[tasks]]", "[[not_tasks]]"), "tasks"),
+    ("NaN friction", ("friction = 0.8", "friction = nan"), "friction"),
+]
+
+
+@pytest.mark.parametrize("spoil, words", [c[1:] for c in STUDIES], ids=[c[0] for c in STUDIES])
+def test_bad_study_exits_2_and_writes_nothing(tmp_path, capsys, spoil, words):
+    path = tmp_path / "study.toml"
+    if isinstance(spoil, bytes):
+        path.write_bytes(spoil)
+    else:
+        assert spoil[0] in SMALL_STUDY
+        path.write_text(SMALL_STUDY.replace(*spoil, 1), encoding="utf-8")
+    before = _files(tmp_path)
+    code, out, err = _run(["design", path, "--json", "--out", tmp_path / "out", "--quiet"], capsys)
+    assert code == 2 and out == ""
+    assert words in err and "Traceback" not in err, err
+    assert _files(tmp_path) == before
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _sqlite(path: Path, script: str) -> None:
+    conn = sqlite3.connect(path)
+    with conn:
+        conn.executescript(script)
+    conn.close()
+
+
+DATABASES = [
+    (
+        "unrelated results table",
+        "CREATE TABLE results (id INTEGER, score REAL); INSERT INTO results VALUES (1, 2.5);",
+    ),
+    (
+        "unrelated other table",
+        "CREATE TABLE invoices (id INTEGER); INSERT INTO invoices VALUES (7);",
+    ),
+    ("a text file", None),
+]
+
+
+@pytest.mark.parametrize("script", [c[1] for c in DATABASES], ids=[c[0] for c in DATABASES])
+def test_foreign_database_is_refused_and_left_untouched(tmp_path, capsys, script):
+    study = tmp_path / "study.toml"
+    study.write_text(SMALL_STUDY, encoding="utf-8")
+    db = tmp_path / "theirs.sqlite"
+    if script is None:
+        db.write_text("my notes, not a database\n", encoding="utf-8")
+    else:
+        _sqlite(db, script)
+    before, files = _digest(db), _files(tmp_path)
+    argv = ["design", study, "--database", db, "--out", tmp_path / "out", "--quiet", "--json"]
+    code, out, err = _run(argv, capsys)
+    assert code == 2 and out == ""
+    assert "theirs.sqlite" in err and "Traceback" not in err, err
+    assert _digest(db) == before and _files(tmp_path) == files
+
+
+def test_the_table_has_at_least_60_cases():
+    n = len(API) + len(PROBLEM_FILES) + len(CLI) + len(CSVS) + len(STUDIES) + len(DATABASES)
+    assert n >= 60
