@@ -1,6 +1,7 @@
 """Speed benchmark: the grip-force paths side by side on seeded random sphere grasps.
 
     python benchmarks/run.py [--json FILE] [--n 200] [--workers 2] [--rounds 3] [--skip-ipopt]
+                             [--reliability 100]
 
 Problem set: :mod:`benchmarks.grasps` (40 mm *diameter* sphere, thumb opposing three
 fingers, 4.9 N + 0.03 N·m random load, RTV 1701 hemispheres, μ = 0.8). Paths, all measured
@@ -20,6 +21,9 @@ data, solving, building the checked Solution):
   start) on the power-law model, with its agreement with (d);
 - ``f_batch_throughput``: :func:`grasp.solvers.batch.solve_contact_sets` on all grasps
   (repeated), serial and on a ``ProcessPoolExecutor`` with ``--workers`` processes.
+
+With ``--reliability N`` (default 100) the JSON also has ``"reliability"``: N random grasps
+statuses checked by an independent NLP (:mod:`benchmarks.reliability`).
 
 Timings are wall-clock; nothing here is asserted. The machine is shared: (a)-(d) go over the
 grasps ``--rounds`` times and a grasp's time is its fastest round (``first_round_*`` give
@@ -284,6 +288,12 @@ def main(argv=None) -> int:
         "the first round alone is reported too)",
     )
     ap.add_argument("--skip-ipopt", action="store_true", help="leave out (e)")
+    ap.add_argument(
+        "--reliability",
+        type=int,
+        default=100,
+        help="random grasps checked independently for the reliability counts (0: none)",
+    )
     args = ap.parse_args(argv)
     if args.n < 1:
         ap.error("--n must be >= 1")
@@ -319,6 +329,15 @@ def main(argv=None) -> int:
         "wall_time_s": time.perf_counter() - t_start,
         "results": results,
     }
+    if args.reliability > 0:  # statuses checked by an independent NLP (benchmarks/reliability.py)
+        from reliability import reliability_counts
+
+        report["reliability"] = reliability_counts(args.reliability)
+        rel = report["reliability"]
+        print(
+            f"reliability: {rel['grasps']} random grasps, {rel['false_optimal']} false optimal, "
+            f"{rel['false_infeasible']} false infeasible, {rel['failed']} failed"
+        )
     print(
         f"{'path':24s} {'median us':>10s} {'p90 us':>10s} {'success':>8s} "
         f"{'max resid':>10s} {'x naive':>8s}"

@@ -284,7 +284,7 @@ class Independent:
             elif c.kind == "fixed":
                 g.append(room - y[s + 3] ** 2)
             else:
-                g.append(room * fz ** (2.0 * c.gamma) - y[s + 3] ** 2)
+                g.append(room * ca.fmax(fz, 1e-12) ** (2.0 * c.gamma) - y[s + 3] ** 2)
             lbg.append(0.0)
             ubg.append(ca.inf)
         A = ca.DM(self.A)

@@ -1,0 +1,96 @@
+"""Reliability counts: seeded random grasps, each answer checked by an independent NLP.
+
+    python benchmarks/reliability.py [--n 200] [--start 0] [--explore] [--json FILE]
+
+The grasps and the checker are those of the test suite (``tests/reliability/generator.py``
+and ``checker.py``: 2-5 contacts on spheres and boxes, point / fixed-patch / power-law
+contacts mixed, random loads, bounds and budgets; IPOPT from several starts on constraints
+written apart from the library). :func:`reliability_counts` is also what
+``benchmarks/run.py`` puts in its JSON under ``"reliability"``. Nothing is asserted here
+(the tests do that); times are wall-clock.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import sys
+import time
+import warnings
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "reliability"))
+
+from checker import classify  # noqa: E402
+from generator import random_grasp  # noqa: E402
+
+from grasp.solvers import solve  # noqa: E402
+
+
+def reliability_counts(n: int, start: int = 0, explore: bool = False) -> dict:
+    """Statuses and verdicts of grasps ``start .. start + n - 1`` (module docstring).
+
+    Returns a JSON-ready record: counts per status (``optimal``, ``feasible``,
+    ``infeasible``, ``failed``), per verdict (``false_optimal``, ``false_infeasible``,
+    ``failed``: the errors; ``ok``), with ``explore`` how many optimal answers of
+    non-convex grasps a random start beat (a local certificate), and the solve and check
+    times [s].
+    """
+    counts: collections.Counter = collections.Counter()
+    wrong = []
+    t_solve = t_check = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # plausibility warnings of extreme random grasps
+        for seed in range(start, start + n):
+            p = random_grasp(seed)
+            t0 = time.perf_counter()
+            sol = solve(p)
+            t1 = time.perf_counter()
+            v = classify(p, sol, seed=seed, explore=explore)
+            t_check += time.perf_counter() - t1
+            t_solve += t1 - t0
+            counts[sol.status] += 1
+            counts[v.kind] += 1
+            if v.better_elsewhere:
+                counts["better_local_optimum_elsewhere"] += 1
+            if v.kind != "ok":
+                wrong.append({"seed": seed, "verdict": v.kind, "detail": v.detail[:300]})
+    return {
+        "grasps": n,
+        "seeds": [start, start + n - 1],
+        "checker": "IPOPT (CasADi) from several starts, constraints written in the test",
+        "status": {k: counts[k] for k in ("optimal", "feasible", "infeasible", "failed")},
+        "false_optimal": counts["false_optimal"],
+        "false_infeasible": counts["false_infeasible"],
+        "failed": counts["failed"],
+        "ok": counts["ok"],
+        "better_local_optimum_elsewhere": counts["better_local_optimum_elsewhere"]
+        if explore
+        else None,
+        "wrong": wrong,
+        "solve_time_s": t_solve,
+        "check_time_s": t_check,
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=200, help="number of grasps (default 200)")
+    ap.add_argument("--start", type=int, default=0, help="first seed (default 0)")
+    ap.add_argument("--explore", action="store_true", help="also look for lower local optima")
+    ap.add_argument("--json", type=Path, default=None, help="write the counts to this file")
+    args = ap.parse_args(argv)
+    if args.n < 1:
+        ap.error("--n must be >= 1")
+    rec = reliability_counts(args.n, args.start, args.explore)
+    print(json.dumps({k: v for k, v in rec.items() if k != "wrong"}, indent=2))
+    for w in rec["wrong"]:
+        print(w)
+    if args.json is not None:
+        args.json.write_text(json.dumps(rec, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
