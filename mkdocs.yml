@@ -69,6 +69,7 @@ nav:
   - Fingertip design: design.md
   - Grasp quality: quality.md
   - Performance: performance.md
+  - Reliability: reliability.md
   - Architecture: architecture.md
   - File formats: formats.md
   - Commands:
