@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from grasp.errors import SolverError, UnknownNameError, ValidationError
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers.engine import convex, gradients, kkt
+from grasp.solvers.engine import convex, exact, gradients, kkt
 
 #: Values of ``solve_contact_sets(..., engine=...)``.
 ENGINES = ("auto", "batched", "clarabel")
@@ -55,7 +55,7 @@ def _threads() -> int:
 def _use_batched(template: GraspProblem, engine: str) -> bool:
     if engine not in ENGINES:
         raise UnknownNameError("engine", engine, ENGINES)
-    if engine == "clarabel":
+    if engine == "clarabel" or not template.convex:
         return False
     why = convex.unsupported(template)
     if engine == "batched":
@@ -72,18 +72,37 @@ def _use_batched(template: GraspProblem, engine: str) -> bool:
     return not why and available()
 
 
+def _use_exact(template: GraspProblem, engine: str) -> bool:
+    """Whether the batched exact path (:mod:`grasp.solvers.engine.exact`) takes it."""
+    if template.convex or engine == "clarabel":
+        return False
+    why = exact.unsupported(template)
+    if engine == "batched":
+        if why:
+            raise ValidationError(
+                "template", why, "a template the batched exact path solves", detail=_SCOPE_EXACT
+            )
+        if not available():
+            raise SolverError("engine='batched' needs numba: pip install 'grasp[engine]'")
+        return True
+    return not why and available()
+
+
+_SCOPE_EXACT = (
+    "point / fixed-patch / power-law contacts, min_normal_force, no bounds, budget or hand"
+)
+
+
 _SCOPE = "point / fixed-patch contacts, min_normal_force, no bounds, budget or hand data"
 
 
 def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> dict[str, NDArray]:
     """Reference path for variable patches: one checked :func:`solve` per grasp."""
     from grasp.solvers import solve
-    from grasp.solvers.sequential import ProgramCache
 
     points, frames, loads = piece
     n, k = points.shape[:2]
     K = template.n_cases
-    cache = ProgramCache()
     status = np.empty(n, dtype=object)
     W = np.zeros((n, K, k, 6))
     obj = np.full(n, np.nan)
@@ -98,7 +117,9 @@ def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> d
         p = dataclasses.replace(
             template, contacts=contacts, wrench=loads[g], mass=0.0, name=template.name
         )
-        sol = solve(p, "sequential", check_tol=check_tol, settings=settings, cache=cache)
+        # no shared ProgramCache: a cached program can end a hard grasp elsewhere than a
+        # fresh solve does, and the statuses must be those of one-by-one solve()
+        sol = solve(p, "sequential", check_tol=check_tol, settings=settings)
         status[g] = sol.status
         iters[g] = sol.iterations
         times[g] = sol.solve_time
@@ -127,7 +148,7 @@ def _batched(
     check_tol: float,
     settings: dict[str, Any] | None,
 ) -> tuple[dict[str, NDArray], NDArray, NDArray, NDArray]:
-    """The compiled core, then the reference path on the rows it left."""
+    """The compiled core (convex, or sweeps + polish), then the reference on the rest."""
     import time
 
     from grasp.solvers import batch, conic
@@ -138,11 +159,12 @@ def _batched(
     G = conic.grasp_maps(P, R, o)
     Ls = np.maximum(np.sqrt(np.max(np.sum((P - o) ** 2, axis=2), axis=1)), 1e-3)
     t0 = time.perf_counter()
-    rows = convex.solve_rows(template, G, Ls, Wx, threads=_threads())
+    solver = convex.solve_rows if template.convex else exact.solve_rows
+    rows = solver(template, G, Ls, Wx, threads=_threads())
     elapsed = time.perf_counter() - t0
     W = rows["wrenches"]
     res = residuals_many(template, W, np.ones(n), G, Ls, Wx)
-    # relative to each grasp's force scale, as Solution.verify (issue 16)
+    # the reference path's rule: the tolerance relative to each grasp's force scale
     ok = rows["solved"] & (res <= check_tol * force_scales_many(W, np.ones(n), Ls, Wx))
     W[~ok] = 0.0
     obj = np.where(ok, W[..., 2].sum(axis=(1, 2)), np.nan)
@@ -160,7 +182,9 @@ def _batched(
     degenerate = rows["degenerate"] | ~ok
     redo = np.flatnonzero(~ok)
     if redo.size:  # the reference path decides these rows (infeasible stays infeasible)
-        ref = batch._solve_arrays((P[redo], R[redo], Wx[redo]), template, check_tol, settings)
+        piece = (P[redo], R[redo], Wx[redo])
+        reference = batch._solve_arrays if template.convex else _exact_chunk
+        ref = reference(piece, template, check_tol, settings)
         for key, val in ref.items():
             out[key][redo] = val
         found = ref["status"] == "optimal"
@@ -170,6 +194,11 @@ def _batched(
                 template, G[idx], ref["wrenches_local"][found]
             )
     return out, nu, degenerate, redo
+
+
+def _batched_piece(piece, template, check_tol, settings):
+    """:func:`_batched` on one chunk ``(P, R, Wx)`` (module-level: picklable)."""
+    return _batched(template, *piece, check_tol, settings)
 
 
 def solve_sets(
@@ -195,8 +224,19 @@ def solve_sets(
     nu = None
     degenerate = None
     fallback = np.zeros(0, dtype=np.int64)
-    if _use_batched(template, engine):
-        cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings)
+    if _use_batched(template, engine) or _use_exact(template, engine):
+        if executor is None:
+            cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings)
+        else:  # chunks on the executor's workers (processes, a Dask cluster, ...)
+            slices = batch._chunks(n, executor, chunk_size)
+            pieces = [(P[s], R[s], Wx[s]) for s in slices]
+            parts = batch._run(_batched_piece, pieces, executor, template, check_tol, settings)
+            cat = {key: np.concatenate([p[0][key] for p in parts]) for key in parts[0][0]}
+            nu = np.concatenate([p[1] for p in parts])
+            degenerate = np.concatenate([p[2] for p in parts])
+            fallback = np.concatenate(
+                [p[3] + s.start for p, s in zip(parts, slices, strict=True)]
+            ).astype(np.int64)
         used = "batched"
     else:
         if template.objective != "min_normal_force" and not template.convex:
