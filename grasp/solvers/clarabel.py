@@ -570,9 +570,9 @@ def outer_certificate(problem: GraspProblem, rounds: int = 3) -> str | None:
     forces bound the next round's (a smaller frozen patch), and every round is an outer
     approximation. Returns a short description of the certificate.
 
-    A variable patch whose force is unbounded over the first approximation is capped at
-    :func:`force_cap`: the certificate then holds for normal forces up to the cap, and its
-    description says so.
+    A variable patch whose force is unbounded over the first approximation (or larger than
+    the cap) is capped at :func:`force_cap`: the certificate then holds for normal forces up
+    to the cap, and its description says so.
     """
     specs: list = relaxed_specs(problem)
     what = "outer approximation with unlimited torsion infeasible"
@@ -585,7 +585,9 @@ def outer_certificate(problem: GraspProblem, rounds: int = 3) -> str | None:
         if problem.convex:
             return None
         variable = np.array([not m.convex for m in problem.models])
-        unbounded = np.isinf(tops) & variable[None, :]
+        # unbounded, or beyond the cap (an interior-point "optimum" of a program whose
+        # forces are unbounded can be any huge number: not a bound to trust)
+        unbounded = (tops >= cap) & variable[None, :]
         if np.any(unbounded):
             tops = np.where(unbounded, cap, tops)
             capped = (

@@ -158,3 +158,20 @@ def test_fixed_patch_objective_is_homogeneous_in_the_load():
         assert sol.status == "optimal" and sol.verify().ok, (s, sol.message)
         ref = sol.objective / s if ref is None else ref
         assert sol.objective / s == pytest.approx(ref, rel=1e-7)
+
+
+@pytest.mark.parametrize("radius", [1e-30, 1e-12, 1e-6, 0.0076])
+def test_tiny_fingertips_meet_the_closed_form_or_the_stated_cap(radius):
+    # a pure twist m on two opposing power-law patches: N = (m/(2K))^(1/(1+γ)) each,
+    # K = c_k μ c(R). Either the solver finds it, or it needs more than the force cap and
+    # "infeasible" says "up to <cap> N" (a tiny patch once gave a false certificate)
+    tip = Hemisphere(radius, "RTV 23")
+    p = pinch(0.04, model="power_law", fingertip=tip, wrench=[0, 0, 0, 0.02, 0, 0])
+    K = tip.torsion_coefficient * tip.law.c
+    N = (0.02 / (2.0 * K)) ** (1.0 / (1.0 + tip.gamma))
+    sol = solve(p)
+    if N < 1e6:  # the cap: 1e6 times the force scale (0.02 N·m / 0.02 m = 1 N)
+        assert sol.status == "optimal", sol.message
+        assert sol.normal_forces[0] == pytest.approx([N, N], rel=1e-6)
+    else:
+        assert sol.status == "infeasible" and "up to 1e+06 N" in sol.message

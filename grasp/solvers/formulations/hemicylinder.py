@@ -7,6 +7,7 @@ from typing import Any
 
 from grasp.contact import patch
 from grasp.solvers.formulations.base import MAX_SLOPE, Formulation
+from grasp.solvers.formulations.power_law import RELAXED_ARM
 from grasp.solvers.spec import ContactSpec
 
 
@@ -18,7 +19,8 @@ class HemicylinderFormulation(Formulation):
     def relaxed_spec(self, model: Any) -> ContactSpec:
         """Unlimited torsion and free ``m_y``."""
         b = model.half_length
-        return ContactSpec("relaxed", arm=model.torsion_arm(1.0), tip_x=b, tip_y=b)
+        arm = max(model.torsion_arm(1.0), RELAXED_ARM)  # a scaling only (power_law.py)
+        return ContactSpec("relaxed", arm=arm, tip_x=b, tip_y=b)
 
     def frozen_spec(self, model: Any, f_top: float) -> ContactSpec:
         """The rectangle frozen at ``a(f_top)``: outer for ``f ≤ f_top``."""

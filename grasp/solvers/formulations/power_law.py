@@ -9,13 +9,22 @@ from grasp.solvers.formulations.base import MAX_SLOPE, Formulation
 from grasp.solvers.formulations.fixed_patch import fixed_patch_spec
 from grasp.solvers.spec import ContactSpec
 
+#: Smallest scaling arm [m] of the free torsion in the relaxed outer approximation.
+RELAXED_ARM = 1e-3
+
 
 class PowerLawFormulation(Formulation):
     """The ellipsoidal limit surface with the arm ``e(f) = coefficient · f^γ``."""
 
     def relaxed_spec(self, model: Any) -> ContactSpec:
-        """Unlimited torsion."""
-        return ContactSpec("relaxed", arm=model.torsion_arm(1.0), tip_x=0.0, tip_y=0.0)
+        """Unlimited torsion.
+
+        The arm only scales the free torsion variable; it is kept at 1 mm or more, since a
+        tiny patch's ``e(1 N)`` (1e-19 m for R = 1e-30 m) would make the program's torsion
+        column vanish numerically and the outer approximation falsely infeasible.
+        """
+        arm = max(model.torsion_arm(1.0), RELAXED_ARM)
+        return ContactSpec("relaxed", arm=arm, tip_x=0.0, tip_y=0.0)
 
     def frozen_spec(self, model: Any, f_top: float) -> ContactSpec:
         """The fixed patch at ``e(f_top)`` (the relaxation for an infinite ``f_top``)."""

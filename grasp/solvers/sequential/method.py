@@ -704,9 +704,9 @@ def _inner_problems(
     First ``f_lo`` near the start's forces (factors 1, 2, 1/2, 4, 1/4 of their minimum),
     then every variable patch at a common ``f_lo`` growing geometrically from the frozen
     start's reference force ``f_ref`` to ``cap`` [N]: a feasible grasp whose patches need
-    a larger squeeze is found there; then the same with some variable patches held as
-    point contacts (no torsion, any force down to zero), for grasps where one patch must
-    press hard and another lightly. Every point of these programs is exact-feasible.
+    a larger squeeze is found there; then the same with some or all variable patches held
+    as point contacts (no torsion, any force down to zero), for grasps where one patch
+    must press hard and another lightly. Every point of these programs is exact-feasible.
     Yields ``(problem, indices held as point contacts)``.
     """
     none: frozenset[int] = frozenset()
@@ -714,7 +714,7 @@ def _inner_problems(
         yield _with_lower_bounds(problem, start, factor, floor), none
     variable = [i for i, c in enumerate(problem.contacts) if not c.wrench_model.convex]
     subsets = [none]
-    for r in range(1, len(variable)):
+    for r in range(1, len(variable) + 1):
         subsets += [frozenset(x) for x in itertools.combinations(variable, r)]
     for points in subsets[:MAX_POINT_SUBSETS]:
         f_lo = f_ref
