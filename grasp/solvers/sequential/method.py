@@ -371,13 +371,20 @@ class SequentialMethod:
             raise _Done(
                 self.not_feasible(
                     "no exact-feasible starting point was found, and no outer approximation "
-                    "proves the problem infeasible"
+                    "proves the problem infeasible (numerical breakdown of the conic "
+                    "programs; try method='ipopt')"
                 )
             )
         prog = self.program(problem, self.ccp_specs(W))
         raw = self.run(prog)
         if not self.usable(prog, raw):
-            raise _Done(self.done("failed", message=f"restricted program failed: {raw.status}"))
+            raise _Done(
+                self.done(
+                    "failed",
+                    message=f"restricted program failed: {raw.status} "
+                    "(numerical breakdown; try method='ipopt')",
+                )
+            )
         return prog, raw, None
 
     def remaining_of(self, dec: float, g_new: NDArray[np.float64]) -> float:
