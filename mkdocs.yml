@@ -70,6 +70,7 @@ nav:
   - Grasp quality: quality.md
   - Planner engine: planner.md
   - Performance: performance.md
+  - Reliability: reliability.md
   - Architecture: architecture.md
   - File formats: formats.md
   - Commands:

@@ -1,6 +1,7 @@
 """Speed benchmark: the grip-force paths side by side on seeded random sphere grasps.
 
     python benchmarks/run.py [--json FILE] [--n 200] [--workers 2] [--rounds 3] [--skip-ipopt]
+                             [--reliability 100]
 
 Problem set: :mod:`benchmarks.grasps` (40 mm *diameter* sphere, thumb opposing three
 fingers, 4.9 N + 0.03 N·m random load, RTV 1701 hemispheres, μ = 0.8). Paths, all measured
@@ -28,6 +29,9 @@ data, solving, building the checked Solution):
   (``hemicylinder_*`` fields, the reference path: one sequential solve per grasp);
 - ``i_batched_gradients``: (g) with ``gradients=True``; ``cost_vs_solve`` is its time over
   (g)'s, and ``exact_cost_vs_solve`` the same for (h).
+
+With ``--reliability N`` (default 100) the JSON also has ``"reliability"``: N random grasps
+statuses checked by an independent NLP (:mod:`benchmarks.reliability`).
 
 Timings are wall-clock; nothing here is asserted. The machine is shared: (a)-(d) go over the
 grasps ``--rounds`` times and a grasp's time is its fastest round (``first_round_*`` give
@@ -380,6 +384,12 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--skip-ipopt", action="store_true", help="leave out (e)")
     ap.add_argument(
+        "--reliability",
+        type=int,
+        default=100,
+        help="random grasps checked independently for the reliability counts (0: none)",
+    )
+    ap.add_argument(
         "--batch-n",
         type=int,
         default=4000,
@@ -421,6 +431,15 @@ def main(argv=None) -> int:
         "wall_time_s": time.perf_counter() - t_start,
         "results": results,
     }
+    if args.reliability > 0:  # statuses checked by an independent NLP (benchmarks/reliability.py)
+        from reliability import reliability_counts
+
+        report["reliability"] = reliability_counts(args.reliability)
+        rel = report["reliability"]
+        print(
+            f"reliability: {rel['grasps']} random grasps, {rel['false_optimal']} false optimal, "
+            f"{rel['false_infeasible']} false infeasible, {rel['failed']} failed"
+        )
     print(
         f"{'path':24s} {'median us':>10s} {'p90 us':>10s} {'success':>8s} "
         f"{'max resid':>10s} {'x naive':>8s}"
