@@ -13,7 +13,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.1.0"
+from grasp._version import __version__ as __version__  # the one version string
 
 #: Public name -> the module that defines it (loaded on first attribute access).
 _EXPORTS: dict[str, str] = {

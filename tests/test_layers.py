@@ -17,8 +17,8 @@ ALLOWED = {
     "solvers": {"contact", "geometry", "grasping", "hands"},
     "quality": {"contact", "geometry", "grasping", "solvers"},
 }
-#: Modules at the top of grasp/ that every layer may use.
-SHARED = {"errors", "_validation", "_tomlfile"}
+#: Modules at the top of grasp/ that every layer may use (leaves: they import only errors).
+SHARED = {"errors", "_validation", "_tomlfile", "_version", "resources", "plausibility"}
 
 
 def _grasp_imports(path: Path) -> set[str]:

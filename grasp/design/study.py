@@ -446,7 +446,7 @@ class StudyReport:
         Undefined values (an infeasible design's grip force) are None; non-finite floats
         become None and ``-0.0`` prints as ``0.0``.
         """
-        from grasp import __version__
+        from grasp._version import __version__
 
         def plain(x: Any) -> Any:
             if isinstance(x, Mapping):

@@ -342,7 +342,7 @@ class Solution:
         torques below ``tol·torque_scale`` [N·m], ratios below ``tol``. No value prints as
         ``-0.0``.
         """
-        from grasp import __version__
+        from grasp._version import __version__
         from grasp.solvers.margin import margin_record
 
         p = self.problem
