@@ -1,3 +1,3 @@
-"""The package's version, in a leaf module every layer may import (``grasp.__version__``)."""
+"""The version of grasp (one home: the package, the JSON records and the CLI read it here)."""
 
 __version__ = "0.1.0"

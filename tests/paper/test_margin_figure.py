@@ -9,7 +9,7 @@ import pytest
 from matplotlib.image import imread
 
 from grasp.contact.fingertips import Hemisphere
-from grasp.grasping.objects import Box
+from grasp.geometry import Box
 from grasp.paper.margin import _problem, margin_sweep
 from grasp.sim import simulate
 from grasp.solvers import Solution, solve
