@@ -17,7 +17,7 @@ ALLOWED = {
     "solvers": {"contact", "geometry", "grasping", "hands"},
     "quality": {"contact", "geometry", "grasping", "solvers"},
 }
-#: Modules at the top of grasp/ that every layer may use.
+#: Modules at the top of grasp/ that every layer may use (they import only grasp.errors).
 SHARED = {"errors", "_validation", "_tomlfile", "_version", "plausibility", "resources"}
 
 

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from grasp.contact.fingertips import Hemisphere
-from grasp.grasping.objects import Box
+from grasp.geometry import Box
 from grasp.grasping.problem import pinch
 
 #: The frozen patch's normal force [N] (GraspIt's choice).

@@ -18,18 +18,20 @@ from __future__ import annotations
 
 from typing import Any
 
+from grasp.errors import ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.plausibility import checks_solution
 from grasp.solvers.clarabel import ClarabelProgram, solve_clarabel
 from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
 from grasp.solvers.registry import METHODS, resolve, solver
+from grasp.solvers.scaling import needs_rescaling, solve_rescaled
 from grasp.solvers.sequential import solve_sequential
-from grasp.solvers.solution import ContactResult, LoadCaseResult, Residuals, Solution
+from grasp.solvers.solution import CHECK_TOL, ContactResult, LoadCaseResult, Residuals, Solution
 
 
 @checks_solution  # warns when a patch outgrows its fingertip (grasp.plausibility)
 def solve(
-    problem: GraspProblem, method: str = "auto", *, check_tol: float = 1e-7, **options: Any
+    problem: GraspProblem, method: str = "auto", *, check_tol: float = CHECK_TOL, **options: Any
 ) -> Solution:
     """Solve a grip-force problem.
 
@@ -42,11 +44,19 @@ def solve(
         options: Passed to the method (e.g. ``warm_start=False`` for IPOPT,
             ``max_iter`` for sequential, ``settings`` for Clarabel).
 
+    A load whose force scale is outside :data:`grasp.solvers.scaling.WELL_SCALED` is solved
+    in force units where it is 1 (every model is invariant under that change) and checked
+    against the original problem (:mod:`grasp.solvers.scaling`).
+
     Returns:
         A :class:`Solution` with status ``"optimal"``, ``"infeasible"`` or ``"failed"``.
         A problem whose ``uncertainty`` has a ``"power_law"`` box is solved for every
         (c, γ) in it (:func:`grasp.solvers.robust.solve_robust`).
     """
+    if not isinstance(problem, GraspProblem):
+        raise ValidationError(
+            "problem", type(problem).__name__, "a GraspProblem (e.g. from grasp.load_problem)"
+        )
     name = resolve(method, problem)
     if "power_law" in (problem.uncertainty or {}):  # a (c, γ) box: the robust counterpart
         from grasp.solvers.robust import solve_robust
@@ -54,7 +64,10 @@ def solve(
         return solve_robust(
             problem, dict(problem.uncertainty), method=method, check_tol=check_tol, **options
         )
-    return solver(name)(problem, check_tol=check_tol, **options)
+    run = solver(name)
+    if needs_rescaling(problem):  # loads far from 1 N: solve in other force units
+        return solve_rescaled(problem, lambda p: run(p, check_tol=check_tol, **options), check_tol)
+    return run(problem, check_tol=check_tol, **options)
 
 
 __all__ = [

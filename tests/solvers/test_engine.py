@@ -103,7 +103,27 @@ def test_engine_choice_and_errors():
     with pytest.raises(ValidationError, match="budget"):
         solve_contact_sets(budget, P, F, W, engine="batched")
     assert solve_contact_sets(budget, P, F, W).engine == "clarabel"  # auto: reference
-    assert solve_contact_sets(template("power_law"), P, F, W).engine == "sequential"
+    assert solve_contact_sets(template("power_law"), P, F, W).engine == "batched"
+    assert solve_contact_sets(template("hemicylinder"), P, F, W).engine == "sequential"
+    with pytest.raises(ValidationError, match="exact"):
+        solve_contact_sets(template("hemicylinder"), P, F, W, engine="batched")
+
+
+@pytest.mark.parametrize("cases", [1, 2])
+def test_batched_exact_power_law_matches_one_by_one_solves(cases):
+    P, F, W = arrays(range(40))
+    if cases == 2:
+        _, _, W2 = arrays(range(300, 340))
+        W = np.stack([W, 0.7 * W2], axis=1)
+    t = template("power_law", wrench=W[0])
+    res = solve_contact_sets(t, P, F, W, engine="batched")
+    assert res.engine == "batched"
+    ref = one_by_one(t, P, F, W)
+    assert list(res.status) == [s.status for s in ref]
+    assert np.nanmax(res.residual) <= 1e-7
+    np.testing.assert_allclose(res.objective, [s.objective for s in ref], rtol=1e-6)
+    # most rows are certified by the batched polish, not handed to the reference path
+    assert len(res.fallback_rows) <= 0.25 * len(res)
 
 
 def _rotate(F, omega):
@@ -117,7 +137,7 @@ def _rotate(F, omega):
     return Rot @ F
 
 
-def _fd_check(t, P, F, W, engine, settings=None, tol=1e-5):
+def _fd_check(t, P, F, W, engine, settings=None, tol=1e-5, h=1e-6):
     res = solve_contact_sets(t, P, F, W, gradients=True, engine=engine)
     good = res.found & ~res.degenerate
     assert good.sum() >= 3, "too few non-degenerate grasps to check"
@@ -128,7 +148,6 @@ def _fd_check(t, P, F, W, engine, settings=None, tol=1e-5):
     assert np.isnan(res.d_objective_d_points[~res.found]).all()
     rng = np.random.default_rng(7)
     n = P.shape[0]
-    h = 1e-6
     dP = rng.normal(size=P.shape) * 1.0
     om = rng.normal(size=P.shape)
     dW = rng.normal(size=W.shape)
@@ -168,7 +187,8 @@ def test_gradients_of_the_batched_core_match_finite_differences(model):
 
 def test_gradients_of_power_law_patches_match_finite_differences():
     P, F, W = arrays(range(12))
-    _fd_check(template("power_law"), P, F, W, "auto")
+    # the polished reference is accurate to ~1e-13 relative: a smaller step cuts truncation
+    _fd_check(template("power_law"), P, F, W, "auto", h=1e-7)
 
 
 def test_gradients_of_hemicylinder_patches_match_finite_differences():
@@ -185,8 +205,10 @@ def test_gradients_of_hemicylinder_patches_match_finite_differences():
     W[:, :3] += rng.normal(size=(n, 3)) * 0.3
     W[:, 3:] += rng.normal(size=(n, 3)) * 0.01
     # Not the 1e-5: hemicylinder optima come from the sequential method without a
-    # Newton polish, and their multipliers from the least-squares recovery at that
-    # accuracy (worst measured 2.6e-5 relative, on one of five rows).
+    # Newton polish (its scope is point, fixed and power-law patches), and their
+    # multipliers from the least-squares recovery at that accuracy; worst measured
+    # 2.6e-5 relative (one of five rows), and the reference's finite differences are as
+    # noisy.
     _fd_check(t, P, F, W, "auto", tol=1e-4)
 
 
@@ -194,11 +216,12 @@ def test_gradients_multi_case():
     P, F, W1 = arrays(range(48))
     _, _, W2 = arrays(range(200, 248))
     W = np.stack([W1, 0.5 * W2], axis=1)
-    # power-law multi-case rows: worst measured 1.2e-4 relative (reference path), not
-    # asserted here; the batched core's templates meet 1e-5
-    for model in ("fixed_patch", "point"):
+    for model in ("fixed_patch", "point", "power_law"):
         t = template(model, wrench=np.stack([W1[0], W2[0]]))
-        _fd_check(t, P, F, W, "batched", TIGHT)
+        if model == "power_law":
+            _fd_check(t, P, F, W, "batched", h=1e-7)
+        else:
+            _fd_check(t, P, F, W, "batched", TIGHT)
 
 
 def test_gradient_formulas_on_a_pinch_closed_form():
@@ -216,3 +239,37 @@ def test_gradient_formulas_on_a_pinch_closed_form():
     bad = solve_contact_sets(t, P, F, W, gradients=True, engine="batched")
     assert bad.status[0] == "infeasible" and bad.degenerate[0]
     assert np.isnan(bad.d_objective_d_frames).all()
+
+
+def test_compiled_newton_equals_the_numpy_reference():
+    from grasp.solvers import conic
+    from grasp.solvers.engine import convex, kkt
+
+    P, F, W = arrays(range(30))
+    t = template("power_law")
+    o = t.origin_world
+    G = conic.grasp_maps(P, F, o)
+    Ls = np.maximum(np.sqrt(np.max(np.sum((P - o) ** 2, axis=2), axis=1)), 1e-3)
+    mu, C, gam, tor = kkt.model_constants(t.models)
+    fbar = np.full((30, 1, 4), 1.0)
+    for _ in range(3):  # frozen-patch sweeps, as grasp.solvers.engine.exact starts
+        rows = convex.solve_rows(t, G, Ls, W[:, None, :], arms=C * fbar**gam)
+        fbar = np.maximum(rows["wrenches"][..., 2], 1e-6)
+    Wf = rows["wrenches"][:, 0]
+    Gc = G[:, :, :, list(kkt.COMPONENTS)]
+    rel = rows["released"][:, 0]
+    e = C * np.maximum(Wf[..., 2], 1e-12) ** gam
+    util = np.hypot(np.hypot(Wf[..., 0], Wf[..., 1]), Wf[..., 5] / e) / (mu * Wf[..., 2])
+    active = (util >= 0.999) & ~rel
+    x0 = np.zeros((30, 26))
+    x0[:, :16] = Wf[..., list(kkt.COMPONENTS)].reshape(30, 16)
+    x0[:, 16:22] = rows["nu"][:, 0]
+    gz = np.einsum("bkr,br->bk", Gc[..., 2], x0[:, 16:22])
+    x0[:, 22:] = np.where(active, (1 + gz) / (2 * mu**2 * np.maximum(Wf[..., 2], 1e-12)), 0)
+    a, b = x0.copy(), x0.copy()
+    ra = kkt._newton(a, Gc, W, mu, C, gam, tor, rel, active, 4, compiled=True)
+    rb = kkt._newton(b, Gc, W, mu, C, gam, tor, rel, active, 4, compiled=False)
+    both = (ra <= 1e-9) & (rb <= 1e-9)
+    assert both.sum() >= 20
+    np.testing.assert_allclose(a[both], b[both], rtol=1e-9, atol=1e-11)
+    assert np.array_equal(ra <= 1e-9, rb <= 1e-9)
