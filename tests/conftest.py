@@ -26,7 +26,21 @@ SLOW_TESTS = (
     "tests/examples/test_examples.py::test_example_runs[allegro_grasp.py]",
     "tests/examples/test_tutorial.py::test_tutorial_blocks_run",
     "tests/viz/test_tips_and_torsion.py::test_hemicylinder_page_from_the_cli_loads_and_shows_the_tips",
-    "tests/docs/test_docs_build.py::test_docs_build_strict",
+    "tests/docs/test_docs_build.py::",
+    "tests/test_packaging.py::",
+    "tests/paper/test_margin_figure.py::",
+    "tests/examples/test_examples.py::test_example_runs[refine_grasp.py]",
+    "tests/examples/test_examples.py::test_example_runs[planner_loop.py]",
+    "tests/viz/test_tips_and_torsion.py::test_tip_views_are_rigid_and_centred_on_the_hands_tips",
+    "tests/viz/test_html.py::test_screenshot_shows_the_scene",
+    "tests/viz/test_html.py::test_screenshot_of_an_empty_scene_has_no_arrows_but_the_object",
+    "tests/cli/test_schema_cli.py::test_every_solve_json_validates[allegro-cylinder-hemicylinder]",
+    "tests/grasping/test_bundled_problems.py::test_every_bundled_problem_gives_a_checked_answer[allegro-cylinder-hemicylinder]",
+    "tests/grasping/test_bundled_problems.py::test_allegro_hemicylinder_contacts_are_line_contacts_on_the_side",
+    "tests/design/test_sweep.py::test_process_pool_matches_serial",
+    "tests/hands/test_placement.py::test_unreachable_object_raises_kinematics_error",
+    "tests/cli/test_startup.py::test_public_name_loads_on_first_use",
+    "tests/design/test_guards.py::test_ctrl_c_keeps_the_rows_computed",
 )
 
 
