@@ -14,11 +14,12 @@ the equilibrium multiplier ``ν`` (6) and one multiplier ``κ_i`` per contact:
 - ``φ_i(v_i) = 0`` (active) or ``κ_i = 0`` (inactive, released),
 
 with ``φ_i = f_x² + f_y² + (m_z/e_i(f_z))² − μ² f_z²`` and ``e_i = c_k c f_z^γ`` (power
-law) or the fixed arm (γ = 0). The dense (5k + 6)-square systems of all rows are solved
-at once (``numpy.linalg.solve`` over the batch). A row is accepted when the KKT residual
-is below :data:`KKT_TOLERANCE`, every ``κ_i ≥ 0``, inactive contacts stay inside their
-limit and pressed ones keep a positive normal force; otherwise the caller keeps its own
-answer and flags the row.
+law) or the fixed arm (γ = 0). The Newton iterations on the dense (5k + 6)-square
+systems run row by row in compiled code (``grasp.solvers.engine._kkt_nb``; the numpy
+batch ``_newton_numpy`` is the reference it is tested against). A row is accepted when
+the KKT residual is below :data:`KKT_TOLERANCE`, every ``κ_i ≥ 0``, inactive contacts
+stay inside their limit and pressed ones keep a positive normal force; otherwise the
+caller keeps its own answer and flags the row.
 """
 
 from __future__ import annotations
