@@ -11,6 +11,7 @@ certainly wrong (a fingertip larger than 1 m).
 | fingertip radius or length | above 0.1 m or below 0.1 mm | above 1 m |
 | measured patch half-widths (a fit) | above 0.1 m or all below 0.1 mm | above 1 m |
 | external force / moment of a load | above 1e4 N / 1e3 N·m | |
+| contact point from the object's origin (object size) | above 1 m | |
 | patch at a solution | half-width beyond the fingertip's radius | |
 | fitted power law | γ ≤ 0, rms residual above the mean half-width | |
 
@@ -20,12 +21,15 @@ Only numpy-free Python runs here, so importing this module costs nothing.
 from __future__ import annotations
 
 import functools
+import logging
 import math
 import warnings
 from collections.abc import Callable, Iterable
 from typing import Any
 
 from grasp.errors import PlausibilityWarning, ValidationError
+
+_log = logging.getLogger("grasp.solvers")
 
 #: Above this a fingertip size [m] is certainly wrong (an error).
 TIP_SIZE_ERROR = 1.0
@@ -145,6 +149,28 @@ def load(external_wrenches: Iterable[Iterable[float]]) -> None:
             )
 
 
+#: Contact points farther than this from the object's origin [m] are implausible for a hand.
+REACH_HIGH = 1.0
+
+
+def reach(points: Iterable[Iterable[float]], origin: Iterable[float]) -> None:
+    """Warn when a contact point is more than 1 m from the object's origin [m].
+
+    Contacts lie on the object's surface, so this catches objects (and contact points)
+    whose sizes were typed in millimetres.
+    """
+    o = [float(x) for x in origin]
+    far = 0.0
+    for p in points:
+        far = max(far, math.dist([float(x) for x in p], o))
+    if far > REACH_HIGH:
+        warn(
+            f"a contact point is {far:g} m from the object's origin, more than {REACH_HIGH:g} m: "
+            f"too large for a hand's object; lengths are in metres{_mm_hint(far)}",
+            stacklevel=5,
+        )
+
+
 def solution(sol: Any) -> None:
     """Warn where a solution's patch outgrows its fingertip (the law is extrapolated).
 
@@ -168,11 +194,32 @@ def solution(sol: Any) -> None:
 
 
 def checks_solution(solve: Callable[..., Any]) -> Callable[..., Any]:
-    """Decorate a solver entry point so that its result goes through :func:`solution`."""
+    """Decorate a solver entry point: check its result with :func:`solution` and log it.
+
+    What the solver decided (method, status, iterations, time, message) is logged on the
+    ``grasp.solvers`` logger at INFO level, which ``grasp -v`` shows.
+    """
 
     @functools.wraps(solve)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         sol = solve(*args, **kwargs)
+        if _log.isEnabledFor(logging.INFO):
+            p = sol.problem
+            method = kwargs.get("method", args[1] if len(args) > 1 else "auto")
+            _log.info(
+                "solve %r: %d contacts (%s), %d load case(s), method %s -> %s: %s after %d "
+                "iteration(s), %.3g ms%s",
+                getattr(p, "name", "") or "problem",
+                len(p.contacts),
+                "convex" if p.convex else "variable patches",
+                p.n_cases,
+                method,
+                sol.solver,
+                sol.status,
+                sol.iterations,
+                1e3 * (sol.build_time + sol.solve_time),
+                f"; {sol.message}" if sol.message else "",
+            )
         solution(sol)
         return sol
 
