@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from grasp.contact.models import FixedPatch, PointContact
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.formulations import formulation_of
 
 #: Relative tolerance of the kernel's residuals and duality gap (Clarabel's default is 1e-8).
 TOLERANCE = 1e-9
@@ -52,7 +52,8 @@ def unsupported(template: GraspProblem) -> str:
         return "a normal-force budget"
     for c in template.contacts:
         m = c.wrench_model
-        if not (type(m) is PointContact or (type(m) is FixedPatch and m.coupling == "ellipsoid")):
+        # convex kinds with a cone ‖(f_t, m_z/e)‖ ≤ μ f_z: point contacts, ellipsoidal patches
+        if not (m.convex and formulation_of(m).polish_constants(m) is not None):
             return f"contact {c.name!r} with model {m.name!r}"
         if c.normal_force_bounds != (0.0, None):
             return f"normal-force bounds on contact {c.name!r}"
@@ -70,7 +71,8 @@ def program_matrices(
     n, k = G.shape[:2]
     S = np.zeros((k, 4))
     for i, m in enumerate(template.models):
-        S[i] = (1.0 / m.mu, 1.0, 1.0, m.arm if type(m) is FixedPatch else 0.0)
+        arm = formulation_of(m).polish_constants(m)[1] if m.has_torsion else 0.0
+        S[i] = (1.0 / m.mu, 1.0, 1.0, arm)
     A = np.empty((n, 6, k, 4))
     A[..., 0] = G[:, :, :, 2].transpose(0, 2, 1) * S[None, None, :, 0]
     A[..., 1] = G[:, :, :, 0].transpose(0, 2, 1)

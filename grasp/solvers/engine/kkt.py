@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from grasp.contact.models import FixedPatch, PointContact, PowerLawPatch
+from grasp.solvers.formulations import formulation_of
 
 #: Accepted KKT residual (N and dimensionless rows).
 KKT_TOLERANCE = 1e-9
@@ -45,14 +45,12 @@ def model_constants(models) -> tuple[NDArray, NDArray, NDArray, NDArray] | None:
     """``(μ, C, γ, has_torsion)`` per contact with ``e = C f^γ``, or None if unsupported."""
     mu, C, gam, tor = [], [], [], []
     for m in models:
-        if type(m) is PointContact:
-            mu.append(m.mu), C.append(1.0), gam.append(0.0), tor.append(False)
-        elif type(m) is FixedPatch and m.coupling == "ellipsoid":
-            mu.append(m.mu), C.append(m.arm), gam.append(0.0), tor.append(True)
-        elif type(m) is PowerLawPatch:
-            mu.append(m.mu), C.append(m.coefficient), gam.append(m.gamma), tor.append(True)
-        else:
+        # the Newton polish's constants: (γ, C) of e = C f^γ, None for other kinds
+        constants = formulation_of(m).polish_constants(m)
+        if constants is None:
             return None
+        mu.append(m.mu), C.append(constants[1]), gam.append(constants[0])
+        tor.append(m.has_torsion)
     return np.array(mu), np.array(C), np.array(gam), np.array(tor)
 
 
