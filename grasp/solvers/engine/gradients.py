@@ -27,14 +27,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from grasp.contact.models import (
-    MIN_PATCH_FORCE,
-    FixedPatch,
-    HemicylinderPatch,
-    PointContact,
-    PowerLawPatch,
-)
+from grasp.contact.models import MIN_PATCH_FORCE
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.formulations import formulation_of
 
 #: A limit is active when the wrench uses at least 1 − this of it.
 ACTIVE_TOLERANCE = 1e-5
@@ -90,30 +85,22 @@ def _limit_gradients(model, W: NDArray[np.float64]) -> tuple[list[NDArray], list
     active = [np.zeros(lead, dtype=bool) for _ in range(3)]
     mu = model.mu
     fpos = np.maximum(fz, MIN_PATCH_FORCE)
-    if type(model) is PointContact or (type(model) is FixedPatch and model.coupling == "linear"):
+    form = formulation_of(model)
+    arms = form.arm_arrays(model, fpos)
+    if arms is None:  # a friction cone, and a linear torsion bound if the kind has torsion
         r = np.hypot(fx, fy)
         rr = np.maximum(r, 1e-300)
         grads[0][..., 0] = fx / rr
         grads[0][..., 1] = fy / rr
         grads[0][..., 2] = -mu
         active[0] = r >= (1.0 - ACTIVE_TOLERANCE) * mu * fz
-        if type(model) is FixedPatch:
+        if model.has_torsion:
             lim = mu * model.arm * fz
             grads[1][..., 5] = np.sign(mz)
             grads[1][..., 2] = -mu * model.arm
             active[1] = np.abs(mz) >= (1.0 - ACTIVE_TOLERANCE) * lim
         return grads, active
-    if type(model) is FixedPatch:
-        e = np.full(lead, model.arm)
-        dlog = np.zeros(lead)
-    elif type(model) is PowerLawPatch:
-        e = model.coefficient * fpos**model.gamma
-        dlog = model.gamma / fpos
-    elif type(model) is HemicylinderPatch:
-        e = np.vectorize(model.torsion_arm)(fpos)
-        dlog = np.vectorize(model.arm_log_slope)(fpos) / fpos
-    else:  # pragma: no cover - every model of grasp.contact.models is listed above
-        raise TypeError(type(model).__name__)
+    e, dlog = arms
     t = mz / e
     r = np.sqrt(fx * fx + fy * fy + t * t)
     rr = np.maximum(r, 1e-300)
@@ -122,7 +109,7 @@ def _limit_gradients(model, W: NDArray[np.float64]) -> tuple[list[NDArray], list
     grads[0][..., 5] = t / (rr * e)
     grads[0][..., 2] = -mu - (t * t / rr) * dlog
     active[0] = r >= (1.0 - ACTIVE_TOLERANCE) * mu * fz
-    if type(model) is HemicylinderPatch:
+    if form.tipping:
         b = model.half_length
         a = np.vectorize(model.half_width)(fpos)
         grads[1][..., 3] = np.sign(mx)

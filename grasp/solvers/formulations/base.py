@@ -116,6 +116,14 @@ class Formulation:
         """
         return None
 
+    def arm_arrays(self, model: Any, f: Any) -> tuple[Any, Any] | None:
+        """``(e(f), d ln e / d f)`` at positive normal forces ``f`` (array) [m, 1/N].
+
+        For kinds whose torsion enters the ellipsoid ``‖(f_t, m_z/e(f))‖ ≤ μ f_z``; ``None``
+        for the others (no torsion, or a linear torsion bound).
+        """
+        return None
+
     def power_constants(self, model: Any) -> tuple[float, ...] | None:
         """Constants of the vectorised restriction (power-law disks only), else ``None``."""
         return None

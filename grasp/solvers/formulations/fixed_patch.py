@@ -58,6 +58,14 @@ class FixedPatchFormulation(Formulation):
             return max(math.hypot(w[0], w[1]), abs(w[5]) / e)
         return super().slip_load(model, w, e)
 
+    def arm_arrays(self, model: Any, f: Any) -> tuple[Any, Any] | None:
+        """The constant arm (none for the linear coupling)."""
+        import numpy as np
+
+        if model.coupling == "linear":
+            return None
+        return np.full(np.shape(f), model.arm), np.zeros(np.shape(f))
+
     def polish_constants(self, model: Any) -> tuple[float, float] | None:
         """``(0, e)`` for the ellipsoid; the linear coupling is not polished."""
         return (0.0, model.arm) if model.coupling == "ellipsoid" else None

@@ -63,6 +63,13 @@ class HemicylinderFormulation(Formulation):
             slope=min(model.arm_log_slope(fbar), MAX_SLOPE),
         )
 
+    def arm_arrays(self, model: Any, f: Any) -> tuple[Any, Any]:
+        """The rectangle's arm and its log-slope over ``f``, element by element."""
+        import numpy as np
+
+        e = np.vectorize(model.torsion_arm)(f)
+        return e, np.vectorize(model.arm_log_slope)(f) / f
+
     def casadi_arm(self, model: Any, f: Any) -> Any:
         """``e(f) = b · ratio(a(f)/b)`` (:func:`grasp.contact.patch.rectangle_torsion_arm`)."""
         tip = model.fingertip

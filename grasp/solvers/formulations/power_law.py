@@ -43,6 +43,10 @@ class PowerLawFormulation(Formulation):
         """``coefficient · f^γ``."""
         return model.coefficient * f**model.gamma
 
+    def arm_arrays(self, model: Any, f: Any) -> tuple[Any, Any]:
+        """``coefficient f^γ`` and ``γ/f``."""
+        return model.coefficient * f**model.gamma, model.gamma / f
+
     def polish_constants(self, model: Any) -> tuple[float, float]:
         """``(γ, coefficient)``."""
         return model.gamma, model.coefficient
