@@ -68,7 +68,9 @@ nav:
   - Viewer: viewer.md
   - Fingertip design: design.md
   - Grasp quality: quality.md
+  - Planner engine: planner.md
   - Performance: performance.md
+  - Reliability: reliability.md
   - Architecture: architecture.md
   - File formats: formats.md
   - Commands:

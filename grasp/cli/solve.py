@@ -199,8 +199,8 @@ def _margin_lines(d: dict[str, Any]) -> list[str]:
     out = [
         "",
         f"margin    friction x{_num(m.get('friction'))}, load x{_num(m.get('load'))} "
-        f"(safety factor {k if not isinstance(k, float) else format(k, 'g')}): how much "
-        "lower friction or larger load these forces hold",
+        f"(safety factor {k if not isinstance(k, float) else format(k, 'g')}): friction may "
+        "be that much lower, or the load that much larger",
     ]
     out += [f"warning   {w}" for w in d.get("warnings", [])]
     return out
@@ -251,7 +251,13 @@ def run(args: argparse.Namespace) -> int:
 
     path = problem_path(args.file)
     spec = read_problem_file(path)
-    solution = solve(build_problem(spec), method=args.method)
+    try:
+        problem = build_problem(spec)
+    except UnknownNameError as exn:  # e.g. a hand not in the registry: name the file
+        if exn.path is not None:
+            raise
+        raise UnknownNameError(exn.kind, exn.name, exn.known, path=path, key=exn.key) from exn
+    solution = solve(problem, method=args.method)
     for out in (args.plot, args.view):
         if out is not None and not out.parent.exists():
             raise ProblemFileError("the output folder does not exist", path=out)

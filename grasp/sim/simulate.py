@@ -178,7 +178,7 @@ def simulate(
     """Run a solved grasp in MuJoCo under its load (module docstring).
 
     Args:
-        obj: The grasped object (:class:`~grasp.grasping.objects.GraspObject`).
+        obj: The grasped object (:class:`~grasp.geometry.objects.GraspObject`).
         solution: An optimal :class:`~grasp.solvers.Solution`.
         scale: Factor S > 0 on the solved normal forces (and, on a hand, joint torques).
         options: :class:`~grasp.sim.scene.SimOptions`.

@@ -24,6 +24,7 @@ from grasp.errors import ProblemFileError, UnknownNameError, ValidationError
         ("[study]", '[study]\nrank_by = "cost"', "study.rank_by", ["'cost'", "'grip_force'"]),
         ('"RTV 240"', '"RTV 9000"', "design.materials[1]", ["'RTV 9000'", "'RTV 1701'"]),
         ('"hemicylinder"]', '"cube"]', "design.shapes[1]", ["'cube'", "'hemisphere'"]),
+        ('shape = "box"', 'shape = "pyramid"', "tasks[0]", ["'pyramid'", "'box'"]),
     ],
 )
 def test_unknown_names_name_the_file_and_key(tmp_path, small_text, old, new, key, words):
@@ -136,6 +137,7 @@ def test_verbose_logs_what_the_sweep_decides(tmp_path, small_study, capsys):
     err = capsys.readouterr().err
     assert "sweep: 18 designs x 1 tasks = 18 rows, 0 stored" in err
     assert "18 to compute (serial)" in err
+    assert "grasp.solvers" not in err  # one line per row only with -vv
 
 
 def _children(pid: int) -> set[int]:
@@ -159,6 +161,7 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_process_workers_end_when_the_parent_is_killed(tmp_path, small_study):
     script = textwrap.dedent(

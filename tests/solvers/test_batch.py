@@ -206,8 +206,9 @@ def test_errors():
         solve_contact_sets(grasp(0), np.zeros((2, 3, 3)), np.zeros((2, 3, 3, 3)))
     # variable patches are solved in batch since issue 14, for min_normal_force
     margin = grasp(0, model="power_law", objective="max_margin", normal_force_budget=20.0)
+    P0, F0, _ = geometry(0)
     with pytest.raises(ValidationError, match="convex"):
-        solve_contact_sets(margin, np.zeros((1, 4, 3)), np.broadcast_to(np.eye(3), (1, 4, 3, 3)))
+        solve_contact_sets(margin, P0[None], F0[None])
 
 
 def test_benchmark_smoke(tmp_path):
@@ -237,6 +238,9 @@ def test_benchmark_smoke(tmp_path):
         "d_exact_power_law",
         "e_ipopt_exact",
         "f_batch_throughput",
+        "g_batched_convex",
+        "h_batched_exact",
+        "i_batched_gradients",
     ]
     for r in data["results"]:
         assert {
@@ -250,6 +254,9 @@ def test_benchmark_smoke(tmp_path):
         assert 0.0 <= r["success_rate"] <= 1.0
     c = data["results"][2]
     assert c["clarabel_solve_time_median_us"] > 0
+    for r in data["results"][6:]:  # the batched paths (issue 14)
+        assert {"grasps_per_s", "max_rel_diff_vs_single", "statuses_identical"} <= set(r)
+        assert r["statuses_identical"] and r["max_rel_diff_vs_single"] <= 1e-6
     assert {"python", "clarabel", "cvxpy"} <= set(data["machine"])
 
 

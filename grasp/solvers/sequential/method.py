@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -44,9 +45,14 @@ from grasp.solvers.sequential.specs import (
     TRIAL_POINT_RELATIVE,
     Restrictions,
     frozen_guess_spec,
+    point_spec,
     restriction_spec,
 )
 from grasp.solvers.solution import CHECK_TOL, Solution, objective_value, residuals
+
+#: Most subsets of variable patches held as point contacts in the fallback inner
+#: approximations (:func:`_inner_problems`).
+MAX_POINT_SUBSETS = 16
 
 
 class _Done(Exception):  # noqa: N818 (control flow: a phase ended the solve)
@@ -354,10 +360,12 @@ class SequentialMethod:
             return prog, raw, y_first
         # conservative restriction: e held at e(f_lo) with f ≥ f_lo, f_lo from the start
         W = None
-        for bounded in _inner_problems(problem, start, self.floor, f_ref, cap):
+        for bounded, points in _inner_problems(problem, start, self.floor, f_ref, cap):
             specs = [
-                frozen_guess_spec(m, c.normal_force_bounds[0])
-                for m, c in zip(models, bounded.contacts, strict=True)
+                point_spec(m, self.floor)
+                if i in points
+                else frozen_guess_spec(m, c.normal_force_bounds[0])
+                for i, (m, c) in enumerate(zip(models, bounded.contacts, strict=True))
             ]
             p_cons = self.program(bounded, specs)
             r_cons = self.run(p_cons)
@@ -368,13 +376,20 @@ class SequentialMethod:
             raise _Done(
                 self.not_feasible(
                     "no exact-feasible starting point was found, and no outer approximation "
-                    "proves the problem infeasible"
+                    "proves the problem infeasible (numerical breakdown of the conic "
+                    "programs; try method='ipopt')"
                 )
             )
         prog = self.program(problem, self.ccp_specs(W))
         raw = self.run(prog)
         if not self.usable(prog, raw):
-            raise _Done(self.done("failed", message=f"restricted program failed: {raw.status}"))
+            raise _Done(
+                self.done(
+                    "failed",
+                    message=f"restricted program failed: {raw.status} "
+                    "(numerical breakdown; try method='ipopt')",
+                )
+            )
         return prog, raw, None
 
     def remaining_of(self, dec: float, g_new: NDArray[np.float64]) -> float:
@@ -581,10 +596,39 @@ class SequentialMethod:
         while st.n_solves < self.max_iter:
             if self.step():
                 break
+        if not st.converged and self.use_newton:
+            # the steps stalled before their stopping test (e.g. at the programs' accuracy
+            # for a grasp that needs a large squeeze): the polish from the last iterate may
+            # certify it
+            sol = self.polished(st.W)
+            if sol is not None:
+                return sol
         return self.done("optimal", st.W, st.s, converged=st.converged)
 
 
-def solve_sequential(
+def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
+    """Sequential conic programs, then the global check of co-located patches.
+
+    :func:`solve_sequential_local` gives a local answer; where variable patches are
+    co-located, :func:`grasp.solvers.global_check.concentrate_colocated` re-solves with
+    the force concentrated on each (same options) and keeps the best verified answer.
+
+    Args:
+        problem: The problem.
+        options: Those of :func:`solve_sequential_local`.
+    """
+    from grasp.solvers.global_check import concentrate_colocated
+
+    sol = solve_sequential_local(problem, **options)
+    return concentrate_colocated(
+        problem,
+        sol,
+        lambda p: solve_sequential_local(p, **options),
+        options.get("check_tol", CHECK_TOL),
+    )
+
+
+def solve_sequential_local(
     problem: GraspProblem,
     *,
     max_iter: int = 100,
@@ -672,23 +716,40 @@ def _inner_problems(
     First ``f_lo`` near the start's forces (factors 1, 2, 1/2, 4, 1/4 of their minimum),
     then every variable patch at a common ``f_lo`` growing geometrically from the frozen
     start's reference force ``f_ref`` to ``cap`` [N]: a feasible grasp whose patches need
-    a larger squeeze is found there (every point of these programs is exact-feasible).
+    a larger squeeze is found there; then the same with some or all variable patches held
+    as point contacts (no torsion, any force down to zero), for grasps where one patch
+    must press hard and another lightly. Every point of these programs is exact-feasible.
+    Yields ``(problem, indices held as point contacts)``.
     """
+    none: frozenset[int] = frozenset()
     for factor in (1.0, 2.0, 0.5, 4.0, 0.25):
-        yield _with_lower_bounds(problem, start, factor, floor)
-    f_lo = f_ref
-    while f_lo <= cap:
-        yield _with_lower_bounds(problem, np.full_like(start, f_lo), 1.0, floor)
-        f_lo *= 10.0
+        yield _with_lower_bounds(problem, start, factor, floor), none
+    variable = [i for i, c in enumerate(problem.contacts) if not c.wrench_model.convex]
+    subsets = [none]
+    for r in range(1, len(variable) + 1):
+        subsets += [frozenset(x) for x in itertools.combinations(variable, r)]
+    for points in subsets[:MAX_POINT_SUBSETS]:
+        f_lo = f_ref
+        while f_lo <= cap:
+            W = np.full_like(start, f_lo)
+            yield _with_lower_bounds(problem, W, 1.0, floor, points), points
+            f_lo *= 10.0
 
 
 def _with_lower_bounds(
-    problem: GraspProblem, W: NDArray[np.float64], factor: float, floor: float
+    problem: GraspProblem,
+    W: NDArray[np.float64],
+    factor: float,
+    floor: float,
+    skip: frozenset[int] = frozenset(),
 ) -> GraspProblem:
-    """The problem with ``f_z ≥ f_lo = factor · min_k f_z^k(start)`` on variable patches."""
+    """The problem with ``f_z ≥ f_lo = factor · min_k f_z^k(start)`` on variable patches.
+
+    Contacts in ``skip`` keep their bounds.
+    """
     contacts = []
     for i, c in enumerate(problem.contacts):
-        if c.wrench_model.convex:
+        if c.wrench_model.convex or i in skip:
             contacts.append(c)
             continue
         lo = max(c.normal_force_bounds[0], factor * float(np.min(W[:, i, 2])), floor)
