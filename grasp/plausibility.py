@@ -175,22 +175,31 @@ def solution(sol: Any) -> None:
     """Warn where a solution's patch outgrows its fingertip (the law is extrapolated).
 
     A hemisphere's disk radius or a hemicylinder's half-width above the fingertip's radius R
-    means the load (typically a torsion) needs a patch larger than the fingertip has.
+    means the load (typically a torsion) needs a patch larger than the fingertip has. The
+    patch grows with the normal force, so each contact is checked at its largest normal
+    force over the load cases only (this runs after every ``grasp.solve``: it reads the
+    wrench array instead of building the per-contact results).
     """
-    if not getattr(sol, "found", False) or sol.wrenches_local is None:
+    W = getattr(sol, "wrenches_local", None)
+    if not getattr(sol, "has_point", False) or W is None:
         return
-    tips = [c.fingertip for c in sol.problem.contacts]
-    for k, case in enumerate(sol.cases):
-        for tip, c in zip(tips, case.contacts, strict=False):
-            if tip is None or c.half_width is None or c.half_width <= tip.radius:
-                continue
-            warn(
-                f"contact {c.name!r} (load case {k}): the patch half-width "
-                f"{c.half_width * 1e3:.4g} mm at N = {c.normal_force:.4g} N exceeds the "
-                f"fingertip radius R = {tip.radius * 1e3:.4g} mm; the load needs a patch "
-                "larger than the fingertip, where the power law does not hold",
-                stacklevel=4,
-            )
+    p = sol.problem
+    cases = W[:, :, 2].argmax(axis=0).tolist()  # per contact, the case of its largest force
+    forces = W[:, :, 2].max(axis=0).tolist()
+    for contact, model, k, fz in zip(p.contacts, p.models, cases, forces, strict=True):
+        tip = contact.fingertip
+        if tip is None:
+            continue
+        a = model.half_width(fz)
+        if a is None or a <= tip.radius:
+            continue
+        warn(
+            f"contact {contact.name!r} (load case {k}): the patch half-width "
+            f"{a * 1e3:.4g} mm at N = {fz:.4g} N exceeds the "
+            f"fingertip radius R = {tip.radius * 1e3:.4g} mm; the load needs a patch "
+            "larger than the fingertip, where the power law does not hold",
+            stacklevel=4,
+        )
 
 
 def checks_solution(solve: Callable[..., Any]) -> Callable[..., Any]:

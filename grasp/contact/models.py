@@ -333,7 +333,8 @@ class PowerLawPatch(ContactModel):
     def half_width(self, f_z: float) -> float | None:
         """Disk radius ``a = c f_z^γ`` [m]."""
         f = max(float(f_z), 0.0)
-        return float(self.fingertip.half_width(f)) if f > 0.0 else 0.0
+        law = self.fingertip.law  # f is a checked float: skip the array API's validation
+        return law.c * f**law.gamma if f > 0.0 else 0.0
 
     def _violation(self, w: list[float]) -> float:
         """``max(0, ‖(f_t, m_z/e(f_z))‖ - μ f_z, -f_z)`` [N], torsion over ``e(f_z)``."""
@@ -387,7 +388,8 @@ class HemicylinderPatch(ContactModel):
     def half_width(self, f_z: float) -> float:
         """``a(f_z) = c f_z^γ`` [m]."""
         f = max(float(f_z), 0.0)
-        return float(self.fingertip.half_width(f)) if f > 0.0 else 0.0
+        law = self.fingertip.law  # f is a checked float: skip the array API's validation
+        return law.c * f**law.gamma if f > 0.0 else 0.0
 
     def torsion_arm(self, f_z: float) -> float:
         """``e(f_z) = b · ratio(a(f_z)/b)`` [m]; tends to b/2 for a slender patch."""
