@@ -98,7 +98,7 @@ def test_random_grasps_default_run():
 @pytest.mark.slow
 @pytest.mark.skipif(
     not os.environ.get("GRASP_RELIABILITY_SLOW"),
-    reason="the 3000-grasp survey takes 10-30 min: set GRASP_RELIABILITY_SLOW=1 to run it",
+    reason="the 3000-grasp survey takes 10-80 min: set GRASP_RELIABILITY_SLOW=1 to run it",
 )
 def test_random_grasps_slow_run():
     counts, bad = _survey(SLOW, explore=True)
