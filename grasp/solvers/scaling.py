@@ -18,16 +18,14 @@ the answer against the *original* problem.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 from collections.abc import Callable
 
 import numpy as np
 
-from grasp.contact.models import HemicylinderPatch, PowerLawPatch
-from grasp.contact.power_law import PowerLaw
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.formulations import formulation_of
 from grasp.solvers.solution import Solution, largest_wrench, residuals
 
 #: Loads whose force scale [N] lies outside this range are solved in scaled units.
@@ -48,12 +46,7 @@ def needs_rescaling(problem: GraspProblem) -> bool:
 
 def _scaled_model(model, alpha: float):
     """The contact model in force units ``f' = α f`` (module docstring)."""
-    if isinstance(model, PowerLawPatch | HemicylinderPatch):
-        tip = copy.copy(model.fingertip)
-        law = tip.law
-        object.__setattr__(tip, "law", PowerLaw(law.c * alpha ** (-law.gamma), law.gamma))
-        return type(model)(model.mu, tip)
-    return model
+    return formulation_of(model).in_force_units(model, alpha)
 
 
 def rescaled(problem: GraspProblem, alpha: float) -> GraspProblem:

@@ -24,9 +24,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from grasp.contact.models import PowerLawPatch
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine import convex, kkt
+from grasp.solvers.formulations import formulation_of
 
 #: Frozen-patch solves before the first polish; rows the polish does not accept get
 #: another sweep and polish, up to :data:`MAX_SWEEPS` solves in all.
@@ -68,9 +68,10 @@ def solve_rows(
     models = template.models
     n, k = G.shape[:2]
     K = loads.shape[1]
-    power = np.array([type(m) is PowerLawPatch for m in models])
-    coef = np.array([m.coefficient if type(m) is PowerLawPatch else 0.0 for m in models])
-    gam = np.array([m.gamma if type(m) is PowerLawPatch else 0.0 for m in models])
+    consts = [formulation_of(m).power_constants(m) for m in models]  # power-law disks only
+    power = np.array([c is not None for c in consts])
+    coef = np.array([c[0] if c is not None else 0.0 for c in consts])
+    gam = np.array([c[1] if c is not None else 0.0 for c in consts])
     fixed_arm = np.array([getattr(m, "arm", 0.0) for m in models])
     fbar = np.maximum(np.linalg.norm(loads[..., :3], axis=2) / k, MIN_FORCE)  # (n, K)
     fbar = np.broadcast_to(fbar[..., None], (n, K, k)).copy()

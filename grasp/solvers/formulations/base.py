@@ -127,3 +127,23 @@ class Formulation:
     def power_constants(self, model: Any) -> tuple[float, ...] | None:
         """Constants of the vectorised restriction (power-law disks only), else ``None``."""
         return None
+
+    def in_force_units(self, model: Any, alpha: float) -> Any:
+        """The model in force units ``f' = α f`` (:mod:`grasp.solvers.scaling`).
+
+        A kind whose limits are homogeneous of degree one in the force (point, fixed patch)
+        is unchanged; a power-law patch ``a = c N^γ`` becomes ``a = c α^−γ N'^γ``.
+        """
+        return model
+
+
+def power_law_in_force_units(model: Any, alpha: float) -> Any:
+    """A patch model whose fingertip's law ``a = c N^γ`` is rewritten for ``N' = α N``."""
+    import copy
+
+    from grasp.contact.power_law import PowerLaw
+
+    tip = copy.copy(model.fingertip)
+    law = tip.law
+    object.__setattr__(tip, "law", PowerLaw(law.c * alpha ** (-law.gamma), law.gamma))
+    return type(model)(model.mu, tip)

@@ -6,7 +6,7 @@ import math
 from typing import Any
 
 from grasp.contact import patch
-from grasp.solvers.formulations.base import MAX_SLOPE, Formulation
+from grasp.solvers.formulations.base import MAX_SLOPE, Formulation, power_law_in_force_units
 from grasp.solvers.formulations.power_law import RELAXED_ARM
 from grasp.solvers.spec import ContactSpec
 
@@ -15,6 +15,10 @@ class HemicylinderFormulation(Formulation):
     """Ellipsoid in ``(f_t, m_z/e(f))``, ``|m_x| ≤ b f``, ``|m_y| ≤ a(f) f``."""
 
     tipping = True
+
+    def in_force_units(self, model: Any, alpha: float) -> Any:
+        """The patch law rewritten for ``N' = α N``."""
+        return power_law_in_force_units(model, alpha)
 
     def relaxed_spec(self, model: Any) -> ContactSpec:
         """Unlimited torsion and free ``m_y``."""

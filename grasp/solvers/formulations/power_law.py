@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from grasp.solvers.formulations.base import MAX_SLOPE, Formulation
+from grasp.solvers.formulations.base import MAX_SLOPE, Formulation, power_law_in_force_units
 from grasp.solvers.formulations.fixed_patch import fixed_patch_spec
 from grasp.solvers.spec import ContactSpec
 
@@ -15,6 +15,10 @@ RELAXED_ARM = 1e-3
 
 class PowerLawFormulation(Formulation):
     """The ellipsoidal limit surface with the arm ``e(f) = coefficient · f^γ``."""
+
+    def in_force_units(self, model: Any, alpha: float) -> Any:
+        """The patch law rewritten for ``N' = α N``."""
+        return power_law_in_force_units(model, alpha)
 
     def relaxed_spec(self, model: Any) -> ContactSpec:
         """Unlimited torsion.
