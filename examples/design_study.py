@@ -4,7 +4,7 @@
 
 Writes OUT_DIR/results.sqlite and the three design_*.png plots (default OUT_DIR:
 ./pinch-and-twist-design), prints the ten best designs, the continuous optimum and the
-equivalent hemisphere radius of a few hemicylinders (THEORY §2, §4).
+equivalent hemisphere radius of a few hemicylinders (theory §2, §4).
 """
 
 import sys

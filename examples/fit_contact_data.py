@@ -3,7 +3,7 @@
 Synthetic "measurements": 30 forces from 1 to 100 N, half-widths from RTV 23's hemicylinder
 law in Table II of the seed (c = 2.8779 mm·N^-γ, γ = 0.2427), plus 0.1 mm of Gaussian noise
 (the paper's measurement error). Then fit with the plain log-log fit, the seed's weighted
-fit and the nonlinear least-squares fit (THEORY §3), and compare with the true law.
+fit and the nonlinear least-squares fit (theory §3), and compare with the true law.
 
 Run:  python examples/fit_contact_data.py [SEED]
 """

@@ -3,7 +3,7 @@
 1. Weight: two point contacts with friction μ hold a ball of weight W. Each finger's
    friction carries W/2, so each normal force is N = W/(2μ).
 2. Torsion: two soft hemispheres resist a twist T about the pinch axis. Each carries T/2 as
-   torsion, and the power-law patch gives m_max = c_k μ c N^(1+γ) (THEORY §4), so
+   torsion, and the power-law patch gives m_max = c_k μ c N^(1+γ) (theory §4), so
    N = (T / (2 c_k μ c))^(1/(1+γ)).
 
 Run:  python examples/pinch_closed_form.py

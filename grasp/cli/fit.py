@@ -5,7 +5,7 @@ half-width (hemicylinder) or patch radius (hemisphere) in the unit given by ``--
 header row is detected automatically, blank lines and lines starting with ``#`` are
 skipped, and the delimiter may be a comma, semicolon, tab or whitespace (with ';' or tab,
 decimal commas such as ``2,5`` are read too). The fit is :func:`grasp.contact.fitting.fit_power_law`
-(THEORY §3, Eq. 21-26 of the seed).
+(theory §3, Eq. 21-26 of the seed).
 """
 
 from __future__ import annotations

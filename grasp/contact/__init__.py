@@ -1,7 +1,7 @@
 """Contact mechanics of soft fingertips: power law, fits, materials, fingertips, patch limits.
 
 Public modules: :mod:`.power_law`, :mod:`.fitting`, :mod:`.materials`, :mod:`.fingertips`,
-:mod:`.patch` (the patch formulas of THEORY §4) and :mod:`.models` (the wrench models the
+:mod:`.patch` (the patch formulas of theory §4) and :mod:`.models` (the wrench models the
 solvers use). The function ``materials()`` stays in its module (its name is the module's).
 This package depends only on :mod:`grasp.geometry` and :mod:`grasp.errors`.
 """

@@ -1,8 +1,8 @@
 """Soft fingertips: hemispheres and hemicylinders of a given size and material.
 
 A fingertip turns a normal force into a patch (power law, Eq. 18) and a patch into friction
-limits (THEORY §4). The material's law is measured at R = b = 7.6 mm; other sizes use the
-*derived* scaling of THEORY §2:
+limits (theory §4). The material's law is measured at R = b = 7.6 mm; other sizes use the
+*derived* scaling of theory §2:
 
 - hemisphere: ``c_sph(R) = c_ref (R/R_ref)^(1-2γ)``;
 - hemicylinder: ``c_cy(R, b) = c_ref (R/R_ref)^(1-γ) (b/b_ref)^(-γ)``.
@@ -45,7 +45,7 @@ def _ratios_warning(kind: str, ratios: dict[str, float]) -> str | None:
     parts = ", ".join(f"{k} is {v:.2g}x the reference" for k, v in far.items())
     return (
         f"{kind}: {parts}; the size scaling is calibrated at R = b = 7.6 mm "
-        "(THEORY §2) and this is an extrapolation"
+        "(theory §2) and this is an extrapolation"
     )
 
 
@@ -103,7 +103,7 @@ class Hemisphere:
         return float(out) if out.ndim == 0 else out
 
     def torsion_limit(self, N: ArrayLike, mu: float) -> Any:
-        """Largest torsion ``m_max = c_k μ c N^(1+γ)`` [N·m] (THEORY §4)."""
+        """Largest torsion ``m_max = c_k μ c N^(1+γ)`` [N·m] (theory §4)."""
         return patch.disk_torsion_limit(N, self.half_width(N), mu, self.pressure)
 
     def tipping_limit(self, N: ArrayLike) -> Any:
@@ -170,7 +170,7 @@ class Hemicylinder:
         return float(out) if out.ndim == 0 else out
 
     def torsion_arm(self, N: ArrayLike) -> Any:
-        """``e = m_max/(μN) = b · ratio(a/b)`` [m] (THEORY §4); e → b/2 for a slender patch."""
+        """``e = m_max/(μN) = b · ratio(a/b)`` [m] (theory §4); e → b/2 for a slender patch."""
         a = np.atleast_1d(np.asarray(self.half_width(N), dtype=float))
         b = self.half_length
         out = np.array(
@@ -182,7 +182,7 @@ class Hemicylinder:
         return float(out[0]) if np.ndim(N) == 0 else out
 
     def torsion_limit(self, N: ArrayLike, mu: float) -> Any:
-        """Largest torsion ``m_max = μ N e(a(N), b)`` [N·m] (THEORY §4)."""
+        """Largest torsion ``m_max = μ N e(a(N), b)`` [N·m] (theory §4)."""
         mu = check.nonnegative("mu", mu)
         N_arr = check.forces("N", N)
         out = mu * N_arr * np.asarray(self.torsion_arm(N_arr))

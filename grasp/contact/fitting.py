@@ -1,6 +1,6 @@
 """Fitting the power law ``a = c N^γ`` to measured (force, half-width) pairs (Eq. 21-26).
 
-Three estimators, all returning a :class:`PowerLawFit` (THEORY §3):
+Three estimators, all returning a :class:`PowerLawFit` (theory §3):
 
 - ``"plain"``: ordinary least squares of ``ln a = ln c + γ ln N`` (Eq. 21-25). It minimises
   errors in ``ln a``, so it over-weights the small patches.
@@ -251,7 +251,7 @@ def fit_power_law(
     *,
     unit_hint: str = "",
 ) -> PowerLawFit:
-    """Fit ``a = c N^γ`` (Eq. 18) to measured pairs (THEORY §3, Eq. 21-26 of the seed).
+    """Fit ``a = c N^γ`` (Eq. 18) to measured pairs (theory §3, Eq. 21-26 of the seed).
 
     Args:
         N: Normal forces [N], each > 0 (at least two distinct values).

@@ -1,7 +1,7 @@
-"""Contact wrench models: what a contact can transmit, exactly (THEORY §4-5).
+"""Contact wrench models: what a contact can transmit, exactly (theory §4-5).
 
 A contact wrench is written in its contact frame about the contact point,
-``λ = (f_x, f_y, f_z, m_x, m_y, m_z)`` (THEORY §1: z is the inward normal). A model selects
+``λ = (f_x, f_y, f_z, m_x, m_y, m_z)`` (theory §1: z is the inward normal). A model selects
 the components it can transmit (:attr:`ContactModel.selection`) and says which of them are
 admissible. Every model offers an exact :meth:`ContactModel.violation` in newtons, which the
 solvers' results are checked against, whatever approximation the solver used.
@@ -16,7 +16,7 @@ solvers' results are checked against, whatever approximation the solver used.
   ``e(a(f_z), b)`` and tipping limits; not convex.
 
 The "ellipsoid" is the Xydas-Kao limit surface ``(‖f_t‖/(μ f_z))² + (m_z/m_max)² ≤ 1`` with
-``m_max = μ e f_z`` (THEORY §4), i.e. the second-order cone ``‖(f_x, f_y, m_z/e)‖ ≤ μ f_z``.
+``m_max = μ e f_z`` (theory §4), i.e. the second-order cone ``‖(f_x, f_y, m_z/e)‖ ≤ μ f_z``.
 
 **Units of a violation.** Force excesses are in N. A moment excess is turned into newtons by
 dividing by the model's reference length: the torsion arm ``e`` for torsion (that is what the
@@ -83,7 +83,7 @@ def _floats(w: ArrayLike) -> list[float]:
 
 
 def ellipsoid_norm(wrench_local: ArrayLike, arm: float) -> float:
-    """``‖(f_x, f_y, m_z/e)‖`` [N], the left side of the soft-finger cone (THEORY §5)."""
+    """``‖(f_x, f_y, m_z/e)‖`` [N], the left side of the soft-finger cone (theory §5)."""
     w = wrench_local if type(wrench_local) is list else _floats(wrench_local)
     if arm > 0.0:
         return math.sqrt(w[0] ** 2 + w[1] ** 2 + (w[5] / arm) ** 2)
@@ -129,7 +129,7 @@ class ContactModel(ABC):
         return 0.0
 
     def torsion_limit(self, f_z: float) -> float:
-        """Largest torsion ``m_max = μ e(f_z) f_z`` [N·m] at ``f_z`` [N] (THEORY §4)."""
+        """Largest torsion ``m_max = μ e(f_z) f_z`` [N·m] at ``f_z`` [N] (theory §4)."""
         f = max(float(f_z), 0.0)
         return self.mu * self.torsion_arm(f) * f
 
@@ -197,7 +197,7 @@ def _mu(value: Any) -> float:
 
 @dataclass(frozen=True)
 class PointContact(ContactModel):
-    """Point contact with friction: force only, ``‖(f_x, f_y)‖ ≤ μ f_z`` (THEORY §5).
+    """Point contact with friction: force only, ``‖(f_x, f_y)‖ ≤ μ f_z`` (theory §5).
 
     Attributes:
         mu: Friction coefficient, > 0.
@@ -220,11 +220,11 @@ class PointContact(ContactModel):
 
 @dataclass(frozen=True)
 class FixedPatch(ContactModel):
-    """Soft finger with a patch frozen at a fixed torsion arm ``e`` (THEORY §5).
+    """Soft finger with a patch frozen at a fixed torsion arm ``e`` (theory §5).
 
     ``coupling="ellipsoid"``: ``‖(f_x, f_y, m_z/e)‖ ≤ μ f_z`` (MuJoCo condim 4, elliptic).
     ``coupling="linear"``: ``‖f_t‖ ≤ μ f_z`` and ``|m_z| ≤ μ e f_z`` separately (the
-    "fixed_patch_linear" model; it over-estimates the coupled capacity, THEORY §4).
+    "fixed_patch_linear" model; it over-estimates the coupled capacity, theory §4).
 
     Attributes:
         mu: Friction coefficient, > 0.
@@ -287,10 +287,10 @@ class FixedPatch(ContactModel):
 
 @dataclass(frozen=True)
 class PowerLawPatch(ContactModel):
-    """Soft hemispherical finger whose disk grows as ``a = c f_z^γ`` (THEORY §4-5).
+    """Soft hemispherical finger whose disk grows as ``a = c f_z^γ`` (theory §4-5).
 
     ``‖(f_x, f_y, m_z/e(f_z))‖ ≤ μ f_z`` with ``e(f_z) = c_k a(f_z) = c_k c f_z^γ``, i.e. the
-    ellipsoidal limit surface with ``m_max = c_k μ c f_z^(1+γ)``. Not convex (THEORY §5).
+    ellipsoidal limit surface with ``m_max = c_k μ c f_z^(1+γ)``. Not convex (theory §5).
 
     Attributes:
         mu: Friction coefficient, > 0.
@@ -351,7 +351,7 @@ class PowerLawPatch(ContactModel):
 
 @dataclass(frozen=True)
 class HemicylinderPatch(ContactModel):
-    """Soft hemicylindrical finger, rectangle ``2a(f_z) × 2b`` (THEORY §4-5).
+    """Soft hemicylindrical finger, rectangle ``2a(f_z) × 2b`` (theory §4-5).
 
     Constraints on ``(f, m)`` in the contact frame (y along the cylinder axis):
 

@@ -1,4 +1,4 @@
-"""Friction limits of a contact patch: torsion, tipping and the limit surface (THEORY §4).
+"""Friction limits of a contact patch: torsion, tipping and the limit surface (theory §4).
 
 All functions take SI values: forces in N, lengths in m, moments in N·m. ``a`` is the disk
 radius (hemisphere) or the rectangle half-width across the cylinder axis; ``b`` the
@@ -25,7 +25,7 @@ from grasp.errors import UnknownNameError, ValidationError
 
 #: Worst ratio of the exact limit surface's radius to the ellipsoid's, over all directions:
 #: a thin strip sliding across its length, m/m_max = 1 - (f/(μN))², gives √3/2 (*derived*,
-#: THEORY §4). Disks are better (0.935 uniform, 0.940 Hertz), so this factor is safe for both.
+#: theory §4). Disks are better (0.935 uniform, 0.940 Hertz), so this factor is safe for both.
 GUARANTEED_INNER_FACTOR = math.sqrt(3.0) / 2.0
 
 PRESSURE_NAMES = {"hertz": 2.0, "uniform": math.inf}
@@ -88,7 +88,7 @@ def disk_pressure(r: ArrayLike, a: float, N: float, k: Any = "hertz") -> NDArray
 
 
 def disk_torsion_limit(N: ArrayLike, a: ArrayLike, mu: float, k: Any = "hertz") -> Any:
-    """Largest friction moment of a disk patch, ``m_max = c_k μ N a`` [N·m] (THEORY §4)."""
+    """Largest friction moment of a disk patch, ``m_max = c_k μ N a`` [N·m] (theory §4)."""
     mu = check.nonnegative("mu", mu)
     N = check.forces("N", N)
     out = disk_torsion_coefficient(k) * mu * N * np.asarray(a, dtype=float)
@@ -99,7 +99,7 @@ def rectangle_mean_radius_uniform(a: float, b: float) -> float:
     """Mean distance from the centre of the rectangle |x| ≤ a, |y| ≤ b [m].
 
     ``r̄ = (1/3)[d + (a²/(2b)) ln((b+d)/a) + (b²/(2a)) ln((a+d)/b)]``, ``d = √(a²+b²)``
-    (*derived*, THEORY §4); r̄ = 0.7652 a for a square. With uniform pressure
+    (*derived*, theory §4); r̄ = 0.7652 a for a square. With uniform pressure
     ``m_max = μ N r̄``.
     """
     a = check.positive("a", a, "m")
@@ -132,7 +132,7 @@ def rectangle_torsion_ratio(a: float, b: float, pressure: Any = "hertz") -> floa
 
     The pressure follows ``(1 - |x/a|^k)^(1/k)`` across the width and is uniform along
     the length. Tends to 1/2 as a/b → 0: a slender patch's torsion is set by its length.
-    Values for Hertz: 0.5015, 0.5049, 0.5162, 0.5733, 0.7114 at a/b = 0.05 ... 1 (THEORY §4).
+    Values for Hertz: 0.5015, 0.5049, 0.5162, 0.5733, 0.7114 at a/b = 0.05 ... 1 (theory §4).
     Hertz uses 96-point Gauss-Legendre in x = a sin θ (error < 1e-10); other k use
     adaptive quadrature.
     """
@@ -210,7 +210,7 @@ def rectangle_torsion_limit(
 def rectangle_tipping_limits(N: ArrayLike, a: float, b: float) -> tuple[Any, Any]:
     """Centre-of-pressure limits ``(|m_x|max, |m_y|max) = (b N, a N)`` of a rectangle [N·m].
 
-    Frame as in THEORY §1: y along the cylinder axis (half-length b), x across (half-width a).
+    Frame as in theory §1: y along the cylinder axis (half-length b), x across (half-width a).
     """
     N = check.forces("N", N)
     a = check.nonnegative("a", a, "m")
@@ -240,7 +240,7 @@ def limit_surface_value(
     """Ellipsoidal limit surface ``(|f_t|/(μN))² + (m_z/m_max)²`` (Xydas & Kao): ≤ 1 holds.
 
     With ``inner=True`` both semi-axes are scaled by ``factor`` (default √3/2, the worst
-    case of THEORY §4), so that ≤ 1 guarantees the load lies inside the exact surface.
+    case of theory §4), so that ≤ 1 guarantees the load lies inside the exact surface.
 
     Args:
         f_t: Tangential force magnitude(s) [N].

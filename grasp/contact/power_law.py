@@ -61,7 +61,7 @@ def predict_gamma(gamma: float, from_shape: str, to_shape: str) -> float:
     """Predict the exponent of ``to_shape`` from a measured exponent of ``from_shape``.
 
     One material has one stress exponent n, so e.g. RTV 23's γ_cy = 0.2427 gives
-    n = 0.3205 and predicts γ_sph = 0.1953 (THEORY §2).
+    n = 0.3205 and predicts γ_sph = 0.1953 (theory §2).
     """
     return gamma_from_n(n_from_gamma(gamma, from_shape), to_shape)
 

@@ -1,15 +1,15 @@
 """The hemisphere that matches a hemicylinder's torsion: the "equivalent sphere radius".
 
 The seed claims that a hemicylinder gives the contact of a *larger* hemisphere in a smaller
-finger. With the size scaling of THEORY §2 this has a number. A hemisphere of radius R
+finger. With the size scaling of theory §2 this has a number. A hemisphere of radius R
 carries at most ``m_sph(R, N) = c_k μ c_sph(R) N^(1+γ_s)`` with
-``c_sph(R) = c_ref (R/R_ref)^(1-2γ_s)`` (THEORY §4). Setting it equal to the hemicylinder's
+``c_sph(R) = c_ref (R/R_ref)^(1-2γ_s)`` (theory §4). Setting it equal to the hemicylinder's
 ``m_cyl(N) = μ N e_cyl(N)`` and solving for R gives the closed form (*derived*)::
 
     R_eq(N) = R_ref · [ e_cyl(N) / (c_k c_ref N^γ_s) ]^(1/(1-2γ_s))
 
 μ cancels (same friction on both), and the power is defined because γ_s ≤ 1/3 < 1/2.
-For a slender patch ``e_cyl → b/2`` (THEORY §4), so
+For a slender patch ``e_cyl → b/2`` (theory §4), so
 ``R_eq ≈ R_ref [b / (2 c_k c_ref N^γ_s)]^(1/(1-2γ_s))``: it grows faster than linearly
 with the cylinder's length (exponent 1/(1-2γ_s) = 1.4-1.7 for the seed's silicones) and
 falls slowly as N grows.
@@ -45,7 +45,7 @@ def equivalent_sphere_radius(
 ) -> Any:
     """Radius [m] of the hemisphere whose torsion limit equals ``cylinder``'s at force ``N``.
 
-    ``R_eq = R_ref [e_cyl(N) / (c_k c_ref N^γ_s)]^(1/(1-2γ_s))`` (module docstring; THEORY
+    ``R_eq = R_ref [e_cyl(N) / (c_k c_ref N^γ_s)]^(1/(1-2γ_s))`` (module docstring; theory
     §2 and §4). The hemisphere is of ``sphere_material`` (default: the cylinder's) with
     pressure profile ``sphere_pressure`` (its c_k).
 
@@ -74,7 +74,7 @@ def slender_equivalent_radius(
 ) -> Any:
     """Slender-patch limit of :func:`equivalent_sphere_radius`, ``e_cyl = b/2`` [m].
 
-    ``R_eq ≈ R_ref [b / (2 c_k c_ref N^γ_s)]^(1/(1-2γ_s))`` (THEORY §4: m_max ≈ μ N b/2).
+    ``R_eq ≈ R_ref [b / (2 c_k c_ref N^γ_s)]^(1/(1-2γ_s))`` (theory §4: m_max ≈ μ N b/2).
 
     Args:
         half_length: Hemicylinder half-length b = L/2 [m].

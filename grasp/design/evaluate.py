@@ -100,7 +100,7 @@ class DesignResult:
         half_width: Patch half-width a (hemisphere: patch radius) at the peak contact [m].
         half_length: Patch half-length b = L/2 [m] (None for hemispheres).
         reference_force: Force of ``torsion_capacity`` [N].
-        torsion_capacity: ``m_max`` at ``reference_force`` [N·m] (THEORY §4).
+        torsion_capacity: ``m_max`` at ``reference_force`` [N·m] (theory §4).
         equivalent_radius: Hemisphere radius with the same torsion at ``reference_force``
             [m] (hemispheres: their own radius).
         force_budget: Budget of the disturbance metric [N].

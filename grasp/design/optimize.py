@@ -5,8 +5,8 @@ For one shape, material and friction, :func:`optimize_design` solves with CasADi
     minimise   t
     over       R, L (hemicylinders), and every task's contact wrenches
     subject to t ≥ Σ_i f_z,i                       for every task (worst task sets the grip)
-               the exact power-law contact model   (THEORY §4-5, as grasp.contact.models)
-               with c(R, b) from the size scaling  (THEORY §2; b = L/2)
+               the exact power-law contact model   (theory §4-5, as grasp.contact.models)
+               with c(R, b) from the size scaling  (theory §2; b = L/2)
                R, L in the envelope; footprint π R² or 2 R L ≤ max_footprint
 
 The design variables are scaled, ``r = R/R_ref`` and ``l = L/(2 b_ref)``. The program is
@@ -126,7 +126,7 @@ def _grip(design: Design, tasks: tuple[Task, ...], settings: Settings) -> tuple[
 
 
 def torsion_arm_expr(shape: str, a: Any, b: Any, ck: Any, pressure: str) -> Any:
-    """Torsion arm ``e = m_max/(μN)`` [m] of a patch (THEORY §4) as a CasADi expression.
+    """Torsion arm ``e = m_max/(μN)`` [m] of a patch (theory §4) as a CasADi expression.
 
     Hemisphere: ``c_k a``. Hemicylinder, Hertz across the width: ``b · ratio(a/b)`` with
     the 96-point Gauss rule in ``x = a sin θ`` of
@@ -173,8 +173,8 @@ def _task_block(
 ) -> _TaskBlock:
     """Exact contact constraints and equilibrium of ``problem`` for the fingertip (c, b, γ).
 
-    ``a = c f_z^γ`` [m]; ``c`` and ``b`` are expressions of the design variables (THEORY §2).
-    Moment rows are divided by the problem's length scale (rows in N, THEORY §7).
+    ``a = c f_z^γ`` [m]; ``c`` and ``b`` are expressions of the design variables (theory §2).
+    Moment rows are divided by the problem's length scale (rows in N, theory §7).
     """
     k = problem.n_contacts
     nv = 6 if shape == "hemicylinder" else 4
@@ -202,7 +202,7 @@ def _task_block(
         lbg.append(0.0)
         ubg.append(ca.inf)
     if problem.has_hand and problem.torque_limits is not None:
-        # joint torques τ = Σ J_iᵀ λ_i^world within ±τ_max (hand tasks, THEORY §6)
+        # joint torques τ = Σ J_iᵀ λ_i^world within ±τ_max (hand tasks, theory §6)
         tau = ca.SX.zeros(problem.n_joints)
         for i, c in enumerate(problem.contacts):
             R = ca.DM(np.asarray(c.frame_world, dtype=float))

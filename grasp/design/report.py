@@ -189,7 +189,7 @@ def _representative(designs: Sequence[Design]) -> list[Design]:
 
 
 def plot_torsion_vs_force(designs: Sequence[Design], settings: Settings) -> Figure:
-    """Torsional capacity m_max [N·m] against normal force [N] (log-log, THEORY §4)."""
+    """Torsional capacity m_max [N·m] against normal force [N] (log-log, theory §4)."""
     fig = Figure(figsize=(6.5, 4.5))
     ax = fig.subplots()
     N = np.geomspace(0.1, max(settings.max_force, 10 * settings.reference_force), 60)

@@ -42,7 +42,7 @@ class Design:
         length: Hemicylinder length L [m] (patch half-length b = L/2); None for a hemisphere.
         material: Registered material name with a fitted law for ``shape`` (Table II).
         friction: Coulomb friction coefficient μ > 0.
-        pressure: Pressure profile, ``"hertz"`` or ``"uniform"`` (THEORY §4).
+        pressure: Pressure profile, ``"hertz"`` or ``"uniform"`` (theory §4).
     """
 
     shape: str
@@ -70,7 +70,7 @@ class Design:
         self.fingertip()  # the material has a law for this shape
 
     def fingertip(self) -> Hemisphere | Hemicylinder:
-        """The fingertip with the size scaling of THEORY §2 applied."""
+        """The fingertip with the size scaling of theory §2 applied."""
         if self.shape == "hemisphere":
             return Hemisphere(self.radius, self.material, pressure=self.pressure)
         return Hemicylinder(self.radius, self.length, self.material, pressure=self.pressure)

@@ -3,7 +3,7 @@
 Explicit contacts are given as world points, inward normals and, for hemicylinders, axes;
 every contact uses the design's fingertip, and the task asks for the grip that balances the
 external wrench (gravity on the object plus an extra wrench). The contact frames follow
-THEORY §1: ``z`` the inward normal, ``y`` the cylinder axis, and ``x = y × z``.
+theory §1: ``z`` the inward normal, ``y`` the cylinder axis, and ``x = y × z``.
 
 A hand task (:class:`HandTask`) names a registered hand and its fingers instead: the
 contacts then depend on the design (the fingertip is mounted on each finger and placed on

@@ -1,4 +1,4 @@
-"""The grasp map: contact wrenches to the wrench they put on the object (THEORY §6).
+"""The grasp map: contact wrenches to the wrench they put on the object (theory §6).
 
 Contact i sits at ``p_i`` (world) with frame ``R_i`` (columns: contact x, y, z axes in world,
 z the inward normal). Its wrench ``λ_i = (f_i, m_i)`` is expressed in that frame about the

@@ -2,7 +2,7 @@
 
 The first two are Pinocchio's (``pin.rpy.rpyToMatrix``, ``pin.skew``) behind a boundary that
 accepts any array-like; :func:`contact_frame` is the one builder of a contact frame from an
-inward normal and an optional tangent axis (THEORY §1).
+inward normal and an optional tangent axis (theory §1).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def skew(v: ArrayLike) -> FloatArray:
 def contact_frame(
     normal: ArrayLike, axis: ArrayLike | None = None, *, name: str = "normal"
 ) -> FloatArray:
-    """Contact frame (3×3, columns x, y, z in world) from the inward unit normal (THEORY §1).
+    """Contact frame (3×3, columns x, y, z in world) from the inward unit normal (theory §1).
 
     ``z`` is the inward unit normal. With ``axis`` (a hemicylinder's axis), ``y`` is its
     projection on the tangent plane; without it, ``y`` comes deterministically from the

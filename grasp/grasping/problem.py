@@ -1,4 +1,4 @@
-"""The grip-force problem: contacts, loads, hand limits and an objective (THEORY §6).
+"""The grip-force problem: contacts, loads, hand limits and an objective (theory §6).
 
 A :class:`GraspProblem` is validated when it is made and never changes. It says which
 wrenches the object must resist (load cases), where the contacts are and what each can
@@ -6,7 +6,7 @@ transmit (a :mod:`grasp.contact.models` model), optionally the hand's Jacobians 
 limits, and what to optimise. Each load case gets its own contact wrenches; the torque
 limits and normal-force bounds apply to every case.
 
-Equilibrium of load case k (THEORY §6): ``Σ_i G_i λ_i^k + w_k = 0``, with ``G_i`` from
+Equilibrium of load case k (theory §6): ``Σ_i G_i λ_i^k + w_k = 0``, with ``G_i`` from
 :func:`grasp.geometry.grasp_map.contact_wrench_map` and ``λ_i^k`` the local wrench of
 contact i, which the finger applies on the object.
 
@@ -110,7 +110,7 @@ class Contact:
         jacobian: Optional 6×nv world-aligned frame Jacobian of the finger at the contact
             point (rows: linear, angular), so that ``τ = Jᵀ λ^world``.
         friction_safety_factor: ``k > 0``: the contact is solved with ``μ/k`` for sliding
-            and torsion alike (THEORY §9), so its forces still hold when the true friction
+            and torsion alike (theory §9), so its forces still hold when the true friction
             is only ``μ/k``. ``friction`` stays the nominal μ; :attr:`wrench_model` carries
             ``μ/k``.
     """
@@ -192,7 +192,7 @@ class Contact:
 
 @dataclass(frozen=True)
 class GraspProblem:
-    """A validated grip-force problem (THEORY §6).
+    """A validated grip-force problem (theory §6).
 
     Attributes:
         contacts: The contacts (at least one), names unique.
@@ -359,7 +359,7 @@ class GraspProblem:
         return tuple(c.wrench_model for c in self.contacts)
 
     def contact_map(self, i: int) -> NDArray[np.float64]:
-        """6×6 ``G_i``: local wrench of contact i to the object wrench about o (THEORY §6)."""
+        """6×6 ``G_i``: local wrench of contact i to the object wrench about o (theory §6)."""
         c = self.contacts[i]
         return contact_wrench_map(c.point_world, c.frame_world, self.origin_world)
 

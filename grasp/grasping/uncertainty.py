@@ -1,6 +1,6 @@
 """Uncertainty sets and their worst cases: friction ranges, power-law regions, load ranges.
 
-A robust grip force holds for every value in a stated set (THEORY §9). Each set here comes
+A robust grip force holds for every value in a stated set (theory §9). Each set here comes
 with the worst case the solver uses, and whether that worst case is exact or a bound:
 
 - **Friction** ``μ ∈ [μ_min, μ_max]`` (:class:`Range`): every contact constraint tightens as
@@ -116,7 +116,7 @@ class PowerLawRegion:
             raise ValidationError(f"{self.c.name}.min", self.c.low, "c > 0 m·N^-γ")
         if self.gamma.low < 0.0 or self.gamma.high > 1.0:
             raise ValidationError(
-                self.gamma.name, self.gamma.to_dict(), "exponents in [0, 1] (THEORY §2)"
+                self.gamma.name, self.gamma.to_dict(), "exponents in [0, 1] (theory §2)"
             )
 
     @classmethod

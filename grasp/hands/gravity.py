@@ -1,7 +1,7 @@
 """The links' own weight at the joints, and what is left of the torque limits for the grip.
 
 A hand holding an object at rest needs, at each joint, the torque of the contacts plus the
-torque that holds its own links up (THEORY §6 with the links' weight):
+torque that holds its own links up (theory §6 with the links' weight):
 
     τ = τ_contact + τ_gravity,   τ_contact = Σ_i J_iᵀ λ_i,   τ_gravity = g(q),
 

@@ -1,4 +1,4 @@
-"""Contact kinematics of a hand on an object (THEORY §1, §6).
+"""Contact kinematics of a hand on an object (theory §1, §6).
 
 For each chosen finger at configuration ``q`` this finds the fingertip's contact with the
 object and returns, in the **world** frame:
@@ -21,7 +21,7 @@ i.e. its gap is that of a capsule (rounded ends) of radius R around the axis seg
 **Hemicylinder: where along the axis.** ``axial_offset`` ``s`` [m] is the tip's contact
 point ``c − R n_out`` projected on the tip axis, measured from the tip centre (the middle of
 the axis): ``s = (c − R n_out − c_mid) · axis``; at contact (gap 0) it is the projection of
-``point_world``. THEORY §4 models the patch as the rectangle ``2a × 2b`` *centred on the
+``point_world``. theory §4 models the patch as the rectangle ``2a × 2b`` *centred on the
 contact* with ``b = L/2``, i.e. the line contact along the whole side, which is exact only
 for ``s = 0``. ``on_side`` says whether the contact lies on the cylindrical side at all,
 ``|s| ≤ L/2``; beyond that it is on the capsule's rounded end, past the rim of the real
@@ -349,7 +349,7 @@ def wrench_local_to_world(frame_world: ArrayLike, wrench_local: ArrayLike) -> Fl
 def joint_torques(
     jacobians: Sequence[ArrayLike] | ArrayLike, wrenches_world: Sequence[ArrayLike] | ArrayLike
 ) -> FloatArray:
-    """Joint torques ``τ = Σ_i J_iᵀ λ_i`` [N·m; N for prismatic joints] (THEORY §6).
+    """Joint torques ``τ = Σ_i J_iᵀ λ_i`` [N·m; N for prismatic joints] (theory §6).
 
     Args:
         jacobians: k Jacobians 6×nv at the contact points, world axes (``Contact.jacobian``).

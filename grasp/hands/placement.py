@@ -56,7 +56,7 @@ COLLISION_MARGIN = 0.001
 #: Gap between the palm and the object in :func:`default_base_pose` [m].
 PALM_CLEARANCE = 0.03
 #: Largest accepted |s| of a hemicylinder contact [m]: its distance along the tip axis from
-#: the tip centre (:attr:`grasp.hands.kinematics.Contact.axial_offset`). THEORY §4 centres
+#: the tip centre (:attr:`grasp.hands.kinematics.Contact.axial_offset`). theory §4 centres
 #: the 2a × 2b patch on the contact with b = L/2, which fits the fingertip only at s = 0.
 AXIAL_TOLERANCE = 1e-3
 

@@ -3,7 +3,7 @@
 :func:`reproduce_paper` redraws Figs 5-13 (see :mod:`grasp.paper.figures`) and computes two
 checks of the theory against the paper's own numbers:
 
-- the Table II cross-check (THEORY §2): one material has one stress exponent n, so the
+- the Table II cross-check (theory §2): one material has one stress exponent n, so the
   hemicylinder exponent ``γ_cy = n/(n+1)`` (Eq. 18) predicts the hemisphere exponent
   ``γ_sph = n/(2n+1)`` (Eq. 1); the prediction is compared with the measured γ_sph;
 - the critical force ``N_C`` (Eq. 29) of a linear finger (γ = 1/2) and the viscoelastic
@@ -39,7 +39,7 @@ VISCOELASTIC = "viscoelastic"
 
 
 def crosscheck_table(names: tuple[str, ...] = SILICONES) -> list[dict[str, Any]]:
-    """Table II cross-check: γ_sph predicted from γ_cy vs measured (THEORY §2).
+    """Table II cross-check: γ_sph predicted from γ_cy vs measured (theory §2).
 
     For each material: ``n = γ_cy/(1-γ_cy)`` (inverse of Eq. 18), ``γ_sph = n/(2n+1)``
     (Eq. 1) and ``error_percent = 100 (predicted - measured)/measured``.

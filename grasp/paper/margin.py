@@ -5,7 +5,7 @@ Two soft hemispheres pinch a box and resist a torsion T about the pinch axis (th
 records:
 
 - the power-law optimum ``N*(T)``, per finger; its closed form is
-  ``N* = (T/(2 c_k μ c))^(1/(1+γ))`` (THEORY §4), a line of slope ``1/(1+γ)`` in log-log;
+  ``N* = (T/(2 c_k μ c))^(1/(1+γ))`` (theory §4), a line of slope ``1/(1+γ)`` in log-log;
 - MuJoCo's threshold: the smallest scale S of the optimum's normal forces that still holds
   in the simulation (:func:`grasp.sim.threshold`), drawn as ``S N*``; the scene uses the
   optimum's patch, so a threshold of 1 says the solver's forces are exactly the least that

@@ -1,4 +1,4 @@
-"""Force closure with soft contacts: an exact strict-interior test (THEORY §5-6).
+"""Force closure with soft contacts: an exact strict-interior test (theory §5-6).
 
 A grasp is in force closure when it can resist every wrench, given enough squeezing force.
 Classically (Murray, Li & Sastry, Prop. 5.2) this holds iff the grasp map restricted to

@@ -4,7 +4,7 @@ Wrenches ``w = (f, m)`` [N, N·m] are compared in the *scaled* wrench space
 ``ŵ = (f, m/L)`` [N], with a characteristic length ``L`` [m] (by default the grasp's
 :attr:`~grasp.grasping.problem.GraspProblem.length_scale`, the largest contact distance from
 the object origin). A unit direction ``u ∈ S^5`` of that space is the physical disturbance
-direction ``d = (u_f, L u_m)`` (THEORY §6).
+direction ``d = (u_f, L u_m)`` (theory §6).
 
 :func:`fibonacci_directions` is a generalised spherical Fibonacci set: a Kronecker (golden
 ratio type) sequence in the unit cube ``[0, 1)^5`` — the ``R_5`` sequence, the

@@ -1,7 +1,7 @@
 """Largest disturbance wrench a grasp resists along a direction, with soft contacts.
 
 For a grasp (its contacts and their models), a direction ``d`` [N, N·m] (world axes, about
-the object origin) and force limits, the quality along ``d`` is (THEORY §6)
+the object origin) and force limits, the quality along ``d`` is (theory §6)
 
     maximise s   s.t.  Σ_i G_i λ_i + s d + w_ext = 0,   λ_i admissible (exact model),
                        Σ_i f_z,i ≤ N_budget  and/or  f_z,i ≤ f_max,
@@ -12,7 +12,7 @@ multiples of ``d`` (for a unit force direction, newtons; for a unit moment, N·m
 - **Convex models** (point, fixed patch): one SOCP, exact (to solver tolerance);
   ``lower_bound = upper_bound = s``.
 - **Variable patches** (power law, hemicylinder): the wrench set at the budget is not convex
-  (THEORY §5). The answer is computed by the sequential conic scheme of
+  (theory §5). The answer is computed by the sequential conic scheme of
   :mod:`grasp.solvers.sequential` adapted to this objective: the first program holds every
   variable patch as a point contact (exact-feasible: a point contact's wrenches are
   admissible for every patch), and each next program is the convex restriction linearised

@@ -9,7 +9,7 @@ along ``u`` at the stated force budget (:func:`grasp.quality.disturbance.max_dis
 For a convex wrench set W containing the origin (point and fixed-patch contacts), Q is the
 radius of the largest ball about the origin inside W (in the scaled space): the L1
 (budget ``Σ f_z ≤ N``) or L∞ (``f_z ≤ f_max``) Ferrari-Canny metric with soft contacts.
-With power-law patches W depends on the budget and is not convex (THEORY §5-6), so Q must be
+With power-law patches W depends on the budget and is not convex (theory §5-6), so Q must be
 read with its budget and units.
 
 **Directions and the sampling error.** ``Q`` is estimated on ``n`` directions ``u_j``

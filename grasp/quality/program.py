@@ -1,4 +1,4 @@
-"""The disturbance program: largest ``s`` with ``Σ_i G_i λ_i + s d + w_ext = 0`` (THEORY §6).
+"""The disturbance program: largest ``s`` with ``Σ_i G_i λ_i + s d + w_ext = 0`` (theory §6).
 
 One conic program per grasp: a :class:`grasp.solvers.clarabel.ClarabelProgram` of the
 grasp as a 1-case ``max_margin`` problem (:func:`base_problem`), whose margin column is

@@ -1,4 +1,4 @@
-"""Per-contact slip margins: how far each contact is from its friction limit (THEORY §4-5).
+"""Per-contact slip margins: how far each contact is from its friction limit (theory §4-5).
 
 At a contact wrench ``λ = (f, m)`` the exact friction limit is the limit surface
 ``‖(f_t, m_z/e(f_z))‖ ≤ μ f_z`` (point contact: ``‖f_t‖ ≤ μ f_z``; the linear fixed patch:

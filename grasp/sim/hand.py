@@ -9,7 +9,7 @@ fingertip's radius at its tip centre; it is the only geometry that touches the o
 in the solve without finger gravity.
 
 Control of each joint: the feed-forward torque ``S τ``, ``τ = Σ_i J_iᵀ λ_i^world`` of the
-solved load case (THEORY §6), plus a weak PD about the solved ``q`` that keeps the fingers
+solved load case (theory §6), plus a weak PD about the solved ``q`` that keeps the fingers
 in their posture where the contacts leave them free (gains :data:`PD_GAINS`).
 """
 

@@ -8,7 +8,7 @@ the object's origin, where its centre of mass is put.
 
 Each fingertip-object pair is an explicit ``<pair>`` with ``condim="4"`` and the nominal
 friction μ; the torsional coefficient is ``m_max/N`` of the solved patch,
-``μ e(f_z)`` [m] (THEORY §5: MuJoCo's elliptic cone with condim 4 is the fixed-patch
+``μ e(f_z)`` [m] (theory §5: MuJoCo's elliptic cone with condim 4 is the fixed-patch
 ellipsoid ``‖(f_t, m_z/e)‖ ≤ μ f_z``). A point contact gets ``condim="3"``. A hemicylinder
 tip is simulated as a sphere with its torsion coefficient: its tipping limits are not
 modelled (the result says so).

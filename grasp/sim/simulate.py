@@ -15,7 +15,7 @@ degrees.
 A scale S ≠ 1 changes the squeeze only. When the load has a component along the contact
 normals (a push into one finger), the scaled normal forces no longer balance it and the
 object drifts whatever the friction: force margin comes from a friction safety factor in the
-problem, not from squeezing harder (THEORY §9).
+problem, not from squeezing harder (theory §9).
 """
 
 from __future__ import annotations

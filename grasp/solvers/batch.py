@@ -1,4 +1,4 @@
-"""Many candidate grasps in one call, reusing the program's structure (THEORY §7).
+"""Many candidate grasps in one call, reusing the program's structure (theory §7).
 
 A planner evaluates hundreds of candidate grasps that differ in where the contacts are and
 what load they carry, not in what the contacts are. For those, the conic program of
@@ -202,7 +202,7 @@ class BatchResult:
             :mod:`grasp.solvers.engine`), ``"clarabel"`` or ``"sequential"`` (reference).
         fallback_rows: Indices of the rows the batched core handed to the reference path.
         d_objective_d_points: (n, k, 3) ``∂J*/∂p_i`` [N/m] (``gradients=True``; NaN
-            unless optimal), THEORY §8.
+            unless optimal), theory §8.
         d_objective_d_frames: (n, k, 3, 3) ``∂J*/∂R_i`` [N] as a free matrix.
         d_objective_d_wrenches: (n, K, 6) ``∂J*/∂w_k`` (the equilibrium multipliers ν).
         degenerate: (n,) the optimum is degenerate (a released contact, a limit active

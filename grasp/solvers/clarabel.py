@@ -1,11 +1,11 @@
-"""The fast path: Clarabel called directly with prebuilt sparse data (THEORY §7).
+"""The fast path: Clarabel called directly with prebuilt sparse data (theory §7).
 
 :class:`ClarabelProgram` builds the program's structure once (:func:`conic.structure`:
 pattern, cones and the index maps of every value), makes a ``clarabel.DefaultSolver``, and
 loads new data of the same structure by computing only the values
 (:func:`conic.values`, vectorised) and passing them to ``DefaultSolver.update``. Presolve
 and the dropping of structural zeros are off so that updates are allowed. The torsion
-variable is ``m_z/e`` (THEORY §7). Convex models enter exactly (point, fixed patch); the
+variable is ``m_z/e`` (theory §7). Convex models enter exactly (point, fixed patch); the
 variable patches enter through the restrictions of :mod:`grasp.solvers.sequential`, which
 uses this class for every step.
 

@@ -15,7 +15,7 @@ second-order cones). The program is built in two passes:
 keeps the structure and re-solves new values with ``DefaultSolver.update``; every explicit
 zero is kept, so the pattern is fixed by the structure alone.
 
-Variables per load case and contact are the *scaled* local wrench (THEORY §7: optimise
+Variables per load case and contact are the *scaled* local wrench (theory §7: optimise
 ``m/e``, not ``m``): ``(f_x, f_y, f_z)`` in N, the torsion ``t = m_z/e_s`` in N with a
 scaling arm ``e_s`` [m], and for a hemicylinder the tipping moments ``u_x = m_x/b``,
 ``u_y = m_y/s_y`` in N. Equilibrium rows for moments are divided by the problem's length
@@ -24,7 +24,7 @@ scale so that every row is in newtons.
 Contact kinds (how a contact enters the program):
 
 - ``"point"``: ``‖(f_x, f_y)‖ ≤ μ f_z``;
-- ``"ellipsoid"``: ``‖(f_x, f_y, t)‖ ≤ μ f_z`` with ``m_z = e t`` (fixed patch, THEORY §5);
+- ``"ellipsoid"``: ``‖(f_x, f_y, t)‖ ≤ μ f_z`` with ``m_z = e t`` (fixed patch, theory §5);
 - ``"linear"``: ``‖f_t‖ ≤ μ f_z`` and ``|t| ≤ μ f_z``;
 - ``"ccp"``: the convex restriction of the exact variable patch used by
   :mod:`grasp.solvers.sequential` (see there), with two second-order cones:

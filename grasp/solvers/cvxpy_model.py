@@ -3,7 +3,7 @@
 For convex contact models (point, fixed patch), load case k:
 
     minimise    objective (Σ f_z, max f_z, Σ‖τ‖², or -s)
-    subject to  Σ_i G_i λ_i^k + w_k = 0                          (equilibrium, THEORY §6)
+    subject to  Σ_i G_i λ_i^k + w_k = 0                          (equilibrium, theory §6)
                 ‖(f_x, f_y)‖ ≤ μ f_z                              (point)
                 ‖(f_x, f_y, ρ t)‖ ≤ μ f_z,  m_z = e₀ t            (fixed patch, ρ = e₀/e)
                 f_min ≤ f_z ≤ f_max,  |τ^k| ≤ τ_max,  τ^k = Σ_i H_i λ_i^k
@@ -11,7 +11,7 @@ For convex contact models (point, fixed patch), load case k:
 Everything that can change between solves is a cvxpy ``Parameter`` (the problem is DPP):
 the grasp-map blocks ``G_i``, the loads ``w_k``, the torsion-arm ratios ``ρ_i`` (so the
 arms ``e_i`` enter as parameters, while the torsion variable stays scaled by the arm of the
-first build, THEORY §7), friction, bounds, torque maps ``H_i = J_iᵀ diag(R_i, R_i)`` and
+first build, theory §7), friction, bounds, torque maps ``H_i = J_iᵀ diag(R_i, R_i)`` and
 limits. :meth:`CvxpyModel.update` loads a new problem of the same structure; cvxpy then
 reuses its compiled form. Solved by Clarabel.
 """

@@ -1,4 +1,4 @@
-"""What the equilibrium rows and the exact check need from a grasp (THEORY §6).
+"""What the equilibrium rows and the exact check need from a grasp (theory §6).
 
 :class:`Geometry` holds a grasp's vectorised grasp-map blocks, length scale and loads;
 :func:`largest_wrench` is the one norm of an equilibrium error or a load (force norm, moment
@@ -20,7 +20,7 @@ from grasp.grasping.problem import GraspProblem
 def grasp_maps(
     points: NDArray[np.float64], frames: NDArray[np.float64], origin: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """``G_i`` for (..., k) contacts: (..., k, 6, 6) (THEORY §6, vectorised).
+    """``G_i`` for (..., k) contacts: (..., k, 6, 6) (theory §6, vectorised).
 
     The same blocks as :func:`grasp.geometry.grasp_map.contact_wrench_map`.
     """

@@ -1,6 +1,6 @@
 """A cheap global check for co-located variable patches (issue 16, item 2).
 
-The exact power-law and hemicylinder models are not convex (THEORY §5): the torsion
+The exact power-law and hemicylinder models are not convex (theory §5): the torsion
 capacity ``m_max ∝ N^(1+γ)`` is convex in the normal force, so where two or more patches
 sit at the same point with the same normal (co-located "twins": two fingers pressing on
 one spot, or a contact listed twice), concentrating the force on one of them carries more

@@ -1,4 +1,4 @@
-"""CasADi + IPOPT on the exact (non-convex) contact constraints (THEORY §5, approach b).
+"""CasADi + IPOPT on the exact (non-convex) contact constraints (theory §5, approach b).
 
 The second-order cones are written in smooth form, ``μ f_z - sqrt(‖f_t‖² + (m_z/e(f_z))²
 + δ²) ≥ 0`` (δ = :data:`DELTA_FRACTION` of the force scale; the squared form

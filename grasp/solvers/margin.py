@@ -1,4 +1,4 @@
-"""How much margin a solution has: friction and load factors at its forces (THEORY §9).
+"""How much margin a solution has: friction and load factors at its forces (theory §9).
 
 A ``min_normal_force`` optimum puts every active contact on its friction limit: it has no
 margin, and a robot that applies exactly these forces drops the object at the first
@@ -8,7 +8,7 @@ wrenches, never guessed:
 - **friction margin** ``s_μ``: the largest factor by which every contact's friction could be
   lower than its nominal μ with the solved wrenches still admissible,
   ``s_μ = min_{k,i} 1/u_i^k`` with ``u = ‖(f_t, m_z/e(f_z))‖/(μ f_z)`` at the nominal μ
-  (the torsion arm ``e`` does not depend on μ, THEORY §5; tipping limits do not involve μ).
+  (the torsion arm ``e`` does not depend on μ, theory §5; tipping limits do not involve μ).
   A solve with a friction safety factor ``k`` has ``s_μ = k`` at a ``min_normal_force``
   optimum. It is exact for the solved wrenches; the contacts could share the load
   differently, so the true margin can only be larger.
@@ -36,7 +36,7 @@ from grasp.contact.models import RELEASED_FORCE
 NO_MARGIN = 1.0 + 1e-3
 
 #: Largest ``a/R`` (patch half-width over fingertip radius) inside the range the built-in
-#: materials' laws were measured over (THEORY §2: a few mm on R = 7.6 mm tips).
+#: materials' laws were measured over (theory §2: a few mm on R = 7.6 mm tips).
 MEASURED_PATCH_RATIO = 0.7
 
 
@@ -105,7 +105,7 @@ def _fixed_normal_cone(contact: Any, lam: Any, fz: float) -> list[Any]:
     """The contact's admissible wrenches ``lam`` (a cvxpy 6-vector) at normal force ``fz``.
 
     With ``f_z`` fixed the torsion arm ``e(f_z)`` and the tipping limits are constants, so
-    every model is a convex cone (THEORY §5), with the nominal friction μ.
+    every model is a convex cone (theory §5), with the nominal friction μ.
     """
     import cvxpy as cp
 

@@ -1,4 +1,4 @@
-"""Newton polish of the exact KKT system for power-law patches (THEORY §5, docs/solvers.md).
+"""Newton polish of the exact KKT system for power-law patches (theory §5, docs/solvers.md).
 
 The sequential conic method (:mod:`grasp.solvers.sequential`) reaches a KKT point of the
 exact non-convex problem at a linear rate, one conic program per step. Near the solution

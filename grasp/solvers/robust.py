@@ -1,4 +1,4 @@
-"""Grip forces that hold for every power law in a (c, γ) box (THEORY §9).
+"""Grip forces that hold for every power law in a (c, γ) box (theory §9).
 
 The smallest patch over the box, ``a_min(N)`` (:meth:`PowerLawRegion.min_half_width`), is
 the exact worst case at each force, but it is not a power law. :func:`solve_robust` solves

@@ -4,7 +4,7 @@ A :class:`Scene` holds, in the **world** frame and SI units:
 
 - the object (a :class:`~grasp.geometry.objects.GraspObject`: shape, size, pose);
 - one :class:`ContactView` per contact: point, contact frame (columns x, y, z in world,
-  z the inward normal, THEORY §1), the force the finger puts on the object [N], the
+  z the inward normal, theory §1), the force the finger puts on the object [N], the
   friction utilisation in [0, 1] and the contact patch (disk of radius ``a``, or rectangle
   ``2a × 2b`` with ``a`` across along contact x and ``b`` along the hemicylinder's axis y);
 - optionally the external load on the object, the hand's link meshes (:class:`MeshView`:
@@ -101,7 +101,7 @@ def utilisation(
 ) -> float:
     """How close a contact is to its limit: ``√((‖f_t‖/(μ f_z))² + (m_z/m_max)²)`` in [0, 1].
 
-    This is the ellipsoidal limit surface of THEORY §4 (the solver's ``utilisation``,
+    This is the ellipsoidal limit surface of theory §4 (the solver's ``utilisation``,
     ``‖(f_t, m_z/e)‖/(μ f_z)`` with ``e = m_max/(μ f_z)``), clipped to [0, 1].
 
     Args:

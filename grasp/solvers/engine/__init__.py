@@ -15,7 +15,7 @@
   with its Newton polish) per grasp, sharing a program cache.
 
 With ``gradients=True`` the result also carries ``∂J*/∂p``, ``∂J*/∂R`` and ``∂J*/∂w``
-(:mod:`grasp.solvers.engine.gradients`, THEORY §8) and a per-row ``degenerate`` flag.
+(:mod:`grasp.solvers.engine.gradients`, theory §8) and a per-row ``degenerate`` flag.
 """
 
 from __future__ import annotations

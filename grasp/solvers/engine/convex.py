@@ -1,7 +1,7 @@
 """The batched interior-point path for convex templates (point and fixed-patch contacts).
 
 Each grasp and load case is one small second-order cone program in the scaled contact
-variables ``u_i = (μ_i f_z, f_x, f_y, t)``, ``m_z = e_i t`` (THEORY §5, §7: the friction
+variables ``u_i = (μ_i f_z, f_x, f_y, t)``, ``m_z = e_i t`` (theory §5, §7: the friction
 cone becomes the unit Lorentz cone, the torsion is scaled by the patch's arm):
 
     min Σ_i u_i0/μ_i   s.t.   Σ_i A_i u_i = −ŵ,   u_i ∈ Q⁴,
@@ -17,7 +17,7 @@ Every row the kernel solves is checked against the exact contact models by
 :func:`grasp.solvers.solution.residuals_many` (the same check as the Clarabel path); a row
 the kernel does not solve, or that fails the check, is solved again by the Clarabel
 reference path, which decides infeasibility. The multiplier of the equilibrium rows,
-``ν = ∂J*/∂w`` (THEORY §8), is the kernel's dual ``y`` scaled back to newtons.
+``ν = ∂J*/∂w`` (theory §8), is the kernel's dual ``y`` scaled back to newtons.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Exact power-law patches in batch: frozen-patch sweeps, then the batched KKT polish.
 
-The exact problem with power-law patches (THEORY §5) is not convex, but near a solution it
+The exact problem with power-law patches (theory §5) is not convex, but near a solution it
 is smooth once the active set is known. Per grasp and load case:
 
 1. **Frozen-patch sweeps.** Each power-law contact is frozen at the torsion arm of its

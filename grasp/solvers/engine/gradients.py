@@ -1,4 +1,4 @@
-"""Gradients of the optimal grip force with respect to the grasp (THEORY §8).
+"""Gradients of the optimal grip force with respect to the grasp (theory §8).
 
 With equilibrium ``Σ_i G_i(p_i, R_i) λ_i + w = 0`` and the Lagrangian
 ``L = J + νᵀ(Σ_i G_i λ_i + w) + (contact terms on the local wrenches only)``, the envelope

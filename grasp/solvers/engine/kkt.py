@@ -1,4 +1,4 @@
-"""Batched Newton polish of the KKT system at a known active set (THEORY §5, §8).
+"""Batched Newton polish of the KKT system at a known active set (theory §5, §8).
 
 An interior-point iterate stops a little inside the cones, and its multipliers carry the
 error of the last step (about 1e-5 relative on the benchmark's grasps: fine for the

@@ -1,4 +1,4 @@
-"""A hemicylinder's rectangle ``2a(f) × 2b``: torsion and tipping (THEORY §4-5); not convex."""
+"""A hemicylinder's rectangle ``2a(f) × 2b``: torsion and tipping (theory §4-5); not convex."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Point contact with friction: ``‖(f_x, f_y)‖ ≤ μ f_z`` (THEORY §5); convex."""
+"""Point contact with friction: ``‖(f_x, f_y)‖ ≤ μ f_z`` (theory §5); convex."""
 
 from __future__ import annotations
 

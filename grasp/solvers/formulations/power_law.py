@@ -1,4 +1,4 @@
-"""A hemisphere's disk ``a = c f^γ``: torsion arm ``e(f) = c_k c f^γ`` (THEORY §5); not convex."""
+"""A hemisphere's disk ``a = c f^γ``: torsion arm ``e(f) = c_k c f^γ`` (theory §5); not convex."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Exact variable patches by sequential convex programming with feasible iterates (THEORY §5).
+"""Exact variable patches by sequential convex programming with feasible iterates (theory §5).
 
 The power-law soft finger ``‖(f_t, m_z/e(f_z))‖ ≤ μ f_z`` and the hemicylinder are not
 convex. With the scaled torsion ``t = m_z/ē``, ``ē = e(f̄)`` the arm at the current normal
