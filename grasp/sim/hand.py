@@ -20,7 +20,14 @@ from typing import Any
 import numpy as np
 
 from grasp.errors import ValidationError
-from grasp.sim.scene import SimOptions, _object_body, _quat, _v, _xml_name, torsion_coefficient
+from grasp.sim.scene import (
+    SimOptions,
+    _object_body,
+    _quat,
+    _v,
+    mjcf,
+    torsion_coefficient,
+)
 
 #: Proportional [N·m/rad] and derivative [N·m·s/rad] gains of the weak PD about the solved q.
 PD_GAINS = (0.2, 0.005)
@@ -118,21 +125,11 @@ def build_hand_scene(
         f'<body name="hand" pos="{_v(info["base_position"])}" quat="{_v(_quat(base_R))}">'
         f"{''.join(tips.get(0, []))}{root}</body>"
     )
-    motors = "".join(
+    motors = [
         f'<motor name="{model.names[j]}" joint="{model.names[j]}" gear="1"/>'
         for j in range(1, model.njoints)
-    )
-    return (
-        f'<mujoco model="{_xml_name(problem.name)}">'
-        f'<option timestep="{options.timestep}" gravity="0 0 0" cone="elliptic" '
-        f'impratio="{options.impratio}" noslip_iterations="{int(options.noslip_iterations)}" '
-        f'integrator="implicitfast"/>'
-        '<default><geom contype="0" conaffinity="0"/></default>'
-        f"<worldbody>{_object_body(obj, problem, options)}{hand_body}</worldbody>"
-        f"<contact>{''.join(pairs)}</contact>"
-        f"<actuator>{motors}</actuator>"
-        "</mujoco>"
-    )
+    ]
+    return mjcf(problem, options, _object_body(obj, problem, options) + hand_body, pairs, motors)
 
 
 def hand_controller(problem: Any, solution: Any, case: int, scale: float, model: Any):

@@ -199,13 +199,20 @@ def build_scene(
             f'solref="{_v(options.solref)}"/>'
         )
         motors.append(f'<motor name="push{i}" joint="slide{i}" gear="1"/>')
+    return mjcf(
+        problem, options, _object_body(obj, problem, options) + "".join(bodies), pairs, motors
+    )
+
+
+def mjcf(problem: Any, options: SimOptions, bodies: str, pairs: list, motors: list) -> str:
+    """The MJCF document of a scene: options, world bodies, contact pairs and motors."""
     return (
         f'<mujoco model="{_xml_name(problem.name)}">'
         f'<option timestep="{options.timestep}" gravity="0 0 0" cone="elliptic" '
         f'impratio="{options.impratio}" noslip_iterations="{int(options.noslip_iterations)}" '
         f'integrator="implicitfast"/>'
         '<default><geom contype="0" conaffinity="0"/></default>'
-        f"<worldbody>{_object_body(obj, problem, options)}{''.join(bodies)}</worldbody>"
+        f"<worldbody>{bodies}</worldbody>"
         f"<contact>{''.join(pairs)}</contact>"
         f"<actuator>{''.join(motors)}</actuator>"
         "</mujoco>"
