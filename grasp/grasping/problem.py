@@ -26,6 +26,7 @@ Objectives (all normal forces in N):
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -363,9 +364,12 @@ class GraspProblem:
         c = self.contacts[i]
         return contact_wrench_map(c.point_world, c.frame_world, self.origin_world)
 
-    @property
+    @functools.cached_property
     def length_scale(self) -> float:
-        """``r = max_i ‖p_i - o‖`` [m] (≥ 1 mm): turns moment residuals into newtons."""
+        """``r = max_i ‖p_i - o‖`` [m] (≥ 1 mm): turns moment residuals into newtons.
+
+        Computed once per problem (the problem is frozen; every exact check reads it).
+        """
         r = max(float(np.linalg.norm(c.point_world - self.origin_world)) for c in self.contacts)
         return max(r, 1e-3)
 

@@ -20,9 +20,8 @@ global certificate in general: the result's certificate stays ``"local"``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
-
-import numpy as np
 
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.solution import Solution, objective_value, residuals
@@ -39,7 +38,6 @@ def colocated_groups(problem: GraspProblem) -> list[list[int]]:
     Only contacts that may be released (lower normal-force bound 0) and are not already
     (upper bound 0) are grouped.
     """
-    tol = COLOCATED_DISTANCE * problem.length_scale
     free = [
         i
         for i, c in enumerate(problem.contacts)
@@ -47,21 +45,30 @@ def colocated_groups(problem: GraspProblem) -> list[list[int]]:
         and c.normal_force_bounds[0] == 0.0
         and c.normal_force_bounds[1] != 0.0
     ]
+    if len(free) < 2:
+        return []
+    # plain floats: this runs after every sequential solve, for a handful of contacts
+    P = [problem.contacts[i].point_world.tolist() for i in free]
+    N = [problem.contacts[i].frame_world[:, 2].tolist() for i in free]
+    tol = COLOCATED_DISTANCE * problem.length_scale
+    n = len(free)
+    pair = [
+        [
+            ia != ib
+            and math.dist(P[ia], P[ib]) <= tol
+            and sum(x * y for x, y in zip(N[ia], N[ib], strict=True)) >= 1.0 - COLOCATED_NORMAL
+            for ib in range(n)
+        ]
+        for ia in range(n)
+    ]
+    if not any(any(row) for row in pair):
+        return []
     groups: list[list[int]] = []
     seen: set[int] = set()
-    for a in free:
+    for ia, a in enumerate(free):
         if a in seen:
             continue
-        ca = problem.contacts[a]
-        group = [a]
-        for b in free:
-            if b <= a or b in seen:
-                continue
-            cb = problem.contacts[b]
-            close = float(np.linalg.norm(ca.point_world - cb.point_world)) <= tol
-            same = float(ca.frame_world[:, 2] @ cb.frame_world[:, 2]) >= 1.0 - COLOCATED_NORMAL
-            if close and same:
-                group.append(b)
+        group = [a] + [b for ib, b in enumerate(free) if ib > ia and b not in seen and pair[ia][ib]]
         if len(group) > 1:
             groups.append(group)
             seen.update(group)

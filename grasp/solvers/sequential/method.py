@@ -23,13 +23,13 @@ from numpy.typing import NDArray
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic, polish
 from grasp.solvers.clarabel import (
+    FORCE_CAP_RATIO,
     INFEASIBLE_STATUSES,
     SOLVED_STATUSES,
     ClarabelProgram,
     RawResult,
     certify_infeasible,
     finish,
-    force_cap,
     frozen_spec,
 )
 from grasp.solvers.conic import Geometry
@@ -314,7 +314,7 @@ class SequentialMethod:
         # about a quarter faster than the restriction's structure); the restricted steps then
         # get their own program if the polish cannot certify
         guess = frozen_spec if self.use_newton else frozen_guess_spec
-        cap = force_cap(problem)
+        cap = FORCE_CAP_RATIO * self.scale  # clarabel.force_cap, from the scale made above
         while True:
             prog = self.program(problem, [guess(m, f_ref) for m in models], start_settings)
             raw = self.run(prog)
