@@ -52,38 +52,31 @@ def _threads() -> int:
     return int(numba.get_num_threads())
 
 
-def _use_batched(template: GraspProblem, engine: str) -> bool:
+def _use_engine(template: GraspProblem, engine: str) -> bool:
+    """Whether the compiled core takes ``template`` (convex or batched exact path).
+
+    The convex path serves point and fixed-patch contacts, the batched exact path
+    (:mod:`grasp.solvers.engine.exact`) power-law ones.
+
+    ``engine="batched"`` insists (an unsupported template or a missing numba is an error);
+    ``"auto"`` takes the core where it can; ``"clarabel"`` never does.
+    """
     if engine not in ENGINES:
         raise UnknownNameError("engine", engine, ENGINES)
-    if engine == "clarabel" or not template.convex:
+    if engine == "clarabel":
         return False
-    why = convex.unsupported(template)
+    if template.convex:
+        why, what, scope = convex.unsupported(template), "the batched core", _SCOPE
+    else:
+        why, what, scope = exact.unsupported(template), "the batched exact path", _SCOPE_EXACT
     if engine == "batched":
         if why:
-            raise ValidationError(
-                "template", why, "a template the batched core solves", detail=_SCOPE
-            )
+            raise ValidationError("template", why, f"a template {what} solves", detail=scope)
         if not available():
             raise SolverError(
                 "engine='batched' needs numba: pip install 'grasp[engine]' "
                 "(or use engine='clarabel', the reference path)"
             )
-        return True
-    return not why and available()
-
-
-def _use_exact(template: GraspProblem, engine: str) -> bool:
-    """Whether the batched exact path (:mod:`grasp.solvers.engine.exact`) takes it."""
-    if template.convex or engine == "clarabel":
-        return False
-    why = exact.unsupported(template)
-    if engine == "batched":
-        if why:
-            raise ValidationError(
-                "template", why, "a template the batched exact path solves", detail=_SCOPE_EXACT
-            )
-        if not available():
-            raise SolverError("engine='batched' needs numba: pip install 'grasp[engine]'")
         return True
     return not why and available()
 
@@ -224,7 +217,7 @@ def solve_sets(
     nu = None
     degenerate = None
     fallback = np.zeros(0, dtype=np.int64)
-    if _use_batched(template, engine) or _use_exact(template, engine):
+    if _use_engine(template, engine):
         if executor is None:
             cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings)
         else:  # chunks on the executor's workers (processes, a Dask cluster, ...)
