@@ -95,6 +95,16 @@ def _cho_solve(L, rhs, out):
         out[a] = s / L[a, a]
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _b_minus_Av(A, b, v, out, nr, n):
+    """``out = b - A v`` over the first ``nr`` rows and ``n`` columns."""
+    for r in range(nr):
+        s = b[r]
+        for j in range(n):
+            s -= A[r, j] * v[j]
+        out[r] = s
+
+
 @njit(cache=True, error_model="numpy")
 def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, dd):
     r"""One Newton direction for the scaled complementarity right side ``rc``.
@@ -129,21 +139,13 @@ def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, dd):
         for j in range(1, 4):
             t1[o + j] -= e2 * (2.0 * Wv[o + j] * wr + rd[o + j])
     # M dy = rp - A t1
-    for r in range(nr):
-        s = rp[r]
-        for j in range(4 * m):
-            s -= A[r, j] * t1[j]
-        rhs[r] = s
+    _b_minus_Av(A, rp, t1, rhs, nr, 4 * m)
     _cho_solve(Lc, rhs, dy)
     for r in range(nr):
         rhs[r] = 0.0
     for sweep in range(2):  # the solve, then one step of iterative refinement on A dx = rp
         if sweep == 1:
-            for r in range(nr):
-                s = rp[r]
-                for j in range(4 * m):
-                    s -= A[r, j] * dx[j]
-                rhs[r] = s
+            _b_minus_Av(A, rp, dx, rhs, nr, 4 * m)
             _cho_solve(Lc, rhs, dd)
             for r in range(nr):
                 dy[r] += dd[r]
