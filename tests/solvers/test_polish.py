@@ -5,6 +5,7 @@ alone (``newton=False``), Clarabel on convex models, IPOPT, and the exact constr
 """
 
 import concurrent.futures
+import dataclasses
 
 import numpy as np
 import pytest
@@ -208,17 +209,19 @@ def test_normal_force_bounds_and_budget():
 
 
 def test_out_of_scope_problems_use_the_sequential_steps():
-    tip = Hemicylinder(0.0076, 0.0152, "RTV 1701")
+    # kinds without a polish law: a hemicylinder whose pressure profile has no symbolic
+    # arm (k = 3), and the fixed patch's linear coupling mixed with power-law patches
+    tip = Hemicylinder(0.0076, 0.0152, "RTV 1701", pressure=3.0)
     hemi = pinch(0.04, model="hemicylinder", fingertip=tip, wrench=[0, 0, 0, 0.02, 0, 0])
-    budget = pinch(
-        0.04,
-        model="power_law",
-        fingertip=TIP,
-        wrench=[0, 0, -1, 0, 0, 0],
-        objective="max_margin",
-        normal_force_budget=20.0,
+    g = _sphere_grasp(1)
+    linear = dataclasses.replace(
+        g,
+        contacts=[
+            dataclasses.replace(c, model="fixed_patch_linear", patch_force=2.0) if i == 0 else c
+            for i, c in enumerate(g.contacts)
+        ],
     )
-    for p in (hemi, budget):
+    for p in (hemi, linear):
         assert not polish.applicable(p)
         sol = solve(p)
         assert sol.found and sol.extras["newton"] is None

@@ -19,6 +19,7 @@ A convex kind returns its :meth:`convex_spec` in every conic role (base-class de
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from grasp.errors import SolverError
@@ -26,6 +27,30 @@ from grasp.solvers.spec import ContactSpec
 
 #: Largest exponent ``g`` of the restriction's arm bound (the cone needs ``2g < 1``).
 MAX_SLOPE = 0.5 - 1e-9
+
+
+@dataclass(frozen=True)
+class PolishLaw:
+    """How the Newton polish (:mod:`grasp.solvers.polish`) writes one contact's exact limits.
+
+    Attributes:
+        form: The form of the symbolic arm (with the formulation, part of the key of the
+            polish's compiled function; contacts of one form share it).
+        params: Three numbers the symbolic arm and tipping limits take as inputs
+            (:meth:`Formulation.polish_arm`, :meth:`Formulation.polish_tipping`).
+        zero_arm: The torsion arm ``lim e(f)`` as ``f → 0`` [m] (0 if the torsion capacity
+            vanishes to first order, as for a power-law disk): the feasible directions of a
+            released contact are ``‖(f_t, m_z/zero_arm)‖ ≤ μ f_z``.
+        torsion: Whether the contact transmits ``m_z``.
+        tipping: Whether it transmits ``m_x, m_y`` (variables ``u = m/b``, limits
+            ``|u_x| ≤ lim_x(f)``, ``|u_y| ≤ lim_y(f)``).
+    """
+
+    form: str
+    params: tuple[float, float, float]
+    zero_arm: float
+    torsion: bool
+    tipping: bool = False
 
 
 class Formulation:
@@ -114,6 +139,27 @@ class Formulation:
 
         ``None`` if the polish does not handle the kind.
         """
+        return None
+
+    def polish_law(self, model: Any) -> PolishLaw | None:
+        """The polish's description of the contact (from :meth:`polish_constants`), or None.
+
+        The default is the arm ``e(f) = coefficient f^γ`` (``"power"``); its zero-force
+        arm is the fixed arm when ``γ = 0`` and 0 otherwise.
+        """
+        consts = self.polish_constants(model)
+        if consts is None:
+            return None
+        gamma, coef = consts
+        zero = coef if (gamma == 0.0 and model.has_torsion) else 0.0
+        return PolishLaw("power", (coef, gamma, 0.0), zero, model.has_torsion)
+
+    def polish_arm(self, form: str, f: Any, params: Any) -> Any:
+        """The symbolic torsion arm ``e(f)`` [m] of :meth:`polish_law`'s ``form``."""
+        return params[0] * f ** params[1]
+
+    def polish_tipping(self, form: str, f: Any, params: Any) -> tuple[Any, Any] | None:
+        """Symbolic limits ``(lim_x, lim_y)`` [N] on ``(m_x/b, m_y/b)``; None without tipping."""
         return None
 
     def arm_arrays(self, model: Any, f: Any) -> tuple[Any, Any] | None:

@@ -6,7 +6,12 @@ import math
 from typing import Any
 
 from grasp.contact import patch
-from grasp.solvers.formulations.base import MAX_SLOPE, Formulation, power_law_in_force_units
+from grasp.solvers.formulations.base import (
+    MAX_SLOPE,
+    Formulation,
+    PolishLaw,
+    power_law_in_force_units,
+)
 from grasp.solvers.formulations.power_law import RELAXED_ARM
 from grasp.solvers.spec import ContactSpec
 
@@ -96,3 +101,25 @@ class HemicylinderFormulation(Formulation):
         b = model.half_length
         cons = [cp.SOC(model.mu * f - t, ft), cp.abs(v[idx[3]] * L / b) <= f - t]
         return cons, "hemicylinder: |f_t| <= mu f_z, |m_x| <= b f_z, m_y, m_z free"
+
+    def polish_law(self, model: Any) -> PolishLaw | None:
+        """``(c, γ, b)`` of ``a = c f^γ``, the zero-force arm ``b/2`` (a line contact).
+
+        None for pressures other than Hertz and uniform (no symbolic arm).
+        """
+        tip = model.fingertip
+        k = patch.pressure_exponent(tip.pressure)
+        if k != 2.0 and not math.isinf(k):
+            return None
+        b = tip.half_length
+        form = "rectangle-uniform" if math.isinf(k) else "rectangle-hertz"
+        return PolishLaw(form, (tip.law.c, tip.gamma, b), 0.5 * b, True, True)
+
+    def polish_arm(self, form: str, f: Any, params: Any) -> Any:
+        """``b · ratio(a(f)/b)`` (:func:`grasp.contact.patch.rectangle_torsion_arm`)."""
+        pressure = "uniform" if form == "rectangle-uniform" else "hertz"
+        return patch.rectangle_torsion_arm(params[0] * f ** params[1], params[2], pressure)
+
+    def polish_tipping(self, form: str, f: Any, params: Any) -> tuple[Any, Any]:
+        """``(f, a(f) f / b)``: ``|m_x| ≤ b f``, ``|m_y| ≤ a(f) f``."""
+        return f, params[0] * f ** params[1] * f / params[2]

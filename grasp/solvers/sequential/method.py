@@ -281,9 +281,12 @@ class SequentialMethod:
             return self.done("infeasible", message=why)
         return self.done("failed", message=default)
 
-    def polished(self, W_guess: NDArray[np.float64]) -> Solution | None:
-        """The solve's result if the Newton polish from ``W_guess`` is certified and exact."""
-        pol = polish.polish(self.problem, W_guess, self.geometry, checked=True)
+    def polished(self, W_guess: NDArray[np.float64], s_guess: float | None = None):
+        """The solve's result if the Newton polish from ``W_guess`` is certified and exact.
+
+        ``s_guess``: the guess's margin scale (``max_margin``).
+        """
+        pol = polish.polish(self.problem, W_guess, self.geometry, checked=True, margin=s_guess)
         if pol is None:
             return None
         info = {
@@ -292,8 +295,10 @@ class SequentialMethod:
             "kkt_residual": pol.kkt_residual,
             "released": [list(r) for r in pol.released],
         }
-        self.st.history.append(float(pol.wrenches[:, :, 2].sum()))  # min_normal_force
-        sol = self.done("optimal", pol.wrenches, converged=True, newton_=info, only_if_found=True)
+        self.st.history.append(objective_value(self.problem, pol.wrenches, pol.margin))
+        sol = self.done(
+            "optimal", pol.wrenches, pol.margin, converged=True, newton_=info, only_if_found=True
+        )
         if sol is None:
             self.st.history.pop()
         return sol
@@ -336,7 +341,7 @@ class SequentialMethod:
                 )
             )
         if self.use_newton:
-            sol = self.polished(start)
+            sol = self.polished(start, prog.margin(raw.x))
             if sol is not None:
                 raise _Done(sol)
         return start, f_ref, cap, prog
@@ -583,7 +588,7 @@ class SequentialMethod:
             return end.solution
         st.W, st.s = prog.wrenches(raw.x), prog.margin(raw.x)
         if self.use_newton:
-            sol = self.polished(st.W)  # the first exact-feasible iterate: closer than the start
+            sol = self.polished(st.W, st.s)  # the first exact-feasible iterate: closer
             if sol is not None:
                 return sol
         st.cost = self.cost_of(st.W, st.s)
@@ -600,7 +605,7 @@ class SequentialMethod:
             # the steps stalled before their stopping test (e.g. at the programs' accuracy
             # for a grasp that needs a large squeeze): the polish from the last iterate may
             # certify it
-            sol = self.polished(st.W)
+            sol = self.polished(st.W, st.s)
             if sol is not None:
                 return sol
         return self.done("optimal", st.W, st.s, converged=st.converged)

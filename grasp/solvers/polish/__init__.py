@@ -1,0 +1,168 @@
+"""Newton polish of the exact KKT system (theory §5, docs/solvers.md).
+
+The sequential conic method (:mod:`grasp.solvers.sequential`) reaches a KKT point of the
+exact non-convex problem at a linear rate, one conic program per step. Near the solution
+the exact problem is smooth once it is known which limits bind: which contacts press on
+their friction limit (*active*), which hold inside it (*inactive*) and which let go
+(*released*, wrench zero); which tipping limits of a hemicylinder and which linear limits
+(joint torques, normal-force bounds, budget, the epigraph rows of ``min_max_normal_force``)
+bind. Given that guess from one conic program, this package solves the exact KKT
+conditions by Newton's method, which converges quadratically, and then certifies the point:
+
+- the KKT residual is below :data:`NEWTON_TOL` (relative to the force scale), and every
+  friction, tipping and linear limit holds (the exact model is checked again by the caller);
+- the multipliers have the right sign (friction, tipping and linear limits ``≥ 0``);
+- a released contact is at a local minimum of its own: the reduced cost ``z = ∇L`` of its
+  wrench (objective, equilibrium and binding linear limits) lies in the dual cone of its
+  feasible directions at zero force, ``μ‖(z_x, z_y, κ z_t)‖ + |z_ux| ≤ z_z``: a power-law
+  disk has no torsion there to first order (``κ = 0``: torsion capacity ∝ f^(1+γ)), a
+  fixed patch keeps its arm (``κ = 1``), a hemicylinder keeps the line contact's arm
+  ``b/2`` and its tipping limit ``|m_x| ≤ b f_z`` (``|m_y| ≤ a(f) f`` vanishes);
+- second-order sufficiency: ``H + ρ A_sᵀA_s`` is positive definite (Cholesky) on the free
+  unknowns, ``H`` the Hessian of the Lagrangian and ``A_s`` the equilibrium rows and the
+  *strongly* active limits (multiplier above :data:`STRONG_TOL`), rows scaled to unit
+  size; then ``H`` is positive definite on a space containing the critical cone and the
+  point is a strict local minimum.
+
+If the guess is wrong, the set is corrected (a negative multiplier frees its limit, a
+violated limit binds, a force driven to zero releases its contact, a released contact
+whose reduced cost leaves the dual cone is pressed again) and Newton restarts; when a
+pattern repeats, Newton diverges, or after a few rounds without a certificate the polish
+gives up and the caller goes on with the sequential method.
+
+Exact constraints, in the unknowns of :mod:`grasp.solvers.polish.block` (``m_z = ē t``,
+``m_x = b u_x``, ``m_y = b u_y``):
+
+    q_i = f_x² + f_y² + t² (ē/e_i(f_z))² − μ² f_z² ≤ 0,
+    u_x² ≤ f_z²,   u_y² ≤ (a(f_z) f_z / b)²   (hemicylinders),
+
+with ``e_i = c_k c f^γ`` (power law), ``e_i = e`` (fixed patch), ``e_i = b·ratio(a(f)/b)``
+(hemicylinder, theory §4), no torsion (point contact). ``q_i ≤ 0`` with ``f_z > 0`` is
+exactly ``‖(f_t, m_z/e(f_z))‖ ≤ μ f_z``.
+
+Objectives: ``min_normal_force`` (``Σ f_z``) and ``min_joint_effort`` (``Σ ‖τ‖²``,
+quadratic) per load case; ``min_max_normal_force`` (epigraph ``z`` with rows
+``f_z − z ≤ 0``) and ``max_margin`` (the load scale ``s`` as an unknown in the
+equilibrium rows) couple the load cases, which are then polished together. Contacts:
+point, fixed patch (ellipsoid), power law, hemicylinder (Hertz or uniform pressure); each
+kind says how through its formulation (:meth:`Formulation.polish_law`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grasp.grasping.problem import GraspProblem
+from grasp.solvers.conic import Geometry, force_scale_of
+from grasp.solvers.polish.active_set import (
+    ACTIVE_GUESS,
+    DIVERGED,
+    MAX_CALLS,
+    MAX_ROUNDS,
+    MAX_TOTAL_CALLS,
+    MULTIPLIER_TOL,
+    NEWTON_TOL,
+    PENALTY,
+    RELEASE_FRACTION,
+    STRONG_TOL,
+    polish_block,
+)
+from grasp.solvers.polish.block import COUPLED, Block, _linear_rows, contact_laws
+from grasp.solvers.polish.newton import BOUNDARY_FRACTION, STEPS_PER_CALL
+
+__all__ = [
+    "ACTIVE_GUESS",
+    "BOUNDARY_FRACTION",
+    "DIVERGED",
+    "MAX_CALLS",
+    "MAX_ROUNDS",
+    "MAX_TOTAL_CALLS",
+    "MULTIPLIER_TOL",
+    "NEWTON_TOL",
+    "PENALTY",
+    "RELEASE_FRACTION",
+    "STEPS_PER_CALL",
+    "STRONG_TOL",
+    "Polished",
+    "applicable",
+    "polish",
+]
+
+
+@dataclass(frozen=True)
+class Polished:
+    """A certified KKT point of the exact problem.
+
+    Attributes:
+        wrenches: (K, k, 6) local contact wrenches [N, N·m].
+        newton_iterations: Newton steps over all blocks and rounds.
+        rounds: Active-set rounds over all blocks (1 per block when the guess was right).
+        kkt_residual: Largest scaled KKT residual at the end (stationarity rows are
+            dimensionless, equilibrium and limit rows in N over the force scale).
+        released: Per load case, the indices of the released contacts (zero wrench).
+        margin: The load scale ``s`` (``max_margin``; 1 otherwise).
+    """
+
+    wrenches: NDArray[np.float64]
+    newton_iterations: int
+    rounds: int
+    kkt_residual: float
+    released: tuple[tuple[int, ...], ...]
+    margin: float = 1.0
+
+
+def applicable(problem: GraspProblem) -> bool:
+    """Whether :func:`polish` handles ``problem``: every contact's kind has a polish law."""
+    return contact_laws(problem) is not None
+
+
+def polish(
+    problem: GraspProblem,
+    W0: NDArray[np.float64],
+    geometry: Geometry | None = None,
+    *,
+    checked: bool = False,
+    margin: float | None = None,
+) -> Polished | None:
+    """Solve the exact KKT system from the guess ``W0`` (K, k, 6) [N, N·m], or None.
+
+    ``W0`` is any point whose pattern of binding limits is close to the solution's (e.g.
+    the frozen-patch conic program's); ``margin`` its load scale (``max_margin``; default:
+    the least-squares scale of its equilibrium). None when the problem is outside the scope
+    (:func:`applicable`) or no certified point was found; the caller then keeps its own
+    method. Pure: safe to call from several threads. ``checked``: the caller has already
+    found the problem :func:`applicable`.
+    """
+    laws = contact_laws(problem)
+    if laws is None:
+        return None
+    geo = geometry if geometry is not None else Geometry.of(problem)
+    scale = force_scale_of(problem, geo)
+    rows = _linear_rows(problem)
+    K = problem.n_cases
+    groups = [list(range(K))] if problem.objective in COUPLED else [[kk] for kk in range(K)]
+    out = np.zeros_like(W0)
+    iters = rounds = 0
+    worst = 0.0
+    released: list[tuple[int, ...]] = [()] * K
+    s = 1.0
+    for cases in groups:
+        blk = Block(problem, geo, laws, cases, rows, W0, scale, margin)
+        res = polish_block(blk, problem.objective == "min_normal_force")
+        if res is None:
+            return None
+        x, n_it, n_rd, r, state = res
+        W = blk.wrenches(x)
+        W[np.abs(W) < 1e-15 * blk.check_scale] = 0.0  # Newton's round-off around exact zeros
+        out[cases] = W
+        s = blk.margin(x)
+        iters += n_it
+        rounds += n_rd
+        worst = max(worst, r)
+        k = problem.n_contacts
+        for c, kk in enumerate(cases):
+            released[kk] = tuple(i for i in range(k) if state[c * k + i] == 0)
+    return Polished(out, iters, rounds, worst, tuple(released), s)

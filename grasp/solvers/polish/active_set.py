@@ -1,0 +1,220 @@
+"""The active-set loop of the polish: guess, Newton, certify or correct (package docstring)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import lapack
+
+from grasp.solvers.polish.block import Block
+from grasp.solvers.polish.newton import STEPS_PER_CALL, Evaluator, evaluator
+
+#: A contact whose normal force is at most this fraction of the largest one of its block
+#: is taken as released in the first guess (and when Newton drives it there).
+RELEASE_FRACTION = 1e-4
+
+#: The KKT residual (stationarity dimensionless, equilibrium and limit rows in N over the
+#: force scale) at which a point is accepted.
+NEWTON_TOL = 1e-10
+
+#: Calls of the compiled function per round, rounds, and calls in all per block (a guess
+#: that needs more is left to the sequential steps).
+MAX_CALLS = 3
+MAX_ROUNDS = 6
+MAX_TOTAL_CALLS = 6
+
+#: A KKT residual above this after a call means Newton is diverging from this guess.
+DIVERGED = 100.0
+
+#: Multipliers more negative than this (scaled to a dimensionless size) reject the point.
+MULTIPLIER_TOL = 1e-9
+
+#: A binding limit whose scaled multiplier is below this is *weakly* active: the
+#: second-order test leaves it out (the tangent space it checks is then larger).
+STRONG_TOL = 1e-8
+
+#: Weight of the constraint rows in the second-order test ``H + ρ AᵀA ≻ 0``, relative to
+#: the largest Hessian entry (rows of A scaled to unit size).
+PENALTY = 1e4
+
+#: For objectives other than ``min_normal_force``, a pressed contact starts active when its
+#: exact utilisation is at least ``1 - ACTIVE_GUESS`` (tipping limits likewise).
+ACTIVE_GUESS = 1e-3
+
+
+class _Pattern:
+    """The active-set guess: contacts 0 released / 1 active / 2 inactive, binding flags."""
+
+    def __init__(self, blk: Block, all_active: bool) -> None:
+        x, top = blk.x0, blk.top
+        self.state: list[int] = []
+        self.tips: list[bool] = []
+        for j, (cl, off) in enumerate(zip(blk.laws, blk.offsets, strict=True)):
+            fx, fy, f = x[off : off + 3].tolist()
+            law = cl.law
+            if f <= RELEASE_FRACTION * top:
+                self.state.append(0)
+                self.tips += [False, False] if law.tipping else []
+                continue
+            util = math.hypot(fx, fy)
+            if law.torsion:
+                mz = x[off + (5 if law.tipping else 3)] * blk.ebar[j]
+                util = math.hypot(util, mz / cl.model.torsion_arm(f))
+            active = all_active or util >= (1.0 - ACTIVE_GUESS) * cl.mu * f
+            self.state.append(1 if active else 2)
+            if law.tipping:
+                c, g, b = law.params
+                lim_y = c * f**g * f / b
+                self.tips += [
+                    abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f,
+                    abs(x[off + 4]) >= (1.0 - ACTIVE_GUESS) * lim_y,
+                ]
+        slack = blk.h - blk.C @ x
+        self.rows = (slack <= 1e-6 * blk.check_scale).tolist()
+
+    def key(self) -> tuple:
+        return (tuple(self.state), tuple(self.tips), tuple(self.rows))
+
+
+def _masks(blk: Block, pat: _Pattern, x: NDArray[np.float64], ev: Evaluator) -> None:
+    """Write the pattern's masks; held unknowns of released contacts set to zero in ``x``."""
+    R = np.zeros(blk.N)
+    for cl, off, s in zip(blk.laws, blk.offsets, pat.state, strict=True):
+        width = 6 if cl.law.tipping else 4
+        if s == 0:
+            R[off : off + width] = 1.0
+            x[off : off + width] = 0.0
+        elif not cl.law.torsion:
+            R[off + width - 1] = 1.0
+            x[off + width - 1] = 0.0
+    ev.set("R", R)
+    ev.set("a", [s == 1 for s in pat.state])
+    ev.set("at", pat.tips)
+    ev.set("ac", pat.rows)
+
+
+def _newton(blk: Block, pat: _Pattern, x, ev: Evaluator, calls: list[int]):
+    """Up to MAX_CALLS calls; ``(out, x, err, low)`` or None (budget spent, not finite)."""
+    err, low, out = math.inf, [], None
+    scale = blk.check_scale
+    for _ in range(MAX_CALLS):
+        if calls[0] == MAX_TOTAL_CALLS:
+            return None
+        calls[0] += 1
+        ev.set("x", x)
+        out = ev.run()
+        x = ev.get(out, "x").copy()
+        if not np.all(np.isfinite(out[: ev.out_at["H"][0]])):
+            return None
+        fz = x[[off + 2 for off in blk.offsets]]
+        pressed = [s != 0 for s in pat.state]
+        fmax = max(f for f, s in zip(fz.tolist(), pressed, strict=True) if s)
+        low = [j for j, s in enumerate(pressed) if s and fz[j] <= RELEASE_FRACTION * fmax]
+        if low:
+            low = [min(low, key=fz.__getitem__)]
+            break
+        e = ev.get(out, "errors").tolist()
+        err = max(e[0], *(v / scale for v in e[1:]))
+        if err <= NEWTON_TOL or err > DIVERGED:
+            break
+    return out, x, err, low
+
+
+def _correct(blk: Block, pat: _Pattern, out, ev: Evaluator, x) -> bool:
+    """Correct the pattern from the checks (True), or find nothing to correct (False)."""
+    scale = blk.check_scale
+
+    def get(name: str) -> NDArray[np.float64]:
+        return ev.get(out, name)
+
+    sizes, over, gaps = get("sizes"), get("over"), get("gaps")
+    t_sizes, t_over = get("tip_sizes"), get("tip_over")
+    r_sizes, r_over = get("row_sizes"), get("row_over")
+    tip_index = [j for j, cl in enumerate(blk.laws) if cl.law.tipping]
+    # a negative multiplier: that limit is not binding
+    for vals, flip in ((sizes, "state"), (t_sizes, "tips"), (r_sizes, "rows")):
+        if vals.size and vals.min() < -MULTIPLIER_TOL:
+            w = int(vals.argmin())
+            if flip == "state":
+                pat.state[w] = 2
+            else:
+                getattr(pat, flip)[w] = False
+            return True
+    # a violated limit binds
+    for vals, flip in ((over, "state"), (t_over, "tips"), (r_over, "rows")):
+        if vals.size and vals.max() > NEWTON_TOL * scale:
+            w = int(vals.argmax())
+            if flip == "state":
+                pat.state[w] = 1
+            else:
+                getattr(pat, flip)[w] = True
+            return True
+    if gaps.size and gaps.max() > MULTIPLIER_TOL:  # a released contact would rather press
+        w = int(gaps.argmax())
+        pat.state[w] = 1
+        off = blk.offsets[w]
+        fz = x[[o + 2 for o in blk.offsets]]
+        x[off + 2] = 0.1 * float(fz.max())
+        if w in tip_index:
+            pat.tips[2 * tip_index.index(w)] = pat.tips[2 * tip_index.index(w) + 1] = False
+        return True
+    return False
+
+
+def _second_order(blk: Block, pat: _Pattern, out, ev: Evaluator) -> bool:
+    """``H + ρ A_sᵀA_s`` positive definite on the free unknowns, ``A_s`` the strong rows."""
+    N = blk.N
+    H = ev.get(out, "H").reshape(N, N, order="F")
+    A = ev.get(out, "A").reshape(-1, N, order="F")
+    m_eq = blk.E.shape[0]
+    strong = np.concatenate(
+        [
+            np.ones(m_eq, dtype=bool),
+            np.array([s == 1 for s in pat.state]) & (ev.get(out, "sizes") > STRONG_TOL),
+            np.array(pat.tips, dtype=bool) & (ev.get(out, "tip_sizes") > STRONG_TOL),
+            np.array(pat.rows, dtype=bool) & (ev.get(out, "row_sizes") > STRONG_TOL),
+        ]
+    )
+    As = A[strong]
+    held = ev.inp[ev.at["R"][0] : ev.at["R"][0] + N]
+    test = H + PENALTY * max(float(np.abs(H).max()), 1e-300) * (As.T @ As) + np.diag(held)
+    _, info = lapack.dpotrf(test, lower=1)
+    return info == 0
+
+
+def polish_block(blk: Block, all_active: bool):
+    """One block: ``(x, Newton steps, rounds, residual, released)`` or None."""
+    if not blk.top > 0.0:
+        return None
+    ev = evaluator(blk.key)
+    for name in ("E", "d", "C", "h", "c", "mu", "ebar", "par", "kappa"):
+        ev.set(name, getattr(blk, name).ravel())
+    if blk.Q is not None:
+        ev.set("Q", blk.Q.ravel())
+    pat = _Pattern(blk, all_active)
+    x = blk.x0.copy()
+    seen = {pat.key()}
+    calls = [0]
+    for round_ in range(1, MAX_ROUNDS + 1):
+        if round_ > 1:
+            if pat.key() in seen:
+                return None  # the corrections cycle
+            seen.add(pat.key())
+        _masks(blk, pat, x, ev)
+        res = _newton(blk, pat, x, ev, calls)
+        if res is None:
+            return None
+        out, x, err, low = res
+        if low:  # a force driven to zero: release the lowest, new round
+            pat.state[low[0]] = 0
+            continue
+        if not err <= NEWTON_TOL:
+            return None
+        if _correct(blk, pat, out, ev, x):
+            continue
+        if not _second_order(blk, pat, out, ev):
+            return None
+        return x, calls[0] * STEPS_PER_CALL, round_, err * blk.check_scale, pat.state
+    return None

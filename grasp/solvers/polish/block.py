@@ -1,0 +1,279 @@
+"""The numbers of one polished block: variables, equilibrium, limits and objective.
+
+A *block* is the set of load cases solved together: one case for objectives whose cases are
+independent (``min_normal_force``, ``min_joint_effort``), all cases for those that couple
+them (``min_max_normal_force`` through the epigraph variable ``z``, ``max_margin`` through
+the load scale ``s``). Its unknowns ``x`` are, per (case, contact), the scaled wrench
+``(f_x, f_y, f_z, t)`` or, for a contact with tipping, ``(f_x, f_y, f_z, u_x, u_y, t)``
+with ``m_z = ē t``, ``m_x = b u_x``, ``m_y = b u_y``; then ``z`` [N] or ``σ = s · F`` [N]
+(``F`` the force scale). Everything the compiled Newton function needs is assembled here in
+numpy: the equilibrium rows ``E x = d`` (moment rows over the length scale), the linear
+limits ``C x ≤ h`` (rows of unit size), the objective ``cᵀx + ½ xᵀQx`` (scaled so that its
+gradient is of order one) and the starting point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grasp.grasping.problem import GraspProblem
+from grasp.solvers.conic import Geometry
+from grasp.solvers.formulations import formulation_of
+from grasp.solvers.formulations.base import Formulation, PolishLaw
+
+#: Objectives whose load cases are coupled (solved as one block) and that have an extra
+#: scalar unknown (``z`` or ``σ``).
+COUPLED = ("min_max_normal_force", "max_margin")
+
+
+@dataclass(frozen=True)
+class ContactLaw:
+    """A contact's formulation and :class:`PolishLaw` (its mu beside)."""
+
+    formulation: Formulation
+    law: PolishLaw
+    mu: float
+    model: object
+
+
+def contact_laws(problem: GraspProblem) -> list[ContactLaw] | None:
+    """Each contact's law, or None when a contact's kind is not polished."""
+    out = []
+    for m in problem.models:
+        form = formulation_of(m)
+        law = form.polish_law(m)
+        if law is None:
+            return None
+        out.append(ContactLaw(form, law, m.mu, m))
+    return out
+
+
+def _linear_rows(problem: GraspProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The problem's linear limits ``C w ≤ h`` on each load case's local wrenches.
+
+    ``C`` (p, k, 6) acts on each contact's ``(f, m)``; the rows are the joint torques
+    ``±τ_j ≤ τ_max,j`` (``τ = Σ_i J_iᵀ [R_i f_i; R_i m_i]``), the normal-force bounds
+    ``-f_z ≤ -f_min``, ``f_z ≤ f_max``, and the budget ``Σ f_z ≤ B``.
+    """
+    k = problem.n_contacts
+    rows: list[NDArray[np.float64]] = []
+    limits: list[float] = []
+    if problem.torque_limits is not None:
+        T = torque_map(problem)
+        for j, tmax in enumerate(problem.torque_limits.tolist()):
+            rows += [T[j], -T[j]]
+            limits += [tmax, tmax]
+    for i, c in enumerate(problem.contacts):
+        lo, hi = c.normal_force_bounds
+        e = np.zeros((k, 6))
+        e[i, 2] = 1.0
+        if lo > 0.0:
+            rows.append(-e)
+            limits.append(-lo)
+        if hi is not None:
+            rows.append(e)
+            limits.append(hi)
+    if problem.normal_force_budget is not None:
+        e = np.zeros((k, 6))
+        e[:, 2] = 1.0
+        rows.append(e)
+        limits.append(problem.normal_force_budget)
+    if not rows:
+        return np.zeros((0, k, 6)), np.zeros(0)
+    return np.array(rows), np.array(limits)
+
+
+def torque_map(problem: GraspProblem) -> NDArray[np.float64]:
+    """(n_joints, k, 6): ``τ = Σ_i T[:, i] · λ_i`` for local wrenches ``λ_i``."""
+    T = np.zeros((problem.n_joints, problem.n_contacts, 6))
+    for i, c in enumerate(problem.contacts):
+        J, Rf = c.jacobian, c.frame_world
+        T[:, i, :3] = J[:3].T @ Rf
+        T[:, i, 3:] = J[3:].T @ Rf
+    return T
+
+
+class Block:
+    """The assembled numbers of one block (module docstring).
+
+    Attributes:
+        cases: The load cases of the block.
+        laws: Per block contact (case-major), its :class:`ContactLaw`.
+        key: The compiled function's key: per contact ``(formulation, form, tipping)``,
+            then the numbers of equilibrium rows, linear rows, extra unknowns, and whether
+            the objective is quadratic.
+        N: Unknowns; ``offsets`` the first unknown of each block contact.
+        E, d, C, h, c, Q: Equilibrium, linear limits, objective (``Q`` None if linear).
+        x0: The starting point; ``ebar`` the arms of the torsion scaling.
+    """
+
+    def __init__(
+        self,
+        problem: GraspProblem,
+        geo: Geometry,
+        laws: list[ContactLaw],
+        cases: list[int],
+        rows: tuple[NDArray[np.float64], NDArray[np.float64]],
+        W0: NDArray[np.float64],
+        scale: float,
+        margin: float | None,
+    ) -> None:
+        k = problem.n_contacts
+        objective = problem.objective
+        self.cases, self.k, self.scale = cases, k, scale
+        self.laws = [laws[i] for _ in cases for i in range(k)]
+        nb = len(self.laws)
+        self.ne = 1 if objective in COUPLED else 0
+        self.offsets, n = [], 0
+        for cl in self.laws:
+            self.offsets.append(n)
+            n += 6 if cl.law.tipping else 4
+        self.N = n + self.ne
+        w0 = W0[cases].reshape(nb, 6)
+        f0 = w0[:, 2]
+        top = float(f0.max())
+        self.top = top
+        self.fbar = np.maximum(f0, 1e-3 * top)
+        self.ebar = np.array(
+            [
+                cl.model.torsion_arm(float(f)) if cl.law.torsion else 1.0
+                for cl, f in zip(self.laws, self.fbar.tolist(), strict=True)
+            ]
+        )
+        self.ebar[~(self.ebar > 0.0)] = 1.0
+        self.check_scale = max(top, scale)
+        self.mu = np.array([cl.mu for cl in self.laws])
+        self.par = np.array([cl.law.params for cl in self.laws], dtype=float)
+        self.kappa = np.array([cl.law.zero_arm for cl in self.laws]) / self.ebar
+        self.S = self._scaling()
+        self._equilibrium(geo, objective == "max_margin")
+        self._limits(problem, rows)
+        self._objective(problem)
+        self.x0 = self._start(w0, margin)
+        forms = tuple((cl.formulation, cl.law.form, cl.law.tipping) for cl in self.laws)
+        self.key = (forms, self.E.shape[0], self.C.shape[0], self.ne, self.Q is not None)
+
+    # --- assembly ---------------------------------------------------------------------
+
+    def _scaling(self) -> NDArray[np.float64]:
+        """``S`` ((6 nb + ne) × N): raw local wrenches (and the extra) from the unknowns."""
+        nb = len(self.laws)
+        S = np.zeros((6 * nb + self.ne, self.N))
+        for j, (cl, off) in enumerate(zip(self.laws, self.offsets, strict=True)):
+            r = 6 * j
+            S[r, off], S[r + 1, off + 1], S[r + 2, off + 2] = 1.0, 1.0, 1.0
+            if cl.law.tipping:
+                b = cl.law.params[2]
+                S[r + 3, off + 3] = S[r + 4, off + 4] = b
+                S[r + 5, off + 5] = self.ebar[j]
+            elif cl.law.torsion:
+                S[r + 5, off + 3] = self.ebar[j]
+        if self.ne:
+            S[6 * nb, self.N - 1] = 1.0
+        return S
+
+    def _equilibrium(self, geo: Geometry, margin: bool) -> None:
+        k, nc = self.k, len(self.cases)
+        L = geo.length_scale
+        rs = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
+        E = np.zeros((6 * nc, self.S.shape[0]))
+        d = np.zeros(6 * nc)
+        for c, kk in enumerate(self.cases):
+            for i in range(k):
+                j = c * k + i
+                E[6 * c : 6 * c + 6, 6 * j : 6 * j + 6] = rs[:, None] * geo.G[i]
+            if margin:
+                E[6 * c : 6 * c + 6, -1] = rs * geo.loads[kk] / self.scale
+                if geo.fixed is not None:
+                    d[6 * c : 6 * c + 6] = -rs * geo.fixed[kk]
+            else:
+                d[6 * c : 6 * c + 6] = -rs * geo.loads[kk]
+        self.E, self.d = E @ self.S, d
+
+    def _limits(self, problem: GraspProblem, rows) -> None:
+        C0, h0 = rows
+        k, nc, nb = self.k, len(self.cases), len(self.laws)
+        width = self.S.shape[0]
+        blocks, limits = [], []
+        for c in range(nc):
+            R = np.zeros((C0.shape[0], width))
+            R[:, 6 * c * k : 6 * (c + 1) * k] = C0.reshape(C0.shape[0], 6 * k)
+            blocks.append(R)
+            limits.append(h0)
+        if problem.objective == "min_max_normal_force":  # f_z - z ≤ 0
+            R = np.zeros((nb, width))
+            R[np.arange(nb), 6 * np.arange(nb) + 2] = 1.0
+            R[:, -1] = -1.0
+            blocks.append(R)
+            limits.append(np.zeros(nb))
+        C = np.concatenate(blocks) @ self.S if blocks else np.zeros((0, self.N))
+        h = np.concatenate(limits) if limits else np.zeros(0)
+        size = np.linalg.norm(C, axis=1)
+        keep = size > 0.0  # a joint no contact moves: its limit holds at any force
+        self.C = C[keep] / size[keep, None]
+        self.h = h[keep] / size[keep]
+
+    def _objective(self, problem: GraspProblem) -> None:
+        objective = problem.objective
+        c = np.zeros(self.N)
+        self.Q = None
+        if objective == "min_normal_force":
+            c[[off + 2 for off in self.offsets]] = 1.0
+        elif objective == "min_max_normal_force":
+            c[-1] = 1.0
+        elif objective == "max_margin":
+            c[-1] = -1.0
+        else:  # Σ ‖τ‖²: gradient Q x of order one at forces of the force scale
+            T = torque_map(problem).reshape(problem.n_joints, -1)
+            k6 = 6 * self.k
+            M = np.zeros((self.N, self.N))
+            for c_ in range(len(self.cases)):
+                Tc = T @ self.S[c_ * k6 : (c_ + 1) * k6]
+                M += Tc.T @ Tc
+            top = float(np.max(np.diag(M)))
+            if not top > 0.0:
+                top = 1.0
+            self.Q = M / (self.scale * top)
+        self.c = c
+
+    def _start(self, w0: NDArray[np.float64], margin: float | None) -> NDArray[np.float64]:
+        """The unknowns at the guess, its torsion and tipping clipped to the exact limits."""
+        x = np.zeros(self.N)
+        for j, (cl, off) in enumerate(zip(self.laws, self.offsets, strict=True)):
+            fx, fy, f, mx, my, mz = w0[j].tolist()
+            x[off : off + 3] = (fx, fy, f)
+            law = cl.law
+            if law.tipping:
+                b = law.params[2]
+                a = law.params[0] * max(f, 0.0) ** law.params[1]
+                x[off + 3] = math.copysign(min(abs(mx), b * max(f, 0.0)), mx) / b
+                x[off + 4] = math.copysign(min(abs(my), a * max(f, 0.0)), my) / b
+            if law.torsion and f > 0.0:
+                spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
+                limit = math.sqrt(spare) * cl.model.torsion_arm(f) if spare > 0.0 else 0.0
+                x[off + (5 if law.tipping else 3)] = math.copysign(min(abs(mz), limit), mz)
+                x[off + (5 if law.tipping else 3)] /= self.ebar[j]
+        if self.ne and self.c[-1] > 0.0:  # z: the largest normal force
+            x[-1] = float(w0[:, 2].max())
+        elif self.ne:  # σ = s F: the guess's margin, else the least-squares one
+            if margin is None:
+                col = self.E[:, -1]
+                r = self.d - self.E[:, :-1] @ x[:-1]
+                margin = float(col @ r / max(col @ col, 1e-300)) / self.scale
+            x[-1] = margin * self.scale
+        return x
+
+    # --- results ----------------------------------------------------------------------
+
+    def wrenches(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The local wrenches (cases, k, 6) of the unknowns ``x``."""
+        raw = self.S @ x
+        return raw[: 6 * len(self.laws)].reshape(len(self.cases), self.k, 6)
+
+    def margin(self, x: NDArray[np.float64]) -> float:
+        """The margin scale ``s`` (1 unless ``max_margin``)."""
+        return float(x[-1]) / self.scale if self.ne and self.c[-1] < 0.0 else 1.0

@@ -1,0 +1,335 @@
+"""The compiled Newton function of the polish: damped Newton steps on the masked KKT system.
+
+One CasADi function per *key* (:attr:`grasp.solvers.polish.block.Block.key`: the contacts'
+arm forms and tipping, the numbers of equilibrium rows, linear limits and extra unknowns,
+and whether the objective is quadratic), built on first use and kept for the process; each
+thread evaluates it through its own buffer (:func:`evaluator`). The numbers (equilibrium,
+limits, objective, per-contact constants) and the active-set pattern are inputs, so one
+function serves every grasp and pattern of its key.
+
+Unknowns ``u = (x, λ, ν, ω, ρ)``: the block's unknowns, the multipliers of the equilibrium
+rows, of the friction limits ``q_i ≤ 0``, of the tipping limits ``r ≤ 0`` and of the linear
+limits. With ``f = f_z`` (plus 1 where the contact is released, to keep the arm finite):
+
+    q_i = f_x² + f_y² + t² (ē_i/e_i(f))² − μ_i² f²,
+    r_x = u_x² − lim_x(f)²,   r_y = u_y² − lim_y(f)²   (tipping contacts),
+
+``e_i`` and ``lim`` from the contact's formulation (:meth:`Formulation.polish_arm`,
+:meth:`Formulation.polish_tipping`). The rows of ``F(u) = 0``: ``(1−R)∇L + R x`` (``R`` the
+components held at zero), ``E x − d``, ``a q + (1−a) ν``, ``a_t r + (1−a_t) ω`` and
+``a_c (C x − h) + (1−a_c) ρ``, with ``L = cᵀx + ½xᵀQx + λᵀ(Ex−d) + Σ ν a q + Σ ω a_t r +
+ρᵀ a_c (Cx−h)``. Steps are damped so that pressed normal forces stay positive.
+"""
+
+from __future__ import annotations
+
+import functools
+import threading
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+#: Fraction of the distance to ``f_z = 0`` a damped Newton step may cover.
+BOUNDARY_FRACTION = 0.9
+
+#: Newton steps per call of the compiled function.
+STEPS_PER_CALL = 4
+
+
+def offsets(laws: tuple) -> tuple[list[int], int, int]:
+    """First unknown of each contact, the contacts' unknowns and the tipping contacts."""
+    offs, n, nt = [], 0, 0
+    for _, _, tipping in laws:
+        offs.append(n)
+        n += 6 if tipping else 4
+        nt += bool(tipping)
+    return offs, n, nt
+
+
+def input_layout(key: tuple) -> list[tuple[str, int]]:
+    """The packed input, in order: name and width."""
+    laws, m_eq, p, ne, quad = key
+    k = len(laws)
+    _, n, nt = offsets(laws)
+    N = n + ne
+    return [
+        ("x", N),
+        ("E", m_eq * N),  # row-major
+        ("d", m_eq),
+        ("C", p * N),  # row-major
+        ("h", p),
+        ("c", N),
+        ("Q", N * N if quad else 0),
+        ("mu", k),
+        ("ebar", k),
+        ("par", 3 * k),
+        ("kappa", k),  # zero-force arm over ē (released contacts' dual cone)
+        ("R", N),  # 1: unknown held at zero
+        ("a", k),  # 1: friction limit active
+        ("at", 2 * nt),  # 1: tipping limit binding (x, y per tipping contact)
+        ("ac", p),  # 1: linear limit binding
+    ]
+
+
+def output_layout(key: tuple) -> dict[str, tuple[int, int]]:
+    """Where each output sits: name -> (start, width)."""
+    laws, m_eq, p, ne, _ = key
+    k = len(laws)
+    _, n, nt = offsets(laws)
+    N = n + ne
+    M = m_eq + k + 2 * nt + p
+    widths = [
+        ("x", N),
+        ("y", M),
+        ("errors", 5),  # stationarity, equilibrium, friction, tipping, linear rows
+        ("sizes", k),
+        ("over", k),
+        ("gaps", k),
+        ("tip_sizes", 2 * nt),
+        ("tip_over", 2 * nt),
+        ("row_sizes", p),
+        ("row_over", p),
+        ("H", N * N),
+        ("A", M * N),
+    ]
+    out, at = {}, 0
+    for name, w in widths:
+        out[name] = (at, w)
+        at += w
+    return out
+
+
+class _Sym:
+    """The symbolic pieces of one key (shared by the functions :func:`newton_function` makes)."""
+
+    def __init__(self, key: tuple) -> None:
+        laws, m_eq, p, ne, quad = key
+        self.key = key
+        k = len(laws)
+        offs, n, nt = offsets(laws)
+        N = n + ne
+        self.k, self.N, self.nt, self.p, self.m_eq = k, N, nt, p, m_eq
+        self.P = ca.SX.sym("P", sum(w for _, w in input_layout(key)))
+        part, at = {}, 0
+        for name, width in input_layout(key):
+            part[name] = self.P[at : at + width]
+            at += width
+        E = ca.reshape(part["E"], N, m_eq).T if m_eq else ca.SX(0, N)
+        C = ca.reshape(part["C"], N, p).T if p else ca.SX(0, N)
+        self.R, a, at_, ac = part["R"], part["a"], part["at"], part["ac"]
+        self.x = x = ca.SX.sym("x", N)
+        self.y = y = ca.SX.sym("y", m_eq + k + 2 * nt + p)
+        J = ca.dot(part["c"], x)
+        if quad:
+            J = J + 0.5 * ca.dot(x, ca.reshape(part["Q"], N, N) @ x)
+        self.J = J
+        mu, eb, par, kap = part["mu"], part["ebar"], part["par"], part["kappa"]
+        fz, qs, rs, lims, gaps_in = [], [], [], [], []
+        pressed = []
+        for i, ((formulation, form, tipping), off) in enumerate(zip(laws, offs, strict=True)):
+            f = x[off + 2] + self.R[off + 2]
+            fz.append(f)
+            pr = par[3 * i : 3 * i + 3]
+            it = off + (5 if tipping else 3)
+            e = formulation.polish_arm(form, f, pr)
+            qs.append(x[off] ** 2 + x[off + 1] ** 2 + (x[it] * eb[i] / e) ** 2 - (mu[i] * f) ** 2)
+            tip = None
+            if tipping:
+                lx, ly = formulation.polish_tipping(form, f, pr)
+                rs += [x[off + 3] ** 2 - lx**2, x[off + 4] ** 2 - ly**2]
+                lims += [lx, ly]
+                pressed += [1.0 - self.R[off + 2]] * 2
+                tip = off + 3
+            gaps_in.append((off, it, tip, i))
+        self.fz = ca.vertcat(*fz)
+        self.Rz = ca.vertcat(*[self.R[off + 2] for off in offs])
+        q = ca.vertcat(*qs)
+        r = ca.vertcat(*rs) if rs else ca.SX(0, 1)
+        self.lims = ca.vertcat(*lims) if lims else ca.SX(0, 1)
+        self.tip_pressed = ca.vertcat(*pressed) if pressed else ca.SX(0, 1)
+        lam = y[:m_eq]
+        nu = y[m_eq : m_eq + k]
+        om = y[m_eq + k : m_eq + k + 2 * nt]
+        rho = y[m_eq + k + 2 * nt :]
+        eq = E @ x - part["d"]
+        gap = C @ x - part["h"]
+        L = J + ca.dot(lam, eq) + ca.dot(nu, a * q)
+        if nt:
+            L = L + ca.dot(om, at_ * r)
+        if p:
+            L = L + ca.dot(rho, ac * gap)
+        self.grad = ca.gradient(L, x)
+        free = 1.0 - self.R
+        rows = [free * self.grad + self.R * x, eq, a * q + (1.0 - a) * nu]
+        if nt:
+            rows.append(at_ * r + (1.0 - at_) * om)
+        if p:
+            rows.append(ac * gap + (1.0 - ac) * rho)
+        self.F = ca.vertcat(*rows)
+        self.u = ca.vertcat(x, y)
+        self.parts = (E, C, q, r, eq, gap, L, a, at_, ac, mu, kap, nu, om, rho)
+        self.gaps_in = gaps_in
+        self.lam = lam
+
+    def kkt(self) -> ca.Function:
+        return ca.Function("kkt", [self.u, self.P], [self.F, ca.jacobian(self.F, self.u)])
+
+    def init(self) -> ca.Function:
+        """Least-squares multipliers at x: ``(BᵀB + reg, −Bᵀ(1−R)∇J)`` (solved outside)."""
+        E, C, q, r, *_ = self.parts
+        a, at_, ac = self.parts[7], self.parts[8], self.parts[9]
+        free = 1.0 - self.R
+        cols = [E.T, ca.jacobian(a * q, self.x).T]
+        if self.nt:
+            cols.append(ca.jacobian(at_ * r, self.x).T)
+        if self.p:
+            cols.append((ca.diag(ac) @ C).T)
+        B = ca.diag(free) @ ca.horzcat(*cols)
+        reg = [ca.DM.zeros(self.m_eq), 1.0 - a]
+        if self.nt:
+            reg.append(1.0 - at_)
+        if self.p:
+            reg.append(1.0 - ac)
+        lhs = B.T @ B + ca.diag(ca.vertcat(*reg))
+        rhs = -(B.T @ (free * ca.gradient(self.J, self.x)))
+        return ca.Function("init", [self.x, self.P], [lhs, rhs])
+
+    def damp(self) -> ca.Function:
+        """``u + α du``, pressed normal forces moving at most BOUNDARY_FRACTION to zero."""
+        du = ca.SX.sym("du", self.u.shape[0])
+        alpha = ca.SX(1.0)
+        offs, _, _ = offsets(self.key[0])
+        for off in offs:
+            f, df = self.u[off + 2], du[off + 2]
+            shrink = ca.logic_and(df < 0.0, self.R[off + 2] < 0.5)
+            alpha = ca.fmin(
+                alpha, ca.if_else(shrink, BOUNDARY_FRACTION * f / ca.fmax(-df, 1e-300), 1.0)
+            )
+        return ca.Function("damp", [self.u, du, self.P], [self.u + alpha * du])
+
+    def final(self) -> ca.Function:
+        """The checks at the end (:func:`output_layout`)."""
+        E, C, q, r, eq, gap, L, a, at_, ac, mu, kap, nu, om, rho = self.parts
+        R, free, x = self.R, 1.0 - self.R, self.x
+        two_mu_f = 2.0 * mu * self.fz
+        inactive = (1.0 - a) * (1.0 - self.Rz)
+        g = self.grad
+        gaps = []
+        for off, it, tip, i in self.gaps_in:
+            # a released contact's reduced cost in the dual cone of its feasible directions
+            # at zero force: μ‖(z_x, z_y, κ z_t)‖ + |z_ux| ≤ z_z (z_uy free: |m_y| ≤ a f f)
+            zt = kap[i] * g[it]
+            s = mu[i] * ca.sqrt(g[off] ** 2 + g[off + 1] ** 2 + zt * zt) - g[off + 2]
+            if tip is not None:
+                s = s + ca.fabs(g[tip])
+            gaps.append(s)
+        errors = [
+            ca.mmax(ca.fabs(free * g + R * x)),
+            ca.mmax(ca.fabs(eq)) if self.m_eq else ca.SX(0.0),
+            ca.mmax(ca.fabs(a * q / two_mu_f)),
+        ]
+        blocks_A = [E, ca.diag(a / two_mu_f) @ ca.jacobian(q, x)]
+        outs = [x, self.y]
+        tips: list = []
+        if self.nt:
+            two_lim = 2.0 * self.lims
+            tip_pressed = self.tip_pressed
+            errors.append(ca.mmax(ca.fabs(at_ * r / two_lim)))
+            blocks_A.append(ca.diag(at_ / two_lim) @ ca.jacobian(r, x))
+            tips = [at_ * om * two_lim, (1.0 - at_) * tip_pressed * r / two_lim - at_]
+        else:
+            errors.append(ca.SX(0.0))
+        rows: list = []
+        if self.p:
+            errors.append(ca.mmax(ca.fabs(ac * gap)))
+            blocks_A.append(ca.diag(ac) @ C)
+            rows = [ac * rho, (1.0 - ac) * gap - ac]
+        else:
+            errors.append(ca.SX(0.0))
+        A = ca.vertcat(*blocks_A) @ ca.diag(free)
+        H = ca.diag(free) @ ca.hessian(L, x)[0] @ ca.diag(free)
+        body = [
+            *outs,
+            *errors,
+            a * nu * two_mu_f,
+            inactive * q / two_mu_f - (1.0 - inactive),
+            self.Rz * ca.vertcat(*gaps) - (1.0 - self.Rz),
+            *tips,
+            *rows,
+            ca.vec(ca.densify(H)),
+            ca.vec(ca.densify(A)),
+        ]
+        return ca.Function("final", [self.u, self.P], [ca.vertcat(*body)])
+
+
+@functools.lru_cache(maxsize=64)
+def newton_function(key: tuple, steps: int = STEPS_PER_CALL) -> ca.Function:
+    """Least-squares multipliers, then ``steps`` damped Newton steps, then the checks.
+
+    One packed input (:func:`input_layout`), one packed output (:func:`output_layout`).
+    """
+    sym = _Sym(key)
+    kkt, init, damp, final = sym.kkt(), sym.init(), sym.damp(), sym.final()
+    PM = ca.MX.sym("P", sym.P.shape[0])
+    x0 = PM[: sym.N]
+    lhs, rhs = init(x0, PM)
+    uu = ca.vertcat(x0, ca.solve(lhs, rhs, "qr"))
+    for _ in range(steps):
+        Fv, Jv = kkt(uu, PM)
+        uu = damp(uu, -ca.solve(Jv, Fv, "qr"), PM)
+    return ca.Function("polish_newton", [PM], [final(uu, PM)])
+
+
+class Evaluator:
+    """A buffer-bound call of the compiled function (one per thread and key)."""
+
+    def __init__(self, key: tuple) -> None:
+        fn = newton_function(key)
+        self.inp = np.zeros(fn.size1_in(0))
+        self._out = np.zeros(fn.size1_out(0))
+        self._buf, self._trigger = fn.buffer()
+        self._buf.set_arg(0, memoryview(self.inp))
+        self._buf.set_res(0, memoryview(self._out))
+        self.at: dict[str, tuple[int, int]] = {}
+        pos = 0
+        for name, width in input_layout(key):
+            self.at[name] = (pos, width)
+            pos += width
+        self.out_at = output_layout(key)
+
+    def set(self, name: str, value) -> None:
+        """Write input ``name``."""
+        a, w = self.at[name]
+        if w:
+            self.inp[a : a + w] = value
+
+    def run(self) -> NDArray[np.float64]:
+        """Evaluate at the current input; the packed output (owned by this evaluator).
+
+        NaN where the evaluation failed (a singular KKT matrix: CasADi's QR refuses it and
+        leaves the output as it was).
+        """
+        self._trigger()
+        if self._buf.ret() != 0:
+            self._out[:] = np.nan
+        return self._out
+
+    def get(self, out: NDArray[np.float64], name: str) -> NDArray[np.float64]:
+        """Output ``name`` of a packed output."""
+        a, w = self.out_at[name]
+        return out[a : a + w]
+
+
+_local = threading.local()
+
+
+def evaluator(key: tuple) -> Evaluator:
+    """The calling thread's evaluator for ``key``."""
+    table = getattr(_local, "table", None)
+    if table is None:
+        table = _local.table = {}
+    ev = table.get(key)
+    if ev is None:
+        ev = table[key] = Evaluator(key)
+    return ev
