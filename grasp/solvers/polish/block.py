@@ -29,6 +29,14 @@ from grasp.solvers.formulations.base import Formulation, PolishLaw
 #: scalar unknown (``z`` or ``σ``).
 COUPLED = ("min_max_normal_force", "max_margin")
 
+#: The proximal weight on a hemicylinder's tipping unknowns ``u = m/b``, over the force
+#: scale: the objective gets ``½ (TIPPING_PROX/F) ‖u‖²``. Internal tipping moments (pairs
+#: that cancel on the object) are free within their limits, so without it the optimum is
+#: not unique and Newton's KKT matrix singular; with it the polish certifies the optimum
+#: with the smallest tipping moments, a local minimum of the true objective to within
+#: ``½ (TIPPING_PROX/F) Σ lim²`` (``lim ≤ f_z``: about 1e-8 of the objective).
+TIPPING_PROX = 1e-8
+
 
 @dataclass(frozen=True)
 class ContactLaw:
@@ -239,6 +247,16 @@ class Block:
                 top = 1.0
             self.Q = M / (self.scale * top)
         self.c = c
+        tips = [
+            off + j
+            for cl, off in zip(self.laws, self.offsets, strict=True)
+            if cl.law.tipping
+            for j in (3, 4)
+        ]
+        if tips:  # the proximal term on the tipping unknowns (TIPPING_PROX)
+            if self.Q is None:
+                self.Q = np.zeros((self.N, self.N))
+            self.Q[tips, tips] += TIPPING_PROX / self.check_scale
 
     def _start(self, w0: NDArray[np.float64], margin: float | None) -> NDArray[np.float64]:
         """The unknowns at the guess, its torsion and tipping clipped to the exact limits."""

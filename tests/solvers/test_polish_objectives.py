@@ -1,0 +1,166 @@
+"""The Newton polish for every objective (grasp.solvers.polish) against independent methods.
+
+Each polished optimum is compared with the sequential conic method alone (``newton=False``)
+and with IPOPT on the exact non-convex NLP (``method="ipopt"``), and checked against the
+exact models. The polish must be *used* (``extras["newton"]``, one or two conic programs)
+on most of these problems, and a wrong active-set guess must never be certified.
+"""
+
+import dataclasses
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_polish import _sphere_grasp
+from test_random_grasps import random_grasp
+
+from grasp.grasping.build import load_problem
+from grasp.solvers import polish, solve
+from grasp.solvers.conic import Geometry
+from grasp.solvers.polish import active_set
+
+ROOT = Path(__file__).resolve().parents[2]
+OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "max_margin")
+REL = 1e-6
+
+
+def _with_objective(p, objective, budget_over=1.5):
+    """``p`` with ``objective``; max_margin gets a budget of 1.5x the min-normal-force one."""
+    kw = {"objective": objective}
+    if objective == "max_margin":
+        base = solve(dataclasses.replace(p, objective="min_normal_force"), newton=False)
+        kw["normal_force_budget"] = budget_over * base.objective / p.n_cases
+    return dataclasses.replace(p, **kw)
+
+
+def _agree(a, b, rel=REL):
+    return abs(a.objective - b.objective) <= rel * max(abs(b.objective), 1e-12)
+
+
+def _bundled():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for path in sorted((ROOT / "problems").glob("*.toml")):
+            p = load_problem(path)
+            if all(m.convex for m in p.models):
+                continue  # convex problems: the conic program is exact
+            yield path.stem, p
+
+
+def test_every_bundled_problem_with_every_objective():
+    used: dict[str, int] = dict.fromkeys(OBJECTIVES, 0)
+    tried: dict[str, int] = dict.fromkeys(OBJECTIVES, 0)
+    for name, base in _bundled():
+        for objective in OBJECTIVES:
+            if objective == "min_joint_effort" and not base.has_hand:
+                continue  # needs Jacobians
+            p = _with_objective(base, objective)
+            fast = solve(p)
+            slow = solve(p, newton=False)
+            ip = solve(p, method="ipopt")
+            assert fast.status == slow.status == "optimal", (name, objective)
+            assert fast.converged and fast.verify(1e-7).ok, (name, objective)
+            assert _agree(fast, slow), (name, objective, fast.objective, slow.objective)
+            if ip.status == "optimal":
+                assert _agree(fast, ip), (name, objective, fast.objective, ip.objective)
+            tried[objective] += 1
+            if fast.extras["newton"] is not None:
+                used[objective] += 1
+                assert fast.iterations <= 2, (name, objective)  # start (+ one step)
+                assert fast.extras["newton"]["kkt_residual"] < 1e-8
+    # measured: 7/7, 3/7, 2/4, 6/7 polished; every objective is polished somewhere
+    assert used["min_normal_force"] == tried["min_normal_force"], used
+    assert used["min_max_normal_force"] >= 3, used
+    assert used["min_joint_effort"] >= 2, used
+    assert used["max_margin"] >= 5, used
+
+
+@pytest.mark.parametrize("objective", ["min_max_normal_force", "max_margin"])
+def test_sphere_grasps_coupled_objectives(objective):
+    used = 0
+    for seed in range(16):
+        p = _with_objective(_sphere_grasp(seed), objective)
+        fast, slow = solve(p), solve(p, newton=False)
+        assert fast.converged and fast.verify(1e-7).ok, seed
+        assert _agree(fast, slow), (seed, fast.objective, slow.objective)
+        if fast.extras["newton"] is not None:
+            used += 1
+            if objective == "min_max_normal_force":  # the epigraph is tight
+                assert fast.objective == pytest.approx(fast.normal_forces.max(), rel=1e-12)
+    assert used >= 9, used  # measured 15 (min-max) and 11 (margin) of 16
+
+
+def test_several_load_cases_are_polished_together():
+    # min-max and margin couple the cases: one block with all of them
+    used = 0
+    for seed in range(6):
+        g = _sphere_grasp(seed, models=("power_law", "point", "power_law", "fixed_patch"), cases=2)
+        for objective in ("min_max_normal_force", "max_margin"):
+            p = _with_objective(g, objective)
+            fast, slow = solve(p), solve(p, newton=False)
+            assert fast.converged and fast.verify(1e-7).ok, (seed, objective)
+            assert _agree(fast, slow), (seed, objective, fast.objective, slow.objective)
+            used += fast.extras["newton"] is not None
+    assert used >= 4, used
+
+
+def test_random_grasps_every_coupled_objective_agrees():
+    for seed in range(10):
+        g = random_grasp(seed)
+        for objective in ("min_max_normal_force", "max_margin"):
+            p = _with_objective(g, objective)
+            fast, slow = solve(p), solve(p, newton=False)
+            assert fast.converged and fast.verify(1e-7).ok, (seed, objective)
+            assert _agree(fast, slow), (seed, objective, fast.objective, slow.objective)
+
+
+def test_hand_with_binding_torque_limits_each_objective():
+    base = load_problem(ROOT / "problems" / "trifinger-cube.toml")
+    polished = 0
+    for objective in ("min_normal_force", "min_max_normal_force", "min_joint_effort"):
+        p0 = _with_objective(base, objective)
+        tau = solve(p0).joint_torques
+        j = int(np.argmax(np.abs(tau)))
+        limits = np.full(base.n_joints, 10.0)
+        limits[j] = 0.8 * abs(tau[j])
+        p = dataclasses.replace(p0, torque_limits=limits)
+        fast, slow = solve(p), solve(p, newton=False)
+        ip = solve(p, method="ipopt")
+        assert fast.status == slow.status == "optimal", objective
+        assert fast.verify(1e-7).ok and fast.converged, objective
+        assert abs(fast.joint_torques[j]) == pytest.approx(limits[j], rel=1e-6), objective
+        assert _agree(fast, slow), (objective, fast.objective, slow.objective)
+        if ip.status == "optimal":
+            assert _agree(fast, ip), (objective, fast.objective, ip.objective)
+        polished += fast.extras["newton"] is not None
+    assert polished >= 2, polished
+
+
+def test_a_wrong_active_set_guess_is_not_certified(monkeypatch):
+    # one round only: the loop cannot correct the pattern, so a wrong guess (a contact
+    # released that must press) has to be refused by the certificate itself
+    monkeypatch.setattr(active_set, "MAX_ROUNDS", 1)
+    refused = 0
+    for objective in ("min_max_normal_force", "max_margin", "min_normal_force"):
+        for seed in range(6):
+            p = _with_objective(_sphere_grasp(seed), objective)
+            ref = solve(p, newton=False)
+            geo = Geometry.of(p)
+            W = ref.wrenches_local.copy()
+            i = int(np.argmax(W[0, :, 2]))
+            W[0, i] = 0.0  # the contact pressing hardest, released
+            pol = polish.polish(p, W, geo)
+            assert pol is None, (objective, seed)
+            refused += 1
+    assert refused == 18
+
+
+def test_polished_margin_and_objective_are_consistent():
+    p = _with_objective(_sphere_grasp(2), "max_margin")
+    sol = solve(p)
+    assert sol.extras["newton"] is not None
+    # the margin scales the load: equilibrium and the budget at the returned s
+    assert sol.objective > 1.0
+    assert sol.normal_forces.sum() == pytest.approx(p.normal_force_budget, rel=1e-9)
+    assert sol.verify(1e-7).ok
