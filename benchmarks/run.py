@@ -17,6 +17,12 @@ data, solving, building the checked Solution):
 - ``d_exact_power_law``: ``solve(p, method="sequential")`` on the power-law model (a
   program per solve), and with a shared ``ProgramCache`` (``cached_*`` fields); a success
   is a verified optimal result that also met the stopping test (``converged``);
+- ``d_min_max_normal_force``, ``d_max_margin`` (budget 1.5x the grasp's least total
+  normal force), ``d_hemicylinder`` (the same grasps with RTV 1701 hemicylinders) and
+  ``d_min_joint_effort`` (the bundled hand problems, ``--n`` solves spread over them): the
+  exact solve with the Newton polish beside ``newton=False``, both in this process on the
+  same problems (``ratio_vs_newton_off`` = median with / median without; ``polished_rate``:
+  solves the polish ended; ``max_rel_gap``: largest relative objective difference);
 - ``e_ipopt_exact``: ``solve(p, method="ipopt", warm_start=False)`` (CasADi + IPOPT, cold
   start) on the power-law model, with its agreement with (d);
 - ``f_batch_throughput``: :func:`grasp.solvers.batch.solve_contact_sets` on all grasps
@@ -182,6 +188,61 @@ def bench_d(exact):
     ]
     out["cached_vs_fresh_max_rel_gap"] = float(max(gaps)) if gaps else None
     return out, sols
+
+
+def _newton_vs_off(path: str, problems) -> dict:
+    """The exact solve with the polish and with ``newton=False`` on the same problems."""
+    for p in problems[:3]:  # build the compiled Newton functions of these structures
+        solve(p, method="sequential")
+    on, found, res, sols, _ = _timed(lambda p: solve(p, method="sequential"), problems)
+    off, _, _, ref, _ = _timed(lambda p: solve(p, method="sequential", newton=False), problems)
+    out = _stats(path, on, [s.converged for s in sols], res)
+    out["newton_off_median_us"] = float(np.median(off) * 1e6)
+    out["ratio_vs_newton_off"] = out["median_us"] / out["newton_off_median_us"]
+    out["polished_rate"] = float(np.mean([s.extras["newton"] is not None for s in sols]))
+    out["conic_programs_median"] = float(np.median([s.iterations for s in sols]))
+    out["newton_off_conic_programs_median"] = float(np.median([s.iterations for s in ref]))
+    gaps = [
+        abs(a.objective - b.objective) / max(abs(b.objective), 1e-12)
+        for a, b in zip(sols, ref, strict=True)
+        if a.found and b.found
+    ]
+    out["max_rel_gap"] = float(max(gaps)) if gaps else None
+    return out
+
+
+def bench_d_objectives(n: int) -> list[dict]:
+    """(d) for the other objectives, hemicylinders and hand effort (module docstring)."""
+    import dataclasses
+    import warnings
+
+    from grasps import grasp_problem_hemicylinder
+
+    from grasp.grasping.build import load_problem
+
+    seeds = range(n)
+    exact = [grasp_problem(s, "power_law") for s in seeds]
+    minmax = [dataclasses.replace(p, objective="min_max_normal_force") for p in exact]
+    base = [solve(p, method="sequential").objective for p in exact]
+    margin = [
+        dataclasses.replace(p, objective="max_margin", normal_force_budget=1.5 * b)
+        for p, b in zip(exact, base, strict=True)
+    ]
+    cyl = [grasp_problem_hemicylinder(s) for s in seeds]
+    root = Path(__file__).resolve().parents[1] / "problems"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        hands = [
+            dataclasses.replace(load_problem(root / f"{name}.toml"), objective="min_joint_effort")
+            for name in ("trifinger-cube", "panda-box", "allegro-sphere")
+        ]
+    effort = [hands[j % len(hands)] for j in range(n)]
+    return [
+        _newton_vs_off("d_min_max_normal_force", minmax),
+        _newton_vs_off("d_max_margin", margin),
+        _newton_vs_off("d_hemicylinder", cyl),
+        _newton_vs_off("d_min_joint_effort", effort),
+    ]
 
 
 def bench_e(exact, seq):
@@ -384,6 +445,11 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--skip-ipopt", action="store_true", help="leave out (e)")
     ap.add_argument(
+        "--skip-objectives",
+        action="store_true",
+        help="leave out (d) for the other objectives and hemicylinders",
+    )
+    ap.add_argument(
         "--reliability",
         type=int,
         default=100,
@@ -413,6 +479,8 @@ def main(argv=None) -> int:
     c, c_sols = bench_c(convex)
     d, seq = bench_d(exact)
     results += [c, d]
+    if not args.skip_objectives:
+        results += bench_d_objectives(args.n)
     if not args.skip_ipopt:
         results.append(bench_e(exact, seq))
     repeat = args.repeat or max(1, round(4000 / args.n))
@@ -470,6 +538,14 @@ def main(argv=None) -> int:
         f"{d['not_converged']} verified but not converged; with a ProgramCache: median "
         f"{d['cached_median_us']:.0f} us"
     )
+    for r in results:
+        if "ratio_vs_newton_off" in r:
+            print(
+                f"({r['path']}) median {r['median_us']:.0f} us with the polish, "
+                f"{r['newton_off_median_us']:.0f} us without (ratio "
+                f"{r['ratio_vs_newton_off']:.2f}); polished {100 * r['polished_rate']:.0f}%, "
+                f"max rel gap {r['max_rel_gap']}"
+            )
     f = next(r for r in results if r["path"] == "f_batch_throughput")
     for r in results:
         if r["path"][0] in "ghi":
