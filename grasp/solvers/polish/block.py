@@ -14,6 +14,7 @@ gradient is of order one) and the starting point.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -50,8 +51,16 @@ class ContactLaw:
 
 def contact_laws(problem: GraspProblem) -> list[ContactLaw] | None:
     """Each contact's law, or None when a contact's kind is not polished."""
+    try:
+        return _laws_of(tuple(problem.models))
+    except TypeError:  # a model that cannot be hashed: no memo
+        return _laws_of.__wrapped__(tuple(problem.models))
+
+
+@functools.lru_cache(maxsize=256)
+def _laws_of(models: tuple) -> list[ContactLaw] | None:
     out = []
-    for m in problem.models:
+    for m in models:
         form = formulation_of(m)
         law = form.polish_law(m)
         if law is None:
@@ -190,10 +199,10 @@ class Block:
         rs = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
         E = np.zeros((6 * nc, self.S.shape[0]))
         d = np.zeros(6 * nc)
+        # one case's rows: [rs G_0 | rs G_1 | ...] (6 × 6k)
+        rows = (geo.G * rs[None, :, None]).transpose(1, 0, 2).reshape(6, 6 * k)
         for c, kk in enumerate(self.cases):
-            for i in range(k):
-                j = c * k + i
-                E[6 * c : 6 * c + 6, 6 * j : 6 * j + 6] = rs[:, None] * geo.G[i]
+            E[6 * c : 6 * c + 6, 6 * c * k : 6 * (c + 1) * k] = rows
             if margin:
                 E[6 * c : 6 * c + 6, -1] = rs * geo.loads[kk] / self.scale
                 if geo.fixed is not None:
@@ -205,6 +214,9 @@ class Block:
     def _limits(self, problem: GraspProblem, rows) -> None:
         C0, h0 = rows
         k, nc, nb = self.k, len(self.cases), len(self.laws)
+        if not C0.shape[0] and problem.objective != "min_max_normal_force":
+            self.C, self.h = np.zeros((0, self.N)), np.zeros(0)
+            return
         width = self.S.shape[0]
         blocks, limits = [], []
         for c in range(nc):
