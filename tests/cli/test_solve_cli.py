@@ -103,10 +103,11 @@ def test_newton_polish_is_reported(capsys):
     assert d["newton"]["released"] == [[]]
     assert main(["solve", problem]) == 0
     assert "Newton steps" in capsys.readouterr().out
-    # hemicylinders are outside the polish's scope: no "newton" key
+    # hemicylinders are polished too (tipping limits in the KKT system)
     tripod = str(root / "problems" / "tripod-hemicylinder.toml")
     assert main(["solve", tripod, "--json"]) == 0
-    assert "newton" not in json.loads(capsys.readouterr().out)
+    d = json.loads(capsys.readouterr().out)
+    assert d["newton"]["kkt_residual"] < 1e-8 and d["iterations"] <= 2
 
 
 def test_bundled_problem_by_name_from_any_folder(tmp_path, monkeypatch, capsys):
