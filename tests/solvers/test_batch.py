@@ -236,6 +236,10 @@ def test_benchmark_smoke(tmp_path):
         "b_cvxpy_parameters",
         "c_clarabel_fast",
         "d_exact_power_law",
+        "d_min_max_normal_force",
+        "d_max_margin",
+        "d_hemicylinder",
+        "d_min_joint_effort",
         "e_ipopt_exact",
         "f_batch_throughput",
         "g_batched_convex",
@@ -254,7 +258,7 @@ def test_benchmark_smoke(tmp_path):
         assert 0.0 <= r["success_rate"] <= 1.0
     c = data["results"][2]
     assert c["clarabel_solve_time_median_us"] > 0
-    for r in data["results"][6:]:  # the batched paths (issue 14)
+    for r in data["results"][10:]:  # the batched paths (issue 14)
         assert {"grasps_per_s", "max_rel_diff_vs_single", "statuses_identical"} <= set(r)
         assert r["statuses_identical"] and r["max_rel_diff_vs_single"] <= 1e-6
     assert {"python", "clarabel", "cvxpy"} <= set(data["machine"])

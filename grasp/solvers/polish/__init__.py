@@ -30,7 +30,7 @@ whose reduced cost leaves the dual cone is pressed again) and Newton restarts; w
 pattern repeats, Newton diverges, or after a few rounds without a certificate the polish
 gives up and the caller goes on with the sequential method.
 
-Exact constraints, in the unknowns of :mod:`grasp.solvers.polish.block` (``m_z = ē t``,
+Exact constraints, in the unknowns of ``grasp/solvers/polish/block.py`` (``m_z = ē t``,
 ``m_x = b u_x``, ``m_y = b u_y``):
 
     q_i = f_x² + f_y² + t² (ē/e_i(f_z))² − μ² f_z² ≤ 0,
@@ -45,7 +45,7 @@ quadratic) per load case; ``min_max_normal_force`` (epigraph ``z`` with rows
 ``f_z − z ≤ 0``) and ``max_margin`` (the load scale ``s`` as an unknown in the
 equilibrium rows) couple the load cases, which are then polished together. Contacts:
 point, fixed patch (ellipsoid), power law, hemicylinder (Hertz or uniform pressure); each
-kind says how through its formulation (:meth:`Formulation.polish_law`).
+kind says how through its formulation (``Formulation.polish_law``).
 """
 
 from __future__ import annotations
