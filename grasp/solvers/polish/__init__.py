@@ -65,13 +65,11 @@ from grasp.solvers.polish.active_set import (
     MAX_TOTAL_CALLS,
     MULTIPLIER_TOL,
     NEWTON_TOL,
-    PENALTY,
     RELEASE_FRACTION,
-    STRONG_TOL,
     polish_block,
 )
 from grasp.solvers.polish.block import COUPLED, Block, _linear_rows, contact_laws
-from grasp.solvers.polish.newton import BOUNDARY_FRACTION, STEPS_PER_CALL
+from grasp.solvers.polish.newton import BOUNDARY_FRACTION, PENALTY, STEPS_PER_CALL, STRONG_TOL
 
 __all__ = [
     "ACTIVE_GUESS",

@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from grasp.solvers.polish.block import Block
-from grasp.solvers.polish.newton import STEPS_PER_CALL, Evaluator, evaluator
+from grasp.solvers.polish.newton import PENALTY, STEPS_PER_CALL, STRONG_TOL, Evaluator, evaluator  # noqa: F401
 
 #: A contact whose normal force is at most this fraction of the largest one of its block
 #: is taken as released in the first guess (and when Newton drives it there).
@@ -30,14 +30,6 @@ DIVERGED = 100.0
 
 #: Multipliers more negative than this (scaled to a dimensionless size) reject the point.
 MULTIPLIER_TOL = 1e-9
-
-#: A binding limit whose scaled multiplier is below this is *weakly* active: the
-#: second-order test leaves it out (the tangent space it checks is then larger).
-STRONG_TOL = 1e-8
-
-#: Weight of the constraint rows in the second-order test ``H + ρ AᵀA ≻ 0``, relative to
-#: the largest Hessian entry (rows of A scaled to unit size).
-PENALTY = 1e4
 
 #: For objectives other than ``min_normal_force``, a pressed contact starts active when its
 #: exact utilisation is at least ``1 - ACTIVE_GUESS`` (tipping limits likewise).
@@ -106,7 +98,7 @@ def _newton(blk: Block, pat: _Pattern, x, ev: Evaluator, calls: list[int]):
         ev.set("x", x)
         out = ev.run()
         x = ev.get(out, "x").copy()
-        if not np.all(np.isfinite(out[: ev.out_at["H"][0]])):
+        if not np.all(np.isfinite(out[: ev.out_at["test"][0]])):
             return None
         fz = x[[off + 2 for off in blk.offsets]]
         pressed = [s != 0 for s in pat.state]
@@ -163,24 +155,14 @@ def _correct(blk: Block, pat: _Pattern, out, ev: Evaluator, x) -> bool:
     return False
 
 
-def _second_order(blk: Block, pat: _Pattern, out, ev: Evaluator) -> bool:
-    """``H + ρ A_sᵀA_s`` positive definite on the free unknowns, ``A_s`` the strong rows."""
+def _second_order(blk: Block, out, ev: Evaluator) -> bool:
+    """``H + ρ A_sᵀA_s`` positive definite on the free unknowns (Cholesky).
+
+    ``A_s``: the equilibrium rows and the strongly active limits (the compiled function
+    makes the matrix).
+    """
     N = blk.N
-    H = ev.get(out, "H").reshape(N, N, order="F")
-    A = ev.get(out, "A").reshape(-1, N, order="F")
-    m_eq = blk.E.shape[0]
-    strong = np.concatenate(
-        [
-            np.ones(m_eq, dtype=bool),
-            np.array([s == 1 for s in pat.state]) & (ev.get(out, "sizes") > STRONG_TOL),
-            np.array(pat.tips, dtype=bool) & (ev.get(out, "tip_sizes") > STRONG_TOL),
-            np.array(pat.rows, dtype=bool) & (ev.get(out, "row_sizes") > STRONG_TOL),
-        ]
-    )
-    As = A[strong]
-    held = ev.inp[ev.at["R"][0] : ev.at["R"][0] + N]
-    test = H + PENALTY * max(float(np.abs(H).max()), 1e-300) * (As.T @ As) + np.diag(held)
-    _, info = lapack.dpotrf(test, lower=1)
+    _, info = lapack.dpotrf(ev.get(out, "test").reshape(N, N), lower=1)
     return info == 0
 
 
@@ -214,7 +196,7 @@ def polish_block(blk: Block, all_active: bool):
             return None
         if _correct(blk, pat, out, ev, x):
             continue
-        if not _second_order(blk, pat, out, ev):
+        if not _second_order(blk, out, ev):
             return None
         return x, calls[0] * STEPS_PER_CALL, round_, err * blk.check_scale, pat.state
     return None

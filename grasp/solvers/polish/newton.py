@@ -36,6 +36,14 @@ BOUNDARY_FRACTION = 0.9
 #: Newton steps per call of the compiled function.
 STEPS_PER_CALL = 4
 
+#: A binding limit whose scaled multiplier is below this is *weakly* active: the
+#: second-order test leaves it out (the tangent space it checks is then larger).
+STRONG_TOL = 1e-8
+
+#: Weight of the constraint rows in the second-order test ``H + ρ A_sᵀA_s ≻ 0``, relative
+#: to the largest Hessian entry (rows of A scaled to unit size).
+PENALTY = 1e4
+
 
 def offsets(laws: tuple) -> tuple[list[int], int, int]:
     """First unknown of each contact, the contacts' unknowns and the tipping contacts."""
@@ -90,8 +98,7 @@ def output_layout(key: tuple) -> dict[str, tuple[int, int]]:
         ("tip_over", 2 * nt),
         ("row_sizes", p),
         ("row_over", p),
-        ("H", N * N),
-        ("A", M * N),
+        ("test", N * N),  # H + ρ A_sᵀA_s (+ identity on held unknowns), column-major
     ]
     out, at = {}, 0
     for name, w in widths:
@@ -229,36 +236,39 @@ class _Sym:
             ca.mmax(ca.fabs(eq)) if self.m_eq else ca.SX(0.0),
             ca.mmax(ca.fabs(a * q / two_mu_f)),
         ]
-        blocks_A = [E, ca.diag(a / two_mu_f) @ ca.jacobian(q, x)]
+        # the second-order test's rows: equilibrium and the strongly active limits
+        sizes = a * nu * two_mu_f
+        blocks_A = [E, ca.diag((sizes > STRONG_TOL) / two_mu_f) @ ca.jacobian(q, x)]
         outs = [x, self.y]
         tips: list = []
         if self.nt:
             two_lim = 2.0 * self.lims
             tip_pressed = self.tip_pressed
+            t_sizes = at_ * om * two_lim
             errors.append(ca.mmax(ca.fabs(at_ * r / two_lim)))
-            blocks_A.append(ca.diag(at_ / two_lim) @ ca.jacobian(r, x))
-            tips = [at_ * om * two_lim, (1.0 - at_) * tip_pressed * r / two_lim - at_]
+            blocks_A.append(ca.diag((t_sizes > STRONG_TOL) / two_lim) @ ca.jacobian(r, x))
+            tips = [t_sizes, (1.0 - at_) * tip_pressed * r / two_lim - at_]
         else:
             errors.append(ca.SX(0.0))
         rows: list = []
         if self.p:
             errors.append(ca.mmax(ca.fabs(ac * gap)))
-            blocks_A.append(ca.diag(ac) @ C)
+            blocks_A.append(ca.diag(ac * rho > STRONG_TOL) @ C)
             rows = [ac * rho, (1.0 - ac) * gap - ac]
         else:
             errors.append(ca.SX(0.0))
         A = ca.vertcat(*blocks_A) @ ca.diag(free)
         H = ca.diag(free) @ ca.hessian(L, x)[0] @ ca.diag(free)
+        test = H + PENALTY * ca.fmax(ca.mmax(ca.fabs(H)), 1e-300) * (A.T @ A) + ca.diag(R)
         body = [
             *outs,
             *errors,
-            a * nu * two_mu_f,
+            sizes,
             inactive * q / two_mu_f - (1.0 - inactive),
             self.Rz * ca.vertcat(*gaps) - (1.0 - self.Rz),
             *tips,
             *rows,
-            ca.vec(ca.densify(H)),
-            ca.vec(ca.densify(A)),
+            ca.vec(ca.densify(test)),
         ]
         return ca.Function("final", [self.u, self.P], [ca.vertcat(*body)])
 
