@@ -133,14 +133,28 @@ class _Sym:
         self.J = J
         mu, eb, par, kap = part["mu"], part["ebar"], part["par"], part["kappa"]
         fz, qs, rs, lims, gaps_in = [], [], [], [], []
-        pressed = []
+        pressed: list = []
+        arm_rows: list = []
+        self.arm = ca.SX.sym("arm", 4 * k)  # per contact ρ, ρ', ρ'' and the force they are at
         for i, ((formulation, form, tipping), off) in enumerate(zip(laws, offs, strict=True)):
             f = x[off + 2] + self.R[off + 2]
             fz.append(f)
             pr = par[3 * i : 3 * i + 3]
             it = off + (5 if tipping else 3)
-            e = formulation.polish_arm(form, f, pr)
-            qs.append(x[off] ** 2 + x[off + 1] ** 2 + (x[it] * eb[i] / e) ** 2 - (mu[i] * f) ** 2)
+            # the arm enters as ρ = (ē/e(f))², through its value and first two derivatives
+            # at the current point (inputs ``arm``: exact there, where F and its Jacobian are
+            # evaluated); the arm's own expression (a 96-point Gauss rule for a Hertz
+            # rectangle) then stays out of the KKT system's derivatives
+            fs = ca.SX.sym("f")
+            rho_f = (eb[i] / formulation.polish_arm(form, fs, pr)) ** 2
+            d1 = ca.gradient(rho_f, fs)
+            d2 = ca.gradient(d1, fs)
+            arm_rows.append(ca.substitute(ca.vertcat(rho_f, d1, d2), fs, f))
+            r0, r1, r2, fc = (self.arm[4 * i + j] for j in range(4))
+            dfc = f - fc
+            rho_i = r0 + r1 * dfc + 0.5 * r2 * dfc * dfc
+            qs.append(x[off] ** 2 + x[off + 1] ** 2 + x[it] ** 2 * rho_i - (mu[i] * f) ** 2)
+            arm_rows.append(f)
             tip = None
             if tipping:
                 lx, ly = formulation.polish_tipping(form, f, pr)
@@ -149,6 +163,7 @@ class _Sym:
                 pressed += [1.0 - self.R[off + 2]] * 2
                 tip = off + 3
             gaps_in.append((off, it, tip, i))
+        self.arm_values = ca.vertcat(*arm_rows)
         self.fz = ca.vertcat(*fz)
         self.Rz = ca.vertcat(*[self.R[off + 2] for off in offs])
         q = ca.vertcat(*qs)
@@ -180,7 +195,12 @@ class _Sym:
         self.lam = lam
 
     def kkt(self) -> ca.Function:
-        return ca.Function("kkt", [self.u, self.P], [self.F, ca.jacobian(self.F, self.u)])
+        jac = ca.jacobian(self.F, self.u)
+        return ca.Function("kkt", [self.u, self.P, self.arm], [self.F, jac])
+
+    def arm_at(self) -> ca.Function:
+        """The ``arm`` input at x: per contact ρ, ρ', ρ'' at its normal force, and the force."""
+        return ca.Function("arm_at", [self.x, self.P], [self.arm_values])
 
     def init(self) -> ca.Function:
         """Least-squares multipliers at x: ``(BᵀB + reg, −Bᵀ(1−R)∇J)`` (solved outside)."""
@@ -200,7 +220,7 @@ class _Sym:
             reg.append(1.0 - ac)
         lhs = B.T @ B + ca.diag(ca.vertcat(*reg))
         rhs = -(B.T @ (free * ca.gradient(self.J, self.x)))
-        return ca.Function("init", [self.x, self.P], [lhs, rhs])
+        return ca.Function("init", [self.x, self.P, self.arm], [lhs, rhs])
 
     def damp(self) -> ca.Function:
         """``u + α du``, pressed normal forces moving at most BOUNDARY_FRACTION to zero."""
@@ -270,7 +290,7 @@ class _Sym:
             *rows,
             ca.vec(ca.densify(test)),
         ]
-        return ca.Function("final", [self.u, self.P], [ca.vertcat(*body)])
+        return ca.Function("final", [self.u, self.P, self.arm], [ca.vertcat(*body)])
 
 
 @functools.lru_cache(maxsize=64)
@@ -281,14 +301,16 @@ def newton_function(key: tuple, steps: int = STEPS_PER_CALL) -> ca.Function:
     """
     sym = _Sym(key)
     kkt, init, damp, final = sym.kkt(), sym.init(), sym.damp(), sym.final()
+    arm_at = sym.arm_at()
+    N = sym.N
     PM = ca.MX.sym("P", sym.P.shape[0])
-    x0 = PM[: sym.N]
-    lhs, rhs = init(x0, PM)
+    x0 = PM[:N]
+    lhs, rhs = init(x0, PM, arm_at(x0, PM))
     uu = ca.vertcat(x0, ca.solve(lhs, rhs, "qr"))
     for _ in range(steps):
-        Fv, Jv = kkt(uu, PM)
+        Fv, Jv = kkt(uu, PM, arm_at(uu[:N], PM))
         uu = damp(uu, -ca.solve(Jv, Fv, "qr"), PM)
-    return ca.Function("polish_newton", [PM], [final(uu, PM)])
+    return ca.Function("polish_newton", [PM], [final(uu, PM, arm_at(uu[:N], PM))])
 
 
 class Evaluator:
