@@ -59,9 +59,15 @@ class Formulation:
     Attributes:
         tipping: Whether the kind transmits tipping moments ``m_x, m_y`` (then the conic
             program has the variables ``u_x = m_x/b``, ``u_y = m_y/s_y``).
+        polish_arm_is_cheap: Whether the polish writes :meth:`polish_arm` inline.
     """
 
     tipping: ClassVar[bool] = False
+
+    #: Whether :meth:`polish_arm` is a short expression (written inline in the polish's
+    #: KKT system) rather than an expensive one (entered through its value and
+    #: derivatives at the current point).
+    polish_arm_is_cheap: ClassVar[bool] = True
 
     # --- conic specs ------------------------------------------------------------------
 

@@ -20,6 +20,7 @@ class HemicylinderFormulation(Formulation):
     """Ellipsoid in ``(f_t, m_z/e(f))``, ``|m_x| ≤ b f``, ``|m_y| ≤ a(f) f``."""
 
     tipping = True
+    polish_arm_is_cheap = False  # the Hertz rectangle's arm is a 96-point Gauss rule
 
     def in_force_units(self, model: Any, alpha: float) -> Any:
         """The patch law rewritten for ``N' = α N``."""

@@ -112,9 +112,24 @@ class Polished:
     margin: float = 1.0
 
 
+#: The last problem seen with its laws and linear rows (problems are immutable; a tuple is
+#: replaced whole, so threads read either the old or the new one).
+_LAST: tuple = (None, None, None)
+
+
+def _remember(problem: GraspProblem, laws, rows) -> None:
+    global _LAST
+    _LAST = (problem, laws, rows)
+
+
 def applicable(problem: GraspProblem) -> bool:
     """Whether :func:`polish` handles ``problem``: every contact's kind has a polish law."""
-    return contact_laws(problem) is not None
+    last = _LAST
+    if last[0] is problem:
+        return last[1] is not None
+    laws = contact_laws(problem)
+    _remember(problem, laws, _linear_rows(problem) if laws is not None else None)
+    return laws is not None
 
 
 def polish(
@@ -134,12 +149,17 @@ def polish(
     method. Pure: safe to call from several threads. ``checked``: the caller has already
     found the problem :func:`applicable`.
     """
-    laws = contact_laws(problem)
+    last = _LAST
+    if last[0] is problem:  # the same problem as the last call (a solve tries up to 3 guesses)
+        laws, rows = last[1], last[2]
+    else:
+        laws = contact_laws(problem)
+        rows = _linear_rows(problem) if laws is not None else None
+        _remember(problem, laws, rows)
     if laws is None:
         return None
     geo = geometry if geometry is not None else Geometry.of(problem)
     scale = force_scale_of(problem, geo)
-    rows = _linear_rows(problem)
     K = problem.n_cases
     groups = [list(range(K))] if problem.objective in COUPLED else [[kk] for kk in range(K)]
     out = np.zeros_like(W0)

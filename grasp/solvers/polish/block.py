@@ -69,6 +69,13 @@ def _laws_of(models: tuple) -> list[ContactLaw] | None:
     return out
 
 
+def _arm(cl: ContactLaw, f: float) -> float:
+    """The torsion arm [m] at a normal force ``f`` > 0 [N] (the law's own when cheap)."""
+    if cl.formulation.polish_arm_is_cheap:
+        return float(cl.formulation.polish_arm(cl.law.form, f, cl.law.params))
+    return float(cl.model.torsion_arm(f))
+
+
 def _linear_rows(problem: GraspProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The problem's linear limits ``C w ≤ h`` on each load case's local wrenches.
 
@@ -157,7 +164,7 @@ class Block:
         self.fbar = np.maximum(f0, 1e-3 * top)
         self.ebar = np.array(
             [
-                cl.model.torsion_arm(float(f)) if cl.law.torsion else 1.0
+                _arm(cl, f) if cl.law.torsion else 1.0
                 for cl, f in zip(self.laws, self.fbar.tolist(), strict=True)
             ]
         )
@@ -272,30 +279,32 @@ class Block:
 
     def _start(self, w0: NDArray[np.float64], margin: float | None) -> NDArray[np.float64]:
         """The unknowns at the guess, its torsion and tipping clipped to the exact limits."""
-        x = np.zeros(self.N)
-        for j, (cl, off) in enumerate(zip(self.laws, self.offsets, strict=True)):
-            fx, fy, f, mx, my, mz = w0[j].tolist()
-            x[off : off + 3] = (fx, fy, f)
+        x: list[float] = []
+        ebar = self.ebar.tolist()
+        for j, (cl, row) in enumerate(zip(self.laws, w0.tolist(), strict=True)):
+            fx, fy, f, mx, my, mz = row
+            x += (fx, fy, f)
             law = cl.law
+            fp = max(f, 0.0)
             if law.tipping:
-                b = law.params[2]
-                a = law.params[0] * max(f, 0.0) ** law.params[1]
-                x[off + 3] = math.copysign(min(abs(mx), b * max(f, 0.0)), mx) / b
-                x[off + 4] = math.copysign(min(abs(my), a * max(f, 0.0)), my) / b
+                c, g, b = law.params
+                x += (math.copysign(min(abs(mx), b * fp), mx) / b,)
+                x += (math.copysign(min(abs(my), c * fp**g * fp), my) / b,)
+            t = 0.0
             if law.torsion and f > 0.0:
                 spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
-                limit = math.sqrt(spare) * cl.model.torsion_arm(f) if spare > 0.0 else 0.0
-                x[off + (5 if law.tipping else 3)] = math.copysign(min(abs(mz), limit), mz)
-                x[off + (5 if law.tipping else 3)] /= self.ebar[j]
+                limit = math.sqrt(spare) * _arm(cl, f) if spare > 0.0 else 0.0
+                t = math.copysign(min(abs(mz), limit), mz) / ebar[j]
+            x.append(t)
         if self.ne and self.c[-1] > 0.0:  # z: the largest normal force
-            x[-1] = float(w0[:, 2].max())
+            x.append(self.top)
         elif self.ne:  # σ = s F: the guess's margin, else the least-squares one
             if margin is None:
                 col = self.E[:, -1]
-                r = self.d - self.E[:, :-1] @ x[:-1]
+                r = self.d - self.E[:, :-1] @ np.array(x)
                 margin = float(col @ r / max(col @ col, 1e-300)) / self.scale
-            x[-1] = margin * self.scale
-        return x
+            x.append(margin * self.scale)
+        return np.array(x)
 
     # --- results ----------------------------------------------------------------------
 

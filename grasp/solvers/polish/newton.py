@@ -136,6 +136,7 @@ class _Sym:
         pressed: list = []
         arm_rows: list = []
         self.arm = ca.SX.sym("arm", 4 * k)  # per contact ρ, ρ', ρ'' and the force they are at
+        self.any_model = False
         for i, ((formulation, form, tipping), off) in enumerate(zip(laws, offs, strict=True)):
             f = x[off + 2] + self.R[off + 2]
             fz.append(f)
@@ -145,16 +146,21 @@ class _Sym:
             # at the current point (inputs ``arm``: exact there, where F and its Jacobian are
             # evaluated); the arm's own expression (a 96-point Gauss rule for a Hertz
             # rectangle) then stays out of the KKT system's derivatives
-            fs = ca.SX.sym("f")
-            rho_f = (eb[i] / formulation.polish_arm(form, fs, pr)) ** 2
-            d1 = ca.gradient(rho_f, fs)
-            d2 = ca.gradient(d1, fs)
-            arm_rows.append(ca.substitute(ca.vertcat(rho_f, d1, d2), fs, f))
-            r0, r1, r2, fc = (self.arm[4 * i + j] for j in range(4))
-            dfc = f - fc
-            rho_i = r0 + r1 * dfc + 0.5 * r2 * dfc * dfc
+            # (a cheap arm, like the power law's c f^γ, is written inline)
+            if formulation.polish_arm_is_cheap:
+                rho_i = (eb[i] / formulation.polish_arm(form, f, pr)) ** 2
+                arm_rows += [0.0, 0.0, 0.0, 0.0]
+            else:
+                self.any_model = True
+                fs = ca.SX.sym("f")
+                rho_f = (eb[i] / formulation.polish_arm(form, fs, pr)) ** 2
+                d1 = ca.gradient(rho_f, fs)
+                d2 = ca.gradient(d1, fs)
+                arm_rows += [ca.substitute(ca.vertcat(rho_f, d1, d2), fs, f), f]
+                r0, r1, r2, fc = (self.arm[4 * i + j] for j in range(4))
+                dfc = f - fc
+                rho_i = r0 + r1 * dfc + 0.5 * r2 * dfc * dfc
             qs.append(x[off] ** 2 + x[off + 1] ** 2 + x[it] ** 2 * rho_i - (mu[i] * f) ** 2)
-            arm_rows.append(f)
             tip = None
             if tipping:
                 lx, ly = formulation.polish_tipping(form, f, pr)
@@ -301,9 +307,15 @@ def newton_function(key: tuple, steps: int = STEPS_PER_CALL) -> ca.Function:
     """
     sym = _Sym(key)
     kkt, init, damp, final = sym.kkt(), sym.init(), sym.damp(), sym.final()
-    arm_at = sym.arm_at()
     N = sym.N
     PM = ca.MX.sym("P", sym.P.shape[0])
+    if sym.any_model:
+        arm_at = sym.arm_at()
+    else:  # every arm inline: the input is unused
+
+        def arm_at(x, P):
+            return ca.DM.zeros(4 * sym.k)
+
     x0 = PM[:N]
     lhs, rhs = init(x0, PM, arm_at(x0, PM))
     uu = ca.vertcat(x0, ca.solve(lhs, rhs, "qr"))
