@@ -68,7 +68,7 @@ from grasp.solvers.polish.active_set import (
     RELEASE_FRACTION,
     polish_block,
 )
-from grasp.solvers.polish.block import COUPLED, Block, _linear_rows, contact_laws
+from grasp.solvers.polish.block import COUPLED, Block, Layout, _linear_rows, contact_laws
 from grasp.solvers.polish.newton import BOUNDARY_FRACTION, PENALTY, STEPS_PER_CALL, STRONG_TOL
 
 __all__ = [
@@ -114,12 +114,24 @@ class Polished:
 
 #: The last problem seen with its laws and linear rows (problems are immutable; a tuple is
 #: replaced whole, so threads read either the old or the new one).
-_LAST: tuple = (None, None, None)
+_LAST: tuple = (None, None, None, {})
 
 
 def _remember(problem: GraspProblem, laws, rows) -> None:
     global _LAST
-    _LAST = (problem, laws, rows)
+    _LAST = (problem, laws, rows, {})
+
+
+def _layout(problem, geo, laws, cases, rows, scale, g: int) -> Layout:
+    """The block layout of group ``g`` (kept with the last problem's laws)."""
+    last = _LAST
+    layouts = last[3] if last[0] is problem else None
+    lay = layouts.get(g) if layouts is not None else None
+    if lay is None or lay.scale != scale:
+        lay = Layout(problem, geo, laws, cases, rows, scale)
+        if layouts is not None:
+            layouts[g] = lay
+    return lay
 
 
 def applicable(problem: GraspProblem) -> bool:
@@ -167,8 +179,8 @@ def polish(
     worst = 0.0
     released: list[tuple[int, ...]] = [()] * K
     s = 1.0
-    for cases in groups:
-        blk = Block(problem, geo, laws, cases, rows, W0, scale, margin)
+    for g, cases in enumerate(groups):
+        blk = Block(_layout(problem, geo, laws, cases, rows, scale, g), W0, margin)
         res = polish_block(blk, problem.objective == "min_normal_force")
         if res is None:
             return None

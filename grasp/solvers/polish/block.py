@@ -121,18 +121,11 @@ def torque_map(problem: GraspProblem) -> NDArray[np.float64]:
     return T
 
 
-class Block:
-    """The assembled numbers of one block (module docstring).
+class Layout:
+    """The parts of a block that do not depend on the guess (made once per problem).
 
-    Attributes:
-        cases: The load cases of the block.
-        laws: Per block contact (case-major), its :class:`ContactLaw`.
-        key: The compiled function's key: per contact ``(formulation, form, tipping)``,
-            then the numbers of equilibrium rows, linear rows, extra unknowns, and whether
-            the objective is quadratic.
-        N: Unknowns; ``offsets`` the first unknown of each block contact.
-        E, d, C, h, c, Q: Equilibrium, linear limits, objective (``Q`` None if linear).
-        x0: The starting point; ``ebar`` the arms of the torsion scaling.
+    The unknowns' torsion scaling ``ē`` is left at 1 here (``S0``, ``E0``, ``C0``, ``M0``);
+    :class:`Block` multiplies the torsion columns by the guess's ``ē``.
     """
 
     def __init__(
@@ -142,49 +135,32 @@ class Block:
         laws: list[ContactLaw],
         cases: list[int],
         rows: tuple[NDArray[np.float64], NDArray[np.float64]],
-        W0: NDArray[np.float64],
         scale: float,
-        margin: float | None,
     ) -> None:
         k = problem.n_contacts
-        objective = problem.objective
+        self.objective = problem.objective
         self.cases, self.k, self.scale = cases, k, scale
         self.laws = [laws[i] for _ in cases for i in range(k)]
-        nb = len(self.laws)
-        self.ne = 1 if objective in COUPLED else 0
-        self.offsets, n = [], 0
+        self.ne = 1 if self.objective in COUPLED else 0
+        self.offsets, self.tcols, n = [], [], 0
         for cl in self.laws:
             self.offsets.append(n)
+            self.tcols.append(n + (5 if cl.law.tipping else 3))
             n += 6 if cl.law.tipping else 4
         self.N = n + self.ne
-        w0 = W0[cases].reshape(nb, 6)
-        f0 = w0[:, 2]
-        top = float(f0.max())
-        self.top = top
-        self.fbar = np.maximum(f0, 1e-3 * top)
-        self.ebar = np.array(
-            [
-                _arm(cl, f) if cl.law.torsion else 1.0
-                for cl, f in zip(self.laws, self.fbar.tolist(), strict=True)
-            ]
-        )
-        self.ebar[~(self.ebar > 0.0)] = 1.0
-        self.check_scale = max(top, scale)
+        self.torsion = np.array([cl.law.torsion for cl in self.laws])
         self.mu = np.array([cl.mu for cl in self.laws])
         self.par = np.array([cl.law.params for cl in self.laws], dtype=float)
-        self.kappa = np.array([cl.law.zero_arm for cl in self.laws]) / self.ebar
-        self.S = self._scaling()
-        self._equilibrium(geo, objective == "max_margin")
+        self.zero_arm = np.array([cl.law.zero_arm for cl in self.laws])
+        self.S0 = self._scaling()
+        self._equilibrium(geo)
         self._limits(problem, rows)
         self._objective(problem)
-        self.x0 = self._start(w0, margin)
         forms = tuple((cl.formulation, cl.law.form, cl.law.tipping) for cl in self.laws)
-        self.key = (forms, self.E.shape[0], self.C.shape[0], self.ne, self.Q is not None)
-
-    # --- assembly ---------------------------------------------------------------------
+        self.key = (forms, self.E0.shape[0], self.C0.shape[0], self.ne, self.quad)
 
     def _scaling(self) -> NDArray[np.float64]:
-        """``S`` ((6 nb + ne) × N): raw local wrenches (and the extra) from the unknowns."""
+        """``S0`` ((6 nb + ne) × N): raw local wrenches from the unknowns (``ē = 1``)."""
         nb = len(self.laws)
         S = np.zeros((6 * nb + self.ne, self.N))
         for j, (cl, off) in enumerate(zip(self.laws, self.offsets, strict=True)):
@@ -193,18 +169,19 @@ class Block:
             if cl.law.tipping:
                 b = cl.law.params[2]
                 S[r + 3, off + 3] = S[r + 4, off + 4] = b
-                S[r + 5, off + 5] = self.ebar[j]
+                S[r + 5, off + 5] = 1.0
             elif cl.law.torsion:
-                S[r + 5, off + 3] = self.ebar[j]
+                S[r + 5, off + 3] = 1.0
         if self.ne:
             S[6 * nb, self.N - 1] = 1.0
         return S
 
-    def _equilibrium(self, geo: Geometry, margin: bool) -> None:
+    def _equilibrium(self, geo: Geometry) -> None:
         k, nc = self.k, len(self.cases)
+        margin = self.objective == "max_margin"
         L = geo.length_scale
         rs = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
-        E = np.zeros((6 * nc, self.S.shape[0]))
+        E = np.zeros((6 * nc, self.S0.shape[0]))
         d = np.zeros(6 * nc)
         # one case's rows: [rs G_0 | rs G_1 | ...] (6 × 6k)
         rows = (geo.G * rs[None, :, None]).transpose(1, 0, 2).reshape(6, 6 * k)
@@ -216,66 +193,105 @@ class Block:
                     d[6 * c : 6 * c + 6] = -rs * geo.fixed[kk]
             else:
                 d[6 * c : 6 * c + 6] = -rs * geo.loads[kk]
-        self.E, self.d = E @ self.S, d
+        self.E0, self.d = E @ self.S0, d
 
     def _limits(self, problem: GraspProblem, rows) -> None:
         C0, h0 = rows
         k, nc, nb = self.k, len(self.cases), len(self.laws)
-        if not C0.shape[0] and problem.objective != "min_max_normal_force":
-            self.C, self.h = np.zeros((0, self.N)), np.zeros(0)
+        minmax = self.objective == "min_max_normal_force"
+        if not C0.shape[0] and not minmax:
+            self.C0, self.h0 = np.zeros((0, self.N)), np.zeros(0)
             return
-        width = self.S.shape[0]
+        width = self.S0.shape[0]
         blocks, limits = [], []
         for c in range(nc):
             R = np.zeros((C0.shape[0], width))
             R[:, 6 * c * k : 6 * (c + 1) * k] = C0.reshape(C0.shape[0], 6 * k)
             blocks.append(R)
             limits.append(h0)
-        if problem.objective == "min_max_normal_force":  # f_z - z ≤ 0
+        if minmax:  # f_z - z ≤ 0
             R = np.zeros((nb, width))
             R[np.arange(nb), 6 * np.arange(nb) + 2] = 1.0
             R[:, -1] = -1.0
             blocks.append(R)
             limits.append(np.zeros(nb))
-        C = np.concatenate(blocks) @ self.S if blocks else np.zeros((0, self.N))
-        h = np.concatenate(limits) if limits else np.zeros(0)
-        size = np.linalg.norm(C, axis=1)
-        keep = size > 0.0  # a joint no contact moves: its limit holds at any force
-        self.C = C[keep] / size[keep, None]
-        self.h = h[keep] / size[keep]
+        C = np.concatenate(blocks) @ self.S0
+        keep = np.any(C != 0.0, axis=1)  # a joint no contact moves: its limit always holds
+        self.C0, self.h0 = C[keep], np.concatenate(limits)[keep]
 
     def _objective(self, problem: GraspProblem) -> None:
-        objective = problem.objective
         c = np.zeros(self.N)
-        self.Q = None
-        if objective == "min_normal_force":
+        self.M0 = None
+        if self.objective == "min_normal_force":
             c[[off + 2 for off in self.offsets]] = 1.0
-        elif objective == "min_max_normal_force":
+        elif self.objective == "min_max_normal_force":
             c[-1] = 1.0
-        elif objective == "max_margin":
+        elif self.objective == "max_margin":
             c[-1] = -1.0
-        else:  # Σ ‖τ‖²: gradient Q x of order one at forces of the force scale
+        else:  # Σ ‖τ‖²
             T = torque_map(problem).reshape(problem.n_joints, -1)
             k6 = 6 * self.k
             M = np.zeros((self.N, self.N))
             for c_ in range(len(self.cases)):
-                Tc = T @ self.S[c_ * k6 : (c_ + 1) * k6]
+                Tc = T @ self.S0[c_ * k6 : (c_ + 1) * k6]
                 M += Tc.T @ Tc
-            top = float(np.max(np.diag(M)))
-            if not top > 0.0:
-                top = 1.0
-            self.Q = M / (self.scale * top)
+            self.M0 = M
         self.c = c
-        tips = [
+        self.tips = [
             off + j
             for cl, off in zip(self.laws, self.offsets, strict=True)
             if cl.law.tipping
             for j in (3, 4)
         ]
-        if tips:  # the proximal term on the tipping unknowns (TIPPING_PROX)
+        self.quad = self.M0 is not None or bool(self.tips)
+
+
+class Block:
+    """The assembled numbers of one block at a guess (module docstring).
+
+    Attributes:
+        layout: The guess-independent :class:`Layout` (``laws``, ``offsets``, ``N``,
+            ``key``: per contact ``(formulation, form, tipping)``, then the numbers of
+            equilibrium rows, linear rows, extra unknowns, and whether the objective is
+            quadratic).
+        E, d, C, h, c, Q: Equilibrium, linear limits (rows of unit size), objective (``Q``
+            None if linear; scaled so that its gradient is of order one).
+        x0: The starting point; ``ebar`` the arms of the torsion scaling.
+    """
+
+    def __init__(self, lay: Layout, W0: NDArray[np.float64], margin: float | None) -> None:
+        self.layout = lay
+        self.laws, self.offsets, self.N, self.ne = lay.laws, lay.offsets, lay.N, lay.ne
+        self.cases, self.k, self.scale, self.key = lay.cases, lay.k, lay.scale, lay.key
+        self.mu, self.par, self.c, self.d = lay.mu, lay.par, lay.c, lay.d
+        w0 = W0[lay.cases].reshape(len(lay.laws), 6)
+        f0 = w0[:, 2]
+        top = float(f0.max())
+        self.top = top
+        self.check_scale = max(top, lay.scale)
+        fbar = np.maximum(f0, 1e-3 * top).tolist()
+        ebar = [
+            _arm(cl, f) if t else 1.0 for cl, f, t in zip(lay.laws, fbar, lay.torsion, strict=True)
+        ]
+        self.ebar = np.array([e if e > 0.0 else 1.0 for e in ebar])
+        self.kappa = lay.zero_arm / self.ebar
+        cols = np.ones(self.N)
+        cols[lay.tcols] = self.ebar
+        self.cols = cols
+        self.E = lay.E0 * cols
+        C = lay.C0 * cols
+        size = np.sqrt(np.einsum("ij,ij->i", C, C))
+        self.C, self.h = C / size[:, None], lay.h0 / size
+        self.Q = None
+        if lay.M0 is not None:  # gradient Q x of order one at forces of the force scale
+            M = lay.M0 * cols[:, None] * cols[None, :]
+            top_q = float(np.max(np.diag(M)))
+            self.Q = M / (lay.scale * (top_q if top_q > 0.0 else 1.0))
+        if lay.tips:  # the proximal term on the tipping unknowns (TIPPING_PROX)
             if self.Q is None:
                 self.Q = np.zeros((self.N, self.N))
-            self.Q[tips, tips] += TIPPING_PROX / self.check_scale
+            self.Q[lay.tips, lay.tips] += TIPPING_PROX / self.check_scale
+        self.x0 = self._start(w0, margin)
 
     def _start(self, w0: NDArray[np.float64], margin: float | None) -> NDArray[np.float64]:
         """The unknowns at the guess, its torsion and tipping clipped to the exact limits."""
@@ -310,7 +326,7 @@ class Block:
 
     def wrenches(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """The local wrenches (cases, k, 6) of the unknowns ``x``."""
-        raw = self.S @ x
+        raw = self.layout.S0 @ (self.cols * x)
         return raw[: 6 * len(self.laws)].reshape(len(self.cases), self.k, 6)
 
     def margin(self, x: NDArray[np.float64]) -> float:
