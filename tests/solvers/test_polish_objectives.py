@@ -69,11 +69,12 @@ def test_every_bundled_problem_with_every_objective():
                 used[objective] += 1
                 assert fast.iterations <= 2, (name, objective)  # start (+ one step)
                 assert fast.extras["newton"]["kkt_residual"] < 1e-8
-    # measured: 7/7, 3/7, 2/4, 6/7 polished; every objective is polished somewhere
+    # measured: 7/7, 4/7, 3/4, 7/7 polished (the min-max misses are symmetric pinches,
+    # where both forces reach the max and the multipliers are not unique)
     assert used["min_normal_force"] == tried["min_normal_force"], used
-    assert used["min_max_normal_force"] >= 3, used
-    assert used["min_joint_effort"] >= 2, used
-    assert used["max_margin"] >= 5, used
+    assert used["min_max_normal_force"] >= 4, used
+    assert used["min_joint_effort"] >= 3, used
+    assert used["max_margin"] == tried["max_margin"], used
 
 
 @pytest.mark.parametrize("objective", ["min_max_normal_force", "max_margin"])
@@ -88,7 +89,7 @@ def test_sphere_grasps_coupled_objectives(objective):
             used += 1
             if objective == "min_max_normal_force":  # the epigraph is tight
                 assert fast.objective == pytest.approx(fast.normal_forces.max(), rel=1e-12)
-    assert used >= 9, used  # measured 15 (min-max) and 11 (margin) of 16
+    assert used >= 14, used  # measured 15-16 of 16 for each objective
 
 
 def test_several_load_cases_with_a_coupled_objective_agree():

@@ -181,7 +181,7 @@ def polish(
     s = 1.0
     for g, cases in enumerate(groups):
         blk = Block(_layout(problem, geo, laws, cases, rows, scale, g), W0, margin)
-        res = polish_block(blk, problem.objective == "min_normal_force")
+        res = polish_block(blk)
         if res is None:
             return None
         x, n_it, n_rd, r, state = res

@@ -31,31 +31,32 @@ DIVERGED = 100.0
 #: Multipliers more negative than this (scaled to a dimensionless size) reject the point.
 MULTIPLIER_TOL = 1e-9
 
-#: For objectives other than ``min_normal_force``, a pressed contact starts active when its
-#: exact utilisation is at least ``1 - ACTIVE_GUESS`` (tipping limits likewise).
+#: A tipping limit starts binding when the start is within this fraction of it.
 ACTIVE_GUESS = 1e-3
 
 
 class _Pattern:
-    """The active-set guess: contacts 0 released / 1 active / 2 inactive, binding flags."""
+    """The active-set guess: contacts 0 released / 1 active / 2 inactive, binding flags.
 
-    def __init__(self, blk: Block, all_active: bool) -> None:
+    Every pressed contact starts active (on the benchmark's grasps and the bundled problems
+    this certifies more solves, for every objective, than a guess from the start's
+    utilisation: the frozen patch's arm is not the exact one); a tipping limit binds when
+    the start is within :data:`ACTIVE_GUESS` of it, a linear limit when its slack is below
+    1e-6 of the force scale.
+    """
+
+    def __init__(self, blk: Block) -> None:
         x, top = blk.x0, blk.top
         self.state: list[int] = []
         self.tips: list[bool] = []
-        for j, (cl, off) in enumerate(zip(blk.laws, blk.offsets, strict=True)):
-            fx, fy, f = x[off : off + 3].tolist()
+        for cl, off in zip(blk.laws, blk.offsets, strict=True):
+            f = float(x[off + 2])
             law = cl.law
             if f <= RELEASE_FRACTION * top:
                 self.state.append(0)
                 self.tips += [False, False] if law.tipping else []
                 continue
-            util = math.hypot(fx, fy)
-            if law.torsion:
-                mz = x[off + (5 if law.tipping else 3)] * blk.ebar[j]
-                util = math.hypot(util, mz / cl.model.torsion_arm(f))
-            active = all_active or util >= (1.0 - ACTIVE_GUESS) * cl.mu * f
-            self.state.append(1 if active else 2)
+            self.state.append(1)
             if law.tipping:
                 c, g, b = law.params
                 lim_y = c * f**g * f / b
@@ -166,7 +167,7 @@ def _second_order(blk: Block, out, ev: Evaluator) -> bool:
     return info == 0
 
 
-def polish_block(blk: Block, all_active: bool):
+def polish_block(blk: Block):
     """One block: ``(x, Newton steps, rounds, residual, released)`` or None."""
     if not blk.top > 0.0:
         return None
@@ -175,7 +176,7 @@ def polish_block(blk: Block, all_active: bool):
         ev.set(name, getattr(blk, name).ravel())
     if blk.Q is not None:
         ev.set("Q", blk.Q.ravel())
-    pat = _Pattern(blk, all_active)
+    pat = _Pattern(blk)
     x = blk.x0.copy()
     seen = {pat.key()}
     calls = [0]
