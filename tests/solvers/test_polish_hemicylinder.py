@@ -118,3 +118,27 @@ def test_a_wrong_tipping_guess_is_not_certified(monkeypatch):
     released = ref.wrenches_local.copy()
     released[0, 0] = 0.0
     assert polish.polish(p, released, geo) is None
+
+
+@pytest.mark.parametrize("pressure", ["hertz", "uniform"])
+def test_arm_derivatives_match_automatic_differentiation(pressure):
+    # the Hertz arm's hand-written node derivatives against CasADi's AD of the same rule
+    import casadi as ca
+
+    from grasp.grasping.problem import Contact
+    from grasp.solvers.formulations import Formulation, formulation_of
+
+    tip = Hemicylinder(0.0076, 0.0152, "RTV 1701", pressure=pressure)
+    m = Contact("c", [0, 0, 0], np.eye(3), friction=1.0, model="power_law", fingertip=tip)
+    model = m.wrench_model
+    form = formulation_of(model)
+    law = form.polish_law(model)
+    f = ca.SX.sym("f")
+    mine = ca.Function("m", [f], list(form.polish_arm_derivatives(law.form, f, law.params)))
+    ad = ca.Function(
+        "a", [f], list(Formulation.polish_arm_derivatives(form, law.form, f, law.params))
+    )
+    for force in (0.01, 0.3, 2.0, 40.0):
+        for x, y in zip(mine(force), ad(force), strict=True):
+            assert float(x) == pytest.approx(float(y), rel=1e-10, abs=1e-300)
+        assert float(mine(force)[0]) == pytest.approx(model.torsion_arm(force), rel=1e-12)

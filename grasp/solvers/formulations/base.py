@@ -164,6 +164,16 @@ class Formulation:
         """The symbolic torsion arm ``e(f)`` [m] of :meth:`polish_law`'s ``form``."""
         return params[0] * f ** params[1]
 
+    def polish_arm_derivatives(self, form: str, f: Any, params: Any) -> tuple[Any, Any, Any]:
+        """``(e, de/df, d²e/df²)`` at ``f`` (symbolic; by CasADi's AD of :meth:`polish_arm`)."""
+        import casadi as ca
+
+        fs = ca.SX.sym("f")
+        e = self.polish_arm(form, fs, params)
+        d1 = ca.gradient(e, fs)
+        d2 = ca.gradient(d1, fs)
+        return tuple(ca.substitute(ca.vertcat(e, d1, d2), fs, f)[j] for j in range(3))
+
     def polish_tipping(self, form: str, f: Any, params: Any) -> tuple[Any, Any] | None:
         """Symbolic limits ``(lim_x, lim_y)`` [N] on ``(m_x/b, m_y/b)``; None without tipping."""
         return None

@@ -121,6 +121,35 @@ class HemicylinderFormulation(Formulation):
         pressure = "uniform" if form == "rectangle-uniform" else "hertz"
         return patch.rectangle_torsion_arm(params[0] * f ** params[1], params[2], pressure)
 
+    def polish_arm_derivatives(self, form: str, f: Any, params: Any) -> tuple[Any, Any, Any]:
+        """``(e, e', e'')`` in f; for Hertz from the Gauss rule's own derivatives.
+
+        Each node of :func:`grasp.contact.patch.rectangle_torsion_arm` contributes
+        ``T(x) = b d + x² ln((b+d)/x)``, ``d = √(x² + b²)``, ``x = a t_j``, whose derivatives
+        are ``T' = 2x ln((b+d)/x)`` and ``T'' = 2 ln((b+d)/x) − 2b/d``; then the chain rule
+        through ``a = c f^γ``. About a seventh of the operations of the AD expression.
+        """
+        if form != "rectangle-hertz":
+            return super().polish_arm_derivatives(form, f, params)
+        import casadi as ca
+
+        c, g, b = params[0], params[1], params[2]
+        a = c * f**g
+        nodes, weights = patch._gauss_sine_nodes(96)
+        s0 = s1 = s2 = 0
+        for tj, wj in zip(nodes.tolist(), weights.tolist(), strict=True):
+            x = a * tj
+            d = ca.sqrt(x * x + b * b)
+            log = ca.log((b + d) / x)
+            s0 = s0 + wj * (b * d + x * x * log)
+            s1 = s1 + (wj * tj) * (2.0 * x * log)
+            s2 = s2 + (wj * tj * tj) * (2.0 * log - 2.0 * b / d)
+        norm = b * math.pi / 2.0
+        e, e_a, e_aa = s0 / norm, s1 / norm, s2 / norm
+        a_f = g * a / f
+        a_ff = g * (g - 1.0) * a / (f * f)
+        return e, e_a * a_f, e_aa * a_f * a_f + e_a * a_ff
+
     def polish_tipping(self, form: str, f: Any, params: Any) -> tuple[Any, Any]:
         """``(f, a(f) f / b)``: ``|m_x| ≤ b f``, ``|m_y| ≤ a(f) f``."""
         return f, params[0] * f ** params[1] * f / params[2]

@@ -152,11 +152,16 @@ class _Sym:
                 arm_rows += [0.0, 0.0, 0.0, 0.0]
             else:
                 self.any_model = True
-                fs = ca.SX.sym("f")
-                rho_f = (eb[i] / formulation.polish_arm(form, fs, pr)) ** 2
-                d1 = ca.gradient(rho_f, fs)
-                d2 = ca.gradient(d1, fs)
-                arm_rows += [ca.substitute(ca.vertcat(rho_f, d1, d2), fs, f), f]
+                # ρ = (ē/e)², ρ' = −2ē² e'/e³, ρ'' = 2ē² (3e'² − e e'')/e⁴
+                e, e1, e2 = formulation.polish_arm_derivatives(form, f, pr)
+                e_sq = e * e
+                eb2 = eb[i] * eb[i]
+                arm_rows += [
+                    eb2 / e_sq,
+                    -2.0 * eb2 * e1 / (e_sq * e),
+                    2.0 * eb2 * (3.0 * e1 * e1 - e * e2) / (e_sq * e_sq),
+                    f,
+                ]
                 r0, r1, r2, fc = (self.arm[4 * i + j] for j in range(4))
                 dfc = f - fc
                 rho_i = r0 + r1 * dfc + 0.5 * r2 * dfc * dfc
