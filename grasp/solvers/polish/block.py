@@ -14,7 +14,6 @@ gradient is of order one) and the starting point.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -51,21 +50,31 @@ class ContactLaw:
 
 def contact_laws(problem: GraspProblem) -> list[ContactLaw] | None:
     """Each contact's law, or None when a contact's kind is not polished."""
-    try:
-        return _laws_of(tuple(problem.models))
-    except TypeError:  # a model that cannot be hashed: no memo
-        return _laws_of.__wrapped__(tuple(problem.models))
-
-
-@functools.lru_cache(maxsize=256)
-def _laws_of(models: tuple) -> list[ContactLaw] | None:
     out = []
-    for m in models:
-        form = formulation_of(m)
-        law = form.polish_law(m)
+    for c in problem.contacts:
+        law = _law_of(c.wrench_model)
         if law is None:
             return None
-        out.append(ContactLaw(form, law, m.mu, m))
+        out.append(law)
+    return out
+
+
+#: Laws by model identity (models are immutable; an entry keeps its model, so an id is
+#: not reused while its entry lives). Cleared when full.
+_LAWS: dict[int, tuple[object, ContactLaw | None]] = {}
+LAW_MEMO_SIZE = 1024
+
+
+def _law_of(m) -> ContactLaw | None:
+    hit = _LAWS.get(id(m))
+    if hit is not None and hit[0] is m:
+        return hit[1]
+    form = formulation_of(m)
+    law = form.polish_law(m)
+    out = None if law is None else ContactLaw(form, law, m.mu, m)
+    if len(_LAWS) >= LAW_MEMO_SIZE:
+        _LAWS.clear()
+    _LAWS[id(m)] = (m, out)
     return out
 
 
