@@ -194,6 +194,201 @@ def solve_batch(A_all, b_all, c, tol, max_iter, chunks):
     return U, Y, Z, status, iters
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _gram(A, Q, sgn, m, nr):
+    """``Q_i = A_i J A_iᵀ`` per cone, once per problem."""
+    for i in range(m):
+        o = 4 * i
+        for r in range(nr):
+            for s in range(r, nr):
+                v = 0.0
+                for j in range(4):
+                    v += sgn[j] * A[r, o + j] * A[s, o + j]
+                Q[i, r, s] = v
+                Q[i, s, r] = v
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _residuals(A, b, c, x, y, z, rp, rd):
+    """``rp = b − A x``, ``rd = c − z − Aᵀy``; their max norms, the objectives and gap.
+
+    Returns ``(‖rp‖∞, ‖rd‖∞, cᵀx, bᵀy, xᵀz, max |x|, |z|)``.
+    """
+    nr, N = A.shape
+    pn = 0.0
+    dobj = 0.0
+    for r in range(nr):
+        s = b[r]
+        for j in range(N):
+            s -= A[r, j] * x[j]
+        rp[r] = s
+        pn = max(pn, abs(s))
+        dobj += b[r] * y[r]
+    dn = 0.0
+    gap = 0.0
+    pobj = 0.0
+    big = 0.0
+    for j in range(N):
+        s = c[j] - z[j]
+        for r in range(nr):
+            s -= A[r, j] * y[r]
+        rd[j] = s
+        dn = max(dn, abs(s))
+        gap += x[j] * z[j]
+        pobj += c[j] * x[j]
+        big = max(big, abs(x[j]), abs(z[j]))
+    return pn, dn, pobj, dobj, gap, big
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw):
+    """NT scaling ``(w̄_i, η_i)`` per cone, ``λ = W z`` and ``M = A W² Aᵀ``.
+
+    False if an iterate left its cone's interior.
+    """
+    nr = A.shape[0]
+    for r in range(nr):
+        for s in range(nr):
+            M[r, s] = 0.0
+    for i in range(m):
+        o = 4 * i
+        # x0² − ‖x1‖² as a product: no cancellation of two squares near the boundary
+        nx = np.sqrt(x[o + 1] ** 2 + x[o + 2] ** 2 + x[o + 3] ** 2)
+        nz = np.sqrt(z[o + 1] ** 2 + z[o + 2] ** 2 + z[o + 3] ** 2)
+        xj = (x[o] - nx) * (x[o] + nx)
+        zj = (z[o] - nz) * (z[o] + nz)
+        if xj <= 0.0 or zj <= 0.0:
+            return False
+        sx = np.sqrt(xj)
+        sz = np.sqrt(zj)
+        dot = x[o] * z[o] + x[o + 1] * z[o + 1] + x[o + 2] * z[o + 2] + x[o + 3] * z[o + 3]
+        gam = np.sqrt(0.5 * (1.0 + dot / (sx * sz)))
+        Wv[o] = (x[o] / sx + z[o] / sz) / (2.0 * gam)
+        for j in range(1, 4):
+            Wv[o + j] = (x[o + j] / sx - z[o + j] / sz) / (2.0 * gam)
+        e = np.sqrt(sx / sz)
+        eta[i] = e
+        w0 = Wv[o]
+        wz = Wv[o + 1] * z[o + 1] + Wv[o + 2] * z[o + 2] + Wv[o + 3] * z[o + 3]
+        lam[o] = e * (w0 * z[o] + wz)
+        f = z[o] + wz / (1.0 + w0)
+        for j in range(1, 4):
+            lam[o + j] = e * (z[o + j] + f * Wv[o + j])
+        # a = A_i w̄ (W² = η² (2 w̄ w̄ᵀ − J))
+        for r in range(nr):
+            s = 0.0
+            for j in range(4):
+                s += A[r, o + j] * Wv[o + j]
+            aw[r] = s
+        e2 = e * e
+        for r in range(nr):
+            for s in range(nr):
+                M[r, s] += e2 * (2.0 * aw[r] * aw[s] - Q[i, r, s])
+    return True
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _predictor_rhs(lam, rc, m):
+    """``rc = −λ∘λ`` (the affine-scaling direction's right side)."""
+    for i in range(m):
+        o = 4 * i
+        l0 = lam[o]
+        rc[o] = -(l0 * l0 + lam[o + 1] ** 2 + lam[o + 2] ** 2 + lam[o + 3] ** 2)
+        for j in range(1, 4):
+            rc[o + j] = -2.0 * l0 * lam[o + j]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _corrector_rhs(Wv, eta, dxa, dza, rc, m, smu):
+    """``rc += σμe − (W⁻¹dxa)∘(W dza)`` (Mehrotra's corrector, ``smu = σμ``)."""
+    for i in range(m):
+        o = 4 * i
+        e = eta[i]
+        w0 = Wv[o]
+        wx = Wv[o + 1] * dxa[o + 1] + Wv[o + 2] * dxa[o + 2] + Wv[o + 3] * dxa[o + 3]
+        wz = Wv[o + 1] * dza[o + 1] + Wv[o + 2] * dza[o + 2] + Wv[o + 3] * dza[o + 3]
+        p0 = (w0 * dxa[o] - wx) / e
+        s0 = e * (w0 * dza[o] + wz)
+        fp = -dxa[o] + wx / (1.0 + w0)
+        fs = dza[o] + wz / (1.0 + w0)
+        pv1 = (dxa[o + 1] + fp * Wv[o + 1]) / e
+        pv2 = (dxa[o + 2] + fp * Wv[o + 2]) / e
+        pv3 = (dxa[o + 3] + fp * Wv[o + 3]) / e
+        sv1 = e * (dza[o + 1] + fs * Wv[o + 1])
+        sv2 = e * (dza[o + 2] + fs * Wv[o + 2])
+        sv3 = e * (dza[o + 3] + fs * Wv[o + 3])
+        rc[o] += smu - (p0 * s0 + pv1 * sv1 + pv2 * sv2 + pv3 * sv3)
+        rc[o + 1] -= p0 * sv1 + s0 * pv1
+        rc[o + 2] -= p0 * sv2 + s0 * pv2
+        rc[o + 3] -= p0 * sv3 + s0 * pv3
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _cone_step(x, dx, z, dz, m):
+    """Largest step ≤ 1 keeping every cone of ``x`` and ``z`` (before the fraction)."""
+    alpha = 1.0
+    for i in range(m):
+        alpha = min(alpha, _max_step(x, dx, 4 * i), _max_step(z, dz, 4 * i))
+    return alpha
+
+
+@njit(cache=True, error_model="numpy")
+def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta):
+    """One problem from the standard start into ``x, y, z``; ``(status, iterations)``.
+
+    ``cn = max |c|``; scratch: ``sc`` (10, 4m), ``sm`` (5, r), ``M``, ``Lc`` (r, r),
+    ``Q`` (m, r, r), ``eta`` (m,).
+    """
+    nr, N = A.shape
+    m = N // 4
+    rd, rc, lam, Wv, dx, dz, dxa, dza, q, t1 = sc
+    rp, dy, aw, rhs, dd = sm
+    bn = 0.0
+    for r in range(nr):
+        bn = max(bn, abs(b[r]))
+    _gram(A, Q, np.array([1.0, -1.0, -1.0, -1.0]), m, nr)
+    for j in range(N):
+        x[j] = 1.0 if j % 4 == 0 else 0.0
+        z[j] = x[j]
+    for r in range(nr):
+        y[r] = 0.0
+    it = 0
+    while it < max_iter:
+        pn, dn, pobj, dobj, gap, big = _residuals(A, b, c, x, y, z, rp, rd)
+        if (
+            pn <= tol * (1.0 + bn)
+            and dn <= tol * (1.0 + cn)
+            and abs(pobj - dobj) <= tol * (1.0 + abs(pobj))
+            and gap <= tol * (1.0 + abs(pobj))
+        ):
+            return 1, it
+        if not (big <= DIVERGENCE and pn == pn and dn == dn):  # diverged or NaN
+            return 2, it
+        if not _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw):
+            return 2, it
+        _predictor_rhs(lam, rc, m)
+        if not _cholesky(M, Lc):
+            return 2, it
+        _newton(A, m, Wv, eta, rp, rd, rc, lam, dxa, dy, dza, Lc, rhs, q, t1, dd)
+        alpha = _cone_step(x, dxa, z, dza, m)
+        ga = 0.0
+        for j in range(N):
+            ga += (x[j] + alpha * dxa[j]) * (z[j] + alpha * dza[j])
+        sigma = (max(ga, 0.0) / gap) ** 3
+        _corrector_rhs(Wv, eta, dxa, dza, rc, m, sigma * (gap / m))
+        _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, dd)
+        alpha = min(1.0, STEP_FRACTION * _cone_step(x, dx, z, dz, m))
+        if not alpha >= 1e-12:  # a vanishing step, or NaN
+            return 2, it
+        for j in range(N):
+            x[j] += alpha * dx[j]
+            z[j] += alpha * dz[j]
+        for r in range(nr):
+            y[r] += alpha * dy[r]
+        it += 1
+    return 0, it
+
+
 @njit(cache=True, error_model="numpy")
 def _solve_range(A_all, b_all, c, tol, max_iter, g0, g1, U, Y, Z, status, iters):
     """Problems ``g0 ≤ g < g1`` of the batch, one after the other (scratch made once)."""
@@ -202,183 +397,19 @@ def _solve_range(A_all, b_all, c, tol, max_iter, g0, g1, U, Y, Z, status, iters)
     x = np.empty(N)
     z = np.empty(N)
     y = np.empty(nr)
-    rp = np.empty(nr)
-    rd = np.empty(N)
-    rc = np.empty(N)
-    lam = np.empty(N)
-    Wv = np.empty(N)
-    eta = np.empty(m)
-    dx = np.empty(N)
-    dz = np.empty(N)
-    dy = np.empty(nr)
-    dxa = np.empty(N)
-    dza = np.empty(N)
+    sc = np.empty((10, N))
+    sm = np.empty((5, nr))
     M = np.empty((nr, nr))
     Q = np.empty((m, nr, nr))
-    aw = np.empty(nr)
     Lc = np.zeros((nr, nr))
-    rhs = np.empty(nr)
-    q = np.empty(N)
-    t1 = np.empty(N)
-    dd = np.empty(nr)
-    sgn = np.array([1.0, -1.0, -1.0, -1.0])
+    eta = np.empty(m)
     cn = 0.0
     for j in range(N):
         cn = max(cn, abs(c[j]))
     for g in range(g0, g1):
-        A = A_all[g]
-        b = b_all[g]
-        bn = 0.0
-        for r in range(nr):
-            bn = max(bn, abs(b[r]))
-        # Q_i = A_i J A_iᵀ, once per problem
-        for i in range(m):
-            o = 4 * i
-            for r in range(nr):
-                for s in range(r, nr):
-                    v = 0.0
-                    for j in range(4):
-                        v += sgn[j] * A[r, o + j] * A[s, o + j]
-                    Q[i, r, s] = v
-                    Q[i, s, r] = v
-        for j in range(N):
-            x[j] = 1.0 if j % 4 == 0 else 0.0
-            z[j] = x[j]
-        for r in range(nr):
-            y[r] = 0.0
-        st = 0
-        it = 0
-        while it < max_iter:
-            # residuals
-            pn = 0.0
-            pobj = 0.0
-            dobj = 0.0
-            for r in range(nr):
-                s = b[r]
-                for j in range(N):
-                    s -= A[r, j] * x[j]
-                rp[r] = s
-                pn = max(pn, abs(s))
-                dobj += b[r] * y[r]
-            dn = 0.0
-            gap = 0.0
-            big = 0.0
-            for j in range(N):
-                s = c[j] - z[j]
-                for r in range(nr):
-                    s -= A[r, j] * y[r]
-                rd[j] = s
-                dn = max(dn, abs(s))
-                gap += x[j] * z[j]
-                pobj += c[j] * x[j]
-                big = max(big, abs(x[j]), abs(z[j]))
-            if (
-                pn <= tol * (1.0 + bn)
-                and dn <= tol * (1.0 + cn)
-                and abs(pobj - dobj) <= tol * (1.0 + abs(pobj))
-                and gap <= tol * (1.0 + abs(pobj))
-            ):
-                st = 1
-                break
-            if not (big <= DIVERGENCE and pn == pn and dn == dn):  # diverged or NaN
-                st = 2
-                break
-            mu = gap / m
-            # NT scaling per cone, λ = W z, and M = A W² Aᵀ
-            for r in range(nr):
-                for s in range(nr):
-                    M[r, s] = 0.0
-            for i in range(m):
-                o = 4 * i
-                # x0² − ‖x1‖² as a product: no cancellation of two squares near the boundary
-                nx = np.sqrt(x[o + 1] ** 2 + x[o + 2] ** 2 + x[o + 3] ** 2)
-                nz = np.sqrt(z[o + 1] ** 2 + z[o + 2] ** 2 + z[o + 3] ** 2)
-                xj = (x[o] - nx) * (x[o] + nx)
-                zj = (z[o] - nz) * (z[o] + nz)
-                if xj <= 0.0 or zj <= 0.0:
-                    st = 2
-                    break
-                sx = np.sqrt(xj)
-                sz = np.sqrt(zj)
-                dot = x[o] * z[o] + x[o + 1] * z[o + 1] + x[o + 2] * z[o + 2] + x[o + 3] * z[o + 3]
-                gam = np.sqrt(0.5 * (1.0 + dot / (sx * sz)))
-                Wv[o] = (x[o] / sx + z[o] / sz) / (2.0 * gam)
-                for j in range(1, 4):
-                    Wv[o + j] = (x[o + j] / sx - z[o + j] / sz) / (2.0 * gam)
-                e = np.sqrt(sx / sz)
-                eta[i] = e
-                w0 = Wv[o]
-                wz = Wv[o + 1] * z[o + 1] + Wv[o + 2] * z[o + 2] + Wv[o + 3] * z[o + 3]
-                lam[o] = e * (w0 * z[o] + wz)
-                f = z[o] + wz / (1.0 + w0)
-                for j in range(1, 4):
-                    lam[o + j] = e * (z[o + j] + f * Wv[o + j])
-                # a = A_i w̄ (W² = η² (2 w̄ w̄ᵀ − J))
-                for r in range(nr):
-                    s = 0.0
-                    for j in range(4):
-                        s += A[r, o + j] * Wv[o + j]
-                    aw[r] = s
-                e2 = e * e
-                for r in range(nr):
-                    for s in range(nr):
-                        M[r, s] += e2 * (2.0 * aw[r] * aw[s] - Q[i, r, s])
-            if st != 0:
-                break
-            # predictor: rc = -λ∘λ
-            for i in range(m):
-                o = 4 * i
-                l0 = lam[o]
-                rc[o] = -(l0 * l0 + lam[o + 1] ** 2 + lam[o + 2] ** 2 + lam[o + 3] ** 2)
-                for j in range(1, 4):
-                    rc[o + j] = -2.0 * l0 * lam[o + j]
-            if not _cholesky(M, Lc):
-                st = 2
-                break
-            _newton(A, m, Wv, eta, rp, rd, rc, lam, dxa, dy, dza, Lc, rhs, q, t1, dd)
-            alpha = 1.0
-            for i in range(m):
-                alpha = min(alpha, _max_step(x, dxa, 4 * i), _max_step(z, dza, 4 * i))
-            ga = 0.0
-            for j in range(N):
-                ga += (x[j] + alpha * dxa[j]) * (z[j] + alpha * dza[j])
-            sigma = (max(ga, 0.0) / gap) ** 3
-            # corrector: rc = σμe − λ∘λ − (W⁻¹dxa)∘(W dza)
-            for i in range(m):
-                o = 4 * i
-                e = eta[i]
-                w0 = Wv[o]
-                # W⁻¹ dxa and W dza of this cone, in t1 / q (scratch)
-                wx = Wv[o + 1] * dxa[o + 1] + Wv[o + 2] * dxa[o + 2] + Wv[o + 3] * dxa[o + 3]
-                wz = Wv[o + 1] * dza[o + 1] + Wv[o + 2] * dza[o + 2] + Wv[o + 3] * dza[o + 3]
-                p0 = (w0 * dxa[o] - wx) / e
-                s0 = e * (w0 * dza[o] + wz)
-                fp = -dxa[o] + wx / (1.0 + w0)
-                fs = dza[o] + wz / (1.0 + w0)
-                pv1 = (dxa[o + 1] + fp * Wv[o + 1]) / e
-                pv2 = (dxa[o + 2] + fp * Wv[o + 2]) / e
-                pv3 = (dxa[o + 3] + fp * Wv[o + 3]) / e
-                sv1 = e * (dza[o + 1] + fs * Wv[o + 1])
-                sv2 = e * (dza[o + 2] + fs * Wv[o + 2])
-                sv3 = e * (dza[o + 3] + fs * Wv[o + 3])
-                rc[o] += sigma * mu - (p0 * s0 + pv1 * sv1 + pv2 * sv2 + pv3 * sv3)
-                rc[o + 1] -= p0 * sv1 + s0 * pv1
-                rc[o + 2] -= p0 * sv2 + s0 * pv2
-                rc[o + 3] -= p0 * sv3 + s0 * pv3
-            _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, dd)
-            alpha = 1.0
-            for i in range(m):
-                alpha = min(alpha, _max_step(x, dx, 4 * i), _max_step(z, dz, 4 * i))
-            alpha = min(1.0, STEP_FRACTION * alpha)
-            if not alpha >= 1e-12:  # a vanishing step, or NaN
-                st = 2
-                break
-            for j in range(N):
-                x[j] += alpha * dx[j]
-                z[j] += alpha * dz[j]
-            for r in range(nr):
-                y[r] += alpha * dy[r]
-            it += 1
+        st, it = _solve_one(
+            A_all[g], b_all[g], c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta
+        )
         status[g] = st
         iters[g] = it
         for j in range(N):
