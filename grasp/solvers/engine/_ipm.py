@@ -4,8 +4,8 @@ Each problem of the batch is
 
     min cᵀu  s.t.  A u = b,  u ∈ Q⁴ × … × Q⁴   (m Lorentz cones of dimension 4),
 
-with ``A`` 6 × 4m (the equilibrium rows of one grasp and load case) and ``c`` shared by
-the batch. Dual: ``max bᵀy  s.t.  c − Aᵀy = z ∈ Q⁴ × … × Q⁴``.
+with ``A`` 6 × 4m (the equilibrium rows of one grasp and load case) and ``c`` (1, 4m)
+shared by the batch or (n, 4m) one per problem. Dual: ``max bᵀy  s.t.  c − Aᵀy = z ∈ Q⁴ × … × Q⁴``.
 
 The method is Mehrotra's predictor-corrector with Nesterov-Todd scaling, started from
 ``u = z = e`` (e = (1, 0, 0, 0) per cone) and ``y = 0`` (infeasible start; Vandenberghe,
@@ -172,7 +172,7 @@ def solve_batch(A_all, b_all, c, tol, max_iter, chunks):
     Args:
         A_all: (n, r, 4m) equality matrices (r ≤ 6 rows).
         b_all: (n, r) right sides.
-        c: (4m,) objective.
+        c: (1, 4m) objective of every problem, or (n, 4m) one per problem.
         tol: Relative tolerance of residuals and gap.
         max_iter: Iteration limit.
         chunks: Number of pieces run on numba's threads (1: serial).
@@ -403,12 +403,13 @@ def _solve_range(A_all, b_all, c, tol, max_iter, g0, g1, U, Y, Z, status, iters)
     Q = np.empty((m, nr, nr))
     Lc = np.zeros((nr, nr))
     eta = np.empty(m)
-    cn = 0.0
-    for j in range(N):
-        cn = max(cn, abs(c[j]))
     for g in range(g0, g1):
+        cg = c[g] if c.shape[0] > 1 else c[0]
+        cn = 0.0
+        for j in range(N):
+            cn = max(cn, abs(cg[j]))
         st, it = _solve_one(
-            A_all[g], b_all[g], c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta
+            A_all[g], b_all[g], cg, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta
         )
         status[g] = st
         iters[g] = it

@@ -98,12 +98,16 @@ def solve_rows(
     loads: NDArray[np.float64],
     threads: int = 1,
     arms: NDArray[np.float64] | None = None,
+    tilt: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
 ) -> dict[str, NDArray]:
     """Run the kernel on every (grasp, case) pair.
 
     ``arms`` (n, K, k) [m], if given, replaces the torsion arms of the contacts that have
     torsion, per grasp and case (the frozen patches of :mod:`grasp.solvers.engine.exact`);
-    the template's models then give only μ and which contacts have torsion.
+    the template's models then give only μ and which contacts have torsion. ``tilt``
+    ``(β, f̄)`` (each (n, K, k), β dimensionless, f̄ [N]) with ``arms`` tilts each cone's
+    axis: ``‖(f_t, m_z/e_i)‖ ≤ (μ_i + β_i) f_z − β_i f̄_i`` (still one Lorentz cone in
+    ``u_i0 = (μ_i + β_i) f_z − β_i f̄_i``, with a per-row objective).
 
     Returns ``wrenches`` (n, K, k, 6), ``nu`` (n, K, 6) the equilibrium multipliers
     [dimensionless for forces, 1/m for moments], ``solved`` (n,) all cases solved,
@@ -125,15 +129,27 @@ def solve_rows(
         A_all = np.repeat(A, K, axis=0).reshape(n, K, 6, k, 4)
         St = np.where(torsion, arms, 0.0)
         A_all[..., 3] *= St[:, :, None, :]
-        A_all = A_all.reshape(n * K, 6, 4 * k)
         Sz = np.broadcast_to(1.0 / mu, (n, K, k))
     rs = np.ones((n, 6))
     rs[:, 3:] = 1.0 / lengths[:, None]
     b = -(rs[:, None, :] * loads)  # (n, K, 6)
+    c = c[None, :]
+    offset = 0.0
+    if tilt is not None:  # f_z = (u_0 + β f̄)/(μ + β): columns, objective and load shift
+        beta, fref = tilt
+        Sz = 1.0 / (mu + beta)
+        A_all[..., 0] *= (mu * Sz)[:, :, None, :]
+        offset = beta * fref * Sz
+        b = b - np.einsum("nkrc,nkc->nkr", A_all[..., 0], offset * (mu + beta))
+        c = np.zeros((n, K, k, 4))
+        c[..., 0] = Sz
+        c = c.reshape(n * K, 4 * k)
+    if arms is not None:
+        A_all = A_all.reshape(n * K, 6, 4 * k)
     U, Y, Z, status, iters = solve_batch(
         np.ascontiguousarray(A_all),
         np.ascontiguousarray(b.reshape(n * K, 6)),
-        c,
+        np.ascontiguousarray(c),
         TOLERANCE,
         MAX_ITER,
         threads,
@@ -141,7 +157,7 @@ def solve_rows(
     U = U.reshape(n, K, k, 4)
     Z = Z.reshape(n, K, k, 4)
     W = np.zeros((n, K, k, 6))
-    W[..., 2] = U[..., 0] * Sz
+    W[..., 2] = U[..., 0] * Sz + offset
     W[..., 0] = U[..., 1]
     W[..., 1] = U[..., 2]
     W[..., 5] = U[..., 3] * St

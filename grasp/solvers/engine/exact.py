@@ -38,6 +38,9 @@ MAX_SWEEPS = 8
 #: Smallest force [N] at which a frozen arm is evaluated.
 MIN_FORCE = 1e-6
 
+#: Contacts below this fraction of their case's largest normal force are frozen untilted.
+TILT_FRACTION = 0.1
+
 
 def unsupported(template: GraspProblem) -> str:
     """Why this path cannot take ``template`` ("" if it can)."""
@@ -81,11 +84,16 @@ def solve_rows(
     good = np.zeros(n, dtype=bool)
     degenerate = np.ones(n, dtype=bool)
     todo = np.arange(n)
+    beta = np.zeros((n, K, k))
     for sweep in range(MAX_SWEEPS):
         arms = np.where(power, coef * np.maximum(fbar[todo], MIN_FORCE) ** gam, fixed_arm)
-        rows = convex.solve_rows(template, G[todo], lengths[todo], loads[todo], threads, arms=arms)
+        tilt = (beta[todo], fbar[todo])
+        rows = convex.solve_rows(
+            template, G[todo], lengths[todo], loads[todo], threads, arms=arms, tilt=tilt
+        )
         iters[todo] += rows["iterations"]
         fbar[todo] = rows["wrenches"][..., 2]
+        beta[todo] = _tilt(rows["wrenches"], fbar[todo], arms, gam * power)
         if sweep + 1 < SWEEPS:
             continue
         Wp, nup, ok, zero = kkt.polish(
@@ -105,3 +113,19 @@ def solve_rows(
         "iterations": iters,
         "degenerate": degenerate,
     }
+
+
+def _tilt(W, fbar, arms, gam):
+    """Cone tilts ``β = γ t²/(ρ f̄)`` (t = m_z/e, ρ = ‖(f_t, t)‖) matching the exact gradient.
+
+    At ``f_z = f̄`` the tilted frozen cone ``ρ ≤ (μ + β) f_z − β f̄`` has the exact limit
+    surface's value and gradient (``∂/∂f_z`` of ``‖(f_t, m_z/e(f_z))‖`` is ``−γ t²/(ρ f_z)``),
+    so a fixed point of the sweeps is a KKT point of the exact problem. Contacts under
+    :data:`TILT_FRACTION` of their case's largest force get none, so that they can let go.
+    """
+    t = np.where(arms > 0.0, W[..., 5] / np.where(arms > 0.0, arms, 1.0), 0.0)
+    rho = np.sqrt(W[..., 0] ** 2 + W[..., 1] ** 2 + t * t)
+    f = np.maximum(fbar, MIN_FORCE)
+    beta = gam * t * t / np.maximum(rho * f, 1e-300)
+    small = fbar < TILT_FRACTION * fbar.max(axis=2, keepdims=True)
+    return np.where(small, 0.0, beta)

@@ -32,8 +32,9 @@ from grasp.solvers.formulations import formulation_of
 #: Accepted KKT residual (N and dimensionless rows).
 KKT_TOLERANCE = 1e-9
 
-#: Newton steps.
-STEPS = 4
+#: Newton steps (rows stop earlier once converged; with 4, a few rows of the benchmark's
+#: power-law grasps needed more frozen-patch sweeps or the reference path).
+STEPS = 8
 
 #: A contact using at least 1 − this of its limit surface is active.
 ACTIVE_TOLERANCE = 1e-4
@@ -118,8 +119,8 @@ def polish(
         & np.all(~active | (kappa >= 0.0), axis=1)
     )
     ok &= _released_ok(v, x[:, 4 * k : 4 * k + 6], Gc, mu, C, gam, tor, rel)
-    if np.any(gam > 0.0):  # convex rows need no second-order test
-        ok &= _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k)
+    if np.any(gam > 0.0) and np.any(ok):  # convex rows need no second-order test
+        ok[ok] = _second_order_ok(x[ok], Gc[ok], mu, C, gam, tor, rel[ok], active[ok], k)
     # κ's scale: ∂J/∂f_z = 1 against ∇φ ~ 2 μ² f_z
     zero_kappa = np.any(active & (kappa * 2.0 * mu**2 * np.maximum(fz, 0) < 1e-7), axis=1)
     out = np.zeros((B, k, 6))

@@ -1,0 +1,109 @@
+"""The batched exact power-law path: tilted frozen-patch sweeps and their certificate.
+
+The sweeps' fixed point must be a KKT point of the exact problem (THEORY §5), so that the
+batched Newton polish certifies the hard rows that the untilted sweeps left to the
+sequential reference path; checked against one-by-one ``solve`` on the benchmark's grasps.
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from grasp.solvers import conic, solve
+from grasp.solvers.batch import solve_contact_sets
+from grasp.solvers.engine import convex, exact
+
+pytest.importorskip("numba")  # the grasp[engine] extra; CI installs it with grasp[test]
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+from grasps import grasp_geometry, grasp_problem  # noqa: E402
+
+#: Benchmark seeds whose rows the untilted sweeps (2026-12-16) handed to the reference
+#: path, and that one-by-one ``solve`` reports optimal.
+HARD = (7, 32, 53, 89, 98, 128, 141, 251, 291, 332, 338, 350)
+
+#: Benchmark seeds where one-by-one ``solve`` stops at its iteration limit ("feasible").
+SEQUENTIAL_LIMIT = (206, 1352)
+
+
+def _arrays(seeds):
+    geo = [grasp_geometry(s) for s in seeds]
+    return (np.array([g[i] for g in geo]) for i in range(3))
+
+
+def _sweep(seeds, sweeps, tilted):
+    """Frozen-patch sweeps alone (no polish): Σ f_z after ``sweeps`` solves per row."""
+    P, R, W = _arrays(seeds)
+    t = grasp_problem(0, "power_law")
+    o = t.origin_world
+    G = conic.grasp_maps(P, R, o)
+    Ls = np.sqrt(np.max(np.sum((P - o) ** 2, axis=2), axis=1))
+    loads = W[:, None, :]
+    coef = np.array([m.coefficient for m in t.models])
+    gam = np.array([m.gamma for m in t.models])
+    fbar = np.full((len(seeds), 1, 4), np.linalg.norm(W[:, :3], axis=1)[:, None, None] / 4)
+    beta = np.zeros_like(fbar)
+    for _ in range(sweeps):
+        arms = coef * fbar**gam
+        rows = convex.solve_rows(t, G, Ls, loads, arms=arms, tilt=(beta, fbar))
+        assert np.all(rows["solved"])
+        fbar = rows["wrenches"][..., 2]
+        if tilted:
+            beta = exact._tilt(rows["wrenches"], fbar, arms, gam)
+    return fbar.sum(axis=(1, 2))
+
+
+def test_tilted_sweeps_converge_to_the_exact_optimum(monkeypatch):
+    """Without the polish, the tilted sweeps reach solve()'s objective; untilted ones do not.
+
+    (Every pressed contact tilted: the engine leaves contacts under ``TILT_FRACTION`` of the
+    largest force untilted so that they can let go in few sweeps, and its polish then
+    corrects their first-order error.)
+    """
+    monkeypatch.setattr(exact, "TILT_FRACTION", 0.0)
+    seeds = HARD[:8]
+    ref = np.array([solve(grasp_problem(s, "power_law")).objective for s in seeds])
+    tilted = _sweep(seeds, 40, tilted=True)
+    frozen = _sweep(seeds, 40, tilted=False)
+    np.testing.assert_allclose(tilted, ref, rtol=1e-6)
+    # the untilted fixed point is another point (its cone has the wrong f_z-gradient)
+    assert np.max(np.abs(frozen - ref) / ref) > 1e-5
+
+
+def test_tilt_is_zero_for_pure_sliding_and_small_contacts():
+    W = np.zeros((1, 1, 3, 6))
+    W[0, 0, :, 0] = [1.0, 0.5, 0.01]  # f_x only: no torsion, no tilt
+    W[0, 0, 0, 5] = 2e-3  # contact 0 twists
+    W[0, 0, 2, 5] = 1e-4  # contact 2 twists but carries under TILT_FRACTION of the largest
+    fbar = np.array([[[2.0, 1.0, 0.05]]])
+    arms = np.full((1, 1, 3), 4e-3)
+    beta = exact._tilt(W, fbar, arms, np.full(3, 1 / 3))
+    t = 2e-3 / 4e-3
+    np.testing.assert_allclose(beta[0, 0, 0], (1 / 3) * t * t / (np.hypot(1.0, t) * 2.0))
+    assert beta[0, 0, 1] == 0.0 and beta[0, 0, 2] == 0.0
+
+
+def test_hard_rows_are_certified_in_batch_and_match_one_by_one():
+    P, R, W = _arrays(HARD)
+    t = grasp_problem(0, "power_law")
+    res = solve_contact_sets(t, P, R, W, engine="batched")
+    ref = [solve(grasp_problem(s, "power_law")) for s in HARD]
+    assert list(res.status) == [s.status for s in ref] == ["optimal"] * len(HARD)
+    assert len(res.fallback_rows) == 0
+    assert np.max(res.residual) <= 1e-7
+    np.testing.assert_allclose(res.objective, [s.objective for s in ref], rtol=1e-6)
+
+
+def test_rows_where_the_sequential_method_stops_early_are_certified_lower():
+    """There solve() reports "feasible" (iteration limit); the batch certifies a KKT point
+    (second-order test, exact check) with an objective no higher than solve()'s."""
+    P, R, W = _arrays(SEQUENTIAL_LIMIT)
+    t = grasp_problem(0, "power_law")
+    res = solve_contact_sets(t, P, R, W, engine="batched")
+    ref = [solve(grasp_problem(s, "power_law")) for s in SEQUENTIAL_LIMIT]
+    assert [s.status for s in ref] == ["feasible"] * len(ref)
+    assert list(res.status) == ["optimal"] * len(ref)
+    assert np.max(res.residual) <= 1e-7
+    assert np.all(res.objective <= np.array([s.objective for s in ref]) * (1 + 1e-9))
