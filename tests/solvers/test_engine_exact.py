@@ -107,3 +107,40 @@ def test_rows_where_the_sequential_method_stops_early_are_certified_lower():
     assert list(res.status) == ["optimal"] * len(ref)
     assert np.max(res.residual) <= 1e-7
     assert np.all(res.objective <= np.array([s.objective for s in ref]) * (1 + 1e-9))
+
+
+def test_compiled_second_order_test_equals_the_eigenvalue_reference():
+    """Cholesky of ``H + ρAᵀA`` against its smallest eigenvalue, on polished rows and on
+    the same rows with the multipliers' signs flipped."""
+    from grasp.solvers.engine import kkt
+
+    seeds = range(60)
+    P, R, W = _arrays(seeds)
+    t = grasp_problem(0, "power_law")
+    G = conic.grasp_maps(P, R, t.origin_world)
+    Ls = np.sqrt(np.max(np.sum((P - t.origin_world) ** 2, axis=2), axis=1))
+    rows = exact.solve_rows(t, G, Ls, W[:, None, :])
+    mu, C, gam, tor = kkt.model_constants(t.models)
+    Gc = G[:, :, :, list(kkt.COMPONENTS)]
+    Wf = rows["wrenches"][:, 0]
+    rel = Wf[..., 2] <= 1e-6 * Wf[..., 2].max(axis=1, keepdims=True)
+    x = np.zeros((len(seeds), 26))
+    x[:, :16] = Wf[..., list(kkt.COMPONENTS)].reshape(-1, 16)
+    x[:, 16:22] = rows["nu"][:, 0]
+    x[:, 22:] = 0.5  # a positive multiplier on every pressed contact's limit
+    active = ~rel
+    seen = []
+    for sign in (1.0, -1.0):
+        xs = x.copy()
+        xs[:, 22:] *= sign
+        a = kkt._second_order_ok(xs, Gc, mu, C, gam, tor, rel, active, 4, compiled=True)
+        b = kkt._second_order_ok(xs, Gc, mu, C, gam, tor, rel, active, 4, compiled=False)
+        M = kkt.second_order_matrix(xs, Gc, mu, C, gam, tor, rel, active, 4)
+        lam = np.linalg.eigvalsh(M)[:, 0]
+        # H is scaled to max |H| = 1 and ρ = 1e6: rounding in M is about 1e-10
+        clear = np.abs(lam) > 1e-7
+        assert clear.sum() >= 30
+        assert np.array_equal(a[clear], b[clear])
+        assert np.array_equal(a[clear], lam[clear] > 0)
+        seen += list(a[clear])
+    assert any(seen) and not all(seen)  # definite and indefinite rows both occur

@@ -10,7 +10,12 @@ batched arrays are (B, 26, 26) and mostly zeros), this one a few µs.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
+
+from grasp.solvers.engine._ipm import _cholesky
+
+#: Relative diagonal shift of the second-order test (rounding level of ``M``).
+ROUNDING = 1e-13
 
 
 @njit(cache=True, error_model="numpy")
@@ -114,18 +119,45 @@ def _gauss(J, rhs, out):
     return True
 
 
-@njit(cache=True, error_model="numpy")
-def newton_rows(X, Gc, W, mu, C, gam, tor, REL, ACT, k, steps, tol):
+@njit(cache=True, parallel=True, error_model="numpy")
+def newton_rows(X, Gc, W, mu, C, gam, tor, REL, ACT, k, steps, tol, chunks):
     """Newton on every row of ``X`` (B, N) in place; returns the final max |F| per row.
 
-    Rows stop when ``max |F| ≤ tol``; a singular Jacobian leaves NaN in the row.
+    Rows stop when ``max |F| ≤ tol``; a singular Jacobian leaves NaN in the row. The rows
+    are cut into ``chunks`` pieces run on numba's threads.
     """
-    B, N = X.shape
+    B = X.shape[0]
     res = np.empty(B)
+    chunks = max(1, min(chunks, B))
+    for ch in prange(chunks):
+        _newton_range(
+            X,
+            Gc,
+            W,
+            mu,
+            C,
+            gam,
+            tor,
+            REL,
+            ACT,
+            k,
+            steps,
+            tol,
+            res,
+            (B * ch) // chunks,
+            (B * (ch + 1)) // chunks,
+        )
+    return res
+
+
+@njit(cache=True, error_model="numpy")
+def _newton_range(X, Gc, W, mu, C, gam, tor, REL, ACT, k, steps, tol, res, b0, b1):
+    """Rows ``b0 ≤ b < b1`` of :func:`newton_rows` (scratch made once)."""
+    N = X.shape[1]
     F = np.empty(N)
     J = np.empty((N, N))
     dx = np.empty(N)
-    for b in range(B):
+    for b in range(b0, b1):
         x = X[b]
         for step in range(steps + 1):
             _assemble(x, Gc[b], W[b], mu, C, gam, tor, REL[b], ACT[b], k, F, J)
@@ -147,4 +179,99 @@ def newton_rows(X, Gc, W, mu, C, gam, tor, REL, ACT, k, steps, tol):
             for a in range(N):
                 x[a] += dx[a]
         res[b] = fmax
-    return res
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def second_order_rows(X, Gc, mu, C, gam, tor, REL, ACT, k, penalty, chunks):
+    """``H + ρ AᵀA ≻ 0`` per row (see ``kkt._second_order_ok``, the numpy reference).
+
+    Positive definiteness is decided by a Cholesky factorisation of ``M + δ I`` (a positive
+    pivot at every step), ``δ`` = :data:`ROUNDING` times M's largest diagonal entry,
+    instead of the smallest eigenvalue.
+    """
+    B = X.shape[0]
+    out = np.zeros(B, dtype=np.bool_)
+    chunks = max(1, min(chunks, B))
+    for ch in prange(chunks):
+        _second_order_range(
+            X,
+            Gc,
+            mu,
+            C,
+            gam,
+            tor,
+            REL,
+            ACT,
+            k,
+            penalty,
+            out,
+            (B * ch) // chunks,
+            (B * (ch + 1)) // chunks,
+        )
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _second_order_range(X, Gc, mu, C, gam, tor, REL, ACT, k, penalty, out, b0, b1):
+    """Rows ``b0 ≤ b < b1`` of :func:`second_order_rows` (scratch made once)."""
+    N = X.shape[1]
+    n4 = 4 * k
+    F = np.empty(N)
+    J = np.empty((N, N))
+    w0 = np.zeros(6)
+    A = np.empty((6 + 5 * k, n4))
+    M = np.empty((n4, n4))
+    L = np.zeros((n4, n4))
+    for b in range(b0, b1):
+        rel = REL[b]
+        act = ACT[b]
+        _assemble(X[b], Gc[b], w0, mu, C, gam, tor, rel, act, k, F, J)
+        # constraint rows: equilibrium, fixed components, active limit surfaces
+        nrow = 0
+        for r in range(6):
+            for c in range(n4):
+                A[nrow, c] = J[n4 + r, c]
+            nrow += 1
+        hmax = 0.0
+        for i in range(k):
+            for a in range(4):
+                row = 4 * i + a
+                fixed = rel[i] or (a == 3 and not tor[i])
+                for c in range(n4):
+                    M[row, c] = 0.0 if fixed else J[row, c]
+                    hmax = max(hmax, abs(M[row, c]))
+                if fixed:
+                    for c in range(n4):
+                        A[nrow, c] = J[row, c]
+                    nrow += 1
+            if act[i]:
+                for c in range(n4):
+                    A[nrow, c] = J[n4 + 6 + i, c]
+                nrow += 1
+        for r in range(nrow):
+            s = 0.0
+            for c in range(n4):
+                s += A[r, c] * A[r, c]
+            s = np.sqrt(s) if s > 0.0 else 1.0
+            for c in range(n4):
+                A[r, c] /= s
+        scale = max(hmax, 1e-12)
+        finite = True
+        for a in range(n4):
+            for c in range(n4):
+                s = 0.0
+                for r in range(nrow):
+                    s += A[r, a] * A[r, c]
+                v = M[a, c] / scale + penalty * s
+                finite = finite and np.isfinite(v)
+                M[a, c] = v
+        # positive definite up to rounding: on a flat face of the optimum (an inactive
+        # contact whose moves equilibrium balances) M has eigenvalues ~1e-16 of its size,
+        # positive or negative by rounding alone; both count as definite, as they did for
+        # the numpy reference's eigenvalue test in practice
+        dmax = 0.0
+        for a in range(n4):
+            dmax = max(dmax, M[a, a])
+        for a in range(n4):
+            M[a, a] += ROUNDING * dmax
+        out[b] = finite and _cholesky(M, L)

@@ -153,13 +153,41 @@ def _released_ok(v, nu, Gc, mu, C, gam, tor, rel):
 PENALTY = 1e6
 
 
-def _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k):
+def _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k, compiled=True):
     """``H + ρ AᵀA`` positive definite on the wrench unknowns: a strict local minimum.
 
     ``H`` is the Hessian of the Lagrangian (``κ_i ∇²φ_i`` per contact), ``A`` the rows of
     the equilibrium, the active limit surfaces and the fixed components (released
-    contacts, a point contact's m_z), each scaled to unit size.
+    contacts, a point contact's m_z), each scaled to unit size. Compiled row by row
+    (``_kkt_nb.second_order_rows``, a Cholesky factorisation) or, as its reference, in
+    numpy (the smallest eigenvalue).
     """
+    if compiled:
+        from grasp.solvers.engine._kkt_nb import second_order_rows
+
+        return second_order_rows(
+            np.ascontiguousarray(x),
+            np.ascontiguousarray(Gc),
+            mu,
+            C,
+            gam,
+            tor,
+            np.ascontiguousarray(rel),
+            np.ascontiguousarray(active),
+            k,
+            PENALTY,
+            _threads(),
+        )
+    M = second_order_matrix(x, Gc, mu, C, gam, tor, rel, active, k)
+    finite = np.all(np.isfinite(M), axis=(1, 2))
+    out = np.zeros(M.shape[0], dtype=bool)
+    if np.any(finite):
+        out[finite] = np.linalg.eigvalsh(M[finite])[:, 0] > 0.0
+    return out
+
+
+def second_order_matrix(x, Gc, mu, C, gam, tor, rel, active, k):
+    """``H/max|H| + ρ AᵀA`` (B, 4k, 4k) of :func:`_second_order_ok` (numpy)."""
     B = x.shape[0]
     n4 = 4 * k
     _, J = _system(x, Gc, np.zeros((B, 6)), mu, C, gam, tor, rel, active, k)
@@ -175,12 +203,13 @@ def _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k):
     norm = np.linalg.norm(A, axis=2, keepdims=True)
     A = A / np.where(norm > 0.0, norm, 1.0)
     scale = np.maximum(np.abs(H).max(axis=(1, 2)), 1e-12)
-    M = H / scale[:, None, None] + PENALTY * np.einsum("brc,brd->bcd", A, A)
-    finite = np.all(np.isfinite(M), axis=(1, 2))
-    out = np.zeros(B, dtype=bool)
-    if np.any(finite):
-        out[finite] = np.linalg.eigvalsh(M[finite])[:, 0] > 0.0
-    return out
+    return H / scale[:, None, None] + PENALTY * np.einsum("brc,brd->bcd", A, A)
+
+
+def _threads() -> int:
+    import numba
+
+    return int(numba.get_num_threads())
 
 
 def _newton(x, Gc, w, mu, C, gam, tor, rel, active, k, compiled=True):
@@ -201,6 +230,7 @@ def _newton(x, Gc, w, mu, C, gam, tor, rel, active, k, compiled=True):
             k,
             STEPS,
             KKT_TOLERANCE * 1e-2,
+            _threads(),
         )
     return _newton_numpy(x, Gc, w, mu, C, gam, tor, rel, active, k)
 
