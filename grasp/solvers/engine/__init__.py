@@ -140,8 +140,12 @@ def _batched(
     Wx: NDArray,
     check_tol: float,
     settings: dict[str, Any] | None,
+    G: NDArray | None = None,
 ) -> tuple[dict[str, NDArray], NDArray, NDArray, NDArray]:
-    """The compiled core (convex, or sweeps + polish), then the reference on the rest."""
+    """The compiled core (convex, or sweeps + polish), then the reference on the rest.
+
+    ``G`` (n, k, 6, 6): the grasp maps, if the caller has them already.
+    """
     import time
 
     from grasp.solvers import batch, conic
@@ -149,7 +153,8 @@ def _batched(
 
     n = P.shape[0]
     o = template.origin_world
-    G = conic.grasp_maps(P, R, o)
+    if G is None:
+        G = conic.grasp_maps(P, R, o)
     Ls = np.maximum(np.sqrt(np.max(np.sum((P - o) ** 2, axis=2), axis=1)), 1e-3)
     t0 = time.perf_counter()
     solver = convex.solve_rows if template.convex else exact.solve_rows
@@ -217,9 +222,11 @@ def solve_sets(
     nu = None
     degenerate = None
     fallback = np.zeros(0, dtype=np.int64)
+    G = None
     if _use_engine(template, engine):
         if executor is None:
-            cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings)
+            G = conic.grasp_maps(P, R, template.origin_world)
+            cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings, G)
         else:  # chunks on the executor's workers (processes, a Dask cluster, ...)
             slices = batch._chunks(n, executor, chunk_size)
             pieces = [(P[s], R[s], Wx[s]) for s in slices]
@@ -253,7 +260,8 @@ def solve_sets(
                 "gradients", True, "a min_normal_force template (gradients of Σ f_z)"
             )
         found = cat["status"] == "optimal"
-        G = conic.grasp_maps(P, R, template.origin_world)
+        if G is None:
+            G = conic.grasp_maps(P, R, template.origin_world)
         K = Wx.shape[1]
         Wg = cat["wrenches_local"].copy()
         if nu is None:
