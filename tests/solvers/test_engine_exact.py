@@ -27,6 +27,10 @@ HARD = (7, 32, 53, 89, 98, 128, 141, 251, 291, 332, 338, 350)
 #: Benchmark seeds where one-by-one ``solve`` stops at its iteration limit ("feasible").
 SEQUENTIAL_LIMIT = (206, 1352)
 
+#: Benchmark seeds where ``solve`` reports "optimal" at a KKT point 2.7e-4 and 1.4e-3
+#: (relative) above the one the batched path certifies (the problem is not convex).
+SEQUENTIAL_HIGHER = (3093, 1801)
+
 
 def _arrays(seeds):
     geo = [grasp_geometry(s) for s in seeds]
@@ -96,17 +100,37 @@ def test_hard_rows_are_certified_in_batch_and_match_one_by_one():
     np.testing.assert_allclose(res.objective, [s.objective for s in ref], rtol=1e-6)
 
 
-def test_rows_where_the_sequential_method_stops_early_are_certified_lower():
-    """There solve() reports "feasible" (iteration limit); the batch certifies a KKT point
-    (second-order test, exact check) with an objective no higher than solve()'s."""
-    P, R, W = _arrays(SEQUENTIAL_LIMIT)
+def _exactly_feasible(res, P, R, W, t, tol=1e-9):
+    """Equilibrium and the power-law limit ‖(f_t, m_z/(c f_z^γ))‖ ≤ μ f_z, by hand."""
+    Wl = res.wrenches_local[:, 0]  # (n, k, 6) local wrenches
+    F = np.einsum("nkab,nkb->nka", R, Wl[..., :3])
+    M = np.einsum("nkab,nkb->nka", R, Wl[..., 3:]) + np.cross(P - t.origin_world, F)
+    eq = np.concatenate([F.sum(axis=1), M.sum(axis=1)], axis=1) + W
+    coef = np.array([m.coefficient for m in t.models])
+    gam = np.array([m.gamma for m in t.models])
+    fz = Wl[..., 2]
+    e = coef * np.maximum(fz, 1e-300) ** gam
+    lhs = np.sqrt(Wl[..., 0] ** 2 + Wl[..., 1] ** 2 + (Wl[..., 5] / e) ** 2)
+    ok_limit = np.all((lhs <= 0.8 * fz * (1 + tol) + tol) | (np.abs(Wl).max(axis=2) == 0), axis=1)
+    ok_tilt = np.all(np.abs(Wl[..., 3:5]) == 0.0, axis=(1, 2))  # a power law carries no m_x, m_y
+    return (np.abs(eq).max(axis=1) <= tol) & ok_limit & ok_tilt & np.all(fz >= 0.0, axis=1)
+
+
+@pytest.mark.parametrize("seeds", [SEQUENTIAL_LIMIT, SEQUENTIAL_HIGHER])
+def test_where_the_sequential_method_ends_higher_the_batch_certifies_lower(seeds):
+    """solve() reports "feasible" (iteration limit) or "optimal" at a worse KKT point; the
+    batch certifies a strict local minimum (second-order test) with a lower objective that
+    satisfies equilibrium and the exact limit surface (checked here by hand)."""
+    P, R, W = _arrays(seeds)
     t = grasp_problem(0, "power_law")
     res = solve_contact_sets(t, P, R, W, engine="batched")
-    ref = [solve(grasp_problem(s, "power_law")) for s in SEQUENTIAL_LIMIT]
-    assert [s.status for s in ref] == ["feasible"] * len(ref)
+    ref = [solve(grasp_problem(s, "power_law")) for s in seeds]
+    expected = "feasible" if seeds == SEQUENTIAL_LIMIT else "optimal"
+    assert [s.status for s in ref] == [expected] * len(ref)
     assert list(res.status) == ["optimal"] * len(ref)
-    assert np.max(res.residual) <= 1e-7
-    assert np.all(res.objective <= np.array([s.objective for s in ref]) * (1 + 1e-9))
+    assert len(res.fallback_rows) == 0
+    assert np.all(_exactly_feasible(res, P, R, W, t))
+    assert np.all(res.objective < np.array([s.objective for s in ref]) * (1 - 1e-4))
 
 
 def test_compiled_second_order_test_equals_the_eigenvalue_reference():
