@@ -3,12 +3,14 @@
 The exact problem with power-law patches (theory §5) is not convex, but near a solution it
 is smooth once the active set is known. Per grasp and load case:
 
-1. **Frozen-patch sweeps.** Each power-law contact is frozen at the torsion arm of its
-   current normal force, ``e_i = c_k c f̄_i^γ``, and the resulting convex program is solved
-   by the batched interior-point core; ``f̄`` starts at the load's force over the number of
-   contacts and is updated to the solution's normal forces (:data:`SWEEPS` times, more for
-   the rows the polish does not accept). This gives the active set and a point near the
-   exact optimum.
+1. **Tilted frozen-patch sweeps.** Each power-law contact is frozen at the torsion arm of
+   its current normal force, ``e_i = c_k c f̄_i^γ``, and the resulting convex program is
+   solved by the batched interior-point core; ``f̄`` starts at the load's force over the
+   number of contacts and is updated to the solution's normal forces (:data:`SWEEPS`
+   times, more for the rows the polish does not accept). From the second sweep on, each
+   cone's axis is tilted (:func:`_tilt`) so that it matches the exact limit surface's
+   gradient in ``f_z`` at ``f̄``: a fixed point of the sweeps is then a KKT point of the
+   exact problem, not only near one. This gives the active set and a start for Newton.
 2. **Newton polish** of the exact KKT system at that active set
    (:func:`grasp.solvers.engine.kkt.polish`, all rows at once), accepted only with
    non-negative multipliers, released contacts at a minimum of their own (reduced cost in
