@@ -12,8 +12,11 @@ multiples of ``d`` (for a unit force direction, newtons; for a unit moment, N·m
 - **Convex models** (point, fixed patch): one SOCP, exact (to solver tolerance);
   ``lower_bound = upper_bound = s``.
 - **Variable patches** (power law, hemicylinder): the wrench set at the budget is not convex
-  (theory §5). The answer is computed by the sequential conic scheme of
-  :mod:`grasp.solvers.sequential` adapted to this objective: the first program holds every
+  (theory §5). The answer is computed by the sequential conic method of
+  :mod:`grasp.solvers.sequential` itself (its restricted steps, point-contact trials,
+  extrapolation and stopping test: :meth:`~grasp.solvers.sequential.SequentialMethod.refine`)
+  on the disturbance program (the direction as the margin-scaled load, ``w_ext`` fixed):
+  this module has no loop of its own. The first program holds every
   variable patch as a point contact (exact-feasible: a point contact's wrenches are
   admissible for every patch), and each next program is the convex restriction linearised
   at the previous normal forces, which contains the previous point. So every iterate is
@@ -48,7 +51,8 @@ from grasp.solvers.clarabel import (
     convex_spec,
     frozen_spec,
 )
-from grasp.solvers.sequential import SEQUENTIAL_SETTINGS, point_spec, restriction_spec
+from grasp.solvers.equilibrium import Geometry
+from grasp.solvers.sequential import ProgramCache, SequentialMethod, State, point_spec
 from grasp.solvers.solution import CHECK_TOL
 
 _SOLVED = SOLVED_STATUSES
@@ -57,19 +61,6 @@ _INFEASIBLE_MESSAGE = (
     "the external wrench cannot be resisted within the limits with any multiple of the "
     "direction (certified by the convex program or its outer relaxation)"
 )
-
-
-#: A variable patch whose normal force is below this fraction of the force limit is held
-#: as a point contact in the next restriction.
-POINT_MODE_FRACTION = 1e-7
-
-#: A variable patch shrinking below this fraction of the largest normal force is also tried
-#: as a point contact.
-TRIAL_POINT_RELATIVE = 0.05
-
-#: Settings of the restricted programs (every accepted iterate is
-#: checked against the exact models anyway).
-RESTRICTION_SETTINGS: dict[str, Any] = SEQUENTIAL_SETTINGS
 
 
 @dataclass(frozen=True)
@@ -174,8 +165,9 @@ class GraspEvaluator:
         f_max: ``f_max`` [N] on every contact's normal force.
         external_wrench: Fixed load [N, N·m] resisted together with the disturbance.
         max_iter: Largest number of restricted programs per direction (variable patches).
-        rtol: Stop the sequential scheme when the estimated remaining gain is below
-            ``rtol · max(|s|, s_ref)``.
+        rtol: The sequential method's stopping test: the estimated remaining gain of ``s``
+            below ``rtol · max(1, |s|)``
+            (:meth:`grasp.solvers.sequential.SequentialMethod.remaining_of`).
         settings: Clarabel settings.
         joint_torque_limits: Keep the hand's joint torque limits ``|Σ J_iᵀ λ_i| ≤ τ_max``
             as constraints (hand problems; default False: the contacts' limits only).
@@ -220,8 +212,6 @@ class GraspEvaluator:
             top = min(x for x in (hi, self.budget) if x is not None)
             tops.append(top)
         self.force_tops = tops
-        self.force_limit = self.budget if self.budget is not None else float(sum(tops))
-        self.floor = POINT_MODE_FRACTION * self.force_limit
         if self.convex:
             self.exact = DisturbanceProgram(
                 self.base,
@@ -233,12 +223,11 @@ class GraspEvaluator:
                 settings,
             )
         else:
-            self.restricted = DisturbanceProgram(
-                self.base,
-                [point_spec(m, self.floor) for m in self.models],
-                self.external_wrench,
-                {**RESTRICTION_SETTINGS, **(settings or {})},
-            )
+            # the restricted programs belong to the sequential method (:meth:`_refine`);
+            # one program per structure is kept here between directions
+            self.settings = settings
+            self.cache = ProgramCache(maxsize=2)
+            self._geometry = Geometry.of(self.base)
             self.outer = DisturbanceProgram(
                 self.base,
                 [frozen_spec(m, top) for m, top in zip(self.models, tops, strict=True)],
@@ -249,7 +238,6 @@ class GraspEvaluator:
         #: ``s`` of the point-contact start of the last variable-patch evaluation (the
         #: inner convex approximation: point contacts are admissible for every patch).
         self.last_point_scale = math.nan
-        self._point_scale = math.nan
 
     @property
     def model_label(self) -> str:
@@ -355,27 +343,24 @@ class GraspEvaluator:
                 "sequential",
             )
         upper = up.s if up.status in _SOLVED else math.inf
-        prog = self.restricted
-        prog.direction = d
-        starts = [[point_spec(m, self.floor) for m in self.models]]
+        # two starts of the sequential method: every variable patch held as a point contact,
+        # and the restriction at the outer relaxation's normal forces
+        starts: list[NDArray[np.float64] | None] = [None]
         if up.status in _SOLVED:
-            W0 = up.wrenches_local
-            floor = max(self.floor, 1e-6 * float(np.max(W0[:, 2])))
-            starts.append(
-                [
-                    restriction_spec(m, max(float(W0[i, 2]), 0.0), floor)
-                    for i, m in enumerate(self.models)
-                ]
-            )
+            starts.append(up.wrenches_local[None])
         best, best_res = None, math.inf
         self.last_point_scale = math.nan
-        for j, specs in enumerate(starts):
-            raw, res, used, secs = self._ccp(specs)
-            n, t = n + used, t + secs
-            if j == 0 and raw is not None:
-                self.last_point_scale = self._point_scale
-            if raw is not None and (best is None or raw.s > best.s):
-                best, best_res = raw, res
+        for j, W_lin in enumerate(starts):
+            st = self._refine(d, W_lin)
+            n, t = n + st.n_solves, t + st.solve_time
+            if st.W is None:
+                continue
+            if j == 0:
+                self.last_point_scale = st.history[0]
+            if best is None or st.s > best.s:
+                W = st.W[0]
+                best = RawSolve("Solved", st.s, W, st.n_solves, st.solve_time, st.solve_time)
+                best_res = self.outer.residual(st.s, W)
         if best is None:
             return self._result(
                 d,
@@ -392,93 +377,35 @@ class GraspEvaluator:
             d, "optimal", "", best, max(upper, best.s), n, t, best_res, "sequential"
         )
 
-    def _usable(self, raw: RawSolve) -> float:
-        """Exact residual [N] of a restricted program's point (inf if it has none).
+    def _refine(self, d: NDArray[np.float64], W_lin: NDArray[np.float64] | None) -> State:
+        """The sequential method's restricted steps along ``d`` from one start.
 
-        Any status but infeasibility is accepted when the point passes the exact check:
-        it is then a valid iterate even if the program was not solved to tolerance.
+        ``W_lin`` (1, k, 6): the wrenches the first restriction is linearised at, or None
+        for the point-contact start. The method's own steps, trials and stopping test
+        (:meth:`grasp.solvers.sequential.SequentialMethod.refine`) run on the disturbance
+        program: :attr:`base` with the direction ``d`` as its margin-scaled load and the
+        fixed load beside it. ``st.W`` is None when the first program had no
+        exact-feasible point.
         """
-        if raw.status in _INFEASIBLE or not math.isfinite(raw.s):
-            return math.inf
-        return self.restricted.residual(raw.s, raw.wrenches_local)
-
-    def _restriction(self, W: NDArray[np.float64], point: float = 0.0) -> list:
-        """Restriction specs at the normal forces of ``W``; contacts below ``point``·max held."""
-        top = float(np.max(W[:, 2]))
-        floor = max(self.floor, 1e-6 * top, point * top)
-        return [
-            restriction_spec(m, max(float(W[i, 2]), 0.0), floor) for i, m in enumerate(self.models)
-        ]
-
-    def _ccp(self, specs: list) -> tuple[RawSolve | None, float, int, float]:
-        """Sequential restrictions from ``specs``: (best iterate or None, residual, programs, s).
-
-        Each step linearises at the last accepted normal forces; a variable patch whose
-        force shrinks below :data:`TRIAL_POINT_RELATIVE` of the largest is also tried as a
-        point contact (the restriction only lets a force decay geometrically). A step is
-        kept only if it passes the exact check and increases ``s``.
-        """
-        prog = self.restricted
-        prog.set_specs(specs)
-        raw = prog.solve()
-        n, t = 1, raw.wall_time
-        res = self._usable(raw)
-        if res > CHECK_TOL:
-            return None, math.inf, n, t
-        self._point_scale = raw.s
-        best, best_res = raw, res
-        prev_W = None
-        gains: list[float] = []
-        while n < self.max_iter:
-            W = best.wrenches_local
-            if len(gains) >= 2 and gains[-2] > 0 and prev_W is not None:
-                # Aitken-type extrapolation of the linearisation point once a linear rate is
-                # visible: any point gives a valid restriction; kept only if better
-                rate = gains[-1] / gains[-2]
-                if 0.05 < rate < 0.95:
-                    Wx = W.copy()
-                    step = rate / (1.0 - rate) * (W[:, 2] - prev_W[:, 2])
-                    Wx[:, 2] = np.maximum(W[:, 2] + step, 0.5 * W[:, 2])
-                    prog.set_specs(self._restriction(Wx))
-                    ext = prog.solve()
-                    n, t = n + 1, t + ext.wall_time
-                    eres = self._usable(ext)
-                    if eres <= CHECK_TOL and ext.s > best.s:
-                        prev_W = best.wrenches_local
-                        gains.append(ext.s - best.s)
-                        gains = gains[-1:]
-                        best, best_res = ext, eres
-                        continue
-            prog.set_specs(self._restriction(W))
-            raw = prog.solve()
-            n, t = n + 1, t + raw.wall_time
-            res = self._usable(raw)
-            cand, cand_res = (raw, res) if res <= CHECK_TOL else (None, math.inf)
-            if prev_W is not None and n < self.max_iter and self._shrinking(prev_W, W):
-                prog.set_specs(self._restriction(W, TRIAL_POINT_RELATIVE))
-                trial = prog.solve()
-                n, t = n + 1, t + trial.wall_time
-                tres = self._usable(trial)
-                if tres <= CHECK_TOL and (cand is None or trial.s > cand.s):
-                    cand, cand_res = trial, tres
-            if cand is None or not cand.s > best.s:
-                break
-            gain = cand.s - best.s
-            prev_W = best.wrenches_local
-            best, best_res = cand, cand_res
-            r = min(gain / gains[-1], 0.99) if gains and gains[-1] > 0 else 0.0
-            gains.append(gain)
-            if gain / (1.0 - r) <= self.rtol * max(abs(best.s), 1e-12):
-                break
-        return best, best_res, n, t
-
-    def _shrinking(self, W_old: NDArray[np.float64], W_new: NDArray[np.float64]) -> bool:
-        top = float(np.max(W_new[:, 2]))
-        for i, m in enumerate(self.models):
-            f0, f1 = float(W_old[i, 2]), float(W_new[i, 2])
-            if not m.convex and 1e-6 * top < f1 < TRIAL_POINT_RELATIVE * top and f1 < 0.95 * f0:
-                return True
-        return False
+        fixed = None if self.external_wrench is None else self.external_wrench[None, :]
+        geometry = Geometry(self._geometry.G, self.length_scale, d[None, :], fixed)
+        method = SequentialMethod(
+            self.base,
+            max_iter=self.max_iter,
+            rtol=self.rtol,
+            accelerate=True,
+            check_tol=CHECK_TOL,
+            settings=self.settings,
+            cache=self.cache,
+            newton=False,
+            geometry=geometry,
+        )
+        if W_lin is None:
+            first = [[point_spec(m, method.floor) for m in self.models]]
+        else:
+            first = method.ccp_specs(W_lin)
+        st = method.refine(first, W_lin)
+        return st if st is not None else method.st
 
 
 def max_disturbance(

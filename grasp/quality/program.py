@@ -7,11 +7,10 @@ grasp as a 1-case ``max_margin`` problem (:func:`base_problem`), whose margin co
 updates, and so are the contact specs while their kinds stay.
 
 Contacts enter as :class:`~grasp.solvers.conic.ContactSpec` s from :mod:`grasp.solvers`:
-exact for the convex models (:func:`~grasp.solvers.clarabel.convex_spec`), the
-restriction of :mod:`grasp.solvers.sequential` for variable patches
-(:func:`~grasp.solvers.sequential.restriction_spec`,
-:func:`~grasp.solvers.sequential.point_spec`), or the outer relaxation of
-:func:`~grasp.solvers.clarabel.frozen_spec`. The class is not shared between
+exact for the convex models (:func:`~grasp.solvers.clarabel.convex_spec`) or the outer
+relaxation of :func:`~grasp.solvers.clarabel.frozen_spec`. The restricted programs of
+variable patches are the sequential method's own (:mod:`grasp.solvers.sequential`, run
+by :class:`grasp.quality.GraspEvaluator` with this program's loads). The class is not shared between
 threads: each call of the public functions makes its own.
 """
 

@@ -102,7 +102,14 @@ class State:
 
 
 class SequentialMethod:
-    """One sequential solve of ``problem`` (arguments as :func:`solve_sequential`)."""
+    """One sequential solve of ``problem`` (arguments as :func:`solve_sequential`).
+
+    ``geometry`` (a :class:`~grasp.solvers.conic.Geometry`, default the problem's) is the
+    hook for a caller's own objective: the programs, the exact checks and the stopping
+    test use its loads, e.g. :mod:`grasp.quality`'s disturbance direction (scaled by the
+    margin ``s``) with a fixed load beside it. Such a caller runs only the restricted
+    steps, from its own first program, with :meth:`refine`.
+    """
 
     def __init__(
         self,
@@ -115,6 +122,7 @@ class SequentialMethod:
         settings: dict[str, Any] | None,
         cache: ProgramCache | None,
         newton: bool,
+        geometry: Geometry | None = None,
     ) -> None:
         self.t_start = time.perf_counter()
         self.problem = problem
@@ -123,7 +131,7 @@ class SequentialMethod:
         self.settings = {**SEQUENTIAL_SETTINGS, **(settings or {})}
         self.models = problem.models
         self.K = problem.n_cases
-        self.geometry = Geometry.of(problem)
+        self.geometry = Geometry.of(problem) if geometry is None else geometry
         self.scale = conic.force_scale_of(problem, self.geometry)
         self.floor = POINT_MODE_FRACTION * self.scale
         self.use_newton = newton and polish.applicable(problem)
@@ -269,10 +277,15 @@ class SequentialMethod:
                     "(a verified exact-feasible point, maybe not stationary; try a larger "
                     "max_iter or method='ipopt')",
                 )
-        if self.cache is not None:
-            for prog_ in st.held:
-                self.cache.give(prog_, prog_.settings)
+        self.release()
         return sol
+
+    def release(self) -> None:
+        """Give the programs this solve holds back to the cache (if there is one)."""
+        if self.cache is not None:
+            for prog_ in self.st.held:
+                self.cache.give(prog_, prog_.settings)
+            self.st.held = []
 
     def not_feasible(self, default: str) -> Solution:
         """Infeasible with a certificate, else failed with ``default`` as the reason."""
@@ -573,6 +586,53 @@ class SequentialMethod:
             return True
         return False
 
+    def begin(self, prog: ClarabelProgram, W_lin: NDArray[np.float64] | None) -> None:
+        """Take the first restricted program's point (in ``st.W``, ``st.s``) as the iterate.
+
+        ``W_lin`` (K, k, 6): the wrenches the program was linearised at, which seed the
+        extrapolation and the stopping test's rate; None for an inner program that is not a
+        restriction at a point (e.g. every variable patch held as a point contact).
+        """
+        st = self.st
+        st.cost = self.cost_of(st.W, st.s)
+        st.history.append(self.sign * st.cost)
+        if W_lin is not None:
+            y0 = self.fz(W_lin)
+            st.evals.append((self.restriction_at(W_lin[:, :, 2])[1], y0, self.fz(st.W)))
+            st.g_cur = self.fz(st.W) - y0
+        self.prog = prog
+
+    def iterate(self) -> None:
+        """Restricted steps until the stopping test, a stall or ``max_iter`` programs."""
+        while self.st.n_solves < self.max_iter:
+            if self.step():
+                break
+
+    def refine(self, first_specs: list, W_lin: NDArray[np.float64] | None = None) -> State | None:
+        """The restricted steps from a caller's first program (the hook of other objectives).
+
+        ``first_specs`` (one list of specs per load case, in the restriction's structure):
+        an inner program every point of which is exact-feasible, e.g. every variable patch
+        held as a point contact (:func:`~grasp.solvers.sequential.point_spec`), or the
+        restriction linearised at ``W_lin`` (K, k, 6) [N]. The steps, trials, extrapolation
+        and stopping test are those of :meth:`solve`. Returns the final :class:`State`
+        (``st.W``, ``st.s``: the best exact-feasible iterate; ``st.history[0]``: the first
+        program's objective), or None when the first program has no exact-feasible point.
+        The programs go back to the cache.
+        """
+        st = self.st
+        try:
+            prog = self.program(self.problem, first_specs)
+            raw = self.run(prog)
+            if not self.usable(prog, raw):
+                return None
+            st.W, st.s = prog.wrenches(raw.x), prog.margin(raw.x)
+            self.begin(prog, W_lin)
+            self.iterate()
+            return st
+        finally:
+            self.release()
+
     def solve(self) -> Solution:
         """Run the phases; the result as :func:`solve_sequential` describes."""
         st = self.st
@@ -586,16 +646,8 @@ class SequentialMethod:
             sol = self.polished(st.W)  # the first exact-feasible iterate: closer than the start
             if sol is not None:
                 return sol
-        st.cost = self.cost_of(st.W, st.s)
-        st.history.append(self.sign * st.cost)
-        if y_first is not None:
-            y0 = y_first[:, self.variable].ravel()
-            st.evals.append((self.restriction_at(start[:, :, 2])[1], y0, self.fz(st.W)))
-            st.g_cur = self.fz(st.W) - y0
-        self.prog = prog
-        while st.n_solves < self.max_iter:
-            if self.step():
-                break
+        self.begin(prog, None if y_first is None else start)
+        self.iterate()
         if not st.converged and self.use_newton:
             # the steps stalled before their stopping test (e.g. at the programs' accuracy
             # for a grasp that needs a large squeeze): the polish from the last iterate may
