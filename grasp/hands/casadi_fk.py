@@ -40,9 +40,15 @@ def _joint_kind(jmodel) -> tuple[str, np.ndarray]:
 
 
 def _rotation(axis: np.ndarray, angle) -> ca.SX:
-    """Rodrigues' rotation about a unit ``axis`` by a symbolic ``angle``."""
-    a = axis / np.linalg.norm(axis)
-    K = ca.SX(np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]))
+    """Rotation about the (numeric) ``axis`` by a symbolic ``angle`` [rad] (Rodrigues).
+
+    ``exp([a]× θ) = I + sin θ [a]× + (1 − cos θ) [a]×²``, ``[a]×`` Pinocchio's ``pin.skew``.
+    Written here because the angle is a CasADi symbol: this Pinocchio build has no CasADi
+    bindings (``pinocchio.casadi``), so ``pin.exp3`` / ``pin.rpy.rpyToMatrix`` take numbers
+    only; tests/hands/test_arch_frames.py checks it against both.
+    """
+    a = np.asarray(axis, dtype=float).reshape(3)
+    K = ca.SX(pin.skew(a / np.linalg.norm(a)))
     return ca.SX.eye(3) + ca.sin(angle) * K + (1.0 - ca.cos(angle)) * (K @ K)
 
 

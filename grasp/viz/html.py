@@ -47,6 +47,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasp.errors import MissingDependencyError, ValidationError
+from grasp.geometry import contact_frame
 from grasp.viz import colors, shapes
 from grasp.viz.scene import Scene
 
@@ -83,17 +84,16 @@ class _RecordingWindow:
         self.commands.append(self._packb(command.lower()))
 
 
-def _frame_with_axis(axis_col: int, direction: ArrayLike) -> FloatArray:
-    """A rotation whose column ``axis_col`` is the unit ``direction``."""
-    d = np.asarray(direction, dtype=float)
+def _frame_along_y(direction: ArrayLike) -> FloatArray:
+    """A rotation whose y column is the unit ``direction`` (MeshCat cylinders run along y).
+
+    The contact frame of ``d`` (:func:`grasp.geometry.contact_frame`, z = d) with its
+    columns turned to ``(-y, d, -x)``: right-handed, and the rotation drawn so far.
+    """
+    d = np.asarray(direction, dtype=float).reshape(3)
     d = d / np.linalg.norm(d)
-    seed = np.eye(3)[int(np.argmin(np.abs(d)))]
-    u = np.cross(d, seed)
-    u /= np.linalg.norm(u)
-    v = np.cross(d, u)
-    # Columns (a, b, c) right-handed with the chosen one equal to d.
-    cols = {0: (d, u, v), 1: (v, d, u), 2: (u, v, d)}[axis_col]
-    return np.column_stack(cols)
+    F = contact_frame(d)
+    return np.column_stack([-F[:, 1], d, -F[:, 0]])
 
 
 def _transform(R: ArrayLike, p: ArrayLike) -> FloatArray:
@@ -114,7 +114,7 @@ def _arrow(vis: Any, mg: Any, tail: FloatArray, vec: FloatArray, radius: float, 
         return
     head = min(0.35 * length, 6.0 * radius)
     shaft = length - head
-    R = _frame_with_axis(1, vec)
+    R = _frame_along_y(vec)
     d = vec / length
     material = mg.MeshLambertMaterial(color=color)
     if shaft > 0.0:

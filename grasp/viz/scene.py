@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasp import _validation as check
 from grasp.errors import ValidationError
-from grasp.geometry import GraspObject, object_from_dict, rpy_to_matrix
+from grasp.geometry import GraspObject, contact_frame, object_from_dict, rpy_to_matrix
 
 FloatArray = NDArray[np.float64]
 
@@ -546,8 +546,9 @@ class Scene:
         if m is None or float(np.linalg.norm(m)) <= MOMENT_EPS_NM:
             return None
         z = m / np.linalg.norm(m)
-        x = _perpendicular(z)
-        frame = np.column_stack([x, np.cross(z, x), z])
+        # the contact frame about z turned half a turn (x = _perpendicular(z)): where the
+        # arc has always started
+        frame = contact_frame(z) * np.array([-1.0, -1.0, 1.0])
         r = MOMENT_RADIUS_FRACTION * self.obj.bounding_radius
         return TorsionGlyph(-1, self.obj.origin_world, frame, r, 1.0, TORSION_FULL_SWEEP)
 
@@ -865,10 +866,12 @@ def hand_meshes_from_urdf(
 
 # --------------------------------------------------------------------- mounted fingertips
 def _perpendicular(v: FloatArray) -> FloatArray:
-    """Some unit vector perpendicular to the unit ``v``."""
-    seed = np.eye(3)[int(np.argmin(np.abs(v)))]
-    u = np.cross(v, seed)
-    return u / np.linalg.norm(u)
+    """Some unit vector perpendicular to the unit ``v``: ``-x`` of its contact frame.
+
+    (:func:`grasp.geometry.contact_frame` without an axis: ``v × e / ‖v × e‖``, ``e`` the
+    world axis least aligned with ``v``.)
+    """
+    return -contact_frame(v / np.linalg.norm(v))[:, 0]
 
 
 def tip_local_frame(shape: str, axis: ArrayLike, pole: ArrayLike) -> FloatArray:
@@ -885,14 +888,11 @@ def tip_local_frame(shape: str, axis: ArrayLike, pole: ArrayLike) -> FloatArray:
     a = a / np.linalg.norm(a)
     p = p / np.linalg.norm(p)
     if shape == "hemicylinder":
-        y = a
         z = p - (p @ a) * a
         z = z / np.linalg.norm(z) if np.linalg.norm(z) > 1e-9 else _perpendicular(a)
-    else:
-        z = p
-        y = a - (a @ p) * p
-        y = y / np.linalg.norm(y) if np.linalg.norm(y) > 1e-9 else _perpendicular(p)
-    return np.column_stack([np.cross(y, z), y, z])
+        return contact_frame(z, a)  # y = the axis (already perpendicular to z)
+    y = a - (a @ p) * p
+    return contact_frame(p, a if np.linalg.norm(y) > 1e-9 else _perpendicular(p))
 
 
 def hand_tip_views(
