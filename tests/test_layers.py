@@ -63,3 +63,146 @@ def test_package_all_is_sorted_and_imports(package):
     assert names == sorted(names) and len(set(names)) == len(names)
     for name in names:
         assert getattr(mod, name) is not None, name
+
+
+# --- grasp/quality has no loop of its own for restricted programs (issue 15) ------------
+
+QUALITY = ROOT / "quality"
+#: The one file of grasp/quality allowed to build each kind of program: the Clarabel
+#: disturbance program (exact SOCP of convex models, outer relaxation) and the cvxpy
+#: force-closure SOCP. The restricted programs are the sequential method's.
+PROGRAM_FILES = {"ClarabelProgram": "program.py", "cvxpy": "closure.py", "clarabel": None}
+#: Names of the sequential method's machinery a quality measure must not use directly: it
+#: runs the method (SequentialMethod.refine) instead of a copy of its loop and constants.
+SEQUENTIAL_INTERNALS = {
+    "restriction_spec",
+    "frozen_guess_spec",
+    "Restrictions",
+    "ANDERSON_MEMORY",
+    "POINT_MODE_FRACTION",
+    "POINT_MODE_RELATIVE",
+    "SEQUENTIAL_SETTINGS",
+    "SHRINK_FACTOR",
+    "SOLVER_FLOOR",
+    "START_SETTINGS",
+    "TRIAL_POINT_RELATIVE",
+}
+
+
+def _program_uses(tree: ast.AST) -> set[str]:
+    """Which of PROGRAM_FILES' keys a module imports or names."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name.split(".")[0] for a in node.names} & set(PROGRAM_FILES)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            out |= {node.module.split(".")[0]} & set(PROGRAM_FILES)
+            out |= {a.name for a in node.names} & set(PROGRAM_FILES)
+        elif isinstance(node, ast.Name | ast.Attribute):
+            name = node.id if isinstance(node, ast.Name) else node.attr
+            if name == "ClarabelProgram":
+                out.add(name)
+    return out
+
+
+def _sequential_internals(tree: ast.AST) -> set[str]:
+    """SEQUENTIAL_INTERNALS a module imports or names."""
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            out |= {a.name for a in node.names} & SEQUENTIAL_INTERNALS
+        elif isinstance(node, ast.Name):
+            out |= {node.id} & SEQUENTIAL_INTERNALS
+        elif isinstance(node, ast.Attribute):
+            out |= {node.attr} & SEQUENTIAL_INTERNALS
+    return out
+
+
+def _solves_in_loops(tree: ast.AST) -> list[int]:
+    """Lines of ``.solve(...)`` calls inside a ``for`` / ``while`` loop or a comprehension."""
+    lines = []
+    loops = (ast.For, ast.AsyncFor, ast.While, ast.ListComp, ast.GeneratorExp, ast.SetComp)
+    for loop in ast.walk(tree):
+        if isinstance(loop, loops):
+            for node in ast.walk(loop):
+                if (
+                    isinstance(node, ast.Call)
+                    and isinstance(node.func, ast.Attribute)
+                    and node.func.attr == "solve"
+                ):
+                    lines.append(node.lineno)
+    return sorted(set(lines))
+
+
+def test_quality_builds_each_kind_of_program_in_one_named_file():
+    bad = {}
+    for path in sorted(QUALITY.rglob("*.py")):
+        for used in _program_uses(ast.parse(path.read_text())):
+            if PROGRAM_FILES[used] != path.name:
+                bad.setdefault(path.name, []).append(used)
+    assert not bad, f"programs built outside their file in grasp/quality: {bad}"
+
+
+def test_quality_has_no_restricted_loop_of_its_own():
+    bad = {}
+    for path in sorted(QUALITY.rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        internals = _sequential_internals(tree)
+        loops = _solves_in_loops(tree)
+        if internals or loops:
+            bad[path.name] = {"sequential internals": sorted(internals), "solve in loop": loops}
+    assert not bad, (
+        "grasp/quality must run the sequential method (SequentialMethod.refine), not a "
+        f"loop or constants of its own: {bad}"
+    )
+
+
+def test_the_quality_scans_see_a_loop_and_a_program(tmp_path):
+    src = (
+        "from grasp.solvers.sequential import restriction_spec, TRIAL_POINT_RELATIVE\n"
+        "from grasp.solvers.clarabel import ClarabelProgram\n"
+        "import cvxpy as cp\n"
+        "def f(prog, W):\n"
+        "    while True:\n"
+        "        prog.set_specs([restriction_spec(m, w, 0.0) for m, w in W])\n"
+        "        raw = prog.solve()\n"
+    )
+    tree = ast.parse(src)
+    assert _program_uses(tree) == {"ClarabelProgram", "cvxpy"}
+    assert _sequential_internals(tree) == {"restriction_spec", "TRIAL_POINT_RELATIVE"}
+    assert _solves_in_loops(tree) == [7]
+    assert _solves_in_loops(ast.parse("def g(p):\n    return p.solve()\n")) == []
+
+
+# --- no function in grasp/ over 150 lines (issue 15) -------------------------------------
+
+MAX_FUNCTION_LINES = 150
+#: TEMPORARY: the engine lane is splitting this function (issue 15); the lead removes the
+#: entry when that lands. Nothing else is exempt.
+TEMPORARY_EXCEPTIONS = {"solvers/engine/_ipm.py::_solve_range"}
+
+
+def _long_functions(tree: ast.AST, limit: int) -> dict[str, int]:
+    """``{name: lines}`` of the functions (methods, nested ones) longer than ``limit``."""
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            lines = node.end_lineno - node.lineno + 1
+            if lines > limit:
+                out[node.name] = lines
+    return out
+
+
+def test_no_function_in_grasp_is_over_150_lines():
+    bad = {}
+    for path in sorted(ROOT.rglob("*.py")):
+        for name, lines in _long_functions(ast.parse(path.read_text()), MAX_FUNCTION_LINES).items():
+            key = f"{path.relative_to(ROOT)}::{name}"
+            if key not in TEMPORARY_EXCEPTIONS:
+                bad[key] = lines
+    assert not bad, f"functions over {MAX_FUNCTION_LINES} lines: {bad}"
+
+
+def test_the_length_scan_sees_a_long_function():
+    src = "def f():\n" + "    x = 1\n" * 150 + "\ndef g():\n    pass\n"
+    assert _long_functions(ast.parse(src), MAX_FUNCTION_LINES) == {"f": 151}
