@@ -38,7 +38,7 @@ def problem_path(problem: str | Path | None) -> Path:
 
     Raises:
         ProblemFileError: Neither a file nor a bundled problem (the message lists the
-            bundled names).
+            bundled names), or a folder (the message says so).
     """
     from grasp.resources import problem_files
     from grasp.resources import problem_path as bundled
@@ -47,6 +47,14 @@ def problem_path(problem: str | Path | None) -> Path:
         problem = DEFAULT_PROBLEM
     elif Path(problem).is_file():
         return Path(problem)
+    elif Path(problem).is_dir():
+        inside = sorted(p.name for p in Path(problem).glob("*.toml"))[:5]
+        hint = f" (it holds {', '.join(inside)})" if inside else ""
+        raise ProblemFileError(
+            "is a folder, not a problem file: expected a problem file (.toml) or the name "
+            f"of a bundled problem (grasp solve --list){hint}",
+            path=problem,
+        )
     try:
         return bundled(str(problem))
     except UnknownNameError as exn:
