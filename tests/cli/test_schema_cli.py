@@ -9,6 +9,7 @@ import math
 import jsonschema
 import numpy as np
 import pytest
+from _fixtures import ENVELOPE_STUDY as STUDY  # tests/_fixtures.py
 
 import grasp
 from grasp import resources
@@ -210,33 +211,6 @@ def test_noise_below_the_check_tolerance_prints_as_zero_and_no_negative_zero():
     assert w1[0] == 5e-4
     np.testing.assert_allclose([w0[2], w1[2]], fz, rtol=1e-12)  # normal forces untouched
     assert errors("solution", d) == []
-
-
-STUDY = """
-[study]
-name = "tiny"
-reference_force = 5.0
-force_budget = 20.0
-max_force = 60.0
-
-[design]
-shapes = ["hemisphere"]
-materials = ["RTV 23"]
-friction = 0.8
-radius = [0.005, 0.012]
-
-[envelope]
-max_footprint = 4.0e-4   # m²: the 12 mm hemisphere (4.5e-4 m²) is outside: infeasible
-
-[[tasks]]
-name = "pinch"
-object = {shape = "box", size = [0.05, 0.04, 0.06], mass = 0.1}
-load = {gravity = [0.0, 0.0, -9.81], wrench = [0.0, 0.0, 0.0, 0.01, 0.0, 0.0]}
-contacts = [
-  {point = [-0.025, 0.0, 0.0], normal = [1.0, 0.0, 0.0]},
-  {point = [0.025, 0.0, 0.0], normal = [-1.0, 0.0, 0.0]},
-]
-"""
 
 
 def test_design_json_validates(tmp_path, capsys):

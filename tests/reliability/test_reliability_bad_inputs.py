@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _fixtures import ONE_DESIGN_STUDY as SMALL_STUDY  # tests/_fixtures.py
 
 import grasp
 from grasp.cli import main
@@ -283,32 +284,6 @@ def test_bad_csv_exits_2_and_writes_nothing(tmp_path, capsys, data, words):
     assert words in err and "Traceback" not in err, err
     assert _files(tmp_path) == before
 
-
-SMALL_STUDY = textwrap.dedent(
-    """
-    [study]
-    name = "tiny"
-    reference_force = 5.0
-    force_budget = 20.0
-    disturbance = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]
-    max_force = 60.0
-
-    [design]
-    shapes = ["hemisphere"]
-    materials = ["RTV 23"]
-    friction = 0.8
-    radius = [0.0076]
-
-    [[tasks]]
-    name = "pinch"
-    object = {shape = "box", size = [0.05, 0.04, 0.06], mass = 0.1}
-    load = {gravity = [0.0, 0.0, -9.81], wrench = [0.0, 0.0, 0.0, 0.01, 0.0, 0.0]}
-    contacts = [
-      {point = [-0.025, 0.0, 0.0], normal = [1.0, 0.0, 0.0]},
-      {point = [0.025, 0.0, 0.0], normal = [-1.0, 0.0, 0.0]},
-    ]
-    """
-)
 
 STUDIES = [
     ("not UTF-8", b'[study]\nname = "\xff"\n', "UTF-8"),

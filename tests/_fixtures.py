@@ -1,0 +1,95 @@
+"""Study files shared by the design, CLI-schema and bad-input tests (one home for each part).
+
+``tests/`` is on ``sys.path`` (it holds the top ``conftest.py``), so a test imports these
+with ``from _fixtures import ...``. Every study here is a two-finger pinch of a 0.1 kg box
+under gravity and a 0.01 N·m twist; they differ in their design grids.
+"""
+
+from __future__ import annotations
+
+#: The disturbance direction of the studies that rank by it (a unit moment about x).
+DISTURBANCE = "[0.0, 0.0, 0.0, 1.0, 0.0, 0.0]"
+
+
+def pinch_task(name: str = "pinch", *, axis: bool = False) -> str:
+    """The ``[[tasks]]`` table: a 50 × 40 × 60 mm box pinched along x (hemicylinder axis z)."""
+    tail = ", axis = [0.0, 0.0, 1.0]" if axis else ""
+    return (
+        "[[tasks]]\n"
+        f'name = "{name}"\n'
+        'object = {shape = "box", size = [0.05, 0.04, 0.06], mass = 0.1}\n'
+        "load = {gravity = [0.0, 0.0, -9.81], wrench = [0.0, 0.0, 0.0, 0.01, 0.0, 0.0]}\n"
+        "contacts = [\n"
+        f"  {{point = [-0.025, 0.0, 0.0], normal = [1.0, 0.0, 0.0]{tail}}},\n"
+        f"  {{point = [0.025, 0.0, 0.0], normal = [-1.0, 0.0, 0.0]{tail}}},\n"
+        "]\n"
+    )
+
+
+def study_text(
+    name: str,
+    design: str,
+    *,
+    disturbance: bool = True,
+    envelope: str = "",
+    task: str = "pinch",
+    axis: bool = False,
+) -> str:
+    """A study file: ``[study]`` (5 N reference, 20 N budget, 60 N cap), ``design``, the task.
+
+    Args:
+        name: The study's name.
+        design: The body of its ``[design]`` table (TOML lines).
+        disturbance: Rank by the disturbance :data:`DISTURBANCE` too.
+        envelope: The body of an ``[envelope]`` table, or empty for none.
+        task: The task's name.
+        axis: Give the contacts a hemicylinder axis (z).
+    """
+    lines = ["", "[study]", f'name = "{name}"', "reference_force = 5.0", "force_budget = 20.0"]
+    if disturbance:
+        lines.append(f"disturbance = {DISTURBANCE}")
+    lines += ["max_force = 60.0", "", "[design]", design.strip(), ""]
+    if envelope:
+        lines += ["[envelope]", envelope.strip(), ""]
+    return "\n".join(lines) + "\n" + pinch_task(task, axis=axis)
+
+
+#: 2 shapes × 2 materials × 3 radii (× 2 lengths for hemicylinders): the design tests.
+SMALL_STUDY = study_text(
+    "small",
+    """
+shapes = ["hemisphere", "hemicylinder"]
+materials = ["RTV 23", "RTV 240"]
+friction = 0.8
+radius = [0.005, 0.0076, 0.012]
+length = [0.01, 0.02]
+""",
+    task="pinch-twist",
+    axis=True,
+)
+
+#: Two hemispheres, one outside the footprint envelope (infeasible): the schema tests.
+ENVELOPE_STUDY = study_text(
+    "tiny",
+    """
+shapes = ["hemisphere"]
+materials = ["RTV 23"]
+friction = 0.8
+radius = [0.005, 0.012]
+""",
+    disturbance=False,
+    envelope=(
+        "max_footprint = 4.0e-4   # m²: the 12 mm hemisphere (4.5e-4 m²) is outside: infeasible"
+    ),
+)
+
+#: One 7.6 mm RTV 23 hemisphere: the smallest study (the bad-input tests spoil its lines).
+ONE_DESIGN_STUDY = study_text(
+    "tiny",
+    """
+shapes = ["hemisphere"]
+materials = ["RTV 23"]
+friction = 0.8
+radius = [0.0076]
+""",
+)
