@@ -7,7 +7,7 @@ import pytest
 from grasp.contact.fitting import METHODS, PowerLawFit, fit_power_law
 from grasp.contact.materials import material
 from grasp.contact.power_law import PowerLaw
-from grasp.errors import UnknownNameError, ValidationError
+from grasp.errors import PlausibilityWarning, UnknownNameError, ValidationError
 
 SILICONES = ("RTV 23", "RTV 1701", "RTV 240")
 SHAPES = ("hemicylinder", "hemisphere")
@@ -188,7 +188,8 @@ def test_gamma_outside_theory_range_warns_but_keeps_fit():
     assert fit_power_law(N, a, shape="hemicylinder").warning is None
     above = fit_power_law(N, 2e-3 * N**0.6)
     assert above.warning is not None and "0.6" in above.warning
-    below = fit_power_law(N, 2e-3 * N**-0.1)
+    with pytest.warns(PlausibilityWarning, match=r"gamma = -0\.1 <= 0"):
+        below = fit_power_law(N, 2e-3 * N**-0.1)
     assert below.warning is not None and "-0.1" in below.warning
 
 

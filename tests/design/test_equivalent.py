@@ -1,3 +1,5 @@
+import warnings
+
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -8,7 +10,7 @@ from grasp.design.equivalent import (
     equivalent_sphere_radius,
     slender_equivalent_radius,
 )
-from grasp.errors import ValidationError
+from grasp.errors import PlausibilityWarning, ValidationError
 
 
 @pytest.mark.parametrize("material", ["RTV 23", "RTV 1701", "RTV 240"])
@@ -18,20 +20,31 @@ def test_closed_form_is_the_root_of_the_torsion_equation(material, N, R, L):
     cyl = Hemicylinder(R, L, material)
     mu = 0.7
     target = cyl.torsion_limit(N, mu)
-    root = brentq(
-        lambda r: Hemisphere(r, material).torsion_limit(N, mu) - target,
-        1e-4,  # the bracket stays within plausible fingertip sizes (0.1 mm to 1 m)
-        1.0,
-        xtol=1e-15,
-        rtol=1e-13,
-    )
+    with warnings.catch_warnings():
+        # the root search probes spheres up to 1 m: their "very large fingertip" warnings
+        # are expected there and not what this test checks
+        warnings.simplefilter("ignore", PlausibilityWarning)
+        root = brentq(
+            lambda r: Hemisphere(r, material).torsion_limit(N, mu) - target,
+            1e-4,  # the bracket stays within plausible fingertip sizes (0.1 mm to 1 m)
+            1.0,
+            xtol=1e-15,
+            rtol=1e-13,
+        )
     assert equivalent_sphere_radius(cyl, N) == pytest.approx(root, rel=1e-10)
-    sphere = equivalent_sphere(cyl, N)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PlausibilityWarning)
+        sphere = equivalent_sphere(cyl, N)
+    # an equivalent sphere over 0.1 m is flagged as an implausible fingertip, and only then
+    flagged = [w for w in caught if issubclass(w.category, PlausibilityWarning)]
+    assert bool(flagged) == (root > 0.1)
+    assert all("very large fingertip" in str(w.message) for w in flagged)
     assert sphere.torsion_limit(N, mu) == pytest.approx(target, rel=1e-10)
 
 
 def test_slender_limit_mmax_is_mu_n_b_over_2():
-    cyl = Hemicylinder(0.004, 0.2, "RTV 23")  # a/b < 0.05 at 5 N
+    with pytest.warns(PlausibilityWarning, match="length = 0.2 m is a very large"):
+        cyl = Hemicylinder(0.004, 0.2, "RTV 23")  # a/b < 0.05 at 5 N: long on purpose
     N, mu = 5.0, 0.9
     assert cyl.half_width(N) / cyl.half_length < 0.05
     assert cyl.torsion_limit(N, mu) == pytest.approx(mu * N * cyl.half_length / 2, rel=2e-3)

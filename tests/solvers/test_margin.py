@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from grasp.contact.fingertips import Hemisphere
-from grasp.errors import ProblemFileError, ValidationError
+from grasp.errors import PlausibilityWarning, ProblemFileError, ValidationError
 from grasp.grasping.build import build_problem, load_problem
 from grasp.grasping.problem import pinch
 from grasp.grasping.problem_file import read_problem_file
@@ -91,7 +91,8 @@ def test_a_hand_problem_reports_tip_links_and_centres():
 def test_patch_past_the_measured_range_is_flagged():
     tip = Hemisphere(0.002, "RTV 23")  # a tiny, very soft tip: a/R > 0.7 at a few N
     prob = pinch(0.05, friction=1.0, model="power_law", fingertip=tip, wrench=[0, 0, 0, 0.01, 0, 0])
-    d = solve(prob).to_dict()
+    with pytest.warns(PlausibilityWarning, match="exceeds the fingertip radius R = 2 mm"):
+        d = solve(prob).to_dict()
     a = d["contacts"][0]["half_width"]
     assert a / 0.002 > 0.7
     assert any("past the measured range" in w for w in d["warnings"])
