@@ -136,10 +136,8 @@ def trifinger(with_geometry: bool):
         end = tip.translation
         length = float(np.linalg.norm(end)) - 2.0 * TRIFINGER_TIP_RADIUS
         axis = end / np.linalg.norm(end)
-        z = np.array([0.0, 0.0, 1.0])
-        v, c = np.cross(z, axis), float(z @ axis)
-        K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-        R = np.eye(3) + K + K @ K / (1.0 + c)
+        # the capsule's z (its axis) turned onto the link: the smallest such rotation
+        R = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), axis).matrix()
         centre = pin.SE3(R, 0.5 * length * axis)
         fid = model.getFrameId(f"finger_lower_link_{deg}")
         out.addGeometryObject(

@@ -101,3 +101,24 @@ def test_tip_local_frame_parallel_axis_and_pole_still_gives_a_frame(shape):
         col = 1 if shape == "hemicylinder" else 2
         assert np.abs(R[:, col] - d).max() < 1e-14
         assert np.abs(R - contact_frame(R[:, 2], R[:, 1])).max() < 1e-14
+
+
+def test_trifinger_lower_link_capsules_lie_along_their_links():
+    from grasp.hands import more
+
+    model, collision, _ = more.trifinger(True)
+    ez = np.array([0.0, 0.0, 1.0])
+    seen = 0
+    for deg in more.TRIFINGER_ANGLES:
+        tip = model.frames[model.getFrameId(f"finger_tip_link_{deg}")].placement.translation
+        g = next(g for g in collision.geometryObjects if g.name == f"finger_lower_link_{deg}_0")
+        R = g.placement.rotation
+        axis = _unit(tip)
+        assert _is_rotation(R)
+        assert np.abs(R @ ez - axis).max() < 1e-12  # the capsule's axis along the link
+        # the smallest such rotation (Rodrigues about z x axis), as built before
+        v, c = np.cross(ez, axis), float(ez @ axis)
+        K = pin.skew(v)
+        assert np.abs(R - (np.eye(3) + K + K @ K / (1.0 + c))).max() < 1e-14
+        seen += 1
+    assert seen == 3
