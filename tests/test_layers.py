@@ -177,9 +177,6 @@ def test_the_quality_scans_see_a_loop_and_a_program(tmp_path):
 # --- no function in grasp/ over 150 lines (issue 15) -------------------------------------
 
 MAX_FUNCTION_LINES = 150
-#: TEMPORARY: the engine lane is splitting this function (issue 15); the lead removes the
-#: entry when that lands. Nothing else is exempt.
-TEMPORARY_EXCEPTIONS = {"solvers/engine/_ipm.py::_solve_range"}
 
 
 def _long_functions(tree: ast.AST, limit: int) -> dict[str, int]:
@@ -197,9 +194,7 @@ def test_no_function_in_grasp_is_over_150_lines():
     bad = {}
     for path in sorted(ROOT.rglob("*.py")):
         for name, lines in _long_functions(ast.parse(path.read_text()), MAX_FUNCTION_LINES).items():
-            key = f"{path.relative_to(ROOT)}::{name}"
-            if key not in TEMPORARY_EXCEPTIONS:
-                bad[key] = lines
+            bad[f"{path.relative_to(ROOT)}::{name}"] = lines
     assert not bad, f"functions over {MAX_FUNCTION_LINES} lines: {bad}"
 
 
