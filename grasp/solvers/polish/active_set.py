@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from grasp.solvers.polish.block import Block
-from grasp.solvers.polish.newton import PENALTY, STEPS_PER_CALL, STRONG_TOL, Evaluator, evaluator  # noqa: F401
+from grasp.solvers.polish.newton import STEPS_PER_CALL, Evaluator, evaluator
 
 #: A contact whose normal force is at most this fraction of the largest one of its block
 #: is taken as released in the first guess (and when Newton drives it there).
@@ -103,7 +103,9 @@ def _newton(blk: Block, pat: _Pattern, x, ev: Evaluator, calls: list[int]):
             return None
         fz = x[[off + 2 for off in blk.offsets]]
         pressed = [s != 0 for s in pat.state]
-        fmax = max(f for f, s in zip(fz.tolist(), pressed, strict=True) if s)
+        fmax = max((f for f, s in zip(fz.tolist(), pressed, strict=True) if s), default=0.0)
+        if not fmax > 0.0:  # nothing presses: no grasp to certify
+            return None
         low = [j for j, s in enumerate(pressed) if s and fz[j] <= RELEASE_FRACTION * fmax]
         if low:
             low = [min(low, key=fz.__getitem__)]
