@@ -111,7 +111,7 @@ def test_max_margin_non_improving_step_is_not_convergence(monkeypatch):
     ref = solve(p)
     assert ref.converged and ref.is_optimal(1e-7)
     monkeypatch.setattr(sequential.specs, "POINT_MODE_RELATIVE", 0.1)  # its home
-    sol = solve(p)
+    sol = solve(p, newton=False)  # the sequential steps (the polish now ends the solve first)
     assert sol.extras["point_switch_retries"] >= 1
     assert sol.is_optimal(1e-7)
     if sol.converged:
