@@ -1,6 +1,7 @@
 """Reliability counts: seeded random grasps, each answer checked by an independent NLP.
 
     python benchmarks/reliability.py [--n 200] [--start 0] [--explore] [--json FILE]
+                                     [--progress FILE]
 
 The grasps and the checker are those of the test suite (``tests/reliability/generator.py``
 and ``checker.py``: 2-5 contacts on spheres and boxes, point / fixed-patch / power-law
@@ -28,14 +29,18 @@ from generator import random_grasp  # noqa: E402
 from grasp.solvers import solve  # noqa: E402
 
 
-def reliability_counts(n: int, start: int = 0, explore: bool = False) -> dict:
+def reliability_counts(
+    n: int, start: int = 0, explore: bool = False, progress: Path | None = None
+) -> dict:
     """Statuses and verdicts of grasps ``start .. start + n - 1`` (module docstring).
 
     Returns a JSON-ready record: counts per status (``optimal``, ``feasible``,
     ``infeasible``, ``failed``), per verdict (``false_optimal``, ``false_infeasible``,
     ``failed``: the errors; ``ok``), with ``explore`` how many optimal answers of
     non-convex grasps a random start beat (a local certificate), and the solve and check
-    times [s].
+    times [s]. With ``progress``, one JSON line per grasp is appended to that file as it
+    is checked (seed, status, verdict, times), so a long run that is stopped keeps its
+    results.
     """
     counts: collections.Counter = collections.Counter()
     wrong = []
@@ -56,6 +61,18 @@ def reliability_counts(n: int, start: int = 0, explore: bool = False) -> dict:
                 counts["better_local_optimum_elsewhere"] += 1
             if v.kind != "ok":
                 wrong.append({"seed": seed, "verdict": v.kind, "detail": v.detail[:300]})
+            if progress is not None:
+                row = {
+                    "seed": seed,
+                    "status": sol.status,
+                    "verdict": v.kind,
+                    "better_elsewhere": v.better_elsewhere,
+                    "models": sorted({m.name for m in p.models}),
+                    "solve_s": round(t1 - t0, 4),
+                    "detail": v.detail[:300],
+                }
+                with progress.open("a") as fh:
+                    fh.write(json.dumps(row) + "\n")
     return {
         "grasps": n,
         "seeds": [start, start + n - 1],
@@ -80,10 +97,13 @@ def main(argv=None) -> int:
     ap.add_argument("--start", type=int, default=0, help="first seed (default 0)")
     ap.add_argument("--explore", action="store_true", help="also look for lower local optima")
     ap.add_argument("--json", type=Path, default=None, help="write the counts to this file")
+    ap.add_argument(
+        "--progress", type=Path, default=None, help="append one JSON line per grasp to this file"
+    )
     args = ap.parse_args(argv)
     if args.n < 1:
         ap.error("--n must be >= 1")
-    rec = reliability_counts(args.n, args.start, args.explore)
+    rec = reliability_counts(args.n, args.start, args.explore, args.progress)
     print(json.dumps({k: v for k, v in rec.items() if k != "wrong"}, indent=2))
     for w in rec["wrong"]:
         print(w)

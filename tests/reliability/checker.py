@@ -1,8 +1,10 @@
 """An independent check of grip-force answers (issue 16): an NLP from several starts.
 
 Nothing here uses the library's solvers or its residual code: the exact constraints are
-written again from THEORY §5-6 (point contact ``‖f_t‖ ≤ μ f_z``; fixed patch
-``‖(f_t, m_z/e)‖ ≤ μ f_z``; power-law patch with ``e(f_z) = c_k c f_z^γ``), with the grasp
+written again from THEORY §4-6 (point contact ``‖f_t‖ ≤ μ f_z``; fixed patch
+``‖(f_t, m_z/e)‖ ≤ μ f_z``; power-law patch with ``e(f_z) = c_k c f_z^γ``; hemicylinder
+with ``e = b · ratio(a(f_z)/b)`` from a quadrature of its own (:func:`rectangle_ratio`)
+and the tipping limits ``|m_x| ≤ b f_z``, ``|m_y| ≤ a(f_z) f_z``), with the grasp
 map built from the contact points and frames, and solved as a smooth nonlinear program by
 IPOPT through CasADi with exact derivatives (or scipy's SLSQP, :data:`ENGINE`), from
 several starts. The library's default methods (Clarabel conic programs, Newton polish)
@@ -49,19 +51,70 @@ FEAS_RTOL = 1e-6
 OPT_RTOL = 1e-4
 
 
+def _ratio_quadrature(s: float) -> float:
+    """``m_max / (μ N b)`` of the rectangle |x| ≤ s b, |y| ≤ b under Hertz pressure.
+
+    From the definition: pressure ``∝ √(1 − x²/a²)`` across, uniform along; ``x = a sin θ``
+    removes the square root, the moment arm ``√(x² + y²)`` is integrated numerically in y
+    (no closed form of the library is used). ``N ∝ π a b``.
+    """
+    from scipy.integrate import quad
+
+    def strip(th: float) -> float:
+        x = s * math.sin(th)
+        inner, _ = quad(lambda y: math.sqrt(x * x + y * y), 0.0, 1.0, epsabs=1e-14)
+        return 2.0 * math.cos(th) ** 2 * inner
+
+    top, _ = quad(strip, 0.0, math.pi / 2, epsabs=1e-13, limit=200)
+    return 2.0 * top / math.pi  # ∫∫ p r dA / (N b), N ∝ π a b
+
+
+#: log10 of a/b on which the hemicylinder ratio is tabulated (below: the slender limit).
+_RATIO_LOG_S = np.linspace(-4.0, 4.0, 321)
+_RATIO_TABLE: dict = {}
+
+
+def _ratio_table():
+    if not _RATIO_TABLE:
+        import casadi as ca
+        from scipy.interpolate import CubicSpline
+
+        vals = np.log([_ratio_quadrature(10.0**v) for v in _RATIO_LOG_S])
+        _RATIO_TABLE["np"] = CubicSpline(_RATIO_LOG_S, vals)
+        _RATIO_TABLE["ca"] = ca.interpolant("ratio", "bspline", [_RATIO_LOG_S], vals)
+    return _RATIO_TABLE
+
+
+def rectangle_ratio(s: float) -> float:
+    """``e / b`` of a hemicylinder patch of half-width ``a = s b`` (Hertz), tabulated."""
+    if s <= 0.0:
+        return 0.5
+    v = min(max(math.log10(s), _RATIO_LOG_S[0]), _RATIO_LOG_S[-1])
+    return float(math.exp(_ratio_table()["np"](v)))
+
+
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 @dataclass
 class _Contact:
-    kind: str  # "point", "fixed", "power"
+    kind: str  # "point", "fixed", "power", "cyl"
     mu: float
-    arm: float  # fixed: e [m]; power: c_k c [m N^-γ]
+    arm: float  # fixed: e [m]; power: c_k c [m N^-γ]; cyl: c of a = c f^γ [m N^-γ]
     gamma: float
     lo: float
     hi: float | None
     cols: slice  # its variables
+    b: float = 0.0  # cyl: half-length [m]
+
+    def e(self, fz: float) -> float:
+        """Torsion arm [m] at normal force ``fz`` [N] (power law or hemicylinder)."""
+        if self.kind == "fixed":
+            return self.arm
+        if self.kind == "power":
+            return self.arm * fz**self.gamma
+        return self.b * rectangle_ratio(self.arm * fz**self.gamma / self.b)
 
 
 class Independent:
@@ -93,8 +146,13 @@ class Independent:
             R = np.asarray(c.frame_world, float)
             lo, hi = c.normal_force_bounds
             # the data of each model, read from the fingertip (not from the solver code)
+            b = 0.0
             if m.name == "point":
                 kind, arm, gam, d = "point", 0.0, 0.0, 3
+            elif m.name == "hemicylinder":
+                tip = c.fingertip
+                kind, arm, gam, d = "cyl", tip.law.c, tip.gamma, 6
+                b = 0.5 * tip.length
             elif m.name == "power_law":
                 tip = c.fingertip
                 kind, arm, gam, d = "power", tip.torsion_coefficient * tip.law.c, tip.gamma, 4
@@ -104,12 +162,16 @@ class Independent:
                 gam, d = 0.0, 4
             else:
                 raise ValueError(f"model {m.name!r} is not covered by the checker")
-            self.contacts.append(_Contact(kind, c.friction, arm, gam, lo, hi, slice(n, n + d)))
+            self.contacts.append(_Contact(kind, c.friction, arm, gam, lo, hi, slice(n, n + d), b))
             G = np.zeros((6, d))
             G[:3, :3] = R  # world force
             G[3:, :3] = _skew(p - o) @ R
             if d == 4:
                 G[3:, 3] = R[:, 2] * self._torsion_unit(self.contacts[-1])
+            elif d == 6:  # m_x, m_y in units of F b, m_z in units of F e(F)
+                G[3:, 3] = R[:, 0] * b
+                G[3:, 4] = R[:, 1] * b
+                G[3:, 5] = R[:, 2] * self._torsion_unit(self.contacts[-1])
             G[:3] *= self.F
             G[3:] *= self.F / self.L
             cols.append(G)
@@ -125,8 +187,12 @@ class Independent:
             raise ValueError(f"objective {problem.objective!r} is not covered by the checker")
 
     def _torsion_unit(self, c: _Contact) -> float:
-        """m_z = F · unit · y_m [N·m]: e for a fixed patch, e(F) for a power law."""
-        return c.arm if c.kind == "fixed" else c.arm * self.F**c.gamma
+        """m_z = F · unit · y_m [N·m]: e for a fixed patch, e(F) for a patch that grows."""
+        return c.e(self.F)
+
+    def _tz(self, c: _Contact) -> int:
+        """Offset of the torsion variable in a contact's columns."""
+        return 5 if c.kind == "cyl" else 3
 
     # --- the exact constraints, scaled by F ---------------------------------------------
 
@@ -150,6 +216,8 @@ class Independent:
                 g[i] -= t * t * r
                 J[i, s + 3] = -2.0 * t * r
                 J[i, s + 2] += 2.0 * c.gamma * t * t * r / z
+            elif c.kind == "cyl":
+                raise NotImplementedError("hemicylinders are checked with ENGINE = 'ipopt'")
         return g, J
 
     def violation(self, W: np.ndarray) -> float:
@@ -172,6 +240,15 @@ class Independent:
             ft = math.hypot(w[0], w[1])
             if con.kind == "point":
                 v = max(ft - con.mu * fz, abs(w[3]) / 1e-3, abs(w[4]) / 1e-3, abs(w[5]) / 1e-3)
+            elif con.kind == "cyl":
+                a = con.arm * max(fz, 0.0) ** con.gamma
+                e = con.e(max(fz, 0.0))
+                tz = w[5] / e if e > 0.0 else (0.0 if w[5] == 0.0 else math.inf)
+                v = max(
+                    math.sqrt(ft * ft + tz * tz) - con.mu * fz,
+                    (abs(w[3]) - con.b * fz) / con.b,
+                    (abs(w[4]) - a * fz) / con.b,
+                )
             else:
                 e = con.arm if con.kind == "fixed" else con.arm * max(fz, 0.0) ** con.gamma
                 if e > 0.0:
@@ -195,8 +272,10 @@ class Independent:
         for i, c in enumerate(self.contacts):
             s = c.cols.start
             W[i, :3] = self.F * y[s : s + 3]
+            if c.kind == "cyl":
+                W[i, 3:5] = self.F * c.b * y[s + 3 : s + 5]
             if c.kind != "point":
-                W[i, 5] = self.F * self._torsion_unit(c) * y[s + 3]
+                W[i, 5] = self.F * self._torsion_unit(c) * y[s + self._tz(c)]
         return W
 
     def scaled(self, W: np.ndarray) -> np.ndarray:
@@ -205,8 +284,10 @@ class Independent:
         for i, c in enumerate(self.contacts):
             s = c.cols.start
             y[s : s + 3] = W[i, :3] / self.F
+            if c.kind == "cyl":
+                y[s + 3 : s + 5] = W[i, 3:5] / (self.F * c.b)
             if c.kind != "point":
-                y[s + 3] = W[i, 5] / (self.F * self._torsion_unit(c))
+                y[s + self._tz(c)] = W[i, 5] / (self.F * self._torsion_unit(c))
         if self.minmax:
             y[-1] = float(np.max(y[self.fz]))
         return y
@@ -283,8 +364,22 @@ class Independent:
                 g.append(room)
             elif c.kind == "fixed":
                 g.append(room - y[s + 3] ** 2)
-            else:
+            elif c.kind == "power":
                 g.append(room * ca.fmax(fz, 1e-12) ** (2.0 * c.gamma) - y[s + 3] ** 2)
+            else:  # hemicylinder: product form with e(f) / e(F), then the tipping rows
+                z = ca.fmax(fz, 1e-12)
+                a = c.arm * (self.F * z) ** c.gamma
+                lg = ca.log10(a / c.b)
+                lg = ca.fmin(ca.fmax(lg, _RATIO_LOG_S[0]), _RATIO_LOG_S[-1])
+                rel = c.b * ca.exp(_ratio_table()["ca"](lg)) / self._torsion_unit(c)
+                g.append(room * rel**2 - y[s + 5] ** 2)
+                lbg.append(0.0)
+                ubg.append(ca.inf)
+                for sign in (1.0, -1.0):
+                    g += [fz - sign * y[s + 3], (a / c.b) * fz - sign * y[s + 4]]
+                    lbg += [0.0, 0.0]
+                    ubg += [ca.inf, ca.inf]
+                continue
             lbg.append(0.0)
             ubg.append(ca.inf)
         A = ca.DM(self.A)
@@ -391,7 +486,7 @@ class Independent:
             y[s + 2] = fz
             y[s : s + 2] = 0.3 * c.mu * fz * rng.uniform(-1.0, 1.0, size=2)
             if c.kind != "point":
-                y[s + 3] = 0.3 * c.mu * fz * rng.uniform(-1.0, 1.0)
+                y[s + self._tz(c)] = 0.3 * c.mu * fz * rng.uniform(-1.0, 1.0)
         if self.minmax:
             y[-1] = float(np.max(y[self.fz]))
         return y

@@ -1,7 +1,10 @@
 """Seeded random grasps for the reliability suite (issue 16).
 
 Each grasp has 2 to 5 contacts on a sphere or a box, each contact a point contact, a fixed
-patch or a power-law patch (hemispherical fingertips of a random material and radius), a
+patch or a power-law patch (hemispherical fingertips of a random material and radius; from
+seed :data:`HEMICYLINDERS_FROM` on, some power-law patches are hemicylinders of a random
+radius and length, drawn from a second stream so that the grasps before it stay as they
+were), a
 random load (sometimes tiny, sometimes a pure force or a pure torque), and sometimes
 normal-force bounds and a total normal-force budget. The same seed gives the same grasp.
 """
@@ -10,12 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from grasp.contact.fingertips import Hemisphere
+from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.grasping.grasp_map import contact_frame
 from grasp.grasping.problem import Contact, GraspProblem
 
 MATERIALS = ("RTV 23", "RTV 1701", "RTV 240")
 MODELS = ("point", "fixed_patch", "power_law")
+
+#: First seed whose power-law patches may be hemicylinders (about 40 % of them).
+HEMICYLINDERS_FROM = 200
 
 
 def _unit(rng: np.random.Generator) -> np.ndarray:
@@ -62,6 +68,7 @@ def _load(rng: np.random.Generator, length: float) -> np.ndarray:
 def random_grasp(seed: int) -> GraspProblem:
     """The random grasp of ``seed`` (module docstring)."""
     rng = np.random.default_rng(seed)
+    cyl_rng = np.random.default_rng([seed, 1]) if seed >= HEMICYLINDERS_FROM else None
     k = int(rng.integers(2, 6))
     if rng.random() < 0.5:
         radius = rng.uniform(0.015, 0.08)
@@ -81,6 +88,13 @@ def random_grasp(seed: int) -> GraspProblem:
             float(rng.uniform(0.004, 0.02)), MATERIALS[int(rng.integers(len(MATERIALS)))]
         )
         mu = float(rng.uniform(0.3, 1.5))
+        if model == "power_law" and cyl_rng is not None and cyl_rng.random() < 0.4:
+            model = "hemicylinder"
+            tip = Hemicylinder(
+                float(cyl_rng.uniform(0.004, 0.02)),
+                float(cyl_rng.uniform(0.008, 0.05)),
+                MATERIALS[int(cyl_rng.integers(len(MATERIALS)))],
+            )
         bounds = (0.0, None)
         if bounded:
             lo = float(rng.uniform(0.0, 0.5)) if rng.random() < 0.5 else 0.0
