@@ -28,7 +28,9 @@ Contact kinds (how a contact enters the program):
 - ``"linear"``: ``‖f_t‖ ≤ μ f_z`` and ``|t| ≤ μ f_z``;
 - ``"ccp"``: the convex restriction of the exact variable patch used by
   :mod:`grasp.solvers.sequential` (see there), with two second-order cones:
-  ``2g‖f_t‖²/f̄ + w ≤ μ²((1+2g) f − 2g f̄)`` and ``w f ≥ (1−2g)‖f_t‖² + t²``;
+  ``2g‖f_t‖²/f̄ + w ≤ μ²((1+2g) f − 2g f̄)`` and ``w f ≥ (1−2g)‖f_t‖² + t²``, written in
+  ``ω = w/σ`` with the legs' scale σ of :func:`grasp.solvers.spec.leg_scale` (σ = μ for a
+  friction coefficient far from 1, so that no cone carries μ²);
 - ``"relaxed"``: ``‖f_t‖ ≤ μ f_z`` with free torsion (and free ``m_y`` for a
   hemicylinder): an outer approximation used to certify infeasibility.
 """
@@ -46,7 +48,7 @@ from scipy import sparse
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.equilibrium import Geometry, force_scale_of, grasp_maps  # noqa: F401
 from grasp.solvers.formulations import formulation_of
-from grasp.solvers.spec import KINDS, ContactSpec  # noqa: F401 (KINDS re-exported)
+from grasp.solvers.spec import KINDS, ContactSpec, leg_scale  # noqa: F401 (KINDS re-exported)
 
 
 @dataclass
@@ -156,7 +158,7 @@ class _Offsets:
     """Where each kind of value sits in θ (:func:`values`)."""
 
     PER_CONTACT = ("mu", "lo", "hi")
-    PER_SPEC = ("ccp_a", "ccp_r", "ccp_s", "ccp_p", "ccp_m", "tip_s", "tip_o")
+    PER_SPEC = ("ccp_a", "ccp_r", "ccp_s", "ccp_p", "ccp_m", "tip_s", "tip_o", "ccp_w")
 
     def __init__(self, K: int, k: int, n: int, nv_tau: int, nv_eff: int) -> None:
         self.K, self.k, self.n = K, k, n
@@ -229,11 +231,12 @@ def _contact_rows(rows: _Rows, model, kind: str, idx, o: _Offsets, k: int, i: in
             [[(fz, -1.0, mu), (t, 1.0)], [(fz, -1.0, mu), (t, -1.0)]], [0.0, 0.0], ("nonneg", 2)
         )
     if kind == "ccp":
-        # (sequential.py, Eq. 2) with v = μ²((1+2g) f − 2g f̄) − w2:
-        # 2g ‖f_t‖² ≤ c0 v  as  ‖(2√(2g) f_t, c0 − v)‖ ≤ c0 + v
+        # (sequential.py, Eq. 2) in ω = w/σ (column "w2", σ = leg_scale(μ)), with
+        # V = (μ²/σ)((1+2g) f − 2g f̄) − ω and C0 = σ f̄ (point mode: the force scale):
+        # 2g ‖f_t‖² ≤ C0 V  as  ‖(2√(2g) f_t, C0 − V)‖ ≤ C0 + V
         t, w2 = idx["t"], idx["w2"]
-        a, r, sq, bp, bm = (
-            o.of_spec(n, k, i) for n in ("ccp_a", "ccp_r", "ccp_s", "ccp_p", "ccp_m")
+        a, r, sq, bp, bm, sg = (
+            o.of_spec(n, k, i) for n in ("ccp_a", "ccp_r", "ccp_s", "ccp_p", "ccp_m", "ccp_w")
         )
         rows.add(
             [
@@ -245,14 +248,14 @@ def _contact_rows(rows: _Rows, model, kind: str, idx, o: _Offsets, k: int, i: in
             [(1.0, bp), (1.0, bm), 0.0, 0.0],
             ("soc", 4),
         )
-        # w2 f ≥ (1−2g)‖f_t‖² + t²  as  ‖(2√(1−2g) f_t, 2t, w2 − f)‖ ≤ w2 + f
+        # w f = ω (σ f) ≥ (1−2g)‖f_t‖² + t²  as  ‖(2√(1−2g) f_t, 2t, ω − σ f)‖ ≤ ω + σ f
         rows.add(
             [
-                [(w2, -1.0), (fz, -1.0)],
+                [(w2, -1.0), (fz, -1.0, sg)],
                 [(fx, -2.0, sq)],
                 [(fy, -2.0, sq)],
                 [(t, -2.0)],
-                [(w2, -1.0), (fz, 1.0)],
+                [(w2, -1.0), (fz, 1.0, sg)],
             ],
             [0.0] * 5,
             ("soc", 5),
@@ -474,13 +477,16 @@ def spec_arrays(
     """Per (case, contact) values of the specs.
 
     Returns the component scales ``S`` (K, k, 6) and the ``"ccp"`` and tipping
-    coefficients (7, K, k) that θ holds. A point-mode ``"ccp"`` contact is the restriction
-    with ``g = 0`` and no torsion (``m_z = 0``, ``‖f_t‖ ≤ μ f``, exact for every patch), its
-    cone constant ``force_scale`` [N].
+    coefficients (8, K, k) that θ holds: ``(μ²/σ)(1+2g)``, ``√(2g)``, ``√(1−2g)``,
+    ``C0 ∓ (μ²/σ) 2g f̄`` with ``C0 = σ f̄``, the two tipping values and σ (the rows of
+    :func:`_contact_rows`, σ = :func:`~grasp.solvers.spec.leg_scale` of μ). A point-mode
+    ``"ccp"`` contact is the restriction with ``g = 0`` and no torsion (``m_z = 0``,
+    ``‖f_t‖ ≤ μ f``, exact for every patch), its cone constant ``force_scale`` [N].
     """
     K, k = len(specs), len(models)
     S = np.ones((K, k, 6))
-    vals = np.zeros((7, K, k))  # ccp_a, ccp_r, ccp_s, ccp_p, ccp_m, tip_s, tip_o
+    vals = np.zeros((8, K, k))  # ccp_a, ccp_r, ccp_s, ccp_p, ccp_m, tip_s, tip_o, ccp_w
+    vals[7] = 1.0
     for kk, case in enumerate(specs):
         for i, (spec, model) in enumerate(zip(case, models, strict=True)):
             S[kk, i, 3] = spec.tip_x
@@ -490,9 +496,11 @@ def spec_arrays(
             vals[6, kk, i] = spec.tip_offset
             if spec.kind == "ccp":
                 g2 = 0.0 if spec.point_mode else 2.0 * spec.slope
-                c0 = force_scale if spec.point_mode else spec.fbar
-                m2 = model.mu * model.mu
+                sigma = leg_scale(model.mu)
+                c0 = force_scale if spec.point_mode else sigma * spec.fbar
+                m2 = model.mu * model.mu / sigma
                 tangent = m2 * g2 * spec.fbar
+                vals[7, kk, i] = sigma
                 vals[0, kk, i] = m2 * (1.0 + g2)
                 vals[1, kk, i] = math.sqrt(g2)
                 vals[2, kk, i] = math.sqrt(max(1.0 - g2, 0.0))
@@ -530,7 +538,7 @@ def theta(
         lo.append(f_min)
         hi.append(np.nan if f_max is None else f_max)
     th[o.mu : o.mu + 3 * k] = mu + lo + hi  # mu, lo, hi are consecutive in θ
-    th[o.ccp_a : o.ccp_a + 7 * K * k] = arrays["coef"].ravel()
+    th[o.ccp_a : o.ccp_a + 8 * K * k] = arrays["coef"].ravel()
     th[o.budget] = problem.normal_force_budget or 0.0
     if o.eff > o.tau or o.size > o.eff:
         H = torque_matrices_of(st, problem, S)

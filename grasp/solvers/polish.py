@@ -539,7 +539,13 @@ class _Evaluator:
         self.n_head = self.at_checks + 4 + 3 * k + 2 * p  # then the (4k)² second-order test
 
     def run(self) -> NDArray[np.float64]:
-        """Evaluate at the current input; the packed output (owned by this evaluator)."""
+        """Evaluate at the current input; the packed output (owned by this evaluator).
+
+        The output is set to NaN first: a failed evaluation leaves the buffer untouched
+        (the trigger reports nothing), and the previous call's output (maybe of another
+        problem) must not be read as this one's.
+        """
+        self._out.fill(math.nan)
         self._trigger()
         return self._out
 

@@ -11,6 +11,23 @@ from dataclasses import dataclass
 
 KINDS = ("point", "ellipsoid", "linear", "ccp", "relaxed")
 
+#: Friction coefficients in this range keep the ``"ccp"`` restriction's cones in their
+#: plain form (leg scale 1); outside it the legs are balanced by μ (:func:`leg_scale`).
+PLAIN_MU_RANGE = (0.1, 10.0)
+
+
+def leg_scale(mu: float) -> float:
+    """The scale σ of the ``"ccp"`` cones' legs for friction coefficient ``mu``.
+
+    The restriction's cones (:mod:`grasp.solvers.conic`) are written in ``ω = w/σ`` with
+    the constant ``σ f̄``; any σ > 0 gives the same set. Their legs are of the sizes
+    ``μ² f/σ`` and ``σ f``: balanced (both the friction force μ f) for ``σ = μ``, which is
+    used outside :data:`PLAIN_MU_RANGE` (a pinch at μ = 1e6 would otherwise need the
+    difference of two numbers 1e12 apart); inside it σ = 1, the plain form.
+    """
+    lo, hi = PLAIN_MU_RANGE
+    return 1.0 if lo <= mu <= hi else float(mu)
+
 
 @dataclass(frozen=True)
 class ContactSpec:

@@ -7,7 +7,7 @@ from typing import Any
 
 from grasp.solvers.formulations.base import MAX_SLOPE, Formulation, power_law_in_force_units
 from grasp.solvers.formulations.fixed_patch import fixed_patch_spec
-from grasp.solvers.spec import ContactSpec
+from grasp.solvers.spec import ContactSpec, leg_scale
 
 #: Smallest scaling arm [m] of the free torsion in the relaxed outer approximation.
 RELAXED_ARM = 1e-3
@@ -65,9 +65,14 @@ class PowerLawFormulation(Formulation):
         return model.gamma, model.coefficient
 
     def power_constants(self, model: Any) -> tuple[float, ...]:
-        """``(c_k c, γ, μ², μ²(1+2g), √(2g), √(1−2g), 2g μ²)`` with ``g = min(γ, MAX_SLOPE)``."""
+        """``(c_k c, γ, μ²/σ, (μ²/σ)(1+2g), √(2g), √(1−2g), 2g μ²/σ, σ)``.
+
+        ``g = min(γ, MAX_SLOPE)``; σ = :func:`~grasp.solvers.spec.leg_scale` of μ (the
+        restriction's cones, :func:`grasp.solvers.conic.spec_arrays`).
+        """
         g2 = 2.0 * min(model.gamma, MAX_SLOPE)
-        mu2 = model.mu * model.mu
+        sigma = leg_scale(model.mu)
+        mu2 = model.mu * model.mu / sigma
         return (
             model.coefficient,
             model.gamma,
@@ -76,4 +81,5 @@ class PowerLawFormulation(Formulation):
             math.sqrt(g2),
             math.sqrt(max(1.0 - g2, 0.0)),
             mu2 * g2,
+            sigma,
         )

@@ -96,7 +96,9 @@ class Restrictions:
         template = [restriction_spec(m, 1.0, 0.0) for m in models]
         base = conic.spec_arrays([template] * n_cases, self.models, self.force_scale)
         self._S0, self._C0 = base["S"], base["coef"]
-        # per power-law contact: (index, c_k c, γ, μ², μ²(1+2g), √(2g), √(1−2g), 2g μ²)
+        # per power-law contact: (index, c_k c, γ, μ²/σ, (μ²/σ)(1+2g), √(2g), √(1−2g),
+        # 2g μ²/σ, σ) with σ the cones' leg scale (spec.leg_scale; the template's arrays
+        # already hold σ)
         self._power = [(i, *p) for i, p in enumerate(power) if p is not None]
 
     def arrays(
@@ -115,14 +117,14 @@ class Restrictions:
         point: list[bool] = []
         for kk in range(self.K):
             row, sm = rows[kk], small[kk]
-            for i, coef, gam, mu2, a, r, q, t in self._power:
+            for i, coef, gam, mu2, a, r, q, t, sg in self._power:
                 f = row[i] if row[i] > 0.0 else 0.0
                 if f <= sm:
                     S[kk, i, 5] = 0.0
                     C[:5, kk, i] = (mu2, 0.0, 1.0, fs, fs)
-                else:
+                else:  # C0 ∓ 2g (μ²/σ) f̄ with C0 = σ f̄
                     S[kk, i, 5] = coef * f**gam
-                    C[:5, kk, i] = (a, r, q, f - t * f, f + t * f)
+                    C[:5, kk, i] = (a, r, q, sg * f - t * f, sg * f + t * f)
             for i in self.other:
                 m = self.models[i]
                 f = row[i] if row[i] > 0.0 else 0.0
