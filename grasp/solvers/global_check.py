@@ -140,3 +140,51 @@ def concentrate_colocated(
         "local_objective": solution.objective,
     }
     return dataclasses.replace(best, extras={**best.extras, "global_check": info})
+
+
+#: A stalled point counts as confirmed when IPOPT, started at it, converges to a KKT point
+#: of the exact problem no worse than this fraction (of ``max(1, |objective|)``) above it.
+CONFIRM_RTOL = 1e-6
+
+
+def confirm_stalled(problem: GraspProblem, solution: Solution, check_tol: float) -> Solution:
+    """A ``"feasible"`` (stalled, unconverged) answer confirmed or improved by IPOPT.
+
+    The sequential method can stall a few steps before its stopping test (Clarabel cannot
+    solve the last restrictions to tolerance, e.g. hemicylinders at large forces). IPOPT
+    (:func:`grasp.solvers.ipopt.solve_ipopt`, the exact constraints in smooth form) is
+    started at the stalled point: if it converges to a verified KKT point that is lower,
+    that point is the answer; if the KKT point is at most :data:`CONFIRM_RTOL` above it
+    (the smoothing makes IPOPT's points slightly conservative), the stalled point is
+    reported ``"optimal"`` (a local certificate: a KKT point within that distance);
+    otherwise ``solution`` is returned unchanged. Only stalled answers pay (about 3 in
+    1000 random grasps); ``extras["confirmed"]`` records what happened.
+    """
+    if solution.status != "feasible":
+        return solution
+    from grasp.solvers.ipopt import solve_ipopt
+
+    ip = solve_ipopt(problem, initial=solution, check_tol=check_tol)
+    sign = -1.0 if problem.objective == "max_margin" else 1.0
+    info = {"by": "ipopt", "ipopt_status": ip.extras.get("ipopt_status"), "kkt_objective": None}
+    if not ip.found:
+        return dataclasses.replace(solution, extras={**solution.extras, "confirmed": info})
+    info["kkt_objective"] = ip.objective
+    own, kkt = sign * solution.objective, sign * ip.objective
+    if kkt <= own:
+        return dataclasses.replace(
+            ip,
+            message=f"IPOPT from the stalled sequential point ({solution.objective:.9g}) "
+            "reached this KKT point (a local certificate)",
+            extras={**ip.extras, "confirmed": info, "stalled_objective": solution.objective},
+        )
+    if kkt - own <= CONFIRM_RTOL * max(1.0, abs(own)):
+        return dataclasses.replace(
+            solution,
+            status="optimal",
+            message=f"the sequential steps stalled; IPOPT from this point reached a KKT point "
+            f"at {ip.objective:.9g} (relative {(kkt - own) / max(1.0, abs(own)):.1e} above): "
+            "a local certificate",
+            extras={**solution.extras, "confirmed": info},
+        )
+    return dataclasses.replace(solution, extras={**solution.extras, "confirmed": info})

@@ -609,7 +609,9 @@ class SequentialMethod:
 def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
     """Sequential conic programs, then the global check of co-located patches.
 
-    :func:`solve_sequential_local` gives a local answer; where variable patches are
+    :func:`solve_sequential_local` gives a local answer (one that stalled before
+    ``max_iter`` is confirmed or improved by IPOPT:
+    :func:`grasp.solvers.global_check.confirm_stalled`); where variable patches are
     co-located, :func:`grasp.solvers.global_check.concentrate_colocated` re-solves with
     the force concentrated on each (same options) and keeps the best verified answer.
 
@@ -617,15 +619,13 @@ def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
         problem: The problem.
         options: Those of :func:`solve_sequential_local`.
     """
-    from grasp.solvers.global_check import concentrate_colocated
+    from grasp.solvers.global_check import concentrate_colocated, confirm_stalled
 
+    tol = options.get("check_tol", CHECK_TOL)
     sol = solve_sequential_local(problem, **options)
-    return concentrate_colocated(
-        problem,
-        sol,
-        lambda p: solve_sequential_local(p, **options),
-        options.get("check_tol", CHECK_TOL),
-    )
+    if sol.extras.get("conic_programs", 0) < options.get("max_iter", 100):
+        sol = confirm_stalled(problem, sol, tol)  # stalled, not stopped by max_iter
+    return concentrate_colocated(problem, sol, lambda p: solve_sequential_local(p, **options), tol)
 
 
 def solve_sequential_local(

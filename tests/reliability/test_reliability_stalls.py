@@ -1,0 +1,54 @@
+"""Stalled sequential solves confirmed by IPOPT from the stalled point (issue 16).
+
+The 3000-grasp survey of this session found 8 grasps (all with hemicylinders or power-law
+patches at large forces) where the sequential steps stalled a few programs before their
+stopping test and the answer was ``"feasible"``. IPOPT started at the stalled point
+(:func:`grasp.solvers.global_check.confirm_stalled`) reaches a KKT point within 1e-6 of it
+for 6 of them; those are now ``"optimal"`` (a local certificate), checked here by the
+independent NLP of checker.py.
+"""
+
+import pytest
+from checker import classify
+from generator import random_grasp
+
+from grasp.contact.fingertips import Hemisphere
+from grasp.grasping.problem import pinch
+from grasp.solvers import solve
+from grasp.solvers.global_check import CONFIRM_RTOL
+from grasp.solvers.scaling import needs_rescaling, solve_rescaled
+from grasp.solvers.sequential import solve_sequential_local
+from grasp.solvers.solution import CHECK_TOL
+
+pytestmark = pytest.mark.filterwarnings("ignore::grasp.errors.PlausibilityWarning")
+
+#: Survey grasps whose sequential solve stalls before max_iter.
+STALLED = (958, 2099, 2911)
+
+
+@pytest.mark.parametrize("seed", STALLED)
+def test_stalled_answers_are_confirmed_and_never_worse(seed):
+    p = random_grasp(seed)
+    if needs_rescaling(p):
+        local = solve_rescaled(p, solve_sequential_local, CHECK_TOL)
+    else:
+        local = solve_sequential_local(p)
+    assert local.status == "feasible"
+    sol = solve(p)
+    assert sol.status == "optimal", sol.message
+    assert sol.extras["confirmed"]["by"] == "ipopt"
+    # the answer is the stalled point or a lower KKT point, never a worse one
+    assert sol.objective <= local.objective * (1.0 + 1e-12)
+    kkt = sol.extras["confirmed"]["kkt_objective"]
+    assert kkt - sol.objective <= CONFIRM_RTOL * max(1.0, abs(sol.objective))
+    v = classify(p, sol, seed=seed, starts=3)
+    assert v.kind == "ok", v
+
+
+def test_a_run_stopped_by_max_iter_stays_feasible():
+    # the confirmation is for stalls only: a caller who limits the programs gets no IPOPT
+    tip = Hemisphere(0.0076, "RTV 23")
+    p = pinch(0.04, model="power_law", fingertip=tip, friction=0.8, wrench=[0, 0, -2, 0.01, 0, 0])
+    sol = solve(p, newton=False, max_iter=2)
+    assert sol.status == "feasible"
+    assert "confirmed" not in sol.extras
