@@ -55,7 +55,7 @@ def reliability_counts(
             v = classify(p, sol, seed=seed, explore=explore)
             t_check += time.perf_counter() - t1
             t_solve += t1 - t0
-            counts[sol.status] += 1
+            counts[f"status {sol.status}"] += 1  # apart from the verdicts ("failed" is both)
             counts[v.kind] += 1
             if v.better_elsewhere:
                 counts["better_local_optimum_elsewhere"] += 1
@@ -77,7 +77,9 @@ def reliability_counts(
         "grasps": n,
         "seeds": [start, start + n - 1],
         "checker": "IPOPT (CasADi) from several starts, constraints written in the test",
-        "status": {k: counts[k] for k in ("optimal", "feasible", "infeasible", "failed")},
+        "status": {
+            k: counts[f"status {k}"] for k in ("optimal", "feasible", "infeasible", "failed")
+        },
         "false_optimal": counts["false_optimal"],
         "false_infeasible": counts["false_infeasible"],
         "failed": counts["failed"],
