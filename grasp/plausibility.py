@@ -183,14 +183,18 @@ def solution(sol: Any) -> None:
     W = getattr(sol, "wrenches_local", None)
     if not getattr(sol, "has_point", False) or W is None:
         return
-    p = sol.problem
-    cases = W[:, :, 2].argmax(axis=0).tolist()  # per contact, the case of its largest force
-    forces = W[:, :, 2].max(axis=0).tolist()
-    for contact, model, k, fz in zip(p.contacts, p.models, cases, forces, strict=True):
+    contacts = sol.problem.contacts
+    tips = [i for i, c in enumerate(contacts) if c.fingertip is not None]
+    if not tips:
+        return
+    F = W[:, :, 2].tolist()  # (K, k) normal forces, plain floats for a handful of contacts
+    for i in tips:
+        contact = contacts[i]
         tip = contact.fingertip
-        if tip is None:
-            continue
-        a = model.half_width(fz)
+        col = [row[i] for row in F]
+        fz = max(col)
+        k = col.index(fz)  # the load case of its largest force
+        a = contact.wrench_model.half_width(fz)
         if a is None or a <= tip.radius:
             continue
         warn(

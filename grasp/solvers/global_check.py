@@ -38,37 +38,44 @@ def colocated_groups(problem: GraspProblem) -> list[list[int]]:
     Only contacts that may be released (lower normal-force bound 0) and are not already
     (upper bound 0) are grouped.
     """
+    contacts = problem.contacts
     free = [
         i
-        for i, c in enumerate(problem.contacts)
+        for i, c in enumerate(contacts)
         if not c.wrench_model.convex
         and c.normal_force_bounds[0] == 0.0
         and c.normal_force_bounds[1] != 0.0
     ]
     if len(free) < 2:
         return []
-    # plain floats: this runs after every sequential solve, for a handful of contacts
-    P = [problem.contacts[i].point_world.tolist() for i in free]
-    N = [problem.contacts[i].frame_world[:, 2].tolist() for i in free]
+    # plain floats: this runs after every sequential solve, for a handful of contacts; a
+    # pair is screened coordinate by coordinate, and its normals read only if it is close
+    P = [contacts[i].point_world.tolist() for i in free]
     tol = COLOCATED_DISTANCE * problem.length_scale
     n = len(free)
-    pair = [
-        [
-            ia != ib
-            and math.dist(P[ia], P[ib]) <= tol
-            and sum(x * y for x, y in zip(N[ia], N[ib], strict=True)) >= 1.0 - COLOCATED_NORMAL
-            for ib in range(n)
-        ]
-        for ia in range(n)
-    ]
-    if not any(any(row) for row in pair):
+    close: set[tuple[int, int]] = set()
+    for ia in range(n):
+        xa, ya, za = P[ia]
+        for ib in range(ia + 1, n):
+            xb, yb, zb = P[ib]
+            if abs(xa - xb) > tol or abs(ya - yb) > tol or abs(za - zb) > tol:
+                continue
+            if math.dist(P[ia], P[ib]) > tol:
+                continue
+            na = contacts[free[ia]].frame_world[:, 2].tolist()
+            nb = contacts[free[ib]].frame_world[:, 2].tolist()
+            if sum(x * y for x, y in zip(na, nb, strict=True)) >= 1.0 - COLOCATED_NORMAL:
+                close.add((ia, ib))
+    if not close:
         return []
     groups: list[list[int]] = []
     seen: set[int] = set()
     for ia, a in enumerate(free):
         if a in seen:
             continue
-        group = [a] + [b for ib, b in enumerate(free) if ib > ia and b not in seen and pair[ia][ib]]
+        group = [a] + [
+            b for ib, b in enumerate(free) if ib > ia and b not in seen and (ia, ib) in close
+        ]
         if len(group) > 1:
             groups.append(group)
             seen.update(group)

@@ -551,37 +551,40 @@ def residuals(
     W = np.asarray(W, dtype=float)
     L = geometry.length_scale
     K = W.shape[0]
-    if not (np.all(np.isfinite(W)) and math.isfinite(scale)):
+    # one sum sees every NaN and infinity (math.isfinite of it; Python's max skips NaN)
+    if not (math.isfinite(float(W.sum())) and math.isfinite(scale)):
         inf = math.inf
         return Residuals(inf, inf, inf if problem.torque_limits is not None else 0.0, tol)
     # Σ_i G_i λ_i^k for every load case k, as one product: (K, 6k) @ (6k, 6)
     Gt = geometry.G.transpose(0, 2, 1).reshape(-1, 6)
-    eq = scale * geometry.loads + W.reshape(K, -1) @ Gt
+    sw = scale * geometry.loads
+    eq = sw + W.reshape(K, -1) @ Gt
     if getattr(geometry, "fixed", None) is not None:
         eq = eq + geometry.fixed
     eqv = largest_wrench(eq.tolist(), L)
     con = 0.0
+    f_top = 0.0  # largest |f_z|, for the force scale
     rows = W.tolist()
     for i, c in enumerate(problem.contacts):
         model = c.wrench_model
         lo, hi = c.normal_force_bounds
         for case in rows:
             w = case[i]
-            con = max(con, model._violation(w), lo - w[2])
+            fz = w[2]
+            con = max(con, model._violation(w), lo - fz)
+            f_top = max(f_top, fz, -fz)
             if hi is not None:
-                con = max(con, w[2] - hi)
+                con = max(con, fz - hi)
     if problem.normal_force_budget is not None:
-        con = max(con, float(W[:, :, 2].sum(axis=1).max()) - problem.normal_force_budget)
+        con = max(con, max(sum(w[2] for w in case) for case in rows) - problem.normal_force_budget)
     tq = 0.0
     t_scale = 1.0
     if problem.torque_limits is not None:
         tau = joint_torques_all(problem, W)
         tq = float(np.max(np.abs(tau) - problem.torque_limits[None, :]))
         t_scale = max(float(np.max(problem.torque_limits)), float(np.max(np.abs(tau))))
-    load = largest_wrench((scale * geometry.loads).tolist(), L)
-    f_scale = max(
-        load, float(np.max(np.abs(W[:, :, 2]), initial=0.0)), FORCE_FLOOR if load == 0.0 else 0.0
-    )
+    load = largest_wrench(sw.tolist(), L)
+    f_scale = max(load, f_top, FORCE_FLOOR if load == 0.0 else 0.0)
     return Residuals(float(eqv), float(max(con, 0.0)), float(max(tq, 0.0)), tol, f_scale, t_scale)
 
 
