@@ -15,6 +15,15 @@ answer against the original problem, and keeps the best. It costs one solve per 
 and only grasps with co-located variable patches pay it. It is decisive for this
 configuration (the only way the force can be shared between identical contacts) but not a
 global certificate in general: the result's certificate stays ``"local"``.
+
+*Parallel* patches (same inward normal, different points: two fingers side by side) share
+the effect while their patches overlap: with the twins 0.2 mm apart the shared KKT point
+needs 11.30 N and the force on one finger 10.70 N; 4 mm apart, sharing is optimal (the
+tangential forces' couple then carries the twist). :func:`parallel_groups` finds such
+pairs, screened by the solution's own patch sizes (closer than the sum of their radii at
+its forces), and :func:`concentrate_colocated` also re-solves with each member of a group
+released in turn. Grasps whose parallel patches are apart (most box grasps: fingers on one
+face centimetres apart) pay nothing.
 """
 
 from __future__ import annotations
@@ -82,6 +91,64 @@ def colocated_groups(problem: GraspProblem) -> list[list[int]]:
     return groups
 
 
+#: Parallel patches: inward normals agreeing to this (1 - cos of the angle).
+PARALLEL_NORMAL = 1e-6
+
+
+def parallel_groups(problem: GraspProblem, solution: Solution) -> list[list[int]]:
+    """Groups (≥ 2) of variable patches with one inward normal whose patches overlap.
+
+    Two contacts (releasable as in :func:`colocated_groups`, not co-located) are paired
+    when their normals agree to :data:`PARALLEL_NORMAL` and their points are closer than
+    the sum of their patch radii (half-widths) at ``solution``'s largest normal forces;
+    groups are the connected pairs.
+    """
+    contacts = problem.contacts
+    free = [
+        i
+        for i, c in enumerate(contacts)
+        if not c.wrench_model.convex
+        and c.normal_force_bounds[0] == 0.0
+        and c.normal_force_bounds[1] != 0.0
+    ]
+    if len(free) < 2:
+        return []
+    F = solution.wrenches_local[:, :, 2].max(axis=0).tolist()
+    radius = [contacts[i].wrench_model.half_width(max(F[i], 0.0)) or 0.0 for i in free]
+    P = [contacts[i].point_world.tolist() for i in free]
+    near = COLOCATED_DISTANCE * problem.length_scale
+    n = len(free)
+    link: dict[int, set[int]] = {a: set() for a in range(n)}
+    for ia in range(n):
+        for ib in range(ia + 1, n):
+            reach = radius[ia] + radius[ib]
+            gaps = [abs(x - y) for x, y in zip(P[ia], P[ib], strict=True)]
+            if max(gaps) > reach:
+                continue
+            d = math.dist(P[ia], P[ib])
+            if d > reach or d <= near:  # apart, or co-located (colocated_groups)
+                continue
+            na = contacts[free[ia]].frame_world[:, 2].tolist()
+            nb = contacts[free[ib]].frame_world[:, 2].tolist()
+            if sum(x * y for x, y in zip(na, nb, strict=True)) >= 1.0 - PARALLEL_NORMAL:
+                link[ia].add(ib)
+                link[ib].add(ia)
+    groups = []
+    seen: set[int] = set()
+    for a in range(n):
+        if a in seen or not link[a]:
+            continue
+        todo, comp = [a], set()
+        while todo:
+            x = todo.pop()
+            if x not in comp:
+                comp.add(x)
+                todo.extend(link[x] - comp)
+        seen |= comp
+        groups.append([free[x] for x in sorted(comp)])
+    return groups
+
+
 def _released(problem: GraspProblem, released: list[int]) -> GraspProblem:
     contacts = [
         dataclasses.replace(c, model=c.wrench_model, normal_force_bounds=(0.0, 0.0))
@@ -98,12 +165,13 @@ def concentrate_colocated(
     solve: Callable[[GraspProblem], Solution],
     check_tol: float,
 ) -> Solution:
-    """The best of ``solution`` and the re-solves with co-located twins released.
+    """The best of ``solution`` and the re-solves with co-located or parallel patches released.
 
     Args:
         problem: The problem ``solution`` answers.
         solution: The local answer (returned unchanged unless it is optimal and the
-            problem has co-located variable patches).
+            problem has co-located variable patches, or parallel ones whose patches overlap:
+            :func:`colocated_groups`, :func:`parallel_groups`).
         solve: The method (a function of a problem) used for the re-solves.
         check_tol: Tolerance of the exact check against ``problem``.
 
@@ -111,38 +179,49 @@ def concentrate_colocated(
         ``solution``, or a better verified answer of ``problem``; ``extras["global_check"]``
         says which groups were tried and whether it helped.
     """
-    groups = colocated_groups(problem)
-    if not groups or not solution.found:
+    if not solution.found:
         return solution
+    groups = colocated_groups(problem)
+    parallel = parallel_groups(problem, solution)
+    if not groups and not parallel:
+        return solution
+    names = [c.name for c in problem.contacts]
+    # (contacts released, what the message says of it)
+    variants = [
+        (
+            [i for i in g if i != keep],
+            f"force concentrated on contact {names[keep]!r} of the "
+            f"co-located {[names[i] for i in g]}",
+        )
+        for g in groups
+        for keep in g
+    ] + [
+        ([off], f"contact {names[off]!r} of the parallel {[names[i] for i in g]} released")
+        for g in parallel
+        for off in g
+    ]
     sign = -1.0 if problem.objective == "max_margin" else 1.0
     best = solution
     best_cost = sign * solution.objective
-    tried = 0
-    for group in groups:
-        for keep in group:
-            variant = _released(problem, [i for i in group if i != keep])
-            other = solve(variant)
-            tried += 1
-            if not other.found:
-                continue
-            W = other.wrenches_local.copy()
-            res = residuals(problem, W, other.scale, check_tol)
-            cost = sign * objective_value(problem, W, other.scale)
-            if res.ok and cost < best_cost - 1e-9 * max(1.0, abs(best_cost)):
-                best_cost = cost
-                best = dataclasses.replace(
-                    other,
-                    problem=problem,
-                    message=(
-                        f"force concentrated on contact {problem.contacts[keep].name!r} of "
-                        f"the co-located {[problem.contacts[i].name for i in group]}: "
-                        f"{sign * cost:.6g} instead of {solution.objective:.6g} "
-                        "(a local certificate)"
-                    ),
-                )
+    for released, what in variants:
+        other = solve(_released(problem, released))
+        if not other.found:
+            continue
+        W = other.wrenches_local.copy()
+        res = residuals(problem, W, other.scale, check_tol)
+        cost = sign * objective_value(problem, W, other.scale)
+        if res.ok and cost < best_cost - 1e-9 * max(1.0, abs(best_cost)):
+            best_cost = cost
+            best = dataclasses.replace(
+                other,
+                problem=problem,
+                message=f"{what}: {sign * cost:.6g} instead of {solution.objective:.6g} "
+                "(a local certificate)",
+            )
     info = {
-        "groups": [[problem.contacts[i].name for i in g] for g in groups],
-        "solves": tried,
+        "groups": [[names[i] for i in g] for g in groups],
+        "parallel_groups": [[names[i] for i in g] for g in parallel],
+        "solves": len(variants),
         "improved": best is not solution,
         "local_objective": solution.objective,
     }
