@@ -41,11 +41,10 @@ COLOCATED_DISTANCE = 1e-6
 COLOCATED_NORMAL = 1e-9
 
 
-def colocated_groups(problem: GraspProblem) -> list[list[int]]:
-    """Groups (≥ 2) of variable-patch contacts at one point with one inward normal.
+def _releasable(problem: GraspProblem) -> tuple[list[int], list[list[float]]]:
+    """Variable patches that may be released (lower bound 0, upper not 0), and their points.
 
-    Only contacts that may be released (lower normal-force bound 0) and are not already
-    (upper bound 0) are grouped.
+    Plain floats: the checks run after every sequential solve, for a handful of contacts.
     """
     contacts = problem.contacts
     free = [
@@ -56,10 +55,21 @@ def colocated_groups(problem: GraspProblem) -> list[list[int]]:
         and c.normal_force_bounds[1] != 0.0
     ]
     if len(free) < 2:
+        return free, []
+    return free, [contacts[i].point_world.tolist() for i in free]
+
+
+def colocated_groups(problem: GraspProblem, _screen=None) -> list[list[int]]:
+    """Groups (≥ 2) of variable-patch contacts at one point with one inward normal.
+
+    Only contacts that may be released (lower normal-force bound 0) and are not already
+    (upper bound 0) are grouped.
+    """
+    contacts = problem.contacts
+    free, P = _releasable(problem) if _screen is None else _screen
+    if len(free) < 2:
         return []
-    # plain floats: this runs after every sequential solve, for a handful of contacts; a
-    # pair is screened coordinate by coordinate, and its normals read only if it is close
-    P = [contacts[i].point_world.tolist() for i in free]
+    # a pair is screened coordinate by coordinate, and its normals read only if it is close
     tol = COLOCATED_DISTANCE * problem.length_scale
     n = len(free)
     close: set[tuple[int, int]] = set()
@@ -95,7 +105,7 @@ def colocated_groups(problem: GraspProblem) -> list[list[int]]:
 PARALLEL_NORMAL = 1e-6
 
 
-def parallel_groups(problem: GraspProblem, solution: Solution) -> list[list[int]]:
+def parallel_groups(problem: GraspProblem, solution: Solution, _screen=None) -> list[list[int]]:
     """Groups (≥ 2) of variable patches with one inward normal whose patches overlap.
 
     Two contacts (releasable as in :func:`colocated_groups`, not co-located) are paired
@@ -104,26 +114,25 @@ def parallel_groups(problem: GraspProblem, solution: Solution) -> list[list[int]
     groups are the connected pairs.
     """
     contacts = problem.contacts
-    free = [
-        i
-        for i, c in enumerate(contacts)
-        if not c.wrench_model.convex
-        and c.normal_force_bounds[0] == 0.0
-        and c.normal_force_bounds[1] != 0.0
-    ]
+    free, P = _releasable(problem) if _screen is None else _screen
     if len(free) < 2:
         return []
-    F = solution.wrenches_local[:, :, 2].max(axis=0).tolist()
-    radius = [contacts[i].wrench_model.half_width(max(F[i], 0.0)) or 0.0 for i in free]
-    P = [contacts[i].point_world.tolist() for i in free]
+    rows = solution.wrenches_local[:, :, 2].tolist()
+    top = rows[0] if len(rows) == 1 else [max(col) for col in zip(*rows, strict=True)]
+    radius = []
+    for i in free:
+        f = top[i]
+        radius.append((contacts[i].wrench_model.half_width(f) or 0.0) if f > 0.0 else 0.0)
     near = COLOCATED_DISTANCE * problem.length_scale
     n = len(free)
     link: dict[int, set[int]] = {a: set() for a in range(n)}
     for ia in range(n):
+        xa, ya, za = P[ia]
+        ra = radius[ia]
         for ib in range(ia + 1, n):
-            reach = radius[ia] + radius[ib]
-            gaps = [abs(x - y) for x, y in zip(P[ia], P[ib], strict=True)]
-            if max(gaps) > reach:
+            xb, yb, zb = P[ib]
+            reach = ra + radius[ib]
+            if abs(xa - xb) > reach or abs(ya - yb) > reach or abs(za - zb) > reach:
                 continue
             d = math.dist(P[ia], P[ib])
             if d > reach or d <= near:  # apart, or co-located (colocated_groups)
@@ -181,8 +190,11 @@ def concentrate_colocated(
     """
     if not solution.found:
         return solution
-    groups = colocated_groups(problem)
-    parallel = parallel_groups(problem, solution)
+    screen = _releasable(problem)
+    if len(screen[0]) < 2:
+        return solution
+    groups = colocated_groups(problem, screen)
+    parallel = parallel_groups(problem, solution, screen)
     if not groups and not parallel:
         return solution
     names = [c.name for c in problem.contacts]
