@@ -1,6 +1,7 @@
 """Seeded random grasps, each answer checked by an independent NLP (issue 16).
 
-The default run solves 200 grasps, the slow run 3000 more (``GRASP_RELIABILITY_SLOW=1
+The default run solves 300 grasps (seeds 0-199, and 200-299 with hemicylinders), the slow
+run 3000 (seeds 200-3199) (``GRASP_RELIABILITY_SLOW=1
 pytest -m slow tests/reliability``: it is too long for CI); both
 assert no false optimal, no false infeasible and no failed (checker.py says what each
 means). The grasps are those of generator.py, the checks scipy SLSQP from several starts
@@ -20,6 +21,9 @@ from grasp.grasping.problem import pinch
 from grasp.solvers import Solution, solve
 
 DEFAULT = range(200)
+#: The first seeds of the slow range (hemicylinders among the power-law patches), also run
+#: by default so that CI sees every contact model.
+DEFAULT_HEMICYLINDERS = range(200, 300)
 SLOW = range(200, 3200)
 
 #: Grasps that came back "failed" before issue 16's fixes (frozen-patch starts up to
@@ -64,6 +68,36 @@ def test_checker_catches_planted_wrong_answers():
     assert classify(q, solve(q)).kind == "ok" and solve(q).status == "infeasible"
 
 
+def test_checker_catches_planted_wrong_hemicylinder_answers():
+    from checker import rectangle_ratio
+
+    from grasp.contact.fingertips import Hemicylinder
+    from grasp.contact.patch import rectangle_torsion_ratio
+
+    # its own quadrature of the rectangle agrees with the library's Gauss rule
+    for s in (0.01, 0.2, 1.0, 7.0):
+        assert rectangle_ratio(s) == pytest.approx(rectangle_torsion_ratio(s, 1.0), rel=1e-7)
+    tip = Hemicylinder(0.008, 0.02, "RTV 23")
+    w = [0, 0, -2, 0.01, 0, 0]
+    p = pinch(0.04, model="hemicylinder", fingertip=tip, friction=0.8, wrench=w)
+    good = solve(p)
+    assert good.status == "optimal" and classify(p, good).kind == "ok"
+    b = 0.5 * tip.length
+    # a tipping moment beyond b f_z on one finger (the equilibrium then fails too)
+    W = good.wrenches_local.copy()
+    W[0, 0, 3] = 1.5 * b * W[0, 0, 2]
+    assert classify(p, Solution(p, "optimal", wrenches_local=W)).kind == "false_optimal"
+    # torsion beyond the limit surface: twice the reported twist on both fingers
+    W = good.wrenches_local.copy()
+    W[0, :, 5] *= 2.0
+    assert classify(p, Solution(p, "optimal", wrenches_local=W)).kind == "false_optimal"
+    # a squeeze added: feasible but not optimal
+    W = good.wrenches_local.copy()
+    W[0, :, 2] += 0.5
+    assert classify(p, Solution(p, "optimal", wrenches_local=W)).kind == "false_optimal"
+    assert classify(p, Solution(p, "infeasible")).kind == "false_infeasible"
+
+
 def test_generator_is_seeded_and_varied():
     a, b = random_grasp(7), random_grasp(7)
     assert a.describe() == b.describe()
@@ -93,6 +127,14 @@ def test_random_grasps_default_run():
     # the mix is not trivial: both answers occur often
     assert counts["status optimal"] > 0.3 * len(DEFAULT)
     assert counts["status infeasible"] > 0.2 * len(DEFAULT)
+
+
+def test_random_grasps_with_hemicylinders_default_run():
+    problems = [random_grasp(s) for s in DEFAULT_HEMICYLINDERS]
+    assert sum(any(m.name == "hemicylinder" for m in p.models) for p in problems) >= 25
+    counts, bad = _survey(DEFAULT_HEMICYLINDERS)
+    assert not bad, bad[:5]
+    assert counts["ok"] == len(DEFAULT_HEMICYLINDERS)
 
 
 @pytest.mark.slow
