@@ -206,6 +206,103 @@ def solution(sol: Any) -> None:
         )
 
 
+#: Rows named in a batch's patch-outgrows-fingertip warning (the count is always given).
+BATCH_ROWS_NAMED = 5
+
+
+def _outgrow_force(model: Any, radius: float, top: float) -> float | None:
+    """A force [N] below which ``model``'s patch half-width is at most ``radius``.
+
+    None when it does not exceed ``radius`` up to ``top`` (half-widths never shrink as the
+    normal force grows; bisection to 1e-12 relative, callers check the rows above it).
+    """
+    a = model.half_width(top)
+    if a is None or a <= radius:
+        return None
+    lo, hi = 0.0, top
+    while hi - lo > 1e-12 * top:
+        mid = 0.5 * (lo + hi)
+        if model.half_width(mid) > radius:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+def _outgrown_text(c: Any, a: float, fz: float) -> str:
+    return (
+        f"contact {c.name!r} half-width {a * 1e3:.4g} mm at N = {fz:.4g} N > "
+        f"R = {c.fingertip.radius * 1e3:.4g} mm"
+    )
+
+
+def _warn_batch(where: str, hits: dict[int, list[str]], n_rows: int) -> None:
+    if not hits:
+        return
+    named = sorted(hits)[:BATCH_ROWS_NAMED]
+    more = len(hits) - len(named)
+    warn(
+        f"{where}: in {len(hits)} of {n_rows} solved rows a patch outgrows its fingertip "
+        "(the load needs a patch larger than the fingertip, where the power law does not "
+        "hold): "
+        + "; ".join(f"row {r}: " + ", ".join(hits[r]) for r in named)
+        + (f"; and {more} more rows" if more else ""),
+        stacklevel=5,  # the caller of solve_batch / solve_contact_sets
+    )
+
+
+def batch(where: str, contacts: Any, W: Any, rows: Any) -> None:
+    """One warning for a batch whose patches outgrow their fingertips (:func:`solution`).
+
+    Args:
+        where: The function's name, for the message.
+        contacts: The contacts (fingertips and models) shared by every row.
+        W: Local wrenches (n, K, k, 6) [N, N·m].
+        rows: Indices of the rows with a verified point (optimal or feasible).
+
+    Vectorised over the rows: per contact, one bisection for the force where its patch
+    reaches the fingertip's radius, then only the rows above it are looked at.
+    """
+    rows = [int(r) for r in rows]
+    if not rows:
+        return
+    hits: dict[int, list[str]] = {}
+    for i, c in enumerate(contacts):
+        tip = c.fingertip
+        if tip is None:
+            continue
+        top = W[rows][:, :, i, 2].max(axis=1).tolist()  # per row, over its load cases
+        f_star = _outgrow_force(c.wrench_model, tip.radius, max(top))
+        if f_star is None:
+            continue
+        for r, fz in zip(rows, top, strict=True):
+            if fz <= f_star:
+                continue
+            a = c.wrench_model.half_width(fz)
+            if a is not None and a > tip.radius:
+                hits.setdefault(r, []).append(_outgrown_text(c, a, fz))
+    _warn_batch(where, hits, len(rows))
+
+
+def batch_solutions(where: str, solutions: list) -> None:
+    """:func:`batch` for a list of solutions of any structures (one warning for all)."""
+    hits: dict[int, list[str]] = {}
+    n_rows = 0
+    for r, sol in enumerate(solutions):
+        if not getattr(sol, "has_point", False):
+            continue
+        n_rows += 1
+        contacts = sol.problem.contacts
+        F = sol.wrenches_local[:, :, 2].max(axis=0).tolist()
+        for c, fz in zip(contacts, F, strict=True):
+            if c.fingertip is None:
+                continue
+            a = c.wrench_model.half_width(fz)
+            if a is not None and a > c.fingertip.radius:
+                hits.setdefault(r, []).append(_outgrown_text(c, a, fz))
+    _warn_batch(where, hits, n_rows)
+
+
 def checks_solution(solve: Callable[..., Any]) -> Callable[..., Any]:
     """Decorate a solver entry point: check its result with :func:`solution` and log it.
 

@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from grasp import _validation as check
+from grasp import plausibility
 from grasp.errors import SolverError, UnknownNameError, ValidationError
 from grasp.geometry import FRAME_TOLERANCE
 from grasp.grasping.build import problems_from_hand  # noqa: F401 (re-exported)
@@ -177,7 +178,9 @@ def solve_batch(
         return []
     pieces = [items[s] for s in _chunks(len(items), executor, chunk_size)]
     results = _run(_solve_chunk, pieces, executor, method, check_tol, settings)
-    return [sol for part in results for sol in part]
+    out = [sol for part in results for sol in part]
+    plausibility.batch_solutions("solve_batch", out)  # one warning, naming the rows
+    return out
 
 
 # --- arrays of contact sets -----------------------------------------------------------------
@@ -423,6 +426,8 @@ def solve_contact_sets(
     cat["status"] = cat["status"].astype("<U10")  # room for every status
     if template.convex:  # (variable patches: the sequential path is solve's own already)
         _resolve_badly_scaled(cat, template, P, R, Wx, check_tol, settings)
+    solved = np.flatnonzero(np.isin(cat["status"], ("optimal", "feasible")))
+    plausibility.batch("solve_contact_sets", template.contacts, cat["wrenches_local"], solved)
     return BatchResult(check_tol=check_tol, **cat)
 
 
