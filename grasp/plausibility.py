@@ -258,29 +258,29 @@ def batch(where: str, contacts: Any, W: Any, rows: Any) -> None:
         where: The function's name, for the message.
         contacts: The contacts (fingertips and models) shared by every row.
         W: Local wrenches (n, K, k, 6) [N, N·m].
-        rows: Indices of the rows with a verified point (optimal or feasible).
+        rows: Indices (an integer array) of the rows with a verified point (optimal or
+            feasible).
 
     Vectorised over the rows: per contact, one bisection for the force where its patch
     reaches the fingertip's radius, then only the rows above it are looked at.
     """
-    rows = [int(r) for r in rows]
-    if not rows:
+    if len(rows) == 0 or all(c.fingertip is None for c in contacts):
         return
+    top = W[..., 2][rows].max(axis=1)  # (rows, k): each contact's largest force per row
     hits: dict[int, list[str]] = {}
     for i, c in enumerate(contacts):
         tip = c.fingertip
         if tip is None:
             continue
-        top = W[rows][:, :, i, 2].max(axis=1).tolist()  # per row, over its load cases
-        f_star = _outgrow_force(c.wrench_model, tip.radius, max(top))
+        col = top[:, i]
+        f_star = _outgrow_force(c.wrench_model, tip.radius, float(col.max()))
         if f_star is None:
             continue
-        for r, fz in zip(rows, top, strict=True):
-            if fz <= f_star:
-                continue
+        for j in (col > f_star).nonzero()[0].tolist():  # only the rows above it
+            fz = float(col[j])
             a = c.wrench_model.half_width(fz)
             if a is not None and a > tip.radius:
-                hits.setdefault(r, []).append(_outgrown_text(c, a, fz))
+                hits.setdefault(int(rows[j]), []).append(_outgrown_text(c, a, fz))
     _warn_batch(where, hits, len(rows))
 
 
