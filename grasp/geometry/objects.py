@@ -420,7 +420,7 @@ def object_from_dict(d: Mapping[str, Any], key_prefix: str = "object") -> GraspO
         )
     shape = d["shape"]
     if not isinstance(shape, str) or shape.strip().lower() not in SHAPES:
-        raise UnknownNameError(f"object shape ({key_prefix}.shape)", shape, SHAPES)
+        raise UnknownNameError("object shape", shape, SHAPES, key=f"{key_prefix}.shape")
     shape = shape.strip().lower()
     allowed = _SIZE_KEYS[shape] + _COMMON_KEYS
     for key in d:

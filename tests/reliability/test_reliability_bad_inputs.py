@@ -329,6 +329,11 @@ STUDIES = [
     ),
     ("no tasks", ("[[tasks]]", "[[not_tasks]]"), "tasks"),
     ("NaN friction", ("friction = 0.8", "friction = nan"), "friction"),
+    (
+        "unknown object shape in a task",
+        ('object = {shape = "box"', 'object = {shape = "blob"'),
+        "[tasks[0].object.shape] unknown object shape 'blob'",
+    ),
 ]
 
 
