@@ -120,7 +120,8 @@ def _contact_block(nlp: _Nlp, sc: _Scales, name: str, i: int, c: Any, w: Any) ->
     v = ca.SX.sym(name, 6)
     lo, hi = c.normal_force_bounds
     eps, b, e = sc.eps, sc.b_ref[i], sc.e_ref[i]
-    lb = [-ca.inf, -ca.inf, max(eps, lo), -ca.inf, -ca.inf, -ca.inf]
+    f_lo = max(eps, lo) if hi is None else min(max(eps, lo), hi)  # an upper bound below ε
+    lb = [-ca.inf, -ca.inf, f_lo, -ca.inf, -ca.inf, -ca.inf]
     ub = [ca.inf, ca.inf, hi if hi is not None else ca.inf, ca.inf, ca.inf, ca.inf]
     if w is not None:
         guess = [

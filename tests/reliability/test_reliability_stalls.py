@@ -52,3 +52,18 @@ def test_a_run_stopped_by_max_iter_stays_feasible():
     sol = solve(p, newton=False, max_iter=2)
     assert sol.status == "feasible"
     assert "confirmed" not in sol.extras
+
+
+def test_ipopt_on_a_released_contact_is_a_status_not_a_crash():
+    # normal-force bounds (0, 0) (the global check's released variants): IPOPT's f_z ≥ ε
+    # floor made the bounds cross and CasADi raised "Ill-posed problem"
+    import dataclasses
+
+    tip = Hemisphere(0.0076, "RTV 23")
+    p = pinch(0.04, model="power_law", fingertip=tip, friction=0.8, wrench=[0, 0, -2, 0.01, 0, 0])
+    c0 = p.contacts[0]
+    off = dataclasses.replace(c0, model=c0.wrench_model, normal_force_bounds=(0.0, 0.0))
+    q = dataclasses.replace(p, contacts=[off, p.contacts[1]])
+    sol = solve(q, method="ipopt")
+    assert sol.status in ("failed", "infeasible")
+    assert solve(q).status == "infeasible"  # one finger cannot hold a twisted pinch
