@@ -24,7 +24,7 @@ from grasp.errors import ProblemFileError, UnknownNameError, ValidationError
         ("[study]", '[study]\nrank_by = "cost"', "study.rank_by", ["'cost'", "'grip_force'"]),
         ('"RTV 240"', '"RTV 9000"', "design.materials[1]", ["'RTV 9000'", "'RTV 1701'"]),
         ('"hemicylinder"]', '"cube"]', "design.shapes[1]", ["'cube'", "'hemisphere'"]),
-        ('shape = "box"', 'shape = "pyramid"', "tasks[0]", ["'pyramid'", "'box'"]),
+        ('shape = "box"', 'shape = "pyramid"', "tasks[0].object.shape", ["'pyramid'", "'box'"]),
     ],
 )
 def test_unknown_names_name_the_file_and_key(tmp_path, small_text, old, new, key, words):
