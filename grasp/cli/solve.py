@@ -169,13 +169,16 @@ def format_table(solution: Any) -> str:
     lines.append("use = ‖(f_t, m_z/e)‖/(μ f_z): 1 is on the friction limit")
     lines += _margin_lines(d)
     if d.get("joint_torques") is not None:
-        tau, lim = d["joint_torques"], d["torque_limits"]
+        # the limits apply to the whole torque: contacts plus the links' weight, if reported
+        total = d.get("joint_torques_total")
+        tau, lim = total or d["joint_torques"], d["torque_limits"]
         hand = d.get("hand") or {}
         names = hand.get("joint_names") or [f"joint {j}" for j in range(len(tau))]
         worst = max(range(len(tau)), key=lambda j: abs(tau[j]) / lim[j])
+        what = "joint torques, contacts + links' weight" if total else "joint torques"
         lines += [
             "",
-            f"joint torques [N·m]: largest |τ|/τ_max = {abs(tau[worst]) / lim[worst]:.3f} "
+            f"{what} [N·m]: largest |τ|/τ_max = {abs(tau[worst]) / lim[worst]:.3f} "
             f"({names[worst]})",
         ]
         lines += [

@@ -199,10 +199,15 @@ def largest_disturbance(
 
 
 def peak_joint_torque(sol: Solution) -> tuple[float | None, float | None]:
-    """``max_j |τ_j|`` [N·m] at the solution and ``max_j |τ_j|/τ_max,j`` [1] (None: no hand)."""
+    """``max_j |τ_j|`` [N·m] at the solution and ``max_j |τ_j|/τ_max,j`` [1] (None: no hand).
+
+    ``τ`` is the motors' whole torque, the contacts' part plus the problem's joint torque
+    offset (the links' weight), which the limits apply to.
+    """
     tau: NDArray[np.float64] | None = sol.joint_torques
     if tau is None or not sol.found:
         return None, None
+    tau = tau + sol.problem.torque_offset
     peak = float(np.max(np.abs(tau)))
     limits = sol.problem.torque_limits
     ratio = None if limits is None else float(np.max(np.abs(tau) / limits))

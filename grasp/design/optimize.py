@@ -202,7 +202,8 @@ def _task_block(
         lbg.append(0.0)
         ubg.append(ca.inf)
     if problem.has_hand and problem.torque_limits is not None:
-        # joint torques τ = Σ J_iᵀ λ_i^world within ±τ_max (hand tasks, theory §6)
+        # joint torques τ = Σ J_iᵀ λ_i^world within [τ_lo, τ_hi]: |τ + τ_0| ≤ τ_max with the
+        # links' weight τ_0 (hand tasks, theory §6, GraspProblem.torque_bounds)
         tau = ca.SX.zeros(problem.n_joints)
         for i, c in enumerate(problem.contacts):
             R = ca.DM(np.asarray(c.frame_world, dtype=float))
@@ -210,8 +211,9 @@ def _task_block(
             world = ca.vertcat(ca.mtimes(R, lam[:3]), ca.mtimes(R, lam[3:]))
             tau = tau + ca.mtimes(ca.DM(np.asarray(c.jacobian, dtype=float)).T, world)
         g += [tau[j] for j in range(problem.n_joints)]
-        lbg += [-float(t) for t in problem.torque_limits]
-        ubg += [float(t) for t in problem.torque_limits]
+        t_lo, t_hi = problem.torque_bounds
+        lbg += [float(t) for t in t_lo]
+        ubg += [float(t) for t in t_hi]
     ell = problem.length_scale
     scale = ca.DM([1.0, 1.0, 1.0, 1.0 / ell, 1.0 / ell, 1.0 / ell])
     return _TaskBlock(

@@ -138,14 +138,13 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         _contact(c.finger, c.point_world, c.frame_world, tip_spec, c.jacobian) for c in kin.contacts
     ]
     hardware = hand.description.torque_limits(hs.torque_limit)
-    from grasp.hands.gravity import contact_torque_limits, gravity_torques
+    from grasp.hands.gravity import gravity_torques
 
     tau_g = (
         gravity_torques(hand, kin.q, base, spec.gravity)
         if hs.gravity_torques
         else np.zeros(hand.nq)
     )
-    limits = contact_torque_limits(hand, hardware, tau_g)
     info = {
         "name": hand.name,
         "q": np.asarray(kin.q, dtype=float).tolist(),
@@ -161,7 +160,8 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         "tip_links": [hand.description.tip_frame(c.finger) for c in kin.contacts],
         "tip_centres": [np.asarray(c.tip_centre_world, dtype=float).tolist() for c in kin.contacts],
     }
-    return contacts, limits, info
+    # the limits apply to the sum τ_contact + τ_gravity (GraspProblem.torque_bounds)
+    return contacts, hardware, tau_g if hs.gravity_torques else None, info
 
 
 def build_problem(spec: ProblemSpec) -> GraspProblem:
@@ -171,11 +171,11 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
         KinematicsError: the hand cannot put the chosen fingertips on the object.
         UnknownNameError: unknown hand or finger (known names listed).
     """
-    limits, info = None, None
+    limits, offset, info = None, None, None
     if spec.hand is None:
         contacts = _explicit(spec)
     else:
-        contacts, limits, info = _hand(spec)
+        contacts, limits, offset, info = _hand(spec)
     # a load set: its vertices as load cases, gravity included in each (mass 0 here)
     wrench = spec.external_wrenches() if spec.has_load_set else spec.wrenches
     return GraspProblem(
@@ -186,6 +186,7 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
         gravity=spec.gravity,
         objective=spec.objective,
         torque_limits=limits,
+        joint_torque_offset=offset,
         name=spec.name,
         hand=info,
         friction_safety_factor=spec.friction_safety_factor,

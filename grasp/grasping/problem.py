@@ -203,7 +203,9 @@ class GraspProblem:
         mass: Object mass [kg]; gravity ``m g`` acts at the origin.
         gravity: Gravity acceleration [m/s²], world.
         objective: One of :data:`OBJECTIVES`.
-        torque_limits: Joint torque limits ``τ_max`` [N·m] (nv,), needs Jacobians.
+        torque_limits: Joint torque limits ``τ_max`` [N·m] (nv,), needs Jacobians. They apply
+            to the motors' whole torque, ``|Σ_i J_iᵀ λ_i + τ_0| ≤ τ_max`` with τ_0 the
+            :attr:`joint_torque_offset` (:attr:`torque_bounds`).
         normal_force_budget: Upper bound on ``Σ_i f_z,i`` per load case [N] (optional).
         name: Free text.
         hand: Optional hand metadata for reports (``name``, ``q``, ``base_position``,
@@ -213,6 +215,12 @@ class GraspProblem:
         uncertainty: What the problem was made robust to, for reports (friction ranges,
             power-law regions, load vertices; see :mod:`grasp.grasping.uncertainty`); not
             used by the solvers.
+        joint_torque_offset: ``τ_0`` [N·m] (nv,), Pinocchio joint order: the torque each
+            motor supplies besides the contacts' part ``Σ_i J_iᵀ λ_i`` (same sign convention:
+            positive along the joint's axis), e.g. the links' own weight ``g(q)``
+            (:mod:`grasp.hands.gravity`). The torque limits bound the sum; it does not scale
+            with a ``max_margin`` load scale or enter ``min_joint_effort``. None: zero.
+            Needs Jacobians.
     """
 
     contacts: Sequence[Contact]
@@ -227,6 +235,7 @@ class GraspProblem:
     hand: Mapping[str, Any] | None = None
     friction_safety_factor: float | None = None
     uncertainty: Mapping[str, Any] | None = None
+    joint_torque_offset: Any = None
     external_wrenches: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -324,6 +333,15 @@ class GraspProblem:
             if np.any(t <= 0.0):
                 raise ValidationError("torque_limits", t.tolist(), "limits > 0 N·m")
             object.__setattr__(self, "torque_limits", t)
+        if self.joint_torque_offset is not None:
+            if not all(has):
+                raise ValidationError(
+                    "joint_torque_offset",
+                    self.joint_torque_offset,
+                    "no joint torque offset without contact Jacobians",
+                )
+            t0 = check.vector("joint_torque_offset", self.joint_torque_offset, jac[0].shape[1])
+            object.__setattr__(self, "joint_torque_offset", t0)
         if self.objective == "min_joint_effort" and not all(has):
             raise ValidationError("objective", self.objective, "contact Jacobians (hand data)")
 
@@ -348,6 +366,30 @@ class GraspProblem:
     def n_joints(self) -> int:
         """nv, the number of joints (0 without hand data)."""
         return int(self.contacts[0].jacobian.shape[1]) if self.has_hand else 0
+
+    @property
+    def torque_offset(self) -> NDArray[np.float64] | None:
+        """``τ_0`` [N·m] (nv,): :attr:`joint_torque_offset` (zeros if not given), or None.
+
+        None without hand data.
+        """
+        if not self.has_hand:
+            return None
+        if self.joint_torque_offset is None:
+            return np.zeros(self.n_joints)
+        return self.joint_torque_offset
+
+    @property
+    def torque_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """``(τ_lo, τ_hi)`` [N·m] on the contacts' part ``Σ_i J_iᵀ λ_i`` of every load case.
+
+        ``τ_lo = −τ_max − τ_0`` and ``τ_hi = τ_max − τ_0``, so that the whole torque obeys
+        ``|Σ_i J_iᵀ λ_i + τ_0| ≤ τ_max`` (theory §6); None without torque limits.
+        """
+        if self.torque_limits is None:
+            return None
+        t0 = self.torque_offset
+        return -self.torque_limits - t0, self.torque_limits - t0
 
     @property
     def convex(self) -> bool:

@@ -10,11 +10,16 @@ the torques that balance the links' weight at zero velocity and acceleration) fo
 expressed in the hand's base frame, ``g_base = R_baseᵀ g_world``: the base orientation
 decides which joints carry the links' weight.
 
-The hardware limits apply to the sum, ``|τ_contact + τ_gravity| ≤ τ_max``. The solvers bound
-the contact part symmetrically, so :func:`contact_torque_limits` gives them
-``τ_max − |τ_gravity|``: every grip they accept keeps the sum within the hardware limits (a
-sufficient condition, exact for joints the links' weight does not load; for a loaded joint
-it gives up the margin ``2 |τ_gravity|`` on the side where gravity helps).
+The hardware limits apply to the sum, ``|τ_contact + τ_gravity| ≤ τ_max``. A hand problem
+carries ``τ_gravity`` as its :attr:`~grasp.grasping.problem.GraspProblem.joint_torque_offset`,
+so every solver bounds the contact part exactly by the asymmetric interval
+
+    −τ_max − τ_gravity ≤ τ_contact ≤ τ_max − τ_gravity
+
+(:attr:`~grasp.grasping.problem.GraspProblem.torque_bounds`): on the side where gravity
+helps, the contacts may use more than ``τ_max``. :func:`contact_torque_limits` gives the
+older, conservative symmetric bound ``τ_max − |τ_gravity|`` (a sufficient condition that
+gives up ``2 |τ_gravity|`` on the helped side), kept for comparisons.
 """
 
 from __future__ import annotations
@@ -63,9 +68,10 @@ def gravity_torques(
 
 
 def contact_torque_limits(hand: Hand, hardware: ArrayLike, tau_gravity: ArrayLike) -> FloatArray:
-    """Limits on the contact torques that keep ``|τ_contact + τ_gravity| ≤ τ_max``.
+    """Symmetric limits on the contact torques that keep ``|τ_contact + τ_gravity| ≤ τ_max``.
 
-    Returns ``τ_max − |τ_gravity|`` per joint.
+    Returns ``τ_max − |τ_gravity|`` per joint: a sufficient, conservative bound (the
+    problems themselves use the exact interval, module docstring).
 
     Raises:
         KinematicsError: a joint needs its whole limit (or more) to hold the links up; the

@@ -177,7 +177,7 @@ class GraspEvaluator:
         rtol: Stop the sequential scheme when the estimated remaining gain is below
             ``rtol · max(|s|, s_ref)``.
         settings: Clarabel settings.
-        joint_torque_limits: Keep the hand's joint torque limits ``|Σ J_iᵀ λ_i| ≤ τ_max``
+        joint_torque_limits: Keep the hand's joint torque limits ``|Σ J_iᵀ λ_i + τ_0| ≤ τ_max``
             as constraints (hand problems; default False: the contacts' limits only).
 
     Not thread-safe: make one per thread.

@@ -132,8 +132,9 @@ def base_problem(
     Contacts keep their models and lower bounds; ``f_max`` [N] caps every contact's upper
     bound; ``budget`` [N] bounds ``Σ f_z``; mass and loads are dropped. Jacobians and torque
     limits are dropped too (the quality is a property of the contacts and the force limits)
-    unless ``joint_torque_limits``: then ``|Σ J_iᵀ λ_i| ≤ τ_max`` is a constraint of the
-    program, like in the grip problem (a hand that cannot push harder).
+    unless ``joint_torque_limits``: then ``|Σ J_iᵀ λ_i + τ_0| ≤ τ_max`` is a constraint of
+    the program, like in the grip problem (a hand that cannot push harder; τ_0 the joint
+    torque offset, e.g. the links' weight, which does not scale with the disturbance).
     """
     keep = joint_torque_limits and problem.torque_limits is not None
     contacts = []
@@ -157,5 +158,6 @@ def base_problem(
         objective="max_margin",
         normal_force_budget=budget,
         torque_limits=problem.torque_limits if keep else None,
+        joint_torque_offset=problem.joint_torque_offset if keep else None,
         name=problem.name,
     )

@@ -175,6 +175,8 @@ class _Offsets:
             pos += K * k
         self.budget = pos
         pos += 1
+        self.tau_b = pos  # the torque rows' right-hand sides 1 ∓ τ_0/τ_max, (2 nv)
+        pos += 2 * max(nv_tau, 0)
         self.tau = pos
         pos += K * max(nv_tau, 0) * n
         self.eff = pos
@@ -394,14 +396,16 @@ def _build_structure(problem: GraspProblem, specs, key: tuple) -> Structure:
                 [(1.0, o.budget)],
                 ("nonneg", 1),
             )
-    # joint torques: ±H_k x / τ_max ≤ 1
+    # joint torques within the bounds (GraspProblem.torque_bounds), rows of unit size:
+    # H_k x / τ_max ≤ 1 − τ_0/τ_max and −H_k x / τ_max ≤ 1 + τ_0/τ_max
     if has_tau:
+        rhs_t = [(1.0, o.tau_b + j) for j in range(2 * nv)]
         for kk in range(K):
             cols = sorted({col for blk in lay.blocks[kk] for col in blk.values()})
             base = o.tau + kk * nv * n
             plus = [[(col, 1.0, base + j * n + col) for col in cols] for j in range(nv)]
             minus = [[(col, -1.0, base + j * n + col) for col in cols] for j in range(nv)]
-            rows.add(plus + minus, [1.0] * (2 * nv), ("nonneg", 2 * nv))
+            rows.add(plus + minus, rhs_t, ("nonneg", 2 * nv))
     # objective
     q = np.zeros(n)
     pr: list[int] = []
@@ -537,6 +541,8 @@ def theta(
         if o.eff > o.tau:
             tmax = problem.torque_limits
             th[o.tau : o.eff] = (H / tmax[None, :, None]).ravel()
+            ratio = problem.torque_offset / tmax  # exactly 0 without an offset
+            th[o.tau_b : o.tau] = np.concatenate([1.0 - ratio, 1.0 + ratio])
         if o.size > o.eff:
             th[o.eff :] = (2.0 * np.einsum("kja,kjb->kab", H, H)).ravel()
     return th

@@ -105,6 +105,8 @@ class CvxpyModel:
             P["H"] = [cp.Parameter((nv, 6), name=f"H_{i}") for i in range(k)]
         if problem.torque_limits is not None:
             P["tau_max"] = cp.Parameter(nv, pos=True, name="tau_max")
+            # the limits bound the sum with the offset τ_0 (GraspProblem.torque_bounds)
+            P["tau_0"] = cp.Parameter(nv, name="tau_0")
         if problem.normal_force_budget is not None:
             P["budget"] = cp.Parameter(pos=True, name="budget")
         self.f = [cp.Variable((k, 3), name=f"f_case{kk}") for kk in range(K)]
@@ -140,7 +142,7 @@ class CvxpyModel:
             load = P["w"][kk] if self.s is None else self.s * P["w"][kk]
             cons.append(wrench_total + load == 0)
             if "tau_max" in P:
-                cons.append(cp.abs(tau) <= P["tau_max"])
+                cons.append(cp.abs(tau + P["tau_0"]) <= P["tau_max"])
             if "budget" in P:
                 cons.append(cp.sum(f[:, 2]) <= P["budget"])
             if nv:
@@ -190,6 +192,7 @@ class CvxpyModel:
                 P["H"][i].value = c.jacobian.T @ B
         if "tau_max" in P:
             P["tau_max"].value = problem.torque_limits
+            P["tau_0"].value = problem.torque_offset
         if "budget" in P:
             P["budget"].value = problem.normal_force_budget
 

@@ -168,8 +168,11 @@ def _case_rows(nlp: _Nlp, problem: GraspProblem, kk: int, lam_k: list, s_var, z_
     effort = 0
     if tau is not None:
         if problem.torque_limits is not None:
+            # |τ + τ_0| ≤ τ_max as (τ + τ_0)/τ_max ∈ [−1, 1] (GraspProblem.torque_bounds)
             nj = problem.n_joints
-            nlp.rows(tau / ca.DM(problem.torque_limits), [-1.0] * nj, [1.0] * nj)
+            offset = problem.joint_torque_offset
+            total = tau if offset is None else tau + ca.DM(offset)
+            nlp.rows(total / ca.DM(problem.torque_limits), [-1.0] * nj, [1.0] * nj)
         effort = ca.sumsqr(tau)
     fz_case = [lam[2] for lam in lam_k]
     if problem.normal_force_budget is not None:

@@ -88,7 +88,8 @@ def load_margin(problem: Any, W: NDArray[np.float64], scale: float = 1.0) -> flo
                 tau = tau + c.jacobian.T @ cp.hstack([R @ lam[:3], R @ lam[3:]])
         cons.append(total == 0)
         if problem.torque_limits is not None:
-            cons.append(cp.abs(tau) <= problem.torque_limits)
+            # the whole torque, with the offset (the links' weight does not scale with s)
+            cons.append(cp.abs(tau + problem.torque_offset) <= problem.torque_limits)
     prog = cp.Problem(cp.Maximize(cp.sum(s)), cons)
     try:
         prog.solve(solver=cp.CLARABEL)

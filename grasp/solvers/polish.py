@@ -151,7 +151,8 @@ def _linear_rows(problem: GraspProblem) -> tuple[list[float], list[float]]:
     """The problem's linear limits ``C w ≤ h`` on each load case's wrenches, rows of unit size.
 
     ``C`` (p, k, 4) acts on each contact's ``(f_x, f_y, f_z, m_z)`` (row-major, flattened);
-    the rows are the joint torques ``±τ_j ≤ τ_max,j`` (``τ = Σ_i J_iᵀ [R_i f_i; R_i m_i]``),
+    the rows are the joint torques ``τ_j ≤ τ_hi,j``, ``−τ_j ≤ −τ_lo,j``
+    (``τ = Σ_i J_iᵀ [R_i f_i; R_i m_i]``, :attr:`GraspProblem.torque_bounds`),
     the normal-force bounds ``-f_z ≤ -f_min``, ``f_z ≤ f_max``, and the budget ``Σ f_z ≤ B``.
     """
     k = problem.n_contacts
@@ -163,9 +164,10 @@ def _linear_rows(problem: GraspProblem) -> tuple[list[float], list[float]]:
             J, Rf = c.jacobian, c.frame_world
             T[:, i, :3] = J[:3].T @ Rf
             T[:, i, 3] = J[3:].T @ Rf[:, 2]
-        for j, tmax in enumerate(problem.torque_limits.tolist()):
+        t_lo, t_hi = problem.torque_bounds  # τ_lo ≤ τ ≤ τ_hi (the offset τ_0 included)
+        for j in range(problem.n_joints):
             rows += [T[j], -T[j]]
-            limits += [tmax, tmax]
+            limits += [float(t_hi[j]), -float(t_lo[j])]
     for i, c in enumerate(problem.contacts):
         lo, hi = c.normal_force_bounds
         e = np.zeros((k, 4))

@@ -8,7 +8,8 @@ under a change of force unit ``f' = α f`` (lengths kept, so moments scale by α
 - point contacts and fixed patches (the arm e is a length) are unchanged;
 - a power-law patch ``a = c f^γ`` becomes ``a = (c α^−γ) f'^γ``: the same fingertip with
   its coefficient scaled by ``α^−γ`` (the torsion arm and tipping limits follow it);
-- loads, gravity (the mass), normal-force bounds, the budget and torque limits scale by α;
+- loads, gravity (the mass), normal-force bounds, the budget, torque limits and the joint
+  torque offset scale by α;
   ``max_margin``'s scale s is unchanged, the other objectives scale by α (α² for the
   joint effort), so the optimal wrenches are ``W = W'/α``.
 
@@ -62,6 +63,7 @@ def rescaled(problem: GraspProblem, alpha: float) -> GraspProblem:
             )
         )
     limits = problem.torque_limits
+    offset = problem.joint_torque_offset  # a torque like the contacts': it scales with α
     budget = problem.normal_force_budget
     return dataclasses.replace(
         problem,
@@ -69,6 +71,7 @@ def rescaled(problem: GraspProblem, alpha: float) -> GraspProblem:
         wrench=alpha * np.asarray(problem.wrench),
         mass=alpha * problem.mass,
         torque_limits=None if limits is None else alpha * np.asarray(limits),
+        joint_torque_offset=None if offset is None else alpha * np.asarray(offset),
         normal_force_budget=None if budget is None else alpha * budget,
     )
 

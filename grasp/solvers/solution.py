@@ -135,8 +135,10 @@ class LoadCaseResult:
         external_wrench: The load ``w_k`` [N, N·m], world, about the object origin (already
             multiplied by the margin scale for ``max_margin``).
         contacts: Per-contact results.
-        joint_torques: ``τ = Σ J_iᵀ λ_i^world`` [N·m], or None without hand data.
-        torque_margins: ``τ_max - |τ|`` [N·m], or None without limits.
+        joint_torques: The contacts' part ``τ = Σ J_iᵀ λ_i^world`` [N·m], or None without
+            hand data.
+        torque_margins: ``τ_max - |τ + τ_0|`` [N·m] (τ_0 the problem's joint torque offset,
+            :attr:`GraspProblem.torque_bounds`), or None without limits.
     """
 
     external_wrench: NDArray[np.float64]
@@ -298,7 +300,7 @@ class Solution:
             tau = p.joint_torques(self.wrenches_local[k])
             margins = None
             if tau is not None and p.torque_limits is not None:
-                margins = p.torque_limits - np.abs(tau)
+                margins = p.torque_limits - np.abs(tau + p.torque_offset)
             out.append(
                 LoadCaseResult(self.scale * p.external_wrenches[k], tuple(contacts), tau, margins)
             )
@@ -399,9 +401,12 @@ class Solution:
         if p.has_hand:
             out["joint_torques"] = torques(case0.joint_torques)
             out["torque_limits"] = _f(p.torque_limits)
-            tau_g = (p.hand or {}).get("joint_torques_gravity")
+            tau_g = p.joint_torque_offset
+            if tau_g is None:
+                tau_g = (p.hand or {}).get("joint_torques_gravity")
             if tau_g is not None and case0.joint_torques is not None:
-                # the links' weight (grasp.hands.gravity), reported beside the contact part
+                # the offset the limits apply to (a hand's links' weight, grasp.hands.gravity),
+                # reported beside the contact part
                 tau_g = np.asarray(tau_g, dtype=float)
                 out["joint_torques_contact"] = torques(case0.joint_torques)
                 out["joint_torques_gravity"] = _f(tau_g)
@@ -575,7 +580,10 @@ def residuals(
     tq = 0.0
     t_scale = 1.0
     if problem.torque_limits is not None:
+        # the whole torque |τ + τ_0| against τ_max (GraspProblem.torque_bounds)
         tau = joint_torques_all(problem, W)
+        if problem.joint_torque_offset is not None:
+            tau = tau + problem.joint_torque_offset[None, :]
         tq = float(np.max(np.abs(tau) - problem.torque_limits[None, :]))
         t_scale = max(float(np.max(problem.torque_limits)), float(np.max(np.abs(tau))))
     load = largest_wrench((scale * geometry.loads).tolist(), L)

@@ -79,7 +79,12 @@ def test_problem_limits_apply_to_the_sum_of_contact_and_gravity_torques():
     np.testing.assert_allclose(d["joint_torques_total"], tau_c + tau_g, atol=1e-15)
     np.testing.assert_allclose(tau_c, d["joint_torques"], atol=1e-15)
     assert np.all(np.abs(tau_c + tau_g) <= hardware + 1e-9)
-    np.testing.assert_allclose(problem.torque_limits, hardware - np.abs(tau_g), atol=1e-15)
+    # the limits are the hardware's, applied to the sum: contact bounds shifted by -τ_g
+    np.testing.assert_allclose(problem.torque_limits, hardware, atol=1e-15)
+    np.testing.assert_allclose(problem.joint_torque_offset, tau_g, atol=1e-15)
+    lo, hi = problem.torque_bounds
+    np.testing.assert_allclose(lo, -hardware - tau_g, atol=1e-15)
+    np.testing.assert_allclose(hi, hardware - tau_g, atol=1e-15)
     # recomputed independently from the placed configuration
     h = load_hand("trifinger")
     base = pin.SE3(
@@ -95,6 +100,7 @@ def test_gravity_torques_can_be_switched_off():
     off = replace(spec, hand=replace(spec.hand, gravity_torques=False))
     problem = build_problem(off)
     assert problem.hand["joint_torques_gravity"] == [0.0] * 9
+    assert problem.joint_torque_offset is None
     np.testing.assert_allclose(problem.torque_limits, 0.36)
 
 

@@ -22,7 +22,8 @@ def test_allegro_disturbance_with_torque_limits_is_the_feasibility_edge():
     held = max_disturbance(problem, d, budget=20.0, external_wrench=w, joint_torque_limits=True)
     assert free.status == held.status == "optimal"
     assert held.scale < free.scale  # the motors, not the budget, bind
-    tau = problem.joint_torques(held.wrenches_local)
+    # the limits bind on the whole torque: the contacts' part plus the links' weight
+    tau = problem.joint_torques(held.wrenches_local) + problem.joint_torque_offset
     assert np.max(np.abs(tau) / problem.torque_limits) == pytest.approx(1.0, abs=1e-6)
     # the grip problem with the same torque limits and budget: held just below, not above
     for factor, status in ((0.999, "optimal"), (1.001, "infeasible")):

@@ -168,7 +168,10 @@ def test_active_torque_limits_of_a_hand():
     from grasp.grasping.build import load_problem
 
     root = Path(__file__).resolve().parents[2]
-    base = load_problem(root / "problems" / "allegro-sphere.toml")
+    # symmetric limits on the contacts' part: the links' weight left out (no offset)
+    base = dataclasses.replace(
+        load_problem(root / "problems" / "allegro-sphere.toml"), joint_torque_offset=None
+    )
     tau = solve(base).joint_torques
     polished = 0
     for j in (0, 1, 2, 8):  # joints whose limit can bind without making the grasp infeasible
