@@ -218,6 +218,9 @@ def problems_from_hand(
     Each problem has the template's loads, objective, budget and torque limits, and per
     finger the template's contact of the same index (its model, friction, bounds), with
     the point, frame and Jacobian of :func:`grasp.hands.kinematics.contact_kinematics`.
+    A template built with the links' weight (``hand["gravity_torques"]``) gets the weight
+    at each ``q`` as its joint torque offset (:func:`grasp.hands.gravity.gravity_torques`,
+    gravity the template's); any other offset is kept.
 
     Args:
         template: A problem whose contacts are, in order, those of ``fingers``.
@@ -227,8 +230,13 @@ def problems_from_hand(
         fingers: Finger names, one per template contact.
         base_pose: Hand base pose (default: the hand's).
     """
+    from grasp.hands.gravity import gravity_torques
     from grasp.hands.kinematics import contact_kinematics
 
+    # a template that counts its links' weight gets each configuration's own (it moves with q)
+    weight = template.joint_torque_offset is not None and bool(
+        (template.hand or {}).get("gravity_torques")
+    )
     fingers = tuple(fingers)
     if len(fingers) != template.n_contacts:
         raise ValidationError(
@@ -249,5 +257,10 @@ def problems_from_hand(
             )
             for c, kc in zip(template.contacts, kin.contacts, strict=True)
         ]
-        out.append(dataclasses.replace(template, contacts=contacts))
+        offset = (
+            gravity_torques(hand, kin.q, base_pose, template.gravity)
+            if weight
+            else template.joint_torque_offset
+        )
+        out.append(dataclasses.replace(template, contacts=contacts, joint_torque_offset=offset))
     return out

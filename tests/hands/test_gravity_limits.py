@@ -289,3 +289,24 @@ def test_bad_offsets_are_named():
     bare = [dataclasses.replace(c, jacobian=None) for c in p.contacts]
     with pytest.raises(ValidationError, match="joint_torque_offset"):
         GraspProblem(bare, joint_torque_offset=np.zeros(p.n_joints))
+
+
+def test_problems_from_hand_take_the_weight_at_each_configuration():
+    from grasp.grasping.build import problems_from_hand
+
+    p = tilted()
+    spec = read_problem_file(PROBLEMS / "allegro-sphere.toml")
+    hand = mounted_hand(spec)
+    h = p.hand
+    base = pin.SE3(pin.rpy.rpyToMatrix(*h["base_rpy"]), np.array(h["base_position"]))
+    q0 = np.array(h["q"])
+    q1 = q0 + 0.05 * (np.arange(q0.size) % 3 == 0)  # a few joints moved by 0.05 rad
+    out = problems_from_hand(p, hand, [q0, q1], spec.object, spec.hand.fingers, base_pose=base)
+    for q, one in zip((q0, q1), out, strict=True):
+        model = pin.Model(hand.model)
+        model.gravity = pin.Motion(base.rotation.T @ np.array([0.0, 0.0, -9.81]), np.zeros(3))
+        zero = np.zeros(q.size)
+        expected = pin.rnea(model, model.createData(), q, zero, zero)
+        np.testing.assert_allclose(one.joint_torque_offset, expected, atol=1e-12)
+    np.testing.assert_allclose(out[0].joint_torque_offset, p.joint_torque_offset, atol=1e-12)
+    assert np.abs(out[1].joint_torque_offset - out[0].joint_torque_offset).max() > 1e-4
