@@ -204,7 +204,8 @@ def test_allegro_torque_limits_are_optimal_or_certified_infeasible(limit):
     from grasp.grasping.build import load_problem
 
     p0 = load_problem(ALLEGRO)
-    p = dataclasses.replace(p0, torque_limits=np.full(p0.n_joints, limit))
+    # symmetric limits on the contacts' part: the links' weight left out (no offset)
+    p = dataclasses.replace(p0, torque_limits=np.full(p0.n_joints, limit), joint_torque_offset=None)
     sol = solve(p)
     cold = solve(p, method="ipopt", warm_start=False)
     if limit >= 0.065:
