@@ -629,13 +629,41 @@ def _capped(problem: GraspProblem, tops: NDArray[np.float64]) -> GraspProblem:
     return dataclasses.replace(problem, contacts=contacts)
 
 
+def unheld_joints(problem: GraspProblem) -> str | None:
+    """Joints no contact moves whose torque offset (the links' weight) exceeds the limit.
+
+    Such a joint breaks ``|Σ_i J_iᵀ λ_i + τ_0| ≤ τ_max`` whatever the grip (its column of
+    every contact Jacobian is zero); returns a reason naming the joints, or None.
+    """
+    if problem.torque_limits is None or problem.joint_torque_offset is None:
+        return None
+    J = np.array([c.jacobian for c in problem.contacts])  # (k, 6, nv)
+    t0, tmax = problem.joint_torque_offset, problem.torque_limits
+    bad = np.flatnonzero(~np.any(J != 0.0, axis=(0, 1)) & (np.abs(t0) > tmax))
+    if not bad.size:
+        return None
+    names = list((problem.hand or {}).get("joint_names") or [])
+    if len(names) != problem.n_joints:
+        names = [f"joint {j}" for j in range(problem.n_joints)]
+    listed = ", ".join(f"{names[j]}: |tau_0| = {abs(t0[j]):.4g} > {tmax[j]:.4g}" for j in bad)
+    return (
+        f"torque limits too low: joints no contact moves cannot hold their torque offset "
+        f"(the links' weight) within their limits ({listed}); raise the limits, turn the base, "
+        f"or leave the links' weight out ([hand] gravity_torques = false)"
+    )
+
+
 def certify_infeasible(problem: GraspProblem) -> str | None:
     """Why ``problem`` is infeasible, proved by an outer approximation, or None.
 
-    Checks each load case alone, without and then with the torque limits
+    First the joints that no grip can help hold their torque offset (:func:`unheld_joints`);
+    then each load case alone, without and then with the torque limits
     (:func:`outer_certificate`), so that the reason names the case and whether the torque
     limits are the cause.
     """
+    why = unheld_joints(problem)
+    if why is not None:
+        return why
     base = dataclasses.replace(problem, objective="min_normal_force")
     bounds = any(c.normal_force_bounds != (0.0, None) for c in problem.contacts)
     extra = " within the normal-force bounds" if bounds else ""

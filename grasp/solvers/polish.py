@@ -187,7 +187,8 @@ def _linear_rows(problem: GraspProblem) -> tuple[list[float], list[float]]:
     scaled: list[float] = []
     for r, h in zip(rows, limits, strict=True):
         size = float(np.linalg.norm(r))
-        if size == 0.0:  # a joint no contact moves: its limit holds at any force
+        if size == 0.0:  # a joint no contact moves: its limit holds at any force, or at none
+            # (an offset beyond its limit), which the conic program has found before a polish
             continue
         flat += (r / size).ravel().tolist()
         scaled.append(h / size)

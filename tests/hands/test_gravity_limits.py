@@ -310,3 +310,17 @@ def test_problems_from_hand_take_the_weight_at_each_configuration():
         np.testing.assert_allclose(one.joint_torque_offset, expected, atol=1e-12)
     np.testing.assert_allclose(out[0].joint_torque_offset, p.joint_torque_offset, atol=1e-12)
     assert np.abs(out[1].joint_torque_offset - out[0].joint_torque_offset).max() > 1e-4
+
+
+def test_a_joint_no_contact_moves_below_its_weight_is_certified_infeasible():
+    p = tilted()
+    J = np.array([c.jacobian for c in p.contacts])
+    untouched = np.flatnonzero(~np.any(J != 0.0, axis=(0, 1)))  # the ring finger's joints
+    tg = links_weight(p)
+    j = int(untouched[np.argmax(np.abs(tg[untouched]))])
+    assert abs(tg[j]) > 1e-3
+    sol = solve(with_limit(p, j, 0.9 * abs(tg[j])))
+    assert sol.status == "infeasible"
+    assert "torque limits too low" in sol.message and p.hand["joint_names"][j] in sol.message
+    # just above its weight the same joint is no obstacle
+    assert solve(with_limit(p, j, 1.1 * abs(tg[j]))).status == "optimal"
