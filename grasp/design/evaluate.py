@@ -113,7 +113,8 @@ class DesignResult:
         solver: :mod:`grasp.solvers` method that produced the grip (``sequential``, ``ipopt``).
         seconds: Wall time of the evaluation [s] (informative only).
         wrenches: Local contact wrenches at the grip optimum, (k, 6) nested lists, or None.
-        peak_joint_torque: Hand tasks: largest ``|τ_j|`` at the grip optimum [N·m], else None.
+        peak_joint_torque: Hand tasks: largest ``|τ_j|`` at the grip optimum [N·m], else None
+            (the motors' whole torque: the contacts' part plus the links' weight).
         joint_torque_ratio: Hand tasks: largest ``|τ_j|/τ_max,j`` there [1], else None.
     """
 
