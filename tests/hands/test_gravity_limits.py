@@ -324,3 +324,17 @@ def test_a_joint_no_contact_moves_below_its_weight_is_certified_infeasible():
     assert "torque limits too low" in sol.message and p.hand["joint_names"][j] in sol.message
     # just above its weight the same joint is no obstacle
     assert solve(with_limit(p, j, 1.1 * abs(tg[j]))).status == "optimal"
+
+
+def test_design_peak_torque_is_of_the_whole_torque():
+    from grasp.design.grip import peak_joint_torque
+
+    p, j = tilted(), helped_joint()
+    sol = solve(with_limit(p, j, 1.2 * abs(p.joint_torque_offset[j])))
+    peak, ratio = peak_joint_torque(sol)
+    total = total_torques(sol)
+    assert peak == pytest.approx(float(np.abs(total).max()), rel=1e-12)
+    assert ratio == pytest.approx(
+        float(np.max(np.abs(total) / sol.problem.torque_limits)), rel=1e-12
+    )
+    assert ratio == pytest.approx(1.0, abs=1e-6)  # the lowered limit binds
