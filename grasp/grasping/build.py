@@ -138,14 +138,13 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         _contact(c.finger, c.point_world, c.frame_world, tip_spec, c.jacobian) for c in kin.contacts
     ]
     hardware = hand.description.torque_limits(hs.torque_limit)
-    from grasp.hands.gravity import contact_torque_limits, gravity_torques
+    from grasp.hands.gravity import gravity_torques
 
     tau_g = (
         gravity_torques(hand, kin.q, base, spec.gravity)
         if hs.gravity_torques
         else np.zeros(hand.nq)
     )
-    limits = contact_torque_limits(hand, hardware, tau_g)
     info = {
         "name": hand.name,
         "q": np.asarray(kin.q, dtype=float).tolist(),
@@ -161,7 +160,8 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         "tip_links": [hand.description.tip_frame(c.finger) for c in kin.contacts],
         "tip_centres": [np.asarray(c.tip_centre_world, dtype=float).tolist() for c in kin.contacts],
     }
-    return contacts, limits, info
+    # the limits apply to the sum τ_contact + τ_gravity (GraspProblem.torque_bounds)
+    return contacts, hardware, tau_g if hs.gravity_torques else None, info
 
 
 def build_problem(spec: ProblemSpec) -> GraspProblem:
@@ -171,11 +171,11 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
         KinematicsError: the hand cannot put the chosen fingertips on the object.
         UnknownNameError: unknown hand or finger (known names listed).
     """
-    limits, info = None, None
+    limits, offset, info = None, None, None
     if spec.hand is None:
         contacts = _explicit(spec)
     else:
-        contacts, limits, info = _hand(spec)
+        contacts, limits, offset, info = _hand(spec)
     # a load set: its vertices as load cases, gravity included in each (mass 0 here)
     wrench = spec.external_wrenches() if spec.has_load_set else spec.wrenches
     return GraspProblem(
@@ -186,6 +186,7 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
         gravity=spec.gravity,
         objective=spec.objective,
         torque_limits=limits,
+        joint_torque_offset=offset,
         name=spec.name,
         hand=info,
         friction_safety_factor=spec.friction_safety_factor,
@@ -217,6 +218,9 @@ def problems_from_hand(
     Each problem has the template's loads, objective, budget and torque limits, and per
     finger the template's contact of the same index (its model, friction, bounds), with
     the point, frame and Jacobian of :func:`grasp.hands.kinematics.contact_kinematics`.
+    A template built with the links' weight (``hand["gravity_torques"]``) gets the weight
+    at each ``q`` as its joint torque offset (:func:`grasp.hands.gravity.gravity_torques`,
+    gravity the template's); any other offset is kept.
 
     Args:
         template: A problem whose contacts are, in order, those of ``fingers``.
@@ -226,8 +230,13 @@ def problems_from_hand(
         fingers: Finger names, one per template contact.
         base_pose: Hand base pose (default: the hand's).
     """
+    from grasp.hands.gravity import gravity_torques
     from grasp.hands.kinematics import contact_kinematics
 
+    # a template that counts its links' weight gets each configuration's own (it moves with q)
+    weight = template.joint_torque_offset is not None and bool(
+        (template.hand or {}).get("gravity_torques")
+    )
     fingers = tuple(fingers)
     if len(fingers) != template.n_contacts:
         raise ValidationError(
@@ -248,5 +257,10 @@ def problems_from_hand(
             )
             for c, kc in zip(template.contacts, kin.contacts, strict=True)
         ]
-        out.append(dataclasses.replace(template, contacts=contacts))
+        offset = (
+            gravity_torques(hand, kin.q, base_pose, template.gravity)
+            if weight
+            else template.joint_torque_offset
+        )
+        out.append(dataclasses.replace(template, contacts=contacts, joint_torque_offset=offset))
     return out

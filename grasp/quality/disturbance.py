@@ -169,7 +169,7 @@ class GraspEvaluator:
             below ``rtol · max(1, |s|)``
             (:meth:`grasp.solvers.sequential.SequentialMethod.remaining_of`).
         settings: Clarabel settings.
-        joint_torque_limits: Keep the hand's joint torque limits ``|Σ J_iᵀ λ_i| ≤ τ_max``
+        joint_torque_limits: Keep the hand's joint torque limits ``|Σ J_iᵀ λ_i + τ_0| ≤ τ_max``
             as constraints (hand problems; default False: the contacts' limits only).
 
     Not thread-safe: make one per thread.
