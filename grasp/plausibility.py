@@ -183,14 +183,18 @@ def solution(sol: Any) -> None:
     W = getattr(sol, "wrenches_local", None)
     if not getattr(sol, "has_point", False) or W is None:
         return
-    p = sol.problem
-    cases = W[:, :, 2].argmax(axis=0).tolist()  # per contact, the case of its largest force
-    forces = W[:, :, 2].max(axis=0).tolist()
-    for contact, model, k, fz in zip(p.contacts, p.models, cases, forces, strict=True):
+    contacts = sol.problem.contacts
+    tips = [i for i, c in enumerate(contacts) if c.fingertip is not None]
+    if not tips:
+        return
+    F = W[:, :, 2].tolist()  # (K, k) normal forces, plain floats for a handful of contacts
+    for i in tips:
+        contact = contacts[i]
         tip = contact.fingertip
-        if tip is None:
-            continue
-        a = model.half_width(fz)
+        col = [row[i] for row in F]
+        fz = max(col)
+        k = col.index(fz)  # the load case of its largest force
+        a = contact.wrench_model.half_width(fz)
         if a is None or a <= tip.radius:
             continue
         warn(
@@ -200,6 +204,103 @@ def solution(sol: Any) -> None:
             "larger than the fingertip, where the power law does not hold",
             stacklevel=4,
         )
+
+
+#: Rows named in a batch's patch-outgrows-fingertip warning (the count is always given).
+BATCH_ROWS_NAMED = 5
+
+
+def _outgrow_force(model: Any, radius: float, top: float) -> float | None:
+    """A force [N] below which ``model``'s patch half-width is at most ``radius``.
+
+    None when it does not exceed ``radius`` up to ``top`` (half-widths never shrink as the
+    normal force grows; bisection to 1e-12 relative, callers check the rows above it).
+    """
+    a = model.half_width(top)
+    if a is None or a <= radius:
+        return None
+    lo, hi = 0.0, top
+    while hi - lo > 1e-12 * top:
+        mid = 0.5 * (lo + hi)
+        if model.half_width(mid) > radius:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+def _outgrown_text(c: Any, a: float, fz: float) -> str:
+    return (
+        f"contact {c.name!r} half-width {a * 1e3:.4g} mm at N = {fz:.4g} N > "
+        f"R = {c.fingertip.radius * 1e3:.4g} mm"
+    )
+
+
+def _warn_batch(where: str, hits: dict[int, list[str]], n_rows: int) -> None:
+    if not hits:
+        return
+    named = sorted(hits)[:BATCH_ROWS_NAMED]
+    more = len(hits) - len(named)
+    warn(
+        f"{where}: in {len(hits)} of {n_rows} solved rows a patch outgrows its fingertip "
+        "(the load needs a patch larger than the fingertip, where the power law does not "
+        "hold): "
+        + "; ".join(f"row {r}: " + ", ".join(hits[r]) for r in named)
+        + (f"; and {more} more rows" if more else ""),
+        stacklevel=5,  # the caller of solve_batch / solve_contact_sets
+    )
+
+
+def batch(where: str, contacts: Any, W: Any, rows: Any) -> None:
+    """One warning for a batch whose patches outgrow their fingertips (:func:`solution`).
+
+    Args:
+        where: The function's name, for the message.
+        contacts: The contacts (fingertips and models) shared by every row.
+        W: Local wrenches (n, K, k, 6) [N, N·m].
+        rows: Indices (an integer array) of the rows with a verified point (optimal or
+            feasible).
+
+    Vectorised over the rows: per contact, one bisection for the force where its patch
+    reaches the fingertip's radius, then only the rows above it are looked at.
+    """
+    if len(rows) == 0 or all(c.fingertip is None for c in contacts):
+        return
+    top = W[..., 2][rows].max(axis=1)  # (rows, k): each contact's largest force per row
+    hits: dict[int, list[str]] = {}
+    for i, c in enumerate(contacts):
+        tip = c.fingertip
+        if tip is None:
+            continue
+        col = top[:, i]
+        f_star = _outgrow_force(c.wrench_model, tip.radius, float(col.max()))
+        if f_star is None:
+            continue
+        for j in (col > f_star).nonzero()[0].tolist():  # only the rows above it
+            fz = float(col[j])
+            a = c.wrench_model.half_width(fz)
+            if a is not None and a > tip.radius:
+                hits.setdefault(int(rows[j]), []).append(_outgrown_text(c, a, fz))
+    _warn_batch(where, hits, len(rows))
+
+
+def batch_solutions(where: str, solutions: list) -> None:
+    """:func:`batch` for a list of solutions of any structures (one warning for all)."""
+    hits: dict[int, list[str]] = {}
+    n_rows = 0
+    for r, sol in enumerate(solutions):
+        if not getattr(sol, "has_point", False):
+            continue
+        n_rows += 1
+        contacts = sol.problem.contacts
+        F = sol.wrenches_local[:, :, 2].max(axis=0).tolist()
+        for c, fz in zip(contacts, F, strict=True):
+            if c.fingertip is None:
+                continue
+            a = c.wrench_model.half_width(fz)
+            if a is not None and a > c.fingertip.radius:
+                hits.setdefault(r, []).append(_outgrown_text(c, a, fz))
+    _warn_batch(where, hits, n_rows)
 
 
 def checks_solution(solve: Callable[..., Any]) -> Callable[..., Any]:

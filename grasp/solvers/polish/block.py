@@ -89,17 +89,19 @@ def _linear_rows(problem: GraspProblem) -> tuple[NDArray[np.float64], NDArray[np
     """The problem's linear limits ``C w ≤ h`` on each load case's local wrenches.
 
     ``C`` (p, k, 6) acts on each contact's ``(f, m)``; the rows are the joint torques
-    ``±τ_j ≤ τ_max,j`` (``τ = Σ_i J_iᵀ [R_i f_i; R_i m_i]``), the normal-force bounds
-    ``-f_z ≤ -f_min``, ``f_z ≤ f_max``, and the budget ``Σ f_z ≤ B``.
+    ``τ_j ≤ τ_hi,j``, ``−τ_j ≤ −τ_lo,j`` (``τ = Σ_i J_iᵀ [R_i f_i; R_i m_i]``,
+    :attr:`GraspProblem.torque_bounds`, the offset ``τ_0`` included), the normal-force
+    bounds ``-f_z ≤ -f_min``, ``f_z ≤ f_max``, and the budget ``Σ f_z ≤ B``.
     """
     k = problem.n_contacts
     rows: list[NDArray[np.float64]] = []
     limits: list[float] = []
     if problem.torque_limits is not None:
         T = torque_map(problem)
-        for j, tmax in enumerate(problem.torque_limits.tolist()):
+        t_lo, t_hi = problem.torque_bounds  # τ_lo ≤ τ ≤ τ_hi
+        for j in range(problem.n_joints):
             rows += [T[j], -T[j]]
-            limits += [tmax, tmax]
+            limits += [float(t_hi[j]), -float(t_lo[j])]
     for i, c in enumerate(problem.contacts):
         lo, hi = c.normal_force_bounds
         e = np.zeros((k, 6))
