@@ -116,7 +116,10 @@ def test_random_grasps_every_coupled_objective_agrees():
 
 
 def test_hand_with_binding_torque_limits_each_objective():
-    base = load_problem(ROOT / "problems" / "trifinger-cube.toml")
+    # limits on the contacts' part of the torque: the links' weight left out (no offset)
+    base = dataclasses.replace(
+        load_problem(ROOT / "problems" / "trifinger-cube.toml"), joint_torque_offset=None
+    )
     polished = 0
     for objective in ("min_normal_force", "min_max_normal_force", "min_joint_effort"):
         p0 = _with_objective(base, objective)
@@ -164,3 +167,26 @@ def test_polished_margin_and_objective_are_consistent():
     assert sol.objective > 1.0
     assert sol.normal_forces.sum() == pytest.approx(p.normal_force_budget, rel=1e-9)
     assert sol.verify(1e-7).ok
+
+
+def test_binding_limit_on_the_whole_torque_with_the_links_weight():
+    # τ_lo ≤ Σ J λ ≤ τ_hi with the gravity offset τ_0 (asymmetric bounds): the limit binds
+    # on the motor's whole torque |Σ J λ + τ_0| and the polish certifies it
+    base = load_problem(ROOT / "problems" / "trifinger-cube.toml")
+    assert base.torque_offset is not None and np.any(base.torque_offset != 0.0)
+    for objective in ("min_normal_force", "min_max_normal_force", "min_joint_effort"):
+        p0 = dataclasses.replace(base, objective=objective)
+        tau = solve(p0).joint_torques
+        j = int(np.argmax(np.abs(tau)))
+        limits = np.array(base.torque_limits, dtype=float)
+        limits[j] = abs(tau[j] + base.torque_offset[j]) - 0.2 * abs(tau[j])
+        p = dataclasses.replace(p0, torque_limits=limits)
+        fast, slow = solve(p), solve(p, newton=False)
+        ip = solve(p, method="ipopt")
+        assert fast.extras["newton"] is not None, objective
+        assert fast.verify(1e-7).ok and fast.converged, objective
+        whole = abs(fast.joint_torques[j] + base.torque_offset[j])
+        assert whole == pytest.approx(limits[j], rel=1e-6), objective
+        assert _agree(fast, slow), (objective, fast.objective, slow.objective)
+        if ip.status == "optimal":
+            assert _agree(fast, ip), (objective, fast.objective, ip.objective)
