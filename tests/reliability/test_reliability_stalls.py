@@ -28,13 +28,18 @@ STALLED = (958, 2099, 2911)
 
 @pytest.mark.parametrize("seed", STALLED)
 def test_stalled_answers_are_confirmed_and_never_worse(seed):
+    # the sequential steps alone (newton=False): with the Newton polish, which covers
+    # hemicylinders since issue 13, 958 and 2911 are certified before any step can stall
+    import functools
+
+    steps = functools.partial(solve_sequential_local, newton=False)
     p = random_grasp(seed)
     if needs_rescaling(p):
-        local = solve_rescaled(p, solve_sequential_local, CHECK_TOL)
+        local = solve_rescaled(p, steps, CHECK_TOL)
     else:
-        local = solve_sequential_local(p)
+        local = steps(p)
     assert local.status == "feasible"
-    sol = solve(p)
+    sol = solve(p, newton=False)
     assert sol.status == "optimal", sol.message
     assert sol.extras["confirmed"]["by"] == "ipopt"
     # the answer is the stalled point or a lower KKT point, never a worse one
@@ -43,6 +48,10 @@ def test_stalled_answers_are_confirmed_and_never_worse(seed):
     assert kkt - sol.objective <= CONFIRM_RTOL * max(1.0, abs(sol.objective))
     v = classify(p, sol, seed=seed, starts=3)
     assert v.kind == "ok", v
+    # with the polish (the default) the answer is optimal at IPOPT's KKT point too
+    polished = solve(p)
+    assert polished.status == "optimal", polished.message
+    assert abs(polished.objective - kkt) <= CONFIRM_RTOL * max(1.0, abs(kkt))
 
 
 def test_a_run_stopped_by_max_iter_stays_feasible():

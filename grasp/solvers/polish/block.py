@@ -29,12 +29,13 @@ from grasp.solvers.formulations.base import Formulation, PolishLaw
 #: scalar unknown (``z`` or ``σ``).
 COUPLED = ("min_max_normal_force", "max_margin")
 
-#: The proximal weight on a hemicylinder's tipping unknowns ``u = m/b``, over the force
-#: scale: the objective gets ``½ (TIPPING_PROX/F) ‖u‖²``. Internal tipping moments (pairs
-#: that cancel on the object) are free within their limits, so without it the optimum is
-#: not unique and Newton's KKT matrix singular; with it the polish certifies the optimum
-#: with the smallest tipping moments, a local minimum of the true objective to within
-#: ``½ (TIPPING_PROX/F) Σ lim²`` (``lim ≤ f_z``: about 1e-8 of the objective).
+#: The proximal weight on a hemicylinder's tipping unknowns ``u = m/b``: the objective gets
+#: ``½ (TIPPING_PROX/F) ‖u‖²``, ``F`` the larger of the force scale and the guess's largest
+#: normal force. Internal tipping moments (pairs that cancel on the object) are free within
+#: their limits, so without it the optimum is not unique and Newton's KKT matrix singular;
+#: with it the polish certifies the optimum with the smallest tipping moments, a local
+#: minimum of the true objective to within ``½ (TIPPING_PROX/F) Σ lim²`` (``lim ≤ f_z``:
+#: about 1e-8 of the objective per tipping limit).
 TIPPING_PROX = 1e-8
 
 
