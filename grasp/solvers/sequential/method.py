@@ -294,9 +294,12 @@ class SequentialMethod:
             return self.done("infeasible", message=why)
         return self.done("failed", message=default)
 
-    def polished(self, W_guess: NDArray[np.float64]) -> Solution | None:
-        """The solve's result if the Newton polish from ``W_guess`` is certified and exact."""
-        pol = polish.polish(self.problem, W_guess, self.geometry, checked=True)
+    def polished(self, W_guess: NDArray[np.float64], s_guess: float | None = None):
+        """The solve's result if the Newton polish from ``W_guess`` is certified and exact.
+
+        ``s_guess``: the guess's margin scale (``max_margin``).
+        """
+        pol = polish.polish(self.problem, W_guess, self.geometry, checked=True, margin=s_guess)
         if pol is None:
             return None
         info = {
@@ -305,8 +308,10 @@ class SequentialMethod:
             "kkt_residual": pol.kkt_residual,
             "released": [list(r) for r in pol.released],
         }
-        self.st.history.append(float(pol.wrenches[:, :, 2].sum()))  # min_normal_force
-        sol = self.done("optimal", pol.wrenches, converged=True, newton_=info, only_if_found=True)
+        self.st.history.append(objective_value(self.problem, pol.wrenches, pol.margin))
+        sol = self.done(
+            "optimal", pol.wrenches, pol.margin, converged=True, newton_=info, only_if_found=True
+        )
         if sol is None:
             self.st.history.pop()
         return sol
@@ -349,7 +354,7 @@ class SequentialMethod:
                 )
             )
         if self.use_newton:
-            sol = self.polished(start)
+            sol = self.polished(start, prog.margin(raw.x))
             if sol is not None:
                 raise _Done(sol)
         return start, f_ref, cap, prog
@@ -643,7 +648,7 @@ class SequentialMethod:
             return end.solution
         st.W, st.s = prog.wrenches(raw.x), prog.margin(raw.x)
         if self.use_newton:
-            sol = self.polished(st.W)  # the first exact-feasible iterate: closer than the start
+            sol = self.polished(st.W, st.s)  # the first exact-feasible iterate: closer
             if sol is not None:
                 return sol
         self.begin(prog, None if y_first is None else start)
@@ -652,7 +657,7 @@ class SequentialMethod:
             # the steps stalled before their stopping test (e.g. at the programs' accuracy
             # for a grasp that needs a large squeeze): the polish from the last iterate may
             # certify it
-            sol = self.polished(st.W)
+            sol = self.polished(st.W, st.s)
             if sol is not None:
                 return sol
         return self.done("optimal", st.W, st.s, converged=st.converged)
@@ -661,7 +666,9 @@ class SequentialMethod:
 def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
     """Sequential conic programs, then the global check of co-located patches.
 
-    :func:`solve_sequential_local` gives a local answer; where variable patches are
+    :func:`solve_sequential_local` gives a local answer (one that stalled before
+    ``max_iter`` is confirmed or improved by IPOPT:
+    :func:`grasp.solvers.global_check.confirm_stalled`); where variable patches are
     co-located, :func:`grasp.solvers.global_check.concentrate_colocated` re-solves with
     the force concentrated on each (same options) and keeps the best verified answer.
 
@@ -669,15 +676,13 @@ def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
         problem: The problem.
         options: Those of :func:`solve_sequential_local`.
     """
-    from grasp.solvers.global_check import concentrate_colocated
+    from grasp.solvers.global_check import concentrate_colocated, confirm_stalled
 
+    tol = options.get("check_tol", CHECK_TOL)
     sol = solve_sequential_local(problem, **options)
-    return concentrate_colocated(
-        problem,
-        sol,
-        lambda p: solve_sequential_local(p, **options),
-        options.get("check_tol", CHECK_TOL),
-    )
+    if sol.extras.get("conic_programs", 0) < options.get("max_iter", 100):
+        sol = confirm_stalled(problem, sol, tol)  # stalled, not stopped by max_iter
+    return concentrate_colocated(problem, sol, lambda p: solve_sequential_local(p, **options), tol)
 
 
 def solve_sequential_local(
