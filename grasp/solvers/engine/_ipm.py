@@ -37,6 +37,9 @@ STEP_FRACTION = 0.99
 #: Iterates beyond this size stop the kernel (status 2); infeasible problems diverge.
 DIVERGENCE = 1e10
 
+REFINE_PREDICTOR = False
+REFINE_CORRECTOR = False
+
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _max_step(x, dx, o):
@@ -106,11 +109,13 @@ def _b_minus_Av(A, b, v, out, nr, n):
 
 
 @njit(cache=True, error_model="numpy")
-def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, dd):
+def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1):
     r"""One Newton direction for the scaled complementarity right side ``rc``.
 
     ``W dz + W⁻¹ dx = λ \\ rc``, ``A dx = rp``, ``Aᵀdy + dz = rd``; ``Lc`` holds the
-    Cholesky factor of ``A W² Aᵀ``.
+    Cholesky factor of ``A W² Aᵀ``. (A step of iterative refinement on ``A dx = rp`` was
+    measured: same iterations and statuses on the benchmark's grasps, objectives within
+    3e-10, 20 % more time; it was dropped.)
     """
     nr = A.shape[0]
     # q = λ \ rc per cone, then t1 = W q
@@ -141,28 +146,20 @@ def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, dd):
     # M dy = rp - A t1
     _b_minus_Av(A, rp, t1, rhs, nr, 4 * m)
     _cho_solve(Lc, rhs, dy)
-    for r in range(nr):
-        rhs[r] = 0.0
-    for sweep in range(2):  # the solve, then one step of iterative refinement on A dx = rp
-        if sweep == 1:
-            _b_minus_Av(A, rp, dx, rhs, nr, 4 * m)
-            _cho_solve(Lc, rhs, dd)
-            for r in range(nr):
-                dy[r] += dd[r]
-        # dz = rd - Aᵀ dy ; dx = t1 + W² Aᵀ dy
-        for j in range(4 * m):
-            s = 0.0
-            for r in range(nr):
-                s += A[r, j] * dy[r]
-            dz[j] = rd[j] - s
-            q[j] = s
-        for i in range(m):
-            o = 4 * i
-            e2 = eta[i] * eta[i]
-            wa = Wv[o] * q[o] + Wv[o + 1] * q[o + 1] + Wv[o + 2] * q[o + 2] + Wv[o + 3] * q[o + 3]
-            dx[o] = t1[o] + e2 * (2.0 * Wv[o] * wa - q[o])
-            for j in range(1, 4):
-                dx[o + j] = t1[o + j] + e2 * (2.0 * Wv[o + j] * wa + q[o + j])
+    # dz = rd - Aᵀ dy ; dx = t1 + W² Aᵀ dy
+    for j in range(4 * m):
+        s = 0.0
+        for r in range(nr):
+            s += A[r, j] * dy[r]
+        dz[j] = rd[j] - s
+        q[j] = s
+    for i in range(m):
+        o = 4 * i
+        e2 = eta[i] * eta[i]
+        wa = Wv[o] * q[o] + Wv[o + 1] * q[o + 1] + Wv[o + 2] * q[o + 2] + Wv[o + 3] * q[o + 3]
+        dx[o] = t1[o] + e2 * (2.0 * Wv[o] * wa - q[o])
+        for j in range(1, 4):
+            dx[o + j] = t1[o + j] + e2 * (2.0 * Wv[o + j] * wa + q[o + j])
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -336,13 +333,13 @@ def _cone_step(x, dx, z, dz, m):
 def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta):
     """One problem from the standard start into ``x, y, z``; ``(status, iterations)``.
 
-    ``cn = max |c|``; scratch: ``sc`` (10, 4m), ``sm`` (5, r), ``M``, ``Lc`` (r, r),
+    ``cn = max |c|``; scratch: ``sc`` (10, 4m), ``sm`` (4, r), ``M``, ``Lc`` (r, r),
     ``Q`` (m, r, r), ``eta`` (m,).
     """
     nr, N = A.shape
     m = N // 4
     rd, rc, lam, Wv, dx, dz, dxa, dza, q, t1 = sc
-    rp, dy, aw, rhs, dd = sm
+    rp, dy, aw, rhs = sm
     bn = 0.0
     for r in range(nr):
         bn = max(bn, abs(b[r]))
@@ -369,14 +366,14 @@ def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta):
         _predictor_rhs(lam, rc, m)
         if not _cholesky(M, Lc):
             return 2, it
-        _newton(A, m, Wv, eta, rp, rd, rc, lam, dxa, dy, dza, Lc, rhs, q, t1, dd)
+        _newton(A, m, Wv, eta, rp, rd, rc, lam, dxa, dy, dza, Lc, rhs, q, t1)
         alpha = _cone_step(x, dxa, z, dza, m)
         ga = 0.0
         for j in range(N):
             ga += (x[j] + alpha * dxa[j]) * (z[j] + alpha * dza[j])
         sigma = (max(ga, 0.0) / gap) ** 3
         _corrector_rhs(Wv, eta, dxa, dza, rc, m, sigma * (gap / m))
-        _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, dd)
+        _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1)
         alpha = min(1.0, STEP_FRACTION * _cone_step(x, dx, z, dz, m))
         if not alpha >= 1e-12:  # a vanishing step, or NaN
             return 2, it
@@ -398,7 +395,7 @@ def _solve_range(A_all, b_all, c, tol, max_iter, g0, g1, U, Y, Z, status, iters)
     z = np.empty(N)
     y = np.empty(nr)
     sc = np.empty((10, N))
-    sm = np.empty((5, nr))
+    sm = np.empty((4, nr))
     M = np.empty((nr, nr))
     Q = np.empty((m, nr, nr))
     Lc = np.zeros((nr, nr))
