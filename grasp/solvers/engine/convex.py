@@ -99,12 +99,14 @@ def solve_rows(
     threads: int = 1,
     arms: NDArray[np.float64] | None = None,
     tilt: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+    tol: float = TOLERANCE,
 ) -> dict[str, NDArray]:
     """Run the kernel on every (grasp, case) pair.
 
     ``arms`` (n, K, k) [m], if given, replaces the torsion arms of the contacts that have
     torsion, per grasp and case (the frozen patches of :mod:`grasp.solvers.engine.exact`);
-    the template's models then give only μ and which contacts have torsion. ``tilt``
+    the template's models then give only μ and which contacts have torsion; ``tol`` the
+    kernel's relative tolerance. ``tilt``
     ``(β, f̄)`` (each (n, K, k), β dimensionless, f̄ [N]) with ``arms`` tilts each cone's
     axis: ``‖(f_t, m_z/e_i)‖ ≤ (μ_i + β_i) f_z − β_i f̄_i`` (still one Lorentz cone in
     ``u_i0 = (μ_i + β_i) f_z − β_i f̄_i``, with a per-row objective).
@@ -150,7 +152,7 @@ def solve_rows(
         np.ascontiguousarray(A_all),
         np.ascontiguousarray(b.reshape(n * K, 6)),
         np.ascontiguousarray(c),
-        TOLERANCE,
+        tol,
         MAX_ITER,
         threads,
     )

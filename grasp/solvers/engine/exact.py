@@ -34,6 +34,12 @@ from grasp.solvers.formulations import formulation_of
 #: another sweep and polish, up to :data:`MAX_SWEEPS` solves in all.
 SWEEPS = 2
 
+#: Relative tolerance of the first sweep's interior-point solves: they only start the
+#: second, tilted, sweep (measured on the benchmark's 4000 rows: 19.2 instead of 23.6
+#: interior-point iterations per row, the same certified optima to 1e-13; the rest of
+#: the sweeps keep the core's 1e-9, which the polish's active set needs).
+FIRST_SWEEP_TOLERANCE = 1e-4
+
 #: Largest number of frozen-patch solves per row.
 MAX_SWEEPS = 8
 
@@ -91,7 +97,14 @@ def solve_rows(
         arms = np.where(power, coef * np.maximum(fbar[todo], MIN_FORCE) ** gam, fixed_arm)
         tilt = (beta[todo], fbar[todo])
         rows = convex.solve_rows(
-            template, G[todo], lengths[todo], loads[todo], threads, arms=arms, tilt=tilt
+            template,
+            G[todo],
+            lengths[todo],
+            loads[todo],
+            threads,
+            arms=arms,
+            tilt=tilt,
+            tol=FIRST_SWEEP_TOLERANCE if sweep == 0 else convex.TOLERANCE,
         )
         iters[todo] += rows["iterations"]
         fbar[todo] = rows["wrenches"][..., 2]
