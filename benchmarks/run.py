@@ -24,11 +24,11 @@ data, solving, building the checked Solution):
 - ``g_batched_convex``: ``solve_contact_sets(..., engine="batched")`` on ``--batch-n``
   distinct seeded fixed-patch grasps (the compiled interior-point core of
   :mod:`grasp.solvers.engine`), with its agreement with (c)'s one-by-one solves;
-- ``h_batched_exact``: the same on the power-law model (frozen-patch sweeps and the batched
+- ``h_batched_exact``: the same on the power-law model (tilted frozen-patch sweeps and the batched
   Newton polish), agreement with (d); the hemicylinder model beside it
   (``hemicylinder_*`` fields, the reference path: one sequential solve per grasp);
 - ``i_batched_gradients``: (g) with ``gradients=True``; ``cost_vs_solve`` is its time over
-  (g)'s, and ``exact_cost_vs_solve`` the same for (h).
+  (g)'s, and ``exact_cost_vs_solve`` the same for (h) (each the fastest of 3 rounds).
 
 With ``--reliability N`` (default 100) the JSON also has ``"reliability"``: N random grasps
 statuses checked by an independent NLP (:mod:`benchmarks.reliability`).
@@ -333,7 +333,7 @@ def bench_g_h_i(n_batch: int, singles_convex, singles_exact) -> list[dict]:
     i["cost_vs_solve"] = best_i / best
     i["degenerate_rate"] = float(np.mean(i_res.degenerate))
     best_ie, _, ie_res = _batch_rounds(
-        lambda: solve_contact_sets(exact_t, P, R, W, engine="batched", gradients=True), 1
+        lambda: solve_contact_sets(exact_t, P, R, W, engine="batched", gradients=True)
     )
     i["exact_cost_vs_solve"] = best_ie / best_h
     i["exact_degenerate_rate"] = float(np.mean(ie_res.degenerate))
