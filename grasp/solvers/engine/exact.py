@@ -40,6 +40,13 @@ SWEEPS = 2
 #: the sweeps keep the core's 1e-9, which the polish's active set needs).
 FIRST_SWEEP_TOLERANCE = 1e-4
 
+#: A contact using at least 1 − this of its tilted frozen cone is active in the polish. A
+#: sweep's point is not yet the exact one, so a contact the exact optimum presses onto its
+#: limit can be just inside it there; with the polish's default 1e-4, 21 % of the
+#: benchmark's rows needed a third sweep, with 3e-3 2 % (a contact wrongly taken as
+#: active gets κ < 0 and its row is rejected, as before).
+ACTIVE_TOLERANCE = 3e-3
+
 #: Largest number of frozen-patch solves per row.
 MAX_SWEEPS = 8
 
@@ -112,7 +119,13 @@ def solve_rows(
         if sweep + 1 < SWEEPS:
             continue
         Wp, nup, ok, zero = kkt.polish(
-            models, G[todo], rows["wrenches"], loads[todo], rows["released"], rows["nu"]
+            models,
+            G[todo],
+            rows["wrenches"],
+            loads[todo],
+            rows["released"],
+            rows["nu"],
+            active_tolerance=ACTIVE_TOLERANCE,
         )
         acc = rows["solved"] & np.all(ok, axis=1)
         idx = todo[acc]

@@ -63,6 +63,7 @@ def polish(
     loads: NDArray[np.float64],
     released: NDArray[np.bool_],
     nu0: NDArray[np.float64],
+    active_tolerance: float = ACTIVE_TOLERANCE,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
     """Polish (n, K) rows (module docstring).
 
@@ -73,6 +74,8 @@ def polish(
         loads: (n, K, 6) loads [N, N·m].
         released: (n, K, k) contacts treated as released.
         nu0: (n, K, 6) starting equilibrium multipliers.
+        active_tolerance: A contact using at least 1 − this of its limit surface at ``W``
+            is treated as active.
 
     Returns:
         ``(W, ν (n, K, 6), ok (n, K), zero_multiplier (n, K))``: polished wrenches and
@@ -92,7 +95,7 @@ def polish(
     e0 = _arm(C, gam, np.maximum(Wf[..., 2], 1e-12))
     t = Wf[..., 5] / e0
     util = np.sqrt(Wf[..., 0] ** 2 + Wf[..., 1] ** 2 + t**2) / (mu * np.maximum(Wf[..., 2], 1e-300))
-    active = (util >= 1.0 - ACTIVE_TOLERANCE) & ~rel
+    active = (util >= 1.0 - active_tolerance) & ~rel
     N = 5 * k + 6
     x = np.zeros((B, N))
     x[:, : 4 * k] = Wf[..., list(COMPONENTS)].reshape(B, 4 * k)
