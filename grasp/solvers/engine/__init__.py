@@ -274,15 +274,17 @@ def solve_sets(
         if np.any(found) and kkt.model_constants(template.models) is not None:
             # Newton on the exact KKT system at the solution's active set: multipliers
             # (and wrenches) to machine precision for the envelope formulas
-            idx = np.flatnonzero(found)
+            # (a slice, not a copy, when every row is optimal)
+            idx = slice(None) if found.all() else np.flatnonzero(found)
             fz = Wg[idx][..., 2]
             rel = fz <= gradients.RELEASED_FRACTION * np.maximum(
                 fz.max(axis=2, keepdims=True), 1e-300
             )
             Wp, nup, ok, zero = kkt.polish(template.models, G[idx], Wg[idx], Wx[idx], rel, nu[idx])
             good = np.all(ok, axis=1)
-            Wg[idx[good]] = Wp[good]
-            nu[idx[good]] = nup[good]
+            rows = np.arange(n)[idx][good]
+            Wg[rows] = Wp[good]
+            nu[rows] = nup[good]
             degenerate[idx] = ~good | np.any(zero | np.any(rel, axis=2), axis=1)
         nu = np.where(found[:, None, None], nu, np.nan)
         dp, dR = gradients.envelope(P, R, template.origin_world, Wg, nu)

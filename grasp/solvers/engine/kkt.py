@@ -89,7 +89,9 @@ def polish(
     n, K, k = W.shape[:3]
     B = n * K
     Wf = W.reshape(B, k, 6)
-    Gc = np.repeat(G, K, axis=0)[:, :, :, list(COMPONENTS)]  # (B, k, 6, 4)
+    Gc = G[:, :, :, list(COMPONENTS)]  # (B, k, 6, 4)
+    if K > 1:
+        Gc = np.repeat(Gc, K, axis=0)
     w = loads.reshape(B, 6)
     rel = released.reshape(B, k)
     e0 = _arm(C, gam, np.maximum(Wf[..., 2], 1e-12))
