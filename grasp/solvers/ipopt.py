@@ -120,7 +120,8 @@ def _contact_block(nlp: _Nlp, sc: _Scales, name: str, i: int, c: Any, w: Any) ->
     v = ca.SX.sym(name, 6)
     lo, hi = c.normal_force_bounds
     eps, b, e = sc.eps, sc.b_ref[i], sc.e_ref[i]
-    lb = [-ca.inf, -ca.inf, max(eps, lo), -ca.inf, -ca.inf, -ca.inf]
+    f_lo = max(eps, lo) if hi is None else min(max(eps, lo), hi)  # an upper bound below ε
+    lb = [-ca.inf, -ca.inf, f_lo, -ca.inf, -ca.inf, -ca.inf]
     ub = [ca.inf, ca.inf, hi if hi is not None else ca.inf, ca.inf, ca.inf, ca.inf]
     if w is not None:
         guess = [
@@ -168,8 +169,11 @@ def _case_rows(nlp: _Nlp, problem: GraspProblem, kk: int, lam_k: list, s_var, z_
     effort = 0
     if tau is not None:
         if problem.torque_limits is not None:
+            # |τ + τ_0| ≤ τ_max as (τ + τ_0)/τ_max ∈ [−1, 1] (GraspProblem.torque_bounds)
             nj = problem.n_joints
-            nlp.rows(tau / ca.DM(problem.torque_limits), [-1.0] * nj, [1.0] * nj)
+            offset = problem.joint_torque_offset
+            total = tau if offset is None else tau + ca.DM(offset)
+            nlp.rows(total / ca.DM(problem.torque_limits), [-1.0] * nj, [1.0] * nj)
         effort = ca.sumsqr(tau)
     fz_case = [lam[2] for lam in lam_k]
     if problem.normal_force_budget is not None:
