@@ -1,6 +1,6 @@
 """The compiled Newton function of the polish: damped Newton steps on the masked KKT system.
 
-One CasADi function per *key* (:attr:`grasp.solvers.polish.block.Block.key`: the contacts'
+One CasADi function per *key* (``Block.key`` of :mod:`grasp.solvers.polish.block`: the contacts'
 arm forms and tipping, the numbers of equilibrium rows, linear limits and extra unknowns,
 and whether the objective is quadratic), built on first use and kept for the process; each
 thread evaluates it through its own buffer (:func:`evaluator`). The numbers (equilibrium,
