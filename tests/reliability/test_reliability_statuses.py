@@ -16,6 +16,10 @@ from grasp.grasping.problem import Contact, GraspProblem, contact_frame, pinch
 from grasp.solvers import Residuals, Solution, solve
 from grasp.solvers.batch import solve_contact_sets
 
+# loads from 1e-12 to 1e8 N and fingertips down to 1e-30 m on purpose: their plausibility
+# warnings are expected here (tests/test_plausibility.py tests the warnings themselves)
+pytestmark = pytest.mark.filterwarnings("ignore::grasp.errors.PlausibilityWarning")
+
 TIP = Hemisphere(0.0076, "RTV 23")
 
 

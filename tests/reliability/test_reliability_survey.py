@@ -11,12 +11,14 @@ The checker itself is tested first: it must catch planted wrong answers.
 
 import collections
 import os
+import warnings
 
 import pytest
 from checker import classify
 from generator import random_grasp
 
 from grasp.contact.fingertips import Hemisphere
+from grasp.errors import PlausibilityWarning
 from grasp.grasping.problem import pinch
 from grasp.solvers import Solution, solve
 
@@ -36,7 +38,10 @@ def _survey(seeds, explore: bool = False) -> tuple[collections.Counter, list]:
     bad = []
     for s in seeds:
         p = random_grasp(s)
-        sol = solve(p)
+        with warnings.catch_warnings():
+            # random grasps include extreme patches on purpose (the warnings are tested apart)
+            warnings.simplefilter("ignore", PlausibilityWarning)
+            sol = solve(p)
         v = classify(p, sol, seed=s, explore=explore)
         counts[v.kind] += 1
         counts[f"status {sol.status}"] += 1
