@@ -2,10 +2,11 @@
 
 The 3000-grasp survey of this session found 8 grasps (all with hemicylinders or power-law
 patches at large forces) where the sequential steps stalled a few programs before their
-stopping test and the answer was ``"feasible"``. IPOPT started at the stalled point
-(:func:`grasp.solvers.global_check.confirm_stalled`) reaches a KKT point within 1e-6 of it
-for 6 of them; those are now ``"optimal"`` (a local certificate), checked here by the
-independent NLP of checker.py.
+stopping test and the answer was ``"feasible"``. With the polish package covering
+hemicylinders, one of them (seed 2099) still stalls; IPOPT started at the stalled point
+(:func:`grasp.solvers.global_check.confirm_stalled`) reaches a KKT point within 1e-6 of
+it, so it is ``"optimal"`` (a local certificate), checked here by the independent NLP of
+checker.py. The confirmation itself is also tested on a point stopped early on purpose.
 """
 
 import pytest
@@ -15,7 +16,7 @@ from generator import random_grasp
 from grasp.contact.fingertips import Hemisphere
 from grasp.grasping.problem import pinch
 from grasp.solvers import solve
-from grasp.solvers.global_check import CONFIRM_RTOL
+from grasp.solvers.global_check import CONFIRM_RTOL, confirm_stalled
 from grasp.solvers.scaling import needs_rescaling, solve_rescaled
 from grasp.solvers.sequential import solve_sequential_local
 from grasp.solvers.solution import CHECK_TOL
@@ -23,7 +24,7 @@ from grasp.solvers.solution import CHECK_TOL
 pytestmark = pytest.mark.filterwarnings("ignore::grasp.errors.PlausibilityWarning")
 
 #: Survey grasps whose sequential solve stalls before max_iter.
-STALLED = (958, 2099, 2911)
+STALLED = (2099,)
 
 
 @pytest.mark.parametrize("seed", STALLED)
@@ -43,6 +44,23 @@ def test_stalled_answers_are_confirmed_and_never_worse(seed):
     assert kkt - sol.objective <= CONFIRM_RTOL * max(1.0, abs(sol.objective))
     v = classify(p, sol, seed=seed, starts=3)
     assert v.kind == "ok", v
+
+
+def test_the_confirmation_never_makes_a_point_worse():
+    # a point stopped after two programs (not stationary): IPOPT from it reaches a lower
+    # KKT point, which is returned; the objective never rises
+    tip = Hemisphere(0.0076, "RTV 23")
+    for w in ([0, 0, -2, 0.01, 0, 0], [0.5, 0, -2, 0.02, 0.01, 0]):
+        p = pinch(0.04, model="power_law", fingertip=tip, friction=0.8, wrench=w)
+        early = solve_sequential_local(p, newton=False, max_iter=2)
+        assert early.status == "feasible"
+        sol = confirm_stalled(p, early, CHECK_TOL)
+        assert sol.status == "optimal" and sol.verify().ok
+        assert sol.objective <= early.objective
+        assert sol.extras["confirmed"]["kkt_objective"] == sol.objective
+        assert classify(p, sol, starts=3).kind == "ok"
+    # anything but "feasible" is returned as it is
+    assert confirm_stalled(p, sol, CHECK_TOL) is sol
 
 
 def test_a_run_stopped_by_max_iter_stays_feasible():
