@@ -58,13 +58,18 @@ TILT_FRACTION = 0.1
 
 
 def unsupported(template: GraspProblem) -> str:
-    """Why this path cannot take ``template`` ("" if it can)."""
+    """Why this path cannot take ``template`` ("" if it can).
+
+    Templates with hemicylinder contacts go to :mod:`grasp.solvers.engine.tipping`.
+    """
+    if kkt.model_constants(template.models) is None:
+        from grasp.solvers.engine import tipping
+
+        return tipping.unsupported(template)
     if template.objective != "min_normal_force":
         return f"objective {template.objective!r}"
     if template.has_hand or template.normal_force_budget is not None:
         return "hand data or a budget"
-    if kkt.model_constants(template.models) is None:
-        return "a contact model other than point, fixed patch (ellipsoid) or power law"
     for c in template.contacts:
         if c.normal_force_bounds != (0.0, None):
             return f"normal-force bounds on contact {c.name!r}"
@@ -81,9 +86,14 @@ def solve_rows(
     """Sweeps and polish of every row (module docstring).
 
     Returns ``wrenches``, ``nu``, ``solved``, ``iterations`` and ``degenerate`` per grasp,
-    like :func:`grasp.solvers.engine.convex.solve_rows`.
+    like :func:`grasp.solvers.engine.convex.solve_rows`. Templates with hemicylinder
+    contacts are solved by :func:`grasp.solvers.engine.tipping.solve_rows`.
     """
     models = template.models
+    if kkt.model_constants(models) is None:
+        from grasp.solvers.engine import tipping
+
+        return tipping.solve_rows(template, G, lengths, loads, threads)
     n, k = G.shape[:2]
     K = loads.shape[1]
     consts = [formulation_of(m).power_constants(m) for m in models]  # power-law disks only

@@ -1,0 +1,303 @@
+"""Compiled KKT Newton polish with tipping limits (numba), row by row.
+
+The polish of :mod:`grasp.solvers.engine.tipping`: per grasp and load case the unknowns are
+the six local wrench components ``v_i = (f_x, f_y, f_z, m_x, m_y, m_z)`` of every contact,
+the equilibrium multiplier ``ν`` (6) and three multipliers ``κ_i = (κ_φ, κ_x, κ_y)`` per
+contact, ``N = 9k + 6`` in all. The constraints of contact i (theory §4-5), each ``≤ 0``:
+
+- ``φ = f_x² + f_y² + (m_z/e(f_z))² − μ² f_z²`` (the limit surface; no ``m_z`` term for a
+  contact without torsion);
+- ``s_x m_x/b − f_z`` and ``s_y m_y/b − a(f_z) f_z/b`` (a hemicylinder's tipping limits
+  ``|m_x| ≤ b f_z``, ``|m_y| ≤ a(f_z) f_z``, ``a = c f^γ``, on the side ``s = ±1`` where
+  they are active).
+
+Arm forms: 0 the power law ``e = C f^γ`` (parameters ``(C, γ, ·)``; point contacts and fixed
+patches are ``γ = 0``), 1 the Hertz rectangle ``e = b · ratio(a(f)/b)`` (parameters
+``(c, γ, b)``), evaluated with the 96-point Gauss rule of
+:func:`grasp.contact.patch.rectangle_torsion_arm` and its exact derivatives.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from grasp.solvers.engine._ipm import _cholesky
+from grasp.solvers.engine._kkt_nb import ROUNDING, _gauss
+
+
+@njit(cache=True, error_model="numpy")
+def arm(form, p0, p1, p2, f, nodes, weights):
+    """``(e, de/df, d²e/df²)`` [m, m/N, m/N²] of one contact at ``f > 0`` (module docstring)."""
+    if form == 0:
+        e = p0 * f**p1
+        return e, p1 * e / f, p1 * (p1 - 1.0) * e / (f * f)
+    a = p0 * f**p1
+    b = p2
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for j in range(nodes.shape[0]):
+        tj = nodes[j]
+        wj = weights[j]
+        x = a * tj
+        d = np.sqrt(x * x + b * b)
+        lg = np.log((b + d) / x)
+        s0 += wj * (b * d + x * x * lg)
+        s1 += wj * tj * (2.0 * x * lg)
+        s2 += wj * tj * tj * (2.0 * lg - 2.0 * b / d)
+    norm = b * np.pi / 2.0
+    a_f = p1 * a / f
+    a_ff = p1 * (p1 - 1.0) * a / (f * f)
+    return s0 / norm, s1 / norm * a_f, s2 / norm * a_f * a_f + s1 / norm * a_ff
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def arm_table(form, par, Fz, nodes, weights):
+    """``(e, de/df)`` of every contact at forces ``Fz`` (B, k) > 0 (sweeps' frozen arms)."""
+    B, k = Fz.shape
+    E = np.empty((B, k))
+    E1 = np.empty((B, k))
+    for b in prange(B):
+        for i in range(k):
+            e, e1, _ = arm(form[i], par[i, 0], par[i, 1], par[i, 2], Fz[b, i], nodes, weights)
+            E[b, i] = e
+            E1[b, i] = e1
+    return E, E1
+
+
+@njit(cache=True, error_model="numpy")
+def _fixed(c, rel, tor, tip):
+    """Whether component c of a contact is held at zero (released, or not transmitted)."""
+    return rel or (c == 5 and not tor) or ((c == 3 or c == 4) and not tip)
+
+
+@njit(cache=True, error_model="numpy")
+def _assemble(x, Gc, w, mu, form, par, tor, tip, rel, act, sgn, k, nodes, weights, F, J, grad):
+    """Residual F and Jacobian J of one row; ``grad`` (k, 3, 6) the constraint gradients."""
+    N = x.shape[0]
+    o_nu = 6 * k
+    o_k = 6 * k + 6
+    for a in range(N):
+        F[a] = 0.0
+        for b in range(N):
+            J[a, b] = 0.0
+    for r in range(6):
+        F[o_nu + r] = w[r]
+    for i in range(k):
+        base = 6 * i
+        for r in range(6):
+            for c in range(6):
+                F[o_nu + r] += Gc[i, r, c] * x[base + c]
+                J[o_nu + r, base + c] = Gc[i, r, c]
+        fx, fy, fz, mx, my, mz = (
+            x[base],
+            x[base + 1],
+            x[base + 2],
+            x[base + 3],
+            x[base + 4],
+            x[base + 5],
+        )
+        f = max(fz, 1e-12)
+        m2 = mu[i] * mu[i]
+        for j in range(3):
+            for c in range(6):
+                grad[i, j, c] = 0.0
+        phi0 = 0.0
+        phi1 = 0.0
+        phi2 = 0.0
+        h22 = 0.0
+        h25 = 0.0
+        h55 = 0.0
+        grad[i, 0, 0] = 2.0 * fx
+        grad[i, 0, 1] = 2.0 * fy
+        grad[i, 0, 2] = -2.0 * m2 * fz
+        phi0 = fx * fx + fy * fy - m2 * fz * fz
+        h22 = -2.0 * m2
+        if tor[i]:
+            e, e1, e2 = arm(form[i], par[i, 0], par[i, 1], par[i, 2], f, nodes, weights)
+            Ei = 1.0 / (e * e)
+            E1 = -2.0 * e1 / (e * e * e)
+            E2 = 6.0 * e1 * e1 / (e * e * e * e) - 2.0 * e2 / (e * e * e)
+            phi0 += mz * mz * Ei
+            grad[i, 0, 2] += mz * mz * E1
+            grad[i, 0, 5] = 2.0 * mz * Ei
+            h22 += mz * mz * E2
+            h25 = 2.0 * mz * E1
+            h55 = 2.0 * Ei
+        hy = 0.0
+        if tip[i]:
+            cb = par[i, 0] / par[i, 2]
+            g = par[i, 1]
+            phi1 = sgn[i, 0] * mx / par[i, 2] - fz
+            grad[i, 1, 2] = -1.0
+            grad[i, 1, 3] = sgn[i, 0] / par[i, 2]
+            phi2 = sgn[i, 1] * my / par[i, 2] - cb * f ** (1.0 + g)
+            grad[i, 2, 2] = -cb * (1.0 + g) * f**g
+            grad[i, 2, 4] = sgn[i, 1] / par[i, 2]
+            hy = -cb * (1.0 + g) * g * f ** (g - 1.0)
+        for c in range(6):
+            row = base + c
+            if _fixed(c, rel[i], tor[i], tip[i]):
+                F[row] = x[row]
+                J[row, row] = 1.0
+                continue
+            s = 1.0 if c == 2 else 0.0
+            for r in range(6):
+                s += Gc[i, r, c] * x[o_nu + r]
+                J[row, o_nu + r] = Gc[i, r, c]
+            for j in range(3):
+                s += x[o_k + 3 * i + j] * grad[i, j, c]
+                J[row, o_k + 3 * i + j] = grad[i, j, c]
+            F[row] = s
+        k0 = x[o_k + 3 * i]
+        ky = x[o_k + 3 * i + 2]
+        if not rel[i]:
+            J[base, base] += 2.0 * k0
+            J[base + 1, base + 1] += 2.0 * k0
+            J[base + 2, base + 2] += k0 * h22 + ky * hy
+            if tor[i]:
+                J[base + 2, base + 5] += k0 * h25
+                J[base + 5, base + 2] += k0 * h25
+                J[base + 5, base + 5] += k0 * h55
+        for j in range(3):
+            row = o_k + 3 * i + j
+            if act[i, j] and not rel[i] and (j == 0 or tip[i]):
+                F[row] = phi0 if j == 0 else (phi1 if j == 1 else phi2)
+                for c in range(6):
+                    J[row, base + c] = grad[i, j, c]
+            else:
+                F[row] = x[row]
+                J[row, row] = 1.0
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def newton_rows(
+    X, Gc, W, mu, form, par, tor, tip, REL, ACT, SGN, k, nodes, weights, steps, tol, chunks
+):
+    """Newton on every row of ``X`` (B, N) in place; the final max |F| per row.
+
+    Rows stop when ``max |F| ≤ tol``; a singular Jacobian leaves NaN in the row.
+    """
+    B = X.shape[0]
+    res = np.empty(B)
+    chunks = max(1, min(chunks, B))
+    for ch in prange(chunks):
+        b0 = (B * ch) // chunks
+        b1 = (B * (ch + 1)) // chunks
+        N = X.shape[1]
+        F = np.empty(N)
+        J = np.empty((N, N))
+        dx = np.empty(N)
+        nz = np.empty(N, dtype=np.int64)
+        grad = np.empty((k, 3, 6))
+        for b in range(b0, b1):
+            x = X[b]
+            fmax = np.inf
+            for step in range(steps + 1):
+                _assemble(
+                    x, Gc[b], W[b], mu, form, par, tor, tip, REL[b], ACT[b], SGN[b], k,
+                    nodes, weights, F, J, grad,
+                )  # fmt: skip
+                fmax = 0.0
+                for a in range(N):
+                    fmax = max(fmax, abs(F[a]))
+                if not fmax == fmax:
+                    fmax = np.inf
+                    break
+                if fmax <= tol or step == steps:
+                    break
+                for a in range(N):
+                    F[a] = -F[a]
+                if not _gauss(J, F, dx, nz):
+                    for a in range(N):
+                        x[a] = np.nan
+                    fmax = np.inf
+                    break
+                for a in range(N):
+                    x[a] += dx[a]
+            res[b] = fmax
+    return res
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def second_order_rows(
+    X, Gc, mu, form, par, tor, tip, REL, ACT, SGN, k, nodes, weights, penalty, chunks
+):
+    """``H/max|H| + ρ AᵀA ≻ 0`` on the wrench unknowns per row (a strict local minimum).
+
+    ``H`` the Hessian of the Lagrangian, ``A`` the rows of the equilibrium, the fixed
+    components and the active limits, each scaled to unit size; positive definiteness by a
+    Cholesky factorisation with a relative diagonal shift of ``ROUNDING`` (as
+    :func:`grasp.solvers.engine._kkt_nb.second_order_rows`).
+    """
+    B = X.shape[0]
+    out = np.zeros(B, dtype=np.bool_)
+    chunks = max(1, min(chunks, B))
+    for ch in prange(chunks):
+        b0 = (B * ch) // chunks
+        b1 = (B * (ch + 1)) // chunks
+        N = X.shape[1]
+        n6 = 6 * k
+        F = np.empty(N)
+        J = np.empty((N, N))
+        w0 = np.zeros(6)
+        A = np.empty((6 + 9 * k, n6))
+        M = np.empty((n6, n6))
+        L = np.zeros((n6, n6))
+        grad = np.empty((k, 3, 6))
+        for b in range(b0, b1):
+            rel = REL[b]
+            act = ACT[b]
+            _assemble(
+                X[b], Gc[b], w0, mu, form, par, tor, tip, rel, act, SGN[b], k, nodes,
+                weights, F, J, grad,
+            )  # fmt: skip
+            nrow = 0
+            for r in range(6):
+                for c in range(n6):
+                    A[nrow, c] = J[n6 + r, c]
+                nrow += 1
+            hmax = 0.0
+            for i in range(k):
+                for a in range(6):
+                    row = 6 * i + a
+                    fixed = _fixed(a, rel[i], tor[i], tip[i])
+                    for c in range(n6):
+                        M[row, c] = 0.0 if fixed else J[row, c]
+                        hmax = max(hmax, abs(M[row, c]))
+                    if fixed:
+                        for c in range(n6):
+                            A[nrow, c] = J[row, c]
+                        nrow += 1
+                for j in range(3):
+                    if act[i, j] and not rel[i] and (j == 0 or tip[i]):
+                        for c in range(n6):
+                            A[nrow, c] = J[n6 + 6 + 3 * i + j, c]
+                        nrow += 1
+            for r in range(nrow):
+                s = 0.0
+                for c in range(n6):
+                    s += A[r, c] * A[r, c]
+                s = np.sqrt(s) if s > 0.0 else 1.0
+                for c in range(n6):
+                    A[r, c] /= s
+            # M's stationarity rows hold G_iᵀ and ∇g_i in the ν and κ columns; only the
+            # wrench block (the Hessian of the Lagrangian) is kept
+            scale = max(hmax, 1e-12)
+            finite = True
+            for a in range(n6):
+                for c in range(n6):
+                    s = 0.0
+                    for r in range(nrow):
+                        s += A[r, a] * A[r, c]
+                    v = M[a, c] / scale + penalty * s
+                    finite = finite and np.isfinite(v)
+                    M[a, c] = v
+            dmax = 0.0
+            for a in range(n6):
+                dmax = max(dmax, M[a, a])
+            for a in range(n6):
+                M[a, a] += ROUNDING * dmax
+            out[b] = finite and _cholesky(M, L)
+    return out
