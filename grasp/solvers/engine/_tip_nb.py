@@ -67,14 +67,12 @@ def arm_table(form, par, Fz, nodes, weights):
 
 
 @njit(cache=True, error_model="numpy")
-def _fixed(c, rel, tor, tip):
-    """Whether component c of a contact is held at zero (released, or not transmitted)."""
-    return rel or (c == 5 and not tor) or ((c == 3 or c == 4) and not tip)
+def _assemble(x, Gc, w, mu, form, par, tor, tip, fix, tgt, act, sgn, k, nodes, weights, F, J, grad):
+    """Residual F and Jacobian J of one row; ``grad`` (k, 3, 6) the constraint gradients.
 
-
-@njit(cache=True, error_model="numpy")
-def _assemble(x, Gc, w, mu, form, par, tor, tip, rel, act, sgn, k, nodes, weights, F, J, grad):
-    """Residual F and Jacobian J of one row; ``grad`` (k, 3, 6) the constraint gradients."""
+    ``fix`` (k, 6): components held at ``tgt`` (6k) (released contacts, components a contact
+    does not transmit, and free components the others make redundant).
+    """
     N = x.shape[0]
     o_nu = 6 * k
     o_k = 6 * k + 6
@@ -138,8 +136,8 @@ def _assemble(x, Gc, w, mu, form, par, tor, tip, rel, act, sgn, k, nodes, weight
             hy = -cb * (1.0 + g) * g * f ** (g - 1.0)
         for c in range(6):
             row = base + c
-            if _fixed(c, rel[i], tor[i], tip[i]):
-                F[row] = x[row]
+            if fix[i, c]:
+                F[row] = x[row] - tgt[row]
                 J[row, row] = 1.0
                 continue
             s = 1.0 if c == 2 else 0.0
@@ -152,17 +150,21 @@ def _assemble(x, Gc, w, mu, form, par, tor, tip, rel, act, sgn, k, nodes, weight
             F[row] = s
         k0 = x[o_k + 3 * i]
         ky = x[o_k + 3 * i + 2]
-        if not rel[i]:
+        if not fix[i, 0]:
             J[base, base] += 2.0 * k0
+        if not fix[i, 1]:
             J[base + 1, base + 1] += 2.0 * k0
+        if not fix[i, 2]:
             J[base + 2, base + 2] += k0 * h22 + ky * hy
-            if tor[i]:
+            if tor[i] and not fix[i, 5]:
                 J[base + 2, base + 5] += k0 * h25
+        if tor[i] and not fix[i, 5]:
+            J[base + 5, base + 5] += k0 * h55
+            if not fix[i, 2]:
                 J[base + 5, base + 2] += k0 * h25
-                J[base + 5, base + 5] += k0 * h55
         for j in range(3):
             row = o_k + 3 * i + j
-            if act[i, j] and not rel[i] and (j == 0 or tip[i]):
+            if act[i, j]:
                 F[row] = phi0 if j == 0 else (phi1 if j == 1 else phi2)
                 for c in range(6):
                     J[row, base + c] = grad[i, j, c]
@@ -173,7 +175,7 @@ def _assemble(x, Gc, w, mu, form, par, tor, tip, rel, act, sgn, k, nodes, weight
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def newton_rows(
-    X, Gc, W, mu, form, par, tor, tip, REL, ACT, SGN, k, nodes, weights, steps, tol, chunks
+    X, Gc, W, mu, form, par, tor, tip, FIX, TGT, ACT, SGN, k, nodes, weights, steps, tol, chunks
 ):
     """Newton on every row of ``X`` (B, N) in place; the final max |F| per row.
 
@@ -196,7 +198,7 @@ def newton_rows(
             fmax = np.inf
             for step in range(steps + 1):
                 _assemble(
-                    x, Gc[b], W[b], mu, form, par, tor, tip, REL[b], ACT[b], SGN[b], k,
+                    x, Gc[b], W[b], mu, form, par, tor, tip, FIX[b], TGT[b], ACT[b], SGN[b], k,
                     nodes, weights, F, J, grad,
                 )  # fmt: skip
                 fmax = 0.0
@@ -222,7 +224,7 @@ def newton_rows(
 
 @njit(cache=True, parallel=True, error_model="numpy")
 def second_order_rows(
-    X, Gc, mu, form, par, tor, tip, REL, ACT, SGN, k, nodes, weights, penalty, chunks
+    X, Gc, mu, form, par, tor, tip, FIX, ACT, SGN, k, nodes, weights, penalty, chunks
 ):
     """``H/max|H| + ρ AᵀA ≻ 0`` on the wrench unknowns per row (a strict local minimum).
 
@@ -247,10 +249,10 @@ def second_order_rows(
         L = np.zeros((n6, n6))
         grad = np.empty((k, 3, 6))
         for b in range(b0, b1):
-            rel = REL[b]
+            fix = FIX[b]
             act = ACT[b]
             _assemble(
-                X[b], Gc[b], w0, mu, form, par, tor, tip, rel, act, SGN[b], k, nodes,
+                X[b], Gc[b], w0, mu, form, par, tor, tip, fix, X[b], act, SGN[b], k, nodes,
                 weights, F, J, grad,
             )  # fmt: skip
             nrow = 0
@@ -262,7 +264,7 @@ def second_order_rows(
             for i in range(k):
                 for a in range(6):
                     row = 6 * i + a
-                    fixed = _fixed(a, rel[i], tor[i], tip[i])
+                    fixed = fix[i, a]
                     for c in range(n6):
                         M[row, c] = 0.0 if fixed else J[row, c]
                         hmax = max(hmax, abs(M[row, c]))
@@ -271,7 +273,7 @@ def second_order_rows(
                             A[nrow, c] = J[row, c]
                         nrow += 1
                 for j in range(3):
-                    if act[i, j] and not rel[i] and (j == 0 or tip[i]):
+                    if act[i, j]:
                         for c in range(n6):
                             A[nrow, c] = J[n6 + 6 + 3 * i + j, c]
                         nrow += 1

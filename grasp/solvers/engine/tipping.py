@@ -288,7 +288,53 @@ def _start(C, x, Gc, v, e, act, sgn, k):
     x[:, 6 * k + 6 :] = np.where(act, kap, 0.0).reshape(x.shape[0], 3 * k)
 
 
-def _accept(C, x, Gc, rel, act, sgn, F_max, k, threads):
+def _fixed_set(C, Gc, keep, act):
+    """Components held fixed in the polish (B, k, 6), and which of them are redundant.
+
+    Fixed: those a contact does not transmit and every component of a released contact
+    (``keep`` False), held at zero; and *redundant* free components, held at their start.
+    A component is free when no active limit involves it (its stationarity row is
+    ``(e_z + G_iᵀν)_c = 0``, its column only in equilibrium); free columns that are linear
+    combinations of earlier free ones (rank test in unit-scaled columns, contact by
+    contact) make the KKT matrix singular: the optimal wrench is then not unique (as for
+    the tipping moments ``m_x`` of hemicylinders whose x axes are coplanar), and holding
+    them leaves the others' stationarity, which implies theirs.
+    """
+    B, k = keep.shape[:2]
+    free = keep.copy()
+    free[..., [0, 1, 5]] &= ~act[..., 0, None]
+    free[..., 2] &= ~np.any(act, axis=2)
+    free[..., 3] &= ~act[..., 1]
+    free[..., 4] &= ~act[..., 2]
+    frozen = np.zeros((B, k, 6), dtype=bool)
+    basis = np.zeros((B, 6, 6))
+    for i in range(k):
+        for c in range(6):
+            on = free[:, i, c]
+            if not np.any(on):
+                continue
+            g = Gc[:, i, :, c]
+            g = g / np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-300)
+            r = g - np.einsum("bjr,bj->br", basis, np.einsum("bjr,br->bj", basis, g))
+            nr = np.linalg.norm(r, axis=1)
+            new = on & (nr > RANK_TOLERANCE)
+            frozen[:, i, c] = on & ~new
+            slot = np.argmin(np.linalg.norm(basis, axis=2) > 0.0, axis=1)
+            rows = np.flatnonzero(new)
+            basis[rows, slot[rows]] = r[rows] / nr[rows, None]
+    return ~keep | frozen, frozen
+
+
+#: A free column whose part outside the span of earlier free columns is below this (unit
+#: columns) is redundant (:func:`_fixed_set`).
+RANK_TOLERANCE = 1e-9
+
+#: Largest reduced cost of a redundant free component (dimensionless: moments times their
+#: arm).
+REDUNDANT_TOLERANCE = 1e-8
+
+
+def _accept(C, x, Gc, rel, fix, frozen, act, sgn, F_max, k, threads):
     """Acceptance (module docstring) and the suggested active-set change per row."""
     from grasp.solvers.engine._tip_nb import second_order_rows
 
@@ -305,13 +351,20 @@ def _accept(C, x, Gc, rel, act, sgn, F_max, k, threads):
     ok = converged & np.all(rel | (fz > 0.0), axis=1)
     ok &= ~np.any(violated | negative, axis=(1, 2))
     ok &= _released_ok(C, x, Gc, rel, k)
+    # a redundant component held at its start must have zero reduced cost
+    z = np.einsum("bkrc,br->bkc", Gc, x[:, 6 * k : 6 * k + 6])
+    z[..., 2] += 1.0
+    e_c = np.ones((B, k, 6))
+    e_c[..., 3:5] = np.where(C["tip"], C["par"][:, 2], 1.0)[:, None]
+    e_c[..., 5] = e
+    ok &= ~np.any(frozen & (np.abs(z) * e_c > REDUNDANT_TOLERANCE), axis=(1, 2))
     if np.any(ok):
         args = (C["mu"], C["form"], C["par"], C["tor"], C["tip"])
         ok[ok] = second_order_rows(
             np.ascontiguousarray(x[ok]),
             np.ascontiguousarray(Gc[ok]),
             *args,
-            np.ascontiguousarray(rel[ok]),
+            np.ascontiguousarray(fix[ok]),
             np.ascontiguousarray(act[ok]),
             np.ascontiguousarray(sgn[ok]),
             k,
@@ -369,6 +422,8 @@ def polish(C, G, W, loads, released, nu0, threads=1):
     x0[:, : 6 * k] = v.reshape(B, 6 * k)
     x0[:, 6 * k : 6 * k + 6] = np.nan_to_num(nu0.reshape(B, 6))
     _start(C, x0, Gc, v, e, act, sgn, k)
+    fix, frozen = _fixed_set(C, Gc, keep, act)
+    tgt = np.ascontiguousarray(np.where(fix, v, 0.0).reshape(B, 6 * k))
     x = x0.copy()
     ok = np.zeros(B, dtype=bool)
     todo = np.arange(B)
@@ -376,14 +431,15 @@ def polish(C, G, W, loads, released, nu0, threads=1):
     for _ in range(ROUNDS + 1):
         xs = np.ascontiguousarray(x[todo])
         ac = np.ascontiguousarray(act[todo])
+        fx = np.ascontiguousarray(fix[todo])
+        sg = np.ascontiguousarray(sgn[todo])
         F_max = newton_rows(
-            xs, Gc[todo], w[todo], *args, rel[todo], ac, np.ascontiguousarray(sgn[todo]), k,
+            xs, Gc[todo], w[todo], *args, fx, tgt[todo], ac, sg, k,
             *_nodes(), kkt.STEPS, kkt.KKT_TOLERANCE * 1e-2, threads,
         )  # fmt: skip
         x[todo] = xs
-        sg = np.ascontiguousarray(sgn[todo])
         good, change, violated, negative = _accept(
-            C, xs, Gc[todo], rel[todo], ac, sg, F_max, k, threads
+            C, xs, Gc[todo], rel[todo], fx, frozen[todo], ac, sg, F_max, k, threads
         )
         ok[todo[good]] = True
         redo = todo[change]
@@ -395,8 +451,9 @@ def polish(C, G, W, loads, released, nu0, threads=1):
         sgn[redo] = np.where(
             newly, np.sign(np.where(vs[..., 3:5] == 0, 1.0, vs[..., 3:5])), sgn[redo]
         )
-        x[redo] = x0[redo]
-        sub = x[redo]
+        fix[redo], frozen[redo] = _fixed_set(C, Gc[redo], keep[redo], act[redo])
+        tgt[redo] = np.where(fix[redo], v[redo], 0.0).reshape(-1, 6 * k)
+        sub = x0[redo].copy()
         _start(C, sub, Gc[redo], v[redo], e[redo], act[redo], sgn[redo], k)
         x[redo] = sub
         todo = redo
@@ -404,7 +461,9 @@ def polish(C, G, W, loads, released, nu0, threads=1):
     kap = x[:, 6 * k + 6 :].reshape(B, k, 3)
     fz = np.maximum(vout[..., 2], 0.0)
     size = np.stack([kap[..., 0] * 2.0 * C["mu"] ** 2 * fz, kap[..., 1], kap[..., 2]], axis=-1)
-    zero = np.any(act & (size < 1e-7), axis=(1, 2))
+    # an active limit without a multiplier, or a redundant free component (the optimal
+    # wrench is not unique): the gradient is one-sided
+    zero = np.any(act & (size < 1e-7), axis=(1, 2)) | np.any(frozen, axis=(1, 2))
     out = np.where(rel[..., None], 0.0, vout)
     tip_on = np.any(act[..., 1:], axis=(1, 2))
     return (
