@@ -104,9 +104,19 @@ def test_engine_choice_and_errors():
         solve_contact_sets(budget, P, F, W, engine="batched")
     assert solve_contact_sets(budget, P, F, W).engine == "clarabel"  # auto: reference
     assert solve_contact_sets(template("power_law"), P, F, W).engine == "batched"
-    assert solve_contact_sets(template("hemicylinder"), P, F, W).engine == "sequential"
+    assert solve_contact_sets(template("hemicylinder"), P, F, W).engine == "batched"
+    cyl = solve_contact_sets(template("hemicylinder"), P, F, W, engine="clarabel")
+    assert cyl.engine == "sequential"
+    bounded = template("power_law")
+    bounded = dataclasses.replace(
+        bounded,
+        contacts=[
+            dataclasses.replace(bounded.contacts[0], normal_force_bounds=(0.5, None)),
+            *bounded.contacts[1:],
+        ],
+    )
     with pytest.raises(ValidationError, match="exact"):
-        solve_contact_sets(template("hemicylinder"), P, F, W, engine="batched")
+        solve_contact_sets(bounded, P, F, W, engine="batched")
 
 
 @pytest.mark.parametrize("cases", [1, 2])
@@ -137,7 +147,7 @@ def _rotate(F, omega):
     return Rot @ F
 
 
-def _fd_check(t, P, F, W, engine, settings=None, tol=1e-5, h=1e-6):
+def _fd_check(t, P, F, W, engine, settings=None, tol=1e-5, h=1e-6, ref_engine="clarabel"):
     res = solve_contact_sets(t, P, F, W, gradients=True, engine=engine)
     good = res.found & ~res.degenerate
     assert good.sum() >= 3, "too few non-degenerate grasps to check"
@@ -168,7 +178,6 @@ def _fd_check(t, P, F, W, engine, settings=None, tol=1e-5, h=1e-6):
             (dw * dW.reshape(dw.shape)).reshape(n, -1).sum(axis=1),
         ),
     ]
-    ref_engine = "clarabel"
     for name, plus, minus, analytic in cases:
         jp = solve_contact_sets(t, *plus, engine=ref_engine, settings=settings)
         jm = solve_contact_sets(t, *minus, engine=ref_engine, settings=settings)
@@ -204,12 +213,11 @@ def test_gradients_of_hemicylinder_patches_match_finite_differences():
     W = np.tile(t.external_wrenches[0], (n, 1))
     W[:, :3] += rng.normal(size=(n, 3)) * 0.3
     W[:, 3:] += rng.normal(size=(n, 3)) * 0.01
-    # Not the issue's 1e-5: hemicylinder optima come from the sequential method without a
-    # Newton polish (its scope is point, fixed and power-law patches), and their
-    # multipliers from the least-squares recovery at that accuracy; worst measured
-    # 2.6e-5 relative (one of five rows), and the reference's finite differences are as
-    # noisy.
-    _fd_check(t, P, F, W, "auto", tol=1e-4)
+    # "auto" takes the batched path: its multipliers come from the certified KKT point
+    # (the tipping rows' multipliers included), so the issue's 1e-5 holds
+    res = solve_contact_sets(t, P, F, W)
+    assert res.engine == "batched"
+    _fd_check(t, P, F, W, "auto", tol=1e-5)
 
 
 def test_gradients_multi_case():

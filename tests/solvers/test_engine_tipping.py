@@ -1,0 +1,167 @@
+"""Hemicylinder templates in batch (grasp.solvers.engine.tipping): the batched rows against
+one-by-one ``solve`` on the benchmark's grasps (tipping limits binding on some), their
+gradients against central finite differences (THEORY §8), the compiled arm against the
+model's, and infeasible grasps staying infeasible."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_engine import CYL, _fd_check, _rotate
+
+from grasp.grasping.problem import pinch
+from grasp.solvers import solve
+from grasp.solvers.batch import solve_contact_sets
+
+pytest.importorskip("numba")  # the grasp[engine] extra; CI installs it with grasp[test]
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+from grasps import grasp_geometry, grasp_problem_hemicylinder  # noqa: E402
+
+
+def _arrays(seeds):
+    geo = [grasp_geometry(s) for s in seeds]
+    return (np.array([g[i] for g in geo]) for i in range(3))
+
+
+def _by_hand(res, P, R, W, t, tol=1e-9):
+    """Equilibrium, the limit surface and the tipping limits, recomputed from the wrenches.
+
+    Returns ``(feasible (n,), tipping_binds (n,))``: the exact constraints hold to ``tol``
+    (relative to the limits' sizes), and a pressed contact has ``|m_x| = b f_z`` or
+    ``|m_y| = a(f_z) f_z`` to ``tol``.
+    """
+    Wl = res.wrenches_local[:, 0]
+    F = np.einsum("nkab,nkb->nka", R, Wl[..., :3])
+    M = np.einsum("nkab,nkb->nka", R, Wl[..., 3:]) + np.cross(P - t.origin_world, F)
+    eq = np.abs(np.concatenate([F.sum(axis=1), M.sum(axis=1) / 0.02], axis=1) + W / [
+        1, 1, 1, 0.02, 0.02, 0.02
+    ]).max(axis=1)  # fmt: skip
+    m = t.models[0]
+    b = m.half_length
+    fz = Wl[..., 2]
+    a = np.array([[m.half_width(f) for f in row] for row in fz])
+    e = np.array([[m.torsion_arm(f) for f in row] for row in fz])
+    lhs = np.sqrt(Wl[..., 0] ** 2 + Wl[..., 1] ** 2 + (Wl[..., 5] / e) ** 2)
+    pressed = fz > 1e-9
+    limit = lhs <= 0.8 * fz * (1 + tol) + tol
+    tip_x = np.abs(Wl[..., 3]) <= b * fz * (1 + tol) + tol * b
+    tip_y = np.abs(Wl[..., 4]) <= a * fz * (1 + tol) + tol * b
+    zero = ~pressed & (np.abs(Wl).max(axis=2) <= tol)
+    ok = (eq <= tol) & np.all((pressed & limit & tip_x & tip_y) | zero, axis=1)
+    bind_x = pressed & (np.abs(Wl[..., 3]) >= b * fz * (1 - tol))
+    bind_y = pressed & (np.abs(Wl[..., 4]) >= a * fz * (1 - tol))
+    return ok, np.any(bind_x | bind_y, axis=1)
+
+
+def test_batched_hemicylinder_rows_match_one_by_one_solves():
+    """240 seeded benchmark grasps: same statuses, objectives within 1e-6 relative or the
+    batch lower and exactly feasible (the problem is not convex; both are local methods),
+    every row certified in batch, and the tipping limits binding on some of them."""
+    seeds = range(240)
+    P, R, W = _arrays(seeds)
+    t = grasp_problem_hemicylinder(0)
+    res = solve_contact_sets(t, P, R, W, engine="batched")
+    assert res.engine == "batched"
+    ref = [solve(grasp_problem_hemicylinder(s)) for s in seeds]
+    assert list(res.status) == [s.status for s in ref]
+    assert np.all(res.found)
+    assert len(res.fallback_rows) <= 0.05 * len(seeds)
+    assert np.nanmax(res.residual) <= 1e-7
+    ok, binds = _by_hand(res, P, R, W, t)
+    assert np.all(ok)
+    obj = np.array([s.objective for s in ref])
+    rel = (res.objective - obj) / obj
+    assert np.all((np.abs(rel) <= 1e-6) | (rel < 0.0)), rel[np.abs(rel) > 1e-6]
+    assert np.mean(np.abs(rel) <= 1e-6) >= 0.97
+    # tipping binds on a good share of these grasps (a patch rolls onto its edge)
+    assert binds.sum() >= 10, binds.sum()
+    assert np.mean(np.abs(rel[binds]) <= 1e-6) >= 0.9
+
+
+def test_infeasible_hemicylinder_rows_stay_infeasible():
+    """Every patch pushes along the same normal as the load: no equilibrium."""
+    P, R, W = _arrays(range(6))
+    t = grasp_problem_hemicylinder(0)
+    R[:] = R[:, :1]  # every contact of a grasp with the thumb's frame
+    W[:, :3] = 5.0 * R[:, 0, :, 2]  # the load along the inward normal
+    W[:, 3:] = 0.0
+    res = solve_contact_sets(t, P, R, W, engine="batched")
+    import dataclasses
+
+    for g in range(3):
+        contacts = [
+            dataclasses.replace(c, point_world=p, frame_world=f)
+            for c, p, f in zip(t.contacts, P[g], R[g], strict=True)
+        ]
+        single = solve(dataclasses.replace(t, contacts=contacts, wrench=W[g]))
+        assert single.status == "infeasible"
+    assert list(res.status) == ["infeasible"] * 6
+    assert sorted(res.fallback_rows) == list(range(6))
+
+
+def _pinch_rows(n, seed=3):
+    rng = np.random.default_rng(seed)
+    t = pinch(0.04, friction=0.8, model="power_law", fingertip=CYL, mass=0.2)
+    P = np.array([[c.point_world for c in t.contacts]] * n) + rng.normal(size=(n, 2, 3)) * 1e-3
+    F = _rotate(
+        np.array([[c.frame_world for c in t.contacts]] * n), rng.normal(size=(n, 2, 3)) * 0.05
+    )
+    W = np.tile(t.external_wrenches[0], (n, 1))
+    W[:, :3] += rng.normal(size=(n, 3)) * 0.3
+    W[:, 3:] += rng.normal(size=(n, 3)) * 0.01
+    return t, P, F, W
+
+
+@pytest.mark.parametrize("cases", [1, 2])
+def test_gradients_of_batched_hemicylinder_rows_match_finite_differences(cases):
+    """The envelope formulas at the certified KKT point (tipping multipliers included),
+    against central differences of the reference path's objective: the issue's 1e-5."""
+    t, P, F, W = _pinch_rows(16)
+    if cases == 2:
+        _, _, _, W2 = _pinch_rows(16, seed=11)
+        W = np.stack([W, 0.6 * W2], axis=1)
+        t = pinch(0.04, friction=0.8, model="power_law", fingertip=CYL, mass=0.2)
+        import dataclasses
+
+        t = dataclasses.replace(t, wrench=W[0], mass=0.0)
+    res = solve_contact_sets(t, P, F, W, engine="batched", gradients=True)
+    assert res.engine == "batched" and len(res.fallback_rows) == 0
+    _fd_check(t, P, F, W, "batched", tol=1e-5, h=1e-6)
+
+
+def test_gradients_of_batched_sphere_rows_with_tipping_match_finite_differences():
+    """The benchmark's grasps where a tipping limit binds and no contact lets go.
+
+    The differences are of the batched path's objective: on these rows the sequential
+    method's objective carries a noise of about 1e-10 N (2.3e-4 relative error of a
+    difference with h = 1e-6 on one row, 2e-5 with h = 1e-5), the batched one is a KKT
+    point polished to 1e-9 and agrees with it to 1e-6 (test above).
+    """
+    P, R, W = _arrays(range(120))
+    t = grasp_problem_hemicylinder(0)
+    res = solve_contact_sets(t, P, R, W, engine="batched", gradients=True)
+    _, binds = _by_hand(res, P, R, W, t)
+    pick = np.flatnonzero(binds & ~res.degenerate)
+    assert pick.size >= 3, pick.size
+    _fd_check(t, P[pick], R[pick], W[pick], "batched", tol=1e-5, h=1e-6, ref_engine="batched")
+
+
+def test_compiled_rectangle_arm_matches_the_model():
+    """The polish's arm ``e(f)`` and its derivatives: the model's value, central differences."""
+    from grasp.solvers.engine import tipping
+    from grasp.solvers.engine._tip_nb import arm
+
+    t = grasp_problem_hemicylinder(0)
+    m = t.models[0]
+    C = tipping.contact_arrays(t.models)
+    nodes, weights = tipping._nodes()
+    p = C["par"][0]
+    for f in (1e-3, 0.1, 1.0, 4.0, 30.0):
+        e, e1, e2 = arm(1, p[0], p[1], p[2], f, nodes, weights)
+        assert e == pytest.approx(m.torsion_arm(f), rel=1e-13)
+        h = 1e-4 * f
+        lo, hi = (arm(1, p[0], p[1], p[2], f + s * h, nodes, weights) for s in (-1, 1))
+        assert e1 == pytest.approx((hi[0] - lo[0]) / (2 * h), rel=1e-7)
+        assert e2 == pytest.approx((hi[1] - lo[1]) / (2 * h), rel=1e-6)
