@@ -32,7 +32,9 @@ data, solving, building the checked Solution):
   :mod:`grasp.solvers.engine`), with its agreement with (c)'s one-by-one solves;
 - ``h_batched_exact``: the same on the power-law model (tilted frozen-patch sweeps and the batched
   Newton polish), agreement with (d); the hemicylinder model beside it
-  (``hemicylinder_*`` fields, the reference path: one sequential solve per grasp);
+  (``hemicylinder_*`` fields: the batched path on the same grasps, with tipping cones in
+  the sweeps and tipping rows in the polish, against one sequential solve per grasp on the
+  first ``--n``, whose rate is ``hemicylinder_reference_grasps_per_s``);
 - ``i_batched_gradients``: (g) with ``gradients=True``; ``cost_vs_solve`` is its time over
   (g)'s, and ``exact_cost_vs_solve`` the same for (h) (each the fastest of 3 rounds).
 
@@ -358,8 +360,42 @@ def _batch_entry(path, n, best, median, res, singles) -> dict:
     }
 
 
+def _hemicylinder_entry(P, R, W, m: int) -> dict:
+    """(h)'s ``hemicylinder_*`` fields: the batched path on every grasp, one-by-one beside it.
+
+    The batch is timed as the fastest of 3 rounds; ``hemicylinder_reference_grasps_per_s``
+    is one :func:`grasp.solvers.solve` per grasp on the first ``m`` (the reference path's
+    rate), which also gives ``max_rel_diff_vs_single``. ``tipping_rows``: rows where a
+    pressed patch has ``|m_x| = b f_z`` or ``|m_y| = a(f_z) f_z`` (to 1e-9 relative).
+    """
+    from grasps import grasp_problem_hemicylinder
+
+    from grasp.solvers import solve
+
+    cyl_t = grasp_problem_hemicylinder(0)
+    solve_contact_sets(cyl_t, P[:8], R[:8], W[:8], engine="batched", gradients=True)
+    best, med, res = _batch_rounds(lambda: solve_contact_sets(cyl_t, P, R, W, engine="batched"))
+    t0 = time.perf_counter()
+    singles = [solve(grasp_problem_hemicylinder(s)) for s in range(m)]
+    t_ref = time.perf_counter() - t0
+    e = _batch_entry("h_hemicylinder", len(P), best, med, res, singles)
+    model = cyl_t.models[0]
+    Wl = res.wrenches_local[:, 0]
+    fz = Wl[..., 2]
+    a = np.array([[model.half_width(f) for f in row] for row in fz])
+    pressed = fz > 1e-9
+    tol = 1 - 1e-9
+    binds = pressed & (
+        (np.abs(Wl[..., 3]) >= tol * model.half_length * fz) | (np.abs(Wl[..., 4]) >= tol * a * fz)
+    )
+    out = {f"hemicylinder_{key}": val for key, val in e.items() if key not in ("path", "note")}
+    out["hemicylinder_reference_grasps_per_s"] = m / t_ref
+    out["hemicylinder_tipping_rows"] = int(np.sum(np.any(binds, axis=1) & res.found))
+    return out
+
+
 def bench_g_h_i(n_batch: int, singles_convex, singles_exact) -> list[dict]:
-    from grasps import TIP_RADIUS, grasp_problem_hemicylinder
+    from grasps import TIP_RADIUS
 
     geo = [grasp_geometry(s) for s in range(n_batch)]
     P = np.array([g[0] for g in geo])
@@ -377,15 +413,7 @@ def bench_g_h_i(n_batch: int, singles_convex, singles_exact) -> list[dict]:
         lambda: solve_contact_sets(exact_t, P, R, W, engine="batched")
     )
     h = _batch_entry("h_batched_exact", n_batch, best_h, med_h, h_res, singles_exact)
-    m = len(singles_exact)
-    cyl_t = grasp_problem_hemicylinder(0)
-    t0 = time.perf_counter()
-    cyl = solve_contact_sets(cyl_t, P[:m], R[:m], W[:m])
-    t_cyl = time.perf_counter() - t0
-    h["hemicylinder_n"] = int(m)
-    h["hemicylinder_engine"] = cyl.engine
-    h["hemicylinder_grasps_per_s"] = m / t_cyl
-    h["hemicylinder_success_rate"] = float(np.mean(cyl.found))
+    h.update(_hemicylinder_entry(P, R, W, len(singles_exact)))
     h["hemicylinder_tip_radius_m"] = TIP_RADIUS
     best_i, med_i, i_res = _batch_rounds(
         lambda: solve_contact_sets(convex_t, P, R, W, engine="batched", gradients=True)
@@ -560,8 +588,16 @@ def main(argv=None) -> int:
     i = results[-1]
     print(
         f"(i) gradients cost {i['cost_vs_solve']:.2f}x the solve (exact: "
-        f"{i['exact_cost_vs_solve']:.2f}x); (h) hemicylinder (reference path) "
-        f"{results[-2]['hemicylinder_grasps_per_s']:.0f} grasps/s"
+        f"{i['exact_cost_vs_solve']:.2f}x)"
+    )
+    h = results[-2]
+    print(
+        f"(h) hemicylinder {h['hemicylinder_grasps_per_s']:.0f} grasps/s batched "
+        f"({h['hemicylinder_reference_grasps_per_s']:.0f} one by one), "
+        f"{100 * h['hemicylinder_success_rate']:.1f}% optimal, max rel diff vs single "
+        f"{h['hemicylinder_max_rel_diff_vs_single']}, statuses identical "
+        f"{h['hemicylinder_statuses_identical']}, {h['hemicylinder_fallback_rows']} rows to "
+        f"the reference path, tipping binds on {h['hemicylinder_tipping_rows']} rows"
     )
     print(
         f"(f) {f['grasps_per_second']:.0f} grasps/s on {f['workers']} processes, fastest of 3 "

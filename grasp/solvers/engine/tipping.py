@@ -173,6 +173,12 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads):
         W[:, :, i, 3] = U[:, :, k + 2 * t, 1] * par[i, 2]
         W[:, :, i, 4] = U[:, :, k + 2 * t + 1, 1] * par[i, 2]
     nu = -(rs[:, None, :] * Y.reshape(n, K, nr)[..., :6])
+    # which of the sweep's own cones the point presses on: the polish's active set
+    tight = np.zeros((n, K, k, 3), dtype=bool)
+    tight[..., 0] = _presses(U[:, :, :k])
+    for t, i in enumerate(tips):
+        tight[:, :, i, 1] = _presses(U[:, :, k + 2 * t])
+        tight[:, :, i, 2] = _presses(U[:, :, k + 2 * t + 1])
     fz = W[..., 2]
     released = fz <= convex.RELEASED_FRACTION * np.maximum(fz.max(axis=2, keepdims=True), 1e-300)
     return {
@@ -182,7 +188,13 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads):
         "iterations": iters.reshape(n, K).max(axis=1),
         "released": released,
         "arms": e,
+        "tight": tight,
     }
+
+
+def _presses(u):
+    """Whether cone points ``u`` (..., 4) use at least 1 − :data:`ACTIVE_TOLERANCE` of it."""
+    return np.linalg.norm(u[..., 1:], axis=-1) >= (1.0 - ACTIVE_TOLERANCE) * u[..., 0]
 
 
 def solve_rows(
@@ -227,7 +239,7 @@ def solve_rows(
         if sweep + 1 < SWEEPS:
             continue
         Wp, nup, ok, zero, tip_on = polish(
-            C, G[todo], Ws, loads[todo], rows["released"], rows["nu"], threads
+            C, G[todo], Ws, loads[todo], rows["released"], rows["nu"], threads, rows["tight"]
         )
         acc = rows["solved"] & np.all(ok, axis=1)
         idx = todo[acc]
@@ -392,12 +404,14 @@ def _released_ok(C, x, Gc, rel, k):
     return np.all(~rel | (lhs <= z[..., 2] + 1e-9), axis=1)
 
 
-def polish(C, G, W, loads, released, nu0, threads=1):
+def polish(C, G, W, loads, released, nu0, threads=1, active=None):
     """Polish (n, K) rows with an active set (module docstring, step 2).
 
     ``G`` (n, k, 6, 6) grasp maps, ``W`` (n, K, k, 6) starting local wrenches, ``loads``
-    (n, K, 6), ``released`` (n, K, k), ``nu0`` (n, K, 6). Returns ``(W, ν, ok (n, K),
-    zero_multiplier (n, K), tipping_active (n, K))``.
+    (n, K, 6), ``released`` (n, K, k), ``nu0`` (n, K, 6); ``active`` (n, K, k, 3): the
+    limits (surface, tipping x, tipping y) first taken as active (default: those ``W``
+    uses to within :data:`ACTIVE_TOLERANCE` of the exact limits). Returns ``(W, ν,
+    ok (n, K), zero_multiplier (n, K), tipping_active (n, K))``.
     """
     from grasp.solvers.engine._tip_nb import newton_rows
 
@@ -415,7 +429,11 @@ def polish(C, G, W, loads, released, nu0, threads=1):
     v = np.where(keep, v, 0.0)
     e, _ = arms(C, v[..., 2])
     lim = _limits(C, v, e)
-    act = (lim >= -ACTIVE_TOLERANCE * _sizes(C, v[..., 2])) & ~rel[..., None]
+    if active is None:
+        act = lim >= -ACTIVE_TOLERANCE * _sizes(C, v[..., 2])
+    else:
+        act = active.reshape(B, k, 3).copy()
+    act &= ~rel[..., None]
     act[..., 1:] &= tip[:, None]
     sgn = np.sign(np.where(v[..., 3:5] == 0.0, 1.0, v[..., 3:5]))
     x0 = np.zeros((B, 9 * k + 6))
