@@ -173,12 +173,10 @@ class Hemicylinder:
         """``e = m_max/(μN) = b · ratio(a/b)`` [m] (theory §4); e → b/2 for a slender patch."""
         a = np.atleast_1d(np.asarray(self.half_width(N), dtype=float))
         b = self.half_length
-        out = np.array(
-            [
-                b * patch.rectangle_torsion_ratio(ai, b, self.pressure) if ai > 0 else 0.5 * b
-                for ai in a.ravel()
-            ]
-        ).reshape(a.shape)
+        out = np.full(a.shape, 0.5 * b)
+        pos = a > 0
+        if np.any(pos):
+            out[pos] = b * patch.rectangle_torsion_ratios(a[pos], b, self.pressure)
         return float(out[0]) if np.ndim(N) == 0 else out
 
     def torsion_limit(self, N: ArrayLike, mu: float) -> Any:

@@ -455,6 +455,8 @@ def violations(models, W: NDArray[np.float64]) -> NDArray[np.float64]:
             type(m) is FixedPatch and m.coupling == "ellipsoid"
         ):
             fast.append(i)
+        elif type(m) is HemicylinderPatch:
+            out[:, i] = _hemicylinder_violations(m, flat[:, i])
         else:
             out[:, i] = [m.violation(w) for w in flat[:, i]]
     if fast:
@@ -475,6 +477,19 @@ def violations(models, W: NDArray[np.float64]) -> NDArray[np.float64]:
         stray = np.where(point, np.maximum(stray, np.abs(w[..., 5])), stray) / e
         out[:, fast] = np.maximum(np.maximum(v, 0.0), np.maximum(-fz, stray))
     return out.reshape(*lead, W.shape[-2])
+
+
+def _hemicylinder_violations(m: HemicylinderPatch, w: NDArray[np.float64]) -> NDArray:
+    """:meth:`HemicylinderPatch.violation` of many wrenches ``w`` (M, 6) at once [N]."""
+    fz = w[:, 2]
+    b = m.half_length
+    e = np.asarray(m.fingertip.torsion_arm(np.maximum(fz, MIN_PATCH_FORCE)), dtype=float)
+    f = np.maximum(fz, 0.0)
+    law = m.fingertip.law
+    a = np.where(f > 0.0, law.c * f**law.gamma, 0.0)
+    ell = np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2 + (w[:, 5] / e) ** 2)
+    parts = (ell - m.mu * fz, -fz, (np.abs(w[:, 3]) - b * f) / b, (np.abs(w[:, 4]) - a * f) / b)
+    return np.maximum(0.0, np.max(np.stack(parts), axis=0))
 
 
 def make_model(

@@ -160,6 +160,29 @@ def rectangle_torsion_ratio(a: float, b: float, pressure: Any = "hertz") -> floa
     return top / (2.0 * b * b * bottom)
 
 
+def rectangle_torsion_ratios(a: ArrayLike, b: float, pressure: Any = "hertz") -> NDArray:
+    """:func:`rectangle_torsion_ratio` over an array of half-widths ``a > 0`` (same shape).
+
+    Hertz and uniform pressure in numpy (the same 96-point rule and closed form, for the
+    exact check of many wrenches at once); other pressures one value at a time.
+    """
+    a = np.asarray(a, dtype=float)
+    k = pressure_exponent(pressure)
+    b = check.positive("b", b, "m")
+    if a.size and not np.all(a > 0.0):
+        raise ValidationError("a", float(a.min()), "positive half-widths [m]")
+    if math.isinf(k):
+        d = np.hypot(a, b)
+        r = (d + a * a / (2 * b) * np.log((b + d) / a) + b * b / (2 * a) * np.log((a + d) / b)) / 3
+        return r / b
+    if k == 2.0:
+        t, w = _gauss_sine_nodes(96)
+        x = a[..., None] * t
+        return _strip_moment(x, b) @ w / (2.0 * b * b * math.pi / 4.0)
+    flat = [rectangle_torsion_ratio(float(ai), b, pressure) for ai in a.ravel()]
+    return np.array(flat).reshape(a.shape)
+
+
 def _is_symbolic(x: Any) -> bool:
     return type(x).__module__.startswith("casadi")
 
