@@ -165,3 +165,24 @@ def test_compiled_rectangle_arm_matches_the_model():
         lo, hi = (arm(1, p[0], p[1], p[2], f + s * h, nodes, weights) for s in (-1, 1))
         assert e1 == pytest.approx((hi[0] - lo[0]) / (2 * h), rel=1e-7)
         assert e2 == pytest.approx((hi[1] - lo[1]) / (2 * h), rel=1e-6)
+
+
+def test_vectorised_exact_check_of_hemicylinders_equals_the_per_wrench_check():
+    """``violations`` (the batch's exact check) against ``HemicylinderPatch.violation``."""
+    from grasp.contact import patch
+    from grasp.contact.models import violations
+
+    t = grasp_problem_hemicylinder(0)
+    rng = np.random.default_rng(0)
+    W = rng.normal(size=(300, 4, 6)) * [1, 1, 1, 0.005, 0.002, 0.003]
+    W[..., 2] = np.abs(W[..., 2]) * rng.choice([1.0, -0.01, 0.0], size=(300, 4))
+    fast = violations(t.models, W)
+    slow = np.array([[m.violation(w) for m, w in zip(t.models, row)] for row in W])
+    np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-15)
+    assert np.sum(slow > 0) > 100 and np.sum(slow == 0) > 10
+    a = np.array([1e-5, 1e-3, 4e-3, 7.6e-3, 2e-2])
+    for pressure in ("hertz", "uniform"):
+        one = [patch.rectangle_torsion_ratio(x, 7.6e-3, pressure) for x in a]
+        np.testing.assert_allclose(
+            patch.rectangle_torsion_ratios(a, 7.6e-3, pressure), one, rtol=1e-14
+        )
