@@ -177,7 +177,7 @@ def test_vectorised_exact_check_of_hemicylinders_equals_the_per_wrench_check():
     W = rng.normal(size=(300, 4, 6)) * [1, 1, 1, 0.005, 0.002, 0.003]
     W[..., 2] = np.abs(W[..., 2]) * rng.choice([1.0, -0.01, 0.0], size=(300, 4))
     fast = violations(t.models, W)
-    slow = np.array([[m.violation(w) for m, w in zip(t.models, row)] for row in W])
+    slow = np.array([[m.violation(w) for m, w in zip(t.models, row, strict=True)] for row in W])
     np.testing.assert_allclose(fast, slow, rtol=1e-12, atol=1e-15)
     assert np.sum(slow > 0) > 100 and np.sum(slow == 0) > 10
     a = np.array([1e-5, 1e-3, 4e-3, 7.6e-3, 2e-2])
