@@ -114,8 +114,11 @@ def arms(C: dict, F: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
     return e.reshape(F.shape), e1.reshape(F.shape)
 
 
-def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads):
-    """One frozen-patch solve of every (grasp, case) (module docstring, step 1)."""
+def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
+    """One frozen-patch solve of every (grasp, case) (module docstring, step 1).
+
+    ``e`` (n, K, k): the arms at ``fbar`` (:func:`arms`).
+    """
     from grasp.solvers.engine._ipm import solve_batch
 
     n, k = G.shape[:2]
@@ -124,7 +127,6 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads):
     tips = np.flatnonzero(tip)
     h = tips.size
     nr, m = 6 + 2 * h, k + 2 * h
-    e, _ = arms(C, fbar)
     St = np.where(C["tor"], e, 0.0)  # (n, K, k)
     Sz = 1.0 / (mu + beta)
     off = beta * fbar * Sz
@@ -217,6 +219,7 @@ def solve_rows(
     fbar = np.broadcast_to(fbar[..., None], (n, K, k)).copy()
     beta = np.zeros((n, K, k))
     tangent = np.zeros((n, K, k), dtype=bool)
+    arm = arms(C, fbar)[0]
     iters = np.zeros(n, dtype=np.int64)
     W = np.zeros((n, K, k, 6))
     nu = np.full((n, K, 6), np.nan)
@@ -227,11 +230,12 @@ def solve_rows(
     for sweep in range(MAX_SWEEPS):
         tol = exact.FIRST_SWEEP_TOLERANCE if sweep == 0 else convex.TOLERANCE
         s = (C, G[todo], lengths[todo], loads[todo], fbar[todo], beta[todo], tangent[todo])
-        rows = _sweep(*s, tol, threads)
+        rows = _sweep(*s, tol, threads, arm[todo])
         iters[todo] += rows["iterations"]
         Ws = rows["wrenches"]
         fbar[todo] = Ws[..., 2]
         e_new, e1 = arms(C, Ws[..., 2])
+        arm[todo] = e_new
         slope = np.where(C["tor"], np.maximum(Ws[..., 2], MIN_FORCE) * e1 / e_new, 0.0)
         beta[todo] = exact._tilt(Ws, Ws[..., 2], rows["arms"], slope)
         fz = Ws[..., 2]
@@ -239,7 +243,7 @@ def solve_rows(
         if sweep + 1 < SWEEPS:
             continue
         Wp, nup, ok, zero, tip_on = polish(
-            C, G[todo], Ws, loads[todo], rows["released"], rows["nu"], threads, rows["tight"]
+            C, G[todo], Ws, loads[todo], rows["released"], rows["nu"], threads, rows["tight"], e_new
         )
         acc = rows["solved"] & np.all(ok, axis=1)
         idx = todo[acc]
@@ -404,13 +408,14 @@ def _released_ok(C, x, Gc, rel, k):
     return np.all(~rel | (lhs <= z[..., 2] + 1e-9), axis=1)
 
 
-def polish(C, G, W, loads, released, nu0, threads=1, active=None):
+def polish(C, G, W, loads, released, nu0, threads=1, active=None, arm=None):
     """Polish (n, K) rows with an active set (module docstring, step 2).
 
     ``G`` (n, k, 6, 6) grasp maps, ``W`` (n, K, k, 6) starting local wrenches, ``loads``
     (n, K, 6), ``released`` (n, K, k), ``nu0`` (n, K, 6); ``active`` (n, K, k, 3): the
     limits (surface, tipping x, tipping y) first taken as active (default: those ``W``
-    uses to within :data:`ACTIVE_TOLERANCE` of the exact limits). Returns ``(W, ν,
+    uses to within :data:`ACTIVE_TOLERANCE` of the exact limits); ``arm`` (n, K, k) the
+    arms at ``W``'s normal forces, if the caller has them. Returns ``(W, ν,
     ok (n, K), zero_multiplier (n, K), tipping_active (n, K))``.
     """
     from grasp.solvers.engine._tip_nb import newton_rows
@@ -427,7 +432,7 @@ def polish(C, G, W, loads, released, nu0, threads=1, active=None):
     keep[..., 3:5] &= tip[:, None]
     keep &= ~rel[..., None]
     v = np.where(keep, v, 0.0)
-    e, _ = arms(C, v[..., 2])
+    e = arms(C, v[..., 2])[0] if arm is None else arm.reshape(B, k)
     lim = _limits(C, v, e)
     if active is None:
         act = lim >= -ACTIVE_TOLERANCE * _sizes(C, v[..., 2])
