@@ -7,8 +7,12 @@
   (point and fixed-patch contacts, ``min_normal_force``, no bounds or budget) go to a
   compiled primal-dual interior-point method over the whole batch
   (:mod:`grasp.solvers.engine.convex`, :mod:`grasp.solvers.engine._ipm`; needs the
-  ``grasp[engine]`` extra, numba). Rows it does not solve, or whose answer fails the exact
-  check, are solved again by the reference path below.
+  ``grasp[engine]`` extra, numba); templates with power-law patches go to the batched
+  exact path (:mod:`grasp.solvers.engine.exact`: frozen-patch sweeps on the same core and
+  a batched Newton polish of the exact KKT system), and templates with hemicylinder
+  patches to its variant with tipping limits (:mod:`grasp.solvers.engine.tipping`). Rows
+  it does not solve, or whose answer fails the exact check, are solved again by the
+  reference path below.
 - **reference** (``engine="clarabel"``, and every template the batched core does not take):
   convex templates one Clarabel program per grasp with value-only updates; templates with
   power-law or hemicylinder patches one :func:`grasp.solvers.solve` (the sequential method
@@ -56,7 +60,7 @@ def _use_engine(template: GraspProblem, engine: str) -> bool:
     """Whether the compiled core takes ``template`` (convex or batched exact path).
 
     The convex path serves point and fixed-patch contacts, the batched exact path
-    (:mod:`grasp.solvers.engine.exact`) power-law ones.
+    (:mod:`grasp.solvers.engine.exact`) power-law and hemicylinder ones.
 
     ``engine="batched"`` insists (an unsupported template or a missing numba is an error);
     ``"auto"`` takes the core where it can; ``"clarabel"`` never does.
@@ -82,7 +86,8 @@ def _use_engine(template: GraspProblem, engine: str) -> bool:
 
 
 _SCOPE_EXACT = (
-    "point / fixed-patch / power-law contacts, min_normal_force, no bounds, budget or hand"
+    "point / fixed-patch / power-law / hemicylinder (Hertz) contacts, min_normal_force, "
+    "no bounds, budget or hand"
 )
 
 
