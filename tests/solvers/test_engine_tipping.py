@@ -148,21 +148,54 @@ def test_gradients_of_batched_sphere_rows_with_tipping_match_finite_differences(
     _fd_check(t, P[pick], R[pick], W[pick], "batched", tol=1e-5, h=1e-6, ref_engine="batched")
 
 
-def test_compiled_rectangle_arm_matches_the_model():
+def _uniform(seed):
+    """Benchmark grasp ``seed`` with uniform-pressure hemicylinders."""
+    from grasps import MATERIAL, TIP_RADIUS
+
+    from grasp.contact.fingertips import Hemicylinder
+    from grasp.grasping.problem import Contact, GraspProblem
+
+    tip = Hemicylinder(TIP_RADIUS, 2 * TIP_RADIUS, MATERIAL, pressure="uniform")
+    P, R, W = grasp_geometry(seed)
+    cs = [
+        Contact(f"c{i}", P[i], R[i], friction=0.8, model="power_law", fingertip=tip)
+        for i in range(4)
+    ]
+    return GraspProblem(cs, wrench=W)
+
+
+def test_uniform_pressure_hemicylinders_match_one_by_one_solves():
+    seeds = range(60)
+    P, R, W = _arrays(seeds)
+    t = _uniform(0)
+    res = solve_contact_sets(t, P, R, W, engine="batched")
+    ref = [solve(_uniform(s)) for s in seeds]
+    assert list(res.status) == [s.status for s in ref] == ["optimal"] * 60
+    assert len(res.fallback_rows) <= 3
+    obj = np.array([s.objective for s in ref])
+    rel = (res.objective - obj) / obj
+    assert np.all((np.abs(rel) <= 1e-6) | (rel < 0.0)), rel[np.abs(rel) > 1e-6]
+    assert np.mean(np.abs(rel) <= 1e-6) >= 0.95
+
+
+@pytest.mark.parametrize("pressure", ["hertz", "uniform"])
+def test_compiled_rectangle_arm_matches_the_model(pressure):
     """The polish's arm ``e(f)`` and its derivatives: the model's value, central differences."""
     from grasp.solvers.engine import tipping
     from grasp.solvers.engine._tip_nb import arm
 
-    t = grasp_problem_hemicylinder(0)
+    t = grasp_problem_hemicylinder(0) if pressure == "hertz" else _uniform(0)
     m = t.models[0]
     C = tipping.contact_arrays(t.models)
     nodes, weights = tipping._nodes()
     p = C["par"][0]
+    form = C["form"][0]
+    assert form == {"hertz": 1, "uniform": 2}[pressure]
     for f in (1e-3, 0.1, 1.0, 4.0, 30.0):
-        e, e1, e2 = arm(1, p[0], p[1], p[2], f, nodes, weights)
+        e, e1, e2 = arm(form, p[0], p[1], p[2], f, nodes, weights)
         assert e == pytest.approx(m.torsion_arm(f), rel=1e-13)
         h = 1e-4 * f
-        lo, hi = (arm(1, p[0], p[1], p[2], f + s * h, nodes, weights) for s in (-1, 1))
+        lo, hi = (arm(form, p[0], p[1], p[2], f + s * h, nodes, weights) for s in (-1, 1))
         assert e1 == pytest.approx((hi[0] - lo[0]) / (2 * h), rel=1e-7)
         assert e2 == pytest.approx((hi[1] - lo[1]) / (2 * h), rel=1e-6)
 

@@ -86,7 +86,8 @@ def _use_engine(template: GraspProblem, engine: str) -> bool:
 
 
 _SCOPE_EXACT = (
-    "point / fixed-patch / power-law / hemicylinder (Hertz) contacts, min_normal_force, "
+    "point / fixed-patch / power-law / hemicylinder (Hertz or uniform pressure) contacts, "
+    "min_normal_force, "
     "no bounds, budget or hand"
 )
 

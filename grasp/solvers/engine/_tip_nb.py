@@ -14,7 +14,12 @@ contact, ``N = 9k + 6`` in all. The constraints of contact i (theory §4-5), eac
 Arm forms: 0 the power law ``e = C f^γ`` (parameters ``(C, γ, ·)``; point contacts and fixed
 patches are ``γ = 0``), 1 the Hertz rectangle ``e = b · ratio(a(f)/b)`` (parameters
 ``(c, γ, b)``), evaluated with the 96-point Gauss rule of
-:func:`grasp.contact.patch.rectangle_torsion_arm` and its exact derivatives.
+:func:`grasp.contact.patch.rectangle_torsion_arm` and its exact derivatives, 2 the
+rectangle under uniform pressure, whose arm is the mean radius
+``r̄ = [d + (a²/2b) ln((b+d)/a) + (b²/2a) ln((a+d)/b)]/3``, ``d = √(a² + b²)``
+(:func:`grasp.contact.patch.rectangle_mean_radius_uniform`), with
+``dr̄/da = [d/(2a) + (a/b) ln((b+d)/a) − (b²/2a²) ln((a+d)/b)]/3`` and
+``d²r̄/da² = [ln((b+d)/a)/b − d/a² + (b²/a³) ln((a+d)/b)]/3``.
 """
 
 from __future__ import annotations
@@ -34,6 +39,16 @@ def arm(form, p0, p1, p2, f, nodes, weights):
         return e, p1 * e / f, p1 * (p1 - 1.0) * e / (f * f)
     a = p0 * f**p1
     b = p2
+    a_f = p1 * a / f
+    a_ff = p1 * (p1 - 1.0) * a / (f * f)
+    if form == 2:  # uniform pressure: the mean radius r̄(a, b) in closed form
+        d = np.sqrt(a * a + b * b)
+        l1 = np.log((b + d) / a)
+        l2 = np.log((a + d) / b)
+        e = (d + a * a / (2.0 * b) * l1 + b * b / (2.0 * a) * l2) / 3.0
+        e_a = (d / (2.0 * a) + a / b * l1 - b * b / (2.0 * a * a) * l2) / 3.0
+        e_aa = (l1 / b - d / (a * a) + b * b / (a * a * a) * l2) / 3.0
+        return e, e_a * a_f, e_aa * a_f * a_f + e_a * a_ff
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
@@ -47,8 +62,6 @@ def arm(form, p0, p1, p2, f, nodes, weights):
         s1 += wj * tj * (2.0 * x * lg)
         s2 += wj * tj * tj * (2.0 * lg - 2.0 * b / d)
     norm = b * np.pi / 2.0
-    a_f = p1 * a / f
-    a_ff = p1 * (p1 - 1.0) * a / (f * f)
     return s0 / norm, s1 / norm * a_f, s2 / norm * a_f * a_f + s1 / norm * a_ff
 
 

@@ -57,7 +57,7 @@ ROUNDS = 3
 MIN_FORCE = 1e-6
 
 #: The polish's arm forms (:mod:`grasp.solvers.engine._tip_nb`).
-FORMS = {"power": 0, "rectangle-hertz": 1}
+FORMS = {"power": 0, "rectangle-hertz": 1, "rectangle-uniform": 2}
 
 
 def contact_arrays(models) -> dict[str, NDArray] | None:
@@ -89,7 +89,7 @@ def unsupported(template: GraspProblem) -> str:
     if contact_arrays(template.models) is None:
         return (
             "a contact model other than point, fixed patch (ellipsoid), power law or "
-            "hemicylinder (Hertz pressure)"
+            "hemicylinder (Hertz or uniform pressure)"
         )
     for c in template.contacts:
         if c.normal_force_bounds != (0.0, None):
