@@ -219,3 +219,37 @@ def test_vectorised_exact_check_of_hemicylinders_equals_the_per_wrench_check():
         np.testing.assert_allclose(
             patch.rectangle_torsion_ratios(a, 7.6e-3, pressure), one, rtol=1e-14
         )
+
+
+def _mixed(seed):
+    """Benchmark grasp ``seed`` with two hemicylinders, a power-law hemisphere and a point."""
+    from grasps import MATERIAL, TIP_RADIUS
+
+    from grasp.contact.fingertips import Hemisphere
+    from grasp.grasping.problem import Contact, GraspProblem
+
+    P, R, W = grasp_geometry(seed)
+    sph = Hemisphere(TIP_RADIUS, MATERIAL)
+    kinds = [("power_law", CYL), ("power_law", sph), ("point", None), ("power_law", CYL)]
+    cs = [
+        Contact(f"c{i}", P[i], R[i], friction=0.8, model=m, fingertip=tip)
+        for i, (m, tip) in enumerate(kinds)
+    ]
+    return GraspProblem(cs, wrench=W)
+
+
+def test_mixed_templates_match_one_by_one_solves_and_finite_differences():
+    """Hemicylinders beside a power-law disk and a point contact (every arm form of the
+    polish but the uniform one), objectives against ``solve``, gradients of the
+    non-degenerate rows against central differences of the batched objective."""
+    seeds = range(60)
+    P, R, W = _arrays(seeds)
+    t = _mixed(0)
+    res = solve_contact_sets(t, P, R, W, engine="batched")
+    assert res.engine == "batched" and len(res.fallback_rows) <= 3
+    ref = [solve(_mixed(s)) for s in seeds]
+    assert list(res.status) == [s.status for s in ref]
+    obj = np.array([s.objective for s in ref])
+    rel = (res.objective - obj) / obj
+    assert np.all((np.abs(rel) <= 1e-6) | (rel < 0.0)), rel[np.abs(rel) > 1e-6]
+    _fd_check(t, P, R, W, "batched", tol=1e-5, h=1e-6, ref_engine="batched")
