@@ -4,7 +4,13 @@
 top-level ``problems/`` and ``hands/`` folders (kept where they are) are mapped into the
 package as ``grasp.resources.problems`` and ``grasp.resources.hands``, so a wheel ships them
 and an editable install finds them in the checkout (``grasp/resources/__init__.py``).
+
+Their data-only subfolders (one per hand, ``problems/studies``, ``grasp/resources/schemas``)
+are listed as packages too, so setuptools installs them without its "package would be
+ignored" warnings; ``pyproject.toml`` names the files each holds.
 """
+
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
@@ -14,7 +20,12 @@ BUNDLED = {
     "grasp.resources.hands": "hands",
 }
 
+#: Folders of data files only (no ``__init__.py``), as package names.
+DATA = ["grasp.resources.schemas", "grasp.resources.problems.studies"] + [
+    f"grasp.resources.hands.{d.name}" for d in sorted(Path("hands").iterdir()) if d.is_dir()
+]
+
 setup(
-    packages=find_packages(include=["grasp", "grasp.*"]) + list(BUNDLED),
+    packages=find_packages(include=["grasp", "grasp.*"]) + list(BUNDLED) + DATA,
     package_dir=BUNDLED,
 )

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).parents[1]
-SOURCES = ("pyproject.toml", "setup.py", "README.md", "grasp", "problems", "hands")
+SOURCES = ("pyproject.toml", "setup.py", "README.md", "LICENSE", "grasp", "problems", "hands")
 
 BORROW = '''"""Borrow a parent environment's packages, without its grasp."""
 import os
