@@ -54,6 +54,9 @@ from grasp.solvers.solution import CHECK_TOL, Solution, objective_value, residua
 #: approximations (:func:`_inner_problems`).
 MAX_POINT_SUBSETS = 16
 
+#: Growth factor of the common lower force of the first fallback inner approximations.
+INNER_FINE_FACTOR = 10.0**0.25
+
 
 class _Done(Exception):  # noqa: N818 (control flow: a phase ended the solve)
     """Raised by a phase that ended the solve with ``solution``."""
@@ -378,7 +381,9 @@ class SequentialMethod:
             return prog, raw, y_first
         # conservative restriction: e held at e(f_lo) with f ≥ f_lo, f_lo from the start
         W = None
-        for bounded, points in _inner_problems(problem, start, self.floor, f_ref, cap):
+        f_first = self.scale / (problem.n_contacts * min(m.mu for m in models))
+        inner = _inner_problems(problem, start, self.floor, f_ref, cap, f_first)
+        for bounded, points in inner:
             specs = [
                 point_spec(m, self.floor)
                 if i in points
@@ -387,7 +392,7 @@ class SequentialMethod:
             ]
             p_cons = self.program(bounded, specs)
             r_cons = self.run(p_cons)
-            if r_cons.status in SOLVED_STATUSES:
+            if self.usable(p_cons, r_cons):  # a thin feasible set may end AlmostSolved
                 W = p_cons.wrenches(r_cons.x)
                 break
         if W is None:
@@ -766,14 +771,20 @@ def _anderson(evals, memory: int, noise: float) -> NDArray[np.float64] | None:
 
 
 def _inner_problems(
-    problem: GraspProblem, start: NDArray[np.float64], floor: float, f_ref: float, cap: float
+    problem: GraspProblem,
+    start: NDArray[np.float64],
+    floor: float,
+    f_ref: float,
+    cap: float,
+    f_first: float | None = None,
 ):
     """Problems whose conservative restriction ("e held at e(f_lo), f ≥ f_lo") is tried.
 
     First ``f_lo`` near the start's forces (factors 1, 2, 1/2, 4, 1/4 of their minimum),
-    then every variable patch at a common ``f_lo`` growing geometrically from the frozen
-    start's reference force ``f_ref`` to ``cap`` [N]: a feasible grasp whose patches need
-    a larger squeeze is found there; then the same with some or all variable patches held
+    then every variable patch at a common ``f_lo`` growing geometrically to ``cap`` [N]
+    (by :data:`INNER_FINE_FACTOR` from the first reference force ``f_first``, or by 10 from
+    ``f_ref`` without it): a feasible grasp whose patches need a larger squeeze is found
+    there; then the same (by 10 from ``f_ref``) with some or all variable patches held
     as point contacts (no torsion, any force down to zero), for grasps where one patch
     must press hard and another lightly. Every point of these programs is exact-feasible.
     Yields ``(problem, indices held as point contacts)``.
@@ -786,11 +797,14 @@ def _inner_problems(
     for r in range(1, len(variable) + 1):
         subsets += [frozenset(x) for x in itertools.combinations(variable, r)]
     for points in subsets[:MAX_POINT_SUBSETS]:
-        f_lo = f_ref
+        # no patch held as a point: a finer grid from the first reference force (the band
+        # of forces that holds a grasp can be narrow: a factor 3.3 for seed 547 of the survey)
+        fine = not points and f_first is not None
+        f_lo, factor = (min(f_first, f_ref), INNER_FINE_FACTOR) if fine else (f_ref, 10.0)
         while f_lo <= cap:
             W = np.full_like(start, f_lo)
             yield _with_lower_bounds(problem, W, 1.0, floor, points), points
-            f_lo *= 10.0
+            f_lo *= factor
 
 
 def _with_lower_bounds(
