@@ -32,6 +32,9 @@ import dataclasses
 import math
 from collections.abc import Callable
 
+import numpy as np
+from numpy.typing import NDArray
+
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.solution import Solution, objective_value, residuals
 
@@ -245,8 +248,17 @@ def concentrate_colocated(
 CONFIRM_RTOL = 1e-6
 
 
-def confirm_stalled(problem: GraspProblem, solution: Solution, check_tol: float) -> Solution:
+def confirm_stalled(
+    problem: GraspProblem,
+    solution: Solution,
+    check_tol: float,
+    solve: Callable[[GraspProblem], Solution] | None = None,
+) -> Solution:
     """A ``"feasible"`` (stalled, unconverged) answer confirmed or improved by IPOPT.
+
+    With ``solve`` (the method, a function of a problem), a stalled point with contacts
+    near zero force is first tried released (:func:`certify_released`); IPOPT runs only if
+    that does not certify it.
 
     The sequential method can stall a few steps before its stopping test (Clarabel cannot
     solve the last restrictions to tolerance, e.g. hemicylinders at large forces). IPOPT
@@ -260,6 +272,11 @@ def confirm_stalled(problem: GraspProblem, solution: Solution, check_tol: float)
     """
     if solution.status != "feasible":
         return solution
+    if solve is not None:
+        released = certify_released(problem, solution, solve, check_tol)
+        if released.found:
+            return released
+        solution = released  # with extras["release_certificate"] saying why not
     from grasp.solvers.ipopt import solve_ipopt
 
     ip = solve_ipopt(problem, initial=solution, check_tol=check_tol)
@@ -286,3 +303,238 @@ def confirm_stalled(problem: GraspProblem, solution: Solution, check_tol: float)
             extras={**solution.extras, "confirmed": info},
         )
     return dataclasses.replace(solution, extras={**solution.extras, "confirmed": info})
+
+
+#: A releasable variable patch (lower bound 0) whose normal force is at most this fraction
+#: of the largest normal force of its load case, in every load case, is tried released.
+RELEASE_FRACTION = 1e-4
+
+#: The release certificate needs each released contact's least reduced cost on its
+#: zero-force cone (at unit normal force) above this fraction of ``max(1, ‖g‖)``.
+RELEASE_MARGIN = 1e-4
+
+#: The local model's optimum may lie below the released point by this fraction of
+#: ``max(1, |objective|)`` (the restricted programs' accuracy) and still count as its.
+RELEASE_OBJECTIVE_RTOL = 1e-7
+
+
+def near_zero(problem: GraspProblem, solution: Solution) -> list[int]:
+    """Releasable variable patches whose force is near zero (:data:`RELEASE_FRACTION`)."""
+    if not solution.has_point:
+        return []
+    free, _ = _releasable(problem)
+    if len(free) == 0:
+        return []
+    fz = solution.wrenches_local[:, :, 2]
+    top = fz.max(axis=1)
+    return [i for i in free if bool(np.all(fz[:, i] <= RELEASE_FRACTION * top)) and top.min() > 0]
+
+
+def _local_model(problem: GraspProblem, W: NDArray[np.float64], released: list[int]):
+    """The convex local model of ``problem`` at ``W`` (program T of :func:`release_margins`)."""
+    from grasp.solvers.clarabel import ClarabelProgram
+    from grasp.solvers.conic import force_scale_of
+    from grasp.solvers.formulations import formulation_of
+    from grasp.solvers.sequential.specs import (
+        POINT_MODE_FRACTION,
+        SEQUENTIAL_SETTINGS,
+        restriction_spec,
+    )
+
+    floor = POINT_MODE_FRACTION * force_scale_of(problem)
+    specs = [
+        [
+            formulation_of(m).frozen_spec(m, 0.0)
+            if i in released
+            else restriction_spec(m, max(float(W[kk, i, 2]), 0.0), floor)
+            for i, m in enumerate(problem.models)
+        ]
+        for kk in range(problem.n_cases)
+    ]
+    return ClarabelProgram(problem, specs, settings=SEQUENTIAL_SETTINGS)
+
+
+def _blocks(data) -> list[tuple[int, int, tuple]]:
+    """Row ranges ``(start, stop, cone)`` of the program's cone blocks."""
+    out, row = [], 0
+    for cone in data.cones:
+        out.append((row, row + cone[1], cone))
+        row += cone[1]
+    return out
+
+
+def _least_reduced_cost(data, cols: list[int], g, own: list) -> float | None:
+    """``min gᵀx`` over the contact's own homogeneous cones with ``f_z = 1`` (or None)."""
+    import clarabel
+    from scipy import sparse
+
+    from grasp.solvers.clarabel import clarabel_cones
+
+    A = data.A.tocsr()
+    pos = {c: j for j, c in enumerate(cols)}
+    rows, cones = [], []
+    for start, stop, cone in own:
+        rows.append(A[start:stop][:, cols].toarray())
+        cones.append(cone)
+    unit = np.zeros((1, len(cols)))
+    unit[0, pos[cols[0]]] = 1.0  # cols[0] is the normal force (caller's order)
+    M = sparse.csc_matrix(np.vstack([unit, *rows]))
+    b = np.zeros(M.shape[0])
+    b[0] = 1.0
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    solver = clarabel.DefaultSolver(
+        sparse.csc_matrix((len(cols), len(cols))),
+        np.asarray(g, float),
+        M,
+        b,
+        clarabel_cones([("zero", 1), *cones]),
+        settings,
+    )
+    r = solver.solve()
+    return float(r.obj_val) if str(r.status) == "Solved" else None
+
+
+def release_margins(
+    problem: GraspProblem, W: NDArray[np.float64], released: list[int]
+) -> tuple[list[float] | None, str]:
+    """The first-order test of the release certificate at ``W`` (:func:`certify_released`).
+
+    Program T, convex: the contacts in ``released`` enter with their patch frozen at zero
+    force (``Formulation.frozen_spec(model, 0)``: the cone of their feasible directions at
+    ``N = 0``), every other contact with the sequential method's restriction at ``W``
+    (tight at ``W`` to first order: the arm and its slope match, Eq. 2 of
+    :mod:`grasp.solvers.sequential`). T's optimum must be ``W``'s objective (within
+    :data:`RELEASE_OBJECTIVE_RTOL`); its equilibrium (and budget, epigraph, torque)
+    multipliers ``y`` then give each released contact's reduced cost ``g = ∇φ + Aᵀy`` on
+    its own variables, and ``δ = min gᵀx`` over its zero-force cone at unit normal force.
+
+    Returns:
+        ``(margins, why)``: per load case and released contact ``δ / max(1, ‖g‖)``, or None
+        and the reason the test could not be made.
+    """
+    prog = _local_model(problem, W, released)
+    r = prog.solver.solve()
+    if str(r.status) not in ("Solved", "AlmostSolved"):
+        return None, f"the local model ended {r.status}"
+    x, z = np.asarray(r.x, float), np.asarray(r.z, float)
+    sign = -1.0 if problem.objective == "max_margin" else 1.0
+    own_cost = sign * objective_value(problem, W)
+    model_cost = sign * objective_value(problem, prog.wrenches(x), prog.margin(x))
+    if model_cost < own_cost - RELEASE_OBJECTIVE_RTOL * max(1.0, abs(own_cost)):
+        return None, (
+            f"the local model reaches {sign * model_cost:.9g} below {sign * own_cost:.9g}: "
+            "pressing a released contact (or moving another) pays"
+        )
+    data = prog.data
+    P = data.P.tocsc()
+    grad = data.q + (P @ x + P.T @ x - P.diagonal() * x)  # P holds the upper triangle
+    A = data.A.tocsr()
+    blocks = _blocks(data)
+    touched = [set(A[s:e].indices.tolist()) for s, e, _ in blocks]
+    margins = []
+    for kk in range(problem.n_cases):
+        for i in released:
+            names = data.layout.blocks[kk][i]
+            cols = [names["fz"]] + sorted(c for n, c in names.items() if n != "fz")
+            mine = set(cols)
+            g = grad[cols].copy()
+            own = []
+            for (s, e, cone), cs in zip(blocks, touched, strict=True):
+                if not cs & mine:
+                    continue
+                if cs <= mine:
+                    if not np.any(data.b[s:e]):  # a homogeneous cone of its own
+                        own.append((s, e, cone))
+                    continue  # an upper bound: not binding at zero force
+                g += A[s:e][:, cols].T @ z[s:e]
+            delta = _least_reduced_cost(data, cols, g, own)
+            if delta is None:
+                return None, f"contact {problem.contacts[i].name!r}: its cone test failed"
+            margins.append(delta / max(1.0, float(np.linalg.norm(g))))
+    return margins, ""
+
+
+def certify_released(
+    problem: GraspProblem,
+    solution: Solution,
+    solve: Callable[[GraspProblem], Solution],
+    check_tol: float,
+) -> Solution:
+    """A ``"feasible"`` answer with contacts near zero force certified at the released point.
+
+    The sequential restriction shrinks a patch's force only geometrically, so a solve whose
+    optimum releases a contact can stall with it near zero force, where the exact model is
+    not differentiable (``e(N) ∝ N^γ``) and IPOPT need not converge (survey seed 611). The
+    contacts ``R`` near zero force (:func:`near_zero`) are released (normal force bounded by
+    0) and the released problem P_R solved by ``solve``; its answer ``w*`` (a KKT point of
+    P_R) is a KKT point of the original problem P when pressing a released contact does
+    not pay to first order, which :func:`release_margins` tests.
+
+    Why (theory §5, the exact sets ``C_i`` of Eq. 1 and the restriction, Eq. 2): at ``N_i =
+    0`` a power-law patch has zero size and its torsion capacity ``μ e(N) N ∝ N^(1+γ)`` is
+    ``o(N)``, so the tangent cone of ``C_i`` at the zero wrench is the point-contact cone
+    ``K_i = {‖f_t‖ ≤ μN, m = 0}``; a hemicylinder keeps its line contact, ``K_i =
+    {‖(f_t, m_z/e(0))‖ ≤ μN, |m_x| ≤ bN, m_y = 0}`` (``|m_y| ≤ a(N) N`` is ``o(N)``); a
+    convex contact is its own cone. ``K_i`` is the patch frozen at zero force, and
+    ``C_i ⊂ K_i + o(N)``. Let ``y`` be a multiplier of P_R at ``w*`` (from program T,
+    whose pressed contacts are tight to first order at ``w*``, so that T's KKT conditions
+    at ``w*`` are those of P_R). For a direction ``d`` of P at ``w*`` (tangent to the pressed
+    contacts' sets, ``d_i ∈ K_i`` for ``i ∈ R``, equilibrium kept), ``∇φ·d =
+    Σ_pressed (∇φ_j + G_jᵀy)·d_j + Σ_R g_i·d_i`` with ``g_i = ∇φ_i + G_iᵀy`` the reduced
+    cost: the first sum is ``≥ 0`` by P_R's KKT conditions, the second is ``≥ δ_i N_i``
+    when ``g_i`` lies in the dual cone of ``K_i`` with margin ``δ_i = min{g_iᵀw : w ∈ K_i,
+    N = 1} > 0``. So ``∇φ·d ≥ 0`` for every direction: ``w*`` is a KKT point of P, the
+    library's local certificate. With P_R's value function ``v(u) ≥ v(0) + yᵀu −
+    M‖u‖²`` near 0 (P_R's second-order sufficiency), a point of P with ``N_i > 0`` costs
+    at least ``v(0) + Σ_R (δ_i − o(1)) N_i − M' N²``: ``w*`` is a strict local minimum
+    in the released contacts' forces. If some ``δ_i ≤ 0`` (pressing that contact pays to
+    first order) the answer is left as it is.
+
+    Returns:
+        ``solution`` unchanged (``extras["release_certificate"]`` says why when a release
+        was tried), or the released answer as ``"optimal"`` for ``problem``.
+    """
+    released = near_zero(problem, solution) if solution.status == "feasible" else []
+    if not released:
+        return solution
+    names = [problem.contacts[i].name for i in released]
+    info: dict = {"released": names, "margins": None, "certified": False, "why": ""}
+
+    def unchanged(why: str) -> Solution:
+        info["why"] = why
+        return dataclasses.replace(
+            solution, extras={**solution.extras, "release_certificate": info}
+        )
+
+    sub = solve(_released(problem, released))
+    if not sub.found:
+        return unchanged(f"the released problem ended {sub.status!r}")
+    W = sub.wrenches_local.copy()
+    W[:, released] = 0.0  # released exactly (its forces were within the check's tolerance)
+    if not residuals(problem, W, sub.scale, check_tol).ok:
+        W = sub.wrenches_local.copy()
+    sign = -1.0 if problem.objective == "max_margin" else 1.0
+    cost = sign * objective_value(problem, W, sub.scale)
+    own = sign * solution.objective
+    if cost > own + RELEASE_OBJECTIVE_RTOL * max(1.0, abs(own)):
+        return unchanged(f"the released answer {sign * cost:.9g} is above {solution.objective:.9g}")
+    margins, why = release_margins(problem, W, released)
+    info["margins"] = margins
+    if margins is None:
+        return unchanged(why)
+    if min(margins) <= RELEASE_MARGIN:
+        return unchanged(
+            f"pressing a released contact pays to first order (margin {min(margins):.3g})"
+        )
+    info["certified"] = True
+    return dataclasses.replace(
+        sub,
+        problem=problem,
+        status="optimal",
+        wrenches_local=W,
+        message=f"contacts {names} released: a KKT point of the released problem, and "
+        f"pressing a released contact does not pay (least reduced-cost margin "
+        f"{min(margins):.3g}): a local certificate",
+        extras={**sub.extras, "release_certificate": info, "stalled_objective": solution.objective},
+    )

@@ -672,10 +672,11 @@ def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
     """Sequential conic programs, then the global check of co-located patches.
 
     :func:`solve_sequential_local` gives a local answer (one that stalled before
-    ``max_iter`` is confirmed or improved by IPOPT:
-    :func:`grasp.solvers.global_check.confirm_stalled`); where variable patches are
-    co-located, :func:`grasp.solvers.global_check.concentrate_colocated` re-solves with
-    the force concentrated on each (same options) and keeps the best verified answer.
+    ``max_iter`` is certified with its contacts near zero force released, or confirmed or
+    improved by IPOPT: :func:`grasp.solvers.global_check.confirm_stalled`); where variable
+    patches are co-located, :func:`grasp.solvers.global_check.concentrate_colocated`
+    re-solves with the force concentrated on each (same options) and keeps the best
+    verified answer.
 
     Args:
         problem: The problem.
@@ -685,9 +686,10 @@ def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
 
     tol = options.get("check_tol", CHECK_TOL)
     sol = solve_sequential_local(problem, **options)
+    local = functools.partial(solve_sequential_local, **options)
     if sol.extras.get("conic_programs", 0) < options.get("max_iter", 100):
-        sol = confirm_stalled(problem, sol, tol)  # stalled, not stopped by max_iter
-    return concentrate_colocated(problem, sol, lambda p: solve_sequential_local(p, **options), tol)
+        sol = confirm_stalled(problem, sol, tol, local)  # stalled, not stopped by max_iter
+    return concentrate_colocated(problem, sol, local, tol)
 
 
 def solve_sequential_local(
