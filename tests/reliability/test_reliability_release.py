@@ -57,6 +57,7 @@ def test_seed_611_is_certified_at_the_released_point():
     p0 = random_grasp(611)
     p = rescaled(p0, 1.0 / load_scale(p0))  # the units solve() works in
     local = solve_sequential_local(p)
+    assert local.status == "feasible"  # the stall
     assert near_zero(p, local) == [1, 3]
     sol = certify_released(p, _stalled(local), solve_sequential_local, CHECK_TOL)
     info = sol.extras["release_certificate"]
@@ -69,8 +70,9 @@ def test_seed_611_is_certified_at_the_released_point():
     assert classify(p, sol, seed=611, starts=3).kind == "ok"
     # the checker's IPOPT does not converge on this grasp from points with the released
     # contacts pressed (nor does the library's, the original stall); the exact problem
-    # with them pinned at a small force ε (bounds (ε, ε)), solved and verified, costs
-    # more, and more for a larger ε: pressing them does not pay
+    # with them pinned at a small force ε (bounds (ε, ε)) has verified points only above
+    # the answer, the higher the larger ε (the sequential method's, upper bounds of its
+    # value: consistent with the certificate, not a proof)
     top = float(sol.wrenches_local[0, :, 2].max())
     last = sol.objective
     for frac in (1e-4, 1e-3, 1e-2):
@@ -81,7 +83,7 @@ def test_seed_611_is_certified_at_the_released_point():
                 c, model=c.wrench_model, normal_force_bounds=(frac * top, frac * top)
             )
         pinned = solve_sequential_local(dataclasses.replace(p, contacts=contacts))
-        assert pinned.status == "optimal" and pinned.verify().ok
+        assert pinned.has_point and pinned.verify().ok
         assert pinned.objective > last
         last = pinned.objective
 

@@ -54,7 +54,7 @@ from grasp.solvers.solution import CHECK_TOL, Solution, objective_value, residua
 #: approximations (:func:`_inner_problems`).
 MAX_POINT_SUBSETS = 16
 
-#: Growth factor of the common lower force of the first fallback inner approximations.
+#: Growth factor of the common lower force of the last fallback inner approximations.
 INNER_FINE_FACTOR = 10.0**0.25
 
 
@@ -383,7 +383,7 @@ class SequentialMethod:
         W = None
         f_first = self.scale / (problem.n_contacts * min(m.mu for m in models))
         inner = _inner_problems(problem, start, self.floor, f_ref, cap, f_first)
-        for bounded, points in inner:
+        for bounded, points, checked in inner:
             specs = [
                 point_spec(m, self.floor)
                 if i in points
@@ -392,7 +392,8 @@ class SequentialMethod:
             ]
             p_cons = self.program(bounded, specs)
             r_cons = self.run(p_cons)
-            if self.usable(p_cons, r_cons):  # a thin feasible set may end AlmostSolved
+            # the fine grid's programs may end unsolved on a thin feasible set
+            if r_cons.status in SOLVED_STATUSES or (checked and self.usable(p_cons, r_cons)):
                 W = p_cons.wrenches(r_cons.x)
                 break
         if W is None:
@@ -783,30 +784,36 @@ def _inner_problems(
     """Problems whose conservative restriction ("e held at e(f_lo), f ≥ f_lo") is tried.
 
     First ``f_lo`` near the start's forces (factors 1, 2, 1/2, 4, 1/4 of their minimum),
-    then every variable patch at a common ``f_lo`` growing geometrically to ``cap`` [N]
-    (by :data:`INNER_FINE_FACTOR` from the first reference force ``f_first``, or by 10 from
-    ``f_ref`` without it): a feasible grasp whose patches need a larger squeeze is found
-    there; then the same (by 10 from ``f_ref``) with some or all variable patches held
+    then every variable patch at a common ``f_lo`` growing geometrically from the frozen
+    start's reference force ``f_ref`` to ``cap`` [N]: a feasible grasp whose patches need
+    a larger squeeze is found there; then the same with some or all variable patches held
     as point contacts (no torsion, any force down to zero), for grasps where one patch
-    must press hard and another lightly. Every point of these programs is exact-feasible.
-    Yields ``(problem, indices held as point contacts)``.
+    must press hard and another lightly; last (with ``f_first``) a common ``f_lo`` from
+    ``f_first`` to ``cap`` by :data:`INNER_FINE_FACTOR`. Every point of these programs is
+    exact-feasible. Yields ``(problem, indices held as point contacts, whether any point
+    passing the exact check is taken)`` (else only a solved program's).
     """
     none: frozenset[int] = frozenset()
     for factor in (1.0, 2.0, 0.5, 4.0, 0.25):
-        yield _with_lower_bounds(problem, start, factor, floor), none
+        yield _with_lower_bounds(problem, start, factor, floor), none, False
     variable = [i for i, c in enumerate(problem.contacts) if not c.wrench_model.convex]
     subsets = [none]
     for r in range(1, len(variable) + 1):
         subsets += [frozenset(x) for x in itertools.combinations(variable, r)]
     for points in subsets[:MAX_POINT_SUBSETS]:
-        # no patch held as a point: a finer grid from the first reference force (the band
-        # of forces that holds a grasp can be narrow: a factor 3.3 for seed 547 of the survey)
-        fine = not points and f_first is not None
-        f_lo, factor = (min(f_first, f_ref), INNER_FINE_FACTOR) if fine else (f_ref, 10.0)
+        f_lo = f_ref
         while f_lo <= cap:
             W = np.full_like(start, f_lo)
-            yield _with_lower_bounds(problem, W, 1.0, floor, points), points
-            f_lo *= factor
+            yield _with_lower_bounds(problem, W, 1.0, floor, points), points, False
+            f_lo *= 10.0
+    # last, a finer grid from the first reference force, any point passing the exact check
+    # taken: the band of forces that holds a grasp can be narrow (a factor 3.3 for seed 547
+    # of the survey) and its programs end unsolved (a thin feasible set)
+    f_lo = cap if f_first is None else f_first
+    while f_lo < cap:
+        W = np.full_like(start, f_lo)
+        yield _with_lower_bounds(problem, W, 1.0, floor), none, True
+        f_lo *= INNER_FINE_FACTOR
 
 
 def _with_lower_bounds(
