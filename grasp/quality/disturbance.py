@@ -397,6 +397,10 @@ class GraspEvaluator:
             check_tol=CHECK_TOL,
             settings=self.settings,
             cache=self.cache,
+            # no Newton polish here: it certifies the same KKT points (s higher by at most
+            # 6e-10 relative on the bundled problems and pinches, never lower) but costs
+            # more than the few restricted steps it saves (52 directions: 0.24 s with the
+            # steps alone, 0.32 s polishing after the first program, 0.58 s after the last)
             newton=False,
             geometry=geometry,
         )
