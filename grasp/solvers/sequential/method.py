@@ -54,6 +54,9 @@ from grasp.solvers.solution import CHECK_TOL, Solution, objective_value, residua
 #: approximations (:func:`_inner_problems`).
 MAX_POINT_SUBSETS = 16
 
+#: Growth factor of the common lower force of the last fallback inner approximations.
+INNER_FINE_FACTOR = 10.0**0.25
+
 
 class _Done(Exception):  # noqa: N818 (control flow: a phase ended the solve)
     """Raised by a phase that ended the solve with ``solution``."""
@@ -378,7 +381,9 @@ class SequentialMethod:
             return prog, raw, y_first
         # conservative restriction: e held at e(f_lo) with f ≥ f_lo, f_lo from the start
         W = None
-        for bounded, points in _inner_problems(problem, start, self.floor, f_ref, cap):
+        f_first = self.scale / (problem.n_contacts * min(m.mu for m in models))
+        inner = _inner_problems(problem, start, self.floor, f_ref, cap, f_first)
+        for bounded, points, checked in inner:
             specs = [
                 point_spec(m, self.floor)
                 if i in points
@@ -387,7 +392,8 @@ class SequentialMethod:
             ]
             p_cons = self.program(bounded, specs)
             r_cons = self.run(p_cons)
-            if r_cons.status in SOLVED_STATUSES:
+            # the fine grid's programs may end unsolved on a thin feasible set
+            if r_cons.status in SOLVED_STATUSES or (checked and self.usable(p_cons, r_cons)):
                 W = p_cons.wrenches(r_cons.x)
                 break
         if W is None:
@@ -667,10 +673,11 @@ def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
     """Sequential conic programs, then the global check of co-located patches.
 
     :func:`solve_sequential_local` gives a local answer (one that stalled before
-    ``max_iter`` is confirmed or improved by IPOPT:
-    :func:`grasp.solvers.global_check.confirm_stalled`); where variable patches are
-    co-located, :func:`grasp.solvers.global_check.concentrate_colocated` re-solves with
-    the force concentrated on each (same options) and keeps the best verified answer.
+    ``max_iter`` is certified with its contacts near zero force released, or confirmed or
+    improved by IPOPT: :func:`grasp.solvers.global_check.confirm_stalled`); where variable
+    patches are co-located, :func:`grasp.solvers.global_check.concentrate_colocated`
+    re-solves with the force concentrated on each (same options) and keeps the best
+    verified answer.
 
     Args:
         problem: The problem.
@@ -680,9 +687,10 @@ def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
 
     tol = options.get("check_tol", CHECK_TOL)
     sol = solve_sequential_local(problem, **options)
+    local = functools.partial(solve_sequential_local, **options)
     if sol.extras.get("conic_programs", 0) < options.get("max_iter", 100):
-        sol = confirm_stalled(problem, sol, tol)  # stalled, not stopped by max_iter
-    return concentrate_colocated(problem, sol, lambda p: solve_sequential_local(p, **options), tol)
+        sol = confirm_stalled(problem, sol, tol, local)  # stalled, not stopped by max_iter
+    return concentrate_colocated(problem, sol, local, tol)
 
 
 def solve_sequential_local(
@@ -766,7 +774,12 @@ def _anderson(evals, memory: int, noise: float) -> NDArray[np.float64] | None:
 
 
 def _inner_problems(
-    problem: GraspProblem, start: NDArray[np.float64], floor: float, f_ref: float, cap: float
+    problem: GraspProblem,
+    start: NDArray[np.float64],
+    floor: float,
+    f_ref: float,
+    cap: float,
+    f_first: float | None = None,
 ):
     """Problems whose conservative restriction ("e held at e(f_lo), f ≥ f_lo") is tried.
 
@@ -775,12 +788,14 @@ def _inner_problems(
     start's reference force ``f_ref`` to ``cap`` [N]: a feasible grasp whose patches need
     a larger squeeze is found there; then the same with some or all variable patches held
     as point contacts (no torsion, any force down to zero), for grasps where one patch
-    must press hard and another lightly. Every point of these programs is exact-feasible.
-    Yields ``(problem, indices held as point contacts)``.
+    must press hard and another lightly; last (with ``f_first``) a common ``f_lo`` from
+    ``f_first`` to ``cap`` by :data:`INNER_FINE_FACTOR`. Every point of these programs is
+    exact-feasible. Yields ``(problem, indices held as point contacts, whether any point
+    passing the exact check is taken)`` (else only a solved program's).
     """
     none: frozenset[int] = frozenset()
     for factor in (1.0, 2.0, 0.5, 4.0, 0.25):
-        yield _with_lower_bounds(problem, start, factor, floor), none
+        yield _with_lower_bounds(problem, start, factor, floor), none, False
     variable = [i for i, c in enumerate(problem.contacts) if not c.wrench_model.convex]
     subsets = [none]
     for r in range(1, len(variable) + 1):
@@ -789,8 +804,16 @@ def _inner_problems(
         f_lo = f_ref
         while f_lo <= cap:
             W = np.full_like(start, f_lo)
-            yield _with_lower_bounds(problem, W, 1.0, floor, points), points
+            yield _with_lower_bounds(problem, W, 1.0, floor, points), points, False
             f_lo *= 10.0
+    # last, a finer grid from the first reference force, any point passing the exact check
+    # taken: the band of forces that holds a grasp can be narrow (a factor 3.3 for seed 547
+    # of the survey) and its programs end unsolved (a thin feasible set)
+    f_lo = cap if f_first is None else f_first
+    while f_lo < cap:
+        W = np.full_like(start, f_lo)
+        yield _with_lower_bounds(problem, W, 1.0, floor), none, True
+        f_lo *= INNER_FINE_FACTOR
 
 
 def _with_lower_bounds(
