@@ -14,6 +14,7 @@ gradient is of order one) and the starting point.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -133,11 +134,72 @@ def torque_map(problem: GraspProblem) -> NDArray[np.float64]:
     return T
 
 
+@dataclass(frozen=True)
+class Shape:
+    """What a block's layout takes from its contacts' kinds alone (one per kind pattern).
+
+    Attributes:
+        offsets, tcols: Each contact's first unknown and its torsion unknown's column.
+        N, ne: Unknowns in all, and the extra ones (``z`` or ``σ``: 1 for
+            :data:`COUPLED` objectives).
+        S0: ((6 nb + ne) × N) raw local wrenches from the unknowns, with ``ē = 1`` and
+            ``b = 1`` (read-only; :class:`Layout` multiplies the tipping columns by ``b``).
+        tips: The tipping unknowns' columns (``u_x``, ``u_y`` of each tipping contact).
+        c: The linear objective's gradient (read-only; zero for ``min_joint_effort``).
+    """
+
+    offsets: list[int]
+    tcols: list[int]
+    N: int
+    ne: int
+    S0: NDArray[np.float64]
+    tips: list[int]
+    c: NDArray[np.float64]
+
+
+@functools.lru_cache(maxsize=256)
+def shape_of(kinds: tuple[tuple[bool, bool], ...], objective: str) -> Shape:
+    """The :class:`Shape` of a block whose contacts are ``(tipping, torsion)`` ``kinds``."""
+    ne = 1 if objective in COUPLED else 0
+    offsets, tcols, n = [], [], 0
+    for tipping, _ in kinds:
+        offsets.append(n)
+        tcols.append(n + (5 if tipping else 3))
+        n += 6 if tipping else 4
+    N = n + ne
+    nb = len(kinds)
+    S = np.zeros((6 * nb + ne, N))
+    for j, ((tipping, torsion), off) in enumerate(zip(kinds, offsets, strict=True)):
+        r = 6 * j
+        S[r, off], S[r + 1, off + 1], S[r + 2, off + 2] = 1.0, 1.0, 1.0
+        if tipping:
+            S[r + 3, off + 3] = S[r + 4, off + 4] = 1.0
+            S[r + 5, off + 5] = 1.0
+        elif torsion:
+            S[r + 5, off + 3] = 1.0
+    if ne:
+        S[6 * nb, N - 1] = 1.0
+    c = np.zeros(N)
+    if objective == "min_normal_force":
+        c[[off + 2 for off in offsets]] = 1.0
+    elif objective == "min_max_normal_force":
+        c[-1] = 1.0
+    elif objective == "max_margin":
+        c[-1] = -1.0
+    tips = [
+        off + j for (tipping, _), off in zip(kinds, offsets, strict=True) if tipping for j in (3, 4)
+    ]
+    S.flags.writeable = False
+    c.flags.writeable = False
+    return Shape(offsets, tcols, N, ne, S, tips, c)
+
+
 class Layout:
     """The parts of a block that do not depend on the guess (made once per problem).
 
     The unknowns' torsion scaling ``ē`` is left at 1 here (``S0``, ``E0``, ``C0``, ``M0``);
-    :class:`Block` multiplies the torsion columns by the guess's ``ē``.
+    :class:`Block` multiplies the torsion columns by the guess's ``ē``. What depends only
+    on the contacts' kinds is shared (:func:`shape_of`).
     """
 
     def __init__(
@@ -152,51 +214,40 @@ class Layout:
         k = problem.n_contacts
         self.objective = problem.objective
         self.cases, self.k, self.scale = cases, k, scale
-        self.laws = [laws[i] for _ in cases for i in range(k)]
-        self.ne = 1 if self.objective in COUPLED else 0
-        self.offsets, self.tcols, n = [], [], 0
-        for cl in self.laws:
-            self.offsets.append(n)
-            self.tcols.append(n + (5 if cl.law.tipping else 3))
-            n += 6 if cl.law.tipping else 4
-        self.N = n + self.ne
-        self.torsion = np.array([cl.law.torsion for cl in self.laws])
-        self.mu = np.array([cl.mu for cl in self.laws])
-        self.par = np.array([cl.law.params for cl in self.laws], dtype=float)
-        self.zero_arm = np.array([cl.law.zero_arm for cl in self.laws])
-        self.S0 = self._scaling()
+        self.laws = laws * len(cases)
+        sh = shape_of(tuple((cl.law.tipping, cl.law.torsion) for cl in self.laws), self.objective)
+        self.ne, self.offsets, self.tcols, self.N = sh.ne, sh.offsets, sh.tcols, sh.N
+        consts = np.array([(cl.mu, *cl.law.params, cl.law.zero_arm) for cl in self.laws])
+        self.torsion = [cl.law.torsion for cl in self.laws]
+        self.mu, self.par, self.zero_arm = consts[:, 0], consts[:, 1:4], consts[:, 4]
+        self.S0 = sh.S0
+        if sh.tips:  # u = m/b: the tipping columns carry b
+            colb = np.ones(self.N)
+            for cl, off in zip(self.laws, self.offsets, strict=True):
+                if cl.law.tipping:
+                    colb[off + 3] = colb[off + 4] = cl.law.params[2]
+            self.S0 = sh.S0 * colb
         self._equilibrium(geo)
         self._limits(problem, rows)
-        self._objective(problem)
+        self.tips, self.c, self.M0 = sh.tips, sh.c, None
+        if self.objective == "min_joint_effort":  # Σ ‖τ‖²
+            self.M0 = self._effort(problem)
+        self.quad = self.M0 is not None or bool(self.tips)
         forms = tuple((cl.formulation, cl.law.form, cl.law.tipping) for cl in self.laws)
         self.key = (forms, self.E0.shape[0], self.C0.shape[0], self.ne, self.quad)
-
-    def _scaling(self) -> NDArray[np.float64]:
-        """``S0`` ((6 nb + ne) × N): raw local wrenches from the unknowns (``ē = 1``)."""
-        nb = len(self.laws)
-        S = np.zeros((6 * nb + self.ne, self.N))
-        for j, (cl, off) in enumerate(zip(self.laws, self.offsets, strict=True)):
-            r = 6 * j
-            S[r, off], S[r + 1, off + 1], S[r + 2, off + 2] = 1.0, 1.0, 1.0
-            if cl.law.tipping:
-                b = cl.law.params[2]
-                S[r + 3, off + 3] = S[r + 4, off + 4] = b
-                S[r + 5, off + 5] = 1.0
-            elif cl.law.torsion:
-                S[r + 5, off + 3] = 1.0
-        if self.ne:
-            S[6 * nb, self.N - 1] = 1.0
-        return S
 
     def _equilibrium(self, geo: Geometry) -> None:
         k, nc = self.k, len(self.cases)
         margin = self.objective == "max_margin"
         L = geo.length_scale
         rs = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
-        E = np.zeros((6 * nc, self.S0.shape[0]))
-        d = np.zeros(6 * nc)
         # one case's rows: [rs G_0 | rs G_1 | ...] (6 × 6k)
         rows = (geo.G * rs[None, :, None]).transpose(1, 0, 2).reshape(6, 6 * k)
+        if nc == 1 and not self.ne:  # E is these rows
+            self.E0, self.d = rows @ self.S0, -rs * geo.loads[self.cases[0]]
+            return
+        E = np.zeros((6 * nc, self.S0.shape[0]))
+        d = np.zeros(6 * nc)
         for c, kk in enumerate(self.cases):
             E[6 * c : 6 * c + 6, 6 * c * k : 6 * (c + 1) * k] = rows
             if margin:
@@ -231,31 +282,15 @@ class Layout:
         keep = np.any(C != 0.0, axis=1)  # a joint no contact moves: its limit always holds
         self.C0, self.h0 = C[keep], np.concatenate(limits)[keep]
 
-    def _objective(self, problem: GraspProblem) -> None:
-        c = np.zeros(self.N)
-        self.M0 = None
-        if self.objective == "min_normal_force":
-            c[[off + 2 for off in self.offsets]] = 1.0
-        elif self.objective == "min_max_normal_force":
-            c[-1] = 1.0
-        elif self.objective == "max_margin":
-            c[-1] = -1.0
-        else:  # Σ ‖τ‖²
-            T = torque_map(problem).reshape(problem.n_joints, -1)
-            k6 = 6 * self.k
-            M = np.zeros((self.N, self.N))
-            for c_ in range(len(self.cases)):
-                Tc = T @ self.S0[c_ * k6 : (c_ + 1) * k6]
-                M += Tc.T @ Tc
-            self.M0 = M
-        self.c = c
-        self.tips = [
-            off + j
-            for cl, off in zip(self.laws, self.offsets, strict=True)
-            if cl.law.tipping
-            for j in (3, 4)
-        ]
-        self.quad = self.M0 is not None or bool(self.tips)
+    def _effort(self, problem: GraspProblem) -> NDArray[np.float64]:
+        """``M0`` (N × N): ``Σ ‖τ‖² = xᵀ M0 x`` over the block's cases (``ē = 1``)."""
+        T = torque_map(problem).reshape(problem.n_joints, -1)
+        k6 = 6 * self.k
+        M = np.zeros((self.N, self.N))
+        for c_ in range(len(self.cases)):
+            Tc = T @ self.S0[c_ * k6 : (c_ + 1) * k6]
+            M += Tc.T @ Tc
+        return M
 
 
 class Block:
@@ -276,24 +311,31 @@ class Block:
         self.laws, self.offsets, self.N, self.ne = lay.laws, lay.offsets, lay.N, lay.ne
         self.cases, self.k, self.scale, self.key = lay.cases, lay.k, lay.scale, lay.key
         self.mu, self.par, self.c, self.d = lay.mu, lay.par, lay.c, lay.d
-        w0 = W0[lay.cases].reshape(len(lay.laws), 6)
-        f0 = w0[:, 2]
-        top = float(f0.max())
+        cases = lay.cases
+        w0 = W0[cases[0]] if len(cases) == 1 else W0[cases].reshape(len(lay.laws), 6)
+        rows = w0.tolist()
+        f0 = [r[2] for r in rows]
+        top = max(f0) if all(map(math.isfinite, f0)) else math.nan
         self.top = top
         self.check_scale = max(top, lay.scale)
-        fbar = np.maximum(f0, 1e-3 * top).tolist()
+        floor = 1e-3 * top
         ebar = [
-            _arm(cl, f) if t else 1.0 for cl, f, t in zip(lay.laws, fbar, lay.torsion, strict=True)
+            _arm(cl, f if f > floor else floor) if t else 1.0
+            for cl, f, t in zip(lay.laws, f0, lay.torsion, strict=True)
         ]
-        self.ebar = np.array([e if e > 0.0 else 1.0 for e in ebar])
+        ebar = [e if e > 0.0 else 1.0 for e in ebar]
+        self.ebar = np.array(ebar)
         self.kappa = lay.zero_arm / self.ebar
         cols = np.ones(self.N)
-        cols[lay.tcols] = self.ebar
+        cols[lay.tcols] = ebar
         self.cols = cols
         self.E = lay.E0 * cols
-        C = lay.C0 * cols
-        size = np.sqrt(np.einsum("ij,ij->i", C, C))
-        self.C, self.h = C / size[:, None], lay.h0 / size
+        if lay.C0.shape[0]:
+            C = lay.C0 * cols
+            size = np.sqrt(np.einsum("ij,ij->i", C, C))
+            self.C, self.h = C / size[:, None], lay.h0 / size
+        else:
+            self.C, self.h = lay.C0, lay.h0
         self.Q = None
         if lay.M0 is not None:  # gradient Q x of order one at forces of the force scale
             M = lay.M0 * cols[:, None] * cols[None, :]
@@ -303,13 +345,15 @@ class Block:
             if self.Q is None:
                 self.Q = np.zeros((self.N, self.N))
             self.Q[lay.tips, lay.tips] += TIPPING_PROX / self.check_scale
-        self.x0 = self._start(w0, margin)
+        self.x0 = self._start(rows, ebar, margin)
 
-    def _start(self, w0: NDArray[np.float64], margin: float | None) -> NDArray[np.float64]:
-        """The unknowns at the guess, its torsion and tipping clipped to the exact limits."""
+    def _start(self, w0: list, ebar: list[float], margin: float | None) -> NDArray[np.float64]:
+        """The unknowns at the guess, its torsion and tipping clipped to the exact limits.
+
+        ``w0``: the guess's local wrenches as rows of floats; ``ebar``: the torsion arms.
+        """
         x: list[float] = []
-        ebar = self.ebar.tolist()
-        for j, (cl, row) in enumerate(zip(self.laws, w0.tolist(), strict=True)):
+        for j, (cl, row) in enumerate(zip(self.laws, w0, strict=True)):
             fx, fy, f, mx, my, mz = row
             x += (fx, fy, f)
             law = cl.law
