@@ -151,6 +151,7 @@ def polish(
     *,
     checked: bool = False,
     margin: float | None = None,
+    scale: float | None = None,
 ) -> Polished | None:
     """Solve the exact KKT system from the guess ``W0`` (K, k, 6) [N, N·m], or None.
 
@@ -159,7 +160,8 @@ def polish(
     the least-squares scale of its equilibrium). None when the problem is outside the scope
     (:func:`applicable`) or no certified point was found; the caller then keeps its own
     method. Pure: safe to call from several threads. ``checked``: the caller has already
-    found the problem :func:`applicable`.
+    found the problem :func:`applicable`; ``scale``: the problem's force scale
+    (:func:`~grasp.solvers.conic.force_scale_of`), if the caller has it.
     """
     last = _LAST
     if last[0] is problem:  # the same problem as the last call (a solve tries up to 3 guesses)
@@ -171,10 +173,11 @@ def polish(
     if laws is None:
         return None
     geo = geometry if geometry is not None else Geometry.of(problem)
-    scale = force_scale_of(problem, geo)
-    K = problem.n_cases
+    if scale is None:
+        scale = force_scale_of(problem, geo)
+    K, k = problem.n_cases, problem.n_contacts
     groups = [list(range(K))] if problem.objective in COUPLED else [[kk] for kk in range(K)]
-    out = np.zeros_like(W0)
+    out = None if len(groups) == 1 else np.zeros_like(W0)  # one block: its own wrenches
     iters = rounds = 0
     worst = 0.0
     released: list[tuple[int, ...]] = [()] * K
@@ -186,13 +189,15 @@ def polish(
             return None
         x, n_it, n_rd, r, state = res
         W = blk.wrenches(x)
-        W[np.abs(W) < 1e-15 * blk.check_scale] = 0.0  # Newton's round-off around exact zeros
-        out[cases] = W
+        if out is None:
+            out = W
+        else:
+            out[cases] = W
         s = blk.margin(x)
         iters += n_it
         rounds += n_rd
         worst = max(worst, r)
-        k = problem.n_contacts
         for c, kk in enumerate(cases):
-            released[kk] = tuple(i for i in range(k) if state[c * k + i] == 0)
+            part = state[c * k : (c + 1) * k]
+            released[kk] = tuple(i for i, st in enumerate(part) if st == 0)
     return Polished(out, iters, rounds, worst, tuple(released), s)

@@ -46,11 +46,11 @@ class _Pattern:
     """
 
     def __init__(self, blk: Block) -> None:
-        x, top = blk.x0, blk.top
+        x, top = blk.x0_list, blk.top
         self.state: list[int] = []
         self.tips: list[bool] = []
         for cl, off in zip(blk.laws, blk.offsets, strict=True):
-            f = float(x[off + 2])
+            f = x[off + 2]
             law = cl.law
             if f <= RELEASE_FRACTION * top:
                 self.state.append(0)
@@ -64,8 +64,10 @@ class _Pattern:
                     abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f,
                     abs(x[off + 4]) >= (1.0 - ACTIVE_GUESS) * lim_y,
                 ]
-        slack = blk.h - blk.C @ x
-        self.rows = (slack <= 1e-6 * blk.check_scale).tolist()
+        self.rows: list[bool] = []
+        if blk.h.shape[0]:
+            slack = blk.h - blk.C @ blk.x0
+            self.rows = (slack <= 1e-6 * blk.check_scale).tolist()
 
     def key(self) -> tuple:
         return (tuple(self.state), tuple(self.tips), tuple(self.rows))
@@ -73,45 +75,44 @@ class _Pattern:
 
 def _masks(blk: Block, pat: _Pattern, x: NDArray[np.float64], ev: Evaluator) -> None:
     """Write the pattern's masks; held unknowns of released contacts set to zero in ``x``."""
-    R = np.zeros(blk.N)
+    R = [0.0] * blk.N
     for cl, off, s in zip(blk.laws, blk.offsets, pat.state, strict=True):
         width = 6 if cl.law.tipping else 4
         if s == 0:
-            R[off : off + width] = 1.0
+            R[off : off + width] = [1.0] * width
             x[off : off + width] = 0.0
         elif not cl.law.torsion:
             R[off + width - 1] = 1.0
             x[off + width - 1] = 0.0
-    ev.set("R", R)
-    ev.set("a", [s == 1 for s in pat.state])
-    ev.set("at", pat.tips)
-    ev.set("ac", pat.rows)
+    ev.set_pattern([*R, *(float(s == 1) for s in pat.state), *pat.tips, *pat.rows])
 
 
 def _newton(blk: Block, pat: _Pattern, x, ev: Evaluator, calls: list[int]):
     """Up to MAX_CALLS calls; ``(out, x, err, low)`` or None (budget spent, not finite)."""
     err, low, out = math.inf, [], None
     scale = blk.check_scale
+    pressed = [s != 0 for s in pat.state]
+    errors = ev.out_at["errors"][0]
     for _ in range(MAX_CALLS):
         if calls[0] == MAX_TOTAL_CALLS:
             return None
         calls[0] += 1
         ev.set("x", x)
         out = ev.run()
-        x = ev.get(out, "x").copy()
-        if not np.all(np.isfinite(out[: ev.out_at["test"][0]])):
+        if not np.isfinite(out[: ev.test_at]).all():
             return None
-        fz = x[[off + 2 for off in blk.offsets]]
-        pressed = [s != 0 for s in pat.state]
-        fmax = max((f for f, s in zip(fz.tolist(), pressed, strict=True) if s), default=0.0)
+        x = out[: blk.N].copy()
+        xl = x.tolist()
+        fz = [xl[off + 2] for off in blk.offsets]
+        fmax = max((f for f, s in zip(fz, pressed, strict=True) if s), default=0.0)
         if not fmax > 0.0:  # nothing presses: no grasp to certify
             return None
         low = [j for j, s in enumerate(pressed) if s and fz[j] <= RELEASE_FRACTION * fmax]
         if low:
             low = [min(low, key=fz.__getitem__)]
             break
-        e = ev.get(out, "errors").tolist()
-        err = max(e[0], *(v / scale for v in e[1:]))
+        e = out[errors : errors + 5].tolist()
+        err = max(e[0], e[1] / scale, e[2] / scale, e[3] / scale, e[4] / scale)
         if err <= NEWTON_TOL or err > DIVERGED:
             break
     return out, x, err, low
@@ -120,38 +121,45 @@ def _newton(blk: Block, pat: _Pattern, x, ev: Evaluator, calls: list[int]):
 def _correct(blk: Block, pat: _Pattern, out, ev: Evaluator, x) -> bool:
     """Correct the pattern from the checks (True), or find nothing to correct (False)."""
     scale = blk.check_scale
+    at = ev.out_at
+    a, w = at["sizes"][0], at["row_over"][0] + at["row_over"][1]
+    checks = out[a:w].tolist()  # sizes, over, gaps, tip_sizes, tip_over, row_sizes, row_over
 
-    def get(name: str) -> NDArray[np.float64]:
-        return ev.get(out, name)
+    def get(name: str) -> list[float]:
+        s, n = at[name]
+        return checks[s - a : s - a + n]
 
-    sizes, over, gaps = get("sizes"), get("over"), get("gaps")
-    t_sizes, t_over = get("tip_sizes"), get("tip_over")
-    r_sizes, r_over = get("row_sizes"), get("row_over")
-    tip_index = [j for j, cl in enumerate(blk.laws) if cl.law.tipping]
+    def first(vals: list[float], pick) -> int:  # the first index of the min or max
+        return vals.index(pick(vals))
+
     # a negative multiplier: that limit is not binding
-    for vals, flip in ((sizes, "state"), (t_sizes, "tips"), (r_sizes, "rows")):
-        if vals.size and vals.min() < -MULTIPLIER_TOL:
-            w = int(vals.argmin())
+    for name, flip in (("sizes", "state"), ("tip_sizes", "tips"), ("row_sizes", "rows")):
+        vals = get(name)
+        if vals and min(vals) < -MULTIPLIER_TOL:
+            w = first(vals, min)
             if flip == "state":
                 pat.state[w] = 2
             else:
                 getattr(pat, flip)[w] = False
             return True
     # a violated limit binds
-    for vals, flip in ((over, "state"), (t_over, "tips"), (r_over, "rows")):
-        if vals.size and vals.max() > NEWTON_TOL * scale:
-            w = int(vals.argmax())
+    for name, flip in (("over", "state"), ("tip_over", "tips"), ("row_over", "rows")):
+        vals = get(name)
+        if vals and max(vals) > NEWTON_TOL * scale:
+            w = first(vals, max)
             if flip == "state":
                 pat.state[w] = 1
             else:
                 getattr(pat, flip)[w] = True
             return True
-    if gaps.size and gaps.max() > MULTIPLIER_TOL:  # a released contact would rather press
-        w = int(gaps.argmax())
+    gaps = get("gaps")
+    if gaps and max(gaps) > MULTIPLIER_TOL:  # a released contact would rather press
+        w = first(gaps, max)
         pat.state[w] = 1
         off = blk.offsets[w]
         fz = x[[o + 2 for o in blk.offsets]]
         x[off + 2] = 0.1 * float(fz.max())
+        tip_index = [j for j, cl in enumerate(blk.laws) if cl.law.tipping]
         if w in tip_index:
             pat.tips[2 * tip_index.index(w)] = pat.tips[2 * tip_index.index(w) + 1] = False
         return True
@@ -174,10 +182,7 @@ def polish_block(blk: Block):
     if not blk.top > 0.0:
         return None
     ev = evaluator(blk.key)
-    for name in ("E", "d", "C", "h", "c", "mu", "ebar", "par", "kappa"):
-        ev.set(name, getattr(blk, name).ravel())
-    if blk.Q is not None:
-        ev.set("Q", blk.Q.ravel())
+    ev.set_block(blk)
     pat = _Pattern(blk)
     x = blk.x0.copy()
     seen = {pat.key()}

@@ -146,6 +146,7 @@ class Shape:
             ``b = 1`` (read-only; :class:`Layout` multiplies the tipping columns by ``b``).
         tips: The tipping unknowns' columns (``u_x``, ``u_y`` of each tipping contact).
         c: The linear objective's gradient (read-only; zero for ``min_joint_effort``).
+        ones: N ones (read-only; the start of a block's column scaling).
     """
 
     offsets: list[int]
@@ -155,6 +156,7 @@ class Shape:
     S0: NDArray[np.float64]
     tips: list[int]
     c: NDArray[np.float64]
+    ones: NDArray[np.float64]
 
 
 @functools.lru_cache(maxsize=256)
@@ -189,9 +191,10 @@ def shape_of(kinds: tuple[tuple[bool, bool], ...], objective: str) -> Shape:
     tips = [
         off + j for (tipping, _), off in zip(kinds, offsets, strict=True) if tipping for j in (3, 4)
     ]
-    S.flags.writeable = False
-    c.flags.writeable = False
-    return Shape(offsets, tcols, N, ne, S, tips, c)
+    ones = np.ones(N)
+    for a in (S, c, ones):
+        a.flags.writeable = False
+    return Shape(offsets, tcols, N, ne, S, tips, c, ones)
 
 
 class Layout:
@@ -217,9 +220,11 @@ class Layout:
         self.laws = laws * len(cases)
         sh = shape_of(tuple((cl.law.tipping, cl.law.torsion) for cl in self.laws), self.objective)
         self.ne, self.offsets, self.tcols, self.N = sh.ne, sh.offsets, sh.tcols, sh.N
-        consts = np.array([(cl.mu, *cl.law.params, cl.law.zero_arm) for cl in self.laws])
         self.torsion = [cl.law.torsion for cl in self.laws]
-        self.mu, self.par, self.zero_arm = consts[:, 0], consts[:, 1:4], consts[:, 4]
+        self.mu = [cl.mu for cl in self.laws]
+        self.par = [float(v) for cl in self.laws for v in cl.law.params]
+        self.zero_arm = [cl.law.zero_arm for cl in self.laws]
+        self.ones = sh.ones
         self.S0 = sh.S0
         if sh.tips:  # u = m/b: the tipping columns carry b
             colb = np.ones(self.N)
@@ -239,13 +244,16 @@ class Layout:
     def _equilibrium(self, geo: Geometry) -> None:
         k, nc = self.k, len(self.cases)
         margin = self.objective == "max_margin"
-        L = geo.length_scale
-        rs = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
-        # one case's rows: [rs G_0 | rs G_1 | ...] (6 × 6k)
-        rows = (geo.G * rs[None, :, None]).transpose(1, 0, 2).reshape(6, 6 * k)
+        inv_L = 1.0 / geo.length_scale
+        # one case's rows: [rs G_0 | rs G_1 | ...] (6 × 6k), rs = (1, 1, 1, 1/L, 1/L, 1/L)
+        rows = np.array(geo.G.transpose(1, 0, 2)).reshape(6, 6 * k)  # a copy (scaled below)
+        rows[3:] *= inv_L
         if nc == 1 and not self.ne:  # E is these rows
-            self.E0, self.d = rows @ self.S0, -rs * geo.loads[self.cases[0]]
+            d = -geo.loads[self.cases[0]]
+            d[3:] *= inv_L
+            self.E0, self.d = rows @ self.S0, d
             return
+        rs = np.array([1.0, 1.0, 1.0, inv_L, inv_L, inv_L])
         E = np.zeros((6 * nc, self.S0.shape[0]))
         d = np.zeros(6 * nc)
         for c, kk in enumerate(self.cases):
@@ -303,7 +311,10 @@ class Block:
             quadratic).
         E, d, C, h, c, Q: Equilibrium, linear limits (rows of unit size), objective (``Q``
             None if linear; scaled so that its gradient is of order one).
-        x0: The starting point; ``ebar`` the arms of the torsion scaling.
+        mu, par, ebar, kappa: Per contact (lists of floats): friction coefficient, the
+            law's three parameters (flat), the arm of the torsion scaling, the zero-force
+            arm over it.
+        x0: The starting point (``x0_list`` the same as floats).
     """
 
     def __init__(self, lay: Layout, W0: NDArray[np.float64], margin: float | None) -> None:
@@ -319,14 +330,14 @@ class Block:
         self.top = top
         self.check_scale = max(top, lay.scale)
         floor = 1e-3 * top
-        ebar = [
+        arms = [
             _arm(cl, f if f > floor else floor) if t else 1.0
             for cl, f, t in zip(lay.laws, f0, lay.torsion, strict=True)
         ]
-        ebar = [e if e > 0.0 else 1.0 for e in ebar]
-        self.ebar = np.array(ebar)
-        self.kappa = lay.zero_arm / self.ebar
-        cols = np.ones(self.N)
+        ebar = [e if e > 0.0 else 1.0 for e in arms]
+        self.ebar = ebar
+        self.kappa = [z / e for z, e in zip(lay.zero_arm, ebar, strict=True)]
+        cols = lay.ones.copy()
         cols[lay.tcols] = ebar
         self.cols = cols
         self.E = lay.E0 * cols
@@ -345,14 +356,18 @@ class Block:
             if self.Q is None:
                 self.Q = np.zeros((self.N, self.N))
             self.Q[lay.tips, lay.tips] += TIPPING_PROX / self.check_scale
-        self.x0 = self._start(rows, ebar, margin)
+        self.x0 = self._start(rows, arms, floor, margin)
 
-    def _start(self, w0: list, ebar: list[float], margin: float | None) -> NDArray[np.float64]:
+    def _start(
+        self, w0: list, arms: list[float], floor: float, margin: float | None
+    ) -> NDArray[np.float64]:
         """The unknowns at the guess, its torsion and tipping clipped to the exact limits.
 
-        ``w0``: the guess's local wrenches as rows of floats; ``ebar``: the torsion arms.
+        ``w0``: the guess's local wrenches as rows of floats; ``arms``: the torsion arms at
+        its normal forces floored at ``floor`` (``ebar`` before zeros are replaced by 1).
         """
         x: list[float] = []
+        ebar = self.ebar
         for j, (cl, row) in enumerate(zip(self.laws, w0, strict=True)):
             fx, fy, f, mx, my, mz = row
             x += (fx, fy, f)
@@ -365,7 +380,8 @@ class Block:
             t = 0.0
             if law.torsion and f > 0.0:
                 spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
-                limit = math.sqrt(spare) * _arm(cl, f) if spare > 0.0 else 0.0
+                arm = arms[j] if f > floor else _arm(cl, f)  # the arm at f itself
+                limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
                 t = math.copysign(min(abs(mz), limit), mz) / ebar[j]
             x.append(t)
         if self.ne and self.c[-1] > 0.0:  # z: the largest normal force
@@ -376,14 +392,29 @@ class Block:
                 r = self.d - self.E[:, :-1] @ np.array(x)
                 margin = float(col @ r / max(col @ col, 1e-300)) / self.scale
             x.append(margin * self.scale)
+        self.x0_list = x
         return np.array(x)
 
     # --- results ----------------------------------------------------------------------
 
     def wrenches(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The local wrenches (cases, k, 6) of the unknowns ``x``."""
-        raw = self.layout.S0 @ (self.cols * x)
-        return raw[: 6 * len(self.laws)].reshape(len(self.cases), self.k, 6)
+        """The local wrenches (cases, k, 6) of the unknowns ``x``.
+
+        ``S0`` applied to the scaled unknowns, on floats; entries below 1e-15 of
+        ``check_scale`` are set to zero (Newton's round-off around exact zeros).
+        """
+        v = (self.cols * x).tolist()
+        tiny = 1e-15 * self.check_scale
+        out: list[float] = []
+        for cl, off in zip(self.laws, self.offsets, strict=True):
+            law = cl.law
+            if law.tipping:
+                b = law.params[2]
+                w = (v[off], v[off + 1], v[off + 2], b * v[off + 3], b * v[off + 4], v[off + 5])
+            else:
+                w = (v[off], v[off + 1], v[off + 2], 0.0, 0.0, v[off + 3] if law.torsion else 0.0)
+            out += [0.0 if abs(e) < tiny else e for e in w]
+        return np.array(out).reshape(len(self.cases), self.k, 6)
 
     def margin(self, x: NDArray[np.float64]) -> float:
         """The margin scale ``s`` (1 unless ``max_margin``)."""

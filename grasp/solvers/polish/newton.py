@@ -346,12 +346,33 @@ class Evaluator:
             self.at[name] = (pos, width)
             pos += width
         self.out_at = output_layout(key)
+        end = self.at["kappa"]
+        self._data = slice(self.at["E"][0], end[0] + end[1])
+        self._pattern = self.at["R"][0]  # R, a, at, ac: the last inputs
+        #: Where the checks of the packed output begin and the second-order test starts.
+        self.test_at = self.out_at["test"][0]
 
     def set(self, name: str, value) -> None:
         """Write input ``name``."""
         a, w = self.at[name]
         if w:
             self.inp[a : a + w] = value
+
+    def set_block(self, blk) -> None:
+        """Write a block's numbers in one copy.
+
+        ``blk``: a :class:`~grasp.solvers.polish.block.Block`; its inputs ``E`` to ``kappa``
+        are contiguous in :func:`input_layout`.
+        """
+        parts = [blk.E.ravel(), blk.d, blk.C.ravel(), blk.h, blk.c]
+        if blk.Q is not None:
+            parts.append(blk.Q.ravel())
+        parts.append(np.array([*blk.mu, *blk.ebar, *blk.par, *blk.kappa]))
+        self.inp[self._data] = np.concatenate(parts)
+
+    def set_pattern(self, values: list) -> None:
+        """Write the masks ``R``, ``a``, ``at``, ``ac`` (the last inputs) in one copy."""
+        self.inp[self._pattern :] = values
 
     def run(self) -> NDArray[np.float64]:
         """Evaluate at the current input; the packed output (owned by this evaluator).

@@ -299,7 +299,9 @@ class SequentialMethod:
 
         ``s_guess``: the guess's margin scale (``max_margin``).
         """
-        pol = polish.polish(self.problem, W_guess, self.geometry, checked=True, margin=s_guess)
+        pol = polish.polish(
+            self.problem, W_guess, self.geometry, checked=True, margin=s_guess, scale=self.scale
+        )
         if pol is None:
             return None
         info = {
