@@ -158,6 +158,22 @@ def parallel_groups(problem: GraspProblem, solution: Solution, _screen=None) -> 
     return groups
 
 
+def _aligned_pair(problem: GraspProblem, free: list[int]) -> bool:
+    """Whether two ``free`` contacts' inward normals agree (as groups need).
+
+    Agree: to :data:`PARALLEL_NORMAL` or :data:`COLOCATED_NORMAL`, the looser. Both
+    kinds of group need such a pair, so most grasps (normals apart) are done here.
+    """
+    contacts = problem.contacts
+    normals = [contacts[i].frame_world[:, 2].tolist() for i in free]
+    close = 1.0 - max(PARALLEL_NORMAL, COLOCATED_NORMAL)
+    for ia, na in enumerate(normals):
+        for nb in normals[ia + 1 :]:
+            if sum(x * y for x, y in zip(na, nb, strict=True)) >= close:
+                return True
+    return False
+
+
 def _released(problem: GraspProblem, released: list[int]) -> GraspProblem:
     contacts = [
         dataclasses.replace(c, model=c.wrench_model, normal_force_bounds=(0.0, 0.0))
@@ -191,7 +207,7 @@ def concentrate_colocated(
     if not solution.found:
         return solution
     screen = _releasable(problem)
-    if len(screen[0]) < 2:
+    if len(screen[0]) < 2 or not _aligned_pair(problem, screen[0]):
         return solution
     groups = colocated_groups(problem, screen)
     parallel = parallel_groups(problem, solution, screen)

@@ -39,9 +39,17 @@ def resolve(method: str, problem: Any) -> str:
     return method
 
 
+#: Solve functions already imported, by method name.
+_LOADED: dict[str, Callable[..., Any]] = {}
+
+
 def solver(method: str) -> Callable[..., Any]:
     """The solve function of a method name (not ``"auto"``: :func:`resolve` it first)."""
+    found = _LOADED.get(method)
+    if found is not None:
+        return found
     if method not in _SOLVERS:
         raise UnknownNameError("solver method", method, tuple(_SOLVERS))
     module, name = _SOLVERS[method]
-    return getattr(import_module(module), name)
+    found = _LOADED[method] = getattr(import_module(module), name)
+    return found

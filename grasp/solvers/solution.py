@@ -474,9 +474,9 @@ def objective_value(problem: GraspProblem, W: NDArray[np.float64], scale: float 
     fz = W[:, :, 2]
     obj = problem.objective
     if obj == "min_normal_force":
-        return float(np.sum(fz))
+        return float(fz.sum())
     if obj == "min_max_normal_force":
-        return float(np.max(fz))
+        return float(fz.max())
     if obj == "max_margin":
         return float(scale)
     return float(sum(np.sum(problem.joint_torques(W[k]) ** 2) for k in range(problem.n_cases)))
