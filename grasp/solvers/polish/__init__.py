@@ -134,6 +134,21 @@ def _layout(problem, geo, laws, cases, rows, scale, g: int) -> Layout:
     return lay
 
 
+def prepare(problem: GraspProblem, geometry: Geometry, scale: float) -> None:
+    """Make the block layouts of an :func:`applicable` ``problem`` ahead of :func:`polish`.
+
+    ``geometry`` and ``scale``: the problem's :class:`~grasp.solvers.conic.Geometry` and
+    force scale, as the caller will pass them to :func:`polish`.
+    """
+    last = _LAST
+    if last[0] is not problem or last[1] is None:
+        return
+    K = problem.n_cases
+    groups = [list(range(K))] if problem.objective in COUPLED else [[kk] for kk in range(K)]
+    for g, cases in enumerate(groups):
+        _layout(problem, geometry, last[1], cases, last[2], scale, g)
+
+
 def applicable(problem: GraspProblem) -> bool:
     """Whether :func:`polish` handles ``problem``: every contact's kind has a polish law."""
     last = _LAST

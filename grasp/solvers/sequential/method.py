@@ -135,6 +135,8 @@ class SequentialMethod:
         self.scale = conic.force_scale_of(problem, self.geometry)
         self.floor = POINT_MODE_FRACTION * self.scale
         self.use_newton = newton and polish.applicable(problem)
+        if self.use_newton:  # the polish's layouts, while the geometry is at hand
+            polish.prepare(problem, self.geometry, self.scale)
         self.sign = -1.0 if problem.objective == "max_margin" else 1.0
         self.variable = np.array([not m.convex for m in self.models], dtype=bool)
         # read at run time: the thresholds are module constants tests may patch
