@@ -59,6 +59,11 @@ def _releasable(problem: GraspProblem) -> tuple[list[int], list[list[float]]]:
     return free, [contacts[i].point_world.tolist() for i in free]
 
 
+def _dot(a: list[float], b: list[float]) -> float:
+    """``a · b`` of two 3-vectors (plain floats; the same sum for every screen)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
 def colocated_groups(problem: GraspProblem, _screen=None) -> list[list[int]]:
     """Groups (≥ 2) of variable-patch contacts at one point with one inward normal.
 
@@ -83,7 +88,7 @@ def colocated_groups(problem: GraspProblem, _screen=None) -> list[list[int]]:
                 continue
             na = contacts[free[ia]].frame_world[:, 2].tolist()
             nb = contacts[free[ib]].frame_world[:, 2].tolist()
-            if sum(x * y for x, y in zip(na, nb, strict=True)) >= 1.0 - COLOCATED_NORMAL:
+            if _dot(na, nb) >= 1.0 - COLOCATED_NORMAL:
                 close.add((ia, ib))
     if not close:
         return []
@@ -139,7 +144,7 @@ def parallel_groups(problem: GraspProblem, solution: Solution, _screen=None) -> 
                 continue
             na = contacts[free[ia]].frame_world[:, 2].tolist()
             nb = contacts[free[ib]].frame_world[:, 2].tolist()
-            if sum(x * y for x, y in zip(na, nb, strict=True)) >= 1.0 - PARALLEL_NORMAL:
+            if _dot(na, nb) >= 1.0 - PARALLEL_NORMAL:
                 link[ia].add(ib)
                 link[ib].add(ia)
     groups = []
@@ -169,7 +174,7 @@ def _aligned_pair(problem: GraspProblem, free: list[int]) -> bool:
     close = 1.0 - max(PARALLEL_NORMAL, COLOCATED_NORMAL)
     for ia, na in enumerate(normals):
         for nb in normals[ia + 1 :]:
-            if sum(x * y for x, y in zip(na, nb, strict=True)) >= close:
+            if _dot(na, nb) >= close:
                 return True
     return False
 
