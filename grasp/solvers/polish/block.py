@@ -218,7 +218,7 @@ class Layout:
         self.objective = problem.objective
         self.cases, self.k, self.scale = cases, k, scale
         self.laws = laws * len(cases)
-        sh = shape_of(tuple((cl.law.tipping, cl.law.torsion) for cl in self.laws), self.objective)
+        sh = shape_of(tuple([(cl.law.tipping, cl.law.torsion) for cl in self.laws]), self.objective)
         self.ne, self.offsets, self.tcols, self.N = sh.ne, sh.offsets, sh.tcols, sh.N
         self.torsion = [cl.law.torsion for cl in self.laws]
         self.mu = [cl.mu for cl in self.laws]
@@ -238,7 +238,7 @@ class Layout:
         if self.objective == "min_joint_effort":  # Σ ‖τ‖²
             self.M0 = self._effort(problem)
         self.quad = self.M0 is not None or bool(self.tips)
-        forms = tuple((cl.formulation, cl.law.form, cl.law.tipping) for cl in self.laws)
+        forms = tuple([(cl.formulation, cl.law.form, cl.law.tipping) for cl in self.laws])
         self.key = (forms, self.E0.shape[0], self.C0.shape[0], self.ne, self.quad)
 
     def _equilibrium(self, geo: Geometry) -> None:
@@ -404,16 +404,23 @@ class Block:
         ``check_scale`` are set to zero (Newton's round-off around exact zeros).
         """
         v = (self.cols * x).tolist()
-        tiny = 1e-15 * self.check_scale
-        out: list[float] = []
+        raw: list[float] = []
         for cl, off in zip(self.laws, self.offsets, strict=True):
             law = cl.law
             if law.tipping:
                 b = law.params[2]
-                w = (v[off], v[off + 1], v[off + 2], b * v[off + 3], b * v[off + 4], v[off + 5])
+                raw += (v[off], v[off + 1], v[off + 2], b * v[off + 3], b * v[off + 4], v[off + 5])
             else:
-                w = (v[off], v[off + 1], v[off + 2], 0.0, 0.0, v[off + 3] if law.torsion else 0.0)
-            out += [0.0 if abs(e) < tiny else e for e in w]
+                raw += (
+                    v[off],
+                    v[off + 1],
+                    v[off + 2],
+                    0.0,
+                    0.0,
+                    v[off + 3] if law.torsion else 0.0,
+                )
+        tiny = 1e-15 * self.check_scale
+        out = [0.0 if -tiny < e < tiny else e for e in raw]
         return np.array(out).reshape(len(self.cases), self.k, 6)
 
     def margin(self, x: NDArray[np.float64]) -> float:

@@ -138,9 +138,13 @@ class SequentialMethod:
         if self.use_newton:  # the polish's layouts, while the geometry is at hand
             polish.prepare(problem, self.geometry, self.scale)
         self.sign = -1.0 if problem.objective == "max_margin" else 1.0
-        self.variable = np.array([not m.convex for m in self.models], dtype=bool)
         # read at run time: the thresholds are module constants tests may patch
         self.st = State(point_relative=specs.POINT_MODE_RELATIVE)
+
+    @functools.cached_property
+    def variable(self) -> NDArray[np.bool_]:
+        """Which contacts are variable patches (made on first use, as :attr:`restrictions`)."""
+        return np.array([not m.convex for m in self.models], dtype=bool)
 
     @functools.cached_property
     def restrictions(self) -> Restrictions:
@@ -329,7 +333,7 @@ class SequentialMethod:
         exists, or when the polish certifies the start's neighbourhood.
         """
         problem, models = self.problem, self.models
-        f_ref = self.scale / (problem.n_contacts * min(m.mu for m in models))
+        f_ref = self.scale / (problem.n_contacts * min([m.mu for m in models]))
         start = None
         start_settings = {**self.settings, **START_SETTINGS}
         # with the polish, the start is the plain fixed-patch program (one cone per contact,
