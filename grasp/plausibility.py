@@ -188,12 +188,16 @@ def solution(sol: Any) -> None:
     if not tips:
         return
     F = W[:, :, 2].tolist()  # (K, k) normal forces, plain floats for a handful of contacts
+    one = F[0] if len(F) == 1 else None
     for i in tips:
         contact = contacts[i]
         tip = contact.fingertip
-        col = [row[i] for row in F]
-        fz = max(col)
-        k = col.index(fz)  # the load case of its largest force
+        if one is not None:  # one load case
+            fz, k = one[i], 0
+        else:
+            col = [row[i] for row in F]
+            fz = max(col)
+            k = col.index(fz)  # the load case of its largest force
         a = contact.wrench_model.half_width(fz)
         if a is None or a <= tip.radius:
             continue

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from grasp.solvers.polish.block import Block
@@ -73,23 +72,26 @@ class _Pattern:
         return (tuple(self.state), tuple(self.tips), tuple(self.rows))
 
 
-def _masks(blk: Block, pat: _Pattern, x: NDArray[np.float64], ev: Evaluator) -> None:
+def _masks(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator) -> None:
     """Write the pattern's masks; held unknowns of released contacts set to zero in ``x``."""
     R = [0.0] * blk.N
     for cl, off, s in zip(blk.laws, blk.offsets, pat.state, strict=True):
         width = 6 if cl.law.tipping else 4
         if s == 0:
             R[off : off + width] = [1.0] * width
-            x[off : off + width] = 0.0
+            x[off : off + width] = [0.0] * width
         elif not cl.law.torsion:
             R[off + width - 1] = 1.0
             x[off + width - 1] = 0.0
     ev.set_pattern([*R, *(float(s == 1) for s in pat.state), *pat.tips, *pat.rows])
 
 
-def _newton(blk: Block, pat: _Pattern, x, ev: Evaluator, calls: list[int]):
-    """Up to MAX_CALLS calls; ``(out, x, err, low)`` or None (budget spent, not finite)."""
-    err, low, out = math.inf, [], None
+def _newton(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator, calls: list[int]):
+    """Up to MAX_CALLS calls; ``(out, head, x, err, low)`` or None (budget spent, not finite).
+
+    ``head``: the packed output before the second-order test, as floats; ``x`` its unknowns.
+    """
+    err, low, out, head = math.inf, [], None, []
     scale = blk.check_scale
     pressed = [s != 0 for s in pat.state]
     errors = ev.out_at["errors"][0]
@@ -101,33 +103,34 @@ def _newton(blk: Block, pat: _Pattern, x, ev: Evaluator, calls: list[int]):
         out = ev.run()
         if not np.isfinite(out[: ev.test_at]).all():
             return None
-        x = out[: blk.N].copy()
-        xl = x.tolist()
-        fz = [xl[off + 2] for off in blk.offsets]
-        fmax = max((f for f, s in zip(fz, pressed, strict=True) if s), default=0.0)
+        head = out[: ev.test_at].tolist()
+        x = head[: blk.N]
+        fz = [x[off + 2] for off in blk.offsets]
+        fmax = max([f for f, s in zip(fz, pressed, strict=True) if s], default=0.0)
         if not fmax > 0.0:  # nothing presses: no grasp to certify
             return None
         low = [j for j, s in enumerate(pressed) if s and fz[j] <= RELEASE_FRACTION * fmax]
         if low:
             low = [min(low, key=fz.__getitem__)]
             break
-        e = out[errors : errors + 5].tolist()
+        e = head[errors : errors + 5]
         err = max(e[0], e[1] / scale, e[2] / scale, e[3] / scale, e[4] / scale)
         if err <= NEWTON_TOL or err > DIVERGED:
             break
-    return out, x, err, low
+    return out, head, x, err, low
 
 
-def _correct(blk: Block, pat: _Pattern, out, ev: Evaluator, x) -> bool:
-    """Correct the pattern from the checks (True), or find nothing to correct (False)."""
+def _correct(blk: Block, pat: _Pattern, head: list[float], ev: Evaluator, x: list[float]) -> bool:
+    """Correct the pattern from the checks (True), or find nothing to correct (False).
+
+    ``head``: the packed output (before the second-order test) as floats.
+    """
     scale = blk.check_scale
     at = ev.out_at
-    a, w = at["sizes"][0], at["row_over"][0] + at["row_over"][1]
-    checks = out[a:w].tolist()  # sizes, over, gaps, tip_sizes, tip_over, row_sizes, row_over
 
     def get(name: str) -> list[float]:
         s, n = at[name]
-        return checks[s - a : s - a + n]
+        return head[s : s + n]
 
     def first(vals: list[float], pick) -> int:  # the first index of the min or max
         return vals.index(pick(vals))
@@ -157,8 +160,7 @@ def _correct(blk: Block, pat: _Pattern, out, ev: Evaluator, x) -> bool:
         w = first(gaps, max)
         pat.state[w] = 1
         off = blk.offsets[w]
-        fz = x[[o + 2 for o in blk.offsets]]
-        x[off + 2] = 0.1 * float(fz.max())
+        x[off + 2] = 0.1 * max([x[o + 2] for o in blk.offsets])
         tip_index = [j for j, cl in enumerate(blk.laws) if cl.law.tipping]
         if w in tip_index:
             pat.tips[2 * tip_index.index(w)] = pat.tips[2 * tip_index.index(w) + 1] = False
@@ -184,7 +186,7 @@ def polish_block(blk: Block):
     ev = evaluator(blk.key)
     ev.set_block(blk)
     pat = _Pattern(blk)
-    x = blk.x0.copy()
+    x = list(blk.x0_list)
     seen = {pat.key()}
     calls = [0]
     for round_ in range(1, MAX_ROUNDS + 1):
@@ -196,13 +198,13 @@ def polish_block(blk: Block):
         res = _newton(blk, pat, x, ev, calls)
         if res is None:
             return None
-        out, x, err, low = res
+        out, head, x, err, low = res
         if low:  # a force driven to zero: release the lowest, new round
             pat.state[low[0]] = 0
             continue
         if not err <= NEWTON_TOL:
             return None
-        if _correct(blk, pat, out, ev, x):
+        if _correct(blk, pat, head, ev, x):
             continue
         if not _second_order(blk, out, ev):
             return None

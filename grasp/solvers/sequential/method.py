@@ -33,6 +33,7 @@ from grasp.solvers.clarabel import (
     frozen_spec,
 )
 from grasp.solvers.conic import Geometry
+from grasp.solvers.global_check import concentrate_colocated, confirm_stalled
 from grasp.solvers.sequential import specs
 from grasp.solvers.sequential.cache import ProgramCache
 from grasp.solvers.sequential.specs import (
@@ -684,8 +685,6 @@ def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
         problem: The problem.
         options: Those of :func:`solve_sequential_local`.
     """
-    from grasp.solvers.global_check import concentrate_colocated, confirm_stalled
-
     tol = options.get("check_tol", CHECK_TOL)
     sol = solve_sequential_local(problem, **options)
     if sol.extras.get("conic_programs", 0) < options.get("max_iter", 100):
