@@ -53,6 +53,10 @@ class PolishLaw:
     tipping: bool = False
 
 
+#: The ``"power"`` polish laws made so far, by their numbers (:meth:`Formulation.polish_law`).
+_POWER_LAWS: dict[tuple, PolishLaw] = {}
+
+
 class Formulation:
     """How one contact kind enters the solvers. Subclasses: one per model type, one file each.
 
@@ -157,8 +161,15 @@ class Formulation:
         if consts is None:
             return None
         gamma, coef = consts
-        zero = coef if (gamma == 0.0 and model.has_torsion) else 0.0
-        return PolishLaw("power", (coef, gamma, 0.0), zero, model.has_torsion)
+        torsion = model.has_torsion
+        zero = coef if (gamma == 0.0 and torsion) else 0.0
+        key = (coef, gamma, zero, torsion)
+        law = _POWER_LAWS.get(key)
+        if law is None:  # equal laws are shared (immutable; most grasps repeat fingertips)
+            if len(_POWER_LAWS) >= 1024:
+                _POWER_LAWS.clear()
+            law = _POWER_LAWS[key] = PolishLaw("power", (coef, gamma, 0.0), zero, torsion)
+        return law
 
     def polish_arm(self, form: str, f: Any, params: Any) -> Any:
         """The symbolic torsion arm ``e(f)`` [m] of :meth:`polish_law`'s ``form``."""

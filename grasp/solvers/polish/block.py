@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,9 +41,11 @@ COUPLED = ("min_max_normal_force", "max_margin")
 TIPPING_PROX = 1e-8
 
 
-@dataclass(frozen=True)
-class ContactLaw:
-    """A contact's formulation and :class:`PolishLaw` (its mu beside)."""
+class ContactLaw(NamedTuple):
+    """A contact's formulation and :class:`PolishLaw` (its mu beside).
+
+    A named tuple: one is made for every contact of every solved problem.
+    """
 
     formulation: Formulation
     law: PolishLaw
