@@ -150,6 +150,7 @@ class Shape:
         tips: The tipping unknowns' columns (``u_x``, ``u_y`` of each tipping contact).
         c: The linear objective's gradient (read-only; zero for ``min_joint_effort``).
         ones: N ones (read-only; the start of a block's column scaling).
+        no_rows, no_limits: The empty linear limits ``C0`` (0 × N) and ``h0`` (read-only).
     """
 
     offsets: list[int]
@@ -160,6 +161,8 @@ class Shape:
     tips: list[int]
     c: NDArray[np.float64]
     ones: NDArray[np.float64]
+    no_rows: NDArray[np.float64]
+    no_limits: NDArray[np.float64]
 
 
 @functools.lru_cache(maxsize=256)
@@ -194,10 +197,10 @@ def shape_of(kinds: tuple[tuple[bool, bool], ...], objective: str) -> Shape:
     tips = [
         off + j for (tipping, _), off in zip(kinds, offsets, strict=True) if tipping for j in (3, 4)
     ]
-    ones = np.ones(N)
-    for a in (S, c, ones):
+    ones, no_rows, no_limits = np.ones(N), np.zeros((0, N)), np.zeros(0)
+    for a in (S, c, ones, no_rows, no_limits):
         a.flags.writeable = False
-    return Shape(offsets, tcols, N, ne, S, tips, c, ones)
+    return Shape(offsets, tcols, N, ne, S, tips, c, ones, no_rows, no_limits)
 
 
 class Layout:
@@ -223,6 +226,7 @@ class Layout:
         self.laws = laws * len(cases)
         sh = shape_of(tuple([(cl.law.tipping, cl.law.torsion) for cl in self.laws]), self.objective)
         self.ne, self.offsets, self.tcols, self.N = sh.ne, sh.offsets, sh.tcols, sh.N
+        self.shape = sh
         self.torsion = [cl.law.torsion for cl in self.laws]
         self.mu = [cl.mu for cl in self.laws]
         self.par = [float(v) for cl in self.laws for v in cl.law.params]
@@ -252,8 +256,8 @@ class Layout:
         rows = np.array(geo.G.transpose(1, 0, 2)).reshape(6, 6 * k)  # a copy (scaled below)
         rows[3:] *= inv_L
         if nc == 1 and not self.ne:  # E is these rows
-            d = -geo.loads[self.cases[0]]
-            d[3:] *= inv_L
+            fx, fy, fz, mx, my, mz = geo.loads[self.cases[0]].tolist()
+            d = np.array([-fx, -fy, -fz, -mx * inv_L, -my * inv_L, -mz * inv_L])
             self.E0, self.d = rows @ self.S0, d
             return
         rs = np.array([1.0, 1.0, 1.0, inv_L, inv_L, inv_L])
@@ -274,7 +278,7 @@ class Layout:
         k, nc, nb = self.k, len(self.cases), len(self.laws)
         minmax = self.objective == "min_max_normal_force"
         if not C0.shape[0] and not minmax:
-            self.C0, self.h0 = np.zeros((0, self.N)), np.zeros(0)
+            self.C0, self.h0 = self.shape.no_rows, self.shape.no_limits
             return
         width = self.S0.shape[0]
         blocks, limits = [], []
