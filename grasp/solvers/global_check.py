@@ -62,6 +62,11 @@ def _releasable(problem: GraspProblem) -> tuple[list[int], list[list[float]]]:
     return free, [contacts[i].point_world.tolist() for i in free]
 
 
+def _dot(a: list[float], b: list[float]) -> float:
+    """``a · b`` of two 3-vectors (plain floats; the same sum for every screen)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
 def colocated_groups(problem: GraspProblem, _screen=None) -> list[list[int]]:
     """Groups (≥ 2) of variable-patch contacts at one point with one inward normal.
 
@@ -86,7 +91,7 @@ def colocated_groups(problem: GraspProblem, _screen=None) -> list[list[int]]:
                 continue
             na = contacts[free[ia]].frame_world[:, 2].tolist()
             nb = contacts[free[ib]].frame_world[:, 2].tolist()
-            if sum(x * y for x, y in zip(na, nb, strict=True)) >= 1.0 - COLOCATED_NORMAL:
+            if _dot(na, nb) >= 1.0 - COLOCATED_NORMAL:
                 close.add((ia, ib))
     if not close:
         return []
@@ -142,7 +147,7 @@ def parallel_groups(problem: GraspProblem, solution: Solution, _screen=None) -> 
                 continue
             na = contacts[free[ia]].frame_world[:, 2].tolist()
             nb = contacts[free[ib]].frame_world[:, 2].tolist()
-            if sum(x * y for x, y in zip(na, nb, strict=True)) >= 1.0 - PARALLEL_NORMAL:
+            if _dot(na, nb) >= 1.0 - PARALLEL_NORMAL:
                 link[ia].add(ib)
                 link[ib].add(ia)
     groups = []
@@ -159,6 +164,22 @@ def parallel_groups(problem: GraspProblem, solution: Solution, _screen=None) -> 
         seen |= comp
         groups.append([free[x] for x in sorted(comp)])
     return groups
+
+
+def _aligned_pair(problem: GraspProblem, free: list[int]) -> bool:
+    """Whether two ``free`` contacts' inward normals agree (as groups need).
+
+    Agree: to :data:`PARALLEL_NORMAL` or :data:`COLOCATED_NORMAL`, the looser. Both
+    kinds of group need such a pair, so most grasps (normals apart) are done here.
+    """
+    contacts = problem.contacts
+    normals = [contacts[i].frame_world[:, 2].tolist() for i in free]
+    close = 1.0 - max(PARALLEL_NORMAL, COLOCATED_NORMAL)
+    for ia, na in enumerate(normals):
+        for nb in normals[ia + 1 :]:
+            if _dot(na, nb) >= close:
+                return True
+    return False
 
 
 def _released(problem: GraspProblem, released: list[int]) -> GraspProblem:
@@ -194,7 +215,7 @@ def concentrate_colocated(
     if not solution.found:
         return solution
     screen = _releasable(problem)
-    if len(screen[0]) < 2:
+    if len(screen[0]) < 2 or not _aligned_pair(problem, screen[0]):
         return solution
     groups = colocated_groups(problem, screen)
     parallel = parallel_groups(problem, solution, screen)

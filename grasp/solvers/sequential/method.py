@@ -33,6 +33,7 @@ from grasp.solvers.clarabel import (
     frozen_spec,
 )
 from grasp.solvers.conic import Geometry
+from grasp.solvers.global_check import concentrate_colocated, confirm_stalled
 from grasp.solvers.sequential import specs
 from grasp.solvers.sequential.cache import ProgramCache
 from grasp.solvers.sequential.specs import (
@@ -138,10 +139,16 @@ class SequentialMethod:
         self.scale = conic.force_scale_of(problem, self.geometry)
         self.floor = POINT_MODE_FRACTION * self.scale
         self.use_newton = newton and polish.applicable(problem)
+        if self.use_newton:  # the polish's layouts, while the geometry is at hand
+            polish.prepare(problem, self.geometry, self.scale)
         self.sign = -1.0 if problem.objective == "max_margin" else 1.0
-        self.variable = np.array([not m.convex for m in self.models], dtype=bool)
         # read at run time: the thresholds are module constants tests may patch
         self.st = State(point_relative=specs.POINT_MODE_RELATIVE)
+
+    @functools.cached_property
+    def variable(self) -> NDArray[np.bool_]:
+        """Which contacts are variable patches (made on first use, as :attr:`restrictions`)."""
+        return np.array([not m.convex for m in self.models], dtype=bool)
 
     @functools.cached_property
     def restrictions(self) -> Restrictions:
@@ -302,7 +309,9 @@ class SequentialMethod:
 
         ``s_guess``: the guess's margin scale (``max_margin``).
         """
-        pol = polish.polish(self.problem, W_guess, self.geometry, checked=True, margin=s_guess)
+        pol = polish.polish(
+            self.problem, W_guess, self.geometry, checked=True, margin=s_guess, scale=self.scale
+        )
         if pol is None:
             return None
         info = {
@@ -328,7 +337,7 @@ class SequentialMethod:
         exists, or when the polish certifies the start's neighbourhood.
         """
         problem, models = self.problem, self.models
-        f_ref = self.scale / (problem.n_contacts * min(m.mu for m in models))
+        f_ref = self.scale / (problem.n_contacts * min([m.mu for m in models]))
         start = None
         start_settings = {**self.settings, **START_SETTINGS}
         # with the polish, the start is the plain fixed-patch program (one cone per contact,
@@ -683,8 +692,6 @@ def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:
         problem: The problem.
         options: Those of :func:`solve_sequential_local`.
     """
-    from grasp.solvers.global_check import concentrate_colocated, confirm_stalled
-
     tol = options.get("check_tol", CHECK_TOL)
     sol = solve_sequential_local(problem, **options)
     local = functools.partial(solve_sequential_local, **options)
