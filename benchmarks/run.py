@@ -1,7 +1,7 @@
 """Speed benchmark: the grip-force paths side by side on seeded random sphere grasps.
 
     python benchmarks/run.py [--json FILE] [--n 200] [--workers 2] [--rounds 3] [--skip-ipopt]
-                             [--reliability 100]
+                             [--reliability 100] [--skip-latency]
 
 Problem set: :mod:`benchmarks.grasps` (40 mm *diameter* sphere, thumb opposing three
 fingers, 4.9 N + 0.03 N·m random load, RTV 1701 hemispheres, μ = 0.8). Paths, all measured
@@ -37,6 +37,12 @@ data, solving, building the checked Solution):
   first ``--n``, whose rate is ``hemicylinder_reference_grasps_per_s``);
 - ``i_batched_gradients``: (g) with ``gradients=True``; ``cost_vs_solve`` is its time over
   (g)'s, and ``exact_cost_vs_solve`` the same for (h) (each the fastest of 3 rounds).
+
+The JSON's ``"latency"`` (leave it out with ``--skip-latency``): one
+``solve_contact_sets(..., engine="batched")`` call on n = 1, 4, 16, 64, 256 grasps for the
+fixed-patch, power-law and hemicylinder templates, with and without gradients, warm: the
+median call time beside the sum of one :func:`grasp.solvers.solve` per grasp on the same
+grasps (``speedup_vs_one_by_one``).
 
 With ``--reliability N`` (default 100) the JSON also has ``"reliability"``: N random grasps
 statuses checked by an independent NLP (:mod:`benchmarks.reliability`).
@@ -429,6 +435,67 @@ def bench_g_h_i(n_batch: int, singles_convex, singles_exact) -> list[dict]:
     return [g, h, i]
 
 
+LATENCY_SIZES = (1, 4, 16, 64, 256)
+
+
+def bench_latency(sizes=LATENCY_SIZES, rounds: int = 3) -> list[dict]:
+    """Latency of one ``solve_contact_sets`` call on few rows, one-by-one ``solve`` beside it.
+
+    For the convex (fixed patch), power-law and hemicylinder templates, with and without
+    ``gradients=True``, warm (after the kernels are loaded): ``call_median_ms`` is the
+    median over repeated calls on the first ``n`` benchmark grasps;
+    ``one_by_one_ms`` the sum over the same grasps of one :func:`solve` each (each its
+    fastest of ``rounds``), the baseline a planner would otherwise pay.
+    """
+    from grasps import grasp_problem_hemicylinder
+
+    top = max(sizes)
+    geo = [grasp_geometry(s) for s in range(top)]
+    P = np.array([g[0] for g in geo])
+    R = np.array([g[1] for g in geo])
+    W = np.array([g[2] for g in geo])
+    makers = {
+        "fixed_patch": lambda s: grasp_problem(s, "fixed_patch"),
+        "power_law": lambda s: grasp_problem(s, "power_law"),
+        "hemicylinder": grasp_problem_hemicylinder,
+    }
+    out = []
+    for kind, make in makers.items():
+        t = make(0)
+        solve_contact_sets(t, P[:8], R[:8], W[:8], engine="batched", gradients=True)
+        solve(make(0))  # warm: the first solve of a structure loads its code
+        single = []
+        for s in range(top):
+            p = make(s)
+            times = []
+            for _ in range(rounds):
+                t0 = time.perf_counter()
+                solve(p)
+                times.append(time.perf_counter() - t0)
+            single.append(min(times))
+        for grads in (False, True):
+            for n in sizes:
+                calls = []
+                for _ in range(max(5, min(50, 2000 // n))):
+                    t0 = time.perf_counter()
+                    solve_contact_sets(t, P[:n], R[:n], W[:n], engine="batched", gradients=grads)
+                    calls.append(time.perf_counter() - t0)
+                call = float(np.median(calls))
+                base = float(np.sum(single[:n]))
+                out.append(
+                    {
+                        "template": kind,
+                        "gradients": grads,
+                        "n": int(n),
+                        "call_median_ms": call * 1e3,
+                        "per_row_us": call / n * 1e6,
+                        "one_by_one_ms": base * 1e3,
+                        "speedup_vs_one_by_one": base / call,
+                    }
+                )
+    return out
+
+
 def machine() -> dict:
     import casadi
     import clarabel
@@ -484,6 +551,11 @@ def main(argv=None) -> int:
         help="random grasps checked independently for the reliability counts (0: none)",
     )
     ap.add_argument(
+        "--skip-latency",
+        action="store_true",
+        help="leave out the small-batch latency of solve_contact_sets",
+    )
+    ap.add_argument(
         "--batch-n",
         type=int,
         default=4000,
@@ -527,6 +599,14 @@ def main(argv=None) -> int:
         "wall_time_s": time.perf_counter() - t_start,
         "results": results,
     }
+    if not args.skip_latency:
+        report["latency"] = bench_latency()
+        for r in report["latency"]:
+            print(
+                f"latency {r['template']:12s} gradients={r['gradients']!s:5s} n={r['n']:4d}: "
+                f"{r['call_median_ms']:8.2f} ms per call, {r['one_by_one_ms']:8.2f} ms one "
+                f"by one ({r['speedup_vs_one_by_one']:.1f}x)"
+            )
     if args.reliability > 0:  # statuses checked by an independent NLP (benchmarks/reliability.py)
         from reliability import reliability_counts
 

@@ -51,9 +51,9 @@ def available() -> bool:
 
 
 def _threads() -> int:
-    import numba
+    from grasp.solvers.engine.threads import available_threads
 
-    return int(numba.get_num_threads())
+    return available_threads()
 
 
 def _use_engine(template: GraspProblem, engine: str) -> bool:

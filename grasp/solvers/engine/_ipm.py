@@ -178,12 +178,17 @@ def solve_batch(A_all, b_all, c, tol, max_iter, chunks):
         ``(u (n, 4m), y (n, r), z (n, 4m), status (n,), iterations (n,))``.
     """
     n, nr, N = A_all.shape
-    U = np.zeros((n, N))
-    Y = np.zeros((n, nr))
-    Z = np.zeros((n, N))
-    status = np.zeros(n, dtype=np.int64)
-    iters = np.zeros(n, dtype=np.int64)
+    # np.empty, not np.zeros: in a parallel kernel np.zeros is itself a parallel loop that
+    # wakes the thread pool; _solve_range writes every entry
+    U = np.empty((n, N))
+    Y = np.empty((n, nr))
+    Z = np.empty((n, N))
+    status = np.empty(n, dtype=np.int64)
+    iters = np.empty(n, dtype=np.int64)
     chunks = max(1, min(chunks, n))
+    if chunks == 1:  # serial: the thread pool is not woken (grasp.solvers.engine.threads)
+        _solve_range(A_all, b_all, c, tol, max_iter, 0, n, U, Y, Z, status, iters)
+        return U, Y, Z, status, iters
     for ch in prange(chunks):
         g0 = (n * ch) // chunks
         g1 = (n * (ch + 1)) // chunks

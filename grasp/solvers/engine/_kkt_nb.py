@@ -141,6 +141,9 @@ def newton_rows(X, Gc, W, mu, C, gam, tor, REL, ACT, k, steps, tol, chunks):
     B = X.shape[0]
     res = np.empty(B)
     chunks = max(1, min(chunks, B))
+    if chunks == 1:  # serial: the thread pool is not woken (grasp.solvers.engine.threads)
+        _newton_range(X, Gc, W, mu, C, gam, tor, REL, ACT, k, steps, tol, res, 0, B)
+        return res
     for ch in prange(chunks):
         _newton_range(
             X,
@@ -203,8 +206,11 @@ def second_order_rows(X, Gc, mu, C, gam, tor, REL, ACT, k, penalty, chunks):
     instead of the smallest eigenvalue.
     """
     B = X.shape[0]
-    out = np.zeros(B, dtype=np.bool_)
+    out = np.empty(B, dtype=np.bool_)  # (not np.zeros: a parallel loop; every row is set)
     chunks = max(1, min(chunks, B))
+    if chunks == 1:  # serial: the thread pool is not woken
+        _second_order_range(X, Gc, mu, C, gam, tor, REL, ACT, k, penalty, out, 0, B)
+        return out
     for ch in prange(chunks):
         _second_order_range(
             X,

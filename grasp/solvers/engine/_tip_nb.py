@@ -66,17 +66,33 @@ def arm(form, p0, p1, p2, f, nodes, weights):
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def arm_table(form, par, Fz, nodes, weights):
-    """``(e, de/df)`` of every contact at forces ``Fz`` (B, k) > 0 (sweeps' frozen arms)."""
+def arm_table(form, par, Fz, nodes, weights, chunks):
+    """``(e, de/df)`` of every contact at forces ``Fz`` (B, k) > 0 (sweeps' frozen arms).
+
+    The rows are cut into ``chunks`` pieces run on numba's threads (1: serial).
+    """
     B, k = Fz.shape
     E = np.empty((B, k))
     E1 = np.empty((B, k))
-    for b in prange(B):
+    chunks = max(1, min(chunks, B))
+    if chunks == 1:  # serial: the thread pool is not woken (grasp.solvers.engine.threads)
+        _arm_range(form, par, Fz, nodes, weights, E, E1, 0, B)
+        return E, E1
+    for ch in prange(chunks):
+        b0, b1 = (B * ch) // chunks, (B * (ch + 1)) // chunks
+        _arm_range(form, par, Fz, nodes, weights, E, E1, b0, b1)
+    return E, E1
+
+
+@njit(cache=True, error_model="numpy")
+def _arm_range(form, par, Fz, nodes, weights, E, E1, b0, b1):
+    """Rows ``b0 ≤ b < b1`` of :func:`arm_table`."""
+    k = Fz.shape[1]
+    for b in range(b0, b1):
         for i in range(k):
             e, e1, _ = arm(form[i], par[i, 0], par[i, 1], par[i, 2], Fz[b, i], nodes, weights)
             E[b, i] = e
             E1[b, i] = e1
-    return E, E1
 
 
 @njit(cache=True, error_model="numpy")
@@ -197,42 +213,58 @@ def newton_rows(
     B = X.shape[0]
     res = np.empty(B)
     chunks = max(1, min(chunks, B))
+    if chunks == 1:  # serial: the thread pool is not woken (grasp.solvers.engine.threads)
+        _newton_range(
+            X, Gc, W, mu, form, par, tor, tip, FIX, TGT, ACT, SGN, k, nodes, weights, steps, tol,
+            res, 0, B,
+        )  # fmt: skip
+        return res
     for ch in prange(chunks):
-        b0 = (B * ch) // chunks
-        b1 = (B * (ch + 1)) // chunks
-        N = X.shape[1]
-        F = np.empty(N)
-        J = np.empty((N, N))
-        dx = np.empty(N)
-        nz = np.empty(N, dtype=np.int64)
-        grad = np.empty((k, 3, 6))
-        for b in range(b0, b1):
-            x = X[b]
-            fmax = np.inf
-            for step in range(steps + 1):
-                _assemble(
-                    x, Gc[b], W[b], mu, form, par, tor, tip, FIX[b], TGT[b], ACT[b], SGN[b], k,
-                    nodes, weights, F, J, grad,
-                )  # fmt: skip
-                fmax = 0.0
-                for a in range(N):
-                    fmax = max(fmax, abs(F[a]))
-                if not fmax == fmax:
-                    fmax = np.inf
-                    break
-                if fmax <= tol or step == steps:
-                    break
-                for a in range(N):
-                    F[a] = -F[a]
-                if not _gauss(J, F, dx, nz):
-                    for a in range(N):
-                        x[a] = np.nan
-                    fmax = np.inf
-                    break
-                for a in range(N):
-                    x[a] += dx[a]
-            res[b] = fmax
+        _newton_range(
+            X, Gc, W, mu, form, par, tor, tip, FIX, TGT, ACT, SGN, k, nodes, weights, steps, tol,
+            res, (B * ch) // chunks, (B * (ch + 1)) // chunks,
+        )  # fmt: skip
     return res
+
+
+@njit(cache=True, error_model="numpy")
+def _newton_range(
+    X, Gc, W, mu, form, par, tor, tip, FIX, TGT, ACT, SGN, k, nodes, weights, steps, tol, res,
+    b0, b1,
+):  # fmt: skip
+    """Rows ``b0 ≤ b < b1`` of :func:`newton_rows` (scratch made once)."""
+    N = X.shape[1]
+    F = np.empty(N)
+    J = np.empty((N, N))
+    dx = np.empty(N)
+    nz = np.empty(N, dtype=np.int64)
+    grad = np.empty((k, 3, 6))
+    for b in range(b0, b1):
+        x = X[b]
+        fmax = np.inf
+        for step in range(steps + 1):
+            _assemble(
+                x, Gc[b], W[b], mu, form, par, tor, tip, FIX[b], TGT[b], ACT[b], SGN[b], k,
+                nodes, weights, F, J, grad,
+            )  # fmt: skip
+            fmax = 0.0
+            for a in range(N):
+                fmax = max(fmax, abs(F[a]))
+            if not fmax == fmax:
+                fmax = np.inf
+                break
+            if fmax <= tol or step == steps:
+                break
+            for a in range(N):
+                F[a] = -F[a]
+            if not _gauss(J, F, dx, nz):
+                for a in range(N):
+                    x[a] = np.nan
+                fmax = np.inf
+                break
+            for a in range(N):
+                x[a] += dx[a]
+        res[b] = fmax
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -247,72 +279,86 @@ def second_order_rows(
     :func:`grasp.solvers.engine._kkt_nb.second_order_rows`).
     """
     B = X.shape[0]
-    out = np.zeros(B, dtype=np.bool_)
+    out = np.empty(B, dtype=np.bool_)  # (not np.zeros: a parallel loop; every row is set)
     chunks = max(1, min(chunks, B))
+    if chunks == 1:  # serial: the thread pool is not woken
+        _second_order_range(
+            X, Gc, mu, form, par, tor, tip, FIX, ACT, SGN, k, nodes, weights, penalty, out, 0, B
+        )
+        return out
     for ch in prange(chunks):
-        b0 = (B * ch) // chunks
-        b1 = (B * (ch + 1)) // chunks
-        N = X.shape[1]
-        n6 = 6 * k
-        F = np.empty(N)
-        J = np.empty((N, N))
-        w0 = np.zeros(6)
-        A = np.empty((6 + 9 * k, n6))
-        M = np.empty((n6, n6))
-        L = np.zeros((n6, n6))
-        grad = np.empty((k, 3, 6))
-        for b in range(b0, b1):
-            fix = FIX[b]
-            act = ACT[b]
-            _assemble(
-                X[b], Gc[b], w0, mu, form, par, tor, tip, fix, X[b], act, SGN[b], k, nodes,
-                weights, F, J, grad,
-            )  # fmt: skip
-            nrow = 0
-            for r in range(6):
-                for c in range(n6):
-                    A[nrow, c] = J[n6 + r, c]
-                nrow += 1
-            hmax = 0.0
-            for i in range(k):
-                for a in range(6):
-                    row = 6 * i + a
-                    fixed = fix[i, a]
-                    for c in range(n6):
-                        M[row, c] = 0.0 if fixed else J[row, c]
-                        hmax = max(hmax, abs(M[row, c]))
-                    if fixed:
-                        for c in range(n6):
-                            A[nrow, c] = J[row, c]
-                        nrow += 1
-                for j in range(3):
-                    if act[i, j]:
-                        for c in range(n6):
-                            A[nrow, c] = J[n6 + 6 + 3 * i + j, c]
-                        nrow += 1
-            for r in range(nrow):
-                s = 0.0
-                for c in range(n6):
-                    s += A[r, c] * A[r, c]
-                s = np.sqrt(s) if s > 0.0 else 1.0
-                for c in range(n6):
-                    A[r, c] /= s
-            # M's stationarity rows hold G_iᵀ and ∇g_i in the ν and κ columns; only the
-            # wrench block (the Hessian of the Lagrangian) is kept
-            scale = max(hmax, 1e-12)
-            finite = True
-            for a in range(n6):
-                for c in range(n6):
-                    s = 0.0
-                    for r in range(nrow):
-                        s += A[r, a] * A[r, c]
-                    v = M[a, c] / scale + penalty * s
-                    finite = finite and np.isfinite(v)
-                    M[a, c] = v
-            dmax = 0.0
-            for a in range(n6):
-                dmax = max(dmax, M[a, a])
-            for a in range(n6):
-                M[a, a] += ROUNDING * dmax
-            out[b] = finite and _cholesky(M, L)
+        _second_order_range(
+            X, Gc, mu, form, par, tor, tip, FIX, ACT, SGN, k, nodes, weights, penalty, out,
+            (B * ch) // chunks, (B * (ch + 1)) // chunks,
+        )  # fmt: skip
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _second_order_range(
+    X, Gc, mu, form, par, tor, tip, FIX, ACT, SGN, k, nodes, weights, penalty, out, b0, b1
+):
+    """Rows ``b0 ≤ b < b1`` of :func:`second_order_rows` (scratch made once)."""
+    N = X.shape[1]
+    n6 = 6 * k
+    F = np.empty(N)
+    J = np.empty((N, N))
+    w0 = np.zeros(6)
+    A = np.empty((6 + 9 * k, n6))
+    M = np.empty((n6, n6))
+    L = np.zeros((n6, n6))
+    grad = np.empty((k, 3, 6))
+    for b in range(b0, b1):
+        fix = FIX[b]
+        act = ACT[b]
+        _assemble(
+            X[b], Gc[b], w0, mu, form, par, tor, tip, fix, X[b], act, SGN[b], k, nodes,
+            weights, F, J, grad,
+        )  # fmt: skip
+        nrow = 0
+        for r in range(6):
+            for c in range(n6):
+                A[nrow, c] = J[n6 + r, c]
+            nrow += 1
+        hmax = 0.0
+        for i in range(k):
+            for a in range(6):
+                row = 6 * i + a
+                fixed = fix[i, a]
+                for c in range(n6):
+                    M[row, c] = 0.0 if fixed else J[row, c]
+                    hmax = max(hmax, abs(M[row, c]))
+                if fixed:
+                    for c in range(n6):
+                        A[nrow, c] = J[row, c]
+                    nrow += 1
+            for j in range(3):
+                if act[i, j]:
+                    for c in range(n6):
+                        A[nrow, c] = J[n6 + 6 + 3 * i + j, c]
+                    nrow += 1
+        for r in range(nrow):
+            s = 0.0
+            for c in range(n6):
+                s += A[r, c] * A[r, c]
+            s = np.sqrt(s) if s > 0.0 else 1.0
+            for c in range(n6):
+                A[r, c] /= s
+        # M's stationarity rows hold G_iᵀ and ∇g_i in the ν and κ columns; only the
+        # wrench block (the Hessian of the Lagrangian) is kept
+        scale = max(hmax, 1e-12)
+        finite = True
+        for a in range(n6):
+            for c in range(n6):
+                s = 0.0
+                for r in range(nrow):
+                    s += A[r, a] * A[r, c]
+                v = M[a, c] / scale + penalty * s
+                finite = finite and np.isfinite(v)
+                M[a, c] = v
+        dmax = 0.0
+        for a in range(n6):
+            dmax = max(dmax, M[a, a])
+        for a in range(n6):
+            M[a, a] += ROUNDING * dmax
+        out[b] = finite and _cholesky(M, L)

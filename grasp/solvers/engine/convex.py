@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.engine.threads import chunks
 from grasp.solvers.formulations import formulation_of
 
 #: Relative tolerance of the kernel's residuals and duality gap (Clarabel's default is 1e-8).
@@ -154,7 +155,7 @@ def solve_rows(
         np.ascontiguousarray(c),
         tol,
         MAX_ITER,
-        threads,
+        chunks(n * K, threads),
     )
     U = U.reshape(n, K, k, 4)
     Z = Z.reshape(n, K, k, 4)

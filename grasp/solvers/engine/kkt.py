@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from grasp.solvers.engine.threads import chunks
 from grasp.solvers.formulations import formulation_of
 
 #: Accepted KKT residual (N and dimensionless rows).
@@ -181,7 +182,7 @@ def _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k, compiled=True):
             np.ascontiguousarray(active),
             k,
             PENALTY,
-            _threads(),
+            chunks(x.shape[0]),
         )
     M = second_order_matrix(x, Gc, mu, C, gam, tor, rel, active, k)
     finite = np.all(np.isfinite(M), axis=(1, 2))
@@ -211,12 +212,6 @@ def second_order_matrix(x, Gc, mu, C, gam, tor, rel, active, k):
     return H / scale[:, None, None] + PENALTY * np.einsum("brc,brd->bcd", A, A)
 
 
-def _threads() -> int:
-    import numba
-
-    return int(numba.get_num_threads())
-
-
 def _newton(x, Gc, w, mu, C, gam, tor, rel, active, k, compiled=True):
     """Newton steps on every row of ``x`` in place; the final ``max |F|`` per row."""
     if compiled:
@@ -235,7 +230,7 @@ def _newton(x, Gc, w, mu, C, gam, tor, rel, active, k, compiled=True):
             k,
             STEPS,
             KKT_TOLERANCE * 1e-2,
-            _threads(),
+            chunks(x.shape[0]),
         )
     return _newton_numpy(x, Gc, w, mu, C, gam, tor, rel, active, k)
 

@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine import convex, exact, kkt
+from grasp.solvers.engine.threads import chunks
 from grasp.solvers.formulations import formulation_of
 
 #: Frozen-patch solves before the first polish (as :data:`exact.SWEEPS`).
@@ -110,7 +111,7 @@ def arms(C: dict, F: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
 
     k = F.shape[-1]
     f = np.ascontiguousarray(np.maximum(F, MIN_FORCE).reshape(-1, k))
-    e, e1 = arm_table(C["form"], C["par"], f, *_nodes())
+    e, e1 = arm_table(C["form"], C["par"], f, *_nodes(), chunks(f.shape[0]))
     return e.reshape(F.shape), e1.reshape(F.shape)
 
 
@@ -163,7 +164,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
         np.ascontiguousarray(c.reshape(n * K, 4 * m)),
         tol,
         convex.MAX_ITER,
-        threads,
+        chunks(n * K, threads),
     )
     U = U.reshape(n, K, m, 4)
     W = np.zeros((n, K, k, 6))
@@ -386,7 +387,7 @@ def _accept(C, x, Gc, rel, fix, frozen, act, sgn, F_max, k, threads):
             k,
             *_nodes(),
             kkt.PENALTY,
-            threads,
+            chunks(int(np.count_nonzero(ok)), threads),
         )
     change = converged & ~ok & np.any(violated | negative, axis=(1, 2))
     return ok, change, violated, negative
@@ -458,7 +459,7 @@ def polish(C, G, W, loads, released, nu0, threads=1, active=None, arm=None):
         sg = np.ascontiguousarray(sgn[todo])
         F_max = newton_rows(
             xs, Gc[todo], w[todo], *args, fx, tgt[todo], ac, sg, k,
-            *_nodes(), kkt.STEPS, kkt.KKT_TOLERANCE * 1e-2, threads,
+            *_nodes(), kkt.STEPS, kkt.KKT_TOLERANCE * 1e-2, chunks(todo.size, threads),
         )  # fmt: skip
         x[todo] = xs
         good, change, violated, negative = _accept(
