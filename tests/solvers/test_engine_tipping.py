@@ -253,3 +253,28 @@ def test_mixed_templates_match_one_by_one_solves_and_finite_differences():
     rel = (res.objective - obj) / obj
     assert np.all((np.abs(rel) <= 1e-6) | (rel < 0.0)), rel[np.abs(rel) > 1e-6]
     _fd_check(t, P, R, W, "batched", tol=1e-5, h=1e-6, ref_engine="batched")
+
+
+def test_second_start_reaches_the_lower_minima_of_one_by_one_solves(monkeypatch):
+    """Seeds 587, 2607 and 3893: from the first start alone the batch certifies a higher
+    strict local minimum than ``solve`` (4e-4 to 9e-3 relative); with the second start
+    (tipping.SECOND_START) every row is at or below ``solve``'s objective, and no row is
+    above the first start's (the lower certified point is kept). Seeds 1957 and 57: a
+    row both starts solve alike, and one where the first start is already lower."""
+    from grasp.solvers.engine import tipping
+
+    seeds = [587, 2607, 3893, 1957, 57]
+    P, R, W = _arrays(seeds)
+    t = grasp_problem_hemicylinder(0)
+    ref = np.array([solve(grasp_problem_hemicylinder(s)).objective for s in seeds])
+    two = solve_contact_sets(t, P, R, W, engine="batched")
+    assert list(two.status) == ["optimal"] * 5
+    assert two.fallback_rows.size == 0
+    assert np.all(two.objective <= ref * (1.0 + 1e-9))
+    ok, _ = _by_hand(two, P, R, W, t)
+    assert np.all(ok)
+    monkeypatch.setattr(tipping, "SECOND_START", None)
+    one = solve_contact_sets(t, P, R, W, engine="batched")
+    assert np.all(one.objective[:3] > ref[:3] * (1.0 + 1e-4))  # the higher minima
+    assert np.all(two.objective <= one.objective)
+    np.testing.assert_array_equal(two.objective[3:], one.objective[3:])

@@ -54,6 +54,15 @@ ACTIVE_TOLERANCE = 3e-3
 #: Active-set changes per polish (a limit added where violated, dropped where κ < 0).
 ROUNDS = 3
 
+#: The second start's first frozen forces, as a multiple of the first start's (the load
+#: shared equally); None: one start only. Measured on the benchmark's 4000 grasps
+#: (the performance notes): 3 reaches every lower minimum one-by-one ``solve`` finds there.
+SECOND_START: float | None = 3.0
+
+#: The second start's point is kept only if its objective is lower by more than this
+#: (relative), so that rows both starts solve alike keep the first start's answer.
+SECOND_START_GAIN = 1e-9
+
 #: Smallest force [N] at which a frozen arm is evaluated.
 MIN_FORCE = 1e-6
 
@@ -207,7 +216,14 @@ def solve_rows(
     loads: NDArray[np.float64],
     threads: int = 1,
 ) -> dict[str, NDArray]:
-    """Sweeps and polish of every row (module docstring).
+    """Sweeps and polish of every row from two starts, the lower certified point kept.
+
+    The first start is the load shared equally by the contacts; every row it certifies is
+    solved again from :data:`SECOND_START` times those forces (module docstring), and the
+    second point replaces the first where it is certified and lower by more than
+    :data:`SECOND_START_GAIN` relative (the problem is not convex: the two starts can end
+    at different strict local minima). Rows the first start does not certify are not
+    solved again here (the reference path decides them).
 
     Returns ``wrenches``, ``nu``, ``solved``, ``iterations``, ``degenerate`` per grasp (as
     :func:`grasp.solvers.engine.exact.solve_rows`) and ``tipping_active`` (n,): whether an
@@ -215,9 +231,27 @@ def solve_rows(
     """
     C = contact_arrays(template.models)
     n, k = G.shape[:2]
-    K = loads.shape[1]
     fbar = np.maximum(np.linalg.norm(loads[..., :3], axis=2) / k, MIN_FORCE)
-    fbar = np.broadcast_to(fbar[..., None], (n, K, k)).copy()
+    out = _solve_from(C, G, lengths, loads, fbar, threads)
+    rows = np.flatnonzero(out["solved"])
+    if SECOND_START is None or rows.size == 0:
+        return out
+    two = _solve_from(C, G[rows], lengths[rows], loads[rows], SECOND_START * fbar[rows], threads)
+    J1 = out["wrenches"][rows][..., 2].sum(axis=(1, 2))
+    J2 = two["wrenches"][..., 2].sum(axis=(1, 2))
+    better = two["solved"] & (J2 < J1 * (1.0 - SECOND_START_GAIN))
+    idx = rows[better]
+    for key in ("wrenches", "nu", "degenerate", "tipping_active"):
+        out[key][idx] = two[key][better]
+    out["iterations"][rows] += two["iterations"]
+    return out
+
+
+def _solve_from(C, G, lengths, loads, fbar0, threads):
+    """:func:`solve_rows` from first frozen forces ``fbar0`` (n, K) [N], one per case."""
+    n, k = G.shape[:2]
+    K = loads.shape[1]
+    fbar = np.broadcast_to(fbar0[..., None], (n, K, k)).copy()
     beta = np.zeros((n, K, k))
     tangent = np.zeros((n, K, k), dtype=bool)
     arm = arms(C, fbar)[0]
@@ -230,7 +264,15 @@ def solve_rows(
     todo = np.arange(n)
     for sweep in range(MAX_SWEEPS):
         tol = exact.FIRST_SWEEP_TOLERANCE if sweep == 0 else convex.TOLERANCE
-        s = (C, G[todo], lengths[todo], loads[todo], fbar[todo], beta[todo], tangent[todo])
+        s = (
+            C,
+            G[todo],
+            lengths[todo],
+            loads[todo],
+            fbar[todo],
+            beta[todo],
+            tangent[todo],
+        )
         rows = _sweep(*s, tol, threads, arm[todo])
         iters[todo] += rows["iterations"]
         Ws = rows["wrenches"]
@@ -244,7 +286,15 @@ def solve_rows(
         if sweep + 1 < SWEEPS:
             continue
         Wp, nup, ok, zero, tip_on = polish(
-            C, G[todo], Ws, loads[todo], rows["released"], rows["nu"], threads, rows["tight"], e_new
+            C,
+            G[todo],
+            Ws,
+            loads[todo],
+            rows["released"],
+            rows["nu"],
+            threads,
+            rows["tight"],
+            e_new,
         )
         acc = rows["solved"] & np.all(ok, axis=1)
         idx = todo[acc]
