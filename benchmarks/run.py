@@ -39,10 +39,10 @@ data, solving, building the checked Solution):
   (g)'s, and ``exact_cost_vs_solve`` the same for (h) (each the fastest of 3 rounds).
 
 The JSON's ``"latency"`` (leave it out with ``--skip-latency``): one
-``solve_contact_sets(..., engine="batched")`` call on n = 1, 4, 16, 64, 256 grasps for the
-fixed-patch, power-law and hemicylinder templates, with and without gradients, warm: the
-median call time beside the sum of one :func:`grasp.solvers.solve` per grasp on the same
-grasps (``speedup_vs_one_by_one``).
+``solve_contact_sets(..., engine="batched")`` call on n = 1, 4, 16, 64, 256 grasps (those
+up to ``--n``, at least 1 and 4) for the fixed-patch, power-law and hemicylinder
+templates, with and without gradients, warm: the median call time beside the sum of one
+:func:`grasp.solvers.solve` per grasp on the same grasps (``speedup_vs_one_by_one``).
 
 With ``--reliability N`` (default 100) the JSON also has ``"reliability"``: N random grasps
 statuses checked by an independent NLP (:mod:`benchmarks.reliability`).
@@ -600,7 +600,8 @@ def main(argv=None) -> int:
         "results": results,
     }
     if not args.skip_latency:
-        report["latency"] = bench_latency()
+        # sizes up to --n (at least 1 and 4 grasps), so that a small run stays small
+        report["latency"] = bench_latency([s for s in LATENCY_SIZES if s <= max(4, args.n)])
         for r in report["latency"]:
             print(
                 f"latency {r['template']:12s} gradients={r['gradients']!s:5s} n={r['n']:4d}: "
