@@ -275,3 +275,37 @@ def test_newton_option_off_reproduces_the_pure_sequential_path(seed):
     p = _sphere_grasp(seed)
     sol = solve(p, newton=False)
     assert sol.extras["newton"] is None and sol.iterations >= 2
+
+
+@pytest.mark.parametrize("objective", ["min_normal_force", "min_max_normal_force", "max_margin"])
+def test_arrays_changed_in_place_get_fresh_rows(objective):
+    """A problem whose arrays change in place after a solve: its next solve is polished on
+    the new numbers, bit for bit the solve of a fresh problem with those numbers (the
+    polish keeps one solve's rows; before, the second solve reused the first's rows, the
+    polish failed its exact check and the sequential method answered, up to 2e-9 away)."""
+    budget = 30.0 if objective == "max_margin" else None
+    for seed in (1, 2):
+        p = dataclasses.replace(
+            _sphere_grasp(seed), objective=objective, normal_force_budget=budget
+        )
+        first = solve(p, method="sequential")
+        assert first.status == "optimal" and "newton" in first.extras
+        w = p.external_wrenches.copy()
+        w[:, 3:] *= -0.8  # same force scale, other equilibrium rows
+        w[:, 0] *= -1.0
+        p.external_wrenches[:] = w
+        p.contacts[0].point_world[:] *= 1.01  # and another grasp map
+        again = solve(p, method="sequential")
+        fresh = GraspProblem(
+            [dataclasses.replace(c, point_world=c.point_world.copy()) for c in p.contacts],
+            wrench=w,
+            objective=objective,
+            normal_force_budget=budget,
+        )
+        ref = solve(fresh, method="sequential")
+        assert again.status == ref.status == "optimal"
+        assert "newton" in again.extras and "newton" in ref.extras
+        assert again.extras["conic_programs"] == ref.extras["conic_programs"]
+        assert again.objective == ref.objective
+        np.testing.assert_array_equal(again.wrenches_local, ref.wrenches_local)
+        assert abs(again.objective - first.objective) > 1e-6 * abs(first.objective)

@@ -112,20 +112,34 @@ class Polished:
     margin: float = 1.0
 
 
-#: The last problem seen with its laws and linear rows (problems are immutable; a tuple is
-#: replaced whole, so threads read either the old or the new one).
-_LAST: tuple = (None, None, None, {})
+#: The current solve's problem, its geometry, laws, linear rows and block layouts, as one
+#: tuple (replaced whole, so threads read either the old or the new one). A solve starts
+#: with :func:`applicable`, which always makes them afresh, and its guesses reuse them only
+#: for the same problem *and* the same :class:`~grasp.solvers.conic.Geometry` object: a
+#: problem whose arrays were changed in place since (e.g. ``external_wrenches``, a contact
+#: point) gets rows of its new numbers in its next solve.
+_LAST: tuple = (None, None, None, None, {})
 
 
-def _remember(problem: GraspProblem, laws, rows) -> None:
+def _remember(problem: GraspProblem, geometry, laws, rows) -> None:
     global _LAST
-    _LAST = (problem, laws, rows, {})
+    _LAST = (problem, geometry, laws, rows, {})
+
+
+def _current(problem: GraspProblem, geometry) -> tuple:
+    """The cached entry of ``problem`` at ``geometry`` (made afresh unless both match)."""
+    last = _LAST
+    if last[0] is problem and geometry is not None and last[1] is geometry:
+        return last
+    laws = contact_laws(problem)
+    _remember(problem, geometry, laws, _linear_rows(problem) if laws is not None else None)
+    return _LAST
 
 
 def _layout(problem, geo, laws, cases, rows, scale, g: int) -> Layout:
-    """The block layout of group ``g`` (kept with the last problem's laws)."""
+    """The block layout of group ``g`` (kept with the current solve's laws)."""
     last = _LAST
-    layouts = last[3] if last[0] is problem else None
+    layouts = last[4] if last[0] is problem and last[1] is geo else None
     lay = layouts.get(g) if layouts is not None else None
     if lay is None or lay.scale != scale:
         lay = Layout(problem, geo, laws, cases, rows, scale)
@@ -138,24 +152,28 @@ def prepare(problem: GraspProblem, geometry: Geometry, scale: float) -> None:
     """Make the block layouts of an :func:`applicable` ``problem`` ahead of :func:`polish`.
 
     ``geometry`` and ``scale``: the problem's :class:`~grasp.solvers.conic.Geometry` and
-    force scale, as the caller will pass them to :func:`polish`.
+    force scale, as the caller will pass them to :func:`polish` (the same objects: the
+    layouts are kept for that geometry).
     """
+    global _LAST
     last = _LAST
-    if last[0] is not problem or last[1] is None:
+    if last[0] is not problem or last[2] is None:
         return
+    if last[1] is not geometry:
+        _LAST = last = (problem, geometry, last[2], last[3], {})
     K = problem.n_cases
     groups = [list(range(K))] if problem.objective in COUPLED else [[kk] for kk in range(K)]
     for g, cases in enumerate(groups):
-        _layout(problem, geometry, last[1], cases, last[2], scale, g)
+        _layout(problem, geometry, last[2], cases, last[3], scale, g)
 
 
 def applicable(problem: GraspProblem) -> bool:
-    """Whether :func:`polish` handles ``problem``: every contact's kind has a polish law."""
-    last = _LAST
-    if last[0] is problem:
-        return last[1] is not None
+    """Whether :func:`polish` handles ``problem``: every contact's kind has a polish law.
+
+    Starts a solve: the problem's laws and linear rows are made afresh.
+    """
     laws = contact_laws(problem)
-    _remember(problem, laws, _linear_rows(problem) if laws is not None else None)
+    _remember(problem, None, laws, _linear_rows(problem) if laws is not None else None)
     return laws is not None
 
 
@@ -178,16 +196,10 @@ def polish(
     found the problem :func:`applicable`; ``scale``: the problem's force scale
     (:func:`~grasp.solvers.conic.force_scale_of`), if the caller has it.
     """
-    last = _LAST
-    if last[0] is problem:  # the same problem as the last call (a solve tries up to 3 guesses)
-        laws, rows = last[1], last[2]
-    else:
-        laws = contact_laws(problem)
-        rows = _linear_rows(problem) if laws is not None else None
-        _remember(problem, laws, rows)
+    geo = geometry if geometry is not None else Geometry.of(problem)
+    _, _, laws, rows, _ = _current(problem, geo)  # a solve tries up to 3 guesses
     if laws is None:
         return None
-    geo = geometry if geometry is not None else Geometry.of(problem)
     if scale is None:
         scale = force_scale_of(problem, geo)
     K, k = problem.n_cases, problem.n_contacts
