@@ -109,6 +109,8 @@ def _linear_rows(problem: GraspProblem) -> tuple[NDArray[np.float64], NDArray[np
             limits += [float(t_hi[j]), -float(t_lo[j])]
     for i, c in enumerate(problem.contacts):
         lo, hi = c.normal_force_bounds
+        if lo <= 0.0 and hi is None:
+            continue
         e = np.zeros((k, 6))
         e[i, 2] = 1.0
         if lo > 0.0:
@@ -253,7 +255,7 @@ class Layout:
         margin = self.objective == "max_margin"
         inv_L = 1.0 / geo.length_scale
         # one case's rows: [rs G_0 | rs G_1 | ...] (6 × 6k), rs = (1, 1, 1, 1/L, 1/L, 1/L)
-        rows = np.array(geo.G.transpose(1, 0, 2)).reshape(6, 6 * k)  # a copy (scaled below)
+        rows = np.array(geo.G.transpose(1, 0, 2), order="C").reshape(6, 6 * k)  # a copy
         rows[3:] *= inv_L
         if nc == 1 and not self.ne:  # E is these rows
             fx, fy, fz, mx, my, mz = geo.loads[self.cases[0]].tolist()
@@ -407,28 +409,13 @@ class Block:
     def wrenches(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """The local wrenches (cases, k, 6) of the unknowns ``x``.
 
-        ``S0`` applied to the scaled unknowns, on floats; entries below 1e-15 of
-        ``check_scale`` are set to zero (Newton's round-off around exact zeros).
+        ``S0`` applied to the scaled unknowns (each entry one product: the same numbers as
+        element by element); entries below 1e-15 of ``check_scale`` are set to zero
+        (Newton's round-off around exact zeros).
         """
-        v = (self.cols * x).tolist()
-        raw: list[float] = []
-        for cl, off in zip(self.laws, self.offsets, strict=True):
-            law = cl.law
-            if law.tipping:
-                b = law.params[2]
-                raw += (v[off], v[off + 1], v[off + 2], b * v[off + 3], b * v[off + 4], v[off + 5])
-            else:
-                raw += (
-                    v[off],
-                    v[off + 1],
-                    v[off + 2],
-                    0.0,
-                    0.0,
-                    v[off + 3] if law.torsion else 0.0,
-                )
-        tiny = 1e-15 * self.check_scale
-        out = [0.0 if -tiny < e < tiny else e for e in raw]
-        return np.array(out).reshape(len(self.cases), self.k, 6)
+        raw = self.layout.S0 @ (self.cols * x)  # one term per entry: exact products
+        raw[np.abs(raw) < 1e-15 * self.check_scale] = 0.0
+        return raw[: 6 * len(self.laws)].reshape(len(self.cases), self.k, 6)
 
     def margin(self, x: NDArray[np.float64]) -> float:
         """The margin scale ``s`` (1 unless ``max_margin``)."""
