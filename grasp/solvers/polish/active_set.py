@@ -33,6 +33,15 @@ MULTIPLIER_TOL = 1e-9
 #: A tipping limit starts binding when the start is within this fraction of it.
 ACTIVE_GUESS = 1e-3
 
+#: A hemicylinder's ``m_y`` tipping limit ``|m_y| ≤ a(f) f`` starts binding when the guess
+#: uses this fraction of it or more. The frozen-patch start bounds ``m_y`` with the
+#: half-width at its linearisation force ``f̄``, ``a(f̄) = a(f) (f̄/f)^γ``: a limit that
+#: binds there uses only ``(f̄/f)^γ`` of the exact one (0.79 for ``f = 2 f̄``, Hertz
+#: ``γ = 1/3``). With ``1 − ACTIVE_GUESS`` instead, 9 of 40 benchmark hemicylinder grasps
+#: were certified from the start and 25 only after a conic step; with 0.7, 38 from the
+#: start. A limit guessed binding that is not is freed by its negative multiplier.
+TIPPING_Y_GUESS = 0.7
+
 
 class _Pattern:
     """The active-set guess: contacts 0 released / 1 active / 2 inactive, binding flags.
@@ -40,7 +49,8 @@ class _Pattern:
     Every pressed contact starts active (on the benchmark's grasps and the bundled problems
     this certifies more solves, for every objective, than a guess from the start's
     utilisation: the frozen patch's arm is not the exact one); a tipping limit binds when
-    the start is within :data:`ACTIVE_GUESS` of it, a linear limit when its slack is below
+    the start is within :data:`ACTIVE_GUESS` of it (an ``m_y`` limit: uses
+    :data:`TIPPING_Y_GUESS` of it), a linear limit when its slack is below
     1e-6 of the force scale.
     """
 
@@ -61,7 +71,7 @@ class _Pattern:
                 lim_y = c * f**g * f / b
                 self.tips += [
                     abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f,
-                    abs(x[off + 4]) >= (1.0 - ACTIVE_GUESS) * lim_y,
+                    abs(x[off + 4]) >= TIPPING_Y_GUESS * lim_y,
                 ]
         self.rows: list[bool] = []
         if blk.h.shape[0]:
