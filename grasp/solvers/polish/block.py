@@ -205,12 +205,78 @@ def shape_of(kinds: tuple[tuple[bool, bool], ...], objective: str) -> Shape:
     return Shape(offsets, tcols, N, ne, S, tips, c, ones, no_rows, no_limits)
 
 
+class Parts(NamedTuple):
+    """What a block's layout takes from its contacts' laws alone (:func:`_parts_of`).
+
+    Attributes:
+        shape: The block's :class:`Shape`.
+        torsion, mu, par, zero_arm: Per contact: transmits ``m_z``, friction coefficient,
+            the law's three parameters (flat, floats), the zero-force torsion arm [m].
+        S0: ((6 nb + ne) × N) raw local wrenches from the unknowns (``ē = 1``; the
+            tipping columns carry ``b``; read-only).
+        wsrc: Per raw wrench entry of the contacts (``6 nb``): the one unknown column
+            ``S0`` reads and its entry, or ``(-1, 0.0)`` (:meth:`Block.wrenches`).
+        forms: Per contact ``(formulation, form, tipping)`` (part of ``Layout.key``).
+    """
+
+    shape: Shape
+    torsion: list[bool]
+    mu: list[float]
+    par: list[float]
+    zero_arm: list[float]
+    S0: NDArray[np.float64]
+    wsrc: list[tuple[int, float]]
+    forms: tuple
+
+
+#: Parts by the laws' identities and the objective; an entry keeps its laws (so an id is
+#: not reused while its entry lives; laws are immutable). Cleared when full.
+_PARTS: dict[tuple, tuple[list[ContactLaw], Parts]] = {}
+
+
+def _parts_of(laws: list[ContactLaw], objective: str) -> Parts:
+    """The :class:`Parts` of a block whose contacts have ``laws`` (made once per pattern)."""
+    key = (objective, *map(id, laws))
+    hit = _PARTS.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], laws, strict=True)):
+        return hit[1]
+    sh = shape_of(tuple([(cl.law.tipping, cl.law.torsion) for cl in laws]), objective)
+    S0 = sh.S0
+    if sh.tips:  # u = m/b: the tipping columns carry b
+        colb = np.ones(sh.N)
+        for cl, off in zip(laws, sh.offsets, strict=True):
+            if cl.law.tipping:
+                colb[off + 3] = colb[off + 4] = cl.law.params[2]
+        S0 = sh.S0 * colb
+        S0.flags.writeable = False
+    wsrc = []
+    for row in S0[: 6 * len(laws)].tolist():  # at most one unknown per wrench entry
+        cols = [j for j, v in enumerate(row) if v != 0.0]
+        wsrc.append((cols[0], row[cols[0]]) if cols else (-1, 0.0))
+    out = Parts(
+        sh,
+        [cl.law.torsion for cl in laws],
+        [cl.mu for cl in laws],
+        [float(v) for cl in laws for v in cl.law.params],
+        [cl.law.zero_arm for cl in laws],
+        S0,
+        wsrc,
+        tuple([(cl.formulation, cl.law.form, cl.law.tipping) for cl in laws]),
+    )
+    if len(_PARTS) >= LAW_MEMO_SIZE:
+        _PARTS.clear()
+    _PARTS[key] = (list(laws), out)
+    return out
+
+
 class Layout:
     """The parts of a block that do not depend on the guess (made once per problem).
 
     The unknowns' torsion scaling ``ē`` is left at 1 here (``S0``, ``E0``, ``C0``, ``M0``);
     :class:`Block` multiplies the torsion columns by the guess's ``ē``. What depends only
-    on the contacts' kinds is shared (:func:`shape_of`).
+    on the contacts' kinds is shared (:func:`shape_of`), what depends only on their laws
+    too (:class:`Parts`, read-only: ``torsion``, ``mu``, ``par``, ``zero_arm``, ``S0``,
+    ``wsrc``).
     """
 
     def __init__(
@@ -226,29 +292,22 @@ class Layout:
         self.objective = problem.objective
         self.cases, self.k, self.scale = cases, k, scale
         self.laws = laws * len(cases)
-        sh = shape_of(tuple([(cl.law.tipping, cl.law.torsion) for cl in self.laws]), self.objective)
+        parts = _parts_of(self.laws, self.objective)
+        sh = parts.shape
         self.ne, self.offsets, self.tcols, self.N = sh.ne, sh.offsets, sh.tcols, sh.N
         self.shape = sh
-        self.torsion = [cl.law.torsion for cl in self.laws]
-        self.mu = [cl.mu for cl in self.laws]
-        self.par = [float(v) for cl in self.laws for v in cl.law.params]
-        self.zero_arm = [cl.law.zero_arm for cl in self.laws]
+        self.torsion, self.mu, self.par = parts.torsion, parts.mu, parts.par
+        self.zero_arm = parts.zero_arm
         self.ones = sh.ones
-        self.S0 = sh.S0
-        if sh.tips:  # u = m/b: the tipping columns carry b
-            colb = np.ones(self.N)
-            for cl, off in zip(self.laws, self.offsets, strict=True):
-                if cl.law.tipping:
-                    colb[off + 3] = colb[off + 4] = cl.law.params[2]
-            self.S0 = sh.S0 * colb
+        self.S0 = parts.S0
+        self.wsrc = parts.wsrc
         self._equilibrium(geo)
         self._limits(problem, rows)
         self.tips, self.c, self.M0 = sh.tips, sh.c, None
         if self.objective == "min_joint_effort":  # Σ ‖τ‖²
             self.M0 = self._effort(problem)
         self.quad = self.M0 is not None or bool(self.tips)
-        forms = tuple([(cl.formulation, cl.law.form, cl.law.tipping) for cl in self.laws])
-        self.key = (forms, self.E0.shape[0], self.C0.shape[0], self.ne, self.quad)
+        self.key = (parts.forms, self.E0.shape[0], self.C0.shape[0], self.ne, self.quad)
 
     def _equilibrium(self, geo: Geometry) -> None:
         k, nc = self.k, len(self.cases)
@@ -406,16 +465,21 @@ class Block:
 
     # --- results ----------------------------------------------------------------------
 
-    def wrenches(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The local wrenches (cases, k, 6) of the unknowns ``x``.
+    def wrenches(self, x) -> NDArray[np.float64]:
+        """The local wrenches (cases, k, 6) of the unknowns ``x`` (array or list of floats).
 
-        ``S0`` applied to the scaled unknowns (each entry one product: the same numbers as
-        element by element); entries below 1e-15 of ``check_scale`` are set to zero
-        (Newton's round-off around exact zeros).
+        ``S0`` applied to the scaled unknowns ``ē x``: each entry is one product, taken
+        element by element (``Layout.wsrc``); entries below 1e-15 of ``check_scale`` are set
+        to zero (Newton's round-off around exact zeros).
         """
-        raw = self.layout.S0 @ (self.cols * x)  # one term per entry: exact products
-        raw[np.abs(raw) < 1e-15 * self.check_scale] = 0.0
-        return raw[: 6 * len(self.laws)].reshape(len(self.cases), self.k, 6)
+        y = self.cols.tolist()
+        xs = x.tolist() if isinstance(x, np.ndarray) else x
+        thr = 1e-15 * self.check_scale
+        raw = []
+        for j, s in self.layout.wsrc:
+            v = s * (y[j] * xs[j]) if j >= 0 else 0.0
+            raw.append(0.0 if abs(v) < thr else v)
+        return np.array(raw).reshape(len(self.cases), self.k, 6)
 
     def margin(self, x: NDArray[np.float64]) -> float:
         """The margin scale ``s`` (1 unless ``max_margin``)."""
