@@ -309,3 +309,58 @@ def test_arrays_changed_in_place_get_fresh_rows(objective):
         assert again.objective == ref.objective
         np.testing.assert_array_equal(again.wrenches_local, ref.wrenches_local)
         assert abs(again.objective - first.objective) > 1e-6 * abs(first.objective)
+
+
+@pytest.mark.parametrize("objective", ["min_normal_force", "min_max_normal_force", "max_margin"])
+def test_block_wrenches_are_the_selection_products(objective):
+    """``Block.wrenches`` (element by element) is ``S0 (ē x)`` with round-off entries set to
+    zero, bit for bit, from an array or a list; point, fixed-patch, power-law and
+    hemicylinder contacts, one or two load cases. The laws' parts are shared by layouts of
+    the same laws and objective, not across objectives."""
+    from pathlib import Path
+
+    from grasp.grasping.build import load_problem
+    from grasp.solvers.conic import force_scale_of
+    from grasp.solvers.polish.block import Block, Layout, _linear_rows, contact_laws
+
+    rng = np.random.default_rng(7)
+    root = Path(__file__).resolve().parents[2] / "problems"
+    problems = [
+        _sphere_grasp(3, ("point", "fixed_patch", "power_law", "power_law"), cases=2),
+        load_problem(root / "tripod-hemicylinder.toml"),
+    ]
+    budget = 40.0 if objective == "max_margin" else None
+    tipping = 0
+    for p in problems:
+        p = dataclasses.replace(p, objective=objective, normal_force_budget=budget)
+        geo = Geometry.of(p)
+        laws = contact_laws(p)
+        assert laws is not None
+        tipping += sum(cl.law.tipping for cl in laws)
+        scale = force_scale_of(p, geo)
+        groups = [list(range(p.n_cases))] if objective != "min_normal_force" else [[0]]
+        for cases in groups:
+            lay = Layout(p, geo, laws, cases, _linear_rows(p), scale)
+            again = Layout(p, geo, laws, cases, _linear_rows(p), scale)
+            assert again.S0 is lay.S0 and again.par is lay.par
+            other = (
+                "min_normal_force" if objective != "min_normal_force" else "min_max_normal_force"
+            )
+            lay_o = Layout(
+                dataclasses.replace(p, objective=other), geo, laws, cases, _linear_rows(p), scale
+            )
+            assert lay_o.S0 is not lay.S0
+            W0 = rng.normal(size=(p.n_cases, p.n_contacts, 6))
+            W0[..., 2] = rng.uniform(0.5, 3.0, size=W0.shape[:2])
+            blk = Block(lay, W0, None)
+            x = rng.normal(size=lay.N) * 2.0
+            x[::5] = 1e-17  # round-off entries: set to zero
+            ref = lay.S0 @ (blk.cols * x)
+            ref[np.abs(ref) < 1e-15 * blk.check_scale] = 0.0
+            ref = ref[: 6 * len(lay.laws)].reshape(len(cases), p.n_contacts, 6)
+            for arg in (x, x.tolist()):
+                W = blk.wrenches(arg)
+                assert W.shape == ref.shape
+                np.testing.assert_array_equal(W, ref)
+            assert np.count_nonzero(ref == 0.0) > 0
+    assert tipping > 0
