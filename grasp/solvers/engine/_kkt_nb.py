@@ -267,30 +267,44 @@ def _second_order_range(X, Gc, mu, C, gam, tor, REL, ACT, k, penalty, out, b0, b
                 for c in range(n4):
                     A[nrow, c] = J[n4 + 6 + i, c]
                 nrow += 1
-        for r in range(nrow):
+        out[b] = penalised_definite(M, A, nrow, n4, hmax, penalty, L)
+
+
+@njit(cache=True, error_model="numpy")
+def penalised_definite(M, A, nrow, n, hmax, penalty, L):
+    """Whether ``M/‖M‖ + penalty·AᵀA`` is positive definite (the second-order test).
+
+    ``M`` (n × n, overwritten): the Hessian of the Lagrangian in the wrench unknowns, with
+    the rows of fixed components zeroed; ``hmax``: its largest entry (its scale); ``A``'s
+    first ``nrow`` rows (normalised here in place): the gradients of the equality and
+    active constraints. With a large ``penalty`` this is positive definite exactly when
+    the Hessian is on the constraints' null space (a strict local minimum). ``L``: n × n
+    scratch for the Cholesky factor.
+    """
+    for r in range(nrow):
+        s = 0.0
+        for c in range(n):
+            s += A[r, c] * A[r, c]
+        s = np.sqrt(s) if s > 0.0 else 1.0
+        for c in range(n):
+            A[r, c] /= s
+    scale = max(hmax, 1e-12)
+    finite = True
+    for a in range(n):
+        for c in range(n):
             s = 0.0
-            for c in range(n4):
-                s += A[r, c] * A[r, c]
-            s = np.sqrt(s) if s > 0.0 else 1.0
-            for c in range(n4):
-                A[r, c] /= s
-        scale = max(hmax, 1e-12)
-        finite = True
-        for a in range(n4):
-            for c in range(n4):
-                s = 0.0
-                for r in range(nrow):
-                    s += A[r, a] * A[r, c]
-                v = M[a, c] / scale + penalty * s
-                finite = finite and np.isfinite(v)
-                M[a, c] = v
-        # positive definite up to rounding: on a flat face of the optimum (an inactive
-        # contact whose moves equilibrium balances) M has eigenvalues ~1e-16 of its size,
-        # positive or negative by rounding alone; both count as definite, as they did for
-        # the numpy reference's eigenvalue test in practice
-        dmax = 0.0
-        for a in range(n4):
-            dmax = max(dmax, M[a, a])
-        for a in range(n4):
-            M[a, a] += ROUNDING * dmax
-        out[b] = finite and _cholesky(M, L)
+            for r in range(nrow):
+                s += A[r, a] * A[r, c]
+            v = M[a, c] / scale + penalty * s
+            finite = finite and np.isfinite(v)
+            M[a, c] = v
+    # positive definite up to rounding: on a flat face of the optimum (an inactive
+    # contact whose moves equilibrium balances) M has eigenvalues ~1e-16 of its size,
+    # positive or negative by rounding alone; both count as definite, as they did for
+    # the numpy reference's eigenvalue test in practice
+    dmax = 0.0
+    for a in range(n):
+        dmax = max(dmax, M[a, a])
+    for a in range(n):
+        M[a, a] += ROUNDING * dmax
+    return finite and _cholesky(M, L)

@@ -27,8 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from grasp.solvers.engine._ipm import _cholesky
-from grasp.solvers.engine._kkt_nb import ROUNDING, _gauss
+from grasp.solvers.engine._kkt_nb import _gauss, penalised_definite
 
 
 @njit(cache=True, error_model="numpy")
@@ -337,28 +336,6 @@ def _second_order_range(
                     for c in range(n6):
                         A[nrow, c] = J[n6 + 6 + 3 * i + j, c]
                     nrow += 1
-        for r in range(nrow):
-            s = 0.0
-            for c in range(n6):
-                s += A[r, c] * A[r, c]
-            s = np.sqrt(s) if s > 0.0 else 1.0
-            for c in range(n6):
-                A[r, c] /= s
         # M's stationarity rows hold G_iᵀ and ∇g_i in the ν and κ columns; only the
         # wrench block (the Hessian of the Lagrangian) is kept
-        scale = max(hmax, 1e-12)
-        finite = True
-        for a in range(n6):
-            for c in range(n6):
-                s = 0.0
-                for r in range(nrow):
-                    s += A[r, a] * A[r, c]
-                v = M[a, c] / scale + penalty * s
-                finite = finite and np.isfinite(v)
-                M[a, c] = v
-        dmax = 0.0
-        for a in range(n6):
-            dmax = max(dmax, M[a, a])
-        for a in range(n6):
-            M[a, a] += ROUNDING * dmax
-        out[b] = finite and _cholesky(M, L)
+        out[b] = penalised_definite(M, A, nrow, n6, hmax, penalty, L)
