@@ -131,6 +131,34 @@ def _gauss(J, rhs, out, nz):
     return True
 
 
+@njit(cache=True, error_model="numpy")
+def newton_update(F, J, x, dx, nz, tol, last):
+    """One Newton step on ``x`` from the assembled residual ``F`` and Jacobian ``J``.
+
+    Returns ``(residual, done)``: the residual's largest entry (``inf`` if it is NaN or
+    the step is singular, ``x`` then NaN), and whether to stop (converged to ``tol``,
+    ``last`` step, or failed). Otherwise ``x`` moves by ``−J⁻¹F`` (``F`` is overwritten;
+    ``dx``, ``nz``: scratch of :func:`_gauss`).
+    """
+    n = F.shape[0]
+    fmax = 0.0
+    for a in range(n):
+        fmax = max(fmax, abs(F[a]))
+    if not fmax == fmax:  # NaN
+        return np.inf, True
+    if fmax <= tol or last:
+        return fmax, True
+    for a in range(n):
+        F[a] = -F[a]
+    if not _gauss(J, F, dx, nz):
+        for a in range(n):
+            x[a] = np.nan
+        return np.inf, True
+    for a in range(n):
+        x[a] += dx[a]
+    return fmax, False
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def newton_rows(X, Gc, W, mu, C, gam, tor, REL, ACT, k, steps, tol, chunks):
     """Newton on every row of ``X`` (B, N) in place; returns the final max |F| per row.
@@ -177,23 +205,9 @@ def _newton_range(X, Gc, W, mu, C, gam, tor, REL, ACT, k, steps, tol, res, b0, b
         x = X[b]
         for step in range(steps + 1):
             _assemble(x, Gc[b], W[b], mu, C, gam, tor, REL[b], ACT[b], k, F, J)
-            fmax = 0.0
-            for a in range(N):
-                fmax = max(fmax, abs(F[a]))
-            if not fmax == fmax:  # NaN
-                fmax = np.inf
+            fmax, done = newton_update(F, J, x, dx, nz, tol, step == steps)
+            if done:
                 break
-            if fmax <= tol or step == steps:
-                break
-            for a in range(N):
-                F[a] = -F[a]
-            if not _gauss(J, F, dx, nz):
-                for a in range(N):
-                    x[a] = np.nan
-                fmax = np.inf
-                break
-            for a in range(N):
-                x[a] += dx[a]
         res[b] = fmax
 
 

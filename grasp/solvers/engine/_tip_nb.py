@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from grasp.solvers.engine._kkt_nb import _gauss, penalised_definite
+from grasp.solvers.engine._kkt_nb import newton_update, penalised_definite
 
 
 @njit(cache=True, error_model="numpy")
@@ -246,23 +246,9 @@ def _newton_range(
                 x, Gc[b], W[b], mu, form, par, tor, tip, FIX[b], TGT[b], ACT[b], SGN[b], k,
                 nodes, weights, F, J, grad,
             )  # fmt: skip
-            fmax = 0.0
-            for a in range(N):
-                fmax = max(fmax, abs(F[a]))
-            if not fmax == fmax:
-                fmax = np.inf
+            fmax, done = newton_update(F, J, x, dx, nz, tol, step == steps)
+            if done:
                 break
-            if fmax <= tol or step == steps:
-                break
-            for a in range(N):
-                F[a] = -F[a]
-            if not _gauss(J, F, dx, nz):
-                for a in range(N):
-                    x[a] = np.nan
-                fmax = np.inf
-                break
-            for a in range(N):
-                x[a] += dx[a]
         res[b] = fmax
 
 
