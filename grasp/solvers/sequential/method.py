@@ -146,6 +146,11 @@ class SequentialMethod:
         self.st = State(point_relative=specs.POINT_MODE_RELATIVE)
 
     @functools.cached_property
+    def f_first(self) -> float:
+        """The start's first reference force [N]: the force scale over n_contacts · min μ."""
+        return self.scale / (self.problem.n_contacts * min([m.mu for m in self.models]))
+
+    @functools.cached_property
     def variable(self) -> NDArray[np.bool_]:
         """Which contacts are variable patches (made on first use, as :attr:`restrictions`)."""
         return np.array([not m.convex for m in self.models], dtype=bool)
@@ -337,7 +342,7 @@ class SequentialMethod:
         exists, or when the polish certifies the start's neighbourhood.
         """
         problem, models = self.problem, self.models
-        f_ref = self.scale / (problem.n_contacts * min([m.mu for m in models]))
+        f_ref = self.f_first
         start = None
         start_settings = {**self.settings, **START_SETTINGS}
         # with the polish, the start is the plain fixed-patch program (one cone per contact,
@@ -390,8 +395,7 @@ class SequentialMethod:
             return prog, raw, y_first
         # conservative restriction: e held at e(f_lo) with f ≥ f_lo, f_lo from the start
         W = None
-        f_first = self.scale / (problem.n_contacts * min(m.mu for m in models))
-        inner = _inner_problems(problem, start, self.floor, f_ref, cap, f_first)
+        inner = _inner_problems(problem, start, self.floor, f_ref, cap, self.f_first)
         for bounded, points, checked in inner:
             specs = [
                 point_spec(m, self.floor)
@@ -786,7 +790,7 @@ def _inner_problems(
     floor: float,
     f_ref: float,
     cap: float,
-    f_first: float | None = None,
+    f_first: float,
 ):
     """Problems whose conservative restriction ("e held at e(f_lo), f ≥ f_lo") is tried.
 
@@ -795,7 +799,7 @@ def _inner_problems(
     start's reference force ``f_ref`` to ``cap`` [N]: a feasible grasp whose patches need
     a larger squeeze is found there; then the same with some or all variable patches held
     as point contacts (no torsion, any force down to zero), for grasps where one patch
-    must press hard and another lightly; last (with ``f_first``) a common ``f_lo`` from
+    must press hard and another lightly; last a common ``f_lo`` from
     ``f_first`` to ``cap`` by :data:`INNER_FINE_FACTOR`. Every point of these programs is
     exact-feasible. Yields ``(problem, indices held as point contacts, whether any point
     passing the exact check is taken)`` (else only a solved program's).
@@ -816,7 +820,7 @@ def _inner_problems(
     # last, a finer grid from the first reference force, any point passing the exact check
     # taken: the band of forces that holds a grasp can be narrow (a factor 3.3 for seed 547
     # of the survey) and its programs end unsolved (a thin feasible set)
-    f_lo = cap if f_first is None else f_first
+    f_lo = f_first
     while f_lo < cap:
         W = np.full_like(start, f_lo)
         yield _with_lower_bounds(problem, W, 1.0, floor), none, True
