@@ -389,7 +389,7 @@ def _least_reduced_cost(data, cols: list[int], g, own: list) -> float | None:
     import clarabel
     from scipy import sparse
 
-    from grasp.solvers.clarabel import clarabel_cones
+    from grasp.solvers.clarabel import clarabel_cones, clarabel_settings
 
     A = data.A.tocsr()
     pos = {c: j for j, c in enumerate(cols)}
@@ -402,15 +402,13 @@ def _least_reduced_cost(data, cols: list[int], g, own: list) -> float | None:
     M = sparse.csc_matrix(np.vstack([unit, *rows]))
     b = np.zeros(M.shape[0])
     b[0] = 1.0
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
     solver = clarabel.DefaultSolver(
         sparse.csc_matrix((len(cols), len(cols))),
         np.asarray(g, float),
         M,
         b,
         clarabel_cones([("zero", 1), *cones]),
-        settings,
+        clarabel_settings(),  # the library's tolerances, as every other program
     )
     r = solver.solve()
     return float(r.obj_val) if str(r.status) == "Solved" else None
