@@ -529,10 +529,13 @@ def theta(
     L = geometry.length_scale
     rs = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
     S = arrays["S"]
-    th[o.eq : o.eq + K * k * 36] = (
-        rs[None, None, :, None] * geometry.G[None, :, :, :] * S[:, :, None, :]
-    ).ravel()
-    th[o.load : o.load + 6 * K] = (rs[None, :] * geometry.loads).ravel()
+    # written in place (θ's slices are contiguous): (rs G_i) S, as one product per entry
+    np.multiply(
+        rs[:, None] * geometry.G,
+        S[:, :, None, :],
+        out=th[o.eq : o.eq + K * k * 36].reshape(K, k, 6, 6),
+    )
+    np.multiply(rs, geometry.loads, out=th[o.load : o.load + 6 * K].reshape(K, 6))
     fixed = geometry.fixed
     th[o.fixed : o.fixed + 6 * K] = 0.0 if fixed is None else (rs[None, :] * fixed).ravel()
     mu, lo, hi = [], [], []

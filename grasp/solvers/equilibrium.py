@@ -27,22 +27,23 @@ def grasp_maps(
     return _grasp_maps_of_arms(points - origin, frames)
 
 
-#: Entries of the cross-product matrix [r]_× (row-major 3 × 3): positions, components of r,
-#: signs: [[0, -r_z, r_y], [r_z, 0, -r_x], [-r_y, r_x, 0]].
-_SKEW_AT = np.array([1, 2, 3, 5, 6, 7])
-_SKEW_OF = np.array([2, 1, 2, 0, 1, 0])
-_SKEW_SIGN = np.array([-1.0, 1.0, 1.0, -1.0, -1.0, 1.0])
+#: The cross-product matrix [r]_× = [[0, -r_z, r_y], [r_z, 0, -r_x], [-r_y, r_x, 0]] as a
+#: linear map of r: ``[r]_×`` (row-major) ``= r @ _SKEW`` (3 × 9, entries 0 and ±1, so each
+#: entry is exactly ±r_j).
+_SKEW = np.zeros((3, 9))
+_SKEW[2, 1], _SKEW[1, 2], _SKEW[2, 3] = -1.0, 1.0, 1.0
+_SKEW[0, 5], _SKEW[1, 6], _SKEW[0, 7] = -1.0, -1.0, 1.0
+_SKEW.flags.writeable = False
 
 
 def _grasp_maps_of_arms(r: NDArray[np.float64], frames: NDArray[np.float64]) -> NDArray[np.float64]:
     """``G_i`` from the arms ``r = p_i - o`` (..., k, 3) and frames (..., k, 3, 3)."""
     lead = r.shape[:-1]
-    skew = np.zeros((*lead, 9))
-    skew[..., _SKEW_AT] = r[..., _SKEW_OF] * _SKEW_SIGN
     G = np.zeros((*lead, 6, 6))
     G[..., :3, :3] = frames
     G[..., 3:, 3:] = frames
-    G[..., 3:, :3] = skew.reshape(*lead, 3, 3) @ frames  # column j: r × R e_j
+    # column j of the moment block: r × R e_j
+    np.matmul((r @ _SKEW).reshape(*lead, 3, 3), frames, out=G[..., 3:, :3])
     return G
 
 
@@ -69,7 +70,7 @@ class Geometry:
         contacts = problem.contacts
         r = np.array([c.point_world for c in contacts]) - problem.origin_world
         R = np.array([c.frame_world for c in contacts])
-        L = max(math.sqrt(max((r * r).sum(axis=1).tolist())), 1e-3)
+        L = max(math.sqrt(max([x * x + y * y + z * z for x, y, z in r.tolist()])), 1e-3)
         return cls(_grasp_maps_of_arms(r, R), L, problem.external_wrenches)
 
 
