@@ -281,3 +281,21 @@ def test_compiled_newton_equals_the_numpy_reference():
     assert both.sum() >= 20
     np.testing.assert_allclose(a[both], b[both], rtol=1e-9, atol=1e-11)
     assert np.array_equal(ra <= 1e-9, rb <= 1e-9)
+
+
+def test_first_batched_call_for_a_set_of_models_is_logged(caplog):
+    """A first compiled call (which compiles the kernels after an install) says so, once."""
+    import logging
+
+    from grasp.solvers import engine
+
+    t = template("fixed_patch")
+    P, F, W = arrays(range(4))
+    engine._CALLED.discard(frozenset(m.name for m in t.models))
+    with caplog.at_level(logging.INFO, logger="grasp.solvers.engine"):
+        first = solve_contact_sets(t, P, F, W, engine="batched")
+        second = solve_contact_sets(t, P, F, W, engine="batched")
+    said = [r.getMessage() for r in caplog.records if r.name == "grasp.solvers.engine"]
+    assert sum("first batched call" in m for m in said) == 1, said
+    assert first.engine == second.engine == "batched"
+    np.testing.assert_array_equal(first.objective, second.objective)

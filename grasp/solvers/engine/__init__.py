@@ -25,6 +25,7 @@ With ``gradients=True`` the result also carries ``∂J*/∂p``, ``∂J*/∂R`` a
 from __future__ import annotations
 
 import dataclasses
+import logging
 from concurrent.futures import Executor
 from typing import Any
 
@@ -37,6 +38,32 @@ from grasp.solvers.engine import convex, exact, gradients, kkt
 
 #: Values of ``solve_contact_sets(..., engine=...)``.
 ENGINES = ("auto", "batched", "clarabel")
+
+_log = logging.getLogger(__name__)
+
+#: The sets of contact models whose compiled kernels this process has called (a first
+#: call loads them from numba's disk cache, or compiles them after an install).
+_CALLED: set[frozenset[str]] = set()
+
+#: A first call slower than this [s] says so afterwards (it compiled the kernels).
+COMPILE_NOTE_AFTER = 2.0
+
+
+def _kernels_first_call(elapsed: float | None = None) -> None:
+    """Log, at INFO on ``grasp.solvers.engine``, a first compiled call for some models.
+
+    Before the call (``elapsed`` None): that the kernels load now, and how long compiling
+    takes after an install; after it: the time, when it compiled (over
+    :data:`COMPILE_NOTE_AFTER`).
+    """
+    if elapsed is None:
+        _log.info(
+            "first batched call for these contact models: loading the compiled kernels "
+            "(after an install numba compiles them first, 10-40 s; then cached on disk)"
+        )
+    elif elapsed > COMPILE_NOTE_AFTER:
+        _log.info("the compiled kernels were ready after %.1f s (now cached on disk)", elapsed)
+
 
 __all__ = ["ENGINES", "available", "solve_sets"]
 
@@ -162,10 +189,17 @@ def _batched(
     if G is None:
         G = conic.grasp_maps(P, R, o)
     Ls = np.maximum(np.sqrt(np.max(np.sum((P - o) ** 2, axis=2), axis=1)), 1e-3)
+    kinds = frozenset(m.name for m in template.models)
+    first = kinds not in _CALLED
+    _CALLED.add(kinds)
+    if first:
+        _kernels_first_call()
     t0 = time.perf_counter()
     solver = convex.solve_rows if template.convex else exact.solve_rows
     rows = solver(template, G, Ls, Wx, threads=_threads())
     elapsed = time.perf_counter() - t0
+    if first:
+        _kernels_first_call(elapsed)
     W = rows["wrenches"]
     res = residuals_many(template, W, np.ones(n), G, Ls, Wx)
     # the reference path's rule: the tolerance relative to each grasp's force scale
