@@ -44,21 +44,26 @@ COLOCATED_DISTANCE = 1e-6
 COLOCATED_NORMAL = 1e-9
 
 
-def _releasable(problem: GraspProblem) -> tuple[list[int], list[list[float]]]:
-    """Variable patches that may be released (lower bound 0, upper not 0), and their points.
-
-    Plain floats: the checks run after every sequential solve, for a handful of contacts.
-    """
-    contacts = problem.contacts
-    free = [
+def _free(problem: GraspProblem) -> list[int]:
+    """Variable patches that may be released (lower bound 0, upper not 0)."""
+    return [
         i
-        for i, c in enumerate(contacts)
+        for i, c in enumerate(problem.contacts)
         if not c.wrench_model.convex
         and c.normal_force_bounds[0] == 0.0
         and c.normal_force_bounds[1] != 0.0
     ]
+
+
+def _releasable(problem: GraspProblem) -> tuple[list[int], list[list[float]]]:
+    """:func:`_free` and their points.
+
+    Plain floats: the checks run after every sequential solve, for a handful of contacts.
+    """
+    free = _free(problem)
     if len(free) < 2:
         return free, []
+    contacts = problem.contacts
     return free, [contacts[i].point_world.tolist() for i in free]
 
 
@@ -175,9 +180,9 @@ def _aligned_pair(problem: GraspProblem, free: list[int]) -> bool:
     contacts = problem.contacts
     normals = [contacts[i].frame_world[:, 2].tolist() for i in free]
     close = 1.0 - max(PARALLEL_NORMAL, COLOCATED_NORMAL)
-    for ia, na in enumerate(normals):
-        for nb in normals[ia + 1 :]:
-            if _dot(na, nb) >= close:
+    for ia, (ax, ay, az) in enumerate(normals):
+        for bx, by, bz in normals[ia + 1 :]:
+            if ax * bx + ay * by + az * bz >= close:  # _dot, inline (every solve runs it)
                 return True
     return False
 
@@ -214,9 +219,10 @@ def concentrate_colocated(
     """
     if not solution.found:
         return solution
-    screen = _releasable(problem)
-    if len(screen[0]) < 2 or not _aligned_pair(problem, screen[0]):
+    free = _free(problem)
+    if len(free) < 2 or not _aligned_pair(problem, free):
         return solution
+    screen = _releasable(problem)
     groups = colocated_groups(problem, screen)
     parallel = parallel_groups(problem, solution, screen)
     if not groups and not parallel:
@@ -343,7 +349,7 @@ def near_zero(problem: GraspProblem, solution: Solution) -> list[int]:
     """Releasable variable patches whose force is near zero (:data:`RELEASE_FRACTION`)."""
     if not solution.has_point:
         return []
-    free, _ = _releasable(problem)
+    free = _free(problem)
     if len(free) == 0:
         return []
     fz = solution.wrenches_local[:, :, 2]
