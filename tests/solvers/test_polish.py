@@ -364,3 +364,62 @@ def test_block_wrenches_are_the_selection_products(objective):
                 np.testing.assert_array_equal(W, ref)
             assert np.count_nonzero(ref == 0.0) > 0
     assert tipping > 0
+
+
+@pytest.mark.parametrize("objective", ["min_normal_force", "min_max_normal_force", "max_margin"])
+def test_compiled_equilibrium_rows_are_the_numpy_rows(objective):
+    """The compiled function builds ``E`` from the raw grasp maps: bit for bit the numpy
+    rows ``Layout.equilibrium()`` times ``ē``, and ``E x − d`` is the equilibrium residual
+    ``Σ_i G_i w_i + s w_k (+ w_fixed)`` of the unknowns' wrenches, moment rows over ``L``;
+    point, fixed-patch, power-law and hemicylinder contacts, one or two load cases."""
+    from pathlib import Path
+
+    import casadi as ca
+
+    from grasp.grasping.build import load_problem
+    from grasp.solvers.conic import force_scale_of
+    from grasp.solvers.polish import newton
+    from grasp.solvers.polish.block import Block, Layout, _linear_rows, contact_laws
+
+    rng = np.random.default_rng(11)
+    root = Path(__file__).resolve().parents[2] / "problems"
+    problems = [
+        _sphere_grasp(3, ("point", "fixed_patch", "power_law", "power_law"), cases=2),
+        load_problem(root / "tripod-hemicylinder.toml"),
+    ]
+    budget = 40.0 if objective == "max_margin" else None
+    for p in problems:
+        p = dataclasses.replace(p, objective=objective, normal_force_budget=budget)
+        geo = Geometry.of(p)
+        if objective == "max_margin":  # a load that the margin does not scale
+            geo = Geometry(geo.G, geo.length_scale, geo.loads, 0.3 * geo.loads[::-1])
+        laws = contact_laws(p)
+        scale = force_scale_of(p, geo)
+        groups = [list(range(p.n_cases))] if objective != "min_normal_force" else [[0], [1]]
+        for cases in groups[: p.n_cases]:
+            lay = Layout(p, geo, laws, cases, _linear_rows(p), scale)
+            W0 = rng.normal(size=(p.n_cases, p.n_contacts, 6))
+            W0[..., 2] = rng.uniform(0.5, 3.0, size=W0.shape[:2])
+            blk = Block(lay, W0, 0.7 if lay.ne else None)
+            ev = newton.Evaluator(lay.key)
+            blk.write(ev)
+            sym = newton._Sym(lay.key)
+            E_sym, eq_sym = sym.parts[0], sym.parts[4]
+            fn = ca.Function("rows", [sym.x, sym.P], [E_sym, eq_sym])
+            x = rng.normal(size=lay.N)
+            E, eq = (
+                np.array(v).squeeze(-1) if v.shape[1] == 1 else np.array(v) for v in fn(x, ev.inp)
+            )
+            np.testing.assert_array_equal(E, lay.equilibrium() * np.array(blk.cols))
+            # the residual from the wrenches, independently of E
+            W = (lay.S0 @ (np.array(blk.cols) * x))[: 6 * len(lay.laws)]
+            W = W.reshape(len(cases), p.n_contacts, 6)
+            s = x[-1] / scale if objective == "max_margin" else 1.0
+            rs = np.array([1.0] * 3 + [1.0 / geo.length_scale] * 3)
+            for c, kk in enumerate(cases):
+                res = np.einsum("irj,ij->r", geo.G, W[c]) + s * geo.loads[kk]
+                if objective == "max_margin":
+                    res = res + geo.fixed[kk]
+                np.testing.assert_allclose(
+                    eq[6 * c : 6 * c + 6], rs * res, rtol=0, atol=1e-12 * scale
+                )

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from scipy.linalg import lapack
 
 from grasp.solvers.polish.block import Block
@@ -109,11 +108,11 @@ def _newton(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator, calls: lis
         if calls[0] == MAX_TOTAL_CALLS:
             return None
         calls[0] += 1
-        ev.set("x", x)
+        ev.x[:] = x
         out = ev.run()
-        if not np.isfinite(out[: ev.test_at]).all():
-            return None
-        head = out[: ev.test_at].tolist()
+        head = ev.head.tolist()
+        if not math.isfinite(sum(head)) and not all(map(math.isfinite, head)):
+            return None  # (a finite sum: every entry is finite)
         x = head[: blk.N]
         fz = [x[off + 2] for off in blk.offsets]
         fmax = max([f for f, s in zip(fz, pressed, strict=True) if s], default=0.0)
@@ -194,7 +193,7 @@ def polish_block(blk: Block):
     if not blk.top > 0.0:
         return None
     ev = evaluator(blk.key)
-    ev.set_block(blk)
+    blk.write(ev)
     pat = _Pattern(blk)
     x = list(blk.x0_list)
     seen = {pat.key()}

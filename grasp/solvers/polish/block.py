@@ -6,10 +6,14 @@ them (``min_max_normal_force`` through the epigraph variable ``z``, ``max_margin
 the load scale ``s``). Its unknowns ``x`` are, per (case, contact), the scaled wrench
 ``(f_x, f_y, f_z, t)`` or, for a contact with tipping, ``(f_x, f_y, f_z, u_x, u_y, t)``
 with ``m_z = ē t``, ``m_x = b u_x``, ``m_y = b u_y``; then ``z`` [N] or ``σ = s · F`` [N]
-(``F`` the force scale). Everything the compiled Newton function needs is assembled here in
-numpy: the equilibrium rows ``E x = d`` (moment rows over the length scale), the linear
-limits ``C x ≤ h`` (rows of unit size), the objective ``cᵀx + ½ xᵀQx`` (scaled so that its
-gradient is of order one) and the starting point.
+(``F`` the force scale). The compiled Newton function (``newton.py``) builds the
+equilibrium rows ``E x = d`` itself (moment rows over the length scale) from the raw
+grasp-map blocks, ``1/L`` and ``ē``; everything else it needs is assembled here: the
+right-hand side ``d`` and the column of ``z``/``σ`` (floats, once per problem,
+:class:`Layout`), the torsion scaling ``ē``, the linear limits ``C x ≤ h`` (rows of unit
+size, numpy), the objective ``cᵀx + ½ xᵀQx`` (scaled so that its gradient is of order
+one) and the clipped starting point (floats, once per guess, :class:`Block`), written
+into the function's input buffer with a few copies (:meth:`Block.write`).
 """
 
 from __future__ import annotations
@@ -125,8 +129,16 @@ def _linear_rows(problem: GraspProblem) -> tuple[NDArray[np.float64], NDArray[np
         rows.append(e)
         limits.append(problem.normal_force_budget)
     if not rows:
-        return np.zeros((0, k, 6)), np.zeros(0)
+        return _no_linear_rows(k)
     return np.array(rows), np.array(limits)
+
+
+@functools.lru_cache(maxsize=64)
+def _no_linear_rows(k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """No linear limits on ``k`` contacts: ``C`` (0, k, 6) and ``h`` (0,), read-only."""
+    C, h = np.zeros((0, k, 6)), np.zeros(0)
+    C.flags.writeable = h.flags.writeable = False
+    return C, h
 
 
 def torque_map(problem: GraspProblem) -> NDArray[np.float64]:
@@ -151,7 +163,7 @@ class Shape:
             ``b = 1`` (read-only; :class:`Layout` multiplies the tipping columns by ``b``).
         tips: The tipping unknowns' columns (``u_x``, ``u_y`` of each tipping contact).
         c: The linear objective's gradient (read-only; zero for ``min_joint_effort``).
-        ones: N ones (read-only; the start of a block's column scaling).
+        c_list: ``c`` as floats.
         no_rows, no_limits: The empty linear limits ``C0`` (0 × N) and ``h0`` (read-only).
     """
 
@@ -162,7 +174,7 @@ class Shape:
     S0: NDArray[np.float64]
     tips: list[int]
     c: NDArray[np.float64]
-    ones: NDArray[np.float64]
+    c_list: list[float]
     no_rows: NDArray[np.float64]
     no_limits: NDArray[np.float64]
 
@@ -199,10 +211,10 @@ def shape_of(kinds: tuple[tuple[bool, bool], ...], objective: str) -> Shape:
     tips = [
         off + j for (tipping, _), off in zip(kinds, offsets, strict=True) if tipping for j in (3, 4)
     ]
-    ones, no_rows, no_limits = np.ones(N), np.zeros((0, N)), np.zeros(0)
-    for a in (S, c, ones, no_rows, no_limits):
+    no_rows, no_limits = np.zeros((0, N)), np.zeros(0)
+    for a in (S, c, no_rows, no_limits):
         a.flags.writeable = False
-    return Shape(offsets, tcols, N, ne, S, tips, c, ones, no_rows, no_limits)
+    return Shape(offsets, tcols, N, ne, S, tips, c, c.tolist(), no_rows, no_limits)
 
 
 class Parts(NamedTuple):
@@ -220,7 +232,7 @@ class Parts(NamedTuple):
     """
 
     shape: Shape
-    torsion: list[bool]
+    torsion: tuple[bool, ...]
     mu: list[float]
     par: list[float]
     zero_arm: list[float]
@@ -238,7 +250,7 @@ def _parts_of(laws: list[ContactLaw], objective: str) -> Parts:
     """The :class:`Parts` of a block whose contacts have ``laws`` (made once per pattern)."""
     key = (objective, *map(id, laws))
     hit = _PARTS.get(key)
-    if hit is not None and all(a is b for a, b in zip(hit[0], laws, strict=True)):
+    if hit is not None:  # the entry's laws are alive: the same ids are the same laws
         return hit[1]
     sh = shape_of(tuple([(cl.law.tipping, cl.law.torsion) for cl in laws]), objective)
     S0 = sh.S0
@@ -255,7 +267,7 @@ def _parts_of(laws: list[ContactLaw], objective: str) -> Parts:
         wsrc.append((cols[0], row[cols[0]]) if cols else (-1, 0.0))
     out = Parts(
         sh,
-        [cl.law.torsion for cl in laws],
+        tuple([cl.law.torsion for cl in laws]),
         [cl.mu for cl in laws],
         [float(v) for cl in laws for v in cl.law.params],
         [cl.law.zero_arm for cl in laws],
@@ -272,11 +284,14 @@ def _parts_of(laws: list[ContactLaw], objective: str) -> Parts:
 class Layout:
     """The parts of a block that do not depend on the guess (made once per problem).
 
-    The unknowns' torsion scaling ``ē`` is left at 1 here (``S0``, ``E0``, ``C0``, ``M0``);
+    The unknowns' torsion scaling ``ē`` is left at 1 here (``S0``, ``C0``, ``M0``);
     :class:`Block` multiplies the torsion columns by the guess's ``ē``. What depends only
     on the contacts' kinds is shared (:func:`shape_of`), what depends only on their laws
     too (:class:`Parts`, read-only: ``torsion``, ``mu``, ``par``, ``zero_arm``, ``S0``,
-    ``wsrc``).
+    ``wsrc``). The equilibrium rows are not made here: the compiled function builds them
+    from the grasp maps, ``1/L``, the right-hand side ``d`` and the extra unknown's column
+    ``e_col`` (:func:`~grasp.solvers.polish.newton.equilibrium_rows`); :meth:`equilibrium`
+    makes the same rows in numpy where they are needed outside it.
     """
 
     def __init__(
@@ -290,7 +305,7 @@ class Layout:
     ) -> None:
         k = problem.n_contacts
         self.objective = problem.objective
-        self.cases, self.k, self.scale = cases, k, scale
+        self.cases, self.k, self.scale, self.geo = cases, k, scale, geo
         self.laws = laws * len(cases)
         parts = _parts_of(self.laws, self.objective)
         sh = parts.shape
@@ -298,41 +313,59 @@ class Layout:
         self.shape = sh
         self.torsion, self.mu, self.par = parts.torsion, parts.mu, parts.par
         self.zero_arm = parts.zero_arm
-        self.ones = sh.ones
         self.S0 = parts.S0
         self.wsrc = parts.wsrc
-        self._equilibrium(geo)
+        self._right_hand_side(geo)
         self._limits(problem, rows)
         self.tips, self.c, self.M0 = sh.tips, sh.c, None
+        self.c_last = sh.c_list[-1]  # z: 1, σ: −1
         if self.objective == "min_joint_effort":  # Σ ‖τ‖²
             self.M0 = self._effort(problem)
         self.quad = self.M0 is not None or bool(self.tips)
-        self.key = (parts.forms, self.E0.shape[0], self.C0.shape[0], self.ne, self.quad)
+        m_eq = 6 * len(cases)
+        self.key = (parts.forms, m_eq, self.C0.shape[0], self.ne, self.quad, parts.torsion)
+        #: The compiled function's inputs ``inv_L`` to ``mu`` (floats; :class:`Block` adds
+        #: ``ebar``, ``par`` and ``kappa``).
+        self.head = [self.inv_L, 0.0, *self.d, *self.e_col, *sh.c_list, *self.mu]
 
-    def _equilibrium(self, geo: Geometry) -> None:
-        k, nc = self.k, len(self.cases)
-        margin = self.objective == "max_margin"
-        inv_L = 1.0 / geo.length_scale
+    def _right_hand_side(self, geo: Geometry) -> None:
+        """``d`` and ``e_col`` as floats: ``E x = d`` with ``E``'s column of ``z``/``σ``.
+
+        Per case, ``rs = (1, 1, 1, 1/L, 1/L, 1/L)``: ``d = −rs w_k`` (``max_margin``:
+        ``−rs w_fixed``, or 0), ``e_col = rs w_k / F`` (``max_margin``; 0 for ``z``).
+        """
+        inv_L = self.inv_L = 1.0 / geo.length_scale
+        rs = (1.0, 1.0, 1.0, inv_L, inv_L, inv_L)
+        loads = geo.loads.tolist()
+        d: list[float] = []
+        e_col: list[float] = []
+        if self.objective == "max_margin":
+            fixed = geo.fixed.tolist() if geo.fixed is not None else None
+            for kk in self.cases:
+                e_col += [r * w / self.scale for r, w in zip(rs, loads[kk], strict=True)]
+                d += [-r * w for r, w in zip(rs, fixed[kk], strict=True)] if fixed else [0.0] * 6
+        else:
+            for kk in self.cases:
+                d += [-r * w for r, w in zip(rs, loads[kk], strict=True)]
+            e_col = [0.0] * (6 * len(self.cases) * self.ne)
+        self.d, self.e_col = d, e_col
+
+    def equilibrium(self) -> NDArray[np.float64]:
+        """``E0`` (m_eq × N): the equilibrium rows at ``ē = 1`` in numpy (moment rows / L).
+
+        The same numbers as the compiled function's rows (times ``ē`` there): the least-
+        squares margin of a guess needs them outside it.
+        """
+        k, nc, geo = self.k, len(self.cases), self.geo
         # one case's rows: [rs G_0 | rs G_1 | ...] (6 × 6k), rs = (1, 1, 1, 1/L, 1/L, 1/L)
         rows = np.array(geo.G.transpose(1, 0, 2), order="C").reshape(6, 6 * k)  # a copy
-        rows[3:] *= inv_L
-        if nc == 1 and not self.ne:  # E is these rows
-            fx, fy, fz, mx, my, mz = geo.loads[self.cases[0]].tolist()
-            d = np.array([-fx, -fy, -fz, -mx * inv_L, -my * inv_L, -mz * inv_L])
-            self.E0, self.d = rows @ self.S0, d
-            return
-        rs = np.array([1.0, 1.0, 1.0, inv_L, inv_L, inv_L])
+        rows[3:] *= self.inv_L
         E = np.zeros((6 * nc, self.S0.shape[0]))
-        d = np.zeros(6 * nc)
-        for c, kk in enumerate(self.cases):
+        for c in range(nc):
             E[6 * c : 6 * c + 6, 6 * c * k : 6 * (c + 1) * k] = rows
-            if margin:
-                E[6 * c : 6 * c + 6, -1] = rs * geo.loads[kk] / self.scale
-                if geo.fixed is not None:
-                    d[6 * c : 6 * c + 6] = -rs * geo.fixed[kk]
-            else:
-                d[6 * c : 6 * c + 6] = -rs * geo.loads[kk]
-        self.E0, self.d = E @ self.S0, d
+        if self.ne:
+            E[:, -1] = self.e_col
+        return E @ self.S0
 
     def _limits(self, problem: GraspProblem, rows) -> None:
         C0, h0 = rows
@@ -375,21 +408,23 @@ class Block:
     Attributes:
         layout: The guess-independent :class:`Layout` (``laws``, ``offsets``, ``N``,
             ``key``: per contact ``(formulation, form, tipping)``, then the numbers of
-            equilibrium rows, linear rows, extra unknowns, and whether the objective is
-            quadratic).
-        E, d, C, h, c, Q: Equilibrium, linear limits (rows of unit size), objective (``Q``
-            None if linear; scaled so that its gradient is of order one).
-        mu, par, ebar, kappa: Per contact (lists of floats): friction coefficient, the
-            law's three parameters (flat), the arm of the torsion scaling, the zero-force
-            arm over it.
-        x0: The starting point (``x0_list`` the same as floats).
+            equilibrium rows, linear rows, extra unknowns, whether the objective is
+            quadratic, and per contact whether it transmits torsion; ``d``, ``mu``,
+            ``par``, ``c``).
+        laws, offsets, N, key: The layout's.
+        top, check_scale: The guess's largest normal force, and the larger of it and the
+            force scale [N] (the scale of the checks).
+        C, h, Q: The linear limits (rows of unit size) and the quadratic objective (None
+            if linear; scaled so that its gradient is of order one).
+        ebar, kappa: Per contact (lists of floats): the arm of the torsion scaling [m], the
+            zero-force arm over it.
+        cols: The column scaling (floats): ``ē`` at the torsion unknowns, 1 elsewhere.
+        x0_list: The starting point (floats; :attr:`x0` as an array).
     """
 
     def __init__(self, lay: Layout, W0: NDArray[np.float64], margin: float | None) -> None:
         self.layout = lay
-        self.laws, self.offsets, self.N, self.ne = lay.laws, lay.offsets, lay.N, lay.ne
-        self.cases, self.k, self.scale, self.key = lay.cases, lay.k, lay.scale, lay.key
-        self.mu, self.par, self.c, self.d = lay.mu, lay.par, lay.c, lay.d
+        self.laws, self.offsets, self.N, self.key = lay.laws, lay.offsets, lay.N, lay.key
         cases = lay.cases
         w0 = W0[cases[0]] if len(cases) == 1 else W0[cases].reshape(len(lay.laws), 6)
         rows = w0.tolist()
@@ -402,13 +437,12 @@ class Block:
             _arm(cl, f if f > floor else floor) if t else 1.0
             for cl, f, t in zip(lay.laws, f0, lay.torsion, strict=True)
         ]
-        ebar = [e if e > 0.0 else 1.0 for e in arms]
-        self.ebar = ebar
+        self.ebar = ebar = [e if e > 0.0 else 1.0 for e in arms]
         self.kappa = [z / e for z, e in zip(lay.zero_arm, ebar, strict=True)]
-        cols = lay.ones.copy()
-        cols[lay.tcols] = ebar
+        cols = [1.0] * lay.N
+        for j, e in zip(lay.tcols, ebar, strict=True):
+            cols[j] = e
         self.cols = cols
-        self.E = lay.E0 * cols
         if lay.C0.shape[0]:
             C = lay.C0 * cols
             size = np.sqrt(np.einsum("ij,ij->i", C, C))
@@ -417,26 +451,47 @@ class Block:
             self.C, self.h = lay.C0, lay.h0
         self.Q = None
         if lay.M0 is not None:  # gradient Q x of order one at forces of the force scale
-            M = lay.M0 * cols[:, None] * cols[None, :]
+            cv = np.array(cols)
+            M = lay.M0 * cv[:, None] * cv[None, :]
             top_q = float(np.max(np.diag(M)))
             self.Q = M / (lay.scale * (top_q if top_q > 0.0 else 1.0))
         if lay.tips:  # the proximal term on the tipping unknowns (TIPPING_PROX)
             if self.Q is None:
-                self.Q = np.zeros((self.N, self.N))
+                self.Q = np.zeros((lay.N, lay.N))
             self.Q[lay.tips, lay.tips] += TIPPING_PROX / self.check_scale
-        self.x0 = self._start(rows, arms, floor, margin)
+        self.x0_list = self._start(rows, arms, floor, margin)
+
+    @property
+    def x0(self) -> NDArray[np.float64]:
+        """The starting point (array)."""
+        return np.array(self.x0_list)
+
+    def write(self, ev) -> None:
+        """Write the block's numbers into the inputs of ``ev``.
+
+        ``ev``: the :class:`~grasp.solvers.polish.newton.Evaluator` of :attr:`key`; the
+        grasp maps, the linear limits and ``Q`` through its views, the rest in one copy.
+        """
+        lay = self.layout
+        np.copyto(ev.G, lay.geo.G)
+        if self.h.shape[0]:
+            ev.C[...] = self.C
+            ev.h[...] = self.h
+        if self.Q is not None:
+            ev.Q[...] = self.Q
+        ev.numbers[...] = [*lay.head, *self.ebar, *lay.par, *self.kappa]
 
     def _start(
         self, w0: list, arms: list[float], floor: float, margin: float | None
-    ) -> NDArray[np.float64]:
+    ) -> list[float]:
         """The unknowns at the guess, its torsion and tipping clipped to the exact limits.
 
         ``w0``: the guess's local wrenches as rows of floats; ``arms``: the torsion arms at
         its normal forces floored at ``floor`` (``ebar`` before zeros are replaced by 1).
         """
         x: list[float] = []
-        ebar = self.ebar
-        for j, (cl, row) in enumerate(zip(self.laws, w0, strict=True)):
+        ebar, lay = self.ebar, self.layout
+        for j, (cl, row) in enumerate(zip(lay.laws, w0, strict=True)):
             fx, fy, f, mx, my, mz = row
             x += (fx, fy, f)
             law = cl.law
@@ -452,16 +507,16 @@ class Block:
                 limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
                 t = math.copysign(min(abs(mz), limit), mz) / ebar[j]
             x.append(t)
-        if self.ne and self.c[-1] > 0.0:  # z: the largest normal force
+        if lay.ne and lay.c_last > 0.0:  # z: the largest normal force
             x.append(self.top)
-        elif self.ne:  # σ = s F: the guess's margin, else the least-squares one
+        elif lay.ne:  # σ = s F: the guess's margin, else the least-squares one
             if margin is None:
-                col = self.E[:, -1]
-                r = self.d - self.E[:, :-1] @ np.array(x)
-                margin = float(col @ r / max(col @ col, 1e-300)) / self.scale
-            x.append(margin * self.scale)
-        self.x0_list = x
-        return np.array(x)
+                E = lay.equilibrium() * self.cols
+                col = E[:, -1]
+                r = np.array(lay.d) - E[:, :-1] @ np.array(x)
+                margin = float(col @ r / max(col @ col, 1e-300)) / lay.scale
+            x.append(margin * lay.scale)
+        return x
 
     # --- results ----------------------------------------------------------------------
 
@@ -472,15 +527,14 @@ class Block:
         element by element (``Layout.wsrc``); entries below 1e-15 of ``check_scale`` are set
         to zero (Newton's round-off around exact zeros).
         """
-        y = self.cols.tolist()
+        y, lay = self.cols, self.layout
         xs = x.tolist() if isinstance(x, np.ndarray) else x
         thr = 1e-15 * self.check_scale
-        raw = []
-        for j, s in self.layout.wsrc:
-            v = s * (y[j] * xs[j]) if j >= 0 else 0.0
-            raw.append(0.0 if abs(v) < thr else v)
-        return np.array(raw).reshape(len(self.cases), self.k, 6)
+        raw = [s * (y[j] * xs[j]) if j >= 0 else 0.0 for j, s in lay.wsrc]
+        raw = [0.0 if abs(v) < thr else v for v in raw]
+        return np.array(raw).reshape(len(lay.cases), lay.k, 6)
 
-    def margin(self, x: NDArray[np.float64]) -> float:
-        """The margin scale ``s`` (1 unless ``max_margin``)."""
-        return float(x[-1]) / self.scale if self.ne and self.c[-1] < 0.0 else 1.0
+    def margin(self, x) -> float:
+        """The margin scale ``s`` (1 unless ``max_margin``) of the unknowns ``x``."""
+        lay = self.layout
+        return float(x[-1]) / lay.scale if lay.ne and lay.c_last < 0.0 else 1.0

@@ -2,10 +2,14 @@
 
 One CasADi function per *key* (``Layout.key`` in ``block.py``: the contacts'
 arm forms and tipping, the numbers of equilibrium rows, linear limits and extra unknowns,
-and whether the objective is quadratic), built on first use and kept for the process; each
-thread evaluates it through its own buffer (:func:`evaluator`). The numbers (equilibrium,
-limits, objective, per-contact constants) and the active-set pattern are inputs, so one
-function serves every grasp and pattern of its key.
+whether the objective is quadratic, and which contacts transmit torsion), built on first
+use and kept for the process; each thread evaluates it through its own buffer
+(:func:`evaluator`). The numbers and the active-set pattern are inputs, so one function
+serves every grasp and pattern of its key. The function builds the equilibrium rows ``E``
+itself (:func:`equilibrium_rows`) from the raw grasp-map blocks ``G_i``, ``1/L`` and the
+torsion scaling ``ē``; the right-hand side ``d``, the linear limits (rows of unit size),
+the objective and the per-contact constants come from ``block.py`` (:class:`Block` writes
+them into the input buffer, :meth:`Block.write`).
 
 Unknowns ``u = (x, λ, ν, ω, ρ)``: the block's unknowns, the multipliers of the equilibrium
 rows, of the friction limits ``q_i ≤ 0``, of the tipping limits ``r ≤ 0`` and of the linear
@@ -57,18 +61,22 @@ def offsets(laws: tuple) -> tuple[list[int], int, int]:
 
 def input_layout(key: tuple) -> list[tuple[str, int]]:
     """The packed input, in order: name and width."""
-    laws, m_eq, p, ne, quad = key
+    laws, m_eq, p, ne, quad, _ = key
     k = len(laws)
     _, n, nt = offsets(laws)
     N = n + ne
+    kc = 6 * k // m_eq  # contacts per load case
     return [
         ("x", N),
-        ("E", m_eq * N),  # row-major
-        ("d", m_eq),
+        ("G", 36 * kc),  # the grasp-map blocks G_i (kc × 6 × 6), row-major
         ("C", p * N),  # row-major
         ("h", p),
-        ("c", N),
         ("Q", N * N if quad else 0),
+        ("inv_L", 1),  # one over the length scale [1/m]
+        ("zero", 1),  # 0: the entries of E that no unknown reaches
+        ("d", m_eq),
+        ("e_col", m_eq if ne else 0),  # E's column of the extra unknown (z: zero, σ: loads)
+        ("c", N),
         ("mu", k),
         ("ebar", k),
         ("par", 3 * k),
@@ -80,9 +88,52 @@ def input_layout(key: tuple) -> list[tuple[str, int]]:
     ]
 
 
+def equilibrium_rows(key: tuple, part: dict) -> ca.SX:
+    """The equilibrium rows ``E`` (m_eq × N) from the packed input's parts ``part``.
+
+    Case ``c``'s rows read contact ``i``'s block ``G_i`` (moment rows times ``1/L``); an
+    unknown's column is the wrench entry it scales, times ``b`` for a tipping unknown
+    (``m = b u``) and ``ē`` for a torsion unknown (``m_z = ē t``), in that order, as
+    :meth:`~grasp.solvers.polish.block.Layout.equilibrium` computes it in numpy (the same
+    numbers bit for bit). Entries no unknown reaches are the input ``zero`` (so ``E`` is
+    dense, as when it was an input of its own).
+    """
+    laws, m_eq, _, ne, _, torsion = key
+    offs, n, _ = offsets(laws)
+    N = n + ne
+    kc = 6 * len(laws) // m_eq
+    G, inv_L, zero = part["G"], part["inv_L"][0], part["zero"][0]
+    eb, par = part["ebar"], part["par"]
+    E = [[zero] * N for _ in range(m_eq)]
+    for j, ((_, _, tipping), off) in enumerate(zip(laws, offs, strict=True)):
+        c, i = divmod(j, kc)
+        # unknown column -> (wrench entry, factor b or None, factor ē or None)
+        cols = {off: (0, None, None), off + 1: (1, None, None), off + 2: (2, None, None)}
+        if tipping:
+            b = par[3 * j + 2]
+            cols[off + 3], cols[off + 4] = (3, b, None), (4, b, None)
+            cols[off + 5] = (5, None, eb[j])
+        elif torsion[j]:
+            cols[off + 3] = (5, None, eb[j])
+        for col, (w, b, e) in cols.items():
+            for r in range(6):
+                v = G[36 * i + 6 * r + w]
+                if r >= 3:
+                    v = v * inv_L
+                if b is not None:
+                    v = v * b
+                if e is not None:
+                    v = v * e
+                E[6 * c + r][col] = v
+    if ne:
+        for r in range(m_eq):
+            E[r][N - 1] = part["e_col"][r]
+    return ca.vertcat(*[ca.horzcat(*row) for row in E])
+
+
 def output_layout(key: tuple) -> dict[str, tuple[int, int]]:
     """Where each output sits: name -> (start, width)."""
-    laws, m_eq, p, ne, _ = key
+    laws, m_eq, p, ne, _, _ = key
     k = len(laws)
     _, n, nt = offsets(laws)
     N = n + ne
@@ -111,7 +162,7 @@ class _Sym:
     """The symbolic pieces of one key (shared by the functions :func:`newton_function` makes)."""
 
     def __init__(self, key: tuple) -> None:
-        laws, m_eq, p, ne, quad = key
+        laws, m_eq, p, ne, quad, _ = key
         self.key = key
         k = len(laws)
         offs, n, nt = offsets(laws)
@@ -122,7 +173,7 @@ class _Sym:
         for name, width in input_layout(key):
             part[name] = self.P[at : at + width]
             at += width
-        E = ca.reshape(part["E"], N, m_eq).T if m_eq else ca.SX(0, N)
+        E = equilibrium_rows(key, part)
         C = ca.reshape(part["C"], N, p).T if p else ca.SX(0, N)
         self.R, a, at_, ac = part["R"], part["a"], part["at"], part["ac"]
         self.x = x = ca.SX.sym("x", N)
@@ -346,29 +397,30 @@ class Evaluator:
             self.at[name] = (pos, width)
             pos += width
         self.out_at = output_layout(key)
+        p, N = key[2], self.at["x"][1]
+        #: Views of the input: the grasp maps (kc, 6, 6), the linear limits (p × N, p),
+        #: the quadratic objective (N × N) and the per-block numbers from ``inv_L`` to
+        #: ``kappa`` (contiguous in :func:`input_layout`).
+        self.G = self._view("G").reshape(-1, 6, 6)
+        self.C, self.h = self._view("C").reshape(p, N), self._view("h")
+        self.Q = self._view("Q").reshape(N, N) if self.at["Q"][1] else None
         end = self.at["kappa"]
-        self._data = slice(self.at["E"][0], end[0] + end[1])
+        self.numbers = self.inp[self.at["inv_L"][0] : end[0] + end[1]]
         self._pattern = self.at["R"][0]  # R, a, at, ac: the last inputs
         #: Where the checks of the packed output begin and the second-order test starts.
         self.test_at = self.out_at["test"][0]
+        #: The unknowns' input, and the packed output before the second-order test (views).
+        self.x, self.head = self._view("x"), self._out[: self.test_at]
+
+    def _view(self, name: str) -> NDArray[np.float64]:
+        a, w = self.at[name]
+        return self.inp[a : a + w]
 
     def set(self, name: str, value) -> None:
         """Write input ``name``."""
         a, w = self.at[name]
         if w:
             self.inp[a : a + w] = value
-
-    def set_block(self, blk) -> None:
-        """Write a block's numbers in one copy.
-
-        ``blk``: a :class:`~grasp.solvers.polish.block.Block`; its inputs ``E`` to ``kappa``
-        are contiguous in :func:`input_layout`.
-        """
-        parts = [blk.E.ravel(), blk.d, blk.C.ravel(), blk.h, blk.c]
-        if blk.Q is not None:
-            parts.append(blk.Q.ravel())
-        parts.append(np.array([*blk.mu, *blk.ebar, *blk.par, *blk.kappa]))
-        self.inp[self._data] = np.concatenate(parts)
 
     def set_pattern(self, values: list) -> None:
         """Write the masks ``R``, ``a``, ``at``, ``ac`` (the last inputs) in one copy."""
