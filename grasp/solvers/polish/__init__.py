@@ -148,6 +148,13 @@ def _layout(problem, geo, laws, cases, rows, scale, g: int) -> Layout:
     return lay
 
 
+def _groups(objective: str, K: int) -> list[list[int]]:
+    """The blocks' load cases: all ``K`` together for :data:`COUPLED` objectives, else one each."""
+    if objective in COUPLED:
+        return [list(range(K))]
+    return [[0]] if K == 1 else [[kk] for kk in range(K)]
+
+
 def prepare(problem: GraspProblem, geometry: Geometry, scale: float) -> None:
     """Make the block layouts of an :func:`applicable` ``problem`` ahead of :func:`polish`.
 
@@ -161,9 +168,7 @@ def prepare(problem: GraspProblem, geometry: Geometry, scale: float) -> None:
         return
     if last[1] is not geometry:
         _LAST = last = (problem, geometry, last[2], last[3], {})
-    K = problem.n_cases
-    groups = [list(range(K))] if problem.objective in COUPLED else [[kk] for kk in range(K)]
-    for g, cases in enumerate(groups):
+    for g, cases in enumerate(_groups(problem.objective, problem.n_cases)):
         _layout(problem, geometry, last[2], cases, last[3], scale, g)
 
 
@@ -203,7 +208,7 @@ def polish(
     if scale is None:
         scale = force_scale_of(problem, geo)
     K, k = problem.n_cases, problem.n_contacts
-    groups = [list(range(K))] if problem.objective in COUPLED else [[kk] for kk in range(K)]
+    groups = _groups(problem.objective, K)
     out = None if len(groups) == 1 else np.zeros_like(W0)  # one block: its own wrenches
     iters = rounds = 0
     worst = 0.0

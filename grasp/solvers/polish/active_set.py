@@ -115,12 +115,18 @@ def _newton(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator, calls: lis
             return None  # (a finite sum: every entry is finite)
         x = head[: blk.N]
         fz = [x[off + 2] for off in blk.offsets]
-        fmax = max([f for f, s in zip(fz, pressed, strict=True) if s], default=0.0)
-        if not fmax > 0.0:  # nothing presses: no grasp to certify
+        fmax = None  # the largest pressed normal force
+        for f, s in zip(fz, pressed, strict=True):
+            if s and (fmax is None or f > fmax):
+                fmax = f
+        if fmax is None or not fmax > 0.0:  # nothing presses: no grasp to certify
             return None
-        low = [j for j, s in enumerate(pressed) if s and fz[j] <= RELEASE_FRACTION * fmax]
-        if low:
-            low = [min(low, key=fz.__getitem__)]
+        lowest, cut = -1, RELEASE_FRACTION * fmax  # the (first) lowest pressed force below cut
+        for j, (f, s) in enumerate(zip(fz, pressed, strict=True)):
+            if s and f <= cut and (lowest < 0 or f < fz[lowest]):
+                lowest = j
+        if lowest >= 0:
+            low = [lowest]
             break
         e = head[errors : errors + 5]
         err = max(e[0], e[1] / scale, e[2] / scale, e[3] / scale, e[4] / scale)

@@ -432,17 +432,8 @@ class Block:
         top = max(f0) if all(map(math.isfinite, f0)) else math.nan
         self.top = top
         self.check_scale = max(top, lay.scale)
-        floor = 1e-3 * top
-        arms = [
-            _arm(cl, f if f > floor else floor) if t else 1.0
-            for cl, f, t in zip(lay.laws, f0, lay.torsion, strict=True)
-        ]
-        self.ebar = ebar = [e if e > 0.0 else 1.0 for e in arms]
-        self.kappa = [z / e for z, e in zip(lay.zero_arm, ebar, strict=True)]
-        cols = [1.0] * lay.N
-        for j, e in zip(lay.tcols, ebar, strict=True):
-            cols[j] = e
-        self.cols = cols
+        self.cols = cols = [1.0] * lay.N
+        self.x0_list = self._start(rows, cols, margin)
         if lay.C0.shape[0]:
             C = lay.C0 * cols
             size = np.sqrt(np.einsum("ij,ij->i", C, C))
@@ -459,7 +450,54 @@ class Block:
             if self.Q is None:
                 self.Q = np.zeros((lay.N, lay.N))
             self.Q[lay.tips, lay.tips] += TIPPING_PROX / self.check_scale
-        self.x0_list = self._start(rows, arms, floor, margin)
+
+    def _start(self, w0: list, cols: list[float], margin: float | None) -> list[float]:
+        """The unknowns at the guess, its torsion and tipping clipped to the exact limits.
+
+        ``w0``: the guess's local wrenches as rows of floats. Sets :attr:`ebar` (the torsion
+        arms at the guess's normal forces floored at 1e-3 of the largest, 1 where zero or
+        without torsion), :attr:`kappa` and the torsion columns of ``cols``; one pass over
+        the contacts.
+        """
+        lay = self.layout
+        floor = 1e-3 * self.top
+        x: list[float] = []
+        self.ebar = ebar = []
+        self.kappa = kappa = []
+        for cl, row, torsion, zero, tc in zip(
+            lay.laws, w0, lay.torsion, lay.zero_arm, lay.tcols, strict=True
+        ):
+            fx, fy, f, mx, my, mz = row
+            arm = _arm(cl, f if f > floor else floor) if torsion else 1.0
+            e = arm if arm > 0.0 else 1.0
+            ebar.append(e)
+            kappa.append(zero / e)
+            cols[tc] = e
+            x += (fx, fy, f)
+            law = cl.law
+            if law.tipping:
+                fp = max(f, 0.0)
+                c, g, b = law.params
+                x += (math.copysign(min(abs(mx), b * fp), mx) / b,)
+                x += (math.copysign(min(abs(my), c * fp**g * fp), my) / b,)
+            t = 0.0
+            if torsion and f > 0.0:
+                spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
+                if f <= floor:  # the arm at f itself
+                    arm = _arm(cl, f)
+                limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
+                t = math.copysign(min(abs(mz), limit), mz) / e
+            x.append(t)
+        if lay.ne and lay.c_last > 0.0:  # z: the largest normal force
+            x.append(self.top)
+        elif lay.ne:  # σ = s F: the guess's margin, else the least-squares one
+            if margin is None:
+                E = lay.equilibrium() * cols
+                col = E[:, -1]
+                r = np.array(lay.d) - E[:, :-1] @ np.array(x)
+                margin = float(col @ r / max(col @ col, 1e-300)) / lay.scale
+            x.append(margin * lay.scale)
+        return x
 
     @property
     def x0(self) -> NDArray[np.float64]:
@@ -480,43 +518,6 @@ class Block:
         if self.Q is not None:
             ev.Q[...] = self.Q
         ev.numbers[...] = [*lay.head, *self.ebar, *lay.par, *self.kappa]
-
-    def _start(
-        self, w0: list, arms: list[float], floor: float, margin: float | None
-    ) -> list[float]:
-        """The unknowns at the guess, its torsion and tipping clipped to the exact limits.
-
-        ``w0``: the guess's local wrenches as rows of floats; ``arms``: the torsion arms at
-        its normal forces floored at ``floor`` (``ebar`` before zeros are replaced by 1).
-        """
-        x: list[float] = []
-        ebar, lay = self.ebar, self.layout
-        for j, (cl, row) in enumerate(zip(lay.laws, w0, strict=True)):
-            fx, fy, f, mx, my, mz = row
-            x += (fx, fy, f)
-            law = cl.law
-            fp = max(f, 0.0)
-            if law.tipping:
-                c, g, b = law.params
-                x += (math.copysign(min(abs(mx), b * fp), mx) / b,)
-                x += (math.copysign(min(abs(my), c * fp**g * fp), my) / b,)
-            t = 0.0
-            if law.torsion and f > 0.0:
-                spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
-                arm = arms[j] if f > floor else _arm(cl, f)  # the arm at f itself
-                limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
-                t = math.copysign(min(abs(mz), limit), mz) / ebar[j]
-            x.append(t)
-        if lay.ne and lay.c_last > 0.0:  # z: the largest normal force
-            x.append(self.top)
-        elif lay.ne:  # σ = s F: the guess's margin, else the least-squares one
-            if margin is None:
-                E = lay.equilibrium() * self.cols
-                col = E[:, -1]
-                r = np.array(lay.d) - E[:, :-1] @ np.array(x)
-                margin = float(col @ r / max(col @ col, 1e-300)) / lay.scale
-            x.append(margin * lay.scale)
-        return x
 
     # --- results ----------------------------------------------------------------------
 
