@@ -313,14 +313,17 @@ def test_arrays_changed_in_place_get_fresh_rows(objective):
 
 @pytest.mark.parametrize("objective", ["min_normal_force", "min_max_normal_force", "max_margin"])
 def test_block_wrenches_are_the_selection_products(objective):
-    """``Block.wrenches`` (element by element) is ``S0 (ē x)`` with round-off entries set to
-    zero, bit for bit, from an array or a list; point, fixed-patch, power-law and
-    hemicylinder contacts, one or two load cases. The laws' parts are shared by layouts of
-    the same laws and objective, not across objectives."""
+    """The compiled function's wrenches (``newton.wrench_entries``, element by element) are
+    ``S0 (ē x)`` with round-off entries set to zero, bit for bit; point, fixed-patch,
+    power-law and hemicylinder contacts, one or two load cases. The laws' parts are shared
+    by layouts of the same laws and objective, not across objectives."""
     from pathlib import Path
+
+    import casadi as ca
 
     from grasp.grasping.build import load_problem
     from grasp.solvers.conic import force_scale_of
+    from grasp.solvers.polish import newton
     from grasp.solvers.polish.block import Block, Layout, _linear_rows, contact_laws
 
     rng = np.random.default_rng(7)
@@ -358,10 +361,12 @@ def test_block_wrenches_are_the_selection_products(objective):
             ref = lay.S0 @ (blk.cols * x)
             ref[np.abs(ref) < 1e-15 * blk.check_scale] = 0.0
             ref = ref[: 6 * len(lay.laws)].reshape(len(cases), p.n_contacts, 6)
-            for arg in (x, x.tolist()):
-                W = blk.wrenches(arg)
-                assert W.shape == ref.shape
-                np.testing.assert_array_equal(W, ref)
+            ev = newton.Evaluator(lay.key)
+            blk.write(ev)
+            sym = newton._Sym(lay.key)
+            fn = ca.Function("w", [sym.x, sym.P], [newton.wrench_entries(lay.key, sym.x, sym.part)])
+            W = np.array(fn(x, ev.inp)).reshape(ref.shape)
+            np.testing.assert_array_equal(W, ref)
             assert np.count_nonzero(ref == 0.0) > 0
     assert tipping > 0
 

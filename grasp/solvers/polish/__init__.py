@@ -219,8 +219,7 @@ def polish(
         res = polish_block(blk)
         if res is None:
             return None
-        x, n_it, n_rd, r, state = res
-        W = blk.wrenches(x)
+        x, n_it, n_rd, r, state, W = res
         if out is None:
             out = W
         else:

@@ -83,16 +83,18 @@ class _Pattern:
 
 def _masks(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator) -> None:
     """Write the pattern's masks; held unknowns of released contacts set to zero in ``x``."""
+    lay = blk.layout
     R = [0.0] * blk.N
-    for cl, off, s in zip(blk.laws, blk.offsets, pat.state, strict=True):
-        width = 6 if cl.law.tipping else 4
+    active = []
+    for off, width, torsion, s in zip(blk.offsets, lay.widths, lay.torsion, pat.state, strict=True):
+        active.append(1.0 if s == 1 else 0.0)
         if s == 0:
             R[off : off + width] = [1.0] * width
             x[off : off + width] = [0.0] * width
-        elif not cl.law.torsion:
+        elif not torsion:
             R[off + width - 1] = 1.0
             x[off + width - 1] = 0.0
-    ev.set_pattern([*R, *(float(s == 1) for s in pat.state), *pat.tips, *pat.rows])
+    ev.set_pattern([*R, *active, *pat.tips, *pat.rows])
 
 
 def _newton(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator, calls: list[int]):
@@ -189,13 +191,16 @@ def _second_order(blk: Block, out, ev: Evaluator) -> bool:
     ``A_s``: the equilibrium rows and the strongly active limits (the compiled function
     makes the matrix).
     """
-    N = blk.N
-    _, info = lapack.dpotrf(ev.get(out, "test").reshape(N, N), lower=1)
+    _, info = lapack.dpotrf(ev.test, lower=1)
     return info == 0
 
 
 def polish_block(blk: Block):
-    """One block: ``(x, Newton steps, rounds, residual, released)`` or None."""
+    """One block: ``(x, Newton steps, rounds, residual, states, wrenches)`` or None.
+
+    ``states``: per contact 0 released, 1 active, 2 inactive; ``wrenches``: (cases, k, 6)
+    local wrenches of ``x`` [N, N·m] (entries below 1e-15 of the check scale zero).
+    """
     if not blk.top > 0.0:
         return None
     ev = evaluator(blk.key)
@@ -223,5 +228,6 @@ def polish_block(blk: Block):
             continue
         if not _second_order(blk, out, ev):
             return None
-        return x, calls[0] * STEPS_PER_CALL, round_, err * blk.check_scale, pat.state
+        W = ev.wrenches.reshape(len(blk.layout.cases), blk.layout.k, 6).copy()
+        return x, calls[0] * STEPS_PER_CALL, round_, err * blk.check_scale, pat.state, W
     return None

@@ -156,7 +156,8 @@ class Shape:
     """What a block's layout takes from its contacts' kinds alone (one per kind pattern).
 
     Attributes:
-        offsets, tcols: Each contact's first unknown and its torsion unknown's column.
+        offsets, tcols, widths: Each contact's first unknown, its torsion unknown's column
+            and its number of unknowns (6 with tipping, else 4).
         N, ne: Unknowns in all, and the extra ones (``z`` or ``σ``: 1 for
             :data:`COUPLED` objectives).
         S0: ((6 nb + ne) × N) raw local wrenches from the unknowns, with ``ē = 1`` and
@@ -169,6 +170,7 @@ class Shape:
 
     offsets: list[int]
     tcols: list[int]
+    widths: list[int]
     N: int
     ne: int
     S0: NDArray[np.float64]
@@ -214,7 +216,8 @@ def shape_of(kinds: tuple[tuple[bool, bool], ...], objective: str) -> Shape:
     no_rows, no_limits = np.zeros((0, N)), np.zeros(0)
     for a in (S, c, no_rows, no_limits):
         a.flags.writeable = False
-    return Shape(offsets, tcols, N, ne, S, tips, c, c.tolist(), no_rows, no_limits)
+    widths = [6 if tipping else 4 for tipping, _ in kinds]
+    return Shape(offsets, tcols, widths, N, ne, S, tips, c, c.tolist(), no_rows, no_limits)
 
 
 class Parts(NamedTuple):
@@ -226,8 +229,6 @@ class Parts(NamedTuple):
             the law's three parameters (flat, floats), the zero-force torsion arm [m].
         S0: ((6 nb + ne) × N) raw local wrenches from the unknowns (``ē = 1``; the
             tipping columns carry ``b``; read-only).
-        wsrc: Per raw wrench entry of the contacts (``6 nb``): the one unknown column
-            ``S0`` reads and its entry, or ``(-1, 0.0)`` (:meth:`Block.wrenches`).
         forms: Per contact ``(formulation, form, tipping)`` (part of ``Layout.key``).
     """
 
@@ -237,7 +238,6 @@ class Parts(NamedTuple):
     par: list[float]
     zero_arm: list[float]
     S0: NDArray[np.float64]
-    wsrc: list[tuple[int, float]]
     forms: tuple
 
 
@@ -261,10 +261,6 @@ def _parts_of(laws: list[ContactLaw], objective: str) -> Parts:
                 colb[off + 3] = colb[off + 4] = cl.law.params[2]
         S0 = sh.S0 * colb
         S0.flags.writeable = False
-    wsrc = []
-    for row in S0[: 6 * len(laws)].tolist():  # at most one unknown per wrench entry
-        cols = [j for j, v in enumerate(row) if v != 0.0]
-        wsrc.append((cols[0], row[cols[0]]) if cols else (-1, 0.0))
     out = Parts(
         sh,
         tuple([cl.law.torsion for cl in laws]),
@@ -272,7 +268,6 @@ def _parts_of(laws: list[ContactLaw], objective: str) -> Parts:
         [float(v) for cl in laws for v in cl.law.params],
         [cl.law.zero_arm for cl in laws],
         S0,
-        wsrc,
         tuple([(cl.formulation, cl.law.form, cl.law.tipping) for cl in laws]),
     )
     if len(_PARTS) >= LAW_MEMO_SIZE:
@@ -287,11 +282,14 @@ class Layout:
     The unknowns' torsion scaling ``ē`` is left at 1 here (``S0``, ``C0``, ``M0``);
     :class:`Block` multiplies the torsion columns by the guess's ``ē``. What depends only
     on the contacts' kinds is shared (:func:`shape_of`), what depends only on their laws
-    too (:class:`Parts`, read-only: ``torsion``, ``mu``, ``par``, ``zero_arm``, ``S0``,
-    ``wsrc``). The equilibrium rows are not made here: the compiled function builds them
-    from the grasp maps, ``1/L``, the right-hand side ``d`` and the extra unknown's column
-    ``e_col`` (:func:`~grasp.solvers.polish.newton.equilibrium_rows`); :meth:`equilibrium`
-    makes the same rows in numpy where they are needed outside it.
+    too (:class:`Parts`, read-only: ``torsion``, ``mu``, ``par``, ``zero_arm``, ``S0``).
+    The equilibrium rows are not made here: the compiled function builds them from the
+    grasp maps, ``1/L``, the right-hand side ``d`` and the extra unknown's column ``e_col``
+    (:func:`~grasp.solvers.polish.newton.equilibrium_rows`); :meth:`equilibrium` makes the
+    same rows in numpy where they are needed outside it. The compiled function also reads
+    the block's wrenches off its unknowns
+    (:func:`~grasp.solvers.polish.newton.wrench_entries`: ``S0 (ē x)``, one product per
+    entry).
     """
 
     def __init__(
@@ -310,11 +308,11 @@ class Layout:
         parts = _parts_of(self.laws, self.objective)
         sh = parts.shape
         self.ne, self.offsets, self.tcols, self.N = sh.ne, sh.offsets, sh.tcols, sh.N
+        self.widths = sh.widths
         self.shape = sh
         self.torsion, self.mu, self.par = parts.torsion, parts.mu, parts.par
         self.zero_arm = parts.zero_arm
         self.S0 = parts.S0
-        self.wsrc = parts.wsrc
         self._right_hand_side(geo)
         self._limits(problem, rows)
         self.tips, self.c, self.M0 = sh.tips, sh.c, None
@@ -346,7 +344,8 @@ class Layout:
                 d += [-r * w for r, w in zip(rs, fixed[kk], strict=True)] if fixed else [0.0] * 6
         else:
             for kk in self.cases:
-                d += [-r * w for r, w in zip(rs, loads[kk], strict=True)]
+                fx, fy, fz, mx, my, mz = loads[kk]
+                d += (-fx, -fy, -fz, -inv_L * mx, -inv_L * my, -inv_L * mz)  # −rs w_k
             e_col = [0.0] * (6 * len(self.cases) * self.ne)
         self.d, self.e_col = d, e_col
 
@@ -517,23 +516,9 @@ class Block:
             ev.h[...] = self.h
         if self.Q is not None:
             ev.Q[...] = self.Q
-        ev.numbers[...] = [*lay.head, *self.ebar, *lay.par, *self.kappa]
+        ev.numbers[...] = [*lay.head, *self.ebar, *lay.par, *self.kappa, 1e-15 * self.check_scale]
 
     # --- results ----------------------------------------------------------------------
-
-    def wrenches(self, x) -> NDArray[np.float64]:
-        """The local wrenches (cases, k, 6) of the unknowns ``x`` (array or list of floats).
-
-        ``S0`` applied to the scaled unknowns ``ē x``: each entry is one product, taken
-        element by element (``Layout.wsrc``); entries below 1e-15 of ``check_scale`` are set
-        to zero (Newton's round-off around exact zeros).
-        """
-        y, lay = self.cols, self.layout
-        xs = x.tolist() if isinstance(x, np.ndarray) else x
-        thr = 1e-15 * self.check_scale
-        raw = [s * (y[j] * xs[j]) if j >= 0 else 0.0 for j, s in lay.wsrc]
-        raw = [0.0 if abs(v) < thr else v for v in raw]
-        return np.array(raw).reshape(len(lay.cases), lay.k, 6)
 
     def margin(self, x) -> float:
         """The margin scale ``s`` (1 unless ``max_margin``) of the unknowns ``x``."""

@@ -81,11 +81,53 @@ def input_layout(key: tuple) -> list[tuple[str, int]]:
         ("ebar", k),
         ("par", 3 * k),
         ("kappa", k),  # zero-force arm over ē (released contacts' dual cone)
+        ("thr", 1),  # wrench entries below this are round-off (1e-15 of the check scale) [N]
         ("R", N),  # 1: unknown held at zero
         ("a", k),  # 1: friction limit active
         ("at", 2 * nt),  # 1: tipping limit binding (x, y per tipping contact)
         ("ac", p),  # 1: linear limit binding
     ]
+
+
+def columns(key: tuple) -> list[list[tuple[int, int, bool, bool]]]:
+    """Per contact of the block: its unknowns' ``(column, wrench entry, ×b, ×ē)``.
+
+    ``×b``: a tipping unknown (``m = b u``); ``×ē``: the torsion unknown (``m_z = ē t``).
+    A point contact's torsion unknown reaches no wrench entry and is not listed.
+    """
+    laws, torsion = key[0], key[5]
+    offs, _, _ = offsets(laws)
+    out = []
+    for j, ((_, _, tipping), off) in enumerate(zip(laws, offs, strict=True)):
+        cols = [(off, 0, False, False), (off + 1, 1, False, False), (off + 2, 2, False, False)]
+        if tipping:
+            cols += [(off + 3, 3, True, False), (off + 4, 4, True, False)]
+            cols.append((off + 5, 5, False, True))
+        elif torsion[j]:
+            cols.append((off + 3, 5, False, True))
+        out.append(cols)
+    return out
+
+
+def wrench_entries(key: tuple, x, part: dict) -> ca.SX:
+    """The block's local wrenches (6 per contact) of the unknowns ``x``.
+
+    Each entry is one product, as :meth:`~grasp.solvers.polish.block.Block.wrenches`
+    takes it (the same numbers bit for bit): ``b u`` or ``ē t`` or the unknown itself;
+    entries below the input ``thr`` are set to zero (Newton's round-off around exact
+    zeros), entries no unknown reaches are zero.
+    """
+    eb, par, thr = part["ebar"], part["par"], part["thr"][0]
+    out = [ca.SX(0.0)] * (6 * len(key[0]))
+    for j, cols in enumerate(columns(key)):
+        for col, w, tip, tors in cols:
+            v = x[col]
+            if tors:
+                v = eb[j] * v
+            if tip:
+                v = par[3 * j + 2] * v
+            out[6 * j + w] = ca.if_else(ca.fabs(v) < thr, 0.0, v)
+    return ca.vertcat(*out)
 
 
 def equilibrium_rows(key: tuple, part: dict) -> ca.SX:
@@ -98,32 +140,24 @@ def equilibrium_rows(key: tuple, part: dict) -> ca.SX:
     numbers bit for bit). Entries no unknown reaches are the input ``zero`` (so ``E`` is
     dense, as when it was an input of its own).
     """
-    laws, m_eq, _, ne, _, torsion = key
-    offs, n, _ = offsets(laws)
+    laws, m_eq, _, ne, _, _ = key
+    _, n, _ = offsets(laws)
     N = n + ne
     kc = 6 * len(laws) // m_eq
     G, inv_L, zero = part["G"], part["inv_L"][0], part["zero"][0]
     eb, par = part["ebar"], part["par"]
     E = [[zero] * N for _ in range(m_eq)]
-    for j, ((_, _, tipping), off) in enumerate(zip(laws, offs, strict=True)):
+    for j, cols in enumerate(columns(key)):
         c, i = divmod(j, kc)
-        # unknown column -> (wrench entry, factor b or None, factor ē or None)
-        cols = {off: (0, None, None), off + 1: (1, None, None), off + 2: (2, None, None)}
-        if tipping:
-            b = par[3 * j + 2]
-            cols[off + 3], cols[off + 4] = (3, b, None), (4, b, None)
-            cols[off + 5] = (5, None, eb[j])
-        elif torsion[j]:
-            cols[off + 3] = (5, None, eb[j])
-        for col, (w, b, e) in cols.items():
+        for col, w, tip, tors in cols:
             for r in range(6):
                 v = G[36 * i + 6 * r + w]
                 if r >= 3:
                     v = v * inv_L
-                if b is not None:
-                    v = v * b
-                if e is not None:
-                    v = v * e
+                if tip:
+                    v = v * par[3 * j + 2]
+                if tors:
+                    v = v * eb[j]
                 E[6 * c + r][col] = v
     if ne:
         for r in range(m_eq):
@@ -150,6 +184,7 @@ def output_layout(key: tuple) -> dict[str, tuple[int, int]]:
         ("row_sizes", p),
         ("row_over", p),
         ("test", N * N),  # H + ρ A_sᵀA_s (+ identity on held unknowns), column-major
+        ("wrenches", 6 * k),  # the local wrenches of x (wrench_entries)
     ]
     out, at = {}, 0
     for name, w in widths:
@@ -173,6 +208,7 @@ class _Sym:
         for name, width in input_layout(key):
             part[name] = self.P[at : at + width]
             at += width
+        self.part = part
         E = equilibrium_rows(key, part)
         C = ca.reshape(part["C"], N, p).T if p else ca.SX(0, N)
         self.R, a, at_, ac = part["R"], part["a"], part["at"], part["ac"]
@@ -351,6 +387,7 @@ class _Sym:
             *tips,
             *rows,
             ca.vec(ca.densify(test)),
+            wrench_entries(self.key, x, self.part),
         ]
         return ca.Function("final", [self.u, self.P, self.arm], [ca.vertcat(*body)])
 
@@ -400,17 +437,21 @@ class Evaluator:
         p, N = key[2], self.at["x"][1]
         #: Views of the input: the grasp maps (kc, 6, 6), the linear limits (p × N, p),
         #: the quadratic objective (N × N) and the per-block numbers from ``inv_L`` to
-        #: ``kappa`` (contiguous in :func:`input_layout`).
+        #: ``thr`` (contiguous in :func:`input_layout`).
         self.G = self._view("G").reshape(-1, 6, 6)
         self.C, self.h = self._view("C").reshape(p, N), self._view("h")
         self.Q = self._view("Q").reshape(N, N) if self.at["Q"][1] else None
-        end = self.at["kappa"]
+        end = self.at["thr"]
         self.numbers = self.inp[self.at["inv_L"][0] : end[0] + end[1]]
         self._pattern = self.at["R"][0]  # R, a, at, ac: the last inputs
         #: Where the checks of the packed output begin and the second-order test starts.
         self.test_at = self.out_at["test"][0]
-        #: The unknowns' input, and the packed output before the second-order test (views).
+        #: The unknowns' input, the packed output before the second-order test and that
+        #: test's matrix (N × N; column-major, so this view is its transpose) (views).
         self.x, self.head = self._view("x"), self._out[: self.test_at]
+        self.test = self._out[self.test_at : self.test_at + N * N].reshape(N, N)
+        w_at, w_n = self.out_at["wrenches"]
+        self.wrenches = self._out[w_at : w_at + w_n]
 
     def _view(self, name: str) -> NDArray[np.float64]:
         a, w = self.at[name]
