@@ -409,12 +409,10 @@ def test_compiled_equilibrium_rows_are_the_numpy_rows(objective):
             ev = newton.Evaluator(lay.key)
             blk.write(ev)
             sym = newton._Sym(lay.key)
-            E_sym, eq_sym = sym.parts[0], sym.parts[4]
-            fn = ca.Function("rows", [sym.x, sym.P], [E_sym, eq_sym])
+            E = np.array(sym.rows()(ev.inp)).reshape(6 * len(cases), lay.N)  # row-major
+            fn = ca.Function("eq", [sym.x, sym.P, sym.E_in], [sym.parts[4]])  # E x − d
             x = rng.normal(size=lay.N)
-            E, eq = (
-                np.array(v).squeeze(-1) if v.shape[1] == 1 else np.array(v) for v in fn(x, ev.inp)
-            )
+            eq = np.array(fn(x, ev.inp, E.ravel())).ravel()
             np.testing.assert_array_equal(E, lay.equilibrium() * np.array(blk.cols))
             # the residual from the wrenches, independently of E
             W = (lay.S0 @ (np.array(blk.cols) * x))[: 6 * len(lay.laws)]

@@ -6,10 +6,11 @@ whether the objective is quadratic, and which contacts transmit torsion), built 
 use and kept for the process; each thread evaluates it through its own buffer
 (:func:`evaluator`). The numbers and the active-set pattern are inputs, so one function
 serves every grasp and pattern of its key. The function builds the equilibrium rows ``E``
-itself (:func:`equilibrium_rows`) from the raw grasp-map blocks ``G_i``, ``1/L`` and the
-torsion scaling ``ē``; the right-hand side ``d``, the linear limits (rows of unit size),
-the objective and the per-contact constants come from ``block.py`` (:class:`Block` writes
-them into the input buffer, :meth:`Block.write`).
+itself, once per call (:func:`equilibrium_rows`), from the raw grasp-map blocks ``G_i``,
+``1/L`` and the torsion scaling ``ē``, and reads the block's local wrenches off its final
+unknowns (:func:`wrench_entries`); the right-hand side ``d``, the linear limits (rows of
+unit size), the objective and the per-contact constants come from ``block.py``
+(:meth:`~grasp.solvers.polish.block.Block.write` puts them into the input buffer).
 
 Unknowns ``u = (x, λ, ν, ω, ρ)``: the block's unknowns, the multipliers of the equilibrium
 rows, of the friction limits ``q_i ≤ 0``, of the tipping limits ``r ≤ 0`` and of the linear
@@ -209,7 +210,11 @@ class _Sym:
             part[name] = self.P[at : at + width]
             at += width
         self.part = part
-        E = equilibrium_rows(key, part)
+        # E enters the Newton pieces as an input of its own (row-major), made once per call
+        # from the packed input by :meth:`rows`
+        self.E_in = ca.SX.sym("E", m_eq * N)
+        self.E_built = equilibrium_rows(key, part)
+        E = ca.reshape(self.E_in, N, m_eq).T
         C = ca.reshape(part["C"], N, p).T if p else ca.SX(0, N)
         self.R, a, at_, ac = part["R"], part["a"], part["at"], part["ac"]
         self.x = x = ca.SX.sym("x", N)
@@ -294,7 +299,11 @@ class _Sym:
 
     def kkt(self) -> ca.Function:
         jac = ca.jacobian(self.F, self.u)
-        return ca.Function("kkt", [self.u, self.P, self.arm], [self.F, jac])
+        return ca.Function("kkt", [self.u, self.P, self.arm, self.E_in], [self.F, jac])
+
+    def rows(self) -> ca.Function:
+        """The equilibrium rows ``E`` (row-major) from the packed input."""
+        return ca.Function("rows", [self.P], [ca.vec(self.E_built.T)])
 
     def arm_at(self) -> ca.Function:
         """The ``arm`` input at x: per contact ρ, ρ', ρ'' at its normal force, and the force."""
@@ -318,7 +327,7 @@ class _Sym:
             reg.append(1.0 - ac)
         lhs = B.T @ B + ca.diag(ca.vertcat(*reg))
         rhs = -(B.T @ (free * ca.gradient(self.J, self.x)))
-        return ca.Function("init", [self.x, self.P, self.arm], [lhs, rhs])
+        return ca.Function("init", [self.x, self.P, self.arm, self.E_in], [lhs, rhs])
 
     def damp(self) -> ca.Function:
         """``u + α du``, pressed normal forces moving at most BOUNDARY_FRACTION to zero."""
@@ -389,7 +398,7 @@ class _Sym:
             ca.vec(ca.densify(test)),
             wrench_entries(self.key, x, self.part),
         ]
-        return ca.Function("final", [self.u, self.P, self.arm], [ca.vertcat(*body)])
+        return ca.Function("final", [self.u, self.P, self.arm, self.E_in], [ca.vertcat(*body)])
 
 
 @functools.lru_cache(maxsize=64)
@@ -409,13 +418,14 @@ def newton_function(key: tuple, steps: int = STEPS_PER_CALL) -> ca.Function:
         def arm_at(x, P):
             return ca.DM.zeros(4 * sym.k)
 
+    E = sym.rows()(PM)  # once per call
     x0 = PM[:N]
-    lhs, rhs = init(x0, PM, arm_at(x0, PM))
+    lhs, rhs = init(x0, PM, arm_at(x0, PM), E)
     uu = ca.vertcat(x0, ca.solve(lhs, rhs, "qr"))
     for _ in range(steps):
-        Fv, Jv = kkt(uu, PM, arm_at(uu[:N], PM))
+        Fv, Jv = kkt(uu, PM, arm_at(uu[:N], PM), E)
         uu = damp(uu, -ca.solve(Jv, Fv, "qr"), PM)
-    return ca.Function("polish_newton", [PM], [final(uu, PM, arm_at(uu[:N], PM))])
+    return ca.Function("polish_newton", [PM], [final(uu, PM, arm_at(uu[:N], PM), E)])
 
 
 class Evaluator:
