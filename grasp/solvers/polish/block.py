@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -48,20 +49,25 @@ TIPPING_PROX = 1e-8
 class ContactLaw(NamedTuple):
     """A contact's formulation and :class:`PolishLaw` (its mu beside).
 
-    A named tuple: one is made for every contact of every solved problem.
+    A named tuple: one is made for every contact model (:func:`_law_of`). ``arm``: the
+    torsion arm [m] at a normal force ``f`` > 0 [N], as a float (the law's own
+    :meth:`Formulation.polish_arm` when cheap, else the model's ``torsion_arm``).
     """
 
     formulation: Formulation
     law: PolishLaw
     mu: float
     model: object
+    arm: Callable[[float], float]
 
 
 def contact_laws(problem: GraspProblem) -> list[ContactLaw] | None:
     """Each contact's law, or None when a contact's kind is not polished."""
     out = []
     for c in problem.contacts:
-        law = _law_of(c.wrench_model)
+        m = c.wrench_model
+        hit = _LAWS.get(id(m))
+        law = hit[1] if hit is not None and hit[0] is m else _law_of(m)
         if law is None:
             return None
         out.append(law)
@@ -80,18 +86,20 @@ def _law_of(m) -> ContactLaw | None:
         return hit[1]
     form = formulation_of(m)
     law = form.polish_law(m)
-    out = None if law is None else ContactLaw(form, law, m.mu, m)
+    out = None if law is None else ContactLaw(form, law, m.mu, m, _arm_of(form, law, m))
     if len(_LAWS) >= LAW_MEMO_SIZE:
         _LAWS.clear()
     _LAWS[id(m)] = (m, out)
     return out
 
 
-def _arm(cl: ContactLaw, f: float) -> float:
-    """The torsion arm [m] at a normal force ``f`` > 0 [N] (the law's own when cheap)."""
-    if cl.formulation.polish_arm_is_cheap:
-        return float(cl.formulation.polish_arm(cl.law.form, f, cl.law.params))
-    return float(cl.model.torsion_arm(f))
+def _arm_of(form: Formulation, law: PolishLaw, m) -> Callable[[float], float]:
+    """``ContactLaw.arm``: the torsion arm [m] at ``f`` > 0 [N] (the law's own when cheap)."""
+    if form.polish_arm_is_cheap:
+        arm, shape, params = form.polish_arm, law.form, law.params
+        return lambda f: float(arm(shape, f, params))
+    torsion_arm = m.torsion_arm
+    return lambda f: float(torsion_arm(f))
 
 
 def _linear_rows(problem: GraspProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -467,7 +475,7 @@ class Block:
             lay.laws, w0, lay.torsion, lay.zero_arm, lay.tcols, strict=True
         ):
             fx, fy, f, mx, my, mz = row
-            arm = _arm(cl, f if f > floor else floor) if torsion else 1.0
+            arm = cl.arm(f if f > floor else floor) if torsion else 1.0
             e = arm if arm > 0.0 else 1.0
             ebar.append(e)
             kappa.append(zero / e)
@@ -483,7 +491,7 @@ class Block:
             if torsion and f > 0.0:
                 spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
                 if f <= floor:  # the arm at f itself
-                    arm = _arm(cl, f)
+                    arm = cl.arm(f)
                 limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
                 t = math.copysign(min(abs(mz), limit), mz) / e
             x.append(t)
