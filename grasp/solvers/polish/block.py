@@ -461,10 +461,10 @@ class Block:
     def _start(self, w0: list, cols: list[float], margin: float | None) -> list[float]:
         """The unknowns at the guess, its torsion and tipping clipped to the exact limits.
 
-        ``w0``: the guess's local wrenches as rows of floats. Sets :attr:`ebar` (the torsion
+        ``w0``: the guess's local wrenches as rows of floats. Sets ``ebar`` (the torsion
         arms at the guess's normal forces floored at 1e-3 of the largest, 1 where zero or
-        without torsion), :attr:`kappa` and the torsion columns of ``cols``; one pass over
-        the contacts.
+        without torsion), ``kappa`` and the torsion columns of ``cols``; one pass over the
+        contacts.
         """
         lay = self.layout
         floor = 1e-3 * self.top

@@ -113,10 +113,9 @@ def columns(key: tuple) -> list[list[tuple[int, int, bool, bool]]]:
 def wrench_entries(key: tuple, x, part: dict) -> ca.SX:
     """The block's local wrenches (6 per contact) of the unknowns ``x``.
 
-    Each entry is one product, as :meth:`~grasp.solvers.polish.block.Block.wrenches`
-    takes it (the same numbers bit for bit): ``b u`` or ``ē t`` or the unknown itself;
-    entries below the input ``thr`` are set to zero (Newton's round-off around exact
-    zeros), entries no unknown reaches are zero.
+    ``S0 (ē x)`` of ``block.py``, each entry one product: ``b u`` or ``ē t`` or the
+    unknown itself; entries below the input ``thr`` are set to zero (Newton's round-off
+    around exact zeros), entries no unknown reaches are zero.
     """
     eb, par, thr = part["ebar"], part["par"], part["thr"][0]
     out = [ca.SX(0.0)] * (6 * len(key[0]))
