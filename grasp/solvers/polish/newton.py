@@ -466,12 +466,6 @@ class Evaluator:
         a, w = self.at[name]
         return self.inp[a : a + w]
 
-    def set(self, name: str, value) -> None:
-        """Write input ``name``."""
-        a, w = self.at[name]
-        if w:
-            self.inp[a : a + w] = value
-
     def set_pattern(self, values: list) -> None:
         """Write the masks ``R``, ``a``, ``at``, ``ac`` (the last inputs) in one copy."""
         self.inp[self._pattern :] = values
@@ -486,11 +480,6 @@ class Evaluator:
         if self._buf.ret() != 0:
             self._out[:] = np.nan
         return self._out
-
-    def get(self, out: NDArray[np.float64], name: str) -> NDArray[np.float64]:
-        """Output ``name`` of a packed output."""
-        a, w = self.out_at[name]
-        return out[a : a + w]
 
 
 _local = threading.local()
