@@ -2,10 +2,15 @@
 
 One CasADi function per *key* (``Layout.key`` in ``block.py``: the contacts'
 arm forms and tipping, the numbers of equilibrium rows, linear limits and extra unknowns,
-and whether the objective is quadratic), built on first use and kept for the process; each
-thread evaluates it through its own buffer (:func:`evaluator`). The numbers (equilibrium,
-limits, objective, per-contact constants) and the active-set pattern are inputs, so one
-function serves every grasp and pattern of its key.
+whether the objective is quadratic, and which contacts transmit torsion), built on first
+use and kept for the process; each thread evaluates it through its own buffer
+(:func:`evaluator`). The numbers and the active-set pattern are inputs, so one function
+serves every grasp and pattern of its key. The function builds the equilibrium rows ``E``
+itself, once per call (:func:`equilibrium_rows`), from the raw grasp-map blocks ``G_i``,
+``1/L`` and the torsion scaling ``ē``, and reads the block's local wrenches off its final
+unknowns (:func:`wrench_entries`); the right-hand side ``d``, the linear limits (rows of
+unit size), the objective and the per-contact constants come from ``block.py``
+(:meth:`~grasp.solvers.polish.block.Block.write` puts them into the input buffer).
 
 Unknowns ``u = (x, λ, ν, ω, ρ)``: the block's unknowns, the multipliers of the equilibrium
 rows, of the friction limits ``q_i ≤ 0``, of the tipping limits ``r ≤ 0`` and of the linear
@@ -57,22 +62,27 @@ def offsets(laws: tuple) -> tuple[list[int], int, int]:
 
 def input_layout(key: tuple) -> list[tuple[str, int]]:
     """The packed input, in order: name and width."""
-    laws, m_eq, p, ne, quad = key
+    laws, m_eq, p, ne, quad, _ = key
     k = len(laws)
     _, n, nt = offsets(laws)
     N = n + ne
+    kc = 6 * k // m_eq  # contacts per load case
     return [
         ("x", N),
-        ("E", m_eq * N),  # row-major
-        ("d", m_eq),
+        ("G", 36 * kc),  # the grasp-map blocks G_i (kc × 6 × 6), row-major
         ("C", p * N),  # row-major
         ("h", p),
-        ("c", N),
         ("Q", N * N if quad else 0),
+        ("inv_L", 1),  # one over the length scale [1/m]
+        ("zero", 1),  # 0: the entries of E that no unknown reaches
+        ("d", m_eq),
+        ("e_col", m_eq if ne else 0),  # E's column of the extra unknown (z: zero, σ: loads)
+        ("c", N),
         ("mu", k),
         ("ebar", k),
         ("par", 3 * k),
         ("kappa", k),  # zero-force arm over ē (released contacts' dual cone)
+        ("thr", 1),  # wrench entries below this are round-off (1e-15 of the check scale) [N]
         ("R", N),  # 1: unknown held at zero
         ("a", k),  # 1: friction limit active
         ("at", 2 * nt),  # 1: tipping limit binding (x, y per tipping contact)
@@ -80,9 +90,84 @@ def input_layout(key: tuple) -> list[tuple[str, int]]:
     ]
 
 
+def columns(key: tuple) -> list[list[tuple[int, int, bool, bool]]]:
+    """Per contact of the block: its unknowns' ``(column, wrench entry, ×b, ×ē)``.
+
+    ``×b``: a tipping unknown (``m = b u``); ``×ē``: the torsion unknown (``m_z = ē t``).
+    A point contact's torsion unknown reaches no wrench entry and is not listed.
+    """
+    laws, torsion = key[0], key[5]
+    offs, _, _ = offsets(laws)
+    out = []
+    for j, ((_, _, tipping), off) in enumerate(zip(laws, offs, strict=True)):
+        cols = [(off, 0, False, False), (off + 1, 1, False, False), (off + 2, 2, False, False)]
+        if tipping:
+            cols += [(off + 3, 3, True, False), (off + 4, 4, True, False)]
+            cols.append((off + 5, 5, False, True))
+        elif torsion[j]:
+            cols.append((off + 3, 5, False, True))
+        out.append(cols)
+    return out
+
+
+def wrench_entries(key: tuple, x, part: dict) -> ca.SX:
+    """The block's local wrenches (6 per contact) of the unknowns ``x``.
+
+    ``S0 (ē x)`` of ``block.py``, each entry one product: ``b u`` or ``ē t`` or the
+    unknown itself; entries below the input ``thr`` are set to zero (Newton's round-off
+    around exact zeros), entries no unknown reaches are zero.
+    """
+    eb, par, thr = part["ebar"], part["par"], part["thr"][0]
+    out = [ca.SX(0.0)] * (6 * len(key[0]))
+    for j, cols in enumerate(columns(key)):
+        for col, w, tip, tors in cols:
+            v = x[col]
+            if tors:
+                v = eb[j] * v
+            if tip:
+                v = par[3 * j + 2] * v
+            out[6 * j + w] = ca.if_else(ca.fabs(v) < thr, 0.0, v)
+    return ca.vertcat(*out)
+
+
+def equilibrium_rows(key: tuple, part: dict) -> ca.SX:
+    """The equilibrium rows ``E`` (m_eq × N) from the packed input's parts ``part``.
+
+    Case ``c``'s rows read contact ``i``'s block ``G_i`` (moment rows times ``1/L``); an
+    unknown's column is the wrench entry it scales, times ``b`` for a tipping unknown
+    (``m = b u``) and ``ē`` for a torsion unknown (``m_z = ē t``), in that order, as
+    :meth:`~grasp.solvers.polish.block.Layout.equilibrium` computes it in numpy (the same
+    numbers bit for bit). Entries no unknown reaches are the input ``zero`` (so ``E`` is
+    dense, as when it was an input of its own).
+    """
+    laws, m_eq, _, ne, _, _ = key
+    _, n, _ = offsets(laws)
+    N = n + ne
+    kc = 6 * len(laws) // m_eq
+    G, inv_L, zero = part["G"], part["inv_L"][0], part["zero"][0]
+    eb, par = part["ebar"], part["par"]
+    E = [[zero] * N for _ in range(m_eq)]
+    for j, cols in enumerate(columns(key)):
+        c, i = divmod(j, kc)
+        for col, w, tip, tors in cols:
+            for r in range(6):
+                v = G[36 * i + 6 * r + w]
+                if r >= 3:
+                    v = v * inv_L
+                if tip:
+                    v = v * par[3 * j + 2]
+                if tors:
+                    v = v * eb[j]
+                E[6 * c + r][col] = v
+    if ne:
+        for r in range(m_eq):
+            E[r][N - 1] = part["e_col"][r]
+    return ca.vertcat(*[ca.horzcat(*row) for row in E])
+
+
 def output_layout(key: tuple) -> dict[str, tuple[int, int]]:
     """Where each output sits: name -> (start, width)."""
-    laws, m_eq, p, ne, _ = key
+    laws, m_eq, p, ne, _, _ = key
     k = len(laws)
     _, n, nt = offsets(laws)
     N = n + ne
@@ -99,6 +184,7 @@ def output_layout(key: tuple) -> dict[str, tuple[int, int]]:
         ("row_sizes", p),
         ("row_over", p),
         ("test", N * N),  # H + ρ A_sᵀA_s (+ identity on held unknowns), column-major
+        ("wrenches", 6 * k),  # the local wrenches of x (wrench_entries)
     ]
     out, at = {}, 0
     for name, w in widths:
@@ -111,7 +197,7 @@ class _Sym:
     """The symbolic pieces of one key (shared by the functions :func:`newton_function` makes)."""
 
     def __init__(self, key: tuple) -> None:
-        laws, m_eq, p, ne, quad = key
+        laws, m_eq, p, ne, quad, _ = key
         self.key = key
         k = len(laws)
         offs, n, nt = offsets(laws)
@@ -122,7 +208,12 @@ class _Sym:
         for name, width in input_layout(key):
             part[name] = self.P[at : at + width]
             at += width
-        E = ca.reshape(part["E"], N, m_eq).T if m_eq else ca.SX(0, N)
+        self.part = part
+        # E enters the Newton pieces as an input of its own (row-major), made once per call
+        # from the packed input by :meth:`rows`
+        self.E_in = ca.SX.sym("E", m_eq * N)
+        self.E_built = equilibrium_rows(key, part)
+        E = ca.reshape(self.E_in, N, m_eq).T
         C = ca.reshape(part["C"], N, p).T if p else ca.SX(0, N)
         self.R, a, at_, ac = part["R"], part["a"], part["at"], part["ac"]
         self.x = x = ca.SX.sym("x", N)
@@ -207,7 +298,11 @@ class _Sym:
 
     def kkt(self) -> ca.Function:
         jac = ca.jacobian(self.F, self.u)
-        return ca.Function("kkt", [self.u, self.P, self.arm], [self.F, jac])
+        return ca.Function("kkt", [self.u, self.P, self.arm, self.E_in], [self.F, jac])
+
+    def rows(self) -> ca.Function:
+        """The equilibrium rows ``E`` (row-major) from the packed input."""
+        return ca.Function("rows", [self.P], [ca.vec(self.E_built.T)])
 
     def arm_at(self) -> ca.Function:
         """The ``arm`` input at x: per contact ρ, ρ', ρ'' at its normal force, and the force."""
@@ -231,7 +326,7 @@ class _Sym:
             reg.append(1.0 - ac)
         lhs = B.T @ B + ca.diag(ca.vertcat(*reg))
         rhs = -(B.T @ (free * ca.gradient(self.J, self.x)))
-        return ca.Function("init", [self.x, self.P, self.arm], [lhs, rhs])
+        return ca.Function("init", [self.x, self.P, self.arm, self.E_in], [lhs, rhs])
 
     def damp(self) -> ca.Function:
         """``u + α du``, pressed normal forces moving at most BOUNDARY_FRACTION to zero."""
@@ -300,8 +395,9 @@ class _Sym:
             *tips,
             *rows,
             ca.vec(ca.densify(test)),
+            wrench_entries(self.key, x, self.part),
         ]
-        return ca.Function("final", [self.u, self.P, self.arm], [ca.vertcat(*body)])
+        return ca.Function("final", [self.u, self.P, self.arm, self.E_in], [ca.vertcat(*body)])
 
 
 @functools.lru_cache(maxsize=64)
@@ -321,13 +417,14 @@ def newton_function(key: tuple, steps: int = STEPS_PER_CALL) -> ca.Function:
         def arm_at(x, P):
             return ca.DM.zeros(4 * sym.k)
 
+    E = sym.rows()(PM)  # once per call
     x0 = PM[:N]
-    lhs, rhs = init(x0, PM, arm_at(x0, PM))
+    lhs, rhs = init(x0, PM, arm_at(x0, PM), E)
     uu = ca.vertcat(x0, ca.solve(lhs, rhs, "qr"))
     for _ in range(steps):
-        Fv, Jv = kkt(uu, PM, arm_at(uu[:N], PM))
+        Fv, Jv = kkt(uu, PM, arm_at(uu[:N], PM), E)
         uu = damp(uu, -ca.solve(Jv, Fv, "qr"), PM)
-    return ca.Function("polish_newton", [PM], [final(uu, PM, arm_at(uu[:N], PM))])
+    return ca.Function("polish_newton", [PM], [final(uu, PM, arm_at(uu[:N], PM), E)])
 
 
 class Evaluator:
@@ -346,29 +443,28 @@ class Evaluator:
             self.at[name] = (pos, width)
             pos += width
         self.out_at = output_layout(key)
-        end = self.at["kappa"]
-        self._data = slice(self.at["E"][0], end[0] + end[1])
+        p, N = key[2], self.at["x"][1]
+        #: Views of the input: the grasp maps (kc, 6, 6), the linear limits (p × N, p),
+        #: the quadratic objective (N × N) and the per-block numbers from ``inv_L`` to
+        #: ``thr`` (contiguous in :func:`input_layout`).
+        self.G = self._view("G").reshape(-1, 6, 6)
+        self.C, self.h = self._view("C").reshape(p, N), self._view("h")
+        self.Q = self._view("Q").reshape(N, N) if self.at["Q"][1] else None
+        end = self.at["thr"]
+        self.numbers = self.inp[self.at["inv_L"][0] : end[0] + end[1]]
         self._pattern = self.at["R"][0]  # R, a, at, ac: the last inputs
         #: Where the checks of the packed output begin and the second-order test starts.
         self.test_at = self.out_at["test"][0]
+        #: The unknowns' input, the packed output before the second-order test and that
+        #: test's matrix (N × N; column-major, so this view is its transpose) (views).
+        self.x, self.head = self._view("x"), self._out[: self.test_at]
+        self.test = self._out[self.test_at : self.test_at + N * N].reshape(N, N)
+        w_at, w_n = self.out_at["wrenches"]
+        self.wrenches = self._out[w_at : w_at + w_n]
 
-    def set(self, name: str, value) -> None:
-        """Write input ``name``."""
+    def _view(self, name: str) -> NDArray[np.float64]:
         a, w = self.at[name]
-        if w:
-            self.inp[a : a + w] = value
-
-    def set_block(self, blk) -> None:
-        """Write a block's numbers in one copy.
-
-        ``blk``: a :class:`~grasp.solvers.polish.block.Block`; its inputs ``E`` to ``kappa``
-        are contiguous in :func:`input_layout`.
-        """
-        parts = [blk.E.ravel(), blk.d, blk.C.ravel(), blk.h, blk.c]
-        if blk.Q is not None:
-            parts.append(blk.Q.ravel())
-        parts.append(np.array([*blk.mu, *blk.ebar, *blk.par, *blk.kappa]))
-        self.inp[self._data] = np.concatenate(parts)
+        return self.inp[a : a + w]
 
     def set_pattern(self, values: list) -> None:
         """Write the masks ``R``, ``a``, ``at``, ``ac`` (the last inputs) in one copy."""
@@ -384,11 +480,6 @@ class Evaluator:
         if self._buf.ret() != 0:
             self._out[:] = np.nan
         return self._out
-
-    def get(self, out: NDArray[np.float64], name: str) -> NDArray[np.float64]:
-        """Output ``name`` of a packed output."""
-        a, w = self.out_at[name]
-        return out[a : a + w]
 
 
 _local = threading.local()
