@@ -181,17 +181,15 @@ def solution(sol: Any) -> None:
     wrench array instead of building the per-contact results).
     """
     W = getattr(sol, "wrenches_local", None)
-    if not getattr(sol, "has_point", False) or W is None:
-        return
+    if W is None or getattr(sol, "status", None) not in ("optimal", "feasible"):
+        return  # no verified point (Solution.has_point)
     contacts = sol.problem.contacts
-    tips = [i for i, c in enumerate(contacts) if c.fingertip is not None]
-    if not tips:
-        return
     F = W[:, :, 2].tolist()  # (K, k) normal forces, plain floats for a handful of contacts
     one = F[0] if len(F) == 1 else None
-    for i in tips:
-        contact = contacts[i]
+    for i, contact in enumerate(contacts):
         tip = contact.fingertip
+        if tip is None:
+            continue
         if one is not None:  # one load case
             fz, k = one[i], 0
         else:

@@ -399,7 +399,7 @@ class GraspProblem:
     @property
     def models(self) -> tuple[ContactModel, ...]:
         """The contact models, in contact order."""
-        return tuple(c.wrench_model for c in self.contacts)
+        return tuple([c.wrench_model for c in self.contacts])
 
     def contact_map(self, i: int) -> NDArray[np.float64]:
         """6×6 ``G_i``: local wrench of contact i to the object wrench about o (theory §6)."""
