@@ -211,26 +211,22 @@ def test_errors():
         solve_contact_sets(margin, P0[None], F0[None])
 
 
+def _benchmark(script: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run ``benchmarks/<script>`` with ``args`` in a fresh interpreter."""
+    return subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / script), *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+
+
 def test_compare_benchmark_against_the_same_tree(tmp_path):
     """benchmarks/compare.py loads two versions in one process: the tree against itself
     gives every answer equal and both versions' own grasps (a wrong import would not)."""
     out = tmp_path / "compare.json"
-    run = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "benchmarks" / "compare.py"),
-            "--tree",
-            str(ROOT),
-            "--n",
-            "4",
-            "--rounds",
-            "2",
-            "--json",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
+    run = _benchmark(
+        "compare.py", "--tree", str(ROOT), "--n", "4", "--rounds", "2", "--json", str(out)
     )
     assert run.returncode == 0, run.stderr
     data = json.loads(out.read_text())
@@ -238,32 +234,13 @@ def test_compare_benchmark_against_the_same_tree(tmp_path):
         r = data[path]
         assert r["n"] == 4 and r["same_answers"] == 4, r
         assert all(t > 0.0 for t in r["median_us"].values()) and r["ratio"] > 0.0
-    bad = subprocess.run(
-        [sys.executable, str(ROOT / "benchmarks" / "compare.py"), "--tree", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    bad = _benchmark("compare.py", "--tree", str(tmp_path), timeout=60)
     assert bad.returncode != 0 and "no grasp/ package" in bad.stderr
 
 
 def test_benchmark_smoke(tmp_path):
     out = tmp_path / "bench.json"
-    run = subprocess.run(
-        [
-            sys.executable,
-            str(ROOT / "benchmarks" / "run.py"),
-            "--n",
-            "3",
-            "--repeat",
-            "2",
-            "--json",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    run = _benchmark("run.py", "--n", "3", "--repeat", "2", "--json", str(out))
     assert run.returncode == 0, run.stderr
     data = json.loads(out.read_text())
     paths = [r["path"] for r in data["results"]]
