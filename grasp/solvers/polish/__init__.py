@@ -50,7 +50,7 @@ kind says how through its formulation (``Formulation.polish_law``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -90,9 +90,8 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class Polished:
-    """A certified KKT point of the exact problem.
+class Polished(NamedTuple):
+    """A certified KKT point of the exact problem (an immutable named tuple).
 
     Attributes:
         wrenches: (K, k, 6) local contact wrenches [N, N·m].
@@ -202,33 +201,49 @@ def polish(
     (:func:`~grasp.solvers.conic.force_scale_of`), if the caller has it.
     """
     geo = geometry if geometry is not None else Geometry.of(problem)
-    _, _, laws, rows, _ = _current(problem, geo)  # a solve tries up to 3 guesses
+    _, _, laws, rows, layouts = _current(problem, geo)  # a solve tries up to 3 guesses
     if laws is None:
         return None
     if scale is None:
         scale = force_scale_of(problem, geo)
-    K, k = problem.n_cases, problem.n_contacts
+    K = problem.n_cases
     groups = _groups(problem.objective, K)
-    out = None if len(groups) == 1 else np.zeros_like(W0)  # one block: its own wrenches
+    if len(groups) == 1:  # one block: its own wrenches
+        lay = layouts.get(0)
+        if lay is None or lay.scale != scale:
+            lay = _layout(problem, geo, laws, groups[0], rows, scale, 0)
+        blk = Block(lay, W0, margin)
+        res = polish_block(blk)
+        if res is None:
+            return None
+        x, n_it, n_rd, r, state, W = res
+        if K == 1:
+            released = (tuple([i for i, st in enumerate(state) if st == 0]),)
+        else:
+            released = _released(state, lay.k, K)
+        return Polished(W, n_it, n_rd, r, released, blk.margin(x))
+    out = np.zeros_like(W0)
     iters = rounds = 0
     worst = 0.0
-    released: list[tuple[int, ...]] = [()] * K
-    s = 1.0
+    per_case: list[tuple[int, ...]] = [()] * K
     for g, cases in enumerate(groups):
         blk = Block(_layout(problem, geo, laws, cases, rows, scale, g), W0, margin)
         res = polish_block(blk)
         if res is None:
             return None
         x, n_it, n_rd, r, state, W = res
-        if out is None:
-            out = W
-        else:
-            out[cases] = W
-        s = blk.margin(x)
+        out[cases] = W
         iters += n_it
         rounds += n_rd
         worst = max(worst, r)
         for c, kk in enumerate(cases):
-            part = state[c * k : (c + 1) * k]
-            released[kk] = tuple(i for i, st in enumerate(part) if st == 0)
-    return Polished(out, iters, rounds, worst, tuple(released), s)
+            part = state[c * blk.layout.k : (c + 1) * blk.layout.k]
+            per_case[kk] = tuple([i for i, st in enumerate(part) if st == 0])
+    return Polished(out, iters, rounds, worst, tuple(per_case), blk.margin(x))
+
+
+def _released(state: list[int], k: int, K: int) -> tuple[tuple[int, ...], ...]:
+    """Per load case of one block of ``K`` cases (``k`` contacts each), the released ones."""
+    return tuple(
+        tuple([i for i, st in enumerate(state[c * k : (c + 1) * k]) if st == 0]) for c in range(K)
+    )

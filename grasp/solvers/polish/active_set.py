@@ -50,32 +50,51 @@ class _Pattern:
     utilisation: the frozen patch's arm is not the exact one); a tipping limit binds when
     the start is within :data:`ACTIVE_GUESS` of it (an ``m_y`` limit: uses
     :data:`TIPPING_Y_GUESS` of it), a linear limit when its slack is below
-    1e-6 of the force scale.
+    1e-6 of the force scale. The same pass makes the first round's masks
+    (:attr:`values`, as :func:`_masks` makes them) and its unknowns :attr:`x` (the start,
+    held unknowns of released contacts zero).
     """
 
     def __init__(self, blk: Block) -> None:
-        x, top = blk.x0_list, blk.top
-        self.state: list[int] = []
-        self.tips: list[bool] = []
-        for cl, off in zip(blk.laws, blk.offsets, strict=True):
+        self.x = x = list(blk.x0_list)
+        lay = blk.layout
+        cut = RELEASE_FRACTION * blk.top
+        self.state = state = []
+        self.tips = tips = []
+        R = [0.0] * blk.N
+        active = []
+        for cl, off, width, torsion in zip(
+            blk.laws, blk.offsets, lay.widths, lay.torsion, strict=True
+        ):
             f = x[off + 2]
             law = cl.law
-            if f <= RELEASE_FRACTION * top:
-                self.state.append(0)
-                self.tips += [False, False] if law.tipping else []
+            if f <= cut:
+                state.append(0)
+                active.append(0.0)
+                if law.tipping:
+                    tips += (False, False)
+                R[off : off + width] = [1.0] * width
+                x[off : off + width] = [0.0] * width
                 continue
-            self.state.append(1)
+            state.append(1)
+            active.append(1.0)
+            if not torsion:
+                R[off + width - 1] = 1.0
+                x[off + width - 1] = 0.0
             if law.tipping:
                 c, g, b = law.params
                 lim_y = c * f**g * f / b
-                self.tips += [
+                tips += (
                     abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f,
                     abs(x[off + 4]) >= TIPPING_Y_GUESS * lim_y,
-                ]
+                )
         self.rows: list[bool] = []
         if blk.h.shape[0]:
             slack = blk.h - blk.C @ blk.x0
             self.rows = (slack <= 1e-6 * blk.check_scale).tolist()
+        #: The first round's masks ``R``, ``a``, ``at``, ``ac`` (the compiled function's
+        #: last inputs).
+        self.values = [*R, *active, *tips, *self.rows]
 
     def key(self) -> tuple:
         return (tuple(self.state), tuple(self.tips), tuple(self.rows))
@@ -104,8 +123,10 @@ def _newton(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator, calls: lis
     """
     err, low, out, head = math.inf, [], None, []
     scale = blk.check_scale
-    pressed = [s != 0 for s in pat.state]
-    errors = ev.out_at["errors"][0]
+    N, fz_at, offsets = blk.N, blk.layout.fz_at, blk.offsets
+    state = pat.state
+    pressed = None if 0 not in state else [s != 0 for s in state]  # None: every one
+    errors = ev.errors_at
     for _ in range(MAX_CALLS):
         if calls[0] == MAX_TOTAL_CALLS:
             return None
@@ -115,21 +136,30 @@ def _newton(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator, calls: lis
         head = ev.head.tolist()
         if not math.isfinite(sum(head)) and not all(map(math.isfinite, head)):
             return None  # (a finite sum: every entry is finite)
-        x = head[: blk.N]
-        fz = [x[off + 2] for off in blk.offsets]
-        fmax = None  # the largest pressed normal force
-        for f, s in zip(fz, pressed, strict=True):
-            if s and (fmax is None or f > fmax):
-                fmax = f
-        if fmax is None or not fmax > 0.0:  # nothing presses: no grasp to certify
-            return None
-        lowest, cut = -1, RELEASE_FRACTION * fmax  # the (first) lowest pressed force below cut
-        for j, (f, s) in enumerate(zip(fz, pressed, strict=True)):
-            if s and f <= cut and (lowest < 0 or f < fz[lowest]):
-                lowest = j
-        if lowest >= 0:
-            low = [lowest]
-            break
+        x = head[:N]
+        fz = x[fz_at] if fz_at is not None else [x[off + 2] for off in offsets]
+        if pressed is None:  # every contact presses (finite forces: min, max and index)
+            fmax = max(fz)
+            if not fmax > 0.0:  # nothing presses: no grasp to certify
+                return None
+            f_low = min(fz)
+            if f_low <= RELEASE_FRACTION * fmax:
+                low = [fz.index(f_low)]  # the first lowest
+                break
+        else:
+            fmax = None  # the largest pressed normal force
+            for f, s in zip(fz, pressed, strict=True):
+                if s and (fmax is None or f > fmax):
+                    fmax = f
+            if fmax is None or not fmax > 0.0:  # nothing presses: no grasp to certify
+                return None
+            lowest, cut = -1, RELEASE_FRACTION * fmax  # the (first) lowest pressed force below cut
+            for j, (f, s) in enumerate(zip(fz, pressed, strict=True)):
+                if s and f <= cut and (lowest < 0 or f < fz[lowest]):
+                    lowest = j
+            if lowest >= 0:
+                low = [lowest]
+                break
         e = head[errors : errors + 5]
         err = max(e[0], e[1] / scale, e[2] / scale, e[3] / scale, e[4] / scale)
         if err <= NEWTON_TOL or err > DIVERGED:
@@ -140,41 +170,27 @@ def _newton(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator, calls: lis
 def _correct(blk: Block, pat: _Pattern, head: list[float], ev: Evaluator, x: list[float]) -> bool:
     """Correct the pattern from the checks (True), or find nothing to correct (False).
 
-    ``head``: the packed output (before the second-order test) as floats.
+    ``head``: the packed output (before the second-order test) as floats. The checks in
+    order (:attr:`~grasp.solvers.polish.newton.Evaluator.checks`, empty ones left out): a
+    negative multiplier frees its limit (friction, tipping, linear), then a violated limit
+    binds (the same order), then a released contact whose reduced cost leaves the dual cone
+    presses again.
     """
-    scale = blk.check_scale
-    at = ev.out_at
-
-    def get(name: str) -> list[float]:
-        s, n = at[name]
-        return head[s : s + n]
-
-    def first(vals: list[float], pick) -> int:  # the first index of the min or max
-        return vals.index(pick(vals))
-
-    # a negative multiplier: that limit is not binding
-    for name, flip in (("sizes", "state"), ("tip_sizes", "tips"), ("row_sizes", "rows")):
-        vals = get(name)
-        if vals and min(vals) < -MULTIPLIER_TOL:
-            w = first(vals, min)
-            if flip == "state":
-                pat.state[w] = 2
-            else:
-                getattr(pat, flip)[w] = False
+    for start, stop, attr, value, negative in ev.checks:
+        vals = head[start:stop]
+        if negative:  # a negative multiplier: that limit is not binding
+            pick = min(vals)
+            hit = pick < -MULTIPLIER_TOL
+        else:  # a violated limit binds
+            pick = max(vals)
+            hit = pick > NEWTON_TOL * blk.check_scale
+        if hit:
+            getattr(pat, attr)[vals.index(pick)] = value
             return True
-    # a violated limit binds
-    for name, flip in (("over", "state"), ("tip_over", "tips"), ("row_over", "rows")):
-        vals = get(name)
-        if vals and max(vals) > NEWTON_TOL * scale:
-            w = first(vals, max)
-            if flip == "state":
-                pat.state[w] = 1
-            else:
-                getattr(pat, flip)[w] = True
-            return True
-    gaps = get("gaps")
+    start, stop = ev.gaps_at
+    gaps = head[start:stop]
     if gaps and max(gaps) > MULTIPLIER_TOL:  # a released contact would rather press
-        w = first(gaps, max)
+        w = gaps.index(max(gaps))
         pat.state[w] = 1
         off = blk.offsets[w]
         x[off + 2] = 0.1 * max([x[o + 2] for o in blk.offsets])
@@ -204,17 +220,18 @@ def polish_block(blk: Block):
     if not blk.top > 0.0:
         return None
     ev = evaluator(blk.key)
-    blk.write(ev)
     pat = _Pattern(blk)
-    x = list(blk.x0_list)
+    blk.write(ev, pat.values)  # the numbers and the first round's masks
+    x = pat.x
     seen = {pat.key()}
     calls = [0]
     for round_ in range(1, MAX_ROUNDS + 1):
         if round_ > 1:
-            if pat.key() in seen:
+            key = pat.key()
+            if key in seen:
                 return None  # the corrections cycle
-            seen.add(pat.key())
-        _masks(blk, pat, x, ev)
+            seen.add(key)
+            _masks(blk, pat, x, ev)
         res = _newton(blk, pat, x, ev, calls)
         if res is None:
             return None
@@ -228,6 +245,6 @@ def polish_block(blk: Block):
             continue
         if not _second_order(blk, out, ev):
             return None
-        W = ev.wrenches.reshape(len(blk.layout.cases), blk.layout.k, 6).copy()
+        W = ev.wrenches.reshape(blk.layout.wshape).copy()
         return x, calls[0] * STEPS_PER_CALL, round_, err * blk.check_scale, pat.state, W
     return None

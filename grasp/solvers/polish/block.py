@@ -318,6 +318,22 @@ class Layout:
         self.ne, self.offsets, self.tcols, self.N = sh.ne, sh.offsets, sh.tcols, sh.N
         self.widths = sh.widths
         self.shape = sh
+        #: Per contact of the block: ``(arm, torsion, zero-force arm, torsion column,
+        #: tipping parameters or None, mu)`` (what :meth:`Block._start` reads).
+        self.per_contact = [
+            (cl.arm, tors, zero, tc, cl.law.params if cl.law.tipping else None, cl.mu)
+            for cl, tors, zero, tc in zip(
+                self.laws, parts.torsion, parts.zero_arm, sh.tcols, strict=True
+            )
+        ]
+        #: The normal forces' entries of the unknowns (a slice when every contact has as
+        #: many unknowns, else None: at ``offsets`` + 2).
+        w = sh.widths[0]
+        self.fz_at = (
+            slice(2, w * len(sh.widths), w) if sh.widths.count(w) == len(sh.widths) else None
+        )
+        #: The shape of the block's wrenches ``(cases, k, 6)``.
+        self.wshape = (len(cases), k, 6)
         self.torsion, self.mu, self.par = parts.torsion, parts.mu, parts.par
         self.zero_arm = parts.zero_arm
         self.S0 = parts.S0
@@ -471,30 +487,28 @@ class Block:
         x: list[float] = []
         self.ebar = ebar = []
         self.kappa = kappa = []
-        for cl, row, torsion, zero, tc in zip(
-            lay.laws, w0, lay.torsion, lay.zero_arm, lay.tcols, strict=True
-        ):
+        for (arm_of, torsion, zero, tc, tip, mu), row in zip(lay.per_contact, w0, strict=True):
             fx, fy, f, mx, my, mz = row
-            arm = cl.arm(f if f > floor else floor) if torsion else 1.0
+            arm = arm_of(f if f > floor else floor) if torsion else 1.0
             e = arm if arm > 0.0 else 1.0
             ebar.append(e)
             kappa.append(zero / e)
             cols[tc] = e
-            x += (fx, fy, f)
-            law = cl.law
-            if law.tipping:
-                fp = max(f, 0.0)
-                c, g, b = law.params
-                x += (math.copysign(min(abs(mx), b * fp), mx) / b,)
-                x += (math.copysign(min(abs(my), c * fp**g * fp), my) / b,)
             t = 0.0
             if torsion and f > 0.0:
-                spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
+                spare = (mu * f) ** 2 - fx * fx - fy * fy
                 if f <= floor:  # the arm at f itself
-                    arm = cl.arm(f)
+                    arm = arm_of(f)
                 limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
                 t = math.copysign(min(abs(mz), limit), mz) / e
-            x.append(t)
+            if tip is None:
+                x += (fx, fy, f, t)
+            else:
+                fp = max(f, 0.0)
+                c, g, b = tip
+                ux = math.copysign(min(abs(mx), b * fp), mx) / b
+                uy = math.copysign(min(abs(my), c * fp**g * fp), my) / b
+                x += (fx, fy, f, ux, uy, t)
         if lay.ne and lay.c_last > 0.0:  # z: the largest normal force
             x.append(self.top)
         elif lay.ne:  # σ = s F: the guess's margin, else the least-squares one
@@ -511,20 +525,27 @@ class Block:
         """The starting point (array)."""
         return np.array(self.x0_list)
 
-    def write(self, ev) -> None:
+    def write(self, ev, masks: list | None = None) -> None:
         """Write the block's numbers into the inputs of ``ev``.
 
         ``ev``: the :class:`~grasp.solvers.polish.newton.Evaluator` of :attr:`key`; the
-        grasp maps, the linear limits and ``Q`` through its views, the rest in one copy.
+        grasp maps, the linear limits and ``Q`` through its views, the rest in one copy;
+        ``masks``: the active-set masks ``R``, ``a``, ``at``, ``ac`` (the inputs after the
+        numbers), written in the same copy if given.
         """
         lay = self.layout
-        np.copyto(ev.G, lay.geo.G)
+        ev.G[...] = lay.geo.G
         if self.h.shape[0]:
             ev.C[...] = self.C
             ev.h[...] = self.h
         if self.Q is not None:
             ev.Q[...] = self.Q
-        ev.numbers[...] = [*lay.head, *self.ebar, *lay.par, *self.kappa, 1e-15 * self.check_scale]
+        numbers = [*lay.head, *self.ebar, *lay.par, *self.kappa, 1e-15 * self.check_scale]
+        if masks is None:
+            ev.numbers[...] = numbers
+        else:
+            numbers += masks
+            ev.tail[...] = numbers
 
     # --- results ----------------------------------------------------------------------
 

@@ -453,6 +453,8 @@ class Evaluator:
         end = self.at["thr"]
         self.numbers = self.inp[self.at["inv_L"][0] : end[0] + end[1]]
         self._pattern = self.at["R"][0]  # R, a, at, ac: the last inputs
+        #: The numbers from ``inv_L`` on and the masks after them (a view to the end).
+        self.tail = self.inp[self.at["inv_L"][0] :]
         #: Where the checks of the packed output begin and the second-order test starts.
         self.test_at = self.out_at["test"][0]
         #: The unknowns' input, the packed output before the second-order test and that
@@ -461,6 +463,27 @@ class Evaluator:
         self.test = self._out[self.test_at : self.test_at + N * N].reshape(N, N)
         w_at, w_n = self.out_at["wrenches"]
         self.wrenches = self._out[w_at : w_at + w_n]
+        #: Where the KKT errors start in the packed output.
+        self.errors_at = self.out_at["errors"][0]
+        #: The active-set checks in the order they are tried, non-empty ones only:
+        #: ``(start, stop, pattern attribute, new value, negative)``; ``negative``: a
+        #: multiplier's size (a negative one frees its limit), else a limit's violation (a
+        #: positive one makes it bind).
+        self.checks: list[tuple[int, int, str, object, bool]] = []
+        for name, attr, value, negative in (
+            ("sizes", "state", 2, True),
+            ("tip_sizes", "tips", False, True),
+            ("row_sizes", "rows", False, True),
+            ("over", "state", 1, False),
+            ("tip_over", "tips", True, False),
+            ("row_over", "rows", True, False),
+        ):
+            at, n = self.out_at[name]
+            if n:
+                self.checks.append((at, at + n, attr, value, negative))
+        at, n = self.out_at["gaps"]
+        #: The released contacts' dual-cone gaps in the packed output (start, stop).
+        self.gaps_at = (at, at + n)
 
     def _view(self, name: str) -> NDArray[np.float64]:
         a, w = self.at[name]
