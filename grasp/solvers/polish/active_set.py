@@ -50,28 +50,68 @@ class _Pattern:
     utilisation: the frozen patch's arm is not the exact one); a tipping limit binds when
     the start is within :data:`ACTIVE_GUESS` of it (an ``m_y`` limit: uses
     :data:`TIPPING_Y_GUESS` of it), a linear limit when its slack is below
-    1e-6 of the force scale. The same pass makes the first round's masks
-    (:attr:`values`, as :func:`_masks` makes them) and its unknowns :attr:`x` (the start,
-    held unknowns of released contacts zero).
+    1e-6 of the force scale. The guess also makes the first round's masks (:attr:`values`,
+    as :func:`_masks` makes them) and unknowns :attr:`x` (the start, held unknowns of
+    released contacts zero): when every contact presses, from the shape's held unknowns
+    (:attr:`~grasp.solvers.polish.block.Shape.held`) without a pass over the contacts
+    (tipping contacts aside).
     """
 
     def __init__(self, blk: Block) -> None:
         self.x = x = list(blk.x0_list)
         lay = blk.layout
         cut = RELEASE_FRACTION * blk.top
-        self.state = state = []
-        self.tips = tips = []
-        R = [0.0] * blk.N
-        active = []
+        fz_at = lay.fz_at
+        fz = x[fz_at] if fz_at is not None else [x[off + 2] for off in blk.offsets]
+        if min(fz) > cut:  # every contact presses (finite forces: the block's top is)
+            n = len(fz)
+            self.state, active, R = [1] * n, [1.0] * n, list(lay.shape.held)
+            # x is zero at the held unknowns already (no torsion: t = 0 in the start)
+            self.tips = tips = []
+            if lay.tips:
+                for cl, off in zip(blk.laws, blk.offsets, strict=True):
+                    if cl.law.tipping:
+                        tips += self._tipping(cl.law.params, x, off)
+        else:
+            self.state, self.tips, R, active = self._some_released(blk, x, cut)
+        self.rows: list[bool] = []
+        if blk.h.shape[0]:
+            slack = blk.h - blk.C @ blk.x0
+            self.rows = (slack <= 1e-6 * blk.check_scale).tolist()
+        #: The first round's masks ``R``, ``a``, ``at``, ``ac`` (the compiled function's
+        #: last inputs).
+        self.values = [*R, *active, *self.tips, *self.rows]
+
+    def key(self) -> tuple:
+        return (tuple(self.state), tuple(self.tips), tuple(self.rows))
+
+    @staticmethod
+    def _tipping(params, x: list[float], off: int) -> tuple[bool, bool]:
+        """A pressed tipping contact's two flags: ``|u_x|`` and ``|u_y|`` near their limits."""
+        f = x[off + 2]
+        c, g, b = params
+        lim_y = c * f**g * f / b
+        return (
+            abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f,
+            abs(x[off + 4]) >= TIPPING_Y_GUESS * lim_y,
+        )
+
+    @classmethod
+    def _some_released(cls, blk: Block, x: list[float], cut: float) -> tuple:
+        """``(state, tips, R, a)`` when a contact presses at most ``cut`` (released).
+
+        Held unknowns of released contacts are set to zero in ``x``.
+        """
+        lay = blk.layout
+        state, tips, R, active = [], [], [0.0] * blk.N, []
         for cl, off, width, torsion in zip(
             blk.laws, blk.offsets, lay.widths, lay.torsion, strict=True
         ):
-            f = x[off + 2]
-            law = cl.law
-            if f <= cut:
+            tipping = cl.law.tipping
+            if x[off + 2] <= cut:
                 state.append(0)
                 active.append(0.0)
-                if law.tipping:
+                if tipping:
                     tips += (False, False)
                 R[off : off + width] = [1.0] * width
                 x[off : off + width] = [0.0] * width
@@ -81,23 +121,9 @@ class _Pattern:
             if not torsion:
                 R[off + width - 1] = 1.0
                 x[off + width - 1] = 0.0
-            if law.tipping:
-                c, g, b = law.params
-                lim_y = c * f**g * f / b
-                tips += (
-                    abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f,
-                    abs(x[off + 4]) >= TIPPING_Y_GUESS * lim_y,
-                )
-        self.rows: list[bool] = []
-        if blk.h.shape[0]:
-            slack = blk.h - blk.C @ blk.x0
-            self.rows = (slack <= 1e-6 * blk.check_scale).tolist()
-        #: The first round's masks ``R``, ``a``, ``at``, ``ac`` (the compiled function's
-        #: last inputs).
-        self.values = [*R, *active, *tips, *self.rows]
-
-    def key(self) -> tuple:
-        return (tuple(self.state), tuple(self.tips), tuple(self.rows))
+            if tipping:
+                tips += cls._tipping(cl.law.params, x, off)
+        return state, tips, R, active
 
 
 def _masks(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator) -> None:

@@ -174,6 +174,10 @@ class Shape:
         c: The linear objective's gradient (read-only; zero for ``min_joint_effort``).
         c_list: ``c`` as floats.
         no_rows, no_limits: The empty linear limits ``C0`` (0 × N) and ``h0`` (read-only).
+        held: The unknowns held at zero when every contact presses (floats, 1 at the
+            torsion unknown of a contact without torsion; a copy is the mask ``R``).
+        fz_at: The normal forces' entries of the unknowns: a slice when every contact has
+            as many unknowns, else None (at ``offsets`` + 2).
     """
 
     offsets: list[int]
@@ -187,6 +191,8 @@ class Shape:
     c_list: list[float]
     no_rows: NDArray[np.float64]
     no_limits: NDArray[np.float64]
+    held: list[float]
+    fz_at: slice | None
 
 
 @functools.lru_cache(maxsize=256)
@@ -225,7 +231,15 @@ def shape_of(kinds: tuple[tuple[bool, bool], ...], objective: str) -> Shape:
     for a in (S, c, no_rows, no_limits):
         a.flags.writeable = False
     widths = [6 if tipping else 4 for tipping, _ in kinds]
-    return Shape(offsets, tcols, widths, N, ne, S, tips, c, c.tolist(), no_rows, no_limits)
+    held = [0.0] * N
+    for (_, torsion), tc in zip(kinds, tcols, strict=True):
+        if not torsion:
+            held[tc] = 1.0
+    w = widths[0] if widths else 4
+    fz_at = slice(2, w * nb, w) if widths.count(w) == nb else None
+    return Shape(
+        offsets, tcols, widths, N, ne, S, tips, c, c.tolist(), no_rows, no_limits, held, fz_at
+    )
 
 
 class Parts(NamedTuple):
@@ -318,20 +332,7 @@ class Layout:
         self.ne, self.offsets, self.tcols, self.N = sh.ne, sh.offsets, sh.tcols, sh.N
         self.widths = sh.widths
         self.shape = sh
-        #: Per contact of the block: ``(arm, torsion, zero-force arm, torsion column,
-        #: tipping parameters or None, mu)`` (what :meth:`Block._start` reads).
-        self.per_contact = [
-            (cl.arm, tors, zero, tc, cl.law.params if cl.law.tipping else None, cl.mu)
-            for cl, tors, zero, tc in zip(
-                self.laws, parts.torsion, parts.zero_arm, sh.tcols, strict=True
-            )
-        ]
-        #: The normal forces' entries of the unknowns (a slice when every contact has as
-        #: many unknowns, else None: at ``offsets`` + 2).
-        w = sh.widths[0]
-        self.fz_at = (
-            slice(2, w * len(sh.widths), w) if sh.widths.count(w) == len(sh.widths) else None
-        )
+        self.fz_at = sh.fz_at  # the normal forces' entries of the unknowns
         #: The shape of the block's wrenches ``(cases, k, 6)``.
         self.wshape = (len(cases), k, 6)
         self.torsion, self.mu, self.par = parts.torsion, parts.mu, parts.par
@@ -487,25 +488,28 @@ class Block:
         x: list[float] = []
         self.ebar = ebar = []
         self.kappa = kappa = []
-        for (arm_of, torsion, zero, tc, tip, mu), row in zip(lay.per_contact, w0, strict=True):
+        for cl, row, torsion, zero, tc in zip(
+            lay.laws, w0, lay.torsion, lay.zero_arm, lay.tcols, strict=True
+        ):
             fx, fy, f, mx, my, mz = row
-            arm = arm_of(f if f > floor else floor) if torsion else 1.0
+            arm = cl.arm(f if f > floor else floor) if torsion else 1.0
             e = arm if arm > 0.0 else 1.0
             ebar.append(e)
             kappa.append(zero / e)
             cols[tc] = e
             t = 0.0
             if torsion and f > 0.0:
-                spare = (mu * f) ** 2 - fx * fx - fy * fy
+                spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
                 if f <= floor:  # the arm at f itself
-                    arm = arm_of(f)
+                    arm = cl.arm(f)
                 limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
                 t = math.copysign(min(abs(mz), limit), mz) / e
-            if tip is None:
+            law = cl.law
+            if not law.tipping:
                 x += (fx, fy, f, t)
             else:
                 fp = max(f, 0.0)
-                c, g, b = tip
+                c, g, b = law.params
                 ux = math.copysign(min(abs(mx), b * fp), mx) / b
                 uy = math.copysign(min(abs(my), c * fp**g * fp), my) / b
                 x += (fx, fy, f, ux, uy, t)
