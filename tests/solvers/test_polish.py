@@ -426,3 +426,52 @@ def test_compiled_equilibrium_rows_are_the_numpy_rows(objective):
                 np.testing.assert_allclose(
                     eq[6 * c : 6 * c + 6], rs * res, rtol=0, atol=1e-12 * scale
                 )
+
+
+@pytest.mark.parametrize("released", [False, True])
+def test_first_guess_masks_are_the_general_masks(released):
+    """The first guess's masks and unknowns (``_Pattern.values``, ``_Pattern.x``: from the
+    shape's held unknowns when every contact presses) are exactly what ``_masks`` writes
+    for its pattern, with and without a released contact; point, fixed-patch, power-law
+    and hemicylinder contacts. The checks' table lists the non-empty check outputs in the
+    order they are tried."""
+    from pathlib import Path
+
+    from grasp.grasping.build import load_problem
+    from grasp.solvers.conic import force_scale_of
+    from grasp.solvers.polish import active_set, newton
+    from grasp.solvers.polish.block import Block, Layout, _linear_rows, contact_laws
+
+    root = Path(__file__).resolve().parents[2] / "problems"
+    problems = [
+        _sphere_grasp(5, ("point", "fixed_patch", "power_law", "power_law")),
+        load_problem(root / "tripod-hemicylinder.toml"),
+    ]
+    rng = np.random.default_rng(3)
+    for p in problems:
+        geo = Geometry.of(p)
+        laws = contact_laws(p)
+        lay = Layout(p, geo, laws, [0], _linear_rows(p), force_scale_of(p, geo))
+        W0 = rng.normal(size=(1, p.n_contacts, 6)) * 0.1
+        W0[..., 2] = rng.uniform(0.5, 3.0, size=(1, p.n_contacts))
+        if released:
+            W0[0, 1, 2] = 1e-6  # below RELEASE_FRACTION of the largest
+        blk = Block(lay, W0, None)
+        pat = active_set._Pattern(blk)
+        assert (0 in pat.state) == released
+        ev = newton.Evaluator(lay.key)
+        x = list(blk.x0_list)
+        active_set._masks(blk, pat, x, ev)
+        assert ev.inp[ev._pattern :].tolist() == [float(v) for v in pat.values]
+        assert x == pat.x
+        held = sum(
+            w if st == 0 else (0 if tors else 1)
+            for w, st, tors in zip(lay.widths, pat.state, lay.torsion, strict=True)
+        )
+        assert sum(pat.values[: lay.N]) == held  # released: all its unknowns; no torsion: t
+        names = ("sizes", "tip_sizes", "row_sizes", "over", "tip_over", "row_over")
+        want = [ev.out_at[n] for n in names if ev.out_at[n][1]]
+        assert [(a, b - a) for a, b, *_ in ev.checks] == want
+        fz = [x[off + 2] for off in lay.offsets]
+        if lay.fz_at is not None:
+            assert x[lay.fz_at] == fz
