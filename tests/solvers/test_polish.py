@@ -475,3 +475,30 @@ def test_first_guess_masks_are_the_general_masks(released):
         fz = [x[off + 2] for off in lay.offsets]
         if lay.fz_at is not None:
             assert x[lay.fz_at] == fz
+
+
+def test_float_arm_is_the_formulations_arm():
+    """``ContactLaw.arm`` (the polish's start): bit for bit ``float(polish_arm(form, f,
+    params))`` of the contact's formulation at float forces, for power-law and fixed-patch
+    laws (written directly) and hemicylinders (their own ``polish_arm``)."""
+    from pathlib import Path
+
+    from grasp.grasping.build import load_problem
+    from grasp.solvers.polish.block import contact_laws
+
+    root = Path(__file__).resolve().parents[2] / "problems"
+    p = _sphere_grasp(2, ("fixed_patch", "fixed_patch", "power_law", "power_law"))
+    laws = contact_laws(p) + contact_laws(load_problem(root / "tripod-hemicylinder.toml"))
+    forces = [1e-9, 3e-4, 0.37, 1.0, 2.5, 41.0]
+    checked = 0
+    for cl in laws:
+        form, law = cl.formulation, cl.law
+        for f in forces:
+            want = float(form.polish_arm(law.form, f, law.params))
+            assert form.polish_arm_of_float(law.form, law.params)(f) == want
+            if form.polish_arm_is_cheap:
+                assert cl.arm(f) == want
+                checked += 1
+            else:  # the model's own arm (a Gauss rule), to round-off
+                assert cl.arm(f) == pytest.approx(want, rel=1e-12)
+    assert checked == 4 * len(forces)

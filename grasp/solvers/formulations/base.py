@@ -175,6 +175,19 @@ class Formulation:
         """The symbolic torsion arm ``e(f)`` [m] of :meth:`polish_law`'s ``form``."""
         return params[0] * f ** params[1]
 
+    def polish_arm_of_float(self, form: str, params: Any) -> Any:
+        """:meth:`polish_arm` as a callable of a float force ``f`` > 0 [N], a float [m].
+
+        The same numbers as ``float(polish_arm(form, f, params))``; a subclass that
+        overrides :meth:`polish_arm` gets that call (this default writes the power law's
+        ``coefficient f^γ`` directly, for the polish's start).
+        """
+        if type(self).polish_arm is not Formulation.polish_arm:
+            arm = self.polish_arm
+            return lambda f: float(arm(form, f, params))
+        c, g = float(params[0]), float(params[1])
+        return lambda f: c * f**g
+
     def polish_arm_derivatives(self, form: str, f: Any, params: Any) -> tuple[Any, Any, Any]:
         """``(e, de/df, d²e/df²)`` at ``f`` (symbolic; by CasADi's AD of :meth:`polish_arm`)."""
         import casadi as ca

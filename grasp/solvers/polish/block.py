@@ -96,8 +96,7 @@ def _law_of(m) -> ContactLaw | None:
 def _arm_of(form: Formulation, law: PolishLaw, m) -> Callable[[float], float]:
     """``ContactLaw.arm``: the torsion arm [m] at ``f`` > 0 [N] (the law's own when cheap)."""
     if form.polish_arm_is_cheap:
-        arm, shape, params = form.polish_arm, law.form, law.params
-        return lambda f: float(arm(shape, f, params))
+        return form.polish_arm_of_float(law.form, law.params)
     torsion_arm = m.torsion_arm
     return lambda f: float(torsion_arm(f))
 
@@ -492,18 +491,21 @@ class Block:
             lay.laws, w0, lay.torsion, lay.zero_arm, lay.tcols, strict=True
         ):
             fx, fy, f, mx, my, mz = row
-            arm = cl.arm(f if f > floor else floor) if torsion else 1.0
-            e = arm if arm > 0.0 else 1.0
+            t = 0.0
+            if torsion:
+                arm = cl.arm(f if f > floor else floor)
+                e = arm if arm > 0.0 else 1.0
+                cols[tc] = e
+                if f > 0.0:
+                    spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
+                    if f <= floor:  # the arm at f itself
+                        arm = cl.arm(f)
+                    limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
+                    t = math.copysign(min(abs(mz), limit), mz) / e
+            else:
+                e = 1.0
             ebar.append(e)
             kappa.append(zero / e)
-            cols[tc] = e
-            t = 0.0
-            if torsion and f > 0.0:
-                spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
-                if f <= floor:  # the arm at f itself
-                    arm = cl.arm(f)
-                limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
-                t = math.copysign(min(abs(mz), limit), mz) / e
             law = cl.law
             if not law.tipping:
                 x += (fx, fy, f, t)
