@@ -52,28 +52,35 @@ class _Pattern:
     :data:`TIPPING_Y_GUESS` of it), a linear limit when its slack is below
     1e-6 of the force scale. The guess also makes the first round's masks (:attr:`values`,
     as :func:`_masks` makes them) and unknowns :attr:`x` (the start, held unknowns of
-    released contacts zero): when every contact presses, from the shape's held unknowns
-    (:attr:`~grasp.solvers.polish.block.Shape.held`) without a pass over the contacts
-    (tipping contacts aside).
+    released contacts zero): from the shape's held unknowns when every contact presses
+    (:attr:`~grasp.solvers.polish.block.Shape.held`), then the released contacts' own
+    (no pass over the pressed contacts, tipping ones aside).
     """
 
     def __init__(self, blk: Block) -> None:
         self.x = x = list(blk.x0_list)
         lay = blk.layout
         cut = RELEASE_FRACTION * blk.top
-        fz_at = lay.fz_at
-        fz = x[fz_at] if fz_at is not None else [x[off + 2] for off in blk.offsets]
-        if min(fz) > cut:  # every contact presses (finite forces: the block's top is)
-            n = len(fz)
-            self.state, active, R = [1] * n, [1.0] * n, list(lay.shape.held)
-            # x is zero at the held unknowns already (no torsion: t = 0 in the start)
-            self.tips = tips = []
-            if lay.tips:
-                for cl, off in zip(blk.laws, blk.offsets, strict=True):
-                    if cl.law.tipping:
-                        tips += self._tipping(cl.law.params, x, off)
-        else:
-            self.state, self.tips, R, active = self._some_released(blk, x, cut)
+        fz_at, offsets = lay.fz_at, blk.offsets
+        fz = x[fz_at] if fz_at is not None else [x[off + 2] for off in offsets]
+        n = len(fz)
+        # every contact pressing: held are the torsion unknowns of contacts without torsion
+        # (zero in the start already); then the released ones (finite forces: the block's
+        # top is) hold all their unknowns at zero
+        state, active, R = [1] * n, [1.0] * n, list(lay.shape.held)
+        self.state = state
+        if min(fz) <= cut:
+            for j, f in enumerate(fz):
+                if f <= cut:
+                    state[j], active[j] = 0, 0.0
+                    off, width = offsets[j], lay.widths[j]
+                    R[off : off + width] = [1.0] * width
+                    x[off : off + width] = [0.0] * width
+        self.tips = tips = []
+        if lay.tips:  # per tipping contact, released: not binding
+            for cl, off, st in zip(blk.laws, offsets, state, strict=True):
+                if cl.law.tipping:
+                    tips += self._tipping(cl.law.params, x, off) if st else (False, False)
         self.rows: list[bool] = []
         if blk.h.shape[0]:
             slack = blk.h - blk.C @ blk.x0
@@ -95,35 +102,6 @@ class _Pattern:
             abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f,
             abs(x[off + 4]) >= TIPPING_Y_GUESS * lim_y,
         )
-
-    @classmethod
-    def _some_released(cls, blk: Block, x: list[float], cut: float) -> tuple:
-        """``(state, tips, R, a)`` when a contact presses at most ``cut`` (released).
-
-        Held unknowns of released contacts are set to zero in ``x``.
-        """
-        lay = blk.layout
-        state, tips, R, active = [], [], [0.0] * blk.N, []
-        for cl, off, width, torsion in zip(
-            blk.laws, blk.offsets, lay.widths, lay.torsion, strict=True
-        ):
-            tipping = cl.law.tipping
-            if x[off + 2] <= cut:
-                state.append(0)
-                active.append(0.0)
-                if tipping:
-                    tips += (False, False)
-                R[off : off + width] = [1.0] * width
-                x[off : off + width] = [0.0] * width
-                continue
-            state.append(1)
-            active.append(1.0)
-            if not torsion:
-                R[off + width - 1] = 1.0
-                x[off + width - 1] = 0.0
-            if tipping:
-                tips += cls._tipping(cl.law.params, x, off)
-        return state, tips, R, active
 
 
 def _masks(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator) -> None:
