@@ -209,9 +209,10 @@ def _second_order(blk: Block, out, ev: Evaluator) -> bool:
     """``H + ρ A_sᵀA_s`` positive definite on the free unknowns (Cholesky).
 
     ``A_s``: the equilibrium rows and the strongly active limits (the compiled function
-    makes the matrix).
+    makes the matrix). LAPACK factors the lower triangle of ``ev.test`` (the matrix's
+    transpose, Fortran order) in place: the factor overwrites it in the output.
     """
-    _, info = lapack.dpotrf(ev.test, lower=1)
+    _, info = lapack.dpotrf(ev.test, lower=1, overwrite_a=1)
     return info == 0
 
 

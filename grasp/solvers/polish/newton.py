@@ -183,7 +183,7 @@ def output_layout(key: tuple) -> dict[str, tuple[int, int]]:
         ("tip_over", 2 * nt),
         ("row_sizes", p),
         ("row_over", p),
-        ("test", N * N),  # H + ρ A_sᵀA_s (+ identity on held unknowns), column-major
+        ("test", N * N),  # H + ρ A_sᵀA_s (+ identity on held unknowns), row-major
         ("wrenches", 6 * k),  # the local wrenches of x (wrench_entries)
     ]
     out, at = {}, 0
@@ -394,7 +394,7 @@ class _Sym:
             self.Rz * ca.vertcat(*gaps) - (1.0 - self.Rz),
             *tips,
             *rows,
-            ca.vec(ca.densify(test)),
+            ca.vec(ca.densify(test.T)),  # column by column of the transpose (Evaluator.test)
             wrench_entries(self.key, x, self.part),
         ]
         return ca.Function("final", [self.u, self.P, self.arm, self.E_in], [ca.vertcat(*body)])
@@ -458,9 +458,10 @@ class Evaluator:
         #: Where the checks of the packed output begin and the second-order test starts.
         self.test_at = self.out_at["test"][0]
         #: The unknowns' input, the packed output before the second-order test and that
-        #: test's matrix (N × N; column-major, so this view is its transpose) (views).
+        #: test's matrix (N × N; the output is its transpose column by column, so this
+        #: Fortran-order view is the transpose, as LAPACK reads it in place) (views).
         self.x, self.head = self._view("x"), self._out[: self.test_at]
-        self.test = self._out[self.test_at : self.test_at + N * N].reshape(N, N)
+        self.test = self._out[self.test_at : self.test_at + N * N].reshape(N, N).T
         w_at, w_n = self.out_at["wrenches"]
         self.wrenches = self._out[w_at : w_at + w_n]
         #: Where the KKT errors start in the packed output.
