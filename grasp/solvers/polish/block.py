@@ -96,8 +96,7 @@ def _law_of(m) -> ContactLaw | None:
 def _arm_of(form: Formulation, law: PolishLaw, m) -> Callable[[float], float]:
     """``ContactLaw.arm``: the torsion arm [m] at ``f`` > 0 [N] (the law's own when cheap)."""
     if form.polish_arm_is_cheap:
-        arm, shape, params = form.polish_arm, law.form, law.params
-        return lambda f: float(arm(shape, f, params))
+        return form.polish_arm_of_float(law.form, law.params)
     torsion_arm = m.torsion_arm
     return lambda f: float(torsion_arm(f))
 
@@ -174,6 +173,10 @@ class Shape:
         c: The linear objective's gradient (read-only; zero for ``min_joint_effort``).
         c_list: ``c`` as floats.
         no_rows, no_limits: The empty linear limits ``C0`` (0 × N) and ``h0`` (read-only).
+        held: The unknowns held at zero when every contact presses (floats, 1 at the
+            torsion unknown of a contact without torsion; a copy is the mask ``R``).
+        fz_at: The normal forces' entries of the unknowns: a slice when every contact has
+            as many unknowns, else None (at ``offsets`` + 2).
     """
 
     offsets: list[int]
@@ -187,6 +190,8 @@ class Shape:
     c_list: list[float]
     no_rows: NDArray[np.float64]
     no_limits: NDArray[np.float64]
+    held: list[float]
+    fz_at: slice | None
 
 
 @functools.lru_cache(maxsize=256)
@@ -225,7 +230,15 @@ def shape_of(kinds: tuple[tuple[bool, bool], ...], objective: str) -> Shape:
     for a in (S, c, no_rows, no_limits):
         a.flags.writeable = False
     widths = [6 if tipping else 4 for tipping, _ in kinds]
-    return Shape(offsets, tcols, widths, N, ne, S, tips, c, c.tolist(), no_rows, no_limits)
+    held = [0.0] * N
+    for (_, torsion), tc in zip(kinds, tcols, strict=True):
+        if not torsion:
+            held[tc] = 1.0
+    w = widths[0] if widths else 4
+    fz_at = slice(2, w * nb, w) if widths.count(w) == nb else None
+    return Shape(
+        offsets, tcols, widths, N, ne, S, tips, c, c.tolist(), no_rows, no_limits, held, fz_at
+    )
 
 
 class Parts(NamedTuple):
@@ -318,6 +331,9 @@ class Layout:
         self.ne, self.offsets, self.tcols, self.N = sh.ne, sh.offsets, sh.tcols, sh.N
         self.widths = sh.widths
         self.shape = sh
+        self.fz_at = sh.fz_at  # the normal forces' entries of the unknowns
+        #: The shape of the block's wrenches ``(cases, k, 6)``.
+        self.wshape = (len(cases), k, 6)
         self.torsion, self.mu, self.par = parts.torsion, parts.mu, parts.par
         self.zero_arm = parts.zero_arm
         self.S0 = parts.S0
@@ -475,26 +491,30 @@ class Block:
             lay.laws, w0, lay.torsion, lay.zero_arm, lay.tcols, strict=True
         ):
             fx, fy, f, mx, my, mz = row
-            arm = cl.arm(f if f > floor else floor) if torsion else 1.0
-            e = arm if arm > 0.0 else 1.0
+            t = 0.0
+            if torsion:
+                arm = cl.arm(f if f > floor else floor)
+                e = arm if arm > 0.0 else 1.0
+                cols[tc] = e
+                if f > 0.0:
+                    spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
+                    if f <= floor:  # the arm at f itself
+                        arm = cl.arm(f)
+                    limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
+                    t = math.copysign(min(abs(mz), limit), mz) / e
+            else:
+                e = 1.0
             ebar.append(e)
             kappa.append(zero / e)
-            cols[tc] = e
-            x += (fx, fy, f)
             law = cl.law
-            if law.tipping:
+            if not law.tipping:
+                x += (fx, fy, f, t)
+            else:
                 fp = max(f, 0.0)
                 c, g, b = law.params
-                x += (math.copysign(min(abs(mx), b * fp), mx) / b,)
-                x += (math.copysign(min(abs(my), c * fp**g * fp), my) / b,)
-            t = 0.0
-            if torsion and f > 0.0:
-                spare = (cl.mu * f) ** 2 - fx * fx - fy * fy
-                if f <= floor:  # the arm at f itself
-                    arm = cl.arm(f)
-                limit = math.sqrt(spare) * arm if spare > 0.0 else 0.0
-                t = math.copysign(min(abs(mz), limit), mz) / e
-            x.append(t)
+                ux = math.copysign(min(abs(mx), b * fp), mx) / b
+                uy = math.copysign(min(abs(my), c * fp**g * fp), my) / b
+                x += (fx, fy, f, ux, uy, t)
         if lay.ne and lay.c_last > 0.0:  # z: the largest normal force
             x.append(self.top)
         elif lay.ne:  # σ = s F: the guess's margin, else the least-squares one
@@ -511,20 +531,27 @@ class Block:
         """The starting point (array)."""
         return np.array(self.x0_list)
 
-    def write(self, ev) -> None:
+    def write(self, ev, masks: list | None = None) -> None:
         """Write the block's numbers into the inputs of ``ev``.
 
         ``ev``: the :class:`~grasp.solvers.polish.newton.Evaluator` of :attr:`key`; the
-        grasp maps, the linear limits and ``Q`` through its views, the rest in one copy.
+        grasp maps, the linear limits and ``Q`` through its views, the rest in one copy;
+        ``masks``: the active-set masks ``R``, ``a``, ``at``, ``ac`` (the inputs after the
+        numbers), written in the same copy if given.
         """
         lay = self.layout
-        np.copyto(ev.G, lay.geo.G)
+        ev.G[...] = lay.geo.G
         if self.h.shape[0]:
             ev.C[...] = self.C
             ev.h[...] = self.h
         if self.Q is not None:
             ev.Q[...] = self.Q
-        ev.numbers[...] = [*lay.head, *self.ebar, *lay.par, *self.kappa, 1e-15 * self.check_scale]
+        numbers = [*lay.head, *self.ebar, *lay.par, *self.kappa, 1e-15 * self.check_scale]
+        if masks is None:
+            ev.numbers[...] = numbers
+        else:
+            numbers += masks
+            ev.tail[...] = numbers
 
     # --- results ----------------------------------------------------------------------
 

@@ -183,7 +183,7 @@ def output_layout(key: tuple) -> dict[str, tuple[int, int]]:
         ("tip_over", 2 * nt),
         ("row_sizes", p),
         ("row_over", p),
-        ("test", N * N),  # H + ρ A_sᵀA_s (+ identity on held unknowns), column-major
+        ("test", N * N),  # H + ρ A_sᵀA_s (+ identity on held unknowns), row-major
         ("wrenches", 6 * k),  # the local wrenches of x (wrench_entries)
     ]
     out, at = {}, 0
@@ -394,7 +394,7 @@ class _Sym:
             self.Rz * ca.vertcat(*gaps) - (1.0 - self.Rz),
             *tips,
             *rows,
-            ca.vec(ca.densify(test)),
+            ca.vec(ca.densify(test.T)),  # column by column of the transpose (Evaluator.test)
             wrench_entries(self.key, x, self.part),
         ]
         return ca.Function("final", [self.u, self.P, self.arm, self.E_in], [ca.vertcat(*body)])
@@ -453,14 +453,38 @@ class Evaluator:
         end = self.at["thr"]
         self.numbers = self.inp[self.at["inv_L"][0] : end[0] + end[1]]
         self._pattern = self.at["R"][0]  # R, a, at, ac: the last inputs
+        #: The numbers from ``inv_L`` on and the masks after them (a view to the end).
+        self.tail = self.inp[self.at["inv_L"][0] :]
         #: Where the checks of the packed output begin and the second-order test starts.
         self.test_at = self.out_at["test"][0]
         #: The unknowns' input, the packed output before the second-order test and that
-        #: test's matrix (N × N; column-major, so this view is its transpose) (views).
+        #: test's matrix (N × N; the output is its transpose column by column, so this
+        #: Fortran-order view is the transpose, as LAPACK reads it in place) (views).
         self.x, self.head = self._view("x"), self._out[: self.test_at]
-        self.test = self._out[self.test_at : self.test_at + N * N].reshape(N, N)
+        self.test = self._out[self.test_at : self.test_at + N * N].reshape(N, N).T
         w_at, w_n = self.out_at["wrenches"]
         self.wrenches = self._out[w_at : w_at + w_n]
+        #: Where the KKT errors start in the packed output.
+        self.errors_at = self.out_at["errors"][0]
+        #: The active-set checks in the order they are tried, non-empty ones only:
+        #: ``(start, stop, pattern attribute, new value, negative)``; ``negative``: a
+        #: multiplier's size (a negative one frees its limit), else a limit's violation (a
+        #: positive one makes it bind).
+        self.checks: list[tuple[int, int, str, object, bool]] = []
+        for name, attr, value, negative in (
+            ("sizes", "state", 2, True),
+            ("tip_sizes", "tips", False, True),
+            ("row_sizes", "rows", False, True),
+            ("over", "state", 1, False),
+            ("tip_over", "tips", True, False),
+            ("row_over", "rows", True, False),
+        ):
+            at, n = self.out_at[name]
+            if n:
+                self.checks.append((at, at + n, attr, value, negative))
+        at, n = self.out_at["gaps"]
+        #: The released contacts' dual-cone gaps in the packed output (start, stop).
+        self.gaps_at = (at, at + n)
 
     def _view(self, name: str) -> NDArray[np.float64]:
         a, w = self.at[name]
