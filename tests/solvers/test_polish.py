@@ -311,28 +311,35 @@ def test_arrays_changed_in_place_get_fresh_rows(objective):
         assert abs(again.objective - first.objective) > 1e-6 * abs(first.objective)
 
 
+def _mixed_kinds(objective: str):
+    """Problems with point, fixed-patch, power-law (two load cases) and hemicylinder
+    contacts for ``objective``, and the budget ``max_margin`` needs (else None)."""
+    from pathlib import Path
+
+    from grasp.grasping.build import load_problem
+
+    root = Path(__file__).resolve().parents[2] / "problems"
+    problems = [
+        _sphere_grasp(3, ("point", "fixed_patch", "power_law", "power_law"), cases=2),
+        load_problem(root / "tripod-hemicylinder.toml"),
+    ]
+    return problems, 40.0 if objective == "max_margin" else None
+
+
 @pytest.mark.parametrize("objective", ["min_normal_force", "min_max_normal_force", "max_margin"])
 def test_block_wrenches_are_the_selection_products(objective):
     """The compiled function's wrenches (``newton.wrench_entries``, element by element) are
     ``S0 (ē x)`` with round-off entries set to zero, bit for bit; point, fixed-patch,
     power-law and hemicylinder contacts, one or two load cases. The laws' parts are shared
     by layouts of the same laws and objective, not across objectives."""
-    from pathlib import Path
-
     import casadi as ca
 
-    from grasp.grasping.build import load_problem
     from grasp.solvers.conic import force_scale_of
     from grasp.solvers.polish import newton
     from grasp.solvers.polish.block import Block, Layout, _linear_rows, contact_laws
 
     rng = np.random.default_rng(7)
-    root = Path(__file__).resolve().parents[2] / "problems"
-    problems = [
-        _sphere_grasp(3, ("point", "fixed_patch", "power_law", "power_law"), cases=2),
-        load_problem(root / "tripod-hemicylinder.toml"),
-    ]
-    budget = 40.0 if objective == "max_margin" else None
+    problems, budget = _mixed_kinds(objective)
     tipping = 0
     for p in problems:
         p = dataclasses.replace(p, objective=objective, normal_force_budget=budget)
@@ -377,22 +384,14 @@ def test_compiled_equilibrium_rows_are_the_numpy_rows(objective):
     rows ``Layout.equilibrium()`` times ``ē``, and ``E x − d`` is the equilibrium residual
     ``Σ_i G_i w_i + s w_k (+ w_fixed)`` of the unknowns' wrenches, moment rows over ``L``;
     point, fixed-patch, power-law and hemicylinder contacts, one or two load cases."""
-    from pathlib import Path
-
     import casadi as ca
 
-    from grasp.grasping.build import load_problem
     from grasp.solvers.conic import force_scale_of
     from grasp.solvers.polish import newton
     from grasp.solvers.polish.block import Block, Layout, _linear_rows, contact_laws
 
     rng = np.random.default_rng(11)
-    root = Path(__file__).resolve().parents[2] / "problems"
-    problems = [
-        _sphere_grasp(3, ("point", "fixed_patch", "power_law", "power_law"), cases=2),
-        load_problem(root / "tripod-hemicylinder.toml"),
-    ]
-    budget = 40.0 if objective == "max_margin" else None
+    problems, budget = _mixed_kinds(objective)
     for p in problems:
         p = dataclasses.replace(p, objective=objective, normal_force_budget=budget)
         geo = Geometry.of(p)
