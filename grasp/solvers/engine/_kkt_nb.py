@@ -262,26 +262,42 @@ def _second_order_range(X, Gc, mu, C, gam, tor, REL, ACT, k, penalty, out, b0, b
         # constraint rows: equilibrium, fixed components, active limit surfaces
         nrow = 0
         for r in range(6):
-            for c in range(n4):
-                A[nrow, c] = J[n4 + r, c]
-            nrow += 1
+            nrow = copy_row(A, nrow, J, n4 + r, n4)
         hmax = 0.0
         for i in range(k):
             for a in range(4):
-                row = 4 * i + a
                 fixed = rel[i] or (a == 3 and not tor[i])
-                for c in range(n4):
-                    M[row, c] = 0.0 if fixed else J[row, c]
-                    hmax = max(hmax, abs(M[row, c]))
-                if fixed:
-                    for c in range(n4):
-                        A[nrow, c] = J[row, c]
-                    nrow += 1
+                nrow, hmax = hessian_row(M, A, nrow, J, 4 * i + a, n4, fixed, hmax)
             if act[i]:
-                for c in range(n4):
-                    A[nrow, c] = J[n4 + 6 + i, c]
-                nrow += 1
+                nrow = copy_row(A, nrow, J, n4 + 6 + i, n4)
         out[b] = penalised_definite(M, A, nrow, n4, hmax, penalty, L)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def copy_row(A, nrow, J, src, n):
+    """Row ``src`` of ``J`` (its first ``n`` columns) as row ``nrow`` of ``A``; ``nrow + 1``.
+
+    The second-order tests' constraint rows (:func:`penalised_definite`): equilibrium and
+    active limits, in the power-law and hemicylinder kernels alike.
+    """
+    for c in range(n):
+        A[nrow, c] = J[src, c]
+    return nrow + 1
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def hessian_row(M, A, nrow, J, row, n, fixed, hmax):
+    """Row ``row`` of the Hessian into ``M``; ``(nrow, hmax)`` updated.
+
+    A ``fixed`` component's row is zero and its gradient becomes a constraint row of ``A``;
+    ``hmax``: ``M``'s largest entry so far.
+    """
+    for c in range(n):
+        M[row, c] = 0.0 if fixed else J[row, c]
+        hmax = max(hmax, abs(M[row, c]))
+    if fixed:
+        nrow = copy_row(A, nrow, J, row, n)
+    return nrow, hmax
 
 
 @njit(cache=True, error_model="numpy")

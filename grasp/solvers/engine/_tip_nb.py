@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from grasp.solvers.engine._kkt_nb import newton_update, penalised_definite
+from grasp.solvers.engine._kkt_nb import copy_row, hessian_row, newton_update, penalised_definite
 
 
 @njit(cache=True, error_model="numpy")
@@ -302,26 +302,14 @@ def _second_order_range(
         )  # fmt: skip
         nrow = 0
         for r in range(6):
-            for c in range(n6):
-                A[nrow, c] = J[n6 + r, c]
-            nrow += 1
+            nrow = copy_row(A, nrow, J, n6 + r, n6)
         hmax = 0.0
         for i in range(k):
             for a in range(6):
-                row = 6 * i + a
-                fixed = fix[i, a]
-                for c in range(n6):
-                    M[row, c] = 0.0 if fixed else J[row, c]
-                    hmax = max(hmax, abs(M[row, c]))
-                if fixed:
-                    for c in range(n6):
-                        A[nrow, c] = J[row, c]
-                    nrow += 1
+                nrow, hmax = hessian_row(M, A, nrow, J, 6 * i + a, n6, fix[i, a], hmax)
             for j in range(3):
                 if act[i, j]:
-                    for c in range(n6):
-                        A[nrow, c] = J[n6 + 6 + 3 * i + j, c]
-                    nrow += 1
+                    nrow = copy_row(A, nrow, J, n6 + 6 + 3 * i + j, n6)
         # M's stationarity rows hold G_iᵀ and ∇g_i in the ν and κ columns; only the
         # wrench block (the Hessian of the Lagrangian) is kept
         out[b] = penalised_definite(M, A, nrow, n6, hmax, penalty, L)
