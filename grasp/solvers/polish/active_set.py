@@ -129,7 +129,7 @@ def _newton(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator, calls: lis
     scale = blk.check_scale
     N, fz_at, offsets = blk.N, blk.layout.fz_at, blk.offsets
     state = pat.state
-    pressed = None if 0 not in state else [s != 0 for s in state]  # None: every one
+    every = 0 not in state  # every contact presses
     errors = ev.errors_at
     for _ in range(MAX_CALLS):
         if calls[0] == MAX_TOTAL_CALLS:
@@ -142,28 +142,18 @@ def _newton(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator, calls: lis
             return None  # (a finite sum: every entry is finite)
         x = head[:N]
         fz = x[fz_at] if fz_at is not None else [x[off + 2] for off in offsets]
-        if pressed is None:  # every contact presses (finite forces: min, max and index)
-            fmax = max(fz)
-            if not fmax > 0.0:  # nothing presses: no grasp to certify
-                return None
-            f_low = min(fz)
-            if f_low <= RELEASE_FRACTION * fmax:
-                low = [fz.index(f_low)]  # the first lowest
-                break
-        else:
-            fmax = None  # the largest pressed normal force
-            for f, s in zip(fz, pressed, strict=True):
-                if s and (fmax is None or f > fmax):
-                    fmax = f
-            if fmax is None or not fmax > 0.0:  # nothing presses: no grasp to certify
-                return None
-            lowest, cut = -1, RELEASE_FRACTION * fmax  # the (first) lowest pressed force below cut
-            for j, (f, s) in enumerate(zip(fz, pressed, strict=True)):
-                if s and f <= cut and (lowest < 0 or f < fz[lowest]):
-                    lowest = j
-            if lowest >= 0:
-                low = [lowest]
-                break
+        if every:
+            pressed = masked = fz
+        else:  # the pressed contacts' forces; in ``masked`` a released one is inf
+            pressed = [f for f, s in zip(fz, state, strict=True) if s]
+            masked = [f if s else math.inf for f, s in zip(fz, state, strict=True)]
+        fmax = max(pressed, default=0.0)
+        if not fmax > 0.0:  # nothing presses: no grasp to certify
+            return None
+        f_low = min(masked)
+        if f_low <= RELEASE_FRACTION * fmax:  # a force driven to zero: the first lowest
+            low = [masked.index(f_low)]
+            break
         e = head[errors : errors + 5]
         err = max(e[0], e[1] / scale, e[2] / scale, e[3] / scale, e[4] / scale)
         if err <= NEWTON_TOL or err > DIVERGED:
