@@ -51,10 +51,8 @@ class _Pattern:
     the start is within :data:`ACTIVE_GUESS` of it (an ``m_y`` limit: uses
     :data:`TIPPING_Y_GUESS` of it), a linear limit when its slack is below
     1e-6 of the force scale. The guess also makes the first round's masks (:attr:`values`,
-    as :func:`_masks` makes them) and unknowns :attr:`x` (the start, held unknowns of
-    released contacts zero): from the shape's held unknowns when every contact presses
-    (:attr:`~grasp.solvers.polish.block.Shape.held`), then the released contacts' own
-    (no pass over the pressed contacts, tipping ones aside).
+    :func:`_round_masks` as for every round) and unknowns :attr:`x` (the start, held
+    unknowns zero).
     """
 
     def __init__(self, blk: Block) -> None:
@@ -63,19 +61,9 @@ class _Pattern:
         cut = RELEASE_FRACTION * blk.top
         fz_at, offsets = lay.fz_at, blk.offsets
         fz = x[fz_at] if fz_at is not None else [x[off + 2] for off in offsets]
-        n = len(fz)
-        # every contact pressing: held are the torsion unknowns of contacts without torsion
-        # (zero in the start already); then the released ones (finite forces: the block's
-        # top is) hold all their unknowns at zero
-        state, active, R = [1] * n, [1.0] * n, list(lay.shape.held)
-        self.state = state
-        if min(fz) <= cut:
-            for j, f in enumerate(fz):
-                if f <= cut:
-                    state[j], active[j] = 0, 0.0
-                    off, width = offsets[j], lay.widths[j]
-                    R[off : off + width] = [1.0] * width
-                    x[off : off + width] = [0.0] * width
+        # finite forces (the block's top is): a contact at or below the cut is released
+        self.state = state = [0 if f <= cut else 1 for f in fz]
+        R, active = _round_masks(blk, state, x)
         self.tips = tips = []
         if lay.tips:  # per tipping contact, released: not binding
             for cl, off, st in zip(blk.laws, offsets, state, strict=True):
@@ -104,19 +92,30 @@ class _Pattern:
         )
 
 
-def _masks(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator) -> None:
-    """Write the pattern's masks; held unknowns of released contacts set to zero in ``x``."""
+def _round_masks(blk: Block, state: list[int], x: list[float]) -> tuple[list, list]:
+    """A round's masks ``R`` (held unknowns) and ``a`` (active friction limits).
+
+    Held: the torsion unknown of a contact without torsion (the shape's
+    :attr:`~grasp.solvers.polish.block.Shape.held`) and every unknown of a released contact;
+    they are set to zero in ``x``.
+    """
     lay = blk.layout
-    R = [0.0] * blk.N
-    active = []
-    for off, width, torsion, s in zip(blk.offsets, lay.widths, lay.torsion, pat.state, strict=True):
-        active.append(1.0 if s == 1 else 0.0)
-        if s == 0:
-            R[off : off + width] = [1.0] * width
-            x[off : off + width] = [0.0] * width
-        elif not torsion:
-            R[off + width - 1] = 1.0
-            x[off + width - 1] = 0.0
+    R = list(lay.shape.held)
+    for tc, torsion in zip(lay.tcols, lay.torsion, strict=True):
+        if not torsion:
+            x[tc] = 0.0
+    if 0 in state:
+        for j, s in enumerate(state):
+            if s == 0:
+                off, width = blk.offsets[j], lay.widths[j]
+                R[off : off + width] = [1.0] * width
+                x[off : off + width] = [0.0] * width
+    return R, [1.0 if s == 1 else 0.0 for s in state]
+
+
+def _masks(blk: Block, pat: _Pattern, x: list[float], ev: Evaluator) -> None:
+    """Write the pattern's masks (:func:`_round_masks`) and flags into the input."""
+    R, active = _round_masks(blk, pat.state, x)
     ev.set_pattern([*R, *active, *pat.tips, *pat.rows])
 
 
