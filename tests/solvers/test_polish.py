@@ -429,11 +429,12 @@ def test_compiled_equilibrium_rows_are_the_numpy_rows(objective):
 
 @pytest.mark.parametrize("released", [False, True])
 def test_first_guess_masks_are_the_general_masks(released):
-    """The first guess's masks and unknowns (``_Pattern.values``, ``_Pattern.x``: from the
-    shape's held unknowns when every contact presses) are exactly what ``_masks`` writes
-    for its pattern, with and without a released contact; point, fixed-patch, power-law
-    and hemicylinder contacts. The checks' table lists the non-empty check outputs in the
-    order they are tried."""
+    """The first guess's masks and unknowns (``_Pattern.values``, ``_Pattern.x``) are
+    exactly what ``_masks`` writes into the input for its pattern, and hold as many
+    unknowns as counted here from the contacts (a released one: all its unknowns; one
+    without torsion: its torsion unknown), with and without a released contact; point,
+    fixed-patch, power-law and hemicylinder contacts. The checks' table lists the non-empty
+    check outputs in the order they are tried."""
     from pathlib import Path
 
     from grasp.grasping.build import load_problem
