@@ -149,7 +149,9 @@ def _layout(problem, geo, laws, cases, rows, scale, g: int) -> Layout:
 
 def _groups(objective: str, K: int) -> list[list[int]]:
     """The blocks' load cases: all ``K`` together for :data:`COUPLED` objectives, else one each."""
-    return [list(range(K))] if objective in COUPLED else [[kk] for kk in range(K)]
+    if objective in COUPLED:
+        return [list(range(K))]
+    return [[0]] if K == 1 else [[kk] for kk in range(K)]
 
 
 def prepare(problem: GraspProblem, geometry: Geometry, scale: float) -> None:
@@ -199,7 +201,7 @@ def polish(
     (:func:`~grasp.solvers.conic.force_scale_of`), if the caller has it.
     """
     geo = geometry if geometry is not None else Geometry.of(problem)
-    _, _, laws, rows, _ = _current(problem, geo)  # a solve tries up to 3 guesses
+    _, _, laws, rows, layouts = _current(problem, geo)  # a solve tries up to 3 guesses
     if laws is None:
         return None
     if scale is None:
@@ -207,12 +209,19 @@ def polish(
     K = problem.n_cases
     groups = _groups(problem.objective, K)
     if len(groups) == 1:  # one block: its own wrenches
-        blk = Block(_layout(problem, geo, laws, groups[0], rows, scale, 0), W0, margin)
+        lay = layouts.get(0)
+        if lay is None or lay.scale != scale:
+            lay = _layout(problem, geo, laws, groups[0], rows, scale, 0)
+        blk = Block(lay, W0, margin)
         res = polish_block(blk)
         if res is None:
             return None
         x, n_it, n_rd, r, state, W = res
-        return Polished(W, n_it, n_rd, r, _released(state, blk.layout.k, K), blk.margin(x))
+        if K == 1:
+            released = (tuple([i for i, st in enumerate(state) if st == 0]),)
+        else:
+            released = _released(state, lay.k, K)
+        return Polished(W, n_it, n_rd, r, released, blk.margin(x))
     out = np.zeros_like(W0)
     iters = rounds = 0
     worst = 0.0
@@ -227,8 +236,9 @@ def polish(
         iters += n_it
         rounds += n_rd
         worst = max(worst, r)
-        for kk, released in zip(cases, _released(state, blk.layout.k, len(cases)), strict=True):
-            per_case[kk] = released
+        for c, kk in enumerate(cases):
+            part = state[c * blk.layout.k : (c + 1) * blk.layout.k]
+            per_case[kk] = tuple([i for i, st in enumerate(part) if st == 0])
     return Polished(out, iters, rounds, worst, tuple(per_case), blk.margin(x))
 
 
