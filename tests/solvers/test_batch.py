@@ -349,3 +349,32 @@ def test_vectorised_values_and_checks_equal_the_per_grasp_ones():
         for c in range(2):
             for i, m in enumerate(models):
                 assert V[a, c, i] == pytest.approx(m.violation(Wm[a, c, i]), rel=1e-12, abs=1e-15)
+
+
+def test_answers_guard_rail_finds_a_changed_answer(tmp_path):
+    """benchmarks/answers.py: a record agrees with itself, and one changed wrench entry
+    (1e-6 relative) or status makes compare list that key and exit 1."""
+    import json
+
+    rec = tmp_path / "a.json"
+    run = _benchmark(
+        "answers.py", "record", str(rec), "--n", "2", "--hemicylinders", "1", "--no-bundled"
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    answers = json.loads(rec.read_text())
+    assert len(answers) == 2 * 4 + 1
+    assert all(a["status"] == "optimal" for a in answers.values())
+    same = _benchmark("answers.py", "compare", str(rec), str(rec))
+    assert same.returncode == 0 and "9 of 9 answers agree" in same.stdout
+    key = "power_law/min_normal_force/1"
+    w = [float(v) for v in answers[key]["wrenches"]]
+    k = max(range(len(w)), key=lambda i: abs(w[i]))
+    w[k] *= 1.0 + 1e-6
+    answers[key]["wrenches"] = [repr(v) for v in w]
+    answers["fixed_patch/0"]["status"] = "failed"
+    changed = tmp_path / "b.json"
+    changed.write_text(json.dumps(answers))
+    diff = _benchmark("answers.py", "compare", str(rec), str(changed))
+    assert diff.returncode == 1
+    assert "7 of 9 answers agree" in diff.stdout
+    assert key in diff.stdout and "fixed_patch/0: optimal -> failed" in diff.stdout
