@@ -15,8 +15,17 @@ from numpy.typing import ArrayLike, NDArray
 from grasp.errors import ValidationError
 
 
+def _not_a_number(name: str, value: Any) -> None:
+    """Raise for a bool or a string given for a number (``float`` would take both)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ValidationError(name, value, "a number, not a bool (True would be read as 1)")
+    if isinstance(value, (str, bytes)):
+        raise ValidationError(name, value, "a number, not a string (e.g. 0.01, not '0.01')")
+
+
 def finite_float(name: str, value: Any) -> float:
-    """Return ``value`` as a finite float or raise."""
+    """Return ``value`` as a finite float or raise (bools and strings are refused)."""
+    _not_a_number(name, value)
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -74,7 +83,14 @@ def forces(name: str, value: ArrayLike) -> NDArray[np.float64]:
 
 
 def vector(name: str, value: Any, size: int) -> NDArray[np.float64]:
-    """Return a finite float vector of length ``size`` or raise."""
+    """Return a finite float vector of length ``size`` or raise (no bools or strings)."""
+    _not_a_number(name, value)
+    try:
+        kind = np.asarray(value).dtype.kind
+    except (TypeError, ValueError, OverflowError):
+        kind = "O"
+    if kind in "bUS":
+        raise ValidationError(name, value, f"a list of {size} numbers (not bools or strings)")
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):

@@ -191,8 +191,28 @@ class ContactModel(ABC):
         return f"{self.name} (mu = {self.mu:g})"
 
 
+#: Friction coefficients the solvers are tested on (``tests/reliability``: pinches and
+#: three-finger grasps of every model against closed forms and an independent NLP). Outside
+#: it the conic programs lose accuracy (μ = 1e9 put a pinch 0.6 % off its closed form,
+#: μ = 1e12 150 %; μ = 1e-12 needs forces 1e12 times the load), so such values are refused.
+FRICTION_RANGE = (1e-3, 1e6)
+
+
+def friction_coefficient(name: str, value: Any) -> float:
+    """``value`` as a friction coefficient in :data:`FRICTION_RANGE`, or a ValidationError."""
+    mu = check.positive(name, value)
+    lo, hi = FRICTION_RANGE
+    if not lo <= mu <= hi:
+        raise ValidationError(
+            name,
+            value,
+            f"a friction coefficient in [{lo:g}, {hi:g}] (the range the solvers are tested on)",
+        )
+    return mu
+
+
 def _mu(value: Any) -> float:
-    return check.positive("friction", value)
+    return friction_coefficient("friction", value)
 
 
 @dataclass(frozen=True)
@@ -514,7 +534,9 @@ def make_model(
         return name
     if name not in MODEL_NAMES:
         raise UnknownNameError("contact model", name, MODEL_NAMES)
-    mu = check.positive(where.rsplit(".", 1)[0] + ".friction" if "." in where else "friction", mu)
+    mu = friction_coefficient(
+        where.rsplit(".", 1)[0] + ".friction" if "." in where else "friction", mu
+    )
     if name == "point":
         return PointContact(mu)
     if fingertip is None:

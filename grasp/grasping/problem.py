@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from grasp import _validation as check
 from grasp import plausibility
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
-from grasp.contact.models import ContactModel, make_model
+from grasp.contact.models import ContactModel, friction_coefficient, make_model
 from grasp.errors import UnknownNameError, ValidationError
 from grasp.geometry import FRAME_TOLERANCE, contact_frame, contact_wrench_map
 
@@ -130,14 +130,19 @@ class Contact:
 
     def __post_init__(self) -> None:
         where = f"contacts[{self.name!r}]"
-        object.__setattr__(self, "name", str(self.name))
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise ValidationError(
+                "Contact.name", self.name, "a non-empty string (the name results and messages use)"
+            )
         k = safety_factor(f"{where}.friction_safety_factor", self.friction_safety_factor)
         object.__setattr__(self, "friction_safety_factor", k)
         object.__setattr__(
             self, "point_world", check.vector(f"{where}.point_world", self.point_world, 3)
         )
         object.__setattr__(self, "frame_world", _frame(f"{where}.frame_world", self.frame_world))
-        mu = check.positive(f"{where}.friction", self.friction)
+        mu = friction_coefficient(f"{where}.friction", self.friction)
+        if k != 1.0:  # the friction the contact is solved with
+            friction_coefficient(f"{where}.friction / friction_safety_factor", mu / k)
         object.__setattr__(self, "friction", mu)
         if self.model is None:
             if self.fingertip is not None:
@@ -170,7 +175,14 @@ class Contact:
             except UnknownNameError as exn:
                 raise UnknownNameError(f"contact model for {where}", exn.name, exn.known) from None
         object.__setattr__(self, "wrench_model", wm)
-        lo, hi = (tuple(self.normal_force_bounds) + (None,))[:2]
+        bounds = self.normal_force_bounds
+        if isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or len(bounds) != 2:
+            raise ValidationError(
+                f"{where}.normal_force_bounds",
+                bounds,
+                "a pair (f_min, f_max) [N], f_max None for no upper bound",
+            )
+        lo, hi = tuple(bounds)
         lo = check.nonnegative(f"{where}.normal_force_bounds[0]", 0.0 if lo is None else lo, "N")
         if hi is not None:
             hi = check.finite_float(f"{where}.normal_force_bounds[1]", hi)

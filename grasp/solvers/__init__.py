@@ -26,7 +26,14 @@ from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
 from grasp.solvers.registry import METHODS, resolve, solver
 from grasp.solvers.scaling import needs_rescaling, solve_rescaled
 from grasp.solvers.sequential import solve_sequential
-from grasp.solvers.solution import CHECK_TOL, ContactResult, LoadCaseResult, Residuals, Solution
+from grasp.solvers.solution import (
+    CHECK_TOL,
+    ContactResult,
+    LoadCaseResult,
+    Residuals,
+    Solution,
+    check_tolerance,
+)
 
 
 @checks_solution  # warns when a patch outgrows its fingertip (grasp.plausibility)
@@ -40,7 +47,8 @@ def solve(
         method: ``"auto"`` (clarabel for convex models, sequential otherwise),
             ``"clarabel"``, ``"cvxpy"`` (convex models only; a variable patch raises
             :class:`~grasp.errors.SolverError`), ``"sequential"`` or ``"ipopt"``.
-        check_tol: Tolerance of the exact check of an "optimal" result [N, N·m].
+        check_tol: Relative tolerance of the exact check of a result (in
+            ``(0, 1e-3]``, :data:`grasp.solvers.solution.MAX_CHECK_TOL`).
         options: Passed to the method (e.g. ``warm_start=False`` for IPOPT,
             ``max_iter`` for sequential, ``settings`` for Clarabel).
 
@@ -57,6 +65,7 @@ def solve(
         raise ValidationError(
             "problem", type(problem).__name__, "a GraspProblem (e.g. from grasp.load_problem)"
         )
+    check_tol = check_tolerance("check_tol", check_tol)
     name = resolve(method, problem)
     if "power_law" in (problem.uncertainty or {}):  # a (c, γ) box: the robust counterpart
         from grasp.solvers.robust import solve_robust

@@ -28,7 +28,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from grasp import _validation as check
 from grasp.contact.models import violations
+from grasp.errors import ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.equilibrium import Geometry, largest_wrench
 
@@ -37,10 +39,28 @@ CHECK_TOL = 1e-7
 
 STATUSES = ("optimal", "feasible", "infeasible", "failed")
 
+#: Largest relative tolerance :meth:`Solution.verify` and ``solve(check_tol=...)`` accept:
+#: a residual of 0.1 % of the problem's scale. Looser "checks" (``tol = 1`` passes forces
+#: twice too large, ``inf`` passes anything) are refused (issue 25).
+MAX_CHECK_TOL = 1e-3
+
 #: Force scale [N] of the relative check when the load is zero (the absolute floor of its
 #: tolerance, ``tol · FORCE_FLOOR``: 1e-9 N at the default tol), unless the normal forces
 #: are larger. A non-zero load, however small, is its own scale.
 FORCE_FLOOR = 1e-2
+
+
+def check_tolerance(name: str, tol: Any) -> float:
+    """``tol`` as a relative tolerance in ``(0, MAX_CHECK_TOL]``, or a ValidationError."""
+    x = check.positive(name, tol)
+    if x > MAX_CHECK_TOL:
+        raise ValidationError(
+            name,
+            tol,
+            f"a relative tolerance in (0, {MAX_CHECK_TOL:g}] (the default is {CHECK_TOL:g}; "
+            "a larger one would pass wrenches that do not hold the load)",
+        )
+    return x
 
 
 @dataclass(frozen=True)
@@ -326,10 +346,21 @@ class Solution:
     def verify(self, tol: float = 1e-7) -> Residuals:
         """Residuals recomputed from the problem's exact models (module docstring).
 
-        ``tol`` is relative to the problem's force and torque scales; a NaN or infinite
-        wrench gives infinite residuals (never ``ok``).
+        ``tol`` is relative to the problem's force and torque scales, a number in
+        ``(0, MAX_CHECK_TOL]`` (else :class:`~grasp.errors.ValidationError`); a NaN or
+        infinite wrench gives infinite residuals (never ``ok``). Wrenches of another shape
+        than ``(n_cases, n_contacts, 6)`` raise a ``ValidationError`` too.
         """
-        return residuals(self.problem, self.wrenches_local, self.scale, tol)
+        tol = check_tolerance("tol", tol)
+        p, W = self.problem, self.wrenches_local
+        shape = (p.n_cases, p.n_contacts, 6)
+        if getattr(W, "shape", None) != shape:
+            raise ValidationError(
+                "Solution.wrenches_local",
+                getattr(W, "shape", type(W).__name__),
+                f"an array of shape {shape} (load cases, contacts, wrench components)",
+            )
+        return residuals(p, W, self.scale, tol)
 
     def is_optimal(self, tol: float = 1e-7) -> bool:
         """Status optimal and every residual ≤ ``tol``."""
