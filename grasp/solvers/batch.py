@@ -191,12 +191,19 @@ class BatchResult:
     """Results of :func:`solve_contact_sets`, as arrays over the n grasps.
 
     Attributes:
-        status: (n,) ``"optimal"``, ``"infeasible"`` or ``"failed"``.
-        objective: (n,) objective value (NaN unless optimal), units of the objective.
-        wrenches_local: (n, K, k, 6) contact wrenches [N, N·m] (zeros unless optimal).
+        status: (n,) each row's status, with the meaning it has for
+            :func:`grasp.solvers.solve` (docs/reliability.md): ``"optimal"`` (verified and
+            certified), ``"feasible"`` (verified, not certified: variable patches only, where
+            the sequential method stopped before its stopping test), ``"infeasible"``
+            (certified by an outer approximation) or ``"failed"`` (no verified point, not
+            proven infeasible).
+        objective: (n,) objective value of a verified point (``"optimal"`` or
+            ``"feasible"``; NaN otherwise), units of the objective.
+        wrenches_local: (n, K, k, 6) contact wrenches [N, N·m] of a verified point (zeros
+            for ``"infeasible"`` and ``"failed"`` rows).
         scale: (n,) margin s (``max_margin``; 1 otherwise).
         residual: (n,) worst exact residual [N]: equilibrium (moments over the length
-            scale), contact-model violation, bounds, budget (NaN unless solved).
+            scale), contact-model violation, bounds, budget (NaN without a verified point).
         iterations: (n,) interior-point iterations.
         solve_time: (n,) seconds in ``DefaultSolver.solve`` (wall clock).
         clarabel_solve_time: (n,) Clarabel's own reported ``solve_time`` [s].
@@ -231,8 +238,13 @@ class BatchResult:
 
     @property
     def found(self) -> NDArray[np.bool_]:
-        """(n,) whether each grasp was solved and verified."""
+        """(n,) whether each grasp was solved, verified and certified (``"optimal"``)."""
         return self.status == "optimal"
+
+    @property
+    def has_point(self) -> NDArray[np.bool_]:
+        """(n,) whether each grasp has a verified point (``"optimal"`` or ``"feasible"``)."""
+        return np.isin(self.status, ("optimal", "feasible"))
 
     def __len__(self) -> int:
         return int(self.status.shape[0])

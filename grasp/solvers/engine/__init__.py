@@ -149,7 +149,7 @@ def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> d
         status[g] = sol.status
         iters[g] = sol.iterations
         times[g] = sol.solve_time
-        if sol.found:
+        if sol.has_point:  # optimal or feasible: a verified point and its objective
             W[g] = sol.wrenches_local
             obj[g] = sol.objective
             r = sol.verify(check_tol)
