@@ -23,6 +23,7 @@ from grasp.grasping.problem import GraspProblem
 from grasp.plausibility import checks_solution
 from grasp.solvers.clarabel import ClarabelProgram, solve_clarabel
 from grasp.solvers.cvxpy_model import CvxpyModel, solve_cvxpy
+from grasp.solvers.fallback import settle
 from grasp.solvers.registry import METHODS, resolve, solver
 from grasp.solvers.scaling import needs_rescaling, solve_rescaled
 from grasp.solvers.sequential import solve_sequential
@@ -56,8 +57,14 @@ def solve(
     in force units where it is 1 (every model is invariant under that change) and checked
     against the original problem (:mod:`grasp.solvers.scaling`).
 
+    With ``method="auto"``, an answer that would be ``"failed"`` is first tried by IPOPT
+    from several starts and the infeasibility certificates
+    (:func:`grasp.solvers.fallback.rescue`); whatever the method, ``"optimal"`` implies
+    that the method met its stopping test (else ``"feasible"``).
+
     Returns:
-        A :class:`Solution` with status ``"optimal"``, ``"infeasible"`` or ``"failed"``.
+        A :class:`Solution` with status ``"optimal"``, ``"feasible"``, ``"infeasible"`` or
+        ``"failed"`` (docs/reliability.md says what each promises).
         A problem whose ``uncertainty`` has a ``"power_law"`` box is solved for every
         (c, γ) in it (:func:`grasp.solvers.robust.solve_robust`).
     """
@@ -74,9 +81,16 @@ def solve(
             problem, dict(problem.uncertainty), method=method, check_tol=check_tol, **options
         )
     run = solver(name)
+    rescue = method == "auto"  # the default tries the fallbacks before "failed" (issue 25)
+
+    def attempt(p: GraspProblem) -> Solution:
+        return settle(p, run(p, check_tol=check_tol, **options), check_tol, rescue=rescue)
+
     if needs_rescaling(problem):  # loads far from 1 N: solve in other force units
-        return solve_rescaled(problem, lambda p: run(p, check_tol=check_tol, **options), check_tol)
-    return run(problem, check_tol=check_tol, **options)
+        return settle(
+            problem, solve_rescaled(problem, attempt, check_tol), check_tol, rescue=rescue
+        )
+    return attempt(problem)
 
 
 __all__ = [

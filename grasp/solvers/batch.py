@@ -52,6 +52,7 @@ from grasp.solvers.clarabel import (
     ClarabelProgram,
     convex_specs,
 )
+from grasp.solvers.fallback import settle
 from grasp.solvers.registry import METHODS, resolve, solver
 from grasp.solvers.scaling import WELL_SCALED, needs_rescaling
 from grasp.solvers.sequential import ProgramCache
@@ -107,7 +108,8 @@ def _solve_chunk(
             from grasp.solvers import solve
 
             opts = {"settings": settings} if settings and m in ("clarabel", "sequential") else {}
-            out.append(solve(p, m, check_tol=check_tol, **opts))
+            out.append(solve(p, method, check_tol=check_tol, **opts))
+            continue
         elif m == "clarabel" and p.convex:
             t0 = time.perf_counter()
             prog = _fast_program(fast, p, settings)
@@ -123,6 +125,8 @@ def _solve_chunk(
         else:
             opts = {"settings": settings} if settings and m == "clarabel" else {}
             out.append(solver(m)(p, check_tol=check_tol, **opts))
+        # the status rules of solve (fallback.settle): the same answers as one by one
+        out[-1] = settle(p, out[-1], check_tol, rescue=method == "auto")
     return out
 
 
@@ -444,11 +448,13 @@ def solve_contact_sets(
 
 
 def _resolve_badly_scaled(cat, template, P, R, Wx, check_tol, settings) -> None:
-    """Solve again, one by one, the grasps whose loads are far from 1 N.
+    """Solve again, one by one, the grasps whose loads are far from 1 N, and failed rows.
 
-    :func:`grasp.solvers.solve` solves those in other force units
-    (:mod:`grasp.solvers.scaling`); so that both paths give the same status, such grasps
-    are replaced by its answers (rare in practice: loads below 0.1 N or above 1e4 N).
+    :func:`grasp.solvers.solve` solves the first in other force units
+    (:mod:`grasp.solvers.scaling`) and tries its fallbacks on the second
+    (:mod:`grasp.solvers.fallback`); so that both paths give the same status, such grasps
+    are replaced by its answers (rare in practice: loads below 0.1 N or above 1e4 N, and
+    Clarabel breakdowns).
     """
     from grasp.solvers import solve
 
@@ -458,19 +464,21 @@ def _resolve_badly_scaled(cat, template, P, R, Wx, check_tol, settings) -> None:
     m = np.sqrt((Wx[..., 3:] ** 2).sum(axis=2)).max(axis=1) / Ls
     s = np.maximum(f, m)
     lo, hi = WELL_SCALED
-    for g in np.flatnonzero((s > 0.0) & ((s < lo) | (s > hi))).tolist():
+    redo = ((s > 0.0) & ((s < lo) | (s > hi))) | (cat["status"] == "failed")
+    for g in np.flatnonzero(redo).tolist():
         contacts = [
             dataclasses.replace(c, model=c.wrench_model, point_world=P[g, i], frame_world=R[g, i])
             for i, c in enumerate(template.contacts)
         ]
         p = dataclasses.replace(template, contacts=contacts, mass=0.0, wrench=Wx[g])
-        sol = solve(p, "clarabel", check_tol=check_tol, settings=settings)
+        sol = solve(p, check_tol=check_tol, settings=settings)  # with its fallbacks
         cat["status"][g] = sol.status
-        cat["wrenches_local"][g] = sol.wrenches_local if sol.found else 0.0
-        cat["scale"][g] = sol.scale if sol.found else 1.0
-        cat["objective"][g] = sol.objective if sol.found else np.nan
+        has = sol.has_point  # optimal or feasible: a verified point and its objective
+        cat["wrenches_local"][g] = sol.wrenches_local if has else 0.0
+        cat["scale"][g] = sol.scale if has else 1.0
+        cat["objective"][g] = sol.objective if has else np.nan
         res = sol.verify(check_tol)
-        cat["residual"][g] = max(res.equilibrium, res.contact) if sol.found else np.nan
+        cat["residual"][g] = max(res.equilibrium, res.contact) if has else np.nan
         cat["iterations"][g] = sol.iterations
         cat["solve_time"][g] = sol.solve_time
         cat["clarabel_solve_time"][g] = sol.extras.get("clarabel_solve_time", sol.solve_time)

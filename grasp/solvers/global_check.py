@@ -327,7 +327,9 @@ def confirm_stalled(
             message=f"the sequential steps stalled; IPOPT from this point reached a KKT point "
             f"at {ip.objective:.9g} (relative {(kkt - own) / max(1.0, abs(own)):.1e} above): "
             "a local certificate",
-            extras={**solution.extras, "confirmed": info},
+            # converged: the stopping test is IPOPT's at a KKT point within CONFIRM_RTOL
+            # (extras["confirmed"]); "optimal" always implies converged (issue 25)
+            extras={**solution.extras, "confirmed": info, "converged": True},
         )
     return dataclasses.replace(solution, extras={**solution.extras, "confirmed": info})
 
@@ -561,5 +563,10 @@ def certify_released(
         message=f"contacts {names} released: a KKT point of the released problem, and "
         f"pressing a released contact does not pay (least reduced-cost margin "
         f"{min(margins):.3g}): a local certificate",
-        extras={**sub.extras, "release_certificate": info, "stalled_objective": solution.objective},
+        extras={
+            **sub.extras,
+            "release_certificate": info,
+            "stalled_objective": solution.objective,
+            "converged": True,  # the release certificate is the stopping test (issue 25)
+        },
     )

@@ -203,6 +203,7 @@ def solve_ipopt(
     initial: Solution | None = None,
     check_tol: float = CHECK_TOL,
     options: dict[str, Any] | None = None,
+    cold_factor: float = 1.0,
 ) -> Solution:
     """Solve with IPOPT on the exact constraints.
 
@@ -213,9 +214,16 @@ def solve_ipopt(
         initial: A solution to start from.
         check_tol: Tolerance of the exact check [N].
         options: CasADi/IPOPT options overriding :data:`IPOPT_OPTIONS`.
+        cold_factor: A cold start's normal forces are this times the default cold force
+            (the force scale over the number of contacts and the least μ): the starts of
+            :func:`grasp.solvers.fallback.rescue`.
+
+    ``extras["point"]`` holds IPOPT's last point ``(wrenches (K, k, 6), scale)`` whatever
+    its status (a failed run's least violation is read from it).
     """
     t0 = time.perf_counter()
     sc = _Scales.of(problem, conic.force_scale_of(problem))
+    sc.f_cold *= float(cold_factor)
     K, k = problem.n_cases, problem.n_contacts
     if warm_start and initial is None:
         from grasp.solvers.sequential import solve_sequential
@@ -269,5 +277,5 @@ def solve_ipopt(
         build_time=build,
         solve_time=elapsed,
         check_tol=check_tol,
-        extras={"ipopt_status": status, "warm_start": start is not None},
+        extras={"ipopt_status": status, "warm_start": start is not None, "point": (W, s_val)},
     )

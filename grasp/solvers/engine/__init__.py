@@ -145,7 +145,8 @@ def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> d
         )
         # no shared ProgramCache: a cached program can end a hard grasp elsewhere than a
         # fresh solve does, and the statuses must be those of one-by-one solve()
-        sol = solve(p, "sequential", check_tol=check_tol, settings=settings)
+        # "auto" (the sequential method for these models) with solve's own fallbacks
+        sol = solve(p, check_tol=check_tol, settings=settings)
         status[g] = sol.status
         iters[g] = sol.iterations
         times[g] = sol.solve_time
