@@ -103,6 +103,14 @@ class MissingDependencyError(GraspError, ImportError):
         )
 
 
+class OutputError(GraspError, OSError):
+    """An output (a plot, a view, a results database) cannot be written.
+
+    A read-only or full folder, a name that is a folder. The command line exits with code 4
+    for it (and for any other ``OSError`` while writing), apart from bad input (2).
+    """
+
+
 class KinematicsError(GraspError):
     """A kinematic request cannot be met, e.g. the fingers cannot reach the object."""
 

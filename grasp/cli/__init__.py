@@ -144,8 +144,26 @@ def _configure_output(command: str, verbose: int) -> None:
     warnings.showwarning = show
 
 
+#: Exit code of a command that could not write its output (a read-only or full folder):
+#: not bad input (2) and not an answer (0, 1, 3). docs/getting-started.md lists them all.
+EXIT_IO_ERROR = 4
+
+
+def io_error_line(command: str, exn: OSError) -> str:
+    """The one-line message of an I/O error: the file and the operating system's reason."""
+    if isinstance(exn, GraspError):  # OutputError: its message names the file already
+        return f"grasp {command}: error: {exn}"
+    where = exn.filename if exn.filename is not None else "output"
+    reason = exn.strerror or type(exn).__name__
+    return f"grasp {command}: error: cannot write {where}: {reason}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the process exit code (0 ok, 1 failed answer, 2 bad input).
+    """Run the command line; returns the process exit code.
+
+    0 ok, 1 no answer (infeasible or failed), 2 bad input, 3 a feasible point that is not
+    certified, 4 an output that could not be written (:data:`EXIT_IO_ERROR`), 130
+    interrupted.
 
     ``grasp`` without a command prints the help and exits 0.
     """
@@ -158,18 +176,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     _configure_output(args.command, args.verbose)
     try:
         return int(args.func(args) or 0)
-    except GraspError as exn:
-        print(f"grasp {args.command}: error: {exn}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"grasp {args.command}: interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:  # e.g. `grasp solve --json | head`: the reader left, not an error
         try:  # keep Python's final flush from raising again at exit
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         except (OSError, ValueError, AttributeError):
             pass
         return 0
+    except OSError as exn:  # a plot, view or database that cannot be written (OutputError)
+        print(io_error_line(args.command, exn), file=sys.stderr)
+        return EXIT_IO_ERROR
+    except GraspError as exn:
+        print(f"grasp {args.command}: error: {exn}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"grasp {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -16,10 +16,13 @@ from typing import Any
 from grasp.design.report import table
 from grasp.design.study import DEFAULT_MAX_ROWS, read_study, run_study
 from grasp.design.sweep import DEFAULT_EXECUTOR, EXECUTORS
+from grasp.errors import ValidationError
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the study; exit code 0 if some design is feasible, 1 if none is."""
+    if args.top < 1:  # before anything is computed (issue 25)
+        raise ValidationError("--top", args.top, "a number of table rows >= 1")
     study = read_study(args.study)
     out = Path(args.out) if args.out else Path(f"{study.name}-design")
     report = run_study(

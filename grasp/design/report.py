@@ -21,7 +21,7 @@ from grasp.contact.materials import REFERENCE_HALF_LENGTH, REFERENCE_RADIUS
 from grasp.design.equivalent import equivalent_sphere_radius, slender_equivalent_radius
 from grasp.design.evaluate import DesignResult, Settings
 from grasp.design.space import Design
-from grasp.errors import ProblemFileError
+from grasp.errors import OutputError, ProblemFileError
 
 DPI = 150
 PLOT_NAMES = ("design_grip_vs_size", "design_torsion_vs_force", "design_equivalent_radius")
@@ -271,7 +271,7 @@ def write_plots(
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exn:
-        raise ProblemFileError(f"cannot create the output folder: {exn}", path=out) from exn
+        raise OutputError(f"cannot create the output folder {out}: {exn}") from exn
     figures = (
         plot_grip_vs_size(summaries),
         plot_torsion_vs_force(designs, settings),

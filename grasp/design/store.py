@@ -22,7 +22,7 @@ from typing import Any
 
 from grasp.design.evaluate import DesignResult
 from grasp.design.space import Design
-from grasp.errors import ProblemFileError
+from grasp.errors import OutputError, ProblemFileError
 
 SCHEMA_VERSION = "2"
 
@@ -128,8 +128,8 @@ class ResultStore:
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self.conn = sqlite3.connect(self.path, timeout=30.0)
-        except (OSError, sqlite3.Error) as exn:
-            raise ProblemFileError(f"cannot open the results database: {exn}", path=path) from exn
+        except (OSError, sqlite3.Error) as exn:  # a folder that cannot be written (issue 25)
+            raise OutputError(f"cannot open the results database {path}: {exn}") from exn
         self.conn.row_factory = sqlite3.Row
         self._refuse_foreign(path)
         try:

@@ -58,6 +58,7 @@ from grasp.design.sweep import DEFAULT_EXECUTOR
 from grasp.design.tasks import Task, hand_tasks, tasks_from_problem
 from grasp.errors import GraspError, ProblemFileError, UnknownNameError, ValidationError
 from grasp.grasping.problem_file import parse_problem
+from grasp.plausibility import TIP_SIZE_ERROR
 
 RANKINGS = ("grip_force", "torsion_capacity", "disturbance")
 
@@ -239,6 +240,15 @@ def _space(table: Mapping[str, Any]) -> DesignSpace:
     friction = _values(table.get("friction", 1.0), f"{where}.friction")
     radius = _values(table.get("radius", 7.6e-3), f"{where}.radius")
     length = _values(table.get("length", 15.2e-3), f"{where}.length")
+    for key, sizes in (("radius", radius), ("length", length)):  # named at read time (issue 25)
+        for i, v in enumerate(sizes):
+            if v > TIP_SIZE_ERROR:
+                raise _fail(
+                    f"expected a fingertip size in metres, at most {TIP_SIZE_ERROR:g} m, got {v!r}",
+                    f"{where}.{key}[{i}]"
+                    if len(sizes) > 1 or isinstance(table.get(key), list)
+                    else f"{where}.{key}",
+                )
     pressure = _str(table, "pressure", where, "hertz")
     if pressure not in DESIGN_PRESSURES:
         raise UnknownNameError(
@@ -523,6 +533,12 @@ def run_study(
     db = Path(database) if database is not None else Path(study.database)
     if not db.is_absolute():
         db = folder / db
+    if db.parent != folder and not db.parent.is_dir():  # the output folder alone is made
+        raise ProblemFileError(
+            f"the folder {db.parent} of the results database does not exist (create it, or "
+            "give a database in an existing folder or in the output folder)",
+            key="database" if database is not None else "study.database",
+        )
     designs = study.designs()
     results = run_sweep(
         designs,

@@ -20,6 +20,7 @@ import numpy as np
 from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.patch import pressure_exponent
+from grasp.contact.power_law import GAMMA_MAX
 from grasp.errors import GraspError, UnknownNameError, ValidationError
 from grasp.geometry import GraspObject, object_from_dict
 from grasp.grasping.problem import OBJECTIVES, safety_factor
@@ -605,6 +606,16 @@ def parse_problem(
         names = [c.name for c in contacts]
         if len(set(names)) != len(names):
             raise _fail(f"contact names must be unique, got {names!r}", "contacts")
+    if region is not None:  # the exponents a fingertip's shape allows (issue 25)
+        laws = [c.fingertip.shape for c in contacts if c.fingertip.model == "power_law"]
+        shapes = {base.shape, *laws}
+        top = min(GAMMA_MAX[sh] for sh in shapes)
+        if region.gamma.low < 0.0 or region.gamma.high > top:
+            raise _fail(
+                f"expected exponents in [0, {top:.4g}] for a {'/'.join(sorted(shapes))} "
+                f"fingertip, got gamma = {region.gamma.to_dict()}",
+                "fingertip.power_law_range.gamma",
+            )
     return ProblemSpec(
         name=prob.get("name", path.stem if path else "problem"),
         description=prob.get("description", ""),
