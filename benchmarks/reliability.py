@@ -35,7 +35,10 @@ def reliability_counts(
     """Statuses and verdicts of grasps ``start .. start + n - 1`` (module docstring).
 
     Returns a JSON-ready record: counts per status (``optimal``, ``feasible``,
-    ``infeasible``, ``failed``), per verdict (``false_optimal``, ``false_infeasible``,
+    ``infeasible``, ``failed``), apart from them ``status_failed`` (the status ``failed``),
+    ``optimal_unconverged`` (``optimal`` answers whose method did not meet its stopping
+    test: must be 0) and ``rescued`` (answers of :mod:`grasp.solvers.fallback` after the
+    default path failed), per verdict (``false_optimal``, ``false_infeasible``,
     ``failed``: the errors; ``ok``), with ``explore`` how many optimal answers of
     non-convex grasps a random start beat (a local certificate), and the solve and check
     times [s]. With ``progress``, one JSON line per grasp is appended to that file as it
@@ -56,6 +59,10 @@ def reliability_counts(
             t_check += time.perf_counter() - t1
             t_solve += t1 - t0
             counts[f"status {sol.status}"] += 1  # apart from the verdicts ("failed" is both)
+            if sol.status == "optimal" and not sol.converged:
+                counts["optimal_unconverged"] += 1  # must stay 0: optimal implies converged
+            if "fallback" in sol.extras:
+                counts["rescued"] += 1  # the default path failed; the fallbacks answered
             counts[v.kind] += 1
             if v.better_elsewhere:
                 counts["better_local_optimum_elsewhere"] += 1
@@ -65,6 +72,8 @@ def reliability_counts(
                 row = {
                     "seed": seed,
                     "status": sol.status,
+                    "converged": sol.converged,
+                    "rescued": "fallback" in sol.extras,
                     "verdict": v.kind,
                     "better_elsewhere": v.better_elsewhere,
                     "models": sorted({m.name for m in p.models}),
@@ -80,6 +89,9 @@ def reliability_counts(
         "status": {
             k: counts[f"status {k}"] for k in ("optimal", "feasible", "infeasible", "failed")
         },
+        "status_failed": counts["status failed"],
+        "optimal_unconverged": counts["optimal_unconverged"],
+        "rescued": counts["rescued"],
         "false_optimal": counts["false_optimal"],
         "false_infeasible": counts["false_infeasible"],
         "failed": counts["failed"],
