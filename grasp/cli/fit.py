@@ -22,7 +22,7 @@ import numpy as np
 
 from grasp.contact.fitting import CONFIDENCE, METHODS, PowerLawFit, fit_power_law
 from grasp.contact.power_law import SHAPES
-from grasp.errors import ProblemFileError, ValidationError
+from grasp.errors import OutputError, ProblemFileError, ValidationError
 
 #: Metres per unit of the half-width column.
 UNITS: dict[str, float] = {"mm": 1e-3, "m": 1.0}
@@ -238,7 +238,11 @@ def plot_fit(fit: PowerLawFit, path: str | Path, *, title: str = "") -> Path:
     try:
         fig.savefig(path, dpi=200)
     except OSError as exn:
-        raise ProblemFileError(f"cannot write the plot: {exn.strerror or exn}", path=path) from exn
+        if not Path(path).parent.is_dir():  # a missing folder is bad input (exit 2)
+            raise ProblemFileError(
+                f"cannot write the plot: {exn.strerror or exn}", path=path
+            ) from exn
+        raise OutputError(f"cannot write the plot {path}: {exn.strerror or exn}") from exn
     return path
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.models import friction_coefficient
 from grasp.contact.patch import pressure_exponent
 from grasp.contact.power_law import GAMMA_MAX
 from grasp.errors import GraspError, UnknownNameError, ValidationError
@@ -281,6 +282,11 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
     elif "friction" in table:
         kw["friction"] = _number(table, "friction", where, positive=True)
         kw["friction_range"] = None
+    for mu_ in (kw.get("friction_range") or ()) + ((kw["friction"],) if "friction" in kw else ()):
+        try:  # the tested range, named with its file and key (issue 25)
+            friction_coefficient(f"{where}.friction", mu_)
+        except GraspError as exn:
+            raise _fail(str(exn), f"{where}.friction") from exn
     if "min_force" in table:
         kw["min_force"] = _number(table, "min_force", where, nonnegative=True)
     if "material" in table:

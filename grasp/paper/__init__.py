@@ -20,7 +20,7 @@ from typing import Any
 
 from grasp.contact.materials import material
 from grasp.contact.power_law import critical_force, gamma_from_n, n_from_gamma
-from grasp.errors import ProblemFileError
+from grasp.errors import OutputError
 from grasp.paper import figures
 from grasp.paper.figures import HARD_GAMMA, SILICONES
 
@@ -131,7 +131,7 @@ def reproduce_paper(outdir: str | Path) -> dict[str, Any]:
         rows = crosscheck_table()
         table_csv = write_crosscheck_csv(rows, out / "table2_crosscheck.csv")
     except OSError as exn:
-        raise ProblemFileError(f"cannot write: {exn.strerror or exn}", path=out) from exn
+        raise OutputError(f"cannot write into {out}: {exn.strerror or exn}") from exn
     return {
         "figures": paths,
         "table": rows,

@@ -243,8 +243,15 @@ class Solution:
             raise ValueError(f"status {self.status!r} not in {STATUSES}")
         p = self.problem
         W = self.wrenches_local
-        W = np.zeros((p.n_cases, p.n_contacts, 6)) if W is None else np.asarray(W, dtype=float)
-        object.__setattr__(self, "wrenches_local", W.reshape(p.n_cases, p.n_contacts, 6))
+        shape = (p.n_cases, p.n_contacts, 6)
+        W = np.zeros(shape) if W is None else np.asarray(W, dtype=float)
+        if W.size != p.n_cases * p.n_contacts * 6:  # a named error, not numpy's (issue 25)
+            raise ValidationError(
+                "Solution.wrenches_local",
+                W.shape,
+                f"an array of shape {shape} (load cases, contacts, wrench components)",
+            )
+        object.__setattr__(self, "wrenches_local", W.reshape(shape))
 
     @property
     def found(self) -> bool:

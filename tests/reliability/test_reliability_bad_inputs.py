@@ -7,6 +7,7 @@ for byte as it was). Cases cover the API, the CLI's arguments, problem files, CS
 files, study files and databases.
 """
 
+import dataclasses
 import hashlib
 import math
 import sqlite3
@@ -18,6 +19,7 @@ import pytest
 from _fixtures import ONE_DESIGN_STUDY as SMALL_STUDY  # tests/_fixtures.py
 
 import grasp
+import grasp.contact.models
 from grasp.cli import main
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.errors import GraspError, ProblemFileError, UnknownNameError, ValidationError
@@ -54,6 +56,15 @@ def _nan_points():
     P = np.full((1, 2, 3), np.nan)
     R = np.array([[c.frame_world for c in p.contacts]])
     return solve_contact_sets(p, P, R)
+
+
+def _solved():
+    return solve(pinch(0.04, wrench=[0, 0, -1, 0, 0, 0]))
+
+
+def _wrong_shape():
+    sol = _solved()
+    return dataclasses.replace(sol, wrenches_local=sol.wrenches_local[:, :1])
 
 
 API = [
@@ -105,6 +116,29 @@ API = [
     ("batch of None", lambda: solve_batch([None]), ValidationError),
     ("frames of length 2", _frames_twice_long, ValidationError),
     ("NaN contact points", _nan_points, ValidationError),
+    # issue 25: inputs that were accepted silently, friction out of range, verify()'s tol
+    ("radius=True", lambda: Hemisphere(True, "RTV 23"), ValidationError),
+    ("radius as a string", lambda: Hemisphere("0.01", "RTV 23"), ValidationError),
+    ("point as strings", lambda: _contact(point_world=["0", "0", "0"]), ValidationError),
+    ("bounds (0.0,)", lambda: _contact(normal_force_bounds=(0.0,)), ValidationError),
+    ("bounds of 3 numbers", lambda: _contact(normal_force_bounds=(0, 1, 2)), ValidationError),
+    ("name=None", lambda: _contact(name=None), ValidationError),
+    ("empty name", lambda: _contact(name=""), ValidationError),
+    ("friction 1e12", lambda: _contact(friction=1e12), ValidationError),
+    ("friction 1e9", lambda: _contact(friction=1e9), ValidationError),
+    ("friction 1e-12", lambda: _contact(friction=1e-12), ValidationError),
+    (
+        "friction/k below 1e-3",
+        lambda: _contact(friction=1e-3, friction_safety_factor=2),
+        ValidationError,
+    ),
+    ("model friction 1e12", lambda: grasp.contact.models.PointContact(1e12), ValidationError),
+    ("verify(tol=inf)", lambda: _solved().verify(math.inf), ValidationError),
+    ("verify(tol=1.0)", lambda: _solved().verify(1.0), ValidationError),
+    ("verify(tol=0)", lambda: _solved().verify(0.0), ValidationError),
+    ("verify(tol=NaN)", lambda: _solved().verify(math.nan), ValidationError),
+    ("verify() of (1, 1, 6) wrenches", lambda: _wrong_shape().verify(), ValidationError),
+    ("solve(check_tol=1.0)", lambda: solve(pinch(0.04), check_tol=1.0), ValidationError),
 ]
 
 
@@ -172,6 +206,16 @@ PROBLEM_FILES = [
         "exactly one",
     ),
     ("unknown hand", "HAND", "octopus"),
+    ("friction 1e12", ("friction = 0.5", "friction = 1e12"), "friction"),
+    (
+        "power_law_range with gamma = 1",
+        (
+            'model = "point"',
+            'model = "power_law"\npower_law_range = {c = {min = 0.003, max = 0.004}, '
+            "gamma = {min = 0.2, max = 1.0}}",
+        ),
+        "[fingertip.power_law_range.gamma]",
+    ),
 ]
 
 
@@ -234,6 +278,13 @@ CLI = [
     ("fit: missing units", ["fit", "{csv}"], "units"),
     ("fit: unknown method", ["fit", "{csv}", "--units", "mm", "--method", "magic"], "magic"),
     ("design: negative max rows", ["design", "{study}", "--max-rows", "-3"], "max-rows"),
+    ("design: --top 0", ["design", "{study}", "--top", "0", "--out", "{tmp}/out"], "--top"),
+    ("design: --top -5", ["design", "{study}", "--top", "-5", "--out", "{tmp}/out"], "--top"),
+    (
+        "design: database in a missing folder",
+        ["design", "{study}", "--database", "{tmp}/no/r.sqlite", "--out", "{tmp}/out"],
+        "no of the results database does not exist",
+    ),
 ]
 
 
@@ -305,6 +356,16 @@ STUDIES = [
     ("no tasks", ("[[tasks]]", "[[not_tasks]]"), "tasks"),
     ("NaN friction", ("friction = 0.8", "friction = nan"), "friction"),
     (
+        "length = [1e12]",
+        ("radius = [0.0076]", "radius = [0.0076]\nlength = [1e12]"),
+        "[design.length[0]]",
+    ),
+    (
+        "database in a missing folder",
+        ('name = "tiny"', 'name = "tiny"\ndatabase = "no/such/r.sqlite"'),
+        "[study.database]",
+    ),
+    (
         "unknown object shape in a task",
         ('object = {shape = "box"', 'object = {shape = "blob"'),
         "[tasks[0].object.shape] unknown object shape 'blob'",
@@ -368,6 +429,35 @@ def test_foreign_database_is_refused_and_left_untouched(tmp_path, capsys, script
     assert _digest(db) == before and _files(tmp_path) == files
 
 
+# --- outputs that cannot be written: exit code 4, one line (issue 25) ----------------------
+
+#: (id, command line; ``{dir}`` is a folder whose name ends like a file the command writes)
+OUTPUTS = [
+    ("solve --plot onto a folder", ["solve", "{good}", "--plot", "{tmp}/f.png"]),
+    ("solve --view onto a folder", ["solve", "{good}", "--view", "{tmp}/v.html"]),
+    ("fit --plot onto a folder", ["fit", "{csv}", "--units", "mm", "--plot", "{tmp}/p.png"]),
+    (
+        "design --database onto a folder",
+        ["design", "{study}", "--database", "{tmp}/r.sqlite", "--out", "{tmp}/out", "--quiet"],
+    ),
+]
+
+
+@pytest.mark.parametrize("argv", [c[1] for c in OUTPUTS], ids=[c[0] for c in OUTPUTS])
+def test_an_output_that_cannot_be_written_exits_4_with_one_line(tmp_path, capsys, argv):
+    # a folder where the file should go: the operating system refuses to write it (a
+    # read-only folder does the same for a normal user; these tests may run as root)
+    names = _good_inputs(tmp_path)
+    for target in ("f.png", "v.html", "p.png", "r.sqlite"):
+        (tmp_path / target).mkdir()
+    argv = [a.format(**names) for a in argv]
+    code, _, err = _run(argv, capsys)
+    assert code == 4, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "cannot" in lines[0] and "Traceback" not in err, err
+    assert str(tmp_path) in lines[0]  # the file is named
+
+
 def test_the_table_has_at_least_60_cases():
     n = len(API) + len(PROBLEM_FILES) + len(CLI) + len(CSVS) + len(STUDIES) + len(DATABASES)
-    assert n >= 60
+    assert n + len(OUTPUTS) >= 60
