@@ -19,7 +19,9 @@ import numpy as np
 
 from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.models import friction_coefficient
 from grasp.contact.patch import pressure_exponent
+from grasp.contact.power_law import GAMMA_MAX
 from grasp.errors import GraspError, UnknownNameError, ValidationError
 from grasp.geometry import GraspObject, object_from_dict
 from grasp.grasping.problem import OBJECTIVES, safety_factor
@@ -280,6 +282,11 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
     elif "friction" in table:
         kw["friction"] = _number(table, "friction", where, positive=True)
         kw["friction_range"] = None
+    for mu_ in (kw.get("friction_range") or ()) + ((kw["friction"],) if "friction" in kw else ()):
+        try:  # the tested range, named with its file and key (issue 25)
+            friction_coefficient(f"{where}.friction", mu_)
+        except GraspError as exn:
+            raise _fail(str(exn), f"{where}.friction") from exn
     if "min_force" in table:
         kw["min_force"] = _number(table, "min_force", where, nonnegative=True)
     if "material" in table:
@@ -605,6 +612,16 @@ def parse_problem(
         names = [c.name for c in contacts]
         if len(set(names)) != len(names):
             raise _fail(f"contact names must be unique, got {names!r}", "contacts")
+    if region is not None:  # the exponents a fingertip's shape allows (issue 25)
+        laws = [c.fingertip.shape for c in contacts if c.fingertip.model == "power_law"]
+        shapes = {base.shape, *laws}
+        top = min(GAMMA_MAX[sh] for sh in shapes)
+        if region.gamma.low < 0.0 or region.gamma.high > top:
+            raise _fail(
+                f"expected exponents in [0, {top:.4g}] for a {'/'.join(sorted(shapes))} "
+                f"fingertip, got gamma = {region.gamma.to_dict()}",
+                "fingertip.power_law_range.gamma",
+            )
     return ProblemSpec(
         name=prob.get("name", path.stem if path else "problem"),
         description=prob.get("description", ""),

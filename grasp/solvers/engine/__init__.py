@@ -145,11 +145,12 @@ def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> d
         )
         # no shared ProgramCache: a cached program can end a hard grasp elsewhere than a
         # fresh solve does, and the statuses must be those of one-by-one solve()
-        sol = solve(p, "sequential", check_tol=check_tol, settings=settings)
+        # "auto" (the sequential method for these models) with solve's own fallbacks
+        sol = solve(p, check_tol=check_tol, settings=settings)
         status[g] = sol.status
         iters[g] = sol.iterations
         times[g] = sol.solve_time
-        if sol.found:
+        if sol.has_point:  # optimal or feasible: a verified point and its objective
             W[g] = sol.wrenches_local
             obj[g] = sol.objective
             r = sol.verify(check_tol)
