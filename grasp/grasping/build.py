@@ -145,6 +145,15 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         if hs.gravity_torques
         else np.zeros(hand.nq)
     )
+    from grasp.hands.edges import edge_distances
+    from grasp.hands.impedance import joint_stiffness, prismatic_joints, stiffness_source
+
+    stiffness = joint_stiffness(
+        hand.name,
+        prismatic_joints(hand.model),
+        hs.joint_stiffness,
+        list(hand.description.joint_names),
+    )
     info = {
         "name": hand.name,
         "q": np.asarray(kin.q, dtype=float).tolist(),
@@ -155,6 +164,19 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         "gravity_torques": bool(hs.gravity_torques),
         "joint_torques_gravity": np.asarray(tau_g, dtype=float).tolist(),
         "torque_limits_hardware": np.asarray(hardware, dtype=float).tolist(),
+        # joint impedance (grasp.hands.impedance): K, where it comes from, and the links'
+        # weight a position-controlled hand compensates whatever gravity_torques says
+        "joint_stiffness": stiffness.tolist(),
+        "joint_stiffness_source": (
+            "[hand] joint_stiffness"
+            if hs.joint_stiffness is not None
+            else stiffness_source(hand.name)
+        ),
+        # per contact, distance to the nearest edge of its face [m] (grasp.hands.edges)
+        "edge_distances": edge_distances(spec.object, [c.point_world for c in kin.contacts]),
+        "gravity_compensation": np.asarray(
+            gravity_torques(hand, kin.q, base, spec.gravity), dtype=float
+        ).tolist(),
         # per contact, in contact order: the distal link the wrench acts through and the
         # fingertip centre [m, world]
         "tip_links": [hand.description.tip_frame(c.finger) for c in kin.contacts],

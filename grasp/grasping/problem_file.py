@@ -73,6 +73,7 @@ _TABLES = {
         "tip_pole",
         "preshape",
         "gravity_torques",
+        "joint_stiffness",
     ),
     "contacts": None,
 }
@@ -154,6 +155,7 @@ class HandSpec:
     tip_pole: np.ndarray | None = None
     preshape: np.ndarray | None = None
     gravity_torques: bool = True
+    joint_stiffness: float | list[float] | dict[str, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -434,6 +436,16 @@ def _object(table: Any) -> tuple[GraspObject, Range | None, tuple[Range, ...] | 
     return object_from_dict(table), mass_range, com
 
 
+def _joint_stiffness(value: Any) -> float | list[float] | dict[str, float]:
+    """``[hand] joint_stiffness``: one value, a list per joint or a table joint = value."""
+    where = "hand.joint_stiffness"
+    if isinstance(value, dict):
+        return {str(j): _number(value, j, where, positive=True) for j in value}
+    if isinstance(value, list):
+        return [_number({str(k): v}, str(k), where, positive=True) for k, v in enumerate(value)]
+    return _number({"joint_stiffness": value}, "joint_stiffness", "hand", positive=True)
+
+
 def _torque_limit(value: Any) -> float | dict[str, float]:
     if isinstance(value, Mapping):
         out = {}
@@ -505,6 +517,7 @@ def _hand(table: Any, path: Path | None = None) -> HandSpec:
     gravity = table.get("gravity_torques", True)
     if not isinstance(gravity, bool):
         raise _fail(f"expected true or false, got {gravity!r}", "hand.gravity_torques")
+    stiffness = _joint_stiffness(table["joint_stiffness"]) if "joint_stiffness" in table else None
     return HandSpec(
         name=name,
         position=_vector(table["position"], 3, "hand.position") if "position" in table else None,
@@ -522,6 +535,7 @@ def _hand(table: Any, path: Path | None = None) -> HandSpec:
         tip_pole=_vector(table["tip_pole"], 3, "hand.tip_pole") if "tip_pole" in table else None,
         preshape=preshape,
         gravity_torques=gravity,
+        joint_stiffness=stiffness,
     )
 
 

@@ -316,6 +316,37 @@ class Solution:
         """Joint torques [N·m] of the first load case, None without hand data."""
         return self.problem.joint_torques(self.wrenches_local[0])
 
+    # --- on a robot: joint impedance (grasp.hands.impedance, grasp.solvers.robot) --------
+
+    @property
+    def joint_stiffness(self) -> NDArray[np.float64] | None:
+        """Joint stiffness K [N·m/rad; N/m prismatic] of the hand's impedance control, or None."""
+        from grasp.solvers.robot import joint_stiffness_of
+
+        return joint_stiffness_of(self.problem)
+
+    @property
+    def joint_targets(self) -> NDArray[np.float64] | None:
+        """``q_cmd = q* + K⁻¹ (τ_c + τ_g)`` [rad; m] of the first load case, or None."""
+        from grasp.solvers.robot import joint_targets_of
+
+        return joint_targets_of(self)
+
+    @property
+    def grasp_stiffness(self) -> NDArray[np.float64] | None:
+        """The object's 6×6 stiffness through fingers and contacts (first load case), or None."""
+        from grasp.solvers.robot import grasp_stiffness_of
+
+        return grasp_stiffness_of(self)
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """What to know before sending the answer to a robot (the JSON's ``warnings``)."""
+        from grasp.solvers.margin import margin_record
+        from grasp.solvers.robot import robot_warnings
+
+        return tuple(margin_record(self)["warnings"]) + tuple(robot_warnings(self))
+
     @property
     def normal_forces(self) -> NDArray[np.float64]:
         """(K, k) normal forces [N]."""
@@ -392,6 +423,9 @@ class Solution:
                 "released": [[int(i) for i in r] for r in newton["released"]],
             }
         out.update(margin_record(self))  # holding margin, warnings, fingertip parameters
+        from grasp.solvers.robot import robot_record
+
+        out.update(robot_record(self, out["warnings"]))  # joint targets, grasp stiffness
         if p.objective == "max_margin":
             out["margin"] = _f(self.scale if has else None)
         if p.hand is not None:

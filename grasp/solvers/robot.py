@@ -1,0 +1,137 @@
+"""A solved hand grasp as a robot executes it: joint targets, grasp stiffness, warnings.
+
+The formulas are :mod:`grasp.hands.impedance` (theory §10); this module feeds them with a
+:class:`~grasp.solvers.solution.Solution`: the solved posture q*, the contacts' torques
+``τ_c = Σ_i J_iᵀ λ_i`` of a load case, the links' weight ``τ_g`` (the problem's
+``hand["gravity_compensation"]``) and the joint stiffness K the problem carries
+(``hand["joint_stiffness"]``: the hand's documented gain or ``[hand] joint_stiffness``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grasp.hands.edges import edge_warnings
+from grasp.hands.impedance import contact_stiffness, grasp_stiffness, is_stable, joint_targets
+
+FloatArray = NDArray[np.float64]
+
+
+def joint_stiffness_of(problem: Any) -> FloatArray | None:
+    """K [N·m/rad; N/m] (nv,) of a hand problem, None without a hand."""
+    if not problem.has_hand or not problem.hand or "joint_stiffness" not in problem.hand:
+        return None
+    return np.asarray(problem.hand["joint_stiffness"], dtype=float)
+
+
+def gravity_compensation_of(problem: Any) -> FloatArray:
+    """``τ_g`` [N·m; N] (nv,) that holds the links up at q* (zeros when not known)."""
+    g = (problem.hand or {}).get("gravity_compensation")
+    return np.zeros(problem.n_joints) if g is None else np.asarray(g, dtype=float)
+
+
+def joint_targets_of(
+    solution: Any, case: int = 0, scale: float = 1.0, gravity: bool = True
+) -> FloatArray | None:
+    """``q_cmd = q* + K⁻¹ (s τ_c + τ_g)`` [rad; m] of load case ``case`` (None: no hand).
+
+    ``scale`` s multiplies the contacts' part only (the squeeze); ``gravity`` False leaves
+    out ``τ_g`` (a hand whose links' weight is compensated elsewhere, or no gravity).
+    """
+    K = joint_stiffness_of(solution.problem)
+    if K is None or not solution.has_point:
+        return None
+    p = solution.problem
+    tau = scale * np.asarray(p.joint_torques(solution.wrenches_local[case]), dtype=float)
+    if gravity:
+        tau = tau + gravity_compensation_of(p)
+    return joint_targets(np.asarray(p.hand["q"], dtype=float), K, tau)
+
+
+def contact_stiffnesses_of(solution: Any, case: int = 0) -> list[FloatArray]:
+    """Per contact ``(k_t, k_t, k_n, k_θ)`` at its solved normal force."""
+    out = []
+    for i, c in enumerate(solution.problem.contacts):
+        radius = None if c.fingertip is None else float(c.fingertip.radius)
+        out.append(contact_stiffness(c.wrench_model, radius, solution.wrenches_local[case, i, 2]))
+    return out
+
+
+def grasp_stiffness_of(solution: Any, case: int = 0) -> FloatArray | None:
+    """The object's 6×6 stiffness (:func:`grasp.hands.impedance.grasp_stiffness`) or None."""
+    p = solution.problem
+    K = joint_stiffness_of(p)
+    if K is None or not solution.has_point:
+        return None
+    return grasp_stiffness(
+        [c.point_world for c in p.contacts],
+        [c.frame_world for c in p.contacts],
+        [c.jacobian for c in p.contacts],
+        K,
+        contact_stiffnesses_of(solution, case),
+        p.origin_world,
+    )
+
+
+def _patch_size(contact: Any, normal_force: float) -> float | None:
+    m = contact.wrench_model
+    a = m.half_width(normal_force) if normal_force > 0.0 else None
+    if a is None:
+        return None
+    b = m.half_length
+    return float(max(a, b)) if b is not None else float(a)
+
+
+def robot_warnings(solution: Any, Kg: FloatArray | None = None) -> list[str]:
+    """Edge contacts (:mod:`grasp.hands.edges`) and a grasp that is not stable."""
+    p = solution.problem
+    if not p.has_hand or not solution.has_point:
+        return []
+    out = []
+    dist = (p.hand or {}).get("edge_distances")
+    if dist is not None:
+        fz = np.max(solution.wrenches_local[:, :, 2], axis=0)
+        sizes = [_patch_size(c, float(f)) for c, f in zip(p.contacts, fz, strict=True)]
+        out += edge_warnings([c.name for c in p.contacts], dist, sizes)
+    Kg = grasp_stiffness_of(solution) if Kg is None else Kg
+    if Kg is not None and not is_stable(Kg):
+        w = np.linalg.eigvalsh(Kg)
+        out.append(
+            f"the grasp is not stable under joint impedance control: its stiffness has an "
+            f"eigenvalue {w[0]:.3g} (largest {w[-1]:.3g}); a disturbance along that direction "
+            "is not resisted"
+        )
+    return out
+
+
+def robot_record(solution: Any, warnings: list[str]) -> dict[str, Any]:
+    """The ``joint_stiffness``, ``joint_targets`` and ``grasp_stiffness`` JSON fields.
+
+    Appends :func:`robot_warnings` to ``warnings``. Empty for a problem without a hand.
+    """
+    from grasp.solvers.solution import _f
+
+    p = solution.problem
+    K = joint_stiffness_of(p)
+    if K is None:
+        return {}
+    Kg = grasp_stiffness_of(solution)
+    warnings.extend(robot_warnings(solution, Kg))
+    record: dict[str, Any] = {
+        "joint_stiffness": _f(K),
+        "joint_stiffness_source": p.hand.get("joint_stiffness_source"),
+        "joint_targets": _f(joint_targets_of(solution)),
+        "grasp_stiffness": None,
+    }
+    if Kg is not None:
+        w = np.linalg.eigvalsh(Kg)
+        record["grasp_stiffness"] = {
+            "matrix": _f(Kg),
+            "eigenvalues": _f(w),
+            "min_eigenvalue": _f(w[0]),
+            "stable": is_stable(Kg),
+        }
+    return record
