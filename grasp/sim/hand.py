@@ -1,16 +1,19 @@
-"""A solved hand grasp in MuJoCo: the hand's kinematic tree, feed-forward torques, weak PD.
+"""A solved hand grasp in MuJoCo: the hand's kinematic tree under joint impedance control.
 
 The hand is compiled from the same Pinocchio model the solver used (example-robot-data's
 description, :func:`grasp.hands.hand.load_hand`): one MuJoCo body per joint, at the joint's
-placement in its parent, with the link's mass, centre of mass and inertia, a hinge about the
-joint's axis and a motor. The mounted fingertip of each finger in contact is a sphere of the
-fingertip's radius at its tip centre; it is the only geometry that touches the object
-(explicit contact pairs, as for pinches: :mod:`grasp.sim.scene`). MuJoCo's gravity is off, as
-in the solve without finger gravity.
+placement in its parent, with the link's mass, centre of mass and inertia, a hinge or a
+slide (prismatic joints: the Franka hand) about the joint's axis, and a MuJoCo ``position``
+actuator of the joint stiffness K (``kp``; ``dampratio`` for its damping). The base is
+fixed. The mounted fingertip of each finger in contact is the only geometry that touches
+the object (explicit contact pairs, :func:`grasp.sim.scene.contact_pair`): a sphere of the
+fingertip's radius at its tip centre, or a row of spheres along a hemicylinder's axis.
+MuJoCo's gravity acts on the object and the links unless the options turn it off.
 
-Control of each joint: the feed-forward torque ``S τ``, ``τ = Σ_i J_iᵀ λ_i^world`` of the
-solved load case (theory §6), plus a weak PD about the solved ``q`` that keeps the fingers
-in their posture where the contacts leave them free (gains :data:`PD_GAINS`).
+Control of each joint (theory §10): the position target
+``q_cmd = q* + K⁻¹ (S τ_c + τ_g)``, ``τ_c = Σ_i J_iᵀ λ_i^world`` of the solved load case,
+``τ_g`` the links' weight at q*, S the squeeze scale. At q* the joints push exactly
+``S τ_c + τ_g``; a disturbance of the object is resisted by the joint springs.
 """
 
 from __future__ import annotations
@@ -25,12 +28,10 @@ from grasp.sim.scene import (
     _object_body,
     _quat,
     _v,
+    contact_pair,
     mjcf,
-    torsion_coefficient,
 )
-
-#: Proportional [N·m/rad] and derivative [N·m·s/rad] gains of the weak PD about the solved q.
-PD_GAINS = (0.2, 0.005)
+from grasp.solvers.robot import joint_stiffness_of
 
 #: Smallest link mass [kg] and principal inertia [kg·m²] given to a massless link.
 MIN_LINK_MASS = 1e-4
@@ -42,17 +43,18 @@ JOINT_DAMPING = 0.01
 JOINT_ARMATURE = 1e-4
 
 
-def _axis(joint: Any) -> np.ndarray:
+def _axis(joint: Any) -> tuple[str, np.ndarray]:
+    """MuJoCo joint type (``hinge`` or ``slide``) and axis of a Pinocchio joint."""
     kind = joint.shortname()
-    if kind.endswith("RX"):
-        return np.array([1.0, 0.0, 0.0])
-    if kind.endswith("RY"):
-        return np.array([0.0, 1.0, 0.0])
-    if kind.endswith("RZ"):
-        return np.array([0.0, 0.0, 1.0])
-    if "RevoluteUnaligned" in kind:
-        return np.asarray(joint.extract().axis, dtype=float).reshape(3)
-    raise ValidationError("hand joint", kind, "revolute joints (RX, RY, RZ or unaligned)")
+    for end, axis in (("X", 0), ("Y", 1), ("Z", 2)):
+        if kind.endswith("R" + end) or kind.endswith("P" + end):
+            return ("hinge" if kind.endswith("R" + end) else "slide"), np.eye(3)[axis]
+    if "RevoluteUnaligned" in kind or "PrismaticUnaligned" in kind:
+        axis = np.asarray(joint.extract().axis, dtype=float).reshape(3)
+        return ("hinge" if "Revolute" in kind else "slide"), axis
+    raise ValidationError(
+        "hand joint", kind, "revolute or prismatic joints (X, Y, Z or unaligned axes)"
+    )
 
 
 def mounted_hand_of(problem: Any) -> Any:
@@ -76,10 +78,56 @@ def _inertial(inertia: Any) -> str:
     return f'<inertial pos="{_v(inertia.lever)}" mass="{mass:.10g}" fullinertia="{_v(full)}"/>'
 
 
+def _tip_geoms(i: int, c: Any, tip: Any, frame: Any, options: SimOptions) -> list[str]:
+    """The geoms of contact i's fingertip in its link's joint frame.
+
+    A hemisphere (or a point contact's tip) is one sphere at the tip centre. A hemicylinder
+    is :attr:`SimOptions.segments` spheres of its radius with their centres on its axis,
+    from ``−b`` to ``b``: each touches the object on the contact line, so the line carries
+    its tipping moments (a centre of pressure anywhere along the line) as the real shape
+    does.
+    """
+    centre = frame.placement.act(np.asarray(tip.offset, dtype=float))
+    if c.wrench_model.name != "hemicylinder":
+        return [
+            f'<geom name="tip{i}" type="sphere" size="{tip.radius:.10g}" pos="{_v(centre)}" '
+            'mass="0"/>'
+        ]
+    axis = frame.placement.rotation @ np.asarray(tip.axis, dtype=float)
+    b = float(c.wrench_model.half_length)
+    n = max(int(options.segments), 2)
+    return [
+        f'<geom name="tip{i}_{k}" type="sphere" size="{tip.radius:.10g}" '
+        f'pos="{_v(centre + s * axis)}" mass="0"/>'
+        for k, s in enumerate(np.linspace(-b, b, n))
+    ]
+
+
+def tip_geom_names(problem: Any, options: SimOptions) -> list[list[str]]:
+    """Per contact, the names of its fingertip's geoms (:func:`_tip_geoms`)."""
+    out = []
+    for i, c in enumerate(problem.contacts):
+        if c.wrench_model.name == "hemicylinder":
+            out.append([f"tip{i}_{k}" for k in range(max(int(options.segments), 2))])
+        else:
+            out.append([f"tip{i}"])
+    return out
+
+
 def build_hand_scene(
-    obj: Any, solution: Any, *, case: int = 0, scale: float = 1.0, options: SimOptions
+    obj: Any,
+    solution: Any,
+    *,
+    case: int = 0,
+    scale: float = 1.0,
+    options: SimOptions,
+    grip: Any = None,
 ) -> str:
-    """The MJCF of a solved hand grasp (module docstring) for load case ``case``."""
+    """The MJCF of a solved hand grasp (module docstring) for load case ``case``.
+
+    ``grip`` (k, 6) replaces the solved local wrenches of the case (e.g. one grip for
+    several load cases); the joint stiffness is the problem's (``hand["joint_stiffness"]``).
+    """
     import pinocchio as pin
 
     problem = solution.problem
@@ -88,33 +136,25 @@ def build_hand_scene(
     model = hand.model
     tips: dict[int, list[str]] = {}
     pairs = []
-    W = solution.wrenches_local[case]
+    W = solution.wrenches_local[case] if grip is None else np.asarray(grip, dtype=float)
+    names = tip_geom_names(problem, options)
     for i, c in enumerate(problem.contacts):
         tip = hand.tip(c.name)
         frame = model.frames[tip.frame_id]
-        centre = frame.placement.act(np.asarray(tip.offset, dtype=float))
-        tips.setdefault(int(frame.parentJoint), []).append(
-            f'<geom name="tip{i}" type="sphere" size="{tip.radius:.10g}" pos="{_v(centre)}" '
-            'mass="0"/>'
-        )
-        mt = torsion_coefficient(c, float(W[i, 2]))
-        mu = c.friction
-        friction = f"{mu:.10g} {mu:.10g} {0.0 if mt is None else mt:.10g} 0 0"
-        pairs.append(
-            f'<pair geom1="object" geom2="tip{i}" condim="{3 if mt is None else 4}" '
-            f'friction="{friction}" solref="{_v(options.solref)}"/>'
-        )
+        tips.setdefault(int(frame.parentJoint), []).extend(_tip_geoms(i, c, tip, frame, options))
+        pairs += [contact_pair(c, float(W[i, 2]), g, options) for g in names[i]]
     children: dict[int, list[int]] = {}
     for j in range(1, model.njoints):
         children.setdefault(int(model.parents[j]), []).append(j)
 
     def body(j: int) -> str:
         M = model.jointPlacements[j]
+        kind, axis = _axis(model.joints[j])
         inner = "".join(body(k) for k in children.get(j, []))
         pose = f'pos="{_v(M.translation)}" quat="{_v(_quat(M.rotation))}"'
         return (
             f'<body name="{model.names[j]}" {pose}>'
-            f'<joint name="{model.names[j]}" type="hinge" axis="{_v(_axis(model.joints[j]))}" '
+            f'<joint name="{model.names[j]}" type="{kind}" axis="{_v(axis)}" '
             f'damping="{JOINT_DAMPING}" armature="{JOINT_ARMATURE}"/>'
             f"{_inertial(model.inertias[j])}{''.join(tips.get(j, []))}{inner}</body>"
         )
@@ -125,39 +165,66 @@ def build_hand_scene(
         f'<body name="hand" pos="{_v(info["base_position"])}" quat="{_v(_quat(base_R))}">'
         f"{''.join(tips.get(0, []))}{root}</body>"
     )
-    motors = [
-        f'<motor name="{model.names[j]}" joint="{model.names[j]}" gear="1"/>'
+    K = joint_stiffness_of(problem)
+    actuators = [
+        f'<position name="{model.names[j]}" joint="{model.names[j]}" '
+        f'kp="{K[model.joints[j].idx_v]:.10g}" dampratio="{options.dampratio:.10g}"/>'
         for j in range(1, model.njoints)
     ]
-    return mjcf(problem, options, _object_body(obj, problem, options) + hand_body, pairs, motors)
+    return mjcf(problem, options, _object_body(obj, problem, options) + hand_body, pairs, actuators)
 
 
-def hand_controller(problem: Any, solution: Any, case: int, scale: float, model: Any):
-    """Feed-forward ``S τ`` plus the weak PD about the solved q; also sets the initial q."""
+def hand_controller(
+    problem: Any, solution: Any, case: int, scale: float, model: Any, grip: Any = None
+):
+    """Position targets of the joints; also sets the initial q* (module docstring).
+
+    While the hand closes (the settle phase) the targets follow the joints,
+    ``q + K⁻¹ (grow · S τ_c + τ_g)``: the joints push the torques wherever the contacts'
+    indentation puts them (a hand closing until it feels the squeeze). ``freeze`` (called
+    at the end of the settle phase) then holds ``q_s + K⁻¹ (S τ_c + τ_g)``, ``q_s`` the
+    posture reached: the library's ``joint_targets`` shifted by the indentation of the
+    contacts, which MuJoCo's soft contacts and real soft tips both have and the solve's
+    rigid geometry does not. ``τ_c = Σ J_iᵀ λ_i`` of the case's solved wrenches (or of
+    ``grip``), ``τ_g`` the links' weight in the compiled scene at q* (MuJoCo's ``qfrc_bias``
+    at rest; zero without gravity), ``grow`` the ramp (0 → 1) of the squeeze.
+    """
     import mujoco
 
     hand = mounted_hand_of(problem)
     names = [hand.model.names[j] for j in range(1, hand.model.njoints)]
     q_star = np.asarray(problem.hand["q"], dtype=float)
-    tau = scale * np.asarray(problem.joint_torques(solution.wrenches_local[case]), dtype=float)
+    W = solution.wrenches_local[case] if grip is None else np.asarray(grip, dtype=float)
+    tau = scale * np.asarray(problem.joint_torques(W), dtype=float)
+    K = joint_stiffness_of(problem)
     # pinocchio's q index of each joint, MuJoCo's qpos/dof/actuator index of the same name
     pin_q = [hand.model.joints[j].idx_q for j in range(1, hand.model.njoints)]
+    pin_v = [hand.model.joints[j].idx_v for j in range(1, hand.model.njoints)]
     jid = [model.joint(n).id for n in names]
     qadr = np.array([model.jnt_qposadr[j] for j in jid])
     vadr = np.array([model.jnt_dofadr[j] for j in jid])
     act = np.array([model.actuator(n).id for n in names])
     target = q_star[pin_q]
-    ff = np.zeros(len(names))
-    for k, j in enumerate(range(1, hand.model.njoints)):
-        ff[k] = tau[hand.model.joints[j].idx_v]
-    kp, kd = PD_GAINS
-    started = {"done": False}
+    squeeze = tau[pin_v] / K[pin_v]
+    state: dict[str, Any] = {"hold": None, "target": None}
 
     def control(data: Any, grow: float) -> None:
-        if not started["done"]:
+        if state["hold"] is None:
             data.qpos[qadr] = target
+            data.qvel[:] = 0.0
             mujoco.mj_forward(model, data)
-            started["done"] = True
-        data.ctrl[act] = grow * ff + kp * (target - data.qpos[qadr]) - kd * data.qvel[vadr]
+            # the links' weight at q* (no velocity, no contact force in qfrc_bias)
+            state["hold"] = data.qfrc_bias[vadr] / K[pin_v]
+        if state["target"] is None:  # closing: the joints push the torques, wherever they are
+            data.ctrl[act] = data.qpos[qadr] + grow * squeeze + state["hold"]
+        else:
+            data.ctrl[act] = state["target"]
 
+    def freeze(data: Any) -> None:
+        """From now on hold the targets ``q + K⁻¹ (S τ_c + τ_g)`` of the current q."""
+        state["target"] = data.qpos[qadr] + squeeze + state["hold"]
+        state["indentation"] = float(np.max(np.abs(data.qpos[qadr] - target)))
+
+    control.freeze = freeze  # type: ignore[attr-defined]
+    control.state = state  # type: ignore[attr-defined]
     return control

@@ -2,16 +2,18 @@
 
 Pinches and tripods (contacts without a hand): each fingertip is a sphere of the fingertip's
 radius on a body with one slide joint along the contact's inward normal, pushed by a motor
-with the solved normal force times a scale S. The object is a free body; MuJoCo's gravity is
-off and the problem's whole external wrench (gravity on the mass included) is applied at
-the object's origin, where its centre of mass is put.
+with the solved normal force times a scale S (the fingertip bodies are gravity-compensated).
+The object is a free body, its centre of mass at its origin. With gravity on (the default)
+MuJoCo's gravity gives it its weight and the rest of the problem's load is applied at the
+origin; with gravity off the whole external wrench, weight included, is applied there.
+Hands: :mod:`grasp.sim.hand`.
 
-Each fingertip-object pair is an explicit ``<pair>`` with ``condim="4"`` and the nominal
-friction μ; the torsional coefficient is ``m_max/N`` of the solved patch,
-``μ e(f_z)`` [m] (theory §5: MuJoCo's elliptic cone with condim 4 is the fixed-patch
-ellipsoid ``‖(f_t, m_z/e)‖ ≤ μ f_z``). A point contact gets ``condim="3"``. A hemicylinder
-tip is simulated as a sphere with its torsion coefficient: its tipping limits are not
-modelled (the result says so).
+Each fingertip-object pair is an explicit ``<pair>`` (:func:`contact_pair`) with
+``condim="4"`` and the nominal friction μ; the torsional coefficient is ``m_max/N`` of the
+solved patch, ``μ e(f_z)`` [m] (theory §5: MuJoCo's elliptic cone with condim 4 is the
+fixed-patch ellipsoid ``‖(f_t, m_z/e)‖ ≤ μ f_z``); condim 6 adds rolling. A point contact
+gets ``condim="3"``. A hemicylinder tip is a row of spheres along its axis, each with
+condim 3: the line contact then carries its torsion and tipping moments as the real shape.
 """
 
 from __future__ import annotations
@@ -48,6 +50,13 @@ class SimOptions:
         object_mass: Mass [kg] given to a massless object (its weight is in the load anyway).
         tip_mass: Mass of each fingertip body [kg].
         tip_damping: Damping of each fingertip slide joint [N·s/m].
+        gravity: MuJoCo's gravity on (the problem's gravity acts on the object, the links
+            and nothing else; pinch fingertips are gravity-compensated). Off: the whole
+            load, weight included, is applied at the object's origin.
+        condim: Contact dimension of a soft (torsion-carrying) fingertip: 4 (force and
+            torsion) or 6 (and rolling, with the patch's half-width as rolling length).
+        segments: Spheres along a hemicylinder fingertip's axis (its line contact).
+        dampratio: Damping ratio of the hands' position actuators (MuJoCo ``dampratio``).
     """
 
     timestep: float = 1e-3
@@ -62,6 +71,10 @@ class SimOptions:
     object_mass: float = 0.1
     tip_mass: float = 0.02
     tip_damping: float = 2.0
+    gravity: bool = True
+    condim: int = 4
+    segments: int = 5
+    dampratio: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("timestep", "impratio", "duration", "held_translation_mm"):
@@ -76,6 +89,11 @@ class SimOptions:
                 self.duration,
                 f"> settle + ramp = {self.settle + self.ramp} s",
             )
+        if int(self.condim) not in (4, 6):
+            raise ValidationError("SimOptions.condim", self.condim, "4 or 6")
+        if int(self.segments) < 2:
+            raise ValidationError("SimOptions.segments", self.segments, "an integer >= 2")
+        check.nonnegative("SimOptions.dampratio", self.dampratio)
         if int(self.noslip_iterations) < 0:
             raise ValidationError("SimOptions.noslip_iterations", self.noslip_iterations, ">= 0")
 
@@ -122,6 +140,49 @@ def torsion_coefficient(contact: Any, normal_force: float) -> float | None:
     return float(contact.friction * model.torsion_arm(max(normal_force, 1e-12)))
 
 
+def contact_pair(contact: Any, normal_force: float, geom: str, options: SimOptions) -> str:
+    """The ``<pair>`` of a fingertip geom with the object (module docstring).
+
+    A soft tip gets ``condim`` 4 with its torsion coefficient ``μ e(f_z)``, or 6 with also
+    the rolling length ``a(f_z)`` (the centre of pressure can move across the patch); a
+    point contact and each sphere of a hemicylinder's row get condim 3 (the row's spread
+    carries its torsion and tipping moments).
+    """
+    mu = contact.friction
+    mt = torsion_coefficient(contact, normal_force)
+    if mt is None or contact.wrench_model.name == "hemicylinder":
+        friction, condim = f"{mu:.10g} {mu:.10g} 0 0 0", 3
+    elif int(options.condim) == 6:
+        a = contact.wrench_model.half_width(max(normal_force, 1e-12)) or 0.0
+        friction, condim = f"{mu:.10g} {mu:.10g} {mt:.10g} {a:.10g} {a:.10g}", 6
+    else:
+        friction, condim = f"{mu:.10g} {mu:.10g} {mt:.10g} 0 0", 4
+    return (
+        f'<pair geom1="object" geom2="{geom}" condim="{condim}" friction="{friction}" '
+        f'solref="{_v(options.solref)}"/>'
+    )
+
+
+def _pinch_geom_names(i: int, contact: Any, options: SimOptions) -> list[str]:
+    if contact.wrench_model.name != "hemicylinder":
+        return [f"tip{i}"]
+    return [f"tip{i}_{k}" for k in range(max(int(options.segments), 2))]
+
+
+def _pinch_geoms(i: int, contact: Any, R: float, options: SimOptions) -> str:
+    """A sphere, or a hemicylinder's row of spheres along the contact frame's y axis."""
+    names = _pinch_geom_names(i, contact, options)
+    if len(names) == 1:
+        return f'<geom name="{names[0]}" type="sphere" size="{R:.10g}" mass="{options.tip_mass}"/>'
+    b = float(contact.wrench_model.half_length)
+    y = contact.frame_world[:, 1]
+    m = options.tip_mass / len(names)
+    return "".join(
+        f'<geom name="{g}" type="sphere" size="{R:.10g}" pos="{_v(s * y)}" mass="{m:.10g}"/>'
+        for g, s in zip(names, np.linspace(-b, b, len(names)), strict=True)
+    )
+
+
 def tip_radius(contact: Any) -> float:
     """Radius [m] of the sphere that stands for the fingertip."""
     tip = contact.fingertip
@@ -155,6 +216,7 @@ def build_scene(
     case: int = 0,
     scale: float = 1.0,
     options: SimOptions | None = None,
+    grip: Any = None,
 ) -> str:
     """The MJCF of a solved pinch or tripod (module docstring) for one load case.
 
@@ -164,6 +226,8 @@ def build_scene(
         case: Load case index.
         scale: Factor S on the solved normal forces (the motors push ``S f_z``).
         options: :class:`SimOptions`.
+        grip: (k, 6) local wrenches that replace the case's solved ones (one grip for
+            several load cases).
 
     Returns:
         The scene as an MJCF string; the motors' controls are set by :func:`simulate`.
@@ -173,31 +237,21 @@ def build_scene(
     if problem.has_hand:
         from grasp.sim.hand import build_hand_scene
 
-        return build_hand_scene(obj, solution, case=case, scale=scale, options=options)
+        return build_hand_scene(obj, solution, case=case, scale=scale, options=options, grip=grip)
     check.positive("scale", scale)
     bodies, pairs, motors = [], [], []
-    W = solution.wrenches_local[case]
+    W = solution.wrenches_local[case] if grip is None else np.asarray(grip, dtype=float)
     for i, c in enumerate(problem.contacts):
         n = c.frame_world[:, 2]
         R = tip_radius(c)
         centre = c.point_world - R * n
-        fz = float(W[i, 2])
         bodies.append(
-            f'<body name="tip{i}" pos="{_v(centre)}">'
+            f'<body name="tip{i}" pos="{_v(centre)}" gravcomp="1">'
             f'<joint name="slide{i}" type="slide" axis="{_v(n)}" damping="{options.tip_damping}"/>'
-            f'<geom name="tip{i}" type="sphere" size="{R:.10g}" mass="{options.tip_mass}"/>'
-            "</body>"
+            f"{_pinch_geoms(i, c, R, options)}</body>"
         )
-        mt = torsion_coefficient(c, fz)
-        mu = c.friction
-        if mt is None:
-            friction, condim = f"{mu:.10g} {mu:.10g} 0 0 0", 3
-        else:
-            friction, condim = f"{mu:.10g} {mu:.10g} {mt:.10g} 0 0", 4
-        pairs.append(
-            f'<pair geom1="object" geom2="tip{i}" condim="{condim}" friction="{friction}" '
-            f'solref="{_v(options.solref)}"/>'
-        )
+        for g in _pinch_geom_names(i, c, options):
+            pairs.append(contact_pair(c, float(W[i, 2]), g, options))
         motors.append(f'<motor name="push{i}" joint="slide{i}" gear="1"/>')
     return mjcf(
         problem, options, _object_body(obj, problem, options) + "".join(bodies), pairs, motors
@@ -206,9 +260,10 @@ def build_scene(
 
 def mjcf(problem: Any, options: SimOptions, bodies: str, pairs: list, motors: list) -> str:
     """The MJCF document of a scene: options, world bodies, contact pairs and motors."""
+    gravity = np.asarray(problem.gravity, dtype=float) if options.gravity else np.zeros(3)
     return (
         f'<mujoco model="{_xml_name(problem.name)}">'
-        f'<option timestep="{options.timestep}" gravity="0 0 0" cone="elliptic" '
+        f'<option timestep="{options.timestep}" gravity="{_v(gravity)}" cone="elliptic" '
         f'impratio="{options.impratio}" noslip_iterations="{int(options.noslip_iterations)}" '
         f'integrator="implicitfast"/>'
         '<default><geom contype="0" conaffinity="0"/></default>'

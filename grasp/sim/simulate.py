@@ -55,7 +55,8 @@ class SimResult:
         scale: Factor S on the solved normal forces.
         cases: Per load case ``{"held", "translation_mm", "rotation_deg"}``.
         options: The MuJoCo options and schedule used.
-        notes: What the scene does not model (e.g. a hemicylinder's tipping limits).
+        notes: What the scene does not model (e.g. a hemicylinder's patch width).
+        gravity: Whether MuJoCo's gravity acted (on the object and the hand's links).
     """
 
     held: bool
@@ -65,6 +66,7 @@ class SimResult:
     cases: tuple[dict[str, Any], ...]
     options: dict[str, Any]
     notes: tuple[str, ...] = field(default=())
+    gravity: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready record."""
@@ -73,6 +75,7 @@ class SimResult:
             "translation_mm": self.translation_mm,
             "rotation_deg": self.rotation_deg,
             "scale": self.scale,
+            "gravity": self.gravity,
             "cases": list(self.cases),
             "mujoco": self.options,
             "notes": list(self.notes),
@@ -85,20 +88,43 @@ def _rotation_deg(q0: np.ndarray, q1: np.ndarray) -> float:
     return math.degrees(2.0 * math.acos(min(1.0, d)))
 
 
+def _object_weight(obj: Any, problem: Any, options: SimOptions) -> np.ndarray:
+    """The wrench [N, N·m] MuJoCo's gravity puts on the object at its origin (zero if off)."""
+    if not options.gravity:
+        return np.zeros(6)
+    mass = obj.mass if obj.mass > 0.0 else options.object_mass
+    return np.concatenate([mass * np.asarray(problem.gravity, dtype=float), np.zeros(3)])
+
+
 def run_case(
-    obj: Any, solution: Any, case: int, scale: float, options: SimOptions
+    obj: Any,
+    solution: Any,
+    case: int,
+    scale: float,
+    options: SimOptions,
+    *,
+    grip: Any = None,
+    load: Any = None,
 ) -> dict[str, Any]:
-    """Simulate one load case; returns ``{"held", "translation_mm", "rotation_deg"}``."""
+    """Simulate one load case; returns ``{"held", "translation_mm", "rotation_deg"}``.
+
+    ``grip`` (k, 6) replaces the case's solved wrenches as the commanded squeeze, ``load``
+    (6,) [N, N·m] the problem's external wrench of the case (world, about the origin).
+    """
     mujoco = require_mujoco()
-    xml = build_scene(obj, solution, case=case, scale=scale, options=options)
+    xml = build_scene(obj, solution, case=case, scale=scale, options=options, grip=grip)
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     problem = solution.problem
-    controller = _controller(problem, solution, case, scale, model)
+    W = solution.wrenches_local[case] if grip is None else np.asarray(grip, dtype=float)
+    controller = _controller(problem, solution, case, scale, model, grip)
     body = model.body("object").id
     qadr = model.jnt_qposadr[model.joint("object").id]
-    load = solution.scale * problem.external_wrenches[case]
-    squeeze = scale * commanded_wrench(problem, solution.wrenches_local[case])
+    if load is None:
+        load = solution.scale * problem.external_wrenches[case]
+    load = np.asarray(load, dtype=float)
+    squeeze = scale * commanded_wrench(problem, W)
+    weight = _object_weight(obj, problem, options)  # applied by MuJoCo itself
     n_grow = max(int(round(GROW_TIME / options.timestep)), 1)
     n_settle = int(round(options.settle / options.timestep))
     n_ramp = max(int(round(options.ramp / options.timestep)), 1)
@@ -107,11 +133,12 @@ def run_case(
     translation = rotation = 0.0
     for step in range(n_total):
         if step == n_settle:
+            getattr(controller, "freeze", lambda d: None)(data)
             p0 = data.qpos[qadr : qadr + 3].copy()
             q0 = data.qpos[qadr + 3 : qadr + 7].copy()
         grow = min((step + 1) / n_grow, 1.0)
         r = min(max(step - n_settle, 0) / n_ramp, 1.0)
-        data.xfrc_applied[body] = (1.0 - r) * grow * (-squeeze) + r * load
+        data.xfrc_applied[body] = (1.0 - r) * grow * (-squeeze) + r * load - weight
         controller(data, grow)
         mujoco.mj_step(model, data)
         if p0 is not None and (step % 10 == 0 or step == n_total - 1):
@@ -133,8 +160,8 @@ def commanded_wrench(problem: Any, W: Any) -> np.ndarray:
     """Wrench [N, N·m] (about the object origin, world) that the actuators push with at S = 1.
 
     Pinches: the normal forces only (the motors push along the normals; tangential forces
-    and torsion come from friction). Hands: the whole solved contact wrenches (the
-    feed-forward torques ``τ = Σ J_iᵀ λ_i`` push with all of them).
+    and torsion come from friction). Hands: the whole solved contact wrenches (at q* the
+    joints push ``τ = Σ J_iᵀ λ_i``: all of them).
     """
     W = np.asarray(W, dtype=float)
     out = np.zeros(6)
@@ -144,13 +171,14 @@ def commanded_wrench(problem: Any, W: Any) -> np.ndarray:
     return out
 
 
-def _controller(problem: Any, solution: Any, case: int, scale: float, model: Any):
+def _controller(problem: Any, solution: Any, case: int, scale: float, model: Any, grip: Any = None):
     """A function setting the actuator controls before each step."""
     if problem.has_hand:
         from grasp.sim.hand import hand_controller
 
-        return hand_controller(problem, solution, case, scale, model)
-    ctrl = scale * np.asarray(solution.wrenches_local[case, :, 2], dtype=float)
+        return hand_controller(problem, solution, case, scale, model, grip)
+    W = solution.wrenches_local[case] if grip is None else np.asarray(grip, dtype=float)
+    ctrl = scale * np.asarray(W[:, 2], dtype=float)
 
     def push(data: Any, grow: float) -> None:
         data.ctrl[:] = grow * ctrl
@@ -158,12 +186,13 @@ def _controller(problem: Any, solution: Any, case: int, scale: float, model: Any
     return push
 
 
-def _notes(problem: Any) -> tuple[str, ...]:
+def _notes(problem: Any, options: SimOptions) -> tuple[str, ...]:
     notes = []
     if any(c.wrench_model.name == "hemicylinder" for c in problem.contacts):
         notes.append(
-            "hemicylinder tips are simulated as spheres with the patch's torsion coefficient; "
-            "their tipping limits are not modelled"
+            f"hemicylinder tips are simulated as {int(options.segments)} spheres along their "
+            "axis (condim 3 each): the line carries torsion and tipping moments, the width of "
+            "the patch is not modelled"
         )
     return tuple(notes)
 
@@ -202,7 +231,8 @@ def simulate(
         scale=scale,
         cases=cases,
         options=options.mujoco_options(),
-        notes=_notes(solution.problem),
+        notes=_notes(solution.problem, options),
+        gravity=bool(options.gravity),
     )
 
 
