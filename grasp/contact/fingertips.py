@@ -56,7 +56,8 @@ class Hemisphere:
     Attributes:
         radius: Fingertip radius R [m].
         material: A :class:`Material` or its registered name; needs a hemisphere law.
-        pressure: Pressure profile on the disk, ``"hertz"``, ``"uniform"`` or k > 0.
+        pressure: Pressure profile on the disk, ``"hertz"``, ``"uniform"``,
+            ``"paraboloid"`` (a linear pressure field, theory §12) or k > 0.
     """
 
     radius: float
@@ -71,7 +72,7 @@ class Hemisphere:
         plausibility.tip_size("radius", self.radius)
         mat = material(self.material)
         object.__setattr__(self, "material", mat)
-        patch.pressure_exponent(self.pressure)
+        patch.pressure_profile(self.pressure)
         ref = mat.law("hemisphere")
         scale = (self.radius / mat.reference_radius) ** (1.0 - 2.0 * ref.gamma)
         object.__setattr__(self, "law", PowerLaw(ref.c * scale, ref.gamma, "hemisphere"))

@@ -7,6 +7,12 @@ rectangle half-length along it.
 Pressure profiles across a disk follow the Xydas-Kao family
 ``p(r) = C_k N/(π a²) (1 - (r/a)^k)^(1/k)``: k = 2 is Hertz, k → ∞ uniform. Across a
 rectangle's width the same profile is used in ``x``, uniform along ``y``.
+
+One disk profile lies outside that family: the paraboloid ``p(r) = 2N/(π a²) (1 - r²/a²)``
+(``"paraboloid"``), the pressure of a linear pressure field such as Drake's hydroelastic
+contact of a sphere on a plane (theory §12). Its torsion limit is ``m_max = (8/15) μ N a``
+(derivation in :func:`disk_torsion_coefficient`). It is a disk profile only: a hemicylinder
+refuses it.
 """
 
 from __future__ import annotations
@@ -30,11 +36,38 @@ GUARANTEED_INNER_FACTOR = math.sqrt(3.0) / 2.0
 
 PRESSURE_NAMES = {"hertz": 2.0, "uniform": math.inf}
 
+#: Name of the paraboloid disk profile ``p ∝ 1 - r²/a²`` (not a Xydas-Kao member).
+PARABOLOID = "paraboloid"
 
-def pressure_exponent(pressure: Any) -> float:
-    """Exponent k of the Xydas-Kao family for ``"hertz"`` (2), ``"uniform"`` (∞) or a number > 0."""
+
+def pressure_profile(pressure: Any) -> float | str:
+    """The disk profile named by ``pressure``: the Xydas-Kao exponent k, or ``"paraboloid"``.
+
+    Accepts ``"hertz"`` (k = 2), ``"uniform"`` (k = ∞), ``"paraboloid"`` (returned as the
+    string :data:`PARABOLOID`) or a number k > 0; raises for anything else.
+    """
     if isinstance(pressure, str):
         key = pressure.strip().lower()
+        if key == PARABOLOID:
+            return PARABOLOID
+        if key not in PRESSURE_NAMES:
+            raise UnknownNameError(
+                "pressure profile", pressure, [*PRESSURE_NAMES, PARABOLOID, "<k > 0>"]
+            )
+    return pressure_exponent(pressure)
+
+
+def pressure_exponent(pressure: Any) -> float:
+    """Exponent k of the Xydas-Kao family for ``"hertz"`` (2), ``"uniform"`` (∞) or a number > 0.
+
+    The paraboloid has no exponent k: it raises here (use :func:`pressure_profile` for disks).
+    """
+    if isinstance(pressure, str):
+        key = pressure.strip().lower()
+        if key == PARABOLOID:
+            raise ValidationError(
+                "pressure", pressure, "a Xydas-Kao profile here; the paraboloid is a disk profile"
+            )
         if key not in PRESSURE_NAMES:
             raise UnknownNameError("pressure profile", pressure, [*PRESSURE_NAMES, "<k > 0>"])
         return PRESSURE_NAMES[key]
@@ -54,9 +87,12 @@ def pressure_exponent(pressure: Any) -> float:
 def disk_pressure_coefficient(k: Any = "hertz") -> float:
     """Normalising constant ``C_k = 3k Γ(3/k) / (2 Γ(1/k) Γ(2/k))`` of the disk pressure.
 
-    It tends to 1 (uniform pressure ``N/(π a²)``) as k → ∞.
+    It tends to 1 (uniform pressure ``N/(π a²)``) as k → ∞. The paraboloid's is 2: its
+    peak ``p_0`` carries ``N = ∫ p_0 (1 - r²/a²) 2π r dr = π a² p_0 / 2``.
     """
-    k = pressure_exponent(k)
+    k = pressure_profile(k)
+    if k == PARABOLOID:
+        return 2.0
     if math.isinf(k):
         return 1.0
     return 1.5 * k * math.exp(gammaln(3.0 / k) - gammaln(1.0 / k) - gammaln(2.0 / k))
@@ -66,8 +102,14 @@ def disk_torsion_coefficient(k: Any = "hertz") -> float:
     """``c_k = 3 Γ(3/k)² / (4 Γ(2/k) Γ(4/k))`` in ``m_max = c_k μ N a``.
 
     k = 1 gives 1/2, k = 2 (Hertz) 3π/16 = 0.58905, k → ∞ (uniform) 2/3 (Xydas & Kao).
+
+    The paraboloid ``p = p_0 (1 - r²/a²)``, ``p_0 = 2N/(π a²)``, gives 8/15 = 0.5333: at full
+    sliding about the centre ``m_max = μ ∫ p r dA = 2π μ p_0 ∫_0^a (r² - r⁴/a²) dr
+    = 2π μ p_0 a³ (1/3 - 1/5) = (4π/15) μ p_0 a³ = (8/15) μ N a`` (theory §12).
     """
-    k = pressure_exponent(k)
+    k = pressure_profile(k)
+    if k == PARABOLOID:
+        return 8.0 / 15.0
     if math.isinf(k):
         return 2.0 / 3.0
     return 0.75 * math.exp(2.0 * gammaln(3.0 / k) - gammaln(2.0 / k) - gammaln(4.0 / k))
@@ -75,12 +117,14 @@ def disk_torsion_coefficient(k: Any = "hertz") -> float:
 
 def disk_pressure(r: ArrayLike, a: float, N: float, k: Any = "hertz") -> NDArray[np.float64]:
     """Pressure ``p(r)`` on a disk patch of radius ``a`` carrying ``N`` [Pa]; zero outside."""
-    k = pressure_exponent(k)
+    k = pressure_profile(k)
     a = check.positive("a", a, "m")
     r = np.abs(np.asarray(r, dtype=float)) / a
     inside = r <= 1.0
     base = check.nonnegative("N", N, "N") / (math.pi * a * a) * disk_pressure_coefficient(k)
-    if math.isinf(k):
+    if k == PARABOLOID:
+        shape = np.clip(1.0 - r * r, 0.0, None)
+    elif math.isinf(k):
         shape = np.ones_like(r)
     else:
         shape = np.power(np.clip(1.0 - np.power(np.minimum(r, 1.0), k), 0.0, None), 1.0 / k)
