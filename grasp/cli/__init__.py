@@ -29,6 +29,7 @@ COMMANDS: tuple[str, ...] = (
     "catalog",
     "schema",
     "simulate",
+    "fidelity",
 )
 
 #: Subcommand -> (module under grasp.cli that registers it, the help line of ``--help``).
@@ -52,6 +53,10 @@ SUMMARIES: dict[str, tuple[str, str]] = {
     "simulate": (
         "simulate",
         "solve a problem file and check in MuJoCo that the forces hold the object",
+    ),
+    "fidelity": (
+        "fidelity",
+        "check the soft-contact model against Drake's hydroelastic contact (or MuJoCo)",
     ),
 }
 

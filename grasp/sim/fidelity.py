@@ -53,6 +53,12 @@ PINCH_SCALES = (1.0, 0.9)
 #: Bisection steps of the Drake hold threshold (a bracket of 0.1 shrinks to 0.1/2^6 = 0.0016).
 THRESHOLD_STEPS = 6
 ENGINES = ("drake", "mujoco")
+#: Drake's fitted γ is checked against the linear field's 1/4 to within this (the deep
+#: presses of 10-20 N bend a(N) below N^¼: measured 0.242).
+GAMMA_TOLERANCE = 0.015
+#: Drake's hold threshold is checked against the exact disk surface's ``exact_scale`` to
+#: within this (relative; the bisection's own step is 0.0016).
+THRESHOLD_TOLERANCE = 0.01
 
 
 @dataclass(frozen=True)
@@ -103,6 +109,32 @@ class FidelityReport:
     notes: list[str] = field(default_factory=list)
 
     @property
+    def checks(self) -> dict[str, bool]:
+        """The engine's agreements with the library that the check asserts (module doc).
+
+        Drake: ``gamma`` (within :data:`GAMMA_TOLERANCE` of 1/4), ``torsion`` (every ratio
+        within :data:`TORSION_TOLERANCE` from :data:`TORSION_CHECK_FORCE` up),
+        ``pinch_slips_at_0_9`` and ``pinch_threshold`` (Drake's threshold within
+        :data:`THRESHOLD_TOLERANCE` of ``exact_scale``, when it was bisected). MuJoCo:
+        ``pinch_held_at_1`` and ``pinch_slips_at_0_9``.
+        """
+        out: dict[str, bool] = {}
+        if self.engine == "drake":
+            out["gamma"] = abs(self.gamma - 0.25) <= GAMMA_TOLERANCE
+            out["torsion"] = all(
+                abs(r["ratio"] - 1.0) <= TORSION_TOLERANCE
+                for r in self.torsion
+                if r["force"] >= TORSION_CHECK_FORCE
+            )
+        else:
+            out["pinch_held_at_1"] = bool(self.pinch["held_at_1"])
+        out["pinch_slips_at_0_9"] = not self.pinch["held_at_0_9"]
+        exact, found = self.pinch.get("exact_scale"), self.pinch.get("threshold")
+        if exact is not None and found is not None:
+            out["pinch_threshold"] = abs(found / exact - 1.0) <= THRESHOLD_TOLERANCE
+        return out
+
+    @property
     def torsion_ratio(self) -> list[float]:
         """Engine torsion / library torsion limit, one per force."""
         return [row["ratio"] for row in self.torsion]
@@ -118,6 +150,8 @@ class FidelityReport:
             "torsion_ratio": self.torsion_ratio,
             "torsion": self.torsion,
             "pinch": self.pinch,
+            "checks": self.checks,
+            "agrees": all(self.checks.values()),
             "settings": self.settings,
             "notes": self.notes,
         }
