@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -331,6 +332,7 @@ def geometric_mean(values: Any) -> float:
     return float(np.exp(np.mean(np.log(np.asarray(values, dtype=float)))))
 
 
+@lru_cache(maxsize=2)
 def _disk_nodes(n: int = 96) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes (x, y) and weights of the paraboloid pressure on the unit disk."""
     z, w = np.polynomial.legendre.leggauss(n)

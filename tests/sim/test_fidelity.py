@@ -70,3 +70,217 @@ def test_hemisphere_with_paraboloid_pressure():
         from grasp.contact import Hemicylinder
 
         Hemicylinder(7.6e-3, 20e-3, "RTV 240", pressure="paraboloid")
+
+
+# --- Drake's linear field and the exact limit surface (closed forms; no engine) ---------
+
+
+def test_linear_field_closed_forms():
+    from grasp.sim.drake import field_depth, field_force, field_radius
+
+    R, E = 7.6e-3, 1e6
+    for delta in (1e-6, 1e-5):  # small depth: N = π E δ² (1 - 2δ/(3R)), a = (4R²N/(πE))^¼
+        N = field_force(delta, R, E)
+        assert N == pytest.approx(math.pi * E * delta**2 * (1 - 2 * delta / (3 * R)), rel=1e-9)
+        small = (4 * R * R * N / (math.pi * E)) ** 0.25
+        assert field_radius(N, R, E) == pytest.approx(small, rel=2 * delta / R)
+    for N in (0.5, 20.0):
+        d = field_depth(N, R, E)
+        assert field_force(d, R, E) == pytest.approx(N, rel=1e-12)
+        # the field integrated numerically over the disk of the plane at depth d
+        h = R - d
+        a = math.sqrt(R * R - h * h)
+        total, _ = integrate.quad(
+            lambda r, h=h: E * (R - math.hypot(h, r)) / R * 2 * math.pi * r, 0, a, epsrel=1e-12
+        )
+        assert total == pytest.approx(N, rel=1e-9)
+        assert field_radius(N, R, E) == pytest.approx(a, rel=1e-12)
+
+
+def _brute_limit_point(d, n=801):
+    """The disk's friction force and moment about (0, d), summed on a square grid."""
+    x = np.linspace(-1, 1, n)
+    X, Y = np.meshgrid(x, x)
+    p = np.where(X**2 + Y**2 < 1, 1 - X**2 - Y**2, 0.0)
+    p /= p.sum()
+    vx, vy = -(Y - d), X
+    s = np.hypot(vx, vy) + 1e-300
+    f = math.hypot((p * vx / s).sum(), (p * vy / s).sum())
+    m = abs((p * (X * vy - Y * vx) / s).sum()) / (p * np.hypot(X, Y)).sum()
+    return f, m
+
+
+@pytest.mark.parametrize("d", [0.0, 0.3, 0.6, 1.0, 2.5])
+def test_exact_limit_surface_matches_a_grid_sum(d):
+    from grasp.sim.fidelity import disk_limit_point
+
+    f, m = disk_limit_point(d)
+    bf, bm = _brute_limit_point(d)
+    assert f == pytest.approx(bf, abs=2e-3)
+    assert m == pytest.approx(bm, abs=2e-3)
+
+
+def test_exact_limit_surface_lies_inside_the_ellipsoid():
+    from grasp.sim.fidelity import disk_limit_point
+
+    ds = np.linspace(0.0, 6.0, 61)
+    radii = np.array([math.hypot(*disk_limit_point(d)) for d in ds])
+    assert radii[0] == pytest.approx(1.0, abs=1e-9)  # pure torsion: m = (8/15) μ N a
+    assert np.all(radii <= 1.0 + 1e-9)
+    assert 0.935 < radii.min() < 0.95  # the ellipsoid overestimates a mixed load by ~5.6 %
+    assert math.hypot(*disk_limit_point(1e4)) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_exact_hold_scale_is_one_on_the_axes_and_above_one_between():
+    from grasp.contact import PowerLaw
+    from grasp.sim.fidelity import PinchLoad, exact_hold_scale, library_pinch, library_tip
+
+    tip = library_tip(PowerLaw(2.9e-3, 0.25, "hemisphere"), 7.6e-3)
+    scales = []
+    for twist in (0.0, 3e-4, 1e-3):
+        contact = library_pinch(tip, 1.0, PinchLoad(twist=twist)).to_dict()["contacts"][0]
+        w, N = contact["wrench_local"], contact["normal_force"]
+        scales.append(exact_hold_scale(tip, 1.0, math.hypot(w[0], w[1]), w[5], N))
+    assert scales[0] == pytest.approx(1.0, abs=1e-7)
+    assert 1.0 < scales[1] < scales[2] < 1.06
+
+
+# --- the engines (real Drake and MuJoCo) ------------------------------------------------
+
+#: What ``grasp fidelity --json`` promises (issue 21: gamma, c, patch rows, torsion_ratio,
+#: pinch held_at_1 / held_at_0_9), checked with jsonschema.
+FIDELITY_SCHEMA = {
+    "type": "object",
+    "required": ["engine", "gamma", "c", "patch", "torsion_ratio", "torsion", "pinch", "checks"],
+    "properties": {
+        "engine": {"enum": ["drake", "mujoco"]},
+        "gamma": {"type": "number"},
+        "c": {"type": "number", "exclusiveMinimum": 0},
+        "patch": {
+            "type": "array",
+            "minItems": 3,
+            "items": {
+                "type": "object",
+                "required": ["force", "radius"],
+                "properties": {
+                    "force": {"type": "number", "exclusiveMinimum": 0},
+                    "radius": {"type": "number", "exclusiveMinimum": 0},
+                },
+            },
+        },
+        "torsion_ratio": {"type": "array", "items": {"type": "number", "exclusiveMinimum": 0}},
+        "pinch": {
+            "type": "object",
+            "required": ["held_at_1", "held_at_0_9", "normal_force", "runs"],
+            "properties": {
+                "held_at_1": {"type": "boolean"},
+                "held_at_0_9": {"type": "boolean"},
+                "normal_force": {"type": "number", "exclusiveMinimum": 0},
+            },
+        },
+        "checks": {"type": "object", "additionalProperties": {"type": "boolean"}},
+        "agrees": {"type": "boolean"},
+    },
+}
+
+
+def _cli_json(capsys, *argv):
+    import json
+
+    import jsonschema
+
+    from grasp.cli import main
+
+    code = main(["fidelity", "--json", *argv])
+    record = json.loads(capsys.readouterr().out)
+    jsonschema.validate(record, FIDELITY_SCHEMA)
+    assert len(record["torsion_ratio"]) == len(record["patch"])
+    assert code == (0 if record["agrees"] else 1)
+    return code, record
+
+
+@pytest.fixture(scope="module")
+def drake_report():
+    pytest.importorskip("pydrake", reason="the drake extra: pip install 'grasp[drake]'")
+    from grasp.sim.fidelity import drake_fidelity
+
+    return drake_fidelity()
+
+
+def test_drake_patch_follows_the_linear_field(drake_report):
+    from grasp.sim.drake import DrakeOptions, field_radius
+
+    o = DrakeOptions()
+    r = drake_report
+    # the field predicts 1/4 at small depth; the deep presses (δ/R = 0.39 at 20 N) bend it down
+    assert r.gamma == pytest.approx(0.25, abs=0.015)
+    assert r.c == pytest.approx((4 * o.radius**2 / (math.pi * o.modulus)) ** 0.25, rel=0.03)
+    assert [row["force"] for row in r.patch] == [0.5, 1.0, 2.0, 5.0, 10.0, 20.0]
+    for row in r.patch:  # the mesh's area against the field's exact disk
+        assert row["radius"] == pytest.approx(
+            field_radius(row["force"], o.radius, o.modulus), rel=0.01
+        )
+    assert r.settings["fit_r_squared"] > 0.999
+
+
+def test_drake_torsion_matches_the_paraboloid_limit(drake_report):
+    ratios = drake_report.torsion_ratio
+    assert len(ratios) == 6
+    for row in drake_report.torsion:
+        if row["force"] >= 2.0:
+            assert row["ratio"] == pytest.approx(1.0, abs=0.05), row
+        assert row["ratio"] == pytest.approx(1.0, abs=0.1), row  # every force, looser
+    assert drake_report.checks["torsion"] and drake_report.checks["gamma"]
+
+
+def test_drake_pinch_slips_below_the_optimum_and_holds_from_the_exact_surface(drake_report):
+    pinch = drake_report.pinch
+    assert pinch["held_at_0_9"] is False
+    # a twisted load needs more than the ellipsoid's optimum: Drake agrees with the exact disk
+    assert pinch["exact_scale"] > 1.005
+    assert pinch["held_at_1"] is (pinch["exact_scale"] <= 1.0)
+    assert pinch["threshold"] == pytest.approx(pinch["exact_scale"], rel=0.01)
+    held = [run for run in pinch["runs"] if run["held"]]
+    assert held and all(run["translation_mm"] < 0.1 for run in held)
+    assert drake_report.checks["pinch_threshold"]
+
+
+def test_drake_pinch_of_a_weight_alone_holds_at_the_optimum():
+    pytest.importorskip("pydrake", reason="the drake extra: pip install 'grasp[drake]'")
+    from grasp.sim.drake import pinch_hold
+
+    # no twist: the friction cone alone, N* = m g / (2 μ), where the ellipsoid is exact
+    N = 0.1 * 9.81 / 2.0
+    assert pinch_hold(N, 0.1, 0.0, hold=0.2).held
+    assert not pinch_hold(0.95 * N, 0.1, 0.0, hold=0.2).held
+
+
+def test_drake_cli_json(capsys):
+    pytest.importorskip("pydrake", reason="the drake extra: pip install 'grasp[drake]'")
+    code, record = _cli_json(capsys, "--forces", "1", "4", "16", "--no-threshold")
+    assert record["engine"] == "drake" and record["pinch"]["threshold"] is None
+    assert [row["force"] for row in record["patch"]] == [1.0, 4.0, 16.0]
+    assert code == 0 and record["checks"]["pinch_slips_at_0_9"]
+
+
+def test_mujoco_torsion_is_a_constant_coefficient(capsys):
+    pytest.importorskip("mujoco", reason="the sim extra: pip install 'grasp[sim]'")
+    code, record = _cli_json(capsys, "--engine", "mujoco")
+    assert code == 0 and record["engine"] == "mujoco"
+    assert record["gamma"] == pytest.approx(0.0, abs=1e-6)  # the patch does not grow
+    ref = record["settings"]["torsion_reference_force"]
+    for row in record["torsion"]:  # MuJoCo μ_t N against the library's growing c_k μ a(N) N
+        assert row["ratio"] == pytest.approx((row["normal_force"] / ref) ** -0.25, rel=1e-6)
+    assert record["pinch"]["held_at_1"] and not record["pinch"]["held_at_0_9"]
+
+
+def test_fidelity_bad_input_and_missing_engine(capsys, monkeypatch):
+    from grasp.cli import main
+
+    assert main(["fidelity", "--forces", "1", "2"]) == 2
+    assert "at least 3" in capsys.readouterr().err
+    assert main(["fidelity", "--engine", "mujoco", "--modulus", "-1"]) == 2
+    assert "modulus" in capsys.readouterr().err
+    monkeypatch.setitem(__import__("sys").modules, "pydrake.all", None)  # as if not installed
+    assert main(["fidelity"]) == 2
+    assert "pip install 'grasp[drake]'" in capsys.readouterr().err
