@@ -26,6 +26,8 @@ _EXPORTS: dict[str, str] = {
     "Hemisphere": "grasp.contact.fingertips",
     "KinematicsError": "grasp.errors",
     "Material": "grasp.contact.materials",
+    "MeshError": "grasp.errors",
+    "MeshObject": "grasp.geometry",
     "PlausibilityWarning": "grasp.errors",
     "PowerLaw": "grasp.contact.power_law",
     "PowerLawFit": "grasp.contact.fitting",
@@ -65,6 +67,8 @@ __all__ = [
     "Hemisphere",
     "KinematicsError",
     "Material",
+    "MeshError",
+    "MeshObject",
     "PlausibilityWarning",
     "PowerLaw",
     "PowerLawFit",
@@ -129,13 +133,14 @@ if TYPE_CHECKING:  # static tools see the names; the interpreter never runs thes
     from grasp.errors import (
         GraspError,
         KinematicsError,
+        MeshError,
         PlausibilityWarning,
         ProblemFileError,
         SolverError,
         UnknownNameError,
         ValidationError,
     )
-    from grasp.geometry import Box, Cylinder, Sphere
+    from grasp.geometry import Box, Cylinder, MeshObject, Sphere
     from grasp.grasping.build import build_problem, load_problem
     from grasp.grasping.problem import Contact, GraspProblem
     from grasp.paper import reproduce_paper

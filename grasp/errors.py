@@ -118,3 +118,26 @@ class PlausibilityWarning(UserWarning):
     ("did you mean mm?"). Turn it into an error with
     ``warnings.simplefilter("error", grasp.PlausibilityWarning)``.
     """
+
+
+class MeshError(GraspError, ValueError):
+    """A triangle mesh cannot be used as an object to grasp (:mod:`grasp.geometry.mesh`).
+
+    Attributes:
+        check: Which check failed: ``"unreadable"``, ``"empty"``, ``"watertight"``,
+            ``"winding"``, ``"degenerate"`` or ``"units"``.
+        path: The mesh file, if the mesh came from one.
+    """
+
+    CHECKS = ("unreadable", "empty", "watertight", "winding", "degenerate", "units")
+
+    def __init__(self, check: str, message: str, *, path: Any = None) -> None:
+        self.check = check
+        self.path = path
+        self.reason = message
+        where = f"{path}: " if path is not None else ""
+        super().__init__(f"{where}mesh {check}: {message}")
+
+
+class MeshWarning(UserWarning):
+    """A mesh was changed on load (``repair=True``): what was done is in the message."""

@@ -6,6 +6,7 @@ problem and the solvers can all build on it (docs/architecture.md).
 """
 
 from grasp.geometry.grasp_map import contact_wrench_map, grasp_map
+from grasp.geometry.mesh import MeshObject
 from grasp.geometry.objects import Box, Cylinder, GraspObject, Sphere, object_from_dict
 from grasp.geometry.rotations import FRAME_TOLERANCE, contact_frame, rpy_to_matrix, skew
 
@@ -14,6 +15,7 @@ __all__ = [
     "Cylinder",
     "FRAME_TOLERANCE",
     "GraspObject",
+    "MeshObject",
     "Sphere",
     "contact_frame",
     "contact_wrench_map",
