@@ -35,6 +35,7 @@ Queries (docs/objects.md, "Meshes"), in the object frame, vectorised over points
 
 from __future__ import annotations
 
+import hashlib
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -301,6 +302,8 @@ class MeshObject(GraspObject):
         if m is None:
             m = check.positive("density", density, "kg/m³") * obj.volume
         object.__setattr__(obj, "mass", float(m))
+        digest = hashlib.sha1(Path(path).read_bytes()).hexdigest()
+        object.__setattr__(obj, "_file", (Path(path), factor, digest, repair))
         return obj
 
     # ------------------------------------------------------------------ physics
@@ -322,8 +325,52 @@ class MeshObject(GraspObject):
 
     @property
     def is_convex(self) -> bool:
-        """Whether every vertex is on or behind every face's plane (within 1e-9 of the size)."""
-        return self._query.convex
+        """Whether the solid is convex: its hull's volume is the mesh's (to 1e-6)."""
+        return self._convex
+
+    @cached_property
+    def _convex(self) -> bool:
+        return _is_convex(self.vertices, self.volume)
+
+    @cached_property
+    def convex_pieces(self) -> tuple[tuple[FloatArray, FloatArray], ...]:
+        """Convex pieces ``(vertices, faces)`` (object frame) whose union covers the solid.
+
+        What link collisions (coal) and MuJoCo use. A convex mesh is its own piece. Otherwise
+        the pieces are read from ``<file>.pieces.npz`` next to the mesh file when it matches
+        the file's bytes, or computed with CoACD (``grasp[sim]``; seconds to a minute) and
+        written there; without CoACD the convex hull stands in, with a
+        :class:`grasp.errors.MeshWarning` (it fills cavities: links cannot enter a mug's
+        opening or handle). Each piece is a hull of part of the surface, so the union
+        contains the solid (conservative for collisions).
+        """
+        if self.is_convex:
+            return ((self.vertices, self.faces),)
+        info = getattr(self, "_file", None)
+        cache = _pieces_path(info[0]) if info else None
+        if cache is not None:
+            pieces = _read_pieces(cache, info)
+            if pieces is not None:
+                return tuple((v * info[1] - self.file_com, f) for v, f in pieces)
+        try:
+            import coacd
+        except ImportError:
+            warnings.warn(
+                f"{self.source or 'mesh'}: CoACD is not installed (pip install 'grasp[sim]'); "
+                f"its convex hull stands in for the non-convex mesh in collisions, which "
+                f"fills its cavities",
+                MeshWarning,
+                stacklevel=2,
+            )
+            return (_hull(self.vertices),)
+        coacd.set_log_level("error")
+        parts = coacd.run_coacd(coacd.Mesh(self.vertices, self.faces), threshold=0.05)
+        pieces = tuple(
+            (np.asarray(v, dtype=float), np.asarray(f, dtype=np.int64)) for v, f in parts
+        )
+        if cache is not None:
+            _write_pieces(cache, info, [((v + self.file_com) / info[1], f) for v, f in pieces])
+        return pieces
 
     # ------------------------------------------------------------------ queries
     @cached_property
@@ -375,8 +422,6 @@ class _MeshQuery:
         self.face_n = cross / np.linalg.norm(cross, axis=1, keepdims=True)
         self.size = float(np.max(np.ptp(v, axis=0)))
         self._normals()
-        off = np.einsum("fi,fi->f", self.face_n, tri[:, 0])
-        self.convex = _is_convex(v, self.face_n, off, 1e-9 * self.size)
         self._last_key: Any = None
         self._last: dict[str, FloatArray] = {}
 
@@ -563,13 +608,11 @@ class _MeshQuery:
         return _face_curvatures(self)
 
 
-def _is_convex(v: FloatArray, normals: FloatArray, offsets: FloatArray, tol: float) -> bool:
-    """Every vertex on or behind every face plane, in blocks of faces."""
-    step = max(1, 2_000_000 // len(v))
-    return all(
-        bool(np.all(v @ normals[s : s + step].T - offsets[s : s + step] <= tol))
-        for s in range(0, len(normals), step)
-    )
+def _is_convex(v: FloatArray, volume: float) -> bool:
+    """Convex when the convex hull holds no more volume than the mesh (1e-6 relative)."""
+    from scipy.spatial import ConvexHull
+
+    return bool(ConvexHull(v).volume <= volume * (1.0 + 1e-6))
 
 
 def _face_curvatures(q: _MeshQuery) -> FloatArray:
@@ -601,6 +644,49 @@ def _face_curvatures(q: _MeshQuery) -> FloatArray:
     mean = 0.5 * (a + c)
     rad = np.sqrt(0.25 * (a - c) ** 2 + b * b)
     return np.stack([mean + rad, mean - rad], axis=1)
+
+
+def _pieces_path(path: Path) -> Path:
+    return path.with_name(path.name + ".pieces.npz")
+
+
+def _read_pieces(cache: Path, info: tuple) -> list[tuple[FloatArray, FloatArray]] | None:
+    """Pieces (file coordinates) of a cache that matches the mesh file, else None."""
+    if not cache.is_file():
+        return None
+    try:
+        with np.load(cache) as z:
+            if str(z["sha1"]) != info[2] or bool(z["repair"]) != info[3]:
+                return None
+            return [(z[f"v{i}"], z[f"f{i}"]) for i in range(int(z["n"]))]
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def _write_pieces(cache: Path, info: tuple, pieces: list) -> None:
+    """Save pieces next to the mesh; a read-only folder just means no cache."""
+    arrays: dict[str, Any] = {"sha1": info[2], "repair": info[3], "n": len(pieces)}
+    for i, (v, f) in enumerate(pieces):
+        arrays[f"v{i}"], arrays[f"f{i}"] = v, f
+    try:
+        np.savez_compressed(cache, **arrays)
+    except OSError:
+        pass
+
+
+def _hull(v: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Convex hull ``(vertices, faces)``, outward-wound (scipy's Qhull)."""
+    from scipy.spatial import ConvexHull
+
+    h = ConvexHull(v)
+    f = h.simplices.copy()
+    pts = v[h.vertices]
+    centre = pts.mean(axis=0)
+    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    flip = np.einsum("ij,ij->i", n, v[f[:, 0]] - centre) < 0
+    f[flip] = f[flip][:, ::-1]
+    used, inverse = np.unique(f, return_inverse=True)
+    return v[used], inverse.reshape(f.shape).astype(np.int64)
 
 
 def _trimesh() -> Any:

@@ -397,31 +397,46 @@ _SIZE_KEYS = {"sphere": ("radius",), "cylinder": ("radius", "height"), "box": ("
 _COMMON_KEYS = ("shape", "mass", "position", "rpy")
 
 
-def object_from_dict(d: Mapping[str, Any], key_prefix: str = "object") -> GraspObject:
+#: Keys of ``shape = "mesh"`` besides the common ones (:class:`grasp.geometry.mesh.MeshObject`).
+MESH_KEYS = ("file", "scale", "units", "density", "repair")
+#: Every ``[object] shape``: the primitives and ``"mesh"``.
+SHAPE_NAMES = (*SHAPES, "mesh")
+
+
+def object_from_dict(
+    d: Mapping[str, Any], key_prefix: str = "object", base_dir: Any = None
+) -> GraspObject:
     """Build an object from an ``[object]`` table of a problem file (docs/formats.md).
 
-    Keys: ``shape`` (``"sphere"``, ``"cylinder"``, ``"box"``); ``radius`` [m] (sphere,
-    cylinder); ``height`` [m] (cylinder); ``size = [lx, ly, lz]`` [m] (box); ``mass`` [kg,
-    default 0]; ``position`` [m] and ``rpy`` [rad] (default zeros).
+    Keys: ``shape`` (``"sphere"``, ``"cylinder"``, ``"box"``, ``"mesh"``); ``radius`` [m]
+    (sphere, cylinder); ``height`` [m] (cylinder); ``size = [lx, ly, lz]`` [m] (box); ``mass``
+    [kg, default 0]; ``position`` [m] and ``rpy`` [rad] (default zeros). A mesh takes
+    ``file`` (relative to ``base_dir``), ``scale``, ``units``, ``repair`` and one of
+    ``mass`` and ``density`` [kg/m³] (:meth:`grasp.geometry.mesh.MeshObject.from_file`).
 
     Args:
         d: The table.
         key_prefix: Dotted path of the table, used in error messages (``"object"``).
+        base_dir: Folder a mesh's relative ``file`` is read from (the problem file's;
+            default: the working directory).
 
     Raises:
-        ProblemFileError: a key is missing, unexpected, or has a bad value; ``.key`` names it.
-        UnknownNameError: the shape is not one of :data:`SHAPES`.
+        ProblemFileError: a key is missing, unexpected, or has a bad value, or the mesh file
+            fails a check of :class:`grasp.errors.MeshError`; ``.key`` names the key.
+        UnknownNameError: the shape is not one of :data:`SHAPE_NAMES`.
     """
     if not isinstance(d, Mapping):
         raise ProblemFileError(f"expected a table, got {type(d).__name__}", key=key_prefix)
     if "shape" not in d:
         raise ProblemFileError(
-            f"missing key 'shape' (one of {', '.join(SHAPES)})", key=f"{key_prefix}.shape"
+            f"missing key 'shape' (one of {', '.join(SHAPE_NAMES)})", key=f"{key_prefix}.shape"
         )
     shape = d["shape"]
-    if not isinstance(shape, str) or shape.strip().lower() not in SHAPES:
-        raise UnknownNameError("object shape", shape, SHAPES, key=f"{key_prefix}.shape")
+    if not isinstance(shape, str) or shape.strip().lower() not in SHAPE_NAMES:
+        raise UnknownNameError("object shape", shape, SHAPE_NAMES, key=f"{key_prefix}.shape")
     shape = shape.strip().lower()
+    if shape == "mesh":
+        return _mesh_from_dict(d, key_prefix, base_dir)
     allowed = _SIZE_KEYS[shape] + _COMMON_KEYS
     for key in d:
         if key not in allowed:
@@ -440,4 +455,44 @@ def object_from_dict(d: Mapping[str, Any], key_prefix: str = "object") -> GraspO
         return SHAPES[shape](**kwargs)
     except ValidationError as exn:
         key = exn.name.split("[")[0]
+        raise ProblemFileError(str(exn), key=f"{key_prefix}.{key}") from exn
+
+
+def _mesh_from_dict(d: Mapping[str, Any], key_prefix: str, base_dir: Any) -> GraspObject:
+    """``shape = "mesh"``: the file relative to ``base_dir``; errors at their keys."""
+    from pathlib import Path
+
+    from grasp.errors import MeshError
+    from grasp.geometry.mesh import MeshObject
+
+    allowed = ("file", *MESH_KEYS[1:], *_COMMON_KEYS)
+    for key in d:
+        if key not in allowed:
+            raise ProblemFileError(
+                f"unexpected key {key!r} for a mesh; allowed: {', '.join(allowed)}",
+                key=f"{key_prefix}.{key}",
+            )
+    if not isinstance(d.get("file"), str) or not d["file"].strip():
+        raise ProblemFileError(
+            'a mesh needs file = "NAME.obj" (OBJ, STL, PLY or GLB, relative to the problem file)',
+            key=f"{key_prefix}.file",
+        )
+    path = Path(d["file"])
+    if not path.is_absolute() and base_dir is not None:
+        path = Path(base_dir) / path
+    if not isinstance(d.get("repair", False), bool):
+        raise ProblemFileError(
+            f"expected true or false, got {d['repair']!r}", key=f"{key_prefix}.repair"
+        )
+    kwargs = {
+        k: d[k]
+        for k in ("mass", "density", "scale", "units", "repair", "position", "rpy")
+        if k in d
+    }
+    try:
+        return MeshObject.from_file(path, **kwargs)
+    except MeshError as exn:
+        raise ProblemFileError(str(exn), key=f"{key_prefix}.file") from exn
+    except ValidationError as exn:
+        key = "mass" if exn.name.startswith("mass,") else exn.name.split("[")[0]
         raise ProblemFileError(str(exn), key=f"{key_prefix}.{key}") from exn

@@ -398,10 +398,16 @@ def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | No
     return None
 
 
-def _object(table: Any) -> tuple[GraspObject, Range | None, tuple[Range, ...] | None]:
-    """``[object]``, with ``mass = {min, max}`` and ``center_of_mass`` taken out first."""
+def _object(
+    table: Any, path: Path | None = None
+) -> tuple[GraspObject, Range | None, tuple[Range, ...] | None]:
+    """``[object]``, with ``mass = {min, max}`` and ``center_of_mass`` taken out first.
+
+    A mesh's ``file`` is read relative to the problem file ``path`` (its folder).
+    """
+    base_dir = path.parent if path is not None else None
     if not isinstance(table, Mapping):
-        return object_from_dict(table), None, None
+        return object_from_dict(table, base_dir=base_dir), None, None
     table = dict(table)
     mass_range, com = None, None
     if isinstance(table.get("mass"), Mapping):
@@ -431,7 +437,7 @@ def _object(table: Any) -> tuple[GraspObject, Range | None, tuple[Range, ...] | 
             )
         except GraspError as exn:
             raise _fail(str(exn), where) from exn
-    return object_from_dict(table), mass_range, com
+    return object_from_dict(table, base_dir=base_dir), mass_range, com
 
 
 def _torque_limit(value: Any) -> float | dict[str, float]:
@@ -572,7 +578,7 @@ def parse_problem(
             raise _fail(str(exn), "problem.friction_safety_factor") from exn
     if "object" not in data:
         raise _fail("missing table [object]", "object")
-    obj, mass_range, com = _object(data["object"])
+    obj, mass_range, com = _object(data["object"], path)
     if fingertip_required:
         _require_fingertip(data)
     tip_table = dict(_check_keys(data.get("fingertip", {}), _TABLES["fingertip"], "fingertip"))

@@ -14,7 +14,11 @@ between each piece of a hand's collision geometry and the object, at a configura
   tips of the *contacting* fingers are left out: their contact with the object is the gap
   of :mod:`grasp.hands.kinematics`.
 
-The object is the exact coal primitive (``coal.Sphere``, ``coal.Cylinder``, ``coal.Box``).
+The object is the exact coal primitive (``coal.Sphere``, ``coal.Cylinder``, ``coal.Box``);
+a :class:`grasp.geometry.MeshObject` is its convex pieces (``coal.Convex`` each,
+:attr:`~grasp.geometry.MeshObject.convex_pieces`: the mesh itself when convex, else a CoACD
+decomposition whose union contains the solid), and a link's distance is its least over the
+pieces (inside a piece it is that piece's penetration).
 
 **Self collisions** (:class:`SelfCollisionChecker`, :func:`self_clearances`): the same
 pieces, with every finger's mounted tip, against each other (link-link, finger-palm,
@@ -38,7 +42,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from grasp.errors import ValidationError
-from grasp.geometry import Box, Cylinder, GraspObject, Sphere, skew
+from grasp.geometry import Box, Cylinder, GraspObject, MeshObject, Sphere, skew
 from grasp.hands.hand import Hand, MountedTip, as_pose, load_hand
 
 FloatArray = NDArray[np.float64]
@@ -138,8 +142,37 @@ def tip_shape(hand: Hand, tip: MountedTip) -> LinkShape:
     )
 
 
+def _convex_piece(vertices: FloatArray, faces: FloatArray) -> Any:
+    """A ``coal.Convex`` of a convex piece: the hull of its vertices (qhull, as :func:`_convex`).
+
+    The faces are not needed: the hull is rebuilt so that coal's support search sees only
+    hull vertices with their hull neighbours (see :func:`_convex`).
+    """
+    points = coal.StdVec_Vec3s()
+    for p in np.asarray(vertices, dtype=float):
+        points.append(p)
+    return coal.Convex.convexHull(points, False, "")
+
+
+def object_pieces(obj: GraspObject) -> tuple[tuple[Any, Any], ...]:
+    """``(coal shape, coal.Transform3s)`` of each convex piece of an object in the world.
+
+    One piece for a primitive (:func:`object_geometry`); a mesh's convex pieces.
+    """
+    if not isinstance(obj, MeshObject):
+        return (object_geometry(obj),)
+    tf = coal.Transform3s(np.array(obj.rotation), obj.origin_world)
+    return tuple((_convex_piece(v, f), tf) for v, f in obj.convex_pieces)
+
+
 def object_geometry(obj: GraspObject) -> tuple[Any, Any]:
-    """``(coal shape, coal.Transform3s)`` of an object in the world."""
+    """``(coal shape, coal.Transform3s)`` of an object in the world (a mesh: its hull)."""
+    if isinstance(obj, MeshObject):
+        from grasp.geometry.mesh import _hull
+
+        return _convex_piece(*_hull(obj.vertices)), coal.Transform3s(
+            np.array(obj.rotation), obj.origin_world
+        )
     if isinstance(obj, Sphere):
         shape = coal.Sphere(obj.radius)
     elif isinstance(obj, Cylinder):
@@ -147,7 +180,7 @@ def object_geometry(obj: GraspObject) -> tuple[Any, Any]:
     elif isinstance(obj, Box):
         shape = coal.Box(*obj.size)
     else:
-        raise ValidationError("obj", obj, "a Sphere, Cylinder or Box")
+        raise ValidationError("obj", obj, "a Sphere, Cylinder, Box or MeshObject")
     return shape, coal.Transform3s(np.array(obj.rotation), obj.origin_world)
 
 
@@ -172,7 +205,7 @@ class CollisionChecker:
         tips = [tip_shape(hand, hand.tip(f)) for f in hand.fingers if f not in contact]
         self.shapes: tuple[LinkShape, ...] = _links(hand.description) + tuple(tips)
         self.links: tuple[str, ...] = tuple(s.link for s in self.shapes)
-        self._object, self._object_tf = object_geometry(obj)
+        self._pieces = object_pieces(obj)
         self._request = coal.DistanceRequest()
         self._request.enable_signed_distance = True
 
@@ -180,16 +213,14 @@ class CollisionChecker:
         data = self.hand.data
         oMg_base = data.oMi[shape.joint_id] * shape.placement
         oMg = self.base_pose * oMg_base
-        result = coal.DistanceResult()
-        d = coal.distance(
-            shape.geometry,
-            coal.Transform3s(oMg.rotation, oMg.translation),
-            self._object,
-            self._object_tf,
-            self._request,
-            result,
-        )
-        return float(d), np.array(result.getNearestPoint1()), np.array(result.normal), oMg_base
+        tf = coal.Transform3s(oMg.rotation, oMg.translation)
+        found = []
+        for piece, piece_tf in self._pieces:  # a mesh: the least over its convex pieces
+            result = coal.DistanceResult()
+            d = coal.distance(shape.geometry, tf, piece, piece_tf, self._request, result)
+            found.append((float(d), result))
+        d, result = min(found, key=lambda item: item[0])
+        return d, np.array(result.getNearestPoint1()), np.array(result.normal), oMg_base
 
     def distances(self) -> FloatArray:
         """Signed distance [m] of each shape (order of :attr:`shapes`) to the object."""
