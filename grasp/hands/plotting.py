@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from grasp.geometry import Box, Cylinder, GraspObject, Sphere
+from grasp.geometry import Box, Cylinder, GraspObject, MeshObject, Sphere
 from grasp.hands.hand import Hand, as_pose
 from grasp.hands.kinematics import contact_kinematics
 
@@ -71,8 +71,14 @@ def plot_grasp(
     if ax is None:
         fig = plt.figure(figsize=(6.5, 6))
         ax = fig.add_subplot(projection="3d")
-    for P in _object_surface(obj):
-        ax.plot_surface(*P, color="tab:orange", alpha=0.35, linewidth=0.3, edgecolor="tab:brown")
+    if isinstance(obj, MeshObject):
+        V = obj.to_world(obj.vertices)
+        ax.plot_trisurf(*V.T, triangles=obj.faces, color="tab:orange", alpha=0.35, linewidth=0)
+    else:
+        for P in _object_surface(obj):
+            ax.plot_surface(
+                *P, color="tab:orange", alpha=0.35, linewidth=0.3, edgecolor="tab:brown"
+            )
     model, data = hand.model, hand.data
     hand.forward(ck.q)
     # Links: joint origins from parent to child, then to the tip centre.

@@ -103,6 +103,10 @@ def _quat(R: np.ndarray) -> np.ndarray:
 
 def object_geom(obj: Any, name: str = "object") -> str:
     """The ``<geom>`` of a grasp object in its own frame (box, sphere or cylinder along z)."""
+    if obj.shape == "mesh":  # its asset: grasp.sim.mesh_assets (MuJoCo collides its hull)
+        from grasp.sim.mesh_assets import mesh_geom
+
+        return mesh_geom(name)
     if obj.shape == "box":
         return f'<geom name="{name}" type="box" size="{_v(np.asarray(obj.size) / 2)}"/>'
     if obj.shape == "sphere":
@@ -111,7 +115,7 @@ def object_geom(obj: Any, name: str = "object") -> str:
         return (
             f'<geom name="{name}" type="cylinder" size="{obj.radius:.10g} {obj.height / 2:.10g}"/>'
         )
-    raise ValidationError("object.shape", obj.shape, "a box, sphere or cylinder")
+    raise ValidationError("object.shape", obj.shape, "a box, sphere, cylinder or mesh")
 
 
 def torsion_coefficient(contact: Any, normal_force: float) -> float | None:
@@ -131,6 +135,17 @@ def tip_radius(contact: Any) -> float:
 def _object_body(obj: Any, problem: Any, options: SimOptions) -> str:
     mass = obj.mass if obj.mass > 0.0 else options.object_mass
     # the inertia of a solid of that mass, at the origin (the load acts there)
+    if obj.shape == "mesh":
+        from grasp.sim.mesh_assets import mesh_asset
+
+        S = obj._second_moment * (mass / obj.volume)  # ∫ρ x xᵀ dV at that mass
+        full = np.trace(S) * np.eye(3) - S
+        inertial = f'fullinertia="{_v(full[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])}"'
+        return (
+            f'{mesh_asset(obj)}<body name="object" pos="{_v(problem.origin_world)}" '
+            f'quat="{_v(_quat(obj.rotation))}"><freejoint name="object"/>'
+            f'<inertial pos="0 0 0" mass="{mass:.10g}" {inertial}/>{object_geom(obj)}</body>'
+        )
     if obj.shape == "box":
         lx, ly, lz = obj.size
         inertia = mass / 12.0 * np.array([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2])
@@ -206,8 +221,11 @@ def build_scene(
 
 def mjcf(problem: Any, options: SimOptions, bodies: str, pairs: list, motors: list) -> str:
     """The MJCF document of a scene: options, world bodies, contact pairs and motors."""
+    from grasp.sim.mesh_assets import split_assets
+
+    assets, bodies = split_assets(bodies)  # a mesh object's <asset> leads its body
     return (
-        f'<mujoco model="{_xml_name(problem.name)}">'
+        f'<mujoco model="{_xml_name(problem.name)}">{assets}'
         f'<option timestep="{options.timestep}" gravity="0 0 0" cone="elliptic" '
         f'impratio="{options.impratio}" noslip_iterations="{int(options.noslip_iterations)}" '
         f'integrator="implicitfast"/>'

@@ -37,7 +37,9 @@ def object_polygons(scene: Scene, n: int = 24) -> list[FloatArray]:
     """The object's surface as world polygons [m] (quads and cap polygons)."""
     obj = scene.obj
     polys: list[FloatArray] = []
-    if obj.shape == "box":
+    if obj.shape == "mesh":  # its triangles
+        polys = list(obj.vertices[obj.faces])
+    elif obj.shape == "box":
         h = obj.half_extents
         for axis in range(3):
             u, v = [k for k in range(3) if k != axis]

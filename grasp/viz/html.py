@@ -131,7 +131,11 @@ def _draw_object(vis: Any, mg: Any, scene: Scene) -> None:
         color=colors.rgb_to_hex(colors.OBJECT_RGB), opacity=colors.OBJECT_OPACITY
     )
     T = obj.transform
-    if obj.shape == "sphere":
+    if obj.shape == "mesh":  # its triangles, as OBJ text (object frame)
+        lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in obj.vertices]
+        lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in obj.faces]
+        geometry = mg.MeshGeometry("\n".join(lines) + "\n", "obj")
+    elif obj.shape == "sphere":
         geometry = mg.Sphere(obj.radius)
     elif obj.shape == "box":
         geometry = mg.Box(list(obj.size))
@@ -139,8 +143,8 @@ def _draw_object(vis: Any, mg: Any, scene: Scene) -> None:
         geometry = mg.Cylinder(obj.height, obj.radius)
         # MeshCat's cylinder axis is its y; ours is the object z: local (x, y, z) -> (x, z, -y).
         T = T @ _transform(np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]]), np.zeros(3))
-    else:  # pragma: no cover - the three shapes are all there are
-        raise ValidationError("object shape", obj.shape, "sphere, cylinder or box")
+    else:  # pragma: no cover - the four shapes are all there are
+        raise ValidationError("object shape", obj.shape, "sphere, cylinder, box or mesh")
     vis["object"].set_object(geometry, material)
     vis["object"].set_transform(T)
 
