@@ -18,6 +18,21 @@ def register(sub: Any) -> None:
     )
     p.add_argument("name", nargs="?", help="a hand to describe (default: list all)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.add_argument(
+        "--urdf",
+        metavar="FILE",
+        help="inspect a URDF instead: fingers, tips, pads, limits, couplings, overlapping "
+        "links, and a [hand] table to paste into a problem file",
+    )
+    p.add_argument("--root", metavar="FRAME", help="with --urdf: the frame the hand hangs from")
+    p.add_argument(
+        "--package-dir",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="with --urdf: a folder to resolve package:// mesh URIs in (repeatable)",
+    )
+    p.add_argument("--plot", metavar="OUT.png", help="with --urdf: draw the hand, tips and pads")
     p.set_defaults(func=run_hands)
     m = sub.add_parser(
         "materials",
@@ -47,9 +62,52 @@ def _hand_record(name: str) -> dict[str, Any]:
     }
 
 
+def _run_inspect(args: argparse.Namespace) -> int:
+    """``grasp hands --urdf FILE``: what the URDF offers as a hand."""
+    from grasp.hands.inspector import inspect_urdf
+
+    report = inspect_urdf(args.urdf, root=args.root, package_dirs=args.package_dir)
+    if args.plot:
+        from grasp.hands.plotting import plot_inspection
+
+        plot_inspection(report, args.plot)
+    record = report.to_dict()
+    if args.json:
+        json.dump(record, sys.stdout, indent=2)
+        print()
+        return 0
+    print(f"{report.urdf}" + (f", below {report.root}" if report.root else ""))
+    print(f"  base frame: {report.base_frame}; {len(report.joints)} joints")
+    for f in report.fingers:
+        off = ", ".join(f"{x * 1e3:.1f}" for x in f.tip_offset)
+        pole = ", ".join(f"{x:.2f}" for x in f.tip_pole)
+        print(
+            f"  finger {f.name!r}: tip frame {f.tip_frame}, {len(f.joints)} joints; tip "
+            f"R = {f.tip_radius * 1e3:.1f} mm at ({off}) mm, pad ({pole}) [{f.geometry}]"
+        )
+    for j in record["joints"]:
+        print(f"  joint {j['name']}: [{j['lower']:.4g}, {j['upper']:.4g}], effort {j['effort']:g}")
+    for m in report.mimic:
+        print(f"  coupling: {m[0]} = {m[2]:g} * {m[1]} + {m[3]:g}")
+    for a, b, d in report.excluded_pairs:
+        print(f"  excluded: {a} and {b} overlap by {-d * 1e3:.2f} mm at the pre-shape")
+    hold = ", ".join(f"{x * 1e3:.1f}" for x in report.hold_point)
+    print(f"  suggested base pose: the object's centre at ({hold}) mm in the base frame")
+    for note in report.notes:
+        print(f"  note: {note}")
+    if args.plot:
+        print(f"  figure: {args.plot}")
+    print("\n# paste into a problem file in this folder (add [fingertip], [object]):")
+    print(report.hand_toml(), end="")
+    return 0
+
+
 def run_hands(args: argparse.Namespace) -> int:
     """Print the hands."""
     from grasp.hands.registry import hands
+
+    if args.urdf:
+        return _run_inspect(args)
 
     names = [args.name] if args.name else list(hands())
     records = [_hand_record(n) for n in names]

@@ -272,7 +272,9 @@ class SelfCollisionChecker:
 
     The pieces are the hand's collision geometry (:func:`_links`) and every finger's
     mounted tip (:func:`tip_shape`). Pairs on the same joint or on a joint and its parent
-    are left out (they meet at the joint by construction); so are pairs on the base alone.
+    are left out (they meet at the joint by construction); so are pairs on the base alone
+    and the pairs of links the hand's record excludes (``excluded_pairs``, like an SRDF
+    ``disable_collisions``).
     Distances use the hand's current forward kinematics (call ``hand.forward(q)`` first).
 
     Attributes:
@@ -286,11 +288,13 @@ class SelfCollisionChecker:
         tips = [tip_shape(hand, hand.tip(f)) for f in hand.fingers]
         self.shapes: tuple[LinkShape, ...] = _links(hand.description) + tuple(tips)
         model = hand.model
+        excluded = set(hand.description.excluded_pairs)
         self.pairs = tuple(
             (i, j)
             for i in range(len(self.shapes))
             for j in range(i + 1, len(self.shapes))
             if not _adjacent(model, self.shapes[i].joint_id, self.shapes[j].joint_id)
+            and tuple(sorted((self.shapes[i].link, self.shapes[j].link))) not in excluded
         )
         self.names = tuple((self.shapes[i].link, self.shapes[j].link) for i, j in self.pairs)
         self._bounds = []

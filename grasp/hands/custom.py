@@ -23,6 +23,37 @@ from grasp.errors import ValidationError
 from grasp.hands.registry import HandDescription, TipDefault, example_robot_data_share
 
 
+def frame_id(model: pin.Model, name: str, key: str, path: str = "the model") -> int:
+    """The index of frame ``name``: the link (BODY frame) when a joint has the same name.
+
+    Pinocchio's ``getFrameId(name)`` raises a bare ``ValueError`` ("Several frames match
+    the filter") when a fixed joint and its child link share a name (the Z1 arm's
+    ``gripperStator``); the link is what a hand's root or tip means.
+
+    Raises:
+        ValidationError: no frame has that name (the message lists the links), or several
+            frames of the same kind do (the message names their kinds).
+    """
+    found = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not found:
+        links = [f.name for f in model.frames[1:] if f.type == pin.FrameType.BODY]
+        raise ValidationError(
+            key, name, f"a frame of {path}", detail=f"links found: {', '.join(links)}"
+        )
+    if len(found) == 1:
+        return found[0]
+    bodies = [i for i in found if model.frames[i].type == pin.FrameType.BODY]
+    if len(bodies) == 1:
+        return bodies[0]
+    kinds = ", ".join(str(model.frames[i].type).rsplit(".", 1)[-1] for i in found)
+    raise ValidationError(
+        key,
+        name,
+        f"a frame name that is unique in {path} (or names one link)",
+        detail=f"{len(found)} frames are called {name!r} ({kinds})",
+    )
+
+
 def _frame_chain_root(model: pin.Model, frame_id: int, root_id: int) -> bool:
     """Whether frame ``frame_id`` hangs (through parent frames) below frame ``root_id``."""
     seen = 0
@@ -38,6 +69,15 @@ def _frame_chain_root(model: pin.Model, frame_id: int, root_id: int) -> bool:
     return False
 
 
+def _joint_frame(model: pin.Model, j: int) -> int:
+    """The JOINT frame of joint ``j``."""
+    return next(
+        i
+        for i, f in enumerate(model.frames)
+        if f.type == pin.FrameType.JOINT and int(f.parentJoint) == j
+    )
+
+
 def subtree(
     model: pin.Model, collision: Any, visual: Any, root: str, path: str = "the model"
 ) -> tuple[pin.Model, Any, Any]:
@@ -48,14 +88,7 @@ def subtree(
     ``root``. Frames and geometry attached to ``root``'s parent joint are kept when they hang
     below ``root`` (their placements re-expressed in it). The arm above is dropped.
     """
-    if not model.existFrame(root):
-        raise ValidationError(
-            "hand.root",
-            root,
-            f"a frame of {path}",
-            detail=f"frames found: {', '.join(f.name for f in model.frames[1:])}",
-        )
-    rid = model.getFrameId(root)
+    rid = frame_id(model, root, "hand.root", path)
     rf = model.frames[rid]
     j_root = int(rf.parentJoint)
     M_root = pin.SE3(rf.placement)
@@ -69,8 +102,7 @@ def subtree(
     hand_first = {
         j
         for j in range(1, model.njoints)
-        if int(model.parents[j]) == j_root
-        and _frame_chain_root(model, model.getFrameId(model.names[j], pin.FrameType.JOINT), rid)
+        if int(model.parents[j]) == j_root and _frame_chain_root(model, _joint_frame(model, j), rid)
     }
     keep = [
         j
@@ -218,6 +250,9 @@ def describe_urdf(
     licence: str = "",
     readme: str = "",
     replaces_tips: Sequence[str] = (),
+    finger_tips: Mapping[str, TipDefault] | None = None,
+    mimic: Sequence[tuple[str, str, float, float]] | None = None,
+    excluded_pairs: Sequence[tuple[str, str]] = (),
 ) -> HandDescription:
     """The registry record of a hand in a URDF file (register it with ``register_hand``).
 
@@ -241,6 +276,11 @@ def describe_urdf(
         licence: As in :class:`~grasp.hands.registry.HandDescription`.
         readme: As in :class:`~grasp.hands.registry.HandDescription`.
         replaces_tips: Links whose collision geometry the mounted tips replace.
+        finger_tips: Finger name → its own default tip (overrides ``tip`` for it).
+        mimic: Joint couplings ``(joint, mimicked, multiplier, offset)``; None: the URDF's
+            ``<mimic>`` elements between joints of the hand (:func:`urdf_mimic`).
+        excluded_pairs: Pairs of links whose collisions with each other are not checked
+            (SRDF ``disable_collisions``).
 
     Raises:
         ValidationError: the file is missing or unreadable, a tip frame is not in the model
@@ -264,6 +304,7 @@ def describe_urdf(
     joints = tuple(model.names[1:])
     if not isinstance(tips, Mapping) or not tips:
         raise ValidationError("hand.tips", tips, "a table finger name -> tip frame name")
+    tip_ids = {}
     for finger, frame in tips.items():
         if not isinstance(frame, str) or not model.existFrame(frame):
             frames = [f.name for f in model.frames[1:] if f.type == pin.FrameType.BODY]
@@ -273,15 +314,18 @@ def describe_urdf(
                 f"a frame of {path}",
                 detail=f"links found: {', '.join(frames)}; joints found: {', '.join(joints)}",
             )
+        tip_ids[finger] = frame_id(model, frame, f"hand.tips.{finger}", str(path))
     if any(model.nqs[j] != model.nvs[j] or model.nqs[j] != 1 for j in range(1, model.njoints)):
         raise ValidationError(
             "hand.urdf", str(path), "a hand of revolute and prismatic joints (nq = nv = 1 each)"
         )
     finger_joints = {}
-    for finger, frame in tips.items():
-        j = int(model.frames[model.getFrameId(frame)].parentJoint)
+    for finger in tips:
+        j = int(model.frames[tip_ids[finger]].parentJoint)
         chain = [model.names[k] for k in list(model.supports[j])[1:]]
         finger_joints[finger] = tuple(chain)
+    if mimic is None:
+        mimic = [m for m in urdf_mimic(path) if m[0] in joints and m[1] in joints]
     limits, source = _limits(torque_limit, model, joints, str(path))
     lo, hi = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
     if preshape is None:
@@ -308,4 +352,31 @@ def describe_urdf(
         package_dirs=dirs,
         root=root,
         replaces_tips=tuple(replaces_tips),
+        finger_tips=dict(finger_tips or {}),
+        mimic=tuple(tuple(m) for m in mimic),
+        excluded_pairs=tuple(tuple(p) for p in excluded_pairs),
     )
+
+
+def urdf_mimic(urdf: str | Path) -> list[tuple[str, str, float, float]]:
+    """The ``<mimic>`` couplings of a URDF: ``(joint, mimicked joint, multiplier, offset)``.
+
+    ``q_joint = multiplier · q_mimicked + offset`` (URDF defaults: multiplier 1, offset 0).
+    Couplings naming a joint the file does not have are returned too: the caller checks.
+    """
+    from xml.etree import ElementTree
+
+    out = []
+    for joint in ElementTree.parse(str(urdf)).getroot().iter("joint"):
+        m = joint.find("mimic")
+        if m is None or joint.get("name") is None:
+            continue
+        out.append(
+            (
+                str(joint.get("name")),
+                str(m.get("joint")),
+                float(m.get("multiplier", 1.0)),
+                float(m.get("offset", 0.0)),
+            )
+        )
+    return out

@@ -150,9 +150,21 @@ class Hand:
 
     @property
     def preshape(self) -> FloatArray:
-        """Default starting configuration, clipped to the limits."""
+        """Default starting configuration, clipped to the limits (and to the couplings)."""
         q = np.array(self.description.preshape or np.zeros(self.nq), dtype=float)
-        return np.clip(q, self.lower, self.upper)
+        return self.couple(np.clip(q, self.lower, self.upper))
+
+    def couple(self, q: ArrayLike) -> FloatArray:
+        """``q`` with every mimicking joint set from the joint it mimics (clipped to limits).
+
+        Without couplings (``description.mimic`` empty) ``q`` unchanged.
+        """
+        arr = np.asarray(q, dtype=float).copy()
+        if not self.description.mimic:
+            return arr
+        A, b = self.description.coupling()
+        idx = [self.description.joint_names.index(j) for j in self.description.actuated_joints]
+        return np.clip(A @ arr[idx] + b, self.lower, self.upper)
 
     def tip(self, finger: str) -> MountedTip:
         """The tip mounted on ``finger`` (an unknown finger raises, listing the known)."""
@@ -199,12 +211,14 @@ class Hand:
 
 
 def _default_tip(desc: HandDescription, model: pin.Model, finger: str) -> MountedTip:
+    from grasp.hands.custom import frame_id
+
     frame = desc.tip_frame(finger)
-    t = desc.tip
+    t = desc.tip_default(finger)
     return MountedTip(
         finger=finger,
         frame=frame,
-        frame_id=model.getFrameId(frame),
+        frame_id=frame_id(model, frame, f"hand.tips.{finger}", desc.name),
         shape=t.shape,
         radius=float(t.radius),
         length=None if t.length is None else float(t.length),

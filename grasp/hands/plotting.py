@@ -115,3 +115,55 @@ def plot_grasp(
     gaps = ", ".join(f"{c.finger} {c.gap * 1e3:+.3f}" for c in ck.contacts)
     ax.set_title(title or f"{hand.name}: gaps [mm] {gaps}", fontsize=9)
     return ax
+
+
+def plot_inspection(report: Any, path: str | None = None, ax: Any = None) -> Any:
+    """Draw an inspected URDF hand at its pre-shape: link skeleton, tips and pads.
+
+    ``report`` is a :class:`grasp.hands.inspector.HandReport`; each finger's estimated tip
+    is a circle of its radius at its centre, its pad direction an arrow, and the suggested
+    hold point (where the object's centre goes) a cross. Saved to ``path`` if given.
+    Returns the axes.
+    """
+    import matplotlib.pyplot as plt
+
+    from grasp.hands.hand import load_hand
+
+    h = load_hand(report.description(name=f"inspect:{report.urdf.stem}", torque_limit=1.0))
+    h.forward(report.preshape)
+    if ax is None:
+        fig = plt.figure(figsize=(6, 6))
+        ax = fig.add_subplot(projection="3d")
+    model, data = h.model, h.data
+    for j in range(1, model.njoints):
+        a, b = data.oMi[int(model.parents[j])].translation, data.oMi[j].translation
+        ax.plot(*np.stack([a, b]).T, color="0.4", lw=1.5)
+    T = as_pose(None)
+    ends = []
+    for f in report.fingers:
+        tip = h.tip(f.name)
+        c = h.tip_centre_world(f.name, T)
+        pole = h.tip_pose_world(f.name, T).rotation @ tip.pole
+        u = np.linspace(0, 2 * np.pi, 24)
+        e1 = np.cross(pole, [1.0, 0.0, 0.0])
+        if np.linalg.norm(e1) < 1e-6:
+            e1 = np.cross(pole, [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(pole, e1)
+        ring = c[:, None] + tip.radius * (np.outer(e1, np.cos(u)) + np.outer(e2, np.sin(u)))
+        ax.plot(*ring, color="tab:orange", lw=1)
+        ax.quiver(*c, *(0.02 * pole), color="tab:red", lw=1.2)
+        ax.text(*c, f" {f.name}", fontsize=8)
+        ends.append(c)
+    ax.scatter(*np.array(report.hold_point), marker="x", color="tab:blue", s=40)
+    pts = np.vstack([np.array(ends), [data.oMi[j].translation for j in range(model.njoints)]])
+    mid, span = pts.mean(axis=0), max(float(np.ptp(pts, axis=0).max()), 0.05)
+    for setter, m in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), mid, strict=True):
+        setter(m - 0.6 * span, m + 0.6 * span)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(f"{report.urdf.name}: tips (orange), pads (red), hold point (x)", fontsize=9)
+    if path is not None:
+        ax.figure.savefig(path, dpi=120)
+    return ax

@@ -102,6 +102,14 @@ class HandDescription:
             subtree below it. None: the URDF's root link.
         replaces_tips: Links whose collision geometry the mounted tips replace (besides the
             tip frames' own geometry): a distal link whose mesh carries the fingertip.
+        finger_tips: Finger name → its own default tip (:class:`TipDefault`), overriding
+            ``tip`` for that finger (a URDF hand's tips measured on each link's geometry).
+        mimic: Joint couplings ``(joint, mimicked joint, multiplier, offset)``: ``q_joint =
+            multiplier · q_mimicked + offset`` (URDF ``<mimic>``). Placement keeps them and the
+            torque limits apply to the actuated (not mimicking) joints
+            (:meth:`coupling`). Empty: every joint is independent.
+        excluded_pairs: Pairs of links whose collisions with each other are not checked,
+            like an SRDF ``disable_collisions`` (links of the model that overlap at rest).
     """
 
     name: str
@@ -122,9 +130,32 @@ class HandDescription:
     package_dirs: tuple[str, ...] = ()
     root: str | None = None
     replaces_tips: tuple[str, ...] = ()
+    finger_tips: Mapping[str, TipDefault] = field(default_factory=dict)
+    mimic: tuple[tuple[str, str, float, float], ...] = ()
+    excluded_pairs: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "fingers", MappingProxyType(dict(self.fingers)))
+        object.__setattr__(self, "finger_tips", MappingProxyType(dict(self.finger_tips)))
+        object.__setattr__(
+            self, "mimic", tuple((str(a), str(b), float(m), float(o)) for a, b, m, o in self.mimic)
+        )
+        object.__setattr__(
+            self,
+            "excluded_pairs",
+            tuple(tuple(sorted((str(a), str(b)))) for a, b in self.excluded_pairs),
+        )
+        unknown = [f for f in self.finger_tips if f not in self.fingers]
+        if unknown:
+            raise UnknownNameError(f"finger of hand {self.name!r}", unknown[0], self.fingers)
+        for joint, source, _, _ in self.mimic:
+            for j in (joint, source):
+                if j not in self.joint_names:
+                    raise UnknownNameError(f"joint of hand {self.name!r}", j, self.joint_names)
+        if {j for j, *_ in self.mimic} & {s for _, s, *_ in self.mimic}:
+            raise ValidationError(
+                f"{self.name}.mimic", self.mimic, "couplings to joints that mimic no other joint"
+            )
         object.__setattr__(self, "package_dirs", tuple(str(d) for d in self.package_dirs))
         object.__setattr__(self, "replaces_tips", tuple(self.replaces_tips))
         object.__setattr__(
@@ -152,6 +183,35 @@ class HandDescription:
     def nq(self) -> int:
         """Number of joints (all hands here have nq = nv)."""
         return len(self.joint_names)
+
+    @property
+    def actuated_joints(self) -> tuple[str, ...]:
+        """The joints that mimic no other (all of them without couplings), Pinocchio order."""
+        mimics = {j for j, *_ in self.mimic}
+        return tuple(j for j in self.joint_names if j not in mimics)
+
+    def coupling(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, b)`` with ``q = A z + b`` for the actuated joints' values ``z``.
+
+        ``A`` is nq × n_actuated (``A[j, k] = 1`` for actuated joint k, the multiplier for a
+        joint mimicking it), ``b`` holds the offsets. By virtual work the actuators' torques
+        are ``Aᵀ τ`` for joint torques τ (a rigid coupling carries the rest).
+        """
+        act = self.actuated_joints
+        A = np.zeros((self.nq, len(act)))
+        b = np.zeros(self.nq)
+        for k, j in enumerate(act):
+            A[self.joint_names.index(j), k] = 1.0
+        for joint, source, mult, off in self.mimic:
+            i = self.joint_names.index(joint)
+            A[i, act.index(source)] = mult
+            b[i] = off
+        return A, b
+
+    def tip_default(self, finger: str) -> TipDefault:
+        """The default tip of ``finger``: its own (``finger_tips``) or the hand's ``tip``."""
+        self.tip_frame(finger)
+        return self.finger_tips.get(finger, self.tip)
 
     def tip_frame(self, finger: str) -> str:
         """The fingertip frame name of ``finger``; unknown fingers raise, listing the known."""
