@@ -31,7 +31,13 @@ def check_keys(table: Any, allowed: Sequence[str], where: str) -> Mapping[str, A
         raise fail(f"expected a table, got {type(table).__name__}", where)
     for key in table:
         if key not in allowed:
-            raise fail(f"unknown key {key!r}; allowed: {', '.join(allowed)}", f"{where}.{key}")
+            import difflib
+
+            close = difflib.get_close_matches(str(key), list(allowed), n=1, cutoff=0.6)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise fail(
+                f"unknown key {key!r}{hint} (allowed: {', '.join(allowed)})", f"{where}.{key}"
+            )
     return table
 
 

@@ -95,15 +95,28 @@ def hand_description(spec: ProblemSpec):
         root=hs.root,
         preshape=None if hs.preshape is None else hs.preshape.tolist(),
         torque_limit=hs.torque_limit,
+        hold_point=None if hs.hold_point is None else hs.hold_point.tolist(),
+        opposing=hs.opposing,
+        excluded_pairs=hs.exclude_collisions,
     )
+
+    def per_finger(value, finger, default):
+        if value is None:
+            return default
+        if isinstance(value, dict):
+            return tuple(value[finger]) if finger in value else default
+        return tuple(value)
+
     if hs.tip_offset is not None or hs.tip_pole is not None:
-        tip = desc.tip
-        tip = _replace(
-            tip,
-            offset=tuple(hs.tip_offset) if hs.tip_offset is not None else tip.offset,
-            pole=tuple(hs.tip_pole) if hs.tip_pole is not None else tip.pole,
-        )
-        desc = _replace(desc, tip=tip)
+        tips = {
+            f: _replace(
+                desc.tip,
+                offset=per_finger(hs.tip_offset, f, desc.tip.offset),
+                pole=per_finger(hs.tip_pole, f, desc.tip.pole),
+            )
+            for f in desc.fingers
+        }
+        desc = _replace(desc, finger_tips=tips)
     return registry.register_hand(desc)
 
 
@@ -130,14 +143,24 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
     else:
         base = as_pose((hs.position, hs.rpy))
     if hs.q is None:
-        q = place_fingertips(hand, spec.object, hs.fingers, base_pose=base)
+        q = place_fingertips(hand, spec.object, hs.fingers, base_pose=base, q0=hs.q0)
     else:
         q = hand.check_q(hs.q)
     kin = contact_kinematics(hand, q, spec.object, hs.fingers, base_pose=base)
+    desc = hand.description
+    # coupled joints (URDF <mimic>): the torques are the actuators', A^T tau (virtual work)
+    A = desc.coupling()[0] if desc.mimic else None
     contacts = [
-        _contact(c.finger, c.point_world, c.frame_world, tip_spec, c.jacobian) for c in kin.contacts
+        _contact(
+            c.finger,
+            c.point_world,
+            c.frame_world,
+            tip_spec,
+            c.jacobian if A is None else c.jacobian @ A,
+        )
+        for c in kin.contacts
     ]
-    hardware = hand.description.torque_limits(hs.torque_limit)
+    hardware = desc.torque_limits(hs.torque_limit)
     from grasp.hands.gravity import gravity_torques
 
     tau_g = (
@@ -145,13 +168,20 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         if hs.gravity_torques
         else np.zeros(hand.nq)
     )
+    names = list(desc.joint_names)
+    if A is not None:
+        keep = [names.index(j) for j in desc.actuated_joints]
+        hardware, tau_g, names = hardware[keep], A.T @ tau_g, list(desc.actuated_joints)
     info = {
         "name": hand.name,
         "q": np.asarray(kin.q, dtype=float).tolist(),
         "base_position": np.asarray(base.translation, dtype=float).tolist(),
         "base_rpy": np.asarray(pin.rpy.matrixToRpy(base.rotation), dtype=float).tolist(),
         "gaps": np.asarray(kin.gaps, dtype=float).tolist(),
-        "joint_names": list(hand.description.joint_names),
+        # the torque rows' joints (the actuated ones when joints are coupled); q is over
+        # q_joint_names
+        "joint_names": names,
+        "q_joint_names": list(desc.joint_names),
         "gravity_torques": bool(hs.gravity_torques),
         "joint_torques_gravity": np.asarray(tau_g, dtype=float).tolist(),
         "torque_limits_hardware": np.asarray(hardware, dtype=float).tolist(),

@@ -72,6 +72,10 @@ _TABLES = {
         "tip_offset",
         "tip_pole",
         "preshape",
+        "q0",
+        "hold_point",
+        "opposing",
+        "exclude_collisions",
         "gravity_torques",
     ),
     "contacts": None,
@@ -137,7 +141,11 @@ class HandSpec:
     (:func:`grasp.hands.custom.describe_urdf`): ``tips`` maps finger names to tip frames,
     ``package_dirs`` resolve its meshes, ``root`` cuts it out of a larger model; paths are
     relative to the problem file's folder. ``gravity_torques`` (default True) adds the
-    links' weight to the joint torques.
+    links' weight to the joint torques. ``tip_offset`` / ``tip_pole`` are one vector for
+    every finger or a table finger → vector; ``hold_point`` [m, base frame] is where the
+    object's centre goes, ``opposing`` the finger opposing the others,
+    ``exclude_collisions`` pairs of links not checked against each other (all four: what
+    ``grasp hands --urdf`` prints). ``q0`` is where placement starts (any hand).
     """
 
     name: str
@@ -150,10 +158,14 @@ class HandSpec:
     tips: dict[str, str] | None = None
     package_dirs: tuple[Path, ...] = ()
     root: str | None = None
-    tip_offset: np.ndarray | None = None
-    tip_pole: np.ndarray | None = None
+    tip_offset: np.ndarray | dict[str, np.ndarray] | None = None
+    tip_pole: np.ndarray | dict[str, np.ndarray] | None = None
     preshape: np.ndarray | None = None
     gravity_torques: bool = True
+    q0: np.ndarray | None = None
+    hold_point: np.ndarray | None = None
+    opposing: str | None = None
+    exclude_collisions: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -445,6 +457,57 @@ def _torque_limit(value: Any) -> float | dict[str, float]:
     return _number({"torque_limit": value}, "torque_limit", "hand", positive=True)
 
 
+#: ``[hand]`` keys that describe a URDF hand (they need ``urdf``).
+_URDF_KEYS = (
+    "tips",
+    "package_dirs",
+    "root",
+    "tip_offset",
+    "tip_pole",
+    "preshape",
+    "hold_point",
+    "opposing",
+    "exclude_collisions",
+)
+
+
+def _per_finger(table: Mapping[str, Any], key: str, fingers: Sequence[str]) -> Any:
+    """``[hand] key``: one 3-vector for every finger, or a table finger → 3-vector."""
+    if key not in table:
+        return None
+    value = table[key]
+    if not isinstance(value, Mapping):
+        return _vector(value, 3, f"hand.{key}")
+    unknown = [f for f in value if f not in fingers]
+    if unknown:
+        raise _fail(
+            f"unknown finger {unknown[0]!r}; the tips table names {', '.join(fingers)}",
+            f"hand.{key}.{unknown[0]}",
+        )
+    return {f: _vector(v, 3, f"hand.{key}.{f}") for f, v in value.items()}
+
+
+def _pairs(table: Mapping[str, Any]) -> tuple[tuple[str, str], ...]:
+    raw = table.get("exclude_collisions", [])
+    ok = isinstance(raw, list) and all(
+        isinstance(p, list) and len(p) == 2 and all(isinstance(x, str) for x in p) for p in raw
+    )
+    if not ok:
+        raise _fail(
+            f'expected a list of link pairs [["link_a", "link_b"], ...], got {raw!r}',
+            "hand.exclude_collisions",
+        )
+    return tuple((a, b) for a, b in raw)
+
+
+def _joint_values(table: Mapping[str, Any], key: str) -> np.ndarray | None:
+    if key not in table:
+        return None
+    if not isinstance(table[key], list):
+        raise _fail(f"expected a list of joint values, got {table[key]!r}", f"hand.{key}")
+    return _vector(table[key], len(table[key]), f"hand.{key}")
+
+
 def _hand(table: Any, path: Path | None = None) -> HandSpec:
     table = _check_keys(table, _TABLES["hand"], "hand")
     here = path.parent if path is not None else Path.cwd()
@@ -469,7 +532,7 @@ def _hand(table: Any, path: Path | None = None) -> HandSpec:
             raise _fail(f"expected a list of folders, got {raw!r}", "hand.package_dirs")
         dirs = tuple((here / Path(d).expanduser()).resolve() for d in raw)
     else:
-        for key in ("tips", "package_dirs", "root", "tip_offset", "tip_pole", "preshape"):
+        for key in _URDF_KEYS:
             if key in table:
                 raise _fail(f"{key} describes a hand's URDF: give urdf too", f"hand.{key}")
     name = table.get("name", urdf.stem if urdf is not None else None)
@@ -495,13 +558,12 @@ def _hand(table: Any, path: Path | None = None) -> HandSpec:
     root = table.get("root")
     if root is not None and not isinstance(root, str):
         raise _fail(f"expected a frame name, got {root!r}", "hand.root")
-    preshape = None
-    if "preshape" in table:
-        if not isinstance(table["preshape"], list):
-            raise _fail(
-                f"expected a list of joint values, got {table['preshape']!r}", "hand.preshape"
-            )
-        preshape = _vector(table["preshape"], len(table["preshape"]), "hand.preshape")
+    preshape = _joint_values(table, "preshape")
+    opposing = table.get("opposing")
+    if opposing is not None and opposing not in (tips or {}):
+        raise _fail(
+            f"expected one of the fingers {list(tips or {})!r}, got {opposing!r}", "hand.opposing"
+        )
     gravity = table.get("gravity_torques", True)
     if not isinstance(gravity, bool):
         raise _fail(f"expected true or false, got {gravity!r}", "hand.gravity_torques")
@@ -516,12 +578,16 @@ def _hand(table: Any, path: Path | None = None) -> HandSpec:
         tips=tips,
         package_dirs=dirs,
         root=root,
-        tip_offset=_vector(table["tip_offset"], 3, "hand.tip_offset")
-        if "tip_offset" in table
-        else None,
-        tip_pole=_vector(table["tip_pole"], 3, "hand.tip_pole") if "tip_pole" in table else None,
+        tip_offset=_per_finger(table, "tip_offset", list(tips or {})),
+        tip_pole=_per_finger(table, "tip_pole", list(tips or {})),
         preshape=preshape,
         gravity_torques=gravity,
+        q0=_joint_values(table, "q0"),
+        hold_point=_vector(table["hold_point"], 3, "hand.hold_point")
+        if "hold_point" in table
+        else None,
+        opposing=opposing,
+        exclude_collisions=_pairs(table),
     )
 
 
@@ -573,9 +639,9 @@ def parse_problem(
     if "object" not in data:
         raise _fail("missing table [object]", "object")
     obj, mass_range, com = _object(data["object"])
+    tip_table = dict(_check_keys(data.get("fingertip", {}), _TABLES["fingertip"], "fingertip"))
     if fingertip_required:
         _require_fingertip(data)
-    tip_table = dict(_check_keys(data.get("fingertip", {}), _TABLES["fingertip"], "fingertip"))
     region = _law_region(tip_table, path)
     base = _fingertip(tip_table, FingertipSpec(), "fingertip")
     load = _check_keys(data.get("load", {}), _TABLES["load"], "load")

@@ -211,7 +211,9 @@ class CollisionChecker:
             if s.joint_id == 0:
                 rows.append(np.zeros(h.nq))
                 continue
-            J = pin.getJointJacobian(model, data, s.joint_id, pin.LOCAL_WORLD_ALIGNED)
+            J = np.reshape(
+                pin.getJointJacobian(model, data, s.joint_id, pin.LOCAL_WORLD_ALIGNED), (6, h.nq)
+            )
             o_b = data.oMi[s.joint_id].translation
             p_b = T.actInv(p_world)
             Jp = Rb @ (J[:3] - skew(p_b - o_b) @ J[3:])
@@ -341,8 +343,8 @@ class SelfCollisionChecker:
             if joint == 0:
                 return np.zeros((3, nq))
             if joint not in jac:
-                jac[joint] = np.array(
-                    pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
+                jac[joint] = np.reshape(
+                    pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED), (6, nq)
                 )
             J = jac[joint]
             # v_p = v_o + ω × (p − o), column by column

@@ -307,6 +307,20 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / norm if norm > 1e-12 else v
 
 
+def _pole(model: pin.Model, joint: int, n: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """The pad's pole: for a curling finger, between the pad side and the finger's end.
+
+    A finger of several joints whose last is revolute touches with its pad and its end; a
+    jaw (one joint, or a prismatic last joint) with its inner face: the pad side itself.
+    """
+    chain = list(model.supports[joint])[1:]
+    kind = model.joints[joint].shortname().removeprefix("JointModel")
+    prismatic = kind.startswith("P")
+    if len(chain) <= 1 or prismatic:
+        return n
+    return _unit(n + d)
+
+
 def _finger_name(tip: str, taken: set[str]) -> str:
     low = tip.lower()
     for word in FINGER_WORDS:
@@ -495,7 +509,7 @@ def inspect_urdf(
                 tip_frame=model.frames[fid].name,
                 joints=tuple(model.names[k] for k in list(model.supports[j])[1:]),
                 tip_offset=tuple(float(x) for x in F.actInv(centre_j)),
-                tip_pole=tuple(float(x) for x in F.rotation.T @ _unit(n + d)),
+                tip_pole=tuple(float(x) for x in F.rotation.T @ _pole(model, j, n, d)),
                 tip_radius=radius,
                 geometry=how or kind,
             )
@@ -545,7 +559,7 @@ def _fixed_jaw(model, data, moving, finger: FingerReport, base_points, base: str
         tip_frame=base,
         joints=(),
         tip_offset=tuple(float(x) for x in centre),
-        tip_pole=tuple(float(x) for x in _unit(n + d)),
+        tip_pole=tuple(float(x) for x in n),
         tip_radius=radius,
         geometry="mesh of the base",
     )

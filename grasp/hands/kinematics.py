@@ -274,7 +274,7 @@ def frame_jacobian_at_point(
     J = pin.getFrameJacobian(hand.model, hand.data, frame_id, pin.LOCAL_WORLD_ALIGNED)
     o_base = hand.data.oMf[frame_id].translation
     p_base = base_pose.actInv(np.asarray(point_world, dtype=float).reshape(3))
-    J = np.array(J)
+    J = np.array(J, dtype=float).reshape(6, hand.model.nv)
     J[:3] -= skew(p_base - o_base) @ J[3:]
     Rb = base_pose.rotation
     return np.vstack([Rb @ J[:3], Rb @ J[3:]])

@@ -66,14 +66,29 @@ def default_base_pose(
 ) -> pin.SE3:
     """A hand base pose (base → world) that puts ``obj`` in front of the palm.
 
-    The base keeps the world's orientation. The object's centre goes to the hand's
+    The base keeps the world's orientation. With a finger no joint moves (a gripper's fixed
+    jaw), the object touches that finger's tip, towards the ``hold_point`` (or the tip's
+    pole). Otherwise the object's centre goes to the hand's
     ``hold_point`` if it has one (gripper, planar hand); otherwise to
     ``palm_point + (h + clearance) palm_normal`` with ``h`` the object's extent along
     ``−palm_normal`` (its support distance), so it sits ``clearance`` [m] from the palm.
     """
     h = load_hand(hand) if isinstance(hand, str) else hand
     d = h.description
-    if d.hold_point is not None:
+    fixed = [f for f in d.fingers if not d.finger_joints.get(f)]
+    if fixed:
+        # a finger no joint moves (a gripper's fixed jaw): the object rests on its tip, on
+        # the side of the hold point (or of the tip's pole)
+        h.forward(h.preshape)
+        tip = h.tip(fixed[0])
+        pose = h.data.oMf[tip.frame_id]
+        centre = pose.act(tip.offset)
+        u = pose.rotation @ tip.pole
+        if d.hold_point is not None and np.linalg.norm(np.array(d.hold_point) - centre) > 1e-9:
+            u = np.array(d.hold_point, dtype=float) - centre
+        u = u / np.linalg.norm(u)
+        centre_base = centre + (tip.radius + obj.support_distance(-u)) * u
+    elif d.hold_point is not None:
         centre_base = np.array(d.hold_point, dtype=float)
     else:
         n = np.array(d.palm_normal, dtype=float)
@@ -137,6 +152,10 @@ class _Problem:
 
     def __init__(self, hand: Hand, obj: GraspObject, fingers, T: pin.SE3, q0, targets):
         self.hand, self.obj, self.fingers, self.T = hand, obj, fingers, T
+        # The solves' unknowns x: q = A x + b with the couplings (URDF <mimic>), else x = q.
+        desc = hand.description
+        self.A, self.b = desc.coupling() if desc.mimic else (None, None)
+        self.actuated = [desc.joint_names.index(j) for j in desc.actuated_joints]
         self.q0 = q0
         self.targets = targets
         # Pad direction wanted at each target: the inward normal there.
@@ -166,7 +185,9 @@ class _Problem:
             pose = h.tip_pose_world(f, T)
             tc = tip_contact(tip, pose, obj)
             frame, gap, c_star = tc.frame_world, tc.gap, tc.centre_world
-            J = np.array(pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED))
+            J = np.reshape(
+                pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED), (6, h.nq)
+            )
             o_b = data.oMf[tip.frame_id].translation
             centre = pose.act(tip.offset)
             Jc = self._point_jacobian(J, o_b, T.actInv(centre))
@@ -189,7 +210,9 @@ class _Problem:
         pts, dpts = [], []
         for a, b in self.pairs:
             pa = data.oMi[a].translation
-            Ja = np.array(pin.getJointJacobian(model, data, a, pin.LOCAL_WORLD_ALIGNED))
+            Ja = np.reshape(
+                pin.getJointJacobian(model, data, a, pin.LOCAL_WORLD_ALIGNED), (6, h.nq)
+            )
             pts.append(T.act(pa))
             dpts.append(Rb @ Ja[:3])
             if b >= 0:
@@ -274,7 +297,34 @@ class _Problem:
             return np.zeros_like(coll), np.zeros_like(dcoll)
         return coll, dcoll
 
-    def residual_1(self, q: FloatArray) -> FloatArray:
+    def q_of(self, x: FloatArray) -> FloatArray:
+        """The joint values of the solves' unknowns ``x`` (the actuated joints if coupled)."""
+        return x if self.A is None else self.A @ x + self.b
+
+    def x_of(self, q: FloatArray) -> FloatArray:
+        """The unknowns of joint values ``q``."""
+        return q if self.A is None else q[self.actuated]
+
+    def _chain(self, jac: FloatArray) -> FloatArray:
+        return jac if self.A is None else jac @ self.A
+
+    def x_bounds(self, lo: FloatArray, hi: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Bounds on the unknowns: the actuated joints' limits and those their mimics allow."""
+        if self.A is None:
+            return lo, hi
+        xlo, xhi = lo[self.actuated].copy(), hi[self.actuated].copy()
+        for i in range(len(lo)):
+            for k in np.flatnonzero(self.A[i]):
+                m = self.A[i, k]
+                if i == self.actuated[k] or m == 0.0:
+                    continue
+                a, c = sorted(((lo[i] - self.b[i]) / m, (hi[i] - self.b[i]) / m))
+                if max(xlo[k], a) <= min(xhi[k], c):
+                    xlo[k], xhi[k] = max(xlo[k], a), min(xhi[k], c)
+        return xlo, xhi
+
+    def residual_1(self, x: FloatArray) -> FloatArray:
+        q = self.q_of(x)
         p, w = self.parts(q), self._W1
         coll, _ = self._coll_1(p)
         return np.concatenate(
@@ -290,20 +340,23 @@ class _Problem:
             ]
         )
 
-    def jacobian_1(self, q: FloatArray) -> FloatArray:
+    def jacobian_1(self, x: FloatArray) -> FloatArray:
+        q = self.q_of(x)
         p, w = self.parts(q), self._W1
         _, dcoll = self._coll_1(p)
-        return np.vstack(
-            [
-                w["gap"] * p["dgap"],
-                w["axial"] * p["dmid"],
-                w["centre"] * p["dcentre"],
-                w["pad"] * p["dpad"],
-                w["clear"] * p["dclear"],
-                w["clear"] * p["dsep"],
-                w["clear"] * dcoll,
-                w["reg"] * np.eye(len(q)),
-            ]
+        return self._chain(
+            np.vstack(
+                [
+                    w["gap"] * p["dgap"],
+                    w["axial"] * p["dmid"],
+                    w["centre"] * p["dcentre"],
+                    w["pad"] * p["dpad"],
+                    w["clear"] * p["dclear"],
+                    w["clear"] * p["dsep"],
+                    w["clear"] * dcoll,
+                    w["reg"] * np.eye(len(q)),
+                ]
+            )
         )
 
     # Solve 2: every gap to zero, links clear, close to solve 1's answer.
@@ -311,7 +364,8 @@ class _Problem:
     #: the tips still touch, and the error names the contacts' axial offsets.
     _W2 = {"gap": 1e5, "axial": 1e4, "clear": 1e4, "reg": 0.1, "pad": 0.05}
 
-    def residual_2(self, q: FloatArray, q_ref: FloatArray) -> FloatArray:
+    def residual_2(self, x: FloatArray, x_ref: FloatArray) -> FloatArray:
+        q, q_ref = self.q_of(x), self.q_of(x_ref)
         p, w = self.parts(q), self._W2
         coll, _ = self._collision(p, COLLISION_MARGIN)
         return np.concatenate(
@@ -326,19 +380,22 @@ class _Problem:
             ]
         )
 
-    def jacobian_2(self, q: FloatArray, q_ref: FloatArray) -> FloatArray:
+    def jacobian_2(self, x: FloatArray, x_ref: FloatArray) -> FloatArray:
+        q = self.q_of(x)
         p, w = self.parts(q), self._W2
         _, dcoll = self._collision(p, COLLISION_MARGIN)
-        return np.vstack(
-            [
-                w["gap"] * p["dgap"],
-                w["axial"] * p["dmid"],
-                w["clear"] * p["dclear"],
-                w["clear"] * p["dsep"],
-                w["clear"] * dcoll,
-                w["reg"] * np.eye(len(q)),
-                w["pad"] * p["dpad"],
-            ]
+        return self._chain(
+            np.vstack(
+                [
+                    w["gap"] * p["dgap"],
+                    w["axial"] * p["dmid"],
+                    w["clear"] * p["dclear"],
+                    w["clear"] * p["dsep"],
+                    w["clear"] * dcoll,
+                    w["reg"] * np.eye(len(q)),
+                    w["pad"] * p["dpad"],
+                ]
+            )
         )
 
 
@@ -356,29 +413,33 @@ def _solve(
     hi: FloatArray,
     verdict: Callable[[FloatArray], tuple[bool, bool]],
 ) -> FloatArray:
-    """Solves 1 and 2 from ``q_start``; ``verdict(q)`` is (accepted, worth going on)."""
-    x0 = np.clip(q_start, lo, hi)
+    """Solves 1 and 2 from ``q_start``; ``verdict(q)`` is (accepted, worth going on).
+
+    The unknowns are the actuated joints when the hand couples joints
+    (:meth:`_Problem.q_of`); ``lo``, ``hi`` bound them.
+    """
+    x0 = np.clip(problem.x_of(q_start), lo, hi)
     r1 = least_squares(
         problem.residual_1, x0, jac=problem.jacobian_1, bounds=(lo, hi), max_nfev=100
     )
-    q1 = q = r1.x
+    x1 = x = r1.x
     for _ in range(_CHUNKS_2):
         r2 = least_squares(
             problem.residual_2,
-            q,
+            x,
             jac=problem.jacobian_2,
-            args=(q1,),
+            args=(x1,),
             bounds=(lo, hi),
             xtol=1e-12,
             ftol=1e-12,
             gtol=1e-12,
             max_nfev=_NFEV_2,
         )
-        q = np.clip(r2.x, lo, hi)
-        ok, promising = verdict(q)
+        x = np.clip(r2.x, lo, hi)
+        ok, promising = verdict(problem.q_of(x))
         if ok or not promising or r2.status != 0:  # r2.status != 0: converged
             break
-    return q
+    return problem.q_of(x)
 
 
 def _free_reach(problem: _Problem, q_start: FloatArray, lo: FloatArray, hi: FloatArray):
@@ -393,12 +454,16 @@ def _free_reach(problem: _Problem, q_start: FloatArray, lo: FloatArray, hi: Floa
     problem.avoid_links = False
     try:
         r = least_squares(
-            problem.residual_1, q_start, jac=problem.jacobian_1, bounds=(lo, hi), max_nfev=300
+            problem.residual_1,
+            np.clip(problem.x_of(q_start), lo, hi),
+            jac=problem.jacobian_1,
+            bounds=(lo, hi),
+            max_nfev=300,
         )
     finally:
         problem.avoid_links = True
         problem._key = None
-    return r.x
+    return problem.q_of(r.x)
 
 
 def _errors(parts: dict[str, FloatArray]) -> tuple[float, float, float, float]:
@@ -486,9 +551,9 @@ def place_fingertips(
     if not (np.isfinite(axial_tol) and axial_tol > 0):
         raise ValidationError("axial_tol", axial_tol, "a number > 0 m")
     T = default_base_pose(h, obj) if base_pose is None else as_pose(base_pose)
-    start = h.preshape if q0 is None else np.clip(h.check_q(q0), h.lower, h.upper)
-    lo, hi = h.lower, h.upper
+    start = h.preshape if q0 is None else h.couple(np.clip(h.check_q(q0), h.lower, h.upper))
     problem = _Problem(h, obj, names, T, start, _targets(h, obj, names, T, start))
+    lo, hi = problem.x_bounds(h.lower, h.upper)
 
     def verdict(q: FloatArray) -> tuple[bool, bool]:
         gap_err, overlap, depth, axial = _errors(problem.parts(q))
@@ -504,8 +569,9 @@ def place_fingertips(
         elif attempt == 1:
             q_try = _free_reach(problem, start, lo, hi)
         else:
-            q_try = start + rng.normal(scale=0.25, size=h.nq) * (hi - lo)
-        q = _solve(problem, np.clip(q_try, lo, hi), lo, hi, verdict)
+            x = problem.x_of(start)
+            q_try = problem.q_of(x + rng.normal(scale=0.25, size=x.size) * (hi - lo))
+        q = _solve(problem, q_try, lo, hi, verdict)
         if verdict(q)[0]:
             return q
         gap_err, overlap, depth, axial = _errors(problem.parts(q))
