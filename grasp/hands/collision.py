@@ -242,7 +242,9 @@ class CollisionChecker:
             if s.joint_id == 0:
                 rows.append(np.zeros(h.nq))
                 continue
-            J = pin.getJointJacobian(model, data, s.joint_id, pin.LOCAL_WORLD_ALIGNED)
+            J = np.reshape(
+                pin.getJointJacobian(model, data, s.joint_id, pin.LOCAL_WORLD_ALIGNED), (6, h.nq)
+            )
             o_b = data.oMi[s.joint_id].translation
             p_b = T.actInv(p_world)
             Jp = Rb @ (J[:3] - skew(p_b - o_b) @ J[3:])
@@ -303,7 +305,9 @@ class SelfCollisionChecker:
 
     The pieces are the hand's collision geometry (:func:`_links`) and every finger's
     mounted tip (:func:`tip_shape`). Pairs on the same joint or on a joint and its parent
-    are left out (they meet at the joint by construction); so are pairs on the base alone.
+    are left out (they meet at the joint by construction); so are pairs on the base alone
+    and the pairs of links the hand's record excludes (``excluded_pairs``, like an SRDF
+    ``disable_collisions``).
     Distances use the hand's current forward kinematics (call ``hand.forward(q)`` first).
 
     Attributes:
@@ -317,11 +321,13 @@ class SelfCollisionChecker:
         tips = [tip_shape(hand, hand.tip(f)) for f in hand.fingers]
         self.shapes: tuple[LinkShape, ...] = _links(hand.description) + tuple(tips)
         model = hand.model
+        excluded = set(hand.description.excluded_pairs)
         self.pairs = tuple(
             (i, j)
             for i in range(len(self.shapes))
             for j in range(i + 1, len(self.shapes))
             if not _adjacent(model, self.shapes[i].joint_id, self.shapes[j].joint_id)
+            and tuple(sorted((self.shapes[i].link, self.shapes[j].link))) not in excluded
         )
         self.names = tuple((self.shapes[i].link, self.shapes[j].link) for i, j in self.pairs)
         self._bounds = []
@@ -368,8 +374,8 @@ class SelfCollisionChecker:
             if joint == 0:
                 return np.zeros((3, nq))
             if joint not in jac:
-                jac[joint] = np.array(
-                    pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
+                jac[joint] = np.reshape(
+                    pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED), (6, nq)
                 )
             J = jac[joint]
             # v_p = v_o + ω × (p − o), column by column
