@@ -218,6 +218,20 @@ class CollisionChecker:
             rows.append(-(n @ Jp))
         return np.array(ds), np.array(rows).reshape(-1, h.nq)
 
+    def witnesses(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Each shape's signed distance [m], witness point on it [m, world] and coal normal.
+
+        The normal points from the shape to the object (world axes). A rigid motion of the
+        base by ``(δp, δθ)`` (world axes) moves the witness ``p`` by ``δp + δθ × (p − p_b)``
+        and changes the distance by ``−nᵀ`` of that: what a caller that moves the base
+        (grasp synthesis) needs besides :meth:`distances_and_jacobian`'s ``∂d/∂q``.
+        """
+        out = [self._distance(s)[:3] for s in self.shapes]
+        d = np.array([o[0] for o in out])
+        p = np.array([o[1] for o in out]).reshape(-1, 3)
+        n = np.array([o[2] for o in out]).reshape(-1, 3)
+        return d, p, n
+
 
 def link_clearances(
     hand: Hand | str,

@@ -1,0 +1,315 @@
+"""``synthesize``: starts, search, verification, distinct grasps (docs/synthesis.md)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from grasp.errors import ValidationError
+from grasp.geometry import GraspObject
+from grasp.grasping.build import build_problem, mounted_hand
+from grasp.grasping.problem_file import parse_problem
+from grasp.hands.collision import link_clearances, self_clearances
+from grasp.hands.hand import Hand, as_pose
+from grasp.hands.kinematics import contact_kinematics
+from grasp.synthesis import inputs
+from grasp.synthesis.kinematics import HandOnObject
+from grasp.synthesis.result import GraspSet, Optimality, SynthesizedGrasp
+from grasp.synthesis.search import REASONS, Search, Track
+from grasp.synthesis.starts import Start, make_starts, start_class
+
+#: Two grasps are the same when their base positions are within DISTINCT_POSITION [m],
+#: their base orientations within DISTINCT_ANGLE [rad] and every joint within
+#: DISTINCT_JOINT [rad or m] of each other.
+DISTINCT_POSITION, DISTINCT_ANGLE, DISTINCT_JOINT = 0.01, 0.2, 0.2
+#: A verified grasp's gaps [m] and penetrations (links, tips, self) [m] may be this large.
+VERIFY_TOL = 1e-6
+#: A grasp is a local optimum when no perturbation lowered J by more than this (relative).
+LOCAL_TOL = 1e-6
+#: Size of the optimality perturbations (scaled units: rad, or the object's bounding radius).
+PERTURBATION_SIZE = 1e-3
+
+
+def _distance(a: Track, b: Track) -> float:
+    """Pose/joint distance of two tracks: < 1 means the same grasp (DISTINCT_* above)."""
+    Ta, Tb = a.ev.base_pose, b.ev.base_pose
+    dp = float(np.linalg.norm(Ta.translation - Tb.translation)) / DISTINCT_POSITION
+    R = Ta.rotation.T @ Tb.rotation
+    ang = float(np.arccos(np.clip(0.5 * (np.trace(R) - 1.0), -1.0, 1.0))) / DISTINCT_ANGLE
+    dq = float(np.max(np.abs(a.ev.q - b.ev.q))) / DISTINCT_JOINT
+    return max(dp, ang, dq)
+
+
+def _starts_of(hand: Hand, obj: GraspObject, starts: Any, n: int, gravity, seed: int):
+    if starts is None:
+        return make_starts(hand, obj, max(2 * n, 8), gravity, seed)
+    if isinstance(starts, bool) or not isinstance(starts, int | Sequence):
+        raise ValidationError("starts", starts, "None, a number of starts or (base_pose, q0) pairs")
+    if isinstance(starts, int):
+        if starts < 1:
+            raise ValidationError("starts", starts, "at least one start")
+        return make_starts(hand, obj, starts, gravity, seed)
+    if len(starts) == 0:
+        raise ValidationError("starts", starts, "at least one start")
+    out = []
+    for i, item in enumerate(starts):
+        if not isinstance(item, Sequence) or len(item) != 2:
+            raise ValidationError(f"starts[{i}]", item, "a (base_pose, q0) pair")
+        T = as_pose(item[0])
+        q0 = (
+            hand.preshape
+            if item[1] is None
+            else np.clip(hand.check_q(item[1]), hand.lower, hand.upper)
+        )
+        rpy = np.asarray(__import__("pinocchio").rpy.matrixToRpy(T.rotation), dtype=float)
+        out.append(
+            Start(i, np.array(T.translation), rpy, q0, start_class(hand, T.rotation, gravity))
+        )
+    return out
+
+
+class _Verifier:
+    """Builds each candidate's problem file, solves it with :func:`grasp.solve`, checks it."""
+
+    def __init__(self, tables: Mapping[str, Any], hand: Hand, spec, search: Search) -> None:
+        self.tables, self.hand, self.spec, self.search = tables, hand, spec, search
+
+    def __call__(self, t: Track, rank: int) -> SynthesizedGrasp | str:
+        from grasp.solvers import solve
+
+        ev, spec, hand = t.ev, self.spec, self.hand
+        fingers = spec.hand.fingers
+        name = f"{spec.name}-{rank}"
+        tables = inputs.grasp_tables(self.tables, ev.q, ev.position, ev.rpy, name)
+        problem = build_problem(parse_problem(tomllib.loads(inputs.dump_toml(tables))))
+        sol = solve(problem)
+        if sol.status != "optimal":
+            return "torque limits" if sol.status == "infeasible" else "not verified"
+        T = ev.base_pose
+        kin = contact_kinematics(hand, ev.q, spec.object, fingers, base_pose=T)
+        links = link_clearances(hand, ev.q, spec.object, T, fingers=fingers)
+        own = self_clearances(hand, ev.q)
+        link_min = min(links.values()) if links else np.inf
+        self_min = min(own.values()) if own else np.inf
+        ok = (
+            np.max(np.abs(kin.gaps)) <= VERIFY_TOL
+            and all(c.on_pad for c in kin.contacts)
+            and hand.within_limits(ev.q)
+            and link_min >= -VERIFY_TOL
+            and self_min >= -VERIFY_TOL
+        )
+        if not ok:
+            return "collisions"
+        pg, dec, m = self.search.perturbations(t, size=PERTURBATION_SIZE, seed=rank)
+        opt = Optimality(pg, dec, m, PERTURBATION_SIZE, dec <= LOCAL_TOL)
+        return SynthesizedGrasp(
+            rank=rank,
+            fingers=tuple(fingers),
+            base_position=ev.position.copy(),
+            base_rpy=ev.rpy.copy(),
+            q=ev.q.copy(),
+            points=np.array([c.point_world for c in kin.contacts]),
+            frames=np.array([c.frame_world for c in kin.contacts]),
+            solution=sol,
+            link_clearance=float(link_min),
+            self_clearance=float(self_min),
+            clearances=links,
+            optimality=opt,
+            start=t.start.index,
+            start_class=t.start.klass,
+            iterations=t.iterations,
+            objective_search=float(t.J),
+            tables=tables,
+            object_transform=spec.object.transform,
+        )
+
+
+def _least_violated(search: Search, tracks: list[Track]) -> dict[str, int] | None:
+    """The load case infeasible for the fewest starts that reached the object."""
+    bad = [t for t in tracks if t.reason == "infeasible under the loads" and t.ev is not None]
+    tpl = search.template
+    if not bad or tpl.n_cases < 2:
+        return {"case": 0, "starts": len(bad)} if bad else None
+    counts = []
+    for c in range(tpl.n_cases):
+        one = dataclasses.replace(tpl, wrench=tpl.external_wrenches[c], mass=0.0)
+        P = np.array([t.ev.points for t in bad])
+        R = np.array([t.ev.frames for t in bad])
+        from grasp.solvers.batch import solve_contact_sets
+
+        res = solve_contact_sets(one, P, R, engine=search.engine)
+        counts.append(int(np.sum(res.status != "optimal")))
+    c = int(np.argmin(counts))
+    return {"case": c, "starts": counts[c]}
+
+
+def synthesize_tables(
+    tables: Mapping[str, Any],
+    *,
+    n_grasps: int = 16,
+    starts: Any = None,
+    seed: int = 0,
+    max_iter: int = 60,
+    engine: str = "auto",
+    progress: Callable[[str, int, int], None] | None = None,
+) -> GraspSet:
+    """:func:`synthesize` on the tables of a problem file without contacts (``grasp synthesize``).
+
+    ``progress(stage, done, total)`` is called as starts are placed, iterations run and
+    grasps verified.
+    """
+    t0 = time.perf_counter()
+    if isinstance(n_grasps, bool) or not isinstance(n_grasps, int) or n_grasps < 1:
+        raise ValidationError("n_grasps", n_grasps, "an integer >= 1")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 0:
+        raise ValidationError("max_iter", max_iter, "an integer >= 0")
+    spec = inputs.check_tables(tables)
+    hand = mounted_hand(spec)
+    fingers = spec.hand.fingers
+    gravity = spec.gravity
+    start_list = _starts_of(hand, spec.object, starts, n_grasps, gravity, seed)
+    hob = HandOnObject(hand, spec.object, fingers)
+    search = Search(
+        hand,
+        hob,
+        inputs.template(spec),
+        hand.description.torque_limits(spec.hand.torque_limit),
+        gravity if spec.hand.gravity_torques else None,
+        engine,
+    )
+    report = progress or (lambda *a: None)
+    tracks = []
+    for i, s in enumerate(start_list):
+        tracks.append(search.place(s, fingers))
+        report("place", i + 1, len(start_list))
+    placed = [t for t in tracks if t.state == "active"]
+    search.take(placed, [t.ev for t in placed], first=True)
+    for it in range(max_iter):
+        if not any(t.state == "active" for t in tracks):
+            break
+        search.step(tracks)
+        report("search", it + 1, max_iter)
+    grasps, kept = _choose(tracks, n_grasps, _Verifier(tables, hand, spec, search), report)
+    outcomes: dict[str, dict[str, int]] = {}
+    for t in tracks:
+        counts = outcomes.setdefault(
+            t.start.klass, {"grasp": 0, "duplicate": 0, **dict.fromkeys(REASONS, 0)}
+        )
+        counts[t.reason or "unused"] = counts.get(t.reason or "unused", 0) + 1
+    return GraspSet(
+        grasps=tuple(grasps),
+        outcomes=outcomes,
+        starts=len(start_list),
+        seconds=time.perf_counter() - t0,
+        evaluations=search.evaluations,
+        batch_calls=search.batch_calls,
+        least_violated=None if grasps else _least_violated(search, tracks),
+    )
+
+
+def _choose(tracks: list[Track], n_grasps: int, verify: _Verifier, report):
+    """Distinct verified grasps, best (search objective) first; each track gets its outcome."""
+    ordered = sorted(
+        (t for t in tracks if t.ev is not None and t.state != "failed"), key=lambda t: t.J
+    )
+    kept: list[Track] = []
+    grasps: list[SynthesizedGrasp] = []
+    for t in ordered:
+        if len(grasps) >= n_grasps:
+            t.reason = "unused"
+            continue
+        if any(_distance(t, k) < 1.0 for k in kept):
+            t.reason = "duplicate"
+            continue
+        out = verify(t, len(grasps))
+        if isinstance(out, str):
+            t.reason = out
+            continue
+        t.reason = "grasp"
+        kept.append(t)
+        grasps.append(out)
+        report("verify", len(grasps), n_grasps)
+    # rank by the verified objective (torque limits can reorder)
+    grasps.sort(key=lambda g: g.objective)
+    grasps = [dataclasses.replace(g, rank=i) for i, g in enumerate(grasps)]
+    return grasps, kept
+
+
+def synthesize(
+    hand: Hand | str,
+    obj: GraspObject,
+    fingers: Sequence[str],
+    loads: Mapping[str, Any] | None = None,
+    *,
+    fingertip: Mapping[str, Any] | None = None,
+    objective: str = "min_normal_force",
+    n_grasps: int = 16,
+    starts: Any = None,
+    seed: int = 0,
+    max_iter: int = 60,
+    torque_limit: Any = None,
+    engine: str = "auto",
+    progress: Callable[[str, int, int], None] | None = None,
+) -> GraspSet:
+    """Grasps of ``obj`` by ``fingers`` that need the least grip force (docs/synthesis.md).
+
+    Args:
+        hand: A registry hand name (or a :class:`~grasp.hands.hand.Hand`: its name is used;
+            the fingertip mounted is ``fingertip``).
+        obj: A :class:`~grasp.geometry.Sphere`, :class:`~grasp.geometry.Cylinder` or
+            :class:`~grasp.geometry.Box`, posed in the world, with its mass [kg].
+        fingers: Contacting fingers (e.g. ``("thumb", "index", "middle")``).
+        loads: A problem file's ``[load]`` table: ``gravity`` [m/s²] (default
+            ``(0, 0, -9.81)``), ``wrench`` or ``wrenches`` (extra load cases [N, N·m],
+            world, about the object's origin); ``mass = {min, max}`` [kg] and
+            ``center_of_mass`` (as in ``[object]``) make a load set.
+        fingertip: A ``[fingertip]`` table (hemisphere; default: the hand's tip radius,
+            RTV 1701, μ = 1, ``power_law``).
+        objective: ``"min_normal_force"`` (Σ f_z over the load cases), the only one.
+        n_grasps: Most grasps returned.
+        starts: None (``max(2 n_grasps, 8)`` starts), a number of starts, or a list of
+            ``(base_pose, q0)`` pairs (``q0`` None: the pre-shape).
+        seed: Seed of the starts' spread.
+        max_iter: Most search iterations.
+        torque_limit: ``[hand] torque_limit`` (None: the hand's own limits).
+        engine: ``solve_contact_sets``'s engine (``"auto"``: batched where numba is).
+        progress: ``progress(stage, done, total)`` callback.
+
+    Returns:
+        A :class:`~grasp.synthesis.result.GraspSet`, best first; empty with
+        :attr:`~grasp.synthesis.result.GraspSet.reasons` when no start gives a grasp.
+
+    Raises:
+        ValidationError: a bad argument (named), e.g. zero starts or a NaN load.
+        UnknownNameError: an unknown hand or finger (the known ones listed).
+    """
+    if objective != "min_normal_force":
+        raise ValidationError("objective", objective, "min_normal_force")
+    name = hand.name if isinstance(hand, Hand) else hand
+    if not isinstance(name, str):
+        raise ValidationError("hand", hand, "a hand name or a Hand")
+    if isinstance(fingers, str):
+        fingers = (fingers,)
+    from grasp.hands.hand import load_hand
+
+    h = hand if isinstance(hand, Hand) else load_hand(name)
+    for f in fingers:
+        h.tip(f)  # an unknown finger raises, listing the known
+    radius = h.tip(fingers[0]).radius if fingers else 0.012
+    tables = inputs.tables_from_arguments(
+        name, obj, fingers, loads, fingertip, radius, torque_limit=torque_limit
+    )
+    return synthesize_tables(
+        tables,
+        n_grasps=n_grasps,
+        starts=starts,
+        seed=seed,
+        max_iter=max_iter,
+        engine=engine,
+        progress=progress,
+    )
