@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 import time
-import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
+from grasp._tomlfile import tomllib
 from grasp.errors import ValidationError
 from grasp.geometry import GraspObject
 from grasp.grasping.build import build_problem, mounted_hand
@@ -66,7 +67,7 @@ def _starts_of(hand: Hand, obj: GraspObject, starts: Any, n: int, gravity, seed:
             if item[1] is None
             else np.clip(hand.check_q(item[1]), hand.lower, hand.upper)
         )
-        rpy = np.asarray(__import__("pinocchio").rpy.matrixToRpy(T.rotation), dtype=float)
+        rpy = np.asarray(pin.rpy.matrixToRpy(T.rotation), dtype=float)
         out.append(
             Start(i, np.array(T.translation), rpy, q0, start_class(hand, T.rotation, gravity))
         )

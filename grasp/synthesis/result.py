@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from grasp._tomlfile import tomllib
 from grasp.geometry import rpy_to_matrix
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.solution import Solution
@@ -42,6 +42,7 @@ class Optimality:
     local_optimum: bool
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
         return {
             "projected_gradient": self.projected_gradient,
             "perturbation_decrease": self.perturbation_decrease,

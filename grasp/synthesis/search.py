@@ -121,6 +121,7 @@ class Search:
 
     # ----------------------------------------------------------------- pieces
     def evaluate(self, position, rpy, q) -> StartEval:
+        """:meth:`HandOnObject.evaluate`, counted."""
         self.evaluations += 1
         return self.hob.evaluate(position, rpy, q)
 
