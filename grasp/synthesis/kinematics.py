@@ -37,7 +37,7 @@ FloatArray = NDArray[np.float64]
 FD_STEP = 1e-6
 #: Clearances (link-object, self) under this [m] get Jacobian rows (others: zero rows,
 #: unused: the search acts on clearances under 1 mm).
-SELF_ROWS_BELOW = 2e-3
+SELF_ROWS_BELOW = 5e-3
 
 
 class SelfDistances:

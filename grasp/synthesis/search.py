@@ -31,7 +31,7 @@ from grasp.errors import KinematicsError
 from grasp.grasping.problem import GraspProblem
 from grasp.hands.gravity import gravity_torques
 from grasp.hands.hand import Hand
-from grasp.hands.placement import place_fingertips
+from grasp.hands.placement import _targets, place_fingertips
 from grasp.solvers.batch import solve_contact_sets
 from grasp.synthesis.kinematics import HandOnObject, StartEval, objective_gradient, rotate_rpy
 from grasp.synthesis.starts import Start
@@ -56,8 +56,22 @@ PG_TOL = 1e-4
 BUNDLE = 3
 #: Iterations and step cap (scaled units) of the approach from a start.
 APPROACH_ITERS, APPROACH_CAP = 40, 0.25
+#: Weight of the approach's pull of each tip centre to its preferred place (the targets of
+#: :func:`~grasp.hands.placement.place_fingertips`: thumb opposite, the others spread).
+APPROACH_TARGET = 0.3
+#: Least distance [m] the approach keeps between tip centres (fingers side by side).
+TIP_SPREAD = 0.03
+#: Clearance [m] the approach keeps links at, and its pull to the start (scaled units).
+APPROACH_MARGIN, APPROACH_REG = 3e-3, 0.02
 #: Gauss-Newton iterations of a restoration.
-RESTORE_ITERS = 8
+RESTORE_ITERS = 12
+#: Clearances [m] under this are held by a restoration step (broken ones pushed back).
+RESTORE_NEAR = 5e-4
+#: Largest step (scaled units) of one restoration iteration.
+RESTORE_CAP = 0.05
+#: Accepted iterates may have clearances down to ``-CLEAR_SLACK`` [m] (round-off of the
+#: restoration, far below the verification's :data:`grasp.synthesis.core.VERIFY_TOL`).
+CLEAR_SLACK = 1e-7
 
 #: Reasons a start gives no grasp.
 REASONS = (
@@ -129,7 +143,7 @@ class Search:
         """Gaps closed, nothing penetrating, pads on, joints within limits."""
         return bool(
             np.max(np.abs(ev.gaps)) <= GAP_TOL
-            and (ev.clear.size == 0 or ev.clear.min() >= 0.0)
+            and (ev.clear.size == 0 or ev.clear.min() >= -CLEAR_SLACK)
             and ev.pads.min() >= PAD_MIN
             and np.all(ev.q >= self.lo - 1e-12)
             and np.all(ev.q <= self.hi + 1e-12)
@@ -140,20 +154,27 @@ class Search:
         q = np.clip(ev.q + dx[6:], self.lo, self.hi)
         return ev.position + dx[:3], rotate_rpy(ev.rpy, dx[3:6]), q
 
-    def restore(self, position, rpy, q, iters: int = RESTORE_ITERS, cap: float = np.inf):
+    def restore(self, position, rpy, q, iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP):
         """Gauss-Newton back onto the surface, out of collisions, pads on (module docstring).
 
         ``cap``: largest |step| per iteration (scaled units), for the approach from a start.
         """
         ev = self.evaluate(position, rpy, q)
         for _ in range(iters):
-            bad = ev.clear < 0.0
+            bad = ev.clear < -CLEAR_SLACK
             badpad = ev.pads < PAD_MIN
             if np.max(np.abs(ev.gaps)) <= GAP_TOL and not bad.any() and not badpad.any():
                 return ev
-            A = np.vstack([ev.gap_jac, ev.clear_jac[bad], ev.pad_jac[badpad]]) * self.D
+            # the broken ones pushed back, the nearly broken ones held (no new breaks)
+            near = ev.clear < RESTORE_NEAR
+            nearpad = ev.pads < PAD_MIN + 0.01
+            A = np.vstack([ev.gap_jac, ev.clear_jac[near], ev.pad_jac[nearpad]]) * self.D
             rhs = np.concatenate(
-                [-ev.gaps, CLEAR_TARGET - ev.clear[bad], PAD_MIN + 1e-4 - ev.pads[badpad]]
+                [
+                    -ev.gaps,
+                    np.maximum(CLEAR_TARGET - ev.clear[near], 0.0),
+                    np.maximum(PAD_MIN + 1e-4 - ev.pads[nearpad], 0.0),
+                ]
             )
             # joints at a limit are held there (a step would be clipped)
             free = np.ones(A.shape[1], dtype=bool)
@@ -221,18 +242,71 @@ class Search:
         return d, W
 
     # ------------------------------------------------------------------ stages
-    def place(self, start: Start, fingers: tuple[str, ...]) -> Track:
-        """A start's first feasible configuration.
+    def approach(self, start: Start) -> StartEval:
+        """From a start to the surface: damped Gauss-Newton with the base and joints free.
 
-        Gauss-Newton from the start on the gaps (and on any clearance or pad it breaks)
-        with the base and joints free, steps capped at :data:`APPROACH_CAP`; where that
-        does not end feasible, :func:`~grasp.hands.placement.place_fingertips` from the
-        start's base pose and pre-shape, then the restoration.
+        The residual: the gaps; each clearance under :data:`APPROACH_MARGIN` pulled to it
+        (a hinge, as in :func:`~grasp.hands.placement.place_fingertips`' first solve);
+        each pad under ``PAD_MIN + 0.1`` pulled up; a weak pull to the start
+        (:data:`APPROACH_REG`). Steps capped at :data:`APPROACH_CAP` (scaled units); then
+        the strict restoration.
+        """
+        ev = self.evaluate(start.position, start.rpy, start.q0)
+        u0 = np.concatenate([start.position / self.D[:3], np.zeros(3), start.q0])
+        targets = _targets(self.hand, self.hob.obj, self.hob.fingers, ev.base_pose, start.q0)
+        theta = np.zeros(3)  # rotation from the start, world axes (first order)
+        for _ in range(APPROACH_ITERS):
+            near = ev.clear < APPROACH_MARGIN
+            low = ev.pads < PAD_MIN + 0.1
+            if np.max(np.abs(ev.gaps)) <= GAP_TOL and not near.any() and not low.any():
+                break
+            u = np.concatenate([ev.position / self.D[:3], theta, ev.q])
+            sep, dsep = _spread(ev)
+            A = np.vstack(
+                [
+                    ev.gap_jac * self.D,
+                    ev.clear_jac[near] * self.D,
+                    0.01 * ev.pad_jac[low] * self.D,
+                    dsep * self.D,
+                    APPROACH_TARGET * ev.dc.reshape(-1, ev.x_size) * self.D,
+                    APPROACH_REG * np.eye(ev.x_size),
+                ]
+            )
+            r = np.concatenate(
+                [
+                    ev.gaps,
+                    ev.clear[near] - APPROACH_MARGIN,
+                    0.01 * (ev.pads[low] - PAD_MIN - 0.1),
+                    sep,
+                    APPROACH_TARGET * (ev.centres - targets).ravel(),
+                    APPROACH_REG * (u - u0),
+                ]
+            )
+            du = -np.linalg.lstsq(A, r, rcond=None)[0]
+            big = float(np.max(np.abs(du)))
+            if big > APPROACH_CAP:
+                du *= APPROACH_CAP / big
+            if big < 1e-10:
+                break
+            theta = theta + du[3:6]
+            ev = self.evaluate(*self._move(ev, du))
+        return self.restore(ev.position, ev.rpy, ev.q)
+
+    def place(self, start: Start, fingers: tuple[str, ...], fallback: bool = False) -> Track:
+        """A start's first feasible configuration (:meth:`approach`).
+
+        With ``fallback``, a start the approach leaves infeasible is placed by
+        :func:`~grasp.hands.placement.place_fingertips` from its base pose and pre-shape.
         """
         track = Track(start)
-        ev = self.restore(start.position, start.rpy, start.q0, APPROACH_ITERS, APPROACH_CAP)
+        ev = self.approach(start)
         if self.feasible(ev):
             track.ev = ev
+            return track
+        if not fallback:
+            track.state = "failed"
+            reach = np.max(np.abs(ev.gaps)) <= 1e-4
+            track.reason = "collisions" if reach and ev.clear.min() < 0 else "out of reach"
             return track
         pose = (start.position, start.rpy)
         try:
@@ -357,6 +431,26 @@ class Search:
         J = np.where(within, J, np.inf)
         decrease = float(np.max((track.J - J) / track.J)) if np.isfinite(J).any() else 0.0
         return pg, decrease, int(np.isfinite(J).sum())
+
+
+def _spread(ev: StartEval) -> tuple[FloatArray, FloatArray]:
+    """Hinges ``min(|c_i − c_j| − TIP_SPREAD, 0)`` on the tip centres' distances, and rows.
+
+    The approach's stand-in for :func:`~grasp.hands.placement.place_fingertips`' spread
+    targets: fingers side by side keep their distal links (thicker than the tips) apart.
+    """
+    k = ev.centres.shape[0]
+    vals, rows = [], []
+    for i in range(k):
+        for j in range(i + 1, k):
+            d = ev.centres[i] - ev.centres[j]
+            dist = float(np.linalg.norm(d))
+            if dist < TIP_SPREAD:
+                u = d / max(dist, 1e-12)
+                vals.append(dist - TIP_SPREAD)
+                rows.append(u @ (ev.dc[i] - ev.dc[j]))
+    n = ev.x_size
+    return np.array(vals), np.array(rows).reshape(-1, n)
 
 
 def _project(g: FloatArray, W: FloatArray) -> FloatArray:
