@@ -277,6 +277,7 @@ def pinch_hold(
     settle: float = 0.05,
     ramp: float = 0.05,
     hold: float = 0.3,
+    weight: bool = True,
 ) -> PinchRun:
     """Squeeze a box of ``width`` [m] along x with two tips under its weight and a twist.
 
@@ -285,6 +286,8 @@ def pinch_hold(
     while the contacts form; over ``ramp`` seconds it moves linearly to the twist ``twist``
     [N·m] about x alone, which then stays for ``hold`` seconds. The box's displacement after
     the settle phase decides ``held`` (:data:`HELD_TRANSLATION_MM`, :data:`HELD_ROTATION_DEG`).
+    With ``weight=False`` the applied wrench keeps cancelling the weight: the load is the
+    twist alone (pure torsion at the tips).
     """
     drake = require_drake()
     options = options or DrakeOptions()
@@ -335,7 +338,8 @@ def pinch_hold(
         applied = drake.ExternallyAppliedSpatialForce()
         applied.body_index = box.index()
         applied.p_BoBq_B = np.zeros(3)
-        applied.F_Bq_W = drake.SpatialForce([s * twist, 0, 0], [0, 0, (1 - s) * mass * GRAVITY])
+        lift = (1 - s) * mass * GRAVITY if weight else mass * GRAVITY
+        applied.F_Bq_W = drake.SpatialForce([s * twist, 0, 0], [0, 0, lift])
         port.FixValue(context, [applied])
         simulator.AdvanceTo(t)
         pose = plant.EvalBodyPoseInWorld(context, box)

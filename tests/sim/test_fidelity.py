@@ -245,14 +245,68 @@ def test_drake_pinch_slips_below_the_optimum_and_holds_from_the_exact_surface(dr
     assert drake_report.checks["pinch_threshold"]
 
 
-def test_drake_pinch_of_a_weight_alone_holds_at_the_optimum():
-    pytest.importorskip("pydrake", reason="the drake extra: pip install 'grasp[drake]'")
+def _fitted_tip(report):
+    """The library's tip with the power law fitted to Drake's patch (paraboloid pressure)."""
+    from grasp.contact import PowerLaw
+    from grasp.sim.drake import DrakeOptions
+    from grasp.sim.fidelity import library_tip
+
+    return library_tip(PowerLaw(report.c, report.gamma, "hemisphere"), DrakeOptions().radius)
+
+
+def _optimum(tip, mass, twist):
+    """The library's minimum normal force per tip of the 40 mm pinch (power-law patches)."""
+    from grasp.grasping.problem import pinch
+    from grasp.solvers import solve
+
+    problem = pinch(
+        0.04,
+        friction=1.0,
+        model="power_law",
+        fingertip=tip,
+        mass=mass,
+        wrench=[0, 0, 0, twist, 0, 0],
+    )
+    solution = solve(problem)
+    assert solution.found
+    return solution.to_dict()["contacts"][0]["normal_force"]
+
+
+def test_drake_pinch_of_a_weight_alone_holds_at_the_optimum_and_slips_at_0_9(drake_report):
+    from grasp.sim.drake import GRAVITY, pinch_hold
+
+    # no twist: the friction cone alone, where the ellipsoid is exact: N* = m g / (2 μ)
+    N = _optimum(_fitted_tip(drake_report), 0.1, 0.0)
+    assert N == pytest.approx(0.1 * GRAVITY / 2.0, rel=1e-6)
+    assert pinch_hold(N, 0.1, 0.0, hold=0.2).held
+    assert not pinch_hold(0.9 * N, 0.1, 0.0, hold=0.2).held
+
+
+def test_drake_pinch_of_a_twist_alone_holds_at_the_optimum_and_slips_at_0_9(drake_report):
     from grasp.sim.drake import pinch_hold
 
-    # no twist: the friction cone alone, N* = m g / (2 μ), where the ellipsoid is exact
-    N = 0.1 * 9.81 / 2.0
-    assert pinch_hold(N, 0.1, 0.0, hold=0.2).held
-    assert not pinch_hold(0.95 * N, 0.1, 0.0, hold=0.2).held
+    # the weight cancelled: pure torsion T/2 = (8/15) μ c N^(1+γ) at each tip, also exact
+    tip = _fitted_tip(drake_report)
+    twist = 7e-3
+    N = _optimum(tip, 0.0, twist)
+    closed = (twist / 2 / (8 / 15 * drake_report.c)) ** (1 / (1 + drake_report.gamma))
+    assert N == pytest.approx(closed, rel=1e-6)
+    held = pinch_hold(N, 0.1, twist, hold=0.2, weight=False)
+    assert held.held, held
+    slipped = pinch_hold(0.9 * N, 0.1, twist, hold=0.2, weight=False)
+    assert not slipped.held and slipped.rotation_deg > 1.0, slipped
+
+
+def test_drake_functions_name_the_extra_when_pydrake_is_missing(monkeypatch):
+    from grasp.errors import MissingDependencyError
+    from grasp.sim.drake import pinch_hold, press_and_spin
+    from grasp.sim.fidelity import drake_fidelity
+
+    monkeypatch.setitem(__import__("sys").modules, "pydrake.all", None)  # as if not installed
+    for call in (lambda: press_and_spin(1.0), lambda: pinch_hold(1.0, 0.1, 0.0), drake_fidelity):
+        with pytest.raises(MissingDependencyError, match=r"pip install 'grasp\[drake\]'") as e:
+            call()
+        assert e.value.extra == "drake"
 
 
 def test_drake_cli_json(capsys):
