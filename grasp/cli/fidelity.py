@@ -27,7 +27,11 @@ def register(sub: Any) -> None:
             "Drake (hydroelastic contact, SAP) needs pip install 'grasp[drake]'; MuJoCo "
             "(constant torsion per contact: condim 4) needs 'grasp[sim]'. Exit code 0 when "
             "every check agrees within its tolerance, 1 when one does not (the report is "
-            "printed either way), 2 on bad input or a missing engine."
+            "printed either way), 2 on bad input or a missing engine. With the default "
+            "twisted load Drake exits 1: the library's ellipsoidal limit surface lies outside "
+            "the exact one for a mixed force and twist, so the optimum slips there (Drake "
+            "holds from about 1.016 of it, as the exact surface predicts); --twist 0 loads "
+            "the weight alone."
         ),
         epilog="Units: SI (N, m, Pa, kg, N·m); the table prints mm and mN·m. "
         "See docs/fidelity.md for the measured tables and what each engine can show.",

@@ -1,9 +1,10 @@
 """``grasp schema NAME``: print a JSON Schema of the file formats and JSON outputs.
 
 ``problem`` and ``study`` describe the TOML input files (as parsed into JSON types);
-``solution`` describes ``grasp solve --json`` and ``design`` describes ``grasp design
---json``. The schemas are shipped inside the package (:mod:`grasp.resources`); docs/formats.md
-explains every key.
+``solution`` describes ``grasp solve --json``, ``design`` ``grasp design --json`` and
+``fidelity`` ``grasp fidelity --json``. The schemas are shipped inside the package
+(:mod:`grasp.resources`); docs/formats.md explains every key (docs/fidelity.md the
+fidelity record's).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ _WHAT = {
     "study": "design-study files (TOML): grasp design STUDY",
     "solution": "the output of grasp solve --json",
     "design": "the output of grasp design --json",
+    "fidelity": "the output of grasp fidelity --json",
 }
 
 

@@ -20,7 +20,7 @@ Drake (:func:`drake_fidelity`):
   (``held_at_0_9``).
 
 MuJoCo (:func:`mujoco_fidelity`) has no patch: a contact's torsion is ``μ_t N`` with a
-constant length μ_t (condim 6 here). The check sets μ_t to the library's torsion arm at the
+constant length μ_t (condim 4 here). The check sets μ_t to the library's torsion arm at the
 geometric mean of the forces, spins the same tip and reports the torsion against the
 library's, which grows as N^(1+γ) while MuJoCo's grows as N; the pinch is the same grasp
 in :func:`grasp.sim.simulate` (the existing MuJoCo pinch scene, torsion at the solved force).
@@ -54,6 +54,8 @@ PINCH_SCALES = (1.0, 0.9)
 #: Bisection steps of the Drake hold threshold (a bracket of 0.1 shrinks to 0.1/2^6 = 0.0016).
 THRESHOLD_STEPS = 6
 ENGINES = ("drake", "mujoco")
+#: Version of the ``grasp fidelity --json`` record (``grasp schema fidelity``).
+SCHEMA_VERSION = 1
 #: Drake's fitted γ is checked against the linear field's 1/4 to within this (the deep
 #: presses of 10-20 N bend a(N) below N^¼: measured 0.242).
 GAMMA_TOLERANCE = 0.015
@@ -113,11 +115,14 @@ class FidelityReport:
     def checks(self) -> dict[str, bool]:
         """The engine's agreements with the library that the check asserts (module doc).
 
-        Drake: ``gamma`` (within :data:`GAMMA_TOLERANCE` of 1/4), ``torsion`` (every ratio
-        within :data:`TORSION_TOLERANCE` from :data:`TORSION_CHECK_FORCE` up),
-        ``pinch_slips_at_0_9`` and ``pinch_threshold`` (Drake's threshold within
-        :data:`THRESHOLD_TOLERANCE` of ``exact_scale``, when it was bisected). MuJoCo:
-        ``pinch_held_at_1`` and ``pinch_slips_at_0_9``.
+        Both engines: ``pinch_held_at_1`` (the library's optimum holds) and
+        ``pinch_slips_at_0_9``. Drake also: ``gamma`` (within :data:`GAMMA_TOLERANCE` of
+        1/4), ``torsion`` (every ratio within :data:`TORSION_TOLERANCE` from
+        :data:`TORSION_CHECK_FORCE` up) and ``pinch_threshold`` (Drake's threshold within
+        :data:`THRESHOLD_TOLERANCE` of ``exact_scale``, when it was bisected). With both a
+        weight and a twist ``pinch_held_at_1`` is false in Drake: the library's ellipsoidal
+        limit surface lies outside the exact one there (``exact_scale`` > 1), which
+        ``pinch_threshold`` then confirms.
         """
         out: dict[str, bool] = {}
         if self.engine == "drake":
@@ -127,8 +132,7 @@ class FidelityReport:
                 for r in self.torsion
                 if r["force"] >= TORSION_CHECK_FORCE
             )
-        else:
-            out["pinch_held_at_1"] = bool(self.pinch["held_at_1"])
+        out["pinch_held_at_1"] = bool(self.pinch["held_at_1"])
         out["pinch_slips_at_0_9"] = not self.pinch["held_at_0_9"]
         exact, found = self.pinch.get("exact_scale"), self.pinch.get("threshold")
         if exact is not None and found is not None:
@@ -141,8 +145,12 @@ class FidelityReport:
         return [row["ratio"] for row in self.torsion]
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON of ``grasp fidelity --json``."""
+        """The JSON of ``grasp fidelity --json`` (its schema: ``grasp schema fidelity``)."""
+        from grasp import __version__
+
         return {
+            "grasp_version": __version__,
+            "schema_version": SCHEMA_VERSION,
             "engine": self.engine,
             "gamma": self.gamma,
             "c": self.c,

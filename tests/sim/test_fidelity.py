@@ -147,53 +147,28 @@ def test_exact_hold_scale_is_one_on_the_axes_and_above_one_between():
 
 # --- the engines (real Drake and MuJoCo) ------------------------------------------------
 
-#: What ``grasp fidelity --json`` promises (issue 21: gamma, c, patch rows, torsion_ratio,
-#: pinch held_at_1 / held_at_0_9), checked with jsonschema.
-FIDELITY_SCHEMA = {
-    "type": "object",
-    "required": ["engine", "gamma", "c", "patch", "torsion_ratio", "torsion", "pinch", "checks"],
-    "properties": {
-        "engine": {"enum": ["drake", "mujoco"]},
-        "gamma": {"type": "number"},
-        "c": {"type": "number", "exclusiveMinimum": 0},
-        "patch": {
-            "type": "array",
-            "minItems": 3,
-            "items": {
-                "type": "object",
-                "required": ["force", "radius"],
-                "properties": {
-                    "force": {"type": "number", "exclusiveMinimum": 0},
-                    "radius": {"type": "number", "exclusiveMinimum": 0},
-                },
-            },
-        },
-        "torsion_ratio": {"type": "array", "items": {"type": "number", "exclusiveMinimum": 0}},
-        "pinch": {
-            "type": "object",
-            "required": ["held_at_1", "held_at_0_9", "normal_force", "runs"],
-            "properties": {
-                "held_at_1": {"type": "boolean"},
-                "held_at_0_9": {"type": "boolean"},
-                "normal_force": {"type": "number", "exclusiveMinimum": 0},
-            },
-        },
-        "checks": {"type": "object", "additionalProperties": {"type": "boolean"}},
-        "agrees": {"type": "boolean"},
-    },
-}
-
 
 def _cli_json(capsys, *argv):
     import json
 
     import jsonschema
 
+    import grasp
+    from grasp import resources
     from grasp.cli import main
 
     code = main(["fidelity", "--json", *argv])
     record = json.loads(capsys.readouterr().out)
-    jsonschema.validate(record, FIDELITY_SCHEMA)
+    schema = resources.schema("fidelity")
+    jsonschema.Draft202012Validator.check_schema(schema)
+    jsonschema.Draft202012Validator(schema).validate(record)
+    # issue 21's keys: gamma, c, patch rows (force, radius), one torsion_ratio per force,
+    # pinch held_at_1 / held_at_0_9
+    for key in ("gamma", "c", "patch", "torsion_ratio", "pinch"):
+        assert key in record, key
+    assert {"force", "radius"} <= set(record["patch"][0])
+    assert {"held_at_1", "held_at_0_9"} <= set(record["pinch"])
+    assert record["grasp_version"] == grasp.__version__ and record["schema_version"] == 1
     assert len(record["torsion_ratio"]) == len(record["patch"])
     assert code == (0 if record["agrees"] else 1)
     return code, record
@@ -242,7 +217,24 @@ def test_drake_pinch_slips_below_the_optimum_and_holds_from_the_exact_surface(dr
     assert pinch["threshold"] == pytest.approx(pinch["exact_scale"], rel=0.01)
     held = [run for run in pinch["runs"] if run["held"]]
     assert held and all(run["translation_mm"] < 0.1 for run in held)
-    assert drake_report.checks["pinch_threshold"]
+    checks = drake_report.checks
+    assert checks["pinch_threshold"] and checks["pinch_slips_at_0_9"]
+    # the library's optimum slipping is reported as a disagreement, not hidden
+    assert checks["pinch_held_at_1"] is pinch["held_at_1"] is False
+    assert drake_report.to_dict()["agrees"] is False
+
+
+def test_drake_report_json_validates(drake_report):
+    import json
+
+    import jsonschema
+
+    from grasp import resources
+
+    record = json.loads(json.dumps(drake_report.to_dict(), allow_nan=False))
+    jsonschema.Draft202012Validator(resources.schema("fidelity")).validate(record)
+    assert record["torsion_ratio"] == [row["ratio"] for row in record["torsion"]]
+    assert record["pinch"]["threshold"] is not None and len(record["pinch"]["runs"]) > 2
 
 
 def _fitted_tip(report):
@@ -311,10 +303,13 @@ def test_drake_functions_name_the_extra_when_pydrake_is_missing(monkeypatch):
 
 def test_drake_cli_json(capsys):
     pytest.importorskip("pydrake", reason="the drake extra: pip install 'grasp[drake]'")
-    code, record = _cli_json(capsys, "--forces", "1", "4", "16", "--no-threshold")
+    # a weight alone (no twist): on the limit surface's axis the library's optimum holds
+    code, record = _cli_json(capsys, "--forces", "1", "4", "16", "--twist", "0", "--no-threshold")
     assert record["engine"] == "drake" and record["pinch"]["threshold"] is None
     assert [row["force"] for row in record["patch"]] == [1.0, 4.0, 16.0]
-    assert code == 0 and record["checks"]["pinch_slips_at_0_9"]
+    assert record["pinch"]["exact_scale"] == pytest.approx(1.0, abs=1e-6)
+    assert record["checks"]["pinch_held_at_1"] and record["checks"]["pinch_slips_at_0_9"]
+    assert code == 0 and record["agrees"]
 
 
 def test_mujoco_torsion_is_a_constant_coefficient(capsys):
