@@ -17,11 +17,10 @@ from the centre). On a plane at depth δ it gives a disk of radius ``a² = 2Rδ 
 ``a = (4R²N/(πE))^¼`` (γ = 1/4). Each run starts at that depth so the press settles within
 a few steps; the answer is Drake's own equilibrium, which moves a few µm from it.
 
-Two settings matter for the torsion, both measured (docs/fidelity.md): a short SAP
-``relaxation_time`` (1 ms; Drake's default 0.1 s adds a dashpot that takes a tenth of a
-second to settle), and a slow spin (0.03 rad/s): SAP's convex friction lifts a sliding
-contact by about ``μ v dt``, which at 1 rad/s shrinks the patch by 3-8 % and raises the
-moment per patch radius by up to 17 %.
+The spin must be slow (0.03 rad/s): at 1 rad/s SAP's sliding contact is 2-5 % smaller
+and carries 6-12 % more moment per patch radius (measured at 20 N and 2 N,
+docs/fidelity.md). SAP's ``relaxation_time`` is 1 ms; Drake's default 0.1 s gives the
+same radius and torsion within 0.5 % here, because each run starts at the field's depth.
 
 pydrake is imported only when a scene is built; without it these raise
 :class:`~grasp.errors.MissingDependencyError` naming the extra.
@@ -260,9 +259,11 @@ class PinchRun:
     rotation_deg: float
 
 
-#: Bounds of a held box in :func:`pinch_hold`. Measured (docs/fidelity.md): a box that
-#: sticks moves < 0.005 mm and < 0.005° in 0.3 s (SAP's stiction barely creeps); one that
-#: slips, even 2 % short of its limit, moves > 0.1 mm or turns > 0.5° and keeps going.
+#: Bounds of a held box in :func:`pinch_hold`. Measured (docs/fidelity.md): a squeeze 0.3 %
+#: or more above its limit moves < 5e-5 mm and < 0.001° in 0.3 s; one 1.6 % short turns
+#: 1.6°, 10 % short it falls (20-34 mm). Within 0.3 % of the limit SAP's regularised
+#: stiction creeps (0.004 mm, 0.06° just above it; 0.01-0.02 mm, 0.2-0.3° just below), so
+#: these bounds place the hold threshold to about 0.2 %.
 HELD_TRANSLATION_MM = 0.1
 HELD_ROTATION_DEG = 0.1
 

@@ -289,8 +289,11 @@ def drake_fidelity(
             "hydroelastic contact, SAP solver: the patch grows with the force, and its "
             "pressure is Drake's linear field (a paraboloid while the depth is small)",
             "gamma is fixed near 1/4 by the linear field: Drake cannot show another material's "
-            "exponent; the fit drifts below 1/4 as the depth grows (theory 'theory' column: "
-            "the field's exact radius)",
+            "exponent; the fit falls below 1/4 as the depth grows (the 'theory' radius is the "
+            "field's exact one at that force)",
+            "the torsion ratio falls below 1 at the deepest presses: there the field's pressure "
+            "is flatter than a paraboloid (its own moment is 0.978 of (8/15) mu a N at a depth "
+            "of 0.39 R, the default 20 N)",
             "the library's limit surface is an ellipsoid; the exact disk surface lies inside "
             "it by up to 5.6 % (paraboloid) for mixed force and twist (docs/fidelity.md)",
         ],

@@ -146,6 +146,8 @@ def test_exact_hold_scale_is_one_on_the_axes_and_above_one_between():
 
 
 # --- the engines (real Drake and MuJoCo) ------------------------------------------------
+# The Drake tests are marked slow (CI runs them): the module's report (6 presses, 9 pinches)
+# takes 40-55 s on a busy 2-core machine, the whole Drake part 1.5 min (docs/fidelity.md).
 
 
 def _cli_json(capsys, *argv):
@@ -179,9 +181,11 @@ def drake_report():
     pytest.importorskip("pydrake", reason="the drake extra: pip install 'grasp[drake]'")
     from grasp.sim.fidelity import drake_fidelity
 
-    return drake_fidelity()
+    # no bisection here (7 pinches): the threshold is tested with 2 pinches below
+    return drake_fidelity(threshold=False)
 
 
+@pytest.mark.slow
 def test_drake_patch_follows_the_linear_field(drake_report):
     from grasp.sim.drake import DrakeOptions, field_radius
 
@@ -198,6 +202,7 @@ def test_drake_patch_follows_the_linear_field(drake_report):
     assert r.settings["fit_r_squared"] > 0.999
 
 
+@pytest.mark.slow
 def test_drake_torsion_matches_the_paraboloid_limit(drake_report):
     ratios = drake_report.torsion_ratio
     assert len(ratios) == 6
@@ -208,22 +213,66 @@ def test_drake_torsion_matches_the_paraboloid_limit(drake_report):
     assert drake_report.checks["torsion"] and drake_report.checks["gamma"]
 
 
+def _field_torsion(N, R=7.6e-3, E=1e6, mu=1.0):
+    """μ ∫ p r dA of Drake's linear field on the plane disk at N (not a paraboloid when deep)."""
+    from grasp.sim.drake import field_depth
+
+    h = R - field_depth(N, R, E)
+    a = math.sqrt(R * R - h * h)
+    m, _ = integrate.quad(lambda r: E * (R - math.hypot(h, r)) / R * 2 * math.pi * r * r, 0, a)
+    return mu * m
+
+
+@pytest.mark.slow
+def test_drake_torsion_is_the_linear_fields_own(drake_report):
+    # the library's ratio falls to 0.98 at 20 N because the deep field is flatter than a
+    # paraboloid: the field's exact moment explains it, Drake's spin matches it to 1 %
+    for row in drake_report.torsion:
+        exact = _field_torsion(row["force"])
+        assert row["torsion"] == pytest.approx(exact, rel=0.01), row
+    deep = drake_report.torsion[-1]
+    assert deep["force"] == 20.0 and deep["ratio"] < 0.99
+    assert _field_torsion(20.0) / deep["library"] == pytest.approx(deep["ratio"], abs=0.005)
+
+
+@pytest.mark.slow
 def test_drake_pinch_slips_below_the_optimum_and_holds_from_the_exact_surface(drake_report):
     pinch = drake_report.pinch
     assert pinch["held_at_0_9"] is False
     # a twisted load needs more than the ellipsoid's optimum: Drake agrees with the exact disk
     assert pinch["exact_scale"] > 1.005
     assert pinch["held_at_1"] is (pinch["exact_scale"] <= 1.0)
-    assert pinch["threshold"] == pytest.approx(pinch["exact_scale"], rel=0.01)
-    held = [run for run in pinch["runs"] if run["held"]]
-    assert held and all(run["translation_mm"] < 0.1 for run in held)
     checks = drake_report.checks
-    assert checks["pinch_threshold"] and checks["pinch_slips_at_0_9"]
+    assert checks["pinch_slips_at_0_9"] and "pinch_threshold" not in checks  # not bisected
     # the library's optimum slipping is reported as a disagreement, not hidden
     assert checks["pinch_held_at_1"] is pinch["held_at_1"] is False
     assert drake_report.to_dict()["agrees"] is False
+    # Drake's hold threshold lies within 0.5 % of the exact surface's prediction
+    from grasp.sim.drake import pinch_hold
+
+    n_exact = pinch["exact_scale"] * pinch["normal_force"]
+    above = pinch_hold(1.005 * n_exact, pinch["mass"], pinch["twist"])
+    below = pinch_hold(0.995 * n_exact, pinch["mass"], pinch["twist"])
+    assert above.held and not below.held, (above, below)
 
 
+def test_threshold_bisection_brackets_a_step():
+    from grasp.sim.fidelity import THRESHOLD_STEPS, _threshold
+
+    def hold(scale, step=1.0123):  # a pinch that holds from ``step`` on (no engine)
+        return {"scale": scale, "held": scale >= step}
+
+    runs = [hold(1.0), hold(0.9)]
+    found = _threshold(hold, runs)
+    assert 1.0123 <= found <= 1.0123 + 0.1 / 2**THRESHOLD_STEPS
+    assert len(runs) == 2 + 1 + THRESHOLD_STEPS  # 1.1, then the bisection
+    assert _threshold(lambda s: hold(s, 0.5), [hold(1.0, 0.5), hold(0.9, 0.5)]) is None
+    assert _threshold(lambda s: hold(s, 1.5), [hold(1.0, 1.5), hold(0.9, 1.5)]) is None
+    runs = [hold(1.0, 0.95), hold(0.9, 0.95)]  # the optimum holds: bisect [0.9, 1.0]
+    assert 0.95 <= _threshold(lambda s: hold(s, 0.95), runs) <= 0.95 + 0.1 / 2**THRESHOLD_STEPS
+
+
+@pytest.mark.slow
 def test_drake_report_json_validates(drake_report):
     import json
 
@@ -234,7 +283,7 @@ def test_drake_report_json_validates(drake_report):
     record = json.loads(json.dumps(drake_report.to_dict(), allow_nan=False))
     jsonschema.Draft202012Validator(resources.schema("fidelity")).validate(record)
     assert record["torsion_ratio"] == [row["ratio"] for row in record["torsion"]]
-    assert record["pinch"]["threshold"] is not None and len(record["pinch"]["runs"]) > 2
+    assert record["pinch"]["threshold"] is None and len(record["pinch"]["runs"]) == 2
 
 
 def _fitted_tip(report):
@@ -264,6 +313,7 @@ def _optimum(tip, mass, twist):
     return solution.to_dict()["contacts"][0]["normal_force"]
 
 
+@pytest.mark.slow
 def test_drake_pinch_of_a_weight_alone_holds_at_the_optimum_and_slips_at_0_9(drake_report):
     from grasp.sim.drake import GRAVITY, pinch_hold
 
@@ -274,6 +324,7 @@ def test_drake_pinch_of_a_weight_alone_holds_at_the_optimum_and_slips_at_0_9(dra
     assert not pinch_hold(0.9 * N, 0.1, 0.0, hold=0.2).held
 
 
+@pytest.mark.slow
 def test_drake_pinch_of_a_twist_alone_holds_at_the_optimum_and_slips_at_0_9(drake_report):
     from grasp.sim.drake import pinch_hold
 
@@ -301,6 +352,7 @@ def test_drake_functions_name_the_extra_when_pydrake_is_missing(monkeypatch):
         assert e.value.extra == "drake"
 
 
+@pytest.mark.slow
 def test_drake_cli_json(capsys):
     pytest.importorskip("pydrake", reason="the drake extra: pip install 'grasp[drake]'")
     # a weight alone (no twist): on the limit surface's axis the library's optimum holds
