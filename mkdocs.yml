@@ -79,6 +79,7 @@ nav:
       - grasp fit: cli-fit.md
       - grasp paper: cli-paper.md
       - grasp simulate: simulate.md
+      - grasp fidelity: fidelity.md
       - grasp hands, grasp materials: cli-catalog.md
   - API reference:
       - grasp: reference/grasp.md

@@ -57,7 +57,7 @@ class Hemisphere:
         radius: Fingertip radius R [m].
         material: A :class:`Material` or its registered name; needs a hemisphere law.
         pressure: Pressure profile on the disk, ``"hertz"``, ``"uniform"``,
-            ``"paraboloid"`` (a linear pressure field, theory §12) or k > 0.
+            ``"paraboloid"`` (a linear pressure field, docs/fidelity.md) or k > 0.
     """
 
     radius: float

@@ -10,7 +10,7 @@ rectangle's width the same profile is used in ``x``, uniform along ``y``.
 
 One disk profile lies outside that family: the paraboloid ``p(r) = 2N/(π a²) (1 - r²/a²)``
 (``"paraboloid"``), the pressure of a linear pressure field such as Drake's hydroelastic
-contact of a sphere on a plane (theory §12). Its torsion limit is ``m_max = (8/15) μ N a``
+contact of a sphere on a plane (docs/fidelity.md). Its torsion limit is ``m_max = (8/15) μ N a``
 (derivation in :func:`disk_torsion_coefficient`). It is a disk profile only: a hemicylinder
 refuses it.
 """
@@ -105,7 +105,7 @@ def disk_torsion_coefficient(k: Any = "hertz") -> float:
 
     The paraboloid ``p = p_0 (1 - r²/a²)``, ``p_0 = 2N/(π a²)``, gives 8/15 = 0.5333: at full
     sliding about the centre ``m_max = μ ∫ p r dA = 2π μ p_0 ∫_0^a (r² - r⁴/a²) dr
-    = 2π μ p_0 a³ (1/3 - 1/5) = (4π/15) μ p_0 a³ = (8/15) μ N a`` (theory §12).
+    = 2π μ p_0 a³ (1/3 - 1/5) = (4π/15) μ p_0 a³ = (8/15) μ N a`` (docs/fidelity.md).
     """
     k = pressure_profile(k)
     if k == PARABOLOID:

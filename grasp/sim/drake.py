@@ -1,6 +1,6 @@
 """Drake's hydroelastic contact as an independent soft-contact engine (extra ``grasp[drake]``).
 
-Two scenes, both with Drake's hydroelastic contact and its SAP solver (theory §12):
+Two scenes, both with Drake's hydroelastic contact and its SAP solver (docs/fidelity.md):
 
 - :func:`press_and_spin`: a compliant sphere (the fingertip, radius R, hydroelastic modulus
   E) pushed with a constant force N on a rigid plate while it turns slowly about the plate's
@@ -23,7 +23,7 @@ docs/fidelity.md). SAP's ``relaxation_time`` is 1 ms; Drake's default 0.1 s give
 same radius and torsion within 0.5 % here, because each run starts at the field's depth.
 
 pydrake is imported only when a scene is built; without it these raise
-:class:`~grasp.errors.MissingDependencyError` naming the extra.
+``grasp.errors.MissingDependencyError`` naming the extra.
 """
 
 from __future__ import annotations
@@ -96,7 +96,7 @@ class DrakeOptions:
 def field_force(depth: float, radius: float, modulus: float) -> float:
     """Normal force [N] of Drake's linear field of a sphere at ``depth`` into a plane.
 
-    ``N = ∫ E (R - ρ)/R dA = (2πE/R)(R³/6 - R h²/2 + h³/3)``, ``h = R - δ`` (theory §12);
+    ``N = ∫ E (R - ρ)/R dA = (2πE/R)(R³/6 - R h²/2 + h³/3)``, ``h = R - δ`` (docs/fidelity.md);
     ``≈ π E δ²`` for ``δ ≪ R``.
     """
     h = radius - depth

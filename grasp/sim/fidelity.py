@@ -10,7 +10,7 @@ Drake (:func:`drake_fidelity`):
 - **patch**: the contact surface's area gives ``a = √(area/π)`` at each force; the
   library's fitter (:func:`grasp.contact.fit_power_law`, weighted) turns the rows into
   ``a = c N^γ``. Drake's linear pressure field predicts γ = 1/4 and
-  ``c = (4R²/(πE))^¼`` while the depth is small against R (theory §12).
+  ``c = (4R²/(πE))^¼`` while the depth is small against R (docs/fidelity.md).
 - **torsion**: the friction moment at a slow steady spin against the library's
   ``torsion_limit`` of a hemisphere with that fitted law and the paraboloid pressure
   profile (``m_max = (8/15) μ a N``), one ratio per force.
@@ -323,7 +323,7 @@ def _threshold(hold: Any, runs: list[dict[str, Any]]) -> float | None:
 
 
 def _c(radius: float, modulus: float) -> float:
-    """``c = (4R²/(πE))^¼`` [m·N^-¼] of the linear field on a plane, small depth (theory §12)."""
+    """``c = (4R²/(πE))^¼`` [m·N^-¼] of the linear field on a plane at small depth."""
     return (4.0 * radius * radius / (math.pi * modulus)) ** 0.25
 
 
@@ -355,7 +355,7 @@ def _disk_nodes(n: int = 96) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def disk_limit_point(d: float) -> tuple[float, float]:
-    """Exact limit surface of a sliding disk, paraboloid pressure (theory §4, §12).
+    """Exact limit surface of a sliding disk, paraboloid pressure (docs/theory.md, limit surface).
 
     The disk (radius 1, load 1, μ = 1) turns about the point ``(0, d)``; returns the
     friction force and moment it transmits as ``(|f|/(μN), |m|/m_max)``, ``m_max = (8/15)

@@ -3,7 +3,7 @@
 MuJoCo's soft contact has no patch: with ``condim`` 4 (elliptic cone) a contact carries a
 torsion ``|m| ≤ μ_t N`` with a constant length ``μ_t`` per contact pair. The check gives the
 tip the library's law of Drake's linear field (``a = c N^¼``, ``c = (4R²/(πE))^¼``,
-paraboloid pressure, theory §12) so that both engines describe the same fingertip, sets
+paraboloid pressure, docs/fidelity.md) so that both engines describe the same fingertip, sets
 ``μ_t`` to the library's ``m_max/N`` at the geometric mean of the forces, presses and spins
 the tip on a plane at each force and reports the torsion against the library's. The radius
 MuJoCo's torsion implies, ``m/((8/15) μ N)``, is fitted like a patch: its γ is 0.
