@@ -117,12 +117,14 @@ def _table(r: dict[str, Any]) -> str:
         f"engine    {r['engine']}",
         f"patch     a = c N^gamma: gamma {r['gamma']:.4f} (engine's theory "
         f"{r['gamma_theory']:g}), c {1e3 * r['c']:.4g} mm N^-gamma",
-        "  force N   radius mm   theory mm   torsion mN·m   library mN·m   ratio",
+        "  force N   radius mm   theory mm   torsion mN·m   library mN·m   ratio"
+        + ("   field mN·m" if "field" in r["torsion"][0] else ""),
     ]
     for p, t in zip(r["patch"], r["torsion"], strict=True):
         lines.append(
             f"  {p['force']:7.3g}   {1e3 * p['radius']:9.4f}   {1e3 * p['theory']:9.4f}   "
             f"{1e3 * t['torsion']:12.5g}   {1e3 * t['library']:12.5g}   {t['ratio']:.4f}"
+            + (f"   {1e3 * t['field']:10.5g}" if "field" in t else "")
         )
     pinch = r["pinch"]
     lines.append(

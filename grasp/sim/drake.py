@@ -83,10 +83,9 @@ class DrakeOptions:
             check.positive(name, getattr(self, name))
         check.nonnegative("relaxation_time", self.relaxation_time, "s")
         check.positive("spin_rate", self.spin_rate, "rad/s")
-        if self.press_time < 20 * self.time_step:
-            check.positive("press_time - 20 time_step", self.press_time - 20 * self.time_step)
-        if self.resolution > self.radius:
-            check.in_range("resolution", self.resolution, 0.0, self.radius)
+        steps = 20 * self.time_step  # the moment is averaged over the last 10 of them
+        check.in_range("press_time", self.press_time, steps, math.inf, "at least 20 time steps")
+        check.in_range("resolution", self.resolution, 0.0, self.radius, "at most the tip radius")
 
     def to_dict(self) -> dict[str, float]:
         """The options as a plain dict (SI)."""
@@ -116,6 +115,23 @@ def field_radius(force: float, radius: float, modulus: float) -> float:
     """Patch radius ``a = √(2Rδ - δ²)`` [m] of the linear field at ``force`` [N]."""
     d = field_depth(force, radius, modulus)
     return math.sqrt(2.0 * radius * d - d * d)
+
+
+def field_torsion(force: float, radius: float, modulus: float, friction: float) -> float:
+    """Largest friction moment [N·m] of the linear field's disk at ``force`` [N].
+
+    ``m_max = μ ∫ p r dA = (2πμE/R) ∫_0^a (R - √(h² + r²)) r² dr``, ``h = R - δ``, by
+    Gauss-Legendre quadrature (48 nodes; the integrand is smooth). ``(8/15) μ a N`` while
+    δ ≪ R; deeper the pressure is flatter than a paraboloid and the moment a little lower
+    (0.978 of it at δ = 0.39 R).
+    """
+    friction = check.positive("friction", friction)
+    h = radius - field_depth(force, radius, modulus)
+    a = math.sqrt(radius * radius - h * h)
+    z, w = np.polynomial.legendre.leggauss(48)
+    r = 0.5 * a * (z + 1.0)
+    integrand = (radius - np.sqrt(h * h + r * r)) * r * r
+    return float(friction * 2.0 * math.pi * modulus / radius * 0.5 * a * np.dot(w, integrand))
 
 
 @dataclass(frozen=True)

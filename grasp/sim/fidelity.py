@@ -42,7 +42,7 @@ from grasp.contact.materials import Material
 from grasp.contact.patch import disk_torsion_coefficient
 from grasp.contact.power_law import PowerLaw
 from grasp.errors import UnknownNameError, ValidationError
-from grasp.sim.drake import DrakeOptions, field_radius, pinch_hold, press_and_spin
+from grasp.sim.drake import DrakeOptions, field_radius, field_torsion, pinch_hold, press_and_spin
 
 #: Normal forces [N] of the press, 0.5 N to 20 N as in issue 21.
 DEFAULT_FORCES: tuple[float, ...] = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
@@ -95,7 +95,9 @@ class FidelityReport:
         c: Fitted coefficient [m·N^-γ].
         gamma_theory: The engine's own prediction of γ (Drake 1/4, MuJoCo 0).
         patch: Rows ``{"force", "radius"}`` [N, m], plus the engine's theory ``"theory"``.
-        torsion: Rows ``{"force", "torsion", "library", "ratio"}`` [N, N·m, N·m, -].
+        torsion: Rows ``{"force", "torsion", "library", "ratio"}`` [N, N·m, N·m, -]; Drake
+            adds ``"field"``, the linear field's own moment [N·m]
+            (:func:`~grasp.sim.drake.field_torsion`).
         pinch: ``{"held_at_1", "held_at_0_9", "normal_force", "runs", ...}``.
         settings: The engine's settings.
         notes: What the engine can and cannot show.
@@ -282,7 +284,10 @@ def drake_fidelity(
             {"force": s.force, "radius": s.radius, "theory": field_radius(s.force, R, E)}
             for s in samples
         ],
-        torsion=_torsion_rows(forces, [s.torsion for s in samples], tip, mu),
+        torsion=[
+            {**row, "field": field_torsion(row["force"], R, E, mu)}
+            for row in _torsion_rows(forces, [s.torsion for s in samples], tip, mu)
+        ],
         pinch=pinch,
         settings={**options.to_dict(), "fit_r_squared": fit.r_squared, "c_theory": _c(R, E)},
         notes=[

@@ -97,6 +97,24 @@ def test_linear_field_closed_forms():
         assert field_radius(N, R, E) == pytest.approx(a, rel=1e-12)
 
 
+@pytest.mark.parametrize("N", [1e-3, 0.5, 20.0])
+def test_field_torsion_against_quadrature_and_the_paraboloid(N):
+    from grasp.sim.drake import field_depth, field_radius, field_torsion
+
+    R, E, mu = 7.6e-3, 1e6, 0.7
+    h = R - field_depth(N, R, E)
+    a = math.sqrt(R * R - h * h)
+    m, _ = integrate.quad(
+        lambda r: mu * E * (R - math.hypot(h, r)) / R * 2 * math.pi * r * r, 0, a, epsrel=1e-12
+    )
+    assert field_torsion(N, R, E, mu) == pytest.approx(m, rel=1e-10)
+    paraboloid = 8 / 15 * mu * field_radius(N, R, E) * N
+    if N < 0.01:  # δ/R = 0.002: the paraboloid's (8/15) μ a N
+        assert m == pytest.approx(paraboloid, rel=1e-3)
+    else:  # deeper, flatter than a paraboloid: less moment (0.978 at 20 N, δ = 0.39 R)
+        assert 0.97 * paraboloid < m < paraboloid
+
+
 def _brute_limit_point(d, n=801):
     """The disk's friction force and moment about (0, d), summed on a square grid."""
     x = np.linspace(-1, 1, n)
@@ -213,26 +231,15 @@ def test_drake_torsion_matches_the_paraboloid_limit(drake_report):
     assert drake_report.checks["torsion"] and drake_report.checks["gamma"]
 
 
-def _field_torsion(N, R=7.6e-3, E=1e6, mu=1.0):
-    """μ ∫ p r dA of Drake's linear field on the plane disk at N (not a paraboloid when deep)."""
-    from grasp.sim.drake import field_depth
-
-    h = R - field_depth(N, R, E)
-    a = math.sqrt(R * R - h * h)
-    m, _ = integrate.quad(lambda r: E * (R - math.hypot(h, r)) / R * 2 * math.pi * r * r, 0, a)
-    return mu * m
-
-
 @pytest.mark.slow
 def test_drake_torsion_is_the_linear_fields_own(drake_report):
     # the library's ratio falls to 0.98 at 20 N because the deep field is flatter than a
     # paraboloid: the field's exact moment explains it, Drake's spin matches it to 1 %
     for row in drake_report.torsion:
-        exact = _field_torsion(row["force"])
-        assert row["torsion"] == pytest.approx(exact, rel=0.01), row
+        assert row["torsion"] == pytest.approx(row["field"], rel=0.01), row
     deep = drake_report.torsion[-1]
     assert deep["force"] == 20.0 and deep["ratio"] < 0.99
-    assert _field_torsion(20.0) / deep["library"] == pytest.approx(deep["ratio"], abs=0.005)
+    assert deep["field"] / deep["library"] == pytest.approx(deep["ratio"], abs=0.005)
 
 
 @pytest.mark.slow
@@ -385,3 +392,35 @@ def test_fidelity_bad_input_and_missing_engine(capsys, monkeypatch):
     monkeypatch.setitem(__import__("sys").modules, "pydrake.all", None)  # as if not installed
     assert main(["fidelity"]) == 2
     assert "pip install 'grasp[drake]'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "bad,named",
+    [
+        ({"radius": -1e-3}, "radius"),
+        ({"modulus": 0.0}, "modulus"),
+        ({"resolution": 1e-2}, "resolution"),  # coarser than the 7.6 mm tip
+        ({"press_time": 0.01}, "press_time"),  # fewer than 20 steps of 1 ms
+        ({"relaxation_time": -1.0}, "relaxation_time"),
+        ({"spin_rate": 0.0}, "spin_rate"),
+    ],
+)
+def test_drake_options_name_the_bad_value(bad, named):
+    from grasp.sim.drake import DrakeOptions
+
+    with pytest.raises(ValidationError, match=named):
+        DrakeOptions(**bad)
+
+
+def test_pinch_load_and_forces_name_the_bad_value():
+    from grasp.sim.drake import field_depth
+    from grasp.sim.fidelity import PinchLoad, run_fidelity
+
+    with pytest.raises(ValidationError, match="mass"):
+        PinchLoad(mass=0.0)
+    with pytest.raises(ValidationError, match="twist"):
+        PinchLoad(twist=-1e-3)
+    with pytest.raises(ValidationError, match="force"):  # beyond the whole sphere's field
+        field_depth(1e6, 7.6e-3, 1e6)
+    with pytest.raises(UnknownNameError, match="engine"):
+        run_fidelity("bullet")
