@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -348,7 +347,6 @@ def geometric_mean(values: Any) -> float:
     return float(np.exp(np.mean(np.log(np.asarray(values, dtype=float)))))
 
 
-@lru_cache(maxsize=2)
 def _disk_nodes(n: int = 96) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes (x, y) and weights of the paraboloid pressure on the unit disk."""
     z, w = np.polynomial.legendre.leggauss(n)
@@ -359,6 +357,10 @@ def _disk_nodes(n: int = 96) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return (R * np.cos(T)).ravel(), (R * np.sin(T)).ravel(), weight.ravel()
 
 
+#: The paraboloid disk's quadrature, a constant of the module (96 x 96 nodes, 0.2 MB).
+_DISK_NODES = _disk_nodes()
+
+
 def disk_limit_point(d: float) -> tuple[float, float]:
     """Exact limit surface of a sliding disk, paraboloid pressure (docs/theory.md, limit surface).
 
@@ -366,7 +368,7 @@ def disk_limit_point(d: float) -> tuple[float, float]:
     friction force and moment it transmits as ``(|f|/(μN), |m|/m_max)``, ``m_max = (8/15)
     μ N a``: d = 0 is pure torsion ``(0, 1)``, d → ∞ pure sliding ``(1, 0)``.
     """
-    x, y, w = _disk_nodes()
+    x, y, w = _DISK_NODES
     vx, vy = -(y - d), x
     speed = np.hypot(vx, vy)
     speed = np.where(speed > 0.0, speed, 1.0)
