@@ -70,7 +70,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--no-threshold",
         action="store_true",
-        help="skip bisecting Drake's hold threshold (6 pinches fewer)",
+        help="skip bisecting Drake's hold threshold (up to 7 pinches fewer)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
     p.set_defaults(func=run)

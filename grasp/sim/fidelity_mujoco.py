@@ -37,8 +37,8 @@ from grasp.sim.fidelity import (
 )
 
 #: MuJoCo settings of the press: time step [s], spin [rad/s] and simulated time [s]. MuJoCo's
-#: friction is soft: below a few rad/s the moment is velocity-limited (at 1 rad/s and 20 N
-#: it is 0.18 of μ_t N; measured), from 5-10 rad/s it is μ_t N to 1e-15.
+#: friction is soft: at 1 rad/s and 20 N the moment is velocity-limited to 0.37 of μ_t N;
+#: from 3 rad/s it is μ_t N to 1e-10 at 0.5-20 N (measured).
 TIMESTEP = 1e-3
 SPIN_RATE = 10.0
 PRESS_TIME = 0.3
