@@ -27,7 +27,11 @@ def register(sub: Any) -> None:
             "Drake (hydroelastic contact, SAP) needs pip install 'grasp[drake]'; MuJoCo "
             "(constant torsion per contact: condim 4) needs 'grasp[sim]'. Exit code 0 when "
             "every check agrees within its tolerance, 1 when one does not (the report is "
-            "printed either way), 2 on bad input or a missing engine."
+            "printed either way), 2 on bad input or a missing engine. With the default "
+            "twisted load Drake exits 1: the library's ellipsoidal limit surface lies outside "
+            "the exact one for a mixed force and twist, so the optimum slips there (Drake "
+            "holds from about 1.016 of it, as the exact surface predicts); --twist 0 loads "
+            "the weight alone."
         ),
         epilog="Units: SI (N, m, Pa, kg, N·m); the table prints mm and mN·m. "
         "See docs/fidelity.md for the measured tables and what each engine can show.",
@@ -66,7 +70,7 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--no-threshold",
         action="store_true",
-        help="skip bisecting Drake's hold threshold (6 pinches fewer)",
+        help="skip bisecting Drake's hold threshold (up to 7 pinches fewer)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
     p.set_defaults(func=run)
@@ -113,12 +117,14 @@ def _table(r: dict[str, Any]) -> str:
         f"engine    {r['engine']}",
         f"patch     a = c N^gamma: gamma {r['gamma']:.4f} (engine's theory "
         f"{r['gamma_theory']:g}), c {1e3 * r['c']:.4g} mm N^-gamma",
-        "  force N   radius mm   theory mm   torsion mN·m   library mN·m   ratio",
+        "  force N   radius mm   theory mm   torsion mN·m   library mN·m   ratio"
+        + ("   field mN·m" if "field" in r["torsion"][0] else ""),
     ]
     for p, t in zip(r["patch"], r["torsion"], strict=True):
         lines.append(
             f"  {p['force']:7.3g}   {1e3 * p['radius']:9.4f}   {1e3 * p['theory']:9.4f}   "
             f"{1e3 * t['torsion']:12.5g}   {1e3 * t['library']:12.5g}   {t['ratio']:.4f}"
+            + (f"   {1e3 * t['field']:10.5g}" if "field" in t else "")
         )
     pinch = r["pinch"]
     lines.append(

@@ -1,6 +1,6 @@
 """Drake's hydroelastic contact as an independent soft-contact engine (extra ``grasp[drake]``).
 
-Two scenes, both with Drake's hydroelastic contact and its SAP solver (theory §12):
+Two scenes, both with Drake's hydroelastic contact and its SAP solver (docs/fidelity.md):
 
 - :func:`press_and_spin`: a compliant sphere (the fingertip, radius R, hydroelastic modulus
   E) pushed with a constant force N on a rigid plate while it turns slowly about the plate's
@@ -17,14 +17,13 @@ from the centre). On a plane at depth δ it gives a disk of radius ``a² = 2Rδ 
 ``a = (4R²N/(πE))^¼`` (γ = 1/4). Each run starts at that depth so the press settles within
 a few steps; the answer is Drake's own equilibrium, which moves a few µm from it.
 
-Two settings matter for the torsion, both measured (docs/fidelity.md): a short SAP
-``relaxation_time`` (1 ms; Drake's default 0.1 s adds a dashpot that takes a tenth of a
-second to settle), and a slow spin (0.03 rad/s): SAP's convex friction lifts a sliding
-contact by about ``μ v dt``, which at 1 rad/s shrinks the patch by 3-8 % and raises the
-moment per patch radius by up to 17 %.
+The spin must be slow (0.03 rad/s): at 1 rad/s SAP's sliding contact is 2-5 % smaller
+and carries 6-12 % more moment per patch radius (measured at 20 N and 2 N,
+docs/fidelity.md). SAP's ``relaxation_time`` is 1 ms; Drake's default 0.1 s gives the
+same radius and torsion within 0.5 % here, because each run starts at the field's depth.
 
 pydrake is imported only when a scene is built; without it these raise
-:class:`~grasp.errors.MissingDependencyError` naming the extra.
+``grasp.errors.MissingDependencyError`` naming the extra.
 """
 
 from __future__ import annotations
@@ -84,10 +83,9 @@ class DrakeOptions:
             check.positive(name, getattr(self, name))
         check.nonnegative("relaxation_time", self.relaxation_time, "s")
         check.positive("spin_rate", self.spin_rate, "rad/s")
-        if self.press_time < 20 * self.time_step:
-            check.positive("press_time - 20 time_step", self.press_time - 20 * self.time_step)
-        if self.resolution > self.radius:
-            check.in_range("resolution", self.resolution, 0.0, self.radius)
+        steps = 20 * self.time_step  # the moment is averaged over the last 10 of them
+        check.in_range("press_time", self.press_time, steps, math.inf, "at least 20 time steps")
+        check.in_range("resolution", self.resolution, 0.0, self.radius, "at most the tip radius")
 
     def to_dict(self) -> dict[str, float]:
         """The options as a plain dict (SI)."""
@@ -97,7 +95,7 @@ class DrakeOptions:
 def field_force(depth: float, radius: float, modulus: float) -> float:
     """Normal force [N] of Drake's linear field of a sphere at ``depth`` into a plane.
 
-    ``N = ∫ E (R - ρ)/R dA = (2πE/R)(R³/6 - R h²/2 + h³/3)``, ``h = R - δ`` (theory §12);
+    ``N = ∫ E (R - ρ)/R dA = (2πE/R)(R³/6 - R h²/2 + h³/3)``, ``h = R - δ`` (docs/fidelity.md);
     ``≈ π E δ²`` for ``δ ≪ R``.
     """
     h = radius - depth
@@ -117,6 +115,23 @@ def field_radius(force: float, radius: float, modulus: float) -> float:
     """Patch radius ``a = √(2Rδ - δ²)`` [m] of the linear field at ``force`` [N]."""
     d = field_depth(force, radius, modulus)
     return math.sqrt(2.0 * radius * d - d * d)
+
+
+def field_torsion(force: float, radius: float, modulus: float, friction: float) -> float:
+    """Largest friction moment [N·m] of the linear field's disk at ``force`` [N].
+
+    ``m_max = μ ∫ p r dA = (2πμE/R) ∫_0^a (R - √(h² + r²)) r² dr``, ``h = R - δ``, by
+    Gauss-Legendre quadrature (48 nodes; the integrand is smooth). ``(8/15) μ a N`` while
+    δ ≪ R; deeper the pressure is flatter than a paraboloid and the moment a little lower
+    (0.978 of it at δ = 0.39 R).
+    """
+    friction = check.positive("friction", friction)
+    h = radius - field_depth(force, radius, modulus)
+    a = math.sqrt(radius * radius - h * h)
+    z, w = np.polynomial.legendre.leggauss(48)
+    r = 0.5 * a * (z + 1.0)
+    integrand = (radius - np.sqrt(h * h + r * r)) * r * r
+    return float(friction * 2.0 * math.pi * modulus / radius * 0.5 * a * np.dot(w, integrand))
 
 
 @dataclass(frozen=True)
@@ -260,9 +275,11 @@ class PinchRun:
     rotation_deg: float
 
 
-#: Bounds of a held box in :func:`pinch_hold`. Measured (docs/fidelity.md): a box that
-#: sticks moves < 0.005 mm and < 0.005° in 0.3 s (SAP's stiction barely creeps); one that
-#: slips, even 2 % short of its limit, moves > 0.1 mm or turns > 0.5° and keeps going.
+#: Bounds of a held box in :func:`pinch_hold`. Measured (docs/fidelity.md): a squeeze 0.3 %
+#: or more above its limit moves < 5e-5 mm and < 0.001° in 0.3 s; one 1.6 % short turns
+#: 1.6°, 10 % short it falls (20-34 mm). Within 0.3 % of the limit SAP's regularised
+#: stiction creeps (0.004 mm, 0.06° just above it; 0.01-0.02 mm, 0.2-0.3° just below), so
+#: these bounds place the hold threshold to about 0.2 %.
 HELD_TRANSLATION_MM = 0.1
 HELD_ROTATION_DEG = 0.1
 
@@ -277,6 +294,7 @@ def pinch_hold(
     settle: float = 0.05,
     ramp: float = 0.05,
     hold: float = 0.3,
+    weight: bool = True,
 ) -> PinchRun:
     """Squeeze a box of ``width`` [m] along x with two tips under its weight and a twist.
 
@@ -285,6 +303,8 @@ def pinch_hold(
     while the contacts form; over ``ramp`` seconds it moves linearly to the twist ``twist``
     [N·m] about x alone, which then stays for ``hold`` seconds. The box's displacement after
     the settle phase decides ``held`` (:data:`HELD_TRANSLATION_MM`, :data:`HELD_ROTATION_DEG`).
+    With ``weight=False`` the applied wrench keeps cancelling the weight: the load is the
+    twist alone (pure torsion at the tips).
     """
     drake = require_drake()
     options = options or DrakeOptions()
@@ -335,7 +355,8 @@ def pinch_hold(
         applied = drake.ExternallyAppliedSpatialForce()
         applied.body_index = box.index()
         applied.p_BoBq_B = np.zeros(3)
-        applied.F_Bq_W = drake.SpatialForce([s * twist, 0, 0], [0, 0, (1 - s) * mass * GRAVITY])
+        lift = (1 - s) * mass * GRAVITY if weight else mass * GRAVITY
+        applied.F_Bq_W = drake.SpatialForce([s * twist, 0, 0], [0, 0, lift])
         port.FixValue(context, [applied])
         simulator.AdvanceTo(t)
         pose = plant.EvalBodyPoseInWorld(context, box)

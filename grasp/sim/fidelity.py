@@ -10,7 +10,7 @@ Drake (:func:`drake_fidelity`):
 - **patch**: the contact surface's area gives ``a = √(area/π)`` at each force; the
   library's fitter (:func:`grasp.contact.fit_power_law`, weighted) turns the rows into
   ``a = c N^γ``. Drake's linear pressure field predicts γ = 1/4 and
-  ``c = (4R²/(πE))^¼`` while the depth is small against R (theory §12).
+  ``c = (4R²/(πE))^¼`` while the depth is small against R (docs/fidelity.md).
 - **torsion**: the friction moment at a slow steady spin against the library's
   ``torsion_limit`` of a hemisphere with that fitted law and the paraboloid pressure
   profile (``m_max = (8/15) μ a N``), one ratio per force.
@@ -20,7 +20,7 @@ Drake (:func:`drake_fidelity`):
   (``held_at_0_9``).
 
 MuJoCo (:func:`mujoco_fidelity`) has no patch: a contact's torsion is ``μ_t N`` with a
-constant length μ_t (condim 6 here). The check sets μ_t to the library's torsion arm at the
+constant length μ_t (condim 4 here). The check sets μ_t to the library's torsion arm at the
 geometric mean of the forces, spins the same tip and reports the torsion against the
 library's, which grows as N^(1+γ) while MuJoCo's grows as N; the pinch is the same grasp
 in :func:`grasp.sim.simulate` (the existing MuJoCo pinch scene, torsion at the solved force).
@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -42,7 +41,7 @@ from grasp.contact.materials import Material
 from grasp.contact.patch import disk_torsion_coefficient
 from grasp.contact.power_law import PowerLaw
 from grasp.errors import UnknownNameError, ValidationError
-from grasp.sim.drake import DrakeOptions, field_radius, pinch_hold, press_and_spin
+from grasp.sim.drake import DrakeOptions, field_radius, field_torsion, pinch_hold, press_and_spin
 
 #: Normal forces [N] of the press, 0.5 N to 20 N as in issue 21.
 DEFAULT_FORCES: tuple[float, ...] = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
@@ -54,6 +53,8 @@ PINCH_SCALES = (1.0, 0.9)
 #: Bisection steps of the Drake hold threshold (a bracket of 0.1 shrinks to 0.1/2^6 = 0.0016).
 THRESHOLD_STEPS = 6
 ENGINES = ("drake", "mujoco")
+#: Version of the ``grasp fidelity --json`` record (``grasp schema fidelity``).
+SCHEMA_VERSION = 1
 #: Drake's fitted γ is checked against the linear field's 1/4 to within this (the deep
 #: presses of 10-20 N bend a(N) below N^¼: measured 0.242).
 GAMMA_TOLERANCE = 0.015
@@ -93,7 +94,9 @@ class FidelityReport:
         c: Fitted coefficient [m·N^-γ].
         gamma_theory: The engine's own prediction of γ (Drake 1/4, MuJoCo 0).
         patch: Rows ``{"force", "radius"}`` [N, m], plus the engine's theory ``"theory"``.
-        torsion: Rows ``{"force", "torsion", "library", "ratio"}`` [N, N·m, N·m, -].
+        torsion: Rows ``{"force", "torsion", "library", "ratio"}`` [N, N·m, N·m, -]; Drake
+            adds ``"field"``, the linear field's own moment [N·m]
+            (:func:`~grasp.sim.drake.field_torsion`).
         pinch: ``{"held_at_1", "held_at_0_9", "normal_force", "runs", ...}``.
         settings: The engine's settings.
         notes: What the engine can and cannot show.
@@ -113,11 +116,14 @@ class FidelityReport:
     def checks(self) -> dict[str, bool]:
         """The engine's agreements with the library that the check asserts (module doc).
 
-        Drake: ``gamma`` (within :data:`GAMMA_TOLERANCE` of 1/4), ``torsion`` (every ratio
-        within :data:`TORSION_TOLERANCE` from :data:`TORSION_CHECK_FORCE` up),
-        ``pinch_slips_at_0_9`` and ``pinch_threshold`` (Drake's threshold within
-        :data:`THRESHOLD_TOLERANCE` of ``exact_scale``, when it was bisected). MuJoCo:
-        ``pinch_held_at_1`` and ``pinch_slips_at_0_9``.
+        Both engines: ``pinch_held_at_1`` (the library's optimum holds) and
+        ``pinch_slips_at_0_9``. Drake also: ``gamma`` (within :data:`GAMMA_TOLERANCE` of
+        1/4), ``torsion`` (every ratio within :data:`TORSION_TOLERANCE` from
+        :data:`TORSION_CHECK_FORCE` up) and ``pinch_threshold`` (Drake's threshold within
+        :data:`THRESHOLD_TOLERANCE` of ``exact_scale``, when it was bisected). With both a
+        weight and a twist ``pinch_held_at_1`` is false in Drake: the library's ellipsoidal
+        limit surface lies outside the exact one there (``exact_scale`` > 1), which
+        ``pinch_threshold`` then confirms.
         """
         out: dict[str, bool] = {}
         if self.engine == "drake":
@@ -127,8 +133,7 @@ class FidelityReport:
                 for r in self.torsion
                 if r["force"] >= TORSION_CHECK_FORCE
             )
-        else:
-            out["pinch_held_at_1"] = bool(self.pinch["held_at_1"])
+        out["pinch_held_at_1"] = bool(self.pinch["held_at_1"])
         out["pinch_slips_at_0_9"] = not self.pinch["held_at_0_9"]
         exact, found = self.pinch.get("exact_scale"), self.pinch.get("threshold")
         if exact is not None and found is not None:
@@ -141,8 +146,12 @@ class FidelityReport:
         return [row["ratio"] for row in self.torsion]
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON of ``grasp fidelity --json``."""
+        """The JSON of ``grasp fidelity --json`` (its schema: ``grasp schema fidelity``)."""
+        from grasp import __version__
+
         return {
+            "grasp_version": __version__,
+            "schema_version": SCHEMA_VERSION,
             "engine": self.engine,
             "gamma": self.gamma,
             "c": self.c,
@@ -274,15 +283,21 @@ def drake_fidelity(
             {"force": s.force, "radius": s.radius, "theory": field_radius(s.force, R, E)}
             for s in samples
         ],
-        torsion=_torsion_rows(forces, [s.torsion for s in samples], tip, mu),
+        torsion=[
+            {**row, "field": field_torsion(row["force"], R, E, mu)}
+            for row in _torsion_rows(forces, [s.torsion for s in samples], tip, mu)
+        ],
         pinch=pinch,
         settings={**options.to_dict(), "fit_r_squared": fit.r_squared, "c_theory": _c(R, E)},
         notes=[
             "hydroelastic contact, SAP solver: the patch grows with the force, and its "
             "pressure is Drake's linear field (a paraboloid while the depth is small)",
             "gamma is fixed near 1/4 by the linear field: Drake cannot show another material's "
-            "exponent; the fit drifts below 1/4 as the depth grows (theory 'theory' column: "
-            "the field's exact radius)",
+            "exponent; the fit falls below 1/4 as the depth grows (the 'theory' radius is the "
+            "field's exact one at that force)",
+            "the torsion ratio falls below 1 at the deepest presses: there the field's pressure "
+            "is flatter than a paraboloid (its own moment is 0.978 of (8/15) mu a N at a depth "
+            "of 0.39 R, the default 20 N)",
             "the library's limit surface is an ellipsoid; the exact disk surface lies inside "
             "it by up to 5.6 % (paraboloid) for mixed force and twist (docs/fidelity.md)",
         ],
@@ -312,7 +327,7 @@ def _threshold(hold: Any, runs: list[dict[str, Any]]) -> float | None:
 
 
 def _c(radius: float, modulus: float) -> float:
-    """``c = (4R²/(πE))^¼`` [m·N^-¼] of the linear field on a plane, small depth (theory §12)."""
+    """``c = (4R²/(πE))^¼`` [m·N^-¼] of the linear field on a plane at small depth."""
     return (4.0 * radius * radius / (math.pi * modulus)) ** 0.25
 
 
@@ -332,7 +347,6 @@ def geometric_mean(values: Any) -> float:
     return float(np.exp(np.mean(np.log(np.asarray(values, dtype=float)))))
 
 
-@lru_cache(maxsize=2)
 def _disk_nodes(n: int = 96) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes (x, y) and weights of the paraboloid pressure on the unit disk."""
     z, w = np.polynomial.legendre.leggauss(n)
@@ -343,14 +357,18 @@ def _disk_nodes(n: int = 96) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return (R * np.cos(T)).ravel(), (R * np.sin(T)).ravel(), weight.ravel()
 
 
+#: The paraboloid disk's quadrature, a constant of the module (96 x 96 nodes, 0.2 MB).
+_DISK_NODES = _disk_nodes()
+
+
 def disk_limit_point(d: float) -> tuple[float, float]:
-    """Exact limit surface of a sliding disk, paraboloid pressure (theory §4, §12).
+    """Exact limit surface of a sliding disk, paraboloid pressure (docs/theory.md, limit surface).
 
     The disk (radius 1, load 1, μ = 1) turns about the point ``(0, d)``; returns the
     friction force and moment it transmits as ``(|f|/(μN), |m|/m_max)``, ``m_max = (8/15)
     μ N a``: d = 0 is pure torsion ``(0, 1)``, d → ∞ pure sliding ``(1, 0)``.
     """
-    x, y, w = _disk_nodes()
+    x, y, w = _DISK_NODES
     vx, vy = -(y - d), x
     speed = np.hypot(vx, vy)
     speed = np.where(speed > 0.0, speed, 1.0)

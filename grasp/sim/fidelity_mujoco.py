@@ -3,7 +3,7 @@
 MuJoCo's soft contact has no patch: with ``condim`` 4 (elliptic cone) a contact carries a
 torsion ``|m| ≤ μ_t N`` with a constant length ``μ_t`` per contact pair. The check gives the
 tip the library's law of Drake's linear field (``a = c N^¼``, ``c = (4R²/(πE))^¼``,
-paraboloid pressure, theory §12) so that both engines describe the same fingertip, sets
+paraboloid pressure, docs/fidelity.md) so that both engines describe the same fingertip, sets
 ``μ_t`` to the library's ``m_max/N`` at the geometric mean of the forces, presses and spins
 the tip on a plane at each force and reports the torsion against the library's. The radius
 MuJoCo's torsion implies, ``m/((8/15) μ N)``, is fitted like a patch: its γ is 0.
@@ -37,8 +37,8 @@ from grasp.sim.fidelity import (
 )
 
 #: MuJoCo settings of the press: time step [s], spin [rad/s] and simulated time [s]. MuJoCo's
-#: friction is soft: below a few rad/s the moment is velocity-limited (at 1 rad/s and 20 N
-#: it is 0.18 of μ_t N; measured), from 5-10 rad/s it is μ_t N to 1e-15.
+#: friction is soft: at 1 rad/s and 20 N the moment is velocity-limited to 0.37 of μ_t N;
+#: from 3 rad/s it is μ_t N to 1e-10 at 0.5-20 N (measured).
 TIMESTEP = 1e-3
 SPIN_RATE = 10.0
 PRESS_TIME = 0.3

@@ -97,6 +97,24 @@ def test_linear_field_closed_forms():
         assert field_radius(N, R, E) == pytest.approx(a, rel=1e-12)
 
 
+@pytest.mark.parametrize("N", [1e-3, 0.5, 20.0])
+def test_field_torsion_against_quadrature_and_the_paraboloid(N):
+    from grasp.sim.drake import field_depth, field_radius, field_torsion
+
+    R, E, mu = 7.6e-3, 1e6, 0.7
+    h = R - field_depth(N, R, E)
+    a = math.sqrt(R * R - h * h)
+    m, _ = integrate.quad(
+        lambda r: mu * E * (R - math.hypot(h, r)) / R * 2 * math.pi * r * r, 0, a, epsrel=1e-12
+    )
+    assert field_torsion(N, R, E, mu) == pytest.approx(m, rel=1e-10)
+    paraboloid = 8 / 15 * mu * field_radius(N, R, E) * N
+    if N < 0.01:  # δ/R = 0.002: the paraboloid's (8/15) μ a N
+        assert m == pytest.approx(paraboloid, rel=1e-3)
+    else:  # deeper, flatter than a paraboloid: less moment (0.978 at 20 N, δ = 0.39 R)
+        assert 0.97 * paraboloid < m < paraboloid
+
+
 def _brute_limit_point(d, n=801):
     """The disk's friction force and moment about (0, d), summed on a square grid."""
     x = np.linspace(-1, 1, n)
@@ -146,42 +164,8 @@ def test_exact_hold_scale_is_one_on_the_axes_and_above_one_between():
 
 
 # --- the engines (real Drake and MuJoCo) ------------------------------------------------
-
-#: What ``grasp fidelity --json`` promises (issue 21: gamma, c, patch rows, torsion_ratio,
-#: pinch held_at_1 / held_at_0_9), checked with jsonschema.
-FIDELITY_SCHEMA = {
-    "type": "object",
-    "required": ["engine", "gamma", "c", "patch", "torsion_ratio", "torsion", "pinch", "checks"],
-    "properties": {
-        "engine": {"enum": ["drake", "mujoco"]},
-        "gamma": {"type": "number"},
-        "c": {"type": "number", "exclusiveMinimum": 0},
-        "patch": {
-            "type": "array",
-            "minItems": 3,
-            "items": {
-                "type": "object",
-                "required": ["force", "radius"],
-                "properties": {
-                    "force": {"type": "number", "exclusiveMinimum": 0},
-                    "radius": {"type": "number", "exclusiveMinimum": 0},
-                },
-            },
-        },
-        "torsion_ratio": {"type": "array", "items": {"type": "number", "exclusiveMinimum": 0}},
-        "pinch": {
-            "type": "object",
-            "required": ["held_at_1", "held_at_0_9", "normal_force", "runs"],
-            "properties": {
-                "held_at_1": {"type": "boolean"},
-                "held_at_0_9": {"type": "boolean"},
-                "normal_force": {"type": "number", "exclusiveMinimum": 0},
-            },
-        },
-        "checks": {"type": "object", "additionalProperties": {"type": "boolean"}},
-        "agrees": {"type": "boolean"},
-    },
-}
+# The Drake tests are marked slow (CI runs them): the module's report (6 presses, 9 pinches)
+# takes 40-55 s on a busy 2-core machine, the whole Drake part 1.5 min (docs/fidelity.md).
 
 
 def _cli_json(capsys, *argv):
@@ -189,11 +173,22 @@ def _cli_json(capsys, *argv):
 
     import jsonschema
 
+    import grasp
+    from grasp import resources
     from grasp.cli import main
 
     code = main(["fidelity", "--json", *argv])
     record = json.loads(capsys.readouterr().out)
-    jsonschema.validate(record, FIDELITY_SCHEMA)
+    schema = resources.schema("fidelity")
+    jsonschema.Draft202012Validator.check_schema(schema)
+    jsonschema.Draft202012Validator(schema).validate(record)
+    # issue 21's keys: gamma, c, patch rows (force, radius), one torsion_ratio per force,
+    # pinch held_at_1 / held_at_0_9
+    for key in ("gamma", "c", "patch", "torsion_ratio", "pinch"):
+        assert key in record, key
+    assert {"force", "radius"} <= set(record["patch"][0])
+    assert {"held_at_1", "held_at_0_9"} <= set(record["pinch"])
+    assert record["grasp_version"] == grasp.__version__ and record["schema_version"] == 1
     assert len(record["torsion_ratio"]) == len(record["patch"])
     assert code == (0 if record["agrees"] else 1)
     return code, record
@@ -204,9 +199,11 @@ def drake_report():
     pytest.importorskip("pydrake", reason="the drake extra: pip install 'grasp[drake]'")
     from grasp.sim.fidelity import drake_fidelity
 
-    return drake_fidelity()
+    # no bisection here (7 pinches): the threshold is tested with 2 pinches below
+    return drake_fidelity(threshold=False)
 
 
+@pytest.mark.slow
 def test_drake_patch_follows_the_linear_field(drake_report):
     from grasp.sim.drake import DrakeOptions, field_radius
 
@@ -223,6 +220,7 @@ def test_drake_patch_follows_the_linear_field(drake_report):
     assert r.settings["fit_r_squared"] > 0.999
 
 
+@pytest.mark.slow
 def test_drake_torsion_matches_the_paraboloid_limit(drake_report):
     ratios = drake_report.torsion_ratio
     assert len(ratios) == 6
@@ -233,34 +231,144 @@ def test_drake_torsion_matches_the_paraboloid_limit(drake_report):
     assert drake_report.checks["torsion"] and drake_report.checks["gamma"]
 
 
+@pytest.mark.slow
+def test_drake_torsion_is_the_linear_fields_own(drake_report):
+    # the library's ratio falls to 0.98 at 20 N because the deep field is flatter than a
+    # paraboloid: the field's exact moment explains it, Drake's spin matches it to 1 %
+    for row in drake_report.torsion:
+        assert row["torsion"] == pytest.approx(row["field"], rel=0.01), row
+    deep = drake_report.torsion[-1]
+    assert deep["force"] == 20.0 and deep["ratio"] < 0.99
+    assert deep["field"] / deep["library"] == pytest.approx(deep["ratio"], abs=0.005)
+
+
+@pytest.mark.slow
 def test_drake_pinch_slips_below_the_optimum_and_holds_from_the_exact_surface(drake_report):
     pinch = drake_report.pinch
     assert pinch["held_at_0_9"] is False
     # a twisted load needs more than the ellipsoid's optimum: Drake agrees with the exact disk
     assert pinch["exact_scale"] > 1.005
     assert pinch["held_at_1"] is (pinch["exact_scale"] <= 1.0)
-    assert pinch["threshold"] == pytest.approx(pinch["exact_scale"], rel=0.01)
-    held = [run for run in pinch["runs"] if run["held"]]
-    assert held and all(run["translation_mm"] < 0.1 for run in held)
-    assert drake_report.checks["pinch_threshold"]
-
-
-def test_drake_pinch_of_a_weight_alone_holds_at_the_optimum():
-    pytest.importorskip("pydrake", reason="the drake extra: pip install 'grasp[drake]'")
+    checks = drake_report.checks
+    assert checks["pinch_slips_at_0_9"] and "pinch_threshold" not in checks  # not bisected
+    # the library's optimum slipping is reported as a disagreement, not hidden
+    assert checks["pinch_held_at_1"] is pinch["held_at_1"] is False
+    assert drake_report.to_dict()["agrees"] is False
+    # Drake's hold threshold lies within 0.5 % of the exact surface's prediction
     from grasp.sim.drake import pinch_hold
 
-    # no twist: the friction cone alone, N* = m g / (2 μ), where the ellipsoid is exact
-    N = 0.1 * 9.81 / 2.0
+    n_exact = pinch["exact_scale"] * pinch["normal_force"]
+    above = pinch_hold(1.005 * n_exact, pinch["mass"], pinch["twist"])
+    below = pinch_hold(0.995 * n_exact, pinch["mass"], pinch["twist"])
+    assert above.held and not below.held, (above, below)
+
+
+def test_threshold_bisection_brackets_a_step():
+    from grasp.sim.fidelity import THRESHOLD_STEPS, _threshold
+
+    def hold(scale, step=1.0123):  # a pinch that holds from ``step`` on (no engine)
+        return {"scale": scale, "held": scale >= step}
+
+    runs = [hold(1.0), hold(0.9)]
+    found = _threshold(hold, runs)
+    assert 1.0123 <= found <= 1.0123 + 0.1 / 2**THRESHOLD_STEPS
+    assert len(runs) == 2 + 1 + THRESHOLD_STEPS  # 1.1, then the bisection
+    assert _threshold(lambda s: hold(s, 0.5), [hold(1.0, 0.5), hold(0.9, 0.5)]) is None
+    assert _threshold(lambda s: hold(s, 1.5), [hold(1.0, 1.5), hold(0.9, 1.5)]) is None
+    runs = [hold(1.0, 0.95), hold(0.9, 0.95)]  # the optimum holds: bisect [0.9, 1.0]
+    assert 0.95 <= _threshold(lambda s: hold(s, 0.95), runs) <= 0.95 + 0.1 / 2**THRESHOLD_STEPS
+
+
+@pytest.mark.slow
+def test_drake_report_json_validates(drake_report):
+    import json
+
+    import jsonschema
+
+    from grasp import resources
+
+    record = json.loads(json.dumps(drake_report.to_dict(), allow_nan=False))
+    jsonschema.Draft202012Validator(resources.schema("fidelity")).validate(record)
+    assert record["torsion_ratio"] == [row["ratio"] for row in record["torsion"]]
+    assert record["pinch"]["threshold"] is None and len(record["pinch"]["runs"]) == 2
+
+
+def _fitted_tip(report):
+    """The library's tip with the power law fitted to Drake's patch (paraboloid pressure)."""
+    from grasp.contact import PowerLaw
+    from grasp.sim.drake import DrakeOptions
+    from grasp.sim.fidelity import library_tip
+
+    return library_tip(PowerLaw(report.c, report.gamma, "hemisphere"), DrakeOptions().radius)
+
+
+def _optimum(tip, mass, twist):
+    """The library's minimum normal force per tip of the 40 mm pinch (power-law patches)."""
+    from grasp.grasping.problem import pinch
+    from grasp.solvers import solve
+
+    problem = pinch(
+        0.04,
+        friction=1.0,
+        model="power_law",
+        fingertip=tip,
+        mass=mass,
+        wrench=[0, 0, 0, twist, 0, 0],
+    )
+    solution = solve(problem)
+    assert solution.found
+    return solution.to_dict()["contacts"][0]["normal_force"]
+
+
+@pytest.mark.slow
+def test_drake_pinch_of_a_weight_alone_holds_at_the_optimum_and_slips_at_0_9(drake_report):
+    from grasp.sim.drake import GRAVITY, pinch_hold
+
+    # no twist: the friction cone alone, where the ellipsoid is exact: N* = m g / (2 μ)
+    N = _optimum(_fitted_tip(drake_report), 0.1, 0.0)
+    assert N == pytest.approx(0.1 * GRAVITY / 2.0, rel=1e-6)
     assert pinch_hold(N, 0.1, 0.0, hold=0.2).held
-    assert not pinch_hold(0.95 * N, 0.1, 0.0, hold=0.2).held
+    assert not pinch_hold(0.9 * N, 0.1, 0.0, hold=0.2).held
 
 
+@pytest.mark.slow
+def test_drake_pinch_of_a_twist_alone_holds_at_the_optimum_and_slips_at_0_9(drake_report):
+    from grasp.sim.drake import pinch_hold
+
+    # the weight cancelled: pure torsion T/2 = (8/15) μ c N^(1+γ) at each tip, also exact
+    tip = _fitted_tip(drake_report)
+    twist = 7e-3
+    N = _optimum(tip, 0.0, twist)
+    closed = (twist / 2 / (8 / 15 * drake_report.c)) ** (1 / (1 + drake_report.gamma))
+    assert N == pytest.approx(closed, rel=1e-6)
+    held = pinch_hold(N, 0.1, twist, hold=0.2, weight=False)
+    assert held.held, held
+    slipped = pinch_hold(0.9 * N, 0.1, twist, hold=0.2, weight=False)
+    assert not slipped.held and slipped.rotation_deg > 1.0, slipped
+
+
+def test_drake_functions_name_the_extra_when_pydrake_is_missing(monkeypatch):
+    from grasp.errors import MissingDependencyError
+    from grasp.sim.drake import pinch_hold, press_and_spin
+    from grasp.sim.fidelity import drake_fidelity
+
+    monkeypatch.setitem(__import__("sys").modules, "pydrake.all", None)  # as if not installed
+    for call in (lambda: press_and_spin(1.0), lambda: pinch_hold(1.0, 0.1, 0.0), drake_fidelity):
+        with pytest.raises(MissingDependencyError, match=r"pip install 'grasp\[drake\]'") as e:
+            call()
+        assert e.value.extra == "drake"
+
+
+@pytest.mark.slow
 def test_drake_cli_json(capsys):
     pytest.importorskip("pydrake", reason="the drake extra: pip install 'grasp[drake]'")
-    code, record = _cli_json(capsys, "--forces", "1", "4", "16", "--no-threshold")
+    # a weight alone (no twist): on the limit surface's axis the library's optimum holds
+    code, record = _cli_json(capsys, "--forces", "1", "4", "16", "--twist", "0", "--no-threshold")
     assert record["engine"] == "drake" and record["pinch"]["threshold"] is None
     assert [row["force"] for row in record["patch"]] == [1.0, 4.0, 16.0]
-    assert code == 0 and record["checks"]["pinch_slips_at_0_9"]
+    assert record["pinch"]["exact_scale"] == pytest.approx(1.0, abs=1e-6)
+    assert record["checks"]["pinch_held_at_1"] and record["checks"]["pinch_slips_at_0_9"]
+    assert code == 0 and record["agrees"]
 
 
 def test_mujoco_torsion_is_a_constant_coefficient(capsys):
@@ -284,3 +392,35 @@ def test_fidelity_bad_input_and_missing_engine(capsys, monkeypatch):
     monkeypatch.setitem(__import__("sys").modules, "pydrake.all", None)  # as if not installed
     assert main(["fidelity"]) == 2
     assert "pip install 'grasp[drake]'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "bad,named",
+    [
+        ({"radius": -1e-3}, "radius"),
+        ({"modulus": 0.0}, "modulus"),
+        ({"resolution": 1e-2}, "resolution"),  # coarser than the 7.6 mm tip
+        ({"press_time": 0.01}, "press_time"),  # fewer than 20 steps of 1 ms
+        ({"relaxation_time": -1.0}, "relaxation_time"),
+        ({"spin_rate": 0.0}, "spin_rate"),
+    ],
+)
+def test_drake_options_name_the_bad_value(bad, named):
+    from grasp.sim.drake import DrakeOptions
+
+    with pytest.raises(ValidationError, match=named):
+        DrakeOptions(**bad)
+
+
+def test_pinch_load_and_forces_name_the_bad_value():
+    from grasp.sim.drake import field_depth
+    from grasp.sim.fidelity import PinchLoad, run_fidelity
+
+    with pytest.raises(ValidationError, match="mass"):
+        PinchLoad(mass=0.0)
+    with pytest.raises(ValidationError, match="twist"):
+        PinchLoad(twist=-1e-3)
+    with pytest.raises(ValidationError, match="force"):  # beyond the whole sphere's field
+        field_depth(1e6, 7.6e-3, 1e6)
+    with pytest.raises(UnknownNameError, match="engine"):
+        run_fidelity("bullet")
