@@ -29,6 +29,7 @@ COMMANDS: tuple[str, ...] = (
     "catalog",
     "schema",
     "simulate",
+    "synthesize",
 )
 
 #: Subcommand -> (module under grasp.cli that registers it, the help line of ``--help``).
@@ -53,6 +54,7 @@ SUMMARIES: dict[str, tuple[str, str]] = {
         "simulate",
         "solve a problem file and check in MuJoCo that the forces hold the object",
     ),
+    "synthesize": ("synthesize", "choose grasps that need the least grip force (soft contacts)"),
 }
 
 _LOG_FORMAT = "grasp: %(name)s: %(message)s"

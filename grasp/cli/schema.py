@@ -19,6 +19,7 @@ _WHAT = {
     "study": "design-study files (TOML): grasp design STUDY",
     "solution": "the output of grasp solve --json",
     "design": "the output of grasp design --json",
+    "synthesis": "summary.json of grasp synthesize (and its --json output)",
 }
 
 

@@ -22,7 +22,7 @@ from typing import Any
 from grasp.errors import UnknownNameError
 
 #: The JSON Schemas shipped with the package (``grasp schema NAME`` prints one).
-SCHEMAS: tuple[str, ...] = ("problem", "solution", "study", "design")
+SCHEMAS: tuple[str, ...] = ("problem", "solution", "study", "design", "synthesis")
 
 
 def _folder(package: str, *parts: str) -> Traversable:

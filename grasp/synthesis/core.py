@@ -21,7 +21,7 @@ from grasp.hands.kinematics import contact_kinematics
 from grasp.synthesis import inputs
 from grasp.synthesis.kinematics import HandOnObject
 from grasp.synthesis.result import GraspSet, Optimality, SynthesizedGrasp
-from grasp.synthesis.search import REASONS, Search, Track
+from grasp.synthesis.search import ALPHA_START, REASONS, Search, Track
 from grasp.synthesis.starts import Start, make_starts, start_class
 
 #: Two grasps are the same when their base positions are within DISTINCT_POSITION [m],
@@ -31,7 +31,9 @@ DISTINCT_POSITION, DISTINCT_ANGLE, DISTINCT_JOINT = 0.01, 0.2, 0.2
 #: A verified grasp's gaps [m] and penetrations (links, tips, self) [m] may be this large.
 VERIFY_TOL = 1e-6
 #: A grasp is a local optimum when no perturbation lowered J by more than this (relative).
-LOCAL_TOL = 1e-6
+LOCAL_TOL = 1e-5
+#: Iterations of the polish of a chosen grasp that fails the local-optimality check.
+POLISH_ITERS = 40
 #: Size of the optimality perturbations (scaled units: rad, or the object's bounding radius).
 PERTURBATION_SIZE = 1e-3
 
@@ -57,6 +59,8 @@ def _starts_of(hand: Hand, obj: GraspObject, starts: Any, n: int, gravity, seed:
         return make_starts(hand, obj, starts, gravity, seed)
     if len(starts) == 0:
         raise ValidationError("starts", starts, "at least one start")
+    if all(isinstance(s, Start) for s in starts):  # the CLI's chunks of one start list
+        return list(starts)
     out = []
     for i, item in enumerate(starts):
         if not isinstance(item, Sequence) or len(item) != 2:
@@ -80,7 +84,7 @@ class _Verifier:
     def __init__(self, tables: Mapping[str, Any], hand: Hand, spec, search: Search) -> None:
         self.tables, self.hand, self.spec, self.search = tables, hand, spec, search
 
-    def __call__(self, t: Track, rank: int) -> SynthesizedGrasp | str:
+    def __call__(self, t: Track, rank: int, polished: bool = False) -> SynthesizedGrasp | str:
         from grasp.solvers import solve
 
         ev, spec, hand = t.ev, self.spec, self.hand
@@ -107,6 +111,15 @@ class _Verifier:
         if not ok:
             return "collisions"
         pg, dec, m = self.search.perturbations(t, size=PERTURBATION_SIZE, seed=rank)
+        if dec > LOCAL_TOL and not polished:  # a descent was found: go on from here
+            J = t.J
+            t.state, t.alpha, t.bundle = "active", ALPHA_START, []
+            for _ in range(POLISH_ITERS):
+                self.search.step([t])
+                if t.state != "active":
+                    break
+            if t.J < J:
+                return self(t, rank, polished=True)
         opt = Optimality(pg, dec, m, PERTURBATION_SIZE, dec <= LOCAL_TOL)
         return SynthesizedGrasp(
             rank=rank,

@@ -1,7 +1,8 @@
 """The search: every start improved by a projected-gradient method, all solved in batch.
 
 Each start's variable is ``x = (p_b, θ_b, q)`` (:mod:`grasp.synthesis.kinematics`), scaled
-for the steps as ``u = (p_b / L, θ_b, q)`` with ``L`` the object's bounding radius. One
+for the steps as ``u = (p_b / L, θ_b, q_j / s_j)`` with ``L`` the object's bounding radius
+and ``s_j`` joint j's range up to 1 (rad; a prismatic joint's stroke in m). One
 iteration, for every start still moving:
 
 1. **Direction.** ``d = −P ∇_u J``: the objective's gradient (the engine's ``∂J/∂p_i``,
@@ -128,8 +129,10 @@ class Search:
         self.gravity = gravity
         self.engine = engine
         L = max(hob.obj.bounding_radius, 1e-3)
-        self.D = np.concatenate([np.full(3, L), np.ones(3 + hand.nq)])
         self.lo, self.hi = hand.lower, hand.upper
+        # joints scaled by their range up to 1 (a prismatic jaw: its stroke in m)
+        span = np.where(np.isfinite(self.hi - self.lo), self.hi - self.lo, 1.0)
+        self.D = np.concatenate([np.full(3, L), np.ones(3), np.clip(span, 1e-3, 1.0)])
         self.evaluations = 0
         self.batch_calls = 0
 
@@ -252,7 +255,7 @@ class Search:
         the strict restoration.
         """
         ev = self.evaluate(start.position, start.rpy, start.q0)
-        u0 = np.concatenate([start.position / self.D[:3], np.zeros(3), start.q0])
+        u0 = np.concatenate([start.position / self.D[:3], np.zeros(3), start.q0 / self.D[6:]])
         targets = _targets(self.hand, self.hob.obj, self.hob.fingers, ev.base_pose, start.q0)
         theta = np.zeros(3)  # rotation from the start, world axes (first order)
         for _ in range(APPROACH_ITERS):
@@ -260,7 +263,7 @@ class Search:
             low = ev.pads < PAD_MIN + 0.1
             if np.max(np.abs(ev.gaps)) <= GAP_TOL and not near.any() and not low.any():
                 break
-            u = np.concatenate([ev.position / self.D[:3], theta, ev.q])
+            u = np.concatenate([ev.position / self.D[:3], theta, ev.q / self.D[6:]])
             sep, dsep = _spread(ev)
             A = np.vstack(
                 [
@@ -462,17 +465,32 @@ def _project(g: FloatArray, W: FloatArray) -> FloatArray:
 
 
 def _least_norm(vectors: list[FloatArray]) -> FloatArray:
-    """The least-norm point of the convex hull of ``vectors`` (Frank-Wolfe, exact line steps)."""
+    """The least-norm point of the convex hull of a few ``vectors`` (exact).
+
+    Every subset's affine least-norm point (its Gram system) with non-negative weights is
+    a candidate; the shortest wins (a handful of vectors: at most 2^4 - 1 subsets).
+    """
     if len(vectors) == 1:
         return vectors[0]
     V = np.array(vectors)
-    x = V[int(np.argmin(np.einsum("ij,ij->i", V, V)))].copy()
-    for _ in range(100):
-        j = int(np.argmin(V @ x))
-        s = V[j]
-        diff = x - s
-        dd = float(diff @ diff)
-        if dd <= 1e-300 or float(x @ diff) <= 1e-14 * float(x @ x):
-            break
-        x = x - min(1.0, float(x @ diff) / dd) * diff
-    return x
+    m = V.shape[0]
+    G = V @ V.T
+    best, best_norm = V[int(np.argmin(np.diag(G)))], float(np.min(np.diag(G)))
+    for mask in range(1, 1 << m):
+        idx = [i for i in range(m) if mask >> i & 1]
+        if len(idx) < 2:
+            continue
+        S = G[np.ix_(idx, idx)]
+        # min wᵀ S w s.t. Σ w = 1: [S 1; 1ᵀ 0] [w; λ] = [0; 1]
+        K = np.zeros((len(idx) + 1, len(idx) + 1))
+        K[:-1, :-1], K[:-1, -1], K[-1, :-1] = S, 1.0, 1.0
+        rhs = np.zeros(len(idx) + 1)
+        rhs[-1] = 1.0
+        w = np.linalg.lstsq(K, rhs, rcond=None)[0][:-1]
+        if np.any(w < -1e-12):
+            continue
+        x = np.clip(w, 0.0, None) @ V[idx]
+        nx = float(x @ x)
+        if nx < best_norm:
+            best, best_norm = x, nx
+    return best

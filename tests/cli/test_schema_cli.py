@@ -48,7 +48,7 @@ def negative_zeros(text):
 
 
 def test_every_schema_is_valid_and_printed_by_the_command(capsys):
-    assert set(resources.SCHEMAS) == {"problem", "solution", "study", "design"}
+    assert set(resources.SCHEMAS) == {"problem", "solution", "study", "design", "synthesis"}
     for name in resources.SCHEMAS:
         assert main(["schema", name]) == 0
         printed = json.loads(capsys.readouterr().out)
