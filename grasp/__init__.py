@@ -22,6 +22,7 @@ _EXPORTS: dict[str, str] = {
     "Cylinder": "grasp.geometry",
     "GraspError": "grasp.errors",
     "GraspProblem": "grasp.grasping.problem",
+    "GraspSet": "grasp.synthesis",
     "Hemicylinder": "grasp.contact.fingertips",
     "Hemisphere": "grasp.contact.fingertips",
     "KinematicsError": "grasp.errors",
@@ -52,6 +53,7 @@ _EXPORTS: dict[str, str] = {
     "slip_margins": "grasp.quality",
     "solve": "grasp.solvers",
     "solve_batch": "grasp.solvers.batch",
+    "synthesize": "grasp.synthesis",
     "wrench_space_quality": "grasp.quality",
 }
 
@@ -61,6 +63,7 @@ __all__ = [
     "Cylinder",
     "GraspError",
     "GraspProblem",
+    "GraspSet",
     "Hemicylinder",
     "Hemisphere",
     "KinematicsError",
@@ -91,6 +94,7 @@ __all__ = [
     "slip_margins",
     "solve",
     "solve_batch",
+    "synthesize",
     "wrench_space_quality",
 ]
 
@@ -142,3 +146,4 @@ if TYPE_CHECKING:  # static tools see the names; the interpreter never runs thes
     from grasp.quality import force_closure, max_disturbance, slip_margins, wrench_space_quality
     from grasp.solvers import Solution, solve
     from grasp.solvers.batch import solve_batch
+    from grasp.synthesis import GraspSet, synthesize

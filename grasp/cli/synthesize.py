@@ -209,7 +209,8 @@ def _scene(tables: dict, spec: Any, g: dict):
     sol = solve(build_problem(s))
     base = {"position": g["base_position"], "rpy": g["base_rpy"]}
     model, _collision, visual = load_models(s.hand.name)
-    meshes = viz.hand_meshes(model, visual, g["q"], base)
+    # a built-in hand (parallel gripper) has no visual meshes: its tips only
+    meshes = viz.hand_meshes(model, visual, g["q"], base) if visual is not None else ()
     tips = viz.hand_tip_views(mounted_hand(s), g["q"], base)
     title = f"grasp {g['rank']}: {g['objective']:.4g} N"
     return viz.scene_from_dict(sol.to_dict(), s.object, meshes, title=title, tips=tips)

@@ -1,0 +1,142 @@
+"""grasp synthesize: files written as it goes, the summary's schema, resume, exit codes."""
+
+import json
+
+import jsonschema
+import numpy as np
+import pytest
+
+import grasp
+from grasp import resources
+from grasp.cli import main
+from grasp.grasping.build import load_problem
+
+SHAKE = """\
+[problem]
+name = "gripper-shake"
+description = "parallel gripper, 30 mm ball, shaken up and down by 1 N"
+objective = "min_normal_force"
+
+[fingertip]
+shape = "hemisphere"
+radius = 0.0076
+material = "RTV 1701"
+friction = 0.8
+model = "power_law"
+
+[object]
+shape = "sphere"
+radius = {radius}
+mass = 0.1
+
+[load]
+gravity = [0.0, 0.0, 0.0]
+wrenches = [[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]]
+
+[hand]
+name = "parallel_gripper"
+fingers = ["left", "right"]
+"""
+
+
+def _file(tmp_path, radius=0.03, extra=""):
+    p = tmp_path / "shake.toml"
+    p.write_text(SHAKE.format(radius=radius) + extra, encoding="utf-8")
+    return p
+
+
+def _spy(monkeypatch):
+    """Count the chunks actually searched (the real synthesis runs)."""
+    import grasp.synthesis as synthesis
+
+    calls = []
+    real = synthesis.synthesize_tables
+
+    def counted(*args, **kw):
+        calls.append(len(kw["starts"]))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(synthesis, "synthesize_tables", counted)
+    return calls
+
+
+def test_writes_problem_files_summary_and_gallery_that_grasp_solve_reproduces(
+    tmp_path, capsys, monkeypatch
+):
+    calls = _spy(monkeypatch)
+    out = tmp_path / "out"
+    args = ["synthesize", str(_file(tmp_path)), "--n", "3", "--starts", "16", "--out", str(out)]
+    assert main(args + ["--view"]) == 0
+    assert calls == [8, 8]  # two chunks of CHUNK starts
+    printed = capsys.readouterr().out
+    assert "grasp-00.toml" in printed and "summary.json" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    jsonschema.Draft202012Validator(resources.schema("synthesis")).validate(summary)
+    assert summary["complete"] and sorted(summary["chunks_done"]) == [0, 1]
+    grasps = summary["grasps"]
+    assert 1 <= len(grasps) <= 3
+    objectives = [g["objective"] for g in grasps]
+    assert objectives == sorted(objectives)
+    # best: along the load axis, one squeeze per case: 2 F (closed form, test_synthesis)
+    assert objectives[0] == pytest.approx(2.0, rel=1e-3)
+    for g in grasps:
+        sol = grasp.solve(load_problem(out / g["file"]))
+        assert sol.status == "optimal"
+        assert sol.objective == pytest.approx(g["objective"], rel=1e-9)
+        np.testing.assert_allclose(sol.normal_forces, g["normal_forces"], rtol=1e-9, atol=1e-12)
+    assert sorted(p.name for p in out.glob("grasp-*.toml")) == [g["file"] for g in grasps]
+    assert (out / "gallery.png").stat().st_size > 10_000
+    assert "<html" in (out / "grasp-00.html").read_text()[:500].lower()
+
+
+def test_a_rerun_resumes_and_an_interrupted_run_redoes_only_the_missing_chunk(
+    tmp_path, capsys, monkeypatch
+):
+    calls = _spy(monkeypatch)
+    out = tmp_path / "out"
+    args = ["synthesize", str(_file(tmp_path)), "--n", "2", "--starts", "16", "--out", str(out)]
+    args += ["--no-gallery", "--json"]
+    assert main(args) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert len(calls) == 2
+    # the same run again: nothing to do, the same answer
+    assert main(args) == 0
+    assert len(calls) == 2
+    assert json.loads(capsys.readouterr().out)["grasps"] == first["grasps"]
+    # as if interrupted after chunk 0: only chunk 1 runs again
+    path = out / "summary.json"
+    s = json.loads(path.read_text())
+    s["chunks_done"], s["complete"] = [0], False
+    path.write_text(json.dumps(s))
+    assert main(args) == 0
+    assert len(calls) == 3
+    again = json.loads(capsys.readouterr().out)
+    assert again["complete"]
+    assert [g["objective"] for g in again["grasps"]] == [g["objective"] for g in first["grasps"]]
+    # other options: a fresh run (the summary's hash differs)
+    assert main([*args[:-2], "--seed", "1", "--no-gallery", "--json"]) == 0
+    assert len(calls) == 5
+
+
+def test_no_grasp_is_exit_code_1_with_the_reasons(tmp_path, capsys):
+    path = _file(tmp_path, radius=0.2)  # only a cradle reaches it; it cannot hold both cases
+    out = tmp_path / "out"
+    code = main(["synthesize", str(path), "--starts", "4", "--max-iter", "5", "--out", str(out)])
+    assert code == 1
+    printed = capsys.readouterr().out
+    assert "infeasible under the loads" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["grasps"] == [] and summary["complete"]
+    assert not (out / "gallery.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("extra", "named"),
+    [("q = [0.01, 0.01]\n", "hand.q"), ("", "--n")],
+)
+def test_bad_input_is_exit_code_2_naming_the_value(tmp_path, capsys, extra, named):
+    path = _file(tmp_path, extra=extra)
+    n = "0" if named == "--n" else "2"
+    code = main(["synthesize", str(path), "--n", n, "--out", str(tmp_path / "o")])
+    assert code == 2
+    assert named in capsys.readouterr().err

@@ -1,0 +1,265 @@
+"""grasp.synthesize: gradients, closed-form optima, the round trip, the checks, bad input.
+
+Real hands (the built-in parallel gripper, the Allegro right hand), real solvers; every
+number is compared with a closed form, a finite difference or an independent check.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import grasp
+from grasp import resources
+from grasp._tomlfile import tomllib
+from grasp.cli import main
+from grasp.errors import UnknownNameError, ValidationError
+from grasp.geometry import Sphere
+from grasp.grasping.build import mounted_hand
+from grasp.grasping.problem_file import parse_problem
+from grasp.hands.collision import link_clearances, self_clearances
+from grasp.synthesis import inputs, synthesize, synthesize_tables
+from grasp.synthesis.kinematics import HandOnObject, objective_gradient, rotate_rpy
+from grasp.synthesis.search import Search
+from grasp.synthesis.starts import make_starts
+
+F = 1.0  # [N] the shake load of the closed-form cases
+
+
+def _tip(mu):
+    return {
+        "shape": "hemisphere",
+        "radius": 0.0076,
+        "material": "RTV 1701",
+        "friction": mu,
+        "model": "power_law",
+    }
+
+
+def _shake(mu, **kw):
+    """Parallel gripper, 30 mm ball, no gravity, load cases +F z and -F z on the ball."""
+    loads = {"gravity": [0.0, 0.0, 0.0], "wrenches": [[0, 0, F, 0, 0, 0], [0, 0, -F, 0, 0, 0]]}
+    obj = Sphere(radius=0.03, mass=0.1)
+    return synthesize("parallel_gripper", obj, ("left", "right"), loads, fingertip=_tip(mu), **kw)
+
+
+def _axis(g):
+    d = g.points[0] - g.points[1]
+    return d / np.linalg.norm(d)
+
+
+# --- closed-form optima ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("mu", [0.8, 1.25])
+def test_parallel_gripper_finds_the_closed_form_antipodal_optimum(mu):
+    # Two contacts on a line through the centre at angle phi to the load axis z, loads
+    # +-F z: per case f1 + f2 = F (|cos phi| + sin phi / mu) (the difference of the squeezes
+    # carries F cos phi, friction mu (f1 + f2) / 2 each carries F sin phi / 2 and balances
+    # the moment). Concave in phi: the optimum is at an end, phi = 0 (sum F per case)
+    # when mu < 1, phi = pi/2 (F / mu) when mu > 1.
+    gs = _shake(mu, n_grasps=4, starts=8, max_iter=60)
+    assert gs.found, gs.reasons
+    best = gs.best
+    expected = 2 * F * min(1.0, 1.0 / mu)
+    assert best.objective == pytest.approx(expected, rel=1e-3)
+    assert best.solution.status == "optimal" and best.solution.verify(1e-7).ok
+    n = best.frames[:, :, 2]
+    assert n[0] @ n[1] == pytest.approx(-1.0, abs=1e-5)  # antipodal
+    np.testing.assert_allclose(best.points.mean(axis=0), np.zeros(3), atol=1e-4)  # centred
+    along = abs(_axis(best)[2])
+    assert along == pytest.approx(1.0 if mu < 1 else 0.0, abs=2e-3)
+    # nothing returned is below the closed-form optimum (every grasp is feasible)
+    assert all(g.objective >= expected * (1 - 1e-6) for g in gs)
+    assert [g.objective for g in gs] == sorted(g.objective for g in gs)
+    assert best.optimality.local_optimum
+
+
+def test_parallel_gripper_cradles_a_ball_under_gravity_at_the_friction_angle():
+    # Under its weight alone the two contacts go below the centre, at beta from the
+    # downward vertical: each lifts f (cos beta + mu sin beta) (friction at its limit), so
+    # sum f = m g / (cos beta + mu sin beta), least at tan beta = mu: m g / sqrt(1 + mu^2).
+    mu, m, g0 = 1.5, 0.1, 9.81
+    obj = Sphere(radius=0.03, mass=m)
+    loads = {"gravity": [0.0, 0.0, -g0]}
+    gs = synthesize(
+        "parallel_gripper", obj, ("left", "right"), loads, fingertip=_tip(mu), n_grasps=2, starts=8
+    )
+    best = gs.best
+    assert best.objective == pytest.approx(m * g0 / math.sqrt(1 + mu * mu), rel=1e-3)
+    n = best.frames[:, :, 2]
+    beta = math.atan(mu)
+    assert n[0] @ n[1] == pytest.approx(math.cos(2 * beta), abs=2e-3)
+    np.testing.assert_allclose(n[:, 2], math.cos(beta), atol=2e-3)  # both push up
+    np.testing.assert_allclose(best.points[:, 2], -0.03 * math.cos(beta), atol=1e-4)
+
+
+# --- the gradient ------------------------------------------------------------------------
+
+
+def _search_at_a_placed_start(tables, start=0):
+    spec = inputs.check_tables(tables)
+    hand = mounted_hand(spec)
+    fingers = spec.hand.fingers
+    hob = HandOnObject(hand, spec.object, fingers)
+    search = Search(
+        hand,
+        hob,
+        inputs.template(spec),
+        hand.description.torque_limits(spec.hand.torque_limit),
+        None,
+    )
+    s = make_starts(hand, spec.object, start + 1, spec.gravity, 0)[start]
+    track = search.place(s, fingers)
+    assert track.state == "active", track.reason
+    return hand, hob, search, track.ev
+
+
+def _J(search, hob, ev, dx):
+    ev2 = hob.evaluate(ev.position + dx[:3], rotate_rpy(ev.rpy, dx[3:6]), ev.q + dx[6:])
+    res = search.solve([ev2])
+    assert res.status[0] == "optimal"
+    return float(res.objective[0])
+
+
+ALLEGRO = tomllib.loads(
+    resources.problem_path("synthesize-allegro-sphere").read_text(encoding="utf-8")
+)
+
+
+@pytest.mark.parametrize("case", ["parallel_gripper", "allegro"])
+def test_objective_gradient_matches_finite_differences_in_q_and_base_pose(case):
+    if case == "allegro":
+        tables = ALLEGRO
+    else:
+        tables = inputs.tables_from_arguments(
+            "parallel_gripper",
+            Sphere(radius=0.03, mass=0.1),
+            ("left", "right"),
+            {"gravity": [0, 0, -9.81], "wrenches": [[0, 0, 0, 0.002, 0.001, 0.004]]},
+            _tip(0.8),
+            0.0076,
+        )
+    hand, hob, search, ev = _search_at_a_placed_start(tables)
+    res = search.solve([ev])
+    g = objective_gradient(hob, ev, res.d_objective_d_points[0], res.d_objective_d_frames[0])
+    assert np.linalg.norm(g) > 0
+    h = 1e-6
+    fd = np.zeros_like(g)
+    inside = (ev.q > hand.lower + 2 * h) & (ev.q < hand.upper - 2 * h)
+    checked = np.concatenate([np.ones(6, dtype=bool), inside])
+    for j in np.flatnonzero(checked):
+        e = np.zeros_like(g)
+        e[j] = h
+        fd[j] = (_J(search, hob, ev, e) - _J(search, hob, ev, -e)) / (2 * h)
+    scale = np.linalg.norm(g[checked])
+    np.testing.assert_allclose(g[checked], fd[checked], atol=2e-4 * scale)
+    # the base carries part of the gradient; the Allegro's joints too (the gripper's jaws
+    # at start 0 only slide the tips along the line through the centre: no change)
+    assert np.linalg.norm(g[:6]) > 1e-3 * scale
+    if case == "allegro":
+        assert np.linalg.norm(g[6:]) > 1e-3 * scale
+
+
+# --- what a returned grasp is ------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def allegro_set():
+    return synthesize_tables(ALLEGRO, n_grasps=2, starts=4, max_iter=30)
+
+
+def test_allegro_grasps_respect_limits_torques_and_clearances(allegro_set):
+    gs = allegro_set
+    assert gs.found, gs.reasons
+    for g in gs:
+        spec = parse_problem(g.tables)  # its own problem file, read as grasp solve reads it
+        hand, obj = mounted_hand(spec), spec.object
+        assert hand.within_limits(g.q, tol=0.0)
+        links = link_clearances(hand, g.q, obj, g.base_pose, fingers=g.fingers)
+        assert min(links.values()) >= -1e-6
+        assert min(self_clearances(hand, g.q).values()) >= -1e-6
+        sol = g.solution
+        assert sol.status == "optimal" and sol.verify(1e-7).ok
+        p = sol.problem
+        for k, case in enumerate(sol.cases):
+            tau = p.joint_torques(sol.wrenches_local[k]) + p.torque_offset
+            assert np.all(np.abs(tau) <= p.torque_limits * (1 + 1e-7) + 1e-9)
+            assert np.all(case.torque_margins >= -1e-9)
+        # the tips touch the ball: contact points on its surface, normals through its centre
+        r = np.linalg.norm(g.points - obj.position, axis=1)
+        np.testing.assert_allclose(r, 0.035, atol=1e-6)
+
+
+def test_to_problem_round_trips_through_toml_and_grasp_solve(allegro_set, tmp_path, capsys):
+    g = allegro_set.best
+    path = g.write(tmp_path / "best.toml")
+    assert main(["solve", str(path), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["status"] == "optimal"
+    assert d["objective"] == pytest.approx(g.objective, rel=1e-9)
+    fz = [c["normal_force"] for c in d["contacts"]]
+    np.testing.assert_allclose(fz, g.solution.normal_forces[0], rtol=1e-9, atol=1e-12)
+    again = grasp.solve(g.to_problem())
+    assert again.objective == pytest.approx(g.objective, rel=1e-9)
+    np.testing.assert_allclose(d["hand"]["q"], g.q, rtol=0, atol=0)
+
+
+# --- bad input -----------------------------------------------------------------------------
+
+
+def test_unknown_finger_is_a_named_error():
+    with pytest.raises(UnknownNameError, match="pinky"):
+        synthesize("allegro_right", Sphere(radius=0.03, mass=0.1), ("thumb", "pinky"))
+
+
+def test_zero_starts_is_a_named_error():
+    with pytest.raises(ValidationError, match="starts"):
+        _shake(0.8, starts=0)
+    with pytest.raises(ValidationError, match="starts"):
+        _shake(0.8, starts=[])
+
+
+def test_nan_load_is_a_named_error():
+    obj = Sphere(radius=0.03, mass=0.1)
+    with pytest.raises(ValidationError, match="wrench"):
+        synthesize(
+            "parallel_gripper", obj, ("left", "right"), {"wrench": [0, 0, float("nan"), 0, 0, 0]}
+        )
+
+
+def _counts(gs):
+    counts = {}
+    for per_class in gs.outcomes.values():
+        for what, k in per_class.items():
+            counts[what] = counts.get(what, 0) + k
+    return counts
+
+
+def test_an_object_out_of_reach_of_every_start_is_a_no_grasp_answer():
+    # a 50 cm ball: the Allegro's thumb and fingers cannot span it from any start
+    gs = synthesize(
+        "allegro_right",
+        Sphere(radius=0.25, mass=0.1),
+        ("thumb", "index", "middle"),
+        starts=2,
+        max_iter=5,
+    )
+    assert not gs.found and gs.best is None
+    assert _counts(gs)["out of reach"] == 2
+    assert "2 out of reach" in gs.reasons
+
+
+def test_loads_no_start_can_hold_are_a_no_grasp_answer_with_the_least_violated_case():
+    # a 40 cm ball in the gripper: its tips reach it only from below (a cradle), which
+    # cannot hold the push down (case 1) nor, from above, the push up
+    L = {"gravity": [0, 0, 0], "wrenches": [[0, 0, F, 0, 0, 0], [0, 0, -F, 0, 0, 0]]}
+    gs = synthesize(
+        "parallel_gripper", Sphere(radius=0.2, mass=0.1), ("left", "right"), L, starts=4, max_iter=5
+    )
+    assert not gs.found
+    assert _counts(gs)["infeasible under the loads"] == 4
+    lv = gs.least_violated
+    assert lv is not None and lv["case"] in (0, 1) and 1 <= lv["starts"] <= 4
+    assert "least-violated load case" in gs.reasons
