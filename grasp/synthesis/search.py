@@ -464,6 +464,18 @@ def _project(g: FloatArray, W: FloatArray) -> FloatArray:
     return g - W.T @ y
 
 
+def _subsets(m: int) -> list[FloatArray]:
+    """Index arrays of the subsets of ``range(m)`` with two members or more."""
+    return [
+        np.array([i for i in range(m) if mask >> i & 1])
+        for mask in range(1, 1 << m)
+        if bin(mask).count("1") >= 2
+    ]
+
+
+_SUBSETS = {m: _subsets(m) for m in range(2, BUNDLE + 2)}
+
+
 def _least_norm(vectors: list[FloatArray]) -> FloatArray:
     """The least-norm point of the convex hull of a few ``vectors`` (exact).
 
@@ -475,21 +487,23 @@ def _least_norm(vectors: list[FloatArray]) -> FloatArray:
     V = np.array(vectors)
     m = V.shape[0]
     G = V @ V.T
-    best, best_norm = V[int(np.argmin(np.diag(G)))], float(np.min(np.diag(G)))
-    for mask in range(1, 1 << m):
-        idx = [i for i in range(m) if mask >> i & 1]
-        if len(idx) < 2:
-            continue
-        S = G[np.ix_(idx, idx)]
+    diag = np.diag(G)
+    best, best_norm = V[int(np.argmin(diag))], float(np.min(diag))
+    for idx in _SUBSETS.get(m) or _subsets(m):
+        j = idx.size
         # min wᵀ S w s.t. Σ w = 1: [S 1; 1ᵀ 0] [w; λ] = [0; 1]
-        K = np.zeros((len(idx) + 1, len(idx) + 1))
-        K[:-1, :-1], K[:-1, -1], K[-1, :-1] = S, 1.0, 1.0
-        rhs = np.zeros(len(idx) + 1)
-        rhs[-1] = 1.0
-        w = np.linalg.lstsq(K, rhs, rcond=None)[0][:-1]
-        if np.any(w < -1e-12):
+        K = np.ones((j + 1, j + 1))
+        K[:j, :j] = G[idx[:, None], idx[None, :]]
+        K[j, j] = 0.0
+        rhs = np.zeros(j + 1)
+        rhs[j] = 1.0
+        try:
+            w = np.linalg.solve(K, rhs)[:j]
+        except np.linalg.LinAlgError:  # dependent vectors: the least-squares weights
+            w = np.linalg.lstsq(K, rhs, rcond=None)[0][:j]
+        if not np.all(np.isfinite(w)) or w.min() < -1e-12:
             continue
-        x = np.clip(w, 0.0, None) @ V[idx]
+        x = np.maximum(w, 0.0) @ V[idx]
         nx = float(x @ x)
         if nx < best_norm:
             best, best_norm = x, nx

@@ -1,0 +1,212 @@
+"""Path (j) of benchmarks/run.py: grasp synthesis against place_fingertips + solve.
+
+    python benchmarks/synthesis.py [--json FILE] [--starts 8] [--n 8] [--quick]
+                                   [--hands allegro3,allegro4,gripper] [--skip-hard]
+
+Benchmark object set (RTV 1701 hemispheres, μ = 0.8, 100 g objects): a 70 mm ball, a
+60 mm × 100 mm cylinder (axis z) and a 50 mm cube; hands (:data:`HANDS`): the Allegro right
+hand with 3 fingers (thumb, index, middle) and 4 (and ring), R = 12 mm tips, and the
+built-in parallel gripper, R = 7.6 mm; loads: the weight alone, and the weight with a
+torsional moment (0.02 N·m for the Allegro, 0.002 N·m for the gripper) about the grasp axis
+of today's route (the thumb-to-fingers direction of the place_fingertips grasp).
+
+Per case, in this process and on the same tables:
+
+- ``synthesis``: :func:`grasp.synthesize` (``--starts`` starts, at most ``--n`` grasps):
+  verified distinct grasps per second of its wall time, and the best grasp's Σ f_z;
+- ``place_and_solve``: today's route, the same tables without the search
+  (:func:`grasp.load_problem` places the tips with ``place_fingertips``, then
+  :func:`grasp.solve`): grasps per second (1 / its time, 0 when it finds none) and Σ f_z;
+  ``force_ratio`` = best synthesised Σ f_z / the place_fingertips grasp's;
+- ``hard``: the same search with point contacts (hard fingers: no torsion, no patch), its
+  grasps then solved with the soft model: the best of them (``hard_then_soft``) beside the
+  soft search's best (``soft_vs_hard`` = soft best / hard-chosen best, both soft-solved).
+
+Timings are wall-clock on a shared machine; nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from grasp.geometry import Box, Cylinder, Sphere
+from grasp.grasping.build import build_problem
+from grasp.grasping.problem_file import parse_problem
+from grasp.solvers import solve
+from grasp.synthesis import inputs, synthesize_tables
+
+#: Hand, fingers, tip radius [m] and torsional moment [N·m] of each hand case.
+HANDS = {
+    "allegro3": ("allegro_right", ("thumb", "index", "middle"), 0.012, 0.02),
+    "allegro4": ("allegro_right", ("thumb", "index", "middle", "ring"), 0.012, 0.02),
+    "gripper": ("parallel_gripper", ("left", "right"), 0.0076, 0.002),
+}
+OBJECTS = {
+    "sphere": Sphere(radius=0.035, mass=0.1),
+    "cylinder": Cylinder(radius=0.03, height=0.1, mass=0.1),
+    "box": Box(size=(0.05, 0.05, 0.05), mass=0.1),
+}
+TIP = {
+    "shape": "hemisphere",
+    "radius": 0.012,
+    "material": "RTV 1701",
+    "friction": 0.8,
+    "model": "power_law",
+}
+
+
+def _tables(hand, obj, wrench=None, model="power_law"):
+    name, fingers, radius, _ = HANDS[hand]
+    loads = {"gravity": [0.0, 0.0, -9.81]}
+    if wrench is not None:
+        loads["wrench"] = list(wrench)
+    tip = dict(TIP, model=model, radius=radius)
+    return inputs.tables_from_arguments(name, obj, fingers, loads, tip, radius)
+
+
+def place_and_solve(tables):
+    """Today's route on synthesis tables: (seconds, solution or None, problem or None)."""
+    t0 = time.perf_counter()
+    try:
+        problem = build_problem(parse_problem(copy.deepcopy(tables)))
+        sol = solve(problem)
+    except Exception as exn:  # noqa: BLE001 - a failed placement is a result here
+        return time.perf_counter() - t0, None, str(exn).splitlines()[0]
+    return time.perf_counter() - t0, sol, problem
+
+
+def grasp_axis(problem) -> np.ndarray:
+    """Unit thumb-to-fingers direction of a placed problem (contact 0 is the thumb)."""
+    P = np.array([c.point_world for c in problem.contacts])
+    d = P[1:].mean(axis=0) - P[0]
+    return d / np.linalg.norm(d)
+
+
+def _soft_objective(g) -> float:
+    """Σ f_z of a grasp's own tables solved with the soft (power-law) model."""
+    t = copy.deepcopy(dict(g.tables))
+    t["fingertip"] = dict(t["fingertip"], model="power_law")
+    sol = solve(build_problem(parse_problem(t)))
+    return float(sol.objective) if sol.status == "optimal" else float("inf")
+
+
+def run_case(obj_name, hand, torsional, starts, n, hard=True) -> dict:
+    obj, torsion = OBJECTS[obj_name], HANDS[hand][3]
+    wrench = None
+    if torsional:
+        _, sol0, prob0 = place_and_solve(_tables(hand, obj))
+        if sol0 is None:
+            return {"object": obj_name, "hand": hand, "torsion": True, "error": prob0}
+        wrench = [0.0, 0.0, 0.0, *(torsion * grasp_axis(prob0))]
+    tables = _tables(hand, obj, wrench)
+    t_place, sol, prob = place_and_solve(tables)
+    placed_ok = sol is not None and sol.status == "optimal"
+    gs = synthesize_tables(tables, n_grasps=n, starts=starts)
+    out = {
+        "object": obj_name,
+        "hand": hand,
+        "torsion": bool(torsional),
+        "torsion_Nm": torsion if torsional else 0.0,
+        "starts": gs.starts,
+        "synthesis_grasps": len(gs),
+        "synthesis_s": gs.seconds,
+        "synthesis_grasps_per_s": len(gs) / gs.seconds,
+        "synthesis_local_optima": sum(g.optimality.local_optimum for g in gs),
+        "synthesis_best_N": gs.best.objective if gs.found else None,
+        "synthesis_outcomes": gs.outcomes,
+        "place_and_solve_s": t_place,
+        "place_and_solve_grasps_per_s": (1.0 / t_place) if placed_ok else 0.0,
+        "place_and_solve_N": float(sol.objective) if placed_ok else None,
+        "place_and_solve_status": sol.status if sol is not None else f"no placement: {prob}",
+    }
+    if gs.found and placed_ok:
+        out["force_ratio"] = gs.best.objective / float(sol.objective)
+    if hard:
+        hs = synthesize_tables(_tables(hand, obj, wrench, "point"), n_grasps=n, starts=starts)
+        soft_of_hard = [_soft_objective(g) for g in hs]
+        out["hard_grasps"] = len(hs)
+        out["hard_outcomes"] = hs.outcomes
+        out["hard_best_point_N"] = hs.best.objective if hs.found else None
+        out["hard_then_soft_N"] = min(soft_of_hard) if soft_of_hard else None
+        if gs.found and soft_of_hard and np.isfinite(min(soft_of_hard)):
+            out["soft_vs_hard"] = gs.best.objective / min(soft_of_hard)
+    return out
+
+
+def bench_j(starts=8, n=8, objects=tuple(OBJECTS), hands=tuple(HANDS), hard=True, log=print):
+    """Every case of the object set (module docstring); a list of records."""
+    rows = []
+    for obj_name in objects:
+        for hand in hands:
+            for torsional in (False, True):
+                r = run_case(obj_name, hand, torsional, starts, n, hard)
+                rows.append(r)
+                log(_line(r))
+    return rows
+
+
+def summary(rows) -> dict:
+    """(j)'s totals: verified grasps per second of each route over every case."""
+    ok = [r for r in rows if "error" not in r]
+    syn_g = sum(r["synthesis_grasps"] for r in ok)
+    syn_s = sum(r["synthesis_s"] for r in ok)
+    pl_g = sum(r["place_and_solve_N"] is not None for r in ok)
+    pl_s = sum(r["place_and_solve_s"] for r in ok)
+    tors = [r["force_ratio"] for r in ok if r["torsion"] and "force_ratio" in r]
+    return {
+        "path": "j_synthesis",
+        "cases": len(rows),
+        "synthesis_grasps": syn_g,
+        "synthesis_grasps_per_s": syn_g / syn_s if syn_s else 0.0,
+        "place_and_solve_grasps_per_s": pl_g / pl_s if pl_s else 0.0,
+        "torsional_force_ratio_max": max(tors) if tors else None,
+        "torsional_force_ratio_median": float(np.median(tors)) if tors else None,
+    }
+
+
+def _f(v, fmt=".4g"):
+    return "-" if v is None else format(v, fmt)
+
+
+def _line(r) -> str:
+    if "error" in r:
+        return f"{r['object']:8s} {r['hand']:8s} torsion={r['torsion']}: {r['error']}"
+    return (
+        f"{r['object']:8s} {r['hand']:8s} {'torsion' if r['torsion'] else 'weight ':7s} "
+        f"synth {r['synthesis_grasps']:2d} grasps {r['synthesis_grasps_per_s']:.3g}/s "
+        f"best {_f(r['synthesis_best_N'])} N | "
+        f"place+solve {r['place_and_solve_grasps_per_s']:.3g}/s "
+        f"{_f(r['place_and_solve_N'])} N | ratio {_f(r.get('force_ratio'), '.3f')} | "
+        f"hard->soft {_f(r.get('hard_then_soft_N'))} N "
+        f"soft/hard {_f(r.get('soft_vs_hard'), '.3f')}"
+    )
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, default=None, help="write the records to this file")
+    ap.add_argument("--starts", type=int, default=8, help="starts per synthesis (default 8)")
+    ap.add_argument("--n", type=int, default=8, help="most grasps per synthesis (default 8)")
+    ap.add_argument("--quick", action="store_true", help="the sphere only")
+    ap.add_argument("--hands", default=",".join(HANDS), help="comma-separated hand cases")
+    ap.add_argument("--skip-hard", action="store_true", help="leave out the point-contact search")
+    args = ap.parse_args(argv)
+    objects = ("sphere",) if args.quick else tuple(OBJECTS)
+    hands = tuple(h for h in args.hands.split(",") if h)
+    rows = bench_j(args.starts, args.n, objects, hands, not args.skip_hard)
+    total = summary(rows)
+    print(json.dumps(total, indent=2))
+    if args.json:
+        args.json.write_text(json.dumps({"summary": total, "cases": rows}, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
