@@ -1,7 +1,7 @@
 """Speed benchmark: the grip-force paths side by side on seeded random sphere grasps.
 
     python benchmarks/run.py [--json FILE] [--n 200] [--workers 2] [--rounds 3] [--skip-ipopt]
-                             [--reliability 100] [--skip-latency]
+                             [--reliability 100] [--skip-latency] [--synthesis]
 
 Problem set: :mod:`benchmarks.grasps` (40 mm *diameter* sphere, thumb opposing three
 fingers, 4.9 N + 0.03 N·m random load, RTV 1701 hemispheres, μ = 0.8). Paths, all measured
@@ -37,6 +37,11 @@ data, solving, building the checked Solution):
   first ``--n``, whose rate is ``hemicylinder_reference_grasps_per_s``);
 - ``i_batched_gradients``: (g) with ``gradients=True``; ``cost_vs_solve`` is its time over
   (g)'s, and ``exact_cost_vs_solve`` the same for (h) (each the fastest of 3 rounds).
+- ``j_synthesis`` (the JSON's ``"synthesis"``, with ``--synthesis``: minutes):
+  verified distinct grasps per second of :func:`grasp.synthesize` beside today's route
+  (``place_fingertips`` + ``solve``) on the benchmark object set of
+  :mod:`benchmarks.synthesis` (``--synthesis-starts`` starts per case), the best grasp's
+  Σ f_z over the placed grasp's, and the point-contact search solved soft.
 
 The JSON's ``"latency"`` (leave it out with ``--skip-latency``): one
 ``solve_contact_sets(..., engine="batched")`` call on n = 1, 4, 16, 64, 256 grasps (those
@@ -561,6 +566,10 @@ def main(argv=None) -> int:
         default=4000,
         help="(g)-(i): distinct seeded grasps per batched path (default 4000)",
     )
+    ap.add_argument("--synthesis", action="store_true", help="add (j), grasp synthesis (minutes)")
+    ap.add_argument(
+        "--synthesis-starts", type=int, default=8, help="(j): starts per case (default 8)"
+    )
     args = ap.parse_args(argv)
     if args.n < 1:
         ap.error("--n must be >= 1")
@@ -690,6 +699,18 @@ def main(argv=None) -> int:
         print(
             f"(e) agreement with (d): max relative objective gap "
             f"{e['agreement_with_d_max_rel_gap']}"
+        )
+    if args.synthesis:  # (j): benchmarks/synthesis.py
+        import synthesis as synth_bench
+
+        rows = synth_bench.bench_j(args.synthesis_starts, args.synthesis_starts)
+        report["synthesis"] = {"summary": synth_bench.summary(rows), "cases": rows}
+        j = report["synthesis"]["summary"]
+        print(
+            f"(j) synthesis {j['synthesis_grasps_per_s']:.2f} verified grasps/s, "
+            f"place_fingertips + solve {j['place_and_solve_grasps_per_s']:.2f} grasps/s; "
+            f"torsional cases: best grasp's force / placed grasp's at most "
+            f"{j['torsional_force_ratio_max']}"
         )
     if args.json is not None:
         args.json.write_text(json.dumps(report, indent=2))
