@@ -41,6 +41,9 @@ SLOW_TESTS = (
     "tests/hands/test_placement.py::test_unreachable_object_raises_kinematics_error",
     "tests/cli/test_startup.py::test_public_name_loads_on_first_use",
     "tests/design/test_guards.py::test_ctrl_c_keeps_the_rows_computed",
+    "tests/examples/test_examples.py::test_example_runs[synthesize_grasps.py]",
+    "tests/cli/test_synthesize_cli.py::test_writes_problem_files_summary_and_gallery_that_grasp_solve_reproduces",
+    "tests/cli/test_synthesize_cli.py::test_a_rerun_resumes_and_an_interrupted_run_redoes_only_the_missing_chunk",
 )
 
 

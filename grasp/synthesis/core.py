@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -11,7 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from grasp._tomlfile import tomllib
-from grasp.errors import ValidationError
+from grasp.errors import PlausibilityWarning, ValidationError
 from grasp.geometry import GraspObject
 from grasp.grasping.build import build_problem, mounted_hand
 from grasp.grasping.problem_file import parse_problem
@@ -156,7 +157,9 @@ def _least_violated(search: Search, tracks: list[Track]) -> dict[str, int] | Non
         R = np.array([t.ev.frames for t in bad])
         from grasp.solvers.batch import solve_contact_sets
 
-        res = solve_contact_sets(one, P, R, engine=search.engine)
+        with warnings.catch_warnings():  # the starts' contact sets, not answers
+            warnings.simplefilter("ignore", PlausibilityWarning)
+            res = solve_contact_sets(one, P, R, engine=search.engine)
         counts.append(int(np.sum(res.status != "optimal")))
     c = int(np.argmin(counts))
     return {"case": c, "starts": counts[c]}

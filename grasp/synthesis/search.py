@@ -23,12 +23,13 @@ A start stops when ``‖P ∇_u J‖ / J`` < :data:`PG_TOL` or ``α`` < :data:`A
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from grasp.errors import KinematicsError
+from grasp.errors import KinematicsError, PlausibilityWarning
 from grasp.grasping.problem import GraspProblem
 from grasp.hands.gravity import gravity_torques
 from grasp.hands.hand import Hand
@@ -208,7 +209,11 @@ class Search:
         self.batch_calls += 1
         P = np.array([e.points for e in evs])
         R = np.array([e.frames for e in evs])
-        return solve_contact_sets(self.template, P, R, gradients=True, engine=self.engine)
+        # trial points are not answers: a near-degenerate one may need a patch larger than
+        # the fingertip; the verified grasp's own solve warns if that grasp does
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", PlausibilityWarning)
+            return solve_contact_sets(self.template, P, R, gradients=True, engine=self.engine)
 
     def _rows(self, ev: StartEval) -> tuple[FloatArray, FloatArray]:
         """Equality rows (gaps) and candidate inequality rows (``row · du ≥ 0``), scaled."""

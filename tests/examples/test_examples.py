@@ -50,6 +50,17 @@ CASES = {
             r"wrote .*refine\.png",
         ],
     ),
+    "synthesize_grasps.py": (
+        ["{tmp}/best.toml", "6"],
+        [
+            r"place_fingertips \+ solve: optimal, sum of normal forces \d\.\d{4} N",
+            r"synthesize: [1-6] distinct verified grasps from 6 starts",
+            r"rank 0: \d\.\d{4} N .* local optimum True",
+            r"best / today's force: 0\.[0-7]\d\d",
+            r"grasp\.solve of it: optimal",
+            r"same grasp from the file: relative difference (0\.0e\+00|\d\.\de-(1\d|09))",
+        ],
+    ),
     "design_study.py": (
         ["{tmp}/design"],
         [r"continuous optimum \(optimal\): hemicylinder", r"R_eq =\s+\d+\.\d mm"],
