@@ -69,6 +69,7 @@ nav:
   - Fingertip design: design.md
   - Grasp quality: quality.md
   - Planner engine: planner.md
+  - Grasp synthesis: synthesis.md
   - Performance: performance.md
   - Reliability: reliability.md
   - Architecture: architecture.md
@@ -79,6 +80,7 @@ nav:
       - grasp fit: cli-fit.md
       - grasp paper: cli-paper.md
       - grasp simulate: simulate.md
+      - grasp synthesize: cli-synthesize.md
       - grasp hands, grasp materials: cli-catalog.md
   - API reference:
       - grasp: reference/grasp.md
@@ -89,6 +91,7 @@ nav:
       - grasp.solvers: reference/solvers.md
       - grasp.sim: reference/sim.md
       - grasp.design: reference/design.md
+      - grasp.synthesis: reference/synthesis.md
       - grasp.viz: reference/viz.md
       - grasp.quality: reference/quality.md
       - grasp.resources: reference/resources.md

@@ -18,7 +18,7 @@ iteration, for every start still moving:
    engine's forces of every load case, or no worse than before) and lowers ``J``; then
    ``α`` grows, else it halves.
 
-A start stops when ``‖P ∇_u J‖ / J`` < :data:`PG_TOL` or ``α`` < :data:`ALPHA_MIN`.
+A start stops when ``‖P ∇_u J‖ / J`` < :data:`PG_TOL` or ``α`` < ``ALPHA_MIN``.
 """
 
 from __future__ import annotations
@@ -253,10 +253,10 @@ class Search:
     def approach(self, start: Start) -> StartEval:
         """From a start to the surface: damped Gauss-Newton with the base and joints free.
 
-        The residual: the gaps; each clearance under :data:`APPROACH_MARGIN` pulled to it
+        The residual: the gaps; each clearance under ``APPROACH_MARGIN`` pulled to it
         (a hinge, as in :func:`~grasp.hands.placement.place_fingertips`' first solve);
         each pad under ``PAD_MIN + 0.1`` pulled up; a weak pull to the start
-        (:data:`APPROACH_REG`). Steps capped at :data:`APPROACH_CAP` (scaled units); then
+        (``APPROACH_REG``). Steps capped at ``APPROACH_CAP`` (scaled units); then
         the strict restoration.
         """
         ev = self.evaluate(start.position, start.rpy, start.q0)
