@@ -44,6 +44,7 @@ SLOW_TESTS = (
     "tests/examples/test_examples.py::test_example_runs[synthesize_grasps.py]",
     "tests/cli/test_synthesize_cli.py::test_writes_problem_files_summary_and_gallery_that_grasp_solve_reproduces",
     "tests/cli/test_synthesize_cli.py::test_a_rerun_resumes_and_an_interrupted_run_redoes_only_the_missing_chunk",
+    "tests/cli/test_synthesize_cli.py::test_objects_folder_runs_on_dask_one_resumable_folder_each",
 )
 
 

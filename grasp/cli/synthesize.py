@@ -8,6 +8,11 @@ best distinct grasps so far are written to DIR as ``grasp-00.toml``, ``grasp-01.
 ``grasp schema synthesis``). A rerun with the same file and options skips the chunks that
 ``summary.json`` lists as done. At the end a gallery of the best grasps (``gallery.png``)
 and, with ``--view``, a 3D HTML view of the best (``grasp-00.html``).
+
+With ``--objects DIR`` the problem file gives the hand, fingers, fingertip and loads, and
+every ``DIR/*.toml`` an ``[object]``: each object is one Dask task (a ``LocalCluster`` of
+``--workers`` processes, or the scheduler at ``--scheduler``) writing its own resumable
+folder ``OUT/<file stem>/``, and ``OUT/dataset.json`` lists them.
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from grasp.errors import ProblemFileError
+from grasp.errors import GraspError, ProblemFileError, ValidationError
 
 #: Starts per chunk (what an interruption can lose).
 CHUNK = 8
@@ -56,6 +61,22 @@ def register(sub: Any) -> None:
     p.add_argument("--view", action="store_true", help="also write grasp-00.html (3D view)")
     p.add_argument("--no-gallery", action="store_true", help="do not draw gallery.png")
     p.add_argument("--json", action="store_true", help="print summary.json and nothing else")
+    p.add_argument(
+        "--objects",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="synthesise for every object file DIR/*.toml (its [object]) on Dask",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="with --objects: a Dask scheduler (default: a LocalCluster)",
+    )
+    p.add_argument(
+        "--workers", type=int, default=2, help="with --objects: LocalCluster workers (default 2)"
+    )
     p.set_defaults(func=run)
 
 
@@ -117,10 +138,6 @@ def _add(total: dict, outcomes: dict) -> None:
 def run(args: argparse.Namespace) -> int:
     """Synthesise in chunks, writing as it goes; print the summary."""
     from grasp import _validation as check
-    from grasp._version import __version__
-    from grasp.grasping.build import mounted_hand
-    from grasp.synthesis import synthesize_tables
-    from grasp.synthesis.starts import make_starts
 
     n = int(check.positive("--n", args.n))
     if args.out.exists() and not args.out.is_dir():
@@ -128,14 +145,39 @@ def run(args: argparse.Namespace) -> int:
     tables, spec, text = _read(args.file)
     n_starts = args.starts if args.starts is not None else max(2 * n, 8)
     check.positive("--starts", n_starts)
-    args.out.mkdir(parents=True, exist_ok=True)
     options = {"n": n, "starts": n_starts, "seed": args.seed, "max_iter": args.max_iter}
+    if args.objects is not None:
+        check.positive("--workers", args.workers)
+        return _run_objects(args, tables, text, options)
+    summary = synthesize_folder(tables, text, str(args.file), args.out, options, not args.json)
+    written = _figures(args, tables, spec, summary["grasps"])
+    _report(args, summary, written)
+    return 0 if summary["grasps"] else 1
+
+
+def synthesize_folder(
+    tables: dict, text: str, name: str, out: Path, options: dict, bar: bool = False
+) -> dict:
+    """One problem's synthesis into ``out`` (grasp files, ``summary.json``), resumable.
+
+    ``text`` is what the resume hash covers (with ``options``); ``name`` goes into the
+    summary's ``problem``. Returns the summary.
+    """
+    from grasp._version import __version__
+    from grasp.grasping.build import mounted_hand
+    from grasp.synthesis import synthesize_tables
+    from grasp.synthesis.inputs import check_tables
+    from grasp.synthesis.starts import make_starts
+
+    spec = check_tables(tables)
+    n, n_starts = options["n"], options["starts"]
+    out.mkdir(parents=True, exist_ok=True)
     key = hashlib.sha256((text + json.dumps(options, sort_keys=True)).encode()).hexdigest()
-    path = args.out / "summary.json"
+    path = out / "summary.json"
     summary = _resume(path, key) or {
         "schema_version": SUMMARY_VERSION,
         "grasp_version": __version__,
-        "problem": str(args.file),
+        "problem": name,
         "input_sha256": key,
         "options": options,
         "chunks": -(-n_starts // CHUNK),
@@ -146,26 +188,117 @@ def run(args: argparse.Namespace) -> int:
         "grasps": [],
     }
     hand = mounted_hand(spec)
-    starts = make_starts(hand, spec.object, n_starts, spec.gravity, args.seed)
+    starts = make_starts(hand, spec.object, n_starts, spec.gravity, options["seed"])
     todo = [c for c in range(summary["chunks"]) if c not in summary["chunks_done"]]
-    bar = _bar(len(todo), quiet=args.json)
+    progress = _bar(len(todo), quiet=not bar)
     for c in todo:
         chunk = starts[c * CHUNK : (c + 1) * CHUNK]
-        gs = synthesize_tables(tables, n_grasps=n, starts=chunk, max_iter=args.max_iter)
+        gs = synthesize_tables(tables, n_grasps=n, starts=chunk, max_iter=options["max_iter"])
         summary["grasps"] = _merge(summary["grasps"], [g.to_dict() for g in gs], n)
         _add(summary["outcomes"], gs.outcomes)
         summary["chunks_done"].append(c)
         summary["seconds"] += gs.seconds
         summary["complete"] = len(summary["chunks_done"]) == summary["chunks"]
-        _write_grasps(args.out, tables, spec, summary["grasps"])
+        _write_grasps(out, tables, spec, summary["grasps"])
         _dump(path, summary)  # after the grasp files: what it lists exists
+        if progress is not None:
+            progress.update(1)
+    if progress is not None:
+        progress.close()
+    return summary
+
+
+def _object_job(job: tuple) -> dict:
+    """One object of ``--objects`` (a Dask task): its folder's synthesis, a dataset row."""
+    tables, text, name, out, options = job
+    try:
+        summary = synthesize_folder(tables, text, name, Path(out), options)
+    except GraspError as exn:  # a bad object file is that object's answer, not the run's
+        return {"object": name, "folder": Path(out).name, "error": str(exn), "grasps": 0}
+    best = summary["grasps"][0]["objective"] if summary["grasps"] else None
+    return {
+        "object": name,
+        "folder": Path(out).name,
+        "grasps": len(summary["grasps"]),
+        "best_objective": best,
+        "complete": summary["complete"],
+        "seconds": summary["seconds"],
+    }
+
+
+def _object_tables(base: dict, path: Path) -> tuple[dict, str]:
+    """The problem's tables with the ``[object]`` of the file ``path``; the hashed text."""
+    from grasp import _tomlfile
+
+    data = _tomlfile.read(path, lambda d, _p: dict(d))
+    if "object" not in data or not isinstance(data["object"], dict):
+        raise ProblemFileError("has no [object] table (--objects)", path=path)
+    tables = dict(base)
+    tables["object"] = data["object"]
+    return tables, json.dumps(tables, sort_keys=True, default=str)
+
+
+def _run_objects(args: argparse.Namespace, tables: dict, text: str, options: dict) -> int:
+    """``--objects DIR``: every ``*.toml`` object file of DIR, one Dask task each."""
+    folder = args.objects
+    if not folder.is_dir():
+        raise ProblemFileError("is not a folder (--objects)", path=folder)
+    files = sorted(folder.glob("*.toml"))
+    if not files:
+        raise ProblemFileError("has no *.toml object files (--objects)", path=folder)
+    args.out.mkdir(parents=True, exist_ok=True)
+    jobs = []
+    for f in files:
+        t, obj_text = _object_tables(tables, f)
+        jobs.append((t, text + obj_text, f.stem, str(args.out / f.stem), options))
+    rows = _dask_map(_object_job, jobs, args.scheduler, args.workers)
+    rows.sort(key=lambda r: r["object"])
+    index = {"problem": str(args.file), "options": options, "objects": rows}
+    _dump(args.out / "dataset.json", index)
+    if args.json:
+        json.dump(index, sys.stdout, indent=2, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        for r in rows:
+            what = r.get("error") or (
+                f"{r['grasps']} grasps, best {r['best_objective']:.6g} N"
+                if r["grasps"]
+                else "no grasp (reasons in its summary.json)"
+            )
+            print(f"{r['object']:20s} {what}")
+        print(f"wrote     {args.out / 'dataset.json'}")
+    return 0 if all(r["grasps"] for r in rows) else 1
+
+
+def _dask_map(fn, jobs: list, scheduler: str | None, workers: int) -> list:
+    """``fn`` over ``jobs`` on Dask: the cluster at ``scheduler``, else a LocalCluster."""
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError as exn:  # pragma: no cover - depends on the install
+        raise ValidationError(
+            "--objects", "dask", "the dask extra installed: pip install 'grasp[dask]'"
+        ) from exn
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True)
+        client = Client(cluster)
+    try:
+        futures = client.map(fn, jobs, pure=False)
+        bar = _bar(len(futures), quiet=False)
+        rows = []
+        for fut in as_completed(futures):
+            rows.append(fut.result())
+            if bar is not None:
+                bar.update(1)
         if bar is not None:
-            bar.update(1)
-    if bar is not None:
-        bar.close()
-    written = _figures(args, tables, spec, summary["grasps"])
-    _report(args, summary, written)
-    return 0 if summary["grasps"] else 1
+            bar.close()
+        return rows
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def _resume(path: Path, key: str) -> dict | None:

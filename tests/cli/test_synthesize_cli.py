@@ -140,3 +140,47 @@ def test_bad_input_is_exit_code_2_naming_the_value(tmp_path, capsys, extra, name
     code = main(["synthesize", str(path), "--n", n, "--out", str(tmp_path / "o")])
     assert code == 2
     assert named in capsys.readouterr().err
+
+
+def test_objects_folder_runs_on_dask_one_resumable_folder_each(tmp_path, capsys):
+    from dask.distributed import LocalCluster
+
+    objects = tmp_path / "objects"
+    objects.mkdir()
+    (objects / "ball.toml").write_text('[object]\nshape = "sphere"\nradius = 0.03\nmass = 0.1\n')
+    (objects / "cube.toml").write_text('[object]\nshape = "box"\nsize = [0.04, 0.04, 0.04]\n')
+    (objects / "bad.toml").write_text('[object]\nshape = "cone"\n')
+    out = tmp_path / "out"
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False)
+    try:
+        args = ["synthesize", str(_file(tmp_path)), "--objects", str(objects), "--out", str(out)]
+        args += ["--n", "2", "--starts", "4", "--max-iter", "20", "--json"]
+        args += ["--scheduler", cluster.scheduler_address]
+        assert main(args) == 1  # the cone file has no grasp: an error row, not a crash
+        index = json.loads(capsys.readouterr().out)
+        rows = {r["object"]: r for r in index["objects"]}
+        assert set(rows) == {"ball", "bad", "cube"}
+        assert "cone" in rows["bad"]["error"]
+        validator = jsonschema.Draft202012Validator(resources.schema("synthesis"))
+        for name in ("ball", "cube"):
+            assert rows[name]["grasps"] >= 1 and rows[name]["complete"]
+            summary = json.loads((out / name / "summary.json").read_text())
+            validator.validate(summary)
+            g = summary["grasps"][0]
+            sol = grasp.solve(load_problem(out / name / g["file"]))
+            assert sol.objective == pytest.approx(g["objective"], rel=1e-9)
+            assert sol.objective == pytest.approx(rows[name]["best_objective"], rel=1e-12)
+        # both objects shaken by +-1 N along z: the antipodal grasp along z, 2 N
+        assert rows["ball"]["best_objective"] == pytest.approx(2.0, rel=2e-3)
+        assert json.loads((out / "dataset.json").read_text()) == index
+        # a rerun resumes: every chunk is done, nothing is searched again
+        before = {n: (out / n / "summary.json").stat().st_mtime_ns for n in ("ball", "cube")}
+        assert main(args) == 1
+        again = json.loads(capsys.readouterr().out)
+        assert [r.get("best_objective") for r in again["objects"]] == [
+            r.get("best_objective") for r in index["objects"]
+        ]
+        after = {n: (out / n / "summary.json").stat().st_mtime_ns for n in ("ball", "cube")}
+        assert after == before
+    finally:
+        cluster.close()
