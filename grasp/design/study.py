@@ -38,6 +38,7 @@ Every key is validated; an error names the file and the dotted key (``design.rad
     name = "gripper"               # is mounted on the fingers and placed on the object
     object = {shape = "box", size = [0.04, 0.04, 0.04], mass = 0.1}
     hand = {name = "parallel_gripper", fingers = ["left", "right"]}
+    synthesize = {starts = 8}      # optional: grasp.synthesize chooses the grasp per design
 """
 
 from __future__ import annotations
@@ -95,7 +96,40 @@ _DESIGN_KEYS = (
     "seed",
 )
 _ENVELOPE_KEYS = ("radius", "length", "max_footprint")
-_TASK_KEYS = ("name", "problem", "object", "load", "contacts", "hand", "description")
+_TASK_KEYS = (
+    "name",
+    "problem",
+    "object",
+    "load",
+    "contacts",
+    "hand",
+    "description",
+    "synthesize",
+)
+#: Keys of a task's ``synthesize`` table (or ``synthesize = true``: these defaults).
+_SYNTHESIZE_KEYS = {"starts": 8, "max_iter": 60, "seed": 0}
+
+
+def _synthesis_options(value: Any, where: str) -> dict[str, int] | None:
+    """A task's ``synthesize``: None (absent or false), or its options."""
+    if value is None or value is False:
+        return None
+    if value is True:
+        return dict(_SYNTHESIZE_KEYS)
+    if not isinstance(value, Mapping):
+        raise _fail(f"expected true or a table {{starts, max_iter, seed}}, got {value!r}", where)
+    out = dict(_SYNTHESIZE_KEYS)
+    for key, v in value.items():
+        if key not in _SYNTHESIZE_KEYS:
+            raise _fail(
+                f"unknown key; expected one of {', '.join(_SYNTHESIZE_KEYS)}", f"{where}.{key}"
+            )
+        low = 0 if key == "max_iter" else (1 if key == "starts" else None)
+        if isinstance(v, bool) or not isinstance(v, int) or (low is not None and v < low):
+            bound = "" if low is None else f" >= {low}"
+            raise _fail(f"expected an integer{bound}, got {v!r}", f"{where}.{key}")
+        out[key] = v
+    return out
 
 
 @dataclass(frozen=True)
@@ -331,6 +365,9 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
                 raise UnknownNameError(exn.kind, exn.name, exn.known, key=key) from None
             except ValidationError as exn:
                 raise _fail(str(exn), f"{where}.{exn.name}") from exn
+        synthesis = _synthesis_options(table.get("synthesize"), f"{where}.synthesize")
+        if synthesis is not None and spec.hand is None:
+            raise _fail("a synthesis task needs a [hand] (it chooses where it goes)", where)
         if need_axes and spec.hand is None:
             for j, c in enumerate(spec.contacts):
                 if c.axis is None:
@@ -340,7 +377,7 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
                     )
         try:
             if spec.hand is not None:
-                out.extend(hand_tasks(data, name or spec.name))
+                out.extend(hand_tasks(data, name or spec.name, synthesis))
             else:
                 out.extend(tasks_from_problem(spec, name))
         except UnknownNameError as exn:  # an unknown hand or finger

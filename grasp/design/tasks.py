@@ -38,11 +38,15 @@ class HandTask:
             tables in the problem-file format (docs/formats.md).
         case: Load case of the problem this task is.
         fingers: The hand's fingers in contact, in contact order.
+        synthesis: JSON of the ``synthesize`` options (``starts``, ``max_iter``, ``seed``)
+            when the task chooses the grasp per design with :func:`grasp.synthesize`
+            (docs/design.md), else None (``place_fingertips`` from the pre-shape).
     """
 
     tables: str
     case: int
     fingers: tuple[str, ...]
+    synthesis: str | None = None
 
     def spec(self) -> ProblemSpec:
         """The problem file these tables describe."""
@@ -62,7 +66,7 @@ class HandTask:
         """
         from grasp.grasping.build import build_problem
 
-        spec = self.spec()
+        spec = self.spec() if self.synthesis is None else self._synthesized(design)
         tip = replace(
             spec.fingertip,
             shape=design.shape,
@@ -76,8 +80,56 @@ class HandTask:
             min_force=normal_force_bounds[0],
             max_force=normal_force_bounds[1],
         )
-        spec = replace(spec, fingertip=tip, wrenches=spec.wrenches[self.case : self.case + 1])
+        case = self.case if self.synthesis is None else 0  # a synthesis keeps this case only
+        spec = replace(spec, fingertip=tip, wrenches=spec.wrenches[case : case + 1])
         return build_problem(spec)
+
+    def _synthesized(self, design: Design) -> ProblemSpec:
+        """The problem file of the best synthesised grasp with ``design``'s tip, this case.
+
+        The load case is the task's external wrench (gravity on the object's mass folded
+        in; the hand's links keep their weight under the problem's gravity).
+
+        Raises:
+            ValidationError: ``design`` is not a hemisphere (the synthesis places
+                hemispheres).
+            KinematicsError: no start gave a grasp (the reasons per start class).
+        """
+        from grasp.errors import KinematicsError
+        from grasp.synthesis import synthesize_tables
+
+        if design.shape != "hemisphere":
+            raise ValidationError(
+                "design.shape", design.shape, "a hemisphere (a synthesis task places hemispheres)"
+            )
+        spec = self.spec()
+        tables = json.loads(self.tables)
+        wrench = spec.external_wrenches()[self.case]
+        obj = {k: v for k, v in tables["object"].items() if k != "center_of_mass"}
+        obj["mass"] = 0.0  # its weight is in the wrench
+        tables["object"] = obj
+        tables["load"] = {
+            "gravity": [float(v) for v in spec.gravity],
+            "wrench": [float(v) for v in wrench],
+        }
+        tables["fingertip"] = {
+            "shape": "hemisphere",
+            "radius": float(design.radius),
+            "material": design.material,
+            "friction": float(design.friction),
+            "model": "power_law",
+        }
+        opts = json.loads(self.synthesis or "{}")
+        gs = synthesize_tables(
+            tables,
+            n_grasps=1,
+            starts=int(opts.get("starts", 8)),
+            seed=int(opts.get("seed", 0)),
+            max_iter=int(opts.get("max_iter", 60)),
+        )
+        if not gs.found:
+            raise KinematicsError(f"synthesis found no grasp: {gs.reasons}")
+        return parse_problem(dict(gs.best.tables), fingertip_required=False)
 
 
 @dataclass(frozen=True)
@@ -114,6 +166,8 @@ class Task:
         parts: list[Any] = [self.points, self.frames, self.origin, self.external_wrench]
         if self.hand is not None:
             parts += [self.hand.tables, self.hand.case]
+            if self.hand.synthesis is not None:  # only then: older keys stay as they were
+                parts.append(self.hand.synthesis)
         blob = json.dumps(parts, default=float)
         return f"{self.name}#{hashlib.sha1(blob.encode()).hexdigest()[:12]}"
 
@@ -167,12 +221,15 @@ def _task_name(base: str, k: int, n: int) -> str:
     return base if n == 1 else f"{base}[{k}]"
 
 
-def hand_tasks(tables: dict[str, Any], name: str | None = None) -> list[Task]:
+def hand_tasks(
+    tables: dict[str, Any], name: str | None = None, synthesis: dict[str, int] | None = None
+) -> list[Task]:
     """One hand task per load case of the problem-file tables ``tables`` (with a ``hand``).
 
     ``tables`` holds ``object``, ``load`` and ``hand`` in the problem-file format (a
     ``fingertip`` table, if any, is replaced by each design's). Names as
-    :func:`tasks_from_problem`.
+    :func:`tasks_from_problem`. ``synthesis``: the ``synthesize`` options of a task that
+    chooses its grasp per design (:attr:`HandTask.synthesis`), or None.
     """
     keep = {k: tables[k] for k in ("problem", "object", "load", "hand") if k in tables}
     blob = json.dumps(keep, sort_keys=True, default=float)
@@ -188,7 +245,12 @@ def hand_tasks(tables: dict[str, Any], name: str | None = None) -> list[Task]:
             frames=(),
             origin=_tuple3(spec.object.origin_world),
             external_wrench=tuple(float(v) for v in w),
-            hand=HandTask(blob, k, tuple(spec.hand.fingers)),
+            hand=HandTask(
+                blob,
+                k,
+                tuple(spec.hand.fingers),
+                None if synthesis is None else json.dumps(synthesis, sort_keys=True),
+            ),
         )
         for k, w in enumerate(wrenches)
     ]
