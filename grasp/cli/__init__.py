@@ -30,6 +30,7 @@ COMMANDS: tuple[str, ...] = (
     "schema",
     "simulate",
     "fidelity",
+    "synthesize",
 )
 
 #: Subcommand -> (module under grasp.cli that registers it, the help line of ``--help``).
@@ -58,6 +59,7 @@ SUMMARIES: dict[str, tuple[str, str]] = {
         "fidelity",
         "check the soft-contact model against Drake's hydroelastic contact (or MuJoCo)",
     ),
+    "synthesize": ("synthesize", "choose grasps that need the least grip force (soft contacts)"),
 }
 
 _LOG_FORMAT = "grasp: %(name)s: %(message)s"

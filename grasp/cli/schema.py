@@ -21,6 +21,7 @@ _WHAT = {
     "solution": "the output of grasp solve --json",
     "design": "the output of grasp design --json",
     "fidelity": "the output of grasp fidelity --json",
+    "synthesis": "summary.json of grasp synthesize (and its --json output)",
 }
 
 

@@ -1,7 +1,8 @@
 """The search: every start improved by a projected-gradient method, all solved in batch.
 
 Each start's variable is ``x = (p_b, θ_b, q)`` (:mod:`grasp.synthesis.kinematics`), scaled
-for the steps as ``u = (p_b / L, θ_b, q)`` with ``L`` the object's bounding radius. One
+for the steps as ``u = (p_b / L, θ_b, q_j / s_j)`` with ``L`` the object's bounding radius
+and ``s_j`` joint j's range up to 1 (rad; a prismatic joint's stroke in m). One
 iteration, for every start still moving:
 
 1. **Direction.** ``d = −P ∇_u J``: the objective's gradient (the engine's ``∂J/∂p_i``,
@@ -17,17 +18,18 @@ iteration, for every start still moving:
    engine's forces of every load case, or no worse than before) and lowers ``J``; then
    ``α`` grows, else it halves.
 
-A start stops when ``‖P ∇_u J‖ / J`` < :data:`PG_TOL` or ``α`` < :data:`ALPHA_MIN`.
+A start stops when ``‖P ∇_u J‖ / J`` < :data:`PG_TOL` or ``α`` < ``ALPHA_MIN``.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from grasp.errors import KinematicsError
+from grasp.errors import KinematicsError, PlausibilityWarning
 from grasp.grasping.problem import GraspProblem
 from grasp.hands.gravity import gravity_torques
 from grasp.hands.hand import Hand
@@ -128,8 +130,10 @@ class Search:
         self.gravity = gravity
         self.engine = engine
         L = max(hob.obj.bounding_radius, 1e-3)
-        self.D = np.concatenate([np.full(3, L), np.ones(3 + hand.nq)])
         self.lo, self.hi = hand.lower, hand.upper
+        # joints scaled by their range up to 1 (a prismatic jaw: its stroke in m)
+        span = np.where(np.isfinite(self.hi - self.lo), self.hi - self.lo, 1.0)
+        self.D = np.concatenate([np.full(3, L), np.ones(3), np.clip(span, 1e-3, 1.0)])
         self.evaluations = 0
         self.batch_calls = 0
 
@@ -205,7 +209,11 @@ class Search:
         self.batch_calls += 1
         P = np.array([e.points for e in evs])
         R = np.array([e.frames for e in evs])
-        return solve_contact_sets(self.template, P, R, gradients=True, engine=self.engine)
+        # trial points are not answers: a near-degenerate one may need a patch larger than
+        # the fingertip; the verified grasp's own solve warns if that grasp does
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", PlausibilityWarning)
+            return solve_contact_sets(self.template, P, R, gradients=True, engine=self.engine)
 
     def _rows(self, ev: StartEval) -> tuple[FloatArray, FloatArray]:
         """Equality rows (gaps) and candidate inequality rows (``row · du ≥ 0``), scaled."""
@@ -245,14 +253,14 @@ class Search:
     def approach(self, start: Start) -> StartEval:
         """From a start to the surface: damped Gauss-Newton with the base and joints free.
 
-        The residual: the gaps; each clearance under :data:`APPROACH_MARGIN` pulled to it
+        The residual: the gaps; each clearance under ``APPROACH_MARGIN`` pulled to it
         (a hinge, as in :func:`~grasp.hands.placement.place_fingertips`' first solve);
         each pad under ``PAD_MIN + 0.1`` pulled up; a weak pull to the start
-        (:data:`APPROACH_REG`). Steps capped at :data:`APPROACH_CAP` (scaled units); then
+        (``APPROACH_REG``). Steps capped at ``APPROACH_CAP`` (scaled units); then
         the strict restoration.
         """
         ev = self.evaluate(start.position, start.rpy, start.q0)
-        u0 = np.concatenate([start.position / self.D[:3], np.zeros(3), start.q0])
+        u0 = np.concatenate([start.position / self.D[:3], np.zeros(3), start.q0 / self.D[6:]])
         targets = _targets(self.hand, self.hob.obj, self.hob.fingers, ev.base_pose, start.q0)
         theta = np.zeros(3)  # rotation from the start, world axes (first order)
         for _ in range(APPROACH_ITERS):
@@ -260,7 +268,7 @@ class Search:
             low = ev.pads < PAD_MIN + 0.1
             if np.max(np.abs(ev.gaps)) <= GAP_TOL and not near.any() and not low.any():
                 break
-            u = np.concatenate([ev.position / self.D[:3], theta, ev.q])
+            u = np.concatenate([ev.position / self.D[:3], theta, ev.q / self.D[6:]])
             sep, dsep = _spread(ev)
             A = np.vstack(
                 [
@@ -461,18 +469,47 @@ def _project(g: FloatArray, W: FloatArray) -> FloatArray:
     return g - W.T @ y
 
 
+def _subsets(m: int) -> list[FloatArray]:
+    """Index arrays of the subsets of ``range(m)`` with two members or more."""
+    return [
+        np.array([i for i in range(m) if mask >> i & 1])
+        for mask in range(1, 1 << m)
+        if bin(mask).count("1") >= 2
+    ]
+
+
+_SUBSETS = {m: _subsets(m) for m in range(2, BUNDLE + 2)}
+
+
 def _least_norm(vectors: list[FloatArray]) -> FloatArray:
-    """The least-norm point of the convex hull of ``vectors`` (Frank-Wolfe, exact line steps)."""
+    """The least-norm point of the convex hull of a few ``vectors`` (exact).
+
+    Every subset's affine least-norm point (its Gram system) with non-negative weights is
+    a candidate; the shortest wins (a handful of vectors: at most 2^4 - 1 subsets).
+    """
     if len(vectors) == 1:
         return vectors[0]
     V = np.array(vectors)
-    x = V[int(np.argmin(np.einsum("ij,ij->i", V, V)))].copy()
-    for _ in range(100):
-        j = int(np.argmin(V @ x))
-        s = V[j]
-        diff = x - s
-        dd = float(diff @ diff)
-        if dd <= 1e-300 or float(x @ diff) <= 1e-14 * float(x @ x):
-            break
-        x = x - min(1.0, float(x @ diff) / dd) * diff
-    return x
+    m = V.shape[0]
+    G = V @ V.T
+    diag = np.diag(G)
+    best, best_norm = V[int(np.argmin(diag))], float(np.min(diag))
+    for idx in _SUBSETS.get(m) or _subsets(m):
+        j = idx.size
+        # min wᵀ S w s.t. Σ w = 1: [S 1; 1ᵀ 0] [w; λ] = [0; 1]
+        K = np.ones((j + 1, j + 1))
+        K[:j, :j] = G[idx[:, None], idx[None, :]]
+        K[j, j] = 0.0
+        rhs = np.zeros(j + 1)
+        rhs[j] = 1.0
+        try:
+            w = np.linalg.solve(K, rhs)[:j]
+        except np.linalg.LinAlgError:  # dependent vectors: the least-squares weights
+            w = np.linalg.lstsq(K, rhs, rcond=None)[0][:j]
+        if not np.all(np.isfinite(w)) or w.min() < -1e-12:
+            continue
+        x = np.maximum(w, 0.0) @ V[idx]
+        nx = float(x @ x)
+        if nx < best_norm:
+            best, best_norm = x, nx
+    return best
