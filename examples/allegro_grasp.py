@@ -57,6 +57,7 @@ def main(out: Path) -> int:
         mass=ball.mass,  # gravity -9.81 m/s^2 along z by default
         wrench=[0, 0, 0, 0, 0, 0.005],  # plus a 5 mN·m twist about world z
         torque_limits=hand.description.torque_limits(),  # 0.7 N·m per joint
+        friction_safety_factor=1.2,  # solved with mu/1.2: margin for a robot, as the file
         name="allegro ball, built in Python",
     )
     solution = grasp.solve(problem)

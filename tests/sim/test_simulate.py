@@ -2,6 +2,7 @@
 
 import builtins
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -20,6 +21,7 @@ PINCHES = ["pinch-torsion-power-law", "pinch-weight-torsion-power-law", "pinch-w
 def _solved(tmp_path, name, k=None):
     text = (PROBLEMS / f"{name}.toml").read_text()
     if k is not None:
+        text = re.sub(r"^friction_safety_factor\s*=.*$", "", text, flags=re.MULTILINE)
         text = text.replace(
             'objective = "min_normal_force"',
             f'objective = "min_normal_force"\nfriction_safety_factor = {k}',

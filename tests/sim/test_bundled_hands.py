@@ -1,0 +1,63 @@
+"""Every bundled hand problem holds in MuJoCo with gravity, under joint impedance control.
+
+The bundled files ask for a friction safety factor (theory §9); their answers hold at the
+commanded squeeze (scale 1) and slip when the squeeze is cut to 0.3 of it, while the same
+problem solved without the factor (the bare optimum, on the friction limit) slips at 1.
+"""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from grasp.grasping.build import build_problem
+from grasp.grasping.problem_file import read_problem_file
+from grasp.sim import SimOptions, simulate
+from grasp.solvers import solve
+
+PROBLEMS = Path(__file__).parents[2] / "problems"
+HOLDING_HANDS = ["allegro-sphere", "trifinger-cube", "panda-box"]
+
+
+def _solve_file(path):
+    spec = read_problem_file(path)
+    return spec, solve(build_problem(spec))
+
+
+def _without_safety_factor(tmp_path, name):
+    text = (PROBLEMS / f"{name}.toml").read_text(encoding="utf-8")
+    text = re.sub(r"^friction_safety_factor\s*=.*$", "", text, flags=re.MULTILINE)
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize("name", HOLDING_HANDS)
+def test_bundled_hand_holds_at_its_squeeze_and_slips_at_a_third(name):
+    spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
+    assert sol.problem.has_hand and sol.is_optimal()
+    assert spec.friction_safety_factor > 1.0  # the file asks for margin
+    assert f"friction safety factor {spec.friction_safety_factor:g}" in spec.description
+    held = simulate(spec.object, sol)
+    assert held.gravity is True
+    assert held.held, held
+    assert held.translation_mm < 0.1 and held.rotation_deg < 0.1
+    slipped = simulate(spec.object, sol, scale=0.3)
+    assert not slipped.held
+    # the object falls away: tens of millimetres at least, not a creep at the bound
+    assert slipped.translation_mm > 50.0
+
+
+@pytest.mark.parametrize("name", HOLDING_HANDS)
+def test_bundled_hand_without_its_safety_factor_slips(tmp_path, name):
+    spec, bare = _solve_file(_without_safety_factor(tmp_path, name))
+    assert spec.friction_safety_factor == 1.0 and bare.is_optimal()
+    result = simulate(spec.object, bare)
+    assert not result.held, result
+
+
+def test_gravity_off_applies_the_weight_at_the_object_and_still_holds():
+    spec, sol = _solve_file(PROBLEMS / "allegro-sphere.toml")
+    result = simulate(spec.object, sol, options=SimOptions(gravity=False))
+    assert result.gravity is False
+    assert result.held, result
