@@ -114,6 +114,17 @@ def tip_geom_names(problem: Any, options: SimOptions) -> list[list[str]]:
     return out
 
 
+def _force_range(limits: Any, v: int) -> str:
+    """The actuator's ``forcerange`` at the joint's torque limit τ_max (none: unlimited).
+
+    A joint motor cannot push more than τ_max [N·m; N] however far its target is; the
+    solve bounds the solved torques by the same limits.
+    """
+    if limits is None or not np.isfinite(limits[v]):
+        return ""
+    return f' forcelimited="true" forcerange="{-limits[v]:.10g} {limits[v]:.10g}"'
+
+
 def build_hand_scene(
     obj: Any,
     solution: Any,
@@ -166,9 +177,11 @@ def build_hand_scene(
         f"{''.join(tips.get(0, []))}{root}</body>"
     )
     K = joint_stiffness_of(problem)
+    limits = None if problem.torque_limits is None else np.asarray(problem.torque_limits)
     actuators = [
         f'<position name="{model.names[j]}" joint="{model.names[j]}" '
-        f'kp="{K[model.joints[j].idx_v]:.10g}" dampratio="{options.dampratio:.10g}"/>'
+        f'kp="{K[model.joints[j].idx_v]:.10g}" dampratio="{options.dampratio:.10g}"'
+        f"{_force_range(limits, model.joints[j].idx_v)}/>"
         for j in range(1, model.njoints)
     ]
     return mjcf(problem, options, _object_body(obj, problem, options) + hand_body, pairs, actuators)

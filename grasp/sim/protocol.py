@@ -1,0 +1,229 @@
+"""The six-direction disturbance protocol of the grasp-synthesis benchmarks (``six-axis``).
+
+DexGraspBench (used by BODex and Dexonomy) validates a grasp in MuJoCo without gravity: one
+trial per direction ±x, ±y, ±z of the world, each a force ``m · 10 m/s²`` on the object;
+a trial succeeds when the object moves less than 5 cm and turns less than 15° in 1 s.
+Contacts use elliptic cones, ``impratio`` 10, ``noslip_iterations`` 2 and a 4 ms step
+(:func:`six_axis_options`); soft fingertips get ``condim`` 6, their torsion coefficient at
+the solved normal force and the patch half-width as rolling length
+(:func:`grasp.sim.scene.contact_pair`).
+
+**One grip for the six trials**, as a robot applies it (the hand commands its joint targets
+once; on a pinch the motors push constant forces): the problem is solved with six load
+cases, the problem's own extra wrench plus each disturbance, without gravity
+(:func:`six_axis_problem`). The grip is the mean of the six solved contact wrenches, which
+balances the extra wrench (the six disturbances sum to zero), scaled up so that every
+contact pushes at least its largest normal force over the six cases (:func:`one_grip`).
+In each trial the load change is then taken up by the grasp's stiffness (joint impedance
+and contact compliance), which the solve does not model: the trials are the check.
+
+When the six-case problem has no optimal answer (e.g. one direction needs more torque
+than the joints have), the grip is formed from the directions that do solve, projected so
+that it again balances the extra wrench, and the result lists the others as ``unsolved``
+with the solver's message; all six trials still run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from grasp import _validation as check
+from grasp.sim.scene import SimOptions
+from grasp.sim.simulate import require_mujoco, run_case
+
+#: Name of the protocol in the CLI and the JSON.
+SIX_AXIS = "six-axis"
+#: Disturbance acceleration [m/s²]: the force of a trial is ``m ·`` this.
+DISTURBANCE_ACCELERATION = 10.0
+#: The trial directions, world axes, in this order.
+DIRECTIONS = ("+x", "-x", "+y", "-y", "+z", "-z")
+
+
+def six_axis_options() -> SimOptions:
+    """The benchmark's MuJoCo settings and schedule (module docstring).
+
+    0.3 s for the contacts to form (the object held still), then the disturbance at once
+    for 1 s; held within 50 mm and 15°; gravity off.
+    """
+    return SimOptions(
+        timestep=0.004,
+        impratio=10.0,
+        noslip_iterations=2,
+        condim=6,
+        gravity=False,
+        settle=0.3,
+        ramp=0.0,
+        duration=1.3,
+        held_translation_mm=50.0,
+        held_rotation_deg=15.0,
+    )
+
+
+def disturbances(mass: float) -> np.ndarray:
+    """(6, 6) wrenches [N] of the trials, ``m · 10 m/s²`` along :data:`DIRECTIONS`."""
+    mass = check.positive("mass", mass, "kg")
+    out = np.zeros((6, 6))
+    for k in range(6):
+        out[k, k // 2] = (1.0 if k % 2 == 0 else -1.0) * mass * DISTURBANCE_ACCELERATION
+    return out
+
+
+def _mass(obj: Any, options: SimOptions) -> float:
+    return float(obj.mass) if obj.mass > 0.0 else float(options.object_mass)
+
+
+def six_axis_problem(problem: Any, mass: float) -> Any:
+    """The problem with six load cases: its own extra wrench plus each disturbance.
+
+    Gravity is off (the disturbances stand for it), and so are the links' weight torques.
+    """
+    extra = np.asarray(problem.wrench, dtype=float)[0]
+    return dataclasses.replace(
+        problem,
+        wrench=extra + disturbances(mass),
+        gravity=(0.0, 0.0, 0.0),
+        joint_torque_offset=None,
+    )
+
+
+def _balance(problem: Any, grip: np.ndarray, extra: np.ndarray) -> np.ndarray:
+    """``grip`` moved by the least change (2-norm) that makes it balance ``extra``."""
+    G = np.hstack([problem.contact_map(i) for i in range(problem.n_contacts)])
+    residual = G @ grip.reshape(-1) + extra
+    return grip - (np.linalg.pinv(G) @ residual).reshape(grip.shape)
+
+
+def one_grip(problem: Any, wrenches: np.ndarray, extra: Any) -> tuple[np.ndarray, float]:
+    """The grip (k, 6) from solved cases' local wrenches (n, k, 6), and its scale.
+
+    The mean over the cases, balanced against the extra wrench ``extra`` (6,) [N, N·m]
+    (world, about the origin; the problem's own load without the disturbances), times the
+    smallest factor ``s ≥ 1`` that gives every contact at least its largest solved normal
+    force (module docstring).
+    """
+    W = np.asarray(wrenches, dtype=float)
+    mean = _balance(problem, W.mean(axis=0), np.asarray(extra, dtype=float))
+    need = W[:, :, 2].max(axis=0)
+    fz = mean[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = np.where(fz > 0.0, need / fz, np.inf)
+    s = float(max(1.0, np.max(ratios)))
+    if not np.isfinite(s):
+        s = 1.0  # a contact that the mean leaves unloaded: keep the mean
+    return s * mean, s
+
+
+@dataclass(frozen=True)
+class ProtocolResult:
+    """Outcome of :func:`six_axis`.
+
+    Attributes:
+        protocol: ``"six-axis"``.
+        success_rate: Held trials over all trials (0 to 1).
+        trials: Per direction ``{"direction", "held", "translation_mm", "rotation_deg"}``.
+        grip: How the grip was solved: ``status`` (of the six-case solve), ``scale``
+            (the factor on the mean wrenches), ``normal_forces`` [N], ``unsolved``
+            (directions without an optimal answer, with the solver's message).
+        scale: Factor S on the grip (the commanded squeeze).
+        options: The MuJoCo options and schedule used.
+        notes: What the scene does not model.
+    """
+
+    protocol: str
+    success_rate: float
+    trials: tuple[dict[str, Any], ...]
+    grip: dict[str, Any]
+    scale: float
+    options: dict[str, Any]
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def held(self) -> bool:
+        """Every trial held."""
+        return bool(self.trials) and all(t["held"] for t in self.trials)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready record."""
+        return {
+            "protocol": self.protocol,
+            "held": self.held,
+            "success_rate": self.success_rate,
+            "trials": list(self.trials),
+            "grip": self.grip,
+            "scale": self.scale,
+            "gravity": False,
+            "mujoco": self.options,
+            "notes": list(self.notes),
+        }
+
+
+def _solve_grip(problem6: Any, extra: Any) -> tuple[Any, np.ndarray | None, dict[str, Any]]:
+    """Solve the six cases together, else one by one; the solution used and the grip."""
+    from grasp.solvers import solve
+
+    sol = solve(problem6)
+    if sol.found:
+        grip, s = one_grip(problem6, sol.wrenches_local, extra)
+        return sol, grip, {"status": sol.status, "scale": s, "unsolved": []}
+    solved, unsolved, ref = [], [], None
+    for k, name in enumerate(DIRECTIONS):
+        one = solve(dataclasses.replace(problem6, wrench=problem6.wrench[k]))
+        if one.found:
+            solved.append(one.wrenches_local[0])
+            ref = one if ref is None else ref
+        else:
+            unsolved.append({"direction": name, "status": one.status, "message": one.message})
+    info: dict[str, Any] = {"status": sol.status, "message": sol.message, "unsolved": unsolved}
+    if not solved:
+        return sol, None, {**info, "scale": None}
+    grip, s = one_grip(problem6, np.array(solved), extra)
+    return ref, grip, {**info, "scale": s}
+
+
+def six_axis(
+    obj: Any, problem: Any, *, scale: float = 1.0, options: SimOptions | None = None
+) -> ProtocolResult:
+    """Run the six-direction protocol on a problem (module docstring).
+
+    Args:
+        obj: The grasped object (:class:`~grasp.geometry.objects.GraspObject`).
+        problem: The built :class:`~grasp.grasping.problem.GraspProblem` (its load is
+            replaced by the protocol's).
+        scale: Factor S > 0 on the grip.
+        options: MuJoCo settings; default :func:`six_axis_options`.
+
+    Raises:
+        MissingDependencyError: MuJoCo is not installed (``pip install 'grasp[sim]'``).
+        ValidationError: S is not a number > 0.
+    """
+    from grasp.sim.simulate import _notes
+
+    require_mujoco()
+    scale = check.positive("scale", scale)
+    options = options or six_axis_options()
+    mass = _mass(obj, options)
+    problem6 = six_axis_problem(problem, mass)
+    extra = np.asarray(problem.wrench, dtype=float)[0]
+    sol, grip, info = _solve_grip(problem6, extra)
+    trials: list[dict[str, Any]] = []
+    if grip is not None:
+        info["normal_forces"] = [float(f) for f in scale * grip[:, 2]]
+        for k, d in enumerate(disturbances(mass)):
+            r = run_case(obj, sol, 0, scale, options, grip=grip, load=extra + d)
+            trials.append({"direction": DIRECTIONS[k], **r})
+    else:
+        info["normal_forces"] = None
+    rate = sum(t["held"] for t in trials) / len(DIRECTIONS)
+    return ProtocolResult(
+        protocol=SIX_AXIS,
+        success_rate=float(rate),
+        trials=tuple(trials),
+        grip=info,
+        scale=scale,
+        options=options.mujoco_options(),
+        notes=_notes(problem, options),
+    )

@@ -1,0 +1,93 @@
+"""The six-direction disturbance protocol (DexGraspBench's, theory §11) on a bundled hand."""
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from grasp.grasping.build import build_problem
+from grasp.grasping.problem_file import read_problem_file
+from grasp.sim import build_scene, six_axis, six_axis_options
+from grasp.sim.protocol import DIRECTIONS, disturbances, one_grip, six_axis_problem
+from grasp.solvers import solve
+
+PROBLEMS = Path(__file__).parents[2] / "problems"
+
+
+@pytest.fixture(scope="module")
+def allegro():
+    spec = read_problem_file(PROBLEMS / "allegro-sphere.toml")
+    return spec, build_problem(spec)
+
+
+def test_disturbances_are_m_times_10_along_each_axis():
+    D = disturbances(0.25)
+    assert D.shape == (6, 6)
+    np.testing.assert_allclose(np.abs(D[:, :3]).sum(axis=1), 2.5)  # one axis each, m·10 N
+    np.testing.assert_allclose(D.sum(axis=0), 0.0)  # ± pairs: they cancel
+    np.testing.assert_allclose(D[:, 3:], 0.0)
+
+
+def test_one_grip_balances_the_extra_wrench_and_covers_every_case(allegro):
+    _, problem = allegro
+    p6 = six_axis_problem(problem, 0.1)
+    assert p6.n_cases == 6 and not np.any(p6.gravity)
+    sol = solve(p6)
+    assert sol.is_optimal()
+    extra = problem.wrench[0]
+    grip, s = one_grip(p6, sol.wrenches_local, extra)
+    G = np.hstack([p6.contact_map(i) for i in range(p6.n_contacts)])
+    # the unscaled mean is balanced: the scaled grip pushes s times the extra wrench
+    np.testing.assert_allclose(G @ (grip / s).reshape(-1) + extra, 0.0, atol=1e-9)
+    assert s >= 1.0
+    assert np.all(grip[:, 2] >= sol.wrenches_local[:, :, 2].max(axis=0) - 1e-12)
+
+
+def test_six_axis_holds_the_allegro_ball_in_every_direction(allegro):
+    spec, problem = allegro
+    result = six_axis(spec.object, problem)
+    d = result.to_dict()
+    assert d["protocol"] == "six-axis" and d["gravity"] is False
+    assert [t["direction"] for t in d["trials"]] == list(DIRECTIONS)
+    assert d["grip"]["status"] == "optimal" and d["grip"]["unsolved"] == []
+    assert d["success_rate"] == 1.0 and d["held"] is True
+    for t in d["trials"]:
+        # the benchmark's bounds are 50 mm and 15 deg; the impedance grasp moves < 1 mm
+        assert t["translation_mm"] < 1.0 and t["rotation_deg"] < 1.0, t
+    m = d["mujoco"]
+    assert (m["timestep"], m["impratio"], m["noslip_iterations"], m["condim"]) == (
+        0.004,
+        10.0,
+        2,
+        6,
+    )
+    # a quarter of the grip lets the ball go in at least one direction
+    weak = six_axis(spec.object, problem, scale=0.25)
+    assert weak.success_rate < 1.0
+    assert any(t["translation_mm"] > 50.0 for t in weak.trials if not t["held"])
+
+
+def test_six_axis_scene_has_condim_6_and_rolling_at_the_patch(allegro):
+    spec, problem = allegro
+    sol = solve(six_axis_problem(problem, 0.1))
+    opts = six_axis_options()
+    model = mujoco.MjModel.from_xml_string(build_scene(spec.object, sol, options=opts))
+    assert model.opt.timestep == 0.004 and model.opt.impratio == 10.0
+    assert model.opt.noslip_iterations == 2 and not np.any(model.opt.gravity)
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    pair_of = {model.geom(model.pair_geom2[k]).name: k for k in range(model.npair)}
+    for i, c in enumerate(sol.problem.contacts):
+        fz = sol.wrenches_local[0, i, 2]
+        k = pair_of[f"tip{i}"]
+        assert model.pair_dim[k] == 6
+        # the nominal friction (the real world's), the torsion arm e(f_z) of the solved patch
+        assert model.pair_friction[k, 0] == pytest.approx(c.friction)
+        assert model.pair_friction[k, 2] == pytest.approx(
+            c.friction * c.wrench_model.torsion_arm(fz), rel=1e-9
+        )
+        assert model.pair_friction[k, 3] == pytest.approx(c.wrench_model.half_width(fz))
+    # the joint motors saturate at the hand's torque limits
+    limits = np.asarray(sol.problem.torque_limits)
+    assert np.all(model.actuator_forcelimited == 1)
+    np.testing.assert_allclose(np.sort(model.actuator_forcerange[:, 1]), np.sort(limits))
