@@ -1,9 +1,10 @@
-"""``grasp simulate FILE``: solve a problem file, then check the answer in MuJoCo."""
+"""``grasp simulate PROBLEM|DIR``: solve problem files, then check the answers in MuJoCo."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -19,47 +20,92 @@ def register(sub: Any) -> None:
         description=(
             "Solve the problem, build a MuJoCo scene of the object and the fingertips "
             "(pinches and tripods: fingertips on slide joints pushed with the solved normal "
-            "forces; hands: the hand with feed-forward joint torques and a weak PD about the "
-            "solved q), apply the load for about 2 s and report whether the object is held. "
-            "Needs the sim extra: pip install 'grasp[sim]'. Exit code 0 when held, 1 when it "
-            "slips or the problem has no optimal answer, 2 on bad input."
+            "forces; hands: the hand under joint impedance control, each joint a position "
+            "actuator of the joint stiffness at its target q + K^-1 tau), apply the load "
+            "with gravity on and report whether the object is held. --protocol six-axis "
+            "runs the benchmarks' six disturbance trials instead. Given a folder, simulate "
+            "every problem file in it. Needs the sim extra: pip install 'grasp[sim]'. Exit "
+            "code 0 when held, 1 when it slips or the problem has no optimal answer, 2 on "
+            "bad input."
         ),
         epilog="Units: translation in mm, rotation in degrees. A min_normal_force optimum "
-        "holds at --scale 1 and slips just below: add [problem] friction_safety_factor "
-        "for margin.",
+        "holds at --scale 1 only with margin: add [problem] friction_safety_factor (the "
+        "bundled hand problems ask for 1.2).",
     )
-    p.add_argument("file", type=Path, help="problem file (TOML)")
+    p.add_argument(
+        "problem",
+        metavar="PROBLEM|DIR",
+        help="problem file (TOML), name of a bundled problem (grasp solve --list), or a "
+        "folder: every *.toml in it",
+    )
     p.add_argument(
         "--scale",
         type=float,
         default=1.0,
         metavar="S",
-        help="factor on the solved normal forces (and joint torques); default 1",
+        help="factor on the commanded squeeze (solved normal forces, or joint torques); default 1",
+    )
+    p.add_argument(
+        "--protocol",
+        choices=("load", "six-axis"),
+        default="load",
+        help="load: the problem's own load (default); six-axis: one grip against m*10 N "
+        "along +-x, +-y, +-z in turn, no gravity (DexGraspBench)",
     )
     p.add_argument(
         "--threshold",
         action="store_true",
-        help="also bisect the smallest scale that holds (between 0.8 and 1.25)",
+        help="also bisect the smallest scale that holds (between 0.8 and 1.25; one file, "
+        "protocol load)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
-    p.add_argument("--save-xml", type=Path, metavar="OUT.xml", help="write the MJCF scene")
+    p.add_argument(
+        "--save-xml", type=Path, metavar="OUT.xml", help="write the MJCF scene (one file)"
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="with a folder: worker processes (default: the number of CPUs)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        metavar="SUMMARY.json",
+        help="with a folder: write the JSON summary there, updated as each problem finishes",
+    )
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Solve, simulate, report."""
+    """Solve, simulate, report (one problem, or every problem of a folder)."""
     from grasp import _validation as check
-    from grasp.sim import SimOptions, build_scene, require_mujoco, simulate, threshold
+    from grasp.sim import require_mujoco
 
     require_mujoco()  # a clear message before any solving when the extra is missing
     scale = check.positive("--scale", args.scale)
+    if Path(args.problem).is_dir():
+        return _run_folder(args, scale)
+    if args.jobs is not None or args.out is not None:
+        raise ProblemFileError("--jobs and --out need a folder", path=args.problem)
     if args.save_xml is not None and not args.save_xml.parent.exists():
         raise ProblemFileError("the output folder does not exist", path=args.save_xml)
+    from grasp.cli.solve import problem_path
+
+    path = problem_path(args.problem)
+    if args.protocol == "six-axis":
+        return _run_six_axis(args, path, scale)
+    return _run_load(args, path, scale)
+
+
+def _run_load(args: argparse.Namespace, path: Path, scale: float) -> int:
     from grasp.grasping.build import build_problem
     from grasp.grasping.problem_file import read_problem_file
+    from grasp.sim import SimOptions, build_scene, simulate, threshold
     from grasp.solvers import solve
 
-    spec = read_problem_file(args.file)
+    spec = read_problem_file(path)
     solution = solve(build_problem(spec))
     record: dict[str, Any] = {"problem": spec.name, "status": solution.status}
     if not solution.found:
@@ -73,6 +119,7 @@ def run(args: argparse.Namespace) -> int:
         )
     result = simulate(spec.object, solution, scale=scale, options=options)
     record.update(result.to_dict())
+    record["protocol"] = "load"
     record["holding_margin"] = solution.to_dict()["holding_margin"]
     if args.threshold:
         record["threshold"] = threshold(spec.object, solution, options=options)
@@ -80,6 +127,147 @@ def run(args: argparse.Namespace) -> int:
     if args.save_xml is not None:
         print(f"wrote {args.save_xml}", file=sys.stderr if args.json else sys.stdout)
     return 0 if result.held else 1
+
+
+def _run_six_axis(args: argparse.Namespace, path: Path, scale: float) -> int:
+    from grasp.errors import ValidationError
+    from grasp.grasping.build import build_problem
+    from grasp.grasping.problem_file import read_problem_file
+    from grasp.sim import six_axis
+
+    if args.threshold:
+        raise ValidationError("--threshold", "with --protocol six-axis", "--protocol load")
+    spec = read_problem_file(path)
+    result = six_axis(
+        spec.object, build_problem(spec), scale=scale, keep_scene=args.save_xml is not None
+    )
+    record: dict[str, Any] = {"problem": spec.name, "status": result.grip["status"]}
+    record.update(result.to_dict())
+    if args.save_xml is not None and result.scene is not None:
+        args.save_xml.write_text(result.scene, encoding="utf-8")
+    _print_six_axis(args, record)
+    if args.save_xml is not None and result.scene is not None:
+        print(f"wrote {args.save_xml}", file=sys.stderr if args.json else sys.stdout)
+    return 0 if result.held else 1
+
+
+def _run_folder(args: argparse.Namespace, scale: float) -> int:
+    from grasp.errors import ValidationError
+    from grasp.sim.batch import problem_files, run_folder, summary
+
+    if args.threshold or args.save_xml is not None:
+        raise ValidationError("--threshold/--save-xml", "with a folder", "one problem file")
+    files = problem_files(args.problem)
+    jobs = (os.cpu_count() or 1) if args.jobs is None else int(args.jobs)
+    if jobs < 1:
+        raise ValidationError("--jobs", args.jobs, "an integer >= 1")
+    if args.out is not None:
+        if not Path(args.out).parent.exists():
+            raise ProblemFileError("the output folder does not exist", path=args.out)
+    records: list[dict[str, Any]] = []
+    bar = _progress(len(files))
+    if not args.json:
+        print(_ROW.format("problem", "status", "held", "trials", "moved mm", "turned deg"))
+        print("-" * 78)
+    for record in run_folder(files, args.protocol, scale, jobs):
+        records.append(record)
+        if not args.json:
+            if bar is not None:
+                bar.clear()
+            print(_row(record), flush=True)
+        if bar is not None:
+            bar.update(1)
+        if args.out is not None:
+            _write_json(args.out, summary(args.problem, args.protocol, scale, records))
+    if bar is not None:
+        bar.close()
+    result = summary(args.problem, args.protocol, scale, records)
+    if args.json:
+        json.dump(result, sys.stdout, indent=2, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        _print_folder_summary(result)
+    return 0 if result["held"] == result["problems"] else 1
+
+
+_ROW = "{:<34} {:<11} {:<5} {:>6} {:>9} {:>10}"
+
+
+def _row(r: dict[str, Any]) -> str:
+    status = "error" if "error" in r else str(r.get("status", "-"))
+    trials = "-"
+    if "trials" in r:
+        trials = f"{sum(t['held'] for t in r['trials'])}/6"
+    moved = "-" if r.get("translation_mm") is None else f"{r['translation_mm']:.3g}"
+    turned = "-" if r.get("rotation_deg") is None else f"{r['rotation_deg']:.3g}"
+    return _ROW.format(
+        r["problem"][:34], status[:11], "yes" if r.get("held") else "NO", trials, moved, turned
+    )
+
+
+def _print_folder_summary(s: dict[str, Any]) -> None:
+    rate = "-" if s["success_rate"] is None else f"{100.0 * s['success_rate']:.1f} %"
+    unit = "of the trials" if s["protocol"] == "six-axis" else "of the problems"
+    print(f"\nheld      {s['held']} of {s['problems']} problems; success rate {rate} {unit}")
+    for f in s["failures"]:
+        if "error" in f:
+            print(f"failed    {f['problem']}: {f['error']}")
+        elif "direction" in f or "case" in f:
+            where = f"direction {f['direction']}" if "direction" in f else f"case {f['case']}"
+            print(
+                f"slips     {f['problem']}, {where}: {f['translation_mm']:.3g} mm, "
+                f"{f['rotation_deg']:.3g} deg"
+            )
+        else:
+            print(f"no answer {f['problem']}: {f.get('status')} {f.get('message') or ''}")
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    """Write ``data`` to ``path`` whole or not at all (a reader never sees half a file)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _progress(total: int) -> Any:
+    """A tqdm bar on stderr when stderr is a terminal, else None."""
+    if not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="problem", file=sys.stderr, leave=False)
+
+
+def _print_six_axis(args: argparse.Namespace, record: dict[str, Any]) -> None:
+    if args.json:
+        json.dump(record, sys.stdout, indent=2, allow_nan=False)
+        sys.stdout.write("\n")
+        return
+    m, g = record["mujoco"], record["grip"]
+    lines = [
+        f"problem   {record['problem']}",
+        f"protocol  six-axis: a force of m x 10 m/s^2 along each of +-x, +-y, +-z for "
+        f"{m['duration'] - m['settle']:g} s, no gravity",
+        f"grip      {g['status']}, one grip for the six trials"
+        + ("" if g.get("scale") is None else f" (mean of the six cases x {g['scale']:.3g})")
+        + f", scale {record['scale']:g}",
+    ]
+    for u in g.get("unsolved", []):
+        lines.append(f"unsolved  {u['direction']}: {u['status']}: {u['message']}")
+    for t in record["trials"]:
+        lines.append(
+            f"  {t['direction']}  {'held ' if t['held'] else 'slips'}  "
+            f"{t['translation_mm']:.3g} mm, {t['rotation_deg']:.3g} deg"
+        )
+    n = sum(t["held"] for t in record["trials"])
+    lines += [
+        f"success   {n}/6 (held: < {m['held_translation_mm']:g} mm and "
+        f"< {m['held_rotation_deg']:g} deg)",
+        f"mujoco    timestep {m['timestep']:g} s, cone elliptic, condim {m['condim']}, "
+        f"impratio {m['impratio']:g}, noslip_iterations {m['noslip_iterations']}",
+    ]
+    lines += [f"note      {n_}" for n_ in record["notes"]]
+    print("\n".join(lines))
 
 
 def _print(args: argparse.Namespace, record: dict[str, Any]) -> None:
@@ -94,7 +282,8 @@ def _print(args: argparse.Namespace, record: dict[str, Any]) -> None:
         return
     m = record["mujoco"]
     lines += [
-        f"scale     {record['scale']:g} x the solved normal forces",
+        f"scale     {record['scale']:g} x the commanded squeeze",
+        f"gravity   {'on' if record['gravity'] else 'off (the weight is applied at the object)'}",
         f"held      {'yes' if record['held'] else 'NO: the object slips'}",
         f"moved     {record['translation_mm']:.3g} mm, {record['rotation_deg']:.3g} deg "
         f"(held: <= {m['held_translation_mm']:g} mm and <= {m['held_rotation_deg']:g} deg)",
@@ -115,7 +304,8 @@ def _print(args: argparse.Namespace, record: dict[str, Any]) -> None:
     )
     lines.append(
         f"mujoco    timestep {m['timestep']:g} s, {m['duration']:g} s, cone elliptic, "
-        f"condim 4, impratio {m['impratio']:g}, noslip_iterations {m['noslip_iterations']}"
+        f"condim {m['condim']}, impratio {m['impratio']:g}, "
+        f"noslip_iterations {m['noslip_iterations']}"
     )
     lines += [f"note      {n}" for n in record["notes"]]
     print("\n".join(lines))

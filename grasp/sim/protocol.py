@@ -131,6 +131,8 @@ class ProtocolResult:
         scale: Factor S on the grip (the commanded squeeze).
         options: The MuJoCo options and schedule used.
         notes: What the scene does not model.
+        scene: The MJCF of the trials' scene (the disturbance is applied at run time),
+            when asked for (``keep_scene``); not in :meth:`to_dict`.
     """
 
     protocol: str
@@ -140,6 +142,7 @@ class ProtocolResult:
     scale: float
     options: dict[str, Any]
     notes: tuple[str, ...] = field(default=())
+    scene: str | None = field(default=None, repr=False, compare=False)
 
     @property
     def held(self) -> bool:
@@ -185,7 +188,12 @@ def _solve_grip(problem6: Any, extra: Any) -> tuple[Any, np.ndarray | None, dict
 
 
 def six_axis(
-    obj: Any, problem: Any, *, scale: float = 1.0, options: SimOptions | None = None
+    obj: Any,
+    problem: Any,
+    *,
+    scale: float = 1.0,
+    options: SimOptions | None = None,
+    keep_scene: bool = False,
 ) -> ProtocolResult:
     """Run the six-direction protocol on a problem (module docstring).
 
@@ -195,11 +203,13 @@ def six_axis(
             replaced by the protocol's).
         scale: Factor S > 0 on the grip.
         options: MuJoCo settings; default :func:`six_axis_options`.
+        keep_scene: Also return the scene's MJCF (:attr:`ProtocolResult.scene`).
 
     Raises:
         MissingDependencyError: MuJoCo is not installed (``pip install 'grasp[sim]'``).
         ValidationError: S is not a number > 0.
     """
+    from grasp.sim.scene import build_scene
     from grasp.sim.simulate import _notes
 
     require_mujoco()
@@ -210,6 +220,9 @@ def six_axis(
     extra = np.asarray(problem.wrench, dtype=float)[0]
     sol, grip, info = _solve_grip(problem6, extra)
     trials: list[dict[str, Any]] = []
+    scene = None
+    if grip is not None and keep_scene:
+        scene = build_scene(obj, sol, scale=scale, options=options, grip=grip)
     if grip is not None:
         info["normal_forces"] = [float(f) for f in scale * grip[:, 2]]
         for k, d in enumerate(disturbances(mass)):
@@ -226,4 +239,5 @@ def six_axis(
         scale=scale,
         options=options.mujoco_options(),
         notes=_notes(problem, options),
+        scene=scene,
     )

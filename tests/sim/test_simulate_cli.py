@@ -1,0 +1,104 @@
+"""``grasp simulate`` on bundled names, with the six-axis protocol, and on a folder."""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from grasp.cli import main
+
+PROBLEMS = Path(__file__).parents[2] / "problems"
+
+
+def _folder_of_two(tmp_path):
+    """panda-box as bundled (holds) and without its safety factor (slips at scale 1)."""
+    folder = tmp_path / "grasps"
+    folder.mkdir()
+    text = (PROBLEMS / "panda-box.toml").read_text(encoding="utf-8")
+    (folder / "panda-box.toml").write_text(text, encoding="utf-8")
+    bare = re.sub(r"^friction_safety_factor\s*=.*$", "", text, flags=re.MULTILINE)
+    bare = bare.replace('name = "panda-box"', 'name = "panda-box-bare"', 1)
+    (folder / "panda-box-bare.toml").write_text(bare, encoding="utf-8")
+    (folder / "notes.txt").write_text("not a problem file", encoding="utf-8")
+    return folder
+
+
+@pytest.mark.slow  # two spawned worker processes start from a clean interpreter: ~30 s
+def test_folder_of_two_writes_the_table_and_the_summary(tmp_path, capsys):
+    folder = _folder_of_two(tmp_path)
+    out = tmp_path / "summary.json"
+    code = main(["simulate", str(folder), "--jobs", "2", "--out", str(out)])
+    assert code == 1  # one of the two slips
+    text = capsys.readouterr().out
+    rows = [line.split() for line in text.splitlines() if line.startswith("panda-box")]
+    assert sorted((r[0], r[2]) for r in rows) == [("panda-box", "yes"), ("panda-box-bare", "NO")]
+    assert "held      1 of 2 problems; success rate 50.0 %" in text
+    assert re.search(r"slips     panda-box-bare, case 0: [\d.e+]+ mm", text)
+    d = json.loads(out.read_text(encoding="utf-8"))
+    assert d["problems"] == 2 and d["held"] == 1 and d["success_rate"] == 0.5
+    assert [r["problem"] for r in d["results"]] == ["panda-box-bare", "panda-box"]  # by file
+    (failure,) = d["failures"]
+    assert failure["problem"] == "panda-box-bare" and failure["case"] == 0
+    # how far it went: past a held bound (1 mm, 1 deg)
+    assert failure["translation_mm"] > 1.0 or failure["rotation_deg"] > 1.0
+    assert not (tmp_path / "summary.json.tmp").exists()
+
+
+def test_folder_json_matches_the_records_of_single_runs(tmp_path, capsys):
+    folder = _folder_of_two(tmp_path)
+    assert main(["simulate", str(folder), "--jobs", "1", "--json"]) == 1
+    d = json.loads(capsys.readouterr().out)
+    for r in d["results"]:
+        assert main(["simulate", r["file"], "--json"]) == (0 if r["held"] else 1)
+        single = json.loads(capsys.readouterr().out)
+        assert single["held"] == r["held"]
+        # the same solve and scene: the same motion to round-off
+        assert single["translation_mm"] == pytest.approx(r["translation_mm"], rel=1e-6, abs=1e-9)
+
+
+def test_simulate_takes_a_bundled_name_from_any_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "panda-box", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["problem"] == "panda-box" and d["held"] is True and d["protocol"] == "load"
+    assert main(["simulate", "panda-bx"]) == 2
+    err = capsys.readouterr().err
+    assert "not the name of a bundled problem" in err and "panda-box" in err
+
+
+def test_cli_six_axis_json(tmp_path, capsys):
+    xml = tmp_path / "six.xml"
+    code = main(
+        ["simulate", "panda-box", "--protocol", "six-axis", "--json", "--save-xml", str(xml)]
+    )
+    d = json.loads(capsys.readouterr().out)
+    assert code == (0 if d["held"] else 1)
+    assert d["protocol"] == "six-axis" and d["gravity"] is False
+    assert d["success_rate"] == pytest.approx(sum(t["held"] for t in d["trials"]) / 6)
+    assert d["success_rate"] == 1.0  # the target on a bundled hand
+    for t in d["trials"]:
+        assert set(t) == {"direction", "held", "translation_mm", "rotation_deg"}
+    assert 'condim="6"' in xml.read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--protocol", "six-axis", "--threshold"],
+        ["--jobs", "2"],
+    ],
+)
+def test_cli_rejects_options_that_do_not_fit(capsys, argv):
+    assert main(["simulate", "pinch-weight-point", *argv]) == 2
+    assert "error" in capsys.readouterr().err
+
+
+def test_cli_folder_errors(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["simulate", str(empty)]) == 2
+    assert "no problem files" in capsys.readouterr().err
+    folder = _folder_of_two(tmp_path)
+    assert main(["simulate", str(folder), "--jobs", "0"]) == 2
+    assert "--jobs" in capsys.readouterr().err
