@@ -53,6 +53,12 @@ def register(sub: Any) -> None:
         "along +-x, +-y, +-z in turn, no gravity (DexGraspBench)",
     )
     p.add_argument(
+        "--no-gravity",
+        action="store_true",
+        help="protocol load: MuJoCo's gravity off, the whole load (weight included) applied "
+        "at the object",
+    )
+    p.add_argument(
         "--threshold",
         action="store_true",
         help="also bisect the smallest scale that holds (between 0.8 and 1.25; one file, "
@@ -112,7 +118,7 @@ def _run_load(args: argparse.Namespace, path: Path, scale: float) -> int:
         record["message"] = solution.message
         _print(args, record)
         return 1
-    options = SimOptions()
+    options = SimOptions(gravity=not args.no_gravity)
     if args.save_xml is not None:
         args.save_xml.write_text(
             build_scene(spec.object, solution, scale=scale, options=options), encoding="utf-8"
@@ -169,7 +175,7 @@ def _run_folder(args: argparse.Namespace, scale: float) -> int:
     if not args.json:
         print(_ROW.format("problem", "status", "held", "trials", "moved mm", "turned deg"))
         print("-" * 78)
-    for record in run_folder(files, args.protocol, scale, jobs):
+    for record in run_folder(files, args.protocol, scale, jobs, gravity=not args.no_gravity):
         records.append(record)
         if not args.json:
             if bar is not None:

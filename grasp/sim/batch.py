@@ -33,8 +33,12 @@ def problem_files(folder: str | Path) -> list[Path]:
     return files
 
 
-def simulate_file(path: str | Path, protocol: str = "load", scale: float = 1.0) -> dict[str, Any]:
+def simulate_file(
+    path: str | Path, protocol: str = "load", scale: float = 1.0, gravity: bool = True
+) -> dict[str, Any]:
     """Read, solve and simulate one problem file; a JSON-ready record, never raises.
+
+    ``gravity`` False (protocol ``load``): the whole load applied at the object.
 
     Keys: ``problem``, ``file``, ``status`` (of the solve), ``held``, ``translation_mm``,
     ``rotation_deg`` (the worst over cases or trials), and the protocol's own result
@@ -44,6 +48,7 @@ def simulate_file(path: str | Path, protocol: str = "load", scale: float = 1.0) 
     from grasp.grasping.build import build_problem
     from grasp.grasping.problem_file import read_problem_file
     from grasp.sim.protocol import six_axis
+    from grasp.sim.scene import SimOptions
     from grasp.sim.simulate import simulate
     from grasp.solvers import solve
 
@@ -70,7 +75,7 @@ def simulate_file(path: str | Path, protocol: str = "load", scale: float = 1.0) 
         if not solution.found:
             record.update(held=False, message=solution.message)
             return record
-        r = simulate(spec.object, solution, scale=scale)
+        r = simulate(spec.object, solution, scale=scale, options=SimOptions(gravity=gravity))
         record.update(
             held=r.held,
             translation_mm=r.translation_mm,
@@ -83,7 +88,11 @@ def simulate_file(path: str | Path, protocol: str = "load", scale: float = 1.0) 
 
 
 def run_folder(
-    files: Sequence[Path], protocol: str = "load", scale: float = 1.0, jobs: int = 1
+    files: Sequence[Path],
+    protocol: str = "load",
+    scale: float = 1.0,
+    jobs: int = 1,
+    gravity: bool = True,
 ) -> Iterator[dict[str, Any]]:
     """The records of :func:`simulate_file`, in the order they finish.
 
@@ -93,11 +102,11 @@ def run_folder(
         raise ValueError(protocol)
     if jobs <= 1 or len(files) <= 1:
         for path in files:
-            yield simulate_file(path, protocol, scale)
+            yield simulate_file(path, protocol, scale, gravity)
         return
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=min(jobs, len(files)), mp_context=ctx) as pool:
-        futures = [pool.submit(simulate_file, str(p), protocol, scale) for p in files]
+        futures = [pool.submit(simulate_file, str(p), protocol, scale, gravity) for p in files]
         try:
             for fut in as_completed(futures):
                 yield fut.result()

@@ -102,3 +102,12 @@ def test_cli_folder_errors(tmp_path, capsys):
     folder = _folder_of_two(tmp_path)
     assert main(["simulate", str(folder), "--jobs", "0"]) == 2
     assert "--jobs" in capsys.readouterr().err
+
+
+def test_cli_no_gravity_applies_the_weight_at_the_object(capsys):
+    assert main(["simulate", "allegro-sphere", "--json", "--no-gravity"]) == 0
+    off = json.loads(capsys.readouterr().out)
+    assert off["gravity"] is False and off["mujoco"]["gravity"] is False and off["held"]
+    assert main(["simulate", "allegro-sphere", "--json"]) == 0
+    on = json.loads(capsys.readouterr().out)
+    assert on["gravity"] is True and on["held"]
