@@ -117,6 +117,22 @@ def mounted_hand(spec: ProblemSpec):
     return hand
 
 
+def _line_lift_offs(hand, kin, obj, base) -> list[float | None]:
+    from grasp.hands.edges import line_lift_off
+
+    hand.forward(kin.q)
+    out: list[float | None] = []
+    for c in kin.contacts:
+        tip = hand.tip(c.finger)
+        if tip.shape != "hemicylinder":
+            out.append(None)
+            continue
+        pose = hand.tip_pose_world(c.finger, base)
+        centre = pose.act(np.asarray(tip.offset, dtype=float))
+        out.append(line_lift_off(obj, centre, pose.rotation @ tip.axis, 0.5 * tip.length))
+    return out
+
+
 def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
     from grasp.hands.hand import as_pose
     from grasp.hands.kinematics import contact_kinematics
@@ -181,6 +197,9 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         # fingertip centre [m, world]
         "tip_links": [hand.description.tip_frame(c.finger) for c in kin.contacts],
         "tip_centres": [np.asarray(c.tip_centre_world, dtype=float).tolist() for c in kin.contacts],
+        # per contact, hemicylinders only: how far the ends of the tip's axis stand off the
+        # object beyond its middle [m] (grasp.hands.edges.line_lift_off; None: a hemisphere)
+        "line_lift_offs": _line_lift_offs(hand, kin, spec.object, base),
     }
     # the limits apply to the sum τ_contact + τ_gravity (GraspProblem.torque_bounds)
     return contacts, hardware, tau_g if hs.gravity_torques else None, info

@@ -72,3 +72,47 @@ def edge_warnings(
                 "hold there (move the contact away from the edge, e.g. give [hand] q)"
             )
     return out
+
+
+def line_lift_off(
+    obj: Any, centre_world: ArrayLike, axis_world: ArrayLike, half_length: float
+) -> float:
+    """How much farther [m] the ends of a hemicylinder's axis are from the object than its middle.
+
+    ``max(d(c ± b u)) − d(c)`` with ``d`` the object's signed distance, ``c`` the middle of
+    the axis, ``u`` its direction and ``b`` the half-length: 0 for a line contact (the axis
+    parallel to a face, or along a cylinder's length), growing with the angle between the
+    axis and the surface's straight line (``≈ b² sin²θ / (2 (r + R))`` on a cylinder of
+    radius r crossed at θ by a tip of radius R).
+    """
+    c = np.asarray(centre_world, dtype=float).reshape(3)
+    u = np.asarray(axis_world, dtype=float).reshape(3)
+    u = u / np.linalg.norm(u)
+    ends = np.atleast_1d(obj.signed_distance(np.array([c + half_length * u, c - half_length * u])))
+    return float(max(float(np.max(ends)) - float(obj.signed_distance(c)), 0.0))
+
+
+def line_contact_warnings(
+    names: Sequence[str],
+    lift_offs: Sequence[float | None],
+    indentations: Sequence[float | None],
+) -> list[str]:
+    """Sentences for the hemicylinder contacts that touch at a point, not along a line.
+
+    A hemicylinder's patch model (theory §4: the ``2a × 2b`` rectangle, tipping up to
+    ``b f_z``) needs the tip pressed along its whole length: the ends of its axis may stand
+    off the surface by at most the tip's indentation ``δ`` [m] (:func:`line_lift_off`
+    against the solved patch's ``δ = a²/R``).
+    """
+    out = []
+    for name, lift, depth in zip(names, lift_offs, indentations, strict=True):
+        if lift is None or depth is None or lift <= depth:
+            continue
+        out.append(
+            f"{name}: the hemicylinder touches at a point, not along its length: the ends of "
+            f"its axis stand {1e3 * lift:.3g} mm off the object, more than its indentation "
+            f"{1e3 * depth:.3g} mm, so the line patch and its tipping moments (up to b f_z) "
+            "are not there (lay the tip's axis along a straight line of the surface, e.g. "
+            "give [hand] q)"
+        )
+    return out

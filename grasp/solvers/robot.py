@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from grasp.hands.edges import edge_warnings
+from grasp.hands.edges import edge_warnings, line_contact_warnings
 from grasp.hands.impedance import contact_stiffness, grasp_stiffness, is_stable, joint_targets
 
 FloatArray = NDArray[np.float64]
@@ -85,8 +85,19 @@ def _patch_size(contact: Any, normal_force: float) -> float | None:
     return float(max(a, b)) if b is not None else float(a)
 
 
+def _indentation(contact: Any, normal_force: float) -> float | None:
+    """Depth ``δ = a²/R`` [m] of a soft tip's patch of half-width a (None without a patch)."""
+    a = contact.wrench_model.half_width(max(normal_force, 0.0)) if normal_force > 0.0 else 0.0
+    if a is None or contact.fingertip is None:
+        return None
+    return float(a * a / float(contact.fingertip.radius))
+
+
 def robot_warnings(solution: Any, Kg: FloatArray | None = None) -> list[str]:
-    """Edge contacts (:mod:`grasp.hands.edges`) and a grasp that is not stable."""
+    """Edge contacts, point-touching hemicylinders and a grasp that is not stable.
+
+    The first two come from :mod:`grasp.hands.edges`, the last from the grasp stiffness.
+    """
     p = solution.problem
     if not p.has_hand or not solution.has_point:
         return []
@@ -96,6 +107,11 @@ def robot_warnings(solution: Any, Kg: FloatArray | None = None) -> list[str]:
         fz = np.max(solution.wrenches_local[:, :, 2], axis=0)
         sizes = [_patch_size(c, float(f)) for c, f in zip(p.contacts, fz, strict=True)]
         out += edge_warnings([c.name for c in p.contacts], dist, sizes)
+    lifts = (p.hand or {}).get("line_lift_offs")
+    if lifts is not None:
+        fz = np.min(solution.wrenches_local[:, :, 2], axis=0)  # the least indentation
+        depths = [_indentation(c, float(f)) for c, f in zip(p.contacts, fz, strict=True)]
+        out += line_contact_warnings([c.name for c in p.contacts], lifts, depths)
     Kg = grasp_stiffness_of(solution) if Kg is None else Kg
     if Kg is not None and not is_stable(Kg):
         w = np.linalg.eigvalsh(Kg)
