@@ -61,3 +61,34 @@ def test_gravity_off_applies_the_weight_at_the_object_and_still_holds():
     result = simulate(spec.object, sol, options=SimOptions(gravity=False))
     assert result.gravity is False
     assert result.held, result
+
+
+def test_hemicylinder_line_contacts_hold_where_the_tips_lie_along_the_object(tmp_path):
+    # the simulator side of allegro-cylinder-hemicylinder's slip (docs/simulate.md): a row
+    # of spheres carries a line contact whose axis lies along the cylinder, as in the tripod
+    text = (PROBLEMS / "tripod-hemicylinder.toml").read_text(encoding="utf-8")
+    text = text.replace(
+        'objective = "min_normal_force"',
+        'objective = "min_normal_force"\nfriction_safety_factor = 1.2',
+        1,
+    )
+    path = tmp_path / "tripod.toml"
+    path.write_text(text, encoding="utf-8")
+    spec, sol = _solve_file(path)
+    assert all(c.wrench_model.name == "hemicylinder" for c in sol.problem.contacts)
+    held = simulate(spec.object, sol)
+    assert held.held and held.translation_mm < 0.1, held
+    assert not simulate(spec.object, sol, scale=0.3).held
+
+
+def test_allegro_hemicylinder_optimum_rests_on_its_tipping_limits():
+    # why the hand version slips: every contact's centre of pressure is on its patch's
+    # border (tipping ratio 1), and two tips touch at a point (the answer warns)
+    spec, sol = _solve_file(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+    ratios = [
+        c.wrench_model.tipping_ratio(w)
+        for c, w in zip(sol.problem.contacts, sol.wrenches_local[0], strict=True)
+    ]
+    assert ratios == pytest.approx([1.0, 1.0, 1.0], abs=1e-6)
+    assert sum("touches at a point" in w for w in sol.warnings) >= 2
+    assert not simulate(spec.object, sol).held
