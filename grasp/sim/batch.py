@@ -84,6 +84,8 @@ def simulate_file(
         )
     except GraspError as exn:
         record.update(held=False, error=f"{type(exn).__name__}: {exn}")
+    except Exception as exn:  # noqa: BLE001 - one bad file must not stop the folder's run
+        record.update(held=False, error=f"unexpected {type(exn).__name__}: {exn}")
     return record
 
 

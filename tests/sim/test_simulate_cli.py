@@ -111,3 +111,19 @@ def test_cli_no_gravity_applies_the_weight_at_the_object(capsys):
     assert main(["simulate", "allegro-sphere", "--json"]) == 0
     on = json.loads(capsys.readouterr().out)
     assert on["gravity"] is True and on["held"]
+
+
+def test_folder_with_a_broken_file_reports_it_and_runs_the_rest(tmp_path, capsys):
+    folder = tmp_path / "mixed"
+    folder.mkdir()
+    text = (PROBLEMS / "pinch-weight-point.toml").read_text(encoding="utf-8")
+    (folder / "good.toml").write_text(text, encoding="utf-8")
+    (folder / "broken.toml").write_text("[problem\nname = ", encoding="utf-8")
+    assert main(["simulate", str(folder), "--jobs", "1", "--json"]) == 1
+    d = json.loads(capsys.readouterr().out)
+    assert d["problems"] == 2
+    broken = [f for f in d["failures"] if "error" in f]
+    assert len(broken) == 1 and broken[0]["problem"] == "broken"
+    assert "malformed TOML" in broken[0]["error"]
+    good = [r for r in d["results"] if r["problem"] == "pinch-weight-point"]
+    assert len(good) == 1 and good[0]["status"] == "optimal" and "held" in good[0]
