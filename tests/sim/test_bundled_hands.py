@@ -92,3 +92,14 @@ def test_allegro_hemicylinder_optimum_rests_on_its_tipping_limits():
     assert ratios == pytest.approx([1.0, 1.0, 1.0], abs=1e-6)
     assert sum("touches at a point" in w for w in sol.warnings) >= 2
     assert not simulate(spec.object, sol).held
+
+
+@pytest.mark.parametrize("name", HOLDING_HANDS)
+def test_bundled_hand_threshold_is_below_one_the_margin_it_asked_for(name):
+    # the smallest squeeze that holds: under 1 (the margin of k = 1.2 is real in MuJoCo),
+    # and above 0.8 (it is a margin, not an unbounded one: less squeeze lets go)
+    from grasp.sim import threshold
+
+    spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
+    s = threshold(spec.object, sol, low=0.8, high=1.0, tol=0.01)
+    assert 0.8 < s < 1.0, s
