@@ -244,6 +244,21 @@ def test_unknown_method_or_shape():
 
 
 def test_three_points_is_enough():
-    fit = fit_power_law([1.0, 10.0, 100.0], [2e-3, 3.9e-3, 8e-3], method="nonlinear")
+    N = np.array([1.0, 10.0, 100.0])
+    a = np.array([2e-3, 3.9e-3, 8e-3])
+    fit = fit_power_law(N, a, method="nonlinear")
     assert fit.n_points == 3
     assert math.isfinite(fit.c_stderr) and fit.c_stderr > 0.0
+    # c and γ (issue 25): the least-squares optimum in a, found again by a brute-force
+    # grid over γ with the optimal c of each γ in closed form (c = Σ a N^γ / Σ N^2γ)
+    grid = np.linspace(0.2, 0.4, 200001)
+    P = N[None, :] ** grid[:, None]
+    c_of = (P @ a) / np.einsum("gi,gi->g", P, P)
+    cost = np.sum((c_of[:, None] * P - a[None, :]) ** 2, axis=1)
+    g_best = grid[int(np.argmin(cost))]
+    assert fit.gamma == pytest.approx(g_best, abs=2e-6)
+    assert fit.c == pytest.approx(float(c_of[int(np.argmin(cost))]), rel=1e-4)
+    # and it is the minimum: the gradient of the residual norm in (c, γ) vanishes
+    r = fit.c * N**fit.gamma - a
+    grad = [np.sum(r * N**fit.gamma), np.sum(r * fit.c * N**fit.gamma * np.log(N))]
+    assert np.max(np.abs(grad)) < 1e-9

@@ -79,11 +79,13 @@ def test_polish_agrees_with_the_sequential_method_alone():
 
 
 def test_polished_point_is_on_the_exact_limit_or_released():
+    checked = 0
     for seed in range(10):
         p = _sphere_grasp(seed)
         sol = solve(p)
         if sol.extras["newton"] is None:
             continue
+        checked += 1
         util = _utilisation(sol)[0]
         released = set(sol.extras["newton"]["released"][0])
         on_limit = 0
@@ -96,10 +98,13 @@ def test_polished_point_is_on_the_exact_limit_or_released():
                 on_limit += abs(u - 1.0) < 1e-8
         assert on_limit >= 2, seed
         assert sol.extras["newton"]["kkt_residual"] < 1e-8
+    print(f"\npolished {checked} of 10")
+    assert checked >= 10, checked  # a floor (issue 25); measured 10 of 10
 
 
 def test_polish_of_a_convex_problem_matches_clarabel():
     # fixed patch and point contacts are convex: Clarabel's optimum is the reference
+    compared = 0
     for seed in range(8):
         p = _sphere_grasp(seed, models=("fixed_patch", "point", "fixed_patch", "point"))
         ref = solve(p, method="clarabel")
@@ -109,10 +114,13 @@ def test_polish_of_a_convex_problem_matches_clarabel():
         pol = polish.polish(p, start, geo)
         if pol is None:
             continue
+        compared += 1
         obj = float(pol.wrenches[..., 2].sum())
         assert abs(obj - ref.objective) <= 1e-7 * ref.objective, (seed, obj, ref.objective)
         # point contacts carry no torsion
         assert np.all(pol.wrenches[0, [1, 3], 5] == 0.0)
+    print(f"\ncompared {compared} of 8")
+    assert compared >= 8, compared  # a floor (issue 25); measured 8 of 8
 
 
 def test_wrong_guesses_on_convex_problems_never_certify_a_worse_point():

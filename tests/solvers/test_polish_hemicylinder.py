@@ -47,6 +47,7 @@ def test_bundled_hemicylinder_problems_are_polished(name, objectives):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         base = load_problem(ROOT / "problems" / f"{name}.toml")
+    compared = 0  # answers IPOPT (a second solver) confirmed: a floor below (issue 25)
     for objective in objectives:
         kw = {"objective": objective}
         if objective == "max_margin":
@@ -59,7 +60,10 @@ def test_bundled_hemicylinder_problems_are_polished(name, objectives):
         assert fast.converged and fast.verify(1e-7).ok, objective
         assert fast.objective == pytest.approx(slow.objective, rel=1e-6), objective
         if ip.status == "optimal":
+            compared += 1
             assert fast.objective == pytest.approx(ip.objective, rel=1e-6), objective
+    print(f"\nIPOPT compared {compared} of {len(objectives)}")
+    assert compared == len(objectives), compared  # measured: all of them
 
 
 @pytest.mark.parametrize(

@@ -34,6 +34,10 @@ def _with_objective(p, objective, budget_over=1.5):
     return dataclasses.replace(p, **kw)
 
 
+#: Answers of test_every_bundled_problem_with_every_objective that IPOPT (warm) confirmed.
+BUNDLED_COMPARED = 25  # measured 25 of 25
+
+
 def _agree(a, b, rel=REL):
     return abs(a.objective - b.objective) <= rel * max(abs(b.objective), 1e-12)
 
@@ -51,6 +55,7 @@ def _bundled():
 def test_every_bundled_problem_with_every_objective():
     used: dict[str, int] = dict.fromkeys(OBJECTIVES, 0)
     tried: dict[str, int] = dict.fromkeys(OBJECTIVES, 0)
+    compared = 0  # answers IPOPT (a second solver) confirmed: a floor below (issue 25)
     for name, base in _bundled():
         for objective in OBJECTIVES:
             if objective == "min_joint_effort" and not base.has_hand:
@@ -63,6 +68,7 @@ def test_every_bundled_problem_with_every_objective():
             assert fast.converged and fast.verify(1e-7).ok, (name, objective)
             assert _agree(fast, slow), (name, objective, fast.objective, slow.objective)
             if ip.status == "optimal":
+                compared += 1
                 assert _agree(fast, ip), (name, objective, fast.objective, ip.objective)
             tried[objective] += 1
             if fast.extras["newton"] is not None:
@@ -71,6 +77,8 @@ def test_every_bundled_problem_with_every_objective():
                 assert fast.extras["newton"]["kkt_residual"] < 1e-8
     # measured: 7/7, 4/7, 3/4, 7/7 polished (the min-max misses are symmetric pinches,
     # where both forces reach the max and the multipliers are not unique)
+    print(f"\nIPOPT compared {compared} of {sum(tried.values())}")
+    assert compared >= BUNDLED_COMPARED, compared
     assert used["min_normal_force"] == tried["min_normal_force"], used
     assert used["min_max_normal_force"] >= 4, used
     assert used["min_joint_effort"] >= 3, used
@@ -120,7 +128,7 @@ def test_hand_with_binding_torque_limits_each_objective():
     base = dataclasses.replace(
         load_problem(ROOT / "problems" / "trifinger-cube.toml"), joint_torque_offset=None
     )
-    polished = 0
+    polished = compared = 0
     for objective in ("min_normal_force", "min_max_normal_force", "min_joint_effort"):
         p0 = _with_objective(base, objective)
         tau = solve(p0).joint_torques
@@ -135,9 +143,12 @@ def test_hand_with_binding_torque_limits_each_objective():
         assert abs(fast.joint_torques[j]) == pytest.approx(limits[j], rel=1e-6), objective
         assert _agree(fast, slow), (objective, fast.objective, slow.objective)
         if ip.status == "optimal":
+            compared += 1
             assert _agree(fast, ip), (objective, fast.objective, ip.objective)
         polished += fast.extras["newton"] is not None
     assert polished >= 2, polished
+    print(f"\nIPOPT compared {compared} of 3")
+    assert compared == 3, compared  # measured 3 of 3
 
 
 def test_a_wrong_active_set_guess_is_not_certified(monkeypatch):
@@ -174,6 +185,7 @@ def test_binding_limit_on_the_whole_torque_with_the_links_weight():
     # on the motor's whole torque |Σ J λ + τ_0| and the polish certifies it
     base = load_problem(ROOT / "problems" / "trifinger-cube.toml")
     assert base.torque_offset is not None and np.any(base.torque_offset != 0.0)
+    compared = 0
     for objective in ("min_normal_force", "min_max_normal_force", "min_joint_effort"):
         p0 = dataclasses.replace(base, objective=objective)
         tau = solve(p0).joint_torques
@@ -189,4 +201,7 @@ def test_binding_limit_on_the_whole_torque_with_the_links_weight():
         assert whole == pytest.approx(limits[j], rel=1e-6), objective
         assert _agree(fast, slow), (objective, fast.objective, slow.objective)
         if ip.status == "optimal":
+            compared += 1
             assert _agree(fast, ip), (objective, fast.objective, ip.objective)
+    print(f"\nIPOPT compared {compared} of 3")
+    assert compared == 3, compared  # measured 3 of 3

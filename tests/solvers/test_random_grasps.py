@@ -81,16 +81,30 @@ def test_sequential_on_200_random_grasps_and_ipopt_agreement():
     assert warm_ok >= (3 * n) // 4
 
 
-@pytest.mark.parametrize("seed", range(12))
-def test_random_hemicylinder_grasps(seed):
-    p = random_grasp(1000 + seed, shape="hemicylinder")
-    seq = solve(p)
-    assert seq.solver == "sequential"
-    assert seq.status == "optimal", seq.message
-    assert seq.verify(1e-7).ok
-    ip = solve(p, method="ipopt", initial=seq)
-    if ip.status == "optimal":
-        assert ip.objective == pytest.approx(seq.objective, rel=1e-6)
+def test_random_hemicylinder_grasps():
+    # IPOPT from the sequential answer and, for one grasp, from a cold start: a second
+    # solver on the exact constraints; a floor on how many answers it compared (issue 25)
+    compared = 0
+    for seed in range(12):
+        p = random_grasp(1000 + seed, shape="hemicylinder")
+        seq = solve(p)
+        assert seq.solver == "sequential"
+        assert seq.status == "optimal", (seed, seq.message)
+        assert seq.verify(1e-7).ok
+        ip = solve(p, method="ipopt", initial=seq)
+        if ip.status == "optimal":
+            compared += 1
+            assert ip.objective == pytest.approx(seq.objective, rel=1e-6), seed
+    assert compared >= HEMICYLINDER_COMPARED, compared
+    p = random_grasp(1000, shape="hemicylinder")
+    cold = solve(p, method="ipopt", warm_start=False)
+    assert cold.status == "optimal", cold.message
+    assert cold.objective == pytest.approx(solve(p).objective, rel=1e-6)
+
+
+#: IPOPT from the sequential answer converged on this many of the 12 hemicylinder grasps
+#: (measured: 10; seeds 2 and 8 stop at IPOPT's max_iter, warm and cold alike).
+HEMICYLINDER_COMPARED = 10
 
 
 def test_max_margin_non_improving_step_is_not_convergence(monkeypatch):
