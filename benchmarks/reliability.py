@@ -1,20 +1,23 @@
 """Reliability counts: seeded random grasps, each answer checked by an independent NLP.
 
     python benchmarks/reliability.py [--n 200] [--start 0] [--explore] [--json FILE]
-                                     [--progress FILE]
+                                     [--progress FILE] [--no-check]
 
 The grasps and the checker are those of the test suite (``tests/reliability/generator.py``
 and ``checker.py``: 2-5 contacts on spheres and boxes, point / fixed-patch / power-law
 contacts mixed, random loads, bounds and budgets; IPOPT from several starts on constraints
 written apart from the library). :func:`reliability_counts` is also what
 ``benchmarks/run.py`` puts in its JSON under ``"reliability"``. Nothing is asserted here
-(the tests do that); times are wall-clock.
+(the tests do that); times are wall-clock. ``--no-check`` counts the statuses only (the
+independent checks take about three quarters of the time): every verdict is then
+``unchecked``.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import json
 import sys
 import time
@@ -29,8 +32,22 @@ from generator import random_grasp  # noqa: E402
 from grasp.solvers import solve  # noqa: E402
 
 
+@dataclasses.dataclass(frozen=True)
+class _Unchecked:
+    kind: str = "unchecked"
+    detail: str = ""
+    better_elsewhere: None = None
+
+
+_UNCHECKED = _Unchecked()
+
+
 def reliability_counts(
-    n: int, start: int = 0, explore: bool = False, progress: Path | None = None
+    n: int,
+    start: int = 0,
+    explore: bool = False,
+    progress: Path | None = None,
+    check: bool = True,
 ) -> dict:
     """Statuses and verdicts of grasps ``start .. start + n - 1`` (module docstring).
 
@@ -43,7 +60,8 @@ def reliability_counts(
     non-convex grasps a random start beat (a local certificate), and the solve and check
     times [s]. With ``progress``, one JSON line per grasp is appended to that file as it
     is checked (seed, status, verdict, times), so a long run that is stopped keeps its
-    results.
+    results. With ``check=False`` the independent checker is not run: the statuses are
+    counted and every verdict is ``unchecked``.
     """
     counts: collections.Counter = collections.Counter()
     wrong = []
@@ -55,7 +73,7 @@ def reliability_counts(
             t0 = time.perf_counter()
             sol = solve(p)
             t1 = time.perf_counter()
-            v = classify(p, sol, seed=seed, explore=explore)
+            v = classify(p, sol, seed=seed, explore=explore) if check else _UNCHECKED
             t_check += time.perf_counter() - t1
             t_solve += t1 - t0
             counts[f"status {sol.status}"] += 1  # apart from the verdicts ("failed" is both)
@@ -66,7 +84,7 @@ def reliability_counts(
             counts[v.kind] += 1
             if v.better_elsewhere:
                 counts["better_local_optimum_elsewhere"] += 1
-            if v.kind != "ok":
+            if v.kind not in ("ok", "unchecked"):
                 wrong.append({"seed": seed, "verdict": v.kind, "detail": v.detail[:300]})
             if progress is not None:
                 row = {
@@ -85,7 +103,9 @@ def reliability_counts(
     return {
         "grasps": n,
         "seeds": [start, start + n - 1],
-        "checker": "IPOPT (CasADi) from several starts, constraints written in the test",
+        "checker": "IPOPT (CasADi) from several starts, constraints written in the test"
+        if check
+        else None,
         "status": {
             k: counts[f"status {k}"] for k in ("optimal", "feasible", "infeasible", "failed")
         },
@@ -96,6 +116,7 @@ def reliability_counts(
         "false_infeasible": counts["false_infeasible"],
         "failed": counts["failed"],
         "ok": counts["ok"],
+        "unchecked": counts["unchecked"],
         "better_local_optimum_elsewhere": counts["better_local_optimum_elsewhere"]
         if explore
         else None,
@@ -114,10 +135,15 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--progress", type=Path, default=None, help="append one JSON line per grasp to this file"
     )
+    ap.add_argument(
+        "--no-check", action="store_true", help="count the statuses only, no independent check"
+    )
     args = ap.parse_args(argv)
     if args.n < 1:
         ap.error("--n must be >= 1")
-    rec = reliability_counts(args.n, args.start, args.explore, args.progress)
+    rec = reliability_counts(
+        args.n, args.start, args.explore, args.progress, check=not args.no_check
+    )
     print(json.dumps({k: v for k, v in rec.items() if k != "wrong"}, indent=2))
     for w in rec["wrong"]:
         print(w)
