@@ -1,9 +1,10 @@
-"""``grasp design STUDY.toml``: sweep a fingertip design study, rank it, plot it.
+"""``grasp design STUDY``: sweep a fingertip design study, rank it, plot it.
 
-Reads a study file (:mod:`grasp.design.study`), evaluates every design × task into a SQLite
-database (resuming what is stored), prints the ranking table (or, with ``--json``, one JSON
-object in the format of docs/formats.md, ``grasp schema design``) and writes the plots into
-``--out``.
+Reads a study file (:mod:`grasp.design.study`) or a bundled study by name
+(``pinch-and-twist``, found inside the installed package), evaluates every design × task
+into a SQLite database (resuming what is stored), prints the ranking table (or, with
+``--json``, one JSON object in the format of docs/formats.md, ``grasp schema design``) and
+writes the plots into ``--out``.
 """
 
 from __future__ import annotations
@@ -16,14 +17,53 @@ from typing import Any
 from grasp.design.report import table
 from grasp.design.study import DEFAULT_MAX_ROWS, read_study, run_study
 from grasp.design.sweep import DEFAULT_EXECUTOR, EXECUTORS
-from grasp.errors import ValidationError
+from grasp.errors import ProblemFileError, UnknownNameError, ValidationError
+
+
+def study_path(study: str | Path) -> Path:
+    """The study to run: an existing file, else a bundled study by name, else an error.
+
+    Args:
+        study: A path to a study file or the name of a bundled study (``pinch-and-twist``
+            or ``pinch-and-twist.toml``).
+
+    Raises:
+        ProblemFileError: Neither a file nor a bundled study (the message lists the bundled
+            studies and says when the name is a bundled problem), or a folder.
+    """
+    from grasp.resources import problem_files, study_files
+    from grasp.resources import study_path as bundled
+
+    if Path(study).is_file():
+        return Path(study)
+    if Path(study).is_dir():
+        raise ProblemFileError(
+            "is a folder, not a study file: expected a study file (.toml) or the name of a "
+            "bundled study",
+            path=study,
+        )
+    try:
+        return bundled(str(study))
+    except UnknownNameError as exn:
+        listed = ", ".join(study_files()) or "none found: the installation lacks its data"
+        stem = str(study).removesuffix(".toml")
+        problem = (
+            f"; {stem!r} is a bundled problem: solve it with 'grasp solve {stem}', or name "
+            f'it in a study\'s [[tasks]] as problem = "{stem}"'
+            if stem in problem_files()
+            else ""
+        )
+        raise ProblemFileError(
+            f"no such file, and not the name of a bundled study (bundled: {listed}){problem}",
+            path=study,
+        ) from exn
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the study; exit code 0 if some design is feasible, 1 if none is."""
     if args.top < 1:  # before anything is computed (issue 25)
         raise ValidationError("--top", args.top, "a number of table rows >= 1")
-    study = read_study(args.study)
+    study = read_study(study_path(args.study))
     out = Path(args.out) if args.out else Path(f"{study.name}-design")
     report = run_study(
         study,
@@ -70,7 +110,9 @@ def register(subparsers: Any) -> None:
         "print the ranking and write plots (grip force vs size, torsion vs force, "
         "equivalent sphere radius). SI units; the table shows mm and N·mm.",
     )
-    p.add_argument("study", help="study file (TOML); see docs/design.md")
+    p.add_argument(
+        "study", help="study file (TOML; see docs/design.md) or the name of a bundled study"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument(
         "--out",

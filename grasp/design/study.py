@@ -28,7 +28,7 @@ Every key is validated; an error names the file and the dotted key (``design.rad
     max_footprint = 4.0e-4         # m², π R² or 2 R L
 
     [[tasks]]                      # a problem file (explicit contacts or a hand) ...
-    problem = "../pinch-torsion-power-law.toml"
+    problem = "../pinch-torsion-power-law.toml"   # or a bundled name: "allegro-sphere"
     [[tasks]]                      # ... or inline, in the problem-file format
     name = "tripod"
     object = {shape = "cylinder", radius = 0.03, height = 0.1, mass = 0.2}
@@ -303,6 +303,22 @@ def _rekey(exn: ProblemFileError, where: str) -> ProblemFileError:
     return ProblemFileError(exn.reason, key=key)
 
 
+def _task_problem(ref: str, base: Path | None) -> Path:
+    """A task's ``problem``: a file (relative to the study's folder), else a bundled problem.
+
+    A name that is no file but a bundled problem (``"allegro-sphere"``, ``grasp solve
+    --list``) is that problem, as for ``grasp solve``; otherwise the path as written, so
+    that reading it names the missing file.
+    """
+    path = Path(ref) if base is None or Path(ref).is_absolute() else base / ref
+    if path.exists() or Path(ref).is_absolute() or len(Path(ref).parts) != 1:
+        return path
+    from grasp.resources import problem_files
+
+    bundled = problem_files().get(ref.removesuffix(".toml"))
+    return bundled if bundled is not None else path
+
+
 def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
     if not isinstance(items, list) or not items:
         raise _fail("expected one or more [[tasks]] tables", "tasks")
@@ -320,7 +336,7 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
             ref = table["problem"]
             if not isinstance(ref, str):
                 raise _fail(f"expected a file path, got {ref!r}", f"{where}.problem")
-            path = Path(ref) if base is None or Path(ref).is_absolute() else base / ref
+            path = _task_problem(ref, base)
             try:  # one read gives both the raw tables (for hand tasks) and the spec
                 data, spec = _tomlfile.read(
                     path, lambda d, p: (d, parse_problem(d, p, fingertip_required=False))
