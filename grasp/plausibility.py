@@ -11,6 +11,7 @@ certainly wrong (a fingertip larger than 1 m).
 | fingertip radius or length | above 0.1 m or below 0.1 mm | above 1 m |
 | measured patch half-widths (a fit) | above 0.1 m or all below 0.1 mm | above 1 m |
 | external force / moment of a load | above 1e4 N / 1e3 N·m | |
+| object size (radius, height, edge) | | above 10 m |
 | contact point from the object's origin (object size) | above 1 m | |
 | patch at a solution | half-width beyond the fingertip's radius | |
 | fitted power law | γ ≤ 0, rms residual above the mean half-width | |
@@ -48,10 +49,52 @@ def warn(message: str, stacklevel: int = 3) -> None:
     warnings.warn(message, PlausibilityWarning, stacklevel=stacklevel)
 
 
-def _mm_hint(value: float) -> str:
-    """``" (did you mean 10 mm = 0.01 m?)"`` when ``value`` read as mm is a plausible size."""
-    if 1e-3 <= value * 1e-3 <= TIP_SIZE_HIGH:  # read as mm, a fingertip of 1-100 mm
+def _mm_hint(value: float, high: float = TIP_SIZE_HIGH) -> str:
+    """``"; did you mean mm? 10 mm = 0.01 m"`` when ``value`` read as mm is a plausible size.
+
+    Plausible: from 1 mm to ``high`` [m] (a fingertip: 100 mm; an object: 1 m).
+    """
+    if 1e-3 <= value * 1e-3 <= high:  # read as mm, a plausible size
         return f"; did you mean mm? {value:g} mm = {value * 1e-3:g} m"
+    return ""
+
+
+#: Above this an object size [m] (radius, height, box edge) is certainly wrong (an error):
+#: no hand holds a 10 m object, and a size typed in millimetres lands here.
+OBJECT_SIZE_ERROR = 10.0
+#: Largest object size [m] a size typed in millimetres is read as (for the hint).
+OBJECT_SIZE_HIGH = 1.0
+
+
+def object_size(name: str, value: float) -> None:
+    """Check an object size [m] (a sphere's or cylinder's radius, a height, a box edge).
+
+    Raises:
+        ValidationError: ``value`` > 10 m (certainly not an object a hand holds; the message
+            asks "did you mean mm?" when it fits).
+    """
+    if value > OBJECT_SIZE_ERROR:
+        raise ValidationError(
+            name,
+            value,
+            f"an object size in metres, at most {OBJECT_SIZE_ERROR:g} m",
+            detail=f"grasp works in SI units{_mm_hint(value, OBJECT_SIZE_HIGH)}",
+        )
+
+
+def object_mm_hint(obj: Any) -> str:
+    """A "did you mean mm?" note for an object whose largest size is above 1 m, or "".
+
+    ``obj`` is a :class:`grasp.geometry.objects.GraspObject` (its ``radius``, ``height``
+    or ``size`` [m] are read).
+    """
+    sizes = [(k, float(getattr(obj, k))) for k in ("radius", "height") if hasattr(obj, k)]
+    sizes += [(f"size[{i}]", float(v)) for i, v in enumerate(getattr(obj, "size", ()))]
+    if not sizes:
+        return ""
+    name, value = max(sizes, key=lambda kv: kv[1])
+    if value > OBJECT_SIZE_HIGH and _mm_hint(value, OBJECT_SIZE_HIGH):
+        return f"; the object's {name} is {value:g} m{_mm_hint(value, OBJECT_SIZE_HIGH)}"
     return ""
 
 

@@ -179,3 +179,51 @@ def test_object_in_mm_as_metres_warns_through_its_contacts():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         pinch(0.05)
+
+
+# --- object sizes typed in millimetres (issue 23) -------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("make", "key"),
+    [
+        (lambda: grasp.Sphere(20), "radius"),
+        (lambda: grasp.Cylinder(0.03, 100), "height"),
+        (lambda: grasp.Box((40, 0.04, 0.04)), "size[0]"),
+    ],
+)
+def test_object_in_mm_as_metres_is_an_error_that_suggests_mm(make, key):
+    with pytest.raises(ValidationError, match=r"did you mean mm\?") as info:
+        make()
+    assert info.value.name == key
+    assert f"{info.value.value:g} mm = {info.value.value * 1e-3:g} m" in str(info.value)
+
+
+def test_objects_up_to_10_m_are_accepted_and_the_hint_fits_mm():
+    assert grasp.Sphere(10.0).radius == 10.0  # the limit itself
+    assert plausibility.object_mm_hint(grasp.Sphere(0.035)) == ""
+    hint = plausibility.object_mm_hint(grasp.Box((3.0, 0.04, 0.04)))
+    assert "size[0] is 3 m" in hint and "3 mm = 0.003 m" in hint
+    assert plausibility.object_mm_hint(grasp.Sphere(1.0)) == ""  # not above 1 m
+
+
+def _pinch_file(tmp_path, radius):
+    path = tmp_path / "p.toml"
+    path.write_text(
+        '[fingertip]\nshape = "hemisphere"\nradius = 0.0076\nmaterial = "RTV 1701"\n'
+        'friction = 0.5\nmodel = "point"\n'
+        f'[object]\nshape = "sphere"\nradius = {radius}\nmass = 0.1\n'
+        "[load]\ngravity = [0.0, 0.0, -9.81]\n"
+        '[[contacts]]\nname = "l"\npoint = [-0.03, 0.0, 0.0]\nnormal = [1.0, 0.0, 0.0]\n'
+        '[[contacts]]\nname = "r"\npoint = [0.03, 0.0, 0.0]\nnormal = [-1.0, 0.0, 0.0]\n'
+    )
+    return path
+
+
+@pytest.mark.parametrize(("radius", "key"), [(30, "object.radius"), (3, "contacts[0].point")])
+def test_problem_file_with_an_object_in_mm_says_so(tmp_path, capsys, radius, key):
+    from grasp.cli import main
+
+    assert main(["solve", str(_pinch_file(tmp_path, radius))]) == 2
+    err = capsys.readouterr().err
+    assert f"[{key}]" in err and f"did you mean mm? {radius} mm = {radius * 1e-3:g} m" in err, err

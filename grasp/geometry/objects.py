@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from grasp import _validation as check
 from grasp.errors import ProblemFileError, UnknownNameError, ValidationError
 from grasp.geometry.rotations import rpy_to_matrix
+from grasp.plausibility import object_size
 
 FloatArray = NDArray[np.float64]
 
@@ -50,6 +51,13 @@ def _unit(v: FloatArray, fallback: FloatArray) -> FloatArray:
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     safe = np.where(n > 0.0, n, 1.0)
     return np.where(n > 0.0, v / safe, fallback)
+
+
+def _size(name: str, value: Any) -> float:
+    """``value`` as an object size [m]: positive, at most 10 m (a "did you mean mm?" hint)."""
+    out = check.positive(name, value, "m")
+    object_size(name, out)
+    return out
 
 
 class GraspObject(ABC):
@@ -194,7 +202,7 @@ class Sphere(GraspObject):
     shape: ClassVar[str] = "sphere"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "radius", check.positive("radius", self.radius, "m"))
+        object.__setattr__(self, "radius", _size("radius", self.radius))
         self._init_pose()
 
     @property
@@ -245,8 +253,8 @@ class Cylinder(GraspObject):
     shape: ClassVar[str] = "cylinder"
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "radius", check.positive("radius", self.radius, "m"))
-        object.__setattr__(self, "height", check.positive("height", self.height, "m"))
+        object.__setattr__(self, "radius", _size("radius", self.radius))
+        object.__setattr__(self, "height", _size("height", self.height))
         self._init_pose()
 
     @property
@@ -334,7 +342,7 @@ class Box(GraspObject):
     def __post_init__(self) -> None:
         size = check.vector("size", self.size, 3)
         for i, s in enumerate(size):
-            check.positive(f"size[{i}]", s, "m")
+            _size(f"size[{i}]", s)
         object.__setattr__(self, "size", tuple(float(s) for s in size))
         self._init_pose()
 

@@ -19,10 +19,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from grasp.errors import UnknownNameError, ValidationError
+from grasp.errors import KinematicsError, UnknownNameError, ValidationError
 from grasp.geometry import contact_frame
 from grasp.grasping.problem import Contact, GraspProblem
 from grasp.grasping.problem_file import ContactSpec, FingertipSpec, ProblemSpec, read_problem_file
+from grasp.plausibility import object_mm_hint
 
 
 def _contact(name: str, point, frame, tip: FingertipSpec, jacobian=None) -> Contact:
@@ -130,7 +131,13 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
     else:
         base = as_pose((hs.position, hs.rpy))
     if hs.q is None:
-        q = place_fingertips(hand, spec.object, hs.fingers, base_pose=base)
+        try:
+            q = place_fingertips(hand, spec.object, hs.fingers, base_pose=base)
+        except KinematicsError as exn:
+            hint = object_mm_hint(spec.object)  # an object typed in millimetres (issue 23)
+            if not hint:
+                raise
+            raise KinematicsError(f"{exn}{hint}") from exn
     else:
         q = hand.check_q(hs.q)
     kin = contact_kinematics(hand, q, spec.object, hs.fingers, base_pose=base)

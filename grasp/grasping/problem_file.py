@@ -26,6 +26,7 @@ from grasp.errors import GraspError, UnknownNameError, ValidationError
 from grasp.geometry import GraspObject, object_from_dict
 from grasp.grasping.problem import OBJECTIVES, safety_factor
 from grasp.grasping.uncertainty import PowerLawRegion, Range, load_vertices
+from grasp.plausibility import object_mm_hint
 
 MODELS = ("point", "fixed_patch", "power_law")
 FINGERTIP_SHAPES = ("hemisphere", "hemicylinder")
@@ -339,7 +340,7 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     if abs(gap) > SURFACE_TOLERANCE:
         raise _fail(
             f"point {table['point']!r} is {gap * 1e3:+.3f} mm from the object's surface "
-            f"(tolerance {SURFACE_TOLERANCE * 1e3:g} mm)",
+            f"(tolerance {SURFACE_TOLERANCE * 1e3:g} mm){object_mm_hint(obj)}",
             f"{where}.point",
         )
     outward = obj.normal_at(point)
