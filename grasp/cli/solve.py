@@ -252,6 +252,20 @@ def _render(spec: Any, solution: Any, plot: Path | None, view: Path | None) -> l
     return written
 
 
+def _check_surrounded(problem: Any, spec: Any) -> None:
+    """A placed hand that cannot squeeze the object: a placement failure (exit 2), not a status.
+
+    Raises:
+        KinematicsError: the placed contacts admit no squeeze
+            (:func:`grasp.grasping.surround.can_squeeze`).
+    """
+    from grasp.errors import KinematicsError
+    from grasp.grasping.surround import can_squeeze, not_surrounded_message
+
+    if not can_squeeze(problem.contacts):
+        raise KinematicsError(not_surrounded_message(problem, spec.object))
+
+
 def run(args: argparse.Namespace) -> int:
     """Solve, print, and optionally draw."""
     if args.list:
@@ -269,6 +283,8 @@ def run(args: argparse.Namespace) -> int:
             raise
         raise UnknownNameError(exn.kind, exn.name, exn.known, path=path, key=exn.key) from exn
     solution = solve(problem, method=args.method)
+    if solution.status == "infeasible" and spec.hand is not None and spec.hand.q is None:
+        _check_surrounded(problem, spec)
     for out in (args.plot, args.view):
         if out is not None and not out.parent.exists():
             raise ProblemFileError("the output folder does not exist", path=out)
