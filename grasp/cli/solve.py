@@ -266,6 +266,25 @@ def _check_surrounded(problem: Any, spec: Any) -> None:
         raise KinematicsError(not_surrounded_message(problem, spec.object))
 
 
+def _torque_words(solution: Any) -> Any:
+    """``solution`` with its "torque limits too low" message naming joints and torques.
+
+    :func:`grasp.solvers.torque_shortfall.torque_shortfall`: the joint, the torque it needs
+    at least and its limit, in the command line's words (issue 23); the solver's message is
+    kept when no joint or factor is found.
+    """
+    import dataclasses
+
+    from grasp.solvers.torque_shortfall import torque_shortfall
+
+    p = solution.problem
+    found = torque_shortfall(p)
+    if found is None:
+        return solution
+    words = found.message(p.external_wrenches[found.case])
+    return dataclasses.replace(solution, message=words)
+
+
 def run(args: argparse.Namespace) -> int:
     """Solve, print, and optionally draw."""
     if args.list:
@@ -285,6 +304,8 @@ def run(args: argparse.Namespace) -> int:
     solution = solve(problem, method=args.method)
     if solution.status == "infeasible" and spec.hand is not None and spec.hand.q is None:
         _check_surrounded(problem, spec)
+    if solution.status == "infeasible" and solution.message.startswith("torque limits too low"):
+        solution = _torque_words(solution)
     for out in (args.plot, args.view):
         if out is not None and not out.parent.exists():
             raise ProblemFileError("the output folder does not exist", path=out)

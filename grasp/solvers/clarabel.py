@@ -645,11 +645,15 @@ def unheld_joints(problem: GraspProblem) -> str | None:
     names = list((problem.hand or {}).get("joint_names") or [])
     if len(names) != problem.n_joints:
         names = [f"joint {j}" for j in range(problem.n_joints)]
-    listed = ", ".join(f"{names[j]}: |tau_0| = {abs(t0[j]):.4g} > {tmax[j]:.4g}" for j in bad)
+    listed = "; ".join(
+        f"{names[j]} needs {abs(t0[j]):.4g} N·m for the links' weight, its limit is "
+        f"{tmax[j]:.4g} N·m"
+        for j in bad
+    )
     return (
-        f"torque limits too low: joints no contact moves cannot hold their torque offset "
-        f"(the links' weight) within their limits ({listed}); raise the limits, turn the base, "
-        f"or leave the links' weight out ([hand] gravity_torques = false)"
+        f"torque limits too low: joints no contact moves cannot hold the links' weight "
+        f"within their limits ({listed}); raise the limits ([hand] torque_limit), turn the "
+        f"base, or leave the links' weight out ([hand] gravity_torques = false)"
     )
 
 
