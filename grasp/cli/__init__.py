@@ -158,6 +158,13 @@ def io_error_line(command: str, exn: OSError) -> str:
     return f"grasp {command}: error: cannot write {where}: {reason}"
 
 
+def cli_words(text: str) -> str:
+    """``text`` with Python's ``method='ipopt'`` written as the option ``--method ipopt``."""
+    import re
+
+    return re.sub(r"method='([a-z_]+)'", r"--method \1", text)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the process exit code.
 
@@ -186,7 +193,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(io_error_line(args.command, exn), file=sys.stderr)
         return EXIT_IO_ERROR
     except GraspError as exn:
-        print(f"grasp {args.command}: error: {exn}", file=sys.stderr)
+        print(f"grasp {args.command}: error: {cli_words(str(exn))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"grasp {args.command}: interrupted", file=sys.stderr)

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from grasp.errors import ProblemFileError
+from grasp.errors import ProblemFileError, ValidationError
 
 
 def register(sub: Any) -> None:
@@ -75,7 +75,17 @@ def run(args: argparse.Namespace) -> int:
     record.update(result.to_dict())
     record["holding_margin"] = solution.to_dict()["holding_margin"]
     if args.threshold:
-        record["threshold"] = threshold(spec.object, solution, options=options)
+        try:
+            record["threshold"] = threshold(spec.object, solution, options=options)
+        except ValidationError as exn:  # the bracket's ends, in the command line's words
+            end = "slips even at" if exn.name == "high" else "holds already at"
+            raise ValidationError(
+                "--threshold",
+                exn.value,
+                "a grasp that slips at 0.8 times the solved forces and holds at 1.25 times",
+                detail=f"the grasp {end} {exn.value:g} times the solved forces, so the "
+                "threshold is outside the range --threshold searches; try --scale",
+            ) from exn
     _print(args, record)
     if args.save_xml is not None:
         print(f"wrote {args.save_xml}", file=sys.stderr if args.json else sys.stdout)

@@ -266,6 +266,18 @@ def _check_surrounded(problem: Any, spec: Any) -> None:
         raise KinematicsError(not_surrounded_message(problem, spec.object))
 
 
+def _cli_words(solution: Any) -> Any:
+    """``solution`` with Python's ``method='ipopt'`` written as ``--method ipopt``."""
+    import dataclasses
+
+    from grasp.cli import cli_words
+
+    words = cli_words(solution.message or "")
+    if words == (solution.message or ""):
+        return solution
+    return dataclasses.replace(solution, message=words)
+
+
 def _torque_words(solution: Any) -> Any:
     """``solution`` with its "torque limits too low" message naming joints and torques.
 
@@ -306,6 +318,7 @@ def run(args: argparse.Namespace) -> int:
         _check_surrounded(problem, spec)
     if solution.status == "infeasible" and solution.message.startswith("torque limits too low"):
         solution = _torque_words(solution)
+    solution = _cli_words(solution)
     for out in (args.plot, args.view):
         if out is not None and not out.parent.exists():
             raise ProblemFileError("the output folder does not exist", path=out)
