@@ -59,7 +59,7 @@ def solve(
 
     With ``method="auto"``, an answer that would be ``"failed"`` is first tried by IPOPT
     from several starts and the infeasibility certificates
-    (:func:`grasp.solvers.fallback.rescue`); whatever the method, ``"optimal"`` implies
+    (:func:`grasp.solvers.fallback.rescue_failed`); whatever the method, ``"optimal"`` implies
     that the method met its stopping test (else ``"feasible"``).
 
     Returns:

@@ -216,7 +216,7 @@ def solve_ipopt(
         options: CasADi/IPOPT options overriding :data:`IPOPT_OPTIONS`.
         cold_factor: A cold start's normal forces are this times the default cold force
             (the force scale over the number of contacts and the least μ): the starts of
-            :func:`grasp.solvers.fallback.rescue`.
+            :func:`grasp.solvers.fallback.rescue_failed`.
 
     ``extras["point"]`` holds IPOPT's last point ``(wrenches (K, k, 6), scale)`` whatever
     its status (a failed run's least violation is read from it).
