@@ -39,8 +39,6 @@ def can_squeeze(contacts: Sequence[Any]) -> bool:
     import clarabel
     from scipy import sparse
 
-    from grasp.solvers.clarabel import clarabel_settings
-
     k = len(contacts)
     if k < 2:
         return False
@@ -56,6 +54,8 @@ def can_squeeze(contacts: Sequence[Any]) -> bool:
         cone[1, cols] = -R[:, 0]
         cone[2, cols] = -R[:, 1]
         cones.append(cone)
+    settings = clarabel.DefaultSettings()  # Clarabel's own tolerances: a yes/no question
+    settings.verbose = False
     A = sparse.csc_matrix(np.vstack([zero, *cones]))
     b = np.zeros(A.shape[0])
     b[3] = 1.0
@@ -65,7 +65,7 @@ def can_squeeze(contacts: Sequence[Any]) -> bool:
         A,
         b,
         [clarabel.ZeroConeT(4)] + [clarabel.SecondOrderConeT(3)] * k,
-        clarabel_settings(),
+        settings,
     )
     return str(solver.solve().status) in ("Solved", "AlmostSolved")
 
