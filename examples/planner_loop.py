@@ -11,10 +11,15 @@ grasp's numbers into it (Clarabel's `update`) instead of rebuilding:
 
 - `solve_batch(problems)`: a list of GraspProblems in, one checked Solution each out;
 - `solve_contact_sets(template, points, frames, wrenches)`: arrays in, arrays out, with no
-  per-grasp problem or Solution objects (the fastest path; still checked against the exact
-  contact models).
+  per-grasp problem or Solution objects (still checked against the exact contact models).
+  With the `engine` extra (numba) it runs a compiled interior-point method over the whole
+  batch: the fastest path once its kernels are loaded. The first batched call of a process
+  loads them from numba's cache (about 1.5 s; 10-40 s to compile them after an install),
+  so at 200 grasps that first call is slower per grasp than solving one by one; the
+  script times it apart from a second call, which is the engine's speed. Without numba
+  it is one Clarabel program per grasp with value-only updates (the `engine` it prints).
 
-The script checks both against `grasp.solve` one by one and prints the timings.
+The script checks all three against `grasp.solve` one by one and prints the timings.
 
 Run:  python examples/planner_loop.py [N_CANDIDATES]     (default 200)
 """
@@ -69,7 +74,10 @@ def main(n: int) -> int:
     points = np.array([[c.point_world for c in p.contacts] for p in problems])
     frames = np.array([[c.frame_world for c in p.contacts] for p in problems])
     loads = np.array([p.external_wrenches[0] for p in problems])  # gravity included
-    t0 = time.perf_counter()
+    t0 = time.perf_counter()  # the first batched call of the process loads the kernels
+    solve_contact_sets(problems[0], points, frames, loads)
+    t_first = time.perf_counter() - t0
+    t0 = time.perf_counter()  # the same call again: the engine's own speed
     arrays = solve_contact_sets(problems[0], points, frames, loads)
     t_arrays = time.perf_counter() - t0
 
@@ -86,7 +94,15 @@ def main(n: int) -> int:
     )
     print(f"grasp.solve one by one: {1e3 * t_single / n:.3f} ms per grasp")
     print(f"solve_batch:            {1e3 * t_batch / n:.3f} ms per grasp")
-    print(f"solve_contact_sets:     {1e3 * t_arrays / n:.3f} ms per grasp")
+    print(f"solve_contact_sets:     {1e3 * t_arrays / n:.3f} ms per grasp (engine {arrays.engine})")
+    print(
+        f"  its first call:       {1e3 * t_first / n:.3f} ms per grasp ("
+        + (
+            "includes loading the compiled kernels, once per process)"
+            if arrays.engine == "batched"
+            else "the same path; the compiled engine needs the engine extra, numba)"
+        )
+    )
     print(
         f"best candidate #{best}: total squeeze {reference[best]:.4f} N, normal forces "
         f"{np.array2string(one_by_one[best].normal_forces[0], precision=3)} N"
