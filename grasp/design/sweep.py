@@ -23,6 +23,7 @@ import logging
 import multiprocessing
 import multiprocessing.connection
 import os
+import sys
 import threading
 from collections.abc import Iterator, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
@@ -45,6 +46,20 @@ DEFAULT_EXECUTOR = "serial"
 _log = logging.getLogger(__name__)
 
 Job = tuple[Design, Task, Settings, "Envelope | None"]
+
+
+def show_progress(progress: bool) -> bool:
+    """Whether to draw the progress bar: asked for, and stderr is a terminal.
+
+    On a pipe or a log file every redraw of a bar would be kept as text (issue 23: CI logs
+    flooded with bars), so there is none; the sweep's summary is still logged (``-v``).
+    """
+    if not progress:
+        return False
+    try:
+        return bool(sys.stderr.isatty())
+    except (AttributeError, ValueError):  # a closed or replaced stream
+        return False
 
 
 def _evaluate_job(job: Job) -> DesignResult:
@@ -145,7 +160,8 @@ def run_sweep(
         client: A ``dask.distributed.Client`` for ``executor="dask"`` (else one is started
             on a ``LocalCluster``).
         batch: Commit every ``batch`` rows.
-        progress: Show a tqdm bar on stderr.
+        progress: Show a tqdm bar on stderr, when stderr is a terminal
+            (:func:`show_progress`).
 
     Returns:
         One result per design × task, design-major, in the input order.
@@ -180,7 +196,7 @@ def run_sweep(
         with tqdm(
             total=len(keys),
             initial=len(keys) - len(jobs),
-            disable=not progress,
+            disable=not show_progress(progress),
             desc="design × task",
             unit="row",
         ) as bar:
