@@ -61,7 +61,8 @@ def settle(
     Costs two comparisons for an answer that is not ``"failed"``.
     """
     status = solution.status
-    if status == "failed" and rescue:
+    # once per solve: a load solved in other force units was rescued in them already
+    if status == "failed" and rescue and "fallback" not in solution.extras:
         solution = rescue_failed(problem, solution, check_tol)
         status = solution.status
     if status != "optimal":
@@ -121,6 +122,8 @@ def rescue_failed(problem: GraspProblem, solution: Solution, check_tol: float) -
             solution, status="infeasible", message=why, extras={**solution.extras, "fallback": info}
         )
     statuses = sorted({str(t["ipopt_status"]) for t in tried})
+    for advice in ("; try method='ipopt'", " (try method='ipopt')", " or method='ipopt'"):
+        first = first.replace(advice, "")  # IPOPT was tried: no advice to try it
     return dataclasses.replace(
         solution,
         message=f"no method found an exact-feasible point and no outer approximation proves "

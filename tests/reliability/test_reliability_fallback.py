@@ -1,0 +1,102 @@
+"""Issue 25 items 1-2: the default method tries what the library has before "failed";
+"optimal" implies converged.
+
+The first answer is made to fail (the fast path's solver replaced by one that returns its
+real answer marked failed); the rescue then runs the real IPOPT and the real certificates,
+and its answer is compared with the fast path's own optimum (a second solver).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import warnings
+from pathlib import Path
+
+import pytest
+
+import grasp.solvers as solvers
+from grasp.contact.fingertips import Hemisphere
+from grasp.grasping.problem import pinch
+from grasp.solvers import solve
+from grasp.solvers.fallback import settle
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from generator import random_grasp  # noqa: E402
+
+
+def _twisted_pinch():
+    tip = Hemisphere(7.6e-3, "RTV 23")
+    return pinch(
+        0.04, friction=0.8, model="power_law", fingertip=tip, mass=0.1, wrench=[0, 0, 0, 0.01, 0, 0]
+    )
+
+
+def _failing_fast_path(monkeypatch):
+    real = solvers.solver
+
+    def broken(name):
+        run = real(name)
+
+        def failed(p, **kw):
+            sol = run(p, **kw)
+            return dataclasses.replace(
+                sol, status="failed", message="numerical breakdown (try method='ipopt')"
+            )
+
+        return failed
+
+    monkeypatch.setattr(solvers, "solver", broken)
+
+
+def test_a_failed_first_answer_is_rescued_by_ipopt_and_matches_the_optimum(monkeypatch):
+    p = _twisted_pinch()
+    reference = solve(p)
+    assert reference.status == "optimal"
+    _failing_fast_path(monkeypatch)
+    sol = solve(p)
+    assert sol.status == "optimal", sol.message
+    assert sol.converged and sol.verify().ok
+    assert sol.objective == pytest.approx(reference.objective, rel=1e-6)
+    assert "the default method failed" in sol.message and "IPOPT" in sol.message
+    assert sol.extras["fallback"]["least_violation"] == 0.0
+    # an explicit method is the caller's choice: no rescue
+    assert solve(p, method="sequential").status == "failed"
+
+
+def test_a_certified_infeasible_first_failure_becomes_infeasible(monkeypatch):
+    # a twist no point contact resists: the rescue's certificate says infeasible
+    p = pinch(0.04, friction=0.8, wrench=[0, 0, 0, 0.01, 0, 0])
+    assert solve(p).status == "infeasible"
+    _failing_fast_path(monkeypatch)
+    sol = solve(p)
+    assert sol.status == "infeasible", sol.message
+    assert "cannot be resisted" in sol.message and "fallback" in sol.extras
+
+
+def test_optimal_without_convergence_is_feasible():
+    p = _twisted_pinch()
+    sol = solve(p)
+    assert sol.status == "optimal" and sol.converged
+    stopped = dataclasses.replace(sol, extras={**sol.extras, "converged": False})
+    out = settle(p, stopped, 1e-7)
+    assert out.status == "feasible" and not out.converged
+    assert "did not meet its stopping test" in out.message
+    assert settle(p, sol, 1e-7) is sol  # an answer that met its test is returned as it was
+
+
+@pytest.mark.slow
+def test_the_last_undecided_audit_grasp_names_what_was_tried_once():
+    # seed 9102956 of the issue-25 audit seeds (the only failed of 3000): power-law and
+    # hemicylinder patches under a 0.023 N load; no method finds a point, none proves it
+    # infeasible. The message says so once (the load is solved in scaled units, and the
+    # rescue ran there, not a second time), with the least violation, and no advice to
+    # try IPOPT, which was tried.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sol = solve(random_grasp(9102956))
+    assert sol.status == "failed"
+    assert sol.message.count("no method found an exact-feasible point") == 1, sol.message
+    assert "least violation reached" in sol.message
+    assert "method='ipopt'" not in sol.message
+    assert len(sol.extras["fallback"]["ipopt"]) == 6
