@@ -19,9 +19,10 @@ import numpy as np
 
 from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.materials import Material, material
 from grasp.contact.models import friction_coefficient
 from grasp.contact.patch import pressure_exponent
-from grasp.contact.power_law import GAMMA_MAX
+from grasp.contact.power_law import GAMMA_MAX, PowerLaw
 from grasp.errors import GraspError, UnknownNameError, ValidationError
 from grasp.geometry import GraspObject, object_from_dict
 from grasp.grasping.problem import OBJECTIVES, safety_factor
@@ -366,8 +367,14 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     return ContactSpec(name, point, normal, axis, tip)
 
 
-def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | None:
-    """Take ``power_law_range`` or ``power_law_fit`` out of ``[fingertip]``."""
+def _law_region(
+    table: dict[str, Any], path: Path | None
+) -> tuple[PowerLawRegion | None, dict[str, Any] | None]:
+    """Take ``power_law_range`` or ``power_law_fit`` out of ``[fingertip]``.
+
+    Returns the region and, for ``power_law_fit``, the fit's record (its ``c``, ``gamma``
+    and ``shape``) with the file's ``"path"``.
+    """
     rng = table.pop("power_law_range", None)
     fit = table.pop("power_law_fit", None)
     if rng is not None and fit is not None:
@@ -377,7 +384,7 @@ def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | No
         if not isinstance(rng, Mapping) or set(rng) != {"c", "gamma"}:
             raise _fail(f"expected {{c = {{min, max}}, gamma = {{min, max}}}}, got {rng!r}", where)
         try:
-            return PowerLawRegion(
+            region = PowerLawRegion(
                 Range.parse(
                     f"{where}.c", dict(rng["c"]) if isinstance(rng["c"], Mapping) else rng["c"]
                 ),
@@ -388,6 +395,7 @@ def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | No
             )
         except GraspError as exn:
             raise _fail(str(exn), where) from exn
+        return region, None
     if fit is not None:
         where = "fingertip.power_law_fit"
         if not isinstance(fit, str):
@@ -395,7 +403,9 @@ def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | No
         fit_path = Path(fit) if path is None else (path.parent / fit)
         try:
             record = json.loads(fit_path.read_text(encoding="utf-8"))
-            return PowerLawRegion.from_fit(record)
+            region = PowerLawRegion.from_fit(record)
+            float(record["c"]), float(record["gamma"])  # the best estimate: the nominal law
+            return region, {**record, "path": fit_path}
         except OSError as exn:
             raise _fail(f"cannot read {fit_path}: {exn.strerror}", where) from exn
         except (ValueError, KeyError, TypeError, IndexError) as exn:
@@ -403,7 +413,53 @@ def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | No
                 f"{fit_path} is not a 'grasp fit --json' output with c_ci and gamma_ci ({exn})",
                 where,
             ) from exn
-    return None
+    return None, None
+
+
+def _registered(name: Any) -> bool:
+    """Whether ``name`` is a material of the registry (False for None)."""
+    if not isinstance(name, str):
+        return False
+    try:
+        material(name)
+    except GraspError:
+        return False
+    return True
+
+
+def _fit_material(table: Mapping[str, Any], fit: Mapping[str, Any]) -> Material:
+    """The material of a ``grasp fit`` record at the file's fingertip (issue 23).
+
+    Its law is the fit's best estimate ``a = c N^γ`` at the ``[fingertip]`` size (the fit's
+    c is for the fingertip it was measured on, which the file describes, as for
+    ``power_law_range``); named by ``material`` if given, else after the fit's file.
+    """
+    where = "fingertip.power_law_fit"
+    shape = table.get("shape", "hemisphere")
+    fitted = fit.get("shape") or shape
+    if fitted != shape:
+        raise _fail(
+            f"{fit['path']} is a fit of a {fitted} fingertip, but [fingertip] is a {shape}",
+            where,
+        )
+    name = table.get("material", f"fit {Path(fit['path']).stem}")
+    if not isinstance(name, str) or not name.strip():
+        raise _fail(f"expected a material name, got {name!r}", "fingertip.material")
+    radius = _number(table, "radius", "fingertip", positive=True)
+    try:
+        law = PowerLaw(float(fit["c"]), float(fit["gamma"]), shape)
+        if shape == "hemisphere":
+            return Material(name, hemisphere=law, reference_radius=radius, source=str(fit["path"]))
+        length = _number(table, "length", "fingertip", positive=True)
+        return Material(
+            name,
+            hemicylinder=law,
+            reference_radius=radius,
+            reference_half_length=length / 2.0,
+            source=str(fit["path"]),
+        )
+    except GraspError as exn:
+        raise _fail(str(exn), where) from exn
 
 
 def _object(table: Any) -> tuple[GraspObject, Range | None, tuple[Range, ...] | None]:
@@ -536,6 +592,8 @@ def _hand(table: Any, path: Path | None = None) -> HandSpec:
 def _require_fingertip(data: Mapping[str, Any]) -> None:
     """Refuse a file that leaves a key of :data:`REQUIRED_FINGERTIP_KEYS` to a default."""
     given = set(data.get("fingertip", {}))
+    if "power_law_fit" in given:  # the fit is the material's law (a name is optional)
+        given.add("material")
     contacts = data.get("contacts") if "hand" not in data else None
     tables = contacts if isinstance(contacts, list) and contacts else [{}]
     for i, table in enumerate(tables):
@@ -584,8 +642,14 @@ def parse_problem(
     if fingertip_required:
         _require_fingertip(data)
     tip_table = dict(_check_keys(data.get("fingertip", {}), _TABLES["fingertip"], "fingertip"))
-    region = _law_region(tip_table, path)
+    region, fit = _law_region(tip_table, path)
+    user_material = None
+    if fit is not None and not _registered(tip_table.get("material")):
+        user_material = _fit_material(tip_table, fit)  # a material named by its fit
+        tip_table.pop("material", None)
     base = _fingertip(tip_table, FingertipSpec(), "fingertip")
+    if user_material is not None:
+        base = replace(base, material=user_material)
     load = _check_keys(data.get("load", {}), _TABLES["load"], "load")
     gravity = _vector(load.get("gravity", [0.0, 0.0, -9.81]), 3, "load.gravity")
     if "wrench" in load and "wrenches" in load:
