@@ -10,6 +10,7 @@ import subprocess
 import sys
 import termios
 
+import pytest
 from _fixtures import ONE_DESIGN_STUDY  # tests/_fixtures.py
 
 from grasp.design.sweep import show_progress
@@ -26,6 +27,7 @@ def _design(tmp_path, stderr) -> subprocess.CompletedProcess:
     return subprocess.run(argv, stdout=subprocess.PIPE, stderr=stderr, env=env, timeout=600)
 
 
+@pytest.mark.slow  # a grasp design process: 8-10 s on a busy machine
 def test_no_bar_when_stderr_is_a_pipe(tmp_path):
     run = _design(tmp_path, subprocess.PIPE)
     assert run.returncode == 0, run.stderr
@@ -34,6 +36,7 @@ def test_no_bar_when_stderr_is_a_pipe(tmp_path):
     assert "study 'tiny'" in run.stdout.decode()  # the table is still printed
 
 
+@pytest.mark.slow
 def test_a_bar_on_a_terminal(tmp_path):
     leader, follower = pty.openpty()
     # a terminal of 24 x 100 characters (a new pty is 0 wide: tqdm would draw nothing)

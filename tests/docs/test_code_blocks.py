@@ -9,7 +9,9 @@ marked by an HTML comment on the line before it::
 
 Marked blocks run only in the slow test (``pytest -m slow``), which runs every block of
 every page; the quick test runs each page without its marked blocks, so an unmarked
-block must not need a marked one. ``docs/tutorial.md`` is run (and its printed output
+block must not need a marked one. Each page is a new Python process (10-20 s with its
+solves), so only README.md is in the everyday subset (``-m "not slow"``); the other pages
+run in the slow tests. ``docs/tutorial.md`` is run (and its printed output
 compared) by ``tests/examples/test_tutorial.py``.
 """
 
@@ -75,7 +77,14 @@ def test_every_page_with_python_blocks_is_run_somewhere():
         assert all(mark is None or mark.strip() for _, mark in blocks(page))
 
 
-@pytest.mark.parametrize("page", [p for p in PAGES if any(m is None for _, m in blocks(p))])
+@pytest.mark.parametrize(
+    "page",
+    [
+        p if p == "README.md" else pytest.param(p, marks=pytest.mark.slow)
+        for p in PAGES
+        if any(m is None for _, m in blocks(p))
+    ],
+)
 def test_unmarked_blocks_run(page, tmp_path):
     _run(page, tmp_path, slow=False)
 

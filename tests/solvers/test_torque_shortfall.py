@@ -74,6 +74,7 @@ def test_no_shortfall_without_limits_or_when_the_contacts_cannot_hold_it(point_a
     assert torque_shortfall(big) is None  # not infeasible at all
 
 
+@pytest.mark.slow  # an Allegro placement, two solves and the bisections: about 11 s
 def test_the_command_line_names_joint_needed_and_allowed_torque(tmp_path, capsys):
     path, p = _allegro(tmp_path, "power_law", 0.04)
     assert main(["solve", str(path)]) == 1
