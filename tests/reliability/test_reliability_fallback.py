@@ -100,3 +100,37 @@ def test_the_last_undecided_audit_grasp_names_what_was_tried_once():
     assert "least violation reached" in sol.message
     assert "method='ipopt'" not in sol.message
     assert len(sol.extras["fallback"]["ipopt"]) == 6
+
+
+def test_a_feasible_row_of_solve_contact_sets_keeps_its_objective(monkeypatch):
+    # issue 25 item 4: a verified, uncertified row had a NaN objective. The reference
+    # path's first row is reported feasible (its real answer, relabelled); the row must
+    # keep that answer's objective and wrenches, as solve() does
+    import numpy as np
+
+    from grasp.solvers.batch import solve_contact_sets
+
+    p = _twisted_pinch()
+    n = 3
+    points = np.broadcast_to([c.point_world for c in p.contacts], (n, 2, 3)).copy()
+    points[:, :, 1] += np.array([0.0, 1e-3, -1e-3])[:, None]  # three grasps, moved along y
+    frames = np.broadcast_to([c.frame_world for c in p.contacts], (n, 2, 3, 3))
+    loads = np.broadcast_to(p.external_wrenches[0], (n, 6))
+    real = solvers.solve
+    answers = []
+
+    def first_feasible(q, **kw):
+        sol = real(q, **kw)
+        if not answers:
+            sol = dataclasses.replace(sol, status="feasible")
+        answers.append(sol)
+        return sol
+
+    monkeypatch.setattr(solvers, "solve", first_feasible)
+    res = solve_contact_sets(p, points, frames, loads, engine="clarabel")
+    assert list(res.status) == ["feasible", "optimal", "optimal"]
+    assert res.has_point.all() and list(res.found) == [False, True, True]
+    for g, sol in enumerate(answers):
+        assert res.objective[g] == pytest.approx(sol.objective, rel=1e-12)
+        assert np.allclose(res.wrenches_local[g], sol.wrenches_local, rtol=0, atol=1e-12)
+    assert np.isfinite(res.residual).all()
