@@ -290,6 +290,8 @@ def _torque_words(solution: Any) -> Any:
     from grasp.solvers.torque_shortfall import torque_shortfall
 
     p = solution.problem
+    if "no contact moves" in solution.message:  # already names joints and torques
+        return solution
     found = torque_shortfall(p)
     if found is None:
         return solution

@@ -91,3 +91,18 @@ def test_the_command_line_names_joint_needed_and_allowed_torque(tmp_path, capsys
     assert main(["solve", str(path), "--json"]) == 1
     record = json.loads(capsys.readouterr().out)
     assert record["message"] == status.split("status    infeasible: ", 1)[1]
+
+
+def test_a_joint_no_contact_moves_is_named_with_its_weight_torque(tmp_path, capsys):
+    # at 0.02 N·m a joint of the unused ring finger cannot hold its links' weight
+    path, p = _allegro(tmp_path, "point", 0.02)
+    J = np.array([c.jacobian for c in p.contacts])
+    idle = ~np.any(J != 0.0, axis=(0, 1))
+    over = np.flatnonzero(idle & (np.abs(p.torque_offset) > p.torque_limits))
+    assert over.size == 1
+    j = int(over[0])
+    name = p.hand["joint_names"][j]
+    assert main(["solve", str(path)]) == 1
+    status = next(line for line in capsys.readouterr().out.splitlines() if "status" in line)
+    assert f"{name} needs {abs(p.torque_offset[j]):.4g} N·m for the links' weight" in status
+    assert "its limit is 0.02 N·m" in status and "tau_0" not in status, status
