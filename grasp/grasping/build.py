@@ -131,13 +131,7 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
     else:
         base = as_pose((hs.position, hs.rpy))
     if hs.q is None:
-        try:
-            q = place_fingertips(hand, spec.object, hs.fingers, base_pose=base)
-        except KinematicsError as exn:
-            hint = object_mm_hint(spec.object)  # an object typed in millimetres (issue 23)
-            if not hint:
-                raise
-            raise KinematicsError(f"{exn}{hint}") from exn
+        q = place_fingertips(hand, spec.object, hs.fingers, base_pose=base)
     else:
         q = hand.check_q(hs.q)
     kin = contact_kinematics(hand, q, spec.object, hs.fingers, base_pose=base)
@@ -182,7 +176,13 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
     if spec.hand is None:
         contacts = _explicit(spec)
     else:
-        contacts, limits, offset, info = _hand(spec)
+        try:
+            contacts, limits, offset, info = _hand(spec)
+        except KinematicsError as exn:
+            hint = object_mm_hint(spec.object)  # an object typed in millimetres (issue 23)
+            if not hint:
+                raise
+            raise KinematicsError(f"{exn}{hint}") from exn
     # a load set: its vertices as load cases, gravity included in each (mass 0 here)
     wrench = spec.external_wrenches() if spec.has_load_set else spec.wrenches
     return GraspProblem(

@@ -367,14 +367,8 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     return ContactSpec(name, point, normal, axis, tip)
 
 
-def _law_region(
-    table: dict[str, Any], path: Path | None
-) -> tuple[PowerLawRegion | None, dict[str, Any] | None]:
-    """Take ``power_law_range`` or ``power_law_fit`` out of ``[fingertip]``.
-
-    Returns the region and, for ``power_law_fit``, the fit's record (its ``c``, ``gamma``
-    and ``shape``) with the file's ``"path"``.
-    """
+def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | None:
+    """Take ``power_law_range`` or ``power_law_fit`` out of ``[fingertip]``."""
     rng = table.pop("power_law_range", None)
     fit = table.pop("power_law_fit", None)
     if rng is not None and fit is not None:
@@ -384,7 +378,7 @@ def _law_region(
         if not isinstance(rng, Mapping) or set(rng) != {"c", "gamma"}:
             raise _fail(f"expected {{c = {{min, max}}, gamma = {{min, max}}}}, got {rng!r}", where)
         try:
-            region = PowerLawRegion(
+            return PowerLawRegion(
                 Range.parse(
                     f"{where}.c", dict(rng["c"]) if isinstance(rng["c"], Mapping) else rng["c"]
                 ),
@@ -395,7 +389,6 @@ def _law_region(
             )
         except GraspError as exn:
             raise _fail(str(exn), where) from exn
-        return region, None
     if fit is not None:
         where = "fingertip.power_law_fit"
         if not isinstance(fit, str):
@@ -403,9 +396,7 @@ def _law_region(
         fit_path = Path(fit) if path is None else (path.parent / fit)
         try:
             record = json.loads(fit_path.read_text(encoding="utf-8"))
-            region = PowerLawRegion.from_fit(record)
-            float(record["c"]), float(record["gamma"])  # the best estimate: the nominal law
-            return region, {**record, "path": fit_path}
+            return PowerLawRegion.from_fit(record)
         except OSError as exn:
             raise _fail(f"cannot read {fit_path}: {exn.strerror}", where) from exn
         except (ValueError, KeyError, TypeError, IndexError) as exn:
@@ -413,7 +404,25 @@ def _law_region(
                 f"{fit_path} is not a 'grasp fit --json' output with c_ci and gamma_ci ({exn})",
                 where,
             ) from exn
-    return None, None
+    return None
+
+
+def _fit_record(fit: str, path: Path | None) -> dict[str, Any]:
+    """The ``grasp fit --json`` record named by ``power_law_fit``, with its file's ``"path"``.
+
+    :func:`_law_region` has read it and checked its intervals already; this checks the
+    best estimate ``c``, ``gamma`` (the nominal law of a material named by the fit).
+    """
+    fit_path = Path(fit) if path is None else (path.parent / fit)
+    record = json.loads(fit_path.read_text(encoding="utf-8"))
+    try:
+        float(record["c"]), float(record["gamma"])  # the best estimate: the nominal law
+    except (KeyError, TypeError, ValueError) as exn:
+        raise _fail(
+            f"{fit_path} is not a 'grasp fit --json' output with c and gamma ({exn})",
+            "fingertip.power_law_fit",
+        ) from exn
+    return {**record, "path": fit_path}
 
 
 def _registered(name: Any) -> bool:
@@ -642,9 +651,11 @@ def parse_problem(
     if fingertip_required:
         _require_fingertip(data)
     tip_table = dict(_check_keys(data.get("fingertip", {}), _TABLES["fingertip"], "fingertip"))
-    region, fit = _law_region(tip_table, path)
+    fit_ref = tip_table.get("power_law_fit")
+    region = _law_region(tip_table, path)
     user_material = None
-    if fit is not None and not _registered(tip_table.get("material")):
+    if fit_ref is not None and not _registered(tip_table.get("material")):
+        fit = _fit_record(fit_ref, path)
         user_material = _fit_material(tip_table, fit)  # a material named by its fit
         tip_table.pop("material", None)
     base = _fingertip(tip_table, FingertipSpec(), "fingertip")
