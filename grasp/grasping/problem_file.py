@@ -367,46 +367,6 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     return ContactSpec(name, point, normal, axis, tip)
 
 
-def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | None:
-    """Take ``power_law_range`` or ``power_law_fit`` out of ``[fingertip]``."""
-    rng = table.pop("power_law_range", None)
-    fit = table.pop("power_law_fit", None)
-    if rng is not None and fit is not None:
-        raise _fail("give power_law_range or power_law_fit, not both", "fingertip.power_law_fit")
-    if rng is not None:
-        where = "fingertip.power_law_range"
-        if not isinstance(rng, Mapping) or set(rng) != {"c", "gamma"}:
-            raise _fail(f"expected {{c = {{min, max}}, gamma = {{min, max}}}}, got {rng!r}", where)
-        try:
-            return PowerLawRegion(
-                Range.parse(
-                    f"{where}.c", dict(rng["c"]) if isinstance(rng["c"], Mapping) else rng["c"]
-                ),
-                Range.parse(
-                    f"{where}.gamma",
-                    dict(rng["gamma"]) if isinstance(rng["gamma"], Mapping) else rng["gamma"],
-                ),
-            )
-        except GraspError as exn:
-            raise _fail(str(exn), where) from exn
-    if fit is not None:
-        where = "fingertip.power_law_fit"
-        if not isinstance(fit, str):
-            raise _fail(f"expected the path of a 'grasp fit --json' output, got {fit!r}", where)
-        fit_path = Path(fit) if path is None else (path.parent / fit)
-        try:
-            record = json.loads(fit_path.read_text(encoding="utf-8"))
-            return PowerLawRegion.from_fit(record)
-        except OSError as exn:
-            raise _fail(f"cannot read {fit_path}: {exn.strerror}", where) from exn
-        except (ValueError, KeyError, TypeError, IndexError) as exn:
-            raise _fail(
-                f"{fit_path} is not a 'grasp fit --json' output with c_ci and gamma_ci ({exn})",
-                where,
-            ) from exn
-    return None
-
-
 def _fit_record(fit: str, path: Path | None) -> dict[str, Any]:
     """The ``grasp fit --json`` record named by ``power_law_fit``, with its file's ``"path"``.
 
@@ -469,6 +429,46 @@ def _fit_material(table: Mapping[str, Any], fit: Mapping[str, Any]) -> Material:
         )
     except GraspError as exn:
         raise _fail(str(exn), where) from exn
+
+
+def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | None:
+    """Take ``power_law_range`` or ``power_law_fit`` out of ``[fingertip]``."""
+    rng = table.pop("power_law_range", None)
+    fit = table.pop("power_law_fit", None)
+    if rng is not None and fit is not None:
+        raise _fail("give power_law_range or power_law_fit, not both", "fingertip.power_law_fit")
+    if rng is not None:
+        where = "fingertip.power_law_range"
+        if not isinstance(rng, Mapping) or set(rng) != {"c", "gamma"}:
+            raise _fail(f"expected {{c = {{min, max}}, gamma = {{min, max}}}}, got {rng!r}", where)
+        try:
+            return PowerLawRegion(
+                Range.parse(
+                    f"{where}.c", dict(rng["c"]) if isinstance(rng["c"], Mapping) else rng["c"]
+                ),
+                Range.parse(
+                    f"{where}.gamma",
+                    dict(rng["gamma"]) if isinstance(rng["gamma"], Mapping) else rng["gamma"],
+                ),
+            )
+        except GraspError as exn:
+            raise _fail(str(exn), where) from exn
+    if fit is not None:
+        where = "fingertip.power_law_fit"
+        if not isinstance(fit, str):
+            raise _fail(f"expected the path of a 'grasp fit --json' output, got {fit!r}", where)
+        fit_path = Path(fit) if path is None else (path.parent / fit)
+        try:
+            record = json.loads(fit_path.read_text(encoding="utf-8"))
+            return PowerLawRegion.from_fit(record)
+        except OSError as exn:
+            raise _fail(f"cannot read {fit_path}: {exn.strerror}", where) from exn
+        except (ValueError, KeyError, TypeError, IndexError) as exn:
+            raise _fail(
+                f"{fit_path} is not a 'grasp fit --json' output with c_ci and gamma_ci ({exn})",
+                where,
+            ) from exn
+    return None
 
 
 def _object(table: Any) -> tuple[GraspObject, Range | None, tuple[Range, ...] | None]:
