@@ -651,9 +651,9 @@ def parse_problem(
     if fingertip_required:
         _require_fingertip(data)
     tip_table = dict(_check_keys(data.get("fingertip", {}), _TABLES["fingertip"], "fingertip"))
-    fit_ref = tip_table.get("power_law_fit")
     region = _law_region(tip_table, path)
     user_material = None
+    fit_ref = (data.get("fingertip") or {}).get("power_law_fit")  # _law_region took it out
     if fit_ref is not None and not _registered(tip_table.get("material")):
         fit = _fit_record(fit_ref, path)
         user_material = _fit_material(tip_table, fit)  # a material named by its fit
