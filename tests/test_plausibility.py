@@ -227,3 +227,17 @@ def test_problem_file_with_an_object_in_mm_says_so(tmp_path, capsys, radius, key
     assert main(["solve", str(_pinch_file(tmp_path, radius))]) == 2
     err = capsys.readouterr().err
     assert f"[{key}]" in err and f"did you mean mm? {radius} mm = {radius * 1e-3:g} m" in err, err
+
+
+@pytest.mark.slow  # a failed Allegro placement on a 3 m ball: about 25 s of CPU
+def test_a_hand_that_cannot_be_placed_on_an_object_in_mm_says_so(tmp_path, capsys):
+    from grasp.cli import main
+    from grasp.resources import problem_path
+
+    text = problem_path("allegro-sphere").read_text().replace("radius = 0.035", "radius = 3")
+    path = tmp_path / "ball.toml"
+    path.write_text(text)
+    assert main(["solve", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "allegro_right" in err and "the object's radius is 3 m" in err, err
+    assert "did you mean mm? 3 mm = 0.003 m" in err, err
