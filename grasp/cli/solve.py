@@ -252,6 +252,53 @@ def _render(spec: Any, solution: Any, plot: Path | None, view: Path | None) -> l
     return written
 
 
+def _check_surrounded(problem: Any, spec: Any) -> None:
+    """A placed hand that cannot squeeze the object: a placement failure (exit 2), not a status.
+
+    Raises:
+        KinematicsError: the placed contacts admit no squeeze
+            (:func:`grasp.grasping.surround.can_squeeze`).
+    """
+    from grasp.errors import KinematicsError
+    from grasp.grasping.surround import can_squeeze, not_surrounded_message
+
+    if not can_squeeze(problem.contacts):
+        raise KinematicsError(not_surrounded_message(problem, spec.object))
+
+
+def _cli_words(solution: Any) -> Any:
+    """``solution`` with Python's ``method='ipopt'`` written as ``--method ipopt``."""
+    import dataclasses
+
+    from grasp.cli import cli_words
+
+    words = cli_words(solution.message or "")
+    if words == (solution.message or ""):
+        return solution
+    return dataclasses.replace(solution, message=words)
+
+
+def _torque_words(solution: Any) -> Any:
+    """``solution`` with its "torque limits too low" message naming joints and torques.
+
+    :func:`grasp.solvers.torque_shortfall.torque_shortfall`: the joint, the torque it needs
+    at least and its limit, in the command line's words (issue 23); the solver's message is
+    kept when no joint or factor is found.
+    """
+    import dataclasses
+
+    from grasp.solvers.torque_shortfall import torque_shortfall
+
+    p = solution.problem
+    if "no contact moves" in solution.message:  # already names joints and torques
+        return solution
+    found = torque_shortfall(p)
+    if found is None:
+        return solution
+    words = found.message(p.external_wrenches[found.case])
+    return dataclasses.replace(solution, message=words)
+
+
 def run(args: argparse.Namespace) -> int:
     """Solve, print, and optionally draw."""
     if args.list:
@@ -269,6 +316,11 @@ def run(args: argparse.Namespace) -> int:
             raise
         raise UnknownNameError(exn.kind, exn.name, exn.known, path=path, key=exn.key) from exn
     solution = solve(problem, method=args.method)
+    if solution.status == "infeasible" and spec.hand is not None and spec.hand.q is None:
+        _check_surrounded(problem, spec)
+    if solution.status == "infeasible" and solution.message.startswith("torque limits too low"):
+        solution = _torque_words(solution)
+    solution = _cli_words(solution)
     for out in (args.plot, args.view):
         if out is not None and not out.parent.exists():
             raise ProblemFileError("the output folder does not exist", path=out)

@@ -19,10 +19,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from grasp.errors import UnknownNameError, ValidationError
+from grasp.errors import KinematicsError, UnknownNameError, ValidationError
 from grasp.geometry import contact_frame
 from grasp.grasping.problem import Contact, GraspProblem
 from grasp.grasping.problem_file import ContactSpec, FingertipSpec, ProblemSpec, read_problem_file
+from grasp.plausibility import object_mm_hint
 
 
 def _contact(name: str, point, frame, tip: FingertipSpec, jacobian=None) -> Contact:
@@ -246,7 +247,13 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
     if spec.hand is None:
         contacts = _explicit(spec)
     else:
-        contacts, limits, offset, info = _hand(spec)
+        try:
+            contacts, limits, offset, info = _hand(spec)
+        except KinematicsError as exn:
+            hint = object_mm_hint(spec.object)  # an object typed in millimetres (issue 23)
+            if not hint:
+                raise
+            raise KinematicsError(f"{exn}{hint}") from exn
     # a load set: its vertices as load cases, gravity included in each (mass 0 here)
     wrench = spec.external_wrenches() if spec.has_load_set else spec.wrenches
     return GraspProblem(

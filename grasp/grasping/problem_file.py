@@ -19,13 +19,15 @@ import numpy as np
 
 from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.materials import Material, material
 from grasp.contact.models import friction_coefficient
 from grasp.contact.patch import pressure_exponent
-from grasp.contact.power_law import GAMMA_MAX
+from grasp.contact.power_law import GAMMA_MAX, PowerLaw
 from grasp.errors import GraspError, UnknownNameError, ValidationError
 from grasp.geometry import GraspObject, object_from_dict
 from grasp.grasping.problem import OBJECTIVES, safety_factor
 from grasp.grasping.uncertainty import PowerLawRegion, Range, load_vertices
+from grasp.plausibility import object_mm_hint
 
 MODELS = ("point", "fixed_patch", "power_law")
 FINGERTIP_SHAPES = ("hemisphere", "hemicylinder")
@@ -353,7 +355,7 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     if abs(gap) > SURFACE_TOLERANCE:
         raise _fail(
             f"point {table['point']!r} is {gap * 1e3:+.3f} mm from the object's surface "
-            f"(tolerance {SURFACE_TOLERANCE * 1e3:g} mm)",
+            f"(tolerance {SURFACE_TOLERANCE * 1e3:g} mm){object_mm_hint(obj)}",
             f"{where}.point",
         )
     outward = obj.normal_at(point)
@@ -377,6 +379,70 @@ def _contact(table: Any, index: int, base: FingertipSpec, obj: GraspObject) -> C
     if tip.shape == "hemicylinder" and axis is None:
         raise _fail("a hemicylinder contact needs its axis (a tangent direction)", f"{where}.axis")
     return ContactSpec(name, point, normal, axis, tip)
+
+
+def _fit_record(fit: str, path: Path | None) -> dict[str, Any]:
+    """The ``grasp fit --json`` record named by ``power_law_fit``, with its file's ``"path"``.
+
+    :func:`_law_region` has read it and checked its intervals already; this checks the
+    best estimate ``c``, ``gamma`` (the nominal law of a material named by the fit).
+    """
+    fit_path = Path(fit) if path is None else (path.parent / fit)
+    record = json.loads(fit_path.read_text(encoding="utf-8"))
+    try:
+        float(record["c"]), float(record["gamma"])  # the best estimate: the nominal law
+    except (KeyError, TypeError, ValueError) as exn:
+        raise _fail(
+            f"{fit_path} is not a 'grasp fit --json' output with c and gamma ({exn})",
+            "fingertip.power_law_fit",
+        ) from exn
+    return {**record, "path": fit_path}
+
+
+def _registered(name: Any) -> bool:
+    """Whether ``name`` is a material of the registry (False for None)."""
+    if not isinstance(name, str):
+        return False
+    try:
+        material(name)
+    except GraspError:
+        return False
+    return True
+
+
+def _fit_material(table: Mapping[str, Any], fit: Mapping[str, Any]) -> Material:
+    """The material of a ``grasp fit`` record at the file's fingertip (issue 23).
+
+    Its law is the fit's best estimate ``a = c N^γ`` at the ``[fingertip]`` size (the fit's
+    c is for the fingertip it was measured on, which the file describes, as for
+    ``power_law_range``); named by ``material`` if given, else after the fit's file.
+    """
+    where = "fingertip.power_law_fit"
+    shape = table.get("shape", "hemisphere")
+    fitted = fit.get("shape") or shape
+    if fitted != shape:
+        raise _fail(
+            f"{fit['path']} is a fit of a {fitted} fingertip, but [fingertip] is a {shape}",
+            where,
+        )
+    name = table.get("material", f"fit {Path(fit['path']).stem}")
+    if not isinstance(name, str) or not name.strip():
+        raise _fail(f"expected a material name, got {name!r}", "fingertip.material")
+    radius = _number(table, "radius", "fingertip", positive=True)
+    try:
+        law = PowerLaw(float(fit["c"]), float(fit["gamma"]), shape)
+        if shape == "hemisphere":
+            return Material(name, hemisphere=law, reference_radius=radius, source=str(fit["path"]))
+        length = _number(table, "length", "fingertip", positive=True)
+        return Material(
+            name,
+            hemicylinder=law,
+            reference_radius=radius,
+            reference_half_length=length / 2.0,
+            source=str(fit["path"]),
+        )
+    except GraspError as exn:
+        raise _fail(str(exn), where) from exn
 
 
 def _law_region(table: dict[str, Any], path: Path | None) -> PowerLawRegion | None:
@@ -621,6 +687,8 @@ def _hand(table: Any, path: Path | None = None) -> HandSpec:
 def _require_fingertip(data: Mapping[str, Any]) -> None:
     """Refuse a file that leaves a key of :data:`REQUIRED_FINGERTIP_KEYS` to a default."""
     given = set(data.get("fingertip", {}))
+    if "power_law_fit" in given:  # the fit is the material's law (a name is optional)
+        given.add("material")
     contacts = data.get("contacts") if "hand" not in data else None
     tables = contacts if isinstance(contacts, list) and contacts else [{}]
     for i, table in enumerate(tables):
@@ -670,7 +738,15 @@ def parse_problem(
     if fingertip_required:
         _require_fingertip(data)
     region = _law_region(tip_table, path)
+    user_material = None
+    fit_ref = (data.get("fingertip") or {}).get("power_law_fit")  # _law_region took it out
+    if fit_ref is not None and not _registered(tip_table.get("material")):
+        fit = _fit_record(fit_ref, path)
+        user_material = _fit_material(tip_table, fit)  # a material named by its fit
+        tip_table.pop("material", None)
     base = _fingertip(tip_table, FingertipSpec(), "fingertip")
+    if user_material is not None:
+        base = replace(base, material=user_material)
     load = _check_keys(data.get("load", {}), _TABLES["load"], "load")
     gravity = _vector(load.get("gravity", [0.0, 0.0, -9.81]), 3, "load.gravity")
     if "wrench" in load and "wrenches" in load:
