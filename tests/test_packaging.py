@@ -104,6 +104,17 @@ def test_the_wheel_holds_the_bundled_files(installed):
     assert found["names"] == expected
     assert found["studies"] == sorted(p.stem for p in (ROOT / "problems/studies").glob("*.toml"))
     assert len(found["schemas"]) == 4 and len(found["readmes"]) >= 4
+    # The bundled meshes and their convex pieces (problem files name them relative paths).
+    meshes = sorted(
+        p.name for p in (ROOT / "problems/meshes").iterdir() if p.suffix in (".obj", ".npz")
+    )
+    shipped = Path(found["problems"]) / "meshes"
+    assert (
+        meshes
+        and sorted(p.name for p in shipped.iterdir() if p.suffix in (".obj", ".npz")) == meshes
+    )
+    for name in meshes:
+        assert (shipped / name).read_bytes() == (ROOT / "problems/meshes" / name).read_bytes()
     for path in found["schemas"] + found["readmes"]:
         assert Path(path).is_file() and Path(path).resolve().is_relative_to(venv), path
 
@@ -120,5 +131,7 @@ def test_installed_command_lists_and_solves_by_name_from_another_folder(installe
     default = run([grasp, "solve"], cwd, env).stdout  # the bundled default: Allegro, a ball
     assert "status    optimal" in default and "joint torques" in default
     assert json.loads(run([grasp, "schema", "problem"], cwd, env).stdout)["type"] == "object"
+    mug = json.loads(run([grasp, "solve", "allegro-mug-mesh", "--json"], cwd, env).stdout)
+    assert mug["status"] == "optimal"  # its mesh and convex pieces read from the wheel
     missing = run([grasp, "solve", "no-such-problem"], cwd, env, ok=False)
     assert missing.returncode == 2 and "pinch-weight-point" in missing.stderr
