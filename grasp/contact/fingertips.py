@@ -7,6 +7,27 @@ limits (theory §4). The material's law is measured at R = b = 7.6 mm; other siz
 - hemisphere: ``c_sph(R) = c_ref (R/R_ref)^(1-2γ)``;
 - hemicylinder: ``c_cy(R, b) = c_ref (R/R_ref)^(1-γ) (b/b_ref)^(-γ)``.
 
+**On a curved object** (an extrapolation beyond the seed, which measured patches on a flat
+plate; off unless ``object_curvature`` is given): the object's curvature at the contact
+shrinks the gap between the surfaces, as if the tip were smaller. The size scaling is applied
+with the tip radius replaced by the Hertz effective radius (Johnson, *Contact Mechanics*,
+§4.2):
+
+- hemisphere, object principal curvatures ``κ1, κ2``:
+  ``1/R*² = (1/R + κ1)(1/R + κ2)`` (the geometric mean of the relative curvatures; on a
+  sphere of radius ``R_o`` this is ``1/R* = 1/R + 1/R_o``), and
+  ``c = c_sph(R*) = c_sph(R) (R*/R)^(1-2γ)``;
+- hemicylinder, object normal curvature ``κ_x`` across the tip's axis (contact ``x``):
+  ``1/R*_x = 1/R + κ_x`` and ``c = c_cy(R, b) (R*_x/R)^(1-γ)``. The patch length stays
+  ``2b = L``: the curvature along the axis ``κ_y`` is kept for the record but not used (the
+  law has no way to shorten the line contact), so a hemicylinder across a curved surface
+  is credited its full length.
+
+At linear elasticity (n = 1, γ_sph = 1/3) the hemisphere's rule is Hertz's
+``a ∝ (N R*)^(1/3)``. Concave curvatures (``κ < 0``, a hollow) are taken as flat: the
+correction only ever shrinks the patch below the measured flat-plate one, never credits a
+larger patch or more torsion than the seed measured.
+
 A size above 1 m is refused and one above 0.1 m or below 0.1 mm draws a
 :class:`~grasp.errors.PlausibilityWarning` (:mod:`grasp.plausibility`: most often
 millimetres typed as metres). Both scalings are extrapolations away from the reference
@@ -34,6 +55,19 @@ from grasp.contact.power_law import PowerLaw
 EXTRAPOLATION_FACTOR = 2.0
 
 
+def _curvature(value: Any) -> tuple[float, float] | None:
+    """``object_curvature``: None (off) or two finite curvatures [1/m]."""
+    if value is None:
+        return None
+    k = check.vector("object_curvature", value, 2)
+    return (float(k[0]), float(k[1]))
+
+
+def _shrink(radius: float, kappa: float) -> float:
+    """``1 + R max(κ, 0)`` = ``R (1/R + κ)``: a hollow counts as flat (module docstring)."""
+    return 1.0 + radius * max(kappa, 0.0)
+
+
 def _ratios_warning(kind: str, ratios: dict[str, float]) -> str | None:
     far = {
         k: v
@@ -57,11 +91,15 @@ class Hemisphere:
         radius: Fingertip radius R [m].
         material: A :class:`Material` or its registered name; needs a hemisphere law.
         pressure: Pressure profile on the disk, ``"hertz"``, ``"uniform"`` or k > 0.
+        object_curvature: The object's principal curvatures ``(κ1, κ2)`` [1/m] at the
+            contact (> 0 convex), or None (default): the flat-plate law of the seed. Given,
+            the law is that of the effective radius ``R*`` (module docstring).
     """
 
     radius: float
     material: Material | str
     pressure: Any = "hertz"
+    object_curvature: tuple[float, float] | None = None
     law: PowerLaw = field(init=False, repr=False, compare=False)
 
     shape = "hemisphere"
@@ -69,12 +107,26 @@ class Hemisphere:
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", check.positive("radius", self.radius, "m"))
         plausibility.tip_size("radius", self.radius)
+        object.__setattr__(self, "object_curvature", _curvature(self.object_curvature))
         mat = material(self.material)
         object.__setattr__(self, "material", mat)
         patch.pressure_exponent(self.pressure)
         ref = mat.law("hemisphere")
         scale = (self.radius / mat.reference_radius) ** (1.0 - 2.0 * ref.gamma)
+        scale *= self.curvature_factor_for(ref.gamma)
         object.__setattr__(self, "law", PowerLaw(ref.c * scale, ref.gamma, "hemisphere"))
+
+    @property
+    def effective_radius(self) -> float:
+        """Hertz effective radius ``R*`` [m]: ``1/R*² = (1/R + κ1)(1/R + κ2)``; R when flat."""
+        if self.object_curvature is None:
+            return self.radius
+        k1, k2 = self.object_curvature
+        return self.radius / math.sqrt(_shrink(self.radius, k1) * _shrink(self.radius, k2))
+
+    def curvature_factor_for(self, gamma: float) -> float:
+        """``(R*/R)^(1-2γ)``: the patch on the object over the patch on a flat plate."""
+        return (self.effective_radius / self.radius) ** (1.0 - 2.0 * gamma)
 
     @property
     def gamma(self) -> float:
@@ -125,12 +177,17 @@ class Hemicylinder:
         length: Cylinder length L [m]; the patch half-length is ``b = L/2``.
         material: A :class:`Material` or its registered name; needs a hemicylinder law.
         pressure: Pressure profile across the width: ``"hertz"``, ``"uniform"`` or k > 0.
+        object_curvature: The object's normal curvatures ``(κ_x, κ_y)`` [1/m] at the
+            contact across (contact ``x``) and along (``y``) the tip's axis, or None
+            (default): the flat-plate law. Given, the width follows ``R*_x``; ``κ_y`` is not
+            used (module docstring).
     """
 
     radius: float
     length: float
     material: Material | str
     pressure: Any = "hertz"
+    object_curvature: tuple[float, float] | None = None
     law: PowerLaw = field(init=False, repr=False, compare=False)
 
     shape = "hemicylinder"
@@ -140,6 +197,7 @@ class Hemicylinder:
         object.__setattr__(self, "length", check.positive("length", self.length, "m"))
         plausibility.tip_size("radius", self.radius)
         plausibility.tip_size("length", self.length)
+        object.__setattr__(self, "object_curvature", _curvature(self.object_curvature))
         mat = material(self.material)
         object.__setattr__(self, "material", mat)
         patch.pressure_exponent(self.pressure)
@@ -148,7 +206,19 @@ class Hemicylinder:
         scale = (self.radius / mat.reference_radius) ** (1.0 - g) * (
             self.half_length / mat.reference_half_length
         ) ** (-g)
+        scale *= self.curvature_factor_for(g)
         object.__setattr__(self, "law", PowerLaw(ref.c * scale, g, "hemicylinder"))
+
+    @property
+    def effective_radius(self) -> float:
+        """Effective radius across the axis ``R*_x`` [m]: ``1/R*_x = 1/R + κ_x``; R when flat."""
+        if self.object_curvature is None:
+            return self.radius
+        return self.radius / _shrink(self.radius, self.object_curvature[0])
+
+    def curvature_factor_for(self, gamma: float) -> float:
+        """``(R*_x/R)^(1-γ)``: the half-width on the object over that on a flat plate."""
+        return (self.effective_radius / self.radius) ** (1.0 - gamma)
 
     @property
     def half_length(self) -> float:
@@ -209,3 +279,27 @@ class Hemicylinder:
 
 
 Fingertip = Hemisphere | Hemicylinder
+
+
+def contact_curvatures(shape: str, tensor: ArrayLike, frame: ArrayLike) -> tuple[float, float]:
+    """The ``object_curvature`` of a fingertip of ``shape`` at a contact [1/m].
+
+    Args:
+        shape: ``"hemisphere"`` or ``"hemicylinder"``.
+        tensor: The object's shape operator at the contact point, world axes (3×3,
+            :meth:`grasp.geometry.GraspObject.curvature_tensor`).
+        frame: The contact frame (columns x, y, z in the world; a hemicylinder's axis is y).
+
+    Returns:
+        A hemisphere's principal curvatures ``(κ1, κ2)`` (the eigenvalues of the tensor on
+        the contact's tangent plane, ``κ1 ≥ κ2``); a hemicylinder's normal curvatures
+        ``(κ_x, κ_y)`` across and along its axis.
+    """
+    s = np.asarray(tensor, dtype=float)
+    f = np.asarray(frame, dtype=float)
+    x, y = f[:, 0], f[:, 1]
+    sxx, sxy, syy = x @ s @ x, x @ s @ y, y @ s @ y
+    if shape == "hemicylinder":
+        return (float(sxx), float(syy))
+    mean, rad = 0.5 * (sxx + syy), math.sqrt(0.25 * (sxx - syy) ** 2 + sxy * sxy)
+    return (float(mean + rad), float(mean - rad))

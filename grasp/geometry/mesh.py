@@ -29,8 +29,9 @@ Queries (docs/objects.md, "Meshes"), in the object frame, vectorised over points
   (Möller–Trumbore); a ray that meets no triangle (the origin outside a non-convex solid,
   aimed past it) falls back on the closest point to ``origin + r_bound d̂``.
 - **support**: ``max_v v·d̂`` over the vertices (exact: the hull's vertices are mesh vertices).
-- **curvature**: principal curvatures at the closest point, estimated per face from its
-  corner normals (:meth:`MeshObject.principal_curvatures`).
+- **curvature**: the shape operator and principal curvatures at the closest point,
+  estimated per face from its corner normals (:meth:`MeshObject.curvature_tensor`,
+  :meth:`MeshObject.principal_curvatures`).
 """
 
 from __future__ import annotations
@@ -410,6 +411,10 @@ class MeshObject(GraspObject):
         q = self._query.closest(self.to_object(p_world))
         return self._query.curvatures[q["face"]]
 
+    def _curvature_local(self, p: FloatArray) -> FloatArray:
+        """The shape operator of the face the closest point lies on (constant per face)."""
+        return self._query.shape_operators[self._query.closest(p)["face"]]
+
 
 class _MeshQuery:
     """Precomputed arrays of one mesh (object frame) for the queries."""
@@ -605,7 +610,12 @@ class _MeshQuery:
     @cached_property
     def curvatures(self) -> FloatArray:
         """Per-face principal curvatures ``(κ1, κ2)`` [1/m] (:func:`_face_curvatures`)."""
-        return _face_curvatures(self)
+        return _face_curvatures(self)[0]
+
+    @cached_property
+    def shape_operators(self) -> FloatArray:
+        """Per-face shape operators ``(F, 3, 3)`` [1/m], object frame (:func:`_face_curvatures`)."""
+        return _face_curvatures(self)[1]
 
 
 def _is_convex(v: FloatArray, volume: float) -> bool:
@@ -615,14 +625,17 @@ def _is_convex(v: FloatArray, volume: float) -> bool:
     return bool(ConvexHull(v).volume <= volume * (1.0 + 1e-6))
 
 
-def _face_curvatures(q: _MeshQuery) -> FloatArray:
-    """Principal curvatures ``(κ1, κ2)`` [1/m] of each face from its corner normals.
+def _face_curvatures(q: _MeshQuery) -> tuple[FloatArray, FloatArray]:
+    """Principal curvatures ``(κ1, κ2)`` and shape operators [1/m] of each face.
+
+    From the face's corner normals.
 
     Rusinkiewicz's per-face estimate (2004): in the face's tangent basis the shape operator
     ``S`` (2×2, symmetric) is the least-squares fit of ``S e = Δn`` over the three edges
     ``e`` and the differences ``Δn`` of the corner normals at their ends. The corner
     normals do not mix across a sharp edge, so a box's faces and a cylinder's caps read 0,
-    and a cylinder's side ``(1/r, 0)``. Eigenvalues ``κ1 ≥ κ2``, > 0 where convex.
+    and a cylinder's side ``(1/r, 0)``. Eigenvalues ``κ1 ≥ κ2``, > 0 where convex; the
+    operator in 3D is ``T S Tᵀ`` with ``T = [t1 t2]`` the face's tangent basis.
     """
     tri, n, cn = q.tri, q.face_n, q.corner_n
     t1 = tri[:, 1] - tri[:, 0]
@@ -643,7 +656,12 @@ def _face_curvatures(q: _MeshQuery) -> FloatArray:
     a, b, c = sol[:, 0], sol[:, 1], sol[:, 2]
     mean = 0.5 * (a + c)
     rad = np.sqrt(0.25 * (a - c) ** 2 + b * b)
-    return np.stack([mean + rad, mean - rad], axis=1)
+    s3 = (
+        a[:, None, None] * t1[:, :, None] * t1[:, None, :]
+        + b[:, None, None] * (t1[:, :, None] * t2[:, None, :] + t2[:, :, None] * t1[:, None, :])
+        + c[:, None, None] * t2[:, :, None] * t2[:, None, :]
+    )
+    return np.stack([mean + rad, mean - rad], axis=1), s3
 
 
 def _pieces_path(path: Path) -> Path:

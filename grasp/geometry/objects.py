@@ -12,7 +12,14 @@ size 3 (shape ``(..., 3)``), and are exact (no meshing):
 - :meth:`GraspObject.signed_distance` [m], negative inside;
 - :meth:`GraspObject.closest_point` on the surface;
 - :meth:`GraspObject.normal_at`, the outward unit normal at that closest point;
-- :meth:`GraspObject.surface_point`, where the ray from the origin along a direction exits.
+- :meth:`GraspObject.surface_point`, where the ray from the origin along a direction exits;
+- :meth:`GraspObject.curvature_tensor`, the surface's shape operator ``S`` [1/m] at that
+  closest point (``uᵀ S u`` is the normal curvature along a tangent ``u``, > 0 where the
+  surface bends away from the tangent plane as on a sphere), and
+  :meth:`GraspObject.principal_curvatures`, its two eigenvalues in the tangent plane.
+  Exact for the primitives: a sphere's is ``(I − n nᵀ)/r``, a cylinder's side
+  ``(I − n nᵀ − ẑ ẑᵀ)/r``, a box's faces and a cylinder's caps are flat (0; an edge, where
+  the curvature is a line mass, counts as flat too).
 """
 
 from __future__ import annotations
@@ -143,6 +150,30 @@ class GraspObject(ABC):
         out = self._support_local(d)
         return float(out) if np.ndim(out) == 0 else out
 
+    def curvature_tensor(self, p_world: ArrayLike) -> FloatArray:
+        """Shape operator ``S`` [1/m], world axes, at the surface point closest to each point.
+
+        A symmetric ``(..., 3, 3)`` tensor in the tangent plane (``S n = 0``): the normal
+        curvature along a unit tangent ``u`` is ``uᵀ S u`` [1/m], positive where the surface
+        curves away from its tangent plane (convex), negative in a hollow.
+        """
+        s = self._curvature_local(self.to_object(p_world))
+        r = self.rotation
+        return r @ s @ r.T
+
+    def principal_curvatures(self, p_world: ArrayLike) -> FloatArray:
+        """Principal curvatures ``(κ1, κ2)`` [1/m], ``κ1 ≥ κ2``, at the closest surface point.
+
+        The eigenvalues of :meth:`curvature_tensor` in the tangent plane (> 0 convex).
+        """
+        s = self.curvature_tensor(p_world)
+        n = self.normal_at(p_world)
+        return tangent_eigenvalues(s, n)
+
+    def _curvature_local(self, p: FloatArray) -> FloatArray:
+        """Shape operator in the object frame at the closest point (default: flat)."""
+        return np.zeros(p.shape[:-1] + (3, 3))
+
     @property
     def inertia_world(self) -> FloatArray:
         """Inertia about the COM in world axes, ``R I Rᵀ`` [kg·m²]."""
@@ -221,6 +252,10 @@ class Sphere(GraspObject):
 
     def _support_local(self, d: FloatArray) -> FloatArray:
         return np.full(d.shape[:-1], self.radius)
+
+    def _curvature_local(self, p: FloatArray) -> FloatArray:
+        n = self._face_normal_local(p)
+        return (np.eye(3) - n[..., :, None] * n[..., None, :]) / self.radius
 
 
 @dataclass(frozen=True)
@@ -311,6 +346,19 @@ class Cylinder(GraspObject):
         rho = np.hypot(d[..., 0], d[..., 1])
         return self.radius * rho + 0.5 * self.height * np.abs(d[..., 2])
 
+    def _curvature_local(self, p: FloatArray) -> FloatArray:
+        # The side bends around the axis only; a cap is flat. The closest point is on the
+        # side when it is at the radius and strictly between the caps (a rim counts as flat).
+        c = self._closest_point_local(p)
+        rho = np.hypot(c[..., 0], c[..., 1])
+        h = 0.5 * self.height
+        tol = 1e-12 * max(self.radius, h)
+        side = (np.abs(rho - self.radius) <= tol) & (np.abs(c[..., 2]) < h - tol)
+        t = np.stack([-c[..., 1], c[..., 0], np.zeros(c.shape[:-1])], axis=-1)
+        t = _unit(t, np.array([0.0, 1.0, 0.0]))
+        s = t[..., :, None] * t[..., None, :] / self.radius
+        return np.where(side[..., None, None], s, 0.0)
+
 
 @dataclass(frozen=True)
 class Box(GraspObject):
@@ -388,6 +436,22 @@ class Box(GraspObject):
 
     def _support_local(self, d: FloatArray) -> FloatArray:
         return np.abs(d) @ self.half_extents
+
+
+def tangent_eigenvalues(s: FloatArray, n: FloatArray) -> FloatArray:
+    """Eigenvalues ``(κ1 ≥ κ2)`` of symmetric tensors ``s`` (..., 3, 3) on the planes ⟂ ``n``."""
+    n = _unit(np.asarray(n, dtype=float), np.array([0.0, 0.0, 1.0]))
+    helper = np.where(
+        (np.abs(n[..., :1]) < 0.9), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+    )
+    t1 = _unit(np.cross(n, helper), np.array([1.0, 0.0, 0.0]))
+    t2 = np.cross(n, t1)
+    a = np.einsum("...i,...ij,...j->...", t1, s, t1)
+    b = np.einsum("...i,...ij,...j->...", t1, s, t2)
+    c = np.einsum("...i,...ij,...j->...", t2, s, t2)
+    mean = 0.5 * (a + c)
+    rad = np.sqrt(0.25 * (a - c) ** 2 + b * b)
+    return np.stack([mean + rad, mean - rad], axis=-1)
 
 
 #: Object kinds by their ``[object] shape`` name.

@@ -25,14 +25,34 @@ from grasp.grasping.problem import Contact, GraspProblem
 from grasp.grasping.problem_file import ContactSpec, FingertipSpec, ProblemSpec, read_problem_file
 
 
-def _contact(name: str, point, frame, tip: FingertipSpec, jacobian=None) -> Contact:
+def object_curvature_at(obj: Any, shape: str, point: ArrayLike, frame: ArrayLike):
+    """The fingertip's ``object_curvature`` [1/m] at a contact on ``obj``.
+
+    The object's shape operator at the surface point closest to ``point``, read in the
+    contact frame (:func:`grasp.contact.fingertips.contact_curvatures`).
+    """
+    from grasp.contact.fingertips import contact_curvatures
+
+    tensor = obj.curvature_tensor(np.asarray(point, dtype=float))
+    return contact_curvatures(shape, tensor, frame)
+
+
+def _contact(
+    name: str, point, frame, tip: FingertipSpec, jacobian=None, obj: Any = None
+) -> Contact:
+    fingertip = None
+    if tip.model != "point":
+        curvature = None
+        if tip.object_curvature and obj is not None:
+            curvature = object_curvature_at(obj, tip.shape, point, frame)
+        fingertip = tip.fingertip(curvature)
     return Contact(
         name=name,
         point_world=point,
         frame_world=frame,
         friction=tip.friction,
         model=tip.model,
-        fingertip=None if tip.model == "point" else tip.fingertip(),
+        fingertip=fingertip,
         patch_force=tip.patch_force,
         normal_force_bounds=(tip.min_force, tip.max_force),
         jacobian=jacobian,
@@ -59,7 +79,8 @@ def _uncertainty(spec: ProblemSpec) -> dict | None:
 
 def _explicit(spec: ProblemSpec) -> list[Contact]:
     def one(c: ContactSpec) -> Contact:
-        return _contact(c.name, c.point, contact_frame(c.normal, c.axis), c.fingertip)
+        frame = contact_frame(c.normal, c.axis)
+        return _contact(c.name, c.point, frame, c.fingertip, obj=spec.object)
 
     return [one(c) for c in spec.contacts]
 
@@ -135,7 +156,8 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         q = hand.check_q(hs.q)
     kin = contact_kinematics(hand, q, spec.object, hs.fingers, base_pose=base)
     contacts = [
-        _contact(c.finger, c.point_world, c.frame_world, tip_spec, c.jacobian) for c in kin.contacts
+        _contact(c.finger, c.point_world, c.frame_world, tip_spec, c.jacobian, spec.object)
+        for c in kin.contacts
     ]
     hardware = hand.description.torque_limits(hs.torque_limit)
     from grasp.hands.gravity import gravity_torques
@@ -247,15 +269,7 @@ def problems_from_hand(
     for q in Q:
         kin = contact_kinematics(hand, q, obj, fingers, base_pose=base_pose)
         contacts = [
-            dataclasses.replace(
-                c,
-                name=kc.finger,
-                model=c.wrench_model,
-                point_world=kc.point_world,
-                frame_world=kc.frame_world,
-                jacobian=kc.jacobian,
-            )
-            for c, kc in zip(template.contacts, kin.contacts, strict=True)
+            _moved(c, kc, obj) for c, kc in zip(template.contacts, kin.contacts, strict=True)
         ]
         offset = (
             gravity_torques(hand, kin.q, base_pose, template.gravity)
@@ -264,3 +278,24 @@ def problems_from_hand(
         )
         out.append(dataclasses.replace(template, contacts=contacts, joint_torque_offset=offset))
     return out
+
+
+def _moved(c: Contact, kc: Any, obj: Any) -> Contact:
+    """The template contact ``c`` at the kinematics' contact ``kc``.
+
+    A fingertip on a curved object (``object_curvature`` set) takes the curvature at the new
+    point; otherwise the template's model is kept as it is.
+    """
+    fields: dict[str, Any] = {
+        "name": kc.finger,
+        "model": c.wrench_model,
+        "point_world": kc.point_world,
+        "frame_world": kc.frame_world,
+        "jacobian": kc.jacobian,
+    }
+    tip = c.fingertip
+    if tip is not None and getattr(tip, "object_curvature", None) is not None:
+        k = object_curvature_at(obj, tip.shape, kc.point_world, kc.frame_world)
+        fields["fingertip"] = dataclasses.replace(tip, object_curvature=k)
+        fields["model"] = c.wrench_model.name
+    return dataclasses.replace(c, **fields)

@@ -51,6 +51,7 @@ _FINGERTIP_KEYS = (
     "patch_force",
     "max_force",
     "min_force",
+    "object_curvature",
 )
 _CONTACT_KEYS = ("name", "point", "normal", "axis") + _FINGERTIP_KEYS
 _TABLES = {
@@ -95,6 +96,9 @@ class FingertipSpec:
         min_force: Optional lower bound on the normal force [N].
         friction_range: ``(μ_min, μ_max)`` when the file gives ``friction = {min, max}``;
             then :attr:`friction` is ``μ_min``, the exact worst case.
+        object_curvature: Scale the patch law with the object's curvature at each contact
+            (the Hertz effective radius, :mod:`grasp.contact.fingertips`); default False,
+            the seed's flat-plate law.
     """
 
     shape: str = "hemisphere"
@@ -108,12 +112,21 @@ class FingertipSpec:
     max_force: float | None = None
     min_force: float = 0.0
     friction_range: tuple[float, float] | None = None
+    object_curvature: bool = False
 
-    def fingertip(self) -> Hemisphere | Hemicylinder:
-        """The fingertip this spec describes."""
+    def fingertip(self, curvature: Any = None) -> Hemisphere | Hemicylinder:
+        """The fingertip this spec describes; ``curvature``: its ``object_curvature``."""
         if self.shape == "hemisphere":
-            return Hemisphere(self.radius, self.material, pressure=self.pressure)
-        return Hemicylinder(self.radius, self.length, self.material, pressure=self.pressure)
+            return Hemisphere(
+                self.radius, self.material, pressure=self.pressure, object_curvature=curvature
+            )
+        return Hemicylinder(
+            self.radius,
+            self.length,
+            self.material,
+            pressure=self.pressure,
+            object_curvature=curvature,
+        )
 
 
 @dataclass(frozen=True)
@@ -282,6 +295,13 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
         kw["friction_range"] = None
     if "min_force" in table:
         kw["min_force"] = _number(table, "min_force", where, nonnegative=True)
+    if "object_curvature" in table:
+        if not isinstance(table["object_curvature"], bool):
+            raise _fail(
+                f"expected true or false, got {table['object_curvature']!r}",
+                f"{where}.object_curvature",
+            )
+        kw["object_curvature"] = table["object_curvature"]
     if "material" in table:
         if not isinstance(table["material"], str):
             raise _fail(f"expected a material name, got {table['material']!r}", f"{where}.material")

@@ -43,21 +43,29 @@ def region_of(record: dict[str, Any]) -> PowerLawRegion:
 
 
 def with_law(tip: Hemisphere | Hemicylinder, c: float, gamma: float) -> Any:
-    """The same fingertip with the patch law ``a = c N^γ`` (c for this fingertip's size)."""
+    """The same fingertip with the patch law ``a = c N^γ`` (c for this fingertip's size).
+
+    A fingertip on a curved object keeps its ``object_curvature``: ``c`` is then the flat
+    plate's, and the curvature scales it as in :mod:`grasp.contact.fingertips`.
+    """
     shape = tip.shape
     law = PowerLaw(c, gamma, shape)
     if shape == "hemisphere":
         mat = Material(
             f"{tip.material.name} (worst case)", hemisphere=law, reference_radius=tip.radius
         )
-        return Hemisphere(tip.radius, mat, pressure=tip.pressure)
+        return Hemisphere(
+            tip.radius, mat, pressure=tip.pressure, object_curvature=tip.object_curvature
+        )
     mat = Material(
         f"{tip.material.name} (worst case)",
         hemicylinder=law,
         reference_radius=tip.radius,
         reference_half_length=tip.half_length,
     )
-    return Hemicylinder(tip.radius, tip.length, mat, pressure=tip.pressure)
+    return Hemicylinder(
+        tip.radius, tip.length, mat, pressure=tip.pressure, object_curvature=tip.object_curvature
+    )
 
 
 def _variable(contact: Any) -> bool:

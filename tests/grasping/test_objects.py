@@ -242,7 +242,7 @@ def test_object_from_dict_errors_name_the_key():
 def test_unknown_shape_lists_known():
     with pytest.raises(UnknownNameError) as e:
         object_from_dict({"shape": "cone", "radius": 0.02})
-    assert set(e.value.known) == {"sphere", "cylinder", "box"}
+    assert set(e.value.known) == {"sphere", "cylinder", "box", "mesh"}
     assert "cone" in str(e.value) and "'box'" in str(e.value)
 
 
