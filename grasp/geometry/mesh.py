@@ -265,7 +265,7 @@ class MeshObject(GraspObject):
 
         Args:
             path: The mesh file.
-            mass: Mass [kg]; give this or ``density``, not both.
+            mass: Mass [kg], ≥ 0 (as the primitives'); give this or ``density``, not both.
             density: Density [kg/m³]; the mass is ``density × volume``.
             scale: Factor on the coordinates after the unit (default 1).
             units: Length unit of the file's coordinates, one of :data:`UNITS`.
@@ -299,7 +299,7 @@ class MeshObject(GraspObject):
         if repair:
             v, f = _repair(v, f, path)
         obj = cls(v, f, 0.0, tuple(position), tuple(rpy), source=str(path))
-        m = check.positive("mass", mass, "kg") if mass is not None else None
+        m = check.nonnegative("mass", mass, "kg") if mass is not None else None
         if m is None:
             m = check.positive("density", density, "kg/m³") * obj.volume
         object.__setattr__(obj, "mass", float(m))
