@@ -65,6 +65,9 @@ SIZE_RANGE = (1e-3, 1.0)
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
 #: Barycentric coordinates below this count as zero (the point is on an edge or vertex).
 _ON_EDGE = 1e-9
+#: Queries of at most this many points take the Python-float path
+#: (:meth:`_MeshQuery._closest_scalar`).
+SCALAR_POINTS = 8
 
 
 def _closest_on_triangles(
@@ -115,6 +118,47 @@ def _closest_on_triangles(
     bary = np.stack([u, v, w], axis=-1)
     point = bary[..., :1] * a + bary[..., 1:2] * b + bary[..., 2:] * c
     return point, bary
+
+
+def _dot(x: list, y: list) -> float:
+    return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+
+
+def _closest_on_triangle(p: list, a: list, b: list, c: list) -> list:
+    """Barycentrics of the point of triangle ``abc`` closest to ``p`` (Python floats).
+
+    :func:`_closest_on_triangles` for one point, in Ericson's order (vertex A, B, edge AB,
+    vertex C, edge AC, edge BC, face), which gives the same region where tests overlap.
+    """
+    ab = [b[k] - a[k] for k in range(3)]
+    ac = [c[k] - a[k] for k in range(3)]
+    ap = [p[k] - a[k] for k in range(3)]
+    d1, d2 = _dot(ab, ap), _dot(ac, ap)
+    if d1 <= 0 and d2 <= 0:
+        return [1.0, 0.0, 0.0]
+    bp = [p[k] - b[k] for k in range(3)]
+    d3, d4 = _dot(ab, bp), _dot(ac, bp)
+    if d3 >= 0 and d4 <= d3:
+        return [0.0, 1.0, 0.0]
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0 and d1 >= 0 and d3 <= 0:
+        v = d1 / (d1 - d3)
+        return [1.0 - v, v, 0.0]
+    cp = [p[k] - c[k] for k in range(3)]
+    d5, d6 = _dot(ab, cp), _dot(ac, cp)
+    if d6 >= 0 and d5 <= d6:
+        return [0.0, 0.0, 1.0]
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0 and d2 >= 0 and d6 <= 0:
+        w = d2 / (d2 - d6)
+        return [1.0 - w, 0.0, w]
+    va = d3 * d6 - d5 * d4
+    if va <= 0 and d4 - d3 >= 0 and d5 - d6 >= 0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return [0.0, 1.0 - w, w]
+    denom = va + vb + vc
+    v, w = vb / denom, vc / denom
+    return [1.0 - v - w, v, w]
 
 
 def _mass_integrals(v: FloatArray, f: FloatArray) -> tuple[float, FloatArray, FloatArray]:
@@ -502,6 +546,8 @@ class _MeshQuery:
         shape = p.shape[:-1]
         pts = p.reshape(-1, 3)
         face = self._bvh_faces(pts)
+        if len(pts) <= SCALAR_POINTS:
+            return self._closest_scalar(pts, face, shape)
         tri = self.tri[face]
         point, bc = _closest_on_triangles(pts, tri[:, 0], tri[:, 1], tri[:, 2])
         best = np.linalg.norm(point - pts, axis=1)
@@ -511,6 +557,58 @@ class _MeshQuery:
             "point": point.reshape(shape + (3,)),
             "face": face.reshape(shape),
             "bary": bc.reshape(shape + (3,)),
+            "smooth": smooth.reshape(shape + (3,)),
+            "normal": normal.reshape(shape + (3,)),
+        }
+
+    def _closest_scalar(self, pts: FloatArray, face: FloatArray, shape: tuple) -> dict:
+        """:meth:`_closest` for a few points, in Python floats.
+
+        numpy's per-call cost is most of a one-point query (150-250 us of CPU against
+        20-40 us here, loaded 2-core box); the formulas are those of the batch path.
+        """
+        n = len(pts)
+        sd = np.empty(n)
+        point = np.empty((n, 3))
+        bary = np.empty((n, 3))
+        smooth = np.empty((n, 3))
+        normal = np.empty((n, 3))
+        tol = 1e-12 * max(self.size, 1.0)
+        for i in range(n):
+            f = int(face[i])
+            p = pts[i].tolist()
+            a, b, c = self.tri[f].tolist()
+            bc = _closest_on_triangle(p, a, b, c)
+            q = [bc[0] * a[k] + bc[1] * b[k] + bc[2] * c[k] for k in range(3)]
+            zero = [x < _ON_EDGE for x in bc]
+            n_zero = sum(zero)
+            if n_zero == 0:
+                pn, sharp = self.face_n[f].tolist(), False
+            elif n_zero == 1:
+                kk = zero.index(True)
+                pn, sharp = self.edge_pn[f, kk].tolist(), bool(self.sharp_edge[f, kk])
+            else:
+                vk = int(self.f[f, bc.index(max(bc))])
+                pn, sharp = self.vertex_pn[vk].tolist(), bool(self.sharp_vertex[vk])
+            diff = [p[k] - q[k] for k in range(3)]
+            dist = math.sqrt(diff[0] ** 2 + diff[1] ** 2 + diff[2] ** 2)
+            side = diff[0] * pn[0] + diff[1] * pn[1] + diff[2] * pn[2]
+            d = -dist if side < 0.0 else dist
+            d = 0.0 if dist <= tol else d
+            cn = self.corner_n[f].tolist()
+            sm = [bc[0] * cn[0][k] + bc[1] * cn[1][k] + bc[2] * cn[2][k] for k in range(3)]
+            norm = math.sqrt(sm[0] ** 2 + sm[1] ** 2 + sm[2] ** 2)
+            sm = [x / norm for x in sm]
+            if sharp and d > tol:
+                nn = [x / dist for x in diff]
+            else:
+                nn = sm
+            sd[i], point[i], bary[i], smooth[i], normal[i] = d, q, bc, sm, nn
+        return {
+            "sd": sd.reshape(shape),
+            "point": point.reshape(shape + (3,)),
+            "face": np.asarray(face).reshape(shape),
+            "bary": bary.reshape(shape + (3,)),
             "smooth": smooth.reshape(shape + (3,)),
             "normal": normal.reshape(shape + (3,)),
         }

@@ -6,7 +6,7 @@ import trimesh
 
 from grasp.errors import MeshError, MeshWarning, ValidationError
 from grasp.geometry import Box, Cylinder, Sphere
-from grasp.geometry.mesh import MeshObject, _closest_on_triangles
+from grasp.geometry.mesh import SCALAR_POINTS, MeshObject, _closest_on_triangles
 
 R = 0.03
 RNG = np.random.default_rng(7)
@@ -204,3 +204,32 @@ def test_repair_fixes_with_a_warning_never_silently(tmp_path):
     with pytest.warns(MeshWarning, match="convex hull|filled holes"):
         obj = MeshObject.from_file(cup, mass=0.1, repair=True)
     assert obj.volume > 0
+
+
+def test_one_point_queries_agree_with_the_batch_path():
+    """A few points take a Python-float path (SCALAR_POINTS); it gives the batch's answers,
+    including points on vertices and edges and a box's sharp edges."""
+    rng = np.random.default_rng(5)
+    for m in (
+        _sphere_mesh(2),
+        trimesh.creation.box((0.05, 0.04, 0.03)),
+        trimesh.creation.annulus(r_min=0.02, r_max=0.03, height=0.02, sections=32),
+    ):
+        obj = MeshObject(m.vertices, m.faces, mass=0.1)
+        q = obj._query
+        v, f = obj.vertices, obj.faces
+        pts = np.concatenate(
+            [
+                rng.uniform(-0.05, 0.05, size=(150, 3)),
+                v[:20] * 1.1,  # outside a vertex
+                0.5 * (v[f[:20, 0]] + v[f[:20, 1]]),  # on an edge
+                v[f[:20]].mean(axis=1) * 0.9,  # inside, under a face
+            ]
+        )
+        batch = q._closest(pts)
+        assert len(pts) > SCALAR_POINTS
+        for i, p in enumerate(pts):
+            one = q._closest(p[None])
+            assert one["face"][0] == batch["face"][i]
+            for key in ("sd", "point", "bary", "smooth", "normal"):
+                np.testing.assert_allclose(one[key][0], batch[key][i], rtol=0, atol=1e-12)
