@@ -10,8 +10,10 @@ at most 20 us per closest point on a 10 k-face mesh.
 
 (b) allegro-sphere (the bundled default problem) with its 70 mm ball as the primitive
 sphere and as a 5120-face icosphere: fingertip placement (``place_fingertips``) and the
-grip-force solve at the placed configuration, alternating primitive and mesh in each
-round; medians and the mesh/primitive ratios.
+problem's build at the placed configuration (contact kinematics on the object) and the
+grip-force solve (15 per round: milliseconds each), alternating primitive and mesh in each
+round; medians and the mesh/primitive ratios, and the objective of the mesh at the
+sphere's placement.
 
     python benchmarks/mesh.py [--rounds 5] [--placements 3] [--trimesh] [--json out.json]
 """
@@ -123,42 +125,60 @@ def placement(rounds: int) -> dict:
     }
     hand = mounted_hand(spec)
     fingers = spec.hand.fingers
-    times: dict[str, dict[str, list[float]]] = {k: {"place": [], "solve": []} for k in objects}
-    answers = {}
-    for obj in objects.values():  # warm-up: trees, caches, imports, the first solve
+    times: dict[str, dict[str, list[float]]] = {
+        k: {"place": [], "build": [], "solve": []} for k in objects
+    }
+
+    def problem_at(obj, q, base):
+        hs = dataclasses.replace(
+            spec.hand,
+            q=np.asarray(q),
+            position=np.asarray(base.translation),
+            rpy=np.asarray(pin.rpy.matrixToRpy(base.rotation)),
+        )
+        return dataclasses.replace(spec, object=obj, hand=hs)
+
+    placed = {}
+    for name, obj in objects.items():  # warm-up: trees, caches, imports, the first solve
         base = default_base_pose(hand, obj)
-        place_fingertips(hand, obj, fingers, base_pose=base)
-    solve(build_problem(spec))
+        placed[name] = (place_fingertips(hand, obj, fingers, base_pose=base), base)
+        solve(build_problem(problem_at(obj, *placed[name])))
     for _ in range(rounds):
         for name, obj in objects.items():
             base = default_base_pose(hand, obj)
             t = time.perf_counter()
-            q = place_fingertips(hand, obj, fingers, base_pose=base)
+            place_fingertips(hand, obj, fingers, base_pose=base)
             times[name]["place"].append(time.perf_counter() - t)
-            s = dataclasses.replace(
-                spec,
-                object=obj,
-                hand=dataclasses.replace(
-                    spec.hand,
-                    q=np.asarray(q),
-                    position=np.asarray(base.translation),
-                    rpy=np.asarray(pin.rpy.matrixToRpy(base.rotation)),
-                ),
-            )
-            problem = build_problem(s)
-            t = time.perf_counter()
-            sol = solve(problem)
-            times[name]["solve"].append(time.perf_counter() - t)
-            answers[name] = sol.objective
-    out: dict = {"answers": answers}
-    print(f"\n{'allegro-sphere':<16} {'sphere [s]':>11} {'mesh [s]':>10} {'ratio':>7}")
-    for step in ("place", "solve"):
+            t = time.perf_counter()  # contact kinematics (and curvature) at the placed q
+            problem = build_problem(problem_at(obj, *placed[name]))
+            times[name]["build"].append(time.perf_counter() - t)
+            for _ in range(15):  # a solve is milliseconds: many per round
+                t = time.perf_counter()
+                solve(problem)
+                times[name]["solve"].append(time.perf_counter() - t)
+    answers = {
+        name: solve(build_problem(problem_at(obj, *placed[name]))).objective
+        for name, obj in objects.items()
+    }
+    # The mesh at the sphere's own placement: the same grasp on the two objects.
+    same = solve(build_problem(problem_at(objects["mesh"], *placed["sphere"]))).objective
+    out: dict = {"answers": answers, "mesh_at_sphere_placement": same}
+    print(f"\n{'allegro-sphere':<22} {'sphere [s]':>11} {'mesh [s]':>10} {'ratio':>7}")
+    for step, label in (
+        ("place", "place_fingertips"),
+        ("build", "build at placed q"),
+        ("solve", "solve"),
+    ):
         a = statistics.median(times["sphere"][step])
         b = statistics.median(times["mesh"][step])
         out[step] = {"sphere_s": a, "mesh_s": b, "ratio": b / a}
-        print(f"{step:<16} {a:>11.3f} {b:>10.3f} {b / a:>7.2f}")
+        print(f"{label:<22} {a:>11.4f} {b:>10.4f} {b / a:>7.2f}")
     rel = answers["mesh"] / answers["sphere"] - 1.0
-    print(f"objective: sphere {answers['sphere']:.5f}, mesh {answers['mesh']:.5f} ({rel:+.2%})")
+    print(
+        f"objective: sphere {answers['sphere']:.5f}, mesh {answers['mesh']:.5f} ({rel:+.2%}, "
+        f"its own placement), mesh at the sphere's placement {same:.5f} "
+        f"({same / answers['sphere'] - 1.0:+.2%})"
+    )
     return out
 
 
