@@ -313,7 +313,7 @@ class MeshObject(GraspObject):
             density: Density [kg/m³]; the mass is ``density × volume``.
             scale: Factor on the coordinates after the unit (default 1).
             units: Length unit of the file's coordinates, one of :data:`UNITS`.
-            repair: Fix what can be fixed, with a :class:`grasp.errors.MeshWarning` for each
+            repair: Fix what can be fixed, with a ``grasp.errors.MeshWarning`` for each
                 change: merge vertices, drop degenerate and duplicate faces, make the winding
                 consistent and outward, fill holes; if it is still open, use its convex hull.
             position: Centre of mass in the world [m].
@@ -385,7 +385,7 @@ class MeshObject(GraspObject):
         the pieces are read from ``<file>.pieces.npz`` next to the mesh file when it matches
         the file's bytes, or computed with CoACD (``grasp[sim]``; seconds to a minute) and
         written there; without CoACD the convex hull stands in, with a
-        :class:`grasp.errors.MeshWarning` (it fills cavities: links cannot enter a mug's
+        ``grasp.errors.MeshWarning`` (it fills cavities: links cannot enter a mug's
         opening or handle). Each piece is a hull of part of the surface, so the union
         contains the solid (conservative for collisions).
         """
