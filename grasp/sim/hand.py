@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from grasp.errors import ValidationError
+from grasp.sim.mesh_assets import object_geom_names
 from grasp.sim.scene import (
     SimOptions,
     _object_body,
@@ -100,9 +101,10 @@ def build_hand_scene(
         mt = torsion_coefficient(c, float(W[i, 2]))
         mu = c.friction
         friction = f"{mu:.10g} {mu:.10g} {0.0 if mt is None else mt:.10g} 0 0"
-        pairs.append(
-            f'<pair geom1="object" geom2="tip{i}" condim="{3 if mt is None else 4}" '
+        pairs.extend(
+            f'<pair geom1="{g}" geom2="tip{i}" condim="{3 if mt is None else 4}" '
             f'friction="{friction}" solref="{_v(options.solref)}"/>'
+            for g in object_geom_names(obj)
         )
     children: dict[int, list[int]] = {}
     for j in range(1, model.njoints):

@@ -1,11 +1,13 @@
 """MuJoCo assets of a mesh object (:class:`grasp.geometry.MeshObject`) for ``grasp simulate``.
 
-The object is one ``<mesh>`` asset with its vertices and faces inline (object frame, origin at
-the centre of mass) and one ``<geom type="mesh">``. MuJoCo collides a mesh geom as its
-convex hull, so a non-convex object (a mug) is simulated as its hull: right for grasps on
-its outside surface, which lies on the hull, wrong for a contact inside a cavity. (The
-convex pieces of :attr:`~grasp.geometry.MeshObject.convex_pieces` would need a geom and a
-contact pair each; the scenes name one object geom.)
+MuJoCo collides a mesh geom as its convex hull. So the object is one ``<mesh>`` asset and one
+``<geom type="mesh">`` per convex piece (:attr:`~grasp.geometry.MeshObject.convex_pieces`,
+object frame, origin at the centre of mass): the mesh itself when it is convex, else its
+CoACD pieces (read from the cache next to the mesh file), whose union contains the solid, so
+a fingertip can enter a mug's handle. The geoms are named ``object``, ``object_1``, ...; each
+fingertip gets a contact pair with each of them (:func:`object_geom_names`). Where a tip
+touches two pieces at once (on the seam between them) MuJoCo makes a contact with each.
+The body's mass and inertia are given explicitly (the mesh's), not taken from the geoms.
 """
 
 from __future__ import annotations
@@ -19,17 +21,27 @@ def _numbers(a: Any, fmt: str) -> str:
     return " ".join(format(float(x), fmt) if fmt else str(int(x)) for x in np.ravel(a))
 
 
+def object_geom_names(obj: Any, name: str = "object") -> list[str]:
+    """Names of the object's geoms: ``name`` for a primitive, one per convex piece of a mesh."""
+    if getattr(obj, "shape", None) != "mesh":
+        return [name]
+    return [name] + [f"{name}_{k}" for k in range(1, len(obj.convex_pieces))]
+
+
 def mesh_asset(obj: Any, name: str = "object") -> str:
-    """The ``<asset>`` block with the object's mesh (vertices [m] in the object frame)."""
-    return (
-        f'<asset><mesh name="{name}" vertex="{_numbers(obj.vertices, ".10g")}" '
-        f'face="{_numbers(obj.faces, "")}"/></asset>'
+    """The ``<asset>`` block: a ``<mesh>`` per convex piece (vertices [m], object frame)."""
+    meshes = "".join(
+        f'<mesh name="{g}" vertex="{_numbers(v, ".10g")}" face="{_numbers(f, "")}"/>'
+        for g, (v, f) in zip(object_geom_names(obj, name), obj.convex_pieces, strict=True)
     )
+    return f"<asset>{meshes}</asset>"
 
 
-def mesh_geom(name: str = "object") -> str:
-    """The object's ``<geom>``: the mesh asset of the same name."""
-    return f'<geom name="{name}" type="mesh" mesh="{name}"/>'
+def mesh_geom(obj: Any, name: str = "object") -> str:
+    """The object's ``<geom>``s: one per convex piece, each on its mesh asset."""
+    return "".join(
+        f'<geom name="{g}" type="mesh" mesh="{g}"/>' for g in object_geom_names(obj, name)
+    )
 
 
 def split_assets(bodies: str) -> tuple[str, str]:

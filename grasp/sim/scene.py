@@ -23,6 +23,7 @@ import numpy as np
 
 from grasp import _validation as check
 from grasp.errors import ValidationError
+from grasp.sim.mesh_assets import object_geom_names
 
 #: Fingertip radius [m] used for a point contact that has no fingertip.
 POINT_TIP_RADIUS = 5e-3
@@ -103,10 +104,10 @@ def _quat(R: np.ndarray) -> np.ndarray:
 
 def object_geom(obj: Any, name: str = "object") -> str:
     """The ``<geom>`` of a grasp object in its own frame (box, sphere or cylinder along z)."""
-    if obj.shape == "mesh":  # its asset: grasp.sim.mesh_assets (MuJoCo collides its hull)
+    if obj.shape == "mesh":  # one geom per convex piece: grasp.sim.mesh_assets
         from grasp.sim.mesh_assets import mesh_geom
 
-        return mesh_geom(name)
+        return mesh_geom(obj, name)
     if obj.shape == "box":
         return f'<geom name="{name}" type="box" size="{_v(np.asarray(obj.size) / 2)}"/>'
     if obj.shape == "sphere":
@@ -209,9 +210,10 @@ def build_scene(
             friction, condim = f"{mu:.10g} {mu:.10g} 0 0 0", 3
         else:
             friction, condim = f"{mu:.10g} {mu:.10g} {mt:.10g} 0 0", 4
-        pairs.append(
-            f'<pair geom1="object" geom2="tip{i}" condim="{condim}" friction="{friction}" '
+        pairs.extend(
+            f'<pair geom1="{g}" geom2="tip{i}" condim="{condim}" friction="{friction}" '
             f'solref="{_v(options.solref)}"/>'
+            for g in object_geom_names(obj)
         )
         motors.append(f'<motor name="push{i}" joint="slide{i}" gear="1"/>')
     return mjcf(
