@@ -293,6 +293,21 @@ def _rekey(exn: ProblemFileError, where: str) -> ProblemFileError:
     return ProblemFileError(exn.reason, key=key)
 
 
+def _mesh_path_absolute(data: Any, folder: Path | None) -> Any:
+    """The tables with a mesh object's relative ``file`` made absolute (from ``folder``).
+
+    A hand task keeps its tables and parses them again later, in a design's solve, without
+    the file they came from: the mesh must be found from there too.
+    """
+    obj = data.get("object") if isinstance(data, Mapping) else None
+    if not isinstance(obj, Mapping) or obj.get("shape") != "mesh" or folder is None:
+        return data
+    file = obj.get("file")
+    if not isinstance(file, str) or Path(file).is_absolute():
+        return data
+    return {**data, "object": {**obj, "file": str((folder / file).resolve())}}
+
+
 def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
     if not isinstance(items, list) or not items:
         raise _fail("expected one or more [[tasks]] tables", "tasks")
@@ -317,11 +332,13 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
                 )
             except ProblemFileError as exn:
                 raise _fail(str(exn), f"{where}.problem") from exn
+            data = _mesh_path_absolute(data, path.parent)
         else:
             if name is None:
                 raise _fail("an inline task needs a name", f"{where}.name")
             data = {k: table[k] for k in ("object", "load", "contacts", "hand") if k in table}
             data["problem"] = {"name": name}
+            data = _mesh_path_absolute(data, base)
             try:
                 spec = parse_problem(data, fingertip_required=False)
             except ProblemFileError as exn:

@@ -233,3 +233,50 @@ def test_mass_and_density_both_or_neither_is_a_named_error_and_exit_code_2(
     assert info.value.key == "object.mass"
     assert main(["solve", str(path)]) == 2
     assert words in capsys.readouterr().err
+
+
+STUDY = """
+[study]
+name = "mesh-study"
+
+[design]
+shapes = ["hemisphere"]
+materials = ["RTV 1701"]
+friction = [0.8]
+radius = [0.012]
+
+[[tasks]]
+name = "stone-inline"
+object = {{shape = "mesh", file = "stone.obj", density = 2600.0}}
+load = {{gravity = [0.0, 0.0, -9.81]}}
+hand = {{name = "allegro_right", fingers = ["thumb", "index", "middle"]}}
+
+[[tasks]]
+problem = "{problem}"
+"""
+
+
+def test_study_hand_tasks_find_their_mesh_from_another_folder(tmp_path, monkeypatch):
+    """A hand task's tables are parsed again in each design's solve, away from the study
+    file: a relative mesh path is made absolute when the study is read."""
+    import shutil
+
+    from grasp.design.study import read_study
+    from grasp.geometry import MeshObject
+
+    folder = tmp_path / "study"
+    folder.mkdir()
+    shutil.copy(PROBLEMS / "meshes" / "stone.obj", folder / "stone.obj")
+    path = folder / "study.toml"
+    path.write_text(
+        STUDY.format(problem=(PROBLEMS / "allegro-mug-mesh.toml").as_posix()), encoding="utf-8"
+    )
+    study = read_study(path)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    objects = [t.hand.spec().object for t in study.tasks]
+    assert [type(o) for o in objects] == [MeshObject, MeshObject]
+    stone = MeshObject.from_file(PROBLEMS / "meshes" / "stone.obj", density=2600.0)
+    assert objects[0].mass == pytest.approx(stone.mass, rel=1e-12)
+    assert objects[1].mass == pytest.approx(0.25)
