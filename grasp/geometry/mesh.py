@@ -291,6 +291,12 @@ class MeshObject(GraspObject):
         object.__setattr__(self, "volume", volume)
         self._init_pose()
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the query structures (coal's tree cannot be pickled; rebuilt)."""
+        state = dict(self.__dict__)
+        state.pop("_query", None)
+        return state
+
     # ------------------------------------------------------------------ loading
     @classmethod
     def from_file(

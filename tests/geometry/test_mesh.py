@@ -233,3 +233,21 @@ def test_one_point_queries_agree_with_the_batch_path():
             assert one["face"][0] == batch["face"][i]
             for key in ("sd", "point", "bary", "smooth", "normal"):
                 np.testing.assert_allclose(one[key][0], batch[key][i], rtol=0, atol=1e-12)
+
+
+def test_a_queried_mesh_pickles_and_copies(tmp_path):
+    """Process pools and deep copies work after queries (coal's tree is rebuilt, not pickled)."""
+    import copy
+    import pickle
+
+    path = tmp_path / "ring.obj"
+    trimesh.creation.annulus(r_min=0.02, r_max=0.03, height=0.02, sections=32).export(path)
+    obj = MeshObject.from_file(path, mass=0.1, position=(0.1, 0.0, 0.0))
+    pts = RNG.uniform(-0.05, 0.05, size=(20, 3)) + [0.1, 0.0, 0.0]
+    before = obj.signed_distance(pts)
+    pieces = obj.convex_pieces
+    for other in (pickle.loads(pickle.dumps(obj)), copy.deepcopy(obj)):
+        assert np.array_equal(other.signed_distance(pts), before)
+        assert np.array_equal(other.normal_at(pts), obj.normal_at(pts))
+        assert len(other.convex_pieces) == len(pieces)  # from the cache next to the file
+        assert other.mass == obj.mass and np.array_equal(other.inertia, obj.inertia)
