@@ -11,7 +11,7 @@ at most 20 us per closest point on a 10 k-face mesh.
 (b) allegro-sphere (the bundled default problem) with its 70 mm ball as the primitive
 sphere and as a 5120-face icosphere: fingertip placement (``place_fingertips``) and the
 problem's build at the placed configuration (contact kinematics on the object) and the
-grip-force solve (15 per round: milliseconds each), alternating primitive and mesh in each
+grip-force solve (15 of each per round: milliseconds each), alternating primitive and mesh in each
 round; medians and the mesh/primitive ratios, and the objective of the mesh at the
 sphere's placement.
 
@@ -149,9 +149,10 @@ def placement(rounds: int) -> dict:
             t = time.perf_counter()
             place_fingertips(hand, obj, fingers, base_pose=base)
             times[name]["place"].append(time.perf_counter() - t)
-            t = time.perf_counter()  # contact kinematics (and curvature) at the placed q
-            problem = build_problem(problem_at(obj, *placed[name]))
-            times[name]["build"].append(time.perf_counter() - t)
+            for _ in range(15):  # contact kinematics at the placed q: milliseconds too
+                t = time.perf_counter()
+                problem = build_problem(problem_at(obj, *placed[name]))
+                times[name]["build"].append(time.perf_counter() - t)
             for _ in range(15):  # a solve is milliseconds: many per round
                 t = time.perf_counter()
                 solve(problem)
@@ -166,7 +167,7 @@ def placement(rounds: int) -> dict:
     print(f"\n{'allegro-sphere':<22} {'sphere [s]':>11} {'mesh [s]':>10} {'ratio':>7}")
     for step, label in (
         ("place", "place_fingertips"),
-        ("build", "build at placed q"),
+        ("build", "build at placed q (15)"),
         ("solve", "solve"),
     ):
         a = statistics.median(times["sphere"][step])

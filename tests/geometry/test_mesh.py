@@ -40,6 +40,11 @@ def test_closest_point_is_the_brute_force_minimum_over_triangles():
         cand, _ = _closest_on_triangles(p, tri[:, 0], tri[:, 1], tri[:, 2])
         brute = np.min(np.linalg.norm(cand - p, axis=1))
         assert np.linalg.norm(ci - p) == pytest.approx(brute, abs=1e-12)
+        # and trimesh's own closest point on each triangle (an independent implementation)
+        other = trimesh.triangles.closest_point(tri, np.repeat(p[None], len(tri), axis=0))
+        assert np.linalg.norm(ci - p) == pytest.approx(
+            np.min(np.linalg.norm(other - p, axis=1)), abs=1e-12
+        )
     # The sign: inside is negative (the origin is inside, far points outside).
     assert obj.signed_distance([0.0, 0.0, 0.0]) < 0 < obj.signed_distance([0.1, 0.0, 0.0])
 
