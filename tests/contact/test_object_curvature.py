@@ -242,3 +242,26 @@ def test_the_switch_is_a_boolean_in_the_file():
     # On a box the switch changes nothing (flat faces).
     on, _ = _pinch('shape = "box"\nsize = [0.05, 0.05, 0.05]', 0.025)
     np.testing.assert_allclose(on, _closed_form(0.0076), rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_problems_from_hand_take_the_curvature_at_each_configuration():
+    """A template with the switch on: each configuration's contacts get their own curvature
+    (here at the template's q: the same fingertips and the same answer)."""
+    from grasp.grasping.build import mounted_hand, problems_from_hand
+    from grasp.hands.hand import as_pose
+
+    path = PROBLEMS / "allegro-cylinder-hemicylinder.toml"
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    data["fingertip"]["object_curvature"] = True
+    spec = parse_problem(data, path)
+    template = build_problem(spec)
+    base = as_pose((template.hand["base_position"], template.hand["base_rpy"]))
+    hand = mounted_hand(spec)
+    (again,) = problems_from_hand(
+        template, hand, [template.hand["q"]], spec.object, spec.hand.fingers, base_pose=base
+    )
+    for a, b in zip(again.contacts, template.contacts, strict=True):
+        assert a.fingertip.object_curvature == pytest.approx(b.fingertip.object_curvature, abs=1e-9)
+        assert a.fingertip.effective_radius < a.fingertip.radius  # the cylinder is curved
+    assert solve(again).objective == pytest.approx(solve(template).objective, rel=1e-9)
