@@ -245,8 +245,8 @@ def test_a_queried_mesh_pickles_and_copies(tmp_path):
     import copy
     import pickle
 
-    path = tmp_path / "ring.obj"
-    trimesh.creation.annulus(r_min=0.02, r_max=0.03, height=0.02, sections=32).export(path)
+    path = tmp_path / "ball.obj"  # convex: its pieces are itself (no CoACD run here)
+    _sphere_mesh(2).export(path)
     obj = MeshObject.from_file(path, mass=0.1, position=(0.1, 0.0, 0.0))
     pts = RNG.uniform(-0.05, 0.05, size=(20, 3)) + [0.1, 0.0, 0.0]
     before = obj.signed_distance(pts)
@@ -254,5 +254,5 @@ def test_a_queried_mesh_pickles_and_copies(tmp_path):
     for other in (pickle.loads(pickle.dumps(obj)), copy.deepcopy(obj)):
         assert np.array_equal(other.signed_distance(pts), before)
         assert np.array_equal(other.normal_at(pts), obj.normal_at(pts))
-        assert len(other.convex_pieces) == len(pieces)  # from the cache next to the file
+        assert len(other.convex_pieces) == len(pieces) == 1
         assert other.mass == obj.mass and np.array_equal(other.inertia, obj.inertia)
