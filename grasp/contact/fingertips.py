@@ -21,7 +21,8 @@ with the tip radius replaced by the Hertz effective radius (Johnson, *Contact Me
   ``1/R*_x = 1/R + κ_x`` and ``c = c_cy(R, b) (R*_x/R)^(1-γ)``. The patch length stays
   ``2b = L``: the curvature along the axis ``κ_y`` is kept for the record but not used (the
   law has no way to shorten the line contact), so a hemicylinder across a curved surface
-  is credited its full length.
+  is credited its full length; ``extrapolation_warning`` says so when ``κ_y b`` exceeds
+  :data:`AXIAL_BEND`.
 
 At linear elasticity (n = 1, γ_sph = 1/3) the hemisphere's rule is Hertz's
 ``a ∝ (N R*)^(1/3)``. Concave curvatures (``κ < 0``, a hollow) are taken as flat: the
@@ -53,6 +54,9 @@ from grasp.contact.power_law import PowerLaw
 
 #: Sizes within this factor of the calibration size are not flagged as extrapolated.
 EXTRAPOLATION_FACTOR = 2.0
+#: A hemicylinder on an object that turns by more than this [rad] along its axis over the
+#: half-length is flagged (its line contact is credited the full length, module docstring).
+AXIAL_BEND = 0.1
 
 
 def _curvature(value: Any) -> tuple[float, float] | None:
@@ -267,15 +271,35 @@ class Hemicylinder:
 
     @property
     def extrapolation_warning(self) -> str | None:
-        """A message if R or b is far from the calibration size, else None."""
+        """A message if the size or the object's curvature is an extrapolation, else None.
+
+        Flagged: R or b far from the calibration size, or an object that curves along the
+        axis by more than :data:`AXIAL_BEND` over the half-length.
+        """
         m = self.material
-        return _ratios_warning(
+        size = _ratios_warning(
             "hemicylinder",
             {
                 "R": self.radius / m.reference_radius,
                 "b": self.half_length / m.reference_half_length,
             },
         )
+        bend = self.axial_bend
+        if bend <= AXIAL_BEND:
+            return size
+        note = (
+            f"hemicylinder: the object curves along its axis (κ_y b = {bend:.2g} rad over the "
+            f"half-length b); the patch is still credited its full length 2b = "
+            f"{2e3 * self.half_length:.3g} mm, which overstates its torsion"
+        )
+        return note if size is None else f"{size}; {note}"
+
+    @property
+    def axial_bend(self) -> float:
+        """``max(κ_y, 0) b`` [rad]: how far the object turns along the axis over b (0 flat)."""
+        if self.object_curvature is None:
+            return 0.0
+        return max(self.object_curvature[1], 0.0) * self.half_length
 
 
 Fingertip = Hemisphere | Hemicylinder

@@ -130,7 +130,10 @@ def test_hemicylinder_width_uses_the_curvature_across_its_axis():
     assert tip.law.c == pytest.approx(flat.law.c * (r_star / R) ** (1 - flat.gamma), rel=1e-14)
     assert tip.half_length == flat.half_length  # the length is kept (not shortened)
     along = Hemicylinder(R, L, "RTV 240", object_curvature=(0.0, 1 / Rc))
-    assert along.law.c == flat.law.c  # κ_y is recorded, not used
+    assert along.law.c == flat.law.c  # κ_y is recorded, not used, but flagged:
+    assert along.axial_bend == pytest.approx(0.01 / Rc)
+    assert "full length" in along.extrapolation_warning
+    assert tip.extrapolation_warning is None and flat.extrapolation_warning is None
 
 
 def test_bad_curvature_is_refused_by_name():
