@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from grasp.errors import ValidationError
+from grasp.sim.mesh_assets import object_geom_names
 from grasp.sim.scene import (
     SimOptions,
     _object_body,
@@ -153,7 +154,11 @@ def build_hand_scene(
         tip = hand.tip(c.name)
         frame = model.frames[tip.frame_id]
         tips.setdefault(int(frame.parentJoint), []).extend(_tip_geoms(i, c, tip, frame, options))
-        pairs += [contact_pair(c, float(W[i, 2]), g, options) for g in names[i]]
+        pairs += [
+            contact_pair(c, float(W[i, 2]), g, options, piece)
+            for g in names[i]
+            for piece in object_geom_names(obj)
+        ]
     children: dict[int, list[int]] = {}
     for j in range(1, model.njoints):
         children.setdefault(int(model.parents[j]), []).append(j)

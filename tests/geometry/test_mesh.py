@@ -6,7 +6,7 @@ import trimesh
 
 from grasp.errors import MeshError, MeshWarning, ValidationError
 from grasp.geometry import Box, Cylinder, Sphere
-from grasp.geometry.mesh import MeshObject, _closest_on_triangles
+from grasp.geometry.mesh import SCALAR_POINTS, MeshObject, _closest_on_triangles
 
 R = 0.03
 RNG = np.random.default_rng(7)
@@ -40,6 +40,11 @@ def test_closest_point_is_the_brute_force_minimum_over_triangles():
         cand, _ = _closest_on_triangles(p, tri[:, 0], tri[:, 1], tri[:, 2])
         brute = np.min(np.linalg.norm(cand - p, axis=1))
         assert np.linalg.norm(ci - p) == pytest.approx(brute, abs=1e-12)
+        # and trimesh's own closest point on each triangle (an independent implementation)
+        other = trimesh.triangles.closest_point(tri, np.repeat(p[None], len(tri), axis=0))
+        assert np.linalg.norm(ci - p) == pytest.approx(
+            np.min(np.linalg.norm(other - p, axis=1)), abs=1e-12
+        )
     # The sign: inside is negative (the origin is inside, far points outside).
     assert obj.signed_distance([0.0, 0.0, 0.0]) < 0 < obj.signed_distance([0.1, 0.0, 0.0])
 
@@ -204,3 +209,50 @@ def test_repair_fixes_with_a_warning_never_silently(tmp_path):
     with pytest.warns(MeshWarning, match="convex hull|filled holes"):
         obj = MeshObject.from_file(cup, mass=0.1, repair=True)
     assert obj.volume > 0
+
+
+def test_one_point_queries_agree_with_the_batch_path():
+    """A few points take a Python-float path (SCALAR_POINTS); it gives the batch's answers,
+    including points on vertices and edges and a box's sharp edges."""
+    rng = np.random.default_rng(5)
+    for m in (
+        _sphere_mesh(2),
+        trimesh.creation.box((0.05, 0.04, 0.03)),
+        trimesh.creation.annulus(r_min=0.02, r_max=0.03, height=0.02, sections=32),
+    ):
+        obj = MeshObject(m.vertices, m.faces, mass=0.1)
+        q = obj._query
+        v, f = obj.vertices, obj.faces
+        pts = np.concatenate(
+            [
+                rng.uniform(-0.05, 0.05, size=(150, 3)),
+                v[:20] * 1.1,  # outside a vertex
+                0.5 * (v[f[:20, 0]] + v[f[:20, 1]]),  # on an edge
+                v[f[:20]].mean(axis=1) * 0.9,  # inside, under a face
+            ]
+        )
+        batch = q._closest(pts)
+        assert len(pts) > SCALAR_POINTS
+        for i, p in enumerate(pts):
+            one = q._closest(p[None])
+            assert one["face"][0] == batch["face"][i]
+            for key in ("sd", "point", "bary", "smooth", "normal"):
+                np.testing.assert_allclose(one[key][0], batch[key][i], rtol=0, atol=1e-12)
+
+
+def test_a_queried_mesh_pickles_and_copies(tmp_path):
+    """Process pools and deep copies work after queries (coal's tree is rebuilt, not pickled)."""
+    import copy
+    import pickle
+
+    path = tmp_path / "ball.obj"  # convex: its pieces are itself (no CoACD run here)
+    _sphere_mesh(2).export(path)
+    obj = MeshObject.from_file(path, mass=0.1, position=(0.1, 0.0, 0.0))
+    pts = RNG.uniform(-0.05, 0.05, size=(20, 3)) + [0.1, 0.0, 0.0]
+    before = obj.signed_distance(pts)
+    pieces = obj.convex_pieces
+    for other in (pickle.loads(pickle.dumps(obj)), copy.deepcopy(obj)):
+        assert np.array_equal(other.signed_distance(pts), before)
+        assert np.array_equal(other.normal_at(pts), obj.normal_at(pts))
+        assert len(other.convex_pieces) == len(pieces) == 1
+        assert other.mass == obj.mass and np.array_equal(other.inertia, obj.inertia)
