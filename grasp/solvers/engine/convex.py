@@ -28,12 +28,7 @@ from numpy.typing import NDArray
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine.threads import chunks
 from grasp.solvers.formulations import formulation_of
-
-#: Relative tolerance of the kernel's residuals and duality gap (Clarabel's default is 1e-8).
-TOLERANCE = 1e-9
-
-#: Iteration limit of the kernel (the benchmark's grasps need 7-18).
-MAX_ITER = 60
+from grasp.solvers.tolerances import IPM_MAX_ITER, IPM_TOLERANCE
 
 #: A cone whose primal and dual parts are both within this of the boundary (relative to
 #: their size) is not strictly complementary: the optimum is degenerate there.
@@ -100,7 +95,7 @@ def solve_rows(
     threads: int = 1,
     arms: NDArray[np.float64] | None = None,
     tilt: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
-    tol: float = TOLERANCE,
+    tol: float = IPM_TOLERANCE,
 ) -> dict[str, NDArray]:
     """Run the kernel on every (grasp, case) pair.
 
@@ -154,7 +149,7 @@ def solve_rows(
         np.ascontiguousarray(b.reshape(n * K, 6)),
         np.ascontiguousarray(c),
         tol,
-        MAX_ITER,
+        IPM_MAX_ITER,
         chunks(n * K, threads),
     )
     U = U.reshape(n, K, k, 4)

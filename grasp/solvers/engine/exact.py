@@ -6,11 +6,12 @@ is smooth once the active set is known. Per grasp and load case:
 1. **Tilted frozen-patch sweeps.** Each power-law contact is frozen at the torsion arm of
    its current normal force, ``e_i = c_k c f̄_i^γ``, and the resulting convex program is
    solved by the batched interior-point core; ``f̄`` starts at the load's force over the
-   number of contacts and is updated to the solution's normal forces (:data:`SWEEPS`
-   times, more for the rows the polish does not accept). From the second sweep on, each
-   cone's axis is tilted (:func:`_tilt`) so that it matches the exact limit surface's
-   gradient in ``f_z`` at ``f̄``: a fixed point of the sweeps is then a KKT point of the
-   exact problem, not only near one. This gives the active set and a start for Newton.
+   number of contacts and is updated to the solution's normal forces
+   (:data:`~grasp.solvers.tolerances.SWEEPS` times, more for the rows the polish does not
+   accept; the sweeps' limits are in :mod:`grasp.solvers.tolerances`). From the second
+   sweep on, each cone's axis is tilted (:func:`_tilt`) so that it matches the exact limit
+   surface's gradient in ``f_z`` at ``f̄``: a fixed point of the sweeps is then a KKT point
+   of the exact problem, not only near one. This gives the active set and a start for Newton.
 2. **Newton polish** of the exact KKT system at that active set
    (:func:`grasp.solvers.engine.kkt.polish`, all rows at once), accepted only with
    non-negative multipliers, released contacts at a minimum of their own (reduced cost in
@@ -29,32 +30,15 @@ from numpy.typing import NDArray
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine import convex, kkt
 from grasp.solvers.formulations import formulation_of
-
-#: Frozen-patch solves before the first polish; rows the polish does not accept get
-#: another sweep and polish, up to :data:`MAX_SWEEPS` solves in all.
-SWEEPS = 2
-
-#: Relative tolerance of the first sweep's interior-point solves: they only start the
-#: second, tilted, sweep (measured on the benchmark's 4000 rows: 19.2 instead of 23.6
-#: interior-point iterations per row, the same certified optima to 1e-13; the rest of
-#: the sweeps keep the core's 1e-9, which the polish's active set needs).
-FIRST_SWEEP_TOLERANCE = 1e-4
-
-#: A contact using at least 1 − this of its tilted frozen cone is active in the polish. A
-#: sweep's point is not yet the exact one, so a contact the exact optimum presses onto its
-#: limit can be just inside it there; with the polish's default 1e-4, 21 % of the
-#: benchmark's rows needed a third sweep, with 3e-3 2 % (a contact wrongly taken as
-#: active gets κ < 0 and its row is rejected, as before).
-ACTIVE_TOLERANCE = 3e-3
-
-#: Largest number of frozen-patch solves per row.
-MAX_SWEEPS = 8
-
-#: Smallest force [N] at which a frozen arm is evaluated.
-MIN_FORCE = 1e-6
-
-#: Contacts below this fraction of their case's largest normal force are frozen untilted.
-TILT_FRACTION = 0.1
+from grasp.solvers.tolerances import (
+    FIRST_SWEEP_TOLERANCE,
+    IPM_TOLERANCE,
+    MAX_SWEEPS,
+    MIN_ARM_FORCE,
+    SWEEP_ACTIVE_TOLERANCE,
+    SWEEPS,
+    TILT_FRACTION,
+)
 
 
 def unsupported(template: GraspProblem) -> str:
@@ -101,7 +85,7 @@ def solve_rows(
     coef = np.array([c[0] if c is not None else 0.0 for c in consts])
     gam = np.array([c[1] if c is not None else 0.0 for c in consts])
     fixed_arm = np.array([getattr(m, "arm", 0.0) for m in models])
-    fbar = np.maximum(np.linalg.norm(loads[..., :3], axis=2) / k, MIN_FORCE)  # (n, K)
+    fbar = np.maximum(np.linalg.norm(loads[..., :3], axis=2) / k, MIN_ARM_FORCE)  # (n, K)
     fbar = np.broadcast_to(fbar[..., None], (n, K, k)).copy()
     iters = np.zeros(n, dtype=np.int64)
     W = np.zeros((n, K, k, 6))
@@ -111,7 +95,7 @@ def solve_rows(
     todo = np.arange(n)
     beta = np.zeros((n, K, k))
     for sweep in range(MAX_SWEEPS):
-        arms = np.where(power, coef * np.maximum(fbar[todo], MIN_FORCE) ** gam, fixed_arm)
+        arms = np.where(power, coef * np.maximum(fbar[todo], MIN_ARM_FORCE) ** gam, fixed_arm)
         tilt = (beta[todo], fbar[todo])
         rows = convex.solve_rows(
             template,
@@ -121,7 +105,7 @@ def solve_rows(
             threads,
             arms=arms,
             tilt=tilt,
-            tol=FIRST_SWEEP_TOLERANCE if sweep == 0 else convex.TOLERANCE,
+            tol=FIRST_SWEEP_TOLERANCE if sweep == 0 else IPM_TOLERANCE,
         )
         iters[todo] += rows["iterations"]
         fbar[todo] = rows["wrenches"][..., 2]
@@ -135,7 +119,7 @@ def solve_rows(
             loads[todo],
             rows["released"],
             rows["nu"],
-            active_tolerance=ACTIVE_TOLERANCE,
+            active_tolerance=SWEEP_ACTIVE_TOLERANCE,
         )
         acc = rows["solved"] & np.all(ok, axis=1)
         idx = todo[acc]
@@ -159,11 +143,12 @@ def _tilt(W, fbar, arms, gam):
     At ``f_z = f̄`` the tilted frozen cone ``ρ ≤ (μ + β) f_z − β f̄`` has the exact limit
     surface's value and gradient (``∂/∂f_z`` of ``‖(f_t, m_z/e(f_z))‖`` is ``−γ t²/(ρ f_z)``),
     so a fixed point of the sweeps is a KKT point of the exact problem. Contacts under
-    :data:`TILT_FRACTION` of their case's largest force get none, so that they can let go.
+    :data:`~grasp.solvers.tolerances.TILT_FRACTION` of their case's largest force get none,
+    so that they can let go.
     """
     t = np.where(arms > 0.0, W[..., 5] / np.where(arms > 0.0, arms, 1.0), 0.0)
     rho = np.sqrt(W[..., 0] ** 2 + W[..., 1] ** 2 + t * t)
-    f = np.maximum(fbar, MIN_FORCE)
+    f = np.maximum(fbar, MIN_ARM_FORCE)
     beta = gam * t * t / np.maximum(rho * f, 1e-300)
     small = fbar < TILT_FRACTION * fbar.max(axis=2, keepdims=True)
     return np.where(small, 0.0, beta)

@@ -30,15 +30,10 @@ from numpy.typing import NDArray
 from grasp.contact.models import MIN_PATCH_FORCE
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.formulations import formulation_of
-
-#: A limit is active when the wrench uses at least 1 − this of it.
-ACTIVE_TOLERANCE = 1e-5
+from grasp.solvers.tolerances import GRADIENT_ACTIVE_TOLERANCE, RANK_TOLERANCE
 
 #: Largest stationarity residual (relative to the objective's unit gradient) accepted.
 STATIONARITY_TOLERANCE = 1e-6
-
-#: Smallest singular value ratio of the stationarity system for a unique multiplier.
-RANK_TOLERANCE = 1e-9
 
 #: A contact below this fraction of the largest normal force of its case is released.
 RELEASED_FRACTION = 1e-6
@@ -93,12 +88,12 @@ def _limit_gradients(model, W: NDArray[np.float64]) -> tuple[list[NDArray], list
         grads[0][..., 0] = fx / rr
         grads[0][..., 1] = fy / rr
         grads[0][..., 2] = -mu
-        active[0] = r >= (1.0 - ACTIVE_TOLERANCE) * mu * fz
+        active[0] = r >= (1.0 - GRADIENT_ACTIVE_TOLERANCE) * mu * fz
         if model.has_torsion:
             lim = mu * model.arm * fz
             grads[1][..., 5] = np.sign(mz)
             grads[1][..., 2] = -mu * model.arm
-            active[1] = np.abs(mz) >= (1.0 - ACTIVE_TOLERANCE) * lim
+            active[1] = np.abs(mz) >= (1.0 - GRADIENT_ACTIVE_TOLERANCE) * lim
         return grads, active
     e, dlog = arms
     t = mz / e
@@ -108,16 +103,16 @@ def _limit_gradients(model, W: NDArray[np.float64]) -> tuple[list[NDArray], list
     grads[0][..., 1] = fy / rr
     grads[0][..., 5] = t / (rr * e)
     grads[0][..., 2] = -mu - (t * t / rr) * dlog
-    active[0] = r >= (1.0 - ACTIVE_TOLERANCE) * mu * fz
+    active[0] = r >= (1.0 - GRADIENT_ACTIVE_TOLERANCE) * mu * fz
     if form.tipping:
         b = model.half_length
         a = np.vectorize(model.half_width)(fpos)
         grads[1][..., 3] = np.sign(mx)
         grads[1][..., 2] = -b
-        active[1] = np.abs(mx) >= (1.0 - ACTIVE_TOLERANCE) * b * fz
+        active[1] = np.abs(mx) >= (1.0 - GRADIENT_ACTIVE_TOLERANCE) * b * fz
         grads[2][..., 4] = np.sign(my)
         grads[2][..., 2] = -a * (1.0 + model.gamma)  # d(a(f) f)/df, a ∝ f^γ
-        active[2] = np.abs(my) >= (1.0 - ACTIVE_TOLERANCE) * a * fz
+        active[2] = np.abs(my) >= (1.0 - GRADIENT_ACTIVE_TOLERANCE) * a * fz
     return grads, active
 
 

@@ -17,9 +17,9 @@ with ``φ_i = f_x² + f_y² + (m_z/e_i(f_z))² − μ² f_z²`` and ``e_i = c_k 
 law) or the fixed arm (γ = 0). The Newton iterations on the dense (5k + 6)-square
 systems run row by row in compiled code (``grasp.solvers.engine._kkt_nb``; the numpy
 batch ``_newton_numpy`` is the reference it is tested against). A row is accepted when
-the KKT residual is below :data:`KKT_TOLERANCE`, every ``κ_i ≥ 0``, inactive contacts
-stay inside their limit and pressed ones keep a positive normal force; otherwise the
-caller keeps its own answer and flags the row.
+the KKT residual is below :data:`~grasp.solvers.tolerances.KKT_TOLERANCE`, every
+``κ_i ≥ 0``, inactive contacts stay inside their limit and pressed ones keep a positive
+normal force; otherwise the caller keeps its own answer and flags the row.
 """
 
 from __future__ import annotations
@@ -29,16 +29,7 @@ from numpy.typing import NDArray
 
 from grasp.solvers.engine.threads import chunks
 from grasp.solvers.formulations import formulation_of
-
-#: Accepted KKT residual (N and dimensionless rows).
-KKT_TOLERANCE = 1e-9
-
-#: Newton steps (rows stop earlier once converged; with 4, a few rows of the benchmark's
-#: power-law grasps needed more frozen-patch sweeps or the reference path).
-STEPS = 8
-
-#: A contact using at least 1 − this of its limit surface is active.
-ACTIVE_TOLERANCE = 1e-4
+from grasp.solvers.tolerances import KKT_ACTIVE_TOLERANCE, KKT_STEPS, KKT_TOLERANCE
 
 #: Local wrench components of the unknowns ``v_i``.
 COMPONENTS = (0, 1, 2, 5)
@@ -64,7 +55,7 @@ def polish(
     loads: NDArray[np.float64],
     released: NDArray[np.bool_],
     nu0: NDArray[np.float64],
-    active_tolerance: float = ACTIVE_TOLERANCE,
+    active_tolerance: float = KKT_ACTIVE_TOLERANCE,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
     """Polish (n, K) rows (module docstring).
 
@@ -228,7 +219,7 @@ def _newton(x, Gc, w, mu, C, gam, tor, rel, active, k, compiled=True):
             np.ascontiguousarray(rel),
             np.ascontiguousarray(active),
             k,
-            STEPS,
+            KKT_STEPS,
             KKT_TOLERANCE * 1e-2,
             chunks(x.shape[0]),
         )
@@ -240,13 +231,13 @@ def _newton_numpy(x, Gc, w, mu, C, gam, tor, rel, active, k):
     B, N = x.shape
     F = np.zeros((B, N))
     todo = np.arange(B)
-    for step in range(STEPS + 1):
+    for step in range(KKT_STEPS + 1):
         sub = (x[todo], Gc[todo], w[todo], mu, C, gam, tor, rel[todo], active[todo], k)
         Fs, Jm = _system(*sub)
         F[todo] = Fs
         conv = np.abs(Fs).max(axis=1) <= KKT_TOLERANCE * 1e-2
         todo = todo[~conv]
-        if step == STEPS or todo.size == 0:
+        if step == KKT_STEPS or todo.size == 0:
             break
         x[todo] += _solve(Jm[~conv], -Fs[~conv])
     return np.where(np.all(np.isfinite(F), axis=1), np.abs(F).max(axis=1), np.inf)

@@ -16,20 +16,22 @@ A hemicylinder's rectangle ``2a(f_z) × 2b`` (theory §4-5) adds to the limit su
    equality rows (6 + 2h rows for h hemicylinders). From the second sweep on, the ``m_y``
    limit is its tangent at ``f̄`` (``l_y = (1+γ) a(f̄)/b``, ``l_0 = −γ a(f̄) f̄/b``) and the
    friction cone is tilted, so that a fixed point of the sweeps is a KKT point of the exact
-   problem; contacts under :data:`~grasp.solvers.engine.exact.TILT_FRACTION` of their
+   problem; contacts under :data:`~grasp.solvers.tolerances.TILT_FRACTION` of their
    case's largest force keep the frozen (secant) limits so that they can let go.
 2. **Polish** (:mod:`grasp.solvers.engine._tip_nb`): Newton on the exact KKT system with
    the limit surface and the tipping limits active where the sweep's point uses them
-   (within :data:`ACTIVE_TOLERANCE`). A row whose Newton point violates an inactive limit,
-   or has a negative multiplier on an active one, gets that limit added or dropped and is
-   polished again (up to :data:`ROUNDS` times). A row is accepted with every multiplier
-   ``≥ 0``, every inactive limit satisfied, pressed contacts with ``f_z > 0``, released
-   contacts at a minimum of their own (reduced cost in the dual of the feasible directions
-   at zero force), and a positive definite reduced Hessian (a strict local minimum).
+   (within :data:`~grasp.solvers.tolerances.SWEEP_ACTIVE_TOLERANCE`). A row whose Newton
+   point violates an inactive limit, or has a negative multiplier on an active one, gets
+   that limit added or dropped and is polished again (up to :data:`ROUNDS` times). A row
+   is accepted with every multiplier ``≥ 0``, every inactive limit satisfied, pressed
+   contacts with ``f_z > 0``, released contacts at a minimum of their own (reduced cost in
+   the dual of the feasible directions at zero force), and a positive definite reduced
+   Hessian (a strict local minimum).
 
-Rows that are not accepted get another sweep and polish, up to :data:`MAX_SWEEPS` solves,
-and then go to the reference path (:func:`grasp.solvers.solve`), which also decides
-infeasibility; every accepted row is checked against the exact contact models by the caller.
+Rows that are not accepted get another sweep and polish, up to
+:data:`~grasp.solvers.tolerances.MAX_SWEEPS` solves, and then go to the reference path
+(:func:`grasp.solvers.solve`), which also decides infeasibility; every accepted row is
+checked against the exact contact models by the caller.
 """
 
 from __future__ import annotations
@@ -41,15 +43,19 @@ from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine import convex, exact, kkt
 from grasp.solvers.engine.threads import chunks
 from grasp.solvers.formulations import formulation_of
-
-#: Frozen-patch solves before the first polish (as :data:`exact.SWEEPS`).
-SWEEPS = 2
-
-#: Largest number of frozen-patch solves per row.
-MAX_SWEEPS = 8
-
-#: A limit used to at least 1 − this at the sweep's point is active in the polish.
-ACTIVE_TOLERANCE = 3e-3
+from grasp.solvers.tolerances import (
+    FIRST_SWEEP_TOLERANCE,
+    IPM_MAX_ITER,
+    IPM_TOLERANCE,
+    KKT_STEPS,
+    KKT_TOLERANCE,
+    MAX_SWEEPS,
+    MIN_ARM_FORCE,
+    REDUNDANT_COLUMN_TOLERANCE,
+    SWEEP_ACTIVE_TOLERANCE,
+    SWEEPS,
+    TILT_FRACTION,
+)
 
 #: Active-set changes per polish (a limit added where violated, dropped where κ < 0).
 ROUNDS = 3
@@ -62,9 +68,6 @@ SECOND_START: float | None = 3.0
 #: The second start's point is kept only if its objective is lower by more than this
 #: (relative), so that rows both starts solve alike keep the first start's answer.
 SECOND_START_GAIN = 1e-9
-
-#: Smallest force [N] at which a frozen arm is evaluated.
-MIN_FORCE = 1e-6
 
 #: The polish's arm forms (:mod:`grasp.solvers.engine._tip_nb`).
 FORMS = {"power": 0, "rectangle-hertz": 1, "rectangle-uniform": 2}
@@ -119,7 +122,7 @@ def arms(C: dict, F: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
     from grasp.solvers.engine._tip_nb import arm_table
 
     k = F.shape[-1]
-    f = np.ascontiguousarray(np.maximum(F, MIN_FORCE).reshape(-1, k))
+    f = np.ascontiguousarray(np.maximum(F, MIN_ARM_FORCE).reshape(-1, k))
     e, e1 = arm_table(C["form"], C["par"], f, *_nodes(), chunks(f.shape[0]))
     return e.reshape(F.shape), e1.reshape(F.shape)
 
@@ -150,7 +153,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
     A[:, :, :6, :k, 3] = Gs[..., 5].transpose(0, 2, 1)[:, None] * St[:, :, None, :]
     b = -(rs[:, None, :] * loads) - np.einsum("nir,nKi->nKr", Gs[..., 2], off)
     b = np.concatenate([b, np.zeros((n, K, 2 * h))], axis=2)
-    fpos = np.maximum(fbar, MIN_FORCE)
+    fpos = np.maximum(fbar, MIN_ARM_FORCE)
     for t, i in enumerate(tips):
         c, g, bb = par[i]
         ab = c * fpos[..., i] ** g
@@ -172,7 +175,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
         np.ascontiguousarray(b.reshape(n * K, nr)),
         np.ascontiguousarray(c.reshape(n * K, 4 * m)),
         tol,
-        convex.MAX_ITER,
+        IPM_MAX_ITER,
         chunks(n * K, threads),
     )
     U = U.reshape(n, K, m, 4)
@@ -205,8 +208,8 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
 
 
 def _presses(u):
-    """Whether cone points ``u`` (..., 4) use at least 1 − :data:`ACTIVE_TOLERANCE` of it."""
-    return np.linalg.norm(u[..., 1:], axis=-1) >= (1.0 - ACTIVE_TOLERANCE) * u[..., 0]
+    """Whether cone points ``u`` (..., 4) use at least 1 − ``SWEEP_ACTIVE_TOLERANCE`` of it."""
+    return np.linalg.norm(u[..., 1:], axis=-1) >= (1.0 - SWEEP_ACTIVE_TOLERANCE) * u[..., 0]
 
 
 def solve_rows(
@@ -231,7 +234,7 @@ def solve_rows(
     """
     C = contact_arrays(template.models)
     n, k = G.shape[:2]
-    fbar = np.maximum(np.linalg.norm(loads[..., :3], axis=2) / k, MIN_FORCE)
+    fbar = np.maximum(np.linalg.norm(loads[..., :3], axis=2) / k, MIN_ARM_FORCE)
     out = _solve_from(C, G, lengths, loads, fbar, threads)
     rows = np.flatnonzero(out["solved"])
     if SECOND_START is None or rows.size == 0:
@@ -263,7 +266,7 @@ def _solve_from(C, G, lengths, loads, fbar0, threads):
     tipping = np.zeros(n, dtype=bool)
     todo = np.arange(n)
     for sweep in range(MAX_SWEEPS):
-        tol = exact.FIRST_SWEEP_TOLERANCE if sweep == 0 else convex.TOLERANCE
+        tol = FIRST_SWEEP_TOLERANCE if sweep == 0 else IPM_TOLERANCE
         s = (
             C,
             G[todo],
@@ -279,10 +282,10 @@ def _solve_from(C, G, lengths, loads, fbar0, threads):
         fbar[todo] = Ws[..., 2]
         e_new, e1 = arms(C, Ws[..., 2])
         arm[todo] = e_new
-        slope = np.where(C["tor"], np.maximum(Ws[..., 2], MIN_FORCE) * e1 / e_new, 0.0)
+        slope = np.where(C["tor"], np.maximum(Ws[..., 2], MIN_ARM_FORCE) * e1 / e_new, 0.0)
         beta[todo] = exact._tilt(Ws, Ws[..., 2], rows["arms"], slope)
         fz = Ws[..., 2]
-        tangent[todo] = fz >= exact.TILT_FRACTION * fz.max(axis=2, keepdims=True)
+        tangent[todo] = fz >= TILT_FRACTION * fz.max(axis=2, keepdims=True)
         if sweep + 1 < SWEEPS:
             continue
         Wp, nup, ok, zero, tip_on = polish(
@@ -384,17 +387,13 @@ def _fixed_set(C, Gc, keep, act):
             g = g / np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-300)
             r = g - np.einsum("bjr,bj->br", basis, np.einsum("bjr,br->bj", basis, g))
             nr = np.linalg.norm(r, axis=1)
-            new = on & (nr > RANK_TOLERANCE)
+            new = on & (nr > REDUNDANT_COLUMN_TOLERANCE)
             frozen[:, i, c] = on & ~new
             slot = np.argmin(np.linalg.norm(basis, axis=2) > 0.0, axis=1)
             rows = np.flatnonzero(new)
             basis[rows, slot[rows]] = r[rows] / nr[rows, None]
     return ~keep | frozen, frozen
 
-
-#: A free column whose part outside the span of earlier free columns is below this (unit
-#: columns) is redundant (:func:`_fixed_set`).
-RANK_TOLERANCE = 1e-9
 
 #: Largest reduced cost of a redundant free component (dimensionless: moments times their
 #: arm).
@@ -414,7 +413,7 @@ def _accept(C, x, Gc, rel, fix, frozen, act, sgn, F_max, k, threads):
     slack = 1e-12 * _sizes(C, fz) + 1e-13
     violated = ~act & (lim > slack) & ~rel[..., None]
     negative = act & (kap < 0.0)
-    converged = np.all(np.isfinite(x), axis=1) & (F_max <= kkt.KKT_TOLERANCE)
+    converged = np.all(np.isfinite(x), axis=1) & (F_max <= KKT_TOLERANCE)
     ok = converged & np.all(rel | (fz > 0.0), axis=1)
     ok &= ~np.any(violated | negative, axis=(1, 2))
     ok &= _released_ok(C, x, Gc, rel, k)
@@ -465,9 +464,9 @@ def polish(C, G, W, loads, released, nu0, threads=1, active=None, arm=None):
     ``G`` (n, k, 6, 6) grasp maps, ``W`` (n, K, k, 6) starting local wrenches, ``loads``
     (n, K, 6), ``released`` (n, K, k), ``nu0`` (n, K, 6); ``active`` (n, K, k, 3): the
     limits (surface, tipping x, tipping y) first taken as active (default: those ``W``
-    uses to within :data:`ACTIVE_TOLERANCE` of the exact limits); ``arm`` (n, K, k) the
-    arms at ``W``'s normal forces, if the caller has them. Returns ``(W, ν,
-    ok (n, K), zero_multiplier (n, K), tipping_active (n, K))``.
+    uses to within :data:`~grasp.solvers.tolerances.SWEEP_ACTIVE_TOLERANCE` of the exact
+    limits); ``arm`` (n, K, k) the arms at ``W``'s normal forces, if the caller has them.
+    Returns ``(W, ν, ok (n, K), zero_multiplier (n, K), tipping_active (n, K))``.
     """
     from grasp.solvers.engine._tip_nb import newton_rows
 
@@ -486,7 +485,7 @@ def polish(C, G, W, loads, released, nu0, threads=1, active=None, arm=None):
     e = arms(C, v[..., 2])[0] if arm is None else arm.reshape(B, k)
     lim = _limits(C, v, e)
     if active is None:
-        act = lim >= -ACTIVE_TOLERANCE * _sizes(C, v[..., 2])
+        act = lim >= -SWEEP_ACTIVE_TOLERANCE * _sizes(C, v[..., 2])
     else:
         act = active.reshape(B, k, 3).copy()
     act &= ~rel[..., None]
@@ -509,7 +508,7 @@ def polish(C, G, W, loads, released, nu0, threads=1, active=None, arm=None):
         sg = np.ascontiguousarray(sgn[todo])
         F_max = newton_rows(
             xs, Gc[todo], w[todo], *args, fx, tgt[todo], ac, sg, k,
-            *_nodes(), kkt.STEPS, kkt.KKT_TOLERANCE * 1e-2, chunks(todo.size, threads),
+            *_nodes(), KKT_STEPS, KKT_TOLERANCE * 1e-2, chunks(todo.size, threads),
         )  # fmt: skip
         x[todo] = xs
         good, change, violated, negative = _accept(

@@ -8,14 +8,11 @@ from scipy.linalg import lapack
 
 from grasp.solvers.polish.block import Block
 from grasp.solvers.polish.newton import STEPS_PER_CALL, Evaluator, evaluator
+from grasp.solvers.tolerances import MULTIPLIER_TOL, NEWTON_TOL
 
 #: A contact whose normal force is at most this fraction of the largest one of its block
 #: is taken as released in the first guess (and when Newton drives it there).
 RELEASE_FRACTION = 1e-4
-
-#: The KKT residual (stationarity dimensionless, equilibrium and limit rows in N over the
-#: force scale) at which a point is accepted.
-NEWTON_TOL = 1e-10
 
 #: Calls of the compiled function per round, rounds, and calls in all per block (a guess
 #: that needs more is left to the sequential steps).
@@ -25,9 +22,6 @@ MAX_TOTAL_CALLS = 6
 
 #: A KKT residual above this after a call means Newton is diverging from this guess.
 DIVERGED = 100.0
-
-#: Multipliers more negative than this (scaled to a dimensionless size) reject the point.
-MULTIPLIER_TOL = 1e-9
 
 #: A tipping limit starts binding when the start is within this fraction of it.
 ACTIVE_GUESS = 1e-3
