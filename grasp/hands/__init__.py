@@ -1,10 +1,11 @@
 """Hands: the registry, fingertips on hands, contact kinematics and fingertip placement.
 
 Depends only on :mod:`grasp.contact` and :mod:`grasp.geometry` (never on the grasp problem).
-Public modules: :mod:`.registry`, :mod:`.hand`, :mod:`.kinematics`, :mod:`.placement`,
-:mod:`.collision`, :mod:`.casadi_fk`, :mod:`.plotting`; :mod:`.builtin` holds the hands built
-in code (internal). The names below load their module on first use, so that importing one
-module (the registry, say) does not load collision checking or matplotlib.
+Public modules: :mod:`.registry` (its records in :mod:`.description`), :mod:`.hand`,
+:mod:`.kinematics`, :mod:`.placement`, :mod:`.collision`, :mod:`.casadi_fk`, :mod:`.plotting`;
+:mod:`.builtin` holds the hands built in code (internal). The names below load their module
+on first use, so that importing one module (the registry, say) does not load collision
+checking or matplotlib.
 """
 
 from importlib import import_module
@@ -14,7 +15,7 @@ _HOME = {
     "CollisionChecker": "collision",
     "ContactKinematics": "kinematics",
     "Hand": "hand",
-    "HandDescription": "registry",
+    "HandDescription": "description",
     "MountedTip": "hand",
     "contact_kinematics": "kinematics",
     "default_base_pose": "placement",

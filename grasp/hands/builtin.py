@@ -193,7 +193,7 @@ def build(name: str) -> pin.Model:
 
 def descriptions():
     """The registry records of the hands built in code."""
-    from grasp.hands.registry import HandDescription, TipDefault
+    from grasp.hands.description import HandDescription, TipDefault
 
     gripper = HandDescription(
         name="parallel_gripper",

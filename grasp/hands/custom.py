@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from grasp.errors import ValidationError
-from grasp.hands.registry import HandDescription, TipDefault, example_robot_data_share
+from grasp.hands.description import HandDescription, TipDefault, example_robot_data_share
 
 
 def frame_id(model: pin.Model, name: str, key: str, path: str = "the model") -> int:

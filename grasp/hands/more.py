@@ -53,7 +53,7 @@ _PANDA_PAD = (0.00758, 0.04525, 0.0152)
 
 
 def _share() -> str:
-    from grasp.hands.registry import example_robot_data_share
+    from grasp.hands.description import example_robot_data_share
 
     return str(example_robot_data_share())
 
@@ -166,7 +166,7 @@ def build(name: str, with_geometry: bool):
 
 def descriptions():
     """The registry records of the Franka hand and TriFinger."""
-    from grasp.hands.registry import HandDescription, TipDefault
+    from grasp.hands.description import HandDescription, TipDefault
 
     panda = HandDescription(
         name="panda_hand",

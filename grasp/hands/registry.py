@@ -21,19 +21,15 @@ package ships those READMEs (:func:`repository_root`).
 
 from __future__ import annotations
 
-import importlib.metadata
-from collections.abc import Mapping
-from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 from xml.etree import ElementTree
 
-import numpy as np
 import pinocchio as pin
 
 from grasp.errors import UnknownNameError, ValidationError
+from grasp.hands.description import HandDescription, TipDefault, example_robot_data_share
 
 #: Allegro Hand joints in Pinocchio order (depth-first over the URDF: index, thumb, middle, ring).
 ALLEGRO_JOINTS = tuple(
@@ -49,198 +45,6 @@ ALLEGRO_TORQUE_SOURCE = (
     "The URDF's effort='15' is a simulation bound, not the hardware torque. "
     "See hands/allegro_right/README.md for the state of this citation."
 )
-
-
-@dataclass(frozen=True)
-class TipDefault:
-    """The fingertip a hand carries unless another one is mounted.
-
-    Attributes:
-        shape: ``"hemisphere"`` or ``"hemicylinder"``.
-        radius: Tip radius R [m].
-        length: Hemicylinder length L [m]; None for a hemisphere.
-        offset: Centre of the tip (sphere centre, or middle of the cylinder's axis) in the
-            distal (tip) frame [m].
-        axis: Hemicylinder axis in the tip frame (unit); for a hemisphere, unused.
-        pole: Outward direction of the hemi-shape's apex in the tip frame: contacts are on
-            the half of the sphere/cylinder around it (the finger pad).
-    """
-
-    shape: str = "hemisphere"
-    radius: float = 0.012
-    length: float | None = None
-    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    axis: tuple[float, float, float] = (0.0, 1.0, 0.0)
-    pole: tuple[float, float, float] = (0.0, 0.0, 1.0)
-
-
-@dataclass(frozen=True)
-class HandDescription:
-    """A hand in the registry.
-
-    Attributes:
-        name: Registry name, e.g. ``"allegro_right"``.
-        source: Model locator, ``"example-robot-data:<relative path>"`` or ``"builtin:<name>"``.
-        fingers: Finger names users type → fingertip (distal) frame names in the model.
-        finger_joints: Finger name → the names of the joints that move it.
-        joint_names: All actuated joints in Pinocchio order (the order of ``q`` and ``τ``).
-        torque_limit_nm: Per-joint limit |τ_j| ≤ τ_max,j [N·m; N for prismatic joints].
-        torque_limit_source: Where the limits come from.
-        tip: Default fingertip geometry and mounting (:class:`TipDefault`).
-        preshape: Default starting configuration for placement (Pinocchio order) [rad or m].
-        palm_point: A point of the palm's plane in the base frame, at the height where
-            objects are held [m].
-        palm_normal: Outward palm normal in the base frame (where objects are held).
-        hold_point: Where an object's centre goes in the base frame [m] regardless of its
-            size, or None to put it in front of the palm (see ``default_base_pose``).
-        opposing: Name of the finger that opposes the others (``"thumb"``), or None.
-        licence: Licence of the model files.
-        readme: README path relative to the repository root.
-        package_dirs: Folders ``package://`` mesh URIs are resolved in (URDF hands; the
-            example-robot-data share folder is always searched too).
-        root: Frame of the URDF that is the hand's base frame; the model is cut to the
-            subtree below it. None: the URDF's root link.
-        replaces_tips: Links whose collision geometry the mounted tips replace (besides the
-            tip frames' own geometry): a distal link whose mesh carries the fingertip.
-        finger_tips: Finger name → its own default tip (:class:`TipDefault`), overriding
-            ``tip`` for that finger (a URDF hand's tips measured on each link's geometry).
-        mimic: Joint couplings ``(joint, mimicked joint, multiplier, offset)``: ``q_joint =
-            multiplier · q_mimicked + offset`` (URDF ``<mimic>``). Placement keeps them and the
-            torque limits apply to the actuated (not mimicking) joints
-            (:meth:`coupling`). Empty: every joint is independent.
-        excluded_pairs: Pairs of links whose collisions with each other are not checked,
-            like an SRDF ``disable_collisions`` (links of the model that overlap at rest).
-    """
-
-    name: str
-    source: str
-    fingers: Mapping[str, str]
-    finger_joints: Mapping[str, tuple[str, ...]]
-    joint_names: tuple[str, ...]
-    torque_limit_nm: tuple[float, ...]
-    torque_limit_source: str
-    tip: TipDefault = field(default_factory=TipDefault)
-    preshape: tuple[float, ...] = ()
-    palm_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    palm_normal: tuple[float, float, float] = (0.0, 0.0, 1.0)
-    hold_point: tuple[float, float, float] | None = None
-    opposing: str | None = None
-    licence: str = ""
-    readme: str = ""
-    package_dirs: tuple[str, ...] = ()
-    root: str | None = None
-    replaces_tips: tuple[str, ...] = ()
-    finger_tips: Mapping[str, TipDefault] = field(default_factory=dict)
-    mimic: tuple[tuple[str, str, float, float], ...] = ()
-    excluded_pairs: tuple[tuple[str, str], ...] = ()
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "fingers", MappingProxyType(dict(self.fingers)))
-        object.__setattr__(self, "finger_tips", MappingProxyType(dict(self.finger_tips)))
-        object.__setattr__(
-            self, "mimic", tuple((str(a), str(b), float(m), float(o)) for a, b, m, o in self.mimic)
-        )
-        object.__setattr__(
-            self,
-            "excluded_pairs",
-            tuple(tuple(sorted((str(a), str(b)))) for a, b in self.excluded_pairs),
-        )
-        unknown = [f for f in self.finger_tips if f not in self.fingers]
-        if unknown:
-            raise UnknownNameError(f"finger of hand {self.name!r}", unknown[0], self.fingers)
-        for joint, source, _, _ in self.mimic:
-            for j in (joint, source):
-                if j not in self.joint_names:
-                    raise UnknownNameError(f"joint of hand {self.name!r}", j, self.joint_names)
-        if {j for j, *_ in self.mimic} & {s for _, s, *_ in self.mimic}:
-            raise ValidationError(
-                f"{self.name}.mimic", self.mimic, "couplings to joints that mimic no other joint"
-            )
-        object.__setattr__(self, "package_dirs", tuple(str(d) for d in self.package_dirs))
-        object.__setattr__(self, "replaces_tips", tuple(self.replaces_tips))
-        object.__setattr__(
-            self,
-            "finger_joints",
-            MappingProxyType({k: tuple(v) for k, v in self.finger_joints.items()}),
-        )
-        n = len(self.joint_names)
-        if len(self.torque_limit_nm) != n:
-            raise ValidationError(
-                f"{self.name}.torque_limit_nm",
-                len(self.torque_limit_nm),
-                f"{n} limits, one per joint",
-            )
-        if self.preshape and len(self.preshape) != n:
-            raise ValidationError(f"{self.name}.preshape", len(self.preshape), f"{n} joint values")
-        if any(t <= 0 for t in self.torque_limit_nm):
-            raise ValidationError(
-                f"{self.name}.torque_limit_nm", self.torque_limit_nm, "limits > 0"
-            )
-        if self.opposing is not None and self.opposing not in self.fingers:
-            raise ValidationError(f"{self.name}.opposing", self.opposing, "one of the fingers")
-
-    @property
-    def nq(self) -> int:
-        """Number of joints (all hands here have nq = nv)."""
-        return len(self.joint_names)
-
-    @property
-    def actuated_joints(self) -> tuple[str, ...]:
-        """The joints that mimic no other (all of them without couplings), Pinocchio order."""
-        mimics = {j for j, *_ in self.mimic}
-        return tuple(j for j in self.joint_names if j not in mimics)
-
-    def coupling(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(A, b)`` with ``q = A z + b`` for the actuated joints' values ``z``.
-
-        ``A`` is nq × n_actuated (``A[j, k] = 1`` for actuated joint k, the multiplier for a
-        joint mimicking it), ``b`` holds the offsets. By virtual work the actuators' torques
-        are ``Aᵀ τ`` for joint torques τ (a rigid coupling carries the rest).
-        """
-        act = self.actuated_joints
-        A = np.zeros((self.nq, len(act)))
-        b = np.zeros(self.nq)
-        for k, j in enumerate(act):
-            A[self.joint_names.index(j), k] = 1.0
-        for joint, source, mult, off in self.mimic:
-            i = self.joint_names.index(joint)
-            A[i, act.index(source)] = mult
-            b[i] = off
-        return A, b
-
-    def tip_default(self, finger: str) -> TipDefault:
-        """The default tip of ``finger``: its own (``finger_tips``) or the hand's ``tip``."""
-        self.tip_frame(finger)
-        return self.finger_tips.get(finger, self.tip)
-
-    def tip_frame(self, finger: str) -> str:
-        """The fingertip frame name of ``finger``; unknown fingers raise, listing the known."""
-        if finger not in self.fingers:
-            raise UnknownNameError(f"finger of hand {self.name!r}", finger, self.fingers)
-        return self.fingers[finger]
-
-    def torque_limits(self, override: float | Mapping[str, float] | None = None) -> np.ndarray:
-        """Per-joint limits [N·m], or ``override``.
-
-        ``override`` is one limit for every joint (> 0), or a table joint name → limit
-        replacing those joints' limits (an unknown joint raises, listing the joints).
-        """
-        if override is None:
-            return np.array(self.torque_limit_nm, dtype=float)
-        if isinstance(override, Mapping):
-            out = np.array(self.torque_limit_nm, dtype=float)
-            for joint, v in override.items():
-                if joint not in self.joint_names:
-                    raise UnknownNameError(f"joint of hand {self.name!r}", joint, self.joint_names)
-                x = float(v)
-                if not np.isfinite(x) or x <= 0.0:
-                    raise ValidationError(f"torque_limit[{joint!r}]", v, "a number > 0 N*m")
-                out[self.joint_names.index(joint)] = x
-            return out
-        value = float(override)
-        if not np.isfinite(value) or value <= 0.0:
-            raise ValidationError("torque_limit", override, "a number > 0 N*m")
-        return np.full(self.nq, value)
 
 
 # ---------------------------------------------------------------------------- Allegro
@@ -325,23 +129,6 @@ def hand(name: str | HandDescription) -> HandDescription:
 
 
 # ---------------------------------------------------------------------------- loading
-def example_robot_data_share() -> Path:
-    """``<prefix>/share`` of the installed example-robot-data (its URDFs use package://)."""
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError as exn:  # pragma: no cover
-        raise UnknownNameError("distribution", "example-robot-data", ()) from exn
-    share = Path(str(dist.locate_file("cmeel.prefix/share")))
-    if not (share / "example-robot-data").is_dir():  # pragma: no cover - other layouts
-        for f in dist.files or ():
-            parts = Path(str(f)).parts
-            if "example-robot-data" in parts:
-                i = parts.index("example-robot-data")
-                share = Path(str(dist.locate_file(Path(*parts[:i]))))
-                break
-    return share
-
-
 def _split_source(desc: HandDescription) -> tuple[str, str]:
     kind, _, rest = desc.source.partition(":")
     return kind, rest

@@ -9,7 +9,7 @@ imported only when a scene is compiled; without it these raise
 
 from __future__ import annotations
 
-from grasp.sim.scene import SimOptions, build_scene
-from grasp.sim.simulate import SimResult, require_mujoco, simulate, threshold
+from grasp.sim.scene import SimOptions
+from grasp.sim.simulate import SimResult, build_scene, require_mujoco, simulate, threshold
 
 __all__ = ["SimOptions", "SimResult", "build_scene", "require_mujoco", "simulate", "threshold"]

@@ -224,7 +224,7 @@ def _object_body(obj: Any, problem: Any, options: SimOptions) -> str:
     )
 
 
-def build_scene(
+def build_pinch_scene(
     obj: Any,
     solution: Any,
     *,
@@ -234,6 +234,9 @@ def build_scene(
     grip: Any = None,
 ) -> str:
     """The MJCF of a solved pinch or tripod (module docstring) for one load case.
+
+    :func:`grasp.sim.build_scene` calls this for a problem without a hand and
+    :func:`grasp.sim.hand.build_hand_scene` for one on a hand.
 
     Args:
         obj: The grasped :class:`~grasp.geometry.objects.GraspObject` (shape and pose).
@@ -250,9 +253,9 @@ def build_scene(
     options = options or SimOptions()
     problem = solution.problem
     if problem.has_hand:
-        from grasp.sim.hand import build_hand_scene
-
-        return build_hand_scene(obj, solution, case=case, scale=scale, options=options, grip=grip)
+        raise ValidationError(
+            "solution.problem", problem.hand, "a problem without a hand (grasp.sim.build_scene)"
+        )
     check.positive("scale", scale)
     bodies, pairs, motors = [], [], []
     W = solution.wrenches_local[case] if grip is None else np.asarray(grip, dtype=float)

@@ -28,7 +28,7 @@ import numpy as np
 
 from grasp import _validation as check
 from grasp.errors import MissingDependencyError, ValidationError
-from grasp.sim.scene import SimOptions, build_scene
+from grasp.sim.scene import SimOptions, build_pinch_scene
 
 #: Time [s] over which the actuators (and the wrench that holds the object still meanwhile)
 #: grow from zero at the start of the settle phase, so the contacts form without a jolt.
@@ -94,6 +94,32 @@ def _object_weight(obj: Any, problem: Any, options: SimOptions) -> np.ndarray:
         return np.zeros(6)
     mass = obj.mass if obj.mass > 0.0 else options.object_mass
     return np.concatenate([mass * np.asarray(problem.gravity, dtype=float), np.zeros(3)])
+
+
+def build_scene(
+    obj: Any,
+    solution: Any,
+    *,
+    case: int = 0,
+    scale: float = 1.0,
+    options: SimOptions | None = None,
+    grip: Any = None,
+) -> str:
+    """The MJCF of a solved grasp for one load case, on a hand or not.
+
+    A problem on a hand goes to :func:`grasp.sim.hand.build_hand_scene`, one without to
+    :func:`grasp.sim.scene.build_pinch_scene` (arguments as there: the grasped object, an
+    optimal solution, the load case, the factor S on the solved normal forces, the
+    :class:`~grasp.sim.scene.SimOptions` and an optional (k, 6) grip of local wrenches).
+
+    Returns:
+        The scene as an MJCF string; the motors' controls are set by :func:`simulate`.
+    """
+    options = options or SimOptions()
+    build = build_pinch_scene
+    if solution.problem.has_hand:
+        from grasp.sim.hand import build_hand_scene as build
+    return build(obj, solution, case=case, scale=scale, options=options, grip=grip)
 
 
 def run_case(

@@ -78,7 +78,7 @@ def solve(
         from grasp.solvers.robust import solve_robust
 
         return solve_robust(
-            problem, dict(problem.uncertainty), method=method, check_tol=check_tol, **options
+            problem, dict(problem.uncertainty), solve, method=method, check_tol=check_tol, **options
         )
     run = solver(name)
     rescue = method == "auto"  # the default tries the fallbacks before "failed" (issue 25)

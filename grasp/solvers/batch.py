@@ -29,9 +29,8 @@ for parallel speed-up and a ``ThreadPoolExecutor`` only to overlap with other wo
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
@@ -39,16 +38,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from grasp import _validation as check
 from grasp import plausibility
 from grasp.errors import SolverError, UnknownNameError, ValidationError
 from grasp.geometry import FRAME_TOLERANCE
 from grasp.grasping.build import problems_from_hand  # noqa: F401 (re-exported)
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
+from grasp.solvers.array_chunks import chunk_slices, run_chunks
 from grasp.solvers.clarabel import (
-    INFEASIBLE_STATUSES,
-    SOLVED_STATUSES,
     ClarabelProgram,
     convex_specs,
 )
@@ -56,7 +53,7 @@ from grasp.solvers.fallback import settle
 from grasp.solvers.registry import METHODS, resolve, solver
 from grasp.solvers.scaling import WELL_SCALED, needs_rescaling
 from grasp.solvers.sequential import ProgramCache
-from grasp.solvers.solution import CHECK_TOL, Solution, force_scales_many, residuals_many
+from grasp.solvers.solution import CHECK_TOL, Solution
 
 # --- list of problems -----------------------------------------------------------------------
 
@@ -130,23 +127,6 @@ def _solve_chunk(
     return out
 
 
-def _chunks(n: int, executor: Executor | None, chunk_size: int | None) -> list[slice]:
-    if chunk_size is None:
-        workers = getattr(executor, "_max_workers", 1) if executor is not None else 1
-        chunk_size = max(1, math.ceil(n / max(1, 2 * int(workers)))) if executor else max(n, 1)
-    chunk_size = int(check.positive("chunk_size", chunk_size))
-    return [slice(i, min(i + chunk_size, n)) for i in range(0, n, chunk_size)]
-
-
-def _run(func: Callable[..., list], pieces: list, executor: Executor | None, *args: Any) -> list:
-    if executor is None:
-        results = [func(piece, *args) for piece in pieces]
-    else:
-        futures = [executor.submit(func, piece, *args) for piece in pieces]
-        results = [f.result() for f in futures]
-    return results
-
-
 def solve_batch(
     problems: Iterable[GraspProblem],
     method: str = "auto",
@@ -180,8 +160,8 @@ def solve_batch(
             raise ValidationError(f"problems[{i}]", type(p).__name__, "a GraspProblem")
     if not items:
         return []
-    pieces = [items[s] for s in _chunks(len(items), executor, chunk_size)]
-    results = _run(_solve_chunk, pieces, executor, method, check_tol, settings)
+    pieces = [items[s] for s in chunk_slices(len(items), executor, chunk_size)]
+    results = run_chunks(_solve_chunk, pieces, executor, method, check_tol, settings)
     out = [sol for part in results for sol in part]
     plausibility.batch_solutions("solve_batch", out)  # one warning, naming the rows
     return out
@@ -252,79 +232,6 @@ class BatchResult:
 
     def __len__(self) -> int:
         return int(self.status.shape[0])
-
-
-def _solve_arrays(
-    piece: tuple[NDArray, NDArray, NDArray],
-    template: GraspProblem,
-    check_tol: float,
-    settings: dict[str, Any] | None,
-) -> dict[str, NDArray]:
-    """One chunk of grasps given as arrays.
-
-    The program's values for all grasps at once, one Clarabel solve each, then the
-    wrenches, exact checks and objectives of all grasps at once.
-    """
-    points, frames, loads = piece
-    n, k = points.shape[:2]
-    K = template.n_cases
-    prog = ClarabelProgram(template, settings=settings)
-    o = template.origin_world
-    G = conic.grasp_maps(points, frames, o)
-    Ls = np.maximum(np.sqrt(np.max(np.sum((points - o[None, None, :]) ** 2, axis=2), axis=1)), 1e-3)
-    A_all, b_all = conic.values_many(prog.structure, template, prog.spec_arrays, G, Ls, loads)
-    status = np.empty(n, dtype=object)
-    X = np.zeros((n, prog.structure.layout.n))
-    solved = np.zeros(n, dtype=bool)
-    iters = np.zeros(n, dtype=np.int64)
-    times = np.zeros(n)
-    own = np.zeros(n)
-    for g in range(n):
-        prog.update_values(A_all[g], b_all[g])
-        raw = prog.solve()
-        iters[g], times[g], own[g] = raw.iterations, raw.solve_time, raw.clarabel_time
-        if raw.status in INFEASIBLE_STATUSES:
-            status[g] = "infeasible"
-        elif raw.status not in SOLVED_STATUSES:
-            status[g] = "failed"
-        else:
-            solved[g] = True
-            X[g] = raw.x
-    # wrenches, margins, exact checks and objectives of the whole chunk
-    st = prog.structure
-    Wall = np.zeros((n, K * k * 6))
-    Wall[:, st.w_flat] = prog.values.S.reshape(-1)[st.w_flat] * X[:, st.w_cols]
-    Wall = Wall.reshape(n, K, k, 6)
-    s_col = st.layout.s
-    svals = X[:, s_col].copy() if s_col is not None else np.ones(n)
-    svals[~solved] = 1.0
-    res = residuals_many(template, Wall, svals, G, Ls, loads)
-    # relative to each grasp's force scale, as Solution.verify (issue 16)
-    ok = solved & (res <= check_tol * force_scales_many(Wall, svals, Ls, loads))
-    status[solved & ~ok] = "failed"
-    status[ok] = "optimal"
-    res[~solved] = np.nan
-    Wall[~ok] = 0.0
-    fz = Wall[..., 2]
-    objective = template.objective
-    if objective == "min_normal_force":
-        obj = fz.sum(axis=(1, 2))
-    elif objective == "min_max_normal_force":
-        obj = fz.max(axis=(1, 2))
-    else:  # max_margin (min_joint_effort needs hand data, refused by the caller)
-        obj = svals.copy()
-    obj[~ok] = np.nan
-    svals[~ok] = 1.0
-    return {
-        "status": status.astype(str),
-        "objective": obj,
-        "wrenches_local": Wall,
-        "scale": svals,
-        "residual": res,
-        "iterations": iters,
-        "solve_time": times,
-        "clarabel_solve_time": own,
-    }
 
 
 def _check_frames(R: NDArray[np.float64]) -> None:

@@ -7,12 +7,13 @@ The second-order cones are written in smooth form, ``μ f_z - sqrt(‖f_t‖² +
 differentiable); tipping ``b f_z ∓ m_x ≥ 0``, ``a(f_z) f_z ∓ m_y ≥ 0``.
 Variables are scaled as in the conic programs (``m_z/e_ref``, ``m_x/b``, ``m_y/b``).
 
-IPOPT finds a local solution of the NLP. It is started either from the sequential solution
-(``warm_start=True``, default; then it mostly confirms it) or from a cold point (all
-normal forces equal, no tangential load). Where it converges it reaches the sequential
-method's optimum (tests: relative 1e-6 in the objective); it does not always converge,
-which is why the sequential method is the default for variable patches (docs/solvers.md
-gives the rates measured by the tests).
+IPOPT finds a local solution of the NLP. It is started either from a given solution
+(``initial``; ``solve(problem, method="ipopt")`` gives it the sequential solution,
+:mod:`grasp.solvers.ipopt_method`, and IPOPT then mostly confirms it) or from a cold point
+(``warm_start=False``: all normal forces equal, no tangential load). Where it converges it
+reaches the sequential method's optimum (tests: relative 1e-6 in the objective); it does
+not always converge, which is why the sequential method is the default for variable
+patches (docs/solvers.md gives the rates measured by the tests).
 
 Each contact's rows come from its formulation (:mod:`grasp.solvers.formulations`).
 Hemicylinder torsion arms are :func:`grasp.contact.patch.rectangle_torsion_arm` on CasADi
@@ -29,6 +30,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from grasp.errors import ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
 from grasp.solvers.clarabel import finish
@@ -209,8 +211,9 @@ def solve_ipopt(
 
     Args:
         problem: Any problem.
-        warm_start: Start from the sequential solution (computed unless ``initial`` is
-            given); False starts cold.
+        warm_start: Start from ``initial`` (needed then:
+            :func:`grasp.solvers.ipopt_method.solve_ipopt` computes the sequential
+            solution when there is none); False starts cold.
         initial: A solution to start from.
         check_tol: Tolerance of the exact check [N].
         options: CasADi/IPOPT options overriding :data:`IPOPT_OPTIONS`.
@@ -221,14 +224,17 @@ def solve_ipopt(
     ``extras["point"]`` holds IPOPT's last point ``(wrenches (K, k, 6), scale)`` whatever
     its status (a failed run's least violation is read from it).
     """
+    if warm_start and initial is None:
+        raise ValidationError(
+            "initial",
+            None,
+            "a Solution to start from, or warm_start=False (solve(problem, method='ipopt') "
+            "starts from the sequential method's solution)",
+        )
     t0 = time.perf_counter()
     sc = _Scales.of(problem, conic.force_scale_of(problem))
     sc.f_cold *= float(cold_factor)
     K, k = problem.n_cases, problem.n_contacts
-    if warm_start and initial is None:
-        from grasp.solvers.sequential import solve_sequential
-
-        initial = solve_sequential(problem, check_tol=check_tol)
     start = initial.wrenches_local if initial is not None and initial.has_point else None
 
     nlp = _Nlp()

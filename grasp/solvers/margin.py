@@ -167,7 +167,7 @@ def margin_record(solution: Any) -> dict[str, Any]:
     ``uncertainty`` (what the problem was made robust to, when it says) and
     ``warnings`` (a list of sentences, empty when all is well).
     """
-    from grasp.solvers.solution import _f
+    from grasp.solvers._json import json_value
 
     p = solution.problem
     warnings: list[str] = []
@@ -191,8 +191,8 @@ def margin_record(solution: Any) -> dict[str, Any]:
         cached = (friction_margin(p, W), load_margin(p, W, solution.scale))
         object.__setattr__(solution, "_holding_margin", cached)
     s_mu, s_w = cached
-    record["holding_margin"]["friction"] = _f(s_mu)
-    record["holding_margin"]["load"] = _f(s_w)
+    record["holding_margin"]["friction"] = json_value(s_mu)
+    record["holding_margin"]["load"] = json_value(s_w)
     if s_mu <= NO_MARGIN:
         warnings.append(
             f"no friction margin (x{s_mu:.4g}): the least forces that hold; set [problem] "
@@ -216,7 +216,7 @@ def margin_record(solution: Any) -> dict[str, Any]:
 
 
 def _f_tree(x: Any) -> Any:
-    from grasp.solvers.solution import _f
+    from grasp.solvers._json import json_value
 
     if isinstance(x, dict):
         return {str(k): _f_tree(v) for k, v in x.items()}
@@ -224,4 +224,4 @@ def _f_tree(x: Any) -> Any:
         return [_f_tree(v) for v in x]
     if isinstance(x, str):
         return x
-    return _f(x)
+    return json_value(x)

@@ -19,7 +19,7 @@ _SOLVERS: dict[str, tuple[str, str]] = {
     "clarabel": ("grasp.solvers.clarabel", "solve_clarabel"),
     "cvxpy": ("grasp.solvers.cvxpy_model", "solve_cvxpy"),
     "sequential": ("grasp.solvers.sequential", "solve_sequential"),
-    "ipopt": ("grasp.solvers.ipopt", "solve_ipopt"),
+    "ipopt": ("grasp.solvers.ipopt_method", "solve_ipopt"),
 }
 
 #: Every method name ``solve`` and the batch API accept, ``"auto"`` first.

@@ -112,7 +112,7 @@ def robot_record(solution: Any, warnings: list[str]) -> dict[str, Any]:
 
     Appends :func:`robot_warnings` to ``warnings``. Empty for a problem without a hand.
     """
-    from grasp.solvers.solution import _f
+    from grasp.solvers._json import json_value
 
     p = solution.problem
     K = joint_stiffness_of(p)
@@ -121,17 +121,17 @@ def robot_record(solution: Any, warnings: list[str]) -> dict[str, Any]:
     Kg = grasp_stiffness_of(solution)
     warnings.extend(robot_warnings(solution, Kg))
     record: dict[str, Any] = {
-        "joint_stiffness": _f(K),
+        "joint_stiffness": json_value(K),
         "joint_stiffness_source": p.hand.get("joint_stiffness_source"),
-        "joint_targets": _f(joint_targets_of(solution)),
+        "joint_targets": json_value(joint_targets_of(solution)),
         "grasp_stiffness": None,
     }
     if Kg is not None:
         w = np.linalg.eigvalsh(Kg)
         record["grasp_stiffness"] = {
-            "matrix": _f(Kg),
-            "eigenvalues": _f(w),
-            "min_eigenvalue": _f(w[0]),
+            "matrix": json_value(Kg),
+            "eigenvalues": json_value(w),
+            "min_eigenvalue": json_value(w[0]),
             "stable": is_stable(Kg),
         }
     return record

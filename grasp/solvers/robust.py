@@ -18,6 +18,7 @@ bound when several contacts share the material (they cannot all be at different 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -98,21 +99,23 @@ def worst_case_violation(problem: Any, W: Any, region: PowerLawRegion) -> float:
     return out
 
 
-def solve_robust(problem: Any, record: dict[str, Any], **options: Any) -> Any:
+def solve_robust(
+    problem: Any, record: dict[str, Any], solve: Callable[..., Any], **options: Any
+) -> Any:
     """Solve for forces that hold for every (c, γ) of ``record["power_law"]`` (module doc).
 
     Args:
         problem: The problem, its variable patches at their nominal law.
         record: Its ``uncertainty`` record, with ``"power_law"`` = ``{"c": {min, max},
             "gamma": {min, max}}`` (c in m·N^-γ for the problem's fingertips).
-        options: Passed to :func:`grasp.solvers.solve`.
+        solve: Solves each chord-law problem: :func:`grasp.solvers.solve`, which calls
+            this (passed in so that this module does not import its caller).
+        options: Passed to ``solve``.
 
     Returns:
         A :class:`~grasp.solvers.Solution` of the chord-law problem, ``"failed"`` if the
         force range does not settle in :data:`MAX_ROUNDS` or the worst-case check fails.
     """
-    from grasp.solvers import solve
-
     region = region_of(record["power_law"])
     base = dataclasses.replace(
         problem, uncertainty={k: v for k, v in record.items() if k != "power_law"}

@@ -32,6 +32,7 @@ from grasp import _validation as check
 from grasp.contact.models import violations
 from grasp.errors import ValidationError
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers._json import json_value
 from grasp.solvers.equilibrium import Geometry, largest_wrench
 
 #: Default tolerance [N, N·m] of the exact check of an "optimal" result (every method).
@@ -172,35 +173,13 @@ class LoadCaseResult:
 SCHEMA_VERSION = 1
 
 
-def _f(x: Any, zero: float = 0.0) -> Any:
-    """Plain JSON value: floats, lists, None (non-finite floats become None).
-
-    Floats with ``|x| <= zero`` print as ``0.0`` (solver noise below the check tolerance);
-    ``-0.0`` always prints as ``0.0``.
-    """
-    if x is None:
-        return None
-    if isinstance(x, np.ndarray):
-        return [_f(v, zero) for v in x.tolist()]
-    if isinstance(x, list | tuple):
-        return [_f(v, zero) for v in x]
-    if isinstance(x, bool | str):
-        return x
-    if isinstance(x, int | np.integer):
-        return int(x)
-    v = float(x)
-    if not math.isfinite(v):
-        return None
-    return 0.0 if abs(v) <= zero else v
-
-
 def _wrench(w: Any, zero: float, length: float) -> list[float]:
     """A wrench ``(f, m)`` as JSON, noise printed as 0.
 
     Forces below ``zero`` [N] and moments below ``zero·length`` [N·m] become 0 (the exact
     check's equilibrium test, module docstring).
     """
-    return _f(w[:3], zero) + _f(w[3:], zero * length)
+    return json_value(w[:3], zero) + json_value(w[3:], zero * length)
 
 
 @dataclass(frozen=True)
@@ -430,7 +409,7 @@ class Solution:
             return [self._contact_dict(i, cr, tol, zero_f) for i, cr in enumerate(case.contacts)]
 
         def torques(tau: Any) -> Any:
-            return _f(tau, zero_t) if has and tau is not None else None
+            return json_value(tau, zero_t) if has and tau is not None else None
 
         out: dict[str, Any] = {
             "grasp_version": __version__,
@@ -438,14 +417,17 @@ class Solution:
             "problem": p.name or None,
             "status": self.status,
             "message": self.message,
-            "objective": _f(self.objective),
+            "objective": json_value(self.objective),
             "objective_name": p.objective,
             "certificate": self.certificate,
             "solver": self.solver,
-            "object": {"origin": _f(p.origin_world), "external_wrench": _f(case0.external_wrench)},
+            "object": {
+                "origin": json_value(p.origin_world),
+                "external_wrench": json_value(case0.external_wrench),
+            },
             "contacts": contacts(case0),
             "residuals": (
-                {k: _f(v) for k, v in res.to_dict().items()}
+                {k: json_value(v) for k, v in res.to_dict().items()}
                 if has
                 else dict.fromkeys(("equilibrium", "contact", "torque"))
             ),
@@ -465,14 +447,15 @@ class Solution:
 
         out.update(robot_record(self, out["warnings"]))  # joint targets, grasp stiffness
         if p.objective == "max_margin":
-            out["margin"] = _f(self.scale if has else None)
+            out["margin"] = json_value(self.scale if has else None)
         if p.hand is not None:
             out["hand"] = {
-                str(k): _f(v) if not isinstance(v, str) else v for k, v in dict(p.hand).items()
+                str(k): json_value(v) if not isinstance(v, str) else v
+                for k, v in dict(p.hand).items()
             }
         if p.has_hand:
             out["joint_torques"] = torques(case0.joint_torques)
-            out["torque_limits"] = _f(p.torque_limits)
+            out["torque_limits"] = json_value(p.torque_limits)
             tau_g = p.joint_torque_offset
             if tau_g is None:
                 tau_g = (p.hand or {}).get("joint_torques_gravity")
@@ -481,12 +464,12 @@ class Solution:
                 # reported beside the contact part
                 tau_g = np.asarray(tau_g, dtype=float)
                 out["joint_torques_contact"] = torques(case0.joint_torques)
-                out["joint_torques_gravity"] = _f(tau_g)
+                out["joint_torques_gravity"] = json_value(tau_g)
                 out["joint_torques_total"] = torques(case0.joint_torques + tau_g)
         if p.n_cases > 1:
             out["load_cases"] = [
                 {
-                    "external_wrench": _f(c.external_wrench),
+                    "external_wrench": json_value(c.external_wrench),
                     "contacts": contacts(c),
                     "joint_torques": torques(c.joint_torques),
                 }
@@ -501,14 +484,14 @@ class Solution:
         c = self.problem.contacts[i]
         out = {
             "name": cr.name,
-            "point": _f(c.point_world),
-            "frame": _f(c.frame_world),
+            "point": json_value(c.point_world),
+            "frame": json_value(c.frame_world),
             "model": cr.model,
-            "friction": _f(c.friction),
+            "friction": json_value(c.friction),
             "wrench_local": None,
             "normal_force": None,
             "half_width": None,
-            "half_length": _f(cr.half_length),
+            "half_length": json_value(cr.half_length),
             "torsion_limit": None,
             "torsion_ratio": None,
             "friction_utilisation": None,
@@ -517,12 +500,12 @@ class Solution:
         if self.has_point:  # otherwise the wrench, and all that follows from it, is undefined
             out.update(
                 wrench_local=_wrench(cr.wrench_local, zero_force, self.problem.length_scale),
-                normal_force=_f(cr.normal_force, zero_force),
-                half_width=_f(cr.half_width),
-                torsion_limit=_f(cr.torsion_limit),
-                torsion_ratio=_f(cr.torsion_ratio, tol),
-                friction_utilisation=_f(cr.friction_utilisation, tol),
-                utilisation=_f(cr.utilisation, tol),
+                normal_force=json_value(cr.normal_force, zero_force),
+                half_width=json_value(cr.half_width),
+                torsion_limit=json_value(cr.torsion_limit),
+                torsion_ratio=json_value(cr.torsion_ratio, tol),
+                friction_utilisation=json_value(cr.friction_utilisation, tol),
+                utilisation=json_value(cr.utilisation, tol),
             )
         return out
 

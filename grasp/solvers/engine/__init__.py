@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from grasp.errors import SolverError, UnknownNameError, ValidationError
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers.engine import convex, exact, gradients, kkt
+from grasp.solvers.engine import convex, exact, gradients, kkt, tipping
 
 #: Values of ``solve_contact_sets(..., engine=...)``.
 ENGINES = ("auto", "batched", "clarabel")
@@ -83,6 +83,15 @@ def _threads() -> int:
     return available_threads()
 
 
+def _exact_path(template: GraspProblem) -> Any:
+    """The module of the batched exact path for a non-convex template.
+
+    :mod:`~grasp.solvers.engine.exact` where the polish has power-law constants for every
+    contact, else (hemicylinders) :mod:`~grasp.solvers.engine.tipping`.
+    """
+    return exact if kkt.model_constants(template.models) is not None else tipping
+
+
 def _use_engine(template: GraspProblem, engine: str) -> bool:
     """Whether the compiled core takes ``template`` (convex or batched exact path).
 
@@ -99,7 +108,8 @@ def _use_engine(template: GraspProblem, engine: str) -> bool:
     if template.convex:
         why, what, scope = convex.unsupported(template), "the batched core", _SCOPE
     else:
-        why, what, scope = exact.unsupported(template), "the batched exact path", _SCOPE_EXACT
+        why = _exact_path(template).unsupported(template)
+        what, scope = "the batched exact path", _SCOPE_EXACT
     if engine == "batched":
         if why:
             raise ValidationError("template", why, f"a template {what} solves", detail=scope)
@@ -182,7 +192,7 @@ def _batched(
     """
     import time
 
-    from grasp.solvers import batch, conic
+    from grasp.solvers import array_chunks, conic
     from grasp.solvers.solution import force_scales_many, residuals_many
 
     n = P.shape[0]
@@ -196,7 +206,7 @@ def _batched(
     if first:
         _kernels_first_call()
     t0 = time.perf_counter()
-    solver = convex.solve_rows if template.convex else exact.solve_rows
+    solver = convex.solve_rows if template.convex else _exact_path(template).solve_rows
     rows = solver(template, G, Ls, Wx, threads=_threads())
     elapsed = time.perf_counter() - t0
     if first:
@@ -222,7 +232,7 @@ def _batched(
     redo = np.flatnonzero(~ok)
     if redo.size:  # the reference path decides these rows (infeasible stays infeasible)
         piece = (P[redo], R[redo], Wx[redo])
-        reference = batch._solve_arrays if template.convex else _exact_chunk
+        reference = array_chunks.solve_arrays if template.convex else _exact_chunk
         ref = reference(piece, template, check_tol, settings)
         for key, val in ref.items():
             out[key][redo] = val
@@ -257,7 +267,7 @@ def solve_sets(
 
     ``P`` (n, k, 3), ``R`` (n, k, 3, 3), ``Wx`` (n, K, 6), validated by the caller.
     """
-    from grasp.solvers import batch, conic
+    from grasp.solvers import array_chunks, conic
 
     n = P.shape[0]
     nu = None
@@ -269,9 +279,11 @@ def solve_sets(
             G = conic.grasp_maps(P, R, template.origin_world)
             cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings, G)
         else:  # chunks on the executor's workers (processes, a Dask cluster, ...)
-            slices = batch._chunks(n, executor, chunk_size)
+            slices = array_chunks.chunk_slices(n, executor, chunk_size)
             pieces = [(P[s], R[s], Wx[s]) for s in slices]
-            parts = batch._run(_batched_piece, pieces, executor, template, check_tol, settings)
+            parts = array_chunks.run_chunks(
+                _batched_piece, pieces, executor, template, check_tol, settings
+            )
             cat = {key: np.concatenate([p[0][key] for p in parts]) for key in parts[0][0]}
             nu = np.concatenate([p[1] for p in parts])
             degenerate = np.concatenate([p[2] for p in parts])
@@ -287,10 +299,10 @@ def solve_sets(
                 "min_normal_force for templates with power-law or hemicylinder patches "
                 "(only convex templates take the other objectives)",
             )
-        func = batch._solve_arrays if template.convex else _exact_chunk
-        slices = batch._chunks(n, executor, chunk_size)
+        func = array_chunks.solve_arrays if template.convex else _exact_chunk
+        slices = array_chunks.chunk_slices(n, executor, chunk_size)
         pieces = [(P[s], R[s], Wx[s]) for s in slices]
-        parts = batch._run(func, pieces, executor, template, check_tol, settings)
+        parts = array_chunks.run_chunks(func, pieces, executor, template, check_tol, settings)
         cat = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
         used = "clarabel" if template.convex else "sequential"
     cat["engine"] = used

@@ -44,12 +44,11 @@ from grasp.solvers.tolerances import (
 def unsupported(template: GraspProblem) -> str:
     """Why this path cannot take ``template`` ("" if it can).
 
-    Templates with hemicylinder contacts go to :mod:`grasp.solvers.engine.tipping`.
+    Templates with hemicylinder contacts are :mod:`grasp.solvers.engine.tipping`'s
+    (:func:`grasp.solvers.engine._exact_path` chooses).
     """
     if kkt.model_constants(template.models) is None:
-        from grasp.solvers.engine import tipping
-
-        return tipping.unsupported(template)
+        return "a contact model other than point, fixed patch (ellipsoid) or power law"
     if template.objective != "min_normal_force":
         return f"objective {template.objective!r}"
     if template.has_hand or template.normal_force_budget is not None:
@@ -70,14 +69,10 @@ def solve_rows(
     """Sweeps and polish of every row (module docstring).
 
     Returns ``wrenches``, ``nu``, ``solved``, ``iterations`` and ``degenerate`` per grasp,
-    like :func:`grasp.solvers.engine.convex.solve_rows`. Templates with hemicylinder
-    contacts are solved by :func:`grasp.solvers.engine.tipping.solve_rows`.
+    like :func:`grasp.solvers.engine.convex.solve_rows` (power-law, fixed-patch and point
+    contacts; :func:`grasp.solvers.engine.tipping.solve_rows` takes hemicylinders).
     """
     models = template.models
-    if kkt.model_constants(models) is None:
-        from grasp.solvers.engine import tipping
-
-        return tipping.solve_rows(template, G, lengths, loads, threads)
     n, k = G.shape[:2]
     K = loads.shape[1]
     consts = [formulation_of(m).power_constants(m) for m in models]  # power-law disks only
