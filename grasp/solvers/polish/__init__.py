@@ -84,9 +84,11 @@ __all__ = [
     "RELEASE_FRACTION",
     "STEPS_PER_CALL",
     "STRONG_TOL",
+    "Context",
     "Polished",
     "applicable",
     "polish",
+    "prepare",
 ]
 
 
@@ -111,40 +113,38 @@ class Polished(NamedTuple):
     margin: float = 1.0
 
 
-#: The current solve's problem, its geometry, laws, linear rows and block layouts, as one
-#: tuple (replaced whole, so threads read either the old or the new one). A solve starts
-#: with :func:`applicable`, which always makes them afresh, and its guesses reuse them only
-#: for the same problem *and* the same :class:`~grasp.solvers.conic.Geometry` object: a
-#: problem whose arrays were changed in place since (e.g. ``external_wrenches``, a contact
-#: point) gets rows of its new numbers in its next solve.
-_LAST: tuple = (None, None, None, None, {})
+class Context:
+    """What the polishes of one solve share: laws, linear rows, layouts at one geometry.
 
+    The problem's contact laws and linear rows, and the block layouts at one geometry.
+    Held by the caller (the sequential method makes one per solve with :func:`prepare`),
+    never by this module, so that nothing of one solve is left for the next one or for
+    another thread's. A context is made afresh from the problem's current numbers: a
+    problem whose arrays were changed in place since (e.g. ``external_wrenches``, a contact
+    point) gets rows of its new numbers in its next solve.
+    """
 
-def _remember(problem: GraspProblem, geometry, laws, rows) -> None:
-    global _LAST
-    _LAST = (problem, geometry, laws, rows, {})
+    def __init__(self, problem: GraspProblem) -> None:
+        self.problem = problem
+        self.geometry: Geometry | None = None
+        self.laws = contact_laws(problem)
+        self.rows = _linear_rows(problem) if self.laws is not None else None
+        self.layouts: dict[int, Layout] = {}
 
+    def at(self, geometry: Geometry) -> Context:
+        """The context at ``geometry``: the layouts are kept only for the same object."""
+        if geometry is not self.geometry:
+            self.geometry, self.layouts = geometry, {}
+        return self
 
-def _current(problem: GraspProblem, geometry) -> tuple:
-    """The cached entry of ``problem`` at ``geometry`` (made afresh unless both match)."""
-    last = _LAST
-    if last[0] is problem and geometry is not None and last[1] is geometry:
-        return last
-    laws = contact_laws(problem)
-    _remember(problem, geometry, laws, _linear_rows(problem) if laws is not None else None)
-    return _LAST
-
-
-def _layout(problem, geo, laws, cases, rows, scale, g: int) -> Layout:
-    """The block layout of group ``g`` (kept with the current solve's laws)."""
-    last = _LAST
-    layouts = last[4] if last[0] is problem and last[1] is geo else None
-    lay = layouts.get(g) if layouts is not None else None
-    if lay is None or lay.scale != scale:
-        lay = Layout(problem, geo, laws, cases, rows, scale)
-        if layouts is not None:
-            layouts[g] = lay
-    return lay
+    def layout(self, cases: list[int], scale: float, g: int) -> Layout:
+        """The block layout of group ``g`` (load cases ``cases``) at force scale ``scale``."""
+        lay = self.layouts.get(g)
+        if lay is None or lay.scale != scale:
+            lay = self.layouts[g] = Layout(
+                self.problem, self.geometry, self.laws, cases, self.rows, scale
+            )
+        return lay
 
 
 def _groups(objective: str, K: int) -> list[list[int]]:
@@ -154,31 +154,24 @@ def _groups(objective: str, K: int) -> list[list[int]]:
     return [[0]] if K == 1 else [[kk] for kk in range(K)]
 
 
-def prepare(problem: GraspProblem, geometry: Geometry, scale: float) -> None:
-    """Make the block layouts of an :func:`applicable` ``problem`` ahead of :func:`polish`.
+def prepare(problem: GraspProblem, geometry: Geometry, scale: float) -> Context | None:
+    """A solve's :class:`Context` with its block layouts made, or None (not :func:`applicable`).
 
     ``geometry`` and ``scale``: the problem's :class:`~grasp.solvers.conic.Geometry` and
-    force scale, as the caller will pass them to :func:`polish` (the same objects: the
-    layouts are kept for that geometry).
+    force scale [N], as the caller will pass them to :func:`polish` with the context.
     """
-    global _LAST
-    last = _LAST
-    if last[0] is not problem or last[2] is None:
-        return
-    if last[1] is not geometry:
-        _LAST = last = (problem, geometry, last[2], last[3], {})
+    ctx = Context(problem)
+    if ctx.laws is None:
+        return None
+    ctx.at(geometry)
     for g, cases in enumerate(_groups(problem.objective, problem.n_cases)):
-        _layout(problem, geometry, last[2], cases, last[3], scale, g)
+        ctx.layout(cases, scale, g)
+    return ctx
 
 
 def applicable(problem: GraspProblem) -> bool:
-    """Whether :func:`polish` handles ``problem``: every contact's kind has a polish law.
-
-    Starts a solve: the problem's laws and linear rows are made afresh.
-    """
-    laws = contact_laws(problem)
-    _remember(problem, None, laws, _linear_rows(problem) if laws is not None else None)
-    return laws is not None
+    """Whether :func:`polish` handles ``problem``: every contact's kind has a polish law."""
+    return contact_laws(problem) is not None
 
 
 def polish(
@@ -189,6 +182,7 @@ def polish(
     checked: bool = False,
     margin: float | None = None,
     scale: float | None = None,
+    context: Context | None = None,
 ) -> Polished | None:
     """Solve the exact KKT system from the guess ``W0`` (K, k, 6) [N, N·m], or None.
 
@@ -196,22 +190,25 @@ def polish(
     the frozen-patch conic program's); ``margin`` its load scale (``max_margin``; default:
     the least-squares scale of its equilibrium). None when the problem is outside the scope
     (:func:`applicable`) or no certified point was found; the caller then keeps its own
-    method. Pure: safe to call from several threads. ``checked``: the caller has already
-    found the problem :func:`applicable`; ``scale``: the problem's force scale
-    (:func:`~grasp.solvers.conic.force_scale_of`), if the caller has it.
+    method. ``checked``: the caller has already found the problem :func:`applicable`;
+    ``scale``: the problem's force scale (:func:`~grasp.solvers.conic.force_scale_of`), if
+    the caller has it; ``context``: the solve's :class:`Context` (:func:`prepare`), which
+    its up to 3 guesses share (made here when None or of another problem). Keeps no state
+    of its own between calls (the memos of laws and parts in ``block.py`` are pure, by
+    identity): safe to call from several threads with their own contexts.
     """
     geo = geometry if geometry is not None else Geometry.of(problem)
-    _, _, laws, rows, layouts = _current(problem, geo)  # a solve tries up to 3 guesses
-    if laws is None:
+    if context is None or context.problem is not problem:
+        context = Context(problem)
+    ctx = context.at(geo)
+    if ctx.laws is None:
         return None
     if scale is None:
         scale = force_scale_of(problem, geo)
     K = problem.n_cases
     groups = _groups(problem.objective, K)
     if len(groups) == 1:  # one block: its own wrenches
-        lay = layouts.get(0)
-        if lay is None or lay.scale != scale:
-            lay = _layout(problem, geo, laws, groups[0], rows, scale, 0)
+        lay = ctx.layout(groups[0], scale, 0)
         blk = Block(lay, W0, margin)
         res = polish_block(blk)
         if res is None:
@@ -227,7 +224,7 @@ def polish(
     worst = 0.0
     per_case: list[tuple[int, ...]] = [()] * K
     for g, cases in enumerate(groups):
-        blk = Block(_layout(problem, geo, laws, cases, rows, scale, g), W0, margin)
+        blk = Block(ctx.layout(cases, scale, g), W0, margin)
         res = polish_block(blk)
         if res is None:
             return None

@@ -138,9 +138,9 @@ class SequentialMethod:
         self.geometry = Geometry.of(problem) if geometry is None else geometry
         self.scale = conic.force_scale_of(problem, self.geometry)
         self.floor = POINT_MODE_FRACTION * self.scale
-        self.use_newton = newton and polish.applicable(problem)
-        if self.use_newton:  # the polish's layouts, while the geometry is at hand
-            polish.prepare(problem, self.geometry, self.scale)
+        # the polish's laws and layouts for this solve, while the geometry is at hand
+        self.polish_context = polish.prepare(problem, self.geometry, self.scale) if newton else None
+        self.use_newton = self.polish_context is not None
         self.sign = -1.0 if problem.objective == "max_margin" else 1.0
         # read at run time: the thresholds are module constants tests may patch
         self.st = State(point_relative=specs.POINT_MODE_RELATIVE)
@@ -315,7 +315,13 @@ class SequentialMethod:
         ``s_guess``: the guess's margin scale (``max_margin``).
         """
         pol = polish.polish(
-            self.problem, W_guess, self.geometry, checked=True, margin=s_guess, scale=self.scale
+            self.problem,
+            W_guess,
+            self.geometry,
+            checked=True,
+            margin=s_guess,
+            scale=self.scale,
+            context=self.polish_context,
         )
         if pol is None:
             return None
