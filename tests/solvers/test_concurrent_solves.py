@@ -1,10 +1,11 @@
 """Different problems solved on 4 threads give bit-identical answers to one by one.
 
 What a solve returns must not depend on what else the process is solving, nor on what it
-solved before: the module-level memos of the solvers (compiled CasADi functions, conic
-structures, per-model polish laws, the polish's last block) are keyed by what they store
-or kept per thread. The threads get the problems in the reverse order, so each memo is
-filled by other problems first than in the one-by-one run.
+solved before: what a solve's polishes share is the solve's own (``polish.Context``), and
+the module-level memos left (conic structures, per-model polish laws and block parts,
+compiled CasADi functions per thread) are pure, keyed by what they store. The threads get
+the problems in the reverse order, so each memo is filled by other problems first than in
+the one-by-one run.
 """
 
 import dataclasses
