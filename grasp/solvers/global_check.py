@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.solution import Solution, objective_value, residuals
+from grasp.solvers.tolerances import RELEASE_TRY_FRACTION
 
 #: Two contacts are co-located when their points are closer than this fraction of the
 #: problem's length scale and their normals agree to this (1 - cos of the angle).
@@ -334,10 +335,6 @@ def confirm_stalled(
     return dataclasses.replace(solution, extras={**solution.extras, "confirmed": info})
 
 
-#: A releasable variable patch (lower bound 0) whose normal force is at most this fraction
-#: of the largest normal force of its load case, in every load case, is tried released.
-RELEASE_FRACTION = 1e-4
-
 #: The release certificate needs each released contact's least reduced cost on its
 #: zero-force cone (at unit normal force) above this fraction of ``max(1, ‖g‖)``.
 RELEASE_MARGIN = 1e-4
@@ -348,7 +345,7 @@ RELEASE_OBJECTIVE_RTOL = 1e-7
 
 
 def near_zero(problem: GraspProblem, solution: Solution) -> list[int]:
-    """Releasable variable patches whose force is near zero (:data:`RELEASE_FRACTION`)."""
+    """Releasable variable patches whose force is near zero (``RELEASE_TRY_FRACTION``)."""
     if not solution.has_point:
         return []
     free = _free(problem)
@@ -356,7 +353,9 @@ def near_zero(problem: GraspProblem, solution: Solution) -> list[int]:
         return []
     fz = solution.wrenches_local[:, :, 2]
     top = fz.max(axis=1)
-    return [i for i in free if bool(np.all(fz[:, i] <= RELEASE_FRACTION * top)) and top.min() > 0]
+    return [
+        i for i in free if bool(np.all(fz[:, i] <= RELEASE_TRY_FRACTION * top)) and top.min() > 0
+    ]
 
 
 def _local_model(problem: GraspProblem, W: NDArray[np.float64], released: list[int]):

@@ -38,6 +38,7 @@ __all__ = [
     "IPM_MAX_ITER",
     "IPM_TOLERANCE",
     "KKT_ACTIVE_TOLERANCE",
+    "KKT_PENALTY",
     "KKT_STEPS",
     "KKT_TOLERANCE",
     "MAX_SWEEPS",
@@ -45,8 +46,12 @@ __all__ = [
     "MIN_PATCH_FORCE",
     "MULTIPLIER_TOL",
     "NEWTON_TOL",
+    "PENALTY",
     "RANK_TOLERANCE",
     "REDUNDANT_COLUMN_TOLERANCE",
+    "RELEASED_FRACTION",
+    "RELEASE_FRACTION",
+    "RELEASE_TRY_FRACTION",
     "STRONG_TOL",
     "SWEEPS",
     "SWEEP_ACTIVE_TOLERANCE",
@@ -106,6 +111,14 @@ KKT_STEPS = 8
 #: of its limit surface is active (dimensionless; for a start near the exact optimum).
 KKT_ACTIVE_TOLERANCE = 1e-4
 
+#: Penalty ρ of the batched polish's second-order test ``H + ρ AᵀA ≻ 0`` (H divided by the
+#: force scale, constraint rows of unit size; compare :data:`PENALTY`, relative to H).
+KKT_PENALTY = 1e6
+
+#: A contact whose normal force is below this fraction of the largest one of its case is
+#: released, in the engine's answers and gradients (dimensionless).
+RELEASED_FRACTION = 1e-6
+
 #: A hemicylinder polish's free column whose part outside the span of the earlier free
 #: columns is below this (unit columns) is redundant.
 REDUNDANT_COLUMN_TOLERANCE = 1e-9
@@ -127,6 +140,22 @@ NEWTON_TOL = 1e-10
 #: Multipliers more negative than this (scaled to a dimensionless size) reject the point.
 MULTIPLIER_TOL = 1e-9
 
+#: A contact whose normal force is at most this fraction of the largest one of its block
+#: is taken as released in the first guess (and when Newton drives it there): a guess,
+#: which the active-set loop corrects, unlike the engine's :data:`RELEASED_FRACTION`.
+RELEASE_FRACTION = 1e-4
+
+#: Weight of the constraint rows in the second-order test ``H + ρ A_sᵀA_s ≻ 0``, relative
+#: to the largest Hessian entry (rows of A scaled to unit size).
+PENALTY = 1e4
+
 #: A binding limit whose scaled multiplier is below this is *weakly* active: the
 #: second-order test leaves it out (the tangent space it checks is then larger).
 STRONG_TOL = 1e-8
+
+# --- the global check of the sequential method (grasp.solvers.global_check) -------------
+
+#: A releasable variable patch (lower bound 0) whose normal force is at most this fraction
+#: of the largest normal force of its load case, in every load case, is tried released
+#: (dimensionless; as :data:`RELEASE_FRACTION`, a trial that the check then confirms).
+RELEASE_TRY_FRACTION = 1e-4

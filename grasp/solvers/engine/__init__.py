@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from grasp.errors import SolverError, UnknownNameError, ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine import convex, exact, gradients, kkt, tipping
+from grasp.solvers.tolerances import RELEASED_FRACTION
 
 #: Values of ``solve_contact_sets(..., engine=...)``.
 ENGINES = ("auto", "batched", "clarabel")
@@ -330,9 +331,7 @@ def solve_sets(
             # (a slice, not a copy, when every row is optimal)
             idx = slice(None) if found.all() else np.flatnonzero(found)
             fz = Wg[idx][..., 2]
-            rel = fz <= gradients.RELEASED_FRACTION * np.maximum(
-                fz.max(axis=2, keepdims=True), 1e-300
-            )
+            rel = fz <= RELEASED_FRACTION * np.maximum(fz.max(axis=2, keepdims=True), 1e-300)
             Wp, nup, ok, zero = kkt.polish(template.models, G[idx], Wg[idx], Wx[idx], rel, nu[idx])
             good = np.all(ok, axis=1)
             rows = np.arange(n)[idx][good]

@@ -28,14 +28,11 @@ from numpy.typing import NDArray
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine.threads import chunks
 from grasp.solvers.formulations import formulation_of
-from grasp.solvers.tolerances import IPM_MAX_ITER, IPM_TOLERANCE
+from grasp.solvers.tolerances import IPM_MAX_ITER, IPM_TOLERANCE, RELEASED_FRACTION
 
 #: A cone whose primal and dual parts are both within this of the boundary (relative to
 #: their size) is not strictly complementary: the optimum is degenerate there.
 COMPLEMENTARITY_MARGIN = 1e-4
-
-#: A contact whose normal force is below this fraction of the largest one is released.
-RELEASED_FRACTION = 1e-6
 
 
 def unsupported(template: GraspProblem) -> str:

@@ -30,13 +30,10 @@ from numpy.typing import NDArray
 from grasp.contact.models import MIN_PATCH_FORCE
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.formulations import formulation_of
-from grasp.solvers.tolerances import GRADIENT_ACTIVE_TOLERANCE, RANK_TOLERANCE
+from grasp.solvers.tolerances import GRADIENT_ACTIVE_TOLERANCE, RANK_TOLERANCE, RELEASED_FRACTION
 
 #: Largest stationarity residual (relative to the objective's unit gradient) accepted.
 STATIONARITY_TOLERANCE = 1e-6
-
-#: A contact below this fraction of the largest normal force of its case is released.
-RELEASED_FRACTION = 1e-6
 
 
 def _cross(a: NDArray, b: NDArray) -> NDArray:

@@ -29,7 +29,12 @@ from numpy.typing import NDArray
 
 from grasp.solvers.engine.threads import chunks
 from grasp.solvers.formulations import formulation_of
-from grasp.solvers.tolerances import KKT_ACTIVE_TOLERANCE, KKT_STEPS, KKT_TOLERANCE
+from grasp.solvers.tolerances import (
+    KKT_ACTIVE_TOLERANCE,
+    KKT_PENALTY,
+    KKT_STEPS,
+    KKT_TOLERANCE,
+)
 
 #: Local wrench components of the unknowns ``v_i``.
 COMPONENTS = (0, 1, 2, 5)
@@ -146,10 +151,6 @@ def _released_ok(v, nu, Gc, mu, C, gam, tor, rel):
     return np.all(~rel | (lhs <= z[..., 2] + 1e-9), axis=1)
 
 
-#: Penalty of the second-order test ``H + ρ AᵀA ≻ 0`` (constraint rows of unit size).
-PENALTY = 1e6
-
-
 def _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k, compiled=True):
     """``H + ρ AᵀA`` positive definite on the wrench unknowns: a strict local minimum.
 
@@ -172,7 +173,7 @@ def _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k, compiled=True):
             np.ascontiguousarray(rel),
             np.ascontiguousarray(active),
             k,
-            PENALTY,
+            KKT_PENALTY,
             chunks(x.shape[0]),
         )
     M = second_order_matrix(x, Gc, mu, C, gam, tor, rel, active, k)
@@ -200,7 +201,7 @@ def second_order_matrix(x, Gc, mu, C, gam, tor, rel, active, k):
     norm = np.linalg.norm(A, axis=2, keepdims=True)
     A = A / np.where(norm > 0.0, norm, 1.0)
     scale = np.maximum(np.abs(H).max(axis=(1, 2)), 1e-12)
-    return H / scale[:, None, None] + PENALTY * np.einsum("brc,brd->bcd", A, A)
+    return H / scale[:, None, None] + KKT_PENALTY * np.einsum("brc,brd->bcd", A, A)
 
 
 def _newton(x, Gc, w, mu, C, gam, tor, rel, active, k, compiled=True):

@@ -40,18 +40,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers.engine import convex, exact, kkt
+from grasp.solvers.engine import exact
 from grasp.solvers.engine.threads import chunks
 from grasp.solvers.formulations import formulation_of
 from grasp.solvers.tolerances import (
     FIRST_SWEEP_TOLERANCE,
     IPM_MAX_ITER,
     IPM_TOLERANCE,
+    KKT_PENALTY,
     KKT_STEPS,
     KKT_TOLERANCE,
     MAX_SWEEPS,
     MIN_ARM_FORCE,
     REDUNDANT_COLUMN_TOLERANCE,
+    RELEASED_FRACTION,
     SWEEP_ACTIVE_TOLERANCE,
     SWEEPS,
     TILT_FRACTION,
@@ -195,7 +197,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
         tight[:, :, i, 1] = _presses(U[:, :, k + 2 * t])
         tight[:, :, i, 2] = _presses(U[:, :, k + 2 * t + 1])
     fz = W[..., 2]
-    released = fz <= convex.RELEASED_FRACTION * np.maximum(fz.max(axis=2, keepdims=True), 1e-300)
+    released = fz <= RELEASED_FRACTION * np.maximum(fz.max(axis=2, keepdims=True), 1e-300)
     return {
         "wrenches": W,
         "nu": nu,
@@ -435,7 +437,7 @@ def _accept(C, x, Gc, rel, fix, frozen, act, sgn, F_max, k, threads):
             np.ascontiguousarray(sgn[ok]),
             k,
             *_nodes(),
-            kkt.PENALTY,
+            KKT_PENALTY,
             chunks(int(np.count_nonzero(ok)), threads),
         )
     change = converged & ~ok & np.any(violated | negative, axis=(1, 2))

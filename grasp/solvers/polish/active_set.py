@@ -8,11 +8,7 @@ from scipy.linalg import lapack
 
 from grasp.solvers.polish.block import Block
 from grasp.solvers.polish.newton import STEPS_PER_CALL, Evaluator, evaluator
-from grasp.solvers.tolerances import MULTIPLIER_TOL, NEWTON_TOL
-
-#: A contact whose normal force is at most this fraction of the largest one of its block
-#: is taken as released in the first guess (and when Newton drives it there).
-RELEASE_FRACTION = 1e-4
+from grasp.solvers.tolerances import MULTIPLIER_TOL, NEWTON_TOL, RELEASE_FRACTION
 
 #: Calls of the compiled function per round, rounds, and calls in all per block (a guess
 #: that needs more is left to the sequential steps).

@@ -35,17 +35,13 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from grasp.solvers.tolerances import STRONG_TOL
+from grasp.solvers.tolerances import PENALTY, STRONG_TOL
 
 #: Fraction of the distance to ``f_z = 0`` a damped Newton step may cover.
 BOUNDARY_FRACTION = 0.9
 
 #: Newton steps per call of the compiled function.
 STEPS_PER_CALL = 4
-
-#: Weight of the constraint rows in the second-order test ``H + ρ A_sᵀA_s ≻ 0``, relative
-#: to the largest Hessian entry (rows of A scaled to unit size).
-PENALTY = 1e4
 
 
 def offsets(laws: tuple) -> tuple[list[int], int, int]:
