@@ -11,8 +11,8 @@ imported only when a scene is compiled; without it these raise
 from __future__ import annotations
 
 from grasp.sim.protocol import ProtocolResult, six_axis, six_axis_options
-from grasp.sim.scene import SimOptions, build_scene
-from grasp.sim.simulate import SimResult, require_mujoco, simulate, threshold
+from grasp.sim.scene import SimOptions
+from grasp.sim.simulate import SimResult, build_scene, require_mujoco, simulate, threshold
 
 __all__ = [
     "ProtocolResult",

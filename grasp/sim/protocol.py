@@ -209,7 +209,7 @@ def six_axis(
         MissingDependencyError: MuJoCo is not installed (``pip install 'grasp[sim]'``).
         ValidationError: S is not a number > 0.
     """
-    from grasp.sim.scene import build_scene
+    from grasp.sim.simulate import build_scene
     from grasp.sim.simulate import _notes
 
     require_mujoco()
