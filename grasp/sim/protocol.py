@@ -209,8 +209,7 @@ def six_axis(
         MissingDependencyError: MuJoCo is not installed (``pip install 'grasp[sim]'``).
         ValidationError: S is not a number > 0.
     """
-    from grasp.sim.simulate import build_scene
-    from grasp.sim.simulate import _notes
+    from grasp.sim.simulate import _notes, build_scene
 
     require_mujoco()
     scale = check.positive("scale", scale)

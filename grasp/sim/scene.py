@@ -150,8 +150,8 @@ def contact_pair(
 ) -> str:
     """The ``<pair>`` of a fingertip geom with the object's geom ``body`` (module docstring).
 
-    A mesh object has one geom per convex piece (``grasp.sim.mesh_assets.object_geom_names``): a tip gets a
-    pair with each.
+    A mesh object has one geom per convex piece
+    (``grasp.sim.mesh_assets.object_geom_names``): a tip gets a pair with each.
 
     A soft tip gets ``condim`` 4 with its torsion coefficient ``μ e(f_z)``, or 6 with also
     the rolling length ``a(f_z)`` (the centre of pressure can move across the patch); a
