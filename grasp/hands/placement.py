@@ -496,6 +496,34 @@ def _axial_listing(hand: Hand, fingers: tuple[str, ...], parts: dict[str, FloatA
     )
 
 
+def _jointless(hand: Hand, fingers: tuple[str, ...]) -> tuple[str, ...]:
+    """The ``fingers`` no joint moves (a gripper's fixed jaw); raises unless placeable.
+
+    One such finger is placed by the base pose (:func:`default_base_pose` rests the object
+    on its tip); with no finger that a joint moves, or two fixed ones, nothing can close
+    on the object.
+    """
+    d = hand.description
+    fixed = tuple(f for f in fingers if not d.finger_joints.get(f))
+    where = ", ".join(f"{f} (tip frame {hand.tip(f).frame})" for f in fixed)
+    if fixed and len(fixed) == len(fingers):
+        raise ValidationError(
+            "fingers",
+            list(fingers),
+            "at least one finger that a joint moves",
+            detail=f"no joint moves {where}: their tip frames hang from the base of hand "
+            f"{hand.name!r}",
+        )
+    if len(fixed) > 1:
+        raise ValidationError(
+            "fingers",
+            list(fingers),
+            "at most one finger without joints (a gripper's fixed jaw, placed by the base pose)",
+            detail=f"no joint moves {where}",
+        )
+    return fixed
+
+
 def place_fingertips(
     hand: Hand | str,
     obj: GraspObject,
@@ -540,7 +568,9 @@ def place_fingertips(
             object is out of reach; the message lists the gaps), or every start that does
             leaves a link in the object (the message names the links and depths) or a
             hemicylinder contact farther than ``axial_tol`` from the middle of its tip
-            (the message lists each hemicylinder's s and L/2).
+            (the message lists each hemicylinder's s and L/2); a finger with no joints
+            off the object says that only the base pose moves it.
+        ValidationError: no chosen finger has a joint, or two have none.
     """
     h = load_hand(hand) if isinstance(hand, str) else hand
     names = _fingers(h, fingers)
@@ -550,6 +580,7 @@ def place_fingertips(
         raise ValidationError("penetration_tol", penetration_tol, "a number >= 0 m")
     if not (np.isfinite(axial_tol) and axial_tol > 0):
         raise ValidationError("axial_tol", axial_tol, "a number > 0 m")
+    fixed = _jointless(h, names)
     T = default_base_pose(h, obj) if base_pose is None else as_pose(base_pose)
     start = h.preshape if q0 is None else h.couple(np.clip(h.check_q(q0), h.lower, h.upper))
     problem = _Problem(h, obj, names, T, start, _targets(h, obj, names, T, start))
@@ -618,6 +649,14 @@ def place_fingertips(
         listed += f"; links in the object or each other: {hits}"
     if axial > axial_tol:
         listed += f"; hemicylinder contacts along the axis: {_axial_listing(h, names, parts)}"
+    stuck = [f for f, g in zip(names, parts["gap"], strict=True) if f in fixed and abs(g) > tol]
+    if stuck:
+        f = stuck[0]
+        listed += (
+            f"; finger {f} has no joints (its tip frame {h.tip(f).frame} is on the base): "
+            f"only the base pose moves it; leave base_pose (the file's position) out and the "
+            f"object rests on its tip"
+        )
     raise KinematicsError(
         f"cannot put the fingertips of {', '.join(names)} of hand {h.name!r} on the "
         f"{obj.shape} within {tol * 1e3:g} mm (best gaps: {listed}); the object may be out "

@@ -1,0 +1,309 @@
+"""URDF in, solved grasp out: example-robot-data hands that the registry does not hold.
+
+Each hand goes the way a user's would: ``grasp hands --urdf FILE --root FRAME --json``, its
+``hand_toml`` pasted under a ``[problem]``, ``[fingertip]`` (the tip radius the inspector
+measured) and ``[object]``, then ``grasp solve``. No number in these tests is about a hand:
+the object and load are the same for every one. The answers are checked here, independently
+of the solver: the contact wrenches balance the load, every contact lies on the object's
+surface, every joint torque is within its limit.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from grasp.cli import main
+from grasp.errors import KinematicsError, ValidationError
+from grasp.grasping.build import load_problem
+from grasp.hands.custom import frame_id
+from grasp.hands.registry import example_robot_data_share, hand, urdf_path
+
+ROBOTS = example_robot_data_share() / "example-robot-data" / "robots"
+DATA = Path(__file__).parent / "data"
+TWO_FINGER = DATA / "two_finger.urdf"
+
+#: (URDF under example-robot-data's robots folder, the frame the hand hangs from).
+HANDS = {
+    # TIAGo's Hey5: five fingers, 36 joints (19 of them "virtual"), links overlapping at rest
+    "hey5": ("tiago_description/robots/tiago.urdf", "hand_palm_link"),
+    # Unitree Z1's gripper: one moving jaw against the stator's fixed jaw; a fixed joint
+    # and its link share the name gripperStator
+    "z1": ("z1_description/urdf/z1.urdf", "gripperStator"),
+    # Baxter's electric gripper: two prismatic fingers
+    "baxter": ("baxter_description/urdf/baxter.urdf", "left_gripper_base_link"),
+    # Unitree G1's Dex3-1 hand: thumb (3 joints) and two fingers (2 joints each)
+    "g1_dex3": ("g1_description/urdf/g1_29dof_with_hand_rev_1_0.urdf", "left_hand_palm_link"),
+}
+
+#: The same object and load for every hand [m, kg, m/s^2].
+OBJECT = """
+[problem]
+name = "{name}"
+objective = "min_normal_force"
+
+[fingertip]
+shape = "hemisphere"
+radius = {radius!r}
+material = "RTV 1701"
+friction = 0.8
+model = "power_law"
+
+[object]
+shape = "sphere"
+radius = 0.025
+mass = 0.05
+
+[load]
+gravity = [0.0, 0.0, -9.81]
+
+"""
+RADIUS, MASS, G = 0.025, 0.05, np.array([0.0, 0.0, -9.81])
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def inspect(capsys, urdf, root=None, *extra):
+    argv = ["hands", "--urdf", urdf, "--json", *extra] + (["--root", root] if root else [])
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    return json.loads(out)
+
+
+def problem_from_inspection(tmp_path, name, record):
+    """A problem file in ``tmp_path``: the object above, the inspector's [hand] pasted."""
+    radius = min(f["tip_radius_m"] for f in record["fingers"])
+    path = tmp_path / f"{name}.toml"
+    path.write_text(OBJECT.format(name=name, radius=radius) + record["hand_toml"])
+    return path
+
+
+def check_answer(answer, fingers):
+    """Independent checks of a ``grasp solve --json`` answer."""
+    assert answer["status"] == "optimal", answer["message"]
+    contacts = answer["contacts"]
+    assert [c["name"] for c in contacts] == list(fingers)
+    origin = np.array(answer["object"]["origin"])
+    force, moment = np.zeros(3), np.zeros(3)
+    for c in contacts:
+        p, R = np.array(c["point"]), np.array(c["frame"])
+        w = np.array(c["wrench_local"])
+        # the contact frame's columns: tangents, then the normal (into the object)
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-9)
+        f_world = R @ w[:3]
+        force += f_world
+        moment += np.cross(p - origin, f_world) + R @ w[3:]
+        # placed on the sphere's surface (0.1 mm gap tolerance), pushing inwards
+        assert abs(np.linalg.norm(p - origin) - RADIUS) <= 1.1e-4
+        assert np.dot(R[:, 2], origin - p) > 0.99 * np.linalg.norm(origin - p)
+        assert c["normal_force"] >= 0.0
+    # the contact wrenches carry the weight (and nothing else)
+    np.testing.assert_allclose(force, -MASS * G, atol=1e-6)
+    np.testing.assert_allclose(moment, 0.0, atol=1e-7)
+    ext = np.array(answer["object"]["external_wrench"])
+    np.testing.assert_allclose(ext[:3], MASS * G, atol=1e-12)
+    # every joint torque within its limit (the actuated joints when joints are coupled)
+    tau, limit = np.array(answer["joint_torques_total"]), np.array(answer["torque_limits"])
+    assert tau.shape == limit.shape == (len(answer["hand"]["joint_names"]),)
+    assert np.all(np.abs(tau) <= limit * (1 + 1e-6) + 1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(HANDS))
+def test_a_hand_from_example_robot_data_goes_from_urdf_to_an_optimal_solve(
+    name, tmp_path, monkeypatch, capsys
+):
+    rel, root = HANDS[name]
+    urdf = ROBOTS / rel
+    monkeypatch.chdir(tmp_path)
+    record = inspect(capsys, urdf, root)
+    # the registry does not hold it: the inspector found the hand's own fingers
+    assert record["root"] == root and record["fingers"]
+    fingers = [f["name"] for f in record["fingers"]]
+    path = problem_from_inspection(tmp_path, name, record)
+    code, out, err = run(capsys, "solve", path.name, "--json")
+    assert code == 0, err
+    answer = json.loads(out)
+    check_answer(answer, fingers)
+    # the hand of the answer is the URDF's, cut below root
+    model = pin.buildModelFromUrdf(str(urdf))
+    q_names = answer["hand"]["q_joint_names"]
+    assert set(q_names) <= set(model.names[1:])
+    assert len(answer["hand"]["q"]) == len(q_names)
+
+
+@pytest.mark.slow
+def test_the_z1_gripper_has_a_fixed_jaw_and_a_stator_named_twice(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    rec = inspect(capsys, ROBOTS / HANDS["z1"][0], "gripperStator")
+    jaws = {f["name"]: f for f in rec["fingers"]}
+    assert len(jaws) == 2
+    fixed = [f for f in jaws.values() if not f["joints"]]
+    moving = [f for f in jaws.values() if f["joints"]]
+    assert len(fixed) == 1 and len(moving) == 1
+    assert fixed[0]["tip_frame"] == "gripperStator" and moving[0]["joints"] == ["jointGripper"]
+    # gripperStator is a fixed joint's frame and a link's: the link is meant
+    model = pin.buildModelFromUrdf(str(ROBOTS / HANDS["z1"][0]))
+    same = [f for f in model.frames if f.name == "gripperStator"]
+    assert len(same) == 2
+    fid = frame_id(model, "gripperStator", "hand.root")
+    assert model.frames[fid].type == pin.FrameType.BODY
+
+
+def test_ambiguous_frame_names_are_a_named_error():
+    model = pin.buildModelFromUrdf(str(TWO_FINGER))
+    parent = model.getFrameId("left_link")
+    for k in range(2):  # two operational frames of one name (addFrame refuses the second)
+        model.frames.append(
+            pin.Frame(
+                "marker",
+                model.frames[parent].parentJoint,
+                parent,
+                pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.01 * k])),
+                pin.FrameType.OP_FRAME,
+            )
+        )
+    with pytest.raises(ValueError, match="Several frames"):  # what pinocchio says
+        model.getFrameId("marker")
+    with pytest.raises(ValidationError) as e:
+        frame_id(model, "marker", "hand.tips.left", "my_hand.urdf")
+    msg = str(e.value)
+    assert "hand.tips.left" in msg and "'marker'" in msg and "2 frames" in msg
+    assert "my_hand.urdf" in msg
+    with pytest.raises(ValidationError, match="links found: palm, left_link"):
+        frame_id(model, "nowhere", "hand.root")
+
+
+def test_a_joint_and_a_link_of_one_name_resolve_to_the_link(tmp_path):
+    # the two-finger hand with its tip joint named like its tip link (as in the Z1's URDF)
+    text = TWO_FINGER.read_text().replace('joint name="left_tip_joint"', 'joint name="left_tip"')
+    urdf = tmp_path / "twice.urdf"
+    urdf.write_text(text)
+    model = pin.buildModelFromUrdf(str(urdf))
+    assert sum(f.name == "left_tip" for f in model.frames) == 2
+    fid = frame_id(model, "left_tip", "hand.tips.left")
+    assert model.frames[fid].type == pin.FrameType.BODY
+    problem = load_problem(_two_finger_problem(tmp_path, urdf, "position = [0.0, 0.0, -0.075]"))
+    # the tip is the link's: the closed form of test_custom_hand (tips 80 mm out, 30 mm box)
+    np.testing.assert_allclose(problem.hand["q"], math.asin(0.005 / 0.08), atol=2e-3)
+
+
+def _two_finger_problem(tmp_path, urdf, extra, tips='{left = "left_tip", right = "right_tip"}'):
+    path = tmp_path / "p.toml"
+    path.write_text(
+        f"""
+[problem]
+name = "byo"
+
+[fingertip]
+shape = "hemisphere"
+radius = 0.01
+material = "RTV 1701"
+friction = 0.8
+model = "power_law"
+
+[object]
+shape = "box"
+size = [0.03, 0.03, 0.03]
+mass = 0.05
+
+[hand]
+urdf = "{urdf}"
+tips = {tips}
+{extra}
+"""
+    )
+    return path
+
+
+def test_fingers_without_joints_are_named_errors(tmp_path):
+    # every chosen finger on the base: nothing can close on the object
+    only = _two_finger_problem(tmp_path, TWO_FINGER, "", tips='{p = "palm"}')
+    with pytest.raises(ValidationError) as e:
+        load_problem(only)
+    msg = str(e.value)
+    assert "fingers" in msg and "'p'" in msg and "tip frame palm" in msg
+    assert "a joint moves" in msg
+    # two fixed jaws: the base pose can rest the object on one only
+    two = _two_finger_problem(
+        tmp_path, TWO_FINGER, "", tips='{p = "palm", r = "palm", left = "left_tip"}'
+    )
+    with pytest.raises(ValidationError, match="at most one finger without joints"):
+        load_problem(two)
+    # a fixed jaw with the base pose given off the object: the error says what moves it
+    placed = _two_finger_problem(
+        tmp_path,
+        TWO_FINGER,
+        "position = [0.0, 0.0, -0.075]",
+        tips='{left = "left_tip", p = "palm"}',
+    )
+    with pytest.raises(KinematicsError) as e:
+        load_problem(placed)
+    msg = str(e.value)
+    assert "finger p has no joints" in msg and "only the base pose moves it" in msg
+    # p's gap: the palm's tip is at the palm origin, the box's near face 60 mm above it
+    assert "p: +50.00 mm" in msg
+
+
+@pytest.mark.slow
+def test_the_allegro_through_urdf_equals_the_registrys_allegro(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    builtin = hand("allegro_right")
+    rec = inspect(capsys, urdf_path("allegro_right"))
+    fingers = {f["name"]: f for f in rec["fingers"]}
+    # the inspector finds the registry's tips on its own: the 12 mm collision spheres at
+    # the tip frames, the pad between the palm side (+x) and the finger's end (+z)
+    assert {n: f["tip_frame"] for n, f in fingers.items()} == dict(builtin.fingers)
+    for f in fingers.values():
+        assert f["tip_radius_m"] == pytest.approx(builtin.tip.radius, abs=1e-12)
+        np.testing.assert_allclose(f["tip_offset_m"], builtin.tip.offset, atol=1e-12)
+        pole = np.array(builtin.tip.pole) / np.linalg.norm(builtin.tip.pole)
+        np.testing.assert_allclose(f["tip_pole"], pole, atol=1e-9)
+    assert rec["opposing"] == builtin.opposing
+    bundled = Path(__file__).parents[2] / "problems" / "allegro-sphere.toml"
+    code, out, err = run(capsys, "solve", bundled, "--json")
+    assert code == 0, err
+    ref = json.loads(out)
+    head = bundled.read_text().split("[hand]")[0]
+    finger_list = json.dumps(ref["hand"].get("fingers") or [c["name"] for c in ref["contacts"]])
+    # 1. its own placement (the inspector's pre-shape and hold point): an optimal solve
+    own = tmp_path / "own.toml"
+    own.write_text(
+        head
+        + rec["hand_toml"].replace(
+            "fingers = " + rec["hand_toml"].split("fingers = ")[1].split("\n")[0],
+            f"fingers = {finger_list}",
+        )
+        + "torque_limit = 0.7\n"
+    )
+    code, out, err = run(capsys, "solve", own, "--json")
+    assert code == 0, err
+    assert json.loads(out)["status"] == "optimal"
+    # 2. at the registry's placement (its q and base pose, read from its answer): the same
+    # answer, force for force and torque for torque
+    at_ref = tmp_path / "at_ref.toml"
+    at_ref.write_text(
+        own.read_text()
+        + f"q = {json.dumps(ref['hand']['q'])}\n"
+        + f"position = {json.dumps(ref['hand']['base_position'])}\n"
+        + f"rpy = {json.dumps(ref['hand']['base_rpy'])}\n"
+    )
+    code, out, err = run(capsys, "solve", at_ref, "--json")
+    assert code == 0, err
+    got = json.loads(out)
+    assert got["status"] == ref["status"] == "optimal"
+    assert got["hand"]["joint_names"] == ref["hand"]["joint_names"]
+    assert got["objective"] == pytest.approx(ref["objective"], rel=1e-6)
+    for a, b in zip(got["contacts"], ref["contacts"], strict=True):
+        assert a["name"] == b["name"]
+        np.testing.assert_allclose(a["point"], b["point"], atol=1e-9)
+        np.testing.assert_allclose(a["wrench_local"], b["wrench_local"], atol=1e-6)
+    for key in ("joint_torques_total", "joint_torques_gravity", "torque_limits"):
+        np.testing.assert_allclose(got[key], ref[key], atol=1e-6)
