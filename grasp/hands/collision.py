@@ -304,6 +304,7 @@ class SelfCollisionChecker:
             s.geometry.computeLocalAABB()
             self._bounds.append((np.array(s.geometry.aabb_center), float(s.geometry.aabb_radius)))
         self._radii = np.array([r for _, r in self._bounds])
+        self._joint_of = np.array([sh.joint_id for sh in self.shapes], dtype=int)
         self._first = np.array([i for i, _ in self.pairs], dtype=int)
         self._second = np.array([j for _, j in self.pairs], dtype=int)
         self._request = coal.DistanceRequest()
@@ -323,7 +324,6 @@ class SelfCollisionChecker:
         zero row; ``broad_phase=False`` measures every pair.
         """
         h = self.hand
-        model, data = h.model, h.data
         poses = self._poses()
         centres = np.array([M.act(c) for M, (c, _) in zip(poses, self._bounds, strict=True)])
         nq = h.nq
@@ -337,38 +337,68 @@ class SelfCollisionChecker:
             - self._radii[self._second]
         )
         ds[:] = gaps
-        jac: dict[int, FloatArray] = {}
-
-        def point_jacobian(joint: int, p: FloatArray) -> FloatArray:
-            if joint == 0:
-                return np.zeros((3, nq))
-            if joint not in jac:
-                jac[joint] = np.reshape(
-                    pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED), (6, nq)
-                )
-            J = jac[joint]
-            # v_p = v_o + ω × (p − o), column by column
-            return J[:3] - np.cross(p - data.oMi[joint].translation, J[3:].T).T
-
-        todo = np.flatnonzero(gaps <= SELF_BROAD_PHASE) if broad_phase else range(len(gaps))
-        for k in todo:
+        todo = np.flatnonzero(gaps <= SELF_BROAD_PHASE) if broad_phase else np.arange(len(gaps))
+        if not len(todo):
+            return ds, rows
+        # the narrow phase: coal per pair; its rows after, for all pairs at once
+        normals = np.empty((len(todo), 3))
+        points_a, points_b = np.empty((len(todo), 3)), np.empty((len(todo), 3))
+        request, result = self._request, coal.DistanceResult()
+        transforms = [coal.Transform3s(M.rotation, M.translation) for M in poses]
+        for row, k in enumerate(todo):
             i, j = self.pairs[k]
-            a, b = self.shapes[i], self.shapes[j]
-            Ma, Mb = poses[i], poses[j]
-            result = coal.DistanceResult()
-            d = coal.distance(
-                a.geometry,
-                coal.Transform3s(Ma.rotation, Ma.translation),
-                b.geometry,
-                coal.Transform3s(Mb.rotation, Mb.translation),
-                self._request,
+            result.clear()
+            ds[k] = coal.distance(
+                self.shapes[i].geometry,
+                transforms[i],
+                self.shapes[j].geometry,
+                transforms[j],
+                request,
                 result,
             )
-            ds[k] = float(d)
-            n = np.array(result.normal)
-            pa, pb = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
-            rows[k] = n @ (point_jacobian(b.joint_id, pb) - point_jacobian(a.joint_id, pa))
+            normals[row] = result.normal
+            points_a[row] = result.getNearestPoint1()
+            points_b[row] = result.getNearestPoint2()
+        rows[todo] = self._rows(normals, points_a, points_b, todo)
         return ds, rows
+
+    def _rows(
+        self, n: FloatArray, p_a: FloatArray, p_b: FloatArray, todo: NDArray[np.intp]
+    ) -> FloatArray:
+        """``nᵀ (J_b(p_b) − J_a(p_a))`` of the measured pairs (n_todo × nv).
+
+        A point ``p`` on joint ``j`` moves with ``v_p = v_o + ω × (p − o)``, so
+        ``nᵀ J(p) = nᵀ J_v − (n × (p − o))ᵀ J_ω`` (the triple product), with the joint's
+        LOCAL_WORLD_ALIGNED Jacobian ``[J_v; J_ω]`` at its origin ``o``. The base (joint 0)
+        does not move.
+        """
+        h = self.hand
+        model, data = h.model, h.data
+        jac, origin = self._joint_jacobians(model, data, h.nq)
+        a = self._joint_of[self._first[todo]]
+        b = self._joint_of[self._second[todo]]
+
+        def side(j: NDArray[np.intp], p: FloatArray) -> FloatArray:
+            c = np.cross(n, p - origin[j])
+            return np.einsum("ki,kiq->kq", n, jac[j, :3]) - np.einsum("ki,kiq->kq", c, jac[j, 3:])
+
+        return side(b, p_b) - side(a, p_a)
+
+    @staticmethod
+    def _joint_jacobians(model: pin.Model, data: Any, nq: int) -> tuple[FloatArray, FloatArray]:
+        """Every joint's Jacobian and origin at the current forward kinematics.
+
+        ``(J, o)``: LOCAL_WORLD_ALIGNED Jacobians (njoints × 6 × nv; joint 0: zeros) and the
+        joints' origins (njoints × 3).
+        """
+        jac = np.zeros((model.njoints, 6, nq))
+        origin = np.zeros((model.njoints, 3))
+        for j in range(1, model.njoints):
+            jac[j] = np.reshape(
+                pin.getJointJacobian(model, data, j, pin.LOCAL_WORLD_ALIGNED), (6, nq)
+            )
+            origin[j] = data.oMi[j].translation
+        return jac, origin
 
     def distances(self, broad_phase: bool = True) -> FloatArray:
         """Each pair's signed distance [m] (see :meth:`distances_and_jacobian`)."""
