@@ -20,6 +20,13 @@ from collections.abc import Sequence
 
 from grasp.errors import GraspError
 
+# The command line's linear algebra is small (hand placement's least squares: a few hundred
+# rows, tens of unknowns), where BLAS threads only cost; on a machine whose cores are busy,
+# OpenBLAS's waiting threads made those SVDs 100 times slower (docs/performance.md). Set
+# before numpy loads (grasp.cli does not import it); a user's own setting wins.
+for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
 #: Subcommand modules under grasp.cli, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = (
     "solve",
