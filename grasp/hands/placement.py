@@ -28,6 +28,7 @@ how much, or which links collide with the object.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -496,6 +497,48 @@ def _axial_listing(hand: Hand, fingers: tuple[str, ...], parts: dict[str, FloatA
     )
 
 
+#: Placement reports its progress on stderr once it has taken this long [s].
+PROGRESS_AFTER = 2.0
+
+
+class _Progress:
+    """Progress of a slow placement on stderr.
+
+    Nothing for the first :data:`PROGRESS_AFTER` seconds; then, on a terminal, one line
+    updated in place at each start; otherwise a single line (and one when done), so that
+    logs are not flooded.
+    """
+
+    def __init__(self, what: str) -> None:
+        import time
+
+        self.what, self._clock = what, time.perf_counter
+        self.t0 = self._clock()
+        self.shown = False
+        self.tty = bool(getattr(sys.stderr, "isatty", lambda: False)())
+
+    def update(self, attempt: int, total: int, best: float) -> None:
+        elapsed = self._clock() - self.t0
+        if elapsed < PROGRESS_AFTER or (self.shown and not self.tty):
+            return
+        if self.tty:
+            best_mm = f", best error {best * 1e3:.2f} mm" if np.isfinite(best) else ""
+            line = f"\r{self.what}: start {attempt + 1} of {total}, {elapsed:.0f} s{best_mm}\033[K"
+        else:
+            line = f"{self.what}: slow, {elapsed:.0f} s so far; trying up to {total} starts\n"
+        sys.stderr.write(line)
+        sys.stderr.flush()
+        self.shown = True
+
+    def done(self, attempt: int, failed: bool = False) -> None:
+        if not self.shown:
+            return
+        how = "no start succeeded" if failed else f"placed at start {attempt + 1}"
+        line = f"{self.what}: {how} in {self._clock() - self.t0:.1f} s"
+        sys.stderr.write(("\r" + line + "\033[K\n") if self.tty else line + "\n")
+        sys.stderr.flush()
+
+
 def _jointless(hand: Hand, fingers: tuple[str, ...]) -> tuple[str, ...]:
     """The ``fingers`` no joint moves (a gripper's fixed jaw); raises unless placeable.
 
@@ -594,7 +637,9 @@ def place_fingertips(
 
     rng = np.random.default_rng(seed)
     best_q, best_score = start, np.inf
+    progress = _Progress(f"placing the fingertips of {', '.join(names)} of hand {h.name!r}")
     for attempt in range(restarts + 2):
+        progress.update(attempt, restarts + 2, best_score)
         if attempt == 0:
             q_try = start
         elif attempt == 1:
@@ -604,6 +649,7 @@ def place_fingertips(
             q_try = problem.q_of(x + rng.normal(scale=0.25, size=x.size) * (hi - lo))
         q = _solve(problem, q_try, lo, hi, verdict)
         if verdict(q)[0]:
+            progress.done(attempt)
             return q
         gap_err, overlap, depth, axial = _errors(problem.parts(q))
         score = (
@@ -615,6 +661,7 @@ def place_fingertips(
         )
         if score < best_score:
             best_q, best_score = q, score
+    progress.done(restarts + 1, failed=True)
     parts = problem.parts(best_q)
     listed = ", ".join(f"{f}: {g * 1e3:+.2f} mm" for f, g in zip(names, parts["gap"], strict=True))
     gap_err, overlap, depth, axial = _errors(parts)

@@ -134,7 +134,23 @@ def plot_inspection(report: Any, path: str | None = None, ax: Any = None) -> Any
     if ax is None:
         fig = plt.figure(figsize=(6, 6))
         ax = fig.add_subplot(projection="3d")
+    from grasp.hands.collision import _links
+    from grasp.hands.inspector import _shape_points
+
     model, data = h.model, h.data
+    # the links' collision geometry (vertices of the convex hulls, primitives' corners)
+    cloud = [
+        np.array(
+            [(data.oMi[s.joint_id] * s.placement).act(p) for p in _shape_points(s.geometry)[0]]
+        )
+        for s in _links(h.description)
+    ]
+    cloud = [c for c in cloud if len(c)]
+    if cloud:
+        pts = np.vstack(cloud)
+        step = max(1, len(pts) // 4000)
+        ax.scatter(*pts[::step].T, s=0.5, color="0.7", alpha=0.5, depthshade=False)
+    # the joints' skeleton
     for j in range(1, model.njoints):
         a, b = data.oMi[int(model.parents[j])].translation, data.oMi[j].translation
         ax.plot(*np.stack([a, b]).T, color="0.4", lw=1.5)
@@ -143,6 +159,9 @@ def plot_inspection(report: Any, path: str | None = None, ax: Any = None) -> Any
     for f in report.fingers:
         tip = h.tip(f.name)
         c = h.tip_centre_world(f.name, T)
+        # the finger's last joint to its tip (the base for a fixed jaw)
+        last = data.oMi[int(model.frames[tip.frame_id].parentJoint)].translation
+        ax.plot(*np.stack([last, c]).T, color="0.4", lw=1.0, ls="--")
         pole = h.tip_pose_world(f.name, T).rotation @ tip.pole
         u = np.linspace(0, 2 * np.pi, 24)
         e1 = np.cross(pole, [1.0, 0.0, 0.0])
@@ -163,7 +182,10 @@ def plot_inspection(report: Any, path: str | None = None, ax: Any = None) -> Any
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    ax.set_title(f"{report.urdf.name}: tips (orange), pads (red), hold point (x)", fontsize=9)
+    ax.set_title(
+        f"{report.urdf.name}: tips (orange), pads (red), hold point (x), links (grey)",
+        fontsize=9,
+    )
     if path is not None:
         ax.figure.savefig(path, dpi=120)
     return ax

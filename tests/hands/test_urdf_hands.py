@@ -54,14 +54,14 @@ model = "power_law"
 
 [object]
 shape = "sphere"
-radius = 0.025
+radius = 0.03
 mass = 0.05
 
 [load]
 gravity = [0.0, 0.0, -9.81]
 
 """
-RADIUS, MASS, G = 0.025, 0.05, np.array([0.0, 0.0, -9.81])
+RADIUS, MASS, G = 0.03, 0.05, np.array([0.0, 0.0, -9.81])
 
 
 def run(capsys, *argv):
@@ -307,3 +307,41 @@ def test_the_allegro_through_urdf_equals_the_registrys_allegro(tmp_path, monkeyp
         np.testing.assert_allclose(a["wrench_local"], b["wrench_local"], atol=1e-6)
     for key in ("joint_torques_total", "joint_torques_gravity", "torque_limits"):
         np.testing.assert_allclose(got[key], ref[key], atol=1e-6)
+
+
+def test_the_inspectors_figure_shows_each_tip_where_the_hand_puts_it(tmp_path, capsys):
+    import matplotlib.image as mpimg
+    import matplotlib.pyplot as plt
+
+    from grasp.hands.hand import load_hand
+    from grasp.hands.inspector import inspect_urdf
+    from grasp.hands.plotting import plot_inspection
+
+    out = tmp_path / "hand.png"
+    code, text, err = run(capsys, "hands", "--urdf", TWO_FINGER, "--plot", out)
+    assert code == 0, err
+    assert f"figure: {out}" in text
+    image = mpimg.imread(out)
+    assert image.shape[0] > 300 and image.shape[1] > 300
+    # orange tips and red pad arrows were drawn (not a blank canvas)
+    rgb = image[..., :3]
+    orange = (rgb[..., 0] > 0.9) & (abs(rgb[..., 1] - 0.5) < 0.1) & (rgb[..., 2] < 0.2)
+    assert orange.sum() > 50
+    # the rings are centred on the tip centres the hand's kinematics give at the pre-shape
+    report = inspect_urdf(TWO_FINGER)
+    ax = plot_inspection(report)
+    h = load_hand(report.description(name="figure_check", torque_limit=1.0))
+    h.forward(report.preshape)
+    rings = [ln for ln in ax.lines if ln.get_color() == "tab:orange"]
+    assert len(rings) == len(report.fingers) == 2
+    for ring, f in zip(rings, report.fingers, strict=True):
+        xs, ys, zs = (v[:-1] for v in ring.get_data_3d())  # the closing point repeats
+        centre = np.array([xs.mean(), ys.mean(), zs.mean()])
+        np.testing.assert_allclose(
+            centre, h.tip_centre_world(f.name, pin.SE3.Identity()), atol=1e-9
+        )
+        # a circle of the tip's radius
+        radius = np.linalg.norm(np.stack([xs, ys, zs]).T - centre, axis=1)
+        np.testing.assert_allclose(radius, f.tip_radius, rtol=1e-9)
+    assert sorted(t.get_text().strip() for t in ax.texts) == ["left", "right"]
+    plt.close(ax.figure)
