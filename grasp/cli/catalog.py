@@ -93,6 +93,11 @@ def _run_inspect(args: argparse.Namespace) -> int:
         print(f"  excluded: {a} and {b} overlap by {-d * 1e3:.2f} mm at the pre-shape")
     hold = ", ".join(f"{x * 1e3:.1f}" for x in report.hold_point)
     print(f"  suggested base pose: the object's centre at ({hold}) mm in the base frame")
+    if report.object_radius is not None:
+        print(
+            f"  suggested object: a sphere of radius {report.object_radius * 1e3:g} mm "
+            "fits the pre-shape"
+        )
     for note in report.notes:
         print(f"  note: {note}")
     if args.plot:

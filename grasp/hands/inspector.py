@@ -29,6 +29,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,6 +51,8 @@ MIN_FINGER_SIZE = 0.005
 #: The pre-shape is the first of ``s · middle of the ranges + (1 − s) · 0`` (0 clipped to
 #: the limits: straight fingers in most URDFs) at which no mounted tip overlaps anything.
 PRESHAPE_STEPS = (1.0, 0.6, 0.3, 0.0)
+#: The suggested object radius is rounded up to a multiple of this [m].
+OBJECT_RADIUS_STEP = 0.005
 #: Words that name fingers, looked for in the tip links' names.
 FINGER_WORDS = ("thumb", "index", "middle", "ring", "little", "pinky", "mrl")
 
@@ -93,7 +96,11 @@ class HandReport:
         excluded_pairs: ``(link_a, link_b, signed distance [m])`` overlapping at the
             pre-shape (excluded from the self-collision check).
         hold_point: Where the object's centre goes in the base frame [m].
-        opposing: The finger that opposes the others, or None.
+        object_radius: Radius of a sphere at the hold point that the pre-shape's tips
+            surround [m]: their mean distance from it less their radius, rounded up to
+            :data:`OBJECT_RADIUS_STEP` (a first object to try).
+        opposing: The finger that opposes the others (one named thumb; of two the second;
+            else the one whose pad faces the others' pads most), or None.
         notes: What was left out, and why.
         package_dirs: Folders the meshes were resolved in.
     """
@@ -113,6 +120,7 @@ class HandReport:
     opposing: str | None
     notes: tuple[str, ...] = ()
     package_dirs: tuple[str, ...] = field(default_factory=tuple)
+    object_radius: float | None = None
 
     def description(
         self, name: str | None = None, torque_limit: Any = None, **kw: Any
@@ -174,6 +182,7 @@ class HandReport:
                 {"links": [a, b], "distance_m": d} for a, b, d in self.excluded_pairs
             ],
             "hold_point_m": list(self.hold_point),
+            "object_radius_m": self.object_radius,
             "opposing": self.opposing,
             "notes": list(self.notes),
             "hand_toml": self.hand_toml(relative_to),
@@ -589,11 +598,27 @@ def _with_overlaps_and_hold(report: HandReport) -> HandReport:
         if tips_apart:
             break
     overlaps = tuple((a, b, d) for (a, b), d in sorted(worst.items()) if d < 0.0)
-    tips = np.array([h.tip_centre_world(f, pin.SE3.Identity()) for f in h.fingers])
-    hold = tuple(float(x) for x in tips.mean(axis=0))
+    at_base = pin.SE3.Identity()
+    tips = np.array([h.tip_centre_world(f, at_base) for f in h.fingers])
+    hold = tips.mean(axis=0)
+    radii = np.array([h.tip(f).radius for f in h.fingers])
+    reach = float(np.mean(np.linalg.norm(tips - hold, axis=1) - radii))
+    step = OBJECT_RADIUS_STEP
+    object_radius = max(step, math.ceil(reach / step - 1e-9) * step)
+    opposing = report.opposing
+    if opposing is None and len(h.fingers) >= 3:
+        # no finger is called thumb: the one whose pad faces the others' pads the most
+        poles = np.array([h.tip_pose_world(f, at_base).rotation @ h.tip(f).pole for f in h.fingers])
+        facing = [
+            float(poles[k] @ np.delete(poles, k, axis=0).mean(axis=0))
+            for k in range(len(h.fingers))
+        ]
+        opposing = h.fingers[int(np.argmin(facing))]
     return replace(
         report,
         excluded_pairs=overlaps,
-        hold_point=hold,
+        hold_point=tuple(float(x) for x in hold),
+        object_radius=object_radius,
+        opposing=opposing,
         preshape=tuple(float(x) for x in q),
     )

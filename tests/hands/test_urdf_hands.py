@@ -3,7 +3,8 @@
 Each hand goes the way a user's would: ``grasp hands --urdf FILE --root FRAME --json``, its
 ``hand_toml`` pasted under a ``[problem]``, ``[fingertip]`` (the tip radius the inspector
 measured) and ``[object]``, then ``grasp solve``. No number in these tests is about a hand:
-the object and load are the same for every one. The answers are checked here, independently
+the object is the sphere the inspector suggests, the load its weight. The answers are
+checked here, independently
 of the solver: the contact wrenches balance the load, every contact lies on the object's
 surface, every joint torque is within its limit.
 """
@@ -39,7 +40,7 @@ HANDS = {
     "g1_dex3": ("g1_description/urdf/g1_29dof_with_hand_rev_1_0.urdf", "left_hand_palm_link"),
 }
 
-#: The same object and load for every hand [m, kg, m/s^2].
+#: The problem around the pasted [hand]: a 50 g sphere [m, kg, m/s^2].
 OBJECT = """
 [problem]
 name = "{name}"
@@ -54,14 +55,14 @@ model = "power_law"
 
 [object]
 shape = "sphere"
-radius = 0.03
+radius = {object_radius!r}
 mass = 0.05
 
 [load]
 gravity = [0.0, 0.0, -9.81]
 
 """
-RADIUS, MASS, G = 0.03, 0.05, np.array([0.0, 0.0, -9.81])
+MASS, G = 0.05, np.array([0.0, 0.0, -9.81])
 
 
 def run(capsys, *argv):
@@ -78,14 +79,15 @@ def inspect(capsys, urdf, root=None, *extra):
 
 
 def problem_from_inspection(tmp_path, name, record):
-    """A problem file in ``tmp_path``: the object above, the inspector's [hand] pasted."""
+    """A problem file in ``tmp_path``: the inspector's sphere and [hand], its tip radius."""
     radius = min(f["tip_radius_m"] for f in record["fingers"])
     path = tmp_path / f"{name}.toml"
-    path.write_text(OBJECT.format(name=name, radius=radius) + record["hand_toml"])
+    text = OBJECT.format(name=name, radius=radius, object_radius=record["object_radius_m"])
+    path.write_text(text + record["hand_toml"])
     return path
 
 
-def check_answer(answer, fingers):
+def check_answer(answer, fingers, radius):
     """Independent checks of a ``grasp solve --json`` answer."""
     assert answer["status"] == "optimal", answer["message"]
     contacts = answer["contacts"]
@@ -101,7 +103,7 @@ def check_answer(answer, fingers):
         force += f_world
         moment += np.cross(p - origin, f_world) + R @ w[3:]
         # placed on the sphere's surface (0.1 mm gap tolerance), pushing inwards
-        assert abs(np.linalg.norm(p - origin) - RADIUS) <= 1.1e-4
+        assert abs(np.linalg.norm(p - origin) - radius) <= 1.1e-4
         assert np.dot(R[:, 2], origin - p) > 0.99 * np.linalg.norm(origin - p)
         assert c["normal_force"] >= 0.0
     # the contact wrenches carry the weight (and nothing else)
@@ -131,7 +133,7 @@ def test_a_hand_from_example_robot_data_goes_from_urdf_to_an_optimal_solve(
     code, out, err = run(capsys, "solve", path.name, "--json")
     assert code == 0, err
     answer = json.loads(out)
-    check_answer(answer, fingers)
+    check_answer(answer, fingers, record["object_radius_m"])
     # the hand of the answer is the URDF's, cut below root
     model = pin.buildModelFromUrdf(str(urdf))
     q_names = answer["hand"]["q_joint_names"]
@@ -257,32 +259,29 @@ def test_the_allegro_through_urdf_equals_the_registrys_allegro(tmp_path, monkeyp
     monkeypatch.chdir(tmp_path)
     builtin = hand("allegro_right")
     rec = inspect(capsys, urdf_path("allegro_right"))
-    fingers = {f["name"]: f for f in rec["fingers"]}
     # the inspector finds the registry's tips on its own: the 12 mm collision spheres at
-    # the tip frames, the pad between the palm side (+x) and the finger's end (+z)
-    assert {n: f["tip_frame"] for n, f in fingers.items()} == dict(builtin.fingers)
-    for f in fingers.values():
+    # the tip frames, the pad between the palm side (+x) and the finger's end (+z), and
+    # the thumb (by its pad facing the others': no link is called thumb)
+    by_frame = {f["tip_frame"]: f for f in rec["fingers"]}
+    assert set(by_frame) == set(builtin.fingers.values())
+    name = {finger: by_frame[frame]["name"] for finger, frame in builtin.fingers.items()}
+    for f in rec["fingers"]:
         assert f["tip_radius_m"] == pytest.approx(builtin.tip.radius, abs=1e-12)
         np.testing.assert_allclose(f["tip_offset_m"], builtin.tip.offset, atol=1e-12)
         pole = np.array(builtin.tip.pole) / np.linalg.norm(builtin.tip.pole)
         np.testing.assert_allclose(f["tip_pole"], pole, atol=1e-9)
-    assert rec["opposing"] == builtin.opposing
+    assert rec["opposing"] == name[builtin.opposing]
     bundled = Path(__file__).parents[2] / "problems" / "allegro-sphere.toml"
     code, out, err = run(capsys, "solve", bundled, "--json")
     assert code == 0, err
     ref = json.loads(out)
+    used = [name[c["name"]] for c in ref["contacts"]]  # thumb, index, middle
     head = bundled.read_text().split("[hand]")[0]
-    finger_list = json.dumps(ref["hand"].get("fingers") or [c["name"] for c in ref["contacts"]])
+    fingers_line = next(ln for ln in rec["hand_toml"].splitlines() if ln.startswith("fingers"))
+    pasted = rec["hand_toml"].replace(fingers_line, f"fingers = {json.dumps(used)}")
     # 1. its own placement (the inspector's pre-shape and hold point): an optimal solve
     own = tmp_path / "own.toml"
-    own.write_text(
-        head
-        + rec["hand_toml"].replace(
-            "fingers = " + rec["hand_toml"].split("fingers = ")[1].split("\n")[0],
-            f"fingers = {finger_list}",
-        )
-        + "torque_limit = 0.7\n"
-    )
+    own.write_text(head + pasted + "torque_limit = 0.7\n")
     code, out, err = run(capsys, "solve", own, "--json")
     assert code == 0, err
     assert json.loads(out)["status"] == "optimal"
@@ -302,7 +301,7 @@ def test_the_allegro_through_urdf_equals_the_registrys_allegro(tmp_path, monkeyp
     assert got["hand"]["joint_names"] == ref["hand"]["joint_names"]
     assert got["objective"] == pytest.approx(ref["objective"], rel=1e-6)
     for a, b in zip(got["contacts"], ref["contacts"], strict=True):
-        assert a["name"] == b["name"]
+        assert a["name"] == name[b["name"]]
         np.testing.assert_allclose(a["point"], b["point"], atol=1e-9)
         np.testing.assert_allclose(a["wrench_local"], b["wrench_local"], atol=1e-6)
     for key in ("joint_torques_total", "joint_torques_gravity", "torque_limits"):
@@ -345,3 +344,43 @@ def test_the_inspectors_figure_shows_each_tip_where_the_hand_puts_it(tmp_path, c
         np.testing.assert_allclose(radius, f.tip_radius, rtol=1e-9)
     assert sorted(t.get_text().strip() for t in ax.texts) == ["left", "right"]
     plt.close(ax.figure)
+
+
+def test_the_pasted_hand_table_is_a_valid_problem_file_that_solves(tmp_path, monkeypatch, capsys):
+    import jsonschema
+
+    from grasp import resources
+    from grasp._tomlfile import tomllib
+    from grasp.solvers import solve
+
+    # the two-finger test hand, as a user's: its URDF in a folder of its own
+    (tmp_path / "hand").mkdir()
+    (tmp_path / "hand" / "two_finger.urdf").write_text(TWO_FINGER.read_text())
+    monkeypatch.chdir(tmp_path)
+    rec = inspect(capsys, "hand/two_finger.urdf")
+    assert 'urdf = "hand/two_finger.urdf"' in rec["hand_toml"]  # relative to this folder
+    path = problem_from_inspection(tmp_path, "two", rec)
+    data = tomllib.loads(path.read_text())
+    # every key the inspector writes is in the published schema
+    schema = resources.schema("problem")
+    assert not [e.message for e in jsonschema.Draft202012Validator(schema).iter_errors(data)]
+    assert {"tip_offset", "tip_pole", "hold_point", "preshape"} <= set(data["hand"])
+    problem = load_problem(path)
+    sol = solve(problem)
+    assert sol.status == "optimal" and sol.verify(1e-7).ok
+    # the suggested sphere: the tips' mean distance from the hold point at the pre-shape,
+    # less their radius, rounded up to 5 mm (recomputed from the hand's kinematics)
+    from grasp.hands.hand import load_hand
+    from grasp.hands.inspector import inspect_urdf
+
+    report = inspect_urdf("hand/two_finger.urdf")
+    h = load_hand(report.description(name="two_check", torque_limit=1.0))
+    h.forward(rec["preshape"])
+    reach = [
+        np.linalg.norm(h.tip_centre_world(f["name"], pin.SE3.Identity()) - rec["hold_point_m"])
+        - f["tip_radius_m"]
+        for f in rec["fingers"]
+    ]
+    assert rec["object_radius_m"] == pytest.approx(math.ceil(np.mean(reach) / 0.005) * 0.005)
+    assert rec["object_radius_m"] - 0.005 < np.mean(reach) <= rec["object_radius_m"]
+    check_answer(sol.to_dict(), ["left", "right"], rec["object_radius_m"])
