@@ -20,7 +20,11 @@ import numpy as np
 import pinocchio as pin
 
 from grasp.errors import ValidationError
-from grasp.hands.registry import HandDescription, TipDefault, example_robot_data_share
+from grasp.hands.registry import (
+    HandDescription,
+    TipDefault,
+    read_urdf,
+)
 
 
 def frame_id(model: pin.Model, name: str, key: str, path: str = "the model") -> int:
@@ -291,14 +295,7 @@ def describe_urdf(
     if not path.is_file():
         raise ValidationError("hand.urdf", str(urdf), "an existing URDF file")
     dirs = tuple(str(Path(d).expanduser().resolve()) for d in package_dirs)
-    try:
-        model, collision, visual = pin.buildModelsFromUrdf(
-            str(path), package_dirs=[*dirs, str(example_robot_data_share())]
-        )
-    except (RuntimeError, ValueError) as exn:
-        raise ValidationError(
-            "hand.urdf", str(path), "a URDF Pinocchio can read", detail=str(exn)
-        ) from None
+    model, collision, visual = read_urdf(path, dirs)
     if root is not None:
         model, collision, visual = subtree(model, collision, visual, root, str(path))
     joints = tuple(model.names[1:])

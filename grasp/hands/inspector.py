@@ -40,7 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 from grasp.errors import ValidationError
-from grasp.hands.registry import HandDescription, TipDefault, example_robot_data_share
+from grasp.hands.registry import HandDescription, TipDefault
 
 #: Length of the distal stretch of a link whose thickness sets the tip radius [m].
 TIP_WINDOW = 0.015
@@ -361,15 +361,9 @@ def _leaf_joints(model: pin.Model) -> dict[int, list[int]]:
 
 def _load(urdf: Path, root: str | None, dirs: tuple[str, ...]):
     from grasp.hands.custom import subtree
+    from grasp.hands.registry import read_urdf
 
-    try:
-        model, collision, visual = pin.buildModelsFromUrdf(
-            str(urdf), package_dirs=[*dirs, str(example_robot_data_share())]
-        )
-    except (RuntimeError, ValueError) as exn:
-        raise ValidationError(
-            "hand.urdf", str(urdf), "a URDF Pinocchio can read", detail=str(exn)
-        ) from None
+    model, collision, visual = read_urdf(urdf, dirs)
     base = model.frames[1].name if len(model.frames) > 1 else "universe"
     if root is not None:
         model, collision, visual = subtree(model, collision, visual, root, str(urdf))

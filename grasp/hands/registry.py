@@ -22,9 +22,9 @@ package ships those READMEs (:func:`repository_root`).
 from __future__ import annotations
 
 import importlib.metadata
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, lru_cache
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -422,6 +422,34 @@ def _load(name: str, with_geometry: bool) -> tuple[Any, Any, Any]:
     return _load_source(*model_key(desc), with_geometry)
 
 
+def read_urdf(path: str | Path, package_dirs: Sequence[str] = ()) -> tuple[Any, Any, Any]:
+    """``(model, collision, visual)`` of a URDF, read once per file version.
+
+    ``pin.buildModelsFromUrdf`` with ``package_dirs`` and example-robot-data's share folder
+    searched for meshes. A whole robot's URDF (a hand cut below a ``root``) takes seconds
+    to read with its meshes (G1: 2.8 s), and the inspector, the description and the
+    collision checks all need it: they share this read (keyed on the file's path, size and
+    modification time). The models are shared: copy them before modifying them.
+
+    Raises:
+        ValidationError: Pinocchio cannot read the file (its message is kept).
+    """
+    p = Path(path).expanduser().resolve()
+    stat = p.stat()
+    search = (*(str(d) for d in package_dirs), str(example_robot_data_share()))
+    try:
+        return _read_urdf(str(p), search, (stat.st_mtime_ns, stat.st_size))
+    except (RuntimeError, ValueError) as exn:
+        raise ValidationError(
+            "hand.urdf", str(path), "a URDF Pinocchio can read", detail=str(exn)
+        ) from None
+
+
+@lru_cache(maxsize=16)
+def _read_urdf(path: str, search: tuple[str, ...], stamp: tuple[int, int]) -> tuple[Any, Any, Any]:
+    return tuple(pin.buildModelsFromUrdf(path, package_dirs=list(search)))
+
+
 @cache
 def _load_source(
     source: str, dirs: tuple[str, ...], root: str | None, with_geometry: bool
@@ -446,9 +474,8 @@ def _load_source(
         )
     if not path.is_file():
         raise UnknownNameError("model file of hand", str(path), ())
-    search = [*dirs, str(example_robot_data_share())]
     if with_geometry or root is not None:
-        model, collision, visual = pin.buildModelsFromUrdf(str(path), package_dirs=search)
+        model, collision, visual = read_urdf(path, dirs)
     else:
         model, collision, visual = pin.buildModelFromUrdf(str(path)), None, None
     if root is not None:

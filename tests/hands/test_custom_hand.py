@@ -177,5 +177,5 @@ def test_root_cuts_the_franka_hand_out_of_the_panda_arm():
             rel = hand_pose.actInv(data.oMf[full.getFrameId(frame)])
             got = cdata.oMf[cut.getFrameId(frame)]
             np.testing.assert_allclose(got.homogeneous, rel.homogeneous, atol=1e-12)
-    with pytest.raises(ValidationError, match="frames found"):
+    with pytest.raises(ValidationError, match="links found: panda_link0"):
         describe_urdf(panda, {"left": "panda_leftfinger"}, root="no_such_frame")
