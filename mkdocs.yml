@@ -65,6 +65,7 @@ nav:
   - Theory: theory.md
   - Solvers: solvers.md
   - Hands: hands.md
+  - Your own hand: own-hand.md
   - Viewer: viewer.md
   - Fingertip design: design.md
   - Grasp quality: quality.md

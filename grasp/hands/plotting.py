@@ -120,7 +120,7 @@ def plot_grasp(
 def plot_inspection(report: Any, path: str | None = None, ax: Any = None) -> Any:
     """Draw an inspected URDF hand at its pre-shape: link skeleton, tips and pads.
 
-    ``report`` is a :class:`grasp.hands.inspector.HandReport`; each finger's estimated tip
+    ``report`` is a ``grasp.hands.inspector.HandReport``; each finger's estimated tip
     is a circle of its radius at its centre, its pad direction an arrow, and the suggested
     hold point (where the object's centre goes) a cross. Saved to ``path`` if given.
     Returns the axes.
