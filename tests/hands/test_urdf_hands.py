@@ -384,3 +384,33 @@ def test_the_pasted_hand_table_is_a_valid_problem_file_that_solves(tmp_path, mon
     assert rec["object_radius_m"] == pytest.approx(math.ceil(np.mean(reach) / 0.005) * 0.005)
     assert rec["object_radius_m"] - 0.005 < np.mean(reach) <= rec["object_radius_m"]
     check_answer(sol.to_dict(), ["left", "right"], rec["object_radius_m"])
+
+
+def test_a_slow_placement_says_so_on_stderr_once_when_not_a_terminal(capsys, monkeypatch):
+    from grasp.geometry import Box
+    from grasp.hands import placement
+    from grasp.hands.custom import describe_urdf
+    from grasp.hands.hand import load_hand
+
+    h = load_hand(describe_urdf(TWO_FINGER, {"left": "left_tip", "right": "right_tip"}))
+    box = Box((0.03, 0.03, 0.03))
+    base = pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.075]))  # as in test_custom_hand
+    quick = placement.place_fingertips(h, box, ("left", "right"), base_pose=base)
+    assert capsys.readouterr().err == ""  # fast: nothing said
+    monkeypatch.setattr(placement, "PROGRESS_AFTER", 0.0)  # every placement is "slow" now
+    q = placement.place_fingertips(h, box, ("left", "right"), base_pose=base)
+    np.testing.assert_array_equal(q, quick)  # reporting changes nothing
+    lines = capsys.readouterr().err.splitlines()
+    # captured stderr is no terminal: one line when slow, one when done, no \r updates
+    assert len(lines) == 2 and "\r" not in "".join(lines)
+    assert "placing the fingertips of left, right of hand 'two_finger': slow" in lines[0]
+    assert (
+        lines[1].startswith("placing the fingertips of left, right")
+        and "placed at start 1" in lines[1]
+    )
+    # an object out of reach: every start is reported as one line still, then the failure
+    far = pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.5]))
+    with pytest.raises(KinematicsError):
+        placement.place_fingertips(h, box, ("left", "right"), base_pose=far, restarts=3)
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 2 and "no start succeeded" in lines[1]
