@@ -414,3 +414,42 @@ def test_a_slow_placement_says_so_on_stderr_once_when_not_a_terminal(capsys, mon
         placement.place_fingertips(h, box, ("left", "right"), base_pose=far, restarts=3)
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 2 and "no start succeeded" in lines[1]
+
+
+def test_mimic_joints_couple_the_placement_and_sum_the_torques_on_the_actuator(tmp_path):
+    from grasp.solvers import solve
+
+    # the two-finger hand with its right finger driven by the left joint (one motor)
+    text = TWO_FINGER.read_text().replace(
+        '<limit lower="-0.5" upper="0.8" effort="0.8" velocity="5"/>\n  </joint>\n'
+        '  <joint name="left_tip_joint"',
+        '<limit lower="-0.5" upper="0.8" effort="0.8" velocity="5"/>\n'
+        '    <mimic joint="left_joint" multiplier="1" offset="0"/>\n  </joint>\n'
+        '  <joint name="left_tip_joint"',
+    )
+    assert text.count("<mimic") == 1
+    urdf = tmp_path / "coupled.urdf"
+    urdf.write_text(text)
+    coupled = load_problem(_two_finger_problem(tmp_path, urdf, "position = [0.0, 0.0, -0.075]"))
+    q = np.array(coupled.hand["q"])
+    assert coupled.hand["q_joint_names"] == ["left_joint", "right_joint"]
+    assert coupled.hand["joint_names"] == ["left_joint"]  # the torque rows: the actuator
+    np.testing.assert_allclose(q[1], q[0], atol=1e-12)  # the coupling holds exactly
+    np.testing.assert_allclose(q, math.asin(0.005 / 0.08), atol=2e-3)  # the closed form
+    assert coupled.hand["torque_limits_hardware"] == [0.8]
+    # the same grasp with independent joints: the actuator carries the sum of both torques
+    free = load_problem(
+        _two_finger_problem(
+            tmp_path, TWO_FINGER, f"position = [0.0, 0.0, -0.075]\nq = {json.dumps(q.tolist())}"
+        )
+    )
+    a, b = solve(coupled).to_dict(), solve(free).to_dict()
+    assert a["status"] == b["status"] == "optimal"
+    np.testing.assert_allclose(a["objective"], b["objective"], rtol=1e-7)
+    assert len(a["joint_torques_total"]) == 1 and len(b["joint_torques_total"]) == 2
+    np.testing.assert_allclose(
+        a["joint_torques_total"][0], sum(b["joint_torques_total"]), atol=1e-7
+    )
+    np.testing.assert_allclose(
+        a["joint_torques_gravity"][0], sum(b["joint_torques_gravity"]), atol=1e-12
+    )
