@@ -76,7 +76,7 @@ def _run_inspect(args: argparse.Namespace) -> int:
         json.dump(record, sys.stdout, indent=2)
         print()
         return 0
-    print(f"{report.urdf}" + (f", below {report.root}" if report.root else ""))
+    print(f"{args.urdf}" + (f", below {report.root}" if report.root else ""))
     print(f"  base frame: {report.base_frame}; {len(report.joints)} joints")
     for f in report.fingers:
         off = ", ".join(f"{x * 1e3:.1f}" for x in f.tip_offset)

@@ -453,3 +453,49 @@ def test_mimic_joints_couple_the_placement_and_sum_the_torques_on_the_actuator(t
     np.testing.assert_allclose(
         a["joint_torques_gravity"][0], sum(b["joint_torques_gravity"]), atol=1e-12
     )
+
+
+def _blocks(page):
+    """The fenced blocks of a docs page: (info string, lines)."""
+    out, lines, info = [], None, ""
+    for line in page.read_text().splitlines():
+        if line.startswith("```"):
+            if lines is None:
+                lines, info = [], line[3:].strip()
+            else:
+                out.append((info, lines))
+                lines = None
+        elif lines is not None:
+            lines.append(line)
+    return out
+
+
+@pytest.mark.slow
+def test_the_own_hand_page_runs_as_written(tmp_path, monkeypatch, capsys):
+    page = Path(__file__).parents[2] / "docs" / "own-hand.md"
+    blocks = _blocks(page)
+    (tmp_path / "z1_description").mkdir()
+    (tmp_path / "z1_description" / "urdf").mkdir()
+    (tmp_path / "z1_description" / "urdf" / "z1.urdf").write_text(
+        (ROBOTS / HANDS["z1"][0]).read_text()
+    )
+    monkeypatch.chdir(tmp_path)
+    # step 1: the inspector's text, line for line
+    inspect_block = next(b for _, b in blocks if b[0].startswith("$ grasp hands --urdf"))
+    argv = inspect_block[0].removeprefix("$ grasp ").split()
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    assert out.splitlines() == inspect_block[1:]
+    # step 2: the problem file of the page, pasted table included, is what the inspector gave
+    toml = next(b for info, b in blocks if info == "toml" and b[0] == "[problem]")
+    hand_lines = toml[toml.index("[hand]") :]
+    assert hand_lines == [ln for ln in out.split("# paste into")[1].splitlines()[1:-1]]
+    (tmp_path / "z1-ball.toml").write_text("\n".join(toml) + "\n")
+    # step 3: the solve's lines shown on the page (the elided ones aside)
+    solve_block = next(b for _, b in blocks if b[0] == "$ grasp solve z1-ball.toml")
+    code, out, err = run(capsys, "solve", "z1-ball.toml")
+    assert code == 0, err
+    printed = out.splitlines()
+    for line in solve_block[1:]:
+        if line != "...":
+            assert line in printed
