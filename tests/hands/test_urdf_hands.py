@@ -499,3 +499,55 @@ def test_the_own_hand_page_runs_as_written(tmp_path, monkeypatch, capsys):
     for line in solve_block[1:]:
         if line != "...":
             assert line in printed
+
+
+def test_a_urdf_is_read_again_when_the_file_changes(tmp_path):
+    import os
+
+    from grasp.hands.registry import read_urdf
+
+    urdf = tmp_path / "hand.urdf"
+    urdf.write_text(TWO_FINGER.read_text())
+    first = read_urdf(urdf)
+    assert read_urdf(urdf)[0] is first[0]  # read once
+    # a new limit, same size: the modification time tells
+    urdf.write_text(TWO_FINGER.read_text().replace('upper="0.8"', 'upper="0.7"'))
+    stat = urdf.stat()
+    os.utime(urdf, ns=(stat.st_atime_ns, stat.st_mtime_ns + 10**9))
+    second = read_urdf(urdf)
+    assert second[0] is not first[0]
+    np.testing.assert_allclose(second[0].upperPositionLimit, [0.7, 0.7])
+    np.testing.assert_allclose(first[0].upperPositionLimit, [0.8, 0.8])
+    with pytest.raises(ValidationError, match="a URDF Pinocchio can read"):
+        (tmp_path / "bad.urdf").write_text("<robot name='x'><link></robot>")
+        read_urdf(tmp_path / "bad.urdf")
+
+
+def test_a_slow_placement_updates_one_line_on_a_terminal(monkeypatch):
+    import io
+    import sys
+
+    from grasp.geometry import Box
+    from grasp.hands import placement
+    from grasp.hands.custom import describe_urdf
+    from grasp.hands.hand import load_hand
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    term = Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    monkeypatch.setattr(placement, "PROGRESS_AFTER", 0.0)
+    h = load_hand(describe_urdf(TWO_FINGER, {"left": "left_tip", "right": "right_tip"}))
+    far = pin.SE3(np.eye(3), np.array([0.0, 0.0, -0.5]))
+    with pytest.raises(KinematicsError):
+        placement.place_fingertips(h, Box((0.03, 0.03, 0.03)), "left", base_pose=far, restarts=2)
+    text = term.getvalue()
+    # one line rewritten in place (\r) per start, then the verdict on a line of its own
+    assert text.count("\n") == 1 and text.endswith("\n")
+    updates = text.split("\r")[1:]
+    assert [u.split(": ", 1)[1].split(",")[0] for u in updates[:-1]] == [
+        f"start {k} of 4" for k in range(1, 5)
+    ]
+    assert "no start succeeded" in updates[-1]
