@@ -66,6 +66,7 @@ nav:
   - Solvers: solvers.md
   - Hands: hands.md
   - Objects and meshes: objects.md
+  - Your own hand: own-hand.md
   - Viewer: viewer.md
   - Fingertip design: design.md
   - Grasp quality: quality.md

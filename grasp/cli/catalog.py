@@ -76,7 +76,7 @@ def _run_inspect(args: argparse.Namespace) -> int:
         json.dump(record, sys.stdout, indent=2)
         print()
         return 0
-    print(f"{report.urdf}" + (f", below {report.root}" if report.root else ""))
+    print(f"{args.urdf}" + (f", below {report.root}" if report.root else ""))
     print(f"  base frame: {report.base_frame}; {len(report.joints)} joints")
     for f in report.fingers:
         off = ", ".join(f"{x * 1e3:.1f}" for x in f.tip_offset)
@@ -93,6 +93,11 @@ def _run_inspect(args: argparse.Namespace) -> int:
         print(f"  excluded: {a} and {b} overlap by {-d * 1e3:.2f} mm at the pre-shape")
     hold = ", ".join(f"{x * 1e3:.1f}" for x in report.hold_point)
     print(f"  suggested base pose: the object's centre at ({hold}) mm in the base frame")
+    if report.object_radius is not None:
+        print(
+            f"  suggested object: a sphere of radius {report.object_radius * 1e3:g} mm "
+            "fits the pre-shape"
+        )
     for note in report.notes:
         print(f"  note: {note}")
     if args.plot:

@@ -28,6 +28,7 @@ how much, or which links collide with the object.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -496,6 +497,76 @@ def _axial_listing(hand: Hand, fingers: tuple[str, ...], parts: dict[str, FloatA
     )
 
 
+#: Placement reports its progress on stderr once it has taken this long [s].
+PROGRESS_AFTER = 2.0
+
+
+class _Progress:
+    """Progress of a slow placement on stderr.
+
+    Nothing for the first :data:`PROGRESS_AFTER` seconds; then, on a terminal, one line
+    updated in place at each start; otherwise a single line (and one when done), so that
+    logs are not flooded.
+    """
+
+    def __init__(self, what: str) -> None:
+        import time
+
+        self.what, self._clock = what, time.perf_counter
+        self.t0 = self._clock()
+        self.shown = False
+        self.tty = bool(getattr(sys.stderr, "isatty", lambda: False)())
+
+    def update(self, attempt: int, total: int, best: float) -> None:
+        elapsed = self._clock() - self.t0
+        if elapsed < PROGRESS_AFTER or (self.shown and not self.tty):
+            return
+        if self.tty:
+            best_mm = f", best error {best * 1e3:.2f} mm" if np.isfinite(best) else ""
+            line = f"\r{self.what}: start {attempt + 1} of {total}, {elapsed:.0f} s{best_mm}\033[K"
+        else:
+            line = f"{self.what}: slow, {elapsed:.0f} s so far; trying up to {total} starts\n"
+        sys.stderr.write(line)
+        sys.stderr.flush()
+        self.shown = True
+
+    def done(self, attempt: int, failed: bool = False) -> None:
+        if not self.shown:
+            return
+        how = "no start succeeded" if failed else f"placed at start {attempt + 1}"
+        line = f"{self.what}: {how} in {self._clock() - self.t0:.1f} s"
+        sys.stderr.write(("\r" + line + "\033[K\n") if self.tty else line + "\n")
+        sys.stderr.flush()
+
+
+def _jointless(hand: Hand, fingers: tuple[str, ...]) -> tuple[str, ...]:
+    """The ``fingers`` no joint moves (a gripper's fixed jaw); raises unless placeable.
+
+    One such finger is placed by the base pose (:func:`default_base_pose` rests the object
+    on its tip); with no finger that a joint moves, or two fixed ones, nothing can close
+    on the object.
+    """
+    d = hand.description
+    fixed = tuple(f for f in fingers if not d.finger_joints.get(f))
+    where = ", ".join(f"{f} (tip frame {hand.tip(f).frame})" for f in fixed)
+    if fixed and len(fixed) == len(fingers):
+        raise ValidationError(
+            "fingers",
+            list(fingers),
+            "at least one finger that a joint moves",
+            detail=f"no joint moves {where}: their tip frames hang from the base of hand "
+            f"{hand.name!r}",
+        )
+    if len(fixed) > 1:
+        raise ValidationError(
+            "fingers",
+            list(fingers),
+            "at most one finger without joints (a gripper's fixed jaw, placed by the base pose)",
+            detail=f"no joint moves {where}",
+        )
+    return fixed
+
+
 def place_fingertips(
     hand: Hand | str,
     obj: GraspObject,
@@ -540,7 +611,9 @@ def place_fingertips(
             object is out of reach; the message lists the gaps), or every start that does
             leaves a link in the object (the message names the links and depths) or a
             hemicylinder contact farther than ``axial_tol`` from the middle of its tip
-            (the message lists each hemicylinder's s and L/2).
+            (the message lists each hemicylinder's s and L/2); a finger with no joints
+            off the object says that only the base pose moves it.
+        ValidationError: no chosen finger has a joint, or two have none.
     """
     h = load_hand(hand) if isinstance(hand, str) else hand
     names = _fingers(h, fingers)
@@ -550,6 +623,7 @@ def place_fingertips(
         raise ValidationError("penetration_tol", penetration_tol, "a number >= 0 m")
     if not (np.isfinite(axial_tol) and axial_tol > 0):
         raise ValidationError("axial_tol", axial_tol, "a number > 0 m")
+    fixed = _jointless(h, names)
     T = default_base_pose(h, obj) if base_pose is None else as_pose(base_pose)
     start = h.preshape if q0 is None else h.couple(np.clip(h.check_q(q0), h.lower, h.upper))
     problem = _Problem(h, obj, names, T, start, _targets(h, obj, names, T, start))
@@ -563,7 +637,9 @@ def place_fingertips(
 
     rng = np.random.default_rng(seed)
     best_q, best_score = start, np.inf
+    progress = _Progress(f"placing the fingertips of {', '.join(names)} of hand {h.name!r}")
     for attempt in range(restarts + 2):
+        progress.update(attempt, restarts + 2, best_score)
         if attempt == 0:
             q_try = start
         elif attempt == 1:
@@ -573,6 +649,7 @@ def place_fingertips(
             q_try = problem.q_of(x + rng.normal(scale=0.25, size=x.size) * (hi - lo))
         q = _solve(problem, q_try, lo, hi, verdict)
         if verdict(q)[0]:
+            progress.done(attempt)
             return q
         gap_err, overlap, depth, axial = _errors(problem.parts(q))
         score = (
@@ -584,6 +661,7 @@ def place_fingertips(
         )
         if score < best_score:
             best_q, best_score = q, score
+    progress.done(restarts + 1, failed=True)
     parts = problem.parts(best_q)
     listed = ", ".join(f"{f}: {g * 1e3:+.2f} mm" for f, g in zip(names, parts["gap"], strict=True))
     gap_err, overlap, depth, axial = _errors(parts)
@@ -618,6 +696,14 @@ def place_fingertips(
         listed += f"; links in the object or each other: {hits}"
     if axial > axial_tol:
         listed += f"; hemicylinder contacts along the axis: {_axial_listing(h, names, parts)}"
+    stuck = [f for f, g in zip(names, parts["gap"], strict=True) if f in fixed and abs(g) > tol]
+    if stuck:
+        f = stuck[0]
+        listed += (
+            f"; finger {f} has no joints (its tip frame {h.tip(f).frame} is on the base): "
+            f"only the base pose moves it; leave base_pose (the file's position) out and the "
+            f"object rests on its tip"
+        )
     raise KinematicsError(
         f"cannot put the fingertips of {', '.join(names)} of hand {h.name!r} on the "
         f"{obj.shape} within {tol * 1e3:g} mm (best gaps: {listed}); the object may be out "

@@ -29,7 +29,12 @@ from xml.etree import ElementTree
 import pinocchio as pin
 
 from grasp.errors import UnknownNameError, ValidationError
-from grasp.hands.description import HandDescription, TipDefault, example_robot_data_share
+from grasp.hands.description import (
+    HandDescription,
+    TipDefault,
+    example_robot_data_share,
+    read_urdf,
+)
 
 #: Allegro Hand joints in Pinocchio order (depth-first over the URDF: index, thumb, middle, ring).
 ALLEGRO_JOINTS = tuple(
@@ -233,9 +238,8 @@ def _load_source(
         )
     if not path.is_file():
         raise UnknownNameError("model file of hand", str(path), ())
-    search = [*dirs, str(example_robot_data_share())]
     if with_geometry or root is not None:
-        model, collision, visual = pin.buildModelsFromUrdf(str(path), package_dirs=search)
+        model, collision, visual = read_urdf(path, dirs)
     else:
         model, collision, visual = pin.buildModelFromUrdf(str(path)), None, None
     if root is not None:
