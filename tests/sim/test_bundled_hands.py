@@ -17,6 +17,13 @@ from grasp.solvers import solve
 
 PROBLEMS = Path(__file__).parents[2] / "problems"
 HOLDING_HANDS = ["allegro-sphere", "trifinger-cube", "panda-box"]
+#: The bundled mesh problems (problems/meshes/), also Allegro hands; they hold under the
+#: joint impedance scene like the primitives (they slipped under the earlier constant-torque
+#: hand with a 0.2 N·m/rad PD, which had no stiffness: docs/simulate.md).
+MESH_HANDS = ["allegro-bottle-mesh", "allegro-mug-mesh", "allegro-stone-mesh"]
+# allegro-cylinder-hemicylinder does not hold (its tips touch at a point where the solve
+# counts on line contacts at their tipping limit): left out here, measured in
+# test_allegro_hemicylinder_optimum_rests_on_its_tipping_limits and docs/simulate.md.
 
 
 def _solve_file(path):
@@ -27,12 +34,19 @@ def _solve_file(path):
 def _without_safety_factor(tmp_path, name):
     text = (PROBLEMS / f"{name}.toml").read_text(encoding="utf-8")
     text = re.sub(r"^friction_safety_factor\s*=.*$", "", text, flags=re.MULTILINE)
+    if "file = " in text:  # a mesh problem: its mesh file relative to the bundled folder
+        text = re.sub(
+            r'^file = "(.*)"$',
+            lambda m: f'file = "{(PROBLEMS / m.group(1)).as_posix()}"',
+            text,
+            flags=re.MULTILINE,
+        )
     path = tmp_path / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
     return path
 
 
-@pytest.mark.parametrize("name", HOLDING_HANDS)
+@pytest.mark.parametrize("name", HOLDING_HANDS + MESH_HANDS)
 def test_bundled_hand_holds_at_its_squeeze_and_slips_at_a_third(name):
     spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
     assert sol.problem.has_hand and sol.is_optimal()
@@ -48,7 +62,9 @@ def test_bundled_hand_holds_at_its_squeeze_and_slips_at_a_third(name):
     assert slipped.translation_mm > 50.0
 
 
-@pytest.mark.parametrize("name", HOLDING_HANDS)
+# allegro-mug-mesh is left out: its bare optimum (index and middle on the cone, 0.799 and
+# 0.800 = mu) holds at scale 1 and 0.98 and slips at 0.95, on the edge (docs/simulate.md).
+@pytest.mark.parametrize("name", [*HOLDING_HANDS, "allegro-bottle-mesh", "allegro-stone-mesh"])
 def test_bundled_hand_without_its_safety_factor_slips(tmp_path, name):
     spec, bare = _solve_file(_without_safety_factor(tmp_path, name))
     assert spec.friction_safety_factor == 1.0 and bare.is_optimal()
@@ -103,3 +119,16 @@ def test_bundled_hand_threshold_is_below_one_the_margin_it_asked_for(name):
     spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
     s = threshold(spec.object, sol, low=0.8, high=1.0, tol=0.01)
     assert 0.8 < s < 1.0, s
+
+
+@pytest.mark.parametrize("name", MESH_HANDS)
+def test_bundled_mesh_hand_threshold_is_below_one(name):
+    # the mesh problems' smallest holding squeeze: under 1 (the margin is real), above the
+    # 0.3 that slips; the bottle (0.73) and the mug (0.64) hold below 1/1.2 = 0.83 because
+    # a cut squeeze is not a scaled optimum: the object moves and the joint springs
+    # redistribute the forces
+    from grasp.sim import threshold
+
+    spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
+    s = threshold(spec.object, sol, low=0.3, high=1.0, tol=0.02)
+    assert 0.3 < s < 1.0, s
