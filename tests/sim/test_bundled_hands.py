@@ -132,3 +132,42 @@ def test_bundled_mesh_hand_threshold_is_below_one(name):
     spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
     s = threshold(spec.object, sol, low=0.3, high=1.0, tol=0.02)
     assert 0.3 < s < 1.0, s
+
+
+def test_allegro_hemicylinder_posture_holds_when_solved_for_what_touches(tmp_path):
+    # the diagnosis of allegro-cylinder-hemicylinder's slip: at its own placed posture, the
+    # grasp solved with the contact that is really there (each tip touches the cylinder at a
+    # point, i.e. as a 12 mm sphere, the middle one of the simulated row) holds at scale 1 and
+    # slips at 0.3; it needs more squeeze than the line contacts' optimum promises
+    text = (PROBLEMS / "allegro-cylinder-hemicylinder.toml").read_text(encoding="utf-8")
+    text = text.replace(
+        'objective = "min_normal_force"',
+        'objective = "min_normal_force"\nfriction_safety_factor = 1.2',
+        1,
+    )
+    path = tmp_path / "line.toml"
+    path.write_text(text, encoding="utf-8")
+    _, line = _solve_file(path)
+    assert line.is_optimal()
+    q = [float(v) for v in line.problem.hand["q"]]
+    text = text.replace(
+        'shape = "hemicylinder"\nradius = 0.012\nlength = 0.024',
+        'shape = "hemisphere"\nradius = 0.012',
+    )
+    text = text.replace(
+        'fingers = ["thumb", "index", "middle"]',
+        f'fingers = ["thumb", "index", "middle"]\nq = {q!r}',
+    )
+    path = tmp_path / "point.toml"
+    path.write_text(text, encoding="utf-8")
+    spec, point = _solve_file(path)
+    assert point.is_optimal()
+    assert all(c.wrench_model.name != "hemicylinder" for c in point.problem.contacts)
+    assert point.problem.hand["q"] == pytest.approx(q, abs=1e-12)  # the same posture
+    squeeze_line = float(line.wrenches_local[0][:, 2].sum())
+    squeeze_point = float(point.wrenches_local[0][:, 2].sum())
+    assert squeeze_point > 2.0 * squeeze_line  # the tipping moments saved more than half
+    held = simulate(spec.object, point)
+    assert held.held and held.translation_mm < 0.1, held
+    assert not simulate(spec.object, point, scale=0.3).held
+    assert not simulate(spec.object, line).held
