@@ -17,6 +17,13 @@ from grasp.solvers import solve
 
 PROBLEMS = Path(__file__).parents[2] / "problems"
 HOLDING_HANDS = ["allegro-sphere", "trifinger-cube", "panda-box"]
+#: The bundled mesh problems (problems/meshes/), also Allegro hands; they hold under the
+#: joint impedance scene like the primitives (they slipped under the earlier constant-torque
+#: hand with a 0.2 N·m/rad PD, which had no stiffness: docs/simulate.md).
+MESH_HANDS = ["allegro-bottle-mesh", "allegro-mug-mesh", "allegro-stone-mesh"]
+# allegro-cylinder-hemicylinder does not hold (its tips touch at a point where the solve
+# counts on line contacts at their tipping limit): left out here, measured in
+# test_allegro_hemicylinder_optimum_rests_on_its_tipping_limits and docs/simulate.md.
 
 
 def _solve_file(path):
@@ -27,12 +34,19 @@ def _solve_file(path):
 def _without_safety_factor(tmp_path, name):
     text = (PROBLEMS / f"{name}.toml").read_text(encoding="utf-8")
     text = re.sub(r"^friction_safety_factor\s*=.*$", "", text, flags=re.MULTILINE)
+    if "file = " in text:  # a mesh problem: its mesh file relative to the bundled folder
+        text = re.sub(
+            r'^file = "(.*)"$',
+            lambda m: f'file = "{(PROBLEMS / m.group(1)).as_posix()}"',
+            text,
+            flags=re.MULTILINE,
+        )
     path = tmp_path / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
     return path
 
 
-@pytest.mark.parametrize("name", HOLDING_HANDS)
+@pytest.mark.parametrize("name", HOLDING_HANDS + MESH_HANDS)
 def test_bundled_hand_holds_at_its_squeeze_and_slips_at_a_third(name):
     spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
     assert sol.problem.has_hand and sol.is_optimal()
@@ -48,7 +62,9 @@ def test_bundled_hand_holds_at_its_squeeze_and_slips_at_a_third(name):
     assert slipped.translation_mm > 50.0
 
 
-@pytest.mark.parametrize("name", HOLDING_HANDS)
+# allegro-mug-mesh is left out: its bare optimum (index and middle on the cone, 0.799 and
+# 0.800 = mu) holds at scale 1 and 0.98 and slips at 0.95, on the edge (docs/simulate.md).
+@pytest.mark.parametrize("name", [*HOLDING_HANDS, "allegro-bottle-mesh", "allegro-stone-mesh"])
 def test_bundled_hand_without_its_safety_factor_slips(tmp_path, name):
     spec, bare = _solve_file(_without_safety_factor(tmp_path, name))
     assert spec.friction_safety_factor == 1.0 and bare.is_optimal()
@@ -103,3 +119,55 @@ def test_bundled_hand_threshold_is_below_one_the_margin_it_asked_for(name):
     spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
     s = threshold(spec.object, sol, low=0.8, high=1.0, tol=0.01)
     assert 0.8 < s < 1.0, s
+
+
+@pytest.mark.parametrize("name", MESH_HANDS)
+def test_bundled_mesh_hand_threshold_is_below_one(name):
+    # the mesh problems' smallest holding squeeze: under 1 (the margin is real), above the
+    # 0.3 that slips; the bottle (0.73) and the mug (0.64) hold below 1/1.2 = 0.83 because
+    # a cut squeeze is not a scaled optimum: the object moves and the joint springs
+    # redistribute the forces
+    from grasp.sim import threshold
+
+    spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
+    s = threshold(spec.object, sol, low=0.3, high=1.0, tol=0.02)
+    assert 0.3 < s < 1.0, s
+
+
+def test_allegro_hemicylinder_posture_holds_when_solved_for_what_touches(tmp_path):
+    # the diagnosis of allegro-cylinder-hemicylinder's slip: at its own placed posture, the
+    # grasp solved with the contact that is really there (each tip touches the cylinder at a
+    # point, i.e. as a 12 mm sphere, the middle one of the simulated row) holds at scale 1 and
+    # slips at 0.3; it needs more squeeze than the line contacts' optimum promises
+    text = (PROBLEMS / "allegro-cylinder-hemicylinder.toml").read_text(encoding="utf-8")
+    text = text.replace(
+        'objective = "min_normal_force"',
+        'objective = "min_normal_force"\nfriction_safety_factor = 1.2',
+        1,
+    )
+    path = tmp_path / "line.toml"
+    path.write_text(text, encoding="utf-8")
+    _, line = _solve_file(path)
+    assert line.is_optimal()
+    q = [float(v) for v in line.problem.hand["q"]]
+    text = text.replace(
+        'shape = "hemicylinder"\nradius = 0.012\nlength = 0.024',
+        'shape = "hemisphere"\nradius = 0.012',
+    )
+    text = text.replace(
+        'fingers = ["thumb", "index", "middle"]',
+        f'fingers = ["thumb", "index", "middle"]\nq = {q!r}',
+    )
+    path = tmp_path / "point.toml"
+    path.write_text(text, encoding="utf-8")
+    spec, point = _solve_file(path)
+    assert point.is_optimal()
+    assert all(c.wrench_model.name != "hemicylinder" for c in point.problem.contacts)
+    assert point.problem.hand["q"] == pytest.approx(q, abs=1e-12)  # the same posture
+    squeeze_line = float(line.wrenches_local[0][:, 2].sum())
+    squeeze_point = float(point.wrenches_local[0][:, 2].sum())
+    assert squeeze_point > 2.0 * squeeze_line  # the tipping moments saved more than half
+    held = simulate(spec.object, point)
+    assert held.held and held.translation_mm < 0.1, held
+    assert not simulate(spec.object, point, scale=0.3).held
+    assert not simulate(spec.object, line).held
