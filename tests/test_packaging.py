@@ -103,7 +103,8 @@ def test_the_wheel_holds_the_bundled_files(installed):
     expected = sorted(p.stem for p in (ROOT / "problems").glob("*.toml"))
     assert found["names"] == expected
     assert found["studies"] == sorted(p.stem for p in (ROOT / "problems/studies").glob("*.toml"))
-    assert len(found["schemas"]) == 4 and len(found["readmes"]) >= 4
+    schemas = sorted((ROOT / "grasp" / "resources" / "schemas").glob("*.schema.json"))
+    assert len(found["schemas"]) == len(schemas) >= 6 and len(found["readmes"]) >= 4
     # The bundled meshes and their convex pieces (problem files name them relative paths).
     meshes = sorted(
         p.name for p in (ROOT / "problems/meshes").iterdir() if p.suffix in (".obj", ".npz")

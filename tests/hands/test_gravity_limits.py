@@ -30,10 +30,17 @@ from grasp.solvers.scaling import rescaled
 PROBLEMS = Path(__file__).parents[2] / "problems"
 
 
+def _allegro_sphere():
+    """allegro-sphere.toml as measured here: without its friction_safety_factor (1.2, which
+    the file asks for so that the grasp holds in grasp simulate)."""
+    spec = read_problem_file(PROBLEMS / "allegro-sphere.toml")
+    return dataclasses.replace(spec, friction_safety_factor=1.0)
+
+
 @functools.cache
 def tilted(gravity: bool = True) -> GraspProblem:
     """allegro-sphere.toml with the hand turned 90° about world x around the ball."""
-    spec = read_problem_file(PROBLEMS / "allegro-sphere.toml")
+    spec = _allegro_sphere()
     hand = mounted_hand(spec)
     base0 = default_base_pose(hand, spec.object)
     o = np.asarray(spec.object.origin_world, dtype=float)
@@ -81,7 +88,7 @@ def with_limit(problem: GraspProblem, j: int, limit: float) -> GraspProblem:
 
 def conservative(problem: GraspProblem) -> GraspProblem:
     """The symmetric bound τ_max − |τ_g| on the contact part, no offset."""
-    hand = mounted_hand(read_problem_file(PROBLEMS / "allegro-sphere.toml"))
+    hand = mounted_hand(_allegro_sphere())
     left = contact_torque_limits(hand, problem.torque_limits, problem.joint_torque_offset)
     return dataclasses.replace(problem, torque_limits=left, joint_torque_offset=None)
 
@@ -240,7 +247,7 @@ def test_verify_fails_when_the_sum_exceeds_a_limit_the_contact_part_meets():
 
 @pytest.mark.parametrize("name", ["allegro-sphere.toml", "trifinger-cube.toml"])
 def test_without_gravity_the_bundled_limits_are_symmetric(name):
-    spec = read_problem_file(PROBLEMS / name)
+    spec = dataclasses.replace(read_problem_file(PROBLEMS / name), friction_safety_factor=1.0)
     hand = dataclasses.replace(spec.hand, gravity_torques=False)
     off = build_problem(dataclasses.replace(spec, hand=hand))
     assert off.joint_torque_offset is None
@@ -295,7 +302,7 @@ def test_problems_from_hand_take_the_weight_at_each_configuration():
     from grasp.grasping.build import problems_from_hand
 
     p = tilted()
-    spec = read_problem_file(PROBLEMS / "allegro-sphere.toml")
+    spec = _allegro_sphere()
     hand = mounted_hand(spec)
     h = p.hand
     base = pin.SE3(pin.rpy.rpyToMatrix(*h["base_rpy"]), np.array(h["base_position"]))

@@ -14,8 +14,11 @@ PROBLEMS = Path(__file__).parents[2] / "problems"
 
 
 def test_allegro_disturbance_with_torque_limits_is_the_feasibility_edge():
+    # the file's friction_safety_factor (1.2, for grasp simulate) off: the scenario measured
     base = load_problem(PROBLEMS / "allegro-sphere.toml")
-    problem = dataclasses.replace(base, torque_limits=0.12 * base.torque_limits)
+    problem = dataclasses.replace(
+        base, torque_limits=0.12 * base.torque_limits, friction_safety_factor=1.0
+    )
     d = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.01])
     w = problem.external_wrenches[0]
     free = max_disturbance(problem, d, budget=20.0, external_wrench=w)
