@@ -82,10 +82,14 @@ def register(sub: Any) -> None:
 
 def _read(path: Path) -> tuple[dict[str, Any], Any, str]:
     from grasp import _tomlfile
-    from grasp.synthesis.inputs import check_tables
+    from grasp.synthesis.inputs import absolute_mesh_file, check_tables
+
+    def parse(data: Any, _p: Any) -> tuple[dict[str, Any], Any]:
+        tables = absolute_mesh_file(data, path.parent)  # a mesh file relative to PROBLEM
+        return tables, check_tables(tables)
 
     text = path.read_text(encoding="utf-8") if path.is_file() else ""
-    tables, spec = _tomlfile.read(path, lambda data, _p: (dict(data), check_tables(data)))
+    tables, spec = _tomlfile.read(path, parse)
     return tables, spec, text
 
 
@@ -113,8 +117,9 @@ def _merge(old: list[dict], new: list[dict], n: int) -> list[dict]:
 
 def _write_grasps(out: Path, tables: dict, spec: Any, grasps: list[dict]) -> None:
     """One problem file per kept grasp, by rank (stale files removed)."""
-    from grasp.synthesis.inputs import dump_toml, grasp_tables
+    from grasp.synthesis.inputs import dump_toml, grasp_tables, relative_mesh_file
 
+    tables = relative_mesh_file(tables, out)  # a mesh file relative to each grasp file
     for old in out.glob("grasp-*.toml"):
         old.unlink()
     for rank, g in enumerate(grasps):
@@ -229,12 +234,13 @@ def _object_job(job: tuple) -> dict:
 def _object_tables(base: dict, path: Path) -> tuple[dict, str]:
     """The problem's tables with the ``[object]`` of the file ``path``; the hashed text."""
     from grasp import _tomlfile
+    from grasp.synthesis.inputs import absolute_mesh_file
 
     data = _tomlfile.read(path, lambda d, _p: dict(d))
     if "object" not in data or not isinstance(data["object"], dict):
         raise ProblemFileError("has no [object] table (--objects)", path=path)
     tables = dict(base)
-    tables["object"] = data["object"]
+    tables["object"] = absolute_mesh_file(data, path.parent)["object"]
     return tables, json.dumps(tables, sort_keys=True, default=str)
 
 

@@ -278,8 +278,10 @@ def synthesize(
     Args:
         hand: A registry hand name (or a :class:`~grasp.hands.hand.Hand`: its name is used;
             the fingertip mounted is ``fingertip``).
-        obj: A :class:`~grasp.geometry.Sphere`, :class:`~grasp.geometry.Cylinder` or
-            :class:`~grasp.geometry.Box`, posed in the world, with its mass [kg].
+        obj: A :class:`~grasp.geometry.Sphere`, :class:`~grasp.geometry.Cylinder`,
+            :class:`~grasp.geometry.Box` or :class:`~grasp.geometry.mesh.MeshObject` (read
+            with ``from_file``: its problem file names the file), posed in the world, with
+            its mass [kg].
         fingers: Contacting fingers (e.g. ``("thumb", "index", "middle")``).
         loads: A problem file's ``[load]`` table: ``gravity`` [m/s²] (default
             ``(0, 0, -9.81)``), ``wrench`` or ``wrenches`` (extra load cases [N, N·m],

@@ -14,7 +14,9 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,20 +32,76 @@ PLACED_KEYS = ("q", "position", "rpy")
 
 
 def object_table(obj: GraspObject) -> dict[str, Any]:
-    """The ``[object]`` table of ``obj`` (sphere, cylinder or box)."""
+    """The ``[object]`` table of ``obj`` (sphere, cylinder, box or mesh).
+
+    A :class:`~grasp.geometry.mesh.MeshObject` must come from
+    :meth:`~grasp.geometry.mesh.MeshObject.from_file`: its table names the file (absolute
+    here; :func:`relative_mesh_file` makes it relative to the problem file written), the
+    length factor the file was read with as ``scale`` (the unit folded in), its mass [kg]
+    and ``repair = true`` when it was repaired on reading. Reading the table back rebuilds
+    the same object (same file, factor, centre-of-mass shift and pose).
+    """
     table: dict[str, Any] = {"shape": obj.shape}
-    if isinstance(obj, Sphere):
+    if obj.shape == "mesh":
+        info = getattr(obj, "_file", None)
+        if info is None:
+            raise ValidationError(
+                "obj",
+                "a MeshObject built from arrays",
+                "a mesh read with MeshObject.from_file (its problem file names the file)",
+            )
+        path, factor, _digest, repair = info
+        table["file"] = str(Path(path).resolve())
+        table["scale"] = float(factor)
+        if repair:
+            table["repair"] = True
+    elif isinstance(obj, Sphere):
         table["radius"] = float(obj.radius)
     elif isinstance(obj, Cylinder):
         table["radius"], table["height"] = float(obj.radius), float(obj.height)
     elif isinstance(obj, Box):
         table["size"] = [float(s) for s in obj.size]
     else:
-        raise ValidationError("obj", type(obj).__name__, "a Sphere, Cylinder or Box")
+        raise ValidationError("obj", type(obj).__name__, "a Sphere, Cylinder, Box or MeshObject")
     table["mass"] = float(obj.mass)
     table["position"] = [float(v) for v in obj.position]
     table["rpy"] = [float(v) for v in obj.rpy]
     return table
+
+
+def absolute_mesh_file(tables: Mapping[str, Any], folder: str | Path | None) -> dict[str, Any]:
+    """``tables`` (a copy) with a mesh ``[object] file`` made absolute from ``folder``.
+
+    ``folder`` is that of the problem file the tables were read from (a relative ``file``
+    is relative to it, docs/formats.md); other objects are returned unchanged.
+    """
+    out = dict(tables)
+    obj = out.get("object")
+    if isinstance(obj, Mapping) and obj.get("shape") == "mesh" and isinstance(obj.get("file"), str):
+        f = Path(obj["file"])
+        if not f.is_absolute() and folder is not None:
+            out["object"] = {**obj, "file": str((Path(folder) / f).resolve())}
+    return out
+
+
+def relative_mesh_file(tables: Mapping[str, Any], folder: str | Path) -> dict[str, Any]:
+    """``tables`` (a copy) with a mesh ``[object] file`` written relative to ``folder``.
+
+    ``folder`` is that of the problem file about to be written, so the file (and the mesh
+    beside it, moved together) reads back from any working directory. A mesh on another
+    drive (no relative path) stays absolute.
+    """
+    out = dict(tables)
+    obj = out.get("object")
+    if isinstance(obj, Mapping) and obj.get("shape") == "mesh" and isinstance(obj.get("file"), str):
+        f = Path(obj["file"])
+        if f.is_absolute():
+            try:
+                rel = os.path.relpath(f, Path(folder).resolve())
+            except ValueError:
+                return out
+            out["object"] = {**obj, "file": Path(rel).as_posix()}
+    return out
 
 
 def _load_table(loads: Mapping[str, Any] | None) -> tuple[dict[str, Any], dict[str, Any]]:

@@ -112,14 +112,19 @@ class SynthesizedGrasp:
         return np.linalg.inv(self.object_transform) @ self.base_pose.homogeneous
 
     def to_toml(self) -> str:
-        """The grasp's problem file (``grasp solve`` reproduces :attr:`solution`)."""
+        """The grasp's problem file (``grasp solve`` reproduces :attr:`solution`).
+
+        A mesh object's ``file`` is absolute here; :meth:`write` makes it relative.
+        """
         from grasp.synthesis.inputs import dump_toml
 
-        header = (
+        return dump_toml(self.tables, self._header())
+
+    def _header(self) -> str:
+        return (
             f"Synthesised grasp {self.rank} (start {self.start}, {self.start_class}): "
             f"sum of normal forces {self.objective:.6g} N."
         )
-        return dump_toml(self.tables, header)
 
     def to_problem(self) -> GraspProblem:
         """The grasp's :class:`GraspProblem`, built from :meth:`to_toml`'s text."""
@@ -129,9 +134,16 @@ class SynthesizedGrasp:
         return build_problem(parse_problem(tomllib.loads(self.to_toml())))
 
     def write(self, path: str | Path) -> Path:
-        """Write :meth:`to_toml` to ``path``; the path."""
+        """Write :meth:`to_toml` to ``path``; the path.
+
+        A mesh object's ``file`` is written relative to the folder of ``path`` (the file
+        reads back from any working directory, and with the mesh when both are moved).
+        """
+        from grasp.synthesis.inputs import dump_toml, relative_mesh_file
+
         p = Path(path)
-        p.write_text(self.to_toml(), encoding="utf-8")
+        tables = relative_mesh_file(self.tables, p.parent)
+        p.write_text(dump_toml(tables, self._header()), encoding="utf-8")
         return p
 
     def to_dict(self) -> dict[str, Any]:
