@@ -110,15 +110,16 @@ class SelfDistances:
 
 
 def contact_geometry(
-    obj: GraspObject, centres: FloatArray, axes: FloatArray
+    obj: GraspObject, centres: FloatArray, axes: FloatArray, normals: FloatArray | None = None
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Contact points (..., 3), frames (..., 3, 3) and outward normals of hemisphere tips.
 
     As :func:`grasp.hands.kinematics.tip_contact`: the point closest to the centre, ``z`` the
     inward normal, ``y`` the tip axis projected on the tangent plane, ``x = y × z``.
+    ``normals``: ``obj.normal_at(centres)`` when the caller has it already.
     """
     p = obj.closest_point(centres)
-    n_out = obj.normal_at(centres)
+    n_out = obj.normal_at(centres) if normals is None else normals
     z = -n_out
     y = axes - np.sum(axes * z, axis=-1, keepdims=True) * z
     y = y / np.linalg.norm(y, axis=-1, keepdims=True)
@@ -221,11 +222,17 @@ class HandOnObject:
             Sa = -pin.skew(A[i])
             da[i, :, 3:6] = Sa
             da[i, :, 6:] = Sa @ Jw
-        P, R, N = contact_geometry(self.obj, C, A)
+        # one normal query for c and its central-difference neighbours c ± h e_j (the
+        # object's queries are elementwise: the same values as separate calls, fewer calls)
+        E = np.eye(3) * FD_STEP
+        normals = self.obj.normal_at(
+            np.concatenate([C[:, None, :], C[:, None, :] + E[None], C[:, None, :] - E[None]], 1)
+        )  # (k, 7, 3)
+        P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, 0])
         gaps = np.atleast_1d(self.obj.signed_distance(C)) - self.radii
         gap_jac = np.einsum("ka,kan->kn", N, dc)
         # pads: z · pole with z = -n(c); dz/dc by central differences of the normal
-        Dn = self._normal_derivative(C)
+        Dn = np.transpose((normals[:, 1:4] - normals[:, 4:7]) / (2 * FD_STEP), (0, 2, 1))
         pads = np.einsum("ka,ka->k", -N, POLE)
         dpole = np.zeros((k, 3, n))
         for i in range(k):
@@ -261,14 +268,6 @@ class HandOnObject:
             clear_jac,
             n_obj,
         )
-
-    def _normal_derivative(self, C: FloatArray) -> FloatArray:
-        """(k, 3, 3) ``∂n_out/∂c`` by central differences."""
-        h = FD_STEP
-        E = np.eye(3) * h
-        plus = self.obj.normal_at(C[:, None, :] + E[None])  # (k, 3 dirs, 3)
-        minus = self.obj.normal_at(C[:, None, :] - E[None])
-        return np.transpose((plus - minus) / (2 * h), (0, 2, 1))
 
     def _clearances(self, T: pin.SE3, pos: FloatArray, n: int):
         """Link-object then self distances [m] and their gradients in ``x``."""
@@ -313,14 +312,18 @@ def objective_gradient(
     Cp = ev.centres[:, None, :] + E[None]
     Cm = ev.centres[:, None, :] - E[None]
     Ab = np.broadcast_to(ev.axes[:, None, :], Cp.shape)
-    Pp, Rp, _ = contact_geometry(hob.obj, Cp, Ab)
-    Pm, Rm, _ = contact_geometry(hob.obj, Cm, Ab)
+    Cb = np.broadcast_to(ev.centres[:, None, :], Cp.shape)
+    # the four perturbed sets in one call (elementwise queries: the values of four calls)
+    P4, R4, _ = contact_geometry(
+        hob.obj,
+        np.stack([Cp, Cm, Cb, Cb]),
+        np.stack([Ab, Ab, ev.axes[:, None, :] + E[None], ev.axes[:, None, :] - E[None]]),
+    )
+    Pp, Pm = P4[0], P4[1]
+    Rp, Rm, Rap, Ram = R4[0], R4[1], R4[2], R4[3]
     s_c = (
         np.einsum("ka,kja->kj", d_points, Pp - Pm) + np.einsum("kab,kjab->kj", d_frames, Rp - Rm)
     ) / (2 * h)
-    Cb = np.broadcast_to(ev.centres[:, None, :], Cp.shape)
-    _, Rap, _ = contact_geometry(hob.obj, Cb, ev.axes[:, None, :] + E[None])
-    _, Ram, _ = contact_geometry(hob.obj, Cb, ev.axes[:, None, :] - E[None])
     s_a = np.einsum("kab,kjab->kj", d_frames, Rap - Ram) / (2 * h)
     return np.einsum("kj,kjn->n", s_c, ev.dc) + np.einsum("kj,kjn->n", s_a, ev.da)
 
