@@ -38,6 +38,10 @@ FD_STEP = 1e-6
 #: Clearances (link-object, self) under this [m] get Jacobian rows (others: zero rows,
 #: unused: the search acts on clearances under 1 mm).
 SELF_ROWS_BELOW = 5e-3
+#: Link shapes whose bounding sphere is at least this far [m] from the object are not passed
+#: to coal; their distance is that lower bound (above every clearance threshold the search
+#: tests, 5 mm at most).
+FAR_BOUND = 1e-2
 
 
 class SelfDistances:
@@ -191,6 +195,14 @@ class HandOnObject:
         self.collision = CollisionChecker(hand, obj, pin.SE3.Identity(), fingers)
         self.self_collision = SelfDistances(hand)
         self.joint_of_shape = [s.joint_id for s in self.collision.shapes]
+        # bounding spheres of the link shapes (their frames) for the far-shape shortcut;
+        # not for a mesh, whose coal pieces (hulls of parts) reach outside its surface
+        self.far_shortcut = obj.shape != "mesh"
+        shapes = self.collision.shapes
+        for sh in shapes:
+            sh.geometry.computeLocalAABB()
+        self.shape_centres = np.array([sh.geometry.aabb_center for sh in shapes])
+        self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
 
     def evaluate(self, position, rpy, q) -> StartEval:
         """Forward kinematics, contacts, constraints and derivatives at ``(position, rpy, q)``."""
@@ -269,12 +281,42 @@ class HandOnObject:
             n_obj,
         )
 
+    def _witnesses(self, T: pin.SE3) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`CollisionChecker.witnesses`, without coal for shapes known to be far.
+
+        A shape whose bounding sphere is at least :data:`FAR_BOUND` from the object (the
+        object's exact signed distance at the sphere's centre minus its radius, a lower
+        bound of the shape's distance) gets that bound as its distance, and no witness:
+        every test of the search on a clearance is below :data:`FAR_BOUND` and far shapes'
+        rows are zero, so the search takes the same steps as with coal's distances.
+        """
+        cc = self.collision
+        cc.base_pose = T
+        shapes = cc.shapes
+        m = len(shapes)
+        d = np.full(m, np.inf)
+        pw, nw = np.zeros((m, 3)), np.zeros((m, 3))
+        near = np.ones(m, dtype=bool)
+        if self.far_shortcut and m:
+            data = self.hand.data
+            centres = np.array(
+                [
+                    (T * data.oMi[sh.joint_id] * sh.placement).act(c)
+                    for sh, c in zip(shapes, self.shape_centres, strict=True)
+                ]
+            )
+            bound = np.atleast_1d(self.obj.signed_distance(centres)) - self.shape_radii
+            near = bound < FAR_BOUND
+            d[~near] = bound[~near]
+        for j in np.flatnonzero(near):
+            d[j], pw[j], nw[j], _ = cc._distance(shapes[j])
+        return d, pw, nw
+
     def _clearances(self, T: pin.SE3, pos: FloatArray, n: int):
         """Link-object then self distances [m] and their gradients in ``x``."""
         h = self.hand
         model, data = h.model, h.data
-        self.collision.base_pose = T
-        d, pw, nw = self.collision.witnesses()
+        d, pw, nw = self._witnesses(T)
         rows = np.zeros((d.size, n))
         Rb = T.rotation
         cache: dict[int, FloatArray] = {}
