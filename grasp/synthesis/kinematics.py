@@ -21,6 +21,7 @@ from Pinocchio's joint Jacobians:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import coal
 import numpy as np
@@ -92,18 +93,19 @@ class SelfDistances:
             J = jac[joint]
             return J[:3] - pin.skew(p - data.oMi[joint].translation) @ J[3:]
 
+        tfs: dict[int, Any] = {}  # each shape's coal transform, once per call
+
+        def transform(i: int) -> Any:
+            if i not in tfs:
+                tfs[i] = coal.Transform3s(poses[i].rotation, poses[i].translation)
+            return tfs[i]
+
         for k in np.flatnonzero(ds <= SELF_BROAD_PHASE):
             i, j = int(self.first[k]), int(self.second[k])
             a, b = shapes[i], shapes[j]
-            Ma, Mb = poses[i], poses[j]
             result = coal.DistanceResult()
             d = coal.distance(
-                a.geometry,
-                coal.Transform3s(Ma.rotation, Ma.translation),
-                b.geometry,
-                coal.Transform3s(Mb.rotation, Mb.translation),
-                self.request,
-                result,
+                a.geometry, transform(i), b.geometry, transform(j), self.request, result
             )
             ds[k] = float(d)
             if d < SELF_ROWS_BELOW:
