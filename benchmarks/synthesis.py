@@ -2,6 +2,7 @@
 
     python benchmarks/synthesis.py [--json FILE] [--starts 8] [--n 8] [--quick]
                                    [--hands allegro3,allegro4,gripper] [--skip-hard]
+    python benchmarks/synthesis.py --speed-against REV [--rounds 4] [--quick] [--json FILE]
 
 Benchmark object set (RTV 1701 hemispheres, μ = 0.8, 100 g objects): a 70 mm ball, a
 60 mm × 100 mm cylinder (axis z) and a 50 mm cube; hands (:data:`HANDS`): the Allegro right
@@ -21,6 +22,9 @@ Per case, in this process and on the same tables:
 - ``hard``: the same search with point contacts (hard fingers: no torsion, no patch), its
   grasps then solved with the soft model: the best of them (``hard_then_soft``) beside the
   soft search's best (``soft_vs_hard`` = soft best / hard-chosen best, both soft-solved).
+
+``--speed-against REV`` (:func:`speed`) times only the search, this tree against revision
+REV, each case in fresh processes alternating between the two versions.
 
 Timings are wall-clock on a shared machine; nothing is asserted.
 """
@@ -189,6 +193,94 @@ def _line(r) -> str:
     )
 
 
+_SPEED_RUN = """
+import json, sys, time
+job = json.loads(sys.stdin.read())
+# this version's grasp, not the one an editable install's import hook would give
+sys.meta_path = [f for f in sys.meta_path if "editable" not in repr(f)]
+sys.path.insert(0, job["tree"])
+import grasp
+assert grasp.__file__.startswith(job["tree"]), grasp.__file__
+from grasp.synthesis import synthesize_tables
+synthesize_tables(job["tables"], n_grasps=1, starts=1, max_iter=2)  # warm-up: models, JIT
+t0 = time.perf_counter()
+gs = synthesize_tables(job["tables"], n_grasps=job["n"], starts=job["starts"])
+dt = time.perf_counter() - t0
+print(json.dumps({"s": dt, "objectives": [g.objective for g in gs],
+                  "q": [g.q.tolist() for g in gs]}))
+"""
+
+
+def _run_version(tree: Path, tables: dict, starts: int, n: int) -> dict:
+    """One synthesis in a fresh process importing ``grasp`` from ``tree``."""
+    import os
+    import subprocess
+
+    env = dict(os.environ, MPLBACKEND="Agg")
+    job = json.dumps({"tables": tables, "starts": starts, "n": n, "tree": str(tree)})
+    out = subprocess.run(
+        [sys.executable, "-c", _SPEED_RUN], input=job, env=env, text=True,
+        capture_output=True, check=True,
+    )  # fmt: skip
+    return json.loads(out.stdout.splitlines()[-1])
+
+
+def speed(rev: str, cases=("sphere", "cylinder", "box"), hand="allegro3", starts=8, n=8,
+          rounds=4, log=print) -> list[dict]:  # fmt: skip
+    """Grasps/s of this tree's synthesis against revision ``rev``'s, side by side.
+
+    ``rev``'s ``grasp`` package is exported (``git archive``) to a temporary folder; each
+    case (the weight load of :func:`run_case`) runs in a fresh process per version,
+    alternating the order every round (A B, B A, ...) so both see the same machine; a
+    version's time is its fastest round. ``same`` says whether the two versions returned
+    the same grasps (objectives and joints bit for bit).
+    """
+    import io
+    import subprocess
+    import tarfile
+    import tempfile
+
+    root = Path(__file__).resolve().parent.parent
+    with tempfile.TemporaryDirectory(prefix="grasp-synth-speed-") as tmp:
+        archive = subprocess.run(
+            ["git", "-C", str(root), "archive", "--format=tar", rev, "grasp", "hands", "problems"],
+            check=True, capture_output=True,
+        ).stdout  # fmt: skip
+        with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+            tar.extractall(tmp, filter="data")
+        trees = {"before": Path(tmp), "after": root}
+        rows = []
+        for obj_name in cases:
+            tables = _tables(hand, OBJECTS[obj_name])
+            runs: dict[str, list[dict]] = {"before": [], "after": []}
+            for r in range(rounds):
+                order = ("before", "after") if r % 2 == 0 else ("after", "before")
+                for label in order:
+                    runs[label].append(_run_version(trees[label], tables, starts, n))
+            best = {k: min(v, key=lambda x: x["s"]) for k, v in runs.items()}
+            b, a = best["before"], best["after"]
+            row = {
+                "object": obj_name,
+                "hand": hand,
+                "starts": starts,
+                "rev": rev,
+                "grasps": len(a["objectives"]),
+                "before_s": b["s"],
+                "after_s": a["s"],
+                "before_grasps_per_s": len(b["objectives"]) / b["s"],
+                "after_grasps_per_s": len(a["objectives"]) / a["s"],
+                "speedup": b["s"] / a["s"],
+                "same": b["objectives"] == a["objectives"] and b["q"] == a["q"],
+            }
+            rows.append(row)
+            log(
+                f"{obj_name:8s} {hand}: {row['before_grasps_per_s']:.3g} -> "
+                f"{row['after_grasps_per_s']:.3g} grasps/s (x{row['speedup']:.2f}), "
+                f"same grasps: {row['same']}"
+            )
+    return rows
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, default=None, help="write the records to this file")
@@ -197,8 +289,20 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="the sphere only")
     ap.add_argument("--hands", default=",".join(HANDS), help="comma-separated hand cases")
     ap.add_argument("--skip-hard", action="store_true", help="leave out the point-contact search")
+    ap.add_argument(
+        "--speed-against",
+        metavar="REV",
+        default=None,
+        help="only time this tree's synthesis against git revision REV's, side by side",
+    )
+    ap.add_argument("--rounds", type=int, default=4, help="--speed-against: rounds (default 4)")
     args = ap.parse_args(argv)
     objects = ("sphere",) if args.quick else tuple(OBJECTS)
+    if args.speed_against:
+        rows = speed(args.speed_against, objects, starts=args.starts, n=args.n, rounds=args.rounds)
+        if args.json:
+            args.json.write_text(json.dumps({"speed": rows}, indent=2) + "\n")
+        return 0
     hands = tuple(h for h in args.hands.split(",") if h)
     rows = bench_j(args.starts, args.n, objects, hands, not args.skip_hard)
     total = summary(rows)
