@@ -28,7 +28,7 @@ Every key is validated; an error names the file and the dotted key (``design.rad
     max_footprint = 4.0e-4         # m², π R² or 2 R L
 
     [[tasks]]                      # a problem file (explicit contacts or a hand) ...
-    problem = "../pinch-torsion-power-law.toml"
+    problem = "../pinch-torsion-power-law.toml"   # or a bundled name: "allegro-sphere"
     [[tasks]]                      # ... or inline, in the problem-file format
     name = "tripod"
     object = {shape = "cylinder", radius = 0.03, height = 0.1, mass = 0.2}
@@ -337,6 +337,37 @@ def _rekey(exn: ProblemFileError, where: str) -> ProblemFileError:
     return ProblemFileError(exn.reason, key=key)
 
 
+def _task_problem(ref: str, base: Path | None) -> Path:
+    """A task's ``problem``: a file (relative to the study's folder), else a bundled problem.
+
+    A name that is no file but a bundled problem (``"allegro-sphere"``, ``grasp solve
+    --list``) is that problem, as for ``grasp solve``; otherwise the path as written, so
+    that reading it names the missing file.
+    """
+    path = Path(ref) if base is None or Path(ref).is_absolute() else base / ref
+    if path.exists() or Path(ref).is_absolute() or len(Path(ref).parts) != 1:
+        return path
+    from grasp.resources import problem_files
+
+    bundled = problem_files().get(ref.removesuffix(".toml"))
+    return bundled if bundled is not None else path
+
+
+def _mesh_path_absolute(data: Any, folder: Path | None) -> Any:
+    """The tables with a mesh object's relative ``file`` made absolute (from ``folder``).
+
+    A hand task keeps its tables and parses them again later, in a design's solve, without
+    the file they came from: the mesh must be found from there too.
+    """
+    obj = data.get("object") if isinstance(data, Mapping) else None
+    if not isinstance(obj, Mapping) or obj.get("shape") != "mesh" or folder is None:
+        return data
+    file = obj.get("file")
+    if not isinstance(file, str) or Path(file).is_absolute():
+        return data
+    return {**data, "object": {**obj, "file": str((folder / file).resolve())}}
+
+
 def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
     if not isinstance(items, list) or not items:
         raise _fail("expected one or more [[tasks]] tables", "tasks")
@@ -354,18 +385,20 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
             ref = table["problem"]
             if not isinstance(ref, str):
                 raise _fail(f"expected a file path, got {ref!r}", f"{where}.problem")
-            path = Path(ref) if base is None or Path(ref).is_absolute() else base / ref
+            path = _task_problem(ref, base)
             try:  # one read gives both the raw tables (for hand tasks) and the spec
                 data, spec = _tomlfile.read(
                     path, lambda d, p: (d, parse_problem(d, p, fingertip_required=False))
                 )
             except ProblemFileError as exn:
                 raise _fail(str(exn), f"{where}.problem") from exn
+            data = _mesh_path_absolute(data, path.parent)
         else:
             if name is None:
                 raise _fail("an inline task needs a name", f"{where}.name")
             data = {k: table[k] for k in ("object", "load", "contacts", "hand") if k in table}
             data["problem"] = {"name": name}
+            data = _mesh_path_absolute(data, base)
             try:
                 spec = parse_problem(data, fingertip_required=False)
             except ProblemFileError as exn:

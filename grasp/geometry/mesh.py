@@ -29,8 +29,9 @@ Queries (docs/objects.md, "Meshes"), in the object frame, vectorised over points
   (Möller–Trumbore); a ray that meets no triangle (the origin outside a non-convex solid,
   aimed past it) falls back on the closest point to ``origin + r_bound d̂``.
 - **support**: ``max_v v·d̂`` over the vertices (exact: the hull's vertices are mesh vertices).
-- **curvature**: principal curvatures at the closest point, estimated per face from its
-  corner normals (:meth:`MeshObject.principal_curvatures`).
+- **curvature**: the shape operator and principal curvatures at the closest point,
+  estimated per face from its corner normals (:meth:`MeshObject.curvature_tensor`,
+  :meth:`MeshObject.principal_curvatures`).
 """
 
 from __future__ import annotations
@@ -64,6 +65,9 @@ SIZE_RANGE = (1e-3, 1.0)
 UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
 #: Barycentric coordinates below this count as zero (the point is on an edge or vertex).
 _ON_EDGE = 1e-9
+#: Queries of at most this many points take the Python-float path
+#: (:meth:`_MeshQuery._closest_scalar`).
+SCALAR_POINTS = 8
 
 
 def _closest_on_triangles(
@@ -114,6 +118,47 @@ def _closest_on_triangles(
     bary = np.stack([u, v, w], axis=-1)
     point = bary[..., :1] * a + bary[..., 1:2] * b + bary[..., 2:] * c
     return point, bary
+
+
+def _dot(x: list, y: list) -> float:
+    return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+
+
+def _closest_on_triangle(p: list, a: list, b: list, c: list) -> list:
+    """Barycentrics of the point of triangle ``abc`` closest to ``p`` (Python floats).
+
+    :func:`_closest_on_triangles` for one point, in Ericson's order (vertex A, B, edge AB,
+    vertex C, edge AC, edge BC, face), which gives the same region where tests overlap.
+    """
+    ab = [b[k] - a[k] for k in range(3)]
+    ac = [c[k] - a[k] for k in range(3)]
+    ap = [p[k] - a[k] for k in range(3)]
+    d1, d2 = _dot(ab, ap), _dot(ac, ap)
+    if d1 <= 0 and d2 <= 0:
+        return [1.0, 0.0, 0.0]
+    bp = [p[k] - b[k] for k in range(3)]
+    d3, d4 = _dot(ab, bp), _dot(ac, bp)
+    if d3 >= 0 and d4 <= d3:
+        return [0.0, 1.0, 0.0]
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0 and d1 >= 0 and d3 <= 0:
+        v = d1 / (d1 - d3)
+        return [1.0 - v, v, 0.0]
+    cp = [p[k] - c[k] for k in range(3)]
+    d5, d6 = _dot(ab, cp), _dot(ac, cp)
+    if d6 >= 0 and d5 <= d6:
+        return [0.0, 0.0, 1.0]
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0 and d2 >= 0 and d6 <= 0:
+        w = d2 / (d2 - d6)
+        return [1.0 - w, 0.0, w]
+    va = d3 * d6 - d5 * d4
+    if va <= 0 and d4 - d3 >= 0 and d5 - d6 >= 0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return [0.0, 1.0 - w, w]
+    denom = va + vb + vc
+    v, w = vb / denom, vc / denom
+    return [1.0 - v - w, v, w]
 
 
 def _mass_integrals(v: FloatArray, f: FloatArray) -> tuple[float, FloatArray, FloatArray]:
@@ -246,6 +291,12 @@ class MeshObject(GraspObject):
         object.__setattr__(self, "volume", volume)
         self._init_pose()
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the query structures (coal's tree cannot be pickled; rebuilt)."""
+        state = dict(self.__dict__)
+        state.pop("_query", None)
+        return state
+
     # ------------------------------------------------------------------ loading
     @classmethod
     def from_file(
@@ -264,11 +315,11 @@ class MeshObject(GraspObject):
 
         Args:
             path: The mesh file.
-            mass: Mass [kg]; give this or ``density``, not both.
+            mass: Mass [kg], ≥ 0 (as the primitives'); give this or ``density``, not both.
             density: Density [kg/m³]; the mass is ``density × volume``.
             scale: Factor on the coordinates after the unit (default 1).
             units: Length unit of the file's coordinates, one of :data:`UNITS`.
-            repair: Fix what can be fixed, with a :class:`grasp.errors.MeshWarning` for each
+            repair: Fix what can be fixed, with a ``grasp.errors.MeshWarning`` for each
                 change: merge vertices, drop degenerate and duplicate faces, make the winding
                 consistent and outward, fill holes; if it is still open, use its convex hull.
             position: Centre of mass in the world [m].
@@ -298,7 +349,7 @@ class MeshObject(GraspObject):
         if repair:
             v, f = _repair(v, f, path)
         obj = cls(v, f, 0.0, tuple(position), tuple(rpy), source=str(path))
-        m = check.positive("mass", mass, "kg") if mass is not None else None
+        m = check.nonnegative("mass", mass, "kg") if mass is not None else None
         if m is None:
             m = check.positive("density", density, "kg/m³") * obj.volume
         object.__setattr__(obj, "mass", float(m))
@@ -340,7 +391,7 @@ class MeshObject(GraspObject):
         the pieces are read from ``<file>.pieces.npz`` next to the mesh file when it matches
         the file's bytes, or computed with CoACD (``grasp[sim]``; seconds to a minute) and
         written there; without CoACD the convex hull stands in, with a
-        :class:`grasp.errors.MeshWarning` (it fills cavities: links cannot enter a mug's
+        ``grasp.errors.MeshWarning`` (it fills cavities: links cannot enter a mug's
         opening or handle). Each piece is a hull of part of the surface, so the union
         contains the solid (conservative for collisions).
         """
@@ -409,6 +460,10 @@ class MeshObject(GraspObject):
         """
         q = self._query.closest(self.to_object(p_world))
         return self._query.curvatures[q["face"]]
+
+    def _curvature_local(self, p: FloatArray) -> FloatArray:
+        """The shape operator of the face the closest point lies on (constant per face)."""
+        return self._query.shape_operators[self._query.closest(p)["face"]]
 
 
 class _MeshQuery:
@@ -497,6 +552,8 @@ class _MeshQuery:
         shape = p.shape[:-1]
         pts = p.reshape(-1, 3)
         face = self._bvh_faces(pts)
+        if len(pts) <= SCALAR_POINTS:
+            return self._closest_scalar(pts, face, shape)
         tri = self.tri[face]
         point, bc = _closest_on_triangles(pts, tri[:, 0], tri[:, 1], tri[:, 2])
         best = np.linalg.norm(point - pts, axis=1)
@@ -506,6 +563,58 @@ class _MeshQuery:
             "point": point.reshape(shape + (3,)),
             "face": face.reshape(shape),
             "bary": bc.reshape(shape + (3,)),
+            "smooth": smooth.reshape(shape + (3,)),
+            "normal": normal.reshape(shape + (3,)),
+        }
+
+    def _closest_scalar(self, pts: FloatArray, face: FloatArray, shape: tuple) -> dict:
+        """:meth:`_closest` for a few points, in Python floats.
+
+        numpy's per-call cost is most of a one-point query (150-250 us of CPU against
+        20-40 us here, loaded 2-core box); the formulas are those of the batch path.
+        """
+        n = len(pts)
+        sd = np.empty(n)
+        point = np.empty((n, 3))
+        bary = np.empty((n, 3))
+        smooth = np.empty((n, 3))
+        normal = np.empty((n, 3))
+        tol = 1e-12 * max(self.size, 1.0)
+        for i in range(n):
+            f = int(face[i])
+            p = pts[i].tolist()
+            a, b, c = self.tri[f].tolist()
+            bc = _closest_on_triangle(p, a, b, c)
+            q = [bc[0] * a[k] + bc[1] * b[k] + bc[2] * c[k] for k in range(3)]
+            zero = [x < _ON_EDGE for x in bc]
+            n_zero = sum(zero)
+            if n_zero == 0:
+                pn, sharp = self.face_n[f].tolist(), False
+            elif n_zero == 1:
+                kk = zero.index(True)
+                pn, sharp = self.edge_pn[f, kk].tolist(), bool(self.sharp_edge[f, kk])
+            else:
+                vk = int(self.f[f, bc.index(max(bc))])
+                pn, sharp = self.vertex_pn[vk].tolist(), bool(self.sharp_vertex[vk])
+            diff = [p[k] - q[k] for k in range(3)]
+            dist = math.sqrt(diff[0] ** 2 + diff[1] ** 2 + diff[2] ** 2)
+            side = diff[0] * pn[0] + diff[1] * pn[1] + diff[2] * pn[2]
+            d = -dist if side < 0.0 else dist
+            d = 0.0 if dist <= tol else d
+            cn = self.corner_n[f].tolist()
+            sm = [bc[0] * cn[0][k] + bc[1] * cn[1][k] + bc[2] * cn[2][k] for k in range(3)]
+            norm = math.sqrt(sm[0] ** 2 + sm[1] ** 2 + sm[2] ** 2)
+            sm = [x / norm for x in sm]
+            if sharp and d > tol:
+                nn = [x / dist for x in diff]
+            else:
+                nn = sm
+            sd[i], point[i], bary[i], smooth[i], normal[i] = d, q, bc, sm, nn
+        return {
+            "sd": sd.reshape(shape),
+            "point": point.reshape(shape + (3,)),
+            "face": np.asarray(face).reshape(shape),
+            "bary": bary.reshape(shape + (3,)),
             "smooth": smooth.reshape(shape + (3,)),
             "normal": normal.reshape(shape + (3,)),
         }
@@ -605,7 +714,12 @@ class _MeshQuery:
     @cached_property
     def curvatures(self) -> FloatArray:
         """Per-face principal curvatures ``(κ1, κ2)`` [1/m] (:func:`_face_curvatures`)."""
-        return _face_curvatures(self)
+        return _face_curvatures(self)[0]
+
+    @cached_property
+    def shape_operators(self) -> FloatArray:
+        """Per-face shape operators ``(F, 3, 3)`` [1/m], object frame (:func:`_face_curvatures`)."""
+        return _face_curvatures(self)[1]
 
 
 def _is_convex(v: FloatArray, volume: float) -> bool:
@@ -615,14 +729,17 @@ def _is_convex(v: FloatArray, volume: float) -> bool:
     return bool(ConvexHull(v).volume <= volume * (1.0 + 1e-6))
 
 
-def _face_curvatures(q: _MeshQuery) -> FloatArray:
-    """Principal curvatures ``(κ1, κ2)`` [1/m] of each face from its corner normals.
+def _face_curvatures(q: _MeshQuery) -> tuple[FloatArray, FloatArray]:
+    """Principal curvatures ``(κ1, κ2)`` and shape operators [1/m] of each face.
+
+    From the face's corner normals.
 
     Rusinkiewicz's per-face estimate (2004): in the face's tangent basis the shape operator
     ``S`` (2×2, symmetric) is the least-squares fit of ``S e = Δn`` over the three edges
     ``e`` and the differences ``Δn`` of the corner normals at their ends. The corner
     normals do not mix across a sharp edge, so a box's faces and a cylinder's caps read 0,
-    and a cylinder's side ``(1/r, 0)``. Eigenvalues ``κ1 ≥ κ2``, > 0 where convex.
+    and a cylinder's side ``(1/r, 0)``. Eigenvalues ``κ1 ≥ κ2``, > 0 where convex; the
+    operator in 3D is ``T S Tᵀ`` with ``T = [t1 t2]`` the face's tangent basis.
     """
     tri, n, cn = q.tri, q.face_n, q.corner_n
     t1 = tri[:, 1] - tri[:, 0]
@@ -643,7 +760,12 @@ def _face_curvatures(q: _MeshQuery) -> FloatArray:
     a, b, c = sol[:, 0], sol[:, 1], sol[:, 2]
     mean = 0.5 * (a + c)
     rad = np.sqrt(0.25 * (a - c) ** 2 + b * b)
-    return np.stack([mean + rad, mean - rad], axis=1)
+    s3 = (
+        a[:, None, None] * t1[:, :, None] * t1[:, None, :]
+        + b[:, None, None] * (t1[:, :, None] * t2[:, None, :] + t2[:, :, None] * t1[:, None, :])
+        + c[:, None, None] * t2[:, :, None] * t2[:, None, :]
+    )
+    return np.stack([mean + rad, mean - rad], axis=1), s3
 
 
 def _pieces_path(path: Path) -> Path:

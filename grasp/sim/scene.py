@@ -25,6 +25,7 @@ import numpy as np
 
 from grasp import _validation as check
 from grasp.errors import ValidationError
+from grasp.sim.mesh_assets import object_geom_names
 
 #: Fingertip radius [m] used for a point contact that has no fingertip.
 POINT_TIP_RADIUS = 5e-3
@@ -121,10 +122,10 @@ def _quat(R: np.ndarray) -> np.ndarray:
 
 def object_geom(obj: Any, name: str = "object") -> str:
     """The ``<geom>`` of a grasp object in its own frame (box, sphere or cylinder along z)."""
-    if obj.shape == "mesh":  # its asset: grasp.sim.mesh_assets (MuJoCo collides its hull)
+    if obj.shape == "mesh":  # one geom per convex piece: grasp.sim.mesh_assets
         from grasp.sim.mesh_assets import mesh_geom
 
-        return mesh_geom(name)
+        return mesh_geom(obj, name)
     if obj.shape == "box":
         return f'<geom name="{name}" type="box" size="{_v(np.asarray(obj.size) / 2)}"/>'
     if obj.shape == "sphere":
@@ -144,8 +145,13 @@ def torsion_coefficient(contact: Any, normal_force: float) -> float | None:
     return float(contact.friction * model.torsion_arm(max(normal_force, 1e-12)))
 
 
-def contact_pair(contact: Any, normal_force: float, geom: str, options: SimOptions) -> str:
-    """The ``<pair>`` of a fingertip geom with the object (module docstring).
+def contact_pair(
+    contact: Any, normal_force: float, geom: str, options: SimOptions, body: str = "object"
+) -> str:
+    """The ``<pair>`` of a fingertip geom with the object's geom ``body`` (module docstring).
+
+    A mesh object has one geom per convex piece (``grasp.sim.mesh_assets.object_geom_names``): a tip gets a
+    pair with each.
 
     A soft tip gets ``condim`` 4 with its torsion coefficient ``μ e(f_z)``, or 6 with also
     the rolling length ``a(f_z)`` (the centre of pressure can move across the patch); a
@@ -162,7 +168,7 @@ def contact_pair(contact: Any, normal_force: float, geom: str, options: SimOptio
     else:
         friction, condim = f"{mu:.10g} {mu:.10g} {mt:.10g} 0 0", 4
     return (
-        f'<pair geom1="object" geom2="{geom}" condim="{condim}" friction="{friction}" '
+        f'<pair geom1="{body}" geom2="{geom}" condim="{condim}" friction="{friction}" '
         f'solref="{_v(options.solref)}"/>'
     )
 
@@ -266,7 +272,10 @@ def build_scene(
             f"{_pinch_geoms(i, c, R, options)}</body>"
         )
         for g in _pinch_geom_names(i, c, options):
-            pairs.append(contact_pair(c, float(W[i, 2]), g, options))
+            pairs.extend(
+                contact_pair(c, float(W[i, 2]), g, options, piece)
+                for piece in object_geom_names(obj)
+            )
         motors.append(f'<motor name="push{i}" joint="slide{i}" gear="1"/>')
     return mjcf(
         problem, options, _object_body(obj, problem, options) + "".join(bodies), pairs, motors
