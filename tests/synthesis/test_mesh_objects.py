@@ -1,5 +1,8 @@
 """grasp.synthesize on mesh objects: the search, the written problem files, the round trip.
 
+The last test searches the bundled stone (problems/meshes/stone.obj) with the Allegro hand
+and checks its grasps with the library's independent checks.
+
 The mesh is a 50 mm cube written by trimesh in millimetres (read with ``scale = 0.001``),
 so the search on it can be compared with the primitive :class:`~grasp.geometry.Box` of the
 same size: the two give the same surface queries (flat faces, sharp edges), so the same
@@ -9,6 +12,7 @@ squeezes along z through the centre, Σ f_z = 2 F.
 """
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,7 +23,9 @@ from grasp.cli import main
 from grasp.errors import ValidationError
 from grasp.geometry import Box
 from grasp.geometry.mesh import MeshObject
-from grasp.grasping.problem_file import read_problem_file
+from grasp.grasping.build import mounted_hand
+from grasp.grasping.problem_file import parse_problem, read_problem_file
+from grasp.hands.collision import link_clearances, self_clearances
 from grasp.synthesis import inputs
 
 trimesh = pytest.importorskip("trimesh")  # the mesh extra; installed in CI (test extra)
@@ -157,3 +163,30 @@ def test_a_mesh_without_a_file_is_a_named_error_and_a_file_mesh_reads_back(cube_
     assert isinstance(back, MeshObject) and back.mass == mesh.mass
     np.testing.assert_allclose(back.vertices, mesh.vertices, rtol=0, atol=0)
     np.testing.assert_allclose(back.origin_world, mesh.origin_world, rtol=0, atol=0)
+
+
+def test_allegro_grasps_of_the_bundled_stone_pass_the_independent_checks(tmp_path, capsys):
+    stone_file = Path(__file__).resolve().parents[2] / "problems" / "meshes" / "stone.obj"
+    stone = MeshObject.from_file(stone_file, density=2600.0)
+    tip = dict(TIP, radius=0.012)
+    loads = {"gravity": [0.0, 0.0, -9.81], "wrench": [0.0, 0.0, 0.0, 0.0, 0.0, 0.005]}
+    gs = grasp.synthesize(
+        "allegro_right", stone, ("thumb", "index", "middle"), loads, fingertip=tip,
+        n_grasps=2, starts=4, max_iter=30,
+    )  # fmt: skip
+    assert gs.found, gs.reasons
+    for g in gs:
+        spec = parse_problem(tomllib.loads(g.to_toml()))
+        hand = mounted_hand(spec)
+        # the library's own checks, on the mesh's collision pieces: links off the stone,
+        # no self contact, joints within limits, the tips on the surface
+        links = link_clearances(hand, g.q, stone, g.base_pose, fingers=g.fingers)
+        assert min(links.values()) >= -1e-6
+        assert min(self_clearances(hand, g.q).values()) >= -1e-6
+        assert hand.within_limits(g.q, tol=0.0)
+        np.testing.assert_allclose(stone.signed_distance(g.points), 0.0, atol=1e-6)
+        path = g.write(tmp_path / f"stone-{g.rank}.toml")
+        assert main(["solve", str(path), "--json"]) == 0
+        d = json.loads(capsys.readouterr().out)
+        assert d["status"] == "optimal"
+        assert d["objective"] == pytest.approx(g.objective, rel=1e-9)
