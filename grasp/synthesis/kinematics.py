@@ -21,6 +21,7 @@ from Pinocchio's joint Jacobians:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import coal
 import numpy as np
@@ -38,6 +39,10 @@ FD_STEP = 1e-6
 #: Clearances (link-object, self) under this [m] get Jacobian rows (others: zero rows,
 #: unused: the search acts on clearances under 1 mm).
 SELF_ROWS_BELOW = 5e-3
+#: Link shapes whose bounding sphere is at least this far [m] from the object are not passed
+#: to coal; their distance is that lower bound (above every clearance threshold the search
+#: tests, 5 mm at most).
+FAR_BOUND = 1e-2
 
 
 class SelfDistances:
@@ -88,18 +93,19 @@ class SelfDistances:
             J = jac[joint]
             return J[:3] - pin.skew(p - data.oMi[joint].translation) @ J[3:]
 
+        tfs: dict[int, Any] = {}  # each shape's coal transform, once per call
+
+        def transform(i: int) -> Any:
+            if i not in tfs:
+                tfs[i] = coal.Transform3s(poses[i].rotation, poses[i].translation)
+            return tfs[i]
+
         for k in np.flatnonzero(ds <= SELF_BROAD_PHASE):
             i, j = int(self.first[k]), int(self.second[k])
             a, b = shapes[i], shapes[j]
-            Ma, Mb = poses[i], poses[j]
             result = coal.DistanceResult()
             d = coal.distance(
-                a.geometry,
-                coal.Transform3s(Ma.rotation, Ma.translation),
-                b.geometry,
-                coal.Transform3s(Mb.rotation, Mb.translation),
-                self.request,
-                result,
+                a.geometry, transform(i), b.geometry, transform(j), self.request, result
             )
             ds[k] = float(d)
             if d < SELF_ROWS_BELOW:
@@ -110,15 +116,16 @@ class SelfDistances:
 
 
 def contact_geometry(
-    obj: GraspObject, centres: FloatArray, axes: FloatArray
+    obj: GraspObject, centres: FloatArray, axes: FloatArray, normals: FloatArray | None = None
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Contact points (..., 3), frames (..., 3, 3) and outward normals of hemisphere tips.
 
     As :func:`grasp.hands.kinematics.tip_contact`: the point closest to the centre, ``z`` the
     inward normal, ``y`` the tip axis projected on the tangent plane, ``x = y × z``.
+    ``normals``: ``obj.normal_at(centres)`` when the caller has it already.
     """
     p = obj.closest_point(centres)
-    n_out = obj.normal_at(centres)
+    n_out = obj.normal_at(centres) if normals is None else normals
     z = -n_out
     y = axes - np.sum(axes * z, axis=-1, keepdims=True) * z
     y = y / np.linalg.norm(y, axis=-1, keepdims=True)
@@ -190,6 +197,14 @@ class HandOnObject:
         self.collision = CollisionChecker(hand, obj, pin.SE3.Identity(), fingers)
         self.self_collision = SelfDistances(hand)
         self.joint_of_shape = [s.joint_id for s in self.collision.shapes]
+        # bounding spheres of the link shapes (their frames) for the far-shape shortcut;
+        # not for a mesh, whose coal pieces (hulls of parts) reach outside its surface
+        self.far_shortcut = obj.shape != "mesh"
+        shapes = self.collision.shapes
+        for sh in shapes:
+            sh.geometry.computeLocalAABB()
+        self.shape_centres = np.array([sh.geometry.aabb_center for sh in shapes])
+        self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
 
     def evaluate(self, position, rpy, q) -> StartEval:
         """Forward kinematics, contacts, constraints and derivatives at ``(position, rpy, q)``."""
@@ -221,11 +236,17 @@ class HandOnObject:
             Sa = -pin.skew(A[i])
             da[i, :, 3:6] = Sa
             da[i, :, 6:] = Sa @ Jw
-        P, R, N = contact_geometry(self.obj, C, A)
+        # one normal query for c and its central-difference neighbours c ± h e_j (the
+        # object's queries are elementwise: the same values as separate calls, fewer calls)
+        E = np.eye(3) * FD_STEP
+        normals = self.obj.normal_at(
+            np.concatenate([C[:, None, :], C[:, None, :] + E[None], C[:, None, :] - E[None]], 1)
+        )  # (k, 7, 3)
+        P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, 0])
         gaps = np.atleast_1d(self.obj.signed_distance(C)) - self.radii
         gap_jac = np.einsum("ka,kan->kn", N, dc)
         # pads: z · pole with z = -n(c); dz/dc by central differences of the normal
-        Dn = self._normal_derivative(C)
+        Dn = np.transpose((normals[:, 1:4] - normals[:, 4:7]) / (2 * FD_STEP), (0, 2, 1))
         pads = np.einsum("ka,ka->k", -N, POLE)
         dpole = np.zeros((k, 3, n))
         for i in range(k):
@@ -262,20 +283,42 @@ class HandOnObject:
             n_obj,
         )
 
-    def _normal_derivative(self, C: FloatArray) -> FloatArray:
-        """(k, 3, 3) ``∂n_out/∂c`` by central differences."""
-        h = FD_STEP
-        E = np.eye(3) * h
-        plus = self.obj.normal_at(C[:, None, :] + E[None])  # (k, 3 dirs, 3)
-        minus = self.obj.normal_at(C[:, None, :] - E[None])
-        return np.transpose((plus - minus) / (2 * h), (0, 2, 1))
+    def _witnesses(self, T: pin.SE3) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`CollisionChecker.witnesses`, without coal for shapes known to be far.
+
+        A shape whose bounding sphere is at least :data:`FAR_BOUND` from the object (the
+        object's exact signed distance at the sphere's centre minus its radius, a lower
+        bound of the shape's distance) gets that bound as its distance, and no witness:
+        every test of the search on a clearance is below :data:`FAR_BOUND` and far shapes'
+        rows are zero, so the search takes the same steps as with coal's distances.
+        """
+        cc = self.collision
+        cc.base_pose = T
+        shapes = cc.shapes
+        m = len(shapes)
+        d = np.full(m, np.inf)
+        pw, nw = np.zeros((m, 3)), np.zeros((m, 3))
+        near = np.ones(m, dtype=bool)
+        if self.far_shortcut and m:
+            data = self.hand.data
+            centres = np.array(
+                [
+                    (T * data.oMi[sh.joint_id] * sh.placement).act(c)
+                    for sh, c in zip(shapes, self.shape_centres, strict=True)
+                ]
+            )
+            bound = np.atleast_1d(self.obj.signed_distance(centres)) - self.shape_radii
+            near = bound < FAR_BOUND
+            d[~near] = bound[~near]
+        for j in np.flatnonzero(near):
+            d[j], pw[j], nw[j], _ = cc._distance(shapes[j])
+        return d, pw, nw
 
     def _clearances(self, T: pin.SE3, pos: FloatArray, n: int):
         """Link-object then self distances [m] and their gradients in ``x``."""
         h = self.hand
         model, data = h.model, h.data
-        self.collision.base_pose = T
-        d, pw, nw = self.collision.witnesses()
+        d, pw, nw = self._witnesses(T)
         rows = np.zeros((d.size, n))
         Rb = T.rotation
         cache: dict[int, FloatArray] = {}
@@ -313,14 +356,18 @@ def objective_gradient(
     Cp = ev.centres[:, None, :] + E[None]
     Cm = ev.centres[:, None, :] - E[None]
     Ab = np.broadcast_to(ev.axes[:, None, :], Cp.shape)
-    Pp, Rp, _ = contact_geometry(hob.obj, Cp, Ab)
-    Pm, Rm, _ = contact_geometry(hob.obj, Cm, Ab)
+    Cb = np.broadcast_to(ev.centres[:, None, :], Cp.shape)
+    # the four perturbed sets in one call (elementwise queries: the values of four calls)
+    P4, R4, _ = contact_geometry(
+        hob.obj,
+        np.stack([Cp, Cm, Cb, Cb]),
+        np.stack([Ab, Ab, ev.axes[:, None, :] + E[None], ev.axes[:, None, :] - E[None]]),
+    )
+    Pp, Pm = P4[0], P4[1]
+    Rp, Rm, Rap, Ram = R4[0], R4[1], R4[2], R4[3]
     s_c = (
         np.einsum("ka,kja->kj", d_points, Pp - Pm) + np.einsum("kab,kjab->kj", d_frames, Rp - Rm)
     ) / (2 * h)
-    Cb = np.broadcast_to(ev.centres[:, None, :], Cp.shape)
-    _, Rap, _ = contact_geometry(hob.obj, Cb, ev.axes[:, None, :] + E[None])
-    _, Ram, _ = contact_geometry(hob.obj, Cb, ev.axes[:, None, :] - E[None])
     s_a = np.einsum("kab,kjab->kj", d_frames, Rap - Ram) / (2 * h)
     return np.einsum("kj,kjn->n", s_c, ev.dc) + np.einsum("kj,kjn->n", s_a, ev.da)
 
