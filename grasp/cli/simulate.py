@@ -265,7 +265,13 @@ def _print_six_axis(args: argparse.Namespace, record: dict[str, Any]) -> None:
         f"protocol  six-axis: a force of m x 10 m/s^2 along each of +-x, +-y, +-z for "
         f"{m['duration'] - m['settle']:g} s, no gravity",
         f"grip      {g['status']}, one grip for the six trials"
-        + ("" if g.get("scale") is None else f" (mean of the six cases x {g['scale']:.3g})")
+        + (
+            ""
+            if g.get("scale") is None
+            else " (each contact at least its hardest push over the directions that solve)"
+            if g.get("grip") == "floor"
+            else f" (mean of the six cases x {g['scale']:.3g})"
+        )
         + f", scale {record['scale']:g}",
     ]
     for u in g.get("unsolved", []):

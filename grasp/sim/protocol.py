@@ -18,9 +18,12 @@ In each trial the load change is then taken up by the grasp's stiffness (joint i
 and contact compliance), which the solve does not model: the trials are the check.
 
 When the six-case problem has no optimal answer (e.g. one direction needs more torque
-than the joints have), the grip is formed from the directions that do solve, projected so
-that it again balances the extra wrench, and the result lists the others as ``unsolved``
-with the solver's message; all six trials still run.
+than the joints have), the grip is the solve of the extra wrench alone with every contact
+pressing at least its largest normal force over the directions that do solve
+(:func:`_floor_grip`; ``grip["grip"] = "floor"``), or, when that has no answer either,
+the mean of those directions projected so that it again balances the extra wrench
+(``"mean"``); the result lists the other directions as ``unsolved`` with the solver's
+message, and all six trials still run.
 """
 
 from __future__ import annotations
@@ -125,8 +128,10 @@ class ProtocolResult:
         protocol: ``"six-axis"``.
         success_rate: Held trials over all trials (0 to 1).
         trials: Per direction ``{"direction", "held", "translation_mm", "rotation_deg"}``.
-        grip: How the grip was solved: ``status`` (of the six-case solve), ``scale``
-            (the factor on the mean wrenches), ``normal_forces`` [N], ``unsolved``
+        grip: How the grip was solved: ``status`` (of the six-case solve), ``grip``
+            (``"floor"`` or ``"mean"`` when some directions do not solve), ``scale``
+            (the factor on the mean wrenches; 1 for a floor grip), ``normal_forces`` [N],
+            ``unsolved``
             (directions without an optimal answer, with the solver's message).
         scale: Factor S on the grip (the commanded squeeze).
         options: The MuJoCo options and schedule used.
@@ -183,8 +188,48 @@ def _solve_grip(problem6: Any, extra: Any) -> tuple[Any, np.ndarray | None, dict
     info: dict[str, Any] = {"status": sol.status, "message": sol.message, "unsolved": unsolved}
     if not solved:
         return sol, None, {**info, "scale": None}
+    need = np.array(solved)[:, :, 2].max(axis=0)
+    floor = _floor_grip(problem6, need, extra)
+    if floor is not None:  # balances the extra wrench inside every friction cone
+        return floor, floor.wrenches_local[0], {**info, "scale": 1.0, "grip": "floor"}
     grip, s = one_grip(problem6, np.array(solved), extra)
-    return ref, grip, {**info, "scale": s}
+    return ref, grip, {**info, "scale": s, "grip": "mean"}
+
+
+def _floor_grip(problem6: Any, need: np.ndarray, extra: np.ndarray) -> Any:
+    """The solve of the extra wrench alone with contact i pressing at least ``need[i]`` [N].
+
+    The grip of a partly solvable protocol: the mean of the directions that solve does not
+    balance the extra wrench (their disturbances do not sum to zero), and the least change
+    that balances it can leave a contact far outside its friction cone (a bottle: |f_t| =
+    2.3 μ f_z at one tip, which dropped it with no disturbance at all). This grip is an
+    answer of the library: in equilibrium and inside every cone, with each contact
+    pressing as hard as its hardest solved direction asked, or, when the joint torque limits
+    refuse that, a fraction of it (:data:`FLOOR_FRACTIONS`). None when none has an answer.
+    """
+    from grasp.solvers import solve
+
+    for fraction in FLOOR_FRACTIONS:
+        sol = _floor_solve(solve, problem6, fraction * np.asarray(need, dtype=float), extra)
+        if sol.found:
+            return sol
+    return None
+
+
+#: The fractions of the hardest solved normal forces tried, in order, as the floor of
+#: :func:`_floor_grip` (the joint torque limits can refuse the whole floor).
+FLOOR_FRACTIONS = (1.0, 0.75, 0.5)
+
+
+def _floor_solve(solve: Any, problem6: Any, need: np.ndarray, extra: np.ndarray) -> Any:
+    contacts = []
+    for c, n in zip(problem6.contacts, need, strict=True):
+        lo, hi = c.normal_force_bounds
+        lo = max(float(lo), float(n))
+        contacts.append(
+            dataclasses.replace(c, normal_force_bounds=(lo, None if hi is None else max(hi, lo)))
+        )
+    return solve(dataclasses.replace(problem6, contacts=contacts, wrench=extra))
 
 
 def six_axis(

@@ -1,5 +1,6 @@
 """The six-direction disturbance protocol (DexGraspBench's, theory §11) on a bundled hand."""
 
+import dataclasses
 from pathlib import Path
 
 import mujoco
@@ -91,3 +92,28 @@ def test_six_axis_scene_has_condim_6_and_rolling_at_the_patch(allegro):
     limits = np.asarray(sol.problem.torque_limits)
     assert np.all(model.actuator_forcelimited == 1)
     np.testing.assert_allclose(np.sort(model.actuator_forcerange[:, 1]), np.sort(limits))
+
+
+def test_a_partly_solvable_protocol_grips_inside_every_cone():
+    # trifinger-cube: -y needs more torque than a joint has, so the six cases do not solve
+    # together; the grip is then the floor solve (equilibrium, inside every friction cone,
+    # every contact pressing at least a fraction of its hardest solved direction)
+    from grasp.sim.protocol import FLOOR_FRACTIONS, _solve_grip
+
+    problem = build_problem(read_problem_file(PROBLEMS / "trifinger-cube.toml"))
+    p6 = six_axis_problem(problem, problem.mass)
+    extra = np.asarray(problem.wrench, dtype=float)[0]
+    sol, grip, info = _solve_grip(p6, extra)
+    assert info["status"] != "optimal" and [u["direction"] for u in info["unsolved"]] == ["-y"]
+    assert info["grip"] == "floor"
+    G = np.hstack([p6.contact_map(i) for i in range(p6.n_contacts)])
+    np.testing.assert_allclose(G @ grip.reshape(-1) + extra, 0.0, atol=1e-7)
+    for c, w in zip(p6.contacts, grip, strict=True):
+        assert np.hypot(w[0], w[1]) <= c.friction * w[2] * (1 + 1e-6)  # the solved μ/k
+    solved = [
+        solve(dataclasses.replace(p6, wrench=p6.wrench[k])).wrenches_local[0]
+        for k, name in enumerate(DIRECTIONS)
+        if name != "-y"
+    ]
+    need = np.array(solved)[:, :, 2].max(axis=0)
+    assert any(np.all(grip[:, 2] >= f * need - 1e-6) for f in FLOOR_FRACTIONS)
