@@ -155,7 +155,7 @@ def plot_grip_vs_size(summaries: Sequence[dict[str, Any]]) -> Figure:
         ax.set_title(f"{shape}s")
         ax.set_xlabel("fingertip radius R [mm]")
         ax.grid(True, alpha=0.3)
-        if ax.lines:
+        if ax.get_legend_handles_labels()[0]:  # a panel with no design: no legend
             ax.legend(fontsize=7)
     axes[0].set_ylabel("required grip force, worst task [N]")
     fig.suptitle(
