@@ -216,10 +216,15 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         hs.joint_stiffness,
         list(hand.description.joint_names),
     )
+    compensation = gravity_torques(hand, kin.q, base, spec.gravity)
     names = list(desc.joint_names)
     if A is not None:
         keep = [names.index(j) for j in desc.actuated_joints]
         hardware, tau_g, names = hardware[keep], A.T @ tau_g, list(desc.actuated_joints)
+        # an actuator drives its coupled joints: its stiffness is Aᵀ K A (diagonal, one
+        # actuator per joint row of A) and its weight torque Aᵀ τ_g (virtual work)
+        stiffness = np.diag(A.T @ np.diag(stiffness) @ A)
+        compensation = A.T @ compensation
     info = {
         "name": hand.name,
         "q": np.asarray(kin.q, dtype=float).tolist(),
@@ -243,9 +248,7 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         ),
         # per contact, distance to the nearest edge of its face [m] (grasp.hands.edges)
         "edge_distances": edge_distances(spec.object, [c.point_world for c in kin.contacts]),
-        "gravity_compensation": np.asarray(
-            gravity_torques(hand, kin.q, base, spec.gravity), dtype=float
-        ).tolist(),
+        "gravity_compensation": np.asarray(compensation, dtype=float).tolist(),
         # per contact, in contact order: the distal link the wrench acts through and the
         # fingertip centre [m, world]
         "tip_links": [hand.description.tip_frame(c.finger) for c in kin.contacts],

@@ -144,6 +144,13 @@ def build_hand_scene(
 
     problem = solution.problem
     info = problem.hand
+    if list(info.get("joint_names", [])) != list(info.get("q_joint_names", [])):
+        raise ValidationError(
+            "hand joints",
+            ", ".join(info.get("q_joint_names", [])),
+            "independent joints: grasp simulate does not yet simulate coupled (URDF <mimic>) "
+            f"joints; the actuated ones are {', '.join(info.get('joint_names', []))}",
+        )
     hand = mounted_hand_of(problem)
     model = hand.model
     tips: dict[int, list[str]] = {}

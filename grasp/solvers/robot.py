@@ -48,7 +48,17 @@ def joint_targets_of(
     tau = scale * np.asarray(p.joint_torques(solution.wrenches_local[case]), dtype=float)
     if gravity:
         tau = tau + gravity_compensation_of(p)
-    return joint_targets(np.asarray(p.hand["q"], dtype=float), K, tau)
+    return joint_targets(actuated_q(p), K, tau)
+
+
+def actuated_q(problem: Any) -> FloatArray:
+    """q* [rad; m] of the torque rows' joints (the actuated ones when joints are coupled)."""
+    h = problem.hand
+    q = np.asarray(h["q"], dtype=float)
+    names, q_names = h.get("joint_names"), h.get("q_joint_names")
+    if names is None or q_names is None or list(names) == list(q_names):
+        return q
+    return q[[list(q_names).index(n) for n in names]]
 
 
 def contact_stiffnesses_of(solution: Any, case: int = 0) -> list[FloatArray]:

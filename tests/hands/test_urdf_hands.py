@@ -453,6 +453,14 @@ def test_mimic_joints_couple_the_placement_and_sum_the_torques_on_the_actuator(t
     np.testing.assert_allclose(
         a["joint_torques_gravity"][0], sum(b["joint_torques_gravity"]), atol=1e-12
     )
+    # a position-controlled actuator drives both joints: stiffness Aᵀ K A = K_l + K_r (the
+    # two joints' springs in parallel), its target q_l + (τ_c + τ_g) / (K_l + K_r)
+    assert len(a["joint_stiffness"]) == len(a["joint_targets"]) == 1
+    np.testing.assert_allclose(a["joint_stiffness"][0], sum(b["joint_stiffness"]), rtol=1e-12)
+    squeeze = (a["joint_torques_contact"][0] + sum(b["joint_torques_gravity"])) / a[
+        "joint_stiffness"
+    ][0]
+    np.testing.assert_allclose(a["joint_targets"][0], q[0] + squeeze, atol=1e-9)
 
 
 def _blocks(page):
