@@ -3,7 +3,13 @@
 import os
 
 import matplotlib
+import scipy.linalg  # noqa: F401
+import scipy.optimize  # noqa: F401
 
+# scipy's own OpenBLAS loaded here, before a test imports grasp.cli, whose default of one
+# BLAS thread (set for the command line's small least squares) would otherwise reach it:
+# the suite runs the libraries as a Python user has them (SLSQP's path in the independent
+# checker differs with one thread: tests/reliability/test_reliability_release.py).
 os.environ.setdefault("MPLBACKEND", "Agg")
 matplotlib.use("Agg")
 
