@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from grasp.errors import ValidationError
 from grasp.geometry import Box, Cylinder, GraspObject, MeshObject, Sphere
 from grasp.hands.hand import Hand, as_pose
 from grasp.hands.kinematics import contact_kinematics
@@ -130,10 +132,16 @@ def plot_inspection(report: Any, path: str | None = None, ax: Any = None) -> Any
     is a circle of its radius at its centre, its pad direction an arrow, and the suggested
     hold point (where the object's centre goes) a cross. Saved to ``path`` if given.
     Returns the axes.
+
+    Raises:
+        ValidationError: ``path`` does not end in .png, .pdf or .svg.
     """
     import matplotlib.pyplot as plt
 
     from grasp.hands.hand import load_hand
+
+    if path is not None and Path(path).suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise ValidationError("--plot", str(path), "a file ending in .png, .pdf or .svg")
 
     h = load_hand(report.description(name=f"inspect:{report.urdf.stem}", torque_limit=1.0))
     h.forward(report.preshape)

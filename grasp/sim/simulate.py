@@ -273,7 +273,9 @@ def threshold(
 ) -> float:
     """Smallest force scale S that holds, by bisection on :func:`simulate` (dimensionless).
 
-    ``low`` must slip and ``high`` must hold (checked); the result is within ``tol``.
+    ``low`` must slip and ``high`` must hold (checked). The result is the smallest scale
+    seen to hold: the threshold lies less than ``tol`` below it (a scale between the two
+    is not a tested one, and may slip).
 
     Raises:
         ValidationError: the bracket does not bracket the threshold.
@@ -289,4 +291,4 @@ def threshold(
             high = mid
         else:
             low = mid
-    return 0.5 * (low + high)
+    return high

@@ -225,7 +225,9 @@ class HandOnObject:
             Rt = Rb @ oMf.rotation
             c = pos + Rb @ oMf.act(tip.offset)
             C[i], A[i], POLE[i] = c, Rt @ tip.axis, Rt @ tip.pole
-            J = np.asarray(pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED))
+            J = np.asarray(
+                pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
+            ).reshape(6, -1)  # a one-joint model gives a (6,) array
             r_b = oMf.act(tip.offset) - oMf.translation
             Jc = Rb @ (J[:3] - pin.skew(r_b) @ J[3:])
             Jw = Rb @ J[3:]

@@ -161,8 +161,9 @@ class SynthesizedGrasp:
             "q": self.q.tolist(),
             "points": self.points.tolist(),
             "normals": self.frames[:, :, 2].tolist(),
-            "link_clearance": self.link_clearance,
-            "self_clearance": self.self_clearance,
+            # inf (nothing to check, e.g. a gripper with no link pairs) is null in JSON
+            "link_clearance": _finite_or_none(self.link_clearance),
+            "self_clearance": _finite_or_none(self.self_clearance),
             "optimality": self.optimality.to_dict(),
             "start": self.start,
             "start_class": self.start_class,
@@ -239,3 +240,8 @@ class GraspSet:
             "batch_calls": self.batch_calls,
             "least_violated": self.least_violated,
         }
+
+
+def _finite_or_none(x: float) -> float | None:
+    """``x``, or None where it is not finite (JSON has no inf)."""
+    return float(x) if np.isfinite(x) else None

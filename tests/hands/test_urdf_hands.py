@@ -559,3 +559,10 @@ def test_a_slow_placement_updates_one_line_on_a_terminal(monkeypatch):
         f"start {k} of 4" for k in range(1, 5)
     ]
     assert "no start succeeded" in updates[-1]
+
+
+def test_the_figure_of_an_unknown_format_is_refused_in_one_line(tmp_path, capsys):
+    out = tmp_path / "hand.xyz"
+    code, text, err = run(capsys, "hands", "--urdf", TWO_FINGER, "--plot", out)
+    assert code == 2 and not out.exists()
+    assert "hand.xyz" in err and ".png, .pdf or .svg" in err and "Traceback" not in err
