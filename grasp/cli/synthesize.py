@@ -48,7 +48,11 @@ def register(sub: Any) -> None:
         ),
         epilog="The problem file gives [hand] name and fingers, no q, position or rpy.",
     )
-    p.add_argument("file", type=Path, help="problem file (TOML) without contacts or q")
+    p.add_argument(
+        "file",
+        type=Path,
+        help="problem file (TOML) without contacts or q, or a bundled one by name",
+    )
     p.add_argument("--n", type=int, default=16, metavar="N", help="most grasps (default 16)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     p.add_argument(
@@ -147,6 +151,9 @@ def run(args: argparse.Namespace) -> int:
     n = int(check.positive("--n", args.n))
     if args.out.exists() and not args.out.is_dir():
         raise ProblemFileError("is not a folder (--out)", path=args.out)
+    from grasp.cli.solve import problem_path
+
+    args.file = problem_path(args.file)  # a file, or a bundled problem by name
     tables, spec, text = _read(args.file)
     n_starts = args.starts if args.starts is not None else max(2 * n, 8)
     check.positive("--starts", n_starts)

@@ -184,3 +184,15 @@ def test_objects_folder_runs_on_dask_one_resumable_folder_each(tmp_path, capsys)
         assert after == before
     finally:
         cluster.close()
+
+
+def test_a_bundled_problem_by_name(tmp_path, capsys, monkeypatch):
+    # like grasp solve and simulate: a name from grasp solve --list, from any folder
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    code = main(["synthesize", "synthesize-allegro-sphere", "--out", str(out), "--n", "1"])
+    assert code in (0, 1), capsys.readouterr().err  # 1: no grasp, still an answer
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert summary["problem"].endswith("synthesize-allegro-sphere.toml")
+    assert main(["synthesize", "no-such-problem", "--out", str(out)]) == 2
+    assert "synthesize-allegro-sphere" in capsys.readouterr().err  # the names are listed
