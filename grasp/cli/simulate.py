@@ -240,9 +240,17 @@ def _print_folder_summary(s: dict[str, Any]) -> None:
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
     """Write ``data`` to ``path`` whole or not at all (a reader never sees half a file)."""
+    from grasp.errors import OutputError
+
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exn:
+        if tmp.is_file():
+            tmp.unlink()  # the half-step leaves nothing behind
+        reason = exn.strerror or type(exn).__name__
+        raise OutputError(f"cannot write {path}: {reason}") from exn
 
 
 def _progress(total: int) -> Any:

@@ -127,3 +127,15 @@ def test_folder_with_a_broken_file_reports_it_and_runs_the_rest(tmp_path, capsys
     assert "malformed TOML" in broken[0]["error"]
     good = [r for r in d["results"] if r["problem"] == "pinch-weight-point"]
     assert len(good) == 1 and good[0]["status"] == "optimal" and "held" in good[0]
+
+
+def test_a_summary_that_cannot_be_written_names_it_and_leaves_nothing(tmp_path):
+    from grasp.cli.simulate import _write_json
+    from grasp.errors import OutputError
+
+    target = tmp_path / "summary.json"
+    target.mkdir()  # a folder where the summary should go
+    with pytest.raises(OutputError, match=r"cannot write .*summary\.json: ") as e:
+        _write_json(target, {"held": 1})
+    assert ".tmp" not in str(e.value) and isinstance(e.value, OSError)  # exit 4 in the CLI
+    assert not (tmp_path / "summary.json.tmp").exists()
