@@ -17,6 +17,7 @@ import os
 import sys
 import warnings
 from collections.abc import Sequence
+from typing import Any
 
 from grasp.errors import GraspError
 
@@ -170,6 +171,29 @@ def io_error_line(command: str, exn: OSError) -> str:
     where = exn.filename if exn.filename is not None else "output"
     reason = exn.strerror or type(exn).__name__
     return f"grasp {command}: error: cannot write {where}: {reason}"
+
+
+def write_json(path: Any, data: Any) -> None:
+    """Write ``data`` as JSON to ``path`` whole or not at all (a reader never sees half).
+
+    Through ``PATH.tmp`` and a rename. Raises ``OutputError`` naming ``path`` (exit 4), with
+    the temporary file removed, when it cannot be written.
+    """
+    import json
+    from pathlib import Path
+
+    from grasp.errors import OutputError
+
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exn:
+        if tmp.is_file():
+            tmp.unlink()  # the half-step leaves nothing behind
+        reason = exn.strerror or type(exn).__name__
+        raise OutputError(f"cannot write {path}: {reason}") from exn
 
 
 def cli_words(text: str) -> str:

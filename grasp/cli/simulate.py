@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from grasp.cli import write_json
 from grasp.errors import ProblemFileError, ValidationError
 
 
@@ -194,7 +195,7 @@ def _run_folder(args: argparse.Namespace, scale: float) -> int:
         if bar is not None:
             bar.update(1)
         if args.out is not None:
-            _write_json(args.out, summary(args.problem, args.protocol, scale, records))
+            write_json(args.out, summary(args.problem, args.protocol, scale, records))
     if bar is not None:
         bar.close()
     result = summary(args.problem, args.protocol, scale, records)
@@ -236,21 +237,6 @@ def _print_folder_summary(s: dict[str, Any]) -> None:
             )
         else:
             print(f"no answer {f['problem']}: {f.get('status')} {f.get('message') or ''}")
-
-
-def _write_json(path: Path, data: dict[str, Any]) -> None:
-    """Write ``data`` to ``path`` whole or not at all (a reader never sees half a file)."""
-    from grasp.errors import OutputError
-
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
-    except OSError as exn:
-        if tmp.is_file():
-            tmp.unlink()  # the half-step leaves nothing behind
-        reason = exn.strerror or type(exn).__name__
-        raise OutputError(f"cannot write {path}: {reason}") from exn
 
 
 def _progress(total: int) -> Any:

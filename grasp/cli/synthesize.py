@@ -24,6 +24,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from grasp.cli import write_json
 from grasp.errors import GraspError, ProblemFileError, ValidationError
 
 #: Starts per chunk (what an interruption can lose).
@@ -212,7 +213,7 @@ def synthesize_folder(
         summary["seconds"] += gs.seconds
         summary["complete"] = len(summary["chunks_done"]) == summary["chunks"]
         _write_grasps(out, tables, spec, summary["grasps"])
-        _dump(path, summary)  # after the grasp files: what it lists exists
+        write_json(path, summary)  # after the grasp files: what it lists exists
         if progress is not None:
             progress.update(1)
     if progress is not None:
@@ -267,7 +268,7 @@ def _run_objects(args: argparse.Namespace, tables: dict, text: str, options: dic
     rows = _dask_map(_object_job, jobs, args.scheduler, args.workers)
     rows.sort(key=lambda r: r["object"])
     index = {"problem": str(args.file), "options": options, "objects": rows}
-    _dump(args.out / "dataset.json", index)
+    write_json(args.out / "dataset.json", index)
     if args.json:
         json.dump(index, sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write("\n")
@@ -324,12 +325,6 @@ def _resume(path: Path, key: str) -> dict | None:
         return None
     ok = isinstance(old, dict) and old.get("input_sha256") == key
     return old if ok and old.get("schema_version") == SUMMARY_VERSION else None
-
-
-def _dump(path: Path, summary: dict) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    tmp.replace(path)
 
 
 def _bar(total: int, quiet: bool):

@@ -130,12 +130,12 @@ def test_folder_with_a_broken_file_reports_it_and_runs_the_rest(tmp_path, capsys
 
 
 def test_a_summary_that_cannot_be_written_names_it_and_leaves_nothing(tmp_path):
-    from grasp.cli.simulate import _write_json
+    from grasp.cli import write_json
     from grasp.errors import OutputError
 
     target = tmp_path / "summary.json"
     target.mkdir()  # a folder where the summary should go
     with pytest.raises(OutputError, match=r"cannot write .*summary\.json: ") as e:
-        _write_json(target, {"held": 1})
+        write_json(target, {"held": 1})
     assert ".tmp" not in str(e.value) and isinstance(e.value, OSError)  # exit 4 in the CLI
     assert not (tmp_path / "summary.json.tmp").exists()
