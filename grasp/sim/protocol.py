@@ -196,6 +196,11 @@ def _solve_grip(problem6: Any, extra: Any) -> tuple[Any, np.ndarray | None, dict
     return ref, grip, {**info, "scale": s, "grip": "mean"}
 
 
+#: The fractions of the hardest solved normal forces tried, in order, as the floor of
+#: :func:`_floor_grip` (the joint torque limits can refuse the whole floor).
+FLOOR_FRACTIONS = (1.0, 0.75, 0.5)
+
+
 def _floor_grip(problem6: Any, need: np.ndarray, extra: np.ndarray) -> Any:
     """The solve of the extra wrench alone with contact i pressing at least ``need[i]`` [N].
 
@@ -210,26 +215,16 @@ def _floor_grip(problem6: Any, need: np.ndarray, extra: np.ndarray) -> Any:
     from grasp.solvers import solve
 
     for fraction in FLOOR_FRACTIONS:
-        sol = _floor_solve(solve, problem6, fraction * np.asarray(need, dtype=float), extra)
+        contacts = []
+        for c, n in zip(problem6.contacts, need, strict=True):
+            lo, hi = c.normal_force_bounds
+            lo = max(float(lo), fraction * float(n))
+            bounds = (lo, None if hi is None else max(hi, lo))
+            contacts.append(dataclasses.replace(c, normal_force_bounds=bounds))
+        sol = solve(dataclasses.replace(problem6, contacts=contacts, wrench=extra))
         if sol.found:
             return sol
     return None
-
-
-#: The fractions of the hardest solved normal forces tried, in order, as the floor of
-#: :func:`_floor_grip` (the joint torque limits can refuse the whole floor).
-FLOOR_FRACTIONS = (1.0, 0.75, 0.5)
-
-
-def _floor_solve(solve: Any, problem6: Any, need: np.ndarray, extra: np.ndarray) -> Any:
-    contacts = []
-    for c, n in zip(problem6.contacts, need, strict=True):
-        lo, hi = c.normal_force_bounds
-        lo = max(float(lo), float(n))
-        contacts.append(
-            dataclasses.replace(c, normal_force_bounds=(lo, None if hi is None else max(hi, lo)))
-        )
-    return solve(dataclasses.replace(problem6, contacts=contacts, wrench=extra))
 
 
 def six_axis(
