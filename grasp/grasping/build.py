@@ -202,11 +202,10 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
     hardware = desc.torque_limits(hs.torque_limit)
     from grasp.hands.gravity import gravity_torques
 
-    tau_g = (
-        gravity_torques(hand, kin.q, base, spec.gravity)
-        if hs.gravity_torques
-        else np.zeros(hand.nq)
-    )
+    # the links' weight at q: what a position-controlled hand compensates in any case; the
+    # torque limits carry it only when [hand] gravity_torques asks (the default)
+    compensation = gravity_torques(hand, kin.q, base, spec.gravity)
+    tau_g = compensation if hs.gravity_torques else np.zeros(hand.nq)
     from grasp.hands.edges import edge_distances
     from grasp.hands.impedance import joint_stiffness, prismatic_joints, stiffness_source
 
@@ -216,7 +215,6 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
         hs.joint_stiffness,
         list(hand.description.joint_names),
     )
-    compensation = gravity_torques(hand, kin.q, base, spec.gravity)
     names = list(desc.joint_names)
     if A is not None:
         keep = [names.index(j) for j in desc.actuated_joints]
