@@ -102,3 +102,24 @@ def vector(name: str, value: Any, size: int) -> NDArray[np.float64]:
     if not np.all(np.isfinite(arr)):
         raise ValidationError(name, value, f"{size} finite numbers")
     return arr
+
+
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+"""The file kinds a figure is written as (matplotlib's raster and vector formats)."""
+
+
+def figure_path(name: str, value: Any) -> Any:
+    """``value`` as a :class:`pathlib.Path` ending in one of :data:`FIGURE_SUFFIXES`.
+
+    Raises:
+        ValidationError: another suffix, or a folder that does not exist (named ``name``).
+    """
+    from pathlib import Path
+
+    p = Path(value)
+    if p.suffix.lower() not in FIGURE_SUFFIXES:
+        kinds = f"{', '.join(FIGURE_SUFFIXES[:-1])} or {FIGURE_SUFFIXES[-1]}"
+        raise ValidationError(name, str(p), f"a file ending in {kinds}")
+    if not p.parent.is_dir():
+        raise ValidationError(name, str(p), "a file in an existing folder")
+    return p

@@ -7,6 +7,8 @@ import json
 import sys
 from typing import Any
 
+from grasp.errors import ValidationError
+
 
 def register(sub: Any) -> None:
     """Add the ``hands`` and ``materials`` subcommands."""
@@ -64,8 +66,11 @@ def _hand_record(name: str) -> dict[str, Any]:
 
 def _run_inspect(args: argparse.Namespace) -> int:
     """``grasp hands --urdf FILE``: what the URDF offers as a hand."""
+    from grasp._validation import figure_path
     from grasp.hands.inspector import inspect_urdf
 
+    if args.plot:  # bad input before the (slow) inspection: exit code 2, nothing computed
+        figure_path("--plot", args.plot)
     report = inspect_urdf(args.urdf, root=args.root, package_dirs=args.package_dir)
     if args.plot:
         from grasp.hands.plotting import plot_inspection
@@ -112,7 +117,16 @@ def run_hands(args: argparse.Namespace) -> int:
     from grasp.hands.registry import hands
 
     if args.urdf:
+        if args.name:
+            raise ValidationError("name", args.name, "no hand name with --urdf (one or the other)")
         return _run_inspect(args)
+    for option, value in (
+        ("--root", args.root),
+        ("--package-dir", args.package_dir),
+        ("--plot", args.plot),
+    ):
+        if value:
+            raise ValidationError(option, value, "--urdf FILE too (it applies to a URDF only)")
 
     names = [args.name] if args.name else list(hands())
     records = [_hand_record(n) for n in names]

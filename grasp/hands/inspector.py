@@ -523,6 +523,9 @@ def inspect_urdf(
             f"one moving finger only: the base's fixed jaw is finger {fingers[-1].name!r} "
             "(no joints: the base pose places it)"
         )
+    hint = _shared_chain_hint(model, fingers)
+    if hint:
+        notes.append(hint)
     opposing = next((f.name for f in fingers if f.name == "thumb"), None)
     if opposing is None and len(fingers) == 2:
         opposing = fingers[1].name
@@ -544,6 +547,28 @@ def inspect_urdf(
         package_dirs=dirs,
     )
     return _with_overlaps_and_hold(report)
+
+
+def _shared_chain_hint(model: pin.Model, fingers: Sequence[FingerReport]) -> str:
+    """A note when every finger hangs from the same joints (an arm carrying the hand)."""
+    moving = [f.joints for f in fingers if f.joints]
+    if len(moving) < 2:
+        return ""
+    shared = 0
+    while all(len(j) > shared + 1 and j[shared] == moving[0][shared] for j in moving):
+        shared += 1
+    if not shared:
+        return ""
+    last = model.getJointId(moving[0][shared - 1])
+    link = next(
+        (f.name for f in model.frames if f.parentJoint == last and f.type == pin.FrameType.BODY),
+        model.names[last],
+    )
+    return (
+        f"every finger hangs from the same {shared} joint(s) ({moving[0][0]} .. "
+        f"{moving[0][shared - 1]}): an arm carrying the hand? Inspect the hand alone with "
+        f"--root {link} (or a frame below it)"
+    )
 
 
 def _fixed_jaw(model, data, moving, finger: FingerReport, base_points, base: str, taken):

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from grasp.errors import ValidationError
+from grasp._validation import figure_path
 from grasp.geometry import Box, Cylinder, GraspObject, MeshObject, Sphere
 from grasp.hands.hand import Hand, as_pose
 from grasp.hands.kinematics import contact_kinematics
@@ -140,8 +139,8 @@ def plot_inspection(report: Any, path: str | None = None, ax: Any = None) -> Any
 
     from grasp.hands.hand import load_hand
 
-    if path is not None and Path(path).suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise ValidationError("--plot", str(path), "a file ending in .png, .pdf or .svg")
+    if path is not None:
+        path = figure_path("--plot", path)
 
     h = load_hand(report.description(name=f"inspect:{report.urdf.stem}", torque_limit=1.0))
     h.forward(report.preshape)

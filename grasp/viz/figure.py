@@ -16,21 +16,18 @@ from __future__ import annotations
 
 import math
 import warnings
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from grasp._validation import figure_path
 from grasp.errors import ValidationError
 from grasp.viz import colors
 from grasp.viz.meshes import MESH_SUFFIXES, read_mesh
 from grasp.viz.scene import Scene
 
 FloatArray = NDArray[np.float64]
-
-#: File types :func:`draw` writes.
-FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
 def object_polygons(scene: Scene, n: int = 24) -> list[FloatArray]:
@@ -276,11 +273,7 @@ def draw(scene: Scene, path_or_ax: Any, *, dpi: int = 150) -> Any:
         return path_or_ax
     if hasattr(path_or_ax, "figure"):
         raise ValidationError("path_or_ax", path_or_ax, "3D axes (projection='3d') or a path")
-    p = Path(path_or_ax)
-    if p.suffix.lower() not in FIGURE_SUFFIXES:
-        raise ValidationError("path", str(p), f"a file ending in {', '.join(FIGURE_SUFFIXES)}")
-    if not p.parent.is_dir():
-        raise ValidationError("path", str(p), "a file in an existing folder")
+    p = figure_path("path", path_or_ax)
     figure(scene).savefig(p, dpi=dpi, bbox_inches="tight")
     return p
 

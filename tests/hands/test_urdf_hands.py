@@ -566,3 +566,32 @@ def test_the_figure_of_an_unknown_format_is_refused_in_one_line(tmp_path, capsys
     code, text, err = run(capsys, "hands", "--urdf", TWO_FINGER, "--plot", out)
     assert code == 2 and not out.exists()
     assert "hand.xyz" in err and ".png, .pdf or .svg" in err and "Traceback" not in err
+
+
+def test_hands_options_that_need_a_urdf_and_a_missing_plot_folder_are_bad_input(tmp_path, capsys):
+    for argv in (
+        ["hands", "allegro_right", "--root", "palm_link"],
+        ["hands", "--plot", tmp_path / "h.png"],
+        ["hands", "allegro_right", "--urdf", TWO_FINGER],
+    ):
+        code, _, err = run(capsys, *argv)
+        assert code == 2 and "--urdf" in err and "Traceback" not in err, (argv, err)
+    missing = tmp_path / "no" / "hand.png"
+    code, text, err = run(capsys, "hands", "--urdf", TWO_FINGER, "--plot", missing)
+    assert code == 2 and text == "" and "existing folder" in err and str(missing) in err
+    assert not missing.parent.exists()
+
+
+def test_an_arm_carrying_the_hand_gets_a_root_hint_that_works(capsys):
+    urdf = ROBOTS / "panda_description" / "urdf" / "panda.urdf"
+    whole = inspect(capsys, urdf)
+    hints = [n for n in whole["notes"] if "--root" in n]
+    assert len(hints) == 1 and "7 joint(s)" in hints[0], whole["notes"]
+    root = hints[0].split("--root ")[1].split()[0]
+    assert root == "panda_link7"
+    hand_only = inspect(capsys, urdf, root)
+    assert len(hand_only["joints"]) == 2
+    assert not [n for n in hand_only["notes"] if "--root" in n]
+    for name, (path, frame) in HANDS.items():  # hands cut at their root get no such hint
+        record = inspect(capsys, ROBOTS / path, frame)
+        assert not [n for n in record["notes"] if "--root" in n], name
