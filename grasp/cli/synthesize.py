@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp.cli import write_json
-from grasp.errors import GraspError, ProblemFileError, ValidationError
+from grasp.errors import GraspError, MissingDependencyError, ProblemFileError, ValidationError
 
 #: Starts per chunk (what an interruption can lose).
 CHUNK = 8
@@ -80,7 +80,7 @@ def register(sub: Any) -> None:
         help="with --objects: a Dask scheduler (default: a LocalCluster)",
     )
     p.add_argument(
-        "--workers", type=int, default=2, help="with --objects: LocalCluster workers (default 2)"
+        "--workers", type=int, default=None, help="with --objects: LocalCluster workers (default 2)"
     )
     p.set_defaults(func=run)
 
@@ -160,21 +160,33 @@ def run(args: argparse.Namespace) -> int:
     check.positive("--starts", n_starts)
     options = {"n": n, "starts": n_starts, "seed": args.seed, "max_iter": args.max_iter}
     if args.objects is not None:
+        args.workers = 2 if args.workers is None else args.workers
         check.positive("--workers", args.workers)
         return _run_objects(args, tables, text, options)
-    summary = synthesize_folder(tables, text, str(args.file), args.out, options, not args.json)
+    for option, value in (("--workers", args.workers), ("--scheduler", args.scheduler)):
+        if value is not None:
+            raise ValidationError(option, value, "--objects DIR too (it applies to Dask runs)")
+    ran: dict[str, int] = {}
+    summary = synthesize_folder(tables, text, str(args.file), args.out, options, not args.json, ran)
     written = _figures(args, tables, spec, summary["grasps"])
-    _report(args, summary, written)
+    _report(args, summary, written, ran["chunks"])
     return 0 if summary["grasps"] else 1
 
 
 def synthesize_folder(
-    tables: dict, text: str, name: str, out: Path, options: dict, bar: bool = False
+    tables: dict,
+    text: str,
+    name: str,
+    out: Path,
+    options: dict,
+    bar: bool = False,
+    ran: dict[str, int] | None = None,
 ) -> dict:
     """One problem's synthesis into ``out`` (grasp files, ``summary.json``), resumable.
 
     ``text`` is what the resume hash covers (with ``options``); ``name`` goes into the
-    summary's ``problem``. Returns the summary.
+    summary's ``problem``. ``ran``, when given, gets ``"chunks"``: how many chunks this
+    call searched (0 when an earlier run had done them all). Returns the summary.
     """
     from grasp._version import __version__
     from grasp.grasping.build import mounted_hand
@@ -203,6 +215,8 @@ def synthesize_folder(
     hand = mounted_hand(spec)
     starts = make_starts(hand, spec.object, n_starts, spec.gravity, options["seed"])
     todo = [c for c in range(summary["chunks"]) if c not in summary["chunks_done"]]
+    if ran is not None:
+        ran["chunks"] = len(todo)
     progress = _bar(len(todo), quiet=not bar)
     for c in todo:
         chunk = starts[c * CHUNK : (c + 1) * CHUNK]
@@ -289,9 +303,7 @@ def _dask_map(fn, jobs: list, scheduler: str | None, workers: int) -> list:
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError as exn:  # pragma: no cover - depends on the install
-        raise ValidationError(
-            "--objects", "dask", "the dask extra installed: pip install 'grasp[dask]'"
-        ) from exn
+        raise MissingDependencyError("--objects DIR", "dask", "dask") from exn
     cluster = None
     if scheduler:
         client = Client(scheduler)
@@ -384,14 +396,28 @@ def _figures(args: argparse.Namespace, tables: dict, spec: Any, grasps: list[dic
     return written
 
 
-def _report(args: argparse.Namespace, summary: dict, written: list[str]) -> None:
+def _plural(what: str, k: int) -> str:
+    """``"2 grasps"``, ``"1 grasp"``; reasons ("torque limits", "unused") stay as they are."""
+    return f"{what}s" if k != 1 and what in ("grasp", "duplicate") else what
+
+
+def _report(args: argparse.Namespace, summary: dict, written: list[str], ran: int) -> None:
     if args.json:
         json.dump(summary, sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write("\n")
         return
+    done = summary["chunks"] - ran  # chunks an earlier, interrupted or equal run had done
+    when = (
+        "all resumed from an earlier run's summary.json"
+        if not ran
+        else f"{done} of {summary['chunks']} chunks resumed"
+        if done
+        else "this run"
+    )
     lines = [
         f"problem   {summary['problem']}",
-        f"grasps    {len(summary['grasps'])} distinct, verified ({summary['seconds']:.1f} s)",
+        f"grasps    {len(summary['grasps'])} distinct, verified "
+        f"({summary['seconds']:.1f} s of search, {when})",
     ]
     for g in summary["grasps"]:
         opt = g["optimality"]
@@ -400,7 +426,7 @@ def _report(args: argparse.Namespace, summary: dict, written: list[str]) -> None
             f"  local optimum {'yes' if opt['local_optimum'] else 'not certified'}"
         )
     for klass, counts in summary["outcomes"].items():
-        parts = ", ".join(f"{k} {what}" for what, k in counts.items() if k)
+        parts = ", ".join(f"{k} {_plural(what, k)}" for what, k in counts.items() if k)
         lines.append(f"starts    {klass}: {parts}")
     lines += [f"wrote     {w}" for w in [str(args.out / "summary.json"), *written]]
     print("\n".join(lines))

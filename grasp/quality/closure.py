@@ -22,6 +22,7 @@ force-closure grasp then contains a ball about the origin, so the quality of
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -102,7 +103,9 @@ def force_closure(problem: GraspProblem, *, tol: float = CLOSURE_TOL) -> ForceCl
     cons += [total == 0, sum(fz) == 1.0, t <= 1.0]
     prob = cp.Problem(cp.Maximize(t), cons)
     try:
-        prob.solve(solver=cp.CLARABEL)
+        with warnings.catch_warnings():  # an inaccurate status is handled below
+            warnings.simplefilter("ignore", UserWarning)
+            prob.solve(solver=cp.CLARABEL)
     except cp.error.SolverError as exn:
         raise SolverError(f"force-closure SOCP failed: {exn}") from exn
     if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):

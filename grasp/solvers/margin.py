@@ -25,6 +25,7 @@ JSON of :meth:`grasp.solvers.Solution.to_dict`.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -92,7 +93,9 @@ def load_margin(problem: Any, W: NDArray[np.float64], scale: float = 1.0) -> flo
             cons.append(cp.abs(tau + problem.torque_offset) <= problem.torque_limits)
     prog = cp.Problem(cp.Maximize(cp.sum(s)), cons)
     try:
-        prog.solve(solver=cp.CLARABEL)
+        with warnings.catch_warnings():  # an inaccurate status is handled below
+            warnings.simplefilter("ignore", UserWarning)
+            prog.solve(solver=cp.CLARABEL)
     except cp.error.SolverError:
         return math.nan
     if prog.status == cp.UNBOUNDED:

@@ -113,9 +113,18 @@ def test_a_rerun_resumes_and_an_interrupted_run_redoes_only_the_missing_chunk(
     again = json.loads(capsys.readouterr().out)
     assert again["complete"]
     assert [g["objective"] for g in again["grasps"]] == [g["objective"] for g in first["grasps"]]
+    # the table says what this run resumed
+    assert main(args[:-1]) == 0
+    assert "all resumed from an earlier run's summary.json" in capsys.readouterr().out
+    s = json.loads(path.read_text())
+    s["chunks_done"], s["complete"] = [0], False
+    path.write_text(json.dumps(s))
+    assert main(args[:-1]) == 0
+    assert len(calls) == 4
+    assert "1 of 2 chunks resumed" in capsys.readouterr().out
     # other options: a fresh run (the summary's hash differs)
     assert main([*args[:-2], "--seed", "1", "--no-gallery", "--json"]) == 0
-    assert len(calls) == 5
+    assert len(calls) == 6
 
 
 def test_no_grasp_is_exit_code_1_with_the_reasons(tmp_path, capsys):
@@ -131,15 +140,20 @@ def test_no_grasp_is_exit_code_1_with_the_reasons(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    ("extra", "named"),
-    [("q = [0.01, 0.01]\n", "hand.q"), ("", "--n")],
+    ("extra", "named", "option"),
+    [
+        ("q = [0.01, 0.01]\n", "hand.q", []),
+        ("", "--n", ["--n", "0"]),
+        ("", "--workers", ["--workers", "3"]),  # applies to --objects only
+        ("", "--scheduler", ["--scheduler", "tcp://127.0.0.1:8786"]),
+    ],
 )
-def test_bad_input_is_exit_code_2_naming_the_value(tmp_path, capsys, extra, named):
+def test_bad_input_is_exit_code_2_naming_the_value(tmp_path, capsys, extra, named, option):
     path = _file(tmp_path, extra=extra)
-    n = "0" if named == "--n" else "2"
-    code = main(["synthesize", str(path), "--n", n, "--out", str(tmp_path / "o")])
+    code = main(["synthesize", str(path), "--n", "2", *option, "--out", str(tmp_path / "o")])
     assert code == 2
     assert named in capsys.readouterr().err
+    assert not (tmp_path / "o" / "summary.json").exists()
 
 
 def test_objects_folder_runs_on_dask_one_resumable_folder_each(tmp_path, capsys):
