@@ -100,4 +100,4 @@ def read(path: str | Path, parse: Callable[[Mapping[str, Any], Path], T]) -> T:
     except UnknownNameError as exn:  # the same error, now naming the file
         if exn.path is not None:
             raise
-        raise UnknownNameError(exn.kind, exn.name, exn.known, path=path, key=exn.key) from exn
+        raise exn.at(path=path) from exn

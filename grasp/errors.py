@@ -44,6 +44,7 @@ class UnknownNameError(GraspError, KeyError):
         known: The names that are known.
         path: The file the name was read from, if any.
         key: The dotted key path of the name in that file (``"study.rank_by"``), if any.
+        of: What the name belongs to (``"hand 'allegro_right'"``), if anything.
     """
 
     def __init__(
@@ -54,17 +55,31 @@ class UnknownNameError(GraspError, KeyError):
         *,
         path: Any = None,
         key: str | None = None,
+        of: str | None = None,
     ) -> None:
         self.kind = kind
         self.name = name
         self.known = tuple(known)
         self.path = path
         self.key = key
+        self.of = of
         listed = ", ".join(repr(k) for k in self.known) or "none"
         where = f"{path}: " if path is not None else ""
         at = f"[{key}] " if key else ""
-        self.message = f"{where}{at}unknown {kind} {name!r}; known: {listed}"
+        owner = f" of {of}" if of else ""
+        self.message = f"{where}{at}unknown {kind} {name!r}{owner}; known: {listed}"
         super().__init__(self.message)
+
+    def at(self, path: Any = None, key: str | None = None) -> UnknownNameError:
+        """The same error in a file (a file it names already is kept) at ``key`` (if given)."""
+        return UnknownNameError(
+            self.kind,
+            self.name,
+            self.known,
+            path=self.path if self.path is not None else path,
+            key=key or self.key,
+            of=self.of,
+        )
 
     def __str__(self) -> str:  # KeyError would wrap the message in quotes
         return self.message

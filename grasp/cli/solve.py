@@ -309,12 +309,7 @@ def run(args: argparse.Namespace) -> int:
 
     path = problem_path(args.file)
     spec = read_problem_file(path)
-    try:
-        problem = build_problem(spec)
-    except UnknownNameError as exn:  # e.g. a hand not in the registry: name the file
-        if exn.path is not None:
-            raise
-        raise UnknownNameError(exn.kind, exn.name, exn.known, path=path, key=exn.key) from exn
+    problem = build_problem(spec, path)
     solution = solve(problem, method=args.method)
     if solution.status == "infeasible" and spec.hand is not None and spec.hand.q is None:
         _check_surrounded(problem, spec)

@@ -25,7 +25,13 @@ from pathlib import Path
 from typing import Any
 
 from grasp.cli import write_json
-from grasp.errors import GraspError, MissingDependencyError, ProblemFileError, ValidationError
+from grasp.errors import (
+    GraspError,
+    MissingDependencyError,
+    ProblemFileError,
+    UnknownNameError,
+    ValidationError,
+)
 
 #: Starts per chunk (what an interruption can lose).
 CHUNK = 8
@@ -167,7 +173,12 @@ def run(args: argparse.Namespace) -> int:
         if value is not None:
             raise ValidationError(option, value, "--objects DIR too (it applies to Dask runs)")
     ran: dict[str, int] = {}
-    summary = synthesize_folder(tables, text, str(args.file), args.out, options, not args.json, ran)
+    try:
+        summary = synthesize_folder(
+            tables, text, str(args.file), args.out, options, not args.json, ran
+        )
+    except UnknownNameError as exn:  # an unknown finger, found when the hand is built
+        raise exn.at(path=args.file) from exn
     written = _figures(args, tables, spec, summary["grasps"])
     _report(args, summary, written, ran["chunks"])
     return 0 if summary["grasps"] else 1
@@ -196,6 +207,7 @@ def synthesize_folder(
 
     spec = check_tables(tables)
     n, n_starts = options["n"], options["starts"]
+    hand = mounted_hand(spec)  # bad fingers are refused before anything is written
     out.mkdir(parents=True, exist_ok=True)
     key = hashlib.sha256((text + json.dumps(options, sort_keys=True)).encode()).hexdigest()
     path = out / "summary.json"
@@ -212,7 +224,6 @@ def synthesize_folder(
         "outcomes": {},
         "grasps": [],
     }
-    hand = mounted_hand(spec)
     starts = make_starts(hand, spec.object, n_starts, spec.gravity, options["seed"])
     todo = [c for c in range(summary["chunks"]) if c not in summary["chunks_done"]]
     if ran is not None:

@@ -268,7 +268,7 @@ def _space(table: Mapping[str, Any]) -> DesignSpace:
                 Design(shape, 7.6e-3, 15.2e-3 if shape == "hemicylinder" else None, m, 1.0)
             except UnknownNameError as exn:
                 key = f"{where}.materials[{i}]"
-                raise UnknownNameError(exn.kind, exn.name, exn.known, key=key) from None
+                raise exn.at(key=key) from None
             except GraspError as exn:
                 raise _fail(str(exn), f"{where}.materials[{i}]") from exn
     friction = _values(table.get("friction", 1.0), f"{where}.friction")
@@ -405,7 +405,7 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
                 raise _rekey(exn, where) from exn
             except UnknownNameError as exn:
                 key = f"{where}.{exn.key}" if exn.key else where
-                raise UnknownNameError(exn.kind, exn.name, exn.known, key=key) from None
+                raise exn.at(key=key) from None
             except ValidationError as exn:
                 raise _fail(str(exn), f"{where}.{exn.name}") from exn
         synthesis = _synthesis_options(table.get("synthesize"), f"{where}.synthesize")
@@ -425,7 +425,7 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
                 out.extend(tasks_from_problem(spec, name))
         except UnknownNameError as exn:  # an unknown hand or finger
             key = f"{where}.hand" if spec.hand is not None else where
-            raise UnknownNameError(exn.kind, exn.name, exn.known, key=key) from None
+            raise exn.at(key=key) from None
         except ValidationError as exn:
             raise _fail(str(exn), where) from exn
     names = [t.name for t in out]

@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from grasp.errors import KinematicsError, UnknownNameError, ValidationError
+from grasp.errors import KinematicsError, ProblemFileError, UnknownNameError, ValidationError
 from grasp.geometry import contact_frame
 from grasp.grasping.problem import Contact, GraspProblem
 from grasp.grasping.problem_file import ContactSpec, FingertipSpec, ProblemSpec, read_problem_file
@@ -147,7 +147,11 @@ def mounted_hand(spec: ProblemSpec):
     from grasp.hands.hand import load_hand, mount
 
     hand = load_hand(hand_description(spec))
-    for finger in spec.hand.fingers:
+    for i, finger in enumerate(spec.hand.fingers):
+        try:
+            hand.description.tip_frame(finger)
+        except UnknownNameError as exn:  # named at its key, before any placement
+            raise exn.at(key=f"hand.fingers[{i}]") from None
         hand = mount(hand, finger, spec.fingertip.fingertip())
     return hand
 
@@ -176,6 +180,11 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
     hs = spec.hand
     tip_spec = spec.fingertip
     hand = mounted_hand(spec)
+    if hs.q is not None:
+        try:
+            hand.check_q(hs.q)
+        except ValidationError as exn:
+            raise ProblemFileError(str(exn).removeprefix("q = "), key="hand.q") from None
     if hs.position is None:
         base = default_base_pose(hand, spec.object)
     else:
@@ -259,13 +268,27 @@ def _hand(spec: ProblemSpec) -> tuple[list[Contact], np.ndarray, dict]:
     return contacts, hardware, tau_g if hs.gravity_torques else None, info
 
 
-def build_problem(spec: ProblemSpec) -> GraspProblem:
-    """The :class:`GraspProblem` of a problem file.
+def build_problem(spec: ProblemSpec, path: str | Path | None = None) -> GraspProblem:
+    """The :class:`GraspProblem` of a problem file (``path``, named in its errors).
 
     Raises:
         KinematicsError: the hand cannot put the chosen fingertips on the object.
         UnknownNameError: unknown hand or finger (known names listed).
+        ProblemFileError: a value the hand refuses (``q`` of the wrong length).
     """
+    if path is None:
+        return _build(spec)
+    try:
+        return _build(spec)
+    except UnknownNameError as exn:  # e.g. a hand not in the registry: name the file
+        raise exn.at(path=path) from exn
+    except ProblemFileError as exn:
+        if exn.path is not None:
+            raise
+        raise ProblemFileError(exn.reason, path=path, key=exn.key) from exn
+
+
+def _build(spec: ProblemSpec) -> GraspProblem:
     limits, offset, info = None, None, None
     if spec.hand is None:
         contacts = _explicit(spec)
@@ -297,12 +320,7 @@ def build_problem(spec: ProblemSpec) -> GraspProblem:
 
 def load_problem(path: str | Path) -> GraspProblem:
     """Read, validate and build the problem in a TOML file (format in docs/formats.md)."""
-    try:
-        return build_problem(read_problem_file(path))
-    except UnknownNameError as exn:  # e.g. a hand not in the registry: name the file
-        if exn.path is not None:
-            raise
-        raise UnknownNameError(exn.kind, exn.name, exn.known, path=path, key=exn.key) from exn
+    return build_problem(read_problem_file(path), path)
 
 
 def problems_from_hand(

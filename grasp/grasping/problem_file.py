@@ -348,8 +348,8 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
         )
     try:
         spec.fingertip()  # the material exists and has a law for this shape
-    except UnknownNameError:
-        raise
+    except UnknownNameError as exn:
+        raise exn.at(key=f"{where}.material") from None
     except ValidationError as exn:
         key = exn.name if exn.name in ("radius", "length") else "material"
         raise _fail(str(exn), f"{where}.{key}") from exn

@@ -118,11 +118,11 @@ class HandDescription:
         )
         unknown = [f for f in self.finger_tips if f not in self.fingers]
         if unknown:
-            raise UnknownNameError(f"finger of hand {self.name!r}", unknown[0], self.fingers)
+            raise UnknownNameError("finger", unknown[0], self.fingers, of=f"hand {self.name!r}")
         for joint, source, _, _ in self.mimic:
             for j in (joint, source):
                 if j not in self.joint_names:
-                    raise UnknownNameError(f"joint of hand {self.name!r}", j, self.joint_names)
+                    raise UnknownNameError("joint", j, self.joint_names, of=f"hand {self.name!r}")
         if {j for j, *_ in self.mimic} & {s for _, s, *_ in self.mimic}:
             raise ValidationError(
                 f"{self.name}.mimic", self.mimic, "couplings to joints that mimic no other joint"
@@ -187,7 +187,7 @@ class HandDescription:
     def tip_frame(self, finger: str) -> str:
         """The fingertip frame name of ``finger``; unknown fingers raise, listing the known."""
         if finger not in self.fingers:
-            raise UnknownNameError(f"finger of hand {self.name!r}", finger, self.fingers)
+            raise UnknownNameError("finger", finger, self.fingers, of=f"hand {self.name!r}")
         return self.fingers[finger]
 
     def torque_limits(self, override: float | Mapping[str, float] | None = None) -> np.ndarray:
@@ -202,7 +202,9 @@ class HandDescription:
             out = np.array(self.torque_limit_nm, dtype=float)
             for joint, v in override.items():
                 if joint not in self.joint_names:
-                    raise UnknownNameError(f"joint of hand {self.name!r}", joint, self.joint_names)
+                    raise UnknownNameError(
+                        "joint", joint, self.joint_names, of=f"hand {self.name!r}"
+                    )
                 x = float(v)
                 if not np.isfinite(x) or x <= 0.0:
                     raise ValidationError(f"torque_limit[{joint!r}]", v, "a number > 0 N*m")

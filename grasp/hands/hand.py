@@ -180,8 +180,8 @@ class Hand:
         if arr.size != self.nq:
             raise ValidationError(
                 "q",
-                arr.size,
-                f"{self.nq} joint values for hand {self.name!r}",
+                arr.tolist(),
+                f"{self.nq} joint values for hand {self.name!r}, not {arr.size}",
                 detail=f"joints in order: {', '.join(self.description.joint_names)}",
             )
         if not np.all(np.isfinite(arr)):

@@ -192,7 +192,7 @@ PROBLEM_FILES = [
     ("negative radius", ("radius = 0.0076", "radius = -0.0076"), "radius"),
     ("radius as text", ("radius = 0.0076", 'radius = "big"'), "radius"),
     ("unknown key", ("mass = 0.1", "mass = 0.1\nmas = 0.2"), "mas"),
-    ("unknown material", ('"RTV 1701"', '"RTV 9999"'), "RTV 9999"),
+    ("unknown material", ('"RTV 1701"', '"RTV 9999"'), "[fingertip.material] unknown material"),
     ("unknown shape", ('shape = "sphere"', 'shape = "torus"'), "torus"),
     ("unknown model", ('model = "point"', 'model = "glue"'), "glue"),
     ("unknown objective", ('"min_normal_force"', '"min_price"'), "min_price"),
@@ -206,6 +206,8 @@ PROBLEM_FILES = [
         "exactly one",
     ),
     ("unknown hand", "HAND", "octopus"),
+    ("unknown finger", "HAND:indx", "[hand.fingers[1]] unknown finger 'indx' of hand"),
+    ("q of 2 values", "HAND:q", "[hand.q] [0.1, 0.2] is invalid: expected 16 joint values"),
     ("friction 1e12", ("friction = 0.5", "friction = 1e12"), "friction"),
     (
         "power_law_range with gamma = 1",
@@ -223,6 +225,12 @@ def _problem_file(tmp_path: Path, spoil) -> Path:
     path = tmp_path / "bad.toml"
     if spoil == "HAND":  # a hand instead of the contacts, of a name not in the registry
         hand = '[hand]\nname = "octopus"\nfingers = ["thumb", "index"]\n'
+        spoil = (GOOD.split("[[contacts]]")[0] + hand).encode()
+    elif spoil == "HAND:indx":  # a typo in a finger's name
+        hand = '[hand]\nname = "allegro_right"\nfingers = ["thumb", "indx"]\n'
+        spoil = (GOOD.split("[[contacts]]")[0] + hand).encode()
+    elif spoil == "HAND:q":  # joint values of the wrong length
+        hand = '[hand]\nname = "allegro_right"\nfingers = ["thumb", "index"]\nq = [0.1, 0.2]\n'
         spoil = (GOOD.split("[[contacts]]")[0] + hand).encode()
     if isinstance(spoil, bytes):
         path.write_bytes(spoil)
@@ -258,8 +266,9 @@ def test_bad_problem_file_exits_2_and_writes_nothing(tmp_path, capsys, spoil, wo
     assert "Traceback" not in err
     assert _files(tmp_path) == before
     # the Python reader gives the named error too
-    with pytest.raises((ProblemFileError, UnknownNameError)):
+    with pytest.raises((ProblemFileError, UnknownNameError)) as exn:
         grasp.load_problem(path)
+    assert words in str(exn.value) and (not str(exn.value) or "bad.toml" in str(exn.value))
 
 
 def test_good_problem_file_is_the_control(tmp_path, capsys):
