@@ -72,6 +72,11 @@ def _shrink(radius: float, kappa: float) -> float:
     return 1.0 + radius * max(kappa, 0.0)
 
 
+def _c_range(own: float, linear: float) -> tuple[float, float]:
+    """The two scalings' ``c`` in order (the same value, to rounding, at the reference size)."""
+    return (min(own, linear), max(own, linear))
+
+
 def _ratios_warning(kind: str, ratios: dict[str, float]) -> str | None:
     far = {
         k: v
@@ -171,6 +176,20 @@ class Hemisphere:
     def extrapolation_warning(self) -> str | None:
         """A message if R is far from the calibration radius, else None."""
         return _ratios_warning("hemisphere", {"R": self.radius / self.material.reference_radius})
+
+    @property
+    def c_range(self) -> tuple[float, float]:
+        """``(low, high)`` of ``c`` [m·N^-γ] at this size over the two size scalings.
+
+        The law's own: ``c ∝ R*^(1-2γ)``, derived for a power-law material (module
+        docstring); a linear-elastic (Hertz) one: ``c ∝ R*^(1/3)``, with the same γ. Both
+        start from the material's ``c`` at its reference radius, so the range is one point
+        there and widens away from it; its low end is the worst case of an extrapolated size
+        (the smallest patch at every force).
+        """
+        ref = self.material.law("hemisphere")
+        ratio = self.effective_radius / self.material.reference_radius
+        return _c_range(self.law.c, ref.c * ratio ** (1.0 / 3.0))
 
 
 @dataclass(frozen=True)
@@ -294,6 +313,22 @@ class Hemicylinder:
             f"{2e3 * self.half_length:.3g} mm, which overstates its torsion"
         )
         return note if size is None else f"{size}; {note}"
+
+    @property
+    def c_range(self) -> tuple[float, float]:
+        """``(low, high)`` of ``c`` [m·N^-γ] at this size over the two size scalings.
+
+        The law's own: ``c ∝ R*^(1-γ) b^(-γ)``, derived for a power-law material (module
+        docstring); a linear-elastic (Hertz) one: ``c ∝ (R*/b)^(1/2)``, with the same γ.
+        Both start from the material's ``c`` at its reference size, so the range is one
+        point there; its low end is the worst case of an extrapolated size.
+        """
+        m = self.material
+        ref = m.law("hemicylinder")
+        ratio = (self.effective_radius / m.reference_radius) / (
+            self.half_length / m.reference_half_length
+        )
+        return _c_range(self.law.c, ref.c * ratio**0.5)
 
     @property
     def axial_bend(self) -> float:

@@ -9,10 +9,20 @@ The grip forces come from the library's solver, :func:`grasp.solvers.solve`, on 
 (:mod:`grasp.design.grip`); :func:`solve_grip` is that one adapter. The disturbance scale
 comes from :func:`grasp.quality.max_disturbance` through
 :func:`grasp.design.grip.largest_disturbance`.
+
+**Robust grip.** A size away from the material's calibration is an extrapolation of its
+law ``a = c N^γ``: the law's own size scaling (derived for a power-law material) and a
+linear-elastic (Hertz) one give two values of ``c`` (``Hemisphere.c_range``,
+``Hemicylinder.c_range``), one point at the reference size and apart elsewhere. The
+smaller ``c`` is the smallest patch at every force, hence the least torsion: the grip
+solved with it (:attr:`DesignResult.robust_grip_force`) is the worst case over that
+bracket, and ``rank_by = "robust_grip_force"`` (the default) ranks on it, so an
+extrapolated design wins only if it wins there too.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import time
@@ -34,8 +44,13 @@ from grasp.design.tasks import Task
 from grasp.errors import GraspError, ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers import Solution
+from grasp.solvers.robust import with_law
 
 STATUSES = ("optimal", "infeasible", "failed")
+
+#: What a row measures; part of :attr:`Settings.key`, so rows of an older format (2: no
+#: robust grip) are measured again rather than reused from a database.
+ROW_FORMAT = 3
 
 
 @dataclass(frozen=True)
@@ -75,8 +90,9 @@ class Settings:
 
     @property
     def key(self) -> str:
-        """Short hash of the settings (part of each row's task key)."""
-        return hashlib.sha1(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:10]
+        """Short hash of the settings and :data:`ROW_FORMAT` (part of each row's task key)."""
+        text = json.dumps({**asdict(self), "row_format": ROW_FORMAT}, sort_keys=True)
+        return hashlib.sha1(text.encode()).hexdigest()[:10]
 
 
 def task_key(task: Task, settings: Settings) -> str:
@@ -116,6 +132,10 @@ class DesignResult:
         peak_joint_torque: Hand tasks: largest ``|τ_j|`` at the grip optimum [N·m], else None
             (the motors' whole torque: the contacts' part plus the links' weight).
         joint_torque_ratio: Hand tasks: largest ``|τ_j|/τ_max,j`` there [1], else None.
+        robust_grip_force: The grip [N] with every patch at the low end of its size
+            scaling's bracket (module docstring); ``grip_force`` at the reference size.
+        robust_status: Status of that solve (``"optimal"``; ``"infeasible"`` when only the
+            nominal law holds the task); "" when the grip itself was not found.
     """
 
     design: Design
@@ -141,6 +161,8 @@ class DesignResult:
     wrenches: list[list[float]] | None = None
     peak_joint_torque: float | None = None
     joint_torque_ratio: float | None = None
+    robust_grip_force: float | None = None
+    robust_status: str = ""
 
     @property
     def feasible(self) -> bool:
@@ -238,9 +260,44 @@ def _fill(
         result.half_width = float(tip.half_width(result.peak_force))
         result.wrenches = [[float(v) for v in row] for row in grip.wrenches_local[0]]
         result.peak_joint_torque, result.joint_torque_ratio = peak_joint_torque(grip)
+        _robust(result, problem, grip, settings)
     dist = largest_disturbance(problem, settings.disturbance, settings.force_budget, grip)
     result.disturbance_status = dist.status
     if dist.status == "optimal":
         result.disturbance_scale = float(dist.scale)
     elif grip.found:  # the row's status is the grip's: say why α is missing
         result.reason = f"disturbance: {dist.reason}"
+
+
+def _robust(
+    result: DesignResult, problem: GraspProblem, grip: Solution, settings: Settings
+) -> None:
+    """Fill ``robust_grip_force``: the grip with each patch at its bracket's low ``c``."""
+    worst = worst_case_problem(problem)
+    if worst is None:  # at the reference size: one law
+        result.robust_grip_force, result.robust_status = result.grip_force, grip.status
+        return
+    sol = solve_problem(worst, settings.polish)
+    result.robust_status = sol.status
+    if sol.found:
+        result.robust_grip_force = float(np.sum(sol.wrenches_local[0, :, 2]))
+
+
+def worst_case_problem(problem: GraspProblem) -> GraspProblem | None:
+    """``problem`` with every variable patch at the low end of its ``c_range``, or None.
+
+    None when no contact's bracket has width (every fingertip at its reference size).
+    The low ``c`` is passed to :func:`grasp.solvers.robust.with_law` as a flat-plate value
+    (that fingertip applies its object's curvature again).
+    """
+    contacts, changed = [], False
+    for con in problem.contacts:
+        tip = con.fingertip
+        if con.wrench_model.name in ("power_law", "hemicylinder") and hasattr(tip, "c_range"):
+            low = tip.c_range[0]
+            if low < tip.law.c * (1.0 - 1e-12):
+                flat = low / tip.curvature_factor_for(tip.gamma)
+                con = dataclasses.replace(con, fingertip=with_law(tip, flat, tip.gamma))
+                changed = True
+        contacts.append(con)
+    return dataclasses.replace(problem, contacts=contacts) if changed else None

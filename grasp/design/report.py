@@ -41,6 +41,7 @@ def summarize(results: Sequence[DesignResult]) -> list[dict[str, Any]]:
         bad = [r for r in rows if not r.feasible]
         worst = max((r for r in rows if r.feasible), key=lambda r: r.grip_force, default=None)
         dist = [r.disturbance_scale for r in rows]
+        robust = [r.robust_grip_force for r in rows]
         rec = d.to_dict()
         rec.update(
             {
@@ -48,6 +49,9 @@ def summarize(results: Sequence[DesignResult]) -> list[dict[str, Any]]:
                 "status": "optimal" if feasible else bad[0].status,
                 "reason": "" if feasible else f"{bad[0].task}: {bad[0].reason}",
                 "grip_force": worst.grip_force if feasible and worst else None,
+                "robust_grip_force": (
+                    max(robust) if feasible and all(v is not None for v in robust) else None
+                ),
                 "peak_force": max(r.peak_force for r in rows) if feasible else None,
                 "half_width": worst.half_width if feasible and worst else None,
                 "half_length": rows[0].half_length,
@@ -67,6 +71,7 @@ def summarize(results: Sequence[DesignResult]) -> list[dict[str, Any]]:
                     r.task: {
                         "status": r.status,
                         "grip_force": r.grip_force,
+                        "robust_grip_force": r.robust_grip_force,
                         "peak_joint_torque": r.peak_joint_torque,
                         "joint_torque_ratio": r.joint_torque_ratio,
                     }
@@ -81,14 +86,16 @@ def summarize(results: Sequence[DesignResult]) -> list[dict[str, Any]]:
 def rank(summaries: Sequence[dict[str, Any]], by: str = "grip_force") -> list[dict[str, Any]]:
     """Feasible designs best first by ``by``, then the infeasible ones.
 
-    Grip force ranks ascending; torsion capacity and disturbance scale descending.
+    Grip forces (nominal and robust) rank ascending; torsion capacity and disturbance scale
+    descending. A design without the value (a robust grip the worst-case law cannot hold)
+    ranks after those with one.
     """
 
     def score(s: dict[str, Any]) -> float:
         value = s["disturbance_scale" if by == "disturbance" else by]
         if value is None:
             return math.inf
-        return value if by == "grip_force" else -value
+        return value if by in ("grip_force", "robust_grip_force") else -value
 
     feasible = sorted((s for s in summaries if s["feasible"]), key=score)
     return feasible + [s for s in summaries if not s["feasible"]]
@@ -102,19 +109,20 @@ def table(ranked: Sequence[dict[str, Any]], top: int | None = 20) -> str:
     """Plain-text ranking table (sizes in mm, forces in N, moments in N·mm)."""
     head = (
         f"{'#':>3} {'shape':<12} {'R mm':>6} {'L mm':>6} {'material':<9} {'mu':>4} "
-        f"{'grip N':>8} {'peak N':>7} {'a mm':>5} {'m_max N·mm':>10} {'R_eq mm':>7} "
-        f"{'alpha':>7} {'extrap':>6}  status"
+        f"{'grip N':>8} {'robust N':>8} {'peak N':>7} {'a mm':>5} {'m_max N·mm':>10} "
+        f"{'R_eq mm':>7} {'alpha':>7} {'extrap':>6}  status"
     )
     lines = [head, "-" * len(head)]
     shown = ranked if top is None else ranked[:top]
     for i, s in enumerate(shown, start=1):
         grip = "-" if s["grip_force"] is None else f"{s['grip_force']:.3f}"
+        robust = "-" if s["robust_grip_force"] is None else f"{s['robust_grip_force']:.3f}"
         peak = "-" if s["peak_force"] is None else f"{s['peak_force']:.3f}"
         alpha = "-" if s["disturbance_scale"] is None else f"{s['disturbance_scale']:.4g}"
         status = s["status"] if s["feasible"] else f"{s['status']}: {s['reason']}"
         lines.append(
             f"{i:>3} {s['shape']:<12} {_mm(s['radius']):>6} {_mm(s['length']):>6} "
-            f"{s['material']:<9} {s['friction']:>4.2g} {grip:>8} {peak:>7} "
+            f"{s['material']:<9} {s['friction']:>4.2g} {grip:>8} {robust:>8} {peak:>7} "
             f"{_mm(s['half_width']):>5} {s['torsion_capacity'] * 1e3:>10.3f} "
             f"{_mm(s['equivalent_radius']):>7} {alpha:>7} {'yes' if s['extrapolated'] else '':>6}"
             f"  {status[:70]}"

@@ -24,10 +24,15 @@ from grasp.design.evaluate import DesignResult
 from grasp.design.space import Design
 from grasp.errors import OutputError, ProblemFileError
 
-SCHEMA_VERSION = "2"
+SCHEMA_VERSION = "3"
 
 #: Columns added since schema version 1 (nullable: an older file gets them by ALTER TABLE).
-ADDED_COLUMNS: tuple[str, ...] = ("peak_joint_torque", "joint_torque_ratio")
+ADDED_COLUMNS: tuple[str, ...] = (
+    "peak_joint_torque",
+    "joint_torque_ratio",
+    "robust_grip_force",
+    "robust_status",
+)
 
 #: Columns of ``results`` in order, with their SQL types.
 COLUMNS: tuple[tuple[str, str], ...] = (
@@ -60,6 +65,8 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("created_at", "TEXT NOT NULL"),
     ("peak_joint_torque", "REAL"),
     ("joint_torque_ratio", "REAL"),
+    ("robust_grip_force", "REAL"),
+    ("robust_status", "TEXT"),
 )
 
 SCHEMA = (
@@ -109,6 +116,8 @@ def _result(row: sqlite3.Row) -> DesignResult:
         wrenches=None if r["wrenches"] is None else json.loads(r["wrenches"]),
         peak_joint_torque=r["peak_joint_torque"],
         joint_torque_ratio=r["joint_torque_ratio"],
+        robust_grip_force=r["robust_grip_force"],
+        robust_status=r["robust_status"] or "",
     )
 
 

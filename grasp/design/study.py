@@ -10,7 +10,7 @@ Every key is validated; an error names the file and the dotted key (``design.rad
     disturbance = [0, 0, 0, 0, 0, 1]   # wrench direction, world, about the object origin
     max_force = 100.0              # N per contact
     min_force = 0.01               # N per contact
-    rank_by = "grip_force"         # or "torsion_capacity", "disturbance"
+    rank_by = "robust_grip_force"  # or "grip_force", "torsion_capacity", "disturbance"
     database = "results.sqlite"    # relative to the output folder
 
     [design]
@@ -53,7 +53,7 @@ import numpy as np
 
 from grasp import _tomlfile
 from grasp.contact.power_law import SHAPES
-from grasp.design.evaluate import Settings
+from grasp.design.evaluate import Settings, evaluate
 from grasp.design.space import DESIGN_PRESSURES, Design, DesignSpace, Envelope
 from grasp.design.sweep import DEFAULT_EXECUTOR
 from grasp.design.tasks import Task, hand_tasks, tasks_from_problem
@@ -61,7 +61,7 @@ from grasp.errors import GraspError, ProblemFileError, UnknownNameError, Validat
 from grasp.grasping.problem_file import parse_problem
 from grasp.plausibility import TIP_SIZE_ERROR
 
-RANKINGS = ("grip_force", "torsion_capacity", "disturbance")
+RANKINGS = ("robust_grip_force", "grip_force", "torsion_capacity", "disturbance")
 
 #: Largest study (designs × tasks) :func:`run_study` starts without being asked
 #: (``max_rows=`` / ``grasp design --max-rows``). The bundled study has 180 rows; a row
@@ -154,7 +154,7 @@ class Study:
     envelope: Envelope
     settings: Settings
     tasks: tuple[Task, ...]
-    rank_by: str = "grip_force"
+    rank_by: str = "robust_grip_force"
     database: str = "results.sqlite"
     description: str = ""
     path: Path | None = None
@@ -471,7 +471,7 @@ def parse_study(data: Mapping[str, Any], path: Path | None = None) -> Study:
             "study.min_force",
         )
     settings = Settings(disturbance=tuple(disturbance), polish=polish, **values)
-    rank_by = _str(head, "rank_by", "study", "grip_force")
+    rank_by = _str(head, "rank_by", "study", "robust_grip_force")
     if rank_by not in RANKINGS:
         raise UnknownNameError("ranking", rank_by, RANKINGS, key="study.rank_by")
     if "tasks" not in data:
@@ -641,4 +641,10 @@ def run_study(
             start=start,
         )
         report.optimum = opt.to_dict()
+        report.optimum["robust_grip_force"] = None
+        if opt.status == "optimal" and opt.design is not None:  # the size-scaling worst case
+            rows = [evaluate(opt.design, t, study.settings) for t in study.tasks]
+            robust = [r.robust_grip_force for r in rows]
+            if all(v is not None for v in robust):
+                report.optimum["robust_grip_force"] = max(robust)
     return report

@@ -7,7 +7,7 @@ import pytest
 
 from grasp.design.evaluate import evaluate
 from grasp.design.optimize import optimize_design
-from grasp.design.store import ADDED_COLUMNS, COLUMNS, ResultStore
+from grasp.design.store import ADDED_COLUMNS, COLUMNS, SCHEMA_VERSION, ResultStore
 from grasp.design.study import read_study
 from grasp.design.sweep import run_sweep
 from grasp.errors import ValidationError
@@ -90,7 +90,9 @@ def test_hand_rows_round_trip_and_old_databases_migrate(tmp_path, hand_study):
             "SELECT value FROM meta WHERE key = 'schema_version'"
         ).fetchone()[0]
     assert back.peak_joint_torque == rows[0].peak_joint_torque
-    assert version == "2"
+    assert back.robust_grip_force == rows[0].robust_grip_force is not None
+    assert back.robust_status == rows[0].robust_status == "optimal"
+    assert version == SCHEMA_VERSION == "3"
 
 
 def test_optimisation_on_a_hand_task_needs_no_more_grip_than_the_sweeps_best(tmp_path):
