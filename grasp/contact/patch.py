@@ -324,3 +324,53 @@ def limit_surface_value(
     mz = np.asarray(m_z, dtype=float) / (scale * m_max)
     out = ft * ft + mz * mz
     return float(out) if out.ndim == 0 else out
+
+
+#: Quadrature of :func:`disk_inner_factor`: Gauss-Legendre nodes in r, uniform in θ.
+_INNER_NODES = (160, 256)
+
+
+def _disk_sliding_load(d: float, x: Any, y: Any, w: Any) -> tuple[float, float]:
+    """``(|f|, |m|)`` of a unit disk (load 1, μ = 1) turning about the point ``(0, d)``."""
+    vx, vy = -(y - d), x
+    speed = np.hypot(vx, vy)
+    speed = np.where(speed > 0.0, speed, 1.0)
+    fx, fy = float(w @ (vx / speed)), float(w @ (vy / speed))
+    return math.hypot(fx, fy), abs(float(w @ ((x * vy - y * vx) / speed)))
+
+
+@lru_cache(maxsize=8)
+def disk_inner_factor(pressure: Any = "hertz") -> float:
+    """Worst ratio of the exact limit surface's radius to the ellipsoid's, for a disk.
+
+    A disk patch sliding and turning about a point at distance ``d`` from its centre
+    transmits ``(|f_t|/(μN), |m_z|/m_max)``: ``(1, 0)`` as ``d → ∞``, ``(0, 1)`` at
+    ``d = 0``, and in between a point inside the ellipsoid ``(|f_t|/(μN))² + (m_z/m_max)²
+    = 1`` that the solvers use (theory §4). The smallest radius of that curve is returned:
+    the ellipsoid scaled by it lies inside the exact surface, so a grasp solved with
+    ``friction_safety_factor ≥ 1 / disk_inner_factor(pressure)`` holds for the exact
+    limit surface of its disks too. 0.9342 (uniform), 0.9400 (Hertz), 0.9436 (paraboloid),
+    0.9488 (k = 1) by quadrature (:data:`_INNER_NODES`); the thin strip's √3/2
+    (:data:`GUARANTEED_INNER_FACTOR`) is below every disk's.
+
+    Args:
+        pressure: A disk pressure profile (:func:`pressure_profile`).
+    """
+    from scipy.optimize import minimize_scalar
+
+    k = pressure_profile(pressure)
+    n_r, n_t = _INNER_NODES
+    u, wu = np.polynomial.legendre.leggauss(n_r)
+    r, wr = 0.5 * (u + 1.0), 0.5 * wu
+    theta = (np.arange(n_t) + 0.5) * (2.0 * math.pi / n_t)
+    R, T = np.meshgrid(r, theta, indexing="ij")
+    w = np.outer(wr, np.full(n_t, 2.0 * math.pi / n_t)) * R * disk_pressure(R, 1.0, 1.0, k)
+    x, y, w = (R * np.cos(T)).ravel(), (R * np.sin(T)).ravel(), (w / w.sum()).ravel()
+    m_max = _disk_sliding_load(0.0, x, y, w)[1]
+
+    def radius(t: float) -> float:  # d = t / (1 - t) maps (0, 1) onto (0, ∞)
+        f, m = _disk_sliding_load(t / (1.0 - t), x, y, w)
+        return math.hypot(f, m / m_max)
+
+    best = minimize_scalar(radius, bounds=(1e-6, 1.0 - 1e-6), method="bounded")
+    return float(best.fun)

@@ -128,3 +128,34 @@ def test_bad_pressure_and_sizes():
         patch.rectangle_torsion_ratio(-1.0, 1.0)
     with pytest.raises(ValidationError, match="-0.5"):
         patch.disk_torsion_limit(-0.5, 1e-3, 1.0)
+
+
+def test_the_disks_inner_factor_is_the_exact_surfaces_smallest_radius():
+    from scipy import integrate
+    from scipy.optimize import minimize_scalar
+
+    from grasp.contact.patch import GUARANTEED_INNER_FACTOR, disk_inner_factor
+
+    # a second, adaptive quadrature of the uniform disk turning about (0, d)
+    def load(d: float) -> tuple[float, float]:
+        def part(i: int):
+            def f(r: float, t: float) -> float:
+                x, y = r * np.cos(t), r * np.sin(t)
+                vx, vy = -(y - d), x
+                s = np.hypot(vx, vy) or 1.0
+                return r * (vx / s, vy / s, (x * vy - y * vx) / s)[i] / np.pi
+
+            return integrate.dblquad(f, 0, 2 * np.pi, 0, 1, epsabs=1e-10, epsrel=1e-10)[0]
+
+        return float(np.hypot(part(0), part(1))), abs(part(2))
+
+    m_max = 2.0 / 3.0  # the uniform disk's m_max/(μ N a)
+    best = minimize_scalar(
+        lambda d: np.hypot(load(d)[0], load(d)[1] / m_max), bounds=(0.3, 1.5), method="bounded"
+    )
+    assert disk_inner_factor("uniform") == pytest.approx(best.fun, abs=2e-6)
+    # the pressure profiles in order, all above the thin strip's sqrt(3)/2
+    values = [disk_inner_factor(k) for k in ("uniform", "hertz", "paraboloid", 1.0)]
+    assert values == sorted(values)
+    assert values[1] == pytest.approx(0.9400, abs=5e-5)  # Hertz (theory §4)
+    assert GUARANTEED_INNER_FACTOR < values[0] < 1.0
