@@ -162,15 +162,16 @@ def format_table(solution: Any) -> str:
     lines.append(f"objective {_num(d['objective'])}")
     if d.get("margin") is not None:
         lines.append(f"margin    {_num(d['margin'])} (scale of the load resisted)")
+    mw = max([12] + [len(c["model"]) for c in d["contacts"]])  # linear_torsion: 14
     header = (
-        f"{'contact':10s} {'model':12s} {'f_z [N]':>9s} {'|f_t| [N]':>9s} "
+        f"{'contact':10s} {'model':{mw}s} {'f_z [N]':>9s} {'|f_t| [N]':>9s} "
         f"{'m_z [N·m]':>10s} {'m_max':>9s} {'a [mm]':>7s} {'b [mm]':>7s} {'use':>5s}"
     )
     lines += ["", header, "-" * len(header)]
     for c, cr in zip(d["contacts"], solution.cases[0].contacts, strict=True):
         f = c["wrench_local"]
         lines.append(
-            f"{c['name'][:10]:10s} {c['model'][:12]:12s} {f[2]:9.4f} {math.hypot(f[0], f[1]):9.4f} "
+            f"{c['name'][:10]:10s} {c['model']:{mw}s} {f[2]:9.4f} {math.hypot(f[0], f[1]):9.4f} "
             f"{f[5]:10.2e} {_num(c['torsion_limit'], '9.2e'):>9s} {_mm(c['half_width']):>7s} "
             f"{_mm(c['half_length']):>7s} {cr.utilisation:5.2f}"
         )

@@ -8,6 +8,7 @@ This package depends only on :mod:`grasp.geometry` and :mod:`grasp.errors`.
 
 from grasp.contact.fingertips import Fingertip, Hemicylinder, Hemisphere
 from grasp.contact.fitting import PowerLawFit, fit_power_law
+from grasp.contact.kinds import LinearTorsion, make_model
 from grasp.contact.materials import Material, load_materials, material, register_material
 from grasp.contact.models import (
     ContactModel,
@@ -15,7 +16,6 @@ from grasp.contact.models import (
     HemicylinderPatch,
     PointContact,
     PowerLawPatch,
-    make_model,
 )
 from grasp.contact.power_law import (
     PowerLaw,
@@ -32,6 +32,7 @@ __all__ = [
     "Hemicylinder",
     "HemicylinderPatch",
     "Hemisphere",
+    "LinearTorsion",
     "Material",
     "PointContact",
     "PowerLaw",

@@ -23,6 +23,10 @@ dividing by the model's reference length: the torsion arm ``e`` for torsion (tha
 cone does), the half-length ``b`` for the hemicylinder's tipping moments. Components a model
 cannot transmit must be zero; a non-zero one counts as its magnitude, moments divided by the
 reference length (1 mm for a point contact, :data:`POINT_REFERENCE_LENGTH`).
+
+The names, parameters and builders of the models are the contact kinds' registry
+(:mod:`grasp.contact.kinds`, with ``make_model``); this module holds the model classes of the
+built-in kinds.
 """
 
 from __future__ import annotations
@@ -46,15 +50,6 @@ POINT_REFERENCE_LENGTH = 1e-3
 #: Smallest normal force [N] at which a variable patch is evaluated; below it the patch
 #: is treated as this small (its torsion arm tends to 0 with f_z anyway).
 MIN_PATCH_FORCE = 1e-12
-
-#: Model names accepted by :func:`make_model` and by problem files.
-MODEL_NAMES: tuple[str, ...] = (
-    "point",
-    "fixed_patch",
-    "fixed_patch_linear",
-    "power_law",
-    "hemicylinder",
-)
 
 #: A contact whose normal force is below this [N] (solver round-off on a released finger)
 #: reports utilisation 0 when it also carries no tangential load (< this, or < this·1 cm
@@ -103,7 +98,7 @@ class ContactModel(ABC):
 
     Attributes:
         mu: Coulomb friction coefficient (dimensionless, > 0).
-        name: Model name, one of :data:`MODEL_NAMES`.
+        name: Model name, one of ``grasp.contact.kinds.names()`` (the kind registry).
         selection: Indices into ``(f_x, f_y, f_z, m_x, m_y, m_z)`` of the transmitted
             components.
         convex: Whether the admissible set is convex (then conic solvers are exact).
@@ -510,58 +505,3 @@ def _hemicylinder_violations(m: HemicylinderPatch, w: NDArray[np.float64]) -> ND
     ell = np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2 + (w[:, 5] / e) ** 2)
     parts = (ell - m.mu * fz, -fz, (np.abs(w[:, 3]) - b * f) / b, (np.abs(w[:, 4]) - a * f) / b)
     return np.maximum(0.0, np.max(np.stack(parts), axis=0))
-
-
-def make_model(
-    name: str,
-    mu: float,
-    fingertip: Hemisphere | Hemicylinder | None = None,
-    *,
-    patch_force: float | None = None,
-    where: str = "model",
-) -> ContactModel:
-    """Build a contact model from its name (as in a problem file).
-
-    Args:
-        name: One of :data:`MODEL_NAMES`. ``"power_law"`` with a hemicylinder fingertip
-            gives the :class:`HemicylinderPatch`.
-        mu: Friction coefficient, > 0.
-        fingertip: Needed by every model but ``"point"``.
-        patch_force: Normal force [N] at which ``"fixed_patch"`` freezes the patch.
-        where: Name used in error messages (e.g. ``"contacts[2].model"``).
-    """
-    if isinstance(name, ContactModel):
-        return name
-    if name not in MODEL_NAMES:
-        raise UnknownNameError("contact model", name, MODEL_NAMES)
-    mu = friction_coefficient(
-        where.rsplit(".", 1)[0] + ".friction" if "." in where else "friction", mu
-    )
-    if name == "point":
-        return PointContact(mu)
-    if fingertip is None:
-        raise ValidationError(
-            where, name, "a fingertip (hemisphere or hemicylinder) for this model"
-        )
-    if name in ("fixed_patch", "fixed_patch_linear"):
-        if patch_force is None:
-            raise ValidationError(
-                where.rsplit(".", 1)[0] + ".patch_force" if "." in where else "patch_force",
-                None,
-                "a normal force > 0 N at which the fixed patch is frozen",
-            )
-        N = check.positive("patch_force", patch_force, "N")
-        is_cyl = isinstance(fingertip, Hemicylinder)
-        return FixedPatch(
-            mu,
-            float(fingertip.torsion_arm(N)),
-            "ellipsoid" if name == "fixed_patch" else "linear",
-            patch_force=N,
-            width=float(fingertip.half_width(N)),
-            length=fingertip.half_length if is_cyl else None,
-        )
-    if isinstance(fingertip, Hemicylinder):
-        return HemicylinderPatch(mu, fingertip)
-    if name == "hemicylinder":
-        raise ValidationError(where, name, "a Hemicylinder fingertip for the hemicylinder model")
-    return PowerLawPatch(mu, fingertip)

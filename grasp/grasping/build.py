@@ -55,6 +55,7 @@ def _contact(
         model=tip.model,
         fingertip=fingertip,
         patch_force=tip.patch_force,
+        parameters=dict(tip.parameters),
         normal_force_bounds=(tip.min_force, tip.max_force),
         jacobian=jacobian,
     )

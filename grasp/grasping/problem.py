@@ -38,7 +38,10 @@ from numpy.typing import ArrayLike, NDArray
 from grasp import _validation as check
 from grasp import plausibility
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
-from grasp.contact.models import ContactModel, friction_coefficient, make_model
+from grasp.contact.kinds import kind as contact_kind
+from grasp.contact.kinds import make_model
+from grasp.contact.kinds import names as contact_kinds
+from grasp.contact.models import ContactModel, friction_coefficient
 from grasp.errors import UnknownNameError, ValidationError
 from grasp.geometry import FRAME_TOLERANCE, contact_frame, contact_wrench_map
 
@@ -101,12 +104,15 @@ class Contact:
         frame_world: 3×3 rotation, columns = contact x, y, z axes in world; z is the inward
             normal. A hemicylinder's axis is y.
         friction: Friction coefficient μ > 0.
-        model: A name from :data:`grasp.contact.models.MODEL_NAMES`, or a model instance.
+        model: A name from ``grasp.contact.kinds.names()``, or a model instance.
             Without it, a contact without a fingertip is a point contact; a contact with a
             ``fingertip`` must name its model (no silent choice between a point, a fixed
             patch and the power law).
         fingertip: A :class:`Hemisphere` or :class:`Hemicylinder` (all models but "point").
         patch_force: Normal force [N] at which ``"fixed_patch"`` freezes the patch.
+        parameters: The other parameters of the model's kind by file key (e.g.
+            ``{"torsion_coefficient": 0.002}`` for ``"linear_torsion"``, μ_t [m]); a
+            ``friction_safety_factor`` k divides the kind's friction-like ones like μ.
         normal_force_bounds: ``(f_min, f_max)`` [N]; ``f_max`` may be None (unbounded).
         jacobian: Optional 6×nv world-aligned frame Jacobian of the finger at the contact
             point (rows: linear, angular), so that ``τ = Jᵀ λ^world``.
@@ -123,6 +129,7 @@ class Contact:
     model: Any = None
     fingertip: Hemisphere | Hemicylinder | None = None
     patch_force: float | None = None
+    parameters: Mapping[str, float] | None = None
     normal_force_bounds: tuple[float, float | None] = (0.0, None)
     jacobian: Any = None
     friction_safety_factor: float = 1.0
@@ -159,17 +166,21 @@ class Contact:
             if abs(wm.mu - mu / k) <= 1e-12 * mu:
                 pass  # already the design friction (e.g. this contact's own wrench_model)
             elif abs(wm.mu - mu) <= 1e-12 * mu:
-                wm = dataclasses.replace(wm, mu=mu / k)
+                wm = dataclasses.replace(wm, mu=mu / k, **_friction_scaled(wm.name, wm, k))
             else:
                 raise ValidationError(f"{where}.friction", mu, f"the model's friction {wm.mu:g}")
             object.__setattr__(self, "model", wm.name)
         else:
             try:
+                params = dict(self.parameters or {})
+                if k != 1.0 and self.model in contact_kinds():
+                    params.update(_friction_scaled(self.model, params, k))
                 wm = make_model(
                     self.model,
                     mu / k,
                     self.fingertip,
                     patch_force=self.patch_force,
+                    parameters=params,
                     where=f"{where}.model",
                 )
             except UnknownNameError as exn:
@@ -462,6 +473,20 @@ class GraspProblem:
         )
 
 
+def _friction_scaled(name: str, values: Any, k: float) -> dict[str, float]:
+    """The friction-like parameters of kind ``name`` (from a mapping or a model) over k."""
+    if k == 1.0 or name not in contact_kinds():
+        return {}
+    out = {}
+    for p in contact_kind(name).parameters:
+        if not p.friction_scaled:
+            continue
+        v = values.get(p.key) if isinstance(values, Mapping) else getattr(values, p.key)
+        if v is not None:
+            out[p.key] = v / k
+    return out
+
+
 def pinch(
     width: float,
     *,
@@ -469,6 +494,7 @@ def pinch(
     model: str = "point",
     fingertip: Hemisphere | Hemicylinder | None = None,
     patch_force: float | None = None,
+    parameters: Mapping[str, float] | None = None,
     mass: float = 0.0,
     wrench: ArrayLike = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     objective: str = "min_normal_force",
@@ -491,6 +517,7 @@ def pinch(
                 model=model,
                 fingertip=fingertip,
                 patch_force=patch_force,
+                parameters=parameters,
             )
         )
     if not math.isfinite(mass):

@@ -19,6 +19,8 @@ import numpy as np
 
 from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.kinds import file_names, parameter_keys
+from grasp.contact.kinds import kind as contact_kind
 from grasp.contact.materials import Material, material
 from grasp.contact.models import friction_coefficient
 from grasp.contact.patch import pressure_exponent
@@ -29,7 +31,8 @@ from grasp.grasping.problem import OBJECTIVES, safety_factor
 from grasp.grasping.uncertainty import PowerLawRegion, Range, load_vertices
 from grasp.plausibility import object_mm_hint
 
-MODELS = ("point", "fixed_patch", "power_law")
+#: The model names files accept, from the contact-kind registry (:mod:`grasp.contact.kinds`).
+MODELS = file_names()
 FINGERTIP_SHAPES = ("hemisphere", "hemicylinder")
 
 #: Fingertip keys a problem file must give (in ``[fingertip]`` or on every contact): no
@@ -52,10 +55,10 @@ _FINGERTIP_KEYS = (
     "friction",
     "pressure",
     "model",
-    "patch_force",
     "max_force",
     "min_force",
     "object_curvature",
+    *parameter_keys(),  # the contact kinds' parameters (patch_force, torsion_coefficient, ...)
 )
 _CONTACT_KEYS = ("name", "point", "normal", "axis") + _FINGERTIP_KEYS
 _TABLES = {
@@ -101,6 +104,8 @@ class FingertipSpec:
         pressure: Pressure profile, ``"hertz"``, ``"uniform"`` or k > 0.
         model: ``"point"``, ``"fixed_patch"`` or ``"power_law"``.
         patch_force: Normal force at which a fixed patch is frozen [N] (fixed_patch only).
+        parameters: The model kind's other parameters as sorted ``(key, value)`` pairs
+            (e.g. ``torsion_coefficient`` [m] of ``linear_torsion``).
         max_force: Optional upper bound on the normal force [N].
         min_force: Optional lower bound on the normal force [N].
         friction_range: ``(μ_min, μ_max)`` when the file gives ``friction = {min, max}``;
@@ -118,10 +123,18 @@ class FingertipSpec:
     pressure: Any = "hertz"
     model: str = "power_law"
     patch_force: float | None = None
+    parameters: tuple[tuple[str, float], ...] = ()
     max_force: float | None = None
     min_force: float = 0.0
     friction_range: tuple[float, float] | None = None
     object_curvature: bool = False
+
+    def kind_parameters(self) -> dict[str, float]:
+        """The parameters of the model's kind by file key (``patch_force`` included)."""
+        out = dict(self.parameters)
+        if self.patch_force is not None:
+            out["patch_force"] = self.patch_force
+        return out
 
     def fingertip(self, curvature: Any = None) -> Hemisphere | Hemicylinder:
         """The fingertip this spec describes; ``curvature``: its ``object_curvature``."""
@@ -296,12 +309,17 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
             )
         kw["shape"] = table["shape"]
     if "model" in table:
-        if table["model"] not in MODELS:
-            raise UnknownNameError(f"contact model ({where}.model)", table["model"], MODELS)
+        if table["model"] not in file_names():
+            raise UnknownNameError(f"contact model ({where}.model)", table["model"], file_names())
         kw["model"] = table["model"]
     for key in ("radius", "length", "patch_force", "max_force"):
         if key in table:
             kw[key] = _number(table, key, where, positive=True)
+    params = dict(base.parameters)
+    for key in parameter_keys():
+        if key in table and key != "patch_force":
+            params[key] = _number(table, key, where, positive=True)
+    kw["parameters"] = tuple(sorted(params.items()))
     if isinstance(table.get("friction"), Mapping):
         try:
             mu = Range.parse(f"{where}.friction", dict(table["friction"]), positive=True)
@@ -340,8 +358,9 @@ def _fingertip(table: Mapping[str, Any], base: FingertipSpec, where: str) -> Fin
         raise _fail("a hemicylinder needs length (m)", f"{where}.length")
     if spec.shape == "hemisphere" and "length" in table:
         raise _fail("length applies to hemicylinders only", f"{where}.length")
-    if spec.model == "fixed_patch" and spec.patch_force is None:
-        raise _fail("model 'fixed_patch' needs patch_force (N)", f"{where}.patch_force")
+    for p in contact_kind(spec.model).parameters:
+        if p.required and spec.kind_parameters().get(p.key) is None:
+            raise _fail(f"model {spec.model!r} needs {p.key} ({p.unit})", f"{where}.{p.key}")
     if spec.max_force is not None and spec.max_force < spec.min_force:
         raise _fail(
             f"max_force {spec.max_force} < min_force {spec.min_force}", f"{where}.max_force"

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.kinds import make_model
 from grasp.contact.models import (
     FixedPatch,
     HemicylinderPatch,
     PointContact,
     PowerLawPatch,
-    make_model,
 )
 from grasp.errors import UnknownNameError, ValidationError
 
@@ -99,7 +99,8 @@ def test_make_model_names_and_errors():
 
 def test_released_contact_reports_zero_utilisation():
     from grasp import Hemisphere
-    from grasp.contact.models import RELEASED_FORCE, make_model
+    from grasp.contact.kinds import make_model
+    from grasp.contact.models import RELEASED_FORCE
 
     m = make_model("power_law", 0.8, Hemisphere(7.6e-3, "RTV 1701"))
     # round-off on a released finger: not a ratio of two tiny numbers

@@ -1,4 +1,10 @@
-"""A patch of fixed size: ``‖(f_t, m_z/e)‖ ≤ μ f_z`` (ellipsoid) or its linear twin; convex."""
+"""A patch of fixed size: ``‖(f_t, m_z/e)‖ ≤ μ f_z`` (ellipsoid) or its linear twin; convex.
+
+The formulation of the cone families ``"ellipsoid"`` and ``"linear"`` (one instance each,
+:mod:`grasp.solvers.formulations`): every kind of those families (``fixed_patch``,
+``fixed_patch_linear``, ``linear_torsion``) gives its constant torsion arm as ``model.arm``
+[m].
+"""
 
 from __future__ import annotations
 
@@ -16,18 +22,25 @@ def fixed_patch_spec(coupling: str, arm: float) -> ContactSpec:
 
 
 class FixedPatchFormulation(Formulation):
-    """The ellipsoidal limit surface with a constant arm (or the linear coupling)."""
+    """The ellipsoidal limit surface with a constant arm (or the linear coupling).
+
+    Attributes:
+        coupling: ``"ellipsoid"`` or ``"linear"``: the cone family this instance serves.
+    """
+
+    def __init__(self, coupling: str = "ellipsoid") -> None:
+        self.coupling = coupling
 
     def convex_spec(self, model: Any, name: str = "") -> ContactSpec:
         """The ellipsoid (or linear) cone at the patch's arm."""
-        return fixed_patch_spec(model.coupling, model.arm)
+        return fixed_patch_spec(self.coupling, model.arm)
 
     def casadi_rows(self, model: Any, v: Any, fz: Any, tangential: Any, e_ref: float) -> list:
         """The smoothed ellipsoid, or the cone and ``|m_z| ≤ μ e f_z`` (linear)."""
         import casadi as ca
 
         ratio = e_ref / self.casadi_arm(model, fz)
-        if model.coupling == "linear":
+        if self.coupling == "linear":
             return [
                 model.mu * fz - ca.sqrt(tangential),
                 fz * model.mu - ratio * v[5],
@@ -36,25 +49,25 @@ class FixedPatchFormulation(Formulation):
         return [model.mu * fz - ca.sqrt(tangential + (ratio * v[5]) ** 2)]
 
     def cvxpy_kind(self, model: Any) -> str:
-        """The model's name (``"fixed_patch"`` or ``"fixed_patch_linear"``)."""
-        return model.name
+        """``"fixed_patch"`` (the ellipsoid) or ``"fixed_patch_linear"``: the cvxpy cones."""
+        return "fixed_patch" if self.coupling == "ellipsoid" else "fixed_patch_linear"
 
     def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
         """The ellipsoid, or the cone and the torsion bound (linear), margin ``t``."""
         import cvxpy as cp
 
         mz = v[idx[5]] * L / model.arm  # m_z / e
-        if model.coupling == "ellipsoid":
+        if self.coupling == "ellipsoid":
             cons = [cp.SOC(model.mu * f - t, cp.hstack([ft, mz]))]
-            return cons, "fixed patch: |(f_t, m_z/e)| <= mu f_z"
+            return cons, f"{model.name}: |(f_t, m_z/e)| <= mu f_z"
         cons = [cp.SOC(model.mu * f - t, ft), cp.abs(mz) <= model.mu * f - t]
-        return cons, "fixed patch (linear): |f_t| <= mu f_z, |m_z| <= mu e f_z"
+        return cons, f"{model.name}: |f_t| <= mu f_z, |m_z| <= mu e f_z"
 
     def slip_load(self, model: Any, w: Any, e: float) -> float:
         """The ellipsoid norm, or ``max(‖f_t‖, |m_z|/e)`` (linear)."""
         import math
 
-        if model.coupling == "linear":
+        if self.coupling == "linear":
             return max(math.hypot(w[0], w[1]), abs(w[5]) / e)
         return super().slip_load(model, w, e)
 
@@ -62,10 +75,10 @@ class FixedPatchFormulation(Formulation):
         """The constant arm (none for the linear coupling)."""
         import numpy as np
 
-        if model.coupling == "linear":
+        if self.coupling == "linear":
             return None
         return np.full(np.shape(f), model.arm), np.zeros(np.shape(f))
 
     def polish_constants(self, model: Any) -> tuple[float, float] | None:
         """``(0, e)`` for the ellipsoid; the linear coupling is not polished."""
-        return (0.0, model.arm) if model.coupling == "ellipsoid" else None
+        return (0.0, model.arm) if self.coupling == "ellipsoid" else None
