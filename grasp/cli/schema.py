@@ -40,12 +40,12 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the schema (or its path)."""
-    from grasp.resources import schema_path
+    """Print the schema (or its path): its contact-model fragments from the kind registry."""
+    from grasp.contact.kinds.schema import apply_to_schema, schema_text
+    from grasp.resources import schema, schema_path
 
-    path = schema_path(args.name)
     if args.path:
-        print(path)
+        print(schema_path(args.name))
     else:
-        sys.stdout.write(path.read_text(encoding="utf-8"))
+        sys.stdout.write(schema_text(apply_to_schema(schema(args.name))))
     return 0

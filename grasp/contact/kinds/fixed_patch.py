@@ -41,7 +41,7 @@ def mujoco_torsion(model: Any, friction: float, normal_force: float) -> float:
 FIXED_PATCH = register(
     ContactKind(
         name="fixed_patch",
-        summary="the patch frozen at patch_force (elliptic limit surface)",
+        summary="the patch frozen at patch_force, elliptic limit surface",
         cone="ellipsoid",
         build=_builder("ellipsoid"),
         parameters=(PATCH_FORCE,),

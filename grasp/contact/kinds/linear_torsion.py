@@ -87,7 +87,7 @@ def mujoco_torsion(model: Any, friction: float, normal_force: float) -> float:
 LINEAR_TORSION = register(
     ContactKind(
         name="linear_torsion",
-        summary="constant torsional coefficient torsion_coefficient (MuJoCo condim 4)",
+        summary="a constant torsional coefficient mu_t, MuJoCo's condim 4",
         cone="ellipsoid",
         build=_build,
         parameters=(

@@ -15,7 +15,7 @@ def _build(mu: float, fingertip: Any, params: dict, where: str) -> PointContact:
 POINT = register(
     ContactKind(
         name="point",
-        summary="point contact with friction (no moment)",
+        summary="a point contact with friction, no moment",
         cone="point",
         build=_build,
         needs_fingertip=False,

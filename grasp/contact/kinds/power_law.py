@@ -27,7 +27,7 @@ def mujoco_torsion(model: Any, friction: float, normal_force: float) -> float:
 POWER_LAW = register(
     ContactKind(
         name="power_law",
-        summary="a hemisphere's growing disk (a hemicylinder's rectangle with a hemicylinder)",
+        summary="a hemisphere's growing disk",
         cone="power_law",
         build=_build,
         mujoco_torsion=mujoco_torsion,
