@@ -185,6 +185,13 @@ class ContactModel(ABC):
         """One-line human description."""
         return f"{self.name} (mu = {self.mu:g})"
 
+    def ellipsoid_arm(self) -> float | None:
+        """The constant arm e [m] of a model whose cone is ``‖(f_t, m_z/e)‖ ≤ μ f_z``, else None.
+
+        :func:`violations` evaluates such models in numpy, all at once.
+        """
+        return None
+
 
 #: Friction coefficients the solvers are tested on (``tests/reliability``: pinches and
 #: three-finger grasps of every model against closed forms and an independent NLP). Outside
@@ -291,6 +298,10 @@ class FixedPatch(ContactModel):
         else:
             v = max(math.hypot(w[0], w[1]) - self.mu * w[2], (abs(w[5]) - self.mu * e * w[2]) / e)
         return max(0.0, v, -w[2], self._stray(w, e))
+
+    def ellipsoid_arm(self) -> float | None:
+        """The arm ``e`` [m] of the ellipsoidal coupling, None for the linear one."""
+        return self.arm if self.coupling == "ellipsoid" else None
 
     def utilisation(self, wrench_local: ArrayLike) -> float:
         """Ellipsoid: ``‖(f_t, m_z/e)‖/(μ f_z)``; linear: the larger of the two ratios."""
@@ -456,8 +467,9 @@ class HemicylinderPatch(ContactModel):
 def violations(models, W: NDArray[np.float64]) -> NDArray[np.float64]:
     """Exact violations of many wrenches ``W`` (..., k, 6) under ``models`` (k): (..., k) [N].
 
-    Element ``[..., i]`` equals ``models[i].violation(W[..., i, :])``. Point contacts, fixed
-    ellipsoidal patches and power-law patches are evaluated in numpy over all leading axes
+    Element ``[..., i]`` equals ``models[i].violation(W[..., i, :])``. Point contacts, models
+    with a constant ellipsoid arm (:meth:`ContactModel.ellipsoid_arm`: the fixed ellipsoidal
+    patch, ``linear_torsion``) and power-law patches are evaluated in numpy over all leading axes
     (the batch functions check thousands of grasps at once); other models one by one.
     """
     W = np.asarray(W, dtype=float)
@@ -466,9 +478,7 @@ def violations(models, W: NDArray[np.float64]) -> NDArray[np.float64]:
     out = np.zeros(flat.shape[:2])
     fast = []
     for i, m in enumerate(models):
-        if type(m) in (PointContact, PowerLawPatch) or (
-            type(m) is FixedPatch and m.coupling == "ellipsoid"
-        ):
+        if type(m) in (PointContact, PowerLawPatch) or m.ellipsoid_arm() is not None:
             fast.append(i)
         elif type(m) is HemicylinderPatch:
             out[:, i] = _hemicylinder_violations(m, flat[:, i])
@@ -482,7 +492,7 @@ def violations(models, W: NDArray[np.float64]) -> NDArray[np.float64]:
         power = np.array([type(m) is PowerLawPatch for m in ms])
         coef = np.array([m.coefficient if type(m) is PowerLawPatch else 0.0 for m in ms])
         gam = np.array([m.gamma if type(m) is PowerLawPatch else 0.0 for m in ms])
-        arm = np.array([m.arm if type(m) is FixedPatch else POINT_REFERENCE_LENGTH for m in ms])
+        arm = np.array([m.ellipsoid_arm() or POINT_REFERENCE_LENGTH for m in ms])
         # the torsion arm: fixed, or c_k c max(f_z, MIN_PATCH_FORCE)^γ; 1 mm for a point's
         # stray moments
         e = np.where(power, coef * np.maximum(fz, MIN_PATCH_FORCE) ** gam, arm)

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from grasp import _validation as check
+from grasp.contact.kinds import find as find_kind
 from grasp.errors import ValidationError
 from grasp.sim.mesh_assets import object_geom_names
 
@@ -138,11 +139,21 @@ def object_geom(obj: Any, name: str = "object") -> str:
 
 
 def torsion_coefficient(contact: Any, normal_force: float) -> float | None:
-    """MuJoCo's torsional friction ``m_max/N = μ e(N)`` [m] of a solved contact, or None."""
+    """MuJoCo's torsional friction ``m_max/N`` [m] of a solved contact, or None (condim 3).
+
+    The contact kind's (:attr:`grasp.contact.kinds.ContactKind.mujoco_torsion`): ``μ e(N)``
+    of a patch at the solved force, μ_t of ``linear_torsion``. A model of no registered
+    kind with torsion gets ``μ e(N)``.
+    """
     model = contact.wrench_model
     if not model.has_torsion:
         return None
-    return float(contact.friction * model.torsion_arm(max(normal_force, 1e-12)))
+    kind = find_kind(model.name)
+    if kind is None:
+        return float(contact.friction * model.torsion_arm(max(normal_force, 1e-12)))
+    if kind.mujoco_torsion is None:
+        return None
+    return kind.mujoco_torsion(model, contact.friction, normal_force)
 
 
 def contact_pair(
@@ -160,7 +171,7 @@ def contact_pair(
     """
     mu = contact.friction
     mt = torsion_coefficient(contact, normal_force)
-    if mt is None or contact.wrench_model.name == "hemicylinder":
+    if mt is None:
         friction, condim = f"{mu:.10g} {mu:.10g} 0 0 0", 3
     elif int(options.condim) == 6:
         a = contact.wrench_model.half_width(max(normal_force, 1e-12)) or 0.0

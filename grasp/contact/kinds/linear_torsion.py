@@ -62,6 +62,10 @@ class LinearTorsion(ContactModel):
         """``e = μ_t/μ`` [m], whatever the force."""
         return self.arm
 
+    def ellipsoid_arm(self) -> float:
+        """``e = μ_t/μ`` [m]: (LT) is the ellipsoid at a constant arm."""
+        return self.arm
+
     def _violation(self, w: list[float]) -> float:
         """``max(0, ‖(f_x, f_y, m_z/e)‖ - μ f_z, -f_z, stray)`` [N] (torsion over e)."""
         fx, fy, fz, mx, my, mz = w

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from grasp.contact.kinds import find as find_kind
 from grasp.errors import SolverError, UnknownNameError, ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine import convex, exact, gradients, kkt, tipping
@@ -93,6 +94,19 @@ def _exact_path(template: GraspProblem) -> Any:
     return exact if kkt.model_constants(template.models) is not None else tipping
 
 
+def _not_in_batch(template: GraspProblem) -> str:
+    """The first contact whose kind declares it is not in the batched engine ("" if none).
+
+    The declaration is the kind's (:attr:`grasp.contact.kinds.ContactKind.batched`); such a
+    template goes to the reference path (one program per grasp) under ``engine="auto"``.
+    """
+    for c in template.contacts:
+        k = find_kind(c.wrench_model.name)
+        if k is not None and not k.batched:
+            return f"contact {c.name!r} with model {k.name!r} (declared not in the batch)"
+    return ""
+
+
 def _use_engine(template: GraspProblem, engine: str) -> bool:
     """Whether the compiled core takes ``template`` (convex or batched exact path).
 
@@ -111,6 +125,7 @@ def _use_engine(template: GraspProblem, engine: str) -> bool:
     else:
         why = _exact_path(template).unsupported(template)
         what, scope = "the batched exact path", _SCOPE_EXACT
+    why = _not_in_batch(template) or why
     if engine == "batched":
         if why:
             raise ValidationError("template", why, f"a template {what} solves", detail=scope)
