@@ -1,0 +1,64 @@
+"""The contact-kind registry is the one source of every model name's meaning."""
+
+import pytest
+
+from grasp import resources
+from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.kinds import CONES, file_names, kind, make_model, names, parameter_keys
+from grasp.contact.kinds.schema import SCHEMAS_WITH_MODELS, apply_to_schema, schema_text
+from grasp.errors import UnknownNameError, ValidationError
+from grasp.grasping import problem_file
+from grasp.solvers.formulations import BY_CONE, formulation_of
+
+TIP = Hemisphere(0.0076, "RTV 23")
+CYL = Hemicylinder(0.0076, 0.0152, "RTV 23")
+PARAMS = {"patch_force": 2.0, "torsion_coefficient": 1e-3}
+
+
+def _model(name):
+    tip = CYL if name == "hemicylinder" else TIP
+    k = kind(name)
+    return make_model(name, 0.7, tip if k.needs_fingertip else None, parameters=PARAMS)
+
+
+@pytest.mark.parametrize("name", names())
+def test_every_kind_builds_its_model_and_reaches_its_cone_familys_formulation(name):
+    k = kind(name)
+    m = _model(name)
+    assert m.name == name and k.cone in CONES
+    assert formulation_of(m) is BY_CONE[k.cone]
+    for p in k.parameters:  # a required parameter is refused when missing, by its key
+        if p.required:
+            rest = {q: v for q, v in PARAMS.items() if q != p.key}
+            with pytest.raises(ValidationError, match=p.key):
+                make_model(name, 0.7, TIP, parameters=rest)
+
+
+@pytest.mark.parametrize("name", names())
+def test_the_batch_declaration_is_what_the_engine_does(name):
+    """A kind declared in the batch has the polish's constants the batched core needs."""
+    m = _model(name)
+    consts = formulation_of(m).polish_constants(m)
+    if kind(name).batched and m.convex:
+        assert consts is not None
+    if not kind(name).batched:
+        assert consts is None
+
+
+def test_files_read_the_registry():
+    assert problem_file.MODELS == file_names()
+    assert set(parameter_keys()) <= set(problem_file._FINGERTIP_KEYS)
+    with pytest.raises(UnknownNameError) as exn:
+        make_model("soft", 1.0, TIP)
+    assert tuple(exn.value.known) == names()
+
+
+@pytest.mark.parametrize("name", SCHEMAS_WITH_MODELS)
+def test_shipped_schemas_are_the_registrys(name):
+    """Fails after a new kind until ``python -m grasp.contact.kinds.schema`` is run."""
+    shipped = resources.schema_path(name).read_text(encoding="utf-8")
+    assert schema_text(apply_to_schema(resources.schema(name))) == shipped
+    for n in file_names():
+        assert f'"{n}"' in shipped
+    for key in parameter_keys():
+        assert f'"{key}"' in shipped or name == "solution"
