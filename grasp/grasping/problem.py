@@ -156,8 +156,8 @@ class Contact:
                 raise ValidationError(
                     f"{where}.model",
                     None,
-                    "a contact model for the fingertip: 'power_law' (the patch grows with "
-                    "the force), 'fixed_patch' (with patch_force) or 'point'",
+                    "a contact model for the fingertip, one of "
+                    + ", ".join(repr(n) for n in contact_kinds()),
                     detail="a fingertip without model= would silently be a point contact",
                 )
             object.__setattr__(self, "model", "point")

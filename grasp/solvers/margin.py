@@ -201,7 +201,7 @@ def margin_record(solution: Any) -> dict[str, Any]:
     if s_w <= NO_MARGIN:
         warnings.append(f"no load margin (x{s_w:.4g}): a larger load slips at these normal forces")
     for i, c in enumerate(p.contacts):
-        if c.fingertip is None or c.wrench_model.name == "point":
+        if c.fingertip is None:
             continue
         fz = float(np.max(W[:, i, 2]))
         a = c.wrench_model.half_width(fz) if fz > 0.0 else None

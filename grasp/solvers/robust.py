@@ -24,6 +24,8 @@ from typing import Any
 import numpy as np
 
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.kinds import PATCH_LAW_CONES
+from grasp.contact.kinds import find as find_kind
 from grasp.contact.materials import Material
 from grasp.contact.power_law import PowerLaw
 from grasp.grasping.uncertainty import PowerLawRegion, Range
@@ -70,10 +72,9 @@ def with_law(tip: Hemisphere | Hemicylinder, c: float, gamma: float) -> Any:
 
 
 def _variable(contact: Any) -> bool:
-    return contact.fingertip is not None and contact.wrench_model.name in (
-        "power_law",
-        "hemicylinder",
-    )
+    """Whether the contact's limits follow its fingertip's law (the kind's cone family)."""
+    kind = find_kind(contact.wrench_model.name)
+    return contact.fingertip is not None and kind is not None and kind.cone in PATCH_LAW_CONES
 
 
 def _with_chord(problem: Any, c: float, gamma: float, record: dict[str, Any]) -> Any:

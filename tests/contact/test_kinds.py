@@ -62,3 +62,28 @@ def test_shipped_schemas_are_the_registrys(name):
         assert f'"{n}"' in shipped
     for key in parameter_keys():
         assert f'"{key}"' in shipped or name == "solution"
+
+
+def test_the_formulation_base_refuses_where_a_default_would_be_wrong():
+    """No silent constant arm for a non-convex kind, no free m_z in force closure."""
+    import cvxpy as cp
+
+    from grasp.errors import SolverError
+    from grasp.solvers.formulations import Formulation
+
+    base = Formulation()
+    power = _model("power_law")
+    with pytest.raises(SolverError, match="casadi_arm"):
+        base.casadi_arm(power, 1.0)
+    v = cp.Variable(4)
+    idx = {0: 0, 1: 1, 2: 2, 5: 3}
+    ft = cp.hstack([v[0], v[1]])
+    with pytest.raises(SolverError, match="force-closure"):
+        base.closure_cones(_model("linear_torsion"), v, idx, v[2], ft, cp.Variable(), 0.01)
+    cons, text = base.closure_cones(_model("point"), v, idx, v[2], ft, cp.Variable(), 0.01)
+    assert len(cons) == 1 and "m_z" not in text
+    # the kinds' own formulations give both
+    assert formulation_of(power).casadi_arm(power, 2.0) == pytest.approx(power.torsion_arm(2.0))
+    lt = _model("linear_torsion")
+    cons, text = formulation_of(lt).closure_cones(lt, v, idx, v[2], ft, cp.Variable(), 0.01)
+    assert "m_z/e" in text

@@ -16,6 +16,7 @@ from grasp.contact.kinds import linear_torsion  # noqa: F401
 from grasp.contact.kinds.linear_torsion import LinearTorsion
 from grasp.contact.kinds.registry import (
     CONES,
+    PATCH_LAW_CONES,
     ContactKind,
     Parameter,
     file_names,
@@ -29,6 +30,7 @@ from grasp.contact.kinds.registry import (
 
 __all__ = [
     "CONES",
+    "PATCH_LAW_CONES",
     "ContactKind",
     "LinearTorsion",
     "Parameter",

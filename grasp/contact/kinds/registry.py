@@ -26,6 +26,10 @@ from grasp.errors import UnknownNameError, ValidationError
 #: ``"hemicylinder"`` the ellipsoid of a growing rectangle with its tipping limits.
 CONES: tuple[str, ...] = ("point", "ellipsoid", "linear", "power_law", "hemicylinder")
 
+#: The cone families whose limits follow the fingertip's law ``a = c N^γ`` (an uncertain
+#: law, ``power_law_range``, moves them; the others do not depend on it).
+PATCH_LAW_CONES: tuple[str, ...] = ("power_law", "hemicylinder")
+
 
 @dataclass(frozen=True)
 class Parameter:

@@ -104,7 +104,17 @@ class Formulation:
     # --- other backends ---------------------------------------------------------------
 
     def casadi_arm(self, model: Any, f: Any) -> Any:
-        """Torsion arm ``e(f)`` [m] at a (symbolic) normal force ``f`` [N]."""
+        """Torsion arm ``e(f)`` [m] at a (symbolic) normal force ``f`` [N].
+
+        The default is a convex kind's constant arm. A kind whose arm varies with the force
+        must write its own (a constant one would make IPOPT solve another model), so the
+        default refuses a non-convex kind instead of choosing for it.
+        """
+        if not model.convex:
+            raise SolverError(
+                f"contact kind {model.name!r}: its formulation gives no casadi_arm (the "
+                "torsion arm e(f) of a non-convex kind is not a constant)"
+            )
         return model.torsion_arm(1.0)
 
     def casadi_rows(self, model: Any, v: Any, fz: Any, tangential: Any, e_ref: float) -> list:
@@ -130,7 +140,12 @@ class Formulation:
         """
         import cvxpy as cp
 
-        return [cp.SOC(model.mu * f - t, ft)], f"{model.name}: |f_t| <= mu f_z, m_z free"
+        if model.has_torsion:  # a torsion limit is the kind's to write, never a free m_z
+            raise SolverError(
+                f"contact kind {model.name!r}: its formulation gives no force-closure cones "
+                "for its torsion (the default would leave m_z free)"
+            )
+        return [cp.SOC(model.mu * f - t, ft)], f"{model.name}: |f_t| <= mu f_z"
 
     def slip_load(self, model: Any, w: Any, e: float) -> float:
         """Friction load [N] of a local wrench ``w`` compared with ``μ f_z``; ``e`` the arm."""

@@ -52,6 +52,17 @@ class PowerLawFormulation(Formulation):
         e = model.torsion_arm(fbar)
         return ContactSpec("ccp", arm=e, fbar=fbar, slope=min(model.gamma, MAX_SLOPE))
 
+    def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
+        """``‖f_t‖ ≤ μ f_z - t`` with ``m_z`` free: the limit of the cone at large forces.
+
+        Force closure asks which wrench directions some forces resist; the torsion limit
+        ``μ c_k c f^(1+γ)`` grows faster than the force, so along any direction with
+        ``f_z > 0`` scaled up the torsion bound is eventually slack (the recession cone).
+        """
+        import cvxpy as cp
+
+        return [cp.SOC(model.mu * f - t, ft)], f"{model.name}: |f_t| <= mu f_z, m_z free"
+
     def casadi_arm(self, model: Any, f: Any) -> Any:
         """``coefficient · f^γ``."""
         return model.coefficient * f**model.gamma
