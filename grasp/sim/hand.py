@@ -30,6 +30,7 @@ from grasp.sim.scene import (
     _quat,
     _v,
     contact_pair,
+    is_row,
     mjcf,
 )
 from grasp.solvers.robot import joint_stiffness_of
@@ -89,7 +90,7 @@ def _tip_geoms(i: int, c: Any, tip: Any, frame: Any, options: SimOptions) -> lis
     does.
     """
     centre = frame.placement.act(np.asarray(tip.offset, dtype=float))
-    if c.wrench_model.name != "hemicylinder":
+    if not is_row(c):
         return [
             f'<geom name="tip{i}" type="sphere" size="{tip.radius:.10g}" pos="{_v(centre)}" '
             'mass="0"/>'
@@ -108,7 +109,7 @@ def tip_geom_names(problem: Any, options: SimOptions) -> list[list[str]]:
     """Per contact, the names of its fingertip's geoms (:func:`_tip_geoms`)."""
     out = []
     for i, c in enumerate(problem.contacts):
-        if c.wrench_model.name == "hemicylinder":
+        if is_row(c):
             out.append([f"tip{i}_{k}" for k in range(max(int(options.segments), 2))])
         else:
             out.append([f"tip{i}"])

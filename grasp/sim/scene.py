@@ -138,6 +138,12 @@ def object_geom(obj: Any, name: str = "object") -> str:
     raise ValidationError("object.shape", obj.shape, "a box, sphere, cylinder or mesh")
 
 
+def is_row(contact: Any) -> bool:
+    """Whether the contact's tip is a row of spheres (its kind's ``mujoco_row``)."""
+    kind = find_kind(contact.wrench_model.name)
+    return kind is not None and kind.mujoco_row
+
+
 def torsion_coefficient(contact: Any, normal_force: float) -> float | None:
     """MuJoCo's torsional friction ``m_max/N`` [m] of a solved contact, or None (condim 3).
 
@@ -185,7 +191,7 @@ def contact_pair(
 
 
 def _pinch_geom_names(i: int, contact: Any, options: SimOptions) -> list[str]:
-    if contact.wrench_model.name != "hemicylinder":
+    if not is_row(contact):
         return [f"tip{i}"]
     return [f"tip{i}_{k}" for k in range(max(int(options.segments), 2))]
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from grasp import _validation as check
 from grasp.errors import MissingDependencyError, ValidationError
-from grasp.sim.scene import SimOptions, build_pinch_scene
+from grasp.sim.scene import SimOptions, build_pinch_scene, is_row
 
 #: Time [s] over which the actuators (and the wrench that holds the object still meanwhile)
 #: grow from zero at the start of the settle phase, so the contacts form without a jolt.
@@ -214,7 +214,7 @@ def _controller(problem: Any, solution: Any, case: int, scale: float, model: Any
 
 def _notes(problem: Any, options: SimOptions) -> tuple[str, ...]:
     notes = []
-    if any(c.wrench_model.name == "hemicylinder" for c in problem.contacts):
+    if any(is_row(c) for c in problem.contacts):
         notes.append(
             f"hemicylinder tips are simulated as {int(options.segments)} spheres along their "
             "axis (condim 3 each): the line carries torsion and tipping moments, the width of "

@@ -29,6 +29,7 @@ HEMICYLINDER = register(
         cone="hemicylinder",
         build=_build,
         mujoco_torsion=None,
+        mujoco_row=True,
         in_files=False,
         equation="‖(f_x, f_y, m_z/e(f_z))‖ ≤ μ f_z, |m_x| ≤ b f_z, |m_y| ≤ a(f_z) f_z",
     )

@@ -75,6 +75,9 @@ class ContactKind:
             friction of a MuJoCo condim-4 pair (``friction`` the contact's nominal μ), or
             None for a kind without torsion in MuJoCo (condim 3).
         equation: The admissible set in words (docs, ``grasp schema``).
+        mujoco_row: Whether a MuJoCo scene builds the tip as a row of spheres along the
+            contact's y axis (a hemicylinder's line contact), each with condim 3; else one
+            sphere.
         in_files: Whether problem files name the kind in ``model`` (``"hemicylinder"`` is
             ``"power_law"`` with a hemicylinder there; ``"fixed_patch_linear"`` is for the
             library's studies only).
@@ -89,6 +92,7 @@ class ContactKind:
     batched: bool = True
     mujoco_torsion: Callable[[Any, float, float], float | None] | None = None
     equation: str = ""
+    mujoco_row: bool = False
     in_files: bool = True
 
     def __post_init__(self) -> None:
