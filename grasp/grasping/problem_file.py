@@ -19,7 +19,7 @@ import numpy as np
 
 from grasp import _tomlfile
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
-from grasp.contact.kinds import file_names, parameter_keys
+from grasp.contact.kinds import PATCH_LAW_CONES, file_names, parameter_keys
 from grasp.contact.kinds import kind as contact_kind
 from grasp.contact.materials import Material, material
 from grasp.contact.models import friction_coefficient
@@ -814,7 +814,11 @@ def parse_problem(
         if len(set(names)) != len(names):
             raise _fail(f"contact names must be unique, got {names!r}", "contacts")
     if region is not None:  # the exponents a fingertip's shape allows (issue 25)
-        laws = [c.fingertip.shape for c in contacts if c.fingertip.model == "power_law"]
+        laws = [
+            c.fingertip.shape
+            for c in contacts
+            if contact_kind(c.fingertip.model).cone in PATCH_LAW_CONES
+        ]
         shapes = {base.shape, *laws}
         top = min(GAMMA_MAX[sh] for sh in shapes)
         if region.gamma.low < 0.0 or region.gamma.high > top:
