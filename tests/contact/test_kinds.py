@@ -87,3 +87,27 @@ def test_the_formulation_base_refuses_where_a_default_would_be_wrong():
     lt = _model("linear_torsion")
     cons, text = formulation_of(lt).closure_cones(lt, v, idx, v[2], ft, cp.Variable(), 0.01)
     assert "m_z/e" in text
+
+
+def test_the_default_ipopt_rows_are_only_the_ellipsoids():
+    """A convex kind whose cone is not the ellipsoid must write its own IPOPT rows."""
+    import casadi as ca
+
+    from grasp.errors import SolverError
+    from grasp.solvers.formulations import Formulation
+    from grasp.solvers.spec import ContactSpec
+
+    class Linear(Formulation):
+        def convex_spec(self, model, name=""):
+            return ContactSpec("linear", arm=model.arm)
+
+    v = ca.SX.sym("v", 6)
+    lin = make_model("fixed_patch_linear", 0.7, TIP, parameters=PARAMS)
+    with pytest.raises(SolverError, match="casadi_rows"):
+        Linear().casadi_rows(lin, v, v[2], v[0] ** 2 + v[1] ** 2, 1e-3)
+    assert len(formulation_of(lin).casadi_rows(lin, v, v[2], v[0] ** 2, 1e-3)) == 3
+    lt = _model("linear_torsion")  # the ellipsoid family: the default rows are exact
+    rows = Formulation.casadi_rows(formulation_of(lt), lt, v, v[2], v[0] ** 2, lt.arm)
+    f = ca.Function("g", [v], rows)
+    # on the cone: ‖(f_t, m_z/e)‖ = μ f_z with m_z/e_ref = v_5 and e_ref = e
+    assert float(f([0.6 * 0.7 * 2.0, 0, 2.0, 0, 0, 0.8 * 0.7 * 2.0])) == pytest.approx(0, abs=1e-12)

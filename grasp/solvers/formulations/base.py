@@ -122,9 +122,20 @@ class Formulation:
 
         ``v = (f_x, f_y, f_z, m_x/b, m_y/b, m_z/e_ref)``; ``tangential`` is
         ``f_x² + f_y² + δ²`` (the smoothed cone).
+
+        The default is the ellipsoid ``‖(f_t, m_z/e(f))‖ ≤ μ f_z`` at :meth:`casadi_arm`:
+        exact for a convex kind whose :meth:`convex_spec` is an ``"ellipsoid"`` and for a
+        non-convex kind that writes its arm. Any other convex cone raises: the ellipsoid
+        would be another set (inside a linear coupling's, say), and IPOPT's optimum of it
+        would be reported as the kind's.
         """
         import casadi as ca
 
+        if model.convex and self.convex_spec(model).kind != "ellipsoid":
+            raise SolverError(
+                f"contact kind {model.name!r}: its formulation gives no casadi_rows for its "
+                f"{self.convex_spec(model).kind!r} cone (the default is the ellipsoid's)"
+            )
         ratio = e_ref / self.casadi_arm(model, fz)  # (m_z/e)² = (ratio · v_5)²
         return [model.mu * fz - ca.sqrt(tangential + (ratio * v[5]) ** 2)]
 
