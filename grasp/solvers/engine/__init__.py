@@ -4,7 +4,9 @@
 :func:`solve_sets`, which picks the path:
 
 - **batched** (``engine="batched"``, or ``"auto"`` where it applies): convex templates
-  (point and fixed-patch contacts, ``min_normal_force``, no bounds or budget) go to a
+  (point, fixed-patch and ``linear_torsion`` contacts: the kinds whose
+  :attr:`~grasp.contact.kinds.ContactKind.batched` says so; ``min_normal_force``, no
+  bounds or budget) go to a
   compiled primal-dual interior-point method over the whole batch
   (:mod:`grasp.solvers.engine.convex`, :mod:`grasp.solvers.engine._ipm`; needs the
   ``grasp[engine]`` extra, numba); templates with power-law patches go to the batched
@@ -145,7 +147,10 @@ _SCOPE_EXACT = (
 )
 
 
-_SCOPE = "point / fixed-patch contacts, min_normal_force, no bounds, budget or hand data"
+_SCOPE = (
+    "point / fixed-patch / linear_torsion contacts (kinds declared in the batch), "
+    "min_normal_force, no bounds, budget or hand data"
+)
 
 
 def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> dict[str, NDArray]:
