@@ -183,3 +183,13 @@ def test_mujoco_scene_is_condim_4_with_mu_t_and_the_optimum_is_on_the_edge(tmp_p
     assert simulate(spec.object, sol, scale=1.1).held
     slipped = simulate(spec.object, sol, scale=0.9)
     assert not slipped.held and (slipped.translation_mm > 10 or slipped.rotation_deg > 10)
+
+
+def test_cli_simulate_holds_with_margin_and_slips_without(tmp_path, capsys):
+    pytest.importorskip("mujoco")
+    path = _file(tmp_path, weight=True)
+    assert main(["simulate", str(path), "--scale", "1.1", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["held"] is True and d["mujoco"]["cone"] == "elliptic"
+    assert main(["simulate", str(path), "--scale", "0.9"]) == 1
+    assert "NO: the object slips" in capsys.readouterr().out
