@@ -5,7 +5,9 @@ For convex contact models (point, fixed patch), load case k:
     minimise    objective (Σ f_z, max f_z, Σ‖τ‖², or -s)
     subject to  Σ_i G_i λ_i^k + w_k = 0                          (equilibrium, theory §6)
                 ‖(f_x, f_y)‖ ≤ μ f_z                              (point)
-                ‖(f_x, f_y, ρ t)‖ ≤ μ f_z,  m_z = e₀ t            (fixed patch, ρ = e₀/e)
+                ‖(f_x, f_y, ρ t)‖ ≤ μ f_z,  m_z = e₀ t            (ellipsoid, ρ = e₀/e)
+
+(each contact's cones are its formulation's, ``Formulation.cvxpy_cones``)
                 f_min ≤ f_z ≤ f_max,  |τ^k| ≤ τ_max,  τ^k = Σ_i H_i λ_i^k
 
 Everything that can change between solves is a cvxpy ``Parameter`` (the problem is DPP):
@@ -86,6 +88,7 @@ class CvxpyModel:
         t0 = time.perf_counter()
         self.structure = _structure(problem)
         kinds = self.structure[0]
+        forms = [formulation_of(c.wrench_model) for c in problem.contacts]
         k, K, nv = problem.n_contacts, problem.n_cases, problem.n_joints
         self.e0 = np.array(
             [
@@ -118,23 +121,13 @@ class CvxpyModel:
             f, t = self.f[kk], self.t[kk]
             wrench_total = 0
             tau = 0
-            for i, kd in enumerate(kinds):
+            for i in range(k):
                 lam = cp.hstack([f[i, 0], f[i, 1], f[i, 2], 0.0, 0.0, self.e0[i] * t[i]])
                 wrench_total = wrench_total + P["G"][i] @ lam
                 if nv:
                     tau = tau + P["H"][i] @ lam
                 fz = f[i, 2]
-                if kd == "point":
-                    cons += [cp.SOC(P["mu"][i] * fz, f[i, :2]), t[i] == 0]
-                elif kd == "fixed_patch":
-                    cons.append(
-                        cp.SOC(P["mu"][i] * fz, cp.hstack([f[i, 0], f[i, 1], P["rho"][i] * t[i]]))
-                    )
-                else:  # fixed_patch_linear: |m_z| ≤ μ e f_z  ⇔  |ρ t| ≤ μ f_z
-                    cons += [
-                        cp.SOC(P["mu"][i] * fz, f[i, :2]),
-                        cp.abs(P["rho"][i] * t[i]) <= P["mu"][i] * fz,
-                    ]
+                cons += forms[i].cvxpy_cones(P["mu"][i], P["rho"][i], f, t, i)
                 if self.structure[1][i]:
                     cons.append(fz >= P["f_min"][i])
                 if self.structure[2][i]:

@@ -143,6 +143,15 @@ class Formulation:
         """The cone family of the cvxpy model (``None``: not for the cvxpy path)."""
         return None
 
+    def cvxpy_cones(self, mu: Any, rho: Any, f: Any, t: Any, i: int) -> list:
+        """The cones of contact ``i`` in the cvxpy model (:mod:`grasp.solvers.cvxpy_model`).
+
+        ``mu``, ``rho`` its friction and arm-ratio parameters, ``f`` (k, 3) the forces and
+        ``t`` (k,) the scaled torsions ``m_z = e₀ t`` of one load case. Only the kinds with a
+        :meth:`cvxpy_kind` take the cvxpy path; the default refuses.
+        """
+        raise SolverError("this contact kind does not take the cvxpy path (method='sequential')")
+
     def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
         """Force-closure cones of one contact ``(constraints, description)`` (cvxpy).
 

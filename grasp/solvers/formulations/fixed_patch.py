@@ -52,6 +52,15 @@ class FixedPatchFormulation(Formulation):
         """``"fixed_patch"`` (the ellipsoid) or ``"fixed_patch_linear"``: the cvxpy cones."""
         return "fixed_patch" if self.coupling == "ellipsoid" else "fixed_patch_linear"
 
+    def cvxpy_cones(self, mu: Any, rho: Any, f: Any, t: Any, i: int) -> list:
+        """``‖(f_x, f_y, ρ t)‖ ≤ μ f_z``; linear: the cone and ``|ρ t| ≤ μ f_z``."""
+        import cvxpy as cp
+
+        fz = f[i, 2]
+        if self.coupling == "ellipsoid":
+            return [cp.SOC(mu * fz, cp.hstack([f[i, 0], f[i, 1], rho * t[i]]))]
+        return [cp.SOC(mu * fz, f[i, :2]), cp.abs(rho * t[i]) <= mu * fz]
+
     def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
         """The ellipsoid, or the cone and the torsion bound (linear), margin ``t``."""
         import cvxpy as cp

@@ -27,6 +27,12 @@ class PointFormulation(Formulation):
         """``"point"``."""
         return "point"
 
+    def cvxpy_cones(self, mu: Any, rho: Any, f: Any, t: Any, i: int) -> list:
+        """``‖(f_x, f_y)‖ ≤ μ f_z`` and no torsion (``t = 0``)."""
+        import cvxpy as cp
+
+        return [cp.SOC(mu * f[i, 2], f[i, :2]), t[i] == 0]
+
     def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
         """``‖f_t‖ ≤ μ f_z - t``."""
         import cvxpy as cp
