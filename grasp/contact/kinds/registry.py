@@ -4,9 +4,11 @@ A contact kind is everything the library knows about one wrench model by its nam
 in files and on the command line, its parameters (keys, units, validation) and the schema
 fragment they make, how its :class:`~grasp.contact.models.ContactModel` is built, the cone
 family the solvers take it by (:attr:`ContactKind.cone`), whether the batched engine takes
-it, and its torsional friction in a MuJoCo scene. Every module that used to dispatch on a
-model name reads this registry; the kinds register themselves in the modules of this
-package (:mod:`grasp.contact.kinds`).
+it, and its torsional friction in a MuJoCo scene (Drake's torsion is its hydroelastic
+pressure field's, with no per-kind number). The problem-file reader, the schemas, the
+solvers' choice of formulation, the batched engine and the MuJoCo scenes read this
+registry instead of testing model names; the kinds register themselves in the modules of
+this package (:mod:`grasp.contact.kinds`).
 """
 
 from __future__ import annotations
