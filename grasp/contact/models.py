@@ -23,6 +23,10 @@ dividing by the model's reference length: the torsion arm ``e`` for torsion (tha
 cone does), the half-length ``b`` for the hemicylinder's tipping moments. Components a model
 cannot transmit must be zero; a non-zero one counts as its magnitude, moments divided by the
 reference length (1 mm for a point contact, :data:`POINT_REFERENCE_LENGTH`).
+
+The names, parameters and builders of the models are the contact kinds' registry
+(:mod:`grasp.contact.kinds`, with ``make_model``); this module holds the model classes of the
+built-in kinds.
 """
 
 from __future__ import annotations
@@ -46,15 +50,6 @@ POINT_REFERENCE_LENGTH = 1e-3
 #: Smallest normal force [N] at which a variable patch is evaluated; below it the patch
 #: is treated as this small (its torsion arm tends to 0 with f_z anyway).
 MIN_PATCH_FORCE = 1e-12
-
-#: Model names accepted by :func:`make_model` and by problem files.
-MODEL_NAMES: tuple[str, ...] = (
-    "point",
-    "fixed_patch",
-    "fixed_patch_linear",
-    "power_law",
-    "hemicylinder",
-)
 
 #: A contact whose normal force is below this [N] (solver round-off on a released finger)
 #: reports utilisation 0 when it also carries no tangential load (< this, or < this·1 cm
@@ -103,7 +98,7 @@ class ContactModel(ABC):
 
     Attributes:
         mu: Coulomb friction coefficient (dimensionless, > 0).
-        name: Model name, one of :data:`MODEL_NAMES`.
+        name: Model name, one of ``grasp.contact.kinds.names()`` (the kind registry).
         selection: Indices into ``(f_x, f_y, f_z, m_x, m_y, m_z)`` of the transmitted
             components.
         convex: Whether the admissible set is convex (then conic solvers are exact).
@@ -189,6 +184,13 @@ class ContactModel(ABC):
     def describe(self) -> str:
         """One-line human description."""
         return f"{self.name} (mu = {self.mu:g})"
+
+    def ellipsoid_arm(self) -> float | None:
+        """The constant arm e [m] of a model whose cone is ``‖(f_t, m_z/e)‖ ≤ μ f_z``, else None.
+
+        :func:`violations` evaluates such models in numpy, all at once.
+        """
+        return None
 
 
 #: Friction coefficients the solvers are tested on (``tests/reliability``: pinches and
@@ -296,6 +298,10 @@ class FixedPatch(ContactModel):
         else:
             v = max(math.hypot(w[0], w[1]) - self.mu * w[2], (abs(w[5]) - self.mu * e * w[2]) / e)
         return max(0.0, v, -w[2], self._stray(w, e))
+
+    def ellipsoid_arm(self) -> float | None:
+        """The arm ``e`` [m] of the ellipsoidal coupling, None for the linear one."""
+        return self.arm if self.coupling == "ellipsoid" else None
 
     def utilisation(self, wrench_local: ArrayLike) -> float:
         """Ellipsoid: ``‖(f_t, m_z/e)‖/(μ f_z)``; linear: the larger of the two ratios."""
@@ -461,8 +467,9 @@ class HemicylinderPatch(ContactModel):
 def violations(models, W: NDArray[np.float64]) -> NDArray[np.float64]:
     """Exact violations of many wrenches ``W`` (..., k, 6) under ``models`` (k): (..., k) [N].
 
-    Element ``[..., i]`` equals ``models[i].violation(W[..., i, :])``. Point contacts, fixed
-    ellipsoidal patches and power-law patches are evaluated in numpy over all leading axes
+    Element ``[..., i]`` equals ``models[i].violation(W[..., i, :])``. Point contacts, models
+    with a constant ellipsoid arm (:meth:`ContactModel.ellipsoid_arm`: the fixed ellipsoidal
+    patch, ``linear_torsion``) and power-law patches are evaluated in numpy over all leading axes
     (the batch functions check thousands of grasps at once); other models one by one.
     """
     W = np.asarray(W, dtype=float)
@@ -471,9 +478,7 @@ def violations(models, W: NDArray[np.float64]) -> NDArray[np.float64]:
     out = np.zeros(flat.shape[:2])
     fast = []
     for i, m in enumerate(models):
-        if type(m) in (PointContact, PowerLawPatch) or (
-            type(m) is FixedPatch and m.coupling == "ellipsoid"
-        ):
+        if type(m) in (PointContact, PowerLawPatch) or m.ellipsoid_arm() is not None:
             fast.append(i)
         elif type(m) is HemicylinderPatch:
             out[:, i] = _hemicylinder_violations(m, flat[:, i])
@@ -487,7 +492,7 @@ def violations(models, W: NDArray[np.float64]) -> NDArray[np.float64]:
         power = np.array([type(m) is PowerLawPatch for m in ms])
         coef = np.array([m.coefficient if type(m) is PowerLawPatch else 0.0 for m in ms])
         gam = np.array([m.gamma if type(m) is PowerLawPatch else 0.0 for m in ms])
-        arm = np.array([m.arm if type(m) is FixedPatch else POINT_REFERENCE_LENGTH for m in ms])
+        arm = np.array([m.ellipsoid_arm() or POINT_REFERENCE_LENGTH for m in ms])
         # the torsion arm: fixed, or c_k c max(f_z, MIN_PATCH_FORCE)^γ; 1 mm for a point's
         # stray moments
         e = np.where(power, coef * np.maximum(fz, MIN_PATCH_FORCE) ** gam, arm)
@@ -510,58 +515,3 @@ def _hemicylinder_violations(m: HemicylinderPatch, w: NDArray[np.float64]) -> ND
     ell = np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2 + (w[:, 5] / e) ** 2)
     parts = (ell - m.mu * fz, -fz, (np.abs(w[:, 3]) - b * f) / b, (np.abs(w[:, 4]) - a * f) / b)
     return np.maximum(0.0, np.max(np.stack(parts), axis=0))
-
-
-def make_model(
-    name: str,
-    mu: float,
-    fingertip: Hemisphere | Hemicylinder | None = None,
-    *,
-    patch_force: float | None = None,
-    where: str = "model",
-) -> ContactModel:
-    """Build a contact model from its name (as in a problem file).
-
-    Args:
-        name: One of :data:`MODEL_NAMES`. ``"power_law"`` with a hemicylinder fingertip
-            gives the :class:`HemicylinderPatch`.
-        mu: Friction coefficient, > 0.
-        fingertip: Needed by every model but ``"point"``.
-        patch_force: Normal force [N] at which ``"fixed_patch"`` freezes the patch.
-        where: Name used in error messages (e.g. ``"contacts[2].model"``).
-    """
-    if isinstance(name, ContactModel):
-        return name
-    if name not in MODEL_NAMES:
-        raise UnknownNameError("contact model", name, MODEL_NAMES)
-    mu = friction_coefficient(
-        where.rsplit(".", 1)[0] + ".friction" if "." in where else "friction", mu
-    )
-    if name == "point":
-        return PointContact(mu)
-    if fingertip is None:
-        raise ValidationError(
-            where, name, "a fingertip (hemisphere or hemicylinder) for this model"
-        )
-    if name in ("fixed_patch", "fixed_patch_linear"):
-        if patch_force is None:
-            raise ValidationError(
-                where.rsplit(".", 1)[0] + ".patch_force" if "." in where else "patch_force",
-                None,
-                "a normal force > 0 N at which the fixed patch is frozen",
-            )
-        N = check.positive("patch_force", patch_force, "N")
-        is_cyl = isinstance(fingertip, Hemicylinder)
-        return FixedPatch(
-            mu,
-            float(fingertip.torsion_arm(N)),
-            "ellipsoid" if name == "fixed_patch" else "linear",
-            patch_force=N,
-            width=float(fingertip.half_width(N)),
-            length=fingertip.half_length if is_cyl else None,
-        )
-    if isinstance(fingertip, Hemicylinder):
-        return HemicylinderPatch(mu, fingertip)
-    if name == "hemicylinder":
-        raise ValidationError(where, name, "a Hemicylinder fingertip for the hemicylinder model")
-    return PowerLawPatch(mu, fingertip)

@@ -4,7 +4,9 @@
 :func:`solve_sets`, which picks the path:
 
 - **batched** (``engine="batched"``, or ``"auto"`` where it applies): convex templates
-  (point and fixed-patch contacts, ``min_normal_force``, no bounds or budget) go to a
+  (point, fixed-patch and ``linear_torsion`` contacts: the kinds whose
+  :attr:`~grasp.contact.kinds.ContactKind.batched` says so; ``min_normal_force``, no
+  bounds or budget) go to a
   compiled primal-dual interior-point method over the whole batch
   (:mod:`grasp.solvers.engine.convex`, :mod:`grasp.solvers.engine._ipm`; needs the
   ``grasp[engine]`` extra, numba); templates with power-law patches go to the batched
@@ -32,6 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from grasp.contact.kinds import find as find_kind
 from grasp.errors import SolverError, UnknownNameError, ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine import convex, exact, gradients, kkt, tipping
@@ -93,6 +96,19 @@ def _exact_path(template: GraspProblem) -> Any:
     return exact if kkt.model_constants(template.models) is not None else tipping
 
 
+def _not_in_batch(template: GraspProblem) -> str:
+    """The first contact whose kind declares it is not in the batched engine ("" if none).
+
+    The declaration is the kind's (:attr:`grasp.contact.kinds.ContactKind.batched`); such a
+    template goes to the reference path (one program per grasp) under ``engine="auto"``.
+    """
+    for c in template.contacts:
+        k = find_kind(c.wrench_model.name)
+        if k is not None and not k.batched:
+            return f"contact {c.name!r} with model {k.name!r} (declared not in the batch)"
+    return ""
+
+
 def _use_engine(template: GraspProblem, engine: str) -> bool:
     """Whether the compiled core takes ``template`` (convex or batched exact path).
 
@@ -111,6 +127,7 @@ def _use_engine(template: GraspProblem, engine: str) -> bool:
     else:
         why = _exact_path(template).unsupported(template)
         what, scope = "the batched exact path", _SCOPE_EXACT
+    why = _not_in_batch(template) or why
     if engine == "batched":
         if why:
             raise ValidationError("template", why, f"a template {what} solves", detail=scope)
@@ -130,7 +147,10 @@ _SCOPE_EXACT = (
 )
 
 
-_SCOPE = "point / fixed-patch contacts, min_normal_force, no bounds, budget or hand data"
+_SCOPE = (
+    "point / fixed-patch / linear_torsion contacts (kinds declared in the batch), "
+    "min_normal_force, no bounds, budget or hand data"
+)
 
 
 def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> dict[str, NDArray]:

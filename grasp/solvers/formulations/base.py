@@ -104,7 +104,17 @@ class Formulation:
     # --- other backends ---------------------------------------------------------------
 
     def casadi_arm(self, model: Any, f: Any) -> Any:
-        """Torsion arm ``e(f)`` [m] at a (symbolic) normal force ``f`` [N]."""
+        """Torsion arm ``e(f)`` [m] at a (symbolic) normal force ``f`` [N].
+
+        The default is a convex kind's constant arm. A kind whose arm varies with the force
+        must write its own (a constant one would make IPOPT solve another model), so the
+        default refuses a non-convex kind instead of choosing for it.
+        """
+        if not model.convex:
+            raise SolverError(
+                f"contact kind {model.name!r}: its formulation gives no casadi_arm (the "
+                "torsion arm e(f) of a non-convex kind is not a constant)"
+            )
         return model.torsion_arm(1.0)
 
     def casadi_rows(self, model: Any, v: Any, fz: Any, tangential: Any, e_ref: float) -> list:
@@ -112,15 +122,35 @@ class Formulation:
 
         ``v = (f_x, f_y, f_z, m_x/b, m_y/b, m_z/e_ref)``; ``tangential`` is
         ``f_x² + f_y² + δ²`` (the smoothed cone).
+
+        The default is the ellipsoid ``‖(f_t, m_z/e(f))‖ ≤ μ f_z`` at :meth:`casadi_arm`:
+        exact for a convex kind whose :meth:`convex_spec` is an ``"ellipsoid"`` and for a
+        non-convex kind that writes its arm. Any other convex cone raises: the ellipsoid
+        would be another set (inside a linear coupling's, say), and IPOPT's optimum of it
+        would be reported as the kind's.
         """
         import casadi as ca
 
+        if model.convex and self.convex_spec(model).kind != "ellipsoid":
+            raise SolverError(
+                f"contact kind {model.name!r}: its formulation gives no casadi_rows for its "
+                f"{self.convex_spec(model).kind!r} cone (the default is the ellipsoid's)"
+            )
         ratio = e_ref / self.casadi_arm(model, fz)  # (m_z/e)² = (ratio · v_5)²
         return [model.mu * fz - ca.sqrt(tangential + (ratio * v[5]) ** 2)]
 
     def cvxpy_kind(self, model: Any) -> str | None:
         """The cone family of the cvxpy model (``None``: not for the cvxpy path)."""
         return None
+
+    def cvxpy_cones(self, mu: Any, rho: Any, f: Any, t: Any, i: int) -> list:
+        """The cones of contact ``i`` in the cvxpy model (:mod:`grasp.solvers.cvxpy_model`).
+
+        ``mu``, ``rho`` its friction and arm-ratio parameters, ``f`` (k, 3) the forces and
+        ``t`` (k,) the scaled torsions ``m_z = e₀ t`` of one load case. Only the kinds with a
+        :meth:`cvxpy_kind` take the cvxpy path; the default refuses.
+        """
+        raise SolverError("this contact kind does not take the cvxpy path (method='sequential')")
 
     def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
         """Force-closure cones of one contact ``(constraints, description)`` (cvxpy).
@@ -130,7 +160,12 @@ class Formulation:
         """
         import cvxpy as cp
 
-        return [cp.SOC(model.mu * f - t, ft)], f"{model.name}: |f_t| <= mu f_z, m_z free"
+        if model.has_torsion:  # a torsion limit is the kind's to write, never a free m_z
+            raise SolverError(
+                f"contact kind {model.name!r}: its formulation gives no force-closure cones "
+                "for its torsion (the default would leave m_z free)"
+            )
+        return [cp.SOC(model.mu * f - t, ft)], f"{model.name}: |f_t| <= mu f_z"
 
     def slip_load(self, model: Any, w: Any, e: float) -> float:
         """Friction load [N] of a local wrench ``w`` compared with ``μ f_z``; ``e`` the arm."""
