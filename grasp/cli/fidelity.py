@@ -56,8 +56,8 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--resolution",
         type=float,
-        default=5e-4,
-        help="Drake's mesh resolution hint of the tip [m] (0.0005)",
+        default=None,
+        help="Drake's mesh resolution hint of the tip [m] (0.0005); --engine drake only",
     )
     p.add_argument("--friction", type=float, default=1.0, help="friction coefficient mu (1)")
     p.add_argument("--mass", type=float, default=0.1, help="mass of the pinched box [kg] (0.1)")
@@ -78,9 +78,19 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the engine, print the report, return 0 when every check agrees."""
+    from grasp.errors import ValidationError
     from grasp.sim.drake import DrakeOptions
     from grasp.sim.fidelity import PinchLoad, run_fidelity
 
+    if args.engine == "mujoco" and args.resolution is not None:
+        raise ValidationError(
+            "--resolution",
+            args.resolution,
+            "no --resolution with --engine mujoco",
+            detail="it is Drake's mesh resolution hint of the tip; MuJoCo's tip is an "
+            "analytic sphere",
+        )
+    resolution = 5e-4 if args.resolution is None else args.resolution
     if args.engine == "drake":
         from grasp.sim.drake import require_drake
 
@@ -92,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     options = DrakeOptions(
         radius=args.radius,
         modulus=args.modulus,
-        resolution=args.resolution,
+        resolution=resolution,
         friction=args.friction,
     )
     load = PinchLoad(mass=args.mass, twist=args.twist)

@@ -62,8 +62,8 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--threshold",
         action="store_true",
-        help="also bisect the smallest scale that holds (between 0.8 and 1.25; one file, "
-        "protocol load)",
+        help="also bisect the smallest scale that holds (between 0.8 and 1.25, the low end "
+        "halved down to 0.1 while the grasp still holds there; one file, protocol load)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object and nothing else")
     p.add_argument(
@@ -102,8 +102,26 @@ def run(args: argparse.Namespace) -> int:
 
     path = problem_path(args.problem)
     if args.protocol == "six-axis":
+        _no_gravity_needs_load(args)
         return _run_six_axis(args, path, scale)
     return _run_load(args, path, scale)
+
+
+#: ``--threshold`` halves the bracket's low end (0.8) down to this scale while the grasp
+#: still holds there (a margin larger than 1/0.8).
+THRESHOLD_LOWEST = 0.1
+
+
+def _no_gravity_needs_load(args: argparse.Namespace) -> None:
+    """``--no-gravity`` belongs to protocol ``load``: six-axis runs without gravity always."""
+    if args.no_gravity:
+        raise ValidationError(
+            "--no-gravity",
+            "with --protocol six-axis",
+            "--protocol load",
+            detail="the six-direction trials run without gravity already (a force of "
+            "m x 10 m/s^2 along each direction instead)",
+        )
 
 
 def _run_load(args: argparse.Namespace, path: Path, scale: float) -> int:
@@ -130,13 +148,16 @@ def _run_load(args: argparse.Namespace, path: Path, scale: float) -> int:
     record["holding_margin"] = solution.to_dict()["holding_margin"]
     if args.threshold:
         try:
-            record["threshold"] = threshold(spec.object, solution, options=options)
+            record["threshold"] = threshold(
+                spec.object, solution, options=options, lowest=THRESHOLD_LOWEST
+            )
         except ValidationError as exn:  # the bracket's ends, in the command line's words
             end = "slips even at" if exn.name == "high" else "holds already at"
             raise ValidationError(
                 "--threshold",
                 exn.value,
-                "a grasp that slips at 0.8 times the solved forces and holds at 1.25 times",
+                f"a grasp that slips at some scale from {THRESHOLD_LOWEST:g} to 0.8 times "
+                "the solved forces and holds at 1.25 times",
                 detail=f"the grasp {end} {exn.value:g} times the solved forces, so the "
                 "threshold is outside the range --threshold searches; try --scale",
             ) from exn
@@ -174,6 +195,8 @@ def _run_folder(args: argparse.Namespace, scale: float) -> int:
 
     if args.threshold or args.save_xml is not None:
         raise ValidationError("--threshold/--save-xml", "with a folder", "one problem file")
+    if args.protocol == "six-axis":
+        _no_gravity_needs_load(args)
     files = problem_files(args.problem)
     jobs = (os.cpu_count() or 1) if args.jobs is None else int(args.jobs)
     if jobs < 1:
@@ -279,11 +302,17 @@ def _print_six_axis(args: argparse.Namespace, record: dict[str, Any]) -> None:
     lines += [
         f"success   {n}/6 (held: < {m['held_translation_mm']:g} mm and "
         f"< {m['held_rotation_deg']:g} deg)",
-        f"mujoco    timestep {m['timestep']:g} s, cone elliptic, condim {m['condim']}, "
+        f"mujoco    timestep {m['timestep']:g} s, cone elliptic, condim {_condim(m)}, "
         f"impratio {m['impratio']:g}, noslip_iterations {m['noslip_iterations']}",
     ]
     lines += [f"note      {n_}" for n_ in record["notes"]]
     print("\n".join(lines))
+
+
+def _condim(mujoco: dict[str, Any]) -> str:
+    """The scene's condim: one number, or one per contact when they differ."""
+    c = mujoco["condim"]
+    return " ".join(str(v) for v in c) + " (per contact)" if isinstance(c, list) else str(c)
 
 
 def _print(args: argparse.Namespace, record: dict[str, Any]) -> None:
@@ -320,7 +349,7 @@ def _print(args: argparse.Namespace, record: dict[str, Any]) -> None:
     )
     lines.append(
         f"mujoco    timestep {m['timestep']:g} s, {m['duration']:g} s, cone elliptic, "
-        f"condim {m['condim']}, impratio {m['impratio']:g}, "
+        f"condim {_condim(m)}, impratio {m['impratio']:g}, "
         f"noslip_iterations {m['noslip_iterations']}"
     )
     lines += [f"note      {n}" for n in record["notes"]]

@@ -202,6 +202,18 @@ def library_pinch(tip: Hemisphere, friction: float, load: PinchLoad) -> Any:
     solution = solve(problem)
     if not solution.found:
         raise ValidationError("pinch load", load, f"a load the pinch can hold ({solution.status})")
+    N = max(float(w[2]) for w in solution.wrenches_local[0])
+    a = float(solution.problem.contacts[0].wrench_model.half_width(N) or 0.0)
+    if a > tip.radius:
+        # the power law is a small-patch law: past the tip's radius it no longer describes
+        # the tip, and the pinch (at 10-100 times the pressed forces) checks nothing
+        raise ValidationError(
+            "twist" if load.twist > 0.0 else "mass",
+            load.twist if load.twist > 0.0 else load.mass,
+            "a load the pinch holds with a patch inside the fingertip",
+            detail=f"the library's optimum needs N = {N:.3g} N per tip, where the patch "
+            f"half-width {1e3 * a:.3g} mm exceeds the tip radius {1e3 * tip.radius:.3g} mm",
+        )
     return solution
 
 
@@ -250,6 +262,14 @@ def drake_fidelity(
     options = options or DrakeOptions()
     load = load or PinchLoad()
     forces = _forces(forces)
+    # the load checked with the linear field's law before minutes of Drake runs
+    library_pinch(
+        library_tip(
+            PowerLaw(_c(options.radius, options.modulus), 0.25, "hemisphere"), options.radius
+        ),
+        options.friction,
+        load,
+    )
     samples = [press_and_spin(N, options) for N in forces]
     fit = fit_power_law(forces, [s.radius for s in samples], shape="hemisphere")
     tip = library_tip(fit.law, options.radius)

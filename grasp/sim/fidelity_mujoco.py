@@ -117,6 +117,7 @@ def mujoco_fidelity(
     forces = _forces(forces)
     R, mu = options.radius, options.friction
     tip = library_tip(PowerLaw(_c(R, options.modulus), 0.25, "hemisphere"), R)
+    solution = library_pinch(tip, mu, load)  # the load checked before the presses
     reference = geometric_mean(forces)
     mu_t = float(tip.torsion_limit(reference, mu)) / reference
     measured = [press_and_spin(N, R, mu, mu_t) for N in forces]
@@ -131,7 +132,6 @@ def mujoco_fidelity(
         torsion.append(
             {"force": N, "normal_force": n, "torsion": m, "library": lib, "ratio": m / lib}
         )
-    solution = library_pinch(tip, mu, load)
     box = Box((load.width,) * 3, mass=load.mass)
     runs = []
     for scale in PINCH_SCALES:

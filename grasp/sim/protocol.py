@@ -276,7 +276,7 @@ def six_axis(
         trials=tuple(trials),
         grip=info,
         scale=scale,
-        options=options.mujoco_options(),
+        options=options.mujoco_options(problem),
         notes=_notes(problem, options),
         scene=scene,
     )

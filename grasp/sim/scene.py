@@ -98,9 +98,16 @@ class SimOptions:
         if int(self.noslip_iterations) < 0:
             raise ValidationError("SimOptions.noslip_iterations", self.noslip_iterations, ">= 0")
 
-    def mujoco_options(self) -> dict[str, Any]:
-        """The MuJoCo options reported with a result."""
+    def mujoco_options(self, problem: Any = None) -> dict[str, Any]:
+        """The MuJoCo options reported with a result.
+
+        With the simulated ``problem``, ``condim`` is the one its scene uses
+        (:func:`scene_condim`: 3 for point contacts and hemicylinder rows, one number per
+        contact when they differ) rather than the option asked for.
+        """
         out = asdict(self)
+        if problem is not None:
+            out["condim"] = scene_condim(problem, self)
         out["cone"] = "elliptic"
         out["integrator"] = "implicitfast"
         out["solref"] = list(self.solref)
@@ -145,6 +152,26 @@ def torsion_coefficient(contact: Any, normal_force: float) -> float | None:
     return float(contact.friction * model.torsion_arm(max(normal_force, 1e-12)))
 
 
+def contact_condim(contact: Any, options: SimOptions) -> int:
+    """The MuJoCo ``condim`` of a contact's pairs.
+
+    3 for a point contact and for each sphere of a hemicylinder's row, else the options'
+    ``condim`` (4, or 6 with rolling).
+    """
+    if not contact.wrench_model.has_torsion or contact.wrench_model.name == "hemicylinder":
+        return 3
+    return int(options.condim)
+
+
+def scene_condim(problem: Any, options: SimOptions) -> int | list[int]:
+    """The ``condim`` the scene of ``problem`` uses (a result's ``mujoco["condim"]``).
+
+    One number, or one per contact when they differ.
+    """
+    used = [contact_condim(c, options) for c in problem.contacts]
+    return used[0] if len(set(used)) == 1 else used
+
+
 def contact_pair(
     contact: Any, normal_force: float, geom: str, options: SimOptions, body: str = "object"
 ) -> str:
@@ -160,13 +187,14 @@ def contact_pair(
     """
     mu = contact.friction
     mt = torsion_coefficient(contact, normal_force)
-    if mt is None or contact.wrench_model.name == "hemicylinder":
-        friction, condim = f"{mu:.10g} {mu:.10g} 0 0 0", 3
-    elif int(options.condim) == 6:
+    condim = contact_condim(contact, options)
+    if condim == 3:
+        friction = f"{mu:.10g} {mu:.10g} 0 0 0"
+    elif condim == 6:
         a = contact.wrench_model.half_width(max(normal_force, 1e-12)) or 0.0
-        friction, condim = f"{mu:.10g} {mu:.10g} {mt:.10g} {a:.10g} {a:.10g}", 6
+        friction = f"{mu:.10g} {mu:.10g} {mt:.10g} {a:.10g} {a:.10g}"
     else:
-        friction, condim = f"{mu:.10g} {mu:.10g} {mt:.10g} 0 0", 4
+        friction = f"{mu:.10g} {mu:.10g} {mt:.10g} 0 0"
     return (
         f'<pair geom1="{body}" geom2="{geom}" condim="{condim}" friction="{friction}" '
         f'solref="{_v(options.solref)}"/>'

@@ -256,7 +256,7 @@ def simulate(
         rotation_deg=max(c["rotation_deg"] for c in cases),
         scale=scale,
         cases=cases,
-        options=options.mujoco_options(),
+        options=options.mujoco_options(solution.problem),
         notes=_notes(solution.problem, options),
         gravity=bool(options.gravity),
     )
@@ -270,21 +270,29 @@ def threshold(
     high: float = 1.25,
     tol: float = 2e-3,
     options: SimOptions | None = None,
+    lowest: float | None = None,
 ) -> float:
     """Smallest force scale S that holds, by bisection on :func:`simulate` (dimensionless).
 
-    ``low`` must slip and ``high`` must hold (checked). The result is the smallest scale
-    seen to hold: the threshold lies less than ``tol`` below it (a scale between the two
-    is not a tested one, and may slip).
+    ``low`` must slip and ``high`` must hold (checked). With ``lowest`` (0 < lowest ≤ low),
+    a grasp that still holds at ``low`` moves the bracket down instead: ``low`` becomes
+    the new ``high`` and ``low`` is halved, down to ``lowest``. The result is the smallest
+    scale seen to hold: the threshold lies less than ``tol`` below it (a scale between the
+    two is not a tested one, and may slip).
 
     Raises:
-        ValidationError: the bracket does not bracket the threshold.
+        ValidationError: the bracket does not bracket the threshold (``name`` ``"low"``:
+            it holds at ``value``, the lowest scale tried; ``"high"``: it slips there).
     """
     options = options or SimOptions()
-    if simulate(obj, solution, scale=low, options=options).held:
-        raise ValidationError("low", low, "a scale at which the grasp slips")
+    if lowest is not None and not (0.0 < lowest <= low):
+        raise ValidationError("lowest", lowest, f"a scale in (0, low = {low:g}]")
     if not simulate(obj, solution, scale=high, options=options).held:
         raise ValidationError("high", high, "a scale at which the grasp holds")
+    while simulate(obj, solution, scale=low, options=options).held:
+        if lowest is None or low <= lowest:
+            raise ValidationError("low", low, "a scale at which the grasp slips")
+        high, low = low, max(0.5 * low, lowest)
     while high - low > tol:
         mid = 0.5 * (low + high)
         if simulate(obj, solution, scale=mid, options=options).held:

@@ -394,6 +394,35 @@ def test_fidelity_bad_input_and_missing_engine(capsys, monkeypatch):
     assert "pip install 'grasp[drake]'" in capsys.readouterr().err
 
 
+def test_fidelity_rejects_options_that_do_not_apply_and_loads_out_of_range(capsys):
+    from grasp.cli import main
+
+    pytest.importorskip("mujoco", reason="the sim extra: pip install 'grasp[sim]'")
+    # --resolution is Drake's tip mesh; MuJoCo's tip is an analytic sphere
+    assert main(["fidelity", "--engine", "mujoco", "--resolution", "0.001"]) == 2
+    assert "--resolution" in capsys.readouterr().err
+    # 1 N·m of twist needs ~100 N per tip, a patch past the 7.6 mm tip: the law does not hold
+    assert main(["fidelity", "--engine", "mujoco", "--twist", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "twist = 1.0" in err and "exceeds the tip radius 7.6 mm" in err
+
+
+def test_library_pinch_refuses_a_load_whose_patch_outgrows_the_tip():
+    from grasp.contact import PowerLaw
+    from grasp.errors import ValidationError
+    from grasp.sim.fidelity import PinchLoad, library_pinch, library_tip
+
+    c, R = 2.9e-3, 7.6e-3
+    tip = library_tip(PowerLaw(c, 0.25, "hemisphere"), R)
+    # a = R at N = (R/c)^4 = 47 N; with a twist alone the optimum is T = 2 (8/15) mu a N
+    n_edge = (R / c) ** 4
+    edge = 2.0 * 8.0 / 15.0 * R * n_edge
+    ok = library_pinch(tip, 1.0, PinchLoad(mass=1e-6, twist=0.9 * edge))
+    assert max(w[2] for w in ok.wrenches_local[0]) < n_edge
+    with pytest.raises(ValidationError, match="twist"):
+        library_pinch(tip, 1.0, PinchLoad(mass=1e-6, twist=1.1 * edge))
+
+
 @pytest.mark.parametrize(
     "bad,named",
     [

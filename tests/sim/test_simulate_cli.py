@@ -86,12 +86,35 @@ def test_cli_six_axis_json(tmp_path, capsys):
     "argv",
     [
         ["--protocol", "six-axis", "--threshold"],
+        ["--protocol", "six-axis", "--no-gravity"],
         ["--jobs", "2"],
     ],
 )
 def test_cli_rejects_options_that_do_not_fit(capsys, argv):
     assert main(["simulate", "pinch-weight-point", *argv]) == 2
-    assert "error" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    named = [a for a in argv if a.startswith("--") and a != "--protocol"][0]
+    assert "error" in err and named in err  # the option that does not fit is named
+
+
+def test_cli_six_axis_folder_rejects_no_gravity(tmp_path, capsys):
+    folder = _folder_of_two(tmp_path)
+    assert main(["simulate", str(folder), "--protocol", "six-axis", "--no-gravity"]) == 2
+    assert "--no-gravity" in capsys.readouterr().err
+
+
+def test_cli_reports_the_condim_its_scene_uses(tmp_path, capsys):
+    # a point-contact pinch: its scene's pairs are condim 3 (no torsion), and so is the JSON
+    xml = tmp_path / "pinch.xml"
+    main(["simulate", "pinch-weight-point", "--json", "--save-xml", str(xml)])
+    d = json.loads(capsys.readouterr().out)
+    used = {int(c) for c in re.findall(r'<pair [^>]*condim="(\d)"', xml.read_text("utf-8"))}
+    assert used == {3} and d["mujoco"]["condim"] == 3
+    # a soft pinch: condim 4 in both
+    main(["simulate", "pinch-torsion-power-law", "--json", "--save-xml", str(xml)])
+    d = json.loads(capsys.readouterr().out)
+    used = {int(c) for c in re.findall(r'<pair [^>]*condim="(\d)"', xml.read_text("utf-8"))}
+    assert used == {4} and d["mujoco"]["condim"] == 4
 
 
 def test_cli_folder_errors(tmp_path, capsys):
@@ -139,3 +162,41 @@ def test_a_summary_that_cannot_be_written_names_it_and_leaves_nothing(tmp_path):
         write_json(target, {"held": 1})
     assert ".tmp" not in str(e.value) and isinstance(e.value, OSError)  # exit 4 in the CLI
     assert not (tmp_path / "summary.json.tmp").exists()
+
+
+def test_cli_threshold_widens_its_bracket_below_a_grasp_that_holds_at_0_8(capsys):
+    # allegro-mug-mesh holds at 0.8 (a cut squeeze is not a scaled optimum: the joint springs
+    # share the load anew): the bracket's low end moves down until the grasp slips, and the
+    # threshold found lies between that slipping end and 0.8 and is seen to hold
+    from grasp.grasping.build import build_problem
+    from grasp.grasping.problem_file import read_problem_file
+    from grasp.sim import simulate
+    from grasp.solvers import solve
+
+    assert main(["simulate", "allegro-mug-mesh", "--json", "--threshold"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    s = d["threshold"]
+    assert 0.1 < s < 0.8
+    spec = read_problem_file(PROBLEMS / "allegro-mug-mesh.toml")
+    sol = solve(build_problem(spec))
+    assert simulate(spec.object, sol, scale=s).held
+    assert not simulate(spec.object, sol, scale=s - 0.01).held
+
+
+def test_threshold_names_the_lowest_scale_it_tried_when_it_still_holds():
+    from grasp.errors import ValidationError
+    from grasp.grasping.build import build_problem
+    from grasp.grasping.problem_file import read_problem_file
+    from grasp.sim import threshold
+    from grasp.solvers import solve
+
+    spec = read_problem_file(PROBLEMS / "allegro-mug-mesh.toml")
+    sol = solve(build_problem(spec))
+    with pytest.raises(ValidationError) as e:  # holds at 0.8: without lowest, no widening
+        threshold(spec.object, sol, low=0.8, high=1.0)
+    assert e.value.name == "low" and e.value.value == 0.8
+    with pytest.raises(ValidationError) as e:  # holds down to the lowest end allowed
+        threshold(spec.object, sol, low=0.8, high=1.0, lowest=0.7)
+    assert e.value.name == "low" and e.value.value == 0.7
+    with pytest.raises(ValidationError, match="lowest"):
+        threshold(spec.object, sol, low=0.8, lowest=0.9)
