@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import pytest
 
@@ -27,21 +28,33 @@ def test_an_error_says_the_option_not_the_keyword(capsys):
     assert "--method sequential" in err and "method='" not in err, err
 
 
-def test_threshold_outside_its_bracket_is_said_in_option_words(tmp_path, capsys):
-    pytest.importorskip("mujoco", reason="grasp simulate needs the sim extra")
-    # a friction safety factor of 2 holds already at 0.8 times the solved forces
+def _pinch_with_safety_factor(tmp_path, k):
     text = (
         problem_path("pinch-weight-point")
         .read_text()
         .replace(
             'objective = "min_normal_force"',
-            'objective = "min_normal_force"\nfriction_safety_factor = 2.0',
+            f'objective = "min_normal_force"\nfriction_safety_factor = {k}',
             1,
         )
     )
-    path = tmp_path / "margin.toml"
+    path = tmp_path / f"margin-{k}.toml"
     path.write_text(text)
-    assert main(["simulate", str(path), "--threshold"]) == 2
+    return path
+
+
+def test_threshold_outside_its_bracket_is_said_in_option_words(tmp_path, capsys):
+    pytest.importorskip("mujoco", reason="grasp simulate needs the sim extra")
+    # a friction safety factor of 2 holds already at 0.8 times the solved forces: the low
+    # end moves down and the threshold is found near 1/2 (the point contacts need mu/2)
+    assert (
+        main(["simulate", str(_pinch_with_safety_factor(tmp_path, 2.0)), "--json", "--threshold"])
+        == 0
+    )
+    s = json.loads(capsys.readouterr().out)["threshold"]
+    assert 0.4 < s < 0.8, s
+    # a factor of 20 holds even at the lowest end, 0.1: said in the option's words
+    assert main(["simulate", str(_pinch_with_safety_factor(tmp_path, 20.0)), "--threshold"]) == 2
     err = capsys.readouterr().err
-    assert "--threshold" in err and "holds already at 0.8 times the solved forces" in err, err
+    assert "--threshold" in err and "holds already at 0.1 times the solved forces" in err, err
     assert "low = " not in err and "high = " not in err, err
