@@ -94,13 +94,17 @@ def test_six_axis_scene_has_condim_6_and_rolling_at_the_patch(allegro):
     np.testing.assert_allclose(np.sort(model.actuator_forcerange[:, 1]), np.sort(limits))
 
 
-def test_a_partly_solvable_protocol_grips_inside_every_cone():
-    # trifinger-cube: -y needs more torque than a joint has, so the six cases do not solve
-    # together; the grip is then the floor solve (equilibrium, inside every friction cone,
-    # every contact pressing at least a fraction of its hardest solved direction)
+def test_a_partly_solvable_protocol_grips_inside_every_cone(tmp_path):
+    # trifinger-cube with its cube square to the frame (the file turns it 0.6 rad): -y needs
+    # more torque than a joint has, so the six cases do not solve together; the grip is then
+    # the floor solve (equilibrium, inside every friction cone, every contact pressing at
+    # least a fraction of its hardest solved direction)
     from grasp.sim.protocol import FLOOR_FRACTIONS, _solve_grip
 
-    problem = build_problem(read_problem_file(PROBLEMS / "trifinger-cube.toml"))
+    text = (PROBLEMS / "trifinger-cube.toml").read_text(encoding="utf-8")
+    square = tmp_path / "trifinger-cube-square.toml"
+    square.write_text(text.replace("rpy = [0.0, 0.0, 0.6]\n", "", 1), encoding="utf-8")
+    problem = build_problem(read_problem_file(square))
     p6 = six_axis_problem(problem, problem.mass)
     extra = np.asarray(problem.wrench, dtype=float)[0]
     sol, grip, info = _solve_grip(p6, extra)
@@ -117,3 +121,24 @@ def test_a_partly_solvable_protocol_grips_inside_every_cone():
     ]
     need = np.array(solved)[:, :, 2].max(axis=0)
     assert any(np.all(grip[:, 2] >= f * need - 1e-6) for f in FLOOR_FRACTIONS)
+
+
+def test_six_axis_holds_the_turned_trifinger_cube_in_every_direction(tmp_path):
+    # the bundled cube, turned 0.6 rad about the vertical, is solvable in all six directions
+    # within the joints' 0.36 N m and holds 6/6; square to the frame -y is refused by the
+    # solver (0.41 N m) and the simulated motors, saturating there, let it go
+    spec = read_problem_file(PROBLEMS / "trifinger-cube.toml")
+    d = six_axis(spec.object, build_problem(spec)).to_dict()
+    assert d["grip"]["status"] == "optimal" and d["grip"]["unsolved"] == []
+    limit = float(np.max(build_problem(spec).torque_limits))
+    assert limit == pytest.approx(0.36)
+    assert d["success_rate"] == 1.0, d["trials"]
+    for t in d["trials"]:
+        assert t["translation_mm"] < 50.0 and t["rotation_deg"] < 15.0, t
+    text = (PROBLEMS / "trifinger-cube.toml").read_text(encoding="utf-8")
+    square = tmp_path / "square.toml"
+    square.write_text(text.replace("rpy = [0.0, 0.0, 0.6]\n", "", 1), encoding="utf-8")
+    s = read_problem_file(square)
+    r = six_axis(s.object, build_problem(s)).to_dict()
+    assert [u["direction"] for u in r["grip"]["unsolved"]] == ["-y"]
+    assert r["success_rate"] < 1.0

@@ -125,11 +125,21 @@ def test_random_grasps_every_coupled_objective_agrees():
             assert _agree(fast, slow), (seed, objective, fast.objective, slow.objective)
 
 
-def test_hand_with_binding_torque_limits_each_objective():
+def _trifinger_square(tmp_path):
+    """trifinger-cube with its cube square to the frame (the file turns it 0.6 rad for the
+    six-direction protocol): the geometry the binding-limit scenarios were measured on."""
+    text = (ROOT / "problems" / "trifinger-cube.toml").read_text(encoding="utf-8")
+    assert "rpy = [0.0, 0.0, 0.6]\n" in text
+    path = tmp_path / "trifinger-cube-square.toml"
+    path.write_text(text.replace("rpy = [0.0, 0.0, 0.6]\n", "", 1), encoding="utf-8")
+    return load_problem(path)
+
+
+def test_hand_with_binding_torque_limits_each_objective(tmp_path):
     # limits on the contacts' part of the torque: the links' weight left out (no offset)
     # the file's friction_safety_factor (1.2, for grasp simulate) off: the scenario measured
     base = dataclasses.replace(
-        load_problem(ROOT / "problems" / "trifinger-cube.toml"),
+        _trifinger_square(tmp_path),
         joint_torque_offset=None,
         friction_safety_factor=1.0,
     )
@@ -185,13 +195,11 @@ def test_polished_margin_and_objective_are_consistent():
     assert sol.verify(1e-7).ok
 
 
-def test_binding_limit_on_the_whole_torque_with_the_links_weight():
+def test_binding_limit_on_the_whole_torque_with_the_links_weight(tmp_path):
     # τ_lo ≤ Σ J λ ≤ τ_hi with the gravity offset τ_0 (asymmetric bounds): the limit binds
     # on the motor's whole torque |Σ J λ + τ_0| and the polish certifies it
     # the file's friction_safety_factor (1.2, for grasp simulate) off: the scenario measured
-    base = dataclasses.replace(
-        load_problem(ROOT / "problems" / "trifinger-cube.toml"), friction_safety_factor=1.0
-    )
+    base = dataclasses.replace(_trifinger_square(tmp_path), friction_safety_factor=1.0)
     assert base.torque_offset is not None and np.any(base.torque_offset != 0.0)
     compared = 0
     for objective in ("min_normal_force", "min_max_normal_force", "min_joint_effort"):
