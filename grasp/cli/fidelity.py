@@ -27,11 +27,12 @@ def register(sub: Any) -> None:
             "Drake (hydroelastic contact, SAP) needs pip install 'grasp[drake]'; MuJoCo "
             "(constant torsion per contact: condim 4) needs 'grasp[sim]'. Exit code 0 when "
             "every check agrees within its tolerance, 1 when one does not (the report is "
-            "printed either way), 2 on bad input or a missing engine. With the default "
-            "twisted load Drake exits 1: the library's ellipsoidal limit surface lies outside "
-            "the exact one for a mixed force and twist, so the optimum slips there (Drake "
-            "holds from about 1.016 of it, as the exact surface predicts); --twist 0 loads "
-            "the weight alone."
+            "printed either way), 2 on bad input or a missing engine. The library's "
+            "ellipsoidal limit surface lies outside the exact one for a mixed force and "
+            "twist, so with the default twisted load its optimum slips in Drake, which holds "
+            "from about 1.016 of it as the exact surface predicts; that shortfall is "
+            "checked, and the pinch solved inside the exact surface (friction safety factor "
+            "1/0.9436) must hold and slip at 0.9 of it. --twist 0 loads the weight alone."
         ),
         epilog="Units: SI (N, m, Pa, kg, N·m); the table prints mm and mN·m. "
         "See docs/fidelity.md for the measured tables and what each engine can show.",
@@ -151,6 +152,17 @@ def _table(r: dict[str, Any]) -> str:
             f"  holds from x{pinch['threshold']:.4f} in {r['engine']}; the exact disk limit "
             f"surface predicts x{pinch['exact_scale']:.4f} (the ellipsoid: x1)"
         )
+    inner = pinch.get("inner")
+    if inner is not None:
+        lines.append(
+            f"  solved inside the exact surface (friction_safety_factor "
+            f"{inner['friction_safety_factor']:.4f}): N = {inner['normal_force']:.4g} N per tip"
+        )
+        for run in inner["runs"]:
+            lines.append(
+                f"  x{run['scale']:<7.5g} {'held ' if run['held'] else 'slips'}  "
+                f"{run['translation_mm']:.3g} mm, {run['rotation_deg']:.3g} deg"
+            )
     checks = ", ".join(f"{k} {'ok' if v else 'DISAGREES'}" for k, v in r["checks"].items())
     lines.append(f"checks    {checks}")
     lines += [f"note      {n}" for n in r["notes"]]

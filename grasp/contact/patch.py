@@ -326,32 +326,57 @@ def limit_surface_value(
     return float(out) if out.ndim == 0 else out
 
 
-#: Quadrature of :func:`disk_inner_factor`: Gauss-Legendre nodes in r, uniform in θ.
-_INNER_NODES = (160, 256)
+#: Quadrature of :func:`disk_limit_point`: Gauss-Legendre nodes in r, uniform in θ (the
+#: inner factors converge to 1e-6 against 400 x 1024 nodes).
+_DISK_QUADRATURE = (160, 256)
 
 
-def _disk_sliding_load(d: float, x: Any, y: Any, w: Any) -> tuple[float, float]:
-    """``(|f|, |m|)`` of a unit disk (load 1, μ = 1) turning about the point ``(0, d)``."""
+@lru_cache(maxsize=8)
+def _disk_nodes(k: Any) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Nodes ``x, y`` and weights (the pressure's share of the load) of the unit disk."""
+    n_r, n_t = _DISK_QUADRATURE
+    u, wu = np.polynomial.legendre.leggauss(n_r)
+    r, wr = 0.5 * (u + 1.0), 0.5 * wu
+    theta = (np.arange(n_t) + 0.5) * (2.0 * math.pi / n_t)
+    R, T = np.meshgrid(r, theta, indexing="ij")
+    w = np.outer(wr, np.full(n_t, 2.0 * math.pi / n_t)) * R * disk_pressure(R, 1.0, 1.0, k)
+    return (R * np.cos(T)).ravel(), (R * np.sin(T)).ravel(), (w / w.sum()).ravel()
+
+
+def disk_limit_point(d: float, pressure: Any = "hertz") -> tuple[float, float]:
+    """A point of the exact limit surface of a sliding disk: ``(|f_t|/(μN), |m_z|/m_max)``.
+
+    The disk (radius a, load N, friction μ) turns about the point at distance ``d·a`` from
+    its centre; each area element's friction opposes its velocity. ``d = 0`` is pure
+    torsion ``(0, 1)``, ``d → ∞`` pure sliding ``(1, 0)``; ``m_max = c_k μ N a``
+    (:func:`disk_torsion_coefficient`).
+
+    Args:
+        d: Distance of the centre of rotation from the disk's centre, in disk radii (≥ 0).
+        pressure: A disk pressure profile (:func:`pressure_profile`).
+    """
+    k = pressure_profile(pressure)
+    x, y, w = _disk_nodes(k)
     vx, vy = -(y - d), x
     speed = np.hypot(vx, vy)
     speed = np.where(speed > 0.0, speed, 1.0)
-    fx, fy = float(w @ (vx / speed)), float(w @ (vy / speed))
-    return math.hypot(fx, fy), abs(float(w @ ((x * vy - y * vx) / speed)))
+    f = math.hypot(float(w @ (vx / speed)), float(w @ (vy / speed)))
+    m = abs(float(w @ ((x * vy - y * vx) / speed)))
+    return f, m / disk_torsion_coefficient(k)
 
 
 @lru_cache(maxsize=8)
 def disk_inner_factor(pressure: Any = "hertz") -> float:
     """Worst ratio of the exact limit surface's radius to the ellipsoid's, for a disk.
 
-    A disk patch sliding and turning about a point at distance ``d`` from its centre
-    transmits ``(|f_t|/(μN), |m_z|/m_max)``: ``(1, 0)`` as ``d → ∞``, ``(0, 1)`` at
-    ``d = 0``, and in between a point inside the ellipsoid ``(|f_t|/(μN))² + (m_z/m_max)²
-    = 1`` that the solvers use (theory §4). The smallest radius of that curve is returned:
-    the ellipsoid scaled by it lies inside the exact surface, so a grasp solved with
-    ``friction_safety_factor ≥ 1 / disk_inner_factor(pressure)`` holds for the exact
-    limit surface of its disks too. 0.9342 (uniform), 0.9400 (Hertz), 0.9436 (paraboloid),
-    0.9488 (k = 1) by quadrature (:data:`_INNER_NODES`); the thin strip's √3/2
-    (:data:`GUARANTEED_INNER_FACTOR`) is below every disk's.
+    The exact surface (:func:`disk_limit_point`) runs from ``(1, 0)`` (sliding) to
+    ``(0, 1)`` (torsion) inside the ellipsoid ``(|f_t|/(μN))² + (m_z/m_max)² = 1`` that the
+    solvers use (theory §4). The smallest radius of that curve is returned: the ellipsoid
+    scaled by it lies inside the exact surface, so a grasp solved with
+    ``friction_safety_factor ≥ 1 / disk_inner_factor(pressure)`` holds for the exact limit
+    surface of its disks too. 0.9342 (uniform), 0.9400 (Hertz), 0.9436 (paraboloid),
+    0.9488 (k = 1); the thin strip's √3/2 (:data:`GUARANTEED_INNER_FACTOR`) is below every
+    disk's.
 
     Args:
         pressure: A disk pressure profile (:func:`pressure_profile`).
@@ -359,18 +384,9 @@ def disk_inner_factor(pressure: Any = "hertz") -> float:
     from scipy.optimize import minimize_scalar
 
     k = pressure_profile(pressure)
-    n_r, n_t = _INNER_NODES
-    u, wu = np.polynomial.legendre.leggauss(n_r)
-    r, wr = 0.5 * (u + 1.0), 0.5 * wu
-    theta = (np.arange(n_t) + 0.5) * (2.0 * math.pi / n_t)
-    R, T = np.meshgrid(r, theta, indexing="ij")
-    w = np.outer(wr, np.full(n_t, 2.0 * math.pi / n_t)) * R * disk_pressure(R, 1.0, 1.0, k)
-    x, y, w = (R * np.cos(T)).ravel(), (R * np.sin(T)).ravel(), (w / w.sum()).ravel()
-    m_max = _disk_sliding_load(0.0, x, y, w)[1]
 
     def radius(t: float) -> float:  # d = t / (1 - t) maps (0, 1) onto (0, ∞)
-        f, m = _disk_sliding_load(t / (1.0 - t), x, y, w)
-        return math.hypot(f, m / m_max)
+        return math.hypot(*disk_limit_point(t / (1.0 - t), k))
 
     best = minimize_scalar(radius, bounds=(1e-6, 1.0 - 1e-6), method="bounded")
     return float(best.fun)

@@ -35,10 +35,10 @@ from typing import Any
 import numpy as np
 
 from grasp import _validation as check
+from grasp.contact import patch
 from grasp.contact.fingertips import Hemisphere
 from grasp.contact.fitting import fit_power_law
 from grasp.contact.materials import Material
-from grasp.contact.patch import disk_torsion_coefficient
 from grasp.contact.power_law import PowerLaw
 from grasp.errors import UnknownNameError, ValidationError
 from grasp.sim.drake import DrakeOptions, field_radius, field_torsion, pinch_hold, press_and_spin
@@ -121,9 +121,11 @@ class FidelityReport:
         1/4), ``torsion`` (every ratio within :data:`TORSION_TOLERANCE` from
         :data:`TORSION_CHECK_FORCE` up) and ``pinch_threshold`` (Drake's threshold within
         :data:`THRESHOLD_TOLERANCE` of ``exact_scale``, when it was bisected). With both a
-        weight and a twist ``pinch_held_at_1`` is false in Drake: the library's ellipsoidal
-        limit surface lies outside the exact one there (``exact_scale`` > 1), which
-        ``pinch_threshold`` then confirms.
+        weight and a twist the library's ellipsoidal limit surface lies outside the exact
+        one (``exact_scale`` > 1: its optimum is short, and the library says by how much);
+        there the two pinch checks are those of the optimum solved inside the exact
+        surface (``pinch["inner"]``: ``pinch_inner_held_at_1``,
+        ``pinch_inner_slips_at_0_9``), and ``pinch_threshold`` checks the shortfall.
         """
         out: dict[str, bool] = {}
         if self.engine == "drake":
@@ -133,9 +135,17 @@ class FidelityReport:
                 for r in self.torsion
                 if r["force"] >= TORSION_CHECK_FORCE
             )
-        out["pinch_held_at_1"] = bool(self.pinch["held_at_1"])
-        out["pinch_slips_at_0_9"] = not self.pinch["held_at_0_9"]
         exact, found = self.pinch.get("exact_scale"), self.pinch.get("threshold")
+        inner = self.pinch.get("inner")
+        if exact is not None and exact > 1.0 + THRESHOLD_TOLERANCE and inner is not None:
+            # the ellipsoid's optimum is short of the exact surface by exact_scale, which
+            # the library computes itself: the check is that Drake agrees with it, and
+            # that the optimum solved inside the exact surface holds (and 0.9 of it slips)
+            out["pinch_inner_held_at_1"] = bool(inner["held_at_1"])
+            out["pinch_inner_slips_at_0_9"] = not inner["held_at_0_9"]
+        else:
+            out["pinch_held_at_1"] = bool(self.pinch["held_at_1"])
+            out["pinch_slips_at_0_9"] = not self.pinch["held_at_0_9"]
         if exact is not None and found is not None:
             out["pinch_threshold"] = abs(found / exact - 1.0) <= THRESHOLD_TOLERANCE
         return out
@@ -185,8 +195,14 @@ def library_tip(law: PowerLaw, radius: float) -> Hemisphere:
     return Hemisphere(radius, material, pressure="paraboloid")
 
 
-def library_pinch(tip: Hemisphere, friction: float, load: PinchLoad) -> Any:
-    """The library's minimum-normal-force pinch of the load (power-law patches), solved."""
+def library_pinch(
+    tip: Hemisphere, friction: float, load: PinchLoad, friction_safety_factor: float = 1.0
+) -> Any:
+    """The library's minimum-normal-force pinch of the load (power-law patches), solved.
+
+    ``friction_safety_factor`` > 1 solves with ``μ/k`` (theory §9); ``1 /
+    disk_inner_factor`` puts the ellipsoid inside the exact disk limit surface.
+    """
     from grasp.grasping.problem import pinch
     from grasp.solvers import solve
 
@@ -198,6 +214,7 @@ def library_pinch(tip: Hemisphere, friction: float, load: PinchLoad) -> Any:
         mass=load.mass,
         wrench=[0.0, 0.0, 0.0, load.twist, 0.0, 0.0],
         name="fidelity pinch",
+        friction_safety_factor=friction_safety_factor,
     )
     solution = solve(problem)
     if not solution.found:
@@ -279,20 +296,16 @@ def drake_fidelity(
     n_star = contact["normal_force"]
 
     def hold(scale: float) -> dict[str, Any]:
-        run = pinch_hold(scale * n_star, load.mass, load.twist, width=load.width, options=options)
-        return {
-            "scale": scale,
-            "normal_force": run.normal_force,
-            "held": run.held,
-            "translation_mm": run.translation_mm,
-            "rotation_deg": run.rotation_deg,
-        }
+        return _hold_run(scale, n_star, load, options)
 
     runs = [hold(scale) for scale in PINCH_SCALES]
     pinch = _pinch_record(solution, runs, load)
     w = contact["wrench_local"]
     pinch["exact_scale"] = exact_hold_scale(tip, mu, math.hypot(w[0], w[1]), w[5], n_star)
     pinch["threshold"] = _threshold(hold, runs) if threshold else None
+    # where the ellipsoid is short of the exact surface, the optimum solved inside it
+    short = pinch["exact_scale"] > 1.0 + THRESHOLD_TOLERANCE
+    pinch["inner"] = _inner_pinch(tip, mu, load, options) if short else None
     R, E = options.radius, options.modulus
     return FidelityReport(
         engine="drake",
@@ -319,9 +332,45 @@ def drake_fidelity(
             "is flatter than a paraboloid (its own moment is 0.978 of (8/15) mu a N at a depth "
             "of 0.39 R, the default 20 N)",
             "the library's limit surface is an ellipsoid; the exact disk surface lies inside "
-            "it by up to 5.6 % (paraboloid) for mixed force and twist (docs/fidelity.md)",
+            "it by up to 5.6 % (paraboloid) for mixed force and twist, so such a pinch is also "
+            "solved with friction_safety_factor = 1/disk_inner_factor, inside the exact "
+            "surface (docs/fidelity.md)",
         ],
     )
+
+
+def _hold_run(scale: float, n_star: float, load: PinchLoad, options: Any) -> dict[str, Any]:
+    """Drake's pinch squeezed with ``scale · n_star`` [N] per tip: a ``runs`` row."""
+    run = pinch_hold(scale * n_star, load.mass, load.twist, width=load.width, options=options)
+    return {
+        "scale": scale,
+        "normal_force": run.normal_force,
+        "held": run.held,
+        "translation_mm": run.translation_mm,
+        "rotation_deg": run.rotation_deg,
+    }
+
+
+def _inner_pinch(tip: Hemisphere, mu: float, load: PinchLoad, options: Any) -> dict[str, Any]:
+    """The pinch solved inside the exact disk surface, squeezed at 1 and 0.9 in Drake.
+
+    ``friction_safety_factor = 1 / disk_inner_factor(paraboloid)`` scales the library's
+    ellipsoid into the exact limit surface of the field's paraboloid pressure (theory §4),
+    so its optimum is a guaranteed hold of the exact surface; 0.9 of it is below the exact
+    surface's own threshold whenever ``exact_scale`` < 0.9 / 0.9436 · (inner N*/N*).
+    """
+    k = 1.0 / patch.disk_inner_factor(tip.pressure)
+    solution = library_pinch(tip, mu, load, friction_safety_factor=k)
+    n_inner = solution.to_dict()["contacts"][0]["normal_force"]
+    runs = [_hold_run(scale, n_inner, load, options) for scale in PINCH_SCALES]
+    by_scale = {r["scale"]: r["held"] for r in runs}
+    return {
+        "friction_safety_factor": k,
+        "normal_force": n_inner,
+        "held_at_1": by_scale[1.0],
+        "held_at_0_9": by_scale[0.9],
+        "runs": runs,
+    }
 
 
 def _threshold(hold: Any, runs: list[dict[str, Any]]) -> float | None:
@@ -367,34 +416,14 @@ def geometric_mean(values: Any) -> float:
     return float(np.exp(np.mean(np.log(np.asarray(values, dtype=float)))))
 
 
-def _disk_nodes(n: int = 96) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gauss-Legendre nodes (x, y) and weights of the paraboloid pressure on the unit disk."""
-    z, w = np.polynomial.legendre.leggauss(n)
-    rho, w_rho = (z + 1.0) / 2.0, w / 2.0
-    theta, w_theta = (z + 1.0) * math.pi, w * math.pi
-    R, T = np.meshgrid(rho, theta, indexing="ij")
-    weight = np.outer(w_rho, w_theta) * R * (2.0 / math.pi) * (1.0 - R * R)  # ∫ = 1
-    return (R * np.cos(T)).ravel(), (R * np.sin(T)).ravel(), weight.ravel()
-
-
-#: The paraboloid disk's quadrature, a constant of the module (96 x 96 nodes, 0.2 MB).
-_DISK_NODES = _disk_nodes()
-
-
 def disk_limit_point(d: float) -> tuple[float, float]:
     """Exact limit surface of a sliding disk, paraboloid pressure (docs/theory.md, limit surface).
 
-    The disk (radius 1, load 1, μ = 1) turns about the point ``(0, d)``; returns the
-    friction force and moment it transmits as ``(|f|/(μN), |m|/m_max)``, ``m_max = (8/15)
-    μ N a``: d = 0 is pure torsion ``(0, 1)``, d → ∞ pure sliding ``(1, 0)``.
+    The disk turns about the point ``(0, d)`` (in disk radii); returns ``(|f|/(μN),
+    |m|/m_max)``, ``m_max = (8/15) μ N a``: :func:`grasp.contact.patch.disk_limit_point`
+    with Drake's paraboloid profile.
     """
-    x, y, w = _DISK_NODES
-    vx, vy = -(y - d), x
-    speed = np.hypot(vx, vy)
-    speed = np.where(speed > 0.0, speed, 1.0)
-    fx, fy = np.dot(w, vx / speed), np.dot(w, vy / speed)
-    m = np.dot(w, (x * vy - y * vx) / speed)
-    return float(math.hypot(fx, fy)), float(abs(m) / disk_torsion_coefficient("paraboloid"))
+    return patch.disk_limit_point(d, patch.PARABOLOID)
 
 
 def exact_hold_scale(tip: Hemisphere, mu: float, f_t: float, m_z: float, N: float) -> float:

@@ -250,10 +250,19 @@ def test_drake_pinch_slips_below_the_optimum_and_holds_from_the_exact_surface(dr
     assert pinch["exact_scale"] > 1.005
     assert pinch["held_at_1"] is (pinch["exact_scale"] <= 1.0)
     checks = drake_report.checks
-    assert checks["pinch_slips_at_0_9"] and "pinch_threshold" not in checks  # not bisected
-    # the library's optimum slipping is reported as a disagreement, not hidden
-    assert checks["pinch_held_at_1"] is pinch["held_at_1"] is False
-    assert drake_report.to_dict()["agrees"] is False
+    assert "pinch_threshold" not in checks  # not bisected
+    assert pinch["held_at_1"] is False  # reported in the record, checked through the inner pinch
+    # solved inside the exact disk surface (friction safety factor 1/0.9436), the optimum
+    # holds in Drake and 0.9 of it slips
+    inner = pinch["inner"]
+    from grasp.contact.patch import disk_inner_factor
+
+    assert inner["friction_safety_factor"] == pytest.approx(1.0 / disk_inner_factor("paraboloid"))
+    assert inner["normal_force"] > pinch["exact_scale"] * pinch["normal_force"]
+    assert inner["held_at_1"] is True and inner["held_at_0_9"] is False
+    assert checks["pinch_inner_held_at_1"] and checks["pinch_inner_slips_at_0_9"]
+    assert "pinch_held_at_1" not in checks
+    assert drake_report.to_dict()["agrees"] is True
     # Drake's hold threshold lies within 0.5 % of the exact surface's prediction
     from grasp.sim.drake import pinch_hold
 
@@ -291,6 +300,7 @@ def test_drake_report_json_validates(drake_report):
     jsonschema.Draft202012Validator(resources.schema("fidelity")).validate(record)
     assert record["torsion_ratio"] == [row["ratio"] for row in record["torsion"]]
     assert record["pinch"]["threshold"] is None and len(record["pinch"]["runs"]) == 2
+    assert len(record["pinch"]["inner"]["runs"]) == 2
 
 
 def _fitted_tip(report):
@@ -368,6 +378,7 @@ def test_drake_cli_json(capsys):
     assert [row["force"] for row in record["patch"]] == [1.0, 4.0, 16.0]
     assert record["pinch"]["exact_scale"] == pytest.approx(1.0, abs=1e-6)
     assert record["checks"]["pinch_held_at_1"] and record["checks"]["pinch_slips_at_0_9"]
+    assert record["pinch"]["inner"] is None  # the ellipsoid is exact here: nothing to add
     assert code == 0 and record["agrees"]
 
 
