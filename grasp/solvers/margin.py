@@ -136,7 +136,9 @@ def fingertip_record(contact: Any) -> dict[str, Any] | None:
 
     ``c`` [m·N^-γ] and ``gamma`` of the patch law ``a = c N^γ`` (after size scaling),
     ``c_k`` of the pressure profile (``m_max = c_k μ N a`` on a disk), the fingertip's
-    ``radius`` and ``length`` [m], ``pressure``, ``material``.
+    ``radius`` and ``length`` [m], ``pressure``, ``material``, and ``effective_radius``
+    [m]: the radius the law was scaled with, R* of the tip on the object's curvature
+    (``radius`` itself on a flat plate or without curvature scaling).
     """
     tip = contact.fingertip
     if tip is None:
@@ -152,6 +154,7 @@ def fingertip_record(contact: Any) -> dict[str, Any] | None:
         "c": float(law.c),
         "gamma": float(law.gamma),
         "c_k": _c_k(tip),
+        "effective_radius": float(getattr(tip, "effective_radius", tip.radius)),
     }
 
 

@@ -188,10 +188,14 @@ def _closed_form(r_star):
 
 def test_pinch_on_a_sphere_matches_the_closed_form():
     R, Ro = 0.0076, 0.025
-    N, _ = _pinch(f'shape = "sphere"\nradius = {Ro}', Ro)
+    N, sol = _pinch(f'shape = "sphere"\nradius = {Ro}', Ro)
     np.testing.assert_allclose(N, _closed_form(R * Ro / (R + Ro)), rtol=1e-6)
-    flat, _ = _pinch(f'shape = "sphere"\nradius = {Ro}', Ro, switch=False)
+    # the solution says which radius the law was scaled with
+    for record in sol.to_dict()["fingertips"]:
+        assert record["effective_radius"] == pytest.approx(R * Ro / (R + Ro), rel=1e-12)
+    flat, sol = _pinch(f'shape = "sphere"\nradius = {Ro}', Ro, switch=False)
     np.testing.assert_allclose(flat, _closed_form(R), rtol=1e-6)  # off: the flat law
+    assert sol.to_dict()["fingertips"][0]["effective_radius"] == R
     assert np.all(N > flat)  # a smaller patch needs more squeeze for the same twist
 
 
