@@ -33,8 +33,9 @@ DISTINCT_POSITION, DISTINCT_ANGLE, DISTINCT_JOINT = 0.01, 0.2, 0.2
 VERIFY_TOL = 1e-6
 #: A grasp is a local optimum when no perturbation lowered J by more than this (relative).
 LOCAL_TOL = 1e-5
-#: Iterations of the polish of a chosen grasp that fails the local-optimality check.
-POLISH_ITERS = 40
+#: Iterations, then pattern-search rounds, of the polish of the grasps that fail the
+#: local-optimality check (:func:`certify`).
+POLISH_ITERS, POLISH_ROUNDS = 40, 8
 #: Size of the optimality perturbations (scaled units: rad, or the object's bounding radius).
 PERTURBATION_SIZE = 1e-3
 
@@ -85,7 +86,7 @@ class _Verifier:
     def __init__(self, tables: Mapping[str, Any], hand: Hand, spec, search: Search) -> None:
         self.tables, self.hand, self.spec, self.search = tables, hand, spec, search
 
-    def __call__(self, t: Track, rank: int, polished: bool = False) -> SynthesizedGrasp | str:
+    def __call__(self, t: Track, rank: int) -> SynthesizedGrasp | str:
         from grasp.solvers import solve
 
         ev, spec, hand = t.ev, self.spec, self.hand
@@ -111,16 +112,9 @@ class _Verifier:
         )
         if not ok:
             return "collisions"
-        pg, dec, m = self.search.perturbations(t, size=PERTURBATION_SIZE, seed=rank)
-        if dec > LOCAL_TOL and not polished:  # a descent was found: go on from here
-            J = t.J
-            t.state, t.alpha, t.bundle = "active", ALPHA_START, []
-            for _ in range(POLISH_ITERS):
-                self.search.step([t])
-                if t.state != "active":
-                    break
-            if t.J < J:
-                return self(t, rank, polished=True)
+        if t.check is None:
+            certify(self.search, [t])
+        pg, dec, m = t.check
         opt = Optimality(pg, dec, m, PERTURBATION_SIZE, dec <= LOCAL_TOL)
         return SynthesizedGrasp(
             rank=rank,
@@ -142,6 +136,46 @@ class _Verifier:
             tables=tables,
             object_transform=spec.object.transform,
         )
+
+
+def certify(search: Search, tracks: list[Track]) -> None:
+    """The local-optimality check of ``tracks``, and a batched polish of those it fails.
+
+    Every track's perturbations (:meth:`Search.perturbations_many`) are solved in one batch.
+    The tracks where a move lowered J by more than :data:`LOCAL_TOL` go on together: up to
+    :data:`POLISH_ITERS` more iterations of the search (one batched solve per iteration for
+    all of them), then up to :data:`POLISH_ROUNDS` rounds of a pattern search: each track
+    still failing the check moves to its best perturbation and is checked again with new
+    random directions (the projected-gradient steps can stall at the kinks these moves get
+    across). Each track's ``check`` holds the answer at its final iterate.
+    """
+    live = [t for t in tracks if t.ev is not None and t.state != "failed"]
+    for r in range(POLISH_ROUNDS + 1):
+        if not live:
+            break
+        seeds = [t.start.index + 1000 * r for t in live]
+        last = r == POLISH_ROUNDS
+        checks = search.perturbations_many(
+            live, size=PERTURBATION_SIZE, seeds=seeds, moves=r > 0 and not last
+        )
+        nxt = []
+        for t, c in zip(live, checks, strict=True):
+            t.check = c
+            if c[1] > LOCAL_TOL and not last:  # a descent was found: go on from here
+                nxt.append(t)
+                if r > 0:  # moved: its check was of the point before
+                    t.check = None
+        if r == 0 and nxt:
+            for t in nxt:
+                t.state, t.alpha, t.bundle = "active", ALPHA_START, []
+            for _ in range(POLISH_ITERS):
+                if not any(t.state == "active" for t in nxt):
+                    break
+                search.step(nxt)
+        live = nxt
+    for t in tracks:
+        if t.state == "active" and t.check is not None:
+            t.state = "converged"
 
 
 def _least_violated(search: Search, tracks: list[Track]) -> dict[str, int] | None:
@@ -211,6 +245,7 @@ def synthesize_tables(
             break
         search.step(tracks)
         report("search", it + 1, max_iter)
+    certify(search, _candidates(tracks, n_grasps))
     grasps, kept = _choose(tracks, n_grasps, _Verifier(tables, hand, spec, search), report)
     outcomes: dict[str, dict[str, int]] = {}
     for t in tracks:
@@ -227,6 +262,23 @@ def synthesize_tables(
         batch_calls=search.batch_calls,
         least_violated=None if grasps else _least_violated(search, tracks),
     )
+
+
+def _candidates(tracks: list[Track], n_grasps: int) -> list[Track]:
+    """The first ``n_grasps`` distinct tracks by search objective.
+
+    Those :func:`_choose` verifies first, unless the polish or the verification changes them.
+    """
+    ordered = sorted(
+        (t for t in tracks if t.ev is not None and t.state != "failed"), key=lambda t: t.J
+    )
+    out: list[Track] = []
+    for t in ordered:
+        if len(out) >= n_grasps:
+            break
+        if not any(_distance(t, k) < 1.0 for k in out):
+            out.append(t)
+    return out
 
 
 def _choose(tracks: list[Track], n_grasps: int, verify: _Verifier, report):

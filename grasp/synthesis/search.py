@@ -102,6 +102,8 @@ class Track:
     pg: float = np.nan
     history: list[float] = field(default_factory=list)
     bundle: list[FloatArray] = field(default_factory=list)
+    #: :meth:`Search.perturbations_many`'s answer at the final iterate.
+    check: tuple[float, float, int] | None = None
 
 
 class Search:
@@ -394,51 +396,88 @@ class Search:
     def perturbations(
         self, track: Track, n_random: int = 6, size: float = 1e-3, seed: int = 0
     ) -> tuple[float, float, int]:
-        """The local-optimality check of a converged track.
+        """The local-optimality check of a converged track (:meth:`perturbations_many`)."""
+        return self.perturbations_many([track], n_random, size, [seed])[0]
 
-        Small feasible moves (``size`` in scaled units) along ``±P∇J`` and ``n_random``
-        random directions of the tangent space of the constraints the direction is
-        projected on, each brought back onto the surface and solved in one batch.
+    def perturbations_many(
+        self,
+        tracks: list[Track],
+        n_random: int = 6,
+        size: float = 1e-3,
+        seeds: list[int] | None = None,
+        moves: bool = False,
+    ) -> list[tuple[float, float, int]]:
+        """The local-optimality check of converged tracks, all their moves in one batch.
+
+        Per track: small feasible moves (``size`` in scaled units) along ``±P∇J`` and
+        ``n_random`` random directions (``seeds[i]``) of the tangent space of the
+        constraints the direction is projected on, each brought back onto the surface; the
+        moves of every track are solved in one batched call.
 
         Returns:
-            ``(relative projected-gradient norm, largest relative decrease of J found,
-            number of feasible moves)``; the decrease is ≤ 0 when no move lowers J.
+            Per track ``(relative projected-gradient norm, largest relative decrease of J
+            found, number of feasible moves)``; the decrease is ≤ 0 when no move lowers J.
+            With ``moves``, a track whose best move lowers J is moved there (its answer
+            still describes the point it was checked at).
         """
-        d, W = self.direction(track)
-        pg = float(np.linalg.norm(d)) / track.J
-        rng = np.random.default_rng(seed)
-        n = W.shape[1]
-        # tangent space of W
-        _, s, Vt = np.linalg.svd(W, full_matrices=True)
-        rank = int(np.sum(s > 1e-10 * max(s.max(), 1e-300)))
-        N = Vt[rank:].T
-        dirs = []
-        if np.linalg.norm(d) > 0:
-            dirs += [d / np.linalg.norm(d), -d / np.linalg.norm(d)]
-        for _ in range(n_random):
-            v = N @ rng.normal(size=N.shape[1]) if N.shape[1] else np.zeros(n)
-            if np.linalg.norm(v) > 0:
-                dirs.append(v / np.linalg.norm(v))
-        evs = []
-        for v in dirs:
-            ev = self.restore(*self._move(track.ev, size * v))
-            if self.feasible(ev):
-                evs.append(ev)
+        seeds = list(range(len(tracks))) if seeds is None else list(seeds)
+        pgs, owner, evs = [], [], []
+        for i, (track, seed) in enumerate(zip(tracks, seeds, strict=True)):
+            d, W = self.direction(track)
+            pgs.append(float(np.linalg.norm(d)) / track.J)
+            rng = np.random.default_rng(seed)
+            n = W.shape[1]
+            # tangent space of W
+            _, s, Vt = np.linalg.svd(W, full_matrices=True)
+            rank = int(np.sum(s > 1e-10 * max(s.max(), 1e-300)))
+            N = Vt[rank:].T
+            dirs = []
+            if np.linalg.norm(d) > 0:
+                dirs += [d / np.linalg.norm(d), -d / np.linalg.norm(d)]
+            for _ in range(n_random):
+                v = N @ rng.normal(size=N.shape[1]) if N.shape[1] else np.zeros(n)
+                if np.linalg.norm(v) > 0:
+                    dirs.append(v / np.linalg.norm(v))
+            for v in dirs:
+                ev = self.restore(*self._move(track.ev, size * v))
+                if self.feasible(ev):
+                    evs.append(ev)
+                    owner.append(i)
+        out = [(pg, 0.0, 0) for pg in pgs]
         if not evs:
-            return pg, 0.0, 0
+            return out
         res = self.solve(evs)
+        owner_arr = np.array(owner)
         J = np.where(res.status == "optimal", res.objective, np.inf)
-        within = np.array(
-            [
-                self.torque_excess(ev, res.wrenches_local[i]) <= max(track.torque_excess, 0.0)
-                if np.isfinite(J[i])
-                else False
-                for i, ev in enumerate(evs)
-            ]
-        )
-        J = np.where(within, J, np.inf)
-        decrease = float(np.max((track.J - J) / track.J)) if np.isfinite(J).any() else 0.0
-        return pg, decrease, int(np.isfinite(J).sum())
+        excess = np.full(len(evs), np.inf)
+        for j, ev in enumerate(evs):
+            t = tracks[owner[j]]
+            if np.isfinite(J[j]) and np.all(np.isfinite(res.d_objective_d_points[j])):
+                excess[j] = self.torque_excess(ev, res.wrenches_local[j])
+                if excess[j] > max(t.torque_excess, 0.0):
+                    J[j] = np.inf
+            else:
+                J[j] = np.inf
+        for i, track in enumerate(tracks):
+            idx = np.flatnonzero(owner_arr == i)
+            if idx.size == 0:
+                continue
+            Ji = J[idx]
+            ok = np.isfinite(Ji)
+            decrease = float(np.max((track.J - Ji) / track.J)) if ok.any() else 0.0
+            out[i] = (pgs[i], decrease, int(ok.sum()))
+            if moves and decrease > 0.0:  # the best move becomes the track's iterate
+                j = int(idx[np.argmin(Ji)])
+                ev = evs[j]
+                track.bundle = []
+                track.ev, track.J, track.torque_excess = ev, float(J[j]), float(excess[j])
+                track.iterations += 1
+                track.wrenches = res.wrenches_local[j].copy()
+                track.grad = objective_gradient(
+                    self.hob, ev, res.d_objective_d_points[j], res.d_objective_d_frames[j]
+                )
+                track.history.append(track.J)
+        return out
 
 
 def _spread(ev: StartEval) -> tuple[FloatArray, FloatArray]:
