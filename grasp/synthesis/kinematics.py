@@ -285,6 +285,21 @@ class HandOnObject:
             n_obj,
         )
 
+    def gaps(self, position, rpy, q) -> FloatArray:
+        """The signed gaps [m] (k,) alone: forward kinematics and tip centres, no derivatives.
+
+        For the chord steps of :meth:`grasp.synthesis.search.Search.trial`.
+        """
+        h = self.hand
+        data = h.data
+        q = h.check_q(q)
+        pin.forwardKinematics(h.model, data, q)
+        pin.updateFramePlacements(h.model, data)
+        Rb = rpy_to_matrix(rpy)
+        C = np.array([data.oMf[t.frame_id].act(t.offset) for t in self.tips]) @ Rb.T
+        C += np.asarray(position, dtype=float)
+        return np.atleast_1d(self.obj.signed_distance(C)) - self.radii
+
     def _witnesses(self, T: pin.SE3) -> tuple[FloatArray, FloatArray, FloatArray]:
         """:meth:`CollisionChecker.witnesses`, without coal for shapes known to be far.
 

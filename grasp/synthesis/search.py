@@ -71,6 +71,8 @@ RESTORE_ITERS = 12
 RESTORE_NEAR = 5e-4
 #: Largest step (scaled units) of one restoration iteration.
 RESTORE_CAP = 0.05
+#: Chord steps on the gaps before a trial's restoration (:meth:`Search.trial`).
+CHORD_ITERS = 6
 #: Accepted iterates may have clearances down to ``-CLEAR_SLACK`` [m] (round-off of the
 #: restoration, far below the verification's :data:`grasp.synthesis.core.VERIFY_TOL`).
 CLEAR_SLACK = 1e-7
@@ -156,9 +158,34 @@ class Search:
         )
 
     def _move(self, ev: StartEval, du: FloatArray):
+        return self._move_x(ev.position, ev.rpy, ev.q, du)
+
+    def _move_x(self, position, rpy, q, du: FloatArray):
         dx = du * self.D
-        q = np.clip(ev.q + dx[6:], self.lo, self.hi)
-        return ev.position + dx[:3], rotate_rpy(ev.rpy, dx[3:6]), q
+        return position + dx[:3], rotate_rpy(rpy, dx[3:6]), np.clip(q + dx[6:], self.lo, self.hi)
+
+    def trial(self, ev: StartEval, du: FloatArray) -> StartEval:
+        """``ev`` moved by ``du`` and restored (:meth:`restore`), the gaps closed first.
+
+        Chord steps: Gauss-Newton on the gaps alone with ``ev``'s gap Jacobian, each step
+        needing only the forward kinematics (:meth:`HandOnObject.gaps`), so that the
+        restoration's first full evaluation is usually feasible already.
+        """
+        position, rpy, q = self._move(ev, du)
+        A = ev.gap_jac * self.D
+        for _ in range(CHORD_ITERS):
+            g = self.hob.gaps(position, rpy, q)
+            if np.max(np.abs(g)) <= 0.5 * GAP_TOL:
+                break
+            free = np.ones(A.shape[1], dtype=bool)
+            free[6:] = (q > self.lo + 1e-12) & (q < self.hi - 1e-12)
+            dv = np.zeros(A.shape[1])
+            dv[free] = np.linalg.lstsq(A[:, free], -g, rcond=None)[0]
+            big = float(np.max(np.abs(dv)))
+            if big > RESTORE_CAP:
+                dv *= RESTORE_CAP / big
+            position, rpy, q = self._move_x(position, rpy, q, dv)
+        return self.restore(position, rpy, q)
 
     def restore(self, position, rpy, q, iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP):
         """Gauss-Newton back onto the surface, out of collisions, pads on (module docstring).
@@ -383,7 +410,7 @@ class Search:
                 t.state = "converged"
                 continue
             du = t.alpha * d / np.max(np.abs(d))
-            ev = self.restore(*self._move(t.ev, du))
+            ev = self.trial(t.ev, du)
             if not self.feasible(ev):
                 t.alpha *= 0.5
                 if t.alpha < ALPHA_MIN:
@@ -439,7 +466,7 @@ class Search:
                 if np.linalg.norm(v) > 0:
                     dirs.append(v / np.linalg.norm(v))
             for v in dirs:
-                ev = self.restore(*self._move(track.ev, size * v))
+                ev = self.trial(track.ev, size * v)
                 if self.feasible(ev):
                     evs.append(ev)
                     owner.append(i)
