@@ -265,17 +265,17 @@ class Search:
         across which a plain gradient step zig-zags.
         """
         ev = track.ev
-        grads = [track.grad] + track.bundle
+        G = np.array([track.grad] + track.bundle) * self.D  # (m, n) scaled gradients
         eq, ineq = self._rows(ev)
         W = eq
-        d = -_least_norm([_project(g * self.D, W) for g in grads])
+        d = -_least_norm(_project_rows(G, W))
         for _ in range(4):
             hit = ineq @ d < -1e-12 * max(np.linalg.norm(d), 1e-300)
             if not hit.any():
                 break
             W = np.vstack([W, ineq[hit]])
             ineq = ineq[~hit]
-            d = -_least_norm([_project(g * self.D, W) for g in grads])
+            d = -_least_norm(_project_rows(G, W))
         return d, W
 
     # ------------------------------------------------------------------ stages
@@ -527,55 +527,59 @@ def _spread(ev: StartEval) -> tuple[FloatArray, FloatArray]:
     return np.array(vals), np.array(rows).reshape(-1, n)
 
 
-def _project(g: FloatArray, W: FloatArray) -> FloatArray:
-    """``g`` projected on the null space of the rows of ``W``."""
+def _project_rows(G: FloatArray, W: FloatArray) -> FloatArray:
+    """Each row of ``G`` projected on the null space of the rows of ``W`` (one SVD)."""
     if W.shape[0] == 0:
-        return g
-    y = np.linalg.lstsq(W.T, g, rcond=None)[0]
-    return g - W.T @ y
+        return G
+    U, s, Vt = np.linalg.svd(W, full_matrices=False)
+    rank = int(np.sum(s > max(W.shape) * np.finfo(float).eps * max(s[0], 1e-300)))
+    V = Vt[:rank]
+    return G - (G @ V.T) @ V
 
 
-def _subsets(m: int) -> list[FloatArray]:
-    """Index arrays of the subsets of ``range(m)`` with two members or more."""
-    return [
-        np.array([i for i in range(m) if mask >> i & 1])
-        for mask in range(1, 1 << m)
-        if bin(mask).count("1") >= 2
-    ]
+def _subset_masks(m: int) -> FloatArray:
+    """(s, m) 0/1 masks of the subsets of ``range(m)`` with two members or more."""
+    masks = [mask for mask in range(1, 1 << m) if bin(mask).count("1") >= 2]
+    return np.array([[mask >> i & 1 for i in range(m)] for mask in masks], dtype=float)
 
 
-_SUBSETS = {m: _subsets(m) for m in range(2, BUNDLE + 2)}
+_MASKS = {m: _subset_masks(m) for m in range(2, BUNDLE + 2)}
 
 
-def _least_norm(vectors: list[FloatArray]) -> FloatArray:
-    """The least-norm point of the convex hull of a few ``vectors`` (exact).
+def _least_norm(V: FloatArray) -> FloatArray:
+    """The least-norm point of the convex hull of a few vectors, the rows of ``V`` (exact).
 
-    Every subset's affine least-norm point (its Gram system) with non-negative weights is
-    a candidate; the shortest wins (a handful of vectors: at most 2^4 - 1 subsets).
+    Every subset's affine least-norm point (its Gram system ``[S 1; 1ᵀ 0] [w; λ] = [0; 1]``)
+    with non-negative weights is a candidate; the shortest wins (a handful of vectors: at
+    most 2^4 - 1 subsets, their systems solved as one stack, each padded to full size with
+    ``w_i = 0`` for the vectors left out).
     """
-    if len(vectors) == 1:
-        return vectors[0]
-    V = np.array(vectors)
     m = V.shape[0]
+    if m == 1:
+        return V[0]
     G = V @ V.T
     diag = np.diag(G)
     best, best_norm = V[int(np.argmin(diag))], float(np.min(diag))
-    for idx in _SUBSETS.get(m) or _subsets(m):
-        j = idx.size
-        # min wᵀ S w s.t. Σ w = 1: [S 1; 1ᵀ 0] [w; λ] = [0; 1]
-        K = np.ones((j + 1, j + 1))
-        K[:j, :j] = G[idx[:, None], idx[None, :]]
-        K[j, j] = 0.0
-        rhs = np.zeros(j + 1)
-        rhs[j] = 1.0
-        try:
-            w = np.linalg.solve(K, rhs)[:j]
-        except np.linalg.LinAlgError:  # dependent vectors: the least-squares weights
-            w = np.linalg.lstsq(K, rhs, rcond=None)[0][:j]
-        if not np.all(np.isfinite(w)) or w.min() < -1e-12:
-            continue
-        x = np.maximum(w, 0.0) @ V[idx]
-        nx = float(x @ x)
-        if nx < best_norm:
-            best, best_norm = x, nx
+    M = _MASKS.get(m)
+    if M is None:
+        M = _subset_masks(m)
+    s = M.shape[0]
+    K = np.zeros((s, m + 1, m + 1))
+    both = M[:, :, None] * M[:, None, :]
+    K[:, :m, :m] = G[None] * both + np.eye(m)[None] * (1.0 - M)[:, :, None]
+    K[:, :m, m] = M
+    K[:, m, :m] = M
+    rhs = np.zeros((s, m + 1))
+    rhs[:, m] = 1.0
+    try:
+        w = np.linalg.solve(K, rhs[..., None])[..., 0][:, :m]
+    except np.linalg.LinAlgError:  # dependent vectors somewhere: the least-squares weights
+        w = np.array([np.linalg.lstsq(K[i], rhs[i], rcond=None)[0][:m] for i in range(s)])
+    ok = np.all(np.isfinite(w), axis=1) & (w.min(axis=1) >= -1e-12)
+    if ok.any():
+        X = np.maximum(w[ok], 0.0) @ V
+        nx = np.einsum("ij,ij->i", X, X)
+        i = int(np.argmin(nx))
+        if nx[i] < best_norm:
+            best = X[i]
     return best
