@@ -39,10 +39,11 @@ FD_STEP = 1e-6
 #: Clearances (link-object, self) under this [m] get Jacobian rows (others: zero rows,
 #: unused: the search acts on clearances under 1 mm).
 SELF_ROWS_BELOW = 5e-3
-#: Link shapes whose bounding sphere is at least this far [m] from the object are not passed
-#: to coal; their distance is that lower bound (above every clearance threshold the search
-#: tests, 5 mm at most).
-FAR_BOUND = 1e-2
+#: Link shapes whose bounding sphere is at least this far [m] from the object, and pairs of
+#: the hand's pieces whose bounding spheres are this far apart, are not passed to coal; their
+#: distance is that lower bound (at least every clearance threshold the search tests, 5 mm
+#: at most: the search takes the same steps as with coal's distances).
+FAR_BOUND = 5e-3
 
 
 class SelfDistances:
@@ -57,7 +58,13 @@ class SelfDistances:
         self.hand = hand
         self.checker = SelfCollisionChecker(hand)
         shapes = self.checker.shapes
-        self.centres = [np.array(s.geometry.aabb_center) for s in shapes]
+        # each shape's bounding-sphere centre in its joint's frame
+        self.local_centres = np.array(
+            [s.placement.act(np.array(s.geometry.aabb_center)) for s in shapes]
+        ).reshape(-1, 3)
+        self.joint_of = np.array([s.joint_id for s in shapes], dtype=int)
+        self.joints = np.unique(self.joint_of)
+        self.slot = np.searchsorted(self.joints, self.joint_of)
         self.radii = np.array([float(s.geometry.aabb_radius) for s in shapes])
         self.first = np.array([i for i, _ in self.checker.pairs], dtype=int)
         self.second = np.array([j for _, j in self.checker.pairs], dtype=int)
@@ -69,18 +76,28 @@ class SelfDistances:
         h = self.hand
         model, data = h.model, h.data
         shapes = self.checker.shapes
-        poses = [data.oMi[s.joint_id] * s.placement for s in shapes]
         nq = h.nq
         n = self.first.size
         rows = np.zeros((n, nq))
         if n == 0:
             return np.zeros(0), rows
-        C = np.array([M.act(c) for M, c in zip(poses, self.centres, strict=True)])
+        oMi = data.oMi
+        Rj = np.array([oMi[int(j)].rotation for j in self.joints])
+        tj = np.array([oMi[int(j)].translation for j in self.joints])
+        C = np.einsum("sab,sb->sa", Rj[self.slot], self.local_centres) + tj[self.slot]
         ds = (
             np.linalg.norm(C[self.first] - C[self.second], axis=1)
             - self.radii[self.first]
             - self.radii[self.second]
         )
+        bound = min(SELF_BROAD_PHASE, FAR_BOUND)
+        poses: dict[int, Any] = {}
+
+        def pose(i: int) -> Any:
+            if i not in poses:
+                poses[i] = oMi[int(self.joint_of[i])] * shapes[i].placement
+            return poses[i]
+
         jac: dict[int, FloatArray] = {}
 
         def point_jacobian(joint: int, p: FloatArray) -> FloatArray:
@@ -97,10 +114,11 @@ class SelfDistances:
 
         def transform(i: int) -> Any:
             if i not in tfs:
-                tfs[i] = coal.Transform3s(poses[i].rotation, poses[i].translation)
+                M = pose(i)
+                tfs[i] = coal.Transform3s(M.rotation, M.translation)
             return tfs[i]
 
-        for k in np.flatnonzero(ds <= SELF_BROAD_PHASE):
+        for k in np.flatnonzero(ds < bound):
             i, j = int(self.first[k]), int(self.second[k])
             a, b = shapes[i], shapes[j]
             result = coal.DistanceResult()
@@ -203,87 +221,108 @@ class HandOnObject:
         shapes = self.collision.shapes
         for sh in shapes:
             sh.geometry.computeLocalAABB()
-        self.shape_centres = np.array([sh.geometry.aabb_center for sh in shapes])
+        self.shape_local_centres = np.array(
+            [sh.placement.act(np.array(sh.geometry.aabb_center)) for sh in shapes]
+        ).reshape(-1, 3)
+        joint_of = np.array(self.joint_of_shape, dtype=int)
+        self.obj_joints = np.unique(joint_of)
+        self.obj_slot = np.searchsorted(self.obj_joints, joint_of)
         self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
 
     def evaluate(self, position, rpy, q) -> StartEval:
         """Forward kinematics, contacts, constraints and derivatives at ``(position, rpy, q)``."""
+        return self.evaluate_many([(position, rpy, q)])[0]
+
+    def evaluate_many(self, xs) -> list[StartEval]:
+        """:meth:`evaluate` at each ``(position, rpy, q)`` of ``xs``, in one call.
+
+        Per point only what needs its own forward kinematics (Pinocchio's placements and
+        Jacobians, coal's clearances); the contact maps, normals, gaps, pads and their
+        derivatives of all points and tips are computed together.
+        """
         h = self.hand
         model, data = h.model, h.data
-        q = h.forward(q)
         nq = h.nq
         n = 6 + nq
-        pos = np.asarray(position, dtype=float)
-        Rb = rpy_to_matrix(rpy)
-        T = pin.SE3(Rb, pos)
-        k = len(self.tips)
-        C, A, POLE = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
-        dc, da = np.zeros((k, 3, n)), np.zeros((k, 3, n))
-        Jw_all = np.zeros((k, 3, nq))
-        for i, tip in enumerate(self.tips):
-            oMf = data.oMf[tip.frame_id]
-            Rt = Rb @ oMf.rotation
-            c = pos + Rb @ oMf.act(tip.offset)
-            C[i], A[i], POLE[i] = c, Rt @ tip.axis, Rt @ tip.pole
-            J = np.asarray(
-                pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
-            ).reshape(6, -1)  # a one-joint model gives a (6,) array
-            r_b = oMf.act(tip.offset) - oMf.translation
-            Jc = Rb @ (J[:3] - pin.skew(r_b) @ J[3:])
-            Jw = Rb @ J[3:]
-            Jw_all[i] = Jw
-            dc[i, :, :3] = np.eye(3)
-            dc[i, :, 3:6] = -pin.skew(c - pos)
-            dc[i, :, 6:] = Jc
-            Sa = -pin.skew(A[i])
-            da[i, :, 3:6] = Sa
-            da[i, :, 6:] = Sa @ Jw
+        B, k = len(xs), len(self.tips)
+        qs = np.zeros((B, nq))
+        pos = np.zeros((B, 3))
+        rpys = np.zeros((B, 3))
+        Rb = np.zeros((B, 3, 3))
+        Rf = np.zeros((B, k, 3, 3))
+        tf = np.zeros((B, k, 3))
+        J6 = np.zeros((B, k, 6, nq))
+        clears = []
+        for b, (position, rpy, q) in enumerate(xs):
+            qs[b] = h.forward(q)
+            pos[b] = position
+            rpys[b] = rpy
+            Rb[b] = rpy_to_matrix(rpy)
+            for i, tip in enumerate(self.tips):
+                oMf = data.oMf[tip.frame_id]
+                Rf[b, i] = oMf.rotation
+                tf[b, i] = oMf.translation
+                J6[b, i] = np.asarray(
+                    pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
+                ).reshape(6, -1)  # a one-joint model gives a (6,) array
+            clears.append(self._clearances(pin.SE3(Rb[b], pos[b]), pos[b], n))
+        offset = np.array([t.offset for t in self.tips])
+        axis = np.array([t.axis for t in self.tips])
+        pole = np.array([t.pole for t in self.tips])
+        Rt = np.einsum("bac,bkcd->bkad", Rb, Rf)  # tip frames, world
+        r_b = np.einsum("bkac,kc->bka", Rf, offset)  # tip centre from the frame, base axes
+        C = pos[:, None] + np.einsum("bac,bkc->bka", Rb, r_b + tf)
+        A = np.einsum("bkac,kc->bka", Rt, axis)
+        POLE = np.einsum("bkac,kc->bka", Rt, pole)
+        Jc = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, :3] - _skew_mul(r_b, J6[:, :, 3:]))
+        Jw = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, 3:])
+        dc = np.zeros((B, k, 3, n))
+        dc[:, :, :, :3] = np.eye(3)
+        dc[:, :, :, 3:6] = -_skew(C - pos[:, None])
+        dc[:, :, :, 6:] = Jc
+        da = np.zeros((B, k, 3, n))
+        da[:, :, :, 3:6] = -_skew(A)
+        da[:, :, :, 6:] = -_skew_mul(A, Jw)
         # one normal query for c and its central-difference neighbours c ± h e_j (the
         # object's queries are elementwise: the same values as separate calls, fewer calls)
         E = np.eye(3) * FD_STEP
-        normals = self.obj.normal_at(
-            np.concatenate([C[:, None, :], C[:, None, :] + E[None], C[:, None, :] - E[None]], 1)
-        )  # (k, 7, 3)
-        P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, 0])
-        gaps = np.atleast_1d(self.obj.signed_distance(C)) - self.radii
-        gap_jac = np.einsum("ka,kan->kn", N, dc)
+        Cn = C[:, :, None, :]
+        normals = self.obj.normal_at(np.concatenate([Cn, Cn + E, Cn - E], axis=2))  # (B,k,7,3)
+        P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, :, 0])
+        gaps = np.reshape(self.obj.signed_distance(C), (B, k)) - self.radii
+        gap_jac = np.einsum("bka,bkan->bkn", N, dc)
         # pads: z · pole with z = -n(c); dz/dc by central differences of the normal
-        Dn = np.transpose((normals[:, 1:4] - normals[:, 4:7]) / (2 * FD_STEP), (0, 2, 1))
-        pads = np.einsum("ka,ka->k", -N, POLE)
-        dpole = np.zeros((k, 3, n))
-        for i in range(k):
-            Sp = -pin.skew(POLE[i])
-            dpole[i, :, 3:6] = Sp
-            dpole[i, :, 6:] = Sp @ Jw_all[i]
-        dz = -np.einsum("kab,kbn->kan", Dn, dc)
-        pad_jac = np.einsum("ka,kan->kn", POLE, dz) + np.einsum("ka,kan->kn", -N, dpole)
+        Dn = np.swapaxes((normals[:, :, 1:4] - normals[:, :, 4:7]) / (2 * FD_STEP), 2, 3)
+        pads = np.einsum("bka,bka->bk", -N, POLE)
+        dpole = np.zeros((B, k, 3, n))
+        dpole[:, :, :, 3:6] = -_skew(POLE)
+        dpole[:, :, :, 6:] = -_skew_mul(POLE, Jw)
+        dz = -np.einsum("bkac,bkcn->bkan", Dn, dc)
+        pad_jac = np.einsum("bka,bkan->bkn", POLE, dz) - np.einsum("bka,bkan->bkn", N, dpole)
         # Jacobians at the contact points (for joint torques): v_p = v_c + ω × (p − c)
-        Jp = np.zeros((k, 6, nq))
-        for i in range(k):
-            Jp[i, :3] = dc[i, :, 6:] - pin.skew(P[i] - C[i]) @ Jw_all[i]
-            Jp[i, 3:] = Jw_all[i]
-        clear, clear_jac, n_obj = self._clearances(T, pos, n)
-        return StartEval(
-            pos.copy(),
-            np.asarray(rpy, dtype=float).copy(),
-            q.copy(),
-            C,
-            A,
-            POLE,
-            P,
-            R,
-            N,
-            gaps,
-            gap_jac,
-            pads,
-            pad_jac,
-            dc,
-            da,
-            Jp,
-            clear,
-            clear_jac,
-            n_obj,
-        )
+        Jp = np.concatenate([Jc - _skew_mul(P - C, Jw), Jw], axis=2)
+        return [
+            StartEval(
+                pos[b].copy(),
+                rpys[b].copy(),
+                qs[b].copy(),
+                C[b],
+                A[b],
+                POLE[b],
+                P[b],
+                R[b],
+                N[b],
+                gaps[b],
+                gap_jac[b],
+                pads[b],
+                pad_jac[b],
+                dc[b],
+                da[b],
+                Jp[b],
+                *clears[b],
+            )
+            for b in range(B)
+        ]
 
     def gaps(self, position, rpy, q) -> FloatArray:
         """The signed gaps [m] (k,) alone: forward kinematics and tip centres, no derivatives.
@@ -317,13 +356,13 @@ class HandOnObject:
         pw, nw = np.zeros((m, 3)), np.zeros((m, 3))
         near = np.ones(m, dtype=bool)
         if self.far_shortcut and m:
-            data = self.hand.data
-            centres = np.array(
-                [
-                    (T * data.oMi[sh.joint_id] * sh.placement).act(c)
-                    for sh, c in zip(shapes, self.shape_centres, strict=True)
-                ]
-            )
+            oMi = self.hand.data.oMi
+            Rj = np.array([oMi[int(j)].rotation for j in self.obj_joints])
+            tj = np.array([oMi[int(j)].translation for j in self.obj_joints])
+            centres = (
+                np.einsum("sab,sb->sa", Rj[self.obj_slot], self.shape_local_centres)
+                + tj[self.obj_slot]
+            ) @ T.rotation.T + T.translation
             bound = np.atleast_1d(self.obj.signed_distance(centres)) - self.shape_radii
             near = bound < FAR_BOUND
             d[~near] = bound[~near]
@@ -357,6 +396,22 @@ class HandOnObject:
         srows = np.zeros((sd.size, n))
         srows[:, 6:] = sjac
         return np.concatenate([d, sd]), np.vstack([rows, srows]), d.size
+
+
+def _skew(v: FloatArray) -> FloatArray:
+    """``[v]×`` (..., 3, 3) of vectors (..., 3)."""
+    S = np.zeros(v.shape + (3,))
+    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
+    return S
+
+
+def _skew_mul(v: FloatArray, M: FloatArray) -> FloatArray:
+    """``[v]× M`` (..., 3, n): ``v`` (..., 3) crossed with each column of ``M`` (..., 3, n)."""
+    a, b, c = v[..., 0, None], v[..., 1, None], v[..., 2, None]
+    x, y, z = M[..., 0, :], M[..., 1, :], M[..., 2, :]
+    return np.stack([b * z - c * y, c * x - a * z, a * y - b * x], axis=-2)
 
 
 def objective_gradient(

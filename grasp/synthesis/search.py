@@ -165,12 +165,25 @@ class Search:
         return position + dx[:3], rotate_rpy(rpy, dx[3:6]), np.clip(q + dx[6:], self.lo, self.hi)
 
     def trial(self, ev: StartEval, du: FloatArray) -> StartEval:
-        """``ev`` moved by ``du`` and restored (:meth:`restore`), the gaps closed first.
+        """``ev`` moved by ``du`` and restored (:meth:`trials`)."""
+        return self.trials([ev], [du])[0]
 
-        Chord steps: Gauss-Newton on the gaps alone with ``ev``'s gap Jacobian, each step
-        needing only the forward kinematics (:meth:`HandOnObject.gaps`), so that the
-        restoration's first full evaluation is usually feasible already.
+    def trials(self, evs: list[StartEval], dus: list[FloatArray]) -> list[StartEval]:
+        """Each ``evs[i]`` moved by ``dus[i]`` and restored (:meth:`restore`), gaps closed first.
+
+        Chord steps: Gauss-Newton on the gaps alone with the start point's gap Jacobian,
+        each step needing only the forward kinematics (:meth:`HandOnObject.gaps`), so that
+        the restoration's first full evaluation, of all the moves in one call
+        (:meth:`HandOnObject.evaluate_many`), is usually feasible already.
         """
+        xs = [self._chord(ev, du) for ev, du in zip(evs, dus, strict=True)]
+        if not xs:
+            return []
+        self.evaluations += len(xs)
+        first = self.hob.evaluate_many(xs)
+        return [self.restore_from(e) for e in first]
+
+    def _chord(self, ev: StartEval, du: FloatArray):
         position, rpy, q = self._move(ev, du)
         A = ev.gap_jac * self.D
         for _ in range(CHORD_ITERS):
@@ -185,14 +198,19 @@ class Search:
             if big > RESTORE_CAP:
                 dv *= RESTORE_CAP / big
             position, rpy, q = self._move_x(position, rpy, q, dv)
-        return self.restore(position, rpy, q)
+        return position, rpy, q
 
     def restore(self, position, rpy, q, iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP):
         """Gauss-Newton back onto the surface, out of collisions, pads on (module docstring).
 
         ``cap``: largest |step| per iteration (scaled units), for the approach from a start.
         """
-        ev = self.evaluate(position, rpy, q)
+        return self.restore_from(self.evaluate(position, rpy, q), iters, cap)
+
+    def restore_from(
+        self, ev: StartEval, iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP
+    ) -> StartEval:
+        """:meth:`restore` from the evaluated point ``ev``."""
         for _ in range(iters):
             bad = ev.clear < -CLEAR_SLACK
             badpad = ev.pads < PAD_MIN
@@ -400,7 +418,7 @@ class Search:
 
     def step(self, tracks: list[Track]) -> None:
         """One iteration of every active track (module docstring)."""
-        moving, trials = [], []
+        moving, dus = [], []
         for t in tracks:
             if t.state != "active":
                 continue
@@ -409,16 +427,18 @@ class Search:
             if t.pg < PG_TOL:
                 t.state = "converged"
                 continue
-            du = t.alpha * d / np.max(np.abs(d))
-            ev = self.trial(t.ev, du)
+            moving.append(t)
+            dus.append(t.alpha * d / np.max(np.abs(d)))
+        taken, trials = [], []
+        for t, ev in zip(moving, self.trials([t.ev for t in moving], dus), strict=True):
             if not self.feasible(ev):
                 t.alpha *= 0.5
                 if t.alpha < ALPHA_MIN:
                     t.state = "converged"
                 continue
-            moving.append(t)
+            taken.append(t)
             trials.append(ev)
-        self.take(moving, trials, first=False)
+        self.take(taken, trials, first=False)
 
     def perturbations(
         self, track: Track, n_random: int = 6, size: float = 1e-3, seed: int = 0
@@ -449,6 +469,7 @@ class Search:
         """
         seeds = list(range(len(tracks))) if seeds is None else list(seeds)
         pgs, owner, evs = [], [], []
+        starts, moves_of, owners = [], [], []
         for i, (track, seed) in enumerate(zip(tracks, seeds, strict=True)):
             d, W = self.direction(track)
             pgs.append(float(np.linalg.norm(d)) / track.J)
@@ -465,11 +486,13 @@ class Search:
                 v = N @ rng.normal(size=N.shape[1]) if N.shape[1] else np.zeros(n)
                 if np.linalg.norm(v) > 0:
                     dirs.append(v / np.linalg.norm(v))
-            for v in dirs:
-                ev = self.trial(track.ev, size * v)
-                if self.feasible(ev):
-                    evs.append(ev)
-                    owner.append(i)
+            starts += [track.ev] * len(dirs)
+            moves_of += [size * v for v in dirs]
+            owners += [i] * len(dirs)
+        for i, ev in zip(owners, self.trials(starts, moves_of), strict=True):
+            if self.feasible(ev):
+                evs.append(ev)
+                owner.append(i)
         out = [(pg, 0.0, 0) for pg in pgs]
         if not evs:
             return out
