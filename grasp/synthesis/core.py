@@ -234,10 +234,8 @@ def synthesize_tables(
         engine,
     )
     report = progress or (lambda *a: None)
-    tracks = []
-    for i, s in enumerate(start_list):
-        tracks.append(search.place(s, fingers))
-        report("place", i + 1, len(start_list))
+    tracks = search.place_many(start_list, fingers)
+    report("place", len(start_list), len(start_list))
     placed = [t for t in tracks if t.state == "active"]
     search.take(placed, [t.ev for t in placed], first=True)
     for it in range(max_iter):

@@ -421,27 +421,37 @@ def objective_gradient(
 
     The contact map ``(c, a) → (p, R)`` is differentiated by central differences of
     :func:`contact_geometry` contracted with the engine's gradients (theory §8), then
-    chained with ``∂c/∂x`` and ``∂a/∂x``.
+    chained with ``∂c/∂x`` and ``∂a/∂x`` (:func:`objective_gradients`).
+    """
+    return objective_gradients(hob, [ev], d_points[None], d_frames[None])[0]
+
+
+def objective_gradients(
+    hob: HandOnObject, evs: list[StartEval], d_points: FloatArray, d_frames: FloatArray
+) -> FloatArray:
+    """:func:`objective_gradient` of each of ``evs`` (B, n), in one call.
+
+    ``d_points`` (B, k, 3), ``d_frames`` (B, k, 3, 3): the engine's gradients per point.
     """
     h = FD_STEP
     E = np.eye(3) * h
-    Cp = ev.centres[:, None, :] + E[None]
-    Cm = ev.centres[:, None, :] - E[None]
-    Ab = np.broadcast_to(ev.axes[:, None, :], Cp.shape)
-    Cb = np.broadcast_to(ev.centres[:, None, :], Cp.shape)
+    centres = np.array([e.centres for e in evs])[:, :, None, :]  # (B, k, 1, 3)
+    axes = np.array([e.axes for e in evs])[:, :, None, :]
+    Cp, Cm = centres + E, centres - E  # (B, k, 3, 3)
+    Ab = np.broadcast_to(axes, Cp.shape)
+    Cb = np.broadcast_to(centres, Cp.shape)
     # the four perturbed sets in one call (elementwise queries: the values of four calls)
     P4, R4, _ = contact_geometry(
-        hob.obj,
-        np.stack([Cp, Cm, Cb, Cb]),
-        np.stack([Ab, Ab, ev.axes[:, None, :] + E[None], ev.axes[:, None, :] - E[None]]),
+        hob.obj, np.stack([Cp, Cm, Cb, Cb]), np.stack([Ab, Ab, axes + E, axes - E])
     )
-    Pp, Pm = P4[0], P4[1]
-    Rp, Rm, Rap, Ram = R4[0], R4[1], R4[2], R4[3]
     s_c = (
-        np.einsum("ka,kja->kj", d_points, Pp - Pm) + np.einsum("kab,kjab->kj", d_frames, Rp - Rm)
+        np.einsum("bka,bkja->bkj", d_points, P4[0] - P4[1])
+        + np.einsum("bkac,bkjac->bkj", d_frames, R4[0] - R4[1])
     ) / (2 * h)
-    s_a = np.einsum("kab,kjab->kj", d_frames, Rap - Ram) / (2 * h)
-    return np.einsum("kj,kjn->n", s_c, ev.dc) + np.einsum("kj,kjn->n", s_a, ev.da)
+    s_a = np.einsum("bkac,bkjac->bkj", d_frames, R4[2] - R4[3]) / (2 * h)
+    dc = np.array([e.dc for e in evs])
+    da = np.array([e.da for e in evs])
+    return np.einsum("bkj,bkjn->bn", s_c, dc) + np.einsum("bkj,bkjn->bn", s_a, da)
 
 
 def rotate_rpy(rpy: FloatArray, theta: FloatArray) -> FloatArray:

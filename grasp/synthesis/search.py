@@ -35,7 +35,13 @@ from grasp.hands.gravity import gravity_torques
 from grasp.hands.hand import Hand
 from grasp.hands.placement import _targets, place_fingertips
 from grasp.solvers.batch import solve_contact_sets
-from grasp.synthesis.kinematics import HandOnObject, StartEval, objective_gradient, rotate_rpy
+from grasp.synthesis.kinematics import (
+    HandOnObject,
+    StartEval,
+    objective_gradient,
+    objective_gradients,
+    rotate_rpy,
+)
 from grasp.synthesis.starts import Start
 
 FloatArray = NDArray[np.float64]
@@ -298,63 +304,102 @@ class Search:
 
     # ------------------------------------------------------------------ stages
     def approach(self, start: Start) -> StartEval:
-        """From a start to the surface: damped Gauss-Newton with the base and joints free.
+        """From a start to the surface (:meth:`approach_many`)."""
+        return self.approach_many([start])[0]
+
+    def approach_many(self, starts: list[Start]) -> list[StartEval]:
+        """From each start to the surface: damped Gauss-Newton with the base and joints free.
 
         The residual: the gaps; each clearance under ``APPROACH_MARGIN`` pulled to it
         (a hinge, as in :func:`~grasp.hands.placement.place_fingertips`' first solve);
         each pad under ``PAD_MIN + 0.1`` pulled up; a weak pull to the start
         (``APPROACH_REG``). Steps capped at ``APPROACH_CAP`` (scaled units); then
-        the strict restoration.
+        the strict restoration. The starts still moving are evaluated in one call per
+        iteration.
         """
-        ev = self.evaluate(start.position, start.rpy, start.q0)
-        u0 = np.concatenate([start.position / self.D[:3], np.zeros(3), start.q0 / self.D[6:]])
-        targets = _targets(self.hand, self.hob.obj, self.hob.fingers, ev.base_pose, start.q0)
-        theta = np.zeros(3)  # rotation from the start, world axes (first order)
+        if not starts:
+            return []
+        self.evaluations += len(starts)
+        evs = self.hob.evaluate_many([(s.position, s.rpy, s.q0) for s in starts])
+        u0 = [
+            np.concatenate([s.position / self.D[:3], np.zeros(3), s.q0 / self.D[6:]])
+            for s in starts
+        ]
+        targets = [
+            _targets(self.hand, self.hob.obj, self.hob.fingers, ev.base_pose, s.q0)
+            for s, ev in zip(starts, evs, strict=True)
+        ]
+        theta = [np.zeros(3) for _ in starts]  # rotation from the start, world axes
+        live = list(range(len(starts)))
         for _ in range(APPROACH_ITERS):
-            near = ev.clear < APPROACH_MARGIN
-            low = ev.pads < PAD_MIN + 0.1
-            if np.max(np.abs(ev.gaps)) <= GAP_TOL and not near.any() and not low.any():
+            moves = []
+            for i in live:
+                du = self._approach_step(evs[i], theta[i], u0[i], targets[i])
+                if du is not None:
+                    theta[i] = theta[i] + du[3:6]
+                    moves.append((i, self._move(evs[i], du)))
+            if not moves:
                 break
-            u = np.concatenate([ev.position / self.D[:3], theta, ev.q / self.D[6:]])
-            sep, dsep = _spread(ev)
-            A = np.vstack(
-                [
-                    ev.gap_jac * self.D,
-                    ev.clear_jac[near] * self.D,
-                    0.01 * ev.pad_jac[low] * self.D,
-                    dsep * self.D,
-                    APPROACH_TARGET * ev.dc.reshape(-1, ev.x_size) * self.D,
-                    APPROACH_REG * np.eye(ev.x_size),
-                ]
-            )
-            r = np.concatenate(
-                [
-                    ev.gaps,
-                    ev.clear[near] - APPROACH_MARGIN,
-                    0.01 * (ev.pads[low] - PAD_MIN - 0.1),
-                    sep,
-                    APPROACH_TARGET * (ev.centres - targets).ravel(),
-                    APPROACH_REG * (u - u0),
-                ]
-            )
-            du = -np.linalg.lstsq(A, r, rcond=None)[0]
-            big = float(np.max(np.abs(du)))
-            if big > APPROACH_CAP:
-                du *= APPROACH_CAP / big
-            if big < 1e-10:
-                break
-            theta = theta + du[3:6]
-            ev = self.evaluate(*self._move(ev, du))
-        return self.restore(ev.position, ev.rpy, ev.q)
+            self.evaluations += len(moves)
+            moved = self.hob.evaluate_many([x for _, x in moves])
+            for (i, _), ev in zip(moves, moved, strict=True):
+                evs[i] = ev
+            live = [i for i, _ in moves]
+        return [self.restore_from(ev) for ev in evs]
+
+    def _approach_step(self, ev: StartEval, theta, u0, targets) -> FloatArray | None:
+        """One step of :meth:`approach_many` from ``ev``, or None when it has arrived."""
+        near = ev.clear < APPROACH_MARGIN
+        low = ev.pads < PAD_MIN + 0.1
+        if np.max(np.abs(ev.gaps)) <= GAP_TOL and not near.any() and not low.any():
+            return None
+        u = np.concatenate([ev.position / self.D[:3], theta, ev.q / self.D[6:]])
+        sep, dsep = _spread(ev)
+        A = np.vstack(
+            [
+                ev.gap_jac * self.D,
+                ev.clear_jac[near] * self.D,
+                0.01 * ev.pad_jac[low] * self.D,
+                dsep * self.D,
+                APPROACH_TARGET * ev.dc.reshape(-1, ev.x_size) * self.D,
+                APPROACH_REG * np.eye(ev.x_size),
+            ]
+        )
+        r = np.concatenate(
+            [
+                ev.gaps,
+                ev.clear[near] - APPROACH_MARGIN,
+                0.01 * (ev.pads[low] - PAD_MIN - 0.1),
+                sep,
+                APPROACH_TARGET * (ev.centres - targets).ravel(),
+                APPROACH_REG * (u - u0),
+            ]
+        )
+        du = -np.linalg.lstsq(A, r, rcond=None)[0]
+        big = float(np.max(np.abs(du)))
+        if big > APPROACH_CAP:
+            du *= APPROACH_CAP / big
+        if big < 1e-10:
+            return None
+        return du
 
     def place(self, start: Start, fingers: tuple[str, ...], fallback: bool = False) -> Track:
-        """A start's first feasible configuration (:meth:`approach`).
+        """A start's first feasible configuration (:meth:`place_many`)."""
+        return self.place_many([start], fingers, fallback)[0]
+
+    def place_many(
+        self, starts: list[Start], fingers: tuple[str, ...], fallback: bool = False
+    ) -> list[Track]:
+        """Each start's first feasible configuration (:meth:`approach_many`).
 
         With ``fallback``, a start the approach leaves infeasible is placed by
         :func:`~grasp.hands.placement.place_fingertips` from its base pose and pre-shape.
         """
+        evs = self.approach_many(starts)
+        return [self._placed(s, ev, fingers, fallback) for s, ev in zip(starts, evs, strict=True)]
+
+    def _placed(self, start: Start, ev: StartEval, fingers, fallback: bool) -> Track:
         track = Track(start)
-        ev = self.approach(start)
         if self.feasible(ev):
             track.ev = ev
             return track
@@ -385,8 +430,20 @@ class Search:
         if not evs:
             return
         res = self.solve(evs)
+        good = (res.status == "optimal") & np.all(
+            np.isfinite(res.d_objective_d_points), axis=(1, 2)
+        )
+        grads = np.zeros((len(evs), evs[0].x_size))
+        idx = np.flatnonzero(good)
+        if idx.size:
+            grads[idx] = objective_gradients(
+                self.hob,
+                [evs[i] for i in idx],
+                res.d_objective_d_points[idx],
+                res.d_objective_d_frames[idx],
+            )
         for i, (t, ev) in enumerate(zip(tracks, evs, strict=True)):
-            ok = res.status[i] == "optimal" and np.all(np.isfinite(res.d_objective_d_points[i]))
+            ok = bool(good[i])
             J = float(res.objective[i]) if ok else np.inf
             excess = self.torque_excess(ev, res.wrenches_local[i]) if ok else np.inf
             if first:
@@ -401,19 +458,14 @@ class Search:
                     if t.alpha < ALPHA_MIN:
                         t.state = "converged"
                     if ok:  # the gradient beyond a kink joins the bundle
-                        g = objective_gradient(
-                            self.hob, ev, res.d_objective_d_points[i], res.d_objective_d_frames[i]
-                        )
-                        t.bundle = (t.bundle + [g])[-BUNDLE:]
+                        t.bundle = (t.bundle + [grads[i]])[-BUNDLE:]
                     continue
                 t.bundle = (t.bundle + [t.grad])[-BUNDLE:]
                 t.ev, t.J, t.torque_excess = ev, J, excess
                 t.alpha = min(2.0 * t.alpha, ALPHA_MAX)
                 t.iterations += 1
             t.wrenches = res.wrenches_local[i].copy()
-            t.grad = objective_gradient(
-                self.hob, ev, res.d_objective_d_points[i], res.d_objective_d_frames[i]
-            )
+            t.grad = grads[i].copy()
             t.history.append(J)
 
     def step(self, tracks: list[Track]) -> None:
