@@ -162,6 +162,37 @@ def test_objective_gradient_matches_finite_differences_in_q_and_base_pose(case):
         assert np.linalg.norm(g[6:]) > 1e-3 * scale
 
 
+def test_batched_evaluation_matches_the_library_kinematics_and_finite_differences():
+    """evaluate_many at several points: contacts as contact_kinematics, gap rows as FD."""
+    from grasp.hands.kinematics import contact_kinematics
+
+    hand, hob, search, ev = _search_at_a_placed_start(ALLEGRO)
+    rng = np.random.default_rng(3)
+    xs = []
+    for _ in range(4):
+        dx = rng.normal(scale=0.02, size=ev.x_size)
+        q = np.clip(ev.q + dx[6:], hand.lower, hand.upper)
+        xs.append((ev.position + 0.01 * dx[:3], rotate_rpy(ev.rpy, dx[3:6]), q))
+    evs = hob.evaluate_many(xs)
+    h = 1e-6
+    for (pos, rpy, q), e in zip(xs, evs, strict=True):
+        kin = contact_kinematics(hand, q, hob.obj, hob.fingers, base_pose=e.base_pose)
+        np.testing.assert_allclose(e.gaps, kin.gaps, atol=1e-12)
+        np.testing.assert_allclose(e.points, [c.point_world for c in kin.contacts], atol=1e-12)
+        np.testing.assert_allclose(e.frames, [c.frame_world for c in kin.contacts], atol=1e-12)
+        fd = np.zeros_like(e.gap_jac)
+        for j in range(e.x_size):
+            d = np.zeros(e.x_size)
+            d[j] = h
+            up = hob.gaps(pos + d[:3], rotate_rpy(rpy, d[3:6]), q + d[6:])
+            down = hob.gaps(pos - d[:3], rotate_rpy(rpy, -d[3:6]), q - d[6:])
+            fd[:, j] = (up - down) / (2 * h)
+        np.testing.assert_allclose(e.gap_jac, fd, atol=1e-6)
+        one = hob.evaluate(pos, rpy, q)  # alone: the same numbers as in the batch
+        np.testing.assert_allclose(one.pad_jac, e.pad_jac, atol=1e-9)
+        np.testing.assert_allclose(one.clear, e.clear, atol=1e-12)
+
+
 # --- what a returned grasp is ------------------------------------------------------------
 
 
