@@ -207,7 +207,8 @@ t0 = time.perf_counter()
 gs = synthesize_tables(job["tables"], n_grasps=job["n"], starts=job["starts"])
 dt = time.perf_counter() - t0
 print(json.dumps({"s": dt, "objectives": [g.objective for g in gs],
-                  "q": [g.q.tolist() for g in gs]}))
+                  "q": [g.q.tolist() for g in gs],
+                  "certified": sum(bool(g.optimality.local_optimum) for g in gs)}))
 """
 
 
@@ -233,7 +234,8 @@ def speed(rev: str, cases=("sphere", "cylinder", "box"), hand="allegro3", starts
     case (the weight load of :func:`run_case`) runs in a fresh process per version,
     alternating the order every round (A B, B A, ...) so both see the same machine; a
     version's time is its fastest round. ``same`` says whether the two versions returned
-    the same grasps (objectives and joints bit for bit).
+    the same grasps (objectives and joints bit for bit); each version's objectives and its
+    count of certified local optima are recorded too.
     """
     import io
     import subprocess
@@ -271,12 +273,17 @@ def speed(rev: str, cases=("sphere", "cylinder", "box"), hand="allegro3", starts
                 "after_grasps_per_s": len(a["objectives"]) / a["s"],
                 "speedup": b["s"] / a["s"],
                 "same": b["objectives"] == a["objectives"] and b["q"] == a["q"],
+                "before_objectives": b["objectives"],
+                "after_objectives": a["objectives"],
+                "before_certified": b["certified"],
+                "after_certified": a["certified"],
             }
             rows.append(row)
             log(
                 f"{obj_name:8s} {hand}: {row['before_grasps_per_s']:.3g} -> "
                 f"{row['after_grasps_per_s']:.3g} grasps/s (x{row['speedup']:.2f}), "
-                f"same grasps: {row['same']}"
+                f"same grasps: {row['same']}, certified local optima "
+                f"{row['before_certified']} -> {row['after_certified']}"
             )
     return rows
 

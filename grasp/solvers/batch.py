@@ -267,6 +267,7 @@ def solve_contact_sets(
     settings: dict[str, Any] | None = None,
     gradients: bool = False,
     engine: str = "auto",
+    rescue: bool = True,
 ) -> BatchResult:
     """Solve n grasps given as arrays, on the structure of ``template`` (module docstring).
 
@@ -291,6 +292,11 @@ def solve_contact_sets(
             reference path), ``"batched"`` (require it) or ``"clarabel"`` (reference:
             one Clarabel program per grasp, or the sequential method for variable
             patches). See :mod:`grasp.solvers.engine`.
+        rescue: Variable patches: the one-by-one solves of the rows the compiled core does
+            not certify (or of every row, off the core) use ``solve``'s IPOPT fallbacks
+            before ``"failed"``; False leaves them out (``method="sequential"``), for
+            callers to whom a ``"failed"`` row is cheaper than a rescue (the synthesis'
+            trial steps).
     """
     if not isinstance(template, GraspProblem):
         raise ValidationError("template", type(template).__name__, "a GraspProblem")
@@ -345,6 +351,7 @@ def solve_contact_sets(
         settings=settings,
         gradients_=gradients,
         engine=engine,
+        rescue=rescue,
     )
     cat["status"] = cat["status"].astype("<U10")  # room for every status
     if template.convex:  # (variable patches: the sequential path is solve's own already)

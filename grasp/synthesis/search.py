@@ -71,6 +71,8 @@ APPROACH_TARGET = 0.3
 TIP_SPREAD = 0.03
 #: Clearance [m] the approach keeps links at, and its pull to the start (scaled units).
 APPROACH_MARGIN, APPROACH_REG = 3e-3, 0.02
+#: Fraction of the way to a clearance or pad that a trial step may go (:meth:`Search.step`).
+TO_BOUNDARY = 0.9
 #: Gauss-Newton iterations of a restoration.
 RESTORE_ITERS = 12
 #: Clearances [m] under this are held by a restoration step (broken ones pushed back).
@@ -257,8 +259,13 @@ class Search:
         tau = np.einsum("kan,Cka->Cn", ev.jac_point, lam) + tau_g
         return float(np.max(np.abs(tau) - self.tau_max))
 
-    def solve(self, evs: list[StartEval]):
-        """One batched solve of the contact sets of ``evs`` (with gradients)."""
+    def solve(self, evs: list[StartEval], rescue: bool = True):
+        """One batched solve of the contact sets of ``evs`` (with gradients).
+
+        ``rescue`` False (the trial steps): a contact set that neither the compiled engine
+        nor the sequential method solves is a rejected trial, without IPOPT's rescue
+        (``solve_contact_sets``' ``rescue``).
+        """
         self.batch_calls += 1
         P = np.array([e.points for e in evs])
         R = np.array([e.frames for e in evs])
@@ -266,7 +273,28 @@ class Search:
         # the fingertip; the verified grasp's own solve warns if that grasp does
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", PlausibilityWarning)
-            return solve_contact_sets(self.template, P, R, gradients=True, engine=self.engine)
+            return solve_contact_sets(
+                self.template, P, R, gradients=True, engine=self.engine, rescue=rescue
+            )
+
+    def _to_boundary(self, ev: StartEval, du: FloatArray) -> FloatArray:
+        """``du`` shortened so that no clearance or pad is predicted to break (first order).
+
+        A clearance (from :data:`CLEAR_ACTIVE` up to 5 mm, where it has a Jacobian row)
+        that the linear model puts below zero, or a pad below :data:`PAD_MIN`, limits the
+        step to :data:`TO_BOUNDARY` of the way there: the trial then needs no restoration
+        of it, and the next direction holds the constraint once it is active.
+        """
+        # the nearer ones are the direction's constraints already (:meth:`direction`)
+        ok = ev.clear >= CLEAR_ACTIVE
+        okpad = ev.pads >= PAD_MIN + PAD_ACTIVE
+        slack = np.concatenate([ev.clear[ok], ev.pads[okpad] - PAD_MIN])
+        rate = np.concatenate([(ev.clear_jac[ok] * self.D) @ du, (ev.pad_jac[okpad] * self.D) @ du])
+        hit = slack + rate < 0.0
+        if not hit.any():
+            return du
+        f = float(np.min(TO_BOUNDARY * slack[hit] / -rate[hit]))
+        return du * max(f, 0.0)
 
     def _rows(self, ev: StartEval) -> tuple[FloatArray, FloatArray]:
         """Equality rows (gaps) and candidate inequality rows (``row · du ≥ 0``), scaled."""
@@ -429,7 +457,7 @@ class Search:
         """Solve ``evs`` in one batch; accept or reject each as ``tracks``' next iterate."""
         if not evs:
             return
-        res = self.solve(evs)
+        res = self.solve(evs, rescue=first)
         good = (res.status == "optimal") & np.all(
             np.isfinite(res.d_objective_d_points), axis=(1, 2)
         )
@@ -480,7 +508,7 @@ class Search:
                 t.state = "converged"
                 continue
             moving.append(t)
-            dus.append(t.alpha * d / np.max(np.abs(d)))
+            dus.append(self._to_boundary(t.ev, t.alpha * d / np.max(np.abs(d))))
         taken, trials = [], []
         for t, ev in zip(moving, self.trials([t.ev for t in moving], dus), strict=True):
             if not self.feasible(ev):

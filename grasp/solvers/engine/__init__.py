@@ -133,8 +133,14 @@ _SCOPE_EXACT = (
 _SCOPE = "point / fixed-patch contacts, min_normal_force, no bounds, budget or hand data"
 
 
-def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> dict[str, NDArray]:
-    """Reference path for variable patches: one checked :func:`solve` per grasp."""
+def _exact_chunk(
+    piece, template: GraspProblem, check_tol: float, settings, rescue: bool = True
+) -> dict[str, NDArray]:
+    """Reference path for variable patches: one checked :func:`solve` per grasp.
+
+    ``rescue`` False: ``method="sequential"`` (what ``"auto"`` runs for these models)
+    without ``solve``'s IPOPT fallbacks, so a grasp it fails stays ``"failed"``.
+    """
     from grasp.solvers import solve
 
     points, frames, loads = piece
@@ -157,7 +163,7 @@ def _exact_chunk(piece, template: GraspProblem, check_tol: float, settings) -> d
         # no shared ProgramCache: a cached program can end a hard grasp elsewhere than a
         # fresh solve does, and the statuses must be those of one-by-one solve()
         # "auto" (the sequential method for these models) with solve's own fallbacks
-        sol = solve(p, check_tol=check_tol, settings=settings)
+        sol = solve(p, "auto" if rescue else "sequential", check_tol=check_tol, settings=settings)
         status[g] = sol.status
         iters[g] = sol.iterations
         times[g] = sol.solve_time
@@ -186,10 +192,12 @@ def _batched(
     check_tol: float,
     settings: dict[str, Any] | None,
     G: NDArray | None = None,
+    rescue: bool = True,
 ) -> tuple[dict[str, NDArray], NDArray, NDArray, NDArray]:
     """The compiled core (convex, or sweeps + polish), then the reference on the rest.
 
-    ``G`` (n, k, 6, 6): the grasp maps, if the caller has them already.
+    ``G`` (n, k, 6, 6): the grasp maps, if the caller has them already; ``rescue``:
+    :func:`_exact_chunk`'s.
     """
     import time
 
@@ -233,8 +241,10 @@ def _batched(
     redo = np.flatnonzero(~ok)
     if redo.size:  # the reference path decides these rows (infeasible stays infeasible)
         piece = (P[redo], R[redo], Wx[redo])
-        reference = array_chunks.solve_arrays if template.convex else _exact_chunk
-        ref = reference(piece, template, check_tol, settings)
+        if template.convex:
+            ref = array_chunks.solve_arrays(piece, template, check_tol, settings)
+        else:
+            ref = _exact_chunk(piece, template, check_tol, settings, rescue)
         for key, val in ref.items():
             out[key][redo] = val
         found = ref["status"] == "optimal"
@@ -246,9 +256,9 @@ def _batched(
     return out, nu, degenerate, redo
 
 
-def _batched_piece(piece, template, check_tol, settings):
+def _batched_piece(piece, template, check_tol, settings, rescue=True):
     """:func:`_batched` on one chunk ``(P, R, Wx)`` (module-level: picklable)."""
-    return _batched(template, *piece, check_tol, settings)
+    return _batched(template, *piece, check_tol, settings, rescue=rescue)
 
 
 def solve_sets(
@@ -263,6 +273,7 @@ def solve_sets(
     settings: dict[str, Any] | None,
     gradients_: bool,
     engine: str,
+    rescue: bool = True,
 ) -> dict[str, Any]:
     """The fields of a :class:`~grasp.solvers.batch.BatchResult` (module docstring).
 
@@ -278,12 +289,14 @@ def solve_sets(
     if _use_engine(template, engine):
         if executor is None:
             G = conic.grasp_maps(P, R, template.origin_world)
-            cat, nu, degenerate, fallback = _batched(template, P, R, Wx, check_tol, settings, G)
+            cat, nu, degenerate, fallback = _batched(
+                template, P, R, Wx, check_tol, settings, G, rescue
+            )
         else:  # chunks on the executor's workers (processes, a Dask cluster, ...)
             slices = array_chunks.chunk_slices(n, executor, chunk_size)
             pieces = [(P[s], R[s], Wx[s]) for s in slices]
             parts = array_chunks.run_chunks(
-                _batched_piece, pieces, executor, template, check_tol, settings
+                _batched_piece, pieces, executor, template, check_tol, settings, rescue
             )
             cat = {key: np.concatenate([p[0][key] for p in parts]) for key in parts[0][0]}
             nu = np.concatenate([p[1] for p in parts])
@@ -301,9 +314,10 @@ def solve_sets(
                 "(only convex templates take the other objectives)",
             )
         func = array_chunks.solve_arrays if template.convex else _exact_chunk
+        args = (template, check_tol, settings) + (() if template.convex else (rescue,))
         slices = array_chunks.chunk_slices(n, executor, chunk_size)
         pieces = [(P[s], R[s], Wx[s]) for s in slices]
-        parts = array_chunks.run_chunks(func, pieces, executor, template, check_tol, settings)
+        parts = array_chunks.run_chunks(func, pieces, executor, *args)
         cat = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
         used = "clarabel" if template.convex else "sequential"
     cat["engine"] = used
