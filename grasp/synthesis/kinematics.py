@@ -63,16 +63,18 @@ class SelfDistances:
             [s.placement.act(np.array(s.geometry.aabb_center)) for s in shapes]
         ).reshape(-1, 3)
         self.joint_of = np.array([s.joint_id for s in shapes], dtype=int)
-        self.joints = np.unique(self.joint_of)
-        self.slot = np.searchsorted(self.joints, self.joint_of)
         self.radii = np.array([float(s.geometry.aabb_radius) for s in shapes])
         self.first = np.array([i for i, _ in self.checker.pairs], dtype=int)
         self.second = np.array([j for _, j in self.checker.pairs], dtype=int)
         self.request = coal.DistanceRequest()
         self.request.enable_signed_distance = True
 
-    def __call__(self) -> tuple[FloatArray, FloatArray]:
-        """Signed distances [m] (n_pairs,) and ``∂d/∂q`` rows (n_pairs, nq)."""
+    def __call__(self, joint_poses=None) -> tuple[FloatArray, FloatArray]:
+        """Signed distances [m] (n_pairs,) and ``∂d/∂q`` rows (n_pairs, nq).
+
+        ``joint_poses``: ``(R, t)`` of every joint (njoints, 3, 3), (njoints, 3), the
+        hand's ``data.oMi`` as arrays, when the caller has them already.
+        """
         h = self.hand
         model, data = h.model, h.data
         shapes = self.checker.shapes
@@ -82,9 +84,8 @@ class SelfDistances:
         if n == 0:
             return np.zeros(0), rows
         oMi = data.oMi
-        Rj = np.array([oMi[int(j)].rotation for j in self.joints])
-        tj = np.array([oMi[int(j)].translation for j in self.joints])
-        C = np.einsum("sab,sb->sa", Rj[self.slot], self.local_centres) + tj[self.slot]
+        RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(data)
+        C = np.einsum("sab,sb->sa", RJ[self.joint_of], self.local_centres) + tJ[self.joint_of]
         ds = (
             np.linalg.norm(C[self.first] - C[self.second], axis=1)
             - self.radii[self.first]
@@ -131,6 +132,12 @@ class SelfDistances:
                 pa, pb = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
                 rows[k] = nrm @ (point_jacobian(b.joint_id, pb) - point_jacobian(a.joint_id, pa))
         return ds, rows
+
+
+def _joint_poses(data) -> tuple[FloatArray, FloatArray]:
+    """Every joint's placement ``data.oMi`` as arrays: rotations (njoints, 3, 3), origins."""
+    oMi = data.oMi
+    return np.array([M.rotation for M in oMi]), np.array([M.translation for M in oMi])
 
 
 def contact_geometry(
@@ -224,9 +231,7 @@ class HandOnObject:
         self.shape_local_centres = np.array(
             [sh.placement.act(np.array(sh.geometry.aabb_center)) for sh in shapes]
         ).reshape(-1, 3)
-        joint_of = np.array(self.joint_of_shape, dtype=int)
-        self.obj_joints = np.unique(joint_of)
-        self.obj_slot = np.searchsorted(self.obj_joints, joint_of)
+        self.obj_joint_of = np.array(self.joint_of_shape, dtype=int)
         self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
 
     def evaluate(self, position, rpy, q) -> StartEval:
@@ -265,7 +270,7 @@ class HandOnObject:
                 J6[b, i] = np.asarray(
                     pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
                 ).reshape(6, -1)  # a one-joint model gives a (6,) array
-            clears.append(self._clearances(pin.SE3(Rb[b], pos[b]), pos[b], n))
+            clears.append(self._clearances(pin.SE3(Rb[b], pos[b]), pos[b], n, _joint_poses(data)))
         offset = np.array([t.offset for t in self.tips])
         axis = np.array([t.axis for t in self.tips])
         pole = np.array([t.pole for t in self.tips])
@@ -339,7 +344,7 @@ class HandOnObject:
         C += np.asarray(position, dtype=float)
         return np.atleast_1d(self.obj.signed_distance(C)) - self.radii
 
-    def _witnesses(self, T: pin.SE3) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _witnesses(self, T: pin.SE3, joint_poses=None) -> tuple[FloatArray, FloatArray, FloatArray]:
         """:meth:`CollisionChecker.witnesses`, without coal for shapes known to be far.
 
         A shape whose bounding sphere is at least :data:`FAR_BOUND` from the object (the
@@ -356,12 +361,10 @@ class HandOnObject:
         pw, nw = np.zeros((m, 3)), np.zeros((m, 3))
         near = np.ones(m, dtype=bool)
         if self.far_shortcut and m:
-            oMi = self.hand.data.oMi
-            Rj = np.array([oMi[int(j)].rotation for j in self.obj_joints])
-            tj = np.array([oMi[int(j)].translation for j in self.obj_joints])
+            RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(self.hand.data)
+            js = self.obj_joint_of
             centres = (
-                np.einsum("sab,sb->sa", Rj[self.obj_slot], self.shape_local_centres)
-                + tj[self.obj_slot]
+                np.einsum("sab,sb->sa", RJ[js], self.shape_local_centres) + tJ[js]
             ) @ T.rotation.T + T.translation
             bound = np.atleast_1d(self.obj.signed_distance(centres)) - self.shape_radii
             near = bound < FAR_BOUND
@@ -370,11 +373,11 @@ class HandOnObject:
             d[j], pw[j], nw[j], _ = cc._distance(shapes[j])
         return d, pw, nw
 
-    def _clearances(self, T: pin.SE3, pos: FloatArray, n: int):
+    def _clearances(self, T: pin.SE3, pos: FloatArray, n: int, joint_poses=None):
         """Link-object then self distances [m] and their gradients in ``x``."""
         h = self.hand
         model, data = h.model, h.data
-        d, pw, nw = self._witnesses(T)
+        d, pw, nw = self._witnesses(T, joint_poses)
         rows = np.zeros((d.size, n))
         Rb = T.rotation
         cache: dict[int, FloatArray] = {}
@@ -392,7 +395,7 @@ class HandOnObject:
             p_b = T.actInv(pw[j])
             Jp = Rb @ (J[:3] - pin.skew(p_b - data.oMi[joint].translation) @ J[3:])
             rows[j, 6:] = -(nw[j] @ Jp)
-        sd, sjac = self.self_collision()
+        sd, sjac = self.self_collision(joint_poses)
         srows = np.zeros((sd.size, n))
         srows[:, 6:] = sjac
         return np.concatenate([d, sd]), np.vstack([rows, srows]), d.size
