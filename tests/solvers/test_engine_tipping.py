@@ -101,6 +101,26 @@ def test_infeasible_hemicylinder_rows_stay_infeasible():
     assert sorted(res.fallback_rows) == list(range(6))
 
 
+def test_without_rescue_reference_rows_keep_the_sequential_answer():
+    """rescue=False (the synthesis' trial steps): the rows the core leaves to the reference
+    path are still decided by the sequential method (these infeasible ones stay infeasible,
+    not "failed"), and the rows the core certifies are the same answers bit for bit."""
+    P, R, W = _arrays(range(6))
+    t = grasp_problem_hemicylinder(0)
+    R[:] = R[:, :1]  # the infeasible rows of the test above
+    W[:, :3] = 5.0 * R[:, 0, :, 2]
+    W[:, 3:] = 0.0
+    res = solve_contact_sets(t, P, R, W, engine="batched", rescue=False)
+    assert list(res.status) == ["infeasible"] * 6
+    assert sorted(res.fallback_rows) == list(range(6))
+    P, R, W = _arrays(range(12))
+    a = solve_contact_sets(t, P, R, W, engine="batched", gradients=True)
+    b = solve_contact_sets(t, P, R, W, engine="batched", gradients=True, rescue=False)
+    assert (a.status == "optimal").all() and list(a.status) == list(b.status)
+    np.testing.assert_array_equal(a.objective, b.objective)
+    np.testing.assert_array_equal(a.d_objective_d_points, b.d_objective_d_points)
+
+
 def _pinch_rows(n, seed=3):
     rng = np.random.default_rng(seed)
     t = pinch(0.04, friction=0.8, model="power_law", fingertip=CYL, mass=0.2)
