@@ -63,6 +63,8 @@ class SelfDistances:
             [s.placement.act(np.array(s.geometry.aabb_center)) for s in shapes]
         ).reshape(-1, 3)
         self.joint_of = np.array([s.joint_id for s in shapes], dtype=int)
+        self.placement_R = np.array([s.placement.rotation for s in shapes]).reshape(-1, 3, 3)
+        self.placement_t = np.array([s.placement.translation for s in shapes]).reshape(-1, 3)
         self.radii = np.array([float(s.geometry.aabb_radius) for s in shapes])
         self.first = np.array([i for i, _ in self.checker.pairs], dtype=int)
         self.second = np.array([j for _, j in self.checker.pairs], dtype=int)
@@ -83,22 +85,15 @@ class SelfDistances:
         rows = np.zeros((n, nq))
         if n == 0:
             return np.zeros(0), rows
-        oMi = data.oMi
         RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(data)
-        C = np.einsum("sab,sb->sa", RJ[self.joint_of], self.local_centres) + tJ[self.joint_of]
+        Rj, tj = RJ[self.joint_of], tJ[self.joint_of]
+        C = np.einsum("sab,sb->sa", Rj, self.local_centres) + tj
         ds = (
             np.linalg.norm(C[self.first] - C[self.second], axis=1)
             - self.radii[self.first]
             - self.radii[self.second]
         )
         bound = min(SELF_BROAD_PHASE, FAR_BOUND)
-        poses: dict[int, Any] = {}
-
-        def pose(i: int) -> Any:
-            if i not in poses:
-                poses[i] = oMi[int(self.joint_of[i])] * shapes[i].placement
-            return poses[i]
-
         jac: dict[int, FloatArray] = {}
 
         def point_jacobian(joint: int, p: FloatArray) -> FloatArray:
@@ -109,14 +104,15 @@ class SelfDistances:
                     pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
                 )
             J = jac[joint]
-            return J[:3] - pin.skew(p - data.oMi[joint].translation) @ J[3:]
+            return J[:3] - pin.skew(p - tJ[joint]) @ J[3:]
 
         tfs: dict[int, Any] = {}  # each shape's coal transform, once per call
 
         def transform(i: int) -> Any:
             if i not in tfs:
-                M = pose(i)
-                tfs[i] = coal.Transform3s(M.rotation, M.translation)
+                tfs[i] = coal.Transform3s(
+                    Rj[i] @ self.placement_R[i], Rj[i] @ self.placement_t[i] + tj[i]
+                )
             return tfs[i]
 
         for k in np.flatnonzero(ds < bound):
@@ -232,6 +228,8 @@ class HandOnObject:
             [sh.placement.act(np.array(sh.geometry.aabb_center)) for sh in shapes]
         ).reshape(-1, 3)
         self.obj_joint_of = np.array(self.joint_of_shape, dtype=int)
+        self.obj_placement_R = np.array([sh.placement.rotation for sh in shapes]).reshape(-1, 3, 3)
+        self.obj_placement_t = np.array([sh.placement.translation for sh in shapes]).reshape(-1, 3)
         self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
 
     def evaluate(self, position, rpy, q) -> StartEval:
@@ -360,8 +358,8 @@ class HandOnObject:
         d = np.full(m, np.inf)
         pw, nw = np.zeros((m, 3)), np.zeros((m, 3))
         near = np.ones(m, dtype=bool)
+        RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(self.hand.data)
         if self.far_shortcut and m:
-            RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(self.hand.data)
             js = self.obj_joint_of
             centres = (
                 np.einsum("sab,sb->sa", RJ[js], self.shape_local_centres) + tJ[js]
@@ -369,8 +367,22 @@ class HandOnObject:
             bound = np.atleast_1d(self.obj.signed_distance(centres)) - self.shape_radii
             near = bound < FAR_BOUND
             d[~near] = bound[~near]
-        for j in np.flatnonzero(near):
-            d[j], pw[j], nw[j], _ = cc._distance(shapes[j])
+        Rb, pb = T.rotation, T.translation
+        for j in np.flatnonzero(near):  # as CollisionChecker._distance, poses from arrays
+            jj = self.obj_joint_of[j]
+            R = Rb @ (RJ[jj] @ self.obj_placement_R[j])
+            t = Rb @ (RJ[jj] @ self.obj_placement_t[j] + tJ[jj]) + pb
+            tf = coal.Transform3s(R, t)
+            best = None
+            for piece, piece_tf in cc._pieces:  # a mesh: the least over its convex pieces
+                result = coal.DistanceResult()
+                dist = float(
+                    coal.distance(shapes[j].geometry, tf, piece, piece_tf, cc._request, result)
+                )
+                if best is None or dist < best[0]:
+                    best = (dist, result)
+            d[j] = best[0]
+            pw[j], nw[j] = best[1].getNearestPoint1(), best[1].normal
         return d, pw, nw
 
     def _clearances(self, T: pin.SE3, pos: FloatArray, n: int, joint_poses=None):
