@@ -9,9 +9,12 @@ iteration, for every start still moving:
    ``∂J/∂R_i`` chained through the contact Jacobians) projected on the null space of the
    gap rows (contacts stay on the surface) and of the inequality rows it would break:
    clearances under :data:`CLEAR_ACTIVE`, pads near :data:`PAD_MIN`, joints at a limit.
-2. **Trial.** ``u + α d/‖d‖∞`` (``α`` per start), brought back to the surface by
-   Gauss-Newton on the gaps (and on any clearance or pad it broke), joints clipped to their
-   limits (:meth:`Search.restore`).
+2. **Trial.** ``u + α d/‖d‖∞`` (``α`` per start), shortened where its linear model would
+   break a clearance or a pad (:meth:`Search._to_boundary`), its gaps closed by chord
+   steps (forward kinematics only), then all starts' trials evaluated in one call and
+   brought back to the surface by Gauss-Newton on the gaps (and on any clearance or pad
+   it broke), joints clipped to their limits (:meth:`Search.trials`,
+   :meth:`Search.restore_from`).
 3. **Batch.** All trials' contact sets in one :func:`~grasp.solvers.batch.solve_contact_sets`
    call with gradients. A trial is taken if it is feasible (gaps ≤ :data:`GAP_TOL`, no
    link, tip or self penetration, pads on, joint torques ``|Σ Jᵀλ + τ_g| ≤ τ_max`` for the
