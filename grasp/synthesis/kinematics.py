@@ -39,10 +39,11 @@ FD_STEP = 1e-6
 #: Clearances (link-object, self) under this [m] get Jacobian rows (others: zero rows,
 #: unused: the search acts on clearances under 1 mm).
 SELF_ROWS_BELOW = 5e-3
-#: Link shapes whose bounding sphere is at least this far [m] from the object are not passed
-#: to coal; their distance is that lower bound (above every clearance threshold the search
-#: tests, 5 mm at most).
-FAR_BOUND = 1e-2
+#: Link shapes whose bounding sphere is at least this far [m] from the object, and pairs of
+#: the hand's pieces whose bounding spheres are this far apart, are not passed to coal; their
+#: distance is that lower bound (at least every clearance threshold the search tests, 5 mm
+#: at most: the search takes the same steps as with coal's distances).
+FAR_BOUND = 5e-3
 
 
 class SelfDistances:
@@ -57,30 +58,42 @@ class SelfDistances:
         self.hand = hand
         self.checker = SelfCollisionChecker(hand)
         shapes = self.checker.shapes
-        self.centres = [np.array(s.geometry.aabb_center) for s in shapes]
+        # each shape's bounding-sphere centre in its joint's frame
+        self.local_centres = np.array(
+            [s.placement.act(np.array(s.geometry.aabb_center)) for s in shapes]
+        ).reshape(-1, 3)
+        self.joint_of = np.array([s.joint_id for s in shapes], dtype=int)
+        self.placement_R = np.array([s.placement.rotation for s in shapes]).reshape(-1, 3, 3)
+        self.placement_t = np.array([s.placement.translation for s in shapes]).reshape(-1, 3)
         self.radii = np.array([float(s.geometry.aabb_radius) for s in shapes])
         self.first = np.array([i for i, _ in self.checker.pairs], dtype=int)
         self.second = np.array([j for _, j in self.checker.pairs], dtype=int)
         self.request = coal.DistanceRequest()
         self.request.enable_signed_distance = True
 
-    def __call__(self) -> tuple[FloatArray, FloatArray]:
-        """Signed distances [m] (n_pairs,) and ``∂d/∂q`` rows (n_pairs, nq)."""
+    def __call__(self, joint_poses=None) -> tuple[FloatArray, FloatArray]:
+        """Signed distances [m] (n_pairs,) and ``∂d/∂q`` rows (n_pairs, nq).
+
+        ``joint_poses``: ``(R, t)`` of every joint (njoints, 3, 3), (njoints, 3), the
+        hand's ``data.oMi`` as arrays, when the caller has them already.
+        """
         h = self.hand
         model, data = h.model, h.data
         shapes = self.checker.shapes
-        poses = [data.oMi[s.joint_id] * s.placement for s in shapes]
         nq = h.nq
         n = self.first.size
         rows = np.zeros((n, nq))
         if n == 0:
             return np.zeros(0), rows
-        C = np.array([M.act(c) for M, c in zip(poses, self.centres, strict=True)])
+        RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(data)
+        Rj, tj = RJ[self.joint_of], tJ[self.joint_of]
+        C = np.einsum("sab,sb->sa", Rj, self.local_centres) + tj
         ds = (
             np.linalg.norm(C[self.first] - C[self.second], axis=1)
             - self.radii[self.first]
             - self.radii[self.second]
         )
+        bound = min(SELF_BROAD_PHASE, FAR_BOUND)
         jac: dict[int, FloatArray] = {}
 
         def point_jacobian(joint: int, p: FloatArray) -> FloatArray:
@@ -91,16 +104,18 @@ class SelfDistances:
                     pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
                 )
             J = jac[joint]
-            return J[:3] - pin.skew(p - data.oMi[joint].translation) @ J[3:]
+            return J[:3] - pin.skew(p - tJ[joint]) @ J[3:]
 
         tfs: dict[int, Any] = {}  # each shape's coal transform, once per call
 
         def transform(i: int) -> Any:
             if i not in tfs:
-                tfs[i] = coal.Transform3s(poses[i].rotation, poses[i].translation)
+                tfs[i] = coal.Transform3s(
+                    Rj[i] @ self.placement_R[i], Rj[i] @ self.placement_t[i] + tj[i]
+                )
             return tfs[i]
 
-        for k in np.flatnonzero(ds <= SELF_BROAD_PHASE):
+        for k in np.flatnonzero(ds < bound):
             i, j = int(self.first[k]), int(self.second[k])
             a, b = shapes[i], shapes[j]
             result = coal.DistanceResult()
@@ -113,6 +128,12 @@ class SelfDistances:
                 pa, pb = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
                 rows[k] = nrm @ (point_jacobian(b.joint_id, pb) - point_jacobian(a.joint_id, pa))
         return ds, rows
+
+
+def _joint_poses(data) -> tuple[FloatArray, FloatArray]:
+    """Every joint's placement ``data.oMi`` as arrays: rotations (njoints, 3, 3), origins."""
+    oMi = data.oMi
+    return np.array([M.rotation for M in oMi]), np.array([M.translation for M in oMi])
 
 
 def contact_geometry(
@@ -203,89 +224,125 @@ class HandOnObject:
         shapes = self.collision.shapes
         for sh in shapes:
             sh.geometry.computeLocalAABB()
-        self.shape_centres = np.array([sh.geometry.aabb_center for sh in shapes])
+        self.shape_local_centres = np.array(
+            [sh.placement.act(np.array(sh.geometry.aabb_center)) for sh in shapes]
+        ).reshape(-1, 3)
+        self.obj_joint_of = np.array(self.joint_of_shape, dtype=int)
+        self.obj_placement_R = np.array([sh.placement.rotation for sh in shapes]).reshape(-1, 3, 3)
+        self.obj_placement_t = np.array([sh.placement.translation for sh in shapes]).reshape(-1, 3)
         self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
 
     def evaluate(self, position, rpy, q) -> StartEval:
         """Forward kinematics, contacts, constraints and derivatives at ``(position, rpy, q)``."""
+        return self.evaluate_many([(position, rpy, q)])[0]
+
+    def evaluate_many(self, xs) -> list[StartEval]:
+        """:meth:`evaluate` at each ``(position, rpy, q)`` of ``xs``, in one call.
+
+        Per point only what needs its own forward kinematics (Pinocchio's placements and
+        Jacobians, coal's clearances); the contact maps, normals, gaps, pads and their
+        derivatives of all points and tips are computed together.
+        """
         h = self.hand
         model, data = h.model, h.data
-        q = h.forward(q)
         nq = h.nq
         n = 6 + nq
-        pos = np.asarray(position, dtype=float)
-        Rb = rpy_to_matrix(rpy)
-        T = pin.SE3(Rb, pos)
-        k = len(self.tips)
-        C, A, POLE = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((k, 3))
-        dc, da = np.zeros((k, 3, n)), np.zeros((k, 3, n))
-        Jw_all = np.zeros((k, 3, nq))
-        for i, tip in enumerate(self.tips):
-            oMf = data.oMf[tip.frame_id]
-            Rt = Rb @ oMf.rotation
-            c = pos + Rb @ oMf.act(tip.offset)
-            C[i], A[i], POLE[i] = c, Rt @ tip.axis, Rt @ tip.pole
-            J = np.asarray(
-                pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
-            ).reshape(6, -1)  # a one-joint model gives a (6,) array
-            r_b = oMf.act(tip.offset) - oMf.translation
-            Jc = Rb @ (J[:3] - pin.skew(r_b) @ J[3:])
-            Jw = Rb @ J[3:]
-            Jw_all[i] = Jw
-            dc[i, :, :3] = np.eye(3)
-            dc[i, :, 3:6] = -pin.skew(c - pos)
-            dc[i, :, 6:] = Jc
-            Sa = -pin.skew(A[i])
-            da[i, :, 3:6] = Sa
-            da[i, :, 6:] = Sa @ Jw
+        B, k = len(xs), len(self.tips)
+        qs = np.zeros((B, nq))
+        pos = np.zeros((B, 3))
+        rpys = np.zeros((B, 3))
+        Rb = np.zeros((B, 3, 3))
+        Rf = np.zeros((B, k, 3, 3))
+        tf = np.zeros((B, k, 3))
+        J6 = np.zeros((B, k, 6, nq))
+        clears = []
+        for b, (position, rpy, q) in enumerate(xs):
+            qs[b] = h.forward(q)
+            pos[b] = position
+            rpys[b] = rpy
+            Rb[b] = rpy_to_matrix(rpy)
+            for i, tip in enumerate(self.tips):
+                oMf = data.oMf[tip.frame_id]
+                Rf[b, i] = oMf.rotation
+                tf[b, i] = oMf.translation
+                J6[b, i] = np.asarray(
+                    pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
+                ).reshape(6, -1)  # a one-joint model gives a (6,) array
+            clears.append(self._clearances(pin.SE3(Rb[b], pos[b]), pos[b], n, _joint_poses(data)))
+        offset = np.array([t.offset for t in self.tips])
+        axis = np.array([t.axis for t in self.tips])
+        pole = np.array([t.pole for t in self.tips])
+        Rt = np.einsum("bac,bkcd->bkad", Rb, Rf)  # tip frames, world
+        r_b = np.einsum("bkac,kc->bka", Rf, offset)  # tip centre from the frame, base axes
+        C = pos[:, None] + np.einsum("bac,bkc->bka", Rb, r_b + tf)
+        A = np.einsum("bkac,kc->bka", Rt, axis)
+        POLE = np.einsum("bkac,kc->bka", Rt, pole)
+        Jc = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, :3] - _skew_mul(r_b, J6[:, :, 3:]))
+        Jw = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, 3:])
+        dc = np.zeros((B, k, 3, n))
+        dc[:, :, :, :3] = np.eye(3)
+        dc[:, :, :, 3:6] = -_skew(C - pos[:, None])
+        dc[:, :, :, 6:] = Jc
+        da = np.zeros((B, k, 3, n))
+        da[:, :, :, 3:6] = -_skew(A)
+        da[:, :, :, 6:] = -_skew_mul(A, Jw)
         # one normal query for c and its central-difference neighbours c ± h e_j (the
         # object's queries are elementwise: the same values as separate calls, fewer calls)
         E = np.eye(3) * FD_STEP
-        normals = self.obj.normal_at(
-            np.concatenate([C[:, None, :], C[:, None, :] + E[None], C[:, None, :] - E[None]], 1)
-        )  # (k, 7, 3)
-        P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, 0])
-        gaps = np.atleast_1d(self.obj.signed_distance(C)) - self.radii
-        gap_jac = np.einsum("ka,kan->kn", N, dc)
+        Cn = C[:, :, None, :]
+        normals = self.obj.normal_at(np.concatenate([Cn, Cn + E, Cn - E], axis=2))  # (B,k,7,3)
+        P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, :, 0])
+        gaps = np.reshape(self.obj.signed_distance(C), (B, k)) - self.radii
+        gap_jac = np.einsum("bka,bkan->bkn", N, dc)
         # pads: z · pole with z = -n(c); dz/dc by central differences of the normal
-        Dn = np.transpose((normals[:, 1:4] - normals[:, 4:7]) / (2 * FD_STEP), (0, 2, 1))
-        pads = np.einsum("ka,ka->k", -N, POLE)
-        dpole = np.zeros((k, 3, n))
-        for i in range(k):
-            Sp = -pin.skew(POLE[i])
-            dpole[i, :, 3:6] = Sp
-            dpole[i, :, 6:] = Sp @ Jw_all[i]
-        dz = -np.einsum("kab,kbn->kan", Dn, dc)
-        pad_jac = np.einsum("ka,kan->kn", POLE, dz) + np.einsum("ka,kan->kn", -N, dpole)
+        Dn = np.swapaxes((normals[:, :, 1:4] - normals[:, :, 4:7]) / (2 * FD_STEP), 2, 3)
+        pads = np.einsum("bka,bka->bk", -N, POLE)
+        dpole = np.zeros((B, k, 3, n))
+        dpole[:, :, :, 3:6] = -_skew(POLE)
+        dpole[:, :, :, 6:] = -_skew_mul(POLE, Jw)
+        dz = -np.einsum("bkac,bkcn->bkan", Dn, dc)
+        pad_jac = np.einsum("bka,bkan->bkn", POLE, dz) - np.einsum("bka,bkan->bkn", N, dpole)
         # Jacobians at the contact points (for joint torques): v_p = v_c + ω × (p − c)
-        Jp = np.zeros((k, 6, nq))
-        for i in range(k):
-            Jp[i, :3] = dc[i, :, 6:] - pin.skew(P[i] - C[i]) @ Jw_all[i]
-            Jp[i, 3:] = Jw_all[i]
-        clear, clear_jac, n_obj = self._clearances(T, pos, n)
-        return StartEval(
-            pos.copy(),
-            np.asarray(rpy, dtype=float).copy(),
-            q.copy(),
-            C,
-            A,
-            POLE,
-            P,
-            R,
-            N,
-            gaps,
-            gap_jac,
-            pads,
-            pad_jac,
-            dc,
-            da,
-            Jp,
-            clear,
-            clear_jac,
-            n_obj,
-        )
+        Jp = np.concatenate([Jc - _skew_mul(P - C, Jw), Jw], axis=2)
+        return [
+            StartEval(
+                pos[b].copy(),
+                rpys[b].copy(),
+                qs[b].copy(),
+                C[b],
+                A[b],
+                POLE[b],
+                P[b],
+                R[b],
+                N[b],
+                gaps[b],
+                gap_jac[b],
+                pads[b],
+                pad_jac[b],
+                dc[b],
+                da[b],
+                Jp[b],
+                *clears[b],
+            )
+            for b in range(B)
+        ]
 
-    def _witnesses(self, T: pin.SE3) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def gaps(self, position, rpy, q) -> FloatArray:
+        """The signed gaps [m] (k,) alone: forward kinematics and tip centres, no derivatives.
+
+        For the chord steps of :meth:`grasp.synthesis.search.Search.trial`.
+        """
+        h = self.hand
+        data = h.data
+        q = h.check_q(q)
+        pin.forwardKinematics(h.model, data, q)
+        pin.updateFramePlacements(h.model, data)
+        Rb = rpy_to_matrix(rpy)
+        C = np.array([data.oMf[t.frame_id].act(t.offset) for t in self.tips]) @ Rb.T
+        C += np.asarray(position, dtype=float)
+        return np.atleast_1d(self.obj.signed_distance(C)) - self.radii
+
+    def _witnesses(self, T: pin.SE3, joint_poses=None) -> tuple[FloatArray, FloatArray, FloatArray]:
         """:meth:`CollisionChecker.witnesses`, without coal for shapes known to be far.
 
         A shape whose bounding sphere is at least :data:`FAR_BOUND` from the object (the
@@ -301,26 +358,38 @@ class HandOnObject:
         d = np.full(m, np.inf)
         pw, nw = np.zeros((m, 3)), np.zeros((m, 3))
         near = np.ones(m, dtype=bool)
+        RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(self.hand.data)
         if self.far_shortcut and m:
-            data = self.hand.data
-            centres = np.array(
-                [
-                    (T * data.oMi[sh.joint_id] * sh.placement).act(c)
-                    for sh, c in zip(shapes, self.shape_centres, strict=True)
-                ]
-            )
+            js = self.obj_joint_of
+            centres = (
+                np.einsum("sab,sb->sa", RJ[js], self.shape_local_centres) + tJ[js]
+            ) @ T.rotation.T + T.translation
             bound = np.atleast_1d(self.obj.signed_distance(centres)) - self.shape_radii
             near = bound < FAR_BOUND
             d[~near] = bound[~near]
-        for j in np.flatnonzero(near):
-            d[j], pw[j], nw[j], _ = cc._distance(shapes[j])
+        Rb, pb = T.rotation, T.translation
+        for j in np.flatnonzero(near):  # as CollisionChecker._distance, poses from arrays
+            jj = self.obj_joint_of[j]
+            R = Rb @ (RJ[jj] @ self.obj_placement_R[j])
+            t = Rb @ (RJ[jj] @ self.obj_placement_t[j] + tJ[jj]) + pb
+            tf = coal.Transform3s(R, t)
+            best = None
+            for piece, piece_tf in cc._pieces:  # a mesh: the least over its convex pieces
+                result = coal.DistanceResult()
+                dist = float(
+                    coal.distance(shapes[j].geometry, tf, piece, piece_tf, cc._request, result)
+                )
+                if best is None or dist < best[0]:
+                    best = (dist, result)
+            d[j] = best[0]
+            pw[j], nw[j] = best[1].getNearestPoint1(), best[1].normal
         return d, pw, nw
 
-    def _clearances(self, T: pin.SE3, pos: FloatArray, n: int):
+    def _clearances(self, T: pin.SE3, pos: FloatArray, n: int, joint_poses=None):
         """Link-object then self distances [m] and their gradients in ``x``."""
         h = self.hand
         model, data = h.model, h.data
-        d, pw, nw = self._witnesses(T)
+        d, pw, nw = self._witnesses(T, joint_poses)
         rows = np.zeros((d.size, n))
         Rb = T.rotation
         cache: dict[int, FloatArray] = {}
@@ -338,10 +407,26 @@ class HandOnObject:
             p_b = T.actInv(pw[j])
             Jp = Rb @ (J[:3] - pin.skew(p_b - data.oMi[joint].translation) @ J[3:])
             rows[j, 6:] = -(nw[j] @ Jp)
-        sd, sjac = self.self_collision()
+        sd, sjac = self.self_collision(joint_poses)
         srows = np.zeros((sd.size, n))
         srows[:, 6:] = sjac
         return np.concatenate([d, sd]), np.vstack([rows, srows]), d.size
+
+
+def _skew(v: FloatArray) -> FloatArray:
+    """``[v]×`` (..., 3, 3) of vectors (..., 3)."""
+    S = np.zeros(v.shape + (3,))
+    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
+    return S
+
+
+def _skew_mul(v: FloatArray, M: FloatArray) -> FloatArray:
+    """``[v]× M`` (..., 3, n): ``v`` (..., 3) crossed with each column of ``M`` (..., 3, n)."""
+    a, b, c = v[..., 0, None], v[..., 1, None], v[..., 2, None]
+    x, y, z = M[..., 0, :], M[..., 1, :], M[..., 2, :]
+    return np.stack([b * z - c * y, c * x - a * z, a * y - b * x], axis=-2)
 
 
 def objective_gradient(
@@ -351,27 +436,37 @@ def objective_gradient(
 
     The contact map ``(c, a) → (p, R)`` is differentiated by central differences of
     :func:`contact_geometry` contracted with the engine's gradients (theory §8), then
-    chained with ``∂c/∂x`` and ``∂a/∂x``.
+    chained with ``∂c/∂x`` and ``∂a/∂x`` (:func:`objective_gradients`).
+    """
+    return objective_gradients(hob, [ev], d_points[None], d_frames[None])[0]
+
+
+def objective_gradients(
+    hob: HandOnObject, evs: list[StartEval], d_points: FloatArray, d_frames: FloatArray
+) -> FloatArray:
+    """:func:`objective_gradient` of each of ``evs`` (B, n), in one call.
+
+    ``d_points`` (B, k, 3), ``d_frames`` (B, k, 3, 3): the engine's gradients per point.
     """
     h = FD_STEP
     E = np.eye(3) * h
-    Cp = ev.centres[:, None, :] + E[None]
-    Cm = ev.centres[:, None, :] - E[None]
-    Ab = np.broadcast_to(ev.axes[:, None, :], Cp.shape)
-    Cb = np.broadcast_to(ev.centres[:, None, :], Cp.shape)
+    centres = np.array([e.centres for e in evs])[:, :, None, :]  # (B, k, 1, 3)
+    axes = np.array([e.axes for e in evs])[:, :, None, :]
+    Cp, Cm = centres + E, centres - E  # (B, k, 3, 3)
+    Ab = np.broadcast_to(axes, Cp.shape)
+    Cb = np.broadcast_to(centres, Cp.shape)
     # the four perturbed sets in one call (elementwise queries: the values of four calls)
     P4, R4, _ = contact_geometry(
-        hob.obj,
-        np.stack([Cp, Cm, Cb, Cb]),
-        np.stack([Ab, Ab, ev.axes[:, None, :] + E[None], ev.axes[:, None, :] - E[None]]),
+        hob.obj, np.stack([Cp, Cm, Cb, Cb]), np.stack([Ab, Ab, axes + E, axes - E])
     )
-    Pp, Pm = P4[0], P4[1]
-    Rp, Rm, Rap, Ram = R4[0], R4[1], R4[2], R4[3]
     s_c = (
-        np.einsum("ka,kja->kj", d_points, Pp - Pm) + np.einsum("kab,kjab->kj", d_frames, Rp - Rm)
+        np.einsum("bka,bkja->bkj", d_points, P4[0] - P4[1])
+        + np.einsum("bkac,bkjac->bkj", d_frames, R4[0] - R4[1])
     ) / (2 * h)
-    s_a = np.einsum("kab,kjab->kj", d_frames, Rap - Ram) / (2 * h)
-    return np.einsum("kj,kjn->n", s_c, ev.dc) + np.einsum("kj,kjn->n", s_a, ev.da)
+    s_a = np.einsum("bkac,bkjac->bkj", d_frames, R4[2] - R4[3]) / (2 * h)
+    dc = np.array([e.dc for e in evs])
+    da = np.array([e.da for e in evs])
+    return np.einsum("bkj,bkjn->bn", s_c, dc) + np.einsum("bkj,bkjn->bn", s_a, da)
 
 
 def rotate_rpy(rpy: FloatArray, theta: FloatArray) -> FloatArray:

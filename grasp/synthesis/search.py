@@ -9,9 +9,12 @@ iteration, for every start still moving:
    ``∂J/∂R_i`` chained through the contact Jacobians) projected on the null space of the
    gap rows (contacts stay on the surface) and of the inequality rows it would break:
    clearances under :data:`CLEAR_ACTIVE`, pads near :data:`PAD_MIN`, joints at a limit.
-2. **Trial.** ``u + α d/‖d‖∞`` (``α`` per start), brought back to the surface by
-   Gauss-Newton on the gaps (and on any clearance or pad it broke), joints clipped to their
-   limits (:meth:`Search.restore`).
+2. **Trial.** ``u + α d/‖d‖∞`` (``α`` per start), shortened where its linear model would
+   break a clearance or a pad (:meth:`Search._to_boundary`), its gaps closed by chord
+   steps (forward kinematics only), then all starts' trials evaluated in one call and
+   brought back to the surface by Gauss-Newton on the gaps (and on any clearance or pad
+   it broke), joints clipped to their limits (:meth:`Search.trials`,
+   :meth:`Search.restore_from`).
 3. **Batch.** All trials' contact sets in one :func:`~grasp.solvers.batch.solve_contact_sets`
    call with gradients. A trial is taken if it is feasible (gaps ≤ :data:`GAP_TOL`, no
    link, tip or self penetration, pads on, joint torques ``|Σ Jᵀλ + τ_g| ≤ τ_max`` for the
@@ -35,7 +38,13 @@ from grasp.hands.gravity import gravity_torques
 from grasp.hands.hand import Hand
 from grasp.hands.placement import _targets, place_fingertips
 from grasp.solvers.batch import solve_contact_sets
-from grasp.synthesis.kinematics import HandOnObject, StartEval, objective_gradient, rotate_rpy
+from grasp.synthesis.kinematics import (
+    HandOnObject,
+    StartEval,
+    objective_gradient,
+    objective_gradients,
+    rotate_rpy,
+)
 from grasp.synthesis.starts import Start
 
 FloatArray = NDArray[np.float64]
@@ -65,12 +74,16 @@ APPROACH_TARGET = 0.3
 TIP_SPREAD = 0.03
 #: Clearance [m] the approach keeps links at, and its pull to the start (scaled units).
 APPROACH_MARGIN, APPROACH_REG = 3e-3, 0.02
+#: Fraction of the way to a clearance or pad that a trial step may go (:meth:`Search.step`).
+TO_BOUNDARY = 0.9
 #: Gauss-Newton iterations of a restoration.
 RESTORE_ITERS = 12
 #: Clearances [m] under this are held by a restoration step (broken ones pushed back).
 RESTORE_NEAR = 5e-4
 #: Largest step (scaled units) of one restoration iteration.
 RESTORE_CAP = 0.05
+#: Chord steps on the gaps before a trial's restoration (:meth:`Search.trial`).
+CHORD_ITERS = 6
 #: Accepted iterates may have clearances down to ``-CLEAR_SLACK`` [m] (round-off of the
 #: restoration, far below the verification's :data:`grasp.synthesis.core.VERIFY_TOL`).
 CLEAR_SLACK = 1e-7
@@ -102,6 +115,8 @@ class Track:
     pg: float = np.nan
     history: list[float] = field(default_factory=list)
     bundle: list[FloatArray] = field(default_factory=list)
+    #: :meth:`Search.perturbations_many`'s answer at the final iterate.
+    check: tuple[float, float, int] | None = None
 
 
 class Search:
@@ -154,16 +169,59 @@ class Search:
         )
 
     def _move(self, ev: StartEval, du: FloatArray):
+        return self._move_x(ev.position, ev.rpy, ev.q, du)
+
+    def _move_x(self, position, rpy, q, du: FloatArray):
         dx = du * self.D
-        q = np.clip(ev.q + dx[6:], self.lo, self.hi)
-        return ev.position + dx[:3], rotate_rpy(ev.rpy, dx[3:6]), q
+        return position + dx[:3], rotate_rpy(rpy, dx[3:6]), np.clip(q + dx[6:], self.lo, self.hi)
+
+    def trial(self, ev: StartEval, du: FloatArray) -> StartEval:
+        """``ev`` moved by ``du`` and restored (:meth:`trials`)."""
+        return self.trials([ev], [du])[0]
+
+    def trials(self, evs: list[StartEval], dus: list[FloatArray]) -> list[StartEval]:
+        """Each ``evs[i]`` moved by ``dus[i]`` and restored (:meth:`restore`), gaps closed first.
+
+        Chord steps: Gauss-Newton on the gaps alone with the start point's gap Jacobian,
+        each step needing only the forward kinematics (:meth:`HandOnObject.gaps`), so that
+        the restoration's first full evaluation, of all the moves in one call
+        (:meth:`HandOnObject.evaluate_many`), is usually feasible already.
+        """
+        xs = [self._chord(ev, du) for ev, du in zip(evs, dus, strict=True)]
+        if not xs:
+            return []
+        self.evaluations += len(xs)
+        first = self.hob.evaluate_many(xs)
+        return [self.restore_from(e) for e in first]
+
+    def _chord(self, ev: StartEval, du: FloatArray):
+        position, rpy, q = self._move(ev, du)
+        A = ev.gap_jac * self.D
+        for _ in range(CHORD_ITERS):
+            g = self.hob.gaps(position, rpy, q)
+            if np.max(np.abs(g)) <= 0.5 * GAP_TOL:
+                break
+            free = np.ones(A.shape[1], dtype=bool)
+            free[6:] = (q > self.lo + 1e-12) & (q < self.hi - 1e-12)
+            dv = np.zeros(A.shape[1])
+            dv[free] = np.linalg.lstsq(A[:, free], -g, rcond=None)[0]
+            big = float(np.max(np.abs(dv)))
+            if big > RESTORE_CAP:
+                dv *= RESTORE_CAP / big
+            position, rpy, q = self._move_x(position, rpy, q, dv)
+        return position, rpy, q
 
     def restore(self, position, rpy, q, iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP):
         """Gauss-Newton back onto the surface, out of collisions, pads on (module docstring).
 
         ``cap``: largest |step| per iteration (scaled units), for the approach from a start.
         """
-        ev = self.evaluate(position, rpy, q)
+        return self.restore_from(self.evaluate(position, rpy, q), iters, cap)
+
+    def restore_from(
+        self, ev: StartEval, iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP
+    ) -> StartEval:
+        """:meth:`restore` from the evaluated point ``ev``."""
         for _ in range(iters):
             bad = ev.clear < -CLEAR_SLACK
             badpad = ev.pads < PAD_MIN
@@ -204,8 +262,13 @@ class Search:
         tau = np.einsum("kan,Cka->Cn", ev.jac_point, lam) + tau_g
         return float(np.max(np.abs(tau) - self.tau_max))
 
-    def solve(self, evs: list[StartEval]):
-        """One batched solve of the contact sets of ``evs`` (with gradients)."""
+    def solve(self, evs: list[StartEval], rescue: bool = True):
+        """One batched solve of the contact sets of ``evs`` (with gradients).
+
+        ``rescue`` False (the trial steps): a contact set that neither the compiled engine
+        nor the sequential method solves is a rejected trial, without IPOPT's rescue
+        (``solve_contact_sets``' ``rescue``).
+        """
         self.batch_calls += 1
         P = np.array([e.points for e in evs])
         R = np.array([e.frames for e in evs])
@@ -213,7 +276,28 @@ class Search:
         # the fingertip; the verified grasp's own solve warns if that grasp does
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", PlausibilityWarning)
-            return solve_contact_sets(self.template, P, R, gradients=True, engine=self.engine)
+            return solve_contact_sets(
+                self.template, P, R, gradients=True, engine=self.engine, rescue=rescue
+            )
+
+    def _to_boundary(self, ev: StartEval, du: FloatArray) -> FloatArray:
+        """``du`` shortened so that no clearance or pad is predicted to break (first order).
+
+        A clearance (from :data:`CLEAR_ACTIVE` up to 5 mm, where it has a Jacobian row)
+        that the linear model puts below zero, or a pad below :data:`PAD_MIN`, limits the
+        step to :data:`TO_BOUNDARY` of the way there: the trial then needs no restoration
+        of it, and the next direction holds the constraint once it is active.
+        """
+        # the nearer ones are the direction's constraints already (:meth:`direction`)
+        ok = ev.clear >= CLEAR_ACTIVE
+        okpad = ev.pads >= PAD_MIN + PAD_ACTIVE
+        slack = np.concatenate([ev.clear[ok], ev.pads[okpad] - PAD_MIN])
+        rate = np.concatenate([(ev.clear_jac[ok] * self.D) @ du, (ev.pad_jac[okpad] * self.D) @ du])
+        hit = slack + rate < 0.0
+        if not hit.any():
+            return du
+        f = float(np.min(TO_BOUNDARY * slack[hit] / -rate[hit]))
+        return du * max(f, 0.0)
 
     def _rows(self, ev: StartEval) -> tuple[FloatArray, FloatArray]:
         """Equality rows (gaps) and candidate inequality rows (``row · du ≥ 0``), scaled."""
@@ -236,78 +320,117 @@ class Search:
         across which a plain gradient step zig-zags.
         """
         ev = track.ev
-        grads = [track.grad] + track.bundle
+        G = np.array([track.grad] + track.bundle) * self.D  # (m, n) scaled gradients
         eq, ineq = self._rows(ev)
         W = eq
-        d = -_least_norm([_project(g * self.D, W) for g in grads])
+        d = -_least_norm(_project_rows(G, W))
         for _ in range(4):
             hit = ineq @ d < -1e-12 * max(np.linalg.norm(d), 1e-300)
             if not hit.any():
                 break
             W = np.vstack([W, ineq[hit]])
             ineq = ineq[~hit]
-            d = -_least_norm([_project(g * self.D, W) for g in grads])
+            d = -_least_norm(_project_rows(G, W))
         return d, W
 
     # ------------------------------------------------------------------ stages
     def approach(self, start: Start) -> StartEval:
-        """From a start to the surface: damped Gauss-Newton with the base and joints free.
+        """From a start to the surface (:meth:`approach_many`)."""
+        return self.approach_many([start])[0]
+
+    def approach_many(self, starts: list[Start]) -> list[StartEval]:
+        """From each start to the surface: damped Gauss-Newton with the base and joints free.
 
         The residual: the gaps; each clearance under ``APPROACH_MARGIN`` pulled to it
         (a hinge, as in :func:`~grasp.hands.placement.place_fingertips`' first solve);
         each pad under ``PAD_MIN + 0.1`` pulled up; a weak pull to the start
         (``APPROACH_REG``). Steps capped at ``APPROACH_CAP`` (scaled units); then
-        the strict restoration.
+        the strict restoration. The starts still moving are evaluated in one call per
+        iteration.
         """
-        ev = self.evaluate(start.position, start.rpy, start.q0)
-        u0 = np.concatenate([start.position / self.D[:3], np.zeros(3), start.q0 / self.D[6:]])
-        targets = _targets(self.hand, self.hob.obj, self.hob.fingers, ev.base_pose, start.q0)
-        theta = np.zeros(3)  # rotation from the start, world axes (first order)
+        if not starts:
+            return []
+        self.evaluations += len(starts)
+        evs = self.hob.evaluate_many([(s.position, s.rpy, s.q0) for s in starts])
+        u0 = [
+            np.concatenate([s.position / self.D[:3], np.zeros(3), s.q0 / self.D[6:]])
+            for s in starts
+        ]
+        targets = [
+            _targets(self.hand, self.hob.obj, self.hob.fingers, ev.base_pose, s.q0)
+            for s, ev in zip(starts, evs, strict=True)
+        ]
+        theta = [np.zeros(3) for _ in starts]  # rotation from the start, world axes
+        live = list(range(len(starts)))
         for _ in range(APPROACH_ITERS):
-            near = ev.clear < APPROACH_MARGIN
-            low = ev.pads < PAD_MIN + 0.1
-            if np.max(np.abs(ev.gaps)) <= GAP_TOL and not near.any() and not low.any():
+            moves = []
+            for i in live:
+                du = self._approach_step(evs[i], theta[i], u0[i], targets[i])
+                if du is not None:
+                    theta[i] = theta[i] + du[3:6]
+                    moves.append((i, self._move(evs[i], du)))
+            if not moves:
                 break
-            u = np.concatenate([ev.position / self.D[:3], theta, ev.q / self.D[6:]])
-            sep, dsep = _spread(ev)
-            A = np.vstack(
-                [
-                    ev.gap_jac * self.D,
-                    ev.clear_jac[near] * self.D,
-                    0.01 * ev.pad_jac[low] * self.D,
-                    dsep * self.D,
-                    APPROACH_TARGET * ev.dc.reshape(-1, ev.x_size) * self.D,
-                    APPROACH_REG * np.eye(ev.x_size),
-                ]
-            )
-            r = np.concatenate(
-                [
-                    ev.gaps,
-                    ev.clear[near] - APPROACH_MARGIN,
-                    0.01 * (ev.pads[low] - PAD_MIN - 0.1),
-                    sep,
-                    APPROACH_TARGET * (ev.centres - targets).ravel(),
-                    APPROACH_REG * (u - u0),
-                ]
-            )
-            du = -np.linalg.lstsq(A, r, rcond=None)[0]
-            big = float(np.max(np.abs(du)))
-            if big > APPROACH_CAP:
-                du *= APPROACH_CAP / big
-            if big < 1e-10:
-                break
-            theta = theta + du[3:6]
-            ev = self.evaluate(*self._move(ev, du))
-        return self.restore(ev.position, ev.rpy, ev.q)
+            self.evaluations += len(moves)
+            moved = self.hob.evaluate_many([x for _, x in moves])
+            for (i, _), ev in zip(moves, moved, strict=True):
+                evs[i] = ev
+            live = [i for i, _ in moves]
+        return [self.restore_from(ev) for ev in evs]
+
+    def _approach_step(self, ev: StartEval, theta, u0, targets) -> FloatArray | None:
+        """One step of :meth:`approach_many` from ``ev``, or None when it has arrived."""
+        near = ev.clear < APPROACH_MARGIN
+        low = ev.pads < PAD_MIN + 0.1
+        if np.max(np.abs(ev.gaps)) <= GAP_TOL and not near.any() and not low.any():
+            return None
+        u = np.concatenate([ev.position / self.D[:3], theta, ev.q / self.D[6:]])
+        sep, dsep = _spread(ev)
+        A = np.vstack(
+            [
+                ev.gap_jac * self.D,
+                ev.clear_jac[near] * self.D,
+                0.01 * ev.pad_jac[low] * self.D,
+                dsep * self.D,
+                APPROACH_TARGET * ev.dc.reshape(-1, ev.x_size) * self.D,
+                APPROACH_REG * np.eye(ev.x_size),
+            ]
+        )
+        r = np.concatenate(
+            [
+                ev.gaps,
+                ev.clear[near] - APPROACH_MARGIN,
+                0.01 * (ev.pads[low] - PAD_MIN - 0.1),
+                sep,
+                APPROACH_TARGET * (ev.centres - targets).ravel(),
+                APPROACH_REG * (u - u0),
+            ]
+        )
+        du = -np.linalg.lstsq(A, r, rcond=None)[0]
+        big = float(np.max(np.abs(du)))
+        if big > APPROACH_CAP:
+            du *= APPROACH_CAP / big
+        if big < 1e-10:
+            return None
+        return du
 
     def place(self, start: Start, fingers: tuple[str, ...], fallback: bool = False) -> Track:
-        """A start's first feasible configuration (:meth:`approach`).
+        """A start's first feasible configuration (:meth:`place_many`)."""
+        return self.place_many([start], fingers, fallback)[0]
+
+    def place_many(
+        self, starts: list[Start], fingers: tuple[str, ...], fallback: bool = False
+    ) -> list[Track]:
+        """Each start's first feasible configuration (:meth:`approach_many`).
 
         With ``fallback``, a start the approach leaves infeasible is placed by
         :func:`~grasp.hands.placement.place_fingertips` from its base pose and pre-shape.
         """
+        evs = self.approach_many(starts)
+        return [self._placed(s, ev, fingers, fallback) for s, ev in zip(starts, evs, strict=True)]
+
+    def _placed(self, start: Start, ev: StartEval, fingers, fallback: bool) -> Track:
         track = Track(start)
-        ev = self.approach(start)
         if self.feasible(ev):
             track.ev = ev
             return track
@@ -337,9 +460,21 @@ class Search:
         """Solve ``evs`` in one batch; accept or reject each as ``tracks``' next iterate."""
         if not evs:
             return
-        res = self.solve(evs)
+        res = self.solve(evs, rescue=first)
+        good = (res.status == "optimal") & np.all(
+            np.isfinite(res.d_objective_d_points), axis=(1, 2)
+        )
+        grads = np.zeros((len(evs), evs[0].x_size))
+        idx = np.flatnonzero(good)
+        if idx.size:
+            grads[idx] = objective_gradients(
+                self.hob,
+                [evs[i] for i in idx],
+                res.d_objective_d_points[idx],
+                res.d_objective_d_frames[idx],
+            )
         for i, (t, ev) in enumerate(zip(tracks, evs, strict=True)):
-            ok = res.status[i] == "optimal" and np.all(np.isfinite(res.d_objective_d_points[i]))
+            ok = bool(good[i])
             J = float(res.objective[i]) if ok else np.inf
             excess = self.torque_excess(ev, res.wrenches_local[i]) if ok else np.inf
             if first:
@@ -354,24 +489,19 @@ class Search:
                     if t.alpha < ALPHA_MIN:
                         t.state = "converged"
                     if ok:  # the gradient beyond a kink joins the bundle
-                        g = objective_gradient(
-                            self.hob, ev, res.d_objective_d_points[i], res.d_objective_d_frames[i]
-                        )
-                        t.bundle = (t.bundle + [g])[-BUNDLE:]
+                        t.bundle = (t.bundle + [grads[i]])[-BUNDLE:]
                     continue
                 t.bundle = (t.bundle + [t.grad])[-BUNDLE:]
                 t.ev, t.J, t.torque_excess = ev, J, excess
                 t.alpha = min(2.0 * t.alpha, ALPHA_MAX)
                 t.iterations += 1
             t.wrenches = res.wrenches_local[i].copy()
-            t.grad = objective_gradient(
-                self.hob, ev, res.d_objective_d_points[i], res.d_objective_d_frames[i]
-            )
+            t.grad = grads[i].copy()
             t.history.append(J)
 
     def step(self, tracks: list[Track]) -> None:
         """One iteration of every active track (module docstring)."""
-        moving, trials = [], []
+        moving, dus = [], []
         for t in tracks:
             if t.state != "active":
                 continue
@@ -380,65 +510,107 @@ class Search:
             if t.pg < PG_TOL:
                 t.state = "converged"
                 continue
-            du = t.alpha * d / np.max(np.abs(d))
-            ev = self.restore(*self._move(t.ev, du))
+            moving.append(t)
+            dus.append(self._to_boundary(t.ev, t.alpha * d / np.max(np.abs(d))))
+        taken, trials = [], []
+        for t, ev in zip(moving, self.trials([t.ev for t in moving], dus), strict=True):
             if not self.feasible(ev):
                 t.alpha *= 0.5
                 if t.alpha < ALPHA_MIN:
                     t.state = "converged"
                 continue
-            moving.append(t)
+            taken.append(t)
             trials.append(ev)
-        self.take(moving, trials, first=False)
+        self.take(taken, trials, first=False)
 
     def perturbations(
         self, track: Track, n_random: int = 6, size: float = 1e-3, seed: int = 0
     ) -> tuple[float, float, int]:
-        """The local-optimality check of a converged track.
+        """The local-optimality check of a converged track (:meth:`perturbations_many`)."""
+        return self.perturbations_many([track], n_random, size, [seed])[0]
 
-        Small feasible moves (``size`` in scaled units) along ``±P∇J`` and ``n_random``
-        random directions of the tangent space of the constraints the direction is
-        projected on, each brought back onto the surface and solved in one batch.
+    def perturbations_many(
+        self,
+        tracks: list[Track],
+        n_random: int = 6,
+        size: float = 1e-3,
+        seeds: list[int] | None = None,
+        moves: bool = False,
+    ) -> list[tuple[float, float, int]]:
+        """The local-optimality check of converged tracks, all their moves in one batch.
+
+        Per track: small feasible moves (``size`` in scaled units) along ``±P∇J`` and
+        ``n_random`` random directions (``seeds[i]``) of the tangent space of the
+        constraints the direction is projected on, each brought back onto the surface; the
+        moves of every track are solved in one batched call.
 
         Returns:
-            ``(relative projected-gradient norm, largest relative decrease of J found,
-            number of feasible moves)``; the decrease is ≤ 0 when no move lowers J.
+            Per track ``(relative projected-gradient norm, largest relative decrease of J
+            found, number of feasible moves)``; the decrease is ≤ 0 when no move lowers J.
+            With ``moves``, a track whose best move lowers J is moved there (its answer
+            still describes the point it was checked at).
         """
-        d, W = self.direction(track)
-        pg = float(np.linalg.norm(d)) / track.J
-        rng = np.random.default_rng(seed)
-        n = W.shape[1]
-        # tangent space of W
-        _, s, Vt = np.linalg.svd(W, full_matrices=True)
-        rank = int(np.sum(s > 1e-10 * max(s.max(), 1e-300)))
-        N = Vt[rank:].T
-        dirs = []
-        if np.linalg.norm(d) > 0:
-            dirs += [d / np.linalg.norm(d), -d / np.linalg.norm(d)]
-        for _ in range(n_random):
-            v = N @ rng.normal(size=N.shape[1]) if N.shape[1] else np.zeros(n)
-            if np.linalg.norm(v) > 0:
-                dirs.append(v / np.linalg.norm(v))
-        evs = []
-        for v in dirs:
-            ev = self.restore(*self._move(track.ev, size * v))
+        seeds = list(range(len(tracks))) if seeds is None else list(seeds)
+        pgs, owner, evs = [], [], []
+        starts, moves_of, owners = [], [], []
+        for i, (track, seed) in enumerate(zip(tracks, seeds, strict=True)):
+            d, W = self.direction(track)
+            pgs.append(float(np.linalg.norm(d)) / track.J)
+            rng = np.random.default_rng(seed)
+            n = W.shape[1]
+            # tangent space of W
+            _, s, Vt = np.linalg.svd(W, full_matrices=True)
+            rank = int(np.sum(s > 1e-10 * max(s.max(), 1e-300)))
+            N = Vt[rank:].T
+            dirs = []
+            if np.linalg.norm(d) > 0:
+                dirs += [d / np.linalg.norm(d), -d / np.linalg.norm(d)]
+            for _ in range(n_random):
+                v = N @ rng.normal(size=N.shape[1]) if N.shape[1] else np.zeros(n)
+                if np.linalg.norm(v) > 0:
+                    dirs.append(v / np.linalg.norm(v))
+            starts += [track.ev] * len(dirs)
+            moves_of += [size * v for v in dirs]
+            owners += [i] * len(dirs)
+        for i, ev in zip(owners, self.trials(starts, moves_of), strict=True):
             if self.feasible(ev):
                 evs.append(ev)
+                owner.append(i)
+        out = [(pg, 0.0, 0) for pg in pgs]
         if not evs:
-            return pg, 0.0, 0
+            return out
         res = self.solve(evs)
+        owner_arr = np.array(owner)
         J = np.where(res.status == "optimal", res.objective, np.inf)
-        within = np.array(
-            [
-                self.torque_excess(ev, res.wrenches_local[i]) <= max(track.torque_excess, 0.0)
-                if np.isfinite(J[i])
-                else False
-                for i, ev in enumerate(evs)
-            ]
-        )
-        J = np.where(within, J, np.inf)
-        decrease = float(np.max((track.J - J) / track.J)) if np.isfinite(J).any() else 0.0
-        return pg, decrease, int(np.isfinite(J).sum())
+        excess = np.full(len(evs), np.inf)
+        for j, ev in enumerate(evs):
+            t = tracks[owner[j]]
+            if np.isfinite(J[j]) and np.all(np.isfinite(res.d_objective_d_points[j])):
+                excess[j] = self.torque_excess(ev, res.wrenches_local[j])
+                if excess[j] > max(t.torque_excess, 0.0):
+                    J[j] = np.inf
+            else:
+                J[j] = np.inf
+        for i, track in enumerate(tracks):
+            idx = np.flatnonzero(owner_arr == i)
+            if idx.size == 0:
+                continue
+            Ji = J[idx]
+            ok = np.isfinite(Ji)
+            decrease = float(np.max((track.J - Ji) / track.J)) if ok.any() else 0.0
+            out[i] = (pgs[i], decrease, int(ok.sum()))
+            if moves and decrease > 0.0:  # the best move becomes the track's iterate
+                j = int(idx[np.argmin(Ji)])
+                ev = evs[j]
+                track.bundle = []
+                track.ev, track.J, track.torque_excess = ev, float(J[j]), float(excess[j])
+                track.iterations += 1
+                track.wrenches = res.wrenches_local[j].copy()
+                track.grad = objective_gradient(
+                    self.hob, ev, res.d_objective_d_points[j], res.d_objective_d_frames[j]
+                )
+                track.history.append(track.J)
+        return out
 
 
 def _spread(ev: StartEval) -> tuple[FloatArray, FloatArray]:
@@ -461,55 +633,59 @@ def _spread(ev: StartEval) -> tuple[FloatArray, FloatArray]:
     return np.array(vals), np.array(rows).reshape(-1, n)
 
 
-def _project(g: FloatArray, W: FloatArray) -> FloatArray:
-    """``g`` projected on the null space of the rows of ``W``."""
+def _project_rows(G: FloatArray, W: FloatArray) -> FloatArray:
+    """Each row of ``G`` projected on the null space of the rows of ``W`` (one SVD)."""
     if W.shape[0] == 0:
-        return g
-    y = np.linalg.lstsq(W.T, g, rcond=None)[0]
-    return g - W.T @ y
+        return G
+    U, s, Vt = np.linalg.svd(W, full_matrices=False)
+    rank = int(np.sum(s > max(W.shape) * np.finfo(float).eps * max(s[0], 1e-300)))
+    V = Vt[:rank]
+    return G - (G @ V.T) @ V
 
 
-def _subsets(m: int) -> list[FloatArray]:
-    """Index arrays of the subsets of ``range(m)`` with two members or more."""
-    return [
-        np.array([i for i in range(m) if mask >> i & 1])
-        for mask in range(1, 1 << m)
-        if bin(mask).count("1") >= 2
-    ]
+def _subset_masks(m: int) -> FloatArray:
+    """(s, m) 0/1 masks of the subsets of ``range(m)`` with two members or more."""
+    masks = [mask for mask in range(1, 1 << m) if bin(mask).count("1") >= 2]
+    return np.array([[mask >> i & 1 for i in range(m)] for mask in masks], dtype=float)
 
 
-_SUBSETS = {m: _subsets(m) for m in range(2, BUNDLE + 2)}
+_MASKS = {m: _subset_masks(m) for m in range(2, BUNDLE + 2)}
 
 
-def _least_norm(vectors: list[FloatArray]) -> FloatArray:
-    """The least-norm point of the convex hull of a few ``vectors`` (exact).
+def _least_norm(V: FloatArray) -> FloatArray:
+    """The least-norm point of the convex hull of a few vectors, the rows of ``V`` (exact).
 
-    Every subset's affine least-norm point (its Gram system) with non-negative weights is
-    a candidate; the shortest wins (a handful of vectors: at most 2^4 - 1 subsets).
+    Every subset's affine least-norm point (its Gram system ``[S 1; 1ᵀ 0] [w; λ] = [0; 1]``)
+    with non-negative weights is a candidate; the shortest wins (a handful of vectors: at
+    most 2^4 - 1 subsets, their systems solved as one stack, each padded to full size with
+    ``w_i = 0`` for the vectors left out).
     """
-    if len(vectors) == 1:
-        return vectors[0]
-    V = np.array(vectors)
     m = V.shape[0]
+    if m == 1:
+        return V[0]
     G = V @ V.T
     diag = np.diag(G)
     best, best_norm = V[int(np.argmin(diag))], float(np.min(diag))
-    for idx in _SUBSETS.get(m) or _subsets(m):
-        j = idx.size
-        # min wᵀ S w s.t. Σ w = 1: [S 1; 1ᵀ 0] [w; λ] = [0; 1]
-        K = np.ones((j + 1, j + 1))
-        K[:j, :j] = G[idx[:, None], idx[None, :]]
-        K[j, j] = 0.0
-        rhs = np.zeros(j + 1)
-        rhs[j] = 1.0
-        try:
-            w = np.linalg.solve(K, rhs)[:j]
-        except np.linalg.LinAlgError:  # dependent vectors: the least-squares weights
-            w = np.linalg.lstsq(K, rhs, rcond=None)[0][:j]
-        if not np.all(np.isfinite(w)) or w.min() < -1e-12:
-            continue
-        x = np.maximum(w, 0.0) @ V[idx]
-        nx = float(x @ x)
-        if nx < best_norm:
-            best, best_norm = x, nx
+    M = _MASKS.get(m)
+    if M is None:
+        M = _subset_masks(m)
+    s = M.shape[0]
+    K = np.zeros((s, m + 1, m + 1))
+    both = M[:, :, None] * M[:, None, :]
+    K[:, :m, :m] = G[None] * both + np.eye(m)[None] * (1.0 - M)[:, :, None]
+    K[:, :m, m] = M
+    K[:, m, :m] = M
+    rhs = np.zeros((s, m + 1))
+    rhs[:, m] = 1.0
+    try:
+        w = np.linalg.solve(K, rhs[..., None])[..., 0][:, :m]
+    except np.linalg.LinAlgError:  # dependent vectors somewhere: the least-squares weights
+        w = np.array([np.linalg.lstsq(K[i], rhs[i], rcond=None)[0][:m] for i in range(s)])
+    ok = np.all(np.isfinite(w), axis=1) & (w.min(axis=1) >= -1e-12)
+    if ok.any():
+        X = np.maximum(w[ok], 0.0) @ V
+        nx = np.einsum("ij,ij->i", X, X)
+        i = int(np.argmin(nx))
+        if nx[i] < best_norm:
+            best = X[i]
     return best
