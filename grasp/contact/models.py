@@ -34,6 +34,7 @@ from __future__ import annotations
 import functools
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -464,7 +465,7 @@ class HemicylinderPatch(ContactModel):
         return out
 
 
-def violations(models, W: NDArray[np.float64]) -> NDArray[np.float64]:
+def violations(models: Sequence[ContactModel], W: NDArray[np.float64]) -> NDArray[np.float64]:
     """Exact violations of many wrenches ``W`` (..., k, 6) under ``models`` (k): (..., k) [N].
 
     Element ``[..., i]`` equals ``models[i].violation(W[..., i, :])``. Point contacts, models

@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
@@ -25,8 +25,14 @@ from grasp.grasping.problem import Contact, GraspProblem
 from grasp.grasping.problem_file import ContactSpec, FingertipSpec, ProblemSpec, read_problem_file
 from grasp.plausibility import object_mm_hint
 
+if TYPE_CHECKING:
+    from grasp.hands.description import HandDescription
+    from grasp.hands.hand import Hand
 
-def object_curvature_at(obj: Any, shape: str, point: ArrayLike, frame: ArrayLike):
+
+def object_curvature_at(
+    obj: Any, shape: str, point: ArrayLike, frame: ArrayLike
+) -> tuple[float, float]:
     """The fingertip's ``object_curvature`` [1/m] at a contact on ``obj``.
 
     The object's shape operator at the surface point closest to ``point``, read in the
@@ -87,7 +93,7 @@ def _explicit(spec: ProblemSpec) -> list[Contact]:
     return [one(c) for c in spec.contacts]
 
 
-def hand_description(spec: ProblemSpec):
+def hand_description(spec: ProblemSpec) -> HandDescription:
     """The registry record of the file's hand: a registered name, or the file's own URDF.
 
     A ``[hand]`` with ``urdf`` is described by :func:`grasp.hands.custom.describe_urdf` and
@@ -143,7 +149,7 @@ def hand_description(spec: ProblemSpec):
     return registry.register_hand(desc)
 
 
-def mounted_hand(spec: ProblemSpec):
+def mounted_hand(spec: ProblemSpec) -> Hand:
     """The file's hand with its ``[fingertip]`` mounted on every finger it uses."""
     from grasp.hands.hand import load_hand, mount
 

@@ -27,11 +27,15 @@ The fingertips' own geometry is not here: it comes from the mounted tips.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from grasp.errors import UnknownNameError
+
+if TYPE_CHECKING:
+    from grasp.hands.description import HandDescription
 
 GRIPPER_FINGER_LENGTH = 0.08
 GRIPPER_STROKE = (0.0, 0.07)
@@ -191,7 +195,7 @@ def build(name: str) -> pin.Model:
     return BUILDERS[name]()
 
 
-def descriptions():
+def descriptions() -> tuple[HandDescription, ...]:
     """The registry records of the hands built in code."""
     from grasp.hands.description import HandDescription, TipDefault
 

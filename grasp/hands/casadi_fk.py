@@ -123,7 +123,7 @@ def frames_fk(model: pin.Model, frames: Iterable[str], name: str = "fk") -> ca.F
 
 
 def point_jacobian(
-    model: pin.Model, frame: str | int, point_in_frame=(0.0, 0.0, 0.0)
+    model: pin.Model, frame: str | int, point_in_frame: Iterable[float] = (0.0, 0.0, 0.0)
 ) -> ca.Function:
     """``J(q)``: 3×nq Jacobian of a point fixed in ``frame`` (world axes), by CasADi AD."""
     q = ca.SX.sym("q", model.nq)

@@ -24,11 +24,18 @@ from __future__ import annotations
 
 import math
 import re
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from grasp.errors import UnknownNameError
+
+if TYPE_CHECKING:
+    from grasp.hands.description import HandDescription
+
+#: ``(model, collision model, visual model)``; the geometry models None unless asked.
+Models = tuple[pin.Model, Any, Any]
 
 #: Continuous gripping force of the Franka hand per finger [N] (Franka Emika's datasheet).
 PANDA_FORCE_LIMIT_N = 70.0
@@ -68,7 +75,7 @@ def _rot_z(angle: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def panda_hand(with_geometry: bool):
+def panda_hand(with_geometry: bool) -> Models:
     """The Franka hand's model (and collision, visual models), base frame ``panda_hand``."""
     from grasp.hands.custom import subtree
 
@@ -102,7 +109,7 @@ def _renamed(text: str, suffix: str) -> str:
     return re.sub(r'(?<![\w])(name|link|joint)="([^"]+)"', rf'\1="\2{suffix}"', text)
 
 
-def trifinger(with_geometry: bool):
+def trifinger(with_geometry: bool) -> Models:
     """The TriFinger model: three finger_edu fingers 120° apart (and its geometry models)."""
     import coal
 
@@ -157,14 +164,14 @@ BUILDERS = {"panda_hand": panda_hand, "trifinger": trifinger}
 SOURCES = {"panda_hand": (_PANDA_URDF,), "trifinger": (_FINGER_URDF,)}
 
 
-def build(name: str, with_geometry: bool):
+def build(name: str, with_geometry: bool) -> Models:
     """``(model, collision, visual)`` of a hand of this module (geometry None unless asked)."""
     if name not in BUILDERS:
         raise UnknownNameError("built-in hand model", name, BUILDERS)
     return BUILDERS[name](with_geometry)
 
 
-def descriptions():
+def descriptions() -> tuple[HandDescription, ...]:
     """The registry records of the Franka hand and TriFinger."""
     from grasp.hands.description import HandDescription, TipDefault
 

@@ -55,7 +55,7 @@ def plot_grasp(
     hand: Hand,
     q: Any,
     obj: GraspObject,
-    fingers,
+    fingers: Any,
     base_pose: Any = None,
     ax: Any = None,
     normal_length: float = 0.03,

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -20,6 +21,9 @@ from numpy.typing import ArrayLike
 from grasp.errors import ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.formulations import formulation_of
+
+if TYPE_CHECKING:
+    from grasp.solvers.solution import Solution
 
 
 @dataclass(frozen=True)
@@ -91,7 +95,7 @@ def contact_slip_margins(
     return tuple(out)
 
 
-def slip_margins(solution, case: int = 0) -> tuple[SlipMargin, ...]:
+def slip_margins(solution: Solution, case: int = 0) -> tuple[SlipMargin, ...]:
     """Slip margins of every contact of a :class:`~grasp.solvers.solution.Solution`.
 
     Args:

@@ -18,6 +18,7 @@ Control of each joint (theory §10): the position target
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -202,7 +203,7 @@ def build_hand_scene(
 
 def hand_controller(
     problem: Any, solution: Any, case: int, scale: float, model: Any, grip: Any = None
-):
+) -> Callable[[Any, float], None]:
     """Position targets of the joints; also sets the initial q* (module docstring).
 
     While the hand closes (the settle phase) the targets follow the joints,

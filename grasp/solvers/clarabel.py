@@ -33,7 +33,7 @@ from grasp.grasping.problem import GraspProblem
 from grasp.solvers import conic
 from grasp.solvers.conic import ContactSpec, Geometry
 from grasp.solvers.formulations import formulation_of
-from grasp.solvers.solution import CHECK_TOL, Solution, residuals
+from grasp.solvers.solution import CHECK_TOL, Residuals, Solution, residuals
 
 #: Clarabel settings used unless overridden (tight: results are verified to 1e-7 N).
 DEFAULT_SETTINGS: dict[str, Any] = {
@@ -438,7 +438,7 @@ class ClarabelProgram:
         s = self.structure.layout.s
         return float(x[s]) if s is not None else 1.0
 
-    def residual(self, x: NDArray[np.float64], tol: float = 1e-7):
+    def residual(self, x: NDArray[np.float64], tol: float = 1e-7) -> Residuals:
         """Exact residuals (:func:`grasp.solvers.solution.residuals`) of a solution vector."""
         return residuals(self.problem, self.wrenches(x), self.margin(x), tol, self.geometry)
 
@@ -464,7 +464,7 @@ class ClarabelProgram:
 def finish(
     problem: GraspProblem,
     raw_status: str,
-    W,
+    W: NDArray[np.float64] | None,
     scale: float,
     *,
     solver: str,
@@ -508,7 +508,9 @@ def finish(
 # --- certified infeasibility -----------------------------------------------------------
 
 
-def force_tops(problem: GraspProblem, specs: list, settings: dict[str, Any] | None = None):
+def force_tops(
+    problem: GraspProblem, specs: list, settings: dict[str, Any] | None = None
+) -> NDArray[np.float64] | None:
     """Largest normal force (K, k) [N] of every contact over the program of ``specs``.
 
     One small SOCP per (load case, contact): maximise ``f_z`` over the program (with

@@ -40,15 +40,24 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy import sparse
 
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.equilibrium import Geometry, force_scale_of, grasp_maps  # noqa: F401
 from grasp.solvers.formulations import formulation_of
 from grasp.solvers.spec import KINDS, ContactSpec, leg_scale  # noqa: F401 (KINDS re-exported)
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from grasp.contact.models import ContactModel
+
+    #: Contact specs: one list shared by every load case, or one list per load case.
+    SpecsIn = Sequence[ContactSpec] | Sequence[Sequence[ContactSpec]]
 
 
 @dataclass
@@ -85,7 +94,7 @@ def _names(model, spec: ContactSpec) -> list[str]:
     return out
 
 
-def per_case(problem: GraspProblem, specs) -> list[list[ContactSpec]]:
+def per_case(problem: GraspProblem, specs: SpecsIn) -> list[list[ContactSpec]]:
     """Specs as ``[case][contact]``: one list per contact is shared by every load case."""
     specs = list(specs)
     if specs and isinstance(specs[0], ContactSpec):
@@ -95,7 +104,7 @@ def per_case(problem: GraspProblem, specs) -> list[list[ContactSpec]]:
     return [list(s) for s in specs]
 
 
-def layout_for(problem: GraspProblem, specs) -> Layout:
+def layout_for(problem: GraspProblem, specs: SpecsIn) -> Layout:
     """Assign columns: per load case, per contact, then z / s."""
     specs = per_case(problem, specs)
     n = 0
@@ -124,13 +133,15 @@ def layout_for(problem: GraspProblem, specs) -> Layout:
 _COMPONENT = {0: "fx", 1: "fy", 2: "fz", 3: "ux", 4: "uy", 5: "t"}
 
 
-def local_map(model, spec: ContactSpec, idx: dict[str, int]) -> list[tuple[int, int, float]]:
+def local_map(
+    model: ContactModel, spec: ContactSpec, idx: dict[str, int]
+) -> list[tuple[int, int, float]]:
     """Entries ``(wrench component j, column, scale)``: ``λ_j = scale · x_col``."""
     scales = (1.0, 1.0, 1.0, spec.tip_x, spec.tip_y, spec.arm)
     return [(j, idx[name], scales[j]) for j, name in _COMPONENT.items() if name in idx]
 
 
-def structure_key(problem: GraspProblem, specs) -> tuple:
+def structure_key(problem: GraspProblem, specs: SpecsIn) -> tuple:
     """What fixes the pattern and the cones: equal keys share one :class:`Structure`."""
     specs = per_case(problem, specs)
     per_contact = tuple(
@@ -340,7 +351,7 @@ _STRUCTURES: dict[tuple, Structure] = {}
 STRUCTURE_MEMO_SIZE = 256
 
 
-def structure(problem: GraspProblem, specs, key: tuple | None = None) -> Structure:
+def structure(problem: GraspProblem, specs: SpecsIn, key: tuple | None = None) -> Structure:
     """The pattern, cones and value maps of the program for ``problem`` entered as ``specs``.
 
     Memoised by :func:`structure_key` (the structure depends on nothing else); the arrays of
@@ -476,7 +487,7 @@ def _csc_pattern(r, c, m: int, n: int) -> tuple[tuple, NDArray[np.int64]]:
 
 
 def spec_arrays(
-    specs: list[list[ContactSpec]], models, force_scale: float = 1.0
+    specs: list[list[ContactSpec]], models: Sequence[ContactModel], force_scale: float = 1.0
 ) -> dict[str, NDArray[np.float64]]:
     """Per (case, contact) values of the specs.
 
@@ -621,7 +632,7 @@ class Values:
 def values(
     st: Structure,
     problem: GraspProblem,
-    specs,
+    specs: SpecsIn,
     geometry: Geometry | None = None,
     force_scale: float | None = None,
     arrays: dict[str, NDArray[np.float64]] | None = None,
@@ -639,7 +650,7 @@ def values(
     return Values(st.a_coef * th[st.a_src], st.b_coef * th[st.b_src], P, arrays["S"])
 
 
-def wrenches_of(st: Structure, S: NDArray[np.float64], x) -> NDArray[np.float64]:
+def wrenches_of(st: Structure, S: NDArray[np.float64], x: ArrayLike) -> NDArray[np.float64]:
     """Local contact wrenches (K, k, 6) from a solution vector (``S`` from :class:`Values`)."""
     K, k = st.offsets.K, st.offsets.k
     W = np.zeros(K * k * 6)
@@ -656,7 +667,7 @@ def to_data(st: Structure, vals: Values) -> ConicData:
     return ConicData(P, st.q.copy(), A, vals.b, list(st.cones), st.layout, st.pattern)
 
 
-def assemble(problem: GraspProblem, specs, force_scale: float | None = None) -> ConicData:
+def assemble(problem: GraspProblem, specs: SpecsIn, force_scale: float | None = None) -> ConicData:
     """Build the conic program for ``problem`` with contacts entered as ``specs``.
 
     ``specs`` is one :class:`ContactSpec` per contact, or a list of such lists per load case;

@@ -39,6 +39,9 @@ from grasp.grasping.problem import GraspProblem
 from grasp.solvers.solution import Solution, objective_value, residuals
 from grasp.solvers.tolerances import RELEASE_TRY_FRACTION
 
+#: What :func:`_releasable` returns: the releasable contacts and their points [m].
+Screen = tuple[list[int], list[list[float]]]
+
 #: Two contacts are co-located when their points are closer than this fraction of the
 #: problem's length scale and their normals agree to this (1 - cos of the angle).
 COLOCATED_DISTANCE = 1e-6
@@ -73,7 +76,7 @@ def _dot(a: list[float], b: list[float]) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def colocated_groups(problem: GraspProblem, _screen=None) -> list[list[int]]:
+def colocated_groups(problem: GraspProblem, _screen: Screen | None = None) -> list[list[int]]:
     """Groups (≥ 2) of variable-patch contacts at one point with one inward normal.
 
     Only contacts that may be released (lower normal-force bound 0) and are not already
@@ -119,7 +122,9 @@ def colocated_groups(problem: GraspProblem, _screen=None) -> list[list[int]]:
 PARALLEL_NORMAL = 1e-6
 
 
-def parallel_groups(problem: GraspProblem, solution: Solution, _screen=None) -> list[list[int]]:
+def parallel_groups(
+    problem: GraspProblem, solution: Solution, _screen: Screen | None = None
+) -> list[list[int]]:
     """Groups (≥ 2) of variable patches with one inward normal whose patches overlap.
 
     Two contacts (releasable as in :func:`colocated_groups`, not co-located) are paired

@@ -206,7 +206,7 @@ class HandOnObject:
         self.shape_centres = np.array([sh.geometry.aabb_center for sh in shapes])
         self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
 
-    def evaluate(self, position, rpy, q) -> StartEval:
+    def evaluate(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> StartEval:
         """Forward kinematics, contacts, constraints and derivatives at ``(position, rpy, q)``."""
         h = self.hand
         model, data = h.model, h.data

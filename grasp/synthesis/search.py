@@ -34,7 +34,7 @@ from grasp.grasping.problem import GraspProblem
 from grasp.hands.gravity import gravity_torques
 from grasp.hands.hand import Hand
 from grasp.hands.placement import _targets, place_fingertips
-from grasp.solvers.batch import solve_contact_sets
+from grasp.solvers.batch import BatchResult, solve_contact_sets
 from grasp.synthesis.kinematics import HandOnObject, StartEval, objective_gradient, rotate_rpy
 from grasp.synthesis.starts import Start
 
@@ -138,7 +138,7 @@ class Search:
         self.batch_calls = 0
 
     # ----------------------------------------------------------------- pieces
-    def evaluate(self, position, rpy, q) -> StartEval:
+    def evaluate(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> StartEval:
         """:meth:`HandOnObject.evaluate`, counted."""
         self.evaluations += 1
         return self.hob.evaluate(position, rpy, q)
@@ -158,7 +158,14 @@ class Search:
         q = np.clip(ev.q + dx[6:], self.lo, self.hi)
         return ev.position + dx[:3], rotate_rpy(ev.rpy, dx[3:6]), q
 
-    def restore(self, position, rpy, q, iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP):
+    def restore(
+        self,
+        position: FloatArray,
+        rpy: FloatArray,
+        q: FloatArray,
+        iters: int = RESTORE_ITERS,
+        cap: float = RESTORE_CAP,
+    ) -> StartEval:
         """Gauss-Newton back onto the surface, out of collisions, pads on (module docstring).
 
         ``cap``: largest |step| per iteration (scaled units), for the approach from a start.
@@ -204,7 +211,7 @@ class Search:
         tau = np.einsum("kan,Cka->Cn", ev.jac_point, lam) + tau_g
         return float(np.max(np.abs(tau) - self.tau_max))
 
-    def solve(self, evs: list[StartEval]):
+    def solve(self, evs: list[StartEval]) -> BatchResult:
         """One batched solve of the contact sets of ``evs`` (with gradients)."""
         self.batch_calls += 1
         P = np.array([e.points for e in evs])

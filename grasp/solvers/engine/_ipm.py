@@ -28,8 +28,19 @@ infeasibility with its homogeneous embedding: this kernel never claims infeasibi
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 import numpy as np
 from numba import njit, prange
+
+
+class IpmStatus(IntEnum):
+    """Status codes of :func:`solve_batch` (module docstring); the kernel writes the ints."""
+
+    NOT_SOLVED = 0  #: not solved within ``max_iter``
+    SOLVED = 1  #: residuals and gap below ``tol``
+    TROUBLE = 2  #: numerical trouble (what an infeasible problem does)
+
 
 #: Fraction of the largest step to the cone boundary that an iteration takes.
 STEP_FRACTION = 0.99

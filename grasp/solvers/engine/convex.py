@@ -108,7 +108,7 @@ def solve_rows(
     [dimensionless for forces, 1/m for moments], ``solved`` (n,) all cases solved,
     ``iterations`` (n,) the largest count over the cases, ``degenerate`` (n,).
     """
-    from grasp.solvers.engine._ipm import solve_batch
+    from grasp.solvers.engine._ipm import IpmStatus, solve_batch
 
     n, k = G.shape[:2]
     K = loads.shape[1]
@@ -157,7 +157,7 @@ def solve_rows(
     W[..., 1] = U[..., 2]
     W[..., 5] = U[..., 3] * St
     nu = -(rs[:, None, :] * Y.reshape(n, K, 6))
-    solved = np.all(status.reshape(n, K) == 1, axis=1)
+    solved = np.all(status.reshape(n, K) == IpmStatus.SOLVED, axis=1)
     # degeneracy: a released contact, or a cone where u and z are both near the boundary
     s = U + Z
     s0 = s[..., 0]

@@ -24,6 +24,9 @@ normal force; otherwise the caller keeps its own answer and flags the row.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, NamedTuple
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -36,11 +39,26 @@ from grasp.solvers.tolerances import (
     KKT_TOLERANCE,
 )
 
+if TYPE_CHECKING:
+    from grasp.contact.models import ContactModel
+
+
+class PolishedRows(NamedTuple):
+    """What :func:`polish` returns: per (grasp, case) row, polished wrenches and checks."""
+
+    wrenches: NDArray[np.float64]  #: (n, K, k, 6) local contact wrenches [N, N·m]
+    multipliers: NDArray[np.float64]  #: (n, K, 6) equilibrium multipliers ν
+    ok: NDArray[np.bool_]  #: (n, K) certified KKT points
+    zero_multiplier: NDArray[np.bool_]  #: (n, K) an active limit with a ~zero multiplier
+
+
 #: Local wrench components of the unknowns ``v_i``.
 COMPONENTS = (0, 1, 2, 5)
 
 
-def model_constants(models) -> tuple[NDArray, NDArray, NDArray, NDArray] | None:
+def model_constants(
+    models: Sequence[ContactModel],
+) -> tuple[NDArray, NDArray, NDArray, NDArray] | None:
     """``(μ, C, γ, has_torsion)`` per contact with ``e = C f^γ``, or None if unsupported."""
     mu, C, gam, tor = [], [], [], []
     for m in models:
@@ -54,14 +72,14 @@ def model_constants(models) -> tuple[NDArray, NDArray, NDArray, NDArray] | None:
 
 
 def polish(
-    models,
+    models: Sequence[ContactModel],
     G: NDArray[np.float64],
     W: NDArray[np.float64],
     loads: NDArray[np.float64],
     released: NDArray[np.bool_],
     nu0: NDArray[np.float64],
     active_tolerance: float = KKT_ACTIVE_TOLERANCE,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
+) -> PolishedRows:
     """Polish (n, K) rows (module docstring).
 
     Args:
@@ -128,7 +146,7 @@ def polish(
     out = np.zeros((B, k, 6))
     out[..., list(COMPONENTS)] = v
     out[rel] = 0.0
-    return (
+    return PolishedRows(
         out.reshape(n, K, k, 6),
         x[:, 4 * k : 4 * k + 6].reshape(n, K, 6),
         ok.reshape(n, K),
@@ -184,7 +202,17 @@ def _second_order_ok(x, Gc, mu, C, gam, tor, rel, active, k, compiled=True):
     return out
 
 
-def second_order_matrix(x, Gc, mu, C, gam, tor, rel, active, k):
+def second_order_matrix(
+    x: NDArray[np.float64],
+    Gc: NDArray[np.float64],
+    mu: NDArray[np.float64],
+    C: NDArray[np.float64],
+    gam: NDArray[np.float64],
+    tor: NDArray[np.bool_],
+    rel: NDArray[np.bool_],
+    active: NDArray[np.bool_],
+    k: int,
+) -> NDArray[np.float64]:
     """``H/max|H| + ρ AᵀA`` (B, 4k, 4k) of :func:`_second_order_ok` (numpy)."""
     B = x.shape[0]
     n4 = 4 * k

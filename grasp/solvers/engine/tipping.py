@@ -36,6 +36,9 @@ checked against the exact contact models by the caller.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, NamedTuple
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -59,6 +62,9 @@ from grasp.solvers.tolerances import (
     TILT_FRACTION,
 )
 
+if TYPE_CHECKING:
+    from grasp.contact.models import ContactModel
+
 #: Active-set changes per polish (a limit added where violated, dropped where κ < 0).
 ROUNDS = 3
 
@@ -75,7 +81,17 @@ SECOND_START_GAIN = 1e-9
 FORMS = {"power": 0, "rectangle-hertz": 1, "rectangle-uniform": 2}
 
 
-def contact_arrays(models) -> dict[str, NDArray] | None:
+class TippingRows(NamedTuple):
+    """What :func:`polish` returns: :class:`~grasp.solvers.engine.kkt.PolishedRows` and more."""
+
+    wrenches: NDArray[np.float64]  #: (n, K, k, 6) local contact wrenches [N, N·m]
+    multipliers: NDArray[np.float64]  #: (n, K, 6) equilibrium multipliers ν
+    ok: NDArray[np.bool_]  #: (n, K) certified KKT points
+    zero_multiplier: NDArray[np.bool_]  #: (n, K) an active limit with a ~zero multiplier
+    tipping_active: NDArray[np.bool_]  #: (n, K) a tipping limit binds
+
+
+def contact_arrays(models: Sequence[ContactModel]) -> dict[str, NDArray] | None:
     """Per-contact constants of the sweeps and the polish, or None if a contact is unsupported.
 
     From each formulation's :meth:`~grasp.solvers.formulations.base.Formulation.polish_law`:
@@ -134,7 +150,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
 
     ``e`` (n, K, k): the arms at ``fbar`` (:func:`arms`).
     """
-    from grasp.solvers.engine._ipm import solve_batch
+    from grasp.solvers.engine._ipm import IpmStatus, solve_batch
 
     n, k = G.shape[:2]
     K = loads.shape[1]
@@ -201,7 +217,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
     return {
         "wrenches": W,
         "nu": nu,
-        "solved": np.all(status.reshape(n, K) == 1, axis=1),
+        "solved": np.all(status.reshape(n, K) == IpmStatus.SOLVED, axis=1),
         "iterations": iters.reshape(n, K).max(axis=1),
         "released": released,
         "arms": e,
@@ -460,7 +476,17 @@ def _released_ok(C, x, Gc, rel, k):
     return np.all(~rel | (lhs <= z[..., 2] + 1e-9), axis=1)
 
 
-def polish(C, G, W, loads, released, nu0, threads=1, active=None, arm=None):
+def polish(
+    C: dict[str, NDArray],
+    G: NDArray[np.float64],
+    W: NDArray[np.float64],
+    loads: NDArray[np.float64],
+    released: NDArray[np.bool_],
+    nu0: NDArray[np.float64],
+    threads: int = 1,
+    active: NDArray[np.bool_] | None = None,
+    arm: NDArray[np.float64] | None = None,
+) -> TippingRows:
     """Polish (n, K) rows with an active set (module docstring, step 2).
 
     ``G`` (n, k, 6, 6) grasp maps, ``W`` (n, K, k, 6) starting local wrenches, ``loads``
@@ -541,7 +567,7 @@ def polish(C, G, W, loads, released, nu0, threads=1, active=None, arm=None):
     zero = np.any(act & (size < 1e-7), axis=(1, 2)) | np.any(frozen, axis=(1, 2))
     out = np.where(rel[..., None], 0.0, vout)
     tip_on = np.any(act[..., 1:], axis=(1, 2))
-    return (
+    return TippingRows(
         out.reshape(n, K, k, 6),
         x[:, 6 * k : 6 * k + 6].reshape(n, K, 6),
         ok.reshape(n, K),

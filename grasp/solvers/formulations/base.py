@@ -152,7 +152,9 @@ class Formulation:
         """
         raise SolverError("this contact kind does not take the cvxpy path (method='sequential')")
 
-    def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
+    def closure_cones(
+        self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float
+    ) -> tuple[list[Any], str]:
         """Force-closure cones of one contact ``(constraints, description)`` (cvxpy).
 
         ``v`` holds the free components (``idx``: component -> position), moments over

@@ -61,7 +61,9 @@ class FixedPatchFormulation(Formulation):
             return [cp.SOC(mu * fz, cp.hstack([f[i, 0], f[i, 1], rho * t[i]]))]
         return [cp.SOC(mu * fz, f[i, :2]), cp.abs(rho * t[i]) <= mu * fz]
 
-    def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
+    def closure_cones(
+        self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float
+    ) -> tuple[list[Any], str]:
         """The ellipsoid, or the cone and the torsion bound (linear), margin ``t``."""
         import cvxpy as cp
 

@@ -95,7 +95,9 @@ class HemicylinderFormulation(Formulation):
         bb = model.half_length
         return rows + [fz - v[3], fz + v[3], a_f * fz / bb - v[4], a_f * fz / bb + v[4]]
 
-    def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
+    def closure_cones(
+        self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float
+    ) -> tuple[list[Any], str]:
         """``‖f_t‖ ≤ μ f_z``, ``|m_x| ≤ b f_z`` (margin ``t``); ``m_y``, ``m_z`` free."""
         import cvxpy as cp
 

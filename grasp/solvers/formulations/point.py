@@ -33,7 +33,9 @@ class PointFormulation(Formulation):
 
         return [cp.SOC(mu * f[i, 2], f[i, :2]), t[i] == 0]
 
-    def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
+    def closure_cones(
+        self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float
+    ) -> tuple[list[Any], str]:
         """``‖f_t‖ ≤ μ f_z - t``."""
         import cvxpy as cp
 

@@ -52,7 +52,9 @@ class PowerLawFormulation(Formulation):
         e = model.torsion_arm(fbar)
         return ContactSpec("ccp", arm=e, fbar=fbar, slope=min(model.gamma, MAX_SLOPE))
 
-    def closure_cones(self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float):
+    def closure_cones(
+        self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float
+    ) -> tuple[list[Any], str]:
         """``‖f_t‖ ≤ μ f_z - t`` with ``m_z`` free: the limit of the cone at large forces.
 
         Force closure asks which wrench directions some forces resist; the torsion limit

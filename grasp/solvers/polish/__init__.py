@@ -66,6 +66,7 @@ from grasp.solvers.polish.active_set import (
     MULTIPLIER_TOL,
     NEWTON_TOL,
     RELEASE_FRACTION,
+    ContactState,
     polish_block,
 )
 from grasp.solvers.polish.block import COUPLED, Block, Layout, _linear_rows, contact_laws
@@ -215,7 +216,7 @@ def polish(
             return None
         x, n_it, n_rd, r, state, W = res
         if K == 1:
-            released = (tuple([i for i, st in enumerate(state) if st == 0]),)
+            released = (tuple([i for i, st in enumerate(state) if st == ContactState.RELEASED]),)
         else:
             released = _released(state, lay.k, K)
         return Polished(W, n_it, n_rd, r, released, blk.margin(x))
@@ -235,12 +236,13 @@ def polish(
         worst = max(worst, r)
         for c, kk in enumerate(cases):
             part = state[c * blk.layout.k : (c + 1) * blk.layout.k]
-            per_case[kk] = tuple([i for i, st in enumerate(part) if st == 0])
+            per_case[kk] = tuple([i for i, st in enumerate(part) if st == ContactState.RELEASED])
     return Polished(out, iters, rounds, worst, tuple(per_case), blk.margin(x))
 
 
 def _released(state: list[int], k: int, K: int) -> tuple[tuple[int, ...], ...]:
     """Per load case of one block of ``K`` cases (``k`` contacts each), the released ones."""
     return tuple(
-        tuple([i for i, st in enumerate(state[c * k : (c + 1) * k]) if st == 0]) for c in range(K)
+        tuple([i for i, st in enumerate(state[c * k : (c + 1) * k]) if st == ContactState.RELEASED])
+        for c in range(K)
     )

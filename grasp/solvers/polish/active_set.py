@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import math
+from enum import IntEnum
+from typing import NamedTuple
 
+import numpy as np
+from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from grasp.solvers.polish.block import Block
@@ -32,8 +36,27 @@ ACTIVE_GUESS = 1e-3
 TIPPING_Y_GUESS = 0.7
 
 
+class ContactState(IntEnum):
+    """A contact's state in the active set (plain ints inside the loop, these values)."""
+
+    RELEASED = 0  #: zero wrench
+    ACTIVE = 1  #: on its limit surface
+    INACTIVE = 2  #: pressed, strictly inside its limit surface
+
+
+class BlockResult(NamedTuple):
+    """What :func:`polish_block` returns for a certified block."""
+
+    x: list[float]  #: the unknowns (block scaling)
+    newton_steps: int  #: Newton steps taken
+    rounds: int  #: active-set rounds
+    residual: float  #: KKT residual in force units [N]
+    state: list[int]  #: per contact of the block, a :class:`ContactState` value
+    wrenches: NDArray[np.float64]  #: the block's local wrenches [N, N·m]
+
+
 class _Pattern:
-    """The active-set guess: contacts 0 released / 1 active / 2 inactive, binding flags.
+    """The active-set guess: contact states (:class:`ContactState`), binding flags.
 
     Every pressed contact starts active (on the benchmark's grasps and the bundled problems
     this certifies more solves, for every objective, than a guess from the start's
@@ -195,7 +218,9 @@ def _second_order(blk: Block, out, ev: Evaluator) -> bool:
     return info == 0
 
 
-def polish_block(blk: Block):
+def polish_block(
+    blk: Block,
+) -> BlockResult | None:
     """One block: ``(x, Newton steps, rounds, residual, states, wrenches)`` or None.
 
     ``states``: per contact 0 released, 1 active, 2 inactive; ``wrenches``: (cases, k, 6)
@@ -230,5 +255,7 @@ def polish_block(blk: Block):
         if not _second_order(blk, out, ev):
             return None
         W = ev.wrenches.reshape(blk.layout.wshape).copy()
-        return x, calls[0] * STEPS_PER_CALL, round_, err * blk.check_scale, pat.state, W
+        return BlockResult(
+            x, calls[0] * STEPS_PER_CALL, round_, err * blk.check_scale, pat.state, W
+        )
     return None

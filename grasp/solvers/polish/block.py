@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,6 +31,9 @@ from grasp.grasping.problem import GraspProblem
 from grasp.solvers.conic import Geometry
 from grasp.solvers.formulations import formulation_of
 from grasp.solvers.formulations.base import Formulation, PolishLaw
+
+if TYPE_CHECKING:
+    from grasp.solvers.polish.newton import Evaluator
 
 #: Objectives whose load cases are coupled (solved as one block) and that have an extra
 #: scalar unknown (``z`` or ``σ``).
@@ -531,7 +534,7 @@ class Block:
         """The starting point (array)."""
         return np.array(self.x0_list)
 
-    def write(self, ev, masks: list | None = None) -> None:
+    def write(self, ev: Evaluator, masks: list | None = None) -> None:
         """Write the block's numbers into the inputs of ``ev``.
 
         ``ev``: the :class:`~grasp.solvers.polish.newton.Evaluator` of :attr:`key`; the
@@ -555,7 +558,7 @@ class Block:
 
     # --- results ----------------------------------------------------------------------
 
-    def margin(self, x) -> float:
+    def margin(self, x: Sequence[float]) -> float:
         """The margin scale ``s`` (1 unless ``max_margin``) of the unknowns ``x``."""
         lay = self.layout
         return float(x[-1]) / lay.scale if lay.ne and lay.c_last < 0.0 else 1.0

@@ -104,7 +104,7 @@ def columns(key: tuple) -> list[list[tuple[int, int, bool, bool]]]:
     return out
 
 
-def wrench_entries(key: tuple, x, part: dict) -> ca.SX:
+def wrench_entries(key: tuple, x: ca.SX, part: dict) -> ca.SX:
     """The block's local wrenches (6 per contact) of the unknowns ``x``.
 
     ``S0 (ē x)`` of ``block.py``, each entry one product: ``b u`` or ``ē t`` or the

@@ -15,7 +15,7 @@ import functools
 import itertools
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,6 +50,10 @@ from grasp.solvers.sequential.specs import (
     restriction_spec,
 )
 from grasp.solvers.solution import CHECK_TOL, Solution, objective_value, residuals
+from grasp.solvers.spec import ContactSpec
+
+if TYPE_CHECKING:
+    from clarabel import DefaultSettings
 
 #: Most subsets of variable patches held as point contacts in the fallback inner
 #: approximations (:func:`_inner_problems`).
@@ -162,7 +166,9 @@ class SequentialMethod:
 
     # --- programs -------------------------------------------------------------------
 
-    def program(self, p: GraspProblem, specs: list, settings_=None) -> ClarabelProgram:
+    def program(
+        self, p: GraspProblem, specs: list, settings_: DefaultSettings | None = None
+    ) -> ClarabelProgram:
         """The program of ``specs`` (one per structure for this solve, maybe from the cache).
 
         ``settings_``: its Clarabel settings (default: the solve's).
@@ -222,7 +228,9 @@ class SequentialMethod:
         out[:, self.variable, 2] = y.reshape(self.K, -1)
         return out
 
-    def ccp_specs(self, W: NDArray[np.float64], relative: float | None = None):
+    def ccp_specs(
+        self, W: NDArray[np.float64], relative: float | None = None
+    ) -> list[list[ContactSpec]]:
         """The restriction's specs at wrenches ``W`` (one list per load case)."""
         relative = self.st.point_relative if relative is None else relative
         out = []
@@ -236,7 +244,9 @@ class SequentialMethod:
             )
         return out
 
-    def restriction_at(self, F: NDArray[np.float64], relative: float | None = None):
+    def restriction_at(
+        self, F: NDArray[np.float64], relative: float | None = None
+    ) -> tuple[dict[str, NDArray[np.float64]], tuple[bool, ...]]:
         """The restriction at normal forces ``F`` (K, k): spec arrays and point-mode pattern.
 
         The same program as :meth:`ccp_specs`, vectorised.
@@ -250,11 +260,11 @@ class SequentialMethod:
     def done(
         self,
         status: str,
-        W=None,
+        W: NDArray[np.float64] | None = None,
         s: float = 1.0,
         message: str = "",
-        converged=False,
-        newton_=None,
+        converged: bool = False,
+        newton_: dict[str, Any] | None = None,
         only_if_found: bool = False,
     ) -> Solution | None:
         """The result; with ``only_if_found``, None (and the solve goes on) if not verified."""
@@ -309,7 +319,9 @@ class SequentialMethod:
             return self.done("infeasible", message=why)
         return self.done("failed", message=default)
 
-    def polished(self, W_guess: NDArray[np.float64], s_guess: float | None = None):
+    def polished(
+        self, W_guess: NDArray[np.float64], s_guess: float | None = None
+    ) -> Solution | None:
         """The solve's result if the Newton polish from ``W_guess`` is certified and exact.
 
         ``s_guess``: the guess's margin scale (``max_margin``).
@@ -382,7 +394,9 @@ class SequentialMethod:
                 raise _Done(sol)
         return start, f_ref, cap, prog
 
-    def first_step(self, start, f_ref: float, cap: float, prog: ClarabelProgram):
+    def first_step(
+        self, start: NDArray[np.float64], f_ref: float, cap: float, prog: ClarabelProgram
+    ) -> tuple[ClarabelProgram, RawResult, NDArray[np.float64] | None]:
         """The first restricted program at the start (or at a conservative inner start).
 
         Returns ``(program, raw, y_first)``, ``y_first`` the linearisation point (None when
@@ -458,7 +472,7 @@ class SequentialMethod:
         r = min(r, 0.99)
         return dec * r / (1.0 - r)
 
-    def shrinking(self, W_old, W_new) -> bool:
+    def shrinking(self, W_old: NDArray[np.float64], W_new: NDArray[np.float64]) -> bool:
         """Whether a variable patch is shrinking towards release.
 
         Its force fell by SHRINK_FACTOR in one step, to below TRIAL_POINT_RELATIVE of the max.
@@ -510,7 +524,9 @@ class SequentialMethod:
                 return "accepted"
         return "stop" if st.n_solves >= self.max_iter else None
 
-    def plain_step(self, arrays, mode: tuple, tol: float):
+    def plain_step(
+        self, arrays: dict[str, NDArray[np.float64]], mode: tuple, tol: float
+    ) -> tuple[NDArray[np.float64], float, float, tuple] | None:
         """The restriction at the accepted iterate; returns ``(W, s, cost, mode)`` or None.
 
         A stalled program gets one fresh solver per solve; a non-improving step after a
@@ -557,7 +573,9 @@ class SequentialMethod:
                     mode_new = mode_plain
         return W_new, s_new, c_new, mode_new
 
-    def point_trial(self, W_new, s_new, c_new, y_new):
+    def point_trial(
+        self, W_new: NDArray[np.float64], s_new: float, c_new: float, y_new: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], float, float, NDArray[np.float64]]:
         """Hold a contact creeping towards zero force as a point contact, if that pays.
 
         The restriction (2) only shrinks f geometrically; a point contact lets it drop at
