@@ -201,3 +201,29 @@ def test_no_function_in_grasp_is_over_150_lines():
 def test_the_length_scan_sees_a_long_function():
     src = "def f():\n" + "    x = 1\n" * 150 + "\ndef g():\n    pass\n"
     assert _long_functions(ast.parse(src), MAX_FUNCTION_LINES) == {"f": 151}
+
+
+# --- no file in grasp/solvers/ over 600 lines (issue 24) ----------------------------------
+
+MAX_SOLVERS_FILE_LINES = 600
+
+
+def _long_files(root: Path, limit: int) -> dict[str, int]:
+    """``{path: lines}`` of the ``.py`` files under ``root`` longer than ``limit`` lines."""
+    out = {}
+    for path in sorted(root.rglob("*.py")):
+        lines = len(path.read_text().splitlines())
+        if lines > limit:
+            out[str(path.relative_to(root))] = lines
+    return out
+
+
+def test_no_solvers_file_is_over_600_lines():
+    bad = _long_files(ROOT / "solvers", MAX_SOLVERS_FILE_LINES)
+    assert not bad, f"grasp/solvers files over {MAX_SOLVERS_FILE_LINES} lines: {bad}"
+
+
+def test_the_file_scan_sees_a_long_file(tmp_path):
+    (tmp_path / "a.py").write_text("x = 1\n" * 601)
+    (tmp_path / "b.py").write_text("x = 1\n" * 600)
+    assert _long_files(tmp_path, MAX_SOLVERS_FILE_LINES) == {"a.py": 601}

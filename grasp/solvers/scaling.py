@@ -26,8 +26,9 @@ from collections.abc import Callable
 import numpy as np
 
 from grasp.grasping.problem import GraspProblem
+from grasp.solvers.equilibrium import largest_wrench
 from grasp.solvers.formulations import formulation_of
-from grasp.solvers.solution import Solution, largest_wrench, residuals
+from grasp.solvers.solution import Solution, residuals
 
 #: Loads whose force scale [N] lies outside this range are solved in scaled units.
 WELL_SCALED = (1e-1, 1e4)

@@ -49,8 +49,10 @@ structure; a program is checked out while a solve uses it, so one cache can serv
 threads).
 
 The package: :mod:`.specs` (constants, the restriction's specs and arrays), :mod:`.cache`
-(:class:`ProgramCache`) and :mod:`.method` (the method as a state dataclass and one method
-per phase). Every name below is importable from ``grasp.solvers.sequential``.
+(:class:`ProgramCache`), :mod:`.method` (the method as a state dataclass and one method
+per phase), :mod:`.steps` (its restricted steps, a base class of the method) and
+:mod:`.inner` (the start's conservative inner programs). Every name below is importable
+from ``grasp.solvers.sequential``.
 """
 
 from grasp.solvers.sequential.cache import ProgramCache

@@ -5,14 +5,16 @@
 the first restricted step (:meth:`~SequentialMethod.first_step`), then restricted steps
 (:meth:`~SequentialMethod.step`) with the extrapolated trial
 (:meth:`~SequentialMethod.accelerated`), the point-contact trial and the stopping test
-(:meth:`~SequentialMethod.remaining_of`). The mathematics is in :mod:`grasp.solvers.sequential`.
+(:meth:`~SequentialMethod.remaining_of`). The restricted steps are the base class
+:class:`~grasp.solvers.sequential.steps.RestrictedSteps` (:mod:`.steps`), the start's
+conservative inner programs :mod:`.inner`. The mathematics is in
+:mod:`grasp.solvers.sequential`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import itertools
 import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -36,31 +38,22 @@ from grasp.solvers.conic import Geometry
 from grasp.solvers.global_check import concentrate_colocated, confirm_stalled
 from grasp.solvers.sequential import specs
 from grasp.solvers.sequential.cache import ProgramCache
+from grasp.solvers.sequential.inner import inner_problems
 from grasp.solvers.sequential.specs import (
-    ANDERSON_MEMORY,
     POINT_MODE_FRACTION,
     SEQUENTIAL_SETTINGS,
-    SHRINK_FACTOR,
-    SOLVER_FLOOR,
     START_SETTINGS,
-    TRIAL_POINT_RELATIVE,
     Restrictions,
     frozen_guess_spec,
     point_spec,
     restriction_spec,
 )
+from grasp.solvers.sequential.steps import RestrictedSteps
 from grasp.solvers.solution import CHECK_TOL, Solution, objective_value, residuals
 from grasp.solvers.spec import ContactSpec
 
 if TYPE_CHECKING:
     from clarabel import DefaultSettings
-
-#: Most subsets of variable patches held as point contacts in the fallback inner
-#: approximations (:func:`_inner_problems`).
-MAX_POINT_SUBSETS = 16
-
-#: Growth factor of the common lower force of the last fallback inner approximations.
-INNER_FINE_FACTOR = 10.0**0.25
 
 
 class _Done(Exception):  # noqa: N818 (control flow: a phase ended the solve)
@@ -109,7 +102,7 @@ class State:
     rescued: bool = False
 
 
-class SequentialMethod:
+class SequentialMethod(RestrictedSteps):
     """One sequential solve of ``problem`` (arguments as :func:`solve_sequential`).
 
     ``geometry`` (a :class:`~grasp.solvers.conic.Geometry`, default the problem's) is the
@@ -415,7 +408,7 @@ class SequentialMethod:
             return prog, raw, y_first
         # conservative restriction: e held at e(f_lo) with f ≥ f_lo, f_lo from the start
         W = None
-        inner = _inner_problems(problem, start, self.floor, f_ref, cap, self.f_first)
+        inner = inner_problems(problem, start, self.floor, f_ref, cap, self.f_first)
         for bounded, points, checked in inner:
             specs = [
                 point_spec(m, self.floor)
@@ -448,191 +441,6 @@ class SequentialMethod:
                 )
             )
         return prog, raw, None
-
-    def remaining_of(self, dec: float, g_new: NDArray[np.float64]) -> float:
-        """Estimated distance of the new iterate's cost to the limit (the stopping test).
-
-        The cost at a linearisation point y exceeds the limit by a quadratic form in
-        y - f*, i.e. in the residual Φ(y) - y: it falls by r = ‖g_new‖²/‖g_cur‖² from the
-        last iterate to the new one, and dec = (1 - r) · gap(last), so the new gap is
-        dec · r / (1 - r). The quadratic model fails for a patch creeping towards zero
-        force (the curvature of f^(1+γ) grows without bound there), so r is at least the
-        ratio of the last two decreases when there is one. Without a previous residual:
-        the decrease itself.
-        """
-        g_cur, last_dec = self.st.g_cur, self.st.last_dec
-        if g_cur is None or g_cur.size == 0:
-            return dec
-        n_old = float(g_cur @ g_cur)
-        if n_old <= 0.0:
-            return dec
-        r = float(g_new @ g_new) / n_old
-        if last_dec is not None and last_dec > 0.0:
-            r = max(r, dec / last_dec)
-        r = min(r, 0.99)
-        return dec * r / (1.0 - r)
-
-    def shrinking(self, W_old: NDArray[np.float64], W_new: NDArray[np.float64]) -> bool:
-        """Whether a variable patch is shrinking towards release.
-
-        Its force fell by SHRINK_FACTOR in one step, to below TRIAL_POINT_RELATIVE of the max.
-        """
-        for kk in range(self.K):
-            top = float(np.max(W_new[kk, :, 2]))
-            for i, m in enumerate(self.models):
-                f0, f1 = float(W_old[kk, i, 2]), float(W_new[kk, i, 2])
-                low = specs.POINT_MODE_RELATIVE * top < f1 < TRIAL_POINT_RELATIVE * top
-                if not m.convex and low and f1 < SHRINK_FACTOR * f0:
-                    return True
-        return False
-
-    def accelerated(self, mode: tuple, tol: float) -> str | None:
-        """Try an extrapolated linearisation point (Anderson type II on ``y ↦ Φ(y)``).
-
-        Any f̄ gives a valid restriction, so its result is exact-feasible; it is kept only
-        if it lowers the cost. Returns ``"accepted"`` (next step), ``"stop"`` (converged or
-        out of programs) or None (go on with the plain step).
-        """
-        st, prog = self.st, self.prog
-        run_ = []
-        for ev in reversed(st.evals):
-            if ev[0] != mode:
-                break
-            run_.append(ev)
-        run_.reverse()
-        y_e = _anderson(run_, ANDERSON_MEMORY, 1e-9 * self.scale) if len(run_) >= 2 else None
-        if y_e is None:
-            return None
-        arrays_e, mode_e = self.restriction_at(self.at(st.W, y_e)[:, :, 2])
-        if mode_e != mode:
-            return None
-        prog.update_arrays(arrays_e)
-        raw = self.run(prog)
-        if self.usable(prog, raw):
-            W_try, s_try = prog.wrenches(raw.x), prog.margin(raw.x)
-            st.evals.append((mode, y_e, self.fz(W_try)))
-            c_try = self.cost_of(W_try, s_try)
-            if c_try < st.cost:
-                g_new = self.fz(W_try) - y_e
-                dec = st.cost - c_try
-                remaining = self.remaining_of(dec, g_new)
-                st.W, st.s, st.cost, st.g_cur, st.last_dec = W_try, s_try, c_try, g_new, dec
-                st.history.append(self.sign * st.cost)
-                if remaining <= tol:
-                    st.converged = True
-                    return "stop"
-                return "accepted"
-        return "stop" if st.n_solves >= self.max_iter else None
-
-    def plain_step(
-        self, arrays: dict[str, NDArray[np.float64]], mode: tuple, tol: float
-    ) -> tuple[NDArray[np.float64], float, float, tuple] | None:
-        """The restriction at the accepted iterate; returns ``(W, s, cost, mode)`` or None.
-
-        A stalled program gets one fresh solver per solve; a non-improving step after a
-        point-contact switch is retried without it. None: no usable point (stop).
-        """
-        st, problem = self.st, self.problem
-        prog = self.prog
-        prog.update_arrays(arrays)
-        raw = self.run(prog)
-        stalled = not self.usable(prog, raw) or self.cost_of(
-            prog.wrenches(raw.x), prog.margin(raw.x)
-        ) > (st.cost + tol)
-        if stalled and not st.rescued and st.n_solves < self.max_iter:
-            # Clarabel stalled (e.g. InsufficientProgress) or lost accuracy: once per solve,
-            # the same restriction in a fresh solver (its own equilibration)
-            st.rescued = True
-            specs = self.ccp_specs(st.W)
-            fresh = ClarabelProgram(problem, specs, settings=self.settings, geometry=self.geometry)
-            raw_f = self.run(fresh)
-            if self.usable(fresh, raw_f):
-                prog, raw = fresh, raw_f
-                self.prog = prog
-        if not self.usable(prog, raw):
-            # keep the last iterate: it is exact-feasible; it counts as converged only if
-            # the last decrease was already at the restricted programs' accuracy
-            floor = SOLVER_FLOOR * max(1.0, abs(st.cost))
-            st.converged = st.last_dec is not None and st.last_dec <= floor
-            return None
-        W_new, s_new = prog.wrenches(raw.x), prog.margin(raw.x)
-        c_new = self.cost_of(W_new, s_new)
-        mode_new = mode
-        if c_new > st.cost + tol and st.n_solves < self.max_iter:
-            # not an improvement: the restriction at W contains W unless a contact was
-            # just switched to a point contact (dropping its torsion); retry without it
-            plain, mode_plain = self.restriction_at(st.W[:, :, 2], 0.0)
-            if mode_plain != mode:
-                st.retries += 1
-                st.point_relative = 0.0  # no more automatic switches (trials still run)
-                prog.update_arrays(plain)
-                raw = self.run(prog)
-                if self.usable(prog, raw):
-                    W_new, s_new = prog.wrenches(raw.x), prog.margin(raw.x)
-                    c_new = self.cost_of(W_new, s_new)
-                    mode_new = mode_plain
-        return W_new, s_new, c_new, mode_new
-
-    def point_trial(
-        self, W_new: NDArray[np.float64], s_new: float, c_new: float, y_new: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], float, float, NDArray[np.float64]]:
-        """Hold a contact creeping towards zero force as a point contact, if that pays.
-
-        The restriction (2) only shrinks f geometrically; a point contact lets it drop at
-        once. Returns the better of the two ``(W, s, cost, y)``.
-        """
-        st, prog = self.st, self.prog
-        arrays_p, mode_p = self.restriction_at(W_new[:, :, 2], TRIAL_POINT_RELATIVE)
-        prog.update_arrays(arrays_p)
-        raw_p = self.run(prog)
-        if self.usable(prog, raw_p):
-            W_p, s_p = prog.wrenches(raw_p.x), prog.margin(raw_p.x)
-            c_p = self.cost_of(W_p, s_p)
-            y_p = self.fz(W_new)
-            st.evals.append((mode_p, y_p, self.fz(W_p)))
-            if c_p < c_new:
-                return W_p, s_p, c_p, y_p
-        return W_new, s_new, c_new, y_new
-
-    def step(self) -> bool:
-        """One restricted step (with its trials); True when the method stops."""
-        st = self.st
-        st.n_steps += 1
-        tol = self.rtol * max(1.0, abs(st.cost))
-        arrays, mode = self.restriction_at(st.W[:, :, 2])
-        y_plain = self.fz(st.W)
-        if self.accelerate:
-            outcome = self.accelerated(mode, tol)
-            if outcome is not None:
-                return outcome == "stop"
-        new = self.plain_step(arrays, mode, tol)
-        if new is None:
-            return True
-        W_new, s_new, c_new, mode_new = new
-        y_new = y_plain
-        st.evals.append((mode_new, y_new, self.fz(W_new)))
-        if st.n_steps > 1 and self.shrinking(st.W, W_new) and st.n_solves < self.max_iter:
-            W_new, s_new, c_new, y_new = self.point_trial(W_new, s_new, c_new, y_new)
-        dec = st.cost - c_new
-        if dec < -tol:
-            # still worse than the last iterate, after the retry without a point switch:
-            # no evidence of convergence unless the increase is at the restricted programs'
-            # accuracy (the linearisation point then reproduces itself: a fixed point to
-            # solver accuracy); stop with the last iterate
-            noise = SOLVER_FLOOR * max(1.0, abs(st.cost))
-            st.converged = -dec <= noise and (st.last_dec is None or st.last_dec <= noise)
-            return True
-        g_new = self.fz(W_new) - y_new
-        dec = max(dec, 0.0)
-        remaining = self.remaining_of(dec, g_new) if c_new <= st.cost else 0.0
-        if c_new <= st.cost:
-            st.W, st.s, st.cost, st.g_cur = W_new, s_new, c_new, g_new
-            st.history.append(self.sign * st.cost)
-        st.last_dec = dec
-        if remaining <= tol:
-            st.converged = True
-            return True
-        return False
 
     def begin(self, prog: ClarabelProgram, W_lin: NDArray[np.float64] | None) -> None:
         """Take the first restricted program's point (in ``st.W``, ``st.s``) as the iterate.
@@ -777,99 +585,3 @@ def solve_sequential_local(
         cache=cache,
         newton=newton,
     ).solve()
-
-
-def _anderson(evals, memory: int, noise: float) -> NDArray[np.float64] | None:
-    """Anderson (type II) estimate of the fixed point of ``y ↦ Φ(y)`` from evaluations.
-
-    ``evals`` holds ``(mode, y_j, Φ(y_j))``; the last ``memory + 1`` are used. The estimate
-    is kept within ``[x/2, 2x]`` of the last evaluation ``x``; None when the last residual
-    is at the programs' noise (``noise`` [N]).
-    """
-    ev = evals[-(memory + 1) :]
-    Y = np.array([e[1] for e in ev])
-    X = np.array([e[2] for e in ev])
-    G = X - Y
-    g = G[-1]
-    if float(np.max(np.abs(g), initial=0.0)) <= noise:
-        return None
-    dG = G[1:] - G[:-1]  # (m, n): rows are differences of residuals
-    dX = X[1:] - X[:-1]
-    # least squares min ‖g − dGᵀγ‖ by the normal equations (m ≤ ANDERSON_MEMORY, tiny),
-    # with a relative ridge for nearly parallel differences
-    M = dG @ dG.T
-    M[np.diag_indices_from(M)] += 1e-9 * float(np.trace(M)) + 1e-300
-    try:
-        gamma = np.linalg.solve(M, dG @ g)
-    except np.linalg.LinAlgError:
-        return None
-    y = X[-1] - gamma @ dX
-    x = np.maximum(X[-1], 0.0)
-    return np.clip(y, 0.5 * x, 2.0 * x)
-
-
-def _inner_problems(
-    problem: GraspProblem,
-    start: NDArray[np.float64],
-    floor: float,
-    f_ref: float,
-    cap: float,
-    f_first: float,
-):
-    """Problems whose conservative restriction ("e held at e(f_lo), f ≥ f_lo") is tried.
-
-    First ``f_lo`` near the start's forces (factors 1, 2, 1/2, 4, 1/4 of their minimum),
-    then every variable patch at a common ``f_lo`` growing geometrically from the frozen
-    start's reference force ``f_ref`` to ``cap`` [N]: a feasible grasp whose patches need
-    a larger squeeze is found there; then the same with some or all variable patches held
-    as point contacts (no torsion, any force down to zero), for grasps where one patch
-    must press hard and another lightly; last a common ``f_lo`` from
-    ``f_first`` to ``cap`` by :data:`INNER_FINE_FACTOR`. Every point of these programs is
-    exact-feasible. Yields ``(problem, indices held as point contacts, whether any point
-    passing the exact check is taken)`` (else only a solved program's).
-    """
-    none: frozenset[int] = frozenset()
-    for factor in (1.0, 2.0, 0.5, 4.0, 0.25):
-        yield _with_lower_bounds(problem, start, factor, floor), none, False
-    variable = [i for i, c in enumerate(problem.contacts) if not c.wrench_model.convex]
-    subsets = [none]
-    for r in range(1, len(variable) + 1):
-        subsets += [frozenset(x) for x in itertools.combinations(variable, r)]
-    for points in subsets[:MAX_POINT_SUBSETS]:
-        f_lo = f_ref
-        while f_lo <= cap:
-            W = np.full_like(start, f_lo)
-            yield _with_lower_bounds(problem, W, 1.0, floor, points), points, False
-            f_lo *= 10.0
-    # last, a finer grid from the first reference force, any point passing the exact check
-    # taken: the band of forces that holds a grasp can be narrow (a factor 3.3 for seed 547
-    # of the survey) and its programs end unsolved (a thin feasible set)
-    f_lo = f_first
-    while f_lo < cap:
-        W = np.full_like(start, f_lo)
-        yield _with_lower_bounds(problem, W, 1.0, floor), none, True
-        f_lo *= INNER_FINE_FACTOR
-
-
-def _with_lower_bounds(
-    problem: GraspProblem,
-    W: NDArray[np.float64],
-    factor: float,
-    floor: float,
-    skip: frozenset[int] = frozenset(),
-) -> GraspProblem:
-    """The problem with ``f_z ≥ f_lo = factor · min_k f_z^k(start)`` on variable patches.
-
-    Contacts in ``skip`` keep their bounds.
-    """
-    contacts = []
-    for i, c in enumerate(problem.contacts):
-        if c.wrench_model.convex or i in skip:
-            contacts.append(c)
-            continue
-        lo = max(c.normal_force_bounds[0], factor * float(np.min(W[:, i, 2])), floor)
-        hi = c.normal_force_bounds[1]
-        if hi is not None and lo > hi:
-            lo = hi
-        contacts.append(dataclasses.replace(c, model=c.wrench_model, normal_force_bounds=(lo, hi)))
-    return dataclasses.replace(problem, contacts=contacts)
