@@ -43,6 +43,15 @@ if TYPE_CHECKING:
     from grasp.contact.models import ContactModel
 
 
+class ModelConstants(NamedTuple):
+    """What :func:`model_constants` returns: per contact, ``e = C f^γ``."""
+
+    mu: NDArray[np.float64]  #: friction coefficients
+    C: NDArray[np.float64]  #: arm coefficients [m/N^γ]
+    gamma: NDArray[np.float64]  #: arm exponents γ
+    torsion: NDArray[np.bool_]  #: whether the contact transmits ``m_z``
+
+
 class PolishedRows(NamedTuple):
     """What :func:`polish` returns: per (grasp, case) row, polished wrenches and checks."""
 
@@ -58,7 +67,7 @@ COMPONENTS = (0, 1, 2, 5)
 
 def model_constants(
     models: Sequence[ContactModel],
-) -> tuple[NDArray, NDArray, NDArray, NDArray] | None:
+) -> ModelConstants | None:
     """``(μ, C, γ, has_torsion)`` per contact with ``e = C f^γ``, or None if unsupported."""
     mu, C, gam, tor = [], [], [], []
     for m in models:
@@ -68,7 +77,7 @@ def model_constants(
             return None
         mu.append(m.mu), C.append(constants[1]), gam.append(constants[0])
         tor.append(m.has_torsion)
-    return np.array(mu), np.array(C), np.array(gam), np.array(tor)
+    return ModelConstants(np.array(mu), np.array(C), np.array(gam), np.array(tor))
 
 
 def polish(

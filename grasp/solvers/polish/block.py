@@ -31,6 +31,7 @@ from grasp.grasping.problem import GraspProblem
 from grasp.solvers.conic import Geometry
 from grasp.solvers.formulations import formulation_of
 from grasp.solvers.formulations.base import Formulation, PolishLaw
+from grasp.solvers.polish.newton import BlockKey
 
 if TYPE_CHECKING:
     from grasp.solvers.polish.newton import Evaluator
@@ -348,7 +349,7 @@ class Layout:
             self.M0 = self._effort(problem)
         self.quad = self.M0 is not None or bool(self.tips)
         m_eq = 6 * len(cases)
-        self.key = (parts.forms, m_eq, self.C0.shape[0], self.ne, self.quad, parts.torsion)
+        self.key = BlockKey(parts.forms, m_eq, self.C0.shape[0], self.ne, self.quad, parts.torsion)
         #: The compiled function's inputs ``inv_L`` to ``mu`` (floats; :class:`Block` adds
         #: ``ebar``, ``par`` and ``kappa``).
         self.head = [self.inv_L, 0.0, *self.d, *self.e_col, *sh.c_list, *self.mu]
@@ -433,10 +434,8 @@ class Block:
 
     Attributes:
         layout: The guess-independent :class:`Layout` (``laws``, ``offsets``, ``N``,
-            ``key``: per contact ``(formulation, form, tipping)``, then the numbers of
-            equilibrium rows, linear rows, extra unknowns, whether the objective is
-            quadratic, and per contact whether it transmits torsion; ``d``, ``mu``,
-            ``par``, ``c``).
+            ``key``: the :class:`~grasp.solvers.polish.newton.BlockKey` of its compiled
+            function; ``d``, ``mu``, ``par``, ``c``).
         laws, offsets, N, key: The layout's.
         top, check_scale: The guess's largest normal force, and the larger of it and the
             force scale [N] (the scale of the checks).

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import functools
 import threading
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -44,6 +45,20 @@ BOUNDARY_FRACTION = 0.9
 STEPS_PER_CALL = 4
 
 
+class BlockKey(NamedTuple):
+    """What fixes a block's compiled function (:attr:`grasp.solvers.polish.block.Layout.key`).
+
+    Equal keys share one function (and one :class:`Evaluator` per thread).
+    """
+
+    laws: tuple  #: per contact ``(formulation, form, tipping)``
+    m_eq: int  #: equilibrium rows (6 per load case)
+    p: int  #: linear limit rows
+    ne: int  #: extra unknowns (epigraph ``z`` or margin ``σ``)
+    quad: bool  #: whether the objective is quadratic (joint effort, tipping)
+    torsion: tuple[bool, ...]  #: per contact, whether it transmits ``m_z``
+
+
 def offsets(laws: tuple) -> tuple[list[int], int, int]:
     """First unknown of each contact, the contacts' unknowns and the tipping contacts."""
     offs, n, nt = [], 0, 0
@@ -54,7 +69,7 @@ def offsets(laws: tuple) -> tuple[list[int], int, int]:
     return offs, n, nt
 
 
-def input_layout(key: tuple) -> list[tuple[str, int]]:
+def input_layout(key: BlockKey) -> list[tuple[str, int]]:
     """The packed input, in order: name and width."""
     laws, m_eq, p, ne, quad, _ = key
     k = len(laws)
@@ -84,7 +99,7 @@ def input_layout(key: tuple) -> list[tuple[str, int]]:
     ]
 
 
-def columns(key: tuple) -> list[list[tuple[int, int, bool, bool]]]:
+def columns(key: BlockKey) -> list[list[tuple[int, int, bool, bool]]]:
     """Per contact of the block: its unknowns' ``(column, wrench entry, ×b, ×ē)``.
 
     ``×b``: a tipping unknown (``m = b u``); ``×ē``: the torsion unknown (``m_z = ē t``).
@@ -104,7 +119,7 @@ def columns(key: tuple) -> list[list[tuple[int, int, bool, bool]]]:
     return out
 
 
-def wrench_entries(key: tuple, x: ca.SX, part: dict) -> ca.SX:
+def wrench_entries(key: BlockKey, x: ca.SX, part: dict) -> ca.SX:
     """The block's local wrenches (6 per contact) of the unknowns ``x``.
 
     ``S0 (ē x)`` of ``block.py``, each entry one product: ``b u`` or ``ē t`` or the
@@ -124,7 +139,7 @@ def wrench_entries(key: tuple, x: ca.SX, part: dict) -> ca.SX:
     return ca.vertcat(*out)
 
 
-def equilibrium_rows(key: tuple, part: dict) -> ca.SX:
+def equilibrium_rows(key: BlockKey, part: dict) -> ca.SX:
     """The equilibrium rows ``E`` (m_eq × N) from the packed input's parts ``part``.
 
     Case ``c``'s rows read contact ``i``'s block ``G_i`` (moment rows times ``1/L``); an
@@ -159,7 +174,7 @@ def equilibrium_rows(key: tuple, part: dict) -> ca.SX:
     return ca.vertcat(*[ca.horzcat(*row) for row in E])
 
 
-def output_layout(key: tuple) -> dict[str, tuple[int, int]]:
+def output_layout(key: BlockKey) -> dict[str, tuple[int, int]]:
     """Where each output sits: name -> (start, width)."""
     laws, m_eq, p, ne, _, _ = key
     k = len(laws)
@@ -190,7 +205,7 @@ def output_layout(key: tuple) -> dict[str, tuple[int, int]]:
 class _Sym:
     """The symbolic pieces of one key (shared by the functions :func:`newton_function` makes)."""
 
-    def __init__(self, key: tuple) -> None:
+    def __init__(self, key: BlockKey) -> None:
         laws, m_eq, p, ne, quad, _ = key
         self.key = key
         k = len(laws)
@@ -395,7 +410,7 @@ class _Sym:
 
 
 @functools.lru_cache(maxsize=64)
-def newton_function(key: tuple, steps: int = STEPS_PER_CALL) -> ca.Function:
+def newton_function(key: BlockKey, steps: int = STEPS_PER_CALL) -> ca.Function:
     """Least-squares multipliers, then ``steps`` damped Newton steps, then the checks.
 
     One packed input (:func:`input_layout`), one packed output (:func:`output_layout`).
@@ -424,7 +439,7 @@ def newton_function(key: tuple, steps: int = STEPS_PER_CALL) -> ca.Function:
 class Evaluator:
     """A buffer-bound call of the compiled function (one per thread and key)."""
 
-    def __init__(self, key: tuple) -> None:
+    def __init__(self, key: BlockKey) -> None:
         fn = newton_function(key)
         self.inp = np.zeros(fn.size1_in(0))
         self._out = np.zeros(fn.size1_out(0))
@@ -503,7 +518,7 @@ class Evaluator:
 _local = threading.local()
 
 
-def evaluator(key: tuple) -> Evaluator:
+def evaluator(key: BlockKey) -> Evaluator:
     """The calling thread's evaluator for ``key``."""
     table = getattr(_local, "table", None)
     if table is None:
