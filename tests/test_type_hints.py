@@ -33,6 +33,10 @@ def missing_hints(path: Path) -> list[str]:
         for node in body:
             if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
                 scan(node.body, node.name)
+            elif isinstance(node, ast.If | ast.Try):  # e.g. a definition per Python version
+                scan(node.body + node.orelse, owner)
+                for part in getattr(node, "handlers", []):
+                    scan(part.body, owner)
             elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 if node.name.startswith("_"):
                     continue
@@ -83,8 +87,18 @@ def test_the_scan_sees_missing_hints(tmp_path):
         "def outer() -> None:\n"
         "    def inner(q):\n"
         "        return q\n"
+        "try:\n"
+        "    def t(q): ...\n"
+        "except ImportError:\n"
+        "    def t(q): ...\n"
     )
-    assert missing_hints(f) == ["b:3 (x, return)", "C.m:8 (z)", "C.s:12 (self)"]
+    assert missing_hints(f) == [
+        "b:3 (x, return)",
+        "C.m:8 (z)",
+        "C.s:12 (self)",
+        "t:19 (q, return)",
+        "t:21 (q, return)",
+    ]
 
 
 def test_private_modules_are_excluded(tmp_path):
