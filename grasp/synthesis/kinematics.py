@@ -20,6 +20,7 @@ from Pinocchio's joint Jacobians:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -232,11 +233,13 @@ class HandOnObject:
         self.obj_placement_t = np.array([sh.placement.translation for sh in shapes]).reshape(-1, 3)
         self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
 
-    def evaluate(self, position, rpy, q) -> StartEval:
+    def evaluate(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> StartEval:
         """Forward kinematics, contacts, constraints and derivatives at ``(position, rpy, q)``."""
         return self.evaluate_many([(position, rpy, q)])[0]
 
-    def evaluate_many(self, xs) -> list[StartEval]:
+    def evaluate_many(
+        self, xs: Sequence[tuple[FloatArray, FloatArray, FloatArray]]
+    ) -> list[StartEval]:
         """:meth:`evaluate` at each ``(position, rpy, q)`` of ``xs``, in one call.
 
         Per point only what needs its own forward kinematics (Pinocchio's placements and
@@ -327,7 +330,7 @@ class HandOnObject:
             for b in range(B)
         ]
 
-    def gaps(self, position, rpy, q) -> FloatArray:
+    def gaps(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> FloatArray:
         """The signed gaps [m] (k,) alone: forward kinematics and tip centres, no derivatives.
 
         For the chord steps of :meth:`grasp.synthesis.search.Search.trial`.

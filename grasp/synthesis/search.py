@@ -37,7 +37,7 @@ from grasp.grasping.problem import GraspProblem
 from grasp.hands.gravity import gravity_torques
 from grasp.hands.hand import Hand
 from grasp.hands.placement import _targets, place_fingertips
-from grasp.solvers.batch import solve_contact_sets
+from grasp.solvers.batch import BatchResult, solve_contact_sets
 from grasp.synthesis.kinematics import (
     HandOnObject,
     StartEval,
@@ -153,7 +153,7 @@ class Search:
         self.batch_calls = 0
 
     # ----------------------------------------------------------------- pieces
-    def evaluate(self, position, rpy, q) -> StartEval:
+    def evaluate(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> StartEval:
         """:meth:`HandOnObject.evaluate`, counted."""
         self.evaluations += 1
         return self.hob.evaluate(position, rpy, q)
@@ -211,7 +211,14 @@ class Search:
             position, rpy, q = self._move_x(position, rpy, q, dv)
         return position, rpy, q
 
-    def restore(self, position, rpy, q, iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP):
+    def restore(
+        self,
+        position: FloatArray,
+        rpy: FloatArray,
+        q: FloatArray,
+        iters: int = RESTORE_ITERS,
+        cap: float = RESTORE_CAP,
+    ) -> StartEval:
         """Gauss-Newton back onto the surface, out of collisions, pads on (module docstring).
 
         ``cap``: largest |step| per iteration (scaled units), for the approach from a start.
@@ -262,7 +269,7 @@ class Search:
         tau = np.einsum("kan,Cka->Cn", ev.jac_point, lam) + tau_g
         return float(np.max(np.abs(tau) - self.tau_max))
 
-    def solve(self, evs: list[StartEval], rescue: bool = True):
+    def solve(self, evs: list[StartEval], rescue: bool = True) -> BatchResult:
         """One batched solve of the contact sets of ``evs`` (with gradients).
 
         ``rescue`` False (the trial steps): a contact set that neither the compiled engine

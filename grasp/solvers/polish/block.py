@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,6 +31,10 @@ from grasp.grasping.problem import GraspProblem
 from grasp.solvers.conic import Geometry
 from grasp.solvers.formulations import formulation_of
 from grasp.solvers.formulations.base import Formulation, PolishLaw
+from grasp.solvers.polish.newton import BlockKey
+
+if TYPE_CHECKING:
+    from grasp.solvers.polish.newton import Evaluator
 
 #: Objectives whose load cases are coupled (solved as one block) and that have an extra
 #: scalar unknown (``z`` or ``σ``).
@@ -345,7 +349,7 @@ class Layout:
             self.M0 = self._effort(problem)
         self.quad = self.M0 is not None or bool(self.tips)
         m_eq = 6 * len(cases)
-        self.key = (parts.forms, m_eq, self.C0.shape[0], self.ne, self.quad, parts.torsion)
+        self.key = BlockKey(parts.forms, m_eq, self.C0.shape[0], self.ne, self.quad, parts.torsion)
         #: The compiled function's inputs ``inv_L`` to ``mu`` (floats; :class:`Block` adds
         #: ``ebar``, ``par`` and ``kappa``).
         self.head = [self.inv_L, 0.0, *self.d, *self.e_col, *sh.c_list, *self.mu]
@@ -430,10 +434,8 @@ class Block:
 
     Attributes:
         layout: The guess-independent :class:`Layout` (``laws``, ``offsets``, ``N``,
-            ``key``: per contact ``(formulation, form, tipping)``, then the numbers of
-            equilibrium rows, linear rows, extra unknowns, whether the objective is
-            quadratic, and per contact whether it transmits torsion; ``d``, ``mu``,
-            ``par``, ``c``).
+            ``key``: the :class:`~grasp.solvers.polish.newton.BlockKey` of its compiled
+            function; ``d``, ``mu``, ``par``, ``c``).
         laws, offsets, N, key: The layout's.
         top, check_scale: The guess's largest normal force, and the larger of it and the
             force scale [N] (the scale of the checks).
@@ -531,7 +533,7 @@ class Block:
         """The starting point (array)."""
         return np.array(self.x0_list)
 
-    def write(self, ev, masks: list | None = None) -> None:
+    def write(self, ev: Evaluator, masks: list | None = None) -> None:
         """Write the block's numbers into the inputs of ``ev``.
 
         ``ev``: the :class:`~grasp.solvers.polish.newton.Evaluator` of :attr:`key`; the
@@ -555,7 +557,7 @@ class Block:
 
     # --- results ----------------------------------------------------------------------
 
-    def margin(self, x) -> float:
+    def margin(self, x: Sequence[float]) -> float:
         """The margin scale ``s`` (1 unless ``max_margin``) of the unknowns ``x``."""
         lay = self.layout
         return float(x[-1]) / lay.scale if lay.ne and lay.c_last < 0.0 else 1.0
