@@ -119,8 +119,8 @@ def test_a_feasible_row_of_solve_contact_sets_keeps_its_objective(monkeypatch):
     real = solvers.solve
     answers = []
 
-    def first_feasible(q, **kw):
-        sol = real(q, **kw)
+    def first_feasible(q, *args, **kw):
+        sol = real(q, *args, **kw)
         if not answers:
             sol = dataclasses.replace(sol, status="feasible")
         answers.append(sol)
