@@ -16,7 +16,9 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
 
 #: A point within this distance [m] of a face's plane counts as lying on it.
 ON_FACE_TOL = 1e-6
@@ -46,6 +48,64 @@ def edge_distance(obj: Any, point_world: ArrayLike) -> float:
             return float(max(0.5 * obj.height - abs(p[2]), 0.0))
         return float(max(obj.radius - rho, 0.0))
     return math.inf
+
+
+def edge_distance_gradient(obj: Any, point_world: ArrayLike) -> tuple[float, FloatArray]:
+    """:func:`edge_distance` [m] of a surface point and its gradient along the surface (world).
+
+    The gradient is the derivative of the distance as the point moves on its face (a unit
+    vector in the face's plane, away from the nearest edge, also on the edge itself; zeros
+    where there is no edge): the direction in which
+    :func:`grasp.hands.placement.place_fingertips` moves a contact that is too near an edge.
+    """
+    d = edge_distance(obj, point_world)
+    g = np.zeros(3)
+    if not math.isfinite(d):
+        return d, g
+    p = np.asarray(obj.to_object(point_world), dtype=float).reshape(3)
+    if obj.shape == "box":
+        h = 0.5 * np.asarray(obj.size, dtype=float)
+        gap = h - np.abs(p)
+        face = int(np.argmin(np.abs(gap)))
+        others = [k for k in range(3) if k != face]
+        k = min(others, key=lambda i: gap[i])
+        g[k] = -math.copysign(1.0, p[k])
+    else:  # cylinder
+        rho = math.hypot(p[0], p[1])
+        if abs(rho - obj.radius) <= abs(abs(p[2]) - 0.5 * obj.height):
+            g[2] = -math.copysign(1.0, p[2])
+        elif rho > 0.0:
+            g[:2] = -p[:2] / rho
+    return d, np.asarray(obj.rotation, dtype=float) @ g
+
+
+def inset_from_edges(obj: Any, point_world: ArrayLike, clearance: float) -> FloatArray:
+    """The point of a surface point's face nearest it that is ``clearance`` [m] from its edges.
+
+    Box: the point's coordinates along its face are clipped to ``±(h − clearance)`` (the
+    face's middle line where the face is narrower than ``2 clearance``); cylinder: the side
+    point's height to ``±(H/2 − clearance)``, a cap point's radius to ``r − clearance``.
+    Other shapes (no edge): the point itself.
+    """
+    if obj.shape not in ("box", "cylinder"):
+        return np.asarray(point_world, dtype=float).reshape(3)
+    p = np.asarray(obj.to_object(point_world), dtype=float).reshape(3).copy()
+    c = float(clearance)
+    if obj.shape == "box":
+        h = 0.5 * np.asarray(obj.size, dtype=float)
+        face = int(np.argmin(np.abs(h - np.abs(p))))
+        for k in range(3):
+            if k != face:
+                lim = max(h[k] - c, 0.0)
+                p[k] = min(max(p[k], -lim), lim)
+    else:
+        rho = math.hypot(p[0], p[1])
+        if abs(rho - obj.radius) <= abs(abs(p[2]) - 0.5 * obj.height):
+            lim = max(0.5 * obj.height - c, 0.0)
+            p[2] = min(max(p[2], -lim), lim)
+        elif rho > 0.0:
+            p[:2] *= min(rho, max(obj.radius - c, 0.0)) / rho
+    return np.asarray(obj.to_world(p), dtype=float).reshape(3)
 
 
 def edge_distances(obj: Any, points_world: Sequence[ArrayLike]) -> list[float | None]:

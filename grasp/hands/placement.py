@@ -40,6 +40,7 @@ from scipy.optimize import least_squares
 from grasp.errors import KinematicsError, ValidationError
 from grasp.geometry import GraspObject, skew
 from grasp.hands.collision import PENETRATION_TOLERANCE, CollisionChecker, SelfCollisionChecker
+from grasp.hands.edges import edge_distance_gradient, inset_from_edges
 from grasp.hands.hand import Hand, as_pose, load_hand
 from grasp.hands.kinematics import _fingers, tip_contact
 
@@ -60,6 +61,27 @@ PALM_CLEARANCE = 0.03
 #: the tip centre (:attr:`grasp.hands.kinematics.Contact.axial_offset`). theory §4 centres
 #: the 2a × 2b patch on the contact with b = L/2, which fits the fingertip only at s = 0.
 AXIAL_TOLERANCE = 1e-3
+#: Perturbed starts of the edge-avoiding search (:func:`place_fingertips`) before it falls
+#: back to the placement that does not look at edges.
+EDGE_RESTARTS = 4
+#: Default edge clearance of a contact, as a fraction of its tip's radius R: the patch's
+#: half-width a at the solved force is not known at placement, and a = R/2 already means an
+#: indentation δ = a²/R = R/4, deeper than a fingertip is pressed in the bundled problems
+#: (trifinger-cube: a = 2.9 mm on R = 9.5 mm tips, i.e. 0.3 R).
+EDGE_CLEARANCE_FACTOR = 0.5
+
+
+def default_edge_clearance(tip: Any) -> float:
+    """Default least distance [m] from a tip's contact to an edge of the object's face.
+
+    ``EDGE_CLEARANCE_FACTOR · R`` (:data:`EDGE_CLEARANCE_FACTOR`); a hemicylinder's patch is
+    ``2a × 2b`` with ``b = L/2`` (theory §4), so its clearance is at least ``L/2``, the
+    patch half-size :func:`grasp.hands.edges.edge_warnings` compares with.
+    """
+    c = EDGE_CLEARANCE_FACTOR * float(tip.radius)
+    if tip.shape == "hemicylinder" and tip.length is not None:
+        c = max(c, 0.5 * float(tip.length))
+    return c
 
 
 def default_base_pose(
@@ -113,7 +135,14 @@ def _link_points(hand: Hand, fingers: Iterable[str]) -> list[tuple[int, int]]:
     return pairs
 
 
-def _targets(hand: Hand, obj: GraspObject, fingers: tuple[str, ...], T: pin.SE3, q0) -> FloatArray:
+def _targets(
+    hand: Hand,
+    obj: GraspObject,
+    fingers: tuple[str, ...],
+    T: pin.SE3,
+    q0,
+    clearances: FloatArray | None = None,
+) -> FloatArray:
     hand.forward(q0)
     o = obj.origin_world
     tips = {f: hand.tip_centre_world(f, T) for f in fingers}
@@ -141,8 +170,10 @@ def _targets(hand: Hand, obj: GraspObject, fingers: tuple[str, ...], T: pin.SE3,
             n = np.linalg.norm(d)
             dirs[f] = d / n if n > 0 else np.array([0.0, 0.0, 1.0])
     out = []
-    for f in fingers:
+    for i, f in enumerate(fingers):
         p = obj.surface_point(dirs[f])
+        if clearances is not None:  # moved into its face, clearances[i] from the edges
+            p = inset_from_edges(obj, p, float(clearances[i]))
         n_out = obj.normal_at(p)
         out.append(p + hand.tip(f).radius * n_out)
     return np.array(out)
@@ -151,8 +182,19 @@ def _targets(hand: Hand, obj: GraspObject, fingers: tuple[str, ...], T: pin.SE3,
 class _Problem:
     """Residuals and their exact Jacobians for the two solves (cached per q)."""
 
-    def __init__(self, hand: Hand, obj: GraspObject, fingers, T: pin.SE3, q0, targets):
+    def __init__(
+        self,
+        hand: Hand,
+        obj: GraspObject,
+        fingers,
+        T: pin.SE3,
+        q0,
+        targets,
+        clearances: FloatArray | None = None,
+    ):
         self.hand, self.obj, self.fingers, self.T = hand, obj, fingers, T
+        #: Each contact's least distance to an edge [m] (a hinge in both solves), or None.
+        self.clearances = clearances
         # The solves' unknowns x: q = A x + b with the couplings (URDF <mimic>), else x = q.
         desc = hand.description
         self.A, self.b = desc.coupling() if desc.mimic else (None, None)
@@ -181,7 +223,8 @@ class _Problem:
         Rb = T.rotation
         gaps, dgaps, centres, dcentres, pads, dpads = [], [], [], [], [], []
         mids, dmids, axial, off_pad = [], [], [], []
-        for f in self.fingers:
+        edges, dedges = [], []
+        for i, f in enumerate(self.fingers):
             tip = h.tip(f)
             pose = h.tip_pose_world(f, T)
             tc = tip_contact(tip, pose, obj)
@@ -198,6 +241,13 @@ class _Problem:
             dgaps.append(-frame[:, 2] @ Jstar)
             centres.append(centre)
             dcentres.append(Jc)
+            if self.clearances is not None:
+                # hinge max(0, c − e) on the contact's edge distance e; on a face the contact
+                # point moves along it as the tip centre does, so de/dq = ∇e · Jc
+                e, de = edge_distance_gradient(obj, tc.point_world)
+                short = float(self.clearances[i]) - e if np.isfinite(e) else 0.0
+                edges.append(max(short, 0.0))
+                dedges.append(-(de @ Jc) if short > 0.0 else np.zeros(h.nq))
             if tip.shape == "hemicylinder":
                 # Centre the contact on the tip (s = 0) with a term smooth in q (s is not: it
                 # jumps along a line contact): the middle of the axis at distance R. With the
@@ -274,6 +324,8 @@ class _Problem:
             "dpad": np.vstack(dpads),
             "clear": clear,
             "dclear": dclear.reshape(-1, h.nq),
+            "edge": np.array(edges),
+            "dedge": np.array(dedges).reshape(-1, h.nq),
         }
         return self._parts
 
@@ -337,6 +389,7 @@ class _Problem:
                 w["clear"] * p["clear"],
                 w["clear"] * p["sep"],
                 w["clear"] * coll,
+                w["clear"] * p["edge"],
                 w["reg"] * (q - self.q0),
             ]
         )
@@ -355,6 +408,7 @@ class _Problem:
                     w["clear"] * p["dclear"],
                     w["clear"] * p["dsep"],
                     w["clear"] * dcoll,
+                    w["clear"] * p["dedge"],
                     w["reg"] * np.eye(len(q)),
                 ]
             )
@@ -376,6 +430,7 @@ class _Problem:
                 w["clear"] * p["clear"],
                 w["clear"] * p["sep"],
                 w["clear"] * coll,
+                w["clear"] * p["edge"],
                 w["reg"] * (q - q_ref),
                 w["pad"] * (p["pad"] - self.pad_targets).ravel(),
             ]
@@ -393,6 +448,7 @@ class _Problem:
                     w["clear"] * p["dclear"],
                     w["clear"] * p["dsep"],
                     w["clear"] * dcoll,
+                    w["clear"] * p["dedge"],
                     w["reg"] * np.eye(len(q)),
                     w["pad"] * p["dpad"],
                 ]
@@ -579,6 +635,8 @@ def place_fingertips(
     axial_tol: float = AXIAL_TOLERANCE,
     restarts: int = 16,
     seed: int = 0,
+    avoid_edges: bool = True,
+    edge_clearance: float | None = None,
 ) -> FloatArray:
     """A configuration ``q`` (within joint limits) putting each chosen tip on ``obj``.
 
@@ -602,6 +660,18 @@ def place_fingertips(
             default: a 50-70 mm cube under thumb + 3 fingers can need a dozen before no link
             enters it.
         seed: Seed of the perturbations.
+        avoid_edges: On a box or a cylinder, where the placement puts a contact nearer
+            than ``edge_clearance`` to an edge of its face (a cylinder's cap rim), look for
+            one with every contact at least that far from the edges, since the flat-face
+            patch, torsion and tipping limits hold only there (:mod:`grasp.hands.edges`):
+            the solves with a hinge on each contact's edge distance and the targets moved
+            into their faces, from the pre-shape, the free reach and
+            :data:`EDGE_RESTARTS` perturbed starts. Where none succeeds, the first
+            placement stands (the solution then warns of each contact whose patch crosses
+            an edge). False: the first placement only.
+        edge_clearance: That least distance [m]; None: per tip,
+            :func:`default_edge_clearance` (``R/2``, at least ``L/2`` for a hemicylinder),
+            since the patch's size at the solved force is not known yet.
 
     Returns:
         ``q`` [rad or m], Pinocchio order.
@@ -623,45 +693,75 @@ def place_fingertips(
         raise ValidationError("penetration_tol", penetration_tol, "a number >= 0 m")
     if not (np.isfinite(axial_tol) and axial_tol > 0):
         raise ValidationError("axial_tol", axial_tol, "a number > 0 m")
+    if edge_clearance is not None and not (np.isfinite(edge_clearance) and edge_clearance >= 0):
+        raise ValidationError("edge_clearance", edge_clearance, "a number >= 0 m, or None")
     fixed = _jointless(h, names)
     T = default_base_pose(h, obj) if base_pose is None else as_pose(base_pose)
     start = h.preshape if q0 is None else h.couple(np.clip(h.check_q(q0), h.lower, h.upper))
-    problem = _Problem(h, obj, names, T, start, _targets(h, obj, names, T, start))
-    lo, hi = problem.x_bounds(h.lower, h.upper)
-
-    def verdict(q: FloatArray) -> tuple[bool, bool]:
-        gap_err, overlap, depth, axial = _errors(problem.parts(q))
-        ok = gap_err <= tol and overlap <= 0.0 and depth <= penetration_tol and axial <= axial_tol
-        ok = ok and not problem.parts(q)["off_pad"].any()
-        return ok, gap_err <= 10.0 * tol
-
-    rng = np.random.default_rng(seed)
-    best_q, best_score = start, np.inf
-    progress = _Progress(f"placing the fingertips of {', '.join(names)} of hand {h.name!r}")
-    for attempt in range(restarts + 2):
-        progress.update(attempt, restarts + 2, best_score)
-        if attempt == 0:
-            q_try = start
-        elif attempt == 1:
-            q_try = _free_reach(problem, start, lo, hi)
+    clearances = None
+    if avoid_edges and obj.shape in ("box", "cylinder"):
+        if edge_clearance is None:
+            clearances = np.array([default_edge_clearance(h.tip(f)) for f in names])
         else:
-            x = problem.x_of(start)
-            q_try = problem.q_of(x + rng.normal(scale=0.25, size=x.size) * (hi - lo))
-        q = _solve(problem, q_try, lo, hi, verdict)
-        if verdict(q)[0]:
-            progress.done(attempt)
-            return q
-        gap_err, overlap, depth, axial = _errors(problem.parts(q))
-        score = (
-            gap_err
-            + max(overlap, 0.0)
-            + max(depth - penetration_tol, 0.0)
-            + max(axial - axial_tol, 0.0)
-            + 1e-3 * float(problem.parts(q)["off_pad"].sum())
-        )
-        if score < best_score:
-            best_q, best_score = q, score
-    progress.done(restarts + 1, failed=True)
+            clearances = np.full(len(names), float(edge_clearance))
+    total = restarts + 2 + (0 if clearances is None else 2 + min(restarts, EDGE_RESTARTS))
+    progress = _Progress(f"placing the fingertips of {', '.join(names)} of hand {h.name!r}")
+    last = [0]  # the last start tried, counted over both searches
+
+    def search(clear: FloatArray | None, starts: int, done: int):
+        """(accepted q or None, the problem, its best q): ``starts`` starts of the solves."""
+        problem = _Problem(h, obj, names, T, start, _targets(h, obj, names, T, start, clear), clear)
+        lo, hi = problem.x_bounds(h.lower, h.upper)
+
+        def verdict(q: FloatArray) -> tuple[bool, bool]:
+            parts = problem.parts(q)
+            gap_err, overlap, depth, axial = _errors(parts)
+            ok = gap_err <= tol and overlap <= 0.0 and depth <= penetration_tol
+            ok = ok and axial <= axial_tol and not parts["off_pad"].any()
+            ok = ok and not (parts["edge"] > tol).any()
+            return ok, gap_err <= 10.0 * tol
+
+        rng = np.random.default_rng(seed)
+        best_q, best_score = start, np.inf
+        for attempt in range(starts):
+            progress.update(done + attempt, total, best_score)
+            last[0] = done + attempt
+            if attempt == 0:
+                q_try = start
+            elif attempt == 1:
+                q_try = _free_reach(problem, start, lo, hi)
+            else:
+                x = problem.x_of(start)
+                q_try = problem.q_of(x + rng.normal(scale=0.25, size=x.size) * (hi - lo))
+            q = _solve(problem, q_try, lo, hi, verdict)
+            if verdict(q)[0]:
+                return q, problem, q
+            gap_err, overlap, depth, axial = _errors(problem.parts(q))
+            score = (
+                gap_err
+                + max(overlap, 0.0)
+                + max(depth - penetration_tol, 0.0)
+                + max(axial - axial_tol, 0.0)
+                + 1e-3 * float(problem.parts(q)["off_pad"].sum())
+            )
+            if score < best_score:
+                best_q, best_score = q, score
+        return None, problem, best_q
+
+    # The placement that does not look at edges; where a contact of it is nearer an edge
+    # than its clearance, the search that keeps every contact that far from the edges (fewer
+    # starts), else the first answer (the solution then warns of each contact whose patch
+    # crosses an edge, grasp.hands.edges).
+    q, problem, best_q = search(None, restarts + 2, 0)
+    if q is not None and clearances is not None:
+        edgy = _Problem(h, obj, names, T, start, problem.targets, clearances)
+        if (edgy.parts(q)["edge"] > tol).any():
+            q_edge, _, _ = search(clearances, total - restarts - 2, restarts + 2)
+            q = q if q_edge is None else q_edge
+    if q is not None:
+        progress.done(last[0])
+        return q
+    progress.done(total - 1, failed=True)
     parts = problem.parts(best_q)
     listed = ", ".join(f"{f}: {g * 1e3:+.2f} mm" for f, g in zip(names, parts["gap"], strict=True))
     gap_err, overlap, depth, axial = _errors(parts)
