@@ -61,9 +61,12 @@ PALM_CLEARANCE = 0.03
 #: the tip centre (:attr:`grasp.hands.kinematics.Contact.axial_offset`). theory §4 centres
 #: the 2a × 2b patch on the contact with b = L/2, which fits the fingertip only at s = 0.
 AXIAL_TOLERANCE = 1e-3
-#: Perturbed starts of the edge-avoiding search (:func:`place_fingertips`) before it falls
-#: back to the placement that does not look at edges.
-EDGE_RESTARTS = 4
+#: Starts of the edge-avoiding search (:func:`place_fingertips`) before it falls back to
+#: the placement that does not look at edges: that placement (its contacts slide off the
+#: edges), then the pre-shape. More (the free reach, perturbations) found nothing more in
+#: the measured cases and cost ~4 s each where no edge-free placement exists (four 24 mm
+#: hemicylinders on a 60 mm cube).
+EDGE_STARTS = 2
 #: Default edge clearance of a contact, as a fraction of its tip's radius R: the patch's
 #: half-width a at the solved force is not known at placement, and a = R/2 already means an
 #: indentation δ = a²/R = R/4, deeper than a fingertip is pressed in the bundled problems
@@ -665,10 +668,10 @@ def place_fingertips(
             one with every contact at least that far from the edges, since the flat-face
             patch, torsion and tipping limits hold only there (:mod:`grasp.hands.edges`):
             the solves with a hinge on each contact's edge distance and the targets moved
-            into their faces, from the pre-shape, the free reach and
-            :data:`EDGE_RESTARTS` perturbed starts. Where none succeeds, the first
-            placement stands (the solution then warns of each contact whose patch crosses
-            an edge). False: the first placement only.
+            into their faces, from the first placement, then from the pre-shape
+            (:data:`EDGE_STARTS`). Where neither succeeds, the first placement stands
+            (the solution then warns of each contact whose patch crosses an edge).
+            False: the first placement only.
         edge_clearance: That least distance [m]; None: per tip,
             :func:`default_edge_clearance` (``R/2``, at least ``L/2`` for a hemicylinder),
             since the patch's size at the solved force is not known yet.
@@ -704,12 +707,15 @@ def place_fingertips(
             clearances = np.array([default_edge_clearance(h.tip(f)) for f in names])
         else:
             clearances = np.full(len(names), float(edge_clearance))
-    total = restarts + 2 + (0 if clearances is None else 2 + min(restarts, EDGE_RESTARTS))
+    total = restarts + 2 + (0 if clearances is None else EDGE_STARTS)
     progress = _Progress(f"placing the fingertips of {', '.join(names)} of hand {h.name!r}")
     last = [0]  # the last start tried, counted over both searches
 
-    def search(clear: FloatArray | None, starts: int, done: int):
-        """(accepted q or None, the problem, its best q): ``starts`` starts of the solves."""
+    def search(clear: FloatArray | None, starts: int, done: int, first: FloatArray | None = None):
+        """(accepted q or None, the problem, its best q): ``starts`` starts of the solves.
+
+        The starts: ``first`` if given, the pre-shape, the free reach, then perturbations.
+        """
         problem = _Problem(h, obj, names, T, start, _targets(h, obj, names, T, start, clear), clear)
         lo, hi = problem.x_bounds(h.lower, h.upper)
 
@@ -726,9 +732,12 @@ def place_fingertips(
         for attempt in range(starts):
             progress.update(done + attempt, total, best_score)
             last[0] = done + attempt
-            if attempt == 0:
+            k = attempt - (first is not None)
+            if k < 0:
+                q_try = first
+            elif k == 0:
                 q_try = start
-            elif attempt == 1:
+            elif k == 1:
                 q_try = _free_reach(problem, start, lo, hi)
             else:
                 x = problem.x_of(start)
@@ -749,14 +758,14 @@ def place_fingertips(
         return None, problem, best_q
 
     # The placement that does not look at edges; where a contact of it is nearer an edge
-    # than its clearance, the search that keeps every contact that far from the edges (fewer
-    # starts), else the first answer (the solution then warns of each contact whose patch
-    # crosses an edge, grasp.hands.edges).
+    # than its clearance, the search that keeps every contact that far from the edges (from
+    # that placement, then the pre-shape), else the first answer (the solution then warns of
+    # each contact whose patch crosses an edge, grasp.hands.edges).
     q, problem, best_q = search(None, restarts + 2, 0)
     if q is not None and clearances is not None:
         edgy = _Problem(h, obj, names, T, start, problem.targets, clearances)
         if (edgy.parts(q)["edge"] > tol).any():
-            q_edge, _, _ = search(clearances, total - restarts - 2, restarts + 2)
+            q_edge, _, _ = search(clearances, EDGE_STARTS, restarts + 2, q)
             q = q if q_edge is None else q_edge
     if q is not None:
         progress.done(last[0])

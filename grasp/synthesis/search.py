@@ -319,7 +319,13 @@ class Search:
         pose = (start.position, start.rpy)
         try:
             q = place_fingertips(
-                self.hand, self.hob.obj, fingers, base_pose=pose, q0=start.q0, restarts=0
+                self.hand,
+                self.hob.obj,
+                fingers,
+                base_pose=pose,
+                q0=start.q0,
+                restarts=0,
+                avoid_edges=False,  # only a start: the search moves the contacts from there
             )
         except KinematicsError as exn:
             track.state = "failed"

@@ -7,13 +7,18 @@ import numpy as np
 import pytest
 
 from grasp.geometry.objects import Box, Cylinder, Sphere
-from grasp.grasping.build import load_problem
+from grasp.grasping.build import load_problem, mounted_hand
+from grasp.grasping.problem_file import read_problem_file
 from grasp.hands.edges import (
     edge_distance,
+    edge_distance_gradient,
     edge_warnings,
+    inset_from_edges,
     line_contact_warnings,
     line_lift_off,
 )
+from grasp.hands.kinematics import contact_kinematics
+from grasp.hands.placement import default_base_pose, default_edge_clearance, place_fingertips
 from grasp.solvers import solve
 
 PROBLEMS = Path(__file__).parents[2] / "problems"
@@ -80,3 +85,74 @@ def test_hemisphere_hands_have_no_line_contact_warning():
     problem = load_problem(PROBLEMS / "allegro-sphere.toml")
     assert problem.hand["line_lift_offs"] == [None, None, None]
     assert not [w for w in solve(problem).warnings if "touches at a point" in w]
+
+
+TURNED_BOX = Box(size=(0.065, 0.05, 0.04), position=(0.01, -0.02, 0.03), rpy=(0.3, -0.2, 0.6))
+TURNED_CYLINDER = Cylinder(radius=0.025, height=0.1, position=(0.0, 0.01, 0.0), rpy=(0.4, 0, 0))
+
+
+@pytest.mark.parametrize(
+    ("obj", "p_object", "t_object"),
+    [
+        # box: on the +z face, nearest the +x edge; the step is along that face
+        (TURNED_BOX, [0.027, 0.005, 0.02], [0.6, 0.8, 0.0]),
+        # box: on the -y face, nearest the -z edge
+        (TURNED_BOX, [0.01, -0.025, -0.015], [0.0, 0.0, 1.0]),
+        # cylinder side, nearer the +z rim; the step is along the axis
+        (TURNED_CYLINDER, [0.025, 0.0, 0.04], [0.0, 0.0, 1.0]),
+        # cylinder cap, a point 5 mm in from the rim; the step is radial
+        (TURNED_CYLINDER, [0.012, 0.016, 0.05], [0.6, 0.8, 0.0]),
+    ],
+)
+def test_edge_distance_gradient_is_its_finite_difference_along_the_face(obj, p_object, t_object):
+    p = obj.to_world(p_object).reshape(3)
+    t = (obj.rotation @ np.asarray(t_object, dtype=float)).reshape(3)
+    d, g = edge_distance_gradient(obj, p)
+    assert d == pytest.approx(edge_distance(obj, p))
+    h = 1e-6
+    fd = (edge_distance(obj, p + h * t) - edge_distance(obj, p - h * t)) / (2 * h)
+    assert g @ t == pytest.approx(fd, abs=1e-6)
+    assert np.linalg.norm(g) == pytest.approx(1.0)
+    assert obj.normal_at(p) @ g == pytest.approx(0.0, abs=1e-12)  # along the face
+
+
+@pytest.mark.parametrize("obj", [TURNED_BOX, TURNED_CYLINDER])
+def test_inset_points_are_on_the_face_and_clear_of_its_edges(obj):
+    rng = np.random.default_rng(3)
+    clearance = 0.006
+    for d in rng.normal(size=(40, 3)):
+        p = obj.surface_point(d).reshape(3)
+        q = inset_from_edges(obj, p, clearance)
+        assert abs(float(obj.signed_distance(q))) < 1e-12  # still on the surface
+        assert obj.normal_at(q) @ obj.normal_at(p) == pytest.approx(1.0)  # on the same face
+        assert edge_distance(obj, q) >= clearance - 1e-12
+        if edge_distance(obj, p) >= clearance:
+            np.testing.assert_allclose(q, p, atol=1e-15)  # already clear: unmoved
+
+
+def test_placement_keeps_trifinger_cube_contacts_off_the_edges():
+    # trifinger-cube (cube turned 0.6 rad): the placement that does not look at edges puts
+    # f240 on a cube edge; the default one keeps every contact R/2 from every edge, and the
+    # grasp there is optimal without an edge warning
+    spec = read_problem_file(PROBLEMS / "trifinger-cube.toml")
+    hand = mounted_hand(spec)
+    obj, fingers = spec.object, spec.hand.fingers
+    base = default_base_pose(hand, obj)
+    clearance = default_edge_clearance(hand.tip(fingers[0]))
+    assert clearance == pytest.approx(0.5 * 0.0095)
+
+    def distances(q):
+        kin = contact_kinematics(hand, q, obj, fingers, base_pose=base)
+        assert np.max(np.abs(kin.gaps)) <= 1e-4
+        return [edge_distance(obj, c.point_world) for c in kin.contacts]
+
+    old = distances(place_fingertips(hand, obj, fingers, base_pose=base, avoid_edges=False))
+    assert min(old) < 1e-6  # the old placement: a contact on an edge
+    new = distances(place_fingertips(hand, obj, fingers, base_pose=base))
+    assert min(new) >= clearance - 1e-4  # the accepted hinge tolerance is 0.1 mm
+    sol = solve(load_problem(PROBLEMS / "trifinger-cube.toml"))
+    assert sol.status == "optimal"
+    assert not [w for w in sol.warnings if "edge of the object" in w]
+    np.testing.assert_allclose(
+        sol.problem.hand["edge_distances"], new, atol=1e-9
+    )  # the solution's own check sees the same contacts

@@ -64,12 +64,28 @@ def test_bundled_hand_holds_at_its_squeeze_and_slips_at_a_third(name):
 
 # allegro-mug-mesh is left out: its bare optimum (index and middle on the cone, 0.799 and
 # 0.800 = mu) holds at scale 1 and 0.98 and slips at 0.95, on the edge (docs/simulate.md).
-@pytest.mark.parametrize("name", [*HOLDING_HANDS, "allegro-bottle-mesh", "allegro-stone-mesh"])
+# trifinger-cube too, since its placement keeps the contacts off the cube's edges (f240 was
+# on one): its bare optimum holds at scale 1 and slips at 0.98 (the test below).
+@pytest.mark.parametrize(
+    "name", ["allegro-sphere", "panda-box", "allegro-bottle-mesh", "allegro-stone-mesh"]
+)
 def test_bundled_hand_without_its_safety_factor_slips(tmp_path, name):
     spec, bare = _solve_file(_without_safety_factor(tmp_path, name))
     assert spec.friction_safety_factor == 1.0 and bare.is_optimal()
     result = simulate(spec.object, bare)
     assert not result.held, result
+
+
+def test_trifinger_cube_bare_optimum_slips_just_below_its_squeeze(tmp_path):
+    # with every contact on a face (placement keeps them R/2 off the edges), the bare optimum
+    # (on the friction limit) holds at scale 1 in MuJoCo, as allegro-mug-mesh's does, and
+    # falls 5 % below it (it slips at 0.98 already): no margin, unlike the file's answer,
+    # solved with mu/1.2 (test_bundled_hand_holds_at_its_squeeze_and_slips_at_a_third)
+    spec, bare = _solve_file(_without_safety_factor(tmp_path, "trifinger-cube"))
+    assert spec.friction_safety_factor == 1.0 and bare.is_optimal()
+    assert not [w for w in bare.warnings if "edge of the object" in w]
+    slipped = simulate(spec.object, bare, scale=0.95)
+    assert not slipped.held and slipped.translation_mm > 50.0, slipped
 
 
 def test_gravity_off_applies_the_weight_at_the_object_and_still_holds():
