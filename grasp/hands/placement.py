@@ -16,6 +16,11 @@ bounds):
    :mod:`grasp.hands.collision`), and regularises towards ``q0``.
 3. **Solve 2** starts from there and drives every gap to zero (|gap| ≤ ``tol``), with the
    clearance terms and a small pull to solve 1's answer.
+4. **Edges.** On a box or a cylinder, where a contact of the accepted answer is nearer than
+   its clearance (:func:`default_edge_clearance`) to an edge of its face, solves 1 and 2
+   again with a hinge on each contact's edge distance and the targets moved into their
+   faces, from that answer and from the pre-shape; the first answer stands where neither
+   keeps every contact that far from the edges (the solution then warns).
 
 A solution is accepted when every gap is within ``tol``, no two tips overlap and no link
 enters the object by more than ``penetration_tol`` (default

@@ -123,19 +123,43 @@ def test_a_partly_solvable_protocol_grips_inside_every_cone(tmp_path):
     assert any(np.all(grip[:, 2] >= f * need - 1e-6) for f in FLOOR_FRACTIONS)
 
 
-def test_six_axis_holds_the_turned_trifinger_cube_in_every_direction(tmp_path):
-    # the bundled cube, turned 0.6 rad about the vertical, is solvable in all six directions
-    # within the joints' 0.36 N m and holds 6/6; square to the frame -y is refused by the
-    # solver (0.41 N m) and the simulated motors, saturating there, let it go
+def test_six_axis_on_the_turned_trifinger_cube_with_its_contacts_off_the_edges(tmp_path):
+    # the bundled cube, turned 0.6 rad about the vertical: placement keeps every contact R/2
+    # off the cube's edges (issue 21), and +x and +y then need more than the joints' 0.36 N m:
+    # the solver refuses them and the saturating motors let +x go (5/6). The placement that
+    # does not look at edges puts f240 on an edge, where its contact normal is the edge's
+    # diagonal (not a face's, which the patch model needs): that one solves and holds all six
+    # (what this file was turned for). Square to the frame -y is refused (0.41 N m).
+    from grasp.grasping.build import mounted_hand
+    from grasp.hands.edges import edge_distance
+    from grasp.hands.kinematics import contact_kinematics
+    from grasp.hands.placement import default_base_pose, place_fingertips
+
     spec = read_problem_file(PROBLEMS / "trifinger-cube.toml")
-    d = six_axis(spec.object, build_problem(spec)).to_dict()
-    assert d["grip"]["status"] == "optimal" and d["grip"]["unsolved"] == []
-    limit = float(np.max(build_problem(spec).torque_limits))
-    assert limit == pytest.approx(0.36)
-    assert d["success_rate"] == 1.0, d["trials"]
-    for t in d["trials"]:
-        assert t["translation_mm"] < 50.0 and t["rotation_deg"] < 15.0, t
+    problem = build_problem(spec)
+    assert float(np.max(problem.torque_limits)) == pytest.approx(0.36)
+    assert min(problem.hand["edge_distances"]) >= 0.5 * 0.0095 - 1e-4
+    d = six_axis(spec.object, problem).to_dict()
+    assert sorted(u["direction"] for u in d["grip"]["unsolved"]) == ["+x", "+y"]
+    assert all("torque limits" in u["message"] for u in d["grip"]["unsolved"])
+    held = {t["direction"] for t in d["trials"] if t["held"]}
+    assert {"-x", "-y", "+z", "-z"} <= held and "+x" not in held
+    assert d["success_rate"] == pytest.approx(5 / 6)
+
+    hand = mounted_hand(spec)
+    base = default_base_pose(hand, spec.object)
+    q_old = place_fingertips(hand, spec.object, spec.hand.fingers, base, avoid_edges=False)
+    kin = contact_kinematics(hand, q_old, spec.object, spec.hand.fingers, base_pose=base)
+    assert min(edge_distance(spec.object, c.point_world) for c in kin.contacts) < 1e-6
     text = (PROBLEMS / "trifinger-cube.toml").read_text(encoding="utf-8")
+    old = tmp_path / "on-an-edge.toml"
+    q_line = "q = [" + ", ".join(repr(float(x)) for x in q_old) + "]\n"
+    old.write_text(text + q_line, encoding="utf-8")
+    s = read_problem_file(old)
+    r = six_axis(s.object, build_problem(s)).to_dict()
+    assert r["grip"]["status"] == "optimal" and r["grip"]["unsolved"] == []
+    assert r["success_rate"] == 1.0, r["trials"]
+
     square = tmp_path / "square.toml"
     square.write_text(text.replace("rpy = [0.0, 0.0, 0.6]\n", "", 1), encoding="utf-8")
     s = read_problem_file(square)
