@@ -776,6 +776,22 @@ def place_fingertips(
         progress.done(last[0])
         return q
     progress.done(total - 1, failed=True)
+    raise _failure(h, obj, names, fixed, T, problem, best_q, tol, penetration_tol, axial_tol)
+
+
+def _failure(
+    h: Hand,
+    obj: GraspObject,
+    names: tuple[str, ...],
+    fixed: tuple[str, ...],
+    T: pin.SE3,
+    problem: _Problem,
+    best_q: FloatArray,
+    tol: float,
+    penetration_tol: float,
+    axial_tol: float,
+) -> KinematicsError:
+    """The error of a placement no start reached: what the best start missed, and by how much."""
     parts = problem.parts(best_q)
     listed = ", ".join(f"{f}: {g * 1e3:+.2f} mm" for f, g in zip(names, parts["gap"], strict=True))
     gap_err, overlap, depth, axial = _errors(parts)
@@ -786,20 +802,20 @@ def place_fingertips(
         listed += f"; off the pad: {', '.join(off)}"
     reached = gap_err <= tol and overlap <= 0.0
     if reached and depth <= penetration_tol and axial > axial_tol:
-        raise KinematicsError(
+        return KinematicsError(
             f"the fingertips of {', '.join(names)} of hand {h.name!r} reach the {obj.shape}, "
             f"but a hemicylinder contact is more than {axial_tol * 1e3:g} mm along its axis "
             f"from the tip centre, so the patch 2a x 2b with b = L/2 would not fit on the "
             f"fingertip ({_axial_listing(h, names, parts)}); try another base_pose or q0"
         )
     if reached and depth <= penetration_tol:
-        raise KinematicsError(
+        return KinematicsError(
             f"the fingertips of {', '.join(names)} of hand {h.name!r} reach the {obj.shape}, "
             f"but not with the pad: {', '.join(off)} touch it behind the tip's pole or past "
             f"a hemicylinder's end; try another base_pose or q0"
         )
     if reached:
-        raise KinematicsError(
+        return KinematicsError(
             f"the fingertips of {', '.join(names)} of hand {h.name!r} reach the {obj.shape}, "
             f"but links enter it (or each other) by more than {penetration_tol * 1e3:g} mm: "
             f"{_colliding(problem, parts['dist'], penetration_tol)} (best gaps: {listed}); "
@@ -818,7 +834,7 @@ def place_fingertips(
             f"only the base pose moves it; leave base_pose (the file's position) out and the "
             f"object rests on its tip"
         )
-    raise KinematicsError(
+    return KinematicsError(
         f"cannot put the fingertips of {', '.join(names)} of hand {h.name!r} on the "
         f"{obj.shape} within {tol * 1e3:g} mm (best gaps: {listed}); the object may be out "
         f"of reach (object centre in the hand base frame: "
