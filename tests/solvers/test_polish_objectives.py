@@ -127,11 +127,26 @@ def test_random_grasps_every_coupled_objective_agrees():
 
 def _trifinger_square(tmp_path):
     """trifinger-cube with its cube square to the frame (the file turns it 0.6 rad for the
-    six-direction protocol): the geometry the binding-limit scenarios were measured on."""
+    six-direction protocol): the geometry the binding-limit scenarios were measured on.
+
+    Its tips as placed before placement kept contacts off the cube's edges (one is on an
+    edge; ``avoid_edges=False``), given as ``[hand] q``: these tests are about the solves at
+    binding torque limits, and that geometry is the one they were measured on.
+    """
+    from grasp.grasping.build import mounted_hand
+    from grasp.grasping.problem_file import read_problem_file
+    from grasp.hands.placement import default_base_pose, place_fingertips
+
     text = (ROOT / "problems" / "trifinger-cube.toml").read_text(encoding="utf-8")
     assert "rpy = [0.0, 0.0, 0.6]\n" in text
     path = tmp_path / "trifinger-cube-square.toml"
     path.write_text(text.replace("rpy = [0.0, 0.0, 0.6]\n", "", 1), encoding="utf-8")
+    spec = read_problem_file(path)
+    hand = mounted_hand(spec)
+    base = default_base_pose(hand, spec.object)
+    q = place_fingertips(hand, spec.object, spec.hand.fingers, base, avoid_edges=False)
+    text = path.read_text(encoding="utf-8")
+    path.write_text(text + f"q = [{', '.join(repr(float(x)) for x in q)}]\n", encoding="utf-8")
     return load_problem(path)
 
 
