@@ -712,7 +712,7 @@ def place_fingertips(
             clearances = np.array([default_edge_clearance(h.tip(f)) for f in names])
         else:
             clearances = np.full(len(names), float(edge_clearance))
-    total = restarts + 2 + (0 if clearances is None else EDGE_STARTS)
+    total = [restarts + 2]  # the starts shown; the edge search, when it runs, adds its own
     progress = _Progress(f"placing the fingertips of {', '.join(names)} of hand {h.name!r}")
     last = [0]  # the last start tried, counted over both searches
 
@@ -735,7 +735,7 @@ def place_fingertips(
         rng = np.random.default_rng(seed)
         best_q, best_score = start, np.inf
         for attempt in range(starts):
-            progress.update(done + attempt, total, best_score)
+            progress.update(done + attempt, total[0], best_score)
             last[0] = done + attempt
             k = attempt - (first is not None)
             if k < 0:
@@ -770,12 +770,13 @@ def place_fingertips(
     if q is not None and clearances is not None:
         edgy = _Problem(h, obj, names, T, start, problem.targets, clearances)
         if (edgy.parts(q)["edge"] > tol).any():
+            total[0] += EDGE_STARTS
             q_edge, _, _ = search(clearances, EDGE_STARTS, restarts + 2, q)
             q = q if q_edge is None else q_edge
     if q is not None:
         progress.done(last[0])
         return q
-    progress.done(total - 1, failed=True)
+    progress.done(total[0] - 1, failed=True)
     raise _failure(h, obj, names, fixed, T, problem, best_q, tol, penetration_tol, axial_tol)
 
 
