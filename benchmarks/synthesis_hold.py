@@ -3,6 +3,7 @@
     python benchmarks/synthesis_hold.py [--json FILE] [--starts 8] [--n 8]
                                         [--objects sphere,cylinder,box]
                                         [--hands allegro3,allegro4] [--loads weight,six]
+                                        [--no-closure]
 
 For each object of the benchmark object set (:data:`benchmarks.synthesis.OBJECTS`) and
 Allegro hand case, :func:`grasp.synthesis.synthesize_tables` is run under a load set, and
@@ -18,7 +19,8 @@ Load sets the search optimises for:
 
 The protocol replaces the problem's load by its own (the extra wrench of load case 0 plus
 each disturbance), so for ``six`` the problem handed to it has a zero extra wrench.
-Per grasp: trials held of 6; per case and overall: the rate (held trials / trials).
+The synthesis keeps only grasps in force closure unless ``--no-closure`` (the
+weight-only optimum is then often a cradle). Per grasp: trials held of 6; per case and overall: the rate (held trials / trials).
 Nothing is asserted; ``tests/synthesis/test_hold.py`` asserts one case.
 """
 
@@ -85,6 +87,7 @@ def hold(grasp) -> dict:
         "held": r.held,
         "grip": {k: r.grip[k] for k in ("status", "scale", "normal_forces")},
         "unsolved": [u["direction"] for u in r.grip.get("unsolved", [])],
+        "unsolved_messages": [u["message"] for u in r.grip.get("unsolved", [])],
         "trials": [
             {k: t[k] for k in ("direction", "held", "translation_mm", "rotation_deg")}
             for t in r.trials
@@ -92,10 +95,13 @@ def hold(grasp) -> dict:
     }
 
 
-def run_case(obj_name: str, hand: str, load: str, starts: int, n: int) -> dict:
+def run_case(
+    obj_name: str, hand: str, load: str, starts: int, n: int, closure: bool = True
+) -> dict:
     obj = OBJECTS[obj_name]
     t0 = time.perf_counter()
-    gs = synthesize_tables(case_tables(hand, obj, load), n_grasps=n, starts=starts)
+    tables = case_tables(hand, obj, load)
+    gs = synthesize_tables(tables, n_grasps=n, starts=starts, require_closure=closure)
     t1 = time.perf_counter()
     grasps = [hold(g) for g in gs]
     trials = 6 * len(grasps)
@@ -104,6 +110,7 @@ def run_case(obj_name: str, hand: str, load: str, starts: int, n: int) -> dict:
         "object": obj_name,
         "hand": hand,
         "load": load,
+        "require_closure": closure,
         "grasps": len(grasps),
         "held_trials": held,
         "trials": trials,
@@ -133,12 +140,15 @@ def main(argv=None) -> int:
     ap.add_argument("--objects", default=",".join(OBJECTS))
     ap.add_argument("--hands", default="allegro3,allegro4")
     ap.add_argument("--loads", default=",".join(LOADS))
+    ap.add_argument(
+        "--no-closure", action="store_true", help="keep grasps not in force closure too"
+    )
     args = ap.parse_args(argv)
     rows = []
     for load in args.loads.split(","):
         for obj_name in args.objects.split(","):
             for hand in args.hands.split(","):
-                r = run_case(obj_name, hand, load, args.starts, args.n)
+                r = run_case(obj_name, hand, load, args.starts, args.n, not args.no_closure)
                 rows.append(r)
                 print(_line(r), flush=True)
                 if args.json:

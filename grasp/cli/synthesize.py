@@ -69,6 +69,11 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--max-iter", type=int, default=60, metavar="M", help="search iterations (default 60)"
     )
+    p.add_argument(
+        "--no-closure",
+        action="store_true",
+        help="also keep grasps not in force closure (e.g. cradles under the weight alone)",
+    )
     p.add_argument("--view", action="store_true", help="also write grasp-00.html (3D view)")
     p.add_argument("--no-gallery", action="store_true", help="do not draw gallery.png")
     p.add_argument("--json", action="store_true", help="print summary.json and nothing else")
@@ -164,7 +169,13 @@ def run(args: argparse.Namespace) -> int:
     tables, spec, text = _read(args.file)
     n_starts = args.starts if args.starts is not None else max(2 * n, 8)
     check.positive("--starts", n_starts)
-    options = {"n": n, "starts": n_starts, "seed": args.seed, "max_iter": args.max_iter}
+    options = {
+        "n": n,
+        "starts": n_starts,
+        "seed": args.seed,
+        "max_iter": args.max_iter,
+        "require_closure": not args.no_closure,
+    }
     if args.objects is not None:
         args.workers = 2 if args.workers is None else args.workers
         check.positive("--workers", args.workers)
@@ -231,7 +242,13 @@ def synthesize_folder(
     progress = _bar(len(todo), quiet=not bar)
     for c in todo:
         chunk = starts[c * CHUNK : (c + 1) * CHUNK]
-        gs = synthesize_tables(tables, n_grasps=n, starts=chunk, max_iter=options["max_iter"])
+        gs = synthesize_tables(
+            tables,
+            n_grasps=n,
+            starts=chunk,
+            max_iter=options["max_iter"],
+            require_closure=options.get("require_closure", True),
+        )
         summary["grasps"] = _merge(summary["grasps"], [g.to_dict() for g in gs], n)
         _add(summary["outcomes"], gs.outcomes)
         summary["chunks_done"].append(c)

@@ -19,6 +19,7 @@ from grasp.grasping.problem_file import parse_problem
 from grasp.hands.collision import link_clearances, self_clearances
 from grasp.hands.hand import Hand, as_pose
 from grasp.hands.kinematics import contact_kinematics
+from grasp.quality.closure import force_closure
 from grasp.synthesis import inputs
 from grasp.synthesis.kinematics import HandOnObject
 from grasp.synthesis.result import GraspSet, Optimality, SynthesizedGrasp
@@ -83,8 +84,16 @@ def _starts_of(hand: Hand, obj: GraspObject, starts: Any, n: int, gravity, seed:
 class _Verifier:
     """Builds each candidate's problem file, solves it with :func:`grasp.solve`, checks it."""
 
-    def __init__(self, tables: Mapping[str, Any], hand: Hand, spec, search: Search) -> None:
+    def __init__(
+        self,
+        tables: Mapping[str, Any],
+        hand: Hand,
+        spec,
+        search: Search,
+        require_closure: bool = True,
+    ) -> None:
         self.tables, self.hand, self.spec, self.search = tables, hand, spec, search
+        self.require_closure = require_closure
 
     def __call__(self, t: Track, rank: int) -> SynthesizedGrasp | str:
         from grasp.solvers import solve
@@ -112,6 +121,8 @@ class _Verifier:
         )
         if not ok:
             return "collisions"
+        if self.require_closure and not force_closure(problem).is_force_closure:
+            return "not force closure"
         if t.check is None:
             certify(self.search, [t])
         pg, dec, m = t.check
@@ -208,17 +219,20 @@ def synthesize_tables(
     max_iter: int = 60,
     engine: str = "auto",
     progress: Callable[[str, int, int], None] | None = None,
+    require_closure: bool = True,
 ) -> GraspSet:
     """:func:`synthesize` on the tables of a problem file without contacts (``grasp synthesize``).
 
     ``progress(stage, done, total)`` is called as starts are placed, iterations run and
-    grasps verified.
+    grasps verified. ``require_closure``: as in :func:`synthesize`.
     """
     t0 = time.perf_counter()
     if isinstance(n_grasps, bool) or not isinstance(n_grasps, int) or n_grasps < 1:
         raise ValidationError("n_grasps", n_grasps, "an integer >= 1")
     if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 0:
         raise ValidationError("max_iter", max_iter, "an integer >= 0")
+    if not isinstance(require_closure, bool):
+        raise ValidationError("require_closure", require_closure, "True or False")
     spec = inputs.check_tables(tables)
     hand = mounted_hand(spec)
     fingers = spec.hand.fingers
@@ -244,7 +258,7 @@ def synthesize_tables(
         search.step(tracks)
         report("search", it + 1, max_iter)
     certify(search, _candidates(tracks, n_grasps))
-    grasps, kept = _choose(tracks, n_grasps, _Verifier(tables, hand, spec, search), report)
+    grasps, kept = _choose(tracks, n_grasps, _Verifier(tables, hand, spec, search, require_closure), report)
     outcomes: dict[str, dict[str, int]] = {}
     for t in tracks:
         counts = outcomes.setdefault(
@@ -322,6 +336,7 @@ def synthesize(
     torque_limit: Any = None,
     engine: str = "auto",
     progress: Callable[[str, int, int], None] | None = None,
+    require_closure: bool = True,
 ) -> GraspSet:
     """Grasps of ``obj`` by ``fingers`` that need the least grip force (docs/synthesis.md).
 
@@ -348,6 +363,11 @@ def synthesize(
         torque_limit: ``[hand] torque_limit`` (None: the hand's own limits).
         engine: ``solve_contact_sets``'s engine (``"auto"``: batched where numba is).
         progress: ``progress(stage, done, total)`` callback.
+        require_closure: Keep only grasps in force closure
+            (:func:`grasp.quality.closure.force_closure`: the contacts can resist every
+            wrench given enough squeeze); the others end as ``"not force closure"``.
+            False keeps the least-force grasp for the given loads alone, which under
+            the weight alone can be a cradle (the fingers under the object).
 
     Returns:
         A :class:`~grasp.synthesis.result.GraspSet`, best first; empty with
@@ -381,4 +401,5 @@ def synthesize(
         max_iter=max_iter,
         engine=engine,
         progress=progress,
+        require_closure=require_closure,
     )

@@ -94,6 +94,7 @@ REASONS = (
     "collisions",
     "torque limits",
     "infeasible under the loads",
+    "not force closure",
     "not verified",
 )
 

@@ -53,9 +53,9 @@ def _trials(g):
     return six_axis(spec.object, problem)
 
 
-def _synth(loads, n=8):
+def _synth(loads, n=8, **kw):
     tables = inputs.tables_from_arguments("allegro_right", BALL, FINGERS, loads, TIP, 0.012)
-    return synthesize_tables(tables, n_grasps=n, starts=8)
+    return synthesize_tables(tables, n_grasps=n, starts=8, **kw)
 
 
 def test_grasps_chosen_for_the_six_directions_hold_in_at_least_95_percent_of_trials():
@@ -70,7 +70,7 @@ def test_grasps_chosen_for_the_six_directions_hold_in_at_least_95_percent_of_tri
 
 
 def test_a_grasp_chosen_for_the_weight_alone_is_a_cradle_that_a_pull_upwards_takes_away():
-    gs = _synth({"gravity": [0.0, 0.0, -9.81]}, n=1)
+    gs = _synth({"gravity": [0.0, 0.0, -9.81]}, n=1, require_closure=False)
     best = gs.best
     m_g = BALL.mass * 9.81
     assert best.objective == pytest.approx(m_g / np.sqrt(1.0 + MU**2), rel=2e-3)

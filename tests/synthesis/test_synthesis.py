@@ -19,6 +19,7 @@ from grasp.geometry import Sphere
 from grasp.grasping.build import mounted_hand
 from grasp.grasping.problem_file import parse_problem
 from grasp.hands.collision import link_clearances, self_clearances
+from grasp.quality.closure import force_closure
 from grasp.synthesis import inputs, synthesize, synthesize_tables
 from grasp.synthesis.kinematics import HandOnObject, objective_gradient, rotate_rpy
 from grasp.synthesis.search import Search
@@ -93,6 +94,37 @@ def test_parallel_gripper_cradles_a_ball_under_gravity_at_the_friction_angle():
     assert n[0] @ n[1] == pytest.approx(math.cos(2 * beta), abs=2e-3)
     np.testing.assert_allclose(n[:, 2], math.cos(beta), atol=2e-3)  # both push up
     np.testing.assert_allclose(best.points[:, 2], -0.03 * math.cos(beta), atol=1e-4)
+    # with mu = 1.5 the line between the contacts (horizontal) is 90 - beta = 33.7 deg off
+    # each normal, inside the 56.3 deg friction cone: a squeeze holds, force closure
+    assert force_closure(best.to_problem()).is_force_closure
+
+
+def test_a_cradle_not_in_force_closure_is_rejected_with_that_reason():
+    # mu = 0.8: the cradle's normals are beta = atan(mu) = 38.7 deg off the vertical, so
+    # the line between the contacts is 51.3 deg off each normal, outside the 38.7 deg
+    # cone: no internal force is strictly inside both cones (not force closure), and
+    # a pull upwards takes the ball away whatever the squeeze.
+    mu, m, g0 = 0.8, 0.1, 9.81
+    obj = Sphere(radius=0.03, mass=m)
+    loads = {"gravity": [0.0, 0.0, -g0]}
+    kw = {"fingertip": _tip(mu), "n_grasps": 2, "starts": 8}
+    fingers = ("left", "right")
+    cradles = synthesize("parallel_gripper", obj, fingers, loads, require_closure=False, **kw)
+    cradle = cradles.best
+    assert cradle.objective == pytest.approx(m * g0 / math.sqrt(1 + mu * mu), rel=1e-3)
+    fc = force_closure(cradle.to_problem())
+    assert not fc.is_force_closure and fc.internal_margin < 0.0
+    assert _counts(cradles)["not force closure"] == 0
+    gs = synthesize("parallel_gripper", obj, fingers, loads, **kw)  # require_closure=True
+    counts = _counts(gs)
+    assert counts["not force closure"] >= 1  # the cradles' starts end with that reason
+    assert "not force closure" in gs.reasons
+    assert gs.found, gs.reasons
+    for g in gs:
+        assert force_closure(g.to_problem()).is_force_closure
+        assert g.objective > cradle.objective * (1 + 1e-3)  # holding more costs more
+    with pytest.raises(ValidationError, match="require_closure"):
+        synthesize("parallel_gripper", obj, fingers, loads, require_closure="no", **kw)
 
 
 # --- the gradient ------------------------------------------------------------------------
