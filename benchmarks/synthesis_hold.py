@@ -20,7 +20,8 @@ Load sets the search optimises for:
 The protocol replaces the problem's load by its own (the extra wrench of load case 0 plus
 each disturbance), so for ``six`` the problem handed to it has a zero extra wrench.
 The synthesis keeps only grasps in force closure unless ``--no-closure`` (the
-weight-only optimum is then often a cradle). Per grasp: trials held of 6; per case and overall: the rate (held trials / trials).
+weight-only optimum is then often a cradle). Per grasp: trials held of 6; per case and
+overall: the rate (held trials / trials).
 Nothing is asserted; ``tests/synthesis/test_hold.py`` asserts one case.
 """
 

@@ -258,7 +258,9 @@ def synthesize_tables(
         search.step(tracks)
         report("search", it + 1, max_iter)
     certify(search, _candidates(tracks, n_grasps))
-    grasps, kept = _choose(tracks, n_grasps, _Verifier(tables, hand, spec, search, require_closure), report)
+    grasps, kept = _choose(
+        tracks, n_grasps, _Verifier(tables, hand, spec, search, require_closure), report
+    )
     outcomes: dict[str, dict[str, int]] = {}
     for t in tracks:
         counts = outcomes.setdefault(
