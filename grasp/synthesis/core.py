@@ -154,8 +154,8 @@ def certify(search: Search, tracks: list[Track]) -> None:
 
     Every track's perturbations (:meth:`Search.perturbations_many`) are solved in one batch.
     The tracks where a move lowered J by more than :data:`LOCAL_TOL` go on together: up to
-    :data:`POLISH_ITERS` more iterations of the search (one batched solve per iteration for
-    all of them), then up to :data:`POLISH_ROUNDS` rounds of a pattern search: each track
+    ``POLISH_ITERS`` more iterations of the search (one batched solve per iteration for
+    all of them), then up to ``POLISH_ROUNDS`` rounds of a pattern search: each track
     still failing the check moves to its best perturbation and is checked again with new
     random directions (the projected-gradient steps can stall at the kinks these moves get
     across). Each track's ``check`` holds the answer at its final iterate.
