@@ -127,6 +127,45 @@ def test_a_rerun_resumes_and_an_interrupted_run_redoes_only_the_missing_chunk(
     assert len(calls) == 6
 
 
+def test_no_closure_keeps_the_cradle_that_the_default_rejects(tmp_path, capsys):
+    # under its weight alone, mu = 0.8: the least force is the cradle m g / sqrt(1 + mu^2)
+    # (tests/synthesis/test_synthesis.py), not in force closure
+    from grasp.quality.closure import force_closure
+
+    text = SHAKE.format(radius=0.03).replace(
+        "gravity = [0.0, 0.0, 0.0]\nwrenches = [[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "
+        "[0.0, 0.0, -1.0, 0.0, 0.0, 0.0]]",
+        "gravity = [0.0, 0.0, -9.81]",
+    )
+    assert "wrenches" not in text
+    path = tmp_path / "weight.toml"
+    path.write_text(text, encoding="utf-8")
+    schema = jsonschema.Draft202012Validator(resources.schema("synthesis"))
+    summaries = {}
+    for flag in ([], ["--no-closure"]):
+        out = tmp_path / ("open" if flag else "closed")
+        args = ["synthesize", str(path), "--n", "2", "--starts", "8", "--out", str(out)]
+        assert main([*args, *flag, "--no-gallery", "--json"]) == 0
+        summary = json.loads(capsys.readouterr().out)
+        schema.validate(summary)
+        assert summary["options"]["require_closure"] is not bool(flag)
+        summaries[bool(flag)] = (out, summary)
+
+    def rejected(summary):
+        return sum(c.get("not force closure", 0) for c in summary["outcomes"].values())
+
+    out, open_ = summaries[True]
+    cradle = open_["grasps"][0]["objective"]
+    assert cradle == pytest.approx(0.1 * 9.81 / np.sqrt(1 + 0.8**2), rel=1e-3)
+    assert not force_closure(load_problem(out / open_["grasps"][0]["file"])).is_force_closure
+    assert rejected(open_) == 0
+    out, closed = summaries[False]
+    assert rejected(closed) >= 1
+    for g in closed["grasps"]:
+        assert force_closure(load_problem(out / g["file"])).is_force_closure
+        assert g["objective"] > cradle * (1 + 1e-3)
+
+
 def test_no_grasp_is_exit_code_1_with_the_reasons(tmp_path, capsys):
     path = _file(tmp_path, radius=0.2)  # only a cradle reaches it; it cannot hold both cases
     out = tmp_path / "out"
