@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from grasp.contact.fingertips import Hemicylinder
-from grasp.contact.kinds.registry import ContactKind, Parameter, register
+from grasp.contact.kinds.registry import ContactKind, Parameter, patch_torsion, register
 from grasp.contact.models import FixedPatch
 
 PATCH_FORCE = Parameter(
@@ -33,11 +33,6 @@ def _builder(coupling: str):
     return build
 
 
-def mujoco_torsion(model: Any, friction: float, normal_force: float) -> float:
-    """``μ e`` [m] (MuJoCo's condim-4 cone is this fixed ellipsoid, theory §5)."""
-    return float(friction * model.torsion_arm(max(normal_force, 1e-12)))
-
-
 FIXED_PATCH = register(
     ContactKind(
         name="fixed_patch",
@@ -45,7 +40,7 @@ FIXED_PATCH = register(
         cone="ellipsoid",
         build=_builder("ellipsoid"),
         parameters=(PATCH_FORCE,),
-        mujoco_torsion=mujoco_torsion,
+        mujoco_torsion=patch_torsion,
         equation="‖(f_x, f_y, m_z/e)‖ ≤ μ f_z, e = e(patch_force)",
     )
 )
@@ -58,7 +53,7 @@ FIXED_PATCH_LINEAR = register(
         build=_builder("linear"),
         parameters=(PATCH_FORCE,),
         batched=False,
-        mujoco_torsion=mujoco_torsion,
+        mujoco_torsion=patch_torsion,
         in_files=False,
         equation="‖(f_x, f_y)‖ ≤ μ f_z and |m_z| ≤ μ e f_z, e = e(patch_force)",
     )

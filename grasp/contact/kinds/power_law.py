@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from grasp.contact.fingertips import Hemicylinder
-from grasp.contact.kinds.registry import ContactKind, register
+from grasp.contact.kinds.registry import ContactKind, patch_torsion, register
 from grasp.contact.models import ContactModel, HemicylinderPatch, PowerLawPatch
 
 
@@ -19,18 +19,13 @@ def _build(mu: float, fingertip: Any, params: dict, where: str) -> ContactModel:
     return PowerLawPatch(mu, fingertip)
 
 
-def mujoco_torsion(model: Any, friction: float, normal_force: float) -> float:
-    """``μ e(N)`` [m] at the solved normal force (MuJoCo's torsion is constant per pair)."""
-    return float(friction * model.torsion_arm(max(normal_force, 1e-12)))
-
-
 POWER_LAW = register(
     ContactKind(
         name="power_law",
         summary="a hemisphere's growing disk",
         cone="power_law",
         build=_build,
-        mujoco_torsion=mujoco_torsion,
+        mujoco_torsion=patch_torsion,
         equation="‖(f_x, f_y, m_z/e(f_z))‖ ≤ μ f_z, e(f_z) = c_k c f_z^γ",
     )
 )

@@ -123,6 +123,15 @@ class ContactKind:
 _KINDS: dict[str, ContactKind] = {}
 
 
+def patch_torsion(model: Any, friction: float, normal_force: float) -> float:
+    """MuJoCo's torsion ``μ e(N)`` [m] of a patch kind at the solved normal force [N].
+
+    A MuJoCo pair's torsion coefficient is constant: condim 4's cone is the patch's
+    ellipsoid frozen at that force (theory §5).
+    """
+    return float(friction * model.torsion_arm(max(normal_force, 1e-12)))
+
+
 def register(kind: ContactKind) -> ContactKind:
     """Add ``kind`` to the registry (its name must be new)."""
     if kind.name in _KINDS:
