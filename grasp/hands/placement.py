@@ -84,7 +84,7 @@ def default_edge_clearance(tip: Any) -> float:
 
     ``EDGE_CLEARANCE_FACTOR · R`` (:data:`EDGE_CLEARANCE_FACTOR`); a hemicylinder's patch is
     ``2a × 2b`` with ``b = L/2`` (theory §4), so its clearance is at least ``L/2``, the
-    patch half-size :func:`grasp.hands.edges.edge_warnings` compares with.
+    patch half-size ``grasp.hands.edges.edge_warnings`` compares with.
     """
     c = EDGE_CLEARANCE_FACTOR * float(tip.radius)
     if tip.shape == "hemicylinder" and tip.length is not None:
@@ -671,7 +671,7 @@ def place_fingertips(
         avoid_edges: On a box or a cylinder, where the placement puts a contact nearer
             than ``edge_clearance`` to an edge of its face (a cylinder's cap rim), look for
             one with every contact at least that far from the edges, since the flat-face
-            patch, torsion and tipping limits hold only there (:mod:`grasp.hands.edges`):
+            patch, torsion and tipping limits hold only there (``grasp.hands.edges``):
             the solves with a hinge on each contact's edge distance and the targets moved
             into their faces, from the first placement, then from the pre-shape
             (:data:`EDGE_STARTS`). Where neither succeeds, the first placement stands
