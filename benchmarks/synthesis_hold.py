@@ -3,7 +3,7 @@
     python benchmarks/synthesis_hold.py [--json FILE] [--starts 8] [--n 8]
                                         [--objects sphere,cylinder,box]
                                         [--hands allegro3,allegro4] [--loads weight,six]
-                                        [--no-closure]
+                                        [--no-closure] [--no-six-axis]
 
 For each object of the benchmark object set (:data:`benchmarks.synthesis.OBJECTS`) and
 Allegro hand case, :func:`grasp.synthesis.synthesize_tables` is run under a load set, and
@@ -20,8 +20,10 @@ Load sets the search optimises for:
 The protocol replaces the problem's load by its own (the extra wrench of load case 0 plus
 each disturbance), so for ``six`` the problem handed to it has a zero extra wrench.
 The synthesis keeps only grasps in force closure unless ``--no-closure`` (the
-weight-only optimum is then often a cradle). Per grasp: trials held of 6; per case and
-overall: the rate (held trials / trials).
+weight-only optimum is then often a cradle), and only grasps whose contacts hold each
+of the six protocol loads within the force bounds and torque limits unless
+``--no-six-axis`` (:func:`grasp.synthesis.core.resists_six_directions`). Per grasp:
+trials held of 6; per case and overall: the rate (held trials / trials).
 Nothing is asserted; ``tests/synthesis/test_hold.py`` asserts one case.
 """
 
@@ -97,12 +99,24 @@ def hold(grasp) -> dict:
 
 
 def run_case(
-    obj_name: str, hand: str, load: str, starts: int, n: int, closure: bool = True
+    obj_name: str,
+    hand: str,
+    load: str,
+    starts: int,
+    n: int,
+    closure: bool = True,
+    six_axis_check: bool = True,
 ) -> dict:
     obj = OBJECTS[obj_name]
     t0 = time.perf_counter()
     tables = case_tables(hand, obj, load)
-    gs = synthesize_tables(tables, n_grasps=n, starts=starts, require_closure=closure)
+    gs = synthesize_tables(
+        tables,
+        n_grasps=n,
+        starts=starts,
+        require_closure=closure,
+        require_six_axis=six_axis_check,
+    )
     t1 = time.perf_counter()
     grasps = [hold(g) for g in gs]
     trials = 6 * len(grasps)
@@ -112,6 +126,7 @@ def run_case(
         "hand": hand,
         "load": load,
         "require_closure": closure,
+        "require_six_axis": six_axis_check,
         "grasps": len(grasps),
         "held_trials": held,
         "trials": trials,
@@ -144,12 +159,25 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--no-closure", action="store_true", help="keep grasps not in force closure too"
     )
+    ap.add_argument(
+        "--no-six-axis",
+        action="store_true",
+        help="keep grasps whose contacts cannot resist a protocol direction too",
+    )
     args = ap.parse_args(argv)
     rows = []
     for load in args.loads.split(","):
         for obj_name in args.objects.split(","):
             for hand in args.hands.split(","):
-                r = run_case(obj_name, hand, load, args.starts, args.n, not args.no_closure)
+                r = run_case(
+                    obj_name,
+                    hand,
+                    load,
+                    args.starts,
+                    args.n,
+                    not args.no_closure,
+                    not args.no_six_axis,
+                )
                 rows.append(r)
                 print(_line(r), flush=True)
                 if args.json:

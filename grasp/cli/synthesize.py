@@ -74,6 +74,11 @@ def register(sub: Any) -> None:
         action="store_true",
         help="also keep grasps not in force closure (e.g. cradles under the weight alone)",
     )
+    p.add_argument(
+        "--no-six-axis",
+        action="store_true",
+        help="also keep grasps whose contacts cannot resist a six-axis protocol direction",
+    )
     p.add_argument("--view", action="store_true", help="also write grasp-00.html (3D view)")
     p.add_argument("--no-gallery", action="store_true", help="do not draw gallery.png")
     p.add_argument("--json", action="store_true", help="print summary.json and nothing else")
@@ -175,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "max_iter": args.max_iter,
         "require_closure": not args.no_closure,
+        "require_six_axis": not args.no_six_axis,
     }
     if args.objects is not None:
         args.workers = 2 if args.workers is None else args.workers
@@ -248,6 +254,7 @@ def synthesize_folder(
             starts=chunk,
             max_iter=options["max_iter"],
             require_closure=options.get("require_closure", True),
+            require_six_axis=options.get("require_six_axis", True),
         )
         summary["grasps"] = _merge(summary["grasps"], [g.to_dict() for g in gs], n)
         _add(summary["outcomes"], gs.outcomes)

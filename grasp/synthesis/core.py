@@ -91,9 +91,11 @@ class _Verifier:
         spec,
         search: Search,
         require_closure: bool = True,
+        require_six_axis: bool = True,
     ) -> None:
         self.tables, self.hand, self.spec, self.search = tables, hand, spec, search
         self.require_closure = require_closure
+        self.require_six_axis = require_six_axis
 
     def __call__(self, t: Track, rank: int) -> SynthesizedGrasp | str:
         from grasp.solvers import solve
@@ -123,6 +125,8 @@ class _Verifier:
             return "collisions"
         if self.require_closure and not force_closure(problem).is_force_closure:
             return "not force closure"
+        if self.require_six_axis and not resists_six_directions(problem):
+            return "cannot resist the six directions"
         if t.check is None:
             certify(self.search, [t])
         pg, dec, m = t.check
@@ -147,6 +151,30 @@ class _Verifier:
             tables=tables,
             object_transform=spec.object.transform,
         )
+
+
+def resists_six_directions(problem) -> bool:
+    """The contacts hold each of the six protocol loads within their bounds and the torques.
+
+    One solve of the problem with six load cases (:func:`grasp.sim.protocol.six_axis_problem`:
+    the problem's own extra wrench plus ``m · 10 m/s²`` [N] along ±x, ±y, ±z of the world,
+    gravity off, as in the protocol's trials), each case within the contacts' normal-force
+    bounds [N] and the joint torque limits [N·m]. The extra wrench is the problem's own
+    when it has one load case (as ``grasp simulate --protocol six-axis``), none when it
+    has several (e.g. the six disturbances themselves as load cases). A massless object
+    has no disturbance: True. Needs no MuJoCo (the protocol's load definition only).
+    """
+    from grasp.sim.protocol import six_axis_problem
+    from grasp.solvers import solve
+
+    mass = float(problem.mass)
+    if mass <= 0.0:
+        return True
+    if problem.n_cases > 1:
+        problem = dataclasses.replace(problem, wrench=np.zeros(6))
+    with warnings.catch_warnings():  # the load check, not the answer
+        warnings.simplefilter("ignore", PlausibilityWarning)
+        return bool(solve(six_axis_problem(problem, mass)).found)
 
 
 def certify(search: Search, tracks: list[Track]) -> None:
@@ -220,11 +248,12 @@ def synthesize_tables(
     engine: str = "auto",
     progress: Callable[[str, int, int], None] | None = None,
     require_closure: bool = True,
+    require_six_axis: bool = True,
 ) -> GraspSet:
     """:func:`synthesize` on the tables of a problem file without contacts (``grasp synthesize``).
 
     ``progress(stage, done, total)`` is called as starts are placed, iterations run and
-    grasps verified. ``require_closure``: as in :func:`synthesize`.
+    grasps verified. ``require_closure``, ``require_six_axis``: as in :func:`synthesize`.
     """
     t0 = time.perf_counter()
     if isinstance(n_grasps, bool) or not isinstance(n_grasps, int) or n_grasps < 1:
@@ -233,6 +262,8 @@ def synthesize_tables(
         raise ValidationError("max_iter", max_iter, "an integer >= 0")
     if not isinstance(require_closure, bool):
         raise ValidationError("require_closure", require_closure, "True or False")
+    if not isinstance(require_six_axis, bool):
+        raise ValidationError("require_six_axis", require_six_axis, "True or False")
     spec = inputs.check_tables(tables)
     hand = mounted_hand(spec)
     fingers = spec.hand.fingers
@@ -259,7 +290,10 @@ def synthesize_tables(
         report("search", it + 1, max_iter)
     certify(search, _candidates(tracks, n_grasps))
     grasps, kept = _choose(
-        tracks, n_grasps, _Verifier(tables, hand, spec, search, require_closure), report
+        tracks,
+        n_grasps,
+        _Verifier(tables, hand, spec, search, require_closure, require_six_axis),
+        report,
     )
     outcomes: dict[str, dict[str, int]] = {}
     for t in tracks:
@@ -339,6 +373,7 @@ def synthesize(
     engine: str = "auto",
     progress: Callable[[str, int, int], None] | None = None,
     require_closure: bool = True,
+    require_six_axis: bool = True,
 ) -> GraspSet:
     """Grasps of ``obj`` by ``fingers`` that need the least grip force (docs/synthesis.md).
 
@@ -404,4 +439,5 @@ def synthesize(
         engine=engine,
         progress=progress,
         require_closure=require_closure,
+        require_six_axis=require_six_axis,
     )

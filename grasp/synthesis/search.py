@@ -95,6 +95,7 @@ REASONS = (
     "torque limits",
     "infeasible under the loads",
     "not force closure",
+    "cannot resist the six directions",
     "not verified",
 )
 

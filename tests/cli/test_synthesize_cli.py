@@ -127,7 +127,7 @@ def test_a_rerun_resumes_and_an_interrupted_run_redoes_only_the_missing_chunk(
     assert len(calls) == 6
 
 
-def test_no_closure_keeps_the_cradle_that_the_default_rejects(tmp_path, capsys):
+def test_no_closure_no_six_axis_keeps_the_cradle_that_the_default_rejects(tmp_path, capsys):
     # under its weight alone, mu = 0.8: the least force is the cradle m g / sqrt(1 + mu^2)
     # (tests/synthesis/test_synthesis.py), not in force closure
     from grasp.quality.closure import force_closure
@@ -142,13 +142,14 @@ def test_no_closure_keeps_the_cradle_that_the_default_rejects(tmp_path, capsys):
     path.write_text(text, encoding="utf-8")
     schema = jsonschema.Draft202012Validator(resources.schema("synthesis"))
     summaries = {}
-    for flag in ([], ["--no-closure"]):
+    for flag in ([], ["--no-closure", "--no-six-axis"]):
         out = tmp_path / ("open" if flag else "closed")
         args = ["synthesize", str(path), "--n", "2", "--starts", "8", "--out", str(out)]
         assert main([*args, *flag, "--no-gallery", "--json"]) == 0
         summary = json.loads(capsys.readouterr().out)
         schema.validate(summary)
         assert summary["options"]["require_closure"] is not bool(flag)
+        assert summary["options"]["require_six_axis"] is not bool(flag)
         summaries[bool(flag)] = (out, summary)
 
     def rejected(summary):

@@ -70,7 +70,7 @@ def test_grasps_chosen_for_the_six_directions_hold_in_at_least_95_percent_of_tri
 
 
 def test_a_grasp_chosen_for_the_weight_alone_is_a_cradle_that_a_pull_upwards_takes_away():
-    gs = _synth({"gravity": [0.0, 0.0, -9.81]}, n=1, require_closure=False)
+    gs = _synth({"gravity": [0.0, 0.0, -9.81]}, n=1, require_closure=False, require_six_axis=False)
     best = gs.best
     m_g = BALL.mass * 9.81
     assert best.objective == pytest.approx(m_g / np.sqrt(1.0 + MU**2), rel=2e-3)

@@ -109,7 +109,9 @@ def test_a_cradle_not_in_force_closure_is_rejected_with_that_reason():
     loads = {"gravity": [0.0, 0.0, -g0]}
     kw = {"fingertip": _tip(mu), "n_grasps": 2, "starts": 8}
     fingers = ("left", "right")
-    cradles = synthesize("parallel_gripper", obj, fingers, loads, require_closure=False, **kw)
+    cradles = synthesize(
+        "parallel_gripper", obj, fingers, loads, require_closure=False, require_six_axis=False, **kw
+    )
     cradle = cradles.best
     assert cradle.objective == pytest.approx(m * g0 / math.sqrt(1 + mu * mu), rel=1e-3)
     fc = force_closure(cradle.to_problem())
@@ -326,3 +328,47 @@ def test_loads_no_start_can_hold_are_a_no_grasp_answer_with_the_least_violated_c
     lv = gs.least_violated
     assert lv is not None and lv["case"] in (0, 1) and 1 <= lv["starts"] <= 4
     assert "least-violated load case" in gs.reasons
+
+
+def test_a_grasp_that_cannot_resist_a_protocol_direction_is_rejected_with_that_reason():
+    # mu = 1.5, the weight alone: the cheapest grasp is the cradle m g / sqrt(1 + mu^2),
+    # in force closure (see above). With 0.5 N per gripper joint the squeeze that holds
+    # the protocol's push upwards (m * 10 m/s^2 = 1 N, the tips under the ball) is out of
+    # reach: its contacts hold the weight but not every direction.
+    from grasp.sim.protocol import DIRECTIONS, disturbances
+    from grasp.solvers import solve
+    from grasp.synthesis.core import resists_six_directions
+
+    mu, m, g0 = 1.5, 0.1, 9.81
+    obj = Sphere(radius=0.03, mass=m)
+    loads = {"gravity": [0.0, 0.0, -g0]}
+    kw = {"fingertip": _tip(mu), "n_grasps": 2, "starts": 8, "torque_limit": 0.5}
+    fingers = ("left", "right")
+    kept = synthesize("parallel_gripper", obj, fingers, loads, require_six_axis=False, **kw)
+    assert kept.found, kept.reasons
+    assert _counts(kept)["cannot resist the six directions"] == 0
+    cradle = kept.best
+    assert cradle.objective == pytest.approx(m * g0 / math.sqrt(1 + mu * mu), rel=1e-3)
+    problem = cradle.to_problem()
+    assert force_closure(problem).is_force_closure
+    # each direction on its own, as the protocol loads it (no gravity)
+    import dataclasses
+
+    found = {}
+    for name, w in zip(DIRECTIONS, disturbances(m), strict=True):
+        one = dataclasses.replace(problem, wrench=w, gravity=(0.0, 0.0, 0.0))
+        found[name] = solve(one).found
+    assert found["-z"]  # the weight's direction holds
+    assert not found["+z"]  # a push upwards needs more squeeze than the joints give
+    assert not resists_six_directions(problem)
+    gs = synthesize("parallel_gripper", obj, fingers, loads, **kw)  # require_six_axis=True
+    assert _counts(gs)["cannot resist the six directions"] >= 1
+    assert "cannot resist the six directions" in gs.reasons
+    for g in gs:
+        assert resists_six_directions(g.to_problem())
+    # without the torque limit the same cradle's squeeze holds every direction
+    free = synthesize("parallel_gripper", obj, fingers, loads, **{**kw, "torque_limit": None})
+    assert free.found and resists_six_directions(free.best.to_problem())
+    assert _counts(free)["cannot resist the six directions"] == 0
+    with pytest.raises(ValidationError, match="require_six_axis"):
+        synthesize("parallel_gripper", obj, fingers, loads, require_six_axis=1, **kw)
