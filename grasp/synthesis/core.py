@@ -15,6 +15,7 @@ from grasp._tomlfile import tomllib
 from grasp.errors import PlausibilityWarning, ValidationError
 from grasp.geometry import GraspObject
 from grasp.grasping.build import build_problem, mounted_hand
+from grasp.grasping.problem import GraspProblem
 from grasp.grasping.problem_file import parse_problem
 from grasp.hands.collision import link_clearances, self_clearances
 from grasp.hands.hand import Hand, as_pose
@@ -153,7 +154,7 @@ class _Verifier:
         )
 
 
-def resists_six_directions(problem) -> bool:
+def resists_six_directions(problem: GraspProblem) -> bool:
     """The contacts hold each of the six protocol loads within their bounds and the torques.
 
     One solve of the problem with six load cases (:func:`grasp.sim.protocol.six_axis_problem`:
