@@ -14,6 +14,8 @@ cases, the problem's own extra wrench plus each disturbance, without gravity
 (:func:`six_axis_problem`). The grip is the mean of the six solved contact wrenches, which
 balances the extra wrench (the six disturbances sum to zero), scaled up so that every
 contact pushes at least its largest normal force over the six cases (:func:`one_grip`).
+The scale stops where a joint reaches its torque limit (``grip["torque_limited"]``): beyond
+it the simulated motor saturates and the tips no longer push the grip.
 In each trial the load change is then taken up by the grasp's stiffness (joint impedance
 and contact compliance), which the solve does not model: the trials are the check.
 
@@ -132,7 +134,8 @@ class ProtocolResult:
             (``"floor"`` or ``"mean"`` when some directions do not solve), ``scale``
             (the factor on the mean wrenches; 1 for a floor grip), ``normal_forces`` [N],
             ``unsolved``
-            (directions without an optimal answer, with the solver's message).
+            (directions without an optimal answer, with the solver's message),
+            ``torque_limited`` (the scale was cut where a joint reaches its torque limit).
         scale: Factor S on the grip (the commanded squeeze).
         options: The MuJoCo options and schedule used.
         notes: What the scene does not model.
@@ -169,6 +172,32 @@ class ProtocolResult:
         }
 
 
+#: Relative tolerance of :func:`within_torque_limits` (the solver's feasibility tolerance).
+TORQUE_LIMIT_TOLERANCE = 1e-6
+
+
+def torque_limit_factor(problem: Any, grip: Any) -> float:
+    """The largest factor ≤ 1 on a grip (k, 6) whose joint torques stay within τ_max.
+
+    ``min(1, min_j τ_max,j / |τ_j|)`` with ``τ = Σ_i J_iᵀ λ_i`` [N·m; N] of the grip; 1 for
+    a problem without torque limits (or without Jacobians) and for a grip within the limits
+    (to :data:`TORQUE_LIMIT_TOLERANCE`).
+    """
+    if problem.torque_limits is None:
+        return 1.0
+    tau = problem.joint_torques(np.asarray(grip, dtype=float))
+    if tau is None:
+        return 1.0
+    limits = np.asarray(problem.torque_limits, dtype=float)
+    ratio = float(np.max(np.abs(tau) / limits))
+    return 1.0 if ratio <= 1.0 + TORQUE_LIMIT_TOLERANCE else 1.0 / ratio
+
+
+def within_torque_limits(problem: Any, grip: Any) -> bool:
+    """Whether a grip's (k, 6) joint torques stay within τ_max (:func:`torque_limit_factor`)."""
+    return torque_limit_factor(problem, grip) == 1.0
+
+
 def _solve_grip(problem6: Any, extra: Any) -> tuple[Any, np.ndarray | None, dict[str, Any]]:
     """Solve the six cases together, else one by one; the solution used and the grip."""
     from grasp.solvers import solve
@@ -176,7 +205,14 @@ def _solve_grip(problem6: Any, extra: Any) -> tuple[Any, np.ndarray | None, dict
     sol = solve(problem6)
     if sol.found:
         grip, s = one_grip(problem6, sol.wrenches_local, extra)
-        return sol, grip, {"status": sol.status, "scale": s, "unsolved": []}
+        cap = torque_limit_factor(problem6, grip)
+        if cap < 1.0:
+            # the scaled mean asks a joint for more than its limit; the motor would saturate
+            # and the tips would not push the grip (a bottle: 1.52 τ_max, lost with no
+            # disturbance at all): scale it up only as far as the limits allow
+            grip, s = cap * grip, cap * s
+        info = {"status": sol.status, "scale": s, "unsolved": [], "torque_limited": cap < 1.0}
+        return sol, grip, info
     solved, unsolved, ref = [], [], None
     for k, name in enumerate(DIRECTIONS):
         one = solve(dataclasses.replace(problem6, wrench=problem6.wrench[k]))
@@ -187,13 +223,16 @@ def _solve_grip(problem6: Any, extra: Any) -> tuple[Any, np.ndarray | None, dict
             unsolved.append({"direction": name, "status": one.status, "message": one.message})
     info: dict[str, Any] = {"status": sol.status, "message": sol.message, "unsolved": unsolved}
     if not solved:
-        return sol, None, {**info, "scale": None}
+        return sol, None, {**info, "scale": None, "torque_limited": False}
     need = np.array(solved)[:, :, 2].max(axis=0)
     floor = _floor_grip(problem6, need, extra)
     if floor is not None:  # balances the extra wrench inside every friction cone
-        return floor, floor.wrenches_local[0], {**info, "scale": 1.0, "grip": "floor"}
+        grip = floor.wrenches_local[0]
+        return floor, grip, {**info, "scale": 1.0, "grip": "floor", "torque_limited": False}
     grip, s = one_grip(problem6, np.array(solved), extra)
-    return ref, grip, {**info, "scale": s, "grip": "mean"}
+    cap = torque_limit_factor(problem6, grip)
+    info["torque_limited"] = cap < 1.0
+    return ref, cap * grip, {**info, "scale": cap * s, "grip": "mean"}
 
 
 #: The fractions of the hardest solved normal forces tried, in order, as the floor of

@@ -166,3 +166,51 @@ def test_six_axis_on_the_turned_trifinger_cube_with_its_contacts_off_the_edges(t
     r = six_axis(s.object, build_problem(s)).to_dict()
     assert [u["direction"] for u in r["grip"]["unsolved"]] == ["-y"]
     assert r["success_rate"] < 1.0
+
+
+def test_a_grip_is_scaled_up_only_as_far_as_the_joint_torque_limits(tmp_path):
+    # the bundled bottle with the hand at [-0.0706, -0.02, -0.03]: the six directions solve
+    # together, each within the 0.7 N m limits, but their mean scaled by s = 2.93 (so every
+    # tip presses its hardest case's force) asked the thumb's joint_14.0 for 1.52 tau_max.
+    # MuJoCo's motor saturated there, the tips no longer pushed the grip and the bottle left
+    # the hand before any disturbance (26 mm by 0.3 s; 0/6). Cut at the limit (s = 1.93)
+    # the grip holds the bottle in five directions.
+    from grasp.sim.protocol import _solve_grip, torque_limit_factor, within_torque_limits
+
+    text = (PROBLEMS / "allegro-bottle-mesh.toml").read_text(encoding="utf-8")
+    moved = tmp_path / "bottle-moved.toml"
+    moved.write_text(
+        text.replace("meshes/bottle.obj", (PROBLEMS / "meshes" / "bottle.obj").as_posix())
+        + "position = [-0.0706, -0.02, -0.03]\n",
+        encoding="utf-8",
+    )
+    spec = read_problem_file(moved)
+    problem = build_problem(spec)
+    p6 = six_axis_problem(problem, problem.mass)
+    extra = np.asarray(problem.wrench, dtype=float)[0]
+    sol = solve(p6)
+    assert sol.is_optimal()
+    limits = np.asarray(p6.torque_limits)
+    for k in range(6):  # each case within the limits (the solver's constraint)
+        assert np.all(np.abs(p6.joint_torques(sol.wrenches_local[k])) <= limits * (1 + 1e-6))
+    mean, s = one_grip(p6, sol.wrenches_local, extra)
+    ratio = float(np.max(np.abs(p6.joint_torques(mean)) / limits))
+    assert ratio > 1.1 and not within_torque_limits(p6, mean)
+    assert torque_limit_factor(p6, mean) == pytest.approx(1.0 / ratio)
+
+    _, grip, info = _solve_grip(p6, extra)
+    assert info["torque_limited"] is True and info["unsolved"] == []
+    assert info["scale"] == pytest.approx(s / ratio) and 1.0 < info["scale"] < s
+    np.testing.assert_allclose(grip, mean / ratio, rtol=1e-12)
+    tau = np.abs(p6.joint_torques(grip))
+    assert np.max(tau / limits) == pytest.approx(1.0)  # one joint at its limit, none beyond
+    for c, w in zip(p6.contacts, grip, strict=True):
+        assert np.hypot(w[0], w[1]) <= c.friction * w[2] * (1 + 1e-6)
+
+    d = six_axis(spec.object, problem).to_dict()
+    assert d["grip"]["torque_limited"] is True
+    assert d["success_rate"] >= 5 / 6, d["trials"]
+    # the ball's grip is far inside the limits: not cut
+    ball = build_problem(read_problem_file(PROBLEMS / "allegro-sphere.toml"))
+    b6 = six_axis_problem(ball, 0.1)
+    assert _solve_grip(b6, np.asarray(ball.wrench)[0])[2]["torque_limited"] is False
