@@ -287,7 +287,8 @@ def _print_six_axis(args: argparse.Namespace, record: dict[str, Any]) -> None:
             if g.get("scale") is None
             else " (each contact at least its hardest push over the directions that solve)"
             if g.get("grip") == "floor"
-            else f" (mean of the six cases x {g['scale']:.3g})"
+            else f" (mean of the six cases x {g['scale']:.3g}"
+            + (", cut at a joint's torque limit)" if g.get("torque_limited") else ")")
         )
         + f", scale {record['scale']:g}",
     ]

@@ -168,7 +168,7 @@ def test_six_axis_on_the_turned_trifinger_cube_with_its_contacts_off_the_edges(t
     assert r["success_rate"] < 1.0
 
 
-def test_a_grip_is_scaled_up_only_as_far_as_the_joint_torque_limits(tmp_path):
+def test_a_grip_is_scaled_up_only_as_far_as_the_joint_torque_limits(tmp_path, capsys):
     # the bundled bottle with the hand at [-0.0706, -0.02, -0.03]: the six directions solve
     # together, each within the 0.7 N m limits, but their mean scaled by s = 2.93 (so every
     # tip presses its hardest case's force) asked the thumb's joint_14.0 for 1.52 tau_max.
@@ -210,6 +210,11 @@ def test_a_grip_is_scaled_up_only_as_far_as_the_joint_torque_limits(tmp_path):
     d = six_axis(spec.object, problem).to_dict()
     assert d["grip"]["torque_limited"] is True
     assert d["success_rate"] >= 5 / 6, d["trials"]
+    from grasp.cli import main
+
+    capsys.readouterr()
+    main(["simulate", str(moved), "--protocol", "six-axis"])
+    assert "cut at a joint's torque limit" in capsys.readouterr().out
     # the ball's grip is far inside the limits: not cut
     ball = build_problem(read_problem_file(PROBLEMS / "allegro-sphere.toml"))
     b6 = six_axis_problem(ball, 0.1)
