@@ -157,7 +157,7 @@ class _Verifier:
 def resists_six_directions(problem: GraspProblem) -> bool:
     """The contacts hold each of the six protocol loads within their bounds and the torques.
 
-    One solve of the problem with six load cases (:func:`grasp.sim.protocol.six_axis_problem`:
+    One solve of the problem with six load cases (``grasp.sim.protocol.six_axis_problem``:
     the problem's own extra wrench plus ``m · 10 m/s²`` [N] along ±x, ±y, ±z of the world,
     gravity off, as in the protocol's trials), each case within the contacts' normal-force
     bounds [N] and the joint torque limits [N·m]. The extra wrench is the problem's own
