@@ -95,17 +95,23 @@ def test_gravity_off_applies_the_weight_at_the_object_and_still_holds():
     assert result.held, result
 
 
-def test_hemicylinder_line_contacts_hold_where_the_tips_lie_along_the_object(tmp_path):
-    # the simulator side of allegro-cylinder-hemicylinder's slip (docs/simulate.md): a row
-    # of spheres carries a line contact whose axis lies along the cylinder, as in the tripod
-    text = (PROBLEMS / "tripod-hemicylinder.toml").read_text(encoding="utf-8")
+def _with_margin(tmp_path, name: str) -> tuple[str, Path]:
+    """The bundled problem ``name`` asking for friction_safety_factor 1.2: (text, its file)."""
+    text = (PROBLEMS / f"{name}.toml").read_text(encoding="utf-8")
     text = text.replace(
         'objective = "min_normal_force"',
         'objective = "min_normal_force"\nfriction_safety_factor = 1.2',
         1,
     )
-    path = tmp_path / "tripod.toml"
+    path = tmp_path / f"{name}.toml"
     path.write_text(text, encoding="utf-8")
+    return text, path
+
+
+def test_hemicylinder_line_contacts_hold_where_the_tips_lie_along_the_object(tmp_path):
+    # the simulator side of allegro-cylinder-hemicylinder's slip (docs/simulate.md): a row
+    # of spheres carries a line contact whose axis lies along the cylinder, as in the tripod
+    _, path = _with_margin(tmp_path, "tripod-hemicylinder")
     spec, sol = _solve_file(path)
     assert all(c.wrench_model.name == "hemicylinder" for c in sol.problem.contacts)
     held = simulate(spec.object, sol)
@@ -155,14 +161,7 @@ def test_allegro_hemicylinder_posture_holds_when_solved_for_what_touches(tmp_pat
     # grasp solved with the contact that is really there (each tip touches the cylinder at a
     # point, i.e. as a 12 mm sphere, the middle one of the simulated row) holds at scale 1 and
     # slips at 0.3; it needs more squeeze than the line contacts' optimum promises
-    text = (PROBLEMS / "allegro-cylinder-hemicylinder.toml").read_text(encoding="utf-8")
-    text = text.replace(
-        'objective = "min_normal_force"',
-        'objective = "min_normal_force"\nfriction_safety_factor = 1.2',
-        1,
-    )
-    path = tmp_path / "line.toml"
-    path.write_text(text, encoding="utf-8")
+    text, path = _with_margin(tmp_path, "allegro-cylinder-hemicylinder")
     _, line = _solve_file(path)
     assert line.is_optimal()
     q = [float(v) for v in line.problem.hand["q"]]
