@@ -17,49 +17,17 @@ from typing import Any
 from grasp.design.report import table
 from grasp.design.study import DEFAULT_MAX_ROWS, read_study, run_study
 from grasp.design.sweep import DEFAULT_EXECUTOR, EXECUTORS
-from grasp.errors import ProblemFileError, UnknownNameError, ValidationError
+from grasp.errors import ValidationError
 
 #: The bundled study ``grasp design`` runs without an argument (as ``grasp solve``'s problem).
 DEFAULT_STUDY = "pinch-and-twist"
 
 
 def study_path(study: str | Path) -> Path:
-    """The study to run: an existing file, else a bundled study by name, else an error.
+    """The study to run: :func:`grasp.resources.find_study` (a file, else a bundled name)."""
+    from grasp.resources import find_study
 
-    Args:
-        study: A path to a study file or the name of a bundled study (``pinch-and-twist``
-            or ``pinch-and-twist.toml``).
-
-    Raises:
-        ProblemFileError: Neither a file nor a bundled study (the message lists the bundled
-            studies and says when the name is a bundled problem), or a folder.
-    """
-    from grasp.resources import problem_files, study_files
-    from grasp.resources import study_path as bundled
-
-    if Path(study).is_file():
-        return Path(study)
-    if Path(study).is_dir():
-        raise ProblemFileError(
-            "is a folder, not a study file: expected a study file (.toml) or the name of a "
-            "bundled study",
-            path=study,
-        )
-    try:
-        return bundled(str(study))
-    except UnknownNameError as exn:
-        listed = ", ".join(study_files()) or "none found: the installation lacks its data"
-        stem = str(study).removesuffix(".toml")
-        problem = (
-            f"; {stem!r} is a bundled problem: solve it with 'grasp solve {stem}', or name "
-            f'it in a study\'s [[tasks]] as problem = "{stem}"'
-            if stem in problem_files()
-            else ""
-        )
-        raise ProblemFileError(
-            f"no such file, and not the name of a bundled study (bundled: {listed}){problem}",
-            path=study,
-        ) from exn
+    return find_study(study)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from grasp.errors import ProblemFileError, UnknownNameError
+from grasp.errors import ProblemFileError
 
 #: The bundled default: an Allegro hand holding a ball.
 DEFAULT_PROBLEM = "allegro-sphere.toml"
@@ -40,30 +40,15 @@ def problem_path(problem: str | Path | None) -> Path:
         ProblemFileError: Neither a file nor a bundled problem (the message lists the
             bundled names), or a folder (the message says so).
     """
-    from grasp.resources import problem_files
-    from grasp.resources import problem_path as bundled
+    from grasp.resources import find_problem
 
-    if problem is None:
-        problem = DEFAULT_PROBLEM
-    elif Path(problem).is_file():
-        return Path(problem)
-    elif Path(problem).is_dir():
-        inside = sorted(p.name for p in Path(problem).glob("*.toml"))[:5]
-        hint = f" (it holds {', '.join(inside)})" if inside else ""
-        raise ProblemFileError(
-            "is a folder, not a problem file: expected a problem file (.toml) or the name "
-            f"of a bundled problem (grasp solve --list){hint}",
-            path=problem,
-        )
     try:
-        return bundled(str(problem))
-    except UnknownNameError as exn:
-        listed = ", ".join(problem_files()) or "none found: the installation lacks its data"
-        where = "the bundled default problem" if problem == DEFAULT_PROBLEM else "no such file"
-        raise ProblemFileError(
-            f"{where}, and not the name of a bundled problem (bundled: {listed})",
-            path=problem,
-        ) from exn
+        return find_problem(DEFAULT_PROBLEM if problem is None else problem)
+    except ProblemFileError as exn:
+        if problem is None:  # the installation lacks its data
+            reason = exn.reason.replace("no such file", "the bundled default problem", 1)
+            raise ProblemFileError(reason, path=exn.path) from exn
+        raise
 
 
 def register(sub: Any) -> None:

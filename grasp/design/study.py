@@ -515,14 +515,16 @@ def parse_study(data: Mapping[str, Any], path: Path | None = None) -> Study:
 
 
 def read_study(path: str | Path) -> Study:
-    """Read and validate a study file.
+    """Read and validate a study file, or a bundled study by name (``"pinch-and-twist"``).
 
     Raises:
         ProblemFileError: unreadable file, malformed TOML, a missing, unknown or bad key
             (the message names the file and the key).
         UnknownNameError: an unknown shape, material, pressure, sampling or ranking.
     """
-    return _tomlfile.read(path, parse_study)
+    from grasp.resources import find_study
+
+    return _tomlfile.read(find_study(path), parse_study)
 
 
 @dataclass

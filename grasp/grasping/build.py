@@ -326,7 +326,18 @@ def _build(spec: ProblemSpec) -> GraspProblem:
 
 
 def load_problem(path: str | Path) -> GraspProblem:
-    """Read, validate and build the problem in a TOML file (format in docs/formats.md)."""
+    """Read, validate and build the problem in a TOML file (format in docs/formats.md).
+
+    ``path`` is a problem file or the name of a bundled problem (``"allegro-sphere"``,
+    ``grasp solve --list``; a file of that name in the working folder wins).
+
+    Raises:
+        ProblemFileError: Neither a file nor a bundled problem (the bundled names listed),
+            or a bad file (the message names the file and the key).
+    """
+    from grasp.resources import find_problem
+
+    path = find_problem(path)
     return build_problem(read_problem_file(path), path)
 
 

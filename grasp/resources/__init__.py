@@ -19,7 +19,7 @@ from importlib.abc import Traversable
 from pathlib import Path
 from typing import Any
 
-from grasp.errors import UnknownNameError
+from grasp.errors import ProblemFileError, UnknownNameError
 
 #: The JSON Schemas shipped with the package (``grasp schema NAME`` prints one).
 SCHEMAS: tuple[str, ...] = (
@@ -99,6 +99,59 @@ def study_path(name: str) -> Path:
         UnknownNameError: No bundled study has that name (the error lists the known ones).
     """
     return _lookup("bundled study", name, study_files())
+
+
+def _find(kind: str, given: str | Path, known: dict[str, Path], hint: str = "") -> Path:
+    """``given`` if it is a file, else the bundled ``kind`` of that name, else an error."""
+    if Path(given).is_file():
+        return Path(given)
+    if Path(given).is_dir():
+        inside = sorted(p.name for p in Path(given).glob("*.toml"))[:5]
+        holds = f" (it holds {', '.join(inside)})" if inside else ""
+        raise ProblemFileError(
+            f"is a folder, not a {kind} file: expected a {kind} file (.toml) or the name of a "
+            f"bundled {kind}{holds}",
+            path=given,
+        )
+    try:
+        return _lookup(f"bundled {kind}", str(given), known)
+    except UnknownNameError as exn:
+        listed = ", ".join(known) or "none found: the installation lacks its data"
+        raise ProblemFileError(
+            f"no such file, and not the name of a bundled {kind} (bundled: {listed}){hint}",
+            path=given,
+        ) from exn
+
+
+def find_problem(problem: str | Path) -> Path:
+    """The problem file to read: an existing file, else a bundled problem by name.
+
+    ``grasp.load_problem`` and every command that reads a problem file resolve their
+    argument with it, so ``load_problem("allegro-sphere")`` works from any folder; a file
+    of that name in the working folder wins over the bundled one.
+
+    Raises:
+        ProblemFileError: Neither a file nor a bundled problem (the message lists the
+            bundled names), or a folder (the message says so).
+    """
+    return _find("problem", problem, problem_files())
+
+
+def find_study(study: str | Path) -> Path:
+    """The study file to read: an existing file, else a bundled study by name.
+
+    Raises:
+        ProblemFileError: Neither a file nor a bundled study (the message lists the bundled
+            studies and says when the name is a bundled problem), or a folder.
+    """
+    stem = str(study).removesuffix(".toml")
+    hint = (
+        f"; {stem!r} is a bundled problem: solve it with 'grasp solve {stem}', or name "
+        f'it in a study\'s [[tasks]] as problem = "{stem}"'
+        if stem in problem_files()
+        else ""
+    )
+    return _find("study", study, study_files(), hint)
 
 
 def hands_dir() -> Path:
