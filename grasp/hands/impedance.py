@@ -70,7 +70,8 @@ HAND_JOINT_STIFFNESS: dict[str, tuple[float, float, str]] = {
         0.0,
         100.0,
         "MuJoCo Menagerie's franka_emika_panda finger actuator (kp = 100 N/m), applied to "
-        "each finger joint here; a simulation model's gain, not a Franka datasheet value",
+        "each finger joint here (the coupled pair's one actuator: 2 x 100 N/m); a "
+        "simulation model's gain, not a Franka datasheet value",
     ),
 }
 

@@ -2,12 +2,12 @@
 
 - ``panda_hand``: the Franka Emika hand, cut out of ``panda_description``'s ``panda.urdf``
   below the ``panda_hand`` frame (:func:`grasp.hands.custom.subtree`): two prismatic finger
-  joints (0-40 mm each, along ±y of the hand). The URDF couples the second finger to the
-  first (``<mimic>``); here the two are independent joints, each pushing with at most
-  :data:`PANDA_FORCE_LIMIT_N`. Each finger carries a pad frame (``panda_leftfinger_pad``,
-  ``panda_rightfinger_pad``) at the middle of its rubber pad's inner face, ``z`` pointing at
-  the other finger; the mounted fingertip's centre is on that face (the soft dome stands out
-  of the flat pad by its radius).
+  joints (0-40 mm each, along ±y of the hand), the second coupled to the first as in the
+  URDF (``<mimic>``, ``q2 = q1``: one motor drives both), whose limit bounds the pair's
+  ``τ1 + τ2`` by 2 × :data:`PANDA_FORCE_LIMIT_N` (70 N per finger). Each finger carries a
+  pad frame (``panda_leftfinger_pad``, ``panda_rightfinger_pad``) at the middle of its
+  rubber pad's inner face, ``z`` pointing at the other finger; the mounted fingertip's
+  centre is on that face (the soft dome stands out of the flat pad by its radius).
 - ``trifinger``: three ``finger_edu_description`` fingers (3 revolute joints each, 9 in all)
   hanging from above, 120° apart about the vertical axis, as on the TriFinger platform. Joint
   and link names get the finger's angle as suffix (``finger_base_to_upper_joint_120``); the
@@ -181,12 +181,16 @@ def descriptions() -> tuple[HandDescription, ...]:
         fingers={"left": "panda_leftfinger_pad", "right": "panda_rightfinger_pad"},
         finger_joints={"left": ("panda_finger_joint1",), "right": ("panda_finger_joint2",)},
         joint_names=("panda_finger_joint1", "panda_finger_joint2"),
-        torque_limit_nm=(PANDA_FORCE_LIMIT_N, PANDA_FORCE_LIMIT_N),
+        # one motor drives both fingers (URDF <mimic>: q2 = q1); its limit bounds the sum
+        # tau1 + tau2 of the coupled pair (virtual work), 70 N per finger
+        torque_limit_nm=(2 * PANDA_FORCE_LIMIT_N, 2 * PANDA_FORCE_LIMIT_N),
         torque_limit_source=(
             "Franka Emika, Franka hand datasheet: continuous grasping force 70 N "
-            "(140 N peak); prismatic joints: limits are forces in N. "
+            "(140 N peak); prismatic joints: limits are forces in N; one motor for both "
+            "fingers: the limit is on the sum of the coupled pair, 2 x 70 N. "
             "See hands/panda_hand/README.md for the state of this citation."
         ),
+        mimic=(("panda_finger_joint2", "panda_finger_joint1", 1.0, 0.0),),
         tip=TipDefault(
             "hemisphere", 0.0076, None, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)
         ),

@@ -143,3 +143,22 @@ def test_bundled_problems_of_the_new_hands_hold_the_object(name):
     assert check.status == "optimal"
     assert check.objective == pytest.approx(sol.objective, rel=1e-4)
     assert np.all(np.abs(sol.joint_torques) <= problem.torque_limits + 1e-9)
+
+
+def test_panda_fingers_are_coupled_as_in_the_urdf():
+    """One motor drives both fingers (URDF <mimic>): q2 = q1 and one actuator torque τ1 + τ2."""
+    h = load_hand("panda_hand")
+    assert h.description.mimic == (("panda_finger_joint2", "panda_finger_joint1", 1.0, 0.0),)
+    assert h.description.actuated_joints == ("panda_finger_joint1",)
+    # an object off the hand's centre plane: placement still keeps the fingers symmetric
+    obj = Box((0.04, 0.04, 0.04), position=(0.0, 0.004, 0.0))
+    q = place_fingertips(h, obj, ("left", "right"), base_pose=default_base_pose(h, obj))
+    assert q[1] == pytest.approx(q[0], abs=1e-12)
+    problem = load_problem(PROBLEMS / "panda-box.toml")
+    sol = solve(problem)
+    assert sol.status == "optimal"
+    assert problem.torque_limits.tolist() == [140.0]  # 2 x 70 N on the pair
+    # closed form: each prismatic finger joint carries its contact's normal force (the
+    # tangential forces are across its axis), and the one actuator carries their sum
+    assert len(sol.joint_torques) == 1
+    assert sol.joint_torques[0] == pytest.approx(-sol.objective, rel=1e-9)
