@@ -84,8 +84,8 @@ def register(sub: Any) -> None:
         type=float,
         default=None,
         metavar="M",
-        help="least distance [m] of each contact to an edge of a box or cylinder face "
-        "(default: half the tip radius; 0: off)",
+        help="least distance [m] of each contact to an edge of a box or cylinder face or "
+        "a mesh's crease (default: half the tip radius; 0: off)",
     )
     p.add_argument("--view", action="store_true", help="also write grasp-00.html (3D view)")
     p.add_argument("--no-gallery", action="store_true", help="do not draw gallery.png")

@@ -452,6 +452,44 @@ class MeshObject(GraspObject):
     def _support_local(self, d: FloatArray) -> FloatArray:
         return np.max(d @ self.vertices.T, axis=-1)
 
+    def crease_distance(self, p_world: ArrayLike) -> tuple[Any, FloatArray]:
+        """Distance [m] from each world point to the nearest sharp edge, and its gradient.
+
+        A sharp edge (a crease) is an edge whose two faces meet at a dihedral angle above
+        :data:`CREASE_ANGLE`: a box's edges, a cylinder's rims, a mug's lip; the flat-face
+        patch and torsion models stop being true across one (:mod:`grasp.hands.edges`).
+        The gradient is the unit vector from the nearest point of the nearest crease to the
+        point, projected onto the tangent plane at the point's closest surface point (the
+        direction along the surface away from the crease; world axes). ``inf`` and zeros
+        on a mesh without creases. ``p_world`` (3,) gives a float and (3,); (..., 3)
+        points give arrays (...) and (..., 3).
+        """
+        pts = np.asarray(p_world, dtype=float)
+        shape = pts.shape[:-1]
+        local = np.asarray(self.to_object(pts), dtype=float).reshape(-1, 3)
+        seg = self._query.creases
+        if len(seg) == 0:
+            d, g = np.full(len(local), np.inf), np.zeros((len(local), 3))
+        else:
+            a, ab = seg[:, 0], seg[:, 1] - seg[:, 0]  # (E, 3)
+            t = np.einsum("nei,ei->ne", local[:, None, :] - a[None], ab) / np.einsum(
+                "ei,ei->e", ab, ab
+            )
+            near = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]  # (n, E, 3)
+            dist = np.linalg.norm(local[:, None, :] - near, axis=2)
+            k = np.argmin(dist, axis=1)
+            rows = np.arange(len(local))
+            d = dist[rows, k]
+            away = local - near[rows, k]
+            n = self._query.closest(local)["smooth"].reshape(-1, 3)
+            away = away - np.einsum("ni,ni->n", away, n)[:, None] * n  # along the surface
+            size = np.linalg.norm(away, axis=1, keepdims=True)
+            g = np.where(size > 0.0, away / np.where(size > 0.0, size, 1.0), 0.0)
+            g = g @ self.rotation.T
+        if not shape:
+            return float(d[0]), g[0]
+        return d.reshape(shape), g.reshape(*shape, 3)
+
     def principal_curvatures(self, p_world: ArrayLike) -> FloatArray:
         """Principal curvatures ``(κ1, κ2)`` [1/m] (≥ 0 convex) at the closest surface point.
 
@@ -534,6 +572,9 @@ class _MeshQuery:
         sharp_v[b[self.sharp_edge]] = True
         self.sharp_vertex = sharp_v
         self.ring = ring
+        # each sharp edge once (on the face of lower index), as a segment (E, 2, 3)
+        once = self.sharp_edge & (np.arange(n_f)[:, None] < other)
+        self.creases = np.stack([v[a[once]], v[b[once]]], axis=1)
 
     def closest(self, p: FloatArray) -> dict[str, FloatArray]:
         """Closest point, face, barycentrics, signed distance and normals for points ``p``.

@@ -2,11 +2,11 @@
 
 The patch and torsion models (theory §4) assume the fingertip presses on one smooth face.
 A patch of half-width ``a`` (a hemicylinder: half-length ``b`` along its axis, the larger
-of the two counts) centred closer than ``a`` to an edge of a box, or to a cylinder's cap
-rim, crosses the edge: part of it would lie in the air, and its torsion and tipping limits
-are then overestimated. :func:`edge_distance` measures the distance from a contact point to
-the nearest edge of its face; the solution compares it with the solved patch
-(:func:`edge_warnings`).
+of the two counts) centred closer than ``a`` to an edge of a box, to a cylinder's cap rim
+or to a mesh's crease (faces meeting at more than 30°) crosses the edge: part of it would
+lie in the air, and its torsion and tipping limits are then overestimated.
+:func:`edge_distance` measures the distance from a contact point to the nearest edge of
+its face; the solution compares it with the solved patch (:func:`edge_warnings`).
 """
 
 from __future__ import annotations
@@ -29,10 +29,14 @@ def edge_distance(obj: Any, point_world: ArrayLike) -> float:
 
     Box: the face whose plane the point is nearest to; the distance to that face's border
     (0 on an edge or a corner). Cylinder: on the side, the distance to the nearer cap rim
-    along the axis; on a cap, ``r − ρ``. Sphere: no edge.
+    along the axis; on a cap, ``r − ρ``. Mesh: the distance to the nearest sharp edge
+    (dihedral angle above 30°, :meth:`~grasp.geometry.mesh.MeshObject.crease_distance`;
+    inf on a mesh without one). Sphere: no edge.
     """
     if obj.shape == "sphere":
         return math.inf
+    if obj.shape == "mesh":
+        return float(obj.crease_distance(point_world)[0])
     p = np.asarray(obj.to_object(point_world), dtype=float).reshape(3)
     if obj.shape == "box":
         h = 0.5 * np.asarray(obj.size, dtype=float)
@@ -58,6 +62,9 @@ def edge_distance_gradient(obj: Any, point_world: ArrayLike) -> tuple[float, Flo
     where there is no edge): the direction in which
     :func:`grasp.hands.placement.place_fingertips` moves a contact that is too near an edge.
     """
+    if obj.shape == "mesh":
+        d, g = obj.crease_distance(point_world)
+        return float(d), g
     d = edge_distance(obj, point_world)
     g = np.zeros(3)
     if not math.isfinite(d):
@@ -91,11 +98,16 @@ def edge_depth(obj: Any, centre_world: ArrayLike) -> tuple[Any, FloatArray]:
     from the nearest edge; world axes). The smooth extension the synthesis search holds
     (``edge_depth(c) ≥ clearance``) and steps on; inf and zeros where there is no edge.
 
+    On a mesh: the crease distance of the centre's closest surface point
+    (:meth:`~grasp.geometry.mesh.MeshObject.crease_distance`, ≥ 0, no extension beyond).
+
     ``centre_world`` (3,) gives a float and a (3,) gradient; (..., 3) points give arrays
     (...) and (..., 3).
     """
     pts = np.asarray(centre_world, dtype=float)
     shape = pts.shape[:-1]
+    if obj.shape == "mesh":  # the distance of the closest surface point to a crease
+        return obj.crease_distance(obj.closest_point(pts))
     g = np.zeros((int(np.prod(shape, dtype=int)), 3))
     if obj.shape not in ("box", "cylinder"):
         d = np.full(g.shape[0], np.inf)
@@ -129,8 +141,13 @@ def inset_from_edges(obj: Any, point_world: ArrayLike, clearance: float) -> Floa
     Box: the point's coordinates along its face are clipped to ``±(h − clearance)`` (the
     face's middle line where the face is narrower than ``2 clearance``); cylinder: the side
     point's height to ``±(H/2 − clearance)``, a cap point's radius to ``r − clearance``.
-    Other shapes (no edge): the point itself.
+    Mesh: the point stepped along the surface away from its nearest crease until it is
+    ``clearance`` from every crease (a few steps, each put back on the surface; where the
+    surface between creases is narrower, the best point found). Other shapes (no edge):
+    the point itself.
     """
+    if obj.shape == "mesh":
+        return _inset_on_mesh(obj, point_world, float(clearance))
     if obj.shape not in ("box", "cylinder"):
         return np.asarray(point_world, dtype=float).reshape(3)
     p = np.asarray(obj.to_object(point_world), dtype=float).reshape(3).copy()
@@ -150,6 +167,24 @@ def inset_from_edges(obj: Any, point_world: ArrayLike, clearance: float) -> Floa
         elif rho > 0.0:
             p[:2] *= min(rho, max(obj.radius - c, 0.0)) / rho
     return np.asarray(obj.to_world(p), dtype=float).reshape(3)
+
+
+#: Steps of :func:`inset_from_edges` on a mesh.
+MESH_INSET_STEPS = 8
+
+
+def _inset_on_mesh(obj: Any, point_world: ArrayLike, clearance: float) -> FloatArray:
+    """:func:`inset_from_edges` on a mesh: steps away from the nearest crease, on the surface."""
+    p = np.asarray(point_world, dtype=float).reshape(3)
+    best, best_d = p, -math.inf
+    for _ in range(MESH_INSET_STEPS):
+        d, g = obj.crease_distance(p)
+        if d > best_d:
+            best, best_d = p, d
+        if d >= clearance or not np.any(g):
+            break
+        p = np.asarray(obj.closest_point(p + (clearance - d) * g), dtype=float).reshape(3)
+    return best
 
 
 def edge_distances(obj: Any, points_world: Sequence[ArrayLike]) -> list[float | None]:

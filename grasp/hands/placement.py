@@ -668,8 +668,9 @@ def place_fingertips(
             default: a 50-70 mm cube under thumb + 3 fingers can need a dozen before no link
             enters it.
         seed: Seed of the perturbations.
-        avoid_edges: On a box or a cylinder, where the placement puts a contact nearer
-            than ``edge_clearance`` to an edge of its face (a cylinder's cap rim), look for
+        avoid_edges: On a box, a cylinder or a mesh, where the placement puts a contact
+            nearer than ``edge_clearance`` to an edge of its face (a cylinder's cap rim, a
+            mesh's crease), look for
             one with every contact at least that far from the edges, since the flat-face
             patch, torsion and tipping limits hold only there (``grasp.hands.edges``):
             the solves with a hinge on each contact's edge distance and the targets moved
@@ -707,7 +708,7 @@ def place_fingertips(
     T = default_base_pose(h, obj) if base_pose is None else as_pose(base_pose)
     start = h.preshape if q0 is None else h.couple(np.clip(h.check_q(q0), h.lower, h.upper))
     clearances = None
-    if avoid_edges and obj.shape in ("box", "cylinder"):
+    if avoid_edges and obj.shape in ("box", "cylinder", "mesh"):
         if edge_clearance is None:
             clearances = np.array([default_edge_clearance(h.tip(f)) for f in names])
         else:

@@ -504,8 +504,9 @@ def synthesize(
         require_six_axis: Keep only grasps whose contacts hold each of the six protocol
             loads (:func:`resists_six_directions`); the others end as ``"cannot resist
             the six directions"``.
-        edge_clearance: On a box or a cylinder, the least distance [m] from each contact
-            to an edge of its face (a cap rim; :func:`grasp.hands.edges.edge_distance`),
+        edge_clearance: On a box, a cylinder or a mesh, the least distance [m] from each
+            contact to an edge of its face (a cap rim, a mesh's crease;
+            :func:`grasp.hands.edges.edge_distance`),
             a constraint of the search and of the verification (a grasp that cannot keep
             it ends as ``"too near an edge"``). None: each tip's
             :func:`~grasp.hands.placement.default_edge_clearance` (``R/2``, as

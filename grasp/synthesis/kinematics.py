@@ -230,7 +230,7 @@ class HandOnObject:
         self.hand, self.obj, self.fingers = hand, obj, fingers
         self.tips = [hand.tip(f) for f in fingers]
         self.radii = np.array([t.radius for t in self.tips])
-        edged = edge_clearances is not None and obj.shape in ("box", "cylinder")
+        edged = edge_clearances is not None and obj.shape in ("box", "cylinder", "mesh")
         self.edge_clearances = (
             np.asarray(edge_clearances, dtype=float).reshape(len(self.tips)) if edged else None
         )
