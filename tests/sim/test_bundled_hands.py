@@ -65,8 +65,8 @@ def test_bundled_hand_holds_at_its_squeeze_and_slips_at_a_third(name):
     assert slipped.translation_mm > 50.0
 
 
-# allegro-mug-mesh is left out: its bare optimum (index and middle on the cone, 0.799 and
-# 0.800 = mu) holds at scale 1 and 0.98 and slips at 0.95, on the edge (docs/simulate.md).
+# allegro-mug-mesh is left out: its bare optimum holds at scale 1 in MuJoCo (measured at the
+# pose its six-load synthesis chose, 0.0001 mm).
 # trifinger-cube too, since its placement keeps the contacts off the cube's edges (f240 was
 # on one): its bare optimum holds at scale 1 and slips at 0.98 (the test below).
 @pytest.mark.parametrize(

@@ -180,33 +180,44 @@ def test_a_summary_that_cannot_be_written_names_it_and_leaves_nothing(tmp_path):
     assert not (tmp_path / "summary.json.tmp").exists()
 
 
-def test_cli_threshold_widens_its_bracket_below_a_grasp_that_holds_at_0_8(capsys):
-    # allegro-mug-mesh holds at 0.8 (a cut squeeze is not a scaled optimum: the joint springs
-    # share the load anew): the bracket's low end moves down until the grasp slips, and the
-    # threshold found lies between that slipping end and 0.8 and is seen to hold
+def _roomy_panda_box(tmp_path):
+    """panda-box solved with 60 % of friction in reserve: its grasp holds at 0.8 (0.625)."""
+    text = (PROBLEMS / "panda-box.toml").read_text(encoding="utf-8")
+    assert "friction_safety_factor = 1.2" in text
+    path = tmp_path / "panda-box-roomy.toml"
+    path.write_text(text.replace("friction_safety_factor = 1.2", "friction_safety_factor = 1.6"))
+    return path
+
+
+def test_cli_threshold_widens_its_bracket_below_a_grasp_that_holds_at_0_8(tmp_path, capsys):
+    # a grasp with a wide friction reserve holds at 0.8 (a cut squeeze is not a scaled
+    # optimum: the joint springs share the load anew): the bracket's low end moves down until
+    # the grasp slips, and the threshold found lies between that slipping end and 0.8 and is
+    # seen to hold
     from grasp.grasping.build import build_problem
     from grasp.grasping.problem_file import read_problem_file
     from grasp.sim import simulate
     from grasp.solvers import solve
 
-    assert main(["simulate", "allegro-mug-mesh", "--json", "--threshold"]) == 0
+    path = _roomy_panda_box(tmp_path)
+    assert main(["simulate", str(path), "--json", "--threshold"]) == 0
     d = json.loads(capsys.readouterr().out)
     s = d["threshold"]
     assert 0.1 < s < 0.8
-    spec = read_problem_file(PROBLEMS / "allegro-mug-mesh.toml")
+    spec = read_problem_file(path)
     sol = solve(build_problem(spec))
     assert simulate(spec.object, sol, scale=s).held
     assert not simulate(spec.object, sol, scale=s - 0.01).held
 
 
-def test_threshold_names_the_lowest_scale_it_tried_when_it_still_holds():
+def test_threshold_names_the_lowest_scale_it_tried_when_it_still_holds(tmp_path):
     from grasp.errors import ValidationError
     from grasp.grasping.build import build_problem
     from grasp.grasping.problem_file import read_problem_file
     from grasp.sim import threshold
     from grasp.solvers import solve
 
-    spec = read_problem_file(PROBLEMS / "allegro-mug-mesh.toml")
+    spec = read_problem_file(_roomy_panda_box(tmp_path))
     sol = solve(build_problem(spec))
     with pytest.raises(ValidationError) as e:  # holds at 0.8: without lowest, no widening
         threshold(spec.object, sol, low=0.8, high=1.0)
