@@ -1,6 +1,7 @@
 """Where the flat-face patch model stops: edges, and hemicylinders that touch at a point."""
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -130,11 +131,19 @@ def test_inset_points_are_on_the_face_and_clear_of_its_edges(obj):
             np.testing.assert_allclose(q, p, atol=1e-15)  # already clear: unmoved
 
 
-def test_placement_keeps_trifinger_cube_contacts_off_the_edges():
+def test_placement_keeps_trifinger_cube_contacts_off_the_edges(tmp_path):
     # trifinger-cube (cube turned 0.6 rad): the placement that does not look at edges puts
     # f240 on a cube edge; the default one keeps every contact R/2 from every edge, and the
     # grasp there is optimal without an edge warning
-    spec = read_problem_file(PROBLEMS / "trifinger-cube.toml")
+    # the bundled file now gives its own placement (position, q; the cube turned 0.3 rad for
+    # the six-direction protocol): back to the placed cube this test was measured on
+    text = (PROBLEMS / "trifinger-cube.toml").read_text(encoding="utf-8")
+    text, n = re.subn(r"^(position|q) = .*\n", "", text, flags=re.MULTILINE)
+    text = text.replace("rpy = [0.0, 0.0, 0.3]\n", "rpy = [0.0, 0.0, 0.6]\n", 1)
+    assert n == 2 and "rpy = [0.0, 0.0, 0.6]" in text
+    path = tmp_path / "trifinger-cube-placed.toml"
+    path.write_text(text, encoding="utf-8")
+    spec = read_problem_file(path)
     hand = mounted_hand(spec)
     obj, fingers = spec.object, spec.hand.fingers
     base = default_base_pose(hand, obj)
@@ -150,7 +159,7 @@ def test_placement_keeps_trifinger_cube_contacts_off_the_edges():
     assert min(old) < 1e-6  # the old placement: a contact on an edge
     new = distances(place_fingertips(hand, obj, fingers, base_pose=base))
     assert min(new) >= clearance - 1e-4  # the accepted hinge tolerance is 0.1 mm
-    sol = solve(load_problem(PROBLEMS / "trifinger-cube.toml"))
+    sol = solve(load_problem(path))
     assert sol.status == "optimal"
     assert not [w for w in sol.warnings if "edge of the object" in w]
     np.testing.assert_allclose(

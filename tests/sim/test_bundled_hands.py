@@ -156,9 +156,8 @@ def test_bundled_hand_threshold_is_below_one_the_margin_it_asked_for(name):
 @pytest.mark.parametrize("name", MESH_HANDS)
 def test_bundled_mesh_hand_threshold_is_below_one(name):
     # the mesh problems' smallest holding squeeze: under 1 (the margin is real), above the
-    # 0.3 that slips; the bottle (0.73) and the mug (0.64) hold below 1/1.2 = 0.83 because
-    # a cut squeeze is not a scaled optimum: the object moves and the joint springs
-    # redistribute the forces
+    # 0.3 that slips; the mug (0.64) holds below 1/1.2 = 0.83 because a cut squeeze is not
+    # a scaled optimum: the object moves and the joint springs redistribute the forces
     from grasp.sim import threshold
 
     spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
@@ -313,3 +312,14 @@ def test_allegro_hemicylinder_wrenches_are_outside_their_patches():
     result = simulate(spec.object, sol)
     assert not result.held
     assert any(m.startswith("thumb, index, middle: no pressure along") for m in result.notes)
+
+
+def test_bundled_bottle_is_held_by_its_squeeze_not_wedged():
+    # the pose grasp synthesize chose for the six protocol loads: the bottle slips at half
+    # the squeeze (its threshold is 0.84); the hand 10-12.5 mm nearer than the default pose
+    # also held 6/6 but wedged the bottle on its shoulder, held down to 0.08-0.13 of the
+    # squeeze (docs/simulate.md)
+    spec, sol = _solve_file(PROBLEMS / "allegro-bottle-mesh.toml")
+    assert sol.problem.hand["base_position"] == pytest.approx(spec.hand.position, abs=1e-15)
+    half = simulate(spec.object, sol, scale=0.5)
+    assert not half.held and half.translation_mm > 50.0, half

@@ -1,6 +1,7 @@
 """The six-direction disturbance protocol (DexGraspBench's, theory §11) on a bundled hand."""
 
 import dataclasses
+import re
 from pathlib import Path
 
 import mujoco
@@ -14,6 +15,27 @@ from grasp.sim.protocol import DIRECTIONS, disturbances, one_grip, six_axis_prob
 from grasp.solvers import solve
 
 PROBLEMS = Path(__file__).parents[2] / "problems"
+
+
+def _before(tmp_path, name: str, cube_rpy: str | None = "0.6") -> Path:
+    """The bundled ``name`` as it was before it took its own placement (docs/simulate.md).
+
+    ``[hand]`` position, rpy and q taken out (the library places the hand: the default base
+    pose, ``place_fingertips``); trifinger-cube's cube turned ``cube_rpy`` rad about the
+    vertical (None: square to the frame); a mesh file made absolute. The diagnoses below
+    were measured on these geometries.
+    """
+    text = (PROBLEMS / f"{name}.toml").read_text(encoding="utf-8")
+    head, hand = text.split("[hand]\n")
+    hand, n = re.subn(r"^(position|rpy|q) = .*\n", "", hand, flags=re.MULTILINE)
+    assert n >= 2  # the bundled file gives its placement
+    if name == "trifinger-cube":
+        turned = "" if cube_rpy is None else f"rpy = [0.0, 0.0, {cube_rpy}]\n"
+        head = re.sub(r"^rpy = .*\n", turned, head, count=1, flags=re.MULTILINE)
+    head = head.replace('file = "meshes/', f'file = "{(PROBLEMS / "meshes").as_posix()}/')
+    path = tmp_path / f"{name}-before.toml"
+    path.write_text(head + "[hand]\n" + hand, encoding="utf-8")
+    return path
 
 
 @pytest.fixture(scope="module")
@@ -102,15 +124,13 @@ def test_six_axis_scene_has_condim_6_and_rolling_at_the_patch(allegro):
 
 
 def test_a_partly_solvable_protocol_grips_inside_every_cone(tmp_path):
-    # trifinger-cube with its cube square to the frame (the file turns it 0.6 rad): -y needs
+    # trifinger-cube placed by the library, its cube square to the frame: -y needs
     # more torque than a joint has, so the six cases do not solve together; the grip is then
     # the floor solve (equilibrium, inside every friction cone, every contact pressing at
     # least a fraction of its hardest solved direction)
     from grasp.sim.protocol import FLOOR_FRACTIONS, _solve_grip
 
-    text = (PROBLEMS / "trifinger-cube.toml").read_text(encoding="utf-8")
-    square = tmp_path / "trifinger-cube-square.toml"
-    square.write_text(text.replace("rpy = [0.0, 0.0, 0.6]\n", "", 1), encoding="utf-8")
+    square = _before(tmp_path, "trifinger-cube", None)
     problem = build_problem(read_problem_file(square))
     p6 = six_axis_problem(problem, problem.mass)
     extra = np.asarray(problem.wrench, dtype=float)[0]
@@ -131,7 +151,8 @@ def test_a_partly_solvable_protocol_grips_inside_every_cone(tmp_path):
 
 
 def test_six_axis_on_the_turned_trifinger_cube_with_its_contacts_off_the_edges(tmp_path):
-    # the bundled cube, turned 0.6 rad about the vertical: placement keeps every contact R/2
+    # the cube as bundled before, placed by the library at the default base pose and turned
+    # 0.6 rad about the vertical: placement keeps every contact R/2
     # off the cube's edges (issue 21), and +x and +y then need more than the joints' 0.36 N m:
     # the solver refuses them and the saturating motors let +x go (5/6). The placement that
     # does not look at edges puts f240 on an edge, where its contact normal is the edge's
@@ -142,7 +163,8 @@ def test_six_axis_on_the_turned_trifinger_cube_with_its_contacts_off_the_edges(t
     from grasp.hands.kinematics import contact_kinematics
     from grasp.hands.placement import default_base_pose, place_fingertips
 
-    spec = read_problem_file(PROBLEMS / "trifinger-cube.toml")
+    before = _before(tmp_path, "trifinger-cube")
+    spec = read_problem_file(before)
     problem = build_problem(spec)
     assert float(np.max(problem.torque_limits)) == pytest.approx(0.36)
     assert min(problem.hand["edge_distances"]) >= 0.5 * 0.0095 - 1e-4
@@ -158,7 +180,7 @@ def test_six_axis_on_the_turned_trifinger_cube_with_its_contacts_off_the_edges(t
     q_old = place_fingertips(hand, spec.object, spec.hand.fingers, base, avoid_edges=False)
     kin = contact_kinematics(hand, q_old, spec.object, spec.hand.fingers, base_pose=base)
     assert min(edge_distance(spec.object, c.point_world) for c in kin.contacts) < 1e-6
-    text = (PROBLEMS / "trifinger-cube.toml").read_text(encoding="utf-8")
+    text = before.read_text(encoding="utf-8")
     old = tmp_path / "on-an-edge.toml"
     q_line = "q = [" + ", ".join(repr(float(x)) for x in q_old) + "]\n"
     old.write_text(text + q_line, encoding="utf-8")
@@ -167,16 +189,31 @@ def test_six_axis_on_the_turned_trifinger_cube_with_its_contacts_off_the_edges(t
     assert r["grip"]["status"] == "optimal" and r["grip"]["unsolved"] == []
     assert r["success_rate"] == 1.0, r["trials"]
 
-    square = tmp_path / "square.toml"
-    square.write_text(text.replace("rpy = [0.0, 0.0, 0.6]\n", "", 1), encoding="utf-8")
-    s = read_problem_file(square)
+    s = read_problem_file(_before(tmp_path, "trifinger-cube", None))
     r = six_axis(s.object, build_problem(s)).to_dict()
     assert [u["direction"] for u in r["grip"]["unsolved"]] == ["-y"]
     assert r["success_rate"] < 1.0
 
 
+@pytest.mark.parametrize("name", ["trifinger-cube", "allegro-bottle-mesh"])
+def test_six_axis_holds_the_bundled_cube_and_bottle_in_every_direction(name):
+    # issue 21 item 4: trifinger-cube (its placement chosen by this protocol) and
+    # allegro-bottle-mesh (the pose grasp synthesize chose for the six loads) solve every
+    # direction within the joint torque limits with no contact near an edge, and MuJoCo
+    # holds all six well inside the benchmark's 50 mm and 15 deg; placed by the library
+    # they held 5/6 and 1/6 (the tests above and below)
+    spec = read_problem_file(PROBLEMS / f"{name}.toml")
+    problem = build_problem(spec)
+    sol = solve(problem)
+    assert sol.is_optimal() and not sol.warnings, sol.warnings
+    d = six_axis(spec.object, problem).to_dict()
+    assert d["grip"]["status"] == "optimal" and d["grip"]["unsolved"] == []
+    assert d["success_rate"] == 1.0, d["trials"]
+    assert all(t["translation_mm"] < 10.0 and t["rotation_deg"] < 7.5 for t in d["trials"])
+
+
 def test_a_grip_is_scaled_up_only_as_far_as_the_joint_torque_limits(tmp_path, capsys):
-    # the bundled bottle with the hand at [-0.0706, -0.02, -0.03]: the six directions solve
+    # the bottle with the hand at [-0.0706, -0.02, -0.03]: the six directions solve
     # together, each within the 0.7 N m limits, but their mean scaled by s = 2.93 (so every
     # tip presses its hardest case's force) asked the thumb's joint_14.0 for 1.52 tau_max.
     # MuJoCo's motor saturated there, the tips no longer pushed the grip and the bottle left
@@ -189,13 +226,9 @@ def test_a_grip_is_scaled_up_only_as_far_as_the_joint_torque_limits(tmp_path, ca
         within_torque_limits,
     )
 
-    text = (PROBLEMS / "allegro-bottle-mesh.toml").read_text(encoding="utf-8")
+    text = _before(tmp_path, "allegro-bottle-mesh").read_text(encoding="utf-8")
     moved = tmp_path / "bottle-moved.toml"
-    moved.write_text(
-        text.replace("meshes/bottle.obj", (PROBLEMS / "meshes" / "bottle.obj").as_posix())
-        + "position = [-0.0706, -0.02, -0.03]\n",
-        encoding="utf-8",
-    )
+    moved.write_text(text + "position = [-0.0706, -0.02, -0.03]\n", encoding="utf-8")
     spec = read_problem_file(moved)
     problem = build_problem(spec)
     p6 = six_axis_problem(problem, problem.mass)
@@ -236,15 +269,16 @@ def test_a_grip_is_scaled_up_only_as_far_as_the_joint_torque_limits(tmp_path, ca
     assert _solve_grip(b6, np.asarray(ball.wrench)[0])[2]["torque_limited"] is False
 
 
-def test_the_stiffness_grip_holds_a_direction_the_mean_grip_drops():
-    # the bundled bottle: +x, -y and +z need more joint torque than the limits, and no
+def test_the_stiffness_grip_holds_a_direction_the_mean_grip_drops(tmp_path):
+    # the bottle at the default pose (as bundled before it took the pose grasp synthesize
+    # chose): +x, -y and +z need more joint torque than the limits, and no
     # floor grip solves, so the cases' grip is the balanced mean of the other three, which
     # drops the bottle in every direction. No stiffness grip holds -x, +y and -z together
     # (nor two of them); the one for -z holds it, by the model and in MuJoCo
     from grasp.sim.protocol import _case_grip
     from grasp.sim.simulate import run_case
 
-    spec = read_problem_file(PROBLEMS / "allegro-bottle-mesh.toml")
+    spec = read_problem_file(_before(tmp_path, "allegro-bottle-mesh"))
     problem = build_problem(spec)
     d = six_axis(spec.object, problem).to_dict()
     g = d["grip"]

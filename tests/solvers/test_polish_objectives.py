@@ -7,6 +7,7 @@ on most of these problems, and a wrong active-set guess must never be certified.
 """
 
 import dataclasses
+import re
 import warnings
 from pathlib import Path
 
@@ -126,8 +127,9 @@ def test_random_grasps_every_coupled_objective_agrees():
 
 
 def _trifinger_square(tmp_path):
-    """trifinger-cube with its cube square to the frame (the file turns it 0.6 rad for the
-    six-direction protocol): the geometry the binding-limit scenarios were measured on.
+    """trifinger-cube with its cube square to the frame and the default base pose (the file
+    turns it and places the hand for the six-direction protocol): the geometry the
+    binding-limit scenarios were measured on.
 
     Its tips as placed before placement kept contacts off the cube's edges (one is on an
     edge; ``avoid_edges=False``), given as ``[hand] q``: these tests are about the solves at
@@ -138,9 +140,12 @@ def _trifinger_square(tmp_path):
     from grasp.hands.placement import default_base_pose, place_fingertips
 
     text = (ROOT / "problems" / "trifinger-cube.toml").read_text(encoding="utf-8")
-    assert "rpy = [0.0, 0.0, 0.6]\n" in text
+    # the file now gives its own placement ([hand] position and q, the cube turned 0.3 rad):
+    # back to the default base pose, square to the frame
+    text, n = re.subn(r"^(rpy|position|q) = .*\n", "", text, flags=re.MULTILINE)
+    assert n == 3
     path = tmp_path / "trifinger-cube-square.toml"
-    path.write_text(text.replace("rpy = [0.0, 0.0, 0.6]\n", "", 1), encoding="utf-8")
+    path.write_text(text, encoding="utf-8")
     spec = read_problem_file(path)
     hand = mounted_hand(spec)
     base = default_base_pose(hand, spec.object)
