@@ -323,3 +323,22 @@ def test_bundled_bottle_is_held_by_its_squeeze_not_wedged():
     assert sol.problem.hand["base_position"] == pytest.approx(spec.hand.position, abs=1e-15)
     half = simulate(spec.object, sol, scale=0.5)
     assert not half.held and half.translation_mm > 50.0, half
+
+
+def test_trifinger_cube_placement_is_reproduced_by_place_fingertips():
+    # the file's [hand] q is the library's placement from the pre-shape (0, 0.3, -0.6) per
+    # finger at its base pose (the file's comment says so), and keeps every contact R/2 off
+    # the cube's edges (the hinge's 0.1 mm tolerance)
+    from grasp.grasping.build import mounted_hand
+    from grasp.hands.placement import place_fingertips
+
+    spec = read_problem_file(PROBLEMS / "trifinger-cube.toml")
+    hand = mounted_hand(spec)
+    base = np.eye(4)
+    base[:3, 3] = spec.hand.position
+    q = place_fingertips(
+        hand, spec.object, spec.hand.fingers, base_pose=base, q0=np.array([0.0, 0.3, -0.6] * 3)
+    )
+    np.testing.assert_allclose(q, spec.hand.q, atol=1e-9)
+    problem = build_problem(spec)
+    assert min(problem.hand["edge_distances"]) >= 0.5 * spec.fingertip.radius - 1e-4
