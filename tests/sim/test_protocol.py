@@ -219,6 +219,9 @@ def test_a_grip_is_scaled_up_only_as_far_as_the_joint_torque_limits(tmp_path, ca
     # MuJoCo's motor saturated there, the tips no longer pushed the grip and the bottle left
     # the hand before any disturbance (26 mm by 0.3 s; 0/6). Cut at the limit (s = 1.93)
     # the grip holds the bottle in five directions.
+    from grasp.grasping.build import mounted_hand
+    from grasp.hands.hand import as_pose
+    from grasp.hands.placement import place_fingertips
     from grasp.sim.protocol import (
         _case_grip,
         _solve_grip,
@@ -228,7 +231,15 @@ def test_a_grip_is_scaled_up_only_as_far_as_the_joint_torque_limits(tmp_path, ca
 
     text = _before(tmp_path, "allegro-bottle-mesh").read_text(encoding="utf-8")
     moved = tmp_path / "bottle-moved.toml"
-    moved.write_text(text + "position = [-0.0706, -0.02, -0.03]\n", encoding="utf-8")
+    text += "position = [-0.0706, -0.02, -0.03]\n"
+    moved.write_text(text, encoding="utf-8")
+    # the placement this was measured on: before a mesh's creases counted as edges
+    spec = read_problem_file(moved)
+    base = as_pose((spec.hand.position, spec.hand.rpy))
+    q = place_fingertips(
+        mounted_hand(spec), spec.object, spec.hand.fingers, base_pose=base, avoid_edges=False
+    )
+    moved.write_text(text + f"q = {[float(v) for v in q]}\n", encoding="utf-8")
     spec = read_problem_file(moved)
     problem = build_problem(spec)
     p6 = six_axis_problem(problem, problem.mass)
