@@ -71,12 +71,18 @@ class SelfDistances:
         self.second = np.array([j for _, j in self.checker.pairs], dtype=int)
         self.request = coal.DistanceRequest()
         self.request.enable_signed_distance = True
+        # farthest a shape's point is from its joint's origin [m] (motion bounds)
+        self.reach = np.linalg.norm(self.local_centres, axis=1) + self.radii
 
-    def __call__(self, joint_poses=None) -> tuple[FloatArray, FloatArray]:
+    def __call__(self, joint_poses=None, ref=None) -> tuple[FloatArray, FloatArray]:
         """Signed distances [m] (n_pairs,) and ``∂d/∂q`` rows (n_pairs, nq).
 
         ``joint_poses``: ``(R, t)`` of every joint (njoints, 3, 3), (njoints, 3), the
-        hand's ``data.oMi`` as arrays, when the caller has them already.
+        hand's ``data.oMi`` as arrays, when the caller has them already. ``ref``: the
+        distances and joint poses ``(d, R, t)`` of a nearby configuration: a pair whose
+        distance there, less how far any point of its two shapes has moved since
+        (:func:`_motion`), is at least :data:`FAR_BOUND` gets that lower bound without
+        coal, as the pairs the bounding spheres put that far apart.
         """
         h = self.hand
         model, data = h.model, h.data
@@ -95,6 +101,10 @@ class SelfDistances:
             - self.radii[self.second]
         )
         bound = min(SELF_BROAD_PHASE, FAR_BOUND)
+        if ref is not None:
+            d_ref, RJr, tJr = ref
+            move = _motion(Rj, tj, RJr[self.joint_of], tJr[self.joint_of], self.reach)
+            ds = np.maximum(ds, d_ref - move[self.first] - move[self.second])
         jac: dict[int, FloatArray] = {}
 
         def point_jacobian(joint: int, p: FloatArray) -> FloatArray:
@@ -129,6 +139,16 @@ class SelfDistances:
                 pa, pb = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
                 rows[k] = nrm @ (point_jacobian(b.joint_id, pb) - point_jacobian(a.joint_id, pa))
         return ds, rows
+
+
+def _motion(R: FloatArray, t: FloatArray, R0: FloatArray, t0: FloatArray, reach: FloatArray):
+    """Most any point of each shape moved [m] between two poses of its frame.
+
+    Frames ``(R, t)`` (s, 3, 3), (s, 3) now and ``(R0, t0)`` before; each shape's points
+    within ``reach`` [m] of its frame's origin: ``|Δp| ≤ ‖R − R0‖_F · reach + |t − t0|``.
+    """
+    dR = np.sqrt(np.einsum("sab,sab->s", R - R0, R - R0))
+    return dR * reach + np.linalg.norm(t - t0, axis=1)
 
 
 def _joint_poses(data) -> tuple[FloatArray, FloatArray]:
@@ -196,6 +216,9 @@ class StartEval:
     clear_jac: FloatArray
     n_object_shapes: int
     n_edges: int = 0
+    #: The joint placements ``(R, t)`` (njoints, 3, 3), (njoints, 3) in the base frame
+    #: (for the clearances of a nearby point, :meth:`HandOnObject.evaluate_many`).
+    joint_poses: Any = None
 
     @property
     def base_pose(self) -> pin.SE3:
@@ -251,19 +274,35 @@ class HandOnObject:
         self.obj_placement_t = np.array([sh.placement.translation for sh in shapes]).reshape(-1, 3)
         self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
 
-    def evaluate(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> StartEval:
-        """Forward kinematics, contacts, constraints and derivatives at ``(position, rpy, q)``."""
-        return self.evaluate_many([(position, rpy, q)])[0]
+    def evaluate(
+        self, position: FloatArray, rpy: FloatArray, q: FloatArray, ref: StartEval | None = None
+    ) -> StartEval:
+        """Forward kinematics, contacts, constraints and derivatives at ``(position, rpy, q)``.
+
+        ``ref``: an evaluated point nearby (:meth:`evaluate_many`).
+        """
+        return self.evaluate_many([(position, rpy, q)], [ref])[0]
 
     def evaluate_many(
-        self, xs: Sequence[tuple[FloatArray, FloatArray, FloatArray]]
+        self,
+        xs: Sequence[tuple[FloatArray, FloatArray, FloatArray]],
+        refs: Sequence[StartEval | None] | None = None,
     ) -> list[StartEval]:
         """:meth:`evaluate` at each ``(position, rpy, q)`` of ``xs``, in one call.
 
         Per point only what needs its own forward kinematics (Pinocchio's placements and
         Jacobians, coal's clearances); the contact maps, normals, gaps, pads and their
         derivatives of all points and tips are computed together.
+
+        ``refs[i]`` (or None): an evaluated point near ``xs[i]`` (the point a step starts
+        from). A pair of the hand's pieces whose distance there, less the most any point
+        of the two pieces has moved since, is at least :data:`FAR_BOUND` gets that lower
+        bound without a coal query (as the pairs the bounding spheres put that far):
+        every clearance test of the search is below :data:`FAR_BOUND` and such rows are
+        zero either way, so the search takes the same steps as with coal's distances.
         """
+        if refs is None:
+            refs = [None] * len(xs)
         h = self.hand
         model, data = h.model, h.data
         nq = h.nq
@@ -276,7 +315,7 @@ class HandOnObject:
         Rf = np.zeros((B, k, 3, 3))
         tf = np.zeros((B, k, 3))
         J6 = np.zeros((B, k, 6, nq))
-        clears = []
+        clears, poses = [], []
         for b, (position, rpy, q) in enumerate(xs):
             qs[b] = h.forward(q)
             pos[b] = position
@@ -289,7 +328,8 @@ class HandOnObject:
                 J6[b, i] = np.asarray(
                     pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
                 ).reshape(6, -1)  # a one-joint model gives a (6,) array
-            clears.append(self._clearances(pin.SE3(Rb[b], pos[b]), pos[b], n, _joint_poses(data)))
+            poses.append(_joint_poses(data))
+            clears.append(self._clearances(pin.SE3(Rb[b], pos[b]), pos[b], n, poses[b], refs[b]))
         offset = np.array([t.offset for t in self.tips])
         axis = np.array([t.axis for t in self.tips])
         pole = np.array([t.pole for t in self.tips])
@@ -346,6 +386,7 @@ class HandOnObject:
                 da[b],
                 Jp[b],
                 *clears[b],
+                joint_poses=poses[b],
             )
             for b in range(B)
         ]
@@ -429,8 +470,11 @@ class HandOnObject:
             pw[j], nw[j] = best[1].getNearestPoint1(), best[1].normal
         return d, pw, nw
 
-    def _clearances(self, T: pin.SE3, pos: FloatArray, n: int, joint_poses=None):
-        """Link-object then self distances [m] and their gradients in ``x``."""
+    def _clearances(self, T: pin.SE3, pos: FloatArray, n: int, joint_poses=None, ref=None):
+        """Link-object then self distances [m] and their gradients in ``x``.
+
+        ``ref``: an evaluated point nearby (:meth:`evaluate_many`), or None.
+        """
         h = self.hand
         model, data = h.model, h.data
         d, pw, nw = self._witnesses(T, joint_poses)
@@ -451,7 +495,11 @@ class HandOnObject:
             p_b = T.actInv(pw[j])
             Jp = Rb @ (J[:3] - pin.skew(p_b - data.oMi[joint].translation) @ J[3:])
             rows[j, 6:] = -(nw[j] @ Jp)
-        sd, sjac = self.self_collision(joint_poses)
+        self_ref = None
+        if ref is not None and ref.joint_poses is not None:
+            m = ref.n_object_shapes
+            self_ref = (ref.clear[m : m + self.self_collision.first.size], *ref.joint_poses)
+        sd, sjac = self.self_collision(joint_poses, self_ref)
         srows = np.zeros((sd.size, n))
         srows[:, 6:] = sjac
         return np.concatenate([d, sd]), np.vstack([rows, srows]), d.size

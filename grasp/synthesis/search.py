@@ -178,10 +178,12 @@ class Search:
         self.batch_calls = 0
 
     # ----------------------------------------------------------------- pieces
-    def evaluate(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> StartEval:
-        """:meth:`HandOnObject.evaluate`, counted."""
+    def evaluate(
+        self, position: FloatArray, rpy: FloatArray, q: FloatArray, ref: StartEval | None = None
+    ) -> StartEval:
+        """:meth:`HandOnObject.evaluate` (``ref``: the point the move started from), counted."""
         self.evaluations += 1
-        return self.hob.evaluate(position, rpy, q)
+        return self.hob.evaluate(position, rpy, q, ref)
 
     def feasible(self, ev: StartEval) -> bool:
         """Gaps closed, nothing penetrating, pads on, joints within limits."""
@@ -216,8 +218,8 @@ class Search:
         if not xs:
             return []
         self.evaluations += len(xs)
-        first = self.hob.evaluate_many(xs)
-        return [self.restore_from(e) for e in first]
+        first = self.hob.evaluate_many(xs, evs)
+        return self.restore_many(first)
 
     def _chord(self, ev: StartEval, du: FloatArray):
         position, rpy, q = self._move(ev, du)
@@ -254,32 +256,61 @@ class Search:
         self, ev: StartEval, iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP
     ) -> StartEval:
         """:meth:`restore` from the evaluated point ``ev``."""
+        return self.restore_many([ev], iters, cap)[0]
+
+    def restore_many(
+        self, evs: list[StartEval], iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP
+    ) -> list[StartEval]:
+        """:meth:`restore_from` of each of ``evs``, the moves of an iteration in one call.
+
+        Each point takes the steps it would take alone (:meth:`_restore_step`); those
+        still moving are evaluated together (:meth:`HandOnObject.evaluate_many`).
+        """
+        out = list(evs)
+        live = list(range(len(out)))
         for _ in range(iters):
-            bad = ev.clear < -CLEAR_SLACK
-            badpad = ev.pads < PAD_MIN
-            if np.max(np.abs(ev.gaps)) <= GAP_TOL and not bad.any() and not badpad.any():
-                return ev
-            # the broken ones pushed back, the nearly broken ones held (no new breaks)
-            near = ev.clear < RESTORE_NEAR
-            nearpad = ev.pads < PAD_MIN + 0.01
-            A = np.vstack([ev.gap_jac, ev.clear_jac[near], ev.pad_jac[nearpad]]) * self.D
-            rhs = np.concatenate(
-                [
-                    -ev.gaps,
-                    np.maximum(CLEAR_TARGET - ev.clear[near], 0.0),
-                    np.maximum(PAD_MIN + 1e-4 - ev.pads[nearpad], 0.0),
-                ]
+            moves = []
+            for i in live:
+                du = self._restore_step(out[i], cap)
+                if du is not None:
+                    moves.append((i, du))
+            if not moves:
+                break
+            self.evaluations += len(moves)
+            moved = self.hob.evaluate_many(
+                [self._move(out[i], du) for i, du in moves], [out[i] for i, _ in moves]
             )
-            # joints at a limit are held there (a step would be clipped)
-            free = np.ones(A.shape[1], dtype=bool)
-            free[6:] = (ev.q > self.lo + 1e-12) & (ev.q < self.hi - 1e-12)
-            du = np.zeros(A.shape[1])
-            du[free] = np.linalg.lstsq(A[:, free], rhs, rcond=None)[0]
-            big = float(np.max(np.abs(du)))
-            if big > cap:
-                du *= cap / big
-            ev = self.evaluate(*self._move(ev, du))
-        return ev
+            for (i, _), ev in zip(moves, moved, strict=True):
+                out[i] = ev
+            live = [i for i, _ in moves]
+        return out
+
+    def _restore_step(self, ev: StartEval, cap: float) -> FloatArray | None:
+        """One Gauss-Newton step of the restoration from ``ev``, or None when it is feasible."""
+        bad = ev.clear < -CLEAR_SLACK
+        badpad = ev.pads < PAD_MIN
+        if np.max(np.abs(ev.gaps)) <= GAP_TOL and not bad.any() and not badpad.any():
+            return None
+        # the broken ones pushed back, the nearly broken ones held (no new breaks)
+        near = ev.clear < RESTORE_NEAR
+        nearpad = ev.pads < PAD_MIN + 0.01
+        A = np.vstack([ev.gap_jac, ev.clear_jac[near], ev.pad_jac[nearpad]]) * self.D
+        rhs = np.concatenate(
+            [
+                -ev.gaps,
+                np.maximum(CLEAR_TARGET - ev.clear[near], 0.0),
+                np.maximum(PAD_MIN + 1e-4 - ev.pads[nearpad], 0.0),
+            ]
+        )
+        # joints at a limit are held there (a step would be clipped)
+        free = np.ones(A.shape[1], dtype=bool)
+        free[6:] = (ev.q > self.lo + 1e-12) & (ev.q < self.hi - 1e-12)
+        du = np.zeros(A.shape[1])
+        du[free] = np.linalg.lstsq(A[:, free], rhs, rcond=None)[0]
+        big = float(np.max(np.abs(du)))
+        if big > cap:
+            du *= cap / big
+        return du
 
     def torque_excess(self, ev: StartEval, wrenches: FloatArray) -> float:
         """Largest ``|Σ_i J_iᵀ λ_i + τ_g| − τ_max`` [N·m] over the load cases (≤ 0: within)."""
@@ -405,15 +436,18 @@ class Search:
             if not moves:
                 break
             self.evaluations += len(moves)
-            moved = self.hob.evaluate_many([x for _, x in moves])
+            moved = self.hob.evaluate_many([x for _, x in moves], [evs[i] for i, _ in moves])
             for (i, _), ev in zip(moves, moved, strict=True):
                 evs[i] = ev
             live = [i for i, _ in moves]
-        out = [self.restore_from(ev) for ev in evs]
+        out = self.restore_many(evs)
         # a start left only on an edge (near the object, gaps or an edge row still open)
         # goes on: the approach does not look at the edges
-        more = APPROACH_RESTORE - RESTORE_ITERS
-        return [self.restore_from(ev, more) if self._on_an_edge(ev) else ev for ev in out]
+        edge = [i for i, ev in enumerate(out) if self._on_an_edge(ev)]
+        more = self.restore_many([out[i] for i in edge], APPROACH_RESTORE - RESTORE_ITERS)
+        for i, ev in zip(edge, more, strict=True):
+            out[i] = ev
+        return out
 
     def _on_an_edge(self, ev: StartEval) -> bool:
         """Infeasible, a contact nearer an edge than its clearance, gaps within EDGE_REACH."""

@@ -227,6 +227,40 @@ def test_batched_evaluation_matches_the_library_kinematics_and_finite_difference
         np.testing.assert_allclose(one.clear, e.clear, atol=1e-12)
 
 
+def test_self_distances_from_a_nearby_point_are_coals_below_the_bound_and_lower_bounds_above(
+    monkeypatch,
+):
+    """evaluate(..., ref=ev): the same rows and near distances as alone, far pairs bounded.
+
+    A pair skipped because of the motion since ``ref`` must get a value at least
+    FAR_BOUND and at most its exact distance (coal on every pair), and some must be
+    skipped that the bounding spheres alone would have passed to coal.
+    """
+    import grasp.synthesis.kinematics as kin
+
+    hand, hob, search, ev = _search_at_a_placed_start(ALLEGRO)
+    m, pairs = ev.n_object_shapes, hob.self_collision.first.size
+    rng = np.random.default_rng(5)
+    saved = 0
+    for scale in (1e-3, 1e-2, 0.05, 0.2):
+        for _ in range(3):
+            x = search._move(ev, scale * rng.normal(size=ev.x_size))
+            near_ref = hob.evaluate(*x, ref=ev)
+            alone = hob.evaluate(*x)
+            np.testing.assert_array_equal(near_ref.clear_jac, alone.clear_jac)
+            close = alone.clear < kin.FAR_BOUND
+            np.testing.assert_array_equal(near_ref.clear[close], alone.clear[close])
+            assert np.all(near_ref.clear[~close] >= kin.FAR_BOUND)
+            with monkeypatch.context() as mp:  # every pair through coal
+                mp.setattr(kin, "FAR_BOUND", 1.0)
+                mp.setattr(kin, "SELF_BROAD_PHASE", 1.0)
+                exact, _ = hob.self_collision(near_ref.joint_poses)
+            ours, theirs = near_ref.clear[m : m + pairs], alone.clear[m : m + pairs]
+            assert np.all(ours <= exact + 1e-12)
+            saved += int(np.sum((theirs == exact) & (ours < exact)))
+    assert saved > 0
+
+
 # --- what a returned grasp is ------------------------------------------------------------
 
 
