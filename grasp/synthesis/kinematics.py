@@ -153,8 +153,8 @@ def _motion(R: FloatArray, t: FloatArray, R0: FloatArray, t0: FloatArray, reach:
 
 def _joint_poses(data) -> tuple[FloatArray, FloatArray]:
     """Every joint's placement ``data.oMi`` as arrays: rotations (njoints, 3, 3), origins."""
-    oMi = data.oMi
-    return np.array([M.rotation for M in oMi]), np.array([M.translation for M in oMi])
+    H = np.array([M.homogeneous for M in data.oMi])  # one accessor per joint: half the time
+    return np.ascontiguousarray(H[:, :3, :3]), np.ascontiguousarray(H[:, :3, 3])
 
 
 def contact_geometry(
