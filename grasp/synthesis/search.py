@@ -80,6 +80,12 @@ PG_TOL = 1e-4
 BUNDLE = 3
 #: Iterations and step cap (scaled units) of the approach from a start.
 APPROACH_ITERS, APPROACH_CAP = 40, 0.25
+#: The approach of a start stops when its step is under this (scaled units): most
+#: approaches then shrink their steps geometrically to the 40th iteration, moving a start
+#: by about as much again, and the restoration that follows closes the gaps anyway. 1e-4
+#: rather than 1e-10: 10-14 % fewer evaluations over three start seeds of the six Allegro
+#: weight cases, the same verified and certified grasps per case (docs/synthesis.md, Speed).
+APPROACH_TOL = 1e-4
 #: Weight of the approach's pull of each tip centre to its preferred place (the targets of
 #: :func:`~grasp.hands.placement.place_fingertips`: thumb opposite, the others spread).
 APPROACH_TARGET = 0.3
@@ -407,7 +413,8 @@ class Search:
         The residual: the gaps; each clearance under ``APPROACH_MARGIN`` pulled to it
         (a hinge, as in :func:`~grasp.hands.placement.place_fingertips`' first solve);
         each pad under ``PAD_MIN + 0.1`` pulled up; a weak pull to the start
-        (``APPROACH_REG``). Steps capped at ``APPROACH_CAP`` (scaled units); then
+        (``APPROACH_REG``). Steps capped at ``APPROACH_CAP`` (scaled units), a start
+        done when its step is under :data:`APPROACH_TOL`; then
         the strict restoration (up to :data:`APPROACH_RESTORE` iterations for a start
         left on an edge: the approach leaves the edges to it). The starts still moving
         are evaluated in one call per iteration.
@@ -490,7 +497,7 @@ class Search:
         big = float(np.max(np.abs(du)))
         if big > APPROACH_CAP:
             du *= APPROACH_CAP / big
-        if big < 1e-10:
+        if big < APPROACH_TOL:
             return None
         return du
 
