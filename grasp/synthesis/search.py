@@ -80,6 +80,12 @@ PG_TOL = 1e-4
 BUNDLE = 3
 #: Iterations and step cap (scaled units) of the approach from a start.
 APPROACH_ITERS, APPROACH_CAP = 40, 0.25
+#: The approach of a start stops when its step is under this (scaled units): most
+#: approaches then shrink their steps geometrically to the 40th iteration, moving a start
+#: by about as much again, and the restoration that follows closes the gaps anyway. 1e-4
+#: rather than 1e-10: 10-14 % fewer evaluations over three start seeds of the six Allegro
+#: weight cases, the same verified and certified grasps per case (docs/synthesis.md, Speed).
+APPROACH_TOL = 1e-4
 #: Weight of the approach's pull of each tip centre to its preferred place (the targets of
 #: :func:`~grasp.hands.placement.place_fingertips`: thumb opposite, the others spread).
 APPROACH_TARGET = 0.3
@@ -178,10 +184,12 @@ class Search:
         self.batch_calls = 0
 
     # ----------------------------------------------------------------- pieces
-    def evaluate(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> StartEval:
-        """:meth:`HandOnObject.evaluate`, counted."""
+    def evaluate(
+        self, position: FloatArray, rpy: FloatArray, q: FloatArray, ref: StartEval | None = None
+    ) -> StartEval:
+        """:meth:`HandOnObject.evaluate` (``ref``: the point the move started from), counted."""
         self.evaluations += 1
-        return self.hob.evaluate(position, rpy, q)
+        return self.hob.evaluate(position, rpy, q, ref)
 
     def feasible(self, ev: StartEval) -> bool:
         """Gaps closed, nothing penetrating, pads on, joints within limits."""
@@ -216,8 +224,8 @@ class Search:
         if not xs:
             return []
         self.evaluations += len(xs)
-        first = self.hob.evaluate_many(xs)
-        return [self.restore_from(e) for e in first]
+        first = self.hob.evaluate_many(xs, evs)
+        return self.restore_many(first)
 
     def _chord(self, ev: StartEval, du: FloatArray):
         position, rpy, q = self._move(ev, du)
@@ -254,32 +262,61 @@ class Search:
         self, ev: StartEval, iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP
     ) -> StartEval:
         """:meth:`restore` from the evaluated point ``ev``."""
+        return self.restore_many([ev], iters, cap)[0]
+
+    def restore_many(
+        self, evs: list[StartEval], iters: int = RESTORE_ITERS, cap: float = RESTORE_CAP
+    ) -> list[StartEval]:
+        """:meth:`restore_from` of each of ``evs``, the moves of an iteration in one call.
+
+        Each point takes the steps it would take alone (:meth:`_restore_step`); those
+        still moving are evaluated together (:meth:`HandOnObject.evaluate_many`).
+        """
+        out = list(evs)
+        live = list(range(len(out)))
         for _ in range(iters):
-            bad = ev.clear < -CLEAR_SLACK
-            badpad = ev.pads < PAD_MIN
-            if np.max(np.abs(ev.gaps)) <= GAP_TOL and not bad.any() and not badpad.any():
-                return ev
-            # the broken ones pushed back, the nearly broken ones held (no new breaks)
-            near = ev.clear < RESTORE_NEAR
-            nearpad = ev.pads < PAD_MIN + 0.01
-            A = np.vstack([ev.gap_jac, ev.clear_jac[near], ev.pad_jac[nearpad]]) * self.D
-            rhs = np.concatenate(
-                [
-                    -ev.gaps,
-                    np.maximum(CLEAR_TARGET - ev.clear[near], 0.0),
-                    np.maximum(PAD_MIN + 1e-4 - ev.pads[nearpad], 0.0),
-                ]
+            moves = []
+            for i in live:
+                du = self._restore_step(out[i], cap)
+                if du is not None:
+                    moves.append((i, du))
+            if not moves:
+                break
+            self.evaluations += len(moves)
+            moved = self.hob.evaluate_many(
+                [self._move(out[i], du) for i, du in moves], [out[i] for i, _ in moves]
             )
-            # joints at a limit are held there (a step would be clipped)
-            free = np.ones(A.shape[1], dtype=bool)
-            free[6:] = (ev.q > self.lo + 1e-12) & (ev.q < self.hi - 1e-12)
-            du = np.zeros(A.shape[1])
-            du[free] = np.linalg.lstsq(A[:, free], rhs, rcond=None)[0]
-            big = float(np.max(np.abs(du)))
-            if big > cap:
-                du *= cap / big
-            ev = self.evaluate(*self._move(ev, du))
-        return ev
+            for (i, _), ev in zip(moves, moved, strict=True):
+                out[i] = ev
+            live = [i for i, _ in moves]
+        return out
+
+    def _restore_step(self, ev: StartEval, cap: float) -> FloatArray | None:
+        """One Gauss-Newton step of the restoration from ``ev``, or None when it is feasible."""
+        bad = ev.clear < -CLEAR_SLACK
+        badpad = ev.pads < PAD_MIN
+        if np.max(np.abs(ev.gaps)) <= GAP_TOL and not bad.any() and not badpad.any():
+            return None
+        # the broken ones pushed back, the nearly broken ones held (no new breaks)
+        near = ev.clear < RESTORE_NEAR
+        nearpad = ev.pads < PAD_MIN + 0.01
+        A = np.vstack([ev.gap_jac, ev.clear_jac[near], ev.pad_jac[nearpad]]) * self.D
+        rhs = np.concatenate(
+            [
+                -ev.gaps,
+                np.maximum(CLEAR_TARGET - ev.clear[near], 0.0),
+                np.maximum(PAD_MIN + 1e-4 - ev.pads[nearpad], 0.0),
+            ]
+        )
+        # joints at a limit are held there (a step would be clipped)
+        free = np.ones(A.shape[1], dtype=bool)
+        free[6:] = (ev.q > self.lo + 1e-12) & (ev.q < self.hi - 1e-12)
+        du = np.zeros(A.shape[1])
+        du[free] = np.linalg.lstsq(A[:, free], rhs, rcond=None)[0]
+        big = float(np.max(np.abs(du)))
+        if big > cap:
+            du *= cap / big
+        return du
 
     def torque_excess(self, ev: StartEval, wrenches: FloatArray) -> float:
         """Largest ``|Σ_i J_iᵀ λ_i + τ_g| − τ_max`` [N·m] over the load cases (≤ 0: within)."""
@@ -376,7 +413,8 @@ class Search:
         The residual: the gaps; each clearance under ``APPROACH_MARGIN`` pulled to it
         (a hinge, as in :func:`~grasp.hands.placement.place_fingertips`' first solve);
         each pad under ``PAD_MIN + 0.1`` pulled up; a weak pull to the start
-        (``APPROACH_REG``). Steps capped at ``APPROACH_CAP`` (scaled units); then
+        (``APPROACH_REG``). Steps capped at ``APPROACH_CAP`` (scaled units), a start
+        done when its step is under :data:`APPROACH_TOL`; then
         the strict restoration (up to :data:`APPROACH_RESTORE` iterations for a start
         left on an edge: the approach leaves the edges to it). The starts still moving
         are evaluated in one call per iteration.
@@ -405,15 +443,18 @@ class Search:
             if not moves:
                 break
             self.evaluations += len(moves)
-            moved = self.hob.evaluate_many([x for _, x in moves])
+            moved = self.hob.evaluate_many([x for _, x in moves], [evs[i] for i, _ in moves])
             for (i, _), ev in zip(moves, moved, strict=True):
                 evs[i] = ev
             live = [i for i, _ in moves]
-        out = [self.restore_from(ev) for ev in evs]
+        out = self.restore_many(evs)
         # a start left only on an edge (near the object, gaps or an edge row still open)
         # goes on: the approach does not look at the edges
-        more = APPROACH_RESTORE - RESTORE_ITERS
-        return [self.restore_from(ev, more) if self._on_an_edge(ev) else ev for ev in out]
+        edge = [i for i, ev in enumerate(out) if self._on_an_edge(ev)]
+        more = self.restore_many([out[i] for i in edge], APPROACH_RESTORE - RESTORE_ITERS)
+        for i, ev in zip(edge, more, strict=True):
+            out[i] = ev
+        return out
 
     def _on_an_edge(self, ev: StartEval) -> bool:
         """Infeasible, a contact nearer an edge than its clearance, gaps within EDGE_REACH."""
@@ -456,7 +497,7 @@ class Search:
         big = float(np.max(np.abs(du)))
         if big > APPROACH_CAP:
             du *= APPROACH_CAP / big
-        if big < 1e-10:
+        if big < APPROACH_TOL:
             return None
         return du
 
