@@ -9,6 +9,14 @@ For one shape, material and friction, :func:`optimize_design` solves with CasADi
                with c(R, b) from the size scaling  (theory §2; b = L/2)
                R, L in the envelope; footprint π R² or 2 R L ≤ max_footprint
 
+**Robust** (``robust=True``, what a study ranked by ``robust_grip_force`` asks for): the
+contact constraints of every task hold, with ONE set of wrenches per task, for every law
+of the robust set (:func:`robust_laws`): ``c_own(R, b)`` and ``c_lin(R, b)``, the two size
+scalings of ``c_range``, and with ``settings.law_uncertainty = (u_c, u_γ)`` the vertices
+``((1 − u_c) c, γ ± u_γ)`` of the box the library's robust solve takes. The worst task's
+Σ f_z is then the robust grip; the answer reported is the library's robust grip at the
+optimum (:func:`robust_grip`, the solve behind ``DesignResult.robust_grip_force``).
+
 The design variables are scaled, ``r = R/R_ref`` and ``l = L/(2 b_ref)``. The program is
 non-convex; it starts from the best point of a (coarse, or given) sweep, so its answer is at
 least as good as that point whenever IPOPT converges. The answer is re-checked against the
@@ -42,14 +50,24 @@ import numpy as np
 from grasp.contact import patch
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
 from grasp.contact.materials import material
-from grasp.design.evaluate import Settings, solve_grip
-from grasp.design.grip import task_problem
+from grasp.design.evaluate import (
+    Settings,
+    solve_grip,
+    uncertain_problem,
+    worst_case_problem,
+)
+from grasp.design.grip import solve_problem, task_problem
 from grasp.design.space import Design, Envelope
 from grasp.design.tasks import Task
 from grasp.errors import ValidationError
 from grasp.grasping.problem import GraspProblem
-from grasp.solvers import ipopt
+from grasp.solvers import Solution, ipopt
+from grasp.solvers.robust import region_of, with_law, worst_case_violation
 from grasp.solvers.solution import CHECK_TOL, residuals
+
+#: Largest worst-case violation [N] of the robust NLP's wrenches over the (c, γ) box, as
+#: :func:`grasp.solvers.robust.solve_robust` allows.
+ROBUST_CHECK_TOL = 1e-6
 
 #: IPOPT options of the design NLP (CasADi ``nlpsol``).
 #: The grip solver's options (:data:`grasp.solvers.ipopt.IPOPT_OPTIONS`) with looser
@@ -78,12 +96,16 @@ class OptimizationResult:
             ``"infeasible"`` (no start point holds every task), or ``"failed"``.
         reason: Why, when not optimal.
         design: The optimal design (or the start design when IPOPT failed).
-        grip_force: Largest over tasks of the total normal force [N].
-        task_forces: Total normal force per task name [N].
+        objective: What was minimised: ``"grip_force"`` (the nominal law) or
+            ``"robust_grip_force"`` (every law of the robust set, :func:`optimize_design`).
+        grip_force: Largest over tasks of the total normal force [N], of the law(s) named
+            by ``objective`` (robust: the library's robust grip at ``design``, as
+            :attr:`grasp.design.evaluate.DesignResult.robust_grip_force`).
+        task_forces: Total normal force per task name [N] (of ``objective``).
         wrenches: Local contact wrenches per task name, (k, 6) nested lists [N, N·m].
         violation: Exact-model violations per task name.
         start: The design IPOPT started from, and its grip force [N].
-        start_grip_force: Grip force of ``start`` [N].
+        start_grip_force: Grip force of ``start`` [N] (of ``objective``).
         iterations: IPOPT iterations.
         nlp_objective: IPOPT's objective t [N]; ``grip_force`` can only be lower (each task
             re-solved at the optimal size).
@@ -92,6 +114,7 @@ class OptimizationResult:
     status: str
     reason: str = ""
     design: Design | None = None
+    objective: str = "grip_force"
     grip_force: float | None = None
     task_forces: dict[str, float] = field(default_factory=dict)
     wrenches: dict[str, list[list[float]]] = field(default_factory=dict)
@@ -107,6 +130,7 @@ class OptimizationResult:
             "status": self.status,
             "reason": self.reason,
             "design": None if self.design is None else self.design.to_dict(),
+            "objective": self.objective,
             "grip_force": self.grip_force,
             "task_forces": self.task_forces,
             "start": None if self.start is None else self.start.to_dict(),
@@ -117,12 +141,83 @@ class OptimizationResult:
         }
 
 
-def _grip(design: Design, tasks: tuple[Task, ...], settings: Settings) -> tuple[float, list]:
+def robust_grip(
+    design: Design, task: Task, settings: Settings, problem: GraspProblem | None = None
+) -> Solution:
+    """The library's robust grip of ``design`` on ``task`` (a verified Solution).
+
+    The solve of :attr:`grasp.design.evaluate.DesignResult.robust_grip_force`: the task's
+    problem with every patch at the low end of its ``c_range``, or with
+    ``settings.law_uncertainty`` the ``(c, γ)`` box of
+    :func:`grasp.design.evaluate.uncertain_problem`; the nominal problem at the reference
+    size (one law).
+    """
+    if problem is None:
+        problem = task_problem(design, task, settings.min_force, settings.max_force)
+    worst = (
+        uncertain_problem(problem, settings.law_uncertainty)
+        if any(settings.law_uncertainty)
+        else worst_case_problem(problem)
+    )
+    return solve_problem(problem if worst is None else worst, settings.polish)
+
+
+def _solve(
+    design: Design,
+    task: Task,
+    settings: Settings,
+    robust: bool,
+    problem: GraspProblem | None = None,
+) -> tuple[Solution, float]:
+    """The grip solve of the objective (robust or nominal) and its Σ f_z [N]."""
+    if robust:
+        sol = robust_grip(design, task, settings, problem)
+        total = float(np.sum(sol.wrenches_local[0, :, 2])) if sol.found else math.inf
+        return sol, total
+    sol = solve_grip(design, task, settings, problem)
+    return sol, float(sol.objective) if sol.found else math.inf
+
+
+def _grip(
+    design: Design, tasks: tuple[Task, ...], settings: Settings, robust: bool = False
+) -> tuple[float, list]:
     """Worst-task grip force [N] and per-task (k, 6) wrenches, or (inf, []) if a task fails."""
-    sols = [solve_grip(design, t, settings) for t in tasks]
-    if not all(s.found for s in sols):
+    sols = [_solve(design, t, settings, robust) for t in tasks]
+    if not all(s.found for s, _ in sols):
         return math.inf, []
-    return max(float(s.objective) for s in sols), [s.wrenches_local[0] for s in sols]
+    return max(f for _, f in sols), [s.wrenches_local[0] for s, _ in sols]
+
+
+def robust_laws(
+    law: Any, shape: str, r: Any, ell: Any, uncertainty: tuple[float, float]
+) -> list[tuple[Any, float]]:
+    """The ``(c, γ)`` laws of the robust NLP (``c`` [m·N^-γ], ``r = R/R_ref``, ``ell = b/b_ref``).
+
+    The two size scalings of ``c_range`` (:attr:`grasp.contact.fingertips.Hemisphere.c_range`,
+    ``Hemicylinder.c_range``; flat plate, as the design tasks): the law's own
+    ``c_own = c_ref r^(1-2γ)`` (hemicylinder ``c_ref r^(1-γ) ell^(-γ)``) and the
+    linear-elastic ``c_lin = c_ref r^(1/3)`` (hemicylinder ``c_ref (r/ell)^(1/2)``). Every
+    limit grows with the patch, so holding at both is holding at ``min(c_own, c_lin)``, the
+    low end of the bracket (:func:`grasp.design.evaluate.worst_case_problem`).
+
+    With ``uncertainty = (u_c, u_γ)`` non-zero: the box of
+    :func:`grasp.design.evaluate.uncertain_problem`, ``c ≥ (1 − u_c) min(c_own, c_lin)``,
+    ``γ ∈ [γ − u_γ, γ + u_γ]`` clipped to [0, 1]. Its smallest patch at each force is
+    :meth:`grasp.grasping.uncertainty.PowerLawRegion.min_half_width`, ``c_min N^γ_high``
+    below 1 N and ``c_min N^γ_low`` above: the vertices ``((1 − u_c) c_own|lin, γ ± u_γ)``,
+    which :func:`grasp.solvers.robust.worst_case_violation` checks (its solve uses a chord
+    law below that minimum, so its grip can only be higher).
+    """
+    g = law.gamma
+    if shape == "hemicylinder":
+        own, lin = law.c * r ** (1.0 - g) * ell ** (-g), law.c * (r / ell) ** 0.5
+    else:
+        own, lin = law.c * r ** (1.0 - 2.0 * g), law.c * r ** (1.0 / 3.0)
+    u_c, u_g = uncertainty
+    if not (u_c or u_g):
+        return [(own, g), (lin, g)]
+    gammas = sorted({max(0.0, g - u_g), min(1.0, g + u_g)})
+    return [((1.0 - u_c) * cc, gg) for cc in (own, lin) for gg in gammas]
 
 
 def torsion_arm_expr(shape: str, a: Any, b: Any, ck: Any, pressure: str) -> Any:
@@ -170,11 +265,18 @@ def _task_block(
     ck: float,
     mu: float,
     prefix: str,
+    laws: tuple[tuple[Any, float], ...] = (),
 ) -> _TaskBlock:
     """Exact contact constraints and equilibrium of ``problem`` for the fingertip (c, b, γ).
 
     ``a = c f_z^γ`` [m]; ``c`` and ``b`` are expressions of the design variables (theory §2).
     Moment rows are divided by the problem's length scale (rows in N, theory §7).
+
+    ``laws``: further ``(c', γ')`` the same wrenches must also hold (the robust set,
+    :func:`optimize_design`): per contact and law, the friction row with the torsion arm
+    ``e' = e(a' = c' f_z^γ')`` and, for a hemicylinder, ``|m_y| ≤ a' f_z``, written on the
+    block's variables (``m_z = e s``, ``m_y = a u_y``) divided by ``e'`` and ``a'`` (rows
+    in N, as the block's own).
     """
     k = problem.n_contacts
     nv = 6 if shape == "hemicylinder" else 4
@@ -201,6 +303,17 @@ def _task_block(
         g.append(mu**2 * fz**2 - fx**2 - fy**2 - s**2)
         lbg.append(0.0)
         ubg.append(ca.inf)
+        for c2, gamma2 in laws:
+            a2 = c2 * fz**gamma2
+            s2 = e * s / torsion_arm_expr(shape, a2, b, ck, pressure)  # m_z / e'
+            g.append(mu**2 * fz**2 - fx**2 - fy**2 - s2**2)
+            lbg.append(0.0)
+            ubg.append(ca.inf)
+            if shape == "hemicylinder":
+                uy2 = a * v[5] / a2  # m_y / a'
+                g += [fz - uy2, fz + uy2]
+                lbg += [0.0, 0.0]
+                ubg += [ca.inf, ca.inf]
     if problem.has_hand and problem.torque_limits is not None:
         # joint torques τ = Σ J_iᵀ λ_i^world within [τ_lo, τ_hi]: |τ + τ_0| ≤ τ_max with the
         # links' weight τ_0 (hand tasks, theory §6, GraspProblem.torque_bounds)
@@ -266,8 +379,17 @@ def optimize_design(
     start: Design | None = None,
     grid: int = 4,
     rounds: int = 3,
+    robust: bool | None = None,
 ) -> OptimizationResult:
     """Radius (and length) minimising the worst task's total normal force (module docstring).
+
+    **Robust.** With ``robust``, every task's contact constraints hold, with one set of
+    wrenches per task, for every law of :func:`robust_laws` (the size-scaling bracket,
+    widened by ``settings.law_uncertainty``), so the NLP minimises the worst task's robust
+    grip: the number a study ranked by ``robust_grip_force`` ranks on. The answer is the
+    library's robust grip at the optimum (:func:`robust_grip`), its wrenches checked
+    against the worst case of that set first; the start (scored by robust grip too) is
+    kept when the NLP does not lower it.
 
     Args:
         tasks: The task set.
@@ -280,17 +402,28 @@ def optimize_design(
         start: Start design (e.g. a sweep's best); default: best of a ``grid``-point sweep.
         grid: Points per size axis of the default start sweep.
         rounds: Hand tasks: the most placements (module docstring, "Hand tasks").
+        robust: Minimise the robust grip (above) rather than the nominal one. Default:
+            True if ``settings.law_uncertainty`` is non-zero, else False.
+
+    Raises:
+        ValidationError: no tasks, ``rounds`` not an integer >= 1, ``robust`` not a bool
+            (or None), or a ``start`` of another shape, material or friction.
     """
     tasks = tuple(tasks)
     if not tasks:
         raise ValidationError("tasks", tasks, "at least one task")
+    if robust is None:
+        robust = any(settings.law_uncertainty)
+    elif not isinstance(robust, bool):
+        raise ValidationError("robust", robust, "True, False or None (from law_uncertainty)")
+    objective = "robust_grip_force" if robust else "grip_force"
     has_hands = any(t.hand is not None for t in tasks)
     if not (isinstance(rounds, int) and rounds >= 1):
         raise ValidationError("rounds", rounds, "an integer >= 1")
     mat = material(material_name)
     if start is None:
         scored = [
-            (d, *_grip(d, tasks, settings))
+            (d, *_grip(d, tasks, settings, robust))
             for d in _candidates(shape, mat.name, friction, pressure, envelope, grid)
         ]
         scored = [s for s in scored if math.isfinite(s[1])]
@@ -298,25 +431,57 @@ def optimize_design(
             return OptimizationResult(
                 "infeasible",
                 f"no design of a {grid}-point start sweep in the envelope holds every task",
+                objective=objective,
             )
         start, start_force, start_w = min(scored, key=lambda s: s[1])
     else:
         if (shape, mat.name, float(friction)) != (start.shape, start.material, start.friction):
             raise ValidationError("start", start.key, f"a {shape} of {mat.name}, μ = {friction}")
-        start_force, start_w = _grip(start, tasks, settings)
+        start_force, start_w = _grip(start, tasks, settings, robust)
         if not math.isfinite(start_force):
             return OptimizationResult(
-                "infeasible", "the start design does not hold every task", start=start
+                "infeasible",
+                "the start design does not hold every task" + (" (robust grip)" if robust else ""),
+                start=start,
+                objective=objective,
             )
     if not has_hands:
-        return _nlp_round(
-            start, start_force, start_w, tasks, settings, envelope, shape, mat, friction, pressure
+        r = _nlp_round(
+            start,
+            start_force,
+            start_w,
+            tasks,
+            settings,
+            envelope,
+            shape,
+            mat,
+            friction,
+            pressure,
+            robust,
         )
+        if not robust or (r.status == "optimal" and r.grip_force < start_force):
+            return r
+        # robust: never more grip than the start (a sweep's best by robust grip)
+        kept = OptimizationResult(
+            "optimal", design=start, grip_force=start_force, start=start, objective=objective
+        )
+        kept.start_grip_force, kept.iterations = start_force, r.iterations
+        kept.nlp_objective = r.nlp_objective
+        why = (
+            r.reason
+            if r.status != "optimal"
+            else f"the NLP's optimum needs {r.grip_force:.10g} N, the start {start_force:.10g} N"
+        )
+        why = f"the start is kept: the NLP does not lower its robust grip ({why})"
+        _fill_start(kept, start, tasks, settings, robust, why)
+        return kept
     # Hand tasks: the contacts move with the tip size. Each round places the tips for the
     # current design, optimises the size with that placement fixed, and re-places the tips
     # at the new size (the library's grip decides); a round that does not lower the grip
     # ends the search, and the best design evaluated so far is the answer.
-    best = OptimizationResult("optimal", design=start, grip_force=start_force, start=start)
+    best = OptimizationResult(
+        "optimal", design=start, grip_force=start_force, start=start, objective=objective
+    )
     best.start_grip_force = start_force
     best.reason = ""
     current, current_force, current_w = start, start_force, start_w
@@ -333,12 +498,13 @@ def optimize_design(
             mat,
             friction,
             pressure,
+            robust,
         )
         best.iterations += r.iterations
         if r.status != "optimal":
             reasons.append(r.reason)
             break
-        force, W = _grip(r.design, tasks, settings)
+        force, W = _grip(r.design, tasks, settings, robust)
         if not math.isfinite(force) or force >= best.grip_force * (1.0 - 1e-9):
             break
         r.grip_force, r.start, r.start_grip_force = force, start, start_force
@@ -346,16 +512,34 @@ def optimize_design(
         best = r
         current, current_force, current_w = r.design, force, W
     if best.design is start:
-        sols = [solve_grip(start, t, settings) for t in tasks]
-        best.task_forces = {t.name: float(s.objective) for t, s in zip(tasks, sols, strict=True)}
-        best.wrenches = {
-            t.name: s.wrenches_local[0].tolist() for t, s in zip(tasks, sols, strict=True)
-        }
-        best.violation = {t.name: s.verify().to_dict() for t, s in zip(tasks, sols, strict=True)}
-        best.reason = "no round lowered the start design's grip" + (
-            f" ({'; '.join(reasons)})" if reasons else ""
+        _fill_start(
+            best,
+            start,
+            tasks,
+            settings,
+            robust,
+            "no round lowered the start design's grip"
+            + (f" ({'; '.join(reasons)})" if reasons else ""),
         )
     return best
+
+
+def _fill_start(
+    result: OptimizationResult,
+    start: Design,
+    tasks: tuple[Task, ...],
+    settings: Settings,
+    robust: bool,
+    reason: str,
+) -> None:
+    """The start design's per-task forces, wrenches and checks into ``result`` (kept start)."""
+    sols = [_solve(start, t, settings, robust) for t in tasks]
+    result.task_forces = {t.name: f for t, (_, f) in zip(tasks, sols, strict=True)}
+    result.wrenches = {
+        t.name: s.wrenches_local[0].tolist() for t, (s, _) in zip(tasks, sols, strict=True)
+    }
+    result.violation = {t.name: s.verify().to_dict() for t, (s, _) in zip(tasks, sols, strict=True)}
+    result.reason = reason
 
 
 def _nlp_round(
@@ -369,8 +553,13 @@ def _nlp_round(
     mat: Any,
     friction: float,
     pressure: str,
+    robust: bool = False,
 ) -> OptimizationResult:
-    """One NLP from ``start`` (hand tasks: with the tips placed for ``start``)."""
+    """One NLP from ``start`` (hand tasks: with the tips placed for ``start``).
+
+    Robust: the block's own law is the first of :func:`robust_laws`, the others are its
+    ``laws`` rows (:func:`_task_block`).
+    """
     law = mat.law(shape)
     g = law.gamma
     R_ref, b_ref = mat.reference_radius, mat.reference_half_length
@@ -386,6 +575,15 @@ def _nlp_round(
         b = 0.0
     tip0 = start.fingertip()
     ck = tip0.torsion_coefficient if not cyl else 0.0
+    extra: tuple[tuple[Any, float], ...] = ()
+    tip_pack: Any = tip0  # the block's own law at the start, to pack its wrenches
+    if robust:
+        laws = robust_laws(law, shape, r, ell, settings.law_uncertainty)
+        (c, g), extra = laws[0], tuple(laws[1:])
+        r0 = start.radius / R_ref
+        l0 = start.length / (2 * b_ref) if cyl else None
+        c0 = float(robust_laws(law, shape, r0, l0, settings.law_uncertainty)[0][0])
+        tip_pack = with_law(tip0, c0, g)
     xs = [r] + ([ell] if cyl else []) + [t]
     x0 = [start.radius / R_ref] + ([start.length / (2 * b_ref)] if cyl else []) + [start_force]
     lbx = [envelope.radius[0] / R_ref] + ([envelope.length[0] / (2 * b_ref)] if cyl else [])
@@ -399,10 +597,19 @@ def _nlp_round(
         # tips placed for the round's start design, kept while the size varies
         problem = task_problem(start, task, settings.min_force, settings.max_force)
         blk = _task_block(
-            problem, shape, pressure, c=c, b=b, gamma=g, ck=ck, mu=friction, prefix=f"t{j}_"
+            problem,
+            shape,
+            pressure,
+            c=c,
+            b=b,
+            gamma=g,
+            ck=ck,
+            mu=friction,
+            prefix=f"t{j}_",
+            laws=extra,
         )
         blocks.append(blk)
-        x0 += _pack(tip0, start_w[j])
+        x0 += _pack(tip_pack, start_w[j])
         n = int(blk.x.shape[0])
         lo, hi = [-ca.inf] * n, [ca.inf] * n
         for i in blk.fz_index:
@@ -421,7 +628,10 @@ def _nlp_round(
         ubg.append(ca.inf)
     x = ca.vertcat(*xs)
     wrench_fns = [ca.Function(f"w{j}", [x], [blk.wrenches]) for j, blk in enumerate(blocks)]
-    result = OptimizationResult("failed", start=start, start_grip_force=start_force)
+    objective = "robust_grip_force" if robust else "grip_force"
+    result = OptimizationResult(
+        "failed", start=start, start_grip_force=start_force, objective=objective
+    )
     result.design, result.grip_force = start, start_force
     reasons = []
     for hessian in HESSIANS:
@@ -451,6 +661,7 @@ def _nlp_round(
             R_ref,
             b_ref,
             float(sol["f"]),
+            robust,
         )
         if candidate is None:
             reasons.append(f"IPOPT ({hessian} Hessian): answer fails the exact-model check")
@@ -478,6 +689,7 @@ def _check(
     R_ref: float,
     b_ref: float,
     objective: float,
+    robust: bool = False,
 ) -> OptimizationResult | None:
     """The IPOPT point as a result if it passes the exact check (None otherwise).
 
@@ -492,24 +704,41 @@ def _check(
     design = Design(shape, R, L, mat, friction, pressure)
     if envelope.violation(design) is not None:
         return None
-    out = OptimizationResult("optimal", design=design, nlp_objective=objective)
+    out = OptimizationResult(
+        "optimal",
+        design=design,
+        nlp_objective=objective,
+        objective="robust_grip_force" if robust else "grip_force",
+    )
     for task, fn in zip(tasks, wrench_fns, strict=True):
         W = np.asarray(fn(xv))
         problem = task_problem(design, task, settings.min_force, settings.max_force)
         if task.hand is not None:
             # the NLP's wrenches belong to the placement of the round's start; at the new
             # size the tips are placed again, and the library's grip is the answer
-            resolved = solve_grip(design, task, settings, problem)
+            resolved, force = _solve(design, task, settings, robust, problem)
             if not resolved.found:
                 return None
             out.wrenches[task.name] = resolved.wrenches_local[0].tolist()
             out.violation[task.name] = resolved.verify().to_dict()
-            out.task_forces[task.name] = float(resolved.objective)
+            out.task_forces[task.name] = force
             continue
         res = residuals(problem, W[None], 1.0, CHECK_TOL)
         if not res.ok:
             return None
         out.violation[task.name] = res.to_dict()
+        if robust:
+            # the NLP's wrenches hold at the worst case of the robust set; the answer is
+            # the library's robust grip there (the number a study ranks by)
+            if _robust_violation(problem, W, settings) > ROBUST_CHECK_TOL:
+                return None
+            resolved, force = _solve(design, task, settings, True, problem)
+            if not resolved.found:
+                return None
+            out.wrenches[task.name] = resolved.wrenches_local[0].tolist()
+            out.violation[task.name] = resolved.verify().to_dict()
+            out.task_forces[task.name] = force
+            continue
         out.wrenches[task.name] = W.tolist()
         resolved = solve_grip(design, task, settings, problem)
         total = float(np.sum(W[:, 2]))
@@ -520,3 +749,22 @@ def _check(
         out.task_forces[task.name] = total
     out.grip_force = max(out.task_forces.values())
     return out
+
+
+def _robust_violation(problem: GraspProblem, W: np.ndarray, settings: Settings) -> float:
+    """Largest exact violation [N] of the (k, 6) wrenches ``W`` over the robust set.
+
+    The bracket's low end (:func:`grasp.design.evaluate.worst_case_problem`, by the
+    library's residuals) or, with a law uncertainty, the box's smallest patch at each
+    force (:func:`grasp.solvers.robust.worst_case_violation`).
+    """
+    if any(settings.law_uncertainty):
+        record = uncertain_problem(problem, settings.law_uncertainty).uncertainty
+        if record is None or "power_law" not in record:
+            return 0.0
+        return worst_case_violation(problem, W[None], region_of(record["power_law"]))
+    worst = worst_case_problem(problem)
+    if worst is None:
+        return 0.0
+    res = residuals(worst, W[None], 1.0, CHECK_TOL)
+    return 0.0 if res.ok else math.inf

@@ -611,7 +611,8 @@ def run_study(
         workers: Pool size.
         client: Dask client for ``executor="dask"``.
         optimize: Also run :func:`grasp.design.optimize.optimize_design` for the best
-            design's shape, material and friction, started from it (grip-force ranking).
+            design's shape, material and friction, started from it; it minimises the
+            robust grip when the study ranks by ``robust_grip_force``, else the nominal one.
         plots: Write the PNG plots into ``out``.
         progress: tqdm bar on stderr.
         max_rows: Refuse a study of more than this many designs × tasks (None or 0: no
@@ -665,12 +666,17 @@ def run_study(
             friction=start.friction,
             pressure=start.pressure,
             start=start,
+            robust=study.rank_by == "robust_grip_force",
         )
         report.optimum = opt.to_dict()
         report.optimum["robust_grip_force"] = None
-        if opt.status == "optimal" and opt.design is not None:  # the size-scaling worst case
+        report.optimum["nominal_grip_force"] = None
+        if opt.status == "optimal" and opt.design is not None:  # both, as a sweep row's
             rows = [evaluate(opt.design, t, study.settings) for t in study.tasks]
             robust = [r.robust_grip_force for r in rows]
             if all(v is not None for v in robust):
                 report.optimum["robust_grip_force"] = max(robust)
+            nominal = [r.grip_force for r in rows]
+            if all(v is not None for v in nominal):
+                report.optimum["nominal_grip_force"] = max(nominal)
     return report
