@@ -445,36 +445,17 @@ def optimize_design(
                 start=start,
                 objective=objective,
             )
-    if not has_hands:
-        r = _nlp_round(
-            start,
-            start_force,
-            start_w,
-            tasks,
-            settings,
-            envelope,
-            shape,
-            mat,
-            friction,
-            pressure,
-            robust,
+
+    def nlp(design: Design, force: float, W: list) -> OptimizationResult:
+        return _nlp_round(
+            design, force, W, tasks, settings, envelope, shape, mat, friction, pressure, robust
         )
+
+    if not has_hands:
+        r = nlp(start, start_force, start_w)
         if not robust or (r.status == "optimal" and r.grip_force < start_force):
             return r
-        # robust: never more grip than the start (a sweep's best by robust grip)
-        kept = OptimizationResult(
-            "optimal", design=start, grip_force=start_force, start=start, objective=objective
-        )
-        kept.start_grip_force, kept.iterations = start_force, r.iterations
-        kept.nlp_objective = r.nlp_objective
-        why = (
-            r.reason
-            if r.status != "optimal"
-            else f"the NLP's optimum needs {r.grip_force:.10g} N, the start {start_force:.10g} N"
-        )
-        why = f"the start is kept: the NLP does not lower its robust grip ({why})"
-        _fill_start(kept, start, tasks, settings, robust, why)
-        return kept
+        return _keep_start(r, start, start_force, tasks, settings)
     # Hand tasks: the contacts move with the tip size. Each round places the tips for the
     # current design, optimises the size with that placement fixed, and re-places the tips
     # at the new size (the library's grip decides); a round that does not lower the grip
@@ -487,19 +468,7 @@ def optimize_design(
     current, current_force, current_w = start, start_force, start_w
     reasons = []
     for _ in range(rounds):
-        r = _nlp_round(
-            current,
-            current_force,
-            current_w,
-            tasks,
-            settings,
-            envelope,
-            shape,
-            mat,
-            friction,
-            pressure,
-            robust,
-        )
+        r = nlp(current, current_force, current_w)
         best.iterations += r.iterations
         if r.status != "optimal":
             reasons.append(r.reason)
@@ -522,6 +491,37 @@ def optimize_design(
             + (f" ({'; '.join(reasons)})" if reasons else ""),
         )
     return best
+
+
+def _keep_start(
+    r: OptimizationResult,
+    start: Design,
+    start_force: float,
+    tasks: tuple[Task, ...],
+    settings: Settings,
+) -> OptimizationResult:
+    """The start (robust, explicit tasks) when the NLP's answer ``r`` does not lower it.
+
+    The start is a sweep's best by robust grip: the answer never needs more grip than it.
+    """
+    kept = OptimizationResult(
+        "optimal",
+        design=start,
+        grip_force=start_force,
+        start=start,
+        objective="robust_grip_force",
+        start_grip_force=start_force,
+        iterations=r.iterations,
+        nlp_objective=r.nlp_objective,
+    )
+    why = (
+        r.reason
+        if r.status != "optimal"
+        else f"the NLP's optimum needs {r.grip_force:.10g} N, the start {start_force:.10g} N"
+    )
+    why = f"the start is kept: the NLP does not lower its robust grip ({why})"
+    _fill_start(kept, start, tasks, settings, True, why)
+    return kept
 
 
 def _fill_start(

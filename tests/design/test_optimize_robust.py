@@ -159,6 +159,9 @@ def test_robust_false_is_the_nominal_optimum(shape, material):
     assert optimize_design(TASKS, uncertain, ENVELOPE, **kw).objective == "robust_grip_force"
 
 
+# the 4 × 4 start grid's R = 4 mm tips need a patch wider than the tip on this twist (a
+# PlausibilityWarning each); neither optimum is one of them
+@pytest.mark.filterwarnings("ignore::grasp.errors.PlausibilityWarning")
 def test_law_uncertainty_moves_the_robust_optimum_to_the_long_patch():
     """On a hard twist the nominal optimum is the wide tip (R = 30 mm, L = 6 mm), whose
     torsion arm comes from the patch half-width a = c N^γ; the (c, γ) uncertainty shrinks
