@@ -453,6 +453,14 @@ def optimize_design(
 
     if not has_hands:
         r = nlp(start, start_force, start_w)
+        if robust and r.status == "optimal" and r.grip_force > r.nlp_objective * (1 + 1e-6):
+            # the library's chord force range at the optimum is not the start's: once more
+            # from the optimum, with its ranges (_chord_laws)
+            again = nlp(r.design, r.grip_force, [np.asarray(r.wrenches[t.name]) for t in tasks])
+            again.iterations += r.iterations
+            if again.status == "optimal" and again.grip_force < r.grip_force:
+                again.start, again.start_grip_force = start, start_force
+                r = again
         if not robust or (r.status == "optimal" and r.grip_force < start_force):
             return r
         return _keep_start(r, start, start_force, tasks, settings)
@@ -596,6 +604,9 @@ def _nlp_round(
         # explicit contacts: the grasp maps do not depend on the design; hand tasks: the
         # tips placed for the round's start design, kept while the size varies
         problem = task_problem(start, task, settings.min_force, settings.max_force)
+        task_laws = extra
+        if robust and any(settings.law_uncertainty):
+            task_laws += _chord_laws(law, shape, r, ell, start, task, settings, problem)
         blk = _task_block(
             problem,
             shape,
@@ -606,7 +617,7 @@ def _nlp_round(
             ck=ck,
             mu=friction,
             prefix=f"t{j}_",
-            laws=extra,
+            laws=task_laws,
         )
         blocks.append(blk)
         x0 += _pack(tip_pack, start_w[j])
@@ -749,6 +760,45 @@ def _check(
         out.task_forces[task.name] = total
     out.grip_force = max(out.task_forces.values())
     return out
+
+
+def _chord_laws(
+    law: Any,
+    shape: str,
+    r: Any,
+    ell: Any,
+    design: Design,
+    task: Task,
+    settings: Settings,
+    problem: GraspProblem,
+) -> tuple[tuple[Any, float], ...]:
+    """The library's chord law of ``task`` at ``design``, at both size scalings.
+
+    :func:`grasp.solvers.robust.solve_robust` does not solve at the box's vertices: it
+    solves with the log-log chord of the smallest patch ``a_min(N)`` over its final force
+    range ``[f_lo, f_hi]`` (:meth:`~grasp.grasping.uncertainty.PowerLawRegion.conservative_law`),
+    which lies below ``a_min`` inside the range when it straddles 1 N (``u_γ > 0``). The
+    chord is ``k c_min N^γ_ch`` with ``k`` and ``γ_ch`` set by the range and the γ interval
+    alone; holding it too (with the range of the library's robust solve at ``design``) makes
+    the NLP's robust grip the library's. Empty when that solve fails.
+    """
+    sol = robust_grip(design, task, settings, problem)
+    record = (sol.problem.uncertainty or {}).get("power_law_worst_case", {}) if sol.found else {}
+    chord = record.get("worst_case_law")
+    if chord is None:
+        return ()
+    u_c, u_g = settings.law_uncertainty
+    g = law.gamma
+    unit = region_of(
+        {
+            "c": {"min": 1.0, "max": 1.0},
+            "gamma": {"min": max(0.0, g - u_g), "max": min(1.0, g + u_g)},
+        }
+    )
+    k, gamma = unit.conservative_law(*chord["force_range"])
+    # the box's low c at both scalings: (1 − u_c) c_own, (1 − u_c) c_lin
+    lows = robust_laws(law, shape, r, ell, (u_c, 0.0))
+    return tuple((k * cc, gamma) for cc, _ in lows)
 
 
 def _robust_violation(problem: GraspProblem, W: np.ndarray, settings: Settings) -> float:

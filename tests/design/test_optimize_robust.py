@@ -15,7 +15,7 @@ from _fixtures import study_text
 from grasp.design import read_study, run_study
 from grasp.design.evaluate import Settings, evaluate, worst_case_problem
 from grasp.design.grip import task_problem
-from grasp.design.optimize import optimize_design
+from grasp.design.optimize import optimize_design, robust_grip
 from grasp.design.space import DesignSpace, Envelope
 from grasp.design.sweep import run_sweep
 from grasp.design.tasks import make_task
@@ -229,3 +229,65 @@ def test_study_optimises_what_it_ranks_by(tmp_path, rank_by):
     assert opt[measured] == pytest.approx(opt["grip_force"], rel=1e-6)
     assert opt["nominal_grip_force"] <= opt["robust_grip_force"] * (1 + 1e-9)
     assert opt["grip_force"] <= opt["start_grip_force"] * (1 + 1e-9)
+
+
+GRIPPER_TWIST = """
+[study]
+name = "gripper-twist"
+force_budget = 20.0
+max_force = 60.0
+law_uncertainty = {c = 0.1, gamma = 0.02}
+
+[design]
+shapes = ["hemicylinder"]
+materials = ["RTV 23"]
+friction = 0.8
+radius = [0.004, 0.008, 0.012]
+length = [0.008, 0.016, 0.024]
+
+[envelope]
+radius = [0.004, 0.012]
+length = [0.008, 0.024]
+max_footprint = 2.0e-4
+
+[[tasks]]
+name = "twist"
+object = {shape = "box", size = [0.04, 0.04, 0.04], mass = 0.1}
+load = {gravity = [0.0, 0.0, -9.81], wrench = [0.0, 0.0, 0.0, 0.0, 0.004, 0.0]}
+hand = {name = "parallel_gripper", fingers = ["left", "right"]}
+"""
+
+
+def test_robust_hand_task_agrees_with_the_library_chord(tmp_path):
+    """A hand task whose contact forces (about 0.74 N each) straddle 1 N: there the
+    library's robust solve uses the log-log chord of the box's smallest patch, below it
+    (grasp.solvers.robust), and the NLP holds that chord too, so its value is the
+    library's robust grip (the box's vertices alone gave 1.3e-5 less, measured)."""
+    path = tmp_path / "twist.toml"
+    path.write_text(GRIPPER_TWIST)
+    study = read_study(path)
+    task = study.tasks[0]
+    settings = study.settings
+    assert settings.law_uncertainty == (0.1, 0.02)
+    sweep = [
+        evaluate(d, task, settings) for d in study.designs() if study.envelope.violation(d) is None
+    ]
+    best = min(r.robust_grip_force for r in sweep if r.robust_grip_force is not None)
+    opt = optimize_design(
+        (task,),
+        settings,
+        study.envelope,
+        shape="hemicylinder",
+        material_name="RTV 23",
+        friction=0.8,
+        grid=3,
+    )
+    assert opt.status == "optimal", opt.reason
+    assert opt.objective == "robust_grip_force"  # the default with a law uncertainty
+    assert opt.grip_force <= best * (1 + 1e-9)
+    assert _library_robust(opt.design, (task,), settings) == pytest.approx(opt.grip_force, rel=1e-9)
+    assert opt.grip_force <= opt.nlp_objective * (1 + TOLERANCE)
+    # the case the chord is for: the robust solve's force range spans 1 N
+    sol = robust_grip(opt.design, task, settings)
+    lo, hi = sol.problem.uncertainty["power_law_worst_case"]["worst_case_law"]["force_range"]
+    assert lo < 1.0 < hi
