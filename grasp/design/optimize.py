@@ -13,9 +13,10 @@ For one shape, material and friction, :func:`optimize_design` solves with CasADi
 contact constraints of every task hold, with ONE set of wrenches per task, for every law
 of the robust set (:func:`robust_laws`): ``c_own(R, b)`` and ``c_lin(R, b)``, the two size
 scalings of ``c_range``, and with ``settings.law_uncertainty = (u_c, u_γ)`` the vertices
-``((1 − u_c) c, γ ± u_γ)`` of the box the library's robust solve takes. The worst task's
-Σ f_z is then the robust grip; the answer reported is the library's robust grip at the
-optimum (:func:`robust_grip`, the solve behind ``DesignResult.robust_grip_force``).
+``((1 − u_c) c, γ ± u_γ)`` of the box the library's robust solve takes, with the chord law
+that solve uses (:func:`_chord_laws`). The worst task's Σ f_z is then the robust grip; the
+answer reported is the library's robust grip at the optimum (:func:`robust_grip`, the
+solve behind ``DesignResult.robust_grip_force``).
 
 The design variables are scaled, ``r = R/R_ref`` and ``l = L/(2 b_ref)``. The program is
 non-convex; it starts from the best point of a (coarse, or given) sweep, so its answer is at
@@ -205,8 +206,8 @@ def robust_laws(
     ``γ ∈ [γ − u_γ, γ + u_γ]`` clipped to [0, 1]. Its smallest patch at each force is
     :meth:`grasp.grasping.uncertainty.PowerLawRegion.min_half_width`, ``c_min N^γ_high``
     below 1 N and ``c_min N^γ_low`` above: the vertices ``((1 − u_c) c_own|lin, γ ± u_γ)``,
-    which :func:`grasp.solvers.robust.worst_case_violation` checks (its solve uses a chord
-    law below that minimum, so its grip can only be higher).
+    which :func:`grasp.solvers.robust.worst_case_violation` checks. The library's robust
+    solve uses a chord law below that minimum; :func:`_chord_laws` adds it per task.
     """
     g = law.gamma
     if shape == "hemicylinder":
