@@ -60,12 +60,15 @@ def run(args: argparse.Namespace) -> int:
             o = report.optimum
             d = o.get("design") or {}
             length = "" if d.get("length") is None else f", L = {d['length'] * 1e3:.2f} mm"
-            r = o.get("robust_grip_force")
-            robust = "" if r is None else f"robust {r:.4g} N, "
+            nominal, r = o.get("nominal_grip_force"), o.get("robust_grip_force")
+            parts = [] if nominal is None else [f"nominal {nominal:.4g} N"]
+            parts += [] if r is None else [f"robust {r:.4g} N"]
+            parts.append(f"start {o['start_grip_force']:.4g} N")
             print(
-                f"continuous optimum ({o['status']}): {d.get('shape')} {d.get('material')} "
+                f"continuous optimum ({o['status']}, minimising "
+                f"{o.get('objective', 'grip_force')}): {d.get('shape')} {d.get('material')} "
                 f"R = {d.get('radius', 0) * 1e3:.2f} mm{length}, grip {o['grip_force']:.4g} N "
-                f"({robust}start {o['start_grip_force']:.4g} N)"
+                f"({', '.join(parts)})"
             )
         print(f"database: {report.database}")
         for p in report.plots:
