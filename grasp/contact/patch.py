@@ -288,6 +288,49 @@ def rectangle_tipping_limits(N: ArrayLike, a: float, b: float) -> tuple[Any, Any
     return mx, my
 
 
+#: Signs ``(s1, s2, σ)`` of the contact wrench cone's eight coupling rows
+#: (:func:`rectangle_coupling_rows`): σ = −1 the four lower torsion bounds, σ = +1 the upper.
+COUPLING_SIGNS = tuple(
+    (s1, s2, sg) for sg in (-1.0, 1.0) for s1 in (1.0, -1.0) for s2 in (1.0, -1.0)
+)
+
+
+def rectangle_coupling_rows(a: Any, b: Any, mu: Any) -> list[tuple[Any, ...]]:
+    """Coefficients of the eight rows ``c · (f_x, f_y, f_z, m_x, m_y, m_z) ≤ 0`` [m, 1].
+
+    The rows of the rectangle's contact wrench cone (Caron, Pham & Nakamura, ICRA 2015)
+    that couple torsion to the tipping moments, one per sign ``(s1, s2, σ)`` of
+    :data:`COUPLING_SIGNS`:
+
+        s1 b f_x + s2 a f_y − μ (a + b) f_z + σ (s1 μ m_x + s2 μ m_y + m_z) ≤ 0,
+
+    i.e. ``|b f_x − μ m_x| + |a f_y − μ m_y| − μ(a+b) f_z ≤ m_z`` (σ = −1) and
+    ``m_z ≤ μ(a+b) f_z − |b f_x + μ m_x| − |a f_y + μ m_y|`` (σ = +1). Each row is in
+    N·m. The cone's other rows (``|f_x|, |f_y| ≤ μ f_z``, ``|m_x| ≤ b f_z``,
+    ``|m_y| ≤ a f_z``) are not here. ``a``, ``b`` and ``mu`` may be floats, numpy arrays
+    (broadcast) or CasADi expressions: this is the one place of the algebra, which the exact
+    check, the conic programs, IPOPT and the polish all read.
+
+    Args:
+        a: Patch half-width across the axis [m] (at this normal force).
+        b: Patch half-length along the axis [m].
+        mu: Friction coefficient.
+    """
+    return [
+        (s1 * b, s2 * a, -mu * (a + b), sg * s1 * mu, sg * s2 * mu, sg)
+        for s1, s2, sg in COUPLING_SIGNS
+    ]
+
+
+def rectangle_coupling_excess(wrench: ArrayLike, a: float, b: float, mu: float) -> float:
+    """Largest of the eight coupling rows of :func:`rectangle_coupling_rows` [N·m]; ≤ 0 inside."""
+    w = [float(v) for v in np.asarray(wrench, dtype=float).reshape(6)]
+    return max(
+        sum(c * x for c, x in zip(row, w, strict=True))
+        for row in rectangle_coupling_rows(float(a), float(b), float(mu))
+    )
+
+
 def rectangle_wrench_excess(wrench: ArrayLike, a: float, b: float, mu: float) -> float:
     """How far a wrench lies outside every wrench a rigid ``2a × 2b`` rectangle can apply.
 
@@ -301,11 +344,10 @@ def rectangle_wrench_excess(wrench: ArrayLike, a: float, b: float, mu: float) ->
         −μ(a+b) f_z + |b f_x − μ m_x| + |a f_y − μ m_y| ≤ m_z
                        ≤ μ(a+b) f_z − |b f_x + μ m_x| − |a f_y + μ m_y|.
 
-    The last pair couples torsion to the tipping moments: at a tipping limit all the
-    pressure is on one edge, where it gives little torsion. The hemicylinder model of the
-    solvers (theory §4-5) bounds torsion and tipping separately, so its optimum can ask for
-    a wrench no pressure gives. Returns the largest violation of these rows [N·m; forces
-    times ``b``], ≤ 0 inside (a wrench outside is not realisable by any pressure).
+    The last pair (the eight rows of :func:`rectangle_coupling_rows`) couples torsion to
+    the tipping moments: at a tipping limit all the pressure is on one edge, where it gives
+    little torsion. Returns the largest violation of these rows [N·m; forces times ``b``],
+    ≤ 0 inside (a wrench outside is not realisable by any pressure).
 
     Args:
         wrench: ``(f_x, f_y, f_z, m_x, m_y, m_z)`` [N, N·m].
@@ -315,15 +357,12 @@ def rectangle_wrench_excess(wrench: ArrayLike, a: float, b: float, mu: float) ->
     """
     fx, fy, fz, mx, my, mz = (float(v) for v in np.asarray(wrench, dtype=float).reshape(6))
     a, b, mu = float(a), float(b), float(mu)
-    lo = -mu * (a + b) * fz + abs(b * fx - mu * mx) + abs(a * fy - mu * my)
-    hi = mu * (a + b) * fz - abs(b * fx + mu * mx) - abs(a * fy + mu * my)
     rows = (
         b * (abs(fx) - mu * fz),
         b * (abs(fy) - mu * fz),
         abs(mx) - b * fz,
         abs(my) - a * fz,
-        lo - mz,
-        mz - hi,
+        rectangle_coupling_excess((fx, fy, fz, mx, my, mz), a, b, mu),
     )
     return max(rows)
 
