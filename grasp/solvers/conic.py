@@ -76,9 +76,11 @@ def spec_arrays(
 ) -> dict[str, NDArray[np.float64]]:
     """Per (case, contact) values of the specs.
 
-    Returns the component scales ``S`` (K, k, 6) and the ``"ccp"`` and tipping
-    coefficients (8, K, k) that θ holds: ``(μ²/σ)(1+2g)``, ``√(2g)``, ``√(1−2g)``,
-    ``C0 ∓ (μ²/σ) 2g f̄`` with ``C0 = σ f̄``, the two tipping values and σ (the rows of
+    Returns the component scales ``S`` (K, k, 6) and the ``"ccp"``, tipping and coupling
+    coefficients (17, K, k) that θ holds: ``(μ²/σ)(1+2g)``, ``√(2g)``, ``√(1−2g)``,
+    ``C0 ∓ (μ²/σ) 2g f̄`` with ``C0 = σ f̄``, the two tipping values, σ, and the coupling
+    rows' ``κ``, ``μ(1+κ)``, ``e_s/b``, offset, the coefficients of ``v_±``, ``u`` and
+    ``2 f̄`` (the rows of
     :func:`grasp.solvers.conic_structure._contact_rows`, σ =
     :func:`~grasp.solvers.spec.leg_scale` of μ). A point-mode
     ``"ccp"`` contact is the restriction with ``g = 0`` and no torsion (``m_z = 0``,
@@ -86,7 +88,9 @@ def spec_arrays(
     """
     K, k = len(specs), len(models)
     S = np.ones((K, k, 6))
-    vals = np.zeros((8, K, k))  # ccp_a, ccp_r, ccp_s, ccp_p, ccp_m, tip_s, tip_o, ccp_w
+    # ccp_a, ccp_r, ccp_s, ccp_p, ccp_m, tip_s, tip_o, ccp_w, cpl_k, cpl_m, cpl_e, cpl_o,
+    # cpl_v1, cpl_v2, cpl_u1, cpl_u2, cpl_f2 (_Offsets.PER_SPEC)
+    vals = np.zeros((17, K, k))
     vals[7] = 1.0
     for kk, case in enumerate(specs):
         for i, (spec, model) in enumerate(zip(case, models, strict=True)):
@@ -95,6 +99,14 @@ def spec_arrays(
             S[kk, i, 5] = spec.arm
             vals[5, kk, i] = spec.tip_slope
             vals[6, kk, i] = spec.tip_offset
+            if spec.tip_x > 0.0:  # the coupling rows of a hemicylinder, over b
+                vals[8, kk, i] = spec.couple_kappa
+                vals[9, kk, i] = model.mu * (1.0 + spec.couple_kappa)
+                vals[10, kk, i] = 0.0 if spec.point_mode else spec.arm / spec.tip_x
+                vals[11, kk, i] = spec.couple_offset
+                vals[12:14, kk, i] = spec.couple_v
+                vals[14:16, kk, i] = spec.couple_u
+                vals[16, kk, i] = 2.0 * spec.couple_fbar
             if spec.kind == "ccp":
                 g2 = 0.0 if spec.point_mode else 2.0 * spec.slope
                 sigma = leg_scale(model.mu)
@@ -142,7 +154,7 @@ def theta(
         lo.append(f_min)
         hi.append(np.nan if f_max is None else f_max)
     th[o.mu : o.mu + 3 * k] = mu + lo + hi  # mu, lo, hi are consecutive in θ
-    th[o.ccp_a : o.ccp_a + 8 * K * k] = arrays["coef"].ravel()
+    th[o.ccp_a : o.ccp_a + len(o.PER_SPEC) * K * k] = arrays["coef"].ravel()
     th[o.budget] = problem.normal_force_budget or 0.0
     if o.eff > o.tau or o.size > o.eff:
         H = torque_matrices_of(st, problem, S)

@@ -63,6 +63,8 @@ def _names(model, spec: ContactSpec) -> list[str]:
         out.append("t")
     if spec.kind == "ccp":
         out.append("w2")
+        if formulation_of(model).tipping:  # the coupling rows' v_+, v_-, u
+            out += ["cv1", "cv2", "cu"]
     return out
 
 
@@ -141,7 +143,25 @@ class _Offsets:
     """Where each kind of value sits in θ (:func:`values`)."""
 
     PER_CONTACT = ("mu", "lo", "hi")
-    PER_SPEC = ("ccp_a", "ccp_r", "ccp_s", "ccp_p", "ccp_m", "tip_s", "tip_o", "ccp_w")
+    PER_SPEC = (
+        "ccp_a",
+        "ccp_r",
+        "ccp_s",
+        "ccp_p",
+        "ccp_m",
+        "tip_s",
+        "tip_o",
+        "ccp_w",
+        "cpl_k",
+        "cpl_m",
+        "cpl_e",
+        "cpl_o",
+        "cpl_v1",
+        "cpl_v2",
+        "cpl_u1",
+        "cpl_u2",
+        "cpl_f2",
+    )
 
     def __init__(self, K: int, k: int, n: int, nv_tau: int, nv_eff: int) -> None:
         self.K, self.k, self.n = K, k, n
@@ -255,6 +275,65 @@ def _contact_rows(rows: _Rows, model, kind: str, idx, o: _Offsets, k: int, i: in
                 [(1.0, ko), (1.0, ko)],
                 ("nonneg", 2),
             )
+            _coupling_rows(rows, idx, o, k, i)
+
+
+def _coupling_rows(rows: _Rows, idx, o: _Offsets, k: int, i: int) -> None:
+    """The hemicylinder's eight coupling rows, over ``b``, in the scaled unknowns.
+
+    :func:`grasp.contact.patch.rectangle_coupling_rows` with ``a = κ b``, ``m_x = b u_x``,
+    ``m_y = b u_y``, ``m_z = e_s t``: the coefficient of ``f_x`` is ``s1``, of ``f_y``
+    ``s2 κ``, of ``f_z`` ``−μ(1+κ)``, of ``u_x, u_y`` ``σ s1 μ, σ s2 μ`` and of ``t``
+    ``σ e_s/b``; ``κ``, ``μ(1+κ)``, ``e_s/b`` and the offset are values
+    (:class:`~grasp.solvers.spec.ContactSpec`: ``couple_kappa``, ``couple_offset``). The
+    restriction (``"ccp"``) adds to the row of sign ``s2`` the terms ``c_v v_s2 + c_u u``
+    with the cones ``v_s2 f_z ≥ p_s2²`` (``p_s2 = μ f_z − s2 f_y``) and ``u f_z ≥ f̄²``
+    (:meth:`~grasp.solvers.formulations.hemicylinder.HemicylinderFormulation.restriction_spec`).
+    """
+    from grasp.contact.patch import rectangle_coupling_rows
+
+    cols = [idx["fx"], idx["fy"], idx["fz"], idx["ux"], idx["uy"], idx.get("t")]
+    # each coefficient's size is a value: 1, κ, μ(1+κ), μ, μ, e_s/b; its sign the rows'
+    # own (the rows at a = b = μ = 1)
+    size = [0, o.of_spec("cpl_k", k, i), o.of_spec("cpl_m", k, i), o.mu + i, o.mu + i]
+    size.append(o.of_spec("cpl_e", k, i))
+    entries, rhs = [], []
+    for signs in rectangle_coupling_rows(1.0, 1.0, 1.0):
+        row = [
+            (col, 1.0 if c > 0 else -1.0, src)
+            for col, c, src in zip(cols, signs, size, strict=True)
+            if col is not None
+        ]
+        if "cu" in idx:  # the restriction's v_s2 and u (s2 = signs[1])
+            one = signs[1] > 0
+            row.append(
+                (idx["cv1" if one else "cv2"], 1.0, o.of_spec("cpl_v1" if one else "cpl_v2", k, i))
+            )
+            row.append((idx["cu"], 1.0, o.of_spec("cpl_u1" if one else "cpl_u2", k, i)))
+        entries.append(row)
+        rhs.append((-1.0, o.of_spec("cpl_o", k, i)))
+    rows.add(entries, rhs, ("nonneg", 8))
+    if "cu" in idx:
+        fy, fz = idx["fy"], idx["fz"]
+        for name, s2 in (("cv1", 1.0), ("cv2", -1.0)):
+            v = idx[name]
+            # v f ≥ p² as ‖(2p, v − f)‖ ≤ v + f, p = μ f − s2 f_y
+            rows.add(
+                [
+                    [(v, -1.0), (fz, -1.0)],
+                    [(fz, -2.0, o.mu + i), (fy, 2.0 * s2)],
+                    [(v, -1.0), (fz, 1.0)],
+                ],
+                [0.0, 0.0, 0.0],
+                ("soc", 3),
+            )
+        u = idx["cu"]
+        # u f ≥ f̄² as ‖(2 f̄, u − f)‖ ≤ u + f
+        rows.add(
+            [[(u, -1.0), (fz, -1.0)], [], [(u, -1.0), (fz, 1.0)]],
+            [0.0, (1.0, o.of_spec("cpl_f2", k, i)), 0.0],
+            ("soc", 3),
+        )
 
 
 @dataclass

@@ -45,6 +45,15 @@ class ContactSpec:
         fbar: ``"ccp"``: linearisation point ``f̄`` [N] (or a force scale in point mode).
         slope: ``"ccp"``: exponent ``g`` of the arm's lower bound ``e(f) ≥ e_s (f/f̄)^g``.
         point_mode: ``"ccp"``: the contact is restricted to a point contact (m_z = 0).
+        couple_kappa: Hemicylinder: ``κ`` of the coupling rows (the contact wrench cone's,
+            :func:`grasp.contact.patch.rectangle_coupling_rows` over ``b``) written with
+            ``a = κ b``: ``s1 f_x + s2 κ f_y − μ(1+κ) f_z + σ(s1 μ u_x + s2 μ u_y
+            + (e_s/b) t) + couple_offset ≤ 0``.
+        couple_offset: See ``couple_kappa`` [N].
+        couple_v: ``"ccp"`` hemicylinder: per sign ``s2 = +1, −1`` the coefficients of the
+            unknowns ``v_s2 ≥ p_s2²/f_z`` (``p_s2 = μ f_z − s2 f_y``) in its coupling rows.
+        couple_u: The same for the unknown ``u ≥ f̄²/f_z`` (one per sign).
+        couple_fbar: ``f̄`` [N] of the cone ``u f_z ≥ f̄²`` (0: no bound on ``u``).
     """
 
     kind: str
@@ -56,3 +65,8 @@ class ContactSpec:
     fbar: float = 1.0
     slope: float = 0.0
     point_mode: bool = False
+    couple_kappa: float = 0.0
+    couple_offset: float = 0.0
+    couple_v: tuple[float, float] = (0.0, 0.0)
+    couple_u: tuple[float, float] = (0.0, 0.0)
+    couple_fbar: float = 0.0

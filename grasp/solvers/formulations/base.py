@@ -97,8 +97,14 @@ class Formulation:
         """The patch held as a point contact (``m = 0``), exact-feasible for every patch."""
         return self.convex_spec(model)
 
-    def restriction_spec(self, model: Any, fbar: float, floor: float) -> ContactSpec:
-        """Inner restriction of the sequential method at ``f̄ = fbar`` [N] (tight at f̄)."""
+    def restriction_spec(
+        self, model: Any, fbar: float, floor: float, fy: float = 0.0
+    ) -> ContactSpec:
+        """Inner restriction of the sequential method at ``f̄ = fbar`` [N] (tight at f̄).
+
+        ``fy`` [N]: the linearisation point's tangential force along y (a hemicylinder's
+        coupling rows use it).
+        """
         return self.convex_spec(model)
 
     # --- other backends ---------------------------------------------------------------
@@ -238,6 +244,14 @@ class Formulation:
     def polish_tipping(self, form: str, f: Any, params: Any) -> tuple[Any, Any] | None:
         """Symbolic limits ``(lim_x, lim_y)`` [N] on ``(m_x/b, m_y/b)``; None without tipping."""
         return None
+
+    def polish_coupling(self, form: str, f: Any, params: Any, mu: Any, w: Any) -> list:
+        """Symbolic rows ``≤ 0`` [N] coupling torsion and tipping; ``[]`` without tipping.
+
+        At the local wrench ``w`` (six entries) and normal force ``f``. A kind with tipping
+        gives :data:`grasp.solvers.polish.newton.COUPLING_ROWS` rows.
+        """
+        return []
 
     def arm_arrays(self, model: Any, f: Any) -> tuple[Any, Any] | None:
         """``(e(f), d ln e / d f)`` at positive normal forces ``f`` (array) [m, 1/N].

@@ -15,6 +15,11 @@ from grasp.solvers.formulations.base import (
 from grasp.solvers.formulations.power_law import RELAXED_ARM
 from grasp.solvers.spec import ContactSpec
 
+#: Coefficient of the restriction's unknowns ``v_±``, ``u`` in the coupling rows where
+#: they carry no bound (point mode, the frozen guess): it keeps them bounded in the conic
+#: program (``v_± ≤ 4μ² f_z`` makes the term at most 4e-9 μ² f_z).
+IDLE_COUPLING = 1e-9
+
 
 class HemicylinderFormulation(Formulation):
     """Ellipsoid in ``(f_t, m_z/e(f))``, ``|m_x| ≤ b f``, ``|m_y| ≤ a(f) f``."""
@@ -39,31 +44,73 @@ class HemicylinderFormulation(Formulation):
         f_top = max(float(f_top), 0.0)
         b = model.half_length
         e = model.torsion_arm(f_top)
+        kappa = model.half_width(f_top) / b  # the coupling rows loosen as a grows: outer
         return ContactSpec(
-            "ellipsoid", arm=e, tip_x=b, tip_y=b, tip_slope=model.half_width(f_top) / b
+            "ellipsoid", arm=e, tip_x=b, tip_y=b, tip_slope=kappa, couple_kappa=kappa
         )
 
     def frozen_guess_spec(self, model: Any, f_ref: float) -> ContactSpec:
         """The rectangle at ``a(f_ref)`` in the restriction's form."""
         e = model.torsion_arm(f_ref)
         b = model.half_length
+        kappa = model.half_width(f_ref) / b
         return ContactSpec(
-            "ccp", arm=e, tip_x=b, tip_y=b, tip_slope=model.half_width(f_ref) / b, fbar=f_ref
+            "ccp",
+            arm=e,
+            tip_x=b,
+            tip_y=b,
+            tip_slope=kappa,
+            fbar=f_ref,
+            couple_kappa=kappa,
+            couple_v=(IDLE_COUPLING, IDLE_COUPLING),
+            couple_u=(IDLE_COUPLING, IDLE_COUPLING),
         )
 
     def point_spec(self, model: Any, floor: float) -> ContactSpec:
-        """Point mode (slope 1/4), ``|m_x| ≤ b f`` kept."""
+        """Point mode (slope 1/4), ``|m_x| ≤ b f`` kept; the coupling rows with ``a = 0``."""
         b = model.half_length
-        return ContactSpec("ccp", tip_x=b, fbar=floor, slope=min(0.25, MAX_SLOPE), point_mode=True)
+        return ContactSpec(
+            "ccp",
+            tip_x=b,
+            fbar=floor,
+            slope=min(0.25, MAX_SLOPE),
+            point_mode=True,
+            couple_v=(IDLE_COUPLING, IDLE_COUPLING),
+            couple_u=(IDLE_COUPLING, IDLE_COUPLING),
+        )
 
-    def restriction_spec(self, model: Any, fbar: float, floor: float) -> ContactSpec:
-        """Arm bound with the log-slope of ``e`` at ``f̄``, ``|m_y|`` under the tangent of a f."""
+    def restriction_spec(
+        self, model: Any, fbar: float, floor: float, fy: float = 0.0
+    ) -> ContactSpec:
+        """Arm bound with the log-slope of ``e`` at ``f̄``, ``|m_y|`` under the tangent of a f.
+
+        The coupling rows (:func:`grasp.contact.patch.rectangle_coupling_rows` over b) hold
+        ``a(f)`` in the term ``−κ(f) p``, ``κ = a/b = κ̄ r^γ``, ``r = f/f̄``,
+        ``p = μ f_z − s2 f_y ≥ 0``. Two bounds, each tight at ``f = f̄``, ``p = p̄`` (the
+        linearisation point, ``f_y`` its tangential force along the axis) with the same
+        gradient, give a lower bound of ``κ(f) p`` that is concave:
+
+        - ``r^γ ≥ 1 + γ − γ/r`` (equal at r = 1, where its derivative in r changes sign),
+          so ``κ(f) p ≥ κ̄ ((1+γ) p − γ f̄ p/f)``;
+        - AM–GM, ``p/f ≤ (p²/(β f) + β/f)/2`` with ``β = p̄`` (equal where ``p = β``).
+
+        With the unknowns ``v_s2 ≥ p_s2²/f`` and ``u ≥ f̄²/f`` (rotated cones) the rows get
+        ``s2 κ̄(1+γ) f_y − μ κ̄(1+γ) f_z + (κ̄γ f̄/(2β)) v_s2 + (κ̄γβ/(2f̄)) u`` for the
+        ``a`` terms: every point satisfies the exact rows (an inner restriction), and at a
+        fixed point the restriction has their value and gradient.
+        """
         if fbar <= floor:
             return self.point_spec(model, floor)
         e = model.torsion_arm(fbar)
         g = model.gamma
         b = model.half_length
         kappa = model.fingertip.law.c * fbar**g / b
+        mu = model.mu
+        # β = p̄ per sign s2 = +1, −1, floored so that a contact at its cone's edge keeps
+        # finite coefficients (any β > 0 gives an inner bound)
+        beta = [max(mu * fbar - s2 * fy, 1e-3 * mu * fbar) for s2 in (1.0, -1.0)]
+        cv = tuple(kappa * g * fbar / (2.0 * bt) for bt in beta)
+        cu = tuple(kappa * g * bt / (2.0 * fbar) for bt in beta)
         return ContactSpec(
             "ccp",
             arm=e,
@@ -73,6 +120,10 @@ class HemicylinderFormulation(Formulation):
             tip_offset=-kappa * g * fbar,
             fbar=fbar,
             slope=min(model.arm_log_slope(fbar), MAX_SLOPE),
+            couple_kappa=kappa * (1.0 + g),
+            couple_v=(cv[0], cv[1]),
+            couple_u=(cu[0], cu[1]),
+            couple_fbar=fbar,
         )
 
     def arm_arrays(self, model: Any, f: Any) -> tuple[Any, Any]:
@@ -89,11 +140,20 @@ class HemicylinderFormulation(Formulation):
         return patch.rectangle_torsion_arm(a, tip.half_length, tip.pressure)
 
     def casadi_rows(self, model: Any, v: Any, fz: Any, tangential: Any, e_ref: float) -> list:
-        """The ellipsoid and the tipping bounds ``|u_x| ≤ f``, ``|u_y| ≤ a(f) f / b``."""
+        """The ellipsoid, the tipping bounds and the coupling rows.
+
+        Tipping ``|u_x| ≤ f``, ``|u_y| ≤ a(f) f / b``; the eight coupling rows of
+        :func:`grasp.contact.patch.rectangle_coupling_rows` at the exact ``a(f)``, over ``b``.
+        """
         rows = super().casadi_rows(model, v, fz, tangential, e_ref)
         a_f = model.fingertip.law.c * fz**model.gamma
         bb = model.half_length
-        return rows + [fz - v[3], fz + v[3], a_f * fz / bb - v[4], a_f * fz / bb + v[4]]
+        w = (v[0], v[1], fz, bb * v[3], bb * v[4], e_ref * v[5])
+        coupling = [
+            -sum(c * x for c, x in zip(row, w, strict=True)) / bb
+            for row in patch.rectangle_coupling_rows(a_f, bb, model.mu)
+        ]
+        return rows + [fz - v[3], fz + v[3], a_f * fz / bb - v[4], a_f * fz / bb + v[4], *coupling]
 
     def closure_cones(
         self, model: Any, v: Any, idx: dict, f: Any, ft: Any, t: Any, L: float
@@ -151,6 +211,17 @@ class HemicylinderFormulation(Formulation):
         a_f = g * a / f
         a_ff = g * (g - 1.0) * a / (f * f)
         return e, e_a * a_f, e_aa * a_f * a_f + e_a * a_ff
+
+    def polish_coupling(self, form: str, f: Any, params: Any, mu: Any, w: Any) -> list:
+        """The eight coupling rows over ``b`` [N] at the exact ``a(f) = c f^γ``.
+
+        :func:`grasp.contact.patch.rectangle_coupling_rows`.
+        """
+        c, g, b = params[0], params[1], params[2]
+        return [
+            sum(ci * wi for ci, wi in zip(row, w, strict=True)) / b
+            for row in patch.rectangle_coupling_rows(c * f**g, b, mu)
+        ]
 
     def polish_tipping(self, form: str, f: Any, params: Any) -> tuple[Any, Any]:
         """``(f, a(f) f / b)``: ``|m_x| ≤ b f``, ``|m_y| ≤ a(f) f``."""

@@ -45,7 +45,9 @@ class PowerLawFormulation(Formulation):
         slope = min(model.gamma, MAX_SLOPE)
         return ContactSpec("ccp", tip_x=0.0, fbar=floor, slope=slope, point_mode=True)
 
-    def restriction_spec(self, model: Any, fbar: float, floor: float) -> ContactSpec:
+    def restriction_spec(
+        self, model: Any, fbar: float, floor: float, fy: float = 0.0
+    ) -> ContactSpec:
         """``e(f) ≥ e(f̄)(f/f̄)^γ`` (sequential.py, Eq. 2); point mode at or below ``floor``."""
         if fbar <= floor:
             return self.point_spec(model, floor)

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from grasp.solvers.polish.block import Block
-from grasp.solvers.polish.newton import Evaluator, evaluator
+from grasp.solvers.polish.newton import TIP_ROWS, Evaluator, evaluator
 from grasp.solvers.tolerances import (
     ACTIVE_GUESS,
     DIVERGED,
@@ -69,9 +69,9 @@ class _Pattern:
         R, active = _round_masks(blk, state, x)
         self.tips = tips = []
         if lay.tips:  # per tipping contact, released: not binding
-            for cl, off, st in zip(blk.laws, offsets, state, strict=True):
+            for cl, off, st, e in zip(blk.laws, offsets, state, blk.ebar, strict=True):
                 if cl.law.tipping:
-                    tips += self._tipping(cl.law.params, x, off) if st else (False, False)
+                    tips += self._tipping(cl, x, off, e) if st else (False,) * TIP_ROWS
         self.rows: list[bool] = []
         if blk.h.shape[0]:
             slack = blk.h - blk.C @ blk.x0
@@ -84,14 +84,21 @@ class _Pattern:
         return (tuple(self.state), tuple(self.tips), tuple(self.rows))
 
     @staticmethod
-    def _tipping(params, x: list[float], off: int) -> tuple[bool, bool]:
-        """A pressed tipping contact's two flags: ``|u_x|`` and ``|u_y|`` near their limits."""
+    def _tipping(cl, x: list[float], off: int, ebar: float) -> tuple[bool, ...]:
+        """A pressed tipping contact's flags: tipping, then coupling rows, near binding.
+
+        ``|u_x|`` and ``|u_y|`` near their limits, then each coupling row within
+        :data:`ACTIVE_GUESS` ``μ f`` of zero.
+        """
         f = x[off + 2]
-        c, g, b = params
+        c, g, b = cl.law.params
         lim_y = c * f**g * f / b
+        w = (x[off], x[off + 1], f, b * x[off + 3], b * x[off + 4], ebar * x[off + 5])
+        rows = cl.formulation.polish_coupling(cl.law.form, f, cl.law.params, cl.mu, w)
         return (
             abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f,
             abs(x[off + 4]) >= TIPPING_Y_GUESS * lim_y,
+            *(r >= -ACTIVE_GUESS * cl.mu * f for r in rows),
         )
 
 
@@ -192,7 +199,8 @@ def _correct(blk: Block, pat: _Pattern, head: list[float], ev: Evaluator, x: lis
         x[off + 2] = 0.1 * max([x[o + 2] for o in blk.offsets])
         tip_index = [j for j, cl in enumerate(blk.laws) if cl.law.tipping]
         if w in tip_index:
-            pat.tips[2 * tip_index.index(w)] = pat.tips[2 * tip_index.index(w) + 1] = False
+            at = TIP_ROWS * tip_index.index(w)
+            pat.tips[at : at + TIP_ROWS] = [False] * TIP_ROWS
         return True
     return False
 

@@ -18,6 +18,10 @@ limits. With ``f = f_z`` (plus 1 where the contact is released, to keep the arm 
 
     q_i = f_x² + f_y² + t² (ē_i/e_i(f))² − μ_i² f²,
     r_x = u_x² − lim_x(f)²,   r_y = u_y² − lim_y(f)²   (tipping contacts),
+    r_c = (coupling row c)/b,   c = 1 … 8                (tipping contacts),
+
+the coupling rows of :meth:`Formulation.polish_coupling` at ``a(f)`` (the rectangle's
+contact wrench cone: torsion against tipping);
 
 ``e_i`` and ``lim`` from the contact's formulation (:meth:`Formulation.polish_arm`,
 :meth:`Formulation.polish_tipping`). The rows of ``F(u) = 0``: ``(1−R)∇L + R x`` (``R`` the
@@ -37,6 +41,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grasp.solvers.tolerances import BOUNDARY_FRACTION, PENALTY, STEPS_PER_CALL, STRONG_TOL
+
+#: Coupling rows of a tipping contact (the rectangle's contact wrench cone's, theory §4-5:
+#: :meth:`~grasp.solvers.formulations.base.Formulation.polish_coupling`).
+COUPLING_ROWS = 8
+
+#: Limits of a tipping contact: ``r_x``, ``r_y`` and the coupling rows.
+TIP_ROWS = 2 + COUPLING_ROWS
 
 
 class BlockKey(NamedTuple):
@@ -88,7 +99,7 @@ def input_layout(key: BlockKey) -> list[tuple[str, int]]:
         ("thr", 1),  # wrench entries below this are round-off (1e-15 of the check scale) [N]
         ("R", N),  # 1: unknown held at zero
         ("a", k),  # 1: friction limit active
-        ("at", 2 * nt),  # 1: tipping limit binding (x, y per tipping contact)
+        ("at", TIP_ROWS * nt),  # 1: tipping limit binding (x, y, coupling per tipping contact)
         ("ac", p),  # 1: linear limit binding
     ]
 
@@ -174,7 +185,7 @@ def output_layout(key: BlockKey) -> dict[str, tuple[int, int]]:
     k = len(laws)
     _, n, nt = offsets(laws)
     N = n + ne
-    M = m_eq + k + 2 * nt + p
+    M = m_eq + k + TIP_ROWS * nt + p
     widths = [
         ("x", N),
         ("y", M),
@@ -182,8 +193,8 @@ def output_layout(key: BlockKey) -> dict[str, tuple[int, int]]:
         ("sizes", k),
         ("over", k),
         ("gaps", k),
-        ("tip_sizes", 2 * nt),
-        ("tip_over", 2 * nt),
+        ("tip_sizes", TIP_ROWS * nt),
+        ("tip_over", TIP_ROWS * nt),
         ("row_sizes", p),
         ("row_over", p),
         ("test", N * N),  # H + ρ A_sᵀA_s (+ identity on held unknowns), row-major
@@ -220,7 +231,7 @@ class _Sym:
         C = ca.reshape(part["C"], N, p).T if p else ca.SX(0, N)
         self.R, a, at_, ac = part["R"], part["a"], part["at"], part["ac"]
         self.x = x = ca.SX.sym("x", N)
-        self.y = y = ca.SX.sym("y", m_eq + k + 2 * nt + p)
+        self.y = y = ca.SX.sym("y", m_eq + k + TIP_ROWS * nt + p)
         J = ca.dot(part["c"], x)
         if quad:
             J = J + 0.5 * ca.dot(x, ca.reshape(part["Q"], N, N) @ x)
@@ -264,8 +275,16 @@ class _Sym:
             if tipping:
                 lx, ly = formulation.polish_tipping(form, f, pr)
                 rs += [x[off + 3] ** 2 - lx**2, x[off + 4] ** 2 - ly**2]
-                lims += [lx, ly]
-                pressed += [1.0 - self.R[off + 2]] * 2
+                # the coupling rows in the local wrench (m_x = b u_x, m_y = b u_y, m_z = ē t)
+                bb = pr[2]
+                w = (x[off], x[off + 1], f, bb * x[off + 3], bb * x[off + 4], eb[i] * x[it])
+                coupling = formulation.polish_coupling(form, f, pr, mu[i], w)
+                if len(coupling) != COUPLING_ROWS:
+                    raise ValueError(f"{len(coupling)} coupling rows, {COUPLING_ROWS} expected")
+                rs += coupling
+                # two_lim = 2 lim scales a row to unit size: 1 for the rows in newtons
+                lims += [lx, ly] + [0.5] * COUPLING_ROWS
+                pressed += [1.0 - self.R[off + 2]] * TIP_ROWS
                 tip = off + 3
             gaps_in.append((off, it, tip, i))
         self.arm_values = ca.vertcat(*arm_rows)
@@ -277,8 +296,8 @@ class _Sym:
         self.tip_pressed = ca.vertcat(*pressed) if pressed else ca.SX(0, 1)
         lam = y[:m_eq]
         nu = y[m_eq : m_eq + k]
-        om = y[m_eq + k : m_eq + k + 2 * nt]
-        rho = y[m_eq + k + 2 * nt :]
+        om = y[m_eq + k : m_eq + k + TIP_ROWS * nt]
+        rho = y[m_eq + k + TIP_ROWS * nt :]
         eq = E @ x - part["d"]
         gap = C @ x - part["h"]
         L = J + ca.dot(lam, eq) + ca.dot(nu, a * q)

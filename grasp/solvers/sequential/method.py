@@ -231,22 +231,24 @@ class SequentialMethod(RestrictedSteps):
             small = max(self.floor, relative * float(np.max(W[kk, :, 2])))
             out.append(
                 [
-                    restriction_spec(m, max(float(W[kk, i, 2]), 0.0), small)
+                    restriction_spec(m, max(float(W[kk, i, 2]), 0.0), small, float(W[kk, i, 1]))
                     for i, m in enumerate(self.models)
                 ]
             )
         return out
 
     def restriction_at(
-        self, F: NDArray[np.float64], relative: float | None = None
+        self, W: NDArray[np.float64], relative: float | None = None
     ) -> tuple[dict[str, NDArray[np.float64]], tuple[bool, ...]]:
-        """The restriction at normal forces ``F`` (K, k): spec arrays and point-mode pattern.
+        """The restriction at wrenches ``W`` (K, k, 6): spec arrays and point-mode pattern.
 
-        The same program as :meth:`ccp_specs`, vectorised.
+        The same program as :meth:`ccp_specs`, vectorised (at the normal forces and the
+        tangential forces along y of ``W``).
         """
+        F = W[:, :, 2]
         relative = self.st.point_relative if relative is None else relative
         small = [max(self.floor, relative * top) for top in np.max(F, axis=1).tolist()]
-        return self.restrictions.arrays(F, small)
+        return self.restrictions.arrays(F, small, W[:, :, 1])
 
     # --- results --------------------------------------------------------------------
 
@@ -402,7 +404,7 @@ class SequentialMethod(RestrictedSteps):
         else:
             # the same structure as the frozen start (every variable patch is a "ccp" contact)
             prog.set_settings(self.settings)
-            prog.update_arrays(self.restriction_at(start[:, :, 2])[0])
+            prog.update_arrays(self.restriction_at(start)[0])
         raw = self.run(prog)
         if self.usable(prog, raw):
             return prog, raw, y_first
@@ -454,7 +456,7 @@ class SequentialMethod(RestrictedSteps):
         st.history.append(self.sign * st.cost)
         if W_lin is not None:
             y0 = self.fz(W_lin)
-            st.evals.append((self.restriction_at(W_lin[:, :, 2])[1], y0, self.fz(st.W)))
+            st.evals.append((self.restriction_at(W_lin)[1], y0, self.fz(st.W)))
             st.g_cur = self.fz(st.W) - y0
         self.prog = prog
 
@@ -504,14 +506,37 @@ class SequentialMethod(RestrictedSteps):
                 return sol
         self.begin(prog, None if y_first is None else start)
         self.iterate()
-        if not st.converged and self.use_newton:
+        if self.use_newton and (not st.converged or _coupling_binds(self.problem, st.W)):
             # the steps stalled before their stopping test (e.g. at the programs' accuracy
-            # for a grasp that needs a large squeeze): the polish from the last iterate may
-            # certify it
+            # for a grasp that needs a large squeeze), or converged onto a hemicylinder's
+            # coupling rows (piecewise linear: the start's pattern of them is seldom the
+            # answer's): the polish from the last iterate may certify it
             sol = self.polished(st.W, st.s)
             if sol is not None:
                 return sol
         return self.done("optimal", st.W, st.s, converged=st.converged)
+
+
+#: A hemicylinder's coupling row binds at an iterate when it is within this fraction of
+#: ``μ f_z`` of zero.
+COUPLING_BINDS = 1e-6
+
+
+def _coupling_binds(problem: GraspProblem, W: NDArray[np.float64]) -> bool:
+    """Whether a hemicylinder's coupling row binds at wrenches ``W`` (K, k, 6)."""
+    from grasp.contact.patch import rectangle_coupling_excess
+
+    for i, c in enumerate(problem.contacts):
+        m = c.wrench_model
+        if m.name != "hemicylinder":
+            continue
+        for w in W[:, i]:
+            f = float(w[2])
+            if f > 0.0:
+                excess = rectangle_coupling_excess(w, m.half_width(f), m.half_length, m.mu)
+                if excess >= -COUPLING_BINDS * m.mu * f * m.half_length:
+                    return True
+    return False
 
 
 def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:

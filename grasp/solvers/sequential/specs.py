@@ -63,13 +63,15 @@ def point_spec(model: Any, floor: float) -> ContactSpec:
     return formulation_of(model).point_spec(model, floor)
 
 
-def restriction_spec(model: Any, fbar: float, floor: float) -> ContactSpec:
+def restriction_spec(model: Any, fbar: float, floor: float, fy: float = 0.0) -> ContactSpec:
     """The restriction (2) of the module docstring at ``f̄ = fbar`` [N].
 
-    Every point of it is feasible for the exact model, and it is tight at ``f̄``; at or
-    below ``floor`` [N] the contact is held as a point contact (:func:`point_spec`).
+    Every point of it is feasible for the exact model, and it is tight at ``f̄`` (and at
+    the tangential force ``fy`` [N] along y, which a hemicylinder's coupling rows are
+    linearised at); at or below ``floor`` [N] the contact is held as a point contact
+    (:func:`point_spec`).
     """
-    return formulation_of(model).restriction_spec(model, fbar, floor)
+    return formulation_of(model).restriction_spec(model, fbar, floor, fy)
 
 
 class Restrictions:
@@ -102,10 +104,14 @@ class Restrictions:
         self._power = [(i, *p) for i, p in enumerate(power) if p is not None]
 
     def arrays(
-        self, F: NDArray[np.float64], small: list[float]
+        self,
+        F: NDArray[np.float64],
+        small: list[float],
+        FY: NDArray[np.float64] | None = None,
     ) -> tuple[dict[str, NDArray[np.float64]], tuple[bool, ...]]:
         """Spec arrays at linearisation forces ``F`` (K, k) [N], and the point-mode pattern.
 
+        ``FY`` (K, k) [N]: the tangential forces along y there (hemicylinders; 0 if None).
         ``small`` (K values) [N]: a variable patch at or below it is held as a point
         contact. The pattern has one entry per load case and variable patch. (Plain floats:
         with a handful of contacts this is several times faster than numpy expressions.)
@@ -114,6 +120,7 @@ class Restrictions:
         C = self._C0.copy()
         fs = self.force_scale
         rows = F.tolist()
+        fys = FY.tolist() if FY is not None else None
         point: list[bool] = []
         for kk in range(self.K):
             row, sm = rows[kk], small[kk]
@@ -128,7 +135,7 @@ class Restrictions:
             for i in self.other:
                 m = self.models[i]
                 f = row[i] if row[i] > 0.0 else 0.0
-                spec = restriction_spec(m, f, sm)
+                spec = restriction_spec(m, f, sm, fys[kk][i] if fys is not None else 0.0)
                 one = conic.spec_arrays([[spec]], [m], fs)
                 S[kk, i] = one["S"][0, 0]
                 C[:, kk, i] = one["coef"][:, 0, 0]

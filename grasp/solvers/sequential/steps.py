@@ -82,7 +82,7 @@ class RestrictedSteps:
         y_e = anderson(run_, ANDERSON_MEMORY, 1e-9 * self.scale) if len(run_) >= 2 else None
         if y_e is None:
             return None
-        arrays_e, mode_e = self.restriction_at(self.at(st.W, y_e)[:, :, 2])
+        arrays_e, mode_e = self.restriction_at(self.at(st.W, y_e))
         if mode_e != mode:
             return None
         prog.update_arrays(arrays_e)
@@ -140,7 +140,7 @@ class RestrictedSteps:
         if c_new > st.cost + tol and st.n_solves < self.max_iter:
             # not an improvement: the restriction at W contains W unless a contact was
             # just switched to a point contact (dropping its torsion); retry without it
-            plain, mode_plain = self.restriction_at(st.W[:, :, 2], 0.0)
+            plain, mode_plain = self.restriction_at(st.W, 0.0)
             if mode_plain != mode:
                 st.retries += 1
                 st.point_relative = 0.0  # no more automatic switches (trials still run)
@@ -161,7 +161,7 @@ class RestrictedSteps:
         once. Returns the better of the two ``(W, s, cost, y)``.
         """
         st, prog = self.st, self.prog
-        arrays_p, mode_p = self.restriction_at(W_new[:, :, 2], TRIAL_POINT_RELATIVE)
+        arrays_p, mode_p = self.restriction_at(W_new, TRIAL_POINT_RELATIVE)
         prog.update_arrays(arrays_p)
         raw_p = self.run(prog)
         if self.usable(prog, raw_p):
@@ -178,7 +178,7 @@ class RestrictedSteps:
         st = self.st
         st.n_steps += 1
         tol = self.rtol * max(1.0, abs(st.cost))
-        arrays, mode = self.restriction_at(st.W[:, :, 2])
+        arrays, mode = self.restriction_at(st.W)
         y_plain = self.fz(st.W)
         if self.accelerate:
             outcome = self.accelerated(mode, tol)
