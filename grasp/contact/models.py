@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from grasp import _validation as check
 from grasp.contact.fingertips import Hemicylinder, Hemisphere
+from grasp.contact.patch import rectangle_coupling_rows
 from grasp.errors import UnknownNameError, ValidationError
 
 #: Length [m] that turns a stray moment on a point contact into newtons in a violation.
@@ -384,7 +385,12 @@ class HemicylinderPatch(ContactModel):
 
     - limit surface ``‖(f_x, f_y, m_z/e(f_z))‖ ≤ μ f_z``, ``e = b · ratio(a(f_z)/b)`` from
       :meth:`Hemicylinder.torsion_arm`;
-    - tipping (centre of pressure on the patch) ``|m_x| ≤ b f_z``, ``|m_y| ≤ a(f_z) f_z``.
+    - tipping (centre of pressure on the patch) ``|m_x| ≤ b f_z``, ``|m_y| ≤ a(f_z) f_z``;
+    - the coupling of torsion and tipping of the rectangle's contact wrench cone (Caron,
+      Pham & Nakamura, ICRA 2015), eight rows
+      ``s1 b f_x + s2 a f_y − μ(a+b) f_z + σ(s1 μ m_x + s2 μ m_y + m_z) ≤ 0``
+      (:func:`grasp.contact.patch.rectangle_coupling_rows`, ``a = a(f_z)``): torsion needs
+      pressure spread over the patch, which a centre of pressure at a corner does not have.
 
     Attributes:
         mu: Friction coefficient, > 0.
@@ -440,16 +446,25 @@ class HemicylinderPatch(ContactModel):
         return self.half_length * f, self.half_width(f) * f
 
     def _violation(self, w: list[float]) -> float:
-        """Largest of the limit-surface excess [N] and the tipping excesses over ``b`` [N]."""
+        """Largest of the limit-surface excess, the tipping and the coupling excesses [N].
+
+        Moments over ``b``: the tipping excesses and the coupling rows' largest.
+        """
         b = self.half_length
         e = self.torsion_arm(max(w[2], MIN_PATCH_FORCE))
         mx_lim, my_lim = self.tipping_limits(w[2])
+        a = self.half_width(w[2])
+        coupling = max(
+            sum(c * x for c, x in zip(row, w, strict=True))
+            for row in rectangle_coupling_rows(a, b, self.mu)
+        )
         return max(
             0.0,
             ellipsoid_norm(w, e) - self.mu * w[2],
             -w[2],
             (abs(w[3]) - mx_lim) / b,
             (abs(w[4]) - my_lim) / b,
+            coupling / b,
         )
 
     def tipping_ratio(self, wrench_local: ArrayLike) -> float:
@@ -514,5 +529,18 @@ def _hemicylinder_violations(m: HemicylinderPatch, w: NDArray[np.float64]) -> ND
     law = m.fingertip.law
     a = np.where(f > 0.0, law.c * f**law.gamma, 0.0)
     ell = np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2 + (w[:, 5] / e) ** 2)
-    parts = (ell - m.mu * fz, -fz, (np.abs(w[:, 3]) - b * f) / b, (np.abs(w[:, 4]) - a * f) / b)
+    coupling = np.max(
+        [
+            sum(c * w[:, j] for j, c in enumerate(row))
+            for row in rectangle_coupling_rows(a, b, m.mu)
+        ],
+        axis=0,
+    )
+    parts = (
+        ell - m.mu * fz,
+        -fz,
+        (np.abs(w[:, 3]) - b * f) / b,
+        (np.abs(w[:, 4]) - a * f) / b,
+        coupling / b,
+    )
     return np.maximum(0.0, np.max(np.stack(parts), axis=0))

@@ -5,6 +5,8 @@ at the rectangle's four corners with the wrench as their sum (every pressure on 
 rectangle gives a wrench its corners give, so the corners are the whole set).
 """
 
+import dataclasses
+
 import cvxpy as cp
 import numpy as np
 import pytest
@@ -63,15 +65,21 @@ def test_torsion_at_a_tipping_limit_is_outside_and_pure_twist_inside():
 
 
 @pytest.mark.parametrize(
-    "name,flagged",
-    [
-        ("allegro-cylinder-hemicylinder", {"thumb", "index", "middle"}),
-        ("panda-cylinder-hemicylinder", set()),
-        ("tripod-hemicylinder", set()),
-    ],
+    "name", ["allegro-cylinder-hemicylinder", "panda-cylinder-hemicylinder", "tripod-hemicylinder"]
 )
-def test_a_solution_names_the_contacts_whose_wrench_no_pressure_gives(name, flagged):
+def test_a_solution_names_the_contacts_whose_wrench_no_pressure_gives(name):
+    # the solvers keep every hemicylinder inside the rectangle's contact wrench cone: no
+    # bundled answer is flagged; a wrench moved onto a corner of its patch with torsion is
     sol = grasp.solve(grasp.load_problem(resources.problem_path(name)))
     assert sol.found
-    said = {w.split(" ")[0] for w in sol.warnings if "no pressure on its patch" in w}
-    assert said == flagged
+    assert not [w for w in sol.warnings if "no pressure on its patch" in w]
+    W = sol.wrenches_local.copy()
+    c = sol.problem.contacts[0]
+    m = c.wrench_model
+    f = W[0, 0, 2]
+    a, b = m.half_width(f), m.half_length
+    W[0, 0, 3:] = (b * f, -a * f, 0.2 * m.mu * b * f)
+    moved = dataclasses.replace(sol, wrenches_local=W)
+    said = {w.split(" ")[0] for w in moved.warnings if "no pressure on its patch" in w}
+    assert said == {c.name}
+    assert m.violation(W[0, 0]) > 0.0  # and the exact check refuses it
