@@ -1,7 +1,14 @@
 """Hemicylinder templates in batch (grasp.solvers.engine.tipping): the batched rows against
 one-by-one ``solve`` on the benchmark's grasps (tipping limits binding on some), their
 gradients against central finite differences (THEORY §8), the compiled arm against the
-model's, and infeasible grasps staying infeasible."""
+model's, and infeasible grasps staying infeasible.
+
+The compiled kernel bounds torsion and tipping apart (it has no coupling rows of the
+rectangle's contact wrench cone yet): the exact check refuses its rows whose answer is
+outside that cone, and those go to the reference path. On the benchmark's grasps that is
+most rows, so the tests below check the answers and gradients of the batched path (kernel
+and reference rows together) and the kernel's own second start directly.
+"""
 
 import sys
 from pathlib import Path
@@ -10,6 +17,7 @@ import numpy as np
 import pytest
 from test_engine import CYL, _fd_check, _rotate
 
+from grasp.contact import patch
 from grasp.grasping.problem import pinch
 from grasp.solvers import solve
 from grasp.solvers.batch import solve_contact_sets
@@ -49,7 +57,10 @@ def _by_hand(res, P, R, W, t, tol=1e-9):
     tip_x = np.abs(Wl[..., 3]) <= b * fz * (1 + tol) + tol * b
     tip_y = np.abs(Wl[..., 4]) <= a * fz * (1 + tol) + tol * b
     zero = ~pressed & (np.abs(Wl).max(axis=2) <= tol)
-    ok = (eq <= tol) & np.all((pressed & limit & tip_x & tip_y) | zero, axis=1)
+    rows = patch.rectangle_coupling_rows(a, b, m.mu)  # the contact wrench cone's coupling
+    coupling = np.max([sum(c * Wl[..., j] for j, c in enumerate(r)) for r in rows], axis=0)
+    cone = coupling <= tol * b * np.maximum(fz, 1.0)
+    ok = (eq <= tol) & np.all((pressed & limit & tip_x & tip_y & cone) | zero, axis=1)
     bind_x = pressed & (np.abs(Wl[..., 3]) >= b * fz * (1 - tol))
     bind_y = pressed & (np.abs(Wl[..., 4]) >= a * fz * (1 - tol))
     return ok, np.any(bind_x | bind_y, axis=1)
@@ -58,7 +69,7 @@ def _by_hand(res, P, R, W, t, tol=1e-9):
 def test_batched_hemicylinder_rows_match_one_by_one_solves():
     """240 seeded benchmark grasps: same statuses, objectives within 1e-6 relative or the
     batch lower and exactly feasible (the problem is not convex; both are local methods),
-    every row certified in batch, and the tipping limits binding on some of them."""
+    the coupling rows included, and the tipping limits binding on some of them."""
     seeds = range(240)
     P, R, W = _arrays(seeds)
     t = grasp_problem_hemicylinder(0)
@@ -67,9 +78,10 @@ def test_batched_hemicylinder_rows_match_one_by_one_solves():
     ref = [solve(grasp_problem_hemicylinder(s)) for s in seeds]
     assert list(res.status) == [s.status for s in ref]
     assert np.all(res.found)
-    assert len(res.fallback_rows) <= 0.05 * len(seeds)
     assert np.nanmax(res.residual) <= 1e-7
-    ok, binds = _by_hand(res, P, R, W, t)
+    # to the exact check's tolerance: the reference path's rows are polished or the
+    # sequential method's converged iterates (measured: limits to 9e-9 N)
+    ok, binds = _by_hand(res, P, R, W, t, tol=1e-7)
     assert np.all(ok)
     obj = np.array([s.objective for s in ref])
     rel = (res.objective - obj) / obj
@@ -147,25 +159,31 @@ def test_gradients_of_batched_hemicylinder_rows_match_finite_differences(cases):
 
         t = dataclasses.replace(t, wrench=W[0], mass=0.0)
     res = solve_contact_sets(t, P, F, W, engine="batched", gradients=True)
-    assert res.engine == "batched" and len(res.fallback_rows) == 0
+    assert res.engine == "batched" and np.all(res.found)
     _fd_check(t, P, F, W, "batched", tol=1e-5, h=1e-6)
 
 
-def test_gradients_of_batched_sphere_rows_with_tipping_match_finite_differences():
-    """The benchmark's grasps where a tipping limit binds and no contact lets go.
+def test_gradients_of_rows_on_the_coupling_rows_match_finite_differences():
+    """Pinches whose optimum binds a coupling row of the contact wrench cone (torsion against
+    tipping) and lets no contact go: the envelope formulas with the coupling rows'
+    multipliers (grasp.solvers.engine.gradients) against central differences.
 
-    The differences are of the batched path's objective: on these rows the sequential
-    method's objective carries a noise of about 1e-10 N (2.3e-4 relative error of a
-    difference with h = 1e-6 on one row, 2e-5 with h = 1e-5), the batched one is a KKT
-    point polished to 1e-9 and agrees with it to 1e-6 (test above).
+    (The benchmark's four-contact grasps, where the tipping limits bound before the coupling
+    rows, now release a contact on every one of 120 rows: one-sided gradients, flagged.)
     """
-    P, R, W = _arrays(range(120))
-    t = grasp_problem_hemicylinder(0)
-    res = solve_contact_sets(t, P, R, W, engine="batched", gradients=True)
-    _, binds = _by_hand(res, P, R, W, t)
+    t, P, F, W = _pinch_rows(40, seed=5)
+    res = solve_contact_sets(t, P, F, W, engine="batched", gradients=True)
+    Wl = res.wrenches_local[:, 0]
+    m = t.models[0]
+    b = m.half_length
+    fz = Wl[..., 2]
+    a = np.array([[m.half_width(f) for f in row] for row in fz])
+    rows = patch.rectangle_coupling_rows(a, b, m.mu)
+    coupling = np.max([sum(c * Wl[..., j] for j, c in enumerate(r)) for r in rows], axis=0)
+    binds = np.any(coupling >= -1e-7 * b * fz, axis=1)
     pick = np.flatnonzero(binds & ~res.degenerate)
     assert pick.size >= 3, pick.size
-    _fd_check(t, P[pick], R[pick], W[pick], "batched", tol=1e-5, h=1e-6, ref_engine="batched")
+    _fd_check(t, P[pick], F[pick], W[pick], "batched", tol=1e-5, h=1e-6)
 
 
 def _uniform(seed):
@@ -191,7 +209,6 @@ def test_uniform_pressure_hemicylinders_match_one_by_one_solves():
     res = solve_contact_sets(t, P, R, W, engine="batched")
     ref = [solve(_uniform(s)) for s in seeds]
     assert list(res.status) == [s.status for s in ref] == ["optimal"] * 60
-    assert len(res.fallback_rows) <= 3
     obj = np.array([s.objective for s in ref])
     rel = (res.objective - obj) / obj
     assert np.all((np.abs(rel) <= 1e-6) | (rel < 0.0)), rel[np.abs(rel) > 1e-6]
@@ -266,7 +283,7 @@ def test_mixed_templates_match_one_by_one_solves_and_finite_differences():
     P, R, W = _arrays(seeds)
     t = _mixed(0)
     res = solve_contact_sets(t, P, R, W, engine="batched")
-    assert res.engine == "batched" and len(res.fallback_rows) <= 3
+    assert res.engine == "batched" and np.all(res.found)
     ref = [solve(_mixed(s)) for s in seeds]
     assert list(res.status) == [s.status for s in ref]
     obj = np.array([s.objective for s in ref])
@@ -275,26 +292,27 @@ def test_mixed_templates_match_one_by_one_solves_and_finite_differences():
     _fd_check(t, P, R, W, "batched", tol=1e-5, h=1e-6, ref_engine="batched")
 
 
-def test_second_start_reaches_the_lower_minima_of_one_by_one_solves(monkeypatch):
-    """Seeds 587, 2607 and 3893: from the first start alone the batch certifies a higher
-    strict local minimum than ``solve`` (4e-4 to 9e-3 relative); with the second start
-    (tipping.SECOND_START) every row is at or below ``solve``'s objective, and no row is
-    above the first start's (the lower certified point is kept). Seeds 1957 and 57: a
-    row both starts solve alike, and one where the first start is already lower."""
+def test_the_kernels_second_start_reaches_lower_minima(monkeypatch):
+    """Seeds 587, 2607 and 3893: from the first start alone the kernel certifies a higher
+    strict local minimum of its own problem (torsion and tipping apart) than from two
+    starts (measured 4e-4 to 9e-3 relative when this problem was the solvers' too); with
+    the second start (tipping.SECOND_START) no row is above the first start's (the lower
+    certified point is kept). Seeds 1957 and 57: a row both starts solve alike, and one
+    where the first start is already lower. The kernel's rows, before the exact check."""
+    from grasp.solvers import conic
     from grasp.solvers.engine import tipping
 
     seeds = [587, 2607, 3893, 1957, 57]
     P, R, W = _arrays(seeds)
     t = grasp_problem_hemicylinder(0)
-    ref = np.array([solve(grasp_problem_hemicylinder(s)).objective for s in seeds])
-    two = solve_contact_sets(t, P, R, W, engine="batched")
-    assert list(two.status) == ["optimal"] * 5
-    assert two.fallback_rows.size == 0
-    assert np.all(two.objective <= ref * (1.0 + 1e-9))
-    ok, _ = _by_hand(two, P, R, W, t)
-    assert np.all(ok)
+    o = t.origin_world
+    G = conic.grasp_maps(P, R, o)
+    Ls = np.maximum(np.sqrt(np.max(np.sum((P - o) ** 2, axis=2), axis=1)), 1e-3)
+    two = tipping.solve_rows(t, G, Ls, W[:, None, :])
+    assert np.all(two["solved"])
     monkeypatch.setattr(tipping, "SECOND_START", None)
-    one = solve_contact_sets(t, P, R, W, engine="batched")
-    assert np.all(one.objective[:3] > ref[:3] * (1.0 + 1e-4))  # the higher minima
-    assert np.all(two.objective <= one.objective)
-    np.testing.assert_array_equal(two.objective[3:], one.objective[3:])
+    one = tipping.solve_rows(t, G, Ls, W[:, None, :])
+    J1, J2 = (r["wrenches"][..., 2].sum(axis=(1, 2)) for r in (one, two))
+    assert np.all(J1[:3] > J2[:3] * (1.0 + 1e-4))  # the higher minima
+    assert np.all(J2 <= J1)
+    np.testing.assert_array_equal(J2[3:], J1[3:])

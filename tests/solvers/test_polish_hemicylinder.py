@@ -111,9 +111,13 @@ def test_uniform_pressure_hemicylinder():
 def test_a_wrong_tipping_guess_is_not_certified(monkeypatch):
     # one round only: a pattern that binds a tipping limit the optimum does not bind (or
     # frees one it binds) must be refused by the certificate, not corrected
-    monkeypatch.setattr(active_set, "MAX_ROUNDS", 1)
     p = _pinch([0.0, 1.0, -1.0, 0.005, 0.0, 0.02])
-    ref = solve(p, newton=False)
+    # the polished answer: the sequential one alone has the same objective but other
+    # internal tipping moments, where the polish's proximal term lands the right contact
+    # on a coupling row (a second round binds it)
+    ref = solve(p)
+    assert ref.extras["newton"] is not None
+    monkeypatch.setattr(active_set, "MAX_ROUNDS", 1)
     geo = Geometry.of(p)
     assert polish.polish(p, ref.wrenches_local, geo) is not None  # the right guess
     wrong = ref.wrenches_local.copy()

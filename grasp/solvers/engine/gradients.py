@@ -17,7 +17,8 @@ each contact's transmitted wrench components,
     ∂J/∂λ_i + G_iᵀ ν + Σ_c κ_ic ∇g_ic(λ_i) = 0,
 
 over the constraints ``g_ic ≤ 0`` that are active (friction/torsion limit surface, and a
-hemicylinder's tipping limits), solved in the least-squares sense. The gradient is
+hemicylinder's tipping limits and the coupling rows of its rectangle's contact wrench cone,
+:func:`grasp.contact.patch.rectangle_coupling_rows`), solved in the least-squares sense. The gradient is
 two-sided only where that system has one solution with ``κ ≥ 0`` and no contact is
 released; elsewhere the row is flagged ``degenerate``.
 """
@@ -28,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grasp.contact.models import MIN_PATCH_FORCE
+from grasp.contact.patch import rectangle_coupling_rows
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.formulations import formulation_of
 from grasp.solvers.tolerances import (
@@ -67,16 +69,21 @@ def envelope(
     return dp, dR
 
 
+#: Constraint slots per contact: the limit surface, two tipping limits, eight coupling rows.
+SLOTS = 11
+
+
 def _limit_gradients(model, W: NDArray[np.float64]) -> tuple[list[NDArray], list[NDArray]]:
-    """Per constraint slot (3): gradient (…, 6) in the local wrench and activity (…,).
+    """Per constraint slot (:data:`SLOTS`): gradient (…, 6) in the local wrench, activity (…,).
 
     Slot 0: the limit surface (or the friction cone); slot 1: a linear torsion limit or the
-    tipping limit on m_x; slot 2: the tipping limit on m_y.
+    tipping limit on m_x; slot 2: the tipping limit on m_y; slots 3-10: a hemicylinder's
+    coupling rows (over b).
     """
     fx, fy, fz, mx, my, mz = (W[..., j] for j in range(6))
     lead = W.shape[:-1]
-    grads = [np.zeros((*lead, 6)) for _ in range(3)]
-    active = [np.zeros(lead, dtype=bool) for _ in range(3)]
+    grads = [np.zeros((*lead, 6)) for _ in range(SLOTS)]
+    active = [np.zeros(lead, dtype=bool) for _ in range(SLOTS)]
     mu = model.mu
     fpos = np.maximum(fz, MIN_PATCH_FORCE)
     form = formulation_of(model)
@@ -112,6 +119,18 @@ def _limit_gradients(model, W: NDArray[np.float64]) -> tuple[list[NDArray], list
         grads[2][..., 4] = np.sign(my)
         grads[2][..., 2] = -a * (1.0 + model.gamma)  # d(a(f) f)/df, a ∝ f^γ
         active[2] = np.abs(my) >= (1.0 - GRADIENT_ACTIVE_TOLERANCE) * a * fz
+        # the coupling rows: their coefficients, and through a(f) (da/df = γ a/f) their
+        # coefficients' derivative in a (the rows are linear in a)
+        da = model.gamma * a / fpos
+        zero = rectangle_coupling_rows(0.0, b, mu)
+        unit = rectangle_coupling_rows(1.0, b, mu)
+        for c, row in enumerate(rectangle_coupling_rows(a, b, mu)):
+            value = sum(row[j] * W[..., j] for j in range(6))
+            slope = sum((unit[c][j] - zero[c][j]) * W[..., j] for j in range(6))
+            for j in range(6):
+                grads[3 + c][..., j] = row[j] / b
+            grads[3 + c][..., 2] += slope * da / b
+            active[3 + c] = value >= -GRADIENT_ACTIVE_TOLERANCE * mu * b * fz
     return grads, active
 
 
@@ -124,9 +143,9 @@ def recover_multipliers(
     ``min_normal_force`` template (module docstring).
     """
     n, K, k = W.shape[:3]
-    ncol = 6 + 3 * k
-    A = np.zeros((n, K, 6 * k + 3 * k, ncol))
-    rhs = np.zeros((n, K, 6 * k + 3 * k))
+    ncol = 6 + SLOTS * k
+    A = np.zeros((n, K, 6 * k + SLOTS * k, ncol))
+    rhs = np.zeros((n, K, 6 * k + SLOTS * k))
     fz = W[..., 2]
     released = fz <= RELEASED_FRACTION * np.maximum(fz.max(axis=2, keepdims=True), 1e-300)
     for i, model in enumerate(template.models):
@@ -140,11 +159,11 @@ def recover_multipliers(
             ..., None, None
         ]
         rhs[:, :, 6 * i + 2] = -1.0 * keep
-        for slot in range(3):
-            col = 6 + 3 * i + slot
+        for slot in range(SLOTS):
+            col = 6 + SLOTS * i + slot
             on = active[slot] & keep
             A[:, :, rows, col] = grads[slot] * sel * on[..., None]
-            A[:, :, 6 * k + 3 * i + slot, col] = ~on  # an inactive limit's κ is zero
+            A[:, :, 6 * k + SLOTS * i + slot, col] = ~on  # an inactive limit's κ is zero
     U, s, Vt = np.linalg.svd(A, full_matrices=False)
     inv = np.where(s > RANK_TOLERANCE * s[..., :1], 1.0 / np.maximum(s, 1e-300), 0.0)
     theta = np.einsum("nkjc,nkj,nkmj,nkm->nkc", Vt, inv, U, rhs)
