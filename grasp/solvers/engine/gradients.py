@@ -18,8 +18,8 @@ each contact's transmitted wrench components,
 
 over the constraints ``g_ic ≤ 0`` that are active (friction/torsion limit surface, and a
 hemicylinder's tipping limits and the coupling rows of its rectangle's contact wrench cone,
-:func:`grasp.contact.patch.rectangle_coupling_rows`), solved in the least-squares sense. The gradient is
-two-sided only where that system has one solution with ``κ ≥ 0`` and no contact is
+:func:`grasp.contact.patch.rectangle_coupling_rows`), solved in the least-squares sense.
+The gradient is two-sided only where that system has one solution with ``κ ≥ 0`` and no contact is
 released; elsewhere the row is flagged ``degenerate``.
 """
 
