@@ -232,10 +232,11 @@ def patch_wrench_warnings(problem: Any, W: Any) -> list[str]:
 
     The worst load case of each contact is checked with
     :func:`grasp.contact.patch.rectangle_wrench_excess` (the rectangle ``2a(f_z) × 2b``
-    with the contact's friction μ, before any safety factor): the solvers bound a
-    hemicylinder's torsion and its tipping moments separately (theory §4-5), so an optimum
-    can ask for torsion with the centre of pressure at the patch's end, which a real or a
-    simulated tip cannot apply.
+    with the contact's friction μ, before any safety factor). The solvers keep their answers
+    inside that cone (the hemicylinder's wrench set has its coupling rows, theory §4-5), so
+    this names wrenches made otherwise: a solution built from wrenches of another model or
+    by hand, which may ask for torsion with the centre of pressure at the patch's end, a
+    wrench no real or simulated tip applies.
     """
     from grasp.contact.patch import rectangle_wrench_excess
 
@@ -261,7 +262,7 @@ def patch_wrench_warnings(problem: Any, W: Any) -> list[str]:
                 f"even with the full friction mu = {c.friction:.3g}: its torsion "
                 f"m_z = {w[5] * 1e3:.3g} mN*m with tipping moments m_x = {w[3] * 1e3:.3g}, "
                 f"m_y = {w[4] * 1e3:.3g} mN*m lies outside the rectangle's contact wrench "
-                f"cone by {worst:.2g} b f_z (the model bounds torsion and tipping apart); "
+                f"cone by {worst:.2g} b f_z (torsion with the pressure's centre near a corner); "
                 "a real or simulated tip rolls or turns instead"
             )
     return out

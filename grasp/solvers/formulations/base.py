@@ -249,7 +249,7 @@ class Formulation:
         """Symbolic rows ``≤ 0`` [N] coupling torsion and tipping; ``[]`` without tipping.
 
         At the local wrench ``w`` (six entries) and normal force ``f``. A kind with tipping
-        gives :data:`grasp.solvers.polish.newton.COUPLING_ROWS` rows.
+        gives eight rows (``COUPLING_ROWS`` of ``grasp.solvers.polish.newton``).
         """
         return []
 
