@@ -23,10 +23,11 @@ HOLDING_HANDS = ["allegro-sphere", "trifinger-cube", "panda-box", "panda-cylinde
 #: joint impedance scene like the primitives (they slipped under the earlier constant-torque
 #: hand with a 0.2 N·m/rad PD, which had no stiffness: docs/simulate.md).
 MESH_HANDS = ["allegro-bottle-mesh", "allegro-mug-mesh", "allegro-stone-mesh"]
-# allegro-cylinder-hemicylinder does not hold: its optimum puts each line contact's centre of
-# pressure on a corner of its patch and asks for torsion there too, a wrench no pressure on
-# the patch gives (test_allegro_hemicylinder_wrenches_are_outside_their_patches); the
-# bundled hemicylinder hand problem that holds is panda-cylinder-hemicylinder.
+# allegro-cylinder-hemicylinder does not hold: its optimum is inside its patches' wrench
+# sets (the solvers have the rectangle's contact wrench cone), but the index tip carries
+# torsion at its tipping limit through the patch's width, which the scene's row of spheres
+# has not (test_allegro_hemicylinder_wrenches_need_the_patch_width); the bundled
+# hemicylinder hand problem that holds is panda-cylinder-hemicylinder.
 
 
 def _solve_file(path):
@@ -129,15 +130,18 @@ def test_hemicylinder_line_contacts_hold_where_the_tips_lie_along_the_object(tmp
     assert not simulate(spec.object, sol, scale=0.3).held
 
 
-def test_allegro_hemicylinder_optimum_rests_on_its_tipping_limits():
-    # why the hand version slips: every contact's centre of pressure is on its patch's
-    # border (tipping ratio 1), and two tips touch at a point (the answer warns)
+def test_allegro_hemicylinder_optimum_is_inside_its_patches_and_slips():
+    # the solve keeps every wrench in its rectangle's contact wrench cone: no contact is
+    # named for a wrench no pressure on its patch gives; the index tip sits on its tipping
+    # limit (its pressure on the patch's end), the others inside; MuJoCo still lets it go
     spec, sol = _solve_file(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
-    ratios = [
-        c.wrench_model.tipping_ratio(w)
+    assert not [w for w in sol.warnings if "no pressure on its patch" in w]
+    ratios = {
+        c.name: c.wrench_model.tipping_ratio(w)
         for c, w in zip(sol.problem.contacts, sol.wrenches_local[0], strict=True)
-    ]
-    assert ratios == pytest.approx([1.0, 1.0, 1.0], abs=1e-6)
+    }
+    assert ratios["index"] == pytest.approx(1.0, abs=1e-6)
+    assert ratios["thumb"] < 0.9 and ratios["middle"] < 0.9, ratios
     assert sum("touches at a point" in w for w in sol.warnings) >= 2
     assert not simulate(spec.object, sol).held
 
@@ -191,7 +195,7 @@ def test_allegro_hemicylinder_posture_holds_when_solved_for_what_touches(tmp_pat
     assert point.problem.hand["q"] == pytest.approx(q, abs=1e-12)  # the same posture
     squeeze_line = float(line.wrenches_local[0][:, 2].sum())
     squeeze_point = float(point.wrenches_local[0][:, 2].sum())
-    assert squeeze_point > 2.0 * squeeze_line  # the tipping moments saved more than half
+    assert squeeze_point > 1.8 * squeeze_line  # the line contacts' tipping moments save
     held = simulate(spec.object, point)
     assert held.held and held.translation_mm < 0.1, held
     assert not simulate(spec.object, point, scale=0.3).held
@@ -292,24 +296,25 @@ def test_panda_hemicylinder_wrenches_are_what_the_simulated_rows_carry(tmp_path)
         assert not row_carries(c, w, n)
 
 
-def test_allegro_hemicylinder_wrenches_are_outside_their_patches():
-    # why allegro-cylinder-hemicylinder slips in MuJoCo (docs/simulate.md): each solved
-    # contact puts its centre of pressure on a corner of its 2a x 2b patch (both tipping
-    # limits) and asks for torsion there as well; the solve bounds torsion and tipping
-    # separately, but no pressure on the patch gives that wrench, whatever the friction
-    # (a 21 x 5 grid of the rectangle at mu = 100), nor on the line without the moment
-    # about its axis, which the simulated row cannot push either
+def test_allegro_hemicylinder_wrenches_need_the_patch_width():
+    # why allegro-cylinder-hemicylinder slips in MuJoCo (docs/simulate.md): every solved
+    # wrench is one pressure on its 2a x 2b patch gives (a 21 x 5 grid of point forces, a
+    # little more friction than the solve's: the model's set is an outer bound), but the
+    # index, on its tipping limit m_x = b f_z, carries torsion that the end edge gives only
+    # through its width: a row of points along the line (the scene's tip) does not push it
+    # at any friction, and the thumb's needs far more than the nominal friction from it
     spec, sol = _solve_file(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+    need = {}
     for c, w in zip(sol.problem.contacts, sol.wrenches_local[0], strict=True):
         m = c.wrench_model
         b, a = m.half_length, m.half_width(w[2])
-        assert m.tipping_ratio(w) == pytest.approx(1.0, abs=1e-6)
-        assert not _patch_carries(w, _row(b, 21, a, 5), 100.0), c.name
+        assert _patch_carries(w, _row(b, 21, a, 5), 1.1 * m.mu), c.name
         along = np.array(w, dtype=float)
-        along[4] = 0.0
-        assert not _patch_carries(along, _row(b, 21), 100.0), c.name
-        assert not row_carries(c, w, SimOptions().segments), c.name  # the library's check
-    # and simulate says so in its notes, naming the three contacts
+        along[4] = 0.0  # the row has no width: the moment about its axis left out
+        need[c.name] = _friction_needed(along, _row(b, SimOptions().segments))
+    assert need["index"] == float("inf"), need
+    assert need["thumb"] > 1.2 * 0.8, need
+    # and simulate says so in its notes, naming the contacts
     result = simulate(spec.object, sol)
     assert not result.held
-    assert any(m.startswith("thumb, index, middle: no pressure along") for m in result.notes)
+    assert any(m.startswith("thumb, index") for m in result.notes), result.notes

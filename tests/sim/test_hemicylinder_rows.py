@@ -1,6 +1,7 @@
 """A hemicylinder's simulated row of spheres against the solve's line contact.
 
-The solve bounds a hemicylinder's torsion and tipping moments apart (theory §5); the row
+The solve's hemicylinder wrench set is its 2a × 2b patch's (the ellipsoid, the tipping
+limits and the contact wrench cone's coupling rows, theory §4-5); the row has no width and
 pushes only sums of point forces along the line (``grasp.sim.scene.row_carries``). Where
 the solved wrench is outside that set, MuJoCo's contact forces differ from the solve's, and
 the grasp holds only if other forces balance the load: on this pinch they do.

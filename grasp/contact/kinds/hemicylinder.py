@@ -31,6 +31,9 @@ HEMICYLINDER = register(
         mujoco_torsion=None,
         mujoco_row=True,
         in_files=False,
-        equation="‖(f_x, f_y, m_z/e(f_z))‖ ≤ μ f_z, |m_x| ≤ b f_z, |m_y| ≤ a(f_z) f_z",
+        equation=(
+            "‖(f_x, f_y, m_z/e(f_z))‖ ≤ μ f_z, |m_x| ≤ b f_z, |m_y| ≤ a(f_z) f_z, "
+            "and the rectangle's contact wrench cone (Caron et al. 2015)"
+        ),
     )
 )
