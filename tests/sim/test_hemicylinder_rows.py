@@ -4,7 +4,7 @@ The solve's hemicylinder wrench set is its 2a × 2b patch's (the ellipsoid, the 
 limits and the contact wrench cone's coupling rows, theory §4-5); the row has no width and
 pushes only sums of point forces along the line (``grasp.sim.scene.row_carries``). Where
 the solved wrench is outside that set, MuJoCo's contact forces differ from the solve's, and
-the grasp holds only if other forces balance the load: on this pinch they do.
+the grasp holds only if other forces balance the load.
 """
 
 import numpy as np
@@ -54,7 +54,7 @@ axis = [0.0, 1.0, 0.0]
 """
 
 
-def test_a_pinch_whose_solved_tipping_the_row_cannot_push_holds_another_way(tmp_path):
+def test_a_twisted_pinch_inside_the_wrench_cone_is_pushed_by_the_row(tmp_path):
     import mujoco
 
     path = tmp_path / "pinch.toml"
@@ -64,14 +64,15 @@ def test_a_pinch_whose_solved_tipping_the_row_cannot_push_holds_another_way(tmp_
     assert sol.is_optimal()
     problem, W = sol.problem, sol.wrenches_local[0]
     n = SimOptions().segments
-    # the optimum carries the twist by shifting each line's centre of pressure (tipping,
-    # which costs no friction in the model) with its tangential force across the line: the
-    # row cannot give that pair (the force across it would need friction 2.08 at one end)
+    # before the solvers had the contact wrench cone's coupling rows, the optimum carried
+    # the twist by shifting each line's centre of pressure 0.68 b off the middle with its
+    # tangential force across the line, a pair the row could not give (friction 2.08 at
+    # one end); inside the cone the shift is 0.30 b and the row pushes the solved wrench
     for c, w in zip(problem.contacts, W, strict=True):
-        assert c.wrench_model.tipping_ratio(w) > 0.5
-        assert not row_carries(c, w, n)
+        assert c.wrench_model.tipping_ratio(w) < 0.5
+        assert row_carries(c, w, n)
     result = simulate(spec.object, sol)
-    assert any(m.startswith("a, b: no pressure along the simulated line") for m in result.notes)
+    assert not any("no pressure along the simulated line" in m for m in result.notes)
     assert result.held and result.translation_mm < 0.1, result
     # MuJoCo holds it with other forces: run the same schedule and read the spheres'
     # contact forces at 2 s; each line presses evenly and the twist is carried by
@@ -103,7 +104,7 @@ def test_a_pinch_whose_solved_tipping_the_row_cannot_push_holds_another_way(tmp_
     for i in (0, 1):
         assert len(normal[i]) == n  # every sphere of the row touches
         spread = (max(normal[i]) - min(normal[i])) / np.mean(normal[i])
-        assert spread < 0.05, normal[i]  # centre of pressure mid-line, not 0.68 b off
+        assert spread < 0.05, normal[i]  # centre of pressure mid-line (the solve has it 0.30 b off)
     # the two lines' forces along y make the 0.01 N·m twist about z at x = ±0.02 m
     assert along[0] * along[1] < 0.0
     twist = 0.02 * abs(along[0]) + 0.02 * abs(along[1])
