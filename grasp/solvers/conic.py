@@ -77,10 +77,10 @@ def spec_arrays(
     """Per (case, contact) values of the specs.
 
     Returns the component scales ``S`` (K, k, 6) and the ``"ccp"``, tipping and coupling
-    coefficients (17, K, k) that θ holds: ``(μ²/σ)(1+2g)``, ``√(2g)``, ``√(1−2g)``,
+    coefficients (18, K, k) that θ holds: ``(μ²/σ)(1+2g)``, ``√(2g)``, ``√(1−2g)``,
     ``C0 ∓ (μ²/σ) 2g f̄`` with ``C0 = σ f̄``, the two tipping values, σ, and the coupling
-    rows' ``κ``, ``μ(1+κ)``, ``e_s/b``, offset, the coefficients of ``v_±``, ``u`` and
-    ``2 f̄`` (the rows of
+    rows' ``κ``, ``μ(1+κ)``, ``e_s/b``, offset, the coefficients of ``v_±``, ``u``,
+    ``2 f̄`` and ``μ s_y/b`` (the rows of
     :func:`grasp.solvers.conic_structure._contact_rows`, σ =
     :func:`~grasp.solvers.spec.leg_scale` of μ). A point-mode
     ``"ccp"`` contact is the restriction with ``g = 0`` and no torsion (``m_z = 0``,
@@ -89,8 +89,8 @@ def spec_arrays(
     K, k = len(specs), len(models)
     S = np.ones((K, k, 6))
     # ccp_a, ccp_r, ccp_s, ccp_p, ccp_m, tip_s, tip_o, ccp_w, cpl_k, cpl_m, cpl_e, cpl_o,
-    # cpl_v1, cpl_v2, cpl_u1, cpl_u2, cpl_f2 (_Offsets.PER_SPEC)
-    vals = np.zeros((17, K, k))
+    # cpl_v1, cpl_v2, cpl_u1, cpl_u2, cpl_f2, cpl_y (_Offsets.PER_SPEC)
+    vals = np.zeros((18, K, k))
     vals[7] = 1.0
     for kk, case in enumerate(specs):
         for i, (spec, model) in enumerate(zip(case, models, strict=True)):
@@ -107,6 +107,7 @@ def spec_arrays(
                 vals[12:14, kk, i] = spec.couple_v
                 vals[14:16, kk, i] = spec.couple_u
                 vals[16, kk, i] = 2.0 * spec.couple_fbar
+                vals[17, kk, i] = model.mu * spec.tip_y / spec.tip_x
             if spec.kind == "ccp":
                 g2 = 0.0 if spec.point_mode else 2.0 * spec.slope
                 sigma = leg_scale(model.mu)

@@ -161,6 +161,7 @@ class _Offsets:
         "cpl_u1",
         "cpl_u2",
         "cpl_f2",
+        "cpl_y",
     )
 
     def __init__(self, K: int, k: int, n: int, nv_tau: int, nv_eff: int) -> None:
@@ -283,8 +284,8 @@ def _coupling_rows(rows: _Rows, idx, o: _Offsets, k: int, i: int) -> None:
 
     :func:`grasp.contact.patch.rectangle_coupling_rows` with ``a = κ b``, ``m_x = b u_x``,
     ``m_y = b u_y``, ``m_z = e_s t``: the coefficient of ``f_x`` is ``s1``, of ``f_y``
-    ``s2 κ``, of ``f_z`` ``−μ(1+κ)``, of ``u_x, u_y`` ``σ s1 μ, σ s2 μ`` and of ``t``
-    ``σ e_s/b``; ``κ``, ``μ(1+κ)``, ``e_s/b`` and the offset are values
+    ``s2 κ``, of ``f_z`` ``−μ(1+κ)``, of ``u_x, u_y`` ``σ s1 μ, σ s2 μ s_y/b`` and of ``t``
+    ``σ e_s/b``; ``κ``, ``μ(1+κ)``, ``μ s_y/b``, ``e_s/b`` and the offset are values
     (:class:`~grasp.solvers.spec.ContactSpec`: ``couple_kappa``, ``couple_offset``). The
     restriction (``"ccp"``) adds to the row of sign ``s2`` the terms ``c_v v_s2 + c_u u``
     with the cones ``v_s2 f_z ≥ p_s2²`` (``p_s2 = μ f_z − s2 f_y``) and ``u f_z ≥ f̄²``
@@ -293,10 +294,10 @@ def _coupling_rows(rows: _Rows, idx, o: _Offsets, k: int, i: int) -> None:
     from grasp.contact.patch import rectangle_coupling_rows
 
     cols = [idx["fx"], idx["fy"], idx["fz"], idx["ux"], idx["uy"], idx.get("t")]
-    # each coefficient's size is a value: 1, κ, μ(1+κ), μ, μ, e_s/b; its sign the rows'
-    # own (the rows at a = b = μ = 1)
-    size = [0, o.of_spec("cpl_k", k, i), o.of_spec("cpl_m", k, i), o.mu + i, o.mu + i]
-    size.append(o.of_spec("cpl_e", k, i))
+    # each coefficient's size is a value: 1, κ, μ(1+κ), μ, μ s_y/b, e_s/b (m_y = s_y u_y:
+    # 0 in point mode); its sign the rows' own (the rows at a = b = μ = 1)
+    size = [0, o.of_spec("cpl_k", k, i), o.of_spec("cpl_m", k, i), o.mu + i]
+    size += [o.of_spec("cpl_y", k, i), o.of_spec("cpl_e", k, i)]
     entries, rhs = [], []
     for signs in rectangle_coupling_rows(1.0, 1.0, 1.0):
         row = [
