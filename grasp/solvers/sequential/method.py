@@ -44,6 +44,7 @@ from grasp.solvers.sequential.specs import (
     SEQUENTIAL_SETTINGS,
     START_SETTINGS,
     Restrictions,
+    coupling_binds,
     frozen_guess_spec,
     point_spec,
     restriction_spec,
@@ -506,7 +507,7 @@ class SequentialMethod(RestrictedSteps):
                 return sol
         self.begin(prog, None if y_first is None else start)
         self.iterate()
-        if self.use_newton and (not st.converged or _coupling_binds(self.problem, st.W)):
+        if self.use_newton and (not st.converged or coupling_binds(self.problem, st.W)):
             # the steps stalled before their stopping test (e.g. at the programs' accuracy
             # for a grasp that needs a large squeeze), or converged onto a hemicylinder's
             # coupling rows (piecewise linear: the start's pattern of them is seldom the
@@ -515,28 +516,6 @@ class SequentialMethod(RestrictedSteps):
             if sol is not None:
                 return sol
         return self.done("optimal", st.W, st.s, converged=st.converged)
-
-
-#: A hemicylinder's coupling row binds at an iterate when it is within this fraction of
-#: ``μ f_z`` of zero.
-COUPLING_BINDS = 1e-6
-
-
-def _coupling_binds(problem: GraspProblem, W: NDArray[np.float64]) -> bool:
-    """Whether a hemicylinder's coupling row binds at wrenches ``W`` (K, k, 6)."""
-    from grasp.contact.patch import rectangle_coupling_excess
-
-    for i, c in enumerate(problem.contacts):
-        m = c.wrench_model
-        if m.name != "hemicylinder":
-            continue
-        for w in W[:, i]:
-            f = float(w[2])
-            if f > 0.0:
-                excess = rectangle_coupling_excess(w, m.half_width(f), m.half_length, m.mu)
-                if excess >= -COUPLING_BINDS * m.mu * f * m.half_length:
-                    return True
-    return False
 
 
 def solve_sequential(problem: GraspProblem, **options: Any) -> Solution:

@@ -141,3 +141,25 @@ class Restrictions:
                 C[:, kk, i] = one["coef"][:, 0, 0]
             point.extend((row[i] if row[i] > 0.0 else 0.0) <= sm for i in self.variable_index)
         return {"S": S, "coef": C}, tuple(point)
+
+
+#: A hemicylinder's coupling row binds at an iterate when it is within this fraction of
+#: ``μ f_z`` of zero.
+COUPLING_BINDS = 1e-6
+
+
+def coupling_binds(problem: Any, W: NDArray[np.float64]) -> bool:
+    """Whether a hemicylinder's coupling row binds at wrenches ``W`` (K, k, 6)."""
+    from grasp.contact.patch import rectangle_coupling_excess
+
+    for i, c in enumerate(problem.contacts):
+        m = c.wrench_model
+        if m.name != "hemicylinder":
+            continue
+        for w in W[:, i]:
+            f = float(w[2])
+            if f > 0.0:
+                excess = rectangle_coupling_excess(w, m.half_width(f), m.half_length, m.mu)
+                if excess >= -COUPLING_BINDS * m.mu * f * m.half_length:
+                    return True
+    return False
