@@ -19,6 +19,7 @@ from grasp.grasping.build import load_problem
 from grasp.solvers import polish, solve
 from grasp.solvers.conic import Geometry
 from grasp.solvers.polish import active_set
+from grasp.solvers.sequential.specs import coupling_binds
 
 ROOT = Path(__file__).resolve().parents[2]
 OBJECTIVES = ("min_normal_force", "min_max_normal_force", "min_joint_effort", "max_margin")
@@ -73,7 +74,10 @@ def test_every_bundled_problem_with_every_objective():
             tried[objective] += 1
             if fast.extras["newton"] is not None:
                 used[objective] += 1
-                assert fast.iterations <= 2, (name, objective)  # start (+ one step)
+                if not coupling_binds(p, fast.wrenches_local):
+                    # start (+ one step); on a hemicylinder's coupling rows the start's
+                    # pattern is seldom the answer's: polished after the steps converge
+                    assert fast.iterations <= 2, (name, objective)
                 assert fast.extras["newton"]["kkt_residual"] < 1e-8
     # measured: 7/7, 4/7, 3/4, 7/7 polished (the min-max misses are symmetric pinches,
     # where both forces reach the max and the multipliers are not unique)

@@ -66,12 +66,19 @@ class _Pattern:
         fz = x[fz_at] if fz_at is not None else [x[off + 2] for off in offsets]
         # finite forces (the block's top is): a contact at or below the cut is released
         self.state = state = [0 if f <= cut else 1 for f in fz]
-        R, active = _round_masks(blk, state, x)
         self.tips = tips = []
         if lay.tips:  # per tipping contact, released: not binding
-            for cl, off, st, e in zip(blk.laws, offsets, state, blk.ebar, strict=True):
+            for j, (cl, off, st, e) in enumerate(
+                zip(blk.laws, offsets, state, blk.ebar, strict=True)
+            ):
                 if cl.law.tipping:
-                    tips += self._tipping(cl, x, off, e) if st else (False,) * TIP_ROWS
+                    flags = self._tipping(cl, x, off, e) if st else (False,) * TIP_ROWS
+                    tips += flags
+                    if any(flags[2:]) and _utilisation(cl, x, off, e) < 1.0 - ACTIVE_GUESS:
+                        # on a coupling row and inside its limit surface: pressing on the
+                        # surface as well would ask for one limit more than the point has
+                        state[j] = 2
+        R, active = _round_masks(blk, state, x)
         self.rows: list[bool] = []
         if blk.h.shape[0]:
             slack = blk.h - blk.C @ blk.x0
@@ -95,11 +102,27 @@ class _Pattern:
         lim_y = c * f**g * f / b
         w = (x[off], x[off + 1], f, b * x[off + 3], b * x[off + 4], ebar * x[off + 5])
         rows = cl.formulation.polish_coupling(cl.law.form, f, cl.law.params, cl.mu, w)
-        return (
-            abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f,
-            abs(x[off + 4]) >= TIPPING_Y_GUESS * lim_y,
-            *(r >= -ACTIVE_GUESS * cl.mu * f for r in rows),
-        )
+        coupled = [r >= -ACTIVE_GUESS * cl.mu * f for r in rows]
+        # on a coupling row the start is the restriction's point, whose m_y limit is exact
+        # at f: there it binds only within ACTIVE_GUESS
+        y_guess = 1.0 - ACTIVE_GUESS if any(coupled) else TIPPING_Y_GUESS
+        tip_x = abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f
+        tip_y = abs(x[off + 4]) >= y_guess * lim_y
+        if tip_x and tip_y and any(coupled[c] and coupled[7 - c] for c in range(4)):
+            # at a corner the rows of signs (s1, s2, −1) and (−s1, −s2, +1) sum to the two
+            # tipping limits: the four are dependent (a singular KKT system); the m_y limit
+            # is implied by the other three and is left out
+            tip_y = False
+        return (tip_x, tip_y, *coupled)
+
+
+def _utilisation(cl, x: list[float], off: int, ebar: float) -> float:
+    """``‖(f_x, f_y, m_z/e(f))‖/(μ f)`` of a tipping contact at the unknowns ``x``."""
+    f = x[off + 2]
+    if not f > 0.0:
+        return 0.0
+    mz = ebar * x[off + 5]
+    return math.sqrt(x[off] ** 2 + x[off + 1] ** 2 + (mz / cl.arm(f)) ** 2) / (cl.mu * f)
 
 
 def _round_masks(blk: Block, state: list[int], x: list[float]) -> tuple[list, list]:
