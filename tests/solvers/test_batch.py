@@ -241,7 +241,7 @@ def test_compare_benchmark_against_the_same_tree(tmp_path):
 def test_benchmark_smoke(tmp_path):
     out = tmp_path / "bench.json"
     # a small batch for (g)-(i): the hemicylinder batch's rows on the contact wrench cone's
-    # coupling rows go to the reference path (the kernel has no such rows), about 30 times
+    # coupling rows go to the reference path (the kernel has no such rows), about 25 times
     # the kernel's time per grasp, so the default 4000 grasps take minutes
     run = _benchmark("run.py", "--n", "3", "--repeat", "2", "--batch-n", "200", "--json", str(out))
     assert run.returncode == 0, run.stderr
