@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from scipy.linalg import lapack
 
 from grasp.solvers.polish.block import Block
-from grasp.solvers.polish.newton import Evaluator, evaluator
+from grasp.solvers.polish.newton import TIP_ROWS, Evaluator, evaluator
 from grasp.solvers.tolerances import (
     ACTIVE_GUESS,
     DIVERGED,
@@ -66,12 +66,19 @@ class _Pattern:
         fz = x[fz_at] if fz_at is not None else [x[off + 2] for off in offsets]
         # finite forces (the block's top is): a contact at or below the cut is released
         self.state = state = [0 if f <= cut else 1 for f in fz]
-        R, active = _round_masks(blk, state, x)
         self.tips = tips = []
         if lay.tips:  # per tipping contact, released: not binding
-            for cl, off, st in zip(blk.laws, offsets, state, strict=True):
+            for j, (cl, off, st, e) in enumerate(
+                zip(blk.laws, offsets, state, blk.ebar, strict=True)
+            ):
                 if cl.law.tipping:
-                    tips += self._tipping(cl.law.params, x, off) if st else (False, False)
+                    flags = self._tipping(cl, x, off, e) if st else (False,) * TIP_ROWS
+                    tips += flags
+                    if any(flags[2:]) and _utilisation(cl, x, off, e) < 1.0 - ACTIVE_GUESS:
+                        # on a coupling row and inside its limit surface: pressing on the
+                        # surface as well would ask for one limit more than the point has
+                        state[j] = 2
+        R, active = _round_masks(blk, state, x)
         self.rows: list[bool] = []
         if blk.h.shape[0]:
             slack = blk.h - blk.C @ blk.x0
@@ -84,15 +91,38 @@ class _Pattern:
         return (tuple(self.state), tuple(self.tips), tuple(self.rows))
 
     @staticmethod
-    def _tipping(params, x: list[float], off: int) -> tuple[bool, bool]:
-        """A pressed tipping contact's two flags: ``|u_x|`` and ``|u_y|`` near their limits."""
+    def _tipping(cl, x: list[float], off: int, ebar: float) -> tuple[bool, ...]:
+        """A pressed tipping contact's flags: tipping, then coupling rows, near binding.
+
+        ``|u_x|`` and ``|u_y|`` near their limits, then each coupling row within
+        :data:`ACTIVE_GUESS` ``μ f`` of zero.
+        """
         f = x[off + 2]
-        c, g, b = params
+        c, g, b = cl.law.params
         lim_y = c * f**g * f / b
-        return (
-            abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f,
-            abs(x[off + 4]) >= TIPPING_Y_GUESS * lim_y,
-        )
+        w = (x[off], x[off + 1], f, b * x[off + 3], b * x[off + 4], ebar * x[off + 5])
+        rows = cl.formulation.polish_coupling(cl.law.form, f, cl.law.params, cl.mu, w)
+        coupled = [r >= -ACTIVE_GUESS * cl.mu * f for r in rows]
+        # on a coupling row the start is the restriction's point, whose m_y limit is exact
+        # at f: there it binds only within ACTIVE_GUESS
+        y_guess = 1.0 - ACTIVE_GUESS if any(coupled) else TIPPING_Y_GUESS
+        tip_x = abs(x[off + 3]) >= (1.0 - ACTIVE_GUESS) * f
+        tip_y = abs(x[off + 4]) >= y_guess * lim_y
+        if tip_x and tip_y and any(coupled[c] and coupled[7 - c] for c in range(4)):
+            # at a corner the rows of signs (s1, s2, −1) and (−s1, −s2, +1) sum to the two
+            # tipping limits: the four are dependent (a singular KKT system); the m_y limit
+            # is implied by the other three and is left out
+            tip_y = False
+        return (tip_x, tip_y, *coupled)
+
+
+def _utilisation(cl, x: list[float], off: int, ebar: float) -> float:
+    """``‖(f_x, f_y, m_z/e(f))‖/(μ f)`` of a tipping contact at the unknowns ``x``."""
+    f = x[off + 2]
+    if not f > 0.0:
+        return 0.0
+    mz = ebar * x[off + 5]
+    return math.sqrt(x[off] ** 2 + x[off + 1] ** 2 + (mz / cl.arm(f)) ** 2) / (cl.mu * f)
 
 
 def _round_masks(blk: Block, state: list[int], x: list[float]) -> tuple[list, list]:
@@ -192,7 +222,8 @@ def _correct(blk: Block, pat: _Pattern, head: list[float], ev: Evaluator, x: lis
         x[off + 2] = 0.1 * max([x[o + 2] for o in blk.offsets])
         tip_index = [j for j, cl in enumerate(blk.laws) if cl.law.tipping]
         if w in tip_index:
-            pat.tips[2 * tip_index.index(w)] = pat.tips[2 * tip_index.index(w) + 1] = False
+            at = TIP_ROWS * tip_index.index(w)
+            pat.tips[at : at + TIP_ROWS] = [False] * TIP_ROWS
         return True
     return False
 
