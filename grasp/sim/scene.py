@@ -162,10 +162,10 @@ def row_carries(contact: Any, wrench: Any, segments: int) -> bool:
     have such a solution: a small SOCP, solved with Clarabel. ``m_y`` (about the line's own
     axis) is left out: a line has no width, which the scene's note says anyway.
 
-    The solve bounds a hemicylinder's torsion and tipping moments separately (theory §5);
-    the line couples them (torsion needs pressure spread along it, a tipping limit puts it
-    all at one end), so an optimum on its tipping limits may ask for a wrench no pressure
-    on the line gives (docs/simulate.md, allegro-cylinder-hemicylinder).
+    The solve keeps a hemicylinder's wrench inside its 2a × 2b rectangle's contact wrench
+    cone (theory §5), which has a width; the line has none, so a wrench that carries torsion
+    through the patch's width at a tipping limit is one no pressure on the line gives
+    (docs/simulate.md, allegro-cylinder-hemicylinder).
     """
     import cvxpy as cp
 

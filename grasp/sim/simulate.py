@@ -292,9 +292,8 @@ def _line_notes(solution: Any, options: SimOptions) -> tuple[str, ...]:
         f"{', '.join(off)}: no pressure along the simulated line ({int(options.segments)} "
         "spheres at the nominal friction) gives the solved force, tipping moment along the "
         "line and torsion together, so MuJoCo's contact forces cannot be the solve's; the "
-        "object holds only if other forces balance the load (the solve bounds tipping and "
-        "torsion apart, while at a tipping limit the pressure is at one end of the line, "
-        "where it gives no torsion)",
+        "object holds only if other forces balance the load (the solve's patch 2a x 2b has "
+        "a width, the simulated line has none)",
     )
 
 
