@@ -4,11 +4,13 @@ Nothing here uses the library's solvers or its residual code: the exact constrai
 written again from THEORY §4-6 (point contact ``‖f_t‖ ≤ μ f_z``; fixed patch
 ``‖(f_t, m_z/e)‖ ≤ μ f_z``; power-law patch with ``e(f_z) = c_k c f_z^γ``; hemicylinder
 with ``e = b · ratio(a(f_z)/b)`` from a quadrature of its own (:func:`rectangle_ratio`)
-and the tipping limits ``|m_x| ≤ b f_z``, ``|m_y| ≤ a(f_z) f_z``), with the grasp
-map built from the contact points and frames, and solved as a smooth nonlinear program by
-IPOPT through CasADi with exact derivatives (or scipy's SLSQP, :data:`ENGINE`), from
-several starts. The library's default methods (Clarabel conic programs, Newton polish)
-are not used; its ``"ipopt"`` method is a different formulation and is not called.
+and the tipping limits ``|m_x| ≤ b f_z``, ``|m_y| ≤ a(f_z) f_z``, and the coupling rows of
+the rectangle's contact wrench cone, written here from Caron, Pham & Nakamura 2015:
+:func:`coupling`), with the grasp map built from the contact points and frames, and solved
+as a smooth nonlinear program by IPOPT through CasADi with exact derivatives (or scipy's
+SLSQP, :data:`ENGINE`), from several starts. The library's default methods (Clarabel
+conic programs, Newton polish) are not used; its ``"ipopt"`` method is a different
+formulation and is not called.
 Variables are scaled by the load's force scale F (torsion by F·e(F)) so that a load of
 1e-3 N and one of 1e3 N are the same program numerically.
 
@@ -91,6 +93,20 @@ def rectangle_ratio(s: float) -> float:
         return 0.5
     v = min(max(math.log10(s), _RATIO_LOG_S[0]), _RATIO_LOG_S[-1])
     return float(math.exp(_ratio_table()["np"](v)))
+
+
+def coupling(w, a: float, b: float, mu: float) -> float:
+    """Largest of the 8 coupling rows of a ``2a × 2b`` rectangle's contact wrench cone [N·m].
+
+    With pyramids at the corners (Caron, Pham & Nakamura, ICRA 2015): ``m_z`` lies in
+    ``[−μ(a+b) f_z + |b f_x − μ m_x| + |a f_y − μ m_y|, μ(a+b) f_z − |b f_x + μ m_x| −
+    |a f_y + μ m_y|]``; ≤ 0 inside. ``w`` = ``(f_x, f_y, f_z, m_x, m_y, m_z)`` in the
+    contact frame (x across the width a, y along the length b).
+    """
+    fx, fy, fz, mx, my, mz = (float(v) for v in w)
+    lo = -mu * (a + b) * fz + abs(b * fx - mu * mx) + abs(a * fy - mu * my)
+    hi = mu * (a + b) * fz - abs(b * fx + mu * mx) - abs(a * fy + mu * my)
+    return max(lo - mz, mz - hi)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -248,6 +264,7 @@ class Independent:
                     math.sqrt(ft * ft + tz * tz) - con.mu * fz,
                     (abs(w[3]) - con.b * fz) / con.b,
                     (abs(w[4]) - a * fz) / con.b,
+                    coupling(w, a, con.b, con.mu) / con.b,
                 )
             else:
                 e = con.arm if con.kind == "fixed" else con.arm * max(fz, 0.0) ** con.gamma
@@ -379,6 +396,18 @@ class Independent:
                     g += [fz - sign * y[s + 3], (a / c.b) * fz - sign * y[s + 4]]
                     lbg += [0.0, 0.0]
                     ubg += [ca.inf, ca.inf]
+                # the coupling rows (coupling()), over F b: m_x, m_y in F b, m_z in F e(F)
+                fx_, mx, my = y[s], y[s + 3], y[s + 4]
+                mz = y[s + 5] * self._torsion_unit(c) / c.b
+                s_ab = a / c.b
+                cap = c.mu * (s_ab + 1.0) * fz
+                for s1 in (1.0, -1.0):
+                    for s2 in (1.0, -1.0):
+                        lo = s1 * (fx_ - c.mu * mx) + s2 * (s_ab * fy - c.mu * my) - mz
+                        hi = mz + s1 * (fx_ + c.mu * mx) + s2 * (s_ab * fy + c.mu * my)
+                        g += [cap - lo, cap - hi]
+                        lbg += [0.0, 0.0]
+                        ubg += [ca.inf, ca.inf]
                 continue
             lbg.append(0.0)
             ubg.append(ca.inf)

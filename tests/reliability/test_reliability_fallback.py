@@ -86,20 +86,21 @@ def test_optimal_without_convergence_is_feasible():
 
 
 @pytest.mark.slow
-def test_the_last_undecided_audit_grasp_names_what_was_tried_once():
+def test_the_last_undecided_audit_grasp_is_decided_infeasible():
     # seed 9102956 of the issue-25 audit seeds (the only failed of 3000): power-law and
-    # hemicylinder patches under a 0.023 N load; no method finds a point, none proves it
-    # infeasible. The message says so once (the load is solved in scaled units, and the
-    # rescue ran there, not a second time), with the least violation, and no advice to
-    # try IPOPT, which was tried.
+    # hemicylinder patches under a 0.023 N load; no method found a point and none proved it
+    # infeasible. With the hemicylinder's coupling rows the frozen-patch outer
+    # approximation proves it infeasible, and the independent NLP (with the rows) finds no
+    # feasible point
+    from checker import classify
+
+    p = random_grasp(9102956)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        sol = solve(random_grasp(9102956))
-    assert sol.status == "failed"
-    assert sol.message.count("no method found an exact-feasible point") == 1, sol.message
-    assert "least violation reached" in sol.message
-    assert "method='ipopt'" not in sol.message
-    assert len(sol.extras["fallback"]["ipopt"]) == 6
+        sol = solve(p)
+    assert sol.status == "infeasible", sol.message
+    assert "cannot be resisted" in sol.message
+    assert classify(p, sol, seed=9102956, starts=5).kind == "ok"
 
 
 def test_a_feasible_row_of_solve_contact_sets_keeps_its_objective(monkeypatch):

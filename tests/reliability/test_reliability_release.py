@@ -1,8 +1,9 @@
 """The release certificate of a stalled answer (issue 16; grasp.solvers.global_check).
 
 A solve whose optimum releases a contact can stall with that contact near zero force (seed
-611 of the survey: two contacts, the sequential steps 28 programs in, IPOPT from the point
-not converging). :func:`certify_released` solves the problem with those contacts released
+611 of the survey did: two contacts, the sequential steps 28 programs in, IPOPT from the
+point not converging; since the hemicylinder's coupling rows it ends optimal).
+:func:`certify_released` solves the problem with those contacts released
 and certifies the original problem there when pressing a released contact does not pay to
 first order (reduced costs in the dual of the zero-force cones). Checked against the
 independent NLP of checker.py (IPOPT, and SLSQP where it covers the models) started with
@@ -53,35 +54,28 @@ def _pressed_starts(nlp, W, released, top):
     return out
 
 
-def test_seed_611_is_certified_at_the_released_point():
+def test_seed_611_no_longer_stalls_and_pinning_its_released_contact_costs():
+    # seed 611 stalled with two contacts near zero force and the certificate answered it;
+    # with the hemicylinder's coupling rows the sequential method ends optimal with one
+    # contact released (c3), the independent check agrees, and the exact problem with c3
+    # pinned at a small force ε (bounds (ε, ε)) has verified points only above the answer,
+    # the higher the larger ε: consistent with releasing it (the certificate itself is
+    # tested on the side pinches below, where releasing does and does not pay)
     p0 = random_grasp(611)
     p = rescaled(p0, 1.0 / load_scale(p0))  # the units solve() works in
     local = solve_sequential_local(p)
-    assert local.status == "feasible"  # the stall
-    assert near_zero(p, local) == [1, 3]
-    sol = certify_released(p, _stalled(local), solve_sequential_local, CHECK_TOL)
-    info = sol.extras["release_certificate"]
-    assert sol.status == "optimal", info
-    assert info["certified"] and info["released"] == ["c1", "c3"]
-    assert min(info["margins"]) > 0.1  # measured 0.38 and 0.35: far from the threshold
-    assert np.all(sol.wrenches_local[0, [1, 3]] == 0.0)
-    assert sol.verify().ok
-    assert sol.objective <= local.objective * (1.0 + 1e-9)
-    assert classify(p, sol, seed=611, starts=3).kind == "ok"
-    # the checker's IPOPT does not converge on this grasp from points with the released
-    # contacts pressed (nor does the library's, the original stall); the exact problem
-    # with them pinned at a small force ε (bounds (ε, ε)) has verified points only above
-    # the answer, the higher the larger ε (the sequential method's, upper bounds of its
-    # value: consistent with the certificate, not a proof)
-    top = float(sol.wrenches_local[0, :, 2].max())
-    last = sol.objective
+    assert local.status == "optimal", local.message
+    assert near_zero(p, local) == [3]
+    assert local.verify().ok
+    assert classify(p, local, seed=611, starts=3).kind == "ok"
+    top = float(local.wrenches_local[0, :, 2].max())
+    last = local.objective
     for frac in (1e-4, 1e-3, 1e-2):
         contacts = list(p.contacts)
-        for i in (1, 3):
-            c = contacts[i]
-            contacts[i] = dataclasses.replace(
-                c, model=c.wrench_model, normal_force_bounds=(frac * top, frac * top)
-            )
+        c = contacts[3]
+        contacts[3] = dataclasses.replace(
+            c, model=c.wrench_model, normal_force_bounds=(frac * top, frac * top)
+        )
         pinned = solve_sequential_local(dataclasses.replace(p, contacts=contacts))
         assert pinned.has_point and pinned.verify().ok
         assert pinned.objective > last
@@ -89,12 +83,16 @@ def test_seed_611_is_certified_at_the_released_point():
 
 
 def test_releasing_a_pressed_contact_of_611_is_rejected():
+    # c0 carries a large force at the optimum: without it the grasp holds at 3.3 times the
+    # cost, and at that point pressing c0 does not fail to pay by the certificate's margin
+    # (the rule certify_released applies: no margins, or the least at most RELEASE_MARGIN)
     p0 = random_grasp(611)
     p = rescaled(p0, 1.0 / load_scale(p0))
     sub = solve_sequential_local(_released(p, [0]))
     assert sub.found  # the grasp holds without c0, at a higher cost
+    assert sub.objective > 3.0 * solve_sequential_local(p).objective
     margins, why = release_margins(p, sub.wrenches_local, [0])
-    assert margins is None and "pays" in why
+    assert margins is None or min(margins) <= RELEASE_MARGIN, (margins, why)
 
 
 def _side_pinch(mu: float) -> GraspProblem:
