@@ -139,7 +139,9 @@ def run_case(
     (6,) [N, N·m] the problem's external wrench of the case (world, about the origin).
     ``probe``: times [s] from the start at which MuJoCo's contact forces are recorded
     (:func:`contact_forces`); when given, the result also has ``"probe"``, one
-    ``{"time", "normal", "tangential"}`` per time.
+    ``{"time", "normal", "tangential"}`` per time. ``"settle_translation_mm"`` and
+    ``"settle_rotation_deg"`` are how far the object moved from its placed pose during
+    the settle phase (the reference pose's own offset; none without a settle phase).
     """
     mujoco = require_mujoco()
     xml = build_scene(obj, solution, case=case, scale=scale, options=options, grip=grip)
@@ -161,6 +163,7 @@ def run_case(
     n_total = int(round(options.duration / options.timestep))
     p0 = q0 = None
     translation = rotation = 0.0
+    start = data.qpos[qadr : qadr + 7].copy()  # the object's placed pose, before any step
     probe_steps = {int(round(t / options.timestep)): float(t) for t in probe}
     probed = []
     tips = _tip_geoms(model, problem, options) if probe_steps else None
@@ -169,6 +172,8 @@ def run_case(
             getattr(controller, "freeze", lambda d: None)(data)
             p0 = data.qpos[qadr : qadr + 3].copy()
             q0 = data.qpos[qadr + 3 : qadr + 7].copy()
+            settle_translation = 1e3 * float(np.linalg.norm(p0 - start[:3]))
+            settle_rotation = _rotation_deg(start[3:], q0)
         grow = min((step + 1) / n_grow, 1.0)
         r = min(max(step - n_settle, 0) / n_ramp, 1.0)
         data.xfrc_applied[body] = (1.0 - r) * grow * (-squeeze) + r * load - weight
@@ -192,6 +197,9 @@ def run_case(
         and rotation <= options.held_rotation_deg
     )
     out = {"held": bool(held), "translation_mm": translation, "rotation_deg": rotation}
+    if p0 is not None:
+        out["settle_translation_mm"] = settle_translation
+        out["settle_rotation_deg"] = settle_rotation
     if probe_steps:
         out["probe"] = probed
     return out
@@ -297,6 +305,33 @@ def _line_notes(solution: Any, options: SimOptions) -> tuple[str, ...]:
     )
 
 
+def _settle_notes(cases: Any, options: SimOptions) -> tuple[str, ...]:
+    """A note when the object did not sit still while the contacts formed.
+
+    The settle phase holds the object with the opposite of the squeeze: when the scene's
+    contacts push the solved wrenches it stays where it was placed. When it moves beyond
+    the held bounds before the reference instant, the scene's contacts did not push the
+    solve's wrenches at the placed posture, and the verdict after it is about the grasp
+    it settled into, not the solved one.
+    """
+    moved = [
+        (k, c["settle_translation_mm"], c["settle_rotation_deg"])
+        for k, c in enumerate(cases)
+        if "settle_translation_mm" in c
+        and (
+            c["settle_translation_mm"] > options.held_translation_mm
+            or c["settle_rotation_deg"] > options.held_rotation_deg
+        )
+    ]
+    if not moved:
+        return ()
+    where = ", ".join(f"case {k}: {t:.3g} mm, {r:.3g} deg" for k, t, r in moved)
+    return (
+        f"the object moved while the contacts formed, before the reference pose ({where}): "
+        "the scene's contacts did not push the solved wrenches at the placed posture",
+    )
+
+
 def simulate(
     obj: Any,
     solution: Any,
@@ -331,7 +366,9 @@ def simulate(
         scale=scale,
         cases=cases,
         options=options.mujoco_options(solution.problem),
-        notes=_notes(solution.problem, options) + _line_notes(solution, options),
+        notes=_notes(solution.problem, options)
+        + _line_notes(solution, options)
+        + _settle_notes(cases, options),
         gravity=bool(options.gravity),
     )
 

@@ -24,10 +24,11 @@ HOLDING_HANDS = ["allegro-sphere", "trifinger-cube", "panda-box", "panda-cylinde
 #: hand with a 0.2 N·m/rad PD, which had no stiffness: docs/simulate.md).
 MESH_HANDS = ["allegro-bottle-mesh", "allegro-mug-mesh", "allegro-stone-mesh"]
 # allegro-cylinder-hemicylinder does not hold: its optimum is inside its patches' wrench
-# sets (the solvers have the rectangle's contact wrench cone), but the index tip carries
-# torsion at its tipping limit through the patch's width, which the scene's row of spheres
-# has not (test_allegro_hemicylinder_wrenches_need_the_patch_width); the bundled
-# hemicylinder hand problem that holds is panda-cylinder-hemicylinder.
+# sets (the solvers have the rectangle's contact wrench cone), but the object turns by
+# tens of degrees while the contacts form, before the reference pose
+# (test_allegro_hemicylinder_object_turns_while_the_contacts_form), with or without the
+# patch's width in the scene (docs/simulate.md); the bundled hemicylinder hand problem
+# that holds is panda-cylinder-hemicylinder.
 
 
 def _solve_file(path):
@@ -296,7 +297,8 @@ def test_panda_hemicylinder_wrenches_are_what_the_simulated_rows_carry(tmp_path)
 
 
 def test_allegro_hemicylinder_wrenches_need_the_patch_width():
-    # why allegro-cylinder-hemicylinder slips in MuJoCo (docs/simulate.md): every solved
+    # what the scene's rows cannot push on allegro-cylinder-hemicylinder (not why it
+    # slips: a row with the width's torsion slips too, docs/simulate.md): every solved
     # wrench is one pressure on its 2a x 2b patch gives (a 21 x 5 grid of point forces, a
     # little more friction than the solve's: the model's set is an outer bound), but the
     # index, on its tipping limit m_x = b f_z, carries torsion that the end edge gives only
@@ -317,6 +319,23 @@ def test_allegro_hemicylinder_wrenches_need_the_patch_width():
     result = simulate(spec.object, sol)
     assert not result.held
     assert any(m.startswith("thumb, index") for m in result.notes), result.notes
+
+
+def test_allegro_hemicylinder_object_turns_while_the_contacts_form():
+    # the measured reason it slips (docs/simulate.md): the settle phase holds the object
+    # with the opposite of the squeeze, so it stays put when the contacts push the solved
+    # wrenches (the Franka hemicylinder grasp: microns); the Allegro one has turned by
+    # tens of degrees before the reference pose, and simulate says so in a note
+    spec, sol = _solve_file(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+    result = simulate(spec.object, sol)
+    case = result.cases[0]
+    assert case["settle_rotation_deg"] > 45.0 and case["settle_translation_mm"] > 5.0, case
+    assert [m for m in result.notes if m.startswith("the object moved while the contacts")]
+    spec, sol = _solve_file(PROBLEMS / "panda-cylinder-hemicylinder.toml")
+    result = simulate(spec.object, sol)
+    case = result.cases[0]
+    assert case["settle_translation_mm"] < 0.01 and case["settle_rotation_deg"] < 0.01, case
+    assert not [m for m in result.notes if "while the contacts formed" in m]
 
 
 def test_bundled_bottle_is_held_by_its_squeeze_not_wedged():
