@@ -132,6 +132,7 @@ def run_case(
     grip: Any = None,
     load: Any = None,
     probe: Any = (),
+    settle: bool = False,
 ) -> dict[str, Any]:
     """Simulate one load case; returns ``{"held", "translation_mm", "rotation_deg"}``.
 
@@ -139,9 +140,9 @@ def run_case(
     (6,) [N, N·m] the problem's external wrench of the case (world, about the origin).
     ``probe``: times [s] from the start at which MuJoCo's contact forces are recorded
     (:func:`contact_forces`); when given, the result also has ``"probe"``, one
-    ``{"time", "normal", "tangential"}`` per time. ``"settle_translation_mm"`` and
-    ``"settle_rotation_deg"`` are how far the object moved from its placed pose during
-    the settle phase (the reference pose's own offset; none without a settle phase).
+    ``{"time", "normal", "tangential"}`` per time. With ``settle``, also
+    ``"settle_translation_mm"`` and ``"settle_rotation_deg"``: how far the object moved
+    from its placed pose during the settle phase (the reference pose's own offset).
     """
     mujoco = require_mujoco()
     xml = build_scene(obj, solution, case=case, scale=scale, options=options, grip=grip)
@@ -197,7 +198,7 @@ def run_case(
         and rotation <= options.held_rotation_deg
     )
     out = {"held": bool(held), "translation_mm": translation, "rotation_deg": rotation}
-    if p0 is not None:
+    if settle and p0 is not None:
         out["settle_translation_mm"] = settle_translation
         out["settle_rotation_deg"] = settle_rotation
     if probe_steps:
@@ -357,7 +358,8 @@ def simulate(
         raise ValidationError("solution.status", solution.status, "an optimal solution to simulate")
     options = options or SimOptions()
     cases = tuple(
-        run_case(obj, solution, k, scale, options) for k in range(solution.problem.n_cases)
+        run_case(obj, solution, k, scale, options, settle=True)
+        for k in range(solution.problem.n_cases)
     )
     return SimResult(
         held=all(c["held"] for c in cases),
