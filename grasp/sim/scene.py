@@ -58,6 +58,9 @@ class SimOptions:
         condim: Contact dimension of a soft (torsion-carrying) fingertip: 4 (force and
             torsion) or 6 (and rolling, with the patch's half-width as rolling length).
         segments: Spheres along a hemicylinder fingertip's axis (its line contact).
+        row_torsion: Give each sphere of a hemicylinder's row condim 4 with the torsional
+            friction of the patch's width, ``μ a(f_z)`` (:func:`row_torsion_coefficient`),
+            instead of condim 3 (off: the row is a line, without width).
         dampratio: Damping ratio of the hands' position actuators (MuJoCo ``dampratio``).
     """
 
@@ -77,6 +80,7 @@ class SimOptions:
     condim: int = 4
     segments: int = 5
     dampratio: float = 1.0
+    row_torsion: bool = False
 
     def __post_init__(self) -> None:
         for name in ("timestep", "impratio", "duration", "held_translation_mm"):
@@ -151,7 +155,7 @@ def is_row(contact: Any) -> bool:
     return kind is not None and kind.mujoco_row
 
 
-def row_carries(contact: Any, wrench: Any, segments: int) -> bool:
+def row_carries(contact: Any, wrench: Any, segments: int, torsion: bool = False) -> bool:
     """Whether a hemicylinder's simulated row can push the solved wrench (but ``m_y``).
 
     The row is ``segments`` condim-3 spheres whose contacts lie on the contact line, at
@@ -160,7 +164,10 @@ def row_carries(contact: Any, wrench: Any, segments: int) -> bool:
     contact's nominal μ (MuJoCo's). The wrench ``(f, m)`` [N, N·m] (contact frame, about its
     origin) is carried when ``Σ F_k = f``, ``Σ y_k F_kz = m_x`` and ``−Σ y_k F_kx = m_z``
     have such a solution: a small SOCP, solved with Clarabel. ``m_y`` (about the line's own
-    axis) is left out: a line has no width, which the scene's note says anyway.
+    axis) is left out: a line has no width, which the scene's note says anyway. With
+    ``torsion`` (:attr:`SimOptions.row_torsion`) each sphere also turns with ``τ_k``,
+    ``‖(F_kx, F_ky, τ_k/a)‖ ≤ μ F_kz`` (:func:`row_torsion_coefficient`), and
+    ``m_z = Σ (τ_k − y_k F_kx)``.
 
     The solve keeps a hemicylinder's wrench inside its 2a × 2b rectangle's contact wrench
     cone (theory §5), which has a width; the line has none, so a wrench that carries torsion
@@ -175,10 +182,13 @@ def row_carries(contact: Any, wrench: Any, segments: int) -> bool:
     b = float(contact.wrench_model.half_length)
     y = np.linspace(-1.0, 1.0, max(int(segments), 2))  # in units of b
     F = cp.Variable((y.size, 3))  # in units of f_z
+    T = cp.Variable(y.size)  # each sphere's torsion / a(f_z), in units of f_z
     target = np.array([w[0], w[1], w[2], w[3] / b, w[5] / b]) / w[2]
     mu = float(contact.friction)
-    rows = [cp.SOC(mu * F[k, 2], F[k, :2]) for k in range(y.size)]
-    rows.append(cp.hstack([cp.sum(F, axis=0), y @ F[:, 2], -(y @ F[:, 0])]) == target)
+    arm = row_torsion_coefficient(contact, w[2]) / mu if torsion else 0.0  # a(f_z) [m]
+    rows = [cp.SOC(mu * F[k, 2], cp.hstack([F[k, :2], T[k : k + 1]])) for k in range(y.size)]
+    spin = (arm / b) * cp.sum(T) - y @ F[:, 0]
+    rows.append(cp.hstack([cp.sum(F, axis=0), y @ F[:, 2], spin]) == target)
     program = cp.Problem(cp.Minimize(0), rows)
     try:
         program.solve(solver="CLARABEL")
@@ -205,13 +215,28 @@ def torsion_coefficient(contact: Any, normal_force: float) -> float | None:
     return kind.mujoco_torsion(model, contact.friction, normal_force)
 
 
+def row_torsion_coefficient(contact: Any, normal_force: float) -> float:
+    """Torsional friction of each sphere of a hemicylinder's row, ``μ a(f_z)`` [m].
+
+    ``a(f_z)`` is the patch's half-width at the contact's solved normal force: a strip of
+    width ``2a`` with its pressure on its two ends turns against friction with up to
+    ``μ a f`` (the rectangle's contact wrench cone on an end edge). Each sphere gets it
+    per newton of its own normal force, shared with sliding in MuJoCo's elliptic cone
+    ``‖(f_x, f_y, m_z/a)‖ ≤ μ f_n``; used with :attr:`SimOptions.row_torsion`.
+    """
+    a = contact.wrench_model.half_width(max(float(normal_force), 1e-12)) or 0.0
+    return float(contact.friction) * float(a)
+
+
 def contact_condim(contact: Any, options: SimOptions) -> int:
     """The MuJoCo ``condim`` of a contact's pairs.
 
-    3 for a point contact and for each sphere of a hemicylinder's row, else the options'
-    ``condim`` (4, or 6 with rolling).
+    3 for a point contact and for each sphere of a hemicylinder's row (4 with
+    :attr:`SimOptions.row_torsion`), else the options' ``condim`` (4, or 6 with rolling).
     """
-    if torsion_coefficient(contact, 1.0) is None or is_row(contact):
+    if is_row(contact):
+        return 4 if options.row_torsion else 3
+    if torsion_coefficient(contact, 1.0) is None:
         return 3
     return int(options.condim)
 
@@ -240,6 +265,8 @@ def contact_pair(
     """
     mu = contact.friction
     mt = torsion_coefficient(contact, normal_force)
+    if is_row(contact) and options.row_torsion:
+        mt = row_torsion_coefficient(contact, normal_force)
     condim = contact_condim(contact, options)
     if mt is None or condim == 3:
         friction = f"{mu:.10g} {mu:.10g} 0 0 0"

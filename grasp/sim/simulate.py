@@ -272,6 +272,11 @@ def _notes(problem: Any, options: SimOptions) -> tuple[str, ...]:
             f"hemicylinder tips are simulated as {int(options.segments)} spheres along their "
             "axis (condim 3 each): the line carries torsion and tipping moments, the width of "
             "the patch is not modelled"
+            if not options.row_torsion
+            else f"hemicylinder tips are simulated as {int(options.segments)} spheres along "
+            "their axis, each with condim 4 and the torsional friction of the patch's width "
+            "(mu a(f_z)): the line carries torsion and tipping moments, the moment about "
+            "its axis is not modelled"
         )
     hand = problem.hand or {}
     coupled = [j for j in hand.get("q_joint_names", []) if j not in hand.get("joint_names", [])]
@@ -293,7 +298,10 @@ def _line_notes(solution: Any, options: SimOptions) -> tuple[str, ...]:
         c.name
         for i, c in enumerate(problem.contacts)
         if is_row(c)
-        and not all(row_carries(c, W[i], options.segments) for W in solution.wrenches_local)
+        and not all(
+            row_carries(c, W[i], options.segments, options.row_torsion)
+            for W in solution.wrenches_local
+        )
     ]
     if not off:
         return ()

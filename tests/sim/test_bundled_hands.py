@@ -338,6 +338,56 @@ def test_allegro_hemicylinder_object_turns_while_the_contacts_form():
     assert not [m for m in result.notes if "while the contacts formed" in m]
 
 
+def test_row_torsion_is_the_end_edges_closed_form():
+    # at the tipping limit m_x = b f_z all the pressure is on the end sphere, so a line
+    # turns with no friction at all, and with row_torsion up to mu a(f_z) f_z (an end
+    # edge of width 2a with its pressure at its two ends: the rectangle's contact wrench cone)
+    _, sol = _solve_file(PROBLEMS / "panda-cylinder-hemicylinder.toml")
+    c = sol.problem.contacts[0]
+    fz = 1.0
+    b, a, mu = c.wrench_model.half_length, c.wrench_model.half_width(fz), c.friction
+    n = SimOptions().segments
+
+    def edge(m_z):
+        return np.array([0.0, 0.0, fz, b * fz, 0.0, m_z])
+
+    assert row_carries(c, edge(0.0), n) and row_carries(c, edge(0.0), n, torsion=True)
+    assert not row_carries(c, edge(0.1 * mu * a * fz), n)
+    assert row_carries(c, edge(0.99 * mu * a * fz), n, torsion=True)
+    assert not row_carries(c, edge(1.01 * mu * a * fz), n, torsion=True)
+
+
+def _with_factor(tmp_path, name: str, factor: float) -> Path:
+    text = (PROBLEMS / f"{name}.toml").read_text(encoding="utf-8")
+    text = text.replace(
+        'objective = "min_normal_force"',
+        f'objective = "min_normal_force"\nfriction_safety_factor = {factor}',
+        1,
+    )
+    path = tmp_path / f"{name}-{factor}.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_allegro_hemicylinder_holds_with_the_widths_torsion_and_factor_1_5(tmp_path):
+    # docs/simulate.md: rows whose spheres turn with the patch's width (row_torsion) carry
+    # the solved wrenches of the grasp solved with friction margin, which the line cannot;
+    # solved with 1.5 MuJoCo then holds it at scale 1 and lets it go at 0.3; today's scene
+    # lets it go at scale 1; the object still turns by degrees while the contacts form
+    spec, sol = _solve_file(_with_factor(tmp_path, "allegro-cylinder-hemicylinder", 1.5))
+    n = SimOptions().segments
+    pairs = list(zip(sol.problem.contacts, sol.wrenches_local[0], strict=True))
+    assert all(row_carries(c, w, n, torsion=True) for c, w in pairs)
+    assert not all(row_carries(c, w, n) for c, w in pairs)
+    wide = SimOptions(row_torsion=True)
+    held = simulate(spec.object, sol, options=wide)
+    assert held.held and held.translation_mm < 0.1, held
+    assert held.options["condim"] == 4 and held.options["row_torsion"] is True
+    assert 1.0 < held.cases[0]["settle_rotation_deg"] < 10.0, held.cases
+    assert not simulate(spec.object, sol, scale=0.3, options=wide).held
+    assert not simulate(spec.object, sol).held
+
+
 def test_bundled_bottle_is_held_by_its_squeeze_not_wedged():
     # the pose grasp synthesize chose for the six protocol loads: the bottle slips at half
     # the squeeze (its threshold is 0.84); the hand 10-12.5 mm nearer than the default pose
