@@ -24,10 +24,11 @@ HOLDING_HANDS = ["allegro-sphere", "trifinger-cube", "panda-box", "panda-cylinde
 #: hand with a 0.2 N·m/rad PD, which had no stiffness: docs/simulate.md).
 MESH_HANDS = ["allegro-bottle-mesh", "allegro-mug-mesh", "allegro-stone-mesh"]
 # allegro-cylinder-hemicylinder does not hold: its optimum is inside its patches' wrench
-# sets (the solvers have the rectangle's contact wrench cone), but the index tip carries
-# torsion at its tipping limit through the patch's width, which the scene's row of spheres
-# has not (test_allegro_hemicylinder_wrenches_need_the_patch_width); the bundled
-# hemicylinder hand problem that holds is panda-cylinder-hemicylinder.
+# sets (the solvers have the rectangle's contact wrench cone), but the object turns by
+# tens of degrees while the contacts form, before the reference pose
+# (test_allegro_hemicylinder_object_turns_while_the_contacts_form), with or without the
+# patch's width in the scene (docs/simulate.md); the bundled hemicylinder hand problem
+# that holds is panda-cylinder-hemicylinder.
 
 
 def _solve_file(path):
@@ -296,7 +297,8 @@ def test_panda_hemicylinder_wrenches_are_what_the_simulated_rows_carry(tmp_path)
 
 
 def test_allegro_hemicylinder_wrenches_need_the_patch_width():
-    # why allegro-cylinder-hemicylinder slips in MuJoCo (docs/simulate.md): every solved
+    # what the scene's rows cannot push on allegro-cylinder-hemicylinder (not why it
+    # slips: a row with the width's torsion slips too, docs/simulate.md): every solved
     # wrench is one pressure on its 2a x 2b patch gives (a 21 x 5 grid of point forces, a
     # little more friction than the solve's: the model's set is an outer bound), but the
     # index, on its tipping limit m_x = b f_z, carries torsion that the end edge gives only
@@ -317,6 +319,73 @@ def test_allegro_hemicylinder_wrenches_need_the_patch_width():
     result = simulate(spec.object, sol)
     assert not result.held
     assert any(m.startswith("thumb, index") for m in result.notes), result.notes
+
+
+def test_allegro_hemicylinder_object_turns_while_the_contacts_form():
+    # the measured reason it slips (docs/simulate.md): the settle phase holds the object
+    # with the opposite of the squeeze, so it stays put when the contacts push the solved
+    # wrenches (the Franka hemicylinder grasp: microns); the Allegro one has turned by
+    # tens of degrees before the reference pose, and simulate says so in a note
+    spec, sol = _solve_file(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+    result = simulate(spec.object, sol)
+    case = result.cases[0]
+    assert case["settle_rotation_deg"] > 45.0 and case["settle_translation_mm"] > 5.0, case
+    assert [m for m in result.notes if m.startswith("the object moved while the contacts")]
+    spec, sol = _solve_file(PROBLEMS / "panda-cylinder-hemicylinder.toml")
+    result = simulate(spec.object, sol)
+    case = result.cases[0]
+    assert case["settle_translation_mm"] < 0.01 and case["settle_rotation_deg"] < 0.01, case
+    assert not [m for m in result.notes if "while the contacts formed" in m]
+
+
+def test_row_torsion_is_the_end_edges_closed_form():
+    # at the tipping limit m_x = b f_z all the pressure is on the end sphere, so a line
+    # turns with no friction at all, and with row_torsion up to mu a(f_z) f_z (an end
+    # edge of width 2a with its pressure at its two ends: the rectangle's contact wrench cone)
+    _, sol = _solve_file(PROBLEMS / "panda-cylinder-hemicylinder.toml")
+    c = sol.problem.contacts[0]
+    fz = 1.0
+    b, a, mu = c.wrench_model.half_length, c.wrench_model.half_width(fz), c.friction
+    n = SimOptions().segments
+
+    def edge(m_z):
+        return np.array([0.0, 0.0, fz, b * fz, 0.0, m_z])
+
+    assert row_carries(c, edge(0.0), n) and row_carries(c, edge(0.0), n, torsion=True)
+    assert not row_carries(c, edge(0.1 * mu * a * fz), n)
+    assert row_carries(c, edge(0.99 * mu * a * fz), n, torsion=True)
+    assert not row_carries(c, edge(1.01 * mu * a * fz), n, torsion=True)
+
+
+def _with_factor(tmp_path, name: str, factor: float) -> Path:
+    text = (PROBLEMS / f"{name}.toml").read_text(encoding="utf-8")
+    text = text.replace(
+        'objective = "min_normal_force"',
+        f'objective = "min_normal_force"\nfriction_safety_factor = {factor}',
+        1,
+    )
+    path = tmp_path / f"{name}-{factor}.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_allegro_hemicylinder_holds_with_the_widths_torsion_and_factor_1_5(tmp_path):
+    # docs/simulate.md: rows whose spheres turn with the patch's width (row_torsion) carry
+    # the solved wrenches of the grasp solved with friction margin, which the line cannot;
+    # solved with 1.5 MuJoCo then holds it at scale 1 and lets it go at 0.3; today's scene
+    # lets it go at scale 1; the object still turns by degrees while the contacts form
+    spec, sol = _solve_file(_with_factor(tmp_path, "allegro-cylinder-hemicylinder", 1.5))
+    n = SimOptions().segments
+    pairs = list(zip(sol.problem.contacts, sol.wrenches_local[0], strict=True))
+    assert all(row_carries(c, w, n, torsion=True) for c, w in pairs)
+    assert not all(row_carries(c, w, n) for c, w in pairs)
+    wide = SimOptions(row_torsion=True)
+    held = simulate(spec.object, sol, options=wide)
+    assert held.held and held.translation_mm < 0.1, held
+    assert held.options["condim"] == 4 and held.options["row_torsion"] is True
+    assert 1.0 < held.cases[0]["settle_rotation_deg"] < 10.0, held.cases
+    assert not simulate(spec.object, sol, scale=0.3, options=wide).held
+    assert not simulate(spec.object, sol).held
 
 
 def test_bundled_bottle_is_held_by_its_squeeze_not_wedged():
