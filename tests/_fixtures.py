@@ -146,3 +146,38 @@ def coupled_two_finger_urdf(folder: Path) -> Path:
     urdf = Path(folder) / "coupled.urdf"
     urdf.write_text(text)
     return urdf
+
+
+def fine_sweep_worst(tmp_path: Path, shape: str, material: str, tasks, settings, envelope, key):
+    """Each design's worst task value ``key(row)`` over a 7 × 7 sweep (inf where infeasible).
+
+    The sweep the optimiser's tests compare with: R 4-16 mm, L 8-32 mm, μ = 0.8, serial;
+    ``key`` reads a feasible row's metric (``grip_force`` or ``robust_grip_force``).
+    """
+    import numpy as np
+
+    from grasp.design.space import DesignSpace
+    from grasp.design.sweep import run_sweep
+
+    space = DesignSpace(
+        shapes=(shape,),
+        materials=(material,),
+        friction=(0.8,),
+        radius=tuple(np.linspace(0.004, 0.016, 7)),
+        length=tuple(np.linspace(0.008, 0.032, 7)),
+    )
+    rows = run_sweep(
+        space.designs(),
+        tasks,
+        settings,
+        tmp_path / "fine.sqlite",
+        envelope=envelope,
+        executor="serial",
+        progress=False,
+    )
+    worst: dict[str, float] = {}
+    for r in rows:
+        value = key(r) if r.feasible else None
+        value = float("inf") if value is None else float(value)
+        worst[r.design_key] = max(worst.get(r.design_key, 0.0), value)
+    return worst

@@ -725,26 +725,19 @@ def _check(
     for task, fn in zip(tasks, wrench_fns, strict=True):
         W = np.asarray(fn(xv))
         problem = task_problem(design, task, settings.min_force, settings.max_force)
-        if task.hand is not None:
-            # the NLP's wrenches belong to the placement of the round's start; at the new
-            # size the tips are placed again, and the library's grip is the answer
+        if task.hand is None:
+            res = residuals(problem, W[None], 1.0, CHECK_TOL)
+            if not res.ok:
+                return None
+            out.violation[task.name] = res.to_dict()
+            # robust: the NLP's wrenches hold at the worst case of the robust set
+            if robust and _robust_violation(problem, W, settings) > ROBUST_CHECK_TOL:
+                return None
+        if task.hand is not None or robust:
+            # a hand task's wrenches belong to the placement of the round's start (at the
+            # new size the tips are placed again); a robust answer is the library's robust
+            # grip there (the number a study ranks by): the library's grip is the answer
             resolved, force = _solve(design, task, settings, robust, problem)
-            if not resolved.found:
-                return None
-            out.wrenches[task.name] = resolved.wrenches_local[0].tolist()
-            out.violation[task.name] = resolved.verify().to_dict()
-            out.task_forces[task.name] = force
-            continue
-        res = residuals(problem, W[None], 1.0, CHECK_TOL)
-        if not res.ok:
-            return None
-        out.violation[task.name] = res.to_dict()
-        if robust:
-            # the NLP's wrenches hold at the worst case of the robust set; the answer is
-            # the library's robust grip there (the number a study ranks by)
-            if _robust_violation(problem, W, settings) > ROBUST_CHECK_TOL:
-                return None
-            resolved, force = _solve(design, task, settings, True, problem)
             if not resolved.found:
                 return None
             out.wrenches[task.name] = resolved.wrenches_local[0].tolist()

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
+from _fixtures import fine_sweep_worst  # tests/_fixtures.py
 
 from grasp.design.evaluate import Settings
 from grasp.design.grip import task_problem
 from grasp.design.optimize import optimize_design
-from grasp.design.space import DesignSpace, Envelope
-from grasp.design.sweep import run_sweep
+from grasp.design.space import Envelope
 from grasp.design.tasks import make_task
 from grasp.solvers.solution import residuals
 
@@ -36,28 +36,9 @@ TASKS = (
 def test_optimum_beats_fine_sweep_and_satisfies_exact_model(tmp_path, shape, material):
     settings = Settings(max_force=60.0)
     envelope = Envelope(radius=(0.004, 0.016), length=(0.008, 0.032), max_footprint=3e-4)
-    space = DesignSpace(
-        shapes=(shape,),
-        materials=(material,),
-        friction=(0.8,),
-        radius=tuple(np.linspace(0.004, 0.016, 7)),
-        length=tuple(np.linspace(0.008, 0.032, 7)),
+    worst = fine_sweep_worst(
+        tmp_path, shape, material, TASKS, settings, envelope, lambda r: r.grip_force
     )
-    rows = run_sweep(
-        space.designs(),
-        TASKS,
-        settings,
-        tmp_path / "fine.sqlite",
-        envelope=envelope,
-        executor="serial",
-        progress=False,
-    )
-    worst: dict[str, float] = {}
-    for r in rows:
-        if r.feasible:
-            worst[r.design_key] = max(worst.get(r.design_key, 0.0), r.grip_force)
-        else:
-            worst[r.design_key] = float("inf")
     best = min(worst.values())
     assert np.isfinite(best)
     opt = optimize_design(

@@ -10,14 +10,16 @@ import dataclasses
 
 import numpy as np
 import pytest
-from _fixtures import study_text
+from _fixtures import (
+    fine_sweep_worst,  # tests/_fixtures.py
+    study_text,
+)
 
 from grasp.design import read_study, run_study
 from grasp.design.evaluate import Settings, evaluate, worst_case_problem
 from grasp.design.grip import task_problem
 from grasp.design.optimize import optimize_design, robust_grip
-from grasp.design.space import DesignSpace, Envelope
-from grasp.design.sweep import run_sweep
+from grasp.design.space import Envelope
 from grasp.design.tasks import make_task
 from grasp.errors import ValidationError
 from grasp.solvers.robust import with_law
@@ -69,28 +71,9 @@ def _library_robust(design, tasks, settings):
 )
 def test_robust_optimum_beats_fine_sweep_robust_best(tmp_path, shape, material):
     settings = Settings(max_force=60.0)
-    space = DesignSpace(
-        shapes=(shape,),
-        materials=(material,),
-        friction=(0.8,),
-        radius=tuple(np.linspace(0.004, 0.016, 7)),
-        length=tuple(np.linspace(0.008, 0.032, 7)),
+    worst = fine_sweep_worst(
+        tmp_path, shape, material, TASKS, settings, ENVELOPE, lambda r: r.robust_grip_force
     )
-    rows = run_sweep(
-        space.designs(),
-        TASKS,
-        settings,
-        tmp_path / "fine.sqlite",
-        envelope=ENVELOPE,
-        executor="serial",
-        progress=False,
-    )
-    worst: dict[str, float] = {}
-    for r in rows:
-        value = r.robust_grip_force if r.feasible else None
-        worst[r.design_key] = max(
-            worst.get(r.design_key, 0.0), float("inf") if value is None else value
-        )
     best = min(worst.values())
     assert np.isfinite(best)
     opt = optimize_design(
