@@ -181,3 +181,25 @@ def fine_sweep_worst(tmp_path: Path, shape: str, material: str, tasks, settings,
         value = float("inf") if value is None else float(value)
         worst[r.design_key] = max(worst.get(r.design_key, 0.0), value)
     return worst
+
+
+def optimiser_tasks():
+    """The design optimiser tests' two pinches: a 0.01 N·m twist, a load 1 cm off centre."""
+    from grasp.design.tasks import make_task
+
+    return (
+        make_task(
+            "pinch-twist",
+            [[-0.025, 0, 0], [0.025, 0, 0]],
+            [[1, 0, 0], [-1, 0, 0]],
+            [0, 0, -0.981, 0.01, 0, 0],
+            axes=[[0, 0, 1], [0, 0, 1]],
+        ),
+        make_task(
+            "pinch-off-centre",
+            [[-0.025, 0.01, 0], [0.025, 0.01, 0]],
+            [[1, 0, 0], [-1, 0, 0]],
+            [0, 0, -2.943, 0, 0, 0],
+            axes=[[0, 0, 1], [0, 0, 1]],
+        ),
+    )

@@ -1,33 +1,17 @@
 import numpy as np
 import pytest
-from _fixtures import fine_sweep_worst  # tests/_fixtures.py
+from _fixtures import fine_sweep_worst, optimiser_tasks  # tests/_fixtures.py
 
 from grasp.design.evaluate import Settings
 from grasp.design.grip import task_problem
 from grasp.design.optimize import optimize_design
 from grasp.design.space import Envelope
-from grasp.design.tasks import make_task
 from grasp.solvers.solution import residuals
 
 #: The optimum may exceed the sweep's best by at most this relative amount.
 TOLERANCE = 1e-6
 
-TASKS = (
-    make_task(
-        "pinch-twist",
-        [[-0.025, 0, 0], [0.025, 0, 0]],
-        [[1, 0, 0], [-1, 0, 0]],
-        [0, 0, -0.981, 0.01, 0, 0],
-        axes=[[0, 0, 1], [0, 0, 1]],
-    ),
-    make_task(
-        "pinch-off-centre",
-        [[-0.025, 0.01, 0], [0.025, 0.01, 0]],
-        [[1, 0, 0], [-1, 0, 0]],
-        [0, 0, -2.943, 0, 0, 0],
-        axes=[[0, 0, 1], [0, 0, 1]],
-    ),
-)
+TASKS = optimiser_tasks()
 
 
 @pytest.mark.parametrize(

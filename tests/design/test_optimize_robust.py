@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from _fixtures import (
     fine_sweep_worst,  # tests/_fixtures.py
+    optimiser_tasks,
     study_text,
 )
 
@@ -28,22 +29,7 @@ from grasp.solvers.solution import residuals
 #: The optimum may exceed the sweep's best by at most this relative amount.
 TOLERANCE = 1e-6
 
-TASKS = (
-    make_task(
-        "pinch-twist",
-        [[-0.025, 0, 0], [0.025, 0, 0]],
-        [[1, 0, 0], [-1, 0, 0]],
-        [0, 0, -0.981, 0.01, 0, 0],
-        axes=[[0, 0, 1], [0, 0, 1]],
-    ),
-    make_task(
-        "pinch-off-centre",
-        [[-0.025, 0.01, 0], [0.025, 0.01, 0]],
-        [[1, 0, 0], [-1, 0, 0]],
-        [0, 0, -2.943, 0, 0, 0],
-        axes=[[0, 0, 1], [0, 0, 1]],
-    ),
-)
+TASKS = optimiser_tasks()
 ENVELOPE = Envelope(radius=(0.004, 0.016), length=(0.008, 0.032), max_footprint=3e-4)
 
 #: A hard twist about the pinch axis (0.1 N·m on 1 N of weight): the torsion sets the grip.
