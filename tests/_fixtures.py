@@ -97,6 +97,29 @@ radius = [0.0076]
 )
 
 
+def gripper_twist_study(*, law_uncertainty: bool = False) -> str:
+    """The parallel gripper's hemicylinder study: a 40 mm, 0.1 kg cube under its weight and a
+    4 mN·m twist about the grip axis (y), RTV 23, mu 0.8, a 3 × 3 (R, L) grid under a
+    2e-4 m² footprint cap.
+
+    Args:
+        law_uncertainty: Give the study ``law_uncertainty = {c = 0.1, gamma = 0.02}``.
+    """
+    extra = "law_uncertainty = {c = 0.1, gamma = 0.02}\n" if law_uncertainty else ""
+    return (
+        '[study]\nname = "gripper-twist"\nforce_budget = 20.0\nmax_force = 60.0\n'
+        f"{extra}\n"
+        '[design]\nshapes = ["hemicylinder"]\nmaterials = ["RTV 23"]\nfriction = 0.8\n'
+        "radius = [0.004, 0.008, 0.012]\nlength = [0.008, 0.016, 0.024]\n\n"
+        "[envelope]\nradius = [0.004, 0.012]\nlength = [0.008, 0.024]\n"
+        "max_footprint = 2.0e-4\n\n"
+        '[[tasks]]\nname = "twist"\n'
+        'object = {shape = "box", size = [0.04, 0.04, 0.04], mass = 0.1}\n'
+        "load = {gravity = [0.0, 0.0, -9.81], wrench = [0.0, 0.0, 0.0, 0.0, 0.004, 0.0]}\n"
+        'hand = {name = "parallel_gripper", fingers = ["left", "right"]}\n'
+    )
+
+
 def two_finger_box_problem(urdf: str, hand: str) -> str:
     """A problem file: a 30 mm, 50 g box between the two tips of a URDF hand.
 

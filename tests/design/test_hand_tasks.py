@@ -4,6 +4,7 @@ import sqlite3
 import textwrap
 
 import pytest
+from _fixtures import gripper_twist_study
 
 from grasp.design.evaluate import evaluate
 from grasp.design.optimize import optimize_design
@@ -99,32 +100,7 @@ def test_optimisation_on_a_hand_task_needs_no_more_grip_than_the_sweeps_best(tmp
     # a twist about the grip axis: the pads' torsion limit grows with the tip size, the
     # footprint 2 R L caps it, so the best hemicylinder trades R against L; the hand
     # re-places its tips for every size
-    text = textwrap.dedent(
-        f"""
-        [study]
-        name = "gripper-twist"
-        force_budget = 20.0
-        max_force = 60.0
-
-        [design]
-        shapes = ["hemicylinder"]
-        materials = ["RTV 23"]
-        friction = {MU}
-        radius = [0.004, 0.008, 0.012]
-        length = [0.008, 0.016, 0.024]
-
-        [envelope]
-        radius = [0.004, 0.012]
-        length = [0.008, 0.024]
-        max_footprint = 2.0e-4
-
-        [[tasks]]
-        name = "twist"
-        object = {{shape = "box", size = [0.04, 0.04, 0.04], mass = {MASS}}}
-        load = {{gravity = [0.0, 0.0, -9.81], wrench = [0.0, 0.0, 0.0, 0.0, 0.004, 0.0]}}
-        hand = {{name = "parallel_gripper", fingers = ["left", "right"]}}
-        """
-    )
+    text = gripper_twist_study()
     study = read_study(_write(tmp_path, text))
     task = study.tasks[0]
     assert task.external_wrench[4] == pytest.approx(0.004)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from _fixtures import (
     fine_sweep_worst,  # tests/_fixtures.py
+    gripper_twist_study,
     optimiser_tasks,
     study_text,
 )
@@ -200,40 +201,13 @@ def test_study_optimises_what_it_ranks_by(tmp_path, rank_by):
     assert opt["grip_force"] <= opt["start_grip_force"] * (1 + 1e-9)
 
 
-GRIPPER_TWIST = """
-[study]
-name = "gripper-twist"
-force_budget = 20.0
-max_force = 60.0
-law_uncertainty = {c = 0.1, gamma = 0.02}
-
-[design]
-shapes = ["hemicylinder"]
-materials = ["RTV 23"]
-friction = 0.8
-radius = [0.004, 0.008, 0.012]
-length = [0.008, 0.016, 0.024]
-
-[envelope]
-radius = [0.004, 0.012]
-length = [0.008, 0.024]
-max_footprint = 2.0e-4
-
-[[tasks]]
-name = "twist"
-object = {shape = "box", size = [0.04, 0.04, 0.04], mass = 0.1}
-load = {gravity = [0.0, 0.0, -9.81], wrench = [0.0, 0.0, 0.0, 0.0, 0.004, 0.0]}
-hand = {name = "parallel_gripper", fingers = ["left", "right"]}
-"""
-
-
 def test_robust_hand_task_agrees_with_the_library_chord(tmp_path):
     """A hand task whose contact forces (about 0.74 N each) straddle 1 N: there the
     library's robust solve uses the log-log chord of the box's smallest patch, below it
     (grasp.solvers.robust), and the NLP holds that chord too, so its value is the
     library's robust grip (the box's vertices alone gave 1.3e-5 less, measured)."""
     path = tmp_path / "twist.toml"
-    path.write_text(GRIPPER_TWIST)
+    path.write_text(gripper_twist_study(law_uncertainty=True))
     study = read_study(path)
     task = study.tasks[0]
     settings = study.settings
