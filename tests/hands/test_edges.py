@@ -69,8 +69,28 @@ def test_warnings_name_the_contacts_past_their_limit():
     assert edge_warnings(["x"], [0.001], [0.002]) and not edge_warnings(["x"], [0.003], [0.002])
 
 
+def _allegro_hemicylinder_as_placed():
+    """The bundled allegro-cylinder-hemicylinder at the library's own placement.
+
+    The file gives a hand pose and joints that lay the tips' axes along the cylinder; without
+    them (and without its friction safety factor) the placement crosses it with the index's
+    and middle's axes, as the file had it before.
+    """
+    import tomllib
+
+    from grasp.grasping.build import build_problem
+    from grasp.grasping.problem_file import parse_problem
+
+    path = PROBLEMS / "allegro-cylinder-hemicylinder.toml"
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    for key in ("position", "rpy", "q"):
+        data["hand"].pop(key)
+    data["problem"].pop("friction_safety_factor")
+    return build_problem(parse_problem(data, path))
+
+
 def test_allegro_hemicylinders_that_cross_the_cylinder_are_flagged():
-    problem = load_problem(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+    problem = _allegro_hemicylinder_as_placed()
     lifts = problem.hand["line_lift_offs"]
     assert len(lifts) == 3 and all(x is not None and x >= 0.0 for x in lifts)
     sol = solve(problem)
@@ -80,6 +100,10 @@ def test_allegro_hemicylinders_that_cross_the_cylinder_are_flagged():
         depth = c.wrench_model.half_width(fz) ** 2 / c.fingertip.radius
         assert (c.name in flagged) == (lift > depth)
     assert {"index", "middle"} <= flagged  # 0.25 and 0.33 mm off: the placement crosses
+    # the bundled file's own pose lays the axes along the cylinder: no contact is flagged
+    laid = load_problem(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+    assert not [w for w in solve(laid).warnings if "touches at a point" in w]
+    assert max(laid.hand["line_lift_offs"]) < 3e-5
 
 
 def test_hemisphere_hands_have_no_line_contact_warning():

@@ -60,10 +60,29 @@ def test_the_restriction_is_below_the_exact_term_and_touches_it(fy_bar):
         assert np.all(low <= high + 1e-12 * (1.0 + np.abs(high)))
 
 
+def _allegro_hemicylinder_as_placed():
+    """allegro-cylinder-hemicylinder at the library's placement, without its safety factor.
+
+    (The bundled file gives a pose that lays the tips along the cylinder; at the placed one
+    the optimum binds a coupling row.)
+    """
+    import tomllib
+
+    from grasp.grasping.build import build_problem
+    from grasp.grasping.problem_file import parse_problem
+
+    path = resources.problem_path("allegro-cylinder-hemicylinder")
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    for key in ("position", "rpy", "q"):
+        data["hand"].pop(key)
+    data["problem"].pop("friction_safety_factor")
+    return build_problem(parse_problem(data, path))
+
+
 def test_the_sequential_iterates_and_the_polish_agree_on_a_binding_problem():
     # the bundled Allegro hemicylinder grasp binds coupling rows: the sequential method
     # alone (every iterate exact-feasible), the polish and IPOPT reach the same optimum
-    p = load_problem(resources.problem_path("allegro-cylinder-hemicylinder"))
+    p = _allegro_hemicylinder_as_placed()
     fast, slow = solve(p), solve(p, newton=False)
     ip = solve(p, method="ipopt")
     assert fast.extras["newton"] is not None and fast.status == "optimal"
