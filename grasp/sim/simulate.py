@@ -139,8 +139,9 @@ def run_case(
     ``grip`` (k, 6) replaces the case's solved wrenches as the commanded squeeze, ``load``
     (6,) [N, N·m] the problem's external wrench of the case (world, about the origin).
     ``probe``: times [s] from the start at which MuJoCo's contact forces are recorded
-    (:func:`contact_forces`); when given, the result also has ``"probe"``, one
-    ``{"time", "normal", "tangential"}`` per time. With ``settle``, also
+    (:func:`contact_forces`, :func:`contact_wrenches`); when given, the result also has
+    ``"probe"``, one ``{"time", "normal", "tangential", "wrench"}`` per time (``wrench``:
+    (k, 6) as a list, comparable to the solved local wrenches). With ``settle``, also
     ``"settle_translation_mm"`` and ``"settle_rotation_deg"``: how far the object moved
     from its placed pose during the settle phase (the reference pose's own offset).
     """
@@ -183,7 +184,12 @@ def run_case(
         if step + 1 in probe_steps:
             normal, tangential = contact_forces(model, data, tips)
             probed.append(
-                {"time": probe_steps[step + 1], "normal": normal, "tangential": tangential}
+                {
+                    "time": probe_steps[step + 1],
+                    "normal": normal,
+                    "tangential": tangential,
+                    "wrench": contact_wrenches(model, data, problem, tips).tolist(),
+                }
             )
         if p0 is not None and (step % 10 == 0 or step == n_total - 1):
             # the largest displacement so far: a slip that turns a full circle back stays seen
@@ -233,6 +239,38 @@ def contact_forces(model: Any, data: Any, tips: list[set[int]]) -> tuple[list, l
                 normal[i] += float(out[0])
                 tangential[i] += out[1] * frame[1] + out[2] * frame[2]
     return normal, [float(np.linalg.norm(t)) for t in tangential]
+
+
+def contact_wrenches(model: Any, data: Any, problem: Any, tips: list[set[int]]) -> np.ndarray:
+    """(k, 6) MuJoCo's wrench of each contact on the object now, as the solve writes it.
+
+    Per contact, the sum over every MuJoCo contact of its fingertip geoms (``tips``: geom
+    ids per contact) with the object: the force on the object [N] and its moment [N·m]
+    about the solved contact point (the lever ``p − p_i`` of each MuJoCo contact point p,
+    plus the torsion and rolling torques of condim 4 and 6), both in the solved contact
+    frame: ``(f_x, f_y, f_z, m_x, m_y, m_z)``, comparable to the solution's
+    ``wrenches_local`` (e.g. ``m_x / (b f_z)``, a hemicylinder's tipping ratio, is where
+    along the line the simulated tip presses).
+    """
+    import mujoco
+
+    out = np.zeros((len(tips), 6))
+    f6 = np.zeros(6)
+    for c in range(data.ncon):
+        con = data.contact[c]
+        for i, ids in enumerate(tips):
+            if con.geom1 not in ids and con.geom2 not in ids:
+                continue
+            mujoco.mj_contactForce(model, data, c, f6)
+            frame = np.asarray(con.frame, dtype=float).reshape(3, 3)  # rows: n, t1, t2
+            # f6 acts on geom2 (the normal points from geom1 to geom2): the object's share
+            sign = 1.0 if con.geom2 not in ids else -1.0
+            force, torque = sign * (frame.T @ f6[:3]), sign * (frame.T @ f6[3:])
+            contact = problem.contacts[i]
+            R = contact.frame_world
+            moment = np.cross(np.asarray(con.pos) - contact.point_world, force) + torque
+            out[i] += np.concatenate([R.T @ force, R.T @ moment])
+    return out
 
 
 def commanded_wrench(problem: Any, W: Any) -> np.ndarray:

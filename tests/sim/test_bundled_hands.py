@@ -10,29 +10,57 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import tomllib
 
 from grasp.grasping.build import build_problem
-from grasp.grasping.problem_file import read_problem_file
+from grasp.grasping.problem_file import parse_problem, read_problem_file
 from grasp.sim import SimOptions, simulate
 from grasp.sim.scene import row_carries
+from grasp.sim.simulate import run_case
 from grasp.solvers import solve
 
 PROBLEMS = Path(__file__).parents[2] / "problems"
-HOLDING_HANDS = ["allegro-sphere", "trifinger-cube", "panda-box", "panda-cylinder-hemicylinder"]
+HOLDING_HANDS = [
+    "allegro-sphere",
+    "trifinger-cube",
+    "panda-box",
+    "panda-cylinder-hemicylinder",
+    "allegro-cylinder-hemicylinder",
+]
 #: The bundled mesh problems (problems/meshes/), also Allegro hands; they hold under the
 #: joint impedance scene like the primitives (they slipped under the earlier constant-torque
 #: hand with a 0.2 N·m/rad PD, which had no stiffness: docs/simulate.md).
 MESH_HANDS = ["allegro-bottle-mesh", "allegro-mug-mesh", "allegro-stone-mesh"]
-# allegro-cylinder-hemicylinder does not hold: its optimum is inside its patches' wrench
-# sets (the solvers have the rectangle's contact wrench cone), but the object turns by
-# tens of degrees while the contacts form, before the reference pose
-# (test_allegro_hemicylinder_object_turns_while_the_contacts_form), with or without the
-# patch's width in the scene (docs/simulate.md); the bundled hemicylinder hand problem
-# that holds is panda-cylinder-hemicylinder.
+# allegro-cylinder-hemicylinder holds at the pose its file gives, the tips' axes laid along
+# the cylinder; at the library's placement (the file without that pose) they cross it and
+# the object turns while the contacts form (test_allegro_hemicylinder_crossed_tips_*).
 
 
 def _solve_file(path):
     spec = read_problem_file(path)
+    return spec, solve(build_problem(spec))
+
+
+def _allegro_hemicylinder_as_placed(factor=None, fingertip=None, q=None):
+    """allegro-cylinder-hemicylinder at the library's placement: (spec, solution).
+
+    The bundled file without its ``[hand]`` position, rpy and q (the library then places the
+    tips as the file had it before: the index's and middle's axes cross the cylinder at 21
+    and 24 deg) and without its friction safety factor, unless ``factor`` is given;
+    ``fingertip`` replaces the ``[fingertip]`` table, ``q`` gives the joints.
+    """
+    path = PROBLEMS / "allegro-cylinder-hemicylinder.toml"
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    for key in ("position", "rpy", "q"):
+        data["hand"].pop(key)
+    data["problem"].pop("friction_safety_factor")
+    if factor is not None:
+        data["problem"]["friction_safety_factor"] = factor
+    if fingertip is not None:
+        data["fingertip"] = fingertip
+    if q is not None:
+        data["hand"]["q"] = q
+    spec = parse_problem(data, path)
     return spec, solve(build_problem(spec))
 
 
@@ -131,11 +159,12 @@ def test_hemicylinder_line_contacts_hold_where_the_tips_lie_along_the_object(tmp
     assert not simulate(spec.object, sol, scale=0.3).held
 
 
-def test_allegro_hemicylinder_optimum_is_inside_its_patches_and_slips():
-    # the solve keeps every wrench in its rectangle's contact wrench cone: no contact is
-    # named for a wrench no pressure on its patch gives; the index tip sits on its tipping
-    # limit (its pressure on the patch's end), the others inside; MuJoCo still lets it go
-    spec, sol = _solve_file(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+def test_allegro_hemicylinder_crossed_tips_optimum_is_inside_its_patches_and_slips():
+    # at the library's placement: the solve keeps every wrench in its rectangle's contact
+    # wrench cone (no contact named for a wrench no pressure on its patch gives); the index
+    # tip sits on its tipping limit (its pressure on the patch's end), the others inside;
+    # the solve warns that index and middle touch at a point, and MuJoCo lets it go
+    spec, sol = _allegro_hemicylinder_as_placed()
     assert not [w for w in sol.warnings if "no pressure on its patch" in w]
     ratios = {
         c.name: c.wrench_model.tipping_ratio(w)
@@ -170,26 +199,17 @@ def test_bundled_mesh_hand_threshold_is_below_one(name):
     assert 0.3 < s < 1.0, s
 
 
-def test_allegro_hemicylinder_posture_holds_when_solved_for_what_touches(tmp_path):
-    # the diagnosis of allegro-cylinder-hemicylinder's slip: at its own placed posture, the
-    # grasp solved with the contact that is really there (each tip touches the cylinder at a
-    # point, i.e. as a 12 mm sphere, the middle one of the simulated row) holds at scale 1 and
-    # slips at 0.3; it needs more squeeze than the line contacts' optimum promises
-    text, path = _with_margin(tmp_path, "allegro-cylinder-hemicylinder")
-    _, line = _solve_file(path)
+def test_allegro_hemicylinder_crossed_posture_holds_when_solved_for_what_touches():
+    # at the library's placement the tips cross the cylinder: the grasp solved with the
+    # contact that is really there (each tip touches the cylinder at a point, i.e. as a
+    # 12 mm sphere, the middle one of the simulated row) holds at scale 1 and slips at 0.3;
+    # it needs more squeeze than the line contacts' optimum promises
+    _, line = _allegro_hemicylinder_as_placed(factor=1.2)
     assert line.is_optimal()
     q = [float(v) for v in line.problem.hand["q"]]
-    text = text.replace(
-        'shape = "hemicylinder"\nradius = 0.012\nlength = 0.024',
-        'shape = "hemisphere"\nradius = 0.012',
-    )
-    text = text.replace(
-        'fingers = ["thumb", "index", "middle"]',
-        f'fingers = ["thumb", "index", "middle"]\nq = {q!r}',
-    )
-    path = tmp_path / "point.toml"
-    path.write_text(text, encoding="utf-8")
-    spec, point = _solve_file(path)
+    tip = {"shape": "hemisphere", "radius": 0.012, "material": "RTV 240", "friction": 0.8}
+    tip["model"] = "power_law"
+    spec, point = _allegro_hemicylinder_as_placed(factor=1.2, fingertip=tip, q=q)
     assert point.is_optimal()
     assert all(c.wrench_model.name != "hemicylinder" for c in point.problem.contacts)
     assert point.problem.hand["q"] == pytest.approx(q, abs=1e-12)  # the same posture
@@ -296,15 +316,17 @@ def test_panda_hemicylinder_wrenches_are_what_the_simulated_rows_carry(tmp_path)
         assert not row_carries(c, w, n)
 
 
-def test_allegro_hemicylinder_wrenches_need_the_patch_width():
-    # what the scene's rows cannot push on allegro-cylinder-hemicylinder (not why it
-    # slips: a row with the width's torsion slips too, docs/simulate.md): every solved
+def test_allegro_hemicylinder_crossed_tips_wrenches_need_the_patch_width():
+    # what the scene's rows cannot push on allegro-cylinder-hemicylinder at the library's
+    # placement (not why it slips: a row with the width's torsion slips too, and the
+    # tips touch at a point, test_allegro_hemicylinder_crossed_tips_lose_the_tipping_moment;
+    # docs/simulate.md): every solved
     # wrench is one pressure on its 2a x 2b patch gives (a 21 x 5 grid of point forces, a
     # little more friction than the solve's: the model's set is an outer bound), but the
     # index, on its tipping limit m_x = b f_z, carries torsion that the end edge gives only
     # through its width: a row of points along the line (the scene's tip) does not push it
     # at any friction, and the thumb's needs far more than the nominal friction from it
-    spec, sol = _solve_file(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+    spec, sol = _allegro_hemicylinder_as_placed()
     need = {}
     for c, w in zip(sol.problem.contacts, sol.wrenches_local[0], strict=True):
         m = c.wrench_model
@@ -321,21 +343,60 @@ def test_allegro_hemicylinder_wrenches_need_the_patch_width():
     assert any(m.startswith("thumb, index") for m in result.notes), result.notes
 
 
-def test_allegro_hemicylinder_object_turns_while_the_contacts_form():
-    # the measured reason it slips (docs/simulate.md): the settle phase holds the object
-    # with the opposite of the squeeze, so it stays put when the contacts push the solved
-    # wrenches (the Franka hemicylinder grasp: microns); the Allegro one has turned by
-    # tens of degrees before the reference pose, and simulate says so in a note
-    spec, sol = _solve_file(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+def test_allegro_hemicylinder_crossed_tips_object_turns_while_the_contacts_form():
+    # the settle phase holds the object with the opposite of the squeeze, so it stays put
+    # when the contacts push the solved wrenches (the Franka hemicylinder grasp: microns; the
+    # Allegro grasp at its file's pose: 0.1 mm, 0.23 deg); at the library's placement the
+    # object has turned by tens of degrees before the reference pose, and simulate says so
+    spec, sol = _allegro_hemicylinder_as_placed()
     result = simulate(spec.object, sol)
     case = result.cases[0]
     assert case["settle_rotation_deg"] > 45.0 and case["settle_translation_mm"] > 5.0, case
     assert [m for m in result.notes if m.startswith("the object moved while the contacts")]
-    spec, sol = _solve_file(PROBLEMS / "panda-cylinder-hemicylinder.toml")
-    result = simulate(spec.object, sol)
-    case = result.cases[0]
-    assert case["settle_translation_mm"] < 0.01 and case["settle_rotation_deg"] < 0.01, case
-    assert not [m for m in result.notes if "while the contacts formed" in m]
+    for name, bound in (
+        ("panda-cylinder-hemicylinder", 0.01),
+        ("allegro-cylinder-hemicylinder", 0.5),
+    ):
+        spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
+        result = simulate(spec.object, sol)
+        case = result.cases[0]
+        assert case["settle_translation_mm"] < bound and case["settle_rotation_deg"] < bound, case
+        assert not [m for m in result.notes if "while the contacts formed" in m]
+
+
+def _tipping_ratios(sol, wrenches):
+    """``m_x / (b f_z)`` of each contact's local wrench (NaN where it does not press)."""
+    out = []
+    for c, w in zip(sol.problem.contacts, np.asarray(wrenches, dtype=float), strict=True):
+        out.append(w[3] / (c.wrench_model.half_length * w[2]) if w[2] > 1e-6 else np.nan)
+    return np.array(out)
+
+
+def test_allegro_hemicylinder_crossed_tips_lose_the_tipping_moment():
+    # why the object turns at the library's placement: the index's axis crosses the cylinder
+    # (its ends 0.25 mm off, more than its indentation and far more than MuJoCo's few µm), so
+    # only the middle sphere of its row touches: at 0.05 s, half the squeeze grown, its
+    # centre of pressure is mid-line where the solve put it at the line's end (m_x = b f_z),
+    # and with the same joint torques the finger pushes more tangential force instead, on its
+    # friction cone (|f_t|/f_z = 0.80 = mu); the file's pose, axes laid along the cylinder,
+    # has MuJoCo's normal forces the solve's (within 11 mN of 1.63, 0.087 and 0.075 N)
+    spec, sol = _allegro_hemicylinder_as_placed()
+    names = [c.name for c in sol.problem.contacts]
+    lifts = dict(zip(names, sol.problem.hand["line_lift_offs"], strict=True))
+    assert lifts["index"] > 2e-4 and lifts["middle"] > 2e-4, lifts
+    index = names.index("index")
+    out = run_case(spec.object, sol, 0, 1.0, SimOptions(), probe=(0.05,))
+    W = np.array(out["probe"][0]["wrench"])
+    assert _tipping_ratios(sol, sol.wrenches_local[0])[index] == pytest.approx(1.0, abs=1e-6)
+    assert abs(_tipping_ratios(sol, W)[index]) < 0.05, W
+    assert np.linalg.norm(W[index, :2]) / W[index, 2] > 0.79  # mu = 0.8: at its cone
+    assert np.linalg.norm(sol.wrenches_local[0][index, :2]) / sol.wrenches_local[0][index, 2] < 0.77
+    spec, sol = _solve_file(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+    assert max(sol.problem.hand["line_lift_offs"]) < 3e-5
+    out = run_case(spec.object, sol, 0, 1.0, SimOptions(), probe=(0.3,))
+    W = np.array(out["probe"][0]["wrench"])
+    fz = sol.wrenches_local[0][:, 2]
+    np.testing.assert_allclose(W[:, 2], fz, atol=0.015)
 
 
 def test_row_torsion_is_the_end_edges_closed_form():
@@ -370,11 +431,12 @@ def _with_factor(tmp_path, name: str, factor: float) -> Path:
 
 
 def test_allegro_hemicylinder_holds_with_the_widths_torsion_and_factor_1_5(tmp_path):
-    # docs/simulate.md: rows whose spheres turn with the patch's width (row_torsion) carry
-    # the solved wrenches of the grasp solved with friction margin, which the line cannot;
-    # solved with 1.5 MuJoCo then holds it at scale 1 and lets it go at 0.3; today's scene
-    # lets it go at scale 1; the object still turns by degrees while the contacts form
-    spec, sol = _solve_file(_with_factor(tmp_path, "allegro-cylinder-hemicylinder", 1.5))
+    # docs/simulate.md: at the library's placement (the tips crossing the cylinder), rows
+    # whose spheres turn with the patch's width (row_torsion) carry the solved wrenches of
+    # the grasp solved with friction margin, which the line cannot; solved with 1.5 MuJoCo
+    # then holds it at scale 1 and lets it go at 0.3; the default scene lets it go at scale
+    # 1; the object still turns by degrees while the contacts form
+    spec, sol = _allegro_hemicylinder_as_placed(factor=1.5)
     n = SimOptions().segments
     pairs = list(zip(sol.problem.contacts, sol.wrenches_local[0], strict=True))
     assert all(row_carries(c, w, n, torsion=True) for c, w in pairs)
@@ -416,3 +478,23 @@ def test_trifinger_cube_placement_is_reproduced_by_place_fingertips():
     np.testing.assert_allclose(q, spec.hand.q, atol=1e-9)
     problem = build_problem(spec)
     assert min(problem.hand["edge_distances"]) >= 0.5 * spec.fingertip.radius - 1e-4
+
+
+@pytest.mark.parametrize("name", ["allegro-sphere", "allegro-cylinder-hemicylinder"])
+def test_scene_contact_wrenches_balance_the_load_at_rest(name):
+    # grasp.sim.simulate.contact_wrenches (a probe's "wrench"): each contact's MuJoCo force
+    # and moment about its solved point, in its solved frame; mapped to the object's origin
+    # they sum to the wrench the squeeze balances (the load, weight included) once the
+    # object is at rest at the end of the settle phase: measured to 0.17 mN and 0.08 mN·m
+    # (a sphere with condim 4 torsion; a hemicylinder's row of five spheres)
+    from grasp.sim.simulate import commanded_wrench
+
+    spec, sol = _solve_file(PROBLEMS / f"{name}.toml")
+    problem = sol.problem
+    out = run_case(spec.object, sol, 0, 1.0, SimOptions(), probe=(0.3,))
+    W = np.array(out["probe"][0]["wrench"])
+    total = sum(problem.contact_map(i) @ W[i] for i in range(problem.n_contacts))
+    expected = commanded_wrench(problem, sol.wrenches_local[0])
+    assert expected[2] > 0.9  # the weight, carried by the contacts
+    np.testing.assert_allclose(total[:3], expected[:3], atol=1e-3)
+    np.testing.assert_allclose(total[3:], expected[3:], atol=2e-4)
