@@ -172,7 +172,7 @@ def row_carries(contact: Any, wrench: Any, segments: int, torsion: bool = False)
     The solve keeps a hemicylinder's wrench inside its 2a × 2b rectangle's contact wrench
     cone (theory §5), which has a width; the line has none, so a wrench that carries torsion
     through the patch's width at a tipping limit is one no pressure on the line gives
-    (docs/simulate.md, allegro-cylinder-hemicylinder).
+    (docs/simulate.md, Hemicylinder tips).
     """
     import cvxpy as cp
 
