@@ -498,3 +498,30 @@ def test_scene_contact_wrenches_balance_the_load_at_rest(name):
     assert expected[2] > 0.9  # the weight, carried by the contacts
     np.testing.assert_allclose(total[:3], expected[:3], atol=1e-3)
     np.testing.assert_allclose(total[3:], expected[3:], atol=2e-4)
+
+
+def test_allegro_hemicylinder_file_pose_lays_every_tip_along_the_cylinder():
+    # what the file's comment says of its fitted pose: each tip's axis along the cylinder
+    # (its ends 0.0001, 0.024 and 0.026 mm off the surface, less than the tip's indentation
+    # a^2/R at the solved force), the thumb under the middle of the cylinder and the index and
+    # middle over it 30 mm either side, no link nearer the cylinder than 6.5 mm
+    from grasp.grasping.build import mounted_hand
+    from grasp.hands.collision import link_clearances
+
+    spec, sol = _solve_file(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
+    problem = sol.problem
+    for c, lift, w in zip(
+        problem.contacts, problem.hand["line_lift_offs"], sol.wrenches_local[0], strict=True
+    ):
+        depth = c.wrench_model.half_width(w[2]) ** 2 / c.fingertip.radius
+        assert lift < 3e-5 and lift < depth, (c.name, lift, depth)
+    y = {c.name: c.point_world[1] for c in problem.contacts}
+    z = {c.name: c.point_world[2] for c in problem.contacts}
+    assert abs(y["thumb"]) < 1e-3 and z["thumb"] < -0.024
+    assert y["index"] == pytest.approx(0.03, abs=1e-3) and z["index"] > 0.024
+    assert y["middle"] == pytest.approx(-0.03, abs=1e-3) and z["middle"] > 0.024
+    base = {"position": spec.hand.position, "rpy": spec.hand.rpy}
+    clear = link_clearances(
+        mounted_hand(spec), spec.hand.q, spec.object, base, fingers=spec.hand.fingers
+    )
+    assert min(clear.values()) > 6e-3, clear
