@@ -21,6 +21,15 @@ bounds):
    again with a hinge on each contact's edge distance and the targets moved into their
    faces, from that answer and from the pre-shape; the first answer stands where neither
    keeps every contact that far from the edges (the solution then warns).
+5. **Lines.** With hemicylinder tips on a box, a cylinder or a mesh, solves 1 and 2 once
+   more from the accepted answer, with two more terms per hemicylinder: the ends of its
+   axis ``c ± (L/2) u`` at the tip radius ``R`` from the object too (``d(c ± (L/2) u) − R``,
+   as hard as the centring on a box or a cylinder, softer on a mesh, none on a sphere:
+   :data:`LINE_WEIGHTS`), so that the tip lies along a straight line of the surface and
+   touches along its length (a line contact: the ``2a × 2b`` patch and its tipping moments).
+   The answer stands if it is accepted and its axes' ends are no farther off the surface
+   (:func:`max_line_lift_off`) than before; otherwise the answer of step 3 or 4 does (the
+   solution then warns of each tip that touches at a point).
 
 A solution is accepted when every gap is within ``tol``, no two tips overlap and no link
 enters the object by more than ``penetration_tol`` (default
@@ -45,7 +54,7 @@ from scipy.optimize import least_squares
 from grasp.errors import KinematicsError, ValidationError
 from grasp.geometry import GraspObject, skew
 from grasp.hands.collision import PENETRATION_TOLERANCE, CollisionChecker, SelfCollisionChecker
-from grasp.hands.edges import edge_distance_gradient, inset_from_edges
+from grasp.hands.edges import edge_distance_gradient, inset_from_edges, line_lift_off
 from grasp.hands.hand import Hand, as_pose, load_hand
 from grasp.hands.kinematics import _fingers, tip_contact
 
@@ -72,6 +81,17 @@ AXIAL_TOLERANCE = 1e-3
 #: the measured cases and cost ~4 s each where no edge-free placement exists (four 24 mm
 #: hemicylinders on a 60 mm cube).
 EDGE_STARTS = 2
+#: Weight of the hemicylinder axis-end terms (:class:`_Problem`, ``"ends"``) relative to
+#: the centring term, per object shape. A box face or a cap holds a straight line in every
+#: direction and a cylinder's side one along its axis: there a line contact exists and the
+#: terms are as hard as the centring. A mesh may or may not be flat under the tip: soft, so
+#: that where no straight line lies in the surface the tips still touch and stay centred.
+#: A sphere holds no straight line (the ends stand off by ``≈ b²/(2(r + R))`` at best):
+#: no term.
+LINE_WEIGHTS = {"box": 1.0, "cylinder": 1.0, "mesh": 0.1}
+#: Starts of the search that lays hemicylinder axes along the surface (:func:`place_fingertips`):
+#: from the placement without it, then from the pre-shape.
+LINE_STARTS = 1
 #: Default edge clearance of a contact, as a fraction of its tip's radius R: the patch's
 #: half-width a at the solved force is not known at placement, and a = R/2 already means an
 #: indentation δ = a²/R = R/4, deeper than a fingertip is pressed in the bundled problems
@@ -199,6 +219,7 @@ class _Problem:
         q0,
         targets,
         clearances: FloatArray | None = None,
+        lines: bool = False,
     ):
         self.hand, self.obj, self.fingers, self.T = hand, obj, fingers, T
         #: Each contact's least distance to an edge [m] (a hinge in both solves), or None.
@@ -212,6 +233,9 @@ class _Problem:
         # Pad direction wanted at each target: the inward normal there.
         self.pad_targets = np.array([-obj.normal_at(t) for t in targets])
         self.pairs = _link_points(hand, hand.fingers)
+        #: Weight of the hemicylinder axis-end terms (:data:`LINE_WEIGHTS` of the object's
+        #: shape with ``lines``, else 0: no such rows).
+        self.line_weight = float(LINE_WEIGHTS.get(obj.shape, 0.0)) if lines else 0.0
         self.collision = CollisionChecker(hand, obj, T, fingers)
         self.self_collision = SelfCollisionChecker(hand)
         self._key: bytes | None = None
@@ -231,6 +255,7 @@ class _Problem:
         Rb = T.rotation
         gaps, dgaps, centres, dcentres, pads, dpads = [], [], [], [], [], []
         mids, dmids, axial, off_pad = [], [], [], []
+        ends, dends = [], []
         edges, dedges = [], []
         for i, f in enumerate(self.fingers):
             tip = h.tip(f)
@@ -263,6 +288,16 @@ class _Problem:
                 mids.append(float(obj.signed_distance(centre)) - tip.radius)
                 dmids.append(obj.normal_at(centre) @ Jc)
                 axial.append(abs(float(tc.axial_offset)))
+                if self.line_weight > 0.0:
+                    # Lay the axis along the surface: both ends c ± b u, b = L/2, at distance
+                    # R too (a line contact, theory §4: the 2a × 2b patch and its tipping
+                    # moments need the whole length pressed; grasp.hands.edges.line_lift_off
+                    # measures the same ends), d(c ± b u) − R with gradient n(end) · J_end.
+                    u = pose.rotation @ tip.axis
+                    for end in (centre + 0.5 * tip.length * u, centre - 0.5 * tip.length * u):
+                        Je = self._point_jacobian(J, o_b, T.actInv(end))
+                        ends.append(float(obj.signed_distance(end)) - tip.radius)
+                        dends.append(obj.normal_at(end) @ Je)
             pole_w = pose.rotation @ tip.pole
             pads.append(pole_w)
             dpads.append(-skew(pole_w) @ (Rb @ J[3:]))
@@ -325,6 +360,8 @@ class _Problem:
             "mid": np.array(mids),
             "dmid": np.array(dmids).reshape(-1, h.nq),
             "axial": np.array(axial),
+            "end": np.array(ends),
+            "dend": np.array(dends).reshape(-1, h.nq),
             "off_pad": np.array(off_pad, dtype=bool),
             "centre": np.array(centres),
             "dcentre": np.vstack(dcentres),
@@ -392,6 +429,7 @@ class _Problem:
             [
                 w["gap"] * p["gap"],
                 w["axial"] * p["mid"],
+                w["axial"] * self.line_weight * p["end"],
                 w["centre"] * (p["centre"] - self.targets).ravel(),
                 w["pad"] * (p["pad"] - self.pad_targets).ravel(),
                 w["clear"] * p["clear"],
@@ -411,6 +449,7 @@ class _Problem:
                 [
                     w["gap"] * p["dgap"],
                     w["axial"] * p["dmid"],
+                    w["axial"] * self.line_weight * p["dend"],
                     w["centre"] * p["dcentre"],
                     w["pad"] * p["dpad"],
                     w["clear"] * p["dclear"],
@@ -435,6 +474,7 @@ class _Problem:
             [
                 w["gap"] * p["gap"],
                 w["axial"] * p["mid"],
+                w["axial"] * self.line_weight * p["end"],
                 w["clear"] * p["clear"],
                 w["clear"] * p["sep"],
                 w["clear"] * coll,
@@ -453,6 +493,7 @@ class _Problem:
                 [
                     w["gap"] * p["dgap"],
                     w["axial"] * p["dmid"],
+                    w["axial"] * self.line_weight * p["dend"],
                     w["clear"] * p["dclear"],
                     w["clear"] * p["dsep"],
                     w["clear"] * dcoll,
@@ -645,6 +686,7 @@ def place_fingertips(
     seed: int = 0,
     avoid_edges: bool = True,
     edge_clearance: float | None = None,
+    lay_axes: bool = True,
 ) -> FloatArray:
     """A configuration ``q`` (within joint limits) putting each chosen tip on ``obj``.
 
@@ -681,6 +723,15 @@ def place_fingertips(
         edge_clearance: That least distance [m]; None: per tip,
             :func:`default_edge_clearance` (``R/2``, at least ``L/2`` for a hemicylinder),
             since the patch's size at the solved force is not known yet.
+        lay_axes: With hemicylinder tips on a box, a cylinder or a mesh, lay each tip's
+            axis along the surface: the solves again from the placement with both ends of
+            the axis at the tip radius from the object (:data:`LINE_WEIGHTS`,
+            :data:`LINE_STARTS`), kept where accepted and its axes' ends stand no farther
+            off the surface (:func:`max_line_lift_off`); the line patch and its tipping
+            moments need the tip pressed along its length
+            (``grasp.hands.edges.line_contact_warnings``). The base pose stays: where the
+            fingers cannot turn their tips along the surface, the placement keeps what it
+            had. False: the axes as the placement leaves them.
 
     Returns:
         ``q`` [rad or m], Pinocchio order.
@@ -717,12 +768,19 @@ def place_fingertips(
     progress = _Progress(f"placing the fingertips of {', '.join(names)} of hand {h.name!r}")
     last = [0]  # the last start tried, counted over both searches
 
-    def search(clear: FloatArray | None, starts: int, done: int, first: FloatArray | None = None):
+    def search(
+        clear: FloatArray | None,
+        starts: int,
+        done: int,
+        first: FloatArray | None = None,
+        lines: bool = False,
+    ):
         """(accepted q or None, the problem, its best q): ``starts`` starts of the solves.
 
         The starts: ``first`` if given, the pre-shape, the free reach, then perturbations.
         """
-        problem = _Problem(h, obj, names, T, start, _targets(h, obj, names, T, start, clear), clear)
+        targets = _targets(h, obj, names, T, start, clear)
+        problem = _Problem(h, obj, names, T, start, targets, clear, lines)
         lo, hi = problem.x_bounds(h.lower, h.upper)
 
         def verdict(q: FloatArray) -> tuple[bool, bool]:
@@ -768,17 +826,54 @@ def place_fingertips(
     # that placement, then the pre-shape), else the first answer (the solution then warns of
     # each contact whose patch crosses an edge, grasp.hands.edges).
     q, problem, best_q = search(None, restarts + 2, 0)
+    clear_ok = None  # the clearances the accepted placement keeps, if any
     if q is not None and clearances is not None:
         edgy = _Problem(h, obj, names, T, start, problem.targets, clearances)
+        clear_ok = clearances
         if (edgy.parts(q)["edge"] > tol).any():
             total[0] += EDGE_STARTS
             q_edge, _, _ = search(clearances, EDGE_STARTS, restarts + 2, q)
-            q = q if q_edge is None else q_edge
+            q, clear_ok = (q, None) if q_edge is None else (q_edge, clearances)
+    # Hemicylinder tips on a box, a cylinder or a mesh: the solves again with the axis-end
+    # terms (each tip's axis laid along the surface, a line contact), from that placement,
+    # then from the pre-shape, keeping what it keeps (edges); where neither is accepted, or
+    # the axes end farther off the surface, that placement stands.
+    hemis = [f for f in names if h.tip(f).shape == "hemicylinder" and h.tip(f).length]
+    if q is not None and lay_axes and hemis and LINE_WEIGHTS.get(obj.shape, 0.0) > 0.0:
+        done = total[0]
+        total[0] += LINE_STARTS
+        q_line, _, _ = search(clear_ok, LINE_STARTS, done, q, lines=True)
+        if q_line is not None and max_line_lift_off(h, obj, hemis, T, q_line) <= (
+            max_line_lift_off(h, obj, hemis, T, q)
+        ):
+            q = q_line
     if q is not None:
         progress.done(last[0])
         return q
     progress.done(total[0] - 1, failed=True)
     raise _failure(h, obj, names, fixed, T, problem, best_q, tol, penetration_tol, axial_tol)
+
+
+def max_line_lift_off(
+    hand: Hand, obj: GraspObject, fingers: Iterable[str], base_pose: Any, q: ArrayLike
+) -> float:
+    """The largest :func:`grasp.hands.edges.line_lift_off` [m] of the hemicylinder tips.
+
+    Over the ``fingers`` with a hemicylinder tip, at ``q`` under ``base_pose`` (0 if none):
+    how far the ends of each tip's axis (``c ± (L/2) u``) stand farther off ``obj`` than
+    its middle.
+    """
+    T = as_pose(base_pose)
+    hand.forward(np.asarray(q, dtype=float))
+    worst = 0.0
+    for f in fingers:
+        tip = hand.tip(f)
+        if tip.shape != "hemicylinder" or not tip.length:
+            continue
+        pose = hand.tip_pose_world(f, T)
+        lift = line_lift_off(obj, pose.act(tip.offset), pose.rotation @ tip.axis, 0.5 * tip.length)
+        worst = max(worst, lift)
+    return worst
 
 
 def _failure(

@@ -69,12 +69,37 @@ def test_warnings_name_the_contacts_past_their_limit():
     assert edge_warnings(["x"], [0.001], [0.002]) and not edge_warnings(["x"], [0.003], [0.002])
 
 
-def _allegro_hemicylinder_as_placed():
-    """The bundled allegro-cylinder-hemicylinder at the library's own placement.
+#: The joints the library's placement chose for allegro-cylinder-hemicylinder at the default
+#: base pose before it laid hemicylinder axes along the surface (place_fingertips with
+#: lay_axes=False still gives them): the index's and middle's axes cross the
+#: cylinder at 21 and 24 deg, their ends 0.25 and 0.33 mm off it. Given as q, so that the
+#: tests of a crossed hemicylinder keep one whatever the placement does.
+CROSSED_Q = [
+    -0.350392402541021,
+    0.40219345130512046,
+    0.8013510840868353,
+    0.9392714611022677,
+    1.391452458183078,
+    0.07881738692280249,
+    0.5651905441081356,
+    1.3848652472541383,
+    -0.4173989281814784,
+    0.2651870463761047,
+    0.9608485540183461,
+    0.9499659694252605,
+    -0.40301491193203687,
+    0.6000000000000003,
+    0.5999999999999996,
+    0.4,
+]
 
-    The file gives a hand pose and joints that lay the tips' axes along the cylinder; without
-    them (and without its friction safety factor) the placement crosses it with the index's
-    and middle's axes, as the file had it before.
+
+def _allegro_hemicylinder_as_placed():
+    """The bundled allegro-cylinder-hemicylinder with its tips crossing the cylinder.
+
+    The file gives a hand pose and joints that lay the tips' axes along the cylinder; here
+    the default base pose and :data:`CROSSED_Q` (without its friction safety factor) cross
+    it with the index's and middle's axes, as the file had it before.
     """
     import tomllib
 
@@ -86,6 +111,7 @@ def _allegro_hemicylinder_as_placed():
     for key in ("position", "rpy", "q"):
         data["hand"].pop(key)
     data["problem"].pop("friction_safety_factor")
+    data["hand"]["q"] = CROSSED_Q
     return build_problem(parse_problem(data, path))
 
 
@@ -99,11 +125,47 @@ def test_allegro_hemicylinders_that_cross_the_cylinder_are_flagged():
     for c, lift, fz in zip(problem.contacts, lifts, sol.wrenches_local[0, :, 2], strict=True):
         depth = c.wrench_model.half_width(fz) ** 2 / c.fingertip.radius
         assert (c.name in flagged) == (lift > depth)
-    assert {"index", "middle"} <= flagged  # 0.25 and 0.33 mm off: the placement crosses
+    assert {"index", "middle"} <= flagged  # 0.25 and 0.33 mm off: the tips cross
     # the bundled file's own pose lays the axes along the cylinder: no contact is flagged
     laid = load_problem(PROBLEMS / "allegro-cylinder-hemicylinder.toml")
     assert not [w for w in solve(laid).warnings if "touches at a point" in w]
     assert max(laid.hand["line_lift_offs"]) < 3e-5
+
+
+def test_placement_lays_the_allegro_hemicylinders_along_the_cylinder():
+    # the library's own placement of the bundled problem (the file without its pose and
+    # joints, at the default base pose): every tip's axis ends nearer the surface than the
+    # tip is pressed in (a^2/R at the solved force), so no contact is flagged; with
+    # lay_axes=False the placement is the crossed one of the tests above
+    import tomllib
+
+    from grasp.grasping.build import build_problem
+    from grasp.grasping.problem_file import parse_problem
+    from grasp.hands.placement import max_line_lift_off
+
+    path = PROBLEMS / "allegro-cylinder-hemicylinder.toml"
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    for key in ("position", "rpy", "q"):
+        data["hand"].pop(key)
+    spec = parse_problem(data, path)
+    problem = build_problem(spec)
+    sol = solve(problem)
+    assert sol.is_optimal()
+    lifts = problem.hand["line_lift_offs"]
+    for c, lift, fz in zip(problem.contacts, lifts, sol.wrenches_local[0, :, 2], strict=True):
+        depth = c.wrench_model.half_width(fz) ** 2 / c.fingertip.radius
+        assert lift < depth, (c.name, lift, depth)
+    assert not [w for w in sol.warnings if "touches at a point" in w]
+    # the index and middle stood 0.25 and 0.33 mm off when crossed: a fifth of that at most
+    crossed = _allegro_hemicylinder_as_placed().hand["line_lift_offs"]
+    assert lifts[1] < 0.2 * crossed[1] and lifts[2] < 0.2 * crossed[2], (lifts, crossed)
+    # max_line_lift_off is line_lift_off's largest, at the placed joints
+    hand = mounted_hand(spec)
+    base = (problem.hand["base_position"], problem.hand["base_rpy"])
+    worst = max_line_lift_off(hand, spec.object, spec.hand.fingers, base, problem.hand["q"])
+    assert worst == pytest.approx(max(lifts), rel=1e-9)
+    q_crossed = place_fingertips(hand, spec.object, spec.hand.fingers, lay_axes=False)
+    np.testing.assert_allclose(q_crossed, CROSSED_Q, atol=1e-6)
 
 
 def test_hemisphere_hands_have_no_line_contact_warning():

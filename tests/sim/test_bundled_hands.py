@@ -32,8 +32,33 @@ HOLDING_HANDS = [
 #: hand with a 0.2 N·m/rad PD, which had no stiffness: docs/simulate.md).
 MESH_HANDS = ["allegro-bottle-mesh", "allegro-mug-mesh", "allegro-stone-mesh"]
 # allegro-cylinder-hemicylinder holds at the pose its file gives, the tips' axes laid along
-# the cylinder; at the library's placement (the file without that pose) they cross it and
+# the cylinder; at the crossed joints CROSSED_Q (the file's default base pose) they cross it and
 # the object turns while the contacts form (test_allegro_hemicylinder_crossed_tips_*).
+
+
+#: The joints the library's placement chose for allegro-cylinder-hemicylinder at the default
+#: base pose before it laid hemicylinder axes along the surface (place_fingertips with
+#: lay_axes=False still gives them): the index's and middle's axes cross the
+#: cylinder at 21 and 24 deg, their ends 0.25 and 0.33 mm off it. Given as q, so that the
+#: tests of a crossed hemicylinder keep one whatever the placement does.
+CROSSED_Q = [
+    -0.350392402541021,
+    0.40219345130512046,
+    0.8013510840868353,
+    0.9392714611022677,
+    1.391452458183078,
+    0.07881738692280249,
+    0.5651905441081356,
+    1.3848652472541383,
+    -0.4173989281814784,
+    0.2651870463761047,
+    0.9608485540183461,
+    0.9499659694252605,
+    -0.40301491193203687,
+    0.6000000000000003,
+    0.5999999999999996,
+    0.4,
+]
 
 
 def _solve_file(path):
@@ -42,12 +67,12 @@ def _solve_file(path):
 
 
 def _allegro_hemicylinder_as_placed(factor=None, fingertip=None, q=None):
-    """allegro-cylinder-hemicylinder at the library's placement: (spec, solution).
+    """allegro-cylinder-hemicylinder with its tips crossing the cylinder: (spec, solution).
 
-    The bundled file without its ``[hand]`` position, rpy and q (the library then places the
-    tips as the file had it before: the index's and middle's axes cross the cylinder at 21
-    and 24 deg) and without its friction safety factor, unless ``factor`` is given;
-    ``fingertip`` replaces the ``[fingertip]`` table, ``q`` gives the joints.
+    The bundled file at the default base pose (without its ``[hand]`` position and rpy) and
+    the joints :data:`CROSSED_Q` (the index's and middle's axes cross the cylinder at 21 and
+    24 deg), without its friction safety factor, unless ``factor`` is given; ``fingertip``
+    replaces the ``[fingertip]`` table, ``q`` gives other joints.
     """
     path = PROBLEMS / "allegro-cylinder-hemicylinder.toml"
     data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -58,8 +83,7 @@ def _allegro_hemicylinder_as_placed(factor=None, fingertip=None, q=None):
         data["problem"]["friction_safety_factor"] = factor
     if fingertip is not None:
         data["fingertip"] = fingertip
-    if q is not None:
-        data["hand"]["q"] = q
+    data["hand"]["q"] = CROSSED_Q if q is None else q
     spec = parse_problem(data, path)
     return spec, solve(build_problem(spec))
 
@@ -160,7 +184,7 @@ def test_hemicylinder_line_contacts_hold_where_the_tips_lie_along_the_object(tmp
 
 
 def test_allegro_hemicylinder_crossed_tips_optimum_is_inside_its_patches_and_slips():
-    # at the library's placement: the solve keeps every wrench in its rectangle's contact
+    # at the crossed placement: the solve keeps every wrench in its rectangle's contact
     # wrench cone (no contact named for a wrench no pressure on its patch gives); the index
     # tip sits on its tipping limit (its pressure on the patch's end), the others inside;
     # the solve warns that index and middle touch at a point, and MuJoCo lets it go
@@ -200,7 +224,7 @@ def test_bundled_mesh_hand_threshold_is_below_one(name):
 
 
 def test_allegro_hemicylinder_crossed_posture_holds_when_solved_for_what_touches():
-    # at the library's placement the tips cross the cylinder: the grasp solved with the
+    # at the crossed placement the tips cross the cylinder: the grasp solved with the
     # contact that is really there (each tip touches the cylinder at a point, i.e. as a
     # 12 mm sphere, the middle one of the simulated row) holds at scale 1 and slips at 0.3;
     # it needs more squeeze than the line contacts' optimum promises
@@ -346,7 +370,7 @@ def test_allegro_hemicylinder_crossed_tips_wrenches_need_the_patch_width():
 def test_allegro_hemicylinder_crossed_tips_object_turns_while_the_contacts_form():
     # the settle phase holds the object with the opposite of the squeeze, so it stays put
     # when the contacts push the solved wrenches (the Franka hemicylinder grasp: microns; the
-    # Allegro grasp at its file's pose: 0.1 mm, 0.23 deg); at the library's placement the
+    # Allegro grasp at its file's pose: 0.1 mm, 0.23 deg); at the crossed placement the
     # object has turned by tens of degrees before the reference pose, and simulate says so
     spec, sol = _allegro_hemicylinder_as_placed()
     result = simulate(spec.object, sol)
@@ -373,7 +397,7 @@ def _tipping_ratios(sol, wrenches):
 
 
 def test_allegro_hemicylinder_crossed_tips_lose_the_tipping_moment():
-    # why the object turns at the library's placement: the index's axis crosses the cylinder
+    # why the object turns at the crossed placement: the index's axis crosses the cylinder
     # (its ends 0.25 mm off, more than its indentation and far more than MuJoCo's few µm), so
     # only the middle sphere of its row touches: at 0.05 s, half the squeeze grown, its
     # centre of pressure is mid-line where the solve put it at the line's end (m_x = b f_z),
@@ -431,7 +455,7 @@ def _with_factor(tmp_path, name: str, factor: float) -> Path:
 
 
 def test_allegro_hemicylinder_holds_with_the_widths_torsion_and_factor_1_5(tmp_path):
-    # docs/simulate.md: at the library's placement (the tips crossing the cylinder), rows
+    # docs/simulate.md: at the crossed placement (the tips crossing the cylinder), rows
     # whose spheres turn with the patch's width (row_torsion) carry the solved wrenches of
     # the grasp solved with friction margin, which the line cannot; solved with 1.5 MuJoCo
     # then holds it at scale 1 and lets it go at 0.3; the default scene lets it go at scale
