@@ -27,9 +27,10 @@ bounds):
    as hard as the centring on a box or a cylinder, softer on a mesh, none on a sphere:
    :data:`LINE_WEIGHTS`), so that the tip lies along a straight line of the surface and
    touches along its length (a line contact: the ``2a × 2b`` patch and its tipping moments).
-   The answer stands if it is accepted and its axes' ends are no farther off the surface
+   The answer stands if it is accepted and its axes' ends are nearer the surface
    (:func:`max_line_lift_off`) than before; otherwise the answer of step 3 or 4 does (the
-   solution then warns of each tip that touches at a point).
+   solution then warns of each tip that touches at a point). Axes already laid (ends off
+   by less than :data:`LINE_LIFT_TOLERANCE`) skip this step.
 
 A solution is accepted when every gap is within ``tol``, no two tips overlap and no link
 enters the object by more than ``penetration_tol`` (default
@@ -92,6 +93,10 @@ LINE_WEIGHTS = {"box": 1.0, "cylinder": 1.0, "mesh": 0.1}
 #: Starts of the search that lays hemicylinder axes along the surface (:func:`place_fingertips`):
 #: from the placement without it, then from the pre-shape.
 LINE_STARTS = 1
+#: Hemicylinder axes whose ends stand off the surface by less than this [m] beyond their
+#: middle (:func:`max_line_lift_off`) are laid already: no search to lay them (a tip is
+#: pressed in by tens of µm at the least in the bundled problems).
+LINE_LIFT_TOLERANCE = 1e-6
 #: Default edge clearance of a contact, as a fraction of its tip's radius R: the patch's
 #: half-width a at the solved force is not known at placement, and a = R/2 already means an
 #: indentation δ = a²/R = R/4, deeper than a fingertip is pressed in the bundled problems
@@ -726,8 +731,8 @@ def place_fingertips(
         lay_axes: With hemicylinder tips on a box, a cylinder or a mesh, lay each tip's
             axis along the surface: the solves again from the placement with both ends of
             the axis at the tip radius from the object (:data:`LINE_WEIGHTS`,
-            :data:`LINE_STARTS`), kept where accepted and its axes' ends stand no farther
-            off the surface (:func:`max_line_lift_off`); the line patch and its tipping
+            :data:`LINE_STARTS`), kept where accepted and its axes' ends stand nearer the
+            surface (:func:`max_line_lift_off`); the line patch and its tipping
             moments need the tip pressed along its length
             (``grasp.hands.edges.line_contact_warnings``). The base pose stays: where the
             fingers cannot turn their tips along the surface, the placement keeps what it
@@ -839,13 +844,13 @@ def place_fingertips(
     # then from the pre-shape, keeping what it keeps (edges); where neither is accepted, or
     # the axes end farther off the surface, that placement stands.
     hemis = [f for f in names if h.tip(f).shape == "hemicylinder" and h.tip(f).length]
-    if q is not None and lay_axes and hemis and LINE_WEIGHTS.get(obj.shape, 0.0) > 0.0:
+    lines = q is not None and lay_axes and hemis and LINE_WEIGHTS.get(obj.shape, 0.0) > 0.0
+    lift = max_line_lift_off(h, obj, hemis, T, q) if lines else 0.0
+    if lines and lift > LINE_LIFT_TOLERANCE:
         done = total[0]
         total[0] += LINE_STARTS
         q_line, _, _ = search(clear_ok, LINE_STARTS, done, q, lines=True)
-        if q_line is not None and max_line_lift_off(h, obj, hemis, T, q_line) <= (
-            max_line_lift_off(h, obj, hemis, T, q)
-        ):
+        if q_line is not None and max_line_lift_off(h, obj, hemis, T, q_line) < lift:
             q = q_line
     if q is not None:
         progress.done(last[0])
