@@ -82,7 +82,7 @@ AXIAL_TOLERANCE = 1e-3
 #: the measured cases and cost ~4 s each where no edge-free placement exists (four 24 mm
 #: hemicylinders on a 60 mm cube).
 EDGE_STARTS = 2
-#: Weight of the hemicylinder axis-end terms (:class:`_Problem`, ``"ends"``) relative to
+#: Weight of the hemicylinder axis-end terms (:class:`_Problem`, ``"end"``) relative to
 #: the centring term, per object shape. A box face or a cap holds a straight line in every
 #: direction and a cylinder's side one along its axis: there a line contact exists and the
 #: terms are as hard as the centring. A mesh may or may not be flat under the tip: soft, so
@@ -91,7 +91,8 @@ EDGE_STARTS = 2
 #: no term.
 LINE_WEIGHTS = {"box": 1.0, "cylinder": 1.0, "mesh": 0.1}
 #: Starts of the search that lays hemicylinder axes along the surface (:func:`place_fingertips`):
-#: from the placement without it, then from the pre-shape.
+#: from the placement without it only (a second, from the pre-shape, found nothing more on
+#: the Allegro cylinder and 60 mm cube, and cost 1-6 s).
 LINE_STARTS = 1
 #: Hemicylinder axes whose ends stand off the surface by less than this [m] beyond their
 #: middle (:func:`max_line_lift_off`) are laid already: no search to lay them (a tip is
@@ -841,8 +842,8 @@ def place_fingertips(
             q, clear_ok = (q, None) if q_edge is None else (q_edge, clearances)
     # Hemicylinder tips on a box, a cylinder or a mesh: the solves again with the axis-end
     # terms (each tip's axis laid along the surface, a line contact), from that placement,
-    # then from the pre-shape, keeping what it keeps (edges); where neither is accepted, or
-    # the axes end farther off the surface, that placement stands.
+    # keeping what it keeps (edges); where that is not accepted, or the axes end no nearer
+    # the surface, that placement stands.
     hemis = [f for f in names if h.tip(f).shape == "hemicylinder" and h.tip(f).length]
     lines = q is not None and lay_axes and hemis and LINE_WEIGHTS.get(obj.shape, 0.0) > 0.0
     lift = max_line_lift_off(h, obj, hemis, T, q) if lines else 0.0
