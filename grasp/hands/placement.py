@@ -753,23 +753,11 @@ def place_fingertips(
     """
     h = load_hand(hand) if isinstance(hand, str) else hand
     names = _fingers(h, fingers)
-    if not (np.isfinite(tol) and tol > 0):
-        raise ValidationError("tol", tol, "a number > 0 m")
-    if not (penetration_tol >= 0):
-        raise ValidationError("penetration_tol", penetration_tol, "a number >= 0 m")
-    if not (np.isfinite(axial_tol) and axial_tol > 0):
-        raise ValidationError("axial_tol", axial_tol, "a number > 0 m")
-    if edge_clearance is not None and not (np.isfinite(edge_clearance) and edge_clearance >= 0):
-        raise ValidationError("edge_clearance", edge_clearance, "a number >= 0 m, or None")
+    _check_tolerances(tol, penetration_tol, axial_tol, edge_clearance)
     fixed = _jointless(h, names)
     T = default_base_pose(h, obj) if base_pose is None else as_pose(base_pose)
     start = h.preshape if q0 is None else h.couple(np.clip(h.check_q(q0), h.lower, h.upper))
-    clearances = None
-    if avoid_edges and obj.shape in ("box", "cylinder", "mesh"):
-        if edge_clearance is None:
-            clearances = np.array([default_edge_clearance(h.tip(f)) for f in names])
-        else:
-            clearances = np.full(len(names), float(edge_clearance))
+    clearances = _clearances(h, obj, names, avoid_edges, edge_clearance)
     total = [restarts + 2]  # the starts shown; the edge search, when it runs, adds its own
     progress = _Progress(f"placing the fingertips of {', '.join(names)} of hand {h.name!r}")
     last = [0]  # the last start tried, counted over both searches
@@ -815,14 +803,7 @@ def place_fingertips(
             q = _solve(problem, q_try, lo, hi, verdict)
             if verdict(q)[0]:
                 return q, problem, q
-            gap_err, overlap, depth, axial = _errors(problem.parts(q))
-            score = (
-                gap_err
-                + max(overlap, 0.0)
-                + max(depth - penetration_tol, 0.0)
-                + max(axial - axial_tol, 0.0)
-                + 1e-3 * float(problem.parts(q)["off_pad"].sum())
-            )
+            score = _score(problem.parts(q), penetration_tol, axial_tol)
             if score < best_score:
                 best_q, best_score = q, score
         return None, problem, best_q
@@ -840,24 +821,81 @@ def place_fingertips(
             total[0] += EDGE_STARTS
             q_edge, _, _ = search(clearances, EDGE_STARTS, restarts + 2, q)
             q, clear_ok = (q, None) if q_edge is None else (q_edge, clearances)
-    # Hemicylinder tips on a box, a cylinder or a mesh: the solves again with the axis-end
-    # terms (each tip's axis laid along the surface, a line contact), from that placement,
-    # keeping what it keeps (edges); where that is not accepted, or the axes end no nearer
-    # the surface, that placement stands.
-    hemis = [f for f in names if h.tip(f).shape == "hemicylinder" and h.tip(f).length]
-    lines = q is not None and lay_axes and hemis and LINE_WEIGHTS.get(obj.shape, 0.0) > 0.0
-    lift = max_line_lift_off(h, obj, hemis, T, q) if lines else 0.0
-    if lines and lift > LINE_LIFT_TOLERANCE:
-        done = total[0]
-        total[0] += LINE_STARTS
-        q_line, _, _ = search(clear_ok, LINE_STARTS, done, q, lines=True)
-        if q_line is not None and max_line_lift_off(h, obj, hemis, T, q_line) < lift:
-            q = q_line
+    if q is not None and lay_axes:  # hemicylinder axes along the surface, where they can be
+        q = _lay_axes(h, obj, names, T, q, clear_ok, search, total)
     if q is not None:
         progress.done(last[0])
         return q
     progress.done(total[0] - 1, failed=True)
     raise _failure(h, obj, names, fixed, T, problem, best_q, tol, penetration_tol, axial_tol)
+
+
+def _check_tolerances(
+    tol: float, penetration_tol: float, axial_tol: float, edge_clearance: float | None
+) -> None:
+    """Raises :class:`ValidationError` for a tolerance :func:`place_fingertips` cannot use."""
+    if not (np.isfinite(tol) and tol > 0):
+        raise ValidationError("tol", tol, "a number > 0 m")
+    if not (penetration_tol >= 0):
+        raise ValidationError("penetration_tol", penetration_tol, "a number >= 0 m")
+    if not (np.isfinite(axial_tol) and axial_tol > 0):
+        raise ValidationError("axial_tol", axial_tol, "a number > 0 m")
+    if edge_clearance is not None and not (np.isfinite(edge_clearance) and edge_clearance >= 0):
+        raise ValidationError("edge_clearance", edge_clearance, "a number >= 0 m, or None")
+
+
+def _clearances(
+    h: Hand, obj: GraspObject, names: tuple[str, ...], avoid_edges: bool, edge: float | None
+) -> FloatArray | None:
+    """Each contact's least edge distance [m] on an object with edges, else None."""
+    if not (avoid_edges and obj.shape in ("box", "cylinder", "mesh")):
+        return None
+    if edge is None:
+        return np.array([default_edge_clearance(h.tip(f)) for f in names])
+    return np.full(len(names), float(edge))
+
+
+def _score(parts: dict[str, FloatArray], penetration_tol: float, axial_tol: float) -> float:
+    """How far [m] a start that was not accepted is from acceptance (the best one is kept)."""
+    gap_err, overlap, depth, axial = _errors(parts)
+    return (
+        gap_err
+        + max(overlap, 0.0)
+        + max(depth - penetration_tol, 0.0)
+        + max(axial - axial_tol, 0.0)
+        + 1e-3 * float(parts["off_pad"].sum())
+    )
+
+
+def _lay_axes(
+    h: Hand,
+    obj: GraspObject,
+    names: tuple[str, ...],
+    T: pin.SE3,
+    q: FloatArray,
+    clear: FloatArray | None,
+    search: Callable[..., tuple[FloatArray | None, _Problem, FloatArray]],
+    total: list[int],
+) -> FloatArray:
+    """Step 5 of :func:`place_fingertips`: the placement ``q`` with hemicylinder axes laid.
+
+    With hemicylinder tips on a box, a cylinder or a mesh whose axes' ends stand off
+    (:data:`LINE_LIFT_TOLERANCE`): the solves again with the axis-end terms, from ``q``,
+    keeping the edge clearances ``clear`` that ``q`` keeps (``search``, ``lines=True``);
+    their answer if accepted and its ends are nearer the surface, else ``q``.
+    """
+    hemis = [f for f in names if h.tip(f).shape == "hemicylinder" and h.tip(f).length]
+    if not hemis or LINE_WEIGHTS.get(obj.shape, 0.0) <= 0.0:
+        return q
+    lift = max_line_lift_off(h, obj, hemis, T, q)
+    if lift <= LINE_LIFT_TOLERANCE:
+        return q
+    done = total[0]
+    total[0] += LINE_STARTS
+    q_line, _, _ = search(clear, LINE_STARTS, done, q, lines=True)
+    if q_line is not None and max_line_lift_off(h, obj, hemis, T, q_line) < lift:
+        return q_line
+    return q
 
 
 def max_line_lift_off(
