@@ -52,13 +52,15 @@ class SelfDistances:
 
     The same pairs, broad phase and coal queries; the Jacobian rows (base frame, ``∂d/∂q``)
     only for pairs closer than :data:`SELF_ROWS_BELOW` (the only ones the search's
-    direction and restoration use), with ``pin.skew`` products.
+    direction and restoration use), from the joint Jacobians of all points at once
+    (:func:`_point_rows`).
     """
 
     def __init__(self, hand: Hand) -> None:
         self.hand = hand
         self.checker = SelfCollisionChecker(hand)
         shapes = self.checker.shapes
+        self.geometries = [s.geometry for s in shapes]
         # each shape's bounding-sphere centre in its joint's frame
         self.local_centres = np.array(
             [s.placement.act(np.array(s.geometry.aabb_center)) for s in shapes]
@@ -73,82 +75,129 @@ class SelfDistances:
         self.request.enable_signed_distance = True
         # farthest a shape's point is from its joint's origin [m] (motion bounds)
         self.reach = np.linalg.norm(self.local_centres, axis=1) + self.radii
+        self.support = _support_masks(hand.model)
 
     def __call__(self, joint_poses=None, ref=None) -> tuple[FloatArray, FloatArray]:
-        """Signed distances [m] (n_pairs,) and ``∂d/∂q`` rows (n_pairs, nq).
+        """Signed distances [m] (n_pairs,) and ``∂d/∂q`` rows (n_pairs, nq), one configuration.
 
+        At the hand's current forward kinematics (its ``data``).
         ``joint_poses``: ``(R, t)`` of every joint (njoints, 3, 3), (njoints, 3), the
         hand's ``data.oMi`` as arrays, when the caller has them already. ``ref``: the
-        distances and joint poses ``(d, R, t)`` of a nearby configuration: a pair whose
-        distance there, less how far any point of its two shapes has moved since
+        distances and joint poses ``(d, R, t)`` of a nearby configuration (:meth:`many`).
+        """
+        RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(self.hand.data)
+        JW = np.asarray(self.hand.data.J)[None]
+        d, rows = self.many(np.asarray(RJ)[None], np.asarray(tJ)[None], JW, [ref])
+        return d[0], rows[0]
+
+    def many(
+        self, RJ: FloatArray, tJ: FloatArray, JW: FloatArray, refs: Sequence[Any]
+    ) -> tuple[FloatArray, FloatArray]:
+        """Distances [m] (B, n_pairs) and ``∂d/∂q`` rows (B, n_pairs, nq) of B configurations.
+
+        ``RJ``, ``tJ`` (B, njoints, 3, 3), (B, njoints, 3): every joint's placement in the
+        base frame; ``JW`` (B, 6, nv): Pinocchio's ``data.J`` of each configuration (the
+        joints' Jacobians, world axes at the base origin). ``refs[b]``: None, or the
+        distances and joint poses ``(d, R, t)`` of a configuration near the b-th: a pair
+        whose distance there, less how far any point of its two shapes has moved since
         (:func:`_motion`), is at least :data:`FAR_BOUND` gets that lower bound without
         coal, as the pairs the bounding spheres put that far apart.
         """
-        h = self.hand
-        model, data = h.model, h.data
-        shapes = self.checker.shapes
-        nq = h.nq
-        n = self.first.size
-        rows = np.zeros((n, nq))
+        B, nq, n = RJ.shape[0], self.hand.nq, self.first.size
+        rows = np.zeros((B, n, nq))
         if n == 0:
-            return np.zeros(0), rows
-        RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(data)
-        Rj, tj = RJ[self.joint_of], tJ[self.joint_of]
-        C = np.einsum("sab,sb->sa", Rj, self.local_centres) + tj
+            return np.zeros((B, 0)), rows
+        Rj, tj = RJ[:, self.joint_of], tJ[:, self.joint_of]  # (B, s, ...)
+        C = np.einsum("bsac,sc->bsa", Rj, self.local_centres) + tj
         ds = (
-            np.linalg.norm(C[self.first] - C[self.second], axis=1)
+            np.linalg.norm(C[:, self.first] - C[:, self.second], axis=2)
             - self.radii[self.first]
             - self.radii[self.second]
         )
         bound = min(SELF_BROAD_PHASE, FAR_BOUND)
-        if ref is not None:
-            d_ref, RJr, tJr = ref
-            move = _motion(Rj, tj, RJr[self.joint_of], tJr[self.joint_of], self.reach)
-            ds = np.maximum(ds, d_ref - move[self.first] - move[self.second])
-        jac: dict[int, FloatArray] = {}
-
-        def point_jacobian(joint: int, p: FloatArray) -> FloatArray:
-            if joint == 0:
-                return np.zeros((3, nq))
-            if joint not in jac:
-                jac[joint] = np.asarray(
-                    pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
-                )
-            J = jac[joint]
-            return J[:3] - pin.skew(p - tJ[joint]) @ J[3:]
-
-        tfs: dict[int, Any] = {}  # each shape's coal transform, once per call
-
-        def transform(i: int) -> Any:
-            if i not in tfs:
-                tfs[i] = coal.Transform3s(
-                    Rj[i] @ self.placement_R[i], Rj[i] @ self.placement_t[i] + tj[i]
-                )
-            return tfs[i]
-
-        for k in np.flatnonzero(ds < bound):
-            i, j = int(self.first[k]), int(self.second[k])
-            a, b = shapes[i], shapes[j]
-            result = coal.DistanceResult()
-            d = coal.distance(
-                a.geometry, transform(i), b.geometry, transform(j), self.request, result
+        with_ref = [b for b, r in enumerate(refs) if r is not None]
+        if with_ref:
+            d_ref = np.array([refs[b][0] for b in with_ref])
+            RJr = np.array([refs[b][1] for b in with_ref])[:, self.joint_of]
+            tJr = np.array([refs[b][2] for b in with_ref])[:, self.joint_of]
+            move = _motion(Rj[with_ref], tj[with_ref], RJr, tJr, self.reach)
+            ds[with_ref] = np.maximum(
+                ds[with_ref], d_ref - move[:, self.first] - move[:, self.second]
             )
-            ds[k] = float(d)
+        bs, ks = np.nonzero(ds < bound)
+        if bs.size == 0:
+            return ds, rows
+        # the poses of the shapes of the pairs to measure, as coal transforms
+        Rs = np.matmul(Rj, self.placement_R)  # matmul: the bits of the one-shape products
+        ts = _mv(Rj, self.placement_t) + tj
+        tfs: dict[tuple[int, int], Any] = {}
+
+        def transform(b: int, i: int) -> Any:
+            if (b, i) not in tfs:
+                tfs[b, i] = coal.Transform3s(Rs[b, i], ts[b, i])
+            return tfs[b, i]
+
+        geometries, first, second = self.geometries, self.first, self.second
+        request, result = self.request, coal.DistanceResult()
+        hit, normals, pa, pb = [], [], [], []
+        for b, k in zip(bs.tolist(), ks.tolist(), strict=True):
+            i, j = int(first[k]), int(second[k])
+            result.clear()
+            d = coal.distance(
+                geometries[i], transform(b, i), geometries[j], transform(b, j), request, result
+            )
+            ds[b, k] = d
             if d < SELF_ROWS_BELOW:
-                nrm = np.array(result.normal)
-                pa, pb = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
-                rows[k] = nrm @ (point_jacobian(b.joint_id, pb) - point_jacobian(a.joint_id, pa))
+                hit.append((b, k))
+                # copies: coal's arrays are views into the result, reused for the next pair
+                normals.append(np.array(result.normal))
+                pa.append(np.array(result.getNearestPoint1()))
+                pb.append(np.array(result.getNearestPoint2()))
+        if hit:
+            hb, hk = np.array(hit).T
+            nrm = np.array(normals)
+            ja, jb = self.joint_of[first[hk]], self.joint_of[second[hk]]
+            rows[hb, hk] = _point_rows(JW[hb], self.support[jb], np.array(pb), nrm) - _point_rows(
+                JW[hb], self.support[ja], np.array(pa), nrm
+            )
         return ds, rows
+
+
+def _mv(M: FloatArray, v: FloatArray) -> FloatArray:
+    """``M @ v`` of stacked matrices (..., 3, 3) and vectors (..., 3) (matmul's bits)."""
+    return np.matmul(M, v[..., None])[..., 0]
+
+
+def _support_masks(model) -> FloatArray:
+    """(njoints, nv) 1 where a joint's velocity moves joint j's body (its supporting joints)."""
+    mask = np.zeros((model.njoints, model.nv))
+    for j in range(1, model.njoints):
+        for s in list(model.supports[j])[1:]:
+            mask[j, model.idx_vs[s] : model.idx_vs[s] + model.nvs[s]] = 1.0
+    return mask
+
+
+def _point_rows(JW: FloatArray, mask: FloatArray, p: FloatArray, n: FloatArray) -> FloatArray:
+    """``nᵀ J(p)`` (m, nv) of m points ``p`` (m, 3) [m] on bodies with support ``mask`` (m, nv).
+
+    ``JW`` (m, 6, nv): Pinocchio's ``data.J`` (linear part at the base origin, world axes
+    of the base); a point ``p`` of a body moves with ``J(p) = J_v − [p]× J_ω`` over the
+    body's supporting joints, so ``nᵀ J(p) = nᵀ J_v + (p × n)ᵀ J_ω`` (the same rows as
+    ``pin.getJointJacobian`` shifted to ``p``).
+    """
+    return (
+        np.einsum("mi,miv->mv", n, JW[:, :3]) + np.einsum("mi,miv->mv", np.cross(p, n), JW[:, 3:])
+    ) * mask
 
 
 def _motion(R: FloatArray, t: FloatArray, R0: FloatArray, t0: FloatArray, reach: FloatArray):
     """Most any point of each shape moved [m] between two poses of its frame.
 
-    Frames ``(R, t)`` (s, 3, 3), (s, 3) now and ``(R0, t0)`` before; each shape's points
-    within ``reach`` [m] of its frame's origin: ``|Δp| ≤ ‖R − R0‖_F · reach + |t − t0|``.
+    Frames ``(R, t)`` (..., s, 3, 3), (..., s, 3) now and ``(R0, t0)`` before; each shape's
+    points within ``reach`` [m] of its frame's origin: ``|Δp| ≤ ‖R − R0‖_F · reach + |t − t0|``.
     """
-    dR = np.sqrt(np.einsum("sab,sab->s", R - R0, R - R0))
-    return dR * reach + np.linalg.norm(t - t0, axis=1)
+    dR = np.sqrt(np.einsum("...ab,...ab->...", R - R0, R - R0))
+    return dR * reach + np.linalg.norm(t - t0, axis=-1)
 
 
 def _joint_poses(data) -> tuple[FloatArray, FloatArray]:
@@ -273,6 +322,15 @@ class HandOnObject:
         self.obj_placement_R = np.array([sh.placement.rotation for sh in shapes]).reshape(-1, 3, 3)
         self.obj_placement_t = np.array([sh.placement.translation for sh in shapes]).reshape(-1, 3)
         self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
+        self.obj_geometries = [sh.geometry for sh in shapes]
+        self.support = self.self_collision.support
+        frames = [hand.model.frames[t.frame_id] for t in self.tips]
+        self.tip_joint = np.array([int(f.parentJoint) for f in frames], dtype=int)
+        self.tip_frame_R = np.array([f.placement.rotation for f in frames]).reshape(-1, 3, 3)
+        self.tip_frame_t = np.array([f.placement.translation for f in frames]).reshape(-1, 3)
+        self.tip_offset = np.array([t.offset for t in self.tips]).reshape(-1, 3)
+        self.tip_axis = np.array([t.axis for t in self.tips]).reshape(-1, 3)
+        self.tip_pole = np.array([t.pole for t in self.tips]).reshape(-1, 3)
 
     def evaluate(
         self, position: FloatArray, rpy: FloatArray, q: FloatArray, ref: StartEval | None = None
@@ -290,9 +348,11 @@ class HandOnObject:
     ) -> list[StartEval]:
         """:meth:`evaluate` at each ``(position, rpy, q)`` of ``xs``, in one call.
 
-        Per point only what needs its own forward kinematics (Pinocchio's placements and
-        Jacobians, coal's clearances); the contact maps, normals, gaps, pads and their
-        derivatives of all points and tips are computed together.
+        Per point only Pinocchio's forward kinematics (its joint placements and joint
+        Jacobians ``data.J`` are read, once each) and coal's distance queries; everything
+        else, for all points together: the tip frames and their Jacobians (``data.J``
+        over each joint's support, shifted to the point), the contact maps, normals, gaps,
+        pads, the clearances' broad phases and rows, and their derivatives.
 
         ``refs[i]`` (or None): an evaluated point near ``xs[i]`` (the point a step starts
         from). A pair of the hand's pieces whose distance there, less the most any point
@@ -304,42 +364,37 @@ class HandOnObject:
         if refs is None:
             refs = [None] * len(xs)
         h = self.hand
-        model, data = h.model, h.data
+        data = h.data
         nq = h.nq
         n = 6 + nq
         B, k = len(xs), len(self.tips)
         qs = np.zeros((B, nq))
         pos = np.zeros((B, 3))
-        rpys = np.zeros((B, 3))
         Rb = np.zeros((B, 3, 3))
-        Rf = np.zeros((B, k, 3, 3))
-        tf = np.zeros((B, k, 3))
-        J6 = np.zeros((B, k, 6, nq))
-        clears, poses = [], []
+        H = np.zeros((B, h.model.njoints, 4, 4))
+        JW = np.zeros((B, 6, nq))
         for b, (position, rpy, q) in enumerate(xs):
             qs[b] = h.forward(q)
             pos[b] = position
-            rpys[b] = rpy
             Rb[b] = rpy_to_matrix(rpy)
-            for i, tip in enumerate(self.tips):
-                oMf = data.oMf[tip.frame_id]
-                Rf[b, i] = oMf.rotation
-                tf[b, i] = oMf.translation
-                J6[b, i] = np.asarray(
-                    pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
-                ).reshape(6, -1)  # a one-joint model gives a (6,) array
-            poses.append(_joint_poses(data))
-            clears.append(self._clearances(pin.SE3(Rb[b], pos[b]), pos[b], n, poses[b], refs[b]))
-        offset = np.array([t.offset for t in self.tips])
-        axis = np.array([t.axis for t in self.tips])
-        pole = np.array([t.pole for t in self.tips])
+            H[b] = [M.homogeneous for M in data.oMi]  # one accessor per joint
+            JW[b] = data.J
+        rpys = np.array([np.asarray(x[1], dtype=float).reshape(3) for x in xs]).reshape(B, 3)
+        RJ, tJ = np.ascontiguousarray(H[:, :, :3, :3]), np.ascontiguousarray(H[:, :, :3, 3])
+        # tip frames (base frame, as updateFramePlacements) and their Jacobians
+        # (getFrameJacobian, LOCAL_WORLD_ALIGNED: data.J over the support, at the frame)
+        jt = self.tip_joint
+        Rf = np.einsum("bkac,kcd->bkad", RJ[:, jt], self.tip_frame_R)
+        tf = np.einsum("bkac,kc->bka", RJ[:, jt], self.tip_frame_t) + tJ[:, jt]
+        Jw6 = JW[:, None, 3:] * self.support[jt][None, :, None]  # (B, k, 3, nq)
+        Jv6 = JW[:, None, :3] * self.support[jt][None, :, None] - _skew_mul(tf, Jw6)
         Rt = np.einsum("bac,bkcd->bkad", Rb, Rf)  # tip frames, world
-        r_b = np.einsum("bkac,kc->bka", Rf, offset)  # tip centre from the frame, base axes
+        r_b = np.einsum("bkac,kc->bka", Rf, self.tip_offset)  # tip centre from the frame
         C = pos[:, None] + np.einsum("bac,bkc->bka", Rb, r_b + tf)
-        A = np.einsum("bkac,kc->bka", Rt, axis)
-        POLE = np.einsum("bkac,kc->bka", Rt, pole)
-        Jc = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, :3] - _skew_mul(r_b, J6[:, :, 3:]))
-        Jw = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, 3:])
+        A = np.einsum("bkac,kc->bka", Rt, self.tip_axis)
+        POLE = np.einsum("bkac,kc->bka", Rt, self.tip_pole)
+        Jc = np.einsum("bac,bkcn->bkan", Rb, Jv6 - _skew_mul(r_b, Jw6))
+        Jw = np.einsum("bac,bkcn->bkan", Rb, Jw6)
         dc = np.zeros((B, k, 3, n))
         dc[:, :, :, :3] = np.eye(3)
         dc[:, :, :, 3:6] = -_skew(C - pos[:, None])
@@ -365,8 +420,28 @@ class HandOnObject:
         pad_jac = np.einsum("bka,bkan->bkn", POLE, dz) - np.einsum("bka,bkan->bkn", N, dpole)
         # Jacobians at the contact points (for joint torques): v_p = v_c + ω × (p − c)
         Jp = np.concatenate([Jc - _skew_mul(P - C, Jw), Jw], axis=2)
+        # clearances: link-object, then self, then (with edge clearances) the edge rows
+        d_obj, rows_obj = self._object_clearances(Rb, pos, RJ, tJ, JW)
+        m, pairs = d_obj.shape[1], self.self_collision.first.size
+        self_refs = [
+            None
+            if r is None or r.joint_poses is None
+            else (r.clear[r.n_object_shapes : r.n_object_shapes + pairs], *r.joint_poses)
+            for r in refs
+        ]
+        d_self, rows_self = self.self_collision.many(RJ, tJ, JW, self_refs)
+        parts = [d_obj, d_self]
+        rows_self_x = np.zeros((B, pairs, n))
+        rows_self_x[:, :, 6:] = rows_self
+        jac_parts = [rows_obj, rows_self_x]
+        n_edges = 0
         if self.edge_clearances is not None:
-            clears = [self._with_edges(c, C[b], dc[b]) for b, c in enumerate(clears)]
+            e, erows = self.edge_rows(C, dc)
+            parts.append(e)
+            jac_parts.append(erows)
+            n_edges = k
+        clear = np.concatenate(parts, axis=1)
+        clear_jac = np.concatenate(jac_parts, axis=1)
         return [
             StartEval(
                 pos[b].copy(),
@@ -385,14 +460,17 @@ class HandOnObject:
                 dc[b],
                 da[b],
                 Jp[b],
-                *clears[b],
-                joint_poses=poses[b],
+                clear[b],
+                clear_jac[b],
+                m,
+                n_edges,
+                joint_poses=(RJ[b], tJ[b]),
             )
             for b in range(B)
         ]
 
     def edge_rows(self, centres: FloatArray, dc: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Each contact's ``edge_depth(c_i) − clearance_i`` [m] (k,) and its gradient in ``x``.
+        """Each contact's ``edge_depth(c_i) − clearance_i`` [m] (..., k) and its gradient in ``x``.
 
         :func:`grasp.hands.edges.edge_depth` of the tip centre: over the face, the
         :func:`~grasp.hands.edges.edge_distance` of the contact point (the point moves as
@@ -400,17 +478,12 @@ class HandOnObject:
         an edge, where the contact point sits on the edge, its smooth extension, negative,
         so that a step or a restoration knows how far the tip is off its face. Its
         gradient ``g_i`` (a unit vector along the face) is chained like the contact
-        point: ``∂d/∂x = g_iᵀ ∂c/∂x``.
+        point: ``∂d/∂x = g_iᵀ ∂c/∂x``. ``centres`` (..., k, 3), ``dc`` (..., k, 3, n).
         """
         from grasp.hands.edges import edge_depth
 
         d, g = edge_depth(self.obj, centres)
-        return d - self.edge_clearances, np.einsum("ka,kan->kn", g, dc)
-
-    def _with_edges(self, clears, centres: FloatArray, dc: FloatArray):
-        d, rows, n_obj = clears
-        e, erows = self.edge_rows(centres, dc)
-        return np.concatenate([d, e]), np.vstack([rows, erows]), n_obj, e.size
+        return d - self.edge_clearances, np.einsum("...ka,...kan->...kn", g, dc)
 
     def gaps(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> FloatArray:
         """The signed gaps [m] (k,) alone: forward kinematics and tip centres, no derivatives.
@@ -427,82 +500,71 @@ class HandOnObject:
         C += np.asarray(position, dtype=float)
         return np.atleast_1d(self.obj.signed_distance(C)) - self.radii
 
-    def _witnesses(self, T: pin.SE3, joint_poses=None) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """:meth:`CollisionChecker.witnesses`, without coal for shapes known to be far.
+    def _object_clearances(
+        self, Rb: FloatArray, pos: FloatArray, RJ: FloatArray, tJ: FloatArray, JW: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Link-object signed distances [m] (B, m) and their gradients in ``x`` (B, m, n).
 
-        A shape whose bounding sphere is at least :data:`FAR_BOUND` from the object (the
-        object's exact signed distance at the sphere's centre minus its radius, a lower
-        bound of the shape's distance) gets that bound as its distance, and no witness:
-        every test of the search on a clearance is below :data:`FAR_BOUND` and far shapes'
-        rows are zero, so the search takes the same steps as with coal's distances.
+        :meth:`CollisionChecker.witnesses` at B base poses ``(Rb, pos)`` and joint
+        placements ``(RJ, tJ)`` (``JW``: each configuration's ``data.J``), without coal for
+        shapes known to be far: a shape whose bounding sphere is at least
+        :data:`FAR_BOUND` from the object (the object's exact signed distance at the
+        sphere's centre minus its radius, a lower bound of the shape's distance) gets that
+        bound as its distance and a zero row: every test of the search on a clearance is
+        below :data:`FAR_BOUND` and far shapes' rows are zero, so the search takes the
+        same steps as with coal's distances. A shape's row, with coal's witness ``p`` on
+        it and normal ``ν`` (to the object, world): ``∂d = −νᵀ (δp_b + δθ × (p − p_b) +
+        R_b J(p) δq)``.
         """
         cc = self.collision
-        cc.base_pose = T
-        shapes = cc.shapes
-        m = len(shapes)
-        d = np.full(m, np.inf)
-        pw, nw = np.zeros((m, 3)), np.zeros((m, 3))
-        near = np.ones(m, dtype=bool)
-        RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(self.hand.data)
-        if self.far_shortcut and m:
-            js = self.obj_joint_of
-            centres = (
-                np.einsum("sab,sb->sa", RJ[js], self.shape_local_centres) + tJ[js]
-            ) @ T.rotation.T + T.translation
-            bound = np.atleast_1d(self.obj.signed_distance(centres)) - self.shape_radii
+        B, m, nq = Rb.shape[0], len(self.obj_geometries), self.hand.nq
+        d = np.full((B, m), np.inf)
+        rows = np.zeros((B, m, 6 + nq))
+        if m == 0:
+            return d, rows
+        js = self.obj_joint_of
+        Rj, tj = RJ[:, js], tJ[:, js]
+        # each shape's pose in the world, with matmul on the memory orders of one-shape
+        # products with pin.SE3's (column-major) rotation: the same bits, so coal's
+        # answers (whose EPA normals can turn under a last-bit change) are the same too
+        RbT = np.ascontiguousarray(np.swapaxes(Rb, 1, 2))
+        RbF = np.swapaxes(RbT, 1, 2)[:, None]
+        Rs = np.matmul(RbF, np.matmul(Rj, self.obj_placement_R))
+        ts = _mv(RbF, _mv(Rj, self.obj_placement_t) + tj) + pos[:, None]
+        if self.far_shortcut:
+            centres = np.einsum("bsac,sc->bsa", Rj, self.shape_local_centres) + tj
+            centres = np.matmul(centres, RbT) + pos[:, None]
+            bound = np.reshape(self.obj.signed_distance(centres), (B, m)) - self.shape_radii
             near = bound < FAR_BOUND
             d[~near] = bound[~near]
-        Rb, pb = T.rotation, T.translation
-        for j in np.flatnonzero(near):  # as CollisionChecker._distance, poses from arrays
-            jj = self.obj_joint_of[j]
-            R = Rb @ (RJ[jj] @ self.obj_placement_R[j])
-            t = Rb @ (RJ[jj] @ self.obj_placement_t[j] + tJ[jj]) + pb
-            tf = coal.Transform3s(R, t)
-            best = None
-            for piece, piece_tf in cc._pieces:  # a mesh: the least over its convex pieces
+        else:
+            near = np.ones((B, m), dtype=bool)
+        bs, ss = np.nonzero(near)
+        if bs.size == 0:
+            return d, rows
+        pw, nw = np.zeros((bs.size, 3)), np.zeros((bs.size, 3))
+        geometries, pieces, request = self.obj_geometries, cc._pieces, cc._request
+        result = coal.DistanceResult()
+        for i, (b, j) in enumerate(zip(bs.tolist(), ss.tolist(), strict=True)):
+            tf = coal.Transform3s(Rs[b, j], ts[b, j])
+            best = np.inf
+            for piece, piece_tf in pieces:  # a mesh: the least over its convex pieces
                 result = coal.DistanceResult()
-                dist = float(
-                    coal.distance(shapes[j].geometry, tf, piece, piece_tf, cc._request, result)
-                )
-                if best is None or dist < best[0]:
-                    best = (dist, result)
-            d[j] = best[0]
-            pw[j], nw[j] = best[1].getNearestPoint1(), best[1].normal
-        return d, pw, nw
-
-    def _clearances(self, T: pin.SE3, pos: FloatArray, n: int, joint_poses=None, ref=None):
-        """Link-object then self distances [m] and their gradients in ``x``.
-
-        ``ref``: an evaluated point nearby (:meth:`evaluate_many`), or None.
-        """
-        h = self.hand
-        model, data = h.model, h.data
-        d, pw, nw = self._witnesses(T, joint_poses)
-        rows = np.zeros((d.size, n))
-        Rb = T.rotation
-        cache: dict[int, FloatArray] = {}
-        for j in np.flatnonzero(d < SELF_ROWS_BELOW):  # far shapes: rows unused (zero)
-            joint = self.joint_of_shape[j]
-            rows[j, :3] = -nw[j]
-            rows[j, 3:6] = -(pin.skew(pw[j] - pos) @ nw[j])
-            if joint == 0:
-                continue
-            if joint not in cache:
-                cache[joint] = np.asarray(
-                    pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
-                )
-            J = cache[joint]
-            p_b = T.actInv(pw[j])
-            Jp = Rb @ (J[:3] - pin.skew(p_b - data.oMi[joint].translation) @ J[3:])
-            rows[j, 6:] = -(nw[j] @ Jp)
-        self_ref = None
-        if ref is not None and ref.joint_poses is not None:
-            m = ref.n_object_shapes
-            self_ref = (ref.clear[m : m + self.self_collision.first.size], *ref.joint_poses)
-        sd, sjac = self.self_collision(joint_poses, self_ref)
-        srows = np.zeros((sd.size, n))
-        srows[:, 6:] = sjac
-        return np.concatenate([d, sd]), np.vstack([rows, srows]), d.size
+                dist = coal.distance(geometries[j], tf, piece, piece_tf, request, result)
+                if dist < best:
+                    best = dist
+                    pw[i], nw[i] = result.getNearestPoint1(), result.normal
+            d[b, j] = best
+        keep = d[bs, ss] < SELF_ROWS_BELOW  # far shapes: rows unused (zero)
+        bs, ss, pw, nw = bs[keep], ss[keep], pw[keep], nw[keep]
+        r = pw - pos[bs]
+        rows[bs, ss, :3] = -nw
+        rows[bs, ss, 3:6] = -np.cross(r, nw)
+        Rk = Rb[bs]
+        n_b = np.einsum("kca,kc->ka", Rk, nw)  # the normal and the witness in the base frame
+        p_b = np.einsum("kca,kc->ka", Rk, r)
+        rows[bs, ss, 6:] = -_point_rows(JW[bs], self.support[js[ss]], p_b, n_b)
+        return d, rows
 
 
 def _skew(v: FloatArray) -> FloatArray:
