@@ -30,6 +30,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from grasp.geometry import GraspObject, rpy_to_matrix
+from grasp.geometry.objects import _ON_SURFACE
 from grasp.hands.collision import SELF_BROAD_PHASE, CollisionChecker, SelfCollisionChecker
 from grasp.hands.hand import Hand
 
@@ -186,7 +187,7 @@ def _point_rows(JW: FloatArray, mask: FloatArray, p: FloatArray, n: FloatArray) 
     ``pin.getJointJacobian`` shifted to ``p``).
     """
     return (
-        np.einsum("mi,miv->mv", n, JW[:, :3]) + np.einsum("mi,miv->mv", np.cross(p, n), JW[:, 3:])
+        np.einsum("mi,miv->mv", n, JW[:, :3]) + np.einsum("mi,miv->mv", _cross(p, n), JW[:, 3:])
     ) * mask
 
 
@@ -217,11 +218,34 @@ def contact_geometry(
     """
     p = obj.closest_point(centres)
     n_out = obj.normal_at(centres) if normals is None else normals
+    return p, _frames(axes, n_out), n_out
+
+
+def _frames(axes: FloatArray, n_out: FloatArray) -> FloatArray:
+    """Contact frames (..., 3, 3) of tip axes and outward normals (:func:`contact_geometry`)."""
     z = -n_out
     y = axes - np.sum(axes * z, axis=-1, keepdims=True) * z
     y = y / np.linalg.norm(y, axis=-1, keepdims=True)
-    x = np.cross(y, z)
-    return p, np.stack([x, y, z], axis=-1), n_out
+    x = _cross(y, z)
+    return np.stack([x, y, z], axis=-1)
+
+
+def _surface(obj: GraspObject, p_world: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Closest points [m, world], signed distances [m] and outward normals of a primitive.
+
+    ``obj.closest_point``, ``obj.signed_distance`` and ``obj.normal_at`` of points
+    (..., 3) from one pass of the object-frame queries (the same formulas and values;
+    :meth:`grasp.geometry.GraspObject.normal_at`).
+    """
+    p = obj.to_object(p_world)
+    c = obj._closest_point_local(p)
+    sd = obj._signed_distance_local(p)
+    d = p - c
+    dist = np.linalg.norm(d, axis=-1, keepdims=True)
+    outside = sd[..., None] > _ON_SURFACE
+    face = obj._face_normal_local(p)
+    n = np.where(outside & (dist > 0.0), d / np.where(dist > 0.0, dist, 1.0), face)
+    return obj.to_world(c), sd, n @ obj.rotation.T
 
 
 @dataclass
@@ -323,6 +347,8 @@ class HandOnObject:
         self.obj_placement_t = np.array([sh.placement.translation for sh in shapes]).reshape(-1, 3)
         self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
         self.obj_geometries = [sh.geometry for sh in shapes]
+        # a primitive's contact points, gaps and normals from one query (:func:`_surface`)
+        self.fused_queries = obj.shape in ("sphere", "cylinder", "box")
         self.support = self.self_collision.support
         frames = [hand.model.frames[t.frame_id] for t in self.tips]
         self.tip_joint = np.array([int(f.parentJoint) for f in frames], dtype=int)
@@ -406,9 +432,16 @@ class HandOnObject:
         # object's queries are elementwise: the same values as separate calls, fewer calls)
         E = np.eye(3) * FD_STEP
         Cn = C[:, :, None, :]
-        normals = self.obj.normal_at(np.concatenate([Cn, Cn + E, Cn - E], axis=2))  # (B,k,7,3)
-        P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, :, 0])
-        gaps = np.reshape(self.obj.signed_distance(C), (B, k)) - self.radii
+        C7 = np.concatenate([Cn, Cn + E, Cn - E], axis=2)  # (B, k, 7, 3)
+        if self.fused_queries:  # a primitive: points, distances and normals of one query
+            P7, sd7, normals = _surface(self.obj, C7)
+            P, N = P7[:, :, 0], normals[:, :, 0]
+            R = _frames(A, N)
+            gaps = sd7[:, :, 0] - self.radii
+        else:
+            normals = self.obj.normal_at(C7)
+            P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, :, 0])
+            gaps = np.reshape(self.obj.signed_distance(C), (B, k)) - self.radii
         gap_jac = np.einsum("bka,bkan->bkn", N, dc)
         # pads: z · pole with z = -n(c); dz/dc by central differences of the normal
         Dn = np.swapaxes((normals[:, :, 1:4] - normals[:, :, 4:7]) / (2 * FD_STEP), 2, 3)
@@ -559,7 +592,7 @@ class HandOnObject:
         bs, ss, pw, nw = bs[keep], ss[keep], pw[keep], nw[keep]
         r = pw - pos[bs]
         rows[bs, ss, :3] = -nw
-        rows[bs, ss, 3:6] = -np.cross(r, nw)
+        rows[bs, ss, 3:6] = -_cross(r, nw)
         Rk = Rb[bs]
         n_b = np.einsum("kca,kc->ka", Rk, nw)  # the normal and the witness in the base frame
         p_b = np.einsum("kca,kc->ka", Rk, r)
@@ -578,9 +611,12 @@ def _skew(v: FloatArray) -> FloatArray:
 
 def _skew_mul(v: FloatArray, M: FloatArray) -> FloatArray:
     """``[v]× M`` (..., 3, n): ``v`` (..., 3) crossed with each column of ``M`` (..., 3, n)."""
-    a, b, c = v[..., 0, None], v[..., 1, None], v[..., 2, None]
-    x, y, z = M[..., 0, :], M[..., 1, :], M[..., 2, :]
-    return np.stack([b * z - c * y, c * x - a * z, a * y - b * x], axis=-2)
+    return np.matmul(_skew(v), M)  # fewer numpy calls than the columns' cross products
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a × b`` of vectors (..., 3) (``np.cross``'s values, a quarter of its overhead)."""
+    return np.matmul(_skew(a), b[..., None])[..., 0]
 
 
 def objective_gradient(
