@@ -452,7 +452,9 @@ class MeshObject(GraspObject):
     def _support_local(self, d: FloatArray) -> FloatArray:
         return np.max(d @ self.vertices.T, axis=-1)
 
-    def crease_distance(self, p_world: ArrayLike) -> tuple[Any, FloatArray]:
+    def crease_distance(
+        self, p_world: ArrayLike, *, project: bool = False
+    ) -> tuple[Any, FloatArray]:
         """Distance [m] from each world point to the nearest sharp edge, and its gradient.
 
         A sharp edge (a crease) is an edge whose two faces meet at a dihedral angle above
@@ -463,6 +465,10 @@ class MeshObject(GraspObject):
         direction along the surface away from the crease; world axes). ``inf`` and zeros
         on a mesh without creases. ``p_world`` (3,) gives a float and (3,); (..., 3)
         points give arrays (...) and (..., 3).
+
+        ``project``: measure from each point's closest surface point instead (what
+        :func:`grasp.hands.edges.edge_depth` asks of a tip centre): one closest-point
+        query gives that point and the normal of its tangent plane.
         """
         pts = np.asarray(p_world, dtype=float)
         shape = pts.shape[:-1]
@@ -471,6 +477,9 @@ class MeshObject(GraspObject):
         if len(seg) == 0:
             d, g = np.full(len(local), np.inf), np.zeros((len(local), 3))
         else:
+            q = self._query.closest(local)
+            if project:
+                local = q["point"].reshape(-1, 3)
             a, ab = seg[:, 0], seg[:, 1] - seg[:, 0]  # (E, 3)
             t = np.einsum("nei,ei->ne", local[:, None, :] - a[None], ab) / np.einsum(
                 "ei,ei->e", ab, ab
@@ -481,7 +490,7 @@ class MeshObject(GraspObject):
             rows = np.arange(len(local))
             d = dist[rows, k]
             away = local - near[rows, k]
-            n = self._query.closest(local)["smooth"].reshape(-1, 3)
+            n = q["smooth"].reshape(-1, 3)  # the tangent plane at the closest point
             away = away - np.einsum("ni,ni->n", away, n)[:, None] * n  # along the surface
             size = np.linalg.norm(away, axis=1, keepdims=True)
             g = np.where(size > 0.0, away / np.where(size > 0.0, size, 1.0), 0.0)

@@ -31,27 +31,10 @@ def edge_distance(obj: Any, point_world: ArrayLike) -> float:
     (0 on an edge or a corner). Cylinder: on the side, the distance to the nearer cap rim
     along the axis; on a cap, ``r − ρ``. Mesh: the distance to the nearest sharp edge
     (dihedral angle above 30°, :meth:`~grasp.geometry.mesh.MeshObject.crease_distance`;
-    inf on a mesh without one). Sphere: no edge.
+    inf on a mesh without one). Sphere: no edge. (:func:`edge_depth` of the point,
+    clipped at 0.)
     """
-    if obj.shape == "sphere":
-        return math.inf
-    if obj.shape == "mesh":
-        return float(obj.crease_distance(point_world)[0])
-    p = np.asarray(obj.to_object(point_world), dtype=float).reshape(3)
-    if obj.shape == "box":
-        h = 0.5 * np.asarray(obj.size, dtype=float)
-        gap = h - np.abs(p)  # how far inside each pair of faces
-        face = int(np.argmin(np.abs(gap)))
-        others = [k for k in range(3) if k != face]
-        return float(max(min(gap[others]), 0.0))
-    if obj.shape == "cylinder":
-        rho = math.hypot(p[0], p[1])
-        side = abs(rho - obj.radius)
-        cap = abs(abs(p[2]) - 0.5 * obj.height)
-        if side <= cap:
-            return float(max(0.5 * obj.height - abs(p[2]), 0.0))
-        return float(max(obj.radius - rho, 0.0))
-    return math.inf
+    return edge_distance_gradient(obj, point_world)[0]
 
 
 def edge_distance_gradient(obj: Any, point_world: ArrayLike) -> tuple[float, FloatArray]:
@@ -61,29 +44,14 @@ def edge_distance_gradient(obj: Any, point_world: ArrayLike) -> tuple[float, Flo
     vector in the face's plane, away from the nearest edge, also on the edge itself; zeros
     where there is no edge): the direction in which
     :func:`grasp.hands.placement.place_fingertips` moves a contact that is too near an edge.
+    On a box or a cylinder, :func:`edge_depth` of the point with the depth clipped at 0
+    (for a surface point its face is the one it lies on).
     """
     if obj.shape == "mesh":
         d, g = obj.crease_distance(point_world)
         return float(d), g
-    d = edge_distance(obj, point_world)
-    g = np.zeros(3)
-    if not math.isfinite(d):
-        return d, g
-    p = np.asarray(obj.to_object(point_world), dtype=float).reshape(3)
-    if obj.shape == "box":
-        h = 0.5 * np.asarray(obj.size, dtype=float)
-        gap = h - np.abs(p)
-        face = int(np.argmin(np.abs(gap)))
-        others = [k for k in range(3) if k != face]
-        k = min(others, key=lambda i: gap[i])
-        g[k] = -math.copysign(1.0, p[k])
-    else:  # cylinder
-        rho = math.hypot(p[0], p[1])
-        if abs(rho - obj.radius) <= abs(abs(p[2]) - 0.5 * obj.height):
-            g[2] = -math.copysign(1.0, p[2])
-        elif rho > 0.0:
-            g[:2] = -p[:2] / rho
-    return d, np.asarray(obj.rotation, dtype=float) @ g
+    d, g = edge_depth(obj, np.asarray(point_world, dtype=float).reshape(3))
+    return (max(d, 0.0) if math.isfinite(d) else d), g
 
 
 def edge_depth(obj: Any, centre_world: ArrayLike) -> tuple[Any, FloatArray]:
@@ -97,9 +65,12 @@ def edge_depth(obj: Any, centre_world: ArrayLike) -> tuple[Any, FloatArray]:
     negative, linearly, with the same gradient (a unit vector in the face's plane, away
     from the nearest edge; world axes). The smooth extension the synthesis search holds
     (``edge_depth(c) ≥ clearance``) and steps on; inf and zeros where there is no edge.
+    The one implementation of the box and cylinder edges (:func:`edge_distance` and
+    :func:`edge_distance_gradient` are this at surface points).
 
     On a mesh: the crease distance of the centre's closest surface point
-    (:meth:`~grasp.geometry.mesh.MeshObject.crease_distance`, ≥ 0, no extension beyond).
+    (:meth:`~grasp.geometry.mesh.MeshObject.crease_distance` with ``project``: one
+    closest-point query per point, ≥ 0, no extension beyond).
 
     ``centre_world`` (3,) gives a float and a (3,) gradient; (..., 3) points give arrays
     (...) and (..., 3).
@@ -107,7 +78,7 @@ def edge_depth(obj: Any, centre_world: ArrayLike) -> tuple[Any, FloatArray]:
     pts = np.asarray(centre_world, dtype=float)
     shape = pts.shape[:-1]
     if obj.shape == "mesh":  # the distance of the closest surface point to a crease
-        return obj.crease_distance(obj.closest_point(pts))
+        return obj.crease_distance(pts, project=True)
     g = np.zeros((int(np.prod(shape, dtype=int)), 3))
     if obj.shape not in ("box", "cylinder"):
         d = np.full(g.shape[0], np.inf)

@@ -165,3 +165,48 @@ def test_placement_keeps_trifinger_cube_contacts_off_the_edges(tmp_path):
     np.testing.assert_allclose(
         sol.problem.hand["edge_distances"], new, atol=1e-9
     )  # the solution's own check sees the same contacts
+
+
+@pytest.mark.parametrize("obj", [TURNED_BOX, TURNED_CYLINDER])
+def test_edge_distance_of_surface_points_is_the_closed_form(obj):
+    """Box: the least of ``h_i − |p_i|`` over the face's two axes; cylinder side: ``H/2 − |z|``,
+    cap: ``r − ρ``; the batched ``edge_depth`` of the same points gives the same numbers."""
+    from grasp.hands.edges import edge_depth
+
+    rng = np.random.default_rng(7)
+    pts = np.array([obj.surface_point(d).reshape(3) for d in rng.normal(size=(60, 3))])
+    depth, grad = edge_depth(obj, pts)
+    for p, dd, gg in zip(pts, depth, grad, strict=True):
+        c = obj.to_object(p).reshape(3)
+        if obj.shape == "box":
+            h = 0.5 * np.asarray(obj.size)
+            face = int(np.argmin(np.abs(h - np.abs(c))))
+            want = min(h[k] - abs(c[k]) for k in range(3) if k != face)
+        else:
+            rho = math.hypot(c[0], c[1])
+            on_side = abs(rho - obj.radius) < 1e-12
+            want = 0.5 * obj.height - abs(c[2]) if on_side else obj.radius - rho
+        d, g = edge_distance_gradient(obj, p)
+        assert d == pytest.approx(want, abs=1e-12)
+        assert edge_distance(obj, p) == d
+        assert dd == pytest.approx(d, abs=1e-15)
+        np.testing.assert_allclose(gg, g, atol=1e-15)
+
+
+def test_edge_depth_on_a_mesh_is_the_crease_distance_of_the_closest_point():
+    """One closest-point query (``project``) against the two-step route: point, then crease."""
+    import trimesh
+
+    from grasp.geometry.mesh import MeshObject
+    from grasp.hands.edges import edge_depth
+
+    tm = trimesh.creation.box(extents=(0.04, 0.06, 0.08))
+    mesh = MeshObject(tm.vertices, tm.faces, position=(0.1, -0.02, 0.2), rpy=(0.3, -0.2, 0.5))
+    rng = np.random.default_rng(9)
+    centres = mesh.to_world(rng.uniform(-0.05, 0.05, size=(40, 3)))  # inside and outside
+    d, g = edge_depth(mesh, centres)
+    d2, g2 = mesh.crease_distance(mesh.closest_point(centres))
+    np.testing.assert_allclose(d, d2, rtol=0, atol=1e-12)
+    off = d > 1e-9  # on a crease the direction is rounding noise (either route)
+    np.testing.assert_allclose(g[off], g2[off], rtol=0, atol=1e-9)
+    assert np.all(d >= 0) and np.sum(off) >= 10 and np.sum(~off) >= 5
