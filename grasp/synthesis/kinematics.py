@@ -128,38 +128,39 @@ class SelfDistances:
         bs, ks = np.nonzero(ds < bound)
         if bs.size == 0:
             return ds, rows
-        # the poses of the shapes of the pairs to measure, as coal transforms
+        # the poses of the shapes of the pairs to measure, as coal transforms (each once)
         Rs = np.matmul(Rj, self.placement_R)  # matmul: the bits of the one-shape products
         ts = _mv(Rj, self.placement_t) + tj
-        tfs: dict[tuple[int, int], Any] = {}
-
-        def transform(b: int, i: int) -> Any:
-            if (b, i) not in tfs:
-                tfs[b, i] = coal.Transform3s(Rs[b, i], ts[b, i])
-            return tfs[b, i]
-
-        geometries, first, second = self.geometries, self.first, self.second
-        request, result = self.request, coal.DistanceResult()
-        hit, normals, pa, pb = [], [], [], []
-        for b, k in zip(bs.tolist(), ks.tolist(), strict=True):
-            i, j = int(first[k]), int(second[k])
+        S = Rs.shape[1]
+        ia, ib = bs * S + self.first[ks], bs * S + self.second[ks]
+        Rf, tf = Rs.reshape(-1, 3, 3), ts.reshape(-1, 3)
+        tfs = {u: coal.Transform3s(Rf[u], tf[u]) for u in set(ia.tolist()) | set(ib.tolist())}
+        geometries, shape_a, shape_b = self.geometries, self.first[ks], self.second[ks]
+        request, result, distance = self.request, coal.DistanceResult(), coal.distance
+        dists, hit, normals, pa, pb = [], [], [], [], []
+        for n_, (i, j, u, v) in enumerate(
+            zip(shape_a.tolist(), shape_b.tolist(), ia.tolist(), ib.tolist(), strict=True)
+        ):
             result.clear()
-            d = coal.distance(
-                geometries[i], transform(b, i), geometries[j], transform(b, j), request, result
-            )
-            ds[b, k] = d
+            d = distance(geometries[i], tfs[u], geometries[j], tfs[v], request, result)
+            dists.append(d)
             if d < SELF_ROWS_BELOW:
-                hit.append((b, k))
+                hit.append(n_)
                 # copies: coal's arrays are views into the result, reused for the next pair
                 normals.append(np.array(result.normal))
                 pa.append(np.array(result.getNearestPoint1()))
                 pb.append(np.array(result.getNearestPoint2()))
+        ds[bs, ks] = dists
         if hit:
-            hb, hk = np.array(hit).T
+            hb, hk = bs[hit], ks[hit]
             nrm = np.array(normals)
-            ja, jb = self.joint_of[first[hk]], self.joint_of[second[hk]]
-            rows[hb, hk] = _point_rows(JW[hb], self.support[jb], np.array(pb), nrm) - _point_rows(
-                JW[hb], self.support[ja], np.array(pa), nrm
+            ma = self.support[self.joint_of[self.first[hk]]]
+            mb = self.support[self.joint_of[self.second[hk]]]
+            J = JW[hb]  # nᵀ (J(p_b) − J(p_a)) over each side's support (:func:`_point_rows`)
+            rows[hb, hk] = (
+                np.einsum("mi,miv->mv", nrm, J[:, :3]) * (mb - ma)
+                + np.einsum("mi,miv->mv", _cross(np.array(pb), nrm), J[:, 3:]) * mb
+                - np.einsum("mi,miv->mv", _cross(np.array(pa), nrm), J[:, 3:]) * ma
             )
         return ds, rows
 
@@ -575,19 +576,25 @@ class HandOnObject:
         bs, ss = np.nonzero(near)
         if bs.size == 0:
             return d, rows
-        pw, nw = np.zeros((bs.size, 3)), np.zeros((bs.size, 3))
         geometries, pieces, request = self.obj_geometries, cc._pieces, cc._request
-        result = coal.DistanceResult()
-        for i, (b, j) in enumerate(zip(bs.tolist(), ss.tolist(), strict=True)):
-            tf = coal.Transform3s(Rs[b, j], ts[b, j])
-            best = np.inf
+        result, distance = coal.DistanceResult(), coal.distance
+        Rf, tf = Rs[bs, ss], ts[bs, ss]
+        found, pw, nw = [], [], []
+        for n_, j in enumerate(ss.tolist()):
+            tf_j = coal.Transform3s(Rf[n_], tf[n_])
+            best, geometry = None, geometries[j]
             for piece, piece_tf in pieces:  # a mesh: the least over its convex pieces
-                result = coal.DistanceResult()
-                dist = coal.distance(geometries[j], tf, piece, piece_tf, request, result)
-                if dist < best:
+                result.clear()
+                dist = distance(geometry, tf_j, piece, piece_tf, request, result)
+                if best is None or dist < best:
                     best = dist
-                    pw[i], nw[i] = result.getNearestPoint1(), result.normal
-            d[b, j] = best
+                    # copies: coal's arrays are views into the result, reused next
+                    p_, n_w = np.array(result.getNearestPoint1()), np.array(result.normal)
+            found.append(best)
+            pw.append(p_)
+            nw.append(n_w)
+        d[bs, ss] = found
+        pw, nw = np.array(pw), np.array(nw)
         keep = d[bs, ss] < SELF_ROWS_BELOW  # far shapes: rows unused (zero)
         bs, ss, pw, nw = bs[keep], ss[keep], pw[keep], nw[keep]
         r = pw - pos[bs]
