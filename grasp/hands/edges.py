@@ -44,13 +44,15 @@ def edge_distance_gradient(obj: Any, point_world: ArrayLike) -> tuple[float, Flo
     vector in the face's plane, away from the nearest edge, also on the edge itself; zeros
     where there is no edge): the direction in which
     :func:`grasp.hands.placement.place_fingertips` moves a contact that is too near an edge.
-    On a box or a cylinder, :func:`edge_depth` of the point with the depth clipped at 0
-    (for a surface point its face is the one it lies on).
+    On a box or a cylinder, :func:`edge_depth`'s measure with the depth clipped at 0, on
+    the face whose plane (or side) the point is nearest to: the face it lies on (where it
+    lies on an edge, e.g. a cylinder's rim, the cap; :func:`edge_depth` takes the face a
+    centre is farthest outside of).
     """
     if obj.shape == "mesh":
         d, g = obj.crease_distance(point_world)
         return float(d), g
-    d, g = edge_depth(obj, np.asarray(point_world, dtype=float).reshape(3))
+    d, g = _face_edge(obj, np.asarray(point_world, dtype=float).reshape(3), over=False)
     return (max(d, 0.0) if math.isfinite(d) else d), g
 
 
@@ -75,10 +77,22 @@ def edge_depth(obj: Any, centre_world: ArrayLike) -> tuple[Any, FloatArray]:
     ``centre_world`` (3,) gives a float and a (3,) gradient; (..., 3) points give arrays
     (...) and (..., 3).
     """
-    pts = np.asarray(centre_world, dtype=float)
-    shape = pts.shape[:-1]
     if obj.shape == "mesh":  # the distance of the closest surface point to a crease
-        return obj.crease_distance(pts, project=True)
+        return obj.crease_distance(np.asarray(centre_world, dtype=float), project=True)
+    return _face_edge(obj, centre_world, over=True)
+
+
+def _face_edge(obj: Any, points_world: ArrayLike, over: bool) -> tuple[Any, FloatArray]:
+    """The box and cylinder edges of :func:`edge_depth` (``over``) and of surface points.
+
+    The face: with ``over``, the one a centre is farthest outside of (a box: the axis of
+    the largest ``|c_i| − h_i``; a cylinder: the side where ``ρ − r ≥ |z| − H/2``);
+    otherwise the one whose plane is nearest (least ``|h_i − |p_i||``; the side where
+    ``|ρ − r| ≤ ||z| − H/2|``). Then the signed distance along the face to its nearest
+    edge and its unit gradient (world); inf and zeros on other shapes.
+    """
+    pts = np.asarray(points_world, dtype=float)
+    shape = pts.shape[:-1]
     g = np.zeros((int(np.prod(shape, dtype=int)), 3))
     if obj.shape not in ("box", "cylinder"):
         d = np.full(g.shape[0], np.inf)
@@ -87,15 +101,19 @@ def edge_depth(obj: Any, centre_world: ArrayLike) -> tuple[Any, FloatArray]:
         rows = np.arange(c.shape[0])
         if obj.shape == "box":
             h = 0.5 * np.asarray(obj.size, dtype=float)
-            face = np.argmax(np.abs(c) - h, axis=1)
             gap = h - np.abs(c)
+            face = np.argmax(-gap, axis=1) if over else np.argmin(np.abs(gap), axis=1)
             gap[rows, face] = np.inf  # along the face only
             k = np.argmin(gap, axis=1)
             d = gap[rows, k]
             g[rows, k] = -np.copysign(1.0, c[rows, k])
         else:
-            rho = np.hypot(c[:, 0], c[:, 1])
-            side = rho - obj.radius >= np.abs(c[:, 2]) - 0.5 * obj.height  # over the side
+            if over:
+                rho = np.hypot(c[:, 0], c[:, 1])
+            else:  # math.hypot: the rim's ties broken as place_fingertips always had them
+                rho = np.array([math.hypot(x, y) for x, y in c[:, :2].tolist()])
+            radial, axial = rho - obj.radius, np.abs(c[:, 2]) - 0.5 * obj.height
+            side = radial >= axial if over else np.abs(radial) <= np.abs(axial)
             d = np.where(side, 0.5 * obj.height - np.abs(c[:, 2]), obj.radius - rho)
             g[:, 2] = np.where(side, -np.copysign(1.0, c[:, 2]), 0.0)
             cap = ~side & (rho > 0.0)
