@@ -87,7 +87,7 @@ class SelfDistances:
         distances and joint poses ``(d, R, t)`` of a nearby configuration (:meth:`many`).
         """
         RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(self.hand.data)
-        JW = np.asarray(self.hand.data.J)[None]
+        JW = np.reshape(self.hand.data.J, (1, 6, self.hand.nq))  # one joint: a (6,) array
         d, rows = self.many(np.asarray(RJ)[None], np.asarray(tJ)[None], JW, [ref])
         return d[0], rows[0]
 
@@ -405,7 +405,7 @@ class HandOnObject:
             pos[b] = position
             Rb[b] = rpy_to_matrix(rpy)
             H[b] = [M.homogeneous for M in data.oMi]  # one accessor per joint
-            JW[b] = data.J
+            JW[b] = np.reshape(data.J, (6, nq))  # a one-joint model gives a (6,) array
         rpys = np.array([np.asarray(x[1], dtype=float).reshape(3) for x in xs]).reshape(B, 3)
         RJ, tJ = np.ascontiguousarray(H[:, :, :3, :3]), np.ascontiguousarray(H[:, :, :3, 3])
         # tip frames (base frame, as updateFramePlacements) and their Jacobians
