@@ -31,27 +31,10 @@ def edge_distance(obj: Any, point_world: ArrayLike) -> float:
     (0 on an edge or a corner). Cylinder: on the side, the distance to the nearer cap rim
     along the axis; on a cap, ``r − ρ``. Mesh: the distance to the nearest sharp edge
     (dihedral angle above 30°, :meth:`~grasp.geometry.mesh.MeshObject.crease_distance`;
-    inf on a mesh without one). Sphere: no edge.
+    inf on a mesh without one). Sphere: no edge. (:func:`edge_depth` of the point,
+    clipped at 0.)
     """
-    if obj.shape == "sphere":
-        return math.inf
-    if obj.shape == "mesh":
-        return float(obj.crease_distance(point_world)[0])
-    p = np.asarray(obj.to_object(point_world), dtype=float).reshape(3)
-    if obj.shape == "box":
-        h = 0.5 * np.asarray(obj.size, dtype=float)
-        gap = h - np.abs(p)  # how far inside each pair of faces
-        face = int(np.argmin(np.abs(gap)))
-        others = [k for k in range(3) if k != face]
-        return float(max(min(gap[others]), 0.0))
-    if obj.shape == "cylinder":
-        rho = math.hypot(p[0], p[1])
-        side = abs(rho - obj.radius)
-        cap = abs(abs(p[2]) - 0.5 * obj.height)
-        if side <= cap:
-            return float(max(0.5 * obj.height - abs(p[2]), 0.0))
-        return float(max(obj.radius - rho, 0.0))
-    return math.inf
+    return edge_distance_gradient(obj, point_world)[0]
 
 
 def edge_distance_gradient(obj: Any, point_world: ArrayLike) -> tuple[float, FloatArray]:
@@ -61,29 +44,16 @@ def edge_distance_gradient(obj: Any, point_world: ArrayLike) -> tuple[float, Flo
     vector in the face's plane, away from the nearest edge, also on the edge itself; zeros
     where there is no edge): the direction in which
     :func:`grasp.hands.placement.place_fingertips` moves a contact that is too near an edge.
+    On a box or a cylinder, :func:`edge_depth`'s measure with the depth clipped at 0, on
+    the face whose plane (or side) the point is nearest to: the face it lies on (where it
+    lies on an edge, e.g. a cylinder's rim, the cap; :func:`edge_depth` takes the face a
+    centre is farthest outside of).
     """
     if obj.shape == "mesh":
         d, g = obj.crease_distance(point_world)
         return float(d), g
-    d = edge_distance(obj, point_world)
-    g = np.zeros(3)
-    if not math.isfinite(d):
-        return d, g
-    p = np.asarray(obj.to_object(point_world), dtype=float).reshape(3)
-    if obj.shape == "box":
-        h = 0.5 * np.asarray(obj.size, dtype=float)
-        gap = h - np.abs(p)
-        face = int(np.argmin(np.abs(gap)))
-        others = [k for k in range(3) if k != face]
-        k = min(others, key=lambda i: gap[i])
-        g[k] = -math.copysign(1.0, p[k])
-    else:  # cylinder
-        rho = math.hypot(p[0], p[1])
-        if abs(rho - obj.radius) <= abs(abs(p[2]) - 0.5 * obj.height):
-            g[2] = -math.copysign(1.0, p[2])
-        elif rho > 0.0:
-            g[:2] = -p[:2] / rho
-    return d, np.asarray(obj.rotation, dtype=float) @ g
+    d, g = _face_edge(obj, np.asarray(point_world, dtype=float).reshape(3), over=False)
+    return (max(d, 0.0) if math.isfinite(d) else d), g
 
 
 def edge_depth(obj: Any, centre_world: ArrayLike) -> tuple[Any, FloatArray]:
@@ -97,17 +67,32 @@ def edge_depth(obj: Any, centre_world: ArrayLike) -> tuple[Any, FloatArray]:
     negative, linearly, with the same gradient (a unit vector in the face's plane, away
     from the nearest edge; world axes). The smooth extension the synthesis search holds
     (``edge_depth(c) ≥ clearance``) and steps on; inf and zeros where there is no edge.
+    The one implementation of the box and cylinder edges (:func:`edge_distance` and
+    :func:`edge_distance_gradient` are this at surface points).
 
     On a mesh: the crease distance of the centre's closest surface point
-    (:meth:`~grasp.geometry.mesh.MeshObject.crease_distance`, ≥ 0, no extension beyond).
+    (:meth:`~grasp.geometry.mesh.MeshObject.crease_distance` with ``project``: one
+    closest-point query per point, ≥ 0, no extension beyond).
 
     ``centre_world`` (3,) gives a float and a (3,) gradient; (..., 3) points give arrays
     (...) and (..., 3).
     """
-    pts = np.asarray(centre_world, dtype=float)
-    shape = pts.shape[:-1]
     if obj.shape == "mesh":  # the distance of the closest surface point to a crease
-        return obj.crease_distance(obj.closest_point(pts))
+        return obj.crease_distance(np.asarray(centre_world, dtype=float), project=True)
+    return _face_edge(obj, centre_world, over=True)
+
+
+def _face_edge(obj: Any, points_world: ArrayLike, over: bool) -> tuple[Any, FloatArray]:
+    """The box and cylinder edges of :func:`edge_depth` (``over``) and of surface points.
+
+    The face: with ``over``, the one a centre is farthest outside of (a box: the axis of
+    the largest ``|c_i| − h_i``; a cylinder: the side where ``ρ − r ≥ |z| − H/2``);
+    otherwise the one whose plane is nearest (least ``|h_i − |p_i||``; the side where
+    ``|ρ − r| ≤ ||z| − H/2|``). Then the signed distance along the face to its nearest
+    edge and its unit gradient (world); inf and zeros on other shapes.
+    """
+    pts = np.asarray(points_world, dtype=float)
+    shape = pts.shape[:-1]
     g = np.zeros((int(np.prod(shape, dtype=int)), 3))
     if obj.shape not in ("box", "cylinder"):
         d = np.full(g.shape[0], np.inf)
@@ -116,15 +101,19 @@ def edge_depth(obj: Any, centre_world: ArrayLike) -> tuple[Any, FloatArray]:
         rows = np.arange(c.shape[0])
         if obj.shape == "box":
             h = 0.5 * np.asarray(obj.size, dtype=float)
-            face = np.argmax(np.abs(c) - h, axis=1)
             gap = h - np.abs(c)
+            face = np.argmax(-gap, axis=1) if over else np.argmin(np.abs(gap), axis=1)
             gap[rows, face] = np.inf  # along the face only
             k = np.argmin(gap, axis=1)
             d = gap[rows, k]
             g[rows, k] = -np.copysign(1.0, c[rows, k])
         else:
-            rho = np.hypot(c[:, 0], c[:, 1])
-            side = rho - obj.radius >= np.abs(c[:, 2]) - 0.5 * obj.height  # over the side
+            if over:
+                rho = np.hypot(c[:, 0], c[:, 1])
+            else:  # math.hypot: the rim's ties broken as place_fingertips always had them
+                rho = np.array([math.hypot(x, y) for x, y in c[:, :2].tolist()])
+            radial, axial = rho - obj.radius, np.abs(c[:, 2]) - 0.5 * obj.height
+            side = radial >= axial if over else np.abs(radial) <= np.abs(axial)
             d = np.where(side, 0.5 * obj.height - np.abs(c[:, 2]), obj.radius - rho)
             g[:, 2] = np.where(side, -np.copysign(1.0, c[:, 2]), 0.0)
             cap = ~side & (rho > 0.0)

@@ -30,6 +30,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from grasp.geometry import GraspObject, rpy_to_matrix
+from grasp.geometry.objects import _ON_SURFACE
 from grasp.hands.collision import SELF_BROAD_PHASE, CollisionChecker, SelfCollisionChecker
 from grasp.hands.hand import Hand
 
@@ -52,13 +53,15 @@ class SelfDistances:
 
     The same pairs, broad phase and coal queries; the Jacobian rows (base frame, ``∂d/∂q``)
     only for pairs closer than :data:`SELF_ROWS_BELOW` (the only ones the search's
-    direction and restoration use), with ``pin.skew`` products.
+    direction and restoration use), from the joint Jacobians of all points at once
+    (:func:`_point_rows`).
     """
 
     def __init__(self, hand: Hand) -> None:
         self.hand = hand
         self.checker = SelfCollisionChecker(hand)
         shapes = self.checker.shapes
+        self.geometries = [s.geometry for s in shapes]
         # each shape's bounding-sphere centre in its joint's frame
         self.local_centres = np.array(
             [s.placement.act(np.array(s.geometry.aabb_center)) for s in shapes]
@@ -73,82 +76,130 @@ class SelfDistances:
         self.request.enable_signed_distance = True
         # farthest a shape's point is from its joint's origin [m] (motion bounds)
         self.reach = np.linalg.norm(self.local_centres, axis=1) + self.radii
+        self.support = _support_masks(hand.model)
 
     def __call__(self, joint_poses=None, ref=None) -> tuple[FloatArray, FloatArray]:
-        """Signed distances [m] (n_pairs,) and ``∂d/∂q`` rows (n_pairs, nq).
+        """Signed distances [m] (n_pairs,) and ``∂d/∂q`` rows (n_pairs, nq), one configuration.
 
+        At the hand's current forward kinematics (its ``data``).
         ``joint_poses``: ``(R, t)`` of every joint (njoints, 3, 3), (njoints, 3), the
         hand's ``data.oMi`` as arrays, when the caller has them already. ``ref``: the
-        distances and joint poses ``(d, R, t)`` of a nearby configuration: a pair whose
-        distance there, less how far any point of its two shapes has moved since
+        distances and joint poses ``(d, R, t)`` of a nearby configuration (:meth:`many`).
+        """
+        RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(self.hand.data)
+        JW = np.reshape(self.hand.data.J, (1, 6, self.hand.nq))  # one joint: a (6,) array
+        d, rows = self.many(np.asarray(RJ)[None], np.asarray(tJ)[None], JW, [ref])
+        return d[0], rows[0]
+
+    def many(
+        self, RJ: FloatArray, tJ: FloatArray, JW: FloatArray, refs: Sequence[Any]
+    ) -> tuple[FloatArray, FloatArray]:
+        """Distances [m] (B, n_pairs) and ``∂d/∂q`` rows (B, n_pairs, nq) of B configurations.
+
+        ``RJ``, ``tJ`` (B, njoints, 3, 3), (B, njoints, 3): every joint's placement in the
+        base frame; ``JW`` (B, 6, nv): Pinocchio's ``data.J`` of each configuration (the
+        joints' Jacobians, world axes at the base origin). ``refs[b]``: None, or the
+        distances and joint poses ``(d, R, t)`` of a configuration near the b-th: a pair
+        whose distance there, less how far any point of its two shapes has moved since
         (:func:`_motion`), is at least :data:`FAR_BOUND` gets that lower bound without
         coal, as the pairs the bounding spheres put that far apart.
         """
-        h = self.hand
-        model, data = h.model, h.data
-        shapes = self.checker.shapes
-        nq = h.nq
-        n = self.first.size
-        rows = np.zeros((n, nq))
+        B, nq, n = RJ.shape[0], self.hand.nq, self.first.size
+        rows = np.zeros((B, n, nq))
         if n == 0:
-            return np.zeros(0), rows
-        RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(data)
-        Rj, tj = RJ[self.joint_of], tJ[self.joint_of]
-        C = np.einsum("sab,sb->sa", Rj, self.local_centres) + tj
+            return np.zeros((B, 0)), rows
+        Rj, tj = RJ[:, self.joint_of], tJ[:, self.joint_of]  # (B, s, ...)
+        C = np.einsum("bsac,sc->bsa", Rj, self.local_centres) + tj
         ds = (
-            np.linalg.norm(C[self.first] - C[self.second], axis=1)
+            np.linalg.norm(C[:, self.first] - C[:, self.second], axis=2)
             - self.radii[self.first]
             - self.radii[self.second]
         )
         bound = min(SELF_BROAD_PHASE, FAR_BOUND)
-        if ref is not None:
-            d_ref, RJr, tJr = ref
-            move = _motion(Rj, tj, RJr[self.joint_of], tJr[self.joint_of], self.reach)
-            ds = np.maximum(ds, d_ref - move[self.first] - move[self.second])
-        jac: dict[int, FloatArray] = {}
-
-        def point_jacobian(joint: int, p: FloatArray) -> FloatArray:
-            if joint == 0:
-                return np.zeros((3, nq))
-            if joint not in jac:
-                jac[joint] = np.asarray(
-                    pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
-                )
-            J = jac[joint]
-            return J[:3] - pin.skew(p - tJ[joint]) @ J[3:]
-
-        tfs: dict[int, Any] = {}  # each shape's coal transform, once per call
-
-        def transform(i: int) -> Any:
-            if i not in tfs:
-                tfs[i] = coal.Transform3s(
-                    Rj[i] @ self.placement_R[i], Rj[i] @ self.placement_t[i] + tj[i]
-                )
-            return tfs[i]
-
-        for k in np.flatnonzero(ds < bound):
-            i, j = int(self.first[k]), int(self.second[k])
-            a, b = shapes[i], shapes[j]
-            result = coal.DistanceResult()
-            d = coal.distance(
-                a.geometry, transform(i), b.geometry, transform(j), self.request, result
+        with_ref = [b for b, r in enumerate(refs) if r is not None]
+        if with_ref:
+            d_ref = np.array([refs[b][0] for b in with_ref])
+            RJr = np.array([refs[b][1] for b in with_ref])[:, self.joint_of]
+            tJr = np.array([refs[b][2] for b in with_ref])[:, self.joint_of]
+            move = _motion(Rj[with_ref], tj[with_ref], RJr, tJr, self.reach)
+            ds[with_ref] = np.maximum(
+                ds[with_ref], d_ref - move[:, self.first] - move[:, self.second]
             )
-            ds[k] = float(d)
+        bs, ks = np.nonzero(ds < bound)
+        if bs.size == 0:
+            return ds, rows
+        # the poses of the shapes of the pairs to measure, as coal transforms (each once)
+        Rs = np.matmul(Rj, self.placement_R)  # matmul: the bits of the one-shape products
+        ts = _mv(Rj, self.placement_t) + tj
+        S = Rs.shape[1]
+        ia, ib = bs * S + self.first[ks], bs * S + self.second[ks]
+        Rf, tf = Rs.reshape(-1, 3, 3), ts.reshape(-1, 3)
+        tfs = {u: coal.Transform3s(Rf[u], tf[u]) for u in set(ia.tolist()) | set(ib.tolist())}
+        geometries, shape_a, shape_b = self.geometries, self.first[ks], self.second[ks]
+        request, result, distance = self.request, coal.DistanceResult(), coal.distance
+        dists, hit, normals, pa, pb = [], [], [], [], []
+        for n_, (i, j, u, v) in enumerate(
+            zip(shape_a.tolist(), shape_b.tolist(), ia.tolist(), ib.tolist(), strict=True)
+        ):
+            result.clear()
+            d = distance(geometries[i], tfs[u], geometries[j], tfs[v], request, result)
+            dists.append(d)
             if d < SELF_ROWS_BELOW:
-                nrm = np.array(result.normal)
-                pa, pb = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
-                rows[k] = nrm @ (point_jacobian(b.joint_id, pb) - point_jacobian(a.joint_id, pa))
+                hit.append(n_)
+                # copies: coal's arrays are views into the result, reused for the next pair
+                normals.append(np.array(result.normal))
+                pa.append(np.array(result.getNearestPoint1()))
+                pb.append(np.array(result.getNearestPoint2()))
+        ds[bs, ks] = dists
+        if hit:
+            hb, hk = bs[hit], ks[hit]
+            nrm = np.array(normals)
+            ma = self.support[self.joint_of[self.first[hk]]]
+            mb = self.support[self.joint_of[self.second[hk]]]
+            J = JW[hb]  # nᵀ (J(p_b) − J(p_a)) over each side's support (:func:`_point_rows`)
+            rows[hb, hk] = (
+                np.einsum("mi,miv->mv", nrm, J[:, :3]) * (mb - ma)
+                + np.einsum("mi,miv->mv", _cross(np.array(pb), nrm), J[:, 3:]) * mb
+                - np.einsum("mi,miv->mv", _cross(np.array(pa), nrm), J[:, 3:]) * ma
+            )
         return ds, rows
+
+
+def _mv(M: FloatArray, v: FloatArray) -> FloatArray:
+    """``M @ v`` of stacked matrices (..., 3, 3) and vectors (..., 3) (matmul's bits)."""
+    return np.matmul(M, v[..., None])[..., 0]
+
+
+def _support_masks(model) -> FloatArray:
+    """(njoints, nv) 1 where a joint's velocity moves joint j's body (its supporting joints)."""
+    mask = np.zeros((model.njoints, model.nv))
+    for j in range(1, model.njoints):
+        for s in list(model.supports[j])[1:]:
+            mask[j, model.idx_vs[s] : model.idx_vs[s] + model.nvs[s]] = 1.0
+    return mask
+
+
+def _point_rows(JW: FloatArray, mask: FloatArray, p: FloatArray, n: FloatArray) -> FloatArray:
+    """``nᵀ J(p)`` (m, nv) of m points ``p`` (m, 3) [m] on bodies with support ``mask`` (m, nv).
+
+    ``JW`` (m, 6, nv): Pinocchio's ``data.J`` (linear part at the base origin, world axes
+    of the base); a point ``p`` of a body moves with ``J(p) = J_v − [p]× J_ω`` over the
+    body's supporting joints, so ``nᵀ J(p) = nᵀ J_v + (p × n)ᵀ J_ω`` (the same rows as
+    ``pin.getJointJacobian`` shifted to ``p``).
+    """
+    return (
+        np.einsum("mi,miv->mv", n, JW[:, :3]) + np.einsum("mi,miv->mv", _cross(p, n), JW[:, 3:])
+    ) * mask
 
 
 def _motion(R: FloatArray, t: FloatArray, R0: FloatArray, t0: FloatArray, reach: FloatArray):
     """Most any point of each shape moved [m] between two poses of its frame.
 
-    Frames ``(R, t)`` (s, 3, 3), (s, 3) now and ``(R0, t0)`` before; each shape's points
-    within ``reach`` [m] of its frame's origin: ``|Δp| ≤ ‖R − R0‖_F · reach + |t − t0|``.
+    Frames ``(R, t)`` (..., s, 3, 3), (..., s, 3) now and ``(R0, t0)`` before; each shape's
+    points within ``reach`` [m] of its frame's origin: ``|Δp| ≤ ‖R − R0‖_F · reach + |t − t0|``.
     """
-    dR = np.sqrt(np.einsum("sab,sab->s", R - R0, R - R0))
-    return dR * reach + np.linalg.norm(t - t0, axis=1)
+    dR = np.sqrt(np.einsum("...ab,...ab->...", R - R0, R - R0))
+    return dR * reach + np.linalg.norm(t - t0, axis=-1)
 
 
 def _joint_poses(data) -> tuple[FloatArray, FloatArray]:
@@ -168,11 +219,34 @@ def contact_geometry(
     """
     p = obj.closest_point(centres)
     n_out = obj.normal_at(centres) if normals is None else normals
+    return p, _frames(axes, n_out), n_out
+
+
+def _frames(axes: FloatArray, n_out: FloatArray) -> FloatArray:
+    """Contact frames (..., 3, 3) of tip axes and outward normals (:func:`contact_geometry`)."""
     z = -n_out
     y = axes - np.sum(axes * z, axis=-1, keepdims=True) * z
     y = y / np.linalg.norm(y, axis=-1, keepdims=True)
-    x = np.cross(y, z)
-    return p, np.stack([x, y, z], axis=-1), n_out
+    x = _cross(y, z)
+    return np.stack([x, y, z], axis=-1)
+
+
+def _surface(obj: GraspObject, p_world: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Closest points [m, world], signed distances [m] and outward normals of a primitive.
+
+    ``obj.closest_point``, ``obj.signed_distance`` and ``obj.normal_at`` of points
+    (..., 3) from one pass of the object-frame queries (the same formulas and values;
+    :meth:`grasp.geometry.GraspObject.normal_at`).
+    """
+    p = obj.to_object(p_world)
+    c = obj._closest_point_local(p)
+    sd = obj._signed_distance_local(p)
+    d = p - c
+    dist = np.linalg.norm(d, axis=-1, keepdims=True)
+    outside = sd[..., None] > _ON_SURFACE
+    face = obj._face_normal_local(p)
+    n = np.where(outside & (dist > 0.0), d / np.where(dist > 0.0, dist, 1.0), face)
+    return obj.to_world(c), sd, n @ obj.rotation.T
 
 
 @dataclass
@@ -273,6 +347,17 @@ class HandOnObject:
         self.obj_placement_R = np.array([sh.placement.rotation for sh in shapes]).reshape(-1, 3, 3)
         self.obj_placement_t = np.array([sh.placement.translation for sh in shapes]).reshape(-1, 3)
         self.shape_radii = np.array([float(sh.geometry.aabb_radius) for sh in shapes])
+        self.obj_geometries = [sh.geometry for sh in shapes]
+        # a primitive's contact points, gaps and normals from one query (:func:`_surface`)
+        self.fused_queries = obj.shape in ("sphere", "cylinder", "box")
+        self.support = self.self_collision.support
+        frames = [hand.model.frames[t.frame_id] for t in self.tips]
+        self.tip_joint = np.array([int(f.parentJoint) for f in frames], dtype=int)
+        self.tip_frame_R = np.array([f.placement.rotation for f in frames]).reshape(-1, 3, 3)
+        self.tip_frame_t = np.array([f.placement.translation for f in frames]).reshape(-1, 3)
+        self.tip_offset = np.array([t.offset for t in self.tips]).reshape(-1, 3)
+        self.tip_axis = np.array([t.axis for t in self.tips]).reshape(-1, 3)
+        self.tip_pole = np.array([t.pole for t in self.tips]).reshape(-1, 3)
 
     def evaluate(
         self, position: FloatArray, rpy: FloatArray, q: FloatArray, ref: StartEval | None = None
@@ -290,9 +375,11 @@ class HandOnObject:
     ) -> list[StartEval]:
         """:meth:`evaluate` at each ``(position, rpy, q)`` of ``xs``, in one call.
 
-        Per point only what needs its own forward kinematics (Pinocchio's placements and
-        Jacobians, coal's clearances); the contact maps, normals, gaps, pads and their
-        derivatives of all points and tips are computed together.
+        Per point only Pinocchio's forward kinematics (its joint placements and joint
+        Jacobians ``data.J`` are read, once each) and coal's distance queries; everything
+        else, for all points together: the tip frames and their Jacobians (``data.J``
+        over each joint's support, shifted to the point), the contact maps, normals, gaps,
+        pads, the clearances' broad phases and rows, and their derivatives.
 
         ``refs[i]`` (or None): an evaluated point near ``xs[i]`` (the point a step starts
         from). A pair of the hand's pieces whose distance there, less the most any point
@@ -304,42 +391,37 @@ class HandOnObject:
         if refs is None:
             refs = [None] * len(xs)
         h = self.hand
-        model, data = h.model, h.data
+        data = h.data
         nq = h.nq
         n = 6 + nq
         B, k = len(xs), len(self.tips)
         qs = np.zeros((B, nq))
         pos = np.zeros((B, 3))
-        rpys = np.zeros((B, 3))
         Rb = np.zeros((B, 3, 3))
-        Rf = np.zeros((B, k, 3, 3))
-        tf = np.zeros((B, k, 3))
-        J6 = np.zeros((B, k, 6, nq))
-        clears, poses = [], []
+        H = np.zeros((B, h.model.njoints, 4, 4))
+        JW = np.zeros((B, 6, nq))
         for b, (position, rpy, q) in enumerate(xs):
             qs[b] = h.forward(q)
             pos[b] = position
-            rpys[b] = rpy
             Rb[b] = rpy_to_matrix(rpy)
-            for i, tip in enumerate(self.tips):
-                oMf = data.oMf[tip.frame_id]
-                Rf[b, i] = oMf.rotation
-                tf[b, i] = oMf.translation
-                J6[b, i] = np.asarray(
-                    pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
-                ).reshape(6, -1)  # a one-joint model gives a (6,) array
-            poses.append(_joint_poses(data))
-            clears.append(self._clearances(pin.SE3(Rb[b], pos[b]), pos[b], n, poses[b], refs[b]))
-        offset = np.array([t.offset for t in self.tips])
-        axis = np.array([t.axis for t in self.tips])
-        pole = np.array([t.pole for t in self.tips])
+            H[b] = [M.homogeneous for M in data.oMi]  # one accessor per joint
+            JW[b] = np.reshape(data.J, (6, nq))  # a one-joint model gives a (6,) array
+        rpys = np.array([np.asarray(x[1], dtype=float).reshape(3) for x in xs]).reshape(B, 3)
+        RJ, tJ = np.ascontiguousarray(H[:, :, :3, :3]), np.ascontiguousarray(H[:, :, :3, 3])
+        # tip frames (base frame, as updateFramePlacements) and their Jacobians
+        # (getFrameJacobian, LOCAL_WORLD_ALIGNED: data.J over the support, at the frame)
+        jt = self.tip_joint
+        Rf = np.einsum("bkac,kcd->bkad", RJ[:, jt], self.tip_frame_R)
+        tf = np.einsum("bkac,kc->bka", RJ[:, jt], self.tip_frame_t) + tJ[:, jt]
+        Jw6 = JW[:, None, 3:] * self.support[jt][None, :, None]  # (B, k, 3, nq)
+        Jv6 = JW[:, None, :3] * self.support[jt][None, :, None] - _skew_mul(tf, Jw6)
         Rt = np.einsum("bac,bkcd->bkad", Rb, Rf)  # tip frames, world
-        r_b = np.einsum("bkac,kc->bka", Rf, offset)  # tip centre from the frame, base axes
+        r_b = np.einsum("bkac,kc->bka", Rf, self.tip_offset)  # tip centre from the frame
         C = pos[:, None] + np.einsum("bac,bkc->bka", Rb, r_b + tf)
-        A = np.einsum("bkac,kc->bka", Rt, axis)
-        POLE = np.einsum("bkac,kc->bka", Rt, pole)
-        Jc = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, :3] - _skew_mul(r_b, J6[:, :, 3:]))
-        Jw = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, 3:])
+        A = np.einsum("bkac,kc->bka", Rt, self.tip_axis)
+        POLE = np.einsum("bkac,kc->bka", Rt, self.tip_pole)
+        Jc = np.einsum("bac,bkcn->bkan", Rb, Jv6 - _skew_mul(r_b, Jw6))
+        Jw = np.einsum("bac,bkcn->bkan", Rb, Jw6)
         dc = np.zeros((B, k, 3, n))
         dc[:, :, :, :3] = np.eye(3)
         dc[:, :, :, 3:6] = -_skew(C - pos[:, None])
@@ -351,9 +433,16 @@ class HandOnObject:
         # object's queries are elementwise: the same values as separate calls, fewer calls)
         E = np.eye(3) * FD_STEP
         Cn = C[:, :, None, :]
-        normals = self.obj.normal_at(np.concatenate([Cn, Cn + E, Cn - E], axis=2))  # (B,k,7,3)
-        P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, :, 0])
-        gaps = np.reshape(self.obj.signed_distance(C), (B, k)) - self.radii
+        C7 = np.concatenate([Cn, Cn + E, Cn - E], axis=2)  # (B, k, 7, 3)
+        if self.fused_queries:  # a primitive: points, distances and normals of one query
+            P7, sd7, normals = _surface(self.obj, C7)
+            P, N = P7[:, :, 0], normals[:, :, 0]
+            R = _frames(A, N)
+            gaps = sd7[:, :, 0] - self.radii
+        else:
+            normals = self.obj.normal_at(C7)
+            P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, :, 0])
+            gaps = np.reshape(self.obj.signed_distance(C), (B, k)) - self.radii
         gap_jac = np.einsum("bka,bkan->bkn", N, dc)
         # pads: z · pole with z = -n(c); dz/dc by central differences of the normal
         Dn = np.swapaxes((normals[:, :, 1:4] - normals[:, :, 4:7]) / (2 * FD_STEP), 2, 3)
@@ -365,8 +454,28 @@ class HandOnObject:
         pad_jac = np.einsum("bka,bkan->bkn", POLE, dz) - np.einsum("bka,bkan->bkn", N, dpole)
         # Jacobians at the contact points (for joint torques): v_p = v_c + ω × (p − c)
         Jp = np.concatenate([Jc - _skew_mul(P - C, Jw), Jw], axis=2)
+        # clearances: link-object, then self, then (with edge clearances) the edge rows
+        d_obj, rows_obj = self._object_clearances(Rb, pos, RJ, tJ, JW)
+        m, pairs = d_obj.shape[1], self.self_collision.first.size
+        self_refs = [
+            None
+            if r is None or r.joint_poses is None
+            else (r.clear[r.n_object_shapes : r.n_object_shapes + pairs], *r.joint_poses)
+            for r in refs
+        ]
+        d_self, rows_self = self.self_collision.many(RJ, tJ, JW, self_refs)
+        parts = [d_obj, d_self]
+        rows_self_x = np.zeros((B, pairs, n))
+        rows_self_x[:, :, 6:] = rows_self
+        jac_parts = [rows_obj, rows_self_x]
+        n_edges = 0
         if self.edge_clearances is not None:
-            clears = [self._with_edges(c, C[b], dc[b]) for b, c in enumerate(clears)]
+            e, erows = self.edge_rows(C, dc)
+            parts.append(e)
+            jac_parts.append(erows)
+            n_edges = k
+        clear = np.concatenate(parts, axis=1)
+        clear_jac = np.concatenate(jac_parts, axis=1)
         return [
             StartEval(
                 pos[b].copy(),
@@ -385,14 +494,17 @@ class HandOnObject:
                 dc[b],
                 da[b],
                 Jp[b],
-                *clears[b],
-                joint_poses=poses[b],
+                clear[b],
+                clear_jac[b],
+                m,
+                n_edges,
+                joint_poses=(RJ[b], tJ[b]),
             )
             for b in range(B)
         ]
 
     def edge_rows(self, centres: FloatArray, dc: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Each contact's ``edge_depth(c_i) − clearance_i`` [m] (k,) and its gradient in ``x``.
+        """Each contact's ``edge_depth(c_i) − clearance_i`` [m] (..., k) and its gradient in ``x``.
 
         :func:`grasp.hands.edges.edge_depth` of the tip centre: over the face, the
         :func:`~grasp.hands.edges.edge_distance` of the contact point (the point moves as
@@ -400,17 +512,12 @@ class HandOnObject:
         an edge, where the contact point sits on the edge, its smooth extension, negative,
         so that a step or a restoration knows how far the tip is off its face. Its
         gradient ``g_i`` (a unit vector along the face) is chained like the contact
-        point: ``∂d/∂x = g_iᵀ ∂c/∂x``.
+        point: ``∂d/∂x = g_iᵀ ∂c/∂x``. ``centres`` (..., k, 3), ``dc`` (..., k, 3, n).
         """
         from grasp.hands.edges import edge_depth
 
         d, g = edge_depth(self.obj, centres)
-        return d - self.edge_clearances, np.einsum("ka,kan->kn", g, dc)
-
-    def _with_edges(self, clears, centres: FloatArray, dc: FloatArray):
-        d, rows, n_obj = clears
-        e, erows = self.edge_rows(centres, dc)
-        return np.concatenate([d, e]), np.vstack([rows, erows]), n_obj, e.size
+        return d - self.edge_clearances, np.einsum("...ka,...kan->...kn", g, dc)
 
     def gaps(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> FloatArray:
         """The signed gaps [m] (k,) alone: forward kinematics and tip centres, no derivatives.
@@ -427,82 +534,77 @@ class HandOnObject:
         C += np.asarray(position, dtype=float)
         return np.atleast_1d(self.obj.signed_distance(C)) - self.radii
 
-    def _witnesses(self, T: pin.SE3, joint_poses=None) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """:meth:`CollisionChecker.witnesses`, without coal for shapes known to be far.
+    def _object_clearances(
+        self, Rb: FloatArray, pos: FloatArray, RJ: FloatArray, tJ: FloatArray, JW: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Link-object signed distances [m] (B, m) and their gradients in ``x`` (B, m, n).
 
-        A shape whose bounding sphere is at least :data:`FAR_BOUND` from the object (the
-        object's exact signed distance at the sphere's centre minus its radius, a lower
-        bound of the shape's distance) gets that bound as its distance, and no witness:
-        every test of the search on a clearance is below :data:`FAR_BOUND` and far shapes'
-        rows are zero, so the search takes the same steps as with coal's distances.
+        :meth:`CollisionChecker.witnesses` at B base poses ``(Rb, pos)`` and joint
+        placements ``(RJ, tJ)`` (``JW``: each configuration's ``data.J``), without coal for
+        shapes known to be far: a shape whose bounding sphere is at least
+        :data:`FAR_BOUND` from the object (the object's exact signed distance at the
+        sphere's centre minus its radius, a lower bound of the shape's distance) gets that
+        bound as its distance and a zero row: every test of the search on a clearance is
+        below :data:`FAR_BOUND` and far shapes' rows are zero, so the search takes the
+        same steps as with coal's distances. A shape's row, with coal's witness ``p`` on
+        it and normal ``ν`` (to the object, world): ``∂d = −νᵀ (δp_b + δθ × (p − p_b) +
+        R_b J(p) δq)``.
         """
         cc = self.collision
-        cc.base_pose = T
-        shapes = cc.shapes
-        m = len(shapes)
-        d = np.full(m, np.inf)
-        pw, nw = np.zeros((m, 3)), np.zeros((m, 3))
-        near = np.ones(m, dtype=bool)
-        RJ, tJ = joint_poses if joint_poses is not None else _joint_poses(self.hand.data)
-        if self.far_shortcut and m:
-            js = self.obj_joint_of
-            centres = (
-                np.einsum("sab,sb->sa", RJ[js], self.shape_local_centres) + tJ[js]
-            ) @ T.rotation.T + T.translation
-            bound = np.atleast_1d(self.obj.signed_distance(centres)) - self.shape_radii
+        B, m, nq = Rb.shape[0], len(self.obj_geometries), self.hand.nq
+        d = np.full((B, m), np.inf)
+        rows = np.zeros((B, m, 6 + nq))
+        if m == 0:
+            return d, rows
+        js = self.obj_joint_of
+        Rj, tj = RJ[:, js], tJ[:, js]
+        # each shape's pose in the world, with matmul on the memory orders of one-shape
+        # products with pin.SE3's (column-major) rotation: the same bits, so coal's
+        # answers (whose EPA normals can turn under a last-bit change) are the same too
+        RbT = np.ascontiguousarray(np.swapaxes(Rb, 1, 2))
+        RbF = np.swapaxes(RbT, 1, 2)[:, None]
+        Rs = np.matmul(RbF, np.matmul(Rj, self.obj_placement_R))
+        ts = _mv(RbF, _mv(Rj, self.obj_placement_t) + tj) + pos[:, None]
+        if self.far_shortcut:
+            centres = np.einsum("bsac,sc->bsa", Rj, self.shape_local_centres) + tj
+            centres = np.matmul(centres, RbT) + pos[:, None]
+            bound = np.reshape(self.obj.signed_distance(centres), (B, m)) - self.shape_radii
             near = bound < FAR_BOUND
             d[~near] = bound[~near]
-        Rb, pb = T.rotation, T.translation
-        for j in np.flatnonzero(near):  # as CollisionChecker._distance, poses from arrays
-            jj = self.obj_joint_of[j]
-            R = Rb @ (RJ[jj] @ self.obj_placement_R[j])
-            t = Rb @ (RJ[jj] @ self.obj_placement_t[j] + tJ[jj]) + pb
-            tf = coal.Transform3s(R, t)
-            best = None
-            for piece, piece_tf in cc._pieces:  # a mesh: the least over its convex pieces
-                result = coal.DistanceResult()
-                dist = float(
-                    coal.distance(shapes[j].geometry, tf, piece, piece_tf, cc._request, result)
-                )
-                if best is None or dist < best[0]:
-                    best = (dist, result)
-            d[j] = best[0]
-            pw[j], nw[j] = best[1].getNearestPoint1(), best[1].normal
-        return d, pw, nw
-
-    def _clearances(self, T: pin.SE3, pos: FloatArray, n: int, joint_poses=None, ref=None):
-        """Link-object then self distances [m] and their gradients in ``x``.
-
-        ``ref``: an evaluated point nearby (:meth:`evaluate_many`), or None.
-        """
-        h = self.hand
-        model, data = h.model, h.data
-        d, pw, nw = self._witnesses(T, joint_poses)
-        rows = np.zeros((d.size, n))
-        Rb = T.rotation
-        cache: dict[int, FloatArray] = {}
-        for j in np.flatnonzero(d < SELF_ROWS_BELOW):  # far shapes: rows unused (zero)
-            joint = self.joint_of_shape[j]
-            rows[j, :3] = -nw[j]
-            rows[j, 3:6] = -(pin.skew(pw[j] - pos) @ nw[j])
-            if joint == 0:
-                continue
-            if joint not in cache:
-                cache[joint] = np.asarray(
-                    pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)
-                )
-            J = cache[joint]
-            p_b = T.actInv(pw[j])
-            Jp = Rb @ (J[:3] - pin.skew(p_b - data.oMi[joint].translation) @ J[3:])
-            rows[j, 6:] = -(nw[j] @ Jp)
-        self_ref = None
-        if ref is not None and ref.joint_poses is not None:
-            m = ref.n_object_shapes
-            self_ref = (ref.clear[m : m + self.self_collision.first.size], *ref.joint_poses)
-        sd, sjac = self.self_collision(joint_poses, self_ref)
-        srows = np.zeros((sd.size, n))
-        srows[:, 6:] = sjac
-        return np.concatenate([d, sd]), np.vstack([rows, srows]), d.size
+        else:
+            near = np.ones((B, m), dtype=bool)
+        bs, ss = np.nonzero(near)
+        if bs.size == 0:
+            return d, rows
+        geometries, pieces, request = self.obj_geometries, cc._pieces, cc._request
+        result, distance = coal.DistanceResult(), coal.distance
+        Rf, tf = Rs[bs, ss], ts[bs, ss]
+        found, pw, nw = [], [], []
+        for n_, j in enumerate(ss.tolist()):
+            tf_j = coal.Transform3s(Rf[n_], tf[n_])
+            best, geometry = None, geometries[j]
+            for piece, piece_tf in pieces:  # a mesh: the least over its convex pieces
+                result.clear()
+                dist = distance(geometry, tf_j, piece, piece_tf, request, result)
+                if best is None or dist < best:
+                    best = dist
+                    # copies: coal's arrays are views into the result, reused next
+                    p_, n_w = np.array(result.getNearestPoint1()), np.array(result.normal)
+            found.append(best)
+            pw.append(p_)
+            nw.append(n_w)
+        d[bs, ss] = found
+        pw, nw = np.array(pw), np.array(nw)
+        keep = d[bs, ss] < SELF_ROWS_BELOW  # far shapes: rows unused (zero)
+        bs, ss, pw, nw = bs[keep], ss[keep], pw[keep], nw[keep]
+        r = pw - pos[bs]
+        rows[bs, ss, :3] = -nw
+        rows[bs, ss, 3:6] = -_cross(r, nw)
+        Rk = Rb[bs]
+        n_b = np.einsum("kca,kc->ka", Rk, nw)  # the normal and the witness in the base frame
+        p_b = np.einsum("kca,kc->ka", Rk, r)
+        rows[bs, ss, 6:] = -_point_rows(JW[bs], self.support[js[ss]], p_b, n_b)
+        return d, rows
 
 
 def _skew(v: FloatArray) -> FloatArray:
@@ -516,9 +618,12 @@ def _skew(v: FloatArray) -> FloatArray:
 
 def _skew_mul(v: FloatArray, M: FloatArray) -> FloatArray:
     """``[v]× M`` (..., 3, n): ``v`` (..., 3) crossed with each column of ``M`` (..., 3, n)."""
-    a, b, c = v[..., 0, None], v[..., 1, None], v[..., 2, None]
-    x, y, z = M[..., 0, :], M[..., 1, :], M[..., 2, :]
-    return np.stack([b * z - c * y, c * x - a * z, a * y - b * x], axis=-2)
+    return np.matmul(_skew(v), M)  # fewer numpy calls than the columns' cross products
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a × b`` of vectors (..., 3) (``np.cross``'s values, a quarter of its overhead)."""
+    return np.matmul(_skew(a), b[..., None])[..., 0]
 
 
 def objective_gradient(
