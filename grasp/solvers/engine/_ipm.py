@@ -232,17 +232,31 @@ def _solve_batch(A_all, b_all, c, tol, max_iter, chunks):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _gram(A, Q, sgn, m, nr):
-    """``Q_i = A_i J A_iᵀ`` per cone, once per problem."""
+def _gram(A, Q, sgn, m, nr, rix, rn):
+    """``Q_i = A_i J A_iᵀ`` per cone, once per problem, on the cone's rows only.
+
+    ``rix[i, :rn[i]]``: the rows where cone i has a non-zero (written here); ``Q[i]`` is
+    indexed by position in that list. A cone touches few rows (a hemicylinder's coupling
+    rows' slack cones one each): ``M = A W² Aᵀ`` is summed over them alone, the same
+    numbers as over every row (the others add zeros).
+    """
     for i in range(m):
         o = 4 * i
+        cnt = 0
         for r in range(nr):
-            for s in range(r, nr):
+            if A[r, o] != 0.0 or A[r, o + 1] != 0.0 or A[r, o + 2] != 0.0 or A[r, o + 3] != 0.0:
+                rix[i, cnt] = r
+                cnt += 1
+        rn[i] = cnt
+        for p in range(cnt):
+            r = rix[i, p]
+            for q in range(p, cnt):
+                s = rix[i, q]
                 v = 0.0
                 for j in range(4):
                     v += sgn[j] * A[r, o + j] * A[s, o + j]
-                Q[i, r, s] = v
-                Q[i, s, r] = v
+                Q[i, p, q] = v
+                Q[i, q, p] = v
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -278,10 +292,11 @@ def _residuals(A, b, c, x, y, z, rp, rd):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw):
+def _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw, rix, rn):
     """NT scaling ``(w̄_i, η_i)`` per cone, ``λ = W z`` and ``M = A W² Aᵀ``.
 
-    False if an iterate left its cone's interior.
+    ``M`` is summed over each cone's rows (:func:`_gram`). False if an iterate left its
+    cone's interior.
     """
     nr = A.shape[0]
     for r in range(nr):
@@ -311,16 +326,19 @@ def _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw):
         f = z[o] + wz / (1.0 + w0)
         for j in range(1, 4):
             lam[o + j] = e * (z[o + j] + f * Wv[o + j])
-        # a = A_i w̄ (W² = η² (2 w̄ w̄ᵀ − J))
-        for r in range(nr):
+        # a = A_i w̄ (W² = η² (2 w̄ w̄ᵀ − J)), on the cone's rows
+        cnt = rn[i]
+        for p in range(cnt):
+            r = rix[i, p]
             s = 0.0
             for j in range(4):
                 s += A[r, o + j] * Wv[o + j]
-            aw[r] = s
+            aw[p] = s
         e2 = e * e
-        for r in range(nr):
-            for s in range(nr):
-                M[r, s] += e2 * (2.0 * aw[r] * aw[s] - Q[i, r, s])
+        for p in range(cnt):
+            r = rix[i, p]
+            for q in range(cnt):
+                M[r, rix[i, q]] += e2 * (2.0 * aw[p] * aw[q] - Q[i, p, q])
     return True
 
 
@@ -370,11 +388,11 @@ def _cone_step(x, dx, z, dz, m):
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta):
+def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, rn):
     """One problem from the standard start into ``x, y, z``; ``(status, iterations)``.
 
     ``cn = max |c|``; scratch: ``sc`` (10, 4m), ``sm`` (4, r), ``M``, ``Lc`` (r, r),
-    ``Q`` (m, r, r), ``eta`` (m,).
+    ``Q`` (m, r, r), ``eta`` (m,), ``rix`` (m, r) and ``rn`` (m,) (:func:`_gram`).
     """
     nr, N = A.shape
     m = N // 4
@@ -383,7 +401,7 @@ def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta):
     bn = 0.0
     for r in range(nr):
         bn = max(bn, abs(b[r]))
-    _gram(A, Q, np.array([1.0, -1.0, -1.0, -1.0]), m, nr)
+    _gram(A, Q, np.array([1.0, -1.0, -1.0, -1.0]), m, nr, rix, rn)
     for j in range(N):
         x[j] = 1.0 if j % 4 == 0 else 0.0
         z[j] = x[j]
@@ -401,7 +419,7 @@ def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta):
             return 1, it
         if not (big <= DIVERGENCE and pn == pn and dn == dn):  # diverged or NaN
             return 2, it
-        if not _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw):
+        if not _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw, rix, rn):
             return 2, it
         _predictor_rhs(lam, rc, m)
         if not _cholesky(M, Lc):
@@ -440,13 +458,15 @@ def _solve_range(A_all, b_all, c, tol, max_iter, g0, g1, U, Y, Z, status, iters)
     Q = np.empty((m, nr, nr))
     Lc = np.zeros((nr, nr))
     eta = np.empty(m)
+    rix = np.empty((m, nr), dtype=np.int64)
+    rn = np.empty(m, dtype=np.int64)
     for g in range(g0, g1):
         cg = c[g] if c.shape[0] > 1 else c[0]
         cn = 0.0
         for j in range(N):
             cn = max(cn, abs(cg[j]))
         st, it = _solve_one(
-            A_all[g], b_all[g], cg, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta
+            A_all[g], b_all[g], cg, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, rn
         )
         status[g] = st
         iters[g] = it

@@ -3,18 +3,23 @@
 The polish of :mod:`grasp.solvers.engine.kkt` for every contact kind the engine takes. Per
 grasp and load case the unknowns are the six local wrench components
 ``v_i = (f_x, f_y, f_z, m_x, m_y, m_z)`` of every contact, the equilibrium multiplier ``ν``
-(6) and three multipliers ``κ_i = (κ_φ, κ_x, κ_y)`` per contact, ``N = 9k + 6`` in all. The
-constraints of contact i (theory §4-5), each ``≤ 0``:
+(6) and :data:`LIMITS` multipliers per contact, ``κ_i = (κ_φ, κ_x, κ_y, κ_1 … κ_8)``,
+``N = 17k + 6`` in all. The constraints of contact i (theory §4-5), each ``≤ 0``:
 
 - ``φ = f_x² + f_y² + (m_z/e(f_z))² − μ² f_z²`` (the limit surface; no ``m_z`` term for a
   contact without torsion);
 - ``s_x m_x/b − f_z`` and ``s_y m_y/b − a(f_z) f_z/b`` (a hemicylinder's tipping limits
   ``|m_x| ≤ b f_z``, ``|m_y| ≤ a(f_z) f_z``, ``a = c f^γ``, on the side ``s = ±1`` where
-  they are active).
+  they are active);
+- the eight coupling rows of the rectangle's contact wrench cone over ``b``,
+  ``[s1 b f_x + s2 a f_y − μ (a + b) f_z + σ (s1 μ m_x + s2 μ m_y + m_z)]/b`` at
+  ``a = a(f_z)``, one per sign ``(s1, s2, σ)`` of
+  :data:`grasp.contact.patch.COUPLING_SIGNS` (:func:`grasp.contact.patch.rectangle_coupling_rows`:
+  torsion against tipping; linear in the wrench but for ``a(f_z)``).
 
 A point contact, a fixed ellipsoidal patch and a power-law disk are the case without
-tipping rows: ``m_x, m_y`` are held at zero and ``κ_x = κ_y = 0`` (and a point contact's
-``m_z`` is held at zero).
+tipping rows: ``m_x, m_y`` are held at zero and every ``κ`` but ``κ_φ`` is zero (and a point
+contact's ``m_z`` is held at zero).
 
 Arm forms: 0 the power law ``e = C f^γ`` (parameters ``(C, γ, ·)``; point contacts and fixed
 patches are ``γ = 0``), 1 the Hertz rectangle ``e = b · ratio(a(f)/b)`` (parameters
@@ -45,6 +50,13 @@ import numpy as np
 from numba import njit, prange
 
 from grasp.solvers.engine._ipm import _cholesky
+
+#: Limits (multiplier slots) per contact: the limit surface, the two tipping limits and the
+#: eight coupling rows (module docstring).
+LIMITS = 11
+
+#: First slot of the coupling rows.
+COUPLING = 3
 
 
 @njit(cache=True, error_model="numpy")
@@ -129,8 +141,9 @@ def assemble(
 
     ``fix`` (k, 6): components held at ``tgt`` (6k) (released contacts, components a
     contact does not transmit, and free components the others make redundant); ``act``
-    (k, 3): the active limits; ``fmin``: the smallest normal force at which an arm is
-    evaluated [N]; ``grad`` (k, 3, 6): scratch for the constraint gradients.
+    (k, :data:`LIMITS`): the active limits; ``fmin``: the smallest normal force at which an
+    arm is evaluated [N]; ``grad`` (k, :data:`LIMITS`, 7): scratch for the constraint
+    gradients (and, last, their values).
     ``pos`` (N): each unknown's index in the system, −1 to leave it out: the live system of
     :func:`live_positions`, or ``arange(N)`` for the whole one (a held component's row
     then ``v_c − target = 0``, an inactive limit's ``κ = 0``). The leading ``n`` entries of
@@ -173,12 +186,11 @@ def assemble(
         )
         f = max(fz, fmin)
         m2 = mu[i] * mu[i]
-        nj = 3 if tip[i] else 1  # limits of this contact (no tipping rows: its κ_x, κ_y = 0)
+        # limits of this contact (without tipping rows, every κ but κ_φ is zero)
+        nj = LIMITS if tip[i] else 1
         for j in range(nj):
-            for c in range(6):
+            for c in range(7):
                 grad[i, j, c] = 0.0
-        phi1 = 0.0
-        phi2 = 0.0
         h25 = 0.0
         h55 = 0.0
         grad[i, 0, 0] = 2.0 * fx
@@ -197,17 +209,44 @@ def assemble(
             h22 += mz * mz * E2
             h25 = 2.0 * mz * E1
             h55 = 2.0 * Ei
+        grad[i, 0, 6] = phi0
         hy = 0.0
+        hzz = 0.0  # the coupling rows' second derivatives, weighted by their multipliers
+        hzy = 0.0
         if tip[i]:
             cb = par[i, 0] / par[i, 2]
             g = par[i, 1]
-            phi1 = sgn[i, 0] * mx / par[i, 2] - fz
+            bb = par[i, 2]
+            grad[i, 1, 6] = sgn[i, 0] * mx / bb - fz
             grad[i, 1, 2] = -1.0
-            grad[i, 1, 3] = sgn[i, 0] / par[i, 2]
-            phi2 = sgn[i, 1] * my / par[i, 2] - cb * f ** (1.0 + g)
+            grad[i, 1, 3] = sgn[i, 0] / bb
+            grad[i, 2, 6] = sgn[i, 1] * my / bb - cb * f ** (1.0 + g)
             grad[i, 2, 2] = -cb * (1.0 + g) * f**g
-            grad[i, 2, 4] = sgn[i, 1] / par[i, 2]
+            grad[i, 2, 4] = sgn[i, 1] / bb
             hy = -cb * (1.0 + g) * g * f ** (g - 1.0)
+            # coupling rows over b at a = c f^γ (a' = γ a/f, a'' = γ(γ−1) a/f²)
+            ab = cb * f**g
+            a1 = g * ab / f
+            a2 = g * (g - 1.0) * ab / (f * f)
+            mu_i = mu[i]
+            for q in range(8):
+                s1 = 1.0 if (q % 4) < 2 else -1.0
+                s2 = 1.0 if q % 2 == 0 else -1.0
+                sg = -1.0 if q < 4 else 1.0
+                j = COUPLING + q
+                grad[i, j, 6] = (
+                    s1 * fx + s2 * ab * fy - mu_i * (ab + 1.0) * fz
+                    + sg * (s1 * mu_i * mx + s2 * mu_i * my + mz) / bb
+                )  # fmt: skip
+                grad[i, j, 0] = s1
+                grad[i, j, 1] = s2 * ab
+                grad[i, j, 2] = s2 * a1 * fy - mu_i * (a1 * fz + ab + 1.0)
+                grad[i, j, 3] = sg * s1 * mu_i / bb
+                grad[i, j, 4] = sg * s2 * mu_i / bb
+                grad[i, j, 5] = sg / bb
+                kq = x[o_k + LIMITS * i + j]
+                hzz += kq * (s2 * a2 * fy - mu_i * (a2 * fz + 2.0 * a1))
+                hzy += kq * s2 * a1
         for c in range(6):
             row = base + c
             if pos[row] < 0:
@@ -222,31 +261,34 @@ def assemble(
                 s += Gc[i, r, c] * x[o_nu + r]
                 J[pr, pn + r] = Gc[i, r, c]
             for j in range(nj):
-                s += x[o_k + 3 * i + j] * grad[i, j, c]
-                pk = pos[o_k + 3 * i + j]
+                s += x[o_k + LIMITS * i + j] * grad[i, j, c]
+                pk = pos[o_k + LIMITS * i + j]
                 if pk >= 0:
                     J[pr, pk] = grad[i, j, c]
             F[pr] = s
-        k0 = x[o_k + 3 * i]
-        ky = x[o_k + 3 * i + 2]
+        k0 = x[o_k + LIMITS * i]
+        ky = x[o_k + LIMITS * i + 2]
         if not fix[i, 0]:
             _add(J, pos, base, base, 2.0 * k0)
         if not fix[i, 1]:
             _add(J, pos, base + 1, base + 1, 2.0 * k0)
+            if hzy != 0.0 and not fix[i, 2]:
+                _add(J, pos, base + 1, base + 2, hzy)
+                _add(J, pos, base + 2, base + 1, hzy)
         if not fix[i, 2]:
-            _add(J, pos, base + 2, base + 2, k0 * h22 + ky * hy)
+            _add(J, pos, base + 2, base + 2, k0 * h22 + ky * hy + hzz)
             if tor[i] and not fix[i, 5]:
                 _add(J, pos, base + 2, base + 5, k0 * h25)
         if tor[i] and not fix[i, 5]:
             _add(J, pos, base + 5, base + 5, k0 * h55)
             if not fix[i, 2]:
                 _add(J, pos, base + 5, base + 2, k0 * h25)
-        for j in range(3):
-            row = o_k + 3 * i + j
+        for j in range(LIMITS):
+            row = o_k + LIMITS * i + j
             if pos[row] < 0:
                 continue
             if act[i, j]:
-                F[pos[row]] = phi0 if j == 0 else (phi1 if j == 1 else phi2)
+                F[pos[row]] = grad[i, j, 6]
                 for c in range(6):
                     _add(J, pos, row, base + c, grad[i, j, c])
             else:
@@ -273,12 +315,12 @@ def live_positions(fix, act, k, pos):
         pos[6 * k + r] = n
         n += 1
     for i in range(k):
-        for j in range(3):
+        for j in range(LIMITS):
             if act[i, j]:
-                pos[6 * k + 6 + 3 * i + j] = n
+                pos[6 * k + 6 + LIMITS * i + j] = n
                 n += 1
             else:
-                pos[6 * k + 6 + 3 * i + j] = -1
+                pos[6 * k + 6 + LIMITS * i + j] = -1
     return n
 
 
@@ -299,16 +341,19 @@ def held_components(Gc, keep, act, tol, FIX, FROZEN):
     for b in range(B):
         nb = 0
         for i in range(k):
-            a0 = act[b, i, 0]
+            coupled = False  # a coupling row involves every component
+            for j in range(COUPLING, LIMITS):
+                coupled = coupled or act[b, i, j]
+            a0 = act[b, i, 0] or coupled
             any_act = a0 or act[b, i, 1] or act[b, i, 2]
             for c in range(6):
                 free = keep[b, i, c]
                 if c == 2:
                     free = free and not any_act
                 elif c == 3:
-                    free = free and not act[b, i, 1]
+                    free = free and not (act[b, i, 1] or coupled)
                 elif c == 4:
-                    free = free and not act[b, i, 2]
+                    free = free and not (act[b, i, 2] or coupled)
                 else:
                     free = free and not a0
                 frozen = False
@@ -422,7 +467,7 @@ def _newton_range(
     dx = np.empty(N)
     nz = np.empty(N, dtype=np.int64)
     pos = np.empty(N, dtype=np.int64)
-    grad = np.empty((k, 3, 6))
+    grad = np.empty((k, LIMITS, 7))
     for b in range(b0, b1):
         x = X[b]
         fix = FIX[b]
@@ -433,9 +478,9 @@ def _newton_range(
             for c in range(6):
                 if fix[i, c]:
                     x[6 * i + c] = TGT[b, 6 * i + c]
-            for j in range(3):
+            for j in range(LIMITS):
                 if not act[i, j]:
-                    x[6 * k + 6 + 3 * i + j] = 0.0
+                    x[6 * k + 6 + LIMITS * i + j] = 0.0
         fmax = np.inf
         for step in range(steps + 1):
             assemble(
@@ -509,11 +554,11 @@ def _second_order_range(
     F = np.empty(N)
     J = np.empty((N, N))
     w0 = np.zeros(6)
-    A = np.empty((6 + 3 * k, n6))
+    A = np.empty((6 + LIMITS * k, n6))
     M = np.empty((n6, n6))
     L = np.zeros((n6, n6))
     pos = np.empty(N, dtype=np.int64)
-    grad = np.empty((k, 3, 6))
+    grad = np.empty((k, LIMITS, 7))
     for b in range(b0, b1):
         fix = FIX[b]
         act = ACT[b]
@@ -524,7 +569,7 @@ def _second_order_range(
         )  # fmt: skip
         nf = n - 6
         for i in range(k):
-            for j in range(3):
+            for j in range(LIMITS):
                 if act[i, j]:
                     nf -= 1
         hmax = 0.0

@@ -12,8 +12,9 @@ objective, too coarse for a gradient checked to 1e-5). Given which limits a cont
 presses on (*active*), which it holds inside and which contacts let go (*released*), the
 exact KKT conditions are smooth, and Newton's method from the iterate converges
 quadratically. Per grasp and load case the unknowns are the six local wrench components of
-every contact, ``ν`` (6) and three multipliers per contact (the limit surface and the two
-tipping limits); the residual, its Jacobian, the Newton steps and the second-order test
+every contact, ``ν`` (6) and eleven multipliers per contact (the limit surface, the two
+tipping limits and the eight coupling rows of a hemicylinder's contact wrench cone,
+:func:`grasp.contact.patch.rectangle_coupling_rows`); the residual, its Jacobian, the Newton steps and the second-order test
 run row by row in compiled code (:mod:`grasp.solvers.engine._kkt_nb`, whose docstring
 writes the constraints).
 
@@ -61,6 +62,15 @@ from grasp.solvers.tolerances import (
 
 if TYPE_CHECKING:
     from grasp.contact.models import ContactModel
+
+#: Limits per contact (:data:`grasp.solvers.engine._kkt_nb.LIMITS`, written here so that
+#: this module imports without numba): the limit surface, the tipping limits on ``m_x``
+#: and ``m_y``, then the eight coupling rows (:data:`COUPLING` on).
+LIMITS = 11
+
+#: First limit slot of the coupling rows, in the order of
+#: :data:`grasp.contact.patch.COUPLING_SIGNS`.
+COUPLING = 3
 
 #: The polish's arm forms (:mod:`grasp.solvers.engine._kkt_nb`).
 FORMS = {"power": 0, "rectangle-hertz": 1, "rectangle-uniform": 2}
@@ -149,27 +159,51 @@ def arms(
 
 
 def _limits(C, v, e):
-    """Constraint values ``(φ-utilisation excess, |m_x| − b f, |m_y| − a f)`` (B, k, 3) [N]."""
+    """Constraint values (B, k, :data:`LIMITS`) [N]: ``‖(f_t, m_z/e)‖ − μ f_z``,
+    ``|m_x|/b − f_z``, ``(|m_y| − a f_z)/b`` and the coupling rows over ``b``
+    (:func:`grasp.contact.patch.rectangle_coupling_rows`); ``-inf`` where a contact has none.
+    """
+    from grasp.contact.patch import rectangle_coupling_rows
+
     fz = v[..., 2]
     tor, tip, par = C.tor, C.tip, C.par
     t = np.where(tor, v[..., 5] / e, 0.0)
     r = np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2 + t * t)
-    out = np.zeros((*v.shape[:2], 3))
+    out = np.full((*v.shape[:2], LIMITS), -np.inf)
     out[..., 0] = r - C.mu * fz
+    if not np.any(tip):
+        return out
     b = np.where(tip, par[:, 2], 1.0)
     a = np.where(tip, par[:, 0] * np.maximum(fz, 0.0) ** par[:, 1], 0.0)
     out[..., 1] = np.where(tip, np.abs(v[..., 3]) / b - fz, -np.inf)
     out[..., 2] = np.where(tip, (np.abs(v[..., 4]) - a * fz) / b, -np.inf)
+    for q, row in enumerate(rectangle_coupling_rows(a, b, C.mu)):
+        val = sum(c * v[..., j] for j, c in enumerate(row)) / b
+        out[..., COUPLING + q] = np.where(tip, val, -np.inf)
     return out
 
 
 def _sizes(C, fz):
-    """Size of each limit (B, k, 3) [N]: ``μ f_z``, ``f_z`` and ``a(f_z) f_z/b``."""
+    """Size of each limit (B, k, :data:`LIMITS`) [N]: ``μ f_z``, ``f_z``, ``a(f_z) f_z/b``
+    and ``μ f_z`` for each coupling row."""
     f = np.maximum(fz, 0.0)
     par = C.par
     b = np.where(C.tip, par[:, 2], 1.0)
     a = np.where(C.tip, par[:, 0] * f ** par[:, 1], 0.0)
-    return np.stack([C.mu * f, f, a * f / b], axis=-1)
+    mf = C.mu * f
+    return np.stack([mf, f, a * f / b] + [mf] * (LIMITS - COUPLING), axis=-1)
+
+
+def _corners(act):
+    """Drop the ``m_y`` tipping limit where it is implied by three other active limits.
+
+    At a corner of the contact wrench cone the coupling rows of signs ``(s1, s2, −1)`` and
+    ``(−s1, −s2, +1)`` sum to the two tipping limits: the four gradients are dependent (a
+    singular KKT system), so the ``m_y`` limit is left out (the sequential polish's rule).
+    ``act`` (B, k, :data:`LIMITS`) is changed in place.
+    """
+    q = act[..., COUPLING : COUPLING + 4] & act[..., COUPLING + 7 : COUPLING + 3 : -1]
+    act[..., 2] &= ~(act[..., 1] & np.any(q, axis=-1))
 
 
 def _reduced_cost(Gc, nu):
@@ -191,6 +225,8 @@ def _start(C, x, Gc, v, e, act, sgn, k):
     b = np.where(C.tip, C.par[:, 2], 1.0)
     kx = np.where(act[..., 1], -b * sgn[..., 0] * z[..., 3], 0.0)
     ky = np.where(act[..., 2], -b * sgn[..., 1] * z[..., 4], 0.0)
+    # (a coupling row's multiplier starts at zero: Newton's first step, linear in the
+    # multipliers, sets it)
     # ∂/∂f_z of φ (−2μ²f_z − 2 m_z² e'/e³, e'/e = γ/f for the power law; a rectangle's
     # arm term is left out) and of the tipping limits (−1, −c(1+γ)f^γ/b)
     f = np.maximum(v[..., 2], MIN_PATCH_FORCE)
@@ -202,8 +238,9 @@ def _start(C, x, Gc, v, e, act, sgn, k):
     # is kept as it was; only numpy's RuntimeWarning, which reached synthesis users, is not)
     with np.errstate(over="ignore"):
         k0 = -(z[..., 2] - kx + ky * ty) / np.minimum(gf, -1e-300)
-    kap = np.stack([k0, kx, ky], axis=-1)
-    x[:, 6 * k + 6 :] = np.where(act, kap, 0.0).reshape(x.shape[0], 3 * k)
+    kap = np.zeros(act.shape)
+    kap[..., 0], kap[..., 1], kap[..., 2] = k0, kx, ky
+    x[:, 6 * k + 6 :] = np.where(act, kap, 0.0).reshape(x.shape[0], LIMITS * k)
 
 
 def _fixed_set(Gc, keep, act):
@@ -240,7 +277,7 @@ def _accept(C, x, Gc, rel, fix, frozen, act, sgn, F_max, k, threads):
 
     B = x.shape[0]
     v = x[:, : 6 * k].reshape(B, k, 6)
-    kap = x[:, 6 * k + 6 :].reshape(B, k, 3)
+    kap = x[:, 6 * k + 6 :].reshape(B, k, LIMITS)
     fz = v[..., 2]
     e, _ = arms(C, fz, threads)
     lim = _limits(C, v, e)
@@ -317,8 +354,10 @@ def polish(
         released: (n, K, k) contacts treated as released.
         nu0: (n, K, 6) starting equilibrium multipliers.
         threads: The most numba threads per kernel call (default: all).
-        active: (n, K, k, 3) the limits (surface, tipping x, tipping y) first taken as
-            active; default: those ``W`` uses to within ``active_tolerance``.
+        active: (n, K, k, 3) or (n, K, k, :data:`LIMITS`) the limits (surface, tipping x,
+            tipping y, then the coupling rows) first taken as active (with 3, the coupling
+            rows those ``W`` uses to within ``active_tolerance``); default: every limit
+            ``W`` uses to within ``active_tolerance``.
         arm: (n, K, k) the arms at ``W``'s normal forces [m], if the caller has them.
         active_tolerance: A limit ``W`` uses to at least 1 − this (relative to its size)
             is first taken as active, when ``active`` is None.
@@ -346,14 +385,15 @@ def polish(
     v = np.where(keep, v, 0.0)
     e = arms(C, v[..., 2], threads)[0] if arm is None else arm.reshape(B, k)
     lim = _limits(C, v, e)
-    if active is None:
-        act = lim >= -active_tolerance * _sizes(C, v[..., 2])
-    else:
-        act = active.reshape(B, k, 3).copy()
+    act = lim >= -active_tolerance * _sizes(C, v[..., 2])
+    if active is not None:
+        given = active.reshape(B, k, -1)
+        act[..., : given.shape[-1]] = given
     act &= ~rel[..., None]
     act[..., 1:] &= C.tip[:, None]
+    _corners(act)
     sgn = np.sign(np.where(v[..., 3:5] == 0.0, 1.0, v[..., 3:5]))
-    x0 = np.zeros((B, 9 * k + 6))
+    x0 = np.zeros((B, (6 + LIMITS) * k + 6))
     x0[:, : 6 * k] = v.reshape(B, 6 * k)
     x0[:, 6 * k : 6 * k + 6] = np.nan_to_num(nu0.reshape(B, 6))
     _start(C, x0, Gc, v, e, act, sgn, k)
@@ -383,8 +423,10 @@ def polish(
         if redo.size == 0:
             break
         vs = xs[change, : 6 * k].reshape(-1, k, 6)
-        act[redo] = (act[redo] | violated[change]) & ~negative[change]
-        newly = violated[change][..., 1:]
+        sub_act = (act[redo] | violated[change]) & ~negative[change]
+        _corners(sub_act)
+        act[redo] = sub_act
+        newly = violated[change][..., 1:3]
         sgn[redo] = np.where(
             newly, np.sign(np.where(vs[..., 3:5] == 0, 1.0, vs[..., 3:5])), sgn[redo]
         )
@@ -395,14 +437,15 @@ def polish(
         x[redo] = sub
         todo = redo
     vout = x[:, : 6 * k].reshape(B, k, 6)
-    kap = x[:, 6 * k + 6 :].reshape(B, k, 3)
+    kap = x[:, 6 * k + 6 :].reshape(B, k, LIMITS)
     fz = np.maximum(vout[..., 2], 0.0)
-    size = np.stack([kap[..., 0] * 2.0 * C.mu**2 * fz, kap[..., 1], kap[..., 2]], axis=-1)
+    size = kap.copy()
+    size[..., 0] *= 2.0 * C.mu**2 * fz
     # an active limit without a multiplier, or a redundant free component (the optimal
     # wrench is not unique): the gradient is one-sided
     zero = np.any(act & (size < SMALL_MULTIPLIER), axis=(1, 2)) | np.any(frozen, axis=(1, 2))
     out = np.where(rel[..., None], 0.0, vout)
-    tip_on = np.any(act[..., 1:], axis=(1, 2))
+    tip_on = np.any(act[..., 1:], axis=(1, 2))  # a tipping limit or coupling row
     return PolishedRows(
         out.reshape(n, K, k, 6),
         x[:, 6 * k : 6 * k + 6].reshape(n, K, 6),

@@ -34,6 +34,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from grasp.contact.patch import COUPLING_SIGNS
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine import exact, kkt
 from grasp.solvers.engine.threads import chunks
@@ -50,6 +51,11 @@ from grasp.solvers.tolerances import (
     SWEEPS,
     TILT_FRACTION,
 )
+
+
+#: Equality rows (and extra cones) per hemicylinder in a sweep: the two tipping limits and
+#: the eight coupling rows.
+ROWS = 2 + len(COUPLING_SIGNS)
 
 
 def unsupported(template: GraspProblem) -> str:
@@ -81,7 +87,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
     mu, tip, par = C.mu, C.tip, C.par
     tips = np.flatnonzero(tip)
     h = tips.size
-    nr, m = 6 + 2 * h, k + 2 * h
+    nr, m = 6 + ROWS * h, k + ROWS * h
     St = np.where(C.tor, e, 0.0)  # (n, K, k)
     Sz = 1.0 / (mu + beta)
     off = beta * fbar * Sz
@@ -94,7 +100,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
     A[:, :, :6, :k, 2] = Gs[..., 1].transpose(0, 2, 1)[:, None]
     A[:, :, :6, :k, 3] = Gs[..., 5].transpose(0, 2, 1)[:, None] * St[:, :, None, :]
     b = -(rs[:, None, :] * loads) - np.einsum("nir,nKi->nKr", Gs[..., 2], off)
-    b = np.concatenate([b, np.zeros((n, K, 2 * h))], axis=2)
+    b = np.concatenate([b, np.zeros((n, K, ROWS * h))], axis=2)
     fpos = np.maximum(fbar, MIN_ARM_FORCE)
     for t, i in enumerate(tips):
         c, g, bb = par[i]
@@ -110,6 +116,21 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
         A[:, :, 7 + 2 * t, cy, 0] = 1.0
         A[:, :, 7 + 2 * t, i, 0] = -ly * Sz[..., i]
         b[:, :, 7 + 2 * t] = ly * off[..., i] + l0
+        # the coupling rows over b, g ≤ 0: a slack cone's u₀ = −g, with a frozen at a(f̄)
+        # (their tangent at f̄ was measured: the kernel then loses definiteness near the
+        # optimum on some rows; the polish makes the rows exact)
+        ar = ab / bb
+        cz = -mu[i] * (ar + 1.0)
+        for q, (s1, s2, sg) in enumerate(COUPLING_SIGNS):
+            r, cs = 6 + 2 * h + 8 * t + q, k + 2 * h + 8 * t + q
+            A[:, :, r, cs, 0] = 1.0
+            A[:, :, r, i, 0] = cz * Sz[..., i]
+            A[:, :, r, i, 1] = s1
+            A[:, :, r, i, 2] = s2 * ar
+            A[:, :, r, i, 3] = sg * St[..., i] / bb
+            A[:, :, r, cx, 1] = sg * s1 * mu[i]
+            A[:, :, r, cy, 1] = sg * s2 * mu[i]
+            b[:, :, r] = -cz * off[..., i]
     c = np.zeros((n, K, m, 4))
     c[:, :, :k, 0] = Sz
     U, Y, _, status, iters = solve_batch(
@@ -131,12 +152,15 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
         W[:, :, i, 4] = U[:, :, k + 2 * t + 1, 1] * par[i, 2]
     nu = -(rs[:, None, :] * Y.reshape(n, K, nr)[..., :6])
     # which of the sweep's own cones the point presses on: the polish's active set
-    tight = np.zeros((n, K, k, 3), dtype=bool)
+    tight = np.zeros((n, K, k, kkt.LIMITS), dtype=bool)
     tight[..., 0] = _presses(U[:, :, :k])
+    fz = W[..., 2]
     for t, i in enumerate(tips):
         tight[:, :, i, 1] = _presses(U[:, :, k + 2 * t])
         tight[:, :, i, 2] = _presses(U[:, :, k + 2 * t + 1])
-    fz = W[..., 2]
+        slack = U[:, :, k + 2 * h + 8 * t : k + 2 * h + 8 * t + 8, 0]
+        size = mu[i] * np.maximum(fz[..., i], 0.0)
+        tight[:, :, i, kkt.COUPLING :] = slack <= SWEEP_ACTIVE_TOLERANCE * size[..., None]
     released = fz <= RELEASED_FRACTION * np.maximum(fz.max(axis=2, keepdims=True), 1e-300)
     return {
         "wrenches": W,
