@@ -112,17 +112,39 @@ def _cho_solve(L, rhs, out):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _b_minus_Av(A, b, v, out, nr, n):
-    """``out = b - A v`` over the first ``nr`` rows and ``n`` columns."""
+def _b_minus_Av(A, b, v, out, nr, cix, cnz):
+    """``out = b - A v`` over the first ``nr`` rows, each over its non-zero columns.
+
+    ``cix[r, :cnz[r]]``: row r's non-zero columns, ascending (:func:`_columns`).
+    """
     for r in range(nr):
         s = b[r]
-        for j in range(n):
+        for t in range(cnz[r]):
+            j = cix[r, t]
             s -= A[r, j] * v[j]
         out[r] = s
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _columns(A, cix, cnz):
+    """Each row's non-zero columns ``cix[r, :cnz[r]]``, ascending, once per problem.
+
+    The products with ``A`` and ``Aᵀ`` run over them alone, adding in the same order as
+    over every column (the others add zeros): the same numbers, a fraction of the work
+    where rows are sparse (a hemicylinder's coupling rows touch 7 of ``4m`` columns).
+    """
+    nr, N = A.shape
+    for r in range(nr):
+        cnt = 0
+        for j in range(N):
+            if A[r, j] != 0.0:
+                cix[r, cnt] = j
+                cnt += 1
+        cnz[r] = cnt
+
+
 @njit(cache=True, error_model="numpy")
-def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1):
+def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, cix, cnz):
     r"""One Newton direction for the scaled complementarity right side ``rc``.
 
     ``W dz + W⁻¹ dx = λ \\ rc``, ``A dx = rp``, ``Aᵀdy + dz = rd``; ``Lc`` holds the
@@ -157,15 +179,18 @@ def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1):
         for j in range(1, 4):
             t1[o + j] -= e2 * (2.0 * Wv[o + j] * wr + rd[o + j])
     # M dy = rp - A t1
-    _b_minus_Av(A, rp, t1, rhs, nr, 4 * m)
+    _b_minus_Av(A, rp, t1, rhs, nr, cix, cnz)
     _cho_solve(Lc, rhs, dy)
     # dz = rd - Aᵀ dy ; dx = t1 + W² Aᵀ dy
     for j in range(4 * m):
-        s = 0.0
-        for r in range(nr):
-            s += A[r, j] * dy[r]
-        dz[j] = rd[j] - s
-        q[j] = s
+        q[j] = 0.0
+    for r in range(nr):
+        yr = dy[r]
+        for t in range(cnz[r]):
+            j = cix[r, t]
+            q[j] += A[r, j] * yr
+    for j in range(4 * m):
+        dz[j] = rd[j] - q[j]
     for i in range(m):
         o = 4 * i
         e2 = eta[i] * eta[i]
@@ -260,7 +285,7 @@ def _gram(A, Q, sgn, m, nr, rix, rn):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _residuals(A, b, c, x, y, z, rp, rd):
+def _residuals(A, b, c, x, y, z, rp, rd, cix, cnz):
     """``rp = b − A x``, ``rd = c − z − Aᵀy``; their max norms, the objectives and gap.
 
     Returns ``(‖rp‖∞, ‖rd‖∞, cᵀx, bᵀy, xᵀz, max |x|, |z|)``.
@@ -270,7 +295,8 @@ def _residuals(A, b, c, x, y, z, rp, rd):
     dobj = 0.0
     for r in range(nr):
         s = b[r]
-        for j in range(N):
+        for t in range(cnz[r]):
+            j = cix[r, t]
             s -= A[r, j] * x[j]
         rp[r] = s
         pn = max(pn, abs(s))
@@ -280,10 +306,14 @@ def _residuals(A, b, c, x, y, z, rp, rd):
     pobj = 0.0
     big = 0.0
     for j in range(N):
-        s = c[j] - z[j]
-        for r in range(nr):
-            s -= A[r, j] * y[r]
-        rd[j] = s
+        rd[j] = c[j] - z[j]
+    for r in range(nr):
+        yr = y[r]
+        for t in range(cnz[r]):
+            j = cix[r, t]
+            rd[j] -= A[r, j] * yr
+    for j in range(N):
+        s = rd[j]
         dn = max(dn, abs(s))
         gap += x[j] * z[j]
         pobj += c[j] * x[j]
@@ -388,11 +418,12 @@ def _cone_step(x, dx, z, dz, m):
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, rn):
+def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, rn, cix, cnz):
     """One problem from the standard start into ``x, y, z``; ``(status, iterations)``.
 
     ``cn = max |c|``; scratch: ``sc`` (10, 4m), ``sm`` (4, r), ``M``, ``Lc`` (r, r),
-    ``Q`` (m, r, r), ``eta`` (m,), ``rix`` (m, r) and ``rn`` (m,) (:func:`_gram`).
+    ``Q`` (m, r, r), ``eta`` (m,), ``rix`` (m, r) and ``rn`` (m,) (:func:`_gram`), ``cix``
+    (r, 4m) and ``cnz`` (r,) (:func:`_columns`).
     """
     nr, N = A.shape
     m = N // 4
@@ -402,6 +433,7 @@ def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, 
     for r in range(nr):
         bn = max(bn, abs(b[r]))
     _gram(A, Q, np.array([1.0, -1.0, -1.0, -1.0]), m, nr, rix, rn)
+    _columns(A, cix, cnz)
     for j in range(N):
         x[j] = 1.0 if j % 4 == 0 else 0.0
         z[j] = x[j]
@@ -409,7 +441,7 @@ def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, 
         y[r] = 0.0
     it = 0
     while it < max_iter:
-        pn, dn, pobj, dobj, gap, big = _residuals(A, b, c, x, y, z, rp, rd)
+        pn, dn, pobj, dobj, gap, big = _residuals(A, b, c, x, y, z, rp, rd, cix, cnz)
         if (
             pn <= tol * (1.0 + bn)
             and dn <= tol * (1.0 + cn)
@@ -424,14 +456,14 @@ def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, 
         _predictor_rhs(lam, rc, m)
         if not _cholesky(M, Lc):
             return 2, it
-        _newton(A, m, Wv, eta, rp, rd, rc, lam, dxa, dy, dza, Lc, rhs, q, t1)
+        _newton(A, m, Wv, eta, rp, rd, rc, lam, dxa, dy, dza, Lc, rhs, q, t1, cix, cnz)
         alpha = _cone_step(x, dxa, z, dza, m)
         ga = 0.0
         for j in range(N):
             ga += (x[j] + alpha * dxa[j]) * (z[j] + alpha * dza[j])
         sigma = (max(ga, 0.0) / gap) ** 3
         _corrector_rhs(Wv, eta, dxa, dza, rc, m, sigma * (gap / m))
-        _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1)
+        _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, cix, cnz)
         alpha = min(1.0, STEP_FRACTION * _cone_step(x, dx, z, dz, m))
         if not alpha >= 1e-12:  # a vanishing step, or NaN
             return 2, it
@@ -460,14 +492,17 @@ def _solve_range(A_all, b_all, c, tol, max_iter, g0, g1, U, Y, Z, status, iters)
     eta = np.empty(m)
     rix = np.empty((m, nr), dtype=np.int64)
     rn = np.empty(m, dtype=np.int64)
+    cix = np.empty((nr, N), dtype=np.int64)
+    cnz = np.empty(nr, dtype=np.int64)
     for g in range(g0, g1):
         cg = c[g] if c.shape[0] > 1 else c[0]
         cn = 0.0
         for j in range(N):
             cn = max(cn, abs(cg[j]))
         st, it = _solve_one(
-            A_all[g], b_all[g], cg, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, rn
-        )
+            A_all[g], b_all[g], cg, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, rn,
+            cix, cnz,
+        )  # fmt: skip
         status[g] = st
         iters[g] = it
         for j in range(N):
