@@ -60,6 +60,7 @@ __all__ = [
     "ACTIVE_GUESS",
     "BOUNDARY_FRACTION",
     "COMPLEMENTARITY_MARGIN",
+    "COUPLING_ACTIVE_TOLERANCE",
     "DIVERGED",
     "FIRST_SWEEP_TOLERANCE",
     "GRADIENT_ACTIVE_TOLERANCE",
@@ -133,6 +134,14 @@ FIRST_SWEEP_TOLERANCE = 1e-4
 #: power-law rows needed a third sweep, with 3e-3 2 % (a contact wrongly taken as active
 #: gets κ < 0 and its row is rejected, as before).
 SWEEP_ACTIVE_TOLERANCE = 3e-3
+
+#: A hemicylinder's coupling row whose sweep slack is under this fraction of ``μ f_z`` is
+#: first active in the polish (dimensionless). The rows are linear, so the sweep's slack
+#: of a binding row is the interior-point tolerance's; with
+#: :data:`SWEEP_ACTIVE_TOLERANCE` rows just inside a limit (1e-3 of it) were taken as
+#: active and their Newton systems failed (measured on 120 benchmark grasps: 102 certified
+#: with 3e-3, 108 with 1e-4, 109 with 1e-5 and 1e-6).
+COUPLING_ACTIVE_TOLERANCE = 1e-5
 
 #: Smallest force [N] at which a sweep evaluates a frozen arm ``c_k c f̄^γ`` and its slope.
 MIN_ARM_FORCE = 1e-6

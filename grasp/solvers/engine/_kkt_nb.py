@@ -3,7 +3,7 @@
 The polish of :mod:`grasp.solvers.engine.kkt` for every contact kind the engine takes. Per
 grasp and load case the unknowns are the six local wrench components
 ``v_i = (f_x, f_y, f_z, m_x, m_y, m_z)`` of every contact, the equilibrium multiplier ``ν``
-(6) and :data:`LIMITS` multipliers per contact, ``κ_i = (κ_φ, κ_x, κ_y, κ_1 … κ_8)``,
+(6) and :data:`~grasp.solvers.engine.kkt.LIMITS` multipliers per contact, ``κ_i = (κ_φ, κ_x, κ_y, κ_1 … κ_8)``,
 ``N = 17k + 6`` in all. The constraints of contact i (theory §4-5), each ``≤ 0``:
 
 - ``φ = f_x² + f_y² + (m_z/e(f_z))² − μ² f_z²`` (the limit surface; no ``m_z`` term for a
@@ -50,13 +50,7 @@ import numpy as np
 from numba import njit, prange
 
 from grasp.solvers.engine._ipm import _cholesky
-
-#: Limits (multiplier slots) per contact: the limit surface, the two tipping limits and the
-#: eight coupling rows (module docstring).
-LIMITS = 11
-
-#: First slot of the coupling rows.
-COUPLING = 3
+from grasp.solvers.engine.kkt import COUPLING, LIMITS
 
 
 @njit(cache=True, error_model="numpy")
@@ -141,8 +135,8 @@ def assemble(
 
     ``fix`` (k, 6): components held at ``tgt`` (6k) (released contacts, components a
     contact does not transmit, and free components the others make redundant); ``act``
-    (k, :data:`LIMITS`): the active limits; ``fmin``: the smallest normal force at which an
-    arm is evaluated [N]; ``grad`` (k, :data:`LIMITS`, 7): scratch for the constraint
+    (k, ``LIMITS``): the active limits; ``fmin``: the smallest normal force at which an
+    arm is evaluated [N]; ``grad`` (k, ``LIMITS``, 7): scratch for the constraint
     gradients (and, last, their values).
     ``pos`` (N): each unknown's index in the system, −1 to leave it out: the live system of
     :func:`live_positions`, or ``arange(N)`` for the whole one (a held component's row

@@ -44,6 +44,8 @@ from numpy.typing import NDArray
 from grasp.solvers.engine.threads import available_threads, chunks
 from grasp.solvers.formulations import formulation_of
 from grasp.solvers.tolerances import (
+    IPM_MAX_ITER,
+    IPM_TOLERANCE,
     KKT_ACTIVE_TOLERANCE,
     KKT_PENALTY,
     KKT_ROUNDING,
@@ -63,8 +65,8 @@ from grasp.solvers.tolerances import (
 if TYPE_CHECKING:
     from grasp.contact.models import ContactModel
 
-#: Limits per contact (:data:`grasp.solvers.engine._kkt_nb.LIMITS`, written here so that
-#: this module imports without numba): the limit surface, the tipping limits on ``m_x``
+#: Limits (multiplier slots) per contact, here and in the compiled kernel
+#: (:mod:`grasp.solvers.engine._kkt_nb`): the limit surface, the tipping limits on ``m_x``
 #: and ``m_y``, then the eight coupling rows (:data:`COUPLING` on).
 LIMITS = 11
 
@@ -323,13 +325,61 @@ def _released_ok(C, z, rel):
 
     ``μ‖(z_x, z_y, e₀ z_mz)‖ + b |z_mx| ≤ z_fz`` (``e₀`` the zero-force arm: the fixed arm of
     a fixed patch, 0 for a power-law disk, whose torsion capacity grows as ``f^(1+γ)``;
-    ``m_y``'s limit ``a(f) f`` vanishes to first order).
+    ``m_y``'s limit ``a(f) f`` vanishes to first order): the dual of the cone of the limit
+    surface and ``|m_x| ≤ b f_z``, enough for every kind. A hemicylinder's feasible
+    directions are fewer (its coupling rows at ``a = 0`` cut them): where this test fails,
+    :func:`_released_cwc` decides with them.
     """
     e0 = np.where(C.tor, C.zero, 0.0)
     b = np.where(C.tip, C.par[:, 2], 0.0)
     lhs = C.mu * np.sqrt(z[..., 0] ** 2 + z[..., 1] ** 2 + (e0 * z[..., 5]) ** 2)
     lhs = lhs + b * np.abs(z[..., 3])
-    return np.all(~rel | (lhs <= z[..., 2] + MULTIPLIER_TOL), axis=1)
+    good = ~rel | (lhs <= z[..., 2] + MULTIPLIER_TOL)
+    ask = ~good & C.tip & np.all(good | C.tip, axis=1, keepdims=True)
+    if np.any(ask):
+        good[ask] = _released_cwc(C, z, ask)
+    return np.all(good, axis=1)
+
+
+def _released_cwc(C, z, ask):
+    """Whether ``min_d zᵀd ≥ −MULTIPLIER_TOL`` over a released hemicylinder's directions.
+
+    ``ask`` (B, k): the (row, contact) pairs. The feasible directions at zero force, with
+    ``d_z = 1``: ``‖(d_x, d_y, d_mz/e₀)‖ ≤ μ``, ``|d_mx| ≤ b``, ``d_my = 0`` (its limit
+    ``a(f) f`` vanishes to first order) and the coupling rows at ``a = 0``,
+    ``|b d_x − μ d_mx| − μ b ≤ d_mz ≤ μ b − |b d_x + μ d_mx|``. One small conic program
+    per pair on the batched interior-point core: the cones ``(μ, d_x, d_y, d_mz/e₀)``,
+    ``(b, d_mx)`` and four slacks of the coupling rows; the lower of its primal and dual
+    objectives decides.
+    """
+    from grasp.solvers.engine._ipm import IpmStatus, solve_batch
+
+    rows, cols = np.nonzero(ask)
+    n = rows.size
+    mu, b, e0 = C.mu[cols], C.par[cols, 2], C.zero[cols]
+    zz = z[rows, cols]
+    A = np.zeros((n, 6, 24))
+    rhs = np.zeros((n, 6))
+    A[:, 0, 0] = 1.0  # u₀ of the limit surface's cone = μ
+    rhs[:, 0] = mu
+    A[:, 1, 4] = 1.0  # u₀ of the m_x cone = b
+    rhs[:, 1] = b
+    for q, (s1, sg) in enumerate(((1.0, -1.0), (-1.0, -1.0), (1.0, 1.0), (-1.0, 1.0))):
+        # slack = −(s1 b d_x − μ b + σ (s1 μ d_mx + d_mz)) ≥ 0
+        A[:, 2 + q, 8 + 4 * q] = 1.0
+        A[:, 2 + q, 1] = s1 * b
+        A[:, 2 + q, 5] = sg * s1 * mu
+        A[:, 2 + q, 3] = sg * e0
+        rhs[:, 2 + q] = mu * b
+    c = np.zeros((n, 24))
+    c[:, 1], c[:, 2], c[:, 3], c[:, 5] = zz[:, 0], zz[:, 1], e0 * zz[:, 5], zz[:, 3]
+    U, Y, _, status, _ = solve_batch(
+        np.ascontiguousarray(A), rhs, c, IPM_TOLERANCE * 1e-1, IPM_MAX_ITER, 1
+    )
+    pobj = np.sum(c * U, axis=1)
+    dobj = np.sum(rhs * Y, axis=1)
+    low = np.minimum(pobj, dobj)
+    return (status == IpmStatus.SOLVED) & (low + zz[:, 2] >= -MULTIPLIER_TOL)
 
 
 def polish(

@@ -39,6 +39,7 @@ from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine import exact, kkt
 from grasp.solvers.engine.threads import chunks
 from grasp.solvers.tolerances import (
+    COUPLING_ACTIVE_TOLERANCE,
     FIRST_SWEEP_TOLERANCE,
     IPM_MAX_ITER,
     IPM_TOLERANCE,
@@ -160,7 +161,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
         tight[:, :, i, 2] = _presses(U[:, :, k + 2 * t + 1])
         slack = U[:, :, k + 2 * h + 8 * t : k + 2 * h + 8 * t + 8, 0]
         size = mu[i] * np.maximum(fz[..., i], 0.0)
-        tight[:, :, i, kkt.COUPLING :] = slack <= SWEEP_ACTIVE_TOLERANCE * size[..., None]
+        tight[:, :, i, kkt.COUPLING :] = slack <= COUPLING_ACTIVE_TOLERANCE * size[..., None]
     released = fz <= RELEASED_FRACTION * np.maximum(fz.max(axis=2, keepdims=True), 1e-300)
     return {
         "wrenches": W,
