@@ -14,6 +14,7 @@ import pytest
 
 from grasp.solvers import conic
 from grasp.solvers.engine import exact, kkt
+from grasp.solvers.engine.kkt import LIMITS
 
 pytest.importorskip("numba")  # the grasp[engine] extra; CI installs it with grasp[test]
 
@@ -28,18 +29,19 @@ def _arrays(seeds):
 
 
 def _row(C, rng, k):
-    """A random point, active set, held set and signs of one k-contact row."""
-    x = np.zeros(9 * k + 6)
+    """A random point, active set, held set and signs of one k-contact row (the coupling
+    rows of hemicylinders among the active limits)."""
+    x = np.zeros((6 + LIMITS) * k + 6)
     v = rng.normal(size=(k, 6)) * [1, 1, 1, 0.004, 0.002, 0.003]
     v[:, 2] = rng.uniform(0.5, 3.0, size=k)
     x[: 6 * k] = v.ravel()
     x[6 * k : 6 * k + 6] = rng.normal(size=6)
-    x[6 * k + 6 :] = rng.uniform(0.1, 2.0, size=3 * k)
+    x[6 * k + 6 :] = rng.uniform(0.1, 2.0, size=LIMITS * k)
     fix = np.zeros((k, 6), dtype=bool)
     fix[:, 5] = ~C.tor
     fix[:, 3:5] = ~C.tip[:, None]
     fix[rng.integers(k), :] = rng.random() < 0.5  # sometimes a released contact
-    act = rng.random((k, 3)) < 0.7
+    act = rng.random((k, LIMITS)) < 0.7
     act[:, 1:] &= C.tip[:, None]
     act &= ~np.all(fix, axis=1)[:, None]
     sgn = rng.choice([-1.0, 1.0], size=(k, 2))
@@ -51,7 +53,7 @@ def _assemble(C, x, Gc, w, fix, tgt, act, sgn):
 
     k = C.mu.size
     N = x.size
-    F, J, grad = np.empty(N), np.empty((N, N)), np.empty((k, 3, 6))
+    F, J, grad = np.empty(N), np.empty((N, N)), np.empty((k, LIMITS, 7))
     args = (C.mu, C.form, C.par, C.tor, C.tip)
     pos = np.arange(N)  # the whole system
     assemble(x, Gc, w, *args, fix, tgt, act, sgn, k, *kkt.nodes(), 1e-12, pos, F, J, grad)
@@ -92,12 +94,13 @@ def test_compiled_jacobian_equals_central_differences_of_the_residual(name):
             fd[:, c] = (Fp - Fm) / (2 * h)
         scale = np.maximum(np.abs(J).max(axis=1, keepdims=True), 1.0)
         np.testing.assert_allclose(J / scale, fd / scale, atol=1e-6)
-        assert np.count_nonzero(J) > 5 * x.size  # not a trivial system
+        off = J - np.diag(np.diag(J))  # not a trivial system (inactive limits: identities)
+        assert np.count_nonzero(off) > 4 * (6 * k + 6)
 
 
 def test_live_newton_steps_equal_full_system_solves():
     """The compiled Newton (live unknowns only) against ``numpy.linalg.solve`` on the whole
-    (9k + 6)-square system from the same assembly, on the sweeps' points of 30 grasps
+    ((6 + LIMITS)k + 6)-square system from the same assembly, on the sweeps' points of 30 grasps
     (released contacts start away from their held zero: the live steps set them first)."""
     from grasp.solvers.engine._kkt_nb import newton_rows
 
@@ -115,15 +118,16 @@ def test_live_newton_steps_equal_full_system_solves():
         rows = convex.solve_rows(t, G, Ls, W[:, None, :], arms=coef * fbar**gam)
         fbar = np.maximum(rows["wrenches"][..., 2], 1e-6)
     v = rows["wrenches"][:, 0]
-    k, N = 4, 42
+    k = 4
+    N = (6 + LIMITS) * k + 6
     x0 = np.zeros((30, N))
     x0[:, :24] = v.reshape(30, 24)
     x0[:, 24:30] = rows["nu"][:, 0]
     e = kkt.arms(C, v[..., 2])[0]
     util = np.hypot(np.hypot(v[..., 0], v[..., 1]), v[..., 5] / e) / (C.mu * v[..., 2])
-    act = np.zeros((30, k, 3), dtype=bool)
+    act = np.zeros((30, k, LIMITS), dtype=bool)
     act[..., 0] = util >= 0.999
-    x0[:, 30::3] = np.where(act[..., 0], 0.3, 0.0)
+    x0[:, 30::LIMITS] = np.where(act[..., 0], 0.3, 0.0)
     fix = np.zeros((30, k, 6), dtype=bool)
     fix[..., 3:5] = True
     fix |= rows["released"][:, 0, :, None]
@@ -198,7 +202,7 @@ def _second_order_matrix(C, x, Gc, fix, act, sgn, k):
     free = np.flatnonzero(~fix.ravel())
     H = J[np.ix_(free, free)]
     rows = [6 * k + r for r in range(6)]
-    rows += [6 * k + 6 + 3 * i + j for i in range(k) for j in range(3) if act[i, j]]
+    rows += [6 * k + 6 + LIMITS * i + j for i in range(k) for j in range(LIMITS) if act[i, j]]
     A = J[np.ix_(rows, free)]
     norm = np.linalg.norm(A, axis=1, keepdims=True)
     A = A / np.where(norm > 0, norm, 1.0)
@@ -220,11 +224,11 @@ def test_compiled_second_order_test_equals_the_eigenvalue_reference():
     k, n = 4, 60
     v = rows["wrenches"][:, 0]
     rel = v[..., 2] <= 1e-6 * v[..., 2].max(axis=1, keepdims=True)
-    x = np.zeros((n, 9 * k + 6))
+    x = np.zeros((n, (6 + LIMITS) * k + 6))
     x[:, : 6 * k] = v.reshape(n, -1)
     x[:, 6 * k : 6 * k + 6] = rows["nu"][:, 0]
-    x[:, 6 * k + 6 :: 3] = 0.5  # a positive multiplier on every pressed contact's limit
-    act = np.zeros((n, k, 3), dtype=bool)
+    x[:, 6 * k + 6 :: LIMITS] = 0.5  # a positive multiplier on every pressed contact's limit
+    act = np.zeros((n, k, LIMITS), dtype=bool)
     act[..., 0] = ~rel
     fix = np.zeros((n, k, 6), dtype=bool)
     fix[..., 3:5] = True

@@ -3,11 +3,11 @@ one-by-one ``solve`` on the benchmark's grasps (tipping limits binding on some),
 gradients against central finite differences (THEORY §8), the compiled arm against the
 model's, and infeasible grasps staying infeasible.
 
-The compiled kernel bounds torsion and tipping apart (it has no coupling rows of the
-rectangle's contact wrench cone yet): the exact check refuses its rows whose answer is
-outside that cone, and those go to the reference path. On the benchmark's grasps that is
-most rows, so the tests below check the answers and gradients of the batched path (kernel
-and reference rows together) and the kernel's own second start directly.
+The compiled kernel carries the coupling rows of the rectangle's contact wrench cone
+(torsion against tipping): on the benchmark's grasps it certifies most rows itself (the
+rest go to the reference path), and the tests below check that it does, the answers and
+gradients of the batched path (kernel and reference rows together) and the kernel's own
+second start directly.
 """
 
 import sys
@@ -69,12 +69,19 @@ def _by_hand(res, P, R, W, t, tol=1e-9):
 def test_batched_hemicylinder_rows_match_one_by_one_solves():
     """240 seeded benchmark grasps: same statuses, objectives within 1e-6 relative or the
     batch lower and exactly feasible (the problem is not convex; both are local methods),
-    the coupling rows included, and the tipping limits binding on some of them."""
+    the coupling rows included, and the tipping limits binding on some of them. The
+    compiled kernel decides almost every row itself (measured: 233 of 240), its rows
+    within 1e-9 of one-by-one ``solve`` or lower (measured: 221 of 233 within 1e-9; the
+    others 1.3e-9 to 9.7e-4 lower: the sequential method's converged iterates where its
+    polish does not certify, and one lower local minimum)."""
     seeds = range(240)
     P, R, W = _arrays(seeds)
     t = grasp_problem_hemicylinder(0)
     res = solve_contact_sets(t, P, R, W, engine="batched")
     assert res.engine == "batched"
+    assert res.fallback_rows.size <= 12, res.fallback_rows
+    kernel = np.ones(240, dtype=bool)
+    kernel[res.fallback_rows] = False
     ref = [solve(grasp_problem_hemicylinder(s)) for s in seeds]
     assert list(res.status) == [s.status for s in ref]
     assert np.all(res.found)
@@ -87,6 +94,8 @@ def test_batched_hemicylinder_rows_match_one_by_one_solves():
     rel = (res.objective - obj) / obj
     assert np.all((np.abs(rel) <= 1e-6) | (rel < 0.0)), rel[np.abs(rel) > 1e-6]
     assert np.mean(np.abs(rel) <= 1e-6) >= 0.97
+    assert np.all((np.abs(rel[kernel]) <= 1e-9) | (rel[kernel] < 0.0))
+    assert np.mean(np.abs(rel[kernel]) <= 1e-9) >= 0.9
     # tipping binds on a good share of these grasps (a patch rolls onto its edge)
     assert binds.sum() >= 10, binds.sum()
     assert np.mean(np.abs(rel[binds]) <= 1e-6) >= 0.9
@@ -293,16 +302,16 @@ def test_mixed_templates_match_one_by_one_solves_and_finite_differences():
 
 
 def test_the_kernels_second_start_reaches_lower_minima(monkeypatch):
-    """Seeds 587, 2607 and 3893: from the first start alone the kernel certifies a higher
-    strict local minimum of its own problem (torsion and tipping apart) than from two
-    starts (measured 4e-4 to 9e-3 relative when this problem was the solvers' too); with
-    the second start (tipping.SECOND_START) no row is above the first start's (the lower
-    certified point is kept). Seeds 1957 and 57: a row both starts solve alike, and one
-    where the first start is already lower. The kernel's rows, before the exact check."""
+    """Seeds 195, 863 and 2773: from the first start alone the kernel certifies a higher
+    strict local minimum (with the coupling rows; measured 1e-3 to 3e-3 relative, 6 of the
+    benchmark's first 4000 grasps) than from two starts; with the second start
+    (tipping.SECOND_START) no row is above the first start's (the lower certified point is
+    kept). Seeds 1957 and 57: rows both starts solve alike. The kernel's rows, before the
+    exact check."""
     from grasp.solvers import conic
     from grasp.solvers.engine import tipping
 
-    seeds = [587, 2607, 3893, 1957, 57]
+    seeds = [195, 863, 2773, 1957, 57]
     P, R, W = _arrays(seeds)
     t = grasp_problem_hemicylinder(0)
     o = t.origin_world
@@ -316,3 +325,43 @@ def test_the_kernels_second_start_reaches_lower_minima(monkeypatch):
     assert np.all(J1[:3] > J2[:3] * (1.0 + 1e-4))  # the higher minima
     assert np.all(J2 <= J1)
     np.testing.assert_array_equal(J2[3:], J1[3:])
+
+
+def test_released_hemicylinders_minimum_over_coupled_directions_matches_cvxpy():
+    """The released-contact test with the coupling rows (engine.kkt._released_cwc) against
+    the same minimum of ``zᵀd`` over the feasible directions at zero force written in
+    cvxpy (Clarabel): ``‖(d_x, d_y, d_mz/e₀)‖ ≤ μ``, ``|d_mx| ≤ b``, ``d_my = 0`` and the
+    coupling rows at ``a = 0``, ``d_z = 1``. Random reduced costs on both sides of the
+    boundary; decided alike wherever the margin is clear."""
+    import cvxpy as cp
+
+    from grasp.solvers.engine import kkt
+
+    t = grasp_problem_hemicylinder(0)
+    C = kkt.contact_arrays(t.models)
+    mu, b, e0 = C.mu[0], C.par[0, 2], C.zero[0]
+    rng = np.random.default_rng(4)
+    n = 60
+    z = rng.normal(size=(n, 4, 6)) * [1, 1, 0, 40, 40, 60]
+    z[..., 2] = rng.uniform(0.2, 2.0, size=(n, 4))
+    ask = np.zeros((n, 4), dtype=bool)
+    ask[np.arange(n), rng.integers(4, size=n)] = True
+    got = kkt._released_cwc(C, z, ask)
+    want, margin = [], []
+    for zz in z[ask]:
+        d = cp.Variable(4)  # d_x, d_y, d_mx, d_mz
+        cons = [cp.norm(cp.hstack([d[0], d[1], d[3] / e0])) <= mu, cp.abs(d[2]) <= b]
+        cons += [cp.abs(b * d[0] - mu * d[2]) - mu * b <= d[3]]
+        cons += [d[3] <= mu * b - cp.abs(b * d[0] + mu * d[2])]
+        obj = zz[0] * d[0] + zz[1] * d[1] + zz[3] * d[2] + zz[5] * d[3]
+        value = cp.Problem(cp.Minimize(obj), cons).solve(solver=cp.CLARABEL) + zz[2]
+        want.append(value >= 0.0)
+        margin.append(abs(value))
+    want, margin = np.array(want), np.array(margin)
+    clear = margin > 1e-6
+    assert clear.sum() >= 50 and 10 <= want[clear].sum() <= clear.sum() - 10
+    np.testing.assert_array_equal(got[clear], want[clear])
+    # the test without the coupling rows is the weaker one: what it accepts is accepted
+    lhs = mu * np.hypot(np.hypot(z[ask][:, 0], z[ask][:, 1]), e0 * z[ask][:, 5])
+    old = lhs + b * np.abs(z[ask][:, 3]) <= z[ask][:, 2]
+    assert np.all(got[old]) and np.any(got & ~old)

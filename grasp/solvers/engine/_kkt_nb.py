@@ -3,8 +3,9 @@
 The polish of :mod:`grasp.solvers.engine.kkt` for every contact kind the engine takes. Per
 grasp and load case the unknowns are the six local wrench components
 ``v_i = (f_x, f_y, f_z, m_x, m_y, m_z)`` of every contact, the equilibrium multiplier ``ν``
-(6) and :data:`~grasp.solvers.engine.kkt.LIMITS` multipliers per contact, ``κ_i = (κ_φ, κ_x, κ_y, κ_1 … κ_8)``,
-``N = 17k + 6`` in all. The constraints of contact i (theory §4-5), each ``≤ 0``:
+(6) and :data:`~grasp.solvers.engine.kkt.LIMITS` multipliers per contact,
+``κ_i = (κ_φ, κ_x, κ_y, κ_1 … κ_8)``, ``N = 17k + 6`` in all. The constraints of
+contact i (theory §4-5), each ``≤ 0``:
 
 - ``φ = f_x² + f_y² + (m_z/e(f_z))² − μ² f_z²`` (the limit surface; no ``m_z`` term for a
   contact without torsion);

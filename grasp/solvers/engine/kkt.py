@@ -14,9 +14,9 @@ exact KKT conditions are smooth, and Newton's method from the iterate converges
 quadratically. Per grasp and load case the unknowns are the six local wrench components of
 every contact, ``ν`` (6) and eleven multipliers per contact (the limit surface, the two
 tipping limits and the eight coupling rows of a hemicylinder's contact wrench cone,
-:func:`grasp.contact.patch.rectangle_coupling_rows`); the residual, its Jacobian, the Newton steps and the second-order test
-run row by row in compiled code (:mod:`grasp.solvers.engine._kkt_nb`, whose docstring
-writes the constraints).
+:func:`grasp.contact.patch.rectangle_coupling_rows`); the residual, its Jacobian, the
+Newton steps and the second-order test run row by row in compiled code
+(:mod:`grasp.solvers.engine._kkt_nb`, whose docstring writes the constraints).
 
 The active set: the limits the start uses to within ``active_tolerance`` (or the caller's
 ``active``). A row whose Newton point violates an inactive limit, or has a negative
@@ -161,9 +161,10 @@ def arms(
 
 
 def _limits(C, v, e):
-    """Constraint values (B, k, :data:`LIMITS`) [N]: ``‖(f_t, m_z/e)‖ − μ f_z``,
-    ``|m_x|/b − f_z``, ``(|m_y| − a f_z)/b`` and the coupling rows over ``b``
-    (:func:`grasp.contact.patch.rectangle_coupling_rows`); ``-inf`` where a contact has none.
+    """Constraint values (B, k, :data:`LIMITS`) [N]; ``-inf`` where a contact has none.
+
+    ``‖(f_t, m_z/e)‖ − μ f_z``, ``|m_x|/b − f_z``, ``(|m_y| − a f_z)/b`` and the coupling
+    rows over ``b`` (:func:`grasp.contact.patch.rectangle_coupling_rows`).
     """
     from grasp.contact.patch import rectangle_coupling_rows
 
@@ -186,8 +187,10 @@ def _limits(C, v, e):
 
 
 def _sizes(C, fz):
-    """Size of each limit (B, k, :data:`LIMITS`) [N]: ``μ f_z``, ``f_z``, ``a(f_z) f_z/b``
-    and ``μ f_z`` for each coupling row."""
+    """Size of each limit (B, k, :data:`LIMITS`) [N].
+
+    ``μ f_z``, ``f_z``, ``a(f_z) f_z/b`` and ``μ f_z`` for each coupling row.
+    """
     f = np.maximum(fz, 0.0)
     par = C.par
     b = np.where(C.tip, par[:, 2], 1.0)
@@ -350,7 +353,9 @@ def _released_cwc(C, z, ask):
     ``|b d_x − μ d_mx| − μ b ≤ d_mz ≤ μ b − |b d_x + μ d_mx|``. One small conic program
     per pair on the batched interior-point core: the cones ``(μ, d_x, d_y, d_mz/e₀)``,
     ``(b, d_mx)`` and four slacks of the coupling rows; the lower of its primal and dual
-    objectives decides.
+    objectives decides (solved to 10 × :data:`~grasp.solvers.tolerances.IPM_TOLERANCE`: at
+    the sweeps' own tolerance a few of these small degenerate programs end in numerical
+    trouble, measured on 60 random reduced costs; a pair it does not solve is not accepted).
     """
     from grasp.solvers.engine._ipm import IpmStatus, solve_batch
 
@@ -374,7 +379,7 @@ def _released_cwc(C, z, ask):
     c = np.zeros((n, 24))
     c[:, 1], c[:, 2], c[:, 3], c[:, 5] = zz[:, 0], zz[:, 1], e0 * zz[:, 5], zz[:, 3]
     U, Y, _, status, _ = solve_batch(
-        np.ascontiguousarray(A), rhs, c, IPM_TOLERANCE * 1e-1, IPM_MAX_ITER, 1
+        np.ascontiguousarray(A), rhs, c, 1e1 * IPM_TOLERANCE, IPM_MAX_ITER, 1
     )
     pobj = np.sum(c * U, axis=1)
     dobj = np.sum(rhs * Y, axis=1)

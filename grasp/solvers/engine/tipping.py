@@ -1,27 +1,36 @@
-"""Hemicylinder templates in batch: sweeps with tipping cones, polish with tipping rows.
+"""Hemicylinder templates in batch: sweeps with tipping and coupling cones, then the polish.
 
-Frozen-patch sweeps on the batched interior-point core, with the tipping limits as extra
-cones, then the batched KKT polish with the tipping limits as inequality rows and an
-active set.
+Frozen-patch sweeps on the batched interior-point core, with the tipping limits and the
+coupling rows of the rectangle's contact wrench cone as extra cones, then the batched KKT
+polish with them as inequality rows and an active set.
 
 A hemicylinder's rectangle ``2a(f_z) × 2b`` (theory §4-5) adds to the limit surface
 ``‖(f_x, f_y, m_z/e(f_z))‖ ≤ μ f_z`` the tipping limits ``|m_x| ≤ b f_z`` and
-``|m_y| ≤ a(f_z) f_z``, ``a = c f^γ``. Per grasp and load case:
+``|m_y| ≤ a(f_z) f_z``, ``a = c f^γ``, and the eight coupling rows of
+:func:`grasp.contact.patch.rectangle_coupling_rows` (torsion against tipping: linear in
+the wrench for a given ``a``). Per grasp and load case:
 
 1. **Sweeps.** The convex program of the frozen patch is solved by the batched
    interior-point core (:mod:`grasp.solvers.engine._ipm`): each contact's friction cone in
    ``((μ + β) f_z − β f̄, f_x, f_y, m_z/e(f̄))`` (tilted as in
    :mod:`grasp.solvers.engine.exact`), and per hemicylinder two more cones
    ``(f_z, m_x/b)`` and ``(l_y f_z + l_0, m_y/b)`` tied to the contact's ``f_z`` by two
-   equality rows (6 + 2h rows for h hemicylinders). From the second sweep on, the ``m_y``
-   limit is its tangent at ``f̄`` (``l_y = (1+γ) a(f̄)/b``, ``l_0 = −γ a(f̄) f̄/b``) and the
-   friction cone is tilted, so that a fixed point of the sweeps is a KKT point of the exact
-   problem; contacts under :data:`~grasp.solvers.tolerances.TILT_FRACTION` of their
-   case's largest force keep the frozen (secant) limits so that they can let go.
+   equality rows, and eight slack cones, one per coupling row over ``b``, each tied to the
+   row's value by an equality row (6 + 10h rows for h hemicylinders; the kernel sums over
+   each cone's rows only). From the second sweep on, the ``m_y`` limit is its tangent at
+   ``f̄`` (``l_y = (1+γ) a(f̄)/b``, ``l_0 = −γ a(f̄) f̄/b``), each coupling row's
+   ``a(f_z)(s2 f_y − μ f_z)`` its tangent plane at ``(f̄_y, f̄)`` and the friction cone is
+   tilted, so that a fixed point of the sweeps is a KKT point of the exact problem;
+   contacts under :data:`~grasp.solvers.tolerances.TILT_FRACTION` of their case's largest
+   force keep the frozen (secant) limits so that they can let go. A row whose tangent
+   program the kernel does not solve (near some degenerate optima ``A W² Aᵀ`` loses
+   definiteness to rounding) is solved again with its coupling rows frozen at ``a(f̄)``.
 2. **Polish**: the engine's one batched KKT polish (:func:`grasp.solvers.engine.kkt.polish`,
-   which writes the acceptance rules) with the tipping limits as inequality rows, first
-   active where the sweep's point presses on its own cones (within
-   :data:`~grasp.solvers.tolerances.SWEEP_ACTIVE_TOLERANCE`).
+   which writes the acceptance rules) with the tipping limits and the coupling rows as
+   inequality rows, first active where the sweep's point presses on its own cones (within
+   :data:`~grasp.solvers.tolerances.SWEEP_ACTIVE_TOLERANCE`; a coupling row where its
+   slack is under :data:`~grasp.solvers.tolerances.COUPLING_ACTIVE_TOLERANCE` of
+   ``μ f_z``).
 
 Rows that are not accepted get another sweep and polish, up to
 :data:`~grasp.solvers.tolerances.MAX_SWEEPS` solves, and then go to the reference path
@@ -53,7 +62,6 @@ from grasp.solvers.tolerances import (
     TILT_FRACTION,
 )
 
-
 #: Equality rows (and extra cones) per hemicylinder in a sweep: the two tipping limits and
 #: the eight coupling rows.
 ROWS = 2 + len(COUPLING_SIGNS)
@@ -76,12 +84,13 @@ def unsupported(template: GraspProblem) -> str:
     return ""
 
 
-def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
+def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e, fybar=None):
     """One frozen-patch solve of every (grasp, case) (module docstring, step 1).
 
-    ``e`` (n, K, k): the arms at ``fbar`` (:func:`arms`).
+    ``e`` (n, K, k): the arms at ``fbar`` (:func:`arms`); ``fybar`` (n, K, k): the last
+    sweep's ``f_y`` [N], for the coupling rows' tangent (None: the rows frozen at ``a(f̄)``).
     """
-    from grasp.solvers.engine._ipm import IpmStatus, solve_batch
+    from grasp.solvers.engine._ipm import solve_batch
 
     n, k = G.shape[:2]
     K = loads.shape[1]
@@ -117,13 +126,16 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
         A[:, :, 7 + 2 * t, cy, 0] = 1.0
         A[:, :, 7 + 2 * t, i, 0] = -ly * Sz[..., i]
         b[:, :, 7 + 2 * t] = ly * off[..., i] + l0
-        # the coupling rows over b, g ≤ 0: a slack cone's u₀ = −g, with a frozen at a(f̄)
-        # (their tangent at f̄ was measured: the kernel then loses definiteness near the
-        # optimum on some rows; the polish makes the rows exact)
+        # the coupling rows over b, g ≤ 0: a slack cone's u₀ = −g, with a(f_z)(s2 f_y − μ f_z)
+        # frozen at a(f̄) or (tangent contacts, fybar given) its tangent plane at (f̄_y, f̄)
         ar = ab / bb
-        cz = -mu[i] * (ar + 1.0)
+        a1 = g * ar / fpos[..., i]
+        tg = tangent[..., i] if fybar is not None else np.zeros_like(tangent[..., i])
         for q, (s1, s2, sg) in enumerate(COUPLING_SIGNS):
             r, cs = 6 + 2 * h + 8 * t + q, k + 2 * h + 8 * t + q
+            lin = (s2 * fybar[..., i] - mu[i] * fpos[..., i]) if fybar is not None else 0.0
+            cz = -mu[i] * (ar + 1.0) + np.where(tg, a1 * lin, 0.0)
+            g0 = np.where(tg, -a1 * lin * fpos[..., i], 0.0)
             A[:, :, r, cs, 0] = 1.0
             A[:, :, r, i, 0] = cz * Sz[..., i]
             A[:, :, r, i, 1] = s1
@@ -131,7 +143,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
             A[:, :, r, i, 3] = sg * St[..., i] / bb
             A[:, :, r, cx, 1] = sg * s1 * mu[i]
             A[:, :, r, cy, 1] = sg * s2 * mu[i]
-            b[:, :, r] = -cz * off[..., i]
+            b[:, :, r] = -cz * off[..., i] - g0
     c = np.zeros((n, K, m, 4))
     c[:, :, :k, 0] = Sz
     U, Y, _, status, iters = solve_batch(
@@ -142,7 +154,29 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e):
         IPM_MAX_ITER,
         chunks(n * K, threads),
     )
-    U = U.reshape(n, K, m, 4)
+    out = _unpack(C, U, Y, status, iters, (n, K, nr), Sz, off, St, rs, e)
+    if fybar is not None:
+        # a row whose tangent program the kernel does not solve: its coupling rows frozen
+        bad = np.flatnonzero(~out["solved"])
+        if bad.size:
+            sub = (C, G[bad], lengths[bad], loads[bad], fbar[bad], beta[bad], tangent[bad])
+            again = _sweep(*sub, tol, threads, e[bad])
+            for key, val in again.items():
+                out[key][bad] = val
+            out["iterations"][bad] += iters.reshape(n, K).max(axis=1)[bad]
+    return out
+
+
+def _unpack(C, U, Y, status, iters, shape, Sz, off, St, rs, e):
+    """:func:`_sweep`'s answer from the kernel's cone points ``U`` and multipliers ``Y``."""
+    from grasp.solvers.engine._ipm import IpmStatus
+
+    n, K, nr = shape
+    k = C.mu.size
+    mu, par = C.mu, C.par
+    tips = np.flatnonzero(C.tip)
+    h = tips.size
+    U = U.reshape(n, K, -1, 4)
     W = np.zeros((n, K, k, 6))
     W[..., 2] = U[:, :, :k, 0] * Sz + off
     W[..., 0] = U[:, :, :k, 1]
@@ -224,6 +258,7 @@ def _solve_from(C, G, lengths, loads, fbar0, threads):
     fbar = np.broadcast_to(fbar0[..., None], (n, K, k)).copy()
     beta = np.zeros((n, K, k))
     tangent = np.zeros((n, K, k), dtype=bool)
+    fybar = np.zeros((n, K, k))
     arm = kkt.arms(C, fbar, threads)[0]
     iters = np.zeros(n, dtype=np.int64)
     W = np.zeros((n, K, k, 6))
@@ -243,10 +278,11 @@ def _solve_from(C, G, lengths, loads, fbar0, threads):
             beta[todo],
             tangent[todo],
         )
-        rows = _sweep(*s, tol, threads, arm[todo])
+        rows = _sweep(*s, tol, threads, arm[todo], fybar[todo])
         iters[todo] += rows["iterations"]
         Ws = rows["wrenches"]
         fbar[todo] = Ws[..., 2]
+        fybar[todo] = Ws[..., 1]
         e_new, e1 = kkt.arms(C, Ws[..., 2], threads)
         arm[todo] = e_new
         slope = np.where(C.tor, np.maximum(Ws[..., 2], MIN_ARM_FORCE) * e1 / e_new, 0.0)
