@@ -22,7 +22,8 @@ A point contact, a fixed ellipsoidal patch and a power-law disk are the case wit
 tipping rows: ``m_x, m_y`` are held at zero and every ``κ`` but ``κ_φ`` is zero (and a point
 contact's ``m_z`` is held at zero).
 
-Arm forms: 0 the power law ``e = C f^γ`` (parameters ``(C, γ, ·)``; point contacts and fixed
+Arm forms (compiled in :mod:`grasp.solvers.engine._arm_nb`): 0 the power law
+``e = C f^γ`` (parameters ``(C, γ, ·)``; point contacts and fixed
 patches are ``γ = 0``), 1 the Hertz rectangle ``e = b · ratio(a(f)/b)`` (parameters
 ``(c, γ, b)``), evaluated with the 96-point Gauss rule of
 :func:`grasp.contact.patch.rectangle_torsion_arm` and its exact derivatives, 2 the
@@ -50,72 +51,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from grasp.solvers.engine._arm_nb import arm
 from grasp.solvers.engine._ipm import _cholesky
 from grasp.solvers.engine.kkt import COUPLING, LIMITS
-
-
-@njit(cache=True, error_model="numpy")
-def arm(form, p0, p1, p2, f, nodes, weights):
-    """``(e, de/df, d²e/df²)`` [m, m/N, m/N²] of one contact at ``f > 0`` (module docstring)."""
-    if form == 0:
-        e = p0 * f**p1
-        return e, p1 * e / f, p1 * (p1 - 1.0) * e / (f * f)
-    a = p0 * f**p1
-    b = p2
-    a_f = p1 * a / f
-    a_ff = p1 * (p1 - 1.0) * a / (f * f)
-    if form == 2:  # uniform pressure: the mean radius r̄(a, b) in closed form
-        d = np.sqrt(a * a + b * b)
-        l1 = np.log((b + d) / a)
-        l2 = np.log((a + d) / b)
-        e = (d + a * a / (2.0 * b) * l1 + b * b / (2.0 * a) * l2) / 3.0
-        e_a = (d / (2.0 * a) + a / b * l1 - b * b / (2.0 * a * a) * l2) / 3.0
-        e_aa = (l1 / b - d / (a * a) + b * b / (a * a * a) * l2) / 3.0
-        return e, e_a * a_f, e_aa * a_f * a_f + e_a * a_ff
-    s0 = 0.0
-    s1 = 0.0
-    s2 = 0.0
-    for j in range(nodes.shape[0]):
-        tj = nodes[j]
-        wj = weights[j]
-        x = a * tj
-        d = np.sqrt(x * x + b * b)
-        lg = np.log((b + d) / x)
-        s0 += wj * (b * d + x * x * lg)
-        s1 += wj * tj * (2.0 * x * lg)
-        s2 += wj * tj * tj * (2.0 * lg - 2.0 * b / d)
-    norm = b * np.pi / 2.0
-    return s0 / norm, s1 / norm * a_f, s2 / norm * a_f * a_f + s1 / norm * a_ff
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def arm_table(form, par, Fz, nodes, weights, chunks):
-    """``(e, de/df)`` of every contact at forces ``Fz`` (B, k) > 0 (sweeps' frozen arms).
-
-    The rows are cut into ``chunks`` pieces run on numba's threads (1: serial).
-    """
-    B, k = Fz.shape
-    E = np.empty((B, k))
-    E1 = np.empty((B, k))
-    chunks = max(1, min(chunks, B))
-    if chunks == 1:  # serial: the thread pool is not woken (grasp.solvers.engine.threads)
-        _arm_range(form, par, Fz, nodes, weights, E, E1, 0, B)
-        return E, E1
-    for ch in prange(chunks):
-        b0, b1 = (B * ch) // chunks, (B * (ch + 1)) // chunks
-        _arm_range(form, par, Fz, nodes, weights, E, E1, b0, b1)
-    return E, E1
-
-
-@njit(cache=True, error_model="numpy")
-def _arm_range(form, par, Fz, nodes, weights, E, E1, b0, b1):
-    """Rows ``b0 ≤ b < b1`` of :func:`arm_table`."""
-    k = Fz.shape[1]
-    for b in range(b0, b1):
-        for i in range(k):
-            e, e1, _ = arm(form[i], par[i, 0], par[i, 1], par[i, 2], Fz[b, i], nodes, weights)
-            E[b, i] = e
-            E1[b, i] = e1
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -125,6 +63,38 @@ def _add(J, pos, r, c, v):
     pc = pos[c]
     if pr >= 0 and pc >= 0:
         J[pr, pc] += v
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _coupling(grad, v, f, mu, cb, g, b, kap):
+    """One contact's coupling rows over ``b`` into ``grad[COUPLING:]`` (values last).
+
+    ``v`` its wrench, ``f`` its clipped normal force, ``a/b = cb f^g`` (``a' = γ a/f``,
+    ``a'' = γ(γ−1) a/f²``), ``kap`` its multipliers. Returns the rows' second derivatives
+    weighted by their multipliers, ``(∂²/∂f_z², ∂²/∂f_z∂f_y)``.
+    """
+    fx, fy, fz, mx, my, mz = v[0], v[1], v[2], v[3], v[4], v[5]
+    ab = cb * f**g
+    a1 = g * ab / f
+    a2 = g * (g - 1.0) * ab / (f * f)
+    hzz = 0.0
+    hzy = 0.0
+    for q in range(8):  # the signs of grasp.contact.patch.COUPLING_SIGNS
+        s1 = 1.0 if (q % 4) < 2 else -1.0
+        s2 = 1.0 if q % 2 == 0 else -1.0
+        sg = -1.0 if q < 4 else 1.0
+        j = COUPLING + q
+        moment = sg * (s1 * mu * mx + s2 * mu * my + mz) / b
+        grad[j, 6] = s1 * fx + s2 * ab * fy - mu * (ab + 1.0) * fz + moment
+        grad[j, 0] = s1
+        grad[j, 1] = s2 * ab
+        grad[j, 2] = s2 * a1 * fy - mu * (a1 * fz + ab + 1.0)
+        grad[j, 3] = sg * s1 * mu / b
+        grad[j, 4] = sg * s2 * mu / b
+        grad[j, 5] = sg / b
+        hzz += kap[j] * (s2 * a2 * fy - mu * (a2 * fz + 2.0 * a1))
+        hzy += kap[j] * s2 * a1
+    return hzz, hzy
 
 
 @njit(cache=True, error_model="numpy")
@@ -219,29 +189,8 @@ def assemble(
             grad[i, 2, 2] = -cb * (1.0 + g) * f**g
             grad[i, 2, 4] = sgn[i, 1] / bb
             hy = -cb * (1.0 + g) * g * f ** (g - 1.0)
-            # coupling rows over b at a = c f^γ (a' = γ a/f, a'' = γ(γ−1) a/f²)
-            ab = cb * f**g
-            a1 = g * ab / f
-            a2 = g * (g - 1.0) * ab / (f * f)
-            mu_i = mu[i]
-            for q in range(8):
-                s1 = 1.0 if (q % 4) < 2 else -1.0
-                s2 = 1.0 if q % 2 == 0 else -1.0
-                sg = -1.0 if q < 4 else 1.0
-                j = COUPLING + q
-                grad[i, j, 6] = (
-                    s1 * fx + s2 * ab * fy - mu_i * (ab + 1.0) * fz
-                    + sg * (s1 * mu_i * mx + s2 * mu_i * my + mz) / bb
-                )  # fmt: skip
-                grad[i, j, 0] = s1
-                grad[i, j, 1] = s2 * ab
-                grad[i, j, 2] = s2 * a1 * fy - mu_i * (a1 * fz + ab + 1.0)
-                grad[i, j, 3] = sg * s1 * mu_i / bb
-                grad[i, j, 4] = sg * s2 * mu_i / bb
-                grad[i, j, 5] = sg / bb
-                kq = x[o_k + LIMITS * i + j]
-                hzz += kq * (s2 * a2 * fy - mu_i * (a2 * fz + 2.0 * a1))
-                hzy += kq * s2 * a1
+            hzz, hzy = _coupling(grad[i], x[base : base + 6], f, mu[i], cb, g, bb,
+                                 x[o_k + LIMITS * i : o_k + LIMITS * (i + 1)])  # fmt: skip
         for c in range(6):
             row = base + c
             if pos[row] < 0:

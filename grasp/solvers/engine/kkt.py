@@ -74,7 +74,8 @@ LIMITS = 11
 #: :data:`grasp.contact.patch.COUPLING_SIGNS`.
 COUPLING = 3
 
-#: The polish's arm forms (:mod:`grasp.solvers.engine._kkt_nb`).
+#: The polish's arm forms (:mod:`grasp.solvers.engine._kkt_nb`; compiled arms in
+#: :mod:`grasp.solvers.engine._arm_nb`).
 FORMS = {"power": 0, "rectangle-hertz": 1, "rectangle-uniform": 2}
 
 
@@ -152,7 +153,7 @@ def arms(
     if np.all(C.form == 0):
         e = C.par[:, 0] * f ** C.par[:, 1]
         return e, C.par[:, 1] * e / f
-    from grasp.solvers.engine._kkt_nb import arm_table
+    from grasp.solvers.engine._arm_nb import arm_table
 
     k = F.shape[-1]
     f = np.ascontiguousarray(f.reshape(-1, k))
