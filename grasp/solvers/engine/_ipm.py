@@ -50,6 +50,10 @@ STEP_FRACTION = 0.99
 #: Iterates beyond this size stop the kernel (status 2); infeasible problems diverge.
 DIVERGENCE = 1e10
 
+#: A problem's ``A`` with more than this fraction of non-zeros is multiplied densely
+#: (:func:`_columns`).
+DENSE_FRACTION = 0.5
+
 REFINE_PREDICTOR = False
 REFINE_CORRECTOR = False
 
@@ -115,8 +119,16 @@ def _cho_solve(L, rhs, out):
 def _b_minus_Av(A, b, v, out, nr, cix, cnz):
     """``out = b - A v`` over the first ``nr`` rows, each over its non-zero columns.
 
-    ``cix[r, :cnz[r]]``: row r's non-zero columns, ascending (:func:`_columns`).
+    ``cix[r, :cnz[r]]``: row r's non-zero columns, ascending (:func:`_columns`; ``cnz[0]``
+    below 0: a dense ``A``, every column).
     """
+    if cnz[0] < 0:
+        for r in range(nr):
+            s = b[r]
+            for j in range(A.shape[1]):
+                s -= A[r, j] * v[j]
+            out[r] = s
+        return
     for r in range(nr):
         s = b[r]
         for t in range(cnz[r]):
@@ -131,9 +143,13 @@ def _columns(A, cix, cnz):
 
     The products with ``A`` and ``Aᵀ`` run over them alone, adding in the same order as
     over every column (the others add zeros): the same numbers, a fraction of the work
-    where rows are sparse (a hemicylinder's coupling rows touch 7 of ``4m`` columns).
+    where rows are sparse (a hemicylinder's coupling rows touch 7 of ``4m`` columns). An
+    ``A`` with more than :data:`DENSE_FRACTION` non-zeros is marked dense (``cnz[0] = −1``)
+    and multiplied over every column: the plain loops are faster there (measured: the
+    convex path's 6-row problems 18 % slower through the lists). Returns whether dense.
     """
     nr, N = A.shape
+    nnz = 0
     for r in range(nr):
         cnt = 0
         for j in range(N):
@@ -141,6 +157,11 @@ def _columns(A, cix, cnz):
                 cix[r, cnt] = j
                 cnt += 1
         cnz[r] = cnt
+        nnz += cnt
+    if nnz > DENSE_FRACTION * nr * N:
+        cnz[0] = -1
+        return True
+    return False
 
 
 @njit(cache=True, error_model="numpy")
@@ -182,15 +203,23 @@ def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, cix, cnz
     _b_minus_Av(A, rp, t1, rhs, nr, cix, cnz)
     _cho_solve(Lc, rhs, dy)
     # dz = rd - Aᵀ dy ; dx = t1 + W² Aᵀ dy
-    for j in range(4 * m):
-        q[j] = 0.0
-    for r in range(nr):
-        yr = dy[r]
-        for t in range(cnz[r]):
-            j = cix[r, t]
-            q[j] += A[r, j] * yr
-    for j in range(4 * m):
-        dz[j] = rd[j] - q[j]
+    if cnz[0] < 0:  # dense
+        for j in range(4 * m):
+            s = 0.0
+            for r in range(nr):
+                s += A[r, j] * dy[r]
+            dz[j] = rd[j] - s
+            q[j] = s
+    else:
+        for j in range(4 * m):
+            q[j] = 0.0
+        for r in range(nr):
+            yr = dy[r]
+            for t in range(cnz[r]):
+                j = cix[r, t]
+                q[j] += A[r, j] * yr
+        for j in range(4 * m):
+            dz[j] = rd[j] - q[j]
     for i in range(m):
         o = 4 * i
         e2 = eta[i] * eta[i]
@@ -257,19 +286,20 @@ def _solve_batch(A_all, b_all, c, tol, max_iter, chunks):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _gram(A, Q, sgn, m, nr, rix, rn):
+def _gram(A, Q, sgn, m, nr, rix, rn, dense):
     """``Q_i = A_i J A_iᵀ`` per cone, once per problem, on the cone's rows only.
 
-    ``rix[i, :rn[i]]``: the rows where cone i has a non-zero (written here); ``Q[i]`` is
-    indexed by position in that list. A cone touches few rows (a hemicylinder's coupling
-    rows' slack cones one each): ``M = A W² Aᵀ`` is summed over them alone, the same
-    numbers as over every row (the others add zeros).
+    ``rix[i, :rn[i]]``: the rows where cone i has a non-zero (written here; every row if
+    ``dense``, :func:`_columns`); ``Q[i]`` is indexed by position in that list. A cone
+    touches few rows (a hemicylinder's coupling rows' slack cones one each): ``M = A W² Aᵀ``
+    is summed over them alone, the same numbers as over every row (the others add zeros).
     """
     for i in range(m):
         o = 4 * i
         cnt = 0
         for r in range(nr):
-            if A[r, o] != 0.0 or A[r, o + 1] != 0.0 or A[r, o + 2] != 0.0 or A[r, o + 3] != 0.0:
+            nz = A[r, o] != 0.0 or A[r, o + 1] != 0.0 or A[r, o + 2] != 0.0 or A[r, o + 3] != 0.0
+            if dense or nz:
                 rix[i, cnt] = r
                 cnt += 1
         rn[i] = cnt
@@ -291,27 +321,30 @@ def _residuals(A, b, c, x, y, z, rp, rd, cix, cnz):
     Returns ``(‖rp‖∞, ‖rd‖∞, cᵀx, bᵀy, xᵀz, max |x|, |z|)``.
     """
     nr, N = A.shape
+    _b_minus_Av(A, b, x, rp, nr, cix, cnz)
     pn = 0.0
     dobj = 0.0
     for r in range(nr):
-        s = b[r]
-        for t in range(cnz[r]):
-            j = cix[r, t]
-            s -= A[r, j] * x[j]
-        rp[r] = s
-        pn = max(pn, abs(s))
+        pn = max(pn, abs(rp[r]))
         dobj += b[r] * y[r]
     dn = 0.0
     gap = 0.0
     pobj = 0.0
     big = 0.0
-    for j in range(N):
-        rd[j] = c[j] - z[j]
-    for r in range(nr):
-        yr = y[r]
-        for t in range(cnz[r]):
-            j = cix[r, t]
-            rd[j] -= A[r, j] * yr
+    if cnz[0] < 0:  # dense
+        for j in range(N):
+            s = c[j] - z[j]
+            for r in range(nr):
+                s -= A[r, j] * y[r]
+            rd[j] = s
+    else:
+        for j in range(N):
+            rd[j] = c[j] - z[j]
+        for r in range(nr):
+            yr = y[r]
+            for t in range(cnz[r]):
+                j = cix[r, t]
+                rd[j] -= A[r, j] * yr
     for j in range(N):
         s = rd[j]
         dn = max(dn, abs(s))
@@ -357,6 +390,17 @@ def _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw, rix, rn):
         for j in range(1, 4):
             lam[o + j] = e * (z[o + j] + f * Wv[o + j])
         # a = A_i w̄ (W² = η² (2 w̄ w̄ᵀ − J)), on the cone's rows
+        e2 = e * e
+        if rn[i] == nr:  # every row (a dense A): direct indices
+            for r in range(nr):
+                s = 0.0
+                for j in range(4):
+                    s += A[r, o + j] * Wv[o + j]
+                aw[r] = s
+            for r in range(nr):
+                for s in range(nr):
+                    M[r, s] += e2 * (2.0 * aw[r] * aw[s] - Q[i, r, s])
+            continue
         cnt = rn[i]
         for p in range(cnt):
             r = rix[i, p]
@@ -364,7 +408,6 @@ def _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw, rix, rn):
             for j in range(4):
                 s += A[r, o + j] * Wv[o + j]
             aw[p] = s
-        e2 = e * e
         for p in range(cnt):
             r = rix[i, p]
             for q in range(cnt):
@@ -432,8 +475,8 @@ def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, 
     bn = 0.0
     for r in range(nr):
         bn = max(bn, abs(b[r]))
-    _gram(A, Q, np.array([1.0, -1.0, -1.0, -1.0]), m, nr, rix, rn)
-    _columns(A, cix, cnz)
+    dense = _columns(A, cix, cnz)
+    _gram(A, Q, np.array([1.0, -1.0, -1.0, -1.0]), m, nr, rix, rn, dense)
     for j in range(N):
         x[j] = 1.0 if j % 4 == 0 else 0.0
         z[j] = x[j]
