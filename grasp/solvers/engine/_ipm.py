@@ -50,10 +50,6 @@ STEP_FRACTION = 0.99
 #: Iterates beyond this size stop the kernel (status 2); infeasible problems diverge.
 DIVERGENCE = 1e10
 
-#: A problem's ``A`` with more than this fraction of non-zeros is multiplied densely
-#: (:func:`_columns`).
-DENSE_FRACTION = 0.5
-
 REFINE_PREDICTOR = False
 REFINE_CORRECTOR = False
 
@@ -116,56 +112,17 @@ def _cho_solve(L, rhs, out):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _b_minus_Av(A, b, v, out, nr, cix, cnz):
-    """``out = b - A v`` over the first ``nr`` rows, each over its non-zero columns.
-
-    ``cix[r, :cnz[r]]``: row r's non-zero columns, ascending (:func:`_columns`; ``cnz[0]``
-    below 0: a dense ``A``, every column).
-    """
-    if cnz[0] < 0:
-        for r in range(nr):
-            s = b[r]
-            for j in range(A.shape[1]):
-                s -= A[r, j] * v[j]
-            out[r] = s
-        return
+def _b_minus_Av(A, b, v, out, nr, n):
+    """``out = b - A v`` over the first ``nr`` rows and ``n`` columns."""
     for r in range(nr):
         s = b[r]
-        for t in range(cnz[r]):
-            j = cix[r, t]
+        for j in range(n):
             s -= A[r, j] * v[j]
         out[r] = s
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _columns(A, cix, cnz):
-    """Each row's non-zero columns ``cix[r, :cnz[r]]``, ascending, once per problem.
-
-    The products with ``A`` and ``Aᵀ`` run over them alone, adding in the same order as
-    over every column (the others add zeros): the same numbers, a fraction of the work
-    where rows are sparse (a hemicylinder's coupling rows touch 7 of ``4m`` columns). An
-    ``A`` with more than :data:`DENSE_FRACTION` non-zeros is marked dense (``cnz[0] = −1``)
-    and multiplied over every column: the plain loops are faster there (measured: the
-    convex path's 6-row problems 18 % slower through the lists). Returns whether dense.
-    """
-    nr, N = A.shape
-    nnz = 0
-    for r in range(nr):
-        cnt = 0
-        for j in range(N):
-            if A[r, j] != 0.0:
-                cix[r, cnt] = j
-                cnt += 1
-        cnz[r] = cnt
-        nnz += cnt
-    if nnz > DENSE_FRACTION * nr * N:
-        cnz[0] = -1
-        return True
-    return False
-
-
 @njit(cache=True, error_model="numpy")
-def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, cix, cnz):
+def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1):
     r"""One Newton direction for the scaled complementarity right side ``rc``.
 
     ``W dz + W⁻¹ dx = λ \\ rc``, ``A dx = rp``, ``Aᵀdy + dz = rd``; ``Lc`` holds the
@@ -200,26 +157,15 @@ def _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, cix, cnz
         for j in range(1, 4):
             t1[o + j] -= e2 * (2.0 * Wv[o + j] * wr + rd[o + j])
     # M dy = rp - A t1
-    _b_minus_Av(A, rp, t1, rhs, nr, cix, cnz)
+    _b_minus_Av(A, rp, t1, rhs, nr, 4 * m)
     _cho_solve(Lc, rhs, dy)
     # dz = rd - Aᵀ dy ; dx = t1 + W² Aᵀ dy
-    if cnz[0] < 0:  # dense
-        for j in range(4 * m):
-            s = 0.0
-            for r in range(nr):
-                s += A[r, j] * dy[r]
-            dz[j] = rd[j] - s
-            q[j] = s
-    else:
-        for j in range(4 * m):
-            q[j] = 0.0
+    for j in range(4 * m):
+        s = 0.0
         for r in range(nr):
-            yr = dy[r]
-            for t in range(cnz[r]):
-                j = cix[r, t]
-                q[j] += A[r, j] * yr
-        for j in range(4 * m):
-            dz[j] = rd[j] - q[j]
+            s += A[r, j] * dy[r]
+        dz[j] = rd[j] - s
+        q[j] = s
     for i in range(m):
         o = 4 * i
         e2 = eta[i] * eta[i]
@@ -286,67 +232,44 @@ def _solve_batch(A_all, b_all, c, tol, max_iter, chunks):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _gram(A, Q, sgn, m, nr, rix, rn, dense):
-    """``Q_i = A_i J A_iᵀ`` per cone, once per problem, on the cone's rows only.
-
-    ``rix[i, :rn[i]]``: the rows where cone i has a non-zero (written here; every row if
-    ``dense``, :func:`_columns`); ``Q[i]`` is indexed by position in that list. A cone
-    touches few rows (a hemicylinder's coupling rows' slack cones one each): ``M = A W² Aᵀ``
-    is summed over them alone, the same numbers as over every row (the others add zeros).
-    """
+def _gram(A, Q, sgn, m, nr):
+    """``Q_i = A_i J A_iᵀ`` per cone, once per problem."""
     for i in range(m):
         o = 4 * i
-        cnt = 0
         for r in range(nr):
-            nz = A[r, o] != 0.0 or A[r, o + 1] != 0.0 or A[r, o + 2] != 0.0 or A[r, o + 3] != 0.0
-            if dense or nz:
-                rix[i, cnt] = r
-                cnt += 1
-        rn[i] = cnt
-        for p in range(cnt):
-            r = rix[i, p]
-            for q in range(p, cnt):
-                s = rix[i, q]
+            for s in range(r, nr):
                 v = 0.0
                 for j in range(4):
                     v += sgn[j] * A[r, o + j] * A[s, o + j]
-                Q[i, p, q] = v
-                Q[i, q, p] = v
+                Q[i, r, s] = v
+                Q[i, s, r] = v
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _residuals(A, b, c, x, y, z, rp, rd, cix, cnz):
+def _residuals(A, b, c, x, y, z, rp, rd):
     """``rp = b − A x``, ``rd = c − z − Aᵀy``; their max norms, the objectives and gap.
 
     Returns ``(‖rp‖∞, ‖rd‖∞, cᵀx, bᵀy, xᵀz, max |x|, |z|)``.
     """
     nr, N = A.shape
-    _b_minus_Av(A, b, x, rp, nr, cix, cnz)
     pn = 0.0
     dobj = 0.0
     for r in range(nr):
-        pn = max(pn, abs(rp[r]))
+        s = b[r]
+        for j in range(N):
+            s -= A[r, j] * x[j]
+        rp[r] = s
+        pn = max(pn, abs(s))
         dobj += b[r] * y[r]
     dn = 0.0
     gap = 0.0
     pobj = 0.0
     big = 0.0
-    if cnz[0] < 0:  # dense
-        for j in range(N):
-            s = c[j] - z[j]
-            for r in range(nr):
-                s -= A[r, j] * y[r]
-            rd[j] = s
-    else:
-        for j in range(N):
-            rd[j] = c[j] - z[j]
-        for r in range(nr):
-            yr = y[r]
-            for t in range(cnz[r]):
-                j = cix[r, t]
-                rd[j] -= A[r, j] * yr
     for j in range(N):
-        s = rd[j]
+        s = c[j] - z[j]
+        for r in range(nr):
+            s -= A[r, j] * y[r]
+        rd[j] = s
         dn = max(dn, abs(s))
         gap += x[j] * z[j]
         pobj += c[j] * x[j]
@@ -355,11 +278,10 @@ def _residuals(A, b, c, x, y, z, rp, rd, cix, cnz):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw, rix, rn):
+def _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw):
     """NT scaling ``(w̄_i, η_i)`` per cone, ``λ = W z`` and ``M = A W² Aᵀ``.
 
-    ``M`` is summed over each cone's rows (:func:`_gram`). False if an iterate left its
-    cone's interior.
+    False if an iterate left its cone's interior.
     """
     nr = A.shape[0]
     for r in range(nr):
@@ -389,29 +311,16 @@ def _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw, rix, rn):
         f = z[o] + wz / (1.0 + w0)
         for j in range(1, 4):
             lam[o + j] = e * (z[o + j] + f * Wv[o + j])
-        # a = A_i w̄ (W² = η² (2 w̄ w̄ᵀ − J)), on the cone's rows
-        e2 = e * e
-        if rn[i] == nr:  # every row (a dense A): direct indices
-            for r in range(nr):
-                s = 0.0
-                for j in range(4):
-                    s += A[r, o + j] * Wv[o + j]
-                aw[r] = s
-            for r in range(nr):
-                for s in range(nr):
-                    M[r, s] += e2 * (2.0 * aw[r] * aw[s] - Q[i, r, s])
-            continue
-        cnt = rn[i]
-        for p in range(cnt):
-            r = rix[i, p]
+        # a = A_i w̄ (W² = η² (2 w̄ w̄ᵀ − J))
+        for r in range(nr):
             s = 0.0
             for j in range(4):
                 s += A[r, o + j] * Wv[o + j]
-            aw[p] = s
-        for p in range(cnt):
-            r = rix[i, p]
-            for q in range(cnt):
-                M[r, rix[i, q]] += e2 * (2.0 * aw[p] * aw[q] - Q[i, p, q])
+            aw[r] = s
+        e2 = e * e
+        for r in range(nr):
+            for s in range(nr):
+                M[r, s] += e2 * (2.0 * aw[r] * aw[s] - Q[i, r, s])
     return True
 
 
@@ -461,12 +370,11 @@ def _cone_step(x, dx, z, dz, m):
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, rn, cix, cnz):
+def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta):
     """One problem from the standard start into ``x, y, z``; ``(status, iterations)``.
 
     ``cn = max |c|``; scratch: ``sc`` (10, 4m), ``sm`` (4, r), ``M``, ``Lc`` (r, r),
-    ``Q`` (m, r, r), ``eta`` (m,), ``rix`` (m, r) and ``rn`` (m,) (:func:`_gram`), ``cix``
-    (r, 4m) and ``cnz`` (r,) (:func:`_columns`).
+    ``Q`` (m, r, r), ``eta`` (m,).
     """
     nr, N = A.shape
     m = N // 4
@@ -475,8 +383,7 @@ def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, 
     bn = 0.0
     for r in range(nr):
         bn = max(bn, abs(b[r]))
-    dense = _columns(A, cix, cnz)
-    _gram(A, Q, np.array([1.0, -1.0, -1.0, -1.0]), m, nr, rix, rn, dense)
+    _gram(A, Q, np.array([1.0, -1.0, -1.0, -1.0]), m, nr)
     for j in range(N):
         x[j] = 1.0 if j % 4 == 0 else 0.0
         z[j] = x[j]
@@ -484,7 +391,7 @@ def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, 
         y[r] = 0.0
     it = 0
     while it < max_iter:
-        pn, dn, pobj, dobj, gap, big = _residuals(A, b, c, x, y, z, rp, rd, cix, cnz)
+        pn, dn, pobj, dobj, gap, big = _residuals(A, b, c, x, y, z, rp, rd)
         if (
             pn <= tol * (1.0 + bn)
             and dn <= tol * (1.0 + cn)
@@ -494,19 +401,19 @@ def _solve_one(A, b, c, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, 
             return 1, it
         if not (big <= DIVERGENCE and pn == pn and dn == dn):  # diverged or NaN
             return 2, it
-        if not _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw, rix, rn):
+        if not _scaling(A, Q, x, z, m, Wv, eta, lam, M, aw):
             return 2, it
         _predictor_rhs(lam, rc, m)
         if not _cholesky(M, Lc):
             return 2, it
-        _newton(A, m, Wv, eta, rp, rd, rc, lam, dxa, dy, dza, Lc, rhs, q, t1, cix, cnz)
+        _newton(A, m, Wv, eta, rp, rd, rc, lam, dxa, dy, dza, Lc, rhs, q, t1)
         alpha = _cone_step(x, dxa, z, dza, m)
         ga = 0.0
         for j in range(N):
             ga += (x[j] + alpha * dxa[j]) * (z[j] + alpha * dza[j])
         sigma = (max(ga, 0.0) / gap) ** 3
         _corrector_rhs(Wv, eta, dxa, dza, rc, m, sigma * (gap / m))
-        _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1, cix, cnz)
+        _newton(A, m, Wv, eta, rp, rd, rc, lam, dx, dy, dz, Lc, rhs, q, t1)
         alpha = min(1.0, STEP_FRACTION * _cone_step(x, dx, z, dz, m))
         if not alpha >= 1e-12:  # a vanishing step, or NaN
             return 2, it
@@ -533,19 +440,14 @@ def _solve_range(A_all, b_all, c, tol, max_iter, g0, g1, U, Y, Z, status, iters)
     Q = np.empty((m, nr, nr))
     Lc = np.zeros((nr, nr))
     eta = np.empty(m)
-    rix = np.empty((m, nr), dtype=np.int64)
-    rn = np.empty(m, dtype=np.int64)
-    cix = np.empty((nr, N), dtype=np.int64)
-    cnz = np.empty(nr, dtype=np.int64)
     for g in range(g0, g1):
         cg = c[g] if c.shape[0] > 1 else c[0]
         cn = 0.0
         for j in range(N):
             cn = max(cn, abs(cg[j]))
         st, it = _solve_one(
-            A_all[g], b_all[g], cg, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta, rix, rn,
-            cix, cnz,
-        )  # fmt: skip
+            A_all[g], b_all[g], cg, cn, tol, max_iter, x, y, z, sc, sm, M, Q, Lc, eta
+        )
         status[g] = st
         iters[g] = it
         for j in range(N):

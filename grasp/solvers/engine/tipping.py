@@ -11,20 +11,21 @@ A hemicylinder's rectangle ``2a(f_z) × 2b`` (theory §4-5) adds to the limit su
 the wrench for a given ``a``). Per grasp and load case:
 
 1. **Sweeps.** The convex program of the frozen patch is solved by the batched
-   interior-point core (:mod:`grasp.solvers.engine._ipm`): each contact's friction cone in
-   ``((μ + β) f_z − β f̄, f_x, f_y, m_z/e(f̄))`` (tilted as in
-   :mod:`grasp.solvers.engine.exact`), and per hemicylinder two more cones
-   ``(f_z, m_x/b)`` and ``(l_y f_z + l_0, m_y/b)`` tied to the contact's ``f_z`` by two
-   equality rows, and eight slack cones, one per coupling row over ``b``, each tied to the
-   row's value by an equality row (6 + 10h rows for h hemicylinders; the kernel sums over
-   each cone's rows only). From the second sweep on, the ``m_y`` limit is its tangent at
-   ``f̄`` (``l_y = (1+γ) a(f̄)/b``, ``l_0 = −γ a(f̄) f̄/b``), each coupling row's
-   ``a(f_z)(s2 f_y − μ f_z)`` its tangent plane at ``(f̄_y, f̄)`` and the friction cone is
-   tilted, so that a fixed point of the sweeps is a KKT point of the exact problem;
-   contacts under :data:`~grasp.solvers.tolerances.TILT_FRACTION` of their case's largest
-   force keep the frozen (secant) limits so that they can let go. A row whose tangent
-   program the kernel does not solve (near some degenerate optima ``A W² Aᵀ`` loses
-   definiteness to rounding) is solved again with its coupling rows frozen at ``a(f̄)``.
+   interior-point core (:mod:`grasp.solvers.engine._ipm`, in its variant over sparse
+   rows :mod:`grasp.solvers.engine._ipm_sparse`): each contact's friction cone in ``((μ
+   + β) f_z − β f̄, f_x, f_y, m_z/e(f̄))`` (tilted as in
+   :mod:`grasp.solvers.engine.exact`), and per hemicylinder two more cones ``(f_z,
+   m_x/b)`` and ``(l_y f_z + l_0, m_y/b)`` tied to the contact's ``f_z`` by two equality
+   rows, and eight slack cones, one per coupling row over ``b``, each tied to the row's
+   value by an equality row (6 + 10h rows for h hemicylinders). From the second sweep
+   on, the ``m_y`` limit is its tangent at ``f̄`` (``l_y = (1+γ) a(f̄)/b``, ``l_0 = −γ
+   a(f̄) f̄/b``), each coupling row's ``a(f_z)(s2 f_y − μ f_z)`` its tangent plane at
+   ``(f̄_y, f̄)`` and the friction cone is tilted, so that a fixed point of the sweeps
+   is a KKT point of the exact problem; contacts under
+   :data:`~grasp.solvers.tolerances.TILT_FRACTION` of their case's largest force keep
+   the frozen (secant) limits so that they can let go. A row whose tangent program the
+   kernel does not solve (near some degenerate optima ``A W² Aᵀ`` loses definiteness to
+   rounding) is solved again with its coupling rows frozen at ``a(f̄)``.
 2. **Polish**: the engine's one batched KKT polish (:func:`grasp.solvers.engine.kkt.polish`,
    which writes the acceptance rules) with the tipping limits and the coupling rows as
    inequality rows, first active where the sweep's point presses on its own cones (within
@@ -90,7 +91,7 @@ def _sweep(C, G, lengths, loads, fbar, beta, tangent, tol, threads, e, fybar=Non
     ``e`` (n, K, k): the arms at ``fbar`` (:func:`arms`); ``fybar`` (n, K, k): the last
     sweep's ``f_y`` [N], for the coupling rows' tangent (None: the rows frozen at ``a(f̄)``).
     """
-    from grasp.solvers.engine._ipm import solve_batch
+    from grasp.solvers.engine._ipm_sparse import solve_batch
 
     n, k = G.shape[:2]
     K = loads.shape[1]
