@@ -17,11 +17,13 @@ Paths:
 - ``c_clarabel_fast``: one ``ClarabelProgram`` per version, ``update(p)`` (value-only) +
   ``solve()`` + ``to_solution`` on the fixed-patch grasps;
 - ``d_exact_power_law``: ``solve(p, method="sequential")`` on the power-law grasps;
+- ``d_hemicylinder``: ``solve(p)`` on the same grasps with hemicylinder patches (one by
+  one: the sequential method and its polish);
 - ``g_batched_convex``: one ``solve_contact_sets(..., engine="batched")`` call on
   ``--batch-n`` fixed-patch grasps (the compiled interior-point core);
 - ``h_batched_exact``: the same on the power-law model (sweeps and the batched KKT polish);
-- ``h_hemicylinder``: the same with hemicylinder patches (sweeps with tipping cones, the
-  polish with tipping rows).
+- ``h_hemicylinder``: the same with hemicylinder patches (sweeps with tipping and
+  coupling-row cones, the polish with tipping and coupling rows).
 
 For (g) and (h) a round is one call on the whole batch, and the time per grasp is the
 fastest round over ``--batch-n``; the answers agree when every row does.
@@ -83,6 +85,7 @@ class Version:
         self.modules = {m: sys.modules[m] for m in sys.modules if _ours(m)}
         self.solve = gs.solve
         exact = [grasps.grasp_problem(s, "power_law") for s in range(n)]
+        hemi = [grasps.grasp_problem_hemicylinder(s) for s in range(n)]
         convex = [grasps.grasp_problem(s, "fixed_patch") for s in range(n)]
         prog = gs.ClarabelProgram(convex[0])
         prog.solve()
@@ -105,6 +108,7 @@ class Version:
         self.paths = {
             "c_clarabel_fast": (c_path, convex),
             "d_exact_power_law": (d_path, exact),
+            "d_hemicylinder": (gs.solve, hemi),
             "g_batched_convex": (batch_path(convex[0]), [None]),
             "h_batched_exact": (batch_path(exact[0]), [None]),
             "h_hemicylinder": (batch_path(grasps.grasp_problem_hemicylinder(0)), [None]),

@@ -32,9 +32,10 @@ data, solving, building the checked Solution):
   :mod:`grasp.solvers.engine`), with its agreement with (c)'s one-by-one solves;
 - ``h_batched_exact``: the same on the power-law model (tilted frozen-patch sweeps and the batched
   Newton polish), agreement with (d); the hemicylinder model beside it
-  (``hemicylinder_*`` fields: the batched path on the same grasps, with tipping cones in
-  the sweeps and tipping rows in the polish, against one sequential solve per grasp on the
-  first ``--n``, whose rate is ``hemicylinder_reference_grasps_per_s``);
+  (``hemicylinder_*`` fields: the batched path on the same grasps, with tipping and
+  coupling-row cones in the sweeps and those rows in the polish, against one sequential
+  solve per grasp on the first ``--n``, whose rate is
+  ``hemicylinder_reference_grasps_per_s``);
 - ``i_batched_gradients``: (g) with ``gradients=True``; ``cost_vs_solve`` is its time over
   (g)'s, and ``exact_cost_vs_solve`` the same for (h) (each the fastest of 3 rounds).
 - ``j_synthesis`` (the JSON's ``"synthesis"``, with ``--synthesis``: minutes):

@@ -225,15 +225,14 @@ def test_compare_benchmark_against_the_same_tree(tmp_path):
     """benchmarks/compare.py loads two versions in one process: the tree against itself
     gives every answer equal and both versions' own grasps (a wrong import would not)."""
     out = tmp_path / "compare.json"
-    # a small batch: the hemicylinder batch's rows on the coupling rows go to the reference
-    # path (the kernel has no such rows), so the default 1000 grasps take minutes
+    # a small batch: the default 1000 grasps per batched path take a minute
     run = _benchmark(
         "compare.py", "--tree", str(ROOT), "--n", "4", "--rounds", "2", "--batch-n", "100",
         "--json", str(out),
     )  # fmt: skip
     assert run.returncode == 0, run.stderr
     data = json.loads(out.read_text())
-    for path in ("c_clarabel_fast", "d_exact_power_law"):
+    for path in ("c_clarabel_fast", "d_exact_power_law", "d_hemicylinder"):
         r = data[path]
         assert r["n"] == 4 and r["same_answers"] == 4, r
         assert all(t > 0.0 for t in r["median_us"].values()) and r["ratio"] > 0.0
