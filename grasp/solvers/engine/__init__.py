@@ -12,7 +12,8 @@
   ``grasp[engine]`` extra, numba); templates with power-law patches go to the batched
   exact path (:mod:`grasp.solvers.engine.exact`: frozen-patch sweeps on the same core and
   a batched Newton polish of the exact KKT system), and templates with hemicylinder
-  patches to its variant with tipping limits (:mod:`grasp.solvers.engine.tipping`). Rows
+  patches to its variant with tipping limits and the coupling rows of the patch's contact
+  wrench cone (:mod:`grasp.solvers.engine.tipping`). Rows
   it does not solve, or whose answer fails the exact check, are solved again by the
   reference path below.
 - **reference** (``engine="clarabel"``, and every template the batched core does not take):
