@@ -365,3 +365,35 @@ def test_released_hemicylinders_minimum_over_coupled_directions_matches_cvxpy():
     lhs = mu * np.hypot(np.hypot(z[ask][:, 0], z[ask][:, 1]), e0 * z[ask][:, 5])
     old = lhs + b * np.abs(z[ask][:, 3]) <= z[ask][:, 2]
     assert np.all(got[old]) and np.any(got & ~old)
+
+
+def test_sparse_interior_point_kernel_gives_the_dense_kernels_numbers(monkeypatch):
+    """The hemicylinder sweeps' programs (coupling rows: 46 sparse rows for four contacts)
+    solved by engine._ipm_sparse and by the plain engine._ipm: the same sums in the same
+    order, so the same iterates bit for bit; and the programs are sparse."""
+    from grasp.solvers import conic
+    from grasp.solvers.engine import _ipm, _ipm_sparse, tipping
+
+    P, R, W = _arrays(range(24))
+    t = grasp_problem_hemicylinder(0)
+    o = t.origin_world
+    G = conic.grasp_maps(P, R, o)
+    Ls = np.maximum(np.sqrt(np.max(np.sum((P - o) ** 2, axis=2), axis=1)), 1e-3)
+    seen = []
+    kernel = _ipm_sparse.solve_batch
+
+    def capture(A, b, c, *rest):  # the sweeps' programs, solved as they are
+        seen.append((A, b, c, rest))
+        return kernel(A, b, c, *rest)
+
+    monkeypatch.setattr(_ipm_sparse, "solve_batch", capture)
+    tipping.solve_rows(t, G, Ls, W[:, None, :])
+    monkeypatch.undo()
+    assert len(seen) >= 2
+    for A, b, c, (tol, max_iter, _) in seen[:2]:
+        assert A.shape[1:] == (46, 176) and np.count_nonzero(A) < 0.1 * A.size
+        sparse = _ipm_sparse.solve_batch(A, b, c, tol, max_iter, 1)
+        dense = _ipm.solve_batch(A, b, c, tol, max_iter, 1)
+        assert np.mean(dense.status == 1) >= 0.8  # (some tangent programs: trouble)
+        for x, y in zip(sparse, dense, strict=True):
+            np.testing.assert_array_equal(x, y)

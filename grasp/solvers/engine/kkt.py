@@ -102,7 +102,7 @@ class PolishedRows(NamedTuple):
     multipliers: NDArray[np.float64]  #: (n, K, 6) equilibrium multipliers ν
     ok: NDArray[np.bool_]  #: (n, K) certified KKT points
     zero_multiplier: NDArray[np.bool_]  #: (n, K) an active limit with a ~zero multiplier
-    tipping_active: NDArray[np.bool_]  #: (n, K) a tipping limit binds
+    tipping_active: NDArray[np.bool_]  #: (n, K) a tipping limit or coupling row binds
 
 
 def contact_arrays(models: Sequence[ContactModel]) -> ContactArrays | None:

@@ -232,7 +232,7 @@ def solve_rows(
 
     Returns ``wrenches``, ``nu``, ``solved``, ``iterations``, ``degenerate`` per grasp (as
     :func:`grasp.solvers.engine.exact.solve_rows`) and ``tipping_active`` (n,): whether an
-    accepted row has an active tipping limit.
+    accepted row has an active tipping limit or coupling row.
     """
     C = kkt.contact_arrays(template.models)
     n, k = G.shape[:2]
