@@ -3,7 +3,7 @@
 The polish of :mod:`grasp.solvers.engine.kkt` for every contact kind the engine takes. Per
 grasp and load case the unknowns are the six local wrench components
 ``v_i = (f_x, f_y, f_z, m_x, m_y, m_z)`` of every contact, the equilibrium multiplier ``ν``
-(6) and :data:`~grasp.solvers.engine.kkt.LIMITS` multipliers per contact,
+(6) and :data:`~grasp.solvers.engine.slots.LIMITS` multipliers per contact,
 ``κ_i = (κ_φ, κ_x, κ_y, κ_1 … κ_8)``, ``N = 17k + 6`` in all. The constraints of
 contact i (theory §4-5), each ``≤ 0``:
 
@@ -53,7 +53,7 @@ from numba import njit, prange
 
 from grasp.solvers.engine._arm_nb import arm
 from grasp.solvers.engine._ipm import _cholesky
-from grasp.solvers.engine.kkt import COUPLING, LIMITS
+from grasp.solvers.engine.slots import COUPLING, LIMITS
 
 
 @njit(cache=True, inline="always", error_model="numpy")

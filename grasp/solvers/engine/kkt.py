@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from grasp.solvers.engine.slots import COUPLING, LIMITS
 from grasp.solvers.engine.threads import available_threads, chunks
 from grasp.solvers.formulations import formulation_of
 from grasp.solvers.tolerances import (
@@ -64,15 +65,6 @@ from grasp.solvers.tolerances import (
 
 if TYPE_CHECKING:
     from grasp.contact.models import ContactModel
-
-#: Limits (multiplier slots) per contact, here and in the compiled kernel
-#: (:mod:`grasp.solvers.engine._kkt_nb`): the limit surface, the tipping limits on ``m_x``
-#: and ``m_y``, then the eight coupling rows (:data:`COUPLING` on).
-LIMITS = 11
-
-#: First limit slot of the coupling rows, in the order of
-#: :data:`grasp.contact.patch.COUPLING_SIGNS`.
-COUPLING = 3
 
 #: The polish's arm forms (:mod:`grasp.solvers.engine._kkt_nb`; compiled arms in
 #: :mod:`grasp.solvers.engine._arm_nb`).
