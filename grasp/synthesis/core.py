@@ -240,6 +240,25 @@ def _six_without_torques(six: GraspProblem) -> np.ndarray | bool | None:
     return None
 
 
+def _six_direction_cases(spec) -> bool:
+    """Whether the spec's load cases are the six protocol loads of its object, gravity off.
+
+    Then the search holds the protocol's one grip within the torque limits too
+    (:class:`~grasp.synthesis.search.Search`'s ``grip``), as :func:`resists_six_directions`
+    checks it from the same six cases.
+    """
+    from grasp.sim.protocol import disturbances
+
+    mass = float(spec.object.mass)
+    if mass <= 0.0 or np.any(np.asarray(spec.gravity, dtype=float) != 0.0):
+        return False
+    W = np.asarray(spec.external_wrenches() if spec.has_load_set else spec.wrenches, dtype=float)
+    six = np.asarray(disturbances(mass), dtype=float)
+    if W.shape != six.shape:
+        return False
+    return bool(np.allclose(np.sort(W, axis=0), np.sort(six, axis=0), rtol=1e-9, atol=1e-12))
+
+
 def certify(search: Search, tracks: list[Track]) -> None:
     """The local-optimality check of ``tracks``, and a batched polish of those it fails.
 
@@ -343,6 +362,7 @@ def synthesize_tables(
         hand.description.torque_limits(spec.hand.torque_limit),
         gravity if spec.hand.gravity_torques else None,
         engine,
+        grip=require_six_axis and _six_direction_cases(spec),
     )
     report = progress or (lambda *a: None)
     tracks = search.place_many(start_list, fingers)
@@ -407,14 +427,17 @@ def edge_clearances(
     return np.full(len(fingers), float(edge_clearance))
 
 
+def _rank_key(t: Track) -> tuple[bool, float]:
+    """Tracks within the torque limits first (a phase-1 track rarely verifies), then by J."""
+    return (t.violation > 0.0, t.J)
+
+
 def _candidates(tracks: list[Track], n_grasps: int) -> list[Track]:
     """The first ``n_grasps`` distinct tracks by search objective.
 
     Those :func:`_choose` verifies first, unless the polish or the verification changes them.
     """
-    ordered = sorted(
-        (t for t in tracks if t.ev is not None and t.state != "failed"), key=lambda t: t.J
-    )
+    ordered = sorted((t for t in tracks if t.ev is not None and t.state != "failed"), key=_rank_key)
     out: list[Track] = []
     for t in ordered:
         if len(out) >= n_grasps:
@@ -426,9 +449,7 @@ def _candidates(tracks: list[Track], n_grasps: int) -> list[Track]:
 
 def _choose(tracks: list[Track], n_grasps: int, verify: _Verifier, report):
     """Distinct verified grasps, best (search objective) first; each track gets its outcome."""
-    ordered = sorted(
-        (t for t in tracks if t.ev is not None and t.state != "failed"), key=lambda t: t.J
-    )
+    ordered = sorted((t for t in tracks if t.ev is not None and t.state != "failed"), key=_rank_key)
     kept: list[Track] = []
     grasps: list[SynthesizedGrasp] = []
     for t in ordered:

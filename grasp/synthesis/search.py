@@ -37,9 +37,11 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from grasp.errors import KinematicsError, PlausibilityWarning
+from grasp.geometry import rpy_to_matrix
 from grasp.grasping.problem import GraspProblem
 from grasp.hands.gravity import gravity_torques
 from grasp.hands.hand import Hand
@@ -48,6 +50,8 @@ from grasp.solvers.batch import BatchResult, solve_contact_sets
 from grasp.synthesis.kinematics import (
     HandOnObject,
     StartEval,
+    _skew_mul,
+    contact_geometry,
     objective_gradient,
     objective_gradients,
     rotate_rpy,
@@ -116,6 +120,10 @@ CHORD_ITERS = 6
 #: restoration, far below the verification's :data:`grasp.synthesis.core.VERIFY_TOL`).
 CLEAR_SLACK = 1e-7
 
+#: Step (scaled units) of the central differences of the joint torques in ``x``
+#: (:meth:`Search.violation_gradients`).
+TORQUE_FD_STEP = 1e-4
+
 #: Reasons a start gives no grasp.
 REASONS = (
     "out of reach",
@@ -139,6 +147,10 @@ class Track:
     grad: FloatArray | None = None
     wrenches: FloatArray | None = None
     torque_excess: float = np.inf
+    #: Σ of the positive parts of ``|τ| − τ_max`` [N·m] over the load cases and joints at
+    #: the engine's forces (:meth:`Search.torque_violation`); > 0: the track is in phase 1,
+    #: ``grad`` is this sum's gradient and the steps lower it, not ``J``.
+    violation: float = 0.0
     alpha: float = ALPHA_START
     state: str = "active"  # active, converged, failed
     reason: str = ""
@@ -148,6 +160,11 @@ class Track:
     bundle: list[FloatArray] = field(default_factory=list)
     #: :meth:`Search.perturbations_many`'s answer at the final iterate.
     check: tuple[float, float, int] | None = None
+
+    @property
+    def value(self) -> float:
+        """The objective of the track's phase: ``violation`` in phase 1, else ``J``."""
+        return self.violation if self.violation > 0.0 else self.J
 
 
 class Search:
@@ -160,6 +177,9 @@ class Search:
         torque_limits: (nq,) hardware limits [N·m].
         gravity: World gravity [m/s²] for the links' weight, or None to leave it out.
         engine: ``solve_contact_sets``'s ``engine``.
+        grip: The load cases are the six-direction protocol's (their mean balances no
+            load): the protocol's one grip from them (:func:`_grip`) is held within the
+            torque limits too, as one more case of :meth:`torques`.
     """
 
     def __init__(
@@ -170,8 +190,10 @@ class Search:
         torque_limits: FloatArray,
         gravity: FloatArray | None,
         engine: str = "auto",
+        grip: bool = False,
     ) -> None:
         self.hand, self.hob, self.template = hand, hob, template
+        self.grip = grip
         self.tau_max = np.asarray(torque_limits, dtype=float)
         self.gravity = gravity
         self.engine = engine
@@ -318,18 +340,123 @@ class Search:
             du *= cap / big
         return du
 
-    def torque_excess(self, ev: StartEval, wrenches: FloatArray) -> float:
-        """Largest ``|Σ_i J_iᵀ λ_i + τ_g| − τ_max`` [N·m] over the load cases (≤ 0: within)."""
+    def torques(self, ev: StartEval, wrenches: FloatArray) -> FloatArray:
+        """Joint torques ``τ_C = Σ_i J_iᵀ λ_{C,i} + τ_g`` [N·m] (K, nq) of every load case.
+
+        ``wrenches`` (K, k, 6): the contact wrenches in the contact frames (the engine's
+        ``wrenches_local``), turned to the world by ``ev.frames``; ``J_i`` the distal
+        link's Jacobian at contact i (``ev.jac_point``); ``τ_g`` the links' weight
+        (:func:`~grasp.hands.gravity.gravity_torques`, 0 without gravity). With ``grip``
+        (K + 1, nq): the last row is the protocol's one grip's (:func:`_grip`).
+        """
         tau_g = (
             gravity_torques(self.hand, ev.q, ev.base_pose, self.gravity)
             if self.gravity is not None
             else 0.0
         )
-        f = np.einsum("kab,Ckb->Cka", ev.frames, wrenches[..., :3])
-        m = np.einsum("kab,Ckb->Cka", ev.frames, wrenches[..., 3:])
-        lam = np.concatenate([f, m], axis=2)  # (K, k, 6) world
-        tau = np.einsum("kan,Cka->Cn", ev.jac_point, lam) + tau_g
-        return float(np.max(np.abs(tau) - self.tau_max))
+        return self._torques(ev.frames, ev.jac_point, wrenches, tau_g)
+
+    def _torques(self, frames, jac_point, wrenches, tau_g) -> FloatArray:
+        tau = _contact_torques(frames, jac_point, wrenches) + tau_g
+        if not self.grip:
+            return tau
+        # the protocol's grip: gravity and the links' weight off
+        return np.vstack([tau, _contact_torques(frames, jac_point, _grip(wrenches)[None])])
+
+    def torque_excess(self, ev: StartEval, wrenches: FloatArray) -> float:
+        """Largest ``|Σ_i J_iᵀ λ_i + τ_g| − τ_max`` [N·m] over the load cases (≤ 0: within)."""
+        return float(np.max(np.abs(self.torques(ev, wrenches)) - self.tau_max))
+
+    def torque_violation(self, ev: StartEval, wrenches: FloatArray) -> float:
+        """``V = Σ_C Σ_j max(|τ_Cj| − τ_max,j, 0)`` [N·m] (:meth:`torques`; 0: within)."""
+        over = np.abs(self.torques(ev, wrenches)) - self.tau_max
+        return float(np.sum(np.maximum(over, 0.0)))
+
+    def contacts_at(self, xs: list[tuple]) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Contact points (B, k, 3), frames (B, k, 3, 3), Jacobians (B, k, 6, nq), ``τ_g``.
+
+        At each ``(position, rpy, q)`` of ``xs``, only what a solve and its joint torques
+        need: the forward kinematics, the tip frames' Jacobians, the contact map
+        (:func:`~grasp.synthesis.kinematics.contact_geometry`, as
+        :meth:`HandOnObject.evaluate_many`) and the links' weight torques ``τ_g`` (B, nq)
+        (0 without gravity); no clearances, no derivatives.
+        """
+        h, obj = self.hand, self.hob.obj
+        model, data = h.model, h.data
+        tips = self.hob.tips
+        B, k, nq = len(xs), len(tips), h.nq
+        Rb = np.zeros((B, 3, 3))
+        pos = np.zeros((B, 3))
+        Rf = np.zeros((B, k, 3, 3))
+        tf = np.zeros((B, k, 3))
+        J6 = np.zeros((B, k, 6, nq))
+        tau_g = np.zeros((B, nq))
+        for b, (position, rpy, q) in enumerate(xs):
+            h.forward(q)
+            pos[b] = position
+            Rb[b] = rpy_to_matrix(rpy)
+            for i, tip in enumerate(tips):
+                oMf = data.oMf[tip.frame_id]
+                Rf[b, i] = oMf.rotation
+                tf[b, i] = oMf.translation
+                J6[b, i] = np.asarray(
+                    pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
+                ).reshape(6, -1)
+            if self.gravity is not None:  # after the Jacobians: it runs its own kinematics
+                tau_g[b] = gravity_torques(h, q, pin.SE3(Rb[b], pos[b]), self.gravity)
+        offset = np.array([t.offset for t in tips])
+        axis = np.array([t.axis for t in tips])
+        Rt = np.einsum("bac,bkcd->bkad", Rb, Rf)
+        r_b = np.einsum("bkac,kc->bka", Rf, offset)
+        C = pos[:, None] + np.einsum("bac,bkc->bka", Rb, r_b + tf)
+        A = np.einsum("bkac,kc->bka", Rt, axis)
+        Jc = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, :3] - _skew_mul(r_b, J6[:, :, 3:]))
+        Jw = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, 3:])
+        P, R, _ = contact_geometry(obj, C, A)
+        Jp = np.concatenate([Jc - _skew_mul(P - C, Jw), Jw], axis=2)
+        return P, R, Jp, tau_g
+
+    def violation_gradients(self, evs: list[StartEval]) -> FloatArray:
+        """``∂V/∂x`` (B, n) of each point's torque violation at the engine's own forces.
+
+        ``V(x) = Σ_C Σ_j max(|τ_Cj(x)| − τ_max,j, 0)`` with ``τ_C = Σ_i J_iᵀ λ_{C,i} + τ_g``
+        and ``λ(x)`` the least-force answer of the contacts at ``x``
+        (:meth:`torque_violation`): the forces move with the points (often more than the
+        Jacobians do), so ``V`` is differentiated with them, by central differences in the
+        scaled variable (step :data:`TORQUE_FD_STEP`): ``2 (6 + nq)`` points per track,
+        each only its kinematics (:meth:`contacts_at`), all of them solved in **one**
+        batched call (no IPOPT rescue). A coordinate whose two points do not both solve
+        gets 0. Joints are not clipped to their limits here (the derivative at a limit).
+        """
+        if not evs:
+            return np.zeros((0, 0))
+        n = evs[0].x_size
+        h = TORQUE_FD_STEP
+        xs = []
+        for ev in evs:
+            for j in range(n):
+                for sgn in (1.0, -1.0):
+                    if j < 6:
+                        du = np.zeros(n)
+                        du[j] = sgn * h
+                        position, rpy, _ = self._move_x(ev.position, ev.rpy, ev.q, du)
+                        q = ev.q
+                    else:
+                        position, rpy, q = ev.position, ev.rpy, ev.q.copy()
+                        q[j - 6] += sgn * h * self.D[j]
+                    xs.append((position, rpy, q))
+        P, R, Jp, tau_g = self.contacts_at(xs)
+        self.batch_calls += 1
+        with warnings.catch_warnings():  # difference points, not answers
+            warnings.simplefilter("ignore", PlausibilityWarning)
+            res = solve_contact_sets(self.template, P, R, engine=self.engine, rescue=False)
+        V = np.full(len(xs), np.nan)
+        for b in np.flatnonzero(res.status == "optimal"):
+            tau = self._torques(R[b], Jp[b], res.wrenches_local[b], tau_g[b])
+            V[b] = np.sum(np.maximum(np.abs(tau) - self.tau_max, 0.0))
+        V = V.reshape(len(evs), n, 2)
+        g = (V[..., 0] - V[..., 1]) / (2.0 * h * self.D[None, :])
+        return np.where(np.isfinite(g), g, 0.0)
 
     def solve(self, evs: list[StartEval], rescue: bool = True) -> BatchResult:
         """One batched solve of the contact sets of ``evs`` (with gradients).
@@ -565,31 +692,44 @@ class Search:
                 res.d_objective_d_points[idx],
                 res.d_objective_d_frames[idx],
             )
+        phase1: list[Track] = []
         for i, (t, ev) in enumerate(zip(tracks, evs, strict=True)):
             ok = bool(good[i])
             J = float(res.objective[i]) if ok else np.inf
-            excess = self.torque_excess(ev, res.wrenches_local[i]) if ok else np.inf
+            W = res.wrenches_local[i]
+            excess = self.torque_excess(ev, W) if ok else np.inf
+            violation = self.torque_violation(ev, W) if ok else np.inf
             if first:
                 if not ok:
                     t.state, t.reason = "failed", "infeasible under the loads"
                     continue
-                t.ev, t.J, t.torque_excess = ev, J, excess
+                t.ev, t.J, t.torque_excess, t.violation = ev, J, excess, violation
             else:
-                within = excess <= max(t.torque_excess, 0.0) + 1e-12
-                if not (ok and within and J < t.J * (1.0 - 1e-12)):
+                if t.violation > 0.0:  # phase 1: lower the torque violation, whatever J
+                    better = ok and violation < t.violation * (1.0 - 1e-12)
+                else:  # phase 2: lower J, the torques kept within the limits
+                    within = excess <= max(t.torque_excess, 0.0) + 1e-12
+                    better = ok and within and J < t.J * (1.0 - 1e-12)
+                if not better:
                     t.alpha *= 0.5
                     if t.alpha < ALPHA_MIN:
                         t.state = "converged"
-                    if ok:  # the gradient beyond a kink joins the bundle
+                    if ok and t.violation <= 0.0:  # the gradient beyond a kink joins the bundle
                         t.bundle = (t.bundle + [grads[i]])[-BUNDLE:]
                     continue
-                t.bundle = (t.bundle + [t.grad])[-BUNDLE:]
-                t.ev, t.J, t.torque_excess = ev, J, excess
+                # a new phase starts without the old phase's gradients
+                t.bundle = [] if violation <= 0.0 < t.violation else (t.bundle + [t.grad])[-BUNDLE:]
+                t.ev, t.J, t.torque_excess, t.violation = ev, J, excess, violation
                 t.alpha = min(ALPHA_GROW * t.alpha, ALPHA_MAX)
                 t.iterations += 1
-            t.wrenches = res.wrenches_local[i].copy()
+            t.wrenches = W.copy()
             t.grad = grads[i].copy()
             t.history.append(J)
+            if t.violation > 0.0:
+                phase1.append(t)
+        # phase 1: the tracks' gradients of the torque violation, in one batched solve
+        for t, g in zip(phase1, self.violation_gradients([t.ev for t in phase1]), strict=True):
+            t.grad = g
 
     def step(self, tracks: list[Track]) -> None:
         """One iteration of every active track (module docstring)."""
@@ -598,7 +738,7 @@ class Search:
             if t.state != "active":
                 continue
             d, _ = self.direction(t)
-            t.pg = float(np.linalg.norm(d)) / t.J
+            t.pg = float(np.linalg.norm(d)) / t.value
             if t.pg < PG_TOL:
                 t.state = "converged"
                 continue
@@ -647,7 +787,7 @@ class Search:
         starts, moves_of, owners = [], [], []
         for i, (track, seed) in enumerate(zip(tracks, seeds, strict=True)):
             d, W = self.direction(track)
-            pgs.append(float(np.linalg.norm(d)) / track.J)
+            pgs.append(float(np.linalg.norm(d)) / track.value)
             rng = np.random.default_rng(seed)
             n = W.shape[1]
             # tangent space of W
@@ -691,11 +831,14 @@ class Search:
             ok = np.isfinite(Ji)
             decrease = float(np.max((track.J - Ji) / track.J)) if ok.any() else 0.0
             out[i] = (pgs[i], decrease, int(ok.sum()))
-            if moves and decrease > 0.0:  # the best move becomes the track's iterate
+            # the best move becomes the track's iterate (not in phase 1: its moves lower J,
+            # the search's steps the torque violation)
+            if moves and decrease > 0.0 and track.violation <= 0.0:
                 j = int(idx[np.argmin(Ji)])
                 ev = evs[j]
                 track.bundle = []
                 track.ev, track.J, track.torque_excess = ev, float(J[j]), float(excess[j])
+                track.violation = 0.0
                 track.iterations += 1
                 track.wrenches = res.wrenches_local[j].copy()
                 track.grad = objective_gradient(
@@ -703,6 +846,31 @@ class Search:
                 )
                 track.history.append(track.J)
         return out
+
+
+def _contact_torques(frames: FloatArray, jac_point: FloatArray, wrenches: FloatArray) -> FloatArray:
+    """``Σ_i J_iᵀ λ_{C,i}`` [N·m] (K, nq): local wrenches (K, k, 6) turned by ``frames``."""
+    f = np.einsum("kab,Ckb->Cka", frames, wrenches[..., :3])
+    m = np.einsum("kab,Ckb->Cka", frames, wrenches[..., 3:])
+    lam = np.concatenate([f, m], axis=2)  # (K, k, 6) world
+    return np.einsum("kan,Cka->Cn", jac_point, lam)
+
+
+def _grip(wrenches: FloatArray) -> FloatArray:
+    """The six-direction protocol's one grip (k, 6) from the six cases' local wrenches.
+
+    As ``grasp.sim.protocol.one_grip`` with no extra wrench: the mean over the cases
+    (balanced already: the six loads sum to zero), times the least ``s ≥ 1`` that gives
+    every contact its largest normal force over the cases (a contact the mean leaves
+    unloaded: ``s = 1``).
+    """
+    mean = wrenches.mean(axis=0)
+    need = wrenches[:, :, 2].max(axis=0)
+    fz = mean[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = np.where(fz > 0.0, need / fz, np.inf)
+    s = float(max(1.0, np.max(ratios)))
+    return (s if np.isfinite(s) else 1.0) * mean
 
 
 def _blocked(ev: StartEval, reach: float) -> str:
