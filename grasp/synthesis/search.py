@@ -103,6 +103,12 @@ APPROACH_MARGIN, APPROACH_REG = 3e-3, 0.02
 #: an edge moves up to a few tip radii (three more of the 16 Allegro cube and cylinder
 #: starts feasible than with 12).
 APPROACH_RESTORE = 40
+#: Gauss-Newton iterations of the restoration that ends the approach for a start left
+#: infeasible within :data:`APPROACH_NEAR` [m] of the object otherwise (two fingers
+#: touching, a link in the object): on the 4-finger Allegro ball, 8 starts, 4 of the 5
+#: starts the approach left 0.1-3.6 mm off the surface with fingers 1.1-5.2 mm into each
+#: other or the object became feasible (3 with 40).
+APPROACH_RESTORE_NEAR, APPROACH_NEAR = 60, 5e-3
 #: A start whose end point is within this [m] of the object with a contact nearer an edge
 #: than its clearance ends as "too near an edge" (not "out of reach").
 EDGE_REACH = 1e-3
@@ -554,10 +560,7 @@ class Search:
             np.concatenate([s.position / self.D[:3], np.zeros(3), s.q0 / self.D[6:]])
             for s in starts
         ]
-        targets = [
-            _targets(self.hand, self.hob.obj, self.hob.fingers, ev.base_pose, s.q0)
-            for s, ev in zip(starts, evs, strict=True)
-        ]
+        targets = [self._targets(ev) for ev in evs]
         theta = [np.zeros(3) for _ in starts]  # rotation from the start, world axes
         live = list(range(len(starts)))
         for _ in range(APPROACH_ITERS):
@@ -581,7 +584,38 @@ class Search:
         more = self.restore_many([out[i] for i in edge], APPROACH_RESTORE - RESTORE_ITERS)
         for i, ev in zip(edge, more, strict=True):
             out[i] = ev
+        # a start left near the object but not feasible (most often two fingers touching,
+        # or a link in the object) goes on too
+        near = [i for i, ev in enumerate(out) if self._near(ev)]
+        more = self.restore_many([out[i] for i in near], APPROACH_RESTORE_NEAR - RESTORE_ITERS)
+        for i, ev in zip(near, more, strict=True):
+            out[i] = ev
         return out
+
+    def _near(self, ev: StartEval) -> bool:
+        """Infeasible, no contact nearer an edge than its clearance, gaps within APPROACH_NEAR."""
+        if self.feasible(ev) or float(np.max(np.abs(ev.gaps))) > APPROACH_NEAR:
+            return False
+        m = ev.clear.size - ev.n_edges
+        return not ev.n_edges or float(ev.clear[m:].min()) >= -CLEAR_SLACK
+
+    def _targets(self, ev: StartEval) -> FloatArray:
+        """The approach's preferred tip centres (k, 3) [m] from the start ``ev``.
+
+        :func:`~grasp.hands.placement.place_fingertips`' targets (the opposing finger
+        opposite the others, spread), except for three fingers or more without an
+        opposing one (e.g. TriFinger): there each tip goes to the surface point in its
+        direction from the tips' centroid (:func:`_wrap_directions`), around the object,
+        not (as from the object's centre) all on the face they start over.
+        """
+        hand, obj, fingers = self.hand, self.hob.obj, self.hob.fingers
+        if hand.description.opposing is not None or len(fingers) < 3:
+            return _targets(hand, obj, fingers, ev.base_pose, ev.q)
+        out = []
+        for f, d in zip(fingers, _wrap_directions(ev.centres), strict=True):
+            p = obj.surface_point(d)
+            out.append(p + hand.tip(f).radius * obj.normal_at(p))
+        return np.array(out)
 
     def _on_an_edge(self, ev: StartEval) -> bool:
         """Infeasible, a contact nearer an edge than its clearance, gaps within EDGE_REACH."""
@@ -854,6 +888,16 @@ def _contact_torques(frames: FloatArray, jac_point: FloatArray, wrenches: FloatA
     m = np.einsum("kab,Ckb->Cka", frames, wrenches[..., 3:])
     lam = np.concatenate([f, m], axis=2)  # (K, k, 6) world
     return np.einsum("kan,Cka->Cn", jac_point, lam)
+
+
+def _wrap_directions(centres: FloatArray) -> FloatArray:
+    """Unit directions (k, 3) of the tip centres from their centroid (radial, around it).
+
+    A tip at the centroid (or all of them at one point) keeps the +z direction.
+    """
+    d = centres - centres.mean(axis=0)
+    n = np.linalg.norm(d, axis=1, keepdims=True)
+    return np.where(n > 1e-9, d / np.maximum(n, 1e-300), np.array([0.0, 0.0, 1.0]))
 
 
 def _grip(wrenches: FloatArray) -> FloatArray:
