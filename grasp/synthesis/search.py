@@ -24,11 +24,17 @@ iteration, for every start still moving:
 3. **Batch.** All trials' contact sets in one :func:`~grasp.solvers.batch.solve_contact_sets`
    call with gradients. A trial is taken if it is feasible (gaps ≤ :data:`GAP_TOL`, no
    link, tip or self penetration, pads on, joint torques ``|Σ Jᵀλ + τ_g| ≤ τ_max`` for the
-   engine's forces of every load case, or no worse than before), no contact nearer an
-   edge than its clearance, and lowers ``J``; then
-   ``α`` grows by :data:`ALPHA_GROW`, else it halves.
+   engine's forces of every load case), no contact nearer an edge than its clearance,
+   and lowers ``J``; then ``α`` grows by :data:`ALPHA_GROW`, else it halves.
 
 A start stops when ``‖P ∇_u J‖ / J`` < :data:`PG_TOL` or ``α`` < ``ALPHA_MIN``.
+
+**Phase 1.** A start whose engine forces break a torque limit first lowers the violation
+``V = Σ_C Σ_j max(|τ_Cj| − τ_max,j, 0)`` instead of ``J`` (:meth:`Search.torque_violation`;
+with ``grip``, the six protocol loads' one grip is one more case): the same steps with
+``V`` for ``J`` and its gradient by central differences with the forces re-solved
+(:meth:`Search.violation_gradients`), a trial taken when its own solve lowers ``V``; at
+``V = 0`` it goes on lowering ``J`` within the limits (docs/synthesis.md, The method).
 """
 
 from __future__ import annotations
