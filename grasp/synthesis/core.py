@@ -240,6 +240,24 @@ def _six_without_torques(six: GraspProblem) -> np.ndarray | bool | None:
     return None
 
 
+def _six_template(template: GraspProblem, mass: float) -> GraspProblem | None:
+    """The batched template of the six protocol loads at the search's contacts, or None.
+
+    As :func:`resists_six_directions` builds them from a grasp's problem: the problem's own
+    extra wrench (its one load case's; none with several) plus ``m · 10 m/s²`` along ±x,
+    ±y, ±z, gravity off; None for a massless object (no disturbance).
+    """
+    from grasp.sim.protocol import disturbances
+
+    if mass <= 0.0:
+        return None
+    wrench = np.asarray(template.wrench, dtype=float).reshape(-1, 6)
+    extra = wrench[0] if wrench.shape[0] == 1 else np.zeros(6)
+    return dataclasses.replace(
+        template, wrench=extra + disturbances(mass), mass=0.0, gravity=(0.0, 0.0, 0.0)
+    )
+
+
 def _six_direction_cases(spec) -> bool:
     """Whether the spec's load cases are the six protocol loads of its object, gravity off.
 
@@ -364,6 +382,8 @@ def synthesize_tables(
         engine,
         grip=require_six_axis and _six_direction_cases(spec),
     )
+    if require_six_axis and not search.grip:
+        search.six = _six_template(search.template, float(spec.object.mass))
     report = progress or (lambda *a: None)
     tracks = search.place_many(start_list, fingers)
     report("place", len(start_list), len(start_list))
@@ -380,6 +400,7 @@ def synthesize_tables(
         n_grasps,
         _Verifier(tables, hand, spec, search, require_closure, require_six_axis),
         report,
+        max_iter,
     )
     outcomes: dict[str, dict[str, int]] = {}
     for t in tracks:
@@ -447,26 +468,43 @@ def _candidates(tracks: list[Track], n_grasps: int) -> list[Track]:
     return out
 
 
-def _choose(tracks: list[Track], n_grasps: int, verify: _Verifier, report):
-    """Distinct verified grasps, best (search objective) first; each track gets its outcome."""
+def _choose(tracks: list[Track], n_grasps: int, verify: _Verifier, report, max_iter: int = 0):
+    """Distinct verified grasps, best (search objective) first; each track gets its outcome.
+
+    The end points refused as ``cannot resist the six directions`` are then searched
+    again with the six protocol loads' torques as a constraint
+    (:meth:`~grasp.synthesis.search.Search.repair`, up to ``max_iter`` iterations, all
+    together) and verified again while there is room.
+    """
     ordered = sorted((t for t in tracks if t.ev is not None and t.state != "failed"), key=_rank_key)
     kept: list[Track] = []
     grasps: list[SynthesizedGrasp] = []
-    for t in ordered:
+    six: list[Track] = []
+
+    def consider(t: Track) -> None:
         if len(grasps) >= n_grasps:
             t.reason = "unused"
-            continue
+            return
         if any(_distance(t, k) < 1.0 for k in kept):
             t.reason = "duplicate"
-            continue
+            return
         out = verify(t, len(grasps))
         if isinstance(out, str):
             t.reason = out
-            continue
+            if out == "cannot resist the six directions":
+                six.append(t)
+            return
         t.reason = "grasp"
         kept.append(t)
         grasps.append(out)
         report("verify", len(grasps), n_grasps)
+
+    for t in ordered:
+        consider(t)
+    if six and len(grasps) < n_grasps and max_iter > 0 and verify.search.six is not None:
+        again = verify.search.repair(list(six), max_iter)
+        for t in sorted(again, key=_rank_key):
+            consider(t)
     # rank by the verified objective (torque limits can reorder)
     grasps.sort(key=lambda g: g.objective)
     grasps = [dataclasses.replace(g, rank=i) for i, g in enumerate(grasps)]

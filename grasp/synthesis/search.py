@@ -163,6 +163,8 @@ class Track:
     #: the engine's forces (:meth:`Search.torque_violation`); > 0: the track is in phase 1,
     #: ``grad`` is this sum's gradient and the steps lower it, not ``J``.
     violation: float = 0.0
+    #: The six protocol loads' violation is part of ``violation`` (:meth:`Search.repair`).
+    guard: bool = False
     alpha: float = ALPHA_START
     state: str = "active"  # active, converged, failed
     reason: str = ""
@@ -206,6 +208,8 @@ class Search:
     ) -> None:
         self.hand, self.hob, self.template = hand, hob, template
         self.grip = grip
+        #: The six protocol loads as a template (:meth:`repair`), or None.
+        self.six: GraspProblem | None = None
         self.tau_max = np.asarray(torque_limits, dtype=float)
         self.gravity = gravity
         self.engine = engine
@@ -428,7 +432,40 @@ class Search:
         Jp = np.concatenate([Jc - _skew_mul(P - C, Jw), Jw], axis=2)
         return P, R, Jp, tau_g
 
-    def violation_gradients(self, evs: list[StartEval]) -> FloatArray:
+    def six_violations(self, P: FloatArray, R: FloatArray, Jp: FloatArray) -> FloatArray:
+        """The torque violation [N·m] (B,) of the six protocol loads at contact sets (B, k).
+
+        The :attr:`six` template solved at the points ``P`` and frames ``R`` (one batched
+        call, no IPOPT rescue); per set ``Σ max(|τ| − τ_max, 0)`` over its six cases and
+        the protocol's one grip from them (:func:`_grip`), with the Jacobians ``Jp`` and
+        without the links' weight (gravity is off in the protocol); ``inf`` where a case
+        cannot be held.
+        """
+        out = np.full(P.shape[0], np.inf)
+        if P.shape[0] == 0:
+            return out
+        self.batch_calls += 1
+        with warnings.catch_warnings():  # the protocol's check, not answers
+            warnings.simplefilter("ignore", PlausibilityWarning)
+            res = solve_contact_sets(self.six, P, R, engine=self.engine, rescue=False)
+        for b in np.flatnonzero(res.status == "optimal"):
+            W = res.wrenches_local[b]
+            tau = np.vstack(
+                [_contact_torques(R[b], Jp[b], W), _contact_torques(R[b], Jp[b], _grip(W)[None])]
+            )
+            out[b] = np.sum(np.maximum(np.abs(tau) - self.tau_max, 0.0))
+        return out
+
+    def _six_of(self, evs: list[StartEval]) -> FloatArray:
+        return self.six_violations(
+            np.array([e.points for e in evs]).reshape(len(evs), -1, 3),
+            np.array([e.frames for e in evs]).reshape(len(evs), -1, 3, 3),
+            np.array([e.jac_point for e in evs]).reshape(len(evs), -1, 6, self.hand.nq),
+        )
+
+    def violation_gradients(
+        self, evs: list[StartEval], guards: list[bool] | None = None
+    ) -> FloatArray:
         """``∂V/∂x`` (B, n) of each point's torque violation at the engine's own forces.
 
         ``V(x) = Σ_C Σ_j max(|τ_Cj(x)| − τ_max,j, 0)`` with ``τ_C = Σ_i J_iᵀ λ_{C,i} + τ_g``
@@ -439,6 +476,8 @@ class Search:
         each only its kinematics (:meth:`contacts_at`), all of them solved in **one**
         batched call (no IPOPT rescue). A coordinate whose two points do not both solve
         gets 0. Joints are not clipped to their limits here (the derivative at a limit).
+        ``guards[i]``: the six protocol loads' violation is part of point i's ``V``
+        (:meth:`six_violations`, :meth:`repair`).
         """
         if not evs:
             return np.zeros((0, 0))
@@ -466,6 +505,9 @@ class Search:
         for b in np.flatnonzero(res.status == "optimal"):
             tau = self._torques(R[b], Jp[b], res.wrenches_local[b], tau_g[b])
             V[b] = np.sum(np.maximum(np.abs(tau) - self.tau_max, 0.0))
+        if guards is not None and any(guards):  # with the six protocol loads' violation
+            rows = np.repeat(np.asarray(guards, dtype=bool), 2 * n)
+            V[rows] += self.six_violations(P[rows], R[rows], Jp[rows])
         V = V.reshape(len(evs), n, 2)
         g = (V[..., 0] - V[..., 1]) / (2.0 * h * self.D[None, :])
         return np.where(np.isfinite(g), g, 0.0)
@@ -732,13 +774,19 @@ class Search:
                 res.d_objective_d_points[idx],
                 res.d_objective_d_frames[idx],
             )
+        six = np.zeros(len(evs))
+        guarded = [i for i, t in enumerate(tracks) if t.guard and good[i]]
+        if guarded:
+            six[guarded] = self._six_of([evs[i] for i in guarded])
         phase1: list[Track] = []
         for i, (t, ev) in enumerate(zip(tracks, evs, strict=True)):
             ok = bool(good[i])
             J = float(res.objective[i]) if ok else np.inf
             W = res.wrenches_local[i]
             excess = self.torque_excess(ev, W) if ok else np.inf
-            violation = self.torque_violation(ev, W) if ok else np.inf
+            violation = self.torque_violation(ev, W) + six[i] if ok else np.inf
+            if six[i] > 0.0:  # over a limit in a protocol case: not within
+                excess = max(excess, float(six[i]))
             if first:
                 if not ok:
                     t.state, t.reason = "failed", "infeasible under the loads"
@@ -768,7 +816,8 @@ class Search:
             if t.violation > 0.0:
                 phase1.append(t)
         # phase 1: the tracks' gradients of the torque violation, in one batched solve
-        for t, g in zip(phase1, self.violation_gradients([t.ev for t in phase1]), strict=True):
+        G = self.violation_gradients([t.ev for t in phase1], [t.guard for t in phase1])
+        for t, g in zip(phase1, G, strict=True):
             t.grad = g
 
     def step(self, tracks: list[Track]) -> None:
@@ -794,6 +843,37 @@ class Search:
             taken.append(t)
             trials.append(ev)
         self.take(taken, trials, first=False)
+
+    def repair(self, tracks: list[Track], max_iter: int) -> list[Track]:
+        """Search ``tracks`` again with the six protocol loads' torques as a constraint.
+
+        For end points that the verification refused as ``cannot resist the six
+        directions`` (:attr:`six` set): each track's violation now includes the six
+        protocol loads' and their one grip's (:meth:`six_violations`), so a track over
+        them takes phase-1 steps until they are within the limits, then lowers ``J``
+        keeping them there; up to ``max_iter`` iterations, all tracks together. A track
+        whose six loads cannot all be held by its contacts is left as it is. Returns the
+        tracks within every limit at the end.
+        """
+        if self.six is None or not tracks:
+            return []
+        live = []
+        for t in tracks:
+            v6 = float(self._six_of([t.ev])[0])
+            if not np.isfinite(v6):
+                continue
+            t.guard, t.state, t.alpha, t.bundle, t.check = True, "active", ALPHA_START, [], None
+            live.append(t)
+        self.take(live, [t.ev for t in live], first=True)
+        live = [t for t in live if t.state == "active"]
+        for _ in range(max_iter):
+            if not any(t.state == "active" for t in live):
+                break
+            self.step(live)
+        for t in live:
+            if t.state == "active":
+                t.state = "converged"
+        return [t for t in live if t.violation <= 0.0]
 
     def perturbations(
         self, track: Track, n_random: int = 6, size: float = 1e-3, seed: int = 0
@@ -855,10 +935,16 @@ class Search:
         owner_arr = np.array(owner)
         J = np.where(res.status == "optimal", res.objective, np.inf)
         excess = np.full(len(evs), np.inf)
+        guarded = [j for j in range(len(evs)) if tracks[owner[j]].guard and np.isfinite(J[j])]
+        six = np.zeros(len(evs))
+        if guarded:
+            six[guarded] = self._six_of([evs[j] for j in guarded])
         for j, ev in enumerate(evs):
             t = tracks[owner[j]]
             if np.isfinite(J[j]) and np.all(np.isfinite(res.d_objective_d_points[j])):
                 excess[j] = self.torque_excess(ev, res.wrenches_local[j])
+                if six[j] > 0.0:
+                    excess[j] = max(excess[j], float(six[j]))
                 if excess[j] > max(t.torque_excess, 0.0):
                     J[j] = np.inf
             else:
