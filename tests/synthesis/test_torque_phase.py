@@ -152,3 +152,19 @@ def test_trifinger_six_load_synthesis_returns_grasps_within_the_torque_limits():
             assert np.all(np.abs(tau) <= p.torque_limits * (1 + 1e-7) + 1e-9)
         assert resists_six_directions(problem)  # and the protocol's one grip is pressable
         assert g.optimality.local_optimum
+
+
+def test_trifinger_weight_synthesis_searches_refused_end_points_again_within_six_loads():
+    """Under the weight alone, the end points the six-direction check refuses are searched
+    again with the six protocol loads' torques as a constraint (Search.repair)."""
+    gs = synthesize_tables(_trifinger_tables("weight"), n_grasps=4, starts=24)
+    assert gs.found, gs.reasons
+    for g in gs:
+        problem = g.to_problem()
+        assert problem.n_cases == 1 and problem.mass > 0.0
+        sol = grasp.solve(problem)
+        assert sol.status == "optimal" and sol.verify(1e-7).ok
+        p = sol.problem
+        tau = p.joint_torques(sol.wrenches_local[0]) + p.torque_offset
+        assert np.all(np.abs(tau) <= p.torque_limits * (1 + 1e-7) + 1e-9)
+        assert resists_six_directions(problem)
