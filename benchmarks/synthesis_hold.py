@@ -4,13 +4,17 @@
                                         [--objects sphere,cylinder,box]
                                         [--hands allegro3,allegro4] [--loads weight,six]
                                         [--no-closure] [--no-six-axis]
-                                        [--edge-clearance M]
+                                        [--edge-clearance M] [--trifinger]
 
 For each object of the benchmark object set (:data:`benchmarks.synthesis.OBJECTS`) and
 Allegro hand case, :func:`grasp.synthesis.synthesize_tables` is run under a load set, and
 every returned grasp goes through the six-direction protocol of ``grasp simulate
 --protocol six-axis`` (:func:`grasp.sim.protocol.six_axis`: one grip solved for a force
 ``m · 10 m/s²`` along each of ±x, ±y, ±z, then six MuJoCo trials without gravity).
+
+``--trifinger`` adds TriFinger on the bundled ``trifinger-cube`` object (65 mm, 94 g cube,
+0.36 N·m joints; the file's placement left out) under the same load sets, the weight
+being the file's own load.
 
 Load sets the search optimises for:
 
@@ -73,7 +77,26 @@ def load_table(obj, load: str) -> dict:
     raise ValueError(f"load {load!r}: expected one of {LOADS}")
 
 
+def trifinger_tables(load: str) -> dict:
+    """``problems/trifinger-cube.toml`` without its placement, under a load set of :data:`LOADS`."""
+    from grasp import resources
+
+    t = tomllib.loads(resources.problem_path("trifinger-cube").read_text(encoding="utf-8"))
+    t["hand"].pop("q", None)
+    t["hand"].pop("position", None)
+    if load == "six":
+        t["load"] = {
+            "gravity": [0.0, 0.0, 0.0],
+            "wrenches": six_direction_wrenches(t["object"]["mass"]),
+        }
+    elif load != "weight":
+        raise ValueError(f"load {load!r}: expected one of {LOADS}")
+    return t
+
+
 def case_tables(hand: str, obj, load: str) -> dict:
+    if hand == "trifinger":
+        return trifinger_tables(load)
     name, fingers, radius, _ = HANDS[hand]
     tip = dict(TIP, radius=radius)
     return inputs.tables_from_arguments(name, obj, fingers, load_table(obj, load), tip, radius)
@@ -113,7 +136,7 @@ def run_case(
     six_axis_check: bool = True,
     edge_clearance: float | None = None,
 ) -> dict:
-    obj = OBJECTS[obj_name]
+    obj = OBJECTS.get(obj_name)
     t0 = time.perf_counter()
     tables = case_tables(hand, obj, load)
     extra = {} if edge_clearance is None else {"edge_clearance": edge_clearance}
@@ -175,6 +198,11 @@ def main(argv=None) -> int:
         help="keep grasps whose contacts cannot resist a protocol direction too",
     )
     ap.add_argument(
+        "--trifinger",
+        action="store_true",
+        help="also TriFinger on the bundled trifinger-cube object",
+    )
+    ap.add_argument(
         "--edge-clearance",
         type=float,
         default=None,
@@ -184,22 +212,24 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rows = []
     for load in args.loads.split(","):
-        for obj_name in args.objects.split(","):
-            for hand in args.hands.split(","):
-                r = run_case(
-                    obj_name,
-                    hand,
-                    load,
-                    args.starts,
-                    args.n,
-                    not args.no_closure,
-                    not args.no_six_axis,
-                    args.edge_clearance,
-                )
-                rows.append(r)
-                print(_line(r), flush=True)
-                if args.json:
-                    args.json.write_text(json.dumps({"cases": rows}, indent=2) + "\n")
+        pairs = [(o, h) for o in args.objects.split(",") for h in args.hands.split(",") if o and h]
+        if args.trifinger:
+            pairs.append(("trifinger-cube", "trifinger"))
+        for obj_name, hand in pairs:
+            r = run_case(
+                obj_name,
+                hand,
+                load,
+                args.starts,
+                args.n,
+                not args.no_closure,
+                not args.no_six_axis,
+                args.edge_clearance,
+            )
+            rows.append(r)
+            print(_line(r), flush=True)
+            if args.json:
+                args.json.write_text(json.dumps({"cases": rows}, indent=2) + "\n")
     for load in args.loads.split(","):
         sel = [r for r in rows if r["load"] == load]
         h, t = sum(r["held_trials"] for r in sel), sum(r["trials"] for r in sel)
