@@ -779,6 +779,7 @@ class Search:
         if guarded:
             six[guarded] = self._six_of([evs[i] for i in guarded])
         phase1: list[Track] = []
+        beyond: list[tuple[Track, StartEval]] = []  # rejected phase-1 trials
         for i, (t, ev) in enumerate(zip(tracks, evs, strict=True)):
             ok = bool(good[i])
             J = float(res.objective[i]) if ok else np.inf
@@ -804,6 +805,8 @@ class Search:
                         t.state = "converged"
                     if ok and t.violation <= 0.0:  # the gradient beyond a kink joins the bundle
                         t.bundle = (t.bundle + [grads[i]])[-BUNDLE:]
+                    elif ok and np.isfinite(violation) and violation > 0.0:  # V's, phase 1
+                        beyond.append((t, ev))
                     continue
                 # a new phase starts without the old phase's gradients
                 t.bundle = [] if violation <= 0.0 < t.violation else (t.bundle + [t.grad])[-BUNDLE:]
@@ -816,9 +819,12 @@ class Search:
             if t.violation > 0.0:
                 phase1.append(t)
         # phase 1: the tracks' gradients of the torque violation, in one batched solve
-        G = self.violation_gradients([t.ev for t in phase1], [t.guard for t in phase1])
-        for t, g in zip(phase1, G, strict=True):
+        evs1 = [t.ev for t in phase1] + [ev for _, ev in beyond]
+        G = self.violation_gradients(evs1, [t.guard for t in phase1] + [t.guard for t, _ in beyond])
+        for t, g in zip(phase1, G[: len(phase1)], strict=True):
             t.grad = g
+        for (t, _), g in zip(beyond, G[len(phase1) :], strict=True):
+            t.bundle = (t.bundle + [g])[-BUNDLE:]
 
     def step(self, tracks: list[Track]) -> None:
         """One iteration of every active track (module docstring)."""
