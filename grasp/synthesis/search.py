@@ -864,8 +864,7 @@ class Search:
         if self.six is None or not tracks:
             return []
         live = []
-        for t in tracks:
-            v6 = float(self._six_of([t.ev])[0])
+        for t, v6 in zip(tracks, self._six_of([t.ev for t in tracks]), strict=True):
             if not np.isfinite(v6):
                 continue
             t.guard, t.state, t.alpha, t.bundle, t.check = True, "active", ALPHA_START, [], None
