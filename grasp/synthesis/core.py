@@ -240,6 +240,43 @@ def _six_without_torques(six: GraspProblem) -> np.ndarray | bool | None:
     return None
 
 
+def _six_template(template: GraspProblem, mass: float) -> GraspProblem | None:
+    """The batched template of the six protocol loads at the search's contacts, or None.
+
+    As :func:`resists_six_directions` builds them from a grasp's problem: the problem's own
+    extra wrench (its one load case's; none with several) plus ``m · 10 m/s²`` along ±x,
+    ±y, ±z, gravity off; None for a massless object (no disturbance).
+    """
+    from grasp.sim.protocol import disturbances
+
+    if mass <= 0.0:
+        return None
+    wrench = np.asarray(template.wrench, dtype=float).reshape(-1, 6)
+    extra = wrench[0] if wrench.shape[0] == 1 else np.zeros(6)
+    return dataclasses.replace(
+        template, wrench=extra + disturbances(mass), mass=0.0, gravity=(0.0, 0.0, 0.0)
+    )
+
+
+def _six_direction_cases(spec) -> bool:
+    """Whether the spec's load cases are the six protocol loads of its object, gravity off.
+
+    Then the search holds the protocol's one grip within the torque limits too
+    (:class:`~grasp.synthesis.search.Search`'s ``grip``), as :func:`resists_six_directions`
+    checks it from the same six cases.
+    """
+    from grasp.sim.protocol import disturbances
+
+    mass = float(spec.object.mass)
+    if mass <= 0.0 or np.any(np.asarray(spec.gravity, dtype=float) != 0.0):
+        return False
+    W = np.asarray(spec.external_wrenches() if spec.has_load_set else spec.wrenches, dtype=float)
+    six = np.asarray(disturbances(mass), dtype=float)
+    if W.shape != six.shape:
+        return False
+    return bool(np.allclose(np.sort(W, axis=0), np.sort(six, axis=0), rtol=1e-9, atol=1e-12))
+
+
 def certify(search: Search, tracks: list[Track]) -> None:
     """The local-optimality check of ``tracks``, and a batched polish of those it fails.
 
@@ -343,7 +380,10 @@ def synthesize_tables(
         hand.description.torque_limits(spec.hand.torque_limit),
         gravity if spec.hand.gravity_torques else None,
         engine,
+        grip=require_six_axis and _six_direction_cases(spec),
     )
+    if require_six_axis and not search.grip:
+        search.six = _six_template(search.template, float(spec.object.mass))
     report = progress or (lambda *a: None)
     tracks = search.place_many(start_list, fingers)
     report("place", len(start_list), len(start_list))
@@ -360,6 +400,7 @@ def synthesize_tables(
         n_grasps,
         _Verifier(tables, hand, spec, search, require_closure, require_six_axis),
         report,
+        max_iter,
     )
     outcomes: dict[str, dict[str, int]] = {}
     for t in tracks:
@@ -407,14 +448,17 @@ def edge_clearances(
     return np.full(len(fingers), float(edge_clearance))
 
 
+def _rank_key(t: Track) -> tuple[bool, float]:
+    """Tracks within the torque limits first (a phase-1 track rarely verifies), then by J."""
+    return (t.violation > 0.0, t.J)
+
+
 def _candidates(tracks: list[Track], n_grasps: int) -> list[Track]:
     """The first ``n_grasps`` distinct tracks by search objective.
 
     Those :func:`_choose` verifies first, unless the polish or the verification changes them.
     """
-    ordered = sorted(
-        (t for t in tracks if t.ev is not None and t.state != "failed"), key=lambda t: t.J
-    )
+    ordered = sorted((t for t in tracks if t.ev is not None and t.state != "failed"), key=_rank_key)
     out: list[Track] = []
     for t in ordered:
         if len(out) >= n_grasps:
@@ -424,28 +468,43 @@ def _candidates(tracks: list[Track], n_grasps: int) -> list[Track]:
     return out
 
 
-def _choose(tracks: list[Track], n_grasps: int, verify: _Verifier, report):
-    """Distinct verified grasps, best (search objective) first; each track gets its outcome."""
-    ordered = sorted(
-        (t for t in tracks if t.ev is not None and t.state != "failed"), key=lambda t: t.J
-    )
+def _choose(tracks: list[Track], n_grasps: int, verify: _Verifier, report, max_iter: int = 0):
+    """Distinct verified grasps, best (search objective) first; each track gets its outcome.
+
+    The end points refused as ``cannot resist the six directions`` are then searched
+    again with the six protocol loads' torques as a constraint
+    (:meth:`~grasp.synthesis.search.Search.repair`, up to ``max_iter`` iterations, all
+    together) and verified again while there is room.
+    """
+    ordered = sorted((t for t in tracks if t.ev is not None and t.state != "failed"), key=_rank_key)
     kept: list[Track] = []
     grasps: list[SynthesizedGrasp] = []
-    for t in ordered:
+    six: list[Track] = []
+
+    def consider(t: Track) -> None:
         if len(grasps) >= n_grasps:
             t.reason = "unused"
-            continue
+            return
         if any(_distance(t, k) < 1.0 for k in kept):
             t.reason = "duplicate"
-            continue
+            return
         out = verify(t, len(grasps))
         if isinstance(out, str):
             t.reason = out
-            continue
+            if out == "cannot resist the six directions":
+                six.append(t)
+            return
         t.reason = "grasp"
         kept.append(t)
         grasps.append(out)
         report("verify", len(grasps), n_grasps)
+
+    for t in ordered:
+        consider(t)
+    if six and len(grasps) < n_grasps and max_iter > 0 and verify.search.six is not None:
+        again = verify.search.repair(list(six), max_iter)
+        for t in sorted(again, key=_rank_key):
+            consider(t)
     # rank by the verified objective (torque limits can reorder)
     grasps.sort(key=lambda g: g.objective)
     grasps = [dataclasses.replace(g, rank=i) for i, g in enumerate(grasps)]

@@ -24,11 +24,17 @@ iteration, for every start still moving:
 3. **Batch.** All trials' contact sets in one :func:`~grasp.solvers.batch.solve_contact_sets`
    call with gradients. A trial is taken if it is feasible (gaps ≤ :data:`GAP_TOL`, no
    link, tip or self penetration, pads on, joint torques ``|Σ Jᵀλ + τ_g| ≤ τ_max`` for the
-   engine's forces of every load case, or no worse than before), no contact nearer an
-   edge than its clearance, and lowers ``J``; then
-   ``α`` grows by :data:`ALPHA_GROW`, else it halves.
+   engine's forces of every load case), no contact nearer an edge than its clearance,
+   and lowers ``J``; then ``α`` grows by :data:`ALPHA_GROW`, else it halves.
 
 A start stops when ``‖P ∇_u J‖ / J`` < :data:`PG_TOL` or ``α`` < ``ALPHA_MIN``.
+
+**Phase 1.** A start whose engine forces break a torque limit first lowers the violation
+``V = Σ_C Σ_j max(|τ_Cj| − τ_max,j, 0)`` instead of ``J`` (:meth:`Search.torque_violation`;
+with ``grip``, the six protocol loads' one grip is one more case): the same steps with
+``V`` for ``J`` and its gradient by central differences with the forces re-solved
+(:meth:`Search.violation_gradients`), a trial taken when its own solve lowers ``V``; at
+``V = 0`` it goes on lowering ``J`` within the limits (docs/synthesis.md, The method).
 """
 
 from __future__ import annotations
@@ -37,9 +43,11 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from grasp.errors import KinematicsError, PlausibilityWarning
+from grasp.geometry import rpy_to_matrix
 from grasp.grasping.problem import GraspProblem
 from grasp.hands.gravity import gravity_torques
 from grasp.hands.hand import Hand
@@ -48,6 +56,8 @@ from grasp.solvers.batch import BatchResult, solve_contact_sets
 from grasp.synthesis.kinematics import (
     HandOnObject,
     StartEval,
+    _skew_mul,
+    contact_geometry,
     objective_gradient,
     objective_gradients,
     rotate_rpy,
@@ -99,6 +109,12 @@ APPROACH_MARGIN, APPROACH_REG = 3e-3, 0.02
 #: an edge moves up to a few tip radii (three more of the 16 Allegro cube and cylinder
 #: starts feasible than with 12).
 APPROACH_RESTORE = 40
+#: Gauss-Newton iterations of the restoration that ends the approach for a start left
+#: infeasible within :data:`APPROACH_NEAR` [m] of the object otherwise (two fingers
+#: touching, a link in the object): on the 4-finger Allegro ball, 8 starts, 4 of the 5
+#: starts the approach left 0.1-3.6 mm off the surface with fingers 1.1-5.2 mm into each
+#: other or the object became feasible (3 with 40).
+APPROACH_RESTORE_NEAR, APPROACH_NEAR = 60, 5e-3
 #: A start whose end point is within this [m] of the object with a contact nearer an edge
 #: than its clearance ends as "too near an edge" (not "out of reach").
 EDGE_REACH = 1e-3
@@ -115,6 +131,10 @@ CHORD_ITERS = 6
 #: Accepted iterates may have clearances down to ``-CLEAR_SLACK`` [m] (round-off of the
 #: restoration, far below the verification's :data:`grasp.synthesis.core.VERIFY_TOL`).
 CLEAR_SLACK = 1e-7
+
+#: Step (scaled units) of the central differences of the joint torques in ``x``
+#: (:meth:`Search.violation_gradients`).
+TORQUE_FD_STEP = 1e-4
 
 #: Reasons a start gives no grasp.
 REASONS = (
@@ -139,6 +159,12 @@ class Track:
     grad: FloatArray | None = None
     wrenches: FloatArray | None = None
     torque_excess: float = np.inf
+    #: Σ of the positive parts of ``|τ| − τ_max`` [N·m] over the load cases and joints at
+    #: the engine's forces (:meth:`Search.torque_violation`); > 0: the track is in phase 1,
+    #: ``grad`` is this sum's gradient and the steps lower it, not ``J``.
+    violation: float = 0.0
+    #: The six protocol loads' violation is part of ``violation`` (:meth:`Search.repair`).
+    guard: bool = False
     alpha: float = ALPHA_START
     state: str = "active"  # active, converged, failed
     reason: str = ""
@@ -148,6 +174,11 @@ class Track:
     bundle: list[FloatArray] = field(default_factory=list)
     #: :meth:`Search.perturbations_many`'s answer at the final iterate.
     check: tuple[float, float, int] | None = None
+
+    @property
+    def value(self) -> float:
+        """The objective of the track's phase: ``violation`` in phase 1, else ``J``."""
+        return self.violation if self.violation > 0.0 else self.J
 
 
 class Search:
@@ -160,6 +191,9 @@ class Search:
         torque_limits: (nq,) hardware limits [N·m].
         gravity: World gravity [m/s²] for the links' weight, or None to leave it out.
         engine: ``solve_contact_sets``'s ``engine``.
+        grip: The load cases are the six-direction protocol's (their mean balances no
+            load): the protocol's one grip from them (:func:`_grip`) is held within the
+            torque limits too, as one more case of :meth:`torques`.
     """
 
     def __init__(
@@ -170,8 +204,12 @@ class Search:
         torque_limits: FloatArray,
         gravity: FloatArray | None,
         engine: str = "auto",
+        grip: bool = False,
     ) -> None:
         self.hand, self.hob, self.template = hand, hob, template
+        self.grip = grip
+        #: The six protocol loads as a template (:meth:`repair`), or None.
+        self.six: GraspProblem | None = None
         self.tau_max = np.asarray(torque_limits, dtype=float)
         self.gravity = gravity
         self.engine = engine
@@ -318,18 +356,161 @@ class Search:
             du *= cap / big
         return du
 
-    def torque_excess(self, ev: StartEval, wrenches: FloatArray) -> float:
-        """Largest ``|Σ_i J_iᵀ λ_i + τ_g| − τ_max`` [N·m] over the load cases (≤ 0: within)."""
+    def torques(self, ev: StartEval, wrenches: FloatArray) -> FloatArray:
+        """Joint torques ``τ_C = Σ_i J_iᵀ λ_{C,i} + τ_g`` [N·m] (K, nq) of every load case.
+
+        ``wrenches`` (K, k, 6): the contact wrenches in the contact frames (the engine's
+        ``wrenches_local``), turned to the world by ``ev.frames``; ``J_i`` the distal
+        link's Jacobian at contact i (``ev.jac_point``); ``τ_g`` the links' weight
+        (:func:`~grasp.hands.gravity.gravity_torques`, 0 without gravity). With ``grip``
+        (K + 1, nq): the last row is the protocol's one grip's (:func:`_grip`).
+        """
         tau_g = (
             gravity_torques(self.hand, ev.q, ev.base_pose, self.gravity)
             if self.gravity is not None
             else 0.0
         )
-        f = np.einsum("kab,Ckb->Cka", ev.frames, wrenches[..., :3])
-        m = np.einsum("kab,Ckb->Cka", ev.frames, wrenches[..., 3:])
-        lam = np.concatenate([f, m], axis=2)  # (K, k, 6) world
-        tau = np.einsum("kan,Cka->Cn", ev.jac_point, lam) + tau_g
-        return float(np.max(np.abs(tau) - self.tau_max))
+        return self._torques(ev.frames, ev.jac_point, wrenches, tau_g)
+
+    def _torques(self, frames, jac_point, wrenches, tau_g) -> FloatArray:
+        tau = _contact_torques(frames, jac_point, wrenches) + tau_g
+        if not self.grip:
+            return tau
+        # the protocol's grip: gravity and the links' weight off
+        return np.vstack([tau, _contact_torques(frames, jac_point, _grip(wrenches)[None])])
+
+    def torque_excess(self, ev: StartEval, wrenches: FloatArray) -> float:
+        """Largest ``|Σ_i J_iᵀ λ_i + τ_g| − τ_max`` [N·m] over the load cases (≤ 0: within)."""
+        return float(np.max(np.abs(self.torques(ev, wrenches)) - self.tau_max))
+
+    def torque_violation(self, ev: StartEval, wrenches: FloatArray) -> float:
+        """``V = Σ_C Σ_j max(|τ_Cj| − τ_max,j, 0)`` [N·m] (:meth:`torques`; 0: within)."""
+        over = np.abs(self.torques(ev, wrenches)) - self.tau_max
+        return float(np.sum(np.maximum(over, 0.0)))
+
+    def contacts_at(self, xs: list[tuple]) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Contact points (B, k, 3), frames (B, k, 3, 3), Jacobians (B, k, 6, nq), ``τ_g``.
+
+        At each ``(position, rpy, q)`` of ``xs``, only what a solve and its joint torques
+        need: the forward kinematics, the tip frames' Jacobians, the contact map
+        (:func:`~grasp.synthesis.kinematics.contact_geometry`, as
+        :meth:`HandOnObject.evaluate_many`) and the links' weight torques ``τ_g`` (B, nq)
+        (0 without gravity); no clearances, no derivatives.
+        """
+        h, obj = self.hand, self.hob.obj
+        model, data = h.model, h.data
+        tips = self.hob.tips
+        B, k, nq = len(xs), len(tips), h.nq
+        Rb = np.zeros((B, 3, 3))
+        pos = np.zeros((B, 3))
+        Rf = np.zeros((B, k, 3, 3))
+        tf = np.zeros((B, k, 3))
+        J6 = np.zeros((B, k, 6, nq))
+        tau_g = np.zeros((B, nq))
+        for b, (position, rpy, q) in enumerate(xs):
+            h.forward(q)
+            pos[b] = position
+            Rb[b] = rpy_to_matrix(rpy)
+            for i, tip in enumerate(tips):
+                oMf = data.oMf[tip.frame_id]
+                Rf[b, i] = oMf.rotation
+                tf[b, i] = oMf.translation
+                J6[b, i] = np.asarray(
+                    pin.getFrameJacobian(model, data, tip.frame_id, pin.LOCAL_WORLD_ALIGNED)
+                ).reshape(6, -1)
+            if self.gravity is not None:  # after the Jacobians: it runs its own kinematics
+                tau_g[b] = gravity_torques(h, q, pin.SE3(Rb[b], pos[b]), self.gravity)
+        offset = np.array([t.offset for t in tips])
+        axis = np.array([t.axis for t in tips])
+        Rt = np.einsum("bac,bkcd->bkad", Rb, Rf)
+        r_b = np.einsum("bkac,kc->bka", Rf, offset)
+        C = pos[:, None] + np.einsum("bac,bkc->bka", Rb, r_b + tf)
+        A = np.einsum("bkac,kc->bka", Rt, axis)
+        Jc = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, :3] - _skew_mul(r_b, J6[:, :, 3:]))
+        Jw = np.einsum("bac,bkcn->bkan", Rb, J6[:, :, 3:])
+        P, R, _ = contact_geometry(obj, C, A)
+        Jp = np.concatenate([Jc - _skew_mul(P - C, Jw), Jw], axis=2)
+        return P, R, Jp, tau_g
+
+    def six_violations(self, P: FloatArray, R: FloatArray, Jp: FloatArray) -> FloatArray:
+        """The torque violation [N·m] (B,) of the six protocol loads at contact sets (B, k).
+
+        The :attr:`six` template solved at the points ``P`` and frames ``R`` (one batched
+        call, no IPOPT rescue); per set ``Σ max(|τ| − τ_max, 0)`` over its six cases and
+        the protocol's one grip from them (:func:`_grip`), with the Jacobians ``Jp`` and
+        without the links' weight (gravity is off in the protocol); ``inf`` where a case
+        cannot be held.
+        """
+        out = np.full(P.shape[0], np.inf)
+        if P.shape[0] == 0:
+            return out
+        self.batch_calls += 1
+        with warnings.catch_warnings():  # the protocol's check, not answers
+            warnings.simplefilter("ignore", PlausibilityWarning)
+            res = solve_contact_sets(self.six, P, R, engine=self.engine, rescue=False)
+        for b in np.flatnonzero(res.status == "optimal"):
+            W = res.wrenches_local[b]
+            tau = np.vstack(
+                [_contact_torques(R[b], Jp[b], W), _contact_torques(R[b], Jp[b], _grip(W)[None])]
+            )
+            out[b] = np.sum(np.maximum(np.abs(tau) - self.tau_max, 0.0))
+        return out
+
+    def _six_of(self, evs: list[StartEval]) -> FloatArray:
+        return self.six_violations(
+            np.array([e.points for e in evs]).reshape(len(evs), -1, 3),
+            np.array([e.frames for e in evs]).reshape(len(evs), -1, 3, 3),
+            np.array([e.jac_point for e in evs]).reshape(len(evs), -1, 6, self.hand.nq),
+        )
+
+    def violation_gradients(
+        self, evs: list[StartEval], guards: list[bool] | None = None
+    ) -> FloatArray:
+        """``∂V/∂x`` (B, n) of each point's torque violation at the engine's own forces.
+
+        ``V(x) = Σ_C Σ_j max(|τ_Cj(x)| − τ_max,j, 0)`` with ``τ_C = Σ_i J_iᵀ λ_{C,i} + τ_g``
+        and ``λ(x)`` the least-force answer of the contacts at ``x``
+        (:meth:`torque_violation`): the forces move with the points (often more than the
+        Jacobians do), so ``V`` is differentiated with them, by central differences in the
+        scaled variable (step :data:`TORQUE_FD_STEP`): ``2 (6 + nq)`` points per track,
+        each only its kinematics (:meth:`contacts_at`), all of them solved in **one**
+        batched call (no IPOPT rescue). A coordinate whose two points do not both solve
+        gets 0. Joints are not clipped to their limits here (the derivative at a limit).
+        ``guards[i]``: the six protocol loads' violation is part of point i's ``V``
+        (:meth:`six_violations`, :meth:`repair`).
+        """
+        if not evs:
+            return np.zeros((0, 0))
+        n = evs[0].x_size
+        h = TORQUE_FD_STEP
+        xs = []
+        for ev in evs:
+            for j in range(n):
+                for sgn in (1.0, -1.0):
+                    if j < 6:
+                        du = np.zeros(n)
+                        du[j] = sgn * h
+                        position, rpy, _ = self._move_x(ev.position, ev.rpy, ev.q, du)
+                        q = ev.q
+                    else:
+                        position, rpy, q = ev.position, ev.rpy, ev.q.copy()
+                        q[j - 6] += sgn * h * self.D[j]
+                    xs.append((position, rpy, q))
+        P, R, Jp, tau_g = self.contacts_at(xs)
+        self.batch_calls += 1
+        with warnings.catch_warnings():  # difference points, not answers
+            warnings.simplefilter("ignore", PlausibilityWarning)
+            res = solve_contact_sets(self.template, P, R, engine=self.engine, rescue=False)
+        V = np.full(len(xs), np.nan)
+        for b in np.flatnonzero(res.status == "optimal"):
+            tau = self._torques(R[b], Jp[b], res.wrenches_local[b], tau_g[b])
+            V[b] = np.sum(np.maximum(np.abs(tau) - self.tau_max, 0.0))
+        if guards is not None and any(guards):  # with the six protocol loads' violation
+            rows = np.repeat(np.asarray(guards, dtype=bool), 2 * n)
+            V[rows] += self.six_violations(P[rows], R[rows], Jp[rows])
+        V = V.reshape(len(evs), n, 2)
+        g = (V[..., 0] - V[..., 1]) / (2.0 * h * self.D[None, :])
+        return np.where(np.isfinite(g), g, 0.0)
 
     def solve(self, evs: list[StartEval], rescue: bool = True) -> BatchResult:
         """One batched solve of the contact sets of ``evs`` (with gradients).
@@ -427,10 +608,7 @@ class Search:
             np.concatenate([s.position / self.D[:3], np.zeros(3), s.q0 / self.D[6:]])
             for s in starts
         ]
-        targets = [
-            _targets(self.hand, self.hob.obj, self.hob.fingers, ev.base_pose, s.q0)
-            for s, ev in zip(starts, evs, strict=True)
-        ]
+        targets = [self._targets(ev) for ev in evs]
         theta = [np.zeros(3) for _ in starts]  # rotation from the start, world axes
         live = list(range(len(starts)))
         for _ in range(APPROACH_ITERS):
@@ -454,7 +632,38 @@ class Search:
         more = self.restore_many([out[i] for i in edge], APPROACH_RESTORE - RESTORE_ITERS)
         for i, ev in zip(edge, more, strict=True):
             out[i] = ev
+        # a start left near the object but not feasible (most often two fingers touching,
+        # or a link in the object) goes on too
+        near = [i for i, ev in enumerate(out) if self._near(ev)]
+        more = self.restore_many([out[i] for i in near], APPROACH_RESTORE_NEAR - RESTORE_ITERS)
+        for i, ev in zip(near, more, strict=True):
+            out[i] = ev
         return out
+
+    def _near(self, ev: StartEval) -> bool:
+        """Infeasible, no contact nearer an edge than its clearance, gaps within APPROACH_NEAR."""
+        if self.feasible(ev) or float(np.max(np.abs(ev.gaps))) > APPROACH_NEAR:
+            return False
+        m = ev.clear.size - ev.n_edges
+        return not ev.n_edges or float(ev.clear[m:].min()) >= -CLEAR_SLACK
+
+    def _targets(self, ev: StartEval) -> FloatArray:
+        """The approach's preferred tip centres (k, 3) [m] from the start ``ev``.
+
+        :func:`~grasp.hands.placement.place_fingertips`' targets (the opposing finger
+        opposite the others, spread), except for three fingers or more without an
+        opposing one (e.g. TriFinger): there each tip goes to the surface point in its
+        direction from the tips' centroid (:func:`_wrap_directions`), around the object,
+        not (as from the object's centre) all on the face they start over.
+        """
+        hand, obj, fingers = self.hand, self.hob.obj, self.hob.fingers
+        if hand.description.opposing is not None or len(fingers) < 3:
+            return _targets(hand, obj, fingers, ev.base_pose, ev.q)
+        out = []
+        for f, d in zip(fingers, _wrap_directions(ev.centres), strict=True):
+            p = obj.surface_point(d)
+            out.append(p + hand.tip(f).radius * obj.normal_at(p))
+        return np.array(out)
 
     def _on_an_edge(self, ev: StartEval) -> bool:
         """Infeasible, a contact nearer an edge than its clearance, gaps within EDGE_REACH."""
@@ -565,31 +774,57 @@ class Search:
                 res.d_objective_d_points[idx],
                 res.d_objective_d_frames[idx],
             )
+        six = np.zeros(len(evs))
+        guarded = [i for i, t in enumerate(tracks) if t.guard and good[i]]
+        if guarded:
+            six[guarded] = self._six_of([evs[i] for i in guarded])
+        phase1: list[Track] = []
+        beyond: list[tuple[Track, StartEval]] = []  # rejected phase-1 trials
         for i, (t, ev) in enumerate(zip(tracks, evs, strict=True)):
             ok = bool(good[i])
             J = float(res.objective[i]) if ok else np.inf
-            excess = self.torque_excess(ev, res.wrenches_local[i]) if ok else np.inf
+            W = res.wrenches_local[i]
+            excess = self.torque_excess(ev, W) if ok else np.inf
+            violation = self.torque_violation(ev, W) + six[i] if ok else np.inf
+            if six[i] > 0.0:  # over a limit in a protocol case: not within
+                excess = max(excess, float(six[i]))
             if first:
                 if not ok:
                     t.state, t.reason = "failed", "infeasible under the loads"
                     continue
-                t.ev, t.J, t.torque_excess = ev, J, excess
+                t.ev, t.J, t.torque_excess, t.violation = ev, J, excess, violation
             else:
-                within = excess <= max(t.torque_excess, 0.0) + 1e-12
-                if not (ok and within and J < t.J * (1.0 - 1e-12)):
+                if t.violation > 0.0:  # phase 1: lower the torque violation, whatever J
+                    better = ok and violation < t.violation * (1.0 - 1e-12)
+                else:  # phase 2: lower J, the torques kept within the limits
+                    within = excess <= max(t.torque_excess, 0.0) + 1e-12
+                    better = ok and within and J < t.J * (1.0 - 1e-12)
+                if not better:
                     t.alpha *= 0.5
                     if t.alpha < ALPHA_MIN:
                         t.state = "converged"
-                    if ok:  # the gradient beyond a kink joins the bundle
+                    if ok and t.violation <= 0.0:  # the gradient beyond a kink joins the bundle
                         t.bundle = (t.bundle + [grads[i]])[-BUNDLE:]
+                    elif ok and np.isfinite(violation) and violation > 0.0:  # V's, phase 1
+                        beyond.append((t, ev))
                     continue
-                t.bundle = (t.bundle + [t.grad])[-BUNDLE:]
-                t.ev, t.J, t.torque_excess = ev, J, excess
+                # a new phase starts without the old phase's gradients
+                t.bundle = [] if violation <= 0.0 < t.violation else (t.bundle + [t.grad])[-BUNDLE:]
+                t.ev, t.J, t.torque_excess, t.violation = ev, J, excess, violation
                 t.alpha = min(ALPHA_GROW * t.alpha, ALPHA_MAX)
                 t.iterations += 1
-            t.wrenches = res.wrenches_local[i].copy()
+            t.wrenches = W.copy()
             t.grad = grads[i].copy()
             t.history.append(J)
+            if t.violation > 0.0:
+                phase1.append(t)
+        # phase 1: the tracks' gradients of the torque violation, in one batched solve
+        evs1 = [t.ev for t in phase1] + [ev for _, ev in beyond]
+        G = self.violation_gradients(evs1, [t.guard for t in phase1] + [t.guard for t, _ in beyond])
+        for t, g in zip(phase1, G[: len(phase1)], strict=True):
+            t.grad = g
+        for (t, _), g in zip(beyond, G[len(phase1) :], strict=True):
+            t.bundle = (t.bundle + [g])[-BUNDLE:]
 
     def step(self, tracks: list[Track]) -> None:
         """One iteration of every active track (module docstring)."""
@@ -598,7 +833,7 @@ class Search:
             if t.state != "active":
                 continue
             d, _ = self.direction(t)
-            t.pg = float(np.linalg.norm(d)) / t.J
+            t.pg = float(np.linalg.norm(d)) / t.value
             if t.pg < PG_TOL:
                 t.state = "converged"
                 continue
@@ -614,6 +849,36 @@ class Search:
             taken.append(t)
             trials.append(ev)
         self.take(taken, trials, first=False)
+
+    def repair(self, tracks: list[Track], max_iter: int) -> list[Track]:
+        """Search ``tracks`` again with the six protocol loads' torques as a constraint.
+
+        For end points that the verification refused as ``cannot resist the six
+        directions`` (:attr:`six` set): each track's violation now includes the six
+        protocol loads' and their one grip's (:meth:`six_violations`), so a track over
+        them takes phase-1 steps until they are within the limits, then lowers ``J``
+        keeping them there; up to ``max_iter`` iterations, all tracks together. A track
+        whose six loads cannot all be held by its contacts is left as it is. Returns the
+        tracks within every limit at the end.
+        """
+        if self.six is None or not tracks:
+            return []
+        live = []
+        for t, v6 in zip(tracks, self._six_of([t.ev for t in tracks]), strict=True):
+            if not np.isfinite(v6):
+                continue
+            t.guard, t.state, t.alpha, t.bundle, t.check = True, "active", ALPHA_START, [], None
+            live.append(t)
+        self.take(live, [t.ev for t in live], first=True)
+        live = [t for t in live if t.state == "active"]
+        for _ in range(max_iter):
+            if not any(t.state == "active" for t in live):
+                break
+            self.step(live)
+        for t in live:
+            if t.state == "active":
+                t.state = "converged"
+        return [t for t in live if t.violation <= 0.0]
 
     def perturbations(
         self, track: Track, n_random: int = 6, size: float = 1e-3, seed: int = 0
@@ -647,7 +912,7 @@ class Search:
         starts, moves_of, owners = [], [], []
         for i, (track, seed) in enumerate(zip(tracks, seeds, strict=True)):
             d, W = self.direction(track)
-            pgs.append(float(np.linalg.norm(d)) / track.J)
+            pgs.append(float(np.linalg.norm(d)) / track.value)
             rng = np.random.default_rng(seed)
             n = W.shape[1]
             # tangent space of W
@@ -675,10 +940,16 @@ class Search:
         owner_arr = np.array(owner)
         J = np.where(res.status == "optimal", res.objective, np.inf)
         excess = np.full(len(evs), np.inf)
+        guarded = [j for j in range(len(evs)) if tracks[owner[j]].guard and np.isfinite(J[j])]
+        six = np.zeros(len(evs))
+        if guarded:
+            six[guarded] = self._six_of([evs[j] for j in guarded])
         for j, ev in enumerate(evs):
             t = tracks[owner[j]]
             if np.isfinite(J[j]) and np.all(np.isfinite(res.d_objective_d_points[j])):
                 excess[j] = self.torque_excess(ev, res.wrenches_local[j])
+                if six[j] > 0.0:
+                    excess[j] = max(excess[j], float(six[j]))
                 if excess[j] > max(t.torque_excess, 0.0):
                     J[j] = np.inf
             else:
@@ -691,11 +962,14 @@ class Search:
             ok = np.isfinite(Ji)
             decrease = float(np.max((track.J - Ji) / track.J)) if ok.any() else 0.0
             out[i] = (pgs[i], decrease, int(ok.sum()))
-            if moves and decrease > 0.0:  # the best move becomes the track's iterate
+            # the best move becomes the track's iterate (not in phase 1: its moves lower J,
+            # the search's steps the torque violation)
+            if moves and decrease > 0.0 and track.violation <= 0.0:
                 j = int(idx[np.argmin(Ji)])
                 ev = evs[j]
                 track.bundle = []
                 track.ev, track.J, track.torque_excess = ev, float(J[j]), float(excess[j])
+                track.violation = 0.0
                 track.iterations += 1
                 track.wrenches = res.wrenches_local[j].copy()
                 track.grad = objective_gradient(
@@ -703,6 +977,41 @@ class Search:
                 )
                 track.history.append(track.J)
         return out
+
+
+def _contact_torques(frames: FloatArray, jac_point: FloatArray, wrenches: FloatArray) -> FloatArray:
+    """``Σ_i J_iᵀ λ_{C,i}`` [N·m] (K, nq): local wrenches (K, k, 6) turned by ``frames``."""
+    f = np.einsum("kab,Ckb->Cka", frames, wrenches[..., :3])
+    m = np.einsum("kab,Ckb->Cka", frames, wrenches[..., 3:])
+    lam = np.concatenate([f, m], axis=2)  # (K, k, 6) world
+    return np.einsum("kan,Cka->Cn", jac_point, lam)
+
+
+def _wrap_directions(centres: FloatArray) -> FloatArray:
+    """Unit directions (k, 3) of the tip centres from their centroid (radial, around it).
+
+    A tip at the centroid (or all of them at one point) keeps the +z direction.
+    """
+    d = centres - centres.mean(axis=0)
+    n = np.linalg.norm(d, axis=1, keepdims=True)
+    return np.where(n > 1e-9, d / np.maximum(n, 1e-300), np.array([0.0, 0.0, 1.0]))
+
+
+def _grip(wrenches: FloatArray) -> FloatArray:
+    """The six-direction protocol's one grip (k, 6) from the six cases' local wrenches.
+
+    As ``grasp.sim.protocol.one_grip`` with no extra wrench: the mean over the cases
+    (balanced already: the six loads sum to zero), times the least ``s ≥ 1`` that gives
+    every contact its largest normal force over the cases (a contact the mean leaves
+    unloaded: ``s = 1``).
+    """
+    mean = wrenches.mean(axis=0)
+    need = wrenches[:, :, 2].max(axis=0)
+    fz = mean[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratios = np.where(fz > 0.0, need / fz, np.inf)
+    s = float(max(1.0, np.max(ratios)))
+    return (s if np.isfinite(s) else 1.0) * mean
 
 
 def _blocked(ev: StartEval, reach: float) -> str:
