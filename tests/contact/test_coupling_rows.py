@@ -10,7 +10,7 @@ friction cones (any pressure on the patch).
 import cvxpy as cp
 import numpy as np
 import pytest
-from test_rectangle_wrench_cone import _corners_can_push
+from test_rectangle_wrench_cone import _corners_can_push, _patch_wrench
 
 import grasp
 from grasp import resources
@@ -31,14 +31,7 @@ def _grid_can_push(w, a, b, mu, nx=5, ny=21):
     x, y = xs.ravel(), ys.ravel()
     F = cp.Variable((x.size, 3))
     cons = [cp.SOC(mu * F[:, 2], F[:, :2], axis=1)]
-    sums = [
-        cp.sum(F[:, 0]),
-        cp.sum(F[:, 1]),
-        cp.sum(F[:, 2]),
-        y @ F[:, 2],
-        -(x @ F[:, 2]),
-        x @ F[:, 1] - y @ F[:, 0],
-    ]
+    sums = _patch_wrench(F, x, y)
     scale = np.array([1.0, 1.0, 1.0, 1.0 / b, 1.0 / b, 1.0 / b])
     cons += [s * k == v * k for s, v, k in zip(sums, w, scale, strict=True)]
     problem = cp.Problem(cp.Minimize(0), cons)

@@ -16,6 +16,19 @@ from grasp import resources
 from grasp.contact.patch import rectangle_wrench_excess
 
 
+def _patch_wrench(F, x, y):
+    """The contact-frame wrench (f, m about the patch centre) of point forces ``F`` (n, 3)
+    at patch points ``(x, y)`` [m] (cvxpy expressions)."""
+    return [
+        cp.sum(F[:, 0]),
+        cp.sum(F[:, 1]),
+        cp.sum(F[:, 2]),
+        y @ F[:, 2],
+        -(x @ F[:, 2]),
+        x @ F[:, 1] - y @ F[:, 0],
+    ]
+
+
 def _corners_can_push(w, a, b, mu):
     corners = [(x, y) for x in (-a, a) for y in (-b, b)]
     F = cp.Variable((4, 3))
@@ -24,14 +37,7 @@ def _corners_can_push(w, a, b, mu):
         rows += [cp.abs(F[i, 0]) <= mu * F[i, 2], cp.abs(F[i, 1]) <= mu * F[i, 2]]
     x = np.array([c[0] for c in corners])
     y = np.array([c[1] for c in corners])
-    sums = [
-        cp.sum(F[:, 0]),
-        cp.sum(F[:, 1]),
-        cp.sum(F[:, 2]),
-        y @ F[:, 2],
-        -(x @ F[:, 2]),
-        x @ F[:, 1] - y @ F[:, 0],
-    ]
+    sums = _patch_wrench(F, x, y)
     problem = cp.Problem(cp.Minimize(0), rows + [s == v for s, v in zip(sums, w, strict=True)])
     problem.solve(solver="CLARABEL")
     return problem.status == "optimal"
