@@ -142,3 +142,27 @@ def test_answers_inside_the_cone_are_those_of_the_old_set():
             assert rectangle_coupling_excess(w, m.half_width(w[2]), m.half_length, m.mu) < 0.0
         ip = solve(dataclasses.replace(p), method="ipopt")
         assert ip.objective == pytest.approx(sol.objective, rel=1e-7)
+
+
+@pytest.mark.parametrize("pressure", ["hertz", "uniform"])
+def test_the_fast_arm_is_the_models_arm_bit_for_bit(pressure):
+    """The formulation's float arm and log-slope repeat the model's, to the last bit.
+
+    Over nine decades of force, the floor ``f → 0`` and a model rewritten in other force
+    units (the sequential method's scaling); uniform pressure takes the model's own path.
+    """
+    from grasp.solvers.formulations.base import MAX_SLOPE, power_law_in_force_units
+
+    rng = np.random.default_rng(5)
+    forces = np.concatenate([10.0 ** rng.uniform(-14.0, 3.0, 400), [0.0, 1e-12, 1.0]])
+    tip = dataclasses.replace(TIP, pressure=pressure)
+    base = HemicylinderPatch(0.8, tip)
+    for m in (base, power_law_in_force_units(base, 3.7)):
+        form = formulation_of(m)
+        arm = form.arm_of_float(m)
+        for f in forces:
+            assert arm(float(f)) == m.torsion_arm(f)
+        for fbar in forces[forces > 1e-6][:50]:
+            spec = form.restriction_spec(m, float(fbar), 1e-6)
+            assert spec.arm == m.torsion_arm(fbar)
+            assert spec.slope == min(m.arm_log_slope(fbar), MAX_SLOPE)

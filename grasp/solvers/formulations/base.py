@@ -214,6 +214,11 @@ class Formulation:
             law = _POWER_LAWS[key] = PolishLaw("power", (coef, gamma, 0.0), zero, torsion)
         return law
 
+    def arm_of_float(self, model: Any) -> Any:
+        """``model.torsion_arm`` as a callable of a float force [N] -> float [m]."""
+        torsion_arm = model.torsion_arm
+        return lambda f: float(torsion_arm(f))
+
     def polish_arm(self, form: str, f: Any, params: Any) -> Any:
         """The symbolic torsion arm ``e(f)`` [m] of :meth:`polish_law`'s ``form``."""
         return params[0] * f ** params[1]

@@ -20,12 +20,73 @@ from grasp.solvers.spec import ContactSpec
 #: program (``v_± ≤ 4μ² f_z`` makes the term at most 4e-9 μ² f_z).
 IDLE_COUPLING = 1e-9
 
+#: Step in ``ln f`` of :meth:`HemicylinderPatch.arm_log_slope`'s central difference.
+_LOG_STEP = 1e-4
+
+
+def _fast_arm(model: Any, clamp: bool = True) -> Any:
+    """``model.torsion_arm`` as a callable of a float force [N] -> float [m], bit for bit.
+
+    The Hertz rectangle's arm ``b · ratio(c f^γ / b)`` with the same floating-point
+    operations as :meth:`grasp.contact.fingertips.Hemicylinder.torsion_arm` (the 96-point
+    Gauss rule of :func:`grasp.contact.patch.rectangle_torsion_ratios`, its ``(1, 96) @ w``
+    product), without the array API's checks: a fourth of its time, which was a third of
+    a one-by-one hemicylinder solve. ``clamp=False`` gives the fingertip's own arm (no
+    floor on ``f``, for ``f > 0``). Other models or pressures get their own method.
+    """
+    from grasp.contact.fingertips import Hemicylinder
+    from grasp.contact.models import MIN_PATCH_FORCE, HemicylinderPatch
+    from grasp.contact.power_law import PowerLaw
+
+    tip = getattr(model, "fingertip", None)
+    if not (
+        type(model).torsion_arm is HemicylinderPatch.torsion_arm
+        and type(tip).torsion_arm is Hemicylinder.torsion_arm
+        and type(tip.law).half_width is PowerLaw.half_width
+        and patch.pressure_exponent(tip.pressure) == 2.0
+    ):
+        torsion_arm = model.torsion_arm if clamp else tip.torsion_arm
+        return lambda f: float(torsion_arm(f))
+    import numpy as np
+
+    c, g, b = tip.law.c, tip.law.gamma, tip.half_length
+    t, w = patch._gauss_sine_nodes(96)
+    bb = b * b
+    scale = 2.0 * b * b * math.pi / 4.0
+    floor = MIN_PATCH_FORCE if clamp else 0.0
+
+    def arm(f: float) -> float:
+        a = c * np.power(max(float(f), floor), g)
+        if not a > 0.0:
+            return 0.5 * b
+        x = (a * t)[None, :]
+        d = np.sqrt(x * x + bb)
+        return float(b * ((b * d + x * x * np.log((b + d) / x)) @ w / scale)[0])
+
+    return arm
+
+
+def _arm_and_slope(model: Any, f: float) -> tuple[float, float]:
+    """``(model.torsion_arm(f), model.arm_log_slope(f))`` by :func:`_fast_arm` [m, 1]."""
+    from grasp.contact.models import MIN_PATCH_FORCE, HemicylinderPatch
+
+    if type(model).arm_log_slope is not HemicylinderPatch.arm_log_slope:
+        return model.torsion_arm(f), model.arm_log_slope(f)
+    tip_arm = _fast_arm(model, clamp=False)
+    f = max(float(f), MIN_PATCH_FORCE)
+    hi, lo = tip_arm(f * math.exp(_LOG_STEP)), tip_arm(f * math.exp(-_LOG_STEP))
+    return tip_arm(f), max(0.0, math.log(hi / lo) / (2.0 * _LOG_STEP))
+
 
 class HemicylinderFormulation(Formulation):
     """Ellipsoid in ``(f_t, m_z/e(f))``, ``|m_x| ≤ b f``, ``|m_y| ≤ a(f) f``."""
 
     tipping = True
     polish_arm_is_cheap = False  # the Hertz rectangle's arm is a 96-point Gauss rule
+
+    def arm_of_float(self, model: Any) -> Any:
+        """``model.torsion_arm`` over floats, bit for bit, faster (:func:`_fast_arm`)."""
+        return _fast_arm(model)
 
     def in_force_units(self, model: Any, alpha: float) -> Any:
         """The patch law rewritten for ``N' = α N``."""
@@ -43,7 +104,7 @@ class HemicylinderFormulation(Formulation):
             return self.relaxed_spec(model)
         f_top = max(float(f_top), 0.0)
         b = model.half_length
-        e = model.torsion_arm(f_top)
+        e = _fast_arm(model)(f_top)
         kappa = model.half_width(f_top) / b  # the coupling rows loosen as a grows: outer
         return ContactSpec(
             "ellipsoid", arm=e, tip_x=b, tip_y=b, tip_slope=kappa, couple_kappa=kappa
@@ -51,7 +112,7 @@ class HemicylinderFormulation(Formulation):
 
     def frozen_guess_spec(self, model: Any, f_ref: float) -> ContactSpec:
         """The rectangle at ``a(f_ref)`` in the restriction's form."""
-        e = model.torsion_arm(f_ref)
+        e = _fast_arm(model)(f_ref)
         b = model.half_length
         kappa = model.half_width(f_ref) / b
         return ContactSpec(
@@ -101,7 +162,7 @@ class HemicylinderFormulation(Formulation):
         """
         if fbar <= floor:
             return self.point_spec(model, floor)
-        e = model.torsion_arm(fbar)
+        e, log_slope = _arm_and_slope(model, fbar)
         g = model.gamma
         b = model.half_length
         kappa = model.fingertip.law.c * fbar**g / b
@@ -119,7 +180,7 @@ class HemicylinderFormulation(Formulation):
             tip_slope=kappa * (1.0 + g),
             tip_offset=-kappa * g * fbar,
             fbar=fbar,
-            slope=min(model.arm_log_slope(fbar), MAX_SLOPE),
+            slope=min(log_slope, MAX_SLOPE),
             couple_kappa=kappa * (1.0 + g),
             couple_v=(cv[0], cv[1]),
             couple_u=(cu[0], cu[1]),

@@ -47,7 +47,7 @@ class ContactLaw(NamedTuple):
 
     A named tuple: one is made for every contact model (:func:`_law_of`). ``arm``: the
     torsion arm [m] at a normal force ``f`` > 0 [N], as a float (the law's own
-    :meth:`Formulation.polish_arm` when cheap, else the model's ``torsion_arm``).
+    :meth:`Formulation.polish_arm` when cheap, else :meth:`Formulation.arm_of_float`).
     """
 
     formulation: Formulation
@@ -93,8 +93,7 @@ def _arm_of(form: Formulation, law: PolishLaw, m) -> Callable[[float], float]:
     """``ContactLaw.arm``: the torsion arm [m] at ``f`` > 0 [N] (the law's own when cheap)."""
     if form.polish_arm_is_cheap:
         return form.polish_arm_of_float(law.form, law.params)
-    torsion_arm = m.torsion_arm
-    return lambda f: float(torsion_arm(f))
+    return form.arm_of_float(m)
 
 
 def _linear_rows(problem: GraspProblem) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
