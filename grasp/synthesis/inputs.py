@@ -193,8 +193,9 @@ def check_tables(tables: Mapping[str, Any]) -> ProblemSpec:
     Raises:
         ProblemFileError: a bad table, as for any problem file.
         ValidationError: no ``[hand]``, a ``[hand]`` that already gives ``q``, ``position``
-            or ``rpy``, a fingertip that is not a hemisphere, or an objective other than
-            ``min_normal_force``.
+            or ``rpy``, a fingertip that is neither a hemisphere nor a hemicylinder, a
+            hemicylinder on a sphere (no straight line on its surface for the tip's line
+            contact), or an objective other than ``min_normal_force``.
     """
     if "hand" not in tables:
         raise ValidationError(
@@ -206,9 +207,14 @@ def check_tables(tables: Mapping[str, Any]) -> ProblemSpec:
             f"hand.{placed[0]}", tables["hand"][placed[0]], "no value: synthesis chooses it"
         )
     spec = parse_problem(tables)
-    if spec.fingertip.shape != "hemisphere":
+    if spec.fingertip.shape not in ("hemisphere", "hemicylinder"):
+        raise ValidationError("fingertip.shape", spec.fingertip.shape, "hemisphere or hemicylinder")
+    if spec.fingertip.shape == "hemicylinder" and spec.object.shape == "sphere":
         raise ValidationError(
-            "fingertip.shape", spec.fingertip.shape, "hemisphere (synthesis takes hemispheres)"
+            "object.shape",
+            "sphere",
+            "an object with a straight line on its surface (a box, a cylinder, a mesh): "
+            "a hemicylinder needs a straight line on the surface for its line contact",
         )
     if spec.objective != "min_normal_force":
         raise ValidationError(

@@ -5,10 +5,17 @@ a rotation increment of the base [rad, world axes, applied on the left: ``R_b �
 and the joint configuration [rad or m]. The base pose itself is kept as ``(position, rpy)``
 (the problem file's ``[hand] position, rpy``), so a grasp is written out exactly.
 
-For a hemisphere tip (the only tip shape the synthesis takes) the contact is a function of
-the tip centre ``c`` and the tip axis ``a`` alone (:func:`grasp.hands.kinematics.tip_contact`):
-the point is the object's closest point to ``c``, the frame has ``z`` the inward normal
-there and ``y`` the axis projected on the tangent plane. :func:`contact_geometry` is that map,
+For a hemisphere tip the contact is a function of the tip centre ``c`` and the tip axis
+``a`` alone (:func:`grasp.hands.kinematics.tip_contact`): the point is the object's closest
+point to ``c``, the frame has ``z`` the inward normal there and ``y`` the axis projected on
+the tangent plane. A hemicylinder tip uses the same map at the middle ``c`` of its axis
+(``y`` then runs along the patch's long side ``2b``, as the hemicylinder patch expects:
+``|m_x| ≤ b f_z``), and has two more gap rows, its axis ends ``c ± b a`` (``b = L/2``)
+at distance R from the object: ``d(c ± b a) − R = 0``, held like the tip gap. With the
+middle's gap, three points of the axis at distance R from a convex object lay the axis
+along a straight line of the surface (a line contact: a face, a cylinder's length), where
+:func:`grasp.hands.kinematics.tip_contact`'s touching stretch is the whole axis and its
+contact is the one of this map. :func:`contact_geometry` is that map,
 vectorised (it gives the same numbers as ``tip_contact``); its derivatives in ``(c, a)`` are
 central differences of this smooth map (step :data:`FD_STEP`), and ``∂c/∂x``, ``∂a/∂x`` come
 from Pinocchio's joint Jacobians:
@@ -258,7 +265,9 @@ class StartEval:
         q: Configuration.
         centres, axes, poles: Tip centres [m], tip axes and pad poles (unit), (k, 3).
         points, frames, normals: Contacts (k, 3), (k, 3, 3), outward normals (k, 3).
-        gaps: (k,) signed gaps [m]; ``gap_jac`` (k, n) their gradients in ``x``.
+        gaps: (k + 2 h,) signed gaps [m] of the k tips, then of the two axis ends of each
+            of the h hemicylinder tips (``c + b a``, ``c − b a`` in tip order);
+            ``gap_jac`` (k + 2 h, n) their gradients in ``x``.
         pads: (k,) ``z · pole`` (> 0: on the pad); ``pad_jac`` (k, n).
         dc, da: (k, 3, n) ``∂c/∂x`` and ``∂a/∂x``.
         jac_point: (k, 6, nq) the distal links' Jacobians at the contact points, world.
@@ -309,7 +318,7 @@ class HandOnObject:
     """A hand, its contacting fingers and the object: evaluates :class:`StartEval`.
 
     Args:
-        hand: The hand with its fingertips mounted (hemispheres).
+        hand: The hand with its fingertips mounted (hemispheres or hemicylinders).
         obj: The object.
         fingers: Contacting fingers, in contact order.
         edge_clearances: (k,) least distance [m] of each contact to an edge of its face
@@ -358,6 +367,11 @@ class HandOnObject:
         self.tip_offset = np.array([t.offset for t in self.tips]).reshape(-1, 3)
         self.tip_axis = np.array([t.axis for t in self.tips]).reshape(-1, 3)
         self.tip_pole = np.array([t.pole for t in self.tips]).reshape(-1, 3)
+        # hemicylinder tips: their indices and half-lengths b = L/2 [m] (the end gap rows)
+        self.cylinders = np.array(
+            [i for i, t in enumerate(self.tips) if t.shape == "hemicylinder"], dtype=int
+        )
+        self.half_lengths = np.array([0.5 * float(self.tips[i].length) for i in self.cylinders])
 
     def evaluate(
         self, position: FloatArray, rpy: FloatArray, q: FloatArray, ref: StartEval | None = None
@@ -444,6 +458,10 @@ class HandOnObject:
             P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, :, 0])
             gaps = np.reshape(self.obj.signed_distance(C), (B, k)) - self.radii
         gap_jac = np.einsum("bka,bkan->bkn", N, dc)
+        if self.cylinders.size:
+            egaps, ejac = self._end_gaps(C, A, dc, da)
+            gaps = np.concatenate([gaps, egaps], axis=1)
+            gap_jac = np.concatenate([gap_jac, ejac], axis=1)
         # pads: z · pole with z = -n(c); dz/dc by central differences of the normal
         Dn = np.swapaxes((normals[:, :, 1:4] - normals[:, :, 4:7]) / (2 * FD_STEP), 2, 3)
         pads = np.einsum("bka,bka->bk", -N, POLE)
@@ -503,6 +521,33 @@ class HandOnObject:
             for b in range(B)
         ]
 
+    def _end_gaps(
+        self, C: FloatArray, A: FloatArray, dc: FloatArray | None, da: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray | None]:
+        """Gaps [m] (B, 2 h) of the hemicylinder tips' axis ends and their gradients (B, 2 h, n).
+
+        End ``e = c + s b a`` (``s = ±1``) of tip centre ``c``, axis ``a`` (B, k, 3):
+        ``d(e) − R`` and ``∂/∂x = n(e)ᵀ (∂c/∂x + s b ∂a/∂x)`` with ``n`` the outward normal
+        (the gradient of the signed distance). ``dc``, ``da`` (B, k, 3, n), or None for the
+        gaps alone.
+        """
+        ci, hb = self.cylinders, self.half_lengths
+        s = np.array([1.0, -1.0])
+        off = hb[None, :, None, None] * s[None, None, :, None] * A[:, ci, None, :]
+        ends = C[:, ci, None, :] + off  # (B, h, 2, 3)
+        B = C.shape[0]
+        if self.fused_queries:
+            _, sd, nE = _surface(self.obj, ends)
+        else:
+            sd = np.reshape(self.obj.signed_distance(ends), ends.shape[:-1])
+            nE = np.reshape(self.obj.normal_at(ends), ends.shape)
+        gaps = (sd - self.radii[ci][None, :, None]).reshape(B, -1)
+        if dc is None or da is None:
+            return gaps, None
+        dE = dc[:, ci, None] + (hb[:, None] * s[None, :])[None, :, :, None, None] * da[:, ci, None]
+        jac = np.einsum("bhea,bhean->bhen", nE, dE)
+        return gaps, jac.reshape(B, -1, dc.shape[-1])
+
     def edge_rows(self, centres: FloatArray, dc: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Each contact's ``edge_depth(c_i) − clearance_i`` [m] (..., k) and its gradient in ``x``.
 
@@ -520,7 +565,7 @@ class HandOnObject:
         return d - self.edge_clearances, np.einsum("...ka,...kan->...kn", g, dc)
 
     def gaps(self, position: FloatArray, rpy: FloatArray, q: FloatArray) -> FloatArray:
-        """The signed gaps [m] (k,) alone: forward kinematics and tip centres, no derivatives.
+        """The signed gaps [m] (k + 2 h,) alone (:class:`StartEval`), no derivatives.
 
         For the chord steps of :meth:`grasp.synthesis.search.Search.trial`.
         """
@@ -532,7 +577,12 @@ class HandOnObject:
         Rb = rpy_to_matrix(rpy)
         C = np.array([data.oMf[t.frame_id].act(t.offset) for t in self.tips]) @ Rb.T
         C += np.asarray(position, dtype=float)
-        return np.atleast_1d(self.obj.signed_distance(C)) - self.radii
+        gaps = np.atleast_1d(self.obj.signed_distance(C)) - self.radii
+        if not self.cylinders.size:
+            return gaps
+        A = np.array([data.oMf[t.frame_id].rotation @ t.axis for t in self.tips]) @ Rb.T
+        ends, _ = self._end_gaps(C[None], A[None], None, None)
+        return np.concatenate([gaps, ends[0]])
 
     def _object_clearances(
         self, Rb: FloatArray, pos: FloatArray, RJ: FloatArray, tJ: FloatArray, JW: FloatArray
