@@ -91,17 +91,13 @@ class HandTask:
         in; the hand's links keep their weight under the problem's gravity).
 
         Raises:
-            ValidationError: ``design`` is not a hemisphere (the synthesis places
-                hemispheres).
+            ValidationError: a hemicylinder ``design`` on a sphere (no straight line on its
+                surface for the line contact, :func:`grasp.synthesis.inputs.check_tables`).
             KinematicsError: no start gave a grasp (the reasons per start class).
         """
         from grasp.errors import KinematicsError
         from grasp.synthesis import synthesize_tables
 
-        if design.shape != "hemisphere":
-            raise ValidationError(
-                "design.shape", design.shape, "a hemisphere (a synthesis task places hemispheres)"
-            )
         spec = self.spec()
         tables = json.loads(self.tables)
         wrench = spec.external_wrenches()[self.case]
@@ -113,12 +109,14 @@ class HandTask:
             "wrench": [float(v) for v in wrench],
         }
         tables["fingertip"] = {
-            "shape": "hemisphere",
+            "shape": design.shape,
             "radius": float(design.radius),
             "material": design.material,
             "friction": float(design.friction),
             "model": "power_law",
         }
+        if design.shape == "hemicylinder":
+            tables["fingertip"]["length"] = float(design.length)
         opts = json.loads(self.synthesis or "{}")
         gs = synthesize_tables(
             tables,

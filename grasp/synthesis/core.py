@@ -40,6 +40,9 @@ LOCAL_TOL = 1e-5
 #: Iterations, then pattern-search rounds, of the polish of the grasps that fail the
 #: local-optimality check (:func:`certify`).
 POLISH_ITERS, POLISH_ROUNDS = 40, 8
+#: The verification's Gauss-Newton on the gaps of hemicylinder tips (:func:`line_polish`):
+#: most iterations and the gap tolerance [m].
+LINE_POLISH_ITERS, LINE_POLISH_TOL = 8, 1e-13
 #: Size of the optimality perturbations (scaled units: rad, or the object's bounding radius).
 PERTURBATION_SIZE = 1e-3
 
@@ -104,6 +107,7 @@ class _Verifier:
     def __call__(self, t: Track, rank: int) -> SynthesizedGrasp | str:
         from grasp.solvers import solve
 
+        t.ev = line_polish(self.search, t.ev)
         ev, spec, hand = t.ev, self.spec, self.hand
         fingers = spec.hand.fingers
         name = f"{spec.name}-{rank}"
@@ -159,6 +163,31 @@ class _Verifier:
             tables=tables,
             object_transform=spec.object.transform,
         )
+
+
+def line_polish(search: Search, ev, iters: int = LINE_POLISH_ITERS):
+    """``ev`` with its gaps closed to :data:`LINE_POLISH_TOL` (hemicylinder tips only).
+
+    Gauss-Newton on the gap rows alone (the tip gaps and the axis ends',
+    :mod:`grasp.synthesis.kinematics`) from the search's end point, joints at a limit held:
+    the search closes the gaps to ``GAP_TOL`` (0.1 µm), but a hemicylinder whose ends
+    stand off by that much, more than the indentation of a contact at its least normal
+    force, touches at a point for :func:`grasp.solve` (its line-contact warning). The
+    steps move the hand by about ``GAP_TOL``. A hemisphere's ``ev`` is returned as is.
+    """
+    hob = search.hob
+    if not hob.cylinders.size:
+        return ev
+    for _ in range(iters):
+        if float(np.max(np.abs(ev.gaps))) <= LINE_POLISH_TOL:
+            break
+        A = ev.gap_jac * search.D
+        free = np.ones(A.shape[1], dtype=bool)
+        free[6:] = (ev.q > search.lo + 1e-12) & (ev.q < search.hi - 1e-12)
+        du = np.zeros(A.shape[1])
+        du[free] = np.linalg.lstsq(A[:, free], -ev.gaps, rcond=None)[0]
+        ev = hob.evaluate(*search._move(ev, du))
+    return ev
 
 
 def resists_six_directions(problem: GraspProblem) -> bool:

@@ -67,9 +67,6 @@ def test_a_synthesis_task_chooses_a_grasp_per_design_needing_less_grip(tmp_path)
         assert 0 < f_min < 0.1
         assert b.grip_force == pytest.approx(MASS * G + 2 * f_min, rel=2e-3)
         assert b.grip_force < a.grip_force
-    cylinder = next(d for d in study.designs() if d.shape == "hemicylinder")
-    row = evaluate(cylinder, chosen, study.settings)
-    assert row.status == "failed" and "hemisphere" in row.reason
 
 
 @pytest.mark.parametrize(

@@ -12,7 +12,7 @@ import pytest
 import grasp
 from grasp.cli import main
 from grasp.errors import ValidationError
-from grasp.geometry import Box, Sphere
+from grasp.geometry import Box, Cylinder, Sphere
 from grasp.grasping.build import build_problem, mounted_hand
 from grasp.grasping.problem_file import parse_problem
 from grasp.hands.edges import line_lift_off
@@ -32,6 +32,7 @@ TIP = {
     "model": "power_law",
 }
 FINGERS = ("left", "right")
+CYLINDER = Cylinder(radius=0.02, height=0.08, mass=MASS)
 
 
 @pytest.fixture(scope="module")
@@ -39,8 +40,8 @@ def box_set():
     return synthesize("parallel_gripper", BOX, FINGERS, None, fingertip=TIP, starts=6, max_iter=40)
 
 
-def _placed_start():
-    tables = inputs.tables_from_arguments("parallel_gripper", BOX, FINGERS, None, TIP, 0.0076)
+def _placed_start(obj=BOX):
+    tables = inputs.tables_from_arguments("parallel_gripper", obj, FINGERS, None, TIP, 0.0076)
     spec = inputs.check_tables(tables)
     hand = mounted_hand(spec)
     hob = HandOnObject(hand, spec.object, spec.hand.fingers)
@@ -50,8 +51,9 @@ def _placed_start():
     return hand, hob, track.ev
 
 
-def test_axis_end_gap_rows_are_the_signed_distance_and_its_finite_differences():
-    hand, hob, ev = _placed_start()
+@pytest.mark.parametrize("obj", [BOX, CYLINDER], ids=["box", "cylinder"])
+def test_line_rows_are_their_formula_and_its_finite_differences(obj):
+    hand, hob, ev = _placed_start(obj)
     k = len(FINGERS)
     assert ev.gaps.shape == (3 * k,) and ev.gap_jac.shape == (3 * k, ev.x_size)
     rng = np.random.default_rng(5)
@@ -62,13 +64,14 @@ def test_axis_end_gap_rows_are_the_signed_distance_and_its_finite_differences():
         rpy = rotate_rpy(ev.rpy, dx[3:6])
         q = np.clip(ev.q + 0.001 * dx[6:], hand.lower, hand.upper)
         e = hob.evaluate(pos, rpy, q)
-        # the end rows: d(c ± b a) − R of the tip centres and axes evaluated
+        # the line rows: b a·n(c) and b w·(n(c + b a) − n(c − b a))/2, w = n(c) × a
         for i, t in enumerate(hob.tips):
-            b = 0.5 * t.length
-            for j, s in enumerate((1.0, -1.0)):
-                end = e.centres[i] + s * b * e.axes[i]
-                d = float(hob.obj.signed_distance(end)) - t.radius
-                assert e.gaps[k + 2 * i + j] == pytest.approx(d, abs=1e-12)
+            b, a, c = 0.5 * t.length, e.axes[i], e.centres[i]
+            n = hob.obj.normal_at(c)
+            w = np.cross(n, a)
+            turn = 0.5 * w @ (hob.obj.normal_at(c + b * a) - hob.obj.normal_at(c - b * a))
+            assert e.gaps[k + 2 * i] == pytest.approx(b * a @ n, abs=1e-12)
+            assert e.gaps[k + 2 * i + 1] == pytest.approx(b * turn, abs=1e-12)
         np.testing.assert_allclose(hob.gaps(pos, rpy, q), e.gaps, atol=1e-12)
         fd = np.zeros_like(e.gap_jac)
         for j in range(e.x_size):
@@ -78,7 +81,7 @@ def test_axis_end_gap_rows_are_the_signed_distance_and_its_finite_differences():
             down = hob.gaps(pos - d[:3], rotate_rpy(rpy, -d[3:6]), q - d[6:])
             fd[:, j] = (up - down) / (2 * h)
         np.testing.assert_allclose(e.gap_jac, fd, atol=1e-6)
-        assert np.abs(e.gap_jac[k:]).max() > 0.1  # the end rows move with x
+        assert np.abs(e.gap_jac[k:]).max() > 1e-3  # the line rows move with x
 
 
 def test_gripper_pads_on_a_box_need_less_than_the_placed_grasp_in_a_line_contact(box_set):

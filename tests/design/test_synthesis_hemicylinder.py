@@ -1,0 +1,68 @@
+"""A synthesis task measures hemicylinder designs too (their grasps chosen per design)."""
+
+import textwrap
+
+import pytest
+
+from grasp.design.evaluate import evaluate
+from grasp.design.study import read_study
+
+MASS, MU, G = 0.1, 0.8, 9.81
+
+STUDY = f"""
+[study]
+name = "gripper-hemicylinders"
+force_budget = 20.0
+disturbance = [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]
+max_force = 60.0
+
+[design]
+shapes = ["hemicylinder"]
+materials = ["RTV 23"]
+friction = {MU}
+radius = [0.006]
+length = [0.02]
+
+[[tasks]]
+name = "placed"
+object = {{shape = "box", size = [0.04, 0.04, 0.04], mass = {MASS}}}
+load = {{gravity = [0.0, 0.0, -9.81]}}
+hand = {{name = "parallel_gripper", fingers = ["left", "right"]}}
+
+[[tasks]]
+name = "chosen"
+object = {{shape = "box", size = [0.04, 0.04, 0.04], mass = {MASS}}}
+load = {{gravity = [0.0, 0.0, -9.81]}}
+hand = {{name = "parallel_gripper", fingers = ["left", "right"]}}
+synthesize = {{starts = 6, max_iter = 40}}
+
+[[tasks]]
+name = "ball"
+object = {{shape = "sphere", radius = 0.02, mass = {MASS}}}
+load = {{gravity = [0.0, 0.0, -9.81]}}
+hand = {{name = "parallel_gripper", fingers = ["left", "right"]}}
+synthesize = true
+"""
+
+
+def test_a_synthesis_task_measures_a_hemicylinder_design_on_its_chosen_grasp(tmp_path):
+    path = tmp_path / "study.toml"
+    path.write_text(textwrap.dedent(STUDY))
+    study = read_study(path)
+    placed, chosen, ball = study.tasks
+    (design,) = study.designs()
+    assert design.shape == "hemicylinder"
+    a = evaluate(design, placed, study.settings)
+    b = evaluate(design, chosen, study.settings)
+    assert a.status == "optimal" and b.status == "optimal", (a.reason, b.reason)
+    # placed from the pre-shape: the pads across gravity, friction carries m g: m g / μ
+    assert a.grip_force == pytest.approx(MASS * G / MU, rel=1e-6)
+    # chosen: the pads along gravity (a line contact on the top and bottom faces), the
+    # lower one carries m g and the upper one the least normal force: m g + 2 f_min
+    f_min = study.settings.min_force
+    assert 0 < f_min < 0.1
+    assert b.grip_force == pytest.approx(MASS * G + 2 * f_min, rel=2e-3)
+    assert b.grip_force < a.grip_force
+    # a ball has no straight line for the tip's length: the row fails with that reason
+    row = evaluate(design, ball, study.settings)
+    assert row.status == "failed" and "straight line" in row.reason
