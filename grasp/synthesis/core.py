@@ -166,13 +166,13 @@ class _Verifier:
 
 
 def line_polish(search: Search, ev, iters: int = LINE_POLISH_ITERS):
-    """``ev`` with its gaps closed to :data:`LINE_POLISH_TOL` (hemicylinder tips only).
+    """``ev`` with its gaps closed to ``LINE_POLISH_TOL`` [m] (hemicylinder tips only).
 
-    Gauss-Newton on the gap rows alone (the tip gaps and the axis ends',
+    Gauss-Newton on the gap rows alone (the tip gaps and the line rows,
     :mod:`grasp.synthesis.kinematics`) from the search's end point, joints at a limit held:
-    the search closes the gaps to ``GAP_TOL`` (0.1 µm), but a hemicylinder whose ends
-    stand off by that much, more than the indentation of a contact at its least normal
-    force, touches at a point for :func:`grasp.solve` (its line-contact warning). The
+    the search closes them to ``GAP_TOL`` (0.1 µm), but a hemicylinder whose axis ends
+    stand off by more than the indentation of a contact at its least normal force
+    touches at a point for :func:`grasp.solve` (its line-contact warning). The
     steps move the hand by about ``GAP_TOL``. A hemisphere's ``ev`` is returned as is.
     """
     hob = search.hob

@@ -10,12 +10,15 @@ For a hemisphere tip the contact is a function of the tip centre ``c`` and the t
 point to ``c``, the frame has ``z`` the inward normal there and ``y`` the axis projected on
 the tangent plane. A hemicylinder tip uses the same map at the middle ``c`` of its axis
 (``y`` then runs along the patch's long side ``2b``, as the hemicylinder patch expects:
-``|m_x| ≤ b f_z``), and has two more gap rows, its axis ends ``c ± b a`` (``b = L/2``)
-at distance R from the object: ``d(c ± b a) − R = 0``, held like the tip gap. With the
-middle's gap, three points of the axis at distance R from a convex object lay the axis
-along a straight line of the surface (a line contact: a face, a cylinder's length), where
+``|m_x| ≤ b f_z``), with two more rows held like its gap (:meth:`HandOnObject._line_rows`,
+``b = L/2``): ``b a·n(c) = 0`` (the axis in the tangent plane) and
+``b w·(n(c + b a) − n(c − b a))/2 = 0`` with ``w = n × a`` (the surface does not turn
+across the axis along it). Together they lay the axis along a straight line of the surface
+(a face, a cylinder's length): a line contact, where
 :func:`grasp.hands.kinematics.tip_contact`'s touching stretch is the whole axis and its
-contact is the one of this map. :func:`contact_geometry` is that map,
+contact is the one of this map. The ends' gaps ``d(c ± b a) − R`` would say the same but
+grow only as the square of the axis' turn away from a cylinder's length (their Jacobian
+vanishes there, and the restoration stalls); these rows grow linearly. :func:`contact_geometry` is that map,
 vectorised (it gives the same numbers as ``tip_contact``); its derivatives in ``(c, a)`` are
 central differences of this smooth map (step :data:`FD_STEP`), and ``∂c/∂x``, ``∂a/∂x`` come
 from Pinocchio's joint Jacobians:
@@ -265,9 +268,9 @@ class StartEval:
         q: Configuration.
         centres, axes, poles: Tip centres [m], tip axes and pad poles (unit), (k, 3).
         points, frames, normals: Contacts (k, 3), (k, 3, 3), outward normals (k, 3).
-        gaps: (k + 2 h,) signed gaps [m] of the k tips, then of the two axis ends of each
-            of the h hemicylinder tips (``c + b a``, ``c − b a`` in tip order);
-            ``gap_jac`` (k + 2 h, n) their gradients in ``x``.
+        gaps: (k + 2 h,) signed gaps [m] of the k tips, then the two line rows [m] of
+            each of the h hemicylinder tips (:meth:`HandOnObject._line_rows`, in tip
+            order); ``gap_jac`` (k + 2 h, n) their gradients in ``x``.
         pads: (k,) ``z · pole`` (> 0: on the pad); ``pad_jac`` (k, n).
         dc, da: (k, 3, n) ``∂c/∂x`` and ``∂a/∂x``.
         jac_point: (k, 6, nq) the distal links' Jacobians at the contact points, world.
