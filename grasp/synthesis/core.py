@@ -24,7 +24,7 @@ from grasp.hands.kinematics import contact_kinematics
 from grasp.hands.placement import default_edge_clearance
 from grasp.quality.closure import force_closure
 from grasp.synthesis import inputs
-from grasp.synthesis.kinematics import HandOnObject
+from grasp.synthesis.kinematics import HandOnObject, StartEval
 from grasp.synthesis.result import GraspSet, Optimality, SynthesizedGrasp
 from grasp.synthesis.search import ALPHA_START, REASONS, Search, Track
 from grasp.synthesis.starts import Start, make_starts, start_class
@@ -42,7 +42,7 @@ LOCAL_TOL = 1e-5
 POLISH_ITERS, POLISH_ROUNDS = 40, 8
 #: The verification's Gauss-Newton on the gaps of hemicylinder tips (:func:`line_polish`):
 #: most iterations and the gap tolerance [m].
-LINE_POLISH_ITERS, LINE_POLISH_TOL = 8, 1e-13
+LINE_POLISH_ITERS, LINE_POLISH_TOL = 30, 1e-13
 #: Size of the optimality perturbations (scaled units: rad, or the object's bounding radius).
 PERTURBATION_SIZE = 1e-3
 
@@ -165,10 +165,10 @@ class _Verifier:
         )
 
 
-def line_polish(search: Search, ev, iters: int = LINE_POLISH_ITERS):
+def line_polish(search: Search, ev: StartEval, iters: int = LINE_POLISH_ITERS) -> StartEval:
     """``ev`` with its gaps closed to ``LINE_POLISH_TOL`` [m] (hemicylinder tips only).
 
-    Gauss-Newton on the gap rows alone (the tip gaps and the line rows,
+    Gauss-Newton on the gap rows alone (the tip gaps and the axis ends',
     :mod:`grasp.synthesis.kinematics`) from the search's end point, joints at a limit held:
     the search closes them to ``GAP_TOL`` (0.1 µm), but a hemicylinder whose axis ends
     stand off by more than the indentation of a contact at its least normal force

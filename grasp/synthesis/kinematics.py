@@ -10,15 +10,12 @@ For a hemisphere tip the contact is a function of the tip centre ``c`` and the t
 point to ``c``, the frame has ``z`` the inward normal there and ``y`` the axis projected on
 the tangent plane. A hemicylinder tip uses the same map at the middle ``c`` of its axis
 (``y`` then runs along the patch's long side ``2b``, as the hemicylinder patch expects:
-``|m_x| ≤ b f_z``), with two more rows held like its gap (:meth:`HandOnObject._line_rows`,
-``b = L/2``): ``b a·n(c) = 0`` (the axis in the tangent plane) and
-``b w·(n(c + b a) − n(c − b a))/2 = 0`` with ``w = n × a`` (the surface does not turn
-across the axis along it). Together they lay the axis along a straight line of the surface
-(a face, a cylinder's length): a line contact, where
+``|m_x| ≤ b f_z``), and has two more gap rows, its axis ends ``c ± b a`` (``b = L/2``)
+at distance R from the object: ``d(c ± b a) − R = 0``, held like the tip gap. With the
+middle's gap, three points of the axis at distance R from a convex object lay the axis
+along a straight line of the surface (a line contact: a face, a cylinder's length), where
 :func:`grasp.hands.kinematics.tip_contact`'s touching stretch is the whole axis and its
-contact is the one of this map. The ends' gaps ``d(c ± b a) − R`` would say the same but
-grow only as the square of the axis' turn away from a cylinder's length (their Jacobian
-vanishes there, and the restoration stalls); these rows grow linearly. :func:`contact_geometry` is that map,
+contact is the one of this map. :func:`contact_geometry` is that map,
 vectorised (it gives the same numbers as ``tip_contact``); its derivatives in ``(c, a)`` are
 central differences of this smooth map (step :data:`FD_STEP`), and ``∂c/∂x``, ``∂a/∂x`` come
 from Pinocchio's joint Jacobians:
@@ -268,9 +265,9 @@ class StartEval:
         q: Configuration.
         centres, axes, poles: Tip centres [m], tip axes and pad poles (unit), (k, 3).
         points, frames, normals: Contacts (k, 3), (k, 3, 3), outward normals (k, 3).
-        gaps: (k + 2 h,) signed gaps [m] of the k tips, then the two line rows [m] of
-            each of the h hemicylinder tips (:meth:`HandOnObject._line_rows`, in tip
-            order); ``gap_jac`` (k + 2 h, n) their gradients in ``x``.
+        gaps: (k + 2 h,) signed gaps [m] of the k tips, then of the two axis ends of each
+            of the h hemicylinder tips (``c + b a``, ``c − b a`` in tip order);
+            ``gap_jac`` (k + 2 h, n) their gradients in ``x``.
         pads: (k,) ``z · pole`` (> 0: on the pad); ``pad_jac`` (k, n).
         dc, da: (k, 3, n) ``∂c/∂x`` and ``∂a/∂x``.
         jac_point: (k, 6, nq) the distal links' Jacobians at the contact points, world.
@@ -461,12 +458,12 @@ class HandOnObject:
             P, R, N = contact_geometry(self.obj, C, A, normals=normals[:, :, 0])
             gaps = np.reshape(self.obj.signed_distance(C), (B, k)) - self.radii
         gap_jac = np.einsum("bka,bkan->bkn", N, dc)
+        if self.cylinders.size:
+            egaps, ejac = self._end_gaps(C, A, dc, da)
+            gaps = np.concatenate([gaps, egaps], axis=1)
+            gap_jac = np.concatenate([gap_jac, ejac], axis=1)
         # pads: z · pole with z = -n(c); dz/dc by central differences of the normal
         Dn = np.swapaxes((normals[:, :, 1:4] - normals[:, :, 4:7]) / (2 * FD_STEP), 2, 3)
-        if self.cylinders.size:
-            lines, ljac = self._line_rows(C, A, N, dc, da, Dn)
-            gaps = np.concatenate([gaps, lines], axis=1)
-            gap_jac = np.concatenate([gap_jac, ljac], axis=1)
         pads = np.einsum("bka,bka->bk", -N, POLE)
         dpole = np.zeros((B, k, 3, n))
         dpole[:, :, :, 3:6] = -_skew(POLE)
@@ -524,65 +521,32 @@ class HandOnObject:
             for b in range(B)
         ]
 
-    def _line_rows(
-        self,
-        C: FloatArray,
-        A: FloatArray,
-        N: FloatArray,
-        dc: FloatArray | None = None,
-        da: FloatArray | None = None,
-        Dn: FloatArray | None = None,
+    def _end_gaps(
+        self, C: FloatArray, A: FloatArray, dc: FloatArray | None, da: FloatArray | None
     ) -> tuple[FloatArray, FloatArray | None]:
-        """The line rows [m] (B, 2 h) of the hemicylinder tips and their gradients (B, 2 h, n).
+        """Gaps [m] (B, 2 h) of the hemicylinder tips' axis ends and their gradients (B, 2 h, n).
 
-        Per hemicylinder tip with axis middle ``c``, axis ``a`` and outward normal ``n(c)``
-        (B, k, 3), half-length ``b``: ``b a·n(c)`` (the axis in the tangent plane) and
-        ``b w·(n(c + b a) − n(c − b a))/2`` with ``w = n(c) × a`` (the surface does not turn
-        across the axis along its length). Both vanish exactly on a straight line of the
-        surface (a face, a cylinder's length) and, unlike the ends' gaps, to first order
-        in the axis' turn away from it on a curved surface (the ends' gaps grow as its
-        square there). ``dc``, ``da`` (B, k, 3, n) and ``Dn`` (B, k, 3, 3), the normal's
-        derivative ``∂n_i/∂c_j`` at ``c``, for the gradients; the normal's derivative at
-        the ends by central differences (step :data:`FD_STEP`).
+        End ``e = c + s b a`` (``s = ±1``) of tip centre ``c``, axis ``a`` (B, k, 3):
+        ``d(e) − R`` and ``∂/∂x = n(e)ᵀ (∂c/∂x + s b ∂a/∂x)`` with ``n`` the outward normal
+        (the gradient of the signed distance). ``dc``, ``da`` (B, k, 3, n), or None for the
+        gaps alone.
         """
         ci, hb = self.cylinders, self.half_lengths
-        a, nc = A[:, ci], N[:, ci]  # (B, h, 3)
-        bb = hb[None, :]
-        ends = C[:, ci, None, :] + np.array([1.0, -1.0])[None, None, :, None] * (
-            hb[None, :, None, None] * a[:, :, None, :]
-        )  # (B, h, 2, 3)
-        B, h = C.shape[0], ci.size
-        w = _cross(nc, a)
-        r1 = bb * np.sum(a * nc, axis=-1)
-        if dc is None or da is None or Dn is None:
+        s = np.array([1.0, -1.0])
+        off = hb[None, :, None, None] * s[None, None, :, None] * A[:, ci, None, :]
+        ends = C[:, ci, None, :] + off  # (B, h, 2, 3)
+        B = C.shape[0]
+        if self.fused_queries:
+            _, sd, nE = _surface(self.obj, ends)
+        else:
+            sd = np.reshape(self.obj.signed_distance(ends), ends.shape[:-1])
             nE = np.reshape(self.obj.normal_at(ends), ends.shape)
-            half = 0.5 * (nE[:, :, 0] - nE[:, :, 1])
-            r2 = bb * np.sum(w * half, axis=-1)
-            return np.stack([r1, r2], axis=2).reshape(B, 2 * h), None
-        E = np.eye(3) * FD_STEP
-        En = ends[:, :, :, None, :]
-        E7 = np.concatenate([En, En + E, En - E], axis=3)  # (B, h, 2, 7, 3)
-        n7 = np.reshape(self.obj.normal_at(E7), E7.shape)
-        nE = n7[:, :, :, 0]
-        DnE = np.swapaxes((n7[:, :, :, 1:4] - n7[:, :, :, 4:7]) / (2 * FD_STEP), 3, 4)
-        half = 0.5 * (nE[:, :, 0] - nE[:, :, 1])
-        r2 = bb * np.sum(w * half, axis=-1)
-        dci, dai, Dnc = dc[:, ci], da[:, ci], Dn[:, ci]  # (B, h, 3, n), (B, h, 3, 3)
-        dnc = np.einsum("bhij,bhjn->bhin", Dnc, dci)
-        d1 = bb[..., None] * (
-            np.einsum("bhi,bhin->bhn", nc, dai) + np.einsum("bhi,bhin->bhn", a, dnc)
-        )
-        hb4 = hb[None, :, None, None]
-        dplus = np.einsum("bhij,bhjn->bhin", DnE[:, :, 0], dci + hb4 * dai)
-        dminus = np.einsum("bhij,bhjn->bhin", DnE[:, :, 1], dci - hb4 * dai)
-        dw = -_skew_mul(a, dnc) + _skew_mul(nc, dai)
-        d2 = bb[..., None] * (
-            0.5 * np.einsum("bhi,bhin->bhn", w, dplus - dminus)
-            + np.einsum("bhi,bhin->bhn", half, dw)
-        )
-        rows = np.stack([r1, r2], axis=2).reshape(B, 2 * h)
-        jac = np.stack([d1, d2], axis=2).reshape(B, 2 * h, dc.shape[-1])
-        return rows, jac
+        gaps = (sd - self.radii[ci][None, :, None]).reshape(B, -1)
+        if dc is None or da is None:
+            return gaps, None
+        dE = dc[:, ci, None] + (hb[:, None] * s[None, :])[None, :, :, None, None] * da[:, ci, None]
+        jac = np.einsum("bhea,bhean->bhen", nE, dE)
+        return gaps, jac.reshape(B, -1, dc.shape[-1])
 
     def edge_rows(self, centres: FloatArray, dc: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Each contact's ``edge_depth(c_i) − clearance_i`` [m] (..., k) and its gradient in ``x``.
@@ -617,9 +581,8 @@ class HandOnObject:
         if not self.cylinders.size:
             return gaps
         A = np.array([data.oMf[t.frame_id].rotation @ t.axis for t in self.tips]) @ Rb.T
-        N = np.reshape(self.obj.normal_at(C), C.shape)
-        lines, _ = self._line_rows(C[None], A[None], N[None])
-        return np.concatenate([gaps, lines[0]])
+        ends, _ = self._end_gaps(C[None], A[None], None, None)
+        return np.concatenate([gaps, ends[0]])
 
     def _object_clearances(
         self, Rb: FloatArray, pos: FloatArray, RJ: FloatArray, tJ: FloatArray, JW: FloatArray

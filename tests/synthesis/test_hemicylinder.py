@@ -18,7 +18,6 @@ from grasp.grasping.problem_file import parse_problem
 from grasp.hands.edges import line_lift_off
 from grasp.synthesis import inputs, synthesize
 from grasp.synthesis.kinematics import HandOnObject, rotate_rpy
-from grasp.synthesis.search import Search
 from grasp.synthesis.starts import make_starts
 
 MASS, MU, G = 0.1, 0.8, 9.81
@@ -40,20 +39,18 @@ def box_set():
     return synthesize("parallel_gripper", BOX, FINGERS, None, fingertip=TIP, starts=6, max_iter=40)
 
 
-def _placed_start(obj=BOX):
+def _start(obj=BOX):
     tables = inputs.tables_from_arguments("parallel_gripper", obj, FINGERS, None, TIP, 0.0076)
     spec = inputs.check_tables(tables)
     hand = mounted_hand(spec)
     hob = HandOnObject(hand, spec.object, spec.hand.fingers)
-    search = Search(hand, hob, inputs.template(spec), hand.description.torque_limits(None), None)
-    track = search.place(make_starts(hand, spec.object, 1, spec.gravity, 0)[0], FINGERS)
-    assert track.state == "active", track.reason
-    return hand, hob, track.ev
+    s = make_starts(hand, spec.object, 1, spec.gravity, 0)[0]
+    return hand, hob, hob.evaluate(s.position, s.rpy, s.q0)  # any x: the rows are smooth
 
 
 @pytest.mark.parametrize("obj", [BOX, CYLINDER], ids=["box", "cylinder"])
-def test_line_rows_are_their_formula_and_its_finite_differences(obj):
-    hand, hob, ev = _placed_start(obj)
+def test_axis_end_gap_rows_are_the_signed_distance_and_its_finite_differences(obj):
+    hand, hob, ev = _start(obj)
     k = len(FINGERS)
     assert ev.gaps.shape == (3 * k,) and ev.gap_jac.shape == (3 * k, ev.x_size)
     rng = np.random.default_rng(5)
@@ -64,14 +61,13 @@ def test_line_rows_are_their_formula_and_its_finite_differences(obj):
         rpy = rotate_rpy(ev.rpy, dx[3:6])
         q = np.clip(ev.q + 0.001 * dx[6:], hand.lower, hand.upper)
         e = hob.evaluate(pos, rpy, q)
-        # the line rows: b a·n(c) and b w·(n(c + b a) − n(c − b a))/2, w = n(c) × a
+        # the end rows: d(c ± b a) − R of the tip centres and axes evaluated
         for i, t in enumerate(hob.tips):
-            b, a, c = 0.5 * t.length, e.axes[i], e.centres[i]
-            n = hob.obj.normal_at(c)
-            w = np.cross(n, a)
-            turn = 0.5 * w @ (hob.obj.normal_at(c + b * a) - hob.obj.normal_at(c - b * a))
-            assert e.gaps[k + 2 * i] == pytest.approx(b * a @ n, abs=1e-12)
-            assert e.gaps[k + 2 * i + 1] == pytest.approx(b * turn, abs=1e-12)
+            b = 0.5 * t.length
+            for j, sign in enumerate((1.0, -1.0)):
+                end = e.centres[i] + sign * b * e.axes[i]
+                d = float(hob.obj.signed_distance(end)) - t.radius
+                assert e.gaps[k + 2 * i + j] == pytest.approx(d, abs=1e-12)
         np.testing.assert_allclose(hob.gaps(pos, rpy, q), e.gaps, atol=1e-12)
         fd = np.zeros_like(e.gap_jac)
         for j in range(e.x_size):
@@ -81,7 +77,7 @@ def test_line_rows_are_their_formula_and_its_finite_differences(obj):
             down = hob.gaps(pos - d[:3], rotate_rpy(rpy, -d[3:6]), q - d[6:])
             fd[:, j] = (up - down) / (2 * h)
         np.testing.assert_allclose(e.gap_jac, fd, atol=1e-6)
-        assert np.abs(e.gap_jac[k:]).max() > 1e-3  # the line rows move with x
+        assert np.abs(e.gap_jac[k:]).max() > 1e-3  # the end rows move with x
 
 
 def test_gripper_pads_on_a_box_need_less_than_the_placed_grasp_in_a_line_contact(box_set):
@@ -134,3 +130,29 @@ def test_hemicylinder_grasp_round_trips_through_toml_and_grasp_solve(box_set, tm
 def test_a_hemicylinder_on_a_sphere_is_refused_with_the_reason():
     with pytest.raises(ValidationError, match="straight line on the surface"):
         synthesize("parallel_gripper", Sphere(radius=0.03, mass=0.1), FINGERS, fingertip=TIP)
+
+
+def test_gripper_pads_on_a_cylinder_lie_along_its_lines():
+    gs = synthesize(
+        "parallel_gripper", CYLINDER, FINGERS, None, fingertip=TIP, starts=6, max_iter=40
+    )
+    assert gs.found, gs.reasons
+    for g in gs:
+        sol = g.solution
+        assert sol.status == "optimal" and sol.verify(1e-7).ok
+        # least force: m g (pads on the caps, along gravity) or m g / μ (on the side)
+        assert g.objective >= MASS * G * (1 - 1e-6)
+        spec = parse_problem(g.tables)
+        hand = mounted_hand(spec)
+        hand.forward(g.q)
+        for f in FINGERS:
+            tip = hand.tip(f)
+            pose = hand.tip_pose_world(f, g.base_pose)
+            axis = pose.rotation @ tip.axis
+            lift = line_lift_off(spec.object, pose.act(tip.offset), axis, 0.5 * tip.length)
+            assert lift <= 1e-6  # the end gaps closed (GAP_TOL 1e-7, then the polish)
+        assert not [w for w in sol.warnings if "touches at a point" in w]
+    side = [g for g in gs if abs(g.frames[0][2, 2]) < 1e-6]  # contacts on the side
+    for g in side:  # the tip axes along the cylinder's axis z (its straight lines)
+        assert abs(g.frames[0][:, 1] @ np.array([0.0, 0.0, 1.0])) == pytest.approx(1.0, abs=1e-6)
+        assert g.objective == pytest.approx(MASS * G / MU, rel=1e-4)
