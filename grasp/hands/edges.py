@@ -220,6 +220,11 @@ def line_lift_off(
     return float(max(float(np.max(ends)) - float(obj.signed_distance(c)), 0.0))
 
 
+#: A hemicylinder axis whose ends stand at most this far [m] off the object lies along it (a
+#: line contact whatever its indentation: a contact that carries no force has none).
+LINE_LIFT_TOLERANCE = 1e-9
+
+
 def line_contact_warnings(
     names: Sequence[str],
     lift_offs: Sequence[float | None],
@@ -230,11 +235,12 @@ def line_contact_warnings(
     A hemicylinder's patch model (theory §4: the ``2a × 2b`` rectangle, tipping up to
     ``b f_z``) needs the tip pressed along its whole length: the ends of its axis may stand
     off the surface by at most the tip's indentation ``δ`` [m] (:func:`line_lift_off`
-    against the solved patch's ``δ = a²/R``).
+    against the solved patch's ``δ = a²/R``), or by :data:`LINE_LIFT_TOLERANCE` where that is
+    larger (a contact without force has ``δ = 0``).
     """
     out = []
     for name, lift, depth in zip(names, lift_offs, indentations, strict=True):
-        if lift is None or depth is None or lift <= depth:
+        if lift is None or depth is None or lift <= max(depth, LINE_LIFT_TOLERANCE):
             continue
         out.append(
             f"{name}: the hemicylinder touches at a point, not along its length: the ends of "

@@ -64,6 +64,10 @@ def test_warnings_name_the_contacts_past_their_limit():
     ]
     (w,) = line_contact_warnings(["a"], [1e-4], [5e-5])
     assert w.startswith("a: the hemicylinder touches at a point") and "0.1 mm" in w
+    # a contact without force has no indentation: an axis on the surface (to rounding) is
+    # still a line contact, one standing a micrometre off is not
+    assert line_contact_warnings(["idle"], [7e-18], [0.0]) == []
+    assert len(line_contact_warnings(["idle"], [1e-6], [0.0])) == 1
     assert edge_distance(Box(size=(0.1, 0.1, 0.1)), [0.05, 0.0, 0.0]) == pytest.approx(0.05)
     assert edge_distance(Box(size=(0.1, 0.1, 0.1)), [0.05, 0.05, 0.0]) == 0.0
     assert edge_warnings(["x"], [0.001], [0.002]) and not edge_warnings(["x"], [0.003], [0.002])
