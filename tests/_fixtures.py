@@ -226,3 +226,56 @@ def optimiser_tasks():
             axes=[[0, 0, 1], [0, 0, 1]],
         ),
     )
+
+
+#: The joints the library's placement chose for allegro-cylinder-hemicylinder at the default
+#: base pose before it laid hemicylinder axes along the surface (place_fingertips with
+#: lay_axes=False still gives them): the index's and middle's axes cross the
+#: cylinder at 21 and 24 deg, their ends 0.25 and 0.33 mm off it. Given as q, so that the
+#: tests of a crossed hemicylinder keep one whatever the placement does.
+CROSSED_Q = [
+    -0.350392402541021,
+    0.40219345130512046,
+    0.8013510840868353,
+    0.9392714611022677,
+    1.391452458183078,
+    0.07881738692280249,
+    0.5651905441081356,
+    1.3848652472541383,
+    -0.4173989281814784,
+    0.2651870463761047,
+    0.9608485540183461,
+    0.9499659694252605,
+    -0.40301491193203687,
+    0.6000000000000003,
+    0.5999999999999996,
+    0.4,
+]
+
+
+def crossed_allegro_hemicylinder(factor=None, fingertip=None, q=None):
+    """The bundled allegro-cylinder-hemicylinder with its tips crossing the cylinder.
+
+    The file gives a hand pose and joints that lay the tips' axes along the cylinder; this
+    is its table at the default base pose (no ``[hand]`` position and rpy) and the joints
+    :data:`CROSSED_Q` (the index's and middle's axes cross the cylinder at 21 and 24 deg),
+    without its friction safety factor unless ``factor`` is given; ``fingertip`` replaces
+    the ``[fingertip]`` table, ``q`` gives other joints.
+
+    Returns:
+        ``(data, path)``: the parsed TOML table and the bundled file's path (for
+        ``grasp.grasping.problem_file.parse_problem(data, path)``).
+    """
+    import tomllib
+
+    path = Path(__file__).parents[1] / "problems" / "allegro-cylinder-hemicylinder.toml"
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    for key in ("position", "rpy", "q"):
+        data["hand"].pop(key)
+    data["problem"].pop("friction_safety_factor")
+    if factor is not None:
+        data["problem"]["friction_safety_factor"] = factor
+    if fingertip is not None:
+        data["fingertip"] = fingertip
+    data["hand"]["q"] = CROSSED_Q if q is None else q
+    return data, path

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _fixtures import CROSSED_Q, crossed_allegro_hemicylinder
 
 from grasp.geometry.objects import Box, Cylinder, Sphere
 from grasp.grasping.build import load_problem, mounted_hand
@@ -73,50 +74,13 @@ def test_warnings_name_the_contacts_past_their_limit():
     assert edge_warnings(["x"], [0.001], [0.002]) and not edge_warnings(["x"], [0.003], [0.002])
 
 
-#: The joints the library's placement chose for allegro-cylinder-hemicylinder at the default
-#: base pose before it laid hemicylinder axes along the surface (place_fingertips with
-#: lay_axes=False still gives them): the index's and middle's axes cross the
-#: cylinder at 21 and 24 deg, their ends 0.25 and 0.33 mm off it. Given as q, so that the
-#: tests of a crossed hemicylinder keep one whatever the placement does.
-CROSSED_Q = [
-    -0.350392402541021,
-    0.40219345130512046,
-    0.8013510840868353,
-    0.9392714611022677,
-    1.391452458183078,
-    0.07881738692280249,
-    0.5651905441081356,
-    1.3848652472541383,
-    -0.4173989281814784,
-    0.2651870463761047,
-    0.9608485540183461,
-    0.9499659694252605,
-    -0.40301491193203687,
-    0.6000000000000003,
-    0.5999999999999996,
-    0.4,
-]
-
-
 def _allegro_hemicylinder_as_placed():
-    """The bundled allegro-cylinder-hemicylinder with its tips crossing the cylinder.
-
-    The file gives a hand pose and joints that lay the tips' axes along the cylinder; here
-    the default base pose and :data:`CROSSED_Q` (without its friction safety factor) cross
-    it with the index's and middle's axes, as the file had it before.
-    """
-    import tomllib
-
+    """The bundled allegro-cylinder-hemicylinder with its tips crossing the cylinder
+    (:func:`_fixtures.crossed_allegro_hemicylinder`), built."""
     from grasp.grasping.build import build_problem
     from grasp.grasping.problem_file import parse_problem
 
-    path = PROBLEMS / "allegro-cylinder-hemicylinder.toml"
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
-    for key in ("position", "rpy", "q"):
-        data["hand"].pop(key)
-    data["problem"].pop("friction_safety_factor")
-    data["hand"]["q"] = CROSSED_Q
-    return build_problem(parse_problem(data, path))
+    return build_problem(parse_problem(*crossed_allegro_hemicylinder()))
 
 
 def test_allegro_hemicylinders_that_cross_the_cylinder_are_flagged():

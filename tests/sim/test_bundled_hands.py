@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tomllib
+from _fixtures import crossed_allegro_hemicylinder
 
 from grasp.grasping.build import build_problem
 from grasp.grasping.problem_file import parse_problem, read_problem_file
@@ -36,31 +36,6 @@ MESH_HANDS = ["allegro-bottle-mesh", "allegro-mug-mesh", "allegro-stone-mesh"]
 # the object turns while the contacts form (test_allegro_hemicylinder_crossed_tips_*).
 
 
-#: The joints the library's placement chose for allegro-cylinder-hemicylinder at the default
-#: base pose before it laid hemicylinder axes along the surface (place_fingertips with
-#: lay_axes=False still gives them): the index's and middle's axes cross the
-#: cylinder at 21 and 24 deg, their ends 0.25 and 0.33 mm off it. Given as q, so that the
-#: tests of a crossed hemicylinder keep one whatever the placement does.
-CROSSED_Q = [
-    -0.350392402541021,
-    0.40219345130512046,
-    0.8013510840868353,
-    0.9392714611022677,
-    1.391452458183078,
-    0.07881738692280249,
-    0.5651905441081356,
-    1.3848652472541383,
-    -0.4173989281814784,
-    0.2651870463761047,
-    0.9608485540183461,
-    0.9499659694252605,
-    -0.40301491193203687,
-    0.6000000000000003,
-    0.5999999999999996,
-    0.4,
-]
-
-
 def _solve_file(path):
     spec = read_problem_file(path)
     return spec, solve(build_problem(spec))
@@ -74,16 +49,7 @@ def _allegro_hemicylinder_as_placed(factor=None, fingertip=None, q=None):
     24 deg), without its friction safety factor, unless ``factor`` is given; ``fingertip``
     replaces the ``[fingertip]`` table, ``q`` gives other joints.
     """
-    path = PROBLEMS / "allegro-cylinder-hemicylinder.toml"
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
-    for key in ("position", "rpy", "q"):
-        data["hand"].pop(key)
-    data["problem"].pop("friction_safety_factor")
-    if factor is not None:
-        data["problem"]["friction_safety_factor"] = factor
-    if fingertip is not None:
-        data["fingertip"] = fingertip
-    data["hand"]["q"] = CROSSED_Q if q is None else q
+    data, path = crossed_allegro_hemicylinder(factor, fingertip, q)
     spec = parse_problem(data, path)
     return spec, solve(build_problem(spec))
 

@@ -10,6 +10,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from _fixtures import crossed_allegro_hemicylinder
 
 from grasp import resources
 from grasp.contact.fingertips import Hemicylinder
@@ -60,50 +61,17 @@ def test_the_restriction_is_below_the_exact_term_and_touches_it(fy_bar):
         assert np.all(low <= high + 1e-12 * (1.0 + np.abs(high)))
 
 
-#: The joints the library's placement chose for allegro-cylinder-hemicylinder at the default
-#: base pose before it laid hemicylinder axes along the surface (place_fingertips with
-#: lay_axes=False still gives them): the index's and middle's axes cross the
-#: cylinder at 21 and 24 deg, their ends 0.25 and 0.33 mm off it. Given as q, so that the
-#: tests of a crossed hemicylinder keep one whatever the placement does.
-CROSSED_Q = [
-    -0.350392402541021,
-    0.40219345130512046,
-    0.8013510840868353,
-    0.9392714611022677,
-    1.391452458183078,
-    0.07881738692280249,
-    0.5651905441081356,
-    1.3848652472541383,
-    -0.4173989281814784,
-    0.2651870463761047,
-    0.9608485540183461,
-    0.9499659694252605,
-    -0.40301491193203687,
-    0.6000000000000003,
-    0.5999999999999996,
-    0.4,
-]
-
-
 def _allegro_hemicylinder_as_placed():
     """allegro-cylinder-hemicylinder with crossed tips, without its safety factor.
 
     (The bundled file gives a pose that lays the tips along the cylinder; at the default
-    base pose and :data:`CROSSED_Q`, the library's earlier placement, the optimum binds a
+    base pose and :data:`_fixtures.CROSSED_Q`, the library's earlier placement, the optimum binds a
     coupling row.)
     """
-    import tomllib
-
     from grasp.grasping.build import build_problem
     from grasp.grasping.problem_file import parse_problem
 
-    path = resources.problem_path("allegro-cylinder-hemicylinder")
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
-    for key in ("position", "rpy", "q"):
-        data["hand"].pop(key)
-    data["problem"].pop("friction_safety_factor")
-    data["hand"]["q"] = CROSSED_Q
-    return build_problem(parse_problem(data, path))
+    return build_problem(parse_problem(*crossed_allegro_hemicylinder()))
 
 
 def test_the_sequential_iterates_and_the_polish_agree_on_a_binding_problem():
