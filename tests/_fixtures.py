@@ -279,3 +279,46 @@ def crossed_allegro_hemicylinder(factor=None, fingertip=None, q=None):
         data["fingertip"] = fingertip
     data["hand"]["q"] = CROSSED_Q if q is None else q
     return data, path
+
+
+def check_round_trip(g, path: Path, capsys, atol: float) -> dict:
+    """A synthesised grasp written to ``path`` gives the same answer through ``grasp solve
+    --json`` and ``grasp.solve(g.to_problem())``: objective to 1e-9 relative, normal forces
+    to 1e-9 relative and ``atol`` [N]."""
+    import json
+
+    import numpy as np
+    import pytest
+
+    import grasp
+    from grasp.cli import main
+
+    g.write(path)
+    assert main(["solve", str(path), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["status"] == "optimal"
+    assert d["objective"] == pytest.approx(g.objective, rel=1e-9)
+    fz = [c["normal_force"] for c in d["contacts"]]
+    np.testing.assert_allclose(fz, g.solution.normal_forces[0], rtol=1e-9, atol=atol)
+    again = grasp.solve(g.to_problem())
+    assert again.objective == pytest.approx(g.objective, rel=1e-9)
+    return d
+
+
+def check_placed_and_chosen(design, placed, chosen, settings, weight: float, mu: float) -> None:
+    """The gripper's closed forms on the cube (docs/design.md): placed from the pre-shape,
+    the pads across gravity and friction carries the weight ``m g`` [N]: ``m g / μ``;
+    chosen by synthesis, the pads along gravity, the lower one carries the weight and the
+    upper one the study's least normal force: ``m g + 2 f_min``."""
+    import pytest
+
+    from grasp.design.evaluate import evaluate
+
+    a = evaluate(design, placed, settings)
+    b = evaluate(design, chosen, settings)
+    assert a.status == "optimal" and b.status == "optimal", (a.reason, b.reason)
+    assert a.grip_force == pytest.approx(weight / mu, rel=1e-6)
+    f_min = settings.min_force
+    assert 0 < f_min < 0.1
+    assert b.grip_force == pytest.approx(weight + 2 * f_min, rel=2e-3)
+    assert b.grip_force < a.grip_force

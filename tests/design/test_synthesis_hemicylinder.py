@@ -2,7 +2,7 @@
 
 import textwrap
 
-import pytest
+from _fixtures import check_placed_and_chosen
 
 from grasp.design.evaluate import evaluate
 from grasp.design.study import read_study
@@ -52,17 +52,9 @@ def test_a_synthesis_task_measures_a_hemicylinder_design_on_its_chosen_grasp(tmp
     placed, chosen, ball = study.tasks
     (design,) = study.designs()
     assert design.shape == "hemicylinder"
-    a = evaluate(design, placed, study.settings)
-    b = evaluate(design, chosen, study.settings)
-    assert a.status == "optimal" and b.status == "optimal", (a.reason, b.reason)
-    # placed from the pre-shape: the pads across gravity, friction carries m g: m g / μ
-    assert a.grip_force == pytest.approx(MASS * G / MU, rel=1e-6)
-    # chosen: the pads along gravity (a line contact on the top and bottom faces), the
-    # lower one carries m g and the upper one the least normal force: m g + 2 f_min
-    f_min = study.settings.min_force
-    assert 0 < f_min < 0.1
-    assert b.grip_force == pytest.approx(MASS * G + 2 * f_min, rel=2e-3)
-    assert b.grip_force < a.grip_force
+    # placed: m g / μ; chosen: the pads along gravity, a line contact on the top and
+    # bottom faces: m g + 2 f_min
+    check_placed_and_chosen(design, placed, chosen, study.settings, MASS * G, MU)
     # a ball has no straight line for the tip's length: the row fails with that reason
     row = evaluate(design, ball, study.settings)
     assert row.status == "failed" and "straight line" in row.reason

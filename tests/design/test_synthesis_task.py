@@ -3,8 +3,8 @@
 import textwrap
 
 import pytest
+from _fixtures import check_placed_and_chosen
 
-from grasp.design.evaluate import evaluate
 from grasp.design.study import read_study
 from grasp.errors import ProblemFileError
 
@@ -56,17 +56,8 @@ def test_a_synthesis_task_chooses_a_grasp_per_design_needing_less_grip(tmp_path)
     hemispheres = [d for d in study.designs() if d.shape == "hemisphere"]
     assert len(hemispheres) == 2
     for design in hemispheres:
-        a = evaluate(design, placed, study.settings)
-        b = evaluate(design, chosen, study.settings)
-        assert a.status == "optimal" and b.status == "optimal", (a.reason, b.reason)
-        # placed from the pre-shape: the pads across gravity, friction carries m g: m g / μ
-        assert a.grip_force == pytest.approx(MASS * G / MU, rel=1e-6)
-        # chosen: the pads along gravity, the lower one carries the weight and the upper
-        # one the study's least normal force f_min: m g + 2 f_min (μ < 1)
-        f_min = study.settings.min_force
-        assert 0 < f_min < 0.1
-        assert b.grip_force == pytest.approx(MASS * G + 2 * f_min, rel=2e-3)
-        assert b.grip_force < a.grip_force
+        # placed: m g / μ; chosen: m g + 2 f_min (μ < 1)
+        check_placed_and_chosen(design, placed, chosen, study.settings, MASS * G, MU)
 
 
 @pytest.mark.parametrize(

@@ -4,13 +4,11 @@ Real hands (the built-in parallel gripper), real solvers; each number is compare
 closed form, a finite difference or grasp solve of the written problem file.
 """
 
-import json
-
 import numpy as np
 import pytest
+from _fixtures import check_round_trip
 
 import grasp
-from grasp.cli import main
 from grasp.errors import ValidationError
 from grasp.geometry import Box, Cylinder, Sphere
 from grasp.grasping.build import build_problem, mounted_hand
@@ -116,15 +114,7 @@ def test_hemicylinder_grasp_round_trips_through_toml_and_grasp_solve(box_set, tm
     g = box_set.best
     assert g.tables["fingertip"]["shape"] == "hemicylinder"
     assert g.tables["fingertip"]["length"] == TIP["length"]
-    path = g.write(tmp_path / "best.toml")
-    assert main(["solve", str(path), "--json"]) == 0
-    d = json.loads(capsys.readouterr().out)
-    assert d["status"] == "optimal"
-    assert d["objective"] == pytest.approx(g.objective, rel=1e-9)
-    fz = [c["normal_force"] for c in d["contacts"]]
-    np.testing.assert_allclose(fz, g.solution.normal_forces[0], rtol=1e-9, atol=1e-9)
-    again = grasp.solve(g.to_problem())
-    assert again.objective == pytest.approx(g.objective, rel=1e-9)
+    check_round_trip(g, tmp_path / "best.toml", capsys, atol=1e-9)
 
 
 def test_a_hemicylinder_on_a_sphere_is_refused_with_the_reason():

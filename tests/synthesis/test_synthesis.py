@@ -4,16 +4,14 @@ Real hands (the built-in parallel gripper, the Allegro right hand), real solvers
 number is compared with a closed form, a finite difference or an independent check.
 """
 
-import json
 import math
 
 import numpy as np
 import pytest
+from _fixtures import check_round_trip
 
-import grasp
 from grasp import resources
 from grasp._tomlfile import tomllib
-from grasp.cli import main
 from grasp.errors import UnknownNameError, ValidationError
 from grasp.geometry import Sphere
 from grasp.grasping.build import mounted_hand
@@ -293,15 +291,7 @@ def test_allegro_grasps_respect_limits_torques_and_clearances(allegro_set):
 
 def test_to_problem_round_trips_through_toml_and_grasp_solve(allegro_set, tmp_path, capsys):
     g = allegro_set.best
-    path = g.write(tmp_path / "best.toml")
-    assert main(["solve", str(path), "--json"]) == 0
-    d = json.loads(capsys.readouterr().out)
-    assert d["status"] == "optimal"
-    assert d["objective"] == pytest.approx(g.objective, rel=1e-9)
-    fz = [c["normal_force"] for c in d["contacts"]]
-    np.testing.assert_allclose(fz, g.solution.normal_forces[0], rtol=1e-9, atol=1e-12)
-    again = grasp.solve(g.to_problem())
-    assert again.objective == pytest.approx(g.objective, rel=1e-9)
+    d = check_round_trip(g, tmp_path / "best.toml", capsys, atol=1e-12)
     np.testing.assert_allclose(d["hand"]["q"], g.q, rtol=0, atol=0)
 
 
