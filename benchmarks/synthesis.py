@@ -2,6 +2,7 @@
 
     python benchmarks/synthesis.py [--json FILE] [--starts 8] [--n 8] [--quick]
                                    [--hands allegro3,allegro4,gripper] [--skip-hard]
+    python benchmarks/synthesis.py --workers W [--quick] [--hands ...] [--json FILE]
     python benchmarks/synthesis.py --speed-against REV [--rounds 4] [--quick]
                                    [--hands allegro3,allegro4] [--json FILE]
 
@@ -23,6 +24,11 @@ Per case, in this process and on the same tables:
 - ``hard``: the same search with point contacts (hard fingers: no torsion, no patch), its
   grasps then solved with the soft model: the best of them (``hard_then_soft``) beside the
   soft search's best (``soft_vs_hard`` = soft best / hard-chosen best, both soft-solved).
+
+``--workers W`` (:func:`parallel`) times only the searches of every case, one case after
+another in this process against the same cases as jobs of ``W`` spawned processes
+(``grasp._parallel``, what ``grasp synthesize --workers`` uses), the pool's start-up
+included: the dataset throughput of the machine.
 
 ``--speed-against REV`` (:func:`speed`) times only the search, this tree against revision
 REV, each case in fresh processes alternating between the two versions.
@@ -194,6 +200,60 @@ def _line(r) -> str:
     )
 
 
+def _case_tables(obj_name, hand, torsional):
+    """The tables of one case of :func:`run_case` (the twist about today's grasp axis)."""
+    obj, wrench = OBJECTS[obj_name], None
+    if torsional:
+        _, sol0, prob0 = place_and_solve(_tables(hand, obj))
+        if sol0 is None:
+            return None
+        wrench = [0.0, 0.0, 0.0, *(HANDS[hand][3] * grasp_axis(prob0))]
+    return _tables(hand, obj, wrench)
+
+
+def _search(tables, starts, n):
+    gs = synthesize_tables(tables, n_grasps=n, starts=starts)
+    return [g.objective for g in gs], [g.q.tolist() for g in gs]
+
+
+def parallel(workers, starts=8, n=8, objects=tuple(OBJECTS), hands=tuple(HANDS), log=print):
+    """Grasps/s of every case's search one by one here, then on ``workers`` processes.
+
+    Both wall-clock over all cases; the pool's time includes starting its processes (each
+    imports the solvers, loads the hands and the engine's compiled kernels). ``same``:
+    both gave the same grasps (objectives and joints bit for bit).
+    """
+    from grasp._parallel import completed
+
+    cases = [(o, h, t) for o in objects for h in hands for t in (False, True)]
+    jobs = [(tab, starts, n) for tab in (_case_tables(*c) for c in cases) if tab is not None]
+    _search(jobs[0][0], 1, 1)  # warm-up: models, compiled kernels
+    t0 = time.perf_counter()
+    serial = [_search(*job) for job in jobs]
+    t_serial = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pooled = dict(completed(_search, jobs, workers))
+    t_pool = time.perf_counter() - t0
+    grasps = sum(len(obj) for obj, _ in serial)
+    row = {
+        "cases": len(jobs),
+        "workers": workers,
+        "grasps": grasps,
+        "serial_s": t_serial,
+        "pool_s": t_pool,
+        "serial_grasps_per_s": grasps / t_serial,
+        "pool_grasps_per_s": sum(len(pooled[i][0]) for i in pooled) / t_pool,
+        "speedup": t_serial / t_pool,
+        "same": all(pooled[i] == serial[i] for i in range(len(jobs))),
+    }
+    log(
+        f"{row['cases']} cases, {grasps} grasps: one by one {t_serial:.1f} s "
+        f"({row['serial_grasps_per_s']:.2f}/s), {workers} processes {t_pool:.1f} s "
+        f"({row['pool_grasps_per_s']:.2f}/s), x{row['speedup']:.2f}, same: {row['same']}"
+    )
+    return row
+
+
 _SPEED_RUN = """
 import json, sys, time
 job = json.loads(sys.stdin.read())
@@ -324,8 +384,21 @@ def main(argv=None) -> int:
         help="only time this tree's synthesis against git revision REV's, side by side",
     )
     ap.add_argument("--rounds", type=int, default=4, help="--speed-against: rounds (default 4)")
+    ap.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="W",
+        help="only time the cases' searches one by one against W processes",
+    )
     args = ap.parse_args(argv)
     objects = ("sphere",) if args.quick else tuple(OBJECTS)
+    if args.workers:
+        hands = tuple(h for h in (args.hands or ",".join(HANDS)).split(",") if h)
+        row = parallel(args.workers, args.starts, args.n, objects, hands)
+        if args.json:
+            args.json.write_text(json.dumps({"parallel": row}, indent=2) + "\n")
+        return 0
     if args.speed_against:
         hands = tuple(h for h in args.hands.split(",") if h) if args.hands else ("allegro3",)
         rows = speed(

@@ -30,7 +30,6 @@ from grasp.errors import (
     MissingDependencyError,
     ProblemFileError,
     UnknownNameError,
-    ValidationError,
 )
 
 #: Starts per chunk (what an interruption can lose).
@@ -101,10 +100,16 @@ def register(sub: Any) -> None:
         "--scheduler",
         default=None,
         metavar="ADDRESS",
-        help="with --objects: a Dask scheduler (default: a LocalCluster)",
+        help="run the chunks (or, with --objects, the objects) on this Dask scheduler",
     )
     p.add_argument(
-        "--workers", type=int, default=None, help="with --objects: LocalCluster workers (default 2)"
+        "--workers",
+        type=int,
+        default=None,
+        metavar="W",
+        help="run the chunks of starts on W processes (default 1; worth it from about 4 "
+        "chunks: each process takes seconds to start); with --objects: the LocalCluster's "
+        "workers (default 2)",
     )
     p.set_defaults(func=run)
 
@@ -196,13 +201,19 @@ def run(args: argparse.Namespace) -> int:
         args.workers = 2 if args.workers is None else args.workers
         check.positive("--workers", args.workers)
         return _run_objects(args, tables, text, options)
-    for option, value in (("--workers", args.workers), ("--scheduler", args.scheduler)):
-        if value is not None:
-            raise ValidationError(option, value, "--objects DIR too (it applies to Dask runs)")
+    workers = 1 if args.workers is None else int(check.positive("--workers", args.workers))
     ran: dict[str, int] = {}
     try:
         summary = synthesize_folder(
-            tables, text, str(args.file), args.out, options, not args.json, ran
+            tables,
+            text,
+            str(args.file),
+            args.out,
+            options,
+            not args.json,
+            ran,
+            workers=workers,
+            scheduler=args.scheduler,
         )
     except UnknownNameError as exn:  # an unknown finger, found when the hand is built
         raise exn.at(path=args.file) from exn
@@ -219,16 +230,20 @@ def synthesize_folder(
     options: dict,
     bar: bool = False,
     ran: dict[str, int] | None = None,
+    workers: int = 1,
+    scheduler: str | None = None,
 ) -> dict:
     """One problem's synthesis into ``out`` (grasp files, ``summary.json``), resumable.
 
     ``text`` is what the resume hash covers (with ``options``); ``name`` goes into the
     summary's ``problem``. ``ran``, when given, gets ``"chunks"``: how many chunks this
-    call searched (0 when an earlier run had done them all). Returns the summary.
+    call searched (0 when an earlier run had done them all). The chunks run one by one
+    here, on ``workers`` spawned processes, or on the Dask scheduler at ``scheduler``;
+    each is written as it finishes, and the grasps are merged in chunk order (the same
+    answer as one by one). Returns the summary.
     """
     from grasp._version import __version__
     from grasp.grasping.build import mounted_hand
-    from grasp.synthesis import synthesize_tables
     from grasp.synthesis.inputs import check_tables
     from grasp.synthesis.starts import make_starts
 
@@ -255,22 +270,27 @@ def synthesize_folder(
     todo = [c for c in range(summary["chunks"]) if c not in summary["chunks_done"]]
     if ran is not None:
         ran["chunks"] = len(todo)
+    jobs = [(tables, starts[c * CHUNK : (c + 1) * CHUNK], n, options) for c in todo]
+    if scheduler is not None:
+        results = _dask_completed(_chunk_job, jobs, scheduler, 1)
+    elif workers > 1 and len(jobs) > 1:
+        from grasp._parallel import completed
+
+        results = completed(_chunk_job, jobs, workers)
+    else:
+        results = ((i, _chunk_job(*job)) for i, job in enumerate(jobs))
+    base, got = summary["grasps"], {}
     progress = _bar(len(todo), quiet=not bar)
-    for c in todo:
-        chunk = starts[c * CHUNK : (c + 1) * CHUNK]
-        gs = synthesize_tables(
-            tables,
-            n_grasps=n,
-            starts=chunk,
-            max_iter=options["max_iter"],
-            require_closure=options.get("require_closure", True),
-            require_six_axis=options.get("require_six_axis", True),
-            edge_clearance=options.get("edge_clearance"),
-        )
-        summary["grasps"] = _merge(summary["grasps"], [g.to_dict() for g in gs], n)
-        _add(summary["outcomes"], gs.outcomes)
-        summary["chunks_done"].append(c)
-        summary["seconds"] += gs.seconds
+    for i, (grasps, outcomes, seconds) in results:
+        got[todo[i]] = grasps
+        # merged in chunk order whatever order they finish in: the serial run's answer
+        merged = base
+        for c in sorted(got):
+            merged = _merge(merged, got[c], n)
+        summary["grasps"] = merged
+        _add(summary["outcomes"], outcomes)
+        summary["chunks_done"] = sorted(summary["chunks_done"] + [todo[i]])
+        summary["seconds"] += seconds
         summary["complete"] = len(summary["chunks_done"]) == summary["chunks"]
         _write_grasps(out, tables, spec, summary["grasps"])
         write_json(path, summary)  # after the grasp files: what it lists exists
@@ -281,9 +301,24 @@ def synthesize_folder(
     return summary
 
 
-def _object_job(job: tuple) -> dict:
+def _chunk_job(tables: dict, starts: list, n: int, options: dict) -> tuple[list, dict, float]:
+    """One chunk of starts (a worker's job): its grasps' records, outcomes and seconds."""
+    from grasp.synthesis import synthesize_tables
+
+    gs = synthesize_tables(
+        tables,
+        n_grasps=n,
+        starts=starts,
+        max_iter=options["max_iter"],
+        require_closure=options.get("require_closure", True),
+        require_six_axis=options.get("require_six_axis", True),
+        edge_clearance=options.get("edge_clearance"),
+    )
+    return [g.to_dict() for g in gs], gs.outcomes, gs.seconds
+
+
+def _object_job(tables: dict, text: str, name: str, out: str, options: dict) -> dict:
     """One object of ``--objects`` (a Dask task): its folder's synthesis, a dataset row."""
-    tables, text, name, out, options = job
     try:
         summary = synthesize_folder(tables, text, name, Path(out), options)
     except GraspError as exn:  # a bad object file is that object's answer, not the run's
@@ -334,7 +369,14 @@ def _run_objects(args: argparse.Namespace, tables: dict, text: str, options: dic
     for f in files:
         t, obj_text = _object_tables(tables, f)
         jobs.append((t, text + obj_text, f.stem, str(args.out / f.stem), options))
-    rows = _dask_map(_object_job, jobs, args.scheduler, args.workers)
+    bar = _bar(len(jobs), quiet=False)
+    rows = []
+    for _i, row in _dask_completed(_object_job, jobs, args.scheduler, args.workers):
+        rows.append(row)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
     rows.sort(key=lambda r: r["object"])
     index = {"problem": str(args.file), "options": options, "objects": rows}
     write_json(args.out / "dataset.json", index)
@@ -353,12 +395,16 @@ def _run_objects(args: argparse.Namespace, tables: dict, text: str, options: dic
     return 0 if all(r["grasps"] for r in rows) else 1
 
 
-def _dask_map(fn, jobs: list, scheduler: str | None, workers: int) -> list:
-    """``fn`` over ``jobs`` on Dask: the cluster at ``scheduler``, else a LocalCluster."""
+def _dask_completed(fn, jobs: list, scheduler: str | None, workers: int):
+    """``(i, fn(*jobs[i]))`` as they finish on Dask.
+
+    On the cluster at ``scheduler``, else on a LocalCluster of ``workers`` processes.
+    """
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError as exn:  # pragma: no cover - depends on the install
-        raise MissingDependencyError("--objects DIR", "dask", "dask") from exn
+        what = "--scheduler" if scheduler else "--objects DIR"
+        raise MissingDependencyError(what, "dask", "dask") from exn
     cluster = None
     if scheduler:
         client = Client(scheduler)
@@ -366,16 +412,10 @@ def _dask_map(fn, jobs: list, scheduler: str | None, workers: int) -> list:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True)
         client = Client(cluster)
     try:
-        futures = client.map(fn, jobs, pure=False)
-        bar = _bar(len(futures), quiet=False)
-        rows = []
+        futures = [client.submit(fn, *job, pure=False) for job in jobs]
+        index = {f.key: i for i, f in enumerate(futures)}
         for fut in as_completed(futures):
-            rows.append(fut.result())
-            if bar is not None:
-                bar.update(1)
-        if bar is not None:
-            bar.close()
-        return rows
+            yield index[fut.key], fut.result()
     finally:
         client.close()
         if cluster is not None:

@@ -20,18 +20,16 @@ every finished row and a rerun computes only the missing ones.
 from __future__ import annotations
 
 import logging
-import multiprocessing
-import multiprocessing.connection
 import os
 import sys
-import threading
 from collections.abc import Iterator, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor, as_completed
+from concurrent.futures import Executor, ThreadPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
+from grasp._parallel import process_pool
 from grasp.design.evaluate import DesignResult, Settings, evaluate, task_key
 from grasp.design.space import Design, Envelope
 from grasp.design.store import ResultStore
@@ -71,33 +69,10 @@ def default_workers() -> int:
     return max(1, min(8, os.cpu_count() or 1))
 
 
-def _exit_with_parent() -> None:
-    """Worker initializer: end this worker as soon as the sweeping process dies.
-
-    A pool's workers hold both ends of their job queue, so a parent killed by SIGKILL
-    leaves them waiting forever. A daemon thread waits on the parent's sentinel (readable
-    once the parent is gone) and ends the worker.
-    """
-    parent = multiprocessing.parent_process()
-    if parent is None:  # pragma: no cover - not started by multiprocessing
-        return
-
-    def watch() -> None:
-        multiprocessing.connection.wait([parent.sentinel])
-        os._exit(1)
-
-    threading.Thread(target=watch, name="grasp-parent-watch", daemon=True).start()
-
-
 def _pool(kind: str, workers: int) -> Executor:
     if kind == "thread":
         return ThreadPoolExecutor(max_workers=workers)
-    # spawn: workers start clean (no inherited threads or solver state)
-    return ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_exit_with_parent,
-    )
+    return process_pool(workers)
 
 
 def _run_pool(jobs: Sequence[Job], kind: str, workers: int) -> Iterator[DesignResult]:

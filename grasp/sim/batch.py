@@ -9,12 +9,11 @@ not be simulated).
 
 from __future__ import annotations
 
-import multiprocessing
 from collections.abc import Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
+from grasp._parallel import completed
 from grasp.errors import GraspError, ProblemFileError
 
 #: The protocols: the problem's own load (``simulate``) or the six-direction trials.
@@ -106,15 +105,9 @@ def run_folder(
         for path in files:
             yield simulate_file(path, protocol, scale, gravity)
         return
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(files)), mp_context=ctx) as pool:
-        futures = [pool.submit(simulate_file, str(p), protocol, scale, gravity) for p in files]
-        try:
-            for fut in as_completed(futures):
-                yield fut.result()
-        finally:
-            for fut in futures:
-                fut.cancel()
+    work = [(str(p), protocol, scale, gravity) for p in files]
+    for _i, record in completed(simulate_file, work, jobs):
+        yield record
 
 
 def _failures(record: dict[str, Any]) -> list[dict[str, Any]]:

@@ -509,7 +509,8 @@ class Search:
             rows = np.repeat(np.asarray(guards, dtype=bool), 2 * n)
             V[rows] += self.six_violations(P[rows], R[rows], Jp[rows])
         V = V.reshape(len(evs), n, 2)
-        g = (V[..., 0] - V[..., 1]) / (2.0 * h * self.D[None, :])
+        with np.errstate(invalid="ignore"):  # inf - inf: a six load out of reach at both
+            g = (V[..., 0] - V[..., 1]) / (2.0 * h * self.D[None, :])
         return np.where(np.isfinite(g), g, 0.0)
 
     def solve(self, evs: list[StartEval], rescue: bool = True) -> BatchResult:

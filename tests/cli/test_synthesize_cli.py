@@ -184,8 +184,7 @@ def test_no_grasp_is_exit_code_1_with_the_reasons(tmp_path, capsys):
     [
         ("q = [0.01, 0.01]\n", "hand.q", []),
         ("", "--n", ["--n", "0"]),
-        ("", "--workers", ["--workers", "3"]),  # applies to --objects only
-        ("", "--scheduler", ["--scheduler", "tcp://127.0.0.1:8786"]),
+        ("", "--workers", ["--workers", "0"]),
         ("", "--edge-clearance", ["--edge-clearance", "-0.001"]),
         ("", "--edge-clearance", ["--edge-clearance", "nan"]),
     ],
@@ -224,6 +223,25 @@ def test_edge_clearance_is_an_option_of_the_summary_and_its_grasps_keep_it(tmp_p
             assert min(edge_distance(box, p) for p in g["points"]) >= least - 1e-6
         keys.append(summary["input_sha256"])
     assert keys[0] != keys[1]
+
+
+def test_workers_run_the_chunks_in_processes_with_the_one_by_one_answer(tmp_path, capsys):
+    path = _file(tmp_path)
+    summaries = []
+    for workers in ("1", "2"):
+        out = tmp_path / f"w{workers}"
+        args = ["synthesize", str(path), "--n", "3", "--starts", "16", "--max-iter", "20"]
+        assert main([*args, "--workers", workers, "--out", str(out), "--no-gallery"]) == 0
+        capsys.readouterr()
+        summaries.append(json.loads((out / "summary.json").read_text()))
+    one, two = summaries
+    assert two["complete"] and two["chunks"] == 2 and two["chunks_done"] == [0, 1]
+    assert two["outcomes"] == one["outcomes"]
+    assert len(two["grasps"]) == len(one["grasps"]) >= 1
+    for a, b in zip(one["grasps"], two["grasps"], strict=True):
+        assert b["objective"] == pytest.approx(a["objective"], rel=1e-12)
+        np.testing.assert_allclose(b["q"], a["q"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(b["base_position"], a["base_position"], rtol=0, atol=1e-12)
 
 
 def test_objects_folder_runs_on_dask_one_resumable_folder_each(tmp_path, capsys):
