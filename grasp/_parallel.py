@@ -1,6 +1,14 @@
-"""Process pools for long jobs (design sweeps, ``grasp simulate DIR``, ``grasp synthesize``).
+"""Threads and processes: one BLAS thread for small linear algebra, and process pools.
 
-Workers are spawned (they start clean: no inherited threads, solver or kinematics state)
+:func:`one_blas_thread` runs a block with BLAS on one thread: hand placement and grasp
+synthesis make thousands of small SVDs and least squares (tens of unknowns), where BLAS
+threads only cost, and on a machine whose cores are busy OpenBLAS's waiting threads made
+them up to 100 times slower (docs/performance.md); one thread also makes their last bits
+independent of the machine's thread count (the command line sets the same before numpy
+loads).
+
+Process pools for long jobs (design sweeps, ``grasp simulate DIR``, ``grasp synthesize``):
+workers are spawned (they start clean: no inherited threads, solver or kinematics state)
 and end as soon as the process that started them dies, so an interrupted run leaves no
 process behind. Results come back as they finish, for the caller to store as it goes.
 """
@@ -13,7 +21,20 @@ import os
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from typing import Any
+
+from threadpoolctl import threadpool_limits
+
+
+@contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """BLAS (OpenBLAS, MKL, BLIS) on one thread inside the block, as before after it.
+
+    Also a decorator (``@one_blas_thread()``). Costs about 0.5 ms a block.
+    """
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
 
 
 def _exit_with_parent() -> None:

@@ -18,7 +18,15 @@ ALLOWED = {
     "quality": {"contact", "geometry", "grasping", "solvers"},
 }
 #: Modules at the top of grasp/ that every layer may use (they import only grasp.errors).
-SHARED = {"errors", "_validation", "_tomlfile", "_version", "plausibility", "resources"}
+SHARED = {
+    "errors",
+    "_validation",
+    "_tomlfile",
+    "_version",
+    "_parallel",
+    "plausibility",
+    "resources",
+}
 
 
 def _grasp_imports(path: Path) -> set[str]:

@@ -52,6 +52,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
+from grasp._parallel import one_blas_thread
 from grasp.errors import KinematicsError, ValidationError
 from grasp.geometry import GraspObject, skew
 from grasp.hands.collision import PENETRATION_TOLERANCE, CollisionChecker, SelfCollisionChecker
@@ -678,6 +679,7 @@ def _jointless(hand: Hand, fingers: tuple[str, ...]) -> tuple[str, ...]:
     return fixed
 
 
+@one_blas_thread()
 def place_fingertips(
     hand: Hand | str,
     obj: GraspObject,

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from grasp._parallel import one_blas_thread
 from grasp._tomlfile import tomllib
 from grasp.errors import PlausibilityWarning, ValidationError
 from grasp.geometry import GraspObject
@@ -367,6 +368,7 @@ def _least_violated(search: Search, tracks: list[Track]) -> dict[str, int] | Non
     return {"case": c, "starts": counts[c]}
 
 
+@one_blas_thread()
 def synthesize_tables(
     tables: Mapping[str, Any],
     *,
