@@ -133,7 +133,7 @@ def _run_load(args: argparse.Namespace, path: Path, scale: float) -> int:
     from grasp.solvers import solve
 
     spec = read_problem_file(path)
-    solution = solve(build_problem(spec))
+    solution = solve(build_problem(spec, path))  # path: errors name the file
     record: dict[str, Any] = {"problem": spec.name, "status": solution.status}
     if not solution.found:
         record["message"] = solution.message
@@ -179,7 +179,7 @@ def _run_six_axis(args: argparse.Namespace, path: Path, scale: float) -> int:
         raise ValidationError("--threshold", "with --protocol six-axis", "--protocol load")
     spec = read_problem_file(path)
     result = six_axis(
-        spec.object, build_problem(spec), scale=scale, keep_scene=args.save_xml is not None
+        spec.object, build_problem(spec, path), scale=scale, keep_scene=args.save_xml is not None
     )
     record: dict[str, Any] = {"problem": spec.name, "status": result.grip["status"]}
     record.update(result.to_dict())

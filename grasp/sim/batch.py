@@ -55,7 +55,7 @@ def simulate_file(
     try:
         spec = read_problem_file(path)
         record["problem"] = spec.name
-        problem = build_problem(spec)
+        problem = build_problem(spec, path)  # path: errors name the file
         if protocol == "six-axis":
             result = six_axis(spec.object, problem, scale=scale).to_dict()
             record["status"] = result["grip"]["status"]

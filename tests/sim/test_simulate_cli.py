@@ -227,3 +227,31 @@ def test_threshold_names_the_lowest_scale_it_tried_when_it_still_holds(tmp_path)
     assert e.value.name == "low" and e.value.value == 0.7
     with pytest.raises(ValidationError, match="lowest"):
         threshold(spec.object, sol, low=0.8, lowest=0.9)
+
+
+def _unknown_finger(tmp_path):
+    """The bundled allegro-sphere with a misspelt finger ('midle')."""
+    text = (PROBLEMS / "allegro-sphere.toml").read_text(encoding="utf-8")
+    assert '"index", "middle"]' in text
+    bad = tmp_path / "typo-finger.toml"
+    bad.write_text(text.replace('"index", "middle"]', '"index", "midle"]'), encoding="utf-8")
+    return bad
+
+
+@pytest.mark.parametrize("protocol", ["load", "six-axis"])
+def test_an_unknown_finger_names_the_file_the_key_and_the_value(tmp_path, capsys, protocol):
+    bad = _unknown_finger(tmp_path)
+    assert main(["simulate", str(bad), "--protocol", protocol]) == 2
+    err = capsys.readouterr().err
+    # as grasp solve words it: the file, the key, the bad name and the known ones
+    assert f"{bad}: [hand.fingers[2]] unknown finger 'midle'" in err
+    assert "'middle'" in err and "Traceback" not in err
+
+
+def test_a_folder_names_the_file_of_an_unknown_finger(tmp_path, capsys):
+    folder = tmp_path / "grasps"
+    folder.mkdir()
+    bad = _unknown_finger(folder)
+    assert main(["simulate", str(folder), "--jobs", "1", "--json"]) == 1
+    (failure,) = json.loads(capsys.readouterr().out)["failures"]
+    assert str(bad) in failure["error"] and "unknown finger 'midle'" in failure["error"]
