@@ -34,6 +34,10 @@ def run(args: argparse.Namespace) -> int:
     """Run the study; exit code 0 if some design is feasible, 1 if none is."""
     if args.top < 1:  # before anything is computed (issue 25)
         raise ValidationError("--top", args.top, "a number of table rows >= 1")
+    if args.workers is not None and args.workers < 1:  # named as the user typed it
+        raise ValidationError("--workers", args.workers, "an integer >= 1")
+    if args.max_rows < 0:
+        raise ValidationError("--max-rows", args.max_rows, "an integer >= 0 (0: no limit)")
     study = read_study(study_path(args.study))
     out = Path(args.out) if args.out else Path(f"{study.name}-design")
     report = run_study(

@@ -249,3 +249,20 @@ def test_ctrl_c_keeps_the_rows_computed(tmp_path, small_study):
         assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
         kept = conn.execute("SELECT COUNT(*) FROM results").fetchone()[0]
     assert written <= kept < 18
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--workers", "0"], "--workers = 0 is invalid: expected an integer >= 1"),
+        (["--max-rows", "-1"], "--max-rows = -1 is invalid: expected an integer >= 0"),
+    ],
+)
+def test_cli_names_a_bad_option_before_reading_the_study(tmp_path, small_text, capsys, argv, words):
+    small = tmp_path / "small.toml"
+    small.write_text(small_text)
+    out = tmp_path / "o"
+    assert main(["design", str(small), "--out", str(out), "--quiet", *argv]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err
+    assert not out.exists()  # refused before anything is computed or written
