@@ -285,6 +285,18 @@ def _torque_words(solution: Any) -> Any:
     return dataclasses.replace(solution, message=words)
 
 
+def _check_output_kinds(args: argparse.Namespace) -> None:
+    """Refuse a ``--plot`` or ``--view`` of the wrong file kind before solving, by option."""
+    from grasp._validation import FIGURE_SUFFIXES
+    from grasp.errors import ValidationError
+
+    if args.plot is not None and args.plot.suffix.lower() not in FIGURE_SUFFIXES:
+        kinds = f"{', '.join(FIGURE_SUFFIXES[:-1])} or {FIGURE_SUFFIXES[-1]}"
+        raise ValidationError("--plot", str(args.plot), f"a file ending in {kinds}")
+    if args.view is not None and args.view.suffix.lower() not in (".html", ".htm"):
+        raise ValidationError("--view", str(args.view), "a file name ending in .html")
+
+
 def run(args: argparse.Namespace) -> int:
     """Solve, print, and optionally draw."""
     if args.list:
@@ -293,6 +305,7 @@ def run(args: argparse.Namespace) -> int:
     from grasp.grasping.problem_file import read_problem_file
     from grasp.solvers import solve
 
+    _check_output_kinds(args)
     path = problem_path(args.file)
     spec = read_problem_file(path)
     problem = build_problem(spec, path)

@@ -66,6 +66,19 @@ def test_bad_file_exit_code_2(tmp_path, capsys):
     assert main(["solve", str(tmp_path / "missing.toml")]) == 2
 
 
+@pytest.mark.parametrize(
+    ("option", "name", "kinds"),
+    [("--plot", "grip.jpg", ".png, .pdf or .svg"), ("--view", "grip.png", ".html")],
+)
+def test_an_output_of_the_wrong_kind_is_named_by_its_option(tmp_path, capsys, option, name, kinds):
+    out = tmp_path / name
+    assert main(["solve", "pinch-weight-point", option, str(out)]) == 2
+    captured = capsys.readouterr()
+    assert f"{option} = '{out}' is invalid: expected a file" in captured.err
+    assert kinds in captured.err and "Traceback" not in captured.err
+    assert captured.out == "" and not out.exists()  # refused before the solve prints
+
+
 def test_list(capsys):
     assert main(["solve", "--list"]) == 0
     out = capsys.readouterr().out
