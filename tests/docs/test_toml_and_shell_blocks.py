@@ -82,3 +82,30 @@ def test_every_documented_command_line_parses(where, argv, capsys):
         parser.parse_args(argv)
     except SystemExit as exn:  # --help and --version exit 0; a usage error exits 2
         assert exn.code == 0, f"{where}: grasp {' '.join(argv)}: {capsys.readouterr().err}"
+
+
+def _help_blocks() -> list[tuple[str, str, str]]:
+    """Each ``$ grasp CMD --help`` block of the docs: (where, CMD, the text shown)."""
+    out = []
+    for page in PAGES:
+        text = page.read_text(encoding="utf-8")
+        for m in re.finditer(r"^\$ grasp (\w+) --help\n(.*?)^```", text, re.S | re.M):
+            out.append((f"{page.name}:{text[: m.start()].count(chr(10)) + 1}", m[1], m[2]))
+    return out
+
+
+HELP = _help_blocks()
+
+
+def test_the_docs_show_help_texts_to_check():
+    assert {cmd for _, cmd, _ in HELP} >= {"solve", "design"}
+
+
+@pytest.mark.parametrize(("where", "command", "shown"), HELP, ids=[w for w, _, _ in HELP])
+def test_every_documented_help_text_is_the_commands(where, command, shown, monkeypatch, capsys):
+    # argparse wraps at $COLUMNS; the pages show an 80-column terminal
+    monkeypatch.setenv("COLUMNS", "80")
+    with pytest.raises(SystemExit) as exn:
+        build_parser(command).parse_args([command, "--help"])
+    assert exn.value.code == 0
+    assert capsys.readouterr().out == shown, f"{where}: paste the output of grasp {command} --help"
