@@ -444,7 +444,7 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
                 out.extend(tasks_from_problem(spec, name))
         except UnknownNameError as exn:  # an unknown hand or finger
             key = f"{where}.hand" if spec.hand is not None else where
-            raise exn.at(key=key) from None
+            raise exn.at(key=f"{where}.{exn.key}" if exn.key else key) from None
         except ValidationError as exn:
             raise _fail(str(exn), where) from exn
     names = [t.name for t in out]

@@ -228,12 +228,26 @@ def hand_tasks(
     ``fingertip`` table, if any, is replaced by each design's). Names as
     :func:`tasks_from_problem`. ``synthesis``: the ``synthesize`` options of a task that
     chooses its grasp per design (:attr:`HandTask.synthesis`), or None.
+
+    Raises:
+        UnknownNameError: a registered hand's unknown name or finger (key
+            ``hand.fingers[i]``), found here rather than in every design's solve.
     """
     keep = {k: tables[k] for k in ("problem", "object", "load", "hand") if k in tables}
     blob = json.dumps(keep, sort_keys=True, default=float)
     spec = parse_problem(json.loads(blob), fingertip_required=False)
     if spec.hand is None:
         raise ValidationError("problem", spec.name, "a problem with a [hand]")
+    if spec.hand.urdf is None:  # a registered hand: its name and fingers now, not per design
+        from grasp.errors import UnknownNameError
+        from grasp.hands import registry
+
+        desc = registry.hand(spec.hand.name)  # an unknown hand raises, listing the known
+        for i, finger in enumerate(spec.hand.fingers):
+            try:
+                desc.tip_frame(finger)
+            except UnknownNameError as exn:
+                raise exn.at(key=f"hand.fingers[{i}]") from None
     base = name or spec.name
     wrenches = spec.external_wrenches()
     return [

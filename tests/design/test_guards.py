@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from _fixtures import gripper_twist_study  # tests/_fixtures.py
 
 from grasp.cli import main
 from grasp.design.space import DesignSpace
@@ -47,6 +48,34 @@ def test_cli_prints_file_and_key_of_an_unknown_name(tmp_path, small_text, capsys
     err = capsys.readouterr().err
     assert f"{path}: [study.rank_by] unknown ranking 'cost'" in err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key", "words"),
+    [
+        (
+            '"left", "right"]',
+            '"left", "rigth"]',
+            "tasks[0].hand.fingers[1]",
+            ["'rigth'", "'right'"],
+        ),
+        ('name = "parallel_gripper"', 'name = "paralel_gripper"', "tasks[0].hand", ["'trifinger'"]),
+    ],
+)
+def test_a_hand_tasks_unknown_hand_or_finger_is_bad_input(tmp_path, capsys, old, new, key, words):
+    # found when the study is read, not in each design's solve (each row "failed", exit 1)
+    text = gripper_twist_study()
+    assert old in text
+    path = tmp_path / "hand.toml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(UnknownNameError) as info:
+        read_study(path)
+    assert info.value.key == key and info.value.path == path
+    assert all(word in str(info.value) for word in words)
+    out = tmp_path / "o"
+    assert main(["design", str(path), "--out", str(out), "--quiet", "--no-plots"]) == 2
+    assert f"{path}: [{key}] unknown" in capsys.readouterr().err
+    assert not out.exists()
 
 
 @pytest.mark.parametrize(
