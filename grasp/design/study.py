@@ -362,6 +362,10 @@ def _task_problem(ref: str, base: Path | None) -> Path:
     A name that is no file but a bundled problem (``"allegro-sphere"``, ``grasp solve
     --list``) is that problem, as for ``grasp solve``; otherwise the path as written, so
     that reading it names the missing file.
+
+    Raises:
+        ProblemFileError: a bare name that is neither a file next to the study nor a bundled
+            problem (the message lists the bundled ones).
     """
     path = Path(ref) if base is None or Path(ref).is_absolute() else base / ref
     if path.exists() or Path(ref).is_absolute() or len(Path(ref).parts) != 1:
@@ -369,7 +373,12 @@ def _task_problem(ref: str, base: Path | None) -> Path:
     from grasp.resources import problem_files
 
     bundled = problem_files().get(ref.removesuffix(".toml"))
-    return bundled if bundled is not None else path
+    if bundled is None:  # a bare name that is neither: say both, as grasp solve does
+        raise ProblemFileError(
+            f"{ref}: no such file next to the study, and not the name of a bundled problem "
+            f"(bundled: {', '.join(problem_files())})"
+        )
+    return bundled
 
 
 def _mesh_path_absolute(data: Any, folder: Path | None) -> Any:
@@ -404,8 +413,8 @@ def _tasks(items: Any, base: Path | None, need_axes: bool) -> tuple[Task, ...]:
             ref = table["problem"]
             if not isinstance(ref, str):
                 raise _fail(f"expected a file path, got {ref!r}", f"{where}.problem")
-            path = _task_problem(ref, base)
             try:  # one read gives both the raw tables (for hand tasks) and the spec
+                path = _task_problem(ref, base)
                 data, spec = _tomlfile.read(
                     path, lambda d, p: (d, parse_problem(d, p, fingertip_required=False))
                 )

@@ -61,6 +61,17 @@ def test_a_task_file_next_to_the_study_wins_over_a_bundled_name(tmp_path, capsys
     assert "tasks[0].problem" in err and "malformed TOML" in err, err
 
 
+def test_a_task_name_that_is_neither_a_file_nor_bundled_lists_the_bundled(tmp_path, capsys):
+    study = tmp_path / "named.toml"
+    study.write_text(_study('problem = "allegro-spere"'))
+    out = tmp_path / "o"
+    assert main(["design", str(study), "--out", str(out), "--no-plots", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"{study}: [tasks[0].problem] allegro-spere: no such file next to the study" in err
+    assert "bundled: allegro-bottle-mesh," in err and "allegro-sphere," in err, err
+    assert not out.exists()
+
+
 def test_an_unknown_name_lists_the_bundled_studies(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(["design", "pinch-and-twirl", "--out", str(tmp_path / "o")]) == 2
