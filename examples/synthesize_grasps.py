@@ -52,7 +52,8 @@ for g in gs:
         f"{1e3 * g.link_clearance:.2f} mm"
     )
 for klass, counts in gs.outcomes.items():
-    print(f"  starts {klass}: " + ", ".join(f"{k} {w}" for w, k in counts.items() if k))
+    words = (f"{k} {w}s" if w == "grasp" and k != 1 else f"{k} {w}" for w, k in counts.items() if k)
+    print(f"  starts {klass}: " + ", ".join(words))
 best = gs.best
 print(f"best / today's force: {best.objective / today.objective:.3f}")
 

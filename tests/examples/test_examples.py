@@ -56,6 +56,8 @@ CASES = {
             r"place_fingertips \+ solve: optimal, sum of normal forces \d\.\d{4} N",
             r"synthesize: [1-6] distinct verified grasps from 6 starts",
             r"rank 0: \d\.\d{4} N .* local optimum True",
+            r"^  starts from [a-z ]+: \d+ grasps?\b",
+            r"\A(?![\s\S]*^  starts .*\b(\d{2,}|[02-9]) grasp(,|$))",  # "4 grasps", "1 grasp"
             r"best / today's force: 0\.[0-7]\d\d",
             r"grasp\.solve of it: optimal",
             r"same grasp from the file: relative difference (0\.0e\+00|\d\.\de-(1\d|09))",
