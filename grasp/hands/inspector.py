@@ -198,8 +198,8 @@ class HandReport:
         except ValueError:  # another drive
             urdf = str(self.urdf)
 
-        def vec(v: Sequence[float]) -> str:
-            return "[" + ", ".join(f"{x:.6g}" for x in v) + "]"
+        def vec(v: Sequence[float]) -> str:  # rounding noise (|x| < 1e-12, m or rad) is 0
+            return "[" + ", ".join(f"{x:.6g}" if abs(x) >= 1e-12 else "0" for x in v) + "]"
 
         def table(items: dict[str, str]) -> str:
             return "{ " + ", ".join(f"{_key(k)} = {v}" for k, v in items.items()) + " }"

@@ -565,3 +565,20 @@ def test_an_arm_carrying_the_hand_gets_a_root_hint_that_works(capsys):
     for name, (path, frame) in HANDS.items():  # hands cut at their root get no such hint
         record = inspect(capsys, ROBOTS / path, frame)
         assert not [n for n in record["notes"] if "--root" in n], name
+
+
+def test_the_hand_table_writes_rounding_noise_as_zero(capsys):
+    # the whole panda.urdf (arm and hand): the tips' centres estimated through the arm's
+    # chain carry 1e-19 m of rounding in x, written as such before
+    import tomllib
+
+    record = inspect(capsys, ROBOTS / "panda_description" / "urdf" / "panda.urdf")
+    table = tomllib.loads(record["hand_toml"])["hand"]
+    values = [x for key in ("tip_offset", "tip_pole") for v in table[key].values() for x in v]
+    values += table["preshape"] + table["hold_point"]
+    assert values and all(x == 0 or abs(x) >= 1e-9 for x in values), values
+    assert any(x == 0 for x in table["tip_offset"]["panda_leftfinger"])
+    # the record keeps the measured numbers; the table rounds only what is below 1e-12
+    for f in record["fingers"]:
+        pasted = table["tip_offset"][f["name"]]
+        np.testing.assert_allclose(pasted, f["tip_offset_m"], rtol=1e-5, atol=1e-12)
