@@ -265,3 +265,21 @@ def test_first_batched_call_for_a_set_of_models_is_logged(caplog):
     assert sum("first batched call" in m for m in said) == 1, said
     assert first.engine == second.engine == "batched"
     np.testing.assert_array_equal(first.objective, second.objective)
+
+
+@pytest.mark.parametrize("model", ["point", "power_law"])
+def test_gradients_without_numba_say_which_extra_before_solving(model, monkeypatch):
+    # Without the engine extra the reference path solves; the gradients' KKT polish is
+    # compiled code (it raised a bare ModuleNotFoundError after every solve).
+    import grasp.solvers.engine as engine
+    from grasp.errors import MissingDependencyError
+
+    monkeypatch.setattr(engine, "available", lambda: False)
+    t = template(model)
+    P, F, W = arrays(range(3))
+    with pytest.raises(MissingDependencyError, match=r"'numba'.*pip install 'grasp\[engine\]'"):
+        solve_contact_sets(t, P, F, W, gradients=True)
+    res = solve_contact_sets(t, P, F, W)  # without gradients: the reference path
+    assert res.engine in ("clarabel", "sequential") and list(res.status) == ["optimal"] * 3
+    for got, one in zip(res.objective, one_by_one(t, P, F, W), strict=True):
+        assert got == pytest.approx(one.objective, rel=1e-6)  # the same answers

@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grasp.contact.kinds import find as find_kind
-from grasp.errors import SolverError, UnknownNameError, ValidationError
+from grasp.errors import MissingDependencyError, SolverError, UnknownNameError, ValidationError
 from grasp.grasping.problem import GraspProblem
 from grasp.solvers.engine import convex, exact, gradients, kkt, tipping
 from grasp.solvers.tolerances import RELEASED_FRACTION
@@ -300,9 +300,20 @@ def solve_sets(
     """The fields of a :class:`~grasp.solvers.batch.BatchResult` (module docstring).
 
     ``P`` (n, k, 3), ``R`` (n, k, 3, 3), ``Wx`` (n, K, 6), validated by the caller.
+
+    Raises:
+        MissingDependencyError: ``gradients_`` of a template without tipping limits and no
+            numba: their KKT polish is compiled code on every path (checked first).
     """
     from grasp.solvers import array_chunks, conic
 
+    if gradients_ and not available() and kkt.power_arrays(template.models) is not None:
+        raise MissingDependencyError(
+            "gradients of the optimal grip force (solve_contact_sets(..., gradients=True), "
+            "grasp.synthesize)",
+            "numba",
+            "engine",
+        )
     n = P.shape[0]
     nu = None
     degenerate = None
