@@ -250,7 +250,6 @@ def synthesize_folder(
     spec = check_tables(tables)
     n, n_starts = options["n"], options["starts"]
     hand = mounted_hand(spec)  # bad fingers are refused before anything is written
-    out.mkdir(parents=True, exist_ok=True)
     key = hashlib.sha256((text + json.dumps(options, sort_keys=True)).encode()).hexdigest()
     path = out / "summary.json"
     summary = _resume(path, key) or {
@@ -292,6 +291,7 @@ def synthesize_folder(
         summary["chunks_done"] = sorted(summary["chunks_done"] + [todo[i]])
         summary["seconds"] += seconds
         summary["complete"] = len(summary["chunks_done"]) == summary["chunks"]
+        out.mkdir(parents=True, exist_ok=True)  # once a chunk is done: a failure leaves none
         _write_grasps(out, tables, spec, summary["grasps"])
         write_json(path, summary)  # after the grasp files: what it lists exists
         if progress is not None:

@@ -300,3 +300,15 @@ def test_a_bundled_problem_by_name(tmp_path, capsys, monkeypatch):
     assert summary["problem"].endswith("synthesize-allegro-sphere.toml")
     assert main(["synthesize", "no-such-problem", "--out", str(out)]) == 2
     assert "synthesize-allegro-sphere" in capsys.readouterr().err  # the names are listed
+
+
+def test_without_numba_exit_code_2_and_no_output_folder(tmp_path, monkeypatch, capsys):
+    import grasp.solvers.engine as engine
+
+    monkeypatch.setattr(engine, "available", lambda: False)  # as if numba were not installed
+    out = tmp_path / "out"
+    args = ["synthesize", str(_file(tmp_path)), "--n", "1", "--starts", "2", "--out", str(out)]
+    code = main(args)
+    assert code == 2
+    assert "numba" in capsys.readouterr().err
+    assert not out.exists()
