@@ -266,7 +266,9 @@ def synthesize_folder(
         "outcomes": {},
         "grasps": [],
     }
-    starts = make_starts(hand, spec.object, n_starts, spec.gravity, options["seed"])
+    starts = make_starts(
+        hand, spec.object, n_starts, spec.gravity, options["seed"], spec.hand.fingers
+    )
     todo = [c for c in range(summary["chunks"]) if c not in summary["chunks_done"]]
     if ran is not None:
         ran["chunks"] = len(todo)

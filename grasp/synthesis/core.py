@@ -57,15 +57,15 @@ def _distance(a: Track, b: Track) -> float:
     return max(dp, ang, dq)
 
 
-def _starts_of(hand: Hand, obj: GraspObject, starts: Any, n: int, gravity, seed: int):
+def _starts_of(hand: Hand, obj: GraspObject, starts: Any, n: int, gravity, seed: int, fingers=None):
     if starts is None:
-        return make_starts(hand, obj, max(2 * n, 8), gravity, seed)
+        return make_starts(hand, obj, max(2 * n, 8), gravity, seed, fingers)
     if isinstance(starts, bool) or not isinstance(starts, int | Sequence):
         raise ValidationError("starts", starts, "None, a number of starts or (base_pose, q0) pairs")
     if isinstance(starts, int):
         if starts < 1:
             raise ValidationError("starts", starts, "at least one start")
-        return make_starts(hand, obj, starts, gravity, seed)
+        return make_starts(hand, obj, starts, gravity, seed, fingers)
     if len(starts) == 0:
         raise ValidationError("starts", starts, "at least one start")
     if all(isinstance(s, Start) for s in starts):  # the CLI's chunks of one start list
@@ -181,11 +181,12 @@ def line_polish(search: Search, ev: StartEval, iters: int = LINE_POLISH_ITERS) -
     for _ in range(iters):
         if float(np.max(np.abs(ev.gaps))) <= LINE_POLISH_TOL:
             break
-        A = ev.gap_jac * search.D
+        g, G = ev.gap_system()  # on a cylinder with the alignment rows (first order)
+        A = G * search.D
         free = np.ones(A.shape[1], dtype=bool)
         free[6:] = (ev.q > search.lo + 1e-12) & (ev.q < search.hi - 1e-12)
         du = np.zeros(A.shape[1])
-        du[free] = np.linalg.lstsq(A[:, free], -ev.gaps, rcond=None)[0]
+        du[free] = np.linalg.lstsq(A[:, free], -g, rcond=None)[0]
         ev = hob.evaluate(*search._move(ev, du))
     return ev
 
@@ -400,7 +401,7 @@ def synthesize_tables(
     hand = mounted_hand(spec)
     fingers = spec.hand.fingers
     gravity = spec.gravity
-    start_list = _starts_of(hand, spec.object, starts, n_grasps, gravity, seed)
+    start_list = _starts_of(hand, spec.object, starts, n_grasps, gravity, seed, fingers)
     hob = HandOnObject(hand, spec.object, fingers, edge_clearances(hand, fingers, edge_clearance))
     search = Search(
         hand,

@@ -302,6 +302,28 @@ class StartEval:
     #: The joint placements ``(R, t)`` (njoints, 3, 3), (njoints, 3) in the base frame
     #: (for the clearances of a nearby point, :meth:`HandOnObject.evaluate_many`).
     joint_poses: Any = None
+    #: Hemicylinder tips on a cylinder: the alignment rows ``b a · e_θ`` [m] (h,) and their
+    #: gradients (h, n) (:meth:`HandOnObject.line_rows`); None otherwise.
+    line: Any = None
+    line_jac: Any = None
+
+    def gap_system(self) -> tuple[FloatArray, FloatArray]:
+        """The rows [m] and gradients the approach, restorations and direction hold at zero.
+
+        The gaps and ``gap_jac``, except with :attr:`line` (hemicylinder tips on a
+        cylinder): there the tip gaps, each hemicylinder's tilt ``(g₊ − g₋)/2`` (its end
+        gaps' half difference) and its alignment row :attr:`line`, in place of the two end
+        gaps. The same zeros (the axis along the side at R from it: both ends at R), but
+        every row of first order (:meth:`HandOnObject.line_rows`), where the end gaps'
+        half sum is of second order in the axis' angle to the cylinder's.
+        """
+        if self.line is None:
+            return self.gaps, self.gap_jac
+        k = self.gaps.size - 2 * self.line.size
+        e, E = self.gaps[k:], self.gap_jac[k:]
+        rows = np.concatenate([self.gaps[:k], 0.5 * (e[0::2] - e[1::2]), self.line])
+        jac = np.vstack([self.gap_jac[:k], 0.5 * (E[0::2] - E[1::2]), self.line_jac])
+        return rows, jac
 
     @property
     def base_pose(self) -> pin.SE3:
@@ -462,6 +484,14 @@ class HandOnObject:
             egaps, ejac = self._end_gaps(C, A, dc, da)
             gaps = np.concatenate([gaps, egaps], axis=1)
             gap_jac = np.concatenate([gap_jac, ejac], axis=1)
+        line, line_jac = self.line_rows(A, N, da)
+        if self.cylinders.size and self.obj.shape == "box":
+            # a box: the end gaps' half sum less the tip's gap, zero on a face (the gaps'
+            # own rows, recombined: the same zeros; the restoration's line step)
+            k0 = len(self.tips)
+            ends, ends_jac = gaps[:, k0:], gap_jac[:, k0:]
+            line = 0.5 * (ends[:, 0::2] + ends[:, 1::2]) - gaps[:, self.cylinders]
+            line_jac = 0.5 * (ends_jac[:, 0::2] + ends_jac[:, 1::2]) - gap_jac[:, self.cylinders]
         # pads: z · pole with z = -n(c); dz/dc by central differences of the normal
         Dn = np.swapaxes((normals[:, :, 1:4] - normals[:, :, 4:7]) / (2 * FD_STEP), 2, 3)
         pads = np.einsum("bka,bka->bk", -N, POLE)
@@ -517,6 +547,8 @@ class HandOnObject:
                 m,
                 n_edges,
                 joint_poses=(RJ[b], tJ[b]),
+                line=None if line is None else line[b],
+                line_jac=None if line_jac is None else line_jac[b],
             )
             for b in range(B)
         ]
@@ -547,6 +579,35 @@ class HandOnObject:
         dE = dc[:, ci, None] + (hb[:, None] * s[None, :])[None, :, :, None, None] * da[:, ci, None]
         jac = np.einsum("bhea,bhean->bhen", nE, dE)
         return gaps, jac.reshape(B, -1, dc.shape[-1])
+
+    def line_rows(
+        self, A: FloatArray, N: FloatArray, da: FloatArray
+    ) -> tuple[FloatArray | None, FloatArray | None]:
+        """Alignment rows of hemicylinder tips on a cylinder's side (B, h), (B, h, n), or None.
+
+        On a cylinder of axis ``w`` (world), a tip whose centre is at R from the side and
+        whose axis ``a`` makes the angle φ with ``w`` has its ends
+        ``≈ b² sin²φ / (2 (r + R))`` off: the end gaps' rows vanish at a line contact, a
+        double root that Gauss-Newton does not close (their Jacobian loses three ranks at
+        the solution). The row ``s = b a · e_θ`` with ``e_θ = w × n`` the circumferential
+        direction at the contact (``n`` its outward normal) is first order in φ and zero
+        exactly where the axis lies along the cylinder's length, its gradient
+        ``b e_θᵀ ∂a/∂x`` (exact there: ``a · ∂e_θ = 0`` when ``a ∥ w``). A tip on a cap
+        (``|n · w| > 0.5``: a flat face, any direction is a line) gets a zero row. None on
+        any other object or without hemicylinder tips.
+        """
+        if not self.cylinders.size or self.obj.shape != "cylinder":
+            return None, None
+        ci, hb = self.cylinders, self.half_lengths
+        w = self.obj.rotation[:, 2]
+        n = N[:, ci]  # (B, h, 3)
+        e = np.cross(w[None, None, :], n)
+        norm = np.linalg.norm(e, axis=-1, keepdims=True)
+        side = (np.abs(n @ w) <= 0.5)[..., None]
+        e = np.where(side & (norm > 1e-12), e / np.maximum(norm, 1e-300), 0.0)
+        line = hb[None, :] * np.einsum("bha,bha->bh", A[:, ci], e)
+        jac = hb[None, :, None] * np.einsum("bha,bhan->bhn", e, da[:, ci])
+        return line, jac
 
     def edge_rows(self, centres: FloatArray, dc: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Each contact's ``edge_depth(c_i) − clearance_i`` [m] (..., k) and its gradient in ``x``.

@@ -338,10 +338,11 @@ class Search:
         # the broken ones pushed back, the nearly broken ones held (no new breaks)
         near = ev.clear < RESTORE_NEAR
         nearpad = ev.pads < PAD_MIN + 0.01
-        A = np.vstack([ev.gap_jac, ev.clear_jac[near], ev.pad_jac[nearpad]]) * self.D
+        g, G = ev.gap_system()
+        A = np.vstack([G, ev.clear_jac[near], ev.pad_jac[nearpad]]) * self.D
         rhs = np.concatenate(
             [
-                -ev.gaps,
+                -g,
                 np.maximum(CLEAR_TARGET - ev.clear[near], 0.0),
                 np.maximum(PAD_MIN + 1e-4 - ev.pads[nearpad], 0.0),
             ]
@@ -349,11 +350,52 @@ class Search:
         # joints at a limit are held there (a step would be clipped)
         free = np.ones(A.shape[1], dtype=bool)
         free[6:] = (ev.q > self.lo + 1e-12) & (ev.q < self.hi - 1e-12)
+        if ev.line is not None:  # line contacts: a trust-region step, limits left inward
+            return self._line_restore_step(A, rhs, ev.q, cap)
         du = np.zeros(A.shape[1])
         du[free] = np.linalg.lstsq(A[:, free], rhs, rcond=None)[0]
         big = float(np.max(np.abs(du)))
         if big > cap:
             du *= cap / big
+        return du
+
+    def _line_restore_step(self, A: FloatArray, rhs: FloatArray, q, cap: float) -> FloatArray:
+        """A restoration step of hemicylinder tips on a cylinder (:meth:`_restore_step`).
+
+        On the Allegro the least-norm Gauss-Newton step of these rows is dominated by
+        their weakest direction (least singular value ``4·10⁻⁴`` m per scaled unit against
+        ``0.4``: the alignment rows, turned mostly by the abductions): many times the
+        cap, so the capped step moves along it and the rows grow (from the bundled
+        ``allegro-cylinder-hemicylinder`` grasp 1.9 → 2.8 mm over 15 steps). Here the
+        step is Levenberg-Marquardt's ``(AᵀA + μI)⁻¹ Aᵀ rhs`` with the least ``μ`` that
+        keeps it within ``cap`` (a trust region; one SVD), and a joint at a limit is held
+        only when its step would leave the range there (at most three rounds).
+        """
+        n = A.shape[1]
+        at_lo = np.zeros(n, dtype=bool)
+        at_hi = np.zeros(n, dtype=bool)
+        at_lo[6:] = q <= self.lo + 1e-12
+        at_hi[6:] = q >= self.hi - 1e-12
+        free = np.ones(n, dtype=bool)
+        du = np.zeros(n)
+        for _ in range(3):
+            du = np.zeros(n)
+            U, sv, Vt = np.linalg.svd(A[:, free], full_matrices=False)
+            b = U.T @ rhs
+            keep = sv > max(A.shape) * np.finfo(float).eps * max(float(sv[0]), 1e-300)
+            sv, b, Vt = sv[keep], b[keep], Vt[keep]
+            mu = 0.0
+            for _ in range(60):
+                step = Vt.T @ (sv * b / (sv * sv + mu))
+                if float(np.max(np.abs(step), initial=0.0)) <= cap:
+                    break
+                mu = max(4.0 * mu, 1e-12 * max(float(sv[0]) ** 2, 1e-300))
+            du[free] = step
+            out = (at_lo & (du < 0.0)) | (at_hi & (du > 0.0))
+            if not out.any():
+                break
+            free &= ~out
+        du[(at_lo & (du < 0.0)) | (at_hi & (du > 0.0))] = 0.0
         return du
 
     def torques(self, ev: StartEval, wrenches: FloatArray) -> FloatArray:
@@ -552,7 +594,7 @@ class Search:
 
     def _rows(self, ev: StartEval) -> tuple[FloatArray, FloatArray]:
         """Equality rows (gaps) and candidate inequality rows (``row · du ≥ 0``), scaled."""
-        eq = ev.gap_jac * self.D
+        eq = ev.gap_system()[1] * self.D
         near = [ev.clear_jac[ev.clear < CLEAR_ACTIVE], ev.pad_jac[ev.pads < PAD_MIN + PAD_ACTIVE]]
         n = ev.x_size
         at_lo = np.flatnonzero(ev.q <= self.lo + 1e-9)
@@ -683,9 +725,10 @@ class Search:
             return None
         u = np.concatenate([ev.position / self.D[:3], theta, ev.q / self.D[6:]])
         sep, dsep = _spread(ev)
+        g, G = ev.gap_system()
         A = np.vstack(
             [
-                ev.gap_jac * self.D,
+                G * self.D,
                 ev.clear_jac[:m][near] * self.D,
                 0.01 * ev.pad_jac[low] * self.D,
                 dsep * self.D,
@@ -695,7 +738,7 @@ class Search:
         )
         r = np.concatenate(
             [
-                ev.gaps,
+                g,
                 ev.clear[:m][near] - APPROACH_MARGIN,
                 0.01 * (ev.pads[low] - PAD_MIN - 0.1),
                 sep,
