@@ -484,7 +484,7 @@ class HandOnObject:
             egaps, ejac = self._end_gaps(C, A, dc, da)
             gaps = np.concatenate([gaps, egaps], axis=1)
             gap_jac = np.concatenate([gap_jac, ejac], axis=1)
-        line, line_jac = self.line_rows(A, N, da)
+        line, line_jac = self.line_rows(C, A, N, dc, da)
         if self.cylinders.size and self.obj.shape == "box":
             # a box: the end gaps' half sum less the tip's gap, zero on a face (the gaps'
             # own rows, recombined: the same zeros; the restoration's line step)
@@ -581,7 +581,7 @@ class HandOnObject:
         return gaps, jac.reshape(B, -1, dc.shape[-1])
 
     def line_rows(
-        self, A: FloatArray, N: FloatArray, da: FloatArray
+        self, C: FloatArray, A: FloatArray, N: FloatArray, dc: FloatArray, da: FloatArray
     ) -> tuple[FloatArray | None, FloatArray | None]:
         """Alignment rows of hemicylinder tips on a cylinder's side (B, h), (B, h, n), or None.
 
@@ -591,10 +591,14 @@ class HandOnObject:
         double root that Gauss-Newton does not close (their Jacobian loses three ranks at
         the solution). The row ``s = b a · e_θ`` with ``e_θ = w × n`` the circumferential
         direction at the contact (``n`` its outward normal) is first order in φ and zero
-        exactly where the axis lies along the cylinder's length, its gradient
-        ``b e_θᵀ ∂a/∂x`` (exact there: ``a · ∂e_θ = 0`` when ``a ∥ w``). A tip on a cap
-        (``|n · w| > 0.5``: a flat face, any direction is a line) gets a zero row. None on
-        any other object or without hemicylinder tips.
+        exactly where the axis lies along the cylinder's length (or along ``n``, which
+        the tilt row and the pads exclude); its gradient
+        ``b (e_θᵀ ∂a/∂x + (a × w)ᵀ (P − n nᵀ) ∂c/∂x / ρ)`` with ``n`` the radial unit
+        vector of the centre ``c``, ``P = I − w wᵀ`` and ``ρ = |P (c − o)|`` its distance
+        from the axis. A tip on a cap (``|n · w| > 0.5``: a flat face, any direction is a
+        line) gets a zero row. None on any other object or without hemicylinder tips.
+        ``C``, ``A``, ``N`` (B, k, 3): tip centres, axes, outward normals; ``dc``, ``da``
+        (B, k, 3, n).
         """
         if not self.cylinders.size or self.obj.shape != "cylinder":
             return None, None
@@ -606,7 +610,15 @@ class HandOnObject:
         side = (np.abs(n @ w) <= 0.5)[..., None]
         e = np.where(side & (norm > 1e-12), e / np.maximum(norm, 1e-300), 0.0)
         line = hb[None, :] * np.einsum("bha,bha->bh", A[:, ci], e)
-        jac = hb[None, :, None] * np.einsum("bha,bhan->bhn", e, da[:, ci])
+        # ∂e_θ = w × ∂n, ∂n = (P − n nᵀ) ∂c / ρ (n radial: unit, normal to w)
+        P = np.eye(3) - np.outer(w, w)
+        rad = np.einsum("ac,bhc->bha", P, C[:, ci] - self.obj.origin_world)
+        rho = np.maximum(np.linalg.norm(rad, axis=-1), 1e-12)[..., None, None]
+        nr = rad / rho[..., 0]
+        M = (P[None, None] - nr[..., :, None] * nr[..., None, :]) / rho
+        axw = np.cross(A[:, ci], w[None, None, :])
+        dn_term = np.einsum("bha,bhac,bhcn->bhn", axw, M, dc[:, ci])
+        jac = hb[None, :, None] * (np.einsum("bha,bhan->bhn", e, da[:, ci]) + side * dn_term)
         return line, jac
 
     def edge_rows(self, centres: FloatArray, dc: FloatArray) -> tuple[FloatArray, FloatArray]:
