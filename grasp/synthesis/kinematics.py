@@ -303,7 +303,8 @@ class StartEval:
     #: (for the clearances of a nearby point, :meth:`HandOnObject.evaluate_many`).
     joint_poses: Any = None
     #: Hemicylinder tips on a cylinder: the alignment rows ``b a · e_θ`` [m] (h,) and their
-    #: gradients (h, n) (:meth:`HandOnObject.line_rows`); None otherwise.
+    #: gradients (h, n) (:meth:`HandOnObject.line_rows`); on a box: each hemicylinder's end
+    #: gaps' half sum less its tip gap (zero on a face); None otherwise.
     line: Any = None
     line_jac: Any = None
 
@@ -311,9 +312,10 @@ class StartEval:
         """The rows [m] and gradients the approach, restorations and direction hold at zero.
 
         The gaps and ``gap_jac``, except with :attr:`line` (hemicylinder tips on a
-        cylinder): there the tip gaps, each hemicylinder's tilt ``(g₊ − g₋)/2`` (its end
-        gaps' half difference) and its alignment row :attr:`line`, in place of the two end
-        gaps. The same zeros (the axis along the side at R from it: both ends at R), but
+        cylinder or a box): there the tip gaps, each hemicylinder's tilt ``(g₊ − g₋)/2``
+        (its end gaps' half difference) and its row :attr:`line`, in place of the two end
+        gaps. The same zeros (on a cylinder: the axis along the side at R from it, both
+        ends at R; on a box a recombination of the gaps' own rows), but on a cylinder
         every row of first order (:meth:`HandOnObject.line_rows`), where the end gaps'
         half sum is of second order in the axis' angle to the cylinder's.
         """

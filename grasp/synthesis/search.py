@@ -360,7 +360,7 @@ class Search:
         return du
 
     def _line_restore_step(self, A: FloatArray, rhs: FloatArray, q, cap: float) -> FloatArray:
-        """A restoration step of hemicylinder tips on a cylinder (:meth:`_restore_step`).
+        """A restoration step of hemicylinder tips on a cylinder or a box (:meth:`_restore_step`).
 
         On the Allegro the least-norm Gauss-Newton step of these rows is dominated by
         their weakest direction (least singular value ``4·10⁻⁴`` m per scaled unit against
