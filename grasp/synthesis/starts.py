@@ -92,7 +92,9 @@ def row_direction(hand: Hand, fingers: tuple[str, ...]) -> FloatArray | None:
     return row / norm if norm > 1e-9 else None
 
 
-def line_turn(obj: GraspObject, rotation: FloatArray, palm: FloatArray, row: FloatArray):
+def line_turn(
+    obj: GraspObject, rotation: FloatArray, palm: FloatArray, row: FloatArray
+) -> FloatArray:
     """The least rotation (world) that lays a start's finger row along a line of ``obj``.
 
     ``rotation``: the start's base orientation; ``palm``, ``row``: the palm normal and the
