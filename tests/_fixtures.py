@@ -322,3 +322,28 @@ def check_placed_and_chosen(design, placed, chosen, settings, weight: float, mu:
     assert 0 < f_min < 0.1
     assert b.grip_force == pytest.approx(weight + 2 * f_min, rel=2e-3)
     assert b.grip_force < a.grip_force
+
+
+def check_line_contacts(g, fingers) -> None:
+    """Every hemicylinder tip of synthesised grasp ``g`` lies along the object (a line contact).
+
+    Both ends of each tip's axis within 1e-6 m of the surface
+    (:func:`grasp.hands.edges.line_lift_off`), and each contact frame's ``y`` (the patch's
+    long side) along that axis.
+    """
+    import pytest
+
+    from grasp.grasping.build import mounted_hand
+    from grasp.grasping.problem_file import parse_problem
+    from grasp.hands.edges import line_lift_off
+
+    spec = parse_problem(g.tables)
+    hand = mounted_hand(spec)
+    hand.forward(g.q)
+    for f, frame in zip(fingers, g.frames, strict=True):
+        tip = hand.tip(f)
+        pose = hand.tip_pose_world(f, g.base_pose)
+        axis = pose.rotation @ tip.axis
+        lift = line_lift_off(spec.object, pose.act(tip.offset), axis, 0.5 * tip.length)
+        assert lift <= 1e-6, (f, lift)  # both axis ends on the surface
+        assert abs(frame[:, 1] @ axis) == pytest.approx(1.0, abs=1e-6)

@@ -6,11 +6,10 @@ form, a finite difference or the library's own independent line lift-off.
 
 import numpy as np
 import pytest
+from _fixtures import check_line_contacts
 
 from grasp.geometry import Box, Cylinder, rpy_to_matrix
 from grasp.grasping.build import mounted_hand
-from grasp.grasping.problem_file import parse_problem
-from grasp.hands.edges import line_lift_off
 from grasp.hands.hand import load_hand
 from grasp.synthesis import inputs, synthesize
 from grasp.synthesis.kinematics import HandOnObject, rotate_rpy
@@ -149,14 +148,5 @@ def test_allegro_hemicylinders_on_a_box_give_a_verified_line_contact_grasp():
     sol = g.solution
     assert sol.status == "optimal" and sol.verify(1e-7).ok
     assert g.objective >= BOX.mass * 9.81 * (1 - 1e-6)  # Σ f_z carries the weight at least
-    spec = parse_problem(g.tables)
-    hand = mounted_hand(spec)
-    hand.forward(g.q)
-    for f, frame in zip(FINGERS, g.frames, strict=True):
-        tip = hand.tip(f)
-        pose = hand.tip_pose_world(f, g.base_pose)
-        axis = pose.rotation @ tip.axis
-        lift = line_lift_off(spec.object, pose.act(tip.offset), axis, 0.5 * tip.length)
-        assert lift <= 1e-6  # both axis ends on the face: a line contact
-        assert abs(frame[:, 1] @ axis) == pytest.approx(1.0, abs=1e-6)
+    check_line_contacts(g, FINGERS)  # both axis ends on the face: line contacts
     assert not [w for w in sol.warnings if "touches at a point" in w]

@@ -6,7 +6,7 @@ closed form, a finite difference or grasp solve of the written problem file.
 
 import numpy as np
 import pytest
-from _fixtures import check_round_trip
+from _fixtures import check_line_contacts, check_round_trip
 
 import grasp
 from grasp.errors import ValidationError
@@ -97,16 +97,7 @@ def test_gripper_pads_on_a_box_need_less_than_the_placed_grasp_in_a_line_contact
     n = best.frames[:, :, 2]
     assert abs(n[0, 2]) == pytest.approx(1.0, abs=1e-6)  # pads along gravity
     # a line contact: the patch's long side y on the face, the axis ends on the surface
-    spec = parse_problem(best.tables)
-    hand = mounted_hand(spec)
-    hand.forward(best.q)
-    for f, frame in zip(FINGERS, best.frames, strict=True):
-        tip = hand.tip(f)
-        pose = hand.tip_pose_world(f, best.base_pose)
-        axis = pose.rotation @ tip.axis
-        lift = line_lift_off(spec.object, pose.act(tip.offset), axis, 0.5 * tip.length)
-        assert lift <= 1e-6
-        assert abs(frame[:, 1] @ axis) == pytest.approx(1.0, abs=1e-6)
+    check_line_contacts(best, FINGERS)
     assert not [w for w in sol.warnings if "touches at a point" in w or "edge" in w]
 
 
