@@ -110,12 +110,9 @@ def _soft_objective(g) -> float:
 
 def run_case(obj_name, hand, torsional, starts, n, hard=True) -> dict:
     obj, torsion = OBJECTS[obj_name], HANDS[hand][3]
-    wrench = None
-    if torsional:
-        _, sol0, prob0 = place_and_solve(_tables(hand, obj))
-        if sol0 is None:
-            return {"object": obj_name, "hand": hand, "torsion": True, "error": prob0}
-        wrench = [0.0, 0.0, 0.0, *(torsion * grasp_axis(prob0))]
+    wrench, error = _case_wrench(obj_name, hand, torsional)
+    if error is not None:
+        return {"object": obj_name, "hand": hand, "torsion": True, "error": error}
     tables = _tables(hand, obj, wrench)
     t_place, sol, prob = place_and_solve(tables)
     placed_ok = sol is not None and sol.status == "optimal"
@@ -200,15 +197,24 @@ def _line(r) -> str:
     )
 
 
+def _case_wrench(obj_name, hand, torsional):
+    """``(wrench, error)`` of one case: the twist about today's grasp axis, or none.
+
+    ``wrench`` is None for the weight alone; ``error`` is today's route's message when it
+    places no grasp to take the axis from (then there is no torsional case).
+    """
+    if not torsional:
+        return None, None
+    _, sol0, prob0 = place_and_solve(_tables(hand, OBJECTS[obj_name]))
+    if sol0 is None:
+        return None, prob0
+    return [0.0, 0.0, 0.0, *(HANDS[hand][3] * grasp_axis(prob0))], None
+
+
 def _case_tables(obj_name, hand, torsional):
-    """The tables of one case of :func:`run_case` (the twist about today's grasp axis)."""
-    obj, wrench = OBJECTS[obj_name], None
-    if torsional:
-        _, sol0, prob0 = place_and_solve(_tables(hand, obj))
-        if sol0 is None:
-            return None
-        wrench = [0.0, 0.0, 0.0, *(HANDS[hand][3] * grasp_axis(prob0))]
-    return _tables(hand, obj, wrench)
+    """The tables of one case of :func:`run_case`, or None when it has no torsional case."""
+    wrench, error = _case_wrench(obj_name, hand, torsional)
+    return None if error is not None else _tables(hand, OBJECTS[obj_name], wrench)
 
 
 def _search(tables, starts, n):
