@@ -347,3 +347,24 @@ def check_line_contacts(g, fingers) -> None:
         lift = line_lift_off(spec.object, pose.act(tip.offset), axis, 0.5 * tip.length)
         assert lift <= 1e-6, (f, lift)  # both axis ends on the surface
         assert abs(frame[:, 1] @ axis) == pytest.approx(1.0, abs=1e-6)
+
+
+def fd_gap_jacobian(hob, pos, rpy, q, h: float = 1e-6):
+    """Central differences of ``hob.gaps`` in the search variable ``x = (p_b, θ_b, q)``.
+
+    Step ``h`` in each coordinate (m, rad or joint units); the base rotation increments
+    through :func:`grasp.synthesis.kinematics.rotate_rpy`, as the search applies them.
+    """
+    import numpy as np
+
+    from grasp.synthesis.kinematics import rotate_rpy
+
+    n = 6 + len(q)
+    cols = []
+    for j in range(n):
+        d = np.zeros(n)
+        d[j] = h
+        up = hob.gaps(pos + d[:3], rotate_rpy(rpy, d[3:6]), q + d[6:])
+        down = hob.gaps(pos - d[:3], rotate_rpy(rpy, -d[3:6]), q - d[6:])
+        cols.append((up - down) / (2 * h))
+    return np.stack(cols, axis=1)

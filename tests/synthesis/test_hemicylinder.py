@@ -6,7 +6,7 @@ closed form, a finite difference or grasp solve of the written problem file.
 
 import numpy as np
 import pytest
-from _fixtures import check_line_contacts, check_round_trip
+from _fixtures import check_line_contacts, check_round_trip, fd_gap_jacobian
 
 import grasp
 from grasp.errors import ValidationError
@@ -67,14 +67,7 @@ def test_axis_end_gap_rows_are_the_signed_distance_and_its_finite_differences(ob
                 d = float(hob.obj.signed_distance(end)) - t.radius
                 assert e.gaps[k + 2 * i + j] == pytest.approx(d, abs=1e-12)
         np.testing.assert_allclose(hob.gaps(pos, rpy, q), e.gaps, atol=1e-12)
-        fd = np.zeros_like(e.gap_jac)
-        for j in range(e.x_size):
-            d = np.zeros(e.x_size)
-            d[j] = h
-            up = hob.gaps(pos + d[:3], rotate_rpy(rpy, d[3:6]), q + d[6:])
-            down = hob.gaps(pos - d[:3], rotate_rpy(rpy, -d[3:6]), q - d[6:])
-            fd[:, j] = (up - down) / (2 * h)
-        np.testing.assert_allclose(e.gap_jac, fd, atol=1e-6)
+        np.testing.assert_allclose(e.gap_jac, fd_gap_jacobian(hob, pos, rpy, q, h), atol=1e-6)
         assert np.abs(e.gap_jac[k:]).max() > 1e-3  # the end rows move with x
 
 

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from _fixtures import check_round_trip
+from _fixtures import check_round_trip, fd_gap_jacobian
 
 from grasp import resources
 from grasp._tomlfile import tomllib
@@ -212,14 +212,7 @@ def test_batched_evaluation_matches_the_library_kinematics_and_finite_difference
         np.testing.assert_allclose(e.gaps, kin.gaps, atol=1e-12)
         np.testing.assert_allclose(e.points, [c.point_world for c in kin.contacts], atol=1e-12)
         np.testing.assert_allclose(e.frames, [c.frame_world for c in kin.contacts], atol=1e-12)
-        fd = np.zeros_like(e.gap_jac)
-        for j in range(e.x_size):
-            d = np.zeros(e.x_size)
-            d[j] = h
-            up = hob.gaps(pos + d[:3], rotate_rpy(rpy, d[3:6]), q + d[6:])
-            down = hob.gaps(pos - d[:3], rotate_rpy(rpy, -d[3:6]), q - d[6:])
-            fd[:, j] = (up - down) / (2 * h)
-        np.testing.assert_allclose(e.gap_jac, fd, atol=1e-6)
+        np.testing.assert_allclose(e.gap_jac, fd_gap_jacobian(hob, pos, rpy, q, h), atol=1e-6)
         one = hob.evaluate(pos, rpy, q)  # alone: the same numbers as in the batch
         np.testing.assert_allclose(one.pad_jac, e.pad_jac, atol=1e-9)
         np.testing.assert_allclose(one.clear, e.clear, atol=1e-12)
